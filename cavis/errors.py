@@ -1,0 +1,14 @@
+"""The one exception type that reaches users as a one-line message.
+
+Library code raises :class:`CavisError` (or a subclass) for bad input; the
+command line turns it into ``cavis: error: <message>`` on stderr and exit
+code 2, never a traceback.
+"""
+
+
+class CavisError(ValueError):
+    """Bad input or an environment problem, explained in one line."""
+
+
+class GLUnavailableError(CavisError, RuntimeError):
+    """No usable OpenGL library: VTK would crash, so we refuse first."""

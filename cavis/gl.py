@@ -1,0 +1,84 @@
+"""Check for a usable OpenGL library before VTK makes a window.
+
+VTK's PyPI wheel carries GLX, EGL and OSMesa back ends and picks one at run
+time; with no GL library on the system it does not raise but segfaults when
+the first window is made. :func:`require_gl` looks for the libraries first,
+chooses the offscreen back end explicitly (which also silences VTK's "bad X
+server connection" warning), and raises :class:`~cavis.errors.GLUnavailableError`
+with the install command when nothing usable is there.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import os
+
+from .errors import GLUnavailableError
+
+INSTALL_HINT = "apt-get install --no-install-recommends libosmesa6"
+_ENV = "VTK_DEFAULT_OPENGL_WINDOW"
+
+
+def _loadable(name):
+    """Return True when the shared library ``name`` (e.g. ``"EGL"``) loads."""
+    found = ctypes.util.find_library(name)
+    if not found:
+        return False
+    try:
+        ctypes.CDLL(found)
+    except OSError:
+        return False
+    return True
+
+
+def available_backends():
+    """List the VTK window classes whose GL library can be loaded here.
+
+    Returns
+    -------
+    list of str
+        A subset of ``vtkXOpenGLRenderWindow`` (only with a ``DISPLAY``),
+        ``vtkEGLRenderWindow`` and ``vtkOSOpenGLRenderWindow``, in order of
+        preference.
+    """
+    found = []
+    if os.environ.get("DISPLAY") and _loadable("GL") and _loadable("GLX"):
+        found.append("vtkXOpenGLRenderWindow")
+    if _loadable("EGL") and (_loadable("OpenGL") or _loadable("GL")):
+        found.append("vtkEGLRenderWindow")
+    if _loadable("OSMesa"):
+        found.append("vtkOSOpenGLRenderWindow")
+    return found
+
+
+def require_gl():
+    """Make sure a VTK window can be created; choose the offscreen back end.
+
+    Call this before anything creates a ``vtkRenderWindow`` or a PyVista
+    ``Plotter``. It is cheap after the first call.
+
+    Returns
+    -------
+    str
+        The VTK window class that will be used.
+
+    Raises
+    ------
+    GLUnavailableError
+        No OpenGL library can be loaded; the message says what to install.
+    """
+    chosen = os.environ.get(_ENV)
+    if chosen == "":
+        # an empty value counts as set inside VTK and fails: unset it
+        del os.environ[_ENV]
+        chosen = None
+    backends = available_backends()
+    if chosen:
+        return chosen
+    if not backends:
+        raise GLUnavailableError(f"no usable OpenGL library found; install one with: {INSTALL_HINT}")
+    if backends[0] != "vtkXOpenGLRenderWindow":
+        os.environ[_ENV] = backends[0]
+    os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
+    return backends[0]

@@ -1,0 +1,547 @@
+"""The scene: every setting a cavis command reads, as plain frozen dataclasses.
+
+A scene is loaded from TOML (:func:`load_scene`) or built in Python; the
+built-in default is the paper's scene (:func:`default_scene`). Loading
+validates everything before any work starts: unknown keys, wrong types,
+NaN or infinite numbers, probabilities outside [0, 1] and impossible sizes
+raise :class:`~cavis.errors.CavisError` with a one-line message that names
+the offending key.
+
+TOML layout (every table and key optional; defaults in the dataclasses)::
+
+    [lattice]            # Lattice
+    shape = [80, 80, 10]
+    [seeding]            # Seeding, with [[seeding.control]] points
+    [metaball]           # Metaball
+    [optics]             # Optics
+    [sun]                # Sun
+    [camera]             # Camera
+    [background]         # Background
+    [render]             # Render
+    [animation]          # Animation
+
+World coordinates: the lattice point ``[i, j, k]`` sits at
+``origin + spacing * (i, j, k)``; z points up.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, get_args, get_origin, get_type_hints
+
+from .errors import CavisError
+
+BOUNDARIES = ("zero", "periodic-xy")
+
+
+# --------------------------------------------------------------------------
+# dataclasses
+# --------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Keyframe:
+    """A control point's values at one automaton step.
+
+    Attributes
+    ----------
+    step : float
+        Automaton step at which these values hold; values between keyframes
+        are interpolated linearly in time, and held before the first and
+        after the last.
+    position : tuple of float
+        Position in world units.
+    p_hum, p_act, p_ext : float
+        Probability, per step and per unlocked cell, that the bit turns 0 -> 1.
+    radius : float or None
+        Radius of influence in world units; ``None`` means unlimited.
+    """
+
+    step: float = 0.0
+    position: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    p_hum: float = 0.0
+    p_act: float = 0.0
+    p_ext: float = 0.0
+    radius: float | None = None
+
+
+@dataclass(frozen=True)
+class ControlPoint:
+    """A control point: one or more keyframes, sorted by step.
+
+    In TOML either the keys of a :class:`Keyframe` directly (a static point)
+    or a list ``[[seeding.control.keyframes]]``.
+    """
+
+    keyframes: tuple[Keyframe, ...] = ()
+
+
+@dataclass(frozen=True)
+class Lattice:
+    """Lattice size and rules.
+
+    Attributes
+    ----------
+    shape : tuple of int
+        (nx, ny, nz), each >= 1.
+    spacing : float
+        Cell spacing h in world units.
+    origin : tuple of float
+        World position of lattice point (0, 0, 0).
+    t_ext : int
+        Cloud lifetime T_ext in steps (0: the plain rules).
+    boundary : str
+        ``"zero"`` or ``"periodic-xy"``.
+    """
+
+    shape: tuple[int, int, int] = (80, 80, 10)
+    spacing: float = 1.0
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    t_ext: int = 0
+    boundary: str = "zero"
+
+
+@dataclass(frozen=True)
+class Seeding:
+    """Probabilities of turning hum, act, ext on, and the random seed.
+
+    Attributes
+    ----------
+    seed : int or None
+        Seed of the ``numpy.random.Generator``; ``None`` draws fresh entropy.
+    background : tuple of float
+        (p_hum, p_act, p_ext) far from every control point.
+    control : tuple of ControlPoint
+        The control points.
+    """
+
+    seed: int | None = 0
+    background: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    control: tuple[ControlPoint, ...] = ()
+
+
+@dataclass(frozen=True)
+class Metaball:
+    """Metaball settings.
+
+    Attributes
+    ----------
+    radius : float
+        Effective radius D in world units.
+    """
+
+    radius: float = 2.0
+
+
+@dataclass(frozen=True)
+class Optics:
+    """The physical model shared by every renderer.
+
+    Attributes
+    ----------
+    kappa : float
+        Extinction coefficient of cloud particles, per world unit at density 1.
+    albedo : float
+        Single-scattering albedo omega in [0, 1].
+    phase : str
+        ``"isotropic"``, ``"henyey-greenstein"`` or ``"cornette-shanks"``.
+    g : float
+        Asymmetry parameter in (-1, 1) of the anisotropic phase functions.
+    """
+
+    kappa: float = 1.0
+    albedo: float = 1.0
+    phase: str = "henyey-greenstein"
+    g: float = 0.5
+
+
+@dataclass(frozen=True)
+class Sun:
+    """The sun.
+
+    Attributes
+    ----------
+    elevation, azimuth : float
+        Direction *towards* the sun in degrees; azimuth 0 along +x, 90 along +y.
+    color : tuple of float or None
+        Irradiance in linear RGB; ``None`` computes it from a black body
+        reddened by the air mass at this elevation.
+    intensity : float
+        Scale applied to ``color``.
+    """
+
+    elevation: float = 40.0
+    azimuth: float = 60.0
+    color: tuple[float, float, float] | None = None
+    intensity: float = 1.0
+
+
+@dataclass(frozen=True)
+class Camera:
+    """The eye.
+
+    Attributes
+    ----------
+    projection : str
+        ``"perspective"`` or ``"orthographic"``.
+    position, focal_point, up : tuple of float
+        World position, the point looked at, the view-up direction.
+    fov : float
+        Vertical field of view in degrees (perspective).
+    parallel_scale : float
+        Half the image height in world units (orthographic).
+    width, height : int
+        Image size in pixels.
+    """
+
+    projection: str = "perspective"
+    position: tuple[float, float, float] = (40.0, -75.0, 2.0)
+    focal_point: tuple[float, float, float] = (40.0, 40.0, 12.0)
+    up: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    fov: float = 45.0
+    parallel_scale: float = 40.0
+    width: int = 400
+    height: int = 300
+
+
+@dataclass(frozen=True)
+class Background:
+    """What is seen where no cloud is.
+
+    Attributes
+    ----------
+    kind : str
+        ``"constant"`` (``color``) or ``"gradient"`` (``horizon`` to ``zenith``
+        by the view ray's elevation).
+    color, horizon, zenith : tuple of float
+        Linear RGB.
+    """
+
+    kind: str = "gradient"
+    color: tuple[float, float, float] = (0.25, 0.4, 0.7)
+    horizon: tuple[float, float, float] = (0.55, 0.7, 0.9)
+    zenith: tuple[float, float, float] = (0.12, 0.25, 0.6)
+
+
+@dataclass(frozen=True)
+class Render:
+    """Renderer options.
+
+    Attributes
+    ----------
+    renderer : str
+        ``"vtk"`` (OpenGL billboards), ``"numpy"`` (software billboards) or
+        ``"groundtruth"`` (ray marcher).
+    sun_pass : str
+        ``"paper"``, ``"slabs"`` or ``"exact"``.
+    sun_read : str
+        ``"after"`` (the seed) or ``"before"``: when the paper sun pass reads
+        the buffer relative to drawing the metaball's own billboard.
+    slabs : int
+        Number of slabs K of the ``"slabs"`` sun pass.
+    sun_resolution : int
+        Side in pixels of the sun-view buffer.
+    levels : int or None
+        Texture quantisation levels (the paper's 32); ``None``: exact q.
+    texture_size : int
+        Side of the billboard textures in texels.
+    framebuffer : str
+        ``"float32"`` or ``"uint8"`` (the 8-bit window, the paper's).
+    exposure : float
+        Multiplier applied before sRGB encoding.
+    """
+
+    renderer: str = "vtk"
+    sun_pass: str = "exact"
+    sun_read: str = "after"
+    slabs: int = 8
+    sun_resolution: int = 256
+    levels: int | None = None
+    texture_size: int = 64
+    framebuffer: str = "float32"
+    exposure: float = 1.0
+
+
+@dataclass(frozen=True)
+class Animation:
+    """The animation's time line.
+
+    Attributes
+    ----------
+    duration : float
+        Length in seconds.
+    fps : int
+        Frames per second.
+    steps_per_second : float
+        Automaton steps per second of animation; frames between two steps
+        interpolate the metaball densities.
+    warmup_steps : int
+        Steps run before the first frame.
+    """
+
+    duration: float = 15.0
+    fps: int = 24
+    steps_per_second: float = 4.0
+    warmup_steps: int = 20
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Everything a cavis command reads."""
+
+    lattice: Lattice = field(default_factory=Lattice)
+    seeding: Seeding = field(default_factory=Seeding)
+    metaball: Metaball = field(default_factory=Metaball)
+    optics: Optics = field(default_factory=Optics)
+    sun: Sun = field(default_factory=Sun)
+    camera: Camera = field(default_factory=Camera)
+    background: Background = field(default_factory=Background)
+    render: Render = field(default_factory=Render)
+    animation: Animation = field(default_factory=Animation)
+
+    def replace(self, **sections):
+        """Return a copy with whole sections or ``"section.key"`` values replaced.
+
+        Examples
+        --------
+        >>> s = default_scene().replace(**{"optics.kappa": 5.0})
+        >>> s.optics.kappa
+        5.0
+        """
+        out = self
+        for key, value in sections.items():
+            if "." in key:
+                sec, name = key.split(".", 1)
+                value = dataclasses.replace(getattr(out, sec), **{name: value})
+                key = sec
+            out = dataclasses.replace(out, **{key: value})
+        validate(out)
+        return out
+
+
+# --------------------------------------------------------------------------
+# loading from plain data
+# --------------------------------------------------------------------------
+def _fail(where, message):
+    raise CavisError(f"scene: {where}: {message}")
+
+
+def _number(value, where, kind=float):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        _fail(where, f"expected a number, got {value!r}")
+    if kind is int:
+        if isinstance(value, float) and not value.is_integer():
+            _fail(where, f"expected an integer, got {value!r}")
+        return int(value)
+    value = float(value)
+    if not math.isfinite(value):
+        _fail(where, f"must be finite, got {value!r}")
+    return value
+
+
+def _convert(value, hint, where):
+    """Convert plain TOML data ``value`` to the annotated type ``hint``."""
+    origin = get_origin(hint)
+    args = get_args(hint)
+    if origin is type(None) or hint is type(None):
+        return None
+    if origin in (type(int | None), getattr(__import__("typing"), "Union")):
+        inner = [a for a in args if a is not type(None)]
+        if value is None or (isinstance(value, str) and value.lower() in ("none", "auto")):
+            return None
+        return _convert(value, inner[0], where)
+    if hint is float:
+        return _number(value, where)
+    if hint is int:
+        return _number(value, where, int)
+    if hint is str:
+        if not isinstance(value, str):
+            _fail(where, f"expected a string, got {value!r}")
+        return value
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            _fail(where, f"expected a list, got {value!r}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_convert(v, args[0], f"{where}[{i}]") for i, v in enumerate(value))
+        if len(value) != len(args):
+            _fail(where, f"expected {len(args)} values, got {len(value)}")
+        return tuple(_convert(v, a, f"{where}[{i}]") for i, (v, a) in enumerate(zip(value, args)))
+    if dataclasses.is_dataclass(hint):
+        return _from_dict(hint, value, where)
+    raise TypeError(f"unsupported annotation {hint!r}")  # pragma: no cover
+
+
+def _from_dict(cls, data, where):
+    if cls is ControlPoint and isinstance(data, dict) and "keyframes" not in data:
+        data = {"keyframes": [data]}  # a static point
+    if not isinstance(data, dict):
+        _fail(where, f"expected a table, got {data!r}")
+    hints = get_type_hints(cls)
+    names = [f.name for f in dataclasses.fields(cls)]
+    unknown = sorted(set(data) - set(names))
+    if unknown:
+        _fail(where, f"unknown key {unknown[0]!r} (known: {', '.join(names)})")
+    kwargs = {k: _convert(v, hints[k], f"{where}.{k}" if where else k) for k, v in data.items()}
+    return cls(**kwargs)
+
+
+def scene_from_dict(data):
+    """Build and validate a :class:`Scene` from plain nested dicts.
+
+    Parameters
+    ----------
+    data : dict
+        As parsed from TOML.
+
+    Returns
+    -------
+    Scene
+
+    Raises
+    ------
+    CavisError
+        Unknown keys, wrong types, non-finite numbers or values out of range.
+    """
+    scene = _from_dict(Scene, data, "")
+    seeding = scene.seeding
+    control = tuple(
+        ControlPoint(tuple(sorted(cp.keyframes, key=lambda kf: kf.step))) for cp in seeding.control
+    )
+    scene = dataclasses.replace(scene, seeding=dataclasses.replace(seeding, control=control))
+    validate(scene)
+    return scene
+
+
+def load_scene(path):
+    """Load and validate a scene from a TOML file.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+
+    Returns
+    -------
+    Scene
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise CavisError(f"cannot read scene {str(path)!r}: {exc.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise CavisError(f"scene {str(path)!r} is not valid TOML: {exc}") from None
+    return scene_from_dict(data)
+
+
+def scene_to_dict(scene):
+    """Return the scene as plain nested dicts (``None`` values omitted)."""
+
+    def clean(obj):
+        if isinstance(obj, dict):
+            return {k: clean(v) for k, v in obj.items() if v is not None}
+        if isinstance(obj, (list, tuple)):
+            return [clean(v) for v in obj]
+        return obj
+
+    return clean(dataclasses.asdict(scene))
+
+
+# --------------------------------------------------------------------------
+# validation
+# --------------------------------------------------------------------------
+def _check(cond, where, message):
+    if not cond:
+        _fail(where, message)
+
+
+def _finite_all(obj, where):
+    """Reject NaN/inf anywhere (dataclasses built in Python skip _convert)."""
+    if dataclasses.is_dataclass(obj):
+        for f in dataclasses.fields(obj):
+            _finite_all(getattr(obj, f.name), f"{where}.{f.name}" if where else f.name)
+    elif isinstance(obj, (list, tuple)):
+        for i, v in enumerate(obj):
+            _finite_all(v, f"{where}[{i}]")
+    elif isinstance(obj, float) and not math.isfinite(obj):
+        _fail(where, f"must be finite, got {obj!r}")
+
+
+def _probability(p, where):
+    _check(0.0 <= p <= 1.0, where, f"probability must be in [0, 1], got {p!r}")
+
+
+def validate(scene):
+    """Check every value of ``scene``; raise :class:`CavisError` on the first bad one."""
+    _finite_all(scene, "")
+    lat = scene.lattice
+    _check(all(n >= 1 for n in lat.shape), "lattice.shape", f"sizes must be >= 1, got {list(lat.shape)}")
+    _check(lat.spacing > 0, "lattice.spacing", f"must be > 0, got {lat.spacing}")
+    _check(lat.t_ext >= 0, "lattice.t_ext", f"must be >= 0, got {lat.t_ext}")
+    _check(lat.boundary in BOUNDARIES, "lattice.boundary", f"unknown boundary {lat.boundary!r} (known: {', '.join(BOUNDARIES)})")
+    for i, p in enumerate(scene.seeding.background):
+        _probability(p, f"seeding.background[{i}]")
+    for c, cp in enumerate(scene.seeding.control):
+        _check(len(cp.keyframes) >= 1, f"seeding.control[{c}]", "needs at least one keyframe")
+        for k, kf in enumerate(cp.keyframes):
+            where = f"seeding.control[{c}].keyframes[{k}]"
+            for name in ("p_hum", "p_act", "p_ext"):
+                _probability(getattr(kf, name), f"{where}.{name}")
+            _check(kf.radius is None or kf.radius > 0, f"{where}.radius", f"must be > 0, got {kf.radius}")
+    _check(scene.metaball.radius > 0, "metaball.radius", f"must be > 0, got {scene.metaball.radius}")
+    opt = scene.optics
+    _check(opt.kappa >= 0, "optics.kappa", f"must be >= 0, got {opt.kappa}")
+    _check(0 <= opt.albedo <= 1, "optics.albedo", f"must be in [0, 1], got {opt.albedo}")
+    phases = ("isotropic", "henyey-greenstein", "cornette-shanks")
+    _check(opt.phase in phases, "optics.phase", f"unknown phase {opt.phase!r} (known: {', '.join(phases)})")
+    _check(-1 < opt.g < 1, "optics.g", f"must be in (-1, 1), got {opt.g}")
+    sun = scene.sun
+    _check(-90 <= sun.elevation <= 90, "sun.elevation", f"must be in [-90, 90] degrees, got {sun.elevation}")
+    _check(sun.intensity >= 0, "sun.intensity", f"must be >= 0, got {sun.intensity}")
+    _check(sun.color is None or min(sun.color) >= 0, "sun.color", "must be >= 0")
+    cam = scene.camera
+    projections = ("perspective", "orthographic")
+    _check(cam.projection in projections, "camera.projection", f"unknown projection {cam.projection!r} (known: {', '.join(projections)})")
+    _check(0 < cam.fov < 180, "camera.fov", f"must be in (0, 180) degrees, got {cam.fov}")
+    _check(cam.parallel_scale > 0, "camera.parallel_scale", f"must be > 0, got {cam.parallel_scale}")
+    _check(cam.width >= 1 and cam.height >= 1, "camera", f"image size must be >= 1, got {cam.width}x{cam.height}")
+    _check(cam.width * cam.height <= 8192 * 8192, "camera", "image larger than 8192x8192 pixels")
+    view = [b - a for a, b in zip(cam.position, cam.focal_point)]
+    _check(any(abs(v) > 0 for v in view), "camera", "position and focal_point coincide")
+    cross = (
+        view[1] * cam.up[2] - view[2] * cam.up[1],
+        view[2] * cam.up[0] - view[0] * cam.up[2],
+        view[0] * cam.up[1] - view[1] * cam.up[0],
+    )
+    _check(any(abs(c) > 1e-12 for c in cross), "camera.up", "is parallel to the view direction")
+    bg = scene.background
+    _check(bg.kind in ("constant", "gradient"), "background.kind", f"unknown kind {bg.kind!r} (known: constant, gradient)")
+    for name in ("color", "horizon", "zenith"):
+        _check(min(getattr(bg, name)) >= 0, f"background.{name}", "must be >= 0")
+    r = scene.render
+    _check(r.renderer in ("vtk", "numpy", "groundtruth"), "render.renderer", f"unknown renderer {r.renderer!r} (known: vtk, numpy, groundtruth)")
+    _check(r.sun_pass in ("paper", "slabs", "exact"), "render.sun_pass", f"unknown sun pass {r.sun_pass!r} (known: paper, slabs, exact)")
+    _check(r.sun_read in ("after", "before"), "render.sun_read", f"must be 'after' or 'before', got {r.sun_read!r}")
+    _check(r.slabs >= 1, "render.slabs", f"must be >= 1, got {r.slabs}")
+    _check(r.sun_resolution >= 1, "render.sun_resolution", f"must be >= 1, got {r.sun_resolution}")
+    _check(r.levels is None or r.levels >= 1, "render.levels", f"must be >= 1 or none, got {r.levels}")
+    _check(r.texture_size >= 2, "render.texture_size", f"must be >= 2, got {r.texture_size}")
+    _check(r.framebuffer in ("float32", "uint8"), "render.framebuffer", f"must be 'float32' or 'uint8', got {r.framebuffer!r}")
+    _check(r.exposure > 0, "render.exposure", f"must be > 0, got {r.exposure}")
+    an = scene.animation
+    _check(an.duration > 0, "animation.duration", f"must be > 0, got {an.duration}")
+    _check(an.fps >= 1, "animation.fps", f"must be >= 1, got {an.fps}")
+    _check(an.steps_per_second > 0, "animation.steps_per_second", f"must be > 0, got {an.steps_per_second}")
+    _check(an.warmup_steps >= 0, "animation.warmup_steps", f"must be >= 0, got {an.warmup_steps}")
+    return scene
+
+
+def default_scene():
+    """Return the built-in paper scene (80 x 80 x 10 lattice, 400 x 300 image).
+
+    Loaded from ``cavis/data/paper.toml``, shipped with the package.
+    """
+    return load_scene(Path(__file__).with_name("data") / "paper.toml")
