@@ -1,0 +1,1 @@
+"""Benchmarks behind ``cavis bench NAME``; :mod:`cavis.bench.machine` prints the context."""

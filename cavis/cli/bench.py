@@ -1,0 +1,35 @@
+"""``cavis bench NAME``: benchmarks, printed with the machine and versions.
+
+Each benchmark is a module ``cavis.bench.NAME`` exposing
+``add_arguments(parser)`` and ``run(args) -> int``; the list below is the
+only place that names them.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+#: benchmark name -> one-line description
+BENCHMARKS = {
+    "ca": "cell-updates per second of the bit-plane automaton against the boolean reference",
+    "metaball": "centre densities and density sampling against SciPy",
+    "render": "speed against error of every renderer configuration",
+    "frame": "per-stage timings of one animation frame",
+    "scale": "frames per second against Dask workers",
+}
+
+
+def add_parser(sub):
+    """Register ``cavis bench`` and one sub-verb per available benchmark."""
+    parser = sub.add_parser("bench", help="run a benchmark", description=__doc__.splitlines()[0])
+    names = parser.add_subparsers(dest="bench", metavar="NAME", required=True)
+    for name, help_text in BENCHMARKS.items():
+        try:
+            module = importlib.import_module(f"cavis.bench.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"cavis.bench.{name}":
+                raise
+            continue  # not written yet
+        p = names.add_parser(name, help=help_text, description=help_text)
+        module.add_arguments(p)
+        p.set_defaults(func=module.run)
