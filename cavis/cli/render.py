@@ -1,0 +1,60 @@
+"""``cavis render SCENE.toml --out DIR``: the frames of an animation and its video."""
+
+from __future__ import annotations
+
+from ..scene import load_scene
+
+
+def add_common_render_options(parser):
+    """Options shared by ``render`` and ``demo``."""
+    parser.add_argument("--frames", type=int, default=None, metavar="N",
+                        help="render only the first N frames")
+    parser.add_argument("--renderer", choices=("vtk", "numpy", "groundtruth"), default=None,
+                        help="override the scene's renderer")
+    parser.add_argument("--sun-pass", choices=("paper", "slabs", "exact"), default=None,
+                        help="override the scene's sun pass")
+    parser.add_argument("--video", choices=("mp4", "gif", "none"), default="mp4",
+                        help="video assembled from the frames (default: mp4)")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace frames of another scene found in DIR")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def apply_overrides(scene, args):
+    """Return ``scene`` with the command-line overrides applied."""
+    changes = {}
+    if args.renderer:
+        changes["render.renderer"] = args.renderer
+    if args.sun_pass:
+        changes["render.sun_pass"] = args.sun_pass
+    return scene.replace(**changes) if changes else scene
+
+
+def render_and_report(scene, out, args):
+    """Render, print one summary line, return 0."""
+    from ..pipeline import render_animation
+
+    result = render_animation(
+        apply_overrides(scene, args), out, n_frames=args.frames, video=args.video,
+        progress=not args.no_progress, overwrite=args.overwrite,
+    )
+    n = len(result["frames"])
+    skipped = n - result["rendered"]
+    video = f", video {result['video']}" if result["video"] else ""
+    print(f"{n} frames in {out}/frames ({result['rendered']} rendered, {skipped} already complete){video}")
+    return 0
+
+
+def add_parser(sub):
+    """Register ``cavis render``."""
+    p = sub.add_parser("render", help="render an animation of a scene",
+                       description=__doc__.splitlines()[0])
+    p.add_argument("scene", metavar="SCENE.toml", help="scene file")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    add_common_render_options(p)
+    p.set_defaults(func=run)
+
+
+def run(args):
+    """Run ``cavis render``."""
+    return render_and_report(load_scene(args.scene), args.out, args)

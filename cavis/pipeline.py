@@ -1,0 +1,275 @@
+"""The frame loop: step the automaton, build metaballs, render, write files.
+
+This is the one module that knows both the automaton and the renderers.
+
+Time line
+---------
+An animation of ``duration`` seconds at ``fps`` frames per second has
+``round(duration * fps)`` frames. Frame ``f`` shows automaton time
+``s = warmup_steps + f * steps_per_second / fps``: between the integer steps
+``floor(s)`` and ``floor(s) + 1`` the metaball densities are interpolated
+linearly with weight ``s - floor(s)`` (:meth:`cavis.metaball.MetaballSet.interpolate`),
+so motion is smooth even with few automaton steps.
+
+Files
+-----
+``DIR/frames/frame_00000.png`` ... (sRGB PNG), written to a temporary name and
+renamed, so a file that exists is complete: a rerun skips those frames.
+``DIR/cavis-render.json`` records a hash of the scene so that a rerun with
+another scene is refused instead of mixing frames. ``DIR/animation.mp4`` (or
+``.gif``) is assembled from the frames at the end.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .atomic import atomic_path
+from .errors import CavisError
+from .scene import scene_to_dict
+
+MANIFEST = "cavis-render.json"
+VIDEO_FORMATS = ("mp4", "gif", "none")
+
+
+def scene_hash(scene):
+    """Return a short hex digest identifying everything that affects the frames."""
+    text = json.dumps(scene_to_dict(scene), sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class Timeline:
+    """Which automaton steps each frame shows.
+
+    Attributes
+    ----------
+    n_frames : int
+    fps : int
+    warmup_steps : int
+    steps_per_frame : float
+        Automaton steps per frame (``steps_per_second / fps``).
+    """
+
+    n_frames: int
+    fps: int
+    warmup_steps: int
+    steps_per_frame: float
+
+    @classmethod
+    def from_scene(cls, scene, n_frames=None):
+        """Build the time line of ``scene.animation`` (optionally only its first ``n_frames``)."""
+        an = scene.animation
+        total = max(1, round(an.duration * an.fps))
+        if n_frames is not None:
+            if n_frames < 1:
+                raise CavisError(f"number of frames must be >= 1, got {n_frames}")
+            total = min(total, n_frames)
+        return cls(total, an.fps, an.warmup_steps, an.steps_per_second / an.fps)
+
+    def step_and_weight(self, frame):
+        """Return ``(step, w)``: frame ``frame`` lies between ``step`` and ``step + 1``."""
+        s = self.warmup_steps + frame * self.steps_per_frame
+        step = math.floor(s + 1e-9)
+        w = s - step
+        if w < 1e-9:
+            w = 0.0
+        return step, w
+
+    @property
+    def last_step(self):
+        """The last automaton step any frame needs (inclusive)."""
+        step, w = self.step_and_weight(self.n_frames - 1)
+        return step + (1 if w > 0 else 0)
+
+
+def simulate_cld(scene, last_step, *, automaton=None):
+    """Run the scene's automaton and return the ``cld`` lattice of every step.
+
+    Parameters
+    ----------
+    scene : cavis.scene.Scene
+    last_step : int
+        Run until this step (inclusive); index ``s`` of the result is step ``s``.
+    automaton : cavis.automaton.CloudAutomaton, optional
+        Start from this automaton (at step 0) instead of a fresh one.
+
+    Returns
+    -------
+    list of numpy.ndarray
+        Packed bit-planes of ``cld`` (see :mod:`cavis.automaton.bitplane`), compact
+        enough to keep every step of a long animation.
+    """
+    from .automaton import CloudAutomaton
+
+    ca = automaton if automaton is not None else CloudAutomaton(scene.lattice.shape, scene=scene)
+    out = [ca.planes["cld"].copy()]
+    for _ in range(last_step):
+        ca.step()
+        out.append(ca.planes["cld"].copy())
+    return out
+
+
+class FrameSource:
+    """Metaballs of each frame, built from the packed ``cld`` of each step.
+
+    Metaball sets of a step are cached (two consecutive frames usually share
+    both ends of their interval).
+
+    Parameters
+    ----------
+    scene : cavis.scene.Scene
+    cld_steps : list of numpy.ndarray
+        Packed ``cld`` per step, as from :func:`simulate_cld`.
+    timeline : Timeline
+    """
+
+    def __init__(self, scene, cld_steps, timeline):
+        self.scene = scene
+        self.cld_steps = cld_steps
+        self.timeline = timeline
+        self._cache = {}
+
+    def _set_of_step(self, step):
+        from .automaton.bitplane import unpack
+        from .metaball import MetaballSet
+
+        if step not in self._cache:
+            if len(self._cache) > 4:
+                self._cache.pop(min(self._cache))
+            lat = self.scene.lattice
+            cld = unpack(self.cld_steps[step], lat.shape[0])
+            self._cache[step] = MetaballSet.from_lattice(
+                cld, self.scene.metaball.radius, spacing=lat.spacing, origin=lat.origin
+            )
+        return self._cache[step]
+
+    def metaballs(self, frame):
+        """Return the :class:`~cavis.metaball.MetaballSet` shown in ``frame``."""
+        from .metaball import MetaballSet
+
+        step, w = self.timeline.step_and_weight(frame)
+        a = self._set_of_step(step)
+        if w == 0.0:
+            return a
+        return MetaballSet.interpolate(a, self._set_of_step(step + 1), w)
+
+
+def frame_path(out_dir, frame):
+    """Path of frame number ``frame`` under ``out_dir``."""
+    return Path(out_dir) / "frames" / f"frame_{frame:05d}.png"
+
+
+def _check_manifest(out_dir, digest, overwrite):
+    path = Path(out_dir) / MANIFEST
+    if path.exists():
+        try:
+            old = json.loads(path.read_text()).get("scene_hash")
+        except (OSError, ValueError):
+            old = None
+        if old != digest:
+            if not overwrite:
+                raise CavisError(
+                    f"{str(out_dir)!r} holds frames of another scene; use --overwrite or another --out"
+                )
+            for png in (Path(out_dir) / "frames").glob("frame_*.png"):
+                png.unlink()
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps({"scene_hash": digest}) + "\n")
+
+
+def write_video(out_dir, n_frames, fps, fmt="mp4"):
+    """Assemble ``frames/frame_*.png`` into ``animation.mp4`` or ``animation.gif``.
+
+    Returns
+    -------
+    pathlib.Path or None
+        The video written, or ``None`` for ``fmt="none"``.
+    """
+    import imageio.v2 as imageio
+
+    if fmt not in VIDEO_FORMATS:
+        raise CavisError(f"unknown video format {fmt!r} (known: {', '.join(VIDEO_FORMATS)})")
+    if fmt == "none":
+        return None
+    path = Path(out_dir) / f"animation.{fmt}"
+    with atomic_path(path) as tmp:
+        if fmt == "mp4":
+            writer = imageio.get_writer(
+                tmp, format="FFMPEG", fps=fps, codec="libx264", quality=8,
+                macro_block_size=1, ffmpeg_log_level="error",
+                output_params=["-pix_fmt", "yuv420p"],
+            )
+        else:
+            writer = imageio.get_writer(tmp, format="GIF", duration=1000.0 / fps, loop=0)
+        with writer:
+            for f in range(n_frames):
+                img = imageio.imread(frame_path(out_dir, f))
+                if fmt == "mp4" and (img.shape[0] % 2 or img.shape[1] % 2):
+                    # yuv420p needs even sizes: repeat the last row/column
+                    img = np.pad(img, ((0, img.shape[0] % 2), (0, img.shape[1] % 2), (0, 0)), mode="edge")
+                writer.append_data(img)
+    return path
+
+
+def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=True,
+                     overwrite=False, renderer=None):
+    """Render the scene's animation into ``out_dir``; skip frames already there.
+
+    Parameters
+    ----------
+    scene : cavis.scene.Scene
+    out_dir : str or os.PathLike
+    n_frames : int, optional
+        Render only the first ``n_frames`` frames.
+    video : {"mp4", "gif", "none"}
+    progress : bool
+        Show a progress bar (tqdm) on stderr.
+    overwrite : bool
+        Replace frames of a different scene found in ``out_dir``.
+    renderer : object, optional
+        A renderer with ``render(metaballs)``; default ``make_renderer(scene)``.
+
+    Returns
+    -------
+    dict
+        ``frames`` (paths), ``rendered`` (how many were rendered now, the rest
+        were already complete), ``video`` (path or None).
+    """
+    from tqdm import tqdm
+
+    from .render import make_renderer
+    from .render.image import write_png
+
+    if video not in VIDEO_FORMATS:
+        raise CavisError(f"unknown video format {video!r} (known: {', '.join(VIDEO_FORMATS)})")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    _check_manifest(out_dir, scene_hash(scene), overwrite)
+    timeline = Timeline.from_scene(scene, n_frames)
+    todo = [f for f in range(timeline.n_frames) if not frame_path(out_dir, f).exists()]
+    rendered = 0
+    if todo:
+        source = FrameSource(scene, simulate_cld(scene, timeline.last_step), timeline)
+        own = renderer is None
+        renderer = make_renderer(scene) if own else renderer
+        try:
+            for f in tqdm(todo, desc="frames", unit="frame", disable=not progress):
+                image = renderer.render(source.metaballs(f))
+                write_png(frame_path(out_dir, f), image, exposure=scene.render.exposure)
+                rendered += 1
+        finally:
+            if own and hasattr(renderer, "close"):
+                renderer.close()
+    path = write_video(out_dir, timeline.n_frames, timeline.fps, video)
+    return {
+        "frames": [frame_path(out_dir, f) for f in range(timeline.n_frames)],
+        "rendered": rendered,
+        "video": path,
+    }

@@ -1,0 +1,92 @@
+"""Scene loading and validation: good files load, every bad value is named."""
+
+import math
+
+import pytest
+
+from cavis.errors import CavisError
+from cavis.scene import Scene, default_scene, load_scene, scene_from_dict, scene_to_dict
+
+
+def test_default_scene_is_the_papers():
+    s = default_scene()
+    assert s.lattice.shape == (80, 80, 10)
+    assert (s.camera.width, s.camera.height) == (400, 300)
+    assert s.animation.duration == 15.0
+    assert len(s.seeding.control) >= 1
+
+
+def test_round_trip_through_plain_data():
+    s = default_scene()
+    assert scene_from_dict(scene_to_dict(s)) == s
+
+
+def test_static_control_point_becomes_one_keyframe():
+    s = scene_from_dict({"seeding": {"control": [{"position": [1, 2, 3], "p_hum": 0.5}]}})
+    (cp,) = s.seeding.control
+    assert len(cp.keyframes) == 1
+    assert cp.keyframes[0].position == (1.0, 2.0, 3.0)
+    assert cp.keyframes[0].p_hum == 0.5
+
+
+def test_keyframes_are_sorted_by_step():
+    kfs = [{"step": 10, "p_hum": 0.2}, {"step": 0, "p_hum": 0.1}]
+    s = scene_from_dict({"seeding": {"control": [{"keyframes": kfs}]}})
+    assert [kf.step for kf in s.seeding.control[0].keyframes] == [0.0, 10.0]
+
+
+def test_empty_scene_is_all_defaults():
+    assert scene_from_dict({}) == Scene()
+
+
+@pytest.mark.parametrize(
+    "data, words",
+    [
+        ({"lattice": {"shap": [1, 2, 3]}}, ["lattice", "unknown key", "shap"]),
+        ({"latice": {}}, ["unknown key", "latice"]),
+        ({"lattice": {"shape": [0, 4, 4]}}, ["lattice.shape", ">= 1"]),
+        ({"lattice": {"shape": [-1, 4, 4]}}, ["lattice.shape"]),
+        ({"lattice": {"shape": [4, 4]}}, ["lattice.shape", "3 values"]),
+        ({"lattice": {"shape": [4.5, 4, 4]}}, ["integer"]),
+        ({"lattice": {"boundary": "torus"}}, ["boundary", "torus"]),
+        ({"lattice": {"t_ext": -1}}, ["t_ext"]),
+        ({"lattice": {"spacing": math.nan}}, ["lattice.spacing", "finite"]),
+        ({"optics": {"kappa": math.inf}}, ["optics.kappa", "finite"]),
+        ({"optics": {"kappa": "much"}}, ["optics.kappa", "number"]),
+        ({"optics": {"g": 1.0}}, ["optics.g"]),
+        ({"seeding": {"background": [0, 1.5, 0]}}, ["seeding.background[1]", "[0, 1]"]),
+        ({"seeding": {"control": [{"p_act": -0.1}]}}, ["p_act", "[0, 1]"]),
+        ({"seeding": {"control": [{"p_hum": math.nan}]}}, ["p_hum", "finite"]),
+        ({"seeding": {"control": [{"radius": 0}]}}, ["radius"]),
+        ({"seeding": {"control": [{"colour": 1}]}}, ["unknown key", "colour"]),
+        ({"camera": {"position": [0, 0, 0], "focal_point": [0, 0, 0]}}, ["coincide"]),
+        ({"camera": {"up": [0, 1, 0], "position": [0, 0, 0], "focal_point": [0, 5, 0]}}, ["parallel"]),
+        ({"camera": {"width": 0}}, ["image size"]),
+        ({"render": {"sun_pass": "fast"}}, ["sun_pass", "fast"]),
+        ({"render": {"framebuffer": "float16"}}, ["framebuffer"]),
+        ({"animation": {"fps": 0}}, ["animation.fps"]),
+        ({"sun": {"elevation": 120}}, ["sun.elevation"]),
+        ({"lattice": 3}, ["lattice", "table"]),
+    ],
+)
+def test_bad_values_are_named(data, words):
+    with pytest.raises(CavisError) as err:
+        scene_from_dict(data)
+    message = str(err.value)
+    assert "\n" not in message
+    for word in words:
+        assert word in message
+
+
+def test_python_built_scene_is_validated_too():
+    with pytest.raises(CavisError, match="optics.kappa"):
+        default_scene().replace(**{"optics.kappa": float("nan")})
+
+
+def test_load_scene_errors(tmp_path):
+    with pytest.raises(CavisError, match="cannot read"):
+        load_scene(tmp_path / "missing.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[lattice\nshape = 3")
+    with pytest.raises(CavisError, match="not valid TOML"):
+        load_scene(bad)
