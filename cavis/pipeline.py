@@ -253,6 +253,8 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
     out_dir.mkdir(parents=True, exist_ok=True)
     _check_manifest(out_dir, scene_hash(scene), overwrite)
     timeline = Timeline.from_scene(scene, n_frames)
+    for stale in (out_dir / "frames").glob(".frame_*.part.png"):
+        stale.unlink()  # left by a run killed while writing
     todo = [f for f in range(timeline.n_frames) if not frame_path(out_dir, f).exists()]
     rendered = 0
     if todo:

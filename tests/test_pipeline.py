@@ -1,0 +1,132 @@
+"""The frame loop: time line arithmetic, atomic frames, resume after a kill."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from cavis.errors import CavisError
+from cavis.pipeline import Timeline, frame_path, render_animation
+from cavis.scene import scene_from_dict
+
+SMALL = {
+    "lattice": {"shape": [24, 24, 6], "t_ext": 3, "boundary": "periodic-xy"},
+    "seeding": {
+        "seed": 7,
+        "control": [{"position": [12, 12, 2], "radius": 10, "p_hum": 0.3, "p_act": 0.01, "p_ext": 0.002}],
+    },
+    "camera": {"position": [12, -30, 4], "focal_point": [12, 12, 3], "width": 64, "height": 48},
+    "render": {"renderer": "numpy"},
+    "animation": {"duration": 0.5, "fps": 12, "steps_per_second": 6, "warmup_steps": 8},
+}
+
+
+def small_scene(**changes):
+    return scene_from_dict(SMALL).replace(**changes)
+
+
+def write_scene(path, data):
+    lines = []
+    for section, values in data.items():
+        if section == "seeding":
+            lines.append("[seeding]")
+            lines.append(f"seed = {values['seed']}")
+            for cp in values["control"]:
+                lines.append("[[seeding.control]]")
+                lines += [f"{k} = {v!r}" for k, v in cp.items()]
+            continue
+        lines.append(f"[{section}]")
+        lines += [f"{k} = {v!r}".replace("'", '"') for k, v in values.items()]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_timeline_steps_and_weights():
+    scene = small_scene()
+    tl = Timeline.from_scene(scene)
+    assert tl.n_frames == 6
+    assert tl.step_and_weight(0) == (8, 0.0)
+    step, w = tl.step_and_weight(1)
+    assert step == 8 and w == pytest.approx(0.5)
+    assert tl.step_and_weight(2) == (9, 0.0)
+    assert tl.last_step == 11  # frame 5 is step 10.5
+    assert Timeline.from_scene(scene, n_frames=2).n_frames == 2
+    with pytest.raises(CavisError):
+        Timeline.from_scene(scene, n_frames=0)
+
+
+class CountingRenderer:
+    """Stands in for a real renderer: an image that encodes sum(q) of the frame."""
+
+    def __init__(self, fail_at=None):
+        self.calls = 0
+        self.fail_at = fail_at
+
+    def render(self, metaballs):
+        if self.calls == self.fail_at:
+            raise RuntimeError("renderer died")
+        self.calls += 1
+        value = float(np.sum(metaballs.q)) / 100.0
+        return np.full((48, 64, 3), value, dtype=np.float32)
+
+
+def test_interrupted_render_resumes_to_the_same_frames(tmp_path):
+    scene = small_scene()
+    ref = render_animation(scene, tmp_path / "ref", renderer=CountingRenderer(), video="none", progress=False)
+    with pytest.raises(RuntimeError):
+        render_animation(scene, tmp_path / "run", renderer=CountingRenderer(fail_at=3), video="none", progress=False)
+    frames = sorted((tmp_path / "run" / "frames").iterdir())
+    assert [p.name for p in frames] == [f"frame_{i:05d}.png" for i in range(3)]  # no partial file
+    again = CountingRenderer()
+    out = render_animation(scene, tmp_path / "run", renderer=again, video="none", progress=False)
+    assert again.calls == 3 and out["rendered"] == 3
+    for a, b in zip(ref["frames"], out["frames"]):
+        assert a.read_bytes() == b.read_bytes()
+    # frame 1 is interpolated between the steps of frames 0 and 2
+    assert len({p.read_bytes() for p in ref["frames"][:3]}) == 3
+
+
+def test_another_scene_in_the_same_folder_is_refused(tmp_path):
+    render_animation(small_scene(), tmp_path, n_frames=1, renderer=CountingRenderer(), video="none", progress=False)
+    other = small_scene(**{"optics.kappa": 3.0})
+    with pytest.raises(CavisError, match="another scene"):
+        render_animation(other, tmp_path, n_frames=1, renderer=CountingRenderer(), video="none", progress=False)
+    out = render_animation(other, tmp_path, n_frames=1, renderer=CountingRenderer(), video="none",
+                           progress=False, overwrite=True)
+    assert out["rendered"] == 1
+
+
+def test_video_is_written(tmp_path):
+    imageio = pytest.importorskip("imageio.v2")
+    out = render_animation(small_scene(), tmp_path, renderer=CountingRenderer(), video="gif", progress=False)
+    frames = imageio.mimread(out["video"])
+    assert len(frames) == 6
+    out = render_animation(small_scene(), tmp_path, renderer=CountingRenderer(), video="mp4", progress=False)
+    assert out["rendered"] == 0 and out["video"].stat().st_size > 0
+
+
+@pytest.mark.slow
+def test_cli_render_killed_then_rerun_matches_uninterrupted(tmp_path):
+    scene_file = tmp_path / "small.toml"
+    write_scene(scene_file, SMALL)
+    cavis = [sys.executable, "-m", "cavis", "render", str(scene_file), "--video", "none", "--no-progress"]
+    subprocess.run(cavis + ["--out", str(tmp_path / "ref")], check=True, capture_output=True)
+    proc = subprocess.Popen(cavis + ["--out", str(tmp_path / "run")], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not frame_path(tmp_path / "run", 1).exists():
+        time.sleep(0.01)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    done = sorted(p.name for p in (tmp_path / "run" / "frames").iterdir() if p.name.endswith(".png"))
+    assert 0 < len(done)
+    subprocess.run(cavis + ["--out", str(tmp_path / "run")], check=True, capture_output=True)
+    for f in range(6):
+        assert frame_path(tmp_path / "ref", f).read_bytes() == frame_path(tmp_path / "run", f).read_bytes()
+    # a frame killed mid-write leaves a temporary file; the rerun removes it
+    assert sorted(p.name for p in (tmp_path / "run" / "frames").iterdir()) == [
+        f"frame_{i:05d}.png" for i in range(6)
+    ]
