@@ -1,0 +1,122 @@
+"""Closed-form integrals of one metaball's field along a straight line (q = 1).
+
+The one source of truth for these formulas: every renderer calls them.
+
+A line passing at distance ``s`` from the centre of a metaball of radius D
+meets the ball over the chord ``-L < t < L`` with ``L = D sqrt(w)`` and
+``w = (D^2 - s^2) / D^2``; along it ``u = 1 - r^2/D^2 = w (1 - tau^2)`` with
+``tau = t / L``, and the field is ``f = u^2 (5 + 4 u) / 9`` (see
+:mod:`cavis.metaball.field`). Hence
+
+    chord(s) = D w^(5/2) / 9 * (5 * 16/15 + 4 w * 32/35)
+             = D w^(5/2) * (16/27 + 128 w / 315),
+
+which vanishes like (D^2 - s^2)^(5/2) at the rim, computed without any
+cancellation. The integral from the entry point ``t = -L`` up to ``t`` uses
+``v = 1 + tau`` in [0, 2] (the fraction of the chord passed, times 2):
+
+    partial(s, t) = D w^(5/2) / 9 * (5 P2(v) + 4 w P3(v)),
+    P2(v) = int_0^v x^2 (2 - x)^2 dx = v^3 (4/3 - v + v^2/5),
+    P3(v) = int_0^v x^3 (2 - x)^3 dx = v^4 (2 - 12 v/5 + v^2 - v^3/7),
+
+evaluated for v > 1 as the full value minus the mirrored tail so that each
+polynomial is only used on [0, 1], where it does not cancel.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._validate import as_real_array, check_radius
+from .field import rim_fraction
+
+
+def _p2(v):
+    """int_0^v x^2 (2 - x)^2 dx for v in [0, 1]."""
+    return v**3 * (4.0 / 3.0 - v + v * v / 5.0)
+
+
+def _p3(v):
+    """int_0^v x^3 (2 - x)^3 dx for v in [0, 1]."""
+    return v**4 * (2.0 + v * (-12.0 / 5.0 + v * (1.0 - v / 7.0)))
+
+
+def chord_integral(s, radius):
+    """Integral of f along a whole line at distance ``s`` from the centre.
+
+    Parameters
+    ----------
+    s : array_like
+        Distance of the line from the metaball's centre (world units; sign
+        ignored).
+    radius : float
+        Effective radius D > 0 (world units).
+
+    Returns
+    -------
+    numpy.ndarray of float64
+        ``D w^(5/2) (16/27 + 128 w/315)`` with ``w = (D^2 - s^2)/D^2``, shaped
+        like ``s``; 0 for ``s >= D``. Multiply by q for a metaball of centre
+        density q (the billboard texture of eq. 8).
+
+    Raises
+    ------
+    CavisError
+        If ``radius`` is not a finite number > 0 or ``s`` is not numeric.
+
+    Examples
+    --------
+    >>> round(float(chord_integral(0.0, 1.0)), 6)  # 16/27 + 128/315
+    0.998942
+    """
+    radius = check_radius(radius)
+    w = rim_fraction(as_real_array(s, "s"), radius)
+    return radius * w * w * np.sqrt(w) * (16.0 / 27.0 + (128.0 / 315.0) * w)
+
+
+def partial_chord_integral(s, t, radius):
+    """Integral of f along a line from its entry into the ball up to position ``t``.
+
+    Parameters
+    ----------
+    s : array_like
+        Distance of the line from the metaball's centre (world units; sign
+        ignored).
+    t : array_like
+        Signed position along the line, 0 at the point nearest the centre,
+        increasing in the direction of travel (world units). Broadcasts
+        against ``s``.
+    radius : float
+        Effective radius D > 0 (world units).
+
+    Returns
+    -------
+    numpy.ndarray of float64
+        0 for ``t`` before the entry point ``-sqrt(D^2 - s^2)``, the full
+        :func:`chord_integral` after the exit point, and in between the
+        integral of f from the entry point to ``t`` (its derivative in ``t``
+        is the field itself).
+
+    Raises
+    ------
+    CavisError
+        If ``radius`` is not a finite number > 0 or ``s``, ``t`` are not numeric.
+
+    Examples
+    --------
+    >>> bool(np.isclose(partial_chord_integral(0.5, 0.0, 1.0),
+    ...                 chord_integral(0.5, 1.0) / 2))
+    True
+    """
+    radius = check_radius(radius)
+    w = rim_fraction(as_real_array(s, "s"), radius)
+    t = as_real_array(t, "t")
+    half = radius * np.sqrt(w)  # L, half the chord length
+    with np.errstate(divide="ignore", invalid="ignore"):
+        v = np.where(half > 0, 1.0 + t / np.where(half > 0, half, 1.0), 0.0)
+    v = np.clip(v, 0.0, 2.0)
+    tail = v > 1.0
+    m = np.where(tail, 2.0 - v, v)  # mirrored into [0, 1]
+    p2 = np.where(tail, 16.0 / 15.0 - _p2(m), _p2(m))
+    p3 = np.where(tail, 32.0 / 35.0 - _p3(m), _p3(m))
+    return radius * w * w * np.sqrt(w) * (5.0 * p2 + 4.0 * w * p3) / 9.0
