@@ -1,0 +1,87 @@
+"""Categorical colours of the automaton's states, kept as data.
+
+The four bits of a cell (PAPER.md section 1) are ``hum`` (water vapour),
+``act`` (about to turn into cloud), ``cld`` (cloud) and ``ext`` (about to
+vanish). Slice views colour each bit on its own (the bit's colour where it is
+1, :data:`NONE` where it is 0) or all four combined, where a cell with several
+bits set shows the one latest in a cloud's life cycle
+``hum -> act -> cld -> ext`` (:func:`combined_codes`).
+
+Colours are 8-bit sRGB triples from the Okabe-Ito palette, which stays
+distinguishable under the common colour-vision deficiencies.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: the state variables in life-cycle order; codes 1..4 of :func:`combined_codes`
+STATES = ("hum", "act", "cld", "ext")
+
+#: colour of a cell whose bit (or every bit, combined) is 0
+NONE = (224, 224, 224)
+
+#: window background of every view (differs from :data:`NONE`, so empty cells show)
+BACKGROUND = (255, 255, 255)
+
+#: state name -> 8-bit sRGB colour
+COLOURS = {
+    "hum": (86, 180, 233),  # sky blue
+    "act": (230, 159, 0),  # orange
+    "cld": (0, 114, 178),  # blue
+    "ext": (213, 94, 0),  # vermillion
+}
+
+#: legend labels (the paper's names; their meanings are in this module's docstring)
+LABELS = {name: name for name in STATES}
+
+
+def code_colours():
+    """Return the colour table of :func:`combined_codes`.
+
+    Returns
+    -------
+    numpy.ndarray
+        uint8 array shaped (5, 3): row 0 is :data:`NONE`, row ``c`` the colour
+        of ``STATES[c - 1]``.
+    """
+    return np.array([NONE, *(COLOURS[s] for s in STATES)], dtype=np.uint8)
+
+
+def combined_codes(state):
+    """Collapse the four bits of each cell into one category code.
+
+    Parameters
+    ----------
+    state : mapping
+        Boolean arrays ``hum, act, cld, ext`` of one shape.
+
+    Returns
+    -------
+    numpy.ndarray
+        uint8 array of that shape: 0 where no bit is set, otherwise
+        ``1 + index in STATES`` of the latest set bit in the life cycle
+        (``ext`` over ``cld`` over ``act`` over ``hum``).
+    """
+    codes = np.zeros(np.shape(state["hum"]), dtype=np.uint8)
+    for code, name in enumerate(STATES, start=1):
+        codes[np.asarray(state[name], dtype=bool)] = code
+    return codes
+
+
+def bit_colours(bits, name):
+    """Colour one state variable: its colour where set, :data:`NONE` elsewhere.
+
+    Parameters
+    ----------
+    bits : array_like of bool
+    name : str
+        One of :data:`STATES`.
+
+    Returns
+    -------
+    numpy.ndarray
+        uint8 array shaped ``bits.shape + (3,)``.
+    """
+    table = np.array([NONE, COLOURS[name]], dtype=np.uint8)
+    return table[np.asarray(bits, dtype=bool).astype(np.intp)]
