@@ -218,8 +218,24 @@ def write_video(out_dir, n_frames, fps, fmt="mp4"):
     return path
 
 
+def render_frame(renderer, source, out_dir, frame, exposure):
+    """Render one frame and write it atomically (skipped if already complete).
+
+    Returns
+    -------
+    int
+        ``frame``, for callers that collect results.
+    """
+    from .render.image import write_png
+
+    path = frame_path(out_dir, frame)
+    if not path.exists():
+        write_png(path, renderer.render(source.metaballs(frame)), exposure=exposure)
+    return frame
+
+
 def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=True,
-                     overwrite=False, renderer=None):
+                     overwrite=False, renderer=None, workers=None, scheduler=None):
     """Render the scene's animation into ``out_dir``; skip frames already there.
 
     Parameters
@@ -235,6 +251,12 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
         Replace frames of a different scene found in ``out_dir``.
     renderer : object, optional
         A renderer with ``render(metaballs)``; default ``make_renderer(scene)``.
+        Only for the sequential render.
+    workers : int, optional
+        Render on a Dask ``LocalCluster`` of this many worker processes
+        (:mod:`cavis.distributed`).
+    scheduler : str, optional
+        Address of a running Dask scheduler to render on instead.
 
     Returns
     -------
@@ -245,10 +267,11 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
     from tqdm import tqdm
 
     from .render import make_renderer
-    from .render.image import write_png
 
     if video not in VIDEO_FORMATS:
         raise CavisError(f"unknown video format {video!r} (known: {', '.join(VIDEO_FORMATS)})")
+    if workers is not None and workers < 1:
+        raise CavisError(f"--workers must be >= 1, got {workers}")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     _check_manifest(out_dir, scene_hash(scene), overwrite)
@@ -256,22 +279,24 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
     for stale in (out_dir / "frames").glob(".frame_*.part.png"):
         stale.unlink()  # left by a run killed while writing
     todo = [f for f in range(timeline.n_frames) if not frame_path(out_dir, f).exists()]
-    rendered = 0
-    if todo:
+    if todo and (workers is not None or scheduler is not None):
+        from .distributed import render_frames_on_dask
+
+        render_frames_on_dask(scene, simulate_cld(scene, timeline.last_step), timeline, out_dir, todo,
+                              workers=workers, scheduler=scheduler, progress=progress)
+    elif todo:
         source = FrameSource(scene, simulate_cld(scene, timeline.last_step), timeline)
         own = renderer is None
         renderer = make_renderer(scene) if own else renderer
         try:
             for f in tqdm(todo, desc="frames", unit="frame", disable=not progress):
-                image = renderer.render(source.metaballs(f))
-                write_png(frame_path(out_dir, f), image, exposure=scene.render.exposure)
-                rendered += 1
+                render_frame(renderer, source, out_dir, f, scene.render.exposure)
         finally:
             if own and hasattr(renderer, "close"):
                 renderer.close()
     path = write_video(out_dir, timeline.n_frames, timeline.fps, video)
     return {
         "frames": [frame_path(out_dir, f) for f in range(timeline.n_frames)],
-        "rendered": rendered,
+        "rendered": len(todo),
         "video": path,
     }

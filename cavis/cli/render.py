@@ -18,6 +18,11 @@ def add_common_render_options(parser):
     parser.add_argument("--overwrite", action="store_true",
                         help="replace frames of another scene found in DIR")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--workers", type=int, default=None, metavar="N",
+                        help="render frames in parallel on a Dask LocalCluster of N processes "
+                             "(needs: pip install 'cavis[dask]')")
+    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                        help="render on a running Dask cluster, e.g. tcp://host:8786")
 
 
 def apply_overrides(scene, args):
@@ -37,6 +42,7 @@ def render_and_report(scene, out, args):
     result = render_animation(
         apply_overrides(scene, args), out, n_frames=args.frames, video=args.video,
         progress=not args.no_progress, overwrite=args.overwrite,
+        workers=args.workers, scheduler=args.scheduler,
     )
     n = len(result["frames"])
     skipped = n - result["rendered"]
