@@ -18,15 +18,18 @@ Pure NumPy/SciPy (no VTK). Names from the paper, owned here:
 
 from .centre import center_density
 from .chord import chord_integral, partial_chord_integral
-from .field import field, field_integral
+from .wyvill import field, field_integral
 from .set import LatticeGeometry, MetaballSet
+from .texture import billboard_texture, quantize_q
 
 __all__ = [
     "LatticeGeometry",
     "MetaballSet",
+    "billboard_texture",
     "center_density",
     "chord_integral",
     "field",
     "field_integral",
     "partial_chord_integral",
+    "quantize_q",
 ]

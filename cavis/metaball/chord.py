@@ -6,7 +6,7 @@ A line passing at distance ``s`` from the centre of a metaball of radius D
 meets the ball over the chord ``-L < t < L`` with ``L = D sqrt(w)`` and
 ``w = (D^2 - s^2) / D^2``; along it ``u = 1 - r^2/D^2 = w (1 - tau^2)`` with
 ``tau = t / L``, and the field is ``f = u^2 (5 + 4 u) / 9`` (see
-:mod:`cavis.metaball.field`). Hence
+:mod:`cavis.metaball.wyvill`). Hence
 
     chord(s) = D w^(5/2) / 9 * (5 * 16/15 + 4 w * 32/35)
              = D w^(5/2) * (16/27 + 128 w / 315),
@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._validate import as_real_array, check_radius
-from .field import rim_fraction
+from .wyvill import rim_fraction
 
 
 def _p2(v):

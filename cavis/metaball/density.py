@@ -18,7 +18,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from .field import rim_fraction
+from .wyvill import rim_fraction
 
 #: Points per chunk in :func:`density_at_points` (bounds the candidate-pair arrays).
 CHUNK = 32768

@@ -17,7 +17,7 @@ from ..errors import CavisError
 from ._validate import as_real_array, check_radius
 from .centre import center_density
 from .density import density_at_points, density_on_lattice_grid
-from .field import field_integral
+from .wyvill import field_integral
 
 
 @dataclass(frozen=True)
