@@ -1,0 +1,57 @@
+"""``cavis bench scale``: frames per second against Dask workers.
+
+Renders the first ``--frames`` frames of a scene sequentially (in this
+process) and on Dask with each worker count; every configuration first
+renders the frames once into a scratch folder (warm-up: worker start,
+window creation, imports), then again, timed, into a fresh folder.
+``--scheduler`` measures a running cluster instead of local ones.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+from ..scene import default_scene, load_scene
+from .machine import describe
+
+
+def add_arguments(parser):
+    """Options of ``cavis bench scale``."""
+    parser.add_argument("--scene", default=None, help="scene file (default: the built-in paper scene)")
+    parser.add_argument("--frames", type=int, default=48, help="frames per measurement (default 48)")
+    parser.add_argument("--workers", type=int, nargs="+", default=[1, 2], help="worker counts (default 1 2)")
+    parser.add_argument("--scheduler", default=None, help="address of a running Dask scheduler")
+
+
+def _timed(scene, frames, **where):
+    from ..pipeline import render_animation
+
+    with tempfile.TemporaryDirectory() as tmp:
+        render_animation(scene, Path(tmp) / "warm", n_frames=frames, video="none", progress=False, **where)
+        t0 = time.perf_counter()
+        render_animation(scene, Path(tmp) / "timed", n_frames=frames, video="none", progress=False, **where)
+        return time.perf_counter() - t0
+
+
+def run(args):
+    """Run the benchmark and print a table."""
+    from ..distributed import _import_dask
+
+    _, LocalCluster, _ = _import_dask()
+    scene = load_scene(args.scene) if args.scene else default_scene()
+    print(describe(("numpy", "vtk", "dask", "distributed")))
+    print(f"scene: {args.scene or 'built-in paper scene'}, {args.frames} frames, renderer {scene.render.renderer}")
+    print(f"{'configuration':<28} {'seconds':>8} {'frames/s':>9} {'speed-up':>9}")
+    base = _timed(scene, args.frames)
+    print(f"{'sequential (no Dask)':<28} {base:8.2f} {args.frames / base:9.2f} {1.0:9.2f}")
+    if args.scheduler:
+        t = _timed(scene, args.frames, scheduler=args.scheduler)
+        print(f"{'cluster ' + args.scheduler:<28} {t:8.2f} {args.frames / t:9.2f} {base / t:9.2f}")
+        return 0
+    for n in args.workers:
+        with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+            t = _timed(scene, args.frames, scheduler=cluster.scheduler_address)
+        print(f"{f'LocalCluster, {n} worker(s)':<28} {t:8.2f} {args.frames / t:9.2f} {base / t:9.2f}")
+    return 0
