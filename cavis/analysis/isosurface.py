@@ -122,7 +122,7 @@ def add_isosurfaces(plotter, surface, bounds, *, title=None, cmap="viridis"):
         for i, (level, colour) in enumerate(zip(levels, colours)):
             part = surface.extract_points(surface.point_data["level"] == level, adjacent_cells=False)
             opacity = 1.0 if i == levels.size - 1 else 0.35
-            plotter.add_mesh(part.extract_surface(), color=colour, opacity=opacity, smooth_shading=True)
+            plotter.add_mesh(part.extract_surface(algorithm="dataset_surface"), color=colour, opacity=opacity, smooth_shading=True)
     label = ", ".join(f"{v:g}" for v in levels) if levels.size else "none crossed"
     add_title(plotter, title or f"density isosurfaces: {label}")
     view_oblique(plotter, bounds)

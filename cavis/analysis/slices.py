@@ -125,7 +125,7 @@ def legend_entries(variable):
 def add_title(plotter, text):
     """Write ``text`` at the top left of the current panel (fixed size, black)."""
     return plotter.add_text(text, position=(MARGIN / 2, 1 - TITLE_STRIP * 0.8), viewport=True,
-                            font_size=11, color="black")
+                            font_size=11, color="black", name=f"title-{id(plotter.renderer)}")
 
 
 def add_legend(plotter, entries):
