@@ -1,0 +1,252 @@
+"""The NumPy billboard renderer: the paper's view pass in software (the reference).
+
+The image (PAPER.md section 7, with the physics of the renderer contract):
+
+1. the background of every pixel (:mod:`cavis.render.background`);
+2. the metaballs farthest from the eye first
+   (:meth:`cavis.render.camera.EyeCamera.view_order`);
+3. each metaball i's billboard, the square of side 2D facing the eye
+   (:meth:`~cavis.render.camera.EyeCamera.billboard_frames`), blended as
+   ``buffer = buffer * A + R * I_i`` with
+   ``I_i = omega * kappa * phase(theta_i) * E_i``: ``E_i`` the light reaching
+   the metaball (:mod:`cavis.render.sunpass`), ``theta_i`` the angle between
+   the sunlight's direction of travel and the direction from the centre to
+   the eye, R and A from :class:`cavis.render.texture.BillboardTextures`.
+
+R and A are evaluated where the ray through each pixel centre meets the
+billboard's plane (perspective-correct), at in-plane offsets along the
+billboard's (u, v) axes; pixels whose ray meets the plane outside the
+square, behind the eye or in front of the near plane are not covered.
+Metaballs with their centre behind the camera (depth <= 0) are skipped.
+
+How it is vectorised: every billboard's candidate pixels are listed at once
+(:mod:`cavis.render.raster`), evaluated, and sorted by (pixel, drawing
+order). The over-operator is associative, so per pixel the sequential blend
+equals ``bg * prod_k A_k + sum_k R_k I_k prod_{m after k} A_m``; the
+products are exponentials of differences of a cumulative sum of log A
+(each clamped at :data:`cavis.render.texture.LOG_A_MIN`), so deep stacks
+underflow gracefully to 0 and nothing is divided by a vanishing alpha.
+Internally float64; the image is returned as float32.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import CavisError
+from .background import background_radiance
+from .camera import EyeCamera
+from .optics import scene_phase
+from .raster import screen_boxes
+from .sun import light_direction
+from .sunpass import sun_light
+from .texture import BillboardTextures
+
+
+class NumpyBillboardRenderer:
+    """Billboard renderer in NumPy, the reference for the VTK actor.
+
+    Parameters
+    ----------
+    scene : cavis.scene.Scene
+        Reads ``optics``, ``sun``, ``camera``, ``background`` and ``render``
+        (``sun_pass``, ``sun_read``, ``slabs``, ``sun_resolution``,
+        ``levels``, ``texture_size``); ``render.framebuffer`` must be
+        ``"float32"`` (the 8-bit window exists only in the VTK renderer).
+
+    Raises
+    ------
+    CavisError
+        For ``render.framebuffer = "uint8"``.
+
+    Examples
+    --------
+    >>> from cavis.scene import default_scene
+    >>> from cavis.metaball import MetaballSet
+    >>> scene = default_scene().replace(**{"camera.width": 8, "camera.height": 6})
+    >>> image = NumpyBillboardRenderer(scene).render(MetaballSet.empty(2.0))
+    >>> image.shape, image.dtype.name
+    ((6, 8, 3), 'float32')
+    """
+
+    def __init__(self, scene):
+        if scene.render.framebuffer != "float32":
+            raise CavisError(
+                f"render.framebuffer {scene.render.framebuffer!r}: the NumPy billboard renderer "
+                "has only a float32 buffer (use renderer 'vtk' for the 8-bit window)"
+            )
+        self.scene = scene
+        self.camera = EyeCamera.from_scene(scene.camera)
+        _, directions = self.camera.rays()
+        self._background = background_radiance(scene.background, directions).reshape(-1, 3)
+
+    def sun_light(self, metaballs):
+        """Light ``E`` (N, 3) reaching each metaball, by ``scene.render.sun_pass``."""
+        return sun_light(metaballs, self.scene)
+
+    def render(self, metaballs, light=None):
+        """Render the metaballs.
+
+        Parameters
+        ----------
+        metaballs : cavis.metaball.MetaballSet
+        light : numpy.ndarray, optional
+            (N, 3) light E per metaball; computed with :meth:`sun_light` when omitted.
+
+        Returns
+        -------
+        numpy.ndarray
+            (H, W, 3) float32 linear RGB, row 0 at the top.
+        """
+        cam = self.camera
+        opt = self.scene.optics
+        n_pix = cam.width * cam.height
+        centres = np.asarray(metaballs.centers, dtype=np.float64).reshape(-1, 3)
+        q = np.asarray(metaballs.q, dtype=np.float64)
+        radius = float(metaballs.radius)
+        light = self.sun_light(metaballs) if light is None else np.asarray(light, dtype=np.float64)
+        if light.shape != (len(centres), 3):
+            raise CavisError(f"light must have shape ({len(centres)}, 3), got {light.shape}")
+
+        # visible billboards, farthest first
+        order = cam.view_order(centres)
+        order = order[cam.depth(centres[order]) > 0.0]
+        c, q, light = centres[order], q[order], light[order]
+        n, u, v = cam.billboard_frames(c)
+        cos_theta = n @ light_direction(self.scene.sun)
+        intensity = (opt.albedo * opt.kappa) * scene_phase(opt, cos_theta)[:, None] * light
+
+        textures = BillboardTextures(radius, opt.kappa, self.scene.render.levels, self.scene.render.texture_size)
+        pix, bb, r, log_a = self._fragments(c, n, u, v, q, radius, textures)
+        out = composite(pix, log_a, r, bb, intensity, self._background)
+        return out.reshape(cam.height, cam.width, 3).astype(np.float32)
+
+    def _coefficients(self, c, n, u, v):
+        """Per-billboard coefficients (12, N) of the ray-plane hit as functions of a pixel's (X, Y).
+
+        With the pixel's offsets ``X, Y`` (:attr:`EyeCamera.half_extent`
+        times its NDC) the perspective ray is ``eye + s (forward + X right +
+        Y up)``; with ``k = (c - eye) . n`` the plane is met at
+        ``s = k / (D . n)`` (``s`` is the hit's depth) and the offsets are
+        ``s (D . u)`` and ``s (D . v)`` (as ``(eye - c) . u = 0``). The
+        orthographic ray is ``eye + X right + Y up + s forward``. Rows:
+        ``n, u, v`` dotted with (forward, right, up) (0-8), ``k`` (9),
+        ``(eye - c) . u`` (10), ``(eye - c) . v`` (11).
+        """
+        cam = self.camera
+        frame = np.stack([cam.forward, cam.right, cam.up], axis=1)  # columns f, r, u
+        rel = c - cam.position
+        dots = [np.einsum("ij,ij->i", rel, a)[:, None] for a in (n, u, v)]
+        return np.concatenate([n @ frame, u @ frame, v @ frame, dots[0], -dots[1], -dots[2]], axis=1).T.copy()
+
+    def _fragments(self, c, n, u, v, q, radius, textures):
+        """Every covered pixel of every billboard, sorted by (pixel, drawing order).
+
+        Billboards are evaluated in groups of equal screen-box size as dense
+        (m, h, w) arrays (no per-pixel gathers); fragments outside the
+        square, behind the eye, in front of the near plane, or with
+        R = 0 and A = 1 (outside the disc) are dropped.
+
+        Returns
+        -------
+        pix, bb, r, log_a : numpy.ndarray
+            Pixel index (row-major), billboard index, R and log A of each
+            fragment; ascending pixel, and in drawing order within a pixel.
+        """
+        cam = self.camera
+        c0, c1, r0, r1 = screen_boxes(cam, c, u, v, radius)
+        w = np.maximum(c1 - c0 + 1, 0)
+        h = np.maximum(r1 - r0 + 1, 0)
+        count = w * h
+        offset = np.cumsum(count) - count  # fragment numbers in drawing order
+        if count.sum() >= 1 << 32:
+            raise CavisError(f"too many billboard fragments ({count.sum()}); lower the image size")
+        coef = self._coefficients(c, n, u, v)
+        ndc_x, ndc_y = cam.pixel_ndc()
+        hx, hy = cam.half_extent
+        big_x, big_y = ndc_x * hx, ndc_y * hy
+        live = np.flatnonzero(count > 0)
+        size_key = w[live] * (cam.height + 1) + h[live]
+        by_size = live[np.argsort(size_key, kind="stable")]
+        starts = np.flatnonzero(np.r_[True, np.diff(np.sort(size_key)) != 0])
+        keys, rs, las, bbs = [], [], [], []
+        for group in np.split(by_size, starts[1:]):
+            gw, gh = int(w[group[0]]), int(h[group[0]])
+            cols = c0[group][:, None] + np.arange(gw)
+            rows = r0[group][:, None] + np.arange(gh)
+            bx = big_x[cols][:, None, :]
+            by = big_y[rows][:, :, None]
+            k = coef[:, group][:, :, None, None]
+            if cam.perspective:
+                nd = k[0] + k[1] * bx + k[2] * by
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    depth = k[9] / nd
+                x = depth * (k[3] + k[4] * bx + k[5] * by)
+                y = depth * (k[6] + k[7] * bx + k[8] * by)
+                keep = nd < 0.0
+            else:
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    depth = (k[9] - k[1] * bx - k[2] * by) / k[0]
+                x = k[10] + k[4] * bx + k[5] * by + depth * k[3]
+                y = k[11] + k[7] * bx + k[8] * by + depth * k[6]
+                keep = np.broadcast_to(k[0] < 0.0, depth.shape)
+            keep = keep & (depth >= cam.near) & (np.abs(x) <= radius) & (np.abs(y) <= radius)
+            r, log_a = textures.sample(q[group][:, None, None], x, y)
+            keep &= (r > 0.0) | (log_a < 0.0)
+            pixel = rows[:, :, None] * cam.width + cols[:, None, :]
+            number = offset[group][:, None, None] + np.arange(gh * gw).reshape(gh, gw)
+            keys.append(((pixel << 32) | number)[keep])
+            rs.append(r[keep])
+            las.append(log_a[keep])
+            bbs.append(np.broadcast_to(group[:, None, None], keep.shape)[keep])
+        if not keys:
+            empty = np.zeros(0)
+            return empty.astype(np.int64), empty.astype(np.int64), empty, empty
+        key = np.concatenate(keys)
+        sorted_key = np.sort(key)
+        where = np.empty(int(count.sum()), dtype=np.int64)  # fragment number -> position in `key`
+        where[key & 0xFFFFFFFF] = np.arange(len(key))
+        perm = where[sorted_key & 0xFFFFFFFF]
+        return sorted_key >> 32, np.concatenate(bbs)[perm], np.concatenate(rs)[perm], np.concatenate(las)[perm]
+
+
+def composite(pix, log_a, r, bb, intensity, background):
+    """Blend fragments ``buffer = buffer * A + R * I`` in drawing order, per pixel.
+
+    Parameters
+    ----------
+    pix : numpy.ndarray
+        (F,) pixel index of each fragment, ascending; within a pixel the
+        fragments are in drawing order (earlier = drawn first, farther).
+    log_a : numpy.ndarray
+        (F,) log transmittance of each fragment (<= 0).
+    r : numpy.ndarray
+        (F,) colour texture value R of each fragment.
+    bb : numpy.ndarray
+        (F,) billboard of each fragment, indexing ``intensity``.
+    intensity : numpy.ndarray
+        (N, 3) scattered light I of each billboard.
+    background : numpy.ndarray
+        (P, 3) the initial buffer, one row per pixel.
+
+    Returns
+    -------
+    numpy.ndarray
+        (P, 3) float64: per pixel
+        ``bg * prod_k A_k + sum_k R_k I_k prod_{m after k} A_m``, the
+        products as exponentials of sums of log A (no division, no
+        underflow trouble).
+    """
+    n_pix = len(background)
+    out = background.copy()
+    if len(pix) == 0:
+        return out
+    cum = np.cumsum(log_a)
+    last = np.flatnonzero(np.r_[pix[1:] != pix[:-1], True])  # last fragment of each pixel
+    seg_end = np.repeat(last, np.diff(np.r_[-1, last]))
+    weight = r * np.exp(np.minimum(cum[seg_end] - cum, 0.0))  # R times the A drawn after it
+    total = np.diff(np.r_[0.0, cum[last]])  # sum of log A over the pixel
+    out[pix[last]] *= np.exp(np.minimum(total, 0.0))[:, None]
+    for ch in range(3):
+        out[:, ch] += np.bincount(pix, weights=weight * intensity[bb, ch], minlength=n_pix)
+    return out

@@ -1,0 +1,98 @@
+"""Phase functions: how much of the scattered light goes in each direction.
+
+The scattering angle theta is the angle between the sunlight's direction of
+travel and the direction from the scattering point to the eye, so theta = 0
+is forward scattering (looking toward the sun through a thin cloud is bright).
+Every phase function here is normalised over the sphere,
+``integral of p(theta) dOmega = 1``, so an isotropic scatterer has
+``p = 1 / (4 pi)``; the renderers scatter ``omega * kappa * rho * p * E``.
+
+Functions take ``cos_theta`` (any array shape) and return float64 values of
+the same shape.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import CavisError
+
+FOUR_PI = 4.0 * np.pi
+
+PHASES = ("isotropic", "henyey-greenstein", "cornette-shanks")
+
+
+def isotropic(cos_theta):
+    """Isotropic phase function, ``1 / (4 pi)`` in every direction.
+
+    Parameters
+    ----------
+    cos_theta : array_like
+        Cosine of the scattering angle (only its shape is used).
+
+    Returns
+    -------
+    numpy.ndarray
+    """
+    return np.full(np.shape(cos_theta), 1.0 / FOUR_PI)
+
+
+def henyey_greenstein(cos_theta, g):
+    """Henyey-Greenstein phase function with asymmetry ``g`` in (-1, 1).
+
+    ``p = (1 - g^2) / (4 pi (1 + g^2 - 2 g cos_theta)^(3/2))``; g > 0 scatters
+    forward, g = 0 is isotropic. The denominator is at least (1 - |g|)^2 > 0.
+
+    Examples
+    --------
+    >>> float(henyey_greenstein(0.3, 0.0) * 4 * np.pi)
+    1.0
+    """
+    mu = np.clip(np.asarray(cos_theta, dtype=np.float64), -1.0, 1.0)
+    base = 1.0 + g * g - 2.0 * g * mu
+    return (1.0 - g * g) / (FOUR_PI * base * np.sqrt(base))
+
+
+def cornette_shanks(cos_theta, g):
+    """Cornette-Shanks phase function (a Mie-like Henyey-Greenstein variant).
+
+    ``p = 3 (1 - g^2) (1 + mu^2) / (8 pi (2 + g^2) (1 + g^2 - 2 g mu)^(3/2))``,
+    normalised over the sphere for every g in (-1, 1).
+    """
+    mu = np.clip(np.asarray(cos_theta, dtype=np.float64), -1.0, 1.0)
+    base = 1.0 + g * g - 2.0 * g * mu
+    return 3.0 * (1.0 - g * g) * (1.0 + mu * mu) / (8.0 * np.pi * (2.0 + g * g) * base * np.sqrt(base))
+
+
+def phase(cos_theta, kind="isotropic", g=0.0):
+    """Evaluate the phase function named ``kind`` (one of :data:`PHASES`).
+
+    Parameters
+    ----------
+    cos_theta : array_like
+        Cosine of the angle between the light's direction of travel and the
+        direction to the eye.
+    kind : str
+        ``"isotropic"``, ``"henyey-greenstein"`` or ``"cornette-shanks"``.
+    g : float
+        Asymmetry parameter in (-1, 1) (ignored by ``"isotropic"``).
+
+    Returns
+    -------
+    numpy.ndarray
+        Per steradian, float64.
+    """
+    if kind == "isotropic":
+        return isotropic(cos_theta)
+    if not -1.0 < g < 1.0:
+        raise CavisError(f"phase: g must be in (-1, 1), got {g!r}")
+    if kind == "henyey-greenstein":
+        return henyey_greenstein(cos_theta, g)
+    if kind == "cornette-shanks":
+        return cornette_shanks(cos_theta, g)
+    raise CavisError(f"phase: unknown phase function {kind!r} (known: {', '.join(PHASES)})")
+
+
+def scene_phase(optics, cos_theta):
+    """The phase function of a :class:`cavis.scene.Optics` at ``cos_theta``."""
+    return phase(cos_theta, optics.phase, optics.g)

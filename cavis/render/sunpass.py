@@ -1,0 +1,199 @@
+"""The light reaching each metaball: the three sun passes (NumPy).
+
+``E_i`` is the sunlight arriving at metaball i's centre, the sun's RGB times
+a transmittance ``T_i`` in [0, 1]. Three definitions, chosen by
+``scene.render.sun_pass``:
+
+``"paper"``
+    The seed's sequential algorithm (PAPER.md section 6) on the square
+    sun-view buffer of :mod:`cavis.render.sunview`: the buffer starts at 1;
+    metaballs are drawn nearest the sun first (stable order), each
+    multiplying its sun-facing billboard's A into the buffer; metaball i reads
+    the buffer at the centre of the pixel containing its centre, after
+    drawing its own billboard (``sun_read = "after"``, the seed) or before
+    (``"before"``). So ``T_i`` is the product of ``A_j`` at that pixel centre
+    over the billboards drawn up to i. It is computed without a loop: the
+    pairs (i, j) with i's pixel centre inside j's square are found with a
+    k-d tree and the log-transmittances of the earlier ones summed.
+``"slabs"``
+    The centres' sun depths ``t = c . d`` are cut into K slabs of equal
+    width between the smallest and largest t (the last one closed); all
+    centres of a slab read the buffer after every nearer slab is drawn and
+    before their own: ``T_i`` is the product of the A of the billboards of
+    nearer slabs at i's pixel centre.
+``"exact"``
+    No buffer and no ordering artefact: ``T_i = exp(-kappa tau_i)`` with the
+    optical depth ``tau_i = sum_j q_j partial_chord_integral(s_ij, t_i - t_j)``
+    from the centre to the sun, over every metaball j whose sphere the ray
+    from c_i toward the sun crosses (s_ij its distance from c_j; j = i gives
+    half of i's own chord). :func:`optical_depth_to_sun` does this for any
+    points, and the ground-truth renderer uses it for its sun transmittance.
+
+Self-shadowing therefore differs by definition: ``"paper"``/``"after"``
+includes the metaball's whole A(0), ``"exact"`` half its chord, ``"paper"``/
+``"before"`` and ``"slabs"`` none of it.
+
+Billboard A values come from :class:`cavis.render.texture.BillboardTextures`
+(analytic when ``levels`` is None, else the quantised textures, bilinear).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..errors import CavisError
+from ..metaball import partial_chord_integral
+from .sun import light_direction, sun_irradiance
+from .sunview import SunView
+from .texture import BillboardTextures
+
+POINT_CHUNK = 1 << 16
+"""Points per k-d tree query in :func:`optical_depth_to_sun` (bounds memory)."""
+
+
+class SunColumns:
+    """The metaballs seen along the sun: a k-d tree on their sun-plane coordinates.
+
+    Parameters
+    ----------
+    centres : numpy.ndarray
+        (N, 3) world positions.
+    q : numpy.ndarray
+        (N,) centre densities.
+    radius : float
+        Metaball radius D.
+    direction : array_like
+        The light's direction of travel d.
+    """
+
+    def __init__(self, centres, q, radius, direction):
+        from .sunview import sun_basis
+
+        self.d, self.right, self.up = sun_basis(direction)
+        self.centres = np.asarray(centres, dtype=np.float64).reshape(-1, 3)
+        self.q = np.asarray(q, dtype=np.float64)
+        self.radius = float(radius)
+        self.ab = np.stack([self.centres @ self.right, self.centres @ self.up], axis=1)
+        self.t = self.centres @ self.d
+        self.tree = cKDTree(self.ab) if len(self.ab) else None
+
+    def optical_depth(self, points):
+        """Optical depth per unit kappa from each point (M, 3) to the sun.
+
+        Returns
+        -------
+        numpy.ndarray
+            (M,) float64, ``sum_j q_j partial_chord_integral(s_j, t - t_j, D)``.
+        """
+        points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        tau = np.zeros(len(points))
+        if self.tree is None or not len(points):
+            return tau
+        for start in range(0, len(points), POINT_CHUNK):
+            p = points[start : start + POINT_CHUNK]
+            ab = np.stack([p @ self.right, p @ self.up], axis=1)
+            pairs = cKDTree(ab).sparse_distance_matrix(self.tree, self.radius, output_type="ndarray")
+            i, j, s = pairs["i"], pairs["j"], pairs["v"]
+            t = p[i] @ self.d - self.t[j]
+            keep = t > -self.radius  # the point lies past j's entry plane
+            i, j, s, t = i[keep], j[keep], s[keep], t[keep]
+            tau[start : start + len(p)] = np.bincount(
+                i, weights=self.q[j] * partial_chord_integral(s, t, self.radius), minlength=len(p)
+            )
+        return tau
+
+
+def optical_depth_to_sun(points, metaballs, direction):
+    """Exact optical depth per unit kappa from ``points`` (M, 3) to the sun (partial chords).
+
+    Parameters
+    ----------
+    points : array_like
+        (M, 3) world positions.
+    metaballs : cavis.metaball.MetaballSet
+    direction : array_like
+        The light's direction of travel d.
+
+    Returns
+    -------
+    numpy.ndarray
+        (M,) float64; multiply by kappa for the optical depth.
+    """
+    return SunColumns(metaballs.centers, metaballs.q, metaballs.radius, direction).optical_depth(points)
+
+
+def _buffer_reads(frame, centres, q, radius, textures, rank, strict):
+    """Transmittance read at each centre's pixel after the billboards of lower ``rank`` are drawn.
+
+    ``strict``: only billboards with rank < the reader's (else <=).
+    """
+    n = len(centres)
+    pi, pj = frame.pixel_of(centres)
+    pa, pb = frame.pixel_centre(pi, pj)
+    a, b, _ = frame.coords(centres)
+    reads = cKDTree(np.stack([pa, pb], axis=1))
+    bills = cKDTree(np.stack([a, b], axis=1))
+    pairs = reads.sparse_distance_matrix(bills, radius, p=np.inf, output_type="ndarray")
+    i, j = pairs["i"], pairs["j"]
+    keep = rank[j] < rank[i] if strict else rank[j] <= rank[i]
+    i, j = i[keep], j[keep]
+    _, log_a = textures.sample(q[j], pa[i] - a[j], pb[i] - b[j])
+    return np.exp(np.bincount(i, weights=log_a, minlength=n))
+
+
+def sun_transmittance(metaballs, scene):
+    """Transmittance ``T_i`` from the sun to each metaball's centre (N,), by ``scene.render.sun_pass``.
+
+    Parameters
+    ----------
+    metaballs : cavis.metaball.MetaballSet
+    scene : cavis.scene.Scene
+        Reads ``optics.kappa``, ``sun``, and ``render.sun_pass``,
+        ``sun_read``, ``slabs``, ``sun_resolution``, ``levels``,
+        ``texture_size``.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N,) float64 in [0, 1].
+    """
+    opts = scene.render
+    kappa = scene.optics.kappa
+    centres = np.asarray(metaballs.centers, dtype=np.float64).reshape(-1, 3)
+    q = np.asarray(metaballs.q, dtype=np.float64)
+    radius = float(metaballs.radius)
+    d = light_direction(scene.sun)
+    if not len(centres):
+        return np.zeros(0)
+    if opts.sun_pass == "exact":
+        tau = SunColumns(centres, q, radius, d).optical_depth(centres)
+        return np.exp(-kappa * tau)
+    frame = SunView.from_centres(d, centres, radius, opts.sun_resolution)
+    textures = BillboardTextures(radius, kappa, opts.levels, opts.texture_size)
+    if opts.sun_pass == "paper":
+        order = frame.order(centres)
+        rank = np.empty(len(order), dtype=np.int64)
+        rank[order] = np.arange(len(order))
+        return _buffer_reads(frame, centres, q, radius, textures, rank, strict=opts.sun_read == "before")
+    if opts.sun_pass == "slabs":
+        return _buffer_reads(frame, centres, q, radius, textures, slab_index(frame, centres, opts.slabs), True)
+    raise CavisError(f"render.sun_pass: unknown sun pass {opts.sun_pass!r} (known: paper, slabs, exact)")
+
+
+def slab_index(frame, centres, slabs):
+    """Slab 0..K-1 of each centre: K equal slabs of sun depth, nearest the sun first."""
+    _, _, t = frame.coords(centres)
+    lo, width = t.min(), (t.max() - t.min()) / slabs
+    if width <= 0:
+        return np.zeros(len(t), dtype=np.int64)
+    return np.minimum(np.floor((t - lo) / width), slabs - 1).astype(np.int64)
+
+
+def sun_light(metaballs, scene):
+    """Light ``E`` reaching each metaball's centre, (N, 3) float64 linear RGB.
+
+    ``E_i = sun_irradiance(scene.sun) * T_i`` with ``T_i`` from
+    :func:`sun_transmittance`.
+    """
+    return sun_transmittance(metaballs, scene)[:, None] * sun_irradiance(scene.sun)
