@@ -305,7 +305,7 @@ def _collect(steps, frames):
     return out
 
 
-def statistics(automaton, steps, *, every=1, radius=2.0, spacing=1.0, origin=(0.0, 0.0, 0.0), progress=None):
+def statistics(automaton, steps, *, every=1, radius=2.0, spacing=1.0, origin=(0.0, 0.0, 0.0), callback=None):
     """Run an automaton and record its statistics every ``every`` steps.
 
     The current state is recorded first (step 0 of this run), then the state
@@ -321,9 +321,9 @@ def statistics(automaton, steps, *, every=1, radius=2.0, spacing=1.0, origin=(0.
         Record every this many steps (>= 1).
     radius, spacing, origin
         As in :func:`frame_statistics`; the boundary is the automaton's.
-    progress : callable, optional
-        Called with the number of steps just run, after each recording
-        (e.g. a ``tqdm`` bar's ``update``).
+    callback : callable, optional
+        Called as ``callback(step, automaton)`` after each recording (to
+        keep states for views, or to move a progress bar).
 
     Returns
     -------
@@ -347,13 +347,13 @@ def statistics(automaton, steps, *, every=1, radius=2.0, spacing=1.0, origin=(0.
     while True:
         recorded.append(done)
         frames.append(plane_statistics(automaton.planes, nx, **kwargs))
+        if callback is not None:
+            callback(done, automaton)
         if done >= steps:
             break
         n = min(every, steps - done)
         automaton.step(n)
         done += n
-        if progress is not None:
-            progress(n)
     return _collect(recorded, frames)
 
 
