@@ -6,8 +6,17 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from cavis.analysis.stats import FIELDS, frame_statistics, read_csv, series_statistics, write_csv
+from cavis.analysis.stats import (
+    FIELDS,
+    frame_statistics,
+    plane_statistics,
+    read_csv,
+    series_statistics,
+    write_csv,
+)
 from cavis.errors import CavisError
 
 STATES = ("hum", "act", "cld", "ext")
@@ -90,3 +99,28 @@ def test_series_statistics_and_csv_round_trip(tmp_path):
         assert np.array_equal(back[name], stats[name], equal_nan=True), name
     with pytest.raises(CavisError):
         series_statistics([0], [empty, empty])
+
+
+shapes = st.tuples(st.sampled_from([1, 2, 63, 64, 65, 130]), st.integers(1, 5), st.integers(1, 4))
+
+
+@settings(max_examples=40, deadline=None)
+@given(shapes, st.floats(0.0, 1.0), st.booleans(), st.integers(0, 2**32 - 1))
+def test_bit_planes_agree_with_unpacked(pack_reference, shape, p, periodic, seed):
+    rng = np.random.default_rng(seed)
+    state = {n: rng.random(shape) < p for n in STATES}
+    planes = {n: pack_reference(state[n]) for n in STATES}
+    kwargs = dict(radius=1.7, spacing=0.5, origin=(0.0, 0.0, 3.0), periodic=periodic)
+    row_p, sizes_p = plane_statistics(planes, shape[0], **kwargs)
+    row_u, sizes_u = frame_statistics(state, **kwargs)
+    assert row_p.keys() == row_u.keys()
+    for key in row_u:
+        assert row_p[key] == pytest.approx(row_u[key], nan_ok=True, rel=1e-12), key
+    assert np.array_equal(sizes_p, sizes_u)
+
+
+def test_reference_packer_matches_the_automaton_layout(pack_reference):
+    from cavis.automaton.bitplane import pack
+
+    bits = np.random.default_rng(2).random((130, 3, 2)) < 0.5
+    assert np.array_equal(pack(bits), pack_reference(bits))
