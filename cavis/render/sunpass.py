@@ -28,6 +28,9 @@ a transmittance ``T_i`` in [0, 1]. Three definitions, chosen by
     from c_i toward the sun crosses (s_ij its distance from c_j; j = i gives
     half of i's own chord). :func:`optical_depth_to_sun` does this for any
     points, and the ground-truth renderer uses it for its sun transmittance.
+    For a set on a lattice the pairs with one lattice offset share s and t,
+    so the sum is a convolution of the q grid with a stencil (direct or FFT,
+    as SciPy chooses) instead of a pair search.
 
 Self-shadowing therefore differs by definition: ``"paper"``/``"after"``
 includes the metaball's whole A(0), ``"exact"`` half its chord, ``"paper"``/
@@ -123,6 +126,49 @@ def optical_depth_to_sun(points, metaballs, direction):
     return SunColumns(metaballs.centers, metaballs.q, metaballs.radius, direction).optical_depth(points)
 
 
+def _lattice_offsets(lattice, radius, d):
+    """The sun stencil of a lattice: offsets and their partial chords.
+
+    For receiver i and caster j = i - delta (lattice offsets ``delta``),
+    ``t = h delta . d`` and ``s = |h delta - t d|`` depend only on delta, so
+    every pair with the same offset contributes ``q_j * P(delta)`` with
+    ``P = partial_chord_integral(s, t, D)``. Returns the offsets (K, 3) with
+    P > 0 and P (K,).
+    """
+    h = lattice.spacing
+    shape = np.asarray(lattice.shape)
+    with np.errstate(divide="ignore"):
+        reach = np.where(np.abs(d) > 0, ((shape - 1) * h + radius) / np.abs(d), np.inf)
+    lam = np.array([-radius, min(float(reach.min()), float(np.sum((shape - 1) * h * np.abs(d))) + radius)])
+    ends = np.outer(lam, d)  # the column's two ends, world offsets
+    lo = np.maximum(np.floor((ends.min(axis=0) - radius) / h), -(shape - 1)).astype(np.int64)
+    hi = np.minimum(np.ceil((ends.max(axis=0) + radius) / h), shape - 1).astype(np.int64)
+    axes = [np.arange(a, b + 1) for a, b in zip(lo, hi)]
+    delta = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    world = h * delta
+    t = world @ d
+    s = np.linalg.norm(world - t[:, None] * d, axis=1)
+    keep = (s < radius) & (t > -radius)
+    p = partial_chord_integral(s[keep], t[keep], radius)
+    return delta[keep][p > 0], p[p > 0]
+
+
+def _lattice_optical_depth(metaballs, d):
+    """Optical depth per unit kappa at the centres of a lattice set: q convolved with the sun stencil."""
+    from scipy.signal import convolve
+
+    lat = metaballs.lattice
+    delta, p = _lattice_offsets(lat, metaballs.radius, d)
+    q = np.zeros(lat.shape)
+    q.ravel()[metaballs.lattice_index] = metaballs.q
+    lo = delta.min(axis=0)
+    kernel = np.zeros(tuple(delta.max(axis=0) - lo + 1))
+    kernel[tuple((delta - lo).T)] = p
+    full = convolve(q, kernel, mode="full")  # full[m] = sum_k q[m - k] kernel[k]
+    tau = full[tuple(slice(-a, -a + n) for a, n in zip(lo, lat.shape))]
+    return np.maximum(tau.ravel()[metaballs.lattice_index], 0.0)
+
+
 def _buffer_reads(frame, centres, q, radius, textures, rank, strict):
     """Transmittance read at each centre's pixel after the billboards of lower ``rank`` are drawn.
 
@@ -140,6 +186,27 @@ def _buffer_reads(frame, centres, q, radius, textures, rank, strict):
     i, j = i[keep], j[keep]
     _, log_a = textures.sample(q[j], pa[i] - a[j], pb[i] - b[j])
     return np.exp(np.bincount(i, weights=log_a, minlength=n))
+
+
+def exact_transmittance(metaballs, direction, kappa):
+    """The ``"exact"`` sun pass: ``T_i = exp(-kappa tau_i)`` at each centre (N,), partial chords.
+
+    Parameters
+    ----------
+    metaballs : cavis.metaball.MetaballSet
+    direction : array_like
+        The light's direction of travel d.
+    kappa : float
+        Extinction coefficient.
+    """
+    d = np.asarray(direction, dtype=np.float64) / np.linalg.norm(direction)
+    if len(metaballs) == 0:
+        return np.zeros(0)
+    if getattr(metaballs, "lattice", None) is not None:
+        tau = _lattice_optical_depth(metaballs, d)
+    else:
+        tau = SunColumns(metaballs.centers, metaballs.q, metaballs.radius, d).optical_depth(metaballs.centers)
+    return np.exp(-kappa * tau)
 
 
 def sun_transmittance(metaballs, scene):
@@ -167,8 +234,7 @@ def sun_transmittance(metaballs, scene):
     if not len(centres):
         return np.zeros(0)
     if opts.sun_pass == "exact":
-        tau = SunColumns(centres, q, radius, d).optical_depth(centres)
-        return np.exp(-kappa * tau)
+        return exact_transmittance(metaballs, d, kappa)
     frame = SunView.from_centres(d, centres, radius, opts.sun_resolution)
     textures = BillboardTextures(radius, kappa, opts.levels, opts.texture_size)
     if opts.sun_pass == "paper":

@@ -1,0 +1,206 @@
+"""The ground truth: a single-scattering ray marcher over the metaball density.
+
+Per pixel ray (:mod:`cavis.render.camera`), with extinction ``kappa rho``
+and scattering ``omega kappa rho``:
+
+    L = T_view(end) * background
+        + integral of T_view(t) kappa rho(t) dt * omega * phase(theta) * E_sun * T_sun(t)
+
+``T_view`` is the transmittance from the eye, ``T_sun(x) = exp(-kappa
+tau(x))`` the transmittance from x to the sun, computed *exactly* from the
+partial chord integrals of the metaballs the ray toward the sun crosses
+(:func:`cavis.render.sunpass.optical_depth_to_sun`; no marching toward the
+sun), and theta the angle between the sunlight's direction of travel and
+the direction to the eye.
+
+The view integral is marched only where there is density: the ray's
+intervals inside the metaballs' spheres (radius D), merged, each cut into
+``ceil(length / step)`` equal segments. On a segment of length dt with the
+density rho and sun transmittance at its midpoint, the step is
+energy-conserving: the segment's optical depth ``delta = kappa rho dt``
+attenuates by ``exp(-delta)`` and scatters ``T (1 - exp(-delta))`` times the
+source (exact for piecewise-constant density; ``-expm1`` keeps it accurate
+for thin segments). Samples behind an optical depth of :data:`TAU_CUT` from
+the eye (T < 1e-13) skip the sun computation; their contribution is below
+that bound. The ray starts at the camera's near plane, like the billboards.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import CavisError
+from .background import background_radiance
+from .camera import EyeCamera
+from .optics import scene_phase
+from .raster import fragments, screen_boxes
+from .sun import light_direction, sun_irradiance
+from .sunpass import SunColumns, exact_transmittance
+
+STEP_FRACTION = 1.0 / 8.0
+"""Default march step as a fraction of the metaball radius D."""
+
+TAU_CUT = 30.0
+"""View optical depth beyond which samples no longer add light (exp(-30) ~ 1e-13)."""
+
+SAMPLE_CHUNK = 1 << 20
+"""Samples processed at once (bounds memory)."""
+
+
+class GroundTruthRenderer:
+    """Single-scattering ray marcher, the reference the billboard renderers are measured against.
+
+    Parameters
+    ----------
+    scene : cavis.scene.Scene
+        Reads ``optics``, ``sun``, ``camera`` and ``background``.
+    step : float, optional
+        March step in world units (> 0); default ``STEP_FRACTION * D``.
+
+    Examples
+    --------
+    >>> from cavis.scene import default_scene
+    >>> from cavis.metaball import MetaballSet
+    >>> scene = default_scene().replace(**{"camera.width": 8, "camera.height": 6})
+    >>> GroundTruthRenderer(scene).render(MetaballSet.empty(2.0)).shape
+    (6, 8, 3)
+    """
+
+    def __init__(self, scene, *, step=None):
+        if step is not None and not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0):
+            raise CavisError(f"ground truth: step must be a finite number > 0, got {step!r}")
+        self.scene = scene
+        self.step = step
+        self.camera = EyeCamera.from_scene(scene.camera)
+
+    def sun_light(self, metaballs):
+        """Exact light ``E`` (N, 3) at each metaball's centre (the ``"exact"`` sun pass)."""
+        d = light_direction(self.scene.sun)
+        return exact_transmittance(metaballs, d, self.scene.optics.kappa)[:, None] * sun_irradiance(self.scene.sun)
+
+    def render(self, metaballs):
+        """March every pixel's ray.
+
+        Parameters
+        ----------
+        metaballs : cavis.metaball.MetaballSet
+
+        Returns
+        -------
+        numpy.ndarray
+            (H, W, 3) float32 linear RGB, row 0 at the top.
+        """
+        cam = self.camera
+        opt = self.scene.optics
+        origins, directions = (a.reshape(-1, 3) for a in cam.rays())
+        background = background_radiance(self.scene.background, directions)
+        d_sun = light_direction(self.scene.sun)
+        radius = float(metaballs.radius)
+        step = self.step if self.step is not None else STEP_FRACTION * radius
+
+        ray, t0, t1 = self._intervals(metaballs, origins, directions)
+        scattered = np.zeros(len(origins))
+        tau_view = np.zeros(len(origins))
+        columns = SunColumns(metaballs.centers, metaballs.q, radius, d_sun)
+        for r, a, b in _chunks(ray, t0, t1, step):
+            self._march(metaballs, columns, origins, directions, r, a, b, step, scattered, tau_view)
+        phase = scene_phase(opt, -(directions @ d_sun))  # cos(theta) = d_sun . (direction to the eye)
+        light = (opt.albedo * phase * scattered)[:, None] * sun_irradiance(self.scene.sun)
+        out = background * np.exp(-tau_view)[:, None] + light
+        return out.reshape(cam.height, cam.width, 3).astype(np.float32)
+
+    def _intervals(self, metaballs, origins, directions):
+        """The rays' merged intervals inside metaball spheres, from the near plane on.
+
+        Returns
+        -------
+        ray, t0, t1 : numpy.ndarray
+            Disjoint intervals sorted by ray then t (ray parameter along the
+            unit direction).
+        """
+        cam = self.camera
+        centres = np.asarray(metaballs.centers, dtype=np.float64).reshape(-1, 3)
+        radius = float(metaballs.radius)
+        empty = np.zeros(0, np.int64), np.zeros(0), np.zeros(0)
+        if not len(centres):
+            return empty
+        depth = cam.depth(centres)
+        front = depth + radius > cam.near
+        centres, depth = centres[front], depth[front]
+        n, u, v = cam.billboard_frames(centres)
+        if cam.perspective:
+            dist = np.linalg.norm(centres - cam.position, axis=1)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                half = radius * dist / np.sqrt(np.maximum(dist * dist - radius * radius, 0.0))
+        else:
+            half = np.full(len(centres), radius)
+        boxes = screen_boxes(cam, centres, u, v, np.where(np.isfinite(half), half, radius))
+        # a silhouette square that may reach behind the near plane: test every pixel
+        near = ~np.isfinite(half) | (depth - np.sqrt(2.0) * np.where(np.isfinite(half), half, 0.0) < cam.near)
+        c0, c1, r0, r1 = boxes
+        c0, r0 = np.where(near, 0, c0), np.where(near, 0, r0)
+        c1, r1 = np.where(near, cam.width - 1, c1), np.where(near, cam.height - 1, r1)
+        ball, row, col = fragments((c0, c1, r0, r1))
+        ray = row * cam.width + col
+        o, d = origins[ray], directions[ray]
+        oc = centres[ball] - o
+        b = np.einsum("ij,ij->i", oc, d)
+        disc = radius * radius - (np.einsum("ij,ij->i", oc, oc) - b * b)
+        hit = disc > 0.0
+        ray, b, root = ray[hit], b[hit], np.sqrt(disc[hit])
+        t_near = cam.near / (directions[ray] @ cam.forward)
+        t0 = np.maximum(b - root, t_near)
+        t1 = b + root
+        ok = t1 > t0
+        ray, t0, t1 = ray[ok], t0[ok], t1[ok]
+        if not len(ray):
+            return empty
+        # merge overlapping intervals of each ray: sort by (ray, t0), running max of t1
+        order = np.lexsort((t0, ray))
+        ray, t0, t1 = ray[order], t0[order], t1[order]
+        span = float(t1.max()) + 1.0
+        rank = np.cumsum(np.r_[0, ray[1:] != ray[:-1]])  # dense ray rank keeps offsets small
+        reach = np.maximum.accumulate(t1 + rank * span) - rank * span
+        starts = np.r_[True, (ray[1:] != ray[:-1]) | (t0[1:] > reach[:-1])]
+        first = np.flatnonzero(starts)
+        last = np.r_[first[1:] - 1, len(ray) - 1]
+        return ray[first], t0[first], reach[last]
+
+    def _march(self, metaballs, columns, origins, directions, ray, t0, t1, step, scattered, tau_view):
+        """March one chunk of intervals, accumulating into ``scattered`` and ``tau_view`` per ray."""
+        kappa = self.scene.optics.kappa
+        count = np.maximum(np.ceil((t1 - t0) / step), 1).astype(np.int64)
+        dt_int = (t1 - t0) / count
+        which = np.repeat(np.arange(len(ray)), count)
+        k = np.arange(len(which)) - np.repeat(np.cumsum(count) - count, count)
+        dt = dt_int[which]
+        t = t0[which] + (k + 0.5) * dt
+        r = ray[which]
+        points = origins[r] + t[:, None] * directions[r]
+        delta = kappa * metaballs.density(points) * dt
+        # optical depth from the eye to each segment's start, per ray (samples are in ray order)
+        cum = np.cumsum(delta)
+        first = np.flatnonzero(np.r_[True, r[1:] != r[:-1]])
+        start_cum = np.repeat(cum[first] - delta[first], np.diff(np.r_[first, len(r)]))
+        before = cum - delta - start_cum  # a ray never spans two chunks
+        live = (before < TAU_CUT) & (delta > 0.0)
+        t_sun = np.exp(-kappa * columns.optical_depth(points[live]))
+        weight = np.exp(-before[live]) * -np.expm1(-delta[live]) * t_sun
+        scattered += np.bincount(r[live], weights=weight, minlength=len(scattered))
+        tau_view += np.bincount(r, weights=delta, minlength=len(tau_view))
+
+
+def _chunks(ray, t0, t1, step):
+    """Split the intervals at ray boundaries into groups of about SAMPLE_CHUNK samples."""
+    if not len(ray):
+        return
+    samples = np.cumsum(np.maximum(np.ceil((t1 - t0) / step), 1))
+    ray_start = np.flatnonzero(np.r_[True, ray[1:] != ray[:-1]])
+    before = np.r_[0.0, samples][ray_start]  # samples before each ray's first interval
+    marks = np.arange(0.0, samples[-1], SAMPLE_CHUNK)
+    cuts = ray_start[np.unique(np.searchsorted(before, marks, side="right") - 1)]
+    bounds = np.r_[cuts, len(ray)]
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        yield ray[a:b], t0[a:b], t1[a:b]
