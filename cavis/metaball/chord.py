@@ -19,8 +19,9 @@ cancellation. The integral from the entry point ``t = -L`` up to ``t`` uses
     P2(v) = int_0^v x^2 (2 - x)^2 dx = v^3 (4/3 - v + v^2/5),
     P3(v) = int_0^v x^3 (2 - x)^3 dx = v^4 (2 - 12 v/5 + v^2 - v^3/7),
 
-evaluated for v > 1 as the full value minus the mirrored tail so that each
-polynomial is only used on [0, 1], where it does not cancel.
+evaluated for v > 1 as the whole chord minus the mirrored remainder, so each
+polynomial is only used on [0, 1], where it does not cancel, and the exit
+point gives exactly :func:`chord_integral`.
 """
 
 from __future__ import annotations
@@ -70,7 +71,11 @@ def chord_integral(s, radius):
     0.998942
     """
     radius = check_radius(radius)
-    w = rim_fraction(as_real_array(s, "s"), radius)
+    return _full(rim_fraction(as_real_array(s, "s"), radius), radius)
+
+
+def _full(w, radius):
+    """The whole chord's integral from w = (D^2 - s^2) / D^2."""
     return radius * w * w * np.sqrt(w) * (16.0 / 27.0 + (128.0 / 315.0) * w)
 
 
@@ -117,6 +122,5 @@ def partial_chord_integral(s, t, radius):
     v = np.clip(v, 0.0, 2.0)
     tail = v > 1.0
     m = np.where(tail, 2.0 - v, v)  # mirrored into [0, 1]
-    p2 = np.where(tail, 16.0 / 15.0 - _p2(m), _p2(m))
-    p3 = np.where(tail, 32.0 / 35.0 - _p3(m), _p3(m))
-    return radius * w * w * np.sqrt(w) * (5.0 * p2 + 4.0 * w * p3) / 9.0
+    head = radius * w * w * np.sqrt(w) * (5.0 * _p2(m) + 4.0 * w * _p3(m)) / 9.0
+    return np.where(tail, _full(w, radius) - head, head)

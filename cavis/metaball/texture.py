@@ -86,7 +86,8 @@ def texel_distances(size, radius):
     numpy.ndarray of float64, shape (size, size)
         Texel [row, col] has centre ``(-D + (col + 1/2) 2D/size, -D + (row + 1/2) 2D/size)``.
     """
-    centres = -radius + (np.arange(size) + 0.5) * (2.0 * radius / size)
+    # (2 i + 1 - size) D / size: exactly antisymmetric, so the texture is exactly symmetric
+    centres = (2.0 * np.arange(size) + 1.0 - size) * (radius / size)
     return np.hypot(centres[:, None], centres[None, :])
 
 
@@ -111,7 +112,8 @@ def billboard_texture(size, radius, kappa, levels=32):
     R, A : numpy.ndarray of float64
         Shape (levels, size, size) with ``R[l] = q_l * chord_integral(s, D)``
         for ``q_l = (l + 1/2) / levels``, or (size, size) for the unit
-        texture; ``A = exp(-kappa R)`` in (0, 1].
+        texture; ``A = exp(-kappa R)`` in (0, 1] (it underflows to 0 only
+        where ``kappa R`` exceeds about 745).
 
     Raises
     ------

@@ -38,10 +38,10 @@ def rim_fraction(r, radius):
     Returns
     -------
     numpy.ndarray of float64
-        u in [0, 1]; 0 at and beyond the radius.
+        u in [0, 1]; 0 at and beyond the radius (NaN stays NaN).
     """
-    r = np.abs(r)
-    return np.maximum((radius - r) * (radius + r), 0.0) / (radius * radius)
+    r = np.minimum(np.abs(r), radius)  # also keeps huge r from overflowing
+    return (radius - r) * (radius + r) / (radius * radius)
 
 
 def field(r, radius):
