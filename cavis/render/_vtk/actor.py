@@ -1,0 +1,275 @@
+"""The billboard actor: a ``vtkActor`` drawing N oriented squares with a custom shader.
+
+Usable alone (as :class:`cavis.render.vtk_billboard.VTKBillboardRenderer`
+does) or in a PyVista plotter: ``actor.add_to(plotter)``. Over a plotter's
+scene the ``"view"`` blend mode is the paper's ``buffer = buffer * A + R * I``
+itself, and opaque geometry occludes the clouds through the depth test (the
+actor is drawn in the translucent pass: depth test on, no depth writes).
+
+Per-billboard data reach the shader as float vertex attributes (never 8-bit
+colours); the arrays live in NumPy buffers reused from frame to frame, which
+grow only when the count does.
+"""
+
+from __future__ import annotations
+
+import weakref
+
+import numpy as np
+
+from ...errors import CavisError
+from ...gl import require_gl
+from . import shaders
+from .blending import apply_blend
+
+require_gl()
+
+from vtkmodules.util.misc import calldata_type  # noqa: E402
+from vtkmodules.util.vtkConstants import VTK_OBJECT  # noqa: E402
+from vtkmodules.vtkCommonCore import vtkFloatArray, vtkIdTypeArray, vtkPoints  # noqa: E402
+from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkDataObject, vtkImageData, vtkPolyData  # noqa: E402
+from vtkmodules.vtkRenderingCore import vtkActor, vtkTexture  # noqa: E402
+from vtkmodules.vtkRenderingOpenGL2 import vtkOpenGLPolyDataMapper  # noqa: E402
+
+#: corner k of every quad in the billboard's frame, units of D
+CORNERS = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+
+_POINTS = vtkDataObject.FIELD_ASSOCIATION_POINTS
+
+
+def _bind(vtk_array, values):
+    """Point ``vtk_array`` at the C-contiguous 2-D NumPy array ``values`` (no copy)."""
+    vtk_array.SetNumberOfComponents(values.shape[1])
+    vtk_array.SetVoidArray(values, values.size, 1)
+    vtk_array._cavis_values = values  # keep the memory alive
+    vtk_array.Modified()
+
+
+def float_texture(image):
+    """A ``vtkTexture`` holding ``image`` (rows, cols, channels) as float32, unfiltered, clamped.
+
+    Row 0 of ``image`` is texel row 0 (``texelFetch(t, ivec2(col, row))``).
+    """
+    image = np.ascontiguousarray(image, dtype=np.float32)
+    data = vtkImageData()
+    data.SetDimensions(image.shape[1], image.shape[0], 1)
+    scalars = vtkFloatArray()
+    _bind(scalars, image.reshape(-1, image.shape[2]))
+    data.GetPointData().SetScalars(scalars)
+    tex = vtkTexture()
+    tex.SetInputData(data)
+    tex.SetColorModeToDirectScalars()
+    tex.InterpolateOff()
+    tex.MipmapOff()
+    tex.RepeatOff()
+    tex.EdgeClampOn()
+    return tex
+
+
+def update_float_texture(tex, image):
+    """Replace the texels of a :func:`float_texture` (re-uploaded at the next render)."""
+    image = np.ascontiguousarray(image, dtype=np.float32)
+    data = tex.GetInput()
+    data.SetDimensions(image.shape[1], image.shape[0], 1)
+    _bind(data.GetPointData().GetScalars(), image.reshape(-1, image.shape[2]))
+    data.Modified()
+    tex.Modified()
+
+
+class BillboardActor(vtkActor):
+    """Billboards of metaballs drawn by a custom shader.
+
+    Parameters
+    ----------
+    radius : float
+        Effective radius D (world units): billboards are squares of side 2D.
+    kappa : float
+        Extinction coefficient: ``A = exp(-kappa R)``.
+    output : {"view", "sun", "sun-ranked"}
+        What the fragments write, and with it the blend mode
+        (:func:`cavis.render._vtk.shaders.fragment_body`,
+        :data:`cavis.render._vtk.blending.BLEND_MODES`).
+    atlas : numpy.ndarray, optional
+        (levels * n, n, 2) float: per q level an n x n tile of (R, A) at
+        texel centres, tiles stacked along the first axis, row 0 of a tile at
+        v = -1. Without it R is computed per fragment from the closed form.
+
+    Attributes
+    ----------
+    draw_key : int
+        Draw only billboards whose key equals it (negative: all).
+    strict : bool
+        ``"sun-ranked"``: a billboard reaches readers of rank > its own
+        (True) or >= (False).
+    reader_row : int
+        ``"sun-ranked"``: first row of ``cavisReaders`` used by this render.
+
+    Examples
+    --------
+    >>> actor = BillboardActor(radius=2.0, kappa=1.0)        # doctest: +SKIP
+    >>> actor.set_billboards(centres, u, v, q, light)         # doctest: +SKIP
+    >>> actor.add_to(plotter)                                 # doctest: +SKIP
+    """
+
+    def __init__(self, *, radius, kappa, output="view", atlas=None):
+        super().__init__()
+        if output not in shaders.OUTPUTS:
+            raise CavisError(f"billboard output must be one of {', '.join(shaders.OUTPUTS)}, got {output!r}")
+        self.output = output
+        self.radius = float(radius)
+        self.kappa = float(kappa)
+        self.draw_key = -1
+        self.strict = False
+        self.reader_row = 0
+        self.count = 0
+        self._capacity = 0
+        self._renderer = None
+        self._poly = vtkPolyData()
+        self._points = vtkPoints()
+        self._coords = vtkFloatArray()
+        self._poly.SetPoints(self._points)
+        self._cells = vtkCellArray()
+        self._poly.SetPolys(self._cells)
+        self._offsets = vtkIdTypeArray()
+        self._conn = vtkIdTypeArray()
+        self._arrays = {}
+        for name in ("cavisUV", "cavisQI", "cavisIdx"):
+            arr = vtkFloatArray()
+            arr.SetName(name)
+            self._poly.GetPointData().AddArray(arr)
+            self._arrays[name] = arr
+        mapper = vtkOpenGLPolyDataMapper()
+        mapper.SetInputData(self._poly)
+        mapper.ScalarVisibilityOff()
+        for name in self._arrays:
+            mapper.MapDataArrayToVertexAttribute(name, name, _POINTS, -1)
+        self.SetMapper(mapper)
+        # translucent pass: depth test against opaque props, no depth writes
+        self.GetProperty().SetOpacity(0.999)
+        self.GetProperty().LightingOff()
+        me = weakref.ref(self)
+
+        @calldata_type(VTK_OBJECT)
+        def on_update_shader(_caller, _event, program):
+            actor = me()
+            if actor is not None and program is not None:
+                actor._update_shader(program)
+
+        mapper.AddObserver("UpdateShaderEvent", on_update_shader)
+        self.readers = None
+        self._atlas = None
+        if output == "sun-ranked":
+            self.readers = float_texture(np.full((1, 1, 4), -1.0))
+            self.GetProperty().SetTexture("cavisReaders", self.readers)
+        self.set_atlas(atlas)
+        self._allocate(1)
+
+    # ------------------------------------------------------------------ data
+    def set_atlas(self, atlas):
+        """Use the texture ``atlas`` (see the class) for R and A, or the closed form (None)."""
+        prop = self.GetProperty()
+        if self._atlas is not None:
+            prop.RemoveTexture("cavisAtlas")
+            self._atlas = None
+        if atlas is not None:
+            atlas = np.asarray(atlas)
+            if atlas.ndim != 3 or atlas.shape[2] != 2 or atlas.shape[0] % atlas.shape[1]:
+                raise CavisError(f"atlas must be (levels*n, n, 2), got shape {atlas.shape}")
+            self._atlas = float_texture(atlas)
+            prop.SetTexture("cavisAtlas", self._atlas)
+        sp = self.GetShaderProperty()
+        sp.ClearAllShaderReplacements()
+        sp.AddVertexShaderReplacement("//VTK::Normal::Dec", True, shaders.VERTEX_DEC, False)
+        sp.AddVertexShaderReplacement("//VTK::CustomEnd::Impl", True, shaders.VERTEX_IMPL, False)
+        sp.AddFragmentShaderReplacement("//VTK::Normal::Dec", True, shaders.FRAGMENT_DEC, False)
+        body = shaders.fragment_body(atlas is not None, self.output)
+        sp.AddFragmentShaderReplacement("//VTK::Light::Impl", True, body, False)
+
+    def _allocate(self, n):
+        """Make room for ``n`` billboards (growing by doubling)."""
+        if n <= self._capacity:
+            return
+        cap = max(n, 2 * self._capacity, 64)
+        self._pts = np.empty((4 * cap, 3), np.float32)
+        self._uv = np.tile(CORNERS.astype(np.float32), (cap, 1))
+        self._qi = np.zeros((4 * cap, 4), np.float32)
+        self._idx = np.zeros((4 * cap, 2), np.float32)
+        self._offsets_np = np.arange(0, 4 * cap + 1, 4, dtype=np.int64).reshape(-1, 1)
+        self._conn_np = np.arange(4 * cap, dtype=np.int64).reshape(-1, 1)
+        self._capacity = cap
+
+    def set_billboards(self, centres, u, v, q, light=None, *, key=None, layer=None):
+        """Upload the billboards, drawn in the given order.
+
+        Parameters
+        ----------
+        centres : (N, 3) array_like
+            Billboard centres (world units).
+        u, v : (N, 3) or (3,) array_like
+            Orthonormal axes of each billboard's plane; corner k sits at
+            ``centre + D * (x_k u + y_k v)`` with (x_k, y_k) from :data:`CORNERS`.
+        q : (N,) array_like
+            Centre densities (closed form; in textured mode q is in the atlas).
+        light : (N, 3) array_like, optional
+            I, the light scattered toward the eye (view pass); default 0.
+        key : (N,) array_like of int, optional
+            Slab or sun rank of each billboard (see the class); default 0.
+        layer : (N,) array_like of int, optional
+            Atlas tile row of each billboard (textured mode); default 0.
+        """
+        centres = np.asarray(centres, np.float64).reshape(-1, 3)
+        n = len(centres)
+        self._allocate(n)
+        D = self.radius
+        u = np.asarray(u, np.float64)
+        v = np.asarray(v, np.float64)
+        pts = self._pts[: 4 * n].reshape(n, 4, 3)
+        for k, (x, y) in enumerate(CORNERS):
+            pts[:, k] = centres + (D * x) * u + (D * y) * v
+        qi = self._qi[: 4 * n].reshape(n, 4, 4)
+        qi[:, :, 0] = np.asarray(q, np.float32).reshape(n, 1)
+        qi[:, :, 1:] = 0.0 if light is None else np.asarray(light, np.float32).reshape(n, 1, 3)
+        idx = self._idx[: 4 * n].reshape(n, 4, 2)
+        idx[:, :, 0] = 0.0 if key is None else np.asarray(key, np.float32).reshape(n, 1)
+        idx[:, :, 1] = 0.0 if layer is None else np.asarray(layer, np.float32).reshape(n, 1)
+        self.count = n
+        _bind(self._coords, self._pts[: 4 * n])
+        self._points.SetData(self._coords)
+        self._points.Modified()
+        _bind(self._arrays["cavisUV"], self._uv[: 4 * n])
+        _bind(self._arrays["cavisQI"], self._qi[: 4 * n])
+        _bind(self._arrays["cavisIdx"], self._idx[: 4 * n])
+        _bind(self._offsets, self._offsets_np[: n + 1])
+        _bind(self._conn, self._conn_np[: 4 * n])
+        self._cells.SetData(self._offsets, self._conn)
+        self._poly.Modified()
+        self.SetVisibility(n > 0)
+
+    # -------------------------------------------------------------- drawing
+    def add_to(self, target):
+        """Add the actor to a ``vtkRenderer`` or a PyVista plotter and hook its blend mode in.
+
+        The blend function is set just before the quads are drawn; props drawn
+        after them in the same pass inherit it, so add the clouds last.
+        Order-independent transparency is switched off in that renderer.
+
+        Parameters
+        ----------
+        target : vtkRenderer or pyvista.Plotter
+        """
+        renderer = getattr(target, "renderer", target)
+        renderer.SetUseOIT(False)
+        renderer.AddActor(self)
+        self._renderer = weakref.ref(renderer)
+
+    def _update_shader(self, program):
+        """Set the uniforms and the blend mode just before VTK draws the quads."""
+        program.SetUniformf("cavisKappa", self.kappa)
+        program.SetUniformf("cavisRadius", self.radius)
+        program.SetUniformf("cavisDrawKey", float(self.draw_key))
+        program.SetUniformf("cavisStrict", 1.0 if self.strict else 0.0)
+        program.SetUniformi("cavisReaderRow", int(self.reader_row))
+        renderer = self._renderer() if self._renderer is not None else None
+        window = renderer.GetRenderWindow() if renderer is not None else None
+        if window is not None:
+            apply_blend(window.GetState(), "view" if self.output == "view" else "sun")

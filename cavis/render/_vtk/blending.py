@@ -1,0 +1,55 @@
+"""The billboard passes' GL blend modes, kept as named data.
+
+Each mode is the four factors of ``glBlendFuncSeparate(src_rgb, dst_rgb,
+src_alpha, dst_alpha)``, applied to a fragment that writes
+``(colour, A)`` where A is the billboard's transmittance ``exp(-kappa R)``:
+
+``"view"`` -- the eye pass, ``buffer.rgb = buffer.rgb * A + R * I`` and
+``buffer.a = buffer.a * A``. Drawn far to near over a buffer cleared to
+``(0, 0, 0, 1)``, the buffer ends holding the clouds' radiance in RGB and the
+total transmittance in alpha, so the background is composited afterwards as
+``background * alpha + rgb`` -- exactly the paper's sequence started from the
+background. Drawn straight over a scene (a PyVista plotter) it is the paper's
+formula itself.
+
+``"sun"`` -- the sunlight pass, ``buffer = buffer * A`` channel by channel
+(the fragment writes A, or 1 in the channels of readers the billboard must
+not reach), over a buffer cleared to ``(1, 1, 1, 1)``: the transmittance of
+everything drawn so far.
+
+Order-independent transparency must be off, or VTK replaces these.
+"""
+
+from __future__ import annotations
+
+#: OpenGL enum values (``GL_ZERO`` ...), plain numbers as ``vtkOpenGLState`` takes them.
+GL_ZERO = 0
+GL_ONE = 1
+GL_SRC_COLOR = 0x0300
+GL_SRC_ALPHA = 0x0302
+
+#: mode name -> (src_rgb, dst_rgb, src_alpha, dst_alpha)
+BLEND_MODES = {
+    "view": (GL_ONE, GL_SRC_ALPHA, GL_ZERO, GL_SRC_ALPHA),
+    "sun": (GL_ZERO, GL_SRC_COLOR, GL_ZERO, GL_SRC_ALPHA),
+}
+
+#: mode name -> RGBA the buffer is cleared to before the first billboard
+CLEAR_COLORS = {
+    "view": (0.0, 0.0, 0.0, 1.0),
+    "sun": (1.0, 1.0, 1.0, 1.0),
+}
+
+
+def apply_blend(state, mode):
+    """Set the blend function of ``mode`` on a ``vtkOpenGLState``.
+
+    Parameters
+    ----------
+    state : vtkOpenGLState
+        From ``render_window.GetState()``.
+    mode : str
+        A key of :data:`BLEND_MODES`.
+    """
+    state.vtkglEnable(0x0BE2)  # GL_BLEND
+    state.vtkglBlendFuncSeparate(*BLEND_MODES[mode])

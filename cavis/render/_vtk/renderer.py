@@ -1,0 +1,184 @@
+"""``VTKBillboardRenderer``: the paper's two passes on OpenGL, offscreen.
+
+Same inputs, conventions and results as
+:class:`cavis.render.billboard.NumpyBillboardRenderer` (the reference): the
+eye of :mod:`cavis.render.camera`, the sun view of
+:mod:`cavis.render.sunview`, R and A of :mod:`cavis.render.texture`,
+``I_i = omega * kappa * phase(theta_i) * E_i``. The view pass draws the
+eye-facing billboards far to near into a buffer cleared to (0, 0, 0, 1)
+with the ``"view"`` blend mode, so the buffer holds the clouds' radiance
+(RGB) and the total transmittance (alpha); the background of each pixel is
+then composited on the CPU as ``background * alpha + rgb``, which is the
+paper's sequence started from the background.
+
+Windows, buffers, actors and textures persist from frame to frame; per frame
+only the billboard arrays are rewritten.
+
+The ``"uint8"`` framebuffer
+    Both passes then blend in 8-bit buffers. Each blend rounds to the
+    nearest multiple of 1/255, so after k layers a value is off by at most
+    k / 510 (each rounding adds at most 1/510 and later multiplications by
+    A <= 1 only shrink earlier errors); transmittances also stop falling at
+    1/255 (``x * A`` rounds back to x once ``x (1 - A) < 1/510``), and
+    radiance saturates at 1. :data:`UINT8_STEP` and :func:`uint8_bound`
+    state the bound the tests check.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ... import metaball
+from ...errors import CavisError
+from ..background import background_radiance
+from ..camera import EyeCamera
+from ..optics import scene_phase
+from ..sun import light_direction, sun_irradiance
+from ..sunpass import sun_light as numpy_sun_light
+from .actor import BillboardActor
+from .blending import CLEAR_COLORS
+from .camera import set_eye
+from .framebuffer import OffscreenTarget
+from .sunpass import GPUSunPass
+
+#: One step of the 8-bit buffer.
+UINT8_STEP = 1.0 / 255.0
+
+
+def uint8_bound(layers):
+    """Largest error of an 8-bit blend chain of ``layers`` roundings: ``layers / 510``.
+
+    Parameters
+    ----------
+    layers : int or numpy.ndarray
+        Number of blends into the value (billboards covering the pixel).
+    """
+    return np.asarray(layers) * (0.5 * UINT8_STEP)
+
+
+class VTKBillboardRenderer:
+    """Billboard renderer on VTK/OpenGL (offscreen), the paper's method on a GPU.
+
+    Parameters
+    ----------
+    scene : cavis.scene.Scene
+        Reads ``optics``, ``sun``, ``camera``, ``background`` and ``render``
+        (``sun_pass``, ``sun_read``, ``slabs``, ``sun_resolution``,
+        ``levels``, ``texture_size``, ``framebuffer``).
+
+    Examples
+    --------
+    >>> from cavis.scene import default_scene
+    >>> from cavis.metaball import MetaballSet
+    >>> scene = default_scene().replace(**{"camera.width": 8, "camera.height": 6})
+    >>> with VTKBillboardRenderer(scene) as r:                   # doctest: +SKIP
+    ...     image = r.render(MetaballSet.empty(2.0))
+    """
+
+    def __init__(self, scene):
+        self.scene = scene
+        self.camera = EyeCamera.from_scene(scene.camera)
+        _, directions = self.camera.rays()
+        self._background = background_radiance(scene.background, directions).astype(np.float32)
+        self.view = OffscreenTarget(self.camera.width, self.camera.height, scene.render.framebuffer)
+        self.view.set_clear_color(CLEAR_COLORS["view"])
+        self._actor = None
+        self._sun = None
+        self._radius = None
+
+    # ------------------------------------------------------------- set-up
+    def _prepare(self, radius):
+        """(Re)build the actors for metaballs of radius ``radius``."""
+        if radius == self._radius:
+            return
+        opts, kappa = self.scene.render, self.scene.optics.kappa
+        atlas = None
+        if opts.levels is not None:
+            r, a = metaball.billboard_texture(opts.texture_size, radius, kappa, levels=opts.levels)
+            atlas = np.stack([r, a], axis=-1).reshape(-1, opts.texture_size, 2)
+        if self._actor is None:
+            self._actor = BillboardActor(radius=radius, kappa=kappa, output="view", atlas=atlas)
+            self._actor.add_to(self.view.renderer)
+        else:
+            self._actor.radius = radius
+            self._actor.set_atlas(atlas)
+        if opts.sun_pass != "exact":
+            if self._sun is not None:
+                self._sun.close()
+            self._sun = GPUSunPass(radius, kappa, opts.sun_resolution, opts.framebuffer, atlas)
+        self._radius = radius
+
+    def _layers(self, q):
+        levels = self.scene.render.levels
+        return None if levels is None else metaball.quantize_q(q, levels)[0]
+
+    # ------------------------------------------------------------- passes
+    def sun_light(self, metaballs):
+        """Light ``E`` (N, 3) reaching each metaball, float64, by ``scene.render.sun_pass``.
+
+        ``"paper"`` and ``"slabs"`` render the sun view on the GPU;
+        ``"exact"`` has no buffer and is computed on the CPU
+        (:func:`cavis.render.sunpass.sun_light`).
+        """
+        opts = self.scene.render
+        if opts.sun_pass == "exact":
+            return numpy_sun_light(metaballs, self.scene)
+        q = np.asarray(metaballs.q, dtype=np.float64)
+        self._prepare(float(metaballs.radius))
+        t = self._sun.transmittance(
+            light_direction(self.scene.sun), metaballs.centers, q, mode=opts.sun_pass,
+            read=opts.sun_read, slabs=opts.slabs, layer=self._layers(q),
+        )
+        return t[:, None] * sun_irradiance(self.scene.sun)
+
+    def render(self, metaballs, light=None):
+        """Render the metaballs.
+
+        Parameters
+        ----------
+        metaballs : cavis.metaball.MetaballSet
+        light : numpy.ndarray, optional
+            (N, 3) light E per metaball; computed with :meth:`sun_light` when omitted.
+
+        Returns
+        -------
+        numpy.ndarray
+            (H, W, 3) float32 linear RGB, row 0 at the top.
+        """
+        if self.view is None:
+            raise CavisError("the VTK renderer is closed")
+        cam, opt = self.camera, self.scene.optics
+        centres = np.asarray(metaballs.centers, dtype=np.float64).reshape(-1, 3)
+        q = np.asarray(metaballs.q, dtype=np.float64)
+        radius = float(metaballs.radius)
+        self._prepare(radius)
+        light = self.sun_light(metaballs) if light is None else np.asarray(light, dtype=np.float64)
+        if light.shape != (len(centres), 3):
+            raise CavisError(f"light must have shape ({len(centres)}, 3), got {light.shape}")
+        order = cam.view_order(centres)
+        order = order[cam.depth(centres[order]) > 0.0]
+        c, q, light = centres[order], q[order], light[order]
+        n, u, v = cam.billboard_frames(c)
+        cos_theta = n @ light_direction(self.scene.sun)
+        intensity = (opt.albedo * opt.kappa) * scene_phase(opt, cos_theta)[:, None] * light
+        self._actor.set_billboards(c, u, v, q, intensity, layer=self._layers(q))
+        set_eye(self.view.renderer.GetActiveCamera(), cam, c, radius)
+        self.view.render()
+        buf = self.view.read()
+        return self._background * buf[:, :, 3:4] + buf[:, :, :3]
+
+    # ------------------------------------------------------------ lifetime
+    def close(self):
+        """Release the windows (idempotent)."""
+        if self._sun is not None:
+            self._sun.close()
+            self._sun = None
+        if self.view is not None:
+            self.view.close()
+            self.view = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

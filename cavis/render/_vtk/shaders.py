@@ -1,0 +1,128 @@
+"""GLSL snippets of the billboard actor, spliced into VTK's polydata shaders.
+
+Each billboard is a quad of four vertices carrying
+
+``cavisUV`` (vec2)
+    the corner in the billboard's own frame, in units of D: (+-1, +-1).
+    Interpolated perspective-correctly, at a pixel centre it is the point where
+    that pixel's ray meets the billboard plane, so ``s = D * |uv|``.
+``cavisQI`` (vec4, flat)
+    (q, I_r, I_g, I_b): the centre density and the light scattered toward
+    the eye (unused by the sun pass).
+``cavisIdx`` (vec2, flat)
+    (key, texture layer). The key is the billboard's slab (the ``"slabs"``
+    sun pass draws one per render: a ``cavisDrawKey`` >= 0 culls the other
+    quads in the vertex shader) or its rank in sun order (the ``"paper"``
+    sun pass compares it with the rank of the metaball reading each pixel).
+    The layer is the row of tiles in the texture atlas of its quantised q.
+
+Billboard value (one of)
+    ``R`` from the closed-form chord integral (as
+    :func:`cavis.metaball.chord_integral`, in its cancellation-free form
+    ``D w^(5/2) (16/27 + 128 w/315)`` with ``w = (1 - |uv|)(1 + |uv|)``),
+    ``A = exp(-kappa R)``; or R and A looked up in the atlas
+    ``cavisAtlas``, bilinear on texel centres with clamp-to-edge, done by
+    hand with ``texelFetch`` (GL_LINEAR's arithmetic at full float precision
+    instead of the hardware's 8-bit weights), R and A filtered separately as
+    in :mod:`cavis.render.texture`.
+Output (one of)
+    ``"view"``: ``(R * I, A)``; ``"sun"``: ``(A, A, A, A)``; ``"sun-ranked"``:
+    per channel c, A where the billboard's rank is <= (or <, with
+    ``cavisStrict = 1``) the rank stored in channel c of ``cavisReaders`` at
+    this pixel, else 1 -- four readers of one pixel served by one render.
+
+VTK's fragment template discards fragments whose alpha is <= 0, so A is
+kept at or above ``cavisMinA = 1e-30`` (A underflows to 0 in float32 once
+``kappa R > 103``); the difference, ``1e-30`` times the buffer, is far below
+any tolerance.
+"""
+
+from __future__ import annotations
+
+#: Replacement of ``//VTK::Normal::Dec`` in the vertex shader.
+VERTEX_DEC = """//VTK::Normal::Dec
+in vec2 cavisUV;
+in vec4 cavisQI;
+in vec2 cavisIdx;
+out vec2 cavisUVVS;
+flat out vec4 cavisQIVS;
+flat out vec2 cavisIdxVS;
+uniform float cavisDrawKey;
+"""
+
+#: Replacement of ``//VTK::CustomEnd::Impl`` in the vertex shader (after gl_Position is set).
+VERTEX_IMPL = """//VTK::CustomEnd::Impl
+cavisUVVS = cavisUV;
+cavisQIVS = cavisQI;
+cavisIdxVS = cavisIdx;
+if (cavisDrawKey >= 0.0 && cavisIdx.x != cavisDrawKey)
+  {
+  gl_Position = vec4(2.0, 2.0, 2.0, 1.0);  // outside the clip volume: culled
+  }
+"""
+
+#: Declarations of the fragment shader (replaces ``//VTK::Normal::Dec``).
+FRAGMENT_DEC = """//VTK::Normal::Dec
+in vec2 cavisUVVS;
+flat in vec4 cavisQIVS;
+flat in vec2 cavisIdxVS;
+uniform float cavisKappa;
+uniform float cavisRadius;
+uniform float cavisStrict;
+uniform int cavisReaderRow;
+// VTK's template discards fragments with alpha <= 0: keep A above this floor
+const float cavisMinA = 1.0e-30;
+"""
+
+_ANALYTIC = """
+  float r = length(cavisUVVS);
+  float w = max((1.0 - r) * (1.0 + r), 0.0);
+  float R = cavisQIVS.x * cavisRadius * w * w * sqrt(w) * (16.0 / 27.0 + (128.0 / 315.0) * w);
+  float A = exp(-cavisKappa * R);
+"""
+
+_TEXTURED = """
+  int n = textureSize(cavisAtlas, 0).x;
+  vec2 x = (cavisUVVS * 0.5 + 0.5) * float(n) - 0.5;
+  vec2 x0 = floor(x);
+  vec2 f = x - x0;
+  ivec2 i0 = clamp(ivec2(x0), ivec2(0), ivec2(n - 1));
+  ivec2 i1 = clamp(ivec2(x0) + 1, ivec2(0), ivec2(n - 1));
+  int row = int(cavisIdxVS.y + 0.5) * n;
+  vec2 t00 = texelFetch(cavisAtlas, ivec2(i0.x, row + i0.y), 0).rg;
+  vec2 t10 = texelFetch(cavisAtlas, ivec2(i1.x, row + i0.y), 0).rg;
+  vec2 t01 = texelFetch(cavisAtlas, ivec2(i0.x, row + i1.y), 0).rg;
+  vec2 t11 = texelFetch(cavisAtlas, ivec2(i1.x, row + i1.y), 0).rg;
+  vec2 t = (t00 * (1.0 - f.x) + t10 * f.x) * (1.0 - f.y) + (t01 * (1.0 - f.x) + t11 * f.x) * f.y;
+  float R = t.x;
+  float A = t.y;
+"""
+
+_OUTPUTS = {
+    "view": """
+  gl_FragData[0] = vec4(R * cavisQIVS.yzw, max(A, cavisMinA));
+""",
+    "sun": """
+  gl_FragData[0] = vec4(max(A, cavisMinA));
+""",
+    "sun-ranked": """
+  vec4 ranks = texelFetch(cavisReaders, ivec2(gl_FragCoord.xy) + ivec2(0, cavisReaderRow), 0);
+  vec4 keep = vec4(lessThanEqual(vec4(cavisIdxVS.x + cavisStrict), ranks));
+  gl_FragData[0] = mix(vec4(1.0), vec4(max(A, cavisMinA)), keep);
+""",
+}
+
+OUTPUTS = tuple(_OUTPUTS)
+
+
+def fragment_body(textured, output):
+    """The replacement of ``//VTK::Light::Impl``: billboard value then output.
+
+    Parameters
+    ----------
+    textured : bool
+        Atlas lookup (True) or closed form (False).
+    output : str
+        One of :data:`OUTPUTS`.
+    """
+    return (_TEXTURED if textured else _ANALYTIC) + _OUTPUTS[output]

@@ -1,0 +1,200 @@
+"""The sun passes on the GPU: billboards facing the sun, read back at the centres.
+
+The frame is :class:`cavis.render.sunview.SunView` (square buffer, pixel
+(i, j) with j = 0 at the bottom, as OpenGL reads it); the buffer starts at 1
+and every billboard multiplies its A into it (blend mode ``"sun"``).
+
+``"paper"``
+    The sequential pass of the seed, with the NumPy pass's E values but
+    without one render per metaball. Metaball i, of rank r_i in sun order
+    (nearest first, stable), reads at its pixel the product of A over the
+    billboards of rank <= r_i (``sun_read = "after"``) or < r_i
+    (``"before"``) that cover the pixel: that is all the sequential pass
+    can have multiplied there by the time of the read, because
+    multiplication commutes. So *every* billboard is drawn in one render,
+    each fragment comparing its billboard's rank with the rank of a reader
+    of that pixel (kept in the float texture ``cavisReaders``) and writing A
+    or 1. The four channels serve four readers of one pixel at once; a
+    render handles, per pixel, up to four of the metaballs whose centres
+    fall in it, so the number of renders is a quarter of the largest number
+    of centres sharing a sun-view pixel -- not N, nor the longest chain of
+    shadowing billboards.
+``"slabs"``
+    K slabs of sun depth (:func:`cavis.render.sunpass.slab_index`), one
+    render each into the same buffer (kept between renders); the centres of
+    slab k read the buffer before slab k is drawn.
+``"exact"``
+    Has no buffer: computed on the CPU by :mod:`cavis.render.sunpass`.
+
+With the ``"uint8"`` framebuffer every blend rounds to 1/255 (see
+:mod:`cavis.render._vtk.framebuffer` and :data:`UINT8_E_BOUND`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...errors import CavisError
+from ..sunpass import slab_index
+from ..sunview import SunView
+from .actor import BillboardActor, update_float_texture
+from .blending import CLEAR_COLORS
+from .camera import set_orthographic
+from .framebuffer import OffscreenTarget
+
+
+#: Channels per render of the ranked paper pass (R, G, B, A).
+CHANNELS = 4
+
+
+def reader_layers(pixel, rank):
+    """Give each reader a layer: 0, 1, ... among the readers of the same pixel, in sun order.
+
+    Parameters
+    ----------
+    pixel : numpy.ndarray of int64
+        (N,) flat sun-view pixel of each metaball.
+    rank : numpy.ndarray of int64
+        (N,) rank in sun order.
+
+    Returns
+    -------
+    numpy.ndarray of int64
+        (N,) layer; readers of one pixel get distinct layers.
+    """
+    order = np.lexsort((rank, pixel))
+    p = pixel[order]
+    start = np.flatnonzero(np.r_[True, p[1:] != p[:-1]])
+    first = np.repeat(start, np.diff(np.r_[start, len(p)]))
+    layer = np.empty(len(pixel), dtype=np.int64)
+    layer[order] = np.arange(len(p)) - first
+    return layer
+
+
+class GPUSunPass:
+    """Light reaching each metaball from a sun-view render on the GPU.
+
+    Parameters
+    ----------
+    radius : float
+        D.
+    kappa : float
+        Extinction coefficient.
+    resolution : int
+        Pixels on each side of the square sun-view buffer.
+    framebuffer : {"float32", "uint8"}
+    atlas : numpy.ndarray, optional
+        Quantised textures (see :class:`~cavis.render._vtk.actor.BillboardActor`);
+        with it pass each metaball's tile ``layer`` to :meth:`transmittance`.
+    """
+
+    def __init__(self, radius, kappa, resolution, framebuffer="float32", atlas=None):
+        self.radius = float(radius)
+        self.resolution = int(resolution)
+        self.target = OffscreenTarget(self.resolution, self.resolution, framebuffer)
+        self.target.set_clear_color(CLEAR_COLORS["sun"])
+        self._ranked = BillboardActor(radius=radius, kappa=kappa, output="sun-ranked", atlas=atlas)
+        self._plain = BillboardActor(radius=radius, kappa=kappa, output="sun", atlas=atlas)
+        self._ranked.add_to(self.target.renderer)
+        self._plain.add_to(self.target.renderer)
+        # tallest readers texture the GL allows, in whole pixel rows of the buffer
+        self._max_rows = 8192
+        self.renders = 0  # renders of the last call, for benchmarks and tests
+
+    def close(self):
+        """Release the window."""
+        self.target.close()
+
+    def frame(self, direction, centres):
+        """The sun-view frame of these centres (:class:`~cavis.render.sunview.SunView`)."""
+        return SunView.from_centres(direction, centres, self.radius, self.resolution)
+
+    def transmittance(self, direction, centres, q, *, mode="paper", read="after", slabs=8, layer=None):
+        """Transmittance T_i from the sun to each centre's pixel, as read from the buffer.
+
+        Parameters
+        ----------
+        direction : array_like
+            The sunlight's direction of travel d.
+        centres : numpy.ndarray
+            (N, 3).
+        q : numpy.ndarray
+            (N,) centre densities.
+        mode : {"paper", "slabs"}
+        read : {"after", "before"}
+            ``"paper"`` only.
+        slabs : int
+            K, ``"slabs"`` only.
+        layer : numpy.ndarray of int, optional
+            Atlas tile row per metaball (textured mode).
+
+        Returns
+        -------
+        numpy.ndarray
+            (N,) float64 in [0, 1]; multiply by the sun's RGB for E.
+        """
+        centres = np.asarray(centres, dtype=np.float64).reshape(-1, 3)
+        n = len(centres)
+        self.renders = 0
+        if n == 0:
+            return np.zeros(0)
+        frame = self.frame(direction, centres)
+        set_orthographic(self.target.renderer.GetActiveCamera(), frame, centres, self.radius)
+        i, j = frame.pixel_of(centres)
+        if mode == "paper":
+            return self._paper(frame, centres, q, layer, i, j, read == "before")
+        if mode == "slabs":
+            return self._slabs(frame, centres, q, layer, i, j, slabs)
+        raise CavisError(f"GPU sun pass: unknown mode {mode!r} (known: paper, slabs)")
+
+    def _paper(self, frame, centres, q, layer, i, j, strict):
+        res = self.resolution
+        order = frame.order(centres)
+        rank = np.empty(len(order), dtype=np.int64)
+        rank[order] = np.arange(len(order))
+        self._plain.SetVisibility(False)
+        actor = self._ranked
+        actor.set_billboards(centres[order], frame.right, frame.up, q[order], key=np.arange(len(order)),
+                             layer=None if layer is None else np.asarray(layer)[order])
+        actor.strict = strict
+        reader_layer = reader_layers(i * res + j, rank)
+        group, channel = np.divmod(reader_layer, CHANNELS)
+        n_groups = int(group.max()) + 1
+        per_upload = max(1, self._max_rows // res)
+        out = np.empty(len(centres))
+        for first in range(0, n_groups, per_upload):
+            count = min(per_upload, n_groups - first)
+            ranks = np.full((count * res, res, CHANNELS), -1.0, np.float32)
+            sel = np.flatnonzero((group >= first) & (group < first + count))
+            ranks[(group[sel] - first) * res + j[sel], i[sel], channel[sel]] = rank[sel]
+            update_float_texture(actor.readers, ranks)
+            for g in range(count):
+                actor.reader_row = g * res
+                self.target.render()
+                self.renders += 1
+                buf = self.target.read()  # row 0 at the top
+                mine = sel[group[sel] - first == g]
+                out[mine] = buf[res - 1 - j[mine], i[mine], channel[mine]]
+        return out
+
+    def _slabs(self, frame, centres, q, layer, i, j, slabs):
+        res = self.resolution
+        slab = slab_index(frame, centres, slabs)
+        order = np.argsort(slab, kind="stable")
+        self._ranked.SetVisibility(False)
+        actor = self._plain
+        actor.set_billboards(centres[order], frame.right, frame.up, q[order], key=slab[order],
+                             layer=None if layer is None else np.asarray(layer)[order])
+        out = np.ones(len(centres))
+        present = np.unique(slab)
+        for k, s in enumerate(present):
+            readers = np.flatnonzero(slab == s)
+            if k > 0:
+                buf = self.target.read()
+                out[readers] = buf[res - 1 - j[readers], i[readers], 0]
+            if k + 1 < len(present):  # the last slab is read by no one
+                actor.draw_key = int(s)
+                self.target.render(keep=k > 0)
+                self.renders += 1
+        actor.draw_key = -1
+        return out

@@ -1,0 +1,20 @@
+"""The VTK billboard renderer and actor (needs OpenGL; see :mod:`cavis.gl`).
+
+Public face of :mod:`cavis.render._vtk`:
+
+- :class:`VTKBillboardRenderer` -- the renderer contract's ``"vtk"`` renderer:
+  ``render(metaballs)``, ``sun_light(metaballs)``, ``close()``;
+- :class:`BillboardActor` -- the ``vtkActor`` drawing billboards with float
+  per-billboard attributes and a custom shader, usable in a PyVista plotter;
+- :data:`BLEND_MODES` -- the passes' GL blend functions, as data;
+- :class:`GPUSunPass` -- the ``"paper"`` and ``"slabs"`` sun passes on the GPU.
+"""
+
+from __future__ import annotations
+
+from ._vtk.actor import BillboardActor
+from ._vtk.blending import BLEND_MODES
+from ._vtk.renderer import UINT8_STEP, VTKBillboardRenderer, uint8_bound
+from ._vtk.sunpass import GPUSunPass
+
+__all__ = ["BLEND_MODES", "BillboardActor", "GPUSunPass", "UINT8_STEP", "VTKBillboardRenderer", "uint8_bound"]
