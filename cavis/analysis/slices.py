@@ -125,7 +125,13 @@ def legend_entries(variable):
 def add_title(plotter, text):
     """Write ``text`` at the top left of the current panel (fixed size, black)."""
     return plotter.add_text(text, position=(MARGIN / 2, 1 - TITLE_STRIP * 0.8), viewport=True,
-                            font_size=11, color="black", name=f"title-{id(plotter.renderer)}")
+                            font_size=_font_size(plotter, 11), color="black", name=f"title-{id(plotter.renderer)}")
+
+
+def _font_size(plotter, size_at_400):
+    """A font size that scales with the panel's width (``size_at_400`` at 400 pixels)."""
+    width_px, _ = panel_pixels(plotter)
+    return max(5, min(size_at_400, round(size_at_400 * width_px / 400)))
 
 
 def add_legend(plotter, entries):
@@ -164,7 +170,8 @@ def add_legend(plotter, entries):
             actor.SetMapper(mapper)
             actor.GetProperty().SetColor(*rgb)
             plotter.add_actor(actor, reset_camera=False)
-        plotter.add_text(label, position=(x0 + 1.6 * side_x, y), viewport=True, font_size=9, color="black")
+        plotter.add_text(label, position=(x0 + 1.6 * side_x, y), viewport=True, font_size=_font_size(plotter, 9),
+                         color="black")
 
 
 def frame_slice(plotter, bounds, axis, *, legend=True):
@@ -268,8 +275,9 @@ def add_threshold(plotter, state, variable="cld", *, spacing=1.0, origin=(0.0, 0
     outline = lattice_grid(state, spacing=spacing, origin=origin).outline()
     plotter.add_mesh(outline, color="black", line_width=1)
     if voxels.n_cells:
-        plotter.add_mesh(voxels, color=np.array(palette.COLOURS[variable]) / 255, show_edges=True,
-                         edge_color=(0.2, 0.2, 0.2), line_width=0.5)
+        # edges separate a few voxels; for many they would darken the whole cloud
+        plotter.add_mesh(voxels, color=np.array(palette.COLOURS[variable]) / 255,
+                         show_edges=voxels.n_cells <= 1000, edge_color=(0.2, 0.2, 0.2), line_width=0.5)
     add_title(plotter, title or f"{variable} voxels ({voxels.n_cells} cells)")
     view_oblique(plotter, outline.bounds)
     return voxels

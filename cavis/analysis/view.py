@@ -98,11 +98,10 @@ def build_view(state, *, slices=(), layout="combined", threshold=False, iso=(), 
         else:
             surface = isosurface(_density(state, metaballs, radius, geometry, samples_per_cell), iso,
                                  method=iso_method)
-            nx, ny, nz = np.shape(state["cld"])
-            lo = np.asarray(origin, dtype=np.float64)
-            hi = lo + spacing * np.array([nx - 1, ny - 1, nz - 1])
-            bounds = np.ravel(np.column_stack([lo, hi]))
-            add_isosurfaces(plotter, surface, bounds)
+            # the lattice's cells, as outlined in the voxel panel
+            lo = np.asarray(origin, dtype=np.float64) - spacing / 2
+            hi = lo + spacing * np.asarray(np.shape(state["cld"]), dtype=np.float64)
+            add_isosurfaces(plotter, surface, np.ravel(np.column_stack([lo, hi])))
     return plotter
 
 

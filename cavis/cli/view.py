@@ -45,7 +45,8 @@ def add_parser(sub):
     p.add_argument("--no-legend", action="store_true", help="no legends on the slice panels")
     p.add_argument("--series", action="store_true",
                    help="STATE is a series (simulate --save-every): a montage (.png) or an animation "
-                        "(.gif, .mp4) of the first --slice")
+                        "(.gif, .mp4) of the first --slice (all states combined; with --layout "
+                        "variables, cld alone)")
     p.add_argument("--fps", type=float, default=4.0, help="frames per second of an animation (default: 4)")
     p.add_argument("--vti", metavar="PATH.vti",
                    help="also save the lattice for ParaView; with --iso the density goes to PATH_density.vti")
