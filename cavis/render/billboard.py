@@ -170,7 +170,7 @@ class NumpyBillboardRenderer:
         by_size = live[np.argsort(size_key, kind="stable")]
         starts = np.flatnonzero(np.r_[True, np.diff(np.sort(size_key)) != 0])
         keys, rs, las, bbs = [], [], [], []
-        for group in np.split(by_size, starts[1:]):
+        for group in np.split(by_size, starts[1:]) if len(live) else []:
             gw, gh = int(w[group[0]]), int(h[group[0]])
             cols = c0[group][:, None] + np.arange(gw)
             rows = r0[group][:, None] + np.arange(gh)

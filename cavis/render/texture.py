@@ -92,7 +92,7 @@ class BillboardTextures:
         if self.levels is None:
             r = q * metaball.chord_integral(np.hypot(x, y), self.radius)
             return r, np.maximum(-self.kappa * r, LOG_A_MIN)
-        level = metaball.quantize_q(q, self.levels)
+        level, _ = metaball.quantize_q(q, self.levels)
         u = 0.5 * (x / self.radius + 1.0)
         v = 0.5 * (y / self.radius + 1.0)
         r = _bilinear(self.r_textures, level, u, v)

@@ -1,0 +1,55 @@
+"""Small scenes and metaball sets shared by the renderer tests."""
+
+import numpy as np
+
+from cavis.metaball import MetaballSet
+from cavis.scene import default_scene
+
+
+def scene(width=33, height=25, **values):
+    """The default scene with a small image and the NumPy renderer, plus ``section.key`` overrides."""
+    base = {"render.renderer": "numpy", "camera.width": width, "camera.height": height}
+    base.update(values)
+    return default_scene().replace(**base)
+
+
+def single(radius=2.0, q=0.8, centre=(0.0, 0.0, 0.0)):
+    """One metaball, no lattice."""
+    return MetaballSet(np.array([centre], dtype=float), np.array([q]), radius)
+
+
+def looking_at(point, distance=30.0, direction=(0.0, 1.0, 0.0), **values):
+    """A scene whose camera looks at ``point`` from ``distance`` along ``-direction``."""
+    point = np.asarray(point, dtype=float)
+    direction = np.asarray(direction, dtype=float) / np.linalg.norm(direction)
+    up = (0.0, 0.0, 1.0) if abs(direction[2]) < 0.9 else (0.0, 1.0, 0.0)
+    return scene(
+        **{"camera.position": tuple(point - distance * direction), "camera.focal_point": tuple(point), "camera.up": up},
+        **values,
+    )
+
+
+def blob_set(shape=(16, 14, 6), fraction=0.25, seed=1, radius=2.0):
+    """A random smooth cloud on a lattice (a stand-in for an automaton state)."""
+    from scipy import ndimage
+
+    rng = np.random.default_rng(seed)
+    f = ndimage.gaussian_filter(rng.standard_normal(shape), 1.5)
+    cld = f > np.quantile(f, 1 - fraction)
+    return MetaballSet.from_lattice(cld, radius, 1.0, (0.0, 0.0, 0.0))
+
+
+def paper_set(steps=20):
+    """The paper scene's metaballs after ``steps`` automaton steps."""
+    from cavis.automaton import CloudAutomaton
+
+    sc = default_scene()
+    automaton = CloudAutomaton(scene=sc)
+    automaton.step(steps)
+    return MetaballSet.from_lattice(automaton.state()["cld"], sc.metaball.radius, sc.lattice.spacing, sc.lattice.origin)
+
+
+def rel_rmse(a, b):
+    """Relative RMSE of ``a`` against reference ``b``."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return float(np.sqrt(np.mean((a - b) ** 2)) / np.sqrt(np.mean(b**2)))

@@ -1,0 +1,81 @@
+"""Sun direction and colour, the sky, and sRGB output."""
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+
+from cavis.errors import CavisError
+from cavis.render import background, image, sun
+from cavis.render.camera import EyeCamera
+from cavis.scene import Background, Sun
+
+from .helpers import scene
+
+
+def test_sun_direction_is_unit_and_points_at_elevation_azimuth():
+    d = sun.sun_direction(30.0, 90.0)
+    np.testing.assert_allclose(d, [0.0, np.cos(np.radians(30)), 0.5], atol=1e-15)
+    np.testing.assert_allclose(sun.light_direction(Sun(elevation=30.0, azimuth=90.0)), -d)
+
+
+def test_air_mass_limits():
+    assert sun.air_mass(90.0) == pytest.approx(1.0, abs=1e-3)
+    assert 35 < sun.air_mass(0.0) < 40
+    assert sun.air_mass(-10.0) == sun.air_mass(0.0)
+
+
+def test_sun_colour_white_at_zenith_warm_and_dim_when_low():
+    np.testing.assert_allclose(sun.sun_color(90.0), [1.0, 1.0, 1.0], rtol=1e-12)
+    elevations = [80.0, 40.0, 20.0, 10.0, 5.0]
+    colours = np.array([sun.sun_color(e) for e in elevations])
+    luminance = colours @ [0.2126, 0.7152, 0.0722]
+    warmth = colours[:, 0] / colours[:, 2]
+    assert np.all(np.diff(luminance) < 0)  # dimmer as the sun sinks
+    assert np.all(np.diff(warmth) > 0)  # redder as the sun sinks
+    assert np.all(colours >= 0)
+
+
+def test_sun_irradiance_uses_colour_and_intensity():
+    np.testing.assert_allclose(sun.sun_irradiance(Sun(color=(0.5, 1.0, 2.0), intensity=3.0)), [1.5, 3.0, 6.0])
+    np.testing.assert_allclose(sun.sun_irradiance(Sun(elevation=90.0, intensity=2.0)), [2.0, 2.0, 2.0])
+
+
+def test_gradient_sky_runs_from_horizon_to_zenith():
+    bg = Background(kind="gradient", horizon=(1.0, 0.5, 0.0), zenith=(0.0, 0.5, 1.0))
+    dirs = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, 0, -1.0], [np.sqrt(0.75), 0, 0.5]])
+    np.testing.assert_allclose(
+        background.background_radiance(bg, dirs), [[1, 0.5, 0], [0, 0.5, 1], [1, 0.5, 0], [0.5, 0.5, 0.5]]
+    )
+    const = Background(kind="constant", color=(0.1, 0.2, 0.3))
+    np.testing.assert_allclose(background.background_radiance(const, dirs), np.tile([0.1, 0.2, 0.3], (4, 1)))
+
+
+def test_sky_image_is_brighter_at_the_horizon_row_order_top_first():
+    sc = scene(width=8, height=40, **{"camera.position": (0.0, 0.0, 0.0), "camera.focal_point": (0.0, 1.0, 0.2)})
+    img = background.background_image(sc.background, EyeCamera.from_scene(sc.camera))
+    assert img.shape == (40, 8, 3)
+    # default sky: zenith darker than horizon; row 0 (top) looks highest
+    assert img[0, 4].sum() < img[-1, 4].sum()
+
+
+def _srgb_reference(x):
+    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055)
+
+
+def test_to_srgb8_matches_the_srgb_formula_with_exposure(tmp_path):
+    lin = np.linspace(0, 1.2, 3 * 5 * 3).reshape(3, 5, 3)
+    out = image.to_srgb8(lin, exposure=0.5)
+    expected = np.round(255 * _srgb_reference(np.clip(lin * 0.5, 0, 1))).astype(np.uint8)
+    np.testing.assert_array_equal(out, expected)
+    path = tmp_path / "x.png"
+    image.write_png(path, lin, exposure=0.5)
+    np.testing.assert_array_equal(iio.imread(path), expected)
+    assert [p.name for p in tmp_path.iterdir()] == ["x.png"]  # no temporary left
+
+
+def test_to_srgb8_rejects_bad_input():
+    with pytest.raises(CavisError, match="H, W, 3"):
+        image.to_srgb8(np.zeros((3, 4)))
+    with pytest.raises(CavisError, match="exposure"):
+        image.to_srgb8(np.zeros((3, 4, 3)), exposure=0.0)
+    assert image.to_srgb8(np.full((1, 1, 3), np.nan)).max() == 0
