@@ -24,7 +24,7 @@ from cavis.analysis import density_image, lattice_grid, statistics
 from cavis.analysis.plots import plot_size_distribution, plot_timeseries
 from cavis.analysis.series import animate, montage
 from cavis.analysis.stats import write_csv, write_sizes_csv
-from cavis.analysis.view import view
+from cavis.analysis.panels import view
 from cavis.atomic import atomic_path
 from cavis.metaball import MetaballSet
 

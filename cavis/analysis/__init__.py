@@ -2,7 +2,9 @@
 
 Data functions return PyVista objects (:func:`to_pyvista`, :func:`isosurface`,
 :func:`cloud_voxels`) or dicts of NumPy arrays (:func:`statistics`); view
-functions draw offscreen and write PNG. Statistics need only NumPy and SciPy;
+functions (:func:`view`, :func:`montage`, :func:`animate`, the plots) draw
+offscreen and write PNG. Modules are named apart from the functions they
+export, so importing one never hides a public function. Statistics need only NumPy and SciPy;
 the PyVista parts are imported on first use, so ``import cavis.analysis``
 needs no OpenGL.
 """
@@ -18,7 +20,11 @@ _LAZY = {
     "density_image": "convert",
     "slice_colours": "slices",
     "cloud_voxels": "slices",
-    "isosurface": "isosurface",
+    "isosurface": "surfaces",
+    "view": "panels",
+    "build_view": "panels",
+    "montage": "series",
+    "animate": "series",
     "statistics": "stats",
     "series_statistics": "stats",
     "frame_statistics": "stats",
@@ -26,6 +32,9 @@ _LAZY = {
     "cloud_sizes": "stats",
     "label_clouds": "stats",
     "size_distribution": "stats",
+    "write_csv": "stats",
+    "plot_timeseries": "plots",
+    "plot_size_distribution": "plots",
 }
 
 __all__ = sorted(_LAZY)

@@ -93,11 +93,11 @@ def run(args):
     if args.vti:
         _save_vti(state, args, radius, spacing, origin)
     if args.out is None:
-        from ..analysis.view import build_view
+        from ..analysis.panels import build_view
 
         build_view(state, off_screen=False, **options).show()
         return 0
-    from ..analysis.view import view
+    from ..analysis.panels import view
 
     image = view(state, out=args.out, **options)
     print(f"wrote {args.out} ({image.shape[1]} x {image.shape[0]})")

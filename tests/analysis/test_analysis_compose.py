@@ -25,7 +25,7 @@ def count_colour(image, colour):
 
 @pytest.mark.gl
 def test_view_lays_out_panels_and_draws_each(tmp_path):
-    from cavis.analysis.view import view
+    from cavis.analysis.panels import view
 
     state = block_state()
     state["hum"][:, :, 1] = True
@@ -45,7 +45,7 @@ def test_view_lays_out_panels_and_draws_each(tmp_path):
 
 
 def test_view_refuses_bad_requests():
-    from cavis.analysis.view import build_view
+    from cavis.analysis.panels import build_view
 
     state = block_state()
     with pytest.raises(CavisError, match="nothing to show"):

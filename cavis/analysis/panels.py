@@ -13,7 +13,7 @@ import numpy as np
 from ..errors import CavisError
 from . import palette
 from ._plotter import new_plotter, screenshot
-from .isosurface import METHODS, add_isosurfaces, isosurface
+from .surfaces import METHODS, add_isosurfaces, isosurface
 from .slices import add_slice, add_threshold, parse_slice
 
 LAYOUTS = ("combined", "variables")
