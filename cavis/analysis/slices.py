@@ -294,3 +294,4 @@ def view_oblique(plotter, bounds):
     camera.position = tuple(centre + size * np.array([0.35, -0.9, 0.6]))
     camera.up = (0.0, 0.0, 1.0)
     plotter.reset_camera(bounds=tuple(b.ravel()))
+    camera.zoom(1.2)  # reset_camera fits the bounding sphere, which leaves a wide margin
