@@ -1,0 +1,267 @@
+"""The cloud automaton: bit-plane state, the rules, seeding from control points."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import CavisError
+from ..scene import BOUNDARIES
+from . import rules
+from .bitplane import public_view, to_internal, unpack, pack, words_per_row, HALO
+from .control import check_control, controls_at, evaluate
+from .seeding import SeedPlan
+
+_NAMES = ("hum", "act", "cld", "ext")
+_INDEX = {"act": rules.ACT, "ext": rules.EXT, "hum": rules.HUM, "cld": rules.CLD}
+_SEEDED = (rules.HUM, rules.ACT, rules.EXT)  # channel order of cavis.automaton.seeding
+
+
+def _check_shape(shape):
+    try:
+        shape = tuple(int(s) for s in shape)
+    except (TypeError, ValueError):
+        raise CavisError(f"lattice shape must be three integers (nx, ny, nz), got {shape!r}") from None
+    if len(shape) != 3 or min(shape) < 1:
+        raise CavisError(f"lattice shape must be three sizes >= 1, got {list(shape)}")
+    return shape
+
+
+def _check_t_ext(t_ext):
+    if isinstance(t_ext, bool) or not isinstance(t_ext, (int, np.integer)) or not 0 <= t_ext <= rules.MAX_T_EXT:
+        raise CavisError(f"t_ext must be an integer in [0, {rules.MAX_T_EXT}], got {t_ext!r}")
+    return int(t_ext)
+
+
+def _check_boundary(boundary):
+    if boundary not in BOUNDARIES:
+        raise CavisError(f"unknown boundary {boundary!r} (known: {', '.join(BOUNDARIES)})")
+    return boundary
+
+
+def estimate_bytes(shape, t_ext=0):
+    """Memory a :class:`CloudAutomaton` of this size needs, with one unpacked :meth:`~CloudAutomaton.state`.
+
+    Parameters
+    ----------
+    shape : tuple of int
+        (nx, ny, nz).
+    t_ext : int
+
+    Returns
+    -------
+    int
+        Bytes: two packed states and the z-block scratch, plus 6 bytes a
+        cell for an unpacked state (four bools and a uint16 age).
+    """
+    nx, ny, nz = (int(s) for s in shape)
+    words = (words_per_row(nx) + 1) * nz * (ny + 2 * HALO)
+    packed = 2 * rules.n_planes(t_ext) * words * 8
+    return packed + 11 * min(words, 4 * rules.BLOCK_WORDS) * 8 + 6 * nx * ny * nz
+
+
+class CloudAutomaton:
+    """The cellular automaton of Dobashi, Nishita and Okita on bit-planes.
+
+    Each cell holds ``hum`` (water vapour), ``act`` (the phase transition is
+    about to happen), ``cld`` (cloud) and ``ext`` (the cloud is about to
+    vanish), plus ``age`` (steps in a row with ``cld = 1``, held at T_ext).
+    The rules are those of :mod:`cavis.automaton.rules`; after the rules of
+    each step, and once at construction, each bit hum, act, ext of every
+    unlocked cell turns on with the probability given by the control points
+    at the current step (:mod:`cavis.automaton.control`,
+    :mod:`cavis.automaton.seeding`). "Unlocked" is judged on the state being
+    seeded (``cld & age < T_ext`` is locked). Without a scene every
+    probability is 0 and a run is deterministic.
+
+    Parameters
+    ----------
+    shape : tuple of int, optional
+        (nx, ny, nz), each >= 1; default ``scene.lattice.shape``.
+    t_ext : int, optional
+        Lifetime T_ext >= 0 (0: the plain rules); default from the scene, else 0.
+    boundary : {"zero", "periodic-xy"}, optional
+        Default from the scene, else ``"zero"``.
+    seed : int, optional
+        Seed of the ``numpy.random.Generator``; default ``scene.seeding.seed``,
+        else fresh entropy. One scene and seed always give the same states.
+    scene : cavis.scene.Scene, optional
+        Gives the values above that are not passed, the control points,
+        background probabilities, spacing and origin.
+    threads : int, optional
+        Worker threads of the step kernel (default: one per core on lattices
+        of two or more z-blocks).
+
+    Attributes
+    ----------
+    shape : tuple of int
+    t : int
+        Steps taken.
+    t_ext : int
+    boundary : str
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> ca = CloudAutomaton((8, 8, 4))
+    >>> z = np.zeros((8, 8, 4), bool); hum = ~z; act = z.copy(); act[4, 4, 1] = True
+    >>> ca.set_state(hum=hum, act=act, cld=z, ext=z)
+    >>> ca.step()
+    >>> int(ca.state()["act"].sum()), int(ca.state()["cld"].sum())
+    (11, 1)
+    """
+
+    def __init__(self, shape=None, *, t_ext=None, boundary=None, seed=None, scene=None, threads=None):
+        lattice = scene.lattice if scene is not None else None
+        if shape is None:
+            if lattice is None:
+                raise CavisError("CloudAutomaton needs a shape or a scene")
+            shape = lattice.shape
+        self.shape = _check_shape(shape)
+        self.t_ext = _check_t_ext(t_ext if t_ext is not None else (lattice.t_ext if lattice else 0))
+        self.boundary = _check_boundary(boundary if boundary is not None else (lattice.boundary if lattice else "zero"))
+        if seed is None and scene is not None:
+            seed = scene.seeding.seed
+        self._rng = np.random.default_rng(seed)
+        self._control = tuple(scene.seeding.control) if scene is not None else ()
+        check_control(self._control)
+        self._background = tuple(scene.seeding.background) if scene is not None else (0.0, 0.0, 0.0)
+        self._spacing = lattice.spacing if lattice else 1.0
+        self._origin = tuple(lattice.origin) if lattice else (0.0, 0.0, 0.0)
+        self._kernel = rules.StepKernel(self.shape, self.t_ext, self.boundary == "periodic-xy", threads=threads)
+        self._cur = self._kernel.allocate()
+        self._nxt = self._kernel.allocate()
+        self._general = False
+        self._controls = None
+        self._plan = None
+        self.t = 0
+        self._seed()
+
+    # ------------------------------------------------------------------
+    def set_state(self, *, hum, act, cld, ext, age=None):
+        """Replace the state (``t`` is kept; nothing is seeded).
+
+        Parameters
+        ----------
+        hum, act, cld, ext : array_like of bool, shape (nx, ny, nz)
+        age : array_like of int, optional
+            Steps in a row with ``cld = 1``; 0 where absent. Values above T_ext
+            are held at T_ext (as the rules would); negative values are refused.
+
+        Raises
+        ------
+        CavisError
+            Wrong shape or dtype, or negative age.
+        """
+        given = {"hum": hum, "act": act, "cld": cld, "ext": ext}
+        cells = {}
+        for name, value in given.items():
+            value = np.asarray(value)
+            if value.dtype != bool:
+                raise CavisError(f"state: {name!r} must be a boolean array, got dtype {value.dtype}")
+            if value.shape != self.shape:
+                raise CavisError(f"state: {name!r} has shape {value.shape}, the lattice is {self.shape}")
+            cells[name] = value
+        if age is None:
+            age = np.zeros(self.shape, np.int64)
+        else:
+            age = np.asarray(age)
+            if not np.issubdtype(age.dtype, np.integer):
+                raise CavisError(f"state: 'age' must be an integer array, got dtype {age.dtype}")
+            if age.shape != self.shape:
+                raise CavisError(f"state: 'age' has shape {age.shape}, the lattice is {self.shape}")
+            if age.size and age.min() < 0:
+                raise CavisError("state: 'age' must be >= 0")
+        cur = self._cur
+        cur[...] = 0
+        for name, value in cells.items():
+            to_internal(pack(value), cur[_INDEX[name]])
+        if self.t_ext > 0:
+            age = np.minimum(age, self.t_ext)
+            locked = cells["cld"] & (age < self.t_ext)
+            to_internal(pack(locked), cur[rules.LOCK])
+            for i in range(rules.age_bits(self.t_ext)):
+                to_internal(pack(((age >> i) & 1).astype(bool)), cur[rules.AGE0 + i])
+            self._general = bool((locked & (cells["hum"] | cells["act"] | cells["ext"])).any())
+
+    def step(self, n=1):
+        """Advance ``n`` steps: the rules, then seeding, each step.
+
+        Parameters
+        ----------
+        n : int
+            Number of steps (>= 0).
+        """
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+            raise CavisError(f"steps must be an integer >= 0, got {n!r}")
+        for _ in range(int(n)):
+            self._kernel.step(self._cur, self._nxt, general=self._general)
+            self._cur, self._nxt = self._nxt, self._cur
+            self.t += 1
+            self._seed()
+
+    def state(self):
+        """Return the state as arrays shaped (nx, ny, nz).
+
+        Returns
+        -------
+        dict
+            Bool arrays ``hum, act, cld, ext`` and uint16 ``age``.
+        """
+        nx = self.shape[0]
+        ny = self.shape[1]
+        out = {name: unpack(public_view(self._cur[_INDEX[name]], ny), nx) for name in _NAMES}
+        age = np.zeros(self.shape, np.uint16)
+        for i in range(rules.age_bits(self.t_ext)):
+            age |= unpack(public_view(self._cur[rules.AGE0 + i], ny), nx).astype(np.uint16) << i
+        out["age"] = age
+        return out
+
+    @property
+    def planes(self):
+        """Read-only packed views ``(nz, ny, nw)`` of ``hum, act, cld, ext`` (see :mod:`.bitplane`).
+
+        The views show the current state and are invalid after the next
+        :meth:`step`: fetch them again (or copy them) after stepping.
+        """
+        out = {}
+        for name in _NAMES:
+            view = public_view(self._cur[_INDEX[name]], self.shape[1])
+            view.flags.writeable = False
+            out[name] = view
+        return out
+
+    def field(self, t=None):
+        """The probability field at step ``t`` (default: now).
+
+        Returns
+        -------
+        cavis.automaton.control.Field
+        """
+        controls = controls_at(self._control, self.t if t is None else t)
+        return evaluate(controls, self._background, self.shape, self._spacing, self._origin)
+
+    # ------------------------------------------------------------------
+    def _seed(self):
+        """Seed the current state with the field at step ``t``, skipping locked cells."""
+        controls = controls_at(self._control, self.t)
+        if not controls.same_as(self._controls):
+            field = evaluate(controls, self._background, self.shape, self._spacing, self._origin)
+            self._plan = SeedPlan(field)
+            self._controls = controls
+        if self._plan.empty:
+            return
+        nx, ny, _ = self.shape
+        nw = words_per_row(nx)
+        nyp = ny + 2 * HALO
+        lock = self._cur[rules.LOCK].reshape(-1) if self.t_ext > 0 else None
+        for plane, cells in zip(_SEEDED, self._plan.draw(self._rng)):
+            if not len(cells):
+                continue
+            x = cells % nx
+            rest = cells // nx
+            word = ((rest // ny) * (nw + 1) + (x >> 6)) * nyp + rest % ny + HALO
+            bit = np.left_shift(np.uint64(1), (x & 63).astype(np.uint64))
+            if lock is not None:
+                free = (lock[word] & bit) == 0
+                word, bit = word[free], bit[free]
+            np.bitwise_or.at(self._cur[plane].reshape(-1), word, bit)

@@ -1,0 +1,211 @@
+"""Probability fields from control points with keyframes (PAPER.md section 3).
+
+Each control point has keyframes (step, position, p_hum, p_act, p_ext, radius);
+between keyframes every value, position and radius included, is interpolated
+linearly in the automaton step, and held before the first and after the last.
+
+The interpolant at a cell x, for points c with distance d_c = |x - x_c| and
+radius of influence R_c (``None``: unlimited, R_c = inf):
+
+- Shepard weights with compact support (Franke and Little)
+  ``w_c = (1/d_c - 1/R_c)^2`` for ``d_c < R_c``, else 0, give
+  ``S(x) = sum w_c p_c / sum w_c``; a point at distance 0 takes all the weight.
+- The coverage ``alpha(x) = max_c phi(d_c / R_c)`` with the falling smoothstep
+  ``phi(a) = 1 - 3a^2 + 2a^3`` on [0, 1] (1 for unlimited points) blends with
+  the background: ``p(x) = alpha S(x) + (1 - alpha) p_background``.
+
+So p reproduces p_c at x_c (alpha = 1 there and the weight is infinite), is a
+convex combination of the control values and the background (no overshoot:
+it stays within their range, inside [0, 1]), is continuous, and equals the
+background beyond every radius. Distances are plain Euclidean in world units
+(no wrap for the periodic boundary). Only cells within some radius (the
+*support*) are evaluated; with an unlimited point that is every cell.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import CavisError
+
+#: cells evaluated at once (bounds the temporaries: cells x points x a few float64)
+CHUNK = 1 << 16
+
+
+@dataclass(frozen=True)
+class Controls:
+    """The control points at one automaton step.
+
+    Attributes
+    ----------
+    position : numpy.ndarray, shape (m, 3)
+        World positions.
+    p : numpy.ndarray, shape (m, 3)
+        (p_hum, p_act, p_ext) of each point.
+    radius : numpy.ndarray, shape (m,)
+        Radius of influence in world units, ``inf`` for unlimited.
+    """
+
+    position: np.ndarray
+    p: np.ndarray
+    radius: np.ndarray
+
+    def same_as(self, other):
+        """Whether ``other`` describes exactly the same points (so a field can be reused)."""
+        return other is not None and all(
+            np.array_equal(a, b) for a, b in ((self.position, other.position), (self.p, other.p), (self.radius, other.radius))
+        )
+
+
+def check_control(control):
+    """Reject control points that give a radius in some keyframes but not in others.
+
+    Parameters
+    ----------
+    control : sequence of cavis.scene.ControlPoint
+
+    Raises
+    ------
+    CavisError
+    """
+    for c, cp in enumerate(control):
+        given = {kf.radius is None for kf in cp.keyframes}
+        if len(given) > 1:
+            raise CavisError(f"seeding.control[{c}]: radius must be given in every keyframe or in none")
+
+
+def controls_at(control, t):
+    """Interpolate the control points to step ``t``.
+
+    Parameters
+    ----------
+    control : sequence of cavis.scene.ControlPoint
+        Keyframes sorted by step (as :func:`cavis.scene.load_scene` leaves them).
+    t : float
+        Automaton step.
+
+    Returns
+    -------
+    Controls
+    """
+    m = len(control)
+    pos = np.zeros((m, 3))
+    p = np.zeros((m, 3))
+    rad = np.full(m, np.inf)
+    for c, cp in enumerate(control):
+        kfs = cp.keyframes
+        steps = [kf.step for kf in kfs]
+        if t <= steps[0] or len(kfs) == 1:
+            a, b, u = kfs[0], kfs[0], 0.0
+        elif t >= steps[-1]:
+            a, b, u = kfs[-1], kfs[-1], 0.0
+        else:
+            k = int(np.searchsorted(steps, t, side="right")) - 1
+            a, b = kfs[k], kfs[k + 1]
+            u = (t - a.step) / (b.step - a.step)
+        pos[c] = (1 - u) * np.asarray(a.position, float) + u * np.asarray(b.position, float)
+        p[c] = [(1 - u) * getattr(a, n) + u * getattr(b, n) for n in ("p_hum", "p_act", "p_ext")]
+        if a.radius is not None:
+            rad[c] = (1 - u) * a.radius + u * b.radius
+    return Controls(pos, np.clip(p, 0.0, 1.0), rad)
+
+
+@dataclass(frozen=True)
+class Field:
+    """A probability field on the lattice: values on the support, background elsewhere.
+
+    Attributes
+    ----------
+    shape : tuple of int
+        (nx, ny, nz).
+    support : numpy.ndarray of int64
+        Sorted flat indices ``x + nx * (y + ny * z)`` of the cells within some
+        point's radius.
+    values : numpy.ndarray, shape (len(support), 3)
+        (p_hum, p_act, p_ext) at those cells.
+    background : numpy.ndarray, shape (3,)
+        The probabilities everywhere else.
+    """
+
+    shape: tuple
+    support: np.ndarray
+    values: np.ndarray
+    background: np.ndarray
+
+    def dense(self):
+        """Return the field on every cell, shape (nx, ny, nz, 3) (for tests and views)."""
+        nx, ny, nz = self.shape
+        out = np.empty((nx * ny * nz, 3))
+        out[:] = self.background
+        out[self.support] = self.values
+        return out.reshape(nz, ny, nx, 3).transpose(2, 1, 0, 3)
+
+
+def _support(controls, shape, spacing, origin):
+    nx, ny, nz = shape
+    n_cells = nx * ny * nz
+    if np.isinf(controls.radius).any():
+        return np.arange(n_cells, dtype=np.int64)
+    parts = []
+    for centre, r in zip(controls.position, controls.radius):
+        axes = []
+        for a in range(3):
+            lo = max(int(np.ceil((centre[a] - r - origin[a]) / spacing)), 0)
+            hi = min(int(np.floor((centre[a] + r - origin[a]) / spacing)), shape[a] - 1)
+            axes.append(np.arange(lo, hi + 1))
+        if any(len(ax) == 0 for ax in axes):
+            continue
+        i, j, k = np.meshgrid(*axes, indexing="ij")
+        d2 = sum(((idx * spacing + origin[a]) - centre[a]) ** 2 for a, idx in enumerate((i, j, k)))
+        inside = d2 < r * r
+        parts.append((i[inside] + nx * (j[inside] + ny * k[inside])).astype(np.int64))
+    if not parts:
+        return np.zeros(0, np.int64)
+    return np.unique(np.concatenate(parts))
+
+
+def evaluate(controls, background, shape, spacing=1.0, origin=(0.0, 0.0, 0.0)):
+    """Evaluate the probability field on the lattice.
+
+    Parameters
+    ----------
+    controls : Controls
+    background : sequence of 3 float
+        (p_hum, p_act, p_ext) far from every point.
+    shape : tuple of int
+        (nx, ny, nz).
+    spacing : float
+        Cell spacing h.
+    origin : sequence of 3 float
+        World position of cell (0, 0, 0).
+
+    Returns
+    -------
+    Field
+    """
+    shape = tuple(int(s) for s in shape)
+    nx, ny, _ = shape
+    bg = np.asarray(background, float)
+    origin = np.asarray(origin, float)
+    support = _support(controls, shape, spacing, origin)
+    values = np.empty((len(support), 3))
+    inv_r = 1.0 / controls.radius  # 0 for unlimited points
+    for s0 in range(0, len(support), CHUNK):
+        cells = support[s0 : s0 + CHUNK]
+        xyz = np.stack([cells % nx, (cells // nx) % ny, cells // (nx * ny)], axis=1) * spacing + origin
+        d = np.sqrt(((xyz[:, None, :] - controls.position[None, :, :]) ** 2).sum(-1))  # (n, m)
+        inside = d < controls.radius
+        with np.errstate(divide="ignore"):
+            w = np.where(inside, (1.0 / d - inv_r) ** 2, 0.0)
+        at_point = d == 0
+        hit = at_point.any(axis=1)
+        w[hit] = at_point[hit]
+        a = np.clip(d * inv_r, 0.0, 1.0)
+        alpha = np.where(inside, 1.0 - a * a * (3.0 - 2.0 * a), 0.0).max(axis=1)
+        wsum = w.sum(axis=1, keepdims=True)
+        # wsum is 0 only where rounding put a cell exactly on every radius (alpha = 0 there)
+        shepard = np.where(wsum > 0, (w @ controls.p) / np.where(wsum > 0, wsum, 1.0), bg)
+        values[s0 : s0 + CHUNK] = alpha[:, None] * shepard + (1.0 - alpha[:, None]) * bg
+    return Field(shape, support, np.clip(values, 0.0, 1.0), bg)
