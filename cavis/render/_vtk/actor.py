@@ -45,12 +45,26 @@ def _bind(vtk_array, values):
     vtk_array.Modified()
 
 
+def _rgba(image):
+    """``image`` (rows, cols, channels <= 4) as contiguous float32 RGBA, zero-padded.
+
+    VTK uploads 1- and 2-channel images as 8-bit luminance(-alpha), so every
+    float texture is given four channels.
+    """
+    image = np.asarray(image, dtype=np.float32)
+    if image.shape[2] == 4:
+        return np.ascontiguousarray(image)
+    out = np.zeros(image.shape[:2] + (4,), np.float32)
+    out[:, :, : image.shape[2]] = image
+    return out
+
+
 def float_texture(image):
-    """A ``vtkTexture`` holding ``image`` (rows, cols, channels) as float32, unfiltered, clamped.
+    """A ``vtkTexture`` holding ``image`` (rows, cols, channels) as float32 RGBA, unfiltered, clamped.
 
     Row 0 of ``image`` is texel row 0 (``texelFetch(t, ivec2(col, row))``).
     """
-    image = np.ascontiguousarray(image, dtype=np.float32)
+    image = _rgba(image)
     data = vtkImageData()
     data.SetDimensions(image.shape[1], image.shape[0], 1)
     scalars = vtkFloatArray()
@@ -68,7 +82,7 @@ def float_texture(image):
 
 def update_float_texture(tex, image):
     """Replace the texels of a :func:`float_texture` (re-uploaded at the next render)."""
-    image = np.ascontiguousarray(image, dtype=np.float32)
+    image = _rgba(image)
     data = tex.GetInput()
     data.SetDimensions(image.shape[1], image.shape[0], 1)
     _bind(data.GetPointData().GetScalars(), image.reshape(-1, image.shape[2]))

@@ -120,6 +120,8 @@ class OffscreenTarget:
         h, w = self._buffer.shape[:2]
         flat = self._buffer.reshape(-1)
         pbo.Download2D(VTK_FLOAT, flat, [w, h], 4, [0, 0])
+        if self.framebuffer == "uint8":
+            np.divide(flat, 255.0, out=flat)  # an 8-bit texture downloads as 0 .. 255
         # GL rows run bottom-up; flip the view (no copy)
         return self._buffer[::-1]
 

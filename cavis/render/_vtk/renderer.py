@@ -15,13 +15,12 @@ Windows, buffers, actors and textures persist from frame to frame; per frame
 only the billboard arrays are rewritten.
 
 The ``"uint8"`` framebuffer
-    Both passes then blend in 8-bit buffers. Each blend rounds to the
-    nearest multiple of 1/255, so after k layers a value is off by at most
-    k / 510 (each rounding adds at most 1/510 and later multiplications by
-    A <= 1 only shrink earlier errors); transmittances also stop falling at
+    Both passes then blend in 8-bit buffers. Each blend rounds its inputs
+    and its result to multiples of 1/255, so errors add up with the number
+    of billboards blended into a pixel; transmittances also stop falling at
     1/255 (``x * A`` rounds back to x once ``x (1 - A) < 1/510``), and
-    radiance saturates at 1. :data:`UINT8_STEP` and :func:`uint8_bound`
-    state the bound the tests check.
+    radiance saturates at 1. :func:`uint8_bound` states the bound the tests
+    check.
 """
 
 from __future__ import annotations
@@ -44,16 +43,32 @@ from .sunpass import GPUSunPass
 #: One step of the 8-bit buffer.
 UINT8_STEP = 1.0 / 255.0
 
+#: Largest error one 8-bit blend adds, in steps: the transmittance blend
+#: ``x * A`` rounds the factor A and the result (1/2 + 1/2 step); the radiance
+#: blend ``x * A + R I`` rounds A, R I and the result (3/2 steps).
+UINT8_STEPS_PER_BLEND = {"transmittance": 1.0, "radiance": 1.5}
 
-def uint8_bound(layers):
-    """Largest error of an 8-bit blend chain of ``layers`` roundings: ``layers / 510``.
+
+def uint8_bound(blends, channel="transmittance"):
+    """Largest difference between the 8-bit and the float32 buffer after ``blends`` blends.
+
+    Each blend adds at most :data:`UINT8_STEPS_PER_BLEND` steps of 1/255, and
+    later multiplications by A <= 1 only shrink earlier errors, so the bound
+    is additive (values above 1 saturate and are not covered). The image
+    ``background * alpha + rgb`` is then off by at most
+    ``uint8_bound(k, "radiance") + background * uint8_bound(k, "transmittance")``.
 
     Parameters
     ----------
-    layers : int or numpy.ndarray
-        Number of blends into the value (billboards covering the pixel).
+    blends : int or numpy.ndarray
+        Number of billboards blended into the value.
+    channel : {"transmittance", "radiance"}
+
+    Returns
+    -------
+    numpy.ndarray
     """
-    return np.asarray(layers) * (0.5 * UINT8_STEP)
+    return np.asarray(blends) * (UINT8_STEPS_PER_BLEND[channel] * UINT8_STEP)
 
 
 class VTKBillboardRenderer:
