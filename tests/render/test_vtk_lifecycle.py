@@ -1,0 +1,111 @@
+"""The VTK renderer offscreen: repeated renders, several renderers in one process, a PyVista plotter."""
+
+import numpy as np
+import pytest
+
+from cavis.errors import CavisError
+from cavis.gl import available_backends
+from cavis.metaball import MetaballSet, chord_integral
+
+from .helpers import blob_set, looking_at
+
+pytestmark = [
+    pytest.mark.gl,
+    pytest.mark.skipif(not available_backends(), reason="no OpenGL library"),
+]
+
+
+@pytest.fixture(scope="module")
+def case():
+    balls = blob_set((12, 10, 5), fraction=0.35, seed=5)
+    sc = looking_at(tuple(balls.centers.mean(axis=0)), distance=26.0, direction=(0.2, 1.0, -0.2),
+                    **{"camera.width": 48, "camera.height": 36, "render.renderer": "vtk", "render.sun_pass": "paper",
+                       "render.sun_resolution": 64})
+    return sc, balls
+
+
+def test_render_twice_and_in_a_second_renderer_gives_the_same_image(case):
+    from cavis.render.vtk_billboard import VTKBillboardRenderer
+
+    sc, balls = case
+    with VTKBillboardRenderer(sc) as first:
+        a = first.render(balls)
+        b = first.render(balls)
+        sky = first.render(MetaballSet.empty(balls.radius))
+    with VTKBillboardRenderer(sc) as second:  # a new window after the first was finalised
+        c = second.render(balls)
+    cloud = np.abs(a - sky).max(axis=2) > 0.02
+    assert cloud.mean() > 0.05 and not cloud.all()  # clouds and sky both in view
+    assert sky.min() > 0.05  # the sky is not black
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(a, c)
+
+
+def test_changing_metaballs_between_frames(case):
+    """Fewer, then more billboards than before: buffers are reused and regrown correctly."""
+    from cavis.render.billboard import NumpyBillboardRenderer
+    from cavis.render.vtk_billboard import VTKBillboardRenderer
+
+    sc, balls = case
+    few = MetaballSet(balls.centers[::7], balls.q[::7], balls.radius)
+    reference = NumpyBillboardRenderer(sc)
+    with VTKBillboardRenderer(sc) as renderer:
+        for state in (balls, few, balls):
+            np.testing.assert_allclose(renderer.render(state), reference.render(state), atol=1e-3)
+
+
+def test_closed_renderer_refuses_and_close_is_idempotent(case):
+    from cavis.render.vtk_billboard import VTKBillboardRenderer
+
+    sc, balls = case
+    renderer = VTKBillboardRenderer(sc)
+    renderer.close()
+    renderer.close()
+    with pytest.raises(CavisError, match="closed"):
+        renderer.render(balls)
+
+
+def test_make_renderer_builds_the_vtk_renderer(case):
+    from cavis.render import make_renderer
+    from cavis.render.vtk_billboard import VTKBillboardRenderer
+
+    renderer = make_renderer(case[0])
+    try:
+        assert isinstance(renderer, VTKBillboardRenderer)
+    finally:
+        renderer.close()
+
+
+def test_actor_in_a_pyvista_plotter_blends_over_the_scene():
+    """Over a plotter's background the view blend is the paper's buffer * A + R * I; opaque props occlude."""
+    import pyvista as pv
+
+    from cavis.render.vtk_billboard import BillboardActor
+
+    kappa, radius, q, light = 0.8, 1.0, 0.9, np.array([0.6, 0.3, 0.1])
+    background = np.array([0.2, 0.4, 0.6])
+    plotter = pv.Plotter(off_screen=True, window_size=(60, 40))
+    try:
+        plotter.disable_anti_aliasing()
+        plotter.set_background(background)
+        # an opaque square in front of the right half of the billboard
+        wall = pv.Plane(center=(0.5, 0.0, 1.0), direction=(0, 0, 1), i_size=1.0, j_size=2.0)
+        plotter.add_mesh(wall, color=(1.0, 1.0, 1.0), lighting=False)
+        actor = BillboardActor(radius=radius, kappa=kappa)
+        actor.set_billboards([[0.0, 0.0, 0.0]], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [q], [light])
+        actor.add_to(plotter)
+        plotter.enable_parallel_projection()
+        plotter.camera.position, plotter.camera.focal_point, plotter.camera.up = (0, 0, 10), (0, 0, 0), (0, 1, 0)
+        plotter.camera.parallel_scale = 1.0
+        plotter.camera.clipping_range = (1.0, 20.0)
+        plotter.render()
+        image = plotter.screenshot(return_img=True).astype(float) / 255.0
+    finally:
+        plotter.close()
+    pixel = 2.0 / 40  # world units
+    r, c = 19, 26  # a pixel left of the centre, not behind the wall
+    x, y = -1.5 + (c + 0.5) * pixel, 1.0 - (r + 0.5) * pixel
+    R = q * chord_integral(np.hypot(x, y), radius)
+    np.testing.assert_allclose(image[r, c, :3], background * np.exp(-kappa * R) + R * light, atol=2.5 / 255)
+    np.testing.assert_allclose(image[r, 40, :3], 1.0, atol=1 / 255)  # the wall hides the cloud
+    np.testing.assert_allclose(image[2, 2, :3], background, atol=1 / 255)
