@@ -27,17 +27,21 @@ gathered back.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
-from scipy import signal
+from scipy import fft
 
 from ..errors import CavisError
 from ._validate import check_radius
 
 #: (dy, dz) pairs above which ``method="auto"`` switches from runs to FFT.
-#: Measured with ``cavis bench metaball`` (crossover near a radius of 6-7 cells).
-AUTO_FFT_PAIRS = 120
+#: Measured with ``cavis bench metaball`` (crossover near a radius of 13 cells).
+AUTO_FFT_PAIRS = 500
+
+#: Cells per block of x-planes for the run method (its temporaries stay in cache).
+BLOCK_CELLS = 1 << 18
 
 METHODS = ("auto", "runs", "fft")
 
@@ -47,6 +51,7 @@ def ball_reach(radius):
     return max(math.ceil(radius) - 1, 0)
 
 
+@functools.lru_cache(maxsize=32)
 def ball_runs(radius):
     """The ball of lattice offsets at distance < ``radius`` as x-runs.
 
@@ -57,7 +62,7 @@ def ball_runs(radius):
 
     Returns
     -------
-    list of (int, int, int)
+    tuple of (int, int, int)
         ``(dy, dz, h)``: the offsets ``(dx, dy, dz)`` with ``|dx| <= h``
         belong to the ball; every (dy, dz) with a non-empty run appears once.
     """
@@ -75,15 +80,29 @@ def ball_runs(radius):
             while h * h >= rest:
                 h -= 1
             runs.append((dy, dz, h))
-    return runs
+    return tuple(runs)
 
 
-def ball_kernel(radius):
-    """The ball as a dense (2m+1)^3 array of 0/1 (int64), centre at index m."""
+def ball_kernel(radius, limit=None):
+    """The ball as a dense 0/1 float64 array, centre in the middle.
+
+    Parameters
+    ----------
+    radius : float
+        Radius in cells.
+    limit : sequence of 3 int, optional
+        Largest offset worth keeping per axis (a lattice of n cells needs no
+        offset beyond n - 1); the array has ``2 min(m, limit) + 1`` cells per axis.
+
+    Returns
+    -------
+    numpy.ndarray of float64
+    """
     m = ball_reach(radius)
-    d = np.arange(-m, m + 1)
-    d2 = d[:, None, None] ** 2 + d[None, :, None] ** 2 + d[None, None, :] ** 2
-    return (d2 < radius * radius).astype(np.int64)
+    reach = [m] * 3 if limit is None else [min(m, n) for n in limit]
+    d = [np.arange(-r, r + 1) ** 2 for r in reach]
+    d2 = d[0][:, None, None] + d[1][None, :, None] + d[2][None, None, :]
+    return (d2 < radius * radius).astype(np.float64)
 
 
 def _add_shifted(out, src, d, axis):
@@ -99,7 +118,7 @@ def _add_shifted(out, src, d, axis):
 
 def _sum_dtype(radius):
     """Smallest unsigned dtype holding every ball sum (at most the ball's size)."""
-    size = int(ball_kernel(radius).sum())
+    size = sum(2 * h + 1 for _, _, h in ball_runs(radius))
     return np.uint8 if size <= 0xFF else np.uint16 if size <= 0xFFFF else np.int64
 
 
@@ -143,9 +162,56 @@ def _ball_sum_runs(values, radius):
 
 
 def _ball_sum_fft(values, radius):
-    """Exact ball sums of a 0/1 array by FFT convolution, rounded to integers."""
-    sums = signal.fftconvolve(values.astype(np.float64), ball_kernel(radius).astype(np.float64), mode="same")
-    return np.rint(sums).astype(np.int64)
+    """Exact ball sums of a 0/1 array by zero-padded FFT convolution, rounded to integers."""
+    kernel = ball_kernel(radius, limit=[n - 1 for n in values.shape])
+    reach = [(k - 1) // 2 for k in kernel.shape]
+    shape = [fft.next_fast_len(n + 2 * r, real=True) for n, r in zip(values.shape, reach)]
+    spectrum = fft.rfftn(values.astype(np.float64), shape) * fft.rfftn(kernel, shape)
+    full = fft.irfftn(spectrum, shape)
+    window = tuple(slice(r, r + n) for n, r in zip(values.shape, reach))
+    return np.rint(full[window]).astype(np.int64)
+
+
+def _divide_block(sums, x0, counts, stand_ins, m, q):
+    """Write ``sums / n`` into ``q`` for the block of x-planes starting at x0.
+
+    n only depends on a cell's distance to each face, up to m, so it is
+    gathered from the small stand-in lattice of :func:`_compressed_axis`:
+    per x-plane near an x face a (ny, nz) table, and elsewhere a z-row per
+    y-row class (the y-rows near a face, the rest), broadcast along the
+    contiguous z axis so each division is one pass.
+
+    Parameters
+    ----------
+    sums : numpy.ndarray
+        Exact ball sums of x-planes ``x0 .. x0 + len(sums) - 1``.
+    x0 : int
+        First x-plane of the block in the lattice.
+    counts : numpy.ndarray
+        In-lattice ball sizes on the stand-in lattice.
+    stand_ins : list of numpy.ndarray
+        Per axis, the stand-in index of each lattice index.
+    m : int
+        The ball's reach.
+    q : numpy.ndarray
+        The block's part of the output (same shape as ``sums``).
+    """
+    sx, sy, sz = stand_ins
+    nx, ny = len(sx), len(sy)
+    x_inner = range(max(m, x0), min(nx - m, x0 + len(sums)))
+    for x in range(x0, x0 + len(sums)):
+        if x not in x_inner:  # an x-plane near a face: its own (ny, nz) table
+            n = counts[sx[x]][np.ix_(sy, sz)]
+            np.divide(sums[x - x0], n, out=q[x - x0], dtype=np.float64)
+    if not len(x_inner):
+        return
+    rows = slice(x_inner.start - x0, x_inner.stop - x0)
+    y_inner = range(m, ny - m)
+    if len(y_inner):
+        ys = slice(m, ny - m)
+        np.divide(sums[rows, ys], counts[m, m, sz].astype(np.float64), out=q[rows, ys])
+    for y in sorted(set(range(ny)) - set(y_inner)):
+        np.divide(sums[rows, y], counts[m, sy[y], sz].astype(np.float64), out=q[rows, y])
 
 
 def _compressed_axis(n, m):
@@ -164,9 +230,7 @@ def _compressed_axis(n, m):
 
 
 def _ball_sum(values, radius, method):
-    """Exact integer ball sums of ``values`` by the chosen method."""
-    if method == "auto":
-        method = "fft" if len(ball_runs(radius)) > AUTO_FFT_PAIRS else "runs"
+    """Exact integer ball sums of ``values`` by ``method`` ("runs" or "fft")."""
     return _ball_sum_runs(values, radius) if method == "runs" else _ball_sum_fft(values, radius)
 
 
@@ -214,129 +278,19 @@ def center_density(cld, radius, *, method="auto"):
         if not np.all((arr == 0) | (arr == 1)):
             raise CavisError("cld must hold only 0 and 1")
     bits = arr.view(np.uint8) if arr.dtype == np.bool_ else arr.astype(np.uint8)
-    sums = _ball_sum(bits, radius, method)
-    return _divide_by_counts(sums, radius, method)
-
-
-def _divide_by_counts(sums, radius, method):
-    """sums / n with n the in-lattice size of each cell's ball, exactly.
-
-    n only differs from the full ball's size within m cells of a face, so
-    everything is divided by the full size first (one contiguous pass) and
-    the cells near a face are then redone, plane by plane, with counts
-    gathered from the small stand-in lattice of :func:`_compressed_axis`.
-    """
-    m = ball_reach(radius)
-    axes = [_compressed_axis(n, m) for n in sums.shape]
-    counts = _ball_sum(np.ones(tuple(n for n, _ in axes), np.uint8), radius, method)
-    q = np.empty(sums.shape)
-    inner = [slice(m, n - m) if n > 2 * m else slice(0, 0) for n in sums.shape]
-    if all(sl.stop > sl.start for sl in inner):
-        np.divide(sums, float(counts[m, m, m]), out=q)
-    # the rest, disjointly: planes near an x face; else near a y face; else near a z face
-    for axis, n in enumerate(sums.shape):
-        for i in sorted(set(range(n)) - set(range(n)[inner[axis]])):
-            region = inner[:axis] + [slice(i, i + 1)] + [slice(None)] * (2 - axis)
-            stand_in = [idx[sl] for (_, idx), sl in zip(axes, region)]
-            np.divide(sums[tuple(region)], counts[np.ix_(*stand_in)], out=q[tuple(region)], dtype=np.float64)
-    return q
-
-
-def _compressed_axis(n, m):
-    """Map each index of an axis of length n to a stand-in in a short axis.
-
-    A cell's count of in-lattice neighbours along this axis only depends on
-    min(i, m) and min(n - 1 - i, m); an axis of length 2m+1 has every such
-    pair, so indices far from both ends all map to its middle.
-    """
-    if n <= 2 * m + 1:
-        return n, np.arange(n)
-    i = np.arange(n)
-    short = 2 * m + 1
-    stand_in = np.where(i < m, i, np.where(n - 1 - i < m, short - (n - i), m))
-    return short, stand_in
-
-
-def _ball_sum(values, radius, method):
-    """Exact integer ball sums of ``values`` by the chosen method."""
     if method == "auto":
         method = "fft" if len(ball_runs(radius)) > AUTO_FFT_PAIRS else "runs"
-    return _ball_sum_runs(values, radius) if method == "runs" else _ball_sum_fft(values, radius)
-
-
-def center_density(cld, radius, *, method="auto"):
-    """Centre density q of the metaball at every lattice point (eq. 7).
-
-    Parameters
-    ----------
-    cld : array_like, shape (nx, ny, nz)
-        The automaton's cloud bit: bool, or numbers that are all 0 or 1.
-    radius : float
-        Effective radius D in cells (world radius / spacing), > 0. Only
-        points at distance strictly less than D count; D <= 1 gives q = cld.
-    method : {"auto", "runs", "fft"}
-        How the ball sums are computed (see the module docstring); the
-        results are identical, ``"auto"`` picks the faster for ``radius``.
-
-    Returns
-    -------
-    numpy.ndarray of float64, shape (nx, ny, nz)
-        q in [0, 1]: the exact integer ball sum divided by the in-lattice
-        count n.
-
-    Raises
-    ------
-    CavisError
-        If ``cld`` is not a 3-D array of 0/1, ``radius`` is not a finite
-        number > 0, or ``method`` is unknown.
-
-    Examples
-    --------
-    >>> cld = np.zeros((5, 5, 5), bool); cld[2, 2, 2] = True
-    >>> float(center_density(cld, 1.5)[2, 2, 1])  # 1 of the 19 points within 1.5
-    0.05263157894736842
-    """
-    radius = check_radius(radius)
-    if method not in METHODS:
-        raise CavisError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
-    arr = np.asarray(cld)
-    if arr.ndim != 3 or 0 in arr.shape:
-        raise CavisError(f"cld must be a non-empty 3-D array, got shape {arr.shape}")
-    if arr.dtype.kind not in "biuf":
-        raise CavisError(f"cld must be bool or numbers, got dtype {arr.dtype}")
-    if arr.dtype.kind != "b":
-        if not np.all((arr == 0) | (arr == 1)):
-            raise CavisError("cld must hold only 0 and 1")
-    bits = arr.view(np.uint8) if arr.dtype == np.bool_ else arr.astype(np.uint8)
-    sums = _ball_sum(bits, radius, method)
-    return _divide_by_counts(sums, radius, method)
-
-
-def _divide_by_counts(sums, radius, method):
-    """sums / n with n the in-lattice size of each cell's ball, exactly.
-
-    n only differs from the full ball's size within m cells of a face, so
-    the interior is divided by one number and the boundary slabs by counts
-    gathered from the small stand-in lattice of :func:`_compressed_axis`.
-    """
     m = ball_reach(radius)
-    axes = [_compressed_axis(n, m) for n in sums.shape]
-    counts = _ball_sum(np.ones(tuple(n for n, _ in axes), np.uint8), radius, method)
-    q = np.empty(sums.shape)
-    inner = [np.arange(m, n - m) if n > 2 * m else np.arange(0) for n in sums.shape]
-    if all(len(ix) for ix in inner):
-        box = tuple(slice(m, n - m) for n in sums.shape)
-        np.divide(sums[box], counts[m, m, m], out=q[box], dtype=np.float64)
-    # the rest is three disjoint slabs: near an x face; else near a y face; else near a z face
-    everything = [np.arange(n) for n in sums.shape]
-    for axis in range(3):
-        near = np.setdiff1d(everything[axis], inner[axis])
-        if len(near) == 0:
-            continue
-        region = inner[:axis] + [near] + everything[axis + 1 :]
-        if not all(len(ix) for ix in region):
-            continue
-        cells = np.ix_(*region)
-        stand_in = np.ix_(*(idx[ix] for (_, idx), ix in zip(axes, region)))
-        q[cells] = np.divide(sums[cells], counts[stand_in], dtype=np.float64)
+    compressed = [_compressed_axis(n, m) for n in bits.shape]
+    counts = _ball_sum(np.ones(tuple(n for n, _ in compressed), np.uint8), radius, method)
+    stand_ins = [idx for _, idx in compressed]
+    nx, ny, nz = bits.shape
+    # runs: blocks of x-planes small enough to stay in cache; FFT: one block
+    step = max(1, BLOCK_CELLS // (ny * nz)) if method == "runs" else nx
+    q = np.empty(bits.shape)
+    for x0 in range(0, nx, step):
+        x1 = min(x0 + step, nx)
+        lo, hi = max(x0 - m, 0), min(x1 + m, nx)  # the block and its halo
+        sums = _ball_sum(bits[lo:hi], radius, method)[x0 - lo : x1 - lo]
+        _divide_block(sums, x0, counts, stand_ins, m, q[x0:x1])
     return q

@@ -2,8 +2,8 @@
 
 Eq. 6: ``rho(x) = sum over metaballs with |x - c_i| < D of q_i f(|x - c_i|, D)``.
 
-At arbitrary points the metaballs near each point come from a uniform grid
-of cells of side D (the caller's hash grid). On a grid whose spacing divides
+At arbitrary points the metaballs near each point come from the lattice
+itself (direct lookup, for sets on a lattice) or from k-d trees (any set). On a grid whose spacing divides
 the lattice spacing every metaball sees the same pattern of sample offsets,
 so the grid is a sum of shifted copies of the lattice's q times one weight
 each; it is done in two passes (along z, then over the (x, y) offsets that
@@ -20,36 +20,106 @@ import numpy as np
 
 from .wyvill import rim_fraction
 
-#: Points per chunk in :func:`density_at_points` (bounds the candidate-pair arrays).
-CHUNK = 32768
+#: Points per chunk in the point evaluators (bounds their temporary arrays).
+CHUNK = 1 << 16
 
 
-def density_at_points(hash_grid, q, radius, points):
-    """rho at (M, 3) points from the metaballs the hash grid finds near each.
+def _wyvill(u):
+    """f from u = 1 - r^2/D^2 (see :mod:`cavis.metaball.wyvill`)."""
+    return u * u * (5.0 + 4.0 * u) / 9.0
+
+
+class LatticeEvaluator:
+    """rho at points for metaballs on lattice points, by direct lattice lookup.
+
+    A point x (in cells) can only see lattice points i with
+    ``floor(x) - ceil(D) < i <= floor(x) + ceil(D)`` along each axis: at
+    most (2 ceil(D))^3 candidates, looked up in a zero-padded dense copy of
+    q without any search.
 
     Parameters
     ----------
-    hash_grid : object
-        Has ``candidates(points) -> (point index, metaball index)`` covering
-        every metaball within ``radius`` of each point, and ``centers``.
+    q : numpy.ndarray, shape (nx, ny, nz)
+        Centre densities on the lattice (0 where no metaball).
+    radius_cells : float
+        D / spacing.
+    origin : numpy.ndarray, shape (3,)
+    spacing : float
+    """
+
+    def __init__(self, q, radius_cells, origin, spacing):
+        self.reach = math.ceil(radius_cells)
+        self.pad = 2 * self.reach
+        self.q = np.pad(q, self.pad).ravel()
+        self.padded_shape = np.array(q.shape) + 2 * self.pad
+        self.strides = np.array([self.padded_shape[1] * self.padded_shape[2], self.padded_shape[2], 1])
+        self.shape = np.array(q.shape)
+        self.radius_sq = radius_cells * radius_cells
+        self.origin = origin
+        self.spacing = spacing
+
+    def __call__(self, points):
+        rho = np.zeros(len(points))
+        for start in range(0, len(points), CHUNK):
+            rho[start : start + CHUNK] = self._chunk(points[start : start + CHUNK])
+        return rho
+
+    def _chunk(self, points):
+        rho = np.zeros(len(points))
+        x = (points - self.origin) / self.spacing
+        base = np.floor(x)
+        # a point whose base lies beyond ceil(D) of the lattice along some axis sees nothing
+        near = np.all((base >= -self.reach) & (base <= self.shape - 1 + self.reach), axis=1)
+        idx = np.flatnonzero(near)
+        if len(idx) == 0:
+            return rho
+        frac = x[idx] - base[idx]
+        flat = (base[idx].astype(np.int64) + self.pad) @ self.strides
+        acc = np.zeros(len(idx))
+        offsets = range(1 - self.reach, self.reach + 1)
+        for a in offsets:
+            dx2 = (frac[:, 0] - a) ** 2
+            for b in offsets:
+                dxy2 = dx2 + (frac[:, 1] - b) ** 2
+                for c in offsets:
+                    r2 = dxy2 + (frac[:, 2] - c) ** 2
+                    hit = np.flatnonzero(r2 < self.radius_sq)
+                    if len(hit) == 0:
+                        continue
+                    qq = self.q[flat[hit] + (a * self.strides[0] + b * self.strides[1] + c)]
+                    acc[hit] += qq * _wyvill((self.radius_sq - r2[hit]) / self.radius_sq)
+        rho[idx] = acc
+        return rho
+
+
+class TreeEvaluator:
+    """rho at points for metaballs anywhere, pairs within D found by k-d trees.
+
+    Parameters
+    ----------
+    centers : numpy.ndarray, shape (N, 3)
     q : numpy.ndarray, shape (N,)
     radius : float
-    points : numpy.ndarray, shape (M, 3), float64
-
-    Returns
-    -------
-    numpy.ndarray of float64, shape (M,)
     """
-    rho = np.zeros(len(points))
-    for start in range(0, len(points), CHUNK):
-        chunk = points[start : start + CHUNK]
-        p, m = hash_grid.candidates(chunk)
-        if len(p) == 0:
-            continue
-        r = np.sqrt(np.sum((chunk[p] - hash_grid.centers[m]) ** 2, axis=1))
-        u = rim_fraction(r, radius)
-        rho[start : start + len(chunk)] = np.bincount(p, weights=q[m] * (u * u * (5.0 + 4.0 * u) / 9.0), minlength=len(chunk))
-    return rho
+
+    def __init__(self, centers, q, radius):
+        from scipy.spatial import cKDTree  # imported on first use: not needed for lattice sets
+
+        self.tree = cKDTree(centers)
+        self.tree_type = cKDTree
+        self.q = q
+        self.radius = radius
+
+    def __call__(self, points):
+        rho = np.zeros(len(points))
+        if self.tree.n == 0:
+            return rho
+        for start in range(0, len(points), CHUNK):
+            chunk = self.tree_type(points[start : start + CHUNK])
+            pairs = chunk.sparse_distance_matrix(self.tree, self.radius, output_type="ndarray")
+            u = rim_fraction(pairs["v"], self.radius)
+            rho[start : start + chunk.n] = np.bincount(pairs["i"], weights=self.q[pairs["j"]] * _wyvill(u), minlength=chunk.n)
+        return rho
 
 
 def _strict_reach(limit_sq):

@@ -8,7 +8,6 @@ be blended for frames between automaton steps (:meth:`MetaballSet.interpolate`).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,7 +15,7 @@ import numpy as np
 from ..errors import CavisError
 from ._validate import as_real_array, check_radius
 from .centre import center_density
-from .density import density_at_points, density_on_lattice_grid
+from .density import LatticeEvaluator, TreeEvaluator, density_on_lattice_grid
 from .wyvill import field_integral
 
 
@@ -122,7 +121,7 @@ class MetaballSet:
         self.q = _readonly(np.array(q, dtype=np.float64))
         self.lattice = None if lattice is None else LatticeGeometry.coerce(lattice)
         self.lattice_index = None if self.lattice is None else _readonly(self._index_on_lattice())
-        self._hash = None
+        self._evaluator = None
 
     def _index_on_lattice(self):
         lat = self.lattice
@@ -145,7 +144,7 @@ class MetaballSet:
         obj.lattice_index = _readonly(np.asarray(flat, dtype=np.int64))
         obj.centers = _readonly(lattice.positions(obj.lattice_index).astype(np.float64))
         obj.q = _readonly(np.asarray(q, dtype=np.float64))
-        obj._hash = None
+        obj._evaluator = None
         return obj
 
     @classmethod
@@ -263,6 +262,24 @@ class MetaballSet:
         """Integral of the density over all space: sum(q) times one metaball's integral."""
         return float(self.q.sum()) * field_integral(self.radius)
 
+    def q_lattice(self):
+        """The centre densities scattered onto the lattice (0 where no metaball).
+
+        Returns
+        -------
+        numpy.ndarray of float64, shape ``lattice.shape``
+
+        Raises
+        ------
+        CavisError
+            If the set has no lattice.
+        """
+        if self.lattice is None:
+            raise CavisError("q_lattice needs a set built on a lattice")
+        q = np.zeros(self.lattice.shape)
+        q.ravel()[self.lattice_index] = self.q
+        return q
+
     def density(self, points):
         """The density rho (eq. 6) at arbitrary points.
 
@@ -277,17 +294,24 @@ class MetaballSet:
 
         Notes
         -----
-        Metaballs are found through a uniform grid of cells of side D, so only
-        those in the 27 cells around a point are tested.
+        Only metaballs that can be within D are tested: for a set on a
+        lattice, the lattice points around each point (looked up directly);
+        otherwise pairs found by k-d trees.
         """
         pts = as_real_array(points, "points")
         single = pts.shape == (3,)
         pts = pts.reshape(1, 3) if single else pts
         if pts.ndim != 2 or pts.shape[1] != 3:
             raise CavisError(f"points must have shape (M, 3), got {pts.shape}")
-        if self._hash is None:
-            self._hash = _HashGrid(self.centers, self.radius)
-        rho = density_at_points(self._hash, self.q, self.radius, pts)
+        if not np.all(np.isfinite(pts)):
+            raise CavisError("points must be finite")
+        if self._evaluator is None:
+            if self.lattice is None:
+                self._evaluator = TreeEvaluator(self.centers, self.q, self.radius)
+            else:
+                lat = self.lattice
+                self._evaluator = LatticeEvaluator(self.q_lattice(), self.radius / lat.spacing, np.asarray(lat.origin), lat.spacing)
+        rho = self._evaluator(pts)
         return rho[0] if single else rho
 
     def density_grid(self, samples_per_cell=2):
@@ -317,58 +341,7 @@ class MetaballSet:
         if isinstance(samples_per_cell, bool) or not isinstance(samples_per_cell, (int, np.integer)) or samples_per_cell < 1:
             raise CavisError(f"samples_per_cell must be an integer >= 1, got {samples_per_cell!r}")
         lat = self.lattice
-        q = np.zeros(lat.shape)
-        q.ravel()[self.lattice_index] = self.q
-        values, margin = density_on_lattice_grid(q, self.radius / lat.spacing, int(samples_per_cell))
+        values, margin = density_on_lattice_grid(self.q_lattice(), self.radius / lat.spacing, int(samples_per_cell))
         step = lat.spacing / samples_per_cell
         origin = np.asarray(lat.origin) - margin * step
         return values, origin, step
-
-
-class _HashGrid:
-    """Metaball indices bucketed in cubic cells of side D (sorted by cell key)."""
-
-    def __init__(self, centers, radius):
-        self.radius = radius
-        self.centers = centers
-        if len(centers) == 0:
-            self.lo = np.zeros(3)
-            self.dims = np.ones(3, dtype=np.int64)
-        else:
-            self.lo = centers.min(axis=0)
-            self.dims = np.floor((centers.max(axis=0) - self.lo) / radius).astype(np.int64) + 1
-        keys = self.keys(self.cells(centers))
-        self.order = np.argsort(keys, kind="stable")
-        self.sorted_keys = keys[self.order]
-
-    def cells(self, points):
-        """Integer cell coordinates (M, 3) of points (may lie outside the grid)."""
-        with np.errstate(invalid="ignore", over="ignore"):
-            c = np.floor((points - self.lo) / self.radius)
-        return np.clip(np.nan_to_num(c, nan=-2.0), -2, self.dims + 1).astype(np.int64)
-
-    def keys(self, cells):
-        """Flat keys of in-grid cells; -1 for cells outside."""
-        inside = np.all((cells >= 0) & (cells < self.dims), axis=1)
-        flat = (cells[:, 0] * self.dims[1] + cells[:, 1]) * self.dims[2] + cells[:, 2]
-        return np.where(inside, flat, -1)
-
-    def candidates(self, points):
-        """Pairs (point index, metaball index) of metaballs in the 27 cells around each point."""
-        cells = self.cells(points)
-        pidx, midx = [], []
-        for off in np.ndindex(3, 3, 3):
-            keys = self.keys(cells + (np.array(off) - 1))
-            start = np.searchsorted(self.sorted_keys, keys, side="left")
-            stop = np.searchsorted(self.sorted_keys, keys, side="right")
-            count = np.where(keys >= 0, stop - start, 0)
-            total = int(count.sum())
-            if total == 0:
-                continue
-            p = np.repeat(np.arange(len(points)), count)
-            first = np.repeat(start - (np.cumsum(count) - count), count)
-            pidx.append(p)
-            midx.append(self.order[first + np.arange(total)])
-        if not pidx:
-            return np.zeros(0, np.int64), np.zeros(0, np.int64)
-        return np.concatenate(pidx), np.concatenate(midx)

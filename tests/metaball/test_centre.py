@@ -48,6 +48,19 @@ def test_matches_direct_loop(shape, D, method):
     np.testing.assert_array_equal(center_density(cld, D, method=method), direct(cld, D))
 
 
+def test_blocks_of_planes_agree_with_one_block(monkeypatch):
+    from cavis.metaball import centre
+
+    rng = np.random.default_rng(3)
+    cld = rng.random((11, 6, 5)) < 0.4
+    for D in (1.5, 2.0, 3.2):
+        whole = center_density(cld, D, method="runs")
+        monkeypatch.setattr(centre, "BLOCK_CELLS", 2 * 6 * 5)  # two x-planes per block
+        np.testing.assert_array_equal(center_density(cld, D, method="runs"), whole)
+        np.testing.assert_array_equal(whole, direct(cld, D))
+        monkeypatch.undo()
+
+
 def test_integer_and_float_inputs_agree():
     rng = np.random.default_rng(1)
     cld = rng.random((5, 6, 4)) < 0.5

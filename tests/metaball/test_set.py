@@ -66,6 +66,20 @@ def test_density_matches_brute_force(cloud):
     assert mset.density(pts[0]) == pytest.approx(ref[0], rel=1e-13)
 
 
+@pytest.mark.parametrize("radius_cells", [0.4, 1.0, 2.0, 2.83])
+def test_lattice_density_any_radius(radius_cells):
+    rng = np.random.default_rng(12)
+    cld = rng.random((6, 5, 4)) < 0.15
+    mset = MetaballSet.from_lattice(cld, 0.8 * radius_cells, spacing=0.8, origin=(1.0, -1.0, 0.5))
+    lo, hi = mset.bounds()
+    pts = rng.uniform(lo - 2, hi + 2, (4000, 3))
+    ref = brute_density(pts, mset.centers, mset.q, mset.radius)
+    np.testing.assert_allclose(mset.density(pts), ref, rtol=1e-13, atol=1e-14)
+    # the same set without its lattice takes the k-d tree path
+    loose = MetaballSet(mset.centers, mset.q, mset.radius)
+    np.testing.assert_allclose(loose.density(pts), ref, rtol=1e-13, atol=1e-14)
+
+
 def test_density_without_lattice():
     rng = np.random.default_rng(4)
     centers = rng.uniform(-3, 3, (200, 3))
@@ -183,6 +197,8 @@ def test_bad_queries(cloud):
     _, mset = cloud
     with pytest.raises(CavisError, match="points"):
         mset.density(np.zeros((4, 2)))
+    with pytest.raises(CavisError, match="finite"):
+        mset.density([[0.0, np.nan, 0.0]])
     for bad in (0, 1.5, True, "2"):
         with pytest.raises(CavisError, match="samples_per_cell"):
             mset.density_grid(bad)
