@@ -90,6 +90,9 @@ class CloudAutomaton:
     threads : int, optional
         Worker threads of the step kernel (default: one per core on lattices
         of two or more z-blocks).
+    block_words : int, optional
+        Words per plane in one z-block of the kernel (a tuning knob; default
+        :data:`cavis.automaton.rules.BLOCK_WORDS`).
 
     Attributes
     ----------
@@ -110,7 +113,9 @@ class CloudAutomaton:
     (11, 1)
     """
 
-    def __init__(self, shape=None, *, t_ext=None, boundary=None, seed=None, scene=None, threads=None):
+    def __init__(
+        self, shape=None, *, t_ext=None, boundary=None, seed=None, scene=None, threads=None, block_words=None
+    ):
         lattice = scene.lattice if scene is not None else None
         if shape is None:
             if lattice is None:
@@ -127,7 +132,13 @@ class CloudAutomaton:
         self._background = tuple(scene.seeding.background) if scene is not None else (0.0, 0.0, 0.0)
         self._spacing = lattice.spacing if lattice else 1.0
         self._origin = tuple(lattice.origin) if lattice else (0.0, 0.0, 0.0)
-        self._kernel = rules.StepKernel(self.shape, self.t_ext, self.boundary == "periodic-xy", threads=threads)
+        self._kernel = rules.StepKernel(
+            self.shape,
+            self.t_ext,
+            self.boundary == "periodic-xy",
+            threads=threads,
+            block_words=rules.BLOCK_WORDS if block_words is None else block_words,
+        )
         self._cur = self._kernel.allocate()
         self._nxt = self._kernel.allocate()
         self._general = False

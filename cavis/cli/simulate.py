@@ -1,0 +1,173 @@
+"""``cavis simulate``: run the cloud automaton and save its state."""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+from ..errors import CavisError
+from ..scene import BOUNDARIES, default_scene, load_scene
+
+DESCRIPTION = """\
+Run the cloud automaton N steps and save the final state.
+
+  cavis simulate --init STATE.npz --steps N [--t-ext T] [--boundary B] --out OUT.npz
+      start from a saved state; without --scene every probability is 0 and
+      the run is deterministic
+  cavis simulate --scene SCENE.toml --steps N --out OUT.npz [--save-every K]
+      the scene gives shape, T_ext, boundary, seed and the control points
+      (neither --init nor --scene: the built-in paper scene, 80 x 80 x 10)
+
+--t-ext, --boundary and --seed override the scene's values. With both --init
+and --scene the state's shape must be the scene's.
+
+State files (--init, --out): one .npz with boolean arrays hum, act, cld, ext
+of one shape (nx, ny, nz) and optionally an integer array age (0 where
+absent); the output always holds age (uint16).
+
+Series file (--save-every K): the states at steps 0, K, 2K, ... <= N in one
+compressed .npz (default: OUT with the suffix .series.npz): "format"
+("cavis-series-1"), "shape" (nx, ny, nz), "steps" (m,), hum/act/cld/ext as
+packed uint64 bit-planes (m, nz, ny, ceil(nx/64)) (cell x is bit x % 64 of
+word x // 64), "age" as packed bit-planes (m, nb, nz, ny, ceil(nx/64)) of its
+binary digits. Read it with cavis.automaton.load_series.
+
+Bad input is reported in one line with exit code 2, before anything is
+written; files are written atomically.
+"""
+
+
+def add_parser(sub):
+    """Register ``cavis simulate``."""
+    p = sub.add_parser(
+        "simulate",
+        help="run the cloud automaton and save its state",
+        description=DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    # values are checked in run(), so that every bad input is one line and exit code 2
+    p.add_argument("--init", metavar="STATE.npz", help="start from this state")
+    p.add_argument("--scene", metavar="SCENE.toml", help="scene file (default: the built-in paper scene)")
+    p.add_argument("--steps", metavar="N", help="number of steps (>= 0), required")
+    p.add_argument("--t-ext", metavar="T", help="cloud lifetime T_ext (>= 0)")
+    p.add_argument("--boundary", metavar="B", help=f"boundary: {' or '.join(BOUNDARIES)}")
+    p.add_argument("--seed", metavar="SEED", help="random seed (integer)")
+    p.add_argument("--out", metavar="OUT.npz", help="where to write the final state, required")
+    p.add_argument("--save-every", metavar="K", help="also keep the state of every K-th step (K >= 1)")
+    p.add_argument("--series", metavar="SERIES.npz", help="series file of --save-every (default: OUT.series.npz)")
+    p.set_defaults(func=run)
+
+
+def _integer(text, option, minimum):
+    try:
+        value = int(text)
+    except (TypeError, ValueError):
+        raise CavisError(f"{option} must be an integer, got {text!r}") from None
+    if minimum is not None and value < minimum:
+        raise CavisError(f"{option} must be >= {minimum}, got {value}")
+    return value
+
+
+def available_memory():
+    """Bytes of memory available to a new allocation (``MemAvailable``, else free pages)."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+
+
+def _gib(n):
+    return f"{n / 2**30:.3g} GiB"
+
+
+def _check_memory(shape, t_ext, *, snapshots, loading, controls):
+    from ..automaton import estimate_bytes
+    from ..automaton.bitplane import words_per_row
+
+    nx, ny, nz = shape
+    cells = nx * ny * nz
+    need = estimate_bytes(shape, t_ext)
+    if loading:
+        need += 5 * cells  # the state file's arrays as loaded
+    if controls:
+        need += 48 * cells  # the probability field on its support (at most every cell)
+    need += snapshots * (4 + max(1, t_ext).bit_length()) * words_per_row(nx) * ny * nz * 8
+    have = available_memory()
+    if need > have:
+        raise CavisError(
+            f"lattice {nx}x{ny}x{nz} needs about {_gib(need)} of memory, only {_gib(have)} available"
+        )
+
+
+def run(args):
+    """Run ``cavis simulate``; return the exit code."""
+    from ..automaton import CloudAutomaton
+    from ..automaton.io import inspect_state, load_state, pack_state, save_packed_series, save_state
+
+    if args.steps is None:
+        raise CavisError("--steps N is required")
+    if args.out is None:
+        raise CavisError("--out OUT.npz is required")
+    steps = _integer(args.steps, "--steps", 0)
+    t_ext = None if args.t_ext is None else _integer(args.t_ext, "--t-ext", 0)
+    seed = None if args.seed is None else _integer(args.seed, "--seed", 0)
+    every = None if args.save_every is None else _integer(args.save_every, "--save-every", 1)
+    if args.boundary is not None and args.boundary not in BOUNDARIES:
+        raise CavisError(f"unknown boundary {args.boundary!r} (known: {', '.join(BOUNDARIES)})")
+    out = Path(args.out)
+    if out.is_dir():
+        raise CavisError(f"--out {str(out)!r} is a directory")
+    series = None
+    if every is not None:
+        series = Path(args.series) if args.series else out.with_name(out.name.removesuffix(".npz") + ".series.npz")
+        if series.resolve() == out.resolve():
+            raise CavisError("--series must differ from --out")
+    elif args.series:
+        raise CavisError("--series needs --save-every K")
+
+    scene = load_scene(args.scene) if args.scene else (None if args.init else default_scene())
+    if args.init:
+        shape = inspect_state(args.init)
+        if scene is not None and tuple(scene.lattice.shape) != shape:
+            raise CavisError(
+                f"state {args.init!r} has shape {shape}, the scene's lattice.shape is {tuple(scene.lattice.shape)}"
+            )
+    else:
+        shape = tuple(scene.lattice.shape)
+    effective_t_ext = t_ext if t_ext is not None else (scene.lattice.t_ext if scene else 0)
+    if effective_t_ext < 0 or effective_t_ext > 65535:
+        raise CavisError(f"--t-ext must be in [0, 65535], got {effective_t_ext}")
+    _check_memory(
+        shape,
+        effective_t_ext,
+        snapshots=0 if every is None else steps // every + 1,
+        loading=bool(args.init),
+        controls=bool(scene and scene.seeding.control),
+    )
+
+    ca = CloudAutomaton(shape, t_ext=t_ext, boundary=args.boundary, seed=seed, scene=scene)
+    if args.init:
+        ca.set_state(**load_state(args.init))
+    kept_steps, kept = [], []
+    for t in range(steps + 1):
+        if t:
+            ca.step()
+        if every is not None and t % every == 0:
+            kept_steps.append(t)
+            kept.append(pack_state(ca.state()))
+    state = ca.state()
+    if series is not None:
+        save_packed_series(series, shape, kept_steps, kept)
+    save_state(out, state)
+    cover = float(state["cld"].any(axis=2).mean())
+    print(
+        f"cavis simulate: {steps} steps of {'x'.join(map(str, shape))} (T_ext {ca.t_ext}, {ca.boundary}): "
+        f"{int(state['cld'].sum())} cloud cells, cloud cover {100 * cover:.1f} %; wrote {out}"
+        + (f" and {len(kept)} states to {series}" if series is not None else "")
+    )
+    return 0

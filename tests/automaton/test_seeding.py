@@ -1,0 +1,141 @@
+"""Seeding: fractions match p, p = 0 draws nothing, locked cells are skipped, seeds repeat."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cavis.automaton import CloudAutomaton
+from cavis.automaton.control import controls_at, evaluate
+from cavis.automaton.seeding import SeedPlan, bernoulli_positions
+from cavis.scene import ControlPoint, Keyframe, Lattice, Scene, Seeding
+
+
+def _scene(shape, background=(0.0, 0.0, 0.0), control=(), t_ext=0, seed=1):
+    return Scene(lattice=Lattice(shape=shape, t_ext=t_ext), seeding=Seeding(seed=seed, background=background, control=control))
+
+
+def _within(count, n, p, sigmas=5.0):
+    return abs(count - n * p) <= sigmas * np.sqrt(n * p * (1 - p)) + 1
+
+
+@pytest.mark.parametrize("p", [0.0, 1e-4, 0.03, 0.5, 1.0])
+def test_bernoulli_positions(p):
+    rng = np.random.default_rng(5)
+    n = 200_000
+    pos = bernoulli_positions(rng, n, p)
+    assert pos.dtype == np.int64
+    assert (np.diff(pos) > 0).all() and (len(pos) == 0 or (pos[0] >= 0 and pos[-1] < n))
+    assert _within(len(pos), n, p)
+    if 0 < p < 1:  # gaps are geometric: their mean is 1 / p
+        gaps = np.diff(pos)
+        assert abs(gaps.mean() * p - 1) < 5 * np.sqrt(1 - p) / np.sqrt(len(gaps))
+
+
+def test_seeded_fractions_match_the_background():
+    shape = (64, 50, 20)
+    ca = CloudAutomaton(scene=_scene(shape, background=(0.2, 0.05, 0.01)))
+    s = ca.state()  # seeded once at the start
+    n = np.prod(shape)
+    for name, p in (("hum", 0.2), ("act", 0.05), ("ext", 0.01)):
+        assert _within(int(s[name].sum()), n, p), name
+    assert not s["cld"].any()
+
+
+def test_non_uniform_field_is_reached_by_thinning():
+    shape = (12, 12, 4)
+    control = (
+        ControlPoint((Keyframe(position=(3, 3, 1), p_hum=0.6, p_act=0.1, p_ext=0.0, radius=4.0),)),
+        ControlPoint((Keyframe(position=(9, 8, 2), p_hum=0.05, p_act=0.3, p_ext=0.2, radius=5.0),)),
+    )
+    field = evaluate(controls_at(control, 0), (0.02, 0.0, 0.01), shape)
+    plan = SeedPlan(field)
+    rng = np.random.default_rng(11)
+    trials = 3000
+    counts = np.zeros((3, np.prod(shape)))
+    for _ in range(trials):
+        for ch, cells in enumerate(plan.draw(rng)):
+            assert len(np.unique(cells)) == len(cells)
+            counts[ch, cells] += 1
+    want = field.dense().transpose(2, 1, 0, 3).reshape(-1, 3).T  # flat x + nx (y + ny z)
+    sd = np.sqrt(want * (1 - want) / trials) + 1e-9
+    z = np.abs(counts / trials - want) / sd
+    assert z.max() < 5.5
+    assert (counts[want == 0] == 0).all()  # p = 0 cells are never chosen
+
+
+def test_zero_probability_draws_nothing_and_uses_no_random_numbers():
+    shape = (40, 40, 8)
+    control = (ControlPoint((Keyframe(position=(5, 5, 5), radius=3.0),)),)  # all p = 0
+    ca = CloudAutomaton(scene=_scene(shape, control=control))
+    before = ca._rng.bit_generator.state
+    z = np.zeros(shape, bool)
+    ca.set_state(hum=~z, act=z, cld=z, ext=z)
+    ca.step(5)
+    assert ca._rng.bit_generator.state == before
+    assert not ca.state()["act"].any()
+
+
+def test_seeded_cells_lie_in_the_support():
+    shape = (60, 60, 6)
+    control = (ControlPoint((Keyframe(position=(10, 10, 2), p_hum=0.5, p_act=0.5, p_ext=0.5, radius=3.0),)),)
+    ca = CloudAutomaton(scene=_scene(shape, control=control))
+    s = ca.state()
+    grid = np.stack(np.meshgrid(*map(np.arange, shape), indexing="ij"), axis=-1)
+    near = np.linalg.norm(grid - np.array([10, 10, 2]), axis=-1) < 3.0
+    for name in ("hum", "act", "ext"):
+        assert s[name].any() and not (s[name] & ~near).any()
+
+
+def test_locked_cells_are_not_seeded():
+    shape = (30, 30, 6)
+    t_ext = 4
+    ca = CloudAutomaton(scene=_scene(shape, background=(0.5, 0.5, 0.5), t_ext=t_ext))
+    z = np.zeros(shape, bool)
+    cld = z.copy()
+    cld[:, :15] = True  # fresh clouds, locked for t_ext steps
+    ca.set_state(hum=z, act=z, cld=cld, ext=z)
+    for _ in range(t_ext - 1):
+        ca.step()
+        s = ca.state()
+        assert not (s["hum"] | s["act"] | s["ext"])[:, :15].any()
+        assert s["hum"][:, 15:].any()
+    ca.step()  # age reaches t_ext: unlocked, seeded again
+    assert ca.state()["hum"][:, :15].any()
+
+
+def test_same_seed_same_states_other_seed_other_states():
+    shape = (32, 32, 8)
+    control = (
+        ControlPoint(
+            (
+                Keyframe(step=0, position=(5, 5, 2), p_hum=0.3, p_act=0.01, p_ext=0.005, radius=8.0),
+                Keyframe(step=10, position=(25, 20, 3), p_hum=0.2, p_act=0.02, p_ext=0.01, radius=10.0),
+            )
+        ),
+    )
+    runs = []
+    for seed in (4, 4, 5):
+        ca = CloudAutomaton(scene=_scene(shape, control=control, t_ext=3, seed=seed))
+        ca.step(12)
+        runs.append(ca.state())
+    for key in runs[0]:
+        np.testing.assert_array_equal(runs[0][key], runs[1][key])
+    assert any((runs[0][k] != runs[2][k]).any() for k in ("hum", "act", "cld", "ext"))
+
+
+def test_moving_point_moves_the_field():
+    shape = (40, 8, 2)
+    control = (
+        ControlPoint(
+            (
+                Keyframe(step=0, position=(5, 4, 0), p_hum=1.0, radius=3.0),
+                Keyframe(step=10, position=(35, 4, 0), p_hum=1.0, radius=3.0),
+            )
+        ),
+    )
+    ca = CloudAutomaton(scene=_scene(shape, control=control))
+    assert np.argwhere(ca.state()["hum"])[:, 0].max() < 8
+    for t, x in ((0, 5), (5, 20), (10, 35), (15, 35)):
+        p = ca.field(t).dense()[..., 0]
+        assert p[x, 4, 0] == 1.0 and p[x - 3, 4, 0] == 0.0 and p[x + 3 if x + 3 < 40 else x - 3, 4, 0] == 0.0
