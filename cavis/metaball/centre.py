@@ -9,20 +9,22 @@ The sum over a ball is computed exactly in integers and divided once.  Two
 methods give identical results:
 
 ``"runs"``
-    The ball is a union of x-runs, one per (dy, dz) offset with
-    dy^2 + dz^2 < D^2, of half-width h = the largest integer with
-    h^2 < D^2 - dy^2 - dz^2.  A run sum is a difference of two prefix sums
-    along x, so the cost per cell is one subtraction per distinct h plus one
-    addition per (dy, dz) pair: O(D^2) instead of the O(D^3) of a direct
-    convolution.
+    Shifted additions of small unsigned integers, in blocks of x-planes
+    that stay in cache.  The ball is a union of x-runs, one per (dy, dz)
+    with dy^2 + dz^2 < D^2, of half-width h(|dy|, |dz|) = the largest
+    integer with h^2 < D^2 - dy^2 - dz^2.  Run sums for h = 0..m (m the
+    ball's reach) cost two additions each; the disc at each |dz| sums the
+    runs over dy (discs with the same profile built once); the ball sums
+    the discs over dz.  About pi D^2 / 2 additions per cell, instead of the
+    4/3 pi D^3 multiply-adds of a direct convolution.
 ``"fft"``
     A zero-padded FFT convolution with the ball, rounded to the nearest
     integer (exact while the sums are far below 2^52): O(log N) per cell,
     the better choice for large radii.
 
-The count n only depends on how far a cell is from each face (up to the
-ball's reach), so it is computed on a lattice of at most (2m+1)^3 cells and
-gathered back.
+The count n only depends on how far a cell is from each face (up to m), so
+it is computed on a stand-in lattice of at most (2m+1)^3 cells and gathered
+back, broadcast along z.
 """
 
 from __future__ import annotations

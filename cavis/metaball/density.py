@@ -7,8 +7,8 @@ itself (direct lookup, for sets on a lattice) or from k-d trees (any set). On a 
 the lattice spacing every metaball sees the same pattern of sample offsets,
 so the grid is a sum of shifted copies of the lattice's q times one weight
 each; it is done in two passes (along z, then over the (x, y) offsets that
-share a weight pattern), every term the same product ``q_i f`` the direct sum
-uses, so the result equals direct evaluation to rounding.
+share a weight pattern), every term the same product ``q_i f`` the direct
+sum uses, so the result equals direct evaluation to rounding.
 """
 
 from __future__ import annotations
@@ -178,12 +178,14 @@ def density_on_lattice_grid(q, radius_cells, samples_per_cell):
                 groups[a * a + b * b].append((a, b))
     pz = s * (nz - 1) + 1 + 2 * g
     column = np.empty((nx, ny, pz))
+    scaled = np.empty_like(q)
     z0 = s * lo[2]
     for rho2, pairs in groups.items():
         column.fill(0.0)
         for c in range(-reach, reach + 1):
             if rho2 + c * c < reach_sq:
-                column[:, :, g + c : g + c + s * (nz - 1) + 1 : s] += weight(rho2 + c * c) * q
+                np.multiply(q, weight(rho2 + c * c), out=scaled)
+                column[:, :, g + c : g + c + s * (nz - 1) + 1 : s] += scaled
         for a, b in pairs:
             xa = s * lo[0] + g + a
             yb = s * lo[1] + g + b
