@@ -290,7 +290,7 @@ class MetaballSet:
 
         Returns
         -------
-        numpy.ndarray of float64, shape (M,) (or a 0-d array for one point)
+        numpy.ndarray of float64, shape (M,); a numpy float for one point of shape (3,)
 
         Notes
         -----
