@@ -145,7 +145,8 @@ class NumpyBillboardRenderer:
         Billboards are evaluated in groups of equal screen-box size as dense
         (m, h, w) arrays (no per-pixel gathers); fragments outside the
         square, behind the eye, in front of the near plane, or with
-        R = 0 and A = 1 (outside the disc) are dropped.
+        R = 0 and A = 1 (outside the disc; analytic mode tests the disc
+        directly) are dropped.
 
         Returns
         -------
@@ -164,41 +165,45 @@ class NumpyBillboardRenderer:
         coef = self._coefficients(c, n, u, v)
         ndc_x, ndc_y = cam.pixel_ndc()
         hx, hy = cam.half_extent
-        big_x, big_y = ndc_x * hx, ndc_y * hy
+        big_x, big_y = (ndc_x * hx).astype(np.float32), (ndc_y * hy).astype(np.float32)
         live = np.flatnonzero(count > 0)
         size_key = w[live] * (cam.height + 1) + h[live]
         by_size = live[np.argsort(size_key, kind="stable")]
         starts = np.flatnonzero(np.r_[True, np.diff(np.sort(size_key)) != 0])
-        keys, rs, las, bbs = [], [], [], []
+        analytic = textures.levels is None
+        keys, xs, ys, bbs = [], [], [], []
         for group in np.split(by_size, starts[1:]) if len(live) else []:
             gw, gh = int(w[group[0]]), int(h[group[0]])
-            cols = c0[group][:, None] + np.arange(gw)
-            rows = r0[group][:, None] + np.arange(gh)
+            cols = c0[group][:, None] + np.arange(gw)  # (m, w)
+            rows = r0[group][:, None] + np.arange(gh)  # (m, h)
             bx = big_x[cols][:, None, :]
             by = big_y[rows][:, :, None]
-            k = coef[:, group][:, :, None, None]
-            if cam.perspective:
-                nd = k[0] + k[1] * bx + k[2] * by
-                with np.errstate(divide="ignore", invalid="ignore"):
+            k = coef[:, group][:, :, None, None].astype(np.float32)  # fragment geometry in float32, as on a GPU
+            with np.errstate(divide="ignore", invalid="ignore"):
+                if cam.perspective:
+                    nd = (k[0] + k[2] * by) + k[1] * bx
                     depth = k[9] / nd
-                x = depth * (k[3] + k[4] * bx + k[5] * by)
-                y = depth * (k[6] + k[7] * bx + k[8] * by)
-                keep = nd < 0.0
+                    x = depth * ((k[3] + k[5] * by) + k[4] * bx)
+                    y = depth * ((k[6] + k[8] * by) + k[7] * bx)
+                    keep = (nd < 0.0) & (depth >= cam.near)
+                else:
+                    depth = ((k[9] - k[2] * by) - k[1] * bx) / k[0]
+                    x = (k[10] + k[5] * by) + k[4] * bx + depth * k[3]
+                    y = (k[11] + k[8] * by) + k[7] * bx + depth * k[6]
+                    keep = (k[0] < 0.0) & (depth >= cam.near)
+            if analytic:  # outside the disc R = 0 and A = 1: nothing to draw; R depends on s only
+                s2 = x * x + y * y
+                keep &= s2 < radius * radius
+                xs.append(s2[keep])
             else:
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    depth = (k[9] - k[1] * bx - k[2] * by) / k[0]
-                x = k[10] + k[4] * bx + k[5] * by + depth * k[3]
-                y = k[11] + k[7] * bx + k[8] * by + depth * k[6]
-                keep = np.broadcast_to(k[0] < 0.0, depth.shape)
-            keep = keep & (depth >= cam.near) & (np.abs(x) <= radius) & (np.abs(y) <= radius)
-            r, log_a = textures.sample(q[group][:, None, None], x, y)
-            keep &= (r > 0.0) | (log_a < 0.0)
-            pixel = rows[:, :, None] * cam.width + cols[:, None, :]
-            number = offset[group][:, None, None] + np.arange(gh * gw).reshape(gh, gw)
-            keys.append(((pixel << 32) | number)[keep])
-            rs.append(r[keep])
-            las.append(log_a[keep])
-            bbs.append(np.broadcast_to(group[:, None, None], keep.shape)[keep])
+                keep &= (np.abs(x) <= radius) & (np.abs(y) <= radius)
+                xs.append(x[keep])
+                ys.append(y[keep])
+            # key = pixel << 32 | fragment number, summed from a per-row and a per-column part
+            row_part = ((rows * cam.width) << 32) + offset[group][:, None] + np.arange(gh) * gw
+            col_part = (cols << 32) + np.arange(gw)
+            keys.append((row_part[:, :, None] + col_part[:, None, :])[keep])
+            bbs.append(np.repeat(group, keep.reshape(len(group), -1).sum(axis=1)))
         if not keys:
             empty = np.zeros(0)
             return empty.astype(np.int64), empty.astype(np.int64), empty, empty
@@ -207,7 +212,15 @@ class NumpyBillboardRenderer:
         where = np.empty(int(count.sum()), dtype=np.int64)  # fragment number -> position in `key`
         where[key & 0xFFFFFFFF] = np.arange(len(key))
         perm = where[sorted_key & 0xFFFFFFFF]
-        return sorted_key >> 32, np.concatenate(bbs)[perm], np.concatenate(rs)[perm], np.concatenate(las)[perm]
+        pix, bb = sorted_key >> 32, np.concatenate(bbs)[perm]
+        if analytic:
+            r, log_a = textures.sample_radial(q[bb], np.sqrt(np.concatenate(xs)[perm].astype(np.float64)))
+        else:  # texels at the square's corners may be R = 0, A = 1
+            x = np.concatenate(xs)[perm].astype(np.float64)
+            r, log_a = textures.sample(q[bb], x, np.concatenate(ys)[perm].astype(np.float64))
+            seen = (r > 0.0) | (log_a < 0.0)
+            pix, bb, r, log_a = pix[seen], bb[seen], r[seen], log_a[seen]
+        return pix, bb, r, log_a
 
 
 def composite(pix, log_a, r, bb, intensity, background):
@@ -247,6 +260,6 @@ def composite(pix, log_a, r, bb, intensity, background):
     weight = r * np.exp(np.minimum(cum[seg_end] - cum, 0.0))  # R times the A drawn after it
     total = np.diff(np.r_[0.0, cum[last]])  # sum of log A over the pixel
     out[pix[last]] *= np.exp(np.minimum(total, 0.0))[:, None]
-    for ch in range(3):
-        out[:, ch] += np.bincount(pix, weights=weight * intensity[bb, ch], minlength=n_pix)
+    for ch, channel in enumerate(np.ascontiguousarray(intensity.T)):
+        out[:, ch] += np.bincount(pix, weights=weight * channel[bb], minlength=n_pix)
     return out

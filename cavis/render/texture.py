@@ -73,6 +73,11 @@ class BillboardTextures:
             self.r_textures = np.asarray(r, dtype=np.float64)
             self.a_textures = np.asarray(a, dtype=np.float64)
 
+    def sample_radial(self, q, s):
+        """Analytic mode only: R and log A at distance ``s`` from the centre (see :meth:`sample`)."""
+        r = q * metaball.chord_integral(s, self.radius)
+        return r, np.maximum(-self.kappa * r, LOG_A_MIN)
+
     def sample(self, q, x, y):
         """R and log A of billboards of centre density ``q`` at in-plane offsets ``(x, y)``.
 
@@ -90,8 +95,7 @@ class BillboardTextures:
             float64, broadcast shape of the inputs; ``log_a`` <= 0, >= :data:`LOG_A_MIN`.
         """
         if self.levels is None:
-            r = q * metaball.chord_integral(np.hypot(x, y), self.radius)
-            return r, np.maximum(-self.kappa * r, LOG_A_MIN)
+            return self.sample_radial(q, np.hypot(x, y))
         level, _ = metaball.quantize_q(q, self.levels)
         u = 0.5 * (x / self.radius + 1.0)
         v = 0.5 * (y / self.radius + 1.0)
