@@ -16,36 +16,35 @@ NEIGHBOURS = (
 )  # fmt: skip
 
 
-def shifted(v, axis, d, wrap):
-    """Return ``u`` with ``u[..i..] = v[..i + d..]`` along ``axis``; outside reads 0 unless ``wrap``."""
+def _or_shifted(out, v, axis, d, wrap):
+    """``out |= u`` with ``u[..i..] = v[..i + d..]`` along ``axis``; outside reads 0 unless ``wrap``."""
     if wrap:
-        return np.roll(v, -d, axis=axis)
+        out |= np.roll(v, -d, axis=axis)
+        return
     n = v.shape[axis]
-    u = np.zeros_like(v)
     if abs(d) >= n:
-        return u
+        return
     dst = [slice(None)] * 3
     src = [slice(None)] * 3
     if d > 0:
         dst[axis], src[axis] = slice(0, n - d), slice(d, n)
     else:
         dst[axis], src[axis] = slice(-d, n), slice(0, n + d)
-    u[tuple(dst)] = v[tuple(src)]
-    return u
+    out[tuple(dst)] |= v[tuple(src)]
 
 
 def neighbour_or(v, periodic):
     """The 11-neighbour OR f(v) of a boolean lattice (nx, ny, nz)."""
     out = np.zeros_like(v)
     for axis, d in NEIGHBOURS:
-        out |= shifted(v, axis, d, periodic and axis < 2)
+        _or_shifted(out, v, axis, d, periodic and axis < 2)
     return out
 
 
 def step(state, t_ext=0, boundary="zero"):
     """One step of the rules; ``state`` holds bool ``hum, act, cld, ext`` and integer ``age``."""
     hum, act, cld, ext = (state[k] for k in ("hum", "act", "cld", "ext"))
-    age = state["age"].astype(np.int64)
+    age = np.asarray(state["age"])
     periodic = boundary == "periodic-xy"
     locked = cld & (age < t_ext)
     free = ~locked

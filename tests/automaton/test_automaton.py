@@ -69,3 +69,15 @@ def test_set_state_refuses_bad_arrays():
 def test_memory_estimate_grows_with_the_lattice():
     small, big = estimate_bytes((80, 80, 10)), estimate_bytes((800, 800, 100))
     assert 6 * 80 * 80 * 10 < small < big and big > 500 * small
+
+
+def test_example_scene_has_moving_points_and_makes_clouds():
+    from pathlib import Path
+
+    from cavis.scene import load_scene
+
+    scene = load_scene(Path(__file__).parents[2] / "examples" / "scene.toml")
+    assert any(len(cp.keyframes) > 1 for cp in scene.seeding.control)
+    ca = CloudAutomaton(scene=scene)
+    ca.step(25)
+    assert 0.02 < ca.state()["cld"].any(axis=2).mean() < 0.6

@@ -1,0 +1,137 @@
+"""``cavis bench ca``: cell-updates per second of the bit-plane step and of the boolean reference.
+
+For each lattice size and T_ext in (5, 0): the full rules (growth,
+extinction, lifetime; no seeding) from a realistic random state, then the
+step with seeding at p = 1e-3 for hum, act and ext everywhere. Every figure
+is the median of several repetitions, all taken in one run, so the ratios
+hold even on a busy machine. The boolean reference is
+``tests/automaton/reference.py`` of a source checkout (one bool per cell,
+slicing and bitwise operators).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import CavisError
+from .machine import describe
+
+SIZES = ((80, 80, 10), (256, 256, 64), (512, 512, 64))
+TARGETS = (
+    "targets (2 cores): 256x256x64 T_ext 5 >= 3e9 cell-updates/s and >= 15x the reference; "
+    "512x512x64 >= 2e9; seeding at p = 1e-3 <= +50 % of a step"
+)
+
+
+def add_arguments(parser):
+    """Options of ``cavis bench ca``."""
+    parser.add_argument("--quick", action="store_true", help="fewer repetitions, sizes up to 256x256x64")
+    parser.add_argument("--repeats", type=int, default=None, help="repetitions per figure (default 7, quick 3)")
+    parser.add_argument("--sizes", default=None, help="comma-separated NXxNYxNZ (default: 80x80x10,256x256x64,512x512x64)")
+    parser.add_argument("--threads", type=int, default=None, help="kernel threads (default: one per core)")
+    parser.add_argument("--no-reference", action="store_true", help="skip the boolean reference")
+
+
+def _load_reference():
+    path = Path(__file__).resolve().parents[2] / "tests" / "automaton" / "reference.py"
+    if not path.is_file():
+        return None
+    spec = importlib.util.spec_from_file_location("cavis_bench_reference", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _sizes(text):
+    if text is None:
+        return None
+    try:
+        return [tuple(int(v) for v in item.lower().split("x")) for item in text.split(",")]
+    except ValueError:
+        raise CavisError(f"--sizes: expected NXxNYxNZ[,...], got {text!r}") from None
+
+
+def realistic_state(shape, t_ext, seed=0):
+    """A random state with the densities of a developed cloud field, reachable by the rules."""
+    rng = np.random.default_rng(seed)
+    state = {
+        "hum": rng.random(shape) < 0.4,
+        "act": rng.random(shape) < 0.02,
+        "cld": rng.random(shape) < 0.15,
+        "ext": rng.random(shape) < 0.02,
+        "age": rng.integers(0, t_ext + 1, shape).astype(np.uint16),
+    }
+    locked = state["cld"] & (state["age"] < t_ext)
+    for name in ("hum", "act", "ext"):
+        state[name] &= ~locked  # a locked cell is a fresh cloud
+    return state
+
+
+def _median_seconds(fn, repeats, per):
+    """Median over ``repeats`` of the seconds per call of ``fn`` (called ``per`` times a repeat)."""
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(per):
+            fn()
+        times.append((time.perf_counter() - t0) / per)
+    return statistics.median(times)
+
+
+def run(args):
+    """Run the benchmark and print the table."""
+    from ..automaton import CloudAutomaton
+    from ..scene import Lattice, Scene, Seeding
+
+    print(describe())
+    repeats = args.repeats or (3 if args.quick else 7)
+    sizes = _sizes(args.sizes) or (SIZES[:2] if args.quick else SIZES)
+    reference = None if args.no_reference else _load_reference()
+    if reference is None and not args.no_reference:
+        print("boolean reference not found (needs a source checkout with tests/); bit-plane figures only")
+    print(f"median of {repeats} repetitions; cell-updates per second (cells x steps / s)")
+    print(f"{'lattice':>12} {'T_ext':>5} {'bit-plane':>11} {'reference':>11} {'ratio':>7}")
+    for shape in sizes:
+        cells = int(np.prod(shape))
+        per = max(1, int(2e7 // cells))
+        for t_ext in (5, 0):
+            start = realistic_state(shape, t_ext)
+            ca = CloudAutomaton(shape, t_ext=t_ext, threads=args.threads)
+            ca.set_state(**start)
+            ca.step(2)  # warm the caches and the thread pool
+            fast = cells / _median_seconds(ca.step, repeats, per)
+            line = f"{'x'.join(map(str, shape)):>12} {t_ext:>5} {fast:>11.3g}"
+            if reference is not None:
+                ref_state = dict(start)
+                slow = cells / _median_seconds(
+                    lambda: reference.step(ref_state, t_ext, "zero"), max(3, repeats // 2), max(1, per // 20)
+                )
+                line += f" {slow:>11.3g} {fast / slow:>6.1f}x"
+            print(line, flush=True)
+        # seeding at p = 1e-3 everywhere: the same step with and without it
+        p = 1e-3
+        scene = Scene(lattice=Lattice(shape=shape, t_ext=5), seeding=Seeding(seed=1, background=(p, p, p)))
+        seeded = CloudAutomaton(scene=scene, threads=args.threads)
+        plain = CloudAutomaton(shape, t_ext=5, threads=args.threads)
+        start = realistic_state(shape, 5)
+        seeded.set_state(**start)
+        plain.set_state(**start)
+        seeded.step(2)
+        plain.step(2)
+        base, extra = [], []
+        for _ in range(repeats):  # interleaved, so load changes hit both alike
+            base.append(_median_seconds(plain.step, 1, per))
+            extra.append(_median_seconds(seeded.step, 1, per))
+        b, s = statistics.median(base), statistics.median(extra)
+        print(
+            f"{'x'.join(map(str, shape)):>12} seeding p = 1e-3, T_ext 5: step {b * 1e3:.3g} ms, "
+            f"with seeding {s * 1e3:.3g} ms ({100 * (s - b) / b:+.0f} % of a step)",
+            flush=True,
+        )
+    print(TARGETS)
+    return 0
