@@ -18,7 +18,9 @@ and every billboard multiplies its A into it (blend mode ``"sun"``).
     render handles, per pixel, up to four of the metaballs whose centres
     fall in it, so the number of renders is a quarter of the largest number
     of centres sharing a sun-view pixel -- not N, nor the longest chain of
-    shadowing billboards.
+    shadowing billboards -- and each render draws only the billboards that
+    cover one of its readers' pixels (the later renders serve the few
+    crowded pixels and draw few billboards).
 ``"slabs"``
     K slabs of sun depth (:func:`cavis.render.sunpass.slab_index`), one
     render each into the same buffer (kept between renders); the centres of
@@ -69,6 +71,33 @@ def reader_layers(pixel, rank):
     layer = np.empty(len(pixel), dtype=np.int64)
     layer[order] = np.arange(len(p)) - first
     return layer
+
+
+def pixel_boxes(frame, centres, radius):
+    """Inclusive pixel ranges ``(i0, i1, j0, j1)`` that each sun-facing billboard may cover.
+
+    A pixel is covered when its centre lies in the billboard's square; the
+    ranges are grown by one pixel so that rounding can never miss one.
+    """
+    a, b, _ = frame.coords(centres)
+    last = frame.resolution - 1
+
+    def span(x, x0):
+        lo = np.ceil((x - radius - x0) / frame.pixel - 0.5) - 1
+        hi = np.floor((x + radius - x0) / frame.pixel - 0.5) + 1
+        return np.clip(lo, 0, last).astype(np.int64), np.clip(hi, 0, last).astype(np.int64)
+
+    return (*span(a, frame.a0), *span(b, frame.b0))
+
+
+def boxes_touch(boxes, i, j, resolution):
+    """Which pixel boxes contain at least one of the pixels ``(i, j)`` (a summed-area table)."""
+    occupied = np.zeros((resolution + 1, resolution + 1), np.int64)
+    np.add.at(occupied, (j + 1, i + 1), 1)
+    table = occupied.cumsum(axis=0).cumsum(axis=1)
+    i0, i1, j0, j1 = boxes
+    inside = table[j1 + 1, i1 + 1] - table[j0, i1 + 1] - table[j1 + 1, i0] + table[j0, i0]
+    return inside > 0
 
 
 class GPUSunPass:
@@ -154,11 +183,10 @@ class GPUSunPass:
         rank[order] = np.arange(len(order))
         self._plain.SetVisibility(False)
         actor = self._ranked
-        actor.set_billboards(centres[order], frame.right, frame.up, q[order], key=np.arange(len(order)),
-                             layer=None if layer is None else np.asarray(layer)[order])
         actor.strict = strict
-        reader_layer = reader_layers(i * res + j, rank)
-        group, channel = np.divmod(reader_layer, CHANNELS)
+        boxes = pixel_boxes(frame, centres[order], self.radius)
+        layer = None if layer is None else np.asarray(layer)[order]
+        group, channel = np.divmod(reader_layers(i * res + j, rank), CHANNELS)
         n_groups = int(group.max()) + 1
         per_upload = max(1, self._max_rows // res)
         out = np.empty(len(centres))
@@ -169,11 +197,16 @@ class GPUSunPass:
             ranks[(group[sel] - first) * res + j[sel], i[sel], channel[sel]] = rank[sel]
             update_float_texture(actor.readers, ranks)
             for g in range(count):
+                mine = sel[group[sel] - first == g]
+                # only the billboards that cover some pixel read in this render
+                need = np.flatnonzero(boxes_touch(boxes, i[mine], j[mine], res))
+                s = order[need]
+                actor.set_billboards(centres[s], frame.right, frame.up, q[s], key=need,
+                                     layer=None if layer is None else layer[need])
                 actor.reader_row = g * res
                 self.target.render()
                 self.renders += 1
                 buf = self.target.read()  # row 0 at the top
-                mine = sel[group[sel] - first == g]
                 out[mine] = buf[res - 1 - j[mine], i[mine], channel[mine]]
         return out
 

@@ -1,0 +1,162 @@
+"""``cavis bench frame``: per-stage timings of one animation frame.
+
+A frame is: one automaton step, the centre densities (unpacking ``cld`` and
+:meth:`cavis.metaball.MetaballSet.from_lattice`), the sun pass
+(``sun_light``), the view pass (``render`` with that light) and the sRGB PNG
+written to a temporary folder. Three configurations, each against the
+issue's target for the median end-to-end frame:
+
+``paper``
+    the paper scene (80x80x10, 400x300) with its default sun pass (<= 40 ms);
+``paper-sun``
+    the same with the sequential ``"paper"`` sun pass (<= 0.2 s);
+``big``
+    a 256x256x32 lattice at 1280x720 with the default sun pass (<= 1 s): the
+    paper scene scaled by 3.2 about the origin (lattice, control points and
+    camera), so the clouds fill the view the same way.
+
+The automaton first runs the scene's warm-up steps (not timed); each timed
+frame then advances it by one step, so the clouds change from frame to frame
+as in an animation. Times are medians over the frames.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import CavisError
+from ..scene import default_scene
+from .machine import describe
+
+CONFIGS = {
+    "paper": ("paper scene, default sun pass", 0.04),
+    "paper-sun": ('paper scene, "paper" sun pass', 0.2),
+    "big": ("256x256x32 lattice at 1280x720, default sun pass", 1.0),
+}
+STAGES = ("step", "densities", "sun pass", "view pass", "png")
+
+
+def add_arguments(parser):
+    """Options of ``cavis bench frame``."""
+    parser.add_argument("--frames", type=int, default=8, help="timed frames per configuration (default 8)")
+    parser.add_argument("--configs", nargs="+", choices=tuple(CONFIGS), default=list(CONFIGS),
+                        help="configurations to run (default: all)")
+    parser.add_argument("--renderer", choices=("vtk", "numpy"), default="vtk", help="renderer (default vtk)")
+    parser.add_argument("--framebuffer", choices=("float32", "uint8"), default="float32",
+                        help="VTK framebuffer precision (default float32)")
+
+
+def big_scene(scene, factor=3.2):
+    """``scene`` scaled by ``factor`` about the origin: lattice, control points, camera; 1280x720.
+
+    The lattice becomes ``round(shape * factor)`` cells of the same spacing
+    (256x256x32 for the paper scene) and keeps D, so there are ``factor^3``
+    times more metaballs.
+    """
+    lat = scene.lattice
+    shape = tuple(int(round(n * factor)) for n in lat.shape)
+    control = tuple(
+        dataclasses.replace(cp, keyframes=tuple(
+            dataclasses.replace(kf, position=tuple(factor * x for x in kf.position),
+                                radius=None if kf.radius is None else factor * kf.radius)
+            for kf in cp.keyframes))
+        for cp in scene.seeding.control
+    )
+    cam = scene.camera
+    return scene.replace(
+        lattice=dataclasses.replace(lat, shape=shape, origin=tuple(factor * x for x in lat.origin)),
+        seeding=dataclasses.replace(scene.seeding, control=control),
+        camera=dataclasses.replace(
+            cam, position=tuple(factor * x for x in cam.position),
+            focal_point=tuple(factor * x for x in cam.focal_point),
+            parallel_scale=factor * cam.parallel_scale, width=1280, height=720,
+        ),
+    )
+
+
+def time_frames(scene, frames, out_dir):
+    """Run the scene's warm-up, then time ``frames`` frames stage by stage.
+
+    Returns
+    -------
+    times : dict
+        Stage name -> list of seconds, one per frame.
+    info : dict
+        ``metaballs`` (median count), ``renders`` (median GPU sun-pass renders, or None).
+    """
+    from ..automaton import CloudAutomaton
+    from ..automaton.bitplane import unpack
+    from ..metaball import MetaballSet
+    from ..render import make_renderer
+    from ..render.image import write_png
+
+    lat = scene.lattice
+    ca = CloudAutomaton(scene=scene)
+    ca.step(scene.animation.warmup_steps)
+    renderer = make_renderer(scene)
+    times = {s: [] for s in STAGES}
+    counts, renders = [], []
+    try:
+        for f in range(frames + 1):  # frame 0 warms caches and shaders, not reported
+            t0 = time.perf_counter()
+            ca.step()
+            t1 = time.perf_counter()
+            cld = unpack(ca.planes["cld"], lat.shape[0])
+            balls = MetaballSet.from_lattice(cld, scene.metaball.radius, lat.spacing, lat.origin)
+            t2 = time.perf_counter()
+            light = renderer.sun_light(balls)
+            t3 = time.perf_counter()
+            image = renderer.render(balls, light)
+            t4 = time.perf_counter()
+            write_png(Path(out_dir) / "frame.png", image, exposure=scene.render.exposure)
+            t5 = time.perf_counter()
+            if f == 0:
+                continue
+            for stage, sec in zip(STAGES, np.diff([t0, t1, t2, t3, t4, t5])):
+                times[stage].append(float(sec))
+            counts.append(len(balls))
+            sun = getattr(renderer, "_sun", None)
+            if sun is not None and scene.render.sun_pass != "exact":
+                renders.append(sun.renders)
+    finally:
+        if hasattr(renderer, "close"):
+            renderer.close()
+    return times, {"metaballs": int(np.median(counts)), "renders": int(np.median(renders)) if renders else None}
+
+
+def run(args):
+    """Run the benchmark and print a table per configuration; returns 0."""
+    if args.frames < 1:
+        raise CavisError(f"--frames must be >= 1, got {args.frames}")
+    print(describe())
+    print(f"timings: medians over {args.frames} frames (after one untimed frame); "
+          "other processes may share the CPU")
+    base = default_scene().replace(**{"render.renderer": args.renderer, "render.framebuffer": args.framebuffer})
+    scenes = {
+        "paper": base,
+        "paper-sun": base.replace(**{"render.sun_pass": "paper"}),
+        "big": big_scene(base),
+    }
+    with tempfile.TemporaryDirectory(prefix="cavis-bench-") as out:
+        for name in args.configs:
+            label, target = CONFIGS[name]
+            sc = scenes[name]
+            times, info = time_frames(sc, args.frames, out)
+            total = np.sum([times[s] for s in STAGES], axis=0)
+            lat, cam = sc.lattice.shape, sc.camera
+            print(f"\n{label}: lattice {lat[0]}x{lat[1]}x{lat[2]}, {cam.width}x{cam.height}, "
+                  f"renderer {sc.render.renderer}, sun pass {sc.render.sun_pass!r}, "
+                  f"{sc.render.framebuffer} buffer; {info['metaballs']} metaballs (median)"
+                  + (f", {info['renders']} sun-view renders" if info["renders"] is not None else ""))
+            for stage in STAGES:
+                print(f"  {stage:10s} {np.median(times[stage]) * 1e3:9.1f} ms")
+            med = float(np.median(total))
+            verdict = "met" if med <= target else "NOT met"
+            print(f"  {'frame':10s} {med * 1e3:9.1f} ms   (target <= {target * 1e3:.0f} ms: {verdict}; "
+                  f"{1 / med:.1f} frames/s; the paper: 3 s on a 266 MHz Pentium II)")
+    return 0

@@ -1,0 +1,47 @@
+"""Bookkeeping of the GPU sun pass: reader layers and the billboards each render must draw."""
+
+import numpy as np
+import pytest
+
+from cavis.gl import available_backends
+from cavis.render.sunview import SunView
+
+pytestmark = [
+    pytest.mark.gl,
+    pytest.mark.skipif(not available_backends(), reason="no OpenGL library"),
+]
+
+
+def test_reader_layers_are_distinct_per_pixel_and_follow_sun_order():
+    from cavis.render._vtk.sunpass import reader_layers
+
+    rng = np.random.default_rng(0)
+    pixel = rng.integers(0, 5, 200)
+    rank = rng.permutation(200)
+    layer = reader_layers(pixel, rank)
+    for p in range(5):
+        mine = pixel == p
+        by_rank = np.argsort(rank[mine])
+        assert layer[mine][by_rank].tolist() == list(range(mine.sum()))
+
+
+def test_pixel_boxes_hold_every_covered_pixel_and_touch_matches_brute_force():
+    from cavis.render._vtk.sunpass import boxes_touch, pixel_boxes
+
+    rng = np.random.default_rng(1)
+    radius, res = 1.3, 24
+    centres = rng.uniform(-6, 6, (60, 3))
+    frame = SunView.from_centres((0.3, -0.5, -0.8), centres, radius, res)
+    i0, i1, j0, j1 = pixel_boxes(frame, centres, radius)
+    a, b, _ = frame.coords(centres)
+    ii, jj = np.meshgrid(np.arange(res), np.arange(res), indexing="ij")
+    pa, pb = frame.pixel_centre(ii.ravel(), jj.ravel())
+    for k in range(len(centres)):
+        covered = np.maximum(np.abs(pa - a[k]), np.abs(pb - b[k])) <= radius
+        ci, cj = ii.ravel()[covered], jj.ravel()[covered]
+        assert covered.any()
+        assert np.all((ci >= i0[k]) & (ci <= i1[k]) & (cj >= j0[k]) & (cj <= j1[k]))
+    pi, pj = rng.integers(0, res, 15), rng.integers(0, res, 15)
+    brute = [bool(np.any((pi >= i0[k]) & (pi <= i1[k]) & (pj >= j0[k]) & (pj <= j1[k]))) for k in range(len(centres))]
+    got = boxes_touch((i0, i1, j0, j1), pi, pj, res)
+    assert got.tolist() == brute and 0 < sum(brute) < len(brute)
