@@ -69,7 +69,7 @@ class CountingRenderer:
         if self.calls == self.fail_at:
             raise RuntimeError("renderer died")
         self.calls += 1
-        value = float(np.sum(metaballs.q)) / 100.0
+        value = float(np.sum(metaballs.q)) / 3456.0  # mean q over the 24x24x6 lattice
         return np.full((48, 64, 3), value, dtype=np.float32)
 
 
