@@ -50,12 +50,13 @@ def estimate_bytes(shape, t_ext=0):
     Returns
     -------
     int
-        Bytes: two packed states and the z-block scratch, plus 6 bytes a
-        cell for an unpacked state (four bools and a uint16 age).
+        Bytes: two packed states, the T_ext planes of the age ring and the
+        z-block scratch, plus 6 bytes a cell for an unpacked state (four
+        bools and a uint16 age).
     """
     nx, ny, nz = (int(s) for s in shape)
     words = (words_per_row(nx) + 1) * nz * (ny + 2 * HALO)
-    packed = 2 * rules.n_planes(t_ext) * words * 8
+    packed = (2 * rules.n_planes(t_ext) + int(t_ext)) * words * 8
     return packed + 11 * min(words, 4 * rules.BLOCK_WORDS) * 8 + 6 * nx * ny * nz
 
 
@@ -141,6 +142,9 @@ class CloudAutomaton:
         )
         self._cur = self._kernel.allocate()
         self._nxt = self._kernel.allocate()
+        # the clouds formed k steps ago, k < T_ext, are ring plane (head + k) % T_ext
+        self._ring = self._kernel.allocate(self.t_ext)
+        self._head = 0
         self._general = False
         self._controls = None
         self._plan = None
@@ -190,8 +194,9 @@ class CloudAutomaton:
             age = np.minimum(age, self.t_ext)
             locked = cells["cld"] & (age < self.t_ext)
             to_internal(pack(locked), cur[rules.LOCK])
-            for i in range(rules.age_bits(self.t_ext)):
-                to_internal(pack(((age >> i) & 1).astype(bool)), cur[rules.AGE0 + i])
+            self._head = 0
+            for k in range(self.t_ext):
+                to_internal(pack(cells["cld"] & (age == k)), self._ring[k])
             self._general = bool((locked & (cells["hum"] | cells["act"] | cells["ext"])).any())
 
     def step(self, n=1):
@@ -205,7 +210,12 @@ class CloudAutomaton:
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
             raise CavisError(f"steps must be an integer >= 0, got {n!r}")
         for _ in range(int(n)):
-            self._kernel.step(self._cur, self._nxt, general=self._general)
+            if self.t_ext > 0:
+                oldest = (self._head - 1) % self.t_ext
+                self._kernel.step(self._cur, self._nxt, self._ring[oldest], general=self._general)
+                self._head = oldest  # it now holds the newest clouds
+            else:
+                self._kernel.step(self._cur, self._nxt, general=self._general)
             self._cur, self._nxt = self._nxt, self._cur
             self.t += 1
             self._seed()
@@ -222,8 +232,10 @@ class CloudAutomaton:
         ny = self.shape[1]
         out = {name: unpack(public_view(self._cur[_INDEX[name]], ny), nx) for name in _NAMES}
         age = np.zeros(self.shape, np.uint16)
-        for i in range(rules.age_bits(self.t_ext)):
-            age |= unpack(public_view(self._cur[rules.AGE0 + i], ny), nx).astype(np.uint16) << i
+        if self.t_ext > 0:
+            age[out["cld"]] = self.t_ext
+            for k in range(self.t_ext):
+                age[unpack(public_view(self._ring[(self._head + k) % self.t_ext], ny), nx)] = k
         out["age"] = age
         return out
 
@@ -261,18 +273,20 @@ class CloudAutomaton:
             self._controls = controls
         if self._plan.empty:
             return
+        chosen = self._plan.draw(self._rng)
+        counts = [len(c) for c in chosen]
+        if not sum(counts):
+            return
+        cells = np.concatenate(chosen)
         nx, ny, _ = self.shape
         nw = words_per_row(nx)
         nyp = ny + 2 * HALO
-        lock = self._cur[rules.LOCK].reshape(-1) if self.t_ext > 0 else None
-        for plane, cells in zip(_SEEDED, self._plan.draw(self._rng)):
-            if not len(cells):
-                continue
-            x = cells % nx
-            rest = cells // nx
-            word = ((rest // ny) * (nw + 1) + (x >> 6)) * nyp + rest % ny + HALO
-            bit = np.left_shift(np.uint64(1), (x & 63).astype(np.uint64))
-            if lock is not None:
-                free = (lock[word] & bit) == 0
-                word, bit = word[free], bit[free]
-            np.bitwise_or.at(self._cur[plane].reshape(-1), word, bit)
+        x = cells % nx
+        rest = cells // nx
+        word = ((rest // ny) * (nw + 1) + (x >> 6)) * nyp + rest % ny + HALO
+        bit = np.left_shift(np.uint64(1), (x & 63).astype(np.uint64))
+        plane = np.repeat(np.array(_SEEDED, np.int64), counts)
+        if self.t_ext > 0:
+            free = (self._cur[rules.LOCK].reshape(-1)[word] & bit) == 0
+            word, bit, plane = word[free], bit[free], plane[free]
+        np.bitwise_or.at(self._cur.reshape(-1), plane * self._cur[0].size + word, bit)

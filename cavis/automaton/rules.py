@@ -1,19 +1,24 @@
 """The step kernel: the transition rules of PAPER.md section 2 on bit-planes.
 
 The four bits of a cell (``hum`` water vapour, ``act`` phase transition about
-to happen, ``cld`` cloud, ``ext`` extinction about to happen) and the lock
-state live in word-major planes (see :mod:`cavis.automaton.bitplane`), all
-planes of a state in one array ``(nplanes, nz, nw + 1, ny + 4)`` in the order of
-:data:`PLANES`, followed by ``L`` (the lock mask ``cld & (age < T_ext)``) and
-the bits of ``age`` (a binary counter, least significant first) when
-``T_ext > 0``. The rules, with ``f`` the 11-neighbour OR (face neighbours,
-two cells away along x and y both ways, two cells below)::
+to happen, ``cld`` cloud, ``ext`` extinction about to happen) live in
+bit-planes (layout: :mod:`cavis.automaton.bitplane`), all planes of a state
+in one array ``(nplanes, nz, nw + 1, ny + 4)`` in the order of
+:data:`PLANES`, followed by ``L`` (the lock mask ``cld & (age < T_ext)``)
+when ``T_ext > 0``. The rules, with ``f`` the 11-neighbour OR (face
+neighbours, two cells away along x and y both ways, two cells below)::
 
     act' = ~act & hum & f(act)          hum' = hum & ~act
     ext' = ~ext & cld & f(ext)          cld' = ~ext & (cld | act)
 
 A locked cell keeps its four bits, and ``age' = min(age + 1, T_ext)`` where
-``cld`` and ``cld'`` are both 1, else 0.
+``cld`` and ``cld'`` are both 1, else 0. ``age`` matters only while a cell
+is locked, so it is kept as a ring of ``T_ext`` planes ``N_k``
+(k = 0 .. T_ext - 1): the clouds that formed k steps ago (disjoint, their
+union is ``L``; every other cloud cell has age T_ext). A step writes one ring
+slot, the newest clouds ``N_0' = cld' & ~cld``, over the oldest ``N_{T-1}``,
+which leaves the lock: ``L' = (L ^ N_{T-1}) | N_0'``; the other planes move
+one place by renaming (memory: one plane per step of lifetime).
 
 How it is fast
 --------------
@@ -52,15 +57,12 @@ from .bitplane import HALO, WORD, words_per_row
 #: the cell bits, in their storage order (act, ext adjacent; hum, cld adjacent)
 PLANES = ("act", "ext", "hum", "cld")
 ACT, EXT, HUM, CLD, LOCK = 0, 1, 2, 3, 4
-#: first age bit (when T_ext > 0)
-AGE0 = 5
 #: target words per plane and z-block; 16 Ki words = 128 KiB keeps a block's
 #: ~15 planes of inputs, outputs and scratch within a 2 MiB L2 cache
 BLOCK_WORDS = 16384
 #: the largest T_ext (``age`` is reported as uint16)
 MAX_T_EXT = 65535
 
-_ALL = np.uint64(0xFFFF_FFFF_FFFF_FFFF)
 _pool = None
 _pool_lock = threading.Lock()
 
@@ -73,14 +75,9 @@ def _thread_pool():
         return _pool
 
 
-def age_bits(t_ext):
-    """Number of bit-planes of the age counter for lifetime ``t_ext`` (0 when ``t_ext == 0``)."""
-    return int(t_ext).bit_length()
-
-
 def n_planes(t_ext):
-    """Number of planes of one state: the four bits, plus lock and age bits when ``t_ext > 0``."""
-    return 4 if t_ext == 0 else AGE0 + age_bits(t_ext)
+    """Number of planes of one state array: the four bits, plus the lock when ``t_ext > 0``."""
+    return 4 if t_ext == 0 else 5
 
 
 class _Scratch:
@@ -124,7 +121,6 @@ class StepKernel:
         self.nyp = self.ny + 2 * HALO
         self.slice = (self.nw + 1) * self.nyp  # words of one z-slice of a plane
         self.nplanes = n_planes(self.t_ext)
-        self.nbits = age_bits(self.t_ext)
         zb = max(1, min(self.nz, int(block_words) // self.slice))
         blocks = [(z, min(z + zb, self.nz)) for z in range(0, self.nz, zb)]
         if threads is None:
@@ -137,11 +133,12 @@ class StepKernel:
         self._halo_lo = HALO + (np.arange(-HALO, 0) % ny)
         self._halo_hi = HALO + (np.arange(ny, ny + HALO) % ny)
 
-    def allocate(self):
-        """Return a zeroed state array ``(nplanes, nz, nw + 1, ny + 4)``."""
-        return np.zeros((self.nplanes, self.nz, self.nw + 1, self.nyp), np.uint64)
+    def allocate(self, planes=None):
+        """Return zeroed planes ``(planes, nz, nw + 1, ny + 4)`` (default: one state array)."""
+        n = self.nplanes if planes is None else planes
+        return np.zeros((n, self.nz, self.nw + 1, self.nyp), np.uint64)
 
-    def step(self, cur, nxt, *, general=False):
+    def step(self, cur, nxt, oldest=None, *, general=False):
         """Apply the rules to state ``cur``, writing state ``nxt``.
 
         Parameters
@@ -149,6 +146,9 @@ class StepKernel:
         cur, nxt : numpy.ndarray
             Arrays from :meth:`allocate` (distinct). ``cur``'s y halos of
             act and ext are refreshed first when periodic.
+        oldest : numpy.ndarray, optional
+            With T_ext > 0: the ring plane ``N_{T-1}`` (one plane of
+            :meth:`allocate`), overwritten in place with ``N_0'``.
         general : bool
             Use the general lock kernel (needed when a locked cell may hold
             ``hum``, ``act`` or ``ext``; see the module notes).
@@ -159,18 +159,19 @@ class StepKernel:
             ae[..., HALO + self.ny :] = ae[..., self._halo_hi]
         curf = cur.reshape(self.nplanes, -1)
         nxtf = nxt.reshape(self.nplanes, -1)
+        ring = None if oldest is None else oldest.reshape(-1)
         if len(self.chunks) == 1:
-            self._run(curf, nxtf, self.chunks[0], self._scratch[0], general)
+            self._run(curf, nxtf, ring, self.chunks[0], self._scratch[0], general)
             return
         pool = _thread_pool()
         futures = [
-            pool.submit(self._run, curf, nxtf, chunk, scratch, general)
+            pool.submit(self._run, curf, nxtf, ring, chunk, scratch, general)
             for chunk, scratch in zip(self.chunks, self._scratch)
         ]
         for fut in futures:
             fut.result()
 
-    def _run(self, curf, nxtf, blocks, scratch, general):
+    def _run(self, curf, nxtf, ring, blocks, scratch, general):
         sl = self.slice
         for z0, z1 in blocks:
             f, s, c, n, t = scratch.take((z1 - z0) * sl)
@@ -183,7 +184,7 @@ class StepKernel:
                     self._general(pb, qb, f, n)
                 else:
                     self._plain(pb, qb, f, n, t, True)
-                self._age(pb, qb, t)
+                self._age(pb, qb, ring[z0 * sl : z1 * sl])
 
     # ------------------------------------------------------------------
     def _neighbour_or(self, curf, z0, z1, f, s, c):
@@ -281,25 +282,10 @@ class StepKernel:
         np.bitwise_and(n, lock, out=n)
         np.bitwise_xor(f, n, out=qb[ACT : EXT + 1])
 
-    def _age(self, pb, qb, t):
-        """``age' = age + 1`` where locked, kept (= T_ext) where cld stays on, else 0; then ``L'``."""
-        keep, carry, ne = t[0], t[1], t[2]
-        np.bitwise_and(pb[CLD], qb[CLD], out=keep)
-        c = pb[LOCK]  # increment exactly the locked cells (age < T_ext there)
-        nb = self.nbits
-        for i in range(nb):
-            np.bitwise_xor(pb[AGE0 + i], c, out=qb[AGE0 + i])
-            if i < nb - 1:
-                np.bitwise_and(c, pb[AGE0 + i], out=carry)
-                c = carry
-            np.bitwise_and(qb[AGE0 + i], keep, out=qb[AGE0 + i])
-        # L' = cld' & (age' != T_ext): OR of the bits that differ from T_ext's
-        top = nb - 1  # always a 1 bit of T_ext
-        np.bitwise_xor(qb[AGE0 + top], _ALL, out=ne)
-        for i in range(top):
-            if (self.t_ext >> i) & 1:
-                np.bitwise_xor(qb[AGE0 + i], _ALL, out=keep)
-                np.bitwise_or(ne, keep, out=ne)
-            else:
-                np.bitwise_or(ne, qb[AGE0 + i], out=ne)
-        np.bitwise_and(qb[CLD], ne, out=qb[LOCK])
+    @staticmethod
+    def _age(pb, qb, oldest):
+        """The ring step: ``L' = (L ^ N_{T-1}) | N_0'`` with ``N_0' = cld' & ~cld`` written over ``N_{T-1}``."""
+        np.bitwise_xor(pb[LOCK], oldest, out=qb[LOCK])
+        np.bitwise_xor(pb[CLD], qb[CLD], out=oldest)
+        np.bitwise_and(oldest, qb[CLD], out=oldest)
+        np.bitwise_or(qb[LOCK], oldest, out=qb[LOCK])

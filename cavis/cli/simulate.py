@@ -96,7 +96,7 @@ def _check_memory(shape, t_ext, *, snapshots, loading, controls):
         need += 5 * cells  # the state file's arrays as loaded
     if controls:
         need += 48 * cells  # the probability field on its support (at most every cell)
-    need += snapshots * (4 + max(1, t_ext).bit_length()) * words_per_row(nx) * ny * nz * 8
+    need += snapshots * (4 + max(1, t_ext).bit_length()) * words_per_row(nx) * ny * nz * 8  # packed series
     have = available_memory()
     if need > have:
         raise CavisError(
