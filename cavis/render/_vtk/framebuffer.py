@@ -73,11 +73,6 @@ class OffscreenTarget:
         self._buffer = None
         self.set_size(width, height)
 
-    @property
-    def size(self):
-        """(width, height) in pixels."""
-        return tuple(self.window.GetSize())
-
     def set_size(self, width, height):
         """Resize the window (a no-op when the size is unchanged)."""
         width, height = int(width), int(height)

@@ -118,6 +118,8 @@ class GPUSunPass:
     """
 
     def __init__(self, radius, kappa, resolution, framebuffer="float32", atlas=None):
+        from vtkmodules.vtkRenderingOpenGL2 import vtkTextureObject
+
         self.radius = float(radius)
         self.resolution = int(resolution)
         self.target = OffscreenTarget(self.resolution, self.resolution, framebuffer)
@@ -126,8 +128,9 @@ class GPUSunPass:
         self._plain = BillboardActor(radius=radius, kappa=kappa, output="sun", atlas=atlas)
         self._ranked.add_to(self.target.renderer)
         self._plain.add_to(self.target.renderer)
-        # tallest readers texture the GL allows, in whole pixel rows of the buffer
-        self._max_rows = 8192
+        self.target.window.Initialize()
+        #: rows of the tallest texture this GL takes (readers of several renders share one upload)
+        self._max_rows = vtkTextureObject.GetMaximumTextureSize(self.target.window)
         self.renders = 0  # renders of the last call, for benchmarks and tests
 
     def close(self):
