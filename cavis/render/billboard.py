@@ -43,6 +43,10 @@ from .sunpass import sun_light
 from .texture import BillboardTextures
 
 
+GROUP_PIXELS = 1 << 21
+"""Most fragments evaluated at once in the view pass (bounds memory)."""
+
+
 class NumpyBillboardRenderer:
     """Billboard renderer in NumPy, the reference for the VTK actor.
 
@@ -172,7 +176,10 @@ class NumpyBillboardRenderer:
         starts = np.flatnonzero(np.r_[True, np.diff(np.sort(size_key)) != 0])
         analytic = textures.levels is None
         keys, xs, ys, bbs = [], [], [], []
-        for group in np.split(by_size, starts[1:]) if len(live) else []:
+        groups = np.split(by_size, starts[1:]) if len(live) else []
+        # pieces of at most GROUP_PIXELS pixels bound the memory of big (near) billboards
+        pieces = [p for g in groups for p in np.array_split(g, -(-len(g) * int(count[g[0]]) // GROUP_PIXELS))]
+        for group in pieces:
             gw, gh = int(w[group[0]]), int(h[group[0]])
             cols = c0[group][:, None] + np.arange(gw)  # (m, w)
             rows = r0[group][:, None] + np.arange(gh)  # (m, h)

@@ -129,27 +129,31 @@ class GroundTruthRenderer:
         depth = cam.depth(centres)
         front = depth + radius > cam.near
         centres, depth = centres[front], depth[front]
-        n, u, v = cam.billboard_frames(centres)
+        _, u, v = cam.billboard_frames(centres)
         if cam.perspective:
             dist = np.linalg.norm(centres - cam.position, axis=1)
             with np.errstate(divide="ignore", invalid="ignore"):
                 half = radius * dist / np.sqrt(np.maximum(dist * dist - radius * radius, 0.0))
         else:
             half = np.full(len(centres), radius)
-        boxes = screen_boxes(cam, centres, u, v, np.where(np.isfinite(half), half, radius))
         # a silhouette square that may reach behind the near plane: test every pixel
         near = ~np.isfinite(half) | (depth - np.sqrt(2.0) * np.where(np.isfinite(half), half, 0.0) < cam.near)
-        c0, c1, r0, r1 = boxes
-        c0, r0 = np.where(near, 0, c0), np.where(near, 0, r0)
-        c1, r1 = np.where(near, cam.width - 1, c1), np.where(near, cam.height - 1, r1)
-        ball, row, col = fragments((c0, c1, r0, r1))
-        ray = row * cam.width + col
-        o, d = origins[ray], directions[ray]
-        oc = centres[ball] - o
-        b = np.einsum("ij,ij->i", oc, d)
-        disc = radius * radius - (np.einsum("ij,ij->i", oc, oc) - b * b)
-        hit = disc > 0.0
-        ray, b, root = ray[hit], b[hit], np.sqrt(disc[hit])
+        far = np.flatnonzero(~near)
+        ball, row, col = fragments(screen_boxes(cam, centres[far], u[far], v[far], half[far]))
+        rays, balls = [row * cam.width + col], [far[ball]]
+        n_pix = len(origins)
+        close = np.flatnonzero(near)
+        per = max(1, SAMPLE_CHUNK // n_pix)
+        for start in range(0, len(close), per):  # near spheres against every pixel, a few at a time
+            group = close[start : start + per]
+            ray_all = np.tile(np.arange(n_pix), len(group))
+            ball_all = np.repeat(group, n_pix)
+            hit = _sphere_hits(centres[ball_all], origins[ray_all], directions[ray_all], radius)[0]
+            rays.append(ray_all[hit])
+            balls.append(ball_all[hit])
+        ray, ball = np.concatenate(rays), np.concatenate(balls)
+        hit, b, root = _sphere_hits(centres[ball], origins[ray], directions[ray], radius)
+        ray, b, root = ray[hit], b[hit], root[hit]
         t_near = cam.near / (directions[ray] @ cam.forward)
         t0 = np.maximum(b - root, t_near)
         t1 = b + root
@@ -190,6 +194,15 @@ class GroundTruthRenderer:
         weight = np.exp(-before[live]) * -np.expm1(-delta[live]) * t_sun
         scattered += np.bincount(r[live], weights=weight, minlength=len(scattered))
         tau_view += np.bincount(r, weights=delta, minlength=len(tau_view))
+
+
+def _sphere_hits(centres, origins, directions, radius):
+    """Ray-sphere test: (hit mask, b = (c - o) . d, half chord length) per (ray, sphere) pair."""
+    oc = centres - origins
+    b = np.einsum("ij,ij->i", oc, directions)
+    disc = radius * radius - (np.einsum("ij,ij->i", oc, oc) - b * b)
+    hit = disc > 0.0
+    return hit, b, np.sqrt(np.maximum(disc, 0.0))
 
 
 def _chunks(ray, t0, t1, step):
