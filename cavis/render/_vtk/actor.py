@@ -137,6 +137,7 @@ class BillboardActor(vtkActor):
         self.reader_row = 0
         self.count = 0
         self._capacity = 0
+        self._topology = None
         self._renderer = None
         self._poly = vtkPolyData()
         self._points = vtkPoints()
@@ -250,12 +251,15 @@ class BillboardActor(vtkActor):
         _bind(self._coords, self._pts[: 4 * n])
         self._points.SetData(self._coords)
         self._points.Modified()
-        _bind(self._arrays["cavisUV"], self._uv[: 4 * n])
         _bind(self._arrays["cavisQI"], self._qi[: 4 * n])
         _bind(self._arrays["cavisIdx"], self._idx[: 4 * n])
-        _bind(self._offsets, self._offsets_np[: n + 1])
-        _bind(self._conn, self._conn_np[: 4 * n])
-        self._cells.SetData(self._offsets, self._conn)
+        if self._topology != (n, self._capacity):
+            # corners and cells depend only on the count: rebound (and uploaded) when it changes
+            _bind(self._arrays["cavisUV"], self._uv[: 4 * n])
+            _bind(self._offsets, self._offsets_np[: n + 1])
+            _bind(self._conn, self._conn_np[: 4 * n])
+            self._cells.SetData(self._offsets, self._conn)
+            self._topology = (n, self._capacity)
         self._poly.Modified()
         self.SetVisibility(n > 0)
 
