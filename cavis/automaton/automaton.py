@@ -281,9 +281,9 @@ class CloudAutomaton:
         nx, ny, _ = self.shape
         nw = words_per_row(nx)
         nyp = ny + 2 * HALO
-        x = cells % nx
-        rest = cells // nx
-        word = ((rest // ny) * (nw + 1) + (x >> 6)) * nyp + rest % ny + HALO
+        rest, x = np.divmod(cells, nx)
+        z, y = np.divmod(rest, ny)
+        word = (z * (nw + 1) + (x >> 6)) * nyp + (y + HALO)
         bit = np.left_shift(np.uint64(1), (x & 63).astype(np.uint64))
         plane = np.repeat(np.array(_SEEDED, np.int64), counts)
         if self.t_ext > 0:

@@ -37,12 +37,22 @@ def bernoulli_positions(rng, n, p):
         return np.zeros(0, np.int64)
     if p >= 1.0:
         return np.arange(n, dtype=np.int64)
+    with np.errstate(over="ignore", divide="ignore"):
+        inv = 1.0 / np.log1p(-p)
+    if not np.isfinite(inv):  # p below ~1e-308: no cell of any lattice is ever chosen in practice
+        return np.zeros(0, np.int64)
     parts = []
     last = -1
     while True:
         expected = (n - 1 - last) * p
         k = int(expected + 5.0 * np.sqrt(expected) + 16)
-        pos = last + np.cumsum(rng.geometric(p, size=k))
+        # geometric gaps by inversion: 1 + floor(log U / log(1 - p)), U in (0, 1]
+        gaps = np.log(1.0 - rng.random(k))
+        gaps *= inv
+        np.minimum(gaps, n, out=gaps)  # beyond n is beyond n (and int64 cannot overflow)
+        steps = gaps.astype(np.int64)
+        steps += 1
+        pos = last + np.cumsum(steps)
         if pos[-1] >= n:
             parts.append(pos[: np.searchsorted(pos, n)])
             break
