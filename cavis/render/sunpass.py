@@ -48,7 +48,7 @@ from scipy.spatial import cKDTree
 from ..errors import CavisError
 from ..metaball import partial_chord_integral
 from .sun import light_direction, sun_irradiance
-from .sunview import SunView
+from .sunview import SunView, sun_basis
 from .texture import BillboardTextures
 
 POINT_CHUNK = 1 << 16
@@ -71,8 +71,6 @@ class SunColumns:
     """
 
     def __init__(self, centres, q, radius, direction):
-        from .sunview import sun_basis
-
         self.d, self.right, self.up = sun_basis(direction)
         self.centres = np.asarray(centres, dtype=np.float64).reshape(-1, 3)
         self.q = np.asarray(q, dtype=np.float64)
