@@ -46,7 +46,8 @@ def add_arguments(parser):
     parser.add_argument("--frames", type=int, default=8, help="timed frames per configuration (default 8)")
     parser.add_argument("--configs", nargs="+", choices=tuple(CONFIGS), default=list(CONFIGS),
                         help="configurations to run (default: all)")
-    parser.add_argument("--renderer", choices=("vtk", "numpy"), default="vtk", help="renderer (default vtk)")
+    parser.add_argument("--renderers", nargs="+", choices=("vtk", "numpy"), default=["vtk"],
+                        help="renderers to time, interleaved frame by frame (default: vtk)")
     parser.add_argument("--framebuffer", choices=("float32", "uint8"), default="float32",
                         help="VTK framebuffer precision (default float32)")
 
@@ -79,13 +80,16 @@ def big_scene(scene, factor=3.2):
     )
 
 
-def time_frames(scene, frames, out_dir):
+def time_frames(scene, frames, out_dir, renderers=("vtk",)):
     """Run the scene's warm-up, then time ``frames`` frames stage by stage.
+
+    With several renderers each frame is rendered by each in turn (the
+    automaton stages are shared), so load from other processes affects them alike.
 
     Returns
     -------
     times : dict
-        Stage name -> list of seconds, one per frame.
+        Renderer name -> stage name -> list of seconds, one per frame.
     info : dict
         ``metaballs`` (median count), ``renders`` (median GPU sun-pass renders, or None).
     """
@@ -98,8 +102,8 @@ def time_frames(scene, frames, out_dir):
     lat = scene.lattice
     ca = CloudAutomaton(scene=scene)
     ca.step(scene.animation.warmup_steps)
-    renderer = make_renderer(scene)
-    times = {s: [] for s in STAGES}
+    made = {name: make_renderer(scene.replace(**{"render.renderer": name})) for name in renderers}
+    times = {name: {s: [] for s in STAGES} for name in renderers}
     counts, renders = [], []
     try:
         for f in range(frames + 1):  # frame 0 warms caches and shaders, not reported
@@ -109,23 +113,27 @@ def time_frames(scene, frames, out_dir):
             cld = unpack(ca.planes["cld"], lat.shape[0])
             balls = MetaballSet.from_lattice(cld, scene.metaball.radius, lat.spacing, lat.origin)
             t2 = time.perf_counter()
-            light = renderer.sun_light(balls)
-            t3 = time.perf_counter()
-            image = renderer.render(balls, light)
-            t4 = time.perf_counter()
-            write_png(Path(out_dir) / "frame.png", image, exposure=scene.render.exposure)
-            t5 = time.perf_counter()
-            if f == 0:
-                continue
-            for stage, sec in zip(STAGES, np.diff([t0, t1, t2, t3, t4, t5])):
-                times[stage].append(float(sec))
-            counts.append(len(balls))
-            sun = getattr(renderer, "_sun", None)
-            if sun is not None and scene.render.sun_pass != "exact":
-                renders.append(sun.renders)
+            for name, renderer in made.items():
+                t3 = time.perf_counter()
+                light = renderer.sun_light(balls)
+                t4 = time.perf_counter()
+                image = renderer.render(balls, light)
+                t5 = time.perf_counter()
+                write_png(Path(out_dir) / "frame.png", image, exposure=scene.render.exposure)
+                t6 = time.perf_counter()
+                if f == 0:
+                    continue
+                for stage, sec in zip(STAGES, [t1 - t0, t2 - t1, t4 - t3, t5 - t4, t6 - t5]):
+                    times[name][stage].append(float(sec))
+                sun = getattr(renderer, "_sun", None)
+                if name == "vtk" and sun is not None and scene.render.sun_pass != "exact":
+                    renders.append(sun.renders)
+            if f:
+                counts.append(len(balls))
     finally:
-        if hasattr(renderer, "close"):
-            renderer.close()
+        for renderer in made.values():
+            if hasattr(renderer, "close"):
+                renderer.close()
     return times, {"metaballs": int(np.median(counts)), "renders": int(np.median(renders)) if renders else None}
 
 
@@ -136,7 +144,7 @@ def run(args):
     print(describe())
     print(f"timings: medians over {args.frames} frames (after one untimed frame); "
           "other processes may share the CPU")
-    base = default_scene().replace(**{"render.renderer": args.renderer, "render.framebuffer": args.framebuffer})
+    base = default_scene().replace(**{"render.framebuffer": args.framebuffer})
     scenes = {
         "paper": base,
         "paper-sun": base.replace(**{"render.sun_pass": "paper"}),
@@ -146,17 +154,24 @@ def run(args):
         for name in args.configs:
             label, target = CONFIGS[name]
             sc = scenes[name]
-            times, info = time_frames(sc, args.frames, out)
-            total = np.sum([times[s] for s in STAGES], axis=0)
+            times, info = time_frames(sc, args.frames, out, args.renderers)
             lat, cam = sc.lattice.shape, sc.camera
             print(f"\n{label}: lattice {lat[0]}x{lat[1]}x{lat[2]}, {cam.width}x{cam.height}, "
-                  f"renderer {sc.render.renderer}, sun pass {sc.render.sun_pass!r}, "
-                  f"{sc.render.framebuffer} buffer; {info['metaballs']} metaballs (median)"
+                  f"sun pass {sc.render.sun_pass!r}, {sc.render.framebuffer} buffer; "
+                  f"{info['metaballs']} metaballs (median)"
                   + (f", {info['renders']} sun-view renders" if info["renders"] is not None else ""))
+            print(f"  {'stage':10s}" + "".join(f"{r:>12s}" for r in args.renderers))
             for stage in STAGES:
-                print(f"  {stage:10s} {np.median(times[stage]) * 1e3:9.1f} ms")
-            med = float(np.median(total))
-            verdict = "met" if med <= target else "NOT met"
-            print(f"  {'frame':10s} {med * 1e3:9.1f} ms   (target <= {target * 1e3:.0f} ms: {verdict}; "
-                  f"{1 / med:.1f} frames/s; the paper: 3 s on a 266 MHz Pentium II)")
+                print(f"  {stage:10s}" + "".join(f"{np.median(times[r][stage]) * 1e3:9.1f} ms" for r in args.renderers))
+            totals = {r: float(np.median(np.sum([times[r][s] for s in STAGES], axis=0))) for r in args.renderers}
+            print(f"  {'frame':10s}" + "".join(f"{totals[r] * 1e3:9.1f} ms" for r in args.renderers))
+            for r in args.renderers:
+                verdict = "met" if totals[r] <= target else "NOT met"
+                print(f"  {r}: {1 / totals[r]:.1f} frames/s, target <= {target * 1e3:.0f} ms {verdict}")
+            if len(args.renderers) > 1:
+                a, b = args.renderers[:2]
+                for stage in ("sun pass", "view pass"):
+                    ratio = np.median(times[b][stage]) / np.median(times[a][stage])
+                    print(f"  {stage}: {b} / {a} = {ratio:.2f}")
+    print("\nthe paper: 3 s per frame on a 266 MHz Pentium II")
     return 0
