@@ -68,8 +68,9 @@ def test_gpu_paper_sun_light_equals_numpy(balls, read, levels):
     assert renders < len(balls.q) / 20  # batched, not one render per metaball
 
 
-def test_gpu_slabs_sun_light_equals_numpy(balls):
-    sc = _scene(balls, **{"render.sun_pass": "slabs", "render.slabs": 5})
+@pytest.mark.parametrize("levels", [None, 32])
+def test_gpu_slabs_sun_light_equals_numpy(balls, levels):
+    sc = _scene(balls, **{"render.sun_pass": "slabs", "render.slabs": 5, "render.levels": levels})
     expected = NumpyBillboardRenderer(sc).sun_light(balls)
     with _vtk(sc) as renderer:
         light = renderer.sun_light(balls)
