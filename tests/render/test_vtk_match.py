@@ -68,6 +68,19 @@ def test_gpu_paper_sun_light_equals_numpy(balls, read, levels):
     assert renders < len(balls.q) / 20  # batched, not one render per metaball
 
 
+@pytest.mark.parametrize("read", ["after", "before"])
+def test_gpu_paper_sun_light_with_crowded_pixels(balls, read):
+    """A high sun over a coarse buffer: many centres per pixel, so several renders (4 readers each)."""
+    sc = _scene(balls, **{"render.sun_pass": "paper", "render.sun_read": read, "render.sun_resolution": 20,
+                          "sun.elevation": 84.0})
+    expected = NumpyBillboardRenderer(sc).sun_light(balls)
+    with _vtk(sc) as renderer:
+        light = renderer.sun_light(balls)
+        renders = renderer._sun.renders
+    assert renders >= 2
+    np.testing.assert_allclose(light, expected, atol=1e-4, rtol=0)
+
+
 @pytest.mark.parametrize("levels", [None, 32])
 def test_gpu_slabs_sun_light_equals_numpy(balls, levels):
     sc = _scene(balls, **{"render.sun_pass": "slabs", "render.slabs": 5, "render.levels": levels})

@@ -25,8 +25,8 @@ def test_reader_layers_are_distinct_per_pixel_and_follow_sun_order():
         assert layer[mine][by_rank].tolist() == list(range(mine.sum()))
 
 
-def test_pixel_boxes_hold_every_covered_pixel_and_touch_matches_brute_force():
-    from cavis.render._vtk.sunpass import boxes_touch, pixel_boxes
+def test_pixel_boxes_hold_every_covered_pixel_and_box_max_matches_brute_force():
+    from cavis.render._vtk.sunpass import box_max, pixel_boxes
 
     rng = np.random.default_rng(1)
     radius, res = 1.3, 24
@@ -41,7 +41,7 @@ def test_pixel_boxes_hold_every_covered_pixel_and_touch_matches_brute_force():
         ci, cj = ii.ravel()[covered], jj.ravel()[covered]
         assert covered.any()
         assert np.all((ci >= i0[k]) & (ci <= i1[k]) & (cj >= j0[k]) & (cj <= j1[k]))
-    pi, pj = rng.integers(0, res, 15), rng.integers(0, res, 15)
-    brute = [bool(np.any((pi >= i0[k]) & (pi <= i1[k]) & (pj >= j0[k]) & (pj <= j1[k]))) for k in range(len(centres))]
-    got = boxes_touch((i0, i1, j0, j1), pi, pj, res)
-    assert got.tolist() == brute and 0 < sum(brute) < len(brute)
+    width = int(max((i1 - i0).max(), (j1 - j0).max())) + 1
+    image = np.where(rng.random((res, res)) < 0.1, rng.integers(0, 100, (res, res)), -1)
+    brute = [image[j0[k]:j0[k] + width, i0[k]:i0[k] + width].max() for k in range(len(centres))]
+    assert box_max(image, i0, j0, width).tolist() == brute

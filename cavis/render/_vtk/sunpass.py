@@ -19,8 +19,10 @@ and every billboard multiplies its A into it (blend mode ``"sun"``).
     fall in it, so the number of renders is a quarter of the largest number
     of centres sharing a sun-view pixel -- not N, nor the longest chain of
     shadowing billboards -- and each render draws only the billboards that
-    cover one of its readers' pixels (the later renders serve the few
-    crowded pixels and draw few billboards).
+    reach one of its readers (box around the reader's pixel, rank low
+    enough). Layers are dealt farthest from the sun first, so the later
+    renders serve the readers nearest the sun in the few crowded pixels and
+    draw few billboards.
 ``"slabs"``
     K slabs of sun depth (:func:`cavis.render.sunpass.slab_index`), one
     render each into the same buffer (kept between renders); the centres of
@@ -90,14 +92,18 @@ def pixel_boxes(frame, centres, radius):
     return (*span(a, frame.a0), *span(b, frame.b0))
 
 
-def boxes_touch(boxes, i, j, resolution):
-    """Which pixel boxes contain at least one of the pixels ``(i, j)`` (a summed-area table)."""
-    occupied = np.zeros((resolution + 1, resolution + 1), np.int64)
-    np.add.at(occupied, (j + 1, i + 1), 1)
-    table = occupied.cumsum(axis=0).cumsum(axis=1)
-    i0, i1, j0, j1 = boxes
-    inside = table[j1 + 1, i1 + 1] - table[j0, i1 + 1] - table[j1 + 1, i0] + table[j0, i0]
-    return inside > 0
+def box_max(image, i0, j0, width):
+    """Largest value of ``image`` (rows j, columns i) in each ``width`` x ``width`` box at (i0, j0).
+
+    Boxes reaching past the image see -1 there.
+    """
+    rows, cols = image.shape
+    padded = np.full((rows + width, cols + width), -1, dtype=image.dtype)
+    padded[:rows, :cols] = image
+    windows = np.lib.stride_tricks.sliding_window_view
+    down = windows(padded, width, axis=0).max(axis=-1)  # [y, x] = max over rows y .. y+width-1
+    both = windows(down, width, axis=1).max(axis=-1)
+    return both[j0, i0]
 
 
 class GPUSunPass:
@@ -187,9 +193,12 @@ class GPUSunPass:
         self._plain.SetVisibility(False)
         actor = self._ranked
         actor.strict = strict
-        boxes = pixel_boxes(frame, centres[order], self.radius)
+        i0, i1, j0, j1 = pixel_boxes(frame, centres[order], self.radius)
+        width = int(max((i1 - i0).max(), (j1 - j0).max())) + 1
         layer = None if layer is None else np.asarray(layer)[order]
-        group, channel = np.divmod(reader_layers(i * res + j, rank), CHANNELS)
+        # layer 0 = the reader farthest from the sun in its pixel: the later renders serve
+        # the readers nearest the sun in crowded pixels, which only few billboards reach
+        group, channel = np.divmod(reader_layers(i * res + j, -rank), CHANNELS)
         n_groups = int(group.max()) + 1
         per_upload = max(1, self._max_rows // res)
         out = np.empty(len(centres))
@@ -201,8 +210,11 @@ class GPUSunPass:
             update_float_texture(actor.readers, ranks)
             for g in range(count):
                 mine = sel[group[sel] - first == g]
-                # only the billboards that cover some pixel read in this render
-                need = np.flatnonzero(boxes_touch(boxes, i[mine], j[mine], res))
+                # only the billboards that reach a reader of this render: one whose
+                # pixel lies in the billboard's box and whose rank is high enough
+                latest = np.full((res, res), -1, np.int64)
+                np.maximum.at(latest, (j[mine], i[mine]), rank[mine])
+                need = np.flatnonzero(box_max(latest, i0, j0, width) >= np.arange(len(order)) + strict)
                 s = order[need]
                 actor.set_billboards(centres[s], frame.right, frame.up, q[s], key=need,
                                      layer=None if layer is None else layer[need])
