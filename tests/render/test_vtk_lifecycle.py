@@ -109,3 +109,33 @@ def test_actor_in_a_pyvista_plotter_blends_over_the_scene():
     np.testing.assert_allclose(image[r, c, :3], background * np.exp(-kappa * R) + R * light, atol=2.5 / 255)
     np.testing.assert_allclose(image[r, 40, :3], 1.0, atol=1 / 255)  # the wall hides the cloud
     np.testing.assert_allclose(image[2, 2, :3], background, atol=1 / 255)
+
+
+def test_actor_keeps_working_after_its_python_reference_is_dropped():
+    """VTK re-creates the Python wrapper of an actor that lives on in a renderer; the shader must still get its values."""
+    import gc
+
+    from cavis.render._vtk.blending import CLEAR_COLORS
+    from cavis.render._vtk.framebuffer import OffscreenTarget
+    from cavis.render.vtk_billboard import BillboardActor
+
+    target = OffscreenTarget(16, 16)
+    try:
+        actor = BillboardActor(radius=1.0, kappa=3.0)
+        actor.set_billboards([[0.0, 0.0, 0.0]], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.5], [[1.0, 2.0, 3.0]])
+        actor.add_to(target.renderer)
+        del actor
+        gc.collect()
+        cam = target.renderer.GetActiveCamera()
+        cam.ParallelProjectionOn()
+        cam.SetPosition(0, 0, 10)
+        cam.SetFocalPoint(0, 0, 0)
+        cam.SetParallelScale(1.0)
+        cam.SetClippingRange(1, 20)
+        target.set_clear_color(CLEAR_COLORS["view"])
+        target.render()
+        pixel = target.read()[7, 7]  # centre at (-1/16, 1/16)
+    finally:
+        target.close()
+    R = 0.5 * chord_integral(np.hypot(1 / 16, 1 / 16), 1.0)
+    np.testing.assert_allclose(pixel, [R, 2 * R, 3 * R, np.exp(-3.0 * R)], rtol=1e-5)

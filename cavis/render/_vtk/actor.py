@@ -13,8 +13,6 @@ grow only when the count does.
 
 from __future__ import annotations
 
-import weakref
-
 import numpy as np
 
 from ...errors import CavisError
@@ -90,6 +88,29 @@ def update_float_texture(tex, image):
     tex.Modified()
 
 
+class _Uniforms:
+    """The values the shader reads, shared with the mapper's observer (which must not hold the actor)."""
+
+    __slots__ = ("radius", "kappa", "draw_key", "strict", "reader_row")
+
+    def __init__(self, radius, kappa):
+        self.radius, self.kappa = float(radius), float(kappa)
+        self.draw_key, self.strict, self.reader_row = -1, False, 0
+
+    def apply(self, program):
+        """Set the uniforms on a bound ``vtkShaderProgram``."""
+        program.SetUniformf("cavisKappa", self.kappa)
+        program.SetUniformf("cavisRadius", self.radius)
+        program.SetUniformf("cavisDrawKey", float(self.draw_key))
+        program.SetUniformf("cavisStrict", 1.0 if self.strict else 0.0)
+        program.SetUniformi("cavisReaderRow", int(self.reader_row))
+
+
+def _forward(name, doc):
+    return property(lambda self: getattr(self._uniforms, name),
+                    lambda self, value: setattr(self._uniforms, name, value), doc=doc)
+
+
 class BillboardActor(vtkActor):
     """Billboards of metaballs drawn by a custom shader.
 
@@ -125,20 +146,21 @@ class BillboardActor(vtkActor):
     >>> actor.add_to(plotter)                                 # doctest: +SKIP
     """
 
+    radius = _forward("radius", "D (world units).")
+    kappa = _forward("kappa", "Extinction coefficient.")
+    draw_key = _forward("draw_key", "Draw only billboards whose key equals it (negative: all).")
+    strict = _forward("strict", "Ranked sun pass: reach readers of rank > the billboard's (else >=).")
+    reader_row = _forward("reader_row", "Ranked sun pass: first row of ``cavisReaders`` of this render.")
+
     def __init__(self, *, radius, kappa, output="view", atlas=None):
         super().__init__()
         if output not in shaders.OUTPUTS:
             raise CavisError(f"billboard output must be one of {', '.join(shaders.OUTPUTS)}, got {output!r}")
         self.output = output
-        self.radius = float(radius)
-        self.kappa = float(kappa)
-        self.draw_key = -1
-        self.strict = False
-        self.reader_row = 0
+        self._uniforms = uniforms = _Uniforms(radius, kappa)
         self.count = 0
         self._capacity = 0
         self._topology = None
-        self._renderer = None
         self._poly = vtkPolyData()
         self._points = vtkPoints()
         self._coords = vtkFloatArray()
@@ -162,13 +184,12 @@ class BillboardActor(vtkActor):
         # translucent pass: depth test against opaque props, no depth writes
         self.GetProperty().SetOpacity(0.999)
         self.GetProperty().LightingOff()
-        me = weakref.ref(self)
-
+        # the observer holds the uniforms, not the actor: VTK may drop and re-create the
+        # actor's Python wrapper while the C++ actor lives on in a renderer
         @calldata_type(VTK_OBJECT)
         def on_update_shader(_caller, _event, program):
-            actor = me()
-            if actor is not None and program is not None:
-                actor._update_shader(program)
+            if program is not None:
+                uniforms.apply(program)
 
         mapper.AddObserver("UpdateShaderEvent", on_update_shader)
         self.readers = None
@@ -267,8 +288,9 @@ class BillboardActor(vtkActor):
     def add_to(self, target):
         """Add the actor to a ``vtkRenderer`` or a PyVista plotter and hook its blend mode in.
 
-        The blend function is set just before the quads are drawn; props drawn
-        after them in the same pass inherit it, so add the clouds last.
+        The blend function is set when the renderer starts a render (VTK resets
+        it there); it then applies to every translucent prop of that renderer,
+        so keep the clouds the only one (the last actor added sets the mode).
         Order-independent transparency is switched off in that renderer.
 
         Parameters
@@ -278,16 +300,10 @@ class BillboardActor(vtkActor):
         renderer = getattr(target, "renderer", target)
         renderer.SetUseOIT(False)
         renderer.AddActor(self)
-        self._renderer = weakref.ref(renderer)
-
-    def _update_shader(self, program):
-        """Set the uniforms and the blend mode just before VTK draws the quads."""
-        program.SetUniformf("cavisKappa", self.kappa)
-        program.SetUniformf("cavisRadius", self.radius)
-        program.SetUniformf("cavisDrawKey", float(self.draw_key))
-        program.SetUniformf("cavisStrict", 1.0 if self.strict else 0.0)
-        program.SetUniformi("cavisReaderRow", int(self.reader_row))
-        renderer = self._renderer() if self._renderer is not None else None
-        window = renderer.GetRenderWindow() if renderer is not None else None
-        if window is not None:
-            apply_blend(window.GetState(), "view" if self.output == "view" else "sun")
+        holder = getattr(renderer, "_cavis_blend", None)
+        if holder is None:  # one observer per renderer, reading the mode of the latest actor
+            holder = renderer._cavis_blend = ["view"]
+            renderer.AddObserver(
+                "StartEvent", lambda caller, _event: apply_blend(caller.GetRenderWindow().GetState(), holder[0])
+            )
+        holder[0] = "view" if self.output == "view" else "sun"
