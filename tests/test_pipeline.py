@@ -99,13 +99,29 @@ def test_another_scene_in_the_same_folder_is_refused(tmp_path):
     assert out["rendered"] == 1
 
 
-def test_video_is_written(tmp_path):
+class RampRenderer:
+    """Frames of clearly different grey levels (GIF merges near-equal frames)."""
+
+    def __init__(self):
+        self.calls = 0
+
+    def render(self, metaballs):
+        self.calls += 1
+        return np.full((48, 64, 3), self.calls / 6.0, dtype=np.float32)
+
+
+def test_video_holds_every_frame(tmp_path):
     imageio = pytest.importorskip("imageio.v2")
-    out = render_animation(small_scene(), tmp_path, renderer=CountingRenderer(), video="gif", progress=False)
+    out = render_animation(small_scene(), tmp_path, renderer=RampRenderer(), video="gif", progress=False)
     frames = imageio.mimread(out["video"])
     assert len(frames) == 6
-    out = render_animation(small_scene(), tmp_path, renderer=CountingRenderer(), video="mp4", progress=False)
-    assert out["rendered"] == 0 and out["video"].stat().st_size > 0
+    assert [int(f[0, 0, 0]) for f in frames] == sorted({int(f[0, 0, 0]) for f in frames})
+    out = render_animation(small_scene(), tmp_path, renderer=RampRenderer(), video="mp4", progress=False)
+    assert out["rendered"] == 0
+    with imageio.get_reader(out["video"]) as reader:
+        video = [frame for frame in reader]
+    assert len(video) == 6
+    assert video[0].shape == (48, 64, 3)
 
 
 @pytest.mark.slow
