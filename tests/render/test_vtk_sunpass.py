@@ -12,17 +12,17 @@ pytestmark = [
 ]
 
 
-def test_reader_layers_are_distinct_per_pixel_and_follow_sun_order():
+def test_reader_layers_are_distinct_per_pixel_and_follow_the_key():
     from cavis.render._vtk.sunpass import reader_layers
 
     rng = np.random.default_rng(0)
     pixel = rng.integers(0, 5, 200)
-    rank = rng.permutation(200)
-    layer = reader_layers(pixel, rank)
+    key = rng.permutation(200)
+    layer = reader_layers(pixel, key)
     for p in range(5):
         mine = pixel == p
-        by_rank = np.argsort(rank[mine])
-        assert layer[mine][by_rank].tolist() == list(range(mine.sum()))
+        by_key = np.argsort(key[mine])
+        assert layer[mine][by_key].tolist() == list(range(mine.sum()))
 
 
 def test_pixel_boxes_hold_every_covered_pixel_and_box_max_matches_brute_force():

@@ -11,7 +11,7 @@ and every billboard multiplies its A into it (blend mode ``"sun"``).
     billboards of rank <= r_i (``sun_read = "after"``) or < r_i
     (``"before"``) that cover the pixel: that is all the sequential pass
     can have multiplied there by the time of the read, because
-    multiplication commutes. So *every* billboard is drawn in one render,
+    multiplication commutes. So all billboards can be drawn in one render,
     each fragment comparing its billboard's rank with the rank of a reader
     of that pixel (kept in the float texture ``cavisReaders``) and writing A
     or 1. The four channels serve four readers of one pixel at once; a
@@ -31,7 +31,8 @@ and every billboard multiplies its A into it (blend mode ``"sun"``).
     Has no buffer: computed on the CPU by :mod:`cavis.render.sunpass`.
 
 With the ``"uint8"`` framebuffer every blend rounds to 1/255 (see
-:mod:`cavis.render._vtk.framebuffer` and :data:`UINT8_E_BOUND`).
+:mod:`cavis.render._vtk.framebuffer` and
+:func:`cavis.render._vtk.renderer.uint8_bound`).
 """
 
 from __future__ import annotations
@@ -51,22 +52,22 @@ from .framebuffer import OffscreenTarget
 CHANNELS = 4
 
 
-def reader_layers(pixel, rank):
-    """Give each reader a layer: 0, 1, ... among the readers of the same pixel, in sun order.
+def reader_layers(pixel, key):
+    """Give each reader a layer: 0, 1, ... among the readers of the same pixel, by ascending ``key``.
 
     Parameters
     ----------
     pixel : numpy.ndarray of int64
         (N,) flat sun-view pixel of each metaball.
-    rank : numpy.ndarray of int64
-        (N,) rank in sun order.
+    key : numpy.ndarray of int64
+        (N,) distinct sort keys (minus the sun rank deals the farthest first).
 
     Returns
     -------
     numpy.ndarray of int64
         (N,) layer; readers of one pixel get distinct layers.
     """
-    order = np.lexsort((rank, pixel))
+    order = np.lexsort((key, pixel))
     p = pixel[order]
     start = np.flatnonzero(np.r_[True, p[1:] != p[:-1]])
     first = np.repeat(start, np.diff(np.r_[start, len(p)]))
