@@ -1,0 +1,181 @@
+"""Error metrics, the Pareto front and the files of ``cavis bench render``.
+
+Errors of an image against the ground truth:
+
+``rel_rmse``
+    ``sqrt(mean((L - L_gt)^2)) / sqrt(mean(L_gt^2))`` over all pixels and
+    channels of the *linear* radiance.
+``psnr``, ``ssim``
+    scikit-image's ``peak_signal_noise_ratio`` and ``structural_similarity``
+    (``channel_axis=2``, data range 255) of the sRGB 8-bit images
+    (:func:`cavis.render.image.to_srgb8` with the scene's exposure).
+"""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+
+COLUMNS = ("scene", "config", "renderer", "time_ms", "rel_rmse", "psnr", "ssim", "pareto", "note")
+
+
+def rel_rmse(image, reference):
+    """Relative RMSE of linear radiance; 0 for two black images, inf for a black reference only."""
+    a, b = np.asarray(image, dtype=np.float64), np.asarray(reference, dtype=np.float64)
+    num = float(np.sqrt(np.mean((a - b) ** 2)))
+    den = float(np.sqrt(np.mean(b * b)))
+    if den == 0.0:
+        return 0.0 if num == 0.0 else float("inf")
+    return num / den
+
+
+def image_errors(image, reference, exposure):
+    """``(rel_rmse, psnr, ssim)`` of ``image`` against ``reference`` (both linear (H, W, 3))."""
+    from skimage.metrics import peak_signal_noise_ratio, structural_similarity
+
+    from ..render.image import to_srgb8
+
+    a, b = to_srgb8(image, exposure), to_srgb8(reference, exposure)
+    with np.errstate(divide="ignore"):
+        psnr = float(peak_signal_noise_ratio(b, a, data_range=255)) if np.any(a != b) else float("inf")
+    ssim = float(structural_similarity(b, a, channel_axis=2, data_range=255, win_size=min(7, *a.shape[:2]) | 1))
+    return rel_rmse(image, reference), psnr, ssim
+
+
+def pareto_front(times, errors):
+    """Mask of the points no other point beats in both time and error (ties kept).
+
+    Parameters
+    ----------
+    times, errors : array_like
+        (n,) each; smaller is better.
+
+    Returns
+    -------
+    numpy.ndarray of bool
+    """
+    t, e = np.asarray(times, dtype=float), np.asarray(errors, dtype=float)
+    front = np.ones(len(t), dtype=bool)
+    for i in range(len(t)):
+        beaten = (t <= t[i]) & (e <= e[i]) & ((t < t[i]) | (e < e[i]))
+        front[i] = not beaten.any()
+    return front
+
+
+def knee(times, errors, front):
+    """Index of the Pareto point nearest the origin in log-log space scaled to the front's span."""
+    idx = np.flatnonzero(front)
+    lt, le = np.log10(np.asarray(times)[idx]), np.log10(np.maximum(np.asarray(errors)[idx], 1e-12))
+    span_t, span_e = max(np.ptp(lt), 1e-12), max(np.ptp(le), 1e-12)
+    dist = np.hypot((lt - lt.min()) / span_t, (le - le.min()) / span_e)
+    return int(idx[np.argmin(dist)])
+
+
+def write_csv(path, rows):
+    """Write the result rows (dicts with :data:`COLUMNS`)."""
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        writer = csv.DictWriter(fh, fieldnames=COLUMNS)
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: row.get(k, "") for k in COLUMNS})
+
+
+def markdown_table(rows):
+    """The rows as a Markdown table (Pareto points in bold)."""
+    lines = ["| scene | configuration | time / frame (ms) | rel. RMSE | PSNR (dB) | SSIM | note |",
+             "|---|---|---:|---:|---:|---:|---|"]
+    for r in rows:
+        name = f"**{r['config']}**" if r.get("pareto") else r["config"]
+        lines.append(f"| {r['scene']} | {name} | {r['time_ms']:.1f} | {r['rel_rmse']:.4f} | "
+                     f"{r['psnr']:.1f} | {r['ssim']:.3f} | {r.get('note', '')} |")
+    return "\n".join(lines)
+
+
+def plot_pareto(path, scene_rows, title):
+    """Log-log time against relative RMSE of one scene's rows, the Pareto front joined."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = np.array([r["time_ms"] for r in scene_rows])
+    e = np.maximum(np.array([r["rel_rmse"] for r in scene_rows]), 1e-6)
+    front = np.array([bool(r["pareto"]) for r in scene_rows])
+    fig, ax = plt.subplots(figsize=(7.5, 5.0))
+    colours = {"numpy": "tab:blue", "vtk": "tab:orange", "add_volume": "tab:green"}
+    for rend, c in colours.items():
+        m = np.array([r["renderer"] == rend for r in scene_rows])
+        if m.any():
+            ax.scatter(t[m], e[m], color=c, label=rend, zorder=3)
+    order = np.argsort(t[front])
+    ax.plot(t[front][order], e[front][order], "k--", lw=1, label="Pareto front", zorder=2)
+    for r, ti, ei in zip(scene_rows, t, e):
+        ax.annotate(r["config"], (ti, ei), fontsize=6, xytext=(3, 3), textcoords="offset points")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("median time per frame (ms)")
+    ax.set_ylabel("relative RMSE of linear radiance vs ground truth")
+    ax.set_title(title, fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_images(path, reference, images, exposure, title):
+    """The ground truth and each image with its per-pixel error map (|L - L_gt| summed over RGB)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..render.image import to_srgb8
+
+    n = len(images)
+    fig, axes = plt.subplots(2, n + 1, figsize=(2.6 * (n + 1), 4.4), squeeze=False)
+    ref = np.asarray(reference, dtype=np.float64)
+    scale = max(float(ref.sum(axis=2).max()), 1e-12)
+    axes[0, 0].imshow(to_srgb8(reference, exposure))
+    axes[0, 0].set_title("ground truth", fontsize=7)
+    axes[1, 0].axis("off")
+    for k, (label, image) in enumerate(images.items(), start=1):
+        axes[0, k].imshow(to_srgb8(image, exposure))
+        axes[0, k].set_title(label, fontsize=6)
+        err = np.abs(np.asarray(image, dtype=np.float64) - ref).sum(axis=2) / scale
+        im = axes[1, k].imshow(err, cmap="magma", vmin=0.0, vmax=0.25)
+        axes[1, k].set_title(f"|error| / max (rel. RMSE {rel_rmse(image, reference):.3f})", fontsize=6)
+    for ax in axes.ravel():
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.colorbar(im, ax=axes[1, :].tolist(), shrink=0.8)
+    fig.suptitle(title, fontsize=9)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def plot_scaling(path, fractions, frac_ms, sizes, size_ms, title):
+    """Frame time against cloud fraction and against image size (two log-log panels)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(9, 3.8))
+    for label, ms in frac_ms.items():
+        a.plot(100 * np.asarray(fractions), ms, "o-", label=label)
+    a.set_xlabel("cloud cells (% of the lattice)")
+    for label, ms in size_ms.items():
+        b.plot([w * h for w, h in sizes], ms, "o-", label=label)
+    b.set_xlabel("pixels")
+    for ax in (a, b):
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_ylabel("median time per frame (ms)")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
