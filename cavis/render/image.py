@@ -2,15 +2,45 @@
 
 The renderers return linear RGB (float32, row 0 at the top). For a picture
 the radiance is multiplied by ``exposure``, clipped to [0, 1] and encoded
-with colour-science's sRGB transfer function (``colour.cctf_encoding``).
+with colour-science's sRGB transfer function (``colour.cctf_encoding``),
+rounded to the nearest of 256 codes.
+
+Evaluating the transfer function per pixel costs more than rendering a frame,
+so :func:`to_srgb8` uses its inverse once instead: the linear value at which
+the code changes from k to k + 1 is ``cctf_decoding((k + 0.5) / 255)``. A
+table over ``2**16`` equal cells of [0, 1] holds the code at each cell's
+start and the one threshold that can fall inside the cell (the thresholds
+are at least 3e-4 apart, the cells 1.5e-5 wide), so a pixel's code is one
+table look-up and one comparison: the same code as encoding directly, except
+for values within rounding of a threshold.
 """
 
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 
 from ..atomic import atomic_path
 from ..errors import CavisError
+
+
+_CELLS = 1 << 16
+
+
+@functools.lru_cache(maxsize=1)
+def _srgb_table():
+    """(code at each cell start, threshold inside each cell or +inf), see the module."""
+    import colour
+
+    thresholds = np.asarray(colour.cctf_decoding((np.arange(255) + 0.5) / 255.0, function="sRGB"))
+    starts = np.arange(_CELLS, dtype=np.float64) / _CELLS
+    base = np.searchsorted(thresholds, starts, side="right").astype(np.uint8)
+    inside = np.full(_CELLS, np.inf, dtype=np.float64)
+    cell = np.floor(thresholds * _CELLS).astype(np.int64)
+    exact = thresholds * _CELLS != cell  # a threshold on a cell start is already in base
+    inside[cell[exact]] = thresholds[exact]
+    return base, inside
 
 
 def to_srgb8(linear, exposure=1.0):
@@ -33,16 +63,18 @@ def to_srgb8(linear, exposure=1.0):
     CavisError
         If the image is not (H, W, 3) or ``exposure`` is not a positive finite number.
     """
-    import colour
-
-    linear = np.asarray(linear, dtype=np.float64)
+    linear = np.asarray(linear)
     if linear.ndim != 3 or linear.shape[2] != 3:
         raise CavisError(f"image: expected an (H, W, 3) array, got shape {linear.shape}")
     if not (np.isfinite(exposure) and exposure > 0):
         raise CavisError(f"image: exposure must be a finite number > 0, got {exposure!r}")
-    scaled = np.clip(np.nan_to_num(linear * exposure, nan=0.0, posinf=1.0, neginf=0.0), 0.0, 1.0)
-    encoded = np.asarray(colour.cctf_encoding(scaled, function="sRGB"))
-    return np.round(np.clip(encoded, 0.0, 1.0) * 255.0).astype(np.uint8)
+    scaled = np.nan_to_num(linear * np.float64(exposure), nan=0.0, posinf=1.0, neginf=0.0)
+    np.clip(scaled, 0.0, 1.0, out=scaled)
+    base, inside = _srgb_table()
+    cell = np.minimum((scaled * _CELLS).astype(np.intp), _CELLS - 1)
+    code = base[cell]
+    code += scaled >= inside[cell]
+    return code
 
 
 def write_png(path, linear, exposure=1.0):

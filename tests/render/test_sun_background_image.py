@@ -79,3 +79,16 @@ def test_to_srgb8_rejects_bad_input():
     with pytest.raises(CavisError, match="exposure"):
         image.to_srgb8(np.zeros((3, 4, 3)), exposure=0.0)
     assert image.to_srgb8(np.full((1, 1, 3), np.nan)).max() == 0
+
+
+def test_to_srgb8_table_equals_colour_science_on_a_fine_grid():
+    import colour
+
+    lin = np.concatenate([np.linspace(0.0, 1.0, 600_000), np.geomspace(1e-12, 0.01, 600_000)]).reshape(-1, 400, 3)
+    direct = np.round(np.asarray(colour.cctf_encoding(lin, function="sRGB")) * 255.0).astype(np.uint8)
+    # every one of the 256 codes is hit, and the table gives the same code for every value
+    assert len(np.unique(direct)) == 256
+    np.testing.assert_array_equal(image.to_srgb8(lin), direct)
+    # out of range, NaN and infinities are clipped, not wrapped around
+    odd = np.array([[[-1.0, np.nan, np.inf], [2.0, -np.inf, 1.0]]])
+    np.testing.assert_array_equal(image.to_srgb8(odd), [[[0, 0, 255], [255, 0, 255]]])
