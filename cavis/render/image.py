@@ -92,4 +92,5 @@ def write_png(path, linear, exposure=1.0):
 
     pixels = to_srgb8(linear, exposure)
     with atomic_path(path, suffix=".png") as tmp:
-        iio.imwrite(tmp, pixels, extension=".png")
+        # zlib level 3: half the time of the default 6 for files ~20 % larger
+        iio.imwrite(tmp, pixels, extension=".png", compress_level=3)
