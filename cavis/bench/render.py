@@ -247,9 +247,15 @@ def run_scene(name, args, out, log):
         sec, image = time_config(config, scene, balls, frames)
         rmse, psnr, ssim = _report.image_errors(image, reference, scene.render.exposure)
         finite = bool(np.all(np.isfinite(image)))
+        note = "" if finite else "non-finite pixels"
+        if config.framebuffer == "uint8":
+            from ..render.billboard import NumpyBillboardRenderer, uint8_floor
+
+            floor = uint8_floor(NumpyBillboardRenderer(Config("numpy").apply(scene)), balls)
+            note = f"{100 * floor['fraction']:.0f} % of cloud pixels below the 1/255 floor"
         rows.append({"scene": name, "config": config.label, "renderer": config.renderer,
                      "time_ms": 1e3 * sec, "rel_rmse": rmse, "psnr": psnr, "ssim": ssim,
-                     "note": "" if finite else "non-finite pixels"})
+                     "note": note})
         images[config.label] = image
         log(f"  {config.label:34s} {1e3 * sec:9.1f} ms  rel.RMSE {rmse:.4f}  PSNR {psnr:5.1f}  SSIM {ssim:.3f}")
     front = _report.pareto_front([r["time_ms"] for r in rows], [r["rel_rmse"] for r in rows])

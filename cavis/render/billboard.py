@@ -125,6 +125,35 @@ class NumpyBillboardRenderer:
         out = composite(pix, log_a, r, bb, intensity, self._background)
         return out.reshape(cam.height, cam.width, 3).astype(np.float32)
 
+    def stack(self, metaballs):
+        """Per pixel: how many billboards are blended into it and their total transmittance.
+
+        What an 8-bit buffer cannot hold: a pixel whose transmittance is
+        below one step (1/255) after at least one blend sticks at the 1/255
+        floor there (:func:`uint8_floor`).
+
+        Returns
+        -------
+        count : numpy.ndarray
+            (H, W) int64 number of fragments blended into each pixel.
+        transmittance : numpy.ndarray
+            (H, W) float64 product of their A (1 where none).
+        """
+        cam = self.camera
+        centres = np.asarray(metaballs.centers, dtype=np.float64).reshape(-1, 3)
+        q = np.asarray(metaballs.q, dtype=np.float64)
+        order = cam.view_order(centres)
+        order = order[cam.depth(centres[order]) > 0.0]
+        c, q = centres[order], q[order]
+        n, u, v = cam.billboard_frames(c)
+        opts, opt = self.scene.render, self.scene.optics
+        textures = BillboardTextures(float(metaballs.radius), opt.kappa, opts.levels, opts.texture_size)
+        pix, _, _, log_a = self._fragments(c, n, u, v, q, float(metaballs.radius), textures)
+        n_pix = cam.width * cam.height
+        count = np.bincount(pix, minlength=n_pix)
+        transmittance = np.exp(np.bincount(pix, weights=log_a, minlength=n_pix))
+        return count.reshape(cam.height, cam.width), transmittance.reshape(cam.height, cam.width)
+
     def _coefficients(self, c, n, u, v):
         """Per-billboard coefficients (12, N) of the ray-plane hit as functions of a pixel's (X, Y).
 
@@ -270,3 +299,41 @@ def composite(pix, log_a, r, bb, intensity, background):
     for ch, channel in enumerate(np.ascontiguousarray(intensity.T)):
         out[:, ch] += np.bincount(pix, weights=weight * channel[bb], minlength=n_pix)
     return out
+
+
+UINT8_STEP = 1.0 / 255.0
+"""One step of an 8-bit buffer."""
+
+
+def uint8_floor(renderer, metaballs):
+    """Detect the 1/255 floor of an 8-bit framebuffer for these metaballs.
+
+    In an 8-bit buffer ``x * A`` rounds back to ``x`` once ``x (1 - A) <
+    1/510``, so a deep stack's transmittance stops at 1/255 instead of
+    falling towards 0, and the background keeps showing through at that
+    weight. The pixels at risk are those with at least one blend and a true
+    (float) transmittance below 1/255 (where one A alone is below 1/510 the
+    8-bit buffer does reach 0, so not every flagged pixel sticks).
+
+    Parameters
+    ----------
+    renderer : NumpyBillboardRenderer
+        Built from the scene (its camera and textures are used).
+    metaballs : cavis.metaball.MetaballSet
+
+    Returns
+    -------
+    dict
+        ``pixels``: (H, W) bool mask of floored pixels; ``fraction``: their
+        share of the covered pixels (0 when none is covered); ``max_depth``:
+        the deepest stack (fragments in one pixel); ``message``: one line
+        stating it, for a report.
+    """
+    count, transmittance = renderer.stack(metaballs)
+    floored = (count > 0) & (transmittance < UINT8_STEP)
+    covered = int((count > 0).sum())
+    fraction = float(floored.sum()) / covered if covered else 0.0
+    depth = int(count.max()) if count.size else 0
+    message = (f"8-bit buffer: {int(floored.sum())} of {covered} covered pixels ({100 * fraction:.1f} %) have a "
+               f"transmittance below 1/255, which an 8-bit buffer cannot hold; deepest stack {depth} billboards")
+    return {"pixels": floored, "fraction": fraction, "max_depth": depth, "message": message}
