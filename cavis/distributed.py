@@ -22,6 +22,9 @@ import numpy as np
 from .errors import CavisError
 from .pipeline import FrameSource, render_frame, scene_hash
 
+#: how long to try reaching a running scheduler
+CONNECT_TIMEOUT = "20s"
+
 #: per worker process: scene hash -> (renderer, FrameSource)
 _WORKER_STATE = {}
 
@@ -82,7 +85,7 @@ def render_frames_on_dask(scene, cld_steps, timeline, out_dir, frames, *, worker
     try:
         if scheduler is not None:
             try:
-                client = Client(scheduler, timeout="20s")
+                client = Client(scheduler, timeout=CONNECT_TIMEOUT)
             except (OSError, TimeoutError) as exc:
                 raise CavisError(f"cannot reach the Dask scheduler at {scheduler!r}: {exc}") from None
         else:

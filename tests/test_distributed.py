@@ -51,7 +51,10 @@ def test_a_killed_worker_still_completes_every_frame(tmp_path):
         assert a.read_bytes() == (tmp_path / "par" / "frames" / a.name).read_bytes()
 
 
-def test_unreachable_scheduler_is_one_clear_error(tmp_path):
+def test_unreachable_scheduler_is_one_clear_error(tmp_path, monkeypatch):
+    import cavis.distributed
+
+    monkeypatch.setattr(cavis.distributed, "CONNECT_TIMEOUT", "2s")
     with pytest.raises(CavisError, match="cannot reach the Dask scheduler"):
         render_animation(scene(), tmp_path, video="none", progress=False, scheduler="tcp://127.0.0.1:1")
 

@@ -22,6 +22,7 @@ import functools
 import numpy as np
 
 from ..atomic import atomic_path
+from ._colour import colour_science
 from ..errors import CavisError
 
 
@@ -31,7 +32,7 @@ _CELLS = 1 << 16
 @functools.lru_cache(maxsize=1)
 def _srgb_table():
     """(code at each cell start, threshold inside each cell or +inf), see the module."""
-    import colour
+    colour = colour_science()
 
     thresholds = np.asarray(colour.cctf_decoding((np.arange(255) + 0.5) / 255.0, function="sRGB"))
     starts = np.arange(_CELLS, dtype=np.float64) / _CELLS

@@ -21,6 +21,8 @@ import functools
 
 import numpy as np
 
+from ._colour import colour_science
+
 SUN_TEMPERATURE = 5800.0
 """Colour temperature of the sun's black body, kelvin."""
 
@@ -70,7 +72,7 @@ def air_mass(elevation):
 
 
 def _transmitted_rgb(elevation):
-    import colour  # colour-science takes ~0.5 s to import: only when needed
+    colour = colour_science()  # ~0.5 s to import: only when needed
 
     shape = colour.SpectralShape(360, 780, 5)
     body = colour.sd_blackbody(SUN_TEMPERATURE, shape)

@@ -3,13 +3,20 @@
 import doctest
 import importlib
 
+import numpy as np
 import pytest
+
+
+DEFAULT_PRINT = dict(precision=8, threshold=1000, edgeitems=3, linewidth=75, suppress=False,
+                     nanstr="nan", infstr="inf", sign="-", floatmode="maxprec", legacy=False)
 
 
 @pytest.mark.parametrize("name", ["wyvill", "chord", "centre", "set", "texture"])
 def test_docstring_examples(name):
     module = importlib.import_module(f"cavis.metaball.{name}")
-    result = doctest.testmod(module)
+    # other libraries loaded in the same session may change numpy's print options
+    with np.printoptions(**DEFAULT_PRINT):
+        result = doctest.testmod(module)
     assert result.attempted > 0 and result.failed == 0
 
 

@@ -92,3 +92,15 @@ def test_to_srgb8_table_equals_colour_science_on_a_fine_grid():
     # out of range, NaN and infinities are clipped, not wrapped around
     odd = np.array([[[-1.0, np.nan, np.inf], [2.0, -np.inf, 1.0]]])
     np.testing.assert_array_equal(image.to_srgb8(odd), [[[0, 0, 255], [255, 0, 255]]])
+
+
+def test_colour_science_does_not_change_numpy_printing():
+    import subprocess
+    import sys
+
+    code = (
+        "import numpy as np; from cavis.render.sun import sun_color; from cavis.render.image import to_srgb8;"
+        "sun_color(30.0); to_srgb8(np.zeros((1, 1, 3)));"
+        "assert np.get_printoptions()['legacy'] is False, np.get_printoptions()"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
