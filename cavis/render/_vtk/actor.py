@@ -29,8 +29,25 @@ from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkDataObject, vtkImageD
 from vtkmodules.vtkRenderingCore import vtkActor, vtkTexture  # noqa: E402
 from vtkmodules.vtkRenderingOpenGL2 import vtkOpenGLPolyDataMapper  # noqa: E402
 
-#: corner k of every quad in the billboard's frame, units of D
-CORNERS = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+#: corners of the equilateral triangle around the unit disc (its inradius is 1)
+_TRIANGLE = np.array([[0.0, 2.0], [-np.sqrt(3.0), -1.0], [np.sqrt(3.0), -1.0]])
+#: vertices per billboard
+K = len(_TRIANGLE)
+
+
+def corners(reach=1.0):
+    """Corners, in units of D, of the triangle drawn for each billboard.
+
+    A billboard is the square of side 2D, but R = 0 and A = 1 (a blend that
+    changes nothing) wherever it is farther than ``reach * D`` from the
+    centre, so one triangle around that disc draws exactly what the square
+    draws, with half the primitives (on a software rasteriser the cost per
+    primitive outweighs the extra fragments). ``reach`` is 1 for the closed
+    form; bilinear texture filtering spreads R up to one texel diagonal
+    beyond the rim, so textured billboards use ``1 + 2 sqrt(2) / n`` for
+    n x n tiles, and the shader clips them to the square.
+    """
+    return (reach * _TRIANGLE).astype(np.float32)
 
 _POINTS = vtkDataObject.FIELD_ASSOCIATION_POINTS
 
@@ -213,6 +230,11 @@ class BillboardActor(vtkActor):
                 raise CavisError(f"atlas must be (levels*n, n, 2), got shape {atlas.shape}")
             self._atlas = float_texture(atlas)
             prop.SetTexture("cavisAtlas", self._atlas)
+        n = None if atlas is None else atlas.shape[1]
+        self._corners = corners(1.0 if n is None else 1.0 + 2.0 * np.sqrt(2.0) / n)
+        if self._capacity:
+            self._uv[:] = np.tile(self._corners, (self._capacity, 1))
+            self._topology = None  # re-bind the corners at the next upload
         sp = self.GetShaderProperty()
         sp.ClearAllShaderReplacements()
         sp.AddVertexShaderReplacement("//VTK::Normal::Dec", True, shaders.VERTEX_DEC, False)
@@ -226,12 +248,12 @@ class BillboardActor(vtkActor):
         if n <= self._capacity:
             return
         cap = max(n, 2 * self._capacity, 64)
-        self._pts = np.empty((4 * cap, 3), np.float32)
-        self._uv = np.tile(CORNERS.astype(np.float32), (cap, 1))
-        self._qi = np.zeros((4 * cap, 4), np.float32)
-        self._idx = np.zeros((4 * cap, 2), np.float32)
-        self._offsets_np = np.arange(0, 4 * cap + 1, 4, dtype=np.int64).reshape(-1, 1)
-        self._conn_np = np.arange(4 * cap, dtype=np.int64).reshape(-1, 1)
+        self._pts = np.empty((K * cap, 3), np.float32)
+        self._uv = np.tile(self._corners, (cap, 1))
+        self._qi = np.zeros((K * cap, 4), np.float32)
+        self._idx = np.zeros((K * cap, 2), np.float32)
+        self._offsets_np = np.arange(0, K * cap + 1, K, dtype=np.int64).reshape(-1, 1)
+        self._conn_np = np.arange(K * cap, dtype=np.int64).reshape(-1, 1)
         self._capacity = cap
 
     def set_billboards(self, centres, u, v, q, light=None, *, key=None, layer=None):
@@ -243,7 +265,7 @@ class BillboardActor(vtkActor):
             Billboard centres (world units).
         u, v : (N, 3) or (3,) array_like
             Orthonormal axes of each billboard's plane; corner k sits at
-            ``centre + D * (x_k u + y_k v)`` with (x_k, y_k) from :data:`CORNERS`.
+            ``centre + D * (x_k u + y_k v)`` with (x_k, y_k) from :func:`corners`.
         q : (N,) array_like
             Centre densities (closed form; in textured mode q is in the atlas).
         light : (N, 3) array_like, optional
@@ -259,26 +281,26 @@ class BillboardActor(vtkActor):
         D = self.radius
         u = np.asarray(u, np.float64)
         v = np.asarray(v, np.float64)
-        pts = self._pts[: 4 * n].reshape(n, 4, 3)
-        for k, (x, y) in enumerate(CORNERS):
+        pts = self._pts[: K * n].reshape(n, K, 3)
+        for k, (x, y) in enumerate(self._corners.astype(np.float64)):
             pts[:, k] = centres + (D * x) * u + (D * y) * v
-        qi = self._qi[: 4 * n].reshape(n, 4, 4)
+        qi = self._qi[: K * n].reshape(n, K, 4)
         qi[:, :, 0] = np.asarray(q, np.float32).reshape(n, 1)
         qi[:, :, 1:] = 0.0 if light is None else np.asarray(light, np.float32).reshape(n, 1, 3)
-        idx = self._idx[: 4 * n].reshape(n, 4, 2)
+        idx = self._idx[: K * n].reshape(n, K, 2)
         idx[:, :, 0] = 0.0 if key is None else np.asarray(key, np.float32).reshape(n, 1)
         idx[:, :, 1] = 0.0 if layer is None else np.asarray(layer, np.float32).reshape(n, 1)
         self.count = n
-        _bind(self._coords, self._pts[: 4 * n])
+        _bind(self._coords, self._pts[: K * n])
         self._points.SetData(self._coords)
         self._points.Modified()
-        _bind(self._arrays["cavisQI"], self._qi[: 4 * n])
-        _bind(self._arrays["cavisIdx"], self._idx[: 4 * n])
+        _bind(self._arrays["cavisQI"], self._qi[: K * n])
+        _bind(self._arrays["cavisIdx"], self._idx[: K * n])
         if self._topology != (n, self._capacity):
             # corners and cells depend only on the count: rebound (and uploaded) when it changes
-            _bind(self._arrays["cavisUV"], self._uv[: 4 * n])
+            _bind(self._arrays["cavisUV"], self._uv[: K * n])
             _bind(self._offsets, self._offsets_np[: n + 1])
-            _bind(self._conn, self._conn_np[: 4 * n])
+            _bind(self._conn, self._conn_np[: K * n])
             self._cells.SetData(self._offsets, self._conn)
             self._topology = (n, self._capacity)
         self._poly.Modified()

@@ -94,8 +94,9 @@ _TEXTURED = """
   vec2 t01 = texelFetch(cavisAtlas, ivec2(i0.x, row + i1.y), 0).rg;
   vec2 t11 = texelFetch(cavisAtlas, ivec2(i1.x, row + i1.y), 0).rg;
   vec2 t = (t00 * (1.0 - f.x) + t10 * f.x) * (1.0 - f.y) + (t01 * (1.0 - f.x) + t11 * f.x) * f.y;
-  float R = t.x;
-  float A = t.y;
+  bool inside = max(abs(cavisUVVS.x), abs(cavisUVVS.y)) <= 1.0;  // the square of the textures
+  float R = inside ? t.x : 0.0;
+  float A = inside ? t.y : 1.0;
 """
 
 _OUTPUTS = {
