@@ -17,6 +17,8 @@ Dask is optional: ``pip install 'cavis[dask]'``.
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from .errors import CavisError
@@ -27,6 +29,16 @@ CONNECT_TIMEOUT = "20s"
 
 #: per worker process: scene hash -> (renderer, FrameSource)
 _WORKER_STATE = {}
+
+
+def worker_env(workers):
+    """Environment of local worker processes: share the cores instead of oversubscribing them.
+
+    Mesa's llvmpipe starts one rasteriser thread per core in every process,
+    and so do BLAS and OpenMP; N workers on C cores get ``C // N`` each.
+    """
+    share = str(max(1, (os.cpu_count() or 1) // max(1, workers)))
+    return {"LP_NUM_THREADS": share, "OMP_NUM_THREADS": share, "OPENBLAS_NUM_THREADS": share}
 
 
 def _import_dask():
@@ -90,7 +102,7 @@ def render_frames_on_dask(scene, cld_steps, timeline, out_dir, frames, *, worker
                 raise CavisError(f"cannot reach the Dask scheduler at {scheduler!r}: {exc}") from None
         else:
             cluster = LocalCluster(n_workers=workers or 2, threads_per_worker=1, processes=True,
-                                   dashboard_address=None)
+                                   dashboard_address=None, env=worker_env(workers or 2))
             client = Client(cluster)
         with client:
             stack = client.scatter(np.stack(cld_steps), broadcast=True)

@@ -37,7 +37,7 @@ def _timed(scene, frames, **where):
 
 def run(args):
     """Run the benchmark and print a table."""
-    from ..distributed import _import_dask
+    from ..distributed import _import_dask, worker_env
 
     _, LocalCluster, _ = _import_dask()
     scene = load_scene(args.scene) if args.scene else default_scene()
@@ -51,7 +51,8 @@ def run(args):
         print(f"{'cluster ' + args.scheduler:<28} {t:8.2f} {args.frames / t:9.2f} {base / t:9.2f}")
         return 0
     for n in args.workers:
-        with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                          env=worker_env(n)) as cluster:
             t = _timed(scene, args.frames, scheduler=cluster.scheduler_address)
         print(f"{f'LocalCluster, {n} worker(s)':<28} {t:8.2f} {args.frames / t:9.2f} {base / t:9.2f}")
     return 0
