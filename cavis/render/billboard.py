@@ -104,21 +104,9 @@ class NumpyBillboardRenderer:
         """
         cam = self.camera
         opt = self.scene.optics
-        n_pix = cam.width * cam.height
-        centres = np.asarray(metaballs.centers, dtype=np.float64).reshape(-1, 3)
-        q = np.asarray(metaballs.q, dtype=np.float64)
         radius = float(metaballs.radius)
-        light = self.sun_light(metaballs) if light is None else np.asarray(light, dtype=np.float64)
-        if light.shape != (len(centres), 3):
-            raise CavisError(f"light must have shape ({len(centres)}, 3), got {light.shape}")
-
-        # visible billboards, farthest first
-        order = cam.view_order(centres)
-        order = order[cam.depth(centres[order]) > 0.0]
-        c, q, light = centres[order], q[order], light[order]
-        n, u, v = cam.billboard_frames(c)
-        cos_theta = n @ light_direction(self.scene.sun)
-        intensity = (opt.albedo * opt.kappa) * scene_phase(opt, cos_theta)[:, None] * light
+        light = self.sun_light(metaballs) if light is None else light
+        c, q, n, u, v, intensity = eye_billboards(cam, self.scene, metaballs, light)
 
         textures = BillboardTextures(radius, opt.kappa, self.scene.render.levels, self.scene.render.texture_size)
         pix, bb, r, log_a = self._fragments(c, n, u, v, q, radius, textures)
@@ -257,6 +245,47 @@ class NumpyBillboardRenderer:
             seen = (r > 0.0) | (log_a < 0.0)
             pix, bb, r, log_a = pix[seen], bb[seen], r[seen], log_a[seen]
         return pix, bb, r, log_a
+
+
+def eye_billboards(camera, scene, metaballs, light):
+    """The view pass's billboards, shared by the NumPy and the VTK renderer.
+
+    Metaballs whose centre is behind the eye (depth <= 0) are skipped; the
+    rest are sorted farthest first (:meth:`~cavis.render.camera.EyeCamera.view_order`,
+    stable), turned to face the eye, and given the light scattered toward
+    it, ``I = omega * kappa * phase(theta) * E``, with theta the angle
+    between the sunlight's direction of travel and the direction to the eye.
+
+    Parameters
+    ----------
+    camera : cavis.render.camera.EyeCamera
+    scene : cavis.scene.Scene
+        Reads ``optics`` and ``sun``.
+    metaballs : cavis.metaball.MetaballSet
+    light : array_like
+        (N, 3) light E reaching each metaball.
+
+    Returns
+    -------
+    c, q : numpy.ndarray
+        (M, 3) centres and (M,) centre densities, farthest first.
+    n, u, v : numpy.ndarray
+        (M, 3) each: the unit vector from the centre to the eye and the billboard's in-plane axes.
+    intensity : numpy.ndarray
+        (M, 3) light I scattered toward the eye.
+    """
+    opt = scene.optics
+    centres = np.asarray(metaballs.centers, dtype=np.float64).reshape(-1, 3)
+    light = np.asarray(light, dtype=np.float64)
+    if light.shape != (len(centres), 3):
+        raise CavisError(f"light must have shape ({len(centres)}, 3), got {light.shape}")
+    order = camera.view_order(centres)
+    order = order[camera.depth(centres[order]) > 0.0]
+    c = centres[order]
+    n, u, v = camera.billboard_frames(c)
+    cos_theta = n @ light_direction(scene.sun)
+    intensity = (opt.albedo * opt.kappa) * scene_phase(opt, cos_theta)[:, None] * light[order]
+    return c, np.asarray(metaballs.q, dtype=np.float64)[order], n, u, v, intensity
 
 
 def composite(pix, log_a, r, bb, intensity, background):

@@ -30,8 +30,8 @@ import numpy as np
 from ... import metaball
 from ...errors import CavisError
 from ..background import background_radiance
+from ..billboard import eye_billboards
 from ..camera import EyeCamera
-from ..optics import scene_phase
 from ..sun import light_direction, sun_irradiance
 from ..sunpass import sun_light as numpy_sun_light
 from .actor import BillboardActor
@@ -162,20 +162,11 @@ class VTKBillboardRenderer:
         """
         if self.view is None:
             raise CavisError("the VTK renderer is closed")
-        cam, opt = self.camera, self.scene.optics
-        centres = np.asarray(metaballs.centers, dtype=np.float64).reshape(-1, 3)
-        q = np.asarray(metaballs.q, dtype=np.float64)
+        cam = self.camera
         radius = float(metaballs.radius)
         self._prepare(radius)
-        light = self.sun_light(metaballs) if light is None else np.asarray(light, dtype=np.float64)
-        if light.shape != (len(centres), 3):
-            raise CavisError(f"light must have shape ({len(centres)}, 3), got {light.shape}")
-        order = cam.view_order(centres)
-        order = order[cam.depth(centres[order]) > 0.0]
-        c, q, light = centres[order], q[order], light[order]
-        n, u, v = cam.billboard_frames(c)
-        cos_theta = n @ light_direction(self.scene.sun)
-        intensity = (opt.albedo * opt.kappa) * scene_phase(opt, cos_theta)[:, None] * light
+        light = self.sun_light(metaballs) if light is None else light
+        c, q, _, u, v, intensity = eye_billboards(cam, self.scene, metaballs, light)
         self._actor.set_billboards(c, u, v, q, intensity, layer=self._layers(q))
         set_eye(self.view.renderer.GetActiveCamera(), cam, c, radius)
         self.view.render()
