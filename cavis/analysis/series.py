@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 
-
 from ..atomic import atomic_path
 from ..errors import CavisError
 from ._plotter import new_plotter, screenshot
