@@ -239,6 +239,14 @@ class Render:
     sun_read : str
         ``"after"`` (the seed) or ``"before"``: when the paper sun pass reads
         the buffer relative to drawing the metaball's own billboard.
+    self_shadow : bool
+        Whether, in the ``"exact"`` sun pass, a metaball's own density
+        attenuates the light it scatters (the exact transmittance to its
+        centre, half its own chord) or only the other metaballs do (like the
+        paper pass reading before its own billboard). Off by default: one
+        light value stands for the whole metaball, whose sunlit half scatters
+        most, and leaving its own shadow out measured 30 % closer to the
+        ground truth on the paper scene (BENCHMARKS.md).
     slabs : int
         Number of slabs K of the ``"slabs"`` sun pass.
     sun_resolution : int
@@ -256,6 +264,7 @@ class Render:
     renderer: str = "vtk"
     sun_pass: str = "exact"
     sun_read: str = "after"
+    self_shadow: bool = False
     slabs: int = 8
     sun_resolution: int = 256
     levels: int | None = None
@@ -352,6 +361,10 @@ def _convert(value, hint, where):
         if value is None or (isinstance(value, str) and value.lower() in ("none", "auto")):
             return None
         return _convert(value, inner[0], where)
+    if hint is bool:
+        if not isinstance(value, bool):
+            _fail(where, f"expected true or false, got {value!r}")
+        return value
     if hint is float:
         return _number(value, where)
     if hint is int:

@@ -67,6 +67,7 @@ def test_empty_scene_is_all_defaults():
         ({"animation": {"fps": 0}}, ["animation.fps"]),
         ({"sun": {"elevation": 120}}, ["sun.elevation"]),
         ({"lattice": 3}, ["lattice", "table"]),
+        ({"render": {"self_shadow": 1}}, ["render.self_shadow", "true or false"]),
     ],
 )
 def test_bad_values_are_named(data, words):

@@ -81,7 +81,7 @@ class Config:
     """One renderer configuration: renderer, sun pass, levels, texture size, framebuffer."""
 
     renderer: str
-    sun: str = "exact"  # "paper-after", "paper-before", "slabs-K" or "exact"
+    sun: str = "exact"  # "paper-after", "paper-before", "slabs-K", "exact" or "exact-self" (self_shadow on)
     levels: int | None = None
     texture: int = 64
     framebuffer: str = "float32"
@@ -103,6 +103,8 @@ class Config:
             values["render.sun_read"] = arg
         elif kind == "slabs":
             values["render.slabs"] = int(arg)
+        elif kind == "exact":
+            values["render.self_shadow"] = arg == "self"
         return scene.replace(**values)
 
 
@@ -110,8 +112,8 @@ def configurations(quick=False):
     """The configurations of the report (one axis varied at a time around ``exact/-/64/float32``)."""
     out = []
     for r in ("numpy", "vtk"):
-        suns = ("paper-after", "slabs-8", "exact") if quick else (
-            "paper-after", "paper-before", "slabs-2", "slabs-8", "slabs-32", "exact")
+        suns = ("paper-after", "slabs-8", "exact-self", "exact") if quick else (
+            "paper-after", "paper-before", "slabs-2", "slabs-8", "slabs-32", "exact-self", "exact")
         out += [Config(r, sun=s) for s in suns]
         out += [Config(r, levels=n) for n in ((32,) if quick else (8, 32, 256))]
         if not quick:

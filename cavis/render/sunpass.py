@@ -26,15 +26,17 @@ a transmittance ``T_i`` in [0, 1]. Three definitions, chosen by
     optical depth ``tau_i = sum_j q_j partial_chord_integral(s_ij, t_i - t_j)``
     from the centre to the sun, over every metaball j whose sphere the ray
     from c_i toward the sun crosses (s_ij its distance from c_j; j = i gives
-    half of i's own chord). :func:`optical_depth_to_sun` does this for any
+    half of i's own chord, which ``render.self_shadow = false``, the
+    default, leaves out: then only the other metaballs shade i). :func:`optical_depth_to_sun` does this for any
     points, and the ground-truth renderer uses it for its sun transmittance.
     For a set on a lattice the pairs with one lattice offset share s and t,
     so the sum is a convolution of the q grid with a stencil (direct or FFT,
     as SciPy chooses) instead of a pair search.
 
 Self-shadowing therefore differs by definition: ``"paper"``/``"after"``
-includes the metaball's whole A(0), ``"exact"`` half its chord, ``"paper"``/
-``"before"`` and ``"slabs"`` none of it.
+includes the metaball's whole A(0), ``"exact"`` with ``self_shadow`` half
+its chord, ``"paper"``/``"before"``, ``"slabs"`` and ``"exact"`` without
+``self_shadow`` none of it.
 
 Billboard A values come from :class:`cavis.render.texture.BillboardTextures`
 (analytic when ``levels`` is None, else the quantised textures, bilinear).
@@ -46,7 +48,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..errors import CavisError
-from ..metaball import partial_chord_integral
+from ..metaball import chord_integral, partial_chord_integral
 from .sun import light_direction, sun_irradiance
 from .sunview import SunView, sun_basis
 from .texture import BillboardTextures
@@ -186,7 +188,7 @@ def _buffer_reads(frame, centres, q, radius, textures, rank, strict):
     return np.exp(np.bincount(i, weights=log_a, minlength=n))
 
 
-def exact_transmittance(metaballs, direction, kappa):
+def exact_transmittance(metaballs, direction, kappa, self_shadow=True):
     """The ``"exact"`` sun pass: ``T_i = exp(-kappa tau_i)`` at each centre (N,), partial chords.
 
     Parameters
@@ -196,6 +198,9 @@ def exact_transmittance(metaballs, direction, kappa):
         The light's direction of travel d.
     kappa : float
         Extinction coefficient.
+    self_shadow : bool
+        Include metaball i's own half chord ``q_i chord_integral(0, D) / 2``
+        in ``tau_i`` (the exact transmittance to the centre), or leave it out.
     """
     d = np.asarray(direction, dtype=np.float64) / np.linalg.norm(direction)
     if len(metaballs) == 0:
@@ -204,6 +209,9 @@ def exact_transmittance(metaballs, direction, kappa):
         tau = _lattice_optical_depth(metaballs, d)
     else:
         tau = SunColumns(metaballs.centers, metaballs.q, metaballs.radius, d).optical_depth(metaballs.centers)
+    if not self_shadow:
+        own = np.asarray(metaballs.q, dtype=np.float64) * (0.5 * chord_integral(0.0, float(metaballs.radius)))
+        tau = np.maximum(tau - own, 0.0)  # >= 0 up to rounding
     return np.exp(-kappa * tau)
 
 
@@ -232,7 +240,7 @@ def sun_transmittance(metaballs, scene):
     if not len(centres):
         return np.zeros(0)
     if opts.sun_pass == "exact":
-        return exact_transmittance(metaballs, d, kappa)
+        return exact_transmittance(metaballs, d, kappa, opts.self_shadow)
     frame = SunView.from_centres(d, centres, radius, opts.sun_resolution)
     textures = BillboardTextures(radius, kappa, opts.levels, opts.texture_size)
     if opts.sun_pass == "paper":

@@ -35,7 +35,9 @@ quantisation) unless named; VTK cases are marked ``gl``.
                                                 whose float transmittance is < 1/255; every pixel
                                                 where the VTK 8-bit buffer sticks at >= 1/255 while
                                                 its float buffer goes below is among them
-7   one cell thick; D = 0.5, 2 and 6 cells      rel. RMSE <= 0.01, 0.02, 0.12
+7   one cell thick; D = 0.5, 2 and 6 cells      rel. RMSE <= 0.02, 0.02, 0.12; for D = 0.5 (isolated
+                                                metaballs) <= 0.01 with render.self_shadow = true,
+                                                whose half-chord self-shadow is right for a lone ball
 8   T_ext >> run length; p exactly 0 and 1      p = 0: no cloud, the image is the background;
                                                 p_hum = p_act = 1: every cell clouds over and
                                                 (T_ext huge) stays; renders finite
@@ -255,14 +257,16 @@ def test_uint8_floor_matches_the_vtk_buffer():
 
 
 # 7 ------------------------------------------------------------------------
-@pytest.mark.parametrize("radius,bound", [(0.5, 0.01), (2.0, 0.02), (6.0, 0.12)])
-def test_one_cell_thick_and_extreme_radii(radius, bound):
+@pytest.mark.parametrize(
+    "radius,self_shadow,bound", [(0.5, False, 0.02), (0.5, True, 0.01), (2.0, False, 0.02), (6.0, False, 0.12)]
+)
+def test_one_cell_thick_and_extreme_radii(radius, self_shadow, bound):
     cld = np.zeros((12, 12, 1), bool)
     cld[2:10, 3:9, 0] = True
     balls = MetaballSet.from_lattice(cld, radius)
     if radius == 0.5:
         np.testing.assert_array_equal(balls.q, 1.0)  # no overlap: each metaball only sees itself
-    sc = scene(**{"lattice.shape": (12, 12, 1), "optics.kappa": 1.0 / radius})
+    sc = scene(**{"lattice.shape": (12, 12, 1), "optics.kappa": 1.0 / radius, "render.self_shadow": self_shadow})
     assert_close_to_truth(sc, balls, bound)
 
 

@@ -23,17 +23,21 @@ def _closed_form_light(mode, read, kappa, q, radius):
         ("paper", "after"): np.exp(-kappa * q * c0),
         ("paper", "before"): 1.0,
         ("slabs", "after"): 1.0,
-        ("exact", "after"): np.exp(-kappa * q * c0 / 2),
+        ("exact", "self"): np.exp(-kappa * q * c0 / 2),
+        ("exact", "after"): 1.0,  # self_shadow off: only other metaballs shade it
     }[mode, read]
 
 
-@pytest.mark.parametrize("mode,read", [("paper", "after"), ("paper", "before"), ("slabs", "after"), ("exact", "after")])
+@pytest.mark.parametrize(
+    "mode,read", [("paper", "after"), ("paper", "before"), ("slabs", "after"), ("exact", "after"), ("exact", "self")]
+)
 @pytest.mark.parametrize("projection", ["perspective", "orthographic"])
 def test_single_metaball_centre_pixel_closed_form(mode, read, projection):
     kappa, q, radius = 0.8, 0.7, 2.0
     sc = looking_at(
         CENTRE, direction=(0.2, 1.0, 0.1),
-        **{"render.sun_pass": mode, "render.sun_read": read, "render.sun_resolution": 65, "optics.kappa": kappa,
+        **{"render.sun_pass": mode, "render.sun_read": "after" if read == "self" else read,
+           "render.self_shadow": read == "self", "render.sun_resolution": 65, "optics.kappa": kappa,
            "camera.projection": projection, "camera.parallel_scale": 4.0, "sun.intensity": 3.0},
     )
     renderer = NumpyBillboardRenderer(sc)

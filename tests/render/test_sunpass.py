@@ -121,7 +121,9 @@ def test_three_passes_agree_without_overlap_along_the_sun():
         (p, r): sunpass.sun_transmittance(balls, sc.replace(**{"render.sun_pass": p, "render.sun_read": r, "render.slabs": 4}))
         for p, r in [("paper", "after"), ("paper", "before"), ("slabs", "after"), ("exact", "after")]
     }
-    np.testing.assert_allclose(t["exact", "after"] / np.sqrt(own), shadow, rtol=1e-12)
+    np.testing.assert_allclose(t["exact", "after"], shadow, rtol=1e-12)  # self_shadow off (default)
+    with_self = sunpass.sun_transmittance(balls, sc.replace(**{"render.sun_pass": "exact", "render.self_shadow": True}))
+    np.testing.assert_allclose(with_self / np.sqrt(own), shadow, rtol=1e-12)
     np.testing.assert_allclose(t["paper", "before"], shadow, rtol=1e-4)
     np.testing.assert_allclose(t["slabs", "after"], shadow, rtol=1e-4)
     np.testing.assert_allclose(t["paper", "after"] / own, shadow, rtol=1e-4)
