@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import CavisError
-from ..scene import default_scene
+from ..scene import Render, default_scene
 from . import _report
 from .machine import describe
 
@@ -149,7 +149,9 @@ def ground_truth(scene, metaballs, step_fraction, cache_dir):
     from ..pipeline import scene_hash
     from ..render.groundtruth import GroundTruthRenderer
 
-    key = f"{scene_hash(scene)}-{step_fraction!r}-{len(metaballs)}-{float(np.sum(metaballs.q))!r}"
+    # the render options do not change the ground truth: leave them out of the key
+    neutral = dataclasses.replace(scene, render=Render())
+    key = f"{scene_hash(neutral)}-{step_fraction!r}-{len(metaballs)}-{float(np.sum(metaballs.q))!r}"
     path = Path(cache_dir) / f"{hashlib.sha256(key.encode()).hexdigest()[:20]}.npy"
     if path.exists():
         return np.load(path), None
