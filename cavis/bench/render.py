@@ -44,6 +44,7 @@ from . import _report
 from .machine import describe
 
 SCENES = ("paper", "large", "low-sun", "back-lit", "dense")
+RENDERERS = ("numpy", "vtk", "add_volume")
 FULL_SIZE = {"paper": (400, 300), "large": (1280, 720)}
 QUICK_SIZE = {"paper": (200, 150), "large": (320, 180)}
 OTHER_FULL, OTHER_QUICK = (400, 300), (160, 120)
@@ -225,6 +226,9 @@ def add_arguments(parser):
                         help="also compare each ground truth with one of half the step (quick size)")
     parser.add_argument("--no-scaling", action="store_true",
                         help="skip frame time against cloud fraction and image size")
+    parser.add_argument("--renderers", nargs="+", choices=RENDERERS, default=list(RENDERERS),
+                        help="renderers to measure (default: all; the NumPy renderer takes minutes "
+                             "a frame on the large scene)")
 
 
 def run_scene(name, args, out, log):
@@ -246,7 +250,7 @@ def run_scene(name, args, out, log):
             f"D*{frac / 2:g}) = {_report.rel_rmse(coarse, fine):.2e}")
     frames = args.frames or (3 if args.quick or name == "large" else 5)
     rows, images = [], {}
-    configs = configurations(args.quick or name == "large")
+    configs = [c for c in configurations(args.quick or name == "large") if c.renderer in args.renderers]
     for config in configs:
         sec, image = time_config(config, scene, balls, frames)
         rmse, psnr, ssim = _report.image_errors(image, reference, scene.render.exposure)
@@ -268,8 +272,8 @@ def run_scene(name, args, out, log):
     return scene, rows, images, reference
 
 
-def choose_default(rows):
-    """The default: the most accurate configuration within 2x the fastest time; else the knee.
+def knee(rows):
+    """The most accurate configuration within 2x the fastest time (the rule of thumb for a default).
 
     Returns
     -------
@@ -279,6 +283,10 @@ def choose_default(rows):
     fastest = min(r["time_ms"] for r in rows)
     near = [r for r in rows if r["time_ms"] <= 2.0 * fastest]
     return min(near, key=lambda r: r["rel_rmse"])
+
+
+#: the configuration a scene gets when its [render] table says nothing
+DEFAULT = Config("vtk").label
 
 
 def goals(rows, default_label):
@@ -350,12 +358,10 @@ def run(args):
         "other processes may share the CPU" + (" (--quick)" if args.quick else ""))
     started = time.perf_counter()
     all_rows, summary = [], []
-    default = None
     for name in names:
         scene, rows, images, reference = run_scene(name, args, out, log)
         all_rows += rows
-        default = default or choose_default(rows)["config"]  # chosen on the first scene, kept for all
-        summary.append((name, default, goals(rows, default)))
+        summary.append((name, knee(rows)["config"], goals(rows, DEFAULT)))
         _report.plot_pareto(out / f"pareto_{name}.png", rows,
                             f"{name}: {scene.camera.width}x{scene.camera.height}, time against error")
         shown = [r["config"] for r in rows if r["pareto"]][:5]
@@ -367,9 +373,9 @@ def run(args):
         _report.plot_scaling(out / "scaling.png", *data, "model only what a scene needs (paper lattice)")
     log("\n## results (Pareto configurations in bold)\n")
     log(_report.markdown_table(all_rows))
-    log("\n## default configuration and goals\n")
-    for name, label, goal_lines in summary:
-        log(f"- {name}: " + "; ".join(goal_lines))
+    log(f"\n## the default configuration (`{DEFAULT}`) and the goals\n")
+    for name, best, goal_lines in summary:
+        log(f"- {name}: " + "; ".join(goal_lines) + f"; most accurate within 2x the fastest: `{best}`")
     log(f"\ntotal {time.perf_counter() - started:.0f} s")
     _report.write_csv(out / "results.csv", all_rows)
     (out / "report.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
