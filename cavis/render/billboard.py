@@ -250,8 +250,9 @@ class NumpyBillboardRenderer:
 def eye_billboards(camera, scene, metaballs, light):
     """The view pass's billboards, shared by the NumPy and the VTK renderer.
 
-    Metaballs whose centre is behind the eye (depth <= 0) are skipped; the
-    rest are sorted farthest first (:meth:`~cavis.render.camera.EyeCamera.view_order`,
+    Metaballs whose centre is behind the eye (depth <= 0) or whose sphere
+    lies wholly outside the view (:meth:`~cavis.render.camera.EyeCamera.in_view`:
+    they cannot touch a pixel) are skipped; the rest are sorted farthest first (:meth:`~cavis.render.camera.EyeCamera.view_order`,
     stable), turned to face the eye, and given the light scattered toward
     it, ``I = omega * kappa * phase(theta) * E``, with theta the angle
     between the sunlight's direction of travel and the direction to the eye.
@@ -279,7 +280,8 @@ def eye_billboards(camera, scene, metaballs, light):
     light = np.asarray(light, dtype=np.float64)
     if light.shape != (len(centres), 3):
         raise CavisError(f"light must have shape ({len(centres)}, 3), got {light.shape}")
-    order = camera.view_order(centres)
+    visible = np.flatnonzero(camera.in_view(centres, float(metaballs.radius)))
+    order = visible[camera.view_order(centres[visible])]
     order = order[camera.depth(centres[order]) > 0.0]
     c = centres[order]
     n, u, v = camera.billboard_frames(c)

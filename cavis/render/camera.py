@@ -120,6 +120,39 @@ class EyeCamera:
         h = self.tan_half_fov if self.perspective else self.parallel_scale
         return h * self.aspect, h
 
+    def in_view(self, centres, radius):
+        """Whether the sphere of radius ``radius`` about each centre reaches into the view.
+
+        The frustum's four side planes (through the eye for perspective,
+        parallel for orthographic) and the near plane: a sphere entirely
+        beyond one of them covers no pixel, so neither does a billboard of
+        side ``2 radius`` facing the eye (its disc, where R > 0, lies in the
+        sphere). Conservative: a kept sphere may still miss the image near
+        a corner of the frustum.
+
+        Parameters
+        ----------
+        centres : numpy.ndarray
+            (N, 3) world positions.
+        radius : float
+
+        Returns
+        -------
+        numpy.ndarray
+            (N,) bool.
+        """
+        rel = np.asarray(centres, dtype=np.float64).reshape(-1, 3) - self.position
+        x, y, z = rel @ self.right, rel @ self.up, rel @ self.forward
+        hx, hy = self.half_extent
+        keep = z >= self.near - radius
+        if self.perspective:
+            for coord, h in ((x, hx), (y, hy)):
+                # signed distance to the plane coord = h z, outward positive
+                keep &= (np.abs(coord) - h * z) <= radius * np.sqrt(1.0 + h * h)
+        else:
+            keep &= (np.abs(x) <= hx + radius) & (np.abs(y) <= hy + radius)
+        return keep
+
     def pixel_ndc(self):
         """NDC of the pixel centres: ``x`` of each column (W,), ``y`` of each row (H,)."""
         x = 2.0 * (np.arange(self.width) + 0.5) / self.width - 1.0

@@ -87,3 +87,23 @@ def test_sun_order_nearest_first_stable_at_the_zenith():
 def test_empty_sun_view_is_usable():
     view = SunView.from_centres((0, 0, -1), np.zeros((0, 3)), 1.0, 8)
     assert view.side == pytest.approx(2.0)
+
+
+@pytest.mark.parametrize("projection", ["perspective", "orthographic"])
+def test_in_view_keeps_every_sphere_a_pixel_ray_touches_and_culls_far_ones(projection):
+    sc = scene(**{"camera.projection": projection, "camera.width": 40, "camera.height": 30,
+                  "camera.position": (0.0, -30.0, 0.0), "camera.focal_point": (0.0, 0.0, 0.0),
+                  "camera.parallel_scale": 8.0})
+    cam = EyeCamera.from_scene(sc.camera)
+    rng = np.random.default_rng(3)
+    centres = rng.uniform([-40, -40, -30], [40, 40, 30], size=(400, 3))
+    radius = 2.0
+    origins, dirs = (a.reshape(-1, 3) for a in cam.rays())
+    # independent reference: does any pixel-centre ray pass within the radius, in front of the eye?
+    rel = centres[:, None, :] - origins[None, :, :]
+    along = np.einsum("npk,pk->np", rel, dirs)
+    dist2 = np.einsum("npk,npk->np", rel, rel) - along**2
+    touched = ((dist2 < radius**2) & (along > 0)).any(axis=1)
+    keep = cam.in_view(centres, radius)
+    assert np.all(keep[touched])  # conservative: nothing visible is culled
+    assert (~keep).sum() > 100  # and it does cull
