@@ -34,6 +34,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import CavisError
+from ._base import Renderer
 from .background import background_radiance
 from .camera import EyeCamera
 from .optics import scene_phase
@@ -47,7 +48,7 @@ GROUP_PIXELS = 1 << 21
 """Most fragments evaluated at once in the view pass (bounds memory)."""
 
 
-class NumpyBillboardRenderer:
+class NumpyBillboardRenderer(Renderer):
     """Billboard renderer in NumPy, the reference for the VTK actor.
 
     Parameters

@@ -32,6 +32,7 @@ import math
 import numpy as np
 
 from ..errors import CavisError
+from ._base import Renderer
 from .background import background_radiance
 from .camera import EyeCamera
 from .optics import scene_phase
@@ -49,7 +50,7 @@ SAMPLE_CHUNK = 1 << 20
 """Samples processed at once (bounds memory)."""
 
 
-class GroundTruthRenderer:
+class GroundTruthRenderer(Renderer):
     """Single-scattering ray marcher, the reference the billboard renderers are measured against.
 
     Parameters

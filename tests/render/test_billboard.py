@@ -147,3 +147,14 @@ def test_make_renderer_and_framebuffer_option():
         NumpyBillboardRenderer(scene(**{"render.framebuffer": "uint8"}))
     with pytest.raises(CavisError, match="light must have shape"):
         NumpyBillboardRenderer(scene()).render(blob_set(), light=np.zeros((1, 3)))
+
+
+@pytest.mark.parametrize("kind", ["numpy", "groundtruth"])
+def test_every_renderer_works_in_a_with_block(kind):
+    from cavis.metaball import MetaballSet
+    from cavis.render import make_renderer
+
+    sc = scene(**{"render.renderer": kind, "camera.width": 8, "camera.height": 6})
+    with make_renderer(sc) as renderer:
+        image = renderer.render(MetaballSet.empty(2.0))
+    assert image.shape == (6, 8, 3) and np.isfinite(image).all()
