@@ -56,8 +56,7 @@ def _render_task(scene, cld_stack, timeline, out_dir, frame):
     key = (scene_hash(scene), timeline)
     if key not in _WORKER_STATE:
         for renderer, _ in _WORKER_STATE.values():
-            if hasattr(renderer, "close"):
-                renderer.close()
+            renderer.close()
         _WORKER_STATE.clear()
         _WORKER_STATE[key] = (make_renderer(scene), FrameSource(scene, cld_stack, timeline))
     renderer, source = _WORKER_STATE[key]

@@ -292,7 +292,7 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
             for f in tqdm(todo, desc="frames", unit="frame", disable=not progress):
                 render_frame(renderer, source, out_dir, f, scene.render.exposure)
         finally:
-            if own and hasattr(renderer, "close"):
+            if own:
                 renderer.close()
     path = write_video(out_dir, timeline.n_frames, timeline.fps, video)
     return {
