@@ -7,13 +7,16 @@ import numpy as np
 from ..errors import CavisError
 from ..scene import BOUNDARIES
 from . import rules
+from .team import Stepper
 from .bitplane import public_view, to_internal, unpack, pack, words_per_row, HALO
 from .control import check_control, controls_at, evaluate
 from .seeding import SeedPlan
 
 _NAMES = ("hum", "act", "cld", "ext")
 _INDEX = {"act": rules.ACT, "ext": rules.EXT, "hum": rules.HUM, "cld": rules.CLD}
-_SEEDED = (rules.HUM, rules.ACT, rules.EXT)  # channel order of cavis.automaton.seeding
+#: draws of later steps made at once when the plan is fixed (see CloudAutomaton._draw)
+BATCH_BITS = 8192
+BATCH_STEPS = 64
 
 
 def _check_shape(shape):
@@ -88,9 +91,12 @@ class CloudAutomaton:
     scene : cavis.scene.Scene, optional
         Gives the values above that are not passed, the control points,
         background probabilities, spacing and origin.
-    threads : int, optional
-        Worker threads of the step kernel (default: one per core on lattices
-        of two or more z-blocks).
+    workers : int, optional
+        Processes sharing each step, this one included (default: one per
+        core on lattices of at least
+        :data:`cavis.automaton.team.MIN_PARALLEL_WORDS` words a plane, else
+        1; ``CAVIS_CA_WORKERS`` overrides the default). See
+        :mod:`cavis.automaton.team`.
     block_words : int, optional
         Words per plane in one z-block of the kernel (a tuning knob; default
         :data:`cavis.automaton.rules.BLOCK_WORDS`).
@@ -102,6 +108,8 @@ class CloudAutomaton:
         Steps taken.
     t_ext : int
     boundary : str
+    workers : int
+        Processes actually sharing a step.
 
     Examples
     --------
@@ -115,7 +123,7 @@ class CloudAutomaton:
     """
 
     def __init__(
-        self, shape=None, *, t_ext=None, boundary=None, seed=None, scene=None, threads=None, block_words=None
+        self, shape=None, *, t_ext=None, boundary=None, seed=None, scene=None, workers=None, block_words=None
     ):
         lattice = scene.lattice if scene is not None else None
         if shape is None:
@@ -133,23 +141,30 @@ class CloudAutomaton:
         self._background = tuple(scene.seeding.background) if scene is not None else (0.0, 0.0, 0.0)
         self._spacing = lattice.spacing if lattice else 1.0
         self._origin = tuple(lattice.origin) if lattice else (0.0, 0.0, 0.0)
-        self._kernel = rules.StepKernel(
+        self._stepper = Stepper(
             self.shape,
             self.t_ext,
             self.boundary == "periodic-xy",
-            threads=threads,
+            workers=workers,
             block_words=rules.BLOCK_WORDS if block_words is None else block_words,
         )
-        self._cur = self._kernel.allocate()
-        self._nxt = self._kernel.allocate()
+        self.workers = self._stepper.workers
+        self._src = 0  # self._cur is self._stepper.states[self._src]
+        self._cur, self._nxt = self._stepper.states
         # the clouds formed k steps ago, k < T_ext, are ring plane (head + k) % T_ext
-        self._ring = self._kernel.allocate(self.t_ext)
+        self._ring = self._stepper.ring
         self._head = 0
         self._general = False
         self._controls = None
         self._plan = None
+        self._plan_t = 0
+        # from this step on the control points no longer move
+        self._static_from = max((cp.keyframes[-1].step for cp in self._control), default=0)
         self.t = 0
-        self._seed()
+        self._drawn = []  # drawn strata of the coming steps, last step first
+        plan = self._plan_at(0)
+        if not plan.empty:
+            self._stepper.seed(self._src, self._draw())
 
     # ------------------------------------------------------------------
     def set_state(self, *, hum, act, cld, ext, age=None):
@@ -210,15 +225,17 @@ class CloudAutomaton:
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
             raise CavisError(f"steps must be an integer >= 0, got {n!r}")
         for _ in range(int(n)):
+            plan = self._plan_at(self.t + 1)
+            draw = None if plan.empty else self._draw
             if self.t_ext > 0:
                 oldest = (self._head - 1) % self.t_ext
-                self._kernel.step(self._cur, self._nxt, self._ring[oldest], general=self._general)
+                self._stepper.step(self._src, oldest, general=self._general, draw=draw)
                 self._head = oldest  # it now holds the newest clouds
             else:
-                self._kernel.step(self._cur, self._nxt, general=self._general)
+                self._stepper.step(self._src, general=self._general, draw=draw)
+            self._src = 1 - self._src
             self._cur, self._nxt = self._nxt, self._cur
             self.t += 1
-            self._seed()
 
     def state(self):
         """Return the state as arrays shaped (nx, ny, nz).
@@ -264,29 +281,31 @@ class CloudAutomaton:
         return evaluate(controls, self._background, self.shape, self._spacing, self._origin)
 
     # ------------------------------------------------------------------
-    def _seed(self):
-        """Seed the current state with the field at step ``t``, skipping locked cells."""
-        controls = controls_at(self._control, self.t)
+    def _draw(self):
+        """The positions to seed at the step the current plan was made for.
+
+        Past the last keyframe the plan no longer changes, and the draws of
+        the next :data:`BATCH_BITS` / (bits a step) steps (at most
+        :data:`BATCH_STEPS`) are made at once: on a small lattice a step
+        chooses a few hundred bits and the NumPy calls of a draw would cost
+        more than the bits. The batches start at fixed steps, so the
+        states do not depend on how :meth:`step` is called.
+        """
+        if not self._drawn:
+            steps = 1
+            if self._plan_t >= self._static_from:
+                steps = int(min(BATCH_STEPS, max(1, BATCH_BITS // max(self._plan.expected, 1.0))))
+            self._drawn = self._plan.draw(self._rng, steps)[::-1]
+        return self._drawn.pop()
+
+    def _plan_at(self, t):
+        """The seed plan of the field at step ``t`` (rebuilt only when the controls change)."""
+        if self._plan is not None and self._plan_t >= self._static_from and t >= self._plan_t:
+            return self._plan  # past the last keyframe nothing moves
+        self._plan_t = t
+        controls = controls_at(self._control, t)
         if not controls.same_as(self._controls):
             field = evaluate(controls, self._background, self.shape, self._spacing, self._origin)
             self._plan = SeedPlan(field)
             self._controls = controls
-        if self._plan.empty:
-            return
-        chosen = self._plan.draw(self._rng)
-        counts = [len(c) for c in chosen]
-        if not sum(counts):
-            return
-        cells = np.concatenate(chosen)
-        nx, ny, _ = self.shape
-        nw = words_per_row(nx)
-        nyp = ny + 2 * HALO
-        rest, x = np.divmod(cells, nx)
-        z, y = np.divmod(rest, ny)
-        word = (z * (nw + 1) + (x >> 6)) * nyp + (y + HALO)
-        bit = np.left_shift(np.uint64(1), (x & 63).astype(np.uint64))
-        plane = np.repeat(np.array(_SEEDED, np.int64), counts)
-        if self.t_ext > 0:
-            free = (self._cur[rules.LOCK].reshape(-1)[word] & bit) == 0
-            word, bit, plane = word[free], bit[free], plane[free]
-        np.bitwise_or.at(self._cur.reshape(-1), plane * self._cur[0].size + word, bit)
+        return self._plan

@@ -13,7 +13,12 @@ support dropped). A zero background and no control points cost nothing.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from . import rules
+from .bitplane import HALO, words_per_row
 
 #: channel order of the probabilities
 CHANNELS = ("hum", "act", "ext")
@@ -37,28 +42,32 @@ def bernoulli_positions(rng, n, p):
         return np.zeros(0, np.int64)
     if p >= 1.0:
         return np.arange(n, dtype=np.int64)
-    with np.errstate(over="ignore", divide="ignore"):
-        inv = 1.0 / np.log1p(-p)
-    if not np.isfinite(inv):  # p below ~1e-308: no cell of any lattice is ever chosen in practice
+    log_q = math.log1p(-p)
+    if log_q == 0.0:  # p below ~1e-308: no cell of any lattice is ever chosen in practice
         return np.zeros(0, np.int64)
+    inv = 1.0 / log_q
     parts = []
     last = -1
     while True:
         expected = (n - 1 - last) * p
-        k = int(expected + 5.0 * np.sqrt(expected) + 16)
-        # geometric gaps by inversion: 1 + floor(log U / log(1 - p)), U in (0, 1]
-        gaps = np.log(1.0 - rng.random(k))
-        gaps *= inv
-        np.minimum(gaps, n, out=gaps)  # beyond n is beyond n (and int64 cannot overflow)
-        steps = gaps.astype(np.int64)
-        steps += 1
-        pos = last + np.cumsum(steps)
+        k = int(expected + 5.0 * math.sqrt(expected) + 16)
+        # geometric gaps by inversion: 1 + floor(log U / log(1 - p)), U = 1 - random() in (0, 1]
+        gaps = rng.random(k)
+        np.subtract(1.0, gaps, out=gaps)
+        np.log(gaps, out=gaps)  # >= log(2**-53) > -37
+        np.multiply(gaps, inv, out=gaps)
+        np.add(gaps, 1.0, out=gaps)
+        if -37.0 * inv > n:  # a gap past n is past n (and int64 cannot overflow)
+            np.minimum(gaps, n + 1.0, out=gaps)
+        pos = gaps.astype(np.int64)
+        np.cumsum(pos, out=pos)
+        pos += last
         if pos[-1] >= n:
             parts.append(pos[: np.searchsorted(pos, n)])
             break
         parts.append(pos)
         last = int(pos[-1])
-    return np.concatenate(parts)
+    return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
 
 class SeedPlan:
@@ -71,48 +80,184 @@ class SeedPlan:
 
     def __init__(self, field):
         nx, ny, nz = field.shape
-        self.n_cells = nx * ny * nz
-        self.support = field.support
-        self.background = [float(b) for b in field.background]
-        self.strata = []
+        self.n_cells = n = nx * ny * nz
+        self._layer = layer = nx * ny
+        support = field.support.astype(np.int64)
+        z, r = np.divmod(support, layer)
+        cand, prob, where = [], [], []
         for ch in range(3):
             p = field.values[:, ch]
-            pos = p > 0
-            cells, p = field.support[pos], p[pos]
-            p_max = float(p.max()) if len(p) else 0.0
-            uniform = len(p) == 0 or bool((p == p_max).all())
-            self.strata.append((cells, p, p_max, uniform))
+            keep = p > 0
+            cand.append(r[keep] + layer * (ch + 3 * z[keep]))
+            prob.append(p[keep])
+            where.append(r + layer * (ch + 3 * z))
+        order = np.argsort(np.concatenate(cand), kind="stable")
+        self._cand = np.concatenate(cand)[order]
+        self._prob = np.concatenate(prob)[order]
+        self._p_max = float(self._prob.max()) if len(self._prob) else 0.0
+        self._uniform = bool((self._prob == self._p_max).all())
+        self._support = np.sort(np.concatenate(where))  # every channel of every support cell
+        bg = [float(b) for b in field.background]
+        self._bg_channels = np.array([ch for ch in range(3) if bg[ch] > 0], np.int64)
+        self._bg = np.array([bg[ch] for ch in self._bg_channels])
+        self._bg_max = float(self._bg.max()) if len(self._bg) else 0.0
+        self._bg_uniform = bool((self._bg == self._bg_max).all())
 
     @property
     def empty(self):
         """True when no cell can ever be chosen."""
-        return all(b == 0 for b in self.background) and all(len(s[0]) == 0 for s in self.strata)
+        return len(self._cand) == 0 and len(self._bg) == 0
 
-    def draw(self, rng):
-        """Draw the chosen cells of each channel.
+    @property
+    def expected(self):
+        """Expected number of bits chosen in one step."""
+        return float(self._prob.sum()) + float(self._bg.sum()) * (self.n_cells - len(self._support) // 3)
+
+    def draw(self, rng, steps=1):
+        """Draw the chosen bits of ``steps`` steps: for each, the support's, then the background's.
+
+        The steps are drawn as one sequence (a few NumPy calls in all), so
+        many steps of a small lattice cost little more than one.
 
         Parameters
         ----------
         rng : numpy.random.Generator
+        steps : int
 
         Returns
         -------
-        list of 3 numpy.ndarray of int64
-            Flat cell indices ``x + nx * (y + ny * z)`` for hum, act, ext.
+        list of list of numpy.ndarray of int64
+            For each step, one array per stratum that can choose anything:
+            sorted, distinct positions (see the module notes); the strata
+            are disjoint.
         """
-        out = []
-        for ch in range(3):
-            cells, p, p_max, uniform = self.strata[ch]
-            pos = bernoulli_positions(rng, len(cells), p_max)
-            if not uniform and len(pos):
-                pos = pos[rng.random(len(pos)) * p_max < p[pos]]
-            chosen = cells[pos]
-            bg = self.background[ch]
-            if bg > 0:
-                extra = bernoulli_positions(rng, self.n_cells, bg)
-                if len(self.support):
-                    at = np.minimum(np.searchsorted(self.support, extra), len(self.support) - 1)
-                    extra = extra[self.support[at] != extra]
-                chosen = np.concatenate([chosen, extra])
-            out.append(chosen)
+        out = [[] for _ in range(steps)]
+        c = len(self._cand)
+        if c:
+            pick = bernoulli_positions(rng, steps * c, self._p_max)
+            if steps > 1:
+                step = pick // c
+                pick -= step * c
+            if not self._uniform and len(pick):
+                keep = rng.random(len(pick)) * self._p_max < self._prob[pick]
+                pick = pick[keep]
+                step = step[keep] if steps > 1 else None
+            self._deal(out, self._cand[pick], step if steps > 1 else None)
+        if len(self._bg):
+            m, layer, space = len(self._bg), self._layer, len(self._bg) * self.n_cells
+            # over the m drawn channels only: x + nx * (y + ny * (j + m * z))
+            pos = bernoulli_positions(rng, steps * space, self._bg_max)
+            step = None
+            if steps > 1:
+                step = pos // space
+                pos -= step * space
+            if m < 3 or not self._bg_uniform:
+                q = pos // layer
+                z = q // m
+                j = q - z * m
+                if not self._bg_uniform and len(pos):
+                    keep = rng.random(len(pos)) * self._bg_max < self._bg[j]
+                    pos, q, z, j = pos[keep], q[keep], z[keep], j[keep]
+                    step = None if step is None else step[keep]
+                if m < 3:
+                    pos = pos + layer * (self._bg_channels[j] + 3 * z - q)
+            if len(self._support):  # the support has its own probabilities
+                at = np.minimum(np.searchsorted(self._support, pos), len(self._support) - 1)
+                keep = self._support[at] != pos
+                pos = pos[keep]
+                step = None if step is None else step[keep]
+            self._deal(out, pos, step)
         return out
+
+    @staticmethod
+    def _deal(out, pos, step):
+        """Append each step's run of ``pos`` (sorted by ``step``, then position) to ``out``."""
+        if step is None:
+            out[0].append(pos)
+            return
+        edges = np.searchsorted(step, np.arange(1, len(out)))
+        for lst, run in zip(out, np.split(pos, edges)):
+            lst.append(run)
+
+
+#: below this many bits ufunc.at sets them all (its cost per bit is higher, but it needs no test for repeated words)
+SMALL = 2048
+#: lattices with at most this many positions (3 a cell) get a lookup table of
+#: every position's word and bit (24 bytes a position), which saves half the
+#: NumPy calls of a step's seeding, which dominate on small lattices
+TABLE_POSITIONS = 1 << 18
+_BITS = np.left_shift(np.uint64(1), np.arange(64, dtype=np.uint64))
+
+
+class SeedTarget:
+    """Sets chosen bits in the state arrays of one lattice (internal layout of :mod:`.bitplane`).
+
+    Parameters
+    ----------
+    shape : tuple of int
+        (nx, ny, nz).
+    t_ext : int
+        Lifetime; with T_ext > 0 the bits of locked cells are left off.
+    """
+
+    def __init__(self, shape, t_ext):
+        nx, ny, nz = (int(v) for v in shape)
+        self.nx, self.nyp = nx, ny + 2 * HALO
+        self._layer = nx * ny
+        self.locked = int(t_ext) > 0
+        plane = nz * (words_per_row(nx) + 1) * self.nyp
+        # flat word of x-word 0 of row y + ny * (ch + 3 z), in its plane and in the lock plane
+        z, ch, y = np.meshgrid(np.arange(nz), np.arange(3), np.arange(ny), indexing="ij")
+        start = z * (words_per_row(nx) + 1) * self.nyp + HALO + y
+        seeded = np.array((rules.HUM, rules.ACT, rules.EXT), np.int64)
+        self._row_word = (seeded[ch] * plane + start).reshape(-1)
+        self._row_delta = ((rules.LOCK - seeded[ch]) * plane).reshape(-1)  # to the lock plane
+        self._words = words_per_row(nx)
+        self._word_of = self._bit_of = self._lock_of = None
+        if 3 * nx * ny * nz <= TABLE_POSITIONS:  # the same, for every position at once
+            pos = np.arange(3 * nx * ny * nz, dtype=np.int64)
+            row, x = np.divmod(pos, nx)
+            self._word_of = self._row_word[row] + (x >> 6) * self.nyp
+            self._bit_of = _BITS[x & 63]
+            self._lock_of = self._word_of + self._row_delta[row]
+
+    def z_runs(self, pos, ranges):
+        """Split sorted positions into the runs of each z range ``(z0, z1)``."""
+        edges = np.searchsorted(pos, [3 * self._layer * z for z0, z1 in ranges for z in (z0, z1)])
+        return [pos[a:b] for a, b in zip(edges[::2], edges[1::2])]
+
+    def apply(self, flat, pos):
+        """Turn on the bits at sorted, distinct positions ``pos`` of the state ``flat`` (one state array, flattened)."""
+        if not len(pos):
+            return
+        if self._word_of is not None:  # small lattice: one lookup a position
+            word = np.take(self._word_of, pos)
+            bit = np.take(self._bit_of, pos)
+            lock = np.take(self._lock_of, pos) if self.locked else None
+        else:
+            row = pos // self.nx
+            x = pos - row * self.nx
+            word = np.take(self._row_word, row)
+            if self._words > 1:
+                xw = x >> 6
+                xw *= self.nyp
+                word += xw
+            bit = np.take(_BITS, x & 63)
+            lock = word + np.take(self._row_delta, row) if self.locked else None
+        if lock is not None:
+            lock = np.take(flat, lock)
+            np.bitwise_and(lock, bit, out=lock)
+            np.bitwise_xor(bit, lock, out=bit)  # bit & ~lock
+        if len(word) < SMALL:
+            np.bitwise_or.at(flat, word, bit)
+            return
+        # bits of one word are neighbours in the sorted positions, and a
+        # fancy |= keeps only one of repeated words: those few use ufunc.at
+        first = np.empty(len(word), bool)
+        first[0] = True
+        np.not_equal(word[1:], word[:-1], out=first[1:])
+        if not first.all():
+            again = ~first
+            np.bitwise_or.at(flat, word[again], bit[again])
+            word, bit = word[first], bit[first]
+        flat[word] |= bit

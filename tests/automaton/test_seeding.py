@@ -53,10 +53,16 @@ def test_non_uniform_field_is_reached_by_thinning():
     rng = np.random.default_rng(11)
     trials = 3000
     counts = np.zeros((3, np.prod(shape)))
+    n = np.prod(shape)
     for _ in range(trials):
-        for ch, cells in enumerate(plan.draw(rng)):
-            assert len(np.unique(cells)) == len(cells)
-            counts[ch, cells] += 1
+        drawn = plan.draw(rng)[0]
+        for pos in drawn:
+            assert (np.diff(pos) > 0).all()  # sorted and distinct
+        pos = np.concatenate(drawn)
+        assert len(np.unique(pos)) == len(pos)  # the strata are disjoint
+        layer = shape[0] * shape[1]  # positions are x + nx * (y + ny * (ch + 3 z))
+        q = pos // layer
+        np.add.at(counts, (q % 3, pos % layer + layer * (q // 3)), 1)
     want = field.dense().transpose(2, 1, 0, 3).reshape(-1, 3).T  # flat x + nx (y + ny z)
     sd = np.sqrt(want * (1 - want) / trials) + 1e-9
     z = np.abs(counts / trials - want) / sd
@@ -139,3 +145,46 @@ def test_moving_point_moves_the_field():
     for t, x in ((0, 5), (5, 20), (10, 35), (15, 35)):
         p = ca.field(t).dense()[..., 0]
         assert p[x, 4, 0] == 1.0 and p[x - 3, 4, 0] == 0.0 and p[x + 3 if x + 3 < 40 else x - 3, 4, 0] == 0.0
+
+
+@pytest.mark.parametrize("background", [(0.02, 0.0, 0.01), (0.01, 0.01, 0.01)])
+def test_batched_draws_have_the_statistics_of_single_steps(background):
+    """Many steps drawn as one sequence: each step's bits are Bernoulli(p) per cell, independent of the others."""
+    shape = (12, 10, 3)
+    control = (ControlPoint((Keyframe(position=(3, 3, 1), p_hum=0.4, p_act=0.1, p_ext=0.0, radius=3.0),)),)
+    field = evaluate(controls_at(control, 0), background, shape)
+    plan = SeedPlan(field)
+    rng = np.random.default_rng(2)
+    steps, batches = 7, 800
+    n = np.prod(shape)
+    layer = shape[0] * shape[1]
+    counts = np.zeros((steps, 3, n))
+    for _ in range(batches):
+        drawn = plan.draw(rng, steps)
+        assert len(drawn) == steps
+        for k, strata in enumerate(drawn):
+            pos = np.concatenate(strata)
+            assert len(np.unique(pos)) == len(pos) and (pos >= 0).all() and (pos < 3 * n).all()
+            q = pos // layer
+            np.add.at(counts[k], (q % 3, pos % layer + layer * (q // 3)), 1)
+    want = field.dense().transpose(2, 1, 0, 3).reshape(-1, 3).T
+    sd = np.sqrt(want * (1 - want) / batches) + 1e-9
+    assert (np.abs(counts / batches - want) / sd).max() < 5.5
+    assert (counts[:, want == 0] == 0).all()
+    assert abs(plan.expected - want.sum()) < 1e-9 * want.sum()
+
+
+def test_states_do_not_depend_on_how_steps_are_asked_for():
+    """Draws of later steps are made in batches at fixed steps: step(12) equals twelve step()."""
+    shape = (40, 30, 6)
+    control = (ControlPoint((Keyframe(step=0, position=(5, 5, 2), p_hum=0.3, p_act=0.02, radius=8.0),
+                             Keyframe(step=4, position=(30, 20, 3), p_hum=0.2, p_act=0.01, radius=6.0))),)
+    scene = _scene(shape, background=(0.001, 0.0005, 0.0002), control=control, t_ext=2, seed=9)
+    a, b = CloudAutomaton(scene=scene), CloudAutomaton(scene=scene)
+    a.step(12)
+    for _ in range(5):
+        b.step()
+    b.step(7)
+    for name, value in a.state().items():
+        np.testing.assert_array_equal(value, b.state()[name], err_msg=name)
+    assert a._rng.bit_generator.state == b._rng.bit_generator.state

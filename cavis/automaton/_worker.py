@@ -1,0 +1,80 @@
+"""Entry point of an automaton worker process: ``python -m cavis.automaton._worker FD``.
+
+Started by :mod:`cavis.automaton.team`, never imported by it. ``FD`` is the
+worker's end of a socket to the parent. Messages (tuples, answered with None
+or an error text, except ``detach``):
+
+- ``("attach", key, path, total, shape, t_ext, periodic, block_words, z0, z1)``:
+  map the planes of an automaton from ``path`` and keep a kernel for z range
+  ``z0:z1``;
+- ``("step", key, src, oldest, general, seeded)``: one step of that range;
+  with ``seeded``, a ``("seed", key, path, places)`` message follows: the
+  ``(start, stop)`` places of this range's sorted positions in the shared
+  positions map (a new one to open at ``path`` unless None), whose bits
+  are set after the rules;
+- ``("detach", key)``: forget the automaton.
+
+The process exits when the parent closes the socket (or dies).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from multiprocessing.connection import Connection
+
+import numpy as np
+
+from cavis.automaton.rules import StepKernel
+from cavis.automaton.seeding import SeedTarget
+from cavis.automaton.team import map_planes, wait_readable
+
+
+def serve(conn):
+    """Answer the parent's messages until it closes the socket."""
+    attached = {}
+    while True:
+        wait_readable(conn)
+        try:
+            message = conn.recv()
+        except (EOFError, OSError):
+            return
+        op, key = message[0], message[1]
+        if op == "detach":
+            attached.pop(key, None)
+            continue
+        if op == "seed":  # the positions of a step that failed before it read them
+            continue
+        try:
+            if op == "attach":
+                path, total, shape, t_ext, periodic, block_words, z0, z1 = message[2:]
+                kernel = StepKernel(shape, t_ext, periodic, block_words=block_words)
+                planes, n = map_planes(path, total), kernel.nplanes
+                # fixed views (the kernel knows its compiled runs by the arrays' identity)
+                views = [planes[:n], planes[n : 2 * n], *planes[2 * n :]]
+                attached[key] = [kernel, SeedTarget(shape, t_ext), views, z0, z1, None]
+            elif op == "step":
+                src, oldest, general, seeded = message[2:]
+                kernel, target, views, z0, z1, positions = attached[key]
+                cur, nxt = views[src], views[1 - src]
+                ring = None if oldest is None else views[2 + oldest]
+                kernel.run(cur, nxt, ring, z0, z1, general=general)
+                if seeded:
+                    wait_readable(conn)
+                    _, _, path, places = conn.recv()
+                    if path is not None:
+                        positions = map_planes(path, (os.path.getsize(path) // 8,), np.int64)
+                        attached[key][5] = positions
+                    flat = nxt.reshape(-1)
+                    for a, b in places:
+                        target.apply(flat, positions[a:b])
+            else:
+                raise ValueError(f"unknown message {op!r}")
+            answer = None
+        except Exception as exc:  # reported to the parent, which raises it
+            answer = f"{type(exc).__name__}: {exc}"
+        conn.send(answer)
+
+
+if __name__ == "__main__":
+    serve(Connection(int(sys.argv[1])))

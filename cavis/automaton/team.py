@@ -1,0 +1,365 @@
+"""Share each automaton step among worker processes, so that every core works.
+
+Threads do not help here: a step is some 35 NumPy calls per z-block, and two
+threads that release and retake the GIL around every call wait for each
+other (measured on the 2-core machine of BENCHMARKS.md: two threads were
+slower than one). Worker processes have no GIL to share. The two state
+arrays and the age ring of an automaton live in one shared memory map
+(a file in ``/dev/shm``, unlinked as soon as every worker has mapped it),
+and each process computes its own contiguous range of z-slices of every
+step; a step reads one state array and writes the other, so the ranges are
+independent and no halo is exchanged.
+
+The workers are started once per Python process, on first need, as
+``python -m cavis.automaton._worker`` (not through :mod:`multiprocessing`,
+which would re-import the user's ``__main__``), and serve every automaton
+of that process. Parent and workers wait for each other by polling their
+socket for a short while before they block: waking a sleeping process costs
+a few hundred microseconds on a virtual machine, as much as a whole step of
+a mid-sized lattice. Seeding follows the same split: the parent draws the
+step's random positions while the workers compute the rules (the draws do
+not depend on the state), hands each worker the positions of its slices
+through a second shared map, and every process sets its own bits.
+
+``CAVIS_CA_WORKERS`` sets the default number of processes (1: none are
+started); :mod:`cavis.distributed` sets it to 1 in its workers.
+"""
+
+from __future__ import annotations
+
+import atexit
+import mmap
+import os
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import weakref
+from multiprocessing.connection import Connection
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import CavisError
+from .rules import BLOCK_WORDS, StepKernel
+from .seeding import SeedTarget
+
+#: a lattice with fewer words per plane than this runs in one process (the
+#: hand-over costs more than the second process saves; see BENCHMARKS.md)
+MIN_PARALLEL_WORDS = BLOCK_WORDS
+#: seconds a waiting side polls before it blocks
+SPIN_SECONDS = 0.002
+#: environment variable giving the default number of processes
+ENV_WORKERS = "CAVIS_CA_WORKERS"
+
+
+def wait_readable(conn, spin=SPIN_SECONDS):
+    """Poll ``conn`` for up to ``spin`` seconds, then block until it has data (or is closed)."""
+    end = time.perf_counter() + spin
+    while not conn.poll(0):
+        if time.perf_counter() > end:
+            conn.poll(None)
+            return
+
+
+def default_workers(kernel):
+    """Processes a step of ``kernel``'s lattice should use by default.
+
+    ``CAVIS_CA_WORKERS`` if set, else one per core available to this
+    process; 1 for lattices under :data:`MIN_PARALLEL_WORDS` words a plane
+    and where processes cannot share memory this way (not POSIX).
+    """
+    text = os.environ.get(ENV_WORKERS)
+    if text is not None:
+        try:
+            return max(1, int(text))
+        except ValueError:
+            raise CavisError(f"{ENV_WORKERS} must be an integer, got {text!r}") from None
+    if os.name != "posix" or kernel.nz * kernel.slice < MIN_PARALLEL_WORDS:
+        return 1
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return max(1, cores or 1)
+
+
+def split_z(nz, parts):
+    """Split ``range(nz)`` into ``parts`` contiguous ``(z0, z1)`` ranges of near-equal size."""
+    parts = max(1, min(int(parts), nz))
+    edges = [round(i * nz / parts) for i in range(parts + 1)]
+    return list(zip(edges[:-1], edges[1:]))
+
+
+def map_planes(path, shape, dtype=np.uint64):
+    """Map the file ``path`` as a writable array of ``shape`` (8-byte items)."""
+    fd = os.open(path, os.O_RDWR)
+    try:
+        buf = mmap.mmap(fd, int(np.prod(shape)) * 8)
+    finally:
+        os.close(fd)
+    return np.frombuffer(buf, dtype).reshape(shape)
+
+
+def _shared_file(items):
+    """A new file of ``items`` zeroed 8-byte items in ``/dev/shm`` (or the temporary folder); its path."""
+    folder = "/dev/shm" if os.path.isdir("/dev/shm") else None
+    fd, path = tempfile.mkstemp(prefix="cavis-ca-", dir=folder)
+    try:
+        os.ftruncate(fd, int(items) * 8)
+    except OSError:
+        os.unlink(path)
+        raise
+    finally:
+        os.close(fd)
+    return path
+
+
+class _Worker:
+    """One worker process and the socket to it."""
+
+    def __init__(self):
+        ours, theirs = socket.socketpair()
+        root = str(Path(__file__).resolve().parents[2])  # so a source checkout works uninstalled
+        env = dict(os.environ)
+        env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+        try:
+            self.proc = subprocess.Popen(
+                [sys.executable, "-m", "cavis.automaton._worker", str(theirs.fileno())],
+                pass_fds=(theirs.fileno(),),
+                stdin=subprocess.DEVNULL,
+                env=env,
+            )
+        finally:
+            theirs.close()
+        self.conn = Connection(ours.detach())
+
+    def send(self, message):
+        try:
+            self.conn.send(message)
+        except OSError:
+            raise self._died() from None
+
+    def reply(self):
+        """The worker's answer to the last message: None, or raise its error."""
+        try:
+            wait_readable(self.conn)
+            answer = self.conn.recv()
+        except (EOFError, OSError):
+            raise self._died() from None
+        if answer is not None:
+            raise CavisError(f"automaton worker process {self.proc.pid}: {answer}")
+
+    def alive(self):
+        return self.proc.poll() is None
+
+    def _died(self):
+        try:
+            code = self.proc.wait(timeout=1)
+        except subprocess.TimeoutExpired:
+            code = "unknown"
+        return CavisError(f"automaton worker process {self.proc.pid} exited unexpectedly (exit code {code})")
+
+    def stop(self):
+        self.conn.close()  # the worker sees EOF and exits
+        try:
+            self.proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+
+
+class _Team:
+    """The worker processes of this Python process (grown on demand)."""
+
+    def __init__(self):
+        self.lock = threading.RLock()  # one step or attach on the team at a time
+        self.workers = []
+        self._keys = 0
+
+    def take(self, n):
+        """``n`` live workers (started as needed) and a fresh key."""
+        with self.lock:
+            self.workers = [w for w in self.workers if w.alive()]
+            while len(self.workers) < n:
+                self.workers.append(_Worker())
+            self._keys += 1
+            return self.workers[:n], self._keys
+
+    def stop(self):
+        with self.lock:
+            for worker in self.workers:
+                worker.stop()
+            self.workers = []
+
+
+_team = _Team()
+atexit.register(_team.stop)
+
+
+def _detach(workers, key):
+    """Tell workers to drop an automaton's arrays (its finaliser; never raises)."""
+    with _team.lock:
+        for worker in workers:
+            try:
+                worker.conn.send(("detach", key))
+            except OSError:
+                pass
+
+
+class Stepper:
+    """The state arrays of an automaton and the step between them, on one or more processes.
+
+    Parameters
+    ----------
+    shape : tuple of int
+        (nx, ny, nz).
+    t_ext : int
+        Lifetime T_ext.
+    periodic : bool
+        Boundary ``"periodic-xy"``.
+    workers : int, optional
+        Processes sharing each step, this one included (default
+        :func:`default_workers`). More than 1 needs POSIX and ``/dev/shm``
+        or a temporary folder that can be mapped; otherwise it runs in this
+        process alone.
+    block_words : int
+        Words per plane in one z-block of the kernel.
+
+    Attributes
+    ----------
+    states : tuple of numpy.ndarray
+        The two state arrays (see :class:`cavis.automaton.rules.StepKernel`).
+    ring : numpy.ndarray
+        The ``T_ext`` planes of the age ring.
+    workers : int
+        Processes actually sharing a step.
+    """
+
+    def __init__(self, shape, t_ext, periodic, *, workers=None, block_words=BLOCK_WORDS):
+        self.kernel = StepKernel(shape, t_ext, periodic, block_words=block_words)
+        k = self.kernel
+        if workers is None:
+            workers = default_workers(k)
+        ranges = split_z(k.nz, workers)
+        total = (2 * k.nplanes + k.t_ext, k.nz, k.nw + 1, k.nyp)
+        planes, self._team = None, []
+        if len(ranges) > 1 and os.name == "posix":
+            planes = self._share(total, t_ext, periodic, block_words, ranges)
+        if planes is None:
+            planes, ranges = k.allocate(total[0]), [(0, k.nz)]
+        n = k.nplanes
+        self.states = (planes[:n], planes[n : 2 * n])
+        self.ring = planes[2 * n :]
+        self._ring_planes = list(self.ring)  # fixed views: the kernel's compiled runs know them by identity
+        self._ranges = ranges
+        self.workers = len(ranges)
+        self.target = SeedTarget(shape, t_ext)
+        self._positions = None  # shared map handing seeded positions to the workers
+
+    def _share(self, total, t_ext, periodic, block_words, ranges):
+        """Map the planes in shared memory and attach the workers; None if that fails."""
+        try:
+            path = _shared_file(np.prod(total))
+        except OSError:
+            return None
+        try:
+            planes = map_planes(path, total)
+            shape = (self.kernel.nx, self.kernel.ny, self.kernel.nz)
+            with _team.lock:
+                workers, key = _team.take(len(ranges) - 1)
+                try:
+                    for worker, (z0, z1) in zip(workers, ranges[1:]):
+                        worker.send(("attach", key, path, total, shape, t_ext, periodic, block_words, z0, z1))
+                    for worker in workers:
+                        worker.reply()
+                except CavisError:
+                    _detach(workers, key)
+                    raise
+        except (OSError, CavisError):
+            return None
+        finally:
+            os.unlink(path)  # the mappings keep the memory
+        self._team = workers
+        self._key = key
+        weakref.finalize(self, _detach, workers, key)
+        return planes
+
+    def seed(self, src, strata):
+        """Set the bits at ``strata`` (sorted positions, see :mod:`.seeding`) in ``states[src]``, here."""
+        flat = self.states[src].reshape(-1)
+        for pos in strata:
+            self.target.apply(flat, pos)
+
+    def step(self, src, oldest=None, *, general=False, draw=None):
+        """Apply the rules to ``states[src]``, writing ``states[1 - src]``, then seed it.
+
+        Parameters
+        ----------
+        src : {0, 1}
+        oldest : int, optional
+            With T_ext > 0: the ring plane ``N_{T-1}``, overwritten with ``N_0'``.
+        general : bool
+            The general lock kernel (see :mod:`cavis.automaton.rules`).
+        draw : callable, optional
+            Returns the positions to seed after the rules (a list of sorted
+            arrays, one step of :meth:`cavis.automaton.seeding.SeedPlan.draw`).
+        """
+        k = self.kernel
+        cur, nxt = self.states[src], self.states[1 - src]
+        ring = None if oldest is None else self._ring_planes[oldest]
+        k.refresh_halo(cur)
+        z0, z1 = self._ranges[0]
+        if not self._team:
+            k.run(cur, nxt, ring, z0, z1, general=general)
+            if draw is not None:
+                self.seed(1 - src, draw())
+            return
+        with _team.lock:
+            for worker in self._team:
+                worker.send(("step", self._key, src, oldest, general, draw is not None))
+            handed, path = draw is None, None
+            try:
+                if draw is not None:
+                    runs = [self.target.z_runs(pos, self._ranges) for pos in draw()]
+                    path = self._hand_over(runs)
+                    handed = True
+                k.run(cur, nxt, ring, z0, z1, general=general)
+                if draw is not None:
+                    self.seed(1 - src, [r[0] for r in runs])
+            finally:
+                if not handed:  # the workers wait for their positions: send none
+                    for worker in self._team:
+                        worker.send(("seed", self._key, None, []))
+                errors = []
+                for worker in self._team:
+                    try:
+                        worker.reply()
+                    except CavisError as exc:
+                        errors.append(exc)
+                if path is not None:
+                    os.unlink(path)  # every worker has mapped it
+            if errors:
+                raise errors[0]
+
+    def _hand_over(self, runs):
+        """Write each worker's runs of positions into the shared map and send it their places.
+
+        Returns the path of a new map the workers must open (to unlink once
+        they have answered), or None.
+        """
+        need = sum(len(r[i]) for r in runs for i in range(1, len(self._ranges)))
+        path = None
+        if self._positions is None or len(self._positions) < need:
+            size = max(2 * need, 4096)
+            path = _shared_file(size)
+            self._positions = map_planes(path, (size,), np.int64)
+        at = 0
+        places = []
+        for i in range(1, len(self._ranges)):
+            places.append([])
+            for r in runs:
+                self._positions[at : at + len(r[i])] = r[i]
+                places[-1].append((at, at + len(r[i])))
+                at += len(r[i])
+        for worker, where in zip(self._team, places):
+            worker.send(("seed", self._key, path, where))
+        return path

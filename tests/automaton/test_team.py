@@ -1,0 +1,156 @@
+"""Worker processes sharing a step: the same states as one process, and clear failures."""
+
+from __future__ import annotations
+
+import os
+import signal
+
+import numpy as np
+import pytest
+
+from cavis.automaton import CloudAutomaton, team
+from cavis.automaton.rules import StepKernel
+from cavis.errors import CavisError
+from cavis.scene import ControlPoint, Keyframe, Lattice, Scene, Seeding
+
+from .states import random_state
+
+
+def _scene(shape, t_ext, background, seed=7):
+    control = (
+        ControlPoint((Keyframe(step=0, position=(3, 3, 1), p_hum=0.6, p_act=0.1, p_ext=0.0, radius=4.0),
+                      Keyframe(step=6, position=(20, 9, 4), p_hum=0.2, p_act=0.3, p_ext=0.05, radius=6.0))),
+    )
+    return Scene(lattice=Lattice(shape=shape, t_ext=t_ext, boundary="periodic-xy"),
+                 seeding=Seeding(seed=seed, background=background, control=control))
+
+
+@pytest.mark.parametrize("t_ext", [0, 4])
+@pytest.mark.parametrize("background", [(0.0, 0.0, 0.0), (0.02, 0.002, 0.0), (0.01, 0.01, 0.01)])
+def test_seeded_runs_equal_one_process(t_ext, background):
+    """Each process seeds its own slices from positions drawn by the parent: same states, same RNG use."""
+    shape = (70, 13, 11)
+    scene = _scene(shape, t_ext, background)
+    rng = np.random.default_rng(1)
+    start = random_state(rng, shape, t_ext, reachable=True)
+    runs = []
+    for workers, block_words in ((1, 16384), (2, 200), (3, 500)):
+        ca = CloudAutomaton(scene=scene, workers=workers, block_words=block_words)
+        assert ca.workers == workers
+        ca.set_state(**start)
+        states = []
+        for _ in range(10):
+            ca.step()
+            states.append(ca.state())
+        runs.append((states, ca._rng.bit_generator.state))
+    for states, rng_state in runs[1:]:
+        assert rng_state == runs[0][1]
+        for a, b in zip(states, runs[0][0]):
+            for name in a:
+                np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+    assert runs[0][0][-1]["cld"].any() and runs[0][0][-1]["hum"].any()  # something happened
+
+
+def test_positions_map_grows():
+    """A step that seeds more than the shared positions map holds gets a bigger one."""
+    shape = (64, 64, 4)
+    scene = Scene(lattice=Lattice(shape=shape), seeding=Seeding(seed=3, background=(0.5, 0.5, 0.5)))
+    one = CloudAutomaton(scene=scene, workers=1)
+    two = CloudAutomaton(scene=scene, workers=2)
+    for _ in range(3):
+        one.step()
+        two.step()
+    assert len(two._stepper._positions) > 4096  # 3 x 16384 x 0.5 / 2 positions a step go to the worker
+    for name, value in one.state().items():
+        np.testing.assert_array_equal(value, two.state()[name], err_msg=name)
+
+
+def test_default_workers_follow_size_and_environment(monkeypatch):
+    monkeypatch.delenv(team.ENV_WORKERS, raising=False)
+    small = StepKernel((80, 80, 10), 5, False)
+    assert small.nz * small.slice < team.MIN_PARALLEL_WORDS
+    assert team.default_workers(small) == 1
+    big = StepKernel((256, 256, 64), 5, False)
+    assert team.default_workers(big) == len(os.sched_getaffinity(0))
+    monkeypatch.setenv(team.ENV_WORKERS, "1")
+    assert team.default_workers(big) == 1
+    assert CloudAutomaton((256, 256, 8)).workers == 1
+    monkeypatch.setenv(team.ENV_WORKERS, "two")
+    with pytest.raises(CavisError, match="CAVIS_CA_WORKERS must be an integer"):
+        team.default_workers(big)
+
+
+def test_split_z_covers_every_slice_once():
+    for nz in (1, 2, 7, 64):
+        for parts in (1, 2, 3, 100):
+            ranges = team.split_z(nz, parts)
+            assert len(ranges) == min(parts, nz)
+            assert [z for a, b in ranges for z in range(a, b)] == list(range(nz))
+
+
+def test_a_dead_worker_is_a_clear_error_and_the_team_recovers():
+    shape = (64, 16, 8)
+    ca = CloudAutomaton(shape, workers=2)
+    ca.step()
+    worker = ca._stepper._team[0]
+    os.kill(worker.proc.pid, signal.SIGKILL)
+    worker.proc.wait()
+    with pytest.raises(CavisError, match=r"automaton worker process \d+ exited unexpectedly \(exit code -9\)"):
+        ca.step()
+    again = CloudAutomaton(shape, workers=2)  # a new automaton gets a live worker
+    assert again.workers == 2
+    again.step(2)
+
+
+def test_no_shared_memory_falls_back_to_one_process(monkeypatch):
+    def refuse(items):
+        raise OSError("no room")
+
+    monkeypatch.setattr(team, "_shared_file", refuse)
+    ca = CloudAutomaton((64, 16, 8), workers=2)
+    assert ca.workers == 1
+    ca.step(2)
+
+
+def test_workers_leave_no_shared_files():
+    folder = "/dev/shm" if os.path.isdir("/dev/shm") else None
+    if folder is None:
+        pytest.skip("no /dev/shm")
+    before = {f for f in os.listdir(folder) if f.startswith("cavis-ca-")}
+    scene = Scene(lattice=Lattice(shape=(64, 64, 4)), seeding=Seeding(seed=3, background=(0.1, 0.1, 0.1)))
+    ca = CloudAutomaton(scene=scene, workers=2)
+    ca.step(3)
+    after = {f for f in os.listdir(folder) if f.startswith("cavis-ca-")}
+    assert after == before
+
+
+def test_workers_exit_when_their_parent_is_killed(tmp_path):
+    import subprocess
+    import sys
+    import time
+
+    code = (
+        "import sys\n"
+        "from cavis.automaton import CloudAutomaton\n"
+        "ca = CloudAutomaton((64, 16, 8), workers=2)\n"
+        "ca.step()\n"
+        "print(ca._stepper._team[0].proc.pid, flush=True)\n"
+        "sys.stdin.read()\n"
+    )
+    parent = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    pid = int(parent.stdout.readline())
+    parent.kill()
+    parent.wait()
+    for _ in range(100):
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return
+        try:  # a zombie of ours? (it is not: its parent was the killed process)
+            if open(f"/proc/{pid}/stat").read().split()[2] == "Z":
+                return
+        except OSError:
+            return
+        time.sleep(0.05)
+    os.kill(pid, signal.SIGKILL)
+    pytest.fail(f"worker {pid} outlived its parent")
