@@ -1,13 +1,14 @@
 """Entry point of an automaton worker process: ``python -m cavis.automaton._worker FD``.
 
 Started by :mod:`cavis.automaton.team`, never imported by it. ``FD`` is the
-worker's end of a socket to the parent. Messages (tuples, answered with None
-or an error text, except ``detach``):
+worker's end of a socket to the parent. Messages (tuples, answered with None,
+the seconds a step took, or an error text; ``detach`` and ``seed`` get no
+answer of their own):
 
-- ``("attach", key, path, total, shape, t_ext, periodic, block_words, z0, z1)``:
-  map the planes of an automaton from ``path`` and keep a kernel for z range
+- ``("attach", key, path, total, shape, t_ext, periodic, block_words)``:
+  map the planes of an automaton from ``path`` and keep a kernel for them;
+- ``("step", key, src, oldest, general, seeded, z0, z1)``: one step of z range
   ``z0:z1``;
-- ``("step", key, src, oldest, general, seeded)``: one step of that range;
   with ``seeded``, a ``("seed", key, path, places)`` message follows: the
   ``(start, stop)`` places of this range's sorted positions in the shared
   positions map (a new one to open at ``path`` unless None), whose bits
@@ -21,6 +22,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 from multiprocessing.connection import Connection
 
 import numpy as np
@@ -47,15 +49,16 @@ def serve(conn):
             continue
         try:
             if op == "attach":
-                path, total, shape, t_ext, periodic, block_words, z0, z1 = message[2:]
+                path, total, shape, t_ext, periodic, block_words = message[2:]
                 kernel = StepKernel(shape, t_ext, periodic, block_words=block_words)
                 planes, n = map_planes(path, total), kernel.nplanes
                 # fixed views (the kernel knows its compiled runs by the arrays' identity)
                 views = [planes[:n], planes[n : 2 * n], *planes[2 * n :]]
-                attached[key] = [kernel, SeedTarget(shape, t_ext), views, z0, z1, None]
+                attached[key] = [kernel, SeedTarget(shape, t_ext), views, None]
             elif op == "step":
-                src, oldest, general, seeded = message[2:]
-                kernel, target, views, z0, z1, positions = attached[key]
+                start = time.perf_counter()
+                src, oldest, general, seeded, z0, z1 = message[2:]
+                kernel, target, views, positions = attached[key]
                 cur, nxt = views[src], views[1 - src]
                 ring = None if oldest is None else views[2 + oldest]
                 kernel.run(cur, nxt, ring, z0, z1, general=general)
@@ -64,13 +67,15 @@ def serve(conn):
                     _, _, path, places = conn.recv()
                     if path is not None:
                         positions = map_planes(path, (os.path.getsize(path) // 8,), np.int64)
-                        attached[key][5] = positions
+                        attached[key][3] = positions
                     flat = nxt.reshape(-1)
                     for a, b in places:
                         target.apply(flat, positions[a:b])
+                answer = time.perf_counter() - start
             else:
                 raise ValueError(f"unknown message {op!r}")
-            answer = None
+            if op != "step":
+                answer = None
         except Exception as exc:  # reported to the parent, which raises it
             answer = f"{type(exc).__name__}: {exc}"
         conn.send(answer)

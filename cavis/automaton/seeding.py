@@ -251,13 +251,11 @@ class SeedTarget:
         if len(word) < SMALL:
             np.bitwise_or.at(flat, word, bit)
             return
-        # bits of one word are neighbours in the sorted positions, and a
-        # fancy |= keeps only one of repeated words: those few use ufunc.at
-        first = np.empty(len(word), bool)
-        first[0] = True
-        np.not_equal(word[1:], word[:-1], out=first[1:])
-        if not first.all():
-            again = ~first
-            np.bitwise_or.at(flat, word[again], bit[again])
-            word, bit = word[first], bit[first]
+        # bits of one word are neighbours in the sorted positions; a fancy
+        # |= keeps the bit of only one of them, so the few runs of repeated
+        # words are ORed again, with ufunc.at (OR-ing a bit twice is harmless)
         flat[word] |= bit
+        again = np.flatnonzero(word[1:] == word[:-1])
+        if len(again):
+            again = np.concatenate([again, again + 1])
+            np.bitwise_or.at(flat, word[again], bit[again])

@@ -140,14 +140,15 @@ class _Worker:
             raise self._died() from None
 
     def reply(self):
-        """The worker's answer to the last message: None, or raise its error."""
+        """The worker's answer to the last message (None, or a step's seconds); raise its error."""
         try:
             wait_readable(self.conn)
             answer = self.conn.recv()
         except (EOFError, OSError):
             raise self._died() from None
-        if answer is not None:
+        if isinstance(answer, str):
             raise CavisError(f"automaton worker process {self.proc.pid}: {answer}")
+        return answer
 
     def alive(self):
         return self.proc.poll() is None
@@ -249,8 +250,11 @@ class Stepper:
         n = k.nplanes
         self.states = (planes[:n], planes[n : 2 * n])
         self.ring = planes[2 * n :]
+        # per kind of step (without, with seeding): the split of z and a moving
+        # average of (worker - this process) busy seconds
+        self._splits = {False: ranges, True: ranges}
+        self._lag = {False: 0.0, True: 0.0}
         self._ring_planes = list(self.ring)  # fixed views: the kernel's compiled runs know them by identity
-        self._ranges = ranges
         self.workers = len(ranges)
         self.target = SeedTarget(shape, t_ext)
         self._positions = None  # shared map handing seeded positions to the workers
@@ -267,8 +271,8 @@ class Stepper:
             with _team.lock:
                 workers, key = _team.take(len(ranges) - 1)
                 try:
-                    for worker, (z0, z1) in zip(workers, ranges[1:]):
-                        worker.send(("attach", key, path, total, shape, t_ext, periodic, block_words, z0, z1))
+                    for worker in workers:
+                        worker.send(("attach", key, path, total, shape, t_ext, periodic, block_words))
                     for worker in workers:
                         worker.reply()
                 except CavisError:
@@ -307,38 +311,62 @@ class Stepper:
         cur, nxt = self.states[src], self.states[1 - src]
         ring = None if oldest is None else self._ring_planes[oldest]
         k.refresh_halo(cur)
-        z0, z1 = self._ranges[0]
         if not self._team:
-            k.run(cur, nxt, ring, z0, z1, general=general)
+            k.run(cur, nxt, ring, 0, k.nz, general=general)
             if draw is not None:
                 self.seed(1 - src, draw())
             return
+        seeded = draw is not None
+        ranges = self._splits[seeded]
         with _team.lock:
-            for worker in self._team:
-                worker.send(("step", self._key, src, oldest, general, draw is not None))
+            start = time.perf_counter()
+            for worker, (z0, z1) in zip(self._team, ranges[1:]):
+                worker.send(("step", self._key, src, oldest, general, draw is not None, z0, z1))
             handed, path = draw is None, None
             try:
                 if draw is not None:
-                    runs = [self.target.z_runs(pos, self._ranges) for pos in draw()]
+                    runs = [self.target.z_runs(pos, ranges) for pos in draw()]
                     path = self._hand_over(runs)
                     handed = True
-                k.run(cur, nxt, ring, z0, z1, general=general)
+                k.run(cur, nxt, ring, *ranges[0], general=general)
                 if draw is not None:
                     self.seed(1 - src, [r[0] for r in runs])
             finally:
+                mine = time.perf_counter() - start
                 if not handed:  # the workers wait for their positions: send none
                     for worker in self._team:
                         worker.send(("seed", self._key, None, []))
-                errors = []
+                errors, theirs = [], [0.0]
                 for worker in self._team:
                     try:
-                        worker.reply()
+                        theirs.append(worker.reply())
                     except CavisError as exc:
                         errors.append(exc)
                 if path is not None:
                     os.unlink(path)  # every worker has mapped it
             if errors:
                 raise errors[0]
+        self._balance(seeded, mine, max(theirs))
+
+    def _balance(self, seeded, mine, theirs):
+        """Move z-slices between this process and the workers when one side stays slower.
+
+        This process also draws the seeding positions, so steps with seeding
+        give it fewer slices (a split for each kind of step). A slow moving
+        average of the difference in busy time must exceed the time of 2.5
+        slices, so noise does not move the split (each split needs its own
+        compiled runs). The states do not depend on the split.
+        """
+        ranges = self._splits[seeded]
+        nz, split = self.kernel.nz, ranges[0][1]
+        per_slice = (mine + theirs * (self.workers - 1)) / nz
+        lag = self._lag[seeded] = 0.95 * self._lag[seeded] + 0.05 * (theirs - mine)
+        if abs(lag) < 2.5 * per_slice:
+            return
+        # moving k slices changes the difference by about 2 k slices' time
+        split = min(max(split + int(round(lag / (2 * per_slice))), 1), nz - (self.workers - 1))
+        self._lag[seeded] = 0.0
+        self._splits[seeded] = [(0, split)] + [(split + a, split + b) for a, b in split_z(nz - split, self.workers - 1)]
 
     def _hand_over(self, runs):
         """Write each worker's runs of positions into the shared map and send it their places.
@@ -346,7 +374,7 @@ class Stepper:
         Returns the path of a new map the workers must open (to unlink once
         they have answered), or None.
         """
-        need = sum(len(r[i]) for r in runs for i in range(1, len(self._ranges)))
+        need = sum(len(r[i]) for r in runs for i in range(1, self.workers))
         path = None
         if self._positions is None or len(self._positions) < need:
             size = max(2 * need, 4096)
@@ -354,7 +382,7 @@ class Stepper:
             self._positions = map_planes(path, (size,), np.int64)
         at = 0
         places = []
-        for i in range(1, len(self._ranges)):
+        for i in range(1, self.workers):
             places.append([])
             for r in runs:
                 self._positions[at : at + len(r[i])] = r[i]

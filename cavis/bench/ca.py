@@ -98,18 +98,18 @@ def run(args):
     print(f"{'lattice':>12} {'T_ext':>5} {'bit-plane':>11} {'procs':>5} {'1 proc':>9} {'reference':>11} {'ratio':>7}")
     for shape in sizes:
         cells = int(np.prod(shape))
-        per = max(1, int(2e7 // cells))
+        per = max(1, int(1e8 // cells))  # steps a repetition
         for t_ext in (5, 0):
             start = realistic_state(shape, t_ext)
             ca = CloudAutomaton(shape, t_ext=t_ext, workers=args.workers)
             ca.set_state(**start)
-            ca.step(2)  # warm the caches and the worker processes
+            ca.step(20)  # warm the caches, the worker processes and their split
             fast = cells / _median_seconds(ca.step, repeats, per)
             line = f"{'x'.join(map(str, shape)):>12} {t_ext:>5} {fast:>11.3g} {ca.workers:>5}"
             if ca.workers > 1:  # the same kernel in one process, for the scaling
                 one = CloudAutomaton(shape, t_ext=t_ext, workers=1)
                 one.set_state(**start)
-                one.step(2)
+                one.step(20)
                 line += f" {cells / _median_seconds(one.step, repeats, per):>9.3g}"
             else:
                 line += f" {'':>9}"
@@ -128,8 +128,8 @@ def run(args):
         start = realistic_state(shape, 5)
         seeded.set_state(**start)
         plain.set_state(**start)
-        seeded.step(2)
-        plain.step(2)
+        seeded.step(20)
+        plain.step(20)
         base, extra = [], []
         for _ in range(repeats):  # interleaved, so load changes hit both alike
             base.append(_median_seconds(plain.step, 1, per))

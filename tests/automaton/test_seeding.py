@@ -188,3 +188,33 @@ def test_states_do_not_depend_on_how_steps_are_asked_for():
     for name, value in a.state().items():
         np.testing.assert_array_equal(value, b.state()[name], err_msg=name)
     assert a._rng.bit_generator.state == b._rng.bit_generator.state
+
+
+@pytest.mark.parametrize("tables", [True, False])
+@pytest.mark.parametrize("small", [0, 1 << 30])
+@pytest.mark.parametrize("shape", [(70, 9, 5), (130, 7, 3), (64, 3, 2)])
+def test_seed_target_sets_exactly_the_unlocked_bits(monkeypatch, tables, small, shape):
+    """Against a plain loop over positions: every path (lookup table or row tables, fancy |= or ufunc.at)."""
+    from cavis.automaton import rules, seeding
+    from cavis.automaton.bitplane import pack, to_internal, unpack, public_view
+
+    monkeypatch.setattr(seeding, "TABLE_POSITIONS", 1 << 30 if tables else 0)
+    monkeypatch.setattr(seeding, "SMALL", small)
+    nx, ny, nz = shape
+    rng = np.random.default_rng(4)
+    kernel = rules.StepKernel(shape, 3, False)
+    state = kernel.allocate()
+    locked = rng.random(shape) < 0.3
+    to_internal(pack(locked), state[rules.LOCK])
+    n = nx * ny * nz
+    pos = np.flatnonzero(rng.random(3 * n) < 0.4)  # dense: many bits share a word
+    seeding.SeedTarget(shape, 3).apply(state.reshape(-1), pos)
+    want = np.zeros((3,) + shape, bool)
+    for p in pos:  # p = x + nx * (y + ny * (ch + 3 z))
+        x, rest = p % nx, p // nx
+        y, rest = rest % ny, rest // ny
+        ch, z = rest % 3, rest // 3
+        want[ch, x, y, z] = not locked[x, y, z]
+    for ch, plane in enumerate((rules.HUM, rules.ACT, rules.EXT)):
+        np.testing.assert_array_equal(unpack(public_view(state[plane], ny), nx), want[ch])
+    assert not state[rules.CLD].any()
