@@ -80,7 +80,7 @@ class SeedPlan:
 
     def __init__(self, field):
         nx, ny, nz = field.shape
-        self.n_cells = n = nx * ny * nz
+        self.n_cells = nx * ny * nz
         self._layer = layer = nx * ny
         support = field.support.astype(np.int64)
         z, r = np.divmod(support, layer)

@@ -53,7 +53,6 @@ def test_non_uniform_field_is_reached_by_thinning():
     rng = np.random.default_rng(11)
     trials = 3000
     counts = np.zeros((3, np.prod(shape)))
-    n = np.prod(shape)
     for _ in range(trials):
         drawn = plan.draw(rng)[0]
         for pos in drawn:
