@@ -35,10 +35,13 @@ def worker_env(workers):
     """Environment of local worker processes: share the cores instead of oversubscribing them.
 
     Mesa's llvmpipe starts one rasteriser thread per core in every process,
-    and so do BLAS and OpenMP; N workers on C cores get ``C // N`` each.
+    and so do BLAS and OpenMP, and the automaton one step process per core
+    on large lattices (:mod:`cavis.automaton.team`); N workers on C cores
+    get ``C // N`` each.
     """
     share = str(max(1, (os.cpu_count() or 1) // max(1, workers)))
-    return {"LP_NUM_THREADS": share, "OMP_NUM_THREADS": share, "OPENBLAS_NUM_THREADS": share}
+    return {"LP_NUM_THREADS": share, "OMP_NUM_THREADS": share, "OPENBLAS_NUM_THREADS": share,
+            "CAVIS_CA_WORKERS": share}
 
 
 def _import_dask():

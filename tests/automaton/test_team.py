@@ -154,3 +154,14 @@ def test_workers_exit_when_their_parent_is_killed(tmp_path):
         time.sleep(0.05)
     os.kill(pid, signal.SIGKILL)
     pytest.fail(f"worker {pid} outlived its parent")
+
+
+def test_dask_workers_share_the_cores_with_the_automaton(monkeypatch):
+    """Each local Dask worker gets its share of the cores for the step processes too."""
+    from cavis.distributed import worker_env
+
+    monkeypatch.setattr(os, "cpu_count", lambda: 4)
+    env = worker_env(2)
+    assert env[team.ENV_WORKERS] == env["LP_NUM_THREADS"] == "2"
+    monkeypatch.setenv(team.ENV_WORKERS, env[team.ENV_WORKERS])
+    assert team.default_workers(StepKernel((256, 256, 64), 5, False)) == 2
