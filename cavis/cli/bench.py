@@ -15,6 +15,7 @@ BENCHMARKS = {
     "metaball": "centre densities and density sampling against SciPy",
     "render": "speed against error of every renderer configuration",
     "frame": "per-stage timings of one animation frame",
+    "fill": "what bounds the VTK view pass: fragments, primitives, fixed cost",
     "scale": "frames per second against Dask workers",
 }
 

@@ -116,7 +116,7 @@ class _Uniforms:
 
     def apply(self, program):
         """Set the uniforms on a bound ``vtkShaderProgram``."""
-        program.SetUniformf("cavisKappa", self.kappa)
+        program.SetUniformf("cavisKappaLog2", -self.kappa / np.log(2.0))
         program.SetUniformf("cavisRadius", self.radius)
         program.SetUniformf("cavisDrawKey", float(self.draw_key))
         program.SetUniformf("cavisStrict", 1.0 if self.strict else 0.0)

@@ -18,9 +18,11 @@ Each billboard is a quad of four vertices carrying
 
 Billboard value (one of)
     ``R`` from the closed-form chord integral (as
-    :func:`cavis.metaball.chord_integral`, in its cancellation-free form
-    ``D w^(5/2) (16/27 + 128 w/315)`` with ``w = (1 - |uv|)(1 + |uv|)``),
-    ``A = exp(-kappa R)``; or R and A looked up in the atlas
+    :func:`cavis.metaball.chord_integral`: ``D w^(5/2) (16/27 + 128 w/315)``
+    with ``w = 1 - |uv|^2``; float32 rounding of w, ~1e-7, is far below
+    anything R shows, as R falls like w^(5/2) at the rim) and
+    ``A = exp(-kappa R)``, one square root and one exp2 a fragment; or R
+    and A looked up in the atlas
     ``cavisAtlas``, bilinear on texel centres with clamp-to-edge, done by
     hand with ``texelFetch`` (GL_LINEAR's arithmetic at full float precision
     instead of the hardware's 8-bit weights), R and A filtered separately as
@@ -66,7 +68,7 @@ FRAGMENT_DEC = """//VTK::Normal::Dec
 in vec2 cavisUVVS;
 flat in vec4 cavisQIVS;
 flat in vec2 cavisIdxVS;
-uniform float cavisKappa;
+uniform float cavisKappaLog2;  // -kappa / ln 2: A = exp(-kappa R) = exp2(cavisKappaLog2 R)
 uniform float cavisRadius;
 uniform float cavisStrict;
 uniform int cavisReaderRow;
@@ -75,10 +77,9 @@ const float cavisMinA = 1.0e-30;
 """
 
 _ANALYTIC = """
-  float r = length(cavisUVVS);
-  float w = max((1.0 - r) * (1.0 + r), 0.0);
-  float R = cavisQIVS.x * cavisRadius * w * w * sqrt(w) * (16.0 / 27.0 + (128.0 / 315.0) * w);
-  float A = exp(-cavisKappa * R);
+  float w = max(1.0 - dot(cavisUVVS, cavisUVVS), 0.0);
+  float R = (cavisQIVS.x * cavisRadius) * (w * w * sqrt(w)) * (16.0 / 27.0 + (128.0 / 315.0) * w);
+  float A = exp2(cavisKappaLog2 * R);
 """
 
 _TEXTURED = """
