@@ -105,7 +105,12 @@ def _shared_file(items):
     folder = "/dev/shm" if os.path.isdir("/dev/shm") else None
     fd, path = tempfile.mkstemp(prefix="cavis-ca-", dir=folder)
     try:
-        os.ftruncate(fd, int(items) * 8)
+        # reserve the pages now: a full /dev/shm then fails here (ENOSPC), not
+        # later as SIGBUS when a process first writes to a page of the map
+        if hasattr(os, "posix_fallocate"):
+            os.posix_fallocate(fd, 0, int(items) * 8)
+        else:
+            os.ftruncate(fd, int(items) * 8)
     except OSError:
         os.unlink(path)
         raise
@@ -322,12 +327,16 @@ class Stepper:
             start = time.perf_counter()
             for worker, (z0, z1) in zip(self._team, ranges[1:]):
                 worker.send(("step", self._key, src, oldest, general, draw is not None, z0, z1))
-            handed, path = draw is None, None
+            handed, path, left = draw is None, None, []
             try:
                 if draw is not None:
                     runs = [self.target.z_runs(pos, ranges) for pos in draw()]
-                    path = self._hand_over(runs)
-                    handed = True
+                    try:
+                        path = self._hand_over(runs)
+                    except OSError:  # no room for a bigger positions map: set theirs here, after them
+                        left = [run for r in runs for run in r[1:]]
+                    else:
+                        handed = True
                 k.run(cur, nxt, ring, *ranges[0], general=general)
                 if draw is not None:
                     self.seed(1 - src, [r[0] for r in runs])
@@ -346,6 +355,8 @@ class Stepper:
                     os.unlink(path)  # every worker has mapped it
             if errors:
                 raise errors[0]
+        if left:
+            self.seed(1 - src, left)
         self._balance(seeded, mine, max(theirs))
 
     def _balance(self, seeded, mine, theirs):

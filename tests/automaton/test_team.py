@@ -165,3 +165,23 @@ def test_dask_workers_share_the_cores_with_the_automaton(monkeypatch):
     assert env[team.ENV_WORKERS] == env["LP_NUM_THREADS"] == "2"
     monkeypatch.setenv(team.ENV_WORKERS, env[team.ENV_WORKERS])
     assert team.default_workers(StepKernel((256, 256, 64), 5, False)) == 2
+
+
+def test_no_room_for_the_positions_map_seeds_in_the_parent(monkeypatch):
+    """A full /dev/shm when the positions map must grow: the parent sets the workers' bits after them."""
+    shape = (64, 64, 4)
+    scene = Scene(lattice=Lattice(shape=shape), seeding=Seeding(seed=3, background=(0.5, 0.5, 0.5)))
+    one = CloudAutomaton(scene=scene, workers=1)
+    two = CloudAutomaton(scene=scene, workers=2)
+    assert two.workers == 2
+
+    def full(items):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(team, "_shared_file", full)
+    for _ in range(3):
+        one.step()
+        two.step()
+    assert two._stepper._positions is None  # never handed over
+    for name, value in one.state().items():
+        np.testing.assert_array_equal(value, two.state()[name], err_msg=name)
