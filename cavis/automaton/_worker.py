@@ -1,9 +1,8 @@
 """Entry point of an automaton worker process: ``python -m cavis.automaton._worker FD``.
 
 Started by :mod:`cavis.automaton.team`, never imported by it. ``FD`` is the
-worker's end of a socket to the parent. Messages (tuples, answered with None,
-the seconds a step took, or an error text; ``detach`` and ``seed`` get no
-answer of their own):
+worker's end of a socket to the parent. Messages (tuples, answered with None
+or an error text; ``detach`` and ``seed`` get no answer of their own):
 
 - ``("attach", key, path, total, shape, t_ext, periodic, block_words)``:
   map the planes of an automaton from ``path`` and keep a kernel for them;
@@ -22,7 +21,6 @@ from __future__ import annotations
 
 import os
 import sys
-import time
 from multiprocessing.connection import Connection
 
 import numpy as np
@@ -56,7 +54,6 @@ def serve(conn):
                 views = [planes[:n], planes[n : 2 * n], *planes[2 * n :]]
                 attached[key] = [kernel, SeedTarget(shape, t_ext), views, None]
             elif op == "step":
-                start = time.perf_counter()
                 src, oldest, general, seeded, z0, z1 = message[2:]
                 kernel, target, views, positions = attached[key]
                 cur, nxt = views[src], views[1 - src]
@@ -71,11 +68,9 @@ def serve(conn):
                     flat = nxt.reshape(-1)
                     for a, b in places:
                         target.apply(flat, positions[a:b])
-                answer = time.perf_counter() - start
             else:
                 raise ValueError(f"unknown message {op!r}")
-            if op != "step":
-                answer = None
+            answer = None
         except Exception as exc:  # reported to the parent, which raises it
             answer = f"{type(exc).__name__}: {exc}"
         conn.send(answer)

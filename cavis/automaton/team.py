@@ -145,15 +145,14 @@ class _Worker:
             raise self._died() from None
 
     def reply(self):
-        """The worker's answer to the last message (None, or a step's seconds); raise its error."""
+        """Wait for the worker's answer to the last message; raise its error."""
         try:
             wait_readable(self.conn)
             answer = self.conn.recv()
         except (EOFError, OSError):
             raise self._died() from None
-        if isinstance(answer, str):
+        if answer is not None:
             raise CavisError(f"automaton worker process {self.proc.pid}: {answer}")
-        return answer
 
     def alive(self):
         return self.proc.poll() is None
@@ -255,10 +254,9 @@ class Stepper:
         n = k.nplanes
         self.states = (planes[:n], planes[n : 2 * n])
         self.ring = planes[2 * n :]
-        # per kind of step (without, with seeding): the split of z and a moving
-        # average of (worker - this process) busy seconds
+        # the z split of steps without and with seeding (see _balance)
         self._splits = {False: ranges, True: ranges}
-        self._lag = {False: 0.0, True: 0.0}
+        self._t_slice = self._t_draw = None
         self._ring_planes = list(self.ring)  # fixed views: the kernel's compiled runs know them by identity
         self.workers = len(ranges)
         self.target = SeedTarget(shape, t_ext)
@@ -324,13 +322,14 @@ class Stepper:
         seeded = draw is not None
         ranges = self._splits[seeded]
         with _team.lock:
-            start = time.perf_counter()
             for worker, (z0, z1) in zip(self._team, ranges[1:]):
                 worker.send(("step", self._key, src, oldest, general, draw is not None, z0, z1))
             handed, path, left = draw is None, None, []
             try:
                 if draw is not None:
+                    start = time.perf_counter()
                     runs = [self.target.z_runs(pos, ranges) for pos in draw()]
+                    drawn = time.perf_counter()
                     try:
                         path = self._hand_over(runs)
                     except OSError:  # no room for a bigger positions map: set theirs here, after them
@@ -339,16 +338,16 @@ class Stepper:
                         handed = True
                 k.run(cur, nxt, ring, *ranges[0], general=general)
                 if draw is not None:
+                    ran = time.perf_counter()
                     self.seed(1 - src, [r[0] for r in runs])
             finally:
-                mine = time.perf_counter() - start
                 if not handed:  # the workers wait for their positions: send none
                     for worker in self._team:
                         worker.send(("seed", self._key, None, []))
-                errors, theirs = [], [0.0]
+                errors = []
                 for worker in self._team:
                     try:
-                        theirs.append(worker.reply())
+                        worker.reply()
                     except CavisError as exc:
                         errors.append(exc)
                 if path is not None:
@@ -357,27 +356,27 @@ class Stepper:
                 raise errors[0]
         if left:
             self.seed(1 - src, left)
-        self._balance(seeded, mine, max(theirs))
+        if seeded:
+            self._balance(ran - drawn, drawn - start)
 
-    def _balance(self, seeded, mine, theirs):
-        """Move z-slices between this process and the workers when one side stays slower.
+    def _balance(self, kernel_seconds, draw_seconds):
+        """Give this process fewer slices in steps with seeding: it also draws the positions.
 
-        This process also draws the seeding positions, so steps with seeding
-        give it fewer slices (a split for each kind of step). A slow moving
-        average of the difference in busy time must exceed the time of 2.5
-        slices, so noise does not move the split (each split needs its own
+        With ``t`` this process's kernel time a slice and ``d`` its draw time
+        (moving averages of its own measurements, so a slow worker wake-up
+        does not enter), ``m`` slices here and the rest shared by the workers
+        end together when ``m t + d = (nz - m) t / (W - 1)``. The split moves
+        only when that ``m`` is three slices away (each split needs its own
         compiled runs). The states do not depend on the split.
         """
-        ranges = self._splits[seeded]
-        nz, split = self.kernel.nz, ranges[0][1]
-        per_slice = (mine + theirs * (self.workers - 1)) / nz
-        lag = self._lag[seeded] = 0.95 * self._lag[seeded] + 0.05 * (theirs - mine)
-        if abs(lag) < 2.5 * per_slice:
-            return
-        # moving k slices changes the difference by about 2 k slices' time
-        split = min(max(split + int(round(lag / (2 * per_slice))), 1), nz - (self.workers - 1))
-        self._lag[seeded] = 0.0
-        self._splits[seeded] = [(0, split)] + [(split + a, split + b) for a, b in split_z(nz - split, self.workers - 1)]
+        nz, w = self.kernel.nz, self.workers
+        mine = self._splits[True][0][1]
+        t = kernel_seconds / mine
+        self._t_slice = t if self._t_slice is None else 0.9 * self._t_slice + 0.1 * t
+        self._t_draw = draw_seconds if self._t_draw is None else 0.9 * self._t_draw + 0.1 * draw_seconds
+        m = min(max(int(round((nz - (w - 1) * self._t_draw / self._t_slice) / w)), 1), nz - (w - 1))
+        if abs(m - mine) >= 3:
+            self._splits[True] = [(0, m)] + [(m + a, m + b) for a, b in split_z(nz - m, w - 1)]
 
     def _hand_over(self, runs):
         """Write each worker's runs of positions into the shared map and send it their places.
