@@ -29,6 +29,7 @@ import time
 
 import numpy as np
 
+from ..errors import CavisError
 from .frame import big_scene
 from .machine import describe
 
@@ -71,6 +72,8 @@ def run(args):
     from ..render.billboard import eye_billboards
     from ..scene import default_scene
 
+    if args.repeats < 1:
+        raise CavisError(f"--repeats must be >= 1, got {args.repeats}")
     print(describe())
     scene = default_scene()  # closed-form billboards (no atlas): what draw() restores
     assert scene.render.levels is None
