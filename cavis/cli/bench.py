@@ -33,4 +33,19 @@ def add_parser(sub):
             continue  # not written yet
         p = names.add_parser(name, help=help_text, description=help_text)
         module.add_arguments(p)
-        p.set_defaults(func=module.run)
+        p.set_defaults(func=_reporting_load(module.run))
+
+
+def _reporting_load(run):
+    """``run``, then the host's load over it (see :func:`cavis.bench.machine.steal_line`)."""
+
+    def wrapped(args):
+        from ..bench.machine import steal_line
+
+        code = run(args)
+        line = steal_line()
+        if line:
+            print(line)
+        return code
+
+    return wrapped
