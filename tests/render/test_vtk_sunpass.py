@@ -45,3 +45,16 @@ def test_pixel_boxes_hold_every_covered_pixel_and_box_max_matches_brute_force():
     image = np.where(rng.random((res, res)) < 0.1, rng.integers(0, 100, (res, res)), -1)
     brute = [image[j0[k]:j0[k] + width, i0[k]:i0[k] + width].max() for k in range(len(centres))]
     assert box_max(image, i0, j0, width).tolist() == brute
+
+
+@pytest.mark.parametrize("width", [1, 2, 3, 5, 8, 13, 16, 17])
+def test_window_max_matches_brute_force(width):
+    from cavis.render._vtk.sunpass import box_max
+
+    rng = np.random.default_rng(width)
+    image = rng.integers(-1, 50, (19, 23))
+    i0, j0 = rng.integers(0, 23, 40), rng.integers(0, 19, 40)
+    padded = np.full((19 + width, 23 + width), -1)
+    padded[:19, :23] = image
+    brute = [padded[j:j + width, i:i + width].max() for i, j in zip(i0, j0)]
+    assert box_max(image, i0, j0, width).tolist() == brute

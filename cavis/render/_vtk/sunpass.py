@@ -93,6 +93,22 @@ def pixel_boxes(frame, centres, radius):
     return (*span(a, frame.a0), *span(b, frame.b0))
 
 
+def _window_max(x, width, axis):
+    """``out[k] = max(x[k : k + width])`` along ``axis`` (x padded there by at least width - 1).
+
+    A sparse table: maxima over 1, 2, 4, ... by doubling, then two
+    overlapping powers of two cover any width (log2(width) NumPy calls
+    instead of ``width``).
+    """
+    x = np.moveaxis(x, axis, 0)
+    n = x.shape[0] - width + 1
+    span, m = 1, x
+    while 2 * span <= width:
+        m = np.maximum(m[:-span], m[span:])
+        span *= 2
+    return np.moveaxis(np.maximum(m[:n], m[width - span : width - span + n]), 0, axis)
+
+
 def box_max(image, i0, j0, width):
     """Largest value of ``image`` (rows j, columns i) in each ``width`` x ``width`` box at (i0, j0).
 
@@ -101,9 +117,8 @@ def box_max(image, i0, j0, width):
     rows, cols = image.shape
     padded = np.full((rows + width, cols + width), -1, dtype=image.dtype)
     padded[:rows, :cols] = image
-    windows = np.lib.stride_tricks.sliding_window_view
-    down = windows(padded, width, axis=0).max(axis=-1)  # [y, x] = max over rows y .. y+width-1
-    both = windows(down, width, axis=1).max(axis=-1)
+    down = _window_max(padded, width, axis=0)  # [y, x] = max over rows y .. y+width-1
+    both = _window_max(down, width, axis=1)
     return both[j0, i0]
 
 
