@@ -234,6 +234,28 @@ def render_frame(renderer, source, out_dir, frame, exposure):
     return frame
 
 
+def _render_frames(renderer, source, out_dir, frames, exposure):
+    """Render ``frames`` in turn, each PNG encoded and written while the next frame renders.
+
+    The encoder (zlib) releases the GIL, so writing frame f overlaps the CPU
+    work of frame f + 1 (its metaballs and sun pass). One write is in flight
+    at a time, and a failed write raises here.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
+    from .render.image import write_png
+
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="cavis-png") as writer:
+        pending = None
+        for frame in frames:
+            image = renderer.render(source.metaballs(frame))
+            if pending is not None:
+                pending.result()
+            pending = writer.submit(write_png, frame_path(out_dir, frame), image, exposure=exposure)
+        if pending is not None:
+            pending.result()
+
+
 def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=True,
                      overwrite=False, renderer=None, workers=None, scheduler=None):
     """Render the scene's animation into ``out_dir``; skip frames already there.
@@ -289,8 +311,8 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
         own = renderer is None
         renderer = make_renderer(scene) if own else renderer
         try:
-            for f in tqdm(todo, desc="frames", unit="frame", disable=not progress):
-                render_frame(renderer, source, out_dir, f, scene.render.exposure)
+            _render_frames(renderer, source, out_dir, tqdm(todo, desc="frames", unit="frame", disable=not progress),
+                           scene.render.exposure)
         finally:
             if own:
                 renderer.close()

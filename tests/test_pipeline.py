@@ -5,6 +5,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -146,3 +147,32 @@ def test_cli_render_killed_then_rerun_matches_uninterrupted(tmp_path):
     assert sorted(p.name for p in (tmp_path / "run" / "frames").iterdir()) == [
         f"frame_{i:05d}.png" for i in range(6)
     ]
+
+
+def test_a_failed_png_write_stops_the_render_and_leaves_only_whole_frames(tmp_path, monkeypatch):
+    """Frames are written in the background while the next renders; a failed write still raises."""
+    import cavis.render.image as image
+
+    real = image.write_png
+
+    def flaky(path, linear, exposure=1.0):
+        if path.name == frame_path(tmp_path, 3).name:
+            raise OSError(28, "No space left on device")
+        real(path, linear, exposure)
+
+    monkeypatch.setattr(image, "write_png", flaky)
+    with pytest.raises(OSError, match="No space left"):
+        render_animation(small_scene(), tmp_path, n_frames=8, video="none", progress=False)
+    written = sorted(p.name for p in (tmp_path / "frames").glob("*.png"))
+    assert written == [frame_path(tmp_path, f).name for f in range(3)]  # 0, 1, 2; nothing after 3
+
+
+def test_cli_reports_a_refused_output_folder_in_one_line(tmp_path, capsys):
+    from cavis.cli import main
+
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    scene = Path(__file__).resolve().parents[1] / "examples" / "scene.toml"
+    assert main(["render", str(scene), "--out", str(blocker / "out"), "--frames", "1", "--no-progress"]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("cavis: error: ") and "Not a directory" in err and "\n" not in err

@@ -52,6 +52,9 @@ def main(argv=None):
     except CavisError as exc:
         print(f"cavis: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # the system refused: full disk, a file where a folder should be, ...
+        print(f"cavis: error: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("cavis: interrupted", file=sys.stderr)
         return 130
