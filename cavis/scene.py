@@ -250,7 +250,12 @@ class Render:
     slabs : int
         Number of slabs K of the ``"slabs"`` sun pass.
     sun_resolution : int
-        Side in pixels of the sun-view buffer.
+        Side in pixels of the sun-view buffer of the ``"paper"`` and
+        ``"slabs"`` sun passes. 128 suits lattices of the paper's width (80
+        cells): on the paper and back-lit scenes it was both the fastest and
+        among the closest to the ground truth of 64 ... 384 (BENCHMARKS.md;
+        256 took 12-20 % longer for slightly more error). Scale it with the
+        lattice's width.
     levels : int or None
         Texture quantisation levels (the paper's 32); ``None``: exact q.
     texture_size : int
@@ -266,7 +271,7 @@ class Render:
     sun_read: str = "after"
     self_shadow: bool = False
     slabs: int = 8
-    sun_resolution: int = 256
+    sun_resolution: int = 128
     levels: int | None = None
     texture_size: int = 64
     framebuffer: str = "float32"

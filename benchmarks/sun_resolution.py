@@ -1,0 +1,45 @@
+"""Speed against error of the sun-view buffer's resolution (``render.sun_resolution``).
+
+Usage: ``python benchmarks/sun_resolution.py [SCENE ...] [--cache DIR]`` (scenes of
+``cavis bench render``; default: paper back-lit). For each scene, the VTK renderer
+with the ``"paper"`` and the ``"slabs"`` sun pass at several buffer sizes: median
+frame time (sun pass and view pass, 400x300) and relative RMSE against the
+ground truth, which is cached in DIR as by ``cavis bench render``. This is the
+evidence behind the default of ``render.sun_resolution`` (BENCHMARKS.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from cavis.bench import _report
+from cavis.bench import render as br
+from cavis.bench.machine import describe, steal_line
+
+RESOLUTIONS = (64, 96, 128, 192, 256, 384)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("scenes", nargs="*", default=["paper", "back-lit"])
+    parser.add_argument("--cache", default="cavis-bench-cache", help="ground-truth cache folder")
+    parser.add_argument("--frames", type=int, default=5, help="timed frames per configuration")
+    args = parser.parse_args(argv)
+    print(describe())
+    for name in args.scenes:
+        scene = br.bench_scene(name)
+        balls = br.scene_state(scene)
+        truth, _ = br.ground_truth(scene, balls, br.GT_STEP.get(name, br.DEFAULT_STEP), args.cache)
+        print(f"{name}: {len(balls)} metaballs; median of {args.frames} frames, rel. RMSE against the ground truth")
+        for sun in ("paper-after", "slabs-8"):
+            for res in RESOLUTIONS:
+                seconds, image = br.time_config(br.Config("vtk", sun=sun), scene.replace(**{"render.sun_resolution": res}),
+                                                balls, args.frames)
+                print(f"  {sun:12s} {res:4d} px: {seconds * 1e3:7.1f} ms  {_report.rel_rmse(image, truth):.4f}", flush=True)
+        seconds, image = br.time_config(br.Config("vtk", sun="exact"), scene, balls, args.frames)
+        print(f"  exact (no buffer):  {seconds * 1e3:7.1f} ms  {_report.rel_rmse(image, truth):.4f}")
+    print(steal_line())
+
+
+if __name__ == "__main__":
+    main()
