@@ -22,6 +22,8 @@ from .bitplane import HALO, words_per_row
 
 #: channel order of the probabilities
 CHANNELS = ("hum", "act", "ext")
+#: bands of p (each within a factor 2) the support is drawn in, see SeedPlan._banded
+BANDS = 20
 
 
 def bernoulli_positions(rng, n, p):
@@ -94,14 +96,38 @@ class SeedPlan:
         order = np.argsort(np.concatenate(cand), kind="stable")
         self._cand = np.concatenate(cand)[order]
         self._prob = np.concatenate(prob)[order]
-        self._p_max = float(self._prob.max()) if len(self._prob) else 0.0
-        self._uniform = bool((self._prob == self._p_max).all())
+        self._bands = self._banded(self._prob)
         self._support = np.sort(np.concatenate(where))  # every channel of every support cell
         bg = [float(b) for b in field.background]
         self._bg_channels = np.array([ch for ch in range(3) if bg[ch] > 0], np.int64)
         self._bg = np.array([bg[ch] for ch in self._bg_channels])
         self._bg_max = float(self._bg.max()) if len(self._bg) else 0.0
         self._bg_uniform = bool((self._bg == self._bg_max).all())
+        self._expected = None
+
+    @staticmethod
+    def _banded(prob):
+        """The candidates in bands of p within a factor 2: (indices, p, band's largest p, all equal).
+
+        Drawn at the largest p of the whole support and thinned, a field
+        that falls off from a control point would draw many times the bits
+        it keeps (15 times on the paper scene); in bands, at most twice.
+        Candidates below ``p_max / 2**BANDS`` share the last band.
+        """
+        if not len(prob):
+            return []
+        band = np.floor(-np.log2(prob / prob.max())).astype(np.int64)
+        np.clip(band, 0, BANDS - 1, out=band)
+        order = np.argsort(band, kind="stable")  # ascending candidate index within a band
+        edges = np.searchsorted(band[order], np.arange(BANDS + 1))
+        out = []
+        for a, b in zip(edges[:-1], edges[1:]):
+            if b > a:
+                idx = order[a:b]
+                p = prob[idx]
+                p_max = float(p.max())
+                out.append((idx, p, p_max, bool((p == p_max).all())))
+        return out
 
     @property
     def empty(self):
@@ -111,7 +137,9 @@ class SeedPlan:
     @property
     def expected(self):
         """Expected number of bits chosen in one step."""
-        return float(self._prob.sum()) + float(self._bg.sum()) * (self.n_cells - len(self._support) // 3)
+        if self._expected is None:
+            self._expected = float(self._prob.sum()) + float(self._bg.sum()) * (self.n_cells - len(self._support) // 3)
+        return self._expected
 
     def draw(self, rng, steps=1):
         """Draw the chosen bits of ``steps`` steps: for each, the support's, then the background's.
@@ -134,15 +162,19 @@ class SeedPlan:
         out = [[] for _ in range(steps)]
         c = len(self._cand)
         if c:
-            pick = bernoulli_positions(rng, steps * c, self._p_max)
-            if steps > 1:
-                step = pick // c
-                pick -= step * c
-            if not self._uniform and len(pick):
-                keep = rng.random(len(pick)) * self._p_max < self._prob[pick]
-                pick = pick[keep]
-                step = step[keep] if steps > 1 else None
-            self._deal(out, self._cand[pick], step if steps > 1 else None)
+            keys = []  # step * c + index into the sorted candidates
+            for idx, p, p_max, uniform in self._bands:
+                n = len(idx)
+                pick = bernoulli_positions(rng, steps * n, p_max)
+                step = pick // n
+                pick -= step * n
+                if not uniform and len(pick):
+                    keep = rng.random(len(pick)) * p_max < p[pick]
+                    pick, step = pick[keep], step[keep]
+                keys.append(step * c + idx[pick])
+            key = np.sort(np.concatenate(keys), kind="stable") if len(keys) > 1 else keys[0]
+            step = key // c
+            self._deal(out, self._cand[key - step * c], step if steps > 1 else None)
         if len(self._bg):
             m, layer, space = len(self._bg), self._layer, len(self._bg) * self.n_cells
             # over the m drawn channels only: x + nx * (y + ny * (j + m * z))

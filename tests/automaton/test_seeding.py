@@ -15,6 +15,18 @@ def _scene(shape, background=(0.0, 0.0, 0.0), control=(), t_ext=0, seed=1):
     return Scene(lattice=Lattice(shape=shape, t_ext=t_ext), seeding=Seeding(seed=seed, background=background, control=control))
 
 
+def _binomial_tail(counts, trials, p):
+    """Smallest two-sided binomial tail of ``counts`` over ``trials`` draws at ``p``, times the cells (Bonferroni).
+
+    Exact tails: a normal z misjudges cells chosen a few times (p ~ 1e-4 over
+    thousands of trials).
+    """
+    from scipy.stats import binom
+
+    tail = np.minimum(binom.cdf(counts, trials, p), binom.sf(counts - 1, trials, p))
+    return float(tail.min()) * 2 * len(tail)
+
+
 def _within(count, n, p, sigmas=5.0):
     return abs(count - n * p) <= sigmas * np.sqrt(n * p * (1 - p)) + 1
 
@@ -63,10 +75,8 @@ def test_non_uniform_field_is_reached_by_thinning():
         q = pos // layer
         np.add.at(counts, (q % 3, pos % layer + layer * (q // 3)), 1)
     want = field.dense().transpose(2, 1, 0, 3).reshape(-1, 3).T  # flat x + nx (y + ny z)
-    sd = np.sqrt(want * (1 - want) / trials) + 1e-9
-    z = np.abs(counts / trials - want) / sd
-    assert z.max() < 5.5
     assert (counts[want == 0] == 0).all()  # p = 0 cells are never chosen
+    assert _binomial_tail(counts[want > 0], trials, want[want > 0]) > 1e-3
 
 
 def test_zero_probability_draws_nothing_and_uses_no_random_numbers():
@@ -166,11 +176,10 @@ def test_batched_draws_have_the_statistics_of_single_steps(background):
             assert len(np.unique(pos)) == len(pos) and (pos >= 0).all() and (pos < 3 * n).all()
             q = pos // layer
             np.add.at(counts[k], (q % 3, pos % layer + layer * (q // 3)), 1)
-    want = field.dense().transpose(2, 1, 0, 3).reshape(-1, 3).T
-    sd = np.sqrt(want * (1 - want) / batches) + 1e-9
-    assert (np.abs(counts / batches - want) / sd).max() < 5.5
-    assert (counts[:, want == 0] == 0).all()
-    assert abs(plan.expected - want.sum()) < 1e-9 * want.sum()
+    want = np.broadcast_to(field.dense().transpose(2, 1, 0, 3).reshape(-1, 3).T, counts.shape)
+    assert (counts[want == 0] == 0).all()
+    assert _binomial_tail(counts[want > 0], batches, want[want > 0]) > 1e-3
+    assert abs(plan.expected - want[0].sum()) < 1e-9 * want[0].sum()  # one step
 
 
 def test_states_do_not_depend_on_how_steps_are_asked_for():
