@@ -234,12 +234,23 @@ def render_frame(renderer, source, out_dir, frame, exposure):
     return frame
 
 
-def _render_frames(renderer, source, out_dir, frames, exposure):
+def render_frames(renderer, source, out_dir, frames, exposure):
     """Render ``frames`` in turn, each PNG encoded and written while the next frame renders.
 
     The encoder (zlib) releases the GIL, so writing frame f overlaps the CPU
     work of frame f + 1 (its metaballs and sun pass). One write is in flight
-    at a time, and a failed write raises here.
+    at a time, and a failed write raises here. Frames are written even if
+    they exist (callers pass the frames still to do).
+
+    Parameters
+    ----------
+    renderer : object
+        With ``render(metaballs)`` returning linear RGB.
+    source : FrameSource
+    out_dir : str or os.PathLike
+        Frames go to :func:`frame_path` under it (its ``frames`` folder must exist).
+    frames : iterable of int
+    exposure : float
     """
     from concurrent.futures import ThreadPoolExecutor
 
@@ -311,7 +322,7 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
         own = renderer is None
         renderer = make_renderer(scene) if own else renderer
         try:
-            _render_frames(renderer, source, out_dir, tqdm(todo, desc="frames", unit="frame", disable=not progress),
+            render_frames(renderer, source, out_dir, tqdm(todo, desc="frames", unit="frame", disable=not progress),
                            scene.render.exposure)
         finally:
             if own:

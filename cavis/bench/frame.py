@@ -18,6 +18,13 @@ issue's target for the median end-to-end frame:
 The automaton first runs the scene's warm-up steps (not timed); each timed
 frame then advances it by one step, so the clouds change from frame to frame
 as in an animation. Times are medians over the frames.
+
+With ``--animation N`` (default 24; paper configurations only) the VTK
+renderer also renders the first N frames of the scene's animation through
+the loop of ``cavis render`` (metaballs interpolated between automaton steps,
+each PNG written while the next frame renders), and the mean time a frame is
+printed: the end-to-end rate of an animation. The automaton's run before it
+is not included.
 """
 
 from __future__ import annotations
@@ -50,6 +57,8 @@ def add_arguments(parser):
                         help="renderers to time, interleaved frame by frame (default: vtk)")
     parser.add_argument("--framebuffer", choices=("float32", "uint8"), default="float32",
                         help="VTK framebuffer precision (default float32)")
+    parser.add_argument("--animation", type=int, default=24, metavar="N",
+                        help="also time N frames of the animation loop (paper configurations; 0: skip)")
 
 
 def big_scene(scene, factor=3.2):
@@ -137,10 +146,26 @@ def time_frames(scene, frames, out_dir, renderers=("vtk",)):
     return times, {"metaballs": int(np.median(counts)), "renders": int(np.median(renders)) if renders else None}
 
 
+def time_animation(scene, frames, out_dir):
+    """Mean seconds a frame of ``cavis render``'s loop over the animation's first ``frames`` frames (VTK)."""
+    from ..pipeline import FrameSource, Timeline, render_frames, simulate_cld
+    from ..render import make_renderer
+
+    timeline = Timeline.from_scene(scene, frames)
+    source = FrameSource(scene, simulate_cld(scene, timeline.last_step), timeline)
+    with make_renderer(scene.replace(**{"render.renderer": "vtk"})) as renderer:
+        render_frames(renderer, source, out_dir, [0], scene.render.exposure)  # warm shaders
+        start = time.perf_counter()
+        render_frames(renderer, source, out_dir, range(1, frames + 1), scene.render.exposure)
+        return (time.perf_counter() - start) / frames
+
+
 def run(args):
     """Run the benchmark and print a table per configuration; returns 0."""
     if args.frames < 1:
         raise CavisError(f"--frames must be >= 1, got {args.frames}")
+    if args.animation < 0:
+        raise CavisError(f"--animation must be >= 0, got {args.animation}")
     print(describe())
     print(f"timings: medians over {args.frames} frames (after one untimed frame); "
           "other processes may share the CPU")
@@ -168,6 +193,13 @@ def run(args):
             for r in args.renderers:
                 verdict = "met" if totals[r] <= target else "NOT met"
                 print(f"  {r}: {1 / totals[r]:.1f} frames/s, target <= {target * 1e3:.0f} ms {verdict}")
+            if args.animation and name != "big":
+                frames_dir = Path(out) / name
+                (frames_dir / "frames").mkdir(parents=True, exist_ok=True)
+                sec = time_animation(sc, args.animation, frames_dir)
+                verdict = "met" if sec <= target else "NOT met"
+                print(f"  animation (cavis render's loop, vtk): {sec * 1e3:.1f} ms a frame over {args.animation} frames, "
+                      f"{1 / sec:.1f} frames/s, target <= {target * 1e3:.0f} ms {verdict}")
             if len(args.renderers) > 1:
                 a, b = args.renderers[:2]
                 for stage in ("sun pass", "view pass"):
