@@ -149,10 +149,8 @@ class CloudAutomaton:
             block_words=rules.BLOCK_WORDS if block_words is None else block_words,
         )
         self.workers = self._stepper.workers
-        self._src = 0  # self._cur is self._stepper.states[self._src]
-        self._cur, self._nxt = self._stepper.states
+        self._src = 0  # the current state is self._stepper.states[self._src]
         # the clouds formed k steps ago, k < T_ext, are ring plane (head + k) % T_ext
-        self._ring = self._stepper.ring
         self._head = 0
         self._general = False
         self._controls = None
@@ -167,6 +165,16 @@ class CloudAutomaton:
             self._stepper.seed(self._src, self._draw())
 
     # ------------------------------------------------------------------
+    @property
+    def _cur(self):
+        """The current state array (read through the stepper, which may move it)."""
+        return self._stepper.states[self._src]
+
+    @property
+    def _ring(self):
+        """The age ring's planes."""
+        return self._stepper.ring
+
     def set_state(self, *, hum, act, cld, ext, age=None):
         """Replace the state (``t`` is kept; nothing is seeded).
 
@@ -234,7 +242,6 @@ class CloudAutomaton:
             else:
                 self._stepper.step(self._src, general=self._general, draw=draw)
             self._src = 1 - self._src
-            self._cur, self._nxt = self._nxt, self._cur
             self.t += 1
 
     def state(self):

@@ -198,6 +198,40 @@ class _Team:
 
 _team = _Team()
 atexit.register(_team.stop)
+#: steppers whose planes live in a shared map (see _before_fork)
+_shared = weakref.WeakSet()
+
+
+def _before_fork():
+    """Snapshot every shared stepper's planes (between steps) for the child about to be made.
+
+    The child inherits the parent's shared maps (``MAP_SHARED``) and its
+    sockets to the workers; stepping there would write the parent's states
+    and talk to the parent's workers, and the parent may change the shared
+    states before the child could copy them. So the parent copies them here,
+    and the child continues alone on that private copy.
+    """
+    _team.lock.acquire()
+    for stepper in list(_shared):
+        stepper._snapshot = np.array(stepper._planes)
+
+
+def _after_fork_in_parent():
+    for stepper in list(_shared):
+        stepper._snapshot = None
+    _team.lock.release()
+
+
+def _after_fork_in_child():
+    _team.workers = []
+    _team.lock = threading.RLock()
+    for stepper in list(_shared):
+        stepper._unshare()
+    _shared.clear()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(before=_before_fork, after_in_parent=_after_fork_in_parent, after_in_child=_after_fork_in_child)
 
 
 def _detach(workers, key):
@@ -251,16 +285,33 @@ class Stepper:
             planes = self._share(total, t_ext, periodic, block_words, ranges)
         if planes is None:
             planes, ranges = k.allocate(total[0]), [(0, k.nz)]
-        n = k.nplanes
+        self._use(planes, ranges)
+        self.target = SeedTarget(shape, t_ext)
+        self._positions = None  # shared map handing seeded positions to the workers
+        self._snapshot = None  # private copy of the planes while this process forks
+        if self._team:
+            _shared.add(self)
+
+    def _use(self, planes, ranges):
+        """Take ``planes`` (both states, then the ring) and the z ranges ``ranges`` (this process first)."""
+        n = self.kernel.nplanes
+        self._planes = planes
         self.states = (planes[:n], planes[n : 2 * n])
         self.ring = planes[2 * n :]
+        self._ring_planes = list(self.ring)  # fixed views: the kernel's compiled runs know them by identity
         # the z split of steps without and with seeding (see _balance)
         self._splits = {False: ranges, True: ranges}
         self._t_slice = self._t_draw = None
-        self._ring_planes = list(self.ring)  # fixed views: the kernel's compiled runs know them by identity
         self.workers = len(ranges)
-        self.target = SeedTarget(shape, t_ext)
-        self._positions = None  # shared map handing seeded positions to the workers
+
+    def _unshare(self):
+        """Continue in this process alone on the private copy of the planes made before a fork."""
+        self._finalizer.detach()  # the workers are the parent's: tell them nothing
+        self._team = []
+        self._positions = None
+        self.kernel._programs.clear()
+        planes, self._snapshot = self._snapshot, None
+        self._use(planes, [(0, self.kernel.nz)])
 
     def _share(self, total, t_ext, periodic, block_words, ranges):
         """Map the planes in shared memory and attach the workers; None if that fails."""
@@ -287,7 +338,7 @@ class Stepper:
             os.unlink(path)  # the mappings keep the memory
         self._team = workers
         self._key = key
-        weakref.finalize(self, _detach, workers, key)
+        self._finalizer = weakref.finalize(self, _detach, workers, key)
         return planes
 
     def seed(self, src, strata):

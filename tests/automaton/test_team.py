@@ -185,3 +185,34 @@ def test_no_room_for_the_positions_map_seeds_in_the_parent(monkeypatch):
     assert two._stepper._positions is None  # never handed over
     for name, value in one.state().items():
         np.testing.assert_array_equal(value, two.state()[name], err_msg=name)
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")
+def test_a_forked_child_steps_its_own_copy(tmp_path):
+    """After fork the child must neither write the parent's shared states nor use its workers."""
+    shape = (64, 32, 8)
+    scene = Scene(lattice=Lattice(shape=shape, t_ext=2), seeding=Seeding(seed=5, background=(0.01, 0.01, 0.001)))
+    ca = CloudAutomaton(scene=scene, workers=2)
+    ref = CloudAutomaton(scene=scene, workers=1)
+    ca.step(3)
+    ref.step(3)
+    out = tmp_path / "child.npz"
+    pid = os.fork()
+    if pid == 0:  # the child: same steps on its own copy (the RNG state is inherited too)
+        code = 1
+        try:
+            ca.step(4)
+            np.savez(out, **ca.state())
+            code = 0 if ca._stepper.workers == 1 else 3
+        finally:
+            os._exit(code)
+    ca.step(4)  # the parent, at the same time
+    _, status = os.waitpid(pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 0
+    ref.step(4)
+    child = np.load(out)
+    for name, value in ref.state().items():
+        np.testing.assert_array_equal(ca.state()[name], value, err_msg=f"parent {name}")
+        np.testing.assert_array_equal(child[name], value, err_msg=f"child {name}")
+    ca.step()  # the parent's workers still serve it
+    assert ca._stepper.workers == 2
