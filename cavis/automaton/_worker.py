@@ -14,12 +14,14 @@ or an error text; ``detach`` and ``seed`` get no answer of their own):
   are set after the rules;
 - ``("detach", key)``: forget the automaton.
 
-The process exits when the parent closes the socket (or dies).
+The process exits when the parent closes the socket (or dies); it ignores
+SIGINT, which a Ctrl-C sends to the parent's whole process group.
 """
 
 from __future__ import annotations
 
 import os
+import signal
 import sys
 from multiprocessing.connection import Connection
 
@@ -77,4 +79,7 @@ def serve(conn):
 
 
 if __name__ == "__main__":
+    # Ctrl-C reaches the whole process group: the parent handles it, and the
+    # worker ends when the parent closes the socket
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     serve(Connection(int(sys.argv[1])))

@@ -216,3 +216,16 @@ def test_a_forked_child_steps_its_own_copy(tmp_path):
         np.testing.assert_array_equal(child[name], value, err_msg=f"child {name}")
     ca.step()  # the parent's workers still serve it
     assert ca._stepper.workers == 2
+
+
+def test_ctrl_c_is_left_to_the_parent():
+    """SIGINT (Ctrl-C reaches the whole process group) does not kill a worker."""
+    import time
+
+    ca = CloudAutomaton((64, 16, 8), workers=2)
+    ca.step()
+    worker = ca._stepper._team[0]
+    os.kill(worker.proc.pid, signal.SIGINT)
+    time.sleep(0.2)
+    assert worker.alive()
+    ca.step(2)
