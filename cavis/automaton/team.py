@@ -19,10 +19,13 @@ a few hundred microseconds on a virtual machine, as much as a whole step of
 a mid-sized lattice. Seeding follows the same split: the parent draws the
 step's random positions while the workers compute the rules (the draws do
 not depend on the state), hands each worker the positions of its slices
-through a second shared map, and every process sets its own bits.
+through a second shared map, and every process sets its own bits (the
+parent takes fewer slices in those steps, see :meth:`Stepper._balance`).
 
 ``CAVIS_CA_WORKERS`` sets the default number of processes (1: none are
-started); :mod:`cavis.distributed` sets it to 1 in its workers.
+started); :mod:`cavis.distributed` gives its workers their share of the
+cores. A process forked from one with shared automata continues each of
+them alone, on a private copy (:func:`_before_fork`).
 """
 
 from __future__ import annotations
