@@ -20,6 +20,7 @@ SIGINT, which a Ctrl-C sends to the parent's whole process group.
 
 from __future__ import annotations
 
+import errno
 import os
 import signal
 import sys
@@ -63,7 +64,10 @@ def serve(conn):
                 kernel.run(cur, nxt, ring, z0, z1, general=general)
                 if seeded:
                     wait_readable(conn)
-                    _, _, path, places = conn.recv()
+                    seed = conn.recv()  # EOFError: the parent is gone
+                    if seed[0] != "seed" or seed[1] != key:
+                        sys.exit(f"cavis automaton worker: expected the positions of step {key}, got {seed[0]!r}")
+                    _, _, path, places = seed
                     if path is not None:
                         positions = map_planes(path, (os.path.getsize(path) // 8,), np.int64)
                         attached[key][3] = positions
@@ -73,9 +77,16 @@ def serve(conn):
             else:
                 raise ValueError(f"unknown message {op!r}")
             answer = None
+        except (EOFError, OSError) as exc:
+            if isinstance(exc, EOFError) or exc.errno in (errno.EPIPE, errno.ECONNRESET, errno.EBADF):
+                return  # the parent closed the socket or died
+            answer = f"{type(exc).__name__}: {exc}"
         except Exception as exc:  # reported to the parent, which raises it
             answer = f"{type(exc).__name__}: {exc}"
-        conn.send(answer)
+        try:
+            conn.send(answer)
+        except OSError:
+            return  # the parent is gone
 
 
 if __name__ == "__main__":

@@ -148,7 +148,7 @@ class CloudAutomaton:
             workers=workers,
             block_words=rules.BLOCK_WORDS if block_words is None else block_words,
         )
-        self.workers = self._stepper.workers
+        self._broken = False  # a step did not finish (see step)
         self._src = 0  # the current state is self._stepper.states[self._src]
         # the clouds formed k steps ago, k < T_ext, are ring plane (head + k) % T_ext
         self._head = 0
@@ -165,6 +165,18 @@ class CloudAutomaton:
             self._stepper.seed(self._src, self._draw())
 
     # ------------------------------------------------------------------
+    @property
+    def workers(self):
+        """Processes sharing a step (1 after a fork or a lost worker)."""
+        return self._stepper.workers
+
+    def _check_whole(self):
+        if self._broken:
+            raise CavisError(
+                "the automaton's last step did not finish (interrupted, or a worker process failed): "
+                "its state is undefined; call set_state() to start again"
+            )
+
     @property
     def _cur(self):
         """The current state array (read through the stepper, which may move it)."""
@@ -221,6 +233,7 @@ class CloudAutomaton:
             for k in range(self.t_ext):
                 to_internal(pack(cells["cld"] & (age == k)), self._ring[k])
             self._general = bool((locked & (cells["hum"] | cells["act"] | cells["ext"])).any())
+        self._broken = False
 
     def step(self, n=1):
         """Advance ``n`` steps: the rules, then seeding, each step.
@@ -232,15 +245,20 @@ class CloudAutomaton:
         """
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
             raise CavisError(f"steps must be an integer >= 0, got {n!r}")
+        self._check_whole()
         for _ in range(int(n)):
             plan = self._plan_at(self.t + 1)
             draw = None if plan.empty else self._draw
-            if self.t_ext > 0:
-                oldest = (self._head - 1) % self.t_ext
+            oldest = (self._head - 1) % self.t_ext if self.t_ext > 0 else None
+            try:
                 self._stepper.step(self._src, oldest, general=self._general, draw=draw)
+            except BaseException:
+                # half a step (the age ring and the random draws are already
+                # spent): no later step or read can be trusted
+                self._broken = True
+                raise
+            if oldest is not None:
                 self._head = oldest  # it now holds the newest clouds
-            else:
-                self._stepper.step(self._src, general=self._general, draw=draw)
             self._src = 1 - self._src
             self.t += 1
 
@@ -252,6 +270,7 @@ class CloudAutomaton:
         dict
             Bool arrays ``hum, act, cld, ext`` and uint16 ``age``.
         """
+        self._check_whole()
         nx = self.shape[0]
         ny = self.shape[1]
         out = {name: unpack(public_view(self._cur[_INDEX[name]], ny), nx) for name in _NAMES}
@@ -270,6 +289,7 @@ class CloudAutomaton:
         The views show the current state and are invalid after the next
         :meth:`step`: fetch them again (or copy them) after stepping.
         """
+        self._check_whole()
         out = {}
         for name in _NAMES:
             view = public_view(self._cur[_INDEX[name]], self.shape[1])

@@ -40,7 +40,8 @@ How it is fast
 - The calls of a run are built once, as ``(ufunc, *views)`` tuples on fixed
   views of the state and scratch arrays, and replayed each step: slicing
   and keyword handling cost more than a call's work on small lattices
-  (80x80x10 ran 1.8 times faster replayed).
+  (80x80x10 ran 1.8 times faster replayed). The four calls of the age ring
+  are made directly, so the programs do not multiply with T_ext.
 - Lock fast path: in every state reachable by the rules and seeding, a locked
   cell is a fresh cloud with ``hum = act = ext = 0`` (it formed from ``act``,
   which turned ``act`` and ``hum`` off, and seeding skips locked cells). Then
@@ -63,8 +64,13 @@ ACT, EXT, HUM, CLD, LOCK = 0, 1, 2, 3, 4
 BLOCK_WORDS = 16384
 #: the largest T_ext (``age`` is reported as uint16)
 MAX_T_EXT = 65535
-#: compiled runs a kernel keeps (one per state array pair, ring plane and z range in use)
+#: compiled runs a kernel keeps (one per state array pair and z range in use)
 MAX_PROGRAMS = 64
+
+
+def _call(ufunc, *args):
+    """Run a kernel call at once (the ``emit`` of calls not compiled)."""
+    ufunc(*args)
 
 
 def n_planes(t_ext):
@@ -156,38 +162,48 @@ class StepKernel:
             Use the general lock kernel (needed when a locked cell may hold
             ``hum``, ``act`` or ``ext``; see the module notes).
         """
-        key = (id(cur), id(nxt), id(oldest), z0, z1, general)
+        key = (id(cur), id(nxt), z0, z1, general)
         entry = self._programs.get(key)
         if entry is None:
             if len(self._programs) >= MAX_PROGRAMS:
                 self._programs.clear()
             # the entry holds the arrays themselves, so their ids stay theirs
-            entry = self._programs[key] = (cur, nxt, oldest, self._compile(cur, nxt, oldest, z0, z1, general))
-        for op in entry[3]:
-            op[0](*op[1:])
+            entry = self._programs[key] = (cur, nxt, self._compile(cur, nxt, z0, z1, general))
+        ring = None if oldest is None else oldest.reshape(-1)
+        for ops, pb, qb, w0, w1 in entry[2]:
+            for op in ops:
+                op[0](*op[1:])
+            if ring is not None:  # called directly: T_ext ring planes would need 2 T_ext programs
+                self._age(_call, pb, qb, ring[w0:w1])
 
-    def _compile(self, cur, nxt, oldest, z0, z1, general):
-        """The NumPy calls of :meth:`run`, as ``(ufunc, *inputs, out)`` tuples on fixed views."""
-        program = []
-        emit = lambda *op: program.append(op)  # noqa: E731
+    def _compile(self, cur, nxt, z0, z1, general):
+        """The NumPy calls of :meth:`run` but the ring's, per block, as ``(ufunc, *inputs, out)`` tuples on fixed views.
+
+        Returns
+        -------
+        list of tuple
+            Per z-block: (calls, its views of ``cur`` and ``nxt``, its first
+            and past-the-end word in a plane).
+        """
+        blocks = []
         sl = self.slice
         curf = cur.reshape(self.nplanes, -1)
         nxtf = nxt.reshape(self.nplanes, -1)
-        ring = None if oldest is None else oldest.reshape(-1)
         for b0 in range(z0, z1, self.zb):
             b1 = min(b0 + self.zb, z1)
+            program = []
+            emit = lambda *op, program=program: program.append(op)  # noqa: E731
             f, s, c, n, t = self._scratch.take((b1 - b0) * sl)
             self._neighbour_or(emit, curf, b0, b1, f, s, c)
             pb, qb = curf[:, b0 * sl : b1 * sl], nxtf[:, b0 * sl : b1 * sl]
             if self.t_ext == 0:
                 self._plain(emit, pb, qb, f, n, t, False)
+            elif general:
+                self._general(emit, pb, qb, f, n)
             else:
-                if general:
-                    self._general(emit, pb, qb, f, n)
-                else:
-                    self._plain(emit, pb, qb, f, n, t, True)
-                self._age(emit, pb, qb, ring[b0 * sl : b1 * sl])
-        return program
+                self._plain(emit, pb, qb, f, n, t, True)
+            blocks.append((program, pb, qb, b0 * sl, b1 * sl))
+        return blocks
 
     # ------------------------------------------------------------------
     def _neighbour_or(self, emit, curf, z0, z1, f, s, c):

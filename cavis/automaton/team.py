@@ -31,6 +31,7 @@ them alone, on a private copy (:func:`_before_fork`).
 from __future__ import annotations
 
 import atexit
+import collections
 import mmap
 import os
 import socket
@@ -127,9 +128,10 @@ class _Worker:
 
     def __init__(self):
         ours, theirs = socket.socketpair()
-        root = str(Path(__file__).resolve().parents[2])  # so a source checkout works uninstalled
         env = dict(os.environ)
-        env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+        root = str(Path(__file__).resolve().parents[2])
+        if root not in _site_dirs():  # a source checkout, perhaps not installed: the child must find it
+            env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
         try:
             self.proc = subprocess.Popen(
                 [sys.executable, "-m", "cavis.automaton._worker", str(theirs.fileno())],
@@ -172,7 +174,22 @@ class _Worker:
         try:
             self.proc.wait(timeout=5)
         except subprocess.TimeoutExpired:
+            self.kill()
+
+    def kill(self):
+        """End the worker now (its place in the protocol is unknown)."""
+        self.conn.close()
+        if self.proc.poll() is None:
             self.proc.kill()
+            self.proc.wait()
+
+
+def _site_dirs():
+    """The site-packages folders of this interpreter (resolved)."""
+    import site
+
+    dirs = list(site.getsitepackages()) + [site.getusersitepackages()]
+    return {str(Path(d).resolve()) for d in dirs}
 
 
 class _Team:
@@ -182,15 +199,37 @@ class _Team:
         self.lock = threading.RLock()  # one step or attach on the team at a time
         self.workers = []
         self._keys = 0
+        # (workers, key) of automata gone: sent by flush(), between two exchanges,
+        # never by the finaliser itself (it may run inside a step, from the GC)
+        self.gone = collections.deque()
 
     def take(self, n):
         """``n`` live workers (started as needed) and a fresh key."""
         with self.lock:
+            self.flush()
             self.workers = [w for w in self.workers if w.alive()]
             while len(self.workers) < n:
                 self.workers.append(_Worker())
             self._keys += 1
             return self.workers[:n], self._keys
+
+    def flush(self):
+        """Tell the workers to drop the arrays of automata gone (call with the lock held)."""
+        while self.gone:
+            workers, key = self.gone.popleft()
+            for worker in workers:
+                if worker in self.workers:
+                    try:
+                        worker.send(("detach", key))
+                    except CavisError:
+                        self.discard([worker])
+
+    def discard(self, workers):
+        """Kill ``workers`` and take them out of the team (their protocol state is unknown)."""
+        with self.lock:
+            for worker in workers:
+                worker.kill()
+            self.workers = [w for w in self.workers if w not in workers]
 
     def stop(self):
         with self.lock:
@@ -216,7 +255,10 @@ def _before_fork():
     """
     _team.lock.acquire()
     for stepper in list(_shared):
-        stepper._snapshot = np.array(stepper._planes)
+        try:
+            stepper._snapshot = np.array(stepper._planes)
+        except MemoryError:  # the child's copy of this automaton will refuse to step
+            stepper._snapshot = None
 
 
 def _after_fork_in_parent():
@@ -227,6 +269,7 @@ def _after_fork_in_parent():
 
 def _after_fork_in_child():
     _team.workers = []
+    _team.gone.clear()
     _team.lock = threading.RLock()
     for stepper in list(_shared):
         stepper._unshare()
@@ -238,13 +281,8 @@ if hasattr(os, "register_at_fork"):
 
 
 def _detach(workers, key):
-    """Tell workers to drop an automaton's arrays (its finaliser; never raises)."""
-    with _team.lock:
-        for worker in workers:
-            try:
-                worker.conn.send(("detach", key))
-            except OSError:
-                pass
+    """An automaton's finaliser: queue the message that its workers may drop its arrays."""
+    _team.gone.append((workers, key))
 
 
 class Stepper:
@@ -327,14 +365,17 @@ class Stepper:
             shape = (self.kernel.nx, self.kernel.ny, self.kernel.nz)
             with _team.lock:
                 workers, key = _team.take(len(ranges) - 1)
-                try:
-                    for worker in workers:
+                failed = []
+                for worker in workers:
+                    try:
                         worker.send(("attach", key, path, total, shape, t_ext, periodic, block_words))
-                    for worker in workers:
                         worker.reply()
-                except CavisError:
-                    _detach(workers, key)
-                    raise
+                    except CavisError:
+                        failed.append(worker)
+                if failed:
+                    _team.discard(failed)
+                    _detach([w for w in workers if w not in failed], key)
+                    return None
         except (OSError, CavisError):
             return None
         finally:
@@ -375,43 +416,66 @@ class Stepper:
             return
         seeded = draw is not None
         ranges = self._splits[seeded]
+        sent, settled, path, left = [], False, None, []
+        handed = not seeded  # the workers have their positions (or need none)
         with _team.lock:
-            for worker, (z0, z1) in zip(self._team, ranges[1:]):
-                worker.send(("step", self._key, src, oldest, general, draw is not None, z0, z1))
-            handed, path, left = draw is None, None, []
+            _team.flush()
             try:
-                if draw is not None:
+                for worker, (z0, z1) in zip(self._team, ranges[1:]):
+                    worker.send(("step", self._key, src, oldest, general, seeded, z0, z1))
+                    sent.append(worker)
+                if seeded:
                     start = time.perf_counter()
                     runs = [self.target.z_runs(pos, ranges) for pos in draw()]
                     drawn = time.perf_counter()
                     try:
                         path = self._hand_over(runs)
+                        handed = True
                     except OSError:  # no room for a bigger positions map: set theirs here, after them
                         left = [run for r in runs for run in r[1:]]
-                    else:
+                        for worker in sent:
+                            worker.send(("seed", self._key, None, []))
                         handed = True
                 k.run(cur, nxt, ring, *ranges[0], general=general)
-                if draw is not None:
+                if seeded:
                     ran = time.perf_counter()
                     self.seed(1 - src, [r[0] for r in runs])
             finally:
-                if not handed:  # the workers wait for their positions: send none
-                    for worker in self._team:
-                        worker.send(("seed", self._key, None, []))
+                # every worker that got the step must answer, whatever happened here
                 errors = []
-                for worker in self._team:
-                    try:
-                        worker.reply()
-                    except CavisError as exc:
-                        errors.append(exc)
-                if path is not None:
-                    os.unlink(path)  # every worker has mapped it
+                try:
+                    if not handed:  # they wait for their positions: send none
+                        for worker in sent:
+                            worker.send(("seed", self._key, None, []))
+                    for worker in sent:
+                        try:
+                            worker.reply()
+                        except CavisError as exc:  # an error it reports, or its death
+                            errors.append(exc)
+                    # in step again only if every worker got the step and none died
+                    settled = len(sent) == len(self._team) and not any("exited unexpectedly" in str(e) for e in errors)
+                finally:
+                    if path is not None:
+                        os.unlink(path)  # every worker has mapped it (or is gone)
+                    if not settled:  # a worker's place in the exchange is unknown: stop them all
+                        self._abandon()
+                    elif errors:
+                        self._positions = None  # a worker that failed may not have taken the latest map
             if errors:
                 raise errors[0]
         if left:
             self.seed(1 - src, left)
         if seeded:
             self._balance(ran - drawn, drawn - start)
+
+    def _abandon(self):
+        """Kill this stepper's workers and go on in this process alone (the shared map stays valid)."""
+        _team.discard(self._team)
+        self._finalizer.detach()
+        self._team = []
+        self._positions = None
+        self._splits = {False: [(0, self.kernel.nz)], True: [(0, self.kernel.nz)]}
+        self.workers = 1
 
     def _balance(self, kernel_seconds, draw_seconds):
         """Give this process fewer slices in steps with seeding: it also draws the positions.
@@ -439,19 +503,29 @@ class Stepper:
         they have answered), or None.
         """
         need = sum(len(r[i]) for r in runs for i in range(1, self.workers))
-        path = None
-        if self._positions is None or len(self._positions) < need:
+        path, positions = None, self._positions
+        if positions is None or len(positions) < need:
             size = max(2 * need, 4096)
             path = _shared_file(size)
-            self._positions = map_planes(path, (size,), np.int64)
+            try:
+                positions = map_planes(path, (size,), np.int64)
+            except OSError:
+                os.unlink(path)
+                raise
         at = 0
         places = []
         for i in range(1, self.workers):
             places.append([])
             for r in runs:
-                self._positions[at : at + len(r[i])] = r[i]
+                positions[at : at + len(r[i])] = r[i]
                 places[-1].append((at, at + len(r[i])))
                 at += len(r[i])
-        for worker, where in zip(self._team, places):
-            worker.send(("seed", self._key, path, where))
+        try:
+            for worker, where in zip(self._team, places):
+                worker.send(("seed", self._key, path, where))
+        except CavisError:
+            if path is not None:
+                os.unlink(path)
+            raise
+        self._positions = positions
         return path

@@ -229,3 +229,149 @@ def test_ctrl_c_is_left_to_the_parent():
     time.sleep(0.2)
     assert worker.alive()
     ca.step(2)
+
+
+def _seeded_scene(shape, t_ext=2, seed=8):
+    return Scene(lattice=Lattice(shape=shape, t_ext=t_ext), seeding=Seeding(seed=seed, background=(0.02, 0.01, 0.002)))
+
+
+def _same_as_one_process(ca, scene, steps):
+    ref = CloudAutomaton(scene=scene, workers=1)
+    for _ in range(steps):
+        ca.step()
+        ref.step()
+        for name, value in ref.state().items():
+            np.testing.assert_array_equal(ca.state()[name], value, err_msg=name)
+
+
+def test_a_failed_attach_leaves_the_team_in_step(monkeypatch):
+    """One of three workers fails to attach: the automaton runs alone, later ones are right."""
+    shape = (64, 16, 9)
+    scene = _seeded_scene(shape)
+    real = team._Team.take
+
+    def take_one_dead(self, n):
+        workers, key = real(self, n)
+        workers[-1].kill()
+        return workers, key
+
+    monkeypatch.setattr(team._Team, "take", take_one_dead)
+    assert CloudAutomaton(scene=scene, workers=3).workers == 1
+    monkeypatch.undo()
+    ca = CloudAutomaton(scene=scene, workers=3)
+    assert ca.workers == 3
+    _same_as_one_process(ca, scene, 12)
+
+
+def test_losing_any_worker_breaks_only_that_step_and_the_team_recovers():
+    shape = (64, 16, 9)
+    scene = _seeded_scene(shape)
+    ca = CloudAutomaton(scene=scene, workers=3)
+    ca.step()
+    victim = ca._stepper._team[1]  # not the first one
+    os.kill(victim.proc.pid, signal.SIGKILL)
+    victim.proc.wait()
+    with pytest.raises(CavisError, match="exited unexpectedly"):
+        ca.step()
+    with pytest.raises(CavisError, match="did not finish"):
+        ca.step()  # half a step was taken: refused until set_state
+    with pytest.raises(CavisError, match="did not finish"):
+        ca.state()
+    z = np.zeros(shape, bool)
+    ca.set_state(hum=~z, act=z, cld=z, ext=z)
+    assert ca.workers == 1  # it goes on alone
+    ca.step(2)
+    again = CloudAutomaton(scene=scene, workers=3)  # new workers, in step with the parent
+    assert again.workers == 3
+    _same_as_one_process(again, scene, 12)
+
+
+def test_an_interrupted_step_is_refused_until_set_state(monkeypatch):
+    shape = (64, 16, 9)
+    scene = _seeded_scene(shape)
+    ca = CloudAutomaton(scene=scene, workers=2)
+    ca.step(2)
+
+    def interrupted():
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(ca, "_draw", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        ca.step()
+    monkeypatch.undo()
+    with pytest.raises(CavisError, match="set_state"):
+        ca.step()
+    assert ca.workers == 2  # the workers answered the interrupted step: still in step
+    start = CloudAutomaton(scene=scene, workers=1).state()
+    ca.set_state(**start)
+    ref = CloudAutomaton(scene=scene, workers=1)
+    ref.set_state(**start)
+    ca._rng = np.random.default_rng(1)
+    ref._rng = np.random.default_rng(1)
+    ca._drawn, ref._drawn = [], []
+    for _ in range(6):
+        ca.step()
+        ref.step()
+    for name, value in ref.state().items():
+        np.testing.assert_array_equal(ca.state()[name], value, err_msg=name)
+
+
+def test_an_automaton_collected_during_a_step_does_not_disturb_it(monkeypatch):
+    """Finalisers may run inside a step (the GC): their messages wait for the next exchange."""
+    shape = (64, 16, 9)
+    scene = _seeded_scene(shape)
+    other = CloudAutomaton(scene=scene, workers=3)
+    ca = CloudAutomaton(scene=scene, workers=3)
+    real = ca._draw
+
+    def draw_and_collect():
+        other._stepper._finalizer()  # what the GC would do to an unreachable automaton
+        return real()
+
+    monkeypatch.setattr(ca, "_draw", draw_and_collect)
+    ca.step()
+    monkeypatch.undo()
+    assert team._team.gone  # queued, not sent in the middle of the step
+    ref = CloudAutomaton(scene=scene, workers=1)
+    ref.step()
+    for name, value in ref.state().items():
+        np.testing.assert_array_equal(ca.state()[name], value, err_msg=name)
+    _same_as_one_process_from(ca, ref, 8)
+    assert not team._team.gone  # sent at the next exchange
+
+
+def _same_as_one_process_from(ca, ref, steps):
+    for _ in range(steps):
+        ca.step()
+        ref.step()
+    for name, value in ref.state().items():
+        np.testing.assert_array_equal(ca.state()[name], value, err_msg=name)
+
+
+def test_a_positions_map_that_cannot_be_mapped_leaves_no_file(monkeypatch):
+    folder = "/dev/shm" if os.path.isdir("/dev/shm") else None
+    if folder is None:
+        pytest.skip("no /dev/shm")
+    shape = (64, 64, 4)
+    scene = Scene(lattice=Lattice(shape=shape), seeding=Seeding(seed=3, background=(0.5, 0.5, 0.5)))
+    two = CloudAutomaton(scene=scene, workers=2)
+    one = CloudAutomaton(scene=scene, workers=1)
+    real = team.map_planes
+
+    def no_positions(path, shape, dtype=np.uint64):
+        if dtype == np.int64:
+            raise OSError(12, "Cannot allocate memory")
+        return real(path, shape, dtype)
+
+    before = {f for f in os.listdir(folder) if f.startswith("cavis-ca-")}
+    monkeypatch.setattr(team, "map_planes", no_positions)
+    _same_as_one_process_from(two, one, 3)
+    assert {f for f in os.listdir(folder) if f.startswith("cavis-ca-")} == before
+
+
+def test_long_lifetimes_do_not_recompile_the_kernel_every_step():
+    ca = CloudAutomaton((64, 16, 9), t_ext=33, workers=1)
+    ca.step(3)
+    programs = dict(ca._stepper.kernel._programs)
+    ca.step(70)
+    assert ca._stepper.kernel._programs.keys() == programs.keys()
