@@ -242,6 +242,16 @@ class CloudAutomaton:
         ----------
         n : int
             Number of steps (>= 0).
+
+        Raises
+        ------
+        CavisError
+            Bad ``n``; a worker process lost during the step (the automaton
+            then goes on in this process alone); or an earlier step that did
+            not finish. A step that stops half-way (an exception, Ctrl-C, a
+            lost worker) leaves the age ring half-written, so after it the
+            automaton refuses :meth:`step`, :meth:`state` and :attr:`planes`
+            until :meth:`set_state`.
         """
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
             raise CavisError(f"steps must be an integer >= 0, got {n!r}")
