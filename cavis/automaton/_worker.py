@@ -4,14 +4,15 @@ Started by :mod:`cavis.automaton.team`, never imported by it. ``FD`` is the
 worker's end of a socket to the parent. Messages (tuples, answered with None
 or an error text; ``detach`` and ``seed`` get no answer of their own):
 
-- ``("attach", key, path, total, shape, t_ext, periodic, block_words)``:
-  map the planes of an automaton from ``path`` and keep a kernel for them;
+- ``("attach", key, total, shape, t_ext, periodic, block_words)``, followed
+  on the socket by the shared memory's file descriptor: map the planes of an
+  automaton and keep a kernel for them;
 - ``("step", key, src, oldest, general, seeded, z0, z1)``: one step of z range
   ``z0:z1``;
-  with ``seeded``, a ``("seed", key, path, places)`` message follows: the
+  with ``seeded``, a ``("seed", key, items, places)`` message follows: the
   ``(start, stop)`` places of this range's sorted positions in the shared
-  positions map (a new one to open at ``path`` unless None), whose bits
-  are set after the rules;
+  positions map, whose bits are set after the rules (``items`` not None: a
+  new map of that many items, whose file descriptor follows);
 - ``("detach", key)``: forget the automaton.
 
 The process exits when the parent closes the socket (or dies); it ignores
@@ -23,6 +24,7 @@ from __future__ import annotations
 import errno
 import os
 import signal
+import socket
 import sys
 from multiprocessing.connection import Connection
 
@@ -30,10 +32,26 @@ import numpy as np
 
 from cavis.automaton.rules import StepKernel
 from cavis.automaton.seeding import SeedTarget
-from cavis.automaton.team import map_planes, wait_readable
+from cavis.automaton.team import map_fd, wait_readable
 
 
-def serve(conn):
+def _receive_fd(sock):
+    """The file descriptor sent after the last message."""
+    _, fds, _, _ = socket.recv_fds(sock, 1, 1)
+    if not fds:
+        raise EOFError("no file descriptor")
+    return fds[0]
+
+
+def _map_received(sock, shape, dtype=np.uint64):
+    fd = _receive_fd(sock)
+    try:
+        return map_fd(fd, shape, dtype)
+    finally:
+        os.close(fd)
+
+
+def serve(conn, sock):
     """Answer the parent's messages until it closes the socket."""
     attached = {}
     while True:
@@ -50,9 +68,9 @@ def serve(conn):
             continue
         try:
             if op == "attach":
-                path, total, shape, t_ext, periodic, block_words = message[2:]
+                total, shape, t_ext, periodic, block_words = message[2:]
                 kernel = StepKernel(shape, t_ext, periodic, block_words=block_words)
-                planes, n = map_planes(path, total), kernel.nplanes
+                planes, n = _map_received(sock, total), kernel.nplanes
                 # fixed views (the kernel knows its compiled runs by the arrays' identity)
                 views = [planes[:n], planes[n : 2 * n], *planes[2 * n :]]
                 attached[key] = [kernel, SeedTarget(shape, t_ext), views, None]
@@ -67,9 +85,9 @@ def serve(conn):
                     seed = conn.recv()  # EOFError: the parent is gone
                     if seed[0] != "seed" or seed[1] != key:
                         sys.exit(f"cavis automaton worker: expected the positions of step {key}, got {seed[0]!r}")
-                    _, _, path, places = seed
-                    if path is not None:
-                        positions = map_planes(path, (os.path.getsize(path) // 8,), np.int64)
+                    _, _, items, places = seed
+                    if items is not None:
+                        positions = _map_received(sock, (items,), np.int64)
                         attached[key][3] = positions
                     flat = nxt.reshape(-1)
                     for a, b in places:
@@ -93,4 +111,5 @@ if __name__ == "__main__":
     # Ctrl-C reaches the whole process group: the parent handles it, and the
     # worker ends when the parent closes the socket
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    serve(Connection(int(sys.argv[1])))
+    fd = int(sys.argv[1])
+    serve(Connection(os.dup(fd)), socket.socket(fileno=fd))

@@ -171,6 +171,7 @@ class CloudAutomaton:
         return self._stepper.workers
 
     def _check_whole(self):
+        self._stepper.check()
         if self._broken:
             raise CavisError(
                 "the automaton's last step did not finish (interrupted, or a worker process failed): "

@@ -4,9 +4,11 @@ Threads do not help here: a step is some 35 NumPy calls per z-block, and two
 threads that release and retake the GIL around every call wait for each
 other (measured on the 2-core machine of BENCHMARKS.md: two threads were
 slower than one). Worker processes have no GIL to share. The two state
-arrays and the age ring of an automaton live in one shared memory map
-(a file in ``/dev/shm``, unlinked as soon as every worker has mapped it),
-and each process computes its own contiguous range of z-slices of every
+arrays and the age ring of an automaton live in one shared memory map,
+anonymous (``memfd_create``, or a temporary file unlinked at once where
+there is none) and handed to the workers as a file descriptor over their
+socket, so no name ever exists that a killed process could leave behind;
+each process computes its own contiguous range of z-slices of every
 step; a step reads one state array and writes the other, so the ranges are
 independent and no halo is exchanged.
 
@@ -94,33 +96,32 @@ def split_z(nz, parts):
     return list(zip(edges[:-1], edges[1:]))
 
 
-def map_planes(path, shape, dtype=np.uint64):
-    """Map the file ``path`` as a writable array of ``shape`` (8-byte items)."""
-    fd = os.open(path, os.O_RDWR)
-    try:
-        buf = mmap.mmap(fd, int(np.prod(shape)) * 8)
-    finally:
-        os.close(fd)
+def map_fd(fd, shape, dtype=np.uint64):
+    """Map the shared memory ``fd`` as a writable array of ``shape`` (8-byte items); ``fd`` stays open."""
+    buf = mmap.mmap(fd, int(np.prod(shape)) * 8)
     return np.frombuffer(buf, dtype).reshape(shape)
 
 
-def _shared_file(items):
-    """A new file of ``items`` zeroed 8-byte items in ``/dev/shm`` (or the temporary folder); its path."""
-    folder = "/dev/shm" if os.path.isdir("/dev/shm") else None
-    fd, path = tempfile.mkstemp(prefix="cavis-ca-", dir=folder)
+def _shared_memory(items):
+    """A new anonymous shared memory of ``items`` zeroed 8-byte items: its file descriptor.
+
+    The pages are reserved now, so running out of memory fails here
+    (ENOSPC) and not later as SIGBUS when a process first writes a page.
+    """
+    if hasattr(os, "memfd_create"):
+        fd = os.memfd_create("cavis-ca", getattr(os, "MFD_CLOEXEC", 0))
+    else:
+        fd, path = tempfile.mkstemp(prefix="cavis-ca-")
+        os.unlink(path)
     try:
-        # reserve the pages now: a full /dev/shm then fails here (ENOSPC), not
-        # later as SIGBUS when a process first writes to a page of the map
         if hasattr(os, "posix_fallocate"):
             os.posix_fallocate(fd, 0, int(items) * 8)
         else:
             os.ftruncate(fd, int(items) * 8)
-    except OSError:
-        os.unlink(path)
-        raise
-    finally:
+    except BaseException:
         os.close(fd)
-    return path
+        raise
+    return fd
 
 
 class _Worker:
@@ -138,14 +139,19 @@ class _Worker:
                 pass_fds=(theirs.fileno(),),
                 stdin=subprocess.DEVNULL,
                 env=env,
+                start_new_session=True,  # Ctrl-C goes to the parent's group, not to the workers
             )
         finally:
             theirs.close()
-        self.conn = Connection(ours.detach())
+        self.sock = ours  # file descriptors go through it, messages through conn
+        self.conn = Connection(os.dup(ours.fileno()))
 
-    def send(self, message):
+    def send(self, message, fd=None):
+        """Send a message, and after it the file descriptor ``fd`` if given."""
         try:
             self.conn.send(message)
+            if fd is not None:
+                socket.send_fds(self.sock, [b"\0"], [fd])
         except OSError:
             raise self._died() from None
 
@@ -169,8 +175,12 @@ class _Worker:
             code = "unknown"
         return CavisError(f"automaton worker process {self.proc.pid} exited unexpectedly (exit code {code})")
 
+    def _close(self):
+        self.conn.close()
+        self.sock.close()
+
     def stop(self):
-        self.conn.close()  # the worker sees EOF and exits
+        self._close()  # the worker sees EOF and exits
         try:
             self.proc.wait(timeout=5)
         except subprocess.TimeoutExpired:
@@ -178,7 +188,7 @@ class _Worker:
 
     def kill(self):
         """End the worker now (its place in the protocol is unknown)."""
-        self.conn.close()
+        self._close()
         if self.proc.poll() is None:
             self.proc.kill()
             self.proc.wait()
@@ -200,8 +210,9 @@ class _Team:
         self.workers = []
         self._keys = 0
         # (workers, key) of automata gone: sent by flush(), between two exchanges,
-        # never by the finaliser itself (it may run inside a step, from the GC)
+        # never in the middle of one (a finaliser may run inside a step, from the GC)
         self.gone = collections.deque()
+        self.busy = False  # an exchange is under way (set with the lock held)
 
     def take(self, n):
         """``n`` live workers (started as needed) and a fresh key."""
@@ -271,8 +282,14 @@ def _after_fork_in_child():
     _team.workers = []
     _team.gone.clear()
     _team.lock = threading.RLock()
+    _team.busy = False
     for stepper in list(_shared):
-        stepper._unshare()
+        try:
+            stepper._unshare()
+        except Exception as exc:  # never leave the child on the parent's planes
+            stepper._snapshot = None
+            stepper._unusable = f"this automaton could not be moved into this forked process: {exc}"
+            stepper._team, stepper.states, stepper.ring = [], (None, None), None
     _shared.clear()
 
 
@@ -281,8 +298,18 @@ if hasattr(os, "register_at_fork"):
 
 
 def _detach(workers, key):
-    """An automaton's finaliser: queue the message that its workers may drop its arrays."""
+    """An automaton's finaliser: its workers may drop its arrays.
+
+    The message is queued, and sent now only when no exchange is under way
+    (finalisers run wherever the GC does, also inside a step).
+    """
     _team.gone.append((workers, key))
+    if not _team.busy and _team.lock.acquire(blocking=False):
+        try:
+            if not _team.busy:
+                _team.flush()
+        finally:
+            _team.lock.release()
 
 
 class Stepper:
@@ -330,6 +357,7 @@ class Stepper:
         self.target = SeedTarget(shape, t_ext)
         self._positions = None  # shared map handing seeded positions to the workers
         self._snapshot = None  # private copy of the planes while this process forks
+        self._unusable = None  # why this stepper cannot step, if it cannot
         if self._team:
             _shared.add(self)
 
@@ -352,34 +380,47 @@ class Stepper:
         self._positions = None
         self.kernel._programs.clear()
         planes, self._snapshot = self._snapshot, None
+        if planes is None:  # there was no memory for the copy: the shared planes are the parent's
+            self.states, self.ring, self._ring_planes, self._planes = (None, None), None, [], None
+            self.workers = 1
+            self._unusable = "this automaton's shared states could not be copied into this forked process"
+            return
         self._use(planes, [(0, self.kernel.nz)])
 
     def _share(self, total, t_ext, periodic, block_words, ranges):
         """Map the planes in shared memory and attach the workers; None if that fails."""
         try:
-            path = _shared_file(np.prod(total))
+            fd = _shared_memory(np.prod(total))
         except OSError:
             return None
         try:
-            planes = map_planes(path, total)
+            planes = map_fd(fd, total)
             shape = (self.kernel.nx, self.kernel.ny, self.kernel.nz)
             with _team.lock:
                 workers, key = _team.take(len(ranges) - 1)
-                failed = []
-                for worker in workers:
-                    try:
-                        worker.send(("attach", key, path, total, shape, t_ext, periodic, block_words))
+                done = []
+                _team.busy = True
+                try:
+                    for worker in workers:
+                        worker.send(("attach", key, total, shape, t_ext, periodic, block_words), fd=fd)
                         worker.reply()
-                    except CavisError:
-                        failed.append(worker)
-                if failed:
-                    _team.discard(failed)
-                    _detach([w for w in workers if w not in failed], key)
+                        done.append(worker)
+                except CavisError:
+                    pass
+                except BaseException:  # interrupted: the others' answers are unknown
+                    _team.busy = False
+                    _team.discard([w for w in workers if w not in done])
+                    _detach(done, key)
+                    raise
+                _team.busy = False
+                if len(done) < len(workers):
+                    _team.discard([w for w in workers if w not in done])
+                    _detach(done, key)
                     return None
         except (OSError, CavisError):
             return None
         finally:
-            os.unlink(path)  # the mappings keep the memory
+            os.close(fd)  # the mappings keep the memory
         self._team = workers
         self._key = key
         self._finalizer = weakref.finalize(self, _detach, workers, key)
@@ -405,10 +446,15 @@ class Stepper:
             Returns the positions to seed after the rules (a list of sorted
             arrays, one step of :meth:`cavis.automaton.seeding.SeedPlan.draw`).
         """
+        self.check()
         k = self.kernel
         cur, nxt = self.states[src], self.states[1 - src]
         ring = None if oldest is None else self._ring_planes[oldest]
         k.refresh_halo(cur)
+        if self._team:
+            with _team.lock:
+                if any(w not in _team.workers for w in self._team):
+                    self._go_alone()  # another automaton lost a worker we share: theirs is stopped
         if not self._team:
             k.run(cur, nxt, ring, 0, k.nz, general=general)
             if draw is not None:
@@ -416,10 +462,12 @@ class Stepper:
             return
         seeded = draw is not None
         ranges = self._splits[seeded]
-        sent, settled, path, left = [], False, None, []
+        sent, settled, left = [], False, []
         handed = not seeded  # the workers have their positions (or need none)
+        pid = os.getpid()
         with _team.lock:
             _team.flush()
+            _team.busy = True
             try:
                 for worker, (z0, z1) in zip(self._team, ranges[1:]):
                     worker.send(("step", self._key, src, oldest, general, seeded, z0, z1))
@@ -428,8 +476,10 @@ class Stepper:
                     start = time.perf_counter()
                     runs = [self.target.z_runs(pos, ranges) for pos in draw()]
                     drawn = time.perf_counter()
+                    if os.getpid() != pid:
+                        raise CavisError("the process forked during an automaton step: this copy of it is unfinished")
                     try:
-                        path = self._hand_over(runs)
+                        self._hand_over(runs)
                         handed = True
                     except OSError:  # no room for a bigger positions map: set theirs here, after them
                         left = [run for r in runs for run in r[1:]]
@@ -443,6 +493,9 @@ class Stepper:
             finally:
                 # every worker that got the step must answer, whatever happened here
                 errors = []
+                _team.busy = False
+                if os.getpid() != pid:  # a forked child: the workers and the exchange are the parent's
+                    raise CavisError("the process forked during an automaton step: this copy of it is unfinished")
                 try:
                     if not handed:  # they wait for their positions: send none
                         for worker in sent:
@@ -455,8 +508,6 @@ class Stepper:
                     # in step again only if every worker got the step and none died
                     settled = len(sent) == len(self._team) and not any("exited unexpectedly" in str(e) for e in errors)
                 finally:
-                    if path is not None:
-                        os.unlink(path)  # every worker has mapped it (or is gone)
                     if not settled:  # a worker's place in the exchange is unknown: stop them all
                         self._abandon()
                     elif errors:
@@ -471,11 +522,20 @@ class Stepper:
     def _abandon(self):
         """Kill this stepper's workers and go on in this process alone (the shared map stays valid)."""
         _team.discard(self._team)
-        self._finalizer.detach()
+        self._go_alone()
+
+    def _go_alone(self):
+        """Stop using the workers: the live ones drop our arrays, this process does every step."""
+        self._finalizer()  # queues the detach for those still in the team
         self._team = []
         self._positions = None
         self._splits = {False: [(0, self.kernel.nz)], True: [(0, self.kernel.nz)]}
         self.workers = 1
+
+    def check(self):
+        """Raise CavisError if this stepper cannot step (its states were not copied into a forked process)."""
+        if self._unusable:
+            raise CavisError(self._unusable)
 
     def _balance(self, kernel_seconds, draw_seconds):
         """Give this process fewer slices in steps with seeding: it also draws the positions.
@@ -499,33 +559,29 @@ class Stepper:
     def _hand_over(self, runs):
         """Write each worker's runs of positions into the shared map and send it their places.
 
-        Returns the path of a new map the workers must open (to unlink once
-        they have answered), or None.
+        A map too small is replaced, and its file descriptor goes with the
+        message. Raises OSError (before anything is sent) when there is no
+        memory for a new map.
         """
         need = sum(len(r[i]) for r in runs for i in range(1, self.workers))
-        path, positions = None, self._positions
+        fd, positions = None, self._positions
         if positions is None or len(positions) < need:
             size = max(2 * need, 4096)
-            path = _shared_file(size)
-            try:
-                positions = map_planes(path, (size,), np.int64)
-            except OSError:
-                os.unlink(path)
-                raise
-        at = 0
-        places = []
-        for i in range(1, self.workers):
-            places.append([])
-            for r in runs:
-                positions[at : at + len(r[i])] = r[i]
-                places[-1].append((at, at + len(r[i])))
-                at += len(r[i])
+            fd = _shared_memory(size)
         try:
+            if fd is not None:
+                positions = map_fd(fd, (size,), np.int64)
+            at = 0
+            places = []
+            for i in range(1, self.workers):
+                places.append([])
+                for r in runs:
+                    positions[at : at + len(r[i])] = r[i]
+                    places[-1].append((at, at + len(r[i])))
+                    at += len(r[i])
             for worker, where in zip(self._team, places):
-                worker.send(("seed", self._key, path, where))
-        except CavisError:
-            if path is not None:
-                os.unlink(path)
-            raise
+                worker.send(("seed", self._key, None if fd is None else len(positions), where), fd=fd)
+        finally:
+            if fd is not None:
+                os.close(fd)  # the mappings keep the memory
         self._positions = positions
-        return path

@@ -106,22 +106,27 @@ def test_no_shared_memory_falls_back_to_one_process(monkeypatch):
     def refuse(items):
         raise OSError("no room")
 
-    monkeypatch.setattr(team, "_shared_file", refuse)
+    monkeypatch.setattr(team, "_shared_memory", refuse)
     ca = CloudAutomaton((64, 16, 8), workers=2)
     assert ca.workers == 1
     ca.step(2)
 
 
-def test_workers_leave_no_shared_files():
-    folder = "/dev/shm" if os.path.isdir("/dev/shm") else None
-    if folder is None:
-        pytest.skip("no /dev/shm")
-    before = {f for f in os.listdir(folder) if f.startswith("cavis-ca-")}
+def test_shared_memory_has_no_name_to_leave_behind():
+    """The maps are anonymous (memfd, or a file unlinked at once) and reach the workers as descriptors."""
+    folders = [f for f in ("/dev/shm", "/tmp") if os.path.isdir(f)]
+    before = {f: {n for n in os.listdir(f) if n.startswith("cavis-ca-")} for f in folders}
     scene = Scene(lattice=Lattice(shape=(64, 64, 4)), seeding=Seeding(seed=3, background=(0.1, 0.1, 0.1)))
     ca = CloudAutomaton(scene=scene, workers=2)
     ca.step(3)
-    after = {f for f in os.listdir(folder) if f.startswith("cavis-ca-")}
-    assert after == before
+    assert ca.workers == 2
+    for f in folders:
+        assert {n for n in os.listdir(f) if n.startswith("cavis-ca-")} == before[f]
+    fd = team._shared_memory(10)
+    try:
+        assert os.fstat(fd).st_size == 80
+    finally:
+        os.close(fd)
 
 
 def test_workers_exit_when_their_parent_is_killed(tmp_path):
@@ -178,7 +183,7 @@ def test_no_room_for_the_positions_map_seeds_in_the_parent(monkeypatch):
     def full(items):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(team, "_shared_file", full)
+    monkeypatch.setattr(team, "_shared_memory", full)
     for _ in range(3):
         one.step()
         two.step()
@@ -348,25 +353,21 @@ def _same_as_one_process_from(ca, ref, steps):
         np.testing.assert_array_equal(ca.state()[name], value, err_msg=name)
 
 
-def test_a_positions_map_that_cannot_be_mapped_leaves_no_file(monkeypatch):
-    folder = "/dev/shm" if os.path.isdir("/dev/shm") else None
-    if folder is None:
-        pytest.skip("no /dev/shm")
+def test_a_positions_map_that_cannot_be_mapped_seeds_in_the_parent(monkeypatch):
     shape = (64, 64, 4)
     scene = Scene(lattice=Lattice(shape=shape), seeding=Seeding(seed=3, background=(0.5, 0.5, 0.5)))
     two = CloudAutomaton(scene=scene, workers=2)
     one = CloudAutomaton(scene=scene, workers=1)
-    real = team.map_planes
+    real = team.map_fd
 
-    def no_positions(path, shape, dtype=np.uint64):
+    def no_positions(fd, shape, dtype=np.uint64):
         if dtype == np.int64:
             raise OSError(12, "Cannot allocate memory")
-        return real(path, shape, dtype)
+        return real(fd, shape, dtype)
 
-    before = {f for f in os.listdir(folder) if f.startswith("cavis-ca-")}
-    monkeypatch.setattr(team, "map_planes", no_positions)
+    monkeypatch.setattr(team, "map_fd", no_positions)
     _same_as_one_process_from(two, one, 3)
-    assert {f for f in os.listdir(folder) if f.startswith("cavis-ca-")} == before
+    assert two.workers == 2 and two._stepper._positions is None
 
 
 def test_long_lifetimes_do_not_recompile_the_kernel_every_step():
@@ -375,3 +376,68 @@ def test_long_lifetimes_do_not_recompile_the_kernel_every_step():
     programs = dict(ca._stepper.kernel._programs)
     ca.step(70)
     assert ca._stepper.kernel._programs.keys() == programs.keys()
+
+
+def test_an_automaton_whose_shared_workers_another_lost_goes_on_alone():
+    shape = (64, 16, 9)
+    scene = _seeded_scene(shape)
+    a = CloudAutomaton(scene=scene, workers=3)
+    b = CloudAutomaton(scene=scene, workers=3)
+    ref = CloudAutomaton(scene=scene, workers=1)
+    for ca in (a, b, ref):
+        ca.step()
+    assert set(a._stepper._team) == set(b._stepper._team)  # one team serves both
+    os.kill(a._stepper._team[1].proc.pid, signal.SIGKILL)
+    with pytest.raises(CavisError, match="exited unexpectedly"):
+        a.step()
+    _same_as_one_process_from(b, ref, 5)  # b's step had not started: no error, no loss
+    assert b.workers == 1
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")
+def test_a_fork_inside_a_step_leaves_the_parent_whole(tmp_path, monkeypatch):
+    shape = (64, 16, 9)
+    scene = _seeded_scene(shape)
+    ca = CloudAutomaton(scene=scene, workers=3)
+    ref = CloudAutomaton(scene=scene, workers=1)
+    ca.step()
+    ref.step()
+    real, child = ca._draw, []
+
+    def draw_and_fork():
+        strata = real()
+        pid = os.fork()
+        if pid == 0:
+            child.append(True)
+        else:
+            child.append(pid)
+        return strata
+
+    monkeypatch.setattr(ca, "_draw", draw_and_fork)
+    try:
+        ca.step()
+    except CavisError as exc:
+        if child == [True]:  # the child: its copy is refused, it must not touch the parent's workers
+            os._exit(0 if "forked during an automaton step" in str(exc) else 5)
+        raise
+    finally:
+        if child == [True]:
+            os._exit(6)
+    monkeypatch.undo()
+    _, status = os.waitpid(child[0], 0)
+    assert os.waitstatus_to_exitcode(status) == 0
+    ref.step()
+    _same_as_one_process_from(ca, ref, 3)
+    assert ca.workers == 3
+
+
+def test_states_not_copied_into_a_fork_are_refused():
+    ca = CloudAutomaton((64, 16, 9), workers=2)
+    ca.step()
+    stepper = ca._stepper
+    stepper._snapshot = None
+    stepper._unshare()  # what the child does when the parent had no memory for the copy
+    with pytest.raises(CavisError, match="could not be copied"):
+        ca.step()
+    with pytest.raises(CavisError, match="could not be copied"):
+        ca.state()
