@@ -325,9 +325,9 @@ class Stepper:
         Boundary ``"periodic-xy"``.
     workers : int, optional
         Processes sharing each step, this one included (default
-        :func:`default_workers`). More than 1 needs POSIX and ``/dev/shm``
-        or a temporary folder that can be mapped; otherwise it runs in this
-        process alone.
+        :func:`default_workers`). More than 1 needs POSIX (descriptors
+        passed over sockets) and memory for the shared map; otherwise it
+        runs in this process alone.
     block_words : int
         Words per plane in one z-block of the kernel.
 
