@@ -44,6 +44,7 @@ def _receive_fd(sock):
 
 
 def _map_received(sock, shape, dtype=np.uint64):
+    """Map the file descriptor sent after the last message (read first, whatever happens next)."""
     fd = _receive_fd(sock)
     try:
         return map_fd(fd, shape, dtype)
@@ -58,53 +59,63 @@ def serve(conn, sock):
         wait_readable(conn)
         try:
             message = conn.recv()
-        except (EOFError, OSError):
-            return
-        op, key = message[0], message[1]
-        if op == "detach":
-            attached.pop(key, None)
-            continue
-        if op == "seed":  # the positions of a step that failed before it read them
-            continue
-        try:
-            if op == "attach":
-                total, shape, t_ext, periodic, block_words = message[2:]
-                kernel = StepKernel(shape, t_ext, periodic, block_words=block_words)
-                planes, n = _map_received(sock, total), kernel.nplanes
-                # fixed views (the kernel knows its compiled runs by the arrays' identity)
-                views = [planes[:n], planes[n : 2 * n], *planes[2 * n :]]
-                attached[key] = [kernel, SeedTarget(shape, t_ext), views, None]
-            elif op == "step":
-                src, oldest, general, seeded, z0, z1 = message[2:]
-                kernel, target, views, positions = attached[key]
-                cur, nxt = views[src], views[1 - src]
-                ring = None if oldest is None else views[2 + oldest]
-                kernel.run(cur, nxt, ring, z0, z1, general=general)
-                if seeded:
-                    wait_readable(conn)
-                    seed = conn.recv()  # EOFError: the parent is gone
-                    if seed[0] != "seed" or seed[1] != key:
-                        sys.exit(f"cavis automaton worker: expected the positions of step {key}, got {seed[0]!r}")
-                    _, _, items, places = seed
-                    if items is not None:
-                        positions = _map_received(sock, (items,), np.int64)
-                        attached[key][3] = positions
-                    flat = nxt.reshape(-1)
-                    for a, b in places:
-                        target.apply(flat, positions[a:b])
-            else:
-                raise ValueError(f"unknown message {op!r}")
-            answer = None
+            op, key = message[0], message[1]
+            if op == "detach":
+                attached.pop(key, None)
+                continue
+            if op == "seed":  # the positions of a step that failed before it read them
+                if message[2] is not None:
+                    os.close(_receive_fd(sock))  # and the descriptor that came with them
+                continue
+            answer = _handle(op, key, message[2:], attached, conn, sock)
         except (EOFError, OSError) as exc:
             if isinstance(exc, EOFError) or exc.errno in (errno.EPIPE, errno.ECONNRESET, errno.EBADF):
                 return  # the parent closed the socket or died
-            answer = f"{type(exc).__name__}: {exc}"
-        except Exception as exc:  # reported to the parent, which raises it
             answer = f"{type(exc).__name__}: {exc}"
         try:
             conn.send(answer)
         except OSError:
             return  # the parent is gone
+
+
+def _handle(op, key, args, attached, conn, sock):
+    """Carry out an "attach" or a "step"; return None or the error text for the parent.
+
+    A function of its own, so that its arrays are released when it returns
+    (a detached automaton's memory must not stay mapped here).
+    """
+    try:
+        if op == "attach":
+            total, shape, t_ext, periodic, block_words = args
+            planes = _map_received(sock, total)
+            kernel = StepKernel(shape, t_ext, periodic, block_words=block_words)
+            n = kernel.nplanes
+            # fixed views (the kernel knows its compiled runs by the arrays' identity)
+            views = [planes[:n], planes[n : 2 * n], *planes[2 * n :]]
+            attached[key] = [kernel, SeedTarget(shape, t_ext), views, None]
+        elif op == "step":
+            src, oldest, general, seeded, z0, z1 = args
+            kernel, target, views, positions = attached[key]
+            nxt = views[1 - src]
+            kernel.run(views[src], nxt, None if oldest is None else views[2 + oldest], z0, z1, general=general)
+            if seeded:
+                wait_readable(conn)
+                seed = conn.recv()  # EOFError: the parent is gone
+                if seed[0] != "seed" or seed[1] != key:
+                    sys.exit(f"cavis automaton worker: expected the positions of step {key}, got {seed[0]!r}")
+                _, _, items, places = seed
+                if items is not None:
+                    positions = attached[key][3] = _map_received(sock, (items,), np.int64)
+                flat = nxt.reshape(-1)
+                for a, b in places:
+                    target.apply(flat, positions[a:b])
+        else:
+            raise ValueError(f"unknown message {op!r}")
+        return None
+    except (EOFError, OSError):
+        raise
+    except Exception as exc:  # reported to the parent, which raises it
+        return f"{type(exc).__name__}: {exc}"
 
 
 if __name__ == "__main__":

@@ -417,6 +417,7 @@ class Stepper:
                     _team.discard([w for w in workers if w not in done])
                     _detach(done, key)
                     return None
+                _team.flush()
         except (OSError, CavisError):
             return None
         finally:
@@ -493,7 +494,6 @@ class Stepper:
             finally:
                 # every worker that got the step must answer, whatever happened here
                 errors = []
-                _team.busy = False
                 if os.getpid() != pid:  # a forked child: the workers and the exchange are the parent's
                     raise CavisError("the process forked during an automaton step: this copy of it is unfinished")
                 try:
@@ -508,10 +508,12 @@ class Stepper:
                     # in step again only if every worker got the step and none died
                     settled = len(sent) == len(self._team) and not any("exited unexpectedly" in str(e) for e in errors)
                 finally:
+                    _team.busy = False
                     if not settled:  # a worker's place in the exchange is unknown: stop them all
                         self._abandon()
                     elif errors:
                         self._positions = None  # a worker that failed may not have taken the latest map
+                    _team.flush()  # what finalisers queued during the exchange
             if errors:
                 raise errors[0]
         if left:

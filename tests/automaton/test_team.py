@@ -336,13 +336,12 @@ def test_an_automaton_collected_during_a_step_does_not_disturb_it(monkeypatch):
     monkeypatch.setattr(ca, "_draw", draw_and_collect)
     ca.step()
     monkeypatch.undo()
-    assert team._team.gone  # queued, not sent in the middle of the step
+    assert not team._team.gone  # queued during the step, sent when it ended
     ref = CloudAutomaton(scene=scene, workers=1)
     ref.step()
     for name, value in ref.state().items():
         np.testing.assert_array_equal(ca.state()[name], value, err_msg=name)
     _same_as_one_process_from(ca, ref, 8)
-    assert not team._team.gone  # sent at the next exchange
 
 
 def _same_as_one_process_from(ca, ref, steps):
@@ -441,3 +440,44 @@ def test_states_not_copied_into_a_fork_are_refused():
         ca.step()
     with pytest.raises(CavisError, match="could not be copied"):
         ca.state()
+
+
+def test_a_failed_worker_step_does_not_leave_its_descriptor_in_the_stream():
+    """The positions (and a new map's descriptor) of a step the worker could not do are read and dropped."""
+    shape = (64, 16, 9)
+    scene = _seeded_scene(shape)
+    ca = CloudAutomaton(scene=scene, workers=2)
+    ref = CloudAutomaton(scene=scene, workers=1)
+    worker = ca._stepper._team[0]
+    fd = team._shared_memory(16)
+    try:
+        with team._team.lock:
+            worker.send(("step", -1, 0, None, False, True, 0, 1))  # no automaton has key -1
+            worker.send(("seed", -1, 16, []), fd=fd)
+            with pytest.raises(CavisError, match="KeyError"):
+                worker.reply()
+    finally:
+        os.close(fd)
+    _same_as_one_process_from(ca, ref, 6)
+    assert ca.workers == 2
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs /proc")
+def test_workers_unmap_an_automaton_once_it_is_gone():
+    import gc
+
+    def maps(pid):
+        with open(f"/proc/{pid}/maps") as fh:
+            return sum("cavis-ca" in line for line in fh)
+
+    keep = CloudAutomaton((64, 16, 9), workers=2)
+    keep.step()
+    pid = keep._stepper._team[0].proc.pid
+    before = maps(pid)
+    gone = CloudAutomaton((64, 16, 9), workers=2)
+    gone.step()
+    assert maps(pid) > before
+    del gone
+    gc.collect()
+    keep.step()  # any exchange; the detach itself went out when the automaton was collected
+    assert maps(pid) == before
