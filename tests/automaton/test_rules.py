@@ -23,6 +23,16 @@ def assert_same(got, want, where=""):
         assert len(diff) == 0, f"{where} {key} differs at {diff[:5].tolist()}"
 
 
+def assert_follows_reference(ca, start, t_ext, boundary, steps):
+    """From ``start``, every step of ``ca`` equals the boolean reference's."""
+    ca.set_state(**start)
+    want = clamped(start, t_ext)
+    for step in range(steps):
+        ca.step()
+        want = reference.step(want, t_ext, boundary)
+        assert_same(ca.state(), want, f"step {step + 1}")
+
+
 @settings(max_examples=150, deadline=None)
 @given(
     nx=st.sampled_from([1, 2, 63, 64, 65, 130]),
@@ -37,13 +47,7 @@ def test_matches_reference(nx, ny, nz, boundary, t_ext, reachable, seed):
     rng = np.random.default_rng(seed)
     shape = (nx, ny, nz)
     start = random_state(rng, shape, t_ext, reachable=reachable)
-    ca = CloudAutomaton(shape, t_ext=t_ext, boundary=boundary)
-    ca.set_state(**start)
-    want = clamped(start, t_ext)
-    for step in range(12):
-        ca.step()
-        want = reference.step(want, t_ext, boundary)
-        assert_same(ca.state(), want, f"step {step + 1}")
+    assert_follows_reference(CloudAutomaton(shape, t_ext=t_ext, boundary=boundary), start, t_ext, boundary, 12)
 
 
 @settings(max_examples=40, deadline=None)
@@ -63,12 +67,7 @@ def test_blocks_and_processes_match_reference(nz, block_words, workers, boundary
     start = random_state(rng, shape, t_ext, reachable=reachable)
     ca = CloudAutomaton(shape, t_ext=t_ext, boundary=boundary, workers=workers, block_words=block_words)
     assert ca.workers == min(workers, nz)
-    ca.set_state(**start)
-    want = clamped(start, t_ext)
-    for step in range(5):
-        ca.step()
-        want = reference.step(want, t_ext, boundary)
-        assert_same(ca.state(), want, f"step {step + 1}")
+    assert_follows_reference(ca, start, t_ext, boundary, 5)
 
 
 def test_reachable_states_take_the_fast_lock_path_and_stay_reachable():

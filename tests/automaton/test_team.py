@@ -25,6 +25,28 @@ def _scene(shape, t_ext, background, seed=7):
                  seeding=Seeding(seed=seed, background=background, control=control))
 
 
+def _seeded_scene(shape, t_ext=2, seed=8):
+    return Scene(lattice=Lattice(shape=shape, t_ext=t_ext), seeding=Seeding(seed=seed, background=(0.02, 0.01, 0.002)))
+
+
+def _assert_same(got, want, label=""):
+    """Two states (dicts of arrays) are equal."""
+    for name, value in want.items():
+        np.testing.assert_array_equal(got[name], value, err_msg=f"{label}{name}")
+
+
+def _step_together(ca, ref, steps):
+    """Step both automata, checking after every step that their states agree."""
+    for _ in range(steps):
+        ca.step()
+        ref.step()
+        _assert_same(ca.state(), ref.state())
+
+
+def _same_as_one_process(ca, scene, steps):
+    _step_together(ca, CloudAutomaton(scene=scene, workers=1), steps)
+
+
 @pytest.mark.parametrize("t_ext", [0, 4])
 @pytest.mark.parametrize("background", [(0.0, 0.0, 0.0), (0.02, 0.002, 0.0), (0.01, 0.01, 0.01)])
 def test_seeded_runs_equal_one_process(t_ext, background):
@@ -46,8 +68,7 @@ def test_seeded_runs_equal_one_process(t_ext, background):
     for states, rng_state in runs[1:]:
         assert rng_state == runs[0][1]
         for a, b in zip(states, runs[0][0]):
-            for name in a:
-                np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+            _assert_same(a, b)
     assert runs[0][0][-1]["cld"].any() and runs[0][0][-1]["hum"].any()  # something happened
 
 
@@ -57,12 +78,8 @@ def test_positions_map_grows():
     scene = Scene(lattice=Lattice(shape=shape), seeding=Seeding(seed=3, background=(0.5, 0.5, 0.5)))
     one = CloudAutomaton(scene=scene, workers=1)
     two = CloudAutomaton(scene=scene, workers=2)
-    for _ in range(3):
-        one.step()
-        two.step()
+    _step_together(two, one, 3)
     assert len(two._stepper._positions) > 4096  # 3 x 16384 x 0.5 / 2 positions a step go to the worker
-    for name, value in one.state().items():
-        np.testing.assert_array_equal(value, two.state()[name], err_msg=name)
 
 
 def test_default_workers_follow_size_and_environment(monkeypatch):
@@ -184,12 +201,8 @@ def test_no_room_for_the_positions_map_seeds_in_the_parent(monkeypatch):
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(team, "_shared_memory", full)
-    for _ in range(3):
-        one.step()
-        two.step()
+    _step_together(two, one, 3)
     assert two._stepper._positions is None  # never handed over
-    for name, value in one.state().items():
-        np.testing.assert_array_equal(value, two.state()[name], err_msg=name)
 
 
 @pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")
@@ -216,9 +229,8 @@ def test_a_forked_child_steps_its_own_copy(tmp_path):
     assert os.waitstatus_to_exitcode(status) == 0
     ref.step(4)
     child = np.load(out)
-    for name, value in ref.state().items():
-        np.testing.assert_array_equal(ca.state()[name], value, err_msg=f"parent {name}")
-        np.testing.assert_array_equal(child[name], value, err_msg=f"child {name}")
+    _assert_same(ca.state(), ref.state(), "parent ")
+    _assert_same(child, ref.state(), "child ")
     ca.step()  # the parent's workers still serve it
     assert ca._stepper.workers == 2
 
@@ -234,19 +246,6 @@ def test_ctrl_c_is_left_to_the_parent():
     time.sleep(0.2)
     assert worker.alive()
     ca.step(2)
-
-
-def _seeded_scene(shape, t_ext=2, seed=8):
-    return Scene(lattice=Lattice(shape=shape, t_ext=t_ext), seeding=Seeding(seed=seed, background=(0.02, 0.01, 0.002)))
-
-
-def _same_as_one_process(ca, scene, steps):
-    ref = CloudAutomaton(scene=scene, workers=1)
-    for _ in range(steps):
-        ca.step()
-        ref.step()
-        for name, value in ref.state().items():
-            np.testing.assert_array_equal(ca.state()[name], value, err_msg=name)
 
 
 def test_a_failed_attach_leaves_the_team_in_step(monkeypatch):
@@ -314,11 +313,7 @@ def test_an_interrupted_step_is_refused_until_set_state(monkeypatch):
     ca._rng = np.random.default_rng(1)
     ref._rng = np.random.default_rng(1)
     ca._drawn, ref._drawn = [], []
-    for _ in range(6):
-        ca.step()
-        ref.step()
-    for name, value in ref.state().items():
-        np.testing.assert_array_equal(ca.state()[name], value, err_msg=name)
+    _step_together(ca, ref, 6)
 
 
 def test_an_automaton_collected_during_a_step_does_not_disturb_it(monkeypatch):
@@ -339,17 +334,8 @@ def test_an_automaton_collected_during_a_step_does_not_disturb_it(monkeypatch):
     assert not team._team.gone  # queued during the step, sent when it ended
     ref = CloudAutomaton(scene=scene, workers=1)
     ref.step()
-    for name, value in ref.state().items():
-        np.testing.assert_array_equal(ca.state()[name], value, err_msg=name)
-    _same_as_one_process_from(ca, ref, 8)
-
-
-def _same_as_one_process_from(ca, ref, steps):
-    for _ in range(steps):
-        ca.step()
-        ref.step()
-    for name, value in ref.state().items():
-        np.testing.assert_array_equal(ca.state()[name], value, err_msg=name)
+    _assert_same(ca.state(), ref.state())
+    _step_together(ca, ref, 8)
 
 
 def test_a_positions_map_that_cannot_be_mapped_seeds_in_the_parent(monkeypatch):
@@ -365,7 +351,7 @@ def test_a_positions_map_that_cannot_be_mapped_seeds_in_the_parent(monkeypatch):
         return real(fd, shape, dtype)
 
     monkeypatch.setattr(team, "map_fd", no_positions)
-    _same_as_one_process_from(two, one, 3)
+    _step_together(two, one, 3)
     assert two.workers == 2 and two._stepper._positions is None
 
 
@@ -389,7 +375,7 @@ def test_an_automaton_whose_shared_workers_another_lost_goes_on_alone():
     os.kill(a._stepper._team[1].proc.pid, signal.SIGKILL)
     with pytest.raises(CavisError, match="exited unexpectedly"):
         a.step()
-    _same_as_one_process_from(b, ref, 5)  # b's step had not started: no error, no loss
+    _step_together(b, ref, 5)  # b's step had not started: no error, no loss
     assert b.workers == 1
 
 
@@ -426,7 +412,7 @@ def test_a_fork_inside_a_step_leaves_the_parent_whole(tmp_path, monkeypatch):
     _, status = os.waitpid(child[0], 0)
     assert os.waitstatus_to_exitcode(status) == 0
     ref.step()
-    _same_as_one_process_from(ca, ref, 3)
+    _step_together(ca, ref, 3)
     assert ca.workers == 3
 
 
@@ -458,7 +444,7 @@ def test_a_failed_worker_step_does_not_leave_its_descriptor_in_the_stream():
                 worker.reply()
     finally:
         os.close(fd)
-    _same_as_one_process_from(ca, ref, 6)
+    _step_together(ca, ref, 6)
     assert ca.workers == 2
 
 
