@@ -59,6 +59,11 @@ MIN_PARALLEL_WORDS = BLOCK_WORDS
 SPIN_SECONDS = 0.002
 #: environment variable giving the default number of processes
 ENV_WORKERS = "CAVIS_CA_WORKERS"
+_FORKED = "the process forked during an automaton step: this copy of it is unfinished"
+
+
+class WorkerLost(CavisError):
+    """A worker process exited or its socket broke: where it was in the exchange is unknown."""
 
 
 def wait_readable(conn, spin=SPIN_SECONDS):
@@ -173,7 +178,7 @@ class _Worker:
             code = self.proc.wait(timeout=1)
         except subprocess.TimeoutExpired:
             code = "unknown"
-        return CavisError(f"automaton worker process {self.proc.pid} exited unexpectedly (exit code {code})")
+        return WorkerLost(f"automaton worker process {self.proc.pid} exited unexpectedly (exit code {code})")
 
     def _close(self):
         self.conn.close()
@@ -398,7 +403,7 @@ class Stepper:
             shape = (self.kernel.nx, self.kernel.ny, self.kernel.nz)
             with _team.lock:
                 workers, key = _team.take(len(ranges) - 1)
-                done = []
+                done = []  # attached, and in step with this process
                 _team.busy = True
                 try:
                     for worker in workers:
@@ -406,16 +411,13 @@ class Stepper:
                         worker.reply()
                         done.append(worker)
                 except CavisError:
-                    pass
-                except BaseException:  # interrupted: the others' answers are unknown
+                    pass  # a worker could not attach: this automaton runs alone
+                finally:
                     _team.busy = False
-                    _team.discard([w for w in workers if w not in done])
-                    _detach(done, key)
-                    raise
-                _team.busy = False
+                    if len(done) < len(workers):  # failed or interrupted: the others' answers are unknown
+                        _team.discard([w for w in workers if w not in done])
+                        _detach(done, key)
                 if len(done) < len(workers):
-                    _team.discard([w for w in workers if w not in done])
-                    _detach(done, key)
                     return None
                 _team.flush()
         except (OSError, CavisError):
@@ -478,15 +480,12 @@ class Stepper:
                     runs = [self.target.z_runs(pos, ranges) for pos in draw()]
                     drawn = time.perf_counter()
                     if os.getpid() != pid:
-                        raise CavisError("the process forked during an automaton step: this copy of it is unfinished")
+                        raise CavisError(_FORKED)
                     try:
                         self._hand_over(runs)
                         handed = True
                     except OSError:  # no room for a bigger positions map: set theirs here, after them
                         left = [run for r in runs for run in r[1:]]
-                        for worker in sent:
-                            worker.send(("seed", self._key, None, []))
-                        handed = True
                 k.run(cur, nxt, ring, *ranges[0], general=general)
                 if seeded:
                     ran = time.perf_counter()
@@ -495,7 +494,7 @@ class Stepper:
                 # every worker that got the step must answer, whatever happened here
                 errors = []
                 if os.getpid() != pid:  # a forked child: the workers and the exchange are the parent's
-                    raise CavisError("the process forked during an automaton step: this copy of it is unfinished")
+                    raise CavisError(_FORKED)
                 try:
                     if not handed:  # they wait for their positions: send none
                         for worker in sent:
@@ -506,7 +505,7 @@ class Stepper:
                         except CavisError as exc:  # an error it reports, or its death
                             errors.append(exc)
                     # in step again only if every worker got the step and none died
-                    settled = len(sent) == len(self._team) and not any("exited unexpectedly" in str(e) for e in errors)
+                    settled = len(sent) == len(self._team) and not any(isinstance(e, WorkerLost) for e in errors)
                 finally:
                     _team.busy = False
                     if not settled:  # a worker's place in the exchange is unknown: stop them all

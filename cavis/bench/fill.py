@@ -46,23 +46,17 @@ def add_arguments(parser):
 
 def _frame(scene):
     """Metaballs and their light after the scene's warm-up."""
-    from ..automaton import CloudAutomaton
-    from ..automaton.bitplane import unpack
-    from ..metaball import MetaballSet
     from ..render.sunpass import sun_light
+    from .render import scene_state
 
-    lat = scene.lattice
-    ca = CloudAutomaton(scene=scene)
-    ca.step(scene.animation.warmup_steps)
-    balls = MetaballSet.from_lattice(unpack(ca.planes["cld"], lat.shape[0]), scene.metaball.radius, lat.spacing, lat.origin)
+    balls = scene_state(scene)
     return balls, sun_light(balls, scene)
 
 
 def _fragments(renderer, c, radius):
     """Pixels covered by the drawn triangles, summed (inradius = projected radius)."""
     cam = renderer.camera
-    focal = cam.height / (2.0 * np.tan(np.radians(renderer.scene.camera.fov) / 2.0))
-    r_px = radius * focal / cam.depth(c)
+    r_px = radius * (0.5 * cam.height / cam.half_extent[1]) / cam.depth(c)  # pixels per unit at unit depth
     return float(3.0 * np.sqrt(3.0) * np.sum(r_px**2))
 
 
