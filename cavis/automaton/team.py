@@ -292,9 +292,7 @@ def _after_fork_in_child():
         try:
             stepper._unshare()
         except Exception as exc:  # never leave the child on the parent's planes
-            stepper._snapshot = None
-            stepper._unusable = f"this automaton could not be moved into this forked process: {exc}"
-            stepper._team, stepper.states, stepper.ring = [], (None, None), None
+            stepper._refuse(f"this automaton could not be moved into this forked process: {exc}")
     _shared.clear()
 
 
@@ -386,11 +384,16 @@ class Stepper:
         self.kernel._programs.clear()
         planes, self._snapshot = self._snapshot, None
         if planes is None:  # there was no memory for the copy: the shared planes are the parent's
-            self.states, self.ring, self._ring_planes, self._planes = (None, None), None, [], None
-            self.workers = 1
-            self._unusable = "this automaton's shared states could not be copied into this forked process"
+            self._refuse("this automaton's shared states could not be copied into this forked process")
             return
         self._use(planes, [(0, self.kernel.nz)])
+
+    def _refuse(self, reason):
+        """Let go of the planes and the workers (a forked child's) and refuse every later use."""
+        self._team, self._snapshot = [], None
+        self.states, self.ring, self._ring_planes, self._planes = (None, None), None, [], None
+        self.workers = 1
+        self._unusable = reason
 
     def _share(self, total, t_ext, periodic, block_words, ranges):
         """Map the planes in shared memory and attach the workers; None if that fails."""
@@ -449,7 +452,6 @@ class Stepper:
             Returns the positions to seed after the rules (a list of sorted
             arrays, one step of :meth:`cavis.automaton.seeding.SeedPlan.draw`).
         """
-        self.check()
         k = self.kernel
         cur, nxt = self.states[src], self.states[1 - src]
         ring = None if oldest is None else self._ring_planes[oldest]
@@ -534,7 +536,10 @@ class Stepper:
         self.workers = 1
 
     def check(self):
-        """Raise CavisError if this stepper cannot step (its states were not copied into a forked process)."""
+        """Raise CavisError if this stepper cannot step or be read (its states were not copied into a forked process).
+
+        Its owner calls it before each use (:class:`cavis.automaton.CloudAutomaton` does).
+        """
         if self._unusable:
             raise CavisError(self._unusable)
 
