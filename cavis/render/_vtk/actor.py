@@ -302,6 +302,10 @@ class BillboardActor(vtkActor):
             _bind(self._offsets, self._offsets_np[: n + 1])
             _bind(self._conn, self._conn_np[: K * n])
             self._cells.SetData(self._offsets, self._conn)
+            # SetData with the arrays it already holds leaves the cell array's time
+            # stamp alone, and the mapper then keeps the index buffer of the previous
+            # count: a larger set drew only as many billboards as the last one had
+            self._cells.Modified()
             self._topology = (n, self._capacity)
         self._poly.Modified()
         self.SetVisibility(n > 0)
