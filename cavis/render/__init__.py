@@ -8,8 +8,10 @@ the billboard renderers also have ``sun_light(metaballs) -> E (N, 3)``.
   ray marcher, the reference for error measurements.
 - :class:`~cavis.render.billboard.NumpyBillboardRenderer`: the paper's
   billboard passes in NumPy, the reference for the VTK actor.
-- ``cavis.render.vtk_billboard.VTKBillboardRenderer``: the same on OpenGL
+- :class:`~cavis.render.vtk_billboard.VTKBillboardRenderer`: the same on OpenGL
   (imported only when asked for, so ``import cavis.render`` needs no GL).
+- :func:`add_clouds`: the clouds as one prop of a PyVista plotter, following
+  its camera (:mod:`cavis.render._vtk.clouds`).
 
 Shared conventions live in :mod:`~cavis.render.camera` (eye),
 :mod:`~cavis.render.sunview` (sun view), :mod:`~cavis.render.texture`
@@ -60,4 +62,24 @@ def make_renderer(scene):
     return getattr(importlib.import_module(module), cls)(scene)
 
 
-__all__ = ["RENDERERS", "make_renderer"]
+#: public names that need OpenGL, imported on first use: name -> module
+_LAZY = {
+    "add_clouds": "cavis.render._vtk.clouds",
+    "CloudActor": "cavis.render._vtk.clouds",
+    "VTKBillboardRenderer": "cavis.render.vtk_billboard",
+    "NumpyBillboardRenderer": "cavis.render.billboard",
+    "GroundTruthRenderer": "cavis.render.groundtruth",
+}
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
+
+
+__all__ = ["RENDERERS", "make_renderer", *_LAZY]

@@ -86,22 +86,43 @@ class EyeCamera:
     @classmethod
     def from_scene(cls, camera):
         """Build from a :class:`cavis.scene.Camera` (already validated)."""
-        position = np.asarray(camera.position, dtype=np.float64)
-        offset = np.asarray(camera.focal_point, dtype=np.float64) - position
+        return cls.look_at(camera.position, camera.focal_point, camera.up, projection=camera.projection,
+                           fov=camera.fov, parallel_scale=camera.parallel_scale,
+                           width=camera.width, height=camera.height)
+
+    @classmethod
+    def look_at(cls, position, focal_point, up, *, projection, fov, parallel_scale, width, height, near=None):
+        """Build from a look-at description (as a ``vtkCamera`` holds it).
+
+        Parameters
+        ----------
+        position, focal_point, up : array_like
+            (3,) each; ``up`` need not be orthogonal to the view direction.
+        projection : {"perspective", "orthographic"}
+        fov : float
+            Vertical field of view in degrees (perspective).
+        parallel_scale : float
+            Half the image height in world units (orthographic).
+        width, height : int
+            Image size in pixels.
+        near : float, optional
+            Near plane depth; default ``NEAR_FRACTION * |focal_point - position|``.
+        """
+        position = np.asarray(position, dtype=np.float64)
+        offset = np.asarray(focal_point, dtype=np.float64) - position
         forward = _unit(offset)
-        right = _unit(np.cross(forward, camera.up))
-        up = np.cross(right, forward)
+        right = _unit(np.cross(forward, up))
         return cls(
             position=position,
             forward=forward,
             right=right,
-            up=up,
-            projection=camera.projection,
-            tan_half_fov=float(np.tan(np.radians(camera.fov) / 2.0)),
-            parallel_scale=float(camera.parallel_scale),
-            width=int(camera.width),
-            height=int(camera.height),
-            near=NEAR_FRACTION * float(np.linalg.norm(offset)),
+            up=np.cross(right, forward),
+            projection=projection,
+            tan_half_fov=float(np.tan(np.radians(fov) / 2.0)),
+            parallel_scale=float(parallel_scale),
+            width=int(width),
+            height=int(height),
+            near=NEAR_FRACTION * float(np.linalg.norm(offset)) if near is None else float(near),
         )
 
     @property

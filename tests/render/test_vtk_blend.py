@@ -47,7 +47,7 @@ def _draw(target, output, centres, q, light, kappa=0.9, radius=1.0):
 
     target.renderer.RemoveAllViewProps()
     actor = BillboardActor(radius=radius, kappa=kappa, output=output)
-    actor.add_to(target.renderer)
+    actor.attach(target.renderer)
     n = len(centres)
     actor.set_billboards(centres, np.tile([1.0, 0, 0], (n, 1)), np.tile([0, 1.0, 0], (n, 1)), q, light)
     _ortho(target)

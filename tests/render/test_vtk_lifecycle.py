@@ -1,4 +1,4 @@
-"""The VTK renderer offscreen: repeated renders, several renderers in one process, a PyVista plotter."""
+"""The VTK renderer offscreen: repeated renders, several renderers in one process, a dropped Python wrapper."""
 
 import numpy as np
 import pytest
@@ -76,41 +76,6 @@ def test_make_renderer_builds_the_vtk_renderer(case):
         renderer.close()
 
 
-def test_actor_in_a_pyvista_plotter_blends_over_the_scene():
-    """Over a plotter's background the view blend is the paper's buffer * A + R * I; opaque props occlude."""
-    import pyvista as pv
-
-    from cavis.render.vtk_billboard import BillboardActor
-
-    kappa, radius, q, light = 0.8, 1.0, 0.9, np.array([0.6, 0.3, 0.1])
-    background = np.array([0.2, 0.4, 0.6])
-    plotter = pv.Plotter(off_screen=True, window_size=(60, 40))
-    try:
-        plotter.disable_anti_aliasing()
-        plotter.set_background(background)
-        # an opaque square in front of the right half of the billboard
-        wall = pv.Plane(center=(0.5, 0.0, 1.0), direction=(0, 0, 1), i_size=1.0, j_size=2.0)
-        plotter.add_mesh(wall, color=(1.0, 1.0, 1.0), lighting=False)
-        actor = BillboardActor(radius=radius, kappa=kappa)
-        actor.set_billboards([[0.0, 0.0, 0.0]], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [q], [light])
-        actor.add_to(plotter)
-        plotter.enable_parallel_projection()
-        plotter.camera.position, plotter.camera.focal_point, plotter.camera.up = (0, 0, 10), (0, 0, 0), (0, 1, 0)
-        plotter.camera.parallel_scale = 1.0
-        plotter.camera.clipping_range = (1.0, 20.0)
-        plotter.render()
-        image = plotter.screenshot(return_img=True).astype(float) / 255.0
-    finally:
-        plotter.close()
-    pixel = 2.0 / 40  # world units
-    r, c = 19, 26  # a pixel left of the centre, not behind the wall
-    x, y = -1.5 + (c + 0.5) * pixel, 1.0 - (r + 0.5) * pixel
-    R = q * chord_integral(np.hypot(x, y), radius)
-    np.testing.assert_allclose(image[r, c, :3], background * np.exp(-kappa * R) + R * light, atol=2.5 / 255)
-    np.testing.assert_allclose(image[r, 40, :3], 1.0, atol=1 / 255)  # the wall hides the cloud
-    np.testing.assert_allclose(image[2, 2, :3], background, atol=1 / 255)
-
-
 def test_actor_keeps_working_after_its_python_reference_is_dropped():
     """VTK re-creates the Python wrapper of an actor that lives on in a renderer; the shader must still get its values."""
     import gc
@@ -123,7 +88,7 @@ def test_actor_keeps_working_after_its_python_reference_is_dropped():
     try:
         actor = BillboardActor(radius=1.0, kappa=3.0)
         actor.set_billboards([[0.0, 0.0, 0.0]], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.5], [[1.0, 2.0, 3.0]])
-        actor.add_to(target.renderer)
+        actor.attach(target.renderer)
         del actor
         gc.collect()
         cam = target.renderer.GetActiveCamera()

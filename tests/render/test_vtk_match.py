@@ -62,7 +62,7 @@ def test_gpu_paper_sun_light_equals_numpy(balls, read, levels):
     expected = NumpyBillboardRenderer(sc).sun_light(balls)
     with _vtk(sc) as renderer:
         light = renderer.sun_light(balls)
-        renders = renderer._sun.renders
+        renders = renderer.gpu_sun_pass.renders
     assert expected.min() < 0.2 * expected.max()  # real shadows
     np.testing.assert_allclose(light, expected, atol=1e-4, rtol=0)
     assert renders < len(balls.q) / 20  # batched, not one render per metaball
@@ -76,7 +76,7 @@ def test_gpu_paper_sun_light_with_crowded_pixels(balls, read):
     expected = NumpyBillboardRenderer(sc).sun_light(balls)
     with _vtk(sc) as renderer:
         light = renderer.sun_light(balls)
-        renders = renderer._sun.renders
+        renders = renderer.gpu_sun_pass.renders
     assert renders >= 2
     np.testing.assert_allclose(light, expected, atol=1e-4, rtol=0)
 
@@ -87,7 +87,7 @@ def test_gpu_slabs_sun_light_equals_numpy(balls, levels):
     expected = NumpyBillboardRenderer(sc).sun_light(balls)
     with _vtk(sc) as renderer:
         light = renderer.sun_light(balls)
-        assert renderer._sun.renders == 4  # the last slab is read by no one
+        assert renderer.gpu_sun_pass.renders == 4  # the last slab is read by no one
     np.testing.assert_allclose(light, expected, atol=1e-4, rtol=0)
 
 

@@ -1,10 +1,13 @@
-"""The billboard actor: a ``vtkActor`` drawing N oriented squares with a custom shader.
+"""The billboard actor: a ``vtkActor`` drawing N oriented triangles with a custom shader.
 
-Usable alone (as :class:`cavis.render.vtk_billboard.VTKBillboardRenderer`
-does) or in a PyVista plotter: ``actor.add_to(plotter)``. Over a plotter's
-scene the ``"view"`` blend mode is the paper's ``buffer = buffer * A + R * I``
-itself, and opaque geometry occludes the clouds through the depth test (the
-actor is drawn in the translucent pass: depth test on, no depth writes).
+The building block of the VTK renderer's passes (:class:`cavis.render.vtk_billboard.VTKBillboardRenderer`,
+:class:`cavis.render._vtk.sunpass.GPUSunPass`) and of the clouds in a
+PyVista scene (:func:`cavis.render.add_clouds`). It sets its blend mode
+(:data:`cavis.render._vtk.blending.BLEND_MODES`) for its own draw and
+restores the GL state after it: the mapper's ``UpdateShaderEvent`` fires
+once the shader is bound, just before the draw call, and its
+``ProgressEvent`` once the draw is done (``RenderPieceFinish``), so no other
+prop of the renderer ever sees the mode.
 
 Per-billboard data reach the shader as float vertex attributes (never 8-bit
 colours); the arrays live in NumPy buffers reused from frame to frame, which
@@ -106,13 +109,34 @@ def update_float_texture(tex, image):
 
 
 class _Uniforms:
-    """The values the shader reads, shared with the mapper's observer (which must not hold the actor)."""
+    """The values the shader reads and the blend mode, shared with the mapper's observers.
 
-    __slots__ = ("radius", "kappa", "draw_key", "strict", "reader_row")
+    The observers must not hold the actor: VTK may drop and re-create the
+    actor's Python wrapper while the C++ actor lives on in a renderer.
+    ``window`` is the render window whose GL state the draw changes (set by
+    :meth:`BillboardActor.attach`, or by the owner before drawing it by hand).
+    """
 
-    def __init__(self, radius, kappa):
+    __slots__ = ("radius", "kappa", "draw_key", "strict", "reader_row", "mode", "window", "pushed")
+
+    def __init__(self, radius, kappa, mode):
         self.radius, self.kappa = float(radius), float(kappa)
         self.draw_key, self.strict, self.reader_row = -1, False, 0
+        self.mode, self.window, self.pushed = mode, None, None
+
+    def begin_draw(self, program):
+        """Before the draw call: the uniforms, then the blend mode over a saved GL state."""
+        self.apply(program)
+        if self.window is not None and self.pushed is None:
+            self.pushed = self.window.GetState()
+            self.pushed.Push()
+            apply_blend(self.pushed, self.mode)
+
+    def end_draw(self):
+        """After the draw call: the GL state as it was before :meth:`begin_draw`."""
+        if self.pushed is not None:
+            self.pushed.Pop()
+            self.pushed = None
 
     def apply(self, program):
         """Set the uniforms on a bound ``vtkShaderProgram``."""
@@ -160,7 +184,7 @@ class BillboardActor(vtkActor):
     --------
     >>> actor = BillboardActor(radius=2.0, kappa=1.0)        # doctest: +SKIP
     >>> actor.set_billboards(centres, u, v, q, light)         # doctest: +SKIP
-    >>> actor.add_to(plotter)                                 # doctest: +SKIP
+    >>> actor.attach(renderer)                                 # doctest: +SKIP
     """
 
     radius = _forward("radius", "D (world units).")
@@ -174,7 +198,7 @@ class BillboardActor(vtkActor):
         if output not in shaders.OUTPUTS:
             raise CavisError(f"billboard output must be one of {', '.join(shaders.OUTPUTS)}, got {output!r}")
         self.output = output
-        self._uniforms = uniforms = _Uniforms(radius, kappa)
+        self._uniforms = uniforms = _Uniforms(radius, kappa, "view" if output == "view" else "sun")
         self.count = 0
         self._capacity = 0
         self._topology = None
@@ -201,14 +225,13 @@ class BillboardActor(vtkActor):
         # translucent pass: depth test against opaque props, no depth writes
         self.GetProperty().SetOpacity(0.999)
         self.GetProperty().LightingOff()
-        # the observer holds the uniforms, not the actor: VTK may drop and re-create the
-        # actor's Python wrapper while the C++ actor lives on in a renderer
         @calldata_type(VTK_OBJECT)
         def on_update_shader(_caller, _event, program):
             if program is not None:
-                uniforms.apply(program)
+                uniforms.begin_draw(program)
 
         mapper.AddObserver("UpdateShaderEvent", on_update_shader)
+        mapper.AddObserver("ProgressEvent", lambda _caller, _event: uniforms.end_draw())
         self.readers = None
         self._atlas = None
         if output == "sun-ranked":
@@ -311,25 +334,21 @@ class BillboardActor(vtkActor):
         self.SetVisibility(n > 0)
 
     # -------------------------------------------------------------- drawing
-    def add_to(self, target):
-        """Add the actor to a ``vtkRenderer`` or a PyVista plotter and hook its blend mode in.
+    def attach(self, renderer):
+        """Add the actor to a ``vtkRenderer`` of a window, its blend mode hooked into its own draw.
 
-        The blend function is set when the renderer starts a render (VTK resets
-        it there); it then applies to every translucent prop of that renderer,
-        so keep the clouds the only one (the last actor added sets the mode).
-        Order-independent transparency is switched off in that renderer.
+        Order-independent transparency is switched off in that renderer (VTK's
+        OIT pass replaces every blend function with its own).
 
         Parameters
         ----------
-        target : vtkRenderer or pyvista.Plotter
+        renderer : vtkRenderer
+            Already in its render window.
         """
-        renderer = getattr(target, "renderer", target)
         renderer.SetUseOIT(False)
         renderer.AddActor(self)
-        holder = getattr(renderer, "_cavis_blend", None)
-        if holder is None:  # one observer per renderer, reading the mode of the latest actor
-            holder = renderer._cavis_blend = ["view"]
-            renderer.AddObserver(
-                "StartEvent", lambda caller, _event: apply_blend(caller.GetRenderWindow().GetState(), holder[0])
-            )
-        holder[0] = "view" if self.output == "view" else "sun"
+        self.use_window(renderer.GetRenderWindow())
+
+    def use_window(self, window):
+        """Set the render window whose GL state each draw changes and restores."""
+        self._uniforms.window = window

@@ -71,6 +71,93 @@ def uint8_bound(blends, channel="transmittance"):
     return np.asarray(blends) * (UINT8_STEPS_PER_BLEND[channel] * UINT8_STEP)
 
 
+class BillboardModel:
+    """What the view pass of a scene draws, kept from frame to frame: the eye-facing actor and the sun pass.
+
+    Shared by :class:`VTKBillboardRenderer` (its own offscreen window) and
+    :class:`cavis.render._vtk.clouds.CloudActor` (the clouds inside another
+    scene). The actor and the GPU sun pass are rebuilt only when the
+    metaballs' radius changes.
+
+    Parameters
+    ----------
+    scene : cavis.scene.Scene
+        Reads ``optics.kappa`` and ``render`` (``sun_pass``, ``sun_read``,
+        ``slabs``, ``sun_resolution``, ``levels``, ``texture_size``,
+        ``framebuffer``).
+
+    Attributes
+    ----------
+    actor : BillboardActor or None
+        The ``"view"`` billboards, once :meth:`prepare` has run.
+    sun : GPUSunPass or None
+        The ``"paper"`` or ``"slabs"`` sun pass (None for ``"exact"``).
+    """
+
+    def __init__(self, scene):
+        self.scene = scene
+        self.actor = None
+        self.sun = None
+        self._radius = None
+
+    def prepare(self, radius):
+        """(Re)build the actor and sun pass for metaballs of radius ``radius``; returns the actor."""
+        if radius == self._radius:
+            return self.actor
+        opts, kappa = self.scene.render, self.scene.optics.kappa
+        atlas = None
+        if opts.levels is not None:
+            r, a = metaball.billboard_texture(opts.texture_size, radius, kappa, levels=opts.levels)
+            atlas = np.stack([r, a], axis=-1).reshape(-1, opts.texture_size, 2)
+        if self.actor is None:
+            self.actor = BillboardActor(radius=radius, kappa=kappa, output="view", atlas=atlas)
+        else:
+            self.actor.radius = radius
+            self.actor.set_atlas(atlas)
+        if opts.sun_pass != "exact":
+            if self.sun is not None:
+                self.sun.close()
+            self.sun = GPUSunPass(radius, kappa, opts.sun_resolution, opts.framebuffer, atlas)
+        self._radius = radius
+        return self.actor
+
+    def layers(self, q):
+        """Atlas tile row of each q (textured mode), or None."""
+        levels = self.scene.render.levels
+        return None if levels is None else metaball.quantize_q(q, levels)[0]
+
+    def sun_light(self, metaballs):
+        """Light ``E`` (N, 3) reaching each metaball, float64, by ``scene.render.sun_pass``.
+
+        ``"paper"`` and ``"slabs"`` render the sun view on the GPU;
+        ``"exact"`` has no buffer and is computed on the CPU
+        (:func:`cavis.render.sunpass.sun_light`).
+        """
+        opts = self.scene.render
+        if opts.sun_pass == "exact":
+            return numpy_sun_light(metaballs, self.scene)
+        q = np.asarray(metaballs.q, dtype=np.float64)
+        self.prepare(float(metaballs.radius))
+        t = self.sun.transmittance(
+            light_direction(self.scene.sun), metaballs.centers, q, mode=opts.sun_pass,
+            read=opts.sun_read, slabs=opts.slabs, layer=self.layers(q),
+        )
+        return t[:, None] * sun_irradiance(self.scene.sun)
+
+    def upload(self, camera, metaballs, light):
+        """Orient, sort and light the billboards for ``camera``; returns the centres drawn (M, 3)."""
+        actor = self.prepare(float(metaballs.radius))
+        c, q, _, u, v, intensity = eye_billboards(camera, self.scene, metaballs, light)
+        actor.set_billboards(c, u, v, q, intensity, layer=self.layers(q))
+        return c
+
+    def close(self):
+        """Release the sun pass's window (idempotent)."""
+        if self.sun is not None:
+            self.sun.close()
+            self.sun = None
+
+
 class VTKBillboardRenderer:
     """Billboard renderer on VTK/OpenGL (offscreen), the paper's method on a GPU.
 
@@ -97,54 +184,16 @@ class VTKBillboardRenderer:
         self._background = background_radiance(scene.background, directions).astype(np.float32)
         self.view = OffscreenTarget(self.camera.width, self.camera.height, scene.render.framebuffer)
         self.view.set_clear_color(CLEAR_COLORS["view"])
-        self._actor = None
-        self._sun = None
-        self._radius = None
+        self._model = BillboardModel(scene)
 
-    # ------------------------------------------------------------- set-up
-    def _prepare(self, radius):
-        """(Re)build the actors for metaballs of radius ``radius``."""
-        if radius == self._radius:
-            return
-        opts, kappa = self.scene.render, self.scene.optics.kappa
-        atlas = None
-        if opts.levels is not None:
-            r, a = metaball.billboard_texture(opts.texture_size, radius, kappa, levels=opts.levels)
-            atlas = np.stack([r, a], axis=-1).reshape(-1, opts.texture_size, 2)
-        if self._actor is None:
-            self._actor = BillboardActor(radius=radius, kappa=kappa, output="view", atlas=atlas)
-            self._actor.add_to(self.view.renderer)
-        else:
-            self._actor.radius = radius
-            self._actor.set_atlas(atlas)
-        if opts.sun_pass != "exact":
-            if self._sun is not None:
-                self._sun.close()
-            self._sun = GPUSunPass(radius, kappa, opts.sun_resolution, opts.framebuffer, atlas)
-        self._radius = radius
+    @property
+    def gpu_sun_pass(self):
+        """The :class:`GPUSunPass` of ``"paper"`` and ``"slabs"`` (None for ``"exact"`` or before a render)."""
+        return self._model.sun
 
-    def _layers(self, q):
-        levels = self.scene.render.levels
-        return None if levels is None else metaball.quantize_q(q, levels)[0]
-
-    # ------------------------------------------------------------- passes
     def sun_light(self, metaballs):
-        """Light ``E`` (N, 3) reaching each metaball, float64, by ``scene.render.sun_pass``.
-
-        ``"paper"`` and ``"slabs"`` render the sun view on the GPU;
-        ``"exact"`` has no buffer and is computed on the CPU
-        (:func:`cavis.render.sunpass.sun_light`).
-        """
-        opts = self.scene.render
-        if opts.sun_pass == "exact":
-            return numpy_sun_light(metaballs, self.scene)
-        q = np.asarray(metaballs.q, dtype=np.float64)
-        self._prepare(float(metaballs.radius))
-        t = self._sun.transmittance(
-            light_direction(self.scene.sun), metaballs.centers, q, mode=opts.sun_pass,
-            read=opts.sun_read, slabs=opts.slabs, layer=self._layers(q),
-        )
-        return t[:, None] * sun_irradiance(self.scene.sun)
+        """Light ``E`` (N, 3) reaching each metaball, float64 (:meth:`BillboardModel.sun_light`)."""
+        return self._model.sun_light(metaballs)
 
     def render(self, metaballs, light=None):
         """Render the metaballs.
@@ -162,13 +211,12 @@ class VTKBillboardRenderer:
         """
         if self.view is None:
             raise CavisError("the VTK renderer is closed")
-        cam = self.camera
-        radius = float(metaballs.radius)
-        self._prepare(radius)
+        actor = self._model.prepare(float(metaballs.radius))
+        if actor.GetNumberOfConsumers() == 0:
+            actor.attach(self.view.renderer)
         light = self.sun_light(metaballs) if light is None else light
-        c, q, _, u, v, intensity = eye_billboards(cam, self.scene, metaballs, light)
-        self._actor.set_billboards(c, u, v, q, intensity, layer=self._layers(q))
-        set_eye(self.view.renderer.GetActiveCamera(), cam, c, radius)
+        centres = self._model.upload(self.camera, metaballs, light)
+        set_eye(self.view.renderer.GetActiveCamera(), self.camera, centres, float(metaballs.radius))
         self.view.render()
         buf = self.view.read()
         return self._background * buf[:, :, 3:4] + buf[:, :, :3]
@@ -176,9 +224,7 @@ class VTKBillboardRenderer:
     # ------------------------------------------------------------ lifetime
     def close(self):
         """Release the windows (idempotent)."""
-        if self._sun is not None:
-            self._sun.close()
-            self._sun = None
+        self._model.close()
         if self.view is not None:
             self.view.close()
             self.view = None

@@ -1,0 +1,451 @@
+"""Clouds in any VTK or PyVista scene: :func:`add_clouds` and :class:`CloudActor`.
+
+The actor is one prop of the renderer's translucent pass. When VTK draws it:
+
+1. **Billboards for this camera.** The mapper's ``StartEvent`` (before
+   anything of this prop is drawn) reads the renderer's current camera and,
+   if it moved or the clouds changed, orients the billboards to it, sorts
+   them far to near and gives each the light scattered toward this eye
+   (:func:`cavis.render.billboard.eye_billboards`). The light reaching each
+   metaball (the sun pass) depends on the metaballs and the sun alone, so it
+   is computed only when :meth:`CloudActor.update` changes them.
+2. **The clouds' own buffer.** Still in that event, the scene drawn so far
+   (colour and depth) is copied into textures, and the billboards are drawn
+   into a private framebuffer of the window's size (float32, or 8-bit for
+   ``render.framebuffer = "uint8"``) cleared to (0, 0, 0, 1), with the
+   ``"view"`` blend and the depth test against the copied depth: the buffer
+   then holds the clouds' radiance L (RGB) and transmittance T (alpha) in
+   front of the opaque geometry, exactly as in
+   :class:`cavis.render.vtk_billboard.VTKBillboardRenderer`.
+3. **Composite.** The actor's own geometry, one screen-filling triangle
+   pair, then writes ``encode(decode(scene) * T + exposure * L)`` where a
+   cloud is: the scene's colours are taken as sRGB (as VTK and PyVista give
+   them), blended in linear light and encoded again, with the exposure and
+   transfer function of :mod:`cavis.render.image`. With ``sky=True`` the
+   pixels where no geometry was drawn start from the scene's sky
+   (:mod:`cavis.render.background`) instead of the renderer's background.
+   Pixels no cloud covers are left untouched.
+
+The GL state each step changes (framebuffer bindings, blend, depth test and
+mask) is saved before and restored after, so other props never notice the
+clouds. Requirements of the method: the renderer's order-independent
+transparency and depth peeling are switched off (both replace any custom
+blend), and the window is not multisampled (its colour and depth are copied,
+which a multisampled buffer does not allow): :func:`add_clouds` sets both.
+"""
+
+from __future__ import annotations
+
+import weakref
+
+import numpy as np
+
+from ...errors import CavisError
+from ...gl import require_gl
+from ..background import background_radiance
+from ..camera import EyeCamera
+from .renderer import BillboardModel
+
+require_gl()
+
+from vtkmodules.util.misc import calldata_type  # noqa: E402
+from vtkmodules.util.vtkConstants import VTK_FLOAT, VTK_OBJECT, VTK_UNSIGNED_CHAR  # noqa: E402
+from vtkmodules.vtkCommonCore import vtkFloatArray, vtkPoints  # noqa: E402
+from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkDataObject, vtkPolyData  # noqa: E402
+from vtkmodules.vtkRenderingCore import vtkActor  # noqa: E402
+from vtkmodules.vtkRenderingOpenGL2 import (  # noqa: E402
+    vtkOpenGLFramebufferObject,
+    vtkOpenGLPolyDataMapper,
+    vtkTextureObject,
+)
+
+GL_COLOR_BUFFER_BIT = 0x4000
+GL_BLEND = 0x0BE2
+GL_DEPTH_TEST = 0x0B71
+
+#: the transfer functions of IEC 61966-2-1 (as ``colour.cctf_encoding(..., function="sRGB")``)
+_SRGB = """
+vec3 cavisDecode(vec3 c)
+{
+  return mix(c / 12.92, pow((c + 0.055) / 1.055, vec3(2.4)), step(vec3(0.04045), c));
+}
+vec3 cavisEncode(vec3 l)
+{
+  return mix(l * 12.92, 1.055 * pow(l, vec3(1.0 / 2.4)) - 0.055, step(vec3(0.0031308), l));
+}
+"""
+
+_VERTEX_DEC = """//VTK::Normal::Dec
+in vec2 cavisNDC;
+"""
+
+#: after VTK's transforms: the vertex's own clip position (the quad fills the viewport)
+_VERTEX_IMPL = """//VTK::CustomEnd::Impl
+gl_Position = vec4(cavisNDC, 0.0, 1.0);
+"""
+
+_FRAGMENT_DEC = """//VTK::Normal::Dec
+uniform sampler2D cavisClouds;
+uniform sampler2D cavisScene;
+uniform sampler2D cavisDepth;
+uniform sampler2D cavisSky;
+uniform float cavisExposure;
+uniform int cavisUseSky;
+uniform ivec2 cavisSkyOrigin;
+""" + _SRGB
+
+_FRAGMENT_IMPL = """//VTK::Light::Impl
+  ivec2 px = ivec2(gl_FragCoord.xy);
+  vec4 cloud = texelFetch(cavisClouds, px, 0);
+  bool open = cavisUseSky == 1 && texelFetch(cavisDepth, px, 0).r >= 1.0;
+  if (!open && cloud.a == 1.0 && cloud.r == 0.0 && cloud.g == 0.0 && cloud.b == 0.0)
+    {
+    discard;  // no cloud here: the scene stays exactly as drawn
+    }
+  vec4 below = texelFetch(cavisScene, px, 0);
+  vec3 behind = open ? cavisExposure * texelFetch(cavisSky, px - cavisSkyOrigin, 0).rgb
+                     : cavisDecode(below.rgb);
+  vec3 lin = clamp(behind * cloud.a + cavisExposure * cloud.rgb, 0.0, 1.0);
+  float alpha = open ? 1.0 : 1.0 - (1.0 - below.a) * cloud.a;
+  gl_FragData[0] = vec4(cavisEncode(lin), max(alpha, 1.0e-30));
+"""
+
+
+def eye_of(vtk_camera, width, height):
+    """The :class:`~cavis.render.camera.EyeCamera` of a ``vtkCamera`` seen in a ``width`` x ``height`` viewport."""
+    return EyeCamera.look_at(
+        vtk_camera.GetPosition(), vtk_camera.GetFocalPoint(), vtk_camera.GetViewUp(),
+        projection="orthographic" if vtk_camera.GetParallelProjection() else "perspective",
+        fov=vtk_camera.GetViewAngle(), parallel_scale=vtk_camera.GetParallelScale(),
+        width=width, height=height, near=vtk_camera.GetClippingRange()[0],
+    )
+
+
+def _camera_key(vtk_camera, width, height):
+    return (vtk_camera.GetPosition(), vtk_camera.GetFocalPoint(), vtk_camera.GetViewUp(),
+            vtk_camera.GetViewAngle(), vtk_camera.GetParallelProjection(), vtk_camera.GetParallelScale(),
+            vtk_camera.GetClippingRange(), width, height)
+
+
+class _Buffers:
+    """The textures and framebuffer one window's draws of the clouds use, at the window's size."""
+
+    def __init__(self, window, width, height, framebuffer):
+        self.window, self.size = window, (width, height)
+        fmt = VTK_FLOAT if framebuffer == "float32" else VTK_UNSIGNED_CHAR
+        self.clouds = self._texture(width, height, 4, fmt)
+        self.scene = self._texture(width, height, 4, VTK_UNSIGNED_CHAR)
+        self.depth = vtkTextureObject()
+        self.depth.SetContext(window)
+        if not self.depth.AllocateDepth(width, height, vtkTextureObject.Float32):
+            raise CavisError("cannot allocate the clouds' depth texture")
+        self.sky = None
+        self.fbo = vtkOpenGLFramebufferObject()
+        self.fbo.SetContext(window)
+        state = window.GetState()
+        state.PushFramebufferBindings()
+        self.fbo.Bind()
+        self.fbo.AddColorAttachment(0, self.clouds)
+        self.fbo.AddDepthAttachment(self.depth)
+        self.fbo.ActivateDrawBuffer(0)
+        state.PopFramebufferBindings()
+
+    def _texture(self, width, height, components, vtk_type):
+        tex = vtkTextureObject()
+        tex.SetContext(self.window)
+        if not tex.Allocate2D(width, height, components, vtk_type):
+            raise CavisError(f"cannot allocate a {width}x{height} texture for the clouds")
+        return tex
+
+    def release(self):
+        """Free the GL objects (while the window's context is alive)."""
+        for tex in (self.clouds, self.scene, self.depth, self.sky):
+            if tex is not None:
+                tex.ReleaseGraphicsResources(self.window)
+        self.fbo.ReleaseGraphicsResources(self.window)
+
+
+class _Hooks:
+    """What the mapper's observers read and change; they must not hold the actor (see actor.py)."""
+
+    def __init__(self, scene, metaballs, sky):
+        self.scene, self.metaballs, self.sky = scene, metaballs, sky
+        self.model = BillboardModel(scene)
+        self.light = None  # E per metaball, for self.metaballs and the scene's sun
+        self.sun_passes = 0
+        self.camera_key = None
+        self.renderer = None  # weak reference, set when the actor is added
+        self.buffers = None
+        self.active = []  # textures activated for the composite draw
+        self.pushed = None
+
+    # ---------------------------------------------------------------- data
+    def set(self, metaballs=None, scene=None):
+        if scene is not None and scene is not self.scene:
+            sun_changed = scene.sun != self.scene.sun or scene.optics != self.scene.optics
+            if scene.render != self.scene.render or scene.optics.kappa != self.scene.optics.kappa:
+                self.model.close()
+                self.model = BillboardModel(scene)
+            else:
+                self.model.scene = scene
+            self.scene = scene
+            if sun_changed:
+                self.light = None
+        if metaballs is not None:
+            self.metaballs = metaballs
+            self.light = None
+        self.camera_key = None
+
+    # -------------------------------------------------------------- drawing
+    def _renderer(self):
+        ren = None if self.renderer is None else self.renderer()
+        if ren is None:
+            raise CavisError("the clouds were not added with add_clouds (or their renderer is gone)")
+        return ren
+
+    def before_draw(self):
+        """The mapper's StartEvent: billboards for this camera, drawn into the private buffer."""
+        ren = self._renderer()
+        window = ren.GetRenderWindow()
+        width, height = ren.GetSize()
+        cam = ren.GetActiveCamera()
+        balls = self.metaballs
+        actor = self.model.prepare(float(balls.radius))
+        key = _camera_key(cam, width, height)
+        if key != self.camera_key:
+            if self.light is None:
+                self.light = self.model.sun_light(balls)
+                self.sun_passes += 1
+            eye = eye_of(cam, width, height)
+            self.model.upload(eye, balls, self.light)
+            if self.sky:
+                self._upload_sky(window, eye)
+            self.camera_key = key
+        full = tuple(window.GetSize())
+        if self.buffers is None or self.buffers.window is not window or self.buffers.size != full:
+            self.release()
+            self.buffers = _Buffers(window, *full, self.scene.render.framebuffer)
+            if self.sky:
+                self._upload_sky(window, eye_of(cam, width, height))
+        buf = self.buffers
+        # the scene so far, from the framebuffer VTK is drawing into
+        buf.scene.CopyFromFrameBuffer(0, 0, 0, 0, *full)
+        buf.depth.CopyFromFrameBuffer(0, 0, 0, 0, *full)
+        state = window.GetState()
+        state.PushFramebufferBindings()
+        try:
+            buf.fbo.Bind()
+            buf.fbo.ActivateDrawBuffer(0)
+            state.vtkglClearColor(0.0, 0.0, 0.0, 1.0)
+            state.vtkglClear(GL_COLOR_BUFFER_BIT)
+            if actor.count:
+                actor.use_window(window)
+                actor.RenderTranslucentPolygonalGeometry(ren)
+        finally:
+            state.PopFramebufferBindings()
+
+    def _upload_sky(self, window, eye):
+        _, directions = eye.rays()
+        sky = np.ascontiguousarray(
+            np.concatenate([background_radiance(self.scene.background, directions),
+                            np.ones(directions.shape[:2] + (1,))], axis=2)[::-1], dtype=np.float32)
+        if self.buffers is None:
+            return
+        if self.buffers.sky is not None:
+            self.buffers.sky.ReleaseGraphicsResources(window)
+        tex = vtkTextureObject()
+        tex.SetContext(window)
+        tex.Create2DFromRaw(eye.width, eye.height, 4, VTK_FLOAT, sky)
+        self.buffers.sky = tex
+        self._sky_pixels = sky  # the upload reads it; keep it for the texture's life
+
+    def begin_composite(self, program):
+        """UpdateShaderEvent of the composite quad: its textures and uniforms, blending off."""
+        ren = self._renderer()
+        buf = self.buffers
+        state = ren.GetRenderWindow().GetState()
+        state.Push()
+        self.pushed = state
+        state.vtkglDisable(GL_BLEND)
+        state.vtkglDisable(GL_DEPTH_TEST)
+        state.vtkglDepthMask(False)
+        textures = {"cavisClouds": buf.clouds, "cavisScene": buf.scene, "cavisDepth": buf.depth,
+                    "cavisSky": buf.sky if buf.sky is not None else buf.clouds}
+        for name, tex in textures.items():
+            tex.Activate()
+            program.SetUniformi(name, tex.GetTextureUnit())
+        self.active = list(textures.values())
+        program.SetUniformf("cavisExposure", float(self.scene.render.exposure))
+        program.SetUniformi("cavisUseSky", int(bool(self.sky and buf.sky is not None)))
+        origin = ren.GetOrigin()
+        program.SetUniform2i("cavisSkyOrigin", [int(origin[0]), int(origin[1])])
+
+    def end_composite(self):
+        """ProgressEvent (the draw is done): textures released, GL state restored."""
+        for tex in self.active:
+            tex.Deactivate()
+        self.active = []
+        if self.pushed is not None:
+            self.pushed.Pop()
+            self.pushed = None
+
+    def release(self):
+        if self.buffers is not None:
+            self.buffers.release()
+            self.buffers = None
+
+    def close(self):
+        self.release()
+        self.model.close()
+
+
+class CloudActor(vtkActor):
+    """The clouds of a :class:`~cavis.metaball.MetaballSet` as one prop of a VTK or PyVista scene.
+
+    Make it with :func:`add_clouds`; see :mod:`cavis.render._vtk.clouds` for
+    how it draws. Its bounds are those of the metaballs' spheres, so
+    ``plotter.reset_camera()`` and VTK's clipping range take the clouds in.
+
+    Attributes
+    ----------
+    scene : cavis.scene.Scene
+        Optics, sun, render options and exposure in use.
+    metaballs : cavis.metaball.MetaballSet
+        The clouds drawn.
+    sun_passes : int
+        How many times the light reaching the metaballs was computed (once
+        per :meth:`update` that changes the metaballs or the sun, never for
+        a camera move).
+    """
+
+    def __init__(self, metaballs, scene, *, sky=False):
+        super().__init__()
+        self._hooks = hooks = _Hooks(scene, metaballs, sky)
+        self._poly = vtkPolyData()
+        ndc = vtkFloatArray()
+        ndc.SetName("cavisNDC")
+        ndc.SetNumberOfComponents(2)
+        # two triangles over the viewport, two degenerate ones (no fragments) that make
+        # the eight points, the corners of the clouds' box, count for the bounds
+        for x, y in [(-1, -1), (1, -1), (1, 1), (-1, 1)] + [(0, 0)] * 4:
+            ndc.InsertNextTuple2(x, y)
+        self._poly.GetPointData().AddArray(ndc)
+        cells = vtkCellArray()
+        for tri in ((0, 1, 2), (0, 2, 3), (4, 5, 6), (4, 6, 7)):
+            cells.InsertNextCell(3, tri)
+        self._poly.SetPolys(cells)
+        mapper = vtkOpenGLPolyDataMapper()
+        mapper.SetInputData(self._poly)
+        mapper.ScalarVisibilityOff()
+        mapper.MapDataArrayToVertexAttribute("cavisNDC", "cavisNDC", vtkDataObject.FIELD_ASSOCIATION_POINTS, -1)
+        self.SetMapper(mapper)
+        self.GetProperty().SetOpacity(0.999)  # the translucent pass, after every opaque prop
+        self.GetProperty().LightingOff()
+        sp = self.GetShaderProperty()
+        sp.AddVertexShaderReplacement("//VTK::Normal::Dec", True, _VERTEX_DEC, False)
+        sp.AddVertexShaderReplacement("//VTK::CustomEnd::Impl", True, _VERTEX_IMPL, False)
+        sp.AddFragmentShaderReplacement("//VTK::Normal::Dec", True, _FRAGMENT_DEC, False)
+        sp.AddFragmentShaderReplacement("//VTK::Light::Impl", True, _FRAGMENT_IMPL, False)
+
+        @calldata_type(VTK_OBJECT)
+        def on_update_shader(_caller, _event, program):
+            if program is not None:
+                hooks.begin_composite(program)
+
+        mapper.AddObserver("StartEvent", lambda _caller, _event: hooks.before_draw())
+        mapper.AddObserver("UpdateShaderEvent", on_update_shader)
+        mapper.AddObserver("ProgressEvent", lambda _caller, _event: hooks.end_composite())
+        self._set_bounds()
+
+    @property
+    def scene(self):
+        return self._hooks.scene
+
+    @property
+    def metaballs(self):
+        return self._hooks.metaballs
+
+    @property
+    def sun_passes(self):
+        return self._hooks.sun_passes
+
+    def _set_bounds(self):
+        balls = self._hooks.metaballs
+        points = vtkPoints()
+        if len(balls):
+            lo = balls.centers.min(axis=0) - balls.radius
+            hi = balls.centers.max(axis=0) + balls.radius
+        else:
+            lo = hi = np.zeros(3)
+        for k in range(8):
+            points.InsertNextPoint([(hi if k >> i & 1 else lo)[i] for i in range(3)])
+        self._poly.SetPoints(points)
+        self._poly.Modified()
+        self.SetVisibility(len(balls) > 0 or bool(self._hooks.sky))
+
+    def update(self, metaballs=None, *, scene=None):
+        """Show other clouds, or the same under another sun or other optics.
+
+        Parameters
+        ----------
+        metaballs : cavis.metaball.MetaballSet, optional
+            The new clouds (e.g. the next frame of an animation).
+        scene : cavis.scene.Scene, optional
+            A new scene: its sun, optics and render options apply from the next render.
+        """
+        self._hooks.set(metaballs, scene)
+        self._set_bounds()
+        self.Modified()
+
+    def close(self):
+        """Release the actor's GL objects and its sun pass's window (call before closing the plotter)."""
+        self._hooks.close()
+
+
+def add_clouds(plotter, metaballs, scene, *, name=None, sky=False):
+    """Add clouds to an existing PyVista plotter (or a ``vtkRenderer``).
+
+    Parameters
+    ----------
+    plotter : pyvista.Plotter or vtkRenderer
+        On or off screen. Its renderer's order-independent transparency and
+        depth peeling are switched off and its window's multisampling set to
+        0 (see :mod:`cavis.render._vtk.clouds`).
+    metaballs : cavis.metaball.MetaballSet
+    scene : cavis.scene.Scene
+        Optics, sun, ``render`` options (sun pass, textures, framebuffer)
+        and ``render.exposure``; its camera is not used: the clouds follow
+        the plotter's camera.
+    name : str, optional
+        The actor's name in the plotter (PyVista replaces an actor of the same name).
+    sky : bool
+        Show the scene's sky (``scene.background``) where no geometry is,
+        as ``cavis render`` does, instead of the plotter's background.
+
+    Returns
+    -------
+    CloudActor
+        ``actor.update(metaballs)`` swaps the clouds (for animations).
+
+    Examples
+    --------
+    >>> import pyvista as pv                                          # doctest: +SKIP
+    >>> plotter = pv.Plotter(off_screen=True)                         # doctest: +SKIP
+    >>> plotter.add_mesh(pv.Plane(center=(40, 40, 0), i_size=80, j_size=80))  # doctest: +SKIP
+    >>> clouds = add_clouds(plotter, balls, scene)                    # doctest: +SKIP
+    >>> plotter.show(screenshot="clouds.png")                         # doctest: +SKIP
+    """
+    renderer = getattr(plotter, "renderer", plotter)
+    if not hasattr(renderer, "GetRenderWindow") or renderer.GetRenderWindow() is None:
+        raise CavisError("add_clouds needs a pyvista.Plotter or a vtkRenderer that is in a render window")
+    window = renderer.GetRenderWindow()
+    renderer.SetUseOIT(False)
+    renderer.SetUseDepthPeeling(False)
+    window.SetMultiSamples(0)
+    actor = CloudActor(metaballs, scene, sky=sky)
+    actor._hooks.renderer = weakref.ref(renderer)
+    if hasattr(plotter, "add_actor"):
+        plotter.add_actor(actor, name=name, reset_camera=False, pickable=False)
+    else:
+        renderer.AddActor(actor)
+    return actor

@@ -1,0 +1,248 @@
+"""The clouds as one prop of an ordinary PyVista scene (``cavis.render.add_clouds``).
+
+Other props render exactly as without the clouds wherever no cloud covers
+them; opaque geometry hides clouds behind it and is veiled by clouds in
+front; the billboards follow the plotter's camera (a moved camera gives the
+image of a fresh plotter set up with that camera); the sun pass runs only
+when the clouds or the sun change; and a screenshot of the clouds alone is
+the PNG that ``cavis render`` writes.
+"""
+
+import numpy as np
+import pytest
+
+from cavis.gl import available_backends
+from cavis.metaball import MetaballSet
+
+from .helpers import blob_set, looking_at
+
+pytestmark = [
+    pytest.mark.gl,
+    pytest.mark.skipif(not available_backends(), reason="no OpenGL library"),
+]
+
+W, H = 160, 120
+
+
+@pytest.fixture(scope="module")
+def clouds():
+    balls = blob_set((24, 20, 6), fraction=0.3, seed=11, radius=2.0)
+    centre = balls.centers.mean(axis=0)
+    sc = looking_at(tuple(centre), distance=45.0, direction=(0.25, 1.0, -0.3),
+                    **{"camera.width": W, "camera.height": H, "render.renderer": "vtk",
+                       "background.kind": "gradient"})
+    return sc, balls
+
+
+def _plotter(sc, camera=None):
+    import pyvista as pv
+
+    plotter = pv.Plotter(off_screen=True, window_size=(W, H))
+    cam = sc.camera if camera is None else camera
+    plotter.camera.position = tuple(cam.position)
+    plotter.camera.focal_point = tuple(cam.focal_point)
+    plotter.camera.up = tuple(cam.up)
+    plotter.camera.view_angle = cam.fov
+    return plotter
+
+
+def _coverage(sc, balls, plotter):
+    """Pixels some billboard is blended into, for the plotter's camera (the NumPy renderer's count)."""
+    from cavis.render.billboard import NumpyBillboardRenderer
+
+    c = plotter.camera
+    view = sc.replace(**{"camera.position": tuple(c.position), "camera.focal_point": tuple(c.focal_point),
+                         "camera.up": tuple(c.up), "camera.fov": c.view_angle, "render.renderer": "numpy"})
+    count, transmittance = NumpyBillboardRenderer(view).stack(balls)
+    return count > 0, transmittance
+
+
+def _scene_props(plotter, sc, balls, *, after_clouds=False, clouds=None):
+    """Ground, a sphere in front of the clouds, one behind, the lattice outline, text, a translucent cube."""
+    import pyvista as pv
+
+    from cavis.render import add_clouds
+
+    lo, hi = balls.centers.min(axis=0), balls.centers.max(axis=0)
+    eye, centre = np.asarray(sc.camera.position), balls.centers.mean(axis=0)
+    plotter.set_background("white", top="skyblue")
+    plotter.add_mesh(pv.Plane(center=(centre[0], centre[1], lo[2] - 3.0), i_size=80, j_size=80),
+                     color="forestgreen")
+    plotter.add_mesh(pv.Sphere(radius=2.5, center=eye + 0.6 * (centre - eye) + (2.0, 0.0, 1.0)),
+                     color=(1.0, 0.0, 0.0), lighting=False)  # in front of the clouds
+    plotter.add_mesh(pv.Sphere(radius=5.0, center=centre + 0.5 * (centre - eye) + (-3.0, 0.0, 8.0)),
+                     color=(0.0, 0.0, 1.0), lighting=False)  # behind them
+    plotter.add_mesh(pv.Box(bounds=(lo[0], hi[0], lo[1], hi[1], lo[2], hi[2])).outline(), color="black")
+    actor = None
+    if clouds:
+        actor = add_clouds(plotter, balls, sc)
+    else:  # what add_clouds sets, without clouds
+        plotter.renderer.SetUseOIT(False)
+        plotter.ren_win.SetMultiSamples(0)
+    plotter.add_mesh(pv.Cube(center=centre + (-8.0, -6.0, 0.0), x_length=6, y_length=6, z_length=6),
+                     color="yellow", opacity=0.5)  # another translucent prop, drawn after the clouds
+    plotter.add_text("cavis", font_size=8)
+    return actor
+
+
+def _shot(plotter):
+    plotter.reset_camera_clipping_range()
+    plotter.render()
+    return plotter.screenshot(return_img=True).astype(int)
+
+
+def test_other_props_render_as_without_clouds_where_no_cloud_covers_them(clouds):
+    sc, balls = clouds
+    with_clouds, without = _plotter(sc), _plotter(sc)
+    try:
+        _scene_props(with_clouds, sc, balls, clouds=True)
+        _scene_props(without, sc, balls, clouds=False)
+        a, b = _shot(with_clouds), _shot(without)
+        covered, transmittance = _coverage(sc, balls, with_clouds)
+    finally:
+        with_clouds.close()
+        without.close()
+    assert 0.1 < covered.mean() < 0.8  # clouds and uncovered props both in view
+    np.testing.assert_array_equal(a[~covered], b[~covered])  # ground, background, lines, cube, text
+    diff = np.abs(a - b).max(axis=2)
+    assert (diff[covered & (transmittance < 0.9)] > 2).mean() > 0.5  # the clouds are drawn
+    red = np.all(b == [255, 0, 0], axis=2)
+    blue = np.all(b == [0, 0, 255], axis=2)
+    assert red.sum() > 20 and (red & covered).sum() > 10  # the near sphere stands in front of clouds
+    np.testing.assert_array_equal(a[red], b[red])  # ... and hides them
+    veiled = blue & covered & (transmittance < 0.5)
+    assert veiled.sum() > 10  # the far sphere stands behind thick cloud
+    assert (diff[veiled] > 30).all()  # ... which veils it
+
+
+def test_a_moved_camera_gives_the_image_of_a_fresh_plotter_and_no_new_sun_pass(clouds):
+    from cavis.render import add_clouds
+
+    sc, balls = clouds
+    plotter = _plotter(sc)
+    try:
+        actor = add_clouds(plotter, balls, sc, sky=True)
+        _shot(plotter)
+        moves = [lambda c: setattr(c, "azimuth", c.azimuth + 30),
+                 lambda c: c.zoom(1.6),
+                 lambda c: setattr(c, "position", tuple(np.asarray(c.position) + (10.0, -5.0, 8.0))),
+                 lambda c: setattr(c, "elevation", c.elevation - 10)]
+        for move in moves:
+            move(plotter.camera)
+            moved = _shot(plotter)
+            fresh = _plotter(sc)
+            try:
+                for attr in ("position", "focal_point", "up", "view_angle"):
+                    setattr(fresh.camera, attr, getattr(plotter.camera, attr))
+                add_clouds(fresh, balls, sc, sky=True)
+                expected = _shot(fresh)
+            finally:
+                fresh.close()
+            assert np.abs(moved - expected).max() <= 2
+            assert np.abs(moved - expected).mean() < 0.05
+        assert actor.sun_passes == 1  # the camera moved four times
+        other = blob_set((24, 20, 6), fraction=0.2, seed=12, radius=2.0)
+        actor.update(other)
+        _shot(plotter)
+        plotter.camera.azimuth += 10
+        _shot(plotter)
+        assert actor.sun_passes == 2
+        actor.update(scene=sc.replace(**{"sun.elevation": sc.sun.elevation - 20.0}))
+        low_sun = _shot(plotter)
+        assert actor.sun_passes == 3
+        actor.update(scene=sc)
+        assert np.abs(_shot(plotter) - low_sun).max() > 10  # the sun change shows
+    finally:
+        plotter.close()
+
+
+def test_a_screenshot_of_clouds_alone_is_the_png_cavis_render_writes(clouds, tmp_path):
+    import imageio.v3 as iio
+
+    from cavis.render import add_clouds
+    from cavis.render.image import write_png
+    from cavis.render.vtk_billboard import VTKBillboardRenderer
+
+    sc, balls = clouds
+    for name, scene, sky in [("gradient sky", sc.replace(**{"render.exposure": 1.6}), True),
+                             ("plotter background", sc.replace(**{"background.kind": "constant",
+                                                                  "background.color": (0.1, 0.2, 0.4)}), False)]:
+        with VTKBillboardRenderer(scene) as renderer:
+            write_png(tmp_path / "frame.png", renderer.render(balls), exposure=scene.render.exposure)
+        png = iio.imread(tmp_path / "frame.png").astype(int)
+        plotter = _plotter(scene)
+        try:
+            if not sky:
+                from cavis.render.image import to_srgb8
+
+                plotter.set_background(to_srgb8(np.array([[scene.background.color]])).reshape(3) / 255.0)
+            add_clouds(plotter, balls, scene, sky=sky)
+            shot = _shot(plotter)[:, :, :3]
+        finally:
+            plotter.close()
+        assert np.abs(shot - png).max() <= 2, name
+        assert np.abs(png - png.mean(axis=(0, 1))).max() > 40, name  # clouds in the frame
+
+
+def test_one_long_lived_actor_through_an_animation_matches_fresh_plotters(clouds):
+    from cavis.render import add_clouds
+
+    sc, _ = clouds
+    sets = [blob_set((24, 20, 6), fraction=f, seed=s, radius=2.0) for f, s in [(0.05, 1), (0.4, 2), (0.2, 3)]]
+    sets.insert(2, MetaballSet.interpolate(sets[1], sets[2], 0.5))
+    sets.append(MetaballSet.empty(2.0))
+    sets.append(sets[1])
+    plotter = _plotter(sc)
+    try:
+        actor = add_clouds(plotter, sets[0], sc, name="clouds")
+        history = []
+        for balls in sets:
+            actor.update(balls)
+            history.append(_shot(plotter))
+    finally:
+        plotter.close()
+    for i, balls in enumerate(sets):
+        fresh = _plotter(sc)
+        try:
+            add_clouds(fresh, balls, sc)
+            np.testing.assert_array_equal(history[i], _shot(fresh), err_msg=f"set {i}")
+        finally:
+            fresh.close()
+
+
+def test_plotters_made_after_one_with_clouds_render_normally(clouds):
+    import pyvista as pv
+
+    from cavis.render import add_clouds
+
+    sc, balls = clouds
+
+    def sphere_image():
+        p = pv.Plotter(off_screen=True, window_size=(W, H))
+        try:
+            p.add_mesh(pv.Sphere(), color="red")
+            return p.screenshot(return_img=True).astype(int)
+        finally:
+            p.close()
+
+    before = sphere_image()
+    plotter = _plotter(sc)
+    add_clouds(plotter, balls, sc, sky=True)
+    first = _shot(plotter)
+    plotter.close()
+    np.testing.assert_array_equal(sphere_image(), before)
+    again = _plotter(sc)
+    try:
+        add_clouds(again, balls, sc, sky=True)
+        np.testing.assert_array_equal(_shot(again), first)
+    finally:
+        again.close()
+
+
+def test_add_clouds_refuses_what_is_not_a_scene(clouds):
+    from cavis.errors import CavisError
+    from cavis.render import add_clouds
+
+    sc, balls = clouds
+    with pytest.raises(CavisError, match="add_clouds needs"):
+        add_clouds(object(), balls, sc)
