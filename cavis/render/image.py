@@ -78,8 +78,27 @@ def to_srgb8(linear, exposure=1.0):
     return code
 
 
+def _png_colour_chunks():
+    """``PngInfo`` with the chunks that say the pixels are sRGB.
+
+    ``sRGB`` (rendering intent 0, perceptual), and the ``gAMA`` and ``cHRM``
+    values the PNG specification (section 11.3.3.5) asks writers of sRGB to
+    add for decoders that do not know the sRGB chunk.
+    """
+    import struct
+
+    from PIL.PngImagePlugin import PngInfo
+
+    info = PngInfo()
+    info.add(b"sRGB", b"\x00")
+    info.add(b"gAMA", struct.pack(">I", 45455))
+    white_and_primaries = (31270, 32900, 64000, 33000, 30000, 60000, 15000, 6000)
+    info.add(b"cHRM", struct.pack(">8I", *white_and_primaries))
+    return info
+
+
 def write_png(path, linear, exposure=1.0):
-    """Write a linear RGB image as an sRGB PNG, atomically (temporary name, then rename).
+    """Write a linear RGB image as an sRGB PNG (with its sRGB chunk), atomically (temporary name, then rename).
 
     Parameters
     ----------
@@ -94,4 +113,4 @@ def write_png(path, linear, exposure=1.0):
     pixels = to_srgb8(linear, exposure)
     with atomic_path(path, suffix=".png") as tmp:
         # zlib level 3: half the time of the default 6 for files ~20 % larger
-        iio.imwrite(tmp, pixels, extension=".png", compress_level=3)
+        iio.imwrite(tmp, pixels, extension=".png", compress_level=3, pnginfo=_png_colour_chunks())

@@ -104,3 +104,31 @@ def test_colour_science_does_not_change_numpy_printing():
         "assert np.get_printoptions()['legacy'] is False, np.get_printoptions()"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_png_frames_say_they_are_srgb(tmp_path):
+    """The sRGB chunk (perceptual intent) and the gAMA/cHRM fallback the PNG specification asks for."""
+    import struct
+    import zlib
+
+    from PIL import Image
+
+    from cavis.render.image import write_png
+
+    write_png(tmp_path / "f.png", np.full((4, 5, 3), 0.25))
+    data = (tmp_path / "f.png").read_bytes()
+    chunks, pos = {}, 8
+    while pos < len(data):
+        (length,), kind = struct.unpack(">I", data[pos:pos + 4]), data[pos + 4:pos + 8]
+        body = data[pos + 8:pos + 8 + length]
+        assert struct.unpack(">I", data[pos + 8 + length:pos + 12 + length])[0] == zlib.crc32(kind + body)
+        chunks.setdefault(kind, body)
+        order = list(chunks)
+        pos += 12 + length
+    assert chunks[b"sRGB"] == b"\x00"
+    assert struct.unpack(">I", chunks[b"gAMA"])[0] == 45455
+    assert struct.unpack(">8I", chunks[b"cHRM"])[:2] == (31270, 32900)  # D65 white
+    assert order.index(b"sRGB") < order.index(b"IDAT")
+    with Image.open(tmp_path / "f.png") as img:
+        assert img.info.get("srgb") == 0 and img.mode == "RGB"
+        assert np.asarray(img)[0, 0, 0] == 137  # 0.25 encoded
