@@ -1,0 +1,34 @@
+"""The examples run as a user runs them and write what their docstrings promise."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cavis.gl import available_backends
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.gl,
+    pytest.mark.skipif(not available_backends(), reason="no OpenGL library"),
+]
+
+
+def test_clouds_in_a_scene_orbits_36_frames_around_the_clouds(tmp_path):
+    import imageio.v3 as iio
+
+    run = subprocess.run([sys.executable, str(EXAMPLES / "clouds_in_a_scene.py"), str(tmp_path)],
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr
+    assert "sun pass computed 1 time(s)" in run.stdout
+    frames = iio.imread(tmp_path / "orbit.gif", index=None)[..., :3].astype(int)
+    assert frames.shape == (36, 320, 480, 3)
+    first = iio.imread(tmp_path / "frame_00.png")[..., :3].astype(int)
+    assert np.abs(first - frames[0]).mean() < 8  # the GIF's palette against the PNG
+    assert all(np.abs(frames[i] - frames[i + 1]).mean() > 0.5 for i in range(35))  # the camera moves
+    white = (first.min(axis=2) > 140) & (np.ptp(first, axis=2) < 25)  # grey to white, neither sky nor ground
+    assert 0.01 < white.mean() < 0.3  # clouds, lit, over ground and sky
