@@ -1,15 +1,46 @@
-"""Write files atomically: to a temporary name in the same folder, then rename.
+"""Write files atomically, and only where a file belongs.
 
-A reader never sees a half-written file, and a crash or a bad input leaves no
-output behind.
+:func:`atomic_path` writes to a temporary name in the same folder, then
+renames it onto the destination: a reader never sees a half-written file,
+and a crash or a bad input leaves no output behind. The rename would replace
+whatever stands at the destination, so outputs go only to regular files or
+new paths: :func:`check_output_file` and :func:`check_output_folder` refuse
+a device, FIFO, socket, folder (or file, for folders) or a symbolic link to
+one, and a parent path that is not a folder, before any work; the rename
+checks again. A symbolic link to a regular file is written through (the
+link's target is replaced).
+
+Temporary names carry the writing process's id
+(``.NAME.PID.RANDOM.partSUFFIX``), so the next write of the same file
+removes those left by a process that was killed.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import re
+import stat
 import tempfile
 from pathlib import Path
+
+from .errors import CavisError
+
+_KINDS = (
+    (stat.S_ISREG, "a file"),
+    (stat.S_ISDIR, "a folder"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISFIFO, "a FIFO"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def _kind(mode):
+    for test, name in _KINDS:
+        if test(mode):
+            return name
+    return "a special file"
 
 
 def _umask():
@@ -19,6 +50,121 @@ def _umask():
     return mask
 
 
+def _check_parents(path, what):
+    """Refuse a path whose nearest existing ancestor is not a folder."""
+    for parent in path.parents:
+        try:
+            mode = os.stat(parent).st_mode
+        except FileNotFoundError:
+            continue
+        except NotADirectoryError:
+            continue  # a deeper component is a file: the loop reaches it
+        except OSError as exc:
+            raise CavisError(f"{what} {str(path)!r}: cannot reach {str(parent)!r}: {exc.strerror}") from None
+        if not stat.S_ISDIR(mode):
+            raise CavisError(f"{what} {str(path)!r}: {str(parent)!r} is {_kind(mode)}, not a folder")
+        return
+
+
+def check_output_file(path, *, suffixes=None, what="output"):
+    """Refuse, in one line, an output file path that must not be written.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    suffixes : tuple of str, optional
+        Allowed file name suffixes (e.g. ``(".png",)``), checked case-insensitively.
+    what : str
+        How the message names the path (``"--out"``).
+
+    Raises
+    ------
+    CavisError
+        The path (or what a symbolic link there points to) exists and is not
+        a regular file, a symbolic link there points nowhere, a parent is not
+        a folder, or the suffix is not one of ``suffixes``.
+    """
+    path = Path(path)
+    if suffixes and path.suffix.lower() not in suffixes:
+        raise CavisError(f"{what} {str(path)!r}: the file name must end in {' or '.join(suffixes)}")
+    _check_parents(path, what)
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        if os.path.islink(path):
+            raise CavisError(f"{what} {str(path)!r} is a symbolic link to nothing; refusing to replace it") from None
+        return
+    except OSError as exc:
+        raise CavisError(f"{what} {str(path)!r}: {exc.strerror}") from None
+    if not stat.S_ISREG(mode):
+        link = " (through a symbolic link)" if os.path.islink(path) else ""
+        raise CavisError(f"{what} {str(path)!r} is {_kind(mode)}{link}; outputs are written only to regular files")
+
+
+def check_output_folder(path, *, what="output folder"):
+    """Refuse, in one line, an output folder path that is something else.
+
+    Raises
+    ------
+    CavisError
+        The path exists and is not a folder (a symbolic link to a folder is
+        fine), or a parent is not a folder.
+    """
+    path = Path(path)
+    _check_parents(path, what)
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        if os.path.islink(path):
+            raise CavisError(f"{what} {str(path)!r} is a symbolic link to nothing") from None
+        return
+    except OSError as exc:
+        raise CavisError(f"{what} {str(path)!r}: {exc.strerror}") from None
+    if not stat.S_ISDIR(mode):
+        raise CavisError(f"{what} {str(path)!r} is {_kind(mode)}, not a folder")
+
+
+def _alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale_parts(folder, stem=None):
+    """Remove temporary files of :func:`atomic_path` in ``folder`` whose writing process is gone.
+
+    Parameters
+    ----------
+    folder : str or os.PathLike
+    stem : str, optional
+        Only those of destinations named ``stem.*``.
+
+    Returns
+    -------
+    int
+        How many were removed.
+    """
+    pattern = re.compile(r"^\.(?P<stem>.+)\.(?P<pid>\d+)\.[^.]+\.part(\.[^.]*)?$")
+    removed = 0
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return 0
+    for entry in entries:
+        m = pattern.match(entry.name)
+        if not m or (stem is not None and m["stem"] != stem) or _alive(int(m["pid"])):
+            continue
+        with contextlib.suppress(OSError):
+            if entry.is_file(follow_symlinks=False):
+                os.unlink(entry.path)
+                removed += 1
+    return removed
+
+
 @contextlib.contextmanager
 def atomic_path(path, suffix=None):
     """Yield a temporary path beside ``path``; rename it onto ``path`` on success.
@@ -26,7 +172,8 @@ def atomic_path(path, suffix=None):
     Parameters
     ----------
     path : str or os.PathLike
-        Final destination.
+        Final destination: a new path or a regular file (a symbolic link to
+        one is written through).
     suffix : str, optional
         Suffix of the temporary name (defaults to that of ``path``, so writers
         that pick a format from the extension still work).
@@ -36,6 +183,14 @@ def atomic_path(path, suffix=None):
     pathlib.Path
         Where to write. Removed if the block raises.
 
+    Raises
+    ------
+    CavisError
+        The destination is not a regular file or a new path
+        (:func:`check_output_file`), before the block runs or at the rename;
+        or the block left the temporary file empty (a writer that failed
+        without saying so).
+
     Examples
     --------
     >>> import numpy as np
@@ -43,13 +198,20 @@ def atomic_path(path, suffix=None):
     ...     np.save(tmp, np.zeros(3))
     """
     path = Path(path)
+    check_output_file(path)
+    if os.path.islink(path):
+        path = Path(os.path.realpath(path))
     path.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale_parts(path.parent, path.stem)
     suffix = path.suffix if suffix is None else suffix
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".part" + suffix, dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.{os.getpid()}.", suffix=".part" + suffix, dir=path.parent)
     os.close(fd)
     tmp = Path(tmp)
     try:
         yield tmp
+        if not tmp.is_file() or tmp.stat().st_size == 0:
+            raise CavisError(f"writing {str(path)!r} produced no data; nothing was written")
+        check_output_file(path)
         # mkstemp makes the file private (0600): give it the mode a plain open() would
         os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)

@@ -17,11 +17,15 @@ Dask is optional: ``pip install 'cavis[dask]'``.
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
+import logging
 import os
+from pathlib import Path
 
 import numpy as np
 
-from .errors import CavisError
+from .errors import CavisError, CavisFailure
 from .pipeline import FrameSource, render_frame, scene_hash
 
 #: how long to try reaching a running scheduler
@@ -52,11 +56,15 @@ def _import_dask():
     return Client, LocalCluster, as_completed
 
 
-def _render_task(scene, cld_stack, timeline, out_dir, frame):
-    """Worker side: render one frame with this process's cached renderer."""
+def _render_task(scene, cld_stack, cld_digest, timeline, out_dir, frame):
+    """Worker side: render one frame with this process's cached renderer.
+
+    The cache is keyed by the scene, the clouds and the time line, so a
+    long-lived worker never renders one run's frame with another's clouds.
+    """
     from .render import make_renderer
 
-    key = (scene_hash(scene), timeline)
+    key = (scene_hash(scene), cld_digest, timeline)
     if key not in _WORKER_STATE:
         for renderer, _ in _WORKER_STATE.values():
             renderer.close()
@@ -66,12 +74,77 @@ def _render_task(scene, cld_stack, timeline, out_dir, frame):
     return render_frame(renderer, source, out_dir, frame, scene.render.exposure)
 
 
-def render_frames_on_dask(scene, cld_steps, timeline, out_dir, frames, *, workers=None,
-                          scheduler=None, progress=True):
-    """Render ``frames`` of the animation on a Dask cluster.
+def _check_address(scheduler):
+    """Refuse, in one line, a scheduler address Dask could not parse."""
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(scheduler)
+    if parts.scheme == "inproc":  # a scheduler in this process (tests, notebooks)
+        return
+    try:
+        port = parts.port
+    except ValueError:
+        port = None
+    if parts.scheme not in ("tcp", "tls", "ws", "wss") or not parts.hostname or port is None:
+        raise CavisError(f"--scheduler {scheduler!r}: expected an address like tcp://host:8786")
+
+
+@contextlib.contextmanager
+def _quiet_dask():
+    """Keep Dask's routine INFO and WARNING lines (cluster start and close) out of a run's output; errors still show."""
+    names = ("distributed", "distributed.worker", "distributed.nanny", "distributed.scheduler",
+             "distributed.core", "distributed.comm", "distributed.batched", "tornado.application")
+    loggers = [logging.getLogger(n) for n in names]
+    levels = [log.level for log in loggers]
+    for log in loggers:
+        log.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        for log, level in zip(loggers, levels):
+            log.setLevel(level)
+
+
+@contextlib.contextmanager
+def dask_client(*, workers=None, scheduler=None):
+    """A Dask client: to the running scheduler at ``scheduler``, or on a new ``LocalCluster`` of ``workers``.
+
+    Raises
+    ------
+    CavisError
+        Dask is missing, or the scheduler's address is malformed or cannot
+        be reached within :data:`CONNECT_TIMEOUT`.
+    """
+    Client, LocalCluster, _ = _import_dask()
+    if scheduler is not None:
+        _check_address(scheduler)
+    with _quiet_dask():
+        cluster = None
+        try:
+            if scheduler is not None:
+                try:
+                    client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+                except (OSError, TimeoutError) as exc:
+                    raise CavisError(f"cannot reach the Dask scheduler at {scheduler!r}: {exc}") from None
+            else:
+                cluster = LocalCluster(n_workers=workers or 2, threads_per_worker=1, processes=True,
+                                       dashboard_address=None, env=worker_env(workers or 2),
+                                       silence_logs=logging.ERROR)
+                client = Client(cluster)
+            with client:
+                yield client
+        finally:
+            if cluster is not None:
+                cluster.close()
+
+
+def render_frames_on_dask(client, scene, cld_steps, timeline, out_dir, frames, *, progress=True):
+    """Render ``frames`` of the animation on the cluster of ``client``.
 
     Parameters
     ----------
+    client : distributed.Client
+        From :func:`dask_client`.
     scene : cavis.scene.Scene
     cld_steps : list of numpy.ndarray
         Packed ``cld`` of every step (:func:`cavis.pipeline.simulate_cld`).
@@ -79,52 +152,41 @@ def render_frames_on_dask(scene, cld_steps, timeline, out_dir, frames, *, worker
     out_dir : pathlib.Path
     frames : list of int
         Frame indices to render.
-    workers : int, optional
-        Size of the ``LocalCluster`` to start (default 2) when no ``scheduler``.
-    scheduler : str, optional
-        Address of a running scheduler (``tcp://host:8786``).
     progress : bool
         Show a progress bar over all frames.
 
     Raises
     ------
-    CavisError
-        Dask is missing, the scheduler cannot be reached, or frames failed
-        twice (their indices are listed; all other frames are complete).
+    CavisFailure
+        Frames failed twice (their indices are listed; all other frames are complete).
+
+    Notes
+    -----
+    Task keys name the run: the scene, the clouds and the output folder, so
+    two runs on one cluster never share a task (a shared key would make
+    Dask hand the second run the first run's results and write nothing).
     """
     from tqdm import tqdm
 
-    Client, LocalCluster, as_completed = _import_dask()
-    cluster = None
-    try:
-        if scheduler is not None:
-            try:
-                client = Client(scheduler, timeout=CONNECT_TIMEOUT)
-            except (OSError, TimeoutError) as exc:
-                raise CavisError(f"cannot reach the Dask scheduler at {scheduler!r}: {exc}") from None
-        else:
-            cluster = LocalCluster(n_workers=workers or 2, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, env=worker_env(workers or 2))
-            client = Client(cluster)
-        with client:
-            stack = client.scatter(np.stack(cld_steps), broadcast=True)
-            token = scene_hash(scene)
-            futures = {
-                client.submit(_render_task, scene, stack, timeline, out_dir, f,
-                              key=f"cavis-frame-{token}-{f}", retries=1, pure=False): f
-                for f in frames
-            }
-            failed = {}
-            with tqdm(total=len(futures), desc="frames", unit="frame", disable=not progress) as bar:
-                for future in as_completed(futures):
-                    if future.status == "error":
-                        failed[futures[future]] = future.exception()
-                    bar.update()
-    finally:
-        if cluster is not None:
-            cluster.close()
+    _, _, as_completed = _import_dask()
+    cld = np.stack(cld_steps)
+    cld_digest = hashlib.sha256(cld.tobytes()).hexdigest()[:16]
+    run = hashlib.sha256(f"{scene_hash(scene)}:{cld_digest}:{Path(out_dir).resolve()}".encode()).hexdigest()[:16]
+    with _quiet_dask():
+        stack = client.scatter(cld, broadcast=True)
+        futures = {
+            client.submit(_render_task, scene, stack, cld_digest, timeline, out_dir, f,
+                          key=f"cavis-frame-{run}-{f}", retries=1, pure=False): f
+            for f in frames
+        }
+        failed = {}
+        with tqdm(total=len(futures), desc="frames", unit="frame", disable=not progress) as bar:
+            for future in as_completed(futures):
+                if future.status == "error":
+                    failed[futures[future]] = future.exception()
+                bar.update()
     if failed:
         first = min(failed)
-        raise CavisError(
+        raise CavisFailure(
             f"{len(failed)} frame(s) failed twice: {sorted(failed)}; first error (frame {first}): {failed[first]}"
         )

@@ -12,3 +12,10 @@ class CavisError(ValueError):
 
 class GLUnavailableError(CavisError, RuntimeError):
     """No usable OpenGL library: VTK would crash, so we refuse first."""
+
+
+class CavisFailure(RuntimeError):
+    """A failure of the program or its environment (not bad input), explained in one line.
+
+    The command line reports it as ``cavis: failed: ...`` with exit code 1.
+    """

@@ -5,16 +5,18 @@ time; with no GL library on the system it does not raise but segfaults when
 the first window is made. :func:`require_gl` looks for the libraries first,
 chooses the offscreen back end explicitly (which also silences VTK's "bad X
 server connection" warning), and raises :class:`~cavis.errors.GLUnavailableError`
-with the install command when nothing usable is there.
+with the install command when nothing usable is there. :func:`check_buffer_size`
+refuses a buffer larger than the GL context can render into (:func:`gl_limits`).
 """
 
 from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import functools
 import os
 
-from .errors import GLUnavailableError
+from .errors import CavisError, GLUnavailableError
 
 INSTALL_HINT = "apt-get install --no-install-recommends libosmesa6"
 _ENV = "VTK_DEFAULT_OPENGL_WINDOW"
@@ -82,3 +84,59 @@ def require_gl():
         os.environ[_ENV] = backends[0]
     os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
     return backends[0]
+
+
+#: the OpenGL limits read by :func:`gl_limits`: name -> GL enum
+_GL_LIMITS = {
+    "GL_MAX_RENDERBUFFER_SIZE": 0x84E8,
+    "GL_MAX_TEXTURE_SIZE": 0x0D33,
+    "GL_MAX_VIEWPORT_DIMS": 0x0D3A,
+}
+
+
+@functools.lru_cache(maxsize=1)
+def gl_limits():
+    """The buffer limits of this machine's OpenGL, read once from a 1 x 1 offscreen context.
+
+    Returns
+    -------
+    dict
+        GL limit name -> int (for ``GL_MAX_VIEWPORT_DIMS`` the smaller of the two).
+    """
+    import numpy as np
+
+    require_gl()
+    from vtkmodules.vtkRenderingCore import vtkRenderWindow
+    import vtkmodules.vtkRenderingOpenGL2  # noqa: F401  (the OpenGL window classes)
+
+    window = vtkRenderWindow()
+    window.SetOffScreenRendering(1)
+    window.SetSize(1, 1)
+    window.Initialize()
+    try:
+        state, out = window.GetState(), {}
+        for name, enum in _GL_LIMITS.items():
+            values = np.zeros(4, np.int32)
+            state.vtkglGetIntegerv(enum, values)
+            out[name] = int(values[:2].min() if name == "GL_MAX_VIEWPORT_DIMS" else values[0])
+        return out
+    finally:
+        window.Finalize()
+
+
+def check_buffer_size(width, height, what="buffer"):
+    """Refuse, in one line, a buffer larger than this OpenGL can render into.
+
+    Beyond these limits the framebuffer is incomplete and renders nothing (a
+    black image, no error), so the size is checked before any work.
+
+    Raises
+    ------
+    CavisError
+        ``width`` or ``height`` exceeds a limit of :func:`gl_limits`.
+    """
+    limits = gl_limits()
+    name = min(limits, key=limits.get)
+    if max(int(width), int(height)) > limits[name]:
+        raise CavisError(f"{what} of {int(width)}x{int(height)} pixels: this OpenGL renders at most "
+                         f"{limits[name]} pixels a side ({name})")

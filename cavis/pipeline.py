@@ -14,10 +14,18 @@ so motion is smooth even with few automaton steps.
 Files
 -----
 ``DIR/frames/frame_00000.png`` ... (sRGB PNG), written to a temporary name and
-renamed, so a file that exists is complete: a rerun skips those frames.
-``DIR/cavis-render.json`` records a hash of the scene so that a rerun with
-another scene is refused instead of mixing frames. ``DIR/animation.mp4`` (or
-``.gif``) is assembled from the frames at the end.
+renamed. A rerun skips the frames already complete: regular files that are
+whole PNGs of the scene's image size (:func:`frame_done`); anything else is
+rendered again. ``DIR/cavis-render.json`` records a hash of the scene and the
+image size so that a rerun with another scene is refused instead of mixing
+frames. ``DIR/animation.mp4`` (or ``.gif``) is assembled from the frames at
+the end. A run holds the folder locked (:mod:`cavis.lock`): a second run
+into it is refused, and temporary files found there are a dead run's and
+are removed.
+
+Everything that can be checked is checked before the folder is touched:
+options, the output path, the GL limits and the renderer, the Dask
+scheduler; nothing is created for a run that is refused.
 """
 
 from __future__ import annotations
@@ -25,13 +33,16 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .atomic import atomic_path
+from .atomic import atomic_path, check_output_folder, remove_stale_parts
 from .errors import CavisError
+from .lock import locked_folder
 from .scene import scene_to_dict
 
 MANIFEST = "cavis-render.json"
@@ -166,22 +177,57 @@ def frame_path(out_dir, frame):
     return Path(out_dir) / "frames" / f"frame_{frame:05d}.png"
 
 
-def _check_manifest(out_dir, digest, overwrite):
+#: the first bytes of every PNG, and its closing chunk (length 0, IEND, CRC)
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+_PNG_END = b"\x00\x00\x00\x00IEND\xaeB`\x82"
+
+
+def frame_done(path, width, height):
+    """Whether ``path`` is a complete frame: a regular file holding a whole PNG of ``width`` x ``height``.
+
+    Reads the signature, the size in the header chunk and the closing chunk
+    (a truncated or foreign file fails), not the pixels.
+    """
+    try:
+        if not stat.S_ISREG(os.stat(path).st_mode):  # before open: a FIFO would block it
+            return False
+        with open(path, "rb") as fh:
+            head = fh.read(24)
+            fh.seek(-len(_PNG_END), os.SEEK_END)
+            tail = fh.read()
+    except OSError:
+        return False
+    return (head[:8] == _PNG_SIGNATURE and head[12:16] == b"IHDR"
+            and int.from_bytes(head[16:20], "big") == width and int.from_bytes(head[20:24], "big") == height
+            and tail == _PNG_END)
+
+
+def _check_frame_paths(out_dir, n_frames):
+    """Refuse a frame path that is taken by something other than a file (a folder, a FIFO ...)."""
+    frames = Path(out_dir) / "frames"
+    check_output_folder(frames, what="frames folder")
+    if not frames.is_dir():
+        return
+    for entry in os.scandir(frames):
+        if entry.name.startswith("frame_") and entry.name.endswith(".png") and not entry.is_file(follow_symlinks=False):
+            raise CavisError(f"{entry.path!r} is not a frame file (a folder or special file); remove it first")
+
+
+def _check_manifest(out_dir, digest, size, overwrite):
     path = Path(out_dir) / MANIFEST
     if path.exists():
         try:
-            old = json.loads(path.read_text()).get("scene_hash")
-        except (OSError, ValueError):
+            old = json.loads(path.read_text())
+        except (OSError, ValueError, UnicodeDecodeError):
             old = None
-        if old != digest:
+        if not isinstance(old, dict) or old.get("scene_hash") != digest:
             if not overwrite:
-                raise CavisError(
-                    f"{str(out_dir)!r} holds frames of another scene; use --overwrite or another --out"
-                )
+                what = "frames of another scene" if isinstance(old, dict) else f"a {MANIFEST} that is not cavis's"
+                raise CavisError(f"{str(out_dir)!r} holds {what}; use --overwrite or another --out")
             for png in (Path(out_dir) / "frames").glob("frame_*.png"):
                 png.unlink()
     with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps({"scene_hash": digest}) + "\n")
+        tmp.write_text(json.dumps({"scene_hash": digest, "width": size[0], "height": size[1]}) + "\n")
 
 
 def write_video(out_dir, n_frames, fps, fmt="mp4"):
@@ -219,7 +265,7 @@ def write_video(out_dir, n_frames, fps, fmt="mp4"):
 
 
 def render_frame(renderer, source, out_dir, frame, exposure):
-    """Render one frame and write it atomically (skipped if already complete).
+    """Render one frame and write it atomically.
 
     Returns
     -------
@@ -228,9 +274,7 @@ def render_frame(renderer, source, out_dir, frame, exposure):
     """
     from .render.image import write_png
 
-    path = frame_path(out_dir, frame)
-    if not path.exists():
-        write_png(path, renderer.render(source.metaballs(frame)), exposure=exposure)
+    write_png(frame_path(out_dir, frame), renderer.render(source.metaballs(frame)), exposure=exposure)
     return frame
 
 
@@ -267,6 +311,18 @@ def render_frames(renderer, source, out_dir, frames, exposure):
             pending.result()
 
 
+def _todo(out_dir, n_frames, digest, size, overwrite):
+    """Whether a run would render anything, judged without touching the folder (the manifest is checked again under the lock)."""
+    path = Path(out_dir) / MANIFEST
+    try:
+        same = json.loads(path.read_text()).get("scene_hash") == digest
+    except (OSError, ValueError, UnicodeDecodeError, AttributeError):
+        same = False
+    if not same:
+        return True
+    return any(not frame_done(frame_path(out_dir, f), *size) for f in range(n_frames))
+
+
 def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=True,
                      overwrite=False, renderer=None, workers=None, scheduler=None):
     """Render the scene's animation into ``out_dir``; skip frames already there.
@@ -297,6 +353,8 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
         ``frames`` (paths), ``rendered`` (how many were rendered now, the rest
         were already complete), ``video`` (path or None).
     """
+    import contextlib
+
     from tqdm import tqdm
 
     from .render import make_renderer
@@ -305,29 +363,49 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
         raise CavisError(f"unknown video format {video!r} (known: {', '.join(VIDEO_FORMATS)})")
     if workers is not None and workers < 1:
         raise CavisError(f"--workers must be >= 1, got {workers}")
+    if n_frames is not None and n_frames < 1:
+        raise CavisError(f"--frames must be >= 1, got {n_frames}")
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    _check_manifest(out_dir, scene_hash(scene), overwrite)
     timeline = Timeline.from_scene(scene, n_frames)
-    for stale in (out_dir / "frames").glob(".frame_*.part.png"):
-        stale.unlink()  # left by a run killed while writing
-    todo = [f for f in range(timeline.n_frames) if not frame_path(out_dir, f).exists()]
-    if todo and (workers is not None or scheduler is not None):
-        from .distributed import render_frames_on_dask
+    size = (scene.camera.width, scene.camera.height)
+    digest = scene_hash(scene)
+    check_output_folder(out_dir)
+    _check_frame_paths(out_dir, timeline.n_frames)
+    on_dask = workers is not None or scheduler is not None
+    client = None
+    with contextlib.ExitStack() as stack:
+        # what can fail goes first: the renderer (GL limits) or the cluster, then the folder
+        if _todo(out_dir, timeline.n_frames, digest, size, overwrite):
+            if on_dask:
+                from .distributed import dask_client
 
-        render_frames_on_dask(scene, simulate_cld(scene, timeline.last_step), timeline, out_dir, todo,
-                              workers=workers, scheduler=scheduler, progress=progress)
-    elif todo:
-        source = FrameSource(scene, simulate_cld(scene, timeline.last_step), timeline)
-        own = renderer is None
-        renderer = make_renderer(scene) if own else renderer
-        try:
+                client = stack.enter_context(dask_client(workers=workers, scheduler=scheduler))
+            elif renderer is None:
+                renderer = stack.enter_context(make_renderer(scene))
+        stack.enter_context(locked_folder(out_dir))
+        _check_manifest(out_dir, digest, size, overwrite)
+        (out_dir / "frames").mkdir(exist_ok=True)
+        for folder in (out_dir, out_dir / "frames"):  # a dead run's temporary files: we hold the lock
+            remove_stale_parts(folder)
+        for stale in (out_dir / "frames").glob(".frame_*.part.png"):
+            stale.unlink()
+        todo = [f for f in range(timeline.n_frames) if not frame_done(frame_path(out_dir, f), *size)]
+        if todo and on_dask and client is None:  # frames went missing since the first look
+            from .distributed import dask_client
+
+            client = stack.enter_context(dask_client(workers=workers, scheduler=scheduler))
+        if todo and not on_dask and renderer is None:
+            renderer = stack.enter_context(make_renderer(scene))
+        if todo and on_dask:
+            from .distributed import render_frames_on_dask
+
+            render_frames_on_dask(client, scene, simulate_cld(scene, timeline.last_step), timeline, out_dir, todo,
+                                  progress=progress)
+        elif todo:
+            source = FrameSource(scene, simulate_cld(scene, timeline.last_step), timeline)
             render_frames(renderer, source, out_dir, tqdm(todo, desc="frames", unit="frame", disable=not progress),
-                           scene.render.exposure)
-        finally:
-            if own:
-                renderer.close()
-    path = write_video(out_dir, timeline.n_frames, timeline.fps, video)
+                          scene.render.exposure)
+        path = write_video(out_dir, timeline.n_frames, timeline.fps, video)
     return {
         "frames": [frame_path(out_dir, f) for f in range(timeline.n_frames)],
         "rendered": len(todo),

@@ -9,6 +9,17 @@ from cavis.atomic import atomic_path
 from cavis.errors import CavisError, GLUnavailableError
 
 
+@pytest.fixture(autouse=True)
+def _keep_the_gl_choice():
+    """require_gl writes its choice into the environment: put back what this process had."""
+    before = os.environ.get("VTK_DEFAULT_OPENGL_WINDOW")
+    yield
+    if before is None:
+        os.environ.pop("VTK_DEFAULT_OPENGL_WINDOW", None)
+    else:
+        os.environ["VTK_DEFAULT_OPENGL_WINDOW"] = before
+
+
 def test_atomic_path_renames_on_success(tmp_path):
     target = tmp_path / "sub" / "out.txt"
     with atomic_path(target) as tmp:
@@ -80,3 +91,24 @@ def test_import_cavis_needs_no_vtk():
 
     code = "import sys, cavis, cavis.scene, cavis.cli; sys.exit('vtk' in sys.modules or 'pyvista' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0
+
+
+def test_buffers_beyond_the_gl_limits_are_refused_before_a_window_is_made(monkeypatch):
+    """The limits are read from the context: a GL smaller than the scene's bound refuses in one line."""
+    import cavis.gl
+    from cavis.errors import CavisError
+    from cavis.scene import default_scene
+
+    if not cavis.gl.available_backends():
+        pytest.skip("no OpenGL library")
+    limits = cavis.gl.gl_limits()
+    assert min(limits.values()) >= 1024  # read from a real context
+    monkeypatch.setattr(cavis.gl, "gl_limits", lambda: {**limits, "GL_MAX_RENDERBUFFER_SIZE": 256})
+    from cavis.render.vtk_billboard import VTKBillboardRenderer
+
+    with pytest.raises(CavisError, match=r"image of 400x300 pixels: .* at most 256 pixels a side \(GL_MAX_RENDERBUFFER_SIZE\)"):
+        VTKBillboardRenderer(default_scene())
+    sun = default_scene().replace(**{"camera.width": 100, "camera.height": 80, "render.sun_pass": "paper",
+                                     "render.sun_resolution": 512})
+    with pytest.raises(CavisError, match="render.sun_resolution"):
+        VTKBillboardRenderer(sun)

@@ -6,7 +6,7 @@ import time
 
 import pytest
 
-from cavis.errors import CavisError
+from cavis.errors import CavisError, CavisFailure
 from cavis.pipeline import frame_path, render_animation
 
 from test_pipeline import small_scene
@@ -75,7 +75,7 @@ def test_a_failing_frame_is_retried_once_then_reported(tmp_path, monkeypatch):
 
     monkeypatch.setattr(cd, "render_frame", flaky)
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
-        with pytest.raises(CavisError, match=r"failed twice: \[3\].*GPU on fire"):
+        with pytest.raises(CavisFailure, match=r"failed twice: \[3\].*GPU on fire"):
             render_animation(scene(), tmp_path, video="none", progress=False,
                              scheduler=cluster.scheduler_address)
     assert calls.count(3) == 2

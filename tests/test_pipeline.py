@@ -173,6 +173,7 @@ def test_cli_reports_a_refused_output_folder_in_one_line(tmp_path, capsys):
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")
     scene = Path(__file__).resolve().parents[1] / "examples" / "scene.toml"
-    assert main(["render", str(scene), "--out", str(blocker / "out"), "--frames", "1", "--no-progress"]) == 1
+    assert main(["render", str(scene), "--out", str(blocker / "out"), "--frames", "1", "--no-progress"]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.startswith("cavis: error: ") and "Not a directory" in err and "\n" not in err
+    assert err.startswith("cavis: error: ") and "is a file, not a folder" in err and "\n" not in err
+    assert blocker.read_text() == "not a folder"

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..atomic import atomic_path
 from ..errors import CavisError
-from ..gl import require_gl
+from ..gl import check_buffer_size, require_gl
 from .palette import BACKGROUND
 
 
@@ -39,12 +39,13 @@ def new_plotter(shape=(1, 1), panel_size=(400, 300), *, off_screen=True):
     require_gl()
     import pyvista as pv
 
+    rows, cols = shape
+    check_buffer_size(cols * width, rows * height, f"a view of {rows} x {cols} panels of {width} x {height}:")
     theme = copy.deepcopy(pv.global_theme)
     theme.multi_samples = 0
     theme.anti_aliasing = None
     theme.background = np.array(BACKGROUND) / 255
     theme.font.color = "black"
-    rows, cols = shape
     return pv.Plotter(
         off_screen=off_screen,
         shape=(rows, cols),

@@ -2,9 +2,14 @@
 
 Each verb lives in its own module of this package and exposes
 ``add_parser(subparsers)`` (which registers the verb and sets ``func``) and
-the function it registers, ``run(args) -> int``. Bad input raises
-:class:`cavis.errors.CavisError`; :func:`main` prints it as one line on stderr
-and exits with code 2.
+the function it registers, ``run(args) -> int``.
+
+Exit codes: bad input raises :class:`cavis.errors.CavisError`, which
+:func:`main` prints as one line on stderr (``cavis: error: ...``) with exit
+code 2. Any other exception is a failure of the program or the system (a
+full disk, a GL failure, a bug): one line ``cavis: failed: ...`` with the
+hint to rerun with ``--debug``, exit code 1; with ``--debug`` the traceback
+is printed instead. Ctrl-C exits with 130.
 """
 
 from __future__ import annotations
@@ -25,6 +30,8 @@ def build_parser():
         prog="cavis",
         description="Cloud simulation with a cellular automaton, and its visualisation.",
     )
+    parser.add_argument("--debug", action="store_true",
+                        help="on a failure, print the traceback instead of a one-line summary")
     sub = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
     for name in VERBS:
         try:
@@ -50,14 +57,22 @@ def main(argv=None):
     try:
         return int(args.func(args) or 0)
     except CavisError as exc:
-        print(f"cavis: error: {exc}", file=sys.stderr)
+        print(f"cavis: error: {_one_line(exc)}", file=sys.stderr)
         return 2
-    except OSError as exc:  # the system refused: full disk, a file where a folder should be, ...
-        print(f"cavis: error: {exc}", file=sys.stderr)
-        return 1
     except KeyboardInterrupt:
         print("cavis: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:
+        if args.debug:
+            raise
+        print(f"cavis: failed: {type(exc).__name__}: {_one_line(exc)} "
+              f"(rerun with 'cavis --debug {args.verb} ...' for the traceback)", file=sys.stderr)
+        return 1
+
+
+def _one_line(exc):
+    """The exception's message on one line."""
+    return " ".join(str(exc).split()) or type(exc).__name__
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -6,6 +6,8 @@ import argparse
 import os
 from pathlib import Path
 
+from ..atomic import check_output_file
+from ..automaton.rules import MAX_T_EXT
 from ..errors import CavisError
 from ..scene import BOUNDARIES, default_scene, load_scene
 
@@ -120,11 +122,11 @@ def run(args):
     if args.boundary is not None and args.boundary not in BOUNDARIES:
         raise CavisError(f"unknown boundary {args.boundary!r} (known: {', '.join(BOUNDARIES)})")
     out = Path(args.out)
-    if out.is_dir():
-        raise CavisError(f"--out {str(out)!r} is a directory")
+    check_output_file(out, suffixes=(".npz",), what="--out")
     series = None
     if every is not None:
         series = Path(args.series) if args.series else out.with_name(out.name.removesuffix(".npz") + ".series.npz")
+        check_output_file(series, suffixes=(".npz",), what="--series")
         if series.resolve() == out.resolve():
             raise CavisError("--series must differ from --out")
     elif args.series:
@@ -140,8 +142,8 @@ def run(args):
     else:
         shape = tuple(scene.lattice.shape)
     effective_t_ext = t_ext if t_ext is not None else (scene.lattice.t_ext if scene else 0)
-    if effective_t_ext < 0 or effective_t_ext > 65535:
-        raise CavisError(f"--t-ext must be in [0, 65535], got {effective_t_ext}")
+    if not 0 <= effective_t_ext <= MAX_T_EXT:
+        raise CavisError(f"--t-ext must be in [0, {MAX_T_EXT}], got {effective_t_ext}")
     _check_memory(
         shape,
         effective_t_ext,

@@ -12,7 +12,11 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from ..atomic import check_output_file, check_output_folder
 from ..errors import CavisError
+
+#: the files written into DIR
+OUTPUTS = ("stats.csv", "cloud_sizes.csv", "timeseries.png", "size_distribution.png")
 
 
 def add_parser(sub):
@@ -35,6 +39,10 @@ def run(args):
     from ..analysis.stats import series_statistics, statistics, write_csv, write_sizes_csv
     from ..scene import default_scene, load_scene
 
+    out = Path(args.out)
+    check_output_folder(out, what="--out")
+    for file_name in OUTPUTS:
+        check_output_file(out / file_name, what="--out")
     scene = load_scene(args.scene) if args.scene else default_scene()
     geometry = dict(radius=scene.metaball.radius, spacing=scene.lattice.spacing, origin=scene.lattice.origin)
     name = Path(args.scene).name if args.scene else "built-in paper scene"
@@ -61,7 +69,6 @@ def run(args):
                 bar.update(step - bar.n)
 
             stats = statistics(automaton, args.steps, every=args.every, callback=advance, **geometry)
-    out = Path(args.out)
     write_csv(stats, out / "stats.csv")
     write_sizes_csv(stats, out / "cloud_sizes.csv")
     plot_timeseries(stats, out / "timeseries.png", title=name)

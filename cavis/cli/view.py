@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from ..atomic import check_output_file
 from ..errors import CavisError
 
 
@@ -74,10 +75,17 @@ def run(args):
     """Run ``cavis view``."""
     from ..automaton.io import load_series, load_state
 
+    from ..analysis.series import ANIMATION_SUFFIXES
+
     spacing, origin, radius = _geometry(args)
     panel_size = _panel_size(args.panel_size)
     if args.out is None and not os.environ.get("DISPLAY"):
         raise CavisError("no display for a window: give --out FILE")
+    if args.out is not None:
+        check_output_file(args.out, suffixes=(".png", *ANIMATION_SUFFIXES) if args.series else (".png",),
+                          what="--out")
+    for path in _vti_paths(args):
+        check_output_file(path, suffixes=(".vti",), what="--vti")
     if args.series:
         return _run_series(args, load_series(args.state), spacing, origin, panel_size)
     state = load_state(args.state)
@@ -125,21 +133,24 @@ def _run_series(args, series, spacing, origin, panel_size):
     return 0
 
 
+def _vti_paths(args):
+    """The files ``--vti`` writes: the lattice, and with ``--iso`` the density beside it."""
+    if not args.vti:
+        return []
+    path = Path(args.vti)
+    return [path] + ([path.with_name(f"{path.stem}_density.vti")] if args.iso else [])
+
+
 def _save_vti(state, args, radius, spacing, origin):
     from ..analysis.convert import density_image, lattice_grid
-    from ..atomic import atomic_path
+    from ..analysis.files import write_vti
 
-    path = Path(args.vti)
-    if path.suffix.lower() != ".vti":
-        raise CavisError(f"--vti must name a .vti file, got {args.vti!r}")
-    with atomic_path(path) as tmp:
-        lattice_grid(state, spacing=spacing, origin=origin).save(tmp)
-    print(f"wrote {path}")
+    paths = _vti_paths(args)
+    write_vti(lattice_grid(state, spacing=spacing, origin=origin), paths[0])
+    print(f"wrote {paths[0]}")
     if args.iso:
         from ..metaball import MetaballSet
 
         metaballs = MetaballSet.from_lattice(state["cld"], radius, spacing=spacing, origin=origin)
-        density_path = path.with_name(f"{path.stem}_density.vti")
-        with atomic_path(density_path) as tmp:
-            density_image(metaballs, args.samples_per_cell).save(tmp)
-        print(f"wrote {density_path}")
+        write_vti(density_image(metaballs, args.samples_per_cell), paths[1])
+        print(f"wrote {paths[1]}")

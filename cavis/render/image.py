@@ -111,6 +111,10 @@ def write_png(path, linear, exposure=1.0):
     import imageio.v3 as iio
 
     pixels = to_srgb8(linear, exposure)
+    # encoded in memory, then written in one call: a full disk is one OSError, and no
+    # half-closed image plugin is left to complain when it is collected
+    # (zlib level 3: half the time of the default 6 for files ~20 % larger)
+    data = iio.imwrite("<bytes>", pixels, extension=".png", compress_level=3, pnginfo=_png_colour_chunks())
     with atomic_path(path, suffix=".png") as tmp:
-        # zlib level 3: half the time of the default 6 for files ~20 % larger
-        iio.imwrite(tmp, pixels, extension=".png", compress_level=3, pnginfo=_png_colour_chunks())
+        with open(tmp, "wb") as fh:
+            fh.write(data)

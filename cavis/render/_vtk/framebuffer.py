@@ -21,10 +21,9 @@ from __future__ import annotations
 import numpy as np
 
 from ...errors import CavisError
-from ...gl import require_gl
+from ...gl import check_buffer_size, require_gl
 
 FRAMEBUFFERS = ("float32", "uint8")
-
 
 class OffscreenTarget:
     """One offscreen window rendering into a float or 8-bit colour texture.
@@ -78,6 +77,7 @@ class OffscreenTarget:
         width, height = int(width), int(height)
         if width < 1 or height < 1:
             raise CavisError(f"buffer size must be >= 1 pixel, got {width}x{height}")
+        check_buffer_size(width, height)
         if self._buffer is None or self._buffer.shape[:2] != (height, width):
             self.window.SetSize(width, height)
             self._buffer = np.empty((height, width, 4), np.float32)

@@ -37,6 +37,7 @@ from ..sunpass import sun_light as numpy_sun_light
 from .actor import BillboardActor
 from .blending import CLEAR_COLORS
 from .camera import set_eye
+from ...gl import check_buffer_size
 from .framebuffer import OffscreenTarget
 from .sunpass import GPUSunPass
 
@@ -178,6 +179,10 @@ class VTKBillboardRenderer:
     """
 
     def __init__(self, scene):
+        check_buffer_size(scene.camera.width, scene.camera.height, "camera: an image")
+        if scene.render.sun_pass != "exact":
+            check_buffer_size(scene.render.sun_resolution, scene.render.sun_resolution,
+                              "render.sun_resolution: a sun view")
         self.scene = scene
         self.camera = EyeCamera.from_scene(scene.camera)
         _, directions = self.camera.rays()

@@ -1,0 +1,87 @@
+"""VTK files written so that a failure is seen: the writer's status, its errors, and the file read back.
+
+VTK's writers print their errors and go on; a full disk leaves a truncated
+file and a zero exit. :func:`write_vti` captures the writer's error
+messages, checks its return status, reads the file back and compares it
+with what was meant, all on a temporary name, before the rename.
+"""
+
+from __future__ import annotations
+
+import contextlib
+
+from ..atomic import atomic_path
+from ..errors import CavisFailure
+
+
+@contextlib.contextmanager
+def _quiet_vtk():
+    """VTK's own printing of errors off for the block (the pipeline's executive reports a failed writer too)."""
+    from vtkmodules.vtkCommonCore import vtkObject
+
+    shown = vtkObject.GetGlobalWarningDisplay()
+    vtkObject.GlobalWarningDisplayOff()
+    try:
+        yield
+    finally:
+        vtkObject.SetGlobalWarningDisplay(shown)
+
+
+def _first_line(messages):
+    text = " ".join(" ".join(messages).split())
+    return text[:300] if text else "no message"
+
+
+def write_vti(image, path):
+    """Write a ``pyvista.ImageData`` (or ``vtkImageData``) to the ``.vti`` file ``path``, atomically and checked.
+
+    Parameters
+    ----------
+    image : pyvista.ImageData
+    path : str or os.PathLike
+
+    Raises
+    ------
+    CavisFailure
+        The writer failed (e.g. a full disk) or the file read back differs;
+        nothing is left at ``path`` or beside it.
+    """
+    from vtkmodules.util.misc import calldata_type
+    from vtkmodules.util.vtkConstants import VTK_STRING
+    from vtkmodules.vtkCommonMisc import vtkErrorCode
+    from vtkmodules.vtkIOXML import vtkXMLImageDataReader, vtkXMLImageDataWriter
+
+    def observe(obj):
+        errors = []
+
+        @calldata_type(VTK_STRING)
+        def on_error(_caller, _event, message):
+            errors.append(message)
+
+        obj.AddObserver("ErrorEvent", on_error)
+        obj.AddObserver("WarningEvent", on_error)
+        return errors
+
+    with atomic_path(path) as tmp, _quiet_vtk():
+        writer = vtkXMLImageDataWriter()
+        errors = observe(writer)
+        writer.SetFileName(str(tmp))
+        writer.SetInputData(image)
+        writer.SetDataModeToAppended()
+        writer.SetCompressorTypeToZLib()
+        ok = writer.Write()
+        if ok != 1 or errors or writer.GetErrorCode():
+            if writer.GetErrorCode():
+                errors.insert(0, vtkErrorCode.GetStringFromErrorCode(writer.GetErrorCode()))
+            raise CavisFailure(f"writing {str(path)!r} failed: {_first_line(errors)}")
+        reader = vtkXMLImageDataReader()
+        read_errors = observe(reader)
+        reader.SetFileName(str(tmp))
+        reader.Update()
+        back = reader.GetOutput()
+        same = (not read_errors and back.GetDimensions() == image.GetDimensions()
+                and back.GetPointData().GetNumberOfArrays() == image.GetPointData().GetNumberOfArrays()
+                and back.GetCellData().GetNumberOfArrays() == image.GetCellData().GetNumberOfArrays())
+        if not same:
+            raise CavisFailure(f"writing {str(path)!r} failed: the file does not read back "
+                               f"({_first_line(read_errors)})")
