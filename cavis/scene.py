@@ -3,7 +3,9 @@
 A scene is loaded from TOML (:func:`load_scene`) or built in Python; the
 built-in default is the paper's scene (:func:`default_scene`). Loading
 validates everything before any work starts: unknown keys, wrong types,
-NaN or infinite numbers, probabilities outside [0, 1] and impossible sizes
+NaN or infinite numbers, probabilities outside [0, 1], impossible sizes and
+values beyond the bounds of :mod:`cavis.limits` (too many frames or steps,
+a radius too large for the lattice, buffers beyond this machine's memory)
 raise :class:`~cavis.errors.CavisError` with a one-line message that names
 the offending key.
 
@@ -28,12 +30,26 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import reprlib
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import get_args, get_origin, get_type_hints
 
 from .errors import CavisError
+from .limits import (
+    IMAGE_BYTES_PER_PIXEL,
+    MAX_COORDINATE,
+    MAX_FRAMES,
+    MAX_IMAGE_SIDE,
+    MAX_RADIUS_CELLS,
+    MAX_SCENE_BYTES,
+    MAX_STEPS,
+    SUN_BYTES_PER_PIXEL,
+    TEXTURE_BYTES_PER_TEXEL,
+    check_input_file,
+    check_memory,
+)
 
 BOUNDARIES = ("zero", "periodic-xy")
 
@@ -338,20 +354,30 @@ class Scene:
 # --------------------------------------------------------------------------
 # loading from plain data
 # --------------------------------------------------------------------------
+_REPR = reprlib.Repr()
+_REPR.maxstring = _REPR.maxother = 40
+_REPR.maxlevel = 2
+
+
+def _shown(value):
+    """A short repr of ``value`` for a message (long strings and deep lists cut with "...")."""
+    return _REPR.repr(value)
+
+
 def _fail(where, message):
     raise CavisError(f"scene: {where}: {message}")
 
 
 def _number(value, where, kind=float):
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        _fail(where, f"expected a number, got {value!r}")
+        _fail(where, f"expected a number, got {_shown(value)}")
     if kind is int:
         if isinstance(value, float) and not value.is_integer():
-            _fail(where, f"expected an integer, got {value!r}")
+            _fail(where, f"expected an integer, got {_shown(value)}")
         return int(value)
     value = float(value)
     if not math.isfinite(value):
-        _fail(where, f"must be finite, got {value!r}")
+        _fail(where, f"must be finite, got {_shown(value)}")
     return value
 
 
@@ -368,7 +394,7 @@ def _convert(value, hint, where):
         return _convert(value, inner[0], where)
     if hint is bool:
         if not isinstance(value, bool):
-            _fail(where, f"expected true or false, got {value!r}")
+            _fail(where, f"expected true or false, got {_shown(value)}")
         return value
     if hint is float:
         return _number(value, where)
@@ -376,11 +402,11 @@ def _convert(value, hint, where):
         return _number(value, where, int)
     if hint is str:
         if not isinstance(value, str):
-            _fail(where, f"expected a string, got {value!r}")
+            _fail(where, f"expected a string, got {_shown(value)}")
         return value
     if origin is tuple:
         if not isinstance(value, (list, tuple)):
-            _fail(where, f"expected a list, got {value!r}")
+            _fail(where, f"expected a list, got {_shown(value)}")
         if len(args) == 2 and args[1] is Ellipsis:
             return tuple(_convert(v, args[0], f"{where}[{i}]") for i, v in enumerate(value))
         if len(value) != len(args):
@@ -395,12 +421,12 @@ def _from_dict(cls, data, where):
     if cls is ControlPoint and isinstance(data, dict) and "keyframes" not in data:
         data = {"keyframes": [data]}  # a static point
     if not isinstance(data, dict):
-        _fail(where, f"expected a table, got {data!r}")
+        _fail(where, f"expected a table, got {_shown(data)}")
     hints = get_type_hints(cls)
     names = [f.name for f in dataclasses.fields(cls)]
     unknown = sorted(set(data) - set(names))
     if unknown:
-        _fail(where, f"unknown key {unknown[0]!r} (known: {', '.join(names)})")
+        _fail(where, f"unknown key {_shown(unknown[0])} (known: {', '.join(names)})")
     kwargs = {k: _convert(v, hints[k], f"{where}.{k}" if where else k) for k, v in data.items()}
     return cls(**kwargs)
 
@@ -432,6 +458,29 @@ def scene_from_dict(data):
     return scene
 
 
+def _read_scene_text(path):
+    """Return the text of the scene file ``path``.
+
+    Refused in one line unless it is a regular file (checked before it is
+    opened) of at most :data:`~cavis.limits.MAX_SCENE_BYTES` in UTF-8.
+    """
+    size = check_input_file(path, "scene")
+    if size > MAX_SCENE_BYTES:
+        raise CavisError(
+            f"scene {str(path)!r} is {size / 2**20:.3g} MiB, larger than the {MAX_SCENE_BYTES // 2**20} MiB a scene may be"
+        )
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise CavisError(f"cannot read scene {str(path)!r}: {exc.strerror}") from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise CavisError(
+            f"scene {str(path)!r} is not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})"
+        ) from None
+
+
 def load_scene(path):
     """Load and validate a scene from a TOML file.
 
@@ -442,16 +491,23 @@ def load_scene(path):
     Returns
     -------
     Scene
+
+    Raises
+    ------
+    CavisError
+        A missing file, one that is not a regular file (a FIFO would block
+        the read), larger than :data:`~cavis.limits.MAX_SCENE_BYTES`, not
+        UTF-8, not TOML or nested too deeply to parse, and every bad value
+        (:func:`validate`).
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise CavisError(f"cannot read scene {str(path)!r}: {exc.strerror}") from None
+    text = _read_scene_text(path)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise CavisError(f"scene {str(path)!r} is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise CavisError(f"scene {str(path)!r} is nested too deeply to parse") from None
     return scene_from_dict(data)
 
 
@@ -492,41 +548,75 @@ def _probability(p, where):
     _check(0.0 <= p <= 1.0, where, f"probability must be in [0, 1], got {p!r}")
 
 
-def validate(scene):
-    """Check every value of ``scene``; raise :class:`CavisError` on the first bad one."""
-    _finite_all(scene, "")
-    lat = scene.lattice
+def _check_lattice(lat):
+    from .automaton import estimate_bytes  # cavis.automaton imports this module: import late
+    from .automaton.rules import MAX_T_EXT
+
     _check(all(n >= 1 for n in lat.shape), "lattice.shape", f"sizes must be >= 1, got {list(lat.shape)}")
-    _check(lat.spacing > 0, "lattice.spacing", f"must be > 0, got {lat.spacing}")
-    _check(lat.t_ext >= 0, "lattice.t_ext", f"must be >= 0, got {lat.t_ext}")
-    _check(lat.boundary in BOUNDARIES, "lattice.boundary", f"unknown boundary {lat.boundary!r} (known: {', '.join(BOUNDARIES)})")
-    for i, p in enumerate(scene.seeding.background):
+    _check(0 < lat.spacing <= MAX_COORDINATE, "lattice.spacing", f"must be in (0, {MAX_COORDINATE:g}], got {lat.spacing:g}")
+    for i, x in enumerate(lat.origin):
+        _check(abs(x) <= MAX_COORDINATE, f"lattice.origin[{i}]", f"must be in [-{MAX_COORDINATE:g}, {MAX_COORDINATE:g}], got {x:g}")
+    _check(0 <= lat.t_ext <= MAX_T_EXT, "lattice.t_ext", f"must be in [0, {MAX_T_EXT}], got {lat.t_ext}")
+    _check(lat.boundary in BOUNDARIES, "lattice.boundary", f"unknown boundary {_shown(lat.boundary)} (known: {', '.join(BOUNDARIES)})")
+    nx, ny, nz = lat.shape
+    check_memory(estimate_bytes(lat.shape, lat.t_ext), f"scene: lattice.shape: a {nx}x{ny}x{nz} lattice (T_ext {lat.t_ext})")
+
+
+def _check_seeding(seeding):
+    _check(seeding.seed is None or seeding.seed >= 0, "seeding.seed", f"must be >= 0, got {seeding.seed}")
+    for i, p in enumerate(seeding.background):
         _probability(p, f"seeding.background[{i}]")
-    for c, cp in enumerate(scene.seeding.control):
+    for c, cp in enumerate(seeding.control):
         _check(len(cp.keyframes) >= 1, f"seeding.control[{c}]", "needs at least one keyframe")
         for k, kf in enumerate(cp.keyframes):
             where = f"seeding.control[{c}].keyframes[{k}]"
             for name in ("p_hum", "p_act", "p_ext"):
                 _probability(getattr(kf, name), f"{where}.{name}")
             _check(kf.radius is None or kf.radius > 0, f"{where}.radius", f"must be > 0, got {kf.radius}")
-    _check(scene.metaball.radius > 0, "metaball.radius", f"must be > 0, got {scene.metaball.radius}")
-    opt = scene.optics
+
+
+def _check_metaball(metaball, spacing):
+    radius, bound = metaball.radius, MAX_RADIUS_CELLS * spacing
+    _check(radius > 0, "metaball.radius", f"must be > 0, got {radius}")
+    _check(
+        radius <= bound, "metaball.radius",
+        f"must be <= {MAX_RADIUS_CELLS} * lattice.spacing ({bound:g}), got {radius:g}: a metaball overlaps "
+        "about (2 * radius / spacing)^3 cells, and rendering slows down with that count",
+    )
+
+
+def _check_optics(opt):
     _check(opt.kappa >= 0, "optics.kappa", f"must be >= 0, got {opt.kappa}")
     _check(0 <= opt.albedo <= 1, "optics.albedo", f"must be in [0, 1], got {opt.albedo}")
     phases = ("isotropic", "henyey-greenstein", "cornette-shanks")
-    _check(opt.phase in phases, "optics.phase", f"unknown phase {opt.phase!r} (known: {', '.join(phases)})")
+    _check(opt.phase in phases, "optics.phase", f"unknown phase {_shown(opt.phase)} (known: {', '.join(phases)})")
     _check(-1 < opt.g < 1, "optics.g", f"must be in (-1, 1), got {opt.g}")
-    sun = scene.sun
-    _check(-90 <= sun.elevation <= 90, "sun.elevation", f"must be in [-90, 90] degrees, got {sun.elevation}")
+
+
+def _check_sun(sun):
+    _check(0 <= sun.elevation <= 90, "sun.elevation",
+           f"must be in [0, 90] degrees, got {sun.elevation}: a sun below the horizon sends no direct light "
+           "to the clouds, the only light this model scatters")
     _check(sun.intensity >= 0, "sun.intensity", f"must be >= 0, got {sun.intensity}")
     _check(sun.color is None or min(sun.color) >= 0, "sun.color", "must be >= 0")
-    cam = scene.camera
+
+
+def _check_side(pixels, where):
+    _check(pixels <= MAX_IMAGE_SIDE, where, f"must be <= {MAX_IMAGE_SIDE} pixels (the usual GL_MAX_TEXTURE_SIZE and GL_MAX_RENDERBUFFER_SIZE of OpenGL), got {pixels}")
+
+
+def _check_camera(cam):
     projections = ("perspective", "orthographic")
-    _check(cam.projection in projections, "camera.projection", f"unknown projection {cam.projection!r} (known: {', '.join(projections)})")
+    _check(cam.projection in projections, "camera.projection", f"unknown projection {_shown(cam.projection)} (known: {', '.join(projections)})")
     _check(0 < cam.fov < 180, "camera.fov", f"must be in (0, 180) degrees, got {cam.fov}")
     _check(cam.parallel_scale > 0, "camera.parallel_scale", f"must be > 0, got {cam.parallel_scale}")
     _check(cam.width >= 1 and cam.height >= 1, "camera", f"image size must be >= 1, got {cam.width}x{cam.height}")
-    _check(cam.width * cam.height <= 8192 * 8192, "camera", "image larger than 8192x8192 pixels")
+    _check_side(cam.width, "camera.width")
+    _check_side(cam.height, "camera.height")
+    check_memory(
+        cam.width * cam.height * IMAGE_BYTES_PER_PIXEL,
+        f"scene: camera: a {cam.width}x{cam.height} image ({IMAGE_BYTES_PER_PIXEL} bytes a pixel at least)",
+    )
     view = [b - a for a, b in zip(cam.position, cam.focal_point)]
     _check(any(abs(v) > 0 for v in view), "camera", "position and focal_point coincide")
     cross = (
@@ -535,25 +625,69 @@ def validate(scene):
         view[0] * cam.up[1] - view[1] * cam.up[0],
     )
     _check(any(abs(c) > 1e-12 for c in cross), "camera.up", "is parallel to the view direction")
-    bg = scene.background
-    _check(bg.kind in ("constant", "gradient"), "background.kind", f"unknown kind {bg.kind!r} (known: constant, gradient)")
+
+
+def _check_background(bg):
+    _check(bg.kind in ("constant", "gradient"), "background.kind", f"unknown kind {_shown(bg.kind)} (known: constant, gradient)")
     for name in ("color", "horizon", "zenith"):
         _check(min(getattr(bg, name)) >= 0, f"background.{name}", "must be >= 0")
-    r = scene.render
-    _check(r.renderer in ("vtk", "numpy", "groundtruth"), "render.renderer", f"unknown renderer {r.renderer!r} (known: vtk, numpy, groundtruth)")
-    _check(r.sun_pass in ("paper", "slabs", "exact"), "render.sun_pass", f"unknown sun pass {r.sun_pass!r} (known: paper, slabs, exact)")
-    _check(r.sun_read in ("after", "before"), "render.sun_read", f"must be 'after' or 'before', got {r.sun_read!r}")
+
+
+def _check_render(r):
+    _check(r.renderer in ("vtk", "numpy", "groundtruth"), "render.renderer", f"unknown renderer {_shown(r.renderer)} (known: vtk, numpy, groundtruth)")
+    _check(r.sun_pass in ("paper", "slabs", "exact"), "render.sun_pass", f"unknown sun pass {_shown(r.sun_pass)} (known: paper, slabs, exact)")
+    _check(r.sun_read in ("after", "before"), "render.sun_read", f"must be 'after' or 'before', got {_shown(r.sun_read)}")
     _check(r.slabs >= 1, "render.slabs", f"must be >= 1, got {r.slabs}")
     _check(r.sun_resolution >= 1, "render.sun_resolution", f"must be >= 1, got {r.sun_resolution}")
+    _check_side(r.sun_resolution, "render.sun_resolution")
+    side = r.sun_resolution
+    check_memory(side * side * SUN_BYTES_PER_PIXEL, f"scene: render.sun_resolution: a {side}x{side} sun view ({SUN_BYTES_PER_PIXEL} bytes a pixel at least)")
     _check(r.levels is None or r.levels >= 1, "render.levels", f"must be >= 1 or none, got {r.levels}")
     _check(r.texture_size >= 2, "render.texture_size", f"must be >= 2, got {r.texture_size}")
-    _check(r.framebuffer in ("float32", "uint8"), "render.framebuffer", f"must be 'float32' or 'uint8', got {r.framebuffer!r}")
+    side, levels = r.texture_size, r.levels or 1
+    check_memory(levels * side * side * TEXTURE_BYTES_PER_TEXEL, f"scene: render.texture_size: a texture set of {levels} levels of {side}x{side} texels")
+    _check(r.framebuffer in ("float32", "uint8"), "render.framebuffer", f"must be 'float32' or 'uint8', got {_shown(r.framebuffer)}")
     _check(r.exposure > 0, "render.exposure", f"must be > 0, got {r.exposure}")
-    an = scene.animation
+
+
+def _check_animation(an, lattice):
+    from .automaton.bitplane import words_per_row  # cavis.automaton imports this module: import late
+
     _check(an.duration > 0, "animation.duration", f"must be > 0, got {an.duration}")
     _check(an.fps >= 1, "animation.fps", f"must be >= 1, got {an.fps}")
     _check(an.steps_per_second > 0, "animation.steps_per_second", f"must be > 0, got {an.steps_per_second}")
-    _check(an.warmup_steps >= 0, "animation.warmup_steps", f"must be >= 0, got {an.warmup_steps}")
+    _check(0 <= an.warmup_steps <= MAX_STEPS, "animation.warmup_steps", f"must be in [0, {MAX_STEPS}], got {an.warmup_steps}")
+    frames = an.duration * an.fps
+    _check(frames <= MAX_FRAMES, "animation", f"{an.duration:g} s at {an.fps} fps is {frames:.3g} frames, at most {MAX_FRAMES}")
+    frames = max(1, round(frames))
+    steps = an.warmup_steps + (frames - 1) * an.steps_per_second / an.fps
+    _check(
+        steps <= MAX_STEPS, "animation",
+        f"needs {steps:.3g} automaton steps ({an.warmup_steps} warm-up steps, then {frames} frames at "
+        f"{an.steps_per_second:g} steps per second), at most {MAX_STEPS}",
+    )
+    kept = math.ceil(steps) + 1  # the packed cld of every step, the first included
+    nx, ny, nz = lattice.shape
+    check_memory(kept * words_per_row(nx) * ny * nz * 8, f"scene: animation: the packed cloud bits of its {kept} steps")
+
+
+def validate(scene):
+    """Check every value of ``scene``; raise :class:`CavisError` on the first bad one.
+
+    Besides types and ranges, the bounds of :mod:`cavis.limits` keep a scene
+    from ending in a hang, an overflow or an allocation beyond this
+    machine's memory (the message gives the estimate).
+    """
+    _finite_all(scene, "")
+    _check_lattice(scene.lattice)
+    _check_seeding(scene.seeding)
+    _check_metaball(scene.metaball, scene.lattice.spacing)
+    _check_optics(scene.optics)
+    _check_sun(scene.sun)
+    _check_camera(scene.camera)
+    _check_background(scene.background)
+    _check_render(scene.render)
+    _check_animation(scene.animation, scene.lattice)
     return scene
 
 

@@ -26,41 +26,83 @@ no file behind.
 
 from __future__ import annotations
 
+import contextlib
+import math
 import zipfile
+import zlib
 
 import numpy as np
 
 from ..atomic import atomic_path
 from ..errors import CavisError
+from ..limits import check_input_file, check_memory, gib
 from .bitplane import pack, unpack, words_per_row
 
 #: the boolean arrays of a state
 BITS = ("hum", "act", "cld", "ext")
 SERIES_FORMAT = "cavis-series-1"
+#: what reading a damaged zip or .npy raises (besides OSError)
+_DAMAGED = (zipfile.BadZipFile, zlib.error, EOFError, ValueError, NotImplementedError)
+
+
+def _one_line(exc):
+    """The message of ``exc`` on one line (its type where it has none)."""
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+@contextlib.contextmanager
+def _reading(path):
+    """Turn the errors of reading an unreadable or damaged npz into one line naming ``path``."""
+    try:
+        yield
+    except CavisError:
+        raise
+    except OSError as exc:
+        raise CavisError(f"cannot read {str(path)!r}: {exc.strerror or _one_line(exc)}") from None
+    except _DAMAGED as exc:
+        raise CavisError(f"{str(path)!r} is not a valid .npz file: {_one_line(exc)}") from None
+
+
+def _member_header(path, zf, info):
+    """(shape, dtype) of one .npy member, refused if it declares more data than it holds."""
+    name = info.filename
+    if not name.endswith(".npy"):
+        raise CavisError(f"{str(path)!r}: not a NumPy .npz file (member {name!r})")
+    with zf.open(info) as fh:
+        version = np.lib.format.read_magic(fh)
+        reader = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+        shape, _, dtype = reader(fh)
+        held = info.file_size - fh.tell()
+    shape, dtype = tuple(shape), np.dtype(dtype)
+    declared = math.prod(shape) * dtype.itemsize
+    if not dtype.hasobject and declared > held:
+        raise CavisError(
+            f"{str(path)!r}: {name[:-4]!r} declares shape {shape} of {dtype} ({gib(declared)}) "
+            f"but holds {held} bytes; the file is damaged"
+        )
+    return shape, dtype
 
 
 def _read_headers(path):
-    """Return {name: (shape, dtype)} of the arrays in an npz, reading no data."""
-    try:
-        with zipfile.ZipFile(path) as zf:
-            out = {}
-            for member in zf.namelist():
-                if not member.endswith(".npy"):
-                    raise CavisError(f"{str(path)!r}: not a NumPy .npz file (member {member!r})")
-                with zf.open(member) as fh:
-                    version = np.lib.format.read_magic(fh)
-                    reader = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
-                    shape, _, dtype = reader(fh)
-                out[member[:-4]] = (tuple(shape), np.dtype(dtype))
-            return out
-    except FileNotFoundError:
-        raise CavisError(f"cannot read {str(path)!r}: no such file") from None
-    except IsADirectoryError:
-        raise CavisError(f"cannot read {str(path)!r}: is a directory") from None
-    except OSError as exc:
-        raise CavisError(f"cannot read {str(path)!r}: {exc.strerror or exc}") from None
-    except (zipfile.BadZipFile, ValueError) as exc:
-        raise CavisError(f"{str(path)!r} is not a valid .npz file: {exc}") from None
+    """Return {name: (shape, dtype)} of the arrays in an npz, reading no data.
+
+    A path that is not a regular file is refused before it is opened (a FIFO
+    would block), and so are members that declare more data than they hold
+    or, together, more than this machine's memory: loading allocates the
+    declared sizes before it reads.
+    """
+    check_input_file(path)
+    with _reading(path), zipfile.ZipFile(path) as zf:
+        headers = {info.filename.removesuffix(".npy"): _member_header(path, zf, info) for info in zf.infolist()}
+    need = sum(math.prod(shape) * dtype.itemsize for shape, dtype in headers.values())
+    check_memory(need, f"{str(path)!r}: loading its arrays")
+    return headers
+
+
+def _load(path, names):
+    """The arrays ``names`` of the npz ``path`` (its headers checked), a damaged file refused in one line."""
+    with _reading(path), np.load(path, allow_pickle=False) as npz:
+        return {name: npz[name] for name in names}
 
 
 def _check_arrays(where, shapes):
@@ -105,8 +147,10 @@ def inspect_state(path):
     Raises
     ------
     CavisError
-        Unreadable file, missing or unknown keys, wrong dtypes, shapes that
-        differ or sizes < 1.
+        A missing, unreadable or damaged file, one that is not a regular
+        file, missing or unknown keys, wrong dtypes, shapes that differ,
+        sizes < 1, and arrays that declare more data than the file holds or
+        than this machine's memory.
     """
     return _check_arrays(f"state {str(path)!r}", _read_headers(path))
 
@@ -127,15 +171,16 @@ def load_state(path):
     Raises
     ------
     CavisError
-        As :func:`inspect_state`, and negative ages.
+        As :func:`inspect_state`, damaged data, and negative ages.
     """
-    shape = inspect_state(path)
-    with np.load(path, allow_pickle=False) as npz:
-        state = {name: npz[name] for name in npz.files}
+    where = f"state {str(path)!r}"
+    headers = _read_headers(path)
+    shape = _check_arrays(where, headers)
+    state = _load(path, headers)
     if "age" not in state:
         state["age"] = np.zeros(shape, np.uint16)
     elif state["age"].size and state["age"].min() < 0:
-        raise CavisError(f"state {str(path)!r}: 'age' must be >= 0")
+        raise CavisError(f"{where}: 'age' must be >= 0")
     return state
 
 
@@ -233,6 +278,60 @@ def save_series(path, steps, states):
     save_packed_series(path, shape, steps, [pack_state(s) for s in states])
 
 
+def _check_series_headers(where, headers):
+    """Validate the keys of a series and the dtypes and dimensions of ``format``, ``shape`` and ``steps``."""
+    expected = {"format", "shape", "steps", *BITS, "age"}
+    if set(headers) != expected:
+        odd = sorted(set(headers) ^ expected)
+        raise CavisError(f"{where}: not a cavis series (key {odd[0]!r} missing or unexpected)")
+    shape, dtype = headers["format"]
+    if dtype.kind != "U" or shape != ():
+        raise CavisError(f"{where}: 'format' must be the string {SERIES_FORMAT!r}, got dtype {dtype} and shape {shape}")
+    shape, dtype = headers["shape"]
+    if shape != (3,):
+        raise CavisError(f"{where}: 'shape' must be 3 sizes (nx, ny, nz), got shape {shape}")
+    if dtype.kind not in "iu":
+        raise CavisError(f"{where}: 'shape' must be integers, got dtype {dtype}")
+    shape, dtype = headers["steps"]
+    if len(shape) != 1:
+        raise CavisError(f"{where}: 'steps' must be 1-dimensional, got shape {shape}")
+    if dtype.kind not in "iu":
+        raise CavisError(f"{where}: 'steps' must be integers, got dtype {dtype}")
+
+
+def _check_series_values(where, data):
+    """Validate the values of ``format``, ``shape`` and ``steps``; return (nx, ny, nz)."""
+    if str(data["format"]) != SERIES_FORMAT:
+        raise CavisError(f"{where}: unknown format {str(data['format'])!r}")
+    shape = tuple(int(s) for s in data["shape"])
+    if min(shape) < 1:
+        raise CavisError(f"{where}: 'shape' sizes must be >= 1, got {list(shape)}")
+    steps = data["steps"]
+    if not len(steps):
+        raise CavisError(f"{where} holds no states")
+    down = np.flatnonzero(steps[1:] <= steps[:-1])
+    if len(down):
+        i = down[0]
+        raise CavisError(f"{where}: 'steps' must increase, got {steps[i + 1]} after {steps[i]}")
+    return shape
+
+
+def _check_series_planes(where, headers, shape, m):
+    """Validate dtypes and shapes of the packed planes from their headers; refuse states beyond this machine's memory."""
+    nx, ny, nz = shape
+    words = (nz, ny, words_per_row(nx))
+    for name in (*BITS, "age"):
+        if headers[name][1] != np.uint64:
+            raise CavisError(f"{where}: {name!r} must be packed uint64 bit-planes, got dtype {headers[name][1]}")
+    for name in BITS:
+        if headers[name][0] != (m, *words):
+            raise CavisError(f"{where}: {name!r} has shape {headers[name][0]}, expected {(m, *words)}")
+    age = headers["age"][0]
+    if len(age) != 5 or age[0] != m or age[2:] != words:
+        raise CavisError(f"{where}: 'age' has shape {age}, expected {(m, 'nb', *words)}")
+    check_memory(6 * m * nx * ny * nz, f"{where}: its {m} states of {nx}x{ny}x{nz} unpacked")
+
+
 def load_series(path):
     """Load a series file.
 
@@ -245,28 +344,27 @@ def load_series(path):
     steps : numpy.ndarray of int64
     states : list of dict
         Bool ``hum, act, cld, ext`` and uint16 ``age``, shaped (nx, ny, nz).
+
+    Raises
+    ------
+    CavisError
+        An unreadable or damaged file, missing or unexpected keys, a format,
+        shape or steps (at least one, increasing) that is not the series
+        format's, planes of another dtype or shape, and states beyond this
+        machine's memory. All but damaged data are judged before the planes
+        are read.
     """
     where = f"series {str(path)!r}"
     headers = _read_headers(path)
-    expected = {"format", "shape", "steps", *BITS, "age"}
-    if set(headers) != expected:
-        odd = sorted(set(headers) ^ expected)
-        raise CavisError(f"{where}: not a cavis series (key {odd[0]!r} missing or unexpected)")
-    with np.load(path, allow_pickle=False) as npz:
-        data = {name: npz[name] for name in npz.files}
-    if str(data["format"]) != SERIES_FORMAT:
-        raise CavisError(f"{where}: unknown format {str(data['format'])!r}")
-    shape = tuple(int(s) for s in data["shape"])
+    _check_series_headers(where, headers)
+    data = _load(path, ("format", "shape", "steps"))
+    shape = _check_series_values(where, data)
     steps = data["steps"]
     m = len(steps)
+    _check_series_planes(where, headers, shape, m)
+    data = _load(path, (*BITS, "age"))
     nx = shape[0]
-    words = (shape[2], shape[1], words_per_row(nx))
-    for name in BITS:
-        if data[name].shape != (m, *words) or data[name].dtype != np.uint64:
-            raise CavisError(f"{where}: {name!r} has shape {data[name].shape}, expected {(m, *words)}")
     age = data["age"]
-    if age.ndim != 5 or age.shape[0] != m or age.shape[2:] != words:
-        raise CavisError(f"{where}: 'age' has shape {age.shape}, expected {(m, 'nb', *words)}")
     states = []
     for i in range(m):
         s = {name: unpack(data[name][i], nx) for name in BITS}

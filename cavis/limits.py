@@ -1,0 +1,120 @@
+"""Bounds on what cavis reads, in one place.
+
+Each bound turns a value that would end in a hang, a huge allocation or an
+overflow deep inside the work into a one-line
+:class:`~cavis.errors.CavisError` before any work starts. The scene's
+bounds are checked by :func:`cavis.scene.validate`, the input files' by
+:func:`check_input_file` and :mod:`cavis.automaton.io`. The largest T_ext
+is :data:`cavis.automaton.rules.MAX_T_EXT` (the ``age`` a state reports is
+a uint16).
+
+Memory bounds compare an estimate with :func:`machine_memory`, the whole
+memory of this machine: what is refused could never run here, whatever
+else is running (``cavis simulate`` also checks the memory available now).
+"""
+
+from __future__ import annotations
+
+import os
+import stat
+
+from .errors import CavisError
+
+#: largest scene file in bytes (a scene is a few KiB of TOML)
+MAX_SCENE_BYTES = 16 * 2**20
+#: largest lattice spacing and |origin| coordinate in world units: world
+#: positions ``origin + spacing * index`` stay finite, and far from float
+#: overflow in the renderers' squares and products
+MAX_COORDINATE = 1e6
+#: largest metaball radius in lattice spacings: a metaball overlaps about
+#: ``(2 * radius / spacing) ** 3`` lattice cells (2 million at this bound),
+#: and the density sums and the sun pass grow with that count
+MAX_RADIUS_CELLS = 64
+#: most frames in an animation
+MAX_FRAMES = 10**6
+#: most automaton steps an animation may need (warm-up included)
+MAX_STEPS = 10**7
+#: largest side in pixels of the image and the sun-view buffer (the usual
+#: OpenGL GL_MAX_TEXTURE_SIZE and GL_MAX_RENDERBUFFER_SIZE; the renderers
+#: check the limits of the OpenGL at hand)
+MAX_IMAGE_SIDE = 16384
+#: memory of one image pixel, at least: the float RGB image and background,
+#: their float32 and 8-bit copies (the NumPy renderer's fragments add more)
+IMAGE_BYTES_PER_PIXEL = 64
+#: memory of one sun-view pixel, at least: the float32 RGBA buffer, its
+#: read-back, the readers' ranks and the latest-writer map
+SUN_BYTES_PER_PIXEL = 48
+#: memory of one billboard texel per quantisation level: R, A and the
+#: temporary of ``exp(-kappa R)``, float64
+TEXTURE_BYTES_PER_TEXEL = 24
+
+
+def machine_memory():
+    """Bytes of memory of this machine, in use or available."""
+    return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+
+
+def gib(n):
+    """``n`` bytes as a short text in GiB (``"37.2 GiB"``)."""
+    return f"{n / 2**30:.3g} GiB"
+
+
+def check_memory(need, what):
+    """Refuse, in one line, a need of memory beyond this machine's.
+
+    Parameters
+    ----------
+    need : int
+        Bytes needed.
+    what : str
+        The start of the message, naming what needs the memory
+        (``"scene: lattice.shape: an 80x80x10 lattice"``).
+
+    Raises
+    ------
+    CavisError
+        ``need`` exceeds :func:`machine_memory`.
+    """
+    have = machine_memory()
+    if need > have:
+        raise CavisError(
+            f"{what} needs about {gib(need)} of memory, more than this machine has in all "
+            f"({gib(have)}, in use or available)"
+        )
+
+
+def check_input_file(path, what=""):
+    """Return the size of the input file ``path``; refuse anything but a regular file before it is opened.
+
+    Opening a FIFO waits for a writer and a device may never end, so both
+    are refused from ``os.stat`` alone.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    what : str
+        How the message names the file, before its path (``"scene"``).
+
+    Returns
+    -------
+    int
+        Size in bytes.
+
+    Raises
+    ------
+    CavisError
+        ``cannot read [what ]'PATH': REASON`` for a missing file, a folder,
+        any other kind of file that is not regular, or a failing ``stat``.
+    """
+    name = f"{what} {str(path)!r}" if what else repr(str(path))
+    try:
+        info = os.stat(path)
+    except FileNotFoundError:
+        raise CavisError(f"cannot read {name}: no such file") from None
+    except OSError as exc:
+        raise CavisError(f"cannot read {name}: {exc.strerror or exc}") from None
+    if stat.S_ISDIR(info.st_mode):
+        raise CavisError(f"cannot read {name}: is a directory")
+    if not stat.S_ISREG(info.st_mode):
+        raise CavisError(f"cannot read {name}: not a regular file")
+    return info.st_size

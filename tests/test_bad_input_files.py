@@ -1,0 +1,186 @@
+"""Bad input files and bad scene values, run as a user would: one line, exit code 2.
+
+Each case writes one bad input into a fresh folder, runs a ``cavis`` verb on
+it in a subprocess (``python -m cavis``) and checks that the verb exits with
+code 2 after printing exactly one line, ``cavis: error: ...`` naming the
+problem (and the file, where a file is at fault), with no traceback, no hang
+and no output file or folder left behind.
+
+The damaged files start from a valid state and series written by
+``cavis simulate`` (80 x 80 x 10, three states).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import struct
+import subprocess
+import sys
+import zipfile
+
+import numpy as np
+import pytest
+
+#: seconds a refusal may take at most (a hang ends the case)
+TIMEOUT = 60
+
+
+def _cavis(*argv):
+    """Run ``python -m cavis ARGV``; return the CompletedProcess (text)."""
+    return subprocess.run([sys.executable, "-m", "cavis", *map(str, argv)],
+                          capture_output=True, text=True, timeout=TIMEOUT)
+
+
+@pytest.fixture(scope="module")
+def good(tmp_path_factory):
+    """Paths of a valid state and series file, written by ``cavis simulate``."""
+    folder = tmp_path_factory.mktemp("good")
+    proc = _cavis("simulate", "--steps", 2, "--save-every", 1, "--out", folder / "state.npz")
+    assert proc.returncode == 0, proc.stderr
+    return {"state": folder / "state.npz", "series": folder / "state.series.npz"}
+
+
+# --------------------------------------------------------------------------
+# builders: each writes the bad input to ``path``
+# --------------------------------------------------------------------------
+def scene(text):
+    """A scene file holding ``text``."""
+    return lambda path, good: path.write_text(text)
+
+
+def raw(data):
+    """A file holding the bytes ``data``."""
+    return lambda path, good: path.write_bytes(data)
+
+
+def fifo(path, good):
+    """A named pipe: reading it would wait forever for a writer."""
+    os.mkfifo(path)
+
+
+def huge_scene(path, good):
+    """A 17 MiB scene (sparse: written in no time)."""
+    with open(path, "wb") as fh:
+        fh.truncate(17 * 2**20)
+
+
+def truncated(which):
+    """The good ``which`` file cut to 60 % of its length."""
+    def build(path, good):
+        data = good[which].read_bytes()
+        path.write_bytes(data[: len(data) * 3 // 5])
+    return build
+
+
+def damaged(which, member="hum.npy"):
+    """The good ``which`` file with 8 bytes inverted in the middle of ``member``'s compressed data."""
+    def build(path, good):
+        data = bytearray(good[which].read_bytes())
+        with zipfile.ZipFile(good[which]) as zf:
+            info = zf.getinfo(member)
+        name_len, extra_len = struct.unpack("<HH", data[info.header_offset + 26: info.header_offset + 30])
+        middle = info.header_offset + 30 + name_len + extra_len + info.compress_size // 2
+        data[middle: middle + 8] = bytes(b ^ 0xFF for b in data[middle: middle + 8])
+        path.write_bytes(bytes(data))
+    return build
+
+
+def huge_header(path, good):
+    """A state whose .npy headers declare (100000, 100000, 1000) booleans (9 TiB) and hold no data."""
+    header = {"descr": "|b1", "fortran_order": False, "shape": (100000, 100000, 1000)}
+    with zipfile.ZipFile(path, "w") as zf:
+        for name in ("hum", "act", "cld", "ext"):
+            with zf.open(f"{name}.npy", "w") as fh:
+                np.lib.format.write_array_header_1_0(fh, header)
+
+
+def series(**change):
+    """The good series with the arrays in ``change`` replaced."""
+    def build(path, good):
+        with np.load(good["series"]) as npz:
+            arrays = {name: npz[name] for name in npz.files}
+        arrays.update({k: v(arrays) if callable(v) else v for k, v in change.items()})
+        with open(path, "wb") as fh:
+            np.savez_compressed(fh, **arrays)
+    return build
+
+
+def _empty(name):
+    """The array ``name`` cut to no states."""
+    return lambda arrays: arrays[name][:0]
+
+
+# --------------------------------------------------------------------------
+# the cases: builder, file name, command (BAD: the bad file, OUT: the output) and the line expected
+# --------------------------------------------------------------------------
+SIMULATE = ("simulate", "--scene", "BAD", "--steps", 3, "--out", "OUT.npz")
+RENDER = ("render", "BAD", "--out", "OUT", "--frames", 2, "--renderer", "numpy", "--video", "none")
+VIEW = ("view", "BAD", "--out", "OUT.png")
+VIEW_SERIES = ("view", "BAD", "--series", "--out", "OUT.png")
+INIT = ("simulate", "--init", "BAD", "--steps", 1, "--out", "OUT.npz")
+
+CASES = {
+    # scene files
+    "scene not UTF-8": (raw(b"[lattice]\nshape = [8, 8, 4]  # caf\xe9\n"), SIMULATE,
+                        r"scene '.*bad\.toml' is not UTF-8 text"),
+    "scene nested 5000 deep": (scene("x = " + "[" * 5000 + "]" * 5000 + "\n"), SIMULATE,
+                               r"scene '.*bad\.toml' is nested too deeply"),
+    "scene is a FIFO": (fifo, SIMULATE, r"cannot read scene '.*bad\.toml': not a regular file"),
+    "scene of 17 MiB": (huge_scene, RENDER, r"scene '.*bad\.toml' is 17 MiB, larger than the 16 MiB"),
+    # scene values
+    "seed -1": (scene("[seeding]\nseed = -1\n"), SIMULATE, r"seeding\.seed: must be >= 0, got -1"),
+    "spacing 1e308": (scene("[lattice]\nspacing = 1e308\n"), RENDER, r"lattice\.spacing: must be in \(0, 1e\+06\]"),
+    "warmup 1e9 steps": (scene("[animation]\nwarmup_steps = 1e9\n"), RENDER,
+                         r"animation\.warmup_steps: must be in \[0, 10000000\], got 1000000000"),
+    "1e9 steps per second": (scene("[animation]\nsteps_per_second = 1e9\n"), RENDER,
+                             r"animation: needs 1\.5e\+10 automaton steps .* at most 10000000"),
+    "duration 1e12 s": (scene("[animation]\nduration = 1e12\n"), RENDER,
+                        r"animation: .* is 2\.4e\+13 frames, at most 1000000"),
+    "metaball radius 1e6": (scene("[metaball]\nradius = 1e6\n"), RENDER,
+                            r"metaball\.radius: must be <= 64 \* lattice\.spacing \(64\)"),
+    "t_ext 100000": (scene("[lattice]\nt_ext = 100000\n"), SIMULATE, r"lattice\.t_ext: must be in \[0, 65535\]"),
+    "image 100000 wide": (scene("[camera]\nwidth = 100000\n"), RENDER, r"camera\.width: must be <= 16384 pixels"),
+    "sun view 20000 wide": (scene("[render]\nsun_resolution = 20000\n"), RENDER,
+                            r"render\.sun_resolution: must be <= 16384 pixels"),
+    "textures of 4.7 TiB": (scene("[render]\ntexture_size = 100000\nlevels = 32\n"), RENDER,
+                            r"render\.texture_size: .* needs about 7\.15e\+03 GiB of memory"),
+    "lattice of 1e13 cells": (scene("[lattice]\nshape = [100000, 100000, 1000]\n"), RENDER,
+                              r"lattice\.shape: .* needs about .* GiB"),
+    # state files
+    "state truncated": (truncated("state"), VIEW, r"'.*bad\.npz' is not a valid \.npz file"),
+    "state CRC damaged": (damaged("state"), INIT, r"'.*bad\.npz' is not a valid \.npz file"),
+    "state declares 9 TiB": (huge_header, VIEW,
+                             r"'.*bad\.npz': 'hum' declares shape \(100000, 100000, 1000\) .* holds"),
+    "state is a FIFO": (fifo, INIT, r"cannot read '.*bad\.npz': not a regular file"),
+    # series files
+    "series truncated": (truncated("series"), VIEW_SERIES, r"'.*bad\.npz' is not a valid \.npz file"),
+    "series CRC damaged": (damaged("series"), VIEW_SERIES, r"'.*bad\.npz' is not a valid \.npz file"),
+    "series shape of 2": (series(shape=np.array([80, 80])), VIEW_SERIES,
+                          r"series '.*bad\.npz': 'shape' must be 3 sizes \(nx, ny, nz\), got shape \(2,\)"),
+    "series 2-D steps": (series(steps=lambda a: a["steps"].reshape(1, 3)), VIEW_SERIES,
+                         r"series '.*bad\.npz': 'steps' must be 1-dimensional, got shape \(1, 3\)"),
+    "series object format": (series(format=np.array("cavis-series-1", dtype=object)), VIEW_SERIES,
+                             r"series '.*bad\.npz': 'format' must be the string 'cavis-series-1', got dtype object"),
+    "series of no steps": (series(**{n: _empty(n) for n in ("steps", "hum", "act", "cld", "ext", "age")}),
+                           VIEW_SERIES, r"series '.*bad\.npz' holds no states"),
+    "series steps 0, 2, 1": (series(steps=np.array([0, 2, 1])), VIEW_SERIES,
+                             r"series '.*bad\.npz': 'steps' must increase, got 1 after 2"),
+    "series uint8 hum": (series(hum=lambda a: a["hum"].astype(np.uint8)), VIEW_SERIES,
+                         r"series '.*bad\.npz': 'hum' must be packed uint64 bit-planes, got dtype uint8"),
+}
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_bad_input_is_one_line(tmp_path, good, name):
+    build, command, expected = CASES[name]
+    bad = tmp_path / ("bad.toml" if command in (SIMULATE, RENDER) else "bad.npz")
+    build(bad, good)
+    before = set(tmp_path.iterdir())
+    argv = [bad if a == "BAD" else tmp_path / a if str(a).startswith("OUT") else a for a in command]
+    proc = _cavis(*argv)
+    lines = proc.stderr.splitlines()
+    assert proc.returncode == 2, proc.stderr
+    assert len(lines) == 1 and lines[0].startswith("cavis: error: "), proc.stderr
+    assert re.search(expected, lines[0]), lines[0]
+    assert set(tmp_path.iterdir()) == before  # no output, no temporary
