@@ -130,6 +130,8 @@ CASES = {
     "scene of 17 MiB": (huge_scene, RENDER, r"scene '.*bad\.toml' is 17 MiB, larger than the 16 MiB"),
     # scene values
     "seed -1": (scene("[seeding]\nseed = -1\n"), SIMULATE, r"seeding\.seed: must be >= 0, got -1"),
+    "sun below the horizon": (scene("[sun]\nelevation = -10.0\n"), RENDER,
+                              r"sun\.elevation: must be in \[0, 90\] degrees, got -10\.0: a sun below the horizon"),
     "spacing 1e308": (scene("[lattice]\nspacing = 1e308\n"), RENDER, r"lattice\.spacing: must be in \(0, 1e\+06\]"),
     "warmup 1e9 steps": (scene("[animation]\nwarmup_steps = 1e9\n"), RENDER,
                          r"animation\.warmup_steps: must be in \[0, 10000000\], got 1000000000"),

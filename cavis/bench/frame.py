@@ -19,6 +19,10 @@ The automaton first runs the scene's warm-up steps (not timed); each timed
 frame then advances it by one step, so the clouds change from frame to frame
 as in an animation. Times are medians over the frames.
 
+For ``paper`` it also times the same clouds in a PyVista plotter
+(:func:`cavis.render.add_clouds`): a render after a camera move and one
+after ``update`` with new clouds.
+
 With ``--animation N`` (default 24; paper configurations only) the VTK
 renderer also renders the first N frames of the scene's animation through
 the loop of ``cavis render`` (metaballs interpolated between automaton steps,
@@ -134,8 +138,8 @@ def time_frames(scene, frames, out_dir, renderers=("vtk",)):
                     continue
                 for stage, sec in zip(STAGES, [t1 - t0, t2 - t1, t4 - t3, t5 - t4, t6 - t5]):
                     times[name][stage].append(float(sec))
-                sun = getattr(renderer, "_sun", None)
-                if name == "vtk" and sun is not None and scene.render.sun_pass != "exact":
+                sun = getattr(renderer, "gpu_sun_pass", None)
+                if sun is not None:
                     renders.append(sun.renders)
             if f:
                 counts.append(len(balls))
@@ -158,6 +162,53 @@ def time_animation(scene, frames, out_dir):
         start = time.perf_counter()
         render_frames(renderer, source, out_dir, range(1, frames + 1), scene.render.exposure)
         return (time.perf_counter() - start) / frames
+
+
+def time_plotter(scene, frames):
+    """Median seconds of a render of the scene's clouds in a PyVista plotter (:func:`cavis.render.add_clouds`).
+
+    The plotter has the scene's camera and image size and shows the clouds
+    under the scene's sky. Returns ``(moved, changed)``: a render after the
+    camera turned by one degree (billboards re-oriented and re-sorted, no
+    sun pass), and one after the next automaton step's clouds were given
+    with ``update`` (sun pass too).
+    """
+    import pyvista as pv
+
+    from ..automaton import CloudAutomaton
+    from ..metaball import MetaballSet
+    from ..render import add_clouds
+
+    lat, cam = scene.lattice, scene.camera
+    ca = CloudAutomaton(scene=scene)
+    ca.step(scene.animation.warmup_steps)
+
+    def clouds():
+        ca.step()
+        return MetaballSet.from_lattice(ca.state()["cld"], scene.metaball.radius, lat.spacing, lat.origin)
+
+    plotter = pv.Plotter(off_screen=True, window_size=(cam.width, cam.height))
+    try:
+        plotter.camera.position, plotter.camera.focal_point = cam.position, cam.focal_point
+        plotter.camera.up, plotter.camera.view_angle = cam.up, cam.fov
+        actor = add_clouds(plotter, clouds(), scene, sky=True)
+        window = plotter.render_window  # its Render(): PyVista's render() waits for a first show()
+        window.Render()  # shaders and buffers
+        moved, changed = [], []
+        for _ in range(frames):
+            plotter.camera.azimuth += 1.0
+            t0 = time.perf_counter()
+            window.Render()
+            moved.append(time.perf_counter() - t0)
+            balls = clouds()
+            t0 = time.perf_counter()
+            actor.update(balls)
+            window.Render()
+            changed.append(time.perf_counter() - t0)
+        actor.close()
+    finally:
+        plotter.close()
+    return float(np.median(moved)), float(np.median(changed))
 
 
 def run(args):
@@ -200,6 +251,10 @@ def run(args):
                 verdict = "met" if sec <= target else "NOT met"
                 print(f"  animation (cavis render's loop, vtk): {sec * 1e3:.1f} ms a frame over {args.animation} frames, "
                       f"{1 / sec:.1f} frames/s, target <= {target * 1e3:.0f} ms {verdict}")
+            if name == "paper":
+                moved, changed = time_plotter(sc, args.frames)
+                print(f"  in a PyVista plotter (add_clouds, with the sky): {moved * 1e3:.1f} ms a render after a "
+                      f"camera move, {changed * 1e3:.1f} ms after update() with the next step's clouds")
             if len(args.renderers) > 1:
                 a, b = args.renderers[:2]
                 for stage in ("sun pass", "view pass"):
