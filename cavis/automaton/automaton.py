@@ -7,10 +7,9 @@ import numpy as np
 from ..errors import CavisError
 from ..scene import BOUNDARIES
 from . import rules
-from .team import Stepper
 from .bitplane import public_view, to_internal, unpack, pack, words_per_row, HALO
 from .control import check_control, controls_at, evaluate
-from .seeding import SeedPlan
+from .seeding import SeedPlan, SeedTarget
 
 _NAMES = ("hum", "act", "cld", "ext")
 _INDEX = {"act": rules.ACT, "ext": rules.EXT, "hum": rules.HUM, "cld": rules.CLD}
@@ -91,12 +90,6 @@ class CloudAutomaton:
     scene : cavis.scene.Scene, optional
         Gives the values above that are not passed, the control points,
         background probabilities, spacing and origin.
-    workers : int, optional
-        Processes sharing each step, this one included (default: one per
-        core on lattices of at least
-        :data:`cavis.automaton.team.MIN_PARALLEL_WORDS` words a plane, else
-        1; ``CAVIS_CA_WORKERS`` overrides the default). See
-        :mod:`cavis.automaton.team`.
     block_words : int, optional
         Words per plane in one z-block of the kernel (a tuning knob; default
         :data:`cavis.automaton.rules.BLOCK_WORDS`).
@@ -108,8 +101,6 @@ class CloudAutomaton:
         Steps taken.
     t_ext : int
     boundary : str
-    workers : int
-        Processes actually sharing a step.
 
     Examples
     --------
@@ -123,7 +114,7 @@ class CloudAutomaton:
     """
 
     def __init__(
-        self, shape=None, *, t_ext=None, boundary=None, seed=None, scene=None, workers=None, block_words=None
+        self, shape=None, *, t_ext=None, boundary=None, seed=None, scene=None, block_words=None
     ):
         lattice = scene.lattice if scene is not None else None
         if shape is None:
@@ -141,15 +132,17 @@ class CloudAutomaton:
         self._background = tuple(scene.seeding.background) if scene is not None else (0.0, 0.0, 0.0)
         self._spacing = lattice.spacing if lattice else 1.0
         self._origin = tuple(lattice.origin) if lattice else (0.0, 0.0, 0.0)
-        self._stepper = Stepper(
-            self.shape,
-            self.t_ext,
-            self.boundary == "periodic-xy",
-            workers=workers,
+        self._kernel = kernel = rules.StepKernel(
+            self.shape, self.t_ext, self.boundary == "periodic-xy",
             block_words=rules.BLOCK_WORDS if block_words is None else block_words,
         )
-        self._broken = False  # a step did not finish (see step)
-        self._src = 0  # the current state is self._stepper.states[self._src]
+        planes = kernel.allocate(2 * kernel.nplanes + kernel.t_ext)
+        n = kernel.nplanes
+        self._states = (planes[:n], planes[n : 2 * n])
+        # the age ring's planes, as fixed views: the kernel's compiled runs know them by identity
+        self._ring = list(planes[2 * n :])
+        self._target = SeedTarget(self.shape, self.t_ext)
+        self._src = 0  # the current state is self._states[self._src]
         # the clouds formed k steps ago, k < T_ext, are ring plane (head + k) % T_ext
         self._head = 0
         self._general = False
@@ -162,31 +155,19 @@ class CloudAutomaton:
         self._drawn = []  # drawn strata of the coming steps, last step first
         plan = self._plan_at(0)
         if not plan.empty:
-            self._stepper.seed(self._src, self._draw())
+            self._seed(self._src, self._draw())
 
     # ------------------------------------------------------------------
     @property
-    def workers(self):
-        """Processes sharing a step (1 after a fork or a lost worker)."""
-        return self._stepper.workers
-
-    def _check_whole(self):
-        self._stepper.check()
-        if self._broken:
-            raise CavisError(
-                "the automaton's last step did not finish (interrupted, or a worker process failed): "
-                "its state is undefined; call set_state() to start again"
-            )
-
-    @property
     def _cur(self):
-        """The current state array (read through the stepper, which may move it)."""
-        return self._stepper.states[self._src]
+        """The current state array."""
+        return self._states[self._src]
 
-    @property
-    def _ring(self):
-        """The age ring's planes."""
-        return self._stepper.ring
+    def _seed(self, src, strata):
+        """Set the bits at ``strata`` (sorted positions, see :mod:`.seeding`) in state ``src``."""
+        flat = self._states[src].reshape(-1)
+        for pos in strata:
+            self._target.apply(flat, pos)
 
     def set_state(self, *, hum, act, cld, ext, age=None):
         """Replace the state (``t`` is kept; nothing is seeded).
@@ -234,7 +215,6 @@ class CloudAutomaton:
             for k in range(self.t_ext):
                 to_internal(pack(cells["cld"] & (age == k)), self._ring[k])
             self._general = bool((locked & (cells["hum"] | cells["act"] | cells["ext"])).any())
-        self._broken = False
 
     def step(self, n=1):
         """Advance ``n`` steps: the rules, then seeding, each step.
@@ -247,27 +227,20 @@ class CloudAutomaton:
         Raises
         ------
         CavisError
-            Bad ``n``; a worker process lost during the step (the automaton
-            then goes on in this process alone); or an earlier step that did
-            not finish. A step that stops half-way (an exception, Ctrl-C, a
-            lost worker) leaves the age ring half-written, so after it the
-            automaton refuses :meth:`step`, :meth:`state` and :attr:`planes`
-            until :meth:`set_state`.
+            Bad ``n``.
         """
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
             raise CavisError(f"steps must be an integer >= 0, got {n!r}")
-        self._check_whole()
+        kernel = self._kernel
         for _ in range(int(n)):
             plan = self._plan_at(self.t + 1)
-            draw = None if plan.empty else self._draw
             oldest = (self._head - 1) % self.t_ext if self.t_ext > 0 else None
-            try:
-                self._stepper.step(self._src, oldest, general=self._general, draw=draw)
-            except BaseException:
-                # half a step (the age ring and the random draws are already
-                # spent): no later step or read can be trusted
-                self._broken = True
-                raise
+            cur, nxt = self._states[self._src], self._states[1 - self._src]
+            kernel.refresh_halo(cur)
+            kernel.run(cur, nxt, None if oldest is None else self._ring[oldest], 0, kernel.nz,
+                       general=self._general)
+            if not plan.empty:
+                self._seed(1 - self._src, self._draw())
             if oldest is not None:
                 self._head = oldest  # it now holds the newest clouds
             self._src = 1 - self._src
@@ -281,7 +254,6 @@ class CloudAutomaton:
         dict
             Bool arrays ``hum, act, cld, ext`` and uint16 ``age``.
         """
-        self._check_whole()
         nx = self.shape[0]
         ny = self.shape[1]
         out = {name: unpack(public_view(self._cur[_INDEX[name]], ny), nx) for name in _NAMES}
@@ -300,7 +272,6 @@ class CloudAutomaton:
         The views show the current state and are invalid after the next
         :meth:`step`: fetch them again (or copy them) after stepping.
         """
-        self._check_whole()
         out = {}
         for name in _NAMES:
             view = public_view(self._cur[_INDEX[name]], self.shape[1])

@@ -34,9 +34,7 @@ How it is fast
   one NumPy call on contiguous memory (strided views cost NumPy several times
   more), writing into preallocated scratch (``out=``). The lattice is
   processed in z-blocks that keep the working set in L2 cache. A step reads
-  one state array and writes the other, so blocks are independent: the
-  z range of a step can be shared among processes
-  (:mod:`cavis.automaton.team`).
+  one state array and writes the other, so blocks are independent.
 - The calls of a run are built once, as ``(ufunc, *views)`` tuples on fixed
   views of the state and scratch arrays, and replayed each step: slicing
   and keyword handling cost more than a call's work on small lattices
@@ -97,8 +95,7 @@ class StepKernel:
     """One step of the rules from a state array to another, in cache-sized z-blocks.
 
     A step reads one state array and writes the other, so any z range can be
-    computed on its own (:meth:`run`); :mod:`cavis.automaton.team` shares the
-    ranges of one step among processes.
+    computed on its own (:meth:`run`).
 
     Parameters
     ----------

@@ -23,8 +23,7 @@ from .machine import describe
 
 SIZES = ((80, 80, 10), (256, 256, 64), (512, 512, 64))
 TARGETS = (
-    "targets (2 cores): 256x256x64 T_ext 5 >= 3e9 cell-updates/s and >= 15x the reference; "
-    "512x512x64 >= 2e9; seeding at p = 1e-3 <= +50 % of a step"
+    "targets (one process): 256x256x64 T_ext 5 >= 15x the reference; seeding at p = 1e-3 <= +50 % of a step"
 )
 
 
@@ -33,7 +32,6 @@ def add_arguments(parser):
     parser.add_argument("--quick", action="store_true", help="fewer repetitions, sizes up to 256x256x64")
     parser.add_argument("--repeats", type=int, default=None, help="repetitions per figure (default 7, quick 3)")
     parser.add_argument("--sizes", default=None, help="comma-separated NXxNYxNZ (default: 80x80x10,256x256x64,512x512x64)")
-    parser.add_argument("--workers", type=int, default=None, help="processes sharing a step (default: one per core on large lattices)")
     parser.add_argument("--no-reference", action="store_true", help="skip the boolean reference")
 
 
@@ -95,24 +93,17 @@ def run(args):
     if reference is None and not args.no_reference:
         print("boolean reference not found (needs a source checkout with tests/); bit-plane figures only")
     print(f"median of {repeats} repetitions; cell-updates per second (cells x steps / s)")
-    print(f"{'lattice':>12} {'T_ext':>5} {'bit-plane':>11} {'procs':>5} {'1 proc':>9} {'reference':>11} {'ratio':>7}")
+    print(f"{'lattice':>12} {'T_ext':>5} {'bit-plane':>11} {'reference':>11} {'ratio':>7}")
     for shape in sizes:
         cells = int(np.prod(shape))
         per = max(1, int(1e8 // cells))  # steps a repetition
         for t_ext in (5, 0):
             start = realistic_state(shape, t_ext)
-            ca = CloudAutomaton(shape, t_ext=t_ext, workers=args.workers)
+            ca = CloudAutomaton(shape, t_ext=t_ext)
             ca.set_state(**start)
-            ca.step(20)  # warm the caches, the worker processes and their split
+            ca.step(20)  # warm the caches and the compiled runs
             fast = cells / _median_seconds(ca.step, repeats, per)
-            line = f"{'x'.join(map(str, shape)):>12} {t_ext:>5} {fast:>11.3g} {ca.workers:>5}"
-            if ca.workers > 1:  # the same kernel in one process, for the scaling
-                one = CloudAutomaton(shape, t_ext=t_ext, workers=1)
-                one.set_state(**start)
-                one.step(20)
-                line += f" {cells / _median_seconds(one.step, repeats, per):>9.3g}"
-            else:
-                line += f" {'':>9}"
+            line = f"{'x'.join(map(str, shape)):>12} {t_ext:>5} {fast:>11.3g}"
             if reference is not None:
                 ref_state = dict(start)
                 slow = cells / _median_seconds(
@@ -123,8 +114,8 @@ def run(args):
         # seeding at p = 1e-3 everywhere: the same step with and without it
         p = 1e-3
         scene = Scene(lattice=Lattice(shape=shape, t_ext=5), seeding=Seeding(seed=1, background=(p, p, p)))
-        seeded = CloudAutomaton(scene=scene, workers=args.workers)
-        plain = CloudAutomaton(shape, t_ext=5, workers=args.workers)
+        seeded = CloudAutomaton(scene=scene)
+        plain = CloudAutomaton(shape, t_ext=5)
         start = realistic_state(shape, 5)
         seeded.set_state(**start)
         plain.set_state(**start)

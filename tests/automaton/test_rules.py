@@ -54,19 +54,17 @@ def test_matches_reference(nx, ny, nz, boundary, t_ext, reachable, seed):
 @given(
     nz=st.integers(1, 12),
     block_words=st.sampled_from([1, 150, 700]),
-    workers=st.sampled_from([1, 2, 3]),
     boundary=st.sampled_from(["zero", "periodic-xy"]),
     t_ext=st.sampled_from([0, 3]),
     reachable=st.booleans(),
     seed=st.integers(0, 2**32 - 1),
 )
-def test_blocks_and_processes_match_reference(nz, block_words, workers, boundary, t_ext, reachable, seed):
-    """Small z-blocks shared among processes: block and range edges must read the old state."""
+def test_blocks_match_reference(nz, block_words, boundary, t_ext, reachable, seed):
+    """Small z-blocks: block edges must read the old state."""
     rng = np.random.default_rng(seed)
     shape = (70, 5, nz)
     start = random_state(rng, shape, t_ext, reachable=reachable)
-    ca = CloudAutomaton(shape, t_ext=t_ext, boundary=boundary, workers=workers, block_words=block_words)
-    assert ca.workers == min(workers, nz)
+    ca = CloudAutomaton(shape, t_ext=t_ext, boundary=boundary, block_words=block_words)
     assert_follows_reference(ca, start, t_ext, boundary, 5)
 
 
