@@ -39,13 +39,10 @@ def worker_env(workers):
     """Environment of local worker processes: share the cores instead of oversubscribing them.
 
     Mesa's llvmpipe starts one rasteriser thread per core in every process,
-    and so do BLAS and OpenMP, and the automaton one step process per core
-    on large lattices (:mod:`cavis.automaton.team`); N workers on C cores
-    get ``C // N`` each.
+    and so do BLAS and OpenMP; N workers on C cores get ``C // N`` each.
     """
     share = str(max(1, (os.cpu_count() or 1) // max(1, workers)))
-    return {"LP_NUM_THREADS": share, "OMP_NUM_THREADS": share, "OPENBLAS_NUM_THREADS": share,
-            "CAVIS_CA_WORKERS": share}
+    return {"LP_NUM_THREADS": share, "OMP_NUM_THREADS": share, "OPENBLAS_NUM_THREADS": share}
 
 
 def _import_dask():
@@ -136,6 +133,43 @@ def dask_client(*, workers=None, scheduler=None):
         finally:
             if cluster is not None:
                 cluster.close()
+
+
+class DaskExecutor:
+    """Frames rendered on a Dask cluster, for :func:`cavis.pipeline.render_animation`.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Size of the ``LocalCluster`` to start (default 2) when no ``scheduler``.
+    scheduler : str, optional
+        Address of a running scheduler (``tcp://host:8786``).
+
+    Raises
+    ------
+    CavisError
+        At construction, ``workers < 1`` or a malformed address; at
+        :meth:`start` (before the output folder is touched), Dask missing or
+        the scheduler unreachable.
+    """
+
+    def __init__(self, *, workers=None, scheduler=None):
+        if workers is not None and workers < 1:
+            raise CavisError(f"--workers must be >= 1, got {workers}")
+        if scheduler is not None:
+            _check_address(scheduler)
+        self.workers, self.scheduler = workers, scheduler
+        self.client = None
+
+    def start(self, scene, stack):
+        """Connect to the scheduler, or start the local cluster (once)."""
+        if self.client is None:
+            self.client = stack.enter_context(dask_client(workers=self.workers, scheduler=self.scheduler))
+            stack.callback(setattr, self, "client", None)
+
+    def render(self, scene, cld_steps, timeline, out_dir, frames, progress=True):
+        """Render ``frames`` on the cluster (:func:`render_frames_on_dask`)."""
+        render_frames_on_dask(self.client, scene, cld_steps, timeline, out_dir, frames, progress=progress)
 
 
 def render_frames_on_dask(client, scene, cld_steps, timeline, out_dir, frames, *, progress=True):

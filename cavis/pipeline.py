@@ -311,6 +311,42 @@ def render_frames(renderer, source, out_dir, frames, exposure):
             pending.result()
 
 
+class SequentialExecutor:
+    """Frames rendered in turn in this process, by one renderer (the default executor of :func:`render_animation`).
+
+    An executor has ``start(scene, stack)``, which makes what rendering
+    needs (a renderer, a cluster) inside the ``contextlib.ExitStack``
+    ``stack`` and may refuse the run before its output folder is touched,
+    and ``render(scene, cld_steps, timeline, out_dir, frames, progress)``.
+    :class:`cavis.distributed.DaskExecutor` renders on Dask.
+
+    Parameters
+    ----------
+    renderer : object, optional
+        With ``render(metaballs)`` returning linear RGB; default
+        ``make_renderer(scene)``, made at :meth:`start` and closed after the run.
+    """
+
+    def __init__(self, renderer=None):
+        self.renderer = renderer
+
+    def start(self, scene, stack):
+        """Make the scene's renderer (checks its GL limits), unless one was given or made."""
+        from .render import make_renderer
+
+        if self.renderer is None:
+            self.renderer = stack.enter_context(make_renderer(scene))
+            stack.callback(setattr, self, "renderer", None)
+
+    def render(self, scene, cld_steps, timeline, out_dir, frames, progress=True):
+        """Render ``frames`` in turn (:func:`render_frames`)."""
+        from tqdm import tqdm
+
+        source = FrameSource(scene, cld_steps, timeline)
+        render_frames(self.renderer, source, out_dir, tqdm(frames, desc="frames", unit="frame", disable=not progress),
+                      scene.render.exposure)
+
+
 def _todo(out_dir, n_frames, digest, size, overwrite):
     """Whether a run would render anything, judged without touching the folder (the manifest is checked again under the lock)."""
     path = Path(out_dir) / MANIFEST
@@ -323,8 +359,8 @@ def _todo(out_dir, n_frames, digest, size, overwrite):
     return any(not frame_done(frame_path(out_dir, f), *size) for f in range(n_frames))
 
 
-def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=True,
-                     overwrite=False, renderer=None, workers=None, scheduler=None):
+def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=True, overwrite=False,
+                     executor=None):
     """Render the scene's animation into ``out_dir``; skip frames already there.
 
     Parameters
@@ -338,14 +374,9 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
         Show a progress bar (tqdm) on stderr.
     overwrite : bool
         Replace frames of a different scene found in ``out_dir``.
-    renderer : object, optional
-        A renderer with ``render(metaballs)``; default ``make_renderer(scene)``.
-        Only for the sequential render.
-    workers : int, optional
-        Render on a Dask ``LocalCluster`` of this many worker processes
-        (:mod:`cavis.distributed`).
-    scheduler : str, optional
-        Address of a running Dask scheduler to render on instead.
+    executor : SequentialExecutor or cavis.distributed.DaskExecutor, optional
+        Who renders the frames; default a :class:`SequentialExecutor` with
+        the scene's renderer.
 
     Returns
     -------
@@ -355,33 +386,22 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
     """
     import contextlib
 
-    from tqdm import tqdm
-
-    from .render import make_renderer
-
     if video not in VIDEO_FORMATS:
         raise CavisError(f"unknown video format {video!r} (known: {', '.join(VIDEO_FORMATS)})")
-    if workers is not None and workers < 1:
-        raise CavisError(f"--workers must be >= 1, got {workers}")
     if n_frames is not None and n_frames < 1:
         raise CavisError(f"--frames must be >= 1, got {n_frames}")
+    executor = SequentialExecutor() if executor is None else executor
     out_dir = Path(out_dir)
     timeline = Timeline.from_scene(scene, n_frames)
     size = (scene.camera.width, scene.camera.height)
     digest = scene_hash(scene)
     check_output_folder(out_dir)
     _check_frame_paths(out_dir, timeline.n_frames)
-    on_dask = workers is not None or scheduler is not None
-    client = None
     with contextlib.ExitStack() as stack:
         # what can fail goes first: the renderer (GL limits) or the cluster, then the folder
-        if _todo(out_dir, timeline.n_frames, digest, size, overwrite):
-            if on_dask:
-                from .distributed import dask_client
-
-                client = stack.enter_context(dask_client(workers=workers, scheduler=scheduler))
-            elif renderer is None:
-                renderer = stack.enter_context(make_renderer(scene))
+        started = _todo(out_dir, timeline.n_frames, digest, size, overwrite)
+        if started:
+            executor.start(scene, stack)
         stack.enter_context(locked_folder(out_dir))
         _check_manifest(out_dir, digest, size, overwrite)
         (out_dir / "frames").mkdir(exist_ok=True)
@@ -390,21 +410,10 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
         for stale in (out_dir / "frames").glob(".frame_*.part.png"):
             stale.unlink()
         todo = [f for f in range(timeline.n_frames) if not frame_done(frame_path(out_dir, f), *size)]
-        if todo and on_dask and client is None:  # frames went missing since the first look
-            from .distributed import dask_client
-
-            client = stack.enter_context(dask_client(workers=workers, scheduler=scheduler))
-        if todo and not on_dask and renderer is None:
-            renderer = stack.enter_context(make_renderer(scene))
-        if todo and on_dask:
-            from .distributed import render_frames_on_dask
-
-            render_frames_on_dask(client, scene, simulate_cld(scene, timeline.last_step), timeline, out_dir, todo,
-                                  progress=progress)
-        elif todo:
-            source = FrameSource(scene, simulate_cld(scene, timeline.last_step), timeline)
-            render_frames(renderer, source, out_dir, tqdm(todo, desc="frames", unit="frame", disable=not progress),
-                          scene.render.exposure)
+        if todo:
+            if not started:  # frames went missing since the first look
+                executor.start(scene, stack)
+            executor.render(scene, simulate_cld(scene, timeline.last_step), timeline, out_dir, todo, progress)
         path = write_video(out_dir, timeline.n_frames, timeline.fps, video)
     return {
         "frames": [frame_path(out_dir, f) for f in range(timeline.n_frames)],

@@ -274,6 +274,7 @@ def test_two_runs_on_one_long_lived_cluster_write_their_own_frames(tmp_path):
     pytest.importorskip("distributed")
     from dask.distributed import LocalCluster
 
+    from cavis.distributed import DaskExecutor
     from cavis.pipeline import render_animation
     from cavis.scene import scene_from_dict
 
@@ -281,7 +282,7 @@ def test_two_runs_on_one_long_lived_cluster_write_their_own_frames(tmp_path):
     scene = scene_from_dict(unseeded)
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
         runs = [render_animation(scene, tmp_path / name, video="none", progress=False,
-                                 scheduler=cluster.scheduler_address) for name in ("a", "b")]
+                                 executor=DaskExecutor(scheduler=cluster.scheduler_address)) for name in ("a", "b")]
     assert [r["rendered"] for r in runs] == [6, 6]
     a, b = ([p.read_bytes() for p in r["frames"]] for r in runs)
     assert all(len(x) > 100 for x in a + b)
@@ -299,6 +300,7 @@ def test_a_successful_dask_run_prints_no_log_noise(tmp_path, scene_file):
 def test_an_unreachable_scheduler_leaves_no_folder(tmp_path, monkeypatch):
     pytest.importorskip("distributed")
     import cavis.distributed
+    from cavis.distributed import DaskExecutor
     from cavis.errors import CavisError
     from cavis.pipeline import render_animation
     from cavis.scene import scene_from_dict
@@ -306,7 +308,7 @@ def test_an_unreachable_scheduler_leaves_no_folder(tmp_path, monkeypatch):
     monkeypatch.setattr(cavis.distributed, "CONNECT_TIMEOUT", "1s")
     with pytest.raises(CavisError, match="cannot reach the Dask scheduler"):
         render_animation(scene_from_dict(SMALL), tmp_path / "out", video="none", progress=False,
-                         scheduler="tcp://127.0.0.1:1")
+                         executor=DaskExecutor(scheduler="tcp://127.0.0.1:1"))
     assert list(tmp_path.iterdir()) == []
 
 

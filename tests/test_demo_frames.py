@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from cavis.gl import available_backends
+from cavis.distributed import DaskExecutor
 from cavis.pipeline import frame_path, render_animation
 from cavis.scene import default_scene
 
@@ -69,7 +70,7 @@ def test_one_frame_per_fresh_process_matches_the_sequential_render(sequential, t
 
 def test_two_dask_workers_match_the_sequential_render(sequential, tmp_path):
     pytest.importorskip("distributed")
-    render_animation(default_scene(), tmp_path, n_frames=FRAMES, video="none", progress=False, workers=2)
+    render_animation(default_scene(), tmp_path, n_frames=FRAMES, video="none", progress=False, executor=DaskExecutor(workers=2))
     _same_frames(sequential, tmp_path)
 
 

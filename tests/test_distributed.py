@@ -7,6 +7,7 @@ import time
 import pytest
 
 from cavis.errors import CavisError, CavisFailure
+from cavis.distributed import DaskExecutor
 from cavis.pipeline import frame_path, render_animation
 
 from test_pipeline import small_scene
@@ -22,7 +23,7 @@ def scene():
 
 def test_two_workers_match_the_sequential_render(tmp_path):
     seq = render_animation(scene(), tmp_path / "seq", video="none", progress=False)
-    par = render_animation(scene(), tmp_path / "par", video="none", progress=False, workers=2)
+    par = render_animation(scene(), tmp_path / "par", video="none", progress=False, executor=DaskExecutor(workers=2))
     assert par["rendered"] == len(seq["frames"]) == 12
     for a, b in zip(seq["frames"], par["frames"]):
         assert a.read_bytes() == b.read_bytes(), a.name
@@ -45,7 +46,7 @@ def test_a_killed_worker_still_completes_every_frame(tmp_path):
             killer = threading.Thread(target=kill_one_when_frames_appear)
             killer.start()
             render_animation(scene(), tmp_path / "par", video="none", progress=False,
-                             scheduler=cluster.scheduler_address)
+                             executor=DaskExecutor(scheduler=cluster.scheduler_address))
             killer.join()
     for a in seq["frames"]:
         assert a.read_bytes() == (tmp_path / "par" / "frames" / a.name).read_bytes()
@@ -56,7 +57,7 @@ def test_unreachable_scheduler_is_one_clear_error(tmp_path, monkeypatch):
 
     monkeypatch.setattr(cavis.distributed, "CONNECT_TIMEOUT", "2s")
     with pytest.raises(CavisError, match="cannot reach the Dask scheduler"):
-        render_animation(scene(), tmp_path, video="none", progress=False, scheduler="tcp://127.0.0.1:1")
+        render_animation(scene(), tmp_path, video="none", progress=False, executor=DaskExecutor(scheduler="tcp://127.0.0.1:1"))
 
 
 def test_a_failing_frame_is_retried_once_then_reported(tmp_path, monkeypatch):
@@ -77,7 +78,7 @@ def test_a_failing_frame_is_retried_once_then_reported(tmp_path, monkeypatch):
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
         with pytest.raises(CavisFailure, match=r"failed twice: \[3\].*GPU on fire"):
             render_animation(scene(), tmp_path, video="none", progress=False,
-                             scheduler=cluster.scheduler_address)
+                             executor=DaskExecutor(scheduler=cluster.scheduler_address))
     assert calls.count(3) == 2
     done = sorted(p.name for p in (tmp_path / "frames").iterdir())
     assert done == [f"frame_{i:05d}.png" for i in range(12) if i != 3]
@@ -88,4 +89,4 @@ def test_without_dask_workers_say_what_to_install(tmp_path, monkeypatch):
 
     monkeypatch.setitem(sys.modules, "dask.distributed", None)
     with pytest.raises(CavisError, match=r"pip install 'cavis\[dask\]'"):
-        render_animation(scene(), tmp_path, video="none", progress=False, workers=2)
+        render_animation(scene(), tmp_path, video="none", progress=False, executor=DaskExecutor(workers=2))

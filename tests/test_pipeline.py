@@ -12,6 +12,7 @@ import pytest
 
 from cavis.errors import CavisError
 from cavis.pipeline import Timeline, frame_path, render_animation
+from cavis.pipeline import SequentialExecutor
 from cavis.scene import scene_from_dict
 
 SMALL = {
@@ -76,13 +77,13 @@ class CountingRenderer:
 
 def test_interrupted_render_resumes_to_the_same_frames(tmp_path):
     scene = small_scene()
-    ref = render_animation(scene, tmp_path / "ref", renderer=CountingRenderer(), video="none", progress=False)
+    ref = render_animation(scene, tmp_path / "ref", executor=SequentialExecutor(CountingRenderer()), video="none", progress=False)
     with pytest.raises(RuntimeError):
-        render_animation(scene, tmp_path / "run", renderer=CountingRenderer(fail_at=3), video="none", progress=False)
+        render_animation(scene, tmp_path / "run", executor=SequentialExecutor(CountingRenderer(fail_at=3)), video="none", progress=False)
     frames = sorted((tmp_path / "run" / "frames").iterdir())
     assert [p.name for p in frames] == [f"frame_{i:05d}.png" for i in range(3)]  # no partial file
     again = CountingRenderer()
-    out = render_animation(scene, tmp_path / "run", renderer=again, video="none", progress=False)
+    out = render_animation(scene, tmp_path / "run", executor=SequentialExecutor(again), video="none", progress=False)
     assert again.calls == 3 and out["rendered"] == 3
     for a, b in zip(ref["frames"], out["frames"]):
         assert a.read_bytes() == b.read_bytes()
@@ -91,11 +92,11 @@ def test_interrupted_render_resumes_to_the_same_frames(tmp_path):
 
 
 def test_another_scene_in_the_same_folder_is_refused(tmp_path):
-    render_animation(small_scene(), tmp_path, n_frames=1, renderer=CountingRenderer(), video="none", progress=False)
+    render_animation(small_scene(), tmp_path, n_frames=1, executor=SequentialExecutor(CountingRenderer()), video="none", progress=False)
     other = small_scene(**{"optics.kappa": 3.0})
     with pytest.raises(CavisError, match="another scene"):
-        render_animation(other, tmp_path, n_frames=1, renderer=CountingRenderer(), video="none", progress=False)
-    out = render_animation(other, tmp_path, n_frames=1, renderer=CountingRenderer(), video="none",
+        render_animation(other, tmp_path, n_frames=1, executor=SequentialExecutor(CountingRenderer()), video="none", progress=False)
+    out = render_animation(other, tmp_path, n_frames=1, executor=SequentialExecutor(CountingRenderer()), video="none",
                            progress=False, overwrite=True)
     assert out["rendered"] == 1
 
@@ -113,11 +114,11 @@ class RampRenderer:
 
 def test_video_holds_every_frame(tmp_path):
     imageio = pytest.importorskip("imageio.v2")
-    out = render_animation(small_scene(), tmp_path, renderer=RampRenderer(), video="gif", progress=False)
+    out = render_animation(small_scene(), tmp_path, executor=SequentialExecutor(RampRenderer()), video="gif", progress=False)
     frames = imageio.mimread(out["video"])
     assert len(frames) == 6
     assert [int(f[0, 0, 0]) for f in frames] == sorted({int(f[0, 0, 0]) for f in frames})
-    out = render_animation(small_scene(), tmp_path, renderer=RampRenderer(), video="mp4", progress=False)
+    out = render_animation(small_scene(), tmp_path, executor=SequentialExecutor(RampRenderer()), video="mp4", progress=False)
     assert out["rendered"] == 0
     with imageio.get_reader(out["video"]) as reader:
         video = [frame for frame in reader]

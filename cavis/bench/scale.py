@@ -25,13 +25,17 @@ def add_arguments(parser):
     parser.add_argument("--scheduler", default=None, help="address of a running Dask scheduler")
 
 
-def _timed(scene, frames, **where):
+def _timed(scene, frames, scheduler=None):
+    from ..distributed import DaskExecutor
     from ..pipeline import render_animation
 
+    def executor():
+        return None if scheduler is None else DaskExecutor(scheduler=scheduler)
+
     with tempfile.TemporaryDirectory() as tmp:
-        render_animation(scene, Path(tmp) / "warm", n_frames=frames, video="none", progress=False, **where)
+        render_animation(scene, Path(tmp) / "warm", n_frames=frames, video="none", progress=False, executor=executor())
         t0 = time.perf_counter()
-        render_animation(scene, Path(tmp) / "timed", n_frames=frames, video="none", progress=False, **where)
+        render_animation(scene, Path(tmp) / "timed", n_frames=frames, video="none", progress=False, executor=executor())
         return time.perf_counter() - t0
 
 

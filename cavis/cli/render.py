@@ -37,12 +37,16 @@ def apply_overrides(scene, args):
 
 def render_and_report(scene, out, args):
     """Render, print one summary line, return 0."""
-    from ..pipeline import render_animation
+    from ..pipeline import SequentialExecutor, render_animation
 
+    executor = SequentialExecutor()
+    if args.workers is not None or args.scheduler is not None:
+        from ..distributed import DaskExecutor
+
+        executor = DaskExecutor(workers=args.workers, scheduler=args.scheduler)
     result = render_animation(
         apply_overrides(scene, args), out, n_frames=args.frames, video=args.video,
-        progress=not args.no_progress, overwrite=args.overwrite,
-        workers=args.workers, scheduler=args.scheduler,
+        progress=not args.no_progress, overwrite=args.overwrite, executor=executor,
     )
     n = len(result["frames"])
     skipped = n - result["rendered"]
