@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 
 from ..errors import CavisError
@@ -41,7 +42,29 @@ def build_parser():
                 raise
             continue  # verb not written yet
         module.add_parser(sub)
+    _plain_help(parser)
     return parser
+
+
+def _plain(text):
+    """``text`` without reStructuredText markup (``literal``, :role:`target`), for a terminal."""
+    if not text:
+        return text
+    text = re.sub(r":\w+:`~?([^`]+)`", r"\1", text)
+    return text.replace("``", "")
+
+
+def _plain_help(parser):
+    """Strip the markup of the docstrings that verbs use as help texts, in every (sub)parser."""
+    parser.description = _plain(parser.description)
+    parser.epilog = _plain(parser.epilog)
+    for action in parser._actions:
+        action.help = _plain(action.help)
+        for sub in getattr(action, "choices", None) or ():
+            if isinstance(action.choices, dict):
+                _plain_help(action.choices[sub])
+        for choice in getattr(action, "_choices_actions", ()):
+            choice.help = _plain(choice.help)
 
 
 def main(argv=None):

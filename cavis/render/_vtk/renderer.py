@@ -29,6 +29,7 @@ import numpy as np
 
 from ... import metaball
 from ...errors import CavisError
+from .._base import Renderer
 from ..background import background_radiance
 from ..billboard import eye_billboards
 from ..camera import EyeCamera
@@ -159,7 +160,7 @@ class BillboardModel:
             self.sun = None
 
 
-class VTKBillboardRenderer:
+class VTKBillboardRenderer(Renderer):
     """Billboard renderer on VTK/OpenGL (offscreen), the paper's method on a GPU.
 
     Parameters
@@ -233,9 +234,3 @@ class VTKBillboardRenderer:
         if self.view is not None:
             self.view.close()
             self.view = None
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()

@@ -1,0 +1,22 @@
+"""The public API is discoverable: dir() lists what can be imported, lazily or not."""
+
+import pytest
+
+
+@pytest.mark.parametrize("module", ["cavis.render", "cavis.analysis"])
+def test_dir_lists_every_lazy_name_and_each_imports(module):
+    import importlib
+
+    mod = importlib.import_module(module)
+    names = set(dir(mod))
+    assert set(mod.__all__) <= names
+    for name in mod.__all__:
+        assert getattr(mod, name) is not None, name
+
+
+def test_renderer_classes_come_from_cavis_render_and_share_the_base():
+    from cavis import render
+    from cavis.render._base import Renderer
+
+    for name in ("NumpyBillboardRenderer", "GroundTruthRenderer", "VTKBillboardRenderer"):
+        assert issubclass(getattr(render, name), Renderer), name
