@@ -51,8 +51,6 @@ from .limits import (
     check_memory,
 )
 
-BOUNDARIES = ("zero", "periodic-xy")
-
 
 # --------------------------------------------------------------------------
 # dataclasses
@@ -557,6 +555,8 @@ def _check_lattice(lat):
     for i, x in enumerate(lat.origin):
         _check(abs(x) <= MAX_COORDINATE, f"lattice.origin[{i}]", f"must be in [-{MAX_COORDINATE:g}, {MAX_COORDINATE:g}], got {x:g}")
     _check(0 <= lat.t_ext <= MAX_T_EXT, "lattice.t_ext", f"must be in [0, {MAX_T_EXT}], got {lat.t_ext}")
+    from .automaton.rules import BOUNDARIES
+
     _check(lat.boundary in BOUNDARIES, "lattice.boundary", f"unknown boundary {_shown(lat.boundary)} (known: {', '.join(BOUNDARIES)})")
     nx, ny, nz = lat.shape
     check_memory(estimate_bytes(lat.shape, lat.t_ext), f"scene: lattice.shape: a {nx}x{ny}x{nz} lattice (T_ext {lat.t_ext})")
@@ -588,8 +588,9 @@ def _check_metaball(metaball, spacing):
 def _check_optics(opt):
     _check(opt.kappa >= 0, "optics.kappa", f"must be >= 0, got {opt.kappa}")
     _check(0 <= opt.albedo <= 1, "optics.albedo", f"must be in [0, 1], got {opt.albedo}")
-    phases = ("isotropic", "henyey-greenstein", "cornette-shanks")
-    _check(opt.phase in phases, "optics.phase", f"unknown phase {_shown(opt.phase)} (known: {', '.join(phases)})")
+    from .render.optics import PHASES
+
+    _check(opt.phase in PHASES, "optics.phase", f"unknown phase {_shown(opt.phase)} (known: {', '.join(PHASES)})")
     _check(-1 < opt.g < 1, "optics.g", f"must be in (-1, 1), got {opt.g}")
 
 
@@ -628,15 +629,21 @@ def _check_camera(cam):
 
 
 def _check_background(bg):
-    _check(bg.kind in ("constant", "gradient"), "background.kind", f"unknown kind {_shown(bg.kind)} (known: constant, gradient)")
+    from .render.background import BACKGROUNDS
+
+    _check(bg.kind in BACKGROUNDS, "background.kind", f"unknown kind {_shown(bg.kind)} (known: {', '.join(BACKGROUNDS)})")
     for name in ("color", "horizon", "zenith"):
         _check(min(getattr(bg, name)) >= 0, f"background.{name}", "must be >= 0")
 
 
 def _check_render(r):
-    _check(r.renderer in ("vtk", "numpy", "groundtruth"), "render.renderer", f"unknown renderer {_shown(r.renderer)} (known: vtk, numpy, groundtruth)")
-    _check(r.sun_pass in ("paper", "slabs", "exact"), "render.sun_pass", f"unknown sun pass {_shown(r.sun_pass)} (known: paper, slabs, exact)")
-    _check(r.sun_read in ("after", "before"), "render.sun_read", f"must be 'after' or 'before', got {_shown(r.sun_read)}")
+    from .render import RENDERERS
+    from .render._vtk.framebuffer import FRAMEBUFFERS
+    from .render.sunpass import SUN_PASSES, SUN_READS
+
+    _check(r.renderer in RENDERERS, "render.renderer", f"unknown renderer {_shown(r.renderer)} (known: {', '.join(RENDERERS)})")
+    _check(r.sun_pass in SUN_PASSES, "render.sun_pass", f"unknown sun pass {_shown(r.sun_pass)} (known: {', '.join(SUN_PASSES)})")
+    _check(r.sun_read in SUN_READS, "render.sun_read", f"must be one of {', '.join(SUN_READS)}, got {_shown(r.sun_read)}")
     _check(r.slabs >= 1, "render.slabs", f"must be >= 1, got {r.slabs}")
     _check(r.sun_resolution >= 1, "render.sun_resolution", f"must be >= 1, got {r.sun_resolution}")
     _check_side(r.sun_resolution, "render.sun_resolution")
@@ -646,7 +653,7 @@ def _check_render(r):
     _check(r.texture_size >= 2, "render.texture_size", f"must be >= 2, got {r.texture_size}")
     side, levels = r.texture_size, r.levels or 1
     check_memory(levels * side * side * TEXTURE_BYTES_PER_TEXEL, f"scene: render.texture_size: a texture set of {levels} levels of {side}x{side} texels")
-    _check(r.framebuffer in ("float32", "uint8"), "render.framebuffer", f"must be 'float32' or 'uint8', got {_shown(r.framebuffer)}")
+    _check(r.framebuffer in FRAMEBUFFERS, "render.framebuffer", f"must be one of {', '.join(FRAMEBUFFERS)}, got {_shown(r.framebuffer)}")
     _check(r.exposure > 0, "render.exposure", f"must be > 0, got {r.exposure}")
 
 

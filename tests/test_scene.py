@@ -91,3 +91,32 @@ def test_load_scene_errors(tmp_path):
     bad.write_text("[lattice\nshape = 3")
     with pytest.raises(CavisError, match="not valid TOML"):
         load_scene(bad)
+
+
+def test_each_name_list_has_one_home_that_validation_and_the_cli_read():
+    """The scene accepts exactly the names the implementing modules define, and says them when refusing."""
+    import pytest as _pytest
+
+    from cavis.automaton.rules import BOUNDARIES
+    from cavis.cli import build_parser
+    from cavis.errors import CavisError
+    from cavis.render import RENDERERS
+    from cavis.render._vtk.framebuffer import FRAMEBUFFERS
+    from cavis.render.background import BACKGROUNDS
+    from cavis.render.optics import PHASES
+    from cavis.render.sunpass import SUN_PASSES, SUN_READS
+    from cavis.scene import default_scene
+
+    homes = {"lattice.boundary": BOUNDARIES, "render.renderer": tuple(RENDERERS), "render.framebuffer": FRAMEBUFFERS,
+             "background.kind": BACKGROUNDS, "optics.phase": PHASES, "render.sun_pass": SUN_PASSES,
+             "render.sun_read": SUN_READS}
+    base = default_scene()
+    for key, names in homes.items():
+        for name in names:
+            extra = {"render.renderer": "vtk"} if key == "render.framebuffer" and name == "uint8" else {}
+            base.replace(**{key: name, **extra})  # accepted
+        with _pytest.raises(CavisError, match=", ".join(names)):
+            base.replace(**{key: "no-such-name"})
+    render = next(a for a in build_parser()._actions if isinstance(getattr(a, "choices", None), dict)).choices["render"]
+    choices = {a.dest: tuple(a.choices) for a in render._actions if a.choices}
+    assert choices["renderer"] == tuple(RENDERERS) and choices["sun_pass"] == SUN_PASSES

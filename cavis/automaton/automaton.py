@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import CavisError
-from ..scene import BOUNDARIES
 from . import rules
 from .bitplane import public_view, to_internal, unpack, pack, words_per_row, HALO
 from .control import check_control, controls_at, evaluate
@@ -35,8 +34,8 @@ def _check_t_ext(t_ext):
 
 
 def _check_boundary(boundary):
-    if boundary not in BOUNDARIES:
-        raise CavisError(f"unknown boundary {boundary!r} (known: {', '.join(BOUNDARIES)})")
+    if boundary not in rules.BOUNDARIES:
+        raise CavisError(f"unknown boundary {boundary!r} (known: {', '.join(rules.BOUNDARIES)})")
     return boundary
 
 

@@ -54,6 +54,9 @@ import numpy as np
 
 from .bitplane import HALO, WORD, words_per_row
 
+#: the lattice boundaries (``lattice.boundary``): cells outside read 0, or x and y wrap around
+BOUNDARIES = ("zero", "periodic-xy")
+
 #: the cell bits, in their storage order (act, ext adjacent; hum, cld adjacent)
 PLANES = ("act", "ext", "hum", "cld")
 ACT, EXT, HUM, CLD, LOCK = 0, 1, 2, 3, 4

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from ..pipeline import VIDEO_FORMATS
+from ..render import RENDERERS
+from ..render.sunpass import SUN_PASSES
 from ..scene import load_scene
 
 
@@ -9,11 +12,11 @@ def add_common_render_options(parser):
     """Options shared by ``render`` and ``demo``."""
     parser.add_argument("--frames", type=int, default=None, metavar="N",
                         help="render only the first N frames")
-    parser.add_argument("--renderer", choices=("vtk", "numpy", "groundtruth"), default=None,
+    parser.add_argument("--renderer", choices=tuple(RENDERERS), default=None,
                         help="override the scene's renderer")
-    parser.add_argument("--sun-pass", choices=("paper", "slabs", "exact"), default=None,
+    parser.add_argument("--sun-pass", choices=SUN_PASSES, default=None,
                         help="override the scene's sun pass")
-    parser.add_argument("--video", choices=("mp4", "gif", "none"), default="mp4",
+    parser.add_argument("--video", choices=VIDEO_FORMATS, default="mp4",
                         help="video assembled from the frames (default: mp4)")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace frames of another scene found in DIR")

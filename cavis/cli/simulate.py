@@ -7,9 +7,9 @@ import os
 from pathlib import Path
 
 from ..atomic import check_output_file
-from ..automaton.rules import MAX_T_EXT
+from ..automaton.rules import BOUNDARIES, MAX_T_EXT
 from ..errors import CavisError
-from ..scene import BOUNDARIES, default_scene, load_scene
+from ..scene import default_scene, load_scene
 
 DESCRIPTION = """\
 Run the cloud automaton N steps and save the final state.

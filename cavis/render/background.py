@@ -11,6 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
+#: the kinds of background (``background.kind``)
+BACKGROUNDS = ("constant", "gradient")
+
 
 def background_radiance(background, directions):
     """Linear RGB of the sky seen along unit ``directions`` (..., 3).

@@ -53,6 +53,11 @@ from .sun import light_direction, sun_irradiance
 from .sunview import SunView, sun_basis
 from .texture import BillboardTextures
 
+#: the sun passes (``render.sun_pass``), see the module
+SUN_PASSES = ("paper", "slabs", "exact")
+#: when the ``"paper"`` pass reads a metaball's light (``render.sun_read``): after or before its own billboard
+SUN_READS = ("after", "before")
+
 POINT_CHUNK = 1 << 16
 """Points per k-d tree query in :func:`optical_depth_to_sun` (bounds memory)."""
 
@@ -250,7 +255,7 @@ def sun_transmittance(metaballs, scene):
         return _buffer_reads(frame, centres, q, radius, textures, rank, strict=opts.sun_read == "before")
     if opts.sun_pass == "slabs":
         return _buffer_reads(frame, centres, q, radius, textures, slab_index(frame, centres, opts.slabs), True)
-    raise CavisError(f"render.sun_pass: unknown sun pass {opts.sun_pass!r} (known: paper, slabs, exact)")
+    raise CavisError(f"render.sun_pass: unknown sun pass {opts.sun_pass!r} (known: {', '.join(SUN_PASSES)})")
 
 
 def slab_index(frame, centres, slabs):

@@ -44,7 +44,7 @@ class OffscreenTarget:
 
     def __init__(self, width, height, framebuffer="float32"):
         if framebuffer not in FRAMEBUFFERS:
-            raise CavisError(f"framebuffer must be 'float32' or 'uint8', got {framebuffer!r}")
+            raise CavisError(f"framebuffer must be one of {', '.join(FRAMEBUFFERS)}, got {framebuffer!r}")
         require_gl()
         from vtkmodules.vtkRenderingCore import vtkRenderer, vtkRenderWindow
         from vtkmodules.vtkRenderingOpenGL2 import (

@@ -40,7 +40,7 @@ from .blending import CLEAR_COLORS
 from .camera import set_eye
 from ...gl import check_buffer_size
 from .framebuffer import OffscreenTarget
-from .sunpass import GPUSunPass
+from .sunpass import GPU_SUN_PASSES, GPUSunPass
 
 #: One step of the 8-bit buffer.
 UINT8_STEP = 1.0 / 255.0
@@ -116,7 +116,7 @@ class BillboardModel:
         else:
             self.actor.radius = radius
             self.actor.set_atlas(atlas)
-        if opts.sun_pass != "exact":
+        if opts.sun_pass in GPU_SUN_PASSES:
             if self.sun is not None:
                 self.sun.close()
             self.sun = GPUSunPass(radius, kappa, opts.sun_resolution, opts.framebuffer, atlas)
@@ -131,12 +131,12 @@ class BillboardModel:
     def sun_light(self, metaballs):
         """Light ``E`` (N, 3) reaching each metaball, float64, by ``scene.render.sun_pass``.
 
-        ``"paper"`` and ``"slabs"`` render the sun view on the GPU;
-        ``"exact"`` has no buffer and is computed on the CPU
-        (:func:`cavis.render.sunpass.sun_light`).
+        The passes of :data:`~cavis.render._vtk.sunpass.GPU_SUN_PASSES`
+        (``"paper"``, ``"slabs"``) render the sun view on the GPU; the others
+        (``"exact"``) are computed on the CPU (:func:`cavis.render.sunpass.sun_light`).
         """
         opts = self.scene.render
-        if opts.sun_pass == "exact":
+        if opts.sun_pass not in GPU_SUN_PASSES:
             return numpy_sun_light(metaballs, self.scene)
         q = np.asarray(metaballs.q, dtype=np.float64)
         self.prepare(float(metaballs.radius))
@@ -181,7 +181,7 @@ class VTKBillboardRenderer(Renderer):
 
     def __init__(self, scene):
         check_buffer_size(scene.camera.width, scene.camera.height, "camera: an image")
-        if scene.render.sun_pass != "exact":
+        if scene.render.sun_pass in GPU_SUN_PASSES:
             check_buffer_size(scene.render.sun_resolution, scene.render.sun_resolution,
                               "render.sun_resolution: a sun view")
         self.scene = scene

@@ -51,6 +51,9 @@ from .framebuffer import OffscreenTarget
 #: Channels per render of the ranked paper pass (R, G, B, A).
 CHANNELS = 4
 
+#: the sun passes (of :data:`cavis.render.sunpass.SUN_PASSES`) done on the GPU; the others run on the CPU
+GPU_SUN_PASSES = ("paper", "slabs")
+
 
 def reader_layers(pixel, key):
     """Give each reader a layer: 0, 1, ... among the readers of the same pixel, by ascending ``key``.
@@ -199,7 +202,7 @@ class GPUSunPass:
             return self._paper(frame, centres, q, layer, i, j, read == "before")
         if mode == "slabs":
             return self._slabs(frame, centres, q, layer, i, j, slabs)
-        raise CavisError(f"GPU sun pass: unknown mode {mode!r} (known: paper, slabs)")
+        raise CavisError(f"GPU sun pass: unknown mode {mode!r} (known: {', '.join(GPU_SUN_PASSES)})")
 
     def _paper(self, frame, centres, q, layer, i, j, strict):
         res = self.resolution
