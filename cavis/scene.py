@@ -315,9 +315,12 @@ class Animation:
     warmup_steps: int = 20
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class Scene:
-    """Everything a cavis command reads."""
+    """Everything a cavis command reads.
+
+    Its repr is one short line; :func:`scene_to_dict` gives every value.
+    """
 
     lattice: Lattice = field(default_factory=Lattice)
     seeding: Seeding = field(default_factory=Seeding)
@@ -328,6 +331,13 @@ class Scene:
     background: Background = field(default_factory=Background)
     render: Render = field(default_factory=Render)
     animation: Animation = field(default_factory=Animation)
+
+    def __repr__(self):
+        lat, cam, r = self.lattice, self.camera, self.render
+        return (f"Scene(lattice {'x'.join(map(str, lat.shape))} T_ext {lat.t_ext} {lat.boundary}, "
+                f"{len(self.seeding.control)} control point(s), seed {self.seeding.seed}, "
+                f"camera {cam.width}x{cam.height}, renderer {r.renderer!r} sun pass {r.sun_pass!r}, "
+                f"{self.animation.duration:g} s at {self.animation.fps:g} fps)")
 
     def replace(self, **sections):
         """Return a copy with whole sections or ``"section.key"`` values replaced.

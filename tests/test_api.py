@@ -20,3 +20,14 @@ def test_renderer_classes_come_from_cavis_render_and_share_the_base():
 
     for name in ("NumpyBillboardRenderer", "GroundTruthRenderer", "VTKBillboardRenderer"):
         assert issubclass(getattr(render, name), Renderer), name
+
+
+def test_scene_and_automaton_have_short_reprs_that_tell_their_state():
+    import cavis
+
+    scene = cavis.default_scene()
+    assert len(repr(scene)) < 200 and "80x80x10" in repr(scene) and "\n" not in repr(scene)
+    ca = cavis.CloudAutomaton(scene=scene)
+    ca.step(25)
+    text = repr(ca)
+    assert "t=25" in text and f"{int(ca.state()['cld'].sum())} cloud cells" in text

@@ -156,6 +156,11 @@ class CloudAutomaton:
         if not plan.empty:
             self._seed(self._src, self._draw())
 
+    def __repr__(self):
+        cld = int(np.bitwise_count(public_view(self._cur[rules.CLD], self.shape[1])).sum())
+        return (f"CloudAutomaton({'x'.join(map(str, self.shape))}, t_ext={self.t_ext}, {self.boundary}, "
+                f"t={self.t}, {cld} cloud cells)")
+
     # ------------------------------------------------------------------
     @property
     def _cur(self):
