@@ -17,6 +17,7 @@ BENCHMARKS = {
     "frame": "per-stage timings of one animation frame",
     "fill": "what bounds the VTK view pass: fragments, primitives, fixed cost",
     "scale": "frames per second against Dask workers",
+    "sun-resolution": "speed against error of the sun-view buffer's resolution",
 }
 
 
@@ -26,9 +27,9 @@ def add_parser(sub):
     names = parser.add_subparsers(dest="bench", metavar="NAME", required=True)
     for name, help_text in BENCHMARKS.items():
         try:
-            module = importlib.import_module(f"cavis.bench.{name}")
+            module = importlib.import_module(f"cavis.bench.{name.replace('-', '_')}")
         except ModuleNotFoundError as exc:
-            if exc.name != f"cavis.bench.{name}":
+            if exc.name != f"cavis.bench.{name.replace('-', '_')}":
                 raise
             continue  # not written yet
         p = names.add_parser(name, help=help_text, description=help_text)

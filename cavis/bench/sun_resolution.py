@@ -1,6 +1,6 @@
 """Speed against error of the sun-view buffer's resolution (``render.sun_resolution``).
 
-Usage: ``python benchmarks/sun_resolution.py [SCENE ...] [--cache DIR]`` (scenes of
+Usage: ``cavis bench sun-resolution [SCENE ...] [--cache DIR]`` (scenes of
 ``cavis bench render``; default: paper back-lit). For each scene, the VTK renderer
 with the ``"paper"`` and the ``"slabs"`` sun pass at several buffer sizes: median
 frame time (sun pass and view pass, 400x300) and relative RMSE against the
@@ -10,21 +10,22 @@ evidence behind the default of ``render.sun_resolution`` (BENCHMARKS.md).
 
 from __future__ import annotations
 
-import argparse
-
-from cavis.bench import _report
-from cavis.bench import render as br
-from cavis.bench.machine import describe, steal_line
+from . import _report
+from . import render as br
+from .machine import describe
 
 RESOLUTIONS = (64, 96, 128, 192, 256, 384)
 
 
-def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("scenes", nargs="*", default=["paper", "back-lit"])
+def add_arguments(parser):
+    """Options of ``cavis bench sun-resolution``."""
+    parser.add_argument("scenes", nargs="*", default=["paper", "back-lit"], help="scenes of cavis bench render")
     parser.add_argument("--cache", default="cavis-bench-cache", help="ground-truth cache folder")
     parser.add_argument("--frames", type=int, default=5, help="timed frames per configuration")
-    args = parser.parse_args(argv)
+
+
+def run(args):
+    """Print time and error per sun pass and resolution, per scene; returns 0."""
     print(describe())
     for name in args.scenes:
         scene = br.bench_scene(name)
@@ -38,8 +39,4 @@ def main(argv=None):
                 print(f"  {sun:12s} {res:4d} px: {seconds * 1e3:7.1f} ms  {_report.rel_rmse(image, truth):.4f}", flush=True)
         seconds, image = br.time_config(br.Config("vtk", sun="exact"), scene, balls, args.frames)
         print(f"  exact (no buffer):  {seconds * 1e3:7.1f} ms  {_report.rel_rmse(image, truth):.4f}")
-    print(steal_line())
-
-
-if __name__ == "__main__":
-    main()
+    return 0
