@@ -251,7 +251,7 @@ class Render:
     sun_pass : str
         ``"paper"``, ``"slabs"`` or ``"exact"``.
     sun_read : str
-        ``"after"`` (the seed) or ``"before"``: when the paper sun pass reads
+        ``"after"`` (the paper's order) or ``"before"``: when the paper sun pass reads
         the buffer relative to drawing the metaball's own billboard.
     self_shadow : bool
         Whether, in the ``"exact"`` sun pass, a metaball's own density

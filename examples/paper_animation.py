@@ -4,7 +4,7 @@ Renders the first seconds of the built-in paper scene (80 x 80 x 10 lattice,
 400 x 300) with the default configuration — the VTK billboard actor on a
 float32 framebuffer — into ``OUT_DIR/frames/frame_*.png`` and
 ``OUT_DIR/animation.mp4``, then the same frames with the paper-faithful
-configuration (the seed's sequential sun pass, 32 texture levels, an 8-bit
+configuration (the paper's sequential sun pass, 32 texture levels, an 8-bit
 framebuffer) beside it, and a contact sheet of both. Frames between two
 automaton steps interpolate the metaball densities. A rerun skips frames
 that are already complete.

@@ -109,7 +109,7 @@ def lattice_q(metaballs, shape, *, spacing=1.0, origin=(0.0, 0.0, 0.0)):
 
 
 def density_image(metaballs, samples_per_cell=2):
-    """Sample the metaball density (PAPER.md eq. 6) on a regular grid.
+    """Sample the metaball density (docs/method.md, 'The continuous density', eq. 6) on a regular grid.
 
     Parameters
     ----------

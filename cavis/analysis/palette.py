@@ -1,6 +1,6 @@
 """Categorical colours of the automaton's states, kept as data.
 
-The four bits of a cell (PAPER.md section 1) are ``hum`` (water vapour),
+The four bits of a cell (docs/method.md, 'Cell state') are ``hum`` (water vapour),
 ``act`` (about to turn into cloud), ``cld`` (cloud) and ``ext`` (about to
 vanish). Slice views colour each bit on its own (the bit's colour where it is
 1, :data:`NONE` where it is 0) or all four combined, where a cell with several

@@ -10,8 +10,9 @@ One value per recorded step (the columns of :data:`FIELDS`):
 ``volume_fraction``
     ``cld / (nx * ny * nz)``.
 ``n_metaballs, mean_q``
-    Lattice points with centre density q > 0 (PAPER.md eq. 7, effective
-    radius D) and the mean q over them (NaN when there are none).
+    Lattice points with centre density q > 0 (eq. 7 in docs/method.md,
+    'The continuous density'; effective radius D) and the mean q over them
+    (NaN when there are none).
 ``top_mean, top_max``
     Cloud-top height: the world z of the lattice point of the highest ``cld``
     cell of each cloudy column, averaged over the cloudy columns, and its

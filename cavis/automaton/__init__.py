@@ -1,4 +1,4 @@
-"""The bit-plane cloud automaton (PAPER.md sections 1-3).
+"""The bit-plane cloud automaton (docs/method.md, 'The automaton').
 
 Pure NumPy (no VTK). The public face:
 

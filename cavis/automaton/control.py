@@ -1,4 +1,4 @@
-"""Probability fields from control points with keyframes (PAPER.md section 3).
+"""Probability fields from control points with keyframes (docs/method.md, 'Seeding and control points').
 
 Each control point has keyframes (step, position, p_hum, p_act, p_ext, radius);
 between keyframes every value, position and radius included, is interpolated

@@ -1,4 +1,4 @@
-"""The step kernel: the transition rules of PAPER.md section 2 on bit-planes.
+"""The step kernel: the transition rules on bit-planes (docs/method.md, 'The transition rules').
 
 The four bits of a cell (``hum`` water vapour, ``act`` phase transition about
 to happen, ``cld`` cloud, ``ext`` extinction about to happen) live in

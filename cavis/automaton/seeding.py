@@ -1,4 +1,5 @@
-"""Sparse random seeding: which cells turn hum, act, ext on in one step (PAPER.md section 3).
+"""Sparse random seeding: which cells turn hum, act, ext on in one step
+(docs/method.md, 'Seeding and control points').
 
 Each cell is chosen independently with its own probability p. The cost scales
 with the number of cells that can be chosen, not with the lattice: a

@@ -3,8 +3,8 @@
 A frame is: one automaton step, the centre densities (unpacking ``cld`` and
 :meth:`cavis.metaball.MetaballSet.from_lattice`), the sun pass
 (``sun_light``), the view pass (``render`` with that light) and the sRGB PNG
-written to a temporary folder. Three configurations, each against the
-issue's target for the median end-to-end frame:
+written to a temporary folder. Three configurations, each against its
+target for the median end-to-end frame:
 
 ``paper``
     the paper scene (80x80x10, 400x300) with its default sun pass (<= 40 ms);

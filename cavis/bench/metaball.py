@@ -2,12 +2,12 @@
 
 1. :func:`cavis.metaball.center_density` against ``scipy.ndimage.convolve``
    with the same ball kernel on a random 256x256x64 lattice at radius 2
-   (the issue asks for at least 5x); the ratio is also given against the
+   (the target: at least 5x); the ratio is also given against the
    whole ndimage recipe (two convolutions and a division), which computes
    the same q.
 2. Larger radii: the run-sum and FFT methods (and ndimage where it is quick).
 3. :meth:`MetaballSet.density_grid` on an 80x80x10 lattice at 4 samples per
-   cell (the issue asks for at most 0.5 s), for a lattice of random blobs
+   cell (the target: at most 0.5 s), for a lattice of random blobs
    and for a dense random worst case; then ``density`` at random points.
 
 Timings are medians over ``--repeat`` runs, the methods interleaved so that

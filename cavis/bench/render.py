@@ -290,7 +290,7 @@ DEFAULT = Config("vtk").label
 
 
 def goals(rows, default_label):
-    """Lines stating how the default configuration meets the issue's goals on one scene."""
+    """Lines stating how the default configuration meets its time and error goals on one scene."""
     by = {r["config"]: r for r in rows}
     d = by.get(default_label)
     if d is None:

@@ -1,4 +1,4 @@
-"""Metaballs: the continuous cloud density of PAPER.md sections 4-5.
+"""Metaballs: the continuous cloud density (docs/method.md, 'The continuous density', 'The billboards').
 
 Pure NumPy/SciPy (no VTK). Names from the paper, owned here:
 

@@ -1,6 +1,7 @@
 """The NumPy billboard renderer: the paper's view pass in software (the reference).
 
-The image (PAPER.md section 7, with the physics of the renderer contract):
+The image (docs/method.md, 'The view pass', in the physical model all
+renderers share):
 
 1. the background of every pixel (:mod:`cavis.render.background`);
 2. the metaballs farthest from the eye first

@@ -5,12 +5,12 @@ a transmittance ``T_i`` in [0, 1]. Three definitions, chosen by
 ``scene.render.sun_pass``:
 
 ``"paper"``
-    The seed's sequential algorithm (PAPER.md section 6) on the square
+    The paper's sequential algorithm (docs/method.md, 'The sun pass') on the square
     sun-view buffer of :mod:`cavis.render.sunview`: the buffer starts at 1;
     metaballs are drawn nearest the sun first (stable order), each
     multiplying its sun-facing billboard's A into the buffer; metaball i reads
     the buffer at the centre of the pixel containing its centre, after
-    drawing its own billboard (``sun_read = "after"``, the seed) or before
+    drawing its own billboard (``sun_read = "after"``, the paper's order) or before
     (``"before"``). So ``T_i`` is the product of ``A_j`` at that pixel centre
     over the billboards drawn up to i. It is computed without a loop: the
     pairs (i, j) with i's pixel centre inside j's square are found with a

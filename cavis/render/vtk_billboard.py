@@ -2,8 +2,9 @@
 
 Public face of :mod:`cavis.render._vtk`:
 
-- :class:`VTKBillboardRenderer` -- the renderer contract's ``"vtk"`` renderer:
-  ``render(metaballs)``, ``sun_light(metaballs)``, ``close()``;
+- :class:`VTKBillboardRenderer` -- the ``"vtk"`` renderer, with the interface
+  every renderer has (``render(metaballs) -> linear RGB``), plus
+  ``sun_light(metaballs)`` and ``close()``;
 - :class:`BillboardActor` -- the ``vtkActor`` drawing billboards with float
   per-billboard attributes and a custom shader, usable in a PyVista plotter;
 - :data:`BLEND_MODES` -- the passes' GL blend functions, as data;

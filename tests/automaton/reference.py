@@ -1,6 +1,6 @@
 """The plain boolean reference automaton: one bool per cell, slicing and bitwise operators.
 
-Written straight from PAPER.md section 2, with no packing, no tricks and no
+Written straight from the rules of docs/method.md ('The transition rules'), with no packing, no tricks and no
 ``np.where``; the bit-plane kernel is tested against it and ``cavis bench ca``
 times it.
 """

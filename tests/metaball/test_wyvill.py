@@ -1,4 +1,4 @@
-"""Wyvill's field function: the properties PAPER.md section 4 states."""
+"""Wyvill's field function: the properties docs/method.md ('The continuous density') states."""
 
 import numpy as np
 import pytest

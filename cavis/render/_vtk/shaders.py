@@ -1,9 +1,11 @@
 """GLSL snippets of the billboard actor, spliced into VTK's polydata shaders.
 
-Each billboard is a quad of four vertices carrying
+Each billboard is one triangle of three vertices around the unit disc
+(:func:`cavis.render._vtk.actor.corners`), each vertex carrying
 
 ``cavisUV`` (vec2)
-    the corner in the billboard's own frame, in units of D: (+-1, +-1).
+    the vertex in the billboard's own frame, in units of D (a corner of the
+    triangle, which encloses the unit disc).
     Interpolated perspective-correctly, at a pixel centre it is the point where
     that pixel's ray meets the billboard plane, so ``s = D * |uv|``.
 ``cavisQI`` (vec4, flat)
@@ -12,7 +14,7 @@ Each billboard is a quad of four vertices carrying
 ``cavisIdx`` (vec2, flat)
     (key, texture layer). The key is the billboard's slab (the ``"slabs"``
     sun pass draws one per render: a ``cavisDrawKey`` >= 0 culls the other
-    quads in the vertex shader) or its rank in sun order (the ``"paper"``
+    billboards in the vertex shader) or its rank in sun order (the ``"paper"``
     sun pass compares it with the rank of the metaball reading each pixel).
     The layer is the row of tiles in the texture atlas of its quantised q.
 

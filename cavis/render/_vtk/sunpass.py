@@ -5,7 +5,7 @@ The frame is :class:`cavis.render.sunview.SunView` (square buffer, pixel
 and every billboard multiplies its A into it (blend mode ``"sun"``).
 
 ``"paper"``
-    The sequential pass of the seed, with the NumPy pass's E values but
+    The sequential pass of the paper, with the NumPy pass's E values but
     without one render per metaball. Metaball i, of rank r_i in sun order
     (nearest first, stable), reads at its pixel the product of A over the
     billboards of rank <= r_i (``sun_read = "after"``) or < r_i
