@@ -38,7 +38,7 @@ _WORKER_STATE = {}
 def worker_env(workers):
     """Environment of local worker processes: share the cores instead of oversubscribing them.
 
-    Mesa's llvmpipe starts one rasteriser thread per core in every process,
+    Mesa's llvmpipe starts one rasterizer thread per core in every process,
     and so do BLAS and OpenMP; N workers on C cores get ``C // N`` each.
     """
     share = str(max(1, (os.cpu_count() or 1) // max(1, workers)))

@@ -44,7 +44,7 @@ IMAGE_BYTES_PER_PIXEL = 64
 #: memory of one sun-view pixel, at least: the float32 RGBA buffer, its
 #: read-back, the readers' ranks and the latest-writer map
 SUN_BYTES_PER_PIXEL = 48
-#: memory of one billboard texel per quantisation level: R, A and the
+#: memory of one billboard texel per quantization level: R, A and the
 #: temporary of ``exp(-kappa R)``, float64
 TEXTURE_BYTES_PER_TEXEL = 24
 

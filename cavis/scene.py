@@ -256,7 +256,7 @@ class Render:
     self_shadow : bool
         Whether, in the ``"exact"`` sun pass, a metaball's own density
         attenuates the light it scatters (the exact transmittance to its
-        centre, half its own chord) or only the other metaballs do (like the
+        center, half its own chord) or only the other metaballs do (like the
         paper pass reading before its own billboard). Off by default: one
         light value stands for the whole metaball, whose sunlit half scatters
         most, and leaving its own shadow out measured 30 % closer to the
@@ -271,7 +271,7 @@ class Render:
         256 took 12-20 % longer for slightly more error). Scale it with the
         lattice's width.
     levels : int or None
-        Texture quantisation levels (the paper's 32); ``None``: exact q.
+        Texture quantization levels (the paper's 32); ``None``: exact q.
     texture_size : int
         Side of the billboard textures in texels.
     framebuffer : str

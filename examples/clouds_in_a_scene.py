@@ -3,7 +3,7 @@
 The paper's scene is run past its warm-up, its clouds are added to an
 ordinary ``pyvista.Plotter`` with :func:`cavis.render.add_clouds` (the
 billboard actor, lit by the scene's sun, seen through the plotter's own
-camera), over a terrain-like ground mesh coloured by elevation and the
+camera), over a terrain-like ground mesh colored by elevation and the
 lattice's outline. The camera orbits the scene in 36 steps of 10 degrees;
 the sun pass runs once, only the billboards' orientation and order follow
 the camera. Writes into ``argv[1]`` (default ``./out/clouds_in_a_scene``):
@@ -60,9 +60,9 @@ plotter.add_mesh(ground, scalars="elevation", cmap="gist_earth", clim=(-3.0, 12.
                  show_scalar_bar=False, smooth_shading=True)
 plotter.add_mesh(pv.Box(bounds=(low[0], high[0], low[1], high[1], low[2], high[2])).outline(), color="white")
 actor = add_clouds(plotter, clouds, scene, sky=True)
-centre = (low + high) / 2.0
-plotter.camera.focal_point = tuple(centre)
-plotter.camera.position = tuple(centre + np.array([0.0, -150.0, 45.0]))
+center = (low + high) / 2.0
+plotter.camera.focal_point = tuple(center)
+plotter.camera.position = tuple(center + np.array([0.0, -150.0, 45.0]))
 plotter.camera.up = (0.0, 0.0, 1.0)
 plotter.camera.view_angle = 40.0
 

@@ -88,7 +88,7 @@ def test_default_scene(tmp_path, capsys):
 
 
 BAD_SCENES = {
-    "unknown key": ("[lattice]\nshape = [4, 4, 4]\ncolour = 1\n", "unknown key 'colour'"),
+    "unknown key": ("[lattice]\nshape = [4, 4, 4]\ncolor = 1\n", "unknown key 'color'"),
     "zero size": ("[lattice]\nshape = [4, 0, 4]\n", ">= 1"),
     "probability": ("[seeding]\nbackground = [0.0, 1.5, 0.0]\n", r"\[0, 1\]"),
     "nan": ("[seeding]\nbackground = [0.0, nan, 0.0]\n", "finite"),

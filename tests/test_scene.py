@@ -58,7 +58,7 @@ def test_empty_scene_is_all_defaults():
         ({"seeding": {"control": [{"p_act": -0.1}]}}, ["p_act", "[0, 1]"]),
         ({"seeding": {"control": [{"p_hum": math.nan}]}}, ["p_hum", "finite"]),
         ({"seeding": {"control": [{"radius": 0}]}}, ["radius"]),
-        ({"seeding": {"control": [{"colour": 1}]}}, ["unknown key", "colour"]),
+        ({"seeding": {"control": [{"color": 1}]}}, ["unknown key", "color"]),
         ({"camera": {"position": [0, 0, 0], "focal_point": [0, 0, 0]}}, ["coincide"]),
         ({"camera": {"up": [0, 1, 0], "position": [0, 0, 0], "focal_point": [0, 5, 0]}}, ["parallel"]),
         ({"camera": {"width": 0}}, ["image size"]),

@@ -18,7 +18,7 @@ _LAZY = {
     "to_pyvista": "convert",
     "lattice_grid": "convert",
     "density_image": "convert",
-    "slice_colours": "slices",
+    "slice_colors": "slices",
     "cloud_voxels": "slices",
     "isosurface": "surfaces",
     "view": "panels",

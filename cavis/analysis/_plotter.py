@@ -2,7 +2,7 @@
 
 Every view draws into a :func:`new_plotter`: OpenGL checked first
 (:func:`cavis.gl.require_gl`), multisampling and anti-aliasing off (so flat
-colours reach the pixels unchanged and pixel checks hold), white background.
+colors reach the pixels unchanged and pixel checks hold), white background.
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 The lattice becomes a :class:`pyvista.ImageData` whose *cells* are the
 automaton's cells: lattice point ``[i, j, k]`` (world position
-``origin + spacing * (i, j, k)``, as in :mod:`cavis.scene`) is the centre of
+``origin + spacing * (i, j, k)``, as in :mod:`cavis.scene`) is the center of
 cell ``(i, j, k)``, so the grid's own origin sits half a cell below
 ``origin``. The sampled metaball density is a second, finer ImageData with
 the density as *point* data. Both save to ``.vti`` for ParaView.
@@ -37,7 +37,7 @@ def lattice_grid(state, *, spacing=1.0, origin=(0.0, 0.0, 0.0), metaballs=None):
     origin : sequence of float
         World position of lattice point (0, 0, 0).
     metaballs : cavis.MetaballSet, optional
-        Adds cell data ``q``, each metaball's centre density at its lattice
+        Adds cell data ``q``, each metaball's center density at its lattice
         point (0 where no metaball sits).
 
     Returns
@@ -81,12 +81,12 @@ def lattice_grid(state, *, spacing=1.0, origin=(0.0, 0.0, 0.0), metaballs=None):
 
 
 def lattice_q(metaballs, shape, *, spacing=1.0, origin=(0.0, 0.0, 0.0)):
-    """Scatter metaball centre densities back onto the lattice.
+    """Scatter metaball center densities back onto the lattice.
 
     Parameters
     ----------
     metaballs : cavis.MetaballSet
-        Centres on lattice points of this lattice.
+        Centers on lattice points of this lattice.
     shape : tuple of int
         (nx, ny, nz).
     spacing, origin
@@ -103,7 +103,7 @@ def lattice_q(metaballs, shape, *, spacing=1.0, origin=(0.0, 0.0, 0.0)):
         return q
     index = np.rint((np.asarray(metaballs.centers) - origin) / spacing).astype(np.int64)
     if index.min() < 0 or np.any(index.max(axis=0) >= shape):
-        raise CavisError("metaball centres lie outside the lattice given by shape, spacing and origin")
+        raise CavisError("metaball centers lie outside the lattice given by shape, spacing and origin")
     q[tuple(index.T)] = metaballs.q
     return q
 

@@ -1,14 +1,14 @@
-"""Categorical colours of the automaton's states, kept as data.
+"""Categorical colors of the automaton's states, kept as data.
 
-The four bits of a cell (docs/method.md, 'Cell state') are ``hum`` (water vapour),
+The four bits of a cell (docs/method.md, 'Cell state') are ``hum`` (water vapor),
 ``act`` (about to turn into cloud), ``cld`` (cloud) and ``ext`` (about to
-vanish). Slice views colour each bit on its own (the bit's colour where it is
+vanish). Slice views color each bit on its own (the bit's color where it is
 1, :data:`NONE` where it is 0) or all four combined, where a cell with several
 bits set shows the one latest in a cloud's life cycle
 ``hum -> act -> cld -> ext`` (:func:`combined_codes`).
 
-Colours are 8-bit sRGB triples from the Okabe-Ito palette, which stays
-distinguishable under the common colour-vision deficiencies.
+Colors are 8-bit sRGB triples from the Okabe-Ito palette, which stays
+distinguishable under the common color-vision deficiencies.
 """
 
 from __future__ import annotations
@@ -18,13 +18,13 @@ import numpy as np
 #: the state variables in life-cycle order; codes 1..4 of :func:`combined_codes`
 STATES = ("hum", "act", "cld", "ext")
 
-#: colour of a cell whose bit (or every bit, combined) is 0
+#: color of a cell whose bit (or every bit, combined) is 0
 NONE = (224, 224, 224)
 
 #: window background of every view (differs from :data:`NONE`, so empty cells show)
 BACKGROUND = (255, 255, 255)
 
-#: state name -> 8-bit sRGB colour
+#: state name -> 8-bit sRGB color
 COLOURS = {
     "hum": (86, 180, 233),  # sky blue
     "act": (230, 159, 0),  # orange
@@ -36,13 +36,13 @@ COLOURS = {
 LABELS = {name: name for name in STATES}
 
 
-def code_colours():
-    """Return the colour table of :func:`combined_codes`.
+def code_colors():
+    """Return the color table of :func:`combined_codes`.
 
     Returns
     -------
     numpy.ndarray
-        uint8 array shaped (5, 3): row 0 is :data:`NONE`, row ``c`` the colour
+        uint8 array shaped (5, 3): row 0 is :data:`NONE`, row ``c`` the color
         of ``STATES[c - 1]``.
     """
     return np.array([NONE, *(COLOURS[s] for s in STATES)], dtype=np.uint8)
@@ -69,8 +69,8 @@ def combined_codes(state):
     return codes
 
 
-def bit_colours(bits, name):
-    """Colour one state variable: its colour where set, :data:`NONE` elsewhere.
+def bit_colors(bits, name):
+    """Color one state variable: its color where set, :data:`NONE` elsewhere.
 
     Parameters
     ----------

@@ -87,7 +87,7 @@ def plot_timeseries(stats, out, *, title=None):
 
 
 def fit_power_law(lo, hi, density):
-    """Least-squares slope of log density against log bin centre.
+    """Least-squares slope of log density against log bin center.
 
     Returns
     -------
@@ -121,11 +121,11 @@ def plot_size_distribution(stats, out, *, title=None):
     fig = _figure(6, 4.5)
     ax = fig.subplots()
     if density.size:
-        centre = np.sqrt(lo * hi)
-        ax.loglog(centre, density, "o", color=_rgb("cld"), label=f"{stats['sizes'].size} clouds")
+        center = np.sqrt(lo * hi)
+        ax.loglog(center, density, "o", color=_rgb("cld"), label=f"{stats['sizes'].size} clouds")
         tau, amplitude = fit_power_law(lo, hi, density)
         if np.isfinite(tau):
-            ax.loglog(centre, amplitude * centre**-tau, "k--", label=f"fit: N(s) ~ s^-{tau:.2f}")
+            ax.loglog(center, amplitude * center**-tau, "k--", label=f"fit: N(s) ~ s^-{tau:.2f}")
         ax.legend()
     else:
         ax.set(xscale="log", yscale="log", xlim=(1, 10), ylim=(1e-3, 1))

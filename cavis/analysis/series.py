@@ -2,7 +2,7 @@
 
 :func:`montage` draws one slice panel per saved state into one picture;
 :func:`animate` draws the same slice frame after frame into a GIF or MP4,
-re-colouring one mesh in place.
+re-coloring one mesh in place.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import math
 from ..atomic import atomic_path
 from ..errors import CavisError
 from ._plotter import new_plotter, screenshot
-from .slices import add_slice, add_title, slice_colours
+from .slices import add_slice, add_title, slice_colors
 
 ANIMATION_SUFFIXES = (".gif", ".mp4")
 
@@ -37,7 +37,7 @@ def montage(steps, states, *, axis="z", index=0, variable="combined", columns=4,
     states : sequence of mapping
         Boolean arrays ``hum, act, cld, ext`` shaped (nx, ny, nz).
     axis, index, variable
-        The slice (as in :func:`cavis.analysis.slices.slice_colours`).
+        The slice (as in :func:`cavis.analysis.slices.slice_colors`).
     columns : int
         Panels per row.
     panel_size : tuple of int
@@ -100,7 +100,7 @@ def animate(steps, states, out, *, axis="z", index=0, variable="combined", fps=4
         mesh = add_slice(plotter, states[0], axis, index, variable, spacing=spacing, origin=origin)
         frames = []
         for step, state in zip(steps, states):
-            mesh.cell_data["rgb"] = slice_colours(state, axis, index, variable).reshape(-1, 3, order="F")
+            mesh.cell_data["rgb"] = slice_colors(state, axis, index, variable).reshape(-1, 3, order="F")
             add_title(plotter, f"step {step}  {variable} {axis}={index}")
             frames.append(screenshot(plotter))
     finally:

@@ -1,6 +1,6 @@
-"""Orthogonal slices of the lattice in categorical state colours, and voxels of cld.
+"""Orthogonal slices of the lattice in categorical state colors, and voxels of cld.
 
-A slice at ``axis = index`` is drawn as flat, unlit cells in the colours of
+A slice at ``axis = index`` is drawn as flat, unlit cells in the colors of
 :mod:`cavis.analysis.palette`, seen along the axis with a parallel
 projection: a ``z`` slice is seen from above (x to the right, y up), a ``y``
 slice from the -y side (x right, z up), an ``x`` slice from the +x side
@@ -60,8 +60,8 @@ def _check_index(shape, axis, index):
         raise CavisError(f"slice {axis}={index} is outside the lattice (0 <= {axis} < {n})")
 
 
-def slice_colours(state, axis, index, variable="combined"):
-    """Colours of the cells of one slice.
+def slice_colors(state, axis, index, variable="combined"):
+    """Colors of the cells of one slice.
 
     Parameters
     ----------
@@ -87,12 +87,12 @@ def slice_colours(state, axis, index, variable="combined"):
     take = lambda a: np.take(np.asarray(a, dtype=bool), index, axis=AXES[axis])  # noqa: E731
     if variable == "combined":
         codes = palette.combined_codes({n: take(state[n]) for n in palette.STATES})
-        return palette.code_colours()[codes]
-    return palette.bit_colours(take(state[variable]), variable)
+        return palette.code_colors()[codes]
+    return palette.bit_colors(take(state[variable]), variable)
 
 
 def slice_mesh(state, axis, index, variable="combined", *, spacing=1.0, origin=(0.0, 0.0, 0.0)):
-    """One slice as a flat ImageData in world coordinates, coloured per cell.
+    """One slice as a flat ImageData in world coordinates, colored per cell.
 
     Returns
     -------
@@ -102,7 +102,7 @@ def slice_mesh(state, axis, index, variable="combined", *, spacing=1.0, origin=(
     """
     import pyvista as pv
 
-    colours = slice_colours(state, axis, index, variable)
+    colors = slice_colors(state, axis, index, variable)
     a = AXES[axis]
     shape = np.shape(state["hum"])
     dims = [n + 1 for n in shape]
@@ -110,7 +110,7 @@ def slice_mesh(state, axis, index, variable="combined", *, spacing=1.0, origin=(
     corner = np.asarray(origin, dtype=np.float64) - spacing / 2
     corner[a] = origin[a] + spacing * index
     mesh = pv.ImageData(dimensions=dims, spacing=(spacing,) * 3, origin=tuple(corner))
-    mesh.cell_data["rgb"] = colours.reshape(-1, 3, order="F")
+    mesh.cell_data["rgb"] = colors.reshape(-1, 3, order="F")
     return mesh
 
 
@@ -135,16 +135,16 @@ def _font_size(plotter, size_at_400):
 
 
 def add_legend(plotter, entries):
-    """Draw colour swatches with labels in the legend strip of the current panel.
+    """Draw color swatches with labels in the legend strip of the current panel.
 
-    VTK's legend box colours each label in its entry's colour (unreadable for
-    light colours) and places itself loosely; this one keeps to the strip.
+    VTK's legend box colors each label in its entry's color (unreadable for
+    light colors) and places itself loosely; this one keeps to the strip.
 
     Parameters
     ----------
     plotter : pyvista.Plotter
     entries : list of (str, tuple of float)
-        Labels and colours (0..1), top to bottom.
+        Labels and colors (0..1), top to bottom.
     """
     import pyvista as pv
     from vtkmodules.vtkRenderingCore import vtkActor2D, vtkCoordinate, vtkPolyDataMapper2D
@@ -155,12 +155,12 @@ def add_legend(plotter, entries):
     side_y = 0.7 * row
     side_x = side_y * height_px / width_px  # square on screen
     top = 0.5 + row * len(entries) / 2
-    for r, (label, colour) in enumerate(entries):
+    for r, (label, color) in enumerate(entries):
         y = top - (r + 1) * row + (row - side_y) / 2
         corners = [(x0, y, 0), (x0 + side_x, y, 0), (x0 + side_x, y + side_y, 0), (x0, y + side_y, 0)]
         swatch = pv.PolyData(corners, faces=[4, 0, 1, 2, 3])
         border = pv.PolyData(corners, lines=[5, 0, 1, 2, 3, 0])
-        for poly, rgb in ((swatch, colour), (border, (0.2, 0.2, 0.2))):
+        for poly, rgb in ((swatch, color), (border, (0.2, 0.2, 0.2))):
             coordinate = vtkCoordinate()
             coordinate.SetCoordinateSystemToNormalizedViewport()
             mapper = vtkPolyDataMapper2D()
@@ -177,7 +177,7 @@ def add_legend(plotter, entries):
 def frame_slice(plotter, bounds, axis, *, legend=True):
     """Point the current panel's camera squarely at a slice and fit it.
 
-    The slice's rectangle is centred in the panel area left free by the title
+    The slice's rectangle is centerd in the panel area left free by the title
     strip, the legend strip (if any) and the margins, as large as fits.
 
     Parameters
@@ -191,7 +191,7 @@ def frame_slice(plotter, bounds, axis, *, legend=True):
     """
     (h_axis, v_axis), forward, up = _VIEW[axis]
     bounds = np.asarray(bounds, dtype=np.float64).reshape(3, 2)
-    centre = bounds.mean(axis=1)
+    center = bounds.mean(axis=1)
     extent = bounds[:, 1] - bounds[:, 0]
     width_px, height_px = panel_pixels(plotter)
     left, right = MARGIN, 1 - MARGIN - (LEGEND_STRIP if legend else 0.0)
@@ -200,10 +200,10 @@ def frame_slice(plotter, bounds, axis, *, legend=True):
     scale = min(free_w / extent[h_axis], free_h / extent[v_axis])  # pixels per world unit
     forward, up = np.asarray(forward), np.asarray(up)
     right_vec = np.cross(forward, up)
-    # world point that must sit at the panel's centre so the slice is centred in the free area
+    # world point that must sit at the panel's center so the slice is centerd in the free area
     dx = ((left + right) / 2 - 0.5) * width_px / scale
     dy = ((bottom + top) / 2 - 0.5) * height_px / scale
-    focal = centre - dx * right_vec - dy * up
+    focal = center - dx * right_vec - dy * up
     camera = plotter.camera
     camera.parallel_projection = True
     camera.focal_point = tuple(focal)
@@ -222,11 +222,11 @@ def add_slice(plotter, state, axis, index, variable="combined", *, spacing=1.0, 
     plotter : pyvista.Plotter
         Select the panel first (``plotter.subplot(row, col)``).
     state, axis, index, variable
-        As in :func:`slice_colours`.
+        As in :func:`slice_colors`.
     spacing, origin
         The lattice's geometry.
     legend : bool
-        Draw a legend of the colours in the right strip.
+        Draw a legend of the colors in the right strip.
     title : str, optional
         Defaults to the variable, the slice and the in-plane axes.
 
@@ -286,12 +286,12 @@ def add_threshold(plotter, state, variable="cld", *, spacing=1.0, origin=(0.0, 0
 def view_oblique(plotter, bounds):
     """An oblique perspective view of ``bounds`` from the -y side, above (z up)."""
     b = np.asarray(bounds, dtype=np.float64).reshape(3, 2)
-    centre = b.mean(axis=1)
+    center = b.mean(axis=1)
     size = np.linalg.norm(b[:, 1] - b[:, 0])
     camera = plotter.camera
     camera.parallel_projection = False
-    camera.focal_point = tuple(centre)
-    camera.position = tuple(centre + size * np.array([0.35, -0.9, 0.6]))
+    camera.focal_point = tuple(center)
+    camera.position = tuple(center + size * np.array([0.35, -0.9, 0.6]))
     camera.up = (0.0, 0.0, 1.0)
     plotter.reset_camera(bounds=tuple(b.ravel()))
     camera.zoom(1.2)  # reset_camera fits the bounding sphere, which leaves a wide margin

@@ -10,7 +10,7 @@ One value per recorded step (the columns of :data:`FIELDS`):
 ``volume_fraction``
     ``cld / (nx * ny * nz)``.
 ``n_metaballs, mean_q``
-    Lattice points with centre density q > 0 (eq. 7 in docs/method.md,
+    Lattice points with center density q > 0 (eq. 7 in docs/method.md,
     'The continuous density'; effective radius D) and the mean q over them
     (NaN when there are none).
 ``top_mean, top_max``
@@ -20,7 +20,7 @@ One value per recorded step (the columns of :data:`FIELDS`):
     downwards and counting the bits not seen above.
 ``n_clouds, size_mean, size_max``
     Connected clouds: components of ``cld`` under 6-connectivity (face
-    neighbours only; cells touching along an edge or a corner are separate
+    neighbors only; cells touching along an edge or a corner are separate
     clouds), joined across the x and y wrap when the boundary is
     ``"periodic-xy"``; their number, mean and largest size in cells (NaN and 0
     when there is none).
@@ -70,7 +70,7 @@ FIELDS = (
 
 _INT_FIELDS = ("step", "hum", "act", "cld", "ext", "n_metaballs", "n_clouds", "size_max")
 
-#: face neighbours only: the connectivity that defines one cloud
+#: face neighbors only: the connectivity that defines one cloud
 STRUCTURE = ndimage.generate_binary_structure(3, 1)
 
 

@@ -108,7 +108,7 @@ def add_isosurfaces(plotter, surface, bounds, *, title=None, cmap="viridis"):
         outline for scale.
     title : str, optional
     cmap : str
-        Matplotlib colour map over the levels. With several levels the
+        Matplotlib color map over the levels. With several levels the
         outer (lower) ones are drawn translucent.
     """
     import pyvista as pv
@@ -118,17 +118,17 @@ def add_isosurfaces(plotter, surface, bounds, *, title=None, cmap="viridis"):
     plotter.add_mesh(pv.Box(bounds).outline(), color="black", line_width=1)
     levels = np.unique(surface.point_data["level"]) if surface.n_points else np.zeros(0)
     if levels.size:
-        colours = _level_colours(levels, cmap)
-        for i, (level, colour) in enumerate(zip(levels, colours)):
+        colors = _level_colors(levels, cmap)
+        for i, (level, color) in enumerate(zip(levels, colors)):
             part = surface.extract_points(surface.point_data["level"] == level, adjacent_cells=False)
             opacity = 1.0 if i == levels.size - 1 else 0.35
-            plotter.add_mesh(part.extract_surface(algorithm="dataset_surface"), color=colour, opacity=opacity, smooth_shading=True)
+            plotter.add_mesh(part.extract_surface(algorithm="dataset_surface"), color=color, opacity=opacity, smooth_shading=True)
     label = ", ".join(f"{v:g}" for v in levels) if levels.size else "none crossed"
     add_title(plotter, title or f"density isosurfaces: {label}")
     view_oblique(plotter, bounds)
 
 
-def _level_colours(levels, cmap):
+def _level_colors(levels, cmap):
     from matplotlib import colormaps
 
     t = np.linspace(0.25, 0.9, levels.size) if levels.size > 1 else np.array([0.6])

@@ -64,7 +64,7 @@ def estimate_bytes(shape, t_ext=0):
 class CloudAutomaton:
     """The cellular automaton of Dobashi, Nishita and Okita on bit-planes.
 
-    Each cell holds ``hum`` (water vapour), ``act`` (the phase transition is
+    Each cell holds ``hum`` (water vapor), ``act`` (the phase transition is
     about to happen), ``cld`` (cloud) and ``ext`` (the cloud is about to
     vanish), plus ``age`` (steps in a row with ``cld = 1``, held at T_ext).
     The rules are those of :mod:`cavis.automaton.rules`; after the rules of

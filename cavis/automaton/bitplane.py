@@ -4,13 +4,13 @@ Public layout (what :func:`pack` returns and ``CloudAutomaton.planes`` shows)
 is a ``uint64`` array shaped ``(nz, ny, nw)`` with ``nw = ceil(nx / 64)``:
 cell ``x = 64 * w + b`` of row ``(y, z)`` is bit ``b`` (least significant bit
 = 0) of word ``w``. The pad bits ``x >= nx`` of the last word are always 0,
-so they never leak into neighbours.
+so they never leak into neighbors.
 
 Internally the automaton stores each plane z-major, shaped
 ``(nz, nw + 1, ny + 2 * HALO)``: slice z holds its ``nw`` word rows (word
 column ``w`` of every y, contiguous over y), then one guard row that stays 0,
 and each row has ``HALO`` extra cells at both ends of y (zeros for boundary
-``"zero"``, the wrapped cells for ``"periodic-xy"``). So every neighbour of
+``"zero"``, the wrapped cells for ``"periodic-xy"``). So every neighbor of
 the rules is a fixed offset in the flattened plane (x carry between words:
 one row; y: one word; z: one slice) and every operation of a step is one
 NumPy call on a contiguous run of memory. :func:`public_view` turns an

@@ -149,16 +149,16 @@ def _support(controls, shape, spacing, origin):
     if np.isinf(controls.radius).any():
         return np.arange(n_cells, dtype=np.int64)
     parts = []
-    for centre, r in zip(controls.position, controls.radius):
+    for center, r in zip(controls.position, controls.radius):
         axes = []
         for a in range(3):
-            lo = max(int(np.ceil((centre[a] - r - origin[a]) / spacing)), 0)
-            hi = min(int(np.floor((centre[a] + r - origin[a]) / spacing)), shape[a] - 1)
+            lo = max(int(np.ceil((center[a] - r - origin[a]) / spacing)), 0)
+            hi = min(int(np.floor((center[a] + r - origin[a]) / spacing)), shape[a] - 1)
             axes.append(np.arange(lo, hi + 1))
         if any(len(ax) == 0 for ax in axes):
             continue
         i, j, k = np.meshgrid(*axes, indexing="ij")
-        d2 = sum(((idx * spacing + origin[a]) - centre[a]) ** 2 for a, idx in enumerate((i, j, k)))
+        d2 = sum(((idx * spacing + origin[a]) - center[a]) ** 2 for a, idx in enumerate((i, j, k)))
         inside = d2 < r * r
         parts.append((i[inside] + nx * (j[inside] + ny * k[inside])).astype(np.int64))
     if not parts:

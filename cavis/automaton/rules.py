@@ -1,12 +1,12 @@
 """The step kernel: the transition rules on bit-planes (docs/method.md, 'The transition rules').
 
-The four bits of a cell (``hum`` water vapour, ``act`` phase transition about
+The four bits of a cell (``hum`` water vapor, ``act`` phase transition about
 to happen, ``cld`` cloud, ``ext`` extinction about to happen) live in
 bit-planes (layout: :mod:`cavis.automaton.bitplane`), all planes of a state
 in one array ``(nplanes, nz, nw + 1, ny + 4)`` in the order of
 :data:`PLANES`, followed by ``L`` (the lock mask ``cld & (age < T_ext)``)
-when ``T_ext > 0``. The rules, with ``f`` the 11-neighbour OR (face
-neighbours, two cells away along x and y both ways, two cells below)::
+when ``T_ext > 0``. The rules, with ``f`` the 11-neighbor OR (face
+neighbors, two cells away along x and y both ways, two cells below)::
 
     act' = ~act & hum & f(act)          hum' = hum & ~act
     ext' = ~ext & cld & f(ext)          cld' = ~ext & (cld | act)
@@ -23,13 +23,13 @@ one place by renaming (memory: one plane per step of lifetime).
 How it is fast
 --------------
 - ``f`` may include the cell itself: ``act'`` and ``ext'`` are ANDed with
-  ``~act`` and ``~ext``, so the centre never matters. That lets the x part
+  ``~act`` and ``~ext``, so the center never matters. That lets the x part
   reuse one partial OR: ``a = v | v[x-1]``, then ``f_x = a[x-1] | a[x+2]``
   (three shifts with carries instead of four); y does the same with
   ``b = v | v[y+1]``.
 - ``act`` and ``ext`` are adjacent planes, so every step of ``f`` is one NumPy
   call on both. ``act' = hum' & f(act)`` reuses ``hum' = hum & ~act``.
-- Every neighbour is a fixed offset in the flattened planes (the guard row of
+- Every neighbor is a fixed offset in the flattened planes (the guard row of
   each slice takes the carries out of the last word), so every operation is
   one NumPy call on contiguous memory (strided views cost NumPy several times
   more), writing into preallocated scratch (``out=``). The lattice is
@@ -152,7 +152,7 @@ class StepKernel:
         cur, nxt : numpy.ndarray
             Arrays from :meth:`allocate` (distinct); ``cur``'s halos must be
             fresh (:meth:`refresh_halo`). Slices of ``cur`` outside ``z0:z1``
-            are read (z neighbours), never written.
+            are read (z neighbors), never written.
         oldest : numpy.ndarray, optional
             With T_ext > 0: the ring plane ``N_{T-1}`` (one plane of
             :meth:`allocate`); its slices ``z0:z1`` are overwritten with ``N_0'``.
@@ -194,7 +194,7 @@ class StepKernel:
             program = []
             emit = lambda *op, program=program: program.append(op)  # noqa: E731
             f, s, c, n, t = self._scratch.take((b1 - b0) * sl)
-            self._neighbour_or(emit, curf, b0, b1, f, s, c)
+            self._neighbor_or(emit, curf, b0, b1, f, s, c)
             pb, qb = curf[:, b0 * sl : b1 * sl], nxtf[:, b0 * sl : b1 * sl]
             if self.t_ext == 0:
                 self._plain(emit, pb, qb, f, n, t, False)
@@ -206,8 +206,8 @@ class StepKernel:
         return blocks
 
     # ------------------------------------------------------------------
-    def _neighbour_or(self, emit, curf, z0, z1, f, s, c):
-        """``f = f(act), f(ext)`` (centre included) for slices ``z0:z1``, on flattened planes."""
+    def _neighbor_or(self, emit, curf, z0, z1, f, s, c):
+        """``f = f(act), f(ext)`` (center included) for slices ``z0:z1``, on flattened planes."""
         sl, r = self.slice, self.nyp  # offsets of one z-slice, one word row
         ae = curf[ACT : EXT + 1]
         v = ae[:, z0 * sl : z1 * sl]
@@ -240,7 +240,7 @@ class StepKernel:
                 emit(np.bitwise_or, tgt, ae[:, (lo + dz) * sl : (hi + dz) * sl], tgt)
 
     def _wrap_x(self, emit, v, f, c, s, zb):
-        """Add the x neighbours that wrap around (periodic), for cells 0, 1, nx-2, nx-1."""
+        """Add the x neighbors that wrap around (periodic), for cells 0, 1, nx-2, nx-1."""
         nx, shape = self.nx, (2, zb, self.nw + 1, self.nyp)
         v, f = v.reshape(shape), f.reshape(shape)
         t1, t2 = c.reshape(shape)[:, :, 0], s.reshape(shape)[:, :, 0]

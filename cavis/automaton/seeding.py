@@ -284,7 +284,7 @@ class SeedTarget:
         if len(word) < SMALL:
             np.bitwise_or.at(flat, word, bit)
             return
-        # bits of one word are neighbours in the sorted positions; a fancy
+        # bits of one word are neighbors in the sorted positions; a fancy
         # |= keeps the bit of only one of them, so the few runs of repeated
         # words are ORed again, with ufunc.at (OR-ing a bit twice is harmless)
         flat[word] |= bit

@@ -103,8 +103,8 @@ def plot_pareto(path, scene_rows, title):
     e = np.maximum(np.array([r["rel_rmse"] for r in scene_rows]), 1e-6)
     front = np.array([bool(r["pareto"]) for r in scene_rows])
     fig, ax = plt.subplots(figsize=(7.5, 5.0))
-    colours = {"numpy": "tab:blue", "vtk": "tab:orange", "add_volume": "tab:green"}
-    for rend, c in colours.items():
+    colors = {"numpy": "tab:blue", "vtk": "tab:orange", "add_volume": "tab:green"}
+    for rend, c in colors.items():
         m = np.array([r["renderer"] == rend for r in scene_rows])
         if m.any():
             ax.scatter(t[m], e[m], color=c, label=rend, zorder=3)

@@ -10,9 +10,9 @@ absorption only (no shading, no shadows), opacity matched to kappa:
   ``a(rho) = 1 - exp(-kappa rho u)`` this is ``1 - exp(-kappa rho dt)``, the
   alpha of the ground truth's step. The transfer function is piecewise
   linear through :data:`OPACITY_POINTS` samples of ``a`` on [0, max rho].
-- Every sample emits the constant colour ``omega * phase(theta) * E_sun``
+- Every sample emits the constant color ``omega * phase(theta) * E_sun``
   with theta the angle between the sunlight and the direction to the eye at
-  the image centre, so the image is
+  the image center, so the image is
   ``background * (1 - alpha) + sum T_k alpha_k c``: the ground truth's single
   scattering with the sun transmittance and the per-pixel phase replaced by
   1 and a constant.
@@ -60,7 +60,7 @@ class VolumePeer:
         self._background = background_radiance(scene.background, directions).reshape(cam.height, cam.width, 3)
         opt = scene.optics
         cos_theta = -float(cam.forward @ light_direction(scene.sun))
-        self._colour = opt.albedo * float(scene_phase(opt, np.array([cos_theta]))[0]) * sun_irradiance(scene.sun)
+        self._color = opt.albedo * float(scene_phase(opt, np.array([cos_theta]))[0]) * sun_irradiance(scene.sun)
         self._pv = pv
         theme = copy.deepcopy(pv.global_theme)
         theme.multi_samples = 0
@@ -89,11 +89,11 @@ class VolumePeer:
             opacity.AddPoint(float(r), float(a))
         prop.SetScalarOpacity(opacity)
         prop.SetScalarOpacityUnitDistance(spacing)
-        scale = max(float(self._colour.max()), 1e-12)
-        colour = vtk.vtkColorTransferFunction()
+        scale = max(float(self._color.max()), 1e-12)
+        color = vtk.vtkColorTransferFunction()
         for r in (0.0, rho_max):
-            colour.AddRGBPoint(r, *(self._colour / scale))
-        prop.SetColor(colour)
+            colour.AddRGBPoint(r, *(self._color / scale))
+        prop.SetColor(color)
         mapper = self._actor.GetMapper()
         mapper.SetAutoAdjustSampleDistances(False)
         mapper.SetSampleDistance(spacing / 2.0)

@@ -8,7 +8,7 @@ the read-back:
     as rendered (the closed-form R and A);
 ``constant``
     the same triangles with a fragment shader that writes a constant: the
-    cost of the fragments themselves (rasterising and blending), whatever
+    cost of the fragments themselves (rasterizing and blending), whatever
     the shader computes;
 ``tiny``
     the same billboards shrunk to 5 % of their size: about as many

@@ -1,6 +1,6 @@
 """``cavis bench frame``: per-stage timings of one animation frame.
 
-A frame is: one automaton step, the centre densities (unpacking ``cld`` and
+A frame is: one automaton step, the center densities (unpacking ``cld`` and
 :meth:`cavis.metaball.MetaballSet.from_lattice`), the sun pass
 (``sun_light``), the view pass (``render`` with that light) and the sRGB PNG
 written to a temporary folder. Three configurations, each against its

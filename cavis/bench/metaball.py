@@ -1,4 +1,4 @@
-"""``cavis bench metaball``: centre densities against SciPy, and density sampling.
+"""``cavis bench metaball``: center densities against SciPy, and density sampling.
 
 1. :func:`cavis.metaball.center_density` against ``scipy.ndimage.convolve``
    with the same ball kernel on a random 256x256x64 lattice at radius 2
@@ -22,7 +22,7 @@ import numpy as np
 from scipy import ndimage
 
 from ..metaball import MetaballSet, center_density
-from ..metaball.centre import ball_kernel
+from ..metaball.center import ball_kernel
 from .machine import describe
 
 
@@ -58,9 +58,9 @@ def _blobs(shape, count, rng):
     grid = np.indices(shape).reshape(3, -1).T
     cld = np.zeros(int(np.prod(shape)), bool)
     for _ in range(count):
-        centre = rng.uniform(0, shape)
+        center = rng.uniform(0, shape)
         radius = rng.uniform(2, 6)
-        cld |= np.sum((grid - centre) ** 2, axis=1) < radius**2
+        cld |= np.sum((grid - center) ** 2, axis=1) < radius**2
     return cld.reshape(shape)
 
 

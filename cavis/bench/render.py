@@ -89,7 +89,7 @@ class Config:
 
     @property
     def label(self):
-        """Short name, e.g. ``vtk paper-after/32/64/uint8`` (``-`` for no quantisation)."""
+        """Short name, e.g. ``vtk paper-after/32/64/uint8`` (``-`` for no quantization)."""
         if self.renderer == "add_volume":
             return "pyvista add_volume"
         lev = "-" if self.levels is None else str(self.levels)

@@ -29,7 +29,7 @@ def build_parser():
     """Return the top-level :class:`argparse.ArgumentParser` with every verb."""
     parser = argparse.ArgumentParser(
         prog="cavis",
-        description="Cloud simulation with a cellular automaton, and its visualisation.",
+        description="Cloud simulation with a cellular automaton, and its visualization.",
     )
     parser.add_argument("--debug", action="store_true",
                         help="on a failure, print the traceback instead of a one-line summary")

@@ -12,7 +12,7 @@ import importlib
 #: benchmark name -> one-line description
 BENCHMARKS = {
     "ca": "cell-updates per second of the bit-plane automaton against the boolean reference",
-    "metaball": "centre densities and density sampling against SciPy",
+    "metaball": "center densities and density sampling against SciPy",
     "render": "speed against error of every renderer configuration",
     "frame": "per-stage timings of one animation frame",
     "fill": "what bounds the VTK view pass: fragments, primitives, fixed cost",

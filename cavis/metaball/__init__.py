@@ -5,18 +5,18 @@ Pure NumPy/SciPy (no VTK). Names from the paper, owned here:
 ``D`` (``radius``)
     The effective radius of every metaball, world units (D / spacing cells).
 ``q``
-    A metaball's centre density (eq. 7): the mean of ``cld`` over the lattice
+    A metaball's center density (eq. 7): the mean of ``cld`` over the lattice
     points within D, in (0, 1]; metaballs with q = 0 are dropped.
 ``f``
     Wyvill's field function (:func:`field`); the density is eq. 6,
     ``rho(x) = sum q_i f(|x - c_i|, D)``.
 ``R``, ``A``
-    A billboard's colour texture (the chord integral of q f, eq. 8) and its
+    A billboard's color texture (the chord integral of q f, eq. 8) and its
     transmittance ``exp(-kappa R)`` (eq. 9), ``kappa`` the extinction
     coefficient of cloud particles.
 """
 
-from .centre import center_density
+from .center import center_density
 from .chord import chord_integral, partial_chord_integral
 from .wyvill import field, field_integral
 from .set import LatticeGeometry, MetaballSet

@@ -2,7 +2,7 @@
 
 The one source of truth for these formulas: every renderer calls them.
 
-A line passing at distance ``s`` from the centre of a metaball of radius D
+A line passing at distance ``s`` from the center of a metaball of radius D
 meets the ball over the chord ``-L < t < L`` with ``L = D sqrt(w)`` and
 ``w = (D^2 - s^2) / D^2``; along it ``u = 1 - r^2/D^2 = w (1 - tau^2)`` with
 ``tau = t / L``, and the field is ``f = u^2 (5 + 4 u) / 9`` (see
@@ -43,12 +43,12 @@ def _p3(v):
 
 
 def chord_integral(s, radius):
-    """Integral of f along a whole line at distance ``s`` from the centre.
+    """Integral of f along a whole line at distance ``s`` from the center.
 
     Parameters
     ----------
     s : array_like
-        Distance of the line from the metaball's centre (world units; sign
+        Distance of the line from the metaball's center (world units; sign
         ignored).
     radius : float
         Effective radius D > 0 (world units).
@@ -57,7 +57,7 @@ def chord_integral(s, radius):
     -------
     numpy.ndarray of float64
         ``D w^(5/2) (16/27 + 128 w/315)`` with ``w = (D^2 - s^2)/D^2``, shaped
-        like ``s``; 0 for ``s >= D``. Multiply by q for a metaball of centre
+        like ``s``; 0 for ``s >= D``. Multiply by q for a metaball of center
         density q (the billboard texture of eq. 8).
 
     Raises
@@ -85,10 +85,10 @@ def partial_chord_integral(s, t, radius):
     Parameters
     ----------
     s : array_like
-        Distance of the line from the metaball's centre (world units; sign
+        Distance of the line from the metaball's center (world units; sign
         ignored).
     t : array_like
-        Signed position along the line, 0 at the point nearest the centre,
+        Signed position along the line, 0 at the point nearest the center,
         increasing in the direction of travel (world units). Broadcasts
         against ``s``.
     radius : float

@@ -40,7 +40,7 @@ class LatticeEvaluator:
     Parameters
     ----------
     q : numpy.ndarray, shape (nx, ny, nz)
-        Centre densities on the lattice (0 where no metaball).
+        Center densities on the lattice (0 where no metaball).
     radius_cells : float
         D / spacing.
     origin : numpy.ndarray, shape (3,)
@@ -138,7 +138,7 @@ def density_on_lattice_grid(q, radius_cells, samples_per_cell):
     Parameters
     ----------
     q : numpy.ndarray, shape (nx, ny, nz), float64
-        Centre densities on the lattice (0 where no metaball).
+        Center densities on the lattice (0 where no metaball).
     radius_cells : float
         D / spacing.
     samples_per_cell : int

@@ -1,4 +1,4 @@
-"""The metaballs of one cloud state: centres, centre densities q, one radius D.
+"""The metaballs of one cloud state: centers, center densities q, one radius D.
 
 :class:`MetaballSet` is what every renderer and view takes. Built from an
 automaton's ``cld`` bits (:meth:`MetaballSet.from_lattice`) it remembers the
@@ -14,7 +14,7 @@ import numpy as np
 
 from ..errors import CavisError
 from ._validate import as_real_array, check_radius
-from .centre import center_density
+from .center import center_density
 from .density import LatticeEvaluator, TreeEvaluator, density_on_lattice_grid
 from .wyvill import field_integral
 
@@ -71,7 +71,7 @@ def _readonly(arr):
 
 
 class MetaballSet:
-    """Metaballs with centres, centre densities q and a common radius D.
+    """Metaballs with centers, center densities q and a common radius D.
 
     The density at a point x is eq. 6, ``rho(x) = sum_i q_i f(|x - c_i|, D)``
     over the metaballs within D of x (:func:`cavis.metaball.field`).
@@ -79,13 +79,13 @@ class MetaballSet:
     Parameters
     ----------
     centers : array_like, shape (N, 3)
-        Centres in world units.
+        Centers in world units.
     q : array_like, shape (N,)
-        Centre densities, each in (0, 1].
+        Center densities, each in (0, 1].
     radius : float
         Effective radius D in world units, > 0.
     lattice : LatticeGeometry or (shape, spacing, origin), optional
-        The lattice the centres sit on (each centre must be a lattice
+        The lattice the centers sit on (each center must be a lattice
         point, each at most once); enables :meth:`density_grid` and
         :meth:`interpolate`.
 
@@ -96,13 +96,13 @@ class MetaballSet:
     radius : float
     lattice : LatticeGeometry or None
     lattice_index : numpy.ndarray of int64 or None
-        C-order flat index of each centre's lattice point.
+        C-order flat index of each center's lattice point.
 
     Raises
     ------
     CavisError
-        On wrong shapes, non-finite centres, q outside (0, 1], a bad radius,
-        or centres that are not distinct points of the given lattice.
+        On wrong shapes, non-finite centers, q outside (0, 1], a bad radius,
+        or centers that are not distinct points of the given lattice.
     """
 
     def __init__(self, centers, q, radius, *, lattice=None):
@@ -170,7 +170,7 @@ class MetaballSet:
         Examples
         --------
         >>> cld = np.zeros((4, 4, 4), bool); cld[1, 1, 1] = True
-        >>> len(MetaballSet.from_lattice(cld, 1.5))  # the cell and its 18 neighbours within 1.5
+        >>> len(MetaballSet.from_lattice(cld, 1.5))  # the cell and its 18 neighbors within 1.5
         19
         """
         radius = check_radius(radius)
@@ -263,7 +263,7 @@ class MetaballSet:
         return float(self.q.sum()) * field_integral(self.radius)
 
     def q_lattice(self):
-        """The centre densities scattered onto the lattice (0 where no metaball).
+        """The center densities scattered onto the lattice (0 where no metaball).
 
         Returns
         -------

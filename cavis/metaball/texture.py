@@ -1,16 +1,16 @@
-"""Billboard textures (eqs. 8, 9) and the quantisation of centre densities.
+"""Billboard textures (eqs. 8, 9) and the quantization of center densities.
 
-Seen along any direction a metaball of centre density q integrates to the
-radially symmetric colour texture
+Seen along any direction a metaball of center density q integrates to the
+radially symmetric color texture
 
     R(s) = q * chord_integral(s, D)          (eq. 8; G = B = R)
     A(s) = exp(-kappa * R(s))                (eq. 9)
 
-with s the distance of a texel's ray from the centre and kappa the
+with s the distance of a texel's ray from the center and kappa the
 extinction coefficient of cloud particles. The texture covers a square of
-side 2D, sampled at texel centres.
+side 2D, sampled at texel centers.
 
-Quantisation rule (the paper keeps 32 textures): with L levels, q in [0, 1]
+Quantization rule (the paper keeps 32 textures): with L levels, q in [0, 1]
 falls in level ``l = min(floor(q L), L - 1)`` whose texture is drawn for
 ``q_l = (l + 1/2) / L``, the middle of the level; so the error in q is at
 most ``1 / (2 L)``, half a level, everywhere on (0, 1].  Since R is linear
@@ -36,12 +36,12 @@ def _check_count(value, name):
 
 
 def quantize_q(q, levels=32):
-    """Quantise centre densities to ``levels`` textures (the rule in the module docstring).
+    """Quantize center densities to ``levels`` textures (the rule in the module docstring).
 
     Parameters
     ----------
     q : array_like
-        Centre densities in [0, 1].
+        Center densities in [0, 1].
     levels : int
         Number of levels L >= 1 (the paper's 32).
 
@@ -66,13 +66,13 @@ def quantize_q(q, levels=32):
     levels = _check_count(levels, "levels")
     q = as_real_array(q, "q")
     if not np.all((q >= 0) & (q <= 1)):
-        raise CavisError("q must lie in [0, 1] to be quantised")
+        raise CavisError("q must lie in [0, 1] to be quantized")
     level = np.minimum(np.floor(q * levels), levels - 1).astype(np.int64)
     return level, (level + 0.5) / levels
 
 
 def texel_distances(size, radius):
-    """Distance s from the centre of each texel's centre on a square of side 2D.
+    """Distance s from the center of each texel's center on a square of side 2D.
 
     Parameters
     ----------
@@ -84,15 +84,15 @@ def texel_distances(size, radius):
     Returns
     -------
     numpy.ndarray of float64, shape (size, size)
-        Texel [row, col] has centre ``(-D + (col + 1/2) 2D/size, -D + (row + 1/2) 2D/size)``.
+        Texel [row, col] has center ``(-D + (col + 1/2) 2D/size, -D + (row + 1/2) 2D/size)``.
     """
     # (2 i + 1 - size) D / size: exactly antisymmetric, so the texture is exactly symmetric
-    centres = (2.0 * np.arange(size) + 1.0 - size) * (radius / size)
-    return np.hypot(centres[:, None], centres[None, :])
+    centers = (2.0 * np.arange(size) + 1.0 - size) * (radius / size)
+    return np.hypot(centers[:, None], centers[None, :])
 
 
 def billboard_texture(size, radius, kappa, levels=32):
-    """Colour texture R and transmittance A of a metaball's billboard.
+    """Color texture R and transmittance A of a metaball's billboard.
 
     Parameters
     ----------
@@ -104,7 +104,7 @@ def billboard_texture(size, radius, kappa, levels=32):
         Extinction coefficient of cloud particles (>= 0, per unit density
         and length).
     levels : int or None
-        Number of quantised centre densities (see :func:`quantize_q`); None
+        Number of quantized center densities (see :func:`quantize_q`); None
         for the single unit (q = 1) texture.
 
     Returns

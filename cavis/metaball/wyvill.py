@@ -50,14 +50,14 @@ def field(r, radius):
     Parameters
     ----------
     r : array_like
-        Distances from the metaball's centre (world units; sign ignored).
+        Distances from the metaball's center (world units; sign ignored).
     radius : float
         Effective radius D > 0 (world units).
 
     Returns
     -------
     numpy.ndarray of float64
-        f in [0, 1], shaped like ``r``: 1 at the centre, 1/2 at D/2, exactly
+        f in [0, 1], shaped like ``r``: 1 at the center, 1/2 at D/2, exactly
         0 at and beyond D, with a continuous first derivative there.
 
     Raises

@@ -1,8 +1,8 @@
-"""What the eye sees where no cloud is: a constant colour or a sky gradient.
+"""What the eye sees where no cloud is: a constant color or a sky gradient.
 
 The gradient depends only on the view ray's direction: with
 ``e = clamp(d_z, 0, 1)`` (the sine of the ray's elevation above the
-horizon; rays below the horizon see the horizon colour) the radiance is
+horizon; rays below the horizon see the horizon color) the radiance is
 ``horizon + (zenith - horizon) * e``. A billboard renderer and the ray
 marcher both evaluate it per pixel ray, so they see the same sky.
 """

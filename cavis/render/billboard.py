@@ -11,14 +11,14 @@ renderers share):
    ``buffer = buffer * A + R * I_i`` with
    ``I_i = omega * kappa * phase(theta_i) * E_i``: ``E_i`` the light reaching
    the metaball (:mod:`cavis.render.sunpass`), ``theta_i`` the angle between
-   the sunlight's direction of travel and the direction from the centre to
+   the sunlight's direction of travel and the direction from the center to
    the eye, R and A from :class:`cavis.render.texture.BillboardTextures`.
 
-R and A are evaluated where the ray through each pixel centre meets the
+R and A are evaluated where the ray through each pixel center meets the
 billboard's plane (perspective-correct), at in-plane offsets along the
 billboard's (u, v) axes; pixels whose ray meets the plane outside the
 square, behind the eye or in front of the near plane are not covered.
-Metaballs with their centre behind the camera (depth <= 0) are skipped.
+Metaballs with their center behind the camera (depth <= 0) are skipped.
 
 How it is vectorised: every billboard's candidate pixels are listed at once
 (:mod:`cavis.render.raster`), evaluated, and sorted by (pixel, drawing
@@ -130,11 +130,11 @@ class NumpyBillboardRenderer(Renderer):
             (H, W) float64 product of their A (1 where none).
         """
         cam = self.camera
-        centres = np.asarray(metaballs.centers, dtype=np.float64).reshape(-1, 3)
+        centers = np.asarray(metaballs.centers, dtype=np.float64).reshape(-1, 3)
         q = np.asarray(metaballs.q, dtype=np.float64)
-        order = cam.view_order(centres)
-        order = order[cam.depth(centres[order]) > 0.0]
-        c, q = centres[order], q[order]
+        order = cam.view_order(centers)
+        order = order[cam.depth(centers[order]) > 0.0]
+        c, q = centers[order], q[order]
         n, u, v = cam.billboard_frames(c)
         opts, opt = self.scene.render, self.scene.optics
         textures = BillboardTextures(float(metaballs.radius), opt.kappa, opts.levels, opts.texture_size)
@@ -252,7 +252,7 @@ class NumpyBillboardRenderer(Renderer):
 def eye_billboards(camera, scene, metaballs, light):
     """The view pass's billboards, shared by the NumPy and the VTK renderer.
 
-    Metaballs whose centre is behind the eye (depth <= 0) or whose sphere
+    Metaballs whose center is behind the eye (depth <= 0) or whose sphere
     lies wholly outside the view (:meth:`~cavis.render.camera.EyeCamera.in_view`:
     they cannot touch a pixel) are skipped; the rest are sorted farthest first (:meth:`~cavis.render.camera.EyeCamera.view_order`,
     stable), turned to face the eye, and given the light scattered toward
@@ -271,21 +271,21 @@ def eye_billboards(camera, scene, metaballs, light):
     Returns
     -------
     c, q : numpy.ndarray
-        (M, 3) centres and (M,) centre densities, farthest first.
+        (M, 3) centers and (M,) center densities, farthest first.
     n, u, v : numpy.ndarray
-        (M, 3) each: the unit vector from the centre to the eye and the billboard's in-plane axes.
+        (M, 3) each: the unit vector from the center to the eye and the billboard's in-plane axes.
     intensity : numpy.ndarray
         (M, 3) light I scattered toward the eye.
     """
     opt = scene.optics
-    centres = np.asarray(metaballs.centers, dtype=np.float64).reshape(-1, 3)
+    centers = np.asarray(metaballs.centers, dtype=np.float64).reshape(-1, 3)
     light = np.asarray(light, dtype=np.float64)
-    if light.shape != (len(centres), 3):
-        raise CavisError(f"light must have shape ({len(centres)}, 3), got {light.shape}")
-    visible = np.flatnonzero(camera.in_view(centres, float(metaballs.radius)))
-    order = visible[camera.view_order(centres[visible])]
-    order = order[camera.depth(centres[order]) > 0.0]
-    c = centres[order]
+    if light.shape != (len(centers), 3):
+        raise CavisError(f"light must have shape ({len(centers)}, 3), got {light.shape}")
+    visible = np.flatnonzero(camera.in_view(centers, float(metaballs.radius)))
+    order = visible[camera.view_order(centers[visible])]
+    order = order[camera.depth(centers[order]) > 0.0]
+    c = centers[order]
     n, u, v = camera.billboard_frames(c)
     cos_theta = n @ light_direction(scene.sun)
     intensity = (opt.albedo * opt.kappa) * scene_phase(opt, cos_theta)[:, None] * light[order]
@@ -303,7 +303,7 @@ def composite(pix, log_a, r, bb, intensity, background):
     log_a : numpy.ndarray
         (F,) log transmittance of each fragment (<= 0).
     r : numpy.ndarray
-        (F,) colour texture value R of each fragment.
+        (F,) color texture value R of each fragment.
     bb : numpy.ndarray
         (F,) billboard of each fragment, indexing ``intensity``.
     intensity : numpy.ndarray

@@ -9,7 +9,7 @@ Frame
     up made orthogonal; VTK's ``OrthogonalizeViewUp`` gives the same).
 Pixels
     The image is ``height`` rows by ``width`` columns, row 0 at the *top*.
-    Pixel (r, c) has its centre at normalised device coordinates
+    Pixel (r, c) has its center at normalized device coordinates
     ``x = 2 (c + 0.5) / W - 1`` (right is +x) and ``y = 1 - 2 (r + 0.5) / H``
     (up is +y).
 Perspective
@@ -24,7 +24,7 @@ Depth and clipping
     Depth is ``(p - position) . forward``. The near plane is at
     ``near = NEAR_FRACTION * |focal_point - position|`` for both projections;
     the far plane (:meth:`EyeCamera.clipping_range`) lies beyond every
-    metaball so it never clips. A metaball whose centre has depth <= 0 is
+    metaball so it never clips. A metaball whose center has depth <= 0 is
     behind the camera and is skipped; a billboard crossing the near plane is
     clipped there per pixel (only pixel rays that meet the billboard plane at
     depth >= near are drawn), exactly what OpenGL does with the same
@@ -141,8 +141,8 @@ class EyeCamera:
         h = self.tan_half_fov if self.perspective else self.parallel_scale
         return h * self.aspect, h
 
-    def in_view(self, centres, radius):
-        """Whether the sphere of radius ``radius`` about each centre reaches into the view.
+    def in_view(self, centers, radius):
+        """Whether the sphere of radius ``radius`` about each center reaches into the view.
 
         The frustum's four side planes (through the eye for perspective,
         parallel for orthographic) and the near plane: a sphere entirely
@@ -153,7 +153,7 @@ class EyeCamera:
 
         Parameters
         ----------
-        centres : numpy.ndarray
+        centers : numpy.ndarray
             (N, 3) world positions.
         radius : float
 
@@ -162,7 +162,7 @@ class EyeCamera:
         numpy.ndarray
             (N,) bool.
         """
-        rel = np.asarray(centres, dtype=np.float64).reshape(-1, 3) - self.position
+        rel = np.asarray(centers, dtype=np.float64).reshape(-1, 3) - self.position
         x, y, z = rel @ self.right, rel @ self.up, rel @ self.forward
         hx, hy = self.half_extent
         keep = z >= self.near - radius
@@ -175,7 +175,7 @@ class EyeCamera:
         return keep
 
     def pixel_ndc(self):
-        """NDC of the pixel centres: ``x`` of each column (W,), ``y`` of each row (H,)."""
+        """NDC of the pixel centers: ``x`` of each column (W,), ``y`` of each row (H,)."""
         x = 2.0 * (np.arange(self.width) + 0.5) / self.width - 1.0
         y = 1.0 - 2.0 * (np.arange(self.height) + 0.5) / self.height
         return x, y
@@ -215,8 +215,8 @@ class EyeCamera:
         Returns
         -------
         col, row, depth : numpy.ndarray
-            Shape (...). Integer values of ``col``/``row`` are pixel centres
-            (pixel (r, c) is centred at col = c, row = r). Meaningful only
+            Shape (...). Integer values of ``col``/``row`` are pixel centers
+            (pixel (r, c) is centerd at col = c, row = r). Meaningful only
             where ``depth > 0`` for a perspective camera.
         """
         v = np.asarray(points, dtype=np.float64) - self.position
@@ -233,19 +233,19 @@ class EyeCamera:
         row = (1.0 - y) * (0.5 * self.height) - 0.5
         return col, row, z
 
-    def clipping_range(self, centres, radius):
+    def clipping_range(self, centers, radius):
         """(near, far) for an OpenGL camera: ``far`` lies beyond every billboard.
 
         Parameters
         ----------
-        centres : numpy.ndarray
-            Metaball centres (N, 3).
+        centers : numpy.ndarray
+            Metaball centers (N, 3).
         radius : float
             Metaball radius D.
         """
         far = self.near * 2.0
-        if len(centres):
-            far = max(far, float(self.depth(centres).max()) + 2.0 * radius + 1.0)
+        if len(centers):
+            far = max(far, float(self.depth(centers).max()) + 2.0 * radius + 1.0)
         return self.near, far
 
     def view_matrix(self):
@@ -271,28 +271,28 @@ class EyeCamera:
             m[3, 3] = 1.0
         return m
 
-    def billboard_frames(self, centres):
+    def billboard_frames(self, centers):
         """Orientation of the eye-facing billboards of the view pass.
 
-        A billboard is the square of side 2D centred on its metaball in the
-        plane through the centre perpendicular to ``n`` = the unit vector from
-        the centre to the eye (for an orthographic camera ``n = -forward``
+        A billboard is the square of side 2D centerd on its metaball in the
+        plane through the center perpendicular to ``n`` = the unit vector from
+        the center to the eye (for an orthographic camera ``n = -forward``
         for all). Its in-plane axes are ``u = normalize(up x n)`` (texture s
         coordinate, = ``right`` for a billboard straight ahead) and
         ``v = n x u`` (texture t coordinate, = ``up``); where ``up x n``
-        vanishes (only for centres beside the eye, never visible) ``u = right``.
+        vanishes (only for centers beside the eye, never visible) ``u = right``.
 
         Returns
         -------
         n, u, v : numpy.ndarray
             Each (N, 3), float64, unit.
         """
-        centres = np.asarray(centres, dtype=np.float64).reshape(-1, 3)
+        centers = np.asarray(centers, dtype=np.float64).reshape(-1, 3)
         if self.perspective:
-            n = self.position - centres
+            n = self.position - centers
             n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
         else:
-            n = np.broadcast_to(-self.forward, centres.shape).copy()
+            n = np.broadcast_to(-self.forward, centers.shape).copy()
         u = np.cross(self.up, n)
         norm = np.linalg.norm(u, axis=1, keepdims=True)
         bad = norm[:, 0] < 1e-9
@@ -300,7 +300,7 @@ class EyeCamera:
         v = np.cross(n, u)
         return n, u, v
 
-    def view_order(self, centres):
+    def view_order(self, centers):
         """Drawing order of the view pass: farthest from the eye first.
 
         Distance is ``|c - position|`` (perspective) or the depth
@@ -309,11 +309,11 @@ class EyeCamera:
         Returns
         -------
         numpy.ndarray
-            Indices into ``centres`` (int64).
+            Indices into ``centers`` (int64).
         """
-        centres = np.asarray(centres, dtype=np.float64).reshape(-1, 3)
+        centers = np.asarray(centers, dtype=np.float64).reshape(-1, 3)
         if self.perspective:
-            key = np.linalg.norm(centres - self.position, axis=1)
+            key = np.linalg.norm(centers - self.position, axis=1)
         else:
-            key = self.depth(centres)
+            key = self.depth(centers)
         return np.argsort(-key, kind="stable")

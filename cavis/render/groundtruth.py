@@ -77,7 +77,7 @@ class GroundTruthRenderer(Renderer):
         self.camera = EyeCamera.from_scene(scene.camera)
 
     def sun_light(self, metaballs):
-        """Exact light ``E`` (N, 3) at each metaball's centre (the ``"exact"`` sun pass)."""
+        """Exact light ``E`` (N, 3) at each metaball's center (the ``"exact"`` sun pass)."""
         d = light_direction(self.scene.sun)
         return exact_transmittance(metaballs, d, self.scene.optics.kappa)[:, None] * sun_irradiance(self.scene.sun)
 
@@ -122,25 +122,25 @@ class GroundTruthRenderer(Renderer):
             unit direction).
         """
         cam = self.camera
-        centres = np.asarray(metaballs.centers, dtype=np.float64).reshape(-1, 3)
+        centers = np.asarray(metaballs.centers, dtype=np.float64).reshape(-1, 3)
         radius = float(metaballs.radius)
         empty = np.zeros(0, np.int64), np.zeros(0), np.zeros(0)
-        if not len(centres):
+        if not len(centers):
             return empty
-        depth = cam.depth(centres)
+        depth = cam.depth(centers)
         front = depth + radius > cam.near
-        centres, depth = centres[front], depth[front]
-        _, u, v = cam.billboard_frames(centres)
+        centers, depth = centers[front], depth[front]
+        _, u, v = cam.billboard_frames(centers)
         if cam.perspective:
-            dist = np.linalg.norm(centres - cam.position, axis=1)
+            dist = np.linalg.norm(centers - cam.position, axis=1)
             with np.errstate(divide="ignore", invalid="ignore"):
                 half = radius * dist / np.sqrt(np.maximum(dist * dist - radius * radius, 0.0))
         else:
-            half = np.full(len(centres), radius)
+            half = np.full(len(centers), radius)
         # a silhouette square that may reach behind the near plane: test every pixel
         near = ~np.isfinite(half) | (depth - np.sqrt(2.0) * np.where(np.isfinite(half), half, 0.0) < cam.near)
         far = np.flatnonzero(~near)
-        ball, row, col = fragments(screen_boxes(cam, centres[far], u[far], v[far], half[far]))
+        ball, row, col = fragments(screen_boxes(cam, centers[far], u[far], v[far], half[far]))
         rays, balls = [row * cam.width + col], [far[ball]]
         n_pix = len(origins)
         close = np.flatnonzero(near)
@@ -149,11 +149,11 @@ class GroundTruthRenderer(Renderer):
             group = close[start : start + per]
             ray_all = np.tile(np.arange(n_pix), len(group))
             ball_all = np.repeat(group, n_pix)
-            hit = _sphere_hits(centres[ball_all], origins[ray_all], directions[ray_all], radius)[0]
+            hit = _sphere_hits(centers[ball_all], origins[ray_all], directions[ray_all], radius)[0]
             rays.append(ray_all[hit])
             balls.append(ball_all[hit])
         ray, ball = np.concatenate(rays), np.concatenate(balls)
-        hit, b, root = _sphere_hits(centres[ball], origins[ray], directions[ray], radius)
+        hit, b, root = _sphere_hits(centers[ball], origins[ray], directions[ray], radius)
         ray, b, root = ray[hit], b[hit], root[hit]
         t_near = cam.near / (directions[ray] @ cam.forward)
         t0 = np.maximum(b - root, t_near)
@@ -197,9 +197,9 @@ class GroundTruthRenderer(Renderer):
         tau_view += np.bincount(r, weights=delta, minlength=len(tau_view))
 
 
-def _sphere_hits(centres, origins, directions, radius):
+def _sphere_hits(centers, origins, directions, radius):
     """Ray-sphere test: (hit mask, b = (c - o) . d, half chord length) per (ray, sphere) pair."""
-    oc = centres - origins
+    oc = centers - origins
     b = np.einsum("ij,ij->i", oc, directions)
     disc = radius * radius - (np.einsum("ij,ij->i", oc, oc) - b * b)
     hit = disc > 0.0

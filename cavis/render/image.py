@@ -22,7 +22,7 @@ import functools
 import numpy as np
 
 from ..atomic import atomic_path
-from ._colour import colour_science
+from ._color import colour_science
 from ..errors import CavisError
 
 
@@ -78,7 +78,7 @@ def to_srgb8(linear, exposure=1.0):
     return code
 
 
-def _png_colour_chunks():
+def _png_color_chunks():
     """``PngInfo`` with the chunks that say the pixels are sRGB.
 
     ``sRGB`` (rendering intent 0, perceptual), and the ``gAMA`` and ``cHRM``
@@ -114,7 +114,7 @@ def write_png(path, linear, exposure=1.0):
     # encoded in memory, then written in one call: a full disk is one OSError, and no
     # half-closed image plugin is left to complain when it is collected
     # (zlib level 3: half the time of the default 6 for files ~20 % larger)
-    data = iio.imwrite("<bytes>", pixels, extension=".png", compress_level=3, pnginfo=_png_colour_chunks())
+    data = iio.imwrite("<bytes>", pixels, extension=".png", compress_level=3, pnginfo=_png_color_chunks())
     with atomic_path(path, suffix=".png") as tmp:
         with open(tmp, "wb") as fh:
             fh.write(data)

@@ -3,7 +3,7 @@
 The scattering angle theta is the angle between the sunlight's direction of
 travel and the direction from the scattering point to the eye, so theta = 0
 is forward scattering (looking toward the sun through a thin cloud is bright).
-Every phase function here is normalised over the sphere,
+Every phase function here is normalized over the sphere,
 ``integral of p(theta) dOmega = 1``, so an isotropic scatterer has
 ``p = 1 / (4 pi)``; the renderers scatter ``omega * kappa * rho * p * E``.
 
@@ -57,7 +57,7 @@ def cornette_shanks(cos_theta, g):
     """Cornette-Shanks phase function (a Mie-like Henyey-Greenstein variant).
 
     ``p = 3 (1 - g^2) (1 + mu^2) / (8 pi (2 + g^2) (1 + g^2 - 2 g mu)^(3/2))``,
-    normalised over the sphere for every g in (-1, 1).
+    normalized over the sphere for every g in (-1, 1).
     """
     mu = np.clip(np.asarray(cos_theta, dtype=np.float64), -1.0, 1.0)
     base = 1.0 + g * g - 2.0 * g * mu

@@ -2,11 +2,11 @@
 
 Used by the NumPy billboard view pass (eye-facing billboards) and the ground
 truth (the squares that bound each metaball's silhouette). A square is
-given by its centre, in-plane unit axes (u, v) and half-side h. Its screen
+given by its center, in-plane unit axes (u, v) and half-side h. Its screen
 box is the bounding box of the projections of its corners after clipping
 the square against the camera's near plane (a square entirely behind the
 near plane gets an empty box), so a billboard that crosses the near plane
-keeps the part in front of it. Boxes are in whole pixels (pixel centres
+keeps the part in front of it. Boxes are in whole pixels (pixel centers
 inside the projected bound) and clipped to the image.
 """
 
@@ -15,14 +15,14 @@ from __future__ import annotations
 import numpy as np
 
 
-def screen_boxes(camera, centres, u, v, half):
+def screen_boxes(camera, centers, u, v, half):
     """Pixel boxes ``(c0, c1, r0, r1)`` (inclusive, int64) covering each square's projection.
 
     Parameters
     ----------
     camera : cavis.render.camera.EyeCamera
-    centres, u, v : numpy.ndarray
-        (N, 3) square centres and in-plane unit axes.
+    centers, u, v : numpy.ndarray
+        (N, 3) square centers and in-plane unit axes.
     half : numpy.ndarray or float
         Half-sides (N,) or one for all.
 
@@ -31,9 +31,9 @@ def screen_boxes(camera, centres, u, v, half):
     c0, c1, r0, r1 : numpy.ndarray
         Empty boxes have ``c1 < c0`` or ``r1 < r0``.
     """
-    half = np.broadcast_to(np.asarray(half, dtype=np.float64), (len(centres),))[:, None, None]
+    half = np.broadcast_to(np.asarray(half, dtype=np.float64), (len(centers),))[:, None, None]
     signs = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], dtype=np.float64)  # around the square
-    corners = centres[:, None, :] + half * (signs[None, :, 0:1] * u[:, None, :] + signs[None, :, 1:2] * v[:, None, :])
+    corners = centers[:, None, :] + half * (signs[None, :, 0:1] * u[:, None, :] + signs[None, :, 1:2] * v[:, None, :])
     z = camera.depth(corners) - camera.near  # >= 0: in front of the near plane
     nxt = np.roll(np.arange(4), -1)
     z1, p1 = z[:, nxt], corners[:, nxt]
@@ -50,7 +50,7 @@ def screen_boxes(camera, centres, u, v, half):
     cmax = np.where(valid, col, -np.inf).max(axis=1)
     rmin = np.where(valid, row, np.inf).min(axis=1)
     rmax = np.where(valid, row, -np.inf).max(axis=1)
-    # pixel centres are at integer col/row; a square wholly behind the near
+    # pixel centers are at integer col/row; a square wholly behind the near
     # plane has min = inf > max = -inf, an empty box
     c0 = np.clip(np.ceil(cmin), 0, camera.width).astype(np.int64)
     c1 = np.clip(np.floor(cmax), -1, camera.width - 1).astype(np.int64)

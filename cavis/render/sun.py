@@ -1,11 +1,11 @@
-"""The sun: its direction and the colour of its light at the ground.
+"""The sun: its direction and the color of its light at the ground.
 
 Directions: :func:`sun_direction` points *towards* the sun (elevation above
 the x-y plane, azimuth from +x toward +y, in degrees, z up); sunlight
 travels along ``-sun_direction`` (:func:`light_direction`), which is what
 the sun passes and the phase functions use.
 
-Colour: a black body at :data:`SUN_TEMPERATURE` kelvin seen through the air
+Color: a black body at :data:`SUN_TEMPERATURE` kelvin seen through the air
 mass of the given elevation. The spectral transmittance is
 ``exp(-m(h) * (tau_rayleigh(lambda) + tau_aerosol(lambda)))`` with the
 Kasten-Young (1989) air mass ``m(h)``, Rayleigh optical depth of Hansen and
@@ -21,13 +21,13 @@ import functools
 
 import numpy as np
 
-from ._colour import colour_science
+from ._color import colour_science
 
 SUN_TEMPERATURE = 5800.0
-"""Colour temperature of the sun's black body, kelvin."""
+"""Color temperature of the sun's black body, kelvin."""
 
 AEROSOL_BETA = 0.05
-"""Angstrom turbidity: aerosol optical depth at 1 micrometre (clear air)."""
+"""Angstrom turbidity: aerosol optical depth at 1 micrometer (clear air)."""
 
 AEROSOL_ALPHA = 1.3
 """Angstrom exponent of the aerosol optical depth."""
@@ -76,7 +76,7 @@ def _transmitted_rgb(elevation):
 
     shape = colour.SpectralShape(360, 780, 5)
     body = colour.sd_blackbody(SUN_TEMPERATURE, shape)
-    lam = shape.wavelengths / 1000.0  # micrometres
+    lam = shape.wavelengths / 1000.0  # micrometers
     tau_rayleigh = 0.008569 * lam**-4 * (1.0 + 0.0113 * lam**-2 + 0.00013 * lam**-4)
     tau_aerosol = AEROSOL_BETA * lam**-AEROSOL_ALPHA
     trans = np.exp(-air_mass(elevation) * (tau_rayleigh + tau_aerosol))
@@ -88,9 +88,9 @@ def _transmitted_rgb(elevation):
 
 @functools.lru_cache(maxsize=256)
 def sun_color(elevation):
-    """Linear sRGB colour of direct sunlight at ``elevation`` degrees.
+    """Linear sRGB color of direct sunlight at ``elevation`` degrees.
 
-    Normalised so the zenith sun is exactly (1, 1, 1); lower suns are redder
+    Normalized so the zenith sun is exactly (1, 1, 1); lower suns are redder
     and dimmer (air mass). Channels are clamped at 0 (sRGB cannot show the
     most saturated reds of a setting sun).
 

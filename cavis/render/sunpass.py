@@ -1,6 +1,6 @@
 """The light reaching each metaball: the three sun passes (NumPy).
 
-``E_i`` is the sunlight arriving at metaball i's centre, the sun's RGB times
+``E_i`` is the sunlight arriving at metaball i's center, the sun's RGB times
 a transmittance ``T_i`` in [0, 1]. Three definitions, chosen by
 ``scene.render.sun_pass``:
 
@@ -9,22 +9,22 @@ a transmittance ``T_i`` in [0, 1]. Three definitions, chosen by
     sun-view buffer of :mod:`cavis.render.sunview`: the buffer starts at 1;
     metaballs are drawn nearest the sun first (stable order), each
     multiplying its sun-facing billboard's A into the buffer; metaball i reads
-    the buffer at the centre of the pixel containing its centre, after
+    the buffer at the center of the pixel containing its center, after
     drawing its own billboard (``sun_read = "after"``, the paper's order) or before
-    (``"before"``). So ``T_i`` is the product of ``A_j`` at that pixel centre
+    (``"before"``). So ``T_i`` is the product of ``A_j`` at that pixel center
     over the billboards drawn up to i. It is computed without a loop: the
-    pairs (i, j) with i's pixel centre inside j's square are found with a
+    pairs (i, j) with i's pixel center inside j's square are found with a
     k-d tree and the log-transmittances of the earlier ones summed.
 ``"slabs"``
-    The centres' sun depths ``t = c . d`` are cut into K slabs of equal
+    The centers' sun depths ``t = c . d`` are cut into K slabs of equal
     width between the smallest and largest t (the last one closed); all
-    centres of a slab read the buffer after every nearer slab is drawn and
+    centers of a slab read the buffer after every nearer slab is drawn and
     before their own: ``T_i`` is the product of the A of the billboards of
-    nearer slabs at i's pixel centre.
+    nearer slabs at i's pixel center.
 ``"exact"``
-    No buffer and no ordering artefact: ``T_i = exp(-kappa tau_i)`` with the
+    No buffer and no ordering artifact: ``T_i = exp(-kappa tau_i)`` with the
     optical depth ``tau_i = sum_j q_j partial_chord_integral(s_ij, t_i - t_j)``
-    from the centre to the sun, over every metaball j whose sphere the ray
+    from the center to the sun, over every metaball j whose sphere the ray
     from c_i toward the sun crosses (s_ij its distance from c_j; j = i gives
     half of i's own chord, which ``render.self_shadow = false``, the
     default, leaves out: then only the other metaballs shade i). :func:`optical_depth_to_sun` does this for any
@@ -39,7 +39,7 @@ its chord, ``"paper"``/``"before"``, ``"slabs"`` and ``"exact"`` without
 ``self_shadow`` none of it.
 
 Billboard A values come from :class:`cavis.render.texture.BillboardTextures`
-(analytic when ``levels`` is None, else the quantised textures, bilinear).
+(analytic when ``levels`` is None, else the quantized textures, bilinear).
 """
 
 from __future__ import annotations
@@ -67,23 +67,23 @@ class SunColumns:
 
     Parameters
     ----------
-    centres : numpy.ndarray
+    centers : numpy.ndarray
         (N, 3) world positions.
     q : numpy.ndarray
-        (N,) centre densities.
+        (N,) center densities.
     radius : float
         Metaball radius D.
     direction : array_like
         The light's direction of travel d.
     """
 
-    def __init__(self, centres, q, radius, direction):
+    def __init__(self, centers, q, radius, direction):
         self.d, self.right, self.up = sun_basis(direction)
-        self.centres = np.asarray(centres, dtype=np.float64).reshape(-1, 3)
+        self.centers = np.asarray(centers, dtype=np.float64).reshape(-1, 3)
         self.q = np.asarray(q, dtype=np.float64)
         self.radius = float(radius)
-        self.ab = np.stack([self.centres @ self.right, self.centres @ self.up], axis=1)
-        self.t = self.centres @ self.d
+        self.ab = np.stack([self.centers @ self.right, self.centers @ self.up], axis=1)
+        self.t = self.centers @ self.d
         self.tree = cKDTree(self.ab) if len(self.ab) else None
 
     def optical_depth(self, points):
@@ -159,7 +159,7 @@ def _lattice_offsets(lattice, radius, d):
 
 
 def _lattice_optical_depth(metaballs, d):
-    """Optical depth per unit kappa at the centres of a lattice set: q convolved with the sun stencil."""
+    """Optical depth per unit kappa at the centers of a lattice set: q convolved with the sun stencil."""
     from scipy.signal import convolve
 
     lat = metaballs.lattice
@@ -174,15 +174,15 @@ def _lattice_optical_depth(metaballs, d):
     return np.maximum(tau.ravel()[metaballs.lattice_index], 0.0)
 
 
-def _buffer_reads(frame, centres, q, radius, textures, rank, strict):
-    """Transmittance read at each centre's pixel after the billboards of lower ``rank`` are drawn.
+def _buffer_reads(frame, centers, q, radius, textures, rank, strict):
+    """Transmittance read at each center's pixel after the billboards of lower ``rank`` are drawn.
 
     ``strict``: only billboards with rank < the reader's (else <=).
     """
-    n = len(centres)
-    pi, pj = frame.pixel_of(centres)
-    pa, pb = frame.pixel_centre(pi, pj)
-    a, b, _ = frame.coords(centres)
+    n = len(centers)
+    pi, pj = frame.pixel_of(centers)
+    pa, pb = frame.pixel_center(pi, pj)
+    a, b, _ = frame.coords(centers)
     reads = cKDTree(np.stack([pa, pb], axis=1))
     bills = cKDTree(np.stack([a, b], axis=1))
     pairs = reads.sparse_distance_matrix(bills, radius, p=np.inf, output_type="ndarray")
@@ -194,7 +194,7 @@ def _buffer_reads(frame, centres, q, radius, textures, rank, strict):
 
 
 def exact_transmittance(metaballs, direction, kappa, self_shadow=True):
-    """The ``"exact"`` sun pass: ``T_i = exp(-kappa tau_i)`` at each centre (N,), partial chords.
+    """The ``"exact"`` sun pass: ``T_i = exp(-kappa tau_i)`` at each center (N,), partial chords.
 
     Parameters
     ----------
@@ -205,7 +205,7 @@ def exact_transmittance(metaballs, direction, kappa, self_shadow=True):
         Extinction coefficient.
     self_shadow : bool
         Include metaball i's own half chord ``q_i chord_integral(0, D) / 2``
-        in ``tau_i`` (the exact transmittance to the centre), or leave it out.
+        in ``tau_i`` (the exact transmittance to the center), or leave it out.
     """
     d = np.asarray(direction, dtype=np.float64) / np.linalg.norm(direction)
     if len(metaballs) == 0:
@@ -221,7 +221,7 @@ def exact_transmittance(metaballs, direction, kappa, self_shadow=True):
 
 
 def sun_transmittance(metaballs, scene):
-    """Transmittance ``T_i`` from the sun to each metaball's centre (N,), by ``scene.render.sun_pass``.
+    """Transmittance ``T_i`` from the sun to each metaball's center (N,), by ``scene.render.sun_pass``.
 
     Parameters
     ----------
@@ -238,29 +238,29 @@ def sun_transmittance(metaballs, scene):
     """
     opts = scene.render
     kappa = scene.optics.kappa
-    centres = np.asarray(metaballs.centers, dtype=np.float64).reshape(-1, 3)
+    centers = np.asarray(metaballs.centers, dtype=np.float64).reshape(-1, 3)
     q = np.asarray(metaballs.q, dtype=np.float64)
     radius = float(metaballs.radius)
     d = light_direction(scene.sun)
-    if not len(centres):
+    if not len(centers):
         return np.zeros(0)
     if opts.sun_pass == "exact":
         return exact_transmittance(metaballs, d, kappa, opts.self_shadow)
-    frame = SunView.from_centres(d, centres, radius, opts.sun_resolution)
+    frame = SunView.from_centers(d, centers, radius, opts.sun_resolution)
     textures = BillboardTextures(radius, kappa, opts.levels, opts.texture_size)
     if opts.sun_pass == "paper":
-        order = frame.order(centres)
+        order = frame.order(centers)
         rank = np.empty(len(order), dtype=np.int64)
         rank[order] = np.arange(len(order))
-        return _buffer_reads(frame, centres, q, radius, textures, rank, strict=opts.sun_read == "before")
+        return _buffer_reads(frame, centers, q, radius, textures, rank, strict=opts.sun_read == "before")
     if opts.sun_pass == "slabs":
-        return _buffer_reads(frame, centres, q, radius, textures, slab_index(frame, centres, opts.slabs), True)
+        return _buffer_reads(frame, centers, q, radius, textures, slab_index(frame, centers, opts.slabs), True)
     raise CavisError(f"render.sun_pass: unknown sun pass {opts.sun_pass!r} (known: {', '.join(SUN_PASSES)})")
 
 
-def slab_index(frame, centres, slabs):
-    """Slab 0..K-1 of each centre: K equal slabs of sun depth, nearest the sun first."""
-    _, _, t = frame.coords(centres)
+def slab_index(frame, centers, slabs):
+    """Slab 0..K-1 of each center: K equal slabs of sun depth, nearest the sun first."""
+    _, _, t = frame.coords(centers)
     lo, width = t.min(), (t.max() - t.min()) / slabs
     if width <= 0:
         return np.zeros(len(t), dtype=np.int64)
@@ -268,7 +268,7 @@ def slab_index(frame, centres, slabs):
 
 
 def sun_light(metaballs, scene):
-    """Light ``E`` reaching each metaball's centre, (N, 3) float64 linear RGB.
+    """Light ``E`` reaching each metaball's center, (N, 3) float64 linear RGB.
 
     ``E_i = sun_irradiance(scene.sun) * T_i`` with ``T_i`` from
     :func:`sun_transmittance`.

@@ -12,21 +12,21 @@ Basis
     ``right = normalize(d x ref)``, ``up = right x d``. This is a VTK camera
     with direction of projection ``d`` and view-up ``ref``.
 Extent
-    The buffer is *square*: the bounding box of the centres' coordinates
+    The buffer is *square*: the bounding box of the centers' coordinates
     ``(a, b) = (p . right, p . up)`` grown by D on every side, made square
-    (side ``L`` = the longer side) about the box's centre. ``resolution`` x
+    (side ``L`` = the longer side) about the box's center. ``resolution`` x
     ``resolution`` pixels of side ``L / resolution``. An empty set gives a
     box of side 2 about the origin.
 Pixels
     Pixel ``(i, j)`` (column i along ``right``, row j along ``up``, j = 0 at
     the *bottom*: OpenGL window coordinates, as ``glReadPixels(i, j)``)
     covers ``a0 + [i, i + 1) * pixel`` by ``b0 + [j, j + 1) * pixel``; its
-    centre is at ``(a0 + (i + 0.5) pixel, b0 + (j + 0.5) pixel)``. The pixel
-    containing a centre is ``floor((a - a0) / pixel)`` clamped to the buffer.
+    center is at ``(a0 + (i + 0.5) pixel, b0 + (j + 0.5) pixel)``. The pixel
+    containing a center is ``floor((a - a0) / pixel)`` clamped to the buffer.
 Billboards
     Sun-facing billboards are squares of side 2D in the plane perpendicular
     to ``d``, their texture s axis along ``right`` and t axis along ``up``.
-    A billboard covers the pixels whose centres lie in its square.
+    A billboard covers the pixels whose centers lie in its square.
 Order
     Nearest the sun first: ascending ``t``, ties in the metaballs' own order
     (stable sort), so an unchanged state gives identical frames.
@@ -74,12 +74,12 @@ class SunView:
     resolution: int
 
     @classmethod
-    def from_centres(cls, direction, centres, radius, resolution):
-        """The frame that covers every billboard of ``centres`` (N, 3) with radius D."""
+    def from_centers(cls, direction, centers, radius, resolution):
+        """The frame that covers every billboard of ``centers`` (N, 3) with radius D."""
         d, right, up = sun_basis(direction)
-        centres = np.asarray(centres, dtype=np.float64).reshape(-1, 3)
-        if len(centres):
-            a, b = centres @ right, centres @ up
+        centers = np.asarray(centers, dtype=np.float64).reshape(-1, 3)
+        if len(centers):
+            a, b = centers @ right, centers @ up
             lo = np.array([a.min(), b.min()]) - radius
             hi = np.array([a.max(), b.max()]) + radius
         else:
@@ -94,8 +94,8 @@ class SunView:
         return self.pixel * self.resolution
 
     @property
-    def centre(self):
-        """(a, b) of the buffer's centre."""
+    def center(self):
+        """(a, b) of the buffer's center."""
         return self.a0 + self.side / 2, self.b0 + self.side / 2
 
     def coords(self, points):
@@ -111,11 +111,11 @@ class SunView:
         j = np.clip(np.floor((b - self.b0) / self.pixel), 0, last).astype(np.int64)
         return i, j
 
-    def pixel_centre(self, i, j):
-        """(a, b) of the centres of pixels ``(i, j)``."""
+    def pixel_center(self, i, j):
+        """(a, b) of the centers of pixels ``(i, j)``."""
         return self.a0 + (np.asarray(i) + 0.5) * self.pixel, self.b0 + (np.asarray(j) + 0.5) * self.pixel
 
-    def order(self, centres):
+    def order(self, centers):
         """Sun-pass drawing order: nearest the sun (smallest t) first, stable. Indices (int64)."""
-        t = np.asarray(centres, dtype=np.float64).reshape(-1, 3) @ self.direction
+        t = np.asarray(centers, dtype=np.float64).reshape(-1, 3) @ self.direction
         return np.argsort(t, kind="stable")

@@ -1,12 +1,12 @@
-"""Billboard colour R and transmittance A at points of a billboard (NumPy).
+"""Billboard color R and transmittance A at points of a billboard (NumPy).
 
 Shared by the sun passes and the view pass of the NumPy billboard renderer,
 and the reference the VTK shader reproduces:
 
 Analytic (``levels is None``)
     ``R = q * chord_integral(s, D)`` and ``log A = -kappa R`` at the in-plane
-    distance ``s = hypot(x, y)`` from the centre; no texture at all.
-Quantised (``levels`` an integer, the paper's 32)
+    distance ``s = hypot(x, y)`` from the center; no texture at all.
+Quantized (``levels`` an integer, the paper's 32)
     The textures of :func:`cavis.metaball.billboard_texture` (level chosen by
     :func:`cavis.metaball.quantize_q`), ``size`` x ``size`` texels over the
     square of side 2D, sampled like OpenGL's ``GL_LINEAR`` with
@@ -49,7 +49,7 @@ def _bilinear(textures, level, u, v):
 
 
 class BillboardTextures:
-    """R and log A of billboards, analytic or from the quantised textures.
+    """R and log A of billboards, analytic or from the quantized textures.
 
     Parameters
     ----------
@@ -58,9 +58,9 @@ class BillboardTextures:
     kappa : float
         Extinction coefficient.
     levels : int or None
-        Quantisation levels of q (None: analytic, unquantised).
+        Quantization levels of q (None: analytic, unquantized).
     size : int
-        Texture side in texels (quantised mode).
+        Texture side in texels (quantized mode).
     """
 
     def __init__(self, radius, kappa, levels, size):
@@ -74,19 +74,19 @@ class BillboardTextures:
             self.a_textures = np.asarray(a, dtype=np.float64)
 
     def sample_radial(self, q, s):
-        """Analytic mode only: R and log A at distance ``s`` from the centre (see :meth:`sample`)."""
+        """Analytic mode only: R and log A at distance ``s`` from the center (see :meth:`sample`)."""
         r = q * metaball.chord_integral(s, self.radius)
         return r, np.maximum(-self.kappa * r, LOG_A_MIN)
 
     def sample(self, q, x, y):
-        """R and log A of billboards of centre density ``q`` at in-plane offsets ``(x, y)``.
+        """R and log A of billboards of center density ``q`` at in-plane offsets ``(x, y)``.
 
         Parameters
         ----------
         q : numpy.ndarray
-            Centre density of each sample's billboard.
+            Center density of each sample's billboard.
         x, y : numpy.ndarray
-            Offsets from the billboard's centre along its s and t axes, world
+            Offsets from the billboard's center along its s and t axes, world
             units, within [-D, D] (the billboard square).
 
         Returns

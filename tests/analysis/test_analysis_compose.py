@@ -19,8 +19,8 @@ def block_state(shape=(8, 6, 3), cloudy=True):
     return state
 
 
-def count_colour(image, colour):
-    return int(np.count_nonzero(np.all(image == np.array(colour), axis=-1)))
+def count_color(image, color):
+    return int(np.count_nonzero(np.all(image == np.array(color), axis=-1)))
 
 
 @pytest.mark.gl
@@ -36,9 +36,9 @@ def test_view_lays_out_panels_and_draws_each(tmp_path):
     assert np.array_equal(iio.imread(out), image)
     panels = [image[r * 150:(r + 1) * 150, c * 200:(c + 1) * 200] for r in range(2) for c in range(4)]
     hum, act, cld, ext, voxels, iso, empty, _ = panels
-    assert count_colour(hum, palette.COLOURS["hum"]) > 8000  # the whole slice is humid
-    assert count_colour(act, palette.COLOURS["act"]) < 400  # only the legend swatch (15 x 15)
-    assert count_colour(cld, palette.COLOURS["cld"]) > 2000  # 16 cells of 15 x 15
+    assert count_color(hum, palette.COLOURS["hum"]) > 8000  # the whole slice is humid
+    assert count_color(act, palette.COLOURS["act"]) < 400  # only the legend swatch (15 x 15)
+    assert count_color(cld, palette.COLOURS["cld"]) > 2000  # 16 cells of 15 x 15
     for panel in (voxels, iso):  # something drawn in the 3-d panels
         assert np.count_nonzero(np.any(panel != 255, axis=-1)) > 1000
     assert np.all(empty == 255)
@@ -63,8 +63,8 @@ def test_montage_shows_each_state_in_its_panel():
     states = [block_state(cloudy=False), block_state()]
     image = montage([0, 7], states, index=1, panel_size=(200, 150), columns=2)
     left, right = image[:, :200], image[:, 200:]
-    assert count_colour(left, palette.COLOURS["cld"]) < 400  # legend swatch only
-    assert count_colour(right, palette.COLOURS["cld"]) > 2000
+    assert count_color(left, palette.COLOURS["cld"]) < 400  # legend swatch only
+    assert count_color(right, palette.COLOURS["cld"]) > 2000
 
 
 @pytest.mark.gl

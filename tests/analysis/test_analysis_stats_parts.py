@@ -15,7 +15,7 @@ from cavis.errors import CavisError
 
 
 def flood_fill_sizes(cld, periodic):
-    """Slow reference: breadth-first search over face neighbours."""
+    """Slow reference: breadth-first search over face neighbors."""
     nx, ny, nz = cld.shape
     seen = np.zeros_like(cld)
     sizes = []
@@ -41,7 +41,7 @@ def flood_fill_sizes(cld, periodic):
 def test_components_hand_counted():
     cld = np.zeros((6, 5, 3), bool)
     cld[0:2, 0, 0] = True  # a bar of 2
-    cld[4, 4, 0] = cld[5, 4, 1] = True  # diagonal neighbours: two clouds of 1
+    cld[4, 4, 0] = cld[5, 4, 1] = True  # diagonal neighbors: two clouds of 1
     cld[3, 2, 0:3] = True  # a column of 3
     cld[5, 0, 2] = True  # alone (it would touch the bar across the x wrap, at another z)
     assert cloud_sizes(cld).tolist() == [3, 2, 1, 1, 1]

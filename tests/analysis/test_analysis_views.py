@@ -48,7 +48,7 @@ def render_slice(state, axis, index, variable, legend, size=(400, 300)):
 
 @pytest.mark.gl
 @pytest.mark.parametrize("axis, index, legend", [("z", 1, True), ("y", 2, False), ("x", 0, True)])
-def test_slice_shows_state_colours_at_cell_pixels(axis, index, legend):
+def test_slice_shows_state_colors_at_cell_pixels(axis, index, legend):
     shape = (6, 4, 3)
     state = pattern_state(shape, axis, index)
     image = render_slice(state, axis, index, "combined", legend)
@@ -59,16 +59,16 @@ def test_slice_shows_state_colours_at_cell_pixels(axis, index, legend):
     cw, ch = (x1 - x0) / nh, (y1 - y0) / nv
     assert cw == pytest.approx(ch, rel=0.05)  # square cells
     assert cw > 10
-    table = palette.code_colours()
+    table = palette.code_colors()
     for h in range(nh):
         for v in range(nv):
             col = int(x0 + (h + 0.5) * cw)
             row = int(y1 - (v + 0.5) * ch)  # v points up on screen, rows count down
             assert image[row, col].tolist() == table[(h + 2 * v) % 5].tolist(), (h, v)
-    if legend:  # every legend colour is drawn in the strip right of the slice
+    if legend:  # every legend color is drawn in the strip right of the slice
         strip = image[:, x1 + 2:].reshape(-1, 3)
-        for colour in table:
-            assert np.any(np.all(strip == colour, axis=1)), colour
+        for color in table:
+            assert np.any(np.all(strip == color, axis=1)), color
 
 
 @pytest.mark.gl
@@ -93,13 +93,13 @@ def test_parse_slice_and_bad_slices():
     for bad in ("z5", "w=1", "z=a", "z=1.5"):
         with pytest.raises(CavisError, match="slice"):
             parse_slice(bad)
-    from cavis.analysis.slices import slice_colours
+    from cavis.analysis.slices import slice_colors
 
     state = {n: np.zeros((3, 3, 2), bool) for n in STATES}
     with pytest.raises(CavisError, match="outside"):
-        slice_colours(state, "z", 2)
+        slice_colors(state, "z", 2)
     with pytest.raises(CavisError, match="variable"):
-        slice_colours(state, "z", 0, "wet")
+        slice_colors(state, "z", 0, "wet")
 
 
 def test_voxels_are_the_cld_cells_in_world_coordinates():
@@ -128,9 +128,9 @@ def test_lattice_grid_round_trip_through_vti(tmp_path):
     for name in (*STATES, "age"):
         values = np.asarray(back.cell_data[name]).reshape(shape, order="F")
         assert np.array_equal(values, np.asarray(state[name], dtype=values.dtype)), name
-    # cell (i, j, k) is centred on lattice point origin + spacing * (i, j, k)
-    centres = back.cell_centers().points.reshape(shape + (3,), order="F")
-    assert np.allclose(centres[2, 1, 3], (11.0, -2.5, 9.5))
+    # cell (i, j, k) is centerd on lattice point origin + spacing * (i, j, k)
+    centers = back.cell_centers().points.reshape(shape + (3,), order="F")
+    assert np.allclose(centers[2, 1, 3], (11.0, -2.5, 9.5))
 
 
 def test_lattice_grid_rejects_bad_states():
@@ -160,25 +160,25 @@ def level_radius(level, radius):
     return radius * np.sqrt(a2[0])
 
 
-def one_metaball_image(centre, radius, n=61, origin_shift=(0.0, 0.0, 0.0)):
+def one_metaball_image(center, radius, n=61, origin_shift=(0.0, 0.0, 0.0)):
     import pyvista as pv
 
     half = 1.1 * radius
     spacing = 2 * half / (n - 1)
-    origin = np.asarray(centre) - half + np.asarray(origin_shift)
+    origin = np.asarray(center) - half + np.asarray(origin_shift)
     image = pv.ImageData(dimensions=(n, n, n), spacing=(spacing,) * 3, origin=tuple(origin))
-    image.point_data["density"] = wyvill(np.linalg.norm(image.points - np.asarray(centre), axis=1), radius)
+    image.point_data["density"] = wyvill(np.linalg.norm(image.points - np.asarray(center), axis=1), radius)
     return image
 
 
 @pytest.mark.parametrize("method", ["flying_edges", "marching_cubes"])
 @pytest.mark.parametrize("level", [0.1, 0.5, 0.8])
 def test_isosurface_of_one_metaball_is_the_level_sphere(method, level):
-    centre, radius = np.array([12.0, -3.0, 8.5]), 2.0
-    surface = isosurface(one_metaball_image(centre, radius), level, method=method)
+    center, radius = np.array([12.0, -3.0, 8.5]), 2.0
+    surface = isosurface(one_metaball_image(center, radius), level, method=method)
     r = level_radius(level, radius)
     assert surface.area == pytest.approx(4 * np.pi * r**2, rel=0.01)
-    distances = np.linalg.norm(surface.points - centre, axis=1)
+    distances = np.linalg.norm(surface.points - center, axis=1)
     assert np.allclose(distances, r, rtol=0.01)
     assert np.all(surface.point_data["level"] == level)
 
@@ -213,14 +213,14 @@ def test_isosurface_of_a_metaball_set_through_density_image():
     from cavis.metaball import MetaballSet
 
     spacing, origin, radius = 0.5, (4.0, -1.0, 8.0), 2.0
-    centre = np.asarray(origin) + spacing * np.array([3, 4, 2])
-    metaballs = MetaballSet([centre], [1.0], radius, lattice=((7, 9, 5), spacing, origin))
+    center = np.asarray(origin) + spacing * np.array([3, 4, 2])
+    metaballs = MetaballSet([center], [1.0], radius, lattice=((7, 9, 5), spacing, origin))
     image = density_image(metaballs, samples_per_cell=8)
     for method in ("flying_edges", "marching_cubes"):
         surface = isosurface(image, 0.4, method=method)
         r = level_radius(0.4, radius)
         assert surface.area == pytest.approx(4 * np.pi * r**2, rel=0.01)
-        assert np.allclose(np.linalg.norm(surface.points - centre, axis=1), r, rtol=0.01)
+        assert np.allclose(np.linalg.norm(surface.points - center, axis=1), r, rtol=0.01)
 
 
 def test_to_pyvista_with_metaballs_carries_q_and_density(tmp_path):

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-#: the 11 neighbours of f: (axis, offset)
+#: the 11 neighbors of f: (axis, offset)
 NEIGHBOURS = (
     (0, -1), (0, 1), (1, -1), (1, 1), (2, -1), (2, 1),
     (0, -2), (0, 2), (1, -2), (1, 2), (2, -2),
@@ -33,8 +33,8 @@ def _or_shifted(out, v, axis, d, wrap):
     out[tuple(dst)] |= v[tuple(src)]
 
 
-def neighbour_or(v, periodic):
-    """The 11-neighbour OR f(v) of a boolean lattice (nx, ny, nz)."""
+def neighbor_or(v, periodic):
+    """The 11-neighbor OR f(v) of a boolean lattice (nx, ny, nz)."""
     out = np.zeros_like(v)
     for axis, d in NEIGHBOURS:
         _or_shifted(out, v, axis, d, periodic and axis < 2)
@@ -49,8 +49,8 @@ def step(state, t_ext=0, boundary="zero"):
     locked = cld & (age < t_ext)
     free = ~locked
     hum2 = hum & ~act
-    act2 = ~act & hum & neighbour_or(act, periodic)
-    ext2 = ~ext & cld & neighbour_or(ext, periodic)
+    act2 = ~act & hum & neighbor_or(act, periodic)
+    ext2 = ~ext & cld & neighbor_or(ext, periodic)
     cld2 = ~ext & (cld | act)
     out = {
         "hum": (hum2 & free) | (hum & locked),

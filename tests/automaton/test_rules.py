@@ -96,7 +96,7 @@ def test_unreachable_state_takes_the_general_path():
     ca.step()
     s = ca.state()
     assert s["act"][2, 2, 2] and s["hum"][2, 2, 2] and s["cld"][2, 2, 2]  # locked: unchanged
-    assert s["act"].sum() == 12  # the 11 neighbours activated, plus the locked cell itself
+    assert s["act"].sum() == 12  # the 11 neighbors activated, plus the locked cell itself
 
 
 # ----------------------------------------------------------------------
@@ -193,7 +193,7 @@ def test_locked_cells_do_not_change():
         for name in BITS:
             np.testing.assert_array_equal(s[name][:, :3], start[name][:, :3])
         assert (s["age"][:, :3] == k).all()
-    ca.step()  # unlocked now: active neighbours and ext act again
+    ca.step()  # unlocked now: active neighbors and ext act again
     s = ca.state()
     changed = any((s[name][:, :3] != start[name][:, :3]).any() for name in BITS)
     assert changed

@@ -3,14 +3,14 @@
 Every case renders small scenes (12x12x4 lattices or smaller, 64x48 images)
 and checks: finite and non-negative images, no floating-point warnings
 (divide, invalid and overflow raise; underflow to 0 is the intended graceful
-behaviour of deep stacks), identical images from two runs, and either an
+behavior of deep stacks), identical images from two runs, and either an
 error against the ground truth within the bound below (where the billboard
-method is meant to hold) or the documented behaviour (where it is not).
+method is meant to hold) or the documented behavior (where it is not).
 The billboard renderer is the NumPy one (``exact`` sun pass, no
-quantisation) unless named; VTK cases are marked ``gl``.
+quantization) unless named; VTK cases are marked ``gl``.
 
 ==  ==========================================  =====================================================
-#   case                                        bound or behaviour tested
+#   case                                        bound or behavior tested
 ==  ==========================================  =====================================================
 1   dense cloud, kappa * D = 1e3                not meant to hold (billboards add R*I without
                                                 saturating): the background is fully hidden behind
@@ -72,7 +72,7 @@ CENTRE = (5.5, 5.5, 1.5)
 
 
 def scene(distance=30.0, direction=(0.0, 1.0, 0.25), **values):
-    """A 64x48 scene looking at the small lattice's centre from ``distance`` along ``-direction``."""
+    """A 64x48 scene looking at the small lattice's center from ``distance`` along ``-direction``."""
     d = np.asarray(direction, dtype=float) / np.linalg.norm(direction)
     base = {
         "lattice.shape": SHAPE, "lattice.origin": (0.0, 0.0, 0.0),
@@ -139,9 +139,9 @@ def assert_close_to_truth(sc, balls, bound):
 def test_dense_cloud_hides_the_background_without_division():
     balls = blob()
     images = {}
-    for colour in ((0.0, 0.0, 0.0), (1.0, 1.0, 1.0)):
-        sc = scene(**{"optics.kappa": 500.0, "background.kind": "constant", "background.color": colour})
-        images[colour] = (billboard(sc, balls), truth(sc, balls))
+    for color in ((0.0, 0.0, 0.0), (1.0, 1.0, 1.0)):
+        sc = scene(**{"optics.kappa": 500.0, "background.kind": "constant", "background.color": color})
+        images[color] = (billboard(sc, balls), truth(sc, balls))
     core = np.asarray(NumpyBillboardRenderer(scene(**{"optics.kappa": 500.0})).stack(balls)[1]) < 1e-30
     assert core.sum() > 50  # the cloud's core is opaque: transmittance underflows
     for k in (0, 1):  # neither renderer lets the background through there (its weight < 1e-25)
@@ -242,9 +242,9 @@ def test_uint8_floor_matches_the_vtk_buffer():
     alpha = {}
     for fb in ("uint8", "float32"):
         imgs = []
-        for colour in ((0.0, 0.0, 0.0), (1.0, 1.0, 1.0)):
+        for color in ((0.0, 0.0, 0.0), (1.0, 1.0, 1.0)):
             sc = scene(**{"optics.kappa": 1.0, "render.renderer": "vtk", "render.framebuffer": fb,
-                          "background.kind": "constant", "background.color": colour, "sun.intensity": 0.2})
+                          "background.kind": "constant", "background.color": color, "sun.intensity": 0.2})
             with VTKBillboardRenderer(sc) as r:
                 imgs.append(strict(r.render, balls))
             check(imgs[-1])

@@ -11,7 +11,7 @@ DEFAULT_PRINT = dict(precision=8, threshold=1000, edgeitems=3, linewidth=75, sup
                      nanstr="nan", infstr="inf", sign="-", floatmode="maxprec", legacy=False)
 
 
-@pytest.mark.parametrize("name", ["wyvill", "chord", "centre", "set", "texture"])
+@pytest.mark.parametrize("name", ["wyvill", "chord", "center", "set", "texture"])
 def test_docstring_examples(name):
     module = importlib.import_module(f"cavis.metaball.{name}")
     # other libraries loaded in the same session may change numpy's print options

@@ -54,7 +54,7 @@ def test_density_matches_brute_force(cloud):
     pts = np.concatenate(
         [
             rng.uniform(lo - 1, hi + 1, (3000, 3)),
-            mset.centers[:50],  # on centres
+            mset.centers[:50],  # on centers
             mset.centers[:50] + [D, 0, 0],  # exactly at distance D
             [[1e6, 0, 0], [-1e6, 5, 5]],  # far away
         ]

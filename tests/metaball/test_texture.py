@@ -1,4 +1,4 @@
-"""Billboard textures (eqs. 8, 9) and the quantisation rule."""
+"""Billboard textures (eqs. 8, 9) and the quantization rule."""
 
 import numpy as np
 import pytest
@@ -8,11 +8,11 @@ from cavis.errors import CavisError
 from cavis.metaball import billboard_texture, chord_integral, field, quantize_q
 
 
-def test_unit_texture_is_the_chord_integral_at_texel_centres():
+def test_unit_texture_is_the_chord_integral_at_texel_centers():
     size, D, kappa = 16, 1.5, 0.8
     R, A = billboard_texture(size, D, kappa, levels=None)
     assert R.shape == A.shape == (size, size)
-    # texel (row 5, col 11): centre at x = -D + 11.5 * 2D/size, y = -D + 5.5 * 2D/size
+    # texel (row 5, col 11): center at x = -D + 11.5 * 2D/size, y = -D + 5.5 * 2D/size
     x, y = -D + 11.5 * 2 * D / size, -D + 5.5 * 2 * D / size
     s = np.hypot(x, y)
     ref = quad(lambda t: field(np.hypot(s, t), D), -D, D, epsabs=0, epsrel=1e-12, points=[0.0])[0]
@@ -30,8 +30,8 @@ def test_radial_symmetry(size):
         np.testing.assert_array_equal(tex, np.rot90(tex))
 
 
-def test_centre_value_and_corners():
-    # odd size: the middle texel's centre is the billboard's centre
+def test_center_value_and_corners():
+    # odd size: the middle texel's center is the billboard's center
     D = 2.0
     R, A = billboard_texture(33, D, 1.0, levels=32)
     q_l = (np.arange(32) + 0.5) / 32
@@ -53,7 +53,7 @@ def test_transmittance_range_and_monotone_in_q():
     np.testing.assert_array_equal(A, 1.0)
 
 
-def test_quantised_levels_scale_the_unit_texture():
+def test_quantized_levels_scale_the_unit_texture():
     R1, _ = billboard_texture(12, 0.7, 2.0, levels=None)
     R, A = billboard_texture(12, 0.7, 2.0, levels=5)
     _, q_l = quantize_q(np.array([0.1, 0.3, 0.5, 0.7, 0.9]), 5)
@@ -62,7 +62,7 @@ def test_quantised_levels_scale_the_unit_texture():
 
 
 @pytest.mark.parametrize("levels", [1, 2, 5, 32, 1000])
-def test_quantisation_error_at_most_half_a_level(levels):
+def test_quantization_error_at_most_half_a_level(levels):
     q = np.concatenate([np.linspace(0, 1, 10001), np.nextafter(np.arange(levels + 1) / levels, 2), [1e-300, 1.0]])
     q = q[q <= 1]
     level, q_l = quantize_q(q, levels)
@@ -90,7 +90,7 @@ def test_bad_texture_arguments(args, match):
         billboard_texture(*args)
 
 
-def test_bad_quantisation_arguments():
+def test_bad_quantization_arguments():
     with pytest.raises(CavisError, match="levels"):
         quantize_q([0.5], 0)
     for bad in ([1.5], [-0.1], [np.nan]):

@@ -38,7 +38,7 @@ def test_derivative_continuous_at_rim():
     for eps in (1e-3, 1e-5, 1e-7):
         slope = (field(D, D) - field(D - eps, D)) / eps
         assert abs(slope) < 10 * eps
-    # second-order behaviour near the rim, computed accurately (no cancellation)
+    # second-order behavior near the rim, computed accurately (no cancellation)
     eps = 1e-9
     u = (D - (D - eps)) * (D + D - eps) / D**2
     assert field(D - eps, D) == pytest.approx(u**2 * (5 + 4 * u) / 9, rel=1e-6)

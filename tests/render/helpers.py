@@ -13,9 +13,9 @@ def scene(width=33, height=25, **values):
     return default_scene().replace(**base)
 
 
-def single(radius=2.0, q=0.8, centre=(0.0, 0.0, 0.0)):
+def single(radius=2.0, q=0.8, center=(0.0, 0.0, 0.0)):
     """One metaball, no lattice."""
-    return MetaballSet(np.array([centre], dtype=float), np.array([q]), radius)
+    return MetaballSet(np.array([center], dtype=float), np.array([q]), radius)
 
 
 def looking_at(point, distance=30.0, direction=(0.0, 1.0, 0.0), **values):

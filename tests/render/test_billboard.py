@@ -32,7 +32,7 @@ def _closed_form_light(mode, read, kappa, q, radius):
     "mode,read", [("paper", "after"), ("paper", "before"), ("slabs", "after"), ("exact", "after"), ("exact", "self")]
 )
 @pytest.mark.parametrize("projection", ["perspective", "orthographic"])
-def test_single_metaball_centre_pixel_closed_form(mode, read, projection):
+def test_single_metaball_center_pixel_closed_form(mode, read, projection):
     kappa, q, radius = 0.8, 0.7, 2.0
     sc = looking_at(
         CENTRE, direction=(0.2, 1.0, 0.1),
@@ -55,8 +55,8 @@ def test_single_metaball_centre_pixel_closed_form(mode, read, projection):
     np.testing.assert_array_equal(image[0, 0], background_image(sc.background, cam)[0, 0].astype(np.float32))
 
 
-def test_quantised_textures_at_the_centre_pixel():
-    # 64 texels: the centre pixel falls between four texels at s = sqrt(2) D / 64, level of q
+def test_quantized_textures_at_the_center_pixel():
+    # 64 texels: the center pixel falls between four texels at s = sqrt(2) D / 64, level of q
     kappa, q, radius = 0.8, 0.7, 2.0
     sc = looking_at(CENTRE, **{"render.sun_pass": "paper", "render.sun_read": "before", "render.levels": 32,
                                "optics.kappa": kappa, "render.texture_size": 64})
@@ -94,14 +94,14 @@ def test_billboards_crossing_the_near_plane_are_clipped_not_dropped():
                                        "camera.fov": 120.0, "background.kind": "constant", "sun.intensity": 5.0})
     cam = EyeCamera.from_scene(sc.camera)
     assert cam.near == pytest.approx(2.0)
-    centre = np.array([1.8, 2.5, 0.3])
-    image = NumpyBillboardRenderer(sc).render(single(2.0, 1.0, tuple(centre)))
+    center = np.array([1.8, 2.5, 0.3])
+    image = NumpyBillboardRenderer(sc).render(single(2.0, 1.0, tuple(center)))
     # independent coverage: where each pixel ray meets the billboard plane
     _, d = cam.rays()
-    n = -centre / np.linalg.norm(centre)
-    t = -np.linalg.norm(centre) / (d @ n)
+    n = -center / np.linalg.norm(center)
+    t = -np.linalg.norm(center) / (d @ n)
     hit = t[..., None] * d
-    s = np.linalg.norm(hit - centre, axis=-1)
+    s = np.linalg.norm(hit - center, axis=-1)
     depth = hit @ cam.forward
     covered = (t > 0) & (s < 2.0 * 0.999) & (depth >= cam.near)
     clipped = (t > 0) & (s < 2.0 * 0.999) & (depth < cam.near)

@@ -21,7 +21,7 @@ def test_frame_is_orthonormal_and_right_handed(camera):
     np.testing.assert_allclose(np.cross(f, u), r, atol=1e-14)
 
 
-def test_points_on_a_pixel_ray_project_to_that_pixel_centre(camera):
+def test_points_on_a_pixel_ray_project_to_that_pixel_center(camera):
     o, d = camera.rays()
     points = o + 17.0 * d
     col, row, depth = camera.project(points)
@@ -43,9 +43,9 @@ def test_opengl_matrices_give_the_same_ndc(camera):
 
 def test_billboard_frames_face_the_eye(camera):
     rng = np.random.default_rng(3)
-    centres = camera.position + camera.forward * 20 + rng.normal(size=(50, 3)) * 5
-    n, u, v = camera.billboard_frames(centres)
-    to_eye = camera.position - centres
+    centers = camera.position + camera.forward * 20 + rng.normal(size=(50, 3)) * 5
+    n, u, v = camera.billboard_frames(centers)
+    to_eye = camera.position - centers
     if camera.perspective:
         np.testing.assert_allclose(n, to_eye / np.linalg.norm(to_eye, axis=1, keepdims=True), atol=1e-14)
     for a, b in [(n, u), (n, v), (u, v)]:
@@ -58,9 +58,9 @@ def test_billboard_frames_face_the_eye(camera):
 
 
 def test_view_order_is_far_first_and_stable_on_ties(camera):
-    centres = np.array([[0, 0, 0], [0, 0, 0], [0, 0, 0]], float) + camera.position + 5 * camera.forward
-    centres[1] += 10 * camera.forward
-    assert camera.view_order(centres).tolist() == [1, 0, 2]
+    centers = np.array([[0, 0, 0], [0, 0, 0], [0, 0, 0]], float) + camera.position + 5 * camera.forward
+    centers[1] += 10 * camera.forward
+    assert camera.view_order(centers).tolist() == [1, 0, 2]
 
 
 @pytest.mark.parametrize("direction", [(0, 0, -1), (0.3, -0.2, -0.9), (1, 0, 0), (0, 0, 1)])
@@ -68,24 +68,24 @@ def test_sun_basis_and_buffer_cover_every_billboard(direction):
     d, right, up = sun_basis(direction)
     np.testing.assert_allclose(np.cross(right, up), -d, atol=1e-14)  # looking along d, right-handed screen
     rng = np.random.default_rng(0)
-    centres = rng.normal(size=(40, 3)) * [5, 3, 1]
-    view = SunView.from_centres(direction, centres, 1.5, 64)
-    a, b, _ = view.coords(centres)
+    centers = rng.normal(size=(40, 3)) * [5, 3, 1]
+    view = SunView.from_centers(direction, centers, 1.5, 64)
+    a, b, _ = view.coords(centers)
     assert np.all(a - 1.5 >= view.a0 - 1e-12) and np.all(a + 1.5 <= view.a0 + view.side + 1e-12)
     assert np.all(b - 1.5 >= view.b0 - 1e-12) and np.all(b + 1.5 <= view.b0 + view.side + 1e-12)
-    i, j = view.pixel_of(centres)
-    pa, pb = view.pixel_centre(i, j)
+    i, j = view.pixel_of(centers)
+    pa, pb = view.pixel_center(i, j)
     assert np.all(np.abs(pa - a) <= view.pixel / 2 + 1e-12) and np.all(np.abs(pb - b) <= view.pixel / 2 + 1e-12)
 
 
 def test_sun_order_nearest_first_stable_at_the_zenith():
-    centres = np.array([[0, 0, 1.0], [5, 0, 3.0], [1, 1, 1.0], [2, 0, 3.0]])
-    view = SunView.from_centres((0, 0, -1), centres, 1.0, 16)
-    assert view.order(centres).tolist() == [1, 3, 0, 2]
+    centers = np.array([[0, 0, 1.0], [5, 0, 3.0], [1, 1, 1.0], [2, 0, 3.0]])
+    view = SunView.from_centers((0, 0, -1), centers, 1.0, 16)
+    assert view.order(centers).tolist() == [1, 3, 0, 2]
 
 
 def test_empty_sun_view_is_usable():
-    view = SunView.from_centres((0, 0, -1), np.zeros((0, 3)), 1.0, 8)
+    view = SunView.from_centers((0, 0, -1), np.zeros((0, 3)), 1.0, 8)
     assert view.side == pytest.approx(2.0)
 
 
@@ -96,14 +96,14 @@ def test_in_view_keeps_every_sphere_a_pixel_ray_touches_and_culls_far_ones(proje
                   "camera.parallel_scale": 8.0})
     cam = EyeCamera.from_scene(sc.camera)
     rng = np.random.default_rng(3)
-    centres = rng.uniform([-40, -40, -30], [40, 40, 30], size=(400, 3))
+    centers = rng.uniform([-40, -40, -30], [40, 40, 30], size=(400, 3))
     radius = 2.0
     origins, dirs = (a.reshape(-1, 3) for a in cam.rays())
-    # independent reference: does any pixel-centre ray pass within the radius, in front of the eye?
-    rel = centres[:, None, :] - origins[None, :, :]
+    # independent reference: does any pixel-center ray pass within the radius, in front of the eye?
+    rel = centers[:, None, :] - origins[None, :, :]
     along = np.einsum("npk,pk->np", rel, dirs)
     dist2 = np.einsum("npk,npk->np", rel, rel) - along**2
     touched = ((dist2 < radius**2) & (along > 0)).any(axis=1)
-    keep = cam.in_view(centres, radius)
+    keep = cam.in_view(centers, radius)
     assert np.all(keep[touched])  # conservative: nothing visible is culled
     assert (~keep).sum() > 100  # and it does cull

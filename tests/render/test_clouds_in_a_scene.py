@@ -27,8 +27,8 @@ W, H = 160, 120
 @pytest.fixture(scope="module")
 def clouds():
     balls = blob_set((24, 20, 6), fraction=0.3, seed=11, radius=2.0)
-    centre = balls.centers.mean(axis=0)
-    sc = looking_at(tuple(centre), distance=45.0, direction=(0.25, 1.0, -0.3),
+    center = balls.centers.mean(axis=0)
+    sc = looking_at(tuple(center), distance=45.0, direction=(0.25, 1.0, -0.3),
                     **{"camera.width": W, "camera.height": H, "render.renderer": "vtk",
                        "background.kind": "gradient"})
     return sc, balls
@@ -64,13 +64,13 @@ def _scene_props(plotter, sc, balls, *, after_clouds=False, clouds=None):
     from cavis.render import add_clouds
 
     lo, hi = balls.centers.min(axis=0), balls.centers.max(axis=0)
-    eye, centre = np.asarray(sc.camera.position), balls.centers.mean(axis=0)
+    eye, center = np.asarray(sc.camera.position), balls.centers.mean(axis=0)
     plotter.set_background("white", top="skyblue")
-    plotter.add_mesh(pv.Plane(center=(centre[0], centre[1], lo[2] - 3.0), i_size=80, j_size=80),
+    plotter.add_mesh(pv.Plane(center=(center[0], center[1], lo[2] - 3.0), i_size=80, j_size=80),
                      color="forestgreen")
-    plotter.add_mesh(pv.Sphere(radius=2.5, center=eye + 0.6 * (centre - eye) + (2.0, 0.0, 1.0)),
+    plotter.add_mesh(pv.Sphere(radius=2.5, center=eye + 0.6 * (center - eye) + (2.0, 0.0, 1.0)),
                      color=(1.0, 0.0, 0.0), lighting=False)  # in front of the clouds
-    plotter.add_mesh(pv.Sphere(radius=5.0, center=centre + 0.5 * (centre - eye) + (-3.0, 0.0, 8.0)),
+    plotter.add_mesh(pv.Sphere(radius=5.0, center=center + 0.5 * (center - eye) + (-3.0, 0.0, 8.0)),
                      color=(0.0, 0.0, 1.0), lighting=False)  # behind them
     plotter.add_mesh(pv.Box(bounds=(lo[0], hi[0], lo[1], hi[1], lo[2], hi[2])).outline(), color="black")
     actor = None
@@ -79,7 +79,7 @@ def _scene_props(plotter, sc, balls, *, after_clouds=False, clouds=None):
     else:  # what add_clouds sets, without clouds
         plotter.renderer.SetUseOIT(False)
         plotter.ren_win.SetMultiSamples(0)
-    plotter.add_mesh(pv.Cube(center=centre + (-8.0, -6.0, 0.0), x_length=6, y_length=6, z_length=6),
+    plotter.add_mesh(pv.Cube(center=center + (-8.0, -6.0, 0.0), x_length=6, y_length=6, z_length=6),
                      color="yellow", opacity=0.5)  # another translucent prop, drawn after the clouds
     plotter.add_text("cavis", font_size=8)
     return actor

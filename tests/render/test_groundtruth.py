@@ -19,15 +19,15 @@ CENTRE = (5.0, 20.0, 12.0)
 
 
 @pytest.mark.parametrize("projection", ["perspective", "orthographic"])
-def test_single_metaball_centre_pixel_closed_form(projection):
+def test_single_metaball_center_pixel_closed_form(projection):
     kappa, q, radius = 0.9, 0.8, 2.0
     sc = looking_at(CENTRE, direction=(0.3, 1.0, -0.2),
                     **{"optics.kappa": kappa, "camera.projection": projection, "sun.intensity": 4.0})
     cam = EyeCamera.from_scene(sc.camera)
     d = light_direction(sc.sun)
-    e = cam.forward  # the centre pixel's ray runs through the centre
+    e = cam.forward  # the center pixel's ray runs through the center
 
-    def integrand(lam):  # lam: signed distance from the centre along the view ray
+    def integrand(lam):  # lam: signed distance from the center along the view ray
         w = lam * e
         t_sun = w @ d
         s_sun = np.linalg.norm(w - t_sun * d)
@@ -51,7 +51,7 @@ def _scattered(image, sc):
 @pytest.mark.parametrize("projection,phase", [("perspective", "isotropic"), ("orthographic", "henyey-greenstein")])
 def test_thin_cloud_limit_all_renderers_agree(projection, phase):
     # far enough that a billboard's in-plane distance (s / cos beta for a ray at
-    # angle beta off its axis) is within ~1e-4 of the ray's distance from the centre
+    # angle beta off its axis) is within ~1e-4 of the ray's distance from the center
     balls = blob_set()
     sc = looking_at((8.0, 7.0, 3.0), distance=80.0, width=48, height=36,
                     **{"optics.kappa": 1e-5, "optics.phase": phase, "optics.g": 0.5, "camera.projection": projection,

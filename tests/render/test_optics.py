@@ -1,4 +1,4 @@
-"""Phase functions: normalised over the sphere, HG(g=0) isotropic, forward peaked for g > 0."""
+"""Phase functions: normalized over the sphere, HG(g=0) isotropic, forward peaked for g > 0."""
 
 import numpy as np
 import pytest

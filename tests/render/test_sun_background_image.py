@@ -1,4 +1,4 @@
-"""Sun direction and colour, the sky, and sRGB output."""
+"""Sun direction and color, the sky, and sRGB output."""
 
 import imageio.v3 as iio
 import numpy as np
@@ -24,18 +24,18 @@ def test_air_mass_limits():
     assert sun.air_mass(-10.0) == sun.air_mass(0.0)
 
 
-def test_sun_colour_white_at_zenith_warm_and_dim_when_low():
+def test_sun_color_white_at_zenith_warm_and_dim_when_low():
     np.testing.assert_allclose(sun.sun_color(90.0), [1.0, 1.0, 1.0], rtol=1e-12)
     elevations = [80.0, 40.0, 20.0, 10.0, 5.0]
-    colours = np.array([sun.sun_color(e) for e in elevations])
-    luminance = colours @ [0.2126, 0.7152, 0.0722]
-    warmth = colours[:, 0] / colours[:, 2]
+    colors = np.array([sun.sun_color(e) for e in elevations])
+    luminance = colors @ [0.2126, 0.7152, 0.0722]
+    warmth = colors[:, 0] / colors[:, 2]
     assert np.all(np.diff(luminance) < 0)  # dimmer as the sun sinks
     assert np.all(np.diff(warmth) > 0)  # redder as the sun sinks
-    assert np.all(colours >= 0)
+    assert np.all(colors >= 0)
 
 
-def test_sun_irradiance_uses_colour_and_intensity():
+def test_sun_irradiance_uses_color_and_intensity():
     np.testing.assert_allclose(sun.sun_irradiance(Sun(color=(0.5, 1.0, 2.0), intensity=3.0)), [1.5, 3.0, 6.0])
     np.testing.assert_allclose(sun.sun_irradiance(Sun(elevation=90.0, intensity=2.0)), [2.0, 2.0, 2.0])
 

@@ -58,10 +58,10 @@ def _sequential_buffer(balls, sc, key, strict):
     """Reference: draw each billboard into a real buffer, one at a time, and read pixels."""
     opts = sc.render
     d = light_direction(sc.sun)
-    view = SunView.from_centres(d, balls.centers, balls.radius, opts.sun_resolution)
+    view = SunView.from_centers(d, balls.centers, balls.radius, opts.sun_resolution)
     tex = BillboardTextures(balls.radius, sc.optics.kappa, opts.levels, opts.texture_size)
     n = opts.sun_resolution
-    pa, pb = view.pixel_centre(np.arange(n)[None, :], np.arange(n)[:, None])  # buffer[j, i]
+    pa, pb = view.pixel_center(np.arange(n)[None, :], np.arange(n)[:, None])  # buffer[j, i]
     pa, pb = np.broadcast_arrays(pa, pb)
     buffer = np.ones((n, n))
     a, b, _ = view.coords(balls.centers)
@@ -86,7 +86,7 @@ def _sequential_buffer(balls, sc, key, strict):
 def test_paper_pass_equals_a_sequential_buffer(levels):
     balls = blob_set(shape=(8, 7, 4), fraction=0.3)
     sc = scene(**{"render.sun_pass": "paper", "render.sun_resolution": 48, "render.levels": levels, "optics.kappa": 0.6})
-    view = SunView.from_centres(light_direction(sc.sun), balls.centers, balls.radius, 48)
+    view = SunView.from_centers(light_direction(sc.sun), balls.centers, balls.radius, 48)
     rank = np.argsort(view.order(balls.centers))
     np.testing.assert_allclose(
         sunpass.sun_transmittance(balls, sc), _sequential_buffer(balls, sc, rank, strict=False), rtol=1e-10
@@ -99,7 +99,7 @@ def test_paper_pass_equals_a_sequential_buffer(levels):
 def test_slabs_pass_equals_a_sequential_buffer():
     balls = blob_set(shape=(8, 7, 4), fraction=0.3)
     sc = scene(**{"render.sun_pass": "slabs", "render.slabs": 3, "render.sun_resolution": 40})
-    view = SunView.from_centres(light_direction(sc.sun), balls.centers, balls.radius, 40)
+    view = SunView.from_centers(light_direction(sc.sun), balls.centers, balls.radius, 40)
     slab = sunpass.slab_index(view, balls.centers, 3)
     assert set(slab.tolist()) == {0, 1, 2}
     np.testing.assert_allclose(
@@ -113,8 +113,8 @@ def test_three_passes_agree_without_overlap_along_the_sun():
     sc = scene(**{"sun.elevation": 50.0, "sun.azimuth": 20.0, "optics.kappa": 0.5, "render.sun_resolution": 513})
     d = light_direction(sc.sun)
     radius, q = 1.5, np.array([0.9, 0.4, 0.7, 1.0])
-    centres = np.array([10.0, 10.0, 10.0]) + np.outer(np.arange(4) * 3.2, d)
-    balls = MetaballSet(centres, q, radius)
+    centers = np.array([10.0, 10.0, 10.0]) + np.outer(np.arange(4) * 3.2, d)
+    balls = MetaballSet(centers, q, radius)
     shadow = np.exp(-0.5 * np.concatenate([[0.0], np.cumsum(q * chord_integral(0.0, radius))[:-1]]))
     own = np.exp(-0.5 * q * chord_integral(0.0, radius))
     t = {
@@ -141,7 +141,7 @@ def test_sun_light_finite_for_dense_clouds_and_empty_sets(mode):
 
 
 def test_zenith_sun_ties_are_stable():
-    # many centres at equal sun depth: the paper pass must give the same E every time
+    # many centers at equal sun depth: the paper pass must give the same E every time
     balls = blob_set(shape=(6, 6, 2), fraction=0.5)
     sc = scene(**{"render.sun_pass": "paper", "sun.elevation": 90.0})
     first = sunpass.sun_transmittance(balls, sc)

@@ -26,7 +26,7 @@ def targets():
 
 
 def _ortho(target):
-    """Look down -z at the x-y plane: pixel (r, c) centre at world (x, y) of :func:`_pixel_xy`."""
+    """Look down -z at the x-y plane: pixel (r, c) center at world (x, y) of :func:`_pixel_xy`."""
     cam = target.renderer.GetActiveCamera()
     cam.UseExplicitProjectionTransformMatrixOff()
     cam.ParallelProjectionOn()
@@ -41,24 +41,24 @@ def _pixel_xy(r, c):
     return -HALF_H * W / H + (c + 0.5) * PIXEL, HALF_H - (r + 0.5) * PIXEL
 
 
-def _draw(target, output, centres, q, light, kappa=0.9, radius=1.0):
+def _draw(target, output, centers, q, light, kappa=0.9, radius=1.0):
     from cavis.render._vtk.actor import BillboardActor
     from cavis.render._vtk.blending import CLEAR_COLORS
 
     target.renderer.RemoveAllViewProps()
     actor = BillboardActor(radius=radius, kappa=kappa, output=output)
     actor.attach(target.renderer)
-    n = len(centres)
-    actor.set_billboards(centres, np.tile([1.0, 0, 0], (n, 1)), np.tile([0, 1.0, 0], (n, 1)), q, light)
+    n = len(centers)
+    actor.set_billboards(centers, np.tile([1.0, 0, 0], (n, 1)), np.tile([0, 1.0, 0], (n, 1)), q, light)
     _ortho(target)
     target.set_clear_color(CLEAR_COLORS["view" if output == "view" else "sun"])
     target.render()
     return target.read().copy()
 
 
-def _r_a(centre, q, kappa, radius, r, c):
+def _r_a(center, q, kappa, radius, r, c):
     x, y = _pixel_xy(r, c)
-    R = q * chord_integral(np.hypot(x - centre[0], y - centre[1]), radius)
+    R = q * chord_integral(np.hypot(x - center[0], y - center[1]), radius)
     return R, np.exp(-kappa * R)
 
 
@@ -99,7 +99,7 @@ def test_sun_blend_multiplies_transmittances(targets):
 def test_huge_kappa_is_not_discarded(targets):
     # A underflows to 0 in float32; VTK's template discards alpha <= 0, the floor keeps the blend
     image = _draw(targets["float32"], "view", CENTRES[:1], Q[:1], LIGHT[:1], kappa=500.0)
-    r, c = 23, 31  # next to the centre: kappa R ~ 300
+    r, c = 23, 31  # next to the center: kappa R ~ 300
     R, A = _r_a(CENTRES[0], Q[0], 500.0, 1.0, r, c)
     assert np.float32(A) == 0.0
     np.testing.assert_allclose(image[r, c, :3], R * LIGHT[0], rtol=1e-5)
@@ -108,7 +108,7 @@ def test_huge_kappa_is_not_discarded(targets):
 
 def test_uint8_floor_in_a_deep_stack(targets):
     """Stacked transmittance sticks at 1/255 in the 8-bit buffer, and keeps falling in float32."""
-    r, c = 23, 31  # a pixel next to the shared centre
+    r, c = 23, 31  # a pixel next to the shared center
     x, y = _pixel_xy(r, c)
     radius, q = 1.0, 1.0
     kappa = -np.log(0.6) / chord_integral(np.hypot(x, y), radius)  # A = 0.6 at that pixel

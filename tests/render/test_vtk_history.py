@@ -33,7 +33,7 @@ def _sets():
     small = blob_set((12, 10, 5), fraction=0.08, seed=3)
     large = blob_set((12, 10, 5), fraction=0.45, seed=4)
     middle = blob_set((12, 10, 5), fraction=0.25, seed=9)
-    one = single(radius=small.radius, q=0.9, centre=tuple(large.centers.mean(axis=0)))
+    one = single(radius=small.radius, q=0.9, center=tuple(large.centers.mean(axis=0)))
     return [
         ("small", small),
         ("large", large),  # grows past the first set's count (same buffers)
@@ -53,9 +53,9 @@ def sets():
 
 
 def _scene(overrides):
-    centre = tuple(blob_set((12, 10, 5), fraction=0.45, seed=4).centers.mean(axis=0))
+    center = tuple(blob_set((12, 10, 5), fraction=0.45, seed=4).centers.mean(axis=0))
     values = {"camera.width": 40, "camera.height": 30, "render.sun_resolution": 64, **overrides}
-    return looking_at(centre, distance=24.0, direction=(0.3, 1.0, -0.25), **values)
+    return looking_at(center, distance=24.0, direction=(0.3, 1.0, -0.25), **values)
 
 
 @pytest.mark.parametrize("config", sorted(CONFIGS))

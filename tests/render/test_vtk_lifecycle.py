@@ -32,7 +32,7 @@ def test_render_twice_and_in_a_second_renderer_gives_the_same_image(case):
         a = first.render(balls)
         b = first.render(balls)
         sky = first.render(MetaballSet.empty(balls.radius))
-    with VTKBillboardRenderer(sc) as second:  # a new window after the first was finalised
+    with VTKBillboardRenderer(sc) as second:  # a new window after the first was finalized
         c = second.render(balls)
     cloud = np.abs(a - sky).max(axis=2) > 0.02
     assert cloud.mean() > 0.05 and not cloud.all()  # clouds and sky both in view
@@ -99,7 +99,7 @@ def test_actor_keeps_working_after_its_python_reference_is_dropped():
         cam.SetClippingRange(1, 20)
         target.set_clear_color(CLEAR_COLORS["view"])
         target.render()
-        pixel = target.read()[7, 7]  # centre at (-1/16, 1/16)
+        pixel = target.read()[7, 7]  # center at (-1/16, 1/16)
     finally:
         target.close()
     R = 0.5 * chord_integral(np.hypot(1 / 16, 1 / 16), 1.0)

@@ -25,14 +25,14 @@ def balls():
 
 
 def _scene(balls, **values):
-    centre = tuple(balls.centers.mean(axis=0))
+    center = tuple(balls.centers.mean(axis=0))
     base = {
         "camera.width": 64, "camera.height": 48, "camera.parallel_scale": 9.0,
         "optics.kappa": 0.7, "render.renderer": "vtk", "render.sun_resolution": 96,
         "sun.elevation": 35.0, "sun.azimuth": 70.0,
     }
     base.update(values)
-    return looking_at(centre, distance=32.0, direction=(0.3, 1.0, -0.25), **base)
+    return looking_at(center, distance=32.0, direction=(0.3, 1.0, -0.25), **base)
 
 
 def _vtk(scene):
@@ -70,7 +70,7 @@ def test_gpu_paper_sun_light_equals_numpy(balls, read, levels):
 
 @pytest.mark.parametrize("read", ["after", "before"])
 def test_gpu_paper_sun_light_with_crowded_pixels(balls, read):
-    """A high sun over a coarse buffer: many centres per pixel, so several renders (4 readers each)."""
+    """A high sun over a coarse buffer: many centers per pixel, so several renders (4 readers each)."""
     sc = _scene(balls, **{"render.sun_pass": "paper", "render.sun_read": read, "render.sun_resolution": 20,
                           "sun.elevation": 84.0})
     expected = NumpyBillboardRenderer(sc).sun_light(balls)
@@ -101,8 +101,8 @@ def test_end_to_end_render_equals_numpy_with_paper_sun_pass(balls):
 
 def _blends_at_reads(sc, balls):
     """Billboards multiplied into each metaball's sun-view pixel up to its ("after") read."""
-    frame = SunView.from_centres(light_direction(sc.sun), balls.centers, balls.radius, sc.render.sun_resolution)
-    pa, pb = frame.pixel_centre(*frame.pixel_of(balls.centers))
+    frame = SunView.from_centers(light_direction(sc.sun), balls.centers, balls.radius, sc.render.sun_resolution)
+    pa, pb = frame.pixel_center(*frame.pixel_of(balls.centers))
     a, b, t = frame.coords(balls.centers)
     pairs = cKDTree(np.c_[pa, pb]).sparse_distance_matrix(cKDTree(np.c_[a, b]), balls.radius * 1.001, p=np.inf,
                                                          output_type="ndarray")

@@ -30,20 +30,20 @@ def test_pixel_boxes_hold_every_covered_pixel_and_box_max_matches_brute_force():
 
     rng = np.random.default_rng(1)
     radius, res = 1.3, 24
-    centres = rng.uniform(-6, 6, (60, 3))
-    frame = SunView.from_centres((0.3, -0.5, -0.8), centres, radius, res)
-    i0, i1, j0, j1 = pixel_boxes(frame, centres, radius)
-    a, b, _ = frame.coords(centres)
+    centers = rng.uniform(-6, 6, (60, 3))
+    frame = SunView.from_centers((0.3, -0.5, -0.8), centers, radius, res)
+    i0, i1, j0, j1 = pixel_boxes(frame, centers, radius)
+    a, b, _ = frame.coords(centers)
     ii, jj = np.meshgrid(np.arange(res), np.arange(res), indexing="ij")
-    pa, pb = frame.pixel_centre(ii.ravel(), jj.ravel())
-    for k in range(len(centres)):
+    pa, pb = frame.pixel_center(ii.ravel(), jj.ravel())
+    for k in range(len(centers)):
         covered = np.maximum(np.abs(pa - a[k]), np.abs(pb - b[k])) <= radius
         ci, cj = ii.ravel()[covered], jj.ravel()[covered]
         assert covered.any()
         assert np.all((ci >= i0[k]) & (ci <= i1[k]) & (cj >= j0[k]) & (cj <= j1[k]))
     width = int(max((i1 - i0).max(), (j1 - j0).max())) + 1
     image = np.where(rng.random((res, res)) < 0.1, rng.integers(0, 100, (res, res)), -1)
-    brute = [image[j0[k]:j0[k] + width, i0[k]:i0[k] + width].max() for k in range(len(centres))]
+    brute = [image[j0[k]:j0[k] + width, i0[k]:i0[k] + width].max() for k in range(len(centers))]
     assert box_max(image, i0, j0, width).tolist() == brute
 
 

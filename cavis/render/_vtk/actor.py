@@ -10,7 +10,7 @@ once the shader is bound, just before the draw call, and its
 prop of the renderer ever sees the mode.
 
 Per-billboard data reach the shader as float vertex attributes (never 8-bit
-colours); the arrays live in NumPy buffers reused from frame to frame, which
+colors); the arrays live in NumPy buffers reused from frame to frame, which
 grow only when the count does.
 """
 
@@ -43,8 +43,8 @@ def corners(reach=1.0):
 
     A billboard is the square of side 2D, but R = 0 and A = 1 (a blend that
     changes nothing) wherever it is farther than ``reach * D`` from the
-    centre, so one triangle around that disc draws exactly what the square
-    draws, with half the primitives (on a software rasteriser the cost per
+    center, so one triangle around that disc draws exactly what the square
+    draws, with half the primitives (on a software rasterizer the cost per
     primitive outweighs the extra fragments). ``reach`` is 1 for the closed
     form; bilinear texture filtering spreads R up to one texel diagonal
     beyond the rim, so textured billboards use ``1 + 2 sqrt(2) / n`` for
@@ -167,7 +167,7 @@ class BillboardActor(vtkActor):
         :data:`cavis.render._vtk.blending.BLEND_MODES`).
     atlas : numpy.ndarray, optional
         (levels * n, n, 2) float: per q level an n x n tile of (R, A) at
-        texel centres, tiles stacked along the first axis, row 0 of a tile at
+        texel centers, tiles stacked along the first axis, row 0 of a tile at
         v = -1. Without it R is computed per fragment from the closed form.
 
     Attributes
@@ -183,7 +183,7 @@ class BillboardActor(vtkActor):
     Examples
     --------
     >>> actor = BillboardActor(radius=2.0, kappa=1.0)        # doctest: +SKIP
-    >>> actor.set_billboards(centres, u, v, q, light)         # doctest: +SKIP
+    >>> actor.set_billboards(centers, u, v, q, light)         # doctest: +SKIP
     >>> actor.attach(renderer)                                 # doctest: +SKIP
     """
 
@@ -279,18 +279,18 @@ class BillboardActor(vtkActor):
         self._conn_np = np.arange(K * cap, dtype=np.int64).reshape(-1, 1)
         self._capacity = cap
 
-    def set_billboards(self, centres, u, v, q, light=None, *, key=None, layer=None):
+    def set_billboards(self, centers, u, v, q, light=None, *, key=None, layer=None):
         """Upload the billboards, drawn in the given order.
 
         Parameters
         ----------
-        centres : (N, 3) array_like
-            Billboard centres (world units).
+        centers : (N, 3) array_like
+            Billboard centers (world units).
         u, v : (N, 3) or (3,) array_like
             Orthonormal axes of each billboard's plane; corner k sits at
-            ``centre + D * (x_k u + y_k v)`` with (x_k, y_k) from :func:`corners`.
+            ``center + D * (x_k u + y_k v)`` with (x_k, y_k) from :func:`corners`.
         q : (N,) array_like
-            Centre densities (closed form; in textured mode q is in the atlas).
+            Center densities (closed form; in textured mode q is in the atlas).
         light : (N, 3) array_like, optional
             I, the light scattered toward the eye (view pass); default 0.
         key : (N,) array_like of int, optional
@@ -298,15 +298,15 @@ class BillboardActor(vtkActor):
         layer : (N,) array_like of int, optional
             Atlas tile row of each billboard (textured mode); default 0.
         """
-        centres = np.asarray(centres, np.float64).reshape(-1, 3)
-        n = len(centres)
+        centers = np.asarray(centers, np.float64).reshape(-1, 3)
+        n = len(centers)
         self._allocate(n)
         D = self.radius
         u = np.asarray(u, np.float64)
         v = np.asarray(v, np.float64)
         pts = self._pts[: K * n].reshape(n, K, 3)
         for k, (x, y) in enumerate(self._corners.astype(np.float64)):
-            pts[:, k] = centres + (D * x) * u + (D * y) * v
+            pts[:, k] = centers + (D * x) * u + (D * y) * v
         qi = self._qi[: K * n].reshape(n, K, 4)
         qi[:, :, 0] = np.asarray(q, np.float32).reshape(n, 1)
         qi[:, :, 1:] = 0.0 if light is None else np.asarray(light, np.float32).reshape(n, 1, 3)

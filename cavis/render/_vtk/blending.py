@@ -2,7 +2,7 @@
 
 Each mode is the four factors of ``glBlendFuncSeparate(src_rgb, dst_rgb,
 src_alpha, dst_alpha)``, applied to a fragment that writes
-``(colour, A)`` where A is the billboard's transmittance ``exp(-kappa R)``:
+``(color, A)`` where A is the billboard's transmittance ``exp(-kappa R)``:
 
 ``"view"`` -- the eye pass, ``buffer.rgb = buffer.rgb * A + R * I`` and
 ``buffer.a = buffer.a * A``. Drawn far to near over a buffer cleared to

@@ -3,7 +3,7 @@
 The view transform is VTK's own look-at from position, focal point and view
 up (the same orthonormal frame as the NumPy renderers); the projection is set
 explicitly from the NumPy matrices, so VTK's aspect and clipping heuristics
-play no part and pixel centres land on the same rays.
+play no part and pixel centers land on the same rays.
 """
 
 from __future__ import annotations
@@ -29,23 +29,23 @@ def _place(vtk_camera, position, forward, up, projection):
     vtk_camera.UseExplicitProjectionTransformMatrixOn()
 
 
-def set_eye(vtk_camera, eye, centres, radius):
+def set_eye(vtk_camera, eye, centers, radius):
     """Make ``vtk_camera`` the :class:`~cavis.render.camera.EyeCamera` ``eye``.
 
     Parameters
     ----------
     vtk_camera : vtkCamera
     eye : cavis.render.camera.EyeCamera
-    centres : numpy.ndarray
-        (N, 3) metaball centres: the far plane lies beyond all of them.
+    centers : numpy.ndarray
+        (N, 3) metaball centers: the far plane lies beyond all of them.
     radius : float
         D.
     """
-    near, far = eye.clipping_range(centres, radius)
+    near, far = eye.clipping_range(centers, radius)
     _place(vtk_camera, eye.position, eye.forward, eye.up, eye.projection_matrix(near, far))
 
 
-def set_orthographic(vtk_camera, frame, centres, radius):
+def set_orthographic(vtk_camera, frame, centers, radius):
     """Make ``vtk_camera`` look along the sunlight over the square of a sun-view frame.
 
     Parameters
@@ -53,13 +53,13 @@ def set_orthographic(vtk_camera, frame, centres, radius):
     vtk_camera : vtkCamera
     frame : cavis.render.sunview.SunView
         NDC (-1, -1) is the lower-left corner ``(a0, b0)``; (1, 1) the upper right.
-    centres : numpy.ndarray
+    centers : numpy.ndarray
         (N, 3): the camera sits nearer the sun than every billboard.
     radius : float
         D.
     """
-    t = centres @ frame.direction if len(centres) else np.zeros(1)
-    a_mid, b_mid = frame.centre
+    t = centers @ frame.direction if len(centers) else np.zeros(1)
+    a_mid, b_mid = frame.center
     start = float(t.min()) - 2.0 * radius - 1.0
     position = a_mid * frame.right + b_mid * frame.up + start * frame.direction
     depth = float(t.max()) - start + 2.0 * radius + 1.0

@@ -10,7 +10,7 @@ The actor is one prop of the renderer's translucent pass. When VTK draws it:
    metaball (the sun pass) depends on the metaballs and the sun alone, so it
    is computed only when :meth:`CloudActor.update` changes them.
 2. **The clouds' own buffer.** Still in that event, the scene drawn so far
-   (colour and depth) is copied into textures, and the billboards are drawn
+   (color and depth) is copied into textures, and the billboards are drawn
    into a private framebuffer of the window's size (float32, or 8-bit for
    ``render.framebuffer = "uint8"``) cleared to (0, 0, 0, 1), with the
    ``"view"`` blend and the depth test against the copied depth: the buffer
@@ -19,7 +19,7 @@ The actor is one prop of the renderer's translucent pass. When VTK draws it:
    :class:`cavis.render.vtk_billboard.VTKBillboardRenderer`.
 3. **Composite.** The actor's own geometry, one screen-filling triangle
    pair, then writes ``encode(decode(scene) * T + exposure * L)`` where a
-   cloud is: the scene's colours are taken as sRGB (as VTK and PyVista give
+   cloud is: the scene's colors are taken as sRGB (as VTK and PyVista give
    them), blended in linear light and encoded again, with the exposure and
    transfer function of :mod:`cavis.render.image`. With ``sky=True`` the
    pixels where no geometry was drawn start from the scene's sky
@@ -30,7 +30,7 @@ The GL state each step changes (framebuffer bindings, blend, depth test and
 mask) is saved before and restored after, so other props never notice the
 clouds. Requirements of the method: the renderer's order-independent
 transparency and depth peeling are switched off (both replace any custom
-blend), and the window is not multisampled (its colour and depth are copied,
+blend), and the window is not multisampled (its color and depth are copied,
 which a multisampled buffer does not allow): :func:`add_clouds` sets both.
 """
 

@@ -1,4 +1,4 @@
-"""An offscreen VTK window whose colour buffer is read back as floats.
+"""An offscreen VTK window whose color buffer is read back as floats.
 
 :class:`OffscreenTarget` owns one render window, one renderer and a
 ``vtkFramebufferPass`` that renders into a texture of the chosen precision:
@@ -7,7 +7,7 @@
     a 32-bit float RGBA texture: blending is exact to float rounding and
     values are never clamped;
 ``"uint8"``
-    an 8-bit normalised RGBA texture, like the window of the paper's day:
+    an 8-bit normalized RGBA texture, like the window of the paper's day:
     every blend result is rounded to a multiple of 1/255 and clamped to
     [0, 1]. Repeated multiplication by A < 1 then stops at 1/255 once
     ``x * A`` rounds back to ``x``.
@@ -26,14 +26,14 @@ from ...gl import check_buffer_size, require_gl
 FRAMEBUFFERS = ("float32", "uint8")
 
 class OffscreenTarget:
-    """One offscreen window rendering into a float or 8-bit colour texture.
+    """One offscreen window rendering into a float or 8-bit color texture.
 
     Parameters
     ----------
     width, height : int
         Size in pixels.
     framebuffer : {"float32", "uint8"}
-        Precision of the colour buffer.
+        Precision of the color buffer.
 
     Attributes
     ----------
@@ -83,7 +83,7 @@ class OffscreenTarget:
             self._buffer = np.empty((height, width, 4), np.float32)
 
     def set_clear_color(self, rgba):
-        """Set the colour the buffer is cleared to at the start of a render."""
+        """Set the color the buffer is cleared to at the start of a render."""
         self.renderer.SetBackground(*rgba[:3])
         self.renderer.SetBackgroundAlpha(rgba[3])
 
@@ -93,14 +93,14 @@ class OffscreenTarget:
         Parameters
         ----------
         keep : bool
-            Keep the colour buffer of the previous render instead of clearing
+            Keep the color buffer of the previous render instead of clearing
             it (to draw a sequence of batches into one buffer).
         """
         self.renderer.SetPreserveColorBuffer(bool(keep))
         self.window.Render()
 
     def read(self):
-        """Download the colour buffer.
+        """Download the color buffer.
 
         Returns
         -------

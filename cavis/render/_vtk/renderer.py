@@ -147,7 +147,7 @@ class BillboardModel:
         return t[:, None] * sun_irradiance(self.scene.sun)
 
     def upload(self, camera, metaballs, light):
-        """Orient, sort and light the billboards for ``camera``; returns the centres drawn (M, 3)."""
+        """Orient, sort and light the billboards for ``camera``; returns the centers drawn (M, 3)."""
         actor = self.prepare(float(metaballs.radius))
         c, q, _, u, v, intensity = eye_billboards(camera, self.scene, metaballs, light)
         actor.set_billboards(c, u, v, q, intensity, layer=self.layers(q))
@@ -221,8 +221,8 @@ class VTKBillboardRenderer(Renderer):
         if actor.GetNumberOfConsumers() == 0:
             actor.attach(self.view.renderer)
         light = self.sun_light(metaballs) if light is None else light
-        centres = self._model.upload(self.camera, metaballs, light)
-        set_eye(self.view.renderer.GetActiveCamera(), self.camera, centres, float(metaballs.radius))
+        centers = self._model.upload(self.camera, metaballs, light)
+        set_eye(self.view.renderer.GetActiveCamera(), self.camera, centers, float(metaballs.radius))
         self.view.render()
         buf = self.view.read()
         return self._background * buf[:, :, 3:4] + buf[:, :, :3]

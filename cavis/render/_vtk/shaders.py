@@ -6,17 +6,17 @@ Each billboard is one triangle of three vertices around the unit disc
 ``cavisUV`` (vec2)
     the vertex in the billboard's own frame, in units of D (a corner of the
     triangle, which encloses the unit disc).
-    Interpolated perspective-correctly, at a pixel centre it is the point where
+    Interpolated perspective-correctly, at a pixel center it is the point where
     that pixel's ray meets the billboard plane, so ``s = D * |uv|``.
 ``cavisQI`` (vec4, flat)
-    (q, I_r, I_g, I_b): the centre density and the light scattered toward
+    (q, I_r, I_g, I_b): the center density and the light scattered toward
     the eye (unused by the sun pass).
 ``cavisIdx`` (vec2, flat)
     (key, texture layer). The key is the billboard's slab (the ``"slabs"``
     sun pass draws one per render: a ``cavisDrawKey`` >= 0 culls the other
     billboards in the vertex shader) or its rank in sun order (the ``"paper"``
     sun pass compares it with the rank of the metaball reading each pixel).
-    The layer is the row of tiles in the texture atlas of its quantised q.
+    The layer is the row of tiles in the texture atlas of its quantized q.
 
 Billboard value (one of)
     ``R`` from the closed-form chord integral (as
@@ -25,7 +25,7 @@ Billboard value (one of)
     anything R shows, as R falls like w^(5/2) at the rim) and
     ``A = exp(-kappa R)``, one square root and one exp2 a fragment; or R
     and A looked up in the atlas
-    ``cavisAtlas``, bilinear on texel centres with clamp-to-edge, done by
+    ``cavisAtlas``, bilinear on texel centers with clamp-to-edge, done by
     hand with ``texelFetch`` (GL_LINEAR's arithmetic at full float precision
     instead of the hardware's 8-bit weights), R and A filtered separately as
     in :mod:`cavis.render.texture`.

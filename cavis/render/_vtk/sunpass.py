@@ -1,4 +1,4 @@
-"""The sun passes on the GPU: billboards facing the sun, read back at the centres.
+"""The sun passes on the GPU: billboards facing the sun, read back at the centers.
 
 The frame is :class:`cavis.render.sunview.SunView` (square buffer, pixel
 (i, j) with j = 0 at the bottom, as OpenGL reads it); the buffer starts at 1
@@ -15,9 +15,9 @@ and every billboard multiplies its A into it (blend mode ``"sun"``).
     each fragment comparing its billboard's rank with the rank of a reader
     of that pixel (kept in the float texture ``cavisReaders``) and writing A
     or 1. The four channels serve four readers of one pixel at once; a
-    render handles, per pixel, up to four of the metaballs whose centres
+    render handles, per pixel, up to four of the metaballs whose centers
     fall in it, so the number of renders is a quarter of the largest number
-    of centres sharing a sun-view pixel -- not N, nor the longest chain of
+    of centers sharing a sun-view pixel -- not N, nor the longest chain of
     shadowing billboards -- and each render draws only the billboards that
     reach one of its readers (box around the reader's pixel, rank low
     enough). Layers are dealt farthest from the sun first, so the later
@@ -25,7 +25,7 @@ and every billboard multiplies its A into it (blend mode ``"sun"``).
     draw few billboards.
 ``"slabs"``
     K slabs of sun depth (:func:`cavis.render.sunpass.slab_index`), one
-    render each into the same buffer (kept between renders); the centres of
+    render each into the same buffer (kept between renders); the centers of
     slab k read the buffer before slab k is drawn.
 ``"exact"``
     Has no buffer: computed on the CPU by :mod:`cavis.render.sunpass`.
@@ -79,13 +79,13 @@ def reader_layers(pixel, key):
     return layer
 
 
-def pixel_boxes(frame, centres, radius):
+def pixel_boxes(frame, centers, radius):
     """Inclusive pixel ranges ``(i0, i1, j0, j1)`` that each sun-facing billboard may cover.
 
-    A pixel is covered when its centre lies in the billboard's square; the
+    A pixel is covered when its center lies in the billboard's square; the
     ranges are grown by one pixel so that rounding can never miss one.
     """
-    a, b, _ = frame.coords(centres)
+    a, b, _ = frame.coords(centers)
     last = frame.resolution - 1
 
     def span(x, x0):
@@ -138,7 +138,7 @@ class GPUSunPass:
         Pixels on each side of the square sun-view buffer.
     framebuffer : {"float32", "uint8"}
     atlas : numpy.ndarray, optional
-        Quantised textures (see :class:`~cavis.render._vtk.actor.BillboardActor`);
+        Quantized textures (see :class:`~cavis.render._vtk.actor.BillboardActor`);
         with it pass each metaball's tile ``layer`` to :meth:`transmittance`.
     """
 
@@ -162,21 +162,21 @@ class GPUSunPass:
         """Release the window."""
         self.target.close()
 
-    def frame(self, direction, centres):
-        """The sun-view frame of these centres (:class:`~cavis.render.sunview.SunView`)."""
-        return SunView.from_centres(direction, centres, self.radius, self.resolution)
+    def frame(self, direction, centers):
+        """The sun-view frame of these centers (:class:`~cavis.render.sunview.SunView`)."""
+        return SunView.from_centers(direction, centers, self.radius, self.resolution)
 
-    def transmittance(self, direction, centres, q, *, mode="paper", read="after", slabs=8, layer=None):
-        """Transmittance T_i from the sun to each centre's pixel, as read from the buffer.
+    def transmittance(self, direction, centers, q, *, mode="paper", read="after", slabs=8, layer=None):
+        """Transmittance T_i from the sun to each center's pixel, as read from the buffer.
 
         Parameters
         ----------
         direction : array_like
             The sunlight's direction of travel d.
-        centres : numpy.ndarray
+        centers : numpy.ndarray
             (N, 3).
         q : numpy.ndarray
-            (N,) centre densities.
+            (N,) center densities.
         mode : {"paper", "slabs"}
         read : {"after", "before"}
             ``"paper"`` only.
@@ -190,29 +190,29 @@ class GPUSunPass:
         numpy.ndarray
             (N,) float64 in [0, 1]; multiply by the sun's RGB for E.
         """
-        centres = np.asarray(centres, dtype=np.float64).reshape(-1, 3)
-        n = len(centres)
+        centers = np.asarray(centers, dtype=np.float64).reshape(-1, 3)
+        n = len(centers)
         self.renders = 0
         if n == 0:
             return np.zeros(0)
-        frame = self.frame(direction, centres)
-        set_orthographic(self.target.renderer.GetActiveCamera(), frame, centres, self.radius)
-        i, j = frame.pixel_of(centres)
+        frame = self.frame(direction, centers)
+        set_orthographic(self.target.renderer.GetActiveCamera(), frame, centers, self.radius)
+        i, j = frame.pixel_of(centers)
         if mode == "paper":
-            return self._paper(frame, centres, q, layer, i, j, read == "before")
+            return self._paper(frame, centers, q, layer, i, j, read == "before")
         if mode == "slabs":
-            return self._slabs(frame, centres, q, layer, i, j, slabs)
+            return self._slabs(frame, centers, q, layer, i, j, slabs)
         raise CavisError(f"GPU sun pass: unknown mode {mode!r} (known: {', '.join(GPU_SUN_PASSES)})")
 
-    def _paper(self, frame, centres, q, layer, i, j, strict):
+    def _paper(self, frame, centers, q, layer, i, j, strict):
         res = self.resolution
-        order = frame.order(centres)
+        order = frame.order(centers)
         rank = np.empty(len(order), dtype=np.int64)
         rank[order] = np.arange(len(order))
         self._plain.SetVisibility(False)
         actor = self._ranked
         actor.strict = strict
-        i0, i1, j0, j1 = pixel_boxes(frame, centres[order], self.radius)
+        i0, i1, j0, j1 = pixel_boxes(frame, centers[order], self.radius)
         width = int(max((i1 - i0).max(), (j1 - j0).max())) + 1
         layer = None if layer is None else np.asarray(layer)[order]
         # layer 0 = the reader farthest from the sun in its pixel: the later renders serve
@@ -220,7 +220,7 @@ class GPUSunPass:
         group, channel = np.divmod(reader_layers(i * res + j, -rank), CHANNELS)
         n_groups = int(group.max()) + 1
         per_upload = max(1, self._max_rows // res)
-        out = np.empty(len(centres))
+        out = np.empty(len(centers))
         for first in range(0, n_groups, per_upload):
             count = min(per_upload, n_groups - first)
             ranks = np.full((count * res, res, CHANNELS), -1.0, np.float32)
@@ -235,7 +235,7 @@ class GPUSunPass:
                 np.maximum.at(latest, (j[mine], i[mine]), rank[mine])
                 need = np.flatnonzero(box_max(latest, i0, j0, width) >= np.arange(len(order)) + strict)
                 s = order[need]
-                actor.set_billboards(centres[s], frame.right, frame.up, q[s], key=need,
+                actor.set_billboards(centers[s], frame.right, frame.up, q[s], key=need,
                                      layer=None if layer is None else layer[need])
                 actor.reader_row = g * res
                 self.target.render()
@@ -244,15 +244,15 @@ class GPUSunPass:
                 out[mine] = buf[res - 1 - j[mine], i[mine], channel[mine]]
         return out
 
-    def _slabs(self, frame, centres, q, layer, i, j, slabs):
+    def _slabs(self, frame, centers, q, layer, i, j, slabs):
         res = self.resolution
-        slab = slab_index(frame, centres, slabs)
+        slab = slab_index(frame, centers, slabs)
         order = np.argsort(slab, kind="stable")
         self._ranked.SetVisibility(False)
         actor = self._plain
-        actor.set_billboards(centres[order], frame.right, frame.up, q[order], key=slab[order],
+        actor.set_billboards(centers[order], frame.right, frame.up, q[order], key=slab[order],
                              layer=None if layer is None else np.asarray(layer)[order])
-        out = np.ones(len(centres))
+        out = np.ones(len(centers))
         present = np.unique(slab)
         for k, s in enumerate(present):
             readers = np.flatnonzero(slab == s)

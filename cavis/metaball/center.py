@@ -1,4 +1,4 @@
-"""Centre densities q of the metaballs (eq. 7): the local mean of ``cld``.
+"""Center densities q of the metaballs (eq. 7): the local mean of ``cld``.
 
     q[i,j,k] = (1/n) * sum of cld over the lattice points at distance < D of (i,j,k)
 
@@ -86,7 +86,7 @@ def ball_runs(radius):
 
 
 def ball_kernel(radius, limit=None):
-    """The ball as a dense 0/1 float64 array, centre in the middle.
+    """The ball as a dense 0/1 float64 array, center in the middle.
 
     Parameters
     ----------
@@ -219,7 +219,7 @@ def _divide_block(sums, x0, counts, stand_ins, m, q):
 def _compressed_axis(n, m):
     """Map each index of an axis of length n to a stand-in in a short axis.
 
-    A cell's count of in-lattice neighbours along this axis only depends on
+    A cell's count of in-lattice neighbors along this axis only depends on
     min(i, m) and min(n - 1 - i, m); an axis of length 2m+1 has every such
     pair, so indices far from both ends all map to its middle.
     """
@@ -237,7 +237,7 @@ def _ball_sum(values, radius, method):
 
 
 def center_density(cld, radius, *, method="auto"):
-    """Centre density q of the metaball at every lattice point (eq. 7).
+    """Center density q of the metaball at every lattice point (eq. 7).
 
     Parameters
     ----------

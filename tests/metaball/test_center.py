@@ -1,4 +1,4 @@
-"""Centre densities (eq. 7) against a direct triple loop, every boundary cell included."""
+"""Center densities (eq. 7) against a direct triple loop, every boundary cell included."""
 
 import itertools
 import math
@@ -49,13 +49,13 @@ def test_matches_direct_loop(shape, D, method):
 
 
 def test_blocks_of_planes_agree_with_one_block(monkeypatch):
-    from cavis.metaball import centre
+    from cavis.metaball import center
 
     rng = np.random.default_rng(3)
     cld = rng.random((11, 6, 5)) < 0.4
     for D in (1.5, 2.0, 3.2):
         whole = center_density(cld, D, method="runs")
-        monkeypatch.setattr(centre, "BLOCK_CELLS", 2 * 6 * 5)  # two x-planes per block
+        monkeypatch.setattr(center, "BLOCK_CELLS", 2 * 6 * 5)  # two x-planes per block
         np.testing.assert_array_equal(center_density(cld, D, method="runs"), whole)
         np.testing.assert_array_equal(whole, direct(cld, D))
         monkeypatch.undo()
@@ -80,9 +80,9 @@ def test_all_zeros_gives_zero():
     assert not center_density(np.zeros((4, 4, 4), bool), 3.0).any()
 
 
-def ball_size_inside(centre, shape, D):
-    """n: lattice points within D of centre that lie inside the lattice (count, not the algorithm)."""
-    axes = [np.arange(n) - c for n, c in zip(shape, centre)]
+def ball_size_inside(center, shape, D):
+    """n: lattice points within D of center that lie inside the lattice (count, not the algorithm)."""
+    axes = [np.arange(n) - c for n, c in zip(shape, center)]
     d2 = axes[0][:, None, None] ** 2 + axes[1][None, :, None] ** 2 + axes[2][None, None, :] ** 2
     return int((d2 < D * D).sum())
 
@@ -93,7 +93,7 @@ def test_isolated_cell_gives_one_over_n(cell):
     cld = np.zeros(shape, bool)
     cld[cell] = True
     q = center_density(cld, D)
-    # q at the cell itself is 1/n(cell); at any neighbour p within D it is 1/n(p)
+    # q at the cell itself is 1/n(cell); at any neighbor p within D it is 1/n(p)
     assert q[cell] == 1.0 / ball_size_inside(cell, shape, D)
     for p in [(cell[0], cell[1], min(cell[2] + 1, 5)), (max(cell[0] - 2, 0), cell[1], cell[2])]:
         assert q[p] == 1.0 / ball_size_inside(p, shape, D)
