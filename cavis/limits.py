@@ -4,9 +4,10 @@ Each bound turns a value that would end in a hang, a huge allocation or an
 overflow deep inside the work into a one-line
 :class:`~cavis.errors.CavisError` before any work starts. The scene's
 bounds are checked by :func:`cavis.scene.validate`, the input files' by
-:func:`check_input_file` and :mod:`cavis.automaton.io`. The largest T_ext
-is :data:`cavis.automaton.rules.MAX_T_EXT` (the ``age`` a state reports is
-a uint16).
+:func:`check_input_file` and :mod:`cavis.automaton.io`. A bound that the
+scene, the Python constructors and the command line all take has one
+function here (:func:`check_shape`, :func:`check_t_ext`), which each of them
+calls with the name the user gave the value.
 
 Memory bounds compare an estimate with :func:`machine_memory`, the whole
 memory of this machine: what is refused could never run here, whatever
@@ -18,8 +19,12 @@ from __future__ import annotations
 import os
 import stat
 
+import numpy as np
+
 from .errors import CavisError
 
+#: largest cloud lifetime T_ext: the ``age`` a state reports is a uint16
+MAX_T_EXT = 65535
 #: largest scene file in bytes (a scene is a few KiB of TOML)
 MAX_SCENE_BYTES = 16 * 2**20
 #: largest lattice spacing and |origin| coordinate in world units: world
@@ -47,6 +52,49 @@ SUN_BYTES_PER_PIXEL = 48
 #: memory of one billboard texel per quantization level: R, A and the
 #: temporary of ``exp(-kappa R)``, float64
 TEXTURE_BYTES_PER_TEXEL = 24
+
+
+def check_shape(shape, name):
+    """Return a lattice shape as three ints >= 1; refuse anything else in one line.
+
+    Parameters
+    ----------
+    shape : sequence
+        (nx, ny, nz).
+    name : str
+        How the message names the value (``"scene: lattice.shape"``, ``"lattice shape"``).
+
+    Raises
+    ------
+    CavisError
+    """
+    try:
+        values = tuple(int(s) for s in shape)
+        exact = all(v == s for v, s in zip(values, shape))
+    except (TypeError, ValueError):
+        values, exact = (), False
+    if len(values) != 3 or not exact or min(values) < 1:
+        raise CavisError(f"{name}: must be three sizes >= 1 (nx, ny, nz), got {shape!r}")
+    return values
+
+
+def check_t_ext(t_ext, name):
+    """Return the cloud lifetime T_ext as an int in [0, :data:`MAX_T_EXT`]; refuse anything else in one line.
+
+    Parameters
+    ----------
+    t_ext : int
+    name : str
+        How the message names the value (``"scene: lattice.t_ext"``, ``"--t-ext"``).
+
+    Raises
+    ------
+    CavisError
+    """
+    integral = not isinstance(t_ext, bool) and isinstance(t_ext, (int, np.integer))
+    if not integral or not 0 <= t_ext <= MAX_T_EXT:
+        raise CavisError(f"{name}: must be in [0, {MAX_T_EXT}] (an integer), got {t_ext!r}")
+    return int(t_ext)
 
 
 def machine_memory():

@@ -49,6 +49,8 @@ from .limits import (
     TEXTURE_BYTES_PER_TEXEL,
     check_input_file,
     check_memory,
+    check_shape,
+    check_t_ext,
 )
 
 
@@ -558,13 +560,11 @@ def _probability(p, where):
 
 def _check_lattice(lat):
     from .automaton import estimate_bytes  # cavis.automaton imports this module: import late
-    from .automaton.rules import MAX_T_EXT
-
-    _check(all(n >= 1 for n in lat.shape), "lattice.shape", f"sizes must be >= 1, got {list(lat.shape)}")
+    check_shape(lat.shape, "scene: lattice.shape")
     _check(0 < lat.spacing <= MAX_COORDINATE, "lattice.spacing", f"must be in (0, {MAX_COORDINATE:g}], got {lat.spacing:g}")
     for i, x in enumerate(lat.origin):
         _check(abs(x) <= MAX_COORDINATE, f"lattice.origin[{i}]", f"must be in [-{MAX_COORDINATE:g}, {MAX_COORDINATE:g}], got {x:g}")
-    _check(0 <= lat.t_ext <= MAX_T_EXT, "lattice.t_ext", f"must be in [0, {MAX_T_EXT}], got {lat.t_ext}")
+    check_t_ext(lat.t_ext, "scene: lattice.t_ext")
     from .automaton.rules import BOUNDARIES
 
     _check(lat.boundary in BOUNDARIES, "lattice.boundary", f"unknown boundary {_shown(lat.boundary)} (known: {', '.join(BOUNDARIES)})")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import CavisError
+from ..limits import check_shape, check_t_ext
 from . import rules
 from .bitplane import public_view, to_internal, unpack, pack, words_per_row, HALO
 from .control import check_control, controls_at, evaluate
@@ -15,22 +16,6 @@ _INDEX = {"act": rules.ACT, "ext": rules.EXT, "hum": rules.HUM, "cld": rules.CLD
 #: draws of later steps made at once when the plan is fixed (see CloudAutomaton._draw)
 BATCH_BITS = 8192
 BATCH_STEPS = 64
-
-
-def _check_shape(shape):
-    try:
-        shape = tuple(int(s) for s in shape)
-    except (TypeError, ValueError):
-        raise CavisError(f"lattice shape must be three integers (nx, ny, nz), got {shape!r}") from None
-    if len(shape) != 3 or min(shape) < 1:
-        raise CavisError(f"lattice shape must be three sizes >= 1, got {list(shape)}")
-    return shape
-
-
-def _check_t_ext(t_ext):
-    if isinstance(t_ext, bool) or not isinstance(t_ext, (int, np.integer)) or not 0 <= t_ext <= rules.MAX_T_EXT:
-        raise CavisError(f"t_ext must be an integer in [0, {rules.MAX_T_EXT}], got {t_ext!r}")
-    return int(t_ext)
 
 
 def _check_boundary(boundary):
@@ -120,8 +105,8 @@ class CloudAutomaton:
             if lattice is None:
                 raise CavisError("CloudAutomaton needs a shape or a scene")
             shape = lattice.shape
-        self.shape = _check_shape(shape)
-        self.t_ext = _check_t_ext(t_ext if t_ext is not None else (lattice.t_ext if lattice else 0))
+        self.shape = check_shape(shape, "lattice shape")
+        self.t_ext = check_t_ext(t_ext if t_ext is not None else (lattice.t_ext if lattice else 0), "t_ext")
         self.boundary = _check_boundary(boundary if boundary is not None else (lattice.boundary if lattice else "zero"))
         if seed is None and scene is not None:
             seed = scene.seeding.seed

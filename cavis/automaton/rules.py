@@ -63,8 +63,6 @@ ACT, EXT, HUM, CLD, LOCK = 0, 1, 2, 3, 4
 #: target words per plane and z-block; 16 Ki words = 128 KiB keeps a block's
 #: ~15 planes of inputs, outputs and scratch within a 2 MiB L2 cache
 BLOCK_WORDS = 16384
-#: the largest T_ext (``age`` is reported as uint16)
-MAX_T_EXT = 65535
 #: compiled runs a kernel keeps (one per state array pair and z range in use)
 MAX_PROGRAMS = 64
 

@@ -7,8 +7,9 @@ import os
 from pathlib import Path
 
 from ..atomic import check_output_file
-from ..automaton.rules import BOUNDARIES, MAX_T_EXT
+from ..automaton.rules import BOUNDARIES
 from ..errors import CavisError
+from ..limits import check_t_ext
 from ..scene import default_scene, load_scene
 
 DESCRIPTION = """\
@@ -142,8 +143,7 @@ def run(args):
     else:
         shape = tuple(scene.lattice.shape)
     effective_t_ext = t_ext if t_ext is not None else (scene.lattice.t_ext if scene else 0)
-    if not 0 <= effective_t_ext <= MAX_T_EXT:
-        raise CavisError(f"--t-ext must be in [0, {MAX_T_EXT}], got {effective_t_ext}")
+    check_t_ext(effective_t_ext, "--t-ext" if t_ext is not None else "scene: lattice.t_ext")
     _check_memory(
         shape,
         effective_t_ext,
