@@ -66,6 +66,26 @@ def _check_parents(path, what):
         return
 
 
+def _existing_mode(path, what):
+    """The mode of what ``path`` names (links followed), or None for a new path; refuses what cannot be an output.
+
+    Raises
+    ------
+    CavisError
+        A parent is not a folder, the path is a symbolic link to nothing,
+        or ``stat`` fails.
+    """
+    _check_parents(path, what)
+    try:
+        return os.stat(path).st_mode
+    except FileNotFoundError:
+        if os.path.islink(path):
+            raise CavisError(f"{what} {str(path)!r} is a symbolic link to nothing; refusing to replace it") from None
+        return None
+    except OSError as exc:
+        raise CavisError(f"{what} {str(path)!r}: {exc.strerror}") from None
+
+
 def check_output_file(path, *, suffixes=None, what="output"):
     """Refuse, in one line, an output file path that must not be written.
 
@@ -87,16 +107,8 @@ def check_output_file(path, *, suffixes=None, what="output"):
     path = Path(path)
     if suffixes and path.suffix.lower() not in suffixes:
         raise CavisError(f"{what} {str(path)!r}: the file name must end in {' or '.join(suffixes)}")
-    _check_parents(path, what)
-    try:
-        mode = os.stat(path).st_mode
-    except FileNotFoundError:
-        if os.path.islink(path):
-            raise CavisError(f"{what} {str(path)!r} is a symbolic link to nothing; refusing to replace it") from None
-        return
-    except OSError as exc:
-        raise CavisError(f"{what} {str(path)!r}: {exc.strerror}") from None
-    if not stat.S_ISREG(mode):
+    mode = _existing_mode(path, what)
+    if mode is not None and not stat.S_ISREG(mode):
         link = " (through a symbolic link)" if os.path.islink(path) else ""
         raise CavisError(f"{what} {str(path)!r} is {_kind(mode)}{link}; outputs are written only to regular files")
 
@@ -111,16 +123,8 @@ def check_output_folder(path, *, what="output folder"):
         fine), or a parent is not a folder.
     """
     path = Path(path)
-    _check_parents(path, what)
-    try:
-        mode = os.stat(path).st_mode
-    except FileNotFoundError:
-        if os.path.islink(path):
-            raise CavisError(f"{what} {str(path)!r} is a symbolic link to nothing") from None
-        return
-    except OSError as exc:
-        raise CavisError(f"{what} {str(path)!r}: {exc.strerror}") from None
-    if not stat.S_ISDIR(mode):
+    mode = _existing_mode(path, what)
+    if mode is not None and not stat.S_ISDIR(mode):
         raise CavisError(f"{what} {str(path)!r} is {_kind(mode)}, not a folder")
 
 
