@@ -246,3 +246,30 @@ def test_add_clouds_refuses_what_is_not_a_scene(clouds):
     sc, balls = clouds
     with pytest.raises(CavisError, match="add_clouds needs"):
         add_clouds(object(), balls, sc)
+
+
+@pytest.mark.parametrize("sun_pass, framebuffer", [("paper", "float32"), ("slabs", "float32"),
+                                                   ("exact", "uint8"), ("paper", "uint8")])
+def test_every_sun_pass_and_buffer_match_the_renderer_inside_a_plotter(clouds, sun_pass, framebuffer):
+    """The GPU sun passes render in a window of their own in the middle of the plotter's render."""
+    from cavis.render import add_clouds
+    from cavis.render.image import to_srgb8
+    from cavis.render.vtk_billboard import VTKBillboardRenderer
+
+    sc, balls = clouds
+    sc = sc.replace(**{"render.sun_pass": sun_pass, "render.framebuffer": framebuffer, "render.sun_resolution": 64})
+    with VTKBillboardRenderer(sc) as renderer:
+        frame = to_srgb8(renderer.render(balls)).astype(int)
+    plotter = _plotter(sc)
+    try:
+        actor = add_clouds(plotter, balls, sc, sky=True)
+        first = _shot(plotter)[..., :3]
+        plotter.camera.azimuth += 5
+        _shot(plotter)
+        plotter.camera.azimuth -= 5
+        again = _shot(plotter)[..., :3]
+        actor.close()
+    finally:
+        plotter.close()
+    assert np.abs(first - frame).max() <= 2 and np.abs(again - frame).max() <= 2
+    assert np.abs(frame - frame.mean(axis=(0, 1))).max() > 40  # clouds in the frame
