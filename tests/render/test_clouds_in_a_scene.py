@@ -273,3 +273,21 @@ def test_every_sun_pass_and_buffer_match_the_renderer_inside_a_plotter(clouds, s
         plotter.close()
     assert np.abs(first - frame).max() <= 2 and np.abs(again - frame).max() <= 2
     assert np.abs(frame - frame.mean(axis=(0, 1))).max() > 40  # clouds in the frame
+
+
+def test_clouds_added_to_a_plotter_that_already_rendered_with_multisampling(clouds):
+    """PyVista's default theme multisamples; add_clouds turns it off even after a first render."""
+    from cavis.render import add_clouds
+
+    sc, balls = clouds
+    used, fresh = _plotter(sc), _plotter(sc)
+    try:
+        assert used.ren_win.GetMultiSamples() > 0  # the default theme's
+        used.screenshot(return_img=True)
+        add_clouds(used, balls, sc, sky=True)
+        add_clouds(fresh, balls, sc, sky=True)
+        np.testing.assert_array_equal(_shot(used), _shot(fresh))
+        assert used.ren_win.GetMultiSamples() == 0
+    finally:
+        used.close()
+        fresh.close()
