@@ -78,6 +78,25 @@ def check_shape(shape, name):
     return values
 
 
+def check_steps(steps, name):
+    """Return a number of automaton steps as an int in [0, :data:`MAX_STEPS`]; refuse anything else in one line.
+
+    Parameters
+    ----------
+    steps : int
+    name : str
+        How the message names the value (``"--steps"``).
+
+    Raises
+    ------
+    CavisError
+    """
+    integral = not isinstance(steps, bool) and isinstance(steps, (int, np.integer))
+    if not integral or not 0 <= steps <= MAX_STEPS:
+        raise CavisError(f"{name}: must be in [0, {MAX_STEPS}] (an integer), got {steps!r}")
+    return int(steps)
+
+
 def check_t_ext(t_ext, name):
     """Return the cloud lifetime T_ext as an int in [0, :data:`MAX_T_EXT`]; refuse anything else in one line.
 

@@ -106,6 +106,11 @@ def series(**change):
     return build
 
 
+def good_state(path, good):
+    """The good state itself: the work asked for is what is wrong."""
+    path.write_bytes(good["state"].read_bytes())
+
+
 def _empty(name):
     """The array ``name`` cut to no states."""
     return lambda arrays: arrays[name][:0]
@@ -170,6 +175,12 @@ CASES = {
                              r"series '.*bad\.npz': 'steps' must increase, got 1 after 2"),
     "series uint8 hum": (series(hum=lambda a: a["hum"].astype(np.uint8)), VIEW_SERIES,
                          r"series '.*bad\.npz': 'hum' must be packed uint64 bit-planes, got dtype uint8"),
+    # work beyond the machine
+    "1000 samples per cell": (good_state, ("view", "BAD", "--iso", 0.3, "--samples-per-cell", 1000, "--out", "OUT.png"),
+                              r"samples_per_cell 1000: a density grid of 83001x83001x13001 points needs about .* GiB"),
+    "1e11 simulate steps": (good_state, ("simulate", "--init", "BAD", "--steps", 10**11, "--out", "OUT.npz"),
+                            r"--steps: must be in \[0, 10000000\]"),
+    "1e8 stats steps": (good_state, ("stats", "--steps", 10**8, "--out", "OUT"), r"--steps: must be in \[0, 10000000\]"),
 }
 
 

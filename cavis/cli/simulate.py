@@ -9,7 +9,7 @@ from pathlib import Path
 from ..atomic import check_output_file
 from ..automaton.rules import BOUNDARIES
 from ..errors import CavisError
-from ..limits import check_t_ext
+from ..limits import check_steps, check_t_ext
 from ..scene import default_scene, load_scene
 
 DESCRIPTION = """\
@@ -116,7 +116,7 @@ def run(args):
         raise CavisError("--steps N is required")
     if args.out is None:
         raise CavisError("--out OUT.npz is required")
-    steps = _integer(args.steps, "--steps", 0)
+    steps = check_steps(_integer(args.steps, "--steps", 0), "--steps")
     t_ext = None if args.t_ext is None else _integer(args.t_ext, "--t-ext", 0)
     seed = None if args.seed is None else _integer(args.seed, "--seed", 0)
     every = None if args.save_every is None else _integer(args.save_every, "--save-every", 1)

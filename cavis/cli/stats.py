@@ -14,6 +14,7 @@ from pathlib import Path
 
 from ..atomic import check_output_file, check_output_folder
 from ..errors import CavisError
+from ..limits import check_steps
 
 #: the files written into DIR
 OUTPUTS = ("stats.csv", "cloud_sizes.csv", "timeseries.png", "size_distribution.png")
@@ -57,6 +58,7 @@ def run(args):
     else:
         if args.steps is None or args.steps < 0:
             raise CavisError(f"--steps must be given and >= 0, got {args.steps}")
+        check_steps(args.steps, "--steps")
         if args.every < 1:
             raise CavisError(f"--every must be >= 1, got {args.every}")
         from tqdm import tqdm

@@ -8,11 +8,13 @@ be blended for frames between automaton steps (:meth:`MetaballSet.interpolate`).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import CavisError
+from ..limits import check_memory
 from ._validate import as_real_array, check_radius
 from .center import center_density
 from .density import LatticeEvaluator, TreeEvaluator, density_on_lattice_grid
@@ -341,6 +343,11 @@ class MetaballSet:
         if isinstance(samples_per_cell, bool) or not isinstance(samples_per_cell, (int, np.integer)) or samples_per_cell < 1:
             raise CavisError(f"samples_per_cell must be an integer >= 1, got {samples_per_cell!r}")
         lat = self.lattice
+        reach = math.ceil(self.radius / lat.spacing)
+        points = [(n - 1 + 2 * reach) * int(samples_per_cell) + 1 for n in lat.shape]
+        # the grid and one temporary of its size, float64
+        check_memory(16 * math.prod(points), f"samples_per_cell {samples_per_cell}: a density grid of "
+                                             f"{'x'.join(map(str, points))} points")
         values, margin = density_on_lattice_grid(self.q_lattice(), self.radius / lat.spacing, int(samples_per_cell))
         step = lat.spacing / samples_per_cell
         origin = np.asarray(lat.origin) - margin * step
