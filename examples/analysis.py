@@ -1,4 +1,6 @@
-"""Analyzing the paper's scene: slices, voxels, isosurfaces and cloud statistics.
+"""
+Analyzing the paper's scene: slices, voxels, isosurfaces and cloud statistics
+=============================================================================
 
 Runs the built-in default scene (the paper's 80 x 80 x 10 lattice, seeded at
 drifting control points), records the cloud statistics of every step on the

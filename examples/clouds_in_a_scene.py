@@ -1,4 +1,6 @@
-"""Clouds in a PyVista scene: a terrain, the lattice outline and an orbiting camera.
+"""
+Clouds in a PyVista scene: a terrain, the lattice outline and an orbiting camera
+================================================================================
 
 The paper's scene is run past its warm-up, its clouds are added to an
 ordinary ``pyvista.Plotter`` with :func:`cavis.render.add_clouds` (the

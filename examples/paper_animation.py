@@ -1,4 +1,6 @@
-"""An animation of the paper's scene with the VTK billboard actor, offscreen.
+"""
+An animation of the paper's scene with the VTK billboard actor, offscreen
+=========================================================================
 
 Renders the first seconds of the built-in paper scene (80 x 80 x 10 lattice,
 400 x 300) with the default configuration — the VTK billboard actor on a

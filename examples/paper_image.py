@@ -1,4 +1,6 @@
-"""The paper's scene with the ground truth and the NumPy billboard renderer.
+"""
+The paper's scene with the ground truth and the NumPy billboard renderer
+========================================================================
 
 Runs the automaton of the built-in paper scene (80 x 80 x 10 lattice) for its
 warm-up steps, turns the cloud into metaballs and renders the 400 x 300 view

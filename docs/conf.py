@@ -1,0 +1,51 @@
+"""Sphinx configuration of the cavis documentation (``scripts/run docs`` builds it into ``docs/_build/html``)."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
+
+import cavis  # noqa: E402
+
+project = "cavis"
+author = "the cavis developers"
+release = version = cavis.__version__ if hasattr(cavis, "__version__") else "0.1.0"
+
+extensions = [
+    "myst_parser",
+    "numpydoc",
+    "sphinx.ext.autodoc",
+    "sphinx.ext.autosummary",
+    "sphinx.ext.mathjax",
+    "sphinx_gallery.gen_gallery",
+]
+source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
+myst_enable_extensions = ["dollarmath", "amsmath"]
+exclude_patterns = ["_build", "benchmarks", "gallery/*.ipynb", "gallery/*.py", "gallery/*.zip"]
+autosummary_generate = True
+templates_path = ["_templates"]
+numpydoc_show_class_members = False
+numpydoc_class_members_toctree = False
+# VTK base classes (CloudActor is a vtkActor) bring hundreds of methods with C++ docstrings
+numpydoc_show_inherited_class_members = False
+autodoc_inherit_docstrings = False
+
+#: the examples run at build time, offscreen; their pictures go into the gallery
+sphinx_gallery_conf = {
+    "examples_dirs": str(ROOT / "examples"),
+    "gallery_dirs": "gallery",
+    # only these run at build time (the others are shown without running: their renders take minutes)
+    "filename_pattern": r"clouds_in_a_scene\.py",
+    "image_scrapers": (),
+    "download_all_examples": False,
+    "remove_config_comments": True,
+}
+
+html_theme = "pydata_sphinx_theme"
+html_title = "cavis"
+html_theme_options = {"navigation_with_keys": False, "show_toc_level": 2}
