@@ -291,3 +291,80 @@ def test_clouds_added_to_a_plotter_that_already_rendered_with_multisampling(clou
     finally:
         used.close()
         fresh.close()
+
+
+def test_supersampling_and_enlarged_screenshots_keep_the_clouds_right(clouds):
+    """SSAA renders into a buffer larger than the window; an enlarged screenshot renders in tiles."""
+    from cavis.render import add_clouds
+
+    sc, balls = clouds
+    plain, ssaa = _plotter(sc), _plotter(sc)
+    try:
+        add_clouds(plain, balls, sc, sky=True)
+        add_clouds(ssaa, balls, sc, sky=True)
+        ssaa.enable_anti_aliasing("ssaa")
+        a, b = _shot(plain), _shot(ssaa)
+        assert np.abs(a - b).mean() < 1.0 and (np.abs(a - b).max(axis=2) > 2).mean() < 0.05  # edges smoothed only
+        plain.render()
+        big = plain.screenshot(return_img=True, scale=2).astype(int)
+    finally:
+        plain.close()
+        ssaa.close()
+    wide = _plotter(sc)
+    try:
+        wide.window_size = (2 * W, 2 * H)
+        add_clouds(wide, balls, sc, sky=True)
+        expected = _shot(wide)
+    finally:
+        wide.close()
+    assert big.shape == expected.shape and np.abs(big - expected).max() <= 2
+
+
+def test_turning_on_what_the_clouds_cannot_draw_with_is_undone_with_a_warning(clouds):
+    from cavis.render import add_clouds
+
+    sc, balls = clouds
+    plotter, fresh = _plotter(sc), _plotter(sc)
+    try:
+        add_clouds(plotter, balls, sc, sky=True)
+        add_clouds(fresh, balls, sc, sky=True)
+        expected = _shot(fresh)
+        _shot(plotter)
+        plotter.enable_anti_aliasing("msaa")
+        plotter.enable_depth_peeling()
+        with pytest.warns(RuntimeWarning, match="switched off .*depth peeling.*multisampling"):
+            shot = _shot(plotter)
+        np.testing.assert_array_equal(shot, expected)
+    finally:
+        plotter.close()
+        fresh.close()
+
+
+def test_closed_clouds_draw_nothing_refuse_updates_and_a_closed_plotter_releases_the_sun_window(clouds):
+    import gc
+
+    from cavis.errors import CavisError
+    from cavis.render import add_clouds
+
+    sc, balls = clouds
+    paper = sc.replace(**{"render.sun_pass": "paper", "render.sun_resolution": 64})
+    plotter, empty = _plotter(paper), _plotter(paper)
+    try:
+        actor = add_clouds(plotter, balls, paper, sky=False)
+        with_clouds = _shot(plotter)
+        actor.close()
+        assert np.abs(_shot(plotter) - _shot(empty)).max() == 0 and np.abs(with_clouds - _shot(empty)).max() > 30
+        with pytest.raises(CavisError, match="closed"):
+            actor.update(balls)
+    finally:
+        plotter.close()
+        empty.close()
+    plotter = _plotter(paper)
+    actor = add_clouds(plotter, balls, paper)
+    _shot(plotter)
+    resources = actor._hooks.res
+    assert resources.model.sun is not None  # the GPU sun pass's own window
+    plotter.close()  # no actor.close(): what ordinary PyVista code does
+    del actor, plotter
+    gc.collect()
+    assert resources.model.sun is None and resources.buffers is None

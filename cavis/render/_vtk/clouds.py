@@ -11,7 +11,7 @@ The actor is one prop of the renderer's translucent pass. When VTK draws it:
    is computed only when :meth:`CloudActor.update` changes them.
 2. **The clouds' own buffer.** Still in that event, the scene drawn so far
    (color and depth) is copied into textures, and the billboards are drawn
-   into a private framebuffer of the window's size (float32, or 8-bit for
+   into a private framebuffer of the viewport's size (float32, or 8-bit for
    ``render.framebuffer = "uint8"``) cleared to (0, 0, 0, 1), with the
    ``"view"`` blend and the depth test against the copied depth: the buffer
    then holds the clouds' radiance L (RGB) and transmittance T (alpha) in
@@ -31,11 +31,16 @@ mask) is saved before and restored after, so other props never notice the
 clouds. Requirements of the method: the renderer's order-independent
 transparency and depth peeling are switched off (both replace any custom
 blend), and the window is not multisampled (its color and depth are copied,
-which a multisampled buffer does not allow): :func:`add_clouds` sets both.
+which a multisampled buffer does not allow): :func:`add_clouds` sets both,
+and sets them again, with a warning, if they are turned on later. VTK draws
+translucent props in the order they were added and they write no depth: a
+translucent prop added *before* the clouds is drawn under them even where it
+stands in front (add the clouds first, or accept it).
 """
 
 from __future__ import annotations
 
+import warnings
 import weakref
 
 import numpy as np
@@ -62,6 +67,15 @@ from vtkmodules.vtkRenderingOpenGL2 import (  # noqa: E402
 GL_COLOR_BUFFER_BIT = 0x4000
 GL_BLEND = 0x0BE2
 GL_DEPTH_TEST = 0x0B71
+GL_VIEWPORT = 0x0BA2
+GL_SCISSOR_BOX = 0x0C10
+
+
+def _gl_box(state, enum):
+    """(x, y, width, height) of a GL box (the viewport, the scissor box) from ``state``."""
+    box = np.zeros(4, np.int32)
+    state.vtkglGetIntegerv(enum, box)
+    return tuple(int(v) for v in box)
 
 #: the transfer functions of IEC 61966-2-1 (as ``colour.cctf_encoding(..., function="sRGB")``)
 _SRGB = """
@@ -91,11 +105,11 @@ uniform sampler2D cavisDepth;
 uniform sampler2D cavisSky;
 uniform float cavisExposure;
 uniform int cavisUseSky;
-uniform ivec2 cavisSkyOrigin;
+uniform ivec2 cavisOrigin;
 """ + _SRGB
 
 _FRAGMENT_IMPL = """//VTK::Light::Impl
-  ivec2 px = ivec2(gl_FragCoord.xy);
+  ivec2 px = ivec2(gl_FragCoord.xy) - cavisOrigin;  // the viewport's pixel
   vec4 cloud = texelFetch(cavisClouds, px, 0);
   bool open = cavisUseSky == 1 && texelFetch(cavisDepth, px, 0).r >= 1.0;
   if (!open && cloud.a == 1.0 && cloud.r == 0.0 && cloud.g == 0.0 && cloud.b == 0.0)
@@ -103,7 +117,7 @@ _FRAGMENT_IMPL = """//VTK::Light::Impl
     discard;  // no cloud here: the scene stays exactly as drawn
     }
   vec4 below = texelFetch(cavisScene, px, 0);
-  vec3 behind = open ? cavisExposure * texelFetch(cavisSky, px - cavisSkyOrigin, 0).rgb
+  vec3 behind = open ? cavisExposure * texelFetch(cavisSky, px, 0).rgb
                      : cavisDecode(below.rgb);
   vec3 lin = clamp(behind * cloud.a + cavisExposure * cloud.rgb, 0.0, 1.0);
   float alpha = open ? 1.0 : 1.0 - (1.0 - below.a) * cloud.a;
@@ -124,11 +138,11 @@ def eye_of(vtk_camera, width, height):
 def _camera_key(vtk_camera, width, height):
     return (vtk_camera.GetPosition(), vtk_camera.GetFocalPoint(), vtk_camera.GetViewUp(),
             vtk_camera.GetViewAngle(), vtk_camera.GetParallelProjection(), vtk_camera.GetParallelScale(),
-            vtk_camera.GetClippingRange(), width, height)
+            vtk_camera.GetClippingRange(), vtk_camera.GetWindowCenter(), width, height)
 
 
 class _Buffers:
-    """The textures and framebuffer one window's draws of the clouds use, at the window's size."""
+    """The textures and framebuffer the clouds' draws use, at the size of the viewport drawn into."""
 
     def __init__(self, window, width, height, framebuffer):
         self.window, self.size = window, (width, height)
@@ -157,6 +171,16 @@ class _Buffers:
             raise CavisError(f"cannot allocate a {width}x{height} texture for the clouds")
         return tex
 
+    def set_sky(self, pixels):
+        """Upload the sky of each pixel, (height, width, 4) float32 (row 0 at the bottom)."""
+        if self.sky is not None:
+            self.sky.ReleaseGraphicsResources(self.window)
+        self.sky = vtkTextureObject()
+        self.sky.SetContext(self.window)
+        self._sky_pixels = pixels  # the upload reads it
+        if not self.sky.Create2DFromRaw(pixels.shape[1], pixels.shape[0], 4, VTK_FLOAT, pixels):
+            raise CavisError("cannot upload the sky texture of the clouds")
+
     def release(self):
         """Free the GL objects (while the window's context is alive)."""
         for tex in (self.clouds, self.scene, self.depth, self.sky):
@@ -165,27 +189,59 @@ class _Buffers:
         self.fbo.ReleaseGraphicsResources(self.window)
 
 
+class _Resources:
+    """The GL objects the clouds own: the view pass's model (and a GPU sun pass's window) and the buffers.
+
+    Released by :meth:`CloudActor.close`, or when the hooks are collected
+    (the plotter closed, the actor removed or replaced), so a plotter that
+    is simply closed leaks no window.
+    """
+
+    def __init__(self, model):
+        self.model, self.buffers = model, None
+
+    def release_buffers(self):
+        if self.buffers is not None:
+            self.buffers.release()
+            self.buffers = None
+
+    def close(self):
+        self.release_buffers()
+        self.model.close()
+
+
 class _Hooks:
     """What the mapper's observers read and change; they must not hold the actor (see actor.py)."""
 
     def __init__(self, scene, metaballs, sky):
         self.scene, self.metaballs, self.sky = scene, metaballs, sky
-        self.model = BillboardModel(scene)
+        self.res = _Resources(BillboardModel(scene))
+        weakref.finalize(self, self.res.close)
         self.light = None  # E per metaball, for self.metaballs and the scene's sun
         self.sun_passes = 0
         self.camera_key = None
         self.renderer = None  # weak reference, set when the actor is added
-        self.buffers = None
         self.active = []  # textures activated for the composite draw
         self.pushed = None
+        self.origin = (0, 0)  # of the viewport drawn into
+        self._sky_pixels, self._sky_changed = None, True
+        self.closed = False
+
+    @property
+    def model(self):
+        return self.res.model
+
+    @property
+    def buffers(self):
+        return self.res.buffers
 
     # ---------------------------------------------------------------- data
     def set(self, metaballs=None, scene=None):
         if scene is not None and scene is not self.scene:
             sun_changed = scene.sun != self.scene.sun or scene.optics != self.scene.optics
             if scene.render != self.scene.render or scene.optics.kappa != self.scene.optics.kappa:
-                self.model.close()
-                self.model = BillboardModel(scene)
+                self.res.model.close()
+                self.res.model = BillboardModel(scene)
             else:
                 self.model.scene = scene
             self.scene = scene
@@ -204,10 +260,17 @@ class _Hooks:
         return ren
 
     def before_draw(self):
-        """The mapper's StartEvent: billboards for this camera, drawn into the private buffer."""
+        """The mapper's StartEvent: billboards for this camera, drawn into the private buffer.
+
+        Sizes and positions come from the viewport VTK is drawing into (a
+        subplot, a supersampled or tiled render), not from the window.
+        """
+        if self.closed:
+            return
         ren = self._renderer()
         window = ren.GetRenderWindow()
-        width, height = ren.GetSize()
+        state = window.GetState()
+        x0, y0, width, height = _gl_box(state, GL_VIEWPORT)
         cam = ren.GetActiveCamera()
         balls = self.metaballs
         actor = self.model.prepare(float(balls.radius))
@@ -216,26 +279,30 @@ class _Hooks:
             if self.light is None:
                 self.light = self.model.sun_light(balls)
                 self.sun_passes += 1
-            eye = eye_of(cam, width, height)
-            self.model.upload(eye, balls, self.light)
-            if self.sky:
-                self._upload_sky(window, eye)
+                window.MakeCurrent()  # a GPU sun pass renders in a window of its own
+            self.model.upload(eye_of(cam, width, height), balls, self.light)
+            self._sky_pixels = self._sky(cam, width, height) if self.sky else None
+            self._sky_changed = True
             self.camera_key = key
-        full = tuple(window.GetSize())
-        if self.buffers is None or self.buffers.window is not window or self.buffers.size != full:
-            self.release()
-            self.buffers = _Buffers(window, *full, self.scene.render.framebuffer)
-            if self.sky:
-                self._upload_sky(window, eye_of(cam, width, height))
+        if self.buffers is None or self.buffers.window is not window or self.buffers.size != (width, height):
+            self.res.release_buffers()
+            self.res.buffers = _Buffers(window, width, height, self.scene.render.framebuffer)
+            self._sky_changed = True
         buf = self.buffers
+        if self.sky and self._sky_changed:
+            buf.set_sky(self._sky_pixels)
+            self._sky_changed = False
         # the scene so far, from the framebuffer VTK is drawing into
-        buf.scene.CopyFromFrameBuffer(0, 0, 0, 0, *full)
-        buf.depth.CopyFromFrameBuffer(0, 0, 0, 0, *full)
-        state = window.GetState()
+        buf.scene.CopyFromFrameBuffer(x0, y0, 0, 0, width, height)
+        buf.depth.CopyFromFrameBuffer(x0, y0, 0, 0, width, height)
+        self.origin = (x0, y0)
+        scissor = _gl_box(state, GL_SCISSOR_BOX)
         state.PushFramebufferBindings()
         try:
             buf.fbo.Bind()
             buf.fbo.ActivateDrawBuffer(0)
+            state.vtkglViewport(0, 0, width, height)
+            state.vtkglScissor(0, 0, width, height)
             state.vtkglClearColor(0.0, 0.0, 0.0, 1.0)
             state.vtkglClear(GL_COLOR_BUFFER_BIT)
             if actor.count:
@@ -243,21 +310,29 @@ class _Hooks:
                 actor.RenderTranslucentPolygonalGeometry(ren)
         finally:
             state.PopFramebufferBindings()
+            state.vtkglViewport(x0, y0, width, height)
+            state.vtkglScissor(*scissor)
 
-    def _upload_sky(self, window, eye):
-        _, directions = eye.rays()
-        sky = np.ascontiguousarray(
-            np.concatenate([background_radiance(self.scene.background, directions),
-                            np.ones(directions.shape[:2] + (1,))], axis=2)[::-1], dtype=np.float32)
-        if self.buffers is None:
-            return
-        if self.buffers.sky is not None:
-            self.buffers.sky.ReleaseGraphicsResources(window)
-        tex = vtkTextureObject()
-        tex.SetContext(window)
-        tex.Create2DFromRaw(eye.width, eye.height, 4, VTK_FLOAT, sky)
-        self.buffers.sky = tex
-        self._sky_pixels = sky  # the upload reads it; keep it for the texture's life
+    def _sky(self, cam, width, height):
+        """The scene's sky along each pixel's ray of this viewport, (height, width, 4) float32, row 0 at the bottom.
+
+        The rays are the camera's own (its composite projection inverted), so
+        a tile of an enlarged screenshot or an off-center view gets its sky.
+        """
+        m = cam.GetCompositeProjectionTransformMatrix(width / height, -1.0, 1.0)
+        inverse = np.linalg.inv(np.array([[m.GetElement(r, c) for c in range(4)] for r in range(4)]))
+        x = (np.arange(width) + 0.5) * (2.0 / width) - 1.0
+        y = (np.arange(height) + 0.5) * (2.0 / height) - 1.0
+        gx, gy = np.meshgrid(x, y)
+        ends = []
+        for z in (-1.0, 1.0):
+            ndc = np.stack([gx, gy, np.full_like(gx, z), np.ones_like(gx)], axis=-1)
+            world = ndc @ inverse.T
+            ends.append(world[..., :3] / world[..., 3:4])
+        rays = ends[1] - ends[0]
+        rays /= np.linalg.norm(rays, axis=-1, keepdims=True)
+        sky = background_radiance(self.scene.background, rays)
+        return np.ascontiguousarray(np.concatenate([sky, np.ones((height, width, 1))], axis=-1), dtype=np.float32)
 
     def begin_composite(self, program):
         """UpdateShaderEvent of the composite quad: its textures and uniforms, blending off."""
@@ -277,8 +352,7 @@ class _Hooks:
         self.active = list(textures.values())
         program.SetUniformf("cavisExposure", float(self.scene.render.exposure))
         program.SetUniformi("cavisUseSky", int(bool(self.sky and buf.sky is not None)))
-        origin = ren.GetOrigin()
-        program.SetUniform2i("cavisSkyOrigin", [int(origin[0]), int(origin[1])])
+        program.SetUniform2i("cavisOrigin", [int(v) for v in self.origin])
 
     def end_composite(self):
         """ProgressEvent (the draw is done): textures released, GL state restored."""
@@ -289,14 +363,9 @@ class _Hooks:
             self.pushed.Pop()
             self.pushed = None
 
-    def release(self):
-        if self.buffers is not None:
-            self.buffers.release()
-            self.buffers = None
-
     def close(self):
-        self.release()
-        self.model.close()
+        self.closed = True
+        self.res.close()
 
 
 class CloudActor(vtkActor):
@@ -393,13 +462,43 @@ class CloudActor(vtkActor):
         scene : cavis.scene.Scene, optional
             A new scene: its sun, optics and render options apply from the next render.
         """
+        if self._hooks.closed:
+            raise CavisError("these clouds were closed; add new ones with add_clouds")
         self._hooks.set(metaballs, scene)
         self._set_bounds()
         self.Modified()
 
     def close(self):
-        """Release the actor's GL objects and its sun pass's window (call before closing the plotter)."""
+        """Release the actor's GL objects and its sun pass's window; the actor draws nothing after it.
+
+        Closing the plotter, or removing or replacing the actor, releases
+        them too (when the actor is collected).
+        """
         self._hooks.close()
+        self.SetVisibility(False)
+
+
+def _keep_compatible(renderer, window, warn=False):
+    """Switch off what the clouds cannot draw with: OIT and depth peeling (they replace the blend), multisampling.
+
+    Run again at the start of every render of the window, so turning one of
+    them on later (``plotter.enable_anti_aliasing("msaa")``,
+    ``enable_depth_peeling()``) gives a warning and correct clouds instead
+    of a silently wrong image.
+    """
+    changed = []
+    if renderer.GetUseOIT():
+        renderer.SetUseOIT(False)
+        changed.append("order-independent transparency")
+    if renderer.GetUseDepthPeeling():
+        renderer.SetUseDepthPeeling(False)
+        changed.append("depth peeling")
+    if window.GetMultiSamples():
+        window.SetMultiSamples(0)
+        changed.append("multisampling")
+    if warn and changed:
+        warnings.warn(f"cavis clouds: switched off {', '.join(changed)}, which the clouds cannot be drawn with",
+                      RuntimeWarning, stacklevel=2)
 
 
 def add_clouds(plotter, metaballs, scene, *, name=None, sky=False):
@@ -439,9 +538,8 @@ def add_clouds(plotter, metaballs, scene, *, name=None, sky=False):
     if not hasattr(renderer, "GetRenderWindow") or renderer.GetRenderWindow() is None:
         raise CavisError("add_clouds needs a pyvista.Plotter or a vtkRenderer that is in a render window")
     window = renderer.GetRenderWindow()
-    renderer.SetUseOIT(False)
-    renderer.SetUseDepthPeeling(False)
-    window.SetMultiSamples(0)
+    _keep_compatible(renderer, window)
+    window.AddObserver("StartEvent", lambda caller, _event: _keep_compatible(renderer, caller, warn=True))
     actor = CloudActor(metaballs, scene, sky=sky)
     actor._hooks.renderer = weakref.ref(renderer)
     if hasattr(plotter, "add_actor"):
