@@ -10,9 +10,12 @@ one, and a parent path that is not a folder, before any work; the rename
 checks again. A symbolic link to a regular file is written through (the
 link's target is replaced).
 
-Temporary names carry the writing process's id
-(``.NAME.PID.RANDOM.partSUFFIX``), so the next write of the same file
-removes those left by a process that was killed.
+Temporary names carry the writing host and process id
+(``.NAME.HOST-PID.RANDOM.partSUFFIX``), so the next write of the same file
+on the same host removes those left by a process that was killed (a writer
+on another host sharing the folder is never judged by this host's pids). A
+replaced file keeps its permission bits; a new one gets those of a plain
+``open()``.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from __future__ import annotations
 import contextlib
 import os
 import re
+import socket
 import stat
 import tempfile
 from pathlib import Path
@@ -44,10 +48,20 @@ def _kind(mode):
 
 
 def _umask():
-    """The process's file-creation mask (read by setting it and setting it back)."""
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
+    """The process's file-creation mask, read from /proc (setting and resetting it races with other threads)."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    return 0o022
+
+
+def _host():
+    """This host's name as it goes into temporary names (no dots or dashes)."""
+    return re.sub(r"[^A-Za-z0-9]", "", socket.gethostname()) or "host"
 
 
 def _check_parents(path, what):
@@ -152,7 +166,8 @@ def remove_stale_parts(folder, stem=None):
     int
         How many were removed.
     """
-    pattern = re.compile(r"^\.(?P<stem>.+)\.(?P<pid>\d+)\.[^.]+\.part(\.[^.]*)?$")
+    pattern = re.compile(r"^\.(?P<stem>.+)\.(?P<host>[A-Za-z0-9]+)-(?P<pid>\d+)\.[^.]+\.part(\.[^.]*)?$")
+    host = _host()
     removed = 0
     try:
         entries = list(os.scandir(folder))
@@ -160,7 +175,7 @@ def remove_stale_parts(folder, stem=None):
         return 0
     for entry in entries:
         m = pattern.match(entry.name)
-        if not m or (stem is not None and m["stem"] != stem) or _alive(int(m["pid"])):
+        if not m or m["host"] != host or (stem is not None and m["stem"] != stem) or _alive(int(m["pid"])):
             continue
         with contextlib.suppress(OSError):
             if entry.is_file(follow_symlinks=False):
@@ -208,7 +223,8 @@ def atomic_path(path, suffix=None):
     path.parent.mkdir(parents=True, exist_ok=True)
     remove_stale_parts(path.parent, path.stem)
     suffix = path.suffix if suffix is None else suffix
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.{os.getpid()}.", suffix=".part" + suffix, dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.{_host()}-{os.getpid()}.", suffix=".part" + suffix,
+                               dir=path.parent)
     os.close(fd)
     tmp = Path(tmp)
     try:
@@ -216,8 +232,12 @@ def atomic_path(path, suffix=None):
         if not tmp.is_file() or tmp.stat().st_size == 0:
             raise CavisError(f"writing {str(path)!r} produced no data; nothing was written")
         check_output_file(path)
-        # mkstemp makes the file private (0600): give it the mode a plain open() would
-        os.chmod(tmp, 0o666 & ~_umask())
+        # mkstemp makes the file private (0600): keep the replaced file's mode, or give the one open() would
+        try:
+            mode = stat.S_IMODE(os.stat(path).st_mode)
+        except FileNotFoundError:
+            mode = 0o666 & ~_umask()
+        os.chmod(tmp, mode)
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):

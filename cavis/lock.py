@@ -23,6 +23,35 @@ from .errors import CavisError
 LOCK_NAME = ".cavis-lock"
 
 
+def _lock(path, lock, tries=10):
+    """Open and ``flock`` the lock file; returns (whether this call made it, descriptor).
+
+    A failed run removes a lock file it made, so a file opened just before
+    that is no longer the folder's: after locking, the descriptor must still
+    be the file at ``lock`` (same device and inode), or it is tried again.
+    """
+    for _ in range(tries):
+        made = not lock.exists()
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            owner = os.pread(fd, 32, 0).decode(errors="replace").strip()
+            os.close(fd)
+            raise CavisError(f"{str(path)!r} is in use by another cavis run"
+                             + (f" (process {owner})" if owner.isdigit() else "")
+                             + "; wait for it to finish or use another folder") from None
+        held = os.fstat(fd)
+        try:
+            now = os.stat(lock)
+        except FileNotFoundError:
+            now = None
+        if now is not None and (now.st_dev, now.st_ino) == (held.st_dev, held.st_ino):
+            return made, fd
+        os.close(fd)  # locked a file that was removed meanwhile: take the folder's current one
+    raise CavisError(f"{str(path)!r}: its lock file keeps changing; is another program removing it?")
+
+
 @contextlib.contextmanager
 def locked_folder(path):
     """Hold the output folder ``path`` for the time of the block.
@@ -47,16 +76,8 @@ def locked_folder(path):
     created = not path.exists()
     path.mkdir(parents=True, exist_ok=True)
     lock = path / LOCK_NAME
-    new_lock = not lock.exists()
-    fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+    new_lock, fd = _lock(path, lock)
     try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            owner = os.pread(fd, 32, 0).decode(errors="replace").strip()
-            raise CavisError(f"{str(path)!r} is in use by another cavis run"
-                             + (f" (process {owner})" if owner.isdigit() else "")
-                             + "; wait for it to finish or use another folder") from None
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
         try:

@@ -41,7 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from .atomic import atomic_path, check_output_folder, remove_stale_parts
-from .errors import CavisError
+from .errors import CavisError, CavisFailure
 from .lock import locked_folder
 from .scene import scene_to_dict
 
@@ -143,6 +143,7 @@ class FrameSource:
 
     def __init__(self, scene, cld_steps, timeline):
         self.scene = scene
+        self.digest = scene_hash(scene)  # recorded in each frame (frame_done)
         self.cld_steps = cld_steps
         self.timeline = timeline
         self._cache = {}
@@ -180,26 +181,48 @@ def frame_path(out_dir, frame):
 #: the first bytes of every PNG, and its closing chunk (length 0, IEND, CRC)
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 _PNG_END = b"\x00\x00\x00\x00IEND\xaeB`\x82"
+#: bytes read from the start of a frame: its chunks before the pixels fit in them
+_PNG_HEAD = 4096
+#: the PNG text key under which a frame records the hash of its scene
+SCENE_KEY = "cavis:scene"
 
 
-def frame_done(path, width, height):
+def frame_done(path, width, height, digest=None):
     """Whether ``path`` is a complete frame: a regular file holding a whole PNG of ``width`` x ``height``.
 
-    Reads the signature, the size in the header chunk and the closing chunk
-    (a truncated or foreign file fails), not the pixels.
+    Reads the signature, the size in the header chunk, the chunks before the
+    pixels and the closing chunk (a truncated or foreign file fails), not
+    the pixels. With ``digest``, the frame must also say it shows that scene
+    (the ``cavis:scene`` text the frame loop writes): a frame of another
+    scene of the same size does not count.
     """
     try:
         if not stat.S_ISREG(os.stat(path).st_mode):  # before open: a FIFO would block it
             return False
         with open(path, "rb") as fh:
-            head = fh.read(24)
+            head = fh.read(_PNG_HEAD)
             fh.seek(-len(_PNG_END), os.SEEK_END)
             tail = fh.read()
     except OSError:
         return False
-    return (head[:8] == _PNG_SIGNATURE and head[12:16] == b"IHDR"
-            and int.from_bytes(head[16:20], "big") == width and int.from_bytes(head[20:24], "big") == height
-            and tail == _PNG_END)
+    ok = (head[:8] == _PNG_SIGNATURE and head[12:16] == b"IHDR"
+          and int.from_bytes(head[16:20], "big") == width and int.from_bytes(head[20:24], "big") == height
+          and tail == _PNG_END)
+    return ok and (digest is None or _png_texts(head).get(SCENE_KEY) == digest)
+
+
+def _png_texts(head):
+    """The tEXt chunks (key -> value) among the first bytes ``head`` of a PNG, up to its first IDAT."""
+    texts, pos = {}, 8
+    while pos + 8 <= len(head):
+        length, kind = int.from_bytes(head[pos:pos + 4], "big"), head[pos + 4:pos + 8]
+        if kind == b"IDAT":
+            break
+        if kind == b"tEXt":
+            key, _, value = head[pos + 8:pos + 8 + length].partition(b"\0")
+            texts[key.decode("latin-1")] = value.decode("latin-1")
+        pos += 12 + length
+    return texts
 
 
 def _check_frame_paths(out_dir, n_frames):
@@ -274,7 +297,8 @@ def render_frame(renderer, source, out_dir, frame, exposure):
     """
     from .render.image import write_png
 
-    write_png(frame_path(out_dir, frame), renderer.render(source.metaballs(frame)), exposure=exposure)
+    write_png(frame_path(out_dir, frame), renderer.render(source.metaballs(frame)), exposure=exposure,
+              text={SCENE_KEY: source.digest})
     return frame
 
 
@@ -306,7 +330,8 @@ def render_frames(renderer, source, out_dir, frames, exposure):
             image = renderer.render(source.metaballs(frame))
             if pending is not None:
                 pending.result()
-            pending = writer.submit(write_png, frame_path(out_dir, frame), image, exposure=exposure)
+            pending = writer.submit(write_png, frame_path(out_dir, frame), image, exposure=exposure,
+                                    text={SCENE_KEY: source.digest})
         if pending is not None:
             pending.result()
 
@@ -356,7 +381,7 @@ def _todo(out_dir, n_frames, digest, size, overwrite):
         same = False
     if not same:
         return True
-    return any(not frame_done(frame_path(out_dir, f), *size) for f in range(n_frames))
+    return any(not frame_done(frame_path(out_dir, f), *size, digest) for f in range(n_frames))
 
 
 def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=True, overwrite=False,
@@ -391,7 +416,7 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
     if n_frames is not None and n_frames < 1:
         raise CavisError(f"--frames must be >= 1, got {n_frames}")
     executor = SequentialExecutor() if executor is None else executor
-    out_dir = Path(out_dir)
+    out_dir = Path(out_dir).absolute()  # workers elsewhere (Dask) must write here, not in their own folder
     timeline = Timeline.from_scene(scene, n_frames)
     size = (scene.camera.width, scene.camera.height)
     digest = scene_hash(scene)
@@ -409,11 +434,15 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
             remove_stale_parts(folder)
         for stale in (out_dir / "frames").glob(".frame_*.part.png"):
             stale.unlink()
-        todo = [f for f in range(timeline.n_frames) if not frame_done(frame_path(out_dir, f), *size)]
+        todo = [f for f in range(timeline.n_frames) if not frame_done(frame_path(out_dir, f), *size, digest)]
         if todo:
             if not started:  # frames went missing since the first look
                 executor.start(scene, stack)
             executor.render(scene, simulate_cld(scene, timeline.last_step), timeline, out_dir, todo, progress)
+            missing = [f for f in todo if not frame_done(frame_path(out_dir, f), *size, digest)]
+            if missing:
+                raise CavisFailure(f"{len(missing)} frame(s) were reported rendered but are not in "
+                                   f"{str(out_dir / 'frames')!r}: {missing[:10]}")
         path = write_video(out_dir, timeline.n_frames, timeline.fps, video)
     return {
         "frames": [frame_path(out_dir, f) for f in range(timeline.n_frames)],

@@ -249,7 +249,9 @@ def test_only_whole_frames_of_the_right_size_count_and_dead_runs_leave_nothing(t
     (frames / "frame_00001.png").write_bytes(b"x")  # a one-byte junk file
     (frames / "frame_00002.png").write_bytes(reference["frame_00002.png"][:-20])  # truncated
     (frames / "frame_00003.png").write_bytes(reference["frame_00000.png"][:30] + b"junk")  # not whole
-    dead = 2 ** 22 + 12345  # beyond pid_max: a process that cannot be alive
+    from cavis.atomic import _host
+
+    dead = f"{_host()}-{2 ** 22 + 12345}"  # beyond pid_max: a process that cannot be alive
     (out / f".animation.{dead}.abcd1234.part.mp4").write_bytes(b"half a video")
     (frames / f".frame_00004.{dead}.abcd1234.part.png").write_bytes(b"half a frame")
     run = cavis("render", scene_file, "--out", out, *common)
@@ -263,10 +265,17 @@ def test_only_whole_frames_of_the_right_size_count_and_dead_runs_leave_nothing(t
 
 def test_a_killed_simulate_leaves_nothing_after_the_next_run(tmp_path):
     out = tmp_path / "s.npz"
-    dead = 2 ** 22 + 54321
+    from cavis.atomic import _host
+
+    dead = f"{_host()}-{2 ** 22 + 54321}"
     (tmp_path / f".s.{dead}.k3y9x0.part.npz").write_bytes(b"half a state")
+    elsewhere = tmp_path / f".s.otherhost-{2 ** 22 + 54321}.k3y9x1.part.npz"  # a writer on another host
+    elsewhere.write_bytes(b"being written")
+    out.write_bytes(b"old")
+    out.chmod(0o640)
     assert cavis("simulate", "--steps", 1, "--out", out).returncode == 0
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.npz"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["s.npz", elsewhere.name])
+    assert (out.stat().st_mode & 0o777) == 0o640  # the replaced file keeps its permissions
 
 
 # 3 ------------------------------------------------------------------ Dask: runs never share tasks

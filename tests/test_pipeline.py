@@ -156,10 +156,10 @@ def test_a_failed_png_write_stops_the_render_and_leaves_only_whole_frames(tmp_pa
 
     real = image.write_png
 
-    def flaky(path, linear, exposure=1.0):
+    def flaky(path, linear, exposure=1.0, text=None):
         if path.name == frame_path(tmp_path, 3).name:
             raise OSError(28, "No space left on device")
-        real(path, linear, exposure)
+        real(path, linear, exposure, text)
 
     monkeypatch.setattr(image, "write_png", flaky)
     with pytest.raises(OSError, match="No space left"):
@@ -178,3 +178,33 @@ def test_cli_reports_a_refused_output_folder_in_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert err.startswith("cavis: error: ") and "is a file, not a folder" in err and "\n" not in err
     assert blocker.read_text() == "not a folder"
+
+
+def test_executors_get_an_absolute_folder_and_frames_they_did_not_write_are_a_failure(tmp_path, monkeypatch):
+    """A Dask worker runs in its own folder: a relative --out would put the frames there."""
+    from cavis.errors import CavisFailure
+
+    class Idle:
+        seen = None
+
+        def start(self, scene, stack):
+            pass
+
+        def render(self, scene, cld_steps, timeline, out_dir, frames, progress=True):
+            Idle.seen = out_dir  # and writes nothing, as a worker writing elsewhere would
+
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(CavisFailure, match=r"3 frame\(s\) were reported rendered but are not in"):
+        render_animation(small_scene(), "relative/out", n_frames=3, video="none", progress=False, executor=Idle())
+    assert Idle.seen == tmp_path / "relative" / "out" and Idle.seen.is_absolute()
+
+
+def test_a_frame_of_another_scene_of_the_same_size_does_not_count(tmp_path):
+    from cavis.pipeline import frame_done, scene_hash
+
+    first = render_animation(small_scene(), tmp_path / "a", n_frames=2, executor=SequentialExecutor(RampRenderer()),
+                             video="none", progress=False)
+    other = small_scene(**{"seeding.seed": 8})
+    path = first["frames"][0]
+    assert frame_done(path, 64, 48, scene_hash(small_scene()))
+    assert not frame_done(path, 64, 48, scene_hash(other))

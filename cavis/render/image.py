@@ -78,8 +78,8 @@ def to_srgb8(linear, exposure=1.0):
     return code
 
 
-def _png_color_chunks():
-    """``PngInfo`` with the chunks that say the pixels are sRGB.
+def _png_color_chunks(text=None):
+    """``PngInfo`` with the chunks that say the pixels are sRGB (and ``text``: key -> value, as tEXt chunks).
 
     ``sRGB`` (rendering intent 0, perceptual), and the ``gAMA`` and ``cHRM``
     values the PNG specification (section 11.3.3.5) asks writers of sRGB to
@@ -94,10 +94,12 @@ def _png_color_chunks():
     info.add(b"gAMA", struct.pack(">I", 45455))
     white_and_primaries = (31270, 32900, 64000, 33000, 30000, 60000, 15000, 6000)
     info.add(b"cHRM", struct.pack(">8I", *white_and_primaries))
+    for key, value in (text or {}).items():
+        info.add_text(key, value)
     return info
 
 
-def write_png(path, linear, exposure=1.0):
+def write_png(path, linear, exposure=1.0, text=None):
     """Write a linear RGB image as an sRGB PNG (with its sRGB chunk), atomically (temporary name, then rename).
 
     Parameters
@@ -107,6 +109,8 @@ def write_png(path, linear, exposure=1.0):
         Shape (H, W, 3), linear RGB, row 0 at the top.
     exposure : float
         See :func:`to_srgb8`.
+    text : dict of str, optional
+        Written as PNG tEXt chunks before the pixels (the frame loop records its scene there).
     """
     import imageio.v3 as iio
 
@@ -114,7 +118,7 @@ def write_png(path, linear, exposure=1.0):
     # encoded in memory, then written in one call: a full disk is one OSError, and no
     # half-closed image plugin is left to complain when it is collected
     # (zlib level 3: half the time of the default 6 for files ~20 % larger)
-    data = iio.imwrite("<bytes>", pixels, extension=".png", compress_level=3, pnginfo=_png_color_chunks())
+    data = iio.imwrite("<bytes>", pixels, extension=".png", compress_level=3, pnginfo=_png_color_chunks(text))
     with atomic_path(path, suffix=".png") as tmp:
         with open(tmp, "wb") as fh:
             fh.write(data)
