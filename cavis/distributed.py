@@ -214,11 +214,17 @@ def render_frames_on_dask(client, scene, cld_steps, timeline, out_dir, frames, *
             for f in frames
         }
         failed = {}
-        with tqdm(total=len(futures), desc="frames", unit="frame", disable=not progress) as bar:
-            for future in as_completed(futures):
-                if future.status == "error":
-                    failed[futures[future]] = future.exception()
-                bar.update()
+        try:
+            with tqdm(total=len(futures), desc="frames", unit="frame", disable=not progress) as bar:
+                for future in as_completed(futures):
+                    if future.status == "error":
+                        failed[futures[future]] = future.exception()
+                    bar.update()
+        except BaseException:
+            # interrupted: tasks not yet started are dropped (a running one may still finish its
+            # frame; frames record their scene, so a later run of another scene will not take it)
+            client.cancel(list(futures))
+            raise
     if failed:
         first = min(failed)
         raise CavisFailure(
