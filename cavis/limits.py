@@ -78,6 +78,14 @@ def check_shape(shape, name):
     return values
 
 
+def _integer_in(value, largest, name):
+    """``value`` as an int in [0, largest], or a one-line CavisError naming it ``name``."""
+    integral = not isinstance(value, bool) and isinstance(value, (int, np.integer))
+    if not integral or not 0 <= value <= largest:
+        raise CavisError(f"{name}: must be in [0, {largest}] (an integer), got {value!r}")
+    return int(value)
+
+
 def check_steps(steps, name):
     """Return a number of automaton steps as an int in [0, :data:`MAX_STEPS`]; refuse anything else in one line.
 
@@ -91,10 +99,7 @@ def check_steps(steps, name):
     ------
     CavisError
     """
-    integral = not isinstance(steps, bool) and isinstance(steps, (int, np.integer))
-    if not integral or not 0 <= steps <= MAX_STEPS:
-        raise CavisError(f"{name}: must be in [0, {MAX_STEPS}] (an integer), got {steps!r}")
-    return int(steps)
+    return _integer_in(steps, MAX_STEPS, name)
 
 
 def check_t_ext(t_ext, name):
@@ -110,10 +115,7 @@ def check_t_ext(t_ext, name):
     ------
     CavisError
     """
-    integral = not isinstance(t_ext, bool) and isinstance(t_ext, (int, np.integer))
-    if not integral or not 0 <= t_ext <= MAX_T_EXT:
-        raise CavisError(f"{name}: must be in [0, {MAX_T_EXT}] (an integer), got {t_ext!r}")
-    return int(t_ext)
+    return _integer_in(t_ext, MAX_T_EXT, name)
 
 
 def machine_memory():
