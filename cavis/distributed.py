@@ -31,6 +31,9 @@ from .pipeline import FrameSource, render_frame, scene_hash
 #: how long to try reaching a running scheduler
 CONNECT_TIMEOUT = "20s"
 
+#: rounds of submitting the frames whose tasks were lost with a worker (and the scattered clouds)
+LOST_ROUNDS = 3
+
 #: per worker process: scene hash -> (renderer, FrameSource)
 _WORKER_STATE = {}
 
@@ -206,25 +209,36 @@ def render_frames_on_dask(client, scene, cld_steps, timeline, out_dir, frames, *
     cld = np.stack(cld_steps)
     cld_digest = hashlib.sha256(cld.tobytes()).hexdigest()[:16]
     run = hashlib.sha256(f"{scene_hash(scene)}:{cld_digest}:{Path(out_dir).resolve()}".encode()).hexdigest()[:16]
-    with _quiet_dask():
-        stack = client.scatter(cld, broadcast=True)
-        futures = {
-            client.submit(_render_task, scene, stack, cld_digest, timeline, out_dir, f,
-                          key=f"cavis-frame-{run}-{f}", retries=1, pure=False): f
-            for f in frames
-        }
-        failed = {}
-        try:
-            with tqdm(total=len(futures), desc="frames", unit="frame", disable=not progress) as bar:
+    failed, todo = {}, list(frames)
+    with _quiet_dask(), tqdm(total=len(todo), desc="frames", unit="frame", disable=not progress) as bar:
+        for attempt in range(LOST_ROUNDS):
+            # a worker that dies can take the only copy of the scattered clouds with it: the
+            # frames of tasks lost that way are submitted again, with the clouds scattered again
+            stack = client.scatter(cld, broadcast=True)
+            futures = {
+                client.submit(_render_task, scene, stack, cld_digest, timeline, out_dir, f,
+                              key=f"cavis-frame-{run}-{attempt}-{f}", retries=1, pure=False): f
+                for f in todo
+            }
+            lost = []
+            try:
                 for future in as_completed(futures):
                     if future.status == "error":
                         failed[futures[future]] = future.exception()
+                    elif future.status != "finished":
+                        lost.append(futures[future])
+                        continue
                     bar.update()
-        except BaseException:
-            # interrupted: tasks not yet started are dropped (a running one may still finish its
-            # frame; frames record their scene, so a later run of another scene will not take it)
-            client.cancel(list(futures))
-            raise
+            except BaseException:
+                # interrupted: tasks not yet started are dropped (a running one may still finish its
+                # frame; frames record their scene, so a later run of another scene will not take it)
+                client.cancel(list(futures))
+                raise
+            todo = sorted(lost)
+            if not todo:
+                break
+        for f in todo:
+            failed[f] = "its task was lost with a worker, in every round"
     if failed:
         first = min(failed)
         raise CavisFailure(
