@@ -233,7 +233,8 @@ def _check_frame_paths(out_dir, n_frames):
         return
     for entry in os.scandir(frames):
         if entry.name.startswith("frame_") and entry.name.endswith(".png") and not entry.is_file(follow_symlinks=False):
-            raise CavisError(f"{entry.path!r} is not a frame file (a folder or special file); remove it first")
+            kind = "a symbolic link" if entry.is_symlink() else "a folder" if entry.is_dir() else "a special file"
+            raise CavisError(f"{entry.path!r} is not a frame file ({kind}); remove it first")
 
 
 def _check_manifest(out_dir, digest, size, overwrite):

@@ -260,7 +260,10 @@ def test_only_whole_frames_of_the_right_size_count_and_dead_runs_leave_nothing(t
     assert sorted(p.name for p in out.iterdir()) == [".cavis-lock", "cavis-render.json", "frames"]
     (frames / "frame_00005.png").unlink()
     (frames / "frame_00005.png").mkdir()  # a folder where a frame belongs
-    one_line(cavis("render", scene_file, "--out", out, *common), 2, "frame_00005.png", "not a frame file")
+    one_line(cavis("render", scene_file, "--out", out, *common), 2, "frame_00005.png", "not a frame file (a folder)")
+    (frames / "frame_00005.png").rmdir()
+    (frames / "frame_00005.png").symlink_to(frames / "frame_00000.png")
+    one_line(cavis("render", scene_file, "--out", out, *common), 2, "frame_00005.png", "(a symbolic link)")
 
 
 def test_a_killed_simulate_leaves_nothing_after_the_next_run(tmp_path):
