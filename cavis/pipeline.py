@@ -237,13 +237,21 @@ def _check_frame_paths(out_dir, n_frames):
             raise CavisError(f"{entry.path!r} is not a frame file ({kind}); remove it first")
 
 
+def _manifest(out_dir):
+    """What ``DIR/cavis-render.json`` holds: None without one, a dict when it is cavis's, else anything else."""
+    path = Path(out_dir) / MANIFEST
+    if not path.exists():
+        return None
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError, UnicodeDecodeError):
+        return "unreadable"
+
+
 def _check_manifest(out_dir, digest, size, overwrite):
     path = Path(out_dir) / MANIFEST
-    if path.exists():
-        try:
-            old = json.loads(path.read_text())
-        except (OSError, ValueError, UnicodeDecodeError):
-            old = None
+    old = _manifest(out_dir)
+    if old is not None:
         if not isinstance(old, dict) or old.get("scene_hash") != digest:
             if not overwrite:
                 what = "frames of another scene" if isinstance(old, dict) else f"a {MANIFEST} that is not cavis's"
@@ -373,14 +381,10 @@ class SequentialExecutor:
                       scene.render.exposure)
 
 
-def _todo(out_dir, n_frames, digest, size, overwrite):
+def _todo(out_dir, n_frames, digest, size):
     """Whether a run would render anything, judged without touching the folder (the manifest is checked again under the lock)."""
-    path = Path(out_dir) / MANIFEST
-    try:
-        same = json.loads(path.read_text()).get("scene_hash") == digest
-    except (OSError, ValueError, UnicodeDecodeError, AttributeError):
-        same = False
-    if not same:
+    old = _manifest(out_dir)
+    if not (isinstance(old, dict) and old.get("scene_hash") == digest):
         return True
     return any(not frame_done(frame_path(out_dir, f), *size, digest) for f in range(n_frames))
 
@@ -425,7 +429,7 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
     _check_frame_paths(out_dir, timeline.n_frames)
     with contextlib.ExitStack() as stack:
         # what can fail goes first: the renderer (GL limits) or the cluster, then the folder
-        started = _todo(out_dir, timeline.n_frames, digest, size, overwrite)
+        started = _todo(out_dir, timeline.n_frames, digest, size)
         if started:
             executor.start(scene, stack)
         stack.enter_context(locked_folder(out_dir))
