@@ -3,8 +3,8 @@
 Implements Dobashi, Nishita and Okita, "Animation and Fast Rendering of
 Clouds Using Cellular Automaton": the automaton (:class:`CloudAutomaton`),
 metaballs giving a continuous density (:class:`MetaballSet`), billboard
-renderers (NumPy and VTK) with a ground-truth ray marcher, and PyVista views
-and statistics for analysis.
+renderers (NumPy and VTK) with a ground-truth ray marcher, runs as netCDF
+files (:func:`open_run`), and PyVista views and statistics for analysis.
 
 ``import cavis`` needs no OpenGL: VTK-backed parts are imported on first use.
 """
@@ -22,6 +22,7 @@ __version__ = "0.1.0"
 _LAZY = {
     "CloudAutomaton": "cavis.automaton",
     "MetaballSet": "cavis.metaball",
+    "open_run": "cavis.run",
 }
 
 __all__ = ["CavisError", "Scene", "default_scene", "load_scene", *_LAZY]

@@ -25,6 +25,8 @@ from .errors import CavisError
 
 #: largest cloud lifetime T_ext: the ``age`` a state reports is a uint16
 MAX_T_EXT = 65535
+#: largest random seed: TOML's integers and the run file's ``seed`` attribute are int64
+MAX_SEED = 2**63 - 1
 #: largest scene file in bytes (a scene is a few KiB of TOML)
 MAX_SCENE_BYTES = 16 * 2**20
 #: largest lattice spacing and |origin| coordinate in world units: world
@@ -116,6 +118,22 @@ def check_t_ext(t_ext, name):
     CavisError
     """
     return _integer_in(t_ext, MAX_T_EXT, name)
+
+
+def check_seed(seed, name):
+    """Return a random seed as an int in [0, :data:`MAX_SEED`]; refuse anything else in one line.
+
+    Parameters
+    ----------
+    seed : int
+    name : str
+        How the message names the value (``"seed"``, ``"--seed"``).
+
+    Raises
+    ------
+    CavisError
+    """
+    return _integer_in(seed, MAX_SEED, name)
 
 
 def machine_memory():

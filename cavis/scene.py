@@ -1,7 +1,8 @@
 """The scene: every setting a cavis command reads, as plain frozen dataclasses.
 
-A scene is loaded from TOML (:func:`load_scene`) or built in Python; the
-built-in default is the paper's scene (:func:`default_scene`). Loading
+A scene is loaded from TOML (:func:`load_scene`, :func:`scene_from_toml`) or
+built in Python, and written back with :func:`scene_to_toml`; the built-in
+default is the paper's scene (:func:`default_scene`). Loading
 validates everything before any work starts: unknown keys, wrong types,
 NaN or infinite numbers, probabilities outside [0, 1], impossible sizes and
 values beyond the bounds of :mod:`cavis.limits` (too many frames or steps,
@@ -30,6 +31,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import reprlib
 import tomllib
 from dataclasses import dataclass, field
@@ -44,6 +46,7 @@ from .limits import (
     MAX_IMAGE_SIDE,
     MAX_RADIUS_CELLS,
     MAX_SCENE_BYTES,
+    MAX_SEED,
     MAX_STEPS,
     SUN_BYTES_PER_PIXEL,
     TEXTURE_BYTES_PER_TEXEL,
@@ -511,13 +514,36 @@ def load_scene(path):
         (:func:`validate`).
     """
     path = Path(path)
-    text = _read_scene_text(path)
+    return scene_from_toml(_read_scene_text(path), where=f"scene {str(path)!r}")
+
+
+def scene_from_toml(text, where="scene"):
+    """Parse and validate a scene from TOML text (the inverse of :func:`scene_to_toml`).
+
+    Parameters
+    ----------
+    text : str
+    where : str
+        How a message names the text (``"scene 'S.toml'"``).
+
+    Returns
+    -------
+    Scene
+
+    Raises
+    ------
+    CavisError
+        Text that is not TOML or nested too deeply to parse, and every bad
+        value (:func:`validate`).
+    """
+    if not isinstance(text, str):
+        raise CavisError(f"{where} is not text (got {type(text).__name__})")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise CavisError(f"scene {str(path)!r} is not valid TOML: {exc}") from None
+        raise CavisError(f"{where} is not valid TOML: {' '.join(str(exc).split())}") from None
     except RecursionError:
-        raise CavisError(f"scene {str(path)!r} is nested too deeply to parse") from None
+        raise CavisError(f"{where} is nested too deeply to parse") from None
     return scene_from_dict(data)
 
 
@@ -532,6 +558,43 @@ def scene_to_dict(scene):
         return obj
 
     return clean(dataclasses.asdict(scene))
+
+
+_NUMBER_ARRAY = re.compile(r"\[\n(?:[ ]+[-+0-9.eEinfa]+,\n)+[ ]*\]")
+
+
+def _toml_data(obj):
+    """Plain data of a dataclass for TOML: ``None`` omitted where it is the default, else written ``"none"``."""
+    if dataclasses.is_dataclass(obj):
+        out = {}
+        for f in dataclasses.fields(obj):
+            value = getattr(obj, f.name)
+            if value is None:
+                default = f.default_factory() if f.default is dataclasses.MISSING else f.default
+                if default is not None:
+                    out[f.name] = "none"  # TOML has no null; the loader reads "none" as None
+                continue
+            out[f.name] = _toml_data(value)
+        return out
+    if isinstance(obj, (list, tuple)):
+        return [_toml_data(v) for v in obj]
+    return obj
+
+
+def scene_to_toml(scene):
+    """Return the scene as TOML text that :func:`scene_from_toml` reads back to an equal scene.
+
+    Every value is written (defaults included), so the text stays the same
+    scene when the defaults change. ``None`` is left out where it is the
+    default (a keyframe's unlimited ``radius``) and written ``"none"`` where
+    it is not (``seeding.seed``).
+    """
+    import tomli_w
+
+    text = tomli_w.dumps(_toml_data(scene))
+    # tomli_w puts each array item on a line of its own: put arrays of numbers on one line
+    # (strings are written on one line, so this pattern can only be an array)
+    return _NUMBER_ARRAY.sub(lambda m: "[" + ", ".join(m[0][1:-1].replace(",", " ").split()) + "]", text)
 
 
 # --------------------------------------------------------------------------
@@ -574,6 +637,7 @@ def _check_lattice(lat):
 
 def _check_seeding(seeding):
     _check(seeding.seed is None or seeding.seed >= 0, "seeding.seed", f"must be >= 0, got {seeding.seed}")
+    _check(seeding.seed is None or seeding.seed <= MAX_SEED, "seeding.seed", f"must be <= {MAX_SEED} (2**63 - 1), got {seeding.seed}")
     for i, p in enumerate(seeding.background):
         _probability(p, f"seeding.background[{i}]")
     for c, cp in enumerate(seeding.control):

@@ -180,3 +180,123 @@ def test_console_script(tmp_path):
         np.testing.assert_array_equal(got[key], want[key])
     bad = subprocess.run([str(cavis), "simulate", "--steps", "x", "--out", str(tmp_path / "o.npz")], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+
+
+# --------------------------------------------------------------------------
+# run files (--out RUN.nc)
+# --------------------------------------------------------------------------
+RUN_SCENE = SCENE.replace('boundary = "periodic-xy"', 'boundary = "periodic-xy"\nspacing = 0.5\norigin = [2.0, -1.0, 4.0]') + """
+[animation]
+steps_per_second = 3.0
+"""
+
+
+def _states_at(scene, steps):
+    """The states of a fresh automaton of ``scene`` at ``steps``, stepped here."""
+    from cavis.automaton import CloudAutomaton
+
+    ca, out = CloudAutomaton(scene=scene), {}
+    for t in range(max(steps) + 1):
+        if t:
+            ca.step()
+        if t in steps:
+            out[t] = ca.state()
+    return out
+
+
+def test_run_file_opens_in_plain_xarray_with_the_scenes_coordinates(tmp_path, capsys):
+    import xarray as xr
+
+    from cavis.scene import load_scene, scene_from_toml
+
+    (tmp_path / "s.toml").write_text(RUN_SCENE)
+    code, out, err = _run(capsys, "--scene", tmp_path / "s.toml", "--steps", 12, "--save-every", 5,
+                          "--out", tmp_path / "run.nc")  # fmt: skip
+    assert code == 0 and err == "" and out.count("\n") == 1 and f"wrote 4 states to {tmp_path / 'run.nc'}" in out
+    scene = load_scene(tmp_path / "s.toml")
+    lat = scene.lattice
+    want = _states_at(scene, [0, 5, 10, 12])
+    with xr.open_dataset(tmp_path / "run.nc", engine="h5netcdf") as ds:
+        assert dict(ds.sizes) == {"step": 4, "z": 6, "y": 20, "x": 24}
+        assert ds["step"].values.tolist() == [0, 5, 10, 12]
+        assert ds["time"].dtype == np.float64  # seconds, not a timedelta
+        np.testing.assert_array_equal(ds["time"].values, ds["step"].values / 3.0)
+        for name, i in (("x", 0), ("y", 1), ("z", 2)):
+            np.testing.assert_array_equal(ds[name].values, lat.origin[i] + lat.spacing * np.arange(lat.shape[i]))
+        for k, t in enumerate([0, 5, 10, 12]):
+            for name in ("hum", "act", "cld", "ext", "age"):
+                np.testing.assert_array_equal(ds[name].values[k].transpose(2, 1, 0), want[t][name])
+        assert scene_from_toml(ds.attrs["scene"]) == scene
+        assert ds.attrs["seed"] == 3 and ds.attrs["initial_state"] == "seeded from the scene"
+        assert ds.attrs["history"] == (f"cavis simulate --scene {tmp_path / 's.toml'} --steps 12 --save-every 5 "
+                                       f"--out {tmp_path / 'run.nc'}")
+        assert ds["cld"].values[-1].any()
+
+
+def test_run_file_without_save_every_keeps_the_first_and_last_step_and_repeats(tmp_path, capsys):
+    from cavis.run import open_run
+
+    (tmp_path / "s.toml").write_text(RUN_SCENE)
+    for name in ("a", "b"):
+        assert _run(capsys, "--scene", tmp_path / "s.toml", "--steps", 7, "--out", tmp_path / f"{name}.nc")[0] == 0
+    assert _run(capsys, "--scene", tmp_path / "s.toml", "--steps", 7, "--seed", 4, "--out", tmp_path / "c.nc")[0] == 0
+    a, b, c = (open_run(tmp_path / f"{n}.nc").load() for n in "abc")
+    assert a["step"].values.tolist() == [0, 7] and a.attrs["save_every"] == 7
+    import xarray as xr
+
+    assert a.attrs.pop("history") != b.attrs.pop("history")  # the command lines name other files
+    xr.testing.assert_identical(a, b)
+    assert c.attrs["seed"] == 4 and not a["hum"].equals(c["hum"])
+
+
+def test_run_file_from_an_init_state(tmp_path, capsys):
+    from cavis.run import open_run, state_at
+
+    start = _state_file(tmp_path / "in.npz")
+    code, out, _ = _run(capsys, "--init", tmp_path / "in.npz", "--steps", 6, "--t-ext", 3, "--save-every", 3,
+                        "--boundary", "periodic-xy", "--out", tmp_path / "r.nc")  # fmt: skip
+    assert code == 0 and "wrote 3 states" in out
+    clamped = dict(start, age=np.minimum(start["age"], 3))
+    with open_run(tmp_path / "r.nc") as ds:
+        assert ds["step"].values.tolist() == [0, 3, 6]
+        assert ds.attrs["initial_state"] == f"the state file {str(tmp_path / 'in.npz')!r}"
+        from cavis.automaton import CloudAutomaton
+
+        ca = CloudAutomaton((9, 7, 4), t_ext=3, boundary="periodic-xy")
+        ca.set_state(**start)
+        for t in (0, 3, 6):
+            want = ca.state() if t == 0 else reference.run(clamped, t, 3, "periodic-xy")
+            got = state_at(ds, t)
+            for key in want:
+                np.testing.assert_array_equal(got[key], want[key])
+
+
+def test_run_file_memory_check_counts_no_snapshots(tmp_path, capsys, monkeypatch):
+    from cavis.automaton import estimate_bytes
+    from cavis.cli import simulate
+
+    (tmp_path / "s.toml").write_text(RUN_SCENE)
+    # room for the automaton, not for 301 packed snapshots (about 1.7 MB)
+    monkeypatch.setattr(simulate, "available_memory", lambda: estimate_bytes((24, 20, 6), 2) + 2**19)
+    args = ["--scene", tmp_path / "s.toml", "--steps", 300, "--save-every", 1]
+    _expect_refusal(capsys, tmp_path, *args, match="needs about .* available")
+    code, out, _ = _run(capsys, *args, "--out", tmp_path / "r.nc")
+    assert code == 0 and "wrote 301 states" in out
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["--steps", 2, "--save-every", 1, "--series", "s.npz"], "--series is for an .npz --out"),
+    (["--steps", 2, "--seed", 2**63], "--seed: must be in \\[0, 9223372036854775807\\]"),
+])
+def test_run_file_bad_options(tmp_path, capsys, argv, match):
+    import re
+
+    before = set(tmp_path.iterdir())
+    code, _, err = _run(capsys, *argv, "--out", tmp_path / "r.nc")
+    assert code == 2 and len(err.strip().splitlines()) == 1 and re.search(match, err), err
+    assert set(tmp_path.iterdir()) == before
+
+
+def test_out_suffix_must_be_npz_or_nc(tmp_path, capsys):
+    code, _, err = _run(capsys, "--steps", 1, "--out", tmp_path / "r.h5")
+    assert code == 2 and "must end in .npz or .nc" in err and not list(tmp_path.iterdir())

@@ -120,3 +120,78 @@ def test_each_name_list_has_one_home_that_validation_and_the_cli_read():
     render = next(a for a in build_parser()._actions if isinstance(getattr(a, "choices", None), dict)).choices["render"]
     choices = {a.dest: tuple(a.choices) for a in render._actions if a.choices}
     assert choices["renderer"] == tuple(RENDERERS) and choices["sun_pass"] == SUN_PASSES
+
+
+# --------------------------------------------------------------------------
+# TOML text: the scene stored in a run file
+# --------------------------------------------------------------------------
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from cavis.scene import scene_from_toml, scene_to_toml  # noqa: E402
+
+
+def test_toml_round_trip_of_the_shipped_scenes():
+    from pathlib import Path
+
+    example = load_scene(Path(__file__).resolve().parents[1] / "examples" / "scene.toml")
+    for s in (default_scene(), example, Scene(), default_scene().replace(**{"seeding.seed": None})):
+        text = scene_to_toml(s)
+        assert scene_from_toml(text) == s
+        assert "shape = [" in text and "\n    " not in text  # arrays of numbers on one line
+
+
+def _floats(lo, hi):
+    return st.floats(lo, hi, allow_nan=False, allow_infinity=False)
+
+
+_prob = _floats(0.0, 1.0)
+_position = st.tuples(_floats(-1e3, 1e3), _floats(-1e3, 1e3), _floats(-1e3, 1e3))
+_keyframe = st.fixed_dictionaries(
+    {"step": _floats(0.0, 1e4), "position": _position, "p_hum": _prob, "p_act": _prob, "p_ext": _prob},
+    optional={"radius": st.one_of(st.none(), _floats(1e-3, 1e4))},
+)
+
+
+@st.composite
+def _scene_data(draw):
+    from cavis.automaton.rules import BOUNDARIES
+    from cavis.render.optics import PHASES
+
+    spacing = draw(_floats(1e-2, 100.0))
+    return {
+        "lattice": {"shape": draw(st.lists(st.integers(1, 40), min_size=3, max_size=3)), "spacing": spacing,
+                    "origin": draw(_position), "t_ext": draw(st.integers(0, 20)),
+                    "boundary": draw(st.sampled_from(BOUNDARIES))},
+        "seeding": {"seed": draw(st.one_of(st.just("none"), st.integers(0, 2**63 - 1))),
+                    "background": draw(st.tuples(_prob, _prob, _prob)),
+                    "control": draw(st.lists(st.one_of(_keyframe, st.fixed_dictionaries(
+                        {"keyframes": st.lists(_keyframe, min_size=1, max_size=3)})), max_size=3))},
+        "metaball": {"radius": spacing * draw(_floats(1e-2, 64.0))},
+        "optics": {"kappa": draw(_floats(0.0, 1e3)), "albedo": draw(_prob), "phase": draw(st.sampled_from(PHASES)),
+                   "g": draw(_floats(-0.99, 0.99))},
+        "sun": {"elevation": draw(_floats(0.0, 90.0)), "color": draw(st.one_of(st.just("none"), st.tuples(
+            _floats(0.0, 10.0), _floats(0.0, 10.0), _floats(0.0, 10.0))))},
+        "camera": {"fov": draw(_floats(1.0, 179.0)), "width": draw(st.integers(1, 2000))},
+        "render": {"levels": draw(st.one_of(st.just("none"), st.integers(1, 64))),
+                   "self_shadow": draw(st.booleans()), "exposure": draw(_floats(1e-3, 1e3))},
+        "animation": {"steps_per_second": draw(_floats(0.1, 100.0)), "warmup_steps": draw(st.integers(0, 1000))},
+    }
+
+
+@settings(max_examples=60, deadline=None)
+@given(_scene_data())
+def test_toml_round_trip_of_any_scene(data):
+    s = scene_from_dict(data)
+    assert scene_from_toml(scene_to_toml(s)) == s
+
+
+def test_toml_errors_are_one_line_and_name_the_source():
+    with pytest.raises(CavisError, match=r"^run 'r.nc': attribute 'scene' is not valid TOML: .*line 1"):
+        scene_from_toml("[lattice\n", where="run 'r.nc': attribute 'scene'")
+    with pytest.raises(CavisError, match="lattice.shape"):
+        scene_from_toml("[lattice]\nshape = [0, 1, 1]\n")
+    with pytest.raises(CavisError, match="not text"):
+        scene_from_toml(b"[lattice]")
+    with pytest.raises(CavisError, match=r"seeding.seed: must be <= 9223372036854775807"):
+        scene_from_toml("[seeding]\nseed = 9223372036854775808\n")

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from ..errors import CavisError
-from ..limits import check_shape, check_t_ext
+from ..limits import MAX_SEED, check_seed, check_shape, check_t_ext
+from ..scene import Lattice, Scene, Seeding
 from . import rules
-from .bitplane import public_view, to_internal, unpack, pack, words_per_row, HALO
+from .bitplane import public_view, to_internal, unpack, unpack_zyx, pack, words_per_row, HALO
 from .control import check_control, controls_at, evaluate
 from .seeding import SeedPlan, SeedTarget
 
@@ -69,8 +72,9 @@ class CloudAutomaton:
     boundary : {"zero", "periodic-xy"}, optional
         Default from the scene, else ``"zero"``.
     seed : int, optional
-        Seed of the ``numpy.random.Generator``; default ``scene.seeding.seed``,
-        else fresh entropy. One scene and seed always give the same states.
+        Seed in [0, 2**63 - 1] of the ``numpy.random.Generator``; default
+        ``scene.seeding.seed``, else one drawn from fresh entropy (and kept in
+        :attr:`seed`). One scene and seed always give the same states.
     scene : cavis.scene.Scene, optional
         Gives the values above that are not passed, the control points,
         background probabilities, spacing and origin.
@@ -85,6 +89,11 @@ class CloudAutomaton:
         Steps taken.
     t_ext : int
     boundary : str
+    seed : int
+        The seed used (drawn at construction where none was given).
+    scene : cavis.scene.Scene
+        The effective scene (read-only): ``CloudAutomaton(scene=ca.scene)``
+        gives the same states as ``ca``.
 
     Examples
     --------
@@ -110,7 +119,11 @@ class CloudAutomaton:
         self.boundary = _check_boundary(boundary if boundary is not None else (lattice.boundary if lattice else "zero"))
         if seed is None and scene is not None:
             seed = scene.seeding.seed
-        self._rng = np.random.default_rng(seed)
+        if seed is None:  # drawn here, so that the run can be repeated from its scene
+            seed = int(np.random.SeedSequence().entropy) % (MAX_SEED + 1)
+        self.seed = check_seed(seed, "seed")
+        self._rng = np.random.default_rng(self.seed)
+        self._scene = scene
         self._control = tuple(scene.seeding.control) if scene is not None else ()
         check_control(self._control)
         self._background = tuple(scene.seeding.background) if scene is not None else (0.0, 0.0, 0.0)
@@ -147,6 +160,21 @@ class CloudAutomaton:
                 f"t={self.t}, {cld} cloud cells)")
 
     # ------------------------------------------------------------------
+    @property
+    def scene(self):
+        """The effective scene: ``CloudAutomaton(scene=ca.scene)`` gives the same states.
+
+        The scene given (default: :class:`~cavis.scene.Scene` with no
+        control points and background probabilities 0) with the lattice's
+        shape, T_ext and boundary those of this automaton (the constructor's
+        arguments win) and ``seeding.seed`` the seed used. Not validated
+        again: its parts were when the automaton was made.
+        """
+        base = self._scene if self._scene is not None else Scene(seeding=Seeding(background=(0.0, 0.0, 0.0), control=()))
+        lattice = Lattice(shape=self.shape, spacing=self._spacing, origin=self._origin, t_ext=self.t_ext,
+                          boundary=self.boundary)
+        return dataclasses.replace(base, lattice=lattice, seeding=dataclasses.replace(base.seeding, seed=self.seed))
+
     @property
     def _cur(self):
         """The current state array."""
@@ -235,22 +263,31 @@ class CloudAutomaton:
             self._src = 1 - self._src
             self.t += 1
 
-    def state(self):
+    def state(self, *, layout="xyz"):
         """Return the state as arrays shaped (nx, ny, nz).
+
+        Parameters
+        ----------
+        layout : {"xyz", "zyx"}
+            ``"zyx"``: arrays shaped (nz, ny, nx) instead, the planes' own
+            order and a run file's (no transpose: faster on large lattices).
 
         Returns
         -------
         dict
-            Bool arrays ``hum, act, cld, ext`` and uint16 ``age``.
+            Bool arrays ``hum, act, cld, ext`` and uint16 ``age`` (C order).
         """
+        if layout not in ("xyz", "zyx"):
+            raise CavisError(f"state: layout must be 'xyz' or 'zyx', got {layout!r}")
         nx = self.shape[0]
         ny = self.shape[1]
-        out = {name: unpack(public_view(self._cur[_INDEX[name]], ny), nx) for name in _NAMES}
-        age = np.zeros(self.shape, np.uint16)
+        get = unpack if layout == "xyz" else unpack_zyx
+        out = {name: get(public_view(self._cur[_INDEX[name]], ny), nx) for name in _NAMES}
+        age = np.zeros(out["cld"].shape, np.uint16)
         if self.t_ext > 0:
             age[out["cld"]] = self.t_ext
             for k in range(self.t_ext):
-                age[unpack(public_view(self._ring[(self._head + k) % self.t_ext], ny), nx)] = k
+                age[get(public_view(self._ring[(self._head + k) % self.t_ext], ny), nx)] = k
         out["age"] = age
         return out
 

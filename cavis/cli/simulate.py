@@ -1,19 +1,21 @@
-"""``cavis simulate``: run the cloud automaton and save its state."""
+"""``cavis simulate``: run the cloud automaton and save its state, or its run as a netCDF file."""
 
 from __future__ import annotations
 
 import argparse
 import os
+import shlex
 from pathlib import Path
 
 from ..atomic import check_output_file
 from ..automaton.rules import BOUNDARIES
 from ..errors import CavisError
-from ..limits import check_steps, check_t_ext
+from ..limits import check_seed, check_steps, check_t_ext
 from ..scene import default_scene, load_scene
 
 DESCRIPTION = """\
-Run the cloud automaton N steps and save the final state.
+Run the cloud automaton N steps and save the final state (OUT.npz) or the
+run (RUN.nc).
 
   cavis simulate --init STATE.npz --steps N [--t-ext T] [--boundary B] --out OUT.npz
       start from a saved state; without --scene every probability is 0 and
@@ -21,6 +23,9 @@ Run the cloud automaton N steps and save the final state.
   cavis simulate --scene SCENE.toml --steps N --out OUT.npz [--save-every K]
       the scene gives shape, T_ext, boundary, seed and the control points
       (neither --init nor --scene: the built-in paper scene, 80 x 80 x 10)
+  cavis simulate --scene SCENE.toml --steps N --out RUN.nc [--save-every K]
+      a run file: the states of steps 0, K, 2K, ... and N (without
+      --save-every: 0 and N), written step by step
 
 --t-ext, --boundary and --seed override the scene's values. With both --init
 and --scene the state's shape must be the scene's.
@@ -29,12 +34,19 @@ State files (--init, --out): one .npz with boolean arrays hum, act, cld, ext
 of one shape (nx, ny, nz) and optionally an integer array age (0 where
 absent); the output always holds age (uint16).
 
-Series file (--save-every K): the states at steps 0, K, 2K, ... <= N in one
-compressed .npz (default: OUT with the suffix .series.npz): "format"
-("cavis-series-1"), "shape" (nx, ny, nz), "steps" (m,), hum/act/cld/ext as
-packed uint64 bit-planes (m, nz, ny, ceil(nx/64)) (cell x is bit x % 64 of
-word x // 64), "age" as packed bit-planes (m, nb, nz, ny, ceil(nx/64)) of its
-binary digits. Read it with cavis.automaton.load_series.
+Run file (--out RUN.nc): a netCDF-4 file (CF conventions) with variables
+hum, act, cld, ext (uint8 0/1) and age (uint16) on dimensions (step, z, y, x),
+coordinates step, time (seconds: step / animation.steps_per_second) and x, y,
+z (world units: origin + spacing * index), and the effective scene (TOML) in
+its attribute "scene": one scene and seed give the same file. Read it with
+cavis.open_run or xarray.open_dataset; its step 0 is --init's state if given.
+
+Series file (.npz --out, --save-every K): the states at steps 0, K, 2K, ...
+<= N in one compressed .npz (default: OUT with the suffix .series.npz):
+"format" ("cavis-series-1"), "shape" (nx, ny, nz), "steps" (m,),
+hum/act/cld/ext as packed uint64 bit-planes (m, nz, ny, ceil(nx/64)) (cell x
+is bit x % 64 of word x // 64), "age" as packed bit-planes (m, nb, nz, ny,
+ceil(nx/64)) of its binary digits. Read it with cavis.automaton.load_series.
 
 Bad input is reported in one line with exit code 2, before anything is
 written; files are written atomically.
@@ -56,9 +68,11 @@ def add_parser(sub):
     p.add_argument("--t-ext", metavar="T", help="cloud lifetime T_ext (>= 0)")
     p.add_argument("--boundary", metavar="B", help=f"boundary: {' or '.join(BOUNDARIES)}")
     p.add_argument("--seed", metavar="SEED", help="random seed (integer)")
-    p.add_argument("--out", metavar="OUT.npz", help="where to write the final state, required")
+    p.add_argument("--out", metavar="OUT.npz|RUN.nc",
+                   help="where to write the final state (.npz) or the run (.nc), required")
     p.add_argument("--save-every", metavar="K", help="also keep the state of every K-th step (K >= 1)")
-    p.add_argument("--series", metavar="SERIES.npz", help="series file of --save-every (default: OUT.series.npz)")
+    p.add_argument("--series", metavar="SERIES.npz",
+                   help="series file of --save-every with an .npz --out (default: OUT.series.npz)")
     p.set_defaults(func=run)
 
 
@@ -107,6 +121,16 @@ def _check_memory(shape, t_ext, *, snapshots, loading, controls):
         )
 
 
+def _command_line(args):
+    """The command line of ``args`` (the options given, in a fixed order), for the run's ``history``."""
+    words = ["cavis", "simulate"]
+    for name in ("init", "scene", "steps", "t_ext", "boundary", "seed", "save_every", "out"):
+        value = getattr(args, name, None)
+        if value is not None:
+            words += ["--" + name.replace("_", "-"), str(value)]
+    return shlex.join(words)
+
+
 def run(args):
     """Run ``cavis simulate``; return the exit code."""
     from ..automaton import CloudAutomaton
@@ -115,17 +139,21 @@ def run(args):
     if args.steps is None:
         raise CavisError("--steps N is required")
     if args.out is None:
-        raise CavisError("--out OUT.npz is required")
+        raise CavisError("--out OUT.npz (or RUN.nc) is required")
     steps = check_steps(_integer(args.steps, "--steps", 0), "--steps")
     t_ext = None if args.t_ext is None else _integer(args.t_ext, "--t-ext", 0)
-    seed = None if args.seed is None else _integer(args.seed, "--seed", 0)
+    seed = None if args.seed is None else check_seed(_integer(args.seed, "--seed", 0), "--seed")
     every = None if args.save_every is None else _integer(args.save_every, "--save-every", 1)
     if args.boundary is not None and args.boundary not in BOUNDARIES:
         raise CavisError(f"unknown boundary {args.boundary!r} (known: {', '.join(BOUNDARIES)})")
     out = Path(args.out)
-    check_output_file(out, suffixes=(".npz",), what="--out")
+    check_output_file(out, suffixes=(".npz", ".nc"), what="--out")
+    as_run = out.suffix.lower() == ".nc"
     series = None
-    if every is not None:
+    if as_run:
+        if args.series:
+            raise CavisError("--series is for an .npz --out; a .nc run file holds every saved step itself")
+    elif every is not None:
         series = Path(args.series) if args.series else out.with_name(out.name.removesuffix(".npz") + ".series.npz")
         check_output_file(series, suffixes=(".npz",), what="--series")
         if series.resolve() == out.resolve():
@@ -147,7 +175,7 @@ def run(args):
     _check_memory(
         shape,
         effective_t_ext,
-        snapshots=0 if every is None else steps // every + 1,
+        snapshots=0 if every is None or as_run else steps // every + 1,  # a run file is written step by step
         loading=bool(args.init),
         controls=bool(scene and scene.seeding.control),
     )
@@ -155,21 +183,29 @@ def run(args):
     ca = CloudAutomaton(shape, t_ext=t_ext, boundary=args.boundary, seed=seed, scene=scene)
     if args.init:
         ca.set_state(**load_state(args.init))
-    kept_steps, kept = [], []
-    for t in range(steps + 1):
-        if t:
-            ca.step()
-        if every is not None and t % every == 0:
-            kept_steps.append(t)
-            kept.append(pack_state(ca.state()))
-    state = ca.state()
-    if series is not None:
-        save_packed_series(series, shape, kept_steps, kept)
-    save_state(out, state)
+    if as_run:
+        from ..run import SEEDED, saved_steps, write_run
+
+        initial = f"the state file {args.init!r}" if args.init else SEEDED
+        state = write_run(out, ca, steps, every=every, history=_command_line(args), initial_state=initial)
+        wrote = f"wrote {len(saved_steps(0, steps, every))} states to {out}"
+        state = {name: value.transpose(2, 1, 0) for name, value in state.items()}  # (nx, ny, nz)
+    else:
+        kept_steps, kept = [], []
+        for t in range(steps + 1):
+            if t:
+                ca.step()
+            if every is not None and t % every == 0:
+                kept_steps.append(t)
+                kept.append(pack_state(ca.state()))
+        state = ca.state()
+        if series is not None:
+            save_packed_series(series, shape, kept_steps, kept)
+        save_state(out, state)
+        wrote = f"wrote {out}" + (f" and {len(kept)} states to {series}" if series is not None else "")
     cover = float(state["cld"].any(axis=2).mean())
     print(
         f"cavis simulate: {steps} steps of {'x'.join(map(str, shape))} (T_ext {ca.t_ext}, {ca.boundary}): "
-        f"{int(state['cld'].sum())} cloud cells, cloud cover {100 * cover:.1f} %; wrote {out}"
-        + (f" and {len(kept)} states to {series}" if series is not None else "")
+        f"{int(state['cld'].sum())} cloud cells, cloud cover {100 * cover:.1f} %; {wrote}"
     )
     return 0

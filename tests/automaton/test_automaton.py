@@ -81,3 +81,22 @@ def test_example_scene_has_moving_points_and_makes_clouds():
     ca = CloudAutomaton(scene=scene)
     ca.step(25)
     assert 0.02 < ca.state()["cld"].any(axis=2).mean() < 0.6
+
+
+def test_the_effective_scene_and_seed():
+    scene = default_scene()
+    assert CloudAutomaton(scene=scene).scene == scene  # nothing overridden: the scene itself
+    other = CloudAutomaton(scene=scene, shape=(10, 12, 4), t_ext=1, seed=9)
+    lat = other.scene.lattice
+    assert (lat.shape, lat.t_ext, lat.boundary, lat.origin) == ((10, 12, 4), 1, "periodic-xy", scene.lattice.origin)
+    assert other.scene.seeding.seed == other.seed == 9 and other.scene.seeding.control == scene.seeding.control
+    plain = CloudAutomaton((5, 6, 7))
+    assert isinstance(plain.seed, int) and 0 <= plain.seed < 2**63
+    assert plain.scene.seeding.control == () and plain.scene.seeding.background == (0.0, 0.0, 0.0)
+    assert CloudAutomaton((5, 6, 7)).seed != plain.seed  # fresh entropy each time
+
+
+@pytest.mark.parametrize("seed", [-1, 2**63, 1.5, "7"])
+def test_bad_seeds(seed):
+    with pytest.raises(CavisError, match="seed: must be in"):
+        CloudAutomaton((4, 4, 4), seed=seed)

@@ -1,0 +1,27 @@
+"""Runs of the automaton as self-describing netCDF-4 files.
+
+A run holds the saved states of one automaton run with their steps, times,
+world coordinates and the effective scene, as an :class:`xarray.Dataset`
+(layout and attribute names: :mod:`cavis.run.schema`).
+
+- :func:`write_run` runs an automaton and writes its states;
+  :class:`RunWriter` writes states one by one (:mod:`cavis.run.writer`).
+- :func:`open_run` opens a run file, lazily, or an old ``.npz`` state or
+  series as the same Dataset; :func:`state_at` gives one saved state as
+  :meth:`CloudAutomaton.state` does and :func:`scene_of` the scene
+  (:mod:`cavis.run.reader`).
+
+Examples
+--------
+>>> import cavis
+>>> from cavis.run import open_run, state_at, write_run
+>>> ca = cavis.CloudAutomaton(scene=cavis.default_scene())   # doctest: +SKIP
+>>> write_run("run.nc", ca, 40, every=10)                     # doctest: +SKIP
+>>> with open_run("run.nc") as ds:                            # doctest: +SKIP
+...     cloud = state_at(ds, 30)["cld"]
+"""
+
+from .reader import open_run, scene_of, state_at
+from .writer import SEEDED, RunWriter, saved_steps, write_run
+
+__all__ = ["open_run", "RunWriter", "write_run", "saved_steps", "state_at", "scene_of", "SEEDED"]

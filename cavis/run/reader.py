@@ -1,0 +1,307 @@
+"""Open runs: netCDF-4 run files, and the old ``.npz`` states and series as the same Dataset.
+
+:func:`open_run` checks that a file is a cavis run (its variables,
+dimensions, coordinates and scene) and refuses anything else in one line;
+:func:`state_at` and :func:`scene_of` read one saved state and the scene
+back in the automaton's terms.
+"""
+
+from __future__ import annotations
+
+import zipfile
+
+import numpy as np
+
+from ..automaton.io import BITS, load_series, load_state
+from ..errors import CavisError
+from ..limits import check_input_file
+from ..scene import scene_from_toml
+from . import schema
+
+_HDF5 = b"\x89HDF\r\n\x1a\n"
+#: where an HDF5 file may start its superblock (after a user block)
+_HDF5_OFFSETS = (0, 512, 1024, 2048)
+_ZIP = b"PK\x03\x04"
+_NETCDF3 = b"CDF"
+
+
+def _one_line(exc, limit=300):
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _kind(path):
+    """``"hdf5"``, ``"npz"``, ``"netcdf3"`` or None, from the first bytes of ``path``."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(max(_HDF5_OFFSETS) + len(_HDF5))
+    except OSError as exc:
+        raise CavisError(f"cannot read run {str(path)!r}: {exc.strerror or _one_line(exc)}") from None
+    if any(head[i : i + len(_HDF5)] == _HDF5 for i in _HDF5_OFFSETS):
+        return "hdf5"
+    if head.startswith(_ZIP):
+        return "npz"
+    if head.startswith(_NETCDF3):
+        return "netcdf3"
+    return None
+
+
+# --------------------------------------------------------------------------
+# the layout
+# --------------------------------------------------------------------------
+def _check_layout(ds, where):
+    """Refuse, in one line, a Dataset that is not a cavis run; return its scene (None for an assumed geometry)."""
+    for name, (dtype, _) in schema.VARIABLES.items():
+        if name not in ds.data_vars:
+            raise CavisError(f"{where} is not a cavis run: no variable {name!r}")
+        var = ds[name]
+        if var.dims != schema.DIMS:
+            raise CavisError(f"{where}: variable {name!r} has dimensions {var.dims}, expected {schema.DIMS}")
+        if var.dtype != dtype:
+            raise CavisError(f"{where}: variable {name!r} is {var.dtype}, expected {np.dtype(dtype)}")
+    for name, (dims, dtype, _) in schema.COORDS.items():
+        if name not in ds.coords:
+            raise CavisError(f"{where} is not a cavis run: no coordinate {name!r}")
+        var = ds[name]
+        if var.dims != dims:
+            raise CavisError(f"{where}: coordinate {name!r} has dimensions {var.dims}, expected {dims}")
+        if var.dtype.kind != np.dtype(dtype).kind:
+            raise CavisError(f"{where}: coordinate {name!r} is {var.dtype}, expected {np.dtype(dtype)}")
+    fmt = ds.attrs.get("cavis_format")
+    if fmt != schema.FORMAT:
+        raise CavisError(
+            f"{where}: attribute 'cavis_format' is {fmt!r}, expected {schema.FORMAT!r}"
+            if fmt is not None else f"{where} is not a cavis run: no attribute 'cavis_format'"
+        )
+    steps = ds["step"].values
+    if not len(steps):
+        raise CavisError(f"{where} holds no states")
+    down = np.flatnonzero(steps[1:] <= steps[:-1])
+    if len(down):
+        raise CavisError(f"{where}: steps must increase, got {steps[down[0] + 1]} after {steps[down[0]]}")
+    if ds.attrs.get("geometry") == schema.GEOMETRY_ASSUMED and "scene" not in ds.attrs:
+        return None
+    scene = scene_of(ds, where=where)
+    lat = scene.lattice
+    sizes = tuple(ds.sizes[name] for name in ("x", "y", "z"))
+    if sizes != tuple(lat.shape):
+        raise CavisError(f"{where}: its states are {'x'.join(map(str, sizes))} cells (x, y, z), "
+                         f"the scene's lattice.shape is {list(lat.shape)}")
+    for name in schema.AXES:
+        if not np.allclose(ds[name].values, schema.axis_values(lat, name), rtol=1e-12, atol=0):
+            raise CavisError(f"{where}: coordinate {name!r} is not origin + spacing * index of the scene's lattice")
+    if not np.allclose(ds["time"].values, schema.times(steps, scene), rtol=1e-12, atol=0):
+        raise CavisError(f"{where}: coordinate 'time' is not step / animation.steps_per_second of the scene")
+    return scene
+
+
+def scene_of(ds, *, where="run"):
+    """The scene of a run, parsed from its ``scene`` attribute.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        As :func:`open_run` returns.
+
+    Returns
+    -------
+    cavis.scene.Scene
+
+    Raises
+    ------
+    CavisError
+        The run has no scene (an ``.npz`` opened without ``scene=``) or one
+        that does not parse.
+    """
+    text = ds.attrs.get("scene")
+    if text is None:
+        if ds.attrs.get("geometry") == schema.GEOMETRY_ASSUMED:
+            raise CavisError(f"{where} has no scene: an .npz opened without scene= (its geometry is assumed)")
+        raise CavisError(f"{where} is not a cavis run: no attribute 'scene'")
+    return scene_from_toml(text, where=f"{where}: attribute 'scene'")
+
+
+# --------------------------------------------------------------------------
+# netCDF-4
+# --------------------------------------------------------------------------
+def _open_netcdf(path, where, chunks):
+    import xarray as xr
+
+    try:
+        ds = xr.open_dataset(path, engine="h5netcdf", chunks=chunks, decode_timedelta=False)
+    except Exception as exc:  # h5py, h5netcdf and xarray raise OSError, ValueError, KeyError, TypeError ...
+        raise CavisError(f"{where} cannot be read as netCDF-4: {_one_line(exc)}") from None
+    try:
+        _check_layout(ds, where)
+    except BaseException:
+        ds.close()
+        raise
+    return ds
+
+
+def check_file(path, *, what=None):
+    """Refuse, in one line, a netCDF-4 file that is not a cavis run (its layout and scene; no data read)."""
+    where = what or f"run {str(path)!r}"
+    _open_netcdf(path, where, None).close()
+
+
+# --------------------------------------------------------------------------
+# .npz
+# --------------------------------------------------------------------------
+def _npz_states(path):
+    """(steps, states) of an .npz series or state file (a state is step 0)."""
+    try:
+        with zipfile.ZipFile(path) as zf:
+            series = "format.npy" in zf.namelist()
+    except (zipfile.BadZipFile, OSError, EOFError, ValueError):
+        series = False  # load_state reports the damage in its words
+    if series:
+        return load_series(path)
+    return np.zeros(1, np.int64), [load_state(path)]
+
+
+def _from_npz(path, where, scene):
+    import xarray as xr
+
+    steps, states = _npz_states(path)
+    shape = states[0]["hum"].shape
+    if scene is not None:
+        if tuple(scene.lattice.shape) != shape:
+            raise CavisError(f"{where} has states of shape {shape}, the scene's lattice.shape is "
+                             f"{list(scene.lattice.shape)}")
+        geometry, assumed = scene, False
+    else:
+        geometry, assumed = schema.assumed_scene(shape), True
+    steps = np.asarray(steps, np.int64)
+    gaps = np.diff(steps)
+    # K of steps 0, K, 2K, ... (and a shorter last gap, as saved_steps makes): else none
+    every = int(gaps[0]) if len(gaps) and (gaps[:-1] == gaps[0]).all() and gaps[-1] <= gaps[0] else None
+    data = {}
+    for name, (dtype, attrs) in schema.VARIABLES.items():
+        stack = np.stack([s[name].transpose(2, 1, 0) for s in states])
+        data[name] = (schema.DIMS, stack.astype(dtype), dict(attrs))
+    coords = {}
+    for name, (dims, dtype, attrs) in schema.COORDS.items():
+        if name == "step":
+            values = steps
+        elif name == "time":
+            values = schema.times(steps, geometry)
+        else:
+            values = schema.axis_values(geometry.lattice, name)
+        coords[name] = (dims, np.asarray(values, dtype), dict(attrs))
+    attrs = schema.global_attrs(geometry, save_every=every, initial_state=None, assumed=assumed)
+    ds = xr.Dataset(data, coords=coords, attrs=attrs)
+    ds = ds.transpose(*schema.DIMS)
+    for name in schema.VARIABLES:
+        ds[name].encoding.update(chunksizes=schema.chunk_shape(shape), zlib=True,
+                                 complevel=schema.COMPRESSION_LEVEL, shuffle=True)
+    return ds
+
+
+# --------------------------------------------------------------------------
+def open_run(path, *, chunks=None, scene=None):
+    """Open a run as an :class:`xarray.Dataset` (layout: :mod:`cavis.run.schema`).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A netCDF-4 run file (``cavis simulate --out RUN.nc``), or an old
+        ``.npz``: a series (``--save-every``) or one state (step 0).
+    chunks : dict or str, optional
+        Passed to :func:`xarray.open_dataset` (``{"step": 1}``: dask arrays,
+        one saved step a chunk). Without it a run file is read lazily, each
+        array when it is used; an ``.npz`` is read whole.
+    scene : cavis.scene.Scene, optional
+        The geometry (spacing, origin, steps per second) and scene of an
+        ``.npz``, which stores none; without it spacing 1 and origin 0 are
+        assumed and the attribute ``geometry`` says so. A run file carries
+        its own scene: ``scene`` is not used for it.
+
+    Returns
+    -------
+    xarray.Dataset
+        Close it (or use it in ``with``) to release a run file.
+
+    Raises
+    ------
+    CavisError
+        A missing file, not a regular file, neither HDF5 (netCDF-4) nor
+        ``.npz``, damaged or truncated, not a cavis run (a variable,
+        dimension, coordinate or attribute missing or of another kind), a
+        scene that does not parse or does not fit the states.
+    """
+    where = f"run {str(path)!r}"
+    check_input_file(path, "run")
+    if isinstance(chunks, dict):
+        odd = sorted(set(chunks) - set(schema.DIMS))
+        if odd:
+            raise CavisError(f"chunks: unknown dimension {odd[0]!r} (a run has {', '.join(schema.DIMS)})")
+    kind = _kind(path)
+    if kind == "hdf5":
+        return _open_netcdf(path, where, chunks)
+    if kind == "npz":
+        ds = _from_npz(path, where, scene)
+        return ds if chunks is None else ds.chunk(chunks)
+    if kind == "netcdf3":
+        raise CavisError(f"{where} is a netCDF-3 file; a cavis run is netCDF-4 (HDF5)")
+    raise CavisError(f"{where} is neither a netCDF-4 run file nor an .npz state or series")
+
+
+def _saved(steps):
+    """The saved steps, in a few words (``0 to 100 every 10``, ``0, 5, 10 and 12``)."""
+    steps = [int(s) for s in steps]
+    if len(steps) == 1:
+        return f"only step {steps[0]}"
+    gaps = set(np.diff(steps).tolist())
+    if len(gaps) == 1:
+        return f"steps {steps[0]} to {steps[-1]} every {gaps.pop()}"
+    if len(steps) <= 8:
+        return "steps " + ", ".join(map(str, steps[:-1])) + f" and {steps[-1]}"
+    return f"{len(steps)} steps from {steps[0]} to {steps[-1]}"
+
+
+def state_at(ds, step=None, *, index=None):
+    """One saved state of a run, in the automaton's layout.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        As :func:`open_run` returns.
+    step : int, optional
+        The automaton step (one that was saved).
+    index : int, optional
+        Or its position among the saved steps (negative from the end).
+        Neither: the last saved state.
+
+    Returns
+    -------
+    dict
+        Bool ``hum, act, cld, ext`` and uint16 ``age``, shaped (nx, ny, nz)
+        (as :meth:`CloudAutomaton.state` returns).
+
+    Raises
+    ------
+    CavisError
+        Both ``step`` and ``index``, a step that was not saved (the message
+        lists those that were), an index out of range.
+    """
+    steps = ds["step"].values
+    m = len(steps)
+    if step is not None and index is not None:
+        raise CavisError("state_at: give step or index, not both")
+    if step is not None:
+        found = np.flatnonzero(steps == step)
+        if isinstance(step, bool) or not isinstance(step, (int, np.integer)) or not len(found):
+            raise CavisError(f"step {step!r} was not saved (saved: {_saved(steps)})")
+        i = int(found[0])
+    else:
+        i = m - 1 if index is None else index
+        if isinstance(i, bool) or not isinstance(i, (int, np.integer)) or not -m <= i < m:
+            raise CavisError(f"index {index!r} is out of range: {m} states saved ({_saved(steps)})")
+        i = int(i) % m
+    out = {}
+    for name in schema.VARIABLES:
+        zyx = np.asarray(ds[name][i].values)
+        xyz = np.ascontiguousarray(zyx.transpose(2, 1, 0))
+        out[name] = xyz != 0 if name in BITS else xyz.astype(np.uint16, copy=False)
+    return out

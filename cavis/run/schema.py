@@ -1,0 +1,148 @@
+"""The run file's layout: every variable, dimension, coordinate and attribute name, in one place.
+
+A run is an :class:`xarray.Dataset` (stored as netCDF-4 through h5netcdf,
+CF-style attributes) with dimensions ``step, z, y, x``:
+
+data variables (``step, z, y, x``, one saved step per chunk, zlib)
+    ``hum, act, cld, ext`` (uint8 0/1 flags) and ``age`` (uint16: steps in a
+    row with ``cld`` set, held at T_ext). The automaton's states are shaped
+    (nx, ny, nz): each is stored transposed, (z, y, x).
+coordinates
+    ``step`` (int64, the automaton step of each saved state), ``time``
+    (float64 seconds on ``step``: step / ``animation.steps_per_second``),
+    ``x, y, z`` (float64 world positions of the lattice points,
+    ``origin + spacing * index``, where the metaballs sit).
+global attributes
+    :data:`GLOBAL_ATTRS`, among them ``scene`` (the full effective scene as
+    TOML) and ``cavis_format`` (:data:`FORMAT`).
+
+Nothing in a run depends on when or where it was written (only ``history``
+on the command line that wrote it): one scene and seed give equal files.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..automaton.io import BITS
+from ..scene import Scene, scene_to_toml
+
+#: value of the ``cavis_format`` attribute of this layout
+FORMAT = "cavis-run-1"
+#: dimensions of every data variable, in order
+DIMS = ("step", "z", "y", "x")
+#: the lattice axes of :data:`DIMS`, each with the index of its size in (nx, ny, nz)
+AXES = {"x": 0, "y": 1, "z": 2}
+#: CF conventions followed
+CONVENTIONS = "CF-1.11"
+#: zlib level of the data variables (measured in :mod:`cavis.run.writer`: level 1 writes
+#: fastest; 4 and 6 save 28 and 34 % of the size for 1.4 and 2.4 times the time)
+COMPRESSION_LEVEL = 1
+
+_FLAGS = np.array([0, 1], np.uint8)
+
+#: data variable -> (dtype, attributes)
+VARIABLES = {
+    "hum": (np.uint8, {"long_name": "water vapor (hum)", "flag_values": _FLAGS, "flag_meanings": "dry humid"}),
+    "act": (np.uint8, {"long_name": "phase transition about to happen (act)", "flag_values": _FLAGS,
+                       "flag_meanings": "inactive active"}),
+    "cld": (np.uint8, {"long_name": "cloud (cld)", "flag_values": _FLAGS, "flag_meanings": "clear cloud"}),
+    "ext": (np.uint8, {"long_name": "cloud about to vanish (ext)", "flag_values": _FLAGS,
+                       "flag_meanings": "lasting vanishing"}),
+    "age": (np.uint16, {"long_name": "cloud age: steps in a row with cld set, held at T_ext", "units": "1"}),
+}
+assert tuple(VARIABLES)[:4] == BITS
+
+#: coordinate -> (dimensions, dtype, attributes)
+COORDS = {
+    "step": (("step",), np.int64, {"long_name": "automaton step"}),
+    "time": (("step",), np.float64, {"long_name": "animation time (step / steps_per_second)", "units": "s"}),
+    "z": (("z",), np.float64, {"long_name": "z: height, world units (origin + spacing * k)", "axis": "Z",
+                               "positive": "up"}),
+    "y": (("y",), np.float64, {"long_name": "y, world units (origin + spacing * j)", "axis": "Y"}),
+    "x": (("x",), np.float64, {"long_name": "x, world units (origin + spacing * i)", "axis": "X"}),
+}
+#: the data variables name their non-index coordinate (CF ``coordinates`` attribute)
+AUX_COORDS = "time"
+
+#: ``geometry`` attribute: where x, y, z and time come from
+GEOMETRY_STORED = "from the scene"
+GEOMETRY_ASSUMED = "assumed: not stored in the .npz (spacing 1, origin 0, the default steps_per_second)"
+
+#: every global attribute, in the order written; those of ``SCENE_ATTRS`` only where the scene is known
+GLOBAL_ATTRS = ("Conventions", "title", "source", "cavis_version", "cavis_format", "history", "geometry",
+                "initial_state", "seed", "t_ext", "boundary", "spacing", "origin", "save_every",
+                "steps_per_second", "metaball_radius", "scene")
+#: global attributes that an .npz opened without a scene lacks
+SCENE_ATTRS = ("seed", "t_ext", "boundary", "scene")
+TITLE = "cavis cloud automaton run"
+
+
+def chunk_shape(shape):
+    """Chunks of a data variable of a lattice (nx, ny, nz): one saved step each."""
+    nx, ny, nz = shape
+    return (1, nz, ny, nx)
+
+
+def axis_values(lattice, name):
+    """World positions of the lattice points along axis ``name`` (``origin + spacing * index``)."""
+    i = AXES[name]
+    return lattice.origin[i] + lattice.spacing * np.arange(lattice.shape[i], dtype=np.float64)
+
+
+def times(steps, scene):
+    """Seconds of animation of ``steps``: step / ``animation.steps_per_second``."""
+    return np.asarray(steps, np.float64) / scene.animation.steps_per_second
+
+
+def global_attrs(scene, *, save_every=None, history=None, initial_state=None, assumed=False):
+    """The global attributes of a run of ``scene``, in :data:`GLOBAL_ATTRS` order.
+
+    Parameters
+    ----------
+    scene : cavis.scene.Scene
+        The effective scene.
+    save_every : int, optional
+        K of a run that saved every K-th step (left out where None).
+    history : str, optional
+        The command line that wrote the file.
+    initial_state : str, optional
+        Where step 0 came from (``"seeded from the scene"``, a state file).
+    assumed : bool
+        The scene is a stand-in for geometry that was not stored (an .npz
+        opened without a scene): :data:`SCENE_ATTRS` are left out.
+    """
+    from .. import __version__
+
+    lat = scene.lattice
+    attrs = {
+        "Conventions": CONVENTIONS,
+        "title": TITLE,
+        "source": f"cavis {__version__}",
+        "cavis_version": __version__,
+        "cavis_format": FORMAT,
+        "history": history,
+        "geometry": GEOMETRY_ASSUMED if assumed else GEOMETRY_STORED,
+        "initial_state": initial_state,
+        "seed": np.int64(scene.seeding.seed) if scene.seeding.seed is not None else None,
+        "t_ext": np.int64(lat.t_ext),
+        "boundary": lat.boundary,
+        "spacing": np.float64(lat.spacing),
+        "origin": np.asarray(lat.origin, np.float64),
+        "save_every": None if save_every is None else np.int64(save_every),
+        "steps_per_second": np.float64(scene.animation.steps_per_second),
+        "metaball_radius": np.float64(scene.metaball.radius),
+        "scene": scene_to_toml(scene),
+    }
+    if assumed:
+        for name in SCENE_ATTRS:
+            attrs[name] = None
+    assert tuple(attrs) == GLOBAL_ATTRS
+    return {name: value for name, value in attrs.items() if value is not None}
+
+
+def assumed_scene(shape):
+    """The stand-in scene of a lattice whose geometry was not stored: the defaults, this shape."""
+    from ..scene import Lattice
+
+    return Scene(lattice=Lattice(shape=tuple(int(s) for s in shape)))
