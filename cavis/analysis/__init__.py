@@ -1,10 +1,12 @@
 """Analysis of the automaton's dynamics: PyVista views and cloud statistics.
 
 Data functions return PyVista objects (:func:`to_pyvista`, :func:`isosurface`,
-:func:`cloud_voxels`) or dicts of NumPy arrays (:func:`statistics`); view
-functions (:func:`view`, :func:`montage`, :func:`animate`, the plots) draw
-offscreen and write PNG. Modules are named apart from the functions they
-export, so importing one never hides a public function. Statistics need only NumPy and SciPy;
+:func:`cloud_voxels`) or pandas DataFrames (:func:`statistics`,
+:func:`run_statistics`), taking the lattice's geometry from their source (a
+run, an automaton: :mod:`cavis.analysis.sources`); view functions draw into
+a given PyVista plotter or matplotlib Axes, or a new offscreen one, and
+return it (``out=`` also writes a PNG). Modules are named apart from the functions they
+export, so importing one never hides a public function. Statistics need no OpenGL;
 the PyVista parts are imported on first use, so ``import cavis.analysis``
 needs no OpenGL.
 """
@@ -20,21 +22,30 @@ _LAZY = {
     "density_image": "convert",
     "slice_colors": "slices",
     "cloud_voxels": "slices",
+    "add_slice": "slices",
+    "add_voxels": "slices",
+    "lattice_bounds": "slices",
+    "add_isosurface": "surfaces",
     "isosurface": "surfaces",
     "view": "panels",
     "build_view": "panels",
     "montage": "series",
     "animate": "series",
     "statistics": "stats",
-    "series_statistics": "stats",
-    "frame_statistics": "stats",
-    "plane_statistics": "stats",
-    "cloud_sizes": "stats",
-    "label_clouds": "stats",
+    "run_statistics": "stats",
+    "RunStatistics": "stats",
     "size_distribution": "stats",
-    "write_csv": "stats",
+    "cloud_sizes": "components",
+    "label_clouds": "components",
+    "combine": "compare",
+    "summarize": "compare",
+    "group_runs": "compare",
+    "write_table": "files",
+    "write_vti": "files",
     "plot_timeseries": "plots",
     "plot_size_distribution": "plots",
+    "plot_lifetimes": "plots",
+    "plot_comparison": "plots",
 }
 
 __all__ = sorted(_LAZY)

@@ -85,3 +85,39 @@ def write_vti(image, path):
         if not same:
             raise CavisFailure(f"writing {str(path)!r} failed: the file does not read back "
                                f"({_first_line(read_errors)})")
+
+
+#: table formats by suffix; Parquet needs pyarrow (an optional extra)
+TABLE_SUFFIXES = (".csv", ".parquet")
+
+
+def parquet_available():
+    """Whether pandas can write Parquet here (pyarrow is installed)."""
+    import importlib.util
+
+    return importlib.util.find_spec("pyarrow") is not None
+
+
+def write_table(table, path):
+    """Write a DataFrame as CSV or Parquet (by the suffix of ``path``), atomically.
+
+    A named index (``step``, ``track``) is written as the first column; a
+    plain range index is left out.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+    path : str or os.PathLike
+        ``.csv`` or ``.parquet``.
+    """
+    import os
+
+    suffix = os.path.splitext(os.fspath(path))[1].lower()
+    if suffix not in TABLE_SUFFIXES:
+        raise ValueError(f"table suffix must be one of {', '.join(TABLE_SUFFIXES)}, got {suffix!r}")
+    keep_index = any(name is not None for name in table.index.names)
+    with atomic_path(path) as tmp:
+        if suffix == ".csv":
+            table.to_csv(tmp, index=keep_index)
+        else:
+            table.to_parquet(tmp, index=keep_index)

@@ -1,7 +1,9 @@
-"""Matplotlib plots of cloud statistics, written as PNG.
+"""Matplotlib plots of cloud statistics.
 
-Figures are drawn on the Agg canvas directly (no pyplot, no global backend
-switch), so they work without a display and beside any other matplotlib use.
+Each function draws on the Axes it is given (``ax=``), or on a new Figure
+on the Agg canvas (no pyplot, no global backend switch, so it works without
+a display and beside any other matplotlib use), and returns what it drew on;
+``out=`` also writes that figure as PNG, atomically.
 """
 
 from __future__ import annotations
@@ -9,81 +11,159 @@ from __future__ import annotations
 import numpy as np
 
 from ..atomic import atomic_path
+from ..errors import CavisError
 from . import palette
 from .stats import size_distribution
 
+#: the panels of :func:`plot_timeseries`: name -> (title, y label, columns)
+PANELS = {
+    "cells": ("cells with each bit set", "cells", palette.STATES),
+    "cover": ("cover and volume", "fraction", ("cover", "volume_fraction")),
+    "tops": ("cloud-top height", "z (world units)", ("top_mean", "top_max")),
+    "clouds": ("connected clouds (6-connected)", "count", ("n_clouds", "n_specks")),
+    "sizes": ("cloud size", "cells", ("size_mean", "size_max")),
+    "metaballs": ("metaballs and mean q", "metaballs (q > 0)", ("n_metaballs", "mean_q")),
+}
 
-def _figure(width, height):
+#: legend label of each plotted column
+LABELS = {
+    **{name: name for name in palette.STATES},
+    "cover": "cloud cover (columns)",
+    "volume_fraction": "volume fraction",
+    "top_mean": "mean",
+    "top_max": "max",
+    "n_clouds": "clouds",
+    "n_specks": "specks",
+    "size_mean": "mean",
+    "size_max": "largest",
+    "n_metaballs": "metaballs",
+    "mean_q": "mean q",
+}
+
+
+def new_figure(width=6.0, height=4.5):
+    """A Figure on the Agg canvas (no pyplot)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(width, height), dpi=100, layout="tight")
+    fig = Figure(figsize=(width, height), dpi=100, layout="tight")  # constrained: twice the time
     FigureCanvasAgg(fig)
     return fig
 
 
-def _save(fig, out):
+def save_figure(fig, out):
+    """Write ``fig`` as PNG to ``out``, atomically."""
     with atomic_path(out) as tmp:
         fig.savefig(tmp, format="png")
 
 
 def _rgb(name):
-    return tuple(c / 255 for c in palette.COLOURS[name])
+    return tuple(c / 255 for c in palette.COLORS[name])
 
 
-def plot_timeseries(stats, out, *, title=None):
-    """Plot every per-step quantity against the step and write a PNG.
+def _color(column):
+    if column in palette.COLORS:
+        return _rgb(column)
+    return {"cover": "k", "top_max": "k", "size_max": "k", "n_clouds": "k", "n_metaballs": "k",
+            "mean_q": _rgb("act"), "n_specks": "0.55"}.get(column, _rgb("cld"))
 
-    Panels: cell counts of hum, act, cld, ext; cloud cover and volume
-    fraction; mean and maximum cloud-top height; number of clouds with their
-    mean and largest size; number of metaballs with their mean q.
+
+def _style(column):
+    return "--" if column in ("top_max", "size_max") else "-"
+
+
+def _time_axis(ax, table):
+    """A second x axis on top in simulated seconds (the ``time`` column is step / steps per second)."""
+    rate = table.attrs.get("steps_per_second")
+    if rate:
+        ax.secondary_xaxis("top", functions=(lambda s: s / rate, lambda t: t * rate)).set_xlabel("time (s)")
+
+
+def _ceiling(ax, table):
+    """Mark the lattice ceiling and the steps where cloud tops touch it."""
+    ceiling = table.attrs.get("ceiling")
+    if ceiling is not None:
+        ax.axhline(ceiling, color="0.5", lw=0.8, ls=":", label="lattice ceiling")
+    touching = np.asarray(table["at_ceiling"], bool)
+    if touching.any():
+        steps = np.asarray(table.index)
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], touching.astype(np.int8), [0]])))
+        for n, (a, b) in enumerate(zip(edges[::2], edges[1::2] - 1)):
+            ax.axvspan(steps[a], steps[b], color="tab:red", alpha=0.15, lw=0,
+                       label="tops at the ceiling" if n == 0 else None)
+
+
+def _panel(ax, table, name):
+    title, ylabel, columns = PANELS[name]
+    step = np.asarray(table.index)
+    if name == "metaballs":
+        ax.plot(step, table["n_metaballs"], color="k", label=LABELS["n_metaballs"])
+        twin = ax.twinx()
+        twin.plot(step, table["mean_q"], color=_rgb("act"), label=LABELS["mean_q"])
+        twin.set(ylabel="mean q", ylim=(0, 1.05))
+        ax.legend(handles=ax.lines + twin.lines, fontsize="small")
+    else:
+        for column in columns:
+            ax.plot(step, table[column], color=_color(column), ls=_style(column), label=LABELS[column])
+        if name == "tops":
+            _ceiling(ax, table)
+        if name == "sizes" and np.nanmax(table["size_max"], initial=0) > 0:
+            ax.set_yscale("log")
+        if name == "cover":
+            ax.set_ylim(0, max(1e-3, 1.05 * np.nanmax(table["cover"], initial=0)))
+        ax.legend(fontsize="small")
+    ax.set(title=title, ylabel=ylabel, xlabel="step")
+
+
+def plot_timeseries(table, panels=tuple(PANELS), *, ax=None, title=None, out=None):
+    """Plot the per-step quantities against the step.
 
     Parameters
     ----------
-    stats : dict of numpy.ndarray
-        From :func:`cavis.analysis.statistics`.
-    out : str or os.PathLike
-        PNG to write.
+    table : pandas.DataFrame
+        From :func:`cavis.analysis.statistics` (indexed by step).
+    panels : sequence of str
+        Names of :data:`PANELS`, in order.
+    ax : matplotlib.axes.Axes or sequence of Axes, optional
+        One Axes per panel; default a new Figure with the panels in rows of three.
     title : str, optional
+    out : str or os.PathLike, optional
+        PNG to write.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure drawn on.
+
+    Examples
+    --------
+    >>> fig = plot_timeseries(table, ["cover", "tops"])          # doctest: +SKIP
+    >>> plot_timeseries(table, ["cover"], ax=my_axes)            # doctest: +SKIP
     """
-    step = stats["step"]
-    fig = _figure(12, 7)
-    axes = fig.subplots(2, 3, sharex=True)
-    ax = axes[0, 0]
-    for name in palette.STATES:
-        ax.plot(step, stats[name], color=_rgb(name), label=name)
-    ax.set(ylabel="cells", title="cells with each bit set")
-    ax.legend(fontsize="small")
-    ax = axes[0, 1]
-    ax.plot(step, stats["cover"], color="k", label="cloud cover (columns)")
-    ax.plot(step, stats["volume_fraction"], color=_rgb("cld"), label="volume fraction")
-    ax.set(ylabel="fraction", title="cover and volume", ylim=(0, max(1e-3, 1.05 * np.nanmax(stats["cover"], initial=0))))
-    ax.legend(fontsize="small")
-    ax = axes[0, 2]
-    ax.plot(step, stats["top_mean"], color=_rgb("cld"), label="mean")
-    ax.plot(step, stats["top_max"], color="k", ls="--", label="max")
-    ax.set(ylabel="z (world units)", title="cloud-top height")
-    ax.legend(fontsize="small")
-    ax = axes[1, 0]
-    ax.plot(step, stats["n_clouds"], color="k")
-    ax.set(ylabel="clouds", title="connected clouds (6-connected)")
-    ax = axes[1, 1]
-    ax.plot(step, stats["size_mean"], color=_rgb("cld"), label="mean")
-    ax.plot(step, stats["size_max"], color="k", ls="--", label="largest")
-    ax.set(ylabel="cells", title="cloud size", yscale="log" if np.nanmax(stats["size_max"], initial=0) > 0 else "linear")
-    ax.legend(fontsize="small")
-    ax = axes[1, 2]
-    ax.plot(step, stats["n_metaballs"], color="k", label="metaballs")
-    ax.set(ylabel="metaballs (q > 0)", title="metaballs and mean q")
-    twin = ax.twinx()
-    twin.plot(step, stats["mean_q"], color=_rgb("act"), label="mean q")
-    twin.set(ylabel="mean q", ylim=(0, 1.05))
-    ax.legend(handles=ax.lines + twin.lines, fontsize="small")
-    for ax in axes[1]:
-        ax.set_xlabel("step")
+    panels = list(panels)
+    unknown = [p for p in panels if p not in PANELS]
+    if unknown or not panels:
+        raise CavisError(f"unknown panel {unknown[0] if unknown else None!r} (known: {', '.join(PANELS)})")
+    if ax is None:
+        columns = min(3, len(panels))
+        rows = -(-len(panels) // columns)
+        fig = new_figure(4 * columns, 3.5 * rows)
+        axes = list(np.ravel(fig.subplots(rows, columns, squeeze=False)))
+        for extra in axes[len(panels):]:
+            extra.remove()
+    else:
+        axes = list(np.ravel([ax]))
+        if len(axes) != len(panels):
+            raise CavisError(f"{len(panels)} panels need as many Axes, got {len(axes)}")
+        fig = axes[0].figure
+    for a, name in zip(axes, panels):
+        _panel(a, table, name)
+    _time_axis(axes[0], table)
     if title:
         fig.suptitle(title)
-    _save(fig, out)
+    if out is not None:
+        save_figure(fig, out)
+    return fig
 
 
 def fit_power_law(lo, hi, density):
@@ -103,8 +183,12 @@ def fit_power_law(lo, hi, density):
     return float(-slope), float(np.exp(intercept))
 
 
-def plot_size_distribution(stats, out, *, title=None):
-    """Plot the cloud-size distribution on log-log axes and write a PNG.
+def _axes(ax, width=6.0, height=4.5):
+    return (new_figure(width, height).subplots(), True) if ax is None else (ax, False)
+
+
+def plot_size_distribution(clouds, n_steps, *, ax=None, title=None, out=None):
+    """Plot the cloud-size distribution on log-log axes.
 
     Sizes of all recorded steps are pooled in logarithmic bins
     (:func:`~cavis.analysis.stats.size_distribution`); with three or more
@@ -112,17 +196,25 @@ def plot_size_distribution(stats, out, *, title=None):
 
     Parameters
     ----------
-    stats : dict of numpy.ndarray
-        From :func:`cavis.analysis.statistics`.
-    out : str or os.PathLike
+    clouds : pandas.DataFrame
+        The ``clouds`` table of :func:`cavis.analysis.run_statistics`.
+    n_steps : int
+        Number of recorded steps the clouds come from.
+    ax : matplotlib.axes.Axes, optional
     title : str, optional
+    out : str or os.PathLike, optional
+        PNG to write (of the Axes' figure).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
     """
-    lo, hi, density = size_distribution(stats["sizes"], max(1, len(stats["step"])))
-    fig = _figure(6, 4.5)
-    ax = fig.subplots()
+    ax, _ = _axes(ax)
+    sizes = np.asarray(clouds["size"], np.int64)
+    lo, hi, density = size_distribution(sizes, max(1, int(n_steps)))
     if density.size:
         center = np.sqrt(lo * hi)
-        ax.loglog(center, density, "o", color=_rgb("cld"), label=f"{stats['sizes'].size} clouds")
+        ax.loglog(center, density, "o", color=_rgb("cld"), label=f"{sizes.size} clouds")
         tau, amplitude = fit_power_law(lo, hi, density)
         if np.isfinite(tau):
             ax.loglog(center, amplitude * center**-tau, "k--", label=f"fit: N(s) ~ s^-{tau:.2f}")
@@ -133,4 +225,126 @@ def plot_size_distribution(stats, out, *, title=None):
     ax.set(xlabel="cloud size s (cells)", ylabel="clouds per step per unit size",
            title=title or "cloud-size distribution")
     ax.grid(True, which="both", alpha=0.3)
-    _save(fig, out)
+    if out is not None:
+        save_figure(ax.figure, out)
+    return ax
+
+
+def plot_lifetimes(lifetimes, *, ax=None, seconds=True, title=None, out=None):
+    """Plot the distribution of cloud lifetimes (:mod:`cavis.analysis.tracking`) on log-log axes.
+
+    Lifetimes (whole steps) are counted in the logarithmic bins of
+    :func:`~cavis.analysis.stats.size_distribution`, as tracks per unit
+    lifetime, so a power law is a straight line. Censored tracks, whose
+    lifetime is only a lower bound, are drawn apart (open markers) so they
+    do not bias the distribution.
+
+    Parameters
+    ----------
+    lifetimes : pandas.DataFrame
+        The ``lifetimes`` table of :func:`cavis.analysis.run_statistics`.
+    ax : matplotlib.axes.Axes, optional
+    seconds : bool
+        Lifetimes in simulated seconds (needs ``lifetime_s``), else in steps.
+    title : str, optional
+    out : str or os.PathLike, optional
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    ax, _ = _axes(ax)
+    steps = np.asarray(lifetimes["lifetime"], np.int64)
+    censored = np.asarray(lifetimes["censored"], bool)
+    scale, unit = 1.0, "steps"
+    if seconds and "lifetime_s" in lifetimes and steps.size:
+        scale, unit = float(np.asarray(lifetimes["lifetime_s"])[0] / steps[0]), "s"
+    drawn = False
+    for chosen, style, label in ((~censored, dict(color=_rgb("cld")), "complete tracks"),
+                                 (censored, dict(mfc="none", color="k"), "censored (lower bounds)")):
+        lo, hi, density = size_distribution(steps[chosen])
+        if density.size:
+            ax.loglog(np.sqrt(lo * hi) * scale, density / scale, "o", label=f"{int(chosen.sum())} {label}", **style)
+            drawn = True
+    if drawn:
+        ax.legend()
+    else:
+        ax.set(xscale="log", yscale="log", xlim=(1, 10), ylim=(1e-3, 1))
+        ax.text(0.5, 0.5, "no tracks", transform=ax.transAxes, ha="center")
+    ax.set(xlabel=f"lifetime ({unit})", ylabel=f"tracks per unit lifetime (1/{unit})",
+           title=title or "cloud lifetimes (overlap tracking)")
+    ax.grid(True, which="both", alpha=0.3)
+    if out is not None:
+        save_figure(ax.figure, out)
+    return ax
+
+
+#: quantities of :func:`plot_comparison` by default, with their titles and y labels
+COMPARED = {
+    "cover": ("cloud cover", "fraction of columns"),
+    "volume_fraction": ("volume fraction", "fraction of cells"),
+    "n_clouds": ("connected clouds", "count"),
+    "top_mean": ("mean cloud-top height", "z (world units)"),
+}
+
+
+def plot_comparison(long, columns=tuple(COMPARED), *, ax=None, title=None, out=None):
+    """Overlay the time series of several runs; a mean and spread for the seeds of one scene.
+
+    Parameters
+    ----------
+    long : pandas.DataFrame
+        From :func:`cavis.analysis.compare.combine` (columns ``run``, ``group``, ``step``, ...).
+    columns : sequence of str
+        Quantities, one panel each.
+    ax : sequence of matplotlib.axes.Axes, optional
+        One per quantity; default a new Figure.
+    title : str, optional
+    out : str or os.PathLike, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from .compare import summarize
+
+    columns = list(columns)
+    missing = [c for c in columns if c not in long]
+    if missing or not columns:
+        raise CavisError(f"no column {missing[0] if missing else None!r} to compare")
+    if ax is None:
+        fig = new_figure(4.5 * min(2, len(columns)), 3.5 * -(-len(columns) // 2))
+        axes = list(np.ravel(fig.subplots(-(-len(columns) // 2), min(2, len(columns)), squeeze=False)))
+        for extra in axes[len(columns):]:
+            extra.remove()
+    else:
+        axes = list(np.ravel([ax]))
+        if len(axes) != len(columns):
+            raise CavisError(f"{len(columns)} quantities need as many Axes, got {len(axes)}")
+        fig = axes[0].figure
+    summary = summarize(long, columns)
+    colors = [f"C{n % 10}" for n in range(long["group"].nunique())]
+    for n, (a, column) in enumerate(zip(axes, columns)):
+        spread = False
+        for color, (group, runs) in zip(colors, long.groupby("group", sort=False)):
+            labels = runs["run"].unique()
+            if len(labels) == 1:
+                a.plot(runs["step"], runs[column], color=color, label=group)
+                continue
+            for _, one in runs.groupby("run", sort=False):
+                a.plot(one["step"], one[column], color=color, lw=0.5, alpha=0.4)
+            stats = summary.loc[group, column]
+            steps = stats.index.to_numpy()
+            a.plot(steps, stats["mean"], color=color, lw=2, label=f"{group}: mean")
+            a.fill_between(steps, stats["mean"] - stats["std"], stats["mean"] + stats["std"], color=color,
+                           alpha=0.2, lw=0, label=None if spread else "± 1 standard deviation")
+            spread = True
+        name, ylabel = COMPARED.get(column, (column, column))
+        a.set(title=name, xlabel="step", ylabel=ylabel)
+        if n == 0:
+            a.legend(fontsize="small")
+    if title:
+        fig.suptitle(title)
+    if out is not None:
+        save_figure(fig, out)
+    return fig

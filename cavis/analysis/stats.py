@@ -1,58 +1,61 @@
-"""Cloud statistics per automaton step, computed on the bit-planes.
+"""Cloud statistics per recorded step, as pandas tables.
 
-One value per recorded step (the columns of :data:`FIELDS`):
+:func:`run_statistics` reads a source (a run, an automaton, a state: see
+:mod:`cavis.analysis.sources`) once and returns four tables; its per-step
+table alone is :func:`statistics`. The per-step columns (:data:`COLUMNS`),
+indexed by ``step``:
 
+``time``
+    Simulated seconds: step / the scene's steps per second.
 ``hum, act, cld, ext``
-    Number of cells with that bit set (a popcount of the packed planes).
+    Number of cells with that bit set.
 ``cover``
-    Cloud cover: the fraction of columns (i, j) holding ``cld`` anywhere in z,
-    as seen from the ground (popcount of the per-column OR of the planes).
+    Cloud cover: the fraction of columns (i, j) holding ``cld`` anywhere in
+    z, as seen from the ground.
 ``volume_fraction``
     ``cld / (nx * ny * nz)``.
 ``n_metaballs, mean_q``
-    Lattice points with center density q > 0 (eq. 7 in docs/method.md,
-    'The continuous density'; effective radius D) and the mean q over them
-    (NaN when there are none).
+    Lattice points with center density q > 0 (eq. 7 in docs/method.md, 'The
+    continuous density'; effective radius D) and the mean q over them (NaN
+    when there are none).
 ``top_mean, top_max``
-    Cloud-top height: the world z of the lattice point of the highest ``cld``
-    cell of each cloudy column, averaged over the cloudy columns, and its
-    maximum (NaN when there is no cloud). Found on the planes by scanning z
-    downwards and counting the bits not seen above.
+    Cloud-top height: the world z of the lattice point of the highest
+    ``cld`` cell of each cloudy column, averaged over the cloudy columns, and
+    its maximum (NaN when there is no cloud).
+``at_ceiling``
+    Whether some cloud reaches the lattice's top layer, where the lattice
+    (not the physics) stops its growth.
 ``n_clouds, size_mean, size_max``
-    Connected clouds: components of ``cld`` under 6-connectivity (face
-    neighbors only; cells touching along an edge or a corner are separate
-    clouds), joined across the x and y wrap when the boundary is
-    ``"periodic-xy"``; their number, mean and largest size in cells (NaN and 0
-    when there is none).
+    Connected clouds (:mod:`cavis.analysis.components`) of at least
+    ``min_size`` cells: their number, mean and largest size in cells (NaN
+    and 0 when there is none).
+``n_specks, speck_cells``
+    The smaller components, counted apart: their number and cells.
 
-Besides the per-step columns, ``sizes`` holds the size of every cloud of every
-recorded step and ``sizes_step`` the step it belongs to: the raw material of
-the size distribution (:func:`size_distribution`), the quantity Nagel and
-Raschke's model was about.
-
-The bit-plane layout is the automaton's: ``planes[name]`` is a uint64 array
-shaped (nz, ny, nw), nw = ceil(nx / 64), cell x = 64 w + b at bit b, pad bits
-0. :func:`frame_statistics` computes the same values from unpacked boolean
-arrays (shaped (nx, ny, nz)); it serves saved series and is the reference the
-bit-plane path is tested against.
+The other tables: ``clouds``, one row per cloud of every step (``step``,
+``cloud`` numbered 1, 2, ... by decreasing size, ``size`` in cells,
+``track``: :mod:`cavis.analysis.tracking`); ``lifetimes``, one row per track
+(:meth:`cavis.analysis.tracking.Tracker.lifetimes`); ``regions``, one row per
+step and control point: the ``cells`` of its region of influence at that
+step (the cells its seeding reaches), the ``cld`` cells among them and
+their ``volume_fraction``.
 """
 
 from __future__ import annotations
 
-import csv
+from typing import NamedTuple
 
 import numpy as np
-from scipy import ndimage
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
-from ..atomic import atomic_path
 from ..errors import CavisError
+from .components import label_zyx
 from .palette import STATES
+from .sources import resolve
+from .tracking import Tracker
 
-#: per-step columns of a statistics dict, in CSV order
-FIELDS = (
-    "step",
+#: the per-step columns of :func:`statistics`, in order
+COLUMNS = (
+    "time",
     "hum",
     "act",
     "cld",
@@ -63,335 +66,279 @@ FIELDS = (
     "mean_q",
     "top_mean",
     "top_max",
+    "at_ceiling",
     "n_clouds",
     "size_mean",
     "size_max",
+    "n_specks",
+    "speck_cells",
 )
 
-_INT_FIELDS = ("step", "hum", "act", "cld", "ext", "n_metaballs", "n_clouds", "size_max")
-
-#: face neighbors only: the connectivity that defines one cloud
-STRUCTURE = ndimage.generate_binary_structure(3, 1)
+#: columns of the ``regions`` table after ``step`` and ``control``
+REGION_COLUMNS = ("cells", "cld", "volume_fraction")
 
 
-# --------------------------------------------------------------------------
-# connected clouds
-# --------------------------------------------------------------------------
-def label_clouds(cld, periodic=False):
-    """Label the connected clouds of a ``cld`` lattice.
+class RunStatistics(NamedTuple):
+    """The tables of :func:`run_statistics` (pandas DataFrames).
 
-    Parameters
+    Attributes
     ----------
-    cld : array_like of bool
-        Shaped (nx, ny, nz).
-    periodic : bool
-        Join components that touch across the x and y wrap (the
-        ``"periodic-xy"`` boundary); z never wraps.
-
-    Returns
-    -------
-    labels : numpy.ndarray
-        int array shaped like ``cld``: 0 outside clouds, 1..n inside.
-    n : int
-        Number of clouds.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> cld = np.zeros((4, 1, 1), bool); cld[0] = cld[3] = True
-    >>> label_clouds(cld)[1], label_clouds(cld, periodic=True)[1]
-    (2, 1)
+    steps : pandas.DataFrame
+        One row per recorded step (:data:`COLUMNS`), indexed by ``step``;
+        ``steps.attrs`` holds ``name``, ``shape``, ``ceiling`` (world z of
+        the top layer), ``min_size`` and ``steps_per_second``.
+    clouds : pandas.DataFrame
+        ``step, cloud, size, track``: one row per cloud of every step.
+    lifetimes : pandas.DataFrame
+        One row per track, indexed by ``track``.
+    regions : pandas.DataFrame
+        ``step, control`` and :data:`REGION_COLUMNS`; empty without control points.
     """
-    cld = np.asarray(cld, dtype=bool)
-    if cld.ndim != 3:
-        raise CavisError(f"cld must be a 3-d array (nx, ny, nz), got shape {cld.shape}")
-    labels, n = ndimage.label(cld, structure=STRUCTURE)
-    if not periodic or n == 0:
-        return labels, int(n)
-    heads, tails = [], []
-    for axis in (0, 1):
-        first = np.take(labels, 0, axis=axis)
-        last = np.take(labels, -1, axis=axis)
-        both = (first > 0) & (last > 0)
-        heads.append(first[both])
-        tails.append(last[both])
-    heads = np.concatenate(heads) - 1
-    tails = np.concatenate(tails) - 1
-    graph = coo_matrix((np.ones(heads.size, np.int8), (heads, tails)), shape=(n, n))
-    n, component = connected_components(graph, directed=False)
-    lut = np.concatenate([[0], component + 1])
-    return lut[labels], int(n)
+
+    steps: object
+    clouds: object
+    lifetimes: object
+    regions: object
 
 
-def cloud_sizes(cld, periodic=False):
-    """Return the size in cells of every connected cloud, largest first.
+def column_tops(cld):
+    """Cloudy columns and cloud tops of a (nz, ny, nx) lattice.
 
-    Parameters
-    ----------
-    cld : array_like of bool
-        Shaped (nx, ny, nz).
-    periodic : bool
-        As in :func:`label_clouds`.
-
-    Returns
-    -------
-    numpy.ndarray
-        int64 array, one entry per cloud.
-    """
-    labels, n = label_clouds(cld, periodic)
-    sizes = np.bincount(labels.ravel(), minlength=n + 1)[1:]
-    return np.sort(sizes)[::-1].astype(np.int64)
-
-
-# --------------------------------------------------------------------------
-# one step
-# --------------------------------------------------------------------------
-def _metaball_stats(cld, radius_cells):
-    # imported here: the metaball package is only needed for these two columns
-    from ..metaball import center_density
-
-    q = center_density(cld, radius_cells)
-    inside = q > 0
-    n = int(np.count_nonzero(inside))
-    return n, float(q[inside].mean()) if n else float("nan")
-
-
-def _frame(counts, shape, columns, top_sum, top_max, cld, *, radius, spacing, origin_z, periodic):
-    """Assemble one step's values from the parts both paths compute."""
-    nx, ny, nz = shape
-    sizes = cloud_sizes(cld, periodic)
-    n_mb, mean_q = _metaball_stats(cld, radius / spacing)
-    row = dict(counts)
-    row.update(
-        cover=columns / (nx * ny),
-        volume_fraction=counts["cld"] / (nx * ny * nz),
-        n_metaballs=n_mb,
-        mean_q=mean_q,
-        top_mean=origin_z + spacing * top_sum / columns if columns else float("nan"),
-        top_max=origin_z + spacing * top_max if columns else float("nan"),
-        n_clouds=int(sizes.size),
-        size_mean=float(sizes.mean()) if sizes.size else float("nan"),
-        size_max=int(sizes[0]) if sizes.size else 0,
-    )
-    return row, sizes
-
-
-def _check_state(state):
-    missing = [name for name in STATES if name not in state]
-    if missing:
-        raise CavisError(f"state lacks the array {missing[0]!r}")
-    shapes = {np.shape(state[name]) for name in STATES}
-    if len(shapes) != 1 or len(next(iter(shapes))) != 3:
-        raise CavisError(f"state arrays must share one 3-d shape, got {sorted(shapes)}")
-
-
-def frame_statistics(state, *, radius=2.0, spacing=1.0, origin=(0.0, 0.0, 0.0), periodic=False):
-    """Statistics of one state given as unpacked boolean arrays.
-
-    Parameters
-    ----------
-    state : mapping
-        Boolean arrays ``hum, act, cld, ext`` shaped (nx, ny, nz).
-    radius : float
-        Effective metaball radius D in world units.
-    spacing : float
-        Cell spacing h.
-    origin : sequence of float
-        World position of lattice point (0, 0, 0) (only z is used).
-    periodic : bool
-        ``True`` for the ``"periodic-xy"`` boundary (clouds join across the wrap).
-
-    Returns
-    -------
-    row : dict
-        The per-step quantities of :data:`FIELDS` except ``step``.
-    sizes : numpy.ndarray
-        Size of every cloud, largest first.
-    """
-    _check_state(state)
-    bits = {name: np.asarray(state[name], dtype=bool) for name in STATES}
-    cld = bits["cld"]
-    counts = {name: int(np.count_nonzero(b)) for name, b in bits.items()}
-    column = cld.any(axis=2)
-    nz = cld.shape[2]
-    top = nz - 1 - np.argmax(cld[:, :, ::-1], axis=2)
-    top_sum = int(top[column].sum())
-    top_max = int(top[column].max()) if column.any() else -1
-    return _frame(
-        counts, cld.shape, int(np.count_nonzero(column)), top_sum, top_max, cld,
-        radius=radius, spacing=spacing, origin_z=float(origin[2]), periodic=periodic,
-    )
-
-
-def column_tops(cld_planes):
-    """Cloudy columns and cloud tops from packed ``cld`` planes, without unpacking.
-
-    Scans z from the top down; the bits of plane k not set in any plane above
-    are the columns whose top is k.
-
-    Parameters
-    ----------
-    cld_planes : numpy.ndarray
-        uint64 array shaped (nz, ny, nw), pad bits 0.
+    Scans z from the top down: the columns first seen in layer k have their
+    top there.
 
     Returns
     -------
     columns : int
-        Number of columns holding cloud (popcount of the OR over z).
+        Number of columns holding cloud.
     top_sum : int
-        Sum over those columns of the top index k.
+        Sum over those columns of the top layer index k.
     top_max : int
         Highest k holding cloud, -1 when there is none.
     """
-    seen = np.zeros(cld_planes.shape[1:], dtype=np.uint64)
-    top_sum, top_max = 0, -1
-    for k in range(cld_planes.shape[0] - 1, -1, -1):
-        new = cld_planes[k] & ~seen
-        count = int(np.bitwise_count(new).sum())
+    seen = np.zeros(cld.shape[1:], bool)
+    columns = top_sum = 0
+    top_max = -1
+    for k in range(cld.shape[0] - 1, -1, -1):
+        new = cld[k] & ~seen
+        count = int(np.count_nonzero(new))
         if count:
+            columns += count
             top_sum += k * count
             top_max = max(top_max, k)
             seen |= new
-    return int(np.bitwise_count(seen).sum()), top_sum, top_max
+    return columns, top_sum, top_max
 
 
-def plane_statistics(planes, nx, *, radius=2.0, spacing=1.0, origin=(0.0, 0.0, 0.0), periodic=False):
-    """Statistics of one state given as packed bit-planes.
+def _metaballs(cld, radius_cells, z0, z1):
+    """Metaball count and mean q; only layers z0 - reach .. z1 + reach can hold q > 0."""
+    from ..metaball.center import ball_reach, density_summary
 
-    Counts, cover and tops come from popcounts and per-column ORs of the
-    planes; only ``cld`` is unpacked, for the connected clouds and q.
+    m = ball_reach(radius_cells)
+    lo, hi = max(z0 - m, 0), min(z1 + m, cld.shape[0])
+    n, total = density_summary(cld, radius_cells, planes=(lo, hi))  # a ball is symmetric: any axis order
+    return n, total / n if n else float("nan")
+
+
+class _Pass:
+    """The state carried from one recorded step to the next."""
+
+    def __init__(self, geometry, min_size, regions):
+        self.geometry = geometry
+        self.min_size = min_size
+        self.tracker = Tracker()
+        self.prev = None  # the last step's (first cloudy layer, labels of its cloudy layers, label -> cloud)
+        self.regions = regions
+        self._boxes = {}
+
+    def measure(self, step, counts, cld):
+        g = self.geometry
+        nx, ny, nz = g.shape
+        # the labeling and the scans only need the layers that hold cloud
+        layers = np.flatnonzero(cld.reshape(nz, -1).any(axis=1))
+        z0, z1 = (int(layers[0]), int(layers[-1]) + 1) if layers.size else (0, 0)
+        part = cld[z0:z1]
+        columns, top_sum, top_max = column_tops(part)
+        top_max = top_max + z0 if columns else -1
+        top_sum += z0 * columns
+        labels, lut, n = label_zyx(part, g.periodic)
+        flat = np.flatnonzero(part)
+        cells = labels.ravel()[flat]
+        raw_sizes = np.bincount(cells, minlength=lut.size)
+        sizes = np.bincount(lut, weights=raw_sizes, minlength=n + 1).astype(np.int64)[1:]
+        # clouds numbered 1.. by decreasing size (ties: in labeling order), specks 0
+        order = np.argsort(-sizes, kind="stable")
+        n_clouds = int(np.count_nonzero(sizes >= self.min_size))
+        number = np.zeros(n + 1, np.int64)
+        number[order[:n_clouds] + 1] = np.arange(1, n_clouds + 1)
+        cloud_lut = number[lut]  # cc3d label -> cloud number
+        after = cloud_lut[cells]
+        cloud_sizes = np.concatenate([[0], sizes[order[:n_clouds]]])
+        tracks = self.tracker.update(step, self._before(flat, z0), after, cloud_sizes)
+        self.prev = (z0, labels, cloud_lut)
+        n_mb, mean_q = _metaballs(cld, g.radius / g.spacing, z0, z1)
+        kept = cloud_sizes[1:]
+        row = dict(
+            time=float(g.time(step)),
+            **counts,
+            cover=columns / (nx * ny),
+            volume_fraction=counts["cld"] / (nx * ny * nz),
+            n_metaballs=n_mb,
+            mean_q=mean_q,
+            top_mean=g.origin[2] + g.spacing * top_sum / columns if columns else float("nan"),
+            top_max=g.origin[2] + g.spacing * top_max if columns else float("nan"),
+            at_ceiling=top_max == nz - 1,
+            n_clouds=n_clouds,
+            size_mean=float(kept.mean()) if n_clouds else float("nan"),
+            size_max=int(kept[0]) if n_clouds else 0,
+            n_specks=n - n_clouds,
+            speck_cells=counts["cld"] - int(kept.sum()),
+        )
+        clouds = (np.full(n_clouds, step), np.arange(1, n_clouds + 1), kept, tracks[1:])
+        return row, clouds, self._regions(step, cld) if self.regions else []
+
+    def _before(self, flat, z0):
+        """The last step's cloud number at this step's cloud cells (flat in layers z0..)."""
+        if self.prev is None:
+            return np.zeros(flat.size, np.int64)
+        prev_z0, labels, cloud_lut = self.prev
+        if z0 == prev_z0 and flat.size and flat[-1] < labels.size:  # the usual case: all inside
+            return cloud_lut[labels.ravel()[flat]]
+        index = flat + (z0 - prev_z0) * labels[0].size if labels.size else flat
+        inside = (index >= 0) & (index < labels.size)
+        before = np.zeros(flat.size, np.int64)
+        before[inside] = cloud_lut[labels.ravel()[index[inside]]]
+        return before
+
+    def _box(self, c, center, radius):
+        """A control point's region as a box of (z, y, x) slices and the mask of its cells in it."""
+        from ..automaton.control import region_cells
+
+        g = self.geometry
+        key = (c, *center.tolist(), float(radius))
+        if key not in self._boxes:
+            self._boxes = {k: v for k, v in self._boxes.items() if k[0] != c}
+            nx, ny, _ = g.shape
+            cells = region_cells(center, radius, g.shape, g.spacing, g.origin)
+            zyx = np.array(np.divmod(cells, nx * ny)[0]), *np.divmod(cells % (nx * ny), nx)
+            box = tuple(slice(int(v.min()), int(v.max()) + 1) for v in zyx) if cells.size else (slice(0, 0),) * 3
+            mask = np.zeros(tuple(s.stop - s.start for s in box), bool)
+            if cells.size:
+                mask[tuple(v - s.start for v, s in zip(zyx, box))] = True
+            self._boxes[key] = box, mask
+        return self._boxes[key]
+
+    def _regions(self, step, cld):
+        from ..automaton.control import controls_at
+
+        controls = controls_at(self.geometry.control, step)
+        rows = []
+        for c, (center, radius) in enumerate(zip(controls.position, controls.radius)):
+            box, mask = self._box(c, center, radius)
+            cells = int(np.count_nonzero(mask))
+            inside = int(np.count_nonzero(cld[box] & mask))
+            rows.append((step, c, cells, inside, inside / cells if cells else np.nan))
+        return rows
+
+
+def run_statistics(source, steps=None, *, every=1, min_size=2, regions=None, scene=None, callback=None,
+                   **overrides):
+    """Read a source once and return its statistics tables.
 
     Parameters
     ----------
-    planes : mapping
-        uint64 arrays ``hum, act, cld, ext`` shaped (nz, ny, nw).
-    nx : int
-        Lattice size along x (the planes hold ``64 * nw >= nx`` bits a row).
-    radius, spacing, origin, periodic
-        As in :func:`frame_statistics`.
-
-    Returns
-    -------
-    row : dict
-    sizes : numpy.ndarray
-        As in :func:`frame_statistics`.
-    """
-    from ..automaton.bitplane import unpack
-
-    nz, ny, _ = planes["cld"].shape
-    counts = {name: int(np.bitwise_count(planes[name]).sum()) for name in STATES}
-    columns, top_sum, top_max = column_tops(planes["cld"])
-    cld = unpack(planes["cld"], nx)
-    return _frame(
-        counts, (nx, ny, nz), columns, top_sum, top_max, cld,
-        radius=radius, spacing=spacing, origin_z=float(origin[2]), periodic=periodic,
-    )
-
-
-# --------------------------------------------------------------------------
-# over time
-# --------------------------------------------------------------------------
-def _collect(steps, frames):
-    rows, sizes, sizes_step = [], [], []
-    for step, (row, s) in zip(steps, frames):
-        rows.append(row)
-        sizes.append(s)
-        sizes_step.append(np.full(s.size, step, dtype=np.int64))
-    out = {"step": np.asarray(list(steps), dtype=np.int64)}
-    for name in FIELDS[1:]:
-        dtype = np.int64 if name in _INT_FIELDS else np.float64
-        out[name] = np.array([r[name] for r in rows], dtype=dtype)
-    out["sizes"] = np.concatenate(sizes) if sizes else np.zeros(0, np.int64)
-    out["sizes_step"] = np.concatenate(sizes_step) if sizes_step else np.zeros(0, np.int64)
-    return out
-
-
-def statistics(automaton, steps, *, every=1, radius=2.0, spacing=1.0, origin=(0.0, 0.0, 0.0), callback=None):
-    """Run an automaton and record its statistics every ``every`` steps.
-
-    The current state is recorded first (step 0 of this run), then the state
-    after each ``every`` steps, up to ``steps`` steps in all.
-
-    Parameters
-    ----------
-    automaton : cavis.CloudAutomaton
-        Stepped in place.
-    steps : int
-        Number of steps to run (>= 0).
+    source : xarray.Dataset, str, os.PathLike, cavis.CloudAutomaton or mapping
+        A run (:func:`cavis.open_run`, or its path), an automaton (stepped in
+        place: its current state is recorded first, then every ``every``
+        steps up to ``steps`` steps), or one state. Geometry comes from it
+        (:mod:`cavis.analysis.sources`).
+    steps : int, optional
+        Steps to run an automaton.
     every : int
-        Record every this many steps (>= 1).
-    radius, spacing, origin
-        As in :func:`frame_statistics`; the boundary is the automaton's.
+        Record an automaton every this many steps.
+    min_size : int
+        Smallest component counted as a cloud (>= 1); smaller ones are
+        specks, counted apart and not tracked.
+    regions : bool, optional
+        Per-control-point table (default: when the scene has control points).
+    scene : cavis.Scene, optional
+        Geometry for a source without one (a state, an old ``.npz`` file).
     callback : callable, optional
-        Called as ``callback(step, automaton)`` after each recording (to
-        keep states for views, or to move a progress bar).
+        Called as ``callback(step)`` after each recorded step.
+    **overrides
+        ``spacing``, ``origin``, ``radius``, ``periodic``: override the source's.
 
     Returns
     -------
-    dict of numpy.ndarray
-        One array per name of :data:`FIELDS`, one entry per recorded step,
-        plus ``sizes`` and ``sizes_step`` (every cloud of every recorded step).
+    RunStatistics
+        ``steps``, ``clouds``, ``lifetimes``, ``regions`` DataFrames.
 
     Examples
     --------
-    >>> from cavis import CloudAutomaton                    # doctest: +SKIP
-    >>> stats = statistics(CloudAutomaton((16, 16, 4), seed=1), 10)  # doctest: +SKIP
-    >>> stats["cover"].shape                                # doctest: +SKIP
-    (11,)
+    >>> import cavis
+    >>> from cavis import analysis
+    >>> ca = cavis.CloudAutomaton(scene=cavis.default_scene())
+    >>> tables = analysis.run_statistics(ca, 20)
+    >>> tables.steps[["cover", "n_clouds"]].shape
+    (21, 2)
     """
-    if steps < 0 or every < 1:
-        raise CavisError(f"need steps >= 0 and every >= 1, got steps={steps}, every={every}")
-    nx = automaton.shape[0]
-    periodic = automaton.boundary == "periodic-xy"
-    kwargs = dict(radius=radius, spacing=spacing, origin=origin, periodic=periodic)
-    recorded, frames, done = [], [], 0
-    while True:
-        recorded.append(done)
-        frames.append(plane_statistics(automaton.planes, nx, **kwargs))
+    import pandas as pd
+
+    if isinstance(min_size, bool) or not isinstance(min_size, (int, np.integer)) or min_size < 1:
+        raise CavisError(f"min_size must be an integer >= 1, got {min_size!r}")
+    geometry, frames = resolve(source, steps, every=every, scene=scene, **overrides)
+    if regions is None:
+        regions = bool(geometry.control)
+    work = _Pass(geometry, int(min_size), regions)
+    index, rows, clouds, region_rows = [], [], [], []
+    for step, counts, cld in frames:
+        row, cloud_rows, reg = work.measure(step, counts, cld)
+        index.append(step)
+        rows.append(row)
+        clouds.append(cloud_rows)
+        region_rows.extend(reg)
         if callback is not None:
-            callback(done, automaton)
-        if done >= steps:
-            break
-        n = min(every, steps - done)
-        automaton.step(n)
-        done += n
-    return _collect(recorded, frames)
+            callback(step)
+    table = pd.DataFrame(rows, index=pd.Index(np.asarray(index, np.int64), name="step"), columns=list(COLUMNS))
+    table.attrs.update(name=geometry.name, shape=geometry.shape, ceiling=geometry.ceiling,
+                       min_size=int(min_size), steps_per_second=geometry.steps_per_second)
+    parts = [np.concatenate([c[i] for c in clouds]).astype(np.int64) for i in range(4)]
+    cloud_table = pd.DataFrame(dict(zip(("step", "cloud", "size", "track"), parts)))
+    region_table = pd.DataFrame(region_rows, columns=["step", "control", *REGION_COLUMNS])
+    return RunStatistics(table, cloud_table, work.tracker.lifetimes(geometry.steps_per_second), region_table)
 
 
-def series_statistics(steps, states, *, radius=2.0, spacing=1.0, origin=(0.0, 0.0, 0.0), periodic=False):
-    """Statistics of a saved series of states (e.g. ``load_series``'s output).
+def statistics(source, steps=None, **options):
+    """Per-step cloud statistics of a source, as a DataFrame indexed by step.
 
     Parameters
     ----------
-    steps : sequence of int
-        The step number of each state.
-    states : sequence of mapping
-        Unpacked states (boolean arrays ``hum, act, cld, ext``).
-    radius, spacing, origin, periodic
-        As in :func:`frame_statistics`.
+    source, steps, **options
+        As in :func:`run_statistics`.
 
     Returns
     -------
-    dict of numpy.ndarray
-        As :func:`statistics`.
+    pandas.DataFrame
+        The ``steps`` table of :func:`run_statistics` (columns :data:`COLUMNS`).
+
+    Examples
+    --------
+    >>> import cavis
+    >>> from cavis.analysis import statistics
+    >>> table = statistics(cavis.CloudAutomaton(scene=cavis.default_scene()), 10)
+    >>> list(table.index[:3]), "time" in table
+    ([0, 1, 2], True)
     """
-    steps = list(steps)
-    if len(steps) != len(states):
-        raise CavisError(f"{len(steps)} step numbers for {len(states)} states")
-    kwargs = dict(radius=radius, spacing=spacing, origin=origin, periodic=periodic)
-    return _collect(steps, (frame_statistics(s, **kwargs) for s in states))
+    return run_statistics(source, steps, **options).steps
 
 
-# --------------------------------------------------------------------------
-# size distribution and files
-# --------------------------------------------------------------------------
 def size_distribution(sizes, n_steps=1):
     """Histogram of cloud sizes in logarithmic bins [2^m, 2^(m+1)).
 
     Parameters
     ----------
     sizes : array_like of int
-        Cloud sizes in cells (>= 1), e.g. ``stats["sizes"]``.
+        Cloud sizes in cells (>= 1), e.g. ``tables.clouds["size"]``.
     n_steps : int
         Number of steps the sizes were pooled from.
 
@@ -416,43 +363,3 @@ def size_distribution(sizes, n_steps=1):
     keep = np.flatnonzero(counts)
     lo = np.left_shift(1, keep).astype(np.float64)
     return lo, 2 * lo, counts[keep] / lo / n_steps
-
-
-def write_csv(stats, path):
-    """Write the per-step columns of a statistics dict as CSV (atomically).
-
-    Parameters
-    ----------
-    stats : dict of numpy.ndarray
-        As returned by :func:`statistics`.
-    path : str or os.PathLike
-    """
-    with atomic_path(path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as f:
-        writer = csv.writer(f)
-        writer.writerow(FIELDS)
-        for i in range(len(stats["step"])):
-            writer.writerow(_cell(stats[name][i]) for name in FIELDS)
-
-
-def write_sizes_csv(stats, path):
-    """Write every cloud's size with its step as CSV (``step,size``), atomically."""
-    with atomic_path(path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as f:
-        writer = csv.writer(f)
-        writer.writerow(("step", "size"))
-        writer.writerows(zip(stats["sizes_step"].tolist(), stats["sizes"].tolist()))
-
-
-def read_csv(path):
-    """Read a file written by :func:`write_csv` back into a dict of arrays."""
-    with open(path, newline="", encoding="utf-8") as f:
-        rows = list(csv.DictReader(f))
-    return {
-        name: np.array([r[name] for r in rows], dtype=np.int64 if name in _INT_FIELDS else np.float64)
-        for name in FIELDS
-    }
-
-
-def _cell(value):
-    if isinstance(value, (np.integer, int)):
-        return str(int(value))
-    return repr(float(value))

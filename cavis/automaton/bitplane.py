@@ -67,6 +67,34 @@ def pack(cells):
     return raw.view("<u8").astype(np.uint64, copy=False)
 
 
+def unpack_zyx(words, nx):
+    """Unpack bit-plane words into a boolean lattice in their own memory order.
+
+    Parameters
+    ----------
+    words : array_like of uint64, shape (nz, ny, nw)
+        As returned by :func:`pack` (any strides).
+    nx : int
+        Cells per row; ``nw`` must equal ``ceil(nx / 64)``. Pad bits are ignored.
+
+    Returns
+    -------
+    numpy.ndarray of bool, shape (nz, ny, nx)
+        C-contiguous; ``unpack_zyx(w, nx)[z, y, x]`` is cell (x, y, z).
+    """
+    words = np.asarray(words)
+    nx = int(nx)
+    if words.ndim != 3 or nx < 1 or words.shape[-1] != words_per_row(nx):
+        raise CavisError(
+            f"unpack: words of shape {words.shape} do not hold rows of nx = {nx} cells "
+            f"(need (nz, ny, {words_per_row(max(nx, 1))}))"
+        )
+    if words.dtype != np.uint64:
+        raise CavisError(f"unpack: expected uint64 words, got dtype {words.dtype}")
+    raw = np.ascontiguousarray(words, dtype="<u8").view(np.uint8)
+    return np.unpackbits(raw, axis=-1, count=nx, bitorder="little").view(bool)
+
+
 def unpack(words, nx):
     """Unpack bit-plane words into a boolean lattice.
 
@@ -81,18 +109,7 @@ def unpack(words, nx):
     -------
     numpy.ndarray of bool, shape (nx, ny, nz)
     """
-    words = np.asarray(words)
-    nx = int(nx)
-    if words.ndim != 3 or nx < 1 or words.shape[-1] != words_per_row(nx):
-        raise CavisError(
-            f"unpack: words of shape {words.shape} do not hold rows of nx = {nx} cells "
-            f"(need (nz, ny, {words_per_row(max(nx, 1))}))"
-        )
-    if words.dtype != np.uint64:
-        raise CavisError(f"unpack: expected uint64 words, got dtype {words.dtype}")
-    raw = np.ascontiguousarray(words, dtype="<u8").view(np.uint8)
-    bits = np.unpackbits(raw, axis=-1, count=nx, bitorder="little")  # (nz, ny, nx)
-    return np.ascontiguousarray(bits.transpose(2, 1, 0)).view(bool)
+    return np.ascontiguousarray(unpack_zyx(words, nx).transpose(2, 1, 0))
 
 
 def to_internal(words, out):

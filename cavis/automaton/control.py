@@ -143,24 +143,44 @@ class Field:
         return out.reshape(nz, ny, nx, 3).transpose(2, 1, 0, 3)
 
 
-def _support(controls, shape, spacing, origin):
+def region_cells(center, radius, shape, spacing=1.0, origin=(0.0, 0.0, 0.0)):
+    """The cells within one control point's radius of influence.
+
+    Parameters
+    ----------
+    center : sequence of float
+        World position of the point.
+    radius : float
+        Radius of influence in world units (``inf``: every cell).
+    shape : tuple of int
+        (nx, ny, nz).
+    spacing, origin
+        The lattice's geometry: cell (i, j, k) sits at ``origin + spacing * (i, j, k)``.
+
+    Returns
+    -------
+    numpy.ndarray of int64
+        Sorted flat indices ``x + nx * (y + ny * z)`` of the cells at a
+        distance strictly less than ``radius``.
+    """
     nx, ny, nz = shape
-    n_cells = nx * ny * nz
-    if np.isinf(controls.radius).any():
-        return np.arange(n_cells, dtype=np.int64)
-    parts = []
-    for center, r in zip(controls.position, controls.radius):
-        axes = []
-        for a in range(3):
-            lo = max(int(np.ceil((center[a] - r - origin[a]) / spacing)), 0)
-            hi = min(int(np.floor((center[a] + r - origin[a]) / spacing)), shape[a] - 1)
-            axes.append(np.arange(lo, hi + 1))
-        if any(len(ax) == 0 for ax in axes):
-            continue
-        i, j, k = np.meshgrid(*axes, indexing="ij")
-        d2 = sum(((idx * spacing + origin[a]) - center[a]) ** 2 for a, idx in enumerate((i, j, k)))
-        inside = d2 < r * r
-        parts.append((i[inside] + nx * (j[inside] + ny * k[inside])).astype(np.int64))
+    if np.isinf(radius):
+        return np.arange(nx * ny * nz, dtype=np.int64)
+    axes = []
+    for a in range(3):
+        lo = max(int(np.ceil((center[a] - radius - origin[a]) / spacing)), 0)
+        hi = min(int(np.floor((center[a] + radius - origin[a]) / spacing)), shape[a] - 1)
+        if hi < lo:
+            return np.zeros(0, np.int64)
+        axes.append(np.arange(lo, hi + 1))
+    k, j, i = np.meshgrid(axes[2], axes[1], axes[0], indexing="ij")  # x fastest: sorted flat indices
+    d2 = sum(((idx * spacing + origin[a]) - center[a]) ** 2 for a, idx in enumerate((i, j, k)))
+    inside = d2 < radius * radius
+    return (i[inside] + nx * (j[inside] + ny * k[inside])).astype(np.int64)
+
+
+def _support(controls, shape, spacing, origin):
+    parts = [region_cells(c, r, shape, spacing, origin) for c, r in zip(controls.position, controls.radius)]
     if not parts:
         return np.zeros(0, np.int64)
     return np.unique(np.concatenate(parts))

@@ -18,6 +18,7 @@ BENCHMARKS = {
     "fill": "what bounds the VTK view pass: fragments, primitives, fixed cost",
     "scale": "frames per second against Dask workers",
     "sun-resolution": "speed against error of the sun-view buffer's resolution",
+    "stats": "cloud statistics per step against the automaton's step",
 }
 
 

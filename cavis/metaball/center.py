@@ -280,19 +280,107 @@ def center_density(cld, radius, *, method="auto"):
         if not np.all((arr == 0) | (arr == 1)):
             raise CavisError("cld must hold only 0 and 1")
     bits = arr.view(np.uint8) if arr.dtype == np.bool_ else arr.astype(np.uint8)
-    if method == "auto":
-        method = "fft" if len(ball_runs(radius)) > AUTO_FFT_PAIRS else "runs"
+    method = _pick(method, radius)
     m = ball_reach(radius)
     compressed = [_compressed_axis(n, m) for n in bits.shape]
     counts = _ball_sum(np.ones(tuple(n for n, _ in compressed), np.uint8), radius, method)
     stand_ins = [idx for _, idx in compressed]
-    nx, ny, nz = bits.shape
-    # runs: blocks of x-planes small enough to stay in cache; FFT: one block
-    step = max(1, BLOCK_CELLS // (ny * nz)) if method == "runs" else nx
     q = np.empty(bits.shape)
+    for x0, x1, sums in _block_sums(bits, radius, method):
+        _divide_block(sums, x0, counts, stand_ins, m, q[x0:x1])
+    return q
+
+
+def _pick(method, radius):
+    if method == "auto":
+        return "fft" if len(ball_runs(radius)) > AUTO_FFT_PAIRS else "runs"
+    return method
+
+
+def _block_sums(bits, radius, method):
+    """Exact ball sums of a 0/1 uint8 lattice, block of planes along axis 0 by block.
+
+    Yields
+    ------
+    (x0, x1, sums)
+        The sums of planes x0 .. x1 - 1 (runs: blocks small enough to stay
+        in cache; FFT: one block).
+    """
+    m = ball_reach(radius)
+    nx, ny, nz = bits.shape
+    step = max(1, BLOCK_CELLS // (ny * nz)) if method == "runs" else nx
     for x0 in range(0, nx, step):
         x1 = min(x0 + step, nx)
         lo, hi = max(x0 - m, 0), min(x1 + m, nx)  # the block and its halo
-        sums = _ball_sum(bits[lo:hi], radius, method)[x0 - lo : x1 - lo]
-        _divide_block(sums, x0, counts, stand_ins, m, q[x0:x1])
-    return q
+        yield x0, x1, _ball_sum(bits[lo:hi], radius, method)[x0 - lo : x1 - lo]
+
+
+@functools.lru_cache(maxsize=4)
+def _edge_counts(shape, radius, method):
+    """The in-lattice ball size of the interior, and the cells near a face with their own.
+
+    Returns
+    -------
+    full : int
+        The ball's size (n of every cell at least the reach from each face).
+    edge : numpy.ndarray of int64
+        Sorted flat indices of the cells with a smaller n.
+    n : numpy.ndarray of int64
+        n at those cells.
+    """
+    m = ball_reach(radius)
+    compressed = [_compressed_axis(n, m) for n in shape]
+    counts = _ball_sum(np.ones(tuple(n for n, _ in compressed), np.uint8), radius, method)
+    n = counts[np.ix_(*[idx for _, idx in compressed])].ravel()
+    full = sum(2 * h + 1 for _, _, h in ball_runs(radius))
+    edge = np.flatnonzero(n != full)
+    return full, edge, n[edge].astype(np.int64)
+
+
+def density_summary(cld, radius, *, method="auto", planes=None):
+    """The number of metaballs (q > 0) and the sum of their q, without q itself.
+
+    With S the exact integer ball sums and n the in-lattice ball sizes,
+    q = S / n (eq. 7). Far from the faces n is the ball's size N, so the sum
+    of q is ``(sum(S) - sum of S near the faces) / N`` plus ``S / n`` cell
+    by cell near them; and since the ball is symmetric, ``sum(S)`` is the sum
+    of n over the ``cld`` cells. The statistics' two figures for a fraction
+    of :func:`center_density`'s time and memory.
+
+    Parameters
+    ----------
+    cld : numpy.ndarray of bool, 3-D
+        Any axis order (the ball is symmetric).
+    radius : float
+        Effective radius D in cells, > 0.
+    method : {"auto", "runs", "fft"}
+    planes : (int, int), optional
+        Planes ``lo .. hi - 1`` along axis 0 outside which no point has
+        q > 0 (every cell set lies at least the ball's reach inside them,
+        or at a face): only they are summed.
+
+    Returns
+    -------
+    count : int
+        Lattice points with q > 0.
+    total : float
+        Sum of q over them (equal to ``center_density(cld, radius).sum()``
+        up to rounding).
+    """
+    radius = check_radius(radius)
+    bits = np.ascontiguousarray(cld, dtype=bool).view(np.uint8)
+    method = _pick(method, radius)
+    full, edge, n_edge = _edge_counts(bits.shape, radius, method)
+    plane = bits.shape[1] * bits.shape[2]
+    first, last = (0, bits.shape[0]) if planes is None else planes
+    lo, hi = np.searchsorted(edge, (first * plane, last * plane))
+    count, s_edge = 0, []
+    for x0, x1, sums in _block_sums(bits[first:last], radius, method):
+        count += int(np.count_nonzero(sums))
+        start, stop = np.searchsorted(edge, ((x0 + first) * plane, (x1 + first) * plane))
+        s_edge.append(sums.ravel()[edge[start:stop] - (x0 + first) * plane])
+    s_edge = np.concatenate(s_edge).astype(np.int64) if s_edge else np.zeros(0, np.int64)
+    n_cld = int(np.count_nonzero(bits))
+    total_s = full * n_cld - int(((full - n_edge) * bits.ravel()[edge]).sum())
+    inner = total_s - int(s_edge.sum())
+    return count, inner / full + float((s_edge / n_edge[lo:hi]).sum())

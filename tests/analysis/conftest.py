@@ -1,33 +1,10 @@
-"""Helpers shared by the analysis tests: an independent bit packer, random states."""
+"""Analysis tests marked ``gl`` are skipped without an OpenGL library."""
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from cavis.gl import available_backends
-
-STATES = ("hum", "act", "cld", "ext")
-
-
-def _pack_reference(bits):
-    """Pack (nx, ny, nz) booleans into (nz, ny, nw) uint64, x = 64 w + b at bit b.
-
-    Written from the layout's description with ``np.packbits`` (independent of
-    the automaton's packer).
-    """
-    nx, ny, nz = bits.shape
-    nw = -(-nx // 64)
-    padded = np.zeros((64 * nw, ny, nz), dtype=bool)
-    padded[:nx] = bits
-    octets = np.packbits(np.ascontiguousarray(padded.transpose(2, 1, 0)), axis=-1, bitorder="little")
-    return np.ascontiguousarray(octets).view("<u8").astype(np.uint64)
-
-
-@pytest.fixture(scope="session")
-def pack_reference():
-    """The independent packer ``bits (nx, ny, nz) -> planes (nz, ny, nw)``."""
-    return _pack_reference
 
 
 @pytest.fixture(autouse=True)

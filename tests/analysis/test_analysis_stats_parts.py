@@ -1,4 +1,4 @@
-"""Cloud labelling, column tops on bit-planes and the size distribution."""
+"""Cloud labeling, column tops and the size distribution."""
 
 from __future__ import annotations
 
@@ -10,7 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from cavis.analysis.stats import cloud_sizes, column_tops, label_clouds, size_distribution
+from cavis.analysis.components import cloud_sizes, label_clouds
+from cavis.analysis.stats import column_tops, size_distribution
 from cavis.errors import CavisError
 
 
@@ -87,22 +88,26 @@ def test_components_match_flood_fill(cld, periodic):
     assert cloud_sizes(cld, periodic).tolist() == flood_fill_sizes(cld, periodic)
 
 
-def test_column_tops_hand_computed(pack_reference):
+def zyx(cld):
+    return np.ascontiguousarray(cld.transpose(2, 1, 0))
+
+
+def test_column_tops_hand_computed():
     cld = np.zeros((70, 2, 4), bool)
     cld[0, 0, [0, 2]] = True  # top 2
     cld[65, 1, 3] = True  # top 3 (second word)
     cld[69, 0, 0] = True  # top 0
-    assert column_tops(pack_reference(cld)) == (3, 2 + 3 + 0, 3)
-    assert column_tops(pack_reference(np.zeros((5, 3, 2), bool))) == (0, 0, -1)
+    assert column_tops(zyx(cld)) == (3, 2 + 3 + 0, 3)
+    assert column_tops(zyx(np.zeros((5, 3, 2), bool))) == (0, 0, -1)
 
 
 @settings(max_examples=60, deadline=None)
 @given(arrays(bool, st.tuples(st.integers(1, 130), st.integers(1, 4), st.integers(1, 5))))
-def test_column_tops_match_unpacked(pack_reference, cld):
+def test_column_tops_match_a_per_column_scan(cld):
     column = cld.any(axis=2)
     tops = [max(np.flatnonzero(cld[i, j])) for i, j in zip(*np.nonzero(column))]
     expected = (len(tops), int(sum(tops)), max(tops) if tops else -1)
-    assert column_tops(pack_reference(cld)) == expected
+    assert column_tops(zyx(cld)) == expected
 
 
 def test_size_distribution_bins():

@@ -133,3 +133,24 @@ def test_bad_input(cld, D, match):
 def test_bad_method():
     with pytest.raises(CavisError, match="method"):
         center_density(np.ones((2, 2, 2)), 1.0, method="convolve")
+
+
+@pytest.mark.parametrize("method", ["runs", "fft"])
+@pytest.mark.parametrize("shape, D", CASES)
+def test_density_summary_matches_the_direct_loop(shape, D, method):
+    """Count of q > 0 and sum of q without q, every layer and only the cloudy ones."""
+    from cavis.metaball.center import ball_reach, density_summary
+
+    rng = np.random.default_rng(abs(hash((shape, D, 1))) % 2**32)
+    cld = rng.random(shape) < 0.3
+    cld[: shape[0] // 3] = False  # empty planes at the start, skipped with planes=
+    q = direct(cld, D)
+    expected = (int((q > 0).sum()), q.sum())
+    count, total = density_summary(cld, D, method=method)
+    assert count == expected[0] and total == pytest.approx(expected[1], rel=1e-12, abs=1e-12)
+    planes = np.flatnonzero(cld.any(axis=(1, 2)))
+    if planes.size:
+        m = ball_reach(D)
+        window = (max(int(planes[0]) - m, 0), min(int(planes[-1]) + 1 + m, shape[0]))
+        count, total = density_summary(cld, D, method=method, planes=window)
+        assert count == expected[0] and total == pytest.approx(expected[1], rel=1e-12, abs=1e-12)

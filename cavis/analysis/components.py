@@ -1,0 +1,123 @@
+"""Connected clouds: components of ``cld`` under 6-connectivity.
+
+Two cells belong to one cloud when a chain of face neighbors with ``cld``
+set joins them (cells touching along an edge or a corner only are separate
+clouds). With the ``"periodic-xy"`` boundary, clouds touching across the x
+and y wrap are one cloud; z never wraps.
+
+The labeling is ``cc3d.connected_components`` (connected-components-3d, C++);
+the wrap is joined afterwards on the small graph of labels facing each other
+across the lattice's sides. Internally the lattices are (nz, ny, nx) arrays,
+the memory order of the automaton's bit-planes and of a run file's
+variables; the public functions take the analysis layout (nx, ny, nz).
+"""
+
+from __future__ import annotations
+
+import cc3d
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from ..errors import CavisError
+
+#: face neighbors only: the connectivity that defines one cloud
+CONNECTIVITY = 6
+
+
+def label_zyx(cld, periodic=False):
+    """Label the clouds of a (nz, ny, nx) boolean lattice.
+
+    Parameters
+    ----------
+    cld : numpy.ndarray of bool, shape (nz, ny, nx)
+    periodic : bool
+        Join clouds across the x and y wrap.
+
+    Returns
+    -------
+    labels : numpy.ndarray of unsigned int, shape of ``cld``
+        cc3d's labels 1..N before the wrap is joined (0 outside clouds).
+    lut : numpy.ndarray of int64, shape (N + 1,)
+        Cloud number 1..n of each label (``lut[0] = 0``): ``lut[labels]``
+        labels the joined clouds.
+    n : int
+        Number of clouds.
+    """
+    labels, n = cc3d.connected_components(cld, connectivity=CONNECTIVITY, return_N=True)
+    n = int(n)
+    lut = np.arange(n + 1, dtype=np.int64)
+    if not periodic or n == 0:
+        return labels, lut, n
+    heads, tails = [], []
+    for axis in (1, 2):  # y and x
+        first = np.take(labels, 0, axis=axis)
+        last = np.take(labels, -1, axis=axis)
+        both = (first > 0) & (last > 0)
+        heads.append(first[both])
+        tails.append(last[both])
+    heads = np.concatenate(heads).astype(np.int64) - 1
+    tails = np.concatenate(tails).astype(np.int64) - 1
+    if heads.size == 0:
+        return labels, lut, n
+    graph = coo_matrix((np.ones(heads.size, np.int8), (heads, tails)), shape=(n, n))
+    n, component = connected_components(graph, directed=False)
+    lut[1:] = component + 1
+    return labels, lut, int(n)
+
+
+def _as_xyz_bool(cld):
+    cld = np.asarray(cld)
+    if cld.ndim != 3:
+        raise CavisError(f"cld must be a 3-d array (nx, ny, nz), got shape {cld.shape}")
+    return cld.astype(bool, copy=False)
+
+
+def label_clouds(cld, periodic=False):
+    """Label the connected clouds of a ``cld`` lattice.
+
+    Parameters
+    ----------
+    cld : array_like of bool
+        Shaped (nx, ny, nz).
+    periodic : bool
+        Join clouds that touch across the x and y wrap (the ``"periodic-xy"``
+        boundary); z never wraps.
+
+    Returns
+    -------
+    labels : numpy.ndarray
+        int64 array shaped like ``cld``: 0 outside clouds, 1..n inside.
+    n : int
+        Number of clouds.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> cld = np.zeros((4, 1, 1), bool); cld[0] = cld[3] = True
+    >>> label_clouds(cld)[1], label_clouds(cld, periodic=True)[1]
+    (2, 1)
+    """
+    cld = _as_xyz_bool(cld)
+    labels, lut, n = label_zyx(np.ascontiguousarray(cld.transpose(2, 1, 0)), periodic)
+    return lut[labels].transpose(2, 1, 0), n
+
+
+def cloud_sizes(cld, periodic=False):
+    """Return the size in cells of every connected cloud, largest first.
+
+    Parameters
+    ----------
+    cld : array_like of bool
+        Shaped (nx, ny, nz).
+    periodic : bool
+        As in :func:`label_clouds`.
+
+    Returns
+    -------
+    numpy.ndarray
+        int64 array, one entry per cloud.
+    """
+    labels, n = label_clouds(cld, periodic)
+    sizes = np.bincount(labels.ravel(), minlength=n + 1)[1:]
+    return np.sort(sizes)[::-1].astype(np.int64)

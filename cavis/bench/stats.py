@@ -1,0 +1,89 @@
+"""``cavis bench stats``: cloud statistics per step against the automaton's step.
+
+For each lattice: a scene whose clouds fill it as the paper's scene fills
+its 80 x 80 x 10 lattice (the paper scene itself at that size; at 256 x 256
+x 64 its six control points spread over the larger lattice, their radii
+scaled alike), run past its build-up, then, interleaved so that load changes
+hit both alike, the median time of one automaton step (rules and seeding)
+and of the statistics of the state it leaves (what
+:func:`cavis.analysis.run_statistics` does per recorded step: counting the
+bits, unpacking ``cld``, tracking and the per-control-point regions included).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import statistics as stat
+import time
+
+import numpy as np
+
+from ..errors import CavisError
+from .machine import describe
+
+SIZES = ((80, 80, 10), (256, 256, 64))
+TARGET = "target: statistics at 256x256x64 at most 3x the automaton's step"
+
+
+def add_arguments(parser):
+    """Options of ``cavis bench stats``."""
+    parser.add_argument("--repeats", type=int, default=15, help="timed steps per lattice (default: 15)")
+    parser.add_argument("--warmup", type=int, default=None,
+                        help="steps run before timing (default: the scene's warm-up, at least 100)")
+
+
+def scaled_scene(shape):
+    """The paper scene spread over a lattice of ``shape`` (its own shape: the paper scene)."""
+    from ..scene import Lattice, default_scene, validate
+
+    scene = default_scene()
+    base = scene.lattice.shape
+    if tuple(shape) == tuple(base):
+        return scene
+    s = min(shape[0] / base[0], shape[1] / base[1])
+    control = []
+    for cp in scene.seeding.control:
+        frames = [dataclasses.replace(kf, position=(kf.position[0] * s, kf.position[1] * s, kf.position[2]),
+                                      radius=None if kf.radius is None else kf.radius * s)
+                  for kf in cp.keyframes]
+        control.append(dataclasses.replace(cp, keyframes=tuple(frames)))
+    lattice = dataclasses.replace(scene.lattice, shape=tuple(shape))
+    scene = dataclasses.replace(scene, lattice=lattice,
+                                seeding=dataclasses.replace(scene.seeding, control=tuple(control)))
+    validate(scene)
+    return scene
+
+
+def run(args):
+    """Run the benchmark and print the table."""
+    from ..analysis.sources import automaton_frame, geometry_of
+    from ..analysis.stats import _Pass
+    from ..automaton import CloudAutomaton
+
+    if args.repeats < 3:
+        raise CavisError(f"--repeats must be >= 3, got {args.repeats}")
+    print(describe())
+    print(f"median of {args.repeats} steps; statistics of each state right after its step")
+    print(f"{'lattice':>12} {'cld cells':>9} {'clouds':>6} {'step ms':>8} {'stats ms':>9} {'ratio':>6}")
+    for shape in SIZES:
+        scene = scaled_scene(shape)
+        ca = CloudAutomaton(scene=scene)
+        warmup = args.warmup if args.warmup is not None else max(100, int(scene.animation.warmup_steps))
+        ca.step(warmup)
+        geometry = geometry_of(ca.scene, ca.shape)
+        work = _Pass(geometry, 2, bool(geometry.control))
+        steps, stats, clouds = [], [], []
+        for _ in range(args.repeats):
+            t0 = time.perf_counter()
+            ca.step()
+            t1 = time.perf_counter()
+            row, _, _ = work.measure(*automaton_frame(ca))
+            t2 = time.perf_counter()
+            steps.append(t1 - t0)
+            stats.append(t2 - t1)
+            clouds.append(row["n_clouds"])
+        s, q = stat.median(steps), stat.median(stats)
+        print(f"{'x'.join(map(str, shape)):>12} {row['cld']:>9} {int(np.median(clouds)):>6} {s * 1e3:>8.3g} "
+              f"{q * 1e3:>9.3g} {q / s:>5.1f}x", flush=True)
+    print(TARGET)
+    return 0

@@ -1,0 +1,72 @@
+"""A slow, plain-NumPy reference of the per-step statistics, written from their definitions.
+
+Independent of :mod:`cavis.analysis.stats`: states shaped (nx, ny, nz), tops
+by scanning each column, clouds by breadth-first flood fill, q from
+:func:`cavis.metaball.center_density` (tested against its own reference).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+STATES = ("hum", "act", "cld", "ext")
+
+
+def flood_fill(cld, periodic):
+    """Sizes of the 6-connected components, largest first, and a label array (0 outside)."""
+    nx, ny, nz = cld.shape
+    labels = np.zeros(cld.shape, np.int64)
+    sizes = []
+    for start in zip(*np.nonzero(cld)):
+        if labels[start]:
+            continue
+        sizes.append(0)
+        labels[start] = len(sizes)
+        queue = deque([start])
+        while queue:
+            i, j, k = queue.popleft()
+            sizes[-1] += 1
+            for di, dj, dk in ((1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)):
+                a, b, c = i + di, j + dj, k + dk
+                if periodic:
+                    a, b = a % nx, b % ny
+                if 0 <= a < nx and 0 <= b < ny and 0 <= c < nz and cld[a, b, c] and not labels[a, b, c]:
+                    labels[a, b, c] = len(sizes)
+                    queue.append((a, b, c))
+    return sorted(sizes, reverse=True), labels
+
+
+def reference_row(state, *, radius, spacing, origin, periodic, min_size, rate=4.0, step=0):
+    """The per-step columns for one state."""
+    from cavis.metaball import center_density
+
+    cld = np.asarray(state["cld"], bool)
+    nx, ny, nz = cld.shape
+    counts = {n: int(np.asarray(state[n], bool).sum()) for n in STATES}
+    tops = []
+    for i in range(nx):
+        for j in range(ny):
+            ks = np.flatnonzero(cld[i, j])
+            if ks.size:
+                tops.append(ks.max())
+    sizes, _ = flood_fill(cld, periodic)
+    clouds = [s for s in sizes if s >= min_size]
+    q = center_density(cld, radius / spacing)
+    return dict(
+        time=step / rate,
+        **counts,
+        cover=len(tops) / (nx * ny),
+        volume_fraction=counts["cld"] / cld.size,
+        n_metaballs=int((q > 0).sum()),
+        mean_q=float(q[q > 0].mean()) if (q > 0).any() else float("nan"),
+        top_mean=origin[2] + spacing * float(np.mean(tops)) if tops else float("nan"),
+        top_max=origin[2] + spacing * max(tops) if tops else float("nan"),
+        at_ceiling=bool(cld[:, :, -1].any()),
+        n_clouds=len(clouds),
+        size_mean=float(np.mean(clouds)) if clouds else float("nan"),
+        size_max=max(clouds, default=0),
+        n_specks=len(sizes) - len(clouds),
+        speck_cells=sum(s for s in sizes if s < min_size),
+    )

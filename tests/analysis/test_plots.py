@@ -1,0 +1,111 @@
+"""Plots follow matplotlib's conventions: ``ax=``, the Figure or Axes returned, ``out`` optional."""
+
+from __future__ import annotations
+
+import imageio.v3 as iio
+import numpy as np
+import pandas as pd
+import pytest
+
+import cavis
+from cavis.analysis import plot_comparison, plot_lifetimes, plot_size_distribution, plot_timeseries
+from cavis.analysis import run_statistics
+from cavis.analysis.compare import combine, group_runs, summarize
+from cavis.analysis.plots import PANELS, fit_power_law, new_figure
+from cavis.analysis.stats import size_distribution
+from cavis.errors import CavisError
+
+
+@pytest.fixture(scope="module")
+def tables():
+    return run_statistics(cavis.CloudAutomaton(scene=cavis.default_scene()), 40, every=2)
+
+
+def test_timeseries_on_given_axes_draws_the_table(tables):
+    fig = new_figure(8, 3)
+    axes = fig.subplots(1, 2)
+    got = plot_timeseries(tables.steps, ["cover", "clouds"], ax=axes)
+    assert got is fig and not (fig.axes[0].get_title() == "")
+    cover = {line.get_label(): line for line in axes[0].lines}
+    x, y = cover["cloud cover (columns)"].get_data()
+    assert np.array_equal(x, tables.steps.index) and np.allclose(y, tables.steps["cover"])
+    with pytest.raises(CavisError, match="as many Axes"):
+        plot_timeseries(tables.steps, ["cover"], ax=axes)
+    with pytest.raises(CavisError, match="unknown panel"):
+        plot_timeseries(tables.steps, ["nope"])
+
+
+def test_the_ceiling_is_flagged_where_tops_touch_it(tables):
+    steps = tables.steps.copy()
+    steps["at_ceiling"] = False
+    steps.loc[steps.index[5:9], "at_ceiling"] = True
+    ax = new_figure().subplots()
+    plot_timeseries(steps, ["tops"], ax=ax)
+    spans = [p for p in ax.patches if p.get_label() == "tops at the ceiling"]
+    assert len(spans) == 1
+    x0, x1 = spans[0].get_x(), spans[0].get_x() + spans[0].get_width()
+    assert (x0, x1) == (steps.index[5], steps.index[8])
+    ceiling = [line for line in ax.lines if line.get_label() == "lattice ceiling"]
+    assert ceiling and ceiling[0].get_ydata()[0] == steps.attrs["ceiling"] == 8.0 + 9
+    steps["at_ceiling"] = False
+    ax = new_figure().subplots()
+    plot_timeseries(steps, ["tops"], ax=ax)
+    assert not [p for p in ax.patches if p.get_label() == "tops at the ceiling"]
+
+
+def test_every_panel_and_the_png(tables, tmp_path):
+    fig = plot_timeseries(tables.steps, title="paper", out=tmp_path / "t.png")
+    assert len(fig.axes) >= len(PANELS)
+    picture = iio.imread(tmp_path / "t.png")
+    assert picture.shape[0] > 300 and len(np.unique(picture.reshape(-1, picture.shape[-1]), axis=0)) > 20
+
+
+def test_size_and_lifetime_distributions(tables, tmp_path):
+    ax = new_figure().subplots()
+    assert plot_size_distribution(tables.clouds, len(tables.steps), ax=ax) is ax
+    lo, hi, density = size_distribution(tables.clouds["size"], len(tables.steps))
+    x, y = ax.lines[0].get_data()
+    assert np.allclose(x, np.sqrt(lo * hi)) and np.allclose(y, density)
+    ax = plot_lifetimes(tables.lifetimes, seconds=False, out=tmp_path / "l.png")
+    complete = tables.lifetimes[~tables.lifetimes["censored"]]
+    lo, hi, density = size_distribution(complete["lifetime"])
+    x, y = ax.lines[0].get_data()
+    assert np.allclose(x, np.sqrt(lo * hi)) and np.allclose(y, density)
+    assert (tmp_path / "l.png").stat().st_size > 0
+    empty = tables.lifetimes.iloc[:0]
+    assert plot_lifetimes(empty).texts[0].get_text() == "no tracks"
+    assert plot_size_distribution(tables.clouds.iloc[:0], 1).texts[0].get_text() == "no clouds"
+
+
+def test_power_law_fit_recovers_an_exact_law():
+    sizes = np.repeat(2 ** np.arange(8), (2.0 ** (16 - 2.5 * np.arange(8))).astype(int))
+    tau, _ = fit_power_law(*size_distribution(sizes))
+    assert tau == pytest.approx(3.5, abs=0.01)
+
+
+def test_comparison_draws_the_mean_and_spread_of_seeds():
+    import dataclasses
+
+    base = cavis.default_scene()
+    scenes, steps = {}, {}
+    for seed in (1, 2, 3):
+        scene = dataclasses.replace(base, seeding=dataclasses.replace(base.seeding, seed=seed))
+        scenes[f"s{seed}"] = scene
+        steps[f"s{seed}"] = run_statistics(cavis.CloudAutomaton(scene=scene), 10, every=5).steps
+    other = dataclasses.replace(base, lattice=dataclasses.replace(base.lattice, t_ext=3))
+    scenes["other"] = other
+    steps["other"] = run_statistics(cavis.CloudAutomaton(scene=other), 10, every=5).steps
+    groups = group_runs(scenes)
+    assert groups["s1"] == groups["s2"] == groups["s3"] == "s1 + 2 seeds" and groups["other"] == "other"
+    long = combine(steps, groups)
+    summary = summarize(long, ["cover"])
+    expected = pd.concat([steps[k]["cover"] for k in ("s1", "s2", "s3")], axis=1)
+    assert np.allclose(summary.loc["s1 + 2 seeds", ("cover", "mean")], expected.mean(axis=1))
+    assert np.allclose(summary.loc["s1 + 2 seeds", ("cover", "std")], expected.std(axis=1))
+    ax = new_figure().subplots()
+    plot_comparison(long, ["cover"], ax=ax)
+    mean = [line for line in ax.lines if line.get_label() == "s1 + 2 seeds: mean"][0]
+    assert np.allclose(mean.get_ydata(), expected.mean(axis=1))
+    assert [line.get_label() for line in ax.lines].count("other") == 1
+    with pytest.raises(CavisError, match="no column"):
+        plot_comparison(long, ["nope"])

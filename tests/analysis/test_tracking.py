@@ -1,0 +1,112 @@
+"""Cloud tracks by overlap on hand-made series: a cloud that splits, merges, vanishes, appears."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cavis.analysis import run_statistics
+from cavis.analysis.tracking import Tracker, overlaps
+from cavis.automaton.io import save_series
+from cavis.run import open_run
+
+STATES = ("hum", "act", "cld", "ext")
+
+
+def series(tmp_path, clouds, shape=(12, 3, 1)):
+    """Save states whose cld cells are given as lists of (x, y) per step, and open them as a run."""
+    states = []
+    for cells in clouds:
+        state = {n: np.zeros(shape, bool) for n in STATES}
+        for x, y in cells:
+            state["cld"][x, y, 0] = True
+        state["age"] = np.zeros(shape, np.uint16)
+        states.append(state)
+    path = tmp_path / "series.npz"
+    save_series(path, list(range(len(clouds))), states)
+    return open_run(path)
+
+
+def row(x0, x1, y):
+    return [(x, y) for x in range(x0, x1 + 1)]
+
+
+def test_split_merge_vanish_appear(tmp_path):
+    a, b, c = row(0, 5, 0), row(6, 9, 2), row(0, 4, 2)
+    run = series(tmp_path, [
+        a + b,                                # step 0: A (6 cells), B (4)
+        row(0, 2, 0) + row(4, 5, 0) + b + c,  # step 1: A splits into 3 + 2 cells, C (5) appears
+        row(0, 6, 0) + c,                     # step 2: the parts merge again (7), B vanished
+        row(0, 6, 0) + c,                     # step 3
+    ])
+    tables = run_statistics(run)
+    life, clouds = tables.lifetimes, tables.clouds
+
+    def track_of(step, size):  # sizes are unique within each step here
+        (t,) = clouds[(clouds.step == step) & (clouds["size"] == size)]["track"]
+        return t
+
+    A, B, S, C = track_of(0, 6), track_of(0, 4), track_of(1, 2), track_of(1, 5)
+    assert track_of(1, 3) == A and track_of(2, 7) == A and track_of(3, 7) == A
+    assert track_of(1, 4) == B and track_of(2, 5) == C and track_of(3, 5) == C
+    assert len({A, B, S, C}) == 4 and len(life) == 4
+    expect = {
+        A: (0, 3, 4, "start", "end", True),
+        B: (0, 1, 2, "start", "vanished", True),
+        S: (1, 1, 1, "split", "merged", False),
+        C: (1, 3, 3, "appeared", "end", True),
+    }
+    for t, (first, last, lifetime, birth, end, censored) in expect.items():
+        got = life.loc[t]
+        assert (got.first_step, got.last_step, got.lifetime) == (first, last, lifetime), t
+        assert (got.birth, got.end, bool(got.censored)) == (birth, end, censored), t
+    assert life.loc[S, "lifetime_s"] == pytest.approx(1 / float(run.attrs["steps_per_second"]))
+    assert life.loc[A, "max_size"] == 7
+
+
+def test_specks_take_no_part_and_a_gap_ends_a_track(tmp_path):
+    run = series(tmp_path, [row(0, 3, 0), [(0, 0)], row(0, 3, 0)])
+    tables = run_statistics(run, min_size=2)
+    assert tables.steps["n_specks"].tolist() == [0, 1, 0]
+    life = tables.lifetimes.sort_values("first_step")
+    assert life["end"].tolist() == ["vanished", "end"] and life["birth"].tolist() == ["start", "appeared"]
+
+
+def test_periodic_wrap_keeps_a_cloud_one_track(tmp_path):
+    """A cloud across the x wrap is one cloud, and moving across it keeps its track."""
+    from cavis.scene import Lattice, Scene
+
+    shape = (8, 1, 1)
+    scene = Scene(lattice=Lattice(shape=shape, boundary="periodic-xy"))
+    states = []
+    for cells in ([6, 7, 0], [7, 0, 1], [0, 1, 2]):
+        state = {n: np.zeros(shape, bool) for n in STATES}
+        state["cld"][cells, 0, 0] = True
+        state["age"] = np.zeros(shape, np.uint16)
+        states.append(state)
+    save_series(tmp_path / "wrap.npz", [0, 1, 2], states)
+    tables = run_statistics(open_run(tmp_path / "wrap.npz", scene=scene))
+    assert tables.steps["n_clouds"].tolist() == [1, 1, 1]
+    assert tables.clouds["track"].nunique() == 1
+
+
+def test_overlap_counts_against_a_dense_table():
+    rng = np.random.default_rng(3)
+    before = rng.integers(0, 5, 400)
+    after = rng.integers(0, 4, 400)
+    a, b, count = overlaps(before, after, 3)
+    dense = np.zeros((5, 4), np.int64)
+    np.add.at(dense, (before, after), 1)
+    dense[0, :] = dense[:, 0] = 0
+    got = np.zeros_like(dense)
+    got[a, b] = count
+    assert np.array_equal(got, dense)
+
+
+def test_ties_go_to_the_larger_cloud_then_the_lower_number():
+    tracker = Tracker()
+    tracker.update(0, None, np.array([1, 1, 2, 2, 2]), np.array([0, 2, 3]))
+    # one later cloud overlapping both by 2 cells: the larger earlier cloud (2, 3 cells) goes on
+    track = tracker.update(1, np.array([1, 1, 2, 2]), np.array([1, 1, 1, 1]), np.array([0, 4]))
+    life = tracker.lifetimes()
+    assert track[1] == 1 and life.loc[0, "end"] == "merged"
