@@ -6,7 +6,7 @@ code 2 after printing exactly one line, ``cavis: error: ...`` naming the
 problem (and the file, where a file is at fault), with no traceback, no hang
 and no output file or folder left behind.
 
-The damaged files start from a valid state and series written by
+The damaged files start from a valid state, series and run file written by
 ``cavis simulate`` (80 x 80 x 10, three states).
 """
 
@@ -34,11 +34,12 @@ def _cavis(*argv):
 
 @pytest.fixture(scope="module")
 def good(tmp_path_factory):
-    """Paths of a valid state and series file, written by ``cavis simulate``."""
+    """Paths of a valid state, series and run file, written by ``cavis simulate``."""
     folder = tmp_path_factory.mktemp("good")
-    proc = _cavis("simulate", "--steps", 2, "--save-every", 1, "--out", folder / "state.npz")
-    assert proc.returncode == 0, proc.stderr
-    return {"state": folder / "state.npz", "series": folder / "state.series.npz"}
+    for out in ("state.npz", "run.nc"):
+        proc = _cavis("simulate", "--steps", 2, "--save-every", 1, "--out", folder / out)
+        assert proc.returncode == 0, proc.stderr
+    return {"state": folder / "state.npz", "series": folder / "state.series.npz", "run": folder / "run.nc"}
 
 
 # --------------------------------------------------------------------------
@@ -70,6 +71,7 @@ def truncated(which):
     def build(path, good):
         data = good[which].read_bytes()
         path.write_bytes(data[: len(data) * 3 // 5])
+    build.suffix = ".nc" if which == "run" else ".npz"
     return build
 
 
@@ -109,6 +111,19 @@ def series(**change):
 def good_state(path, good):
     """The good state itself: the work asked for is what is wrong."""
     path.write_bytes(good["state"].read_bytes())
+
+
+def good_series(path, good):
+    """The good series itself: the work asked for is what is wrong."""
+    path.write_bytes(good["series"].read_bytes())
+
+
+def good_run(path, good):
+    """The good run file itself: the work asked for is what is wrong."""
+    path.write_bytes(good["run"].read_bytes())
+
+
+good_run.suffix = ".nc"
 
 
 def _empty(name):
@@ -175,6 +190,17 @@ CASES = {
                              r"series '.*bad\.npz': 'steps' must increase, got 1 after 2"),
     "series uint8 hum": (series(hum=lambda a: a["hum"].astype(np.uint8)), VIEW_SERIES,
                          r"series '.*bad\.npz': 'hum' must be packed uint64 bit-planes, got dtype uint8"),
+    # run files, and views a run or series cannot show
+    "run truncated": (truncated("run"), VIEW, r"run '.*bad\.nc' cannot be read as netCDF-4: "),
+    "run step not saved": (good_run, ("view", "BAD", "--step", 5, "--out", "OUT.png"),
+                           r"--step 5: that step was not saved \(saved: steps 0 to 2 every 1\)"),
+    "series slice and iso": (good_series,
+                             ("view", "BAD", "--series", "--slice", "z=1", "--iso", 0.3, "--out", "OUT.gif"),
+                             r"--series shows one panel per step: .* not --slice z=1 and --iso 0\.3"),
+    "series with --step": (good_series, ("view", "BAD", "--series", "--step", 1, "--out", "OUT.png"),
+                           r"--step picks one step, --series shows them all"),
+    "z slice exaggerated": (good_state, ("view", "BAD", "--slice", "z=1", "--exaggeration", 2, "--out", "OUT.png"),
+                            r"--exaggeration 2 stretches z in side slices"),
     # work beyond the machine
     "1000 samples per cell": (good_state, ("view", "BAD", "--iso", 0.3, "--samples-per-cell", 1000, "--out", "OUT.png"),
                               r"samples_per_cell 1000: a density grid of 83001x83001x13001 points needs about .* GiB"),
@@ -187,7 +213,7 @@ CASES = {
 @pytest.mark.parametrize("name", CASES)
 def test_bad_input_is_one_line(tmp_path, good, name):
     build, command, expected = CASES[name]
-    bad = tmp_path / ("bad.toml" if command in (SIMULATE, RENDER) else "bad.npz")
+    bad = tmp_path / ("bad.toml" if command in (SIMULATE, RENDER) else f"bad{getattr(build, 'suffix', '.npz')}")
     build(bad, good)
     before = set(tmp_path.iterdir())
     argv = [bad if a == "BAD" else tmp_path / a if str(a).startswith("OUT") else a for a in command]

@@ -84,3 +84,133 @@ def screenshot(plotter, out=None):
         with atomic_path(out) as tmp:
             iio.imwrite(tmp, image, extension=".png")
     return image
+
+
+def panel_locations(plotter, n_panels, columns=None):
+    """Subplot locations of ``n_panels`` panels in ``plotter``, row by row.
+
+    Parameters
+    ----------
+    plotter : pyvista.Plotter
+    n_panels : int
+    columns : int, optional
+        Panels per row; by default the plotter's own layout (its subplots in
+        index order, as :meth:`pyvista.Plotter.subplot` numbers them).
+
+    Returns
+    -------
+    list of tuple of int
+        Arguments for ``plotter.subplot(*location)``.
+
+    Raises
+    ------
+    CavisError
+        The plotter has too few subplots (or too few columns) for the panels.
+    """
+    shape = tuple(plotter.shape)
+    available = len(plotter.renderers)
+    if columns is None or len(shape) == 1:
+        if n_panels > available:
+            raise CavisError(f"the plotter has {available} subplot{'s' * (available != 1)} "
+                             f"{'x'.join(map(str, shape))}, the view needs {n_panels}")
+        return [tuple(int(v) for v in np.atleast_1d(plotter.renderers.index_to_loc(n))) for n in range(n_panels)]
+    rows = -(-n_panels // columns)
+    if columns > shape[1] or rows > shape[0]:
+        raise CavisError(f"the plotter's {shape[0]} x {shape[1]} subplots cannot hold {n_panels} panels "
+                         f"in {columns} columns ({rows} x {columns} needed)")
+    return [divmod(n, columns) for n in range(n_panels)]
+
+
+def title_suffix(step=None, time=None):
+    """``"step 120, t = 30.0 s"`` (either part alone when the other is None, ``""`` without both)."""
+    parts = []
+    if step is not None:
+        parts.append(f"step {int(step)}")
+    if time is not None:
+        time = float(time)
+        if not np.isfinite(time):
+            raise CavisError(f"time must be finite, got {time!r}")
+        text = f"{time:.5g}"
+        if not any(c in text for c in ".en"):
+            text += ".0"  # 30 s reads as 30.0 s: a time, not a count
+        parts.append(f"t = {text} s")
+    return ", ".join(parts)
+
+
+def compose_title(base, step=None, time=None):
+    """``base`` followed by :func:`title_suffix` (three spaces apart) when step or time is given."""
+    suffix = title_suffix(step, time)
+    return f"{base}   {suffix}" if suffix else base
+
+
+def check_exaggeration(value):
+    """Return a vertical exaggeration as a float; refuse non-finite and non-positive values."""
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise CavisError(f"exaggeration must be a number, got {value!r}") from None
+    if not (np.isfinite(value) and value > 0):
+        raise CavisError(f"exaggeration must be finite and > 0, got {value!r}")
+    return value
+
+
+def font_color(plotter):
+    """The plotter theme's text color as (r, g, b) in 0..1 (black on the views' own plotters)."""
+    import pyvista as pv
+
+    return pv.Color(plotter.theme.font.color).float_rgb
+
+
+def text_extent(plotter, text, font_size):
+    """(width, height) in pixels of ``text`` at ``font_size`` in the plotter's default font."""
+    import vtkmodules.vtkRenderingFreeType  # noqa: F401  (registers the text renderer)
+    from vtkmodules.vtkRenderingCore import vtkTextProperty, vtkTextRenderer
+
+    prop = vtkTextProperty()
+    prop.SetFontSize(int(font_size))
+    bbox = [0, 0, 0, 0]
+    dpi = plotter.render_window.GetDPI() if plotter.render_window is not None else 72
+    vtkTextRenderer.GetInstance().GetBoundingBox(prop, str(text), bbox, dpi)
+    return bbox[1] - bbox[0] + 1, bbox[3] - bbox[2] + 1
+
+
+def project(plotter, points):
+    """Pixel positions (x right, y up, from the panel's lower left) of world ``points`` in the current panel."""
+    camera = plotter.camera
+    width_px, height_px = panel_pixels(plotter)
+    matrix = camera.GetCompositeProjectionTransformMatrix(width_px / height_px, -1, 1)
+    m = np.array([[matrix.GetElement(i, j) for j in range(4)] for i in range(4)])
+    points = np.atleast_2d(np.asarray(points, dtype=np.float64))
+    projected = np.column_stack([points, np.ones(len(points))]) @ m.T
+    ndc = projected[:, :2] / projected[:, 3:4]
+    return (ndc + 1) / 2 * np.array([width_px, height_px])
+
+
+def fit_camera(plotter, bounds, box):
+    """Zoom and shift the current panel's camera so ``bounds`` fill ``box`` of the panel.
+
+    The view direction is kept; the projected corners of ``bounds`` are fitted
+    (as large as fits, centered) into ``box`` = (left, right, bottom, top) in
+    fractions of the panel, by the view angle (or parallel scale) and the
+    camera's window center, so the picture leaves strips free for a title, a
+    legend and axis labels.
+    """
+    camera = plotter.camera
+    b = np.asarray(bounds, dtype=np.float64).reshape(3, 2)
+    corners = np.array([[x, y, z] for x in b[0] for y in b[1] for z in b[2]])
+    width_px, height_px = panel_pixels(plotter)
+    camera.SetWindowCenter(0.0, 0.0)
+    ndc = project(plotter, corners) / np.array([width_px, height_px]) * 2 - 1
+    lo, hi = ndc.min(axis=0), ndc.max(axis=0)
+    left, right, bottom, top = (2 * np.asarray(box, dtype=np.float64) - 1)
+    factor = min((right - left) / max(hi[0] - lo[0], 1e-12), (top - bottom) / max(hi[1] - lo[1], 1e-12))
+    if camera.parallel_projection:
+        camera.parallel_scale = camera.parallel_scale / factor
+    else:
+        half = np.radians(camera.view_angle) / 2
+        camera.view_angle = float(np.degrees(2 * np.arctan(np.tan(half) / factor)))
+    center = factor * (lo + hi) / 2  # where the corners' center lands after the zoom
+    target = np.array([(left + right) / 2, (bottom + top) / 2])
+    # VTK shifts the picture by the window center: a point at NDC c is drawn at c - window center
+    camera.SetWindowCenter(*(center - target))
+    plotter.renderer.ResetCameraClippingRange()

@@ -25,7 +25,7 @@ NONE = (224, 224, 224)
 BACKGROUND = (255, 255, 255)
 
 #: state name -> 8-bit sRGB color
-COLOURS = {
+COLORS = {
     "hum": (86, 180, 233),  # sky blue
     "act": (230, 159, 0),  # orange
     "cld": (0, 114, 178),  # blue
@@ -45,7 +45,7 @@ def code_colors():
         uint8 array shaped (5, 3): row 0 is :data:`NONE`, row ``c`` the color
         of ``STATES[c - 1]``.
     """
-    return np.array([NONE, *(COLOURS[s] for s in STATES)], dtype=np.uint8)
+    return np.array([NONE, *(COLORS[s] for s in STATES)], dtype=np.uint8)
 
 
 def combined_codes(state):
@@ -83,5 +83,5 @@ def bit_colors(bits, name):
     numpy.ndarray
         uint8 array shaped ``bits.shape + (3,)``.
     """
-    table = np.array([NONE, COLOURS[name]], dtype=np.uint8)
+    table = np.array([NONE, COLORS[name]], dtype=np.uint8)
     return table[np.asarray(bits, dtype=bool).astype(np.intp)]

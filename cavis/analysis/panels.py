@@ -1,7 +1,14 @@
 """Composite views of one state: slice panels, cld voxels and density isosurfaces.
 
-:func:`build_view` lays the panels out on one plotter, :func:`view` renders
-it offscreen (and writes a PNG). This is what ``cavis view`` calls.
+The state is one step of a run (:func:`cavis.open_run`; ``step=`` picks it),
+an automaton's current state or a plain state; the geometry (spacing,
+origin, metaball radius), the step and the time come from the run or the
+automaton (or ``scene=``), and keywords override them.
+
+:func:`build_view` lays the panels out on a plotter (a new one, or one you
+give, as PyVista's own functions take ``plotter=``) and returns it;
+:func:`view` renders it offscreen and returns the picture (and writes a PNG
+when given ``out``). This is what ``cavis view`` calls.
 """
 
 from __future__ import annotations
@@ -12,9 +19,10 @@ import numpy as np
 
 from ..errors import CavisError
 from . import palette
-from ._plotter import new_plotter, screenshot
-from .surfaces import METHODS, add_isosurfaces, isosurface
-from .slices import add_slice, add_threshold, parse_slice
+from ._plotter import check_exaggeration, new_plotter, panel_locations, screenshot
+from .convert import one_step
+from .slices import add_slice, add_voxels, parse_slice
+from .surfaces import METHODS, add_isosurface
 
 LAYOUTS = ("combined", "variables")
 
@@ -28,7 +36,7 @@ def _panels(slices, layout, threshold, iso):
         variables = ("combined",) if layout == "combined" else palette.STATES
         panels.extend(("slice", axis, index, v) for v in variables)
     if threshold:
-        panels.append(("threshold",))
+        panels.append(("voxels",))
     if len(iso):
         panels.append(("iso",))
     if not panels:
@@ -36,107 +44,164 @@ def _panels(slices, layout, threshold, iso):
     return panels
 
 
-def build_view(state, *, slices=(), layout="combined", threshold=False, iso=(), metaballs=None,
-               radius=2.0, spacing=1.0, origin=(0.0, 0.0, 0.0), iso_method="flying_edges",
-               samples_per_cell=2, legend=True, panel_size=(400, 300), columns=None, off_screen=True):
-    """Lay out the requested panels of one state on a new plotter.
+def build_view(source, *, plotter=None, slices=(), layout="combined", threshold=False, iso=(), metaballs=None,
+               radius=None, spacing=None, origin=None, scene=None, iso_method="flying_edges",
+               samples_per_cell=2, legend=True, axes=True, exaggeration=1.0, step=None, time=None,
+               panel_size=(400, 300), columns=None, off_screen=True):
+    """Lay out the requested panels of one state on a plotter.
 
     Parameters
     ----------
-    state : mapping
-        Boolean arrays ``hum, act, cld, ext`` shaped (nx, ny, nz).
+    source : xarray.Dataset, str, os.PathLike, cavis.CloudAutomaton or mapping
+        A run (:func:`cavis.open_run` or its path; ``step`` picks the saved
+        step, default the last), one step of a run (``run.sel(step=N)``),
+        an automaton (its current state) or a state: boolean arrays
+        ``hum, act, cld, ext`` shaped (nx, ny, nz).
+    plotter : pyvista.Plotter, optional
+        Draw into this plotter's subplots, in index order (row by row; with
+        ``columns``, ``columns`` per row), adding to what they show. It
+        must have a subplot per panel (CavisError otherwise); its window
+        size and theme are kept (``panel_size`` and ``off_screen`` then do
+        nothing). By default a new offscreen plotter sized by
+        ``panel_size``.
     slices : sequence of str or (str, int)
         Slices such as ``"z=5"`` or ``("z", 5)``.
     layout : {"combined", "variables"}
         One panel per slice with all four states combined, or four panels
         per slice, one per variable.
     threshold : bool
-        Add a panel with the ``cld`` voxels.
+        Add a panel with the ``cld`` voxels (:func:`~cavis.analysis.slices.add_voxels`).
     iso : sequence of float
         Density levels for an isosurface panel (empty: none).
     metaballs : cavis.MetaballSet, optional
-        The density to contour; by default built from ``state["cld"]``
+        The density to contour; by default built from the state's ``cld``
         with ``radius``, ``spacing`` and ``origin``.
-    radius : float
-        Effective metaball radius D in world units.
-    spacing, origin
-        The lattice's geometry.
+    radius : float, optional
+        Effective metaball radius D in world units; default the source's
+        (the scene's ``metaball.radius``; 2 for a state without ``scene``).
+    spacing, origin : optional
+        The lattice's geometry: point (i, j, k) at ``origin + spacing * (i, j, k)``;
+        default the source's (a state without ``scene``: 1 and (0, 0, 0)).
+    scene : cavis.Scene, optional
+        The geometry of a state or of an ``.npz`` path (refused for a run or
+        an automaton, which carry their own).
     iso_method : {"flying_edges", "marching_cubes"}
     samples_per_cell : int
         Density samples per lattice cell along each axis.
     legend : bool
-        Legends on the slice panels.
+        Legends on the slice and isosurface panels.
+    axes : bool
+        World-unit axes over the lattice's bounds on every panel.
+    exaggeration : float
+        Vertical exaggeration of the side (x and y) slices; z slices and the
+        3-d panels are drawn true.
+    step : int, optional
+        Of a run: the saved step to show (default the last); of a state:
+        its step number. Added to every panel's title with the time, as
+        ``"step 120, t = 30.0 s"``.
+    time : float, optional
+        Model time in seconds; default the run's (or the automaton's, or
+        ``step / steps_per_second`` of ``scene``).
     panel_size : tuple of int
-        (width, height) of each panel in pixels.
+        (width, height) of each panel in pixels (new plotters only).
     columns : int, optional
-        Panels per row (default: 4 for the variables layout, else up to 3).
+        Panels per row (default: 4 for the variables layout, else up to 3;
+        with a given plotter, its own layout).
     off_screen : bool
+        For a new plotter: ``False`` opens a window (needs a display).
 
     Returns
     -------
     pyvista.Plotter
+        ``plotter`` itself when given, else the new one (close it when done).
     """
     if iso_method not in METHODS:
         raise CavisError(f"unknown isosurface method {iso_method!r} (known: {', '.join(METHODS)})")
+    exaggeration = check_exaggeration(exaggeration)
+    picked = one_step(source, step=step, scene=scene, spacing=spacing, origin=origin, radius=radius, time=time)
+    state, g = picked.state, picked.geometry
     iso = np.atleast_1d(np.asarray(iso, dtype=np.float64))
     panels = _panels(slices, layout, threshold, iso)
-    if columns is None:
-        columns = 4 if layout == "variables" else min(3, len(panels))
-    if columns < 1:
+    if columns is not None and columns < 1:
         raise CavisError(f"columns must be >= 1, got {columns}")
-    columns = min(columns, len(panels))
-    shape = (math.ceil(len(panels) / columns), columns)
-    plotter = new_plotter(shape, panel_size, off_screen=off_screen)
-    geometry = dict(spacing=spacing, origin=origin)
-    for n, panel in enumerate(panels):
-        plotter.subplot(*divmod(n, columns))
-        if panel[0] == "slice":
-            _, axis, index, variable = panel
-            add_slice(plotter, state, axis, index, variable, legend=legend, **geometry)
-        elif panel[0] == "threshold":
-            add_threshold(plotter, state, **geometry)
-        else:
-            surface = isosurface(_density(state, metaballs, radius, geometry, samples_per_cell), iso,
-                                 method=iso_method)
-            # the lattice's cells, as outlined in the voxel panel
-            lo = np.asarray(origin, dtype=np.float64) - spacing / 2
-            hi = lo + spacing * np.asarray(np.shape(state["cld"]), dtype=np.float64)
-            add_isosurfaces(plotter, surface, np.ravel(np.column_stack([lo, hi])))
-    return plotter
+    if plotter is None:
+        if columns is None:
+            columns = 4 if layout == "variables" else min(3, len(panels))
+        columns = min(columns, len(panels))
+        shape = (math.ceil(len(panels) / columns), columns)
+        target = new_plotter(shape, panel_size, off_screen=off_screen)
+        locations = [divmod(n, columns) for n in range(len(panels))]
+    else:
+        target = plotter
+        locations = panel_locations(plotter, len(panels), columns)
+    geometry = dict(spacing=g.spacing, origin=g.origin)
+    labels = dict(step=picked.step, time=picked.time)
+    try:
+        for panel, location in zip(panels, locations):
+            target.subplot(*location)
+            if panel[0] == "slice":
+                _, axis, index, variable = panel
+                add_slice(target, state, axis, index, variable, legend=legend, axes=axes,
+                          exaggeration=exaggeration if axis != "z" else 1.0, **geometry, **labels)
+            elif panel[0] == "voxels":
+                add_voxels(target, state, axes=axes, **geometry, **labels)
+            else:
+                density = metaballs if metaballs is not None else _metaballs(state, g.radius, geometry)
+                add_isosurface(target, density, iso, method=iso_method, legend=legend, axes=axes,
+                               samples_per_cell=samples_per_cell, **labels,
+                               # the lattice's cells, as outlined in the voxel panel
+                               bounds=_lattice_bounds(state, geometry))
+    except BaseException:
+        if plotter is None:
+            target.close()
+        raise
+    return target
 
 
-def _density(state, metaballs, radius, geometry, samples_per_cell):
+def _lattice_bounds(state, geometry):
+    from .slices import lattice_bounds
+
+    return lattice_bounds(np.shape(state["cld"]), geometry["spacing"], geometry["origin"])
+
+
+def _metaballs(state, radius, geometry):
     from ..metaball import MetaballSet
-    from .convert import density_image
 
-    if metaballs is None:
-        metaballs = MetaballSet.from_lattice(np.asarray(state["cld"], bool), radius, **geometry)
-    return density_image(metaballs, samples_per_cell)
+    return MetaballSet.from_lattice(np.asarray(state["cld"], bool), radius, **geometry)
 
 
-def view(state, *, out=None, **options):
-    """Render the panels of :func:`build_view` offscreen; optionally write a PNG.
+def view(source, *, plotter=None, out=None, **options):
+    """Render the panels of :func:`build_view`; optionally write a PNG.
 
     Parameters
     ----------
-    state : mapping
-        As in :func:`build_view`.
+    source : xarray.Dataset, str, os.PathLike, cavis.CloudAutomaton or mapping
+        As in :func:`build_view` (a run, one step of one, an automaton or a state).
+    plotter : pyvista.Plotter, optional
+        Draw into it (as :func:`build_view` does) and leave it open; by
+        default a new offscreen plotter, closed before returning.
     out : str or os.PathLike, optional
-        PNG to write (atomically).
+        PNG to write (atomically); by default nothing is written.
     **options
         Keywords of :func:`build_view` (``off_screen`` excepted).
 
     Returns
     -------
     numpy.ndarray
-        The picture, uint8 RGB, rows top-down.
+        The picture of the whole plotter window, uint8 RGB, rows top-down
+        (a picture rather than the plotter: pass ``plotter=`` to keep one).
 
     Examples
     --------
     >>> view(state, slices=["z=5"], iso=[0.3], out="view.png")  # doctest: +SKIP
+    >>> with cavis.open_run("run.nc") as run:                   # doctest: +SKIP
+    ...     view(run, step=40, slices=["y=8"], exaggeration=2, out="side.png")
     """
-    plotter = build_view(state, off_screen=True, **options)
+    if "off_screen" in options:
+        raise CavisError("view draws offscreen; use build_view(..., off_screen=False) for a window")
+    target = build_view(source, plotter=plotter, off_screen=True, **options)
     try:
-        return screenshot(plotter, out)
+        return screenshot(target, out)
     finally:
-        plotter.close()
+        if plotter is None:
+            target.close()

@@ -1,113 +1,324 @@
-"""A sequence of states (e.g. from ``cavis simulate --save-every``) as slices over time.
+"""A sequence of states (e.g. from ``cavis simulate --save-every``) over time.
 
-:func:`montage` draws one slice panel per saved state into one picture;
-:func:`animate` draws the same slice frame after frame into a GIF or MP4,
-re-coloring one mesh in place.
+:func:`montage` draws one panel per saved state into one picture;
+:func:`animate` draws the same panel frame after frame into a GIF or MP4.
+A panel is a slice (``kind="slice"``), the voxels of one variable
+(``kind="voxels"``) or isosurfaces of the metaball density
+(``kind="isosurface"``, built per state from its ``cld`` with
+:meth:`cavis.metaball.MetaballSet.from_lattice`). Titles carry each
+state's step and, given ``times``, its model time.
+
+Both take a run (:func:`cavis.open_run`, or its path) in place of the steps
+and states: its saved steps (pick some with ``run.sel(step=slice(a, b))``),
+read one at a time, with their times and the run's geometry (spacing,
+origin, metaball radius); keywords override them.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
 
 from ..atomic import atomic_path
 from ..errors import CavisError
-from ._plotter import new_plotter, screenshot
-from .slices import add_slice, add_title, slice_colors
+from ._plotter import check_exaggeration, new_plotter, panel_locations, screenshot
+from .convert import is_run, run_series
+from .slices import add_slice, add_voxels
+from .surfaces import METHODS, _levels, add_isosurface
 
 ANIMATION_SUFFIXES = (".gif", ".mp4")
+KINDS = ("slice", "voxels", "isosurface")
 
 
-def _check(steps, states):
+def _check(steps, states, times):
     steps = list(steps)
     if not states:
         raise CavisError("the series holds no states")
     if len(steps) != len(states):
         raise CavisError(f"{len(steps)} step numbers for {len(states)} states")
-    return steps
+    times = [None] * len(states) if times is None else list(times)
+    if len(times) != len(states):
+        raise CavisError(f"{len(times)} times for {len(states)} states")
+    return steps, times
 
 
-def montage(steps, states, *, axis="z", index=0, variable="combined", columns=4, panel_size=(320, 240),
-            spacing=1.0, origin=(0.0, 0.0, 0.0), out=None):
-    """One slice panel per state, titled with its step.
+def _is_path(value):
+    return isinstance(value, (str, os.PathLike))
+
+
+@contextlib.contextmanager
+def _opened(source, scene):
+    """A run path opened (and closed after), anything else as it is; and the scene left to apply."""
+    if not _is_path(source):
+        yield source, scene
+        return
+    from ..run import open_run
+
+    with open_run(source, scene=scene) as ds:
+        yield ds, None
+
+
+def _series(steps, states, times, *, scene, spacing, origin, radius):
+    """(steps, states, times, geometry) of a run, or of steps and states with optional scene and overrides."""
+    from .sources import geometry_of
+
+    overrides = dict(spacing=spacing, origin=origin, radius=radius)
+    if is_run(steps):
+        if states is not None:
+            raise CavisError("give a run alone (its steps and states come from it), not with states")
+        if scene is not None:
+            raise CavisError("a run carries its own scene: give overrides (spacing=..., ...) instead of scene=")
+        geometry, steps, run_times, states = run_series(steps, **overrides)
+        return steps, states, run_times if times is None else times, geometry
+    if states is None:
+        raise CavisError("give a run, or the step numbers and the states")
+    steps, times = _check(steps, states, times)
+    import numpy as np
+
+    shape = np.shape(states[0]["cld"])
+    if len(shape) != 3:
+        raise CavisError(f"state arrays must be 3-d (nx, ny, nz), got shape {shape}")
+    geometry = geometry_of(scene, shape, **overrides)
+    if scene is not None and all(t is None for t in times):
+        times = [float(geometry.time(step)) for step in steps]
+    return steps, states, times, geometry
+
+
+def _panel_options(kind, *, axis, index, variable, levels, radius, spacing, origin, exaggeration, legend, axes,
+                   method, samples_per_cell):
+    """Validate the options of one kind of panel; return a function drawing a state's panel."""
+    if kind not in KINDS:
+        raise CavisError(f"unknown panel kind {kind!r} (known: {', '.join(KINDS)})")
+    exaggeration = check_exaggeration(exaggeration)
+    geometry = dict(spacing=spacing, origin=origin)
+    if kind == "slice":
+        variable = "combined" if variable is None else variable
+
+        def draw(plotter, state, **labels):
+            return add_slice(plotter, state, axis, index, variable, exaggeration=exaggeration, legend=legend,
+                             axes=axes, **geometry, **labels)
+
+        return draw
+    if exaggeration != 1.0:
+        raise CavisError(f"exaggeration applies to slice series (x or y), not to {kind} panels")
+    if kind == "voxels":
+        variable = "cld" if variable is None else variable
+
+        def draw(plotter, state, **labels):
+            return add_voxels(plotter, state, variable, axes=axes, **geometry, **labels)
+
+        return draw
+    if levels is None:
+        raise CavisError("an isosurface series needs levels, e.g. levels=[0.3]")
+    levels = _levels(levels)
+    if method not in METHODS:
+        raise CavisError(f"unknown isosurface method {method!r} (known: {', '.join(METHODS)})")
+    if variable not in (None, "cld"):
+        raise CavisError(f"isosurfaces are of the density of cld, not of {variable!r}")
+
+    def draw(plotter, state, **labels):
+        import numpy as np
+
+        from ..metaball import MetaballSet
+        from .slices import lattice_bounds
+
+        cld = np.asarray(state["cld"], bool)
+        metaballs = MetaballSet.from_lattice(cld, radius, **geometry)
+        return add_isosurface(plotter, metaballs, levels, method=method, legend=legend, axes=axes,
+                              samples_per_cell=samples_per_cell,
+                              bounds=lattice_bounds(cld.shape, spacing, origin), **labels)
+
+    return draw
+
+
+def montage(steps, states=None, *, kind="slice", axis="z", index=0, variable=None, levels=None, radius=None,
+            times=None, columns=None, panel_size=(320, 240), spacing=None, origin=None, scene=None,
+            exaggeration=1.0, legend=True, axes=True, method="flying_edges", samples_per_cell=2, plotter=None,
+            out=None):
+    """One panel per state, titled with its step (and time).
 
     Parameters
     ----------
-    steps : sequence of int
-        Step number of each state.
+    steps : sequence of int, or xarray.Dataset, str or os.PathLike
+        Step number of each state; or a run (:func:`cavis.open_run` or its
+        path), without ``states``: its saved steps, times and geometry.
     states : sequence of mapping
-        Boolean arrays ``hum, act, cld, ext`` shaped (nx, ny, nz).
-    axis, index, variable
-        The slice (as in :func:`cavis.analysis.slices.slice_colors`).
-    columns : int
-        Panels per row.
+        Boolean arrays ``hum, act, cld, ext`` shaped (nx, ny, nz) (not with a run).
+    kind : {"slice", "voxels", "isosurface"}
+        What each panel shows.
+    axis, index : str, int
+        The slice (``kind="slice"``), as in :func:`cavis.analysis.slices.slice_colors`.
+    variable : str, optional
+        The slice's variable (default ``"combined"``) or the voxels' (default ``"cld"``).
+    levels : float or sequence of float
+        Density levels (``kind="isosurface"``, required there).
+    radius : float, optional
+        Effective metaball radius D in world units (``kind="isosurface"``);
+        default the run's or the scene's, else 2.
+    times : sequence of float, optional
+        Model time of each state in seconds, shown in the titles; default
+        the run's (or ``step / steps_per_second`` of ``scene``).
+    columns : int, optional
+        Panels per row (default 4; with ``plotter``, its own layout).
     panel_size : tuple of int
-        (width, height) of each panel.
-    spacing, origin
-        The lattice's geometry.
+        (width, height) of each panel (a new plotter only).
+    spacing, origin : optional
+        The lattice's geometry: point (i, j, k) at ``origin + spacing * (i, j, k)``;
+        default the run's or the scene's, else 1 and (0, 0, 0).
+    scene : cavis.Scene, optional
+        Geometry of states (or of an ``.npz`` path), which carry none.
+    exaggeration : float
+        Vertical exaggeration of side slices (``kind="slice"``, axis x or y).
+    legend, axes : bool
+        Legends (slices, isosurfaces) and world-unit axes on the panels.
+    method : {"flying_edges", "marching_cubes"}
+        Isosurface method.
+    samples_per_cell : int
+        Density samples per lattice cell and axis.
+    plotter : pyvista.Plotter, optional
+        Draw the panels into its subplots (one per state, as
+        :func:`cavis.analysis.panels.build_view` does) and leave it open;
+        by default a new offscreen plotter, closed before returning.
     out : str or os.PathLike, optional
-        PNG to write.
+        PNG to write (atomically).
 
     Returns
     -------
     numpy.ndarray
         The picture, uint8 RGB.
     """
-    steps = _check(steps, states)
-    if columns < 1:
+    with _opened(steps, scene) as (steps, scene):
+        steps, states, times, g = _series(steps, states, times, scene=scene, spacing=spacing, origin=origin,
+                                          radius=radius)
+        return _montage(steps, states, times, g, kind=kind, axis=axis, index=index, variable=variable,
+                        levels=levels, columns=columns, panel_size=panel_size, exaggeration=exaggeration,
+                        legend=legend, axes=axes, method=method, samples_per_cell=samples_per_cell,
+                        plotter=plotter, out=out)
+
+
+def _montage(steps, states, times, g, *, kind, axis, index, variable, levels, columns, panel_size, exaggeration,
+             legend, axes, method, samples_per_cell, plotter, out):
+    steps, times = _check(steps, states, times)
+    draw = _panel_options(kind, axis=axis, index=index, variable=variable, levels=levels, radius=g.radius,
+                          spacing=g.spacing, origin=g.origin, exaggeration=exaggeration, legend=legend, axes=axes,
+                          method=method, samples_per_cell=samples_per_cell)
+    if columns is not None and columns < 1:
         raise CavisError(f"columns must be >= 1, got {columns}")
-    columns = min(columns, len(states))
-    plotter = new_plotter((math.ceil(len(states) / columns), columns), panel_size)
+    if plotter is None:
+        columns = min(4 if columns is None else columns, len(states))
+        target = new_plotter((math.ceil(len(states) / columns), columns), panel_size)
+        locations = [divmod(n, columns) for n in range(len(states))]
+    else:
+        target = plotter
+        locations = panel_locations(plotter, len(states), columns)
     try:
-        for n, (step, state) in enumerate(zip(steps, states)):
-            plotter.subplot(*divmod(n, columns))
-            add_slice(plotter, state, axis, index, variable, spacing=spacing, origin=origin,
-                      title=f"step {step}  {variable} {axis}={index}")
-        return screenshot(plotter, out)
+        for location, step, time, state in zip(locations, steps, times, states):
+            target.subplot(*location)
+            draw(target, state, step=step, time=time)
+        return screenshot(target, out)
     finally:
-        plotter.close()
+        if plotter is None:
+            target.close()
 
 
-def animate(steps, states, out, *, axis="z", index=0, variable="combined", fps=4, panel_size=(400, 300),
-            spacing=1.0, origin=(0.0, 0.0, 0.0)):
-    """Write an animation of one slice through the series, one frame per state.
+def animate(steps, states=None, out=None, *, kind="slice", axis="z", index=0, variable=None, levels=None,
+            radius=None, times=None, fps=4, panel_size=(400, 300), spacing=None, origin=None, scene=None,
+            exaggeration=1.0, legend=True, axes=True, method="flying_edges", samples_per_cell=2, plotter=None):
+    """Write an animation of one panel through the series, one frame per state.
+
+    The camera is set for the first state and kept for every frame, so the
+    frames differ only where the states do (and in the titles, which carry
+    the step and time).
 
     Parameters
     ----------
-    steps, states, axis, index, variable, panel_size, spacing, origin
+    steps, states, kind, axis, index, variable, levels, radius, times
+        As in :func:`montage`: a run alone (``animate(run, "a.gif")``, or
+        ``out=``) or the step numbers and the states.
+    spacing, origin, scene, exaggeration, legend, axes, method, samples_per_cell
         As in :func:`montage`.
     out : str or os.PathLike
         ``.gif`` or ``.mp4`` (written atomically).
     fps : float
         Frames per second.
+    panel_size : tuple of int
+        (width, height) of a new plotter's one panel (rounded up to even
+        sizes, which the H.264 encoder needs).
+    plotter : pyvista.Plotter, optional
+        Draw into its active subplot; each frame is its whole window. What
+        the plotter showed stays (only the panel's own actors are replaced
+        from frame to frame), and it is left open.
 
     Returns
     -------
     int
         Number of frames written.
     """
-    import imageio.v2 as imageio
-
-    steps = _check(steps, states)
+    if (is_run(steps) or _is_path(steps)) and out is None and _is_path(states):
+        states, out = None, states  # animate(run, "a.gif")
+    if out is None:
+        raise CavisError("animate needs out, a .gif or .mp4 to write")
     suffix = str(out)[-4:].lower()
     if suffix not in ANIMATION_SUFFIXES:
         raise CavisError(f"animation must be .gif or .mp4, got {str(out)!r}")
     if not fps > 0:
         raise CavisError(f"fps must be > 0, got {fps!r}")
-    # even sizes: the H.264 encoder works on 2 x 2 chroma blocks
-    width, height = (2 * math.ceil(v / 2) for v in panel_size)
-    plotter = new_plotter((1, 1), (width, height))
+    with _opened(steps, scene) as (steps, scene):
+        steps, states, times, g = _series(steps, states, times, scene=scene, spacing=spacing, origin=origin,
+                                          radius=radius)
+        return _animate(steps, states, times, g, out, suffix, kind=kind, axis=axis, index=index,
+                        variable=variable, levels=levels, fps=fps, panel_size=panel_size,
+                        exaggeration=exaggeration, legend=legend, axes=axes, method=method,
+                        samples_per_cell=samples_per_cell, plotter=plotter)
+
+
+def _animate(steps, states, times, g, out, suffix, *, kind, axis, index, variable, levels, fps, panel_size,
+             exaggeration, legend, axes, method, samples_per_cell, plotter):
+    import imageio.v2 as imageio
+
+    steps, times = _check(steps, states, times)
+    draw = _panel_options(kind, axis=axis, index=index, variable=variable, levels=levels, radius=g.radius,
+                          spacing=g.spacing, origin=g.origin, exaggeration=exaggeration, legend=legend, axes=axes,
+                          method=method, samples_per_cell=samples_per_cell)
+    if plotter is None:
+        # even sizes: the H.264 encoder works on 2 x 2 chroma blocks
+        width, height = (2 * math.ceil(v / 2) for v in panel_size)
+        target = new_plotter((1, 1), (width, height))
+    else:
+        target = plotter
     try:
-        mesh = add_slice(plotter, states[0], axis, index, variable, spacing=spacing, origin=origin)
-        frames = []
-        for step, state in zip(steps, states):
-            mesh.cell_data["rgb"] = slice_colors(state, axis, index, variable).reshape(-1, 3, order="F")
-            add_title(plotter, f"step {step}  {variable} {axis}={index}")
-            frames.append(screenshot(plotter))
+        frames = _frames(target, draw, steps, times, states)
     finally:
-        plotter.close()
+        if plotter is None:
+            target.close()
     with atomic_path(out) as tmp:
         if suffix == ".gif":
             imageio.mimwrite(tmp, frames, format="GIF", duration=1000 / fps, loop=0)
         else:
             imageio.mimwrite(tmp, frames, format="FFMPEG", fps=fps, macro_block_size=2)
     return len(frames)
+
+
+def _frames(plotter, draw, steps, times, states):
+    """Draw each state into the active panel in turn (camera of the first kept); return the pictures."""
+    from vtkmodules.vtkRenderingCore import vtkCamera
+
+    renderer = plotter.renderer
+    camera = None
+    added = []
+    frames = []
+    for step, time, state in zip(steps, times, states):
+        for name in added:  # the previous frame's actors; the user's stay
+            renderer.remove_actor(name, reset_camera=False, render=False)
+        before = set(renderer.actors)
+        draw(plotter, state, step=step, time=time)
+        added = [name for name in renderer.actors if name not in before]
+        if camera is None:
+            camera = vtkCamera()
+            camera.DeepCopy(renderer.GetActiveCamera())
+        else:
+            renderer.GetActiveCamera().DeepCopy(camera)
+            renderer.ResetCameraClippingRange()
+        frames.append(screenshot(plotter))
+    return frames

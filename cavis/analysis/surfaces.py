@@ -8,6 +8,10 @@ coordinates (the image's origin and spacing applied), one point array
 default and the faster; ``"marching_cubes"`` calls
 :func:`skimage.measure.marching_cubes` (Lewiner) and shifts its vertices,
 which come in array-axis order scaled by spacing, by the origin.
+
+:func:`add_isosurface` draws them into a panel, each level in its own color
+(from a color map over the requested levels, so a series keeps its colors)
+with a legend entry ``density = 0.3`` per level.
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import CavisError
+from ._plotter import compose_title, font_color
 
 METHODS = ("flying_edges", "marching_cubes")
 
@@ -95,41 +100,131 @@ def _marching_cubes(image, levels, scalars):
     return out
 
 
-def add_isosurfaces(plotter, surface, bounds, *, title=None, cmap="viridis"):
-    """Draw isosurfaces with the lattice outline into the current panel.
+def level_label(level):
+    """Legend text of an isosurface level: ``"density = 0.3"``."""
+    return f"density = {float(level):g}"
+
+
+def level_colors(levels, cmap="viridis"):
+    """Colors (r, g, b in 0..1) of sorted ``levels``, spread over ``cmap``."""
+    from matplotlib import colormaps
+
+    n = len(levels)
+    t = np.linspace(0.25, 0.9, n) if n > 1 else np.array([0.6])
+    return [tuple(float(v) for v in c[:3]) for c in colormaps[cmap](t)]
+
+
+def _density_source(source, samples_per_cell):
+    """The density image and the lattice bounds (or None) of an image or a MetaballSet."""
+    import pyvista as pv
+
+    from ..metaball import MetaballSet
+    from .convert import density_image
+    from .slices import lattice_bounds
+
+    if isinstance(source, MetaballSet):
+        if source.lattice is None:
+            raise CavisError("the metaballs record no lattice to sample their density on "
+                             "(build them with MetaballSet.from_lattice)")
+        lat = source.lattice
+        return density_image(source, samples_per_cell), lattice_bounds(lat.shape, lat.spacing, lat.origin)
+    if isinstance(source, pv.ImageData):
+        return source, None
+    raise CavisError(f"isosurfaces need a density ImageData or a MetaballSet, got {type(source).__name__}")
+
+
+def add_isosurface(plotter, density_image_or_metaballs, levels, *, method="flying_edges", legend=True,
+                   title=None, axes=True, bounds=None, samples_per_cell=2, cmap="viridis", step=None,
+                   time=None):
+    """Draw density isosurfaces, one color per level, into the current panel.
 
     Parameters
     ----------
     plotter : pyvista.Plotter
-    surface : pyvista.PolyData
-        From :func:`isosurface` (point data ``level``).
-    bounds : sequence of float
-        The lattice's bounds (xmin, xmax, ymin, ymax, zmin, zmax), drawn as an
-        outline for scale.
+        Select the panel first; what it already shows stays, its camera is
+        pointed obliquely at ``bounds``.
+    density_image_or_metaballs : pyvista.ImageData or cavis.metaball.MetaballSet
+        An image with point data ``density`` (:func:`~cavis.analysis.density_image`),
+        or metaballs on a lattice, sampled with ``samples_per_cell``.
+    levels : float or sequence of float
+        Isovalues; drawn in ascending order, all but the highest one crossed
+        translucent (0.35 opacity) so the inner surfaces show through the outer.
+    method : {"flying_edges", "marching_cubes"}
+    legend : bool
+        Swatches labelled ``density = <level>`` for every level, in the right strip.
     title : str, optional
+        Defaults to "isosurfaces", naming the levels not crossed.
+    axes : bool
+        World-unit axes over ``bounds`` (:func:`~cavis.analysis.slices.add_box_axes`).
+    bounds : sequence of float, optional
+        (xmin, xmax, ymin, ymax, zmin, zmax) of the box outlined and
+        labelled by the axes; by default the metaballs' lattice cells, or an
+        image's own bounds. The panel fits this box and the image's (which
+        the surfaces may fill: the density reaches the metaball radius
+        beyond the lattice), with the axes on the outside of both.
+    samples_per_cell : int
+        Density samples per lattice cell and axis (metaballs only).
     cmap : str
-        Matplotlib color map over the levels. With several levels the
-        outer (lower) ones are drawn translucent.
+        Matplotlib color map over the levels.
+    step, time : optional
+        Appended to the title (``"step 120, t = 30.0 s"``).
+
+    Returns
+    -------
+    dict of float to pyvista.Actor or None
+        For each level (ascending), the actor of its surface as
+        :meth:`pyvista.Plotter.add_mesh` returns it (the mesh, a
+        :class:`pyvista.PolyData` in world coordinates, is
+        ``actor.mapper.dataset``), or None where the density does not
+        cross the level. The actors carry the legend text as their
+        ``label``, so ``plotter.add_legend()`` lists them too.
     """
+    from .slices import add_box_axes, add_legend, add_title, legend_strip, view_oblique
+
+    levels = np.unique(_levels(levels))
+    if method not in METHODS:
+        raise CavisError(f"unknown isosurface method {method!r} (known: {', '.join(METHODS)})")
+    image, lattice = _density_source(density_image_or_metaballs, samples_per_cell)
+    if bounds is None:
+        bounds = lattice if lattice is not None else tuple(image.bounds)
+    bounds = tuple(float(v) for v in np.asarray(bounds, dtype=np.float64).ravel())
+    if len(bounds) != 6 or not np.all(np.isfinite(bounds)):
+        raise CavisError(f"bounds must be 6 finite numbers (xmin, xmax, ..., zmax), got {bounds!r}")
     import pyvista as pv
 
-    from .slices import add_title, view_oblique
-
-    plotter.add_mesh(pv.Box(bounds).outline(), color="black", line_width=1)
-    levels = np.unique(surface.point_data["level"]) if surface.n_points else np.zeros(0)
-    if levels.size:
-        colors = _level_colors(levels, cmap)
-        for i, (level, color) in enumerate(zip(levels, colors)):
-            part = surface.extract_points(surface.point_data["level"] == level, adjacent_cells=False)
-            opacity = 1.0 if i == levels.size - 1 else 0.35
-            plotter.add_mesh(part.extract_surface(algorithm="dataset_surface"), color=color, opacity=opacity, smooth_shading=True)
-    label = ", ".join(f"{v:g}" for v in levels) if levels.size else "none crossed"
-    add_title(plotter, title or f"density isosurfaces: {label}")
-    view_oblique(plotter, bounds)
-
-
-def _level_colors(levels, cmap):
-    from matplotlib import colormaps
-
-    t = np.linspace(0.25, 0.9, levels.size) if levels.size > 1 else np.array([0.6])
-    return [tuple(c[:3]) for c in colormaps[cmap](t)]
+    plotter.add_mesh(pv.Box(bounds).outline(), color=font_color(plotter), line_width=1, reset_camera=False,
+                     name="cavis-outline")
+    colors = level_colors(levels, cmap)
+    surfaces = [isosurface(image, level, method=method) for level in levels]
+    innermost = max((i for i, surface in enumerate(surfaces) if surface.n_points), default=-1)
+    actors = {}
+    for i, (level, color, surface) in enumerate(zip(levels, colors, surfaces)):
+        if not surface.n_points:
+            actors[float(level)] = None
+            continue
+        opacity = 1.0 if i == innermost else 0.35
+        actors[float(level)] = plotter.add_mesh(surface, color=color, opacity=opacity, smooth_shading=True,
+                                                reset_camera=False, label=level_label(level),
+                                                name=f"cavis-isosurface-{i}")
+    strip = 0.0
+    if legend:
+        entries = [(level_label(level), color) for level, color in zip(levels, colors)]
+        strip = legend_strip(plotter, [label for label, _ in entries])
+        add_legend(plotter, entries, strip)
+    missing = [f"{level:g}" for level, actor in actors.items() if actor is None]
+    if not missing:
+        base = "isosurfaces"
+    elif len(missing) == len(levels):
+        base = "isosurfaces (none crossed)"
+    else:
+        base = f"isosurfaces ({', '.join(missing)} not crossed)"
+    add_title(plotter, compose_title(title or base, step, time))
+    # the surfaces reach out of the lattice, up to the metaball radius: fit the whole sampled density
+    # (the same box for every state of a lattice, so series keep their framing) and keep the axes'
+    # labels outside it
+    inner, image_box = np.reshape(bounds, (3, 2)), np.reshape(image.bounds, (3, 2))
+    outer = np.column_stack([np.minimum(inner[:, 0], image_box[:, 0]), np.maximum(inner[:, 1], image_box[:, 1])])
+    view_oblique(plotter, bounds, legend=strip, axes=axes, outer=outer.ravel())
+    if axes:
+        add_box_axes(plotter, bounds, outer=outer.ravel())
+    return actors

@@ -1,12 +1,40 @@
-"""``cavis view STATE --slice z=5 --iso 0.3 --out view.png``: slice, voxel and isosurface views."""
+"""``cavis view RUN --step N --slice y=8 --iso 0.3 --out view.png``: slice, voxel and isosurface views of a run."""
 
 from __future__ import annotations
 
+import argparse
+import math
 import os
 from pathlib import Path
 
 from ..atomic import check_output_file
 from ..errors import CavisError
+
+DESCRIPTION = """\
+Slice, voxel and isosurface views of a run, one step or all its saved steps.
+
+  cavis view RUN [--step N | --index I] [--slice AXIS=INDEX ...] [--threshold]
+             [--iso LEVEL ...] [--exaggeration E] [--vti PATH.vti] --out VIEW.png
+      one saved step (default the last): a panel per slice, one of the cld
+      voxels (--threshold) and one of density isosurfaces (--iso)
+  cavis view RUN --series [--steps A:B] (--slice AXIS=INDEX | --threshold | --iso LEVEL ...)
+             --out MONTAGE.png|ANIMATION.gif|ANIMATION.mp4
+      every saved step (from A to B): a montage, one panel per step, or an
+      animation, one frame per step, of one kind of panel
+
+RUN is a run file (cavis simulate --out RUN.nc) or an old .npz state or
+series (cavis simulate --out OUT.npz [--save-every K]; a state is step 0).
+Spacing, origin, metaball radius, steps and times come from the run's scene;
+an .npz stores none: --scene gives them, else spacing 1, origin 0, radius 2.
+
+Panels have world-unit axes over the lattice's bounds and titles with the
+step and time; the isosurface panel has a legend of its levels. Without
+--slice, --threshold or --iso a middle z slice is shown. Options that the
+view cannot use (--exaggeration without a side slice, --fps without an
+animation, two kinds of panel in a series, ...) are refused, never ignored.
+Bad input is reported in one line with exit code 2, before anything is
+written.
+"""
 
 
 def _panel_size(text):
@@ -17,67 +45,126 @@ def _panel_size(text):
         raise CavisError(f"--panel-size must look like 400x300, got {text!r}") from None
 
 
+def _step_range(text):
+    """``A:B`` (either side may be left out) -> (A or None, B or None)."""
+    first, sep, last = text.partition(":")
+    try:
+        if not sep:
+            raise ValueError
+        return tuple(int(v) if v.strip() else None for v in (first, last))
+    except ValueError:
+        raise CavisError(f"--steps must look like A:B (saved steps A to B, either may be left out), "
+                         f"got {text!r}") from None
+
+
 def add_parser(sub):
     """Register ``cavis view``."""
     p = sub.add_parser(
-        "view", help="slice, voxel and isosurface views of a saved state",
-        description=__doc__.splitlines()[0],
-        epilog="Without --slice, --threshold or --iso a middle z slice is shown. Geometry (spacing, "
-               "origin) and the metaball radius come from --scene; without it spacing 1, origin 0, "
-               "radius 2.",
+        "view", help="slice, voxel and isosurface views of a run (one step, or a series of steps)",
+        description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("state", metavar="STATE", help=".npz state from cavis simulate (a series with --series)")
+    p.add_argument("run", metavar="RUN", help="run file (.nc) from cavis simulate, or an .npz state or series")
+    p.add_argument("--step", type=int, default=None, metavar="N",
+                   help="the saved step N to show (default: the last saved step)")
+    p.add_argument("--index", type=int, default=None, metavar="I",
+                   help="or the I-th saved step (0 the first, -1 the last)")
     p.add_argument("--slice", action="append", default=[], metavar="AXIS=INDEX",
-                   help="orthogonal slice, e.g. z=5 (repeatable)")
+                   help="orthogonal slice, e.g. z=5 or y=8 (repeatable)")
     p.add_argument("--layout", choices=("combined", "variables"), default="combined",
-                   help="one panel per slice with all states, or one per variable (default: combined)")
+                   help="one panel per slice with the four variables combined, or one per variable "
+                        "(default: combined; one step only)")
     p.add_argument("--threshold", action="store_true", help="add a panel of the cld voxels")
     p.add_argument("--iso", action="append", type=float, default=[], metavar="LEVEL",
                    help="density isosurface level (repeatable)")
-    p.add_argument("--iso-method", choices=("flying-edges", "marching-cubes"), default="flying-edges",
-                   help="VTK flying edges (default) or scikit-image marching cubes")
-    p.add_argument("--samples-per-cell", type=int, default=2, metavar="N",
-                   help="density samples per lattice cell and axis (default: 2)")
-    p.add_argument("--scene", metavar="SCENE.toml", help="scene giving spacing, origin, radius and boundary")
+    p.add_argument("--iso-method", choices=("flying-edges", "marching-cubes"), default=None,
+                   help="VTK flying edges (default) or scikit-image marching cubes (with --iso)")
+    p.add_argument("--samples-per-cell", type=int, default=None, metavar="N",
+                   help="density samples per lattice cell and axis (with --iso; default: 2)")
+    p.add_argument("--exaggeration", type=float, default=None, metavar="E",
+                   help="vertical exaggeration of the side (x and y) slices: z drawn E times taller, "
+                        "the axes still in world units")
+    p.add_argument("--scene", metavar="SCENE.toml",
+                   help="spacing, origin, radius and steps per second of an .npz (a run file has its own)")
     p.add_argument("--radius", type=float, default=None, metavar="D",
-                   help="metaball radius D in world units (overrides the scene)")
+                   help="metaball radius D in world units (with --iso; overrides the run's)")
     p.add_argument("--panel-size", default="400x300", metavar="WxH", help="pixels per panel (default: 400x300)")
-    p.add_argument("--columns", type=int, default=None, metavar="N", help="panels per row")
-    p.add_argument("--no-legend", action="store_true", help="no legends on the slice panels")
+    p.add_argument("--columns", type=int, default=None, metavar="N", help="panels per row (not in an animation)")
+    p.add_argument("--no-legend", action="store_true", help="no legends on the slice and isosurface panels")
     p.add_argument("--series", action="store_true",
-                   help="STATE is a series (simulate --save-every): a montage (.png) or an animation "
-                        "(.gif, .mp4) of the first --slice (all states combined; with --layout "
-                        "variables, cld alone)")
-    p.add_argument("--fps", type=float, default=4.0, help="frames per second of an animation (default: 4)")
+                   help="every saved step: a montage (--out .png) or an animation (.gif, .mp4) of one "
+                        "--slice, the --threshold voxels or the --iso surfaces")
+    p.add_argument("--steps", default=None, metavar="A:B",
+                   help="with --series: only the saved steps from A to B (inclusive)")
+    p.add_argument("--fps", type=float, default=None, help="frames per second of an animation (default: 4)")
     p.add_argument("--vti", metavar="PATH.vti",
-                   help="also save the lattice for ParaView; with --iso the density goes to PATH_density.vti")
+                   help="also save the step's lattice for ParaView, in world coordinates (one step only); "
+                        "with --iso the density goes to PATH_density.vti")
     p.add_argument("--out", metavar="FILE",
-                   help="picture to write; without it a window opens (needs a display)")
+                   help="picture to write; without it a window opens (needs a display; one step only)")
     p.set_defaults(func=run)
 
 
-def _geometry(args):
-    from ..scene import Metaball, load_scene
+# --------------------------------------------------------------------------
+# checks of the options alone (before any file is read)
+# --------------------------------------------------------------------------
+def _check_options(args):
+    """Refuse, in one line, options that the view asked for cannot use."""
+    from ..analysis.series import ANIMATION_SUFFIXES
+    from ..analysis.slices import parse_slice
 
-    if args.scene:
-        scene = load_scene(args.scene)
-        spacing, origin, radius = scene.lattice.spacing, scene.lattice.origin, scene.metaball.radius
-    else:  # a state file carries no geometry: the plain defaults, not the paper scene's
-        spacing, origin, radius = 1.0, (0.0, 0.0, 0.0), Metaball().radius
-    if args.radius is not None:
-        if not args.radius > 0:
-            raise CavisError(f"--radius must be > 0, got {args.radius}")
-        radius = args.radius
-    return spacing, origin, radius
+    slices = [parse_slice(s) for s in args.slice]
+    if args.step is not None and args.index is not None:
+        raise CavisError("give --step N or --index I, not both")
+    animation = args.out is not None and Path(args.out).suffix.lower() in ANIMATION_SUFFIXES
+    if args.radius is not None and not args.radius > 0:
+        raise CavisError(f"--radius must be > 0, got {args.radius}")
+    if not args.iso:
+        for flag, value in (("--iso-method", args.iso_method), ("--samples-per-cell", args.samples_per_cell),
+                            ("--radius", args.radius)):
+            if value is not None:
+                raise CavisError(f"{flag} applies to isosurfaces: give --iso LEVEL too")
+    if args.exaggeration is not None and not (math.isfinite(args.exaggeration) and args.exaggeration > 0):
+        raise CavisError(f"--exaggeration must be a finite number > 0, got {args.exaggeration:g}")
+    if args.exaggeration is not None and not any(axis != "z" for axis, _ in slices):
+        raise CavisError(f"--exaggeration {args.exaggeration:g} stretches z in side slices (--slice x=I or "
+                         f"y=J); {'a z slice does not show z' if slices else 'this view has no slice'}")
+    if args.series:
+        if args.step is not None or args.index is not None:
+            which = "--step" if args.step is not None else "--index"
+            raise CavisError(f"{which} picks one step, --series shows them all: give one of them "
+                             "(--steps A:B picks a range of a series)")
+        kinds = [f"--slice {a}={i}" for a, i in slices] + ["--threshold"] * args.threshold
+        kinds += ["--iso " + " --iso ".join(f"{v:g}" for v in args.iso)] if args.iso else []
+        if len(kinds) > 1:
+            raise CavisError(f"--series shows one panel per step: give one --slice, --threshold or --iso "
+                             f"(levels may repeat), not {' and '.join(kinds)}")
+        if args.layout != "combined":
+            raise CavisError("--layout variables shows four panels of one step; --series shows one panel "
+                             "per step: leave --layout out")
+        if args.out is None:
+            raise CavisError("--series needs --out FILE (.png montage, .gif or .mp4 animation)")
+        if args.vti:
+            raise CavisError("--vti saves one step: give it without --series (--step N picks the step)")
+        if animation and args.columns is not None:
+            raise CavisError("--columns lays out a montage; an animation has one panel: leave it out")
+    else:
+        if args.steps is not None:
+            raise CavisError("--steps A:B picks steps of a --series; one step is --step N or --index I")
+    if args.fps is not None:
+        if not animation or not args.series:
+            raise CavisError("--fps applies to an animation: --series --out FILE.gif or FILE.mp4")
+        if not args.fps > 0:
+            raise CavisError(f"--fps must be > 0, got {args.fps:g}")
+    if args.columns is not None and args.columns < 1:
+        raise CavisError(f"--columns must be >= 1, got {args.columns}")
+    return slices
 
 
 def run(args):
     """Run ``cavis view``."""
-    from ..automaton.io import load_series, load_state
-
     from ..analysis.series import ANIMATION_SUFFIXES
 
-    spacing, origin, radius = _geometry(args)
+    slices = _check_options(args)
     panel_size = _panel_size(args.panel_size)
     if args.out is None and not os.environ.get("DISPLAY"):
         raise CavisError("no display for a window: give --out FILE")
@@ -86,51 +173,111 @@ def run(args):
                           what="--out")
     for path in _vti_paths(args):
         check_output_file(path, suffixes=(".vti",), what="--vti")
-    if args.series:
-        return _run_series(args, load_series(args.state), spacing, origin, panel_size)
-    state = load_state(args.state)
-    slices = list(args.slice)
+    steps = _step_range(args.steps) if args.steps is not None else None
+    with _open(args) as ds:
+        if args.series:
+            return _run_series(args, _series_part(args, ds, steps), slices, panel_size)
+        return _run_one(args, ds, slices, panel_size)
+
+
+def _open(args):
+    """The run, opened with ``--scene`` for an .npz; ``--scene`` with a run file is refused."""
+    from ..run import open_run
+
+    scene = None
+    if args.scene:
+        from ..scene import load_scene
+
+        scene = load_scene(args.scene)
+    ds = open_run(args.run, scene=scene)
+    if scene is not None and ds.encoding.get("source") is not None:  # a netCDF run file, not an .npz
+        ds.close()
+        raise CavisError(f"--scene: run {args.run!r} carries its own scene; --scene gives the geometry of "
+                         ".npz states and series only")
+    return ds
+
+
+def _saved(ds):
+    from ..run.reader import _saved
+
+    return _saved(ds["step"].values)
+
+
+def _pick(args, ds):
+    """The saved step that ``--step`` or ``--index`` names (default the last)."""
+    steps = ds["step"].values
+    if args.step is not None:
+        if args.step not in steps:
+            raise CavisError(f"--step {args.step}: that step was not saved (saved: {_saved(ds)})")
+        return int(args.step)
+    index = -1 if args.index is None else args.index
+    if not -len(steps) <= index < len(steps):
+        raise CavisError(f"--index {index} is out of range: {len(steps)} steps saved ({_saved(ds)}), "
+                         f"give -{len(steps)} to {len(steps) - 1}")
+    return int(steps[index])
+
+
+def _series_part(args, ds, steps):
+    """The saved steps of ``--steps A:B`` (all without it)."""
+    if steps is None:
+        return ds
+    first, last = steps
+    part = ds.sel(step=slice(first, last))
+    if not part.sizes["step"]:
+        raise CavisError(f"--steps {args.steps}: no saved step in that range (saved: {_saved(ds)})")
+    return part
+
+
+def _run_one(args, ds, slices, panel_size):
+    step = _pick(args, ds)
     if not (slices or args.threshold or args.iso):
-        slices = [f"z={state['cld'].shape[2] // 2}"]
+        slices = [("z", ds.sizes["z"] // 2)]
     options = dict(
-        slices=slices, layout=args.layout, threshold=args.threshold, iso=args.iso, radius=radius,
-        spacing=spacing, origin=origin, iso_method=args.iso_method.replace("-", "_"),
-        samples_per_cell=args.samples_per_cell, legend=not args.no_legend, panel_size=panel_size,
-        columns=args.columns,
+        slices=slices, layout=args.layout, threshold=args.threshold, iso=args.iso, radius=args.radius,
+        iso_method=(args.iso_method or "flying-edges").replace("-", "_"),
+        samples_per_cell=_samples(args), legend=not args.no_legend, panel_size=panel_size,
+        columns=args.columns, exaggeration=args.exaggeration or 1.0,
     )
+    picked = ds.sel(step=step)
     if args.vti:
-        _save_vti(state, args, radius, spacing, origin)
+        _save_vti(picked, args)
     if args.out is None:
         from ..analysis.panels import build_view
 
-        build_view(state, off_screen=False, **options).show()
+        build_view(picked, off_screen=False, **options).show()
         return 0
     from ..analysis.panels import view
 
-    image = view(state, out=args.out, **options)
-    print(f"wrote {args.out} ({image.shape[1]} x {image.shape[0]})")
+    image = view(picked, out=args.out, **options)
+    print(f"wrote {args.out} (step {step}, {image.shape[1]} x {image.shape[0]})")
     return 0
 
 
-def _run_series(args, series, spacing, origin, panel_size):
+def _run_series(args, ds, slices, panel_size):
     from ..analysis.series import ANIMATION_SUFFIXES, animate, montage
-    from ..analysis.slices import parse_slice
 
-    steps, states = series
-    if not states:
-        raise CavisError(f"series {args.state!r} holds no states")
-    axis, index = parse_slice(args.slice[0]) if args.slice else ("z", states[0]["cld"].shape[2] // 2)
-    variable = "combined" if args.layout == "combined" else "cld"
-    common = dict(axis=axis, index=index, variable=variable, panel_size=panel_size, spacing=spacing, origin=origin)
-    if args.out is None:
-        raise CavisError("--series needs --out FILE (.png montage, .gif or .mp4 animation)")
-    if Path(args.out).suffix.lower() in ANIMATION_SUFFIXES:
-        n = animate(steps, states, args.out, fps=args.fps, **common)
-        print(f"wrote {args.out} ({n} frames)")
+    common = dict(panel_size=panel_size, legend=not args.no_legend, radius=args.radius,
+                  exaggeration=args.exaggeration or 1.0)
+    if args.iso:
+        common.update(kind="isosurface", levels=args.iso, method=(args.iso_method or "flying-edges").replace("-", "_"),
+                      samples_per_cell=_samples(args))
+    elif args.threshold:
+        common.update(kind="voxels")
     else:
-        image = montage(steps, states, out=args.out, columns=args.columns or 4, **common)
-        print(f"wrote {args.out} ({len(states)} panels, {image.shape[1]} x {image.shape[0]})")
+        axis, index = slices[0] if slices else ("z", ds.sizes["z"] // 2)
+        common.update(kind="slice", axis=axis, index=index)
+    n = ds.sizes["step"] if "step" in ds.dims else 1
+    if Path(args.out).suffix.lower() in ANIMATION_SUFFIXES:
+        frames = animate(ds, args.out, fps=args.fps or 4.0, **common)
+        print(f"wrote {args.out} ({frames} frames)")
+    else:
+        image = montage(ds, out=args.out, columns=args.columns or 4, **common)
+        print(f"wrote {args.out} ({n} panels, {image.shape[1]} x {image.shape[0]})")
     return 0
+
+
+def _samples(args):
+    return 2 if args.samples_per_cell is None else args.samples_per_cell
 
 
 def _vti_paths(args):
@@ -141,16 +288,14 @@ def _vti_paths(args):
     return [path] + ([path.with_name(f"{path.stem}_density.vti")] if args.iso else [])
 
 
-def _save_vti(state, args, radius, spacing, origin):
-    from ..analysis.convert import density_image, lattice_grid
+def _save_vti(picked, args):
+    from ..analysis.convert import to_pyvista
     from ..analysis.files import write_vti
 
     paths = _vti_paths(args)
-    write_vti(lattice_grid(state, spacing=spacing, origin=origin), paths[0])
-    print(f"wrote {paths[0]}")
-    if args.iso:
-        from ..metaball import MetaballSet
-
-        metaballs = MetaballSet.from_lattice(state["cld"], radius, spacing=spacing, origin=origin)
-        write_vti(density_image(metaballs, args.samples_per_cell), paths[1])
-        print(f"wrote {paths[1]}")
+    data = to_pyvista(picked, metaballs=bool(args.iso), radius=args.radius,
+                      samples_per_cell=_samples(args))
+    blocks = [data["lattice"], data["density"]] if args.iso else [data]
+    for block, path in zip(blocks, paths):
+        write_vti(block, path)
+        print(f"wrote {path}")

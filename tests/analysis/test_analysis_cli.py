@@ -1,4 +1,4 @@
-"""``cavis view`` and ``cavis stats`` end to end, and their refusals."""
+"""``cavis view`` end to end, and its refusals."""
 
 from __future__ import annotations
 
@@ -7,90 +7,6 @@ import numpy as np
 import pytest
 
 from cavis.cli import main
-
-SCENE = """
-[lattice]
-shape = [20, 16, 5]
-spacing = 0.5
-origin = [0.0, 0.0, 4.0]
-t_ext = 2
-boundary = "periodic-xy"
-[seeding]
-seed = 3
-[[seeding.control]]
-position = [5.0, 4.0, 5.0]
-radius = 6.0
-p_hum = 0.3
-p_act = 0.02
-p_ext = 0.005
-[metaball]
-radius = 1.0
-"""
-
-
-@pytest.fixture
-def scene_file(tmp_path):
-    path = tmp_path / "scene.toml"
-    path.write_text(SCENE)
-    return path
-
-
-def test_stats_writes_csv_and_plots_equal_to_python(tmp_path, scene_file, capsys):
-    from cavis import CloudAutomaton, load_scene
-    from cavis.analysis.stats import FIELDS, read_csv, statistics
-
-    out = tmp_path / "out"
-    assert main(["stats", "--scene", str(scene_file), "--steps", "6", "--every", "2", "--out", str(out)]) == 0
-    assert "4 steps recorded" in capsys.readouterr().out
-    for name in ("timeseries.png", "size_distribution.png"):
-        assert iio.imread(out / name).shape[0] > 300
-    scene = load_scene(scene_file)
-    expected = statistics(CloudAutomaton(scene.lattice.shape, scene=scene), 6, every=2, radius=1.0,
-                          spacing=0.5, origin=(0.0, 0.0, 4.0))
-    got = read_csv(out / "stats.csv")
-    assert got["step"].tolist() == [0, 2, 4, 6]
-    assert expected["cld"][-1] > 0  # the scene does make clouds
-    for name in FIELDS:
-        assert np.allclose(got[name], expected[name], equal_nan=True), name
-    sizes = np.loadtxt(out / "cloud_sizes.csv", delimiter=",", skiprows=1, dtype=np.int64, ndmin=2)
-    assert np.array_equal(sizes[:, 1], expected["sizes"])
-
-
-def test_stats_over_a_saved_series(tmp_path, scene_file):
-    from cavis import CloudAutomaton, load_scene
-    from cavis.analysis.stats import read_csv, series_statistics
-    from cavis.automaton.io import save_series
-
-    scene = load_scene(scene_file)
-    automaton = CloudAutomaton(scene.lattice.shape, scene=scene)
-    states = []
-    for _ in range(3):
-        automaton.step(2)
-        states.append(automaton.state())
-    save_series(tmp_path / "run.npz", [2, 4, 6], states)
-    out = tmp_path / "out"
-    assert main(["stats", "--scene", str(scene_file), "--series", str(tmp_path / "run.npz"), "--out", str(out)]) == 0
-    expected = series_statistics([2, 4, 6], states, radius=1.0, spacing=0.5, origin=(0, 0, 4.0), periodic=True)
-    got = read_csv(out / "stats.csv")
-    assert np.array_equal(got["n_clouds"], expected["n_clouds"])
-    assert np.allclose(got["cover"], expected["cover"])
-
-
-@pytest.mark.parametrize(
-    "argv, message",
-    [
-        (["stats", "--out", "{tmp}/o"], "--steps"),
-        (["stats", "--steps", "-1", "--out", "{tmp}/o"], "--steps"),
-        (["stats", "--steps", "3", "--every", "0", "--out", "{tmp}/o"], "--every"),
-        (["stats", "--steps", "3", "--series", "{tmp}/x.npz", "--out", "{tmp}/o"], "not both"),
-        (["stats", "--scene", "{tmp}/missing.toml", "--steps", "1", "--out", "{tmp}/o"], "cannot read"),
-    ],
-)
-def test_stats_bad_input_is_one_line_and_exit_2(tmp_path, capsys, argv, message):
-    assert main([a.format(tmp=tmp_path) for a in argv]) == 2
-    err = capsys.readouterr().err
-    assert err.startswith("cavis: error:") and message in err and err.count("\n") == 1
-    assert not (tmp_path / "o").exists()
 
 
 @pytest.fixture
@@ -136,6 +52,25 @@ def test_view_of_a_series_as_montage_and_gif(tmp_path, state_file):
     assert iio.imread(tmp_path / "a.gif").shape[0] == 3
 
 
+@pytest.mark.gl
+def test_view_of_a_series_without_series_shows_its_last_step(tmp_path, state_file, capsys):
+    from cavis.automaton.io import save_series
+
+    _, state = state_file
+    empty = {k: np.zeros_like(v) for k, v in state.items()}
+    save_series(tmp_path / "run.npz", [0, 5, 10], [empty, empty, state])
+    args = ["view", str(tmp_path / "run.npz"), "--slice", "z=1", "--panel-size", "160x120"]
+    assert main([*args, "--out", str(tmp_path / "last.png")]) == 0  # was: unknown key 'format'
+    assert "step 10" in capsys.readouterr().out
+    assert main([*args, "--step", "10", "--out", str(tmp_path / "10.png")]) == 0
+    assert main([*args, "--step", "5", "--out", str(tmp_path / "5.png")]) == 0
+    last = iio.imread(tmp_path / "last.png")
+    assert np.array_equal(last, iio.imread(tmp_path / "10.png"))
+    assert np.count_nonzero(np.any(last != iio.imread(tmp_path / "5.png"), axis=-1)) > 100
+    assert main([*args, "--step", "4", "--out", str(tmp_path / "4.png")]) == 2
+    assert "saved: steps 0 to 10 every 5" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize(
     "extra, message",
     [
@@ -144,16 +79,23 @@ def test_view_of_a_series_as_montage_and_gif(tmp_path, state_file):
         (["--panel-size", "big"], "--panel-size"),
         (["--radius", "0", "--iso", "0.3"], "--radius"),
         (["--vti", "{tmp}/x.vtk"], ".vti"),
+        (["--iso-method", "marching-cubes"], "--iso-method applies to isosurfaces"),
+        (["--series", "--fps", "0", "--out", "{tmp}/a.gif"], "--fps must be > 0"),
+        (["--series", "--columns", "2", "--out", "{tmp}/a.gif"], "--columns lays out a montage"),
+        (["--series"], "--series needs --out"),
     ],
 )
 def test_view_bad_input_is_one_line_and_exit_2(tmp_path, state_file, capsys, extra, message):
     path, _ = state_file
     out = tmp_path / "v.png"
-    argv = ["view", str(path), *(a.format(tmp=tmp_path) for a in extra), "--out", str(out)]
+    extra = [a.format(tmp=tmp_path) for a in extra]
+    if extra != ["--series"] and "--out" not in extra:  # --series alone: the refusal of no --out
+        extra += ["--out", str(out)]
+    argv = ["view", str(path), *extra]
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.startswith("cavis: error:") and message in err and err.count("\n") == 1
-    assert not out.exists()
+    assert not out.exists() and not (tmp_path / "a.gif").exists()
 
 
 def test_view_without_out_needs_a_display(state_file, capsys, monkeypatch):

@@ -36,9 +36,11 @@ def test_view_lays_out_panels_and_draws_each(tmp_path):
     assert np.array_equal(iio.imread(out), image)
     panels = [image[r * 150:(r + 1) * 150, c * 200:(c + 1) * 200] for r in range(2) for c in range(4)]
     hum, act, cld, ext, voxels, iso, empty, _ = panels
-    assert count_color(hum, palette.COLOURS["hum"]) > 8000  # the whole slice is humid
-    assert count_color(act, palette.COLOURS["act"]) < 400  # only the legend swatch (15 x 15)
-    assert count_color(cld, palette.COLOURS["cld"]) > 2000  # 16 cells of 15 x 15
+    # the whole slice (48 cells) is humid; 16 of its cells are cloud; act shows in the legend only
+    n_hum, n_act, n_cld = (count_color(p, palette.COLORS[n]) for p, n in ((hum, "hum"), (act, "act"), (cld, "cld")))
+    assert n_act < 400  # only the legend swatch (15 x 15)
+    assert n_cld > 1500  # 16 cells of about 12 x 12
+    assert n_hum - n_act > 2.5 * (n_cld - n_act)  # 48 cells against 16, each with one swatch
     for panel in (voxels, iso):  # something drawn in the 3-d panels
         assert np.count_nonzero(np.any(panel != 255, axis=-1)) > 1000
     assert np.all(empty == 255)
@@ -63,8 +65,8 @@ def test_montage_shows_each_state_in_its_panel():
     states = [block_state(cloudy=False), block_state()]
     image = montage([0, 7], states, index=1, panel_size=(200, 150), columns=2)
     left, right = image[:, :200], image[:, 200:]
-    assert count_color(left, palette.COLOURS["cld"]) < 400  # legend swatch only
-    assert count_color(right, palette.COLOURS["cld"]) > 2000
+    assert count_color(left, palette.COLORS["cld"]) < 400  # legend swatch only
+    assert count_color(right, palette.COLORS["cld"]) > 2000
 
 
 @pytest.mark.gl
@@ -76,32 +78,7 @@ def test_animation_has_one_frame_per_state(tmp_path):
     assert animate([0, 1, 2], states, out, index=1, panel_size=(160, 120)) == 3
     frames = iio.imread(out)[..., :3].astype(int)
     assert frames.shape[0] == 3
-    near_cld = [np.count_nonzero(np.abs(f - palette.COLOURS["cld"]).sum(axis=-1) < 12) for f in frames]
+    near_cld = [np.count_nonzero(np.abs(f - palette.COLORS["cld"]).sum(axis=-1) < 12) for f in frames]
     assert near_cld[1] > 500 > max(near_cld[0], near_cld[2])
     with pytest.raises(CavisError, match="gif"):
         animate([0], states[:1], tmp_path / "x.avi")
-
-
-def test_plots_write_pngs(tmp_path):
-    from cavis.analysis.plots import fit_power_law, plot_size_distribution, plot_timeseries
-    from cavis.analysis.stats import series_statistics, size_distribution
-
-    rng = np.random.default_rng(5)
-    states = []
-    for p in (0.0, 0.1, 0.2, 0.3):
-        s = block_state(cloudy=False)
-        s["cld"] = rng.random((8, 6, 3)) < p
-        states.append(s)
-    stats = series_statistics(range(4), states)
-    for plot, name in ((plot_timeseries, "t.png"), (plot_size_distribution, "s.png")):
-        plot(stats, tmp_path / name)
-        picture = iio.imread(tmp_path / name)
-        assert picture.ndim == 3 and picture.shape[0] > 300
-        assert len(np.unique(picture.reshape(-1, picture.shape[-1]), axis=0)) > 20
-    empty = series_statistics([0], states[:1])
-    plot_size_distribution(empty, tmp_path / "none.png")
-    assert (tmp_path / "none.png").stat().st_size > 0
-    # an exact power law is recovered by the fit
-    sizes = np.repeat(2 ** np.arange(8), (2.0 ** (16 - 2.5 * np.arange(8))).astype(int))
-    tau, _ = fit_power_law(*size_distribution(sizes))
-    assert tau == pytest.approx(3.5, abs=0.01)

@@ -27,31 +27,46 @@ def pattern_state(shape, axis, index):
     return state
 
 
-def find_rectangle(image, region):
-    """Bounding box (col0, col1, row0, row1), exclusive ends, of non-background pixels in region."""
+def find_rectangle(image, region, colors=None):
+    """Bounding box (col0, col1, row0, row1), exclusive ends, of the slice's cells in region.
+
+    The cells are the largest connected patch of pixels in the palette's
+    colors (``colors``, default every code color), so axis lines, tick
+    labels and a stray anti-aliased text pixel of the same gray are left out.
+    """
+    from scipy import ndimage
+
+    colors = palette.code_colors() if colors is None else np.asarray(colors)
     r0, r1, c0, c1 = region
     sub = image[r0:r1, c0:c1]
-    mask = np.any(sub != np.array(palette.BACKGROUND), axis=-1)
-    rows, cols = np.nonzero(mask)
+    mask = np.zeros(sub.shape[:2], bool)
+    for color in colors:
+        mask |= np.all(sub == color, axis=-1)
+    labels, n = ndimage.label(mask)
+    assert n > 0, "no slice cells in the region"
+    largest = 1 + int(np.argmax(ndimage.sum(mask, labels, range(1, n + 1))))
+    rows, cols = np.nonzero(labels == largest)
     return c0 + cols.min(), c0 + cols.max() + 1, r0 + rows.min(), r0 + rows.max() + 1
 
 
-def render_slice(state, axis, index, variable, legend, size=(400, 300)):
+def render_slice(state, axis, index, variable, legend, size=(400, 300), axes=True):
     from cavis.analysis._plotter import new_plotter, screenshot
 
     plotter = new_plotter((1, 1), size)
-    add_slice(plotter, state, axis, index, variable, legend=legend, spacing=0.5, origin=(3.0, -2.0, 1.0))
+    add_slice(plotter, state, axis, index, variable, legend=legend, spacing=0.5, origin=(3.0, -2.0, 1.0),
+              axes=axes)
     image = screenshot(plotter)
     plotter.close()
     return image
 
 
 @pytest.mark.gl
+@pytest.mark.parametrize("axes", [True, False])
 @pytest.mark.parametrize("axis, index, legend", [("z", 1, True), ("y", 2, False), ("x", 0, True)])
-def test_slice_shows_state_colors_at_cell_pixels(axis, index, legend):
+def test_slice_shows_state_colors_at_cell_pixels(axis, index, legend, axes):
     shape = (6, 4, 3)
     state = pattern_state(shape, axis, index)
-    image = render_slice(state, axis, index, "combined", legend)
+    image = render_slice(state, axis, index, "combined", legend, axes=axes)
     height, width, _ = image.shape
     free = (int(TITLE_STRIP * height) + 1, height, 0, int((1 - LEGEND_STRIP) * width) if legend else width)
     x0, x1, y0, y1 = find_rectangle(image, free)
@@ -65,6 +80,18 @@ def test_slice_shows_state_colors_at_cell_pixels(axis, index, legend):
             col = int(x0 + (h + 0.5) * cw)
             row = int(y1 - (v + 0.5) * ch)  # v points up on screen, rows count down
             assert image[row, col].tolist() == table[(h + 2 * v) % 5].tolist(), (h, v)
+    # nothing but the slice's own cells inside its rectangle: the axes stay outside
+    inside = image[y0:y1, x0:x1].reshape(-1, 3)
+    assert np.all(np.any(np.all(inside[:, None] == table[None], axis=-1), axis=1))
+    # with axes, dark pixels (lines, labels) sit left of and below the slice, none without
+    dark = np.all(image < 100, axis=-1)
+    dark[: int(TITLE_STRIP * height) + 1] = False  # the title
+    if legend:
+        dark[:, int((1 - LEGEND_STRIP) * width):] = False  # the legend's labels and swatch borders
+    if axes:
+        assert dark[y1:, x0:x1].sum() > 20 and dark[y0:y1, :x0].sum() > 20
+    else:
+        assert not dark.any()
     if legend:  # every legend color is drawn in the strip right of the slice
         strip = image[:, x1 + 2:].reshape(-1, 3)
         for color in table:
@@ -79,12 +106,13 @@ def test_single_variable_slice_shows_only_that_bit():
     state["hum"][:, :, 1] = True  # must not show in a cld panel
     image = render_slice(state, "z", 1, "cld", legend=False)
     height, width, _ = image.shape
-    x0, x1, y0, y1 = find_rectangle(image, (int(TITLE_STRIP * height) + 1, height, 0, width))
+    x0, x1, y0, y1 = find_rectangle(image, (int(TITLE_STRIP * height) + 1, height, 0, width),
+                                    colors=[palette.NONE, palette.COLORS["cld"]])
     cw, ch = (x1 - x0) / 5, (y1 - y0) / 4
     for i in range(5):
         for j in range(4):
             pixel = image[int(y1 - (j + 0.5) * ch), int(x0 + (i + 0.5) * cw)]
-            expected = palette.COLOURS["cld"] if (i, j) == (1, 2) else palette.NONE
+            expected = palette.COLORS["cld"] if (i, j) == (1, 2) else palette.NONE
             assert tuple(pixel) == expected
 
 
