@@ -186,6 +186,12 @@ def project(plotter, points):
     return (ndc + 1) / 2 * np.array([width_px, height_px])
 
 
+def drawn_bounds(plotter, bounds):
+    """``bounds`` as drawn in the current panel: multiplied by its renderer's scale."""
+    scale = np.repeat(np.asarray(plotter.renderer.scale, dtype=np.float64), 2)
+    return tuple(float(v) for v in np.asarray(bounds, dtype=np.float64) * scale)
+
+
 def fit_camera(plotter, bounds, box):
     """Zoom and shift the current panel's camera so ``bounds`` fill ``box`` of the panel.
 

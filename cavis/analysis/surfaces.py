@@ -155,7 +155,7 @@ def add_isosurface(plotter, density_image_or_metaballs, levels, *, method="flyin
     title : str, optional
         Defaults to "isosurfaces", naming the levels not crossed.
     axes : bool
-        World-unit axes over ``bounds`` (:func:`~cavis.analysis.slices.add_box_axes`).
+        World-unit axes over ``bounds`` (:func:`~cavis.analysis.axes.add_box_axes`).
     bounds : sequence of float, optional
         (xmin, xmax, ymin, ymax, zmin, zmax) of the box outlined and
         labelled by the axes; by default the metaballs' lattice cells, or an
@@ -179,7 +179,9 @@ def add_isosurface(plotter, density_image_or_metaballs, levels, *, method="flyin
         cross the level. The actors carry the legend text as their
         ``label``, so ``plotter.add_legend()`` lists them too.
     """
-    from .slices import add_box_axes, add_legend, add_title, legend_strip, view_oblique
+    from .annotate import add_legend, add_title, legend_strip
+    from .axes import add_box_axes
+    from .framing import view_oblique
 
     levels = np.unique(_levels(levels))
     if method not in METHODS:

@@ -9,7 +9,8 @@ from scipy.spatial import cKDTree
 from cavis.analysis import palette
 from cavis.analysis.convert import lattice_grid
 from cavis.analysis.surfaces import isosurface
-from cavis.analysis.slices import LEGEND_STRIP, TITLE_STRIP, add_slice, cloud_voxels, parse_slice
+from cavis.analysis.annotate import LEGEND_STRIP, TITLE_STRIP
+from cavis.analysis.slices import add_slice, cloud_voxels, parse_slice
 from cavis.errors import CavisError
 
 STATES = palette.STATES

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from cavis.analysis import palette
-from cavis.analysis.slices import TITLE_STRIP, lattice_bounds
+from cavis.analysis.annotate import TITLE_STRIP
+from cavis.analysis.slices import lattice_bounds
 from cavis.errors import CavisError
 
 STATES = palette.STATES
