@@ -1,76 +1,87 @@
 """
-Analyzing the paper's scene: slices, voxels, isosurfaces and cloud statistics
-=============================================================================
+Analyzing a run: a Dataset, DataFrames, views and plots
+=======================================================
 
-Runs the built-in default scene (the paper's 80 x 80 x 10 lattice, seeded at
-drifting control points), records the cloud statistics of every step on the
-bit-planes, keeps every tenth state, and writes into ``argv[1]`` (default
-``./out/analysis``):
+Runs the built-in paper scene (80 x 80 x 10, six control points) for 160
+steps and saves every second state as a run file, then works from that file
+alone, as a researcher coming back to a run would: the run opens as an
+xarray Dataset that carries its own geometry, time and scene; statistics come
+back as pandas DataFrames; views and plots take their geometry from the run.
+Writes into ``argv[1]`` (default ``./out/analysis``):
 
-- ``slices.png``: combined-state slices of the last state (z = 3 from above,
-  y = 40 from the side) with the cld voxels and density isosurfaces;
-- ``variables.png``: the same z slice, one panel per variable;
-- ``montage.png`` and ``slices.gif``: the z = 3 slice over time;
-- ``stats.csv``, ``cloud_sizes.csv``, ``timeseries.png``, ``size_distribution.png``;
-- ``state.vti`` and ``density.vti`` for ParaView.
+- ``run.nc``: the run (netCDF-4, readable with plain ``xarray.open_dataset``);
+- ``stats.csv``, ``clouds.csv``, ``lifetimes.csv``: the tables;
+- ``timeseries.png`` (with a rolling mean drawn onto its cover panel),
+  ``sizes_and_lifetimes.png`` (two plots on one figure through ``ax=``);
+- ``slices.png``: slices (the side one with vertical exaggeration), voxels
+  and isosurfaces of the last step; ``montage.png`` and ``slices.gif``: a
+  slice over time; ``isosurfaces.gif``: the density over time;
+- ``lattice.vti`` and ``density.vti``: one step for ParaView, in world units.
 
-Run: ``.venv/bin/python examples/analysis.py [OUT]``.
+Run: ``.venv/bin/python examples/analysis.py [OUT]`` (about 11 s on a 2-core
+machine with Mesa's software OpenGL; the run and its statistics take 2 s).
 """
 
 # %% set-up
 import sys
+import time
 from pathlib import Path
 
-from cavis import CloudAutomaton, default_scene
-from cavis.analysis import density_image, lattice_grid, statistics
-from cavis.analysis.plots import plot_size_distribution, plot_timeseries
-from cavis.analysis.series import animate, montage
-from cavis.analysis.stats import write_csv, write_sizes_csv
-from cavis.analysis.panels import view
-from cavis.atomic import atomic_path
-from cavis.metaball import MetaballSet
+import cavis
+from cavis import analysis
+from cavis.analysis.plots import new_figure, save_figure
+from cavis.run import write_run
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else "out/analysis")
 out.mkdir(parents=True, exist_ok=True)
-scene = default_scene()
-geometry = dict(spacing=scene.lattice.spacing, origin=scene.lattice.origin)
-STEPS, KEEP_EVERY = 160, 20
+start = time.perf_counter()
 
-# %% run the scene: statistics of every step, every KEEP_EVERY-th state kept
-kept_steps, kept_states = [], []
+# %% run the scene once, saving every second state
+automaton = cavis.CloudAutomaton(scene=cavis.default_scene())
+write_run(out / "run.nc", automaton, 160, every=2)
 
+# %% the run is a self-describing Dataset
+run = cavis.open_run(out / "run.nc")
+print(run)
+print("world z of the lattice points:", run.z.values, "| time of the last state:", float(run.time[-1]), "s")
 
-def keep(step, automaton):
-    if step % KEEP_EVERY == 0:
-        kept_steps.append(step)
-        kept_states.append(automaton.state())
+# %% statistics as DataFrames, geometry from the run
+tables = analysis.run_statistics(run)
+steps = tables.steps
+print(steps[["time", "cover", "n_clouds", "top_mean", "at_ceiling"]].tail())
+developed = steps[steps["time"] >= 10]  # after the build-up
+print(f"developed field: cover {developed['cover'].mean():.3f} +- {developed['cover'].std():.3f}, "
+      f"{developed['n_clouds'].mean():.0f} clouds of {developed['size_mean'].mean():.1f} cells on average")
+complete = tables.lifetimes[~tables.lifetimes["censored"]]
+print(f"{len(complete)} complete cloud tracks, median lifetime {complete['lifetime_s'].median():.2f} s; "
+      f"how they end: {complete['end'].astype(str).value_counts().to_dict()}")
+for name in ("stats", "clouds", "lifetimes"):
+    analysis.write_table(getattr(tables, {"stats": "steps"}.get(name, name)), out / f"{name}.csv")
 
+# %% plots: the ready-made panels, then our own additions on their Axes
+fig = analysis.plot_timeseries(steps, title="paper scene")
+cover_ax = fig.axes[1]
+cover_ax.plot(steps.index, steps["cover"].rolling(10, center=True).mean(), color="tab:red", lw=2,
+              label="cover, rolling mean of 10")
+cover_ax.legend(fontsize="small")
+save_figure(fig, out / "timeseries.png")
+fig = new_figure(11, 4.5)
+left, right = fig.subplots(1, 2)
+analysis.plot_size_distribution(tables.clouds, len(steps), ax=left)
+analysis.plot_lifetimes(tables.lifetimes, ax=right)
+save_figure(fig, out / "sizes_and_lifetimes.png")
 
-automaton = CloudAutomaton(scene.lattice.shape, scene=scene)
-stats = statistics(automaton, STEPS, radius=scene.metaball.radius, callback=keep, **geometry)
-print(f"step {STEPS}: cover {stats['cover'][-1]:.3f}, {stats['n_clouds'][-1]} clouds, "
-      f"largest {stats['size_max'][-1]} cells, {stats['n_metaballs'][-1]} metaballs")
+# %% views of the last step: slices, voxels, isosurfaces, in the run's world units
+analysis.view(run, slices=["z=3", "y=40"], threshold=True, iso=[0.2, 0.5], exaggeration=2.0, columns=2,
+              out=out / "slices.png")
+every_tenth = run.isel(step=slice(None, None, 10))
+analysis.montage(every_tenth, axis="z", index=3, columns=3, out=out / "montage.png")
+analysis.animate(every_tenth, out / "slices.gif", axis="z", index=3, fps=2)
+analysis.animate(every_tenth, out / "isosurfaces.gif", kind="isosurface", levels=[0.3], fps=2)
 
-# %% views of the last state: slices, cld voxels, isosurfaces of the density
-state = kept_states[-1]
-metaballs = MetaballSet.from_lattice(state["cld"], scene.metaball.radius, **geometry)
-view(state, slices=["z=3", "y=40"], threshold=True, iso=[0.2, 0.5], metaballs=metaballs,
-     columns=2, **geometry, out=out / "slices.png")
-view(state, slices=["z=3"], layout="variables", **geometry, out=out / "variables.png")
-
-# %% the same slice over time
-montage(kept_steps, kept_states, axis="z", index=3, columns=3, **geometry, out=out / "montage.png")
-animate(kept_steps, kept_states, out / "slices.gif", axis="z", index=3, fps=2, **geometry)
-
-# %% statistics: CSV and plots
-write_csv(stats, out / "stats.csv")
-write_sizes_csv(stats, out / "cloud_sizes.csv")
-plot_timeseries(stats, out / "timeseries.png", title="paper scene")
-plot_size_distribution(stats, out / "size_distribution.png", title="cloud sizes, paper scene")
-
-# %% for ParaView: the lattice (cell data) and the density (point data)
-with atomic_path(out / "state.vti") as tmp:
-    lattice_grid(state, metaballs=metaballs, **geometry).save(tmp)
-with atomic_path(out / "density.vti") as tmp:
-    density_image(metaballs, samples_per_cell=2).save(tmp)
-print(f"wrote {out}")
+# %% one step for ParaView: lattice cells and the metaball density in the same world coordinates
+blocks = analysis.to_pyvista(run, metaballs=True, step=100)
+analysis.write_vti(blocks["lattice"], out / "lattice.vti")
+analysis.write_vti(blocks["density"], out / "density.vti")
+run.close()
+print(f"wrote {out} in {time.perf_counter() - start:.1f} s")

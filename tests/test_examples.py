@@ -32,3 +32,27 @@ def test_clouds_in_a_scene_orbits_36_frames_around_the_clouds(tmp_path):
     assert all(np.abs(frames[i] - frames[i + 1]).mean() > 0.5 for i in range(35))  # the camera moves
     white = (first.min(axis=2) > 140) & (np.ptp(first, axis=2) < 25)  # grey to white, neither sky nor ground
     assert 0.01 < white.mean() < 0.3  # clouds, lit, over ground and sky
+
+
+def test_analysis_works_from_the_run_file_it_writes(tmp_path):
+    import imageio.v3 as iio
+    import pandas as pd
+    import xarray as xr
+
+    import cavis
+    from cavis.analysis import statistics
+
+    run = subprocess.run([sys.executable, str(EXAMPLES / "analysis.py"), str(tmp_path)],
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr
+    assert "developed field: cover" in run.stdout
+    with xr.open_dataset(tmp_path / "run.nc", engine="h5netcdf") as ds:  # plain xarray reads it
+        assert ds["step"].values.tolist() == list(range(0, 161, 2))
+    table = pd.read_csv(tmp_path / "stats.csv", index_col="step")
+    with cavis.open_run(tmp_path / "run.nc") as ds:
+        expected = statistics(ds)
+    pd.testing.assert_frame_equal(table, expected, check_dtype=False, rtol=1e-12)
+    for name in ("timeseries.png", "sizes_and_lifetimes.png", "slices.png", "montage.png"):
+        picture = iio.imread(tmp_path / name)
+        assert picture.shape[0] > 300 and len(np.unique(picture.reshape(-1, picture.shape[-1]), axis=0)) > 20
+    assert iio.imread(tmp_path / "isosurfaces.gif", index=None).shape[0] == 9
