@@ -49,7 +49,6 @@ import numpy as np
 
 from ..errors import CavisError
 from .components import label_zyx
-from .palette import STATES
 from .sources import resolve
 from .tracking import Tracker
 

@@ -92,7 +92,7 @@ class VolumePeer:
         scale = max(float(self._color.max()), 1e-12)
         color = vtk.vtkColorTransferFunction()
         for r in (0.0, rho_max):
-            colour.AddRGBPoint(r, *(self._color / scale))
+            color.AddRGBPoint(r, *(self._color / scale))
         prop.SetColor(color)
         mapper = self._actor.GetMapper()
         mapper.SetAutoAdjustSampleDistances(False)

@@ -34,7 +34,7 @@ def add_arguments(parser):
 
 def scaled_scene(shape):
     """The paper scene spread over a lattice of ``shape`` (its own shape: the paper scene)."""
-    from ..scene import Lattice, default_scene, validate
+    from ..scene import default_scene, validate
 
     scene = default_scene()
     base = scene.lattice.shape
