@@ -143,3 +143,15 @@ def test_stats_bad_input_is_one_line_and_exit_2(tmp_path, scene_file, capsys, ar
     err = capsys.readouterr().err
     assert err.startswith("cavis: error:") and message in err and err.count("\n") == 1
     assert not (tmp_path / "o").exists()
+
+
+def test_parquet_tables_equal_the_csv_ones(tmp_path, scene_file):
+    pytest.importorskip("pyarrow")
+    out = tmp_path / "out"
+    assert main(["stats", "--scene", str(scene_file), "--steps", "6", "--out", str(out)]) == 0
+    for stem in TABLES:
+        parquet = pd.read_parquet(out / f"{stem}.parquet")
+        csv = read(out, stem)
+        if stem in ("stats", "lifetimes"):
+            parquet = parquet.reset_index()
+        assert_frames_equal(parquet.astype({c: str for c in ("birth", "end") if c in parquet}), csv)
