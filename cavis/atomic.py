@@ -100,6 +100,18 @@ def _existing_mode(path, what):
         raise CavisError(f"{what} {str(path)!r}: {exc.strerror}") from None
 
 
+def _check_writable(folder, what, path):
+    """Refuse a destination whose folder (or, for a new one, the nearest existing parent) takes no new file."""
+    folder = Path(os.path.abspath(folder))
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as exc:
+        raise CavisError(f"{what} {str(path)!r}: cannot write in {str(folder)!r} ({exc.strerror})") from None
+
+
 def check_output_file(path, *, suffixes=None, what="output"):
     """Refuse, in one line, an output file path that must not be written.
 
@@ -116,7 +128,8 @@ def check_output_file(path, *, suffixes=None, what="output"):
     CavisError
         The path (or what a symbolic link there points to) exists and is not
         a regular file, a symbolic link there points nowhere, a parent is not
-        a folder, or the suffix is not one of ``suffixes``.
+        a folder, the suffix is not one of ``suffixes``, or the folder (the
+        nearest existing one, for a new path) takes no new file.
     """
     path = Path(path)
     if suffixes and path.suffix.lower() not in suffixes:
@@ -125,6 +138,7 @@ def check_output_file(path, *, suffixes=None, what="output"):
     if mode is not None and not stat.S_ISREG(mode):
         link = " (through a symbolic link)" if os.path.islink(path) else ""
         raise CavisError(f"{what} {str(path)!r} is {_kind(mode)}{link}; outputs are written only to regular files")
+    _check_writable(path.parent, what, path)
 
 
 def check_output_folder(path, *, what="output folder"):
@@ -134,12 +148,14 @@ def check_output_folder(path, *, what="output folder"):
     ------
     CavisError
         The path exists and is not a folder (a symbolic link to a folder is
-        fine), or a parent is not a folder.
+        fine), a parent is not a folder, or the folder (the nearest existing
+        one, for a new path) takes no new file.
     """
     path = Path(path)
     mode = _existing_mode(path, what)
     if mode is not None and not stat.S_ISDIR(mode):
         raise CavisError(f"{what} {str(path)!r} is {_kind(mode)}, not a folder")
+    _check_writable(path, what, path)
 
 
 def _alive(pid):

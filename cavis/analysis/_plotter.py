@@ -143,14 +143,18 @@ def compose_title(base, step=None, time=None):
     return f"{base}   {suffix}" if suffix else base
 
 
+#: largest vertical exaggeration: a side slice 1000 times taller than wide is no longer a view
+MAX_EXAGGERATION = 1000.0
+
+
 def check_exaggeration(value):
-    """Return a vertical exaggeration as a float; refuse non-finite and non-positive values."""
+    """Return a vertical exaggeration as a float; refuse non-finite, non-positive and huge values."""
     try:
         value = float(value)
     except (TypeError, ValueError):
         raise CavisError(f"exaggeration must be a number, got {value!r}") from None
-    if not (np.isfinite(value) and value > 0):
-        raise CavisError(f"exaggeration must be finite and > 0, got {value!r}")
+    if not (np.isfinite(value) and 0 < value <= MAX_EXAGGERATION):
+        raise CavisError(f"exaggeration must be > 0 and <= {MAX_EXAGGERATION:g}, got {value!r}")
     return value
 
 

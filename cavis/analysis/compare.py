@@ -36,7 +36,18 @@ def group_runs(scenes):
     dict
         Run label -> group label: the run's own label for a run alone, else
         ``"LABEL1 + n-1 seeds"`` after the group's first run.
+
+    Raises
+    ------
+    CavisError
+        Two runs of one scene with the same seed (the same run twice).
     """
+    labels = list(scenes)
+    for i, a in enumerate(labels):
+        for b in labels[i + 1:]:
+            if scenes[a] == scenes[b]:
+                raise CavisError(f"{a} and {b} are runs of one scene with one seed: the same run twice, "
+                                 "not two samples of it")
     groups = []  # (representative scene, [labels])
     for label, scene in scenes.items():
         for rep, members in groups:
@@ -65,7 +76,8 @@ def combine(tables, groups=None):
     Returns
     -------
     pandas.DataFrame
-        Columns ``run``, ``group``, ``step`` and the per-step columns.
+        Columns ``run``, ``group``, the tables' named index (``step``,
+        ``track``) if any, and their columns.
     """
     import pandas as pd
 
@@ -73,7 +85,8 @@ def combine(tables, groups=None):
         raise CavisError("no runs to compare")
     parts = []
     for label, table in tables.items():
-        part = table.reset_index()
+        named = any(name is not None for name in table.index.names)
+        part = table.reset_index() if named else table.reset_index(drop=True)
         part.insert(0, "group", (groups or {}).get(label, label))
         part.insert(0, "run", label)
         parts.append(part)

@@ -24,6 +24,7 @@ import pyvista as pv
 
 from ..errors import CavisError
 from .palette import STATES
+from .sources import check_state_shape, dataset_geometry
 
 
 def _triple(value, name):
@@ -181,27 +182,6 @@ class Step:
     time: float | None
 
 
-def run_geometry(ds, *, spacing=None, origin=None, radius=None, name="run"):
-    """The geometry of a run (or one step of it): its scene, at the world coordinates of its lattice points.
-
-    An ``.npz`` opened without a scene has spacing 1, origin 0 and the default
-    radius, as its ``geometry`` attribute says. ``origin`` defaults to the
-    first ``x, y, z`` coordinates (the scene's origin, for a whole run).
-    """
-    from ..run import scene_of
-    from ..run.schema import GEOMETRY_ASSUMED
-    from .sources import geometry_of
-
-    missing = [d for d in ("z", "y", "x") if d not in ds.sizes]
-    if missing:
-        raise CavisError(f"the Dataset is not a run (or one step of a run): no dimension {missing[0]!r}")
-    nz, ny, nx = (ds.sizes[d] for d in ("z", "y", "x"))
-    scene = None if ds.attrs.get("geometry") == GEOMETRY_ASSUMED else scene_of(ds)
-    if origin is None and all(a in ds.coords and ds[a].size for a in "xyz"):
-        origin = tuple(float(ds[a].values[0]) for a in "xyz")
-    return geometry_of(scene, (nx, ny, nz), name=name, spacing=spacing, origin=origin, radius=radius)
-
-
 def _dataset_state(part):
     """The state of a Dataset without a ``step`` dimension, in the automaton's layout."""
     from ..automaton.io import BITS
@@ -232,7 +212,7 @@ def _from_run(ds, step, overrides, scene):
 
     if scene is not None:
         raise CavisError("a run carries its own scene: give overrides (spacing=..., ...) instead of scene=")
-    geometry = run_geometry(ds, **overrides)
+    geometry = dataset_geometry(ds, **overrides)
     if "step" not in ds.dims:  # one step of a run, as run.sel(step=N) gives it
         have = _scalar(ds, "step")
         if step is not None and have is not None and step != have:
@@ -297,6 +277,7 @@ def one_step(source, *, step=None, scene=None, spacing=None, origin=None, radius
         shape = np.shape(source["cld"])
         if len(shape) != 3:
             raise CavisError(f"state arrays must be 3-d (nx, ny, nz), got shape {shape}")
+        check_state_shape(scene, shape)
         geometry = geometry_of(scene, shape, name="state", **overrides)
         derived = float(geometry.time(step)) if scene is not None and step is not None else None
         out = Step(source, geometry, step, derived)
@@ -347,7 +328,7 @@ def run_series(ds, *, spacing=None, origin=None, radius=None):
     states : sequence of dict
         Read from the run when indexed, one at a time.
     """
-    geometry = run_geometry(ds, spacing=spacing, origin=origin, radius=radius)
+    geometry = dataset_geometry(ds, spacing=spacing, origin=origin, radius=radius)
     if "step" in ds.dims:
         steps = [int(s) for s in ds["step"].values] if "step" in ds.coords else list(range(ds.sizes["step"]))
         times = [float(t) for t in ds["time"].values] if "time" in ds.coords else None

@@ -11,7 +11,7 @@ from __future__ import annotations
 import contextlib
 
 from ..atomic import atomic_path
-from ..errors import CavisFailure
+from ..errors import CavisError, CavisFailure
 
 
 @contextlib.contextmanager
@@ -114,7 +114,7 @@ def write_table(table, path):
 
     suffix = os.path.splitext(os.fspath(path))[1].lower()
     if suffix not in TABLE_SUFFIXES:
-        raise ValueError(f"table suffix must be one of {', '.join(TABLE_SUFFIXES)}, got {suffix!r}")
+        raise CavisError(f"table {str(path)!r}: the file name must end in {' or '.join(TABLE_SUFFIXES)}")
     keep_index = any(name is not None for name in table.index.names)
     with atomic_path(path) as tmp:
         if suffix == ".csv":

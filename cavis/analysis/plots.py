@@ -79,18 +79,28 @@ def _time_axis(ax, table):
         ax.secondary_xaxis("top", functions=(lambda s: s / rate, lambda t: t * rate)).set_xlabel("time (s)")
 
 
+def shade_steps(ax, steps, flags, label):
+    """Shade the runs of recorded steps where ``flags`` holds, each from halfway to its neighbors.
+
+    A single flagged step gets a band as wide as its interval, not a line of width 0.
+    """
+    steps = np.asarray(steps, np.float64)
+    flags = np.asarray(flags, bool)
+    if not flags.any():
+        return
+    gap = np.diff(steps).min() if steps.size > 1 else 1.0
+    edges = np.concatenate([[steps[0] - gap / 2], (steps[1:] + steps[:-1]) / 2, [steps[-1] + gap / 2]])
+    change = np.flatnonzero(np.diff(np.concatenate([[0], flags.astype(np.int8), [0]])))
+    for n, (a, b) in enumerate(zip(change[::2], change[1::2])):
+        ax.axvspan(edges[a], edges[b], color="tab:red", alpha=0.15, lw=0, label=label if n == 0 else None)
+
+
 def _ceiling(ax, table):
     """Mark the lattice ceiling and the steps where cloud tops touch it."""
     ceiling = table.attrs.get("ceiling")
     if ceiling is not None:
         ax.axhline(ceiling, color="0.5", lw=0.8, ls=":", label="lattice ceiling")
-    touching = np.asarray(table["at_ceiling"], bool)
-    if touching.any():
-        steps = np.asarray(table.index)
-        edges = np.flatnonzero(np.diff(np.concatenate([[0], touching.astype(np.int8), [0]])))
-        for n, (a, b) in enumerate(zip(edges[::2], edges[1::2] - 1)):
-            ax.axvspan(steps[a], steps[b], color="tab:red", alpha=0.15, lw=0,
-                       label="tops at the ceiling" if n == 0 else None)
+    shade_steps(ax, table.index, table["at_ceiling"], "tops at the ceiling")
 
 
 def _panel(ax, table, name):
@@ -184,7 +194,7 @@ def fit_power_law(lo, hi, density):
 
 
 def _axes(ax, width=6.0, height=4.5):
-    return (new_figure(width, height).subplots(), True) if ax is None else (ax, False)
+    return new_figure(width, height).subplots() if ax is None else ax
 
 
 def plot_size_distribution(clouds, n_steps, *, ax=None, title=None, out=None):
@@ -209,7 +219,7 @@ def plot_size_distribution(clouds, n_steps, *, ax=None, title=None, out=None):
     -------
     matplotlib.axes.Axes
     """
-    ax, _ = _axes(ax)
+    ax = _axes(ax)
     sizes = np.asarray(clouds["size"], np.int64)
     lo, hi, density = size_distribution(sizes, max(1, int(n_steps)))
     if density.size:
@@ -253,7 +263,7 @@ def plot_lifetimes(lifetimes, *, ax=None, seconds=True, title=None, out=None):
     -------
     matplotlib.axes.Axes
     """
-    ax, _ = _axes(ax)
+    ax = _axes(ax)
     steps = np.asarray(lifetimes["lifetime"], np.int64)
     censored = np.asarray(lifetimes["censored"], bool)
     scale, unit = 1.0, "steps"
@@ -339,6 +349,9 @@ def plot_comparison(long, columns=tuple(COMPARED), *, ax=None, title=None, out=N
             a.fill_between(steps, stats["mean"] - stats["std"], stats["mean"] + stats["std"], color=color,
                            alpha=0.2, lw=0, label=None if spread else "± 1 standard deviation")
             spread = True
+        if column == "top_mean" and "at_ceiling" in long:
+            touching = long.groupby("step")["at_ceiling"].any()
+            shade_steps(a, touching.index, touching.to_numpy(), "a run's tops at the ceiling")
         name, ylabel = COMPARED.get(column, (column, column))
         a.set(title=name, xlabel="step", ylabel=ylabel)
         if n == 0:

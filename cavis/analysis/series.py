@@ -61,7 +61,7 @@ def _opened(source, scene):
 
 def _series(steps, states, times, *, scene, spacing, origin, radius):
     """(steps, states, times, geometry) of a run, or of steps and states with optional scene and overrides."""
-    from .sources import geometry_of
+    from .sources import check_state_shape, geometry_of
 
     overrides = dict(spacing=spacing, origin=origin, radius=radius)
     if is_run(steps):
@@ -79,6 +79,7 @@ def _series(steps, states, times, *, scene, spacing, origin, radius):
     shape = np.shape(states[0]["cld"])
     if len(shape) != 3:
         raise CavisError(f"state arrays must be 3-d (nx, ny, nz), got shape {shape}")
+    check_state_shape(scene, shape)
     geometry = geometry_of(scene, shape, **overrides)
     if scene is not None and all(t is None for t in times):
         times = [float(geometry.time(step)) for step in steps]

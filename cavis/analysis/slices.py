@@ -180,7 +180,8 @@ def add_slice(plotter, state, axis, index, variable="combined", *, spacing=1.0, 
     if legend:
         add_legend(plotter, legend_entries(variable))
     h_axis, v_axis = PLANE_AXES[axis]
-    base = f"{variable}  {axis}={index}"
+    world = origin[AXES[axis]] + spacing * index
+    base = f"{variable}  {axis}={index} ({axis} = {world:g})"
     if not axes:
         base += f"   ({'xyz'[h_axis]} right, {'xyz'[v_axis]} up)"
     if axis != "z" and exaggeration != 1.0:

@@ -136,11 +136,84 @@ def automaton_frame(automaton):
     return int(automaton.t), counts, unpack_zyx(planes["cld"], automaton.shape[0])
 
 
-def _automaton_frames(automaton, steps, every):
+def _is_int(value):
+    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+
+
+def _check_run_options(steps, every):
     if steps is None:
         raise CavisError("statistics of an automaton need the number of steps to run")
-    if steps < 0 or every < 1:
-        raise CavisError(f"need steps >= 0 and every >= 1, got steps={steps}, every={every}")
+    if not (_is_int(steps) and steps >= 0 and _is_int(every) and every >= 1):
+        raise CavisError(f"need integers steps >= 0 and every >= 1, got steps={steps!r}, every={every!r}")
+
+
+def _no_run_options(steps, every, what):
+    if steps is not None or every != 1:
+        raise CavisError(f"steps and every are for running an automaton; {what} has its steps already "
+                         "(select them with run.sel(step=...))")
+
+
+def check_state_shape(scene, shape):
+    """Refuse a state whose shape is not its scene's lattice (the geometry would not be its own)."""
+    if scene is not None and tuple(shape) != tuple(scene.lattice.shape):
+        raise CavisError(f"the state has shape {tuple(shape)}, its scene's lattice.shape is "
+                         f"{tuple(scene.lattice.shape)}")
+
+
+def dataset_geometry(ds, *, name="run", **overrides):
+    """The geometry of a run, or of any selection of one, from its coordinates.
+
+    The scene gives the model (radius, rate, control points, boundary); the
+    lattice points are where the Dataset's ``x, y, z`` coordinates put them,
+    so ``run.isel(z=slice(2, None))`` or ``run.isel(x=slice(None, None, 2))``
+    keeps its true world position and spacing. The x and y wrap joins clouds
+    only while the selection spans the whole lattice. An ``.npz`` opened
+    without a scene has spacing 1, origin 0 and the defaults, as its
+    ``geometry`` attribute says.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A run (:func:`cavis.open_run`) or a selection of one.
+    name : str
+    **overrides
+        ``spacing``, ``origin``, ``radius``, ``periodic``: win over the Dataset's.
+
+    Returns
+    -------
+    Geometry
+    """
+    from ..run import scene_of
+    from ..run.schema import GEOMETRY_ASSUMED
+
+    overrides = {k: v for k, v in overrides.items() if v is not None}
+    missing = [d for d in ("z", "y", "x") if d not in ds.sizes]
+    if missing:
+        raise CavisError(f"the Dataset is not a run (or a selection of one): no dimension {missing[0]!r}")
+    nz, ny, nx = (ds.sizes[d] for d in ("z", "y", "x"))
+    if 0 in (nx, ny, nz):
+        raise CavisError(f"the selection holds no lattice points ({nx} x {ny} x {nz})")
+    scene = None if ds.attrs.get("geometry") == GEOMETRY_ASSUMED else scene_of(ds)
+    coords = [np.asarray(ds[a].values, np.float64) for a in "xyz" if a in ds.coords]
+    if len(coords) == 3:
+        steps = [np.diff(c) for c in coords if c.size > 1]
+        spacing = None
+        if steps:
+            spacing = float(steps[0][0])
+            if not all(np.allclose(d, spacing, rtol=1e-9, atol=0) for d in steps):
+                raise CavisError("the selection's lattice points are not evenly spaced by one spacing in x, y and z")
+        overrides.setdefault("origin", tuple(float(c[0]) for c in coords))
+        if spacing is not None:
+            overrides.setdefault("spacing", spacing)
+    if scene is not None and "periodic" not in overrides:
+        full = (nx, ny) == tuple(scene.lattice.shape[:2]) and np.allclose(
+            overrides.get("origin", scene.lattice.origin)[:2], scene.lattice.origin[:2])
+        overrides["periodic"] = scene.lattice.boundary == "periodic-xy" and full and bool(
+            np.isclose(overrides.get("spacing", scene.lattice.spacing), scene.lattice.spacing))
+    return geometry_of(scene, (nx, ny, nz), name=name, **overrides)
+
+
+def _automaton_frames(automaton, steps, every):
     done = 0
     while True:
         yield automaton_frame(automaton)
@@ -184,6 +257,9 @@ def resolve(source, steps=None, *, every=1, scene=None, **overrides):
     frames : iterator of (int, dict, numpy.ndarray)
         Step number, bit counts and ``cld`` shaped (nz, ny, nx), one per
         recorded step.
+    interval : int or None
+        Steps between records where the source says (a run's ``save_every``,
+        an automaton's ``every``).
     """
     if isinstance(source, (str, os.PathLike)):
         from ..run import open_run
@@ -194,28 +270,27 @@ def resolve(source, steps=None, *, every=1, scene=None, **overrides):
     else:
         name = None
     if hasattr(source, "data_vars"):  # an xarray Dataset
-        from ..run import scene_of
-        from ..run.schema import GEOMETRY_ASSUMED
-
         if scene is not None:
             raise CavisError("a run carries its own scene: give overrides (spacing=..., ...) instead of scene=")
-        nz, ny, nx = (source.sizes[d] for d in ("z", "y", "x"))
-        # an old .npz opened without a scene: the plain geometry, as its attribute says
-        assumed = source.attrs.get("geometry") == GEOMETRY_ASSUMED
-        geometry = geometry_of(None if assumed else scene_of(source), (nx, ny, nz),
-                               name=name or source.attrs.get("title", "run"), **overrides)
-        return geometry, _dataset_frames(source)
+        _no_run_options(steps, every, "a run")
+        geometry = dataset_geometry(source, name=name or source.attrs.get("title", "run"), **overrides)
+        every = source.attrs.get("save_every")
+        every = int(every) if isinstance(every, (int, np.integer)) and every > 0 else None
+        return geometry, _dataset_frames(source), every
     if hasattr(source, "planes") and hasattr(source, "step"):  # a CloudAutomaton
         if scene is not None:
             raise CavisError("an automaton carries its own scene: give overrides (spacing=..., ...) instead of scene=")
+        _check_run_options(steps, every)
         geometry = geometry_of(source.scene, source.shape, name="automaton", **overrides)
-        return geometry, _automaton_frames(source, steps, every)
+        return geometry, _automaton_frames(source, steps, every), every
     if isinstance(source, Mapping):
         shape = np.shape(source.get("cld", np.zeros((0, 0, 0))))
         if len(shape) != 3:
             raise CavisError(f"state arrays must be 3-d (nx, ny, nz), got shape {shape}")
+        _no_run_options(steps, every, "a state")
+        check_state_shape(scene, shape)
         geometry = geometry_of(scene, shape, name="state", **overrides)
-        return geometry, _state_frames(source)
+        return geometry, _state_frames(source), None
     raise CavisError(
         f"cannot analyze a {type(source).__name__}: give a run (cavis.open_run or a path), "
         "a CloudAutomaton or a state"

@@ -142,10 +142,10 @@ def _metaballs(cld, radius_cells, z0, z1):
 class _Pass:
     """The state carried from one recorded step to the next."""
 
-    def __init__(self, geometry, min_size, regions):
+    def __init__(self, geometry, min_size, regions, interval=None):
         self.geometry = geometry
         self.min_size = min_size
-        self.tracker = Tracker()
+        self.tracker = Tracker(interval)
         self.prev = None  # the last step's (first cloudy layer, labels of its cloudy layers, label -> cloud)
         self.regions = regions
         self._boxes = {}
@@ -285,10 +285,10 @@ def run_statistics(source, steps=None, *, every=1, min_size=2, regions=None, sce
 
     if isinstance(min_size, bool) or not isinstance(min_size, (int, np.integer)) or min_size < 1:
         raise CavisError(f"min_size must be an integer >= 1, got {min_size!r}")
-    geometry, frames = resolve(source, steps, every=every, scene=scene, **overrides)
+    geometry, frames, interval = resolve(source, steps, every=every, scene=scene, **overrides)
     if regions is None:
         regions = bool(geometry.control)
-    work = _Pass(geometry, int(min_size), regions)
+    work = _Pass(geometry, int(min_size), regions, interval)
     index, rows, clouds, region_rows = [], [], [], []
     for step, counts, cld in frames:
         row, cloud_rows, reg = work.measure(step, counts, cld)

@@ -151,14 +151,14 @@ def add_isosurface(plotter, density_image_or_metaballs, levels, *, method="flyin
         translucent (0.35 opacity) so the inner surfaces show through the outer.
     method : {"flying_edges", "marching_cubes"}
     legend : bool
-        Swatches labelled ``density = <level>`` for every level, in the right strip.
+        Swatches labeled ``density = <level>`` for every level, in the right strip.
     title : str, optional
         Defaults to "isosurfaces", naming the levels not crossed.
     axes : bool
         World-unit axes over ``bounds`` (:func:`~cavis.analysis.axes.add_box_axes`).
     bounds : sequence of float, optional
         (xmin, xmax, ymin, ymax, zmin, zmax) of the box outlined and
-        labelled by the axes; by default the metaballs' lattice cells, or an
+        labeled by the axes; by default the metaballs' lattice cells, or an
         image's own bounds. The panel fits this box and the image's (which
         the surfaces may fill: the density reaches the metaball radius
         beyond the lattice), with the axes on the outside of both.

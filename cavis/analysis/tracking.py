@@ -19,7 +19,9 @@ and a track ends as
 ``"vanished"``
     its cloud overlaps no later cloud,
 ``"merged"``
-    its cloud's main partner continues another track,
+    its cloud's main partner (the later cloud it overlaps most) goes on
+    without it: continuing another track, or starting a new one if that
+    cloud's own main partner is yet another,
 ``"end"``
     present at the last recorded step (its end was not seen).
 
@@ -28,7 +30,8 @@ Specks (clouds smaller than the minimum size) take no part. A track's
 recorded step it is no longer seen at: with a record every step, the number
 of steps it lived. Tracks born at ``"start"`` or ending at ``"end"`` are
 *censored*: their lifetime is a lower bound (for the last recorded step the
-record interval before it stands in for the one after). Overlap tracking
+record interval before it stands in for the one after; with one record, the
+source's record interval). Overlap tracking
 assumes the record interval is short against the time a cloud takes to move
 its own size.
 """
@@ -92,9 +95,16 @@ class Tracker:
 
     Call :meth:`update` once per recorded step, in order, then
     :meth:`lifetimes`.
+
+    Parameters
+    ----------
+    interval : int, optional
+        Steps between records, where known: the interval after the only
+        record of a one-record series (default 1).
     """
 
-    def __init__(self):
+    def __init__(self, interval=None):
+        self._interval = 1 if interval is None else int(interval)
         self._steps = []
         self._track = np.full(1, -1, np.int64)  # track of each cloud of the last step (index 0 unused)
         self._sizes = np.zeros(1, np.int64)
@@ -181,7 +191,7 @@ class Tracker:
         if steps.size > 1:
             after = np.append(steps[1:], steps[-1] + (steps[-1] - steps[-2]))
         else:
-            after = steps + 1
+            after = steps + self._interval
         following = after[np.searchsorted(steps, last)] if steps.size else last
         table = pd.DataFrame(
             {

@@ -16,6 +16,7 @@ per step of each group of runs that differ only in their seed) and
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -82,8 +83,16 @@ def run(args):
     if args.runs:
         if args.steps is not None:
             raise CavisError("give either --steps (run a scene) or RUN files (read saved runs), not both")
-        if len(set(map(str, args.runs))) != len(args.runs):
-            raise CavisError("a RUN is given twice")
+        if args.every != 1:
+            raise CavisError("--every is for running a scene; a RUN has its saved steps already")
+        seen = {}
+        for path in args.runs:
+            key = os.path.realpath(path)
+            if key in seen:
+                raise CavisError(f"RUN {path!r} is given twice (as {seen[key]!r} too)")
+            seen[key] = path
+        if scene is not None and any(Path(p).suffix.lower() == ".nc" for p in args.runs):
+            raise CavisError("--scene is the geometry of an .npz series; a .nc run carries its own scene")
         return _read_runs(args, out, scene)
     if args.steps is None:
         raise CavisError("give RUN files to read, or --steps N to run a scene")

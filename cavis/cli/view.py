@@ -239,16 +239,19 @@ def _run_one(args, ds, slices, panel_size):
         columns=args.columns, exaggeration=args.exaggeration or 1.0,
     )
     picked = ds.sel(step=step)
-    if args.vti:
-        _save_vti(picked, args)
     if args.out is None:
         from ..analysis.panels import build_view
 
-        build_view(picked, off_screen=False, **options).show()
+        plotter = build_view(picked, off_screen=False, **options)
+        if args.vti:
+            _save_vti(picked, args)
+        plotter.show()
         return 0
     from ..analysis.panels import view
 
     image = view(picked, out=args.out, **options)
+    if args.vti:  # after the picture rendered: a failed render leaves no .vti behind
+        _save_vti(picked, args)
     print(f"wrote {args.out} (step {step}, {image.shape[1]} x {image.shape[0]})")
     return 0
 

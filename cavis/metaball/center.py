@@ -357,7 +357,8 @@ def density_summary(cld, radius, *, method="auto", planes=None):
     planes : (int, int), optional
         Planes ``lo .. hi - 1`` along axis 0 outside which no point has
         q > 0 (every cell set lies at least the ball's reach inside them,
-        or at a face): only they are summed.
+        or at a face): only they are summed. Refused if a cell outside them
+        is set.
 
     Returns
     -------
@@ -372,7 +373,11 @@ def density_summary(cld, radius, *, method="auto", planes=None):
     method = _pick(method, radius)
     full, edge, n_edge = _edge_counts(bits.shape, radius, method)
     plane = bits.shape[1] * bits.shape[2]
-    first, last = (0, bits.shape[0]) if planes is None else planes
+    first, last = (0, bits.shape[0]) if planes is None else (int(planes[0]), int(planes[1]))
+    if not 0 <= first <= last <= bits.shape[0]:
+        raise CavisError(f"planes must satisfy 0 <= lo <= hi <= {bits.shape[0]}, got {planes!r}")
+    if planes is not None and (bits[:first].any() or bits[last:].any()):
+        raise CavisError(f"planes {planes!r} leave out cells that are set")
     lo, hi = np.searchsorted(edge, (first * plane, last * plane))
     count, s_edge = 0, []
     for x0, x1, sums in _block_sums(bits[first:last], radius, method):

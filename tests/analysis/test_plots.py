@@ -44,7 +44,14 @@ def test_the_ceiling_is_flagged_where_tops_touch_it(tables):
     spans = [p for p in ax.patches if p.get_label() == "tops at the ceiling"]
     assert len(spans) == 1
     x0, x1 = spans[0].get_x(), spans[0].get_x() + spans[0].get_width()
-    assert (x0, x1) == (steps.index[5], steps.index[8])
+    # from halfway to the step before the first to halfway to the step after the last (steps every 2)
+    assert (x0, x1) == (steps.index[5] - 1, steps.index[8] + 1)
+    steps["at_ceiling"] = False
+    steps.loc[steps.index[3], "at_ceiling"] = True  # one step alone is a band one interval wide
+    ax = new_figure().subplots()
+    plot_timeseries(steps, ["tops"], ax=ax)
+    (span,) = [p for p in ax.patches if p.get_label() == "tops at the ceiling"]
+    assert span.get_width() == 2
     ceiling = [line for line in ax.lines if line.get_label() == "lattice ceiling"]
     assert ceiling and ceiling[0].get_ydata()[0] == steps.attrs["ceiling"] == 8.0 + 9
     steps["at_ceiling"] = False

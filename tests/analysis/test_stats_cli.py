@@ -155,3 +155,30 @@ def test_parquet_tables_equal_the_csv_ones(tmp_path, scene_file):
         if stem in ("stats", "lifetimes"):
             parquet = parquet.reset_index()
         assert_frames_equal(parquet.astype({c: str for c in ("birth", "end") if c in parquet}), csv)
+
+
+@pytest.fixture
+def run_file(tmp_path, scene_file):
+    run = tmp_path / "run.nc"
+    assert main(["simulate", "--scene", str(scene_file), "--steps", "6", "--save-every", "3", "--out", str(run)]) == 0
+    return run
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["stats", "{run}", "{tmp}/./run.nc", "--out", "{tmp}/o"], "given twice"),
+        (["stats", "{run}", "--every", "2", "--out", "{tmp}/o"], "--every"),
+        (["stats", "{run}", "--scene", "{tmp}/scene.toml", "--out", "{tmp}/o"], "carries its own scene"),
+        (["stats", "{run}", "{tmp}/copy.nc", "--out", "{tmp}/o"], "same run twice"),
+        (["stats", "{run}", "--out", "/proc/o"], "cannot write"),
+    ],
+)
+def test_runs_bad_input_is_one_line_and_exit_2(tmp_path, run_file, capsys, argv, message):
+    import shutil
+
+    shutil.copy(run_file, tmp_path / "copy.nc")
+    assert main([a.format(tmp=tmp_path, run=run_file) for a in argv]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("cavis: error:") and message in err and err.count("\n") == 1
+    assert not (tmp_path / "o").exists()

@@ -143,3 +143,64 @@ def test_overrides_win_over_the_source():
     scene = scene_for((2, 2, 3), origin=(0.0, 0.0, 10.0))
     assert statistics(state, scene=scene).iloc[0]["top_max"] == 11.0
     assert statistics(state, scene=scene, origin=(0, 0, 0), spacing=2.0).iloc[0]["top_max"] == 2.0
+
+
+@pytest.fixture
+def run(tmp_path):
+    from cavis.cli import main
+    from cavis.scene import scene_to_toml
+
+    scene = cavis.default_scene()
+    scene = dataclasses.replace(scene, lattice=dataclasses.replace(scene.lattice, spacing=0.5, origin=(0.0, 0.0, 3.0)),
+                                seeding=dataclasses.replace(scene.seeding, control=tuple(
+                                    dataclasses.replace(cp, keyframes=tuple(
+                                        dataclasses.replace(kf, position=tuple(0.5 * v for v in kf.position[:2]) + (3.0,),
+                                                            radius=None if kf.radius is None else kf.radius / 2)
+                                        for kf in cp.keyframes)) for cp in scene.seeding.control)),
+                                metaball=Metaball(radius=1.0))
+    (tmp_path / "s.toml").write_text(scene_to_toml(scene))
+    path = tmp_path / "run.nc"
+    assert main(["simulate", "--scene", str(tmp_path / "s.toml"), "--steps", "30", "--save-every", "10",
+                 "--out", str(path)]) == 0
+    with cavis.open_run(path) as ds:
+        yield ds
+
+
+def test_a_selection_of_a_run_keeps_its_world_geometry(run):
+    whole = statistics(run)
+    assert whole["top_max"].max() > 3.0 + 0.5 * 2  # clouds above the cut
+    upper = run.isel(z=slice(2, None))
+    cut = statistics(upper)
+    assert cut.attrs["ceiling"] == whole.attrs["ceiling"] == 3.0 + 0.5 * 9
+    assert np.array_equal(cut["top_max"], whole["top_max"], equal_nan=True)
+    # every other x column: spacing 1 in x, not the scene's 0.5, is refused as uneven; a z cut is fine
+    with pytest.raises(CavisError, match="evenly spaced"):
+        statistics(run.isel(x=slice(None, None, 2)))
+    # a window in x and y no longer wraps: a cloud cut by the window's edge is not joined across it
+    window = run.isel(x=slice(0, 20), y=slice(0, 20))
+    state = cavis.run.state_at(run)
+    sub = {k: v[:20, :20] for k, v in state.items()}
+    scene = cavis.run.scene_of(run)
+    plain = Scene(lattice=Lattice(shape=(20, 20, 10), spacing=0.5, origin=(0.0, 0.0, 3.0)), metaball=Metaball(radius=1.0))
+    assert statistics(window).iloc[-1]["n_clouds"] == statistics(sub, scene=plain).iloc[0]["n_clouds"]
+    assert scene.lattice.boundary == "periodic-xy"
+
+
+def test_run_options_are_for_automata_and_states_fit_their_scene(run):
+    with pytest.raises(CavisError, match="steps and every"):
+        statistics(run, 3)
+    with pytest.raises(CavisError, match="steps and every"):
+        statistics(run, every=2)
+    ca = cavis.CloudAutomaton(scene=cavis.default_scene())
+    with pytest.raises(CavisError, match="integers"):
+        statistics(ca, 2.5)
+    assert ca.t == 0  # refused before any step
+    state = {n: np.zeros((4, 4, 4), bool) for n in STATES}
+    with pytest.raises(CavisError, match="lattice.shape"):
+        statistics(state, scene=cavis.default_scene())
+
+
+def test_one_record_lasts_the_record_interval(run):
+    tables = run_statistics(run.isel(step=[1]))
+    assert run.attrs["save_every"] == 10
+    assert (tables.lifetimes["lifetime"] == 10).all() and tables.lifetimes["censored"].all()

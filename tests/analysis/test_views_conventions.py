@@ -410,3 +410,12 @@ def test_animation_into_a_given_plotter_keeps_the_users_mesh(tmp_path):
         finally:
             pl.close()
     assert counts[0] == counts[1]  # each frame replaced the previous frame's actors, nothing piled up
+
+
+@pytest.mark.parametrize("bad", [0, -1, float("inf"), float("nan"), 1e308, "tall"])
+def test_exaggeration_bounds(bad):
+    from cavis.analysis._plotter import MAX_EXAGGERATION, check_exaggeration
+
+    with pytest.raises(CavisError, match="exaggeration"):
+        check_exaggeration(bad)
+    assert check_exaggeration(MAX_EXAGGERATION) == MAX_EXAGGERATION

@@ -154,3 +154,14 @@ def test_density_summary_matches_the_direct_loop(shape, D, method):
         window = (max(int(planes[0]) - m, 0), min(int(planes[-1]) + 1 + m, shape[0]))
         count, total = density_summary(cld, D, method=method, planes=window)
         assert count == expected[0] and total == pytest.approx(expected[1], rel=1e-12, abs=1e-12)
+
+
+def test_density_summary_refuses_planes_that_leave_cells_out():
+    from cavis.metaball.center import density_summary
+
+    cld = np.zeros((6, 4, 4), bool)
+    cld[4, 1, 1] = True
+    for planes, match in (((0, 3), "leave out"), ((-1, 6), "planes must"), ((2, 7), "planes must"),
+                          ((4, 3), "planes must")):
+        with pytest.raises(CavisError, match=match):
+            density_summary(cld, 1.5, planes=planes)
