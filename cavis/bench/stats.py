@@ -62,7 +62,7 @@ def run(args):
 
     if args.repeats < 3:
         raise CavisError(f"--repeats must be >= 3, got {args.repeats}")
-    print(describe())
+    print(describe(("numpy", "scipy", "connected-components-3d", "pandas", "xarray", "h5netcdf")))
     print(f"median of {args.repeats} steps; statistics of each state right after its step")
     print(f"{'lattice':>12} {'cld cells':>9} {'clouds':>6} {'step ms':>8} {'stats ms':>9} {'ratio':>6}")
     for shape in SIZES:
