@@ -8,23 +8,18 @@ cell ``(i, j, k)``, so the grid's own origin sits half a cell below
 the density as *point* data. Both save to ``.vti`` for ParaView.
 
 :func:`to_pyvista` takes a state, an automaton or a run (one of its saved
-steps) with the geometry it carries; the view functions
-(:mod:`cavis.analysis.panels`, :mod:`cavis.analysis.series`) read their
-sources through the same helpers, :func:`one_step` and :func:`run_series`.
+steps) with the geometry it carries, read as the views read it
+(:func:`cavis.analysis.sources.one_step`).
 """
 
 from __future__ import annotations
-
-import dataclasses
-import os
-from collections.abc import Mapping, Sequence
 
 import numpy as np
 import pyvista as pv
 
 from ..errors import CavisError
 from .palette import STATES
-from .sources import check_state_shape, dataset_geometry
+from .sources import STATE, kind_of, one_step
 
 
 def _triple(value, name):
@@ -144,203 +139,6 @@ def density_image(metaballs, samples_per_cell=2):
     return image
 
 
-# --------------------------------------------------------------------------
-# sources: a run (or one step of it), an automaton, a state
-# --------------------------------------------------------------------------
-def is_run(source):
-    """Whether ``source`` is an :class:`xarray.Dataset` (a run, or one step of a run)."""
-    return hasattr(source, "data_vars") and hasattr(source, "sizes")
-
-
-def _is_automaton(source):
-    return hasattr(source, "planes") and hasattr(source, "state") and hasattr(source, "scene")
-
-
-def _is_path(source):
-    return isinstance(source, (str, os.PathLike))
-
-
-@dataclasses.dataclass(frozen=True)
-class Step:
-    """One state with what the views need of it.
-
-    Attributes
-    ----------
-    state : mapping
-        Arrays ``hum, act, cld, ext`` (and ``age``) shaped (nx, ny, nz).
-    geometry : cavis.analysis.sources.Geometry
-        Spacing, origin, metaball radius, ... (overrides applied).
-    step : int or None
-        The automaton step, where known.
-    time : float or None
-        Its model time in seconds, where known.
-    """
-
-    state: Mapping
-    geometry: object
-    step: int | None
-    time: float | None
-
-
-def _dataset_state(part):
-    """The state of a Dataset without a ``step`` dimension, in the automaton's layout."""
-    from ..automaton.io import BITS
-    from ..run.schema import VARIABLES
-
-    out = {}
-    for name in VARIABLES:
-        if name not in part.data_vars:
-            if name == "age":
-                continue
-            raise CavisError(f"the Dataset is not a run: no variable {name!r}")
-        var = part[name]
-        zyx = np.asarray(var.transpose("z", "y", "x").values)
-        xyz = np.ascontiguousarray(zyx.transpose(2, 1, 0))
-        out[name] = xyz != 0 if name in BITS else xyz.astype(np.uint16, copy=False)
-    return out
-
-
-def _scalar(part, name):
-    if name not in part.coords or part[name].ndim:
-        return None
-    value = part[name].values.item()
-    return int(value) if name == "step" else float(value)
-
-
-def _from_run(ds, step, overrides, scene):
-    from ..run import state_at
-
-    if scene is not None:
-        raise CavisError("a run carries its own scene: give overrides (spacing=..., ...) instead of scene=")
-    geometry = dataset_geometry(ds, **overrides)
-    if "step" not in ds.dims:  # one step of a run, as run.sel(step=N) gives it
-        have = _scalar(ds, "step")
-        if step is not None and have is not None and step != have:
-            raise CavisError(f"step {step!r} was not saved: this Dataset holds only step {have}")
-        return Step(_dataset_state(ds), geometry, have if have is not None else step, _scalar(ds, "time"))
-    state = state_at(ds, step)  # refuses an unsaved step, listing the saved ones
-    steps = ds["step"].values
-    i = len(steps) - 1 if step is None else int(np.flatnonzero(steps == step)[0])
-    time = float(ds["time"].values[i]) if "time" in ds.coords else None
-    return Step(state, geometry, int(steps[i]), time)
-
-
-def one_step(source, *, step=None, scene=None, spacing=None, origin=None, radius=None, time=None):
-    """One state of a source, with its geometry, step and time.
-
-    Parameters
-    ----------
-    source : xarray.Dataset, str, os.PathLike, cavis.CloudAutomaton or mapping
-        A run (:func:`cavis.open_run`, or the path of one; an ``.npz`` state
-        or series too), one step of a run (``run.sel(step=N)``), an
-        automaton (its current state) or a state.
-    step : int, optional
-        Of a run: the saved step to take (default the last). Of a state:
-        the step it is, for titles. Of an automaton: its current step
-        (another is refused).
-    scene : cavis.Scene, optional
-        The geometry of a state, or of an ``.npz`` path; refused for a run
-        or an automaton, which carry their own.
-    spacing, origin, radius : optional
-        Override the source's values (see
-        :func:`cavis.analysis.sources.geometry_of`).
-    time : float, optional
-        Model time in seconds, overriding the source's (a run's ``time``
-        coordinate; ``step / steps_per_second`` of an automaton, or of a
-        state given ``scene`` and ``step``).
-
-    Returns
-    -------
-    Step
-    """
-    from .sources import geometry_of
-
-    overrides = dict(spacing=spacing, origin=origin, radius=radius)
-    if _is_path(source):
-        from ..run import open_run
-
-        with open_run(source, scene=scene) as ds:
-            out = _from_run(ds, step, overrides, None)
-    elif is_run(source):
-        out = _from_run(source, step, overrides, scene)
-    elif _is_automaton(source):
-        if scene is not None:
-            raise CavisError("an automaton carries its own scene: give overrides (spacing=..., ...) "
-                             "instead of scene=")
-        if step is not None and step != source.t:
-            raise CavisError(f"the automaton is at step {source.t}, not {step!r}: step it first")
-        geometry = geometry_of(source.scene, source.shape, name="automaton", **overrides)
-        out = Step(source.state(), geometry, int(source.t), float(geometry.time(source.t)))
-    elif isinstance(source, Mapping):
-        if "cld" not in source:
-            raise CavisError("state lacks the array 'cld'")
-        shape = np.shape(source["cld"])
-        if len(shape) != 3:
-            raise CavisError(f"state arrays must be 3-d (nx, ny, nz), got shape {shape}")
-        check_state_shape(scene, shape)
-        geometry = geometry_of(scene, shape, name="state", **overrides)
-        derived = float(geometry.time(step)) if scene is not None and step is not None else None
-        out = Step(source, geometry, step, derived)
-    else:
-        raise CavisError(f"cannot show a {type(source).__name__}: give a run (cavis.open_run or a path), "
-                         "one step of a run, a CloudAutomaton or a state")
-    if time is not None:
-        out = dataclasses.replace(out, time=float(time))
-    return out
-
-
-class _RunStates(Sequence):
-    """The saved states of a run, read one at a time as they are drawn."""
-
-    def __init__(self, ds):
-        self._ds = ds
-        self._n = ds.sizes["step"] if "step" in ds.dims else 1
-
-    def __len__(self):
-        return self._n
-
-    def __getitem__(self, i):
-        if isinstance(i, slice):
-            return [self[k] for k in range(*i.indices(self._n))]
-        if not -self._n <= i < self._n:
-            raise IndexError(i)
-        if "step" not in self._ds.dims:
-            return _dataset_state(self._ds)
-        return _dataset_state(self._ds.isel(step=int(i) % self._n))
-
-
-def run_series(ds, *, spacing=None, origin=None, radius=None):
-    """Geometry, steps, times and (lazily read) states of a run's saved steps.
-
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        A run (pick steps with ``run.sel(step=slice(a, b))`` first), or one
-        step of one (a series of one state).
-    spacing, origin, radius : optional
-        Override the run's values.
-
-    Returns
-    -------
-    geometry : cavis.analysis.sources.Geometry
-    steps : list of int
-    times : list of float or None
-    states : sequence of dict
-        Read from the run when indexed, one at a time.
-    """
-    geometry = dataset_geometry(ds, spacing=spacing, origin=origin, radius=radius)
-    if "step" in ds.dims:
-        steps = [int(s) for s in ds["step"].values] if "step" in ds.coords else list(range(ds.sizes["step"]))
-        times = [float(t) for t in ds["time"].values] if "time" in ds.coords else None
-    else:
-        steps, times = [_scalar(ds, "step")], [_scalar(ds, "time")]
-        times = None if times == [None] else times
-    if not steps:
-        raise CavisError("the run holds no states (an empty selection of steps?)")
-    return geometry, steps, times, _RunStates(ds)
-
-
-# --------------------------------------------------------------------------
 def to_pyvista(source, metaballs=None, *, step=None, scene=None, spacing=None, origin=None, radius=None,
                samples_per_cell=2):
     """Return a state (and its density) as PyVista data, ready for ``.vti``.
@@ -393,7 +191,7 @@ def to_pyvista(source, metaballs=None, *, step=None, scene=None, spacing=None, o
     else:
         raise CavisError(f"metaballs must be True or a MetaballSet, got {type(metaballs).__name__}")
     lattice = getattr(given, "lattice", None) if given is not True else None
-    if lattice is not None and scene is None and not is_run(source) and isinstance(source, Mapping):
+    if lattice is not None and scene is None and kind_of(source) == STATE:
         # a state carries no geometry: the metaballs' lattice gives it
         spacing = lattice.spacing if spacing is None else spacing
         origin = lattice.origin if origin is None else origin

@@ -20,7 +20,7 @@ import numpy as np
 from ..errors import CavisError
 from . import palette
 from ._plotter import check_exaggeration, new_plotter, panel_locations, screenshot
-from .convert import one_step
+from .sources import one_step
 from .slices import add_slice, add_voxels, parse_slice
 from .surfaces import METHODS, add_isosurface
 

@@ -16,14 +16,12 @@ origin, metaball radius); keywords override them.
 
 from __future__ import annotations
 
-import contextlib
 import math
-import os
 
 from ..atomic import atomic_path
 from ..errors import CavisError
 from ._plotter import check_exaggeration, new_plotter, panel_locations, screenshot
-from .convert import is_run, run_series
+from .sources import PATH, RUN, STATE, kind_of, opened, run_series, source_geometry
 from .slices import add_slice, add_voxels
 from .surfaces import METHODS, _levels, add_isosurface
 
@@ -43,44 +41,21 @@ def _check(steps, states, times):
     return steps, times
 
 
-def _is_path(value):
-    return isinstance(value, (str, os.PathLike))
+def _series(given, steps, states, times, *, scene, spacing, origin, radius):
+    """(steps, states, times, geometry) of a run, or of steps and states with optional scene and overrides.
 
-
-@contextlib.contextmanager
-def _opened(source, scene):
-    """A run path opened (and closed after), anything else as it is; and the scene left to apply."""
-    if not _is_path(source):
-        yield source, scene
-        return
-    from ..run import open_run
-
-    with open_run(source, scene=scene) as ds:
-        yield ds, None
-
-
-def _series(steps, states, times, *, scene, spacing, origin, radius):
-    """(steps, states, times, geometry) of a run, or of steps and states with optional scene and overrides."""
-    from .sources import check_state_shape, geometry_of
-
+    ``given`` (the kind of source) and ``steps`` are as :func:`cavis.analysis.sources.opened` yields them.
+    """
     overrides = dict(spacing=spacing, origin=origin, radius=radius)
-    if is_run(steps):
+    if given == RUN:
         if states is not None:
             raise CavisError("give a run alone (its steps and states come from it), not with states")
-        if scene is not None:
-            raise CavisError("a run carries its own scene: give overrides (spacing=..., ...) instead of scene=")
         geometry, steps, run_times, states = run_series(steps, **overrides)
         return steps, states, run_times if times is None else times, geometry
     if states is None:
         raise CavisError("give a run, or the step numbers and the states")
     steps, times = _check(steps, states, times)
-    import numpy as np
-
-    shape = np.shape(states[0]["cld"])
-    if len(shape) != 3:
-        raise CavisError(f"state arrays must be 3-d (nx, ny, nz), got shape {shape}")
-    check_state_shape(scene, shape)
-    geometry = geometry_of(scene, shape, **overrides)
+    geometry = source_geometry(STATE, states[0], scene, **overrides)
     if scene is not None and all(t is None for t in times):
         times = [float(geometry.time(step)) for step in steps]
     return steps, states, times, geometry
@@ -189,9 +164,9 @@ def montage(steps, states=None, *, kind="slice", axis="z", index=0, variable=Non
     numpy.ndarray
         The picture, uint8 RGB.
     """
-    with _opened(steps, scene) as (steps, scene):
-        steps, states, times, g = _series(steps, states, times, scene=scene, spacing=spacing, origin=origin,
-                                          radius=radius)
+    with opened(steps, scene, others=True) as (given, steps, scene):
+        steps, states, times, g = _series(given, steps, states, times, scene=scene, spacing=spacing,
+                                          origin=origin, radius=radius)
         return _montage(steps, states, times, g, kind=kind, axis=axis, index=index, variable=variable,
                         levels=levels, columns=columns, panel_size=panel_size, exaggeration=exaggeration,
                         legend=legend, axes=axes, method=method, samples_per_cell=samples_per_cell,
@@ -256,7 +231,7 @@ def animate(steps, states=None, out=None, *, kind="slice", axis="z", index=0, va
     int
         Number of frames written.
     """
-    if (is_run(steps) or _is_path(steps)) and out is None and _is_path(states):
+    if kind_of(steps) in (PATH, RUN) and out is None and kind_of(states) == PATH:
         states, out = None, states  # animate(run, "a.gif")
     if out is None:
         raise CavisError("animate needs out, a .gif or .mp4 to write")
@@ -265,9 +240,9 @@ def animate(steps, states=None, out=None, *, kind="slice", axis="z", index=0, va
         raise CavisError(f"animation must be .gif or .mp4, got {str(out)!r}")
     if not fps > 0:
         raise CavisError(f"fps must be > 0, got {fps!r}")
-    with _opened(steps, scene) as (steps, scene):
-        steps, states, times, g = _series(steps, states, times, scene=scene, spacing=spacing, origin=origin,
-                                          radius=radius)
+    with opened(steps, scene, others=True) as (given, steps, scene):
+        steps, states, times, g = _series(given, steps, states, times, scene=scene, spacing=spacing,
+                                          origin=origin, radius=radius)
         return _animate(steps, states, times, g, out, suffix, kind=kind, axis=axis, index=index,
                         variable=variable, levels=levels, fps=fps, panel_size=panel_size,
                         exaggeration=exaggeration, legend=legend, axes=axes, method=method,

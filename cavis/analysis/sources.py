@@ -1,8 +1,12 @@
 """Where the analysis gets states and geometry from: a run, an automaton or one state.
 
+This module is the one place that tells the kinds of source apart
+(:func:`kind_of`, :func:`opened`) and reads them; the statistics
+(:func:`resolve`), :func:`cavis.analysis.to_pyvista`, the views
+(:func:`one_step`) and the series (:func:`run_series`) all go through it.
 Every analysis function that needs the lattice's geometry (spacing, origin,
 boundary, metaball radius, steps per second, control points) takes it from
-its source:
+its source (:func:`source_geometry`):
 
 * a run (:func:`cavis.open_run`'s :class:`xarray.Dataset`, or a path to one),
   whose ``scene`` attribute is the scene it was run with; one step of it
@@ -15,17 +19,19 @@ its source:
 Keywords ``spacing``, ``origin``, ``radius`` and ``periodic`` override the
 source's values; they are never required.
 
-A *frame* is what the statistics read: the step number, the number of
-cells with each bit ``hum, act, cld, ext`` set, and ``cld`` as a boolean
-array shaped (nz, ny, nx), the memory order of the automaton's bit-planes
-and of a run's variables, so neither needs a copy to be read.
+The statistics read *frames*: the step number, the number of cells with
+each bit ``hum, act, cld, ext`` set, and ``cld`` as a boolean array shaped
+(nz, ny, nx), the memory order of the automaton's bit-planes and of a run's
+variables, so neither needs a copy to be read. The views read a
+:class:`Step`, a state in the automaton's (nx, ny, nz) layout.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -114,52 +120,89 @@ def geometry_of(scene, shape=None, *, name="", spacing=None, origin=None, radius
     return Geometry(shape, spacing, origin, bool(periodic), radius, float(rate), control, name)
 
 
-def _frame(step, arrays):
-    counts = {n: int(np.count_nonzero(arrays[n])) for n in STATES}
-    return int(step), counts, np.asarray(arrays["cld"]).astype(bool, copy=False)
+# --------------------------------------------------------------------------
+# the kinds of source
+# --------------------------------------------------------------------------
+PATH, RUN, AUTOMATON, STATE = "path", "run", "automaton", "state"
 
 
-def _dataset_frames(ds):
-    single = "step" not in ds.dims
-    steps = np.atleast_1d(ds["step"].values).astype(np.int64)
-    for k, step in enumerate(steps):
-        part = ds if single else ds.isel(step=k)
-        yield _frame(step, {n: part[n].values for n in STATES})
+def kind_of(source):
+    """Which kind of source ``source`` is.
+
+    Parameters
+    ----------
+    source : object
+
+    Returns
+    -------
+    str or None
+        :data:`PATH` (a str or os.PathLike: a run file or ``.npz``),
+        :data:`RUN` (an :class:`xarray.Dataset`: a run, a selection of one
+        or one step of one), :data:`AUTOMATON` (a
+        :class:`cavis.CloudAutomaton`), :data:`STATE` (a mapping of arrays),
+        or ``None`` for anything else.
+    """
+    if isinstance(source, (str, os.PathLike)):
+        return PATH
+    if hasattr(source, "data_vars") and hasattr(source, "sizes"):  # before Mapping: a Dataset is one
+        return RUN
+    if hasattr(source, "planes") and hasattr(source, "step") and hasattr(source, "scene"):
+        return AUTOMATON
+    if isinstance(source, Mapping):
+        return STATE
+    return None
 
 
-def automaton_frame(automaton):
-    """The frame of an automaton's current state: bits counted packed, only ``cld`` unpacked."""
-    from ..automaton.bitplane import unpack_zyx
+@contextlib.contextmanager
+def opened(source, scene=None, *, others=False):
+    """The source with a path opened as a run, closed on leaving.
 
-    planes = automaton.planes
-    counts = {n: int(np.bitwise_count(planes[n]).sum()) for n in STATES}
-    return int(automaton.t), counts, unpack_zyx(planes["cld"], automaton.shape[0])
+    Parameters
+    ----------
+    source : xarray.Dataset, str, os.PathLike, cavis.CloudAutomaton or mapping
+        See the module docstring.
+    scene : cavis.Scene, optional
+        The geometry of a state, or of an ``.npz`` path (given to
+        :func:`cavis.open_run`); refused for a run or an automaton, which
+        carry their own.
+    others : bool
+        Yield kind ``None`` for what is no source (e.g. a list of step
+        numbers) instead of refusing it.
+
+    Yields
+    ------
+    kind : str or None
+        :data:`RUN`, :data:`AUTOMATON`, :data:`STATE` (see :func:`kind_of`;
+        a path yields the run it opens) or, given ``others``, ``None``.
+    source : object
+        The source, or the run a path names.
+    scene : cavis.Scene or None
+        ``scene``, or ``None`` once spent on opening a path.
+
+    Raises
+    ------
+    CavisError
+        ``scene`` with a run or an automaton; without ``others``, no source.
+    """
+    kind = kind_of(source)
+    if kind == PATH:
+        from ..run import open_run
+
+        with open_run(source, scene=scene) as ds:
+            yield RUN, ds, None
+        return
+    if kind is None and not others:
+        raise CavisError(f"cannot analyze a {type(source).__name__}: give a run (cavis.open_run or a path), "
+                         "one step of a run, a CloudAutomaton or a state")
+    if scene is not None and kind in (RUN, AUTOMATON):
+        raise CavisError(f"{'a run' if kind == RUN else 'an automaton'} carries its own scene: give overrides "
+                         "(spacing=..., ...) instead of scene=")
+    yield kind, source, scene
 
 
-def _is_int(value):
-    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
-
-
-def _check_run_options(steps, every):
-    if steps is None:
-        raise CavisError("statistics of an automaton need the number of steps to run")
-    if not (_is_int(steps) and steps >= 0 and _is_int(every) and every >= 1):
-        raise CavisError(f"need integers steps >= 0 and every >= 1, got steps={steps!r}, every={every!r}")
-
-
-def _no_run_options(steps, every, what):
-    if steps is not None or every != 1:
-        raise CavisError(f"steps and every are for running an automaton; {what} has its steps already "
-                         "(select them with run.sel(step=...))")
-
-
-def check_state_shape(scene, shape):
-    """Refuse a state whose shape is not its scene's lattice (the geometry would not be its own)."""
-    if scene is not None and tuple(shape) != tuple(scene.lattice.shape):
-        raise CavisError(f"the state has shape {tuple(shape)}, its scene's lattice.shape is "
-                         f"{tuple(scene.lattice.shape)}")
-
-
+# --------------------------------------------------------------------------
+# geometry
+# --------------------------------------------------------------------------
 def dataset_geometry(ds, *, name="run", **overrides):
     """The geometry of a run, or of any selection of one, from its coordinates.
 
@@ -213,6 +256,70 @@ def dataset_geometry(ds, *, name="run", **overrides):
     return geometry_of(scene, (nx, ny, nz), name=name, **overrides)
 
 
+def _state_shape(state, scene):
+    """The (nx, ny, nz) of a state's ``cld``, refused unless 3-d and, given ``scene``, its lattice's."""
+    if "cld" not in state:
+        raise CavisError("state lacks the array 'cld'")
+    shape = tuple(np.shape(state["cld"]))
+    if len(shape) != 3:
+        raise CavisError(f"state arrays must be 3-d (nx, ny, nz), got shape {shape}")
+    if scene is not None and shape != tuple(scene.lattice.shape):
+        raise CavisError(f"the state has shape {shape}, its scene's lattice.shape is {tuple(scene.lattice.shape)}")
+    return shape
+
+
+def source_geometry(kind, source, scene=None, *, name=None, **overrides):
+    """The geometry of a source, as :func:`opened` yields it.
+
+    Parameters
+    ----------
+    kind : str
+        :data:`RUN`, :data:`AUTOMATON` or :data:`STATE`.
+    source : xarray.Dataset, cavis.CloudAutomaton or mapping
+    scene : cavis.Scene, optional
+        A state's geometry (its lattice shape must be the state's).
+    name : str, optional
+        What the data came from, for titles; default the run's ``title``
+        (else ``"run"``), ``"automaton"`` or ``"state"``.
+    **overrides
+        ``spacing``, ``origin``, ``radius``, ``periodic`` (see :func:`geometry_of`).
+
+    Returns
+    -------
+    Geometry
+    """
+    if kind == RUN:
+        return dataset_geometry(source, name=name or source.attrs.get("title", "run"), **overrides)
+    if kind == AUTOMATON:
+        return geometry_of(source.scene, source.shape, name=name or "automaton", **overrides)
+    return geometry_of(scene, _state_shape(source, scene), name=name or "state", **overrides)
+
+
+# --------------------------------------------------------------------------
+# frames, for the statistics
+# --------------------------------------------------------------------------
+def _frame(step, arrays):
+    counts = {n: int(np.count_nonzero(arrays[n])) for n in STATES}
+    return int(step), counts, np.asarray(arrays["cld"]).astype(bool, copy=False)
+
+
+def _dataset_frames(ds):
+    single = "step" not in ds.dims
+    steps = np.atleast_1d(ds["step"].values).astype(np.int64)
+    for k, step in enumerate(steps):
+        part = ds if single else ds.isel(step=k)
+        yield _frame(step, {n: part[n].values for n in STATES})
+
+
+def automaton_frame(automaton):
+    """The frame of an automaton's current state: bits counted packed, only ``cld`` unpacked."""
+    from ..automaton.bitplane import unpack_zyx
+
+    planes = automaton.planes
+    counts = {n: int(np.bitwise_count(planes[n]).sum()) for n in STATES}
+    return int(automaton.t), counts, unpack_zyx(planes["cld"], automaton.shape[0])
+
+
 def _automaton_frames(automaton, steps, every):
     done = 0
     while True:
@@ -232,6 +339,29 @@ def _state_frames(state):
     if len(shapes) != 1 or len(next(iter(shapes))) != 3:
         raise CavisError(f"state arrays must share one 3-d shape, got {sorted(shapes)}")
     yield _frame(0, {n: np.asarray(state[n]).transpose(2, 1, 0) for n in STATES})
+
+
+def _closing(stack, frames):
+    """The frames, then what ``stack`` holds open (a run a path named) closed."""
+    with stack:
+        yield from frames
+
+
+def _is_int(value):
+    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+
+
+def _check_run_options(steps, every):
+    if steps is None:
+        raise CavisError("statistics of an automaton need the number of steps to run")
+    if not (_is_int(steps) and steps >= 0 and _is_int(every) and every >= 1):
+        raise CavisError(f"need integers steps >= 0 and every >= 1, got steps={steps!r}, every={every!r}")
+
+
+def _no_run_options(steps, every, what):
+    if steps is not None or every != 1:
+        raise CavisError(f"steps and every are for running an automaton; {what} has its steps already "
+                         "(select them with run.sel(step=...))")
 
 
 def resolve(source, steps=None, *, every=1, scene=None, **overrides):
@@ -256,42 +386,185 @@ def resolve(source, steps=None, *, every=1, scene=None, **overrides):
     geometry : Geometry
     frames : iterator of (int, dict, numpy.ndarray)
         Step number, bit counts and ``cld`` shaped (nz, ny, nx), one per
-        recorded step.
+        recorded step. A run that ``source`` names by its path is closed
+        after the last.
     interval : int or None
         Steps between records where the source says (a run's ``save_every``,
         an automaton's ``every``).
     """
-    if isinstance(source, (str, os.PathLike)):
-        from ..run import open_run
+    name = os.path.basename(os.fspath(source)) if kind_of(source) == PATH else None
+    with contextlib.ExitStack() as stack:
+        kind, source, scene = stack.enter_context(opened(source, scene))
+        if kind == AUTOMATON:
+            _check_run_options(steps, every)
+        else:
+            _no_run_options(steps, every, f"a {kind}")
+        geometry = source_geometry(kind, source, scene, name=name, **overrides)
+        if kind == RUN:
+            every = source.attrs.get("save_every")
+            every = int(every) if _is_int(every) and every > 0 else None
+            frames = _dataset_frames(source)
+        elif kind == AUTOMATON:
+            frames = _automaton_frames(source, steps, every)
+        else:
+            frames, every = _state_frames(source), None
+        return geometry, _closing(stack.pop_all(), frames), every
 
-        name = os.path.basename(os.fspath(source))
-        source = open_run(source, scene=scene)
-        scene = None
+
+# --------------------------------------------------------------------------
+# steps and series, for the views
+# --------------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class Step:
+    """One state with what the views need of it.
+
+    Attributes
+    ----------
+    state : mapping
+        Arrays ``hum, act, cld, ext`` (and ``age``) shaped (nx, ny, nz).
+    geometry : Geometry
+        Spacing, origin, metaball radius, ... (overrides applied).
+    step : int or None
+        The automaton step, where known.
+    time : float or None
+        Its model time in seconds, where known.
+    """
+
+    state: Mapping
+    geometry: Geometry
+    step: int | None
+    time: float | None
+
+
+def _dataset_state(part):
+    """The state of a Dataset without a ``step`` dimension, in the automaton's layout."""
+    from ..automaton.io import BITS
+    from ..run.schema import VARIABLES
+
+    out = {}
+    for name in VARIABLES:
+        if name not in part.data_vars:
+            if name == "age":
+                continue
+            raise CavisError(f"the Dataset is not a run: no variable {name!r}")
+        var = part[name]
+        zyx = np.asarray(var.transpose("z", "y", "x").values)
+        xyz = np.ascontiguousarray(zyx.transpose(2, 1, 0))
+        out[name] = xyz != 0 if name in BITS else xyz.astype(np.uint16, copy=False)
+    return out
+
+
+def _scalar(part, name):
+    if name not in part.coords or part[name].ndim:
+        return None
+    value = part[name].values.item()
+    return int(value) if name == "step" else float(value)
+
+
+def _run_step(ds, step, geometry):
+    from ..run import state_at
+
+    if "step" not in ds.dims:  # one step of a run, as run.sel(step=N) gives it
+        have = _scalar(ds, "step")
+        if step is not None and have is not None and step != have:
+            raise CavisError(f"step {step!r} was not saved: this Dataset holds only step {have}")
+        return Step(_dataset_state(ds), geometry, have if have is not None else step, _scalar(ds, "time"))
+    state = state_at(ds, step)  # refuses an unsaved step, listing the saved ones
+    steps = ds["step"].values
+    i = len(steps) - 1 if step is None else int(np.flatnonzero(steps == step)[0])
+    time = float(ds["time"].values[i]) if "time" in ds.coords else None
+    return Step(state, geometry, int(steps[i]), time)
+
+
+def one_step(source, *, step=None, scene=None, spacing=None, origin=None, radius=None, time=None):
+    """One state of a source, with its geometry, step and time.
+
+    Parameters
+    ----------
+    source : xarray.Dataset, str, os.PathLike, cavis.CloudAutomaton or mapping
+        A run (:func:`cavis.open_run`, or the path of one; an ``.npz`` state
+        or series too), one step of a run (``run.sel(step=N)``), an
+        automaton (its current state) or a state.
+    step : int, optional
+        Of a run: the saved step to take (default the last). Of a state:
+        the step it is, for titles. Of an automaton: its current step
+        (another is refused).
+    scene : cavis.Scene, optional
+        The geometry of a state, or of an ``.npz`` path; refused for a run
+        or an automaton, which carry their own.
+    spacing, origin, radius : optional
+        Override the source's values (see :func:`geometry_of`).
+    time : float, optional
+        Model time in seconds, overriding the source's (a run's ``time``
+        coordinate; ``step / steps_per_second`` of an automaton, or of a
+        state given ``scene`` and ``step``).
+
+    Returns
+    -------
+    Step
+    """
+    with opened(source, scene) as (kind, source, scene):
+        if kind == AUTOMATON and step is not None and step != source.t:
+            raise CavisError(f"the automaton is at step {source.t}, not {step!r}: step it first")
+        geometry = source_geometry(kind, source, scene, spacing=spacing, origin=origin, radius=radius)
+        if kind == RUN:
+            out = _run_step(source, step, geometry)
+        elif kind == AUTOMATON:
+            out = Step(source.state(), geometry, int(source.t), float(geometry.time(source.t)))
+        else:
+            derived = float(geometry.time(step)) if scene is not None and step is not None else None
+            out = Step(source, geometry, step, derived)
+    if time is not None:
+        out = dataclasses.replace(out, time=float(time))
+    return out
+
+
+class _RunStates(Sequence):
+    """The saved states of a run, read one at a time as they are drawn."""
+
+    def __init__(self, ds):
+        self._ds = ds
+        self._n = ds.sizes["step"] if "step" in ds.dims else 1
+
+    def __len__(self):
+        return self._n
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(self._n))]
+        if not -self._n <= i < self._n:
+            raise IndexError(i)
+        if "step" not in self._ds.dims:
+            return _dataset_state(self._ds)
+        return _dataset_state(self._ds.isel(step=int(i) % self._n))
+
+
+def run_series(ds, *, spacing=None, origin=None, radius=None):
+    """Geometry, steps, times and (lazily read) states of a run's saved steps.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A run (pick steps with ``run.sel(step=slice(a, b))`` first), or one
+        step of one (a series of one state).
+    spacing, origin, radius : optional
+        Override the run's values.
+
+    Returns
+    -------
+    geometry : Geometry
+    steps : list of int
+    times : list of float or None
+    states : sequence of dict
+        Read from the run when indexed, one at a time.
+    """
+    geometry = source_geometry(RUN, ds, spacing=spacing, origin=origin, radius=radius)
+    if "step" in ds.dims:
+        steps = [int(s) for s in ds["step"].values] if "step" in ds.coords else list(range(ds.sizes["step"]))
+        times = [float(t) for t in ds["time"].values] if "time" in ds.coords else None
     else:
-        name = None
-    if hasattr(source, "data_vars"):  # an xarray Dataset
-        if scene is not None:
-            raise CavisError("a run carries its own scene: give overrides (spacing=..., ...) instead of scene=")
-        _no_run_options(steps, every, "a run")
-        geometry = dataset_geometry(source, name=name or source.attrs.get("title", "run"), **overrides)
-        every = source.attrs.get("save_every")
-        every = int(every) if isinstance(every, (int, np.integer)) and every > 0 else None
-        return geometry, _dataset_frames(source), every
-    if hasattr(source, "planes") and hasattr(source, "step"):  # a CloudAutomaton
-        if scene is not None:
-            raise CavisError("an automaton carries its own scene: give overrides (spacing=..., ...) instead of scene=")
-        _check_run_options(steps, every)
-        geometry = geometry_of(source.scene, source.shape, name="automaton", **overrides)
-        return geometry, _automaton_frames(source, steps, every), every
-    if isinstance(source, Mapping):
-        shape = np.shape(source.get("cld", np.zeros((0, 0, 0))))
-        if len(shape) != 3:
-            raise CavisError(f"state arrays must be 3-d (nx, ny, nz), got shape {shape}")
-        _no_run_options(steps, every, "a state")
-        check_state_shape(scene, shape)
-        geometry = geometry_of(scene, shape, name="state", **overrides)
-        return geometry, _state_frames(source), None
-    raise CavisError(
-        f"cannot analyze a {type(source).__name__}: give a run (cavis.open_run or a path), "
-        "a CloudAutomaton or a state"
-    )
+        steps, times = [_scalar(ds, "step")], [_scalar(ds, "time")]
+        times = None if times == [None] else times
+    if not steps:
+        raise CavisError("the run holds no states (an empty selection of steps?)")
+    return geometry, steps, times, _RunStates(ds)
