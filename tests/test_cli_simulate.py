@@ -191,20 +191,7 @@ steps_per_second = 3.0
 """
 
 
-def _states_at(scene, steps):
-    """The states of a fresh automaton of ``scene`` at ``steps``, stepped here."""
-    from cavis.automaton import CloudAutomaton
-
-    ca, out = CloudAutomaton(scene=scene), {}
-    for t in range(max(steps) + 1):
-        if t:
-            ca.step()
-        if t in steps:
-            out[t] = ca.state()
-    return out
-
-
-def test_run_file_opens_in_plain_xarray_with_the_scenes_coordinates(tmp_path, capsys):
+def test_run_file_opens_in_plain_xarray_with_the_scenes_coordinates(tmp_path, capsys, states_at):
     import xarray as xr
 
     from cavis.scene import load_scene, scene_from_toml
@@ -215,7 +202,7 @@ def test_run_file_opens_in_plain_xarray_with_the_scenes_coordinates(tmp_path, ca
     assert code == 0 and err == "" and out.count("\n") == 1 and f"wrote 4 states to {tmp_path / 'run.nc'}" in out
     scene = load_scene(tmp_path / "s.toml")
     lat = scene.lattice
-    want = _states_at(scene, [0, 5, 10, 12])
+    want = states_at(scene, [0, 5, 10, 12])
     with xr.open_dataset(tmp_path / "run.nc", engine="h5netcdf") as ds:
         assert dict(ds.sizes) == {"step": 4, "z": 6, "y": 20, "x": 24}
         assert ds["step"].values.tolist() == [0, 5, 10, 12]

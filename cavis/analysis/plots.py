@@ -103,6 +103,35 @@ def _ceiling(ax, table):
     shade_steps(ax, table.index, table["at_ceiling"], "tops at the ceiling")
 
 
+def _panel_axes(ax, n, what, *, columns, size):
+    """The figure and ``n`` Axes to draw on: the given ones (as many as needed), or a new grid.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes, sequence of Axes or None
+    n : int
+        Panels to draw.
+    what : str
+        What the panels are, for the message when the count is wrong.
+    columns : int
+        Most panels a row of a new figure.
+    size : (float, float)
+        Inches of one panel of a new figure.
+    """
+    if ax is not None:
+        axes = list(np.ravel([ax]))
+        if len(axes) != n:
+            raise CavisError(f"{n} {what} need as many Axes, got {len(axes)}")
+        return axes[0].figure, axes
+    columns = min(columns, n)
+    rows = -(-n // columns)
+    fig = new_figure(size[0] * columns, size[1] * rows)
+    axes = list(np.ravel(fig.subplots(rows, columns, squeeze=False)))
+    for extra in axes[n:]:
+        extra.remove()
+    return fig, axes[:n]
+
+
 def _panel(ax, table, name):
     title, ylabel, columns = PANELS[name]
     step = np.asarray(table.index)
@@ -154,18 +183,7 @@ def plot_timeseries(table, panels=tuple(PANELS), *, ax=None, title=None, out=Non
     unknown = [p for p in panels if p not in PANELS]
     if unknown or not panels:
         raise CavisError(f"unknown panel {unknown[0] if unknown else None!r} (known: {', '.join(PANELS)})")
-    if ax is None:
-        columns = min(3, len(panels))
-        rows = -(-len(panels) // columns)
-        fig = new_figure(4 * columns, 3.5 * rows)
-        axes = list(np.ravel(fig.subplots(rows, columns, squeeze=False)))
-        for extra in axes[len(panels):]:
-            extra.remove()
-    else:
-        axes = list(np.ravel([ax]))
-        if len(axes) != len(panels):
-            raise CavisError(f"{len(panels)} panels need as many Axes, got {len(axes)}")
-        fig = axes[0].figure
+    fig, axes = _panel_axes(ax, len(panels), "panels", columns=3, size=(4, 3.5))
     for a, name in zip(axes, panels):
         _panel(a, table, name)
     _time_axis(axes[0], table)
@@ -322,16 +340,7 @@ def plot_comparison(long, columns=tuple(COMPARED), *, ax=None, title=None, out=N
     missing = [c for c in columns if c not in long]
     if missing or not columns:
         raise CavisError(f"no column {missing[0] if missing else None!r} to compare")
-    if ax is None:
-        fig = new_figure(4.5 * min(2, len(columns)), 3.5 * -(-len(columns) // 2))
-        axes = list(np.ravel(fig.subplots(-(-len(columns) // 2), min(2, len(columns)), squeeze=False)))
-        for extra in axes[len(columns):]:
-            extra.remove()
-    else:
-        axes = list(np.ravel([ax]))
-        if len(axes) != len(columns):
-            raise CavisError(f"{len(columns)} quantities need as many Axes, got {len(axes)}")
-        fig = axes[0].figure
+    fig, axes = _panel_axes(ax, len(columns), "quantities", columns=2, size=(4.5, 3.5))
     summary = summarize(long, columns)
     colors = [f"C{n % 10}" for n in range(long["group"].nunique())]
     for n, (a, column) in enumerate(zip(axes, columns)):

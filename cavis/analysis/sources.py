@@ -36,21 +36,20 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from ..errors import CavisError
+from ..limits import check_steps
+from ..metaball._validate import check_radius
+from ..metaball.set import LatticeGeometry
 from .palette import STATES
 
 
 @dataclasses.dataclass(frozen=True)
-class Geometry:
-    """The lattice and model quantities the analysis needs.
+class Geometry(LatticeGeometry):
+    """The lattice (where it sits: :class:`~cavis.metaball.LatticeGeometry`) and the model quantities the analysis needs.
 
     Attributes
     ----------
-    shape : tuple of int
-        (nx, ny, nz).
-    spacing : float
-        Cell spacing h in world units.
-    origin : tuple of float
-        World position of lattice point (0, 0, 0).
+    shape, spacing, origin
+        As in :class:`~cavis.metaball.LatticeGeometry`.
     periodic : bool
         The ``"periodic-xy"`` boundary (clouds join across the x and y wrap).
     radius : float
@@ -63,9 +62,6 @@ class Geometry:
         What the data came from, for titles.
     """
 
-    shape: tuple
-    spacing: float
-    origin: tuple
     periodic: bool
     radius: float
     steps_per_second: float
@@ -103,21 +99,18 @@ def geometry_of(scene, shape=None, *, name="", spacing=None, origin=None, radius
     from ..scene import Animation, Lattice, Metaball
 
     lattice = scene.lattice if scene is not None else Lattice()
-    shape = tuple(int(n) for n in (lattice.shape if shape is None else shape))
-    spacing = float(lattice.spacing if spacing is None else spacing)
-    if not (np.isfinite(spacing) and spacing > 0):
-        raise CavisError(f"spacing must be a finite number > 0, got {spacing!r}")
-    origin = tuple(float(v) for v in np.broadcast_to(lattice.origin if origin is None else origin, (3,)))
-    if not all(np.isfinite(origin)):
-        raise CavisError(f"origin must be finite, got {origin!r}")
-    radius = float((scene.metaball if scene is not None else Metaball()).radius if radius is None else radius)
-    if not (np.isfinite(radius) and radius > 0):
-        raise CavisError(f"radius must be a finite number > 0, got {radius!r}")
+    origin = lattice.origin if origin is None else origin
+    where = LatticeGeometry.coerce((
+        lattice.shape if shape is None else shape,
+        lattice.spacing if spacing is None else spacing,
+        np.broadcast_to(origin, (3,)) if np.ndim(origin) == 0 else origin,
+    ))
+    radius = check_radius((scene.metaball if scene is not None else Metaball()).radius if radius is None else radius)
     if periodic is None:
         periodic = lattice.boundary == "periodic-xy" if scene is not None else False
     rate = (scene.animation if scene is not None else Animation()).steps_per_second
     control = tuple(scene.seeding.control) if scene is not None else ()
-    return Geometry(shape, spacing, origin, bool(periodic), radius, float(rate), control, name)
+    return Geometry(where.shape, where.spacing, where.origin, bool(periodic), radius, float(rate), control, name)
 
 
 # --------------------------------------------------------------------------
@@ -347,15 +340,12 @@ def _closing(stack, frames):
         yield from frames
 
 
-def _is_int(value):
-    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
-
-
 def _check_run_options(steps, every):
     if steps is None:
         raise CavisError("statistics of an automaton need the number of steps to run")
-    if not (_is_int(steps) and steps >= 0 and _is_int(every) and every >= 1):
-        raise CavisError(f"need integers steps >= 0 and every >= 1, got steps={steps!r}, every={every!r}")
+    check_steps(steps, "steps")
+    if check_steps(every, "every") < 1:
+        raise CavisError(f"every: must be >= 1, got {every!r}")
 
 
 def _no_run_options(steps, every, what):
@@ -402,7 +392,7 @@ def resolve(source, steps=None, *, every=1, scene=None, **overrides):
         geometry = source_geometry(kind, source, scene, name=name, **overrides)
         if kind == RUN:
             every = source.attrs.get("save_every")
-            every = int(every) if _is_int(every) and every > 0 else None
+            every = int(every) if isinstance(every, (int, np.integer)) and every > 0 else None
             frames = _dataset_frames(source)
         elif kind == AUTOMATON:
             frames = _automaton_frames(source, steps, every)

@@ -96,18 +96,10 @@ def unpack_zyx(words, nx):
 
 
 def unpack(words, nx):
-    """Unpack bit-plane words into a boolean lattice.
+    """Unpack bit-plane words into a boolean lattice shaped (nx, ny, nz).
 
-    Parameters
-    ----------
-    words : array_like of uint64, shape (nz, ny, nw)
-        As returned by :func:`pack` (any strides).
-    nx : int
-        Cells per row; ``nw`` must equal ``ceil(nx / 64)``. Pad bits are ignored.
-
-    Returns
-    -------
-    numpy.ndarray of bool, shape (nx, ny, nz)
+    The parameters are those of :func:`unpack_zyx`; the result is its
+    transpose, copied C-contiguous.
     """
     return np.ascontiguousarray(unpack_zyx(words, nx).transpose(2, 1, 0))
 

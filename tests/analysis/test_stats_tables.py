@@ -192,7 +192,7 @@ def test_run_options_are_for_automata_and_states_fit_their_scene(run):
     with pytest.raises(CavisError, match="steps and every"):
         statistics(run, every=2)
     ca = cavis.CloudAutomaton(scene=cavis.default_scene())
-    with pytest.raises(CavisError, match="integers"):
+    with pytest.raises(CavisError, match="an integer"):
         statistics(ca, 2.5)
     assert ca.t == 0  # refused before any step
     state = {n: np.zeros((4, 4, 4), bool) for n in STATES}

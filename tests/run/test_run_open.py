@@ -12,7 +12,7 @@ from cavis.errors import CavisError
 from cavis.run import open_run, scene_of, state_at, write_run
 from cavis.run import schema
 
-from test_run_write import BITS, independent_states, small_scene
+from test_run_write import BITS, small_scene
 
 
 @pytest.fixture
@@ -22,8 +22,8 @@ def run_file(tmp_path):
     return path
 
 
-def test_open_run_is_lazy_and_chunks_go_to_dask(run_file):
-    want = independent_states(small_scene(), [0, 5, 10, 12])
+def test_open_run_is_lazy_and_chunks_go_to_dask(run_file, states_at):
+    want = states_at(small_scene(), [0, 5, 10, 12])
     with open_run(run_file) as ds:
         assert not ds["hum"].variable._in_memory  # read when used
         np.testing.assert_array_equal(ds["cld"][2].values, want[10]["cld"].transpose(2, 1, 0))
@@ -39,8 +39,8 @@ def test_open_run_is_lazy_and_chunks_go_to_dask(run_file):
     assert cavis.open_run is open_run
 
 
-def test_state_at_gives_the_automatons_layout(run_file):
-    want = independent_states(small_scene(), [0, 5, 10, 12])
+def test_state_at_gives_the_automatons_layout(run_file, states_at):
+    want = states_at(small_scene(), [0, 5, 10, 12])
     with open_run(run_file) as ds:
         for got in (state_at(ds, 5), state_at(ds, index=1), state_at(ds, index=-3)):
             for name in (*BITS, "age"):
@@ -64,9 +64,9 @@ def _same_layout(a, b):
         assert a[name].attrs.keys() == b[name].attrs.keys(), name
 
 
-def test_an_old_series_and_state_open_as_the_same_dataset(tmp_path, run_file):
+def test_an_old_series_and_state_open_as_the_same_dataset(tmp_path, run_file, states_at):
     scene = small_scene()
-    want = independent_states(scene, [0, 5, 10, 12])
+    want = states_at(scene, [0, 5, 10, 12])
     save_series(tmp_path / "s.npz", [0, 5, 10, 12], [want[t] for t in (0, 5, 10, 12)])
     save_state(tmp_path / "one.npz", want[10])
     with open_run(run_file) as nc:

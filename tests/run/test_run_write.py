@@ -35,18 +35,6 @@ def small_scene(seed=3, shape=(24, 20, 6)):
     })
 
 
-def independent_states(scene, steps):
-    """The states at ``steps`` of a fresh automaton of ``scene``, stepped here."""
-    ca = CloudAutomaton(scene=scene)
-    out = {}
-    for t in range(max(steps) + 1):
-        if t:
-            ca.step()
-        if t in steps:
-            out[t] = ca.state()
-    return out
-
-
 @pytest.mark.parametrize("start, steps, every, want", [
     (0, 12, 5, [0, 5, 10, 12]), (0, 10, 5, [0, 5, 10]), (0, 0, 3, [0]), (0, 7, None, [0, 7]),
     (0, 0, None, [0]), (4, 3, 1, [4, 5, 6, 7]), (0, 3, 10, [0, 3]),
@@ -55,11 +43,11 @@ def test_saved_steps(start, steps, every, want):
     assert saved_steps(start, steps, every) == want
 
 
-def test_the_file_holds_the_states_on_the_scenes_coordinates(tmp_path):
+def test_the_file_holds_the_states_on_the_scenes_coordinates(tmp_path, states_at):
     scene = small_scene()
     ca = CloudAutomaton(scene=scene)
     last = write_run(tmp_path / "r.nc", ca, 12, every=5)
-    want = independent_states(scene, [0, 5, 10, 12])
+    want = states_at(scene, [0, 5, 10, 12])
     with xr.open_dataset(tmp_path / "r.nc", engine="h5netcdf") as ds:
         assert ds["step"].values.tolist() == [0, 5, 10, 12] and ds["step"].dtype == np.int64
         assert ds["time"].dtype == np.float64 and ds["time"].dims == ("step",)
