@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from cavis.analysis import run_statistics
@@ -110,3 +111,47 @@ def test_ties_go_to_the_larger_cloud_then_the_lower_number():
     track = tracker.update(1, np.array([1, 1, 2, 2]), np.array([1, 1, 1, 1]), np.array([0, 4]))
     life = tracker.lifetimes()
     assert track[1] == 1 and life.loc[0, "end"] == "merged"
+
+
+def _reference_tracks(states, min_size):
+    """Tracks from the Tracker fed with full-lattice flood-fill labels (no layer window, no shortcut)."""
+    from .stats_reference import flood_fill
+
+    tracker, previous, out = Tracker(), None, []
+    for step, state in enumerate(states):
+        cld = state["cld"]
+        sizes, labels = flood_fill(cld, periodic=False)
+        raw = np.bincount(labels.ravel(), minlength=len(sizes) + 1)[1:]
+        # number the clouds as the statistics do: by decreasing size, ties in scan order of first cells
+        firsts = [np.flatnonzero(labels.transpose(2, 1, 0).ravel() == k + 1)[0] for k in range(len(raw))]
+        order = sorted(range(len(raw)), key=lambda k: (-raw[k], firsts[k]))
+        number = np.zeros(len(raw) + 1, np.int64)
+        kept = [k for k in order if raw[k] >= min_size]
+        number[[k + 1 for k in kept]] = np.arange(1, len(kept) + 1)
+        ids = number[labels].transpose(2, 1, 0).ravel()
+        before = previous if previous is not None else np.zeros_like(ids)
+        tracks = tracker.update(step, before, ids, np.concatenate([[0], raw[kept]]))
+        out.extend(zip([step] * len(kept), range(1, len(kept) + 1), raw[kept], tracks[1:]))
+        previous = ids
+    return out, tracker.lifetimes()
+
+
+def test_a_history_whose_cloudy_layers_move_tracks_as_the_full_lattice_does(tmp_path):
+    """Clouds rise and sink between steps, so the layer window of each step differs from the last."""
+    rng = np.random.default_rng(11)
+    shape, states = (10, 8, 7), []
+    for step in range(12):
+        state = {n: np.zeros(shape, bool) for n in STATES}
+        lo = int(rng.integers(0, 4))
+        hi = int(rng.integers(lo + 1, shape[2] + 1))
+        state["cld"][:, :, lo:hi] = rng.random((shape[0], shape[1], hi - lo)) < 0.35
+        if step == 5:
+            state["cld"][:] = False  # an empty step in the middle
+        state["age"] = np.zeros(shape, np.uint16)
+        states.append(state)
+    save_series(tmp_path / "moving.npz", list(range(len(states))), states)
+    tables = run_statistics(open_run(tmp_path / "moving.npz"), min_size=2)
+    expected, life = _reference_tracks(states, 2)
+    got = list(tables.clouds[["step", "cloud", "size", "track"]].itertuples(index=False, name=None))
+    assert got == [tuple(int(v) for v in row) for row in expected]
+    pd.testing.assert_frame_equal(tables.lifetimes.drop(columns="lifetime_s"), life)
