@@ -131,26 +131,47 @@ def optical_depth_to_sun(points, metaballs, direction):
     return SunColumns(metaballs.centers, metaballs.q, metaballs.radius, direction).optical_depth(points)
 
 
-def _lattice_offsets(lattice, radius, d):
+def sun_stencil(spacing, radius, d, extent, shift=(0.0, 0.0, 0.0)):
     """The sun stencil of a lattice: offsets and their partial chords.
 
-    For receiver i and caster j = i - delta (lattice offsets ``delta``),
-    ``t = h delta . d`` and ``s = |h delta - t d|`` depend only on delta, so
-    every pair with the same offset contributes ``q_j * P(delta)`` with
-    ``P = partial_chord_integral(s, t, D)``. Returns the offsets (K, 3) with
-    P > 0 and P (K,).
+    For a receiver at lattice coordinates ``i + shift`` and a caster on
+    lattice point j, with ``delta = i - j``, the world offset is
+    ``w = h (delta + shift)``, ``t = w . d`` and ``s = |w - t d|`` depend
+    only on delta, so every pair with the same offset contributes
+    ``q_j * P(delta)`` with ``P = partial_chord_integral(s, t, D)``.
+
+    Parameters
+    ----------
+    spacing : float
+        Lattice spacing h.
+    radius : float
+        D.
+    d : numpy.ndarray
+        Unit direction of travel of the light.
+    extent : array_like of int
+        Largest ``|delta|`` per axis (receivers and casters both in range).
+    shift : array_like of float
+        Receivers' offset from their lattice point, in cells (0 for centers).
+
+    Returns
+    -------
+    delta : numpy.ndarray
+        (K, 3) int64 offsets with P > 0.
+    p : numpy.ndarray
+        (K,) their partial chords.
     """
-    h = lattice.spacing
-    shape = np.asarray(lattice.shape)
+    h = float(spacing)
+    extent = np.asarray(extent, dtype=np.int64)
+    shift = np.asarray(shift, dtype=np.float64)
     with np.errstate(divide="ignore"):
-        reach = np.where(np.abs(d) > 0, ((shape - 1) * h + radius) / np.abs(d), np.inf)
-    lam = np.array([-radius, min(float(reach.min()), float(np.sum((shape - 1) * h * np.abs(d))) + radius)])
+        reach = np.where(np.abs(d) > 0, ((extent + 1) * h + radius) / np.abs(d), np.inf)
+    lam = np.array([-radius, min(float(reach.min()), float(np.sum((extent + 1) * h * np.abs(d))) + radius)])
     ends = np.outer(lam, d)  # the column's two ends, world offsets
-    lo = np.maximum(np.floor((ends.min(axis=0) - radius) / h), -(shape - 1)).astype(np.int64)
-    hi = np.minimum(np.ceil((ends.max(axis=0) + radius) / h), shape - 1).astype(np.int64)
+    lo = np.maximum(np.floor((ends.min(axis=0) - radius) / h - shift), -extent).astype(np.int64)
+    hi = np.minimum(np.ceil((ends.max(axis=0) + radius) / h - shift), extent).astype(np.int64)
     axes = [np.arange(a, b + 1) for a, b in zip(lo, hi)]
     delta = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    world = h * delta
+    world = h * (delta + shift)
     t = world @ d
     s = np.linalg.norm(world - t[:, None] * d, axis=1)
     keep = (s < radius) & (t > -radius)
@@ -158,20 +179,53 @@ def _lattice_offsets(lattice, radius, d):
     return delta[keep][p > 0], p[p > 0]
 
 
-def _lattice_optical_depth(metaballs, d):
-    """Optical depth per unit kappa at the centers of a lattice set: q convolved with the sun stencil."""
+def stencil_sum(q, delta, p, first, count):
+    """``tau[i] = sum over delta of q[i - delta] p(delta)`` for receivers ``first + [0, count)`` per axis.
+
+    A convolution of the q grid with the stencil (direct or FFT, as SciPy
+    chooses); receivers outside the reach of every caster get 0.
+
+    Parameters
+    ----------
+    q : numpy.ndarray
+        (nx, ny, nz) center densities on the lattice.
+    delta, p : numpy.ndarray
+        The stencil of :func:`sun_stencil`.
+    first, count : sequence of int
+        Receivers' first lattice index (may be negative) and number per axis.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``count``, float64, >= 0.
+    """
     from scipy.signal import convolve
 
-    lat = metaballs.lattice
-    delta, p = _lattice_offsets(lat, metaballs.radius, d)
-    q = np.zeros(lat.shape)
-    q.ravel()[metaballs.lattice_index] = metaballs.q
+    out = np.zeros(tuple(int(c) for c in count))
+    if not len(p):
+        return out
     lo = delta.min(axis=0)
     kernel = np.zeros(tuple(delta.max(axis=0) - lo + 1))
     kernel[tuple((delta - lo).T)] = p
-    full = convolve(q, kernel, mode="full")  # full[m] = sum_k q[m - k] kernel[k]
-    tau = full[tuple(slice(-a, -a + n) for a, n in zip(lo, lat.shape))]
-    return np.maximum(tau.ravel()[metaballs.lattice_index], 0.0)
+    full = convolve(q, kernel, mode="full")  # full[m] = sum_k q[m - k] kernel[k], so tau[i] = full[i - lo]
+    src, dst = [], []
+    for a, n, f, m in zip(first, count, full.shape, lo):
+        s0 = int(a) - int(m)
+        a0, a1 = max(s0, 0), min(s0 + int(n), f)
+        if a1 <= a0:
+            return out
+        src.append(slice(a0, a1))
+        dst.append(slice(a0 - s0, a1 - s0))
+    out[tuple(dst)] = full[tuple(src)]
+    return np.maximum(out, 0.0)
+
+
+def _lattice_optical_depth(metaballs, d):
+    """Optical depth per unit kappa at the centers of a lattice set: q convolved with the sun stencil."""
+    lat = metaballs.lattice
+    delta, p = sun_stencil(lat.spacing, metaballs.radius, d, np.asarray(lat.shape) - 1)
+    tau = stencil_sum(metaballs.q_lattice(), delta, p, (0, 0, 0), lat.shape)
+    return tau.ravel()[metaballs.lattice_index]
 
 
 def _buffer_reads(frame, centers, q, radius, textures, rank, strict):

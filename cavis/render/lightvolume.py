@@ -1,0 +1,213 @@
+"""The light volume: density and sunlight on a grid, what the ray marchers sample.
+
+For a set of metaballs and a sun direction ``d`` the volume holds, at every
+point ``origin + spacing * (a, b, c)`` of a regular grid covering the
+metaballs' spheres:
+
+``density``
+    rho (eq. 6), exact at the grid points
+    (:meth:`cavis.metaball.MetaballSet.density_grid` for sets on a lattice).
+``sun_depth``
+    The optical depth per unit kappa from the point to the sun,
+    ``sum_j q_j partial_chord_integral(s_j, t_j, D)`` (the partial chords of
+    the ``"exact"`` sun pass, :mod:`cavis.render.sunpass`), also exact at
+    the grid points: no marching toward the sun. A grid point at lattice
+    coordinates ``i + r / s`` (s samples per cell, residue r) sees the same
+    stencil of casters from every i, so each of the s^3 residues is one
+    convolution of the q lattice (:func:`cavis.render.sunpass.stencil_sum`).
+
+Between grid points both are interpolated trilinearly. The optical depth,
+not the transmittance, is interpolated: it is smooth (an integral of the
+density) where ``exp(-kappa tau)`` falls by orders of magnitude across a
+voxel of a thick cloud.
+
+``occupancy`` marks the bricks of :data:`BRICK` x :data:`BRICK` x
+:data:`BRICK` voxels in which the interpolated density is anywhere > 0, so
+a marcher skips the others without changing its sum.
+
+The volume depends on the metaballs and the sun only, not on the camera: an
+animation's camera moves reuse it, and the light scattered more than once
+can later be added as another field on the same grid.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ..errors import CavisError
+from ..limits import check_memory
+from .sunpass import SunColumns, stencil_sum, sun_stencil
+
+#: Voxels per brick side of the occupancy grid.
+BRICK = 8
+
+#: Grid samples per metaball radius D for sets not on a lattice.
+SAMPLES_PER_RADIUS = 4
+
+
+@dataclasses.dataclass(frozen=True)
+class LightVolume:
+    """Density and sun optical depth on one grid.
+
+    Attributes
+    ----------
+    density : numpy.ndarray
+        (Px, Py, Pz) float32, rho at the grid points.
+    sun_depth : numpy.ndarray
+        (Px, Py, Pz) float32, optical depth per unit kappa to the sun.
+    origin : numpy.ndarray
+        (3,) world position of grid point [0, 0, 0].
+    spacing : float
+        Grid spacing (world units).
+    occupancy : numpy.ndarray
+        (Bx, By, Bz) bool: brick [b] covers voxels ``BRICK * b`` to
+        ``BRICK * (b + 1)`` (inclusive, so that every sample whose trilinear
+        stencil starts in the brick is inside it) and is True where any of
+        them has density > 0.
+    """
+
+    density: np.ndarray
+    sun_depth: np.ndarray
+    origin: np.ndarray
+    spacing: float
+    occupancy: np.ndarray
+
+    @property
+    def shape(self):
+        """Grid points per axis."""
+        return self.density.shape
+
+    def voxel_coordinates(self, points):
+        """Continuous grid coordinates ``(p - origin) / spacing`` of world points (..., 3)."""
+        return (np.asarray(points, dtype=np.float64) - self.origin) / self.spacing
+
+    def sample(self, points):
+        """Trilinear (density, sun_depth) at world points (M, 3), clamped to the grid's edge.
+
+        Returns
+        -------
+        rho, tau : numpy.ndarray
+            (M,) float64 each.
+        """
+        u = self.voxel_coordinates(points).reshape(-1, 3)
+        shape = np.asarray(self.shape)
+        base = np.floor(u)
+        f = u - base
+        i0 = np.clip(base.astype(np.int64), 0, shape - 1)
+        i1 = np.clip(base.astype(np.int64) + 1, 0, shape - 1)
+        rho = np.zeros(len(u))
+        tau = np.zeros(len(u))
+        for corner in range(8):
+            pick = [(i1 if corner >> k & 1 else i0)[:, k] for k in range(3)]
+            w = np.ones(len(u))
+            for k in range(3):
+                w *= f[:, k] if corner >> k & 1 else 1.0 - f[:, k]
+            rho += w * self.density[tuple(pick)]
+            tau += w * self.sun_depth[tuple(pick)]
+        return rho, tau
+
+    def occupied(self, points):
+        """Whether each world point (M, 3) lies in an occupied brick (False outside the grid)."""
+        u = self.voxel_coordinates(points).reshape(-1, 3)
+        inside = np.all((u >= 0.0) & (u <= np.asarray(self.shape) - 1), axis=1)
+        b = np.clip(np.floor(u / BRICK).astype(np.int64), 0, np.asarray(self.occupancy.shape) - 1)
+        return inside & self.occupancy[b[:, 0], b[:, 1], b[:, 2]]
+
+
+def occupancy(density):
+    """The occupancy bricks of a density grid (see :class:`LightVolume`)."""
+    shape = np.asarray(density.shape)
+    bricks = (shape - 1) // BRICK + 1
+    positive = density > 0
+    out = np.zeros(tuple(bricks), dtype=bool)
+    # a brick covers voxels [B b, B (b + 1)]: OR over the blocks and their next plane
+    pad = [(0, int(n * BRICK + 1 - m)) for n, m in zip(bricks, shape)]
+    grown = np.pad(positive, pad)
+    for axis in range(3):
+        nxt = np.zeros_like(grown)
+        sl = [slice(None)] * 3
+        sl[axis] = slice(0, -1)
+        src = [slice(None)] * 3
+        src[axis] = slice(1, None)
+        nxt[tuple(sl)] = grown[tuple(src)]
+        grown = grown | nxt
+    core = grown[: bricks[0] * BRICK, : bricks[1] * BRICK, : bricks[2] * BRICK]
+    return core.reshape(bricks[0], BRICK, bricks[1], BRICK, bricks[2], BRICK).any(axis=(1, 3, 5))
+
+
+def light_volume(metaballs, direction, samples_per_cell=2):
+    """The :class:`LightVolume` of ``metaballs`` lit along ``direction``.
+
+    Parameters
+    ----------
+    metaballs : cavis.metaball.MetaballSet
+    direction : array_like
+        The sunlight's direction of travel (need not be unit).
+    samples_per_cell : int
+        Grid points per lattice cell along each axis, for sets on a lattice
+        (the grid spacing is ``lattice.spacing / samples_per_cell``). Sets
+        not on a lattice get :data:`SAMPLES_PER_RADIUS` points per D.
+
+    Returns
+    -------
+    LightVolume
+    """
+    d = np.asarray(direction, dtype=np.float64)
+    d = d / np.linalg.norm(d)
+    radius = float(metaballs.radius)
+    if isinstance(samples_per_cell, bool) or not isinstance(samples_per_cell, (int, np.integer)) or samples_per_cell < 1:
+        raise CavisError(f"render.volume_samples must be an integer >= 1, got {samples_per_cell!r}")
+    if len(metaballs) == 0:
+        zero = np.zeros((2, 2, 2), np.float32)
+        return LightVolume(zero, zero, np.zeros(3), radius, np.zeros((1, 1, 1), bool))
+    if metaballs.lattice is not None:
+        density, origin, spacing = metaballs.density_grid(int(samples_per_cell))
+        tau = _lattice_sun_depth(metaballs, d, int(samples_per_cell), density.shape)
+    else:
+        density, tau, origin, spacing = _free_volume(metaballs, d)
+    density = density.astype(np.float32)
+    return LightVolume(density, tau.astype(np.float32), np.asarray(origin, dtype=np.float64), float(spacing),
+                       occupancy(density))
+
+
+def _lattice_sun_depth(metaballs, d, s, shape):
+    """Sun optical depth on the grid of ``density_grid(s)``: one convolution per residue."""
+    lat = metaballs.lattice
+    n = np.asarray(lat.shape)
+    margin = math.ceil(metaballs.radius / lat.spacing * s)  # grid point a is lattice coordinate (a - margin) / s
+    q = metaballs.q_lattice()
+    tau = np.empty(shape)
+    for r in np.ndindex(s, s, s):
+        r = np.asarray(r)
+        # grid points a = margin + r + s i, 0 <= a < P: lattice index i from first to first + count - 1
+        first = -((margin + r) // s)  # ceil(-(margin + r) / s)
+        count = (np.asarray(shape) - 1 - margin - r) // s - first + 1
+        extent = np.maximum(n - 1 - first, first + count - 1)  # largest |i - j|, j in [0, n)
+        delta, p = sun_stencil(lat.spacing, metaballs.radius, d, extent, r / s)
+        start = margin + r + s * first
+        tau[start[0] :: s, start[1] :: s, start[2] :: s] = stencil_sum(q, delta, p, first, count)
+    return tau
+
+
+def _free_volume(metaballs, d):
+    """Density and sun depth of a set not on a lattice, on a grid of D / SAMPLES_PER_RADIUS."""
+    radius = float(metaballs.radius)
+    spacing = radius / SAMPLES_PER_RADIUS
+    lo, hi = metaballs.bounds()  # of the spheres
+    lo = np.asarray(lo) - spacing
+    counts = np.ceil((np.asarray(hi) + spacing - lo) / spacing).astype(np.int64) + 1
+    check_memory(24 * int(np.prod(counts)), f"a light volume of {'x'.join(map(str, counts))} points")
+    axes = [lo[k] + spacing * np.arange(counts[k]) for k in range(3)]
+    points = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    density = metaballs.density(points).reshape(tuple(counts))
+    # the sun depth is read only by voxels with some density: their corners
+    near = density > 0
+    for axis in range(3):
+        near = near | np.roll(near, 1, axis) | np.roll(near, -1, axis)
+    tau = np.zeros(density.shape)
+    columns = SunColumns(metaballs.centers, metaballs.q, radius, d)
+    tau[near] = columns.optical_depth(points[near.ravel()])
+    return density, tau, lo, spacing
