@@ -251,8 +251,12 @@ class Render:
     Attributes
     ----------
     renderer : str
-        ``"vtk"`` (OpenGL billboards), ``"numpy"`` (software billboards) or
-        ``"groundtruth"`` (ray marcher).
+        ``"auto"`` (per frame the billboards or the light-volume marcher, by
+        the clouds' optical thickness and the phase function's peak:
+        :mod:`cavis.render.auto`), ``"vtk"`` (OpenGL billboards),
+        ``"vtk-march"`` (OpenGL light-volume ray marcher), ``"numpy"`` and
+        ``"numpy-march"`` (their NumPy references) or ``"groundtruth"``
+        (the single-scattering reference).
     sun_pass : str
         ``"paper"``, ``"slabs"`` or ``"exact"``.
     sun_read : str
@@ -283,9 +287,15 @@ class Render:
         ``"float32"`` or ``"uint8"`` (the 8-bit window, the paper's).
     exposure : float
         Multiplier applied before sRGB encoding.
+    march_step : float
+        Step of the ray marchers (``"march"``, ``"vtk-march"``) as a
+        fraction of D.
+    volume_samples : int
+        Points per lattice cell along each axis of the marchers' light
+        volume (:mod:`cavis.render.lightvolume`).
     """
 
-    renderer: str = "vtk"
+    renderer: str = "auto"
     sun_pass: str = "exact"
     sun_read: str = "after"
     self_shadow: bool = False
@@ -295,6 +305,8 @@ class Render:
     texture_size: int = 64
     framebuffer: str = "float32"
     exposure: float = 1.0
+    march_step: float = 0.25
+    volume_samples: int = 2
 
 
 @dataclass(frozen=True)
@@ -729,6 +741,8 @@ def _check_render(r):
     check_memory(levels * side * side * TEXTURE_BYTES_PER_TEXEL, f"scene: render.texture_size: a texture set of {levels} levels of {side}x{side} texels")
     _check(r.framebuffer in FRAMEBUFFERS, "render.framebuffer", f"must be one of {', '.join(FRAMEBUFFERS)}, got {_shown(r.framebuffer)}")
     _check(r.exposure > 0, "render.exposure", f"must be > 0, got {r.exposure}")
+    _check(r.march_step > 0, "render.march_step", f"must be > 0 (a fraction of D), got {r.march_step}")
+    _check(r.volume_samples >= 1, "render.volume_samples", f"must be >= 1, got {r.volume_samples}")
 
 
 def _check_animation(an, lattice):

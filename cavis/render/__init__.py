@@ -4,8 +4,14 @@ Every renderer is built from a :class:`cavis.scene.Scene` and has
 ``render(metaballs) -> (H, W, 3) float32`` (linear RGB, row 0 at the top);
 the billboard renderers also have ``sun_light(metaballs) -> E (N, 3)``.
 
+- :class:`~cavis.render.auto.AutoRenderer` (``"auto"``, the default): per
+  frame the billboards or the light-volume marcher, by the clouds' optical
+  thickness and the phase function's peak (:mod:`cavis.render.auto`).
 - :class:`~cavis.render.groundtruth.GroundTruthRenderer`: single-scattering
   ray marcher, the reference for error measurements.
+- :class:`~cavis.render.march.NumpyMarchRenderer`: the light-volume ray
+  marcher (:mod:`cavis.render.lightvolume`) in NumPy, the reference for
+  :class:`~cavis.render.vtk_march.VTKMarchRenderer`, the same on OpenGL.
 - :class:`~cavis.render.billboard.NumpyBillboardRenderer`: the paper's
   billboard passes in NumPy, the reference for the VTK actor.
 - :class:`~cavis.render.vtk_billboard.VTKBillboardRenderer`: the same on OpenGL
@@ -27,9 +33,12 @@ import importlib
 from ..errors import CavisError
 
 RENDERERS = {
-    "groundtruth": ("cavis.render.groundtruth", "GroundTruthRenderer"),
-    "numpy": ("cavis.render.billboard", "NumpyBillboardRenderer"),
+    "auto": ("cavis.render.auto", "AutoRenderer"),
     "vtk": ("cavis.render.vtk_billboard", "VTKBillboardRenderer"),
+    "vtk-march": ("cavis.render.vtk_march", "VTKMarchRenderer"),
+    "numpy": ("cavis.render.billboard", "NumpyBillboardRenderer"),
+    "numpy-march": ("cavis.render.march", "NumpyMarchRenderer"),
+    "groundtruth": ("cavis.render.groundtruth", "GroundTruthRenderer"),
 }
 
 
@@ -42,7 +51,7 @@ def make_renderer(scene):
 
     Returns
     -------
-    GroundTruthRenderer, NumpyBillboardRenderer or VTKBillboardRenderer
+    One of the classes of :data:`RENDERERS`.
 
     Raises
     ------
@@ -69,6 +78,9 @@ _LAZY = {
     "VTKBillboardRenderer": "cavis.render.vtk_billboard",
     "NumpyBillboardRenderer": "cavis.render.billboard",
     "GroundTruthRenderer": "cavis.render.groundtruth",
+    "NumpyMarchRenderer": "cavis.render.march",
+    "VTKMarchRenderer": "cavis.render.vtk_march",
+    "AutoRenderer": "cavis.render.auto",
 }
 
 

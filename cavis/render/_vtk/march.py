@@ -1,0 +1,325 @@
+"""``VTKMarchRenderer``: the light-volume ray marcher on OpenGL, offscreen.
+
+The model and every convention are those of
+:class:`cavis.render.march.NumpyMarchRenderer` (the reference this module is
+tested against): one fragment per pixel marches the pixel's ray through two
+3D textures,
+
+``cavisVolume``
+    (rho, sun depth) of the frame's
+    :class:`~cavis.render.lightvolume.LightVolume`, float32, ``GL_LINEAR``
+    with clamp-to-edge: the hardware's trilinear filter (texel centers at
+    ``(u + 1/2) / P`` for grid coordinate u, so texel a is grid point a);
+``cavisBricks``
+    the occupancy bricks, read with ``texelFetch``. In an empty brick the
+    march jumps to the first sample past the brick's exit (never beyond:
+    a rounding doubt costs one more look at the same brick).
+
+The fragment writes ``(S, tau_view, 0, 1)`` into a float32 buffer; the
+image is composed on the CPU by :func:`cavis.render.march.compose` (the
+per-pixel phase, the sun's color, the background), as for the NumPy march.
+The volume is uploaded only when it changes: a camera move re-marches the
+same textures.
+
+``1 - exp(-delta)`` is written as ``delta (1 - delta / 2)`` below
+``delta = 1e-3`` (float32 has no ``expm1``; the series' error there is
+below 2e-10 relative).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...errors import CavisError
+from ...gl import check_buffer_size, require_gl
+from .._base import Renderer
+from ..background import background_radiance
+from ..camera import EyeCamera
+from ..lightvolume import BRICK, light_volume
+from ..march import MAX_SAMPLES, TAU_STOP, check_step, compose
+from ..sun import light_direction
+from .framebuffer import OffscreenTarget
+
+require_gl()
+
+from vtkmodules.util.misc import calldata_type  # noqa: E402
+from vtkmodules.util.vtkConstants import VTK_FLOAT, VTK_OBJECT  # noqa: E402
+from vtkmodules.vtkCommonCore import vtkFloatArray, vtkPoints  # noqa: E402
+from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkDataObject, vtkPolyData  # noqa: E402
+from vtkmodules.vtkRenderingCore import vtkActor  # noqa: E402
+from vtkmodules.vtkRenderingOpenGL2 import vtkOpenGLPolyDataMapper, vtkTextureObject  # noqa: E402
+
+_VERTEX_DEC = """//VTK::Normal::Dec
+in vec2 cavisNDC;
+"""
+
+_VERTEX_IMPL = """//VTK::CustomEnd::Impl
+gl_Position = vec4(cavisNDC, 0.0, 1.0);
+"""
+
+_FRAGMENT_DEC = """//VTK::Normal::Dec
+uniform sampler3D cavisVolume;
+uniform sampler3D cavisBricks;
+uniform vec3 cavisEye;
+uniform vec3 cavisForward;
+uniform vec3 cavisRight;
+uniform vec3 cavisUp;
+uniform vec2 cavisHalf;
+uniform int cavisPerspective;
+uniform float cavisNear;
+uniform vec2 cavisSize;
+uniform vec3 cavisOrigin;
+uniform float cavisSpacing;
+uniform vec3 cavisDims;
+uniform float cavisStep;
+uniform float cavisKappa;
+uniform float cavisTauStop;
+uniform int cavisMaxSamples;
+
+float cavisOneMinusExp(float x)
+{
+  return x < 1.0e-3 ? x * (1.0 - 0.5 * x) : 1.0 - exp(-x);
+}
+
+// the ray parameter where the ray o + t d leaves the box [lo, hi] (t >= the entry)
+float cavisExit(vec3 o, vec3 d, vec3 lo, vec3 hi)
+{
+  float t = 3.0e38;
+  for (int k = 0; k < 3; ++k)
+    {
+    if (d[k] > 0.0) t = min(t, (hi[k] - o[k]) / d[k]);
+    else if (d[k] < 0.0) t = min(t, (lo[k] - o[k]) / d[k]);
+    }
+  return t;
+}
+"""
+
+_FRAGMENT_IMPL = """//VTK::Light::Impl
+  vec2 ndc = gl_FragCoord.xy / cavisSize * 2.0 - 1.0;  // pixel centers, y up
+  vec3 offset = (ndc.x * cavisHalf.x) * cavisRight + (ndc.y * cavisHalf.y) * cavisUp;
+  vec3 o = cavisPerspective == 1 ? cavisEye : cavisEye + offset;
+  vec3 d = cavisPerspective == 1 ? normalize(cavisForward + offset) : cavisForward;
+  vec3 lo = cavisOrigin;
+  vec3 hi = cavisOrigin + cavisSpacing * (cavisDims - 1.0);
+  float t0 = cavisNear / dot(d, cavisForward);
+  float t1 = 3.0e38;
+  for (int k = 0; k < 3; ++k)
+    {
+    if (d[k] != 0.0)
+      {
+      float a = (lo[k] - o[k]) / d[k];
+      float b = (hi[k] - o[k]) / d[k];
+      t0 = max(t0, min(a, b));
+      t1 = min(t1, max(a, b));
+      }
+    else if (o[k] < lo[k] || o[k] > hi[k])
+      {
+      t1 = -3.0e38;
+      }
+    }
+  int n = t1 > t0 ? min(int(ceil((t1 - t0) / cavisStep)), cavisMaxSamples) : 0;
+  ivec3 bricks = textureSize(cavisBricks, 0);
+  float brick = cavisSpacing * float(BRICK);
+  float S = 0.0;
+  float tau = 0.0;
+  for (int k = 0; k < n; ++k)
+    {
+    if (tau >= cavisTauStop) break;
+    float t = t0 + (float(k) + 0.5) * cavisStep;
+    vec3 u = (o + t * d - cavisOrigin) / cavisSpacing;
+    ivec3 b = clamp(ivec3(floor(u / float(BRICK))), ivec3(0), bricks - 1);
+    if (texelFetch(cavisBricks, b, 0).r == 0.0)
+      {
+      vec3 blo = cavisOrigin + brick * vec3(b);
+      float leave = cavisExit(o, d, blo, blo + brick);
+      // the last sample inside the brick, a little early rather than late
+      k = max(k, int(floor((leave - t0) / cavisStep - 0.5 - 1.0e-3)));
+      continue;
+      }
+    vec2 v = texture(cavisVolume, (u + 0.5) / cavisDims).rg;
+    float delta = cavisKappa * v.r * cavisStep;
+    S += exp(-tau) * cavisOneMinusExp(delta) * exp(-cavisKappa * v.g);
+    tau += delta;
+    }
+  gl_FragData[0] = vec4(S, tau, 0.0, 1.0);
+"""
+
+
+def _texture_3d(window, values, linear):
+    """A 3D float texture of ``values`` (Px, Py, Pz, C), x fastest as GL wants, clamped to its edge."""
+    data = np.ascontiguousarray(values.transpose(2, 1, 0, 3), dtype=np.float32)
+    tex = vtkTextureObject()
+    tex.SetContext(window)
+    mode = vtkTextureObject.Linear if linear else vtkTextureObject.Nearest
+    tex.SetMinificationFilter(mode)
+    tex.SetMagnificationFilter(mode)
+    for wrap in (tex.SetWrapS, tex.SetWrapT, tex.SetWrapR):
+        wrap(vtkTextureObject.ClampToEdge)
+    px, py, pz, comps = values.shape
+    if not tex.Create3DFromRaw(px, py, pz, comps, VTK_FLOAT, data):
+        raise CavisError(f"cannot upload a {px}x{py}x{pz} light volume as a 3D texture")
+    tex._cavis_data = data  # the upload may read it until the draw
+    return tex
+
+
+class _Hooks:
+    """What the mapper's observers read (they must not hold the actor; see actor.py)."""
+
+    def __init__(self):
+        self.window = None
+        self.volume = None  # the LightVolume to draw
+        self.textures = None  # (volume, bricks) of self.uploaded
+        self.uploaded = None
+        self.uniforms = {}
+        self.active = []
+
+    def before_draw(self):
+        """StartEvent: upload the volume if it changed (the context is current)."""
+        if self.volume is not self.uploaded:
+            self.release()
+            vol = self.volume
+            both = np.stack([vol.density, vol.sun_depth], axis=-1)
+            self.textures = (_texture_3d(self.window, both, True),
+                             _texture_3d(self.window, vol.occupancy[..., None].astype(np.float32), False))
+            self.uploaded = vol
+
+    def begin_draw(self, program):
+        """UpdateShaderEvent: bind the textures, set the uniforms."""
+        for name, tex in zip(("cavisVolume", "cavisBricks"), self.textures):
+            tex.Activate()
+            program.SetUniformi(name, tex.GetTextureUnit())
+        self.active = list(self.textures)
+        for name, value in self.uniforms.items():
+            if isinstance(value, int):
+                program.SetUniformi(name, value)
+            elif np.ndim(value) == 0:
+                program.SetUniformf(name, float(value))
+            elif len(value) == 2:
+                program.SetUniform2f(name, [float(x) for x in value])
+            else:
+                program.SetUniform3f(name, [float(x) for x in value])
+
+    def end_draw(self):
+        """ProgressEvent (the draw is done): textures released."""
+        for tex in self.active:
+            tex.Deactivate()
+        self.active = []
+
+    def release(self):
+        if self.textures is not None and self.window is not None:
+            for tex in self.textures:
+                tex.ReleaseGraphicsResources(self.window)
+        self.textures, self.uploaded = None, None
+
+
+class MarchActor(vtkActor):
+    """One screen-filling quad whose fragments march the light volume (see the module).
+
+    Set :attr:`volume` and :meth:`set_view`, then render the window it is in.
+    """
+
+    def __init__(self, window):
+        super().__init__()
+        self._hooks = hooks = _Hooks()
+        hooks.window = window
+        poly = vtkPolyData()
+        ndc = vtkFloatArray()
+        ndc.SetName("cavisNDC")
+        ndc.SetNumberOfComponents(2)
+        points = vtkPoints()
+        for x, y in [(-1, -1), (1, -1), (1, 1), (-1, 1)]:
+            ndc.InsertNextTuple2(x, y)
+            points.InsertNextPoint(x, y, 0.0)
+        poly.SetPoints(points)
+        poly.GetPointData().AddArray(ndc)
+        cells = vtkCellArray()
+        for tri in ((0, 1, 2), (0, 2, 3)):
+            cells.InsertNextCell(3, tri)
+        poly.SetPolys(cells)
+        self._poly = poly
+        mapper = vtkOpenGLPolyDataMapper()
+        mapper.SetInputData(poly)
+        mapper.ScalarVisibilityOff()
+        mapper.MapDataArrayToVertexAttribute("cavisNDC", "cavisNDC", vtkDataObject.FIELD_ASSOCIATION_POINTS, -1)
+        self.SetMapper(mapper)
+        self.GetProperty().LightingOff()
+        sp = self.GetShaderProperty()
+        sp.AddVertexShaderReplacement("//VTK::Normal::Dec", True, _VERTEX_DEC, False)
+        sp.AddVertexShaderReplacement("//VTK::CustomEnd::Impl", True, _VERTEX_IMPL, False)
+        sp.AddFragmentShaderReplacement("//VTK::Normal::Dec", True, f"#define BRICK {BRICK}\n" + _FRAGMENT_DEC, False)
+        sp.AddFragmentShaderReplacement("//VTK::Light::Impl", True, _FRAGMENT_IMPL, False)
+
+        @calldata_type(VTK_OBJECT)
+        def on_update_shader(_caller, _event, program):
+            if program is not None:
+                hooks.begin_draw(program)
+
+        mapper.AddObserver("StartEvent", lambda _caller, _event: hooks.before_draw())
+        mapper.AddObserver("UpdateShaderEvent", on_update_shader)
+        mapper.AddObserver("ProgressEvent", lambda _caller, _event: hooks.end_draw())
+
+    def set_view(self, camera, volume, step, kappa):
+        """March ``volume`` from the :class:`~cavis.render.camera.EyeCamera` ``camera`` at ``step`` (world units)."""
+        self._hooks.volume = volume
+        hx, hy = camera.half_extent
+        self._hooks.uniforms = {
+            "cavisEye": camera.position, "cavisForward": camera.forward, "cavisRight": camera.right,
+            "cavisUp": camera.up, "cavisHalf": (hx, hy), "cavisPerspective": int(camera.perspective),
+            "cavisNear": camera.near, "cavisSize": (camera.width, camera.height),
+            "cavisOrigin": volume.origin, "cavisSpacing": volume.spacing,
+            "cavisDims": [float(n) for n in volume.shape], "cavisStep": step, "cavisKappa": kappa,
+            "cavisTauStop": TAU_STOP, "cavisMaxSamples": int(MAX_SAMPLES),
+        }
+
+    def release(self):
+        """Free the textures (while the window lives)."""
+        self._hooks.release()
+
+
+class VTKMarchRenderer(Renderer):
+    """The light-volume ray marcher on VTK/OpenGL (offscreen); see the module.
+
+    Parameters
+    ----------
+    scene : cavis.scene.Scene
+        As :class:`cavis.render.march.NumpyMarchRenderer`.
+    """
+
+    def __init__(self, scene):
+        check_buffer_size(scene.camera.width, scene.camera.height, "camera: an image")
+        self.scene = scene
+        self.step = check_step(scene.render.march_step)
+        self.camera = EyeCamera.from_scene(scene.camera)
+        _, directions = self.camera.rays()
+        self._background = background_radiance(scene.background, directions.reshape(-1, 3))
+        self.view = OffscreenTarget(self.camera.width, self.camera.height, "float32")
+        self.view.renderer.GetCullers().RemoveAllItems()  # the quad places itself in clip space
+        self.actor = MarchActor(self.view.window)
+        self.view.renderer.AddActor(self.actor)
+
+    def light_volume(self, metaballs):
+        """The frame's :class:`~cavis.render.lightvolume.LightVolume` (depends on the sun, not the camera)."""
+        return light_volume(metaballs, light_direction(self.scene.sun), self.scene.render.volume_samples)
+
+    def integrate(self, volume, radius):
+        """The per-pixel sums S and tau_view, (H, W) float32 each, row 0 at the top."""
+        if self.view is None:
+            raise CavisError("the VTK march renderer is closed")
+        self.actor.set_view(self.camera, volume, self.step * float(radius), self.scene.optics.kappa)
+        self.view.render()
+        buf = self.view.read()
+        return buf[:, :, 0].copy(), buf[:, :, 1].copy()
+
+    def render(self, metaballs, volume=None):
+        """Render the metaballs: (H, W, 3) float32 linear RGB, row 0 at the top."""
+        volume = self.light_volume(metaballs) if volume is None else volume
+        scattered, tau_view = self.integrate(volume, float(metaballs.radius))
+        return compose(self.scene, self.camera, scattered, tau_view, self._background)
+
+    def close(self):
+        """Release the textures and the window (idempotent)."""
+        if self.view is not None:
+            self.view.window.MakeCurrent()
+            self.actor.release()
+            self.view.close()
+            self.view = None

@@ -1,0 +1,120 @@
+"""``render.renderer = "auto"``: billboards where the clouds are thin, the ray marcher where not.
+
+The paper's billboards give each metaball one light value and one phase
+value; that holds while a metaball is optically thin and the phase function
+is smooth over the image. Two cheap numbers per frame decide
+(:func:`estimate`):
+
+thickness
+    ``kappa * D * q_bar``, the optical depth through the center of a typical
+    metaball (its central chord integral is 0.999 D), with
+    ``q_bar = sum q^2 / sum q`` (the mean q of the cloud's mass);
+phase peak
+    the largest value of the phase function over the image's pixel
+    directions, relative to isotropic scattering (``4 pi p``): large when
+    the sun is in or near the view and the cloud scatters forward.
+
+Above :data:`THICKNESS` or :data:`PHASE_PEAK` the frame is drawn by the
+light-volume ray marcher (``"vtk-march"``, :mod:`cavis.render.march`),
+otherwise by the billboards (``"vtk"``). The thresholds were measured with
+``cavis bench render --kappa-sweep`` (BENCHMARKS.md): below them the
+billboards stay within 0.05 relative RMSE of the ground truth at their lower
+cost; above them they do not, and the marcher is within 0.05 everywhere
+measured. The choice depends on the frame's own metaballs and the scene
+only, never on earlier frames.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ._base import Renderer
+from .camera import EyeCamera
+from .optics import FOUR_PI, scene_phase
+from .sun import light_direction
+
+#: Metaball optical thickness above which "auto" marches (see the module).
+THICKNESS = 1.0
+
+#: Phase peak over the image (relative to isotropic) above which "auto" marches.
+PHASE_PEAK = 8.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Estimate:
+    """The two numbers "auto" decides by (see the module)."""
+
+    thickness: float
+    phase_peak: float
+
+    @property
+    def renderer(self):
+        """``"vtk-march"`` above either threshold, else ``"vtk"``."""
+        return "vtk-march" if self.thickness > THICKNESS or self.phase_peak > PHASE_PEAK else "vtk"
+
+
+def phase_peak(scene, camera=None):
+    """Largest ``4 pi phase(theta)`` over the pixel directions of the scene's camera."""
+    camera = EyeCamera.from_scene(scene.camera) if camera is None else camera
+    _, directions = camera.rays()
+    cos_theta = -(directions.reshape(-1, 3) @ light_direction(scene.sun))
+    return float(FOUR_PI * scene_phase(scene.optics, cos_theta).max())
+
+
+def thickness(metaballs, kappa):
+    """``kappa * D * sum q^2 / sum q`` (0 for an empty set)."""
+    q = np.asarray(metaballs.q, dtype=np.float64)
+    total = float(q.sum())
+    if total <= 0.0 or not math.isfinite(total):
+        return 0.0
+    return float(kappa) * float(metaballs.radius) * float(np.dot(q, q)) / total
+
+
+def estimate(scene, metaballs, camera=None):
+    """The :class:`Estimate` of one frame."""
+    return Estimate(thickness(metaballs, scene.optics.kappa), phase_peak(scene, camera))
+
+
+class AutoRenderer(Renderer):
+    """Draws each frame with the renderer its :class:`Estimate` names.
+
+    Parameters
+    ----------
+    scene : cavis.scene.Scene
+
+    Attributes
+    ----------
+    last : Estimate or None
+        The estimate of the last frame rendered.
+    """
+
+    def __init__(self, scene):
+        self.scene = scene
+        self.camera = EyeCamera.from_scene(scene.camera)
+        self._peak = phase_peak(scene, self.camera)
+        self._renderers = {}
+        self.last = None
+
+    def choose(self, metaballs):
+        """The :class:`Estimate` of ``metaballs`` in this scene."""
+        return Estimate(thickness(metaballs, self.scene.optics.kappa), self._peak)
+
+    def render(self, metaballs):
+        """Render with the chosen renderer: (H, W, 3) float32 linear RGB."""
+        from . import make_renderer
+
+        self.last = self.choose(metaballs)
+        name = self.last.renderer
+        if name not in self._renderers:
+            self._renderers[name] = make_renderer(dataclasses.replace(
+                self.scene, render=dataclasses.replace(self.scene.render, renderer=name)))
+        return self._renderers[name].render(metaballs)
+
+    def close(self):
+        """Close the renderers made so far."""
+        for r in self._renderers.values():
+            r.close()
+        self._renderers = {}

@@ -1,0 +1,200 @@
+"""The light-volume ray marcher: single scattering through a sampled cloud, in NumPy.
+
+The model (shared with the OpenGL implementation,
+:class:`cavis.render._vtk.march.VTKMarchRenderer`, which this module is the
+reference of):
+
+- the density rho and the sun optical depth tau come from the
+  :class:`~cavis.render.lightvolume.LightVolume` of the frame, interpolated
+  trilinearly (clamped to the grid's edge, where both are 0 and the sun
+  depth no longer matters);
+- every pixel's ray (:mod:`cavis.render.camera`) starts at the near plane or
+  where it enters the grid's box, whichever is later, and is sampled at the
+  midpoints ``t_k = t_start + (k + 1/2) dt`` of segments of length
+  ``dt = render.march_step * D`` up to where it leaves the box;
+- a segment of optical depth ``delta = kappa rho(t_k) dt`` attenuates by
+  ``exp(-delta)`` and scatters ``T (1 - exp(-delta)) exp(-kappa tau(t_k))``
+  (the ground truth's energy-conserving step,
+  :mod:`cavis.render.groundtruth`, with the sun's transmittance read from
+  the volume instead of summed over partial chords);
+- a ray stops once its optical depth from the eye reaches :data:`TAU_STOP`
+  (what lies behind adds at most ``exp(-TAU_STOP)`` of the light there), and
+  samples in bricks the volume's occupancy marks empty are skipped (they add
+  exactly nothing). In a thick cloud rays thus end after a few samples.
+
+Per pixel the march gives the scattered sum ``S = sum T (1 - exp(-delta))
+T_sun`` and the optical depth ``tau_view``; the image is
+``background * exp(-tau_view) + omega * phase(theta) * E_sun * S``
+(:func:`compose`), the phase per pixel, as the ray's direction fixes theta.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import CavisError
+from ._base import Renderer
+from .background import background_radiance
+from .camera import EyeCamera
+from .lightvolume import light_volume
+from .optics import scene_phase
+from .sun import light_direction, sun_irradiance
+
+#: View optical depth at which a ray stops (exp(-10) ~ 4.5e-5).
+TAU_STOP = 10.0
+
+#: Most samples one ray takes (a guard against a runaway loop; a ray across 16384 D at step D/4).
+MAX_SAMPLES = 1 << 16
+
+#: Samples processed at once by the NumPy march (bounds memory).
+SAMPLE_CHUNK = 1 << 21
+
+
+def check_step(step):
+    """Validate ``render.march_step`` (a fraction of D, > 0); returns it as a float."""
+    if isinstance(step, bool) or not isinstance(step, (int, float)) or not math.isfinite(step) or step <= 0:
+        raise CavisError(f"render.march_step must be a finite number > 0 (a fraction of D), got {step!r}")
+    return float(step)
+
+
+def box_span(camera, volume, origins, directions):
+    """The part of each ray inside the volume's box, from the near plane on.
+
+    Returns
+    -------
+    t0, t1 : numpy.ndarray
+        (M,) ray parameters (world units along the unit direction); t1 <= t0
+        where the ray misses the box.
+    """
+    lo = volume.origin
+    hi = volume.origin + volume.spacing * (np.asarray(volume.shape) - 1)
+    t0 = camera.near / (directions @ camera.forward)
+    t1 = np.full(len(directions), np.inf)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for k in range(3):
+            dk = directions[:, k]
+            a = (lo[k] - origins[:, k]) / dk
+            b = (hi[k] - origins[:, k]) / dk
+            flat = dk == 0.0
+            inside = (origins[:, k] >= lo[k]) & (origins[:, k] <= hi[k])
+            a = np.where(flat, np.where(inside, -np.inf, np.inf), a)
+            b = np.where(flat, np.where(inside, np.inf, -np.inf), b)
+            t0 = np.maximum(t0, np.minimum(a, b))
+            t1 = np.minimum(t1, np.maximum(a, b))
+    return t0, t1
+
+
+def compose(scene, camera, scattered, tau_view, background=None):
+    """The image from the march's per-pixel sums.
+
+    Parameters
+    ----------
+    scene : cavis.scene.Scene
+    camera : cavis.render.camera.EyeCamera
+    scattered, tau_view : numpy.ndarray
+        (H, W) the scattered sum S and the view optical depth.
+    background : numpy.ndarray, optional
+        (H * W, 3) background radiance of each pixel (computed if omitted).
+
+    Returns
+    -------
+    numpy.ndarray
+        (H, W, 3) float32 linear RGB.
+    """
+    _, directions = (a.reshape(-1, 3) for a in camera.rays())
+    if background is None:
+        background = background_radiance(scene.background, directions)
+    opt = scene.optics
+    phase = scene_phase(opt, -(directions @ light_direction(scene.sun)))
+    light = (opt.albedo * phase * np.asarray(scattered, np.float64).ravel())[:, None] * sun_irradiance(scene.sun)
+    out = background * np.exp(-np.asarray(tau_view, np.float64).ravel())[:, None] + light
+    return out.reshape(camera.height, camera.width, 3).astype(np.float32)
+
+
+class NumpyMarchRenderer(Renderer):
+    """The light-volume ray marcher in NumPy (the reference of the OpenGL one).
+
+    Parameters
+    ----------
+    scene : cavis.scene.Scene
+        Reads ``optics``, ``sun``, ``camera``, ``background`` and
+        ``render.march_step``, ``render.volume_samples``.
+
+    Examples
+    --------
+    >>> from cavis.scene import default_scene
+    >>> from cavis.metaball import MetaballSet
+    >>> scene = default_scene().replace(**{"camera.width": 8, "camera.height": 6})
+    >>> NumpyMarchRenderer(scene).render(MetaballSet.empty(2.0)).shape
+    (6, 8, 3)
+    """
+
+    def __init__(self, scene):
+        self.scene = scene
+        self.step = check_step(scene.render.march_step)
+        self.camera = EyeCamera.from_scene(scene.camera)
+
+    def light_volume(self, metaballs):
+        """The frame's :class:`~cavis.render.lightvolume.LightVolume` (depends on the sun, not the camera)."""
+        return light_volume(metaballs, light_direction(self.scene.sun), self.scene.render.volume_samples)
+
+    def render(self, metaballs, volume=None):
+        """March every pixel's ray.
+
+        Parameters
+        ----------
+        metaballs : cavis.metaball.MetaballSet
+        volume : LightVolume, optional
+            The frame's volume, computed with :meth:`light_volume` when omitted.
+
+        Returns
+        -------
+        numpy.ndarray
+            (H, W, 3) float32 linear RGB, row 0 at the top.
+        """
+        volume = self.light_volume(metaballs) if volume is None else volume
+        scattered, tau_view = self.integrate(volume, float(metaballs.radius))
+        return compose(self.scene, self.camera, scattered, tau_view)
+
+    def integrate(self, volume, radius):
+        """The per-pixel sums S and tau_view, (H, W) float64 each (see the module)."""
+        cam = self.camera
+        origins, directions = (a.reshape(-1, 3) for a in cam.rays())
+        n_pix = len(origins)
+        scattered = np.zeros(n_pix)
+        tau_view = np.zeros(n_pix)
+        dt = self.step * radius
+        if not volume.occupancy.any():
+            return scattered.reshape(cam.height, cam.width), tau_view.reshape(cam.height, cam.width)
+        t0, t1 = box_span(cam, volume, origins, directions)
+        count = np.where(t1 > t0, np.minimum(np.ceil((t1 - t0) / dt), MAX_SAMPLES), 0.0).astype(np.int64)
+        rays = np.flatnonzero(count)
+        bounds = np.searchsorted(np.cumsum(count[rays]), np.arange(0, count.sum(), SAMPLE_CHUNK), side="right")
+        for a, b in zip(bounds, np.r_[bounds[1:], len(rays)]):
+            if b > a:
+                self._march(volume, origins, directions, rays[a:b], t0, count, dt, scattered, tau_view)
+        return scattered.reshape(cam.height, cam.width), tau_view.reshape(cam.height, cam.width)
+
+    def _march(self, volume, origins, directions, rays, t0, count, dt, scattered, tau_view):
+        """March the samples of ``rays``, accumulating into ``scattered`` and ``tau_view``."""
+        kappa = self.scene.optics.kappa
+        n = count[rays]
+        r = np.repeat(rays, n)
+        k = np.arange(len(r)) - np.repeat(np.cumsum(n) - n, n)
+        points = origins[r] + (t0[r] + (k + 0.5) * dt)[:, None] * directions[r]
+        live = np.flatnonzero(volume.occupied(points))
+        rho, tau_sun = volume.sample(points[live])
+        delta = np.zeros(len(r))
+        delta[live] = kappa * rho * dt
+        # optical depth from the eye before each sample, per ray (samples are in ray order)
+        cum = np.cumsum(delta)
+        first = np.cumsum(n) - n
+        before = cum - delta - np.repeat(cum[first] - delta[first], n)
+        keep = before < TAU_STOP
+        weight = np.zeros(len(r))
+        weight[live] = np.exp(-kappa * tau_sun) * -np.expm1(-delta[live])
+        weight *= np.exp(-np.minimum(before, TAU_STOP)) * keep
+        scattered += np.bincount(r, weights=weight, minlength=len(scattered))
+        tau_view += np.bincount(r, weights=delta * keep, minlength=len(tau_view))

@@ -1,0 +1,125 @@
+"""The OpenGL light-volume marcher against its NumPy reference, and "auto".
+
+The OpenGL march must equal the NumPy march to 1e-3 relative RMSE (float32
+hardware trilinear filtering against float64) on thin, thick, back-lit,
+orthographic and inside-the-cloud views; one renderer fed a history of
+different sets (and cameras, through new renderers sharing nothing) must
+give each frame what a fresh renderer gives.
+"""
+
+import numpy as np
+import pytest
+
+from cavis.gl import available_backends
+from cavis.metaball import MetaballSet
+from cavis.render import make_renderer
+from cavis.render.auto import PHASE_PEAK, THICKNESS, AutoRenderer, estimate
+from cavis.render.march import TAU_STOP, NumpyMarchRenderer
+
+from .helpers import blob_set, looking_at, paper_set, rel_rmse, scene, single
+
+pytestmark = [
+    pytest.mark.gl,
+    pytest.mark.skipif(not available_backends(), reason="no OpenGL library"),
+]
+
+
+def _vtk(sc):
+    from cavis.render.vtk_march import VTKMarchRenderer
+
+    return VTKMarchRenderer(sc)
+
+
+def _thick(**values):
+    return looking_at((7.5, 6.5, 2.5), distance=28.0, direction=(0.2, 1.0, 0.15),
+                      **{"optics.kappa": 1.5, "camera.width": 48, "camera.height": 36, **values})
+
+
+CASES = {
+    "thin": (lambda: _thick(**{"optics.kappa": 0.2}), lambda: blob_set(fraction=0.3)),
+    "thick": (lambda: _thick(), lambda: blob_set(fraction=0.5)),
+    "back-lit": (lambda: _thick(**{"sun.elevation": 12.0, "sun.azimuth": 80.0, "optics.g": 0.9}),
+                 lambda: blob_set(fraction=0.4)),
+    "orthographic": (lambda: _thick(**{"camera.projection": "orthographic", "camera.parallel_scale": 8.0}),
+                     lambda: blob_set(fraction=0.4)),
+    "low sun, coarse": (lambda: _thick(**{"sun.elevation": 3.0, "render.march_step": 0.7, "render.volume_samples": 1}),
+                        lambda: blob_set(fraction=0.4)),
+    "paper": (lambda: scene(60, 45), paper_set),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_vtk_march_equals_the_numpy_march(case):
+    make_scene, make_set = CASES[case]
+    sc, balls = make_scene(), make_set()
+    ref = NumpyMarchRenderer(sc).render(balls)
+    with _vtk(sc) as r:
+        image = r.render(balls)
+    err = rel_rmse(image, ref)
+    print(f"{case}: rel. RMSE vs NumPy {err:.2e}")
+    assert ref.max() > 0 and err <= 1e-3
+
+
+def test_camera_inside_a_thick_cloud():
+    """Finite, bounded by the single-scattering maximum, the background hidden, equal to NumPy, deterministic."""
+    cld = np.ones((12, 12, 8), dtype=bool)
+    balls = MetaballSet.from_lattice(cld, 2.0)
+    sc = scene(40, 30, **{"optics.kappa": 3.0, "camera.position": (5.5, 5.5, 3.5),
+                          "camera.focal_point": (5.5, 11.0, 3.8)})
+    numpy = NumpyMarchRenderer(sc)
+    vol = numpy.light_volume(balls)
+    S, tau = numpy.integrate(vol, balls.radius)
+    assert np.all(tau >= TAU_STOP)  # every ray ends inside: no sky shows
+    ref = numpy.render(balls, vol)
+    with _vtk(sc) as r:
+        a, b = r.render(balls), r.render(balls)
+    np.testing.assert_array_equal(a, b)
+    assert np.all(np.isfinite(a)) and a.min() >= 0.0
+    assert rel_rmse(a, ref) <= 1e-3
+    assert S.max() <= 1.0  # sum of T (1 - exp(-delta)) over one ray <= 1 - T_end
+
+
+def test_one_renderer_over_a_history_of_sets():
+    sc = _thick()
+    sets = [blob_set(fraction=0.5), blob_set(fraction=0.1, seed=4), MetaballSet.empty(2.0),
+            single(q=0.9, center=(7.0, 6.0, 2.0)), blob_set(fraction=0.5)]
+    with _vtk(sc) as r:
+        history = [r.render(b) for b in sets]
+    for b, image in zip(sets, history):
+        with _vtk(sc) as fresh:
+            np.testing.assert_array_equal(image, fresh.render(b))
+    np.testing.assert_array_equal(history[0], history[-1])
+
+
+def test_a_moving_camera_matches_fresh_renderers():
+    balls = blob_set(fraction=0.4)
+    volume = None
+    for k, angle in enumerate((0.0, 0.7, 2.0)):
+        direction = (np.sin(angle), np.cos(angle), 0.2)
+        sc = looking_at((7.5, 6.5, 2.5), distance=28.0, direction=direction,
+                        **{"optics.kappa": 1.5, "camera.width": 48, "camera.height": 36})
+        ref = NumpyMarchRenderer(sc)
+        volume = ref.light_volume(balls) if volume is None else volume  # the volume does not depend on the camera
+        with _vtk(sc) as r:
+            assert rel_rmse(r.render(balls, volume), ref.render(balls)) <= 1e-3
+
+
+def test_auto_picks_the_billboards_for_thin_clouds_and_the_march_for_thick_or_back_lit():
+    thin, thick = blob_set(fraction=0.3), blob_set(fraction=0.5)
+    paper = scene(60, 45, **{"render.renderer": "auto"})
+    assert estimate(paper, paper_set()).renderer == "vtk"
+    assert estimate(_thick(), thick).thickness > THICKNESS
+    assert estimate(_thick(), thick).renderer == "vtk-march"
+    back = _thick(**{"optics.kappa": 0.2, "sun.elevation": 12.0, "sun.azimuth": 80.0, "optics.g": 0.9})
+    assert estimate(back, thin).thickness < THICKNESS and estimate(back, thin).phase_peak > PHASE_PEAK
+    assert estimate(back, thin).renderer == "vtk-march"
+    # a history through one "auto" renderer: each frame as the named renderer draws it alone
+    sc = _thick(**{"render.renderer": "auto"})
+    faint = MetaballSet(thin.centers, thin.q * 0.2, thin.radius)  # thin: q scaled down
+    sets = [thick, faint, MetaballSet.empty(2.0), thick]
+    with AutoRenderer(sc) as auto:
+        images = [(auto.render(b), auto.last.renderer) for b in sets]
+    assert [name for _, name in images] == ["vtk-march", "vtk", "vtk", "vtk-march"]
+    for b, (image, name) in zip(sets, images):
+        with make_renderer(sc.replace(**{"render.renderer": name})) as alone:
+            np.testing.assert_array_equal(image, alone.render(b))
