@@ -103,7 +103,8 @@ def plot_pareto(path, scene_rows, title):
     e = np.maximum(np.array([r["rel_rmse"] for r in scene_rows]), 1e-6)
     front = np.array([bool(r["pareto"]) for r in scene_rows])
     fig, ax = plt.subplots(figsize=(7.5, 5.0))
-    colors = {"numpy": "tab:blue", "vtk": "tab:orange", "add_volume": "tab:green"}
+    colors = {"numpy": "tab:blue", "vtk": "tab:orange", "numpy-march": "tab:purple", "vtk-march": "tab:red",
+              "auto": "black", "add_volume": "tab:green"}
     for rend, c in colors.items():
         m = np.array([r["renderer"] == rend for r in scene_rows])
         if m.any():
@@ -176,6 +177,49 @@ def plot_scaling(path, fractions, frac_ms, sizes, size_ms, title):
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
     fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_sweep(path, kappas, errors, thickness, threshold, title):
+    """Relative RMSE against kappa, one line per configuration, the "auto" threshold marked.
+
+    Parameters
+    ----------
+    kappas : sequence of float
+    errors : dict
+        Configuration label -> relative RMSE per kappa.
+    thickness : sequence of float
+        The metaball optical thickness ("auto"'s estimate) per kappa (top axis).
+    threshold : float
+        "auto"'s thickness threshold.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    for label, e in errors.items():
+        ax.plot(kappas, np.maximum(e, 1e-6), "o-", label=label, color="black" if label == "auto" else None,
+                lw=2.5 if label == "auto" else 1.2)
+    k_at = float(np.interp(threshold, thickness, kappas))  # thickness grows linearly with kappa
+    ax.axvline(k_at, color="grey", ls=":", lw=1)
+    ax.annotate(f"auto: thickness {threshold:g}", (k_at, 0.02), fontsize=7, rotation=90, xytext=(3, 0),
+                textcoords="offset points", color="grey")
+    ax.axhline(0.10, color="tab:red", ls="--", lw=0.8)
+    ax.axhline(0.05, color="tab:red", ls=":", lw=0.8)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("kappa (per unit length)")
+    ax.set_ylabel("relative RMSE of linear radiance vs ground truth")
+    top = ax.secondary_xaxis("top", functions=(lambda k: k * thickness[-1] / kappas[-1],
+                                               lambda t: t * kappas[-1] / thickness[-1]))
+    top.set_xlabel("metaball optical thickness kappa D q_bar", fontsize=8)
+    ax.set_title(title, fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -43,13 +43,18 @@ from ..scene import Render, default_scene
 from . import _report
 from .machine import describe
 
-SCENES = ("paper", "large", "low-sun", "back-lit", "dense")
-RENDERERS = ("numpy", "vtk", "add_volume")
+SCENES = ("paper", "large", "low-sun", "back-lit", "dense", "solid", "solid-back-lit")
+#: the solid cloud: lattice, ellipsoid center and semi-axes (cells), fraction of its cells cloudy
+SOLID_LATTICE = (64, 64, 24)
+SOLID_ELLIPSOID = ((31.5, 31.5, 11.5), (24.0, 18.0, 10.0))
+SOLID_FILL = 0.7
+RENDERERS = ("numpy", "vtk", "numpy-march", "vtk-march", "auto", "add_volume")
+MARCHERS = ("numpy-march", "vtk-march")
 FULL_SIZE = {"paper": (400, 300), "large": (1280, 720)}
 QUICK_SIZE = {"paper": (200, 150), "large": (320, 180)}
 OTHER_FULL, OTHER_QUICK = (400, 300), (160, 120)
 #: ground-truth march step as a fraction of D per scene (else DEFAULT_STEP; see --check-step)
-GT_STEP = {"large": 0.5, "dense": 0.125}
+GT_STEP = {"large": 0.5, "dense": 0.0625, "solid": 0.125, "solid-back-lit": 0.125}
 DEFAULT_STEP = 0.25
 FAITHFUL = "vtk paper-after/32/64/uint8"
 """The paper-faithful configuration: paper sun pass read after, 32 levels, 8-bit buffer."""
@@ -71,6 +76,12 @@ def bench_scene(name, quick=False):
         sc = base.replace(**{"sun.elevation": 15.0, "sun.azimuth": 90.0, "optics.g": 0.9})
     elif name == "dense":
         sc = base.replace(**{"optics.kappa": 20.0 / base.lattice.spacing})
+    elif name in ("solid", "solid-back-lit"):
+        (cx, cy, cz), _ = SOLID_ELLIPSOID
+        sc = base.replace(**{"lattice.shape": SOLID_LATTICE, "optics.kappa": 1.5, "metaball.radius": 2.0,
+                             "camera.position": (cx, cy - 56.0, cz - 4.0), "camera.focal_point": (cx, cy, cz)})
+        if name == "solid-back-lit":
+            sc = sc.replace(**{"sun.elevation": 15.0, "sun.azimuth": 90.0, "optics.g": 0.9})
     else:
         raise CavisError(f"bench render: unknown scene {name!r} (known: {', '.join(SCENES)})")
     w, h = (QUICK_SIZE if quick else FULL_SIZE).get(name, OTHER_QUICK if quick else OTHER_FULL)
@@ -79,19 +90,30 @@ def bench_scene(name, quick=False):
 
 @dataclasses.dataclass(frozen=True)
 class Config:
-    """One renderer configuration: renderer, sun pass, levels, texture size, framebuffer."""
+    """One renderer configuration.
+
+    Billboards: sun pass, levels, texture size, framebuffer; marchers: the
+    step (fraction of D) and the light volume's samples per cell; ``"auto"``
+    and ``add_volume`` take none.
+    """
 
     renderer: str
     sun: str = "exact"  # "paper-after", "paper-before", "slabs-K", "exact" or "exact-self" (self_shadow on)
     levels: int | None = None
     texture: int = 64
     framebuffer: str = "float32"
+    step: float = Render.march_step
+    samples: int = Render.volume_samples
 
     @property
     def label(self):
-        """Short name, e.g. ``vtk paper-after/32/64/uint8`` (``-`` for no quantization)."""
+        """Short name, e.g. ``vtk paper-after/32/64/uint8`` (``-`` for no quantization), ``vtk-march 0.25/2``."""
         if self.renderer == "add_volume":
             return "pyvista add_volume"
+        if self.renderer == "auto":
+            return "auto"
+        if self.renderer in MARCHERS:
+            return f"{self.renderer} {self.step:g}/{self.samples}"
         lev = "-" if self.levels is None else str(self.levels)
         return f"{self.renderer} {self.sun}/{lev}/{self.texture}/{self.framebuffer}"
 
@@ -99,7 +121,8 @@ class Config:
         """``scene`` with this configuration's render options."""
         kind, _, arg = self.sun.partition("-")
         values = {"render.renderer": self.renderer, "render.sun_pass": kind, "render.levels": self.levels,
-                  "render.texture_size": self.texture, "render.framebuffer": self.framebuffer}
+                  "render.texture_size": self.texture, "render.framebuffer": self.framebuffer,
+                  "render.march_step": self.step, "render.volume_samples": self.samples}
         if kind == "paper":
             values["render.sun_read"] = arg
         elif kind == "slabs":
@@ -123,19 +146,33 @@ def configurations(quick=False):
     out += [Config("vtk", framebuffer="uint8"), Config("vtk", sun="paper-after", levels=32, framebuffer="uint8")]
     if not quick:
         out.append(Config("vtk", sun="slabs-8", levels=32, framebuffer="uint8"))
-    out.append(Config("add_volume"))
+        out.append(Config("numpy-march"))
+    marches = ((0.5, 2), (0.25, 2), (0.25, 4)) if quick else ((0.5, 1), (0.5, 2), (0.25, 2), (0.25, 4), (0.125, 4))
+    out += [Config("vtk-march", step=a, samples=b) for a, b in marches]
+    out += [Config("auto"), Config("add_volume")]
     return out
 
 
 def scene_state(scene):
-    """The metaballs of ``scene`` after its warm-up steps."""
+    """The metaballs of ``scene``: the solid cloud on the solid lattice, else the state after the warm-up steps."""
     from ..automaton.bitplane import unpack
     from ..metaball import MetaballSet
     from ..pipeline import simulate_cld
 
     lat = scene.lattice
-    cld = unpack(simulate_cld(scene, scene.animation.warmup_steps)[-1], lat.shape[0])
+    if tuple(lat.shape) == SOLID_LATTICE:
+        cld = solid_cloud(lat.shape, seed=scene.seeding.seed)
+    else:
+        cld = unpack(simulate_cld(scene, scene.animation.warmup_steps)[-1], lat.shape[0])
     return MetaballSet.from_lattice(cld, scene.metaball.radius, lat.spacing, lat.origin)
+
+
+def solid_cloud(shape, seed=0):
+    """The solid cloud: the cells of :data:`SOLID_ELLIPSOID`, each cloudy with probability :data:`SOLID_FILL`."""
+    center, axes = (np.asarray(v) for v in SOLID_ELLIPSOID)
+    grid = np.indices(shape).transpose(1, 2, 3, 0)
+    inside = np.sum(((grid - center) / axes) ** 2, axis=-1) <= 1.0
+    return inside & (np.random.default_rng(seed).random(shape) < SOLID_FILL)
 
 
 def ground_truth(scene, metaballs, step_fraction, cache_dir):
@@ -176,12 +213,12 @@ def make(config, scene):
         return peer, peer.render
     from ..render import make_renderer
 
-    if config.renderer == "vtk":
+    if config.renderer.startswith("vtk") or config.renderer == "auto":
         from ..gl import require_gl
 
         require_gl()
     renderer = make_renderer(config.apply(scene))
-    return renderer, lambda balls: renderer.render(balls, renderer.sun_light(balls))
+    return renderer, renderer.render
 
 
 def time_config(config, scene, metaballs, frames):
@@ -224,6 +261,8 @@ def add_arguments(parser):
     parser.add_argument("--frames", type=int, default=None, help="timed frames per configuration (default 5, quick 3)")
     parser.add_argument("--check-step", action="store_true",
                         help="also compare each ground truth with one of half the step (quick size)")
+    parser.add_argument("--kappa-sweep", action="store_true",
+                        help="also measure the error against kappa of the solid scene (quick size)")
     parser.add_argument("--no-scaling", action="store_true",
                         help="skip frame time against cloud fraction and image size")
     parser.add_argument("--renderers", nargs="+", choices=RENDERERS, default=list(RENDERERS),
@@ -261,6 +300,11 @@ def run_scene(name, args, out, log):
 
             floor = uint8_floor(NumpyBillboardRenderer(Config("numpy").apply(scene)), balls)
             note = f"{100 * floor['fraction']:.0f} % of cloud pixels below the 1/255 floor"
+        if config.renderer == "auto":
+            from ..render.auto import estimate
+
+            est = estimate(scene, balls)
+            note = f"drew with {est.renderer}: thickness {est.thickness:.2f}, phase peak {est.phase_peak:.1f}"
         rows.append({"scene": name, "config": config.label, "renderer": config.renderer,
                      "time_ms": 1e3 * sec, "rel_rmse": rmse, "psnr": psnr, "ssim": ssim,
                      "note": note})
@@ -286,28 +330,71 @@ def knee(rows):
 
 
 #: the configuration a scene gets when its [render] table says nothing
-DEFAULT = Config("vtk").label
+DEFAULT = Config("auto").label
+#: the default before "auto" (the billboards with the exact sun pass): the time reference of thin scenes
+BILLBOARDS = Config("vtk").label
+#: scenes where the default was within 0.05 before "auto" and must stay so
+ACCURATE_BEFORE = ("paper", "low-sun", "large")
+#: optically thick scenes, whose frames may take at most THICK_MS at 400x300
+THICK = ("dense", "solid", "solid-back-lit")
+THICK_MS = 1000.0
 
 
-def goals(rows, default_label):
+def goals(rows, name):
     """Lines stating how the default configuration meets its time and error goals on one scene."""
     by = {r["config"]: r for r in rows}
-    d = by.get(default_label)
+    d = by.get(DEFAULT)
     if d is None:
         return []
-    fastest = min(rows, key=lambda r: r["time_ms"])
-    lines = [f"default `{default_label}`: {d['time_ms']:.1f} ms = {d['time_ms'] / fastest['time_ms']:.2f}x the fastest "
-             f"(`{fastest['config']}`, {fastest['time_ms']:.1f} ms; goal <= 2x)"]
-    if FAITHFUL in by:
-        f = by[FAITHFUL]
-        lines.append(f"relative RMSE {d['rel_rmse']:.4f} = {d['rel_rmse'] / f['rel_rmse']:.2f}x the paper-faithful "
-                     f"`{FAITHFUL}` ({f['rel_rmse']:.4f}; goal <= 0.5x)")
+    cap = 0.05 if name in ACCURATE_BEFORE else 0.10
+    lines = [f"default `{DEFAULT}` ({d['note']}): {d['time_ms']:.1f} ms, relative RMSE {d['rel_rmse']:.4f} "
+             f"(goal <= {cap:g}: {'met' if d['rel_rmse'] <= cap else 'missed'})"]
+    b = by.get(BILLBOARDS)
+    if b is not None and name in ("paper", "large"):
+        ratio = d["time_ms"] / b["time_ms"]
+        lines.append(f"time {ratio:.2f}x the billboards' `{BILLBOARDS}` ({b['time_ms']:.1f} ms, relative RMSE "
+                     f"{b['rel_rmse']:.4f}; goal <= 1.10)")
+    if name in THICK:
+        lines.append(f"time goal <= {THICK_MS:g} ms at 400x300: {'met' if d['time_ms'] <= THICK_MS else 'missed'}")
     vol = by.get("pyvista add_volume")
     if vol is not None:
-        lines.append(f"against add_volume ({vol['time_ms']:.1f} ms, rel. RMSE {vol['rel_rmse']:.4f}): time "
-                     f"{d['time_ms'] / vol['time_ms']:.2f}x (goal <= 1), RMSE {d['rel_rmse'] / vol['rel_rmse']:.2f}x "
-                     "(goal <= 0.25)")
+        lines.append(f"add_volume: {vol['time_ms']:.1f} ms, relative RMSE {vol['rel_rmse']:.4f}")
     return lines
+
+
+#: kappas (per unit length) of the sweep of the solid scene
+SWEEP_KAPPAS = (0.01, 0.03, 0.1, 0.3, 0.6, 1.0, 1.5, 3.0, 10.0, 20.0)
+#: configurations of the sweep
+SWEEP = (Config("vtk"), Config("vtk", sun="paper-after", levels=32, framebuffer="uint8"), Config("vtk-march"),
+         Config("auto"), Config("add_volume"))
+
+
+def sweep_step(kappa):
+    """Ground-truth step (fraction of D) of the sweep: D / 8, finer where a step would be optically thick."""
+    return min(0.125, 0.125 * 1.5 / kappa)
+
+
+def kappa_sweep(args, out, log):
+    """Error against kappa of the solid scene (quick size) for :data:`SWEEP`; returns the plot's data."""
+    from ..render.auto import thickness
+
+    base = bench_scene("solid", quick=True)
+    balls = scene_state(base)
+    log(f"\n## kappa sweep: solid, {base.camera.width}x{base.camera.height}, {len(balls)} metaballs")
+    configs = [c for c in SWEEP if c.renderer in args.renderers or c.renderer == "auto"]
+    errors = {c.label: [] for c in configs}
+    thick = []
+    for kappa in SWEEP_KAPPAS:
+        sc = base.replace(**{"optics.kappa": kappa})
+        reference, _ = ground_truth(sc, balls, sweep_step(kappa), out / "cache")
+        thick.append(thickness(balls, kappa))
+        parts = []
+        for c in configs:
+            _, image = time_config(c, sc, balls, 1)
+            errors[c.label].append(_report.rel_rmse(image, reference))
+            parts.append(f"{c.label} {errors[c.label][-1]:.4f}")
+        log(f"  kappa {kappa:6g} (thickness {thick[-1]:7.3f}): " + ", ".join(parts))
+    return list(SWEEP_KAPPAS), errors, thick
 
 
 def scaling(args, log):
@@ -361,13 +448,19 @@ def run(args):
     for name in names:
         scene, rows, images, reference = run_scene(name, args, out, log)
         all_rows += rows
-        summary.append((name, knee(rows)["config"], goals(rows, DEFAULT)))
+        summary.append((name, knee(rows)["config"], goals(rows, name)))
         _report.plot_pareto(out / f"pareto_{name}.png", rows,
                             f"{name}: {scene.camera.width}x{scene.camera.height}, time against error")
         shown = [r["config"] for r in rows if r["pareto"]][:5]
         shown += [c for c in (FAITHFUL, "pyvista add_volume") if c not in shown]
         _report.plot_images(out / f"images_{name}.png", reference, {k: images[k] for k in shown},
                             scene.render.exposure, f"{name}: ground truth, Pareto configurations, paper-faithful, add_volume")
+    if args.kappa_sweep:
+        from ..render.auto import THICKNESS
+
+        kappas, errors, thick = kappa_sweep(args, out, log)
+        _report.plot_sweep(out / "kappa_sweep.png", kappas, errors, thick, THICKNESS,
+                           "solid scene: error against kappa (single scattering ground truth)")
     if not args.no_scaling:
         data = scaling(args, log)
         _report.plot_scaling(out / "scaling.png", *data, "model only what a scene needs (paper lattice)")
