@@ -291,8 +291,9 @@ class Render:
         Step of the ray marchers (``"march"``, ``"vtk-march"``) as a
         fraction of D.
     volume_samples : int
-        Points per lattice cell along each axis of the marchers' light
-        volume (:mod:`cavis.render.lightvolume`).
+        Grid points per metaball radius D, at least, of the marchers' light
+        volume (:mod:`cavis.render.lightvolume`): 4 gives 2 per cell for
+        D = 2 cells.
     """
 
     renderer: str = "auto"
@@ -306,7 +307,7 @@ class Render:
     framebuffer: str = "float32"
     exposure: float = 1.0
     march_step: float = 0.25
-    volume_samples: int = 2
+    volume_samples: int = 4
 
 
 @dataclass(frozen=True)

@@ -182,18 +182,20 @@ def plot_scaling(path, fractions, frac_ms, sizes, size_ms, title):
     plt.close(fig)
 
 
-def plot_sweep(path, kappas, errors, thickness, threshold, title):
-    """Relative RMSE against kappa, one line per configuration, the "auto" threshold marked.
+def plot_sweep(path, x, errors, xlabel, threshold, title, labels=None):
+    """Relative RMSE against one scene parameter, one line per configuration, "auto"'s threshold marked.
 
     Parameters
     ----------
-    kappas : sequence of float
+    x : sequence of float
+        Where each point sits (log axis): the parameter, or "auto"'s estimate.
     errors : dict
-        Configuration label -> relative RMSE per kappa.
-    thickness : sequence of float
-        The metaball optical thickness ("auto"'s estimate) per kappa (top axis).
+        Configuration label -> relative RMSE per point.
+    xlabel : str
     threshold : float
-        "auto"'s thickness threshold.
+        "auto"'s threshold on the x axis.
+    labels : sequence of str, optional
+        A note at each x (e.g. the parameter when x is the estimate).
     """
     import matplotlib
 
@@ -202,21 +204,21 @@ def plot_sweep(path, kappas, errors, thickness, threshold, title):
 
     fig, ax = plt.subplots(figsize=(7.5, 4.8))
     for label, e in errors.items():
-        ax.plot(kappas, np.maximum(e, 1e-6), "o-", label=label, color="black" if label == "auto" else None,
-                lw=2.5 if label == "auto" else 1.2)
-    k_at = float(np.interp(threshold, thickness, kappas))  # thickness grows linearly with kappa
-    ax.axvline(k_at, color="grey", ls=":", lw=1)
-    ax.annotate(f"auto: thickness {threshold:g}", (k_at, 0.02), fontsize=7, rotation=90, xytext=(3, 0),
+        auto = label == "auto"
+        ax.plot(x, np.maximum(e, 1e-6), "o-", label=label, color="black" if auto else None, lw=2.5 if auto else 1.2,
+                zorder=3 if auto else 2)
+    ax.axvline(threshold, color="grey", ls=":", lw=1)
+    ax.annotate(f"auto's threshold {threshold:g}", (threshold, 0.5), fontsize=7, rotation=90, xytext=(3, 0),
                 textcoords="offset points", color="grey")
     ax.axhline(0.10, color="tab:red", ls="--", lw=0.8)
     ax.axhline(0.05, color="tab:red", ls=":", lw=0.8)
+    if labels is not None:
+        for xi, text in zip(x, labels):
+            ax.annotate(text, (xi, 1e-3), fontsize=6, rotation=90, ha="center")
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_xlabel("kappa (per unit length)")
+    ax.set_xlabel(xlabel)
     ax.set_ylabel("relative RMSE of linear radiance vs ground truth")
-    top = ax.secondary_xaxis("top", functions=(lambda k: k * thickness[-1] / kappas[-1],
-                                               lambda t: t * kappas[-1] / thickness[-1]))
-    top.set_xlabel("metaball optical thickness kappa D q_bar", fontsize=8)
     ax.set_title(title, fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)

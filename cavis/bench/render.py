@@ -147,7 +147,7 @@ def configurations(quick=False):
     if not quick:
         out.append(Config("vtk", sun="slabs-8", levels=32, framebuffer="uint8"))
         out.append(Config("numpy-march"))
-    marches = ((0.5, 2), (0.25, 2), (0.25, 4)) if quick else ((0.5, 1), (0.5, 2), (0.25, 2), (0.25, 4), (0.125, 4))
+    marches = ((0.5, 4), (0.25, 4), (0.25, 8)) if quick else ((0.5, 2), (0.5, 4), (0.25, 4), (0.25, 8), (0.125, 8))
     out += [Config("vtk-march", step=a, samples=b) for a, b in marches]
     out += [Config("auto"), Config("add_volume")]
     return out
@@ -255,14 +255,14 @@ def fraction_state(scene, fraction, seed=0):
 def add_arguments(parser):
     """Options of ``cavis bench render``."""
     parser.add_argument("--out", required=True, metavar="DIR", help="folder for the report and the cache")
-    parser.add_argument("--scenes", nargs="+", choices=SCENES, default=None,
-                        help="scenes to run (default: all; --quick: all but large)")
+    parser.add_argument("--scenes", nargs="*", choices=SCENES, default=None,
+                        help="scenes to run (default: all; --quick: all but large; none with no names)")
     parser.add_argument("--quick", action="store_true", help="small images, fewer configurations and frames")
     parser.add_argument("--frames", type=int, default=None, help="timed frames per configuration (default 5, quick 3)")
     parser.add_argument("--check-step", action="store_true",
                         help="also compare each ground truth with one of half the step (quick size)")
-    parser.add_argument("--kappa-sweep", action="store_true",
-                        help="also measure the error against kappa of the solid scene (quick size)")
+    parser.add_argument("--sweeps", nargs="*", choices=tuple(SWEEPS), default=[],
+                        help="also measure the error against kappa (solid scene) and g (back-lit), quick size")
     parser.add_argument("--no-scaling", action="store_true",
                         help="skip frame time against cloud fraction and image size")
     parser.add_argument("--renderers", nargs="+", choices=RENDERERS, default=list(RENDERERS),
@@ -362,39 +362,73 @@ def goals(rows, name):
     return lines
 
 
-#: kappas (per unit length) of the sweep of the solid scene
-SWEEP_KAPPAS = (0.01, 0.03, 0.1, 0.3, 0.6, 1.0, 1.5, 3.0, 10.0, 20.0)
-#: configurations of the sweep
-SWEEP = (Config("vtk"), Config("vtk", sun="paper-after", levels=32, framebuffer="uint8"), Config("vtk-march"),
-         Config("auto"), Config("add_volume"))
+@dataclasses.dataclass(frozen=True)
+class Sweep:
+    """One parameter of a scene varied, every :data:`SWEEP_CONFIGS` measured at each value (quick size)."""
+
+    scene: str
+    key: str
+    values: tuple
+    estimate: str  # the field of cavis.render.auto.Estimate it moves
 
 
-def sweep_step(kappa):
-    """Ground-truth step (fraction of D) of the sweep: D / 8, finer where a step would be optically thick."""
-    return min(0.125, 0.125 * 1.5 / kappa)
+SWEEPS = {
+    "kappa": Sweep("solid", "optics.kappa", (0.01, 0.03, 0.1, 0.3, 0.6, 1.0, 1.5, 3.0, 10.0, 20.0), "thickness"),
+    "g": Sweep("back-lit", "optics.g", (0.0, 0.3, 0.5, 0.7, 0.8, 0.85, 0.9, 0.95), "phase_peak"),
+}
+#: configurations of the sweeps
+SWEEP_CONFIGS = (Config("vtk"), Config("vtk", sun="paper-after", levels=32, framebuffer="uint8"),
+                 Config("vtk-march"), Config("auto"), Config("add_volume"))
 
 
-def kappa_sweep(args, out, log):
-    """Error against kappa of the solid scene (quick size) for :data:`SWEEP`; returns the plot's data."""
-    from ..render.auto import thickness
+def sweep_step(scene_name, kappa):
+    """Ground-truth step (fraction of D) of a sweep: the scene's, finer where a step would be optically thick."""
+    frac = GT_STEP.get(scene_name, DEFAULT_STEP)
+    return min(frac, frac * 1.5 / kappa)
 
-    base = bench_scene("solid", quick=True)
+
+def run_sweep(name, args, out, log):
+    """Error of every sweep configuration at each value of :data:`SWEEPS` ``[name]``; returns the rows."""
+    from ..render.auto import estimate
+
+    sw = SWEEPS[name]
+    base = bench_scene(sw.scene, quick=True)
     balls = scene_state(base)
-    log(f"\n## kappa sweep: solid, {base.camera.width}x{base.camera.height}, {len(balls)} metaballs")
-    configs = [c for c in SWEEP if c.renderer in args.renderers or c.renderer == "auto"]
-    errors = {c.label: [] for c in configs}
-    thick = []
-    for kappa in SWEEP_KAPPAS:
-        sc = base.replace(**{"optics.kappa": kappa})
-        reference, _ = ground_truth(sc, balls, sweep_step(kappa), out / "cache")
-        thick.append(thickness(balls, kappa))
-        parts = []
+    log(f"\n## {name} sweep: {sw.scene}, {sw.key} varied, {base.camera.width}x{base.camera.height}, "
+        f"{len(balls)} metaballs")
+    configs = [c for c in SWEEP_CONFIGS if c.renderer in args.renderers]
+    rows = []
+    for value in sw.values:
+        sc = base.replace(**{sw.key: value})
+        reference, _ = ground_truth(sc, balls, sweep_step(sw.scene, sc.optics.kappa), out / "cache")
+        est = estimate(sc, balls)
+        row = {"value": value, "thickness": est.thickness, "phase_peak": est.phase_peak, "auto": est.renderer}
         for c in configs:
             _, image = time_config(c, sc, balls, 1)
-            errors[c.label].append(_report.rel_rmse(image, reference))
-            parts.append(f"{c.label} {errors[c.label][-1]:.4f}")
-        log(f"  kappa {kappa:6g} (thickness {thick[-1]:7.3f}): " + ", ".join(parts))
-    return list(SWEEP_KAPPAS), errors, thick
+            row[c.label] = _report.rel_rmse(image, reference)
+        rows.append(row)
+        log(f"  {sw.key} {value:6g} (thickness {est.thickness:6.3f}, phase peak {est.phase_peak:7.1f}, auto: "
+            f"{est.renderer}): " + ", ".join(f"{c.label} {row[c.label]:.4f}" for c in configs))
+    return configs, rows
+
+
+def plot_sweep(name, configs, rows, out):
+    """The plot of one sweep: error against kappa (kappa sweep) or against the phase peak (g sweep)."""
+    from ..render import auto
+
+    sw = SWEEPS[name]
+    errors = {c.label: [r[c.label] for r in rows] for c in configs}
+    if name == "kappa":
+        x = [r["value"] for r in rows]
+        # the thickness grows linearly with kappa: the threshold in kappa
+        threshold = auto.THICKNESS * x[-1] / rows[-1]["thickness"]
+        xlabel, labels = f"kappa (per unit length); auto marches above thickness {auto.THICKNESS:g}", None
+    else:
+        x = [r["phase_peak"] for r in rows]
+        threshold, xlabel = auto.PHASE_PEAK, "phase peak over the image (4 pi p, relative to isotropic)"
+        labels = [f"g {r['value']:g}" for r in rows]
+    _report.plot_sweep(out / f"sweep_{name}.png", x, errors, xlabel, threshold,
+                       f"{sw.scene}: error against {sw.key} (single-scattering ground truth)", labels)
 
 
 def scaling(args, log):
@@ -433,7 +467,8 @@ def run(args):
         raise CavisError(f"--frames must be >= 1, got {args.frames}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    names = args.scenes or ([s for s in SCENES if s != "large"] if args.quick else list(SCENES))
+    names = args.scenes if args.scenes is not None else (
+        [s for s in SCENES if s != "large"] if args.quick else list(SCENES))
     lines = []
 
     def log(text):
@@ -455,12 +490,9 @@ def run(args):
         shown += [c for c in (FAITHFUL, "pyvista add_volume") if c not in shown]
         _report.plot_images(out / f"images_{name}.png", reference, {k: images[k] for k in shown},
                             scene.render.exposure, f"{name}: ground truth, Pareto configurations, paper-faithful, add_volume")
-    if args.kappa_sweep:
-        from ..render.auto import THICKNESS
-
-        kappas, errors, thick = kappa_sweep(args, out, log)
-        _report.plot_sweep(out / "kappa_sweep.png", kappas, errors, thick, THICKNESS,
-                           "solid scene: error against kappa (single scattering ground truth)")
+    for name in args.sweeps:
+        configs, rows = run_sweep(name, args, out, log)
+        plot_sweep(name, configs, rows, out)
     if not args.no_scaling:
         data = scaling(args, log)
         _report.plot_scaling(out / "scaling.png", *data, "model only what a scene needs (paper lattice)")

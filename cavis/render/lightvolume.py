@@ -44,8 +44,6 @@ from .sunpass import SunColumns, stencil_sum, sun_stencil
 #: Voxels per brick side of the occupancy grid.
 BRICK = 8
 
-#: Grid samples per metaball radius D for sets not on a lattice.
-SAMPLES_PER_RADIUS = 4
 
 
 @dataclasses.dataclass(frozen=True)
@@ -138,7 +136,12 @@ def occupancy(density):
     return core.reshape(bricks[0], BRICK, bricks[1], BRICK, bricks[2], BRICK).any(axis=(1, 3, 5))
 
 
-def light_volume(metaballs, direction, samples_per_cell=2):
+def samples_per_cell(samples_per_radius, radius, spacing):
+    """Grid points per lattice cell giving at least ``samples_per_radius`` per D: ``ceil(n h / D)``, >= 1."""
+    return max(1, math.ceil(samples_per_radius * spacing / radius - 1e-9))
+
+
+def light_volume(metaballs, direction, samples_per_radius=4):
     """The :class:`LightVolume` of ``metaballs`` lit along ``direction``.
 
     Parameters
@@ -146,10 +149,11 @@ def light_volume(metaballs, direction, samples_per_cell=2):
     metaballs : cavis.metaball.MetaballSet
     direction : array_like
         The sunlight's direction of travel (need not be unit).
-    samples_per_cell : int
-        Grid points per lattice cell along each axis, for sets on a lattice
-        (the grid spacing is ``lattice.spacing / samples_per_cell``). Sets
-        not on a lattice get :data:`SAMPLES_PER_RADIUS` points per D.
+    samples_per_radius : int
+        Grid points per metaball radius D, at least. For a set on a lattice
+        the grid has :func:`samples_per_cell` points per cell (its lattice
+        points are grid points; 2 per cell for D = 2 cells and the default
+        4); otherwise its spacing is ``D / samples_per_radius``.
 
     Returns
     -------
@@ -158,16 +162,18 @@ def light_volume(metaballs, direction, samples_per_cell=2):
     d = np.asarray(direction, dtype=np.float64)
     d = d / np.linalg.norm(d)
     radius = float(metaballs.radius)
-    if isinstance(samples_per_cell, bool) or not isinstance(samples_per_cell, (int, np.integer)) or samples_per_cell < 1:
-        raise CavisError(f"render.volume_samples must be an integer >= 1, got {samples_per_cell!r}")
+    n = samples_per_radius
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise CavisError(f"render.volume_samples must be an integer >= 1, got {n!r}")
     if len(metaballs) == 0:
         zero = np.zeros((2, 2, 2), np.float32)
         return LightVolume(zero, zero, np.zeros(3), radius, np.zeros((1, 1, 1), bool))
     if metaballs.lattice is not None:
-        density, origin, spacing = metaballs.density_grid(int(samples_per_cell))
-        tau = _lattice_sun_depth(metaballs, d, int(samples_per_cell), density.shape)
+        s = samples_per_cell(int(n), radius, metaballs.lattice.spacing)
+        density, origin, spacing = metaballs.density_grid(s)
+        tau = _lattice_sun_depth(metaballs, d, s, density.shape)
     else:
-        density, tau, origin, spacing = _free_volume(metaballs, d)
+        density, tau, origin, spacing = _free_volume(metaballs, d, radius / int(n))
     density = density.astype(np.float32)
     return LightVolume(density, tau.astype(np.float32), np.asarray(origin, dtype=np.float64), float(spacing),
                        occupancy(density))
@@ -192,10 +198,9 @@ def _lattice_sun_depth(metaballs, d, s, shape):
     return tau
 
 
-def _free_volume(metaballs, d):
-    """Density and sun depth of a set not on a lattice, on a grid of D / SAMPLES_PER_RADIUS."""
+def _free_volume(metaballs, d, spacing):
+    """Density and sun depth of a set not on a lattice, on a grid of the given spacing."""
     radius = float(metaballs.radius)
-    spacing = radius / SAMPLES_PER_RADIUS
     lo, hi = metaballs.bounds()  # of the spheres
     lo = np.asarray(lo) - spacing
     counts = np.ceil((np.asarray(hi) + spacing - lo) / spacing).astype(np.int64) + 1

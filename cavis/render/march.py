@@ -18,9 +18,11 @@ reference of):
   :mod:`cavis.render.groundtruth`, with the sun's transmittance read from
   the volume instead of summed over partial chords);
 - a ray stops once its optical depth from the eye reaches :data:`TAU_STOP`
-  (what lies behind adds at most ``exp(-TAU_STOP)`` of the light there), and
-  samples in bricks the volume's occupancy marks empty are skipped (they add
-  exactly nothing). In a thick cloud rays thus end after a few samples.
+  and is then opaque (``tau_view = inf``): the background and the light
+  scattered behind, at most ``exp(-TAU_STOP)`` of what is there, are
+  dropped. Samples in bricks the volume's occupancy marks empty are skipped
+  (they add exactly nothing). In a thick cloud rays thus end after a few
+  samples.
 
 Per pixel the march gives the scattered sum ``S = sum T (1 - exp(-delta))
 T_sun`` and the optical depth ``tau_view``; the image is
@@ -175,6 +177,7 @@ class NumpyMarchRenderer(Renderer):
         for a, b in zip(bounds, np.r_[bounds[1:], len(rays)]):
             if b > a:
                 self._march(volume, origins, directions, rays[a:b], t0, count, dt, scattered, tau_view)
+        tau_view[tau_view >= TAU_STOP] = np.inf  # stopped: opaque
         return scattered.reshape(cam.height, cam.width), tau_view.reshape(cam.height, cam.width)
 
     def _march(self, volume, origins, directions, rays, t0, count, dt, scattered, tau_view):

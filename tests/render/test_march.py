@@ -37,13 +37,13 @@ def thick_scene(width=40, height=30, **values):
     return looking_at((7.5, 6.5, 2.5), distance=28.0, direction=(0.2, 1.0, 0.15), **base)
 
 
-@pytest.mark.parametrize("samples", [1, 2, 3])
+@pytest.mark.parametrize("samples,per_cell", [(1, 1), (2, 1), (4, 2), (5, 3)])
 @pytest.mark.parametrize("sun", SUNS)
-def test_light_volume_is_exact_at_its_grid_points(samples, sun):
-    balls = blob_set(shape=(9, 8, 5), fraction=0.4)
+def test_light_volume_is_exact_at_its_grid_points(samples, per_cell, sun):
+    balls = blob_set(shape=(9, 8, 5), fraction=0.4)  # D = 2 cells
     d = light_direction(thick_scene().replace(**{"sun.elevation": sun[0], "sun.azimuth": sun[1]}).sun)
     vol = light_volume(balls, d, samples)
-    assert vol.spacing == pytest.approx(1.0 / samples)
+    assert vol.spacing == pytest.approx(1.0 / per_cell)
     idx = np.random.default_rng(0).integers(0, np.asarray(vol.shape), size=(400, 3))
     points = vol.origin + vol.spacing * idx
     np.testing.assert_allclose(vol.sun_depth[tuple(idx.T)], optical_depth_to_sun(points, balls, d), rtol=1e-5, atol=1e-5)
@@ -101,12 +101,14 @@ def loop_march(scene, balls):
             delta = kappa * rho[k] * dt
             S[r] += np.exp(-tau[r]) * -np.expm1(-delta) * np.exp(-kappa * sun[k])
             tau[r] += delta
+        if tau[r] >= TAU_STOP:
+            tau[r] = np.inf
     return S.reshape(cam.height, cam.width), tau.reshape(cam.height, cam.width)
 
 
 @pytest.mark.parametrize("values", [
     {},
-    {"render.march_step": 0.6, "render.volume_samples": 1, "sun.elevation": 8.0},
+    {"render.march_step": 0.6, "render.volume_samples": 2, "sun.elevation": 8.0},
     {"camera.projection": "orthographic", "camera.parallel_scale": 9.0},
     {"optics.kappa": 40.0},  # rays end after a sample or two
 ])
@@ -123,18 +125,19 @@ def test_numpy_march_equals_an_independent_per_ray_loop(values):
 def test_march_resolves_a_thick_cloud_the_billboards_do_not():
     """kappa 1.5 per cell, seen from close by: the march's error is its grid's, and falls with the grid spacing.
 
-    Measured: billboards 0.235; march 0.050 with 2 samples per cell (the
-    default), 0.012 with 4; the march step hardly matters (0.25 D or 0.125 D).
+    Measured: billboards 0.235; march 0.050 with 4 grid points per D (the
+    default, 2 per cell), 0.012 with 8; the march step hardly matters (0.25 D
+    or 0.125 D).
     """
     sc = thick_scene()
     balls = blob_set(shape=(16, 14, 6), fraction=0.5)
     truth = GroundTruthRenderer(sc).render(balls)
     errors = {s: rel_rmse(NumpyMarchRenderer(sc.replace(**{"render.volume_samples": s})).render(balls), truth)
-              for s in (2, 4)}
+              for s in (4, 8)}
     billboards = rel_rmse(NumpyBillboardRenderer(sc).render(balls), truth)
     print(f"march {errors}, billboards {billboards:.4f}")
-    assert errors[2] <= 0.075
-    assert errors[4] <= 0.02
+    assert errors[4] <= 0.075
+    assert errors[8] <= 0.02
     assert billboards >= 0.15
 
 

@@ -14,7 +14,7 @@ from cavis.gl import available_backends
 from cavis.metaball import MetaballSet
 from cavis.render import make_renderer
 from cavis.render.auto import PHASE_PEAK, THICKNESS, AutoRenderer, estimate
-from cavis.render.march import TAU_STOP, NumpyMarchRenderer
+from cavis.render.march import NumpyMarchRenderer
 
 from .helpers import blob_set, looking_at, paper_set, rel_rmse, scene, single
 
@@ -42,7 +42,7 @@ CASES = {
                  lambda: blob_set(fraction=0.4)),
     "orthographic": (lambda: _thick(**{"camera.projection": "orthographic", "camera.parallel_scale": 8.0}),
                      lambda: blob_set(fraction=0.4)),
-    "low sun, coarse": (lambda: _thick(**{"sun.elevation": 3.0, "render.march_step": 0.7, "render.volume_samples": 1}),
+    "low sun, coarse": (lambda: _thick(**{"sun.elevation": 3.0, "render.march_step": 0.7, "render.volume_samples": 2}),
                         lambda: blob_set(fraction=0.4)),
     "paper": (lambda: scene(60, 45), paper_set),
 }
@@ -61,21 +61,21 @@ def test_vtk_march_equals_the_numpy_march(case):
 
 
 def test_camera_inside_a_thick_cloud():
-    """Finite, bounded by the single-scattering maximum, the background hidden, equal to NumPy, deterministic."""
-    cld = np.ones((12, 12, 8), dtype=bool)
-    balls = MetaballSet.from_lattice(cld, 2.0)
-    sc = scene(40, 30, **{"optics.kappa": 3.0, "camera.position": (5.5, 5.5, 3.5),
-                          "camera.focal_point": (5.5, 11.0, 3.8)})
+    """Finite, bounded by the single-scattering maximum, partly opaque, equal to NumPy, deterministic."""
+    balls = MetaballSet.from_lattice(np.ones((12, 12, 4), dtype=bool), 2.0)
+    sc = scene(40, 30, **{"optics.kappa": 0.5, "camera.position": (5.5, 3.0, 4.0), "camera.focal_point": (5.5, 11.0, 4.0)})
     numpy = NumpyMarchRenderer(sc)
     vol = numpy.light_volume(balls)
     S, tau = numpy.integrate(vol, balls.radius)
-    assert np.all(tau >= TAU_STOP)  # every ray ends inside: no sky shows
+    assert 0.3 < np.isinf(tau).mean() < 1.0  # rays that stop inside hide the sky, the others see it
     ref = numpy.render(balls, vol)
     with _vtk(sc) as r:
         a, b = r.render(balls), r.render(balls)
+        S_gl, tau_gl = r.integrate(vol, balls.radius)
     np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(np.isinf(tau_gl), np.isinf(tau))
     assert np.all(np.isfinite(a)) and a.min() >= 0.0
-    assert rel_rmse(a, ref) <= 1e-3
+    assert ref.mean() > 1e-3 and rel_rmse(a, ref) <= 1e-3
     assert S.max() <= 1.0  # sum of T (1 - exp(-delta)) over one ray <= 1 - T_end
 
 

@@ -15,7 +15,8 @@ tested against): one fragment per pixel marches the pixel's ray through two
     march jumps to the first sample past the brick's exit (never beyond:
     a rounding doubt costs one more look at the same brick).
 
-The fragment writes ``(S, tau_view, 0, 1)`` into a float32 buffer; the
+The fragment writes ``(S, tau_view, 0, 1)`` into a float32 buffer (``tau_view =``
+:data:`OPAQUE` for a ray that stopped, read back as inf); the
 image is composed on the CPU by :func:`cavis.render.march.compose` (the
 per-pixel phase, the sun's color, the background), as for the NumPy march.
 The volume is uploaded only when it changes: a camera move re-marches the
@@ -39,6 +40,9 @@ from ..lightvolume import BRICK, light_volume
 from ..march import MAX_SAMPLES, TAU_STOP, check_step, compose
 from ..sun import light_direction
 from .framebuffer import OffscreenTarget
+
+#: What the shader writes for the optical depth of a ray that stopped (read back as inf).
+OPAQUE = 3.0e38
 
 require_gl()
 
@@ -141,7 +145,7 @@ _FRAGMENT_IMPL = """//VTK::Light::Impl
     S += exp(-tau) * cavisOneMinusExp(delta) * exp(-cavisKappa * v.g);
     tau += delta;
     }
-  gl_FragData[0] = vec4(S, tau, 0.0, 1.0);
+  gl_FragData[0] = vec4(S, tau >= cavisTauStop ? OPAQUE : tau, 0.0, 1.0);
 """
 
 
@@ -246,7 +250,7 @@ class MarchActor(vtkActor):
         sp = self.GetShaderProperty()
         sp.AddVertexShaderReplacement("//VTK::Normal::Dec", True, _VERTEX_DEC, False)
         sp.AddVertexShaderReplacement("//VTK::CustomEnd::Impl", True, _VERTEX_IMPL, False)
-        sp.AddFragmentShaderReplacement("//VTK::Normal::Dec", True, f"#define BRICK {BRICK}\n" + _FRAGMENT_DEC, False)
+        sp.AddFragmentShaderReplacement("//VTK::Normal::Dec", True, f"#define BRICK {BRICK}\n#define OPAQUE {OPAQUE:.1e}\n" + _FRAGMENT_DEC, False)
         sp.AddFragmentShaderReplacement("//VTK::Light::Impl", True, _FRAGMENT_IMPL, False)
 
         @calldata_type(VTK_OBJECT)
@@ -308,7 +312,9 @@ class VTKMarchRenderer(Renderer):
         self.actor.set_view(self.camera, volume, self.step * float(radius), self.scene.optics.kappa)
         self.view.render()
         buf = self.view.read()
-        return buf[:, :, 0].copy(), buf[:, :, 1].copy()
+        tau = buf[:, :, 1].copy()
+        tau[tau >= OPAQUE] = np.inf
+        return buf[:, :, 0].copy(), tau
 
     def render(self, metaballs, volume=None):
         """Render the metaballs: (H, W, 3) float32 linear RGB, row 0 at the top."""
