@@ -56,3 +56,21 @@ def test_analysis_works_from_the_run_file_it_writes(tmp_path):
         picture = iio.imread(tmp_path / name)
         assert picture.shape[0] > 300 and len(np.unique(picture.reshape(-1, picture.shape[-1]), axis=0)) > 20
     assert iio.imread(tmp_path / "isosurfaces.gif", index=None).shape[0] == 9
+
+
+def test_thick_clouds_compares_the_renderers_on_the_solid_cloud(tmp_path):
+    import imageio.v3 as iio
+
+    run = subprocess.run([sys.executable, str(EXAMPLES / "thick_clouds.py"), str(tmp_path)],
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr
+    assert "auto drew with vtk-march" in run.stdout
+    errors = {}
+    for line in (tmp_path / "errors.txt").read_text().splitlines():
+        if "relative RMSE" in line:
+            errors[line.split(":")[0]] = float(line.split("RMSE ")[1].split()[0])
+    assert errors["auto"] < 0.03 and errors["vtk"] > 0.1
+    image = iio.imread(tmp_path / "comparison.png")
+    assert image.shape[:2] == (120, 480)
+    left, middle = image[:, :160, :3].astype(int), image[:, 160:320, :3].astype(int)
+    assert np.abs(left - middle).mean() < 2  # the march looks like the ground truth

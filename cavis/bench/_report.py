@@ -150,7 +150,8 @@ def plot_images(path, reference, images, exposure, title):
     for ax in axes.ravel():
         ax.set_xticks([])
         ax.set_yticks([])
-    fig.colorbar(im, ax=axes[1, :].tolist(), shrink=0.8)
+    fig.subplots_adjust(right=0.93)
+    fig.colorbar(im, cax=fig.add_axes([0.945, 0.12, 0.008, 0.3]))  # beside the grid, not in it
     fig.suptitle(title, fontsize=9)
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -208,13 +209,13 @@ def plot_sweep(path, x, errors, xlabel, threshold, title, labels=None):
         ax.plot(x, np.maximum(e, 1e-6), "o-", label=label, color="black" if auto else None, lw=2.5 if auto else 1.2,
                 zorder=3 if auto else 2)
     ax.axvline(threshold, color="grey", ls=":", lw=1)
-    ax.annotate(f"auto's threshold {threshold:g}", (threshold, 0.5), fontsize=7, rotation=90, xytext=(3, 0),
-                textcoords="offset points", color="grey")
+    ax.text(threshold, 0.03, f" auto's threshold {threshold:.3g}", transform=ax.get_xaxis_transform(), fontsize=7,
+            rotation=90, va="bottom", color="grey")
     ax.axhline(0.10, color="tab:red", ls="--", lw=0.8)
     ax.axhline(0.05, color="tab:red", ls=":", lw=0.8)
     if labels is not None:
         for xi, text in zip(x, labels):
-            ax.annotate(text, (xi, 1e-3), fontsize=6, rotation=90, ha="center")
+            ax.text(xi, 0.97, text, transform=ax.get_xaxis_transform(), fontsize=6, rotation=90, ha="center", va="top")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel(xlabel)

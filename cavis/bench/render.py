@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import CavisError
+from ..render.auto import MARCHERS
 from ..scene import Render, default_scene
 from . import _report
 from .machine import describe
@@ -49,7 +50,6 @@ SOLID_LATTICE = (64, 64, 24)
 SOLID_ELLIPSOID = ((31.5, 31.5, 11.5), (24.0, 18.0, 10.0))
 SOLID_FILL = 0.7
 RENDERERS = ("numpy", "vtk", "numpy-march", "vtk-march", "auto", "add_volume")
-MARCHERS = ("numpy-march", "vtk-march")
 FULL_SIZE = {"paper": (400, 300), "large": (1280, 720)}
 QUICK_SIZE = {"paper": (200, 150), "large": (320, 180)}
 OTHER_FULL, OTHER_QUICK = (400, 300), (160, 120)
@@ -277,7 +277,8 @@ def run_scene(name, args, out, log):
     balls = scene_state(scene)
     log(f"\n## {name}: lattice {'x'.join(map(str, scene.lattice.shape))}, "
         f"{scene.camera.width}x{scene.camera.height}, {len(balls)} metaballs "
-        f"(state after {scene.animation.warmup_steps} steps, {time.perf_counter() - t0:.1f} s)")
+        + ("(the solid cloud" if name.startswith("solid") else f"(state after {scene.animation.warmup_steps} steps")
+        + f", {time.perf_counter() - t0:.1f} s)")
     frac = GT_STEP.get(name, DEFAULT_STEP)
     reference, gt_sec = ground_truth(scene, balls, frac, out / "cache")
     log(f"ground truth: step D*{frac:g}, " + ("from the cache" if gt_sec is None else f"{gt_sec:.1f} s"))
@@ -486,10 +487,12 @@ def run(args):
         summary.append((name, knee(rows)["config"], goals(rows, name)))
         _report.plot_pareto(out / f"pareto_{name}.png", rows,
                             f"{name}: {scene.camera.width}x{scene.camera.height}, time against error")
-        shown = [r["config"] for r in rows if r["pareto"]][:5]
-        shown += [c for c in (FAITHFUL, "pyvista add_volume") if c not in shown]
+        shown = [c for c in (DEFAULT, BILLBOARDS) if c in images]
+        shown += [r["config"] for r in rows if r["pareto"] and r["config"] not in shown][:4]
+        shown += [c for c in (FAITHFUL, "pyvista add_volume") if c in images and c not in shown]
         _report.plot_images(out / f"images_{name}.png", reference, {k: images[k] for k in shown},
-                            scene.render.exposure, f"{name}: ground truth, Pareto configurations, paper-faithful, add_volume")
+                            scene.render.exposure, f"{name}: ground truth, the default (auto), the billboards, "
+                            "Pareto configurations, paper-faithful, add_volume")
     for name in args.sweeps:
         configs, rows = run_sweep(name, args, out, log)
         plot_sweep(name, configs, rows, out)

@@ -37,10 +37,10 @@ from .optics import FOUR_PI, scene_phase
 from .sun import light_direction
 
 #: Metaball optical thickness above which "auto" marches (see the module).
-THICKNESS = 1.0
+THICKNESS = 0.5
 
 #: Phase peak over the image (relative to isotropic) above which "auto" marches.
-PHASE_PEAK = 8.0
+PHASE_PEAK = 1.25
 
 
 @dataclasses.dataclass(frozen=True)
@@ -74,8 +74,20 @@ def thickness(metaballs, kappa):
 
 
 def estimate(scene, metaballs, camera=None):
-    """The :class:`Estimate` of one frame."""
+    """The :class:`Estimate` of one frame (``camera``: an EyeCamera, default the scene's)."""
     return Estimate(thickness(metaballs, scene.optics.kappa), phase_peak(scene, camera))
+
+
+#: the renderers that march the light volume
+MARCHERS = ("vtk-march", "numpy-march")
+
+
+def marches(scene, metaballs, camera=None):
+    """Whether ``scene.render.renderer`` draws this frame with the light-volume march ("auto": by :func:`estimate`)."""
+    name = scene.render.renderer
+    if name == "auto":
+        name = estimate(scene, metaballs, camera).renderer
+    return name in MARCHERS
 
 
 class AutoRenderer(Renderer):

@@ -160,8 +160,13 @@ class NumpyMarchRenderer(Renderer):
         scattered, tau_view = self.integrate(volume, float(metaballs.radius))
         return compose(self.scene, self.camera, scattered, tau_view)
 
-    def integrate(self, volume, radius):
-        """The per-pixel sums S and tau_view, (H, W) float64 each (see the module)."""
+    def integrate(self, volume, radius, limit=None):
+        """The per-pixel sums S and tau_view, (H, W) float64 each (see the module).
+
+        ``limit`` (H, W), optional: where each ray ends at opaque geometry
+        (ray parameter, world units; inf: nowhere), as the march inside a
+        scene ends at the scene's depth.
+        """
         cam = self.camera
         origins, directions = (a.reshape(-1, 3) for a in cam.rays())
         n_pix = len(origins)
@@ -171,6 +176,8 @@ class NumpyMarchRenderer(Renderer):
         if not volume.occupancy.any():
             return scattered.reshape(cam.height, cam.width), tau_view.reshape(cam.height, cam.width)
         t0, t1 = box_span(cam, volume, origins, directions)
+        if limit is not None:
+            t1 = np.minimum(t1, np.asarray(limit, dtype=np.float64).ravel())
         count = np.where(t1 > t0, np.minimum(np.ceil((t1 - t0) / dt), MAX_SAMPLES), 0.0).astype(np.int64)
         rays = np.flatnonzero(count)
         bounds = np.searchsorted(np.cumsum(count[rays]), np.arange(0, count.sum(), SAMPLE_CHUNK), side="right")

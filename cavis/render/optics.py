@@ -96,3 +96,24 @@ def phase(cos_theta, kind="isotropic", g=0.0):
 def scene_phase(optics, cos_theta):
     """The phase function of a :class:`cavis.scene.Optics` at ``cos_theta``."""
     return phase(cos_theta, optics.phase, optics.g)
+
+
+#: Entries of :func:`phase_table`.
+PHASE_TABLE_SIZE = 4096
+
+
+def phase_table(optics, n=PHASE_TABLE_SIZE):
+    """``4 pi p(theta)`` of a :class:`cavis.scene.Optics` at ``sin(theta / 2) = i / (n - 1)``, i = 0 .. n - 1.
+
+    Spaced in ``sin(theta / 2)`` rather than in theta or ``cos(theta)``, so
+    a forward peak of width ``1 - g`` keeps entries down to g = 0.999 for
+    the default n (``cos(theta) = 1 - 2 u^2``). For the OpenGL shaders,
+    which interpolate it linearly; the formulas stay here.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n,) float64.
+    """
+    u = np.linspace(0.0, 1.0, n)
+    return FOUR_PI * scene_phase(optics, 1.0 - 2.0 * u * u)

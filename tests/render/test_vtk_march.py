@@ -123,3 +123,53 @@ def test_auto_picks_the_billboards_for_thin_clouds_and_the_march_for_thick_or_ba
     for b, (image, name) in zip(sets, images):
         with make_renderer(sc.replace(**{"render.renderer": name})) as alone:
             np.testing.assert_array_equal(image, alone.render(b))
+
+
+def test_a_thick_animation_through_cavis_render(tmp_path):
+    """`cavis render` of a thick scene: "auto" marches, and each frame equals a fresh renderer's of that frame."""
+    import subprocess
+    import sys
+
+    from cavis.pipeline import FrameSource, Timeline, frame_path, simulate_cld
+    from cavis.render.image import to_srgb8
+    from cavis.scene import scene_from_dict, scene_to_toml
+
+    sc = scene_from_dict({
+        "lattice": {"shape": [20, 20, 6], "t_ext": 3, "boundary": "periodic-xy"},
+        "seeding": {"seed": 7, "control": [{"position": [10, 10, 2], "radius": 9, "p_hum": 0.4, "p_act": 0.02,
+                                             "p_ext": 0.001}]},
+        "camera": {"position": [10, -24, 4], "focal_point": [10, 10, 3], "width": 48, "height": 36},
+        "optics": {"kappa": 2.0},
+        "animation": {"duration": 0.5, "fps": 8, "steps_per_second": 6, "warmup_steps": 10},
+    })
+    path = tmp_path / "thick.toml"
+    path.write_text(scene_to_toml(sc))
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "cavis", "render", str(path), "--out", str(out), "--video", "none",
+                           "--no-progress"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    timeline = Timeline.from_scene(sc)
+    source = FrameSource(sc, simulate_cld(sc, timeline.last_step), timeline)
+    import imageio.v3 as iio
+
+    for frame in range(timeline.n_frames):
+        balls = source.metaballs(frame)
+        assert estimate(sc, balls).renderer == "vtk-march"
+        with _vtk(sc) as fresh:
+            expected = to_srgb8(fresh.render(balls), sc.render.exposure)
+        np.testing.assert_array_equal(iio.imread(frame_path(out, frame))[..., :3], expected)
+
+
+def test_bad_march_settings_are_bad_input(tmp_path):
+    import subprocess
+    import sys
+
+    path = tmp_path / "bad.toml"
+    path.write_text('[render]\nrenderer = "vtk-march"\nmarch_step = 0.0\n')
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "cavis", "render", str(path), "--out", str(out)],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "render.march_step" in lines[0]
+    assert not out.exists()

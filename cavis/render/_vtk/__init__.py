@@ -1,4 +1,4 @@
-"""Private modules of the VTK billboard renderer; the public face is :mod:`cavis.render.vtk_billboard`.
+"""Private modules of the VTK renderers; the public faces are :mod:`cavis.render.vtk_billboard` and :mod:`cavis.render.vtk_march`.
 
 - :mod:`.blending` -- the two blend modes as data;
 - :mod:`.shaders` -- the GLSL snippets;
@@ -6,5 +6,7 @@
 - :mod:`.camera` -- VTK cameras matching the NumPy eye and sun view;
 - :mod:`.actor` -- the billboard ``vtkActor``;
 - :mod:`.sunpass` -- the GPU sun passes;
-- :mod:`.renderer` -- ``VTKBillboardRenderer``.
+- :mod:`.renderer` -- ``VTKBillboardRenderer``;
+- :mod:`.march` -- the light-volume march: ``MarchActor``, ``VTKMarchRenderer``;
+- :mod:`.clouds` -- the clouds in a PyVista scene, billboards or march (``add_clouds``).
 """

@@ -49,6 +49,10 @@ from ...errors import CavisError
 from ...gl import require_gl
 from ..background import background_radiance
 from ..camera import EyeCamera
+from ..auto import marches
+from ..lightvolume import light_volume
+from ..sun import light_direction
+from .march import MarchActor
 from .renderer import BillboardModel
 
 require_gl()
@@ -162,6 +166,12 @@ class _Buffers:
         self.fbo.AddColorAttachment(0, self.clouds)
         self.fbo.AddDepthAttachment(self.depth)
         self.fbo.ActivateDrawBuffer(0)
+        # the march reads the depth as a texture: a framebuffer without it as an attachment
+        self.color_fbo = vtkOpenGLFramebufferObject()
+        self.color_fbo.SetContext(window)
+        self.color_fbo.Bind()
+        self.color_fbo.AddColorAttachment(0, self.clouds)
+        self.color_fbo.ActivateDrawBuffer(0)
         state.PopFramebufferBindings()
 
     def _texture(self, width, height, components, vtk_type):
@@ -187,6 +197,7 @@ class _Buffers:
             if tex is not None:
                 tex.ReleaseGraphicsResources(self.window)
         self.fbo.ReleaseGraphicsResources(self.window)
+        self.color_fbo.ReleaseGraphicsResources(self.window)
 
 
 class _Resources:
@@ -198,12 +209,15 @@ class _Resources:
     """
 
     def __init__(self, model):
-        self.model, self.buffers = model, None
+        self.model, self.buffers, self.march = model, None, None
 
     def release_buffers(self):
         if self.buffers is not None:
             self.buffers.release()
             self.buffers = None
+        if self.march is not None:
+            self.march.release()
+            self.march = None
 
     def close(self):
         self.release_buffers()
@@ -218,6 +232,8 @@ class _Hooks:
         self.res = _Resources(BillboardModel(scene))
         weakref.finalize(self, self.res.close)
         self.light = None  # E per metaball, for self.metaballs and the scene's sun
+        self.volume = None  # the light volume, for self.metaballs and the scene's sun (the march)
+        self.marching = False  # whether this camera's frame is marched (render.renderer)
         self.sun_passes = 0
         self.camera_key = None
         self.renderer = None  # weak reference, set when the actor is added
@@ -244,12 +260,12 @@ class _Hooks:
                 self.res.model = BillboardModel(scene)
             else:
                 self.model.scene = scene
+            if sun_changed or scene.render != self.scene.render:
+                self.light = self.volume = None
             self.scene = scene
-            if sun_changed:
-                self.light = None
         if metaballs is not None:
             self.metaballs = metaballs
-            self.light = None
+            self.light = self.volume = None
         self.camera_key = None
 
     # -------------------------------------------------------------- drawing
@@ -276,11 +292,19 @@ class _Hooks:
         actor = self.model.prepare(float(balls.radius))
         key = _camera_key(cam, width, height)
         if key != self.camera_key:
-            if self.light is None:
-                self.light = self.model.sun_light(balls)
-                self.sun_passes += 1
-                window.MakeCurrent()  # a GPU sun pass renders in a window of its own
-            self.model.upload(eye_of(cam, width, height), balls, self.light)
+            eye = eye_of(cam, width, height)
+            self.marching = marches(self.scene, balls, eye)
+            if self.marching:
+                if self.volume is None:
+                    self.volume = light_volume(balls, light_direction(self.scene.sun), self.scene.render.volume_samples)
+                    self.sun_passes += 1
+                self.eye = eye
+            else:
+                if self.light is None:
+                    self.light = self.model.sun_light(balls)
+                    self.sun_passes += 1
+                    window.MakeCurrent()  # a GPU sun pass renders in a window of its own
+                self.model.upload(eye, balls, self.light)
             self._sky_pixels = self._sky(cam, width, height) if self.sky else None
             self._sky_changed = True
             self.camera_key = key
@@ -299,19 +323,42 @@ class _Hooks:
         scissor = _gl_box(state, GL_SCISSOR_BOX)
         state.PushFramebufferBindings()
         try:
-            buf.fbo.Bind()
-            buf.fbo.ActivateDrawBuffer(0)
+            target = buf.color_fbo if self.marching else buf.fbo
+            target.Bind()
+            target.ActivateDrawBuffer(0)
             state.vtkglViewport(0, 0, width, height)
             state.vtkglScissor(0, 0, width, height)
             state.vtkglClearColor(0.0, 0.0, 0.0, 1.0)
             state.vtkglClear(GL_COLOR_BUFFER_BIT)
-            if actor.count:
+            if self.marching:
+                self._march(ren, window, cam)
+            elif actor.count:
                 actor.use_window(window)
                 actor.RenderTranslucentPolygonalGeometry(ren)
         finally:
             state.PopFramebufferBindings()
             state.vtkglViewport(x0, y0, width, height)
             state.vtkglScissor(*scissor)
+
+    def _march(self, ren, window, cam):
+        """Draw the light-volume march into the clouds' buffer (radiance, transmittance), blending off."""
+        res = self.res
+        if res.march is None or res.march._hooks.window is not window:
+            if res.march is not None:
+                res.march.release()
+            res.march = MarchActor(window, "radiance")
+        scene = self.scene
+        res.march.set_view(self.eye, self.volume, scene.render.march_step * float(self.metaballs.radius),
+                           scene.optics.kappa, scene=scene, depth=self.buffers.depth, clip=cam.GetClippingRange())
+        state = window.GetState()
+        state.Push()
+        try:
+            state.vtkglDisable(GL_BLEND)
+            state.vtkglDisable(GL_DEPTH_TEST)
+            state.vtkglDepthMask(False)
+            res.march.RenderOpaqueGeometry(ren)
+        finally:
+            state.Pop()
 
     def _sky(self, cam, width, height):
         """The scene's sky along each pixel's ray of this viewport, (height, width, 4) float32, row 0 at the bottom.

@@ -38,7 +38,8 @@ from ..background import background_radiance
 from ..camera import EyeCamera
 from ..lightvolume import BRICK, light_volume
 from ..march import MAX_SAMPLES, TAU_STOP, check_step, compose
-from ..sun import light_direction
+from ..optics import FOUR_PI, phase_table
+from ..sun import light_direction, sun_irradiance
 from .framebuffer import OffscreenTarget
 
 #: What the shader writes for the optical depth of a ray that stopped (read back as inf).
@@ -79,6 +80,13 @@ uniform float cavisStep;
 uniform float cavisKappa;
 uniform float cavisTauStop;
 uniform int cavisMaxSamples;
+#ifdef RADIANCE
+uniform sampler2D cavisPhase;  // 4 pi p(theta) at u = sin(theta / 2), u = i / (n - 1)
+uniform sampler2D cavisDepth;  // the scene's depth buffer
+uniform vec3 cavisLight;       // direction of travel of the sunlight
+uniform vec3 cavisSunRGB;      // omega * E_sun / (4 pi)
+uniform vec2 cavisClip;        // the scene camera's near and far planes
+#endif
 
 float cavisOneMinusExp(float x)
 {
@@ -121,6 +129,13 @@ _FRAGMENT_IMPL = """//VTK::Light::Impl
       t1 = -3.0e38;
       }
     }
+#ifdef RADIANCE
+  // stop at the opaque geometry drawn so far: its depth, as a distance along the ray
+  float zn = 2.0 * texelFetch(cavisDepth, ivec2(gl_FragCoord.xy), 0).r - 1.0;
+  float n0 = cavisClip.x, f0 = cavisClip.y;
+  float ze = cavisPerspective == 1 ? 2.0 * n0 * f0 / (f0 + n0 - zn * (f0 - n0)) : n0 + 0.5 * (zn + 1.0) * (f0 - n0);
+  if (zn < 1.0) t1 = min(t1, ze / dot(d, cavisForward));
+#endif
   int n = t1 > t0 ? min(int(ceil((t1 - t0) / cavisStep)), cavisMaxSamples) : 0;
   ivec3 bricks = textureSize(cavisBricks, 0);
   float brick = cavisSpacing * float(BRICK);
@@ -145,7 +160,14 @@ _FRAGMENT_IMPL = """//VTK::Light::Impl
     S += exp(-tau) * cavisOneMinusExp(delta) * exp(-cavisKappa * v.g);
     tau += delta;
     }
+#ifdef RADIANCE
+  int np = textureSize(cavisPhase, 0).x;
+  float u = sqrt(clamp(0.5 * (1.0 + dot(d, cavisLight)), 0.0, 1.0));  // sin(theta / 2), cos(theta) = -d . light
+  float phase = texture(cavisPhase, vec2((u * float(np - 1) + 0.5) / float(np), 0.5)).r;
+  gl_FragData[0] = vec4(cavisSunRGB * (phase * S), tau >= cavisTauStop ? 1.0e-30 : max(exp(-tau), 1.0e-30));
+#else
   gl_FragData[0] = vec4(S, tau >= cavisTauStop ? OPAQUE : tau, 0.0, 1.0);
+#endif
 """
 
 
@@ -166,33 +188,60 @@ def _texture_3d(window, values, linear):
     return tex
 
 
+def _phase_texture(window, table):
+    """A 1 x n float texture of the phase table, linear, clamped."""
+    data = np.ascontiguousarray(np.stack([table] * 4, axis=-1)[None], dtype=np.float32)
+    tex = vtkTextureObject()
+    tex.SetContext(window)
+    tex.SetMinificationFilter(vtkTextureObject.Linear)
+    tex.SetMagnificationFilter(vtkTextureObject.Linear)
+    tex.SetWrapS(vtkTextureObject.ClampToEdge)
+    tex.SetWrapT(vtkTextureObject.ClampToEdge)
+    if not tex.Create2DFromRaw(len(table), 1, 4, VTK_FLOAT, data):
+        raise CavisError("cannot upload the phase table")
+    tex._cavis_data = data
+    return tex
+
+
 class _Hooks:
     """What the mapper's observers read (they must not hold the actor; see actor.py)."""
 
-    def __init__(self):
-        self.window = None
+    def __init__(self, window):
+        self.window = window
         self.volume = None  # the LightVolume to draw
         self.textures = None  # (volume, bricks) of self.uploaded
         self.uploaded = None
+        self.phase = None  # (table, texture) of the radiance output
+        self.depth = None  # the scene's depth texture (radiance output)
         self.uniforms = {}
         self.active = []
 
     def before_draw(self):
         """StartEvent: upload the volume if it changed (the context is current)."""
         if self.volume is not self.uploaded:
-            self.release()
+            self.release_volume()
             vol = self.volume
             both = np.stack([vol.density, vol.sun_depth], axis=-1)
             self.textures = (_texture_3d(self.window, both, True),
                              _texture_3d(self.window, vol.occupancy[..., None].astype(np.float32), False))
             self.uploaded = vol
 
+    def set_phase(self, table):
+        """Use the phase table (radiance output), uploaded again only when it changes."""
+        if self.phase is not None and np.array_equal(self.phase[0], table):
+            return
+        self.release_phase()
+        self.phase = (np.array(table), _phase_texture(self.window, table))
+
     def begin_draw(self, program):
         """UpdateShaderEvent: bind the textures, set the uniforms."""
-        for name, tex in zip(("cavisVolume", "cavisBricks"), self.textures):
+        bound = {"cavisVolume": self.textures[0], "cavisBricks": self.textures[1]}
+        if self.phase is not None:
+            bound.update(cavisPhase=self.phase[1], cavisDepth=self.depth)
+        for name, tex in bound.items():
             tex.Activate()
             program.SetUniformi(name, tex.GetTextureUnit())
-        self.active = list(self.textures)
+        self.active = list(bound.values())
         for name, value in self.uniforms.items():
             if isinstance(value, int):
                 program.SetUniformi(name, value)
@@ -209,23 +258,44 @@ class _Hooks:
             tex.Deactivate()
         self.active = []
 
-    def release(self):
-        if self.textures is not None and self.window is not None:
+    def release_volume(self):
+        if self.textures is not None:
             for tex in self.textures:
                 tex.ReleaseGraphicsResources(self.window)
         self.textures, self.uploaded = None, None
+
+    def release_phase(self):
+        if self.phase is not None:
+            self.phase[1].ReleaseGraphicsResources(self.window)
+        self.phase = None
 
 
 class MarchActor(vtkActor):
     """One screen-filling quad whose fragments march the light volume (see the module).
 
-    Set :attr:`volume` and :meth:`set_view`, then render the window it is in.
+    Set the volume and the camera with :meth:`set_view`, then render the
+    window it is in (or draw it by hand with ``RenderOpaqueGeometry``).
+
+    Parameters
+    ----------
+    window : vtkRenderWindow
+        The window whose context holds its textures.
+    output : {"sums", "radiance"}
+        ``"sums"``: ``(S, tau_view, 0, 1)``, composed on the CPU
+        (:func:`cavis.render.march.compose`). ``"radiance"``: the clouds'
+        radiance and transmittance ``(omega E_sun p(theta) S, exp(-tau_view))``
+        with the phase from a table (:func:`cavis.render.optics.phase_table`,
+        linear in ``sin(theta / 2)``), each ray ending at the depth of the
+        scene drawn so far: what :class:`cavis.render._vtk.clouds.CloudActor`
+        composites over a PyVista scene.
     """
 
-    def __init__(self, window):
+    def __init__(self, window, output="sums"):
         super().__init__()
-        self._hooks = hooks = _Hooks()
-        hooks.window = window
+        if output not in ("sums", "radiance"):
+            raise CavisError(f"march output must be 'sums' or 'radiance', got {output!r}")
+        self.output = output
+        self._hooks = hooks = _Hooks(window)
         poly = vtkPolyData()
         ndc = vtkFloatArray()
         ndc.SetName("cavisNDC")
@@ -247,10 +317,13 @@ class MarchActor(vtkActor):
         mapper.MapDataArrayToVertexAttribute("cavisNDC", "cavisNDC", vtkDataObject.FIELD_ASSOCIATION_POINTS, -1)
         self.SetMapper(mapper)
         self.GetProperty().LightingOff()
+        defines = f"#define BRICK {BRICK}\n#define OPAQUE {OPAQUE:.1e}\n"
+        if output == "radiance":
+            defines += "#define RADIANCE\n"
         sp = self.GetShaderProperty()
         sp.AddVertexShaderReplacement("//VTK::Normal::Dec", True, _VERTEX_DEC, False)
         sp.AddVertexShaderReplacement("//VTK::CustomEnd::Impl", True, _VERTEX_IMPL, False)
-        sp.AddFragmentShaderReplacement("//VTK::Normal::Dec", True, f"#define BRICK {BRICK}\n#define OPAQUE {OPAQUE:.1e}\n" + _FRAGMENT_DEC, False)
+        sp.AddFragmentShaderReplacement("//VTK::Normal::Dec", True, defines + _FRAGMENT_DEC, False)
         sp.AddFragmentShaderReplacement("//VTK::Light::Impl", True, _FRAGMENT_IMPL, False)
 
         @calldata_type(VTK_OBJECT)
@@ -262,11 +335,17 @@ class MarchActor(vtkActor):
         mapper.AddObserver("UpdateShaderEvent", on_update_shader)
         mapper.AddObserver("ProgressEvent", lambda _caller, _event: hooks.end_draw())
 
-    def set_view(self, camera, volume, step, kappa):
-        """March ``volume`` from the :class:`~cavis.render.camera.EyeCamera` ``camera`` at ``step`` (world units)."""
-        self._hooks.volume = volume
+    def set_view(self, camera, volume, step, kappa, *, scene=None, depth=None, clip=None):
+        """March ``volume`` from the :class:`~cavis.render.camera.EyeCamera` ``camera`` at ``step`` (world units).
+
+        The ``"radiance"`` output also takes the ``scene`` (optics and sun),
+        the ``depth`` texture of the geometry drawn so far and the ``clip``
+        range (near, far) of the camera that drew it.
+        """
+        hooks = self._hooks
+        hooks.volume = volume
         hx, hy = camera.half_extent
-        self._hooks.uniforms = {
+        hooks.uniforms = {
             "cavisEye": camera.position, "cavisForward": camera.forward, "cavisRight": camera.right,
             "cavisUp": camera.up, "cavisHalf": (hx, hy), "cavisPerspective": int(camera.perspective),
             "cavisNear": camera.near, "cavisSize": (camera.width, camera.height),
@@ -274,10 +353,16 @@ class MarchActor(vtkActor):
             "cavisDims": [float(n) for n in volume.shape], "cavisStep": step, "cavisKappa": kappa,
             "cavisTauStop": TAU_STOP, "cavisMaxSamples": int(MAX_SAMPLES),
         }
+        if self.output == "radiance":
+            hooks.set_phase(phase_table(scene.optics))
+            hooks.depth = depth
+            hooks.uniforms.update(cavisLight=light_direction(scene.sun), cavisClip=tuple(clip),
+                                  cavisSunRGB=scene.optics.albedo * sun_irradiance(scene.sun) / FOUR_PI)
 
     def release(self):
         """Free the textures (while the window lives)."""
-        self._hooks.release()
+        self._hooks.release_volume()
+        self._hooks.release_phase()
 
 
 class VTKMarchRenderer(Renderer):
@@ -298,7 +383,7 @@ class VTKMarchRenderer(Renderer):
         self._background = background_radiance(scene.background, directions.reshape(-1, 3))
         self.view = OffscreenTarget(self.camera.width, self.camera.height, "float32")
         self.view.renderer.GetCullers().RemoveAllItems()  # the quad places itself in clip space
-        self.actor = MarchActor(self.view.window)
+        self.actor = MarchActor(self.view.window, "sums")
         self.view.renderer.AddActor(self.actor)
 
     def light_volume(self, metaballs):
