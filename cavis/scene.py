@@ -288,8 +288,8 @@ class Render:
     exposure : float
         Multiplier applied before sRGB encoding.
     march_step : float
-        Step of the ray marchers (``"march"``, ``"vtk-march"``) as a
-        fraction of D.
+        Step of the light-volume marchers (``"vtk-march"``,
+        ``"numpy-march"``) as a fraction of D.
     volume_samples : int
         Grid points per metaball radius D, at least, of the marchers' light
         volume (:mod:`cavis.render.lightvolume`): 4 gives 2 per cell for

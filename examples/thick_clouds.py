@@ -32,7 +32,7 @@ from cavis.render.image import write_png
 out = Path(sys.argv[1] if len(sys.argv) > 1 else "out/thick")
 out.mkdir(parents=True, exist_ok=True)
 scene = bench_scene("solid", quick=True)  # 160 x 120
-balls = scene_state(scene)
+balls = scene_state(scene, solid=True)
 print(f"{len(balls)} metaballs; auto's estimate: {estimate(scene, balls)}")
 
 # %% three renderers of one frame

@@ -1,32 +1,39 @@
 """``cavis bench render``: speed against error of every renderer configuration.
 
-For each scene the automaton runs the scene's warm-up steps; that one state
-is rendered once by the ground-truth ray marcher (cached in
-``DIR/cache/<hash>.npy``, the hash covering the scene, the state and the
-march step) and then by every configuration. Per configuration: the median
-time per frame of ``sun_light`` + ``render`` (the volume peer: density grid +
-volume render) over ``--frames`` frames after one warm-up frame, and the
-errors of :mod:`cavis.bench._report` against the ground truth.
+For each scene the automaton runs the scene's warm-up steps (the solid
+scenes: the solid cloud, :func:`solid_cloud`); that one state is rendered
+once by the ground-truth ray marcher (cached in ``DIR/cache/<hash>.npy``,
+the hash covering the scene, the state and the march step) and then by every
+configuration. Per configuration: the median time per frame of ``render``
+(billboards: sun pass and view pass; marchers: light volume and march; the
+volume peer: density grid and volume render) over ``--frames`` frames after
+one warm-up frame, and the errors of :mod:`cavis.bench._report` against the
+ground truth.
 
 Scenes (:func:`bench_scene`): ``paper`` (80x80x10, 400x300), ``large``
 (256x256x32, 1280x720, :func:`cavis.bench.frame.big_scene`), ``low-sun``
 (elevation 5 degrees), ``back-lit`` (the sun 15 degrees up straight ahead of
-the camera, behind the clouds, Henyey-Greenstein g = 0.9) and ``dense``
-(kappa 20 per cell). ``--quick`` renders smaller images (paper 200x150, the
+the camera, behind the clouds, Henyey-Greenstein g = 0.9), ``dense``
+(kappa 20 per cell), ``solid`` (a filled ellipsoid, 70 % of its cells
+cloudy, kappa 1.5 per cell, D = 2 cells) and ``solid-back-lit`` (the same,
+lit as ``back-lit``). ``--quick`` renders smaller images (paper 200x150, the
 others 160x120, large 320x180) with fewer configurations and frames.
 
-The ground truth marches with step ``STEP_FRACTION * D`` (finer for small
-scenes); ``--check-step`` also renders each scene's ground truth with half
-the step at the quick size and reports their relative RMSE, the evidence that
-the step has converged well below the errors measured.
+The ground truth marches with step ``GT_STEP`` (a fraction of D, finer for
+small and thick scenes); ``--check-step`` also renders each scene's ground
+truth with half the step at the quick size and reports their relative RMSE,
+the evidence that the step has converged well below the errors measured.
 
-Also measured (``--scaling``): frame time against the fraction of lattice
-cells with cloud (1 %, 10 %, 50 %; compact random blobs on the paper
-lattice) and against image size.
+Also measured: ``--sweeps kappa g``, the error of the default, the
+billboards, the paper-faithful configuration, the marcher and
+``add_volume`` against kappa (solid scene) and against g (back-lit scene),
+with "auto"'s thresholds (:data:`SWEEPS`); and, unless ``--no-scaling``,
+frame time against the fraction of lattice cells with cloud (1 %, 10 %,
+50 %; compact random blobs on the paper lattice) and against image size.
 
 Files in DIR: ``report.md`` (the Markdown tables), ``results.csv``,
 ``pareto_<scene>.png``, ``images_<scene>.png`` (side by side with error
-maps) and ``scaling.png``.
+maps), ``sweep_<name>.png`` and ``scaling.png``.
 """
 
 from __future__ import annotations
@@ -153,14 +160,14 @@ def configurations(quick=False):
     return out
 
 
-def scene_state(scene):
-    """The metaballs of ``scene``: the solid cloud on the solid lattice, else the state after the warm-up steps."""
+def scene_state(scene, solid=False):
+    """The metaballs of ``scene``: the state after its warm-up steps, or (``solid``) the solid cloud."""
     from ..automaton.bitplane import unpack
     from ..metaball import MetaballSet
     from ..pipeline import simulate_cld
 
     lat = scene.lattice
-    if tuple(lat.shape) == SOLID_LATTICE:
+    if solid:
         cld = solid_cloud(lat.shape, seed=scene.seeding.seed)
     else:
         cld = unpack(simulate_cld(scene, scene.animation.warmup_steps)[-1], lat.shape[0])
@@ -274,7 +281,7 @@ def run_scene(name, args, out, log):
     """All configurations of one scene; returns its rows and the images."""
     scene = bench_scene(name, args.quick)
     t0 = time.perf_counter()
-    balls = scene_state(scene)
+    balls = scene_state(scene, name.startswith("solid"))
     log(f"\n## {name}: lattice {'x'.join(map(str, scene.lattice.shape))}, "
         f"{scene.camera.width}x{scene.camera.height}, {len(balls)} metaballs "
         + ("(the solid cloud" if name.startswith("solid") else f"(state after {scene.animation.warmup_steps} steps")
@@ -336,7 +343,7 @@ DEFAULT = Config("auto").label
 BILLBOARDS = Config("vtk").label
 #: scenes where the default was within 0.05 before "auto" and must stay so
 ACCURATE_BEFORE = ("paper", "low-sun", "large")
-#: optically thick scenes, whose frames may take at most THICK_MS at 400x300
+#: optically thick scenes, whose frames may take at most THICK_MS at their full size (400x300)
 THICK = ("dense", "solid", "solid-back-lit")
 THICK_MS = 1000.0
 
@@ -356,7 +363,7 @@ def goals(rows, name):
         lines.append(f"time {ratio:.2f}x the billboards' `{BILLBOARDS}` ({b['time_ms']:.1f} ms, relative RMSE "
                      f"{b['rel_rmse']:.4f}; goal <= 1.10)")
     if name in THICK:
-        lines.append(f"time goal <= {THICK_MS:g} ms at 400x300: {'met' if d['time_ms'] <= THICK_MS else 'missed'}")
+        lines.append(f"time goal <= {THICK_MS:g} ms (at 400x300): {'met' if d['time_ms'] <= THICK_MS else 'missed'}")
     vol = by.get("pyvista add_volume")
     if vol is not None:
         lines.append(f"add_volume: {vol['time_ms']:.1f} ms, relative RMSE {vol['rel_rmse']:.4f}")
@@ -370,12 +377,11 @@ class Sweep:
     scene: str
     key: str
     values: tuple
-    estimate: str  # the field of cavis.render.auto.Estimate it moves
 
 
 SWEEPS = {
-    "kappa": Sweep("solid", "optics.kappa", (0.01, 0.03, 0.1, 0.3, 0.6, 1.0, 1.5, 3.0, 10.0, 20.0), "thickness"),
-    "g": Sweep("back-lit", "optics.g", (0.0, 0.3, 0.5, 0.7, 0.8, 0.85, 0.9, 0.95), "phase_peak"),
+    "kappa": Sweep("solid", "optics.kappa", (0.01, 0.03, 0.1, 0.3, 0.6, 1.0, 1.5, 3.0, 10.0, 20.0)),  # the thickness
+    "g": Sweep("back-lit", "optics.g", (0.0, 0.3, 0.5, 0.7, 0.8, 0.85, 0.9, 0.95)),  # the phase peak
 }
 #: configurations of the sweeps
 SWEEP_CONFIGS = (Config("vtk"), Config("vtk", sun="paper-after", levels=32, framebuffer="uint8"),
@@ -394,7 +400,7 @@ def run_sweep(name, args, out, log):
 
     sw = SWEEPS[name]
     base = bench_scene(sw.scene, quick=True)
-    balls = scene_state(base)
+    balls = scene_state(base, sw.scene.startswith("solid"))
     log(f"\n## {name} sweep: {sw.scene}, {sw.key} varied, {base.camera.width}x{base.camera.height}, "
         f"{len(balls)} metaballs")
     configs = [c for c in SWEEP_CONFIGS if c.renderer in args.renderers]
@@ -477,7 +483,8 @@ def run(args):
         lines.append(text)
 
     log(describe())
-    log("timings: medians per frame (sun pass + view pass) after one warm-up frame; "
+    log("timings: medians per frame (billboards: sun pass + view pass; marchers: light volume + march) after "
+        "one warm-up frame; "
         "other processes may share the CPU" + (" (--quick)" if args.quick else ""))
     started = time.perf_counter()
     all_rows, summary = [], []

@@ -23,7 +23,9 @@ voxel of a thick cloud.
 
 ``occupancy`` marks the bricks of :data:`BRICK` x :data:`BRICK` x
 :data:`BRICK` voxels in which the interpolated density is anywhere > 0, so
-a marcher skips the others without changing its sum.
+a marcher skips the others without changing its sum. The grid's outer
+points have density 0 (it covers the spheres with a margin): clamped to
+the edge, a sample outside the grid reads 0, as it does in a skipped brick.
 
 The volume depends on the metaballs and the sun only, not on the camera: an
 animation's camera moves reuse it, and the light scattered more than once
@@ -44,9 +46,7 @@ from .sunpass import SunColumns, stencil_sum, sun_stencil
 #: Voxels per brick side of the occupancy grid.
 BRICK = 8
 
-
-
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, eq=False)
 class LightVolume:
     """Density and sun optical depth on one grid.
 
@@ -120,7 +120,6 @@ def occupancy(density):
     shape = np.asarray(density.shape)
     bricks = (shape - 1) // BRICK + 1
     positive = density > 0
-    out = np.zeros(tuple(bricks), dtype=bool)
     # a brick covers voxels [B b, B (b + 1)]: OR over the blocks and their next plane
     pad = [(0, int(n * BRICK + 1 - m)) for n, m in zip(bricks, shape)]
     grown = np.pad(positive, pad)
@@ -171,7 +170,7 @@ def light_volume(metaballs, direction, samples_per_radius=4):
     if metaballs.lattice is not None:
         s = samples_per_cell(int(n), radius, metaballs.lattice.spacing)
         density, origin, spacing = metaballs.density_grid(s)
-        tau = _lattice_sun_depth(metaballs, d, s, density.shape)
+        tau = _lattice_sun_depth(metaballs, d, s, origin, density.shape)
     else:
         density, tau, origin, spacing = _free_volume(metaballs, d, radius / int(n))
     density = density.astype(np.float32)
@@ -179,11 +178,19 @@ def light_volume(metaballs, direction, samples_per_radius=4):
                        occupancy(density))
 
 
-def _lattice_sun_depth(metaballs, d, s, shape):
-    """Sun optical depth on the grid of ``density_grid(s)``: one convolution per residue."""
+def scene_light_volume(metaballs, scene):
+    """The light volume of ``metaballs`` under the sun of ``scene``, at its ``render.volume_samples``."""
+    from .sun import light_direction
+
+    return light_volume(metaballs, light_direction(scene.sun), scene.render.volume_samples)
+
+
+def _lattice_sun_depth(metaballs, d, s, origin, shape):
+    """Sun optical depth on the grid of ``density_grid(s)`` (its origin, shape): one convolution per residue."""
     lat = metaballs.lattice
     n = np.asarray(lat.shape)
-    margin = math.ceil(metaballs.radius / lat.spacing * s)  # grid point a is lattice coordinate (a - margin) / s
+    # grid point a is lattice coordinate (a - margin) / s
+    margin = np.rint((np.asarray(lat.origin) - origin) * s / lat.spacing).astype(np.int64)
     q = metaballs.q_lattice()
     tau = np.empty(shape)
     for r in np.ndindex(s, s, s):

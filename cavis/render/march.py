@@ -11,7 +11,8 @@ reference of):
 - every pixel's ray (:mod:`cavis.render.camera`) starts at the near plane or
   where it enters the grid's box, whichever is later, and is sampled at the
   midpoints ``t_k = t_start + (k + 1/2) dt`` of segments of length
-  ``dt = render.march_step * D`` up to where it leaves the box;
+  ``dt = render.march_step * D``, every midpoint up to where it leaves the
+  box (or meets opaque geometry, in a scene);
 - a segment of optical depth ``delta = kappa rho(t_k) dt`` attenuates by
   ``exp(-delta)`` and scatters ``T (1 - exp(-delta)) exp(-kappa tau(t_k))``
   (the ground truth's energy-conserving step,
@@ -40,7 +41,7 @@ from ..errors import CavisError
 from ._base import Renderer
 from .background import background_radiance
 from .camera import EyeCamera
-from .lightvolume import light_volume
+from .lightvolume import scene_light_volume
 from .optics import scene_phase
 from .sun import light_direction, sun_irradiance
 
@@ -80,11 +81,10 @@ def box_span(camera, volume, origins, directions):
             a = (lo[k] - origins[:, k]) / dk
             b = (hi[k] - origins[:, k]) / dk
             flat = dk == 0.0
-            inside = (origins[:, k] >= lo[k]) & (origins[:, k] <= hi[k])
-            a = np.where(flat, np.where(inside, -np.inf, np.inf), a)
-            b = np.where(flat, np.where(inside, np.inf, -np.inf), b)
-            t0 = np.maximum(t0, np.minimum(a, b))
-            t1 = np.minimum(t1, np.maximum(a, b))
+            outside = flat & ((origins[:, k] < lo[k]) | (origins[:, k] > hi[k]))
+            t0 = np.where(flat, t0, np.maximum(t0, np.minimum(a, b)))
+            t1 = np.where(flat, t1, np.minimum(t1, np.maximum(a, b)))
+            t1 = np.where(outside, -np.inf, t1)  # parallel to this slab and outside it: a miss
     return t0, t1
 
 
@@ -140,7 +140,7 @@ class NumpyMarchRenderer(Renderer):
 
     def light_volume(self, metaballs):
         """The frame's :class:`~cavis.render.lightvolume.LightVolume` (depends on the sun, not the camera)."""
-        return light_volume(metaballs, light_direction(self.scene.sun), self.scene.render.volume_samples)
+        return scene_light_volume(metaballs, self.scene)
 
     def render(self, metaballs, volume=None):
         """March every pixel's ray.
@@ -178,7 +178,7 @@ class NumpyMarchRenderer(Renderer):
         t0, t1 = box_span(cam, volume, origins, directions)
         if limit is not None:
             t1 = np.minimum(t1, np.asarray(limit, dtype=np.float64).ravel())
-        count = np.where(t1 > t0, np.minimum(np.ceil((t1 - t0) / dt), MAX_SAMPLES), 0.0).astype(np.int64)
+        count = np.where(t1 > t0, np.minimum(np.ceil((t1 - t0) / dt - 0.5), MAX_SAMPLES), 0.0).astype(np.int64)
         rays = np.flatnonzero(count)
         bounds = np.searchsorted(np.cumsum(count[rays]), np.arange(0, count.sum(), SAMPLE_CHUNK), side="right")
         for a, b in zip(bounds, np.r_[bounds[1:], len(rays)]):
@@ -205,6 +205,6 @@ class NumpyMarchRenderer(Renderer):
         keep = before < TAU_STOP
         weight = np.zeros(len(r))
         weight[live] = np.exp(-kappa * tau_sun) * -np.expm1(-delta[live])
-        weight *= np.exp(-np.minimum(before, TAU_STOP)) * keep
+        weight *= np.exp(-before) * keep
         scattered += np.bincount(r, weights=weight, minlength=len(scattered))
         tau_view += np.bincount(r, weights=delta * keep, minlength=len(tau_view))

@@ -90,7 +90,7 @@ def loop_march(scene, balls):
     for r in range(len(origins)):
         if t1[r] <= t0[r]:
             continue
-        n = int(np.ceil((t1[r] - t0[r]) / dt))
+        n = int(np.ceil((t1[r] - t0[r]) / dt - 0.5))  # the midpoints inside
         t = t0[r] + (np.arange(n) + 0.5) * dt
         u = ((origins[r] + t[:, None] * directions[r]) - vol.origin) / vol.spacing
         rho = ndimage.map_coordinates(vol.density.astype(float), u.T, order=1, mode="nearest")

@@ -75,28 +75,28 @@ def test_props_and_depth_with_thick_clouds(thick):
     center = balls.centers.mean(axis=0)
     eye = np.asarray(sc.camera.position)
     shots = {}
-    for clouds, spheres in ((True, True), (False, True), (True, False)):
+    for clouds in (True, False):
         plotter = _plotter(sc)
         try:
             plotter.set_background("white", top="skyblue")
             plotter.add_mesh(pv.Plane(center=(center[0], center[1], -4.0), i_size=90, j_size=90), color="forestgreen")
-            if spheres:  # one in front of the cloud, one inside it
-                plotter.add_mesh(pv.Sphere(radius=2.0, center=eye + 0.55 * (center - eye)), color=(1.0, 0.0, 0.0),
-                                 lighting=False)
-                plotter.add_mesh(pv.Sphere(radius=3.0, center=center + (4.0, 0.0, 0.0)), color=(0.0, 0.0, 1.0),
-                                 lighting=False)
+            # a sphere in front of the cloud and one inside it
+            plotter.add_mesh(pv.Sphere(radius=2.0, center=eye + 0.55 * (center - eye)), color=(1.0, 0.0, 0.0),
+                             lighting=False)
+            plotter.add_mesh(pv.Sphere(radius=3.0, center=center + (4.0, 0.0, 0.0)), color=(0.0, 0.0, 1.0),
+                             lighting=False)
             if clouds:
                 add_clouds(plotter, balls, sc)
             else:
                 plotter.renderer.SetUseOIT(False)
                 plotter.ren_win.SetMultiSamples(0)
-            shots[clouds, spheres] = _shot(plotter)
+            shots[clouds] = _shot(plotter)
             view = _eye_scene(sc, plotter)
         finally:
             plotter.close()
     r = NumpyMarchRenderer(view)
     _, tau = r.integrate(r.light_volume(balls), balls.radius)
-    a, b, c = shots[True, True], shots[False, True], shots[True, False]
+    a, b = shots[True], shots[False]
     clear = tau == 0
     assert 0.1 < (~clear).mean() < 0.9
     np.testing.assert_array_equal(a[clear], b[clear])  # no cloud: untouched
@@ -200,3 +200,29 @@ def test_one_actor_through_frames_that_switch_model_matches_fresh_plotters(thick
             np.testing.assert_array_equal(history[i], _shot(fresh), err_msg=f"set {i} ({models[i]})")
         finally:
             fresh.close()
+
+
+def test_enlarged_screenshots_and_integer_kappa_keep_thick_clouds_right(thick):
+    """A scale-2 screenshot renders in tiles (shifted window centers): each tile marches its own rays."""
+    from cavis.render import add_clouds
+
+    sc, balls = thick
+    sc = sc.replace(**{"optics.kappa": 2})  # an int from Python: still a float uniform
+    plain = _plotter(sc)
+    try:
+        add_clouds(plain, balls, sc, sky=True)
+        small = _shot(plain)
+        plain.render()
+        big = plain.screenshot(return_img=True, scale=2).astype(int)
+    finally:
+        plain.close()
+    wide = _plotter(sc)
+    try:
+        wide.window_size = (2 * W, 2 * H)
+        add_clouds(wide, balls, sc, sky=True)
+        expected = _shot(wide)
+    finally:
+        wide.close()
+    assert np.abs(small - small.mean(axis=(0, 1))).max() > 40  # clouds drawn
+    assert big.shape == expected.shape
+    assert np.abs(big - expected).max() <= 3 and np.abs(big - expected).mean() < 0.1

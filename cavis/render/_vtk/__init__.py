@@ -7,6 +7,7 @@
 - :mod:`.actor` -- the billboard ``vtkActor``;
 - :mod:`.sunpass` -- the GPU sun passes;
 - :mod:`.renderer` -- ``VTKBillboardRenderer``;
+- :mod:`.quad` -- a screen-filling quad with a shader of cavis's own (composite, march);
 - :mod:`.march` -- the light-volume march: ``MarchActor``, ``VTKMarchRenderer``;
 - :mod:`.clouds` -- the clouds in a PyVista scene, billboards or march (``add_clouds``).
 """

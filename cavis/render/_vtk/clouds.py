@@ -1,6 +1,9 @@
 """Clouds in any VTK or PyVista scene: :func:`add_clouds` and :class:`CloudActor`.
 
-The actor is one prop of the renderer's translucent pass. When VTK draws it:
+The actor is one prop of the renderer's translucent pass. It draws the
+clouds with billboards or, where ``render.renderer`` says so (``"auto"``
+for thick clouds, :mod:`cavis.render.auto`; ``"vtk-march"``), with the
+light-volume march (:mod:`cavis.render._vtk.march`). When VTK draws it:
 
 1. **Billboards for this camera.** The mapper's ``StartEvent`` (before
    anything of this prop is drawn) reads the renderer's current camera and,
@@ -16,7 +19,12 @@ The actor is one prop of the renderer's translucent pass. When VTK draws it:
    ``"view"`` blend and the depth test against the copied depth: the buffer
    then holds the clouds' radiance L (RGB) and transmittance T (alpha) in
    front of the opaque geometry, exactly as in
-   :class:`cavis.render.vtk_billboard.VTKBillboardRenderer`.
+   :class:`cavis.render.vtk_billboard.VTKBillboardRenderer`. Marched
+   clouds instead draw one screen-filling quad into that buffer, whose
+   fragments march the light volume (computed, like the sun pass, only
+   when the clouds or the sun change) along the camera's own rays (its
+   composite projection inverted, so tiles and off-center views get their
+   rays), each ray ending at the depth of the scene drawn so far.
 3. **Composite.** The actor's own geometry, one screen-filling triangle
    pair, then writes ``encode(decode(scene) * T + exposure * L)`` where a
    cloud is: the scene's colors are taken as sRGB (as VTK and PyVista give
@@ -50,23 +58,18 @@ from ...gl import require_gl
 from ..background import background_radiance
 from ..camera import EyeCamera
 from ..auto import marches
-from ..lightvolume import light_volume
-from ..sun import light_direction
+from ..lightvolume import scene_light_volume
 from .march import MarchActor
+from .quad import screen_quad
 from .renderer import BillboardModel
 
 require_gl()
 
 from vtkmodules.util.misc import calldata_type  # noqa: E402
 from vtkmodules.util.vtkConstants import VTK_FLOAT, VTK_OBJECT, VTK_UNSIGNED_CHAR  # noqa: E402
-from vtkmodules.vtkCommonCore import vtkFloatArray, vtkPoints  # noqa: E402
-from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkDataObject, vtkPolyData  # noqa: E402
+from vtkmodules.vtkCommonCore import vtkPoints  # noqa: E402
 from vtkmodules.vtkRenderingCore import vtkActor  # noqa: E402
-from vtkmodules.vtkRenderingOpenGL2 import (  # noqa: E402
-    vtkOpenGLFramebufferObject,
-    vtkOpenGLPolyDataMapper,
-    vtkTextureObject,
-)
+from vtkmodules.vtkRenderingOpenGL2 import vtkOpenGLFramebufferObject, vtkTextureObject  # noqa: E402
 
 GL_COLOR_BUFFER_BIT = 0x4000
 GL_BLEND = 0x0BE2
@@ -91,15 +94,6 @@ vec3 cavisEncode(vec3 l)
 {
   return mix(l * 12.92, 1.055 * pow(l, vec3(1.0 / 2.4)) - 0.055, step(vec3(0.0031308), l));
 }
-"""
-
-_VERTEX_DEC = """//VTK::Normal::Dec
-in vec2 cavisNDC;
-"""
-
-#: after VTK's transforms: the vertex's own clip position (the quad fills the viewport)
-_VERTEX_IMPL = """//VTK::CustomEnd::Impl
-gl_Position = vec4(cavisNDC, 0.0, 1.0);
 """
 
 _FRAGMENT_DEC = """//VTK::Normal::Dec
@@ -215,12 +209,15 @@ class _Resources:
         if self.buffers is not None:
             self.buffers.release()
             self.buffers = None
+
+    def release_march(self):
         if self.march is not None:
             self.march.release()
             self.march = None
 
     def close(self):
         self.release_buffers()
+        self.release_march()
         self.model.close()
 
 
@@ -260,8 +257,11 @@ class _Hooks:
                 self.res.model = BillboardModel(scene)
             else:
                 self.model.scene = scene
-            if sun_changed or scene.render != self.scene.render:
-                self.light = self.volume = None
+            if sun_changed:
+                self.light = None
+            if (scene.sun.elevation, scene.sun.azimuth, scene.render.volume_samples) != (
+                    self.scene.sun.elevation, self.scene.sun.azimuth, self.scene.render.volume_samples):
+                self.volume = None  # what the light volume depends on, besides the metaballs
             self.scene = scene
         if metaballs is not None:
             self.metaballs = metaballs
@@ -276,7 +276,7 @@ class _Hooks:
         return ren
 
     def before_draw(self):
-        """The mapper's StartEvent: billboards for this camera, drawn into the private buffer.
+        """The mapper's StartEvent: billboards (or the march) for this camera, drawn into the private buffer.
 
         Sizes and positions come from the viewport VTK is drawing into (a
         subplot, a supersampled or tiled render), not from the window.
@@ -296,7 +296,7 @@ class _Hooks:
             self.marching = marches(self.scene, balls, eye)
             if self.marching:
                 if self.volume is None:
-                    self.volume = light_volume(balls, light_direction(self.scene.sun), self.scene.render.volume_samples)
+                    self.volume = scene_light_volume(balls, self.scene)
                     self.sun_passes += 1
                 self.eye = eye
             else:
@@ -344,12 +344,15 @@ class _Hooks:
         """Draw the light-volume march into the clouds' buffer (radiance, transmittance), blending off."""
         res = self.res
         if res.march is None or res.march._hooks.window is not window:
-            if res.march is not None:
-                res.march.release()
+            res.release_march()
             res.march = MarchActor(window, "radiance")
         scene = self.scene
+        width, height = self.buffers.size
+        m = cam.GetCompositeProjectionTransformMatrix(width / height, -1.0, 1.0)
+        inverse = np.linalg.inv(np.array([[m.GetElement(r, c) for c in range(4)] for r in range(4)]))
         res.march.set_view(self.eye, self.volume, scene.render.march_step * float(self.metaballs.radius),
-                           scene.optics.kappa, scene=scene, depth=self.buffers.depth, clip=cam.GetClippingRange())
+                           scene.optics.kappa, scene=scene, depth=self.buffers.depth, clip=cam.GetClippingRange(),
+                           inverse=inverse)
         state = window.GetState()
         state.Push()
         try:
@@ -429,39 +432,18 @@ class CloudActor(vtkActor):
     metaballs : cavis.metaball.MetaballSet
         The clouds drawn.
     sun_passes : int
-        How many times the light reaching the metaballs was computed (once
-        per :meth:`update` that changes the metaballs or the sun, never for
-        a camera move).
+        How many times the light reaching the metaballs (the sun pass, or
+        the light volume of marched clouds) was computed: once per
+        :meth:`update` that changes the metaballs or the sun, and not for a
+        camera move, except the first time one switches "auto" between the
+        billboards and the march.
     """
 
     def __init__(self, metaballs, scene, *, sky=False):
         super().__init__()
         self._hooks = hooks = _Hooks(scene, metaballs, sky)
-        self._poly = vtkPolyData()
-        ndc = vtkFloatArray()
-        ndc.SetName("cavisNDC")
-        ndc.SetNumberOfComponents(2)
-        # two triangles over the viewport, two degenerate ones (no fragments) that make
-        # the eight points, the corners of the clouds' box, count for the bounds
-        for x, y in [(-1, -1), (1, -1), (1, 1), (-1, 1)] + [(0, 0)] * 4:
-            ndc.InsertNextTuple2(x, y)
-        self._poly.GetPointData().AddArray(ndc)
-        cells = vtkCellArray()
-        for tri in ((0, 1, 2), (0, 2, 3), (4, 5, 6), (4, 6, 7)):
-            cells.InsertNextCell(3, tri)
-        self._poly.SetPolys(cells)
-        mapper = vtkOpenGLPolyDataMapper()
-        mapper.SetInputData(self._poly)
-        mapper.ScalarVisibilityOff()
-        mapper.MapDataArrayToVertexAttribute("cavisNDC", "cavisNDC", vtkDataObject.FIELD_ASSOCIATION_POINTS, -1)
-        self.SetMapper(mapper)
+        self._poly, mapper = screen_quad(self, _FRAGMENT_DEC, _FRAGMENT_IMPL)
         self.GetProperty().SetOpacity(0.999)  # the translucent pass, after every opaque prop
-        self.GetProperty().LightingOff()
-        sp = self.GetShaderProperty()
-        sp.AddVertexShaderReplacement("//VTK::Normal::Dec", True, _VERTEX_DEC, False)
-        sp.AddVertexShaderReplacement("//VTK::CustomEnd::Impl", True, _VERTEX_IMPL, False)
-        sp.AddFragmentShaderReplacement("//VTK::Normal::Dec", True, _FRAGMENT_DEC, False)
-        sp.AddFragmentShaderReplacement("//VTK::Light::Impl", True, _FRAGMENT_IMPL, False)
 
         @calldata_type(VTK_OBJECT)
         def on_update_shader(_caller, _event, program):

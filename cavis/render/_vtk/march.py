@@ -22,9 +22,13 @@ per-pixel phase, the sun's color, the background), as for the NumPy march.
 The volume is uploaded only when it changes: a camera move re-marches the
 same textures.
 
-``1 - exp(-delta)`` is written as ``delta (1 - delta / 2)`` below
-``delta = 1e-3`` (float32 has no ``expm1``; the series' error there is
-below 2e-10 relative).
+``1 - exp(-delta)`` is its Taylor series to the fourth order below
+``delta = 0.1`` (float32 has no ``expm1``; the series' relative error
+there is below 1e-6, as is float32's ``1 - exp(-delta)`` above).
+
+The hardware's trilinear filter is exact enough on llvmpipe (float
+weights: the tests find 1e-6 against NumPy); GPUs that filter with 8-bit
+fractional weights may differ by up to about 1e-3.
 """
 
 from __future__ import annotations
@@ -36,11 +40,12 @@ from ...gl import check_buffer_size, require_gl
 from .._base import Renderer
 from ..background import background_radiance
 from ..camera import EyeCamera
-from ..lightvolume import BRICK, light_volume
+from ..lightvolume import BRICK, scene_light_volume
 from ..march import MAX_SAMPLES, TAU_STOP, check_step, compose
 from ..optics import FOUR_PI, phase_table
 from ..sun import light_direction, sun_irradiance
 from .framebuffer import OffscreenTarget
+from .quad import screen_quad
 
 #: What the shader writes for the optical depth of a ray that stopped (read back as inf).
 OPAQUE = 3.0e38
@@ -49,18 +54,8 @@ require_gl()
 
 from vtkmodules.util.misc import calldata_type  # noqa: E402
 from vtkmodules.util.vtkConstants import VTK_FLOAT, VTK_OBJECT  # noqa: E402
-from vtkmodules.vtkCommonCore import vtkFloatArray, vtkPoints  # noqa: E402
-from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkDataObject, vtkPolyData  # noqa: E402
 from vtkmodules.vtkRenderingCore import vtkActor  # noqa: E402
-from vtkmodules.vtkRenderingOpenGL2 import vtkOpenGLPolyDataMapper, vtkTextureObject  # noqa: E402
-
-_VERTEX_DEC = """//VTK::Normal::Dec
-in vec2 cavisNDC;
-"""
-
-_VERTEX_IMPL = """//VTK::CustomEnd::Impl
-gl_Position = vec4(cavisNDC, 0.0, 1.0);
-"""
+from vtkmodules.vtkRenderingOpenGL2 import vtkTextureObject  # noqa: E402
 
 _FRAGMENT_DEC = """//VTK::Normal::Dec
 uniform sampler3D cavisVolume;
@@ -81,6 +76,7 @@ uniform float cavisKappa;
 uniform float cavisTauStop;
 uniform int cavisMaxSamples;
 #ifdef RADIANCE
+uniform vec4 cavisInverse[4];  // rows of the inverse of the scene camera's composite projection
 uniform sampler2D cavisPhase;  // 4 pi p(theta) at u = sin(theta / 2), u = i / (n - 1)
 uniform sampler2D cavisDepth;  // the scene's depth buffer
 uniform vec3 cavisLight;       // direction of travel of the sunlight
@@ -90,7 +86,7 @@ uniform vec2 cavisClip;        // the scene camera's near and far planes
 
 float cavisOneMinusExp(float x)
 {
-  return x < 1.0e-3 ? x * (1.0 - 0.5 * x) : 1.0 - exp(-x);
+  return x < 0.1 ? x * (1.0 - x * (0.5 - x * (1.0 / 6.0 - x / 24.0))) : 1.0 - exp(-x);
 }
 
 // the ray parameter where the ray o + t d leaves the box [lo, hi] (t >= the entry)
@@ -108,12 +104,22 @@ float cavisExit(vec3 o, vec3 d, vec3 lo, vec3 hi)
 
 _FRAGMENT_IMPL = """//VTK::Light::Impl
   vec2 ndc = gl_FragCoord.xy / cavisSize * 2.0 - 1.0;  // pixel centers, y up
+#ifdef RADIANCE
+  // the scene camera's own ray through this pixel (a tile of an enlarged screenshot, an off-center view)
+  vec4 pn = vec4(ndc, -1.0, 1.0), pf = vec4(ndc, 1.0, 1.0);
+  vec4 wn = vec4(dot(cavisInverse[0], pn), dot(cavisInverse[1], pn), dot(cavisInverse[2], pn), dot(cavisInverse[3], pn));
+  vec4 wf = vec4(dot(cavisInverse[0], pf), dot(cavisInverse[1], pf), dot(cavisInverse[2], pf), dot(cavisInverse[3], pf));
+  vec3 o = wn.xyz / wn.w;
+  vec3 d = normalize(wf.xyz / wf.w - o);
+  float t0 = 0.0;  // from the near plane
+#else
   vec3 offset = (ndc.x * cavisHalf.x) * cavisRight + (ndc.y * cavisHalf.y) * cavisUp;
   vec3 o = cavisPerspective == 1 ? cavisEye : cavisEye + offset;
   vec3 d = cavisPerspective == 1 ? normalize(cavisForward + offset) : cavisForward;
+  float t0 = cavisNear / dot(d, cavisForward);
+#endif
   vec3 lo = cavisOrigin;
   vec3 hi = cavisOrigin + cavisSpacing * (cavisDims - 1.0);
-  float t0 = cavisNear / dot(d, cavisForward);
   float t1 = 3.0e38;
   for (int k = 0; k < 3; ++k)
     {
@@ -134,9 +140,11 @@ _FRAGMENT_IMPL = """//VTK::Light::Impl
   float zn = 2.0 * texelFetch(cavisDepth, ivec2(gl_FragCoord.xy), 0).r - 1.0;
   float n0 = cavisClip.x, f0 = cavisClip.y;
   float ze = cavisPerspective == 1 ? 2.0 * n0 * f0 / (f0 + n0 - zn * (f0 - n0)) : n0 + 0.5 * (zn + 1.0) * (f0 - n0);
-  if (zn < 1.0) t1 = min(t1, ze / dot(d, cavisForward));
+  // the distance along the ray from its near-plane start (o) to the depth ze beyond the eye
+  if (zn < 1.0) t1 = min(t1, (ze - n0) / dot(d, cavisForward));
 #endif
-  int n = t1 > t0 ? min(int(ceil((t1 - t0) / cavisStep)), cavisMaxSamples) : 0;
+  // the samples whose midpoints lie in [t0, t1]
+  int n = t1 > t0 ? min(int(ceil((t1 - t0) / cavisStep - 0.5)), cavisMaxSamples) : 0;
   ivec3 bricks = textureSize(cavisBricks, 0);
   float brick = cavisSpacing * float(BRICK);
   float S = 0.0;
@@ -184,7 +192,6 @@ def _texture_3d(window, values, linear):
     px, py, pz, comps = values.shape
     if not tex.Create3DFromRaw(px, py, pz, comps, VTK_FLOAT, data):
         raise CavisError(f"cannot upload a {px}x{py}x{pz} light volume as a 3D texture")
-    tex._cavis_data = data  # the upload may read it until the draw
     return tex
 
 
@@ -199,8 +206,11 @@ def _phase_texture(window, table):
     tex.SetWrapT(vtkTextureObject.ClampToEdge)
     if not tex.Create2DFromRaw(len(table), 1, 4, VTK_FLOAT, data):
         raise CavisError("cannot upload the phase table")
-    tex._cavis_data = data
     return tex
+
+
+#: the shader's integer uniforms (every other number is a float)
+_INT_UNIFORMS = ("cavisPerspective", "cavisMaxSamples")
 
 
 class _Hooks:
@@ -243,8 +253,11 @@ class _Hooks:
             program.SetUniformi(name, tex.GetTextureUnit())
         self.active = list(bound.values())
         for name, value in self.uniforms.items():
-            if isinstance(value, int):
-                program.SetUniformi(name, value)
+            if name in _INT_UNIFORMS:
+                program.SetUniformi(name, int(value))
+            elif name == "cavisInverse":
+                for row in range(4):
+                    program.SetUniform4f(f"cavisInverse[{row}]", [float(x) for x in value[row]])
             elif np.ndim(value) == 0:
                 program.SetUniformf(name, float(value))
             elif len(value) == 2:
@@ -296,35 +309,10 @@ class MarchActor(vtkActor):
             raise CavisError(f"march output must be 'sums' or 'radiance', got {output!r}")
         self.output = output
         self._hooks = hooks = _Hooks(window)
-        poly = vtkPolyData()
-        ndc = vtkFloatArray()
-        ndc.SetName("cavisNDC")
-        ndc.SetNumberOfComponents(2)
-        points = vtkPoints()
-        for x, y in [(-1, -1), (1, -1), (1, 1), (-1, 1)]:
-            ndc.InsertNextTuple2(x, y)
-            points.InsertNextPoint(x, y, 0.0)
-        poly.SetPoints(points)
-        poly.GetPointData().AddArray(ndc)
-        cells = vtkCellArray()
-        for tri in ((0, 1, 2), (0, 2, 3)):
-            cells.InsertNextCell(3, tri)
-        poly.SetPolys(cells)
-        self._poly = poly
-        mapper = vtkOpenGLPolyDataMapper()
-        mapper.SetInputData(poly)
-        mapper.ScalarVisibilityOff()
-        mapper.MapDataArrayToVertexAttribute("cavisNDC", "cavisNDC", vtkDataObject.FIELD_ASSOCIATION_POINTS, -1)
-        self.SetMapper(mapper)
-        self.GetProperty().LightingOff()
         defines = f"#define BRICK {BRICK}\n#define OPAQUE {OPAQUE:.1e}\n"
         if output == "radiance":
             defines += "#define RADIANCE\n"
-        sp = self.GetShaderProperty()
-        sp.AddVertexShaderReplacement("//VTK::Normal::Dec", True, _VERTEX_DEC, False)
-        sp.AddVertexShaderReplacement("//VTK::CustomEnd::Impl", True, _VERTEX_IMPL, False)
-        sp.AddFragmentShaderReplacement("//VTK::Normal::Dec", True, defines + _FRAGMENT_DEC, False)
-        sp.AddFragmentShaderReplacement("//VTK::Light::Impl", True, _FRAGMENT_IMPL, False)
+        self._poly, mapper = screen_quad(self, defines + _FRAGMENT_DEC, _FRAGMENT_IMPL)
 
         @calldata_type(VTK_OBJECT)
         def on_update_shader(_caller, _event, program):
@@ -335,12 +323,14 @@ class MarchActor(vtkActor):
         mapper.AddObserver("UpdateShaderEvent", on_update_shader)
         mapper.AddObserver("ProgressEvent", lambda _caller, _event: hooks.end_draw())
 
-    def set_view(self, camera, volume, step, kappa, *, scene=None, depth=None, clip=None):
+    def set_view(self, camera, volume, step, kappa, *, scene=None, depth=None, clip=None, inverse=None):
         """March ``volume`` from the :class:`~cavis.render.camera.EyeCamera` ``camera`` at ``step`` (world units).
 
         The ``"radiance"`` output also takes the ``scene`` (optics and sun),
-        the ``depth`` texture of the geometry drawn so far and the ``clip``
-        range (near, far) of the camera that drew it.
+        the ``depth`` texture of the geometry drawn so far, the ``clip``
+        range (near, far) of the camera that drew it and the ``inverse``
+        (4, 4) of its composite projection (row-major): its rays, from its
+        near plane, are marched.
         """
         hooks = self._hooks
         hooks.volume = volume
@@ -357,12 +347,14 @@ class MarchActor(vtkActor):
             hooks.set_phase(phase_table(scene.optics))
             hooks.depth = depth
             hooks.uniforms.update(cavisLight=light_direction(scene.sun), cavisClip=tuple(clip),
-                                  cavisSunRGB=scene.optics.albedo * sun_irradiance(scene.sun) / FOUR_PI)
+                                  cavisSunRGB=scene.optics.albedo * sun_irradiance(scene.sun) / FOUR_PI,
+                                  cavisInverse=np.asarray(inverse, dtype=np.float64))
 
     def release(self):
-        """Free the textures (while the window lives)."""
+        """Free the textures and the mapper's buffers (while the window lives)."""
         self._hooks.release_volume()
         self._hooks.release_phase()
+        self.GetMapper().ReleaseGraphicsResources(self._hooks.window)
 
 
 class VTKMarchRenderer(Renderer):
@@ -388,7 +380,7 @@ class VTKMarchRenderer(Renderer):
 
     def light_volume(self, metaballs):
         """The frame's :class:`~cavis.render.lightvolume.LightVolume` (depends on the sun, not the camera)."""
-        return light_volume(metaballs, light_direction(self.scene.sun), self.scene.render.volume_samples)
+        return scene_light_volume(metaballs, self.scene)
 
     def integrate(self, volume, radius):
         """The per-pixel sums S and tau_view, (H, W) float32 each, row 0 at the top."""

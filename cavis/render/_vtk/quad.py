@@ -1,0 +1,73 @@
+"""A screen-filling quad whose fragments run a shader of cavis's own.
+
+The clouds' composite (:mod:`cavis.render._vtk.clouds`) and the light-volume
+march (:mod:`cavis.render._vtk.march`) are both one such quad: two
+triangles whose vertices carry their own clip position (attribute
+``cavisNDC``), so VTK's camera transforms do not move them, plus two
+degenerate triangles (no fragments) whose four points, with the quad's
+four, are the eight points the prop's bounds come from (the caller sets
+them, e.g. to the corners of the clouds' box).
+"""
+
+from __future__ import annotations
+
+from ...gl import require_gl
+
+require_gl()
+
+from vtkmodules.vtkCommonCore import vtkFloatArray, vtkPoints  # noqa: E402
+from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkDataObject, vtkPolyData  # noqa: E402
+from vtkmodules.vtkRenderingOpenGL2 import vtkOpenGLPolyDataMapper  # noqa: E402
+
+_VERTEX_DEC = """//VTK::Normal::Dec
+in vec2 cavisNDC;
+"""
+
+#: after VTK's transforms: the vertex's own clip position (the quad fills the viewport)
+_VERTEX_IMPL = """//VTK::CustomEnd::Impl
+gl_Position = vec4(cavisNDC, 0.0, 1.0);
+"""
+
+
+def screen_quad(actor, fragment_dec, fragment_impl):
+    """Give ``actor`` the quad and a mapper whose fragment shader is ours.
+
+    Parameters
+    ----------
+    actor : vtkActor
+    fragment_dec, fragment_impl : str
+        Replacements of ``//VTK::Normal::Dec`` and ``//VTK::Light::Impl`` in
+        VTK's polydata fragment shader.
+
+    Returns
+    -------
+    poly : vtkPolyData
+        Its eight points are all at the origin until the caller sets them.
+    mapper : vtkOpenGLPolyDataMapper
+    """
+    poly = vtkPolyData()
+    ndc = vtkFloatArray()
+    ndc.SetName("cavisNDC")
+    ndc.SetNumberOfComponents(2)
+    points = vtkPoints()
+    for x, y in [(-1, -1), (1, -1), (1, 1), (-1, 1)] + [(0, 0)] * 4:
+        ndc.InsertNextTuple2(x, y)
+        points.InsertNextPoint(0.0, 0.0, 0.0)
+    poly.SetPoints(points)
+    poly.GetPointData().AddArray(ndc)
+    cells = vtkCellArray()
+    for tri in ((0, 1, 2), (0, 2, 3), (4, 5, 6), (4, 6, 7)):
+        cells.InsertNextCell(3, tri)
+    poly.SetPolys(cells)
+    mapper = vtkOpenGLPolyDataMapper()
+    mapper.SetInputData(poly)
+    mapper.ScalarVisibilityOff()
+    mapper.MapDataArrayToVertexAttribute("cavisNDC", "cavisNDC", vtkDataObject.FIELD_ASSOCIATION_POINTS, -1)
+    actor.SetMapper(mapper)
+    actor.GetProperty().LightingOff()
+    sp = actor.GetShaderProperty()
+    sp.AddVertexShaderReplacement("//VTK::Normal::Dec", True, _VERTEX_DEC, False)
+    sp.AddVertexShaderReplacement("//VTK::CustomEnd::Impl", True, _VERTEX_IMPL, False)
+    sp.AddFragmentShaderReplacement("//VTK::Normal::Dec", True, fragment_dec, False)
+    sp.AddFragmentShaderReplacement("//VTK::Light::Impl", True, fragment_impl, False)
+    return poly, mapper
