@@ -70,7 +70,9 @@ def thickness(metaballs, kappa):
     total = float(q.sum())
     if total <= 0.0 or not math.isfinite(total):
         return 0.0
-    return float(kappa) * float(metaballs.radius) * float(np.dot(q, q)) / total
+    # np.sum, not np.dot: a BLAS call here leaves OpenBLAS threads spinning through the frame's GL
+    # render, which llvmpipe needs the cores for (measured: 25-35 % slower frames on 2 cores)
+    return float(kappa) * float(metaballs.radius) * float(np.sum(q * q)) / total
 
 
 def estimate(scene, metaballs, camera=None):
