@@ -222,7 +222,7 @@ def plot_sweep(path, x, errors, xlabel, threshold, title, labels=None):
     ax.set_ylabel("relative RMSE of linear radiance vs ground truth")
     ax.set_title(title, fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="center right")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
