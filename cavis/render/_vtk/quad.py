@@ -6,7 +6,9 @@ triangles whose vertices carry their own clip position (attribute
 ``cavisNDC``), so VTK's camera transforms do not move them, plus two
 degenerate triangles (no fragments) whose four points, with the quad's
 four, are the eight points the prop's bounds come from (the caller sets
-them, e.g. to the corners of the clouds' box).
+them, e.g. to the corners of the clouds' box). They start at the corners of
+the cube [-1, 1]^3: VTK 9.5 does not draw a prop whose bounds have no
+extent (9.6 and later do), so all eight at one point would draw nothing.
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ def screen_quad(actor, fragment_dec, fragment_impl):
     Returns
     -------
     poly : vtkPolyData
-        Its eight points are all at the origin until the caller sets them.
+        Its eight points are the corners of [-1, 1]^3 until the caller sets them.
     mapper : vtkOpenGLPolyDataMapper
     """
     poly = vtkPolyData()
@@ -50,9 +52,9 @@ def screen_quad(actor, fragment_dec, fragment_impl):
     ndc.SetName("cavisNDC")
     ndc.SetNumberOfComponents(2)
     points = vtkPoints()
-    for x, y in [(-1, -1), (1, -1), (1, 1), (-1, 1)] + [(0, 0)] * 4:
+    for k, (x, y) in enumerate([(-1, -1), (1, -1), (1, 1), (-1, 1)] + [(0, 0)] * 4):
         ndc.InsertNextTuple2(x, y)
-        points.InsertNextPoint(0.0, 0.0, 0.0)
+        points.InsertNextPoint(*(1.0 if k >> axis & 1 else -1.0 for axis in range(3)))
     poly.SetPoints(points)
     poly.GetPointData().AddArray(ndc)
     cells = vtkCellArray()
