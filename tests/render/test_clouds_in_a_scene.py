@@ -368,3 +368,27 @@ def test_closed_clouds_draw_nothing_refuse_updates_and_a_closed_plotter_releases
     del actor, plotter
     gc.collect()
     assert resources.model.sun is None and resources.buffers is None
+
+
+def test_empty_clouds_with_the_sky_still_draw_the_sky(clouds, tmp_path):
+    """No metaball, sky=True: the screenshot is the sky `cavis render` writes (VTK 9.5 once drew nothing)."""
+    import imageio.v3 as iio
+
+    from cavis.render import add_clouds
+    from cavis.render.image import write_png
+    from cavis.render.vtk_billboard import VTKBillboardRenderer
+
+    sc, _ = clouds
+    empty = MetaballSet.empty(2.0)
+    with VTKBillboardRenderer(sc) as renderer:
+        write_png(tmp_path / "sky.png", renderer.render(empty), exposure=sc.render.exposure)
+    png = iio.imread(tmp_path / "sky.png").astype(int)
+    plotter = _plotter(sc)
+    try:
+        plotter.set_background("black")
+        add_clouds(plotter, empty, sc, sky=True)
+        shot = _shot(plotter)[:, :, :3]
+    finally:
+        plotter.close()
+    assert png.mean() > 100  # a sky, not black
+    assert np.abs(shot - png).max() <= 2

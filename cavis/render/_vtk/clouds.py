@@ -474,7 +474,7 @@ class CloudActor(vtkActor):
             lo = balls.centers.min(axis=0) - balls.radius
             hi = balls.centers.max(axis=0) + balls.radius
         else:
-            lo = hi = np.zeros(3)
+            lo, hi = np.full(3, -1e-3), np.full(3, 1e-3)  # VTK 9.5 skips a prop whose bounds are one point
         for k in range(8):
             points.InsertNextPoint([(hi if k >> i & 1 else lo)[i] for i in range(3)])
         self._poly.SetPoints(points)
