@@ -28,7 +28,8 @@ reference of):
 Per pixel the march gives the scattered sum ``S = sum T (1 - exp(-delta))
 T_sun`` and the optical depth ``tau_view``; the image is
 ``background * exp(-tau_view) + omega * phase(theta) * E_sun * S``
-(:func:`compose`), the phase per pixel, as the ray's direction fixes theta.
+(:func:`compose`, with the per-pixel terms of :func:`pixel_terms`, made
+once per renderer), the phase per pixel, as the ray's direction fixes theta.
 """
 
 from __future__ import annotations
@@ -88,30 +89,50 @@ def box_span(camera, volume, origins, directions):
     return t0, t1
 
 
-def compose(scene, camera, scattered, tau_view, background=None):
-    """The image from the march's per-pixel sums.
+def pixel_terms(scene, camera, background=None):
+    """What the image adds per pixel to the march's sums, which depends on the scene and camera only.
 
     Parameters
     ----------
     scene : cavis.scene.Scene
     camera : cavis.render.camera.EyeCamera
-    scattered, tau_view : numpy.ndarray
-        (H, W) the scattered sum S and the view optical depth.
     background : numpy.ndarray, optional
-        (H * W, 3) background radiance of each pixel (computed if omitted).
+        (H * W, 3) radiance behind each pixel; default the scene's sky.
 
     Returns
     -------
-    numpy.ndarray
-        (H, W, 3) float32 linear RGB.
+    background, light : numpy.ndarray
+        (H * W, 3) each: the radiance behind the clouds, and
+        ``omega * phase(theta) * E_sun``, the factor of S (the phase per
+        pixel, as the ray's direction fixes theta).
     """
     _, directions = (a.reshape(-1, 3) for a in camera.rays())
     if background is None:
         background = background_radiance(scene.background, directions)
     opt = scene.optics
     phase = scene_phase(opt, -(directions @ light_direction(scene.sun)))
-    light = (opt.albedo * phase * np.asarray(scattered, np.float64).ravel())[:, None] * sun_irradiance(scene.sun)
-    out = background * np.exp(-np.asarray(tau_view, np.float64).ravel())[:, None] + light
+    return background, (opt.albedo * phase)[:, None] * sun_irradiance(scene.sun)
+
+
+def compose(terms, camera, scattered, tau_view):
+    """The image from the march's per-pixel sums: ``background * exp(-tau_view) + light * S``.
+
+    Parameters
+    ----------
+    terms : tuple
+        ``(background, light)`` of :func:`pixel_terms`.
+    camera : cavis.render.camera.EyeCamera
+    scattered, tau_view : numpy.ndarray
+        (H, W) the scattered sum S and the view optical depth.
+
+    Returns
+    -------
+    numpy.ndarray
+        (H, W, 3) float32 linear RGB.
+    """
+    background, light = terms
+    out = (background * np.exp(-np.asarray(tau_view, np.float64).ravel())[:, None]
+           + light * np.asarray(scattered, np.float64).ravel()[:, None])
     return out.reshape(camera.height, camera.width, 3).astype(np.float32)
 
 
@@ -137,6 +158,7 @@ class NumpyMarchRenderer(Renderer):
         self.scene = scene
         self.step = check_step(scene.render.march_step)
         self.camera = EyeCamera.from_scene(scene.camera)
+        self._terms = pixel_terms(scene, self.camera)
 
     def light_volume(self, metaballs):
         """The frame's :class:`~cavis.render.lightvolume.LightVolume` (depends on the sun, not the camera)."""
@@ -158,7 +180,7 @@ class NumpyMarchRenderer(Renderer):
         """
         volume = self.light_volume(metaballs) if volume is None else volume
         scattered, tau_view = self.integrate(volume, float(metaballs.radius))
-        return compose(self.scene, self.camera, scattered, tau_view)
+        return compose(self._terms, self.camera, scattered, tau_view)
 
     def integrate(self, volume, radius, limit=None):
         """The per-pixel sums S and tau_view, (H, W) float64 each (see the module).

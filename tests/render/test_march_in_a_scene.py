@@ -117,7 +117,7 @@ def test_an_opaque_wall_through_the_cloud_ends_the_march_at_its_depth(thick):
 
     from cavis.render import add_clouds
     from cavis.render.image import to_srgb8
-    from cavis.render.march import NumpyMarchRenderer, compose
+    from cavis.render.march import NumpyMarchRenderer, compose, pixel_terms
 
     sc, balls = thick
     sc = sc.replace(**{"optics.kappa": 0.3, "render.renderer": "vtk-march"})  # the wall shows through
@@ -140,7 +140,8 @@ def test_an_opaque_wall_through_the_cloud_ends_the_march_at_its_depth(thick):
     S, tau = r.integrate(r.light_volume(balls), balls.radius, limit=limit)
     assert 0.1 < (tau > 0).mean() < 0.9
     wall = np.broadcast_to(color, (view.camera.height * view.camera.width, 3))
-    expected = to_srgb8(compose(view, r.camera, S, tau, background=wall), sc.render.exposure).astype(int)
+    expected = to_srgb8(compose(pixel_terms(view, r.camera, background=wall), r.camera, S, tau),
+                        sc.render.exposure).astype(int)
     full = r.integrate(r.light_volume(balls), balls.radius)[1]
     assert (full > tau + 0.5).sum() > 0.3 * (tau > 0).sum()  # the wall cuts off a good part of the cloud
     print("max difference", np.abs(shot - expected).max(), "mean", np.abs(shot - expected).mean())

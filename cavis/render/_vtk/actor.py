@@ -108,6 +108,25 @@ def update_float_texture(tex, image):
     tex.Modified()
 
 
+def observe_draw(mapper, begin, end, before=None):
+    """Hook a mapper's draw: ``before()`` at its ``StartEvent`` (nothing drawn yet),
+    ``begin(program)`` at ``UpdateShaderEvent`` (its shader bound, just before the draw call)
+    and ``end()`` at ``ProgressEvent`` (``RenderPieceFinish``, the draw done).
+
+    The callables must not hold the actor (see :class:`_Uniforms`).
+    """
+
+    @calldata_type(VTK_OBJECT)
+    def on_update_shader(_caller, _event, program):
+        if program is not None:
+            begin(program)
+
+    if before is not None:
+        mapper.AddObserver("StartEvent", lambda _caller, _event: before())
+    mapper.AddObserver("UpdateShaderEvent", on_update_shader)
+    mapper.AddObserver("ProgressEvent", lambda _caller, _event: end())
+
+
 class _Uniforms:
     """The values the shader reads and the blend mode, shared with the mapper's observers.
 
@@ -225,13 +244,7 @@ class BillboardActor(vtkActor):
         # translucent pass: depth test against opaque props, no depth writes
         self.GetProperty().SetOpacity(0.999)
         self.GetProperty().LightingOff()
-        @calldata_type(VTK_OBJECT)
-        def on_update_shader(_caller, _event, program):
-            if program is not None:
-                uniforms.begin_draw(program)
-
-        mapper.AddObserver("UpdateShaderEvent", on_update_shader)
-        mapper.AddObserver("ProgressEvent", lambda _caller, _event: uniforms.end_draw())
+        observe_draw(mapper, uniforms.begin_draw, uniforms.end_draw)
         self.readers = None
         self._atlas = None
         if output == "sun-ranked":

@@ -59,14 +59,14 @@ from ..background import background_radiance
 from ..camera import EyeCamera
 from ..auto import marches
 from ..lightvolume import scene_light_volume
+from .actor import observe_draw
 from .march import MarchActor
 from .quad import screen_quad
 from .renderer import BillboardModel
 
 require_gl()
 
-from vtkmodules.util.misc import calldata_type  # noqa: E402
-from vtkmodules.util.vtkConstants import VTK_FLOAT, VTK_OBJECT, VTK_UNSIGNED_CHAR  # noqa: E402
+from vtkmodules.util.vtkConstants import VTK_FLOAT, VTK_UNSIGNED_CHAR  # noqa: E402
 from vtkmodules.vtkCommonCore import vtkPoints  # noqa: E402
 from vtkmodules.vtkRenderingCore import vtkActor  # noqa: E402
 from vtkmodules.vtkRenderingOpenGL2 import vtkOpenGLFramebufferObject, vtkTextureObject  # noqa: E402
@@ -445,14 +445,7 @@ class CloudActor(vtkActor):
         self._poly, mapper = screen_quad(self, _FRAGMENT_DEC, _FRAGMENT_IMPL)
         self.GetProperty().SetOpacity(0.999)  # the translucent pass, after every opaque prop
 
-        @calldata_type(VTK_OBJECT)
-        def on_update_shader(_caller, _event, program):
-            if program is not None:
-                hooks.begin_composite(program)
-
-        mapper.AddObserver("StartEvent", lambda _caller, _event: hooks.before_draw())
-        mapper.AddObserver("UpdateShaderEvent", on_update_shader)
-        mapper.AddObserver("ProgressEvent", lambda _caller, _event: hooks.end_composite())
+        observe_draw(mapper, hooks.begin_composite, hooks.end_composite, before=hooks.before_draw)
         self._set_bounds()
 
     @property

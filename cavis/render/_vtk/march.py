@@ -18,7 +18,8 @@ tested against): one fragment per pixel marches the pixel's ray through two
 The fragment writes ``(S, tau_view, 0, 1)`` into a float32 buffer (``tau_view =``
 :data:`OPAQUE` for a ray that stopped, read back as inf); the
 image is composed on the CPU by :func:`cavis.render.march.compose` (the
-per-pixel phase, the sun's color, the background), as for the NumPy march.
+per-pixel phase, the sun's color, the background, made once per renderer by
+:func:`cavis.render.march.pixel_terms`), as for the NumPy march.
 The volume is uploaded only when it changes: a camera move re-marches the
 same textures.
 
@@ -38,12 +39,12 @@ import numpy as np
 from ...errors import CavisError
 from ...gl import check_buffer_size, require_gl
 from .._base import Renderer
-from ..background import background_radiance
 from ..camera import EyeCamera
 from ..lightvolume import BRICK, scene_light_volume
-from ..march import MAX_SAMPLES, TAU_STOP, check_step, compose
+from ..march import MAX_SAMPLES, TAU_STOP, check_step, compose, pixel_terms
 from ..optics import FOUR_PI, phase_table
 from ..sun import light_direction, sun_irradiance
+from .actor import observe_draw
 from .framebuffer import OffscreenTarget
 from .quad import screen_quad
 
@@ -52,8 +53,7 @@ OPAQUE = 3.0e38
 
 require_gl()
 
-from vtkmodules.util.misc import calldata_type  # noqa: E402
-from vtkmodules.util.vtkConstants import VTK_FLOAT, VTK_OBJECT  # noqa: E402
+from vtkmodules.util.vtkConstants import VTK_FLOAT  # noqa: E402
 from vtkmodules.vtkRenderingCore import vtkActor  # noqa: E402
 from vtkmodules.vtkRenderingOpenGL2 import vtkTextureObject  # noqa: E402
 
@@ -314,14 +314,7 @@ class MarchActor(vtkActor):
             defines += "#define RADIANCE\n"
         self._poly, mapper = screen_quad(self, defines + _FRAGMENT_DEC, _FRAGMENT_IMPL)
 
-        @calldata_type(VTK_OBJECT)
-        def on_update_shader(_caller, _event, program):
-            if program is not None:
-                hooks.begin_draw(program)
-
-        mapper.AddObserver("StartEvent", lambda _caller, _event: hooks.before_draw())
-        mapper.AddObserver("UpdateShaderEvent", on_update_shader)
-        mapper.AddObserver("ProgressEvent", lambda _caller, _event: hooks.end_draw())
+        observe_draw(mapper, hooks.begin_draw, hooks.end_draw, before=hooks.before_draw)
 
     def set_view(self, camera, volume, step, kappa, *, scene=None, depth=None, clip=None, inverse=None):
         """March ``volume`` from the :class:`~cavis.render.camera.EyeCamera` ``camera`` at ``step`` (world units).
@@ -371,8 +364,7 @@ class VTKMarchRenderer(Renderer):
         self.scene = scene
         self.step = check_step(scene.render.march_step)
         self.camera = EyeCamera.from_scene(scene.camera)
-        _, directions = self.camera.rays()
-        self._background = background_radiance(scene.background, directions.reshape(-1, 3))
+        self._terms = pixel_terms(scene, self.camera)
         self.view = OffscreenTarget(self.camera.width, self.camera.height, "float32")
         self.view.renderer.GetCullers().RemoveAllItems()  # the quad places itself in clip space
         self.actor = MarchActor(self.view.window, "sums")
@@ -397,7 +389,7 @@ class VTKMarchRenderer(Renderer):
         """Render the metaballs: (H, W, 3) float32 linear RGB, row 0 at the top."""
         volume = self.light_volume(metaballs) if volume is None else volume
         scattered, tau_view = self.integrate(volume, float(metaballs.radius))
-        return compose(self.scene, self.camera, scattered, tau_view, self._background)
+        return compose(self._terms, self.camera, scattered, tau_view)
 
     def close(self):
         """Release the textures and the window (idempotent)."""
