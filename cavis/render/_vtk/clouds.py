@@ -61,13 +61,12 @@ from ..auto import marches
 from ..lightvolume import scene_light_volume
 from .actor import observe_draw
 from .march import MarchActor
-from .quad import screen_quad
+from .quad import screen_quad, set_box
 from .renderer import BillboardModel
 
 require_gl()
 
 from vtkmodules.util.vtkConstants import VTK_FLOAT, VTK_UNSIGNED_CHAR  # noqa: E402
-from vtkmodules.vtkCommonCore import vtkPoints  # noqa: E402
 from vtkmodules.vtkRenderingCore import vtkActor  # noqa: E402
 from vtkmodules.vtkRenderingOpenGL2 import vtkOpenGLFramebufferObject, vtkTextureObject  # noqa: E402
 
@@ -462,16 +461,10 @@ class CloudActor(vtkActor):
 
     def _set_bounds(self):
         balls = self._hooks.metaballs
-        points = vtkPoints()
         if len(balls):
-            lo = balls.centers.min(axis=0) - balls.radius
-            hi = balls.centers.max(axis=0) + balls.radius
+            set_box(self._poly, balls.centers.min(axis=0) - balls.radius, balls.centers.max(axis=0) + balls.radius)
         else:
-            lo, hi = np.full(3, -1e-3), np.full(3, 1e-3)  # VTK 9.5 skips a prop whose bounds are one point
-        for k in range(8):
-            points.InsertNextPoint([(hi if k >> i & 1 else lo)[i] for i in range(3)])
-        self._poly.SetPoints(points)
-        self._poly.Modified()
+            set_box(self._poly, np.zeros(3), np.zeros(3))
         self.SetVisibility(len(balls) > 0 or bool(self._hooks.sky))
 
     def update(self, metaballs=None, *, scene=None):

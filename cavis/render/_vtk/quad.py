@@ -6,12 +6,14 @@ triangles whose vertices carry their own clip position (attribute
 ``cavisNDC``), so VTK's camera transforms do not move them, plus two
 degenerate triangles (no fragments) whose four points, with the quad's
 four, are the eight points the prop's bounds come from (the caller sets
-them, e.g. to the corners of the clouds' box). They start at the corners of
-the cube [-1, 1]^3: VTK 9.5 does not draw a prop whose bounds have no
-extent (9.6 and later do), so all eight at one point would draw nothing.
+them with :func:`set_box`, e.g. to the clouds' box). VTK 9.5 does not draw
+a prop whose bounds have no extent (9.6 and later do): :func:`set_box`
+keeps a small one, and the quad starts on the cube [-1, 1]^3.
 """
 
 from __future__ import annotations
+
+import numpy as np
 
 from ...gl import require_gl
 
@@ -44,18 +46,16 @@ def screen_quad(actor, fragment_dec, fragment_impl):
     Returns
     -------
     poly : vtkPolyData
-        Its eight points are the corners of [-1, 1]^3 until the caller sets them.
+        Its eight points are the corners of [-1, 1]^3 until :func:`set_box` moves them.
     mapper : vtkOpenGLPolyDataMapper
     """
     poly = vtkPolyData()
     ndc = vtkFloatArray()
     ndc.SetName("cavisNDC")
     ndc.SetNumberOfComponents(2)
-    points = vtkPoints()
-    for k, (x, y) in enumerate([(-1, -1), (1, -1), (1, 1), (-1, 1)] + [(0, 0)] * 4):
+    for x, y in [(-1, -1), (1, -1), (1, 1), (-1, 1)] + [(0, 0)] * 4:
         ndc.InsertNextTuple2(x, y)
-        points.InsertNextPoint(*(1.0 if k >> axis & 1 else -1.0 for axis in range(3)))
-    poly.SetPoints(points)
+    set_box(poly, -np.ones(3), np.ones(3))
     poly.GetPointData().AddArray(ndc)
     cells = vtkCellArray()
     for tri in ((0, 1, 2), (0, 2, 3), (4, 5, 6), (4, 6, 7)):
@@ -73,3 +73,23 @@ def screen_quad(actor, fragment_dec, fragment_impl):
     sp.AddFragmentShaderReplacement("//VTK::Normal::Dec", True, fragment_dec, False)
     sp.AddFragmentShaderReplacement("//VTK::Light::Impl", True, fragment_impl, False)
     return poly, mapper
+
+
+#: Half the extent a box of :func:`set_box` keeps along an axis where it has none.
+MIN_HALF_EXTENT = 1e-3
+
+
+def set_box(poly, lo, hi):
+    """Put the eight points of a :func:`screen_quad` on the corners of the box [lo, hi] (its bounds).
+
+    Along an axis where ``lo == hi`` the box is widened by
+    :data:`MIN_HALF_EXTENT` each way, so VTK 9.5 still draws the prop.
+    """
+    lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+    flat = hi <= lo
+    lo, hi = np.where(flat, lo - MIN_HALF_EXTENT, lo), np.where(flat, lo + MIN_HALF_EXTENT, hi)
+    points = vtkPoints()
+    for k in range(8):
+        points.InsertNextPoint([(hi if k >> axis & 1 else lo)[axis] for axis in range(3)])
+    poly.SetPoints(points)
+    poly.Modified()
