@@ -392,3 +392,37 @@ def test_empty_clouds_with_the_sky_still_draw_the_sky(clouds, tmp_path):
         plotter.close()
     assert png.mean() > 100  # a sky, not black
     assert np.abs(shot - png).max() <= 2
+
+
+def test_empty_clouds_draw_the_sky_under_a_camera_far_from_the_origin(clouds, tmp_path):
+    """The sky alone is culled by no frustum and stays out of the bounds reset_camera uses."""
+    import imageio.v3 as iio
+    import pyvista as pv
+
+    from cavis.render import add_clouds
+    from cavis.render.image import write_png
+    from cavis.render.vtk_billboard import VTKBillboardRenderer
+
+    sc, _ = clouds
+    shift = np.array([500.0, 500.0, 0.0])
+    far = sc.replace(**{"camera.position": tuple(np.asarray(sc.camera.position) + shift),
+                        "camera.focal_point": tuple(np.asarray(sc.camera.focal_point) + shift)})
+    empty = MetaballSet.empty(2.0)
+    with VTKBillboardRenderer(far) as renderer:
+        write_png(tmp_path / "sky.png", renderer.render(empty), exposure=far.render.exposure)
+    png = iio.imread(tmp_path / "sky.png").astype(int)
+    plotter = _plotter(far)
+    try:
+        plotter.set_background("black")
+        actor = add_clouds(plotter, empty, far, sky=True)
+        plotter.renderer.ResetCameraClippingRange()
+        shot = _shot(plotter)[:, :, :3]
+        sphere = pv.Sphere(center=tuple(np.asarray(far.camera.focal_point)), radius=3.0)
+        plotter.add_mesh(sphere, reset_camera=False)
+        assert np.allclose(plotter.renderer.ComputeVisiblePropBounds(), sphere.bounds)
+        actor.update(MetaballSet(np.asarray([far.camera.focal_point]), np.ones(1), 2.0))
+        assert np.allclose(plotter.renderer.ComputeVisiblePropBounds(), sphere.bounds)  # the ball is inside
+    finally:
+        plotter.close()
+    assert png.mean() > 100  # a sky, not black
+    assert np.abs(shot - png).max() <= 2

@@ -75,6 +75,8 @@ GL_BLEND = 0x0BE2
 GL_DEPTH_TEST = 0x0B71
 GL_VIEWPORT = 0x0BA2
 GL_SCISSOR_BOX = 0x0C10
+#: half extent of the bounds of clouds without metaballs that draw the sky (world units)
+SKY_EXTENT = 1e12
 
 
 def _gl_box(state, enum):
@@ -464,7 +466,10 @@ class CloudActor(vtkActor):
         if len(balls):
             set_box(self._poly, balls.centers.min(axis=0) - balls.radius, balls.centers.max(axis=0) + balls.radius)
         else:
-            set_box(self._poly, np.zeros(3), np.zeros(3))
+            # the sky alone: bounds around everything, so no camera's frustum culls it, left out of
+            # the bounds that reset_camera and the clipping range use
+            set_box(self._poly, np.full(3, -SKY_EXTENT), np.full(3, SKY_EXTENT))
+        self.SetUseBounds(len(balls) > 0)
         self.SetVisibility(len(balls) > 0 or bool(self._hooks.sky))
 
     def update(self, metaballs=None, *, scene=None):
