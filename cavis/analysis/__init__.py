@@ -46,6 +46,7 @@ _LAZY = {
     "plot_size_distribution": "plots",
     "plot_lifetimes": "plots",
     "plot_comparison": "plots",
+    "explore": "interactive",
 }
 
 __all__ = sorted(_LAZY)

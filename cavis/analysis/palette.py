@@ -85,3 +85,42 @@ def bit_colors(bits, name):
     """
     table = np.array([NONE, COLORS[name]], dtype=np.uint8)
     return table[np.asarray(bits, dtype=bool).astype(np.intp)]
+
+
+#: matplotlib color map of the cloud age (steps in a row with cld = 1, 1..T_ext)
+AGE_CMAP = "cividis"
+
+
+def age_table(t_ext):
+    """Return the color table of the cloud age, one row per age 0..``t_ext``.
+
+    Row 0 (no cloud) is :data:`NONE`; ages 1..``t_ext`` run through
+    :data:`AGE_CMAP`, so every age of a run keeps its color at every step.
+
+    Parameters
+    ----------
+    t_ext : int
+        The cloud lifetime T_ext: the age is held there.
+
+    Returns
+    -------
+    numpy.ndarray
+        uint8 array shaped (t_ext + 1, 3).
+    """
+    from matplotlib import colormaps
+
+    t_ext = max(int(t_ext), 1)
+    ramp = colormaps[AGE_CMAP](np.linspace(0.0, 1.0, t_ext))[:, :3]
+    return np.vstack([NONE, np.round(ramp * 255)]).astype(np.uint8)
+
+
+def age_colors(age, t_ext):
+    """Color the cloud age by :func:`age_table` (ages above ``t_ext`` take its color).
+
+    Returns
+    -------
+    numpy.ndarray
+        uint8 array shaped ``age.shape + (3,)``.
+    """
+    table = age_table(t_ext)
+    return table[np.clip(np.asarray(age, dtype=np.int64), 0, len(table) - 1)]

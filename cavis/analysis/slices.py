@@ -30,6 +30,8 @@ from .framing import frame_slice, view_oblique
 #: axis name -> array axis
 AXES = {"x": 0, "y": 1, "z": 2}
 VARIABLES = ("combined", *palette.STATES)
+#: what a slice can show: :data:`VARIABLES` and the cloud age
+SLICE_VARIABLES = (*VARIABLES, "age")
 
 
 def parse_slice(text):
@@ -57,18 +59,23 @@ def _check_index(shape, axis, index):
         raise CavisError(f"slice {axis}={index} is outside the lattice (0 <= {axis} < {n})")
 
 
-def slice_colors(state, axis, index, variable="combined"):
+def slice_colors(state, axis, index, variable="combined", *, t_ext=None):
     """Colors of the cells of one slice.
 
     Parameters
     ----------
     state : mapping
-        Boolean arrays ``hum, act, cld, ext`` shaped (nx, ny, nz).
+        Boolean arrays ``hum, act, cld, ext`` shaped (nx, ny, nz), and an
+        integer array ``age`` for ``variable="age"``.
     axis : {"x", "y", "z"}
     index : int
         Cell index along ``axis``.
     variable : str
-        ``"combined"`` or one of ``hum, act, cld, ext``.
+        ``"combined"``, one of ``hum, act, cld, ext``, or ``"age"``
+        (:func:`~cavis.analysis.palette.age_colors`).
+    t_ext : int, optional
+        The cloud lifetime, top of the age colors (default: the state's
+        largest age); ``variable="age"`` only.
 
     Returns
     -------
@@ -78,18 +85,24 @@ def slice_colors(state, axis, index, variable="combined"):
     """
     if axis not in AXES:
         raise CavisError(f"unknown slice axis {axis!r} (known: x, y, z)")
-    if variable not in VARIABLES:
-        raise CavisError(f"unknown variable {variable!r} (known: {', '.join(VARIABLES)})")
+    if variable not in SLICE_VARIABLES:
+        raise CavisError(f"unknown variable {variable!r} (known: {', '.join(SLICE_VARIABLES)})")
     _check_index(np.shape(state["hum"]), axis, index)
     take = lambda a: np.take(np.asarray(a, dtype=bool), index, axis=AXES[axis])  # noqa: E731
+    if variable == "age":
+        if "age" not in state:
+            raise CavisError("this state holds no age: a slice of the age needs a state with one")
+        age = np.asarray(state["age"])
+        top = int(age.max(initial=1)) if t_ext is None else int(t_ext)
+        return palette.age_colors(np.take(age, index, axis=AXES[axis]), top)
     if variable == "combined":
         codes = palette.combined_codes({n: take(state[n]) for n in palette.STATES})
         return palette.code_colors()[codes]
     return palette.bit_colors(take(state[variable]), variable)
 
 
-def slice_mesh(state, axis, index, variable="combined", *, spacing=1.0, origin=(0.0, 0.0, 0.0)):
-    """One slice as a flat ImageData in world coordinates, colored per cell.
+def slice_mesh(state, axis, index, variable="combined", *, spacing=1.0, origin=(0.0, 0.0, 0.0), t_ext=None):
+    """One slice as a flat ImageData in world coordinates, colored per cell (:func:`slice_colors`).
 
     Returns
     -------
@@ -99,7 +112,7 @@ def slice_mesh(state, axis, index, variable="combined", *, spacing=1.0, origin=(
     """
     import pyvista as pv
 
-    colors = slice_colors(state, axis, index, variable)
+    colors = slice_colors(state, axis, index, variable, t_ext=t_ext)
     a = AXES[axis]
     shape = np.shape(state["hum"])
     dims = [n + 1 for n in shape]
@@ -122,8 +135,12 @@ def lattice_bounds(shape, spacing=1.0, origin=(0.0, 0.0, 0.0)):
     return tuple(float(v) for v in np.ravel(np.column_stack([lo, hi])))
 
 
-def legend_entries(variable):
-    """Legend rows ``[label, (r, g, b) in 0..1]`` for a slice of ``variable``."""
+def legend_entries(variable, t_ext=None):
+    """Legend rows ``[label, (r, g, b) in 0..1]`` for a slice of ``variable`` (``t_ext``: of ``"age"``)."""
+    if variable == "age":
+        table = palette.age_table(t_ext or 1)
+        return [[f"age {a}", tuple(c / 255 for c in table[a])] for a in range(len(table) - 1, 0, -1)] + \
+            [["no cloud", tuple(c / 255 for c in table[0])]]
     names = palette.STATES if variable == "combined" else (variable,)
     rows = [[palette.LABELS[n], tuple(c / 255 for c in palette.COLORS[n])] for n in names]
     rows.append(["none", tuple(c / 255 for c in palette.NONE)])

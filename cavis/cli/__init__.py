@@ -22,7 +22,7 @@ import sys
 from ..errors import CavisError
 
 #: verb modules, in the order ``cavis --help`` lists them
-VERBS = ("simulate", "render", "demo", "view", "stats", "bench")
+VERBS = ("simulate", "render", "demo", "view", "stats", "explore", "bench")
 
 
 def build_parser():

@@ -19,6 +19,7 @@ BENCHMARKS = {
     "scale": "frames per second against Dask workers",
     "sun-resolution": "speed against error of the sun-view buffer's resolution",
     "stats": "cloud statistics per step against the automaton's step",
+    "explore": "milliseconds per interaction of cavis explore, on the server and in a browser",
 }
 
 

@@ -1,0 +1,74 @@
+"""The interactive explorer of a run, inline in Jupyter: :func:`explore`.
+
+The application itself (controls, views, server) is :mod:`cavis.explore`;
+``cavis explore RUN.nc`` serves the same page from a shell.
+"""
+
+from __future__ import annotations
+
+import os
+
+from ..errors import CavisError
+
+
+def explore(run, *, host="127.0.0.1", port=None, size=(480, 360), variable="combined", level=None,
+            shared_camera=False):
+    """Show the explorer of ``run`` in a Jupyter cell (trame, served from the kernel).
+
+    The page has a time slider with play, slices at x, y and z (the variable
+    from a list, with its legend), the density isosurface at a level set by
+    a slider, the clouds of the step rendered on the server, and the cloud
+    cover and count against time (see :mod:`cavis.explore.app`). It does
+    not depend on PyVista's Jupyter backend (``pyvista.set_jupyter_backend``).
+
+    Parameters
+    ----------
+    run : xarray.Dataset or str or os.PathLike
+        A run (:func:`cavis.open_run`) or the path of a run file.
+    host : str
+        Address the server listens on (default loopback). The application
+        has no authentication.
+    port : int, optional
+        Default: a free port.
+    size : (int, int)
+        Pixels of each 3D view.
+    variable : str
+        What the slices show first (combined, hum, act, cld, ext, age).
+    level : float, optional
+        First isosurface level (default 0.3).
+    shared_camera : bool
+        See the clouds through the lattice view's camera at first.
+
+    Returns
+    -------
+    cavis.explore.app.ExplorerApp
+        Displayed as the page in an IFrame when it is a cell's value;
+        ``app.url()`` is its address, ``await app.stop()`` stops it.
+
+    Raises
+    ------
+    CavisError
+        Outside a running event loop (a plain script: use ``cavis explore``),
+        or without the optional dependencies (``pip install 'cavis[explore]'``).
+
+    Examples
+    --------
+    >>> from cavis import analysis                        # doctest: +SKIP
+    >>> analysis.explore("run.nc")                        # doctest: +SKIP
+    """
+    try:
+        from ..explore.app import ExplorerApp
+    except ImportError as exc:
+        raise CavisError(f"explore needs the optional dependencies ({exc.name} is missing): "
+                         "pip install 'cavis[explore]'") from None
+    from ..explore.session import LEVEL, Explorer
+
+    if isinstance(run, (str, os.PathLike)):
+        from ..run import open_run
+
+        run = open_run(run)
+    explorer = Explorer(run, size=size, variable=variable, level=LEVEL if level is None else level,
+                        shared_camera=shared_camera)
+    app = ExplorerApp(explorer, title="cavis explore")
+    app.start(host, port)
+    return app

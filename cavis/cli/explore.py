@@ -1,0 +1,149 @@
+"""``cavis explore RUN.nc | SCENE.toml --steps N``: explore a run in a web browser."""
+
+from __future__ import annotations
+
+import argparse
+import ipaddress
+import sys
+from pathlib import Path
+
+from ..errors import CavisError
+
+DESCRIPTION = """\
+Explore a run interactively in a web browser: a time slider (and play), slices
+of the lattice at x, y and z with the variable they show (combined, hum, act,
+cld, ext, age), the metaball density isosurface at a chosen level, the clouds
+of the step rendered on the server, and the cloud cover and count against
+time with a marker at the step.
+
+  cavis explore RUN.nc [--port P] [--host ADDRESS]
+      a run file of cavis simulate --out RUN.nc (every saved step)
+  cavis explore SCENE.toml --steps N [--save-every K] [--port P] [--host ADDRESS]
+      simulates the scene first (N steps, every K-th kept, default every one),
+      with a progress bar, into a temporary run file
+
+The URL is printed once the server listens; it serves until Ctrl-C. The
+server listens on the loopback address (127.0.0.1) unless --host names
+another: the application has NO AUTHENTICATION, so anyone who can reach a
+non-loopback address can use it. Bad input (a missing or damaged run file, a
+busy port) is reported in one line with exit code 2 before the server starts.
+Needs the optional dependencies: pip install 'cavis[explore]'.
+"""
+
+
+def add_parser(sub):
+    """Register ``cavis explore``."""
+    p = sub.add_parser("explore", help="explore a run interactively in a web browser (trame)",
+                       description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("source", metavar="RUN.nc|SCENE.toml", help="a run file, or a scene to simulate first")
+    p.add_argument("--steps", metavar="N", help="with a scene: steps to simulate (required)")
+    p.add_argument("--save-every", metavar="K", help="with a scene: keep every K-th step (default: 1)")
+    p.add_argument("--port", metavar="P", help="port to listen on (default: a free one)")
+    p.add_argument("--host", metavar="ADDRESS", default=None,
+                   help="address to listen on (default: 127.0.0.1, this machine only; another address "
+                        "makes the app, which has no authentication, reachable from elsewhere)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar while simulating")
+    p.set_defaults(func=run)
+
+
+def _integer(text, option, minimum):
+    try:
+        value = int(text)
+    except (TypeError, ValueError):
+        raise CavisError(f"{option} must be an integer, got {text!r}") from None
+    if value < minimum:
+        raise CavisError(f"{option} must be >= {minimum}, got {value}")
+    return value
+
+
+def _check_dependencies():
+    import importlib.util
+
+    for module in ("trame", "trame_vuetify", "trame_rca"):
+        if importlib.util.find_spec(module) is None:
+            raise CavisError(f"cavis explore needs the optional dependencies ({module} is missing): "
+                             "pip install 'cavis[explore]'")
+
+
+def _is_loopback(host):
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def run(args):
+    """Run ``cavis explore``."""
+    from ..explore.app import LOOPBACK, free_port
+
+    source = Path(args.source)
+    scene_file = source.suffix.lower() == ".toml"
+    if scene_file and args.steps is None:
+        raise CavisError(f"{args.source}: a scene is simulated first: give --steps N")
+    if not scene_file:
+        for flag, value in (("--steps", args.steps), ("--save-every", args.save_every)):
+            if value is not None:
+                raise CavisError(f"{flag} applies to a scene (SCENE.toml); a run file has its steps")
+    steps = _integer(args.steps, "--steps", 1) if scene_file else None
+    every = _integer(args.save_every, "--save-every", 1) if args.save_every is not None else 1
+    port = _integer(args.port, "--port", 0) if args.port is not None else None
+    if port is not None and port > 65535:
+        raise CavisError(f"--port must be <= 65535, got {port}")
+    host = args.host or LOOPBACK
+    _check_dependencies()
+    port = free_port(host, port)  # a busy port or an unknown address: before any work
+    if scene_file:
+        from ..scene import load_scene
+
+        scene = load_scene(source)
+        with _simulated(scene, steps, every, not args.no_progress) as ds:
+            return _serve(ds, args.source, host, port)
+    from ..run import open_run
+
+    with open_run(source) as ds:
+        return _serve(ds, source.name, host, port)
+
+
+def _simulated(scene, steps, every, progress):
+    """A context giving the run of ``scene`` over ``steps`` steps, written to a temporary file."""
+    import contextlib
+    import tempfile
+
+    from tqdm import tqdm
+
+    from ..automaton import CloudAutomaton
+    from ..run import open_run, write_run
+
+    @contextlib.contextmanager
+    def simulated():
+        with tempfile.TemporaryDirectory(prefix="cavis-explore-") as tmp:
+            path = Path(tmp) / "run.nc"
+            with tqdm(total=steps, unit="step", desc="simulating",
+                      disable=not progress or not sys.stderr.isatty()) as bar:
+                write_run(path, CloudAutomaton(scene=scene), steps, every=every,
+                          progress=lambda done, total: bar.update(done - bar.n))
+            with open_run(path) as ds:
+                yield ds
+
+    return simulated()
+
+
+def _serve(ds, title, host, port):
+    from ..explore.app import ExplorerApp
+    from ..explore.session import Explorer
+
+    if ds.sizes.get("step", 1) < 1:
+        raise CavisError("the run holds no saved step")
+    with Explorer(ds) as explorer:
+        app = ExplorerApp(explorer, title=f"cavis explore: {title}")
+        if not _is_loopback(host):
+            print(f"cavis explore: listening on {host}: reachable from other machines, and the app has "
+                  "no authentication", file=sys.stderr)
+
+        def ready(url):
+            print(f"cavis explore: serving {url} (Ctrl-C to stop)", flush=True)
+
+        app.serve(host, port, ready=ready)
+    return 0

@@ -1,0 +1,347 @@
+"""The explorer as a trame web application: :class:`ExplorerApp`.
+
+The page (Vuetify 3) has the controls in a side drawer — the time slider
+with play/pause and the step and time, the slices' variable and their x, y
+and z positions, the isosurface level, and whether the clouds share the
+lattice view's camera — and the views in the main area: the lattice view
+and the clouds view side by side, the statistics plot below.
+
+Both 3D views render on the server (the clouds' shaders do not run in
+vtk.js) and reach the page through trame-rca's remote-controlled areas,
+encoded as **PNG**, so the browser shows exactly the pixels the server
+drew (a JPEG stream would not); mouse drags in a view turn its camera
+(trackball). Each view is captured by the function that gives
+:meth:`Explorer.lattice_image` and :meth:`Explorer.clouds_image`. The plot
+is a PNG in an ``<img>``.
+
+A control's change runs its handler on the server, which updates the
+:class:`~cavis.explore.session.Explorer` and asks the views that changed
+to render and push a new image.
+
+The server has **no authentication**: anyone who can reach its address and
+port can use it. It listens on the loopback interface unless told otherwise.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import base64
+import contextlib
+import itertools
+import json
+import logging
+import os
+
+from ..errors import CavisError
+from .session import LEVELS, VARIABLES
+
+#: loopback: the default address the server listens on
+LOOPBACK = "127.0.0.1"
+#: frames per second of "play"
+PLAY_FPS = 4.0
+#: element ids of the page, for users' and tests' scripts
+IDS = {"lattice": "cavis-lattice-view", "clouds": "cavis-clouds-view", "plot": "cavis-plot",
+       "label": "cavis-step-label", "step": "cavis-step", "play": "cavis-play", "variable": "cavis-variable",
+       "level": "cavis-level", "shared": "cavis-shared-camera", **{f"slice_{a}": f"cavis-slice-{a}" for a in "xyz"}}
+
+_names = itertools.count()
+
+
+class _Area:
+    """A view's render window as trame-rca's remote-controlled area (the RCA protocol).
+
+    ``image`` renders and reads the window back (the explorer's own
+    capture). Mouse events go to the window's interactor, then ``moved`` is
+    called (to render this view, and a view sharing its camera). Keyboard
+    events are dropped: the page sends every key press to every view, and
+    a key meant for a slider must neither redraw a view nor reach VTK's
+    key bindings (``r`` resets the camera, ``w`` shows wireframes, ...).
+    """
+
+    def __init__(self, view, moved):
+        self.plotter = view.plotter
+        self.interactor = view.interactor
+        self.image = view.image
+        self.moved = moved
+
+    @property
+    def img_cols_rows(self):
+        pixels = self.image()
+        return pixels, pixels.shape[1], pixels.shape[0]
+
+    def process_resize_event(self, width, height):
+        window = self.plotter.render_window
+        if tuple(window.GetSize()) != (width, height):
+            window.SetSize(width, height)
+            self.interactor.UpdateSize(width, height)
+
+    def process_interaction_event(self, event):
+        from vtkmodules.vtkWebCore import vtkRemoteInteractionAdapter
+
+        kind = event["type"]
+        if kind in ("StartInteractionEvent", "EndInteractionEvent") or kind.startswith("Key"):
+            return
+        vtkRemoteInteractionAdapter.ProcessEvent(self.interactor, json.dumps(event))
+        self.moved()
+
+
+class ExplorerApp:
+    """A trame server showing one :class:`~cavis.explore.session.Explorer`.
+
+    Parameters
+    ----------
+    explorer : cavis.explore.session.Explorer
+    title : str
+        The page's title (e.g. the run file's name).
+
+    Attributes
+    ----------
+    server : trame_server.Server
+    layout : trame layout of the page
+    """
+
+    def __init__(self, explorer, *, title="cavis explore"):
+        from trame.app import get_server
+
+        self.explorer = explorer
+        self.server = get_server(f"cavis-explore-{next(_names)}", client_type="vue3")
+        self._areas = {}
+        self._handlers = {}
+        self._play = None
+        self._host, self._port = LOOPBACK, None
+        self._init_state()
+        self.layout = self._build_ui(title)
+        self._bind()
+
+    # ----------------------------------------------------------------- state
+    def _init_state(self):
+        e, state = self.explorer, self.server.state
+        nx, ny, nz = e.geometry.shape
+        state.update({
+            "index": e.index, "n_steps": len(e.steps), "playing": False, "variable": e.variable,
+            "variables": list(VARIABLES), "slice_x": e.slices["x"], "slice_y": e.slices["y"],
+            "slice_z": e.slices["z"], "nx": nx, "ny": ny, "nz": nz, "level": e.level,
+            "shared": e.shared_camera, "label": self._label(), "plot_src": self._plot_src(),
+        })
+
+    def _label(self):
+        e = self.explorer
+        return f"step {e.step} · t = {e.time:g} s  ({e.index + 1} of {len(e.steps)})"
+
+    def _plot_src(self):
+        return "data:image/png;base64," + base64.b64encode(self.explorer.plot_png()).decode("ascii")
+
+    def _render(self, *names):
+        for name in names:
+            handler = self._handlers.get(name)
+            if handler is not None:
+                handler.update()
+
+    def _moved(self, name):
+        """A view's camera was turned: render it, and the clouds too when they share the lattice camera."""
+        self._render(name)
+        if name == "lattice" and self.explorer.shared_camera:
+            self._render("clouds")
+
+    def _bind(self):
+        e, state = self.explorer, self.server.state
+
+        @state.change("index")
+        def _index(index, **_):
+            e.set_index(int(index))
+            state.label = self._label()
+            state.plot_src = self._plot_src()
+            self._render("lattice", "clouds")
+
+        for axis in "xyz":
+            def _slice(axis=axis, **kwargs):
+                e.set_slice(axis, int(kwargs[f"slice_{axis}"]))
+                self._render("lattice")
+            state.change(f"slice_{axis}")(_slice)
+
+        @state.change("variable")
+        def _variable(variable, **_):
+            e.set_variable(variable)
+            self._render("lattice")
+
+        @state.change("level")
+        def _level(level, **_):
+            e.set_level(float(level))
+            self._render("lattice")
+
+        @state.change("shared")
+        def _shared(shared, **_):
+            e.share_camera(bool(shared))
+            self._render("clouds")
+
+        @state.change("playing")
+        def _playing(playing, **_):
+            if playing and self._play is None:
+                self._play = asyncio.ensure_future(self._run_play())
+
+    async def _run_play(self):
+        state = self.server.state
+        try:
+            while state.playing:
+                await asyncio.sleep(1.0 / PLAY_FPS)
+                with state:
+                    state.index = (int(state.index) + 1) % len(self.explorer.steps)
+        finally:
+            self._play = None
+
+    # -------------------------------------------------------------------- UI
+    def _build_ui(self, title):
+        # older trame-rca warns, at import, of JPEG and video encoders missing: the views are PNG
+        logging.getLogger("trame_rca.encoders").setLevel(logging.ERROR)
+        from trame.ui.vuetify3 import SinglePageWithDrawerLayout
+        from trame.widgets import html, rca
+        from trame.widgets import vuetify3 as v3
+        from trame_rca.schedulers import RcaImageRenderScheduler
+        from trame_rca.utils import RcaViewAdapter
+
+        e = self.explorer
+        width, height = e.size
+        view_style = f"width: {width}px; height: {height}px; flex: none; position: relative;"
+        with SinglePageWithDrawerLayout(self.server, width=320) as layout:
+            layout.title.set_text(title)
+            # a flat bar: the default one casts a shadow over the top rows of the views below it
+            layout.toolbar.elevation = 0
+            layout.toolbar.border = "b"
+            with layout.drawer:
+                with v3.VContainer(classes="pa-3"):
+                    html.Div("{{ label }}", id=IDS["label"], classes="text-body-2 mb-1")
+                    with html.Div(classes="d-flex align-center"):
+                        v3.VBtn(icon=("playing ? 'mdi-pause' : 'mdi-play'",), id=IDS["play"], size="small",
+                                variant="tonal", click="playing = !playing", classes="mr-2")
+                        with html.Div(id=IDS["step"], classes="flex-grow-1"):
+                            v3.VSlider(v_model=("index",), min=0, max=("n_steps - 1",), step=1,
+                                       hide_details=True, density="compact")
+                    with html.Div(id=IDS["variable"], classes="mt-4"):
+                        v3.VSelect(v_model=("variable",), items=("variables",), label="slices show",
+                                   density="compact", hide_details=True)
+                    for axis in "xyz":
+                        with html.Div(id=IDS[f"slice_{axis}"], classes="mt-3"):
+                            v3.VSlider(v_model=(f"slice_{axis}",), min=0, max=(f"n{axis} - 1",), step=1,
+                                       label=(f"'{axis} = ' + slice_{axis}",), hide_details=True,
+                                       density="compact")
+                    lo, hi, step = LEVELS
+                    with html.Div(id=IDS["level"], classes="mt-3"):
+                        v3.VSlider(v_model=("level",), min=lo, max=hi, step=step,
+                                   label=("'density ' + Number(level).toFixed(2)",), hide_details=True,
+                                   density="compact")
+                    with html.Div(id=IDS["shared"], classes="mt-2"):
+                        v3.VSwitch(v_model=("shared",), label="clouds through the lattice camera",
+                                   density="compact", hide_details=True)
+            with layout.content:
+                with v3.VContainer(fluid=True, classes="pa-2"):
+                    with html.Div(classes="d-flex flex-wrap", style="gap: 8px;"):
+                        for name in ("lattice", "clouds"):
+                            with html.Div(id=IDS[name], style=view_style):
+                                view = rca.RemoteControlledArea(name=f"cavis-{name}", display="image")
+                            area = _Area(e.view(name), lambda name=name: self._moved(name))
+                            self._areas[name] = area
+                            self._handlers[name] = handler = RcaViewAdapter(
+                                area, view.name, do_schedule_render_on_interaction=False,
+                                scheduler=RcaImageRenderScheduler(area, target_fps=30, rca_encoder="png",
+                                                                  interactive_quality=100, still_quality=100))
+                            view.add_view_handler(handler)
+                    html.Img(src=("plot_src",), id=IDS["plot"], classes="mt-2",
+                             style=f"width: {e.plot_size[0]}px; display: block;")
+        return layout
+
+    # ---------------------------------------------------------------- serving
+    def url(self, host=None, port=None):
+        """The page's address (default: where the server listens, once started)."""
+        host = self._host if host is None else host
+        port = self._port if port is None else port
+        shown = f"[{host}]" if ":" in host else host
+        return f"http://{shown}:{port}/index.html"
+
+    def serve(self, host=LOOPBACK, port=None, *, ready=None):
+        """Serve until interrupted (Ctrl-C); blocks.
+
+        Parameters
+        ----------
+        host : str
+            Address to listen on (default loopback).
+        port : int, optional
+            Port (default: a free one). A busy port raises CavisError
+            before the server starts.
+        ready : callable, optional
+            Called with the page's URL once the server listens.
+        """
+        self._host, self._port = host, port = host, free_port(host, port)
+        if ready is not None:
+            self.server.controller.on_server_ready.add(lambda **_: ready(self.url(host, port)))
+        with _own_arguments():
+            self.server.start(host=host, port=port, open_browser=False, show_connection_info=False,
+                              disable_logging=True, timeout=0, exec_mode="main")
+
+    def start(self, host=LOOPBACK, port=None):
+        """Start serving in the running event loop (Jupyter); return the page's URL."""
+        try:
+            asyncio.get_running_loop()
+        except RuntimeError:
+            raise CavisError("ExplorerApp.start needs a running event loop (as in Jupyter); "
+                             "from a script use serve(), from a shell 'cavis explore RUN.nc'") from None
+        self._host, self._port = host, port = host, free_port(host, port)
+        with _own_arguments():
+            self.server.start(host=host, port=port, open_browser=False, show_connection_info=False,
+                              disable_logging=True, timeout=0, exec_mode="task")
+        return self.url()
+
+    def _ipython_display_(self):
+        """Show the page in an IFrame (Jupyter).
+
+        Its address is where the server listens; behind a JupyterHub or
+        with ``TRAME_IFRAME_BUILDER`` set, trame's own IFrame builder
+        (which knows the proxies) makes it instead.
+        """
+        from IPython.display import display_html
+
+        if self._port is None:
+            display_html("<div>cavis explore: the server is not started (call start())</div>", raw=True)
+            return
+        if os.environ.get("TRAME_IFRAME_BUILDER") or os.environ.get("JUPYTERHUB_SERVICE_PREFIX"):
+            src = self.layout.iframe_builder(self.layout)["src"]
+        else:
+            src = f"{self.url()}?ui={self.layout.template_name}&reconnect=auto"
+        display_html(f'<iframe src="{src}" style="border: none; width: 100%; height: 760px;"></iframe>', raw=True)
+
+    async def stop(self):
+        """Stop a server started with :meth:`start`."""
+        await self.server.stop()
+
+
+def free_port(host, port=None):
+    """``port`` if it can be listened on at ``host`` (else CavisError); a free one for None or 0."""
+    import socket
+
+    try:
+        infos = socket.getaddrinfo(host, port or 0, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
+    except socket.gaierror as exc:
+        raise CavisError(f"--host {host!r} is not an address of this machine ({exc.strerror})") from None
+    family, kind, proto, _, address = infos[0]
+    with socket.socket(family, kind, proto) as probe:
+        try:
+            probe.bind(address)
+        except OSError as exc:
+            if port:
+                raise CavisError(f"port {port} on {host} cannot be used ({exc.strerror}): "
+                                 "give another with --port") from None
+            raise CavisError(f"cannot listen on {host} ({exc.strerror})") from None
+        return probe.getsockname()[1]
+
+
+@contextlib.contextmanager
+def _own_arguments():
+    """Keep trame from reading the process's command line (``cavis explore ...``) as its own."""
+    saved = os.environ.get("TRAME_ARGS")
+    os.environ["TRAME_ARGS"] = ""
+    try:
+        yield
+    finally:
+        if saved is None:
+            os.environ.pop("TRAME_ARGS", None)
+        else:
+            os.environ["TRAME_ARGS"] = saved

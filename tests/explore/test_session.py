@@ -1,0 +1,177 @@
+"""The explorer's views without a browser: each choice, histories through one Explorer, composition.
+
+Independent references: a fresh Explorer for the same choices (histories),
+``add_clouds`` in a plain PyVista plotter with the scene's camera (the
+clouds view), the metaball density evaluated at the isosurface's vertices
+(the level), and the palette applied to the run's own arrays (slices).
+"""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+import pytest
+
+from cavis.errors import CavisError
+
+pytestmark = pytest.mark.gl
+
+
+@pytest.fixture
+def explorer(paper_run):
+    from cavis.explore.session import Explorer
+
+    with Explorer(paper_run, size=(320, 240), plot_size=(400, 200)) as e:
+        yield e
+
+
+def _differs(a, b):
+    return np.abs(a.astype(int) - b.astype(int)).max()
+
+
+def test_the_first_view_is_the_last_saved_step_with_middle_slices(explorer, paper_run):
+    assert explorer.step == int(paper_run["step"].values[-1])
+    assert explorer.time == pytest.approx(float(paper_run["time"].values[-1]))
+    assert explorer.slices == {"x": 40, "y": 40, "z": 5}
+    for image in (explorer.lattice_image(), explorer.clouds_image()):
+        assert image.shape == (240, 320, 3) and image.dtype == np.uint8
+        assert image.std() > 5  # something is drawn
+
+
+def test_a_history_of_choices_gives_what_a_fresh_explorer_draws(explorer, paper_run):
+    """Steps back and forth, slices, variables and levels through one long-lived Explorer."""
+    from cavis.explore.session import Explorer
+
+    for index, variable, y, level in ((3, "age", 10, 0.5), (9, "hum", 60, 0.2), (3, "cld", 10, 0.5)):
+        explorer.set_index(index)
+        explorer.set_variable(variable)
+        explorer.set_slice("y", y)
+        explorer.set_level(level)
+        lattice, clouds = explorer.lattice_image(), explorer.clouds_image()
+        with Explorer(paper_run, size=(320, 240), plot_size=(400, 200), variable=variable, level=level) as fresh:
+            fresh.set_slice("y", y)
+            fresh.set_index(index)
+            assert _differs(lattice, fresh.lattice_image()) == 0
+            assert _differs(clouds, fresh.clouds_image()) == 0
+            assert explorer.plot_png() == fresh.plot_png()
+
+
+def test_every_choice_changes_its_view_and_only_its_view(explorer):
+    lattice, clouds = explorer.lattice_image(), explorer.clouds_image()
+    for change in (lambda: explorer.set_slice("z", 1), lambda: explorer.set_variable("ext"),
+                   lambda: explorer.set_level(0.6), lambda: explorer.set_slice("x", 5)):
+        change()
+        new = explorer.lattice_image()
+        assert _differs(new, lattice) > 30
+        assert _differs(explorer.clouds_image(), clouds) == 0  # the clouds do not depend on the slices
+        lattice = new
+    explorer.set_index(explorer.index - 3)
+    assert _differs(explorer.clouds_image(), clouds) > 30
+    assert _differs(explorer.lattice_image(), lattice) > 30
+
+
+def test_the_slices_show_the_runs_cells_in_the_palette(explorer, paper_run):
+    """The slice meshes hold the palette's colors of the run's own arrays at the current step."""
+    import pyvista as pv
+
+    from cavis.analysis import palette
+
+    explorer.set_index(6)
+    step = explorer.step
+    ds = paper_run.sel(step=step)
+    for variable in ("combined", "cld", "age"):
+        explorer.set_variable(variable)
+        explorer.set_slice("z", 4)
+        mesh = pv.wrap(explorer._lattice_view._slices["z"].mapper.GetInput())  # what VTK draws
+        zyx = {name: ds[name].values[4] for name in ("hum", "act", "cld", "ext", "age")}  # (y, x) at z = 4
+        if variable == "combined":
+            expected = palette.code_colors()[palette.combined_codes(zyx)]
+        elif variable == "age":
+            expected = palette.age_colors(zyx["age"], explorer.scene.lattice.t_ext)
+        else:
+            expected = palette.bit_colors(zyx["cld"], "cld")
+        # the mesh's cells run x fastest, then y: the (y, x) array in C order
+        assert np.array_equal(np.asarray(mesh.cell_data["rgb"]), expected.reshape(-1, 3))
+
+
+def test_the_isosurface_lies_at_the_level_of_the_metaball_density(explorer):
+    import pyvista as pv
+
+    explorer.set_level(0.4)
+    actor = explorer._lattice_view._surface_actor
+    assert actor.GetVisibility()
+    points = np.asarray(pv.wrap(actor.mapper.GetInput()).points)
+    density = explorer.metaballs.density(points[:: max(1, len(points) // 500)])
+    assert np.median(np.abs(density - 0.4)) < 0.02
+
+
+def test_a_step_without_clouds_hides_the_surface_and_shows_the_sky(explorer):
+    explorer.set_index(0)  # step 0: no cloud yet
+    assert len(explorer.metaballs) == 0
+    assert not explorer._lattice_view._surface_actor.GetVisibility()
+    sky = explorer.clouds_image()
+    assert sky.std() > 1  # the gradient sky, not a blank window
+    explorer.set_index(len(explorer.steps) - 1)
+    assert _differs(explorer.clouds_image(), sky) > 30
+
+
+def test_the_clouds_view_is_add_clouds_under_the_scenes_camera(explorer):
+    """An independent PyVista plotter with add_clouds and the scene's camera gives the same pixels."""
+    import pyvista as pv
+
+    from cavis.explore.session import _image
+    from cavis.render import add_clouds
+
+    cam = explorer.scene.camera
+    plotter = pv.Plotter(off_screen=True, window_size=(320, 240))
+    try:
+        add_clouds(plotter, explorer.metaballs, explorer.scene, sky=True)
+        plotter.camera.position, plotter.camera.focal_point = cam.position, cam.focal_point
+        plotter.camera.up, plotter.camera.view_angle = cam.up, cam.fov
+        assert _differs(_image(plotter), explorer.clouds_image()) == 0
+    finally:
+        plotter.close()
+
+
+def test_a_shared_camera_shows_the_clouds_from_the_lattice_views_camera(explorer):
+    free = explorer.clouds_image()
+    explorer.share_camera(True)
+    assert explorer.clouds.renderer.GetActiveCamera() is explorer.lattice.renderer.GetActiveCamera()
+    shared = explorer.clouds_image()
+    assert _differs(shared, free) > 30
+    explorer.lattice.camera.azimuth += 30  # turning the lattice view turns the clouds
+    assert _differs(explorer.clouds_image(), shared) > 30
+    explorer.share_camera(False)
+    assert _differs(explorer.clouds_image(), free) == 0
+
+
+def test_the_plot_marks_the_current_step(explorer):
+    from PIL import Image
+
+    def marker_columns():
+        rgb = np.asarray(Image.open(io.BytesIO(explorer.plot_png())).convert("RGB")).astype(int)
+        target = np.array([0, 114, 178])  # the marker's color: the palette's cld blue
+        return np.flatnonzero((np.abs(rgb - target).sum(axis=2) < 30).sum(axis=0) > 40)
+
+    last = marker_columns()
+    explorer.set_index(2)
+    early = marker_columns()
+    assert last.size and early.size
+    assert early.mean() < last.mean() - 100  # the marker moved left, to the earlier time
+    explorer.set_index(len(explorer.steps) - 1)
+    assert np.array_equal(marker_columns(), last)
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda e: e.set_step(3), "step 3 was not saved"),
+    (lambda e: e.set_index(99), "out of range"),
+    (lambda e: e.set_slice("w", 1), "unknown slice axis"),
+    (lambda e: e.set_slice("z", 10), "outside the lattice"),
+    (lambda e: e.set_variable("rain"), "unknown variable"),
+    (lambda e: e.set_level(float("nan")), "finite number > 0"),
+    (lambda e: e.set_level(0), "finite number > 0"),
+])
+def test_bad_choices_are_refused_in_one_line(explorer, call, message):
+    with pytest.raises(CavisError, match=message):
+        call(explorer)
