@@ -11,7 +11,7 @@ import os
 from ..errors import CavisError
 
 
-def explore(run, *, host="127.0.0.1", port=None, size=(480, 360), variable="combined", level=None,
+def explore(run, *, host=None, port=None, size=(480, 360), variable="combined", level=None,
             shared_camera=False):
     """Show the explorer of ``run`` in a Jupyter cell (trame, served from the kernel).
 
@@ -25,9 +25,9 @@ def explore(run, *, host="127.0.0.1", port=None, size=(480, 360), variable="comb
     ----------
     run : xarray.Dataset or str or os.PathLike
         A run (:func:`cavis.open_run`) or the path of a run file.
-    host : str
-        Address the server listens on (default loopback). The application
-        has no authentication.
+    host : str, optional
+        Address the server listens on (default loopback, 127.0.0.1). The
+        application has no authentication.
     port : int, optional
         Default: a free port.
     size : (int, int)
@@ -56,19 +56,37 @@ def explore(run, *, host="127.0.0.1", port=None, size=(480, 360), variable="comb
     >>> from cavis import analysis                        # doctest: +SKIP
     >>> analysis.explore("run.nc")                        # doctest: +SKIP
     """
-    try:
-        from ..explore.app import ExplorerApp
-    except ImportError as exc:
-        raise CavisError(f"explore needs the optional dependencies ({exc.name} is missing): "
-                         "pip install 'cavis[explore]'") from None
+    import asyncio
+
+    from ..explore import require_trame
+    from ..explore.app import LOOPBACK, ExplorerApp
     from ..explore.session import LEVEL, Explorer
 
+    require_trame("explore")
+    try:
+        asyncio.get_running_loop()
+    except RuntimeError:
+        raise CavisError("explore shows the app in Jupyter (a running event loop); from a shell use "
+                         "'cavis explore RUN.nc'") from None
+    opened = None
     if isinstance(run, (str, os.PathLike)):
         from ..run import open_run
 
-        run = open_run(run)
-    explorer = Explorer(run, size=size, variable=variable, level=LEVEL if level is None else level,
-                        shared_camera=shared_camera)
-    app = ExplorerApp(explorer, title="cavis explore")
-    app.start(host, port)
+        run = opened = open_run(run)
+    explorer = app = None
+    try:
+        explorer = Explorer(run, size=size, variable=variable, level=LEVEL if level is None else level,
+                            shared_camera=shared_camera)
+        app = ExplorerApp(explorer, title="cavis explore")
+        if opened is not None:
+            app.own(opened)
+        app.start(LOOPBACK if host is None else host, port)
+    except BaseException:
+        if app is not None:
+            app.close()
+        elif explorer is not None:
+            explorer.close()
+        if opened is not None and app is None:
+            opened.close()
+        raise
     return app

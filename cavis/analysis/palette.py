@@ -87,15 +87,15 @@ def bit_colors(bits, name):
     return table[np.asarray(bits, dtype=bool).astype(np.intp)]
 
 
-#: matplotlib color map of the cloud age (steps in a row with cld = 1, 1..T_ext)
+#: matplotlib color map of the cloud age (steps in a row with cld = 1: 0 for a new cloud cell, held at T_ext)
 AGE_CMAP = "cividis"
 
 
 def age_table(t_ext):
     """Return the color table of the cloud age, one row per age 0..``t_ext``.
 
-    Row 0 (no cloud) is :data:`NONE`; ages 1..``t_ext`` run through
-    :data:`AGE_CMAP`, so every age of a run keeps its color at every step.
+    The ages run through :data:`AGE_CMAP` (dark for a new cloud cell,
+    light at T_ext), so every age of a run keeps its color at every step.
 
     Parameters
     ----------
@@ -109,13 +109,21 @@ def age_table(t_ext):
     """
     from matplotlib import colormaps
 
-    t_ext = max(int(t_ext), 1)
-    ramp = colormaps[AGE_CMAP](np.linspace(0.0, 1.0, t_ext))[:, :3]
-    return np.vstack([NONE, np.round(ramp * 255)]).astype(np.uint8)
+    t_ext = max(int(t_ext), 0)
+    ramp = colormaps[AGE_CMAP](np.linspace(0.0, 1.0, t_ext + 1))[:, :3]
+    return np.round(ramp * 255).astype(np.uint8)
 
 
-def age_colors(age, t_ext):
-    """Color the cloud age by :func:`age_table` (ages above ``t_ext`` take its color).
+def age_colors(age, cld, t_ext):
+    """Color the cloud cells by their age (:func:`age_table`), the others :data:`NONE`.
+
+    Parameters
+    ----------
+    age : array_like of int
+    cld : array_like of bool
+        The cloud bit: only cloud cells have an age (a cell without cloud has age 0 too).
+    t_ext : int
+        Top of the colors; older ages take its color.
 
     Returns
     -------
@@ -123,4 +131,6 @@ def age_colors(age, t_ext):
         uint8 array shaped ``age.shape + (3,)``.
     """
     table = age_table(t_ext)
-    return table[np.clip(np.asarray(age, dtype=np.int64), 0, len(table) - 1)]
+    colors = table[np.clip(np.asarray(age, dtype=np.int64), 0, len(table) - 1)]
+    colors[~np.asarray(cld, dtype=bool)] = NONE
+    return colors

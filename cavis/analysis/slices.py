@@ -32,6 +32,8 @@ AXES = {"x": 0, "y": 1, "z": 2}
 VARIABLES = ("combined", *palette.STATES)
 #: what a slice can show: :data:`VARIABLES` and the cloud age
 SLICE_VARIABLES = (*VARIABLES, "age")
+#: most rows of an age legend (ages sampled evenly from 0 to T_ext beyond it)
+AGE_ROWS = 8
 
 
 def parse_slice(text):
@@ -53,10 +55,20 @@ def parse_slice(text):
     return axis, value
 
 
-def _check_index(shape, axis, index):
+def check_index(shape, axis, index):
+    """Refuse, in one line, a slice axis other than x, y, z or an index outside a lattice of ``shape``."""
+    if axis not in AXES:
+        raise CavisError(f"unknown slice axis {axis!r} (known: x, y, z)")
     n = shape[AXES[axis]]
     if not 0 <= index < n:
         raise CavisError(f"slice {axis}={index} is outside the lattice (0 <= {axis} < {n})")
+
+
+def check_variable(variable):
+    """Refuse, in one line, a variable a slice cannot show (:data:`SLICE_VARIABLES`); return it."""
+    if variable not in SLICE_VARIABLES:
+        raise CavisError(f"unknown variable {variable!r} (known: {', '.join(SLICE_VARIABLES)})")
+    return variable
 
 
 def slice_colors(state, axis, index, variable="combined", *, t_ext=None):
@@ -83,18 +95,15 @@ def slice_colors(state, axis, index, variable="combined", *, t_ext=None):
         uint8 array shaped (n_horizontal, n_vertical, 3), indexed by the two
         in-plane cell indices in the order of the module docstring.
     """
-    if axis not in AXES:
-        raise CavisError(f"unknown slice axis {axis!r} (known: x, y, z)")
-    if variable not in SLICE_VARIABLES:
-        raise CavisError(f"unknown variable {variable!r} (known: {', '.join(SLICE_VARIABLES)})")
-    _check_index(np.shape(state["hum"]), axis, index)
+    check_variable(variable)
+    check_index(np.shape(state["hum"]), axis, index)
     take = lambda a: np.take(np.asarray(a, dtype=bool), index, axis=AXES[axis])  # noqa: E731
     if variable == "age":
         if "age" not in state:
             raise CavisError("this state holds no age: a slice of the age needs a state with one")
         age = np.asarray(state["age"])
-        top = int(age.max(initial=1)) if t_ext is None else int(t_ext)
-        return palette.age_colors(np.take(age, index, axis=AXES[axis]), top)
+        top = int(age.max(initial=0)) if t_ext is None else int(t_ext)
+        return palette.age_colors(np.take(age, index, axis=AXES[axis]), take(state["cld"]), top)
     if variable == "combined":
         codes = palette.combined_codes({n: take(state[n]) for n in palette.STATES})
         return palette.code_colors()[codes]
@@ -138,9 +147,10 @@ def lattice_bounds(shape, spacing=1.0, origin=(0.0, 0.0, 0.0)):
 def legend_entries(variable, t_ext=None):
     """Legend rows ``[label, (r, g, b) in 0..1]`` for a slice of ``variable`` (``t_ext``: of ``"age"``)."""
     if variable == "age":
-        table = palette.age_table(t_ext or 1)
-        return [[f"age {a}", tuple(c / 255 for c in table[a])] for a in range(len(table) - 1, 0, -1)] + \
-            [["no cloud", tuple(c / 255 for c in table[0])]]
+        table = palette.age_table(t_ext or 0)
+        ages = np.unique(np.round(np.linspace(0, len(table) - 1, min(len(table), AGE_ROWS))).astype(int))
+        return [[f"age {a}", tuple(c / 255 for c in table[a])] for a in ages[::-1]] + \
+            [["no cloud", tuple(c / 255 for c in palette.NONE)]]
     names = palette.STATES if variable == "combined" else (variable,)
     rows = [[palette.LABELS[n], tuple(c / 255 for c in palette.COLORS[n])] for n in names]
     rows.append(["none", tuple(c / 255 for c in palette.NONE)])

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from ..errors import CavisError
+from ._options import integer
 
 DESCRIPTION = """\
 Explore a run interactively in a web browser: a time slider (and play), slices
@@ -46,25 +47,6 @@ def add_parser(sub):
     p.set_defaults(func=run)
 
 
-def _integer(text, option, minimum):
-    try:
-        value = int(text)
-    except (TypeError, ValueError):
-        raise CavisError(f"{option} must be an integer, got {text!r}") from None
-    if value < minimum:
-        raise CavisError(f"{option} must be >= {minimum}, got {value}")
-    return value
-
-
-def _check_dependencies():
-    import importlib.util
-
-    for module in ("trame", "trame_vuetify", "trame_rca"):
-        if importlib.util.find_spec(module) is None:
-            raise CavisError(f"cavis explore needs the optional dependencies ({module} is missing): "
-                             "pip install 'cavis[explore]'")
-
-
 def _is_loopback(host):
     if host == "localhost":
         return True
@@ -76,6 +58,7 @@ def _is_loopback(host):
 
 def run(args):
     """Run ``cavis explore``."""
+    from ..explore import require_trame
     from ..explore.app import LOOPBACK, free_port
 
     source = Path(args.source)
@@ -86,13 +69,15 @@ def run(args):
         for flag, value in (("--steps", args.steps), ("--save-every", args.save_every)):
             if value is not None:
                 raise CavisError(f"{flag} applies to a scene (SCENE.toml); a run file has its steps")
-    steps = _integer(args.steps, "--steps", 1) if scene_file else None
-    every = _integer(args.save_every, "--save-every", 1) if args.save_every is not None else 1
-    port = _integer(args.port, "--port", 0) if args.port is not None else None
+    steps = integer(args.steps, "--steps", 1) if scene_file else None
+    every = integer(args.save_every, "--save-every", 1) if args.save_every is not None else 1
+    port = integer(args.port, "--port", 0) if args.port is not None else None
     if port is not None and port > 65535:
         raise CavisError(f"--port must be <= 65535, got {port}")
-    host = args.host or LOOPBACK
-    _check_dependencies()
+    if args.host is not None and not args.host.strip():
+        raise CavisError("--host must name an address (e.g. 127.0.0.1 or 0.0.0.0), got an empty one")
+    host = LOOPBACK if args.host is None else args.host
+    require_trame()
     port = free_port(host, port)  # a busy port or an unknown address: before any work
     if scene_file:
         from ..scene import load_scene
@@ -134,8 +119,6 @@ def _serve(ds, title, host, port):
     from ..explore.app import ExplorerApp
     from ..explore.session import Explorer
 
-    if ds.sizes.get("step", 1) < 1:
-        raise CavisError("the run holds no saved step")
     with Explorer(ds) as explorer:
         app = ExplorerApp(explorer, title=f"cavis explore: {title}")
         if not _is_loopback(host):

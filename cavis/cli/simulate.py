@@ -10,6 +10,7 @@ from pathlib import Path
 from ..atomic import check_output_file
 from ..automaton.rules import BOUNDARIES
 from ..errors import CavisError
+from ._options import integer
 from ..limits import check_seed, check_steps, check_t_ext
 from ..scene import default_scene, load_scene
 
@@ -76,16 +77,6 @@ def add_parser(sub):
     p.set_defaults(func=run)
 
 
-def _integer(text, option, minimum):
-    try:
-        value = int(text)
-    except (TypeError, ValueError):
-        raise CavisError(f"{option} must be an integer, got {text!r}") from None
-    if minimum is not None and value < minimum:
-        raise CavisError(f"{option} must be >= {minimum}, got {value}")
-    return value
-
-
 def available_memory():
     """Bytes of memory available to a new allocation (``MemAvailable``, else free pages)."""
     try:
@@ -140,10 +131,10 @@ def run(args):
         raise CavisError("--steps N is required")
     if args.out is None:
         raise CavisError("--out OUT.npz (or RUN.nc) is required")
-    steps = check_steps(_integer(args.steps, "--steps", 0), "--steps")
-    t_ext = None if args.t_ext is None else _integer(args.t_ext, "--t-ext", 0)
-    seed = None if args.seed is None else check_seed(_integer(args.seed, "--seed", 0), "--seed")
-    every = None if args.save_every is None else _integer(args.save_every, "--save-every", 1)
+    steps = check_steps(integer(args.steps, "--steps", 0), "--steps")
+    t_ext = None if args.t_ext is None else integer(args.t_ext, "--t-ext", 0)
+    seed = None if args.seed is None else check_seed(integer(args.seed, "--seed", 0), "--seed")
+    every = None if args.save_every is None else integer(args.save_every, "--save-every", 1)
     if args.boundary is not None and args.boundary not in BOUNDARIES:
         raise CavisError(f"unknown boundary {args.boundary!r} (known: {', '.join(BOUNDARIES)})")
     out = Path(args.out)

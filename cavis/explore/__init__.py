@@ -9,3 +9,26 @@
 - :mod:`cavis.explore.browser`: the page driven in headless Chromium (the
   browser tests and ``cavis bench explore``).
 """
+
+from __future__ import annotations
+
+import importlib.util
+
+from ..errors import CavisError
+
+#: the modules of the optional extra ``cavis[explore]`` that the application imports
+NEEDS = ("trame", "trame_vuetify", "trame_rca")
+
+
+def require_trame(what="cavis explore"):
+    """Refuse, in one line, to go on without the optional dependencies of the application.
+
+    Raises
+    ------
+    CavisError
+        Naming the missing module and ``pip install 'cavis[explore]'``.
+    """
+    for module in NEEDS:
+        if importlib.util.find_spec(module) is None:
+            raise CavisError(f"{what} needs the optional dependencies ({module} is missing): "
+                             "pip install 'cavis[explore]'")

@@ -33,6 +33,7 @@ import logging
 import os
 
 from ..errors import CavisError
+from . import require_trame
 from .session import LEVELS, VARIABLES
 
 #: loopback: the default address the server listens on
@@ -101,6 +102,7 @@ class ExplorerApp:
     """
 
     def __init__(self, explorer, *, title="cavis explore"):
+        require_trame()
         from trame.app import get_server
 
         self.explorer = explorer
@@ -108,6 +110,7 @@ class ExplorerApp:
         self._areas = {}
         self._handlers = {}
         self._play = None
+        self._owned = []
         self._host, self._port = LOOPBACK, None
         self._init_state()
         self.layout = self._build_ui(title)
@@ -138,52 +141,76 @@ class ExplorerApp:
                 handler.update()
 
     def _moved(self, name):
-        """A view's camera was turned: render it, and the clouds too when they share the lattice camera."""
+        """A view's camera was turned: render it, and the other too when they share the lattice camera."""
         self._render(name)
-        if name == "lattice" and self.explorer.shared_camera:
-            self._render("clouds")
+        if self.explorer.shared_camera:
+            self._render("clouds" if name == "lattice" else "lattice")
 
     def _bind(self):
         e, state = self.explorer, self.server.state
 
-        @state.change("index")
-        def _index(index, **_):
+        def index(index, **_):
             e.set_index(int(index))
             state.label = self._label()
             state.plot_src = self._plot_src()
             self._render("lattice", "clouds")
 
-        for axis in "xyz":
-            def _slice(axis=axis, **kwargs):
-                e.set_slice(axis, int(kwargs[f"slice_{axis}"]))
+        def slice_at(axis):
+            def move(**values):
+                e.set_slice(axis, int(values[f"slice_{axis}"]))
                 self._render("lattice")
-            state.change(f"slice_{axis}")(_slice)
+            return move
 
-        @state.change("variable")
-        def _variable(variable, **_):
+        def variable(variable, **_):
             e.set_variable(variable)
             self._render("lattice")
 
-        @state.change("level")
-        def _level(level, **_):
+        def level(level, **_):
             e.set_level(float(level))
             self._render("lattice")
 
-        @state.change("shared")
-        def _shared(shared, **_):
+        def shared(shared, **_):
             e.share_camera(bool(shared))
             self._render("clouds")
 
-        @state.change("playing")
-        def _playing(playing, **_):
+        def playing(playing, **_):
+            from trame.app import asynchronous
+
             if playing and self._play is None:
-                self._play = asyncio.ensure_future(self._run_play())
+                self._play = asynchronous.create_task(self._run_play())
+
+        handlers = {"index": index, **{f"slice_{a}": slice_at(a) for a in "xyz"}, "variable": variable,
+                    "level": level, "shared": shared, "playing": playing}
+        for name, handler in handlers.items():
+            state.change(name)(self._refusing(handler))
+
+    def _refusing(self, handler):
+        """``handler``, which puts the page's controls back to the Explorer's choices when it refuses a value.
+
+        A value the Explorer refuses (CavisError: a step out of range, an
+        unknown variable, a level <= 0) would otherwise leave the page and
+        the server disagreeing: trame logs a handler's exception and goes on.
+        """
+        def guarded(**values):
+            try:
+                handler(**values)
+            except CavisError as exc:
+                logging.getLogger(__name__).warning("cavis explore: %s", exc)
+                self._sync_controls()
+        return guarded
+
+    def _sync_controls(self):
+        e, state = self.explorer, self.server.state
+        state.update({"index": e.index, "variable": e.variable, "level": e.level, "shared": e.shared_camera,
+                      **{f"slice_{a}": e.slices[a] for a in "xyz"}, "label": self._label()})
 
     async def _run_play(self):
         state = self.server.state
         try:
-            while state.playing:
+            while True:
                 await asyncio.sleep(1.0 / PLAY_FPS)
+                if not state.playing:  # paused while waiting
+                    break
                 with state:
                     state.index = (int(state.index) + 1) % len(self.explorer.steps)
         finally:
@@ -273,9 +300,12 @@ class ExplorerApp:
         self._host, self._port = host, port = host, free_port(host, port)
         if ready is not None:
             self.server.controller.on_server_ready.add(lambda **_: ready(self.url(host, port)))
-        with _own_arguments():
-            self.server.start(host=host, port=port, open_browser=False, show_connection_info=False,
-                              disable_logging=True, timeout=0, exec_mode="main")
+        try:
+            with _own_arguments():
+                self.server.start(host=host, port=port, open_browser=False, show_connection_info=False,
+                                  disable_logging=True, timeout=0, exec_mode="main")
+        except OSError as exc:  # taken since free_port looked (e.g. while a scene was simulated)
+            raise CavisError(f"cannot listen on {host} port {port} ({exc.strerror or exc})") from None
 
     def start(self, host=LOOPBACK, port=None):
         """Start serving in the running event loop (Jupyter); return the page's URL."""
@@ -288,29 +318,47 @@ class ExplorerApp:
         with _own_arguments():
             self.server.start(host=host, port=port, open_browser=False, show_connection_info=False,
                               disable_logging=True, timeout=0, exec_mode="task")
+        self.layout.iframe_base_url = self.url().rsplit(":", 1)[0]  # the address listened on
         return self.url()
 
     def _ipython_display_(self):
-        """Show the page in an IFrame (Jupyter).
+        """Show the page in an IFrame (Jupyter), made by trame's IFrame builder (JupyterHub, Colab, proxies).
 
-        Its address is where the server listens; behind a JupyterHub or
-        with ``TRAME_IFRAME_BUILDER`` set, trame's own IFrame builder
-        (which knows the proxies) makes it instead.
+        Older trame learns its port only once listening, after the cell
+        that starts it: there the IFrame points at the address listened on.
         """
         from IPython.display import display_html
 
         if self._port is None:
             display_html("<div>cavis explore: the server is not started (call start())</div>", raw=True)
             return
-        if os.environ.get("TRAME_IFRAME_BUILDER") or os.environ.get("JUPYTERHUB_SERVICE_PREFIX"):
-            src = self.layout.iframe_builder(self.layout)["src"]
-        else:
+        src = self.layout.iframe_builder(self.layout)["src"]
+        if self.server.port != self._port:
             src = f"{self.url()}?ui={self.layout.template_name}&reconnect=auto"
         display_html(f'<iframe src="{src}" style="border: none; width: 100%; height: 760px;"></iframe>', raw=True)
 
     async def stop(self):
-        """Stop a server started with :meth:`start`."""
-        await self.server.stop()
+        """Stop a server started with :meth:`start`: its play, its image streams, the server, the Explorer."""
+        self.server.state.playing = False
+        if self._play is not None:
+            self._play.cancel()
+        for handler in self._handlers.values():
+            await handler.close()
+        if self._port is not None:
+            await self.server.stop()
+        self.close()
+
+    def close(self):
+        """Close the Explorer (its windows) and whatever else was handed over with :meth:`own`."""
+        self.explorer.close()
+        for thing in self._owned:
+            thing.close()
+        self._owned.clear()
+
+    def own(self, thing):
+        """Close ``thing`` (e.g. the run file the Explorer reads) with the app."""
+        self._owned.append(thing)
+        return thing
 
 
 def free_port(host, port=None):
@@ -320,15 +368,15 @@ def free_port(host, port=None):
     try:
         infos = socket.getaddrinfo(host, port or 0, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
     except socket.gaierror as exc:
-        raise CavisError(f"--host {host!r} is not an address of this machine ({exc.strerror})") from None
+        raise CavisError(f"host {host!r} is not an address of this machine ({exc.strerror})") from None
     family, kind, proto, _, address = infos[0]
     with socket.socket(family, kind, proto) as probe:
         try:
             probe.bind(address)
         except OSError as exc:
             if port:
-                raise CavisError(f"port {port} on {host} cannot be used ({exc.strerror}): "
-                                 "give another with --port") from None
+                raise CavisError(f"port {port} on {host} cannot be used ({exc.strerror}): give another port") \
+                    from None
             raise CavisError(f"cannot listen on {host} ({exc.strerror})") from None
         return probe.getsockname()[1]
 

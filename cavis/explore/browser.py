@@ -18,10 +18,14 @@ from __future__ import annotations
 
 import io
 import os
+import queue
 import shutil
 import signal
+import socket
 import subprocess
 import sys
+import tempfile
+import threading
 import time
 
 import numpy as np
@@ -61,6 +65,10 @@ def browser_missing():
         return "no chromium (Debian: apt-get install chromium chromium-driver; scripts/run test installs it)"
     if _which(CHROMEDRIVER) is None:
         return "no chromedriver (Debian: apt-get install chromium-driver; scripts/run test installs it)"
+    try:
+        socket.getaddrinfo("localhost", None)  # Selenium reaches chromedriver at localhost
+    except OSError:
+        return "the name localhost does not resolve (no /etc/hosts?): Selenium cannot reach chromedriver"
     return None
 
 
@@ -83,20 +91,30 @@ class ServedExplorer:
     """
 
     def __init__(self, source, args=(), *, timeout=120.0):
+        self._errors = tempfile.TemporaryFile(mode="w+")  # read after the end: a pipe could fill and stall
         self.process = subprocess.Popen(
             [sys.executable, "-m", "cavis", "explore", str(source), *map(str, args)],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            stdout=subprocess.PIPE, stderr=self._errors, text=True)
+        lines = queue.Queue()
+        threading.Thread(target=lambda: [lines.put(line) for line in self.process.stdout], daemon=True).start()
         self.url = None
         deadline = time.monotonic() + timeout
-        for line in self.process.stdout:
+        while self.url is None and time.monotonic() < deadline and self.process.poll() is None:
+            try:
+                line = lines.get(timeout=0.5)
+            except queue.Empty:
+                continue
             if "serving http" in line:
                 self.url = line.split("serving ", 1)[1].split()[0]
-                break
-            if time.monotonic() > deadline:
-                break
         if self.url is None:
             self.stop()
-            raise RuntimeError(f"cavis explore did not start: {self.process.stderr.read()[-2000:]}")
+            raise RuntimeError(f"cavis explore did not start: {self.stderr()[-2000:]}")
+
+    def stderr(self):
+        """What the server wrote on stderr so far."""
+        self._errors.flush()
+        self._errors.seek(0)
+        return self._errors.read()
 
     def stop(self):
         """Interrupt the server (as Ctrl-C) and return its exit code."""
@@ -137,7 +155,11 @@ class Page:
                     "--force-color-profile=srgb", "--hide-scrollbars"):
             options.add_argument(arg)
         self.driver = webdriver.Chrome(service=Service(_which(CHROMEDRIVER)), options=options)
-        self.driver.get(url)
+        try:
+            self.driver.get(url)
+        except BaseException:
+            self.driver.quit()
+            raise
 
     def close(self):
         self.driver.quit()

@@ -11,8 +11,9 @@ application (:mod:`cavis.explore.app`) shows for the current choices:
   (:func:`cavis.render.add_clouds`, ``render.renderer`` of the run's scene,
   "auto" by default), seen from the scene's camera or through the lattice
   view's camera (:meth:`Explorer.share_camera`);
-- the **statistics plot**: cloud cover and cloud count against the step
-  (:func:`cavis.analysis.plot_timeseries`), a marker at the current step.
+- the **statistics plot**: cloud cover and cloud count against time (the
+  ``cover`` and ``n_clouds`` columns of :func:`cavis.analysis.statistics`),
+  a marker at the current step.
 
 Each setter redraws only what it changes: a step change reads that one
 state from the run (lazily) and updates every view, a slice move rebuilds
@@ -25,16 +26,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..analysis.slices import AXES
+from ..analysis.slices import AXES, check_index, check_variable
 from ..analysis.slices import SLICE_VARIABLES as VARIABLES  # what a slice shows, in the application's order
 from ..errors import CavisError
+
+__all__ = ["Explorer", "VARIABLES", "LEVEL", "LEVELS"]
 
 #: default density isosurface level (the density is 1 at a lone metaball's center for q = 1)
 LEVEL = 0.3
 #: the levels the application offers: (lowest, highest, step)
 LEVELS = (0.05, 1.0, 0.05)
-#: the panels of the statistics plot (:data:`cavis.analysis.plots.PANELS`)
-PLOT_PANELS = ("cover", "clouds")
 #: color of the isosurface (0..1)
 SURFACE_COLOR = (0.93, 0.93, 0.96)
 
@@ -86,7 +87,7 @@ class Explorer:
         self._index = len(self.steps) - 1
         nx, ny, nz = self.geometry.shape
         self.slices = {"x": nx // 2, "y": ny // 2, "z": nz // 2}
-        self.variable = _check_variable(variable)
+        self.variable = check_variable(variable)
         self.level = _check_level(level)
         self._shared = bool(shared_camera)
         self._load()
@@ -143,6 +144,7 @@ class Explorer:
 
     @property
     def shared_camera(self):
+        """Whether the clouds are seen through the lattice view's camera."""
         return self._shared
 
     def _load(self):
@@ -176,19 +178,15 @@ class Explorer:
 
     def set_slice(self, axis, index):
         """Move the slice normal to ``axis`` to cell ``index``."""
-        if axis not in AXES:
-            raise CavisError(f"unknown slice axis {axis!r} (known: x, y, z)")
-        n = self.geometry.shape[AXES[axis]]
         index = int(index)
-        if not 0 <= index < n:
-            raise CavisError(f"slice {axis}={index} is outside the lattice (0 <= {axis} < {n})")
+        check_index(self.geometry.shape, axis, index)
         if index != self.slices[axis]:
             self.slices[axis] = index
             self._lattice_view.draw_slice(axis)
 
     def set_variable(self, variable):
         """Color the slices by ``variable`` (one of :data:`VARIABLES`)."""
-        variable = _check_variable(variable)
+        variable = check_variable(variable)
         if variable != self.variable:
             self.variable = variable
             self._lattice_view.draw_slices()
@@ -230,20 +228,10 @@ class Explorer:
         self.close()
 
 
-def _check_variable(variable):
-    if variable not in VARIABLES:
-        raise CavisError(f"unknown variable {variable!r} (known: {', '.join(VARIABLES)})")
-    return variable
-
-
 def _check_level(level):
-    try:
-        level = float(level)
-    except (TypeError, ValueError):
-        raise CavisError(f"isosurface level must be a number, got {level!r}") from None
-    if not (np.isfinite(level) and level > 0):
-        raise CavisError(f"isosurface level must be a finite number > 0, got {level:g}")
-    return level
+    from ..metaball._validate import check_radius  # a finite number > 0, like a radius
+
+    return check_radius(level, "isosurface level")
 
 
 def _image(plotter):
@@ -364,17 +352,11 @@ class _CloudsView:
     """The clouds of the current step through the billboard actor, over the scene's sky."""
 
     def __init__(self, explorer):
-        import copy
-
-        import pyvista as pv
-
+        from ..analysis._plotter import new_plotter
         from ..render import add_clouds
 
         self.explorer = e = explorer
-        theme = copy.deepcopy(pv.global_theme)
-        theme.multi_samples = 0
-        theme.anti_aliasing = None
-        self.plotter = p = pv.Plotter(off_screen=True, window_size=e.size, theme=theme)
+        self.plotter = p = new_plotter(panel_size=e.size)
         p.suppress_rendering = True
         self.interactor = _interactor(p)
         self.actor = add_clouds(p, e.metaballs, e.scene, sky=True)
@@ -430,21 +412,23 @@ class _StatisticsPlot:
     """
 
     def __init__(self, table, size):
-        from ..analysis.plots import LABELS, _color, new_figure
+        from ..analysis import palette
+        from ..analysis.plots import LABELS, new_figure
 
         self.size = width, height = tuple(int(v) for v in size)
         self.figure = fig = new_figure(width / 100, height / 100)
         cover = fig.add_subplot()
         count = cover.twinx()
         time = np.asarray(table["time"], dtype=np.float64)
-        lines = cover.plot(time, 100 * np.asarray(table["cover"]), color=_color("cover"), label="cloud cover")
-        lines += count.plot(time, table["n_clouds"], color=_color("n_specks"), label=LABELS["n_clouds"])
+        lines = cover.plot(time, 100 * np.asarray(table["cover"]), color="k", label="cloud cover")
+        lines += count.plot(time, table["n_clouds"], color=np.array(palette.COLORS["ext"]) / 255,
+                            label=LABELS["n_clouds"])
         cover.set(xlabel="time (s)", ylabel="cloud cover (%)",
                   ylim=(0, max(1.0, 105 * np.nanmax(table["cover"], initial=0))))
         count.set(ylabel="clouds", ylim=(0, max(1, 1.05 * np.nanmax(table["n_clouds"], initial=0))))
         cover.legend(handles=lines, fontsize="small", loc="lower right")
         self._times = dict(zip(table.index, time))
-        self.marker = cover.axvline(time[-1], color=_color("cld"), lw=1.5, animated=True)
+        self.marker = cover.axvline(time[-1], color=np.array(palette.COLORS["cld"]) / 255, lw=1.5, animated=True)
         fig.canvas.draw()
         fig.set_layout_engine("none")  # laid out once: the marker does not move the axes
         self._background = fig.canvas.copy_from_bbox(fig.bbox)

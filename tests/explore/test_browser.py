@@ -8,6 +8,7 @@ clouds view of that step made in this process without any browser.
 Without chromium, chromedriver or Selenium the tests skip, saying which is
 missing, unless ``CAVIS_REQUIRE_BROWSER=1`` (CI), where that is a failure.
 ``CAVIS_ARTIFACTS=DIR`` keeps the page's screenshots before and after.
+The latency of each interaction is measured by ``cavis bench explore``.
 """
 
 from __future__ import annotations
@@ -97,35 +98,26 @@ def test_moving_the_time_and_slice_sliders_redraws_the_views(page, paper_run, tm
     _keep(page, tmp_path, "explore-after.png")
 
 
-def test_the_interaction_latency_is_measured(page):
-    """Key press on a slider to the last change of the views it affects, in the page (printed, not asserted)."""
-    for control, key, views in (("step", "ARROW_LEFT", ("lattice", "clouds", "plot", "label")),
-                                ("slice_y", "ARROW_LEFT", ("lattice",)), ("level", "ARROW_RIGHT", ("lattice",))):
-        times = [page.latency(control, key, views) for _ in range(3)]
-        print(f"{control}: {sorted(times)} ms")
-        assert all(t > 0 for t in times)
-
-
-def test_play_advances_the_steps_and_pause_stops_them(page):
+def test_the_play_button_plays_and_pauses(page):
+    """Play shows new steps; pause turns the button back (that play stops is test_app's to show)."""
     from selenium.webdriver.common.by import By
 
     from cavis.explore.app import IDS
 
     button = page.driver.find_element(By.ID, IDS["play"])
-    start = page.label()
+    icon = lambda: button.get_attribute("innerHTML")  # noqa: E731
+    assert "mdi-play" in icon()
+    labels = {page.label()}
     button.click()
-    labels = {start}
 
     def two_more_steps():
         labels.add(page.label())
         return len(labels) >= 3
 
     _wait(two_more_steps)
+    assert "mdi-pause" in icon()
     button.click()
-    time.sleep(1.0)  # a frame in flight may still land
-    stopped = page.label()
-    time.sleep(1.5)
-    assert page.label() == stopped
+    _wait(lambda: "mdi-play" in icon())
 
 
 def test_dragging_in_the_lattice_view_turns_its_camera_only(page):

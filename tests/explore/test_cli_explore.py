@@ -33,8 +33,14 @@ def busy_port():
     (["RUN", "--port", "70000"], "--port must be <= 65535"),
     (["RUN", "--host", "no-such-host.invalid"], "is not an address of this machine"),
     (["RUN", "--host", "192.0.2.1"], "cannot listen on 192.0.2.1"),
+    (["RUN", "--host", ""], "--host must name an address"),
+    (["BAD.toml", "--steps", "3"], "BAD.toml"),
+    (["GOOD.toml", "--steps", "0"], "--steps must be >= 1"),
+    (["GOOD.toml", "--steps", "3", "--save-every", "0"], "--save-every must be >= 1"),
 ])
 def test_bad_input_is_one_line_and_exit_2(capsys, tmp_path, paper_run_path, argv, message):
+    (tmp_path / "BAD.toml").write_text("[lattice\nshape = 3\n")
+    (tmp_path / "GOOD.toml").write_text("[lattice]\nshape = [8, 8, 4]\n")
     argv = [str(paper_run_path) if a == "RUN" else str(tmp_path / a) if a.endswith((".nc", ".toml")) else a
             for a in argv]
     code, err = _fails(capsys, argv)
@@ -66,7 +72,7 @@ def test_it_serves_the_page_on_loopback_until_interrupted(paper_run_path):
             assert reply.status == 200 and b"trame" in reply.read().lower()
         code = served.stop()
     assert code == 0  # Ctrl-C ends it cleanly
-    errors = served.process.stderr.read()
+    errors = served.stderr()
     assert "Traceback" not in errors and "cavis: " not in errors
 
 
@@ -81,5 +87,5 @@ def test_a_scene_is_simulated_first_and_a_non_loopback_host_is_said_aloud(tmp_pa
         with urllib.request.urlopen(f"http://127.0.0.1:{port}/index.html", timeout=30) as reply:
             assert reply.status == 200
         served.stop()
-    warning = served.process.stderr.read()
+    warning = served.stderr()
     assert "reachable from other machines" in warning and "no authentication" in warning

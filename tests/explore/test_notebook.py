@@ -31,7 +31,11 @@ def _notebook(run_path, backend):
         "    async with session.get(app.url()) as reply:\n"
         "        page = await reply.text()\n"
         "print(reply.status, 'trame' in page.lower())",
-        "await app.stop()",
+        "await app.stop()\n"
+        "import socket\n"
+        "with socket.socket() as probe:\n"
+        "    probe.bind(('127.0.0.1', int(app.url().rsplit(':', 1)[1].split('/')[0])))\n"
+        "print('port free')",
     ]
     return nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(c) for c in cells])
 
@@ -51,3 +55,5 @@ def test_explore_shows_the_app_in_a_notebook(paper_run_path, backend):
     assert "<iframe" in html and f'src="{url}?' in html, outputs[1]
     printed = "".join(o.get("text", "") for o in outputs[2] if o.output_type == "stream")
     assert "200 True" in printed.splitlines()
+    freed = "".join(o.get("text", "") for o in outputs[3] if o.output_type == "stream")
+    assert "port free" in freed.splitlines()  # stop() released the port

@@ -88,7 +88,9 @@ def test_the_slices_show_the_runs_cells_in_the_palette(explorer, paper_run):
         if variable == "combined":
             expected = palette.code_colors()[palette.combined_codes(zyx)]
         elif variable == "age":
-            expected = palette.age_colors(zyx["age"], explorer.scene.lattice.t_ext)
+            expected = palette.age_colors(zyx["age"], zyx["cld"], explorer.scene.lattice.t_ext)
+            new = zyx["cld"].astype(bool) & (zyx["age"] == 0)  # cells that turned cloud this step
+            assert new.any() and not (expected[new] == palette.NONE).all(axis=-1).any()
         else:
             expected = palette.bit_colors(zyx["cld"], "cld")
         # the mesh's cells run x fastest, then y: the (y, x) array in C order
@@ -117,10 +119,9 @@ def test_a_step_without_clouds_hides_the_surface_and_shows_the_sky(explorer):
 
 
 def test_the_clouds_view_is_add_clouds_under_the_scenes_camera(explorer):
-    """An independent PyVista plotter with add_clouds and the scene's camera gives the same pixels."""
+    """An independent PyVista plotter with add_clouds and the scene's camera, and its own screenshot."""
     import pyvista as pv
 
-    from cavis.explore.session import _image
     from cavis.render import add_clouds
 
     cam = explorer.scene.camera
@@ -129,7 +130,9 @@ def test_the_clouds_view_is_add_clouds_under_the_scenes_camera(explorer):
         add_clouds(plotter, explorer.metaballs, explorer.scene, sky=True)
         plotter.camera.position, plotter.camera.focal_point = cam.position, cam.focal_point
         plotter.camera.up, plotter.camera.view_angle = cam.up, cam.fov
-        assert _differs(_image(plotter), explorer.clouds_image()) == 0
+        plotter.show(auto_close=False)
+        shot = plotter.screenshot(return_img=True)[:, :, :3]
+        assert _differs(shot, explorer.clouds_image()) == 0
     finally:
         plotter.close()
 

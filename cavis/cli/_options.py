@@ -1,0 +1,16 @@
+"""Option values the verbs share: checked here, so every bad one is the same one-line error."""
+
+from __future__ import annotations
+
+from ..errors import CavisError
+
+
+def integer(text, option, minimum=None):
+    """``text`` as an int of at least ``minimum``, or CavisError naming ``option``."""
+    try:
+        value = int(text)
+    except (TypeError, ValueError):
+        raise CavisError(f"{option} must be an integer, got {text!r}") from None
+    if minimum is not None and value < minimum:
+        raise CavisError(f"{option} must be >= {minimum}, got {value}")
+    return value
