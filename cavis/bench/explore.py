@@ -34,11 +34,11 @@ _SERVER = {
     "camera": (lambda e, i: e.share_camera(not e.shared_camera), ("clouds",)),
 }
 
-#: interaction -> (slider, key, the views it changes) in the page
+#: interaction -> (slider, the views it changes) in the page; the keys go left and right by turns
 _BROWSER = {
-    "step": ("step", "ARROW_LEFT", ("lattice", "clouds", "plot", "label")),
-    "slice": ("slice_y", "ARROW_LEFT", ("lattice",)),
-    "level": ("level", "ARROW_RIGHT", ("lattice",)),
+    "step": ("step", ("lattice", "clouds", "plot", "label")),
+    "slice": ("slice_y", ("lattice",)),
+    "level": ("level", ("lattice",)),
 }
 
 
@@ -89,8 +89,9 @@ def browser_times(path, repeats):
     out = {}
     with ServedExplorer(path) as served, Page(served.url) as page:
         page.wait_views()
-        for name, (control, key, views) in _BROWSER.items():
-            out[name] = stat.median(page.latency(control, key, views) for _ in range(repeats))
+        for name, (control, views) in _BROWSER.items():
+            keys = ("ARROW_LEFT", "ARROW_RIGHT")  # from the last step, back and forth: each press moves
+            out[name] = stat.median(page.latency(control, keys[i % 2], views) for i in range(repeats))
     return out
 
 
