@@ -19,3 +19,14 @@ def test_help_texts_show_no_markup():
     for parser in parsers:
         text = parser.format_help()
         assert "``" not in text and not re.search(r":\w+:`", text), parser.prog
+
+
+def test_importing_the_main_module_does_not_run_the_command_line():
+    """Tools that import every module (autodoc, test collectors) must not start ``cavis``."""
+    import importlib
+    import subprocess
+    import sys
+
+    importlib.import_module("cavis.__main__")  # would raise SystemExit from argparse
+    done = subprocess.run([sys.executable, "-m", "cavis", "--help"], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0 and "explore" in done.stdout
