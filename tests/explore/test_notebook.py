@@ -1,7 +1,7 @@
 """``cavis.analysis.explore`` in Jupyter: a notebook executed by nbclient shows the app and serves it.
 
-The notebook runs under three of PyVista's documented Jupyter backends
-(``trame``, ``static``, ``none``): the explorer is its own trame app, shown
+The notebook runs under each of PyVista's documented Jupyter backends
+(``trame``, ``server``, ``client``, ``html``, ``static``, ``none``): the explorer is its own trame app, shown
 in an IFrame, so the backend must not matter. A later cell fetches the page
 from the server running in the kernel (asynchronously: the server shares
 the kernel's event loop).
@@ -40,7 +40,7 @@ def _notebook(run_path, backend):
     return nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(c) for c in cells])
 
 
-@pytest.mark.parametrize("backend", ["trame", "static", "none"])
+@pytest.mark.parametrize("backend", ["trame", "server", "client", "html", "static", "none"])
 def test_explore_shows_the_app_in_a_notebook(paper_run_path, backend):
     nb = _notebook(paper_run_path, backend)
     nbclient.NotebookClient(nb, timeout=180, kernel_name="python3").execute()
