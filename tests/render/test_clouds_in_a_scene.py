@@ -370,19 +370,25 @@ def test_closed_clouds_draw_nothing_refuse_updates_and_a_closed_plotter_releases
     assert resources.model.sun is None and resources.buffers is None
 
 
-def test_empty_clouds_with_the_sky_still_draw_the_sky(clouds, tmp_path):
-    """No metaball, sky=True: the screenshot is the sky `cavis render` writes (VTK 9.5 once drew nothing)."""
+def _sky_png(sc, tmp_path):
+    """The sky alone as the PNG `cavis render` writes of a frame without metaballs."""
     import imageio.v3 as iio
 
-    from cavis.render import add_clouds
     from cavis.render.image import write_png
     from cavis.render.vtk_billboard import VTKBillboardRenderer
 
+    with VTKBillboardRenderer(sc) as renderer:
+        write_png(tmp_path / "sky.png", renderer.render(MetaballSet.empty(2.0)), exposure=sc.render.exposure)
+    return iio.imread(tmp_path / "sky.png").astype(int)
+
+
+def test_empty_clouds_with_the_sky_still_draw_the_sky(clouds, tmp_path):
+    """No metaball, sky=True: the screenshot is the sky `cavis render` writes (VTK 9.5 once drew nothing)."""
+    from cavis.render import add_clouds
+
     sc, _ = clouds
     empty = MetaballSet.empty(2.0)
-    with VTKBillboardRenderer(sc) as renderer:
-        write_png(tmp_path / "sky.png", renderer.render(empty), exposure=sc.render.exposure)
-    png = iio.imread(tmp_path / "sky.png").astype(int)
+    png = _sky_png(sc, tmp_path)
     plotter = _plotter(sc)
     try:
         plotter.set_background("black")
@@ -396,21 +402,16 @@ def test_empty_clouds_with_the_sky_still_draw_the_sky(clouds, tmp_path):
 
 def test_empty_clouds_draw_the_sky_under_a_camera_far_from_the_origin(clouds, tmp_path):
     """The sky alone is culled by no frustum and stays out of the bounds reset_camera uses."""
-    import imageio.v3 as iio
     import pyvista as pv
 
     from cavis.render import add_clouds
-    from cavis.render.image import write_png
-    from cavis.render.vtk_billboard import VTKBillboardRenderer
 
     sc, _ = clouds
     shift = np.array([500.0, 500.0, 0.0])
     far = sc.replace(**{"camera.position": tuple(np.asarray(sc.camera.position) + shift),
                         "camera.focal_point": tuple(np.asarray(sc.camera.focal_point) + shift)})
     empty = MetaballSet.empty(2.0)
-    with VTKBillboardRenderer(far) as renderer:
-        write_png(tmp_path / "sky.png", renderer.render(empty), exposure=far.render.exposure)
-    png = iio.imread(tmp_path / "sky.png").astype(int)
+    png = _sky_png(far, tmp_path)
     plotter = _plotter(far)
     try:
         plotter.set_background("black")
