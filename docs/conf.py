@@ -8,6 +8,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # _gallery, the gallery's hooks
 os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
 
 import cavis  # noqa: E402
@@ -35,13 +36,13 @@ numpydoc_class_members_toctree = False
 numpydoc_show_inherited_class_members = False
 autodoc_inherit_docstrings = False
 
-#: the examples run at build time, offscreen; their pictures go into the gallery
+#: every example runs at build time, offscreen, and the pictures it writes go into its page (_gallery.py)
 sphinx_gallery_conf = {
     "examples_dirs": str(ROOT / "examples"),
     "gallery_dirs": "gallery",
-    # only these run at build time (the others are shown without running: their renders take minutes)
-    "filename_pattern": r"clouds_in_a_scene\.py",
-    "image_scrapers": (),
+    "filename_pattern": r".*\.py",
+    "image_scrapers": ("_gallery.scrape_written_images",),
+    "reset_argv": "_gallery.example_argv",
     "download_all_examples": False,
     "remove_config_comments": True,
 }

@@ -23,6 +23,7 @@ machine with Mesa's software OpenGL; the run and its statistics take 2 s).
 """
 
 # %% set-up
+# sphinx_gallery_thumbnail_number = 6
 import sys
 import time
 from pathlib import Path

@@ -4,8 +4,8 @@ An animation of the paper's scene with the VTK billboard actor, offscreen
 
 Renders the first seconds of the built-in paper scene (80 x 80 x 10 lattice,
 400 x 300) with the default configuration — the VTK billboard actor on a
-float32 framebuffer — into ``OUT_DIR/frames/frame_*.png`` and
-``OUT_DIR/animation.mp4``, then the same frames with the paper-faithful
+float32 framebuffer — into ``OUT_DIR/default/frames/frame_*.png`` and
+``OUT_DIR/default/animation.gif``, then the same frames with the paper-faithful
 configuration (the paper's sequential sun pass, 32 texture levels, an 8-bit
 framebuffer) beside it, and a contact sheet of both. Frames between two
 automaton steps interpolate the metaball densities. A rerun skips frames
@@ -17,6 +17,7 @@ Usage::
 """
 
 # %% set-up
+# sphinx_gallery_thumbnail_number = 2
 import sys
 import time
 from pathlib import Path
@@ -34,7 +35,7 @@ n_frames = round(seconds * scene.animation.fps)
 
 # %% the default configuration: VTK billboards, float32 buffer
 t0 = time.perf_counter()
-default = render_animation(scene, out / "default", n_frames=n_frames)
+default = render_animation(scene, out / "default", n_frames=n_frames, video="gif")
 print(f"default: {default['rendered']} frames in {time.perf_counter() - t0:.1f} s -> {default['video']}")
 
 # %% the paper-faithful configuration: sequential sun pass, 32 levels, 8-bit buffer

@@ -74,3 +74,19 @@ def test_thick_clouds_compares_the_renderers_on_the_solid_cloud(tmp_path):
     assert image.shape[:2] == (120, 480)
     left, middle = image[:, :160, :3].astype(int), image[:, 160:320, :3].astype(int)
     assert np.abs(left - middle).mean() < 2  # the march looks like the ground truth
+
+
+def test_the_ensemble_compares_two_experiments_over_their_seeds(tmp_path):
+    import pandas as pd
+
+    run = subprocess.run([sys.executable, str(EXAMPLES / "ensemble.py"), str(tmp_path)],
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr
+    assert (tmp_path / "comparison.png").stat().st_size > 10_000
+    summary = pd.read_csv(tmp_path / "summary.csv", header=[0, 1], index_col=[0, 1])
+    last = summary.xs(100, level=1)
+    counts = last[("cover", "count")]
+    assert sorted(counts.tolist()) == [4, 8]  # the seeds of each experiment
+    paper, drier = (last.loc[g, ("cover", "mean")] for g in sorted(last.index, key=lambda g: not g.startswith("paper")))
+    assert drier < paper  # half the vapor: less cover, on average over the seeds
+    assert (last[("cover", "std")] > 0).all()  # the seeds differ
