@@ -27,7 +27,7 @@ extensions = [
 ]
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 myst_enable_extensions = ["dollarmath", "amsmath"]
-exclude_patterns = ["_build", "benchmarks", "gallery/*.ipynb", "gallery/*.py", "gallery/*.zip"]
+exclude_patterns = ["_build", "benchmarks", "guide/_*.md", "gallery/*.ipynb", "gallery/*.py", "gallery/*.zip"]
 autosummary_generate = True
 templates_path = ["_templates"]
 numpydoc_show_class_members = False
@@ -50,3 +50,10 @@ sphinx_gallery_conf = {
 html_theme = "pydata_sphinx_theme"
 html_title = "cavis"
 html_theme_options = {"navigation_with_keys": False, "show_toc_level": 2}
+
+
+def setup(app):
+    """Write the scene reference from the scene's dataclasses before the sources are read."""
+    import _scene_reference
+
+    app.connect("builder-inited", _scene_reference.write)
