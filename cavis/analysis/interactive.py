@@ -43,7 +43,8 @@ def explore(run, *, host=None, port=None, size=(480, 360), variable="combined", 
     -------
     cavis.explore.app.ExplorerApp
         Displayed as the page in an IFrame when it is a cell's value;
-        ``app.url()`` is its address, ``await app.stop()`` stops it.
+        ``app.url()`` is its address, ``await app.ready`` waits until it
+        listens, ``await app.stop()`` stops it.
 
     Raises
     ------

@@ -321,6 +321,11 @@ class ExplorerApp:
         self.layout.iframe_base_url = self.url().rsplit(":", 1)[0]  # the address listened on
         return self.url()
 
+    @property
+    def ready(self):
+        """A future done once the server started with :meth:`start` listens (``await app.ready``)."""
+        return self.server.ready
+
     def _ipython_display_(self):
         """Show the page in an IFrame (Jupyter), made by trame's IFrame builder (JupyterHub, Colab, proxies).
 

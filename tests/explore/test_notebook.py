@@ -27,6 +27,7 @@ def _notebook(run_path, backend):
         "from cavis import analysis",
         f"app = analysis.explore({str(run_path)!r})\nprint(app.url())\napp",
         "import aiohttp\n"
+        "await app.ready  # listening: starting takes a few turns of the kernel's event loop\n"
         "async with aiohttp.ClientSession() as session:\n"
         "    async with session.get(app.url()) as reply:\n"
         "        page = await reply.text()\n"
