@@ -75,7 +75,6 @@ class Explorer:
         from ..analysis.sources import run_series
         from ..run import scene_of
 
-        self._run = run
         self.geometry, self.steps, times, self._states = run_series(run)
         if times is None:
             times = [float(self.geometry.time(s)) for s in self.steps]
@@ -285,7 +284,7 @@ class _LatticeView:
         add_box_axes(p, self.bounds)  # world units, on the box's outer edges as first seen
         self._slices = {}
         self._legend = None
-        self._surface = pv.PolyData()
+        self._density = None  # (metaballs, density image) of the step shown: a level change re-contours it
         self._surface_actor = p.add_mesh(pv.Sphere(), color=SURFACE_COLOR, smooth_shading=True, opacity=0.55,
                                          reset_camera=False, name="cavis-surface")
         self._title = None
@@ -327,7 +326,10 @@ class _LatticeView:
         from ..analysis.surfaces import isosurface
 
         e = self.explorer
-        surface = isosurface(density_image(e.metaballs), e.level) if len(e.metaballs) else None
+        if self._density is None or self._density[0] is not e.metaballs:
+            self._density = (e.metaballs, density_image(e.metaballs) if len(e.metaballs) else None)
+        image = self._density[1]
+        surface = isosurface(image, e.level) if image is not None else None
         shown = surface is not None and surface.n_points > 0
         if shown:
             self._surface_actor.mapper.SetInputData(surface)
