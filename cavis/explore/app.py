@@ -118,14 +118,16 @@ class ExplorerApp:
 
     # ----------------------------------------------------------------- state
     def _init_state(self):
-        e, state = self.explorer, self.server.state
+        e = self.explorer
         nx, ny, nz = e.geometry.shape
-        state.update({
-            "index": e.index, "n_steps": len(e.steps), "playing": False, "variable": e.variable,
-            "variables": list(VARIABLES), "slice_x": e.slices["x"], "slice_y": e.slices["y"],
-            "slice_z": e.slices["z"], "nx": nx, "ny": ny, "nz": nz, "level": e.level,
-            "shared": e.shared_camera, "label": self._label(), "plot_src": self._plot_src(),
-        })
+        self.server.state.update({"n_steps": len(e.steps), "playing": False, "variables": list(VARIABLES),
+                                  "nx": nx, "ny": ny, "nz": nz, "plot_src": self._plot_src(), **self._controls()})
+
+    def _controls(self):
+        """The page's controls and label as the Explorer's choices set them."""
+        e = self.explorer
+        return {"index": e.index, "variable": e.variable, "level": e.level, "shared": e.shared_camera,
+                **{f"slice_{a}": e.slices[a] for a in "xyz"}, "label": self._label()}
 
     def _label(self):
         e = self.explorer
@@ -200,9 +202,7 @@ class ExplorerApp:
         return guarded
 
     def _sync_controls(self):
-        e, state = self.explorer, self.server.state
-        state.update({"index": e.index, "variable": e.variable, "level": e.level, "shared": e.shared_camera,
-                      **{f"slice_{a}": e.slices[a] for a in "xyz"}, "label": self._label()})
+        self.server.state.update(self._controls())
 
     async def _run_play(self):
         state = self.server.state
