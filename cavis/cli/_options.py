@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 from ..errors import CavisError
 
 
@@ -14,3 +16,10 @@ def integer(text, option, minimum=None):
     if minimum is not None and value < minimum:
         raise CavisError(f"{option} must be >= {minimum}, got {value}")
     return value
+
+
+def step_bar(total, args, desc=None):
+    """A tqdm bar over ``total`` steps on stderr: off with ``--no-progress`` or when stderr is no terminal."""
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="step", desc=desc, disable=args.no_progress or not sys.stderr.isatty())

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import ipaddress
 import sys
+import tempfile
 from pathlib import Path
 
 from ..errors import CavisError
-from ._options import integer
+from ._options import integer, step_bar
 
 DESCRIPTION = """\
 Explore a run interactively in a web browser: a time slider (and play), slices
@@ -83,7 +85,7 @@ def run(args):
         from ..scene import load_scene
 
         scene = load_scene(source)
-        with _simulated(scene, steps, every, not args.no_progress) as ds:
+        with _simulated(scene, steps, every, args) as ds:
             return _serve(ds, args.source, host, port)
     from ..run import open_run
 
@@ -91,28 +93,19 @@ def run(args):
         return _serve(ds, source.name, host, port)
 
 
-def _simulated(scene, steps, every, progress):
-    """A context giving the run of ``scene`` over ``steps`` steps, written to a temporary file."""
-    import contextlib
-    import tempfile
-
-    from tqdm import tqdm
-
+@contextlib.contextmanager
+def _simulated(scene, steps, every, args):
+    """The run of ``scene`` over ``steps`` steps (every ``every``-th saved), in a temporary file while in use."""
     from ..automaton import CloudAutomaton
     from ..run import open_run, write_run
 
-    @contextlib.contextmanager
-    def simulated():
-        with tempfile.TemporaryDirectory(prefix="cavis-explore-") as tmp:
-            path = Path(tmp) / "run.nc"
-            with tqdm(total=steps, unit="step", desc="simulating",
-                      disable=not progress or not sys.stderr.isatty()) as bar:
-                write_run(path, CloudAutomaton(scene=scene), steps, every=every,
-                          progress=lambda done, total: bar.update(done - bar.n))
-            with open_run(path) as ds:
-                yield ds
-
-    return simulated()
+    with tempfile.TemporaryDirectory(prefix="cavis-explore-") as tmp:
+        path = Path(tmp) / "run.nc"
+        with step_bar(steps, args, desc="simulating") as bar:
+            write_run(path, CloudAutomaton(scene=scene), steps, every=every,
+                      progress=lambda done, total: bar.update(done - bar.n))
+        with open_run(path) as ds:
+            yield ds
 
 
 def _serve(ds, title, host, port):

@@ -17,11 +17,11 @@ per step of each group of runs that differ only in their seed) and
 from __future__ import annotations
 
 import os
-import sys
 from pathlib import Path
 
 from ..atomic import check_output_file, check_output_folder
 from ..errors import CavisError
+from ._options import step_bar
 from ..limits import check_steps
 
 #: the tables of one run: file stem -> RunStatistics field
@@ -102,12 +102,6 @@ def run(args):
     return _run_scene(args, out, scene)
 
 
-def _progress(total, args):
-    from tqdm import tqdm
-
-    return tqdm(total=total, unit="step", disable=args.no_progress or not sys.stderr.isatty())
-
-
 def _run_scene(args, out, scene):
     from ..analysis.stats import run_statistics
     from ..automaton import CloudAutomaton
@@ -119,7 +113,7 @@ def _run_scene(args, out, scene):
     for path in outputs:
         check_output_file(path, what="--out")
     automaton = CloudAutomaton(scene=scene)
-    with _progress(args.steps, args) as bar:
+    with step_bar(args.steps, args) as bar:
         tables = run_statistics(automaton, args.steps, every=args.every, min_size=args.min_size,
                                 callback=lambda step: bar.update(step - bar.n))
     return _write_one(tables, out, name)
@@ -140,7 +134,7 @@ def _read_runs(args, out, scene):
         check_output_file(path, what="--out")
     results = {}
     for label, ds in datasets.items():
-        with _progress(ds.sizes["step"], args) as bar:
+        with step_bar(ds.sizes["step"], args) as bar:
             results[label] = run_statistics(ds, min_size=args.min_size, callback=lambda _s: bar.update(1))
     if not several:
         (label, tables), = results.items()
