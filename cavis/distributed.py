@@ -28,6 +28,8 @@ import numpy as np
 from .errors import CavisError, CavisFailure
 from .pipeline import FrameSource, render_frame, scene_hash
 
+__all__ = ["DaskExecutor", "dask_client"]
+
 #: how long to try reaching a running scheduler
 CONNECT_TIMEOUT = "20s"
 
@@ -113,7 +115,7 @@ def dask_client(*, workers=None, scheduler=None):
     ------
     CavisError
         Dask is missing, or the scheduler's address is malformed or cannot
-        be reached within :data:`CONNECT_TIMEOUT`.
+        be reached within ``CONNECT_TIMEOUT``.
     """
     Client, LocalCluster, _ = _import_dask()
     if scheduler is not None:
@@ -171,7 +173,7 @@ class DaskExecutor:
             stack.callback(setattr, self, "client", None)
 
     def render(self, scene, cld_steps, timeline, out_dir, frames, progress=True):
-        """Render ``frames`` on the cluster (:func:`render_frames_on_dask`)."""
+        """Render ``frames`` on the cluster (``render_frames_on_dask``)."""
         render_frames_on_dask(self.client, scene, cld_steps, timeline, out_dir, frames, progress=progress)
 
 

@@ -5,6 +5,8 @@ command line turns it into ``cavis: error: <message>`` on stderr and exit
 code 2, never a traceback.
 """
 
+__all__ = ["CavisError", "CavisFailure", "GLUnavailableError"]
+
 
 class CavisError(ValueError):
     """Bad input or an environment problem, explained in one line."""

@@ -29,7 +29,7 @@ MAX_T_EXT = 65535
 MAX_SEED = 2**63 - 1
 #: largest scene file in bytes (a scene is a few KiB of TOML)
 MAX_SCENE_BYTES = 16 * 2**20
-#: largest lattice spacing and |origin| coordinate in world units: world
+#: largest lattice spacing and ``|origin|`` coordinate in world units: world
 #: positions ``origin + spacing * index`` stay finite, and far from float
 #: overflow in the renderers' squares and products
 MAX_COORDINATE = 1e6

@@ -15,7 +15,7 @@ Files
 -----
 ``DIR/frames/frame_00000.png`` ... (sRGB PNG), written to a temporary name and
 renamed. A rerun skips the frames already complete: regular files that are
-whole PNGs of the scene's image size (:func:`frame_done`); anything else is
+whole PNGs of the scene's image size (``frame_done``); anything else is
 rendered again. ``DIR/cavis-render.json`` records a hash of the scene and the
 image size so that a rerun with another scene is refused instead of mixing
 frames. ``DIR/animation.mp4`` (or ``.gif``) is assembled from the frames at
@@ -44,6 +44,11 @@ from .atomic import atomic_path, check_output_folder, remove_stale_parts
 from .errors import CavisError, CavisFailure
 from .lock import locked_folder
 from .scene import scene_to_dict
+
+__all__ = [
+    "render_animation", "SequentialExecutor", "Timeline", "FrameSource", "simulate_cld", "write_video",
+    "VIDEO_FORMATS", "MANIFEST",
+]
 
 MANIFEST = "cavis-render.json"
 VIDEO_FORMATS = ("mp4", "gif", "none")
@@ -373,7 +378,7 @@ class SequentialExecutor:
             stack.callback(setattr, self, "renderer", None)
 
     def render(self, scene, cld_steps, timeline, out_dir, frames, progress=True):
-        """Render ``frames`` in turn (:func:`render_frames`)."""
+        """Render ``frames`` in turn (``render_frames``)."""
         from tqdm import tqdm
 
         source = FrameSource(scene, cld_steps, timeline)

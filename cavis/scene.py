@@ -57,6 +57,13 @@ from .limits import (
 )
 
 
+__all__ = [
+    "Scene", "Lattice", "Seeding", "ControlPoint", "Keyframe", "Metaball", "Optics", "Sun", "Camera",
+    "Background", "Render", "Animation", "default_scene", "load_scene", "scene_from_toml", "scene_to_toml",
+    "scene_from_dict", "scene_to_dict", "validate",
+]
+
+
 # --------------------------------------------------------------------------
 # dataclasses
 # --------------------------------------------------------------------------
@@ -768,7 +775,7 @@ def _check_animation(an, lattice):
 
 
 def validate(scene):
-    """Check every value of ``scene``; raise :class:`CavisError` on the first bad one.
+    """Check every value of ``scene``; raise :class:`~cavis.errors.CavisError` on the first bad one.
 
     Besides types and ranges, the bounds of :mod:`cavis.limits` keep a scene
     from ending in a hang, an overflow or an allocation beyond this

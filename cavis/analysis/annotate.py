@@ -14,6 +14,7 @@ from ._plotter import font_color, panel_pixels, text_extent
 
 #: fractions of a panel kept free: title strip (top), legend strip (right), margin
 TITLE_STRIP = 0.12
+#: fraction of a panel's width kept free on the right for its legend
 LEGEND_STRIP = 0.3
 MARGIN = 0.04
 
@@ -55,7 +56,7 @@ def _legend_geometry(plotter, n_rows):
 def legend_strip(plotter, labels):
     """Fraction of the panel's width a legend of ``labels`` needs on the right.
 
-    :data:`LEGEND_STRIP` unless the labels, at a readable size (the legend's
+    :data:`~cavis.analysis.annotate.LEGEND_STRIP` unless the labels, at a readable size (the legend's
     font, at least 12 pixels), need more (at most half the panel).
     """
     width_px, _ = panel_pixels(plotter)

@@ -11,7 +11,7 @@ and overlapping at the corners in small panels. Call it yourself, with
 ``axes=False``, if you prefer them.)
 
 In a panel whose renderer scales z (vertical exaggeration, see
-:func:`cavis.analysis.slices.add_slice`) the labels keep showing true world z.
+:func:`~cavis.analysis.add_slice`) the labels keep showing true world z.
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ cell ``(i, j, k)``, so the grid's own origin sits half a cell below
 ``origin``. The sampled metaball density is a second, finer ImageData with
 the density as *point* data. Both save to ``.vti`` for ParaView.
 
-:func:`to_pyvista` takes a state, an automaton or a run (one of its saved
+:func:`~cavis.analysis.to_pyvista` takes a state, an automaton or a run (one of its saved
 steps) with the geometry it carries, read as the views read it
 (:func:`cavis.analysis.sources.one_step`).
 """
@@ -126,7 +126,7 @@ def density_image(metaballs, samples_per_cell=2):
     -------
     pyvista.ImageData
         Point data ``density`` at the grid's points, in world coordinates
-        (the grid of :meth:`MetaballSet.density_grid`).
+        (the grid of :meth:`~cavis.metaball.MetaballSet.density_grid`).
     """
     values, origin, spacing = metaballs.density_grid(samples_per_cell)
     values = np.asarray(values, dtype=np.float64)

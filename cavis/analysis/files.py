@@ -1,7 +1,7 @@
 """VTK files written so that a failure is seen: the writer's status, its errors, and the file read back.
 
 VTK's writers print their errors and go on; a full disk leaves a truncated
-file and a zero exit. :func:`write_vti` captures the writer's error
+file and a zero exit. :func:`~cavis.analysis.write_vti` captures the writer's error
 messages, checks its return status, reads the file back and compares it
 with what was meant, all on a temporary name, before the rename.
 """

@@ -1,4 +1,4 @@
-"""The interactive explorer of a run, inline in Jupyter: :func:`explore`.
+"""The interactive explorer of a run, inline in Jupyter: :func:`~cavis.analysis.explore`.
 
 The application itself (controls, views, server) is :mod:`cavis.explore`;
 ``cavis explore RUN.nc`` serves the same page from a shell.

@@ -5,9 +5,9 @@ an automaton's current state or a plain state; the geometry (spacing,
 origin, metaball radius), the step and the time come from the run or the
 automaton (or ``scene=``), and keywords override them.
 
-:func:`build_view` lays the panels out on a plotter (a new one, or one you
+:func:`~cavis.analysis.build_view` lays the panels out on a plotter (a new one, or one you
 give, as PyVista's own functions take ``plotter=``) and returns it;
-:func:`view` renders it offscreen and returns the picture (and writes a PNG
+:func:`~cavis.analysis.view` renders it offscreen and returns the picture (and writes a PNG
 when given ``out``). This is what ``cavis view`` calls.
 """
 
@@ -70,7 +70,7 @@ def build_view(source, *, plotter=None, slices=(), layout="combined", threshold=
         One panel per slice with all four states combined, or four panels
         per slice, one per variable.
     threshold : bool
-        Add a panel with the ``cld`` voxels (:func:`~cavis.analysis.slices.add_voxels`).
+        Add a panel with the ``cld`` voxels (:func:`~cavis.analysis.add_voxels`).
     iso : sequence of float
         Density levels for an isosurface panel (empty: none).
     metaballs : cavis.MetaballSet, optional
@@ -171,19 +171,19 @@ def _metaballs(state, radius, geometry):
 
 
 def view(source, *, plotter=None, out=None, **options):
-    """Render the panels of :func:`build_view`; optionally write a PNG.
+    """Render the panels of :func:`~cavis.analysis.build_view`; optionally write a PNG.
 
     Parameters
     ----------
     source : xarray.Dataset, str, os.PathLike, cavis.CloudAutomaton or mapping
-        As in :func:`build_view` (a run, one step of one, an automaton or a state).
+        As in :func:`~cavis.analysis.build_view` (a run, one step of one, an automaton or a state).
     plotter : pyvista.Plotter, optional
-        Draw into it (as :func:`build_view` does) and leave it open; by
+        Draw into it (as :func:`~cavis.analysis.build_view` does) and leave it open; by
         default a new offscreen plotter, closed before returning.
     out : str or os.PathLike, optional
         PNG to write (atomically); by default nothing is written.
     **options
-        Keywords of :func:`build_view` (``off_screen`` excepted).
+        Keywords of :func:`~cavis.analysis.build_view` (``off_screen`` excepted).
 
     Returns
     -------

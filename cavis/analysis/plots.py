@@ -15,7 +15,7 @@ from ..errors import CavisError
 from . import palette
 from .stats import size_distribution
 
-#: the panels of :func:`plot_timeseries`: name -> (title, y label, columns)
+#: the panels of :func:`~cavis.analysis.plot_timeseries`: name -> (title, y label, columns)
 PANELS = {
     "cells": ("cells with each bit set", "cells", palette.STATES),
     "cover": ("cover and volume", "fraction", ("cover", "volume_fraction")),
@@ -162,7 +162,7 @@ def plot_timeseries(table, panels=tuple(PANELS), *, ax=None, title=None, out=Non
     table : pandas.DataFrame
         From :func:`cavis.analysis.statistics` (indexed by step).
     panels : sequence of str
-        Names of :data:`PANELS`, in order.
+        Names of :data:`~cavis.analysis.plots.PANELS`, in order.
     ax : matplotlib.axes.Axes or sequence of Axes, optional
         One Axes per panel; default a new Figure with the panels in rows of three.
     title : str, optional
@@ -219,7 +219,7 @@ def plot_size_distribution(clouds, n_steps, *, ax=None, title=None, out=None):
     """Plot the cloud-size distribution on log-log axes.
 
     Sizes of all recorded steps are pooled in logarithmic bins
-    (:func:`~cavis.analysis.stats.size_distribution`); with three or more
+    (:func:`~cavis.analysis.size_distribution`); with three or more
     bins a power law N(s) ~ s^-tau is fitted and drawn.
 
     Parameters
@@ -262,7 +262,7 @@ def plot_lifetimes(lifetimes, *, ax=None, seconds=True, title=None, out=None):
     """Plot the distribution of cloud lifetimes (:mod:`cavis.analysis.tracking`) on log-log axes.
 
     Lifetimes (whole steps) are counted in the logarithmic bins of
-    :func:`~cavis.analysis.stats.size_distribution`, as tracks per unit
+    :func:`~cavis.analysis.size_distribution`, as tracks per unit
     lifetime, so a power law is a straight line. Censored tracks, whose
     lifetime is only a lower bound, are drawn apart (open markers) so they
     do not bias the distribution.
@@ -307,7 +307,7 @@ def plot_lifetimes(lifetimes, *, ax=None, seconds=True, title=None, out=None):
     return ax
 
 
-#: quantities of :func:`plot_comparison` by default, with their titles and y labels
+#: quantities of :func:`~cavis.analysis.plot_comparison` by default, with their titles and y labels
 COMPARED = {
     "cover": ("cloud cover", "fraction of columns"),
     "volume_fraction": ("volume fraction", "fraction of cells"),
@@ -322,7 +322,7 @@ def plot_comparison(long, columns=tuple(COMPARED), *, ax=None, title=None, out=N
     Parameters
     ----------
     long : pandas.DataFrame
-        From :func:`cavis.analysis.compare.combine` (columns ``run``, ``group``, ``step``, ...).
+        From :func:`~cavis.analysis.combine` (columns ``run``, ``group``, ``step``, ...).
     columns : sequence of str
         Quantities, one panel each.
     ax : sequence of matplotlib.axes.Axes, optional

@@ -1,7 +1,7 @@
 """A sequence of states (e.g. from ``cavis simulate --save-every``) over time.
 
-:func:`montage` draws one panel per saved state into one picture;
-:func:`animate` draws the same panel frame after frame into a GIF or MP4.
+:func:`~cavis.analysis.montage` draws one panel per saved state into one picture;
+:func:`~cavis.analysis.animate` draws the same panel frame after frame into a GIF or MP4.
 A panel is a slice (``kind="slice"``), the voxels of one variable
 (``kind="voxels"``) or isosurfaces of the metaball density
 (``kind="isosurface"``, built per state from its ``cld`` with
@@ -124,7 +124,7 @@ def montage(steps, states=None, *, kind="slice", axis="z", index=0, variable=Non
     kind : {"slice", "voxels", "isosurface"}
         What each panel shows.
     axis, index : str, int
-        The slice (``kind="slice"``), as in :func:`cavis.analysis.slices.slice_colors`.
+        The slice (``kind="slice"``), as in :func:`~cavis.analysis.slice_colors`.
     variable : str, optional
         The slice's variable (default ``"combined"``) or the voxels' (default ``"cld"``).
     levels : float or sequence of float
@@ -154,7 +154,7 @@ def montage(steps, states=None, *, kind="slice", axis="z", index=0, variable=Non
         Density samples per lattice cell and axis.
     plotter : pyvista.Plotter, optional
         Draw the panels into its subplots (one per state, as
-        :func:`cavis.analysis.panels.build_view` does) and leave it open;
+        :func:`~cavis.analysis.build_view` does) and leave it open;
         by default a new offscreen plotter, closed before returning.
     out : str or os.PathLike, optional
         PNG to write (atomically).
@@ -210,10 +210,10 @@ def animate(steps, states=None, out=None, *, kind="slice", axis="z", index=0, va
     Parameters
     ----------
     steps, states, kind, axis, index, variable, levels, radius, times
-        As in :func:`montage`: a run alone (``animate(run, "a.gif")``, or
+        As in :func:`~cavis.analysis.montage`: a run alone (``animate(run, "a.gif")``, or
         ``out=``) or the step numbers and the states.
     spacing, origin, scene, exaggeration, legend, axes, method, samples_per_cell
-        As in :func:`montage`.
+        As in :func:`~cavis.analysis.montage`.
     out : str or os.PathLike
         ``.gif`` or ``.mp4`` (written atomically).
     fps : float

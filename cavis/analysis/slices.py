@@ -29,8 +29,9 @@ from .framing import frame_slice, view_oblique
 
 #: axis name -> array axis
 AXES = {"x": 0, "y": 1, "z": 2}
+#: what a slice can show: the combined state, or one bit or the age
 VARIABLES = ("combined", *palette.STATES)
-#: what a slice can show: :data:`VARIABLES` and the cloud age
+#: what a slice can show: :data:`~cavis.analysis.slices.VARIABLES` and the cloud age
 SLICE_VARIABLES = (*VARIABLES, "age")
 #: most rows of an age legend (ages sampled evenly from 0 to T_ext beyond it)
 AGE_ROWS = 8
@@ -111,7 +112,7 @@ def slice_colors(state, axis, index, variable="combined", *, t_ext=None):
 
 
 def slice_mesh(state, axis, index, variable="combined", *, spacing=1.0, origin=(0.0, 0.0, 0.0), t_ext=None):
-    """One slice as a flat ImageData in world coordinates, colored per cell (:func:`slice_colors`).
+    """One slice as a flat ImageData in world coordinates, colored per cell (:func:`~cavis.analysis.slice_colors`).
 
     Returns
     -------
@@ -166,7 +167,7 @@ def add_slice(plotter, state, axis, index, variable="combined", *, spacing=1.0, 
         Select the panel first (``plotter.subplot(row, col)``). What the
         panel already shows stays; its camera is pointed at the slice.
     state, axis, index, variable
-        As in :func:`slice_colors`.
+        As in :func:`~cavis.analysis.slice_colors`.
     spacing, origin
         The lattice's geometry: point (i, j, k) at ``origin + spacing * (i, j, k)``.
     exaggeration : float
@@ -190,7 +191,7 @@ def add_slice(plotter, state, axis, index, variable="combined", *, spacing=1.0, 
     pyvista.Actor
         The slice's actor, as :meth:`pyvista.Plotter.add_mesh` returns it;
         its mesh (``actor.mapper.dataset``) is the :class:`pyvista.ImageData`
-        of :func:`slice_mesh` in true world coordinates (change its ``rgb``
+        of :func:`~cavis.analysis.slices.slice_mesh` in true world coordinates (change its ``rgb``
         cell data in place to recolor).
     """
     exaggeration = check_exaggeration(exaggeration)

@@ -11,7 +11,7 @@ its source (:func:`source_geometry`):
 * a run (:func:`cavis.open_run`'s :class:`xarray.Dataset`, or a path to one),
   whose ``scene`` attribute is the scene it was run with; one step of it
   (``run.sel(step=N)``) works too;
-* a :class:`cavis.CloudAutomaton`, whose :attr:`~cavis.CloudAutomaton.scene`
+* a :class:`cavis.CloudAutomaton`, whose :attr:`~cavis.automaton.CloudAutomaton.scene`
   is its effective scene; it is stepped in place;
 * a single state (a mapping of arrays shaped (nx, ny, nz)), which carries no
   geometry: ``scene=`` gives it, else spacing 1 and origin 0.
@@ -116,7 +116,14 @@ def geometry_of(scene, shape=None, *, name="", spacing=None, origin=None, radius
 # --------------------------------------------------------------------------
 # the kinds of source
 # --------------------------------------------------------------------------
-PATH, RUN, AUTOMATON, STATE = "path", "run", "automaton", "state"
+#: a run file's path
+PATH = "path"
+#: an open run (xarray.Dataset)
+RUN = "run"
+#: a CloudAutomaton
+AUTOMATON = "automaton"
+#: one state (a mapping of bit arrays)
+STATE = "state"
 
 
 def kind_of(source):
@@ -129,10 +136,10 @@ def kind_of(source):
     Returns
     -------
     str or None
-        :data:`PATH` (a str or os.PathLike: a run file or ``.npz``),
-        :data:`RUN` (an :class:`xarray.Dataset`: a run, a selection of one
-        or one step of one), :data:`AUTOMATON` (a
-        :class:`cavis.CloudAutomaton`), :data:`STATE` (a mapping of arrays),
+        :data:`~cavis.analysis.sources.PATH` (a str or os.PathLike: a run file or ``.npz``),
+        :data:`~cavis.analysis.sources.RUN` (an :class:`xarray.Dataset`: a run, a selection of one
+        or one step of one), :data:`~cavis.analysis.sources.AUTOMATON` (a
+        :class:`cavis.CloudAutomaton`), :data:`~cavis.analysis.sources.STATE` (a mapping of arrays),
         or ``None`` for anything else.
     """
     if isinstance(source, (str, os.PathLike)):
@@ -165,7 +172,7 @@ def opened(source, scene=None, *, others=False):
     Yields
     ------
     kind : str or None
-        :data:`RUN`, :data:`AUTOMATON`, :data:`STATE` (see :func:`kind_of`;
+        :data:`~cavis.analysis.sources.RUN`, :data:`~cavis.analysis.sources.AUTOMATON`, :data:`~cavis.analysis.sources.STATE` (see :func:`kind_of`;
         a path yields the run it opens) or, given ``others``, ``None``.
     source : object
         The source, or the run a path names.
@@ -267,7 +274,7 @@ def source_geometry(kind, source, scene=None, *, name=None, **overrides):
     Parameters
     ----------
     kind : str
-        :data:`RUN`, :data:`AUTOMATON` or :data:`STATE`.
+        :data:`~cavis.analysis.sources.RUN`, :data:`~cavis.analysis.sources.AUTOMATON` or :data:`~cavis.analysis.sources.STATE`.
     source : xarray.Dataset, cavis.CloudAutomaton or mapping
     scene : cavis.Scene, optional
         A state's geometry (its lattice shape must be the state's).

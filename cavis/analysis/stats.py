@@ -1,8 +1,8 @@
 """Cloud statistics per recorded step, as pandas tables.
 
-:func:`run_statistics` reads a source (a run, an automaton, a state: see
+:func:`~cavis.analysis.run_statistics` reads a source (a run, an automaton, a state: see
 :mod:`cavis.analysis.sources`) once and returns four tables; its per-step
-table alone is :func:`statistics`. The per-step columns (:data:`COLUMNS`),
+table alone is :func:`~cavis.analysis.statistics`. The per-step columns (:data:`~cavis.analysis.stats.COLUMNS`),
 indexed by ``step``:
 
 ``time``
@@ -52,7 +52,7 @@ from .components import label_zyx
 from .sources import resolve
 from .tracking import Tracker
 
-#: the per-step columns of :func:`statistics`, in order
+#: the per-step columns of :func:`~cavis.analysis.statistics`, in order
 COLUMNS = (
     "time",
     "hum",
@@ -78,12 +78,12 @@ REGION_COLUMNS = ("cells", "cld", "volume_fraction")
 
 
 class RunStatistics(NamedTuple):
-    """The tables of :func:`run_statistics` (pandas DataFrames).
+    """The tables of :func:`~cavis.analysis.run_statistics` (pandas DataFrames).
 
     Attributes
     ----------
     steps : pandas.DataFrame
-        One row per recorded step (:data:`COLUMNS`), indexed by ``step``;
+        One row per recorded step (:data:`~cavis.analysis.stats.COLUMNS`), indexed by ``step``;
         ``steps.attrs`` holds ``name``, ``shape``, ``ceiling`` (world z of
         the top layer), ``min_size`` and ``steps_per_second``.
     clouds : pandas.DataFrame
@@ -91,7 +91,7 @@ class RunStatistics(NamedTuple):
     lifetimes : pandas.DataFrame
         One row per track, indexed by ``track``.
     regions : pandas.DataFrame
-        ``step, control`` and :data:`REGION_COLUMNS`; empty without control points.
+        ``step, control`` and :data:`~cavis.analysis.stats.REGION_COLUMNS`; empty without control points.
     """
 
     steps: object
@@ -313,12 +313,12 @@ def statistics(source, steps=None, **options):
     Parameters
     ----------
     source, steps, **options
-        As in :func:`run_statistics`.
+        As in :func:`~cavis.analysis.run_statistics`.
 
     Returns
     -------
     pandas.DataFrame
-        The ``steps`` table of :func:`run_statistics` (columns :data:`COLUMNS`).
+        The ``steps`` table of :func:`~cavis.analysis.run_statistics` (columns :data:`~cavis.analysis.stats.COLUMNS`).
 
     Examples
     --------

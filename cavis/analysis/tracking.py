@@ -42,6 +42,7 @@ import numpy as np
 
 #: how a track begins and ends, in the order of the module docstring
 BIRTHS = ("appeared", "split", "start")
+#: how a track ends, in the order of the module docstring
 ENDS = ("vanished", "merged", "end")
 
 
@@ -182,7 +183,7 @@ class Tracker:
             Indexed by ``track``; columns ``first_step``, ``last_step``,
             ``lifetime`` (steps), [``lifetime_s``], ``max_size`` (cells),
             ``birth``, ``end`` (the names of :data:`BIRTHS` and
-            :data:`ENDS`), ``censored``.
+            :data:`~cavis.analysis.tracking.ENDS`), ``censored``.
         """
         import pandas as pd
 

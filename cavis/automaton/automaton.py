@@ -74,7 +74,7 @@ class CloudAutomaton:
     seed : int, optional
         Seed in [0, 2**63 - 1] of the ``numpy.random.Generator``; default
         ``scene.seeding.seed``, else one drawn from fresh entropy (and kept in
-        :attr:`seed`). One scene and seed always give the same states.
+        ``seed``). One scene and seed always give the same states.
     scene : cavis.scene.Scene, optional
         Gives the values above that are not passed, the control points,
         background probabilities, spacing and origin.

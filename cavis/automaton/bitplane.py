@@ -1,6 +1,6 @@
 """Bit-planes: one bit per lattice cell, 64 cells to a ``uint64`` word along x.
 
-Public layout (what :func:`pack` returns and ``CloudAutomaton.planes`` shows)
+Public layout (what :func:`~cavis.automaton.pack` returns and ``CloudAutomaton.planes`` shows)
 is a ``uint64`` array shaped ``(nz, ny, nw)`` with ``nw = ceil(nx / 64)``:
 cell ``x = 64 * w + b`` of row ``(y, z)`` is bit ``b`` (least significant bit
 = 0) of word ``w``. The pad bits ``x >= nx`` of the last word are always 0,
@@ -73,7 +73,7 @@ def unpack_zyx(words, nx):
     Parameters
     ----------
     words : array_like of uint64, shape (nz, ny, nw)
-        As returned by :func:`pack` (any strides).
+        As returned by :func:`~cavis.automaton.pack` (any strides).
     nx : int
         Cells per row; ``nw`` must equal ``ceil(nx / 64)``. Pad bits are ignored.
 
@@ -98,7 +98,7 @@ def unpack_zyx(words, nx):
 def unpack(words, nx):
     """Unpack bit-plane words into a boolean lattice shaped (nx, ny, nz).
 
-    The parameters are those of :func:`unpack_zyx`; the result is its
+    The parameters are those of :func:`~cavis.automaton.bitplane.unpack_zyx`; the result is its
     transpose, copied C-contiguous.
     """
     return np.ascontiguousarray(unpack_zyx(words, nx).transpose(2, 1, 0))

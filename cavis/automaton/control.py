@@ -4,7 +4,7 @@ Each control point has keyframes (step, position, p_hum, p_act, p_ext, radius);
 between keyframes every value, position and radius included, is interpolated
 linearly in the automaton step, and held before the first and after the last.
 
-The interpolant at a cell x, for points c with distance d_c = |x - x_c| and
+The interpolant at a cell x, for points c with distance ``d_c = |x - x_c|`` and
 radius of influence R_c (``None``: unlimited, R_c = inf):
 
 - Shepard weights with compact support (Franke and Little)

@@ -2,7 +2,7 @@
 
 State file (``cavis simulate --init/--out``): one ``.npz`` holding boolean
 arrays ``hum, act, cld, ext`` of one shape (nx, ny, nz) and optionally an
-integer array ``age`` (0 where absent; :func:`save_state` always writes it,
+integer array ``age`` (0 where absent; :func:`~cavis.automaton.save_state` always writes it,
 as uint16). Nothing else may be in the file.
 
 Series file (``cavis simulate --save-every K``): one compressed ``.npz``:
@@ -171,7 +171,7 @@ def load_state(path):
     Raises
     ------
     CavisError
-        As :func:`inspect_state`, damaged data, and negative ages.
+        As :func:`~cavis.automaton.io.inspect_state`, damaged data, and negative ages.
     """
     where = f"state {str(path)!r}"
     headers = _read_headers(path)
@@ -207,7 +207,7 @@ def save_state(path, state):
     path : str or os.PathLike
     state : dict
         Bool arrays ``hum, act, cld, ext`` and optionally integer ``age``
-        (as :meth:`CloudAutomaton.state` returns); ``age`` is written as uint16.
+        (as :meth:`~cavis.automaton.CloudAutomaton.state` returns); ``age`` is written as uint16.
     """
     state = _validated("state to save", state)
     arrays = {name: state[name] for name in BITS}
@@ -221,7 +221,7 @@ def save_state(path, state):
 
 
 def pack_state(state):
-    """Pack one state (as :meth:`CloudAutomaton.state` returns) for a series.
+    """Pack one state (as :meth:`~cavis.automaton.CloudAutomaton.state` returns) for a series.
 
     Returns
     -------
@@ -264,7 +264,7 @@ def save_series(path, steps, states):
     steps : sequence of int
         The step of each state.
     states : sequence of dict
-        States as :meth:`CloudAutomaton.state` returns, all of one shape.
+        States as :meth:`~cavis.automaton.CloudAutomaton.state` returns, all of one shape.
     """
     states = [_validated(f"series state {i}", s) for i, s in enumerate(states)]
     if len(states) != len(steps):

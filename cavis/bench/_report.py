@@ -17,6 +17,7 @@ import csv
 
 import numpy as np
 
+#: the columns of the benchmark's CSV table, in order
 COLUMNS = ("scene", "config", "renderer", "time_ms", "rel_rmse", "psnr", "ssim", "pareto", "note")
 
 
@@ -73,7 +74,7 @@ def knee(times, errors, front):
 
 
 def write_csv(path, rows):
-    """Write the result rows (dicts with :data:`COLUMNS`)."""
+    """Write the result rows (dicts with :data:`~cavis.bench._report.COLUMNS`)."""
     with open(path, "w", newline="", encoding="utf-8") as fh:
         writer = csv.DictWriter(fh, fieldnames=COLUMNS)
         writer.writeheader()
@@ -126,7 +127,7 @@ def plot_pareto(path, scene_rows, title):
 
 
 def plot_images(path, reference, images, exposure, title):
-    """The ground truth and each image with its per-pixel error map (|L - L_gt| summed over RGB)."""
+    """The ground truth and each image with its per-pixel error map (``|L - L_gt|`` summed over RGB)."""
     import matplotlib
 
     matplotlib.use("Agg")

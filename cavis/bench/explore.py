@@ -59,7 +59,7 @@ def _png(pixels):
 
 
 def server_times(run, repeats):
-    """Median milliseconds of each interaction in :data:`_SERVER`, and the first view's."""
+    """Median milliseconds of each interaction in ``_SERVER``, and the first view's."""
     from ..explore.session import Explorer
 
     images = {"lattice": lambda e: _png(e.lattice_image()), "clouds": lambda e: _png(e.clouds_image()),
@@ -83,7 +83,7 @@ def server_times(run, repeats):
 
 
 def browser_times(path, repeats):
-    """Median milliseconds of each interaction in :data:`_BROWSER`, in headless Chromium."""
+    """Median milliseconds of each interaction in ``_BROWSER``, in headless Chromium."""
     from ..explore.browser import Page, ServedExplorer
 
     out = {}

@@ -6,7 +6,7 @@
    whole ndimage recipe (two convolutions and a division), which computes
    the same q.
 2. Larger radii: the run-sum and FFT methods (and ndimage where it is quick).
-3. :meth:`MetaballSet.density_grid` on an 80x80x10 lattice at 4 samples per
+3. :meth:`~cavis.metaball.MetaballSet.density_grid` on an 80x80x10 lattice at 4 samples per
    cell (the target: at most 0.5 s), for a lattice of random blobs
    and for a dense random worst case; then ``density`` at random points.
 

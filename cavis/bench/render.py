@@ -27,7 +27,7 @@ the evidence that the step has converged well below the errors measured.
 Also measured: ``--sweeps kappa g``, the error of the default, the
 billboards, the paper-faithful configuration, the marcher and
 ``add_volume`` against kappa (solid scene) and against g (back-lit scene),
-with "auto"'s thresholds (:data:`SWEEPS`); and, unless ``--no-scaling``,
+with "auto"'s thresholds (:data:`~cavis.bench.render.SWEEPS`); and, unless ``--no-scaling``,
 frame time against the fraction of lattice cells with cloud (1 %, 10 %,
 50 %; compact random blobs on the paper lattice) and against image size.
 
@@ -51,10 +51,13 @@ from ..scene import Render, default_scene
 from . import _report
 from .machine import describe
 
+#: the benchmark's scenes, in the report's order
 SCENES = ("paper", "large", "low-sun", "back-lit", "dense", "solid", "solid-back-lit")
 #: the solid cloud: lattice, ellipsoid center and semi-axes (cells), fraction of its cells cloudy
 SOLID_LATTICE = (64, 64, 24)
+#: the solid cloud's ellipsoid: center and semi-axes (cells)
 SOLID_ELLIPSOID = ((31.5, 31.5, 11.5), (24.0, 18.0, 10.0))
+#: fraction of the solid cloud's cells that are cloudy
 SOLID_FILL = 0.7
 RENDERERS = ("numpy", "vtk", "numpy-march", "vtk-march", "auto", "add_volume")
 FULL_SIZE = {"paper": (400, 300), "large": (1280, 720)}
@@ -68,7 +71,7 @@ FAITHFUL = "vtk paper-after/32/64/uint8"
 
 
 def bench_scene(name, quick=False):
-    """The scene ``name`` of :data:`SCENES`, at the full or the quick image size."""
+    """The scene ``name`` of :data:`~cavis.bench.render.SCENES`, at the full or the quick image size."""
     from .frame import big_scene
 
     base = default_scene()
@@ -175,7 +178,7 @@ def scene_state(scene, solid=False):
 
 
 def solid_cloud(shape, seed=0):
-    """The solid cloud: the cells of :data:`SOLID_ELLIPSOID`, each cloudy with probability :data:`SOLID_FILL`."""
+    """The solid cloud: the cells of :data:`~cavis.bench.render.SOLID_ELLIPSOID`, each cloudy with probability :data:`~cavis.bench.render.SOLID_FILL`."""
     center, axes = (np.asarray(v) for v in SOLID_ELLIPSOID)
     grid = np.indices(shape).transpose(1, 2, 3, 0)
     inside = np.sum(((grid - center) / axes) ** 2, axis=-1) <= 1.0
@@ -379,6 +382,7 @@ class Sweep:
     values: tuple
 
 
+#: parameter sweeps: name -> the scene key and the values it takes
 SWEEPS = {
     "kappa": Sweep("solid", "optics.kappa", (0.01, 0.03, 0.1, 0.3, 0.6, 1.0, 1.5, 3.0, 10.0, 20.0)),  # the thickness
     "g": Sweep("back-lit", "optics.g", (0.0, 0.3, 0.5, 0.7, 0.8, 0.85, 0.9, 0.95)),  # the phase peak
@@ -395,7 +399,7 @@ def sweep_step(scene_name, kappa):
 
 
 def run_sweep(name, args, out, log):
-    """Error of every sweep configuration at each value of :data:`SWEEPS` ``[name]``; returns the rows."""
+    """Error of every sweep configuration at each value of :data:`~cavis.bench.render.SWEEPS` ``[name]``; returns the rows."""
     from ..render.auto import estimate
 
     sw = SWEEPS[name]

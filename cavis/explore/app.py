@@ -11,7 +11,7 @@ vtk.js) and reach the page through trame-rca's remote-controlled areas,
 encoded as **PNG**, so the browser shows exactly the pixels the server
 drew (a JPEG stream would not); mouse drags in a view turn its camera
 (trackball). Each view is captured by the function that gives
-:meth:`Explorer.lattice_image` and :meth:`Explorer.clouds_image`. The plot
+:meth:`~cavis.explore.session.Explorer.lattice_image` and :meth:`~cavis.explore.session.Explorer.clouds_image`. The plot
 is a PNG in an ``<img>``.
 
 A control's change runs its handler on the server, which updates the
@@ -35,6 +35,8 @@ import os
 from ..errors import CavisError
 from . import require_trame
 from .session import LEVELS, VARIABLES
+
+__all__ = ["ExplorerApp", "IDS", "PLAY_FPS", "LOOPBACK"]
 
 #: loopback: the default address the server listens on
 LOOPBACK = "127.0.0.1"

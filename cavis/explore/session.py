@@ -99,7 +99,7 @@ class Explorer:
     # ------------------------------------------------------------------ state
     @property
     def index(self):
-        """Index of the current step in :attr:`steps`."""
+        """Index of the current step in ``steps``."""
         return self._index
 
     @property

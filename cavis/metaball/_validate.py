@@ -1,4 +1,4 @@
-"""Argument checks shared by the metaball modules: one-line :class:`CavisError` on bad input."""
+"""Argument checks shared by the metaball modules: one-line :class:`~cavis.errors.CavisError` on bad input."""
 
 from __future__ import annotations
 

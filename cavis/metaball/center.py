@@ -11,9 +11,9 @@ methods give identical results:
 ``"runs"``
     Shifted additions of small unsigned integers, in blocks of x-planes
     that stay in cache.  The ball is a union of x-runs, one per (dy, dz)
-    with dy^2 + dz^2 < D^2, of half-width h(|dy|, |dz|) = the largest
+    with dy^2 + dz^2 < D^2, of half-width ``h(|dy|, |dz|)`` = the largest
     integer with h^2 < D^2 - dy^2 - dz^2.  Run sums for h = 0..m (m the
-    ball's reach) cost two additions each; the disc at each |dz| sums the
+    ball's reach) cost two additions each; the disc at each ``|dz|`` sums the
     runs over dy (discs with the same profile built once); the ball sums
     the discs over dz.  About pi D^2 / 2 additions per cell, instead of the
     4/3 pi D^3 multiply-adds of a direct convolution.
@@ -345,7 +345,7 @@ def density_summary(cld, radius, *, method="auto", planes=None):
     of q is ``(sum(S) - sum of S near the faces) / N`` plus ``S / n`` cell
     by cell near them; and since the ball is symmetric, ``sum(S)`` is the sum
     of n over the ``cld`` cells. The statistics' two figures for a fraction
-    of :func:`center_density`'s time and memory.
+    of :func:`~cavis.metaball.center_density`'s time and memory.
 
     Parameters
     ----------

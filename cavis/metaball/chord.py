@@ -21,7 +21,7 @@ cancellation. The integral from the entry point ``t = -L`` up to ``t`` uses
 
 evaluated for v > 1 as the whole chord minus the mirrored remainder, so each
 polynomial is only used on [0, 1], where it does not cancel, and the exit
-point gives exactly :func:`chord_integral`.
+point gives exactly :func:`~cavis.metaball.chord_integral`.
 """
 
 from __future__ import annotations
@@ -98,7 +98,7 @@ def partial_chord_integral(s, t, radius):
     -------
     numpy.ndarray of float64
         0 for ``t`` before the entry point ``-sqrt(D^2 - s^2)``, the full
-        :func:`chord_integral` after the exit point, and in between the
+        :func:`~cavis.metaball.chord_integral` after the exit point, and in between the
         integral of f from the entry point to ``t`` (its derivative in ``t``
         is the field itself).
 

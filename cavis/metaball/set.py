@@ -1,9 +1,9 @@
 """The metaballs of one cloud state: centers, center densities q, one radius D.
 
 :class:`MetaballSet` is what every renderer and view takes. Built from an
-automaton's ``cld`` bits (:meth:`MetaballSet.from_lattice`) it remembers the
+automaton's ``cld`` bits (:meth:`~cavis.metaball.MetaballSet.from_lattice`) it remembers the
 lattice geometry, which gives a fast exact density grid and lets two states
-be blended for frames between automaton steps (:meth:`MetaballSet.interpolate`).
+be blended for frames between automaton steps (:meth:`~cavis.metaball.MetaballSet.interpolate`).
 """
 
 from __future__ import annotations

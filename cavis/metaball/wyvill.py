@@ -20,7 +20,7 @@ import numpy as np
 
 from ._validate import as_real_array, check_radius
 
-#: Integral of f(|x|, D) over all space, divided by D^3: 4 pi * 184/2835.
+#: Integral of ``f(|x|, D)`` over all space, divided by D^3: 4 pi * 184/2835.
 #: (4 pi times the integral of a^2 f(a) from 0 to 1 = 1/3 - 22/45 + 17/63 - 4/81.)
 VOLUME_INTEGRAL_COEFF = 4.0 * math.pi * 184.0 / 2835.0
 

@@ -76,7 +76,7 @@ def thickness(metaballs, kappa):
 
 
 def estimate(scene, metaballs, camera=None):
-    """The :class:`Estimate` of one frame (``camera``: an EyeCamera, default the scene's)."""
+    """The :class:`~cavis.render.auto.Estimate` of one frame (``camera``: an EyeCamera, default the scene's)."""
     return Estimate(thickness(metaballs, scene.optics.kappa), phase_peak(scene, camera))
 
 
@@ -93,7 +93,7 @@ def marches(scene, metaballs, camera=None):
 
 
 class AutoRenderer(Renderer):
-    """Draws each frame with the renderer its :class:`Estimate` names.
+    """Draws each frame with the renderer its :class:`~cavis.render.auto.Estimate` names.
 
     Parameters
     ----------
@@ -113,7 +113,7 @@ class AutoRenderer(Renderer):
         self.last = None
 
     def choose(self, metaballs):
-        """The :class:`Estimate` of ``metaballs`` in this scene."""
+        """The :class:`~cavis.render.auto.Estimate` of ``metaballs`` in this scene."""
         return Estimate(thickness(metaballs, self.scene.optics.kappa), self._peak)
 
     def render(self, metaballs):

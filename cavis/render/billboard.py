@@ -120,7 +120,7 @@ class NumpyBillboardRenderer(Renderer):
 
         What an 8-bit buffer cannot hold: a pixel whose transmittance is
         below one step (1/255) after at least one blend sticks at the 1/255
-        floor there (:func:`uint8_floor`).
+        floor there (:func:`~cavis.render.billboard.uint8_floor`).
 
         Returns
         -------

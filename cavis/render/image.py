@@ -25,6 +25,7 @@ from ..atomic import atomic_path
 from ._color import colour_science
 from ..errors import CavisError
 
+__all__ = ["to_srgb8", "write_png"]
 
 _CELLS = 1 << 16
 

@@ -43,6 +43,8 @@ from ..errors import CavisError
 from ..limits import check_memory
 from .sunpass import SunColumns, stencil_sum, sun_stencil
 
+__all__ = ["LightVolume", "light_volume", "scene_light_volume", "BRICK"]
+
 #: Voxels per brick side of the occupancy grid.
 BRICK = 8
 
@@ -150,7 +152,7 @@ def light_volume(metaballs, direction, samples_per_radius=4):
         The sunlight's direction of travel (need not be unit).
     samples_per_radius : int
         Grid points per metaball radius D, at least. For a set on a lattice
-        the grid has :func:`samples_per_cell` points per cell (its lattice
+        the grid has ``samples_per_cell`` points per cell (its lattice
         points are grid points; 2 per cell for D = 2 cells and the default
         4); otherwise its spacing is ``D / samples_per_radius``.
 

@@ -19,6 +19,7 @@ from ..errors import CavisError
 
 FOUR_PI = 4.0 * np.pi
 
+#: the phase functions a scene can name (``optics.phase``)
 PHASES = ("isotropic", "henyey-greenstein", "cornette-shanks")
 
 
@@ -41,7 +42,7 @@ def henyey_greenstein(cos_theta, g):
     """Henyey-Greenstein phase function with asymmetry ``g`` in (-1, 1).
 
     ``p = (1 - g^2) / (4 pi (1 + g^2 - 2 g cos_theta)^(3/2))``; g > 0 scatters
-    forward, g = 0 is isotropic. The denominator is at least (1 - |g|)^2 > 0.
+    forward, g = 0 is isotropic. The denominator is at least ``(1 - |g|)^2 > 0``.
 
     Examples
     --------
@@ -65,7 +66,7 @@ def cornette_shanks(cos_theta, g):
 
 
 def phase(cos_theta, kind="isotropic", g=0.0):
-    """Evaluate the phase function named ``kind`` (one of :data:`PHASES`).
+    """Evaluate the phase function named ``kind`` (one of :data:`~cavis.render.optics.PHASES`).
 
     Parameters
     ----------

@@ -8,7 +8,7 @@ world coordinates and the effective scene, as an :class:`xarray.Dataset`
   :class:`RunWriter` writes states one by one (:mod:`cavis.run.writer`).
 - :func:`open_run` opens a run file, lazily, or an old ``.npz`` state or
   series as the same Dataset; :func:`state_at` gives one saved state as
-  :meth:`CloudAutomaton.state` does and :func:`scene_of` the scene
+  :meth:`~cavis.automaton.CloudAutomaton.state` does and :func:`scene_of` the scene
   (:mod:`cavis.run.reader`).
 
 Examples

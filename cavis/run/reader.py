@@ -1,8 +1,8 @@
 """Open runs: netCDF-4 run files, and the old ``.npz`` states and series as the same Dataset.
 
-:func:`open_run` checks that a file is a cavis run (its variables,
+:func:`~cavis.run.open_run` checks that a file is a cavis run (its variables,
 dimensions, coordinates and scene) and refuses anything else in one line;
-:func:`state_at` and :func:`scene_of` read one saved state and the scene
+:func:`~cavis.run.state_at` and :func:`~cavis.run.scene_of` read one saved state and the scene
 back in the automaton's terms.
 """
 
@@ -101,7 +101,7 @@ def scene_of(ds, *, where="run"):
     Parameters
     ----------
     ds : xarray.Dataset
-        As :func:`open_run` returns.
+        As :func:`~cavis.run.open_run` returns.
 
     Returns
     -------
@@ -266,7 +266,7 @@ def state_at(ds, step=None, *, index=None):
     Parameters
     ----------
     ds : xarray.Dataset
-        As :func:`open_run` returns.
+        As :func:`~cavis.run.open_run` returns.
     step : int, optional
         The automaton step (one that was saved).
     index : int, optional
@@ -277,7 +277,7 @@ def state_at(ds, step=None, *, index=None):
     -------
     dict
         Bool ``hum, act, cld, ext`` and uint16 ``age``, shaped (nx, ny, nz)
-        (as :meth:`CloudAutomaton.state` returns).
+        (as :meth:`~cavis.automaton.CloudAutomaton.state` returns).
 
     Raises
     ------

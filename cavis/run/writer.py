@@ -168,7 +168,7 @@ class RunWriter:
         ----------
         state : dict
             Bool ``hum, act, cld, ext`` and integer ``age`` shaped (nx, ny, nz)
-            (as :meth:`CloudAutomaton.state` returns).
+            (as :meth:`~cavis.automaton.CloudAutomaton.state` returns).
         step : int
             Its automaton step; greater than the last one written.
         layout : {"xyz", "zyx"}

@@ -113,7 +113,7 @@ def observe_draw(mapper, begin, end, before=None):
     ``begin(program)`` at ``UpdateShaderEvent`` (its shader bound, just before the draw call)
     and ``end()`` at ``ProgressEvent`` (``RenderPieceFinish``, the draw done).
 
-    The callables must not hold the actor (see :class:`_Uniforms`).
+    The callables must not hold the actor (see ``_Uniforms``).
     """
 
     @calldata_type(VTK_OBJECT)
@@ -301,7 +301,7 @@ class BillboardActor(vtkActor):
             Billboard centers (world units).
         u, v : (N, 3) or (3,) array_like
             Orthonormal axes of each billboard's plane; corner k sits at
-            ``center + D * (x_k u + y_k v)`` with (x_k, y_k) from :func:`corners`.
+            ``center + D * (x_k u + y_k v)`` with (x_k, y_k) from :func:`~cavis.render._vtk.actor.corners`.
         q : (N,) array_like
             Center densities (closed form; in textured mode q is in the atlas).
         light : (N, 3) array_like, optional

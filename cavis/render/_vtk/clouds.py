@@ -1,4 +1,4 @@
-"""Clouds in any VTK or PyVista scene: :func:`add_clouds` and :class:`CloudActor`.
+"""Clouds in any VTK or PyVista scene: :func:`~cavis.render.add_clouds` and :class:`CloudActor`.
 
 The actor is one prop of the renderer's translucent pass. It draws the
 clouds with billboards or, where ``render.renderer`` says so (``"auto"``
@@ -11,7 +11,7 @@ light-volume march (:mod:`cavis.render._vtk.march`). When VTK draws it:
    them far to near and gives each the light scattered toward this eye
    (:func:`cavis.render.billboard.eye_billboards`). The light reaching each
    metaball (the sun pass) depends on the metaballs and the sun alone, so it
-   is computed only when :meth:`CloudActor.update` changes them.
+   is computed only when :meth:`~cavis.render.CloudActor.update` changes them.
 2. **The clouds' own buffer.** Still in that event, the scene drawn so far
    (color and depth) is copied into textures, and the billboards are drawn
    into a private framebuffer of the viewport's size (float32, or 8-bit for
@@ -39,7 +39,7 @@ mask) is saved before and restored after, so other props never notice the
 clouds. Requirements of the method: the renderer's order-independent
 transparency and depth peeling are switched off (both replace any custom
 blend), and the window is not multisampled (its color and depth are copied,
-which a multisampled buffer does not allow): :func:`add_clouds` sets both,
+which a multisampled buffer does not allow): :func:`~cavis.render.add_clouds` sets both,
 and sets them again, with a warning, if they are turned on later. VTK draws
 translucent props in the order they were added and they write no depth: a
 translucent prop added *before* the clouds is drawn under them even where it
@@ -422,7 +422,7 @@ class _Hooks:
 class CloudActor(vtkActor):
     """The clouds of a :class:`~cavis.metaball.MetaballSet` as one prop of a VTK or PyVista scene.
 
-    Make it with :func:`add_clouds`; see :mod:`cavis.render._vtk.clouds` for
+    Make it with :func:`~cavis.render.add_clouds`; see :mod:`cavis.render._vtk.clouds` for
     how it draws. Its bounds are those of the metaballs' spheres, so
     ``plotter.reset_camera()`` and VTK's clipping range take the clouds in.
 

@@ -12,7 +12,7 @@
     [0, 1]. Repeated multiplication by A < 1 then stops at 1/255 once
     ``x * A`` rounds back to ``x``.
 
-The window, pass and texture persist across renders; :meth:`read` downloads
+The window, pass and texture persist across renders; :meth:`~OffscreenTarget.read` downloads
 the whole buffer (rows flipped so that row 0 is the top of the image).
 """
 

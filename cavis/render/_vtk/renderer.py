@@ -19,7 +19,7 @@ The ``"uint8"`` framebuffer
     and its result to multiples of 1/255, so errors add up with the number
     of billboards blended into a pixel; transmittances also stop falling at
     1/255 (``x * A`` rounds back to x once ``x (1 - A) < 1/510``), and
-    radiance saturates at 1. :func:`uint8_bound` states the bound the tests
+    radiance saturates at 1. :func:`~cavis.render.vtk_billboard.uint8_bound` states the bound the tests
     check.
 """
 
@@ -54,7 +54,7 @@ UINT8_STEPS_PER_BLEND = {"transmittance": 1.0, "radiance": 1.5}
 def uint8_bound(blends, channel="transmittance"):
     """Largest difference between the 8-bit and the float32 buffer after ``blends`` blends.
 
-    Each blend adds at most :data:`UINT8_STEPS_PER_BLEND` steps of 1/255, and
+    Each blend adds at most :data:`~cavis.render._vtk.renderer.UINT8_STEPS_PER_BLEND` steps of 1/255, and
     later multiplications by A <= 1 only shrink earlier errors, so the bound
     is additive (values above 1 saturate and are not covered). The image
     ``background * alpha + rgb`` is then off by at most
@@ -194,11 +194,11 @@ class VTKBillboardRenderer(Renderer):
 
     @property
     def gpu_sun_pass(self):
-        """The :class:`GPUSunPass` of ``"paper"`` and ``"slabs"`` (None for ``"exact"`` or before a render)."""
+        """The :class:`~cavis.render.vtk_billboard.GPUSunPass` of ``"paper"`` and ``"slabs"`` (None for ``"exact"`` or before a render)."""
         return self._model.sun
 
     def sun_light(self, metaballs):
-        """Light ``E`` (N, 3) reaching each metaball, float64 (:meth:`BillboardModel.sun_light`)."""
+        """Light ``E`` (N, 3) reaching each metaball, float64 (:meth:`~cavis.render._vtk.renderer.BillboardModel.sun_light`)."""
         return self._model.sun_light(metaballs)
 
     def render(self, metaballs, light=None):

@@ -116,6 +116,7 @@ _OUTPUTS = {
 """,
 }
 
+#: the kinds of output the billboards' fragment shader can write (the keys of its output code)
 OUTPUTS = tuple(_OUTPUTS)
 
 
@@ -127,6 +128,6 @@ def fragment_body(textured, output):
     textured : bool
         Atlas lookup (True) or closed form (False).
     output : str
-        One of :data:`OUTPUTS`.
+        One of :data:`~cavis.render._vtk.shaders.OUTPUTS`.
     """
     return (_TEXTURED if textured else _ANALYTIC) + _OUTPUTS[output]

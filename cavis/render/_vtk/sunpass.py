@@ -32,7 +32,7 @@ and every billboard multiplies its A into it (blend mode ``"sun"``).
 
 With the ``"uint8"`` framebuffer every blend rounds to 1/255 (see
 :mod:`cavis.render._vtk.framebuffer` and
-:func:`cavis.render._vtk.renderer.uint8_bound`).
+:func:`~cavis.render.vtk_billboard.uint8_bound`).
 """
 
 from __future__ import annotations
