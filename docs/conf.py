@@ -29,6 +29,8 @@ extensions = [
 ]
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 myst_enable_extensions = ["dollarmath", "amsmath"]
+#: anchors for headings down to ###, so pages can link to a section of another (method.md#the-automaton)
+myst_heading_anchors = 3
 exclude_patterns = ["_build", "benchmarks", "guide/_*.md", "gallery/*.ipynb", "gallery/*.py", "gallery/*.zip"]
 autosummary_generate = True
 #: the outside projects' inventories, written from _intersphinx.TARGETS: nothing is fetched at build time
