@@ -41,6 +41,8 @@ MAX_RADIUS_CELLS = 64
 MAX_FRAMES = 10**6
 #: most automaton steps an animation may need (warm-up included)
 MAX_STEPS = 10**7
+#: most paths per pixel of the Mitsuba renderer (a 1280x720 frame at this many is about 10^12 paths)
+MAX_SPP = 1 << 20
 #: largest side in pixels of the image and the sun-view buffer (the usual
 #: OpenGL GL_MAX_TEXTURE_SIZE and GL_MAX_RENDERBUFFER_SIZE; the renderers
 #: check the limits of the OpenGL at hand)

@@ -47,6 +47,7 @@ from .limits import (
     MAX_RADIUS_CELLS,
     MAX_SCENE_BYTES,
     MAX_SEED,
+    MAX_SPP,
     MAX_STEPS,
     SUN_BYTES_PER_PIXEL,
     TEXTURE_BYTES_PER_TEXEL,
@@ -62,6 +63,10 @@ __all__ = [
     "Background", "Render", "Animation", "default_scene", "load_scene", "scene_from_toml", "scene_to_toml",
     "scene_from_dict", "scene_to_dict", "validate",
 ]
+
+
+#: the scattering models of ``optics.scattering``
+SCATTERING = ("single", "multiple")
 
 
 # --------------------------------------------------------------------------
@@ -175,12 +180,18 @@ class Optics:
         ``"isotropic"``, ``"henyey-greenstein"`` or ``"cornette-shanks"``.
     g : float
         Asymmetry parameter in (-1, 1) of the anisotropic phase functions.
+    scattering : str
+        ``"single"`` (the paper's model: sunlight scattered once; the sky is
+        seen through the clouds but does not light them) or ``"multiple"``
+        (every order, and the sky's light: approximated by the fast
+        renderers, :mod:`cavis.render.multiple`, traced by ``"mitsuba"``).
     """
 
     kappa: float = 1.0
     albedo: float = 1.0
     phase: str = "henyey-greenstein"
     g: float = 0.5
+    scattering: str = "single"
 
 
 @dataclass(frozen=True)
@@ -301,6 +312,12 @@ class Render:
         Grid points per metaball radius D, at least, of the marchers' light
         volume (:mod:`cavis.render.lightvolume`): 4 gives 2 per cell for
         D = 2 cells.
+    max_order : int or None
+        Highest scattering order the ``"mitsuba"`` renderer traces: 1 is
+        single scattering (the ground truth's); ``none``, every order.
+    spp : int
+        Paths per pixel of the ``"mitsuba"`` renderer (its noise falls as
+        1 / sqrt(spp)).
     """
 
     renderer: str = "auto"
@@ -315,6 +332,8 @@ class Render:
     exposure: float = 1.0
     march_step: float = 0.25
     volume_samples: int = 4
+    max_order: int | None = None
+    spp: int = 128
 
 
 @dataclass(frozen=True)
@@ -686,6 +705,8 @@ def _check_optics(opt):
 
     _check(opt.phase in PHASES, "optics.phase", f"unknown phase {_shown(opt.phase)} (known: {', '.join(PHASES)})")
     _check(-1 < opt.g < 1, "optics.g", f"must be in (-1, 1), got {opt.g}")
+    _check(opt.scattering in SCATTERING, "optics.scattering",
+           f"must be one of {', '.join(SCATTERING)}, got {_shown(opt.scattering)}")
 
 
 def _check_sun(sun):
@@ -751,6 +772,8 @@ def _check_render(r):
     _check(r.exposure > 0, "render.exposure", f"must be > 0, got {r.exposure}")
     _check(r.march_step > 0, "render.march_step", f"must be > 0 (a fraction of D), got {r.march_step}")
     _check(r.volume_samples >= 1, "render.volume_samples", f"must be >= 1, got {r.volume_samples}")
+    _check(r.max_order is None or r.max_order >= 1, "render.max_order", f"must be >= 1 or none, got {r.max_order}")
+    _check(1 <= r.spp <= MAX_SPP, "render.spp", f"must be in [1, {MAX_SPP}], got {r.spp}")
 
 
 def _check_animation(an, lattice):

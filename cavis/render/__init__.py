@@ -9,6 +9,10 @@ the billboard renderers also have ``sun_light(metaballs) -> E (N, 3)``.
   thickness and the phase function's peak (:mod:`cavis.render.auto`).
 - :class:`~cavis.render.groundtruth.GroundTruthRenderer`: single-scattering
   ray marcher, the reference for error measurements.
+- :class:`~cavis.render.mitsuba.MitsubaRenderer` (``"mitsuba"``, with
+  ``pip install 'cavis[mitsuba]'``): Mitsuba 3's volumetric path tracer,
+  every order of scattering, the reference for ``optics.scattering =
+  "multiple"``.
 - :class:`~cavis.render.march.NumpyMarchRenderer`: the light-volume ray
   marcher (:mod:`cavis.render.lightvolume`) in NumPy, the reference for
   :class:`~cavis.render.vtk_march.VTKMarchRenderer`, the same on OpenGL.
@@ -39,6 +43,7 @@ RENDERERS = {
     "numpy": ("cavis.render.billboard", "NumpyBillboardRenderer"),
     "numpy-march": ("cavis.render.march", "NumpyMarchRenderer"),
     "groundtruth": ("cavis.render.groundtruth", "GroundTruthRenderer"),
+    "mitsuba": ("cavis.render.mitsuba", "MitsubaRenderer"),
 }
 
 
@@ -81,6 +86,7 @@ _LAZY = {
     "NumpyMarchRenderer": "cavis.render.march",
     "VTKMarchRenderer": "cavis.render.vtk_march",
     "AutoRenderer": "cavis.render.auto",
+    "MitsubaRenderer": "cavis.render.mitsuba",
 }
 
 

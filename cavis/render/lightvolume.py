@@ -169,12 +169,12 @@ def light_volume(metaballs, direction, samples_per_radius=4):
     if len(metaballs) == 0:
         zero = np.zeros((2, 2, 2), np.float32)
         return LightVolume(zero, zero, np.zeros(3), radius, np.zeros((1, 1, 1), bool))
+    density, origin, spacing = density_grid(metaballs, int(n))
     if metaballs.lattice is not None:
         s = samples_per_cell(int(n), radius, metaballs.lattice.spacing)
-        density, origin, spacing = metaballs.density_grid(s)
         tau = _lattice_sun_depth(metaballs, d, s, origin, density.shape)
     else:
-        density, tau, origin, spacing = _free_volume(metaballs, d, radius / int(n))
+        tau = _free_sun_depth(metaballs, d, density, origin, spacing)
     density = density.astype(np.float32)
     return LightVolume(density, tau.astype(np.float32), np.asarray(origin, dtype=np.float64), float(spacing),
                        occupancy(density))
@@ -207,21 +207,61 @@ def _lattice_sun_depth(metaballs, d, s, origin, shape):
     return tau
 
 
-def _free_volume(metaballs, d, spacing):
-    """Density and sun depth of a set not on a lattice, on a grid of the given spacing."""
-    radius = float(metaballs.radius)
+def grid_points(metaballs, spacing):
+    """The points of a regular grid of ``spacing`` covering the metaballs' spheres with a margin.
+
+    Returns
+    -------
+    points : numpy.ndarray
+        (Px * Py * Pz, 3) world positions, C order.
+    counts : tuple of int
+        (Px, Py, Pz).
+    lo : numpy.ndarray
+        (3,) the grid's first point.
+    """
     lo, hi = metaballs.bounds()  # of the spheres
     lo = np.asarray(lo) - spacing
     counts = np.ceil((np.asarray(hi) + spacing - lo) / spacing).astype(np.int64) + 1
-    check_memory(24 * int(np.prod(counts)), f"a light volume of {'x'.join(map(str, counts))} points")
+    check_memory(24 * int(np.prod(counts)), f"a density grid of {'x'.join(map(str, counts))} points")
     axes = [lo[k] + spacing * np.arange(counts[k]) for k in range(3)]
-    points = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    density = metaballs.density(points).reshape(tuple(counts))
+    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3), tuple(int(c) for c in counts), lo
+
+
+def density_grid(metaballs, samples_per_radius):
+    """rho (eq. 6) at the points of the grid of a light volume with ``samples_per_radius`` points per D.
+
+    The grid of :func:`light_volume`: for a set on a lattice that of
+    :meth:`cavis.metaball.MetaballSet.density_grid` with
+    :func:`samples_per_cell` points per cell (exact, fast); otherwise spacing
+    ``D / samples_per_radius`` over the spheres' box with a margin. Its
+    outer points are farther than D from every center: the density there is 0.
+
+    Returns
+    -------
+    density : numpy.ndarray
+        (Px, Py, Pz) float64.
+    origin : numpy.ndarray
+        (3,) world position of grid point [0, 0, 0].
+    spacing : float
+    """
+    radius = float(metaballs.radius)
+    if metaballs.lattice is not None:
+        s = samples_per_cell(int(samples_per_radius), radius, metaballs.lattice.spacing)
+        density, origin, spacing = metaballs.density_grid(s)
+        return density, np.asarray(origin, dtype=np.float64), float(spacing)
+    spacing = radius / int(samples_per_radius)
+    points, counts, lo = grid_points(metaballs, spacing)
+    return metaballs.density(points).reshape(counts), lo, spacing
+
+
+def _free_sun_depth(metaballs, d, density, origin, spacing):
+    """Sun optical depth of a set not on a lattice at the grid points near some density."""
     # the sun depth is read only by voxels with some density: their corners
     near = density > 0
     for axis in range(3):
         near = near | np.roll(near, 1, axis) | np.roll(near, -1, axis)
+    axes = [origin[k] + spacing * np.arange(density.shape[k]) for k in range(3)]
+    points = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)[near]
     tau = np.zeros(density.shape)
-    columns = SunColumns(metaballs.centers, metaballs.q, radius, d)
-    tau[near] = columns.optical_depth(points[near.ravel()])
-    return density, tau, lo, spacing
+    tau[near] = SunColumns(metaballs.centers, metaballs.q, float(metaballs.radius), d).optical_depth(points)
+    return tau
