@@ -67,6 +67,10 @@ class LightVolume:
         ``BRICK * (b + 1)`` (inclusive, so that every sample whose trilinear
         stencil starts in the brick is inside it) and is True where any of
         them has density > 0.
+    multiple : numpy.ndarray or None
+        (Px, Py, Pz) float32, the sun factor of multiple scattering W
+        (:func:`cavis.render.multiple.multiple_weight`) where the scene's
+        ``optics.scattering`` is ``"multiple"``; None for single scattering.
     """
 
     density: np.ndarray
@@ -74,6 +78,7 @@ class LightVolume:
     origin: np.ndarray
     spacing: float
     occupancy: np.ndarray
+    multiple: np.ndarray | None = None
 
     @property
     def shape(self):
@@ -92,22 +97,30 @@ class LightVolume:
         rho, tau : numpy.ndarray
             (M,) float64 each.
         """
+        return tuple(self._trilinear(points, (self.density, self.sun_depth)))
+
+    def sample_multiple(self, points):
+        """Trilinear :attr:`multiple` at world points (M, 3): (M,) float64, zeros without it."""
+        if self.multiple is None:
+            return np.zeros(len(np.asarray(points).reshape(-1, 3)))
+        return self._trilinear(points, (self.multiple,))[0]
+
+    def _trilinear(self, points, fields):
         u = self.voxel_coordinates(points).reshape(-1, 3)
         shape = np.asarray(self.shape)
         base = np.floor(u)
         f = u - base
         i0 = np.clip(base.astype(np.int64), 0, shape - 1)
         i1 = np.clip(base.astype(np.int64) + 1, 0, shape - 1)
-        rho = np.zeros(len(u))
-        tau = np.zeros(len(u))
+        out = [np.zeros(len(u)) for _ in fields]
         for corner in range(8):
-            pick = [(i1 if corner >> k & 1 else i0)[:, k] for k in range(3)]
+            pick = tuple((i1 if corner >> k & 1 else i0)[:, k] for k in range(3))
             w = np.ones(len(u))
             for k in range(3):
                 w *= f[:, k] if corner >> k & 1 else 1.0 - f[:, k]
-            rho += w * self.density[tuple(pick)]
-            tau += w * self.sun_depth[tuple(pick)]
-        return rho, tau
+            for acc, field in zip(out, fields):
+                acc += w * field[pick]
+        return out
 
     def occupied(self, points):
         """Whether each world point (M, 3) lies in an occupied brick (False outside the grid)."""
@@ -181,10 +194,21 @@ def light_volume(metaballs, direction, samples_per_radius=4):
 
 
 def scene_light_volume(metaballs, scene):
-    """The light volume of ``metaballs`` under the sun of ``scene``, at its ``render.volume_samples``."""
+    """The light volume of ``metaballs`` under the sun of ``scene``, at its ``render.volume_samples``.
+
+    With ``optics.scattering = "multiple"`` it also holds the sun factor of
+    multiple scattering, :attr:`LightVolume.multiple`.
+    """
     from .sun import light_direction
 
-    return light_volume(metaballs, light_direction(scene.sun), scene.render.volume_samples)
+    volume = light_volume(metaballs, light_direction(scene.sun), scene.render.volume_samples)
+    if scene.optics.scattering != "multiple":
+        return volume
+    from .multiple import multiple_weight, optical_size
+
+    size = optical_size(volume.density, volume.spacing, float(metaballs.radius))
+    weight = multiple_weight(volume.sun_depth, size, scene.optics.kappa).astype(np.float32)
+    return dataclasses.replace(volume, multiple=weight)
 
 
 def _lattice_sun_depth(metaballs, d, s, origin, shape):

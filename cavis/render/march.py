@@ -43,6 +43,7 @@ from ._base import Renderer
 from .background import background_radiance
 from .camera import EyeCamera
 from .lightvolume import scene_light_volume
+from .multiple import multiple_phase
 from .optics import scene_phase
 from .sun import light_direction, sun_irradiance
 
@@ -101,17 +102,20 @@ def pixel_terms(scene, camera, background=None):
 
     Returns
     -------
-    background, light : numpy.ndarray
-        (H * W, 3) each: the radiance behind the clouds, and
+    background, light, light_multiple : numpy.ndarray
+        (H * W, 3) each: the radiance behind the clouds,
         ``omega * phase(theta) * E_sun``, the factor of S (the phase per
-        pixel, as the ray's direction fixes theta).
+        pixel, as the ray's direction fixes theta), and the same with the
+        phase of multiple scattering (:func:`cavis.render.multiple.multiple_phase`),
+        the factor of its sum.
     """
     _, directions = (a.reshape(-1, 3) for a in camera.rays())
     if background is None:
         background = background_radiance(scene.background, directions)
     opt = scene.optics
-    phase = scene_phase(opt, -(directions @ light_direction(scene.sun)))
-    return background, (opt.albedo * phase)[:, None] * sun_irradiance(scene.sun)
+    cos_theta = -(directions @ light_direction(scene.sun))
+    sun = opt.albedo * sun_irradiance(scene.sun)
+    return background, scene_phase(opt, cos_theta)[:, None] * sun, multiple_phase(opt, cos_theta)[:, None] * sun
 
 
 def compose(terms, camera, scattered, tau_view):
@@ -120,19 +124,22 @@ def compose(terms, camera, scattered, tau_view):
     Parameters
     ----------
     terms : tuple
-        ``(background, light)`` of :func:`pixel_terms`.
+        ``(background, light, light_multiple)`` of :func:`pixel_terms`.
     camera : cavis.render.camera.EyeCamera
     scattered, tau_view : numpy.ndarray
-        (H, W) the scattered sum S and the view optical depth.
+        (H, W) the scattered sum S and the view optical depth; for multiple
+        scattering ``scattered`` is (H, W, 2), S and the multiple part's sum.
 
     Returns
     -------
     numpy.ndarray
         (H, W, 3) float32 linear RGB.
     """
-    background, light = terms
-    out = (background * np.exp(-np.asarray(tau_view, np.float64).ravel())[:, None]
-           + light * np.asarray(scattered, np.float64).ravel()[:, None])
+    background, light, light_multiple = terms
+    sums = np.asarray(scattered, np.float64).reshape(camera.height * camera.width, -1)
+    out = background * np.exp(-np.asarray(tau_view, np.float64).ravel())[:, None] + light * sums[:, :1]
+    if sums.shape[1] == 2:
+        out += light_multiple * sums[:, 1:]
     return out.reshape(camera.height, camera.width, 3).astype(np.float32)
 
 
@@ -185,6 +192,9 @@ class NumpyMarchRenderer(Renderer):
     def integrate(self, volume, radius, limit=None):
         """The per-pixel sums S and tau_view, (H, W) float64 each (see the module).
 
+        Where the volume holds multiple scattering (:attr:`~cavis.render.lightvolume.LightVolume.multiple`)
+        S is (H, W, 2): single scattering's sum, then the multiple part's
+        (the same with W in place of the sun's transmittance).
         ``limit`` (H, W), optional: where each ray ends at opaque geometry
         (ray parameter, world units; inf: nowhere), as the march inside a
         scene ends at the scene's depth.
@@ -192,11 +202,13 @@ class NumpyMarchRenderer(Renderer):
         cam = self.camera
         origins, directions = (a.reshape(-1, 3) for a in cam.rays())
         n_pix = len(origins)
-        scattered = np.zeros(n_pix)
+        sums = 1 if volume.multiple is None else 2
+        scattered = np.zeros((n_pix, sums))
         tau_view = np.zeros(n_pix)
         dt = self.step * radius
+        shape = (cam.height, cam.width) if sums == 1 else (cam.height, cam.width, 2)
         if not volume.occupancy.any():
-            return scattered.reshape(cam.height, cam.width), tau_view.reshape(cam.height, cam.width)
+            return scattered.reshape(shape), tau_view.reshape(cam.height, cam.width)
         t0, t1 = box_span(cam, volume, origins, directions)
         if limit is not None:
             t1 = np.minimum(t1, np.asarray(limit, dtype=np.float64).ravel())
@@ -207,7 +219,7 @@ class NumpyMarchRenderer(Renderer):
             if b > a:
                 self._march(volume, origins, directions, rays[a:b], t0, count, dt, scattered, tau_view)
         tau_view[tau_view >= TAU_STOP] = np.inf  # stopped: opaque
-        return scattered.reshape(cam.height, cam.width), tau_view.reshape(cam.height, cam.width)
+        return scattered.reshape(shape), tau_view.reshape(cam.height, cam.width)
 
     def _march(self, volume, origins, directions, rays, t0, count, dt, scattered, tau_view):
         """March the samples of ``rays``, accumulating into ``scattered`` and ``tau_view``."""
@@ -225,8 +237,13 @@ class NumpyMarchRenderer(Renderer):
         first = np.cumsum(n) - n
         before = cum - delta - np.repeat(cum[first] - delta[first], n)
         keep = before < TAU_STOP
-        weight = np.zeros(len(r))
-        weight[live] = np.exp(-kappa * tau_sun) * -np.expm1(-delta[live])
-        weight *= np.exp(-before) * keep
-        scattered += np.bincount(r, weights=weight, minlength=len(scattered))
+        fraction = np.zeros(len(r))  # of the light reaching a sample, what it scatters toward the eye
+        fraction[live] = -np.expm1(-delta[live])
+        fraction *= np.exp(-before) * keep
+        sun = np.zeros(len(r))
+        sun[live] = np.exp(-kappa * tau_sun)
+        scattered[:, 0] += np.bincount(r, weights=fraction * sun, minlength=len(scattered))
+        if volume.multiple is not None:
+            sun[live] = volume.sample_multiple(points[live])
+            scattered[:, 1] += np.bincount(r, weights=fraction * sun, minlength=len(scattered))
         tau_view += np.bincount(r, weights=delta * keep, minlength=len(tau_view))

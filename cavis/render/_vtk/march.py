@@ -6,8 +6,9 @@ tested against): one fragment per pixel marches the pixel's ray through two
 3D textures,
 
 ``cavisVolume``
-    (rho, sun depth) of the frame's
-    :class:`~cavis.render.lightvolume.LightVolume`, float32, ``GL_LINEAR``
+    (rho, sun depth, W) of the frame's
+    :class:`~cavis.render.lightvolume.LightVolume` (W, the sun factor of
+    multiple scattering, is 0 for single scattering), float32, ``GL_LINEAR``
     with clamp-to-edge: the hardware's trilinear filter (texel centers at
     ``(u + 1/2) / P`` for grid coordinate u, so texel a is grid point a);
 ``cavisBricks``
@@ -15,7 +16,7 @@ tested against): one fragment per pixel marches the pixel's ray through two
     march jumps to the first sample past the brick's exit (never beyond:
     a rounding doubt costs one more look at the same brick).
 
-The fragment writes ``(S, tau_view, 0, 1)`` into a float32 buffer (``tau_view =``
+The fragment writes ``(S, tau_view, S_multiple, 1)`` into a float32 buffer (``tau_view =``
 :data:`OPAQUE` for a ray that stopped, read back as inf); the
 image is composed on the CPU by :func:`cavis.render.march.compose` (the
 per-pixel phase, the sun's color, the background, made once per renderer by
@@ -42,6 +43,7 @@ from .._base import Renderer
 from ..camera import EyeCamera
 from ..lightvolume import BRICK, scene_light_volume
 from ..march import MAX_SAMPLES, TAU_STOP, check_step, compose, pixel_terms
+from ..multiple import multiple_optics
 from ..optics import FOUR_PI, phase_table
 from ..sun import light_direction, sun_irradiance
 from .actor import observe_draw
@@ -148,6 +150,7 @@ _FRAGMENT_IMPL = """//VTK::Light::Impl
   ivec3 bricks = textureSize(cavisBricks, 0);
   float brick = cavisSpacing * float(BRICK);
   float S = 0.0;
+  float Sm = 0.0;  // the multiple part: W in place of the sun's transmittance
   float tau = 0.0;
   for (int k = 0; k < n; ++k)
     {
@@ -163,18 +166,23 @@ _FRAGMENT_IMPL = """//VTK::Light::Impl
       k = max(k, int(floor((leave - t0) / cavisStep - 0.5 - 1.0e-3)));
       continue;
       }
-    vec2 v = texture(cavisVolume, (u + 0.5) / cavisDims).rg;
+    vec3 v = texture(cavisVolume, (u + 0.5) / cavisDims).rgb;
     float delta = cavisKappa * v.r * cavisStep;
-    S += exp(-tau) * cavisOneMinusExp(delta) * exp(-cavisKappa * v.g);
+    float scatters = exp(-tau) * cavisOneMinusExp(delta);
+    S += scatters * exp(-cavisKappa * v.g);
+    Sm += scatters * v.b;
     tau += delta;
     }
 #ifdef RADIANCE
   int np = textureSize(cavisPhase, 0).x;
   float u = sqrt(clamp(0.5 * (1.0 + dot(d, cavisLight)), 0.0, 1.0));  // sin(theta / 2), cos(theta) = -d . light
-  float phase = texture(cavisPhase, vec2((u * float(np - 1) + 0.5) / float(np), 0.5)).r;
-  gl_FragData[0] = vec4(cavisSunRGB * (phase * S), tau >= cavisTauStop ? 1.0e-30 : max(exp(-tau), 1.0e-30));
+  float x = (u * float(np - 1) + 0.5) / float(np);
+  float phase = texture(cavisPhase, vec2(x, 0.25)).r;          // row 0: the phase function
+  float phaseMultiple = texture(cavisPhase, vec2(x, 0.75)).r;  // row 1: the multiple part's
+  gl_FragData[0] = vec4(cavisSunRGB * (phase * S + phaseMultiple * Sm),
+                        tau >= cavisTauStop ? 1.0e-30 : max(exp(-tau), 1.0e-30));
 #else
-  gl_FragData[0] = vec4(S, tau >= cavisTauStop ? OPAQUE : tau, 0.0, 1.0);
+  gl_FragData[0] = vec4(S, tau >= cavisTauStop ? OPAQUE : tau, Sm, 1.0);
 #endif
 """
 
@@ -196,15 +204,15 @@ def _texture_3d(window, values, linear):
 
 
 def _phase_texture(window, table):
-    """A 1 x n float texture of the phase table, linear, clamped."""
-    data = np.ascontiguousarray(np.stack([table] * 4, axis=-1)[None], dtype=np.float32)
+    """A rows x n float texture of the phase tables (rows, n), linear, clamped."""
+    data = np.ascontiguousarray(np.stack([table] * 4, axis=-1), dtype=np.float32)
     tex = vtkTextureObject()
     tex.SetContext(window)
     tex.SetMinificationFilter(vtkTextureObject.Linear)
     tex.SetMagnificationFilter(vtkTextureObject.Linear)
     tex.SetWrapS(vtkTextureObject.ClampToEdge)
     tex.SetWrapT(vtkTextureObject.ClampToEdge)
-    if not tex.Create2DFromRaw(len(table), 1, 4, VTK_FLOAT, data):
+    if not tex.Create2DFromRaw(table.shape[1], table.shape[0], 4, VTK_FLOAT, data):
         raise CavisError("cannot upload the phase table")
     return tex
 
@@ -231,7 +239,8 @@ class _Hooks:
         if self.volume is not self.uploaded:
             self.release_volume()
             vol = self.volume
-            both = np.stack([vol.density, vol.sun_depth], axis=-1)
+            multiple = vol.multiple if vol.multiple is not None else np.zeros_like(vol.density)
+            both = np.stack([vol.density, vol.sun_depth, multiple], axis=-1)
             self.textures = (_texture_3d(self.window, both, True),
                              _texture_3d(self.window, vol.occupancy[..., None].astype(np.float32), False))
             self.uploaded = vol
@@ -337,7 +346,7 @@ class MarchActor(vtkActor):
             "cavisTauStop": TAU_STOP, "cavisMaxSamples": int(MAX_SAMPLES),
         }
         if self.output == "radiance":
-            hooks.set_phase(phase_table(scene.optics))
+            hooks.set_phase(np.stack([phase_table(scene.optics), phase_table(multiple_optics(scene.optics))]))
             hooks.depth = depth
             hooks.uniforms.update(cavisLight=light_direction(scene.sun), cavisClip=tuple(clip),
                                   cavisSunRGB=scene.optics.albedo * sun_irradiance(scene.sun) / FOUR_PI,
@@ -375,7 +384,10 @@ class VTKMarchRenderer(Renderer):
         return scene_light_volume(metaballs, self.scene)
 
     def integrate(self, volume, radius):
-        """The per-pixel sums S and tau_view, (H, W) float32 each, row 0 at the top."""
+        """The per-pixel sums S and tau_view, (H, W) float32 each, row 0 at the top.
+
+        With multiple scattering S is (H, W, 2), as :meth:`cavis.render.march.NumpyMarchRenderer.integrate`'s.
+        """
         if self.view is None:
             raise CavisError("the VTK march renderer is closed")
         self.actor.set_view(self.camera, volume, self.step * float(radius), self.scene.optics.kappa)
@@ -383,7 +395,9 @@ class VTKMarchRenderer(Renderer):
         buf = self.view.read()
         tau = buf[:, :, 1].copy()
         tau[tau >= OPAQUE] = np.inf
-        return buf[:, :, 0].copy(), tau
+        if volume.multiple is None:
+            return buf[:, :, 0].copy(), tau
+        return buf[:, :, [0, 2]].copy(), tau
 
     def render(self, metaballs, volume=None):
         """Render the metaballs: (H, W, 3) float32 linear RGB, row 0 at the top."""

@@ -1,0 +1,172 @@
+"""The fast approximation of multiple scattering (``optics.scattering = "multiple"``).
+
+Light scattered more than once is what makes clouds white: on the paper
+scene every order together carries about 5.5 times the radiance of the
+first (Mitsuba 3, :mod:`cavis.render.mitsuba`). The fast renderers add it
+as a second source beside single scattering, from the same sun optical
+depth tau they already have, in the octave form of production cloud
+renderers (Wrenninge et al., "Oz: the great and volumetric", 2013; Hillaire,
+"Physically based sky, atmosphere and cloud rendering in Frostbite", 2016):
+the i-th octave sees the sun through ``a^i`` of the extinction, scatters
+``b^i`` of the light and has the phase function's asymmetry scaled by
+``c``, standing for the light that diffused deeper, lost some energy and
+its direction. Per unit of scattering, at a point of sun depth tau,
+
+    W(x) = (1 - exp(-kappa s(x))) * sum_{i=1}^{N} b^i exp(-a^i kappa tau(x))
+
+with ``s`` the cloud's local optical size per unit kappa: the density
+averaged over a Gaussian of width :data:`SIZE_RADIUS` D, times that width.
+The factor ``1 - exp(-kappa s)`` is the chance that light scattered once
+meets the cloud again; it makes the multiple part vanish as kappa s^2 where
+the cloud is thin, so that optical thickness to 0 gives single scattering.
+The radiance a sample sends to the eye is then
+
+    omega E_sun (p(theta) exp(-kappa tau) + p_c(theta) W) * (scattered fraction)
+
+with ``p_c`` the scene's phase function with ``g`` scaled by ``c``
+(:func:`multiple_phase`). The sky's light is not part of it.
+
+The parameters :data:`OCTAVES` were fitted to Mitsuba's every-order images
+of the benchmark's scenes (``cavis bench render --scattering multiple``;
+docs/guide/renderers.md).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from .optics import scene_phase
+
+__all__ = ["Octaves", "OCTAVES", "SIZE_RADIUS", "multiple_weight", "multiple_optics", "multiple_phase", "optical_size",
+           "center_size", "billboard_multiple"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Octaves:
+    """The octave sum's parameters.
+
+    Attributes
+    ----------
+    a : float
+        Extinction toward the sun kept per octave, in (0, 1).
+    b : float
+        Scattered light kept per octave, in (0, 1).
+    c : float
+        Asymmetry g kept by the multiple part's phase function, in [0, 1].
+    n : int
+        Octaves summed (after the single scattering), >= 1.
+    """
+
+    a: float
+    b: float
+    c: float
+    n: int
+
+
+#: the fitted parameters (see the module docstring)
+OCTAVES = Octaves(a=0.5, b=0.7, c=0.5, n=6)
+
+#: width, in metaball radii D, of the Gaussian over which :func:`optical_size` averages the density
+SIZE_RADIUS = 2.0
+
+
+def multiple_weight(sun_depth, size, kappa, octaves=OCTAVES):
+    """W of the module docstring: the multiple part's sun factor per unit of scattering.
+
+    Parameters
+    ----------
+    sun_depth, size : array_like
+        Optical depth to the sun and local optical size, both per unit kappa.
+    kappa : float
+    octaves : Octaves
+
+    Returns
+    -------
+    numpy.ndarray
+        float64, the broadcast shape of ``sun_depth`` and ``size``.
+    """
+    tau = kappa * np.maximum(np.asarray(sun_depth, dtype=np.float64), 0.0)
+    out = np.zeros(np.broadcast(tau, np.asarray(size)).shape)
+    for i in range(1, octaves.n + 1):
+        out += octaves.b**i * np.exp(-(octaves.a**i) * tau)
+    return out * -np.expm1(-kappa * np.maximum(np.asarray(size, dtype=np.float64), 0.0))
+
+
+def multiple_optics(optics, octaves=OCTAVES):
+    """The optics of the multiple part: the scene's, the phase function's asymmetry g scaled by ``octaves.c``."""
+    return dataclasses.replace(optics, g=octaves.c * optics.g)
+
+
+def multiple_phase(optics, cos_theta, octaves=OCTAVES):
+    """The multiple part's phase function p_c at ``cos_theta`` (that of :func:`multiple_optics`)."""
+    return scene_phase(multiple_optics(optics, octaves), cos_theta)
+
+
+def center_size(metaballs):
+    """:func:`optical_size` at each metaball's center (for the billboards, which have no light volume).
+
+    From the density on the light volume's grid at 2 points per D (for a set
+    on a lattice with D = 2 cells, its lattice points), interpolated
+    trilinearly.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N,) float64.
+    """
+    from scipy.ndimage import map_coordinates
+
+    from .lightvolume import density_grid
+
+    if len(metaballs) == 0:
+        return np.zeros(0)
+    density, origin, spacing = density_grid(metaballs, 2)
+    size = optical_size(density, spacing, float(metaballs.radius))
+    where = ((np.asarray(metaballs.centers, dtype=np.float64) - origin) / spacing).T
+    return map_coordinates(size, where, order=1, mode="nearest")
+
+
+def optical_size(density, spacing, radius):
+    """The local optical size per unit kappa, ``s``, on a density grid.
+
+    Parameters
+    ----------
+    density : numpy.ndarray
+        (Px, Py, Pz) rho on a regular grid (outer points 0).
+    spacing, radius : float
+        The grid's spacing and the metaball radius D (world units).
+
+    Returns
+    -------
+    numpy.ndarray
+        float32, the density averaged over a Gaussian of standard deviation
+        ``SIZE_RADIUS * D`` (zero beyond the grid), times that width.
+    """
+    from scipy.ndimage import gaussian_filter
+
+    width = SIZE_RADIUS * float(radius)
+    blurred = gaussian_filter(np.asarray(density, dtype=np.float32), sigma=width / float(spacing),
+                              mode="constant", truncate=3.0)
+    return (blurred * width).astype(np.float32)
+
+
+def billboard_multiple(metaballs, light, scene, octaves=OCTAVES):
+    """The multiple part's light at each metaball, from the light E its sun pass found: (N, 3) ``E_sun W``.
+
+    The sun's transmittance to a metaball is ``E / E_sun`` (grey: kappa is
+    the same in every channel), so W follows from it and the metaball's
+    :func:`center_size` without another pass.
+    """
+    from .sun import sun_irradiance
+
+    e_sun = sun_irradiance(scene.sun)
+    kappa = float(scene.optics.kappa)
+    light = np.asarray(light, dtype=np.float64).reshape(-1, 3)
+    if kappa <= 0 or e_sun.max() <= 0 or len(light) == 0:
+        return np.zeros_like(light)
+    k = int(np.argmax(e_sun))
+    transmittance = np.clip(light[:, k] / e_sun[k], 1e-300, 1.0)
+    weight = multiple_weight(-np.log(transmittance) / kappa, center_size(metaballs), kappa, octaves)
+    return weight[:, None] * e_sun
