@@ -90,3 +90,21 @@ def test_the_ensemble_compares_two_experiments_over_their_seeds(tmp_path):
     paper, drier = (last.loc[g, ("cover", "mean")] for g in sorted(last.index, key=lambda g: not g.startswith("paper")))
     assert drier < paper  # half the vapor: less cover, on average over the seeds
     assert (last[("cover", "std")] > 0).all()  # the seeds differ
+
+
+def test_multiple_scattering_is_closer_to_every_order_than_single_scattering(tmp_path):
+    import imageio.v3 as iio
+    import re
+
+    run = subprocess.run([sys.executable, str(EXAMPLES / "multiple_scattering.py"), str(tmp_path)],
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr
+    image = iio.imread(tmp_path / "comparison.png")
+    errors = (tmp_path / "errors.txt").read_text()
+    if "mitsuba" not in errors:
+        pytest.skip("Mitsuba 3 is not installed: the example draws no reference")
+    assert image.shape == (150, 3 * 200, 3)
+    rmse = dict(re.findall(r"^(\w+): .*relative RMSE ([0-9.]+)", errors, flags=re.M))
+    assert float(rmse["multiple"]) < 0.5 * float(rmse["single"])
+    single, multiple = image[:, :200].astype(int), image[:, 200:400].astype(int)
+    assert multiple.mean() > single.mean() + 5  # brighter clouds

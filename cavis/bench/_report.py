@@ -126,8 +126,8 @@ def plot_pareto(path, scene_rows, title):
     plt.close(fig)
 
 
-def plot_images(path, reference, images, exposure, title):
-    """The ground truth and each image with its per-pixel error map (``|L - L_gt|`` summed over RGB)."""
+def plot_images(path, reference, images, exposure, title, reference_name="ground truth"):
+    """The reference (``reference_name``) and each image with its per-pixel error map (``|L - L_gt|`` summed over RGB)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -140,7 +140,7 @@ def plot_images(path, reference, images, exposure, title):
     ref = np.asarray(reference, dtype=np.float64)
     scale = max(float(ref.sum(axis=2).max()), 1e-12)
     axes[0, 0].imshow(to_srgb8(reference, exposure))
-    axes[0, 0].set_title("ground truth", fontsize=7)
+    axes[0, 0].set_title(reference_name, fontsize=7)
     axes[1, 0].axis("off")
     for k, (label, image) in enumerate(images.items(), start=1):
         axes[0, k].imshow(to_srgb8(image, exposure))

@@ -114,10 +114,13 @@ class Config:
     framebuffer: str = "float32"
     step: float = Render.march_step
     samples: int = Render.volume_samples
+    single: bool = False  # single scattering in a report of multiple scattering (--scattering multiple)
 
     @property
     def label(self):
         """Short name, e.g. ``vtk paper-after/32/64/uint8`` (``-`` for no quantization), ``vtk-march 0.25/2``."""
+        if self.single:
+            return dataclasses.replace(self, single=False).label + " (single)"
         if self.renderer == "add_volume":
             return "pyvista add_volume"
         if self.renderer == "auto":
@@ -139,6 +142,8 @@ class Config:
             values["render.slabs"] = int(arg)
         elif kind == "exact":
             values["render.self_shadow"] = arg == "self"
+        if self.single:
+            values["optics.scattering"] = "single"
         return scene.replace(**values)
 
 
@@ -214,6 +219,38 @@ def ground_truth(scene, metaballs, step_fraction, cache_dir):
     return image, seconds
 
 
+def mitsuba_reference(scene, metaballs, cache_dir, seeds=(1, 2)):
+    """Mitsuba's every-order images of the state (``scene``'s ``render.spp``), from ``cache_dir`` when rendered before.
+
+    Returns
+    -------
+    images : list of numpy.ndarray
+        One per seed: independent estimates (their mean is the reference,
+        their difference its noise).
+    seconds : float or None
+        Render time of all of them, None when all came from the cache.
+    """
+    from ..pipeline import scene_hash
+    from ..render.mitsuba import MitsubaRenderer
+
+    neutral = dataclasses.replace(scene, render=Render(max_order=scene.render.max_order, spp=scene.render.spp))
+    images, seconds = [], None
+    for seed in seeds:
+        key = f"mitsuba-{scene_hash(neutral)}-{seed}-{len(metaballs)}-{float(np.sum(metaballs.q))!r}"
+        path = Path(cache_dir) / f"{hashlib.sha256(key.encode()).hexdigest()[:20]}.npy"
+        if not path.exists():
+            t0 = time.perf_counter()
+            image = MitsubaRenderer(scene, seed=seed).render(metaballs)
+            seconds = (seconds or 0.0) + time.perf_counter() - t0
+            path.parent.mkdir(parents=True, exist_ok=True)
+            from ..atomic import atomic_path
+
+            with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+                np.save(fh, image)
+        images.append(np.load(path))
+    return images, seconds
+
+
 def make(config, scene):
     """The renderer of ``config`` for ``scene`` and its frame function ``metaballs -> image``."""
     if config.renderer == "add_volume":
@@ -275,6 +312,11 @@ def add_arguments(parser):
                         help="also measure the error against kappa (solid scene) and g (back-lit), quick size")
     parser.add_argument("--no-scaling", action="store_true",
                         help="skip frame time against cloud fraction and image size")
+    parser.add_argument("--scattering", choices=("single", "multiple"), default="single",
+                        help="multiple: every configuration with optics.scattering = multiple, against Mitsuba 3's "
+                             "every-order images (needs cavis[mitsuba]; use with --quick, minutes per scene)")
+    parser.add_argument("--reference-spp", type=int, default=128, metavar="N",
+                        help="paths per pixel of each of the two Mitsuba references (--scattering multiple)")
     parser.add_argument("--renderers", nargs="+", choices=RENDERERS, default=list(RENDERERS),
                         help="renderers to measure (default: all; the NumPy renderer takes minutes "
                              "a frame on the large scene)")
@@ -283,6 +325,10 @@ def add_arguments(parser):
 def run_scene(name, args, out, log):
     """All configurations of one scene; returns its rows and the images."""
     scene = bench_scene(name, args.quick)
+    multiple = args.scattering == "multiple"
+    if multiple:
+        scene = scene.replace(**{"optics.scattering": "multiple", "render.max_order": None,
+                                 "render.spp": args.reference_spp})
     t0 = time.perf_counter()
     balls = scene_state(scene, name.startswith("solid"))
     log(f"\n## {name}: lattice {'x'.join(map(str, scene.lattice.shape))}, "
@@ -290,9 +336,17 @@ def run_scene(name, args, out, log):
         + ("(the solid cloud" if name.startswith("solid") else f"(state after {scene.animation.warmup_steps} steps")
         + f", {time.perf_counter() - t0:.1f} s)")
     frac = GT_STEP.get(name, DEFAULT_STEP)
-    reference, gt_sec = ground_truth(scene, balls, frac, out / "cache")
-    log(f"ground truth: step D*{frac:g}, " + ("from the cache" if gt_sec is None else f"{gt_sec:.1f} s"))
-    if args.check_step:
+    if multiple:
+        estimates, gt_sec = mitsuba_reference(scene, balls, out / "cache")
+        reference = np.mean(estimates, axis=0)
+        noise = _report.rel_rmse(estimates[0], estimates[1]) / 2  # of their mean
+        log(f"reference: Mitsuba 3, every order, mean of 2 x {scene.render.spp} spp, "
+            + ("from the cache" if gt_sec is None else f"{gt_sec:.1f} s")
+            + f"; its noise (relative RMSE of the mean) {noise:.4f}")
+    else:
+        reference, gt_sec = ground_truth(scene, balls, frac, out / "cache")
+        log(f"ground truth: step D*{frac:g}, " + ("from the cache" if gt_sec is None else f"{gt_sec:.1f} s"))
+    if args.check_step and not multiple:
         small = bench_scene(name, quick=True)
         coarse, _ = ground_truth(small, balls, frac, out / "cache")
         fine, _ = ground_truth(small, balls, frac / 2, out / "cache")
@@ -301,6 +355,8 @@ def run_scene(name, args, out, log):
     frames = args.frames or (3 if args.quick or name == "large" else 5)
     rows, images = [], {}
     configs = [c for c in configurations(args.quick or name == "large") if c.renderer in args.renderers]
+    if multiple:  # add_volume has no multiple scattering; the default with single scattering is the baseline
+        configs = [c for c in configs if c.renderer != "add_volume"] + [Config("auto", single=True)]
     for config in configs:
         sec, image = time_config(config, scene, balls, frames)
         rmse, psnr, ssim = _report.image_errors(image, reference, scene.render.exposure)
@@ -349,6 +405,25 @@ ACCURATE_BEFORE = ("paper", "low-sun", "large")
 #: optically thick scenes, whose frames may take at most THICK_MS at their full size (400x300)
 THICK = ("dense", "solid", "solid-back-lit")
 THICK_MS = 1000.0
+
+
+#: the goals of multiple scattering: relative RMSE against Mitsuba's every order, and time against single scattering
+MULTIPLE_RMSE = 0.15
+MULTIPLE_TIME = 2.0
+
+
+def goals_multiple(rows):
+    """Lines stating how the default meets the goals of multiple scattering on one scene."""
+    by = {r["config"]: r for r in rows}
+    d, s = by.get(DEFAULT), by.get(Config("auto", single=True).label)
+    if d is None or s is None:
+        return []
+    ratio = d["time_ms"] / s["time_ms"]
+    return [f"default `{DEFAULT}` with multiple scattering ({d['note']}): {d['time_ms']:.1f} ms, relative RMSE "
+            f"{d['rel_rmse']:.4f} (goal <= {MULTIPLE_RMSE:g}: {'met' if d['rel_rmse'] <= MULTIPLE_RMSE else 'missed'})",
+            f"single scattering: relative RMSE {s['rel_rmse']:.4f}",
+            f"time {ratio:.2f}x single scattering's {s['time_ms']:.1f} ms (goal <= {MULTIPLE_TIME:g}: "
+            f"{'met' if ratio <= MULTIPLE_TIME else 'missed'})"]
 
 
 def goals(rows, name):
@@ -495,15 +570,22 @@ def run(args):
     for name in names:
         scene, rows, images, reference = run_scene(name, args, out, log)
         all_rows += rows
-        summary.append((name, knee(rows)["config"], goals(rows, name)))
+        multiple = args.scattering == "multiple"
+        summary.append((name, knee(rows)["config"], goals_multiple(rows) if multiple else goals(rows, name)))
         _report.plot_pareto(out / f"pareto_{name}.png", rows,
                             f"{name}: {scene.camera.width}x{scene.camera.height}, time against error")
         shown = [c for c in (DEFAULT, BILLBOARDS) if c in images]
         shown += [r["config"] for r in rows if r["pareto"] and r["config"] not in shown][:4]
         shown += [c for c in (FAITHFUL, "pyvista add_volume") if c in images and c not in shown]
+        if multiple:
+            shown = [Config("auto", single=True).label] + [c for c in shown if c != "pyvista add_volume"][:4]
         _report.plot_images(out / f"images_{name}.png", reference, {k: images[k] for k in shown},
-                            scene.render.exposure, f"{name}: ground truth, the default (auto), the billboards, "
-                            "Pareto configurations, paper-faithful, add_volume")
+                            scene.render.exposure,
+                            f"{name}: " + ("Mitsuba (every order), single scattering, the default (auto), the "
+                                           "billboards, Pareto configurations" if multiple else
+                                           "ground truth, the default (auto), the billboards, Pareto "
+                                           "configurations, paper-faithful, add_volume"),
+                            "Mitsuba, every order" if multiple else "ground truth")
     for name in args.sweeps:
         configs, rows = run_sweep(name, args, out, log)
         plot_sweep(name, configs, rows, out)

@@ -39,7 +39,7 @@ from ._base import Renderer
 from .background import background_radiance
 from .camera import EyeCamera
 from .multiple import billboard_multiple, multiple_phase
-from .optics import scene_phase
+from .optics import FOUR_PI, scene_phase
 from .raster import screen_boxes
 from .sun import light_direction
 from .sunpass import sun_light
@@ -290,9 +290,10 @@ def eye_billboards(camera, scene, metaballs, light):
     n, u, v = camera.billboard_frames(c)
     cos_theta = n @ light_direction(scene.sun)
     intensity = (opt.albedo * opt.kappa) * scene_phase(opt, cos_theta)[:, None] * light[order]
-    if opt.scattering == "multiple":  # and the light scattered more than once (cavis.render.multiple)
-        extra = billboard_multiple(metaballs, light, scene)[order]
-        intensity += (opt.albedo * opt.kappa) * multiple_phase(opt, cos_theta)[:, None] * extra
+    if opt.scattering == "multiple":  # the light scattered more than once, and the sky's (cavis.render.multiple)
+        sun, sky = billboard_multiple(metaballs, light, scene)
+        intensity += (opt.albedo * opt.kappa) * (multiple_phase(opt, cos_theta)[:, None] * sun[order]
+                                                 + sky[order] / FOUR_PI)
     return c, np.asarray(metaballs.q, dtype=np.float64)[order], n, u, v, intensity
 
 

@@ -68,9 +68,10 @@ class LightVolume:
         stencil starts in the brick is inside it) and is True where any of
         them has density > 0.
     multiple : numpy.ndarray or None
-        (Px, Py, Pz) float32, the sun factor of multiple scattering W
-        (:func:`cavis.render.multiple.multiple_weight`) where the scene's
-        ``optics.scattering`` is ``"multiple"``; None for single scattering.
+        (Px, Py, Pz, 2) float32 where the scene's ``optics.scattering`` is
+        ``"multiple"``: the sun factor of multiple scattering W
+        (:func:`cavis.render.multiple.multiple_weight`) and the sky's light F
+        (:func:`cavis.render.multiple.sky_weight`); None for single scattering.
     """
 
     density: np.ndarray
@@ -100,10 +101,11 @@ class LightVolume:
         return tuple(self._trilinear(points, (self.density, self.sun_depth)))
 
     def sample_multiple(self, points):
-        """Trilinear :attr:`multiple` at world points (M, 3): (M,) float64, zeros without it."""
+        """Trilinear W and F of :attr:`multiple` at world points (M, 3): (M,) float64 each, zeros without it."""
         if self.multiple is None:
-            return np.zeros(len(np.asarray(points).reshape(-1, 3)))
-        return self._trilinear(points, (self.multiple,))[0]
+            zero = np.zeros(len(np.asarray(points).reshape(-1, 3)))
+            return zero, zero
+        return tuple(self._trilinear(points, (self.multiple[..., 0], self.multiple[..., 1])))
 
     def _trilinear(self, points, fields):
         u = self.voxel_coordinates(points).reshape(-1, 3)
@@ -183,14 +185,23 @@ def light_volume(metaballs, direction, samples_per_radius=4):
         zero = np.zeros((2, 2, 2), np.float32)
         return LightVolume(zero, zero, np.zeros(3), radius, np.zeros((1, 1, 1), bool))
     density, origin, spacing = density_grid(metaballs, int(n))
-    if metaballs.lattice is not None:
-        s = samples_per_cell(int(n), radius, metaballs.lattice.spacing)
-        tau = _lattice_sun_depth(metaballs, d, s, origin, density.shape)
-    else:
-        tau = _free_sun_depth(metaballs, d, density, origin, spacing)
+    tau = depth_grid(metaballs, d, int(n), density, origin, spacing)
     density = density.astype(np.float32)
     return LightVolume(density, tau.astype(np.float32), np.asarray(origin, dtype=np.float64), float(spacing),
                        occupancy(density))
+
+
+def depth_grid(metaballs, direction, samples_per_radius, density, origin, spacing):
+    """The optical depth per unit kappa toward ``-direction`` at the points of :func:`density_grid`'s grid.
+
+    ``direction`` is the light's direction of travel (unit); ``density``,
+    ``origin``, ``spacing`` the grid :func:`density_grid` gave for
+    ``samples_per_radius``.
+    """
+    if metaballs.lattice is not None:
+        s = samples_per_cell(samples_per_radius, float(metaballs.radius), metaballs.lattice.spacing)
+        return _lattice_sun_depth(metaballs, direction, s, origin, density.shape)
+    return _free_sun_depth(metaballs, direction, density, origin, spacing)
 
 
 def scene_light_volume(metaballs, scene):
@@ -202,13 +213,18 @@ def scene_light_volume(metaballs, scene):
     from .sun import light_direction
 
     volume = light_volume(metaballs, light_direction(scene.sun), scene.render.volume_samples)
-    if scene.optics.scattering != "multiple":
+    if scene.optics.scattering != "multiple" or len(metaballs) == 0:
         return volume
-    from .multiple import multiple_weight, optical_size
+    from .multiple import DOWN, UP, multiple_weight, optical_size, sky_weight
 
     size = optical_size(volume.density, volume.spacing, float(metaballs.radius))
-    weight = multiple_weight(volume.sun_depth, size, scene.optics.kappa).astype(np.float32)
-    return dataclasses.replace(volume, multiple=weight)
+    kappa = scene.optics.kappa
+    n = scene.render.volume_samples
+    density, origin, spacing = volume.density.astype(np.float64), volume.origin, volume.spacing
+    sky_depths = [depth_grid(metaballs, d, n, density, origin, spacing) for d in (UP, DOWN)]
+    fields = np.stack([multiple_weight(volume.sun_depth, size, kappa),
+                       sky_weight(*sky_depths, size, kappa, scene.background)], axis=-1)
+    return dataclasses.replace(volume, multiple=fields.astype(np.float32))
 
 
 def _lattice_sun_depth(metaballs, d, s, origin, shape):

@@ -43,8 +43,8 @@ from ._base import Renderer
 from .background import background_radiance
 from .camera import EyeCamera
 from .lightvolume import scene_light_volume
-from .multiple import multiple_phase
-from .optics import scene_phase
+from .multiple import multiple_phase, sky_irradiance
+from .optics import FOUR_PI, scene_phase
 from .sun import light_direction, sun_irradiance
 
 #: View optical depth at which a ray stops (exp(-10) ~ 4.5e-5).
@@ -102,12 +102,13 @@ def pixel_terms(scene, camera, background=None):
 
     Returns
     -------
-    background, light, light_multiple : numpy.ndarray
-        (H * W, 3) each: the radiance behind the clouds,
+    background, light, light_multiple, light_sky : numpy.ndarray
+        (H * W, 3) each (the last (3,)): the radiance behind the clouds,
         ``omega * phase(theta) * E_sun``, the factor of S (the phase per
-        pixel, as the ray's direction fixes theta), and the same with the
+        pixel, as the ray's direction fixes theta), the same with the
         phase of multiple scattering (:func:`cavis.render.multiple.multiple_phase`),
-        the factor of its sum.
+        the factor of its sum, and ``omega * E_sky / (4 pi)``, the factor of
+        the sky's sum (:func:`cavis.render.multiple.sky_weight`).
     """
     _, directions = (a.reshape(-1, 3) for a in camera.rays())
     if background is None:
@@ -115,7 +116,9 @@ def pixel_terms(scene, camera, background=None):
     opt = scene.optics
     cos_theta = -(directions @ light_direction(scene.sun))
     sun = opt.albedo * sun_irradiance(scene.sun)
-    return background, scene_phase(opt, cos_theta)[:, None] * sun, multiple_phase(opt, cos_theta)[:, None] * sun
+    sky = opt.albedo * sum(sky_irradiance(scene.background)) / FOUR_PI
+    return (background, scene_phase(opt, cos_theta)[:, None] * sun, multiple_phase(opt, cos_theta)[:, None] * sun,
+            sky)
 
 
 def compose(terms, camera, scattered, tau_view):
@@ -124,22 +127,22 @@ def compose(terms, camera, scattered, tau_view):
     Parameters
     ----------
     terms : tuple
-        ``(background, light, light_multiple)`` of :func:`pixel_terms`.
+        ``(background, light, light_multiple, light_sky)`` of :func:`pixel_terms`.
     camera : cavis.render.camera.EyeCamera
     scattered, tau_view : numpy.ndarray
         (H, W) the scattered sum S and the view optical depth; for multiple
-        scattering ``scattered`` is (H, W, 2), S and the multiple part's sum.
+        scattering ``scattered`` is (H, W, 3), S, the multiple part's sum and the sky's.
 
     Returns
     -------
     numpy.ndarray
         (H, W, 3) float32 linear RGB.
     """
-    background, light, light_multiple = terms
+    background, light, light_multiple, light_sky = terms
     sums = np.asarray(scattered, np.float64).reshape(camera.height * camera.width, -1)
     out = background * np.exp(-np.asarray(tau_view, np.float64).ravel())[:, None] + light * sums[:, :1]
-    if sums.shape[1] == 2:
-        out += light_multiple * sums[:, 1:]
+    if sums.shape[1] == 3:
+        out += light_multiple * sums[:, 1:2] + light_sky * sums[:, 2:3]
     return out.reshape(camera.height, camera.width, 3).astype(np.float32)
 
 
@@ -193,8 +196,8 @@ class NumpyMarchRenderer(Renderer):
         """The per-pixel sums S and tau_view, (H, W) float64 each (see the module).
 
         Where the volume holds multiple scattering (:attr:`~cavis.render.lightvolume.LightVolume.multiple`)
-        S is (H, W, 2): single scattering's sum, then the multiple part's
-        (the same with W in place of the sun's transmittance).
+        S is (H, W, 3): single scattering's sum, then the same with W and
+        with the sky's F in place of the sun's transmittance.
         ``limit`` (H, W), optional: where each ray ends at opaque geometry
         (ray parameter, world units; inf: nowhere), as the march inside a
         scene ends at the scene's depth.
@@ -202,11 +205,11 @@ class NumpyMarchRenderer(Renderer):
         cam = self.camera
         origins, directions = (a.reshape(-1, 3) for a in cam.rays())
         n_pix = len(origins)
-        sums = 1 if volume.multiple is None else 2
+        sums = 1 if volume.multiple is None else 3
         scattered = np.zeros((n_pix, sums))
         tau_view = np.zeros(n_pix)
         dt = self.step * radius
-        shape = (cam.height, cam.width) if sums == 1 else (cam.height, cam.width, 2)
+        shape = (cam.height, cam.width) if sums == 1 else (cam.height, cam.width, 3)
         if not volume.occupancy.any():
             return scattered.reshape(shape), tau_view.reshape(cam.height, cam.width)
         t0, t1 = box_span(cam, volume, origins, directions)
@@ -244,6 +247,7 @@ class NumpyMarchRenderer(Renderer):
         sun[live] = np.exp(-kappa * tau_sun)
         scattered[:, 0] += np.bincount(r, weights=fraction * sun, minlength=len(scattered))
         if volume.multiple is not None:
-            sun[live] = volume.sample_multiple(points[live])
-            scattered[:, 1] += np.bincount(r, weights=fraction * sun, minlength=len(scattered))
+            for k, field in enumerate(volume.sample_multiple(points[live]), start=1):
+                sun[live] = field
+                scattered[:, k] += np.bincount(r, weights=fraction * sun, minlength=len(scattered))
         tau_view += np.bincount(r, weights=delta * keep, minlength=len(tau_view))

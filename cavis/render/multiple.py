@@ -24,11 +24,22 @@ The radiance a sample sends to the eye is then
     omega E_sun (p(theta) exp(-kappa tau) + p_c(theta) W) * (scattered fraction)
 
 with ``p_c`` the scene's phase function with ``g`` scaled by ``c``
-(:func:`multiple_phase`). The sky's light is not part of it.
+(:func:`multiple_phase`).
 
-The parameters :data:`OCTAVES` were fitted to Mitsuba's every-order images
-of the benchmark's scenes (``cavis bench render --scattering multiple``;
-docs/guide/renderers.md).
+The sky lights the clouds too (:func:`sky_weight`): from above with its
+irradiance over the upper hemisphere through the optical depth toward the
+zenith, from below with the lower hemisphere's through the depth toward the
+ground, each once and in octaves as the sun, isotropically.
+
+The parameters :data:`OCTAVES` and :data:`SIZE_RADIUS` were fitted to
+Mitsuba's every-order images of the paper, back-lit, solid and low-sun
+scenes (80 x 60 and 100 x 75 pixels), minimizing the largest relative RMSE
+among the parameters that keep a conservative half-space within its exact
+radiance, ``1/2 + sum_i b^i / (1 + a^i) <= H(1)^2 / 2`` (sun and eye
+overhead, isotropic phase: the tests). That bound limits the fit: the best
+parameters without it (0.13 to 0.23 off Mitsuba) send back 20 % more light
+than a half-space can. The fitted ones are 0.19 to 0.28 off Mitsuba where
+single scattering is 0.51 to 0.83 off (docs/guide/renderers.md).
 """
 
 from __future__ import annotations
@@ -40,7 +51,10 @@ import numpy as np
 from .optics import scene_phase
 
 __all__ = ["Octaves", "OCTAVES", "SIZE_RADIUS", "multiple_weight", "multiple_optics", "multiple_phase", "optical_size",
-           "center_size", "billboard_multiple"]
+           "center_size", "billboard_multiple", "sky_irradiance", "sky_weight", "UP", "DOWN"]
+
+#: directions of travel of the sky's light from above and from below
+UP, DOWN = np.array([0.0, 0.0, -1.0]), np.array([0.0, 0.0, 1.0])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -66,10 +80,10 @@ class Octaves:
 
 
 #: the fitted parameters (see the module docstring)
-OCTAVES = Octaves(a=0.5, b=0.7, c=0.5, n=6)
+OCTAVES = Octaves(a=0.7, b=0.95, c=0.7, n=4)
 
 #: width, in metaball radii D, of the Gaussian over which :func:`optical_size` averages the density
-SIZE_RADIUS = 2.0
+SIZE_RADIUS = 1.0
 
 
 def multiple_weight(sun_depth, size, kappa, octaves=OCTAVES):
@@ -92,6 +106,44 @@ def multiple_weight(sun_depth, size, kappa, octaves=OCTAVES):
     for i in range(1, octaves.n + 1):
         out += octaves.b**i * np.exp(-(octaves.a**i) * tau)
     return out * -np.expm1(-kappa * np.maximum(np.asarray(size, dtype=np.float64), 0.0))
+
+
+def sky_irradiance(background):
+    """The sky's radiance integrated over the upper and the lower hemisphere (RGB each, W m^-2 per unit radiance).
+
+    A gradient sky ``horizon + (zenith - horizon) max(z, 0)`` gives ``pi (horizon + zenith)``
+    from above (z is uniform in [0, 1] over a hemisphere) and ``2 pi horizon`` from below.
+    """
+    if background.kind == "constant":
+        c = 2 * np.pi * np.asarray(background.color, dtype=np.float64)
+        return c, c.copy()
+    horizon = np.asarray(background.horizon, dtype=np.float64)
+    return np.pi * (horizon + np.asarray(background.zenith, dtype=np.float64)), 2 * np.pi * horizon
+
+
+def sky_weight(depth_up, depth_down, size, kappa, background, octaves=OCTAVES):
+    """The sky's light reaching points per unit of its total irradiance, F (module docstring).
+
+    ``depth_up``, ``depth_down``: optical depths per unit kappa toward the
+    zenith and toward the ground. The colors of the two hemispheres are
+    merged by their luminance, so that one color (their sum) carries both.
+
+    Returns
+    -------
+    numpy.ndarray
+        float64; the light scattered is ``omega E_sky F / (4 pi)`` with E_sky
+        the sum of :func:`sky_irradiance`.
+    """
+    up, down = sky_irradiance(background)
+    lum = np.array([0.2126, 0.7152, 0.0722])
+    total = float(lum @ (up + down))
+    if total <= 0:
+        return np.zeros(np.broadcast(np.asarray(depth_up), np.asarray(size)).shape)
+    out = 0.0
+    for depth, share in ((depth_up, lum @ up / total), (depth_down, lum @ down / total)):
+        tau = kappa * np.maximum(np.asarray(depth, dtype=np.float64), 0.0)
+        out = out + share * (np.exp(-tau) + multiple_weight(depth, size, kappa, octaves))
+    return out
 
 
 def multiple_optics(optics, octaves=OCTAVES):
@@ -153,20 +205,29 @@ def optical_size(density, spacing, radius):
 
 
 def billboard_multiple(metaballs, light, scene, octaves=OCTAVES):
-    """The multiple part's light at each metaball, from the light E its sun pass found: (N, 3) ``E_sun W``.
+    """The light beyond single scattering at each metaball: the sun's ``E_sun W`` and the sky's ``E_sky F``, (N, 3) each.
 
     The sun's transmittance to a metaball is ``E / E_sun`` (grey: kappa is
     the same in every channel), so W follows from it and the metaball's
-    :func:`center_size` without another pass.
+    :func:`center_size` without another pass; the sky's optical depths are
+    the exact column integrals above and below each center.
     """
     from .sun import sun_irradiance
+    from .sunpass import SunColumns
 
     e_sun = sun_irradiance(scene.sun)
     kappa = float(scene.optics.kappa)
     light = np.asarray(light, dtype=np.float64).reshape(-1, 3)
-    if kappa <= 0 or e_sun.max() <= 0 or len(light) == 0:
-        return np.zeros_like(light)
-    k = int(np.argmax(e_sun))
-    transmittance = np.clip(light[:, k] / e_sun[k], 1e-300, 1.0)
-    weight = multiple_weight(-np.log(transmittance) / kappa, center_size(metaballs), kappa, octaves)
-    return weight[:, None] * e_sun
+    if kappa <= 0 or len(light) == 0:
+        return np.zeros_like(light), np.zeros_like(light)
+    size = center_size(metaballs)
+    sun = np.zeros_like(light)
+    if e_sun.max() > 0:
+        k = int(np.argmax(e_sun))
+        transmittance = np.clip(light[:, k] / e_sun[k], 1e-300, 1.0)
+        sun = multiple_weight(-np.log(transmittance) / kappa, size, kappa, octaves)[:, None] * e_sun
+    up, down = sky_irradiance(scene.background)
+    centers, q, radius = metaballs.centers, metaballs.q, float(metaballs.radius)
+    depths = [SunColumns(centers, q, radius, d).optical_depth(centers) for d in (UP, DOWN)]
+    sky = sky_weight(*depths, size, kappa, scene.background, octaves)[:, None] * (up + down)
+    return sun, sky

@@ -6,7 +6,7 @@ import pytest
 from cavis.gl import available_backends
 from cavis.metaball import MetaballSet
 from cavis.render import make_renderer
-from cavis.render.multiple import OCTAVES, multiple_weight, optical_size
+from cavis.render.multiple import OCTAVES, SIZE_RADIUS, multiple_weight, optical_size
 
 from .helpers import blob_set, looking_at, rel_rmse
 
@@ -73,7 +73,7 @@ def test_optical_thickness_to_zero_gives_single_scattering(renderer):
         single = make_renderer(sc).render(balls)
         multiple = make_renderer(sc.replace(**{"optics.scattering": "multiple"})).render(balls)
         excess.append(multiple.sum() / single.sum() - 1)
-    assert excess[0] > 0 and excess[-1] < 1e-3
+    assert excess[0] > 0.05 and excess[-1] < 0.02 * excess[0]  # a hundredth of kappa: a hundredth of the excess
     # the light scattered again grows as kappa^2 where single scattering grows as kappa
     assert excess[1] / excess[0] == pytest.approx(0.1, rel=0.05)
     assert excess[2] / excess[1] == pytest.approx(0.1, rel=0.05)
@@ -82,10 +82,12 @@ def test_optical_thickness_to_zero_gives_single_scattering(renderer):
 def test_the_optical_size_is_the_blurred_density_times_its_width():
     density = np.zeros((41, 41, 41))
     density[20, 20, 20] = 1.0
-    size = optical_size(density, 0.5, 1.0)  # a Gaussian of 2 D = 4 grid spacings, well inside the grid
-    assert size.sum() == pytest.approx(1.0 * 2.0, rel=1e-3)  # the blur keeps the mass; times the width 2 D
+    radius = 2.0 / SIZE_RADIUS  # a Gaussian of width 2 = 4 grid spacings, well inside the grid
+    size = optical_size(density, 0.5, radius)
+    assert size.sum() == pytest.approx(1.0 * 2.0, rel=1e-3)  # the blur keeps the mass; times the width
     assert size.argmax() == np.ravel_multi_index((20, 20, 20), size.shape)
-    np.testing.assert_allclose(optical_size(np.full((9, 9, 9), 3.0), 1.0, 0.1)[4, 4, 4], 3.0 * 0.2, rtol=1e-4)
+    np.testing.assert_allclose(optical_size(np.full((9, 9, 9), 3.0), 1.0, 0.1)[4, 4, 4], 3.0 * SIZE_RADIUS * 0.1,
+                               rtol=1e-4)
 
 
 @pytest.mark.gl

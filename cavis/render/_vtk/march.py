@@ -6,9 +6,9 @@ tested against): one fragment per pixel marches the pixel's ray through two
 3D textures,
 
 ``cavisVolume``
-    (rho, sun depth, W) of the frame's
-    :class:`~cavis.render.lightvolume.LightVolume` (W, the sun factor of
-    multiple scattering, is 0 for single scattering), float32, ``GL_LINEAR``
+    (rho, sun depth, W, F) of the frame's
+    :class:`~cavis.render.lightvolume.LightVolume` (W and F, the sun's and
+    the sky's factors of multiple scattering, are 0 for single scattering), float32, ``GL_LINEAR``
     with clamp-to-edge: the hardware's trilinear filter (texel centers at
     ``(u + 1/2) / P`` for grid coordinate u, so texel a is grid point a);
 ``cavisBricks``
@@ -16,8 +16,9 @@ tested against): one fragment per pixel marches the pixel's ray through two
     march jumps to the first sample past the brick's exit (never beyond:
     a rounding doubt costs one more look at the same brick).
 
-The fragment writes ``(S, tau_view, S_multiple, 1)`` into a float32 buffer (``tau_view =``
-:data:`OPAQUE` for a ray that stopped, read back as inf); the
+The fragment writes ``(S, S_multiple, S_sky, exp(-tau_view))`` into a float32 buffer, blending
+off (the transmittance is :data:`OPAQUE` for a ray that stopped, read back as tau_view = inf;
+the multiple sums are 0 for single scattering); the
 image is composed on the CPU by :func:`cavis.render.march.compose` (the
 per-pixel phase, the sun's color, the background, made once per renderer by
 :func:`cavis.render.march.pixel_terms`), as for the NumPy march.
@@ -43,15 +44,18 @@ from .._base import Renderer
 from ..camera import EyeCamera
 from ..lightvolume import BRICK, scene_light_volume
 from ..march import MAX_SAMPLES, TAU_STOP, check_step, compose, pixel_terms
-from ..multiple import multiple_optics
+from ..multiple import multiple_optics, sky_irradiance
 from ..optics import FOUR_PI, phase_table
 from ..sun import light_direction, sun_irradiance
 from .actor import observe_draw
 from .framebuffer import OffscreenTarget
 from .quad import screen_quad
 
-#: What the shader writes for the optical depth of a ray that stopped (read back as inf).
-OPAQUE = 3.0e38
+#: OpenGL's blend factors ONE and ZERO (the sums replace what the buffer held)
+GL_ONE, GL_ZERO = 1, 0
+
+#: What the shader writes for the transmittance of a ray that stopped (read back as tau_view = inf).
+OPAQUE = 1.0e-30
 
 require_gl()
 
@@ -83,6 +87,7 @@ uniform sampler2D cavisPhase;  // 4 pi p(theta) at u = sin(theta / 2), u = i / (
 uniform sampler2D cavisDepth;  // the scene's depth buffer
 uniform vec3 cavisLight;       // direction of travel of the sunlight
 uniform vec3 cavisSunRGB;      // omega * E_sun / (4 pi)
+uniform vec3 cavisSkyRGB;      // omega * E_sky / (4 pi) (multiple scattering)
 uniform vec2 cavisClip;        // the scene camera's near and far planes
 #endif
 
@@ -151,6 +156,7 @@ _FRAGMENT_IMPL = """//VTK::Light::Impl
   float brick = cavisSpacing * float(BRICK);
   float S = 0.0;
   float Sm = 0.0;  // the multiple part: W in place of the sun's transmittance
+  float Ss = 0.0;  // the sky's light: F in its place
   float tau = 0.0;
   for (int k = 0; k < n; ++k)
     {
@@ -166,11 +172,12 @@ _FRAGMENT_IMPL = """//VTK::Light::Impl
       k = max(k, int(floor((leave - t0) / cavisStep - 0.5 - 1.0e-3)));
       continue;
       }
-    vec3 v = texture(cavisVolume, (u + 0.5) / cavisDims).rgb;
+    vec4 v = texture(cavisVolume, (u + 0.5) / cavisDims);
     float delta = cavisKappa * v.r * cavisStep;
     float scatters = exp(-tau) * cavisOneMinusExp(delta);
     S += scatters * exp(-cavisKappa * v.g);
     Sm += scatters * v.b;
+    Ss += scatters * v.a;
     tau += delta;
     }
 #ifdef RADIANCE
@@ -179,10 +186,10 @@ _FRAGMENT_IMPL = """//VTK::Light::Impl
   float x = (u * float(np - 1) + 0.5) / float(np);
   float phase = texture(cavisPhase, vec2(x, 0.25)).r;          // row 0: the phase function
   float phaseMultiple = texture(cavisPhase, vec2(x, 0.75)).r;  // row 1: the multiple part's
-  gl_FragData[0] = vec4(cavisSunRGB * (phase * S + phaseMultiple * Sm),
+  gl_FragData[0] = vec4(cavisSunRGB * (phase * S + phaseMultiple * Sm) + cavisSkyRGB * Ss,
                         tau >= cavisTauStop ? 1.0e-30 : max(exp(-tau), 1.0e-30));
 #else
-  gl_FragData[0] = vec4(S, tau >= cavisTauStop ? OPAQUE : tau, Sm, 1.0);
+  gl_FragData[0] = vec4(S, Sm, Ss, tau >= cavisTauStop ? OPAQUE : exp(-tau));
 #endif
 """
 
@@ -233,14 +240,15 @@ class _Hooks:
         self.depth = None  # the scene's depth texture (radiance output)
         self.uniforms = {}
         self.active = []
+        self.blend = None  # the blend function to restore after a draw of the sums
 
     def before_draw(self):
         """StartEvent: upload the volume if it changed (the context is current)."""
         if self.volume is not self.uploaded:
             self.release_volume()
             vol = self.volume
-            multiple = vol.multiple if vol.multiple is not None else np.zeros_like(vol.density)
-            both = np.stack([vol.density, vol.sun_depth, multiple], axis=-1)
+            multiple = vol.multiple if vol.multiple is not None else np.zeros(vol.density.shape + (2,), np.float32)
+            both = np.concatenate([vol.density[..., None], vol.sun_depth[..., None], multiple], axis=-1)
             self.textures = (_texture_3d(self.window, both, True),
                              _texture_3d(self.window, vol.occupancy[..., None].astype(np.float32), False))
             self.uploaded = vol
@@ -261,6 +269,11 @@ class _Hooks:
             tex.Activate()
             program.SetUniformi(name, tex.GetTextureUnit())
         self.active = list(bound.values())
+        if self.phase is None:  # the sums: all four channels are data, written as they are, never blended
+            state = self.window.GetState()
+            self.blend = [0, 0, 0, 0]
+            state.GetBlendFuncState(self.blend)
+            state.vtkglBlendFuncSeparate(GL_ONE, GL_ZERO, GL_ONE, GL_ZERO)
         for name, value in self.uniforms.items():
             if name in _INT_UNIFORMS:
                 program.SetUniformi(name, int(value))
@@ -275,10 +288,13 @@ class _Hooks:
                 program.SetUniform3f(name, [float(x) for x in value])
 
     def end_draw(self):
-        """ProgressEvent (the draw is done): textures released."""
+        """ProgressEvent (the draw is done): textures released, blending as it was."""
         for tex in self.active:
             tex.Deactivate()
         self.active = []
+        if self.blend is not None:
+            self.window.GetState().vtkglBlendFuncSeparate(*self.blend)
+            self.blend = None
 
     def release_volume(self):
         if self.textures is not None:
@@ -350,6 +366,7 @@ class MarchActor(vtkActor):
             hooks.depth = depth
             hooks.uniforms.update(cavisLight=light_direction(scene.sun), cavisClip=tuple(clip),
                                   cavisSunRGB=scene.optics.albedo * sun_irradiance(scene.sun) / FOUR_PI,
+                                  cavisSkyRGB=scene.optics.albedo * sum(sky_irradiance(scene.background)) / FOUR_PI,
                                   cavisInverse=np.asarray(inverse, dtype=np.float64))
 
     def release(self):
@@ -386,18 +403,19 @@ class VTKMarchRenderer(Renderer):
     def integrate(self, volume, radius):
         """The per-pixel sums S and tau_view, (H, W) float32 each, row 0 at the top.
 
-        With multiple scattering S is (H, W, 2), as :meth:`cavis.render.march.NumpyMarchRenderer.integrate`'s.
+        With multiple scattering S is (H, W, 3), as :meth:`cavis.render.march.NumpyMarchRenderer.integrate`'s.
         """
         if self.view is None:
             raise CavisError("the VTK march renderer is closed")
         self.actor.set_view(self.camera, volume, self.step * float(radius), self.scene.optics.kappa)
         self.view.render()
         buf = self.view.read()
-        tau = buf[:, :, 1].copy()
-        tau[tau >= OPAQUE] = np.inf
+        transmittance = buf[:, :, 3].astype(np.float64)
+        with np.errstate(divide="ignore"):
+            tau = np.where(transmittance > 10 * OPAQUE, -np.log(transmittance), np.inf).astype(np.float32)
         if volume.multiple is None:
             return buf[:, :, 0].copy(), tau
-        return buf[:, :, [0, 2]].copy(), tau
+        return buf[:, :, :3].copy(), tau
 
     def render(self, metaballs, volume=None):
         """Render the metaballs: (H, W, 3) float32 linear RGB, row 0 at the top."""
