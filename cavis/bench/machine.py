@@ -49,7 +49,7 @@ def steal_line():
     return f"steal time during the run: {100 * share:.0f} % of the CPU time ({note})"
 
 
-def describe(packages=("numpy", "scipy", "vtk", "pyvista", "scikit-image")):
+def describe(packages=("numpy", "scipy", "vtk", "pyvista", "scikit-image", "mitsuba")):
     """Return a few lines naming the date, CPU, core count, Python and package versions.
 
     Parameters

@@ -191,6 +191,20 @@ def light_volume(metaballs, direction, samples_per_radius=4):
                        occupancy(density))
 
 
+def _resample(values, origin, spacing, new_origin, new_spacing, new_shape):
+    """``values`` on one regular grid, interpolated linearly (clamped to its edge) onto another, axis by axis."""
+    out = np.asarray(values, dtype=np.float64)
+    for axis in range(3):
+        u = (new_origin[axis] + new_spacing * np.arange(new_shape[axis]) - origin[axis]) / spacing
+        u = np.clip(u, 0.0, out.shape[axis] - 1)
+        i0 = np.minimum(np.floor(u).astype(np.int64), out.shape[axis] - 2) if out.shape[axis] > 1 else np.zeros_like(u, dtype=np.int64)
+        f = (u - i0).reshape([-1 if k == axis else 1 for k in range(3)])
+        a = np.take(out, i0, axis=axis)
+        b = np.take(out, np.minimum(i0 + 1, out.shape[axis] - 1), axis=axis)
+        out = a + f * (b - a)
+    return out
+
+
 def depth_grid(metaballs, direction, samples_per_radius, density, origin, spacing):
     """The optical depth per unit kappa toward ``-direction`` at the points of :func:`density_grid`'s grid.
 
@@ -217,13 +231,15 @@ def scene_light_volume(metaballs, scene):
         return volume
     from .multiple import DOWN, UP, multiple_weight, optical_size, sky_weight
 
-    size = optical_size(volume.density, volume.spacing, float(metaballs.radius))
+    # the diffuse light's fields vary over a metaball, not a voxel: made at 2 points per D
+    # (a lattice set's lattice points) and interpolated onto the volume's grid
+    coarse, corner, step = density_grid(metaballs, 2)
     kappa = scene.optics.kappa
-    n = scene.render.volume_samples
-    density, origin, spacing = volume.density.astype(np.float64), volume.origin, volume.spacing
-    sky_depths = [depth_grid(metaballs, d, n, density, origin, spacing) for d in (UP, DOWN)]
-    fields = np.stack([multiple_weight(volume.sun_depth, size, kappa),
-                       sky_weight(*sky_depths, size, kappa, scene.background)], axis=-1)
+    size = optical_size(coarse, step, float(metaballs.radius))
+    sky = sky_weight(*(depth_grid(metaballs, d, 2, coarse, corner, step) for d in (UP, DOWN)), size, kappa,
+                     scene.background)
+    size, sky = (_resample(f, corner, step, volume.origin, volume.spacing, volume.shape) for f in (size, sky))
+    fields = np.stack([multiple_weight(volume.sun_depth, size, kappa), sky], axis=-1)
     return dataclasses.replace(volume, multiple=fields.astype(np.float32))
 
 

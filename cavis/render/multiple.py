@@ -51,7 +51,7 @@ import numpy as np
 from .optics import scene_phase
 
 __all__ = ["Octaves", "OCTAVES", "SIZE_RADIUS", "multiple_weight", "multiple_optics", "multiple_phase", "optical_size",
-           "center_size", "billboard_multiple", "sky_irradiance", "sky_weight", "UP", "DOWN"]
+           "center_fields", "billboard_multiple", "sky_irradiance", "sky_weight", "UP", "DOWN"]
 
 #: directions of travel of the sky's light from above and from below
 UP, DOWN = np.array([0.0, 0.0, -1.0]), np.array([0.0, 0.0, 1.0])
@@ -156,28 +156,30 @@ def multiple_phase(optics, cos_theta, octaves=OCTAVES):
     return scene_phase(multiple_optics(optics, octaves), cos_theta)
 
 
-def center_size(metaballs):
-    """:func:`optical_size` at each metaball's center (for the billboards, which have no light volume).
+def center_fields(metaballs):
+    """:func:`optical_size` and the optical depths toward the zenith and the ground at each metaball's center.
 
-    From the density on the light volume's grid at 2 points per D (for a set
-    on a lattice with D = 2 cells, its lattice points), interpolated
-    trilinearly.
+    For the billboards, which have no light volume: from the density and
+    the depths on the light volume's grid at 2 points per D (for a set on a
+    lattice with D = 2 cells, its lattice points: the centers themselves),
+    interpolated trilinearly.
 
     Returns
     -------
-    numpy.ndarray
-        (N,) float64.
+    size, depth_up, depth_down : numpy.ndarray
+        (N,) float64 each, per unit kappa.
     """
     from scipy.ndimage import map_coordinates
 
-    from .lightvolume import density_grid
+    from .lightvolume import density_grid, depth_grid
 
     if len(metaballs) == 0:
-        return np.zeros(0)
+        return np.zeros(0), np.zeros(0), np.zeros(0)
     density, origin, spacing = density_grid(metaballs, 2)
-    size = optical_size(density, spacing, float(metaballs.radius))
     where = ((np.asarray(metaballs.centers, dtype=np.float64) - origin) / spacing).T
-    return map_coordinates(size, where, order=1, mode="nearest")
+    grids = [optical_size(density, spacing, float(metaballs.radius))]
+    grids += [depth_grid(metaballs, d, 2, density, origin, spacing) for d in (UP, DOWN)]
+    return tuple(map_coordinates(np.asarray(g, dtype=np.float64), where, order=1, mode="nearest") for g in grids)
 
 
 def optical_size(density, spacing, radius):
@@ -209,25 +211,21 @@ def billboard_multiple(metaballs, light, scene, octaves=OCTAVES):
 
     The sun's transmittance to a metaball is ``E / E_sun`` (grey: kappa is
     the same in every channel), so W follows from it and the metaball's
-    :func:`center_size` without another pass; the sky's optical depths are
-    the exact column integrals above and below each center.
+    :func:`center_fields` without another pass, as do the sky's.
     """
     from .sun import sun_irradiance
-    from .sunpass import SunColumns
 
     e_sun = sun_irradiance(scene.sun)
     kappa = float(scene.optics.kappa)
     light = np.asarray(light, dtype=np.float64).reshape(-1, 3)
     if kappa <= 0 or len(light) == 0:
         return np.zeros_like(light), np.zeros_like(light)
-    size = center_size(metaballs)
+    size, depth_up, depth_down = center_fields(metaballs)
     sun = np.zeros_like(light)
     if e_sun.max() > 0:
         k = int(np.argmax(e_sun))
         transmittance = np.clip(light[:, k] / e_sun[k], 1e-300, 1.0)
         sun = multiple_weight(-np.log(transmittance) / kappa, size, kappa, octaves)[:, None] * e_sun
     up, down = sky_irradiance(scene.background)
-    centers, q, radius = metaballs.centers, metaballs.q, float(metaballs.radius)
-    depths = [SunColumns(centers, q, radius, d).optical_depth(centers) for d in (UP, DOWN)]
-    sky = sky_weight(*depths, size, kappa, scene.background, octaves)[:, None] * (up + down)
+    sky = sky_weight(depth_up, depth_down, size, kappa, scene.background, octaves)[:, None] * (up + down)
     return sun, sky

@@ -1,0 +1,38 @@
+"""``cavis bench render --scattering multiple``: its reference is cached, and single scattering is its baseline."""
+
+import numpy as np
+import pytest
+
+from cavis.bench.render import Config, goals_multiple, mitsuba_reference
+
+from tests.render.helpers import blob_set, looking_at
+
+
+def test_a_single_scattering_configuration_sets_the_scene_back_to_single():
+    scene = looking_at((0.0, 0.0, 0.0), **{"optics.scattering": "multiple"})
+    config = Config("auto", single=True)
+    assert config.label == "auto (single)"
+    assert config.apply(scene).optics.scattering == "single"
+    assert Config("auto").apply(scene).optics.scattering == "multiple"
+
+
+def test_goals_compare_the_default_with_single_scattering():
+    rows = [{"config": "auto", "time_ms": 30.0, "rel_rmse": 0.2, "note": ""},
+            {"config": "auto (single)", "time_ms": 20.0, "rel_rmse": 0.8, "note": ""}]
+    lines = goals_multiple(rows)
+    assert "relative RMSE 0.2000 (goal <= 0.15: missed)" in lines[0]
+    assert "time 1.50x" in lines[2] and "met" in lines[2]
+
+
+def test_the_mitsuba_reference_is_rendered_once_per_seed_then_read(tmp_path):
+    pytest.importorskip("mitsuba", reason="needs the extra: pip install 'cavis[mitsuba]'")
+    balls = blob_set()
+    scene = looking_at((8.0, 7.0, 3.0), distance=40.0, **{"camera.width": 8, "camera.height": 6,
+                       "optics.scattering": "multiple", "render.spp": 4})
+    first, seconds = mitsuba_reference(scene, balls, tmp_path)
+    assert seconds is not None and len(first) == 2 and not np.array_equal(first[0], first[1])
+    again, seconds = mitsuba_reference(scene, balls, tmp_path)
+    assert seconds is None and all(np.array_equal(a, b) for a, b in zip(first, again))
+    # another number of paths is another reference
+    _, seconds = mitsuba_reference(scene.replace(**{"render.spp": 8}), balls, tmp_path)
+    assert seconds is not None
