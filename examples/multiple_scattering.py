@@ -10,7 +10,8 @@ default renderers; Mitsuba 3's path tracer (``render.renderer = "mitsuba"``,
 Writes into ``argv[1]`` (default ``./out/multiple``):
 
 - ``comparison.png``: single scattering, the fast multiple scattering and
-  Mitsuba's every order, side by side (Mitsuba only where it is installed);
+  Mitsuba's every order, side by side (Mitsuba only where it is installed),
+  at exposure 0.15, so that the brightest clouds do not clip to white;
 - ``errors.txt``: each one's time and relative RMSE against Mitsuba.
 
 Run: ``.venv/bin/python examples/multiple_scattering.py [OUT]`` (about 30 s
@@ -29,6 +30,8 @@ from cavis.bench.render import bench_scene, scene_state
 from cavis.render import make_renderer
 from cavis.render.image import write_png
 
+#: every order is about twice as bright as the first: the clouds would clip at the scene's exposure 1
+EXPOSURE = 0.15
 out = Path(sys.argv[1] if len(sys.argv) > 1 else "out/multiple")
 out.mkdir(parents=True, exist_ok=True)
 scene = bench_scene("paper", quick=True)  # 200 x 150, the paper's scene after its warm-up
@@ -56,6 +59,6 @@ for name, image in images.items():
         err = np.sqrt(np.mean((image - ref) ** 2)) / np.sqrt(np.mean(ref**2))
         line += f", relative RMSE {err:.3f} against Mitsuba's every order"
     lines.append(line)
-write_png(out / "comparison.png", np.concatenate(list(images.values()), axis=1), exposure=scene.render.exposure)
+write_png(out / "comparison.png", np.concatenate(list(images.values()), axis=1), exposure=EXPOSURE)
 (out / "errors.txt").write_text("\n".join(lines) + "\n")
 print("\n".join(lines))
