@@ -43,7 +43,7 @@ from ..errors import CavisError
 from ..limits import check_memory
 from .sunpass import SunColumns, stencil_sum, sun_stencil
 
-__all__ = ["LightVolume", "light_volume", "scene_light_volume", "BRICK"]
+__all__ = ["LightVolume", "light_volume", "scene_light_volume", "density_grid", "depth_grid", "BRICK"]
 
 #: Voxels per brick side of the occupancy grid.
 BRICK = 8
@@ -101,7 +101,7 @@ class LightVolume:
         return tuple(self._trilinear(points, (self.density, self.sun_depth)))
 
     def sample_multiple(self, points):
-        """Trilinear W and F of :attr:`multiple` at world points (M, 3): (M,) float64 each, zeros without it."""
+        """Trilinear W and F of ``multiple`` at world points (M, 3): (M,) float64 each, zeros without it."""
         if self.multiple is None:
             zero = np.zeros(len(np.asarray(points).reshape(-1, 3)))
             return zero, zero
@@ -222,7 +222,7 @@ def scene_light_volume(metaballs, scene):
     """The light volume of ``metaballs`` under the sun of ``scene``, at its ``render.volume_samples``.
 
     With ``optics.scattering = "multiple"`` it also holds the sun factor of
-    multiple scattering, :attr:`LightVolume.multiple`.
+    multiple scattering (the field ``multiple`` of :class:`LightVolume`).
     """
     from .sun import light_direction
 
@@ -288,7 +288,7 @@ def density_grid(metaballs, samples_per_radius):
 
     The grid of :func:`light_volume`: for a set on a lattice that of
     :meth:`cavis.metaball.MetaballSet.density_grid` with
-    :func:`samples_per_cell` points per cell (exact, fast); otherwise spacing
+    ``samples_per_cell`` points per cell (exact, fast); otherwise spacing
     ``D / samples_per_radius`` over the spheres' box with a margin. Its
     outer points are farther than D from every center: the density there is 0.
 

@@ -195,7 +195,7 @@ class NumpyMarchRenderer(Renderer):
     def integrate(self, volume, radius, limit=None):
         """The per-pixel sums S and tau_view, (H, W) float64 each (see the module).
 
-        Where the volume holds multiple scattering (:attr:`~cavis.render.lightvolume.LightVolume.multiple`)
+        Where the volume holds multiple scattering (its field ``multiple``)
         S is (H, W, 3): single scattering's sum, then the same with W and
         with the sky's F in place of the sun's transmittance.
         ``limit`` (H, W), optional: where each ray ends at opaque geometry

@@ -69,8 +69,6 @@ from .lightvolume import density_grid
 from .optics import scene_phase
 from .sun import light_direction, sun_irradiance
 
-__all__ = ["MitsubaRenderer", "require_mitsuba", "VARIANTS"]
-
 #: Mitsuba variants tried in turn, fastest first
 VARIANTS = ("cuda_ad_rgb", "llvm_ad_rgb", "scalar_rgb")
 
@@ -243,7 +241,7 @@ class MitsubaRenderer(Renderer):
         one). Two seeds give two independent estimates, from which the
         noise of one follows.
     variant : str, optional
-        A Mitsuba variant (default: :func:`use_variant`'s choice).
+        A Mitsuba variant (default: :func:`~cavis.render.mitsuba.use_variant`'s choice).
 
     Raises
     ------

@@ -50,9 +50,6 @@ import numpy as np
 
 from .optics import scene_phase
 
-__all__ = ["Octaves", "OCTAVES", "SIZE_RADIUS", "multiple_weight", "multiple_optics", "multiple_phase", "optical_size",
-           "center_fields", "billboard_multiple", "sky_irradiance", "sky_weight", "UP", "DOWN"]
-
 #: directions of travel of the sky's light from above and from below
 UP, DOWN = np.array([0.0, 0.0, -1.0]), np.array([0.0, 0.0, 1.0])
 

@@ -403,7 +403,7 @@ class VTKMarchRenderer(Renderer):
     def integrate(self, volume, radius):
         """The per-pixel sums S and tau_view, (H, W) float32 each, row 0 at the top.
 
-        With multiple scattering S is (H, W, 3), as :meth:`cavis.render.march.NumpyMarchRenderer.integrate`'s.
+        With multiple scattering S is (H, W, 3), as :meth:`cavis.render.NumpyMarchRenderer.integrate`'s.
         """
         if self.view is None:
             raise CavisError("the VTK march renderer is closed")
