@@ -78,7 +78,7 @@ REGION_COLUMNS = ("cells", "cld", "volume_fraction")
 
 
 class RunStatistics(NamedTuple):
-    """The tables of :func:`~cavis.analysis.run_statistics` (pandas DataFrames).
+    """The tables of :func:`~cavis.analysis.run_statistics`, each a :class:`pandas.DataFrame`.
 
     Attributes
     ----------

@@ -1,7 +1,7 @@
 """Renderers: from a :class:`~cavis.metaball.MetaballSet` to a linear RGB image.
 
 Every renderer is built from a :class:`cavis.scene.Scene` and has
-``render(metaballs) -> (H, W, 3) float32`` (linear RGB, row 0 at the top);
+``render(metaballs) -> (H, W, 3) float32`` (a :class:`numpy.ndarray` of linear RGB, row 0 at the top);
 the billboard renderers also have ``sun_light(metaballs) -> E (N, 3)``.
 
 - :class:`~cavis.render.auto.AutoRenderer` (``"auto"``, the default): per

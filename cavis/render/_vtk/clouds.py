@@ -422,7 +422,9 @@ class _Hooks:
 class CloudActor(vtkActor):
     """The clouds of a :class:`~cavis.metaball.MetaballSet` as one prop of a VTK or PyVista scene.
 
-    Make it with :func:`~cavis.render.add_clouds`; see :mod:`cavis.render._vtk.clouds` for
+    A :class:`~vtkmodules.vtkRenderingCore.vtkActor`, so a
+    :class:`~vtkmodules.vtkRenderingCore.vtkRenderer` or a :class:`pyvista.Plotter` holds it like
+    any other. Make it with :func:`~cavis.render.add_clouds`; see :mod:`cavis.render._vtk.clouds` for
     how it draws. Its bounds are those of the metaballs' spheres, so
     ``plotter.reset_camera()`` and VTK's clipping range take the clouds in.
 
