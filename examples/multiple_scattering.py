@@ -19,7 +19,6 @@ on a 2-core machine, most of it Mitsuba at 64 paths per pixel).
 """
 
 # %% set-up
-import importlib.util
 import sys
 import time
 from pathlib import Path
@@ -27,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from cavis.bench.render import bench_scene, scene_state
+from cavis.errors import CavisError
 from cavis.render import make_renderer
 from cavis.render.image import write_png
 
@@ -39,10 +39,13 @@ balls = scene_state(scene)
 
 # %% the same frame three ways
 variants = {"single": {}, "multiple": {"optics.scattering": "multiple"}}
-if importlib.util.find_spec("mitsuba") is not None:
+try:
+    from cavis.render.mitsuba import require_mitsuba
+
+    require_mitsuba()
     variants["mitsuba"] = {"optics.scattering": "multiple", "render.renderer": "mitsuba", "render.spp": 64}
-else:
-    print("Mitsuba 3 is not installed (pip install 'cavis[mitsuba]'): no reference")
+except CavisError as exc:  # not installed, or it cannot load
+    print(f"no reference: {exc}")
 images, seconds = {}, {}
 for name, values in variants.items():
     with make_renderer(scene.replace(**values)) as renderer:
