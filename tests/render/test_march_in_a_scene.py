@@ -41,13 +41,15 @@ def _eye_scene(sc, plotter):
                          "camera.up": tuple(c.up), "camera.fov": c.view_angle})
 
 
-def test_a_screenshot_of_thick_clouds_alone_is_the_png_cavis_render_writes(thick, tmp_path):
+@pytest.mark.parametrize("scattering", ["single", "multiple"])
+def test_a_screenshot_of_thick_clouds_alone_is_the_png_cavis_render_writes(thick, tmp_path, scattering):
     import imageio.v3 as iio
 
     from cavis.render import add_clouds, make_renderer
     from cavis.render.image import write_png
 
     sc, balls = thick
+    sc = sc.replace(**{"optics.scattering": scattering})
     with make_renderer(sc) as renderer:
         write_png(tmp_path / "frame.png", renderer.render(balls), exposure=sc.render.exposure)
         assert renderer.last.renderer == "vtk-march"
