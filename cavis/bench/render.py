@@ -41,6 +41,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import time
+from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -219,6 +220,10 @@ def ground_truth(scene, metaballs, step_fraction, cache_dir):
     return image, seconds
 
 
+#: the Mitsuba reference's cache version: raise it when cavis.render.mitsuba's mapping changes
+REFERENCE_VERSION = 1
+
+
 def mitsuba_reference(scene, metaballs, cache_dir, seeds=(1, 2)):
     """Mitsuba's every-order images of the state (``scene``'s ``render.spp``), from ``cache_dir`` when rendered before.
 
@@ -236,7 +241,9 @@ def mitsuba_reference(scene, metaballs, cache_dir, seeds=(1, 2)):
     neutral = dataclasses.replace(scene, render=Render(max_order=scene.render.max_order, spp=scene.render.spp))
     images, seconds = [], None
     for seed in seeds:
-        key = f"mitsuba-{scene_hash(neutral)}-{seed}-{len(metaballs)}-{float(np.sum(metaballs.q))!r}"
+        state = hashlib.sha256(np.ascontiguousarray(metaballs.centers).tobytes()
+                               + np.ascontiguousarray(metaballs.q).tobytes()).hexdigest()
+        key = f"mitsuba-{REFERENCE_VERSION}-{metadata.version('mitsuba')}-{scene_hash(neutral)}-{seed}-{state}"
         path = Path(cache_dir) / f"{hashlib.sha256(key.encode()).hexdigest()[:20]}.npy"
         if not path.exists():
             t0 = time.perf_counter()

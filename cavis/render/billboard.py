@@ -258,13 +258,15 @@ def eye_billboards(camera, scene, metaballs, light):
     they cannot touch a pixel) are skipped; the rest are sorted farthest first (:meth:`~cavis.render.camera.EyeCamera.view_order`,
     stable), turned to face the eye, and given the light scattered toward
     it, ``I = omega * kappa * phase(theta) * E``, with theta the angle
-    between the sunlight's direction of travel and the direction to the eye.
+    between the sunlight's direction of travel and the direction to the eye
+    (with ``optics.scattering = "multiple"`` plus the light scattered more
+    than once and the sky's, :func:`cavis.render.multiple.billboard_multiple`).
 
     Parameters
     ----------
     camera : cavis.render.camera.EyeCamera
     scene : cavis.scene.Scene
-        Reads ``optics`` and ``sun``.
+        Reads ``optics`` and ``sun`` (and ``background`` for multiple scattering).
     metaballs : cavis.metaball.MetaballSet
     light : array_like
         (N, 3) light E reaching each metaball.

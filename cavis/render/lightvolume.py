@@ -27,9 +27,10 @@ a marcher skips the others without changing its sum. The grid's outer
 points have density 0 (it covers the spheres with a margin): clamped to
 the edge, a sample outside the grid reads 0, as it does in a skipped brick.
 
-The volume depends on the metaballs and the sun only, not on the camera: an
-animation's camera moves reuse it, and the light scattered more than once
-can later be added as another field on the same grid.
+The volume depends on the metaballs and the sun (and, with multiple
+scattering, on kappa and the sky), not on the camera: an animation's camera
+moves reuse it. The light scattered more than once is two more fields on
+the same grid (``multiple``).
 """
 
 from __future__ import annotations
@@ -233,13 +234,15 @@ def scene_light_volume(metaballs, scene):
 
     # the diffuse light's fields vary over a metaball, not a voxel: made at 2 points per D
     # (a lattice set's lattice points) and interpolated onto the volume's grid
+    # (depths, not transmittances, are interpolated: they are smooth where exp(-kappa tau) is not)
     coarse, corner, step = density_grid(metaballs, 2)
     kappa = scene.optics.kappa
-    size = optical_size(coarse, step, float(metaballs.radius))
-    sky = sky_weight(*(depth_grid(metaballs, d, 2, coarse, corner, step) for d in (UP, DOWN)), size, kappa,
-                     scene.background)
-    size, sky = (_resample(f, corner, step, volume.origin, volume.spacing, volume.shape) for f in (size, sky))
-    fields = np.stack([multiple_weight(volume.sun_depth, size, kappa), sky], axis=-1)
+    fields = [optical_size(coarse, step, float(metaballs.radius))]
+    fields += [depth_grid(metaballs, d, 2, coarse, corner, step) for d in (UP, DOWN)]
+    size, up, down = (_resample(f, corner, step, volume.origin, volume.spacing, volume.shape).astype(np.float32)
+                      for f in fields)
+    fields = np.stack([multiple_weight(volume.sun_depth, size, kappa),
+                       sky_weight(up, down, size, kappa, scene.background)], axis=-1)
     return dataclasses.replace(volume, multiple=fields.astype(np.float32))
 
 

@@ -43,8 +43,8 @@ from ._base import Renderer
 from .background import background_radiance
 from .camera import EyeCamera
 from .lightvolume import scene_light_volume
-from .multiple import multiple_phase, sky_irradiance
-from .optics import FOUR_PI, scene_phase
+from .multiple import multiple_phase, sky_light
+from .optics import scene_phase
 from .sun import light_direction, sun_irradiance
 
 #: View optical depth at which a ray stops (exp(-10) ~ 4.5e-5).
@@ -116,7 +116,7 @@ def pixel_terms(scene, camera, background=None):
     opt = scene.optics
     cos_theta = -(directions @ light_direction(scene.sun))
     sun = opt.albedo * sun_irradiance(scene.sun)
-    sky = opt.albedo * sum(sky_irradiance(scene.background)) / FOUR_PI
+    sky = sky_light(opt, scene.background)
     return (background, scene_phase(opt, cos_theta)[:, None] * sun, multiple_phase(opt, cos_theta)[:, None] * sun,
             sky)
 

@@ -17,8 +17,9 @@ its direction. Per unit of scattering, at a point of sun depth tau,
 with ``s`` the cloud's local optical size per unit kappa: the density
 averaged over a Gaussian of width :data:`SIZE_RADIUS` D, times that width.
 The factor ``1 - exp(-kappa s)`` is the chance that light scattered once
-meets the cloud again; it makes the multiple part vanish as kappa s^2 where
-the cloud is thin, so that optical thickness to 0 gives single scattering.
+meets the cloud again; it makes the multiple part vanish as (kappa s)^2 where
+the cloud is thin (single scattering as kappa s), so that optical thickness
+to 0 gives single scattering.
 The radiance a sample sends to the eye is then
 
     omega E_sun (p(theta) exp(-kappa tau) + p_c(theta) W) * (scattered fraction)
@@ -26,10 +27,12 @@ The radiance a sample sends to the eye is then
 with ``p_c`` the scene's phase function with ``g`` scaled by ``c``
 (:func:`multiple_phase`).
 
-The sky lights the clouds too (:func:`sky_weight`): from above with its
-irradiance over the upper hemisphere through the optical depth toward the
-zenith, from below with the lower hemisphere's through the depth toward the
-ground, each once and in octaves as the sun, isotropically.
+The sky lights the clouds too: from above with its irradiance over the
+upper hemisphere (:func:`sky_irradiance`) through the optical depth toward
+the zenith, from below with the lower hemisphere's through the depth toward
+the ground, each once and in octaves as the sun, isotropically. Per unit of
+the total sky irradiance E_sky that light is F (:func:`sky_weight`), and a
+sample scatters ``omega E_sky F / (4 pi)`` of it (:func:`sky_light`).
 
 The parameters :data:`OCTAVES` and :data:`SIZE_RADIUS` were fitted to
 Mitsuba's every-order images of the paper, back-lit, solid and low-sun
@@ -45,10 +48,11 @@ single scattering is 0.51 to 0.83 off (docs/guide/renderers.md).
 from __future__ import annotations
 
 import dataclasses
+import weakref
 
 import numpy as np
 
-from .optics import scene_phase
+from .optics import FOUR_PI, scene_phase
 
 #: directions of travel of the sky's light from above and from below
 UP, DOWN = np.array([0.0, 0.0, -1.0]), np.array([0.0, 0.0, 1.0])
@@ -118,8 +122,13 @@ def sky_irradiance(background):
     return np.pi * (horizon + np.asarray(background.zenith, dtype=np.float64)), 2 * np.pi * horizon
 
 
+def sky_light(optics, background):
+    """``omega E_sky / (4 pi)``: what a sample scatters toward the eye per unit of F (RGB)."""
+    return optics.albedo * sum(sky_irradiance(background)) / FOUR_PI
+
+
 def sky_weight(depth_up, depth_down, size, kappa, background, octaves=OCTAVES):
-    """The sky's light reaching points per unit of its total irradiance, F (module docstring).
+    """The sky's light reaching points per unit of its total irradiance E_sky, F (module docstring).
 
     ``depth_up``, ``depth_down``: optical depths per unit kappa toward the
     zenith and toward the ground. The colors of the two hemispheres are
@@ -153,6 +162,9 @@ def multiple_phase(optics, cos_theta, octaves=OCTAVES):
     return scene_phase(multiple_optics(optics, octaves), cos_theta)
 
 
+_CENTER_FIELDS = weakref.WeakKeyDictionary()
+
+
 def center_fields(metaballs):
     """:func:`optical_size` and the optical depths toward the zenith and the ground at each metaball's center.
 
@@ -172,11 +184,15 @@ def center_fields(metaballs):
 
     if len(metaballs) == 0:
         return np.zeros(0), np.zeros(0), np.zeros(0)
+    if metaballs in _CENTER_FIELDS:  # geometry only: a camera move or a new sun reuses them
+        return _CENTER_FIELDS[metaballs]
     density, origin, spacing = density_grid(metaballs, 2)
     where = ((np.asarray(metaballs.centers, dtype=np.float64) - origin) / spacing).T
     grids = [optical_size(density, spacing, float(metaballs.radius))]
     grids += [depth_grid(metaballs, d, 2, density, origin, spacing) for d in (UP, DOWN)]
-    return tuple(map_coordinates(np.asarray(g, dtype=np.float64), where, order=1, mode="nearest") for g in grids)
+    out = tuple(map_coordinates(np.asarray(g, dtype=np.float64), where, order=1, mode="nearest") for g in grids)
+    _CENTER_FIELDS[metaballs] = out
+    return out
 
 
 def optical_size(density, spacing, radius):
@@ -223,6 +239,6 @@ def billboard_multiple(metaballs, light, scene, octaves=OCTAVES):
         k = int(np.argmax(e_sun))
         transmittance = np.clip(light[:, k] / e_sun[k], 1e-300, 1.0)
         sun = multiple_weight(-np.log(transmittance) / kappa, size, kappa, octaves)[:, None] * e_sun
-    up, down = sky_irradiance(scene.background)
-    sky = sky_weight(depth_up, depth_down, size, kappa, scene.background, octaves)[:, None] * (up + down)
+    sky = sky_weight(depth_up, depth_down, size, kappa, scene.background, octaves)[:, None] \
+        * sum(sky_irradiance(scene.background))
     return sun, sky

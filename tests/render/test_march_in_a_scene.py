@@ -229,3 +229,30 @@ def test_enlarged_screenshots_and_integer_kappa_keep_thick_clouds_right(thick):
     assert np.abs(small - small.mean(axis=(0, 1))).max() > 40  # clouds drawn
     assert big.shape == expected.shape
     assert np.abs(big - expected).max() <= 3 and np.abs(big - expected).mean() < 0.1
+
+
+def test_one_actor_through_scenes_that_switch_scattering_matches_fresh_plotters(thick):
+    """The light volume holds the multiple fields: a new scattering, kappa or sky builds it again."""
+    from cavis.render import add_clouds
+
+    sc, balls = thick
+    multiple = sc.replace(**{"optics.scattering": "multiple", "render.exposure": 0.5})
+    scenes = [sc, multiple, multiple.replace(**{"optics.kappa": 3.0}),
+              multiple.replace(**{"background.kind": "constant", "background.color": (0.3, 0.3, 0.3)}), sc]
+    plotter = _plotter(sc)
+    try:
+        actor = add_clouds(plotter, balls, scenes[0], sky=True)
+        history = []
+        for scene in scenes:
+            actor.update(scene=scene)
+            history.append(_shot(plotter))
+    finally:
+        plotter.close()
+    assert np.abs(history[0] - history[1]).mean() > 5  # multiple scattering changes the picture
+    for i, scene in enumerate(scenes):
+        fresh = _plotter(scene)
+        try:
+            add_clouds(fresh, balls, scene, sky=True)
+            np.testing.assert_array_equal(history[i], _shot(fresh), err_msg=f"scene {i}")
+        finally:
+            fresh.close()

@@ -260,8 +260,7 @@ class _Hooks:
                 self.model.scene = scene
             if sun_changed:
                 self.light = None
-            if (scene.sun.elevation, scene.sun.azimuth, scene.render.volume_samples) != (
-                    self.scene.sun.elevation, self.scene.sun.azimuth, self.scene.render.volume_samples):
+            if _volume_key(scene) != _volume_key(self.scene):
                 self.volume = None  # what the light volume depends on, besides the metaballs
             self.scene = scene
         if metaballs is not None:
@@ -417,6 +416,14 @@ class _Hooks:
     def close(self):
         self.closed = True
         self.res.close()
+
+
+def _volume_key(scene):
+    """What a scene's light volume depends on besides the metaballs (``scene_light_volume``)."""
+    key = (scene.sun.elevation, scene.sun.azimuth, scene.render.volume_samples, scene.optics.scattering)
+    if scene.optics.scattering == "multiple":  # its fields W and F hold kappa and the sky
+        key += (scene.optics.kappa, scene.background)
+    return key
 
 
 class CloudActor(vtkActor):

@@ -44,7 +44,7 @@ from .._base import Renderer
 from ..camera import EyeCamera
 from ..lightvolume import BRICK, scene_light_volume
 from ..march import MAX_SAMPLES, TAU_STOP, check_step, compose, pixel_terms
-from ..multiple import multiple_optics, sky_irradiance
+from ..multiple import multiple_optics, sky_light
 from ..optics import FOUR_PI, phase_table
 from ..sun import light_direction, sun_irradiance
 from .actor import observe_draw
@@ -187,7 +187,7 @@ _FRAGMENT_IMPL = """//VTK::Light::Impl
   float phase = texture(cavisPhase, vec2(x, 0.25)).r;          // row 0: the phase function
   float phaseMultiple = texture(cavisPhase, vec2(x, 0.75)).r;  // row 1: the multiple part's
   gl_FragData[0] = vec4(cavisSunRGB * (phase * S + phaseMultiple * Sm) + cavisSkyRGB * Ss,
-                        tau >= cavisTauStop ? 1.0e-30 : max(exp(-tau), 1.0e-30));
+                        tau >= cavisTauStop ? OPAQUE : max(exp(-tau), OPAQUE));
 #else
   gl_FragData[0] = vec4(S, Sm, Ss, tau >= cavisTauStop ? OPAQUE : exp(-tau));
 #endif
@@ -319,9 +319,10 @@ class MarchActor(vtkActor):
     window : vtkRenderWindow
         The window whose context holds its textures.
     output : {"sums", "radiance"}
-        ``"sums"``: ``(S, tau_view, 0, 1)``, composed on the CPU
-        (:func:`cavis.render.march.compose`). ``"radiance"``: the clouds'
-        radiance and transmittance ``(omega E_sun p(theta) S, exp(-tau_view))``
+        ``"sums"``: ``(S, S_multiple, S_sky, exp(-tau_view))``, composed on
+        the CPU (:func:`cavis.render.march.compose`). ``"radiance"``: the clouds'
+        radiance and transmittance ``(omega E_sun p(theta) S + ..., exp(-tau_view))``
+        (with the multiple and sky terms of :mod:`cavis.render.multiple`)
         with the phase from a table (:func:`cavis.render.optics.phase_table`,
         linear in ``sin(theta / 2)``), each ray ending at the depth of the
         scene drawn so far: what :class:`cavis.render._vtk.clouds.CloudActor`
@@ -366,7 +367,7 @@ class MarchActor(vtkActor):
             hooks.depth = depth
             hooks.uniforms.update(cavisLight=light_direction(scene.sun), cavisClip=tuple(clip),
                                   cavisSunRGB=scene.optics.albedo * sun_irradiance(scene.sun) / FOUR_PI,
-                                  cavisSkyRGB=scene.optics.albedo * sum(sky_irradiance(scene.background)) / FOUR_PI,
+                                  cavisSkyRGB=sky_light(scene.optics, scene.background),
                                   cavisInverse=np.asarray(inverse, dtype=np.float64))
 
     def release(self):
@@ -404,6 +405,7 @@ class VTKMarchRenderer(Renderer):
         """The per-pixel sums S and tau_view, (H, W) float32 each, row 0 at the top.
 
         With multiple scattering S is (H, W, 3), as :meth:`cavis.render.NumpyMarchRenderer.integrate`'s.
+        tau_view comes from the float32 transmittance: below about 1e-7 it reads as 0.
         """
         if self.view is None:
             raise CavisError("the VTK march renderer is closed")
