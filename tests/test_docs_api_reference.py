@@ -3,28 +3,18 @@
 import importlib
 import pkgutil
 import re
-import sys
 import zlib
 from pathlib import Path
 
 import pytest
+from docs_modules import docs_module
 
 import cavis
-
-DOCS = Path(__file__).resolve().parents[1] / "docs"
-
-
-def _docs_module(name):
-    sys.path.insert(0, str(DOCS))
-    try:
-        return importlib.import_module(name)
-    finally:
-        sys.path.remove(str(DOCS))
 
 
 @pytest.fixture(scope="module")
 def api():
-    return _docs_module("_api_reference")
+    return docs_module("_api_reference")
 
 
 def test_every_package_with_public_names_has_a_page(api):
@@ -94,7 +84,7 @@ def test_writing_keeps_unchanged_pages_and_removes_stale_ones(api, tmp_path):
 
 
 def test_shipped_inventories_are_sphinx_inventories_of_the_listed_objects(tmp_path):
-    links = _docs_module("_intersphinx")
+    links = docs_module("_intersphinx")
     mapping = links.write(tmp_path)
     assert set(mapping) == set(links.TARGETS)
     for project, (root, path) in mapping.items():

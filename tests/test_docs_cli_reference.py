@@ -4,17 +4,12 @@ import os
 import re
 import subprocess
 import sys
-from pathlib import Path
 
-DOCS = Path(__file__).resolve().parents[1] / "docs"
+from docs_modules import docs_module
 
 
 def test_every_verb_has_its_help_as_the_terminal_prints_it():
-    sys.path.insert(0, str(DOCS))
-    try:
-        import _cli_reference
-    finally:
-        sys.path.remove(str(DOCS))
+    _cli_reference = docs_module("_cli_reference")
     text = _cli_reference.markdown()
     sections = dict(re.findall(r"^#+ `([^`]+)`\n\n```text\n(.*?)\n```", text, flags=re.M | re.S))
     env = dict(os.environ, COLUMNS=str(_cli_reference.COLUMNS))

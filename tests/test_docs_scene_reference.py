@@ -2,21 +2,14 @@
 
 import dataclasses
 import re
-import sys
-from pathlib import Path
 
-DOCS = Path(__file__).resolve().parents[1] / "docs"
+from docs_modules import docs_module
 
 
 def test_every_scene_key_is_in_the_reference_with_a_default_and_a_meaning():
     from cavis import scene
 
-    sys.path.insert(0, str(DOCS))
-    try:
-        import _scene_reference
-    finally:
-        sys.path.remove(str(DOCS))
-    text = _scene_reference.markdown()
+    text = docs_module("_scene_reference").markdown()
     tables = {f.name: f.type if isinstance(f.type, type) else getattr(scene, f.type)
               for f in dataclasses.fields(scene.Scene)}
     tables["seeding.control"] = scene.Keyframe

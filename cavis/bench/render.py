@@ -191,6 +191,35 @@ def solid_cloud(shape, seed=0):
     return inside & (np.random.default_rng(seed).random(shape) < SOLID_FILL)
 
 
+def state_key(metaballs):
+    """A digest of a metaball set's centers and center densities (a cache key of its images)."""
+    return hashlib.sha256(np.ascontiguousarray(metaballs.centers).tobytes()
+                          + np.ascontiguousarray(metaballs.q).tobytes()).hexdigest()
+
+
+def cached_image(cache_dir, key, render):
+    """The image cached in ``cache_dir`` under ``key``, or ``render()`` written there atomically.
+
+    Returns
+    -------
+    image : numpy.ndarray
+    seconds : float or None
+        Render time, None when read from the cache.
+    """
+    from ..atomic import atomic_path
+
+    path = Path(cache_dir) / f"{hashlib.sha256(key.encode()).hexdigest()[:20]}.npy"
+    if path.exists():
+        return np.load(path), None
+    t0 = time.perf_counter()
+    image = render()
+    seconds = time.perf_counter() - t0
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        np.save(fh, image)
+    return image, seconds
+
+
 def ground_truth(scene, metaballs, step_fraction, cache_dir):
     """The ground-truth image of the state, from ``cache_dir`` when rendered before.
 
@@ -205,19 +234,9 @@ def ground_truth(scene, metaballs, step_fraction, cache_dir):
 
     # the render options do not change the ground truth: leave them out of the key
     neutral = dataclasses.replace(scene, render=Render())
-    key = f"{scene_hash(neutral)}-{step_fraction!r}-{len(metaballs)}-{float(np.sum(metaballs.q))!r}"
-    path = Path(cache_dir) / f"{hashlib.sha256(key.encode()).hexdigest()[:20]}.npy"
-    if path.exists():
-        return np.load(path), None
-    t0 = time.perf_counter()
-    image = GroundTruthRenderer(scene, step=step_fraction * metaballs.radius).render(metaballs)
-    seconds = time.perf_counter() - t0
-    path.parent.mkdir(parents=True, exist_ok=True)
-    from ..atomic import atomic_path
-
-    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-        np.save(fh, image)
-    return image, seconds
+    key = f"{scene_hash(neutral)}-{step_fraction!r}-{state_key(metaballs)}"
+    return cached_image(cache_dir, key,
+                        lambda: GroundTruthRenderer(scene, step=step_fraction * metaballs.radius).render(metaballs))
 
 
 #: the Mitsuba reference's cache version: raise it when cavis.render.mitsuba's mapping changes
@@ -239,22 +258,14 @@ def mitsuba_reference(scene, metaballs, cache_dir, seeds=(1, 2)):
     from ..render.mitsuba import MitsubaRenderer
 
     neutral = dataclasses.replace(scene, render=Render(max_order=scene.render.max_order, spp=scene.render.spp))
+    base = f"mitsuba-{REFERENCE_VERSION}-{metadata.version('mitsuba')}-{scene_hash(neutral)}-{state_key(metaballs)}"
     images, seconds = [], None
     for seed in seeds:
-        state = hashlib.sha256(np.ascontiguousarray(metaballs.centers).tobytes()
-                               + np.ascontiguousarray(metaballs.q).tobytes()).hexdigest()
-        key = f"mitsuba-{REFERENCE_VERSION}-{metadata.version('mitsuba')}-{scene_hash(neutral)}-{seed}-{state}"
-        path = Path(cache_dir) / f"{hashlib.sha256(key.encode()).hexdigest()[:20]}.npy"
-        if not path.exists():
-            t0 = time.perf_counter()
-            image = MitsubaRenderer(scene, seed=seed).render(metaballs)
-            seconds = (seconds or 0.0) + time.perf_counter() - t0
-            path.parent.mkdir(parents=True, exist_ok=True)
-            from ..atomic import atomic_path
-
-            with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-                np.save(fh, image)
-        images.append(np.load(path))
+        image, sec = cached_image(cache_dir, f"{base}-{seed}",
+                                  lambda seed=seed: MitsubaRenderer(scene, seed=seed).render(metaballs))
+        images.append(image)
+        if sec is not None:
+            seconds = (seconds or 0.0) + sec
     return images, seconds
 
 

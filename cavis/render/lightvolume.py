@@ -197,11 +197,11 @@ def _resample(values, origin, spacing, new_origin, new_spacing, new_shape):
     out = np.asarray(values, dtype=np.float64)
     for axis in range(3):
         u = (new_origin[axis] + new_spacing * np.arange(new_shape[axis]) - origin[axis]) / spacing
-        u = np.clip(u, 0.0, out.shape[axis] - 1)
-        i0 = np.minimum(np.floor(u).astype(np.int64), out.shape[axis] - 2) if out.shape[axis] > 1 else np.zeros_like(u, dtype=np.int64)
+        n = out.shape[axis]
+        u = np.clip(u, 0.0, n - 1)
+        i0 = np.clip(np.floor(u).astype(np.int64), 0, max(n - 2, 0))
         f = (u - i0).reshape([-1 if k == axis else 1 for k in range(3)])
-        a = np.take(out, i0, axis=axis)
-        b = np.take(out, np.minimum(i0 + 1, out.shape[axis] - 1), axis=axis)
+        a, b = np.take(out, i0, axis=axis), np.take(out, np.minimum(i0 + 1, n - 1), axis=axis)
         out = a + f * (b - a)
     return out
 
@@ -230,17 +230,14 @@ def scene_light_volume(metaballs, scene):
     volume = light_volume(metaballs, light_direction(scene.sun), scene.render.volume_samples)
     if scene.optics.scattering != "multiple" or len(metaballs) == 0:
         return volume
-    from .multiple import DOWN, UP, multiple_weight, optical_size, sky_weight
+    from .multiple import diffuse_fields, multiple_weight, sky_weight
 
-    # the diffuse light's fields vary over a metaball, not a voxel: made at 2 points per D
-    # (a lattice set's lattice points) and interpolated onto the volume's grid
-    # (depths, not transmittances, are interpolated: they are smooth where exp(-kappa tau) is not)
-    coarse, corner, step = density_grid(metaballs, 2)
-    kappa = scene.optics.kappa
-    fields = [optical_size(coarse, step, float(metaballs.radius))]
-    fields += [depth_grid(metaballs, d, 2, coarse, corner, step) for d in (UP, DOWN)]
+    # the diffuse light's fields, interpolated onto the volume's grid (depths, not
+    # transmittances: they are smooth where exp(-kappa tau) is not)
+    *coarse, corner, step = diffuse_fields(metaballs)
     size, up, down = (_resample(f, corner, step, volume.origin, volume.spacing, volume.shape).astype(np.float32)
-                      for f in fields)
+                      for f in coarse)
+    kappa = scene.optics.kappa
     fields = np.stack([multiple_weight(volume.sun_depth, size, kappa),
                        sky_weight(up, down, size, kappa, scene.background)], axis=-1)
     return dataclasses.replace(volume, multiple=fields.astype(np.float32))
@@ -319,8 +316,7 @@ def _free_sun_depth(metaballs, d, density, origin, spacing):
     near = density > 0
     for axis in range(3):
         near = near | np.roll(near, 1, axis) | np.roll(near, -1, axis)
-    axes = [origin[k] + spacing * np.arange(density.shape[k]) for k in range(3)]
-    points = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)[near]
+    points = np.asarray(origin, dtype=np.float64) + spacing * np.argwhere(near)  # C order, as near's True cells
     tau = np.zeros(density.shape)
     tau[near] = SunColumns(metaballs.centers, metaballs.q, float(metaballs.radius), d).optical_depth(points)
     return tau

@@ -162,16 +162,37 @@ def multiple_phase(optics, cos_theta, octaves=OCTAVES):
     return scene_phase(multiple_optics(optics, octaves), cos_theta)
 
 
-_CENTER_FIELDS = weakref.WeakKeyDictionary()
+_DIFFUSE_FIELDS = weakref.WeakKeyDictionary()
+
+
+def diffuse_fields(metaballs):
+    """The fields of the diffuse light on a grid of 2 points per D: optical size and column depths.
+
+    They vary over a metaball, not a voxel: the grid of
+    :func:`cavis.render.lightvolume.density_grid` at 2 points per D (for a
+    set on a lattice with D = 2 cells, its lattice points). They depend on
+    the metaballs alone, so each set computes them once, whichever renderer
+    (billboards or march) and camera draw it.
+
+    Returns
+    -------
+    size, depth_up, depth_down : numpy.ndarray
+        Per unit kappa, on the grid.
+    origin : numpy.ndarray
+    spacing : float
+    """
+    from .lightvolume import density_grid, depth_grid
+
+    if metaballs not in _DIFFUSE_FIELDS:
+        density, origin, spacing = density_grid(metaballs, 2)
+        size = optical_size(density, spacing, float(metaballs.radius))
+        up, down = (depth_grid(metaballs, d, 2, density, origin, spacing) for d in (UP, DOWN))
+        _DIFFUSE_FIELDS[metaballs] = (size, up, down, origin, spacing)
+    return _DIFFUSE_FIELDS[metaballs]
 
 
 def center_fields(metaballs):
-    """:func:`optical_size` and the optical depths toward the zenith and the ground at each metaball's center.
-
-    For the billboards, which have no light volume: from the density and
-    the depths on the light volume's grid at 2 points per D (for a set on a
-    lattice with D = 2 cells, its lattice points: the centers themselves),
-    interpolated trilinearly.
+    """:func:`diffuse_fields` at each metaball's center, interpolated trilinearly (for the billboards).
 
     Returns
     -------
@@ -180,19 +201,11 @@ def center_fields(metaballs):
     """
     from scipy.ndimage import map_coordinates
 
-    from .lightvolume import density_grid, depth_grid
-
     if len(metaballs) == 0:
         return np.zeros(0), np.zeros(0), np.zeros(0)
-    if metaballs in _CENTER_FIELDS:  # geometry only: a camera move or a new sun reuses them
-        return _CENTER_FIELDS[metaballs]
-    density, origin, spacing = density_grid(metaballs, 2)
+    *grids, origin, spacing = diffuse_fields(metaballs)
     where = ((np.asarray(metaballs.centers, dtype=np.float64) - origin) / spacing).T
-    grids = [optical_size(density, spacing, float(metaballs.radius))]
-    grids += [depth_grid(metaballs, d, 2, density, origin, spacing) for d in (UP, DOWN)]
-    out = tuple(map_coordinates(np.asarray(g, dtype=np.float64), where, order=1, mode="nearest") for g in grids)
-    _CENTER_FIELDS[metaballs] = out
-    return out
+    return tuple(map_coordinates(np.asarray(g, dtype=np.float64), where, order=1, mode="nearest") for g in grids)
 
 
 def optical_size(density, spacing, radius):
@@ -220,11 +233,11 @@ def optical_size(density, spacing, radius):
 
 
 def billboard_multiple(metaballs, light, scene, octaves=OCTAVES):
-    """The light beyond single scattering at each metaball: the sun's ``E_sun W`` and the sky's ``E_sky F``, (N, 3) each.
+    """The light beyond single scattering at each metaball: the sun's ``E_sun W`` (N, 3) and the sky's F (N,).
 
     The sun's transmittance to a metaball is ``E / E_sun`` (grey: kappa is
     the same in every channel), so W follows from it and the metaball's
-    :func:`center_fields` without another pass, as do the sky's.
+    :func:`center_fields` without another pass, as does F.
     """
     from .sun import sun_irradiance
 
@@ -232,13 +245,11 @@ def billboard_multiple(metaballs, light, scene, octaves=OCTAVES):
     kappa = float(scene.optics.kappa)
     light = np.asarray(light, dtype=np.float64).reshape(-1, 3)
     if kappa <= 0 or len(light) == 0:
-        return np.zeros_like(light), np.zeros_like(light)
+        return np.zeros_like(light), np.zeros(len(light))
     size, depth_up, depth_down = center_fields(metaballs)
     sun = np.zeros_like(light)
     if e_sun.max() > 0:
         k = int(np.argmax(e_sun))
         transmittance = np.clip(light[:, k] / e_sun[k], 1e-300, 1.0)
         sun = multiple_weight(-np.log(transmittance) / kappa, size, kappa, octaves)[:, None] * e_sun
-    sky = sky_weight(depth_up, depth_down, size, kappa, scene.background, octaves)[:, None] \
-        * sum(sky_irradiance(scene.background))
-    return sun, sky
+    return sun, sky_weight(depth_up, depth_down, size, kappa, scene.background, octaves)
