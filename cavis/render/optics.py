@@ -99,6 +99,20 @@ def scene_phase(optics, cos_theta):
     return phase(cos_theta, optics.phase, optics.g)
 
 
+def mean_cosine(optics):
+    """The mean cosine of the scattering angle of a :class:`cavis.scene.Optics`' phase function.
+
+    ``2 pi int p(mu) mu dmu`` over [-1, 1], integrated in ``u = sin(theta / 2)``
+    as :func:`phase_table` spaces it: g for Henyey-Greenstein, 0 isotropic,
+    ``3 g (4 + g^2) / (5 (2 + g^2))`` for Cornette-Shanks.
+    """
+    if optics.phase == "isotropic":
+        return 0.0
+    u = np.linspace(0.0, 1.0, PHASE_TABLE_SIZE + 1)
+    mu = 1.0 - 2.0 * u * u  # dmu = -4 u du
+    return float(np.trapezoid(FOUR_PI * scene_phase(optics, mu) * mu * 2.0 * u, u))
+
+
 #: Entries of :func:`phase_table`.
 PHASE_TABLE_SIZE = 4096
 

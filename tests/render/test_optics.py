@@ -35,3 +35,19 @@ def test_phase_rejects_bad_input():
         optics.phase(0.0, "mie", 0.1)
     with pytest.raises(CavisError, match="g must be"):
         optics.phase(0.0, "henyey-greenstein", 1.0)
+
+
+@pytest.mark.parametrize("g", [-0.5, 0.0, 0.3, 0.85, 0.95])
+def test_the_mean_cosine_against_its_closed_forms(g):
+    """g for Henyey-Greenstein, 3 g (4 + g^2) / (5 (2 + g^2)) for Cornette-Shanks, 0 isotropic."""
+    from cavis.render.optics import mean_cosine
+    from cavis.scene import Optics
+
+    assert mean_cosine(Optics(phase="henyey-greenstein", g=g)) == pytest.approx(g, abs=1e-4)
+    cs = 3 * g * (4 + g * g) / (5 * (2 + g * g))
+    assert mean_cosine(Optics(phase="cornette-shanks", g=g)) == pytest.approx(cs, abs=1e-4)
+    assert mean_cosine(Optics(phase="isotropic", g=g)) == 0.0
+    # and against a plain quadrature in cos(theta)
+    mu = np.linspace(-1.0, 1.0, 400001)
+    direct = np.trapezoid(2 * np.pi * optics.phase(mu, "henyey-greenstein", g) * mu, mu)
+    assert mean_cosine(Optics(phase="henyey-greenstein", g=g)) == pytest.approx(direct, abs=2e-4)
