@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from cavis.bench.render import Config, goals_multiple, mitsuba_reference
+from cavis.bench.render import Config, goals_multiple, mitsuba_reference, without_noise
 
 from tests.render.helpers import blob_set, looking_at
 
@@ -20,8 +20,17 @@ def test_goals_compare_the_default_with_single_scattering():
     rows = [{"config": "auto", "time_ms": 30.0, "rel_rmse": 0.2, "note": ""},
             {"config": "auto (single)", "time_ms": 20.0, "rel_rmse": 0.8, "note": ""}]
     lines = goals_multiple(rows)
-    assert "relative RMSE 0.2000 (goal <= 0.15: missed)" in lines[0]
+    assert "relative RMSE 0.2000, 0.2000 without the reference's noise 0.0000 (goal <= 0.15: missed)" in lines[0]
     assert "time 1.50x" in lines[2] and "met" in lines[2]
+    # the reference's own noise is taken out before the goal is judged: sqrt(0.2^2 - 0.16^2) = 0.12
+    lines = goals_multiple(rows, noise=0.16)
+    assert "0.1200 without the reference's noise 0.1600 (goal <= 0.15: met)" in lines[0]
+    assert "0.7838 without the noise" in lines[1]
+
+
+def test_an_error_within_the_reference_noise_is_zero():
+    assert without_noise(0.1, 0.2) == 0.0 and without_noise(0.5, 0.3) == pytest.approx(0.4)
+    assert without_noise(0.3, 0.0) == 0.3
 
 
 def test_the_mitsuba_reference_is_rendered_once_per_seed_then_read(tmp_path):

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import math
 import time
 from importlib import metadata
 from pathlib import Path
@@ -341,7 +342,11 @@ def add_arguments(parser):
 
 
 def run_scene(name, args, out, log):
-    """All configurations of one scene; returns its rows and the images."""
+    """All configurations of one scene; returns the scene, its rows, the images, the reference and its noise.
+
+    The noise is the Mitsuba reference's relative RMSE (of the mean of its two
+    renders); 0 for the ground truth.
+    """
     scene = bench_scene(name, args.quick)
     multiple = args.scattering == "multiple"
     if multiple:
@@ -362,6 +367,7 @@ def run_scene(name, args, out, log):
             + ("from the cache" if gt_sec is None else f"{gt_sec:.1f} s")
             + f"; its noise (relative RMSE of the mean) {noise:.4f}")
     else:
+        noise = 0.0
         reference, gt_sec = ground_truth(scene, balls, frac, out / "cache")
         log(f"ground truth: step D*{frac:g}, " + ("from the cache" if gt_sec is None else f"{gt_sec:.1f} s"))
     if args.check_step and not multiple:
@@ -398,7 +404,7 @@ def run_scene(name, args, out, log):
     front = _report.pareto_front([r["time_ms"] for r in rows], [r["rel_rmse"] for r in rows])
     for r, f in zip(rows, front):
         r["pareto"] = bool(f)
-    return scene, rows, images, reference
+    return scene, rows, images, reference, noise
 
 
 def knee(rows):
@@ -430,16 +436,31 @@ MULTIPLE_RMSE = 0.15
 MULTIPLE_TIME = 2.0
 
 
-def goals_multiple(rows):
-    """Lines stating how the default meets the goals of multiple scattering on one scene."""
+def without_noise(error, noise):
+    """``sqrt(e^2 - noise^2)``: a relative RMSE against a noisy reference with the reference's own noise taken out.
+
+    The reference's noise and the renderer's error are independent, so their
+    squares add; 0 where the error is within the noise.
+    """
+    return math.sqrt(max(error * error - noise * noise, 0.0))
+
+
+def goals_multiple(rows, noise=0.0):
+    """Lines stating how the default meets the goals of multiple scattering on one scene.
+
+    ``noise``: the reference's relative RMSE (of the mean of its two
+    renders); the error goal is judged on :func:`without_noise`.
+    """
     by = {r["config"]: r for r in rows}
     d, s = by.get(DEFAULT), by.get(Config("auto", single=True).label)
     if d is None or s is None:
         return []
     ratio = d["time_ms"] / s["time_ms"]
+    error, single = without_noise(d["rel_rmse"], noise), without_noise(s["rel_rmse"], noise)
     return [f"default `{DEFAULT}` with multiple scattering ({d['note']}): {d['time_ms']:.1f} ms, relative RMSE "
-            f"{d['rel_rmse']:.4f} (goal <= {MULTIPLE_RMSE:g}: {'met' if d['rel_rmse'] <= MULTIPLE_RMSE else 'missed'})",
-            f"single scattering: relative RMSE {s['rel_rmse']:.4f}",
+            f"{d['rel_rmse']:.4f}, {error:.4f} without the reference's noise {noise:.4f} "
+            f"(goal <= {MULTIPLE_RMSE:g}: {'met' if error <= MULTIPLE_RMSE else 'missed'})",
+            f"single scattering: relative RMSE {s['rel_rmse']:.4f}, {single:.4f} without the noise",
             f"time {ratio:.2f}x single scattering's {s['time_ms']:.1f} ms (goal <= {MULTIPLE_TIME:g}: "
             f"{'met' if ratio <= MULTIPLE_TIME else 'missed'})"]
 
@@ -586,10 +607,10 @@ def run(args):
     started = time.perf_counter()
     all_rows, summary = [], []
     for name in names:
-        scene, rows, images, reference = run_scene(name, args, out, log)
+        scene, rows, images, reference, noise = run_scene(name, args, out, log)
         all_rows += rows
         multiple = args.scattering == "multiple"
-        summary.append((name, knee(rows)["config"], goals_multiple(rows) if multiple else goals(rows, name)))
+        summary.append((name, knee(rows)["config"], goals_multiple(rows, noise) if multiple else goals(rows, name)))
         _report.plot_pareto(out / f"pareto_{name}.png", rows,
                             f"{name}: {scene.camera.width}x{scene.camera.height}, time against error")
         shown = [c for c in (DEFAULT, BILLBOARDS) if c in images]
