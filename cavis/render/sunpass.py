@@ -44,6 +44,8 @@ Billboard A values come from :class:`cavis.render.texture.BillboardTextures`
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -220,11 +222,44 @@ def stencil_sum(q, delta, p, first, count):
     return np.maximum(out, 0.0)
 
 
-def _lattice_optical_depth(metaballs, d):
-    """Optical depth per unit kappa at the centers of a lattice set: q convolved with the sun stencil."""
+#: lattice points beyond each side of the lattice that :func:`lattice_depth` covers
+LATTICE_MARGIN = 4
+
+_LATTICE_DEPTH = weakref.WeakKeyDictionary()
+
+
+def lattice_depth(metaballs, d):
+    """Optical depth per unit kappa at the lattice points of a lattice set, q convolved with the sun stencil.
+
+    Over the lattice widened by :data:`LATTICE_MARGIN` points on every side
+    (point ``[m, m, m]`` is lattice index (0, 0, 0)), where a grid of one
+    point per cell with a margin also reads it (the diffusion of multiple
+    scattering, :func:`cavis.render.multiple.fluence_field`). Cached per set
+    and direction: a frame's sun pass and its multiple scattering share one
+    convolution.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``lattice.shape + 2 LATTICE_MARGIN`` float64, >= 0.
+    """
     lat = metaballs.lattice
-    delta, p = sun_stencil(lat.spacing, metaballs.radius, d, np.asarray(lat.shape) - 1)
-    tau = stencil_sum(metaballs.q_lattice(), delta, p, (0, 0, 0), lat.shape)
+    key = tuple(np.round(np.asarray(d, dtype=np.float64), 12))
+    cache = _LATTICE_DEPTH.setdefault(metaballs, {})
+    if key not in cache:
+        m = LATTICE_MARGIN
+        delta, p = sun_stencil(lat.spacing, metaballs.radius, d, np.asarray(lat.shape) - 1 + m)
+        cache.clear()  # one sun at a time per set
+        tau = stencil_sum(metaballs.q_lattice(), delta, p, (-m, -m, -m), np.asarray(lat.shape) + 2 * m)
+        tau.setflags(write=False)  # shared: read it, never write it
+        cache[key] = tau
+    return cache[key]
+
+
+def _lattice_optical_depth(metaballs, d):
+    """Optical depth per unit kappa at the centers of a lattice set (:func:`lattice_depth`)."""
+    m, n = LATTICE_MARGIN, metaballs.lattice.shape
+    tau = lattice_depth(metaballs, d)[m : m + n[0], m : m + n[1], m : m + n[2]]
     return tau.ravel()[metaballs.lattice_index]
 
 
