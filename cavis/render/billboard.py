@@ -39,7 +39,7 @@ from ._base import Renderer
 from .background import background_radiance
 from .camera import EyeCamera
 from .multiple import billboard_multiple, multiple_phase, sky_light
-from .optics import scene_phase
+from .optics import FOUR_PI, scene_phase
 from .raster import screen_boxes
 from .sun import light_direction
 from .sunpass import sun_light
@@ -293,8 +293,9 @@ def eye_billboards(camera, scene, metaballs, light):
     cos_theta = n @ light_direction(scene.sun)
     intensity = (opt.albedo * opt.kappa) * scene_phase(opt, cos_theta)[:, None] * light[order]
     if opt.scattering == "multiple":  # the light scattered more than once, and the sky's (cavis.render.multiple)
-        sun, sky = billboard_multiple(metaballs, light, scene)
-        intensity += opt.kappa * (opt.albedo * multiple_phase(opt, cos_theta)[:, None] * sun[order]
+        sun, diffuse, sky = billboard_multiple(metaballs, light, scene)
+        intensity += opt.kappa * (opt.albedo * (multiple_phase(opt, cos_theta)[:, None] * sun[order]
+                                                + diffuse[order] / FOUR_PI)
                                   + sky_light(opt, scene.background) * sky[order, None])
     return c, np.asarray(metaballs.q, dtype=np.float64)[order], n, u, v, intensity
 

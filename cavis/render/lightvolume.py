@@ -28,8 +28,8 @@ points have density 0 (it covers the spheres with a margin): clamped to
 the edge, a sample outside the grid reads 0, as it does in a skipped brick.
 
 The volume depends on the metaballs and the sun (and, with multiple
-scattering, on kappa and the sky), not on the camera: an animation's camera
-moves reuse it. The light scattered more than once is two more fields on
+scattering, on the optics and the sky), not on the camera: an animation's camera
+moves reuse it. The light scattered more than once is three more fields on
 the same grid (``multiple``).
 """
 
@@ -69,10 +69,12 @@ class LightVolume:
         stencil starts in the brick is inside it) and is True where any of
         them has density > 0.
     multiple : numpy.ndarray or None
-        (Px, Py, Pz, 2) float32 where the scene's ``optics.scattering`` is
+        (Px, Py, Pz, 3) float32 where the scene's ``optics.scattering`` is
         ``"multiple"``: the sun factor of multiple scattering W
-        (:func:`cavis.render.multiple.multiple_weight`) and the sky's light F
-        (:func:`cavis.render.multiple.sky_weight`); None for single scattering.
+        (:func:`cavis.render.multiple.multiple_weight`), the sky's light F
+        (:func:`cavis.render.multiple.sky_weight`) and the isotropic
+        diffused light W_d (:func:`cavis.render.multiple.weight_factors`);
+        None for single scattering.
     """
 
     density: np.ndarray
@@ -102,11 +104,11 @@ class LightVolume:
         return tuple(self._trilinear(points, (self.density, self.sun_depth)))
 
     def sample_multiple(self, points):
-        """Trilinear W and F of ``multiple`` at world points (M, 3): (M,) float64 each, zeros without it."""
+        """Trilinear W, F and W_d of ``multiple`` at world points (M, 3): (M,) float64 each, zeros without it."""
         if self.multiple is None:
             zero = np.zeros(len(np.asarray(points).reshape(-1, 3)))
-            return zero, zero
-        return tuple(self._trilinear(points, (self.multiple[..., 0], self.multiple[..., 1])))
+            return zero, zero, zero
+        return tuple(self._trilinear(points, tuple(self.multiple[..., k] for k in range(3))))
 
     def _trilinear(self, points, fields):
         u = self.voxel_coordinates(points).reshape(-1, 3)
@@ -193,14 +195,14 @@ def light_volume(metaballs, direction, samples_per_radius=4):
 
 
 def _resample(values, origin, spacing, new_origin, new_spacing, new_shape):
-    """``values`` on one regular grid, interpolated linearly (clamped to its edge) onto another, axis by axis."""
-    out = np.asarray(values, dtype=np.float64)
+    """``values`` on one regular grid, interpolated linearly (clamped to its edge) onto another, axis by axis (float32)."""
+    out = np.asarray(values, dtype=np.float32)
     for axis in range(3):
         u = (new_origin[axis] + new_spacing * np.arange(new_shape[axis]) - origin[axis]) / spacing
         n = out.shape[axis]
         u = np.clip(u, 0.0, n - 1)
         i0 = np.clip(np.floor(u).astype(np.int64), 0, max(n - 2, 0))
-        f = (u - i0).reshape([-1 if k == axis else 1 for k in range(3)])
+        f = (u - i0).astype(np.float32).reshape([-1 if k == axis else 1 for k in range(3)])
         a, b = np.take(out, i0, axis=axis), np.take(out, np.minimum(i0 + 1, n - 1), axis=axis)
         out = a + f * (b - a)
     return out
@@ -230,16 +232,20 @@ def scene_light_volume(metaballs, scene):
     volume = light_volume(metaballs, light_direction(scene.sun), scene.render.volume_samples)
     if scene.optics.scattering != "multiple" or len(metaballs) == 0:
         return volume
-    from .multiple import diffuse_fields, multiple_weight, sky_weight
+    from .multiple import diffuse_fields, fluence_field, meet_again, multiple_weight, sky_weight, weight_factors
 
-    # the diffuse light's fields, interpolated onto the volume's grid (depths, not
-    # transmittances: they are smooth where exp(-kappa tau) is not)
-    *coarse, corner, step = diffuse_fields(metaballs)
-    size, up, down = (_resample(f, corner, step, volume.origin, volume.spacing, volume.shape).astype(np.float32)
-                      for f in coarse)
+    # the diffuse light's fields, interpolated onto the volume's grid: depths, not
+    # transmittances (they are smooth where exp(-kappa tau) is not), and the slowly
+    # varying factors of W (cavis.render.multiple.weight_factors)
     kappa = scene.optics.kappa
-    fields = np.stack([multiple_weight(volume.sun_depth, size, kappa),
-                       sky_weight(up, down, size, kappa, scene.background)], axis=-1)
+    size, up, down, corner, step = diffuse_fields(metaballs)
+    fluence, fluence_corner, fluence_step = fluence_field(metaballs, scene)
+    onto = (volume.origin, volume.spacing, volume.shape)
+    up, down, size = (_resample(f, corner, step, *onto) for f in (up, down, size))
+    octave, forward, isotropic = weight_factors(size, _resample(fluence, fluence_corner, fluence_step, *onto),
+                                                scene.optics)
+    fields = np.stack([multiple_weight(volume.sun_depth, octave, forward, kappa),
+                       sky_weight(up, down, meet_again(size, kappa), kappa, scene.background), isotropic], axis=-1)
     return dataclasses.replace(volume, multiple=fields.astype(np.float32))
 
 

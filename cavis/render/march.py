@@ -44,7 +44,7 @@ from .background import background_radiance
 from .camera import EyeCamera
 from .lightvolume import scene_light_volume
 from .multiple import multiple_phase, sky_light
-from .optics import scene_phase
+from .optics import FOUR_PI, scene_phase
 from .sun import light_direction, sun_irradiance
 
 #: View optical depth at which a ray stops (exp(-10) ~ 4.5e-5).
@@ -102,13 +102,14 @@ def pixel_terms(scene, camera, background=None):
 
     Returns
     -------
-    background, light, light_multiple, light_sky : numpy.ndarray
-        (H * W, 3) each (the last (3,)): the radiance behind the clouds,
+    background, light, light_multiple, light_sky, light_diffuse : numpy.ndarray
+        (H * W, 3) each (the last two (3,)): the radiance behind the clouds,
         ``omega * phase(theta) * E_sun``, the factor of S (the phase per
         pixel, as the ray's direction fixes theta), the same with the
         phase of multiple scattering (:func:`cavis.render.multiple.multiple_phase`),
-        the factor of its sum, and ``omega * E_sky / (4 pi)``, the factor of
-        the sky's sum (:func:`cavis.render.multiple.sky_weight`).
+        the factor of its sum, ``omega * E_sky / (4 pi)``, the factor of
+        the sky's sum (:func:`cavis.render.multiple.sky_weight`), and
+        ``omega * E_sun / (4 pi)``, the factor of the isotropic diffused light's.
     """
     _, directions = (a.reshape(-1, 3) for a in camera.rays())
     if background is None:
@@ -118,7 +119,7 @@ def pixel_terms(scene, camera, background=None):
     sun = opt.albedo * sun_irradiance(scene.sun)
     sky = sky_light(opt, scene.background)
     return (background, scene_phase(opt, cos_theta)[:, None] * sun, multiple_phase(opt, cos_theta)[:, None] * sun,
-            sky)
+            sky, sun / FOUR_PI)
 
 
 def compose(terms, camera, scattered, tau_view):
@@ -127,22 +128,23 @@ def compose(terms, camera, scattered, tau_view):
     Parameters
     ----------
     terms : tuple
-        ``(background, light, light_multiple, light_sky)`` of :func:`pixel_terms`.
+        ``(background, light, light_multiple, light_sky, light_diffuse)`` of :func:`pixel_terms`.
     camera : cavis.render.camera.EyeCamera
     scattered, tau_view : numpy.ndarray
         (H, W) the scattered sum S and the view optical depth; for multiple
-        scattering ``scattered`` is (H, W, 3), S, the multiple part's sum and the sky's.
+        scattering ``scattered`` is (H, W, 4): S, the multiple part's sum,
+        the sky's and the isotropic diffused light's.
 
     Returns
     -------
     numpy.ndarray
         (H, W, 3) float32 linear RGB.
     """
-    background, light, light_multiple, light_sky = terms
+    background, light, light_multiple, light_sky, light_diffuse = terms
     sums = np.asarray(scattered, np.float64).reshape(camera.height * camera.width, -1)
     out = background * np.exp(-np.asarray(tau_view, np.float64).ravel())[:, None] + light * sums[:, :1]
-    if sums.shape[1] == 3:
-        out += light_multiple * sums[:, 1:2] + light_sky * sums[:, 2:3]
+    if sums.shape[1] == 4:
+        out += light_multiple * sums[:, 1:2] + light_sky * sums[:, 2:3] + light_diffuse * sums[:, 3:4]
     return out.reshape(camera.height, camera.width, 3).astype(np.float32)
 
 
@@ -196,8 +198,8 @@ class NumpyMarchRenderer(Renderer):
         """The per-pixel sums S and tau_view, (H, W) float64 each (see the module).
 
         Where the volume holds multiple scattering (its field ``multiple``)
-        S is (H, W, 3): single scattering's sum, then the same with W and
-        with the sky's F in place of the sun's transmittance.
+        S is (H, W, 4): single scattering's sum, then the same with W, with
+        the sky's F and with W_d in place of the sun's transmittance.
         ``limit`` (H, W), optional: where each ray ends at opaque geometry
         (ray parameter, world units; inf: nowhere), as the march inside a
         scene ends at the scene's depth.
@@ -205,11 +207,11 @@ class NumpyMarchRenderer(Renderer):
         cam = self.camera
         origins, directions = (a.reshape(-1, 3) for a in cam.rays())
         n_pix = len(origins)
-        sums = 1 if volume.multiple is None else 3
+        sums = 1 if volume.multiple is None else 4
         scattered = np.zeros((n_pix, sums))
         tau_view = np.zeros(n_pix)
         dt = self.step * radius
-        shape = (cam.height, cam.width) if sums == 1 else (cam.height, cam.width, 3)
+        shape = (cam.height, cam.width) if sums == 1 else (cam.height, cam.width, sums)
         if not volume.occupancy.any():
             return scattered.reshape(shape), tau_view.reshape(cam.height, cam.width)
         t0, t1 = box_span(cam, volume, origins, directions)

@@ -3,46 +3,61 @@
 Light scattered more than once is what makes clouds white: on the paper
 scene every order together carries about 5.5 times the radiance of the
 first (Mitsuba 3, :mod:`cavis.render.mitsuba`). The fast renderers add it
-as a second source beside single scattering, from the same sun optical
-depth tau they already have, in the octave form of production cloud
-renderers (Wrenninge et al., "Oz: the great and volumetric", 2013; Hillaire,
-"Physically based sky, atmosphere and cloud rendering in Frostbite", 2016):
-the i-th octave sees the sun through ``a^i`` of the extinction, scatters
-``b^i`` of the light and has the phase function's asymmetry scaled by
-``c``, standing for the light that diffused deeper, lost some energy and
-its direction. Per unit of scattering, at a point of sun depth tau,
+as a second source beside single scattering. Two models share the work,
+each where it holds:
 
-    W(x) = (1 - exp(-kappa s(x))) * sum_{i=1}^{N} b^i exp(-a^i kappa tau(x))
+* **Diffusion**, where a cloud is thick in transport terms: light that has
+  scattered many times is nearly isotropic, and its fluence phi solves the
+  diffusion equation with the first scattering as its source
+  (:func:`cavis.render.diffusion.sun_fluence`, on the grid of :func:`fluence_field`).
+* **Octaves**, where it is thin (or the phase function so forward-peaked
+  that little of the light has turned): the form of production cloud
+  renderers (Wrenninge et al., "Oz: the great and volumetric", 2013;
+  Hillaire, "Physically based sky, atmosphere and cloud rendering in
+  Frostbite", 2016), in which the i-th octave sees the sun through ``a^i``
+  of the extinction and scatters ``b^i`` of the light, standing for the
+  light that went deeper and lost some energy on its way:
+  ``O = (1 - exp(-kappa s)) sum_{i=1}^{N} b^i exp(-a^i kappa tau)``
+  (:func:`meet_again` times :func:`octave_series`).
+
+Per unit of scattering and of sun irradiance, at a point of sun depth tau,
+
+    W = (1 - w) O + w (1 - v) phi,    W_d = w v phi,
+    w = 1 - exp(-BLEND kappa (1 - g omega) s),    v = 1 - exp(-ISOTROPY kappa (1 - g omega) s),
 
 with ``s`` the cloud's local optical size per unit kappa: the density
-averaged over a Gaussian of width :data:`SIZE_RADIUS` D, times that width.
-The factor ``1 - exp(-kappa s)`` is the chance that light scattered once
-meets the cloud again; it makes the multiple part vanish as (kappa s)^2 where
-the cloud is thin (single scattering as kappa s), so that optical thickness
-to 0 gives single scattering.
-The radiance a sample sends to the eye is then
+averaged over a Gaussian of width :data:`SIZE_RADIUS` D, times that width;
+``kappa (1 - g omega) s`` is that size in transport mean free paths (g the
+phase function's mean cosine). The factor ``1 - exp(-kappa s)`` is the
+chance that light scattered once meets the cloud again: with it, and with
+phi growing as kappa, the multiple part vanishes as kappa^2 where the cloud
+is thin (single scattering as kappa), so that optical thickness to 0 gives
+single scattering. The radiance a sample sends to the eye is then
 
-    omega E_sun (p(theta) exp(-kappa tau) + p_c(theta) W) * (scattered fraction)
+    omega E_sun (p(theta) exp(-kappa tau) + p_m(theta) W + W_d / (4 pi)) * (scattered fraction)
 
-with ``p_c`` the scene's phase function with ``g`` scaled by ``c``
-(:func:`multiple_phase`).
+with ``p_m`` the scene's phase function with its asymmetry g raised to
+:data:`PHASE_POWER` (:func:`multiple_phase`): n scatterings of a
+Henyey-Greenstein phase have the mean cosine g^n, and the orders beyond the
+first are weighted toward the low ones. The share v of the diffused light
+has crossed enough transport mean free paths to have forgotten the sun's
+direction: it leaves isotropically (``W_d``), so that a thick cloud seen
+against the sun glows rather than shining with the forward peak.
 
 The sky lights the clouds too: from above with its irradiance over the
 upper hemisphere (:func:`sky_irradiance`) through the optical depth toward
 the zenith, from below with the lower hemisphere's through the depth toward
-the ground, each once and in octaves as the sun, isotropically. Per unit of
-the total sky irradiance E_sky that light is F (:func:`sky_weight`), and a
-sample scatters ``omega E_sky F / (4 pi)`` of it (:func:`sky_light`).
+the ground, each once and in octaves, isotropically. Per unit of the total
+sky irradiance E_sky that light is F (:func:`sky_weight`), and a sample
+scatters ``omega E_sky F / (4 pi)`` of it (:func:`sky_light`).
 
-The parameters :data:`OCTAVES` and :data:`SIZE_RADIUS` were fitted to
-Mitsuba's every-order images of the paper, back-lit, solid and low-sun
+The parameters (:data:`OCTAVES`, :data:`SKY_OCTAVES`, :data:`BLEND`, :data:`ISOTROPY`, :data:`PHASE_POWER`,
+:data:`SIZE_RADIUS` and those of :mod:`cavis.render.diffusion`) were fitted
+to Mitsuba's every-order images of the paper, back-lit, solid and low-sun
 scenes (80 x 60 and 100 x 75 pixels), minimizing the largest relative RMSE
-among the parameters that keep a conservative half-space within its exact
-radiance, ``1/2 + sum_i b^i / (1 + a^i) <= H(1)^2 / 2`` (sun and eye
-overhead, isotropic phase: the tests). That bound limits the fit: the best
-parameters without it (0.13 to 0.23 off Mitsuba) send back 20 % more light
-than a half-space can. The fitted ones are 0.19 to 0.28 off Mitsuba where
-single scattering is 0.51 to 0.83 off (docs/guide/renderers.md).
+(docs/guide/renderers.md). Where a cloud is thick the diffusion carries the
+multiple part, which conserves energy: a conservative half-space sends back
+no more than its exact radiance (the tests).
 """
 
 from __future__ import annotations
@@ -52,10 +67,7 @@ import weakref
 
 import numpy as np
 
-from .optics import FOUR_PI, scene_phase
-
-#: directions of travel of the sky's light from above and from below
-UP, DOWN = np.array([0.0, 0.0, -1.0]), np.array([0.0, 0.0, 1.0])
+from .optics import FOUR_PI, mean_cosine, scene_phase
 
 
 @dataclasses.dataclass(frozen=True)
@@ -65,48 +77,126 @@ class Octaves:
     Attributes
     ----------
     a : float
-        Extinction toward the sun kept per octave, in (0, 1).
+        Extinction toward the light kept per octave, in (0, 1).
     b : float
         Scattered light kept per octave, in (0, 1).
-    c : float
-        Asymmetry g kept by the multiple part's phase function, in [0, 1].
     n : int
         Octaves summed (after the single scattering), >= 1.
     """
 
     a: float
     b: float
-    c: float
     n: int
 
 
-#: the fitted parameters (see the module docstring)
-OCTAVES = Octaves(a=0.7, b=0.95, c=0.7, n=4)
+#: the fitted parameters of the sun's octaves (see the module docstring)
+OCTAVES = Octaves(a=0.7, b=0.85, n=8)
+
+#: those of the sky's
+SKY_OCTAVES = Octaves(a=0.7, b=0.75, n=8)
 
 #: width, in metaball radii D, of the Gaussian over which :func:`optical_size` averages the density
 SIZE_RADIUS = 1.0
 
+#: how fast the diffusion takes over with the optical size in transport mean free paths (w of the docstring)
+BLEND = 8.0
 
-def multiple_weight(sun_depth, size, kappa, octaves=OCTAVES):
-    """W of the module docstring: the multiple part's sun factor per unit of scattering.
+#: how fast the diffused light turns isotropic with the optical size in transport mean free paths (v of the docstring)
+ISOTROPY = 2.0
+
+#: the power to which the multiple part's phase function raises the asymmetry g
+PHASE_POWER = 3.0
+
+
+def _real(x):
+    """``x`` as a float array: float32 stays float32 (the light volume's grids), anything else float64."""
+    x = np.asarray(x)
+    return x if x.dtype == np.float32 else x.astype(np.float64)
+
+
+def octave_series(tau, octaves=OCTAVES):
+    """``sum_{i=1}^{N} b^i exp(-a^i tau)`` at optical depths ``tau`` >= 0, in their float type (float32 stays float32)."""
+    tau = _real(tau)
+    out = np.zeros(tau.shape, tau.dtype)
+    term = np.empty_like(out)
+    for i in range(1, octaves.n + 1):
+        np.multiply(tau, -(octaves.a**i), out=term)
+        np.exp(term, out=term)
+        term *= octaves.b**i
+        out += term
+    return out
+
+
+def meet_again(size, kappa):
+    """``1 - exp(-kappa s)``: the chance that light scattered once meets the cloud again (``size`` per unit kappa)."""
+    return -np.expm1(np.maximum(_real(size), 0) * -float(kappa))
+
+
+def _transport_size(size, optics):
+    """``kappa (1 - g omega) s``: the optical size in transport mean free paths (g the mean cosine)."""
+    transport = float(optics.kappa) * (1.0 - mean_cosine(optics) * float(optics.albedo))
+    return np.maximum(_real(size), 0) * transport
+
+
+def diffusion_share(size, optics):
+    """w of the module docstring: the share of the multiple part the diffusion carries, in [0, 1).
+
+    g is the phase function's mean cosine (:func:`cavis.render.optics.mean_cosine`).
+    """
+    return -np.expm1(_transport_size(size, optics) * -BLEND)
+
+
+def isotropic_share(size, optics):
+    """v of the module docstring: the share of the diffused light that leaves isotropically, in [0, 1)."""
+    return -np.expm1(_transport_size(size, optics) * -ISOTROPY)
+
+
+def weight_factors(size, fluence, optics):
+    """The factors of W and W_d that vary slowly, over a metaball.
 
     Parameters
     ----------
-    sun_depth, size : array_like
-        Optical depth to the sun and local optical size, both per unit kappa.
+    size : array_like
+        Local optical size per unit kappa.
+    fluence : array_like
+        phi, the diffusion's fluence per unit sun irradiance
+        (:func:`cavis.render.diffusion.sun_fluence`).
+    optics : cavis.scene.Optics
+
+    Returns
+    -------
+    octave, forward, isotropic : numpy.ndarray
+        ``(1 - w) (1 - exp(-kappa s))``, ``w (1 - v) phi`` and ``w v phi``
+        (the last is W_d), the broadcast shape; float32 where both inputs are.
+    """
+    w = diffusion_share(size, optics)
+    v = isotropic_share(size, optics)
+    diffused = w * np.maximum(_real(fluence), 0)
+    return (1 - w) * meet_again(size, optics.kappa), diffused * (1 - v), diffused * v
+
+
+def multiple_weight(sun_depth, octave, forward, kappa, octaves=OCTAVES):
+    """W of the module docstring, ``(1 - w) O + w (1 - v) phi``, from its :func:`weight_factors` and the sun depth.
+
+    The sun depth varies fast (across a voxel of a thick cloud), the factors
+    slowly: the light volume interpolates them from a coarser grid.
+
+    Parameters
+    ----------
+    sun_depth : array_like
+        Optical depth to the sun per unit kappa.
+    octave, forward : array_like
+        The first two factors of :func:`weight_factors`.
     kappa : float
     octaves : Octaves
 
     Returns
     -------
     numpy.ndarray
-        float64, the broadcast shape of ``sun_depth`` and ``size``.
+        The broadcast shape, float32 where ``sun_depth`` is float32 (the light volume's fields).
     """
-    tau = kappa * np.maximum(np.asarray(sun_depth, dtype=np.float64), 0.0)
-    out = np.zeros(np.broadcast(tau, np.asarray(size)).shape)
-    for i in range(1, octaves.n + 1):
-        out += octaves.b**i * np.exp(-(octaves.a**i) * tau)
-    return out * -np.expm1(-kappa * np.maximum(np.asarray(size, dtype=np.float64), 0.0))
+    tau = np.maximum(_real(sun_depth), 0) * float(kappa)
+    return octave * octave_series(tau, octaves) + forward
 
 
 def sky_irradiance(background):
@@ -127,42 +217,45 @@ def sky_light(optics, background):
     return optics.albedo * sum(sky_irradiance(background)) / FOUR_PI
 
 
-def sky_weight(depth_up, depth_down, size, kappa, background, octaves=OCTAVES):
+def sky_weight(depth_up, depth_down, meet, kappa, background, octaves=SKY_OCTAVES):
     """The sky's light reaching points per unit of its total irradiance E_sky, F (module docstring).
 
     ``depth_up``, ``depth_down``: optical depths per unit kappa toward the
-    zenith and toward the ground. The colors of the two hemispheres are
-    merged by their luminance, so that one color (their sum) carries both.
+    zenith and toward the ground; ``meet``, ``1 - exp(-kappa s)``
+    (:func:`meet_again`). The colors of the two hemispheres are merged by their
+    luminance, so that one color (their sum) carries both.
 
     Returns
     -------
     numpy.ndarray
-        float64; the light scattered is ``omega E_sky F / (4 pi)`` with E_sky
-        the sum of :func:`sky_irradiance`.
+        The broadcast shape, float32 where the depths are float32; the light
+        scattered is ``omega E_sky F / (4 pi)`` with E_sky the sum of
+        :func:`sky_irradiance`.
     """
     up, down = sky_irradiance(background)
     lum = np.array([0.2126, 0.7152, 0.0722])
     total = float(lum @ (up + down))
     if total <= 0:
-        return np.zeros(np.broadcast(np.asarray(depth_up), np.asarray(size)).shape)
+        return np.zeros(np.broadcast(np.asarray(depth_up), np.asarray(meet)).shape, _real(depth_up).dtype)
     out = 0.0
-    for depth, share in ((depth_up, lum @ up / total), (depth_down, lum @ down / total)):
-        tau = kappa * np.maximum(np.asarray(depth, dtype=np.float64), 0.0)
-        out = out + share * (np.exp(-tau) + multiple_weight(depth, size, kappa, octaves))
+    for depth, share in ((depth_up, float(lum @ up) / total), (depth_down, float(lum @ down) / total)):
+        tau = np.maximum(_real(depth), 0) * float(kappa)
+        out = out + share * (np.exp(-tau) + meet * octave_series(tau, octaves))
     return out
 
 
-def multiple_optics(optics, octaves=OCTAVES):
-    """The optics of the multiple part: the scene's, the phase function's asymmetry g scaled by ``octaves.c``."""
-    return dataclasses.replace(optics, g=octaves.c * optics.g)
+def multiple_optics(optics):
+    """The optics of the multiple part: the scene's, the asymmetry g raised to :data:`PHASE_POWER` (sign kept)."""
+    return dataclasses.replace(optics, g=float(np.sign(optics.g) * abs(optics.g) ** PHASE_POWER))
 
 
-def multiple_phase(optics, cos_theta, octaves=OCTAVES):
-    """The multiple part's phase function p_c at ``cos_theta`` (that of :func:`multiple_optics`)."""
-    return scene_phase(multiple_optics(optics, octaves), cos_theta)
+def multiple_phase(optics, cos_theta):
+    """The multiple part's phase function p_m at ``cos_theta`` (that of :func:`multiple_optics`)."""
+    return scene_phase(multiple_optics(optics), cos_theta)
 
 
 _DIFFUSE_FIELDS = weakref.WeakKeyDictionary()
+_FLUENCE = weakref.WeakKeyDictionary()
 
 
 def diffuse_fields(metaballs):
@@ -181,31 +274,125 @@ def diffuse_fields(metaballs):
     origin : numpy.ndarray
     spacing : float
     """
-    from .lightvolume import density_grid, depth_grid
+    return _diffuse_grid(metaballs)[1:]
+
+
+def _diffuse_grid(metaballs):
+    """(density, size, depth_up, depth_down, origin, spacing) of :func:`diffuse_fields`, cached per set."""
+    from .lightvolume import density_grid
 
     if metaballs not in _DIFFUSE_FIELDS:
         density, origin, spacing = density_grid(metaballs, 2)
         size = optical_size(density, spacing, float(metaballs.radius))
-        up, down = (depth_grid(metaballs, d, 2, density, origin, spacing) for d in (UP, DOWN))
-        _DIFFUSE_FIELDS[metaballs] = (size, up, down, origin, spacing)
+        _DIFFUSE_FIELDS[metaballs] = (density, size, *column_depths(density, spacing), origin, spacing)
     return _DIFFUSE_FIELDS[metaballs]
 
 
-def center_fields(metaballs):
-    """:func:`diffuse_fields` at each metaball's center, interpolated trilinearly (for the billboards).
+def column_depths(density, spacing):
+    """The optical depths per unit kappa toward the zenith and toward the ground, by the trapezoid rule.
+
+    The vertical columns are the grid's z axis, so each is a cumulative sum
+    of the density (the grid's outer points have density 0).
 
     Returns
     -------
-    size, depth_up, depth_down : numpy.ndarray
-        (N,) float64 each, per unit kappa.
+    up, down : numpy.ndarray
+        float64, the shape of ``density``.
+    """
+    rho = np.asarray(density, dtype=np.float64)
+    up = np.cumsum(rho[..., ::-1], axis=2)[..., ::-1]
+    down = np.cumsum(rho, axis=2)
+    return spacing * (up - 0.5 * rho), spacing * (down - 0.5 * rho)
+
+
+def fluence_field(metaballs, scene):
+    """The diffusion's fluence phi per unit sun irradiance, on a grid of about 1 point per D.
+
+    The grid of :func:`diffuse_fields` averaged over blocks of 2 x 2 x 2
+    points (:func:`coarsen`): the diffusion varies over a transport mean free
+    path, several D, and the solve on the coarser grid costs a tenth. It is
+    solved (:func:`cavis.render.diffusion.sun_fluence`) once per metaball
+    set, sun direction and optics: a camera move reuses it.
+
+    Returns
+    -------
+    fluence : numpy.ndarray
+        (Qx, Qy, Qz) float64.
+    origin : numpy.ndarray
+    spacing : float
+    """
+    from .diffusion import sun_fluence
+    from .lightvolume import depth_grid
+    from .sun import light_direction
+
+    direction = light_direction(scene.sun)
+    opt = scene.optics
+    key = (tuple(np.round(direction, 12)), float(opt.kappa), float(opt.albedo), opt.phase, float(opt.g))
+    cache = _FLUENCE.setdefault(metaballs, {})
+    if key not in cache:
+        density, _, _, _, origin, spacing = _diffuse_grid(metaballs)
+        depth = _lattice_points_depth(metaballs, direction, origin, spacing, density.shape)
+        if depth is None:
+            depth = depth_grid(metaballs, direction, 2, density, origin, spacing)
+        fluence = sun_fluence(coarsen(density), 2 * spacing, coarsen(depth), direction, opt, float(metaballs.radius))
+        cache.clear()  # one sun and optics at a time per set: an animation changes the set, not them
+        fluence.setflags(write=False)  # shared by every renderer that draws the set
+        cache[key] = (fluence, np.asarray(origin, dtype=np.float64) + spacing / 2, 2 * float(spacing))
+    return cache[key]
+
+
+def _lattice_points_depth(metaballs, direction, origin, spacing, shape):
+    """The sun depth on a grid of the lattice's own points from the sun pass's convolution, or None.
+
+    :func:`cavis.render.sunpass.lattice_depth` covers the lattice and a margin:
+    a grid of one point per cell within it reads it rather than convolving again.
+    """
+    from .sunpass import LATTICE_MARGIN, lattice_depth
+
+    lat = metaballs.lattice
+    if lat is None or not np.isclose(float(spacing), float(lat.spacing), rtol=1e-12, atol=0.0):
+        return None
+    offset = (np.asarray(origin, dtype=np.float64) - np.asarray(lat.origin)) / lat.spacing
+    first = np.rint(offset).astype(np.int64) + LATTICE_MARGIN  # the grid's point 0 in lattice_depth
+    last = first + np.asarray(shape) - 1
+    if (np.abs(offset - np.rint(offset)).max() > 1e-9 or first.min() < 0
+            or np.any(last >= np.asarray(lat.shape) + 2 * LATTICE_MARGIN)):
+        return None
+    return lattice_depth(metaballs, direction)[first[0] : last[0] + 1, first[1] : last[1] + 1, first[2] : last[2] + 1]
+
+
+def coarsen(field):
+    """The means of ``field`` over blocks of 2 x 2 x 2 points (the last plane repeated where a side is odd).
+
+    Block ``[i, j, k]`` covers points ``2 i .. 2 i + 1`` (and so on): its
+    center lies half a spacing beyond point ``2 i``.
+    """
+    field = np.asarray(field, dtype=np.float64)
+    field = np.pad(field, [(0, n % 2) for n in field.shape], mode="edge")
+    a, b, c = (n // 2 for n in field.shape)
+    return field.reshape(a, 2, b, 2, c, 2).mean(axis=(1, 3, 5))
+
+
+def center_fields(metaballs, scene):
+    """The diffuse light's fields at each metaball's center, interpolated trilinearly (for the billboards).
+
+    Returns
+    -------
+    size, depth_up, depth_down, fluence : numpy.ndarray
+        (N,) float64 each: :func:`diffuse_fields` per unit kappa and
+        :func:`fluence_field` per unit sun irradiance.
     """
     from scipy.ndimage import map_coordinates
 
     if len(metaballs) == 0:
-        return np.zeros(0), np.zeros(0), np.zeros(0)
+        return np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0)
+    centers = np.asarray(metaballs.centers, dtype=np.float64)
     *grids, origin, spacing = diffuse_fields(metaballs)
-    where = ((np.asarray(metaballs.centers, dtype=np.float64) - origin) / spacing).T
-    return tuple(map_coordinates(np.asarray(g, dtype=np.float64), where, order=1, mode="nearest") for g in grids)
+    fluence, fluence_origin, fluence_spacing = fluence_field(metaballs, scene)
+    out = [map_coordinates(np.asarray(g, dtype=np.float64), ((centers - origin) / spacing).T, order=1, mode="nearest")
+           for g in grids]
+    out.append(map_coordinates(fluence, ((centers - fluence_origin) / fluence_spacing).T, order=1, mode="nearest"))
+    return tuple(out)
 
 
 def optical_size(density, spacing, radius):
@@ -232,12 +419,44 @@ def optical_size(density, spacing, radius):
     return (blurred * width).astype(np.float32)
 
 
-def billboard_multiple(metaballs, light, scene, octaves=OCTAVES):
-    """The light beyond single scattering at each metaball: the sun's ``E_sun W`` (N, 3) and the sky's F (N,).
+def self_saturation(q, kappa, radius, nodes=8):
+    """The share of a uniform source across a metaball that leaves it through its own extinction.
+
+    A billboard draws ``R I`` on a pixel whose ray crosses the metaball with
+    optical path ``R = q c(s)`` per unit kappa (:func:`cavis.metaball.chord_integral`),
+    as the paper's light, which falls off across a thick metaball, needs.
+    Multiple scattering is about as bright all across it, and a uniform source
+    sends out ``(1 - exp(-kappa R)) / kappa`` instead. Over the billboard:
+
+        ``int (1 - exp(-kappa q c(s))) s ds / int kappa q c(s) s ds``
+
+    (Gauss-Legendre in s), 1 where the metaball is optically thin.
+
+    Returns
+    -------
+    numpy.ndarray
+        float64, the shape of ``q``, in (0, 1].
+    """
+    from ..metaball import chord_integral
+
+    x, w = np.polynomial.legendre.leggauss(nodes)
+    s = float(radius) * (x + 1.0) / 2.0
+    area = w * s  # the weight of each ring; constants cancel
+    path = kappa * np.asarray(q, dtype=np.float64)[..., None] * chord_integral(s, float(radius))
+    thick = path.max(axis=-1, initial=0.0) > 1e-8
+    out = np.ones(np.shape(q))
+    out[thick] = (-np.expm1(-path[thick]) @ area) / (path[thick] @ area)
+    return out
+
+
+def billboard_multiple(metaballs, light, scene):
+    """The light beyond single scattering at each metaball: the sun's ``E_sun W`` and ``E_sun W_d`` (N, 3) and the sky's F (N,).
 
     The sun's transmittance to a metaball is ``E / E_sun`` (grey: kappa is
-    the same in every channel), so W follows from it and the metaball's
-    :func:`center_fields` without another pass, as does F.
+    the same in every channel), so the octaves follow from it and the
+    metaball's :func:`center_fields` without another pass, as do the
+    diffusion's share and F. They are sources about uniform across the
+    metaball and are drawn as such (:func:`self_saturation`).
     """
     from .sun import sun_irradiance
 
@@ -245,11 +464,14 @@ def billboard_multiple(metaballs, light, scene, octaves=OCTAVES):
     kappa = float(scene.optics.kappa)
     light = np.asarray(light, dtype=np.float64).reshape(-1, 3)
     if kappa <= 0 or len(light) == 0:
-        return np.zeros_like(light), np.zeros(len(light))
-    size, depth_up, depth_down = center_fields(metaballs)
-    sun = np.zeros_like(light)
+        return np.zeros_like(light), np.zeros_like(light), np.zeros(len(light))
+    size, depth_up, depth_down, fluence = center_fields(metaballs, scene)
+    saturation = self_saturation(metaballs.q, kappa, float(metaballs.radius))
+    octave, forward, isotropic = weight_factors(size, fluence, scene.optics)
+    sun, diffuse = np.zeros_like(light), np.zeros_like(light)
     if e_sun.max() > 0:
         k = int(np.argmax(e_sun))
         transmittance = np.clip(light[:, k] / e_sun[k], 1e-300, 1.0)
-        sun = multiple_weight(-np.log(transmittance) / kappa, size, kappa, octaves)[:, None] * e_sun
-    return sun, sky_weight(depth_up, depth_down, size, kappa, scene.background, octaves)
+        sun = (saturation * multiple_weight(-np.log(transmittance) / kappa, octave, forward, kappa))[:, None] * e_sun
+        diffuse = (saturation * isotropic)[:, None] * e_sun
+    return sun, diffuse, saturation * sky_weight(depth_up, depth_down, meet_again(size, kappa), kappa, scene.background)

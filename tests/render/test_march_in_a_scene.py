@@ -232,12 +232,12 @@ def test_enlarged_screenshots_and_integer_kappa_keep_thick_clouds_right(thick):
 
 
 def test_one_actor_through_scenes_that_switch_scattering_matches_fresh_plotters(thick):
-    """The light volume holds the multiple fields: a new scattering, kappa or sky builds it again."""
+    """The light volume holds the multiple fields: a new scattering, kappa, phase function or sky builds it again."""
     from cavis.render import add_clouds
 
     sc, balls = thick
     multiple = sc.replace(**{"optics.scattering": "multiple", "render.exposure": 0.5})
-    scenes = [sc, multiple, multiple.replace(**{"optics.kappa": 3.0}),
+    scenes = [sc, multiple, multiple.replace(**{"optics.kappa": 3.0}), multiple.replace(**{"optics.g": 0.8}),
               multiple.replace(**{"background.kind": "constant", "background.color": (0.3, 0.3, 0.3)}), sc]
     plotter = _plotter(sc)
     try:

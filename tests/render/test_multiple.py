@@ -5,8 +5,10 @@ import pytest
 
 from cavis.gl import available_backends
 from cavis.metaball import MetaballSet
-from cavis.render import make_renderer
-from cavis.render.multiple import OCTAVES, SIZE_RADIUS, multiple_weight, optical_size
+from cavis.render import make_renderer, multiple
+from cavis.render.multiple import (OCTAVES, SIZE_RADIUS, coarsen, diffusion_share, meet_again, multiple_optics,
+                                   multiple_weight, octave_series, optical_size, weight_factors)
+from cavis.scene import Optics
 
 from .helpers import blob_set, looking_at, rel_rmse
 
@@ -34,12 +36,17 @@ def _h_conservative(mu, nodes=64):
     return 1.0 / (1.0 - mu / 2 * np.sum(w * h / (mu + x)))
 
 
+def octave_sum(depth, size, kappa):
+    """O of cavis.render.multiple: the chance to meet the cloud again times the octave series."""
+    return meet_again(size, kappa) * octave_series(kappa * np.maximum(depth, 0.0))
+
+
 SLAB = MetaballSet.from_lattice(np.ones((40, 40, 12), bool), 2.0, 1.0, (0.0, 0.0, 0.0))
 
 
 @pytest.mark.parametrize("renderer", FAST)
 def test_nothing_is_brighter_than_a_conservative_half_space_allows(renderer):
-    """Albedo 1: the radiance sent back up never passes the semi-infinite medium's, ``E H(1)^2 / (8 pi)``."""
+    """Albedo 1: the radiance sent back up never passes the semi-infinite medium's, ``E H(1)^2 / (8 pi)``, nor falls far below it."""
     bound = _h_conservative(1.0) ** 2 / (8 * np.pi)
     assert bound == pytest.approx(2.9078**2 / (8 * np.pi), rel=2e-3)  # H(1) = 2.9078 (Chandrasekhar 1960)
     for kappa in (0.01, 0.1, 1.0, 10.0, 100.0):
@@ -47,18 +54,58 @@ def test_nothing_is_brighter_than_a_conservative_half_space_allows(renderer):
         single = make_renderer(_slab_scene(kappa, renderer, "single")).render(SLAB)
         assert np.all(image <= bound), (kappa, image.max(), bound)
         assert np.all(image >= single)  # more orders add light, never take it
+        if kappa >= 1.0 and renderer == "numpy-march":  # and a deep slab sends back most of it (87 to 97 %)
+            assert image.min() >= 0.8 * bound, (kappa, image.min() / bound)
 
 
-def test_the_weight_is_bounded_and_vanishes_with_the_optical_size():
+def test_the_octaves_are_bounded_and_vanish_with_the_optical_size():
     tau = np.array([0.0, 0.1, 1.0, 10.0, 1e3])
     size = np.array([0.0, 1e-6, 1.0, 10.0, 1e3])
-    w = multiple_weight(tau[:, None], size[None, :], kappa=1.0)
+    w = octave_sum(tau[:, None], size[None, :], kappa=1.0)
     total = sum(OCTAVES.b**i for i in range(1, OCTAVES.n + 1))
     assert np.all(w >= 0) and np.all(w <= total)
     assert np.all(w[:, 0] == 0)  # no cloud around: no second scattering
     assert np.all(np.diff(w, axis=0) <= 0)  # deeper from the sun: less light
     assert np.all(np.diff(w, axis=1) >= 0)  # a larger cloud: more light scattered again
     np.testing.assert_allclose(w[:, 1] / w[:, 2], 1e-6 / -np.expm1(-1.0), rtol=1e-5)  # linear in a thin cloud
+
+
+def test_the_diffusion_takes_over_where_the_cloud_is_thick_in_transport_mean_free_paths():
+    size = np.array([0.0, 1e-4, 0.1, 1.0, 10.0, 1e3])
+    tau, fluence = np.full(6, 2.0), np.full(6, 3.0)
+    optics = Optics(kappa=1.0, g=0.5)
+    share, isotropic_share = diffusion_share(size, optics), multiple.isotropic_share(size, optics)
+    for w in (share, isotropic_share):
+        assert w[0] == 0 and np.all(np.diff(w) >= 0) and 0 < w[2] < w[3] < 1 and w[-1] == 1.0
+    octave, forward, isotropic = weight_factors(size, fluence, optics)
+    np.testing.assert_allclose(forward + isotropic, share * 3.0)  # the diffusion's part, in two
+    np.testing.assert_allclose(isotropic, share * isotropic_share * 3.0)
+    weight = multiple_weight(tau, octave, forward, 1.0)
+    np.testing.assert_allclose(weight, (1 - share) * octave_sum(tau, size, 1.0) + share * (1 - isotropic_share) * 3.0)
+    assert weight[-1] == pytest.approx(0.0) and isotropic[-1] == pytest.approx(3.0)  # thick: diffused and isotropic
+    factors32 = weight_factors(size.astype(np.float32), fluence.astype(np.float32), optics)
+    weight32 = multiple_weight(tau.astype(np.float32), *factors32[:2], 1.0)
+    assert weight32.dtype == np.float32 and factors32[2].dtype == np.float32  # the light volume's fields stay float32
+    np.testing.assert_allclose(weight32, weight, rtol=1e-5, atol=1e-7)
+    # forward scattering lengthens the transport mean free path: less of the diffusion at one size
+    assert np.all(diffusion_share(size[1:-1], Optics(kappa=1.0, g=0.9)) < share[1:-1])
+    isotropic_phase = diffusion_share(size, Optics(kappa=1.0, g=0.9, phase="isotropic"))
+    np.testing.assert_allclose(isotropic_phase, diffusion_share(size, Optics(kappa=1.0, g=0.0)))
+
+
+def test_the_multiple_part_turns_less_than_single_scattering_and_keeps_its_side():
+    for g in (-0.5, 0.3, 0.9):
+        m = multiple_optics(Optics(g=g)).g
+        assert np.sign(m) == np.sign(g) and abs(m) < abs(g)
+
+
+def test_coarsening_averages_blocks_and_repeats_an_odd_edge():
+    field = np.arange(5 * 4 * 3, dtype=float).reshape(5, 4, 3)
+    out = coarsen(field)
+    assert out.shape == (3, 2, 2)
+    assert out[0, 0, 0] == pytest.approx(field[:2, :2, :2].mean())
+    padded = np.pad(field, [(0, 1), (0, 0), (0, 1)], mode="edge")
+    assert out[2, 1, 1] == pytest.approx(padded[4:6, 2:4, 2:4].mean())
 
 
 @pytest.mark.parametrize("renderer", FAST)
@@ -75,8 +122,8 @@ def test_optical_thickness_to_zero_gives_single_scattering(renderer):
         excess.append(multiple.sum() / single.sum() - 1)
     assert excess[0] > 0.05 and excess[-1] < 0.02 * excess[0]  # a hundredth of kappa: a hundredth of the excess
     # the light scattered again grows as kappa^2 where single scattering grows as kappa
-    assert excess[1] / excess[0] == pytest.approx(0.1, rel=0.05)
-    assert excess[2] / excess[1] == pytest.approx(0.1, rel=0.05)
+    assert excess[1] / excess[0] == pytest.approx(0.1, rel=0.1)
+    assert excess[2] / excess[1] == pytest.approx(0.1, rel=0.02)  # closer still as kappa falls
 
 
 def test_the_optical_size_is_the_blurred_density_times_its_width():
@@ -121,3 +168,59 @@ def test_closer_to_every_order_than_single_scattering_is():
     multiple = make_renderer(sc.replace(**{"render.renderer": "numpy-march"})).render(balls)
     single = make_renderer(sc.replace(**{"render.renderer": "numpy-march", "optics.scattering": "single"})).render(balls)
     assert rel_rmse(multiple, reference) < 0.5 * rel_rmse(single, reference)
+
+
+def test_the_column_depths_are_the_vertical_chords_of_the_density():
+    """The trapezoid sums up and down the grid's columns against the exact partial chords (depth_grid)."""
+    from cavis.render.lightvolume import density_grid, depth_grid
+    from cavis.render.multiple import column_depths
+
+    balls = blob_set()
+    density, origin, spacing = density_grid(balls, 2)
+    up, down = column_depths(density, spacing)
+    for mine, direction in ((up, np.array([0.0, 0.0, -1.0])), (down, np.array([0.0, 0.0, 1.0]))):
+        exact = depth_grid(balls, direction, 2, density, origin, spacing)
+        inside = density > 0.1 * density.max()
+        assert np.abs(mine - exact)[inside].max() < 0.03 * exact.max()
+    # a column's depths up and down add to its whole chord
+    np.testing.assert_allclose(up + down, np.broadcast_to(np.sum(density, axis=2, keepdims=True) * spacing, up.shape),
+                               rtol=1e-12, atol=1e-12)
+
+
+def test_the_diffusion_reads_the_sun_pass_convolution_where_the_grid_is_the_lattice():
+    """One convolution per frame: the lattice points' sun depth from the sun pass equals the grid's own."""
+    from cavis.render.lightvolume import depth_grid
+    from cavis.render.multiple import _diffuse_grid, _lattice_points_depth
+
+    balls = blob_set()
+    assert balls.lattice is not None
+    density, _, _, _, origin, spacing = _diffuse_grid(balls)
+    for direction in (np.array([0.3, 0.5, -0.8]), np.array([0.99, 0.0, -0.1])):
+        direction = direction / np.linalg.norm(direction)
+        shared = _lattice_points_depth(balls, direction, origin, spacing, density.shape)
+        np.testing.assert_allclose(shared, depth_grid(balls, direction, 2, density, origin, spacing),
+                                   rtol=1e-9, atol=1e-9)
+    assert _lattice_points_depth(balls, direction, origin + 0.5 * spacing, spacing, density.shape) is None  # off it
+    # a radius of one cell puts two grid points per cell: not the lattice's points, whatever the lattice's size
+    for shape in ((1, 1, 1), (2, 2, 2), (6, 5, 4)):
+        small = MetaballSet.from_lattice(np.ones(shape, bool), 1.0, 1.0, (0.0, 0.0, 0.0))
+        density, _, _, _, origin, spacing = _diffuse_grid(small)
+        assert spacing == 0.5
+        assert _lattice_points_depth(small, direction, origin, spacing, density.shape) is None
+
+
+def test_one_set_under_another_sun_solves_the_diffusion_again():
+    """The fluence is cached per set and sun: a new sun on the same set gives what a fresh set gives."""
+    from cavis.render.multiple import fluence_field
+
+    balls = blob_set()
+    lo, hi = balls.bounds()
+    sc = looking_at(tuple((np.asarray(lo) + np.asarray(hi)) / 2), distance=40.0, direction=(0.3, 1.0, -0.2),
+                    **{"optics.scattering": "multiple"})
+    first = fluence_field(balls, sc)[0]
+    other = sc.replace(**{"sun.elevation": 20.0, "sun.azimuth": 200.0})
+    second = fluence_field(balls, other)[0]
+    fresh = fluence_field(MetaballSet(balls.centers, balls.q, balls.radius, lattice=balls.lattice), other)[0]
+    np.testing.assert_array_equal(second, fresh)
+    assert np.abs(second - first).max() > 0.05 * first.max()
+    assert not first.flags.writeable  # shared between renderers: read-only

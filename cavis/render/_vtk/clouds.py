@@ -421,8 +421,8 @@ class _Hooks:
 def _volume_key(scene):
     """What a scene's light volume depends on besides the metaballs (``scene_light_volume``)."""
     key = (scene.sun.elevation, scene.sun.azimuth, scene.render.volume_samples, scene.optics.scattering)
-    if scene.optics.scattering == "multiple":  # its fields W and F hold kappa and the sky
-        key += (scene.optics.kappa, scene.background)
+    if scene.optics.scattering == "multiple":  # its fields W, F and W_d hold the optics and the sky
+        key += (scene.optics, scene.background)
     return key
 
 

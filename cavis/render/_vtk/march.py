@@ -11,6 +11,9 @@ tested against): one fragment per pixel marches the pixel's ray through two
     the sky's factors of multiple scattering, are 0 for single scattering), float32, ``GL_LINEAR``
     with clamp-to-edge: the hardware's trilinear filter (texel centers at
     ``(u + 1/2) / P`` for grid coordinate u, so texel a is grid point a);
+``cavisDiffuse``
+    W_d, the isotropic diffused light of multiple scattering (a 2 x 2 x 2
+    texture of zeros for single scattering), filtered as ``cavisVolume``;
 ``cavisBricks``
     the occupancy bricks, read with ``texelFetch``. In an empty brick the
     march jumps to the first sample past the brick's exit (never beyond:
@@ -18,7 +21,8 @@ tested against): one fragment per pixel marches the pixel's ray through two
 
 The fragment writes ``(S, S_multiple, S_sky, exp(-tau_view))`` into a float32 buffer, blending
 off (the transmittance is :data:`OPAQUE` for a ray that stopped, read back as tau_view = inf;
-the multiple sums are 0 for single scattering); the
+the multiple sums are 0 for single scattering); with multiple scattering a second draw writes
+the diffused light's sum ``S_diffuse`` in the first channel (``cavisPass`` 1). The
 image is composed on the CPU by :func:`cavis.render.march.compose` (the
 per-pixel phase, the sun's color, the background, made once per renderer by
 :func:`cavis.render.march.pixel_terms`), as for the NumPy march.
@@ -66,6 +70,9 @@ from vtkmodules.vtkRenderingOpenGL2 import vtkTextureObject  # noqa: E402
 _FRAGMENT_DEC = """//VTK::Normal::Dec
 uniform sampler3D cavisVolume;
 uniform sampler3D cavisBricks;
+uniform sampler3D cavisDiffuse;  // W_d (multiple scattering)
+uniform int cavisMultiple;       // 1: sample cavisDiffuse
+uniform int cavisPass;           // sums output: 0 writes (S, Sm, Ss, T), 1 writes (Sd, 0, 0, T)
 uniform vec3 cavisEye;
 uniform vec3 cavisForward;
 uniform vec3 cavisRight;
@@ -157,6 +164,12 @@ _FRAGMENT_IMPL = """//VTK::Light::Impl
   float S = 0.0;
   float Sm = 0.0;  // the multiple part: W in place of the sun's transmittance
   float Ss = 0.0;  // the sky's light: F in its place
+  float Sd = 0.0;  // the isotropic diffused light: W_d in its place
+#ifdef RADIANCE
+  bool diffuse = cavisMultiple == 1;
+#else
+  bool diffuse = cavisMultiple == 1 && cavisPass == 1;  // the sums' first pass does not write it
+#endif
   float tau = 0.0;
   for (int k = 0; k < n; ++k)
     {
@@ -178,6 +191,7 @@ _FRAGMENT_IMPL = """//VTK::Light::Impl
     S += scatters * exp(-cavisKappa * v.g);
     Sm += scatters * v.b;
     Ss += scatters * v.a;
+    if (diffuse) Sd += scatters * texture(cavisDiffuse, (u + 0.5) / cavisDims).r;
     tau += delta;
     }
 #ifdef RADIANCE
@@ -186,10 +200,11 @@ _FRAGMENT_IMPL = """//VTK::Light::Impl
   float x = (u * float(np - 1) + 0.5) / float(np);
   float phase = texture(cavisPhase, vec2(x, 0.25)).r;          // row 0: the phase function
   float phaseMultiple = texture(cavisPhase, vec2(x, 0.75)).r;  // row 1: the multiple part's
-  gl_FragData[0] = vec4(cavisSunRGB * (phase * S + phaseMultiple * Sm) + cavisSkyRGB * Ss,
+  gl_FragData[0] = vec4(cavisSunRGB * (phase * S + phaseMultiple * Sm + Sd) + cavisSkyRGB * Ss,
                         tau >= cavisTauStop ? OPAQUE : max(exp(-tau), OPAQUE));
 #else
-  gl_FragData[0] = vec4(S, Sm, Ss, tau >= cavisTauStop ? OPAQUE : exp(-tau));
+  float transmittance = tau >= cavisTauStop ? OPAQUE : exp(-tau);
+  gl_FragData[0] = cavisPass == 1 ? vec4(Sd, 0.0, 0.0, transmittance) : vec4(S, Sm, Ss, transmittance);
 #endif
 """
 
@@ -225,7 +240,7 @@ def _phase_texture(window, table):
 
 
 #: the shader's integer uniforms (every other number is a float)
-_INT_UNIFORMS = ("cavisPerspective", "cavisMaxSamples")
+_INT_UNIFORMS = ("cavisPerspective", "cavisMaxSamples", "cavisMultiple", "cavisPass")
 
 
 class _Hooks:
@@ -234,7 +249,7 @@ class _Hooks:
     def __init__(self, window):
         self.window = window
         self.volume = None  # the LightVolume to draw
-        self.textures = None  # (volume, bricks) of self.uploaded
+        self.textures = None  # (volume, bricks, diffuse) of self.uploaded
         self.uploaded = None
         self.phase = None  # (table, texture) of the radiance output
         self.depth = None  # the scene's depth texture (radiance output)
@@ -247,10 +262,14 @@ class _Hooks:
         if self.volume is not self.uploaded:
             self.release_volume()
             vol = self.volume
-            multiple = vol.multiple if vol.multiple is not None else np.zeros(vol.density.shape + (2,), np.float32)
+            if vol.multiple is None:
+                multiple, diffuse = np.zeros(vol.density.shape + (2,), np.float32), np.zeros((2, 2, 2, 1), np.float32)
+            else:
+                multiple, diffuse = vol.multiple[..., :2], vol.multiple[..., 2:3]
             both = np.concatenate([vol.density[..., None], vol.sun_depth[..., None], multiple], axis=-1)
             self.textures = (_texture_3d(self.window, both, True),
-                             _texture_3d(self.window, vol.occupancy[..., None].astype(np.float32), False))
+                             _texture_3d(self.window, vol.occupancy[..., None].astype(np.float32), False),
+                             _texture_3d(self.window, diffuse, True))
             self.uploaded = vol
 
     def set_phase(self, table):
@@ -262,7 +281,7 @@ class _Hooks:
 
     def begin_draw(self, program):
         """UpdateShaderEvent: bind the textures, set the uniforms."""
-        bound = {"cavisVolume": self.textures[0], "cavisBricks": self.textures[1]}
+        bound = {"cavisVolume": self.textures[0], "cavisBricks": self.textures[1], "cavisDiffuse": self.textures[2]}
         if self.phase is not None:
             bound.update(cavisPhase=self.phase[1], cavisDepth=self.depth)
         for name, tex in bound.items():
@@ -320,7 +339,8 @@ class MarchActor(vtkActor):
         The window whose context holds its textures.
     output : {"sums", "radiance"}
         ``"sums"``: ``(S, S_multiple, S_sky, exp(-tau_view))``, composed on
-        the CPU (:func:`cavis.render.march.compose`). ``"radiance"``: the clouds'
+        the CPU (:func:`cavis.render.march.compose`), and with
+        ``set_pass(1)`` the diffused light's sum in the first channel. ``"radiance"``: the clouds'
         radiance and transmittance ``(omega E_sun p(theta) S + ..., exp(-tau_view))``
         (with the multiple and sky terms of :mod:`cavis.render.multiple`)
         with the phase from a table (:func:`cavis.render.optics.phase_table`,
@@ -361,6 +381,7 @@ class MarchActor(vtkActor):
             "cavisOrigin": volume.origin, "cavisSpacing": volume.spacing,
             "cavisDims": [float(n) for n in volume.shape], "cavisStep": step, "cavisKappa": kappa,
             "cavisTauStop": TAU_STOP, "cavisMaxSamples": int(MAX_SAMPLES),
+            "cavisMultiple": int(volume.multiple is not None), "cavisPass": 0,
         }
         if self.output == "radiance":
             hooks.set_phase(np.stack([phase_table(scene.optics), phase_table(multiple_optics(scene.optics))]))
@@ -369,6 +390,10 @@ class MarchActor(vtkActor):
                                   cavisSunRGB=scene.optics.albedo * sun_irradiance(scene.sun) / FOUR_PI,
                                   cavisSkyRGB=sky_light(scene.optics, scene.background),
                                   cavisInverse=np.asarray(inverse, dtype=np.float64))
+
+    def set_pass(self, index):
+        """Which sums the next draw writes (``"sums"`` output): 0 ``(S, S_multiple, S_sky, T)``, 1 ``(S_diffuse, 0, 0, T)``."""
+        self._hooks.uniforms["cavisPass"] = int(index)
 
     def release(self):
         """Free the textures and the mapper's buffers (while the window lives)."""
@@ -404,8 +429,9 @@ class VTKMarchRenderer(Renderer):
     def integrate(self, volume, radius):
         """The per-pixel sums S and tau_view, (H, W) float32 each, row 0 at the top.
 
-        With multiple scattering S is (H, W, 3), as :meth:`cavis.render.NumpyMarchRenderer.integrate`'s.
-        tau_view comes from the float32 transmittance: below about 1e-7 it reads as 0.
+        With multiple scattering S is (H, W, 4), as :meth:`cavis.render.NumpyMarchRenderer.integrate`'s
+        (a second draw gives the fourth sum). tau_view comes from the float32
+        transmittance: below about 1e-7 it reads as 0.
         """
         if self.view is None:
             raise CavisError("the VTK march renderer is closed")
@@ -417,7 +443,12 @@ class VTKMarchRenderer(Renderer):
             tau = np.where(transmittance > 10 * OPAQUE, -np.log(transmittance), np.inf).astype(np.float32)
         if volume.multiple is None:
             return buf[:, :, 0].copy(), tau
-        return buf[:, :, :3].copy(), tau
+        first = buf[:, :, :3].copy()  # read() reuses its array
+        self.actor.set_pass(1)
+        self.view.render()
+        diffuse = self.view.read()[:, :, :1]
+        self.actor.set_pass(0)
+        return np.concatenate([first, diffuse], axis=-1), tau
 
     def render(self, metaballs, volume=None):
         """Render the metaballs: (H, W, 3) float32 linear RGB, row 0 at the top."""

@@ -1,0 +1,183 @@
+"""The diffusion of sunlight through a cloud: the fluence of the light scattered at least once.
+
+Deep in a cloud light has scattered so often that its radiance is nearly
+isotropic; there the diffusion (P1) approximation of radiative transfer
+holds (Ishimaru, "Wave propagation and scattering in random media", 1978,
+ch. 9; Stam, "Multiple scattering as a diffusion process", 1995). With
+sigma_t = kappa rho, sigma_s = omega sigma_t, sigma_a = sigma_t - sigma_s,
+the transport coefficient sigma_tr = sigma_t - g sigma_s and the sun's
+irradiance reaching x, ``E_sun exp(-kappa tau(x))``, the fluence phi of the
+scattered light obeys
+
+    -div(D grad phi) + sigma_a phi = Q0 - div(3 D Q1),    D = 1 / (3 sigma_tr)
+
+with the first scattering as its source: ``Q0 = sigma_s E_sun exp(-kappa tau)``
+and its first moment ``Q1 = g Q0 d`` along the sunlight's direction of
+travel d (g is the phase function's mean cosine,
+:func:`cavis.render.optics.mean_cosine`; each cell's ``Q0`` is the light the
+beam loses across it, :func:`first_scattering`). :func:`sun_fluence` solves it per unit E_sun on a regular grid
+(7-point finite volumes, conjugate gradients with a Jacobi preconditioner).
+
+Outside the cloud light streams away rather than diffusing. The grid
+replaces that by a lossy medium: where sigma_tr falls below
+``BOUNDARY / D`` (D the metaball radius) the diffusion coefficient is that of ``BOUNDARY / D``
+and the light is absorbed at ``LEAK`` times the shortfall. For a layer of
+loss sigma and D = 1 / (3 sigma) the fluence falls as exp(-sqrt(3) sigma z),
+so the cloud sees the mixed (Robin) boundary ``phi + z_b d(phi)/dn = 0``
+with an extrapolation length z_b of the order of 1 / sigma_tr, the
+classical condition, whatever the layer's loss. The grid's outer faces
+hold Marshak's condition, the net flux out ``J = phi / 2``.
+
+A grid spacing holds at most ``CELL_DEPTH`` transport mean free paths: a
+denser cell would trap the light it takes in at its centre, where in the
+cloud that light is taken in within a free path of the surface and leaves
+again. ``BOUNDARY``, ``LEAK`` and ``CELL_DEPTH`` were fitted with the other
+parameters of :mod:`cavis.render.multiple`.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from .optics import mean_cosine
+
+#: the transport coefficient, per metaball radius D, below which a point counts as outside the cloud
+BOUNDARY = 0.7
+#: the loss outside the cloud, per unit of the transport coefficient's shortfall
+LEAK = 0.7
+#: the most transport mean free paths a grid spacing holds (see the module docstring)
+CELL_DEPTH = 1.3
+#: relative residual at which the conjugate gradients stop
+TOLERANCE = 1e-4
+#: the most conjugate-gradient iterations
+MAX_ITERATIONS = 2000
+
+
+def sun_fluence(density, spacing, sun_depth, direction, optics, radius):
+    """The fluence phi of the scattered sunlight per unit sun irradiance, on a grid.
+
+    Parameters
+    ----------
+    density : numpy.ndarray
+        (Px, Py, Pz) rho on a regular grid.
+    spacing : float
+        The grid's spacing (world units).
+    sun_depth : numpy.ndarray
+        (Px, Py, Pz) optical depth per unit kappa toward the sun.
+    direction : array_like
+        The sunlight's direction of travel (unit).
+    optics : cavis.scene.Optics
+        kappa, the albedo omega and the phase function.
+    radius : float
+        The metaball radius D: where the transport coefficient is below
+        ``BOUNDARY / D`` a point counts as outside the cloud.
+
+    Returns
+    -------
+    numpy.ndarray
+        (Px, Py, Pz) float64, >= 0; zero where kappa or the albedo is 0.
+    """
+    rho = np.maximum(np.asarray(density, dtype=np.float64), 0.0)
+    h = float(spacing)
+    kappa, omega, g = float(optics.kappa), float(optics.albedo), mean_cosine(optics)
+    if kappa <= 0 or omega <= 0 or rho.size == 0 or not np.any(rho > 0):
+        return np.zeros(rho.shape)
+    sigma_t = kappa * rho
+    sigma_tr = sigma_t * (1.0 - g * omega)
+    floor = BOUNDARY / float(radius)
+    diffusivity = 1.0 / (3.0 * np.clip(sigma_tr, floor, CELL_DEPTH / h))
+    loss = sigma_t * (1.0 - omega) + LEAK * np.maximum(floor - sigma_tr, 0.0)
+    q0 = omega * first_scattering(rho, h, sun_depth, kappa)
+    d = np.asarray(direction, dtype=np.float64)
+
+    rhs = q0.copy()
+    faces = []  # (axis, conductance of the face between i and i + 1 along it)
+    for axis in range(3):
+        lo, hi = _halves(axis)
+        face_d = 2.0 * diffusivity[lo] * diffusivity[hi] / (diffusivity[lo] + diffusivity[hi])
+        faces.append(face_d / h**2)
+        # the first moment's flux 3 D Q1 . e_axis through the face, into the cell after it
+        flux = 3.0 * face_d * g * 0.5 * (q0[lo] + q0[hi]) * d[axis] / h
+        rhs[lo] -= flux
+        rhs[hi] += flux
+    diagonal = loss.copy()
+    for axis, conductance in enumerate(faces):
+        lo, hi = _halves(axis)
+        diagonal[lo] += conductance
+        diagonal[hi] += conductance
+        for end in (0, -1):  # the outer faces, half a spacing beyond the outer points: Marshak's J = phi / 2
+            edge = [slice(None)] * 3
+            edge[axis] = end
+            diagonal[tuple(edge)] += 1.0 / (h * (h / (2.0 * diffusivity[tuple(edge)]) + 2.0))
+
+    def apply(x):
+        y = diagonal * x
+        for axis, conductance in enumerate(faces):
+            lo, hi = _halves(axis)
+            y[lo] -= conductance * x[hi]
+            y[hi] -= conductance * x[lo]
+        return y
+
+    return np.maximum(_conjugate_gradients(apply, rhs, diagonal), 0.0)
+
+
+def _conjugate_gradients(apply, rhs, diagonal):
+    """Solve ``A x = rhs`` (A symmetric positive definite, ``apply(x) = A x``) with a Jacobi preconditioner.
+
+    Plain NumPy on the grid's arrays, no BLAS: the vectors are small
+    (a grid of about a point per D) and a threaded BLAS only contends with
+    the renderer's threads. Stops at the relative residual :data:`TOLERANCE`,
+    or after :data:`MAX_ITERATIONS` with a warning (the fluence is then approximate).
+    """
+    x = np.zeros_like(rhs)
+    r = rhs.copy()
+    stop = TOLERANCE * np.sqrt(np.sum(rhs * rhs))
+    z = r / diagonal
+    p = z.copy()
+    rz = np.sum(r * z)
+    for _ in range(MAX_ITERATIONS):
+        if np.sqrt(np.sum(r * r)) <= stop:
+            return x
+        ap = apply(p)
+        alpha = rz / np.sum(p * ap)
+        x += alpha * p
+        r -= alpha * ap
+        z = r / diagonal
+        rz, rz_old = np.sum(r * z), rz
+        p = z + (rz / rz_old) * p
+    if np.sqrt(np.sum(r * r)) > stop:
+        warnings.warn(f"the diffusion solve stopped after {MAX_ITERATIONS} iterations at the relative residual "
+                      f"{np.sqrt(np.sum(r * r)) / max(np.sqrt(np.sum(rhs * rhs)), 1e-300):.1e} "
+                      f"(asked {TOLERANCE:g}): its light is approximate", RuntimeWarning, stacklevel=3)
+    return x
+
+
+def first_scattering(density, spacing, sun_depth, kappa):
+    """The sunlight scattered or absorbed per unit volume in each cell, per unit sun irradiance.
+
+    The beam's loss across a cell of size ``spacing`` about each point,
+    ``(exp(-kappa tau_in) - exp(-kappa tau_out)) / spacing`` with
+    ``tau_in, tau_out = tau -+ rho spacing / 2`` (tau_in at least 0), rather
+    than ``kappa rho exp(-kappa tau)`` at the point: the two agree where a cell
+    is optically thin, and where it is thick (the top of a dense cloud) the
+    cell takes no more than the light that enters it.
+
+    Returns
+    -------
+    numpy.ndarray
+        float64, the shape of ``density``; times the albedo it is ``Q0``.
+    """
+    tau = np.maximum(np.asarray(sun_depth, dtype=np.float64), 0.0)
+    half = 0.5 * np.asarray(density, dtype=np.float64) * spacing
+    entry = np.maximum(tau - half, 0.0)
+    across = tau + half - entry
+    return np.exp(-kappa * entry) * -np.expm1(-kappa * across) / spacing
+
+
+def _halves(axis):
+    """Index tuples of the points before and after each face normal to ``axis``."""
+    lo, hi = [slice(None)] * 3, [slice(None)] * 3
+    lo[axis], hi[axis] = slice(0, -1), slice(1, None)
+    return tuple(lo), tuple(hi)
