@@ -29,6 +29,10 @@ the loop of ``cavis render`` (metaballs interpolated between automaton steps,
 each PNG written while the next frame renders), and the mean time a frame is
 printed: the end-to-end rate of an animation. The automaton's run before it
 is not included.
+
+``--scattering multiple`` times the same frames with the fast multiple
+scattering (:mod:`cavis.render.multiple`): each frame is a new set of
+metaballs, so its diffusion and diffuse fields are computed each time.
 """
 
 from __future__ import annotations
@@ -41,7 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import CavisError
-from ..scene import default_scene
+from ..scene import SCATTERING, default_scene
 from .machine import describe
 
 CONFIGS = {
@@ -63,6 +67,8 @@ def add_arguments(parser):
                         help="VTK framebuffer precision (default float32)")
     parser.add_argument("--animation", type=int, default=24, metavar="N",
                         help="also time N frames of the animation loop (paper configurations; 0: skip)")
+    parser.add_argument("--scattering", choices=SCATTERING, default="single",
+                        help="optics.scattering of the scenes (default single, the paper's)")
 
 
 def big_scene(scene, factor=3.2):
@@ -218,9 +224,9 @@ def run(args):
     if args.animation < 0:
         raise CavisError(f"--animation must be >= 0, got {args.animation}")
     print(describe())
-    print(f"timings: medians over {args.frames} frames (after one untimed frame); "
+    print(f"timings: medians over {args.frames} frames (after one untimed frame), {args.scattering} scattering; "
           "other processes may share the CPU")
-    base = default_scene().replace(**{"render.framebuffer": args.framebuffer})
+    base = default_scene().replace(**{"render.framebuffer": args.framebuffer, "optics.scattering": args.scattering})
     scenes = {
         "paper": base,
         "paper-sun": base.replace(**{"render.sun_pass": "paper"}),
