@@ -42,7 +42,7 @@ import numpy as np
 
 from ..errors import CavisError
 from ..limits import check_memory
-from .sunpass import SunColumns, stencil_sum, sun_stencil
+from .sunpass import LATTICE_MARGIN, SunColumns, lattice_depth, stencil_sum, sun_stencil
 
 __all__ = ["LightVolume", "light_volume", "scene_light_volume", "density_grid", "depth_grid", "BRICK"]
 
@@ -250,7 +250,13 @@ def scene_light_volume(metaballs, scene):
 
 
 def _lattice_sun_depth(metaballs, d, s, origin, shape):
-    """Sun optical depth on the grid of ``density_grid(s)`` (its origin, shape): one convolution per residue."""
+    """Sun optical depth on the grid of ``density_grid(s)`` (its origin, shape): one convolution per residue.
+
+    The residue 0, the lattice's own points, is read from the sun pass's
+    convolution (:func:`cavis.render.sunpass.lattice_depth`, cached per set
+    and sun) where it covers them: a frame's sun pass, light volume and
+    diffusion of multiple scattering convolve for them once.
+    """
     lat = metaballs.lattice
     n = np.asarray(lat.shape)
     # grid point a is lattice coordinate (a - margin) / s
@@ -262,10 +268,15 @@ def _lattice_sun_depth(metaballs, d, s, origin, shape):
         # grid points a = margin + r + s i, 0 <= a < P: lattice index i from first to first + count - 1
         first = -((margin + r) // s)  # ceil(-(margin + r) / s)
         count = (np.asarray(shape) - 1 - margin - r) // s - first + 1
-        extent = np.maximum(n - 1 - first, first + count - 1)  # largest |i - j|, j in [0, n)
-        delta, p = sun_stencil(lat.spacing, metaballs.radius, d, extent, r / s)
         start = margin + r + s * first
-        tau[start[0] :: s, start[1] :: s, start[2] :: s] = stencil_sum(q, delta, p, first, count)
+        lo, hi = first + LATTICE_MARGIN, first + count + LATTICE_MARGIN  # in lattice_depth's widened box
+        if not r.any() and lo.min() >= 0 and np.all(hi <= n + 2 * LATTICE_MARGIN):
+            part = lattice_depth(metaballs, d)[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]]
+        else:
+            extent = np.maximum(n - 1 - first, first + count - 1)  # largest |i - j|, j in [0, n)
+            delta, p = sun_stencil(lat.spacing, metaballs.radius, d, extent, r / s)
+            part = stencil_sum(q, delta, p, first, count)
+        tau[start[0] :: s, start[1] :: s, start[2] :: s] = part
     return tau
 
 

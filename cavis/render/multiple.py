@@ -331,34 +331,12 @@ def fluence_field(metaballs, scene):
     cache = _FLUENCE.setdefault(metaballs, {})
     if key not in cache:
         density, _, _, _, origin, spacing = _diffuse_grid(metaballs)
-        depth = _lattice_points_depth(metaballs, direction, origin, spacing, density.shape)
-        if depth is None:
-            depth = depth_grid(metaballs, direction, 2, density, origin, spacing)
+        depth = depth_grid(metaballs, direction, 2, density, origin, spacing)
         fluence = sun_fluence(coarsen(density), 2 * spacing, coarsen(depth), direction, opt, float(metaballs.radius))
         cache.clear()  # one sun and optics at a time per set: an animation changes the set, not them
         fluence.setflags(write=False)  # shared by every renderer that draws the set
         cache[key] = (fluence, np.asarray(origin, dtype=np.float64) + spacing / 2, 2 * float(spacing))
     return cache[key]
-
-
-def _lattice_points_depth(metaballs, direction, origin, spacing, shape):
-    """The sun depth on a grid of the lattice's own points from the sun pass's convolution, or None.
-
-    :func:`cavis.render.sunpass.lattice_depth` covers the lattice and a margin:
-    a grid of one point per cell within it reads it rather than convolving again.
-    """
-    from .sunpass import LATTICE_MARGIN, lattice_depth
-
-    lat = metaballs.lattice
-    if lat is None or not np.isclose(float(spacing), float(lat.spacing), rtol=1e-12, atol=0.0):
-        return None
-    offset = (np.asarray(origin, dtype=np.float64) - np.asarray(lat.origin)) / lat.spacing
-    first = np.rint(offset).astype(np.int64) + LATTICE_MARGIN  # the grid's point 0 in lattice_depth
-    last = first + np.asarray(shape) - 1
-    if (np.abs(offset - np.rint(offset)).max() > 1e-9 or first.min() < 0
-            or np.any(last >= np.asarray(lat.shape) + 2 * LATTICE_MARGIN)):
-        return None
-    return lattice_depth(metaballs, direction)[first[0] : last[0] + 1, first[1] : last[1] + 1, first[2] : last[2] + 1]
 
 
 def coarsen(field):

@@ -232,11 +232,11 @@ def lattice_depth(metaballs, d):
     """Optical depth per unit kappa at the lattice points of a lattice set, q convolved with the sun stencil.
 
     Over the lattice widened by :data:`LATTICE_MARGIN` points on every side
-    (point ``[m, m, m]`` is lattice index (0, 0, 0)), where a grid of one
-    point per cell with a margin also reads it (the diffusion of multiple
-    scattering, :func:`cavis.render.multiple.fluence_field`). Cached per set
-    and direction: a frame's sun pass and its multiple scattering share one
-    convolution.
+    (point ``[m, m, m]`` is lattice index (0, 0, 0)), where the light
+    volume's grids, which have the lattice points and a margin, also read it
+    (:func:`cavis.render.lightvolume.depth_grid`). Cached per set and
+    direction: a frame's sun pass, light volume and diffusion of multiple
+    scattering share one convolution.
 
     Returns
     -------

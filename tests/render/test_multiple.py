@@ -187,26 +187,30 @@ def test_the_column_depths_are_the_vertical_chords_of_the_density():
                                rtol=1e-12, atol=1e-12)
 
 
-def test_the_diffusion_reads_the_sun_pass_convolution_where_the_grid_is_the_lattice():
-    """One convolution per frame: the lattice points' sun depth from the sun pass equals the grid's own."""
-    from cavis.render.lightvolume import depth_grid
-    from cavis.render.multiple import _diffuse_grid, _lattice_points_depth
+@pytest.mark.parametrize("radius, samples", [(2.0, 2), (2.0, 4), (1.0, 2), (3.0, 4)])
+def test_the_grids_read_the_sun_pass_convolution_at_the_lattice_points(radius, samples, monkeypatch):
+    """One convolution for the lattice's points per frame, and the depths still the exact partial chords."""
+    from cavis.render import lightvolume, sunpass
+    from cavis.render.lightvolume import density_grid, depth_grid
 
-    balls = blob_set()
-    assert balls.lattice is not None
-    density, _, _, _, origin, spacing = _diffuse_grid(balls)
-    for direction in (np.array([0.3, 0.5, -0.8]), np.array([0.99, 0.0, -0.1])):
-        direction = direction / np.linalg.norm(direction)
-        shared = _lattice_points_depth(balls, direction, origin, spacing, density.shape)
-        np.testing.assert_allclose(shared, depth_grid(balls, direction, 2, density, origin, spacing),
-                                   rtol=1e-9, atol=1e-9)
-    assert _lattice_points_depth(balls, direction, origin + 0.5 * spacing, spacing, density.shape) is None  # off it
-    # a radius of one cell puts two grid points per cell: not the lattice's points, whatever the lattice's size
-    for shape in ((1, 1, 1), (2, 2, 2), (6, 5, 4)):
-        small = MetaballSet.from_lattice(np.ones(shape, bool), 1.0, 1.0, (0.0, 0.0, 0.0))
-        density, _, _, _, origin, spacing = _diffuse_grid(small)
-        assert spacing == 0.5
-        assert _lattice_points_depth(small, direction, origin, spacing, density.shape) is None
+    for shape in ((1, 1, 1), (2, 2, 2), (9, 7, 5)):
+        cells = np.zeros(shape, bool)
+        cells[::2, ::2, :] = True
+        cells[shape[0] // 2, shape[1] // 2, shape[2] // 2] = True
+        balls = MetaballSet.from_lattice(cells, radius, 1.0, (0.0, 0.0, 0.0))
+        direction = np.array([0.3, 0.5, -0.8]) / np.linalg.norm([0.3, 0.5, -0.8])
+        sunpass.lattice_depth(balls, direction)  # the sun pass's, computed first
+        calls = []
+        real = lightvolume.stencil_sum
+        monkeypatch.setattr(lightvolume, "stencil_sum", lambda *a: calls.append(1) or real(*a))
+        density, origin, spacing = density_grid(balls, samples)
+        tau = depth_grid(balls, direction, samples, density, origin, spacing)
+        per_cell = lightvolume.samples_per_cell(samples, radius, 1.0)
+        assert len(calls) == per_cell**3 - 1  # every residue but the lattice points' own
+        monkeypatch.setattr(lightvolume, "stencil_sum", real)
+        points = origin + spacing * np.stack(np.meshgrid(*map(np.arange, tau.shape), indexing="ij"), -1).reshape(-1, 3)
+        exact = sunpass.optical_depth_to_sun(points, balls, direction).reshape(tau.shape)
+        np.testing.assert_allclose(tau, exact, rtol=1e-9, atol=1e-9 * max(exact.max(), 1.0))
 
 
 def test_one_set_under_another_sun_solves_the_diffusion_again():
