@@ -49,7 +49,7 @@ import numpy as np
 
 from ..errors import CavisError
 from ..render.auto import MARCHERS
-from ..scene import Render, default_scene
+from ..scene import SCATTERING, Render, default_scene
 from . import _report
 from .machine import describe
 
@@ -331,7 +331,7 @@ def add_arguments(parser):
                         help="also measure the error against kappa (solid scene) and g (back-lit), quick size")
     parser.add_argument("--no-scaling", action="store_true",
                         help="skip frame time against cloud fraction and image size")
-    parser.add_argument("--scattering", choices=("single", "multiple"), default="single",
+    parser.add_argument("--scattering", choices=SCATTERING, default="single",
                         help="multiple: every configuration with optics.scattering = multiple, against Mitsuba 3's "
                              "every-order images (needs cavis[mitsuba]; use with --quick, minutes per scene)")
     parser.add_argument("--reference-spp", type=int, default=128, metavar="N",

@@ -92,21 +92,18 @@ def sun_fluence(density, spacing, sun_depth, direction, optics, radius):
     q0 = omega * first_scattering(rho, h, sun_depth, kappa)
     d = np.asarray(direction, dtype=np.float64)
 
-    rhs = q0.copy()
-    faces = []  # (axis, conductance of the face between i and i + 1 along it)
+    rhs, diagonal = q0.copy(), loss.copy()
+    faces = []  # per axis, the conductance of the face between points i and i + 1 along it
     for axis in range(3):
         lo, hi = _halves(axis)
         face_d = 2.0 * diffusivity[lo] * diffusivity[hi] / (diffusivity[lo] + diffusivity[hi])
         faces.append(face_d / h**2)
+        diagonal[lo] += faces[-1]
+        diagonal[hi] += faces[-1]
         # the first moment's flux 3 D Q1 . e_axis through the face, into the cell after it
         flux = 3.0 * face_d * g * 0.5 * (q0[lo] + q0[hi]) * d[axis] / h
         rhs[lo] -= flux
         rhs[hi] += flux
-    diagonal = loss.copy()
-    for axis, conductance in enumerate(faces):
-        lo, hi = _halves(axis)
-        diagonal[lo] += conductance
-        diagonal[hi] += conductance
         for end in (0, -1):  # the outer faces, half a spacing beyond the outer points: Marshak's J = phi / 2
             edge = [slice(None)] * 3
             edge[axis] = end
