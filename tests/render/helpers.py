@@ -53,3 +53,15 @@ def rel_rmse(a, b):
     """Relative RMSE of ``a`` against reference ``b``."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     return float(np.sqrt(np.mean((a - b) ** 2)) / np.sqrt(np.mean(b**2)))
+
+
+def clear_set_caches():
+    """Empty the renderers' caches of per-set fields (multiple scattering, the sun pass's convolution).
+
+    A history's expected frames are drawn after it, one at a time from empty
+    caches, so that a cache that kept another set's fields cannot pass.
+    """
+    from cavis.render import multiple, sunpass
+
+    for cache in (multiple._DIFFUSE_FIELDS, multiple._FLUENCE, sunpass._LATTICE_DEPTH):
+        cache.clear()

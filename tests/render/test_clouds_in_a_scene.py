@@ -91,6 +91,13 @@ def _shot(plotter):
     return plotter.screenshot(return_img=True).astype(int)
 
 
+def _with_scattering(scene, scattering):
+    """The scene with ``optics.scattering``; multiple scattering at exposure 0.6, where its clouds do not clip."""
+    if scattering == "single":
+        return scene
+    return scene.replace(**{"optics.scattering": scattering, "render.exposure": 0.6})
+
+
 def test_other_props_render_as_without_clouds_where_no_cloud_covers_them(clouds):
     sc, balls = clouds
     with_clouds, without = _plotter(sc), _plotter(sc)
@@ -115,10 +122,12 @@ def test_other_props_render_as_without_clouds_where_no_cloud_covers_them(clouds)
     assert (diff[veiled] > 30).all()  # ... which veils it
 
 
-def test_a_moved_camera_gives_the_image_of_a_fresh_plotter_and_no_new_sun_pass(clouds):
+@pytest.mark.parametrize("scattering", ["single", "multiple"])
+def test_a_moved_camera_gives_the_image_of_a_fresh_plotter_and_no_new_sun_pass(clouds, scattering):
     from cavis.render import add_clouds
 
     sc, balls = clouds
+    sc = _with_scattering(sc, scattering)
     plotter = _plotter(sc)
     try:
         actor = add_clouds(plotter, balls, sc, sky=True)
@@ -186,10 +195,12 @@ def test_a_screenshot_of_clouds_alone_is_the_png_cavis_render_writes(clouds, tmp
         assert np.abs(png - png.mean(axis=(0, 1))).max() > 40, name  # clouds in the frame
 
 
-def test_one_long_lived_actor_through_an_animation_matches_fresh_plotters(clouds):
+@pytest.mark.parametrize("scattering", ["single", "multiple"])
+def test_one_long_lived_actor_through_an_animation_matches_fresh_plotters(clouds, scattering):
     from cavis.render import add_clouds
 
     sc, _ = clouds
+    sc = _with_scattering(sc, scattering)
     sets = [blob_set((24, 20, 6), fraction=f, seed=s, radius=2.0) for f, s in [(0.05, 1), (0.4, 2), (0.2, 3)]]
     sets.insert(2, MetaballSet.interpolate(sets[1], sets[2], 0.5))
     sets.append(MetaballSet.empty(2.0))

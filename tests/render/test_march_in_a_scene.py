@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from cavis.gl import available_backends
+from cavis.metaball import MetaballSet
 from cavis.render.auto import estimate
 
 from .helpers import blob_set, looking_at
@@ -152,10 +153,16 @@ def test_an_opaque_wall_through_the_cloud_ends_the_march_at_its_depth(thick):
     assert np.abs(shot - expected).max() <= 8
 
 
-def test_a_moved_camera_gives_a_fresh_plotters_image_and_no_new_volume(thick):
-    from cavis.render import add_clouds
+@pytest.mark.parametrize("scattering", ["single", "multiple"])
+def test_a_moved_camera_gives_a_fresh_plotters_image_and_no_new_volume(thick, scattering, monkeypatch):
+    from cavis.render import add_clouds, diffusion
 
+    solves = []
+    real = diffusion.sun_fluence
+    monkeypatch.setattr(diffusion, "sun_fluence", lambda *a: solves.append(1) or real(*a))
     sc, balls = thick
+    sc = sc.replace(**{"optics.scattering": scattering})
+    balls = MetaballSet(balls.centers, balls.q, balls.radius, lattice=balls.lattice)  # a set no other test cached
     plotter = _plotter(sc)
     try:
         actor = add_clouds(plotter, balls, sc, sky=True)
@@ -174,6 +181,7 @@ def test_a_moved_camera_gives_a_fresh_plotters_image_and_no_new_volume(thick):
                 fresh.close()
             assert np.abs(moved - expected).max() <= 2
         assert actor.sun_passes == 1
+        assert len(solves) == (1 if scattering == "multiple" else 0)  # the fresh plotters drew the same set
     finally:
         plotter.close()
 

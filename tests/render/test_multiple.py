@@ -10,7 +10,7 @@ from cavis.render.multiple import (OCTAVES, SIZE_RADIUS, coarsen, diffusion_shar
                                    multiple_weight, octave_series, optical_size, weight_factors)
 from cavis.scene import Optics
 
-from .helpers import blob_set, looking_at, rel_rmse
+from .helpers import blob_set, clear_set_caches, looking_at, rel_rmse
 
 BLACK = {"background.kind": "constant", "background.color": (0.0, 0.0, 0.0)}
 FAST = ("numpy-march", "numpy")
@@ -228,3 +228,26 @@ def test_one_set_under_another_sun_solves_the_diffusion_again():
     np.testing.assert_array_equal(second, fresh)
     assert np.abs(second - first).max() > 0.05 * first.max()
     assert not first.flags.writeable  # shared between renderers: read-only
+
+
+@pytest.mark.gl
+@pytest.mark.skipif(not available_backends(), reason="no OpenGL library")
+def test_one_march_renderer_through_different_sets_draws_each_as_a_fresh_one():
+    """A history with multiple scattering: per-set fields, the second draw and its textures never leak between frames."""
+    from .helpers import single
+
+    small = blob_set((12, 10, 5), fraction=0.08, seed=3)
+    large = blob_set((12, 10, 5), fraction=0.45, seed=4)
+    sets = [small, large, MetaballSet.empty(small.radius), MetaballSet.interpolate(small, large, 0.4),
+            single(radius=small.radius, q=0.9, center=tuple(large.centers.mean(axis=0))), small]
+    sc = looking_at(tuple(large.centers.mean(axis=0)), distance=24.0, direction=(0.3, 1.0, -0.25), **{
+        "camera.width": 40, "camera.height": 30, "optics.scattering": "multiple", "render.renderer": "vtk-march"})
+    with make_renderer(sc) as long_lived:
+        history = [long_lived.render(balls).copy() for balls in sets]
+    reference = make_renderer(sc.replace(**{"render.renderer": "numpy-march"}))
+    for i, (balls, image) in enumerate(zip(sets, history)):
+        clear_set_caches()
+        with make_renderer(sc) as fresh:
+            np.testing.assert_array_equal(image, fresh.render(balls), err_msg=f"set {i}")
+        np.testing.assert_allclose(image, reference.render(balls), rtol=1e-4, atol=1e-5, err_msg=f"set {i}")
+    assert all(np.abs(img - history[2]).max() > 0.01 for i, img in enumerate(history) if i != 2)  # clouds in view

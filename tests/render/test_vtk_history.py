@@ -11,7 +11,7 @@ import pytest
 from cavis.gl import available_backends
 from cavis.metaball import MetaballSet
 
-from .helpers import blob_set, looking_at, single
+from .helpers import blob_set, clear_set_caches, looking_at, single
 
 pytestmark = [
     pytest.mark.gl,
@@ -25,6 +25,7 @@ CONFIGS = {
     "paper-before": {"render.sun_pass": "paper", "render.sun_read": "before"},
     "slabs": {"render.sun_pass": "slabs", "render.slabs": 4},
     "textured": {"render.levels": 16, "render.texture_size": 16},
+    "multiple": {"optics.scattering": "multiple"},  # per-set fields: the diffusion, sizes, column depths
 }
 
 
@@ -68,6 +69,7 @@ def test_each_frame_of_a_history_equals_a_fresh_render(config, sets):
     with VTKBillboardRenderer(sc) as long_lived:
         history = [long_lived.render(balls).copy() for _, balls in sets]
     for (name, balls), image in zip(sets, history):
+        clear_set_caches()
         with VTKBillboardRenderer(sc) as fresh:
             alone = fresh.render(balls)
         np.testing.assert_allclose(image, alone, atol=1e-6, rtol=0, err_msg=f"{config}: {name}")
