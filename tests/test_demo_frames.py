@@ -106,3 +106,60 @@ def test_the_early_demo_frames_match_the_numpy_renderer(sequential):
         theirs = to_srgb8(reference.render(source.metaballs(f)), scene.render.exposure).astype(float)
         assert abs(ours.mean() - theirs.mean()) <= 1.0, f"frame {f}"
         assert np.abs(ours - theirs).max() <= 3, f"frame {f}"
+
+
+#: frames of the multiple-scattering checks (its per-set fields are cached per process)
+MULTIPLE_FRAMES = 12
+
+#: renders frame argv[2] of the demo scene with multiple scattering into argv[1], in a process of its own
+ONE_MULTIPLE_FRAME = """
+import sys
+from cavis.pipeline import FrameSource, Timeline, render_frame, simulate_cld
+from cavis.render import make_renderer
+from tests.test_demo_frames import multiple_scene
+out, frame = sys.argv[1], int(sys.argv[2])
+scene = multiple_scene()
+timeline = Timeline.from_scene(scene, {frames})
+source = FrameSource(scene, simulate_cld(scene, timeline.last_step), timeline)
+with make_renderer(scene) as renderer:
+    render_frame(renderer, source, out, frame, scene.render.exposure)
+""".format(frames=MULTIPLE_FRAMES)
+
+
+def multiple_scene():
+    """The demo scene with the fast multiple scattering, at an exposure where its clouds do not clip."""
+    return default_scene().replace(**{"optics.scattering": "multiple", "render.exposure": 0.3})
+
+
+@pytest.fixture(scope="module")
+def multiple_sequential(tmp_path_factory):
+    out = tmp_path_factory.mktemp("multiple")
+    render_animation(multiple_scene(), out, n_frames=MULTIPLE_FRAMES, video="none", progress=False)
+    return out
+
+
+def _same_multiple_frames(a, b):
+    for f in range(MULTIPLE_FRAMES):
+        assert frame_path(a, f).read_bytes() == frame_path(b, f).read_bytes(), f"frame {f}"
+
+
+def test_multiple_scattering_in_one_fresh_process_per_frame_matches_the_sequential_render(multiple_sequential,
+                                                                                         tmp_path):
+    """Each process starts with empty per-set caches, the sequential render fills and reuses its own."""
+    (tmp_path / "frames").mkdir()
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+    def one(frame):
+        subprocess.run([sys.executable, "-c", ONE_MULTIPLE_FRAME, str(tmp_path), str(frame)], check=True,
+                       capture_output=True, timeout=300, cwd=root)
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        list(pool.map(one, range(MULTIPLE_FRAMES)))
+    _same_multiple_frames(multiple_sequential, tmp_path)
+
+
+def test_multiple_scattering_on_two_dask_workers_matches_the_sequential_render(multiple_sequential, tmp_path):
+    pytest.importorskip("distributed")
+    render_animation(multiple_scene(), tmp_path, n_frames=MULTIPLE_FRAMES, video="none", progress=False,
+                     executor=DaskExecutor(workers=2))
+    _same_multiple_frames(multiple_sequential, tmp_path)

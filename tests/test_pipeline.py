@@ -127,9 +127,10 @@ def test_video_holds_every_frame(tmp_path):
 
 
 @pytest.mark.slow
-def test_cli_render_killed_then_rerun_matches_uninterrupted(tmp_path):
+@pytest.mark.parametrize("scattering", ["single", "multiple"])
+def test_cli_render_killed_then_rerun_matches_uninterrupted(tmp_path, scattering):
     scene_file = tmp_path / "small.toml"
-    write_scene(scene_file, SMALL)
+    write_scene(scene_file, {**SMALL, "optics": {"scattering": scattering}})
     cavis = [sys.executable, "-m", "cavis", "render", str(scene_file), "--video", "none", "--no-progress"]
     subprocess.run(cavis + ["--out", str(tmp_path / "ref")], check=True, capture_output=True)
     proc = subprocess.Popen(cavis + ["--out", str(tmp_path / "run")], stdout=subprocess.DEVNULL,
