@@ -14,21 +14,28 @@ from __future__ import annotations
 import importlib
 
 from .errors import CavisError
-from .scene import Scene, default_scene, load_scene
 
 __version__ = "0.1.0"
 
-# public name -> module that defines it, imported on first access
+# public name -> module that defines it, imported on first access (so that the
+# command line starts, and takes over Ctrl-C, before NumPy is imported)
 _LAZY = {
+    "Scene": "cavis.scene",
+    "default_scene": "cavis.scene",
+    "load_scene": "cavis.scene",
     "CloudAutomaton": "cavis.automaton",
     "MetaballSet": "cavis.metaball",
     "open_run": "cavis.run",
 }
 
-__all__ = ["CavisError", "Scene", "default_scene", "load_scene", *_LAZY]
+__all__ = ["CavisError", *_LAZY]
 
 
 def __getattr__(name):
     if name in _LAZY:
         return getattr(importlib.import_module(_LAZY[name]), name)
     raise AttributeError(f"module 'cavis' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))

@@ -21,6 +21,7 @@ replaced file keeps its permission bits; a new one gets those of a plain
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import re
 import socket
@@ -28,7 +29,11 @@ import stat
 import tempfile
 from pathlib import Path
 
-from .errors import CavisError
+from . import interrupt
+from .errors import CavisError, CavisFailure
+
+#: errno values of a write that found no room: a full disk, a quota, a file size limit
+_NO_SPACE = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
 
 _KINDS = (
     (stat.S_ISREG, "a file"),
@@ -225,6 +230,9 @@ def atomic_path(path, suffix=None):
         (:func:`check_output_file`), before the block runs or at the rename;
         or the block left the temporary file empty (a writer that failed
         without saying so).
+    CavisFailure
+        The block failed for want of room (a full disk, a quota, a file size
+        limit): nothing was written, an old file is untouched.
 
     Examples
     --------
@@ -254,8 +262,11 @@ def atomic_path(path, suffix=None):
         except FileNotFoundError:
             mode = 0o666 & ~_umask()
         os.chmod(tmp, mode)
-        os.replace(tmp, path)
-    except BaseException:
+        with interrupt.commit():  # an interrupted command (even one whose exception was swallowed) replaces nothing
+            os.replace(tmp, path)
+    except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
+        if isinstance(exc, OSError) and exc.errno in _NO_SPACE:
+            raise CavisFailure(f"writing {str(path)!r}: {os.strerror(exc.errno)}; nothing was written") from exc
         raise

@@ -9,7 +9,12 @@ Exit codes: bad input raises :class:`cavis.errors.CavisError`, which
 code 2. Any other exception is a failure of the program or the system (a
 full disk, a GL failure, a bug): one line ``cavis: failed: ...`` with the
 hint to rerun with ``--debug``, exit code 1; with ``--debug`` the traceback
-is printed instead. Ctrl-C exits with 130.
+is printed instead. A command line argparse rejects (an unknown option, a
+value outside ``choices``) is bad input too: one line, exit code 2, no usage
+block (:class:`Parser`). Ctrl-C, SIGTERM and SIGHUP stop the command with one
+line ``cavis: interrupted (SIGINT)`` and exit code 128 + the signal's number
+(130 for Ctrl-C); an interrupted command replaces no output
+(:mod:`cavis.interrupt`).
 """
 
 from __future__ import annotations
@@ -17,17 +22,40 @@ from __future__ import annotations
 import argparse
 import importlib
 import re
+import signal
 import sys
 
-from ..errors import CavisError
+from .. import interrupt
+from ..errors import CavisError, CavisFailure
 
 #: verb modules, in the order ``cavis --help`` lists them
 VERBS = ("simulate", "render", "demo", "view", "stats", "explore", "bench")
 
 
+class Parser(argparse.ArgumentParser):
+    """An :class:`argparse.ArgumentParser` whose rejections are :class:`~cavis.errors.CavisError`.
+
+    argparse prints a usage block and exits; every other bad input of cavis is
+    one line and exit code 2, and so are these (the parser's name says which
+    verb, ``--help`` shows the usage).
+    """
+
+    def error(self, message):
+        raise CavisError(f"{message} (see '{self.prog} --help')")
+
+    def parse_args(self, args=None, namespace=None):
+        """As argparse's, with unknown options named against the verb that got them."""
+        args, extras = self.parse_known_args(args, namespace)
+        if extras:
+            words = [self.prog, getattr(args, "verb", None), getattr(args, "bench", None)]
+            prog = " ".join(w for w in words if isinstance(w, str))
+            raise CavisError(f"unrecognized arguments: {' '.join(extras)} (see '{prog} --help')")
+        return args
+
+
 def build_parser():
-    """Return the top-level :class:`argparse.ArgumentParser` with every verb."""
-    parser = argparse.ArgumentParser(
+    """Return the top-level :class:`Parser` with every verb (subparsers are of the same class)."""
+    parser = Parser(
         prog="cavis",
         description="Cloud simulation with a cellular automaton, and its visualization.",
     )
@@ -75,21 +103,27 @@ def main(argv=None):
     argv : list of str, optional
         Arguments without the program name (default: ``sys.argv[1:]``).
     """
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    interrupt.handle_stop_signals()
+    debug, verb = False, "VERB"
     try:
-        return int(args.func(args) or 0)
+        args = build_parser().parse_args(argv)
+        debug, verb = args.debug, args.verb
+        code = int(args.func(args) or 0)
+        interrupt.check()  # a signal whose exception a finalizer swallowed still stops the command
+        return code
     except CavisError as exc:
         print(f"cavis: error: {_one_line(exc)}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("cavis: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        signum = getattr(exc, "signum", interrupt.received() or signal.SIGINT)
+        print(f"cavis: interrupted ({signal.Signals(signum).name})", file=sys.stderr)
+        return interrupt.exit_code(signum)
     except Exception as exc:
-        if args.debug:
+        if debug:
             raise
-        print(f"cavis: failed: {type(exc).__name__}: {_one_line(exc)} "
-              f"(rerun with 'cavis --debug {args.verb} ...' for the traceback)", file=sys.stderr)
+        kind = "" if isinstance(exc, CavisFailure) else f"{type(exc).__name__}: "
+        print(f"cavis: failed: {kind}{_one_line(exc)} "
+              f"(rerun with 'cavis --debug {verb} ...' for the traceback)", file=sys.stderr)
         return 1
 
 

@@ -1,11 +1,15 @@
 """Write a run step by step into a netCDF-4 file (layout: :mod:`cavis.run.schema`).
 
 :class:`RunWriter` writes each saved state as it comes, one chunk per
-variable and step, so memory use does not grow with the number of saved
-steps. The file is written under a temporary name, read back (its layout
-checked) and only then renamed onto the destination
-(:func:`cavis.atomic.atomic_path`): a run that fails or is killed leaves no
-file at the destination and an old file there untouched.
+variable and step, compressed as it comes: memory holds the compressed
+file, not the states (1.5 MB for the paper scene's 81 states, 7 MB for ten
+states of a 256 x 256 x 64 lattice). HDF5 builds the file in memory (its
+``core`` driver, no backing store) and Python writes the finished bytes, so a
+full disk is a plain :class:`OSError` (HDF5 itself, writing to a full disk,
+left its objects half-closed and crashed the interpreter). The bytes go under
+a temporary name, are read back (the layout checked) and only then renamed
+onto the destination (:func:`cavis.atomic.atomic_path`): a run that fails or
+is killed leaves no file at the destination and an old file there untouched.
 
 Compression: zlib with shuffle, level :data:`~cavis.run.schema.COMPRESSION_LEVEL`
 (1). Measured on a 256 x 256 x 64 lattice with 24 paper-like sources, its
@@ -19,6 +23,7 @@ smallest size. The paper scene (80 x 80 x 10), 81 states: 0.3 s, 1.5 MB.
 from __future__ import annotations
 
 import contextlib
+import os
 
 import numpy as np
 
@@ -119,25 +124,32 @@ class RunWriter:
     @contextlib.contextmanager
     def _open(self):
         import h5netcdf
+        import h5py
 
         from .reader import check_file
 
         self.written, self._steps, self._vars = 0, [], {}
         with atomic_path(self.path) as tmp:
-            with h5netcdf.File(tmp, "w") as f:
-                self._file = f
-                try:
-                    self._create(f)
-                    yield
-                    if self.written != self.n_saved:
-                        raise CavisError(
-                            f"run {str(self.path)!r}: {self.written} of {self.n_saved} states written; nothing was saved"
-                        )
-                    # the coordinates of the steps at the end: one write each, not one a step
-                    f.variables["step"][:] = self._steps
-                    f.variables["time"][:] = schema.times(self._steps, self.scene)
-                finally:
-                    self._file = None
+            h5 = h5py.File(f"{tmp.name}.in-memory", "w", driver="core", backing_store=False)
+            try:
+                with h5netcdf.File(h5, "w") as f:  # h5netcdf leaves a File it was given open
+                    self._file = f
+                    try:
+                        self._create(f)
+                        yield
+                        if self.written != self.n_saved:
+                            raise CavisError(f"run {str(self.path)!r}: {self.written} of {self.n_saved} "
+                                             "states written; nothing was saved")
+                        # the coordinates of the steps at the end: one write each, not one a step
+                        f.variables["step"][:] = self._steps
+                        f.variables["time"][:] = schema.times(self._steps, self.scene)
+                    finally:
+                        self._file = None
+                h5.flush()
+                image = h5.id.get_file_image()
+            finally:
+                h5.close()
+            _write_bytes(tmp, image)
             check_file(tmp, what=f"run {str(self.path)!r} as written")
 
     def _create(self, f):
@@ -213,6 +225,14 @@ class RunWriter:
             self._vars[name][self.written] = zyx.view(np.uint8) if value.dtype == bool else zyx.astype(dtype, copy=False)
         self._steps.append(step)
         self.written += 1
+
+
+def _write_bytes(path, data):
+    """Write ``data`` to ``path`` and to the disk (``fsync``: a full disk fails here, not later)."""
+    with open(path, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
 
 
 def write_run(path, automaton, steps, *, every=None, progress=None, history=None, initial_state=SEEDED,
