@@ -29,7 +29,7 @@ from .. import interrupt
 from ..errors import CavisError, CavisFailure
 
 #: verb modules, in the order ``cavis --help`` lists them
-VERBS = ("simulate", "render", "demo", "view", "stats", "explore", "bench")
+VERBS = ("simulate", "render", "demo", "view", "stats", "explore", "check", "bench")
 
 
 class Parser(argparse.ArgumentParser):
