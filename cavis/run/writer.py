@@ -27,6 +27,7 @@ import os
 
 import numpy as np
 
+from .. import interrupt
 from ..atomic import atomic_path
 from ..errors import CavisError
 from ..limits import check_steps
@@ -271,6 +272,7 @@ def write_run(path, automaton, steps, *, every=None, progress=None, history=None
         state = automaton.state(layout="zyx")
         out.write(state, automaton.t, layout="zyx")
         for done in range(1, steps + 1):
+            interrupt.check()  # a stop signal whose exception a finalizer swallowed stops here, not at the end
             automaton.step()
             if automaton.t in todo:
                 state = automaton.state(layout="zyx")

@@ -1,0 +1,95 @@
+"""cavis.interrupt: a stop signal is never lost, even where Python swallows its exception.
+
+Each case runs a short script in a fresh interpreter (signal handlers are
+process-wide) and checks what it printed and left on disk.
+"""
+
+import signal
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from cavis import interrupt
+
+
+def script(tmp_path, body, timeout=60):
+    code = textwrap.dedent("""
+        import os, signal, sys, time
+        from pathlib import Path
+        from cavis import interrupt
+        from cavis.atomic import atomic_path
+        interrupt.handle_stop_signals()
+        here = Path(sys.argv[1])
+    """) + textwrap.dedent(body)
+    return subprocess.run([sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def test_a_signal_swallowed_by_a_finalizer_still_stops_the_rename(tmp_path):
+    (tmp_path / "out.txt").write_text("old")
+    run = script(tmp_path, """
+        class Finalized:
+            def __del__(self):  # as h5py's and weakref's callbacks: an exception here is "ignored"
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.2)
+
+        with atomic_path(here / "out.txt") as tmp:
+            tmp.write_text("new")
+            Finalized()  # the signal's exception dies in __del__; the block goes on
+            print("went on")
+    """)
+    assert run.stdout.strip() == "went on"  # Python did swallow it ...
+    assert run.returncode == 1 and "Interrupted: SIGINT" in run.stderr  # ... but the rename raised it again
+    assert "Exception ignored" not in run.stderr
+    assert (tmp_path / "out.txt").read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.txt"]  # no temporary file left
+
+
+def test_a_signal_during_commit_is_delivered_after_the_outputs_are_whole(tmp_path):
+    run = script(tmp_path, """
+        try:
+            with interrupt.commit():
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(0.1)
+                (here / "a").write_text("a")
+                (here / "b").write_text("b")
+        except interrupt.Interrupted as exc:
+            print("raised after the block", exc.signum)
+    """)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split() == ["raised", "after", "the", "block", str(int(signal.SIGTERM))]
+    assert (tmp_path / "a").read_text() == "a" and (tmp_path / "b").read_text() == "b"
+
+
+def test_an_ignored_signal_stays_ignored(tmp_path):
+    code = textwrap.dedent("""
+        import os, signal, time
+        signal.signal(signal.SIGHUP, signal.SIG_IGN)  # as nohup does
+        from cavis import interrupt
+        interrupt.handle_stop_signals()
+        os.kill(os.getpid(), signal.SIGHUP)
+        time.sleep(0.1)
+        interrupt.check()
+        print("still here", signal.getsignal(signal.SIGINT) is not signal.default_int_handler)
+    """)
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0 and run.stdout.split() == ["still", "here", "True"], run.stderr
+
+
+@pytest.mark.parametrize("signum", interrupt.STOP_SIGNALS)
+def test_the_exit_code_is_the_shells(signum):
+    assert interrupt.exit_code(signum) == 128 + int(signum)
+    assert interrupt.Interrupted(signum).signum == int(signum)
+    assert isinstance(interrupt.Interrupted(signum), KeyboardInterrupt)  # code that handles Ctrl-C handles all
+
+
+def test_handlers_are_not_installed_outside_the_main_thread():
+    import threading
+
+    before = {s: signal.getsignal(s) for s in interrupt.STOP_SIGNALS}
+    t = threading.Thread(target=interrupt.handle_stop_signals)
+    t.start()
+    t.join()
+    assert {s: signal.getsignal(s) for s in interrupt.STOP_SIGNALS} == before
