@@ -21,11 +21,16 @@ replaced file keeps its permission bits; a new one gets those of a plain
 from __future__ import annotations
 
 import contextlib
+import contextvars
+import ctypes
 import errno
+import functools
 import os
 import re
+import shutil
 import socket
 import stat
+import sys
 import tempfile
 from pathlib import Path
 
@@ -163,6 +168,12 @@ def check_output_folder(path, *, what="output folder"):
     _check_writable(path, what, path)
 
 
+#: a temporary name of this module: ``.STEM.HOST-PID.RANDOM.part[SUFFIX]`` (a file or a folder)
+_PART = re.compile(r"^\.(?P<stem>.+)\.(?P<host>[A-Za-z0-9]+)-(?P<pid>\d+)\.[^.]+\.part(\.[^.]*)?$")
+#: an old folder that :func:`atomic_folder` renamed aside: ``.NAME.HOST-PID.RANDOM.old``
+_OLD = re.compile(r"^\.(?P<stem>.+)\.(?P<host>[A-Za-z0-9]+)-(?P<pid>\d+)\.[^.]+\.old$")
+
+
 def _alive(pid):
     try:
         os.kill(pid, 0)
@@ -173,35 +184,46 @@ def _alive(pid):
     return True
 
 
+def _dead(match):
+    """Whether a temporary name (a match of ``_PART`` or ``_OLD``) is of a process of this host that is gone."""
+    return match["host"] == _host() and not _alive(int(match["pid"]))
+
+
+def _remove(entry):
+    """Remove a file or a folder (not following a symbolic link); True when it is gone."""
+    try:
+        if entry.is_dir(follow_symlinks=False):
+            shutil.rmtree(entry.path)
+        else:
+            os.unlink(entry.path)
+    except OSError:
+        return False
+    return True
+
+
 def remove_stale_parts(folder, stem=None):
-    """Remove temporary files of :func:`atomic_path` in ``folder`` whose writing process is gone.
+    """Remove temporary files and folders of this module in ``folder`` whose writing process is gone.
 
     Parameters
     ----------
     folder : str or os.PathLike
     stem : str, optional
-        Only those of destinations named ``stem.*``.
+        Only those of destinations named ``stem.*`` (or of the folder ``stem``).
 
     Returns
     -------
     int
         How many were removed.
     """
-    pattern = re.compile(r"^\.(?P<stem>.+)\.(?P<host>[A-Za-z0-9]+)-(?P<pid>\d+)\.[^.]+\.part(\.[^.]*)?$")
-    host = _host()
     removed = 0
     try:
         entries = list(os.scandir(folder))
     except OSError:
         return 0
     for entry in entries:
-        m = pattern.match(entry.name)
-        if not m or m["host"] != host or (stem is not None and m["stem"] != stem) or _alive(int(m["pid"])):
-            continue
-        with contextlib.suppress(OSError):
-            if entry.is_file(follow_symlinks=False):
-                os.unlink(entry.path)
-                removed += 1
+        m = _PART.match(entry.name)
+        if m and (stem is None or m["stem"] == stem) and _dead(m):
+            removed += _remove(entry)
     return removed
 
 
@@ -255,18 +277,277 @@ def atomic_path(path, suffix=None):
         yield tmp
         if not tmp.is_file() or tmp.stat().st_size == 0:
             raise CavisError(f"writing {str(path)!r} produced no data; nothing was written")
-        check_output_file(path)
-        # mkstemp makes the file private (0600): keep the replaced file's mode, or give the one open() would
-        try:
-            mode = stat.S_IMODE(os.stat(path).st_mode)
-        except FileNotFoundError:
-            mode = 0o666 & ~_umask()
-        os.chmod(tmp, mode)
+        pending = _SET.get()
+        if pending is not None:  # atomic_set puts it in place with the others
+            if any(dest == path for _tmp, dest in pending):
+                raise CavisError(f"{str(path)!r} is written twice in one set of outputs")
+            pending.append((tmp, path))
+            return
+        mode = _final_mode(tmp, path)
         with interrupt.commit():  # an interrupted command (even one whose exception was swallowed) replaces nothing
+            os.chmod(tmp, mode)
             os.replace(tmp, path)
     except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
-        if isinstance(exc, OSError) and exc.errno in _NO_SPACE:
-            raise CavisFailure(f"writing {str(path)!r}: {os.strerror(exc.errno)}; nothing was written") from exc
+        _raise_no_space(exc, path)
         raise
+
+
+def _raise_no_space(exc, path):
+    """Raise a one-line :class:`CavisFailure` naming ``path`` if ``exc`` is a write that found no room."""
+    if isinstance(exc, OSError) and exc.errno in _NO_SPACE:
+        raise CavisFailure(f"writing {str(path)!r}: {os.strerror(exc.errno)}; nothing was written") from exc
+
+
+def _final_mode(tmp, path):
+    """The permission bits ``tmp`` gets before it replaces ``path`` (checked again: still a file or a new path).
+
+    mkstemp makes the file private (0600): a replaced file keeps its mode, a
+    new one gets the one ``open()`` would.
+    """
+    check_output_file(path)
+    try:
+        return stat.S_IMODE(os.stat(path).st_mode)
+    except FileNotFoundError:
+        return 0o666 & ~_umask()
+
+
+#: the temporary files (and their destinations) of the atomic_set being written, if any
+_SET = contextvars.ContextVar("cavis_atomic_set", default=None)
+
+
+@contextlib.contextmanager
+def atomic_set():
+    """Put the files :func:`atomic_path` writes in the block in place together, or none of them.
+
+    Each file is written to its temporary name as usual; no destination is
+    touched before the block ends. Then every destination is checked again
+    and all the temporary files are renamed onto them inside one
+    :func:`cavis.interrupt.commit`, so a stop signal lands before the first
+    rename or after the last. If the block fails (a full disk while writing
+    the third file), every temporary file is removed and every destination
+    is left as it was. A set inside a set joins the outer one. The set is of
+    this thread (a :mod:`contextvars` variable): a file another thread
+    writes meanwhile goes in place on its own.
+
+    Raises
+    ------
+    CavisError
+        One destination is written twice, or is no longer a regular file or
+        a new path at the end.
+
+    Examples
+    --------
+    >>> with atomic_set():                               # doctest: +SKIP
+    ...     save_state("out.npz", state)
+    ...     save_packed_series("out.series.npz", shape, steps, packed)
+    """
+    if _SET.get() is not None:
+        yield
+        return
+    pending = []
+    token = _SET.set(pending)
+    try:
+        yield
+        modes = [_final_mode(tmp, path) for tmp, path in pending]
+        with interrupt.commit():
+            for (tmp, path), mode in zip(pending, modes):
+                os.chmod(tmp, mode)
+                os.replace(tmp, path)
+    except BaseException:
+        for tmp, _path in pending:
+            with contextlib.suppress(FileNotFoundError):
+                tmp.unlink()
+        raise
+    finally:
+        _SET.reset(token)
+
+
+# --------------------------------------------------------------------------
+# a folder of outputs replaced as a whole
+# --------------------------------------------------------------------------
+_AT_FDCWD = -100
+_RENAME_EXCHANGE = 2
+
+
+@functools.lru_cache(maxsize=1)
+def _renameat2():
+    """glibc's ``renameat2``, or None (another system, an older C library)."""
+    if not sys.platform.startswith("linux"):
+        return None
+    try:
+        function = ctypes.CDLL(None, use_errno=True).renameat2
+    except (OSError, AttributeError):
+        return None
+    function.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+    function.restype = ctypes.c_int
+    return function
+
+
+def _exchange(a, b):
+    """Swap the paths ``a`` and ``b`` in one step; False where the system cannot (then nothing moved)."""
+    function = _renameat2()
+    if function is None:
+        return False
+    if function(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE) == 0:
+        return True
+    code = ctypes.get_errno()
+    if code in (errno.EINVAL, errno.ENOSYS, errno.ENOENT, errno.EPERM):  # no exchange here, or no old folder
+        return False
+    raise OSError(code, os.strerror(code), os.fspath(b))
+
+
+def _swap_in(new, path):
+    """Put the folder ``new`` at ``path``; returns where the old folder now is (to remove), or None."""
+    with interrupt.commit():
+        if _exchange(new, path):
+            return new
+        if not os.path.lexists(path):
+            os.rename(new, path)
+            return None
+        aside = new.with_name(new.name.removesuffix(".part") + ".old")
+        os.rename(path, aside)
+        os.rename(new, path)
+        return aside
+
+
+def _recover_folder(path):
+    """Undo what a killed :func:`atomic_folder` of ``path`` left: put back an old folder left aside, remove the rest."""
+    try:
+        entries = list(os.scandir(path.parent))
+    except OSError:
+        return
+    for entry in entries:
+        m = _OLD.match(entry.name)
+        if not (m and m["stem"] == path.name and _dead(m)):
+            continue
+        if not os.path.lexists(path):
+            with contextlib.suppress(OSError):  # another run restored it first
+                os.rename(entry.path, path)
+                continue
+        _remove(entry)
+    remove_stale_parts(path.parent, path.name)
+
+
+def foreign_entries(path, owned):
+    """The names in the folder ``path`` that are not a command's own outputs (empty for a new folder).
+
+    An entry is the command's when it is a regular file named in ``owned``,
+    the lock file of :mod:`cavis.lock`, or a temporary file of this module.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    owned : collection of str
+        The names the command writes there.
+
+    Returns
+    -------
+    list of str
+        Sorted.
+    """
+    from .lock import LOCK_NAME
+
+    try:
+        entries = list(os.scandir(path))
+    except FileNotFoundError:
+        return []
+    except OSError as exc:
+        raise CavisError(f"{str(path)!r}: {exc.strerror}") from None
+    foreign = []
+    for entry in entries:
+        name = entry.name
+        if _PART.match(name) and not entry.is_dir(follow_symlinks=False):
+            continue
+        if (name in owned or name == LOCK_NAME) and entry.is_file(follow_symlinks=False):
+            continue
+        foreign.append(name)
+    return sorted(foreign)
+
+
+def check_replaceable_folder(path, owned, *, what="output folder"):
+    """Refuse, in one line, an output folder that may not be replaced as a whole.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    owned : collection of str
+        The names the command writes there (:func:`foreign_entries`).
+    what : str
+        How the message names the folder (``"--out"``).
+
+    Raises
+    ------
+    CavisError
+        The path is not a folder or a new path (:func:`check_output_folder`),
+        or the folder holds something the command did not write.
+    """
+    check_output_folder(path, what=what)
+    foreign = foreign_entries(path, owned)
+    if foreign:
+        shown = ", ".join(repr(name) for name in foreign[:3]) + (f" and {len(foreign) - 3} more" if len(foreign) > 3 else "")
+        raise CavisError(f"{what} {str(path)!r} holds {shown}, not written by cavis; its outputs replace the "
+                         "folder as a whole: move them away or give another folder")
+
+
+@contextlib.contextmanager
+def atomic_folder(path, owned, *, what="output folder"):
+    """Yield a temporary folder beside ``path``; on success it replaces ``path`` in one step.
+
+    The folder ``path`` is held locked for the block
+    (:func:`cavis.lock.locked_folder`): a second run into it is refused at
+    once. When the block ends, the temporary folder takes the place of
+    ``path`` (``renameat2(RENAME_EXCHANGE)``, else two renames, inside
+    :func:`cavis.interrupt.commit`) and the old folder is removed. If the
+    block fails, the temporary folder is removed and ``path`` is as it was
+    (a folder made for the run is removed again). A symbolic link to a
+    folder is kept: its target is replaced.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A new path, or a folder holding only what the command writes.
+    owned : collection of str
+        The names the command writes in the folder; any other entry there
+        makes the folder refused (:func:`check_replaceable_folder`), before
+        the block and again before the swap, so nothing of a user's is ever
+        deleted.
+    what : str
+        How messages name the folder (``"--out"``).
+
+    Yields
+    ------
+    pathlib.Path
+        The folder to write the whole new set into.
+
+    Raises
+    ------
+    CavisError
+        The folder may not be replaced (:func:`check_replaceable_folder`), or
+        another run holds it.
+    CavisFailure
+        The block failed for want of room: nothing changed.
+    """
+    from .lock import locked_folder
+
+    path = Path(path)
+    check_replaceable_folder(path, owned, what=what)
+    if os.path.islink(path):
+        path = Path(os.path.realpath(path))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    _recover_folder(path)
+    with locked_folder(path):
+        new = Path(tempfile.mkdtemp(prefix=f".{path.name}.{_host()}-{os.getpid()}.", suffix=".part",
+                                    dir=path.parent))
+        try:
+            yield new
+            check_replaceable_folder(path, owned, what=what)  # nothing added meanwhile is lost
+            os.chmod(new, stat.S_IMODE(os.stat(path).st_mode))
+            old = _swap_in(new, path)
+        except BaseException as exc:
+            shutil.rmtree(new, ignore_errors=True)
+            _raise_no_space(exc, path)
+            raise
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)

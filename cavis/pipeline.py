@@ -24,8 +24,14 @@ into it is refused, and temporary files found there are a dead run's and
 are removed.
 
 Everything that can be checked is checked before the folder is touched:
-options, the output path, the GL limits and the renderer, the Dask
-scheduler; nothing is created for a run that is refused.
+options, the output paths (the folder, the frames, the manifest and the
+video: a folder at ``DIR/animation.mp4`` is refused before any frame is
+rendered), the GL limits and the renderer, the Dask scheduler; nothing is
+created for a run that is refused.
+
+An interrupted or failed run keeps the frames it completed (each whole, under
+its final name) and the manifest, so the next run resumes; an older video is
+replaced only by a run that completed every frame.
 """
 
 from __future__ import annotations
@@ -40,7 +46,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import atomic_path, check_output_folder, remove_stale_parts
+from .atomic import atomic_path, check_output_file, check_output_folder, remove_stale_parts
 from .errors import CavisError, CavisFailure
 from .lock import locked_folder
 from .scene import scene_to_dict
@@ -432,6 +438,9 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
     digest = scene_hash(scene)
     check_output_folder(out_dir)
     _check_frame_paths(out_dir, timeline.n_frames)
+    check_output_file(out_dir / MANIFEST, what="manifest")
+    if video != "none":
+        check_output_file(out_dir / f"animation.{video}", what="video")
     with contextlib.ExitStack() as stack:
         # what can fail goes first: the renderer (GL limits) or the cluster, then the folder
         started = _todo(out_dir, timeline.n_frames, digest, size)

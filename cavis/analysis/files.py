@@ -1,9 +1,12 @@
 """VTK files written so that a failure is seen: the writer's status, its errors, and the file read back.
 
 VTK's writers print their errors and go on; a full disk leaves a truncated
-file and a zero exit. :func:`~cavis.analysis.write_vti` captures the writer's error
-messages, checks its return status, reads the file back and compares it
-with what was meant, all on a temporary name, before the rename.
+file and a zero exit. :func:`~cavis.analysis.write_vti` has VTK write the file
+into memory, captures the writer's error messages, checks its return status,
+reads the bytes back and compares them with what was meant; then Python
+writes them to a temporary name (a full disk is a plain ``OSError`` there)
+and renames it. VTK never opens a path, so any file name the system takes
+works, one that is not UTF-8 included.
 """
 
 from __future__ import annotations
@@ -62,10 +65,10 @@ def write_vti(image, path):
         obj.AddObserver("WarningEvent", on_error)
         return errors
 
-    with atomic_path(path) as tmp, _quiet_vtk():
+    with _quiet_vtk():
         writer = vtkXMLImageDataWriter()
         errors = observe(writer)
-        writer.SetFileName(str(tmp))
+        writer.WriteToOutputStringOn()
         writer.SetInputData(image)
         writer.SetDataModeToAppended()
         writer.SetCompressorTypeToZLib()
@@ -74,9 +77,11 @@ def write_vti(image, path):
             if writer.GetErrorCode():
                 errors.insert(0, vtkErrorCode.GetStringFromErrorCode(writer.GetErrorCode()))
             raise CavisFailure(f"writing {str(path)!r} failed: {_first_line(errors)}")
+        text = writer.GetOutputString()  # appended data base64-encoded: ASCII
         reader = vtkXMLImageDataReader()
         read_errors = observe(reader)
-        reader.SetFileName(str(tmp))
+        reader.ReadFromInputStringOn()
+        reader.SetInputString(text)
         reader.Update()
         back = reader.GetOutput()
         same = (not read_errors and back.GetDimensions() == image.GetDimensions()
@@ -85,6 +90,8 @@ def write_vti(image, path):
         if not same:
             raise CavisFailure(f"writing {str(path)!r} failed: the file does not read back "
                                f"({_first_line(read_errors)})")
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        fh.write(text.encode("ascii"))
 
 
 #: table formats by suffix; Parquet needs pyarrow (an optional extra)
@@ -116,8 +123,8 @@ def write_table(table, path):
     if suffix not in TABLE_SUFFIXES:
         raise CavisError(f"table {str(path)!r}: the file name must end in {' or '.join(TABLE_SUFFIXES)}")
     keep_index = any(name is not None for name in table.index.names)
-    with atomic_path(path) as tmp:
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:  # a file object: pyarrow takes no non-UTF-8 name
         if suffix == ".csv":
-            table.to_csv(tmp, index=keep_index)
+            table.to_csv(fh, index=keep_index)
         else:
-            table.to_parquet(tmp, index=keep_index)
+            table.to_parquet(fh, index=keep_index)

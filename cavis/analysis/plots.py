@@ -53,8 +53,8 @@ def new_figure(width=6.0, height=4.5):
 
 def save_figure(fig, out):
     """Write ``fig`` as PNG to ``out``, atomically."""
-    with atomic_path(out) as tmp:
-        fig.savefig(tmp, format="png")
+    with atomic_path(out) as tmp, open(tmp, "wb") as fh:
+        fig.savefig(fh, format="png")
 
 
 def _rgb(name):

@@ -22,11 +22,15 @@ Series file (``cavis simulate --save-every K``): one compressed ``.npz``:
 
 Writes are atomic (:func:`cavis.atomic.atomic_path`): a failed write leaves
 no file behind.
+
+:func:`state_seed` derives a random seed from a state's contents, so a run
+from a saved state repeats itself when no seed is given.
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import math
 import zipfile
 import zlib
@@ -35,7 +39,7 @@ import numpy as np
 
 from ..atomic import atomic_path
 from ..errors import CavisError
-from ..limits import check_input_file, check_memory, gib
+from ..limits import MAX_SEED, check_input_file, check_memory, gib
 from .bitplane import pack, unpack, words_per_row
 
 #: the boolean arrays of a state
@@ -182,6 +186,34 @@ def load_state(path):
     elif state["age"].size and state["age"].min() < 0:
         raise CavisError(f"{where}: 'age' must be >= 0")
     return state
+
+
+def state_seed(state):
+    """A random seed derived from the contents of a state (a hash of its arrays).
+
+    One state always gives one seed, whatever file it was read from: the
+    bits are hashed as booleans and ``age`` as int64, each with its shape.
+
+    Parameters
+    ----------
+    state : dict
+        Arrays ``hum, act, cld, ext`` and optionally ``age`` (as
+        :func:`load_state` returns; a missing ``age`` counts as zeros).
+
+    Returns
+    -------
+    int
+        In [0, :data:`cavis.limits.MAX_SEED`].
+    """
+    digest = hashlib.blake2b(b"cavis-state-seed-1", digest_size=8)
+    shape = np.shape(state["hum"])
+    for name in (*BITS, "age"):
+        value = state.get(name)
+        value = np.zeros(shape, np.int64) if value is None else np.asarray(value)
+        value = np.ascontiguousarray(value, bool if name in BITS else np.int64)
+        digest.update(f"{name}{value.shape}".encode())
+        digest.update(value.tobytes())
+    return int.from_bytes(digest.digest(), "little") % (MAX_SEED + 1)
 
 
 def _validated(where, state):

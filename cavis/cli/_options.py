@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 
 from ..errors import CavisError
@@ -23,3 +24,11 @@ def step_bar(total, args, desc=None):
     from tqdm import tqdm
 
     return tqdm(total=total, unit="step", desc=desc, disable=args.no_progress or not sys.stderr.isatty())
+
+
+def shown(path):
+    """``path`` as a terminal can print it: a name that is not UTF-8 (bytes kept by surrogateescape) with U+FFFD.
+
+    The file is written under its real name; only what is printed changes.
+    """
+    return os.fsencode(path).decode("utf-8", errors="replace")

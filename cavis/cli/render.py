@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from ..pipeline import VIDEO_FORMATS
+from ._options import shown
 from ..render import RENDERERS
 from ..render.sunpass import SUN_PASSES
 from ..scene import load_scene
@@ -53,8 +54,8 @@ def render_and_report(scene, out, args):
     )
     n = len(result["frames"])
     skipped = n - result["rendered"]
-    video = f", video {result['video']}" if result["video"] else ""
-    print(f"{n} frames in {out}/frames ({result['rendered']} rendered, {skipped} already complete){video}")
+    video = f", video {shown(result['video'])}" if result["video"] else ""
+    print(f"{n} frames in {shown(out)}/frames ({result['rendered']} rendered, {skipped} already complete){video}")
     return 0
 
 

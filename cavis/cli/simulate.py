@@ -7,10 +7,10 @@ import os
 import shlex
 from pathlib import Path
 
-from ..atomic import check_output_file
+from ..atomic import atomic_set, check_output_file
 from ..automaton.rules import BOUNDARIES
 from ..errors import CavisError
-from ._options import integer
+from ._options import integer, shown
 from ..limits import check_seed, check_steps, check_t_ext
 from ..scene import default_scene, load_scene
 
@@ -29,7 +29,9 @@ run (RUN.nc).
       --save-every: 0 and N), written step by step
 
 --t-ext, --boundary and --seed override the scene's values. With both --init
-and --scene the state's shape must be the scene's.
+and --scene the state's shape must be the scene's. With --init and no seed
+(neither --seed nor the scene's seeding.seed) the seed is derived from the
+state's contents (a hash), so one command gives the same files every time.
 
 State files (--init, --out): one .npz with boolean arrays hum, act, cld, ext
 of one shape (nx, ny, nz) and optionally an integer array age (0 where
@@ -50,7 +52,8 @@ is bit x % 64 of word x // 64), "age" as packed bit-planes (m, nb, nz, ny,
 ceil(nx/64)) of its binary digits. Read it with cavis.automaton.load_series.
 
 Bad input is reported in one line with exit code 2, before anything is
-written; files are written atomically.
+written. Files are written atomically, a state and its series together: a
+failed or interrupted run leaves both as they were.
 """
 
 
@@ -68,7 +71,9 @@ def add_parser(sub):
     p.add_argument("--steps", metavar="N", help="number of steps (>= 0), required")
     p.add_argument("--t-ext", metavar="T", help="cloud lifetime T_ext (>= 0)")
     p.add_argument("--boundary", metavar="B", help=f"boundary: {' or '.join(BOUNDARIES)}")
-    p.add_argument("--seed", metavar="SEED", help="random seed (integer)")
+    p.add_argument("--seed", metavar="SEED",
+                   help="random seed (integer; default: the scene's, else with --init one derived from the "
+                        "state, else a fresh one)")
     p.add_argument("--out", metavar="OUT.npz|RUN.nc",
                    help="where to write the final state (.npz) or the run (.nc), required")
     p.add_argument("--save-every", metavar="K", help="also keep the state of every K-th step (K >= 1)")
@@ -125,7 +130,7 @@ def _command_line(args):
 def run(args):
     """Run ``cavis simulate``; return the exit code."""
     from ..automaton import CloudAutomaton
-    from ..automaton.io import inspect_state, load_state, pack_state, save_packed_series, save_state
+    from ..automaton.io import inspect_state, load_state, pack_state, save_packed_series, save_state, state_seed
 
     if args.steps is None:
         raise CavisError("--steps N is required")
@@ -134,7 +139,8 @@ def run(args):
     steps = check_steps(integer(args.steps, "--steps", 0), "--steps")
     t_ext = None if args.t_ext is None else integer(args.t_ext, "--t-ext", 0)
     seed = None if args.seed is None else check_seed(integer(args.seed, "--seed", 0), "--seed")
-    every = None if args.save_every is None else integer(args.save_every, "--save-every", 1)
+    every = None if args.save_every is None else check_steps(integer(args.save_every, "--save-every", 1),
+                                                             "--save-every")
     if args.boundary is not None and args.boundary not in BOUNDARIES:
         raise CavisError(f"unknown boundary {args.boundary!r} (known: {', '.join(BOUNDARIES)})")
     out = Path(args.out)
@@ -171,15 +177,18 @@ def run(args):
         controls=bool(scene and scene.seeding.control),
     )
 
+    initial = load_state(args.init) if args.init else None
+    if initial is not None and seed is None and (scene is None or scene.seeding.seed is None):
+        seed = state_seed(initial)  # the same command gives the same files
     ca = CloudAutomaton(shape, t_ext=t_ext, boundary=args.boundary, seed=seed, scene=scene)
-    if args.init:
-        ca.set_state(**load_state(args.init))
+    if initial is not None:
+        ca.set_state(**initial)
     if as_run:
         from ..run import SEEDED, saved_steps, write_run
 
         initial = f"the state file {args.init!r}" if args.init else SEEDED
         state = write_run(out, ca, steps, every=every, history=_command_line(args), initial_state=initial)
-        wrote = f"wrote {len(saved_steps(0, steps, every))} states to {out}"
+        wrote = f"wrote {len(saved_steps(0, steps, every))} states to {shown(out)}"
         state = {name: value.transpose(2, 1, 0) for name, value in state.items()}  # (nx, ny, nz)
     else:
         kept_steps, kept = [], []
@@ -190,10 +199,11 @@ def run(args):
                 kept_steps.append(t)
                 kept.append(pack_state(ca.state()))
         state = ca.state()
-        if series is not None:
-            save_packed_series(series, shape, kept_steps, kept)
-        save_state(out, state)
-        wrote = f"wrote {out}" + (f" and {len(kept)} states to {series}" if series is not None else "")
+        with atomic_set():  # the state and its series, or neither
+            if series is not None:
+                save_packed_series(series, shape, kept_steps, kept)
+            save_state(out, state)
+        wrote = f"wrote {shown(out)}" + (f" and {len(kept)} states to {shown(series)}" if series is not None else "")
     cover = float(state["cld"].any(axis=2).mean())
     print(
         f"cavis simulate: {steps} steps of {'x'.join(map(str, shape))} (T_ext {ca.t_ext}, {ca.boundary}): "

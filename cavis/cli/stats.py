@@ -12,6 +12,15 @@ installed, and ``timeseries.png``, ``size_distribution.png``,
 with a ``run`` column, ``summary.csv`` (mean, standard deviation, range
 per step of each group of runs that differ only in their seed) and
 ``comparison.png``.
+
+DIR is one result, whole: the files are written into a temporary folder
+beside it that then replaces DIR in one step (:func:`cavis.atomic.atomic_folder`),
+so DIR holds the old set or the new one, never a mix (a stale
+``regions.csv`` of another run, the half of a set a full disk cut short).
+DIR is locked for the run: a second ``cavis stats`` into it is refused. DIR
+may be a new path, an empty folder or a folder of earlier ``cavis stats``
+outputs; a folder holding anything else (a user's notes, a subfolder) is
+refused, so nothing of the user's is deleted.
 """
 
 from __future__ import annotations
@@ -19,9 +28,9 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from ..atomic import check_output_file, check_output_folder
+from ..atomic import atomic_folder, check_replaceable_folder
 from ..errors import CavisError
-from ._options import step_bar
+from ._options import shown, step_bar
 from ..limits import check_steps
 
 #: the tables of one run: file stem -> RunStatistics field
@@ -29,6 +38,9 @@ TABLES = {"stats": "steps", "clouds": "clouds", "lifetimes": "lifetimes", "regio
 #: the plots of one run, and of a comparison
 PLOTS = ("timeseries.png", "size_distribution.png", "lifetimes.png")
 COMPARISON = ("summary", "comparison.png")
+#: every name a stats folder may hold: the tables in both formats, the plots, the comparison
+OWNED = frozenset([f"{stem}{suffix}" for stem in (*TABLES, "summary") for suffix in (".csv", ".parquet")]
+                  + [*PLOTS, "comparison.png"])
 
 
 def add_parser(sub):
@@ -55,14 +67,6 @@ def _formats():
     return (".csv", ".parquet") if parquet_available() else (".csv",)
 
 
-def _outputs(out, several, regions):
-    stems = [s for s in TABLES if regions or s != "regions"]
-    if several:
-        stems.append("summary")
-    files = [out / f"{stem}{suffix}" for stem in stems for suffix in _formats()]
-    return files + [out / name for name in (("comparison.png",) if several else PLOTS)]
-
-
 def _label(paths):
     """Short unique labels: the file names (with their folder where two names clash)."""
     names = [Path(p).name for p in paths]
@@ -78,7 +82,7 @@ def run(args):
     if args.min_size < 1:
         raise CavisError(f"--min-size must be >= 1, got {args.min_size}")
     out = Path(args.out)
-    check_output_folder(out, what="--out")
+    check_replaceable_folder(out, OWNED, what="--out")
     scene = load_scene(args.scene) if args.scene else None
     if args.runs:
         if args.steps is not None:
@@ -97,6 +101,7 @@ def run(args):
     if args.steps is None:
         raise CavisError("give RUN files to read, or --steps N to run a scene")
     check_steps(args.steps, "--steps")
+    check_steps(args.every, "--every")
     if args.every < 1:
         raise CavisError(f"--every must be >= 1, got {args.every}")
     return _run_scene(args, out, scene)
@@ -109,14 +114,14 @@ def _run_scene(args, out, scene):
 
     name = Path(args.scene).name if args.scene else "built-in paper scene"
     scene = scene or default_scene()
-    outputs = _outputs(out, False, bool(scene.seeding.control))
-    for path in outputs:
-        check_output_file(path, what="--out")
     automaton = CloudAutomaton(scene=scene)
-    with step_bar(args.steps, args) as bar:
-        tables = run_statistics(automaton, args.steps, every=args.every, min_size=args.min_size,
-                                callback=lambda step: bar.update(step - bar.n))
-    return _write_one(tables, out, name)
+    with atomic_folder(out, OWNED, what="--out") as folder:
+        with step_bar(args.steps, args) as bar:
+            tables = run_statistics(automaton, args.steps, every=args.every, min_size=args.min_size,
+                                    callback=lambda step: bar.update(step - bar.n))
+        report = _write_one(tables, folder, name)
+    print(report.format(out=shown(out)))
+    return 0
 
 
 def _read_runs(args, out, scene):
@@ -130,61 +135,61 @@ def _read_runs(args, out, scene):
     several = len(datasets) > 1
     scenes = {label: scene_of(ds) for label, ds in datasets.items()}
     regions = any(s.seeding.control for s in scenes.values())
-    for path in _outputs(out, several, regions):
-        check_output_file(path, what="--out")
-    results = {}
-    for label, ds in datasets.items():
-        with step_bar(ds.sizes["step"], args) as bar:
-            results[label] = run_statistics(ds, min_size=args.min_size, callback=lambda _s: bar.update(1))
-    if not several:
-        (label, tables), = results.items()
-        return _write_one(tables, out, label)
-    groups = group_runs(scenes)
-    long = {stem: combine({k: getattr(v, field) for k, v in results.items()}, groups)
-            for stem, field in TABLES.items() if regions or stem != "regions"}
-    return _write_several(long, results, out)
+    with atomic_folder(out, OWNED, what="--out") as folder:
+        results = {}
+        for label, ds in datasets.items():
+            with step_bar(ds.sizes["step"], args) as bar:
+                results[label] = run_statistics(ds, min_size=args.min_size, callback=lambda _s: bar.update(1))
+        if several:
+            groups = group_runs(scenes)
+            long = {stem: combine({k: getattr(v, field) for k, v in results.items()}, groups)
+                    for stem, field in TABLES.items() if regions or stem != "regions"}
+            report = _write_several(long, results, folder)
+        else:
+            (label, tables), = results.items()
+            report = _write_one(tables, folder, label)
+    print(report.format(out=shown(out)))
+    return 0
 
 
-def _write_tables(tables, out):
+def _write_tables(tables, folder):
     from ..analysis.files import write_table
 
     written = []
     for stem, table in tables.items():
         for suffix in _formats():
-            write_table(table, out / f"{stem}{suffix}")
+            write_table(table, folder / f"{stem}{suffix}")
         written.append(f"{stem}.csv")
     return written
 
 
-def _write_one(tables, out, name):
+def _write_one(tables, folder, name):
+    """Write the tables and plots of one run into ``folder``; returns the report, ``{out}`` left to fill."""
     from ..analysis.plots import plot_lifetimes, plot_size_distribution, plot_timeseries
 
-    out.mkdir(parents=True, exist_ok=True)
     chosen = {stem: getattr(tables, field) for stem, field in TABLES.items()
               if stem != "regions" or len(tables.regions)}
-    written = _write_tables(chosen, out)
+    written = _write_tables(chosen, folder)
     steps = tables.steps
-    plot_timeseries(steps, title=name, out=out / "timeseries.png")
+    plot_timeseries(steps, title=name, out=folder / "timeseries.png")
     plot_size_distribution(tables.clouds, len(steps), title=f"cloud-size distribution, {name}",
-                           out=out / "size_distribution.png")
-    plot_lifetimes(tables.lifetimes, title=f"cloud lifetimes, {name}", out=out / "lifetimes.png")
+                           out=folder / "size_distribution.png")
+    plot_lifetimes(tables.lifetimes, title=f"cloud lifetimes, {name}", out=folder / "lifetimes.png")
     last = steps.iloc[-1]
-    print(f"{len(steps)} steps recorded in {out}: {', '.join(written + list(PLOTS))} (last step "
-          f"{steps.index[-1]}: cover {last['cover']:.3f}, {int(last['n_clouds'])} clouds; "
-          f"{len(tables.lifetimes)} tracks)")
-    return 0
+    return (f"{len(steps)} steps recorded in {{out}}: {', '.join(written + list(PLOTS))} (last step "
+            f"{steps.index[-1]}: cover {last['cover']:.3f}, {int(last['n_clouds'])} clouds; "
+            f"{len(tables.lifetimes)} tracks)")
 
 
-def _write_several(long, results, out):
+def _write_several(long, results, folder):
+    """Write the stacked tables, the summary and the comparison into ``folder``; returns the report."""
     from ..analysis.compare import summarize
     from ..analysis.plots import plot_comparison
 
-    out.mkdir(parents=True, exist_ok=True)
     summary = summarize(long["stats"])
     summary.columns = [f"{q}_{s}" for q, s in summary.columns]
-    written = _write_tables({**long, "summary": summary}, out)
-    plot_comparison(long["stats"], title=f"{len(results)} runs", out=out / "comparison.png")
+    written = _write_tables({**long, "summary": summary}, folder)
+    plot_comparison(long["stats"], title=f"{len(results)} runs", out=folder / "comparison.png")
     groups = long["stats"]["group"].nunique()
-    print(f"{len(results)} runs in {groups} group{'s' if groups > 1 else ''} compared in {out}: "
-          f"{', '.join(written)}, comparison.png")
-    return 0
+    return (f"{len(results)} runs in {groups} group{'s' if groups > 1 else ''} compared in {{out}}: "
+            f"{', '.join(written)}, comparison.png")

@@ -7,8 +7,9 @@ import math
 import os
 from pathlib import Path
 
-from ..atomic import check_output_file
+from ..atomic import atomic_set, check_output_file
 from ..errors import CavisError
+from ._options import shown
 
 DESCRIPTION = """\
 Slice, voxel and isosurface views of a run, one step or all its saved steps.
@@ -32,8 +33,11 @@ step and time; the isosurface panel has a legend of its levels. Without
 --slice, --threshold or --iso a middle z slice is shown. Options that the
 view cannot use (--exaggeration without a side slice, --fps without an
 animation, two kinds of panel in a series, ...) are refused, never ignored.
+An isosurface level must be > 0: the density is 0 outside every metaball and
+> 0 inside (it is a sum over the metaballs, so overlapping ones exceed 1).
 Bad input is reported in one line with exit code 2, before anything is
-written.
+written. The picture and the --vti files of a view are written together: a
+failed or interrupted view leaves all of them as they were.
 """
 
 
@@ -116,6 +120,10 @@ def _check_options(args):
     if args.step is not None and args.index is not None:
         raise CavisError("give --step N or --index I, not both")
     animation = args.out is not None and Path(args.out).suffix.lower() in ANIMATION_SUFFIXES
+    for level in args.iso:
+        if not (math.isfinite(level) and level > 0):
+            raise CavisError(f"--iso {level:g}: a level must be a finite number > 0 (the density is 0 outside "
+                             "the metaballs and > 0 inside)")
     if args.radius is not None and not args.radius > 0:
         raise CavisError(f"--radius must be > 0, got {args.radius}")
     if not args.iso:
@@ -244,15 +252,19 @@ def _run_one(args, ds, slices, panel_size):
 
         plotter = build_view(picked, off_screen=False, **options)
         if args.vti:
-            _save_vti(picked, args)
+            with atomic_set():
+                _save_vti(picked, args)
+            _report_vti(args)
         plotter.show()
         return 0
     from ..analysis.panels import view
 
-    image = view(picked, out=args.out, **options)
-    if args.vti:  # after the picture rendered: a failed render leaves no .vti behind
-        _save_vti(picked, args)
-    print(f"wrote {args.out} (step {step}, {image.shape[1]} x {image.shape[0]})")
+    with atomic_set():  # the picture and the .vti files, or none of them
+        image = view(picked, out=args.out, **options)
+        if args.vti:
+            _save_vti(picked, args)
+    print(f"wrote {shown(args.out)} (step {step}, {image.shape[1]} x {image.shape[0]})")
+    _report_vti(args)
     return 0
 
 
@@ -272,10 +284,10 @@ def _run_series(args, ds, slices, panel_size):
     n = ds.sizes["step"] if "step" in ds.dims else 1
     if Path(args.out).suffix.lower() in ANIMATION_SUFFIXES:
         frames = animate(ds, args.out, fps=args.fps or 4.0, **common)
-        print(f"wrote {args.out} ({frames} frames)")
+        print(f"wrote {shown(args.out)} ({frames} frames)")
     else:
         image = montage(ds, out=args.out, columns=args.columns or 4, **common)
-        print(f"wrote {args.out} ({n} panels, {image.shape[1]} x {image.shape[0]})")
+        print(f"wrote {shown(args.out)} ({n} panels, {image.shape[1]} x {image.shape[0]})")
     return 0
 
 
@@ -292,6 +304,7 @@ def _vti_paths(args):
 
 
 def _save_vti(picked, args):
+    """Write the ``--vti`` files of the step ``picked`` (inside an :func:`~cavis.atomic.atomic_set`)."""
     from ..analysis.convert import to_pyvista
     from ..analysis.files import write_vti
 
@@ -301,4 +314,8 @@ def _save_vti(picked, args):
     blocks = [data["lattice"], data["density"]] if args.iso else [data]
     for block, path in zip(blocks, paths):
         write_vti(block, path)
-        print(f"wrote {path}")
+
+
+def _report_vti(args):
+    for path in _vti_paths(args):
+        print(f"wrote {shown(path)}")
