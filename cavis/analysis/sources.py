@@ -304,11 +304,13 @@ def _frame(step, arrays):
 
 
 def _dataset_frames(ds):
+    from ..run import read_variable
+
     single = "step" not in ds.dims
     steps = np.atleast_1d(ds["step"].values).astype(np.int64)
     for k, step in enumerate(steps):
         part = ds if single else ds.isel(step=k)
-        yield _frame(step, {n: part[n].values for n in STATES})
+        yield _frame(step, {n: read_variable(part, n) for n in STATES})
 
 
 def automaton_frame(automaton):
@@ -436,6 +438,7 @@ class Step:
 def _dataset_state(part):
     """The state of a Dataset without a ``step`` dimension, in the automaton's layout."""
     from ..automaton.io import BITS
+    from ..run import read_variable
     from ..run.schema import VARIABLES
 
     out = {}
@@ -444,9 +447,7 @@ def _dataset_state(part):
             if name == "age":
                 continue
             raise CavisError(f"the Dataset is not a run: no variable {name!r}")
-        var = part[name]
-        zyx = np.asarray(var.transpose("z", "y", "x").values)
-        xyz = np.ascontiguousarray(zyx.transpose(2, 1, 0))
+        xyz = np.ascontiguousarray(read_variable(part, name, dims=("x", "y", "z")))
         out[name] = xyz != 0 if name in BITS else xyz.astype(np.uint16, copy=False)
     return out
 

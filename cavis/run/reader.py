@@ -8,6 +8,8 @@ back in the automaton's terms.
 
 from __future__ import annotations
 
+import contextlib
+import os
 import zipfile
 
 import numpy as np
@@ -15,7 +17,7 @@ import numpy as np
 from ..automaton.io import BITS, load_series, load_state
 from ..errors import CavisError
 from ..limits import check_input_file
-from ..scene import scene_from_toml
+from ..scene import load_scene, scene_from_toml
 from . import schema
 
 _HDF5 = b"\x89HDF\r\n\x1a\n"
@@ -110,13 +112,14 @@ def scene_of(ds, *, where="run"):
     Raises
     ------
     CavisError
-        The run has no scene (an ``.npz`` opened without ``scene=``) or one
+        The run has no scene (an ``.npz`` opened without its scene) or one
         that does not parse.
     """
     text = ds.attrs.get("scene")
     if text is None:
         if ds.attrs.get("geometry") == schema.GEOMETRY_ASSUMED:
-            raise CavisError(f"{where} has no scene: an .npz opened without scene= (its geometry is assumed)")
+            raise CavisError(f"{where} has no scene: an .npz stores none (its geometry is assumed); "
+                             "give its scene file")
         raise CavisError(f"{where} is not a cavis run: no attribute 'scene'")
     return scene_from_toml(text, where=f"{where}: attribute 'scene'")
 
@@ -124,18 +127,65 @@ def scene_of(ds, *, where="run"):
 # --------------------------------------------------------------------------
 # netCDF-4
 # --------------------------------------------------------------------------
+def _outside(h5, name, info):
+    """Why the link ``name`` (or the object it names) leads outside the file, or None."""
+    import h5py
+
+    if info.type == h5py.h5l.TYPE_EXTERNAL:
+        target = h5.id.links.get_val(name)[0].decode(errors="replace")
+        return f"'/{name.decode()}' is an external link to {target!r}"
+    if info.type == h5py.h5l.TYPE_SOFT:
+        return f"'/{name.decode()}' is a soft link (to {h5.id.links.get_val(name).decode(errors='replace')!r})"
+    if info.type != h5py.h5l.TYPE_HARD:
+        return f"'/{name.decode()}' is a user-defined link"
+    obj = h5py.h5o.open(h5.id, name)
+    if not isinstance(obj, h5py.h5d.DatasetID):
+        return None
+    plist = obj.get_create_plist()
+    if plist.get_layout() == h5py.h5d.VIRTUAL:
+        return f"variable '/{name.decode()}' is a virtual dataset (its data are in other files)"
+    if plist.get_external_count():
+        target = plist.get_external(0)[0].decode(errors="replace")
+        return f"variable '/{name.decode()}' keeps its data in the external file {target!r}"
+    return None
+
+
+def _refuse_outside(h5, where):
+    """Refuse, in one line, an HDF5 file whose names or data lead to other files.
+
+    Every link of every group is looked at without being followed: an
+    external link, a soft link (netCDF-4 writes none, and its target may pass
+    through an external link) or a user-defined link is refused, and so is
+    a dataset (a variable or coordinate) whose data live outside the file:
+    external storage or a virtual dataset. Reading any of them would make
+    cavis open another file, one that may be a FIFO that never ends.
+    """
+    problem = h5.id.links.visit(lambda name, info: _outside(h5, name, info), info=True)
+    if problem is not None:
+        raise CavisError(f"{where}: {problem}; a run reads no other file")
+
+
 def _open_netcdf(path, where, chunks):
+    """The run file as a Dataset, read through one h5py File that is closed on every error."""
+    import h5netcdf
+    import h5py
     import xarray as xr
 
-    try:
-        ds = xr.open_dataset(path, engine="h5netcdf", chunks=chunks, decode_timedelta=False)
-    except Exception as exc:  # h5py, h5netcdf and xarray raise OSError, ValueError, KeyError, TypeError ...
-        raise CavisError(f"{where} cannot be read as netCDF-4: {_one_line(exc)}") from None
-    try:
+    with contextlib.ExitStack() as stack:
+        try:
+            h5 = stack.enter_context(h5py.File(path, "r"))
+        except Exception as exc:  # OSError, and others for odd superblocks
+            raise CavisError(f"{where} cannot be read as netCDF-4: {_one_line(exc)}") from None
+        _refuse_outside(h5, where)
+        try:
+            nc = stack.enter_context(h5netcdf.File(h5, "r", phony_dims="access"))
+            store = xr.backends.H5NetCDFStore(nc, mode="r")
+            ds = xr.open_dataset(store, chunks=chunks, decode_timedelta=False)
+        except Exception as exc:  # h5py, h5netcdf and xarray raise OSError, ValueError, KeyError, TypeError ...
+            raise CavisError(f"{where} cannot be read as netCDF-4: {_one_line(exc)}") from None
+        ds.encoding["source"] = str(path)
         _check_layout(ds, where)
-    except BaseException:
-        ds.close()
-        raise
+        ds.set_close(stack.pop_all().close)
     return ds
 
 
@@ -211,11 +261,12 @@ def open_run(path, *, chunks=None, scene=None):
         Passed to :func:`xarray.open_dataset` (``{"step": 1}``: dask arrays,
         one saved step a chunk). Without it a run file is read lazily, each
         array when it is used; an ``.npz`` is read whole.
-    scene : cavis.scene.Scene, optional
-        The geometry (spacing, origin, steps per second) and scene of an
-        ``.npz``, which stores none; without it spacing 1 and origin 0 are
-        assumed and the attribute ``geometry`` says so. A run file carries
-        its own scene: ``scene`` is not used for it.
+    scene : cavis.scene.Scene, str or os.PathLike, optional
+        The scene (or the path of its TOML file) of an ``.npz``, which
+        stores none: its geometry (spacing, origin, steps per second);
+        without it spacing 1 and origin 0 are assumed and the attribute
+        ``geometry`` says so. A run file carries its own scene: giving one
+        is refused.
 
     Returns
     -------
@@ -228,7 +279,10 @@ def open_run(path, *, chunks=None, scene=None):
         A missing file, not a regular file, neither HDF5 (netCDF-4) nor
         ``.npz``, damaged or truncated, not a cavis run (a variable,
         dimension, coordinate or attribute missing or of another kind), a
-        scene that does not parse or does not fit the states.
+        scene that does not parse or does not fit the states, a scene given
+        for a run file; a run file that would make cavis read another file
+        (an external link, a soft link, external storage or a virtual
+        dataset, anywhere in it), refused before any of its data is read.
     """
     where = f"run {str(path)!r}"
     check_input_file(path, "run")
@@ -238,8 +292,13 @@ def open_run(path, *, chunks=None, scene=None):
             raise CavisError(f"chunks: unknown dimension {odd[0]!r} (a run has {', '.join(schema.DIMS)})")
     kind = _kind(path)
     if kind == "hdf5":
+        if scene is not None:
+            raise CavisError(f"{where} carries its own scene; a scene is given only for an .npz state or "
+                             "series, which stores none")
         return _open_netcdf(path, where, chunks)
     if kind == "npz":
+        if isinstance(scene, (str, os.PathLike)):
+            scene = load_scene(scene)
         ds = _from_npz(path, where, scene)
         return ds if chunks is None else ds.chunk(chunks)
     if kind == "netcdf3":
@@ -283,7 +342,8 @@ def state_at(ds, step=None, *, index=None):
     ------
     CavisError
         Both ``step`` and ``index``, a step that was not saved (the message
-        lists those that were), an index out of range.
+        lists those that were), an index out of range, a damaged chunk
+        (:func:`read_variable`).
     """
     steps = ds["step"].values
     m = len(steps)
@@ -300,8 +360,113 @@ def state_at(ds, step=None, *, index=None):
             raise CavisError(f"index {index!r} is out of range: {m} states saved ({_saved(steps)})")
         i = int(i) % m
     out = {}
+    part = ds.isel(step=i)
     for name in schema.VARIABLES:
-        zyx = np.asarray(ds[name][i].values)
-        xyz = np.ascontiguousarray(zyx.transpose(2, 1, 0))
+        xyz = np.ascontiguousarray(read_variable(part, name, dims=("x", "y", "z")))
         out[name] = xyz != 0 if name in BITS else xyz.astype(np.uint16, copy=False)
     return out
+
+
+def read_variable(ds, name, *, dims=None):
+    """The values of a run's variable, read from its file; a damaged chunk is refused in one line.
+
+    Every read of a run's data in cavis goes through here, so that a chunk
+    HDF5 cannot read (a corrupt compressed block, a file cut short) is
+    bad input naming the variable and the saved step, not a failure.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A run (:func:`~cavis.run.open_run`) or a selection of one
+        (``run.isel(step=k)``, ``run.sel(step=slice(a, b))``).
+    name : str
+        The variable (``"cld"``) or coordinate.
+    dims : sequence of str, optional
+        The order of the dimensions of the result (default the variable's).
+
+    Returns
+    -------
+    numpy.ndarray
+
+    Raises
+    ------
+    CavisError
+        ``run 'RUN.nc': variable 'cld' at step 12 cannot be read: ...``.
+    """
+    var = ds[name] if dims is None else ds[name].transpose(*dims)
+    try:
+        return np.asarray(var.values)
+    except OSError as exc:
+        raise CavisError(f"{_unreadable(ds, name)} cannot be read, the file is damaged ({_one_line(exc)})") \
+            from None
+
+
+def _unreadable(ds, name):
+    """``run 'RUN.nc': variable 'cld' at step 12``: where a read of ``ds[name]`` failed (its first bad step)."""
+    source = ds.encoding.get("source")
+    where = f"run {source!r}" if source else "run"
+    var = ds[name]
+    if "step" not in ds.coords:
+        return f"{where}: variable {name!r}"
+    steps = np.atleast_1d(ds["step"].values)
+    k = 0
+    if "step" in var.dims:
+        k = next((k for k in range(len(steps)) if not _readable(var.isel(step=k))), 0)
+    return f"{where}: variable {name!r} at step {int(steps[k])}"
+
+
+def _readable(var):
+    try:
+        var.values
+    except OSError:
+        return False
+    return True
+
+
+def check_run(path, *, scene=None):
+    """Read every chunk of every variable of a run and check its values; return a one-line report.
+
+    ``hum, act, cld, ext`` must be 0 or 1 and ``age`` at most the scene's
+    ``lattice.t_ext``, at every saved step (``cavis check RUN.nc``).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A run file, or an ``.npz`` state or series (with ``scene``).
+    scene : cavis.scene.Scene, str or os.PathLike, optional
+        The scene of an ``.npz`` (as in :func:`~cavis.run.open_run`).
+
+    Returns
+    -------
+    str
+        ``run 'RUN.nc': OK: ...``, what was read and checked.
+
+    Raises
+    ------
+    CavisError
+        Everything :func:`~cavis.run.open_run` refuses, an ``.npz`` without
+        its scene, a chunk that cannot be read and the first value out of
+        range, naming the variable, the saved step and the cell.
+    """
+    where = f"run {str(path)!r}"
+    with open_run(path, scene=scene) as ds:
+        t_ext = scene_of(ds, where=where).lattice.t_ext
+        steps = ds["step"].values
+        for k, step in enumerate(steps):
+            part = ds.isel(step=k)
+            for name in schema.VARIABLES:
+                _check_range(read_variable(part, name), f"{where}: variable {name!r} at step {int(step)}",
+                             name, t_ext)
+        nz, ny, nx = (ds.sizes[d] for d in ("z", "y", "x"))
+    return (f"{where}: OK: {len(steps)} saved states ({_saved(steps)}) of {nx}x{ny}x{nz} cells read whole; "
+            f"hum, act, cld, ext are 0 or 1, age is at most lattice.t_ext = {t_ext}")
+
+
+def _check_range(zyx, what, name, t_ext):
+    """Refuse a flag other than 0 or 1, or an age above ``t_ext``, naming the first such cell."""
+    top = 1 if name in BITS else t_ext
+    bad = zyx > top
+    if bad.any():
+        z, y, x = np.unravel_index(np.argmax(bad), bad.shape)
+        why = "a flag is 0 or 1" if name in BITS else f"the scene's lattice.t_ext is {t_ext}"
+        raise CavisError(f"{what} holds {int(zyx[z, y, x])} at cell (x, y, z) = ({x}, {y}, {z}); {why}")

@@ -1,0 +1,36 @@
+"""``cavis check RUN.nc``: read every chunk of a run and check its values, in one line."""
+
+from __future__ import annotations
+
+import argparse
+
+DESCRIPTION = """\
+Read every chunk of every variable of a run file and check its values: hum,
+act, cld and ext must be 0 or 1 and age at most the run's lattice.t_ext, at
+every saved step. Prints one line: OK (exit code 0), or the first problem,
+naming the variable, the saved step and the cell (exit code 2). A file that is
+not a cavis run, or one that would make cavis read other files (an external
+link, external storage or a virtual dataset), is refused without reading any
+of its data.
+
+  cavis check RUN.nc
+  cavis check STATES.npz --scene SCENE.toml
+      an old .npz state or series stores no scene: --scene gives it
+"""
+
+
+def add_parser(sub):
+    """Register ``cavis check``."""
+    p = sub.add_parser("check", help="read every chunk of a run and check its values",
+                       description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("run", metavar="RUN", help="a run file (.nc from cavis simulate), or an old .npz with --scene")
+    p.add_argument("--scene", metavar="SCENE.toml", help="the scene of an .npz state or series")
+    p.set_defaults(func=run)
+
+
+def run(args):
+    """Run ``cavis check``."""
+    from ..run import check_run
+
+    print(check_run(args.run, scene=args.scene))
+    return 0
