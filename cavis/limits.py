@@ -43,6 +43,8 @@ MAX_FRAMES = 10**6
 MAX_STEPS = 10**7
 #: most paths per pixel of the Mitsuba renderer (a 1280x720 frame at this many is about 10^12 paths)
 MAX_SPP = 1 << 20
+#: highest scattering order of the Mitsuba renderer: its ``max_depth``, ``max_order + 1``, is an int32
+MAX_ORDER = 2**31 - 2
 #: largest side in pixels of the image and the sun-view buffer (the usual
 #: OpenGL GL_MAX_TEXTURE_SIZE and GL_MAX_RENDERBUFFER_SIZE; the renderers
 #: check the limits of the OpenGL at hand)
@@ -143,12 +145,24 @@ def machine_memory():
     return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
 
 
+def available_memory():
+    """Bytes of memory available to a new allocation now (``MemAvailable``, else free pages)."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+
+
 def gib(n):
     """``n`` bytes as a short text in GiB (``"37.2 GiB"``)."""
     return f"{n / 2**30:.3g} GiB"
 
 
-def check_memory(need, what):
+def check_memory(need, what, *, available=False):
     """Refuse, in one line, a need of memory beyond this machine's.
 
     Parameters
@@ -158,18 +172,20 @@ def check_memory(need, what):
     what : str
         The start of the message, naming what needs the memory
         (``"scene: lattice.shape: an 80x80x10 lattice"``).
+    available : bool
+        Compare with :func:`available_memory` (what a run about to start
+        can have) instead of :func:`machine_memory` (what a scene could
+        ever have here).
 
     Raises
     ------
     CavisError
-        ``need`` exceeds :func:`machine_memory`.
+        ``need`` exceeds :func:`machine_memory` (or :func:`available_memory`).
     """
-    have = machine_memory()
+    have = available_memory() if available else machine_memory()
     if need > have:
-        raise CavisError(
-            f"{what} needs about {gib(need)} of memory, more than this machine has in all "
-            f"({gib(have)}, in use or available)"
-        )
+        where = "only {} available now" if available else "more than this machine has in all ({}, in use or available)"
+        raise CavisError(f"{what} needs about {gib(need)} of memory, {where.format(gib(have))}")
 
 
 def check_input_file(path, what=""):

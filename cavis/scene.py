@@ -40,10 +40,10 @@ from typing import get_args, get_origin, get_type_hints
 
 from .errors import CavisError
 from .limits import (
-    IMAGE_BYTES_PER_PIXEL,
     MAX_COORDINATE,
     MAX_FRAMES,
     MAX_IMAGE_SIDE,
+    MAX_ORDER,
     MAX_RADIUS_CELLS,
     MAX_SCENE_BYTES,
     MAX_SEED,
@@ -729,10 +729,6 @@ def _check_camera(cam):
     _check(cam.width >= 1 and cam.height >= 1, "camera", f"image size must be >= 1, got {cam.width}x{cam.height}")
     _check_side(cam.width, "camera.width")
     _check_side(cam.height, "camera.height")
-    check_memory(
-        cam.width * cam.height * IMAGE_BYTES_PER_PIXEL,
-        f"scene: camera: a {cam.width}x{cam.height} image ({IMAGE_BYTES_PER_PIXEL} bytes a pixel at least)",
-    )
     view = [b - a for a, b in zip(cam.position, cam.focal_point)]
     _check(any(abs(v) > 0 for v in view), "camera", "position and focal_point coincide")
     cross = (
@@ -772,8 +768,20 @@ def _check_render(r):
     _check(r.exposure > 0, "render.exposure", f"must be > 0, got {r.exposure}")
     _check(r.march_step > 0, "render.march_step", f"must be > 0 (a fraction of D), got {r.march_step}")
     _check(r.volume_samples >= 1, "render.volume_samples", f"must be >= 1, got {r.volume_samples}")
-    _check(r.max_order is None or r.max_order >= 1, "render.max_order", f"must be >= 1 or none, got {r.max_order}")
+    _check(r.max_order is None or 1 <= r.max_order <= MAX_ORDER, "render.max_order",
+           f"must be in [1, {MAX_ORDER}] (Mitsuba's max_depth, max_order + 1, is an int32) or none, got {r.max_order}")
     _check(1 <= r.spp <= MAX_SPP, "render.spp", f"must be in [1, {MAX_SPP}], got {r.spp}")
+
+
+def _check_scattering(scene):
+    """Refuse a renderer that would draw another scattering model than ``optics.scattering`` asks for."""
+    from .render import RENDERERS, SINGLE_SCATTERING_ONLY
+
+    r = scene.render.renderer
+    multiple = [name for name in RENDERERS if name not in SINGLE_SCATTERING_ONLY]
+    _check(scene.optics.scattering != "multiple" or r not in SINGLE_SCATTERING_ONLY, "render.renderer",
+           f"{_shown(r)} draws single scattering only, and optics.scattering is \"multiple\": "
+           f"use one of {', '.join(multiple)}, or optics.scattering = \"single\"")
 
 
 def _check_animation(an, lattice):
@@ -813,7 +821,11 @@ def validate(scene):
     _check_camera(scene.camera)
     _check_background(scene.background)
     _check_render(scene.render)
+    _check_scattering(scene)
     _check_animation(scene.animation, scene.lattice)
+    from .render.bounds import check_work  # the renderers import this module: import late
+
+    check_work(scene)
     return scene
 
 

@@ -34,8 +34,6 @@ from __future__ import annotations
 
 import importlib
 
-from ..errors import CavisError
-
 RENDERERS = {
     "auto": ("cavis.render.auto", "AutoRenderer"),
     "vtk": ("cavis.render.vtk_billboard", "VTKBillboardRenderer"),
@@ -45,6 +43,9 @@ RENDERERS = {
     "groundtruth": ("cavis.render.groundtruth", "GroundTruthRenderer"),
     "mitsuba": ("cavis.render.mitsuba", "MitsubaRenderer"),
 }
+
+#: the renderers of single scattering alone, refused with ``optics.scattering = "multiple"``
+SINGLE_SCATTERING_ONLY = ("groundtruth",)
 
 
 def make_renderer(scene):
@@ -61,7 +62,10 @@ def make_renderer(scene):
     Raises
     ------
     CavisError
-        For an unknown renderer name.
+        For an unknown renderer name or any other bad value of ``scene``
+        (:func:`cavis.scene.validate`: a scene built in Python is checked
+        here as a loaded one is) and a render it could not do
+        (:func:`cavis.render.bounds.check_render`).
 
     Examples
     --------
@@ -69,10 +73,10 @@ def make_renderer(scene):
     >>> type(make_renderer(default_scene().replace(**{"render.renderer": "numpy"}))).__name__
     'NumpyBillboardRenderer'
     """
-    name = scene.render.renderer
-    if name not in RENDERERS:
-        raise CavisError(f"render.renderer: unknown renderer {name!r} (known: {', '.join(RENDERERS)})")
-    module, cls = RENDERERS[name]
+    from .bounds import check_render
+
+    check_render(scene)
+    module, cls = RENDERERS[scene.render.renderer]
     return getattr(importlib.import_module(module), cls)(scene)
 
 
@@ -100,4 +104,4 @@ def __dir__():
     return sorted(set(globals()) | set(_LAZY))
 
 
-__all__ = ["RENDERERS", "make_renderer", *_LAZY]
+__all__ = ["RENDERERS", "SINGLE_SCATTERING_ONLY", "make_renderer", *_LAZY]

@@ -44,7 +44,7 @@ from ..errors import CavisError
 from ..limits import check_memory
 from .sunpass import LATTICE_MARGIN, SunColumns, lattice_depth, stencil_sum, sun_stencil
 
-__all__ = ["LightVolume", "light_volume", "scene_light_volume", "density_grid", "depth_grid", "BRICK"]
+__all__ = ["LightVolume", "light_volume", "scene_light_volume", "density_grid", "depth_grid", "lattice_grid_shape", "BRICK"]
 
 #: Voxels per brick side of the occupancy grid.
 BRICK = 8
@@ -158,6 +158,18 @@ def occupancy(density):
 def samples_per_cell(samples_per_radius, radius, spacing):
     """Grid points per lattice cell giving at least ``samples_per_radius`` per D: ``ceil(n h / D)``, >= 1."""
     return max(1, math.ceil(samples_per_radius * spacing / radius - 1e-9))
+
+
+def lattice_grid_shape(shape, spacing, radius, samples_per_radius):
+    """Grid points per axis of the light volume of metaballs on a lattice of ``shape`` (at most: every cell cloudy).
+
+    The grid of :meth:`cavis.metaball.MetaballSet.density_grid`: the
+    lattice grown by ``ceil(D / h)`` cells on each side, at
+    :func:`samples_per_cell` points per cell.
+    """
+    s = samples_per_cell(samples_per_radius, radius, spacing)
+    reach = math.ceil(radius / spacing)
+    return tuple((n - 1 + 2 * reach) * s + 1 for n in shape)
 
 
 def light_volume(metaballs, direction, samples_per_radius=4):

@@ -92,6 +92,60 @@ MIN_LLVM = (19, 0)
 #: ``rr_depth`` beyond any path's length: no Russian roulette
 NO_ROULETTE = 1 << 30
 
+#: path vertices a second per core of the ``scalar`` variants, measured (about 1e5 on two cores, on
+#: the 24 x 24 x 6 test scene at orders 2 ... all); the JIT variants run in parallel over the
+#: whole image, many times faster, and are not bounded here
+SCALAR_VERTICES_PER_CORE_SECOND = 5e4
+
+#: longest frame :func:`check_paths` lets the ``scalar`` variants start, in estimated seconds
+MAX_FRAME_SECONDS = 300
+
+
+def expected_order(scene):
+    """The mean number of scattering events of a path, estimated from the scene alone.
+
+    At most ``render.max_order``; a path ends on absorption after
+    ``1 / (1 - omega)`` events on average; in a cloud of optical size tau
+    = kappa D (a metaball at density 1) a diffusing path scatters about
+    tau^2 times before it escapes, plus the first event. Measured on the
+    24 x 24 x 6 test scene: about 6 and 28 at kappa 1 and 4 (estimated 5 and 65).
+    """
+    opt, r = scene.optics, scene.render
+    order = 1.0 + (opt.kappa * scene.metaball.radius) ** 2
+    if opt.albedo < 1.0:
+        order = min(order, 1.0 / (1.0 - opt.albedo))
+    return order if r.max_order is None else min(order, float(r.max_order))
+
+
+def path_vertices(scene):
+    """Path vertices of a frame: pixels x ``render.spp`` x (:func:`expected_order` + the sky's pass, where there is one)."""
+    sky_pass = scene.optics.scattering != "multiple" and not _black(scene.background)
+    return scene.camera.width * scene.camera.height * scene.render.spp * (expected_order(scene) + sky_pass)
+
+
+def check_paths(scene, variant):
+    """Refuse, in one line, a frame the ``scalar`` variant ``variant`` would trace for more than :data:`MAX_FRAME_SECONDS`.
+
+    A refusal, not a warning: such a render goes on for hours a frame
+    (and an animation for days) where a JIT variant, fewer paths, a
+    smaller image or a bounded ``render.max_order`` does the same in
+    minutes; the message names them.
+
+    Raises
+    ------
+    CavisError
+    """
+    if not variant.startswith("scalar"):
+        return
+    seconds = path_vertices(scene) / (SCALAR_VERTICES_PER_CORE_SECOND * (os.cpu_count() or 1))
+    if seconds > MAX_FRAME_SECONDS:
+        r, cam = scene.render, scene.camera
+        order = "none" if r.max_order is None else r.max_order
+        raise CavisError(
+            f"scene: render.spp: {r.spp} paths a pixel at {cam.width}x{cam.height} (render.max_order {order}) "
+            f"would take about {seconds:.3g} s a frame on Mitsuba's {variant}, more than {MAX_FRAME_SECONDS} s: "
+            "lower render.spp, the image size or render.max_order, or use llvm_ad_rgb or cuda_ad_rgb")
+
 
 def require_mitsuba():
     """Import Mitsuba 3, or refuse in one line naming the extra to install.
@@ -246,12 +300,15 @@ class MitsubaRenderer(Renderer):
     Raises
     ------
     CavisError
-        Without ``cavis[mitsuba]`` installed, or for an unavailable variant.
+        Without ``cavis[mitsuba]`` installed, for an unavailable variant, or
+        for a frame the ``scalar`` variant could not trace in reasonable
+        time (:func:`check_paths`).
     """
 
     def __init__(self, scene, *, seed=None, variant=None):
         self._mi = require_mitsuba()
         self.variant = use_variant(self._mi, variant)
+        check_paths(scene, self.variant)
         self.scene = scene
         self.seed = int(seed if seed is not None else (scene.seeding.seed or 0))
         self.camera = EyeCamera.from_scene(scene.camera)
