@@ -25,7 +25,6 @@ def test_the_frame_benchmark_times_the_scattering_asked_for(scattering, capsys, 
 
 
 def test_an_unknown_scattering_is_bad_input(capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(["bench", "frame", "--scattering", "triple"])
-    assert exc.value.code == 2
-    assert "invalid choice" in capsys.readouterr().err
+    assert main(["bench", "frame", "--scattering", "triple"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("cavis: error: ") and "invalid choice" in err

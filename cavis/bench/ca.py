@@ -12,16 +12,19 @@ slicing and bitwise operators).
 from __future__ import annotations
 
 import importlib.util
+import math
 import statistics
 import time
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import CavisError
+from ..cli.bench import count, lattice_sizes
 from .machine import describe
 
 SIZES = ((80, 80, 10), (256, 256, 64), (512, 512, 64))
+#: most steps a repetition (about 1e8 cell-updates each, but a tiny lattice's step is Python's overhead)
+MAX_STEPS_PER_REPEAT = 10_000
 TARGETS = (
     "targets (one process): 256x256x64 T_ext 5 >= 15x the reference; seeding at p = 1e-3 <= +50 % of a step"
 )
@@ -30,8 +33,10 @@ TARGETS = (
 def add_arguments(parser):
     """Options of ``cavis bench ca``."""
     parser.add_argument("--quick", action="store_true", help="fewer repetitions, sizes up to 256x256x64")
-    parser.add_argument("--repeats", type=int, default=None, help="repetitions per figure (default 7, quick 3)")
-    parser.add_argument("--sizes", default=None, help="comma-separated NXxNYxNZ (default: 80x80x10,256x256x64,512x512x64)")
+    parser.add_argument("--repeats", metavar="N", default=None,
+                        help="repetitions per figure, >= 1 (default 7, quick 3)")
+    parser.add_argument("--sizes", default=None, metavar="NXxNYxNZ[,...]",
+                        help="comma-separated lattice sizes (default: 80x80x10,256x256x64,512x512x64)")
     parser.add_argument("--no-reference", action="store_true", help="skip the boolean reference")
 
 
@@ -45,13 +50,17 @@ def _load_reference():
     return module
 
 
-def _sizes(text):
-    if text is None:
-        return None
-    try:
-        return [tuple(int(v) for v in item.lower().split("x")) for item in text.split(",")]
-    except ValueError:
-        raise CavisError(f"--sizes: expected NXxNYxNZ[,...], got {text!r}") from None
+def memory_needed(shape):
+    """Bytes the benchmark needs at one lattice size, at its peak (an upper bound).
+
+    Two automata of T_ext 5 (:func:`cavis.automaton.estimate_bytes`, each
+    with an unpacked state) and 24 bytes a cell: the start state, its
+    float64 and int64 random draws, the boolean reference's temporaries
+    (the peak measured at 256x256x128 is about 30 bytes a cell; this counts 42).
+    """
+    from ..automaton import estimate_bytes
+
+    return 2 * estimate_bytes(shape, 5) + 24 * math.prod(shape)
 
 
 def realistic_state(shape, t_ext, seed=0):
@@ -86,9 +95,11 @@ def run(args):
     from ..automaton import CloudAutomaton
     from ..scene import Lattice, Scene, Seeding
 
+    repeats = count(args.repeats if args.repeats is not None else (3 if args.quick else 7), "--repeats")
+    sizes = SIZES[:2] if args.quick else SIZES
+    if args.sizes is not None:
+        sizes = lattice_sizes(args.sizes, "--sizes", memory_needed)
     print(describe())
-    repeats = args.repeats or (3 if args.quick else 7)
-    sizes = _sizes(args.sizes) or (SIZES[:2] if args.quick else SIZES)
     reference = None if args.no_reference else _load_reference()
     if reference is None and not args.no_reference:
         print("boolean reference not found (needs a source checkout with tests/); bit-plane figures only")
@@ -96,7 +107,7 @@ def run(args):
     print(f"{'lattice':>12} {'T_ext':>5} {'bit-plane':>11} {'reference':>11} {'ratio':>7}")
     for shape in sizes:
         cells = int(np.prod(shape))
-        per = max(1, int(1e8 // cells))  # steps a repetition
+        per = min(MAX_STEPS_PER_REPEAT, max(1, int(1e8 // cells)))  # steps a repetition
         for t_ext in (5, 0):
             start = realistic_state(shape, t_ext)
             ca = CloudAutomaton(shape, t_ext=t_ext)

@@ -21,6 +21,8 @@ import time
 import numpy as np
 from scipy import ndimage
 
+from ..cli.bench import count, positive, seed
+from ..limits import MAX_RADIUS_CELLS
 from ..metaball import MetaballSet, center_density
 from ..metaball.center import ball_kernel
 from .machine import describe
@@ -28,11 +30,10 @@ from .machine import describe
 
 def add_arguments(parser):
     """Options of ``cavis bench metaball``."""
-    parser.add_argument("--repeat", type=int, default=5, help="runs per timing (median reported; default 5)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the random lattices (default 0)")
-    parser.add_argument(
-        "--radii", type=float, nargs="+", default=[3.0, 5.0, 8.0, 12.0], help="larger radii in cells (default 3 5 8 12)"
-    )
+    parser.add_argument("--repeat", metavar="N", default=5, help="runs per timing, >= 1 (median reported; default 5)")
+    parser.add_argument("--seed", default=0, help="seed of the random lattices, >= 0 (default 0)")
+    parser.add_argument("--radii", metavar="R", nargs="+", default=[3.0, 5.0, 8.0, 12.0],
+                        help=f"larger radii in cells, in (0, {MAX_RADIUS_CELLS}] (default 3 5 8 12)")
 
 
 def _medians(functions, repeat):
@@ -66,9 +67,11 @@ def _blobs(shape, count, rng):
 
 def run(args):
     """Run the benchmark and print a table; returns 0."""
+    repeat = count(args.repeat, "--repeat")
+    radii = positive(args.radii, "--radii", MAX_RADIUS_CELLS)
+    rng = np.random.default_rng(seed(args.seed))
     print(describe())
-    print("timings: medians of", args.repeat, "interleaved runs; other processes may share the CPU")
-    rng = np.random.default_rng(args.seed)
+    print("timings: medians of", repeat, "interleaved runs; other processes may share the CPU")
 
     cld = rng.random((256, 256, 64)) < 0.3
     kernel = ball_kernel(2.0)
@@ -82,7 +85,7 @@ def run(args):
             ),
             "ndimage mean": lambda: _ndimage_mean(cld, 2.0),
         },
-        args.repeat,
+        repeat,
     )
     print("\ncenter_density, 256x256x64, radius 2 (27-point ball), results identical to the ndimage mean")
     for name, sec in t.items():
@@ -94,12 +97,12 @@ def run(args):
 
     print("\ncenter_density at larger radii, 256x256x64 (ms)")
     print(f"  {'radius':>6s} {'runs':>9s} {'fft':>9s} {'auto':>9s} {'convolve':>9s}")
-    for radius in args.radii:
+    for radius in radii:
         fns = {m: (lambda m=m: center_density(cld, radius, method=m)) for m in ("runs", "fft", "auto")}
         if radius <= 5:
             k = ball_kernel(radius)
             fns["convolve"] = lambda k=k: ndimage.convolve(cld.astype(np.float64), k, mode="constant")
-        t = _medians(fns, max(1, args.repeat // 2))
+        t = _medians(fns, max(1, repeat // 2))
         cells = " ".join(f"{t[n] * 1e3:9.1f}" if n in t else f"{'-':>9s}" for n in ("runs", "fft", "auto", "convolve"))
         print(f"  {radius:6.1f} {cells}")
 
@@ -107,10 +110,10 @@ def run(args):
     for label, lattice in (("blobs", _blobs((80, 80, 10), 40, rng)), ("30% random", rng.random((80, 80, 10)) < 0.3)):
         mset = MetaballSet.from_lattice(lattice, 2.0)
         values, _, _ = mset.density_grid(4)
-        sec = _medians({"grid": lambda: mset.density_grid(4)}, args.repeat)["grid"]
+        sec = _medians({"grid": lambda: mset.density_grid(4)}, repeat)["grid"]
         print(f"  {label:11s} {len(mset):6d} metaballs -> {values.shape} samples: {sec * 1e3:7.1f} ms")
 
     points = rng.uniform(mset.bounds()[0], mset.bounds()[1], (100_000, 3))
-    sec = _medians({"points": lambda: mset.density(points)}, max(1, args.repeat // 2))["points"]
+    sec = _medians({"points": lambda: mset.density(points)}, max(1, repeat // 2))["points"]
     print(f"\ndensity at 100000 random points ({len(mset)} metaballs): {sec * 1e3:.1f} ms ({1e5 / sec / 1e6:.2f} M points/s)")
     return 0
