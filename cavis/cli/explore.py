@@ -5,11 +5,15 @@ from __future__ import annotations
 import argparse
 import contextlib
 import ipaddress
+import os
+import shutil
+import signal
 import sys
 import tempfile
 from pathlib import Path
 
-from ..errors import CavisError
+from .. import interrupt
+from ..errors import CavisError, CavisFailure
 from ._options import integer, step_bar
 
 DESCRIPTION = """\
@@ -23,7 +27,8 @@ time with a marker at the step.
       a run file of cavis simulate --out RUN.nc (every saved step)
   cavis explore SCENE.toml --steps N [--save-every K] [--port P] [--host ADDRESS]
       simulates the scene first (N steps, every K-th kept, default every one),
-      with a progress bar, into a temporary run file
+      with a progress bar, into a temporary run file (in a new folder of
+      TMPDIR, removed when the command ends, however it ends)
 
 The URL is printed once the server listens; it serves until Ctrl-C. The
 server listens on the loopback address (127.0.0.1) unless --host names
@@ -99,13 +104,49 @@ def _simulated(scene, steps, every, args):
     from ..automaton import CloudAutomaton
     from ..run import open_run, write_run
 
-    with tempfile.TemporaryDirectory(prefix="cavis-explore-") as tmp:
-        path = Path(tmp) / "run.nc"
+    with _scratch_folder() as tmp:
+        path = tmp / "run.nc"
         with step_bar(steps, args, desc="simulating") as bar:
             write_run(path, CloudAutomaton(scene=scene), steps, every=every,
                       progress=lambda done, total: bar.update(done - bar.n))
         with open_run(path) as ds:
             yield ds
+
+
+@contextlib.contextmanager
+def _stop_signals_held():
+    """Hold off the stop signals for the block: delivered when it ends."""
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, interrupt.STOP_SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+@contextlib.contextmanager
+def _scratch_folder():
+    """A new folder ``cavis-explore-XXXX`` in TMPDIR, removed on leaving, whatever stops the command.
+
+    The folder is made and removed with the stop signals held off, so a
+    signal never lands between its making and the ``try`` that removes it,
+    nor in the middle of its removal. TMPDIR is used as given: a folder
+    there that cannot be made is a one-line failure, not a silent fallback
+    to another folder (as :func:`tempfile.gettempdir` does).
+    """
+    parent = os.environ.get("TMPDIR") or tempfile.gettempdir()
+    tmp = None
+    try:
+        with _stop_signals_held():
+            try:
+                tmp = Path(tempfile.mkdtemp(prefix="cavis-explore-", dir=parent))
+            except OSError as exc:
+                raise CavisFailure(f"cannot make a temporary folder in {parent!r} (TMPDIR): "
+                                   f"{exc.strerror or exc}") from None
+        yield tmp
+    finally:
+        if tmp is not None:
+            with _stop_signals_held():
+                shutil.rmtree(tmp, ignore_errors=True)
 
 
 def _serve(ds, title, host, port):
