@@ -4,9 +4,11 @@
 non-blocking ``flock`` on ``FOLDER/.cavis-lock`` (which holds the owner's
 process id, for the message). A second run into the same folder is refused
 in one line at once, whatever its options; the lock goes with the process,
-so a killed run never leaves the folder locked. If the run fails and the
-folder was made for it and holds nothing else, the folder is removed again
-(and a lock file made for the run is removed).
+so a killed run never leaves the folder locked. If the run fails (writing
+the owner's process id included, on a full disk) and the folder was made for
+it and holds nothing else, the folder is removed again (and a lock file made
+for the run is removed). ``cavis render`` holds its folder this way, and
+``cavis stats`` through :func:`cavis.atomic.atomic_folder`.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import shutil
 from pathlib import Path
 
 from .atomic import check_output_folder
-from .errors import CavisError
+from .errors import CavisError, CavisFailure
 
 LOCK_NAME = ".cavis-lock"
 
@@ -70,24 +72,41 @@ def locked_folder(path):
     CavisError
         The path is not a folder (:func:`cavis.atomic.check_output_folder`),
         or another run holds it.
+    CavisFailure
+        The lock file takes no data (a full disk).
     """
     path = Path(path)
     check_output_folder(path)
     created = not path.exists()
     path.mkdir(parents=True, exist_ok=True)
     lock = path / LOCK_NAME
-    new_lock, fd = _lock(path, lock)
+    try:
+        new_lock, fd = _lock(path, lock)
+    except BaseException:
+        _clean(path, created, False)
+        raise
     try:
         os.ftruncate(fd, 0)
-        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
         try:
-            yield path
-        except BaseException:
-            if created and {p.name for p in path.iterdir()} <= {LOCK_NAME}:
-                shutil.rmtree(path, ignore_errors=True)
-            elif new_lock:  # still ours: nobody waits on it (the lock is never awaited)
-                with contextlib.suppress(OSError):
-                    lock.unlink()
-            raise
+            os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        except OSError as exc:  # a full disk
+            raise CavisFailure(f"{str(path)!r}: cannot write its lock file ({exc.strerror}); nothing was written") from exc
+        yield path
+    except BaseException:
+        _clean(path, created, new_lock)
+        raise
     finally:
         os.close(fd)
+
+
+def _clean(path, created, new_lock):
+    """After a failed run: remove the folder if it was made for the run and holds nothing else, else a lock file made for it."""
+    try:
+        names = {p.name for p in path.iterdir()}
+    except OSError:
+        return
+    if created and names <= {LOCK_NAME}:
+        shutil.rmtree(path, ignore_errors=True)
+    elif new_lock:  # still ours: nobody waits on it (the lock is never awaited)
+        with contextlib.suppress(OSError):
+            (path / LOCK_NAME).unlink()

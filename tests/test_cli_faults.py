@@ -9,7 +9,6 @@ machine's own are never touched.
 
 import json
 import os
-import signal
 import socket
 import stat
 import subprocess
@@ -22,46 +21,10 @@ import pytest
 
 from cavis.gl import available_backends
 
+from faults import cavis, one_line, snapshot
 from test_pipeline import SMALL, write_scene
 
 needs_gl = pytest.mark.skipif(not available_backends(), reason="no OpenGL library")
-
-
-def cavis(*args, timeout=120, limit_file_size=None, env=None):
-    """Run ``cavis ARGS``; returns the CompletedProcess (text)."""
-
-    def limit():
-        if limit_file_size is not None:
-            import resource
-
-            signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the limit fails with EFBIG
-            resource.setrlimit(resource.RLIMIT_FSIZE, (limit_file_size, limit_file_size))
-
-    return subprocess.run([sys.executable, "-m", "cavis", *map(str, args)], capture_output=True, text=True,
-                          timeout=timeout, preexec_fn=limit, env=env)
-
-
-def one_line(run, code, *words):
-    """The run exited with ``code`` and said one line on stderr containing ``words``."""
-    lines = run.stderr.strip().splitlines()
-    assert run.returncode == code, run.stderr
-    assert len(lines) == 1, run.stderr
-    assert "Traceback" not in run.stderr
-    assert lines[0].startswith("cavis: error: " if code == 2 else "cavis: failed: "), lines[0]
-    for word in words:
-        assert word in lines[0], lines[0]
-    return lines[0]
-
-
-def snapshot(folder):
-    """Every path under ``folder`` with its kind and size (to prove nothing changed)."""
-    out = {}
-    for root, dirs, files in os.walk(folder):
-        for name in dirs + files:
-            p = Path(root) / name
-            st = os.lstat(p)
-            out[str(p.relative_to(folder))] = (stat.S_IFMT(st.st_mode), st.st_size if stat.S_ISREG(st.st_mode) else 0)
-    return out
 
 
 @pytest.fixture
@@ -137,19 +100,13 @@ def test_a_symbolic_link_to_a_regular_file_is_written_through(tmp_path):
 
 # 2 --------------------------------------------------------------- a full disk: checked writes
 @needs_gl
-def test_a_full_disk_while_writing_vti_files_leaves_no_broken_file(tmp_path, state_file):
+def test_a_full_disk_while_writing_vti_files_leaves_none_of_the_view(tmp_path, state_file):
     # RLIMIT_FSIZE makes a write past 150 kB fail, as a full disk does
     run = cavis("view", state_file, "--out", tmp_path / "v.png", "--vti", tmp_path / "v.vti", "--iso", 0.3,
                 "--samples-per-cell", 4, limit_file_size=150_000)
-    line = one_line(run, 1, "v_density.vti", "--debug")
-    assert "v_density" not in run.stdout  # not reported as written
-    import pyvista as pv
-
-    for p in tmp_path.iterdir():  # whatever is there reads back whole; no temporary files
-        assert not p.name.startswith("."), p
-        if p.suffix == ".vti":
-            assert pv.read(p).n_points > 0
-    assert not (tmp_path / "v_density.vti").exists(), line
+    one_line(run, 1, "v_density.vti", "--debug")
+    assert "wrote" not in run.stdout  # nothing reported as written
+    assert list(tmp_path.iterdir()) == []  # the png and the lattice .vti are not put in place without the density
 
 
 @needs_gl

@@ -118,12 +118,15 @@ def _check_memory(shape, t_ext, *, snapshots, loading, controls):
 
 
 def _command_line(args):
-    """The command line of ``args`` (the options given, in a fixed order), for the run's ``history``."""
+    """The command line of ``args`` (the options given, in a fixed order), for the run's ``history``.
+
+    A file name that is not UTF-8 is given with U+FFFD (netCDF text is UTF-8).
+    """
     words = ["cavis", "simulate"]
     for name in ("init", "scene", "steps", "t_ext", "boundary", "seed", "save_every", "out"):
         value = getattr(args, name, None)
         if value is not None:
-            words += ["--" + name.replace("_", "-"), str(value)]
+            words += ["--" + name.replace("_", "-"), shown(str(value))]
     return shlex.join(words)
 
 

@@ -69,10 +69,10 @@ def _formats():
 
 def _label(paths):
     """Short unique labels: the file names (with their folder where two names clash)."""
-    names = [Path(p).name for p in paths]
+    names = [shown(Path(p).name) for p in paths]
     if len(set(names)) == len(names):
         return names
-    return [str(Path(p)) for p in paths]
+    return [shown(Path(p)) for p in paths]
 
 
 def run(args):
@@ -112,7 +112,7 @@ def _run_scene(args, out, scene):
     from ..automaton import CloudAutomaton
     from ..scene import default_scene
 
-    name = Path(args.scene).name if args.scene else "built-in paper scene"
+    name = shown(Path(args.scene).name) if args.scene else "built-in paper scene"
     scene = scene or default_scene()
     automaton = CloudAutomaton(scene=scene)
     with atomic_folder(out, OWNED, what="--out") as folder:
