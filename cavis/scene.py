@@ -823,9 +823,9 @@ def validate(scene):
     _check_render(scene.render)
     _check_scattering(scene)
     _check_animation(scene.animation, scene.lattice)
-    from .render.bounds import check_work  # the renderers import this module: import late
+    from .render.bounds import check_image  # the renderers import this module: import late
 
-    check_work(scene)
+    check_image(scene)
     return scene
 
 

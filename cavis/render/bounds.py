@@ -44,7 +44,7 @@ from .lightvolume import lattice_grid_shape, samples_per_cell
 from .march import MAX_SAMPLES
 
 __all__ = ["RENDERER_BYTES_PER_PIXEL", "VOLUME_BYTES_PER_POINT", "MAX_NUMPY_SAMPLES", "image_bytes", "volume_bytes",
-           "march_samples", "check_work", "check_render"]
+           "march_samples", "check_image", "check_work", "check_render"]
 
 #: memory per image pixel of each renderer's own arrays (the rays, the march's per-pixel sums,
 #: the fragments of the NumPy billboards, GL's read-back float RGBA and depth images, Mitsuba's film),
@@ -105,37 +105,59 @@ def march_samples(scene):
     return per_ray, per_ray * scene.camera.width * scene.camera.height
 
 
-def check_work(scene, *, available=False):
-    """Refuse, in one line naming its scene key, a render of ``scene`` that could not run or finish.
+def check_image(scene, *, available=False):
+    """Refuse, in one line, an image of ``scene`` whose buffers (:func:`image_bytes`) exceed the memory.
 
     Parameters
     ----------
     scene : cavis.scene.Scene
         Its values already in range (:func:`cavis.scene.validate` calls this last).
     available : bool
-        Compare the memory with what is available now (a render about to
-        start) instead of the machine's whole memory (a scene).
+        Compare with the memory available now (a render about to start)
+        instead of the machine's whole memory (a scene).
+
+    Raises
+    ------
+    CavisError
+    """
+    cam, name = scene.camera, scene.render.renderer
+    per_pixel = RENDERER_BYTES_PER_PIXEL[name] + IMAGE_BYTES_PER_PIXEL
+    check_memory(image_bytes(scene), f"scene: camera: a {cam.width}x{cam.height} image for render.renderer "
+                                     f"{name!r} ({per_pixel} bytes a pixel)", available=available)
+
+
+def check_work(scene):
+    """Refuse, in one line naming its scene key, a render of ``scene`` that could not run or finish here now.
+
+    The image (:func:`check_image`) and the light volume against the memory
+    available now, the samples of the marchers against their bounds. Not a
+    part of :func:`cavis.scene.validate`: the light volume and the samples
+    are bounded for the worst frame (every cell cloudy, every ray across the
+    volume), which ``"auto"`` may never march, so a scene is refused for
+    them only when it is about to render.
+
+    Parameters
+    ----------
+    scene : cavis.scene.Scene
+        Its values already in range.
 
     Raises
     ------
     CavisError
     """
     r, cam = scene.render, scene.camera
-    name = r.renderer
-    per_pixel = RENDERER_BYTES_PER_PIXEL[name] + IMAGE_BYTES_PER_PIXEL
-    check_memory(image_bytes(scene), f"scene: camera: a {cam.width}x{cam.height} image for render.renderer "
-                                     f"{name!r} ({per_pixel} bytes a pixel)", available=available)
-    if name not in MARCHERS:
+    check_image(scene, available=True)
+    if r.renderer not in MARCHERS:
         return
     shape = _volume_shape(scene)
     check_memory(volume_bytes(scene), f"scene: render.volume_samples: a light volume of up to "
-                                      f"{'x'.join(map(str, shape))} points ({r.volume_samples} per D)", available=available)
+                                      f"{'x'.join(map(str, shape))} points ({r.volume_samples} per D)", available=True)
     per_ray, per_frame = march_samples(scene)
     if per_ray > MAX_SAMPLES:
         raise CavisError(
             f"scene: render.march_step: {r.march_step:g} of D is up to {per_ray:.3g} samples a ray across the "
             f"light volume, more than the {MAX_SAMPLES} a ray takes (it would stop short)")
-    if name == "numpy-march" and per_frame > MAX_NUMPY_SAMPLES:
+    if r.renderer == "numpy-march" and per_frame > MAX_NUMPY_SAMPLES:
         raise CavisError(
             f"scene: render.march_step: {r.march_step:g} of D at {cam.width}x{cam.height} is up to "
             f"{per_frame:.3g} samples a frame for the NumPy march, more than {MAX_NUMPY_SAMPLES:.3g} (about "
@@ -155,4 +177,4 @@ def check_render(scene):
     from ..scene import validate
 
     validate(scene)
-    check_work(scene, available=True)
+    check_work(scene)
