@@ -28,7 +28,8 @@ _NETCDF3 = b"CDF"
 
 
 def _one_line(exc, limit=300):
-    text = " ".join(str(exc).split()) or type(exc).__name__
+    text = str(exc.args[0]) if isinstance(exc, KeyError) and exc.args else str(exc)  # a KeyError quotes its text
+    text = " ".join(text.split()) or type(exc).__name__
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
@@ -160,9 +161,19 @@ def _refuse_outside(h5, where):
     external storage or a virtual dataset. Reading any of them would make
     cavis open another file, one that may be a FIFO that never ends.
     """
-    problem = h5.id.links.visit(lambda name, info: _outside(h5, name, info), info=True)
+    def visit(name, info):
+        try:
+            problem = _outside(h5, name, info)
+        except Exception as exc:  # damaged metadata; raised through HDF5's iteration it would be a SystemError
+            return f" cannot be read as netCDF-4: '/{name.decode(errors='replace')}': {_one_line(exc)}"
+        return None if problem is None else f": {problem}; a run reads no other file"
+
+    try:
+        problem = h5.id.links.visit(visit, info=True)
+    except Exception as exc:  # a damaged group
+        problem = f" cannot be read as netCDF-4: {_one_line(exc)}"
     if problem is not None:
-        raise CavisError(f"{where}: {problem}; a run reads no other file")
+        raise CavisError(f"{where}{problem}")
 
 
 def _open_netcdf(path, where, chunks):
