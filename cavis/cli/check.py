@@ -31,6 +31,8 @@ def add_parser(sub):
 def run(args):
     """Run ``cavis check``."""
     from ..run import check_run
+    from ._options import require_scene
 
+    require_scene(args.run, args.scene)
     print(check_run(args.run, scene=args.scene))
     return 0

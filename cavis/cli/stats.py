@@ -30,7 +30,7 @@ from pathlib import Path
 
 from ..atomic import atomic_folder, check_replaceable_folder
 from ..errors import CavisError
-from ._options import shown, step_bar
+from ._options import require_scene, shown, step_bar
 from ..limits import check_steps
 
 #: the tables of one run: file stem -> RunStatistics field
@@ -130,6 +130,8 @@ def _read_runs(args, out, scene):
     from ..run import open_run, scene_of
 
     datasets = {}
+    for path in args.runs:
+        require_scene(path, scene)
     for label, path in zip(_label(args.runs), args.runs):
         datasets[label] = open_run(path, scene=scene)
     several = len(datasets) > 1

@@ -268,3 +268,45 @@ def test_scene_is_a_file_or_a_scene_for_an_npz_and_refused_for_a_run_file(tmp_pa
 
         with pytest.raises(CavisError, match=r"has no scene: an .npz stores none .*; give its scene file$"):
             scene_of(ds)
+
+
+# --------------------------------------------------------------------------
+# cavis check: values out of range
+# --------------------------------------------------------------------------
+@pytest.mark.parametrize("name, value, why", [("hum", 7, "a flag is 0 or 1"), ("ext", 2, "a flag is 0 or 1"),
+                                              ("age", None, "lattice.t_ext is")])
+def test_check_finds_a_value_out_of_range_and_names_its_cell(tmp_path, good_run, name, value, why):
+    path = tmp_path / "bad.nc"
+    shutil.copy(good_run, path)
+    assert "OK" in one_line_ok(cavis("check", path, timeout=TIMEOUT))  # the copy is whole before the change
+    t_ext = small_scene().lattice.t_ext
+    value = t_ext + 1 if value is None else value
+    with h5py.File(path, "r+") as f:
+        assert f[name].shape == (3, 6, 20, 24)  # (step, z, y, x)
+        f[name][2, 4, 3, 5] = value  # step 6, cell x 5, y 3, z 4
+    before = snapshot(tmp_path)
+    one_line(cavis("check", path, timeout=TIMEOUT), 2, f"variable {name!r} at step 6 holds {value}",
+             "(x, y, z) = (5, 3, 4)", why)
+    assert snapshot(tmp_path) == before
+
+
+def one_line_ok(run):
+    """The run exited 0 and printed one line on stdout and nothing on stderr; returns the line."""
+    assert run.returncode == 0 and run.stderr == "", run.stderr
+    lines = run.stdout.strip().splitlines()
+    assert len(lines) == 1, run.stdout
+    return lines[0]
+
+
+@pytest.mark.parametrize("verb", ["stats", "check", "explore"])
+def test_an_npz_without_its_scene_names_the_file_and_the_option(tmp_path, states_at, verb):
+    scene = small_scene()
+    states = states_at(scene, [0, 3])
+    save_series(tmp_path / "s.npz", [0, 3], [states[0], states[3]])
+    before = snapshot(tmp_path)
+    args = {"stats": ["--out", tmp_path / "out"], "check": [], "explore": ["--port", 0]}[verb]
+    line = one_line(cavis(verb, tmp_path / "s.npz", *args, timeout=TIMEOUT), 2, f"'{tmp_path / 's.npz'}'",
+                    "stores no scene")
+    assert "scene=" not in line
+    assert ("--scene SCENE.toml" in line) == (verb != "explore")
+    assert snapshot(tmp_path) == before
