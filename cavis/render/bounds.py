@@ -15,9 +15,12 @@ march samples
     :data:`~cavis.render.march.MAX_SAMPLES` samples, and the NumPy march
     at most :data:`MAX_NUMPY_SAMPLES` in a frame (:func:`march_samples`).
 path-tracing work
-    Checked by :class:`~cavis.render.mitsuba.MitsubaRenderer` itself, where
-    its variant (and so its speed) is known
-    (:func:`cavis.render.mitsuba.check_paths`).
+    Mitsuba's paths of a frame against the time of the variant that would
+    trace them (:func:`cavis.render.mitsuba.check_paths`): checked by
+    :func:`check_work` with the variant this machine chooses, before a
+    render's folder or cluster exists (the workers of a local Dask cluster
+    choose the same one), and again by
+    :class:`~cavis.render.mitsuba.MitsubaRenderer` with its own.
 
 Every bound refuses (:class:`~cavis.errors.CavisError`, exit 2 before any
 output) rather than warns: past a memory bound the run would end in a
@@ -130,7 +133,9 @@ def check_work(scene):
     """Refuse, in one line naming its scene key, a render of ``scene`` that could not run or finish here now.
 
     The image (:func:`check_image`) and the light volume against the memory
-    available now, the samples of the marchers against their bounds. Not a
+    available now, the samples of the marchers against their bounds,
+    Mitsuba's paths against the time of the variant chosen here (which
+    needs ``cavis[mitsuba]`` where the render starts). Not a
     part of :func:`cavis.scene.validate`: the light volume and the samples
     are bounded for the worst frame (every cell cloudy, every ray across the
     volume), which ``"auto"`` may never march, so a scene is refused for
@@ -147,6 +152,10 @@ def check_work(scene):
     """
     r, cam = scene.render, scene.camera
     check_image(scene, available=True)
+    if r.renderer == "mitsuba":
+        from .mitsuba import check_paths, require_mitsuba, use_variant
+
+        check_paths(scene, use_variant(require_mitsuba()))
     if r.renderer not in MARCHERS:
         return
     shape = _volume_shape(scene)
