@@ -7,13 +7,21 @@ renderers (NumPy and VTK) with a ground-truth ray marcher, runs as netCDF
 files (:func:`open_run`), and PyVista views and statistics for analysis.
 
 ``import cavis`` needs no OpenGL: VTK-backed parts are imported on first use.
+A run's Dataset has the accessor ``ds.cavis`` (:mod:`cavis.analysis.accessor`)
+once cavis and xarray are both imported, in either order.
 """
 
 from __future__ import annotations
 
-import importlib
+from . import interrupt as _interrupt
 
-from .errors import CavisError
+if _interrupt.is_command():  # first thing: a Ctrl-C in the command's imports is one line too
+    _interrupt.hold_at_start()
+
+import importlib  # noqa: E402
+
+from . import _accessor_hook  # noqa: E402
+from .errors import CavisError  # noqa: E402
 
 __version__ = "0.1.0"
 
@@ -29,6 +37,8 @@ _LAZY = {
 }
 
 __all__ = ["CavisError", *_LAZY]
+
+_accessor_hook.install()
 
 
 def __getattr__(name):

@@ -26,6 +26,7 @@ from ._plotter import check_exaggeration, compose_title, drawn_bounds, font_colo
 from .annotate import add_legend, add_title
 from .axes import PLANE_AXES, add_box_axes, add_plane_axes, plane_axes_layout
 from .framing import frame_slice, view_oblique
+from .sources import drawn_state
 
 #: axis name -> array axis
 AXES = {"x": 0, "y": 1, "z": 2}
@@ -157,7 +158,7 @@ def legend_entries(variable, t_ext=None):
     rows.append(["none", tuple(c / 255 for c in palette.NONE)])
     return rows
 
-def add_slice(plotter, state, axis, index, variable="combined", *, spacing=1.0, origin=(0.0, 0.0, 0.0),
+def add_slice(plotter, source, axis, index, variable="combined", *, spacing=None, origin=None,
               exaggeration=1.0, legend=True, title=None, axes=True, step=None, time=None):
     """Draw one slice into the current panel of ``plotter``.
 
@@ -166,10 +167,18 @@ def add_slice(plotter, state, axis, index, variable="combined", *, spacing=1.0, 
     plotter : pyvista.Plotter
         Select the panel first (``plotter.subplot(row, col)``). What the
         panel already shows stays; its camera is pointed at the slice.
-    state, axis, index, variable
-        As in :func:`~cavis.analysis.slice_colors`.
+    source : xarray.Dataset, cavis.CloudAutomaton or mapping
+        A run or any selection of one (its coordinates place it in the
+        world: ``run.isel(step=2, z=slice(2, None))`` is drawn where those
+        lattice points are), an automaton, or a state as in
+        :func:`~cavis.analysis.slice_colors` (see
+        :func:`~cavis.analysis.sources.drawn_state`).
+    axis, index, variable
+        As in :func:`~cavis.analysis.slice_colors`; ``index`` counts the
+        planes of ``source`` (of a selection: from its first plane).
     spacing, origin
-        The lattice's geometry: point (i, j, k) at ``origin + spacing * (i, j, k)``.
+        The geometry of a state: point (i, j, k) at ``origin + spacing * (i, j, k)``
+        (default 1 and 0); refused with a run or an automaton.
     exaggeration : float
         Vertical exaggeration of a side slice (axis ``x`` or ``y``): the
         panel's renderer scales z by it (``plotter.renderer.set_scale``, so
@@ -184,7 +193,8 @@ def add_slice(plotter, state, axis, index, variable="combined", *, spacing=1.0, 
         Draw the two in-plane world axes (see :func:`~cavis.analysis.axes.add_plane_axes`).
     step, time : optional
         Step number and model time (seconds), appended to the title as
-        ``"step 120, t = 30.0 s"``.
+        ``"step 120, t = 30.0 s"``. Of a run, ``step`` picks the saved step
+        (default the last) and both default to the run's.
 
     Returns
     -------
@@ -197,6 +207,8 @@ def add_slice(plotter, state, axis, index, variable="combined", *, spacing=1.0, 
     exaggeration = check_exaggeration(exaggeration)
     if axis not in AXES:
         raise CavisError(f"unknown slice axis {axis!r} (known: x, y, z)")
+    state, spacing, origin, step, time = drawn_state(source, spacing=spacing, origin=origin, step=step, time=time)
+    check_index(np.shape(state["hum"]), axis, index)
     if axis == "z" and exaggeration != 1.0:
         raise CavisError(f"vertical exaggeration stretches z, which a z slice does not show: "
                          f"give it for x or y slices only (got {exaggeration:g})")
@@ -241,7 +253,7 @@ def cloud_voxels(state, variable="cld", *, spacing=1.0, origin=(0.0, 0.0, 0.0)):
     return grid.threshold(0.5, scalars=variable, preference="cell")
 
 
-def add_voxels(plotter, state, variable="cld", *, spacing=1.0, origin=(0.0, 0.0, 0.0), title=None, axes=True,
+def add_voxels(plotter, source, variable="cld", *, spacing=None, origin=None, title=None, axes=True,
                step=None, time=None):
     """Draw the voxels of ``variable`` with the lattice outline into the current panel.
 
@@ -250,18 +262,21 @@ def add_voxels(plotter, state, variable="cld", *, spacing=1.0, origin=(0.0, 0.0,
     plotter : pyvista.Plotter
         Select the panel first; what it already shows stays, its camera is
         pointed obliquely at the lattice.
-    state : mapping
-        Boolean arrays ``hum, act, cld, ext`` shaped (nx, ny, nz).
+    source : xarray.Dataset, cavis.CloudAutomaton or mapping
+        A run or any selection of one (placed by its coordinates), an
+        automaton, or a state: boolean arrays ``hum, act, cld, ext`` shaped
+        (nx, ny, nz) (see :func:`~cavis.analysis.sources.drawn_state`).
     variable : str
         One of ``hum, act, cld, ext``.
     spacing, origin
-        The lattice's geometry.
+        The geometry of a state (default 1 and 0); refused with a run or an automaton.
     title : str, optional
         Defaults to the variable and the number of cells.
     axes : bool
         World-unit axes over the lattice's bounds (:func:`~cavis.analysis.axes.add_box_axes`).
     step, time : optional
-        Appended to the title (``"step 120, t = 30.0 s"``).
+        Appended to the title (``"step 120, t = 30.0 s"``). Of a run,
+        ``step`` picks the saved step (default the last).
 
     Returns
     -------
@@ -271,7 +286,7 @@ def add_voxels(plotter, state, variable="cld", *, spacing=1.0, origin=(0.0, 0.0,
         no cell has the variable set (then only the outline is drawn).
     """
     from .convert import lattice_grid
-
+    state, spacing, origin, step, time = drawn_state(source, spacing=spacing, origin=origin, step=step, time=time)
     voxels = cloud_voxels(state, variable, spacing=spacing, origin=origin)
     outline = lattice_grid(state, spacing=spacing, origin=origin).outline()
     plotter.add_mesh(outline, color=font_color(plotter), line_width=1, reset_camera=False, name="cavis-outline")

@@ -38,7 +38,7 @@ import numpy as np
 from ..errors import CavisError
 from ..limits import check_steps
 from ..metaball._validate import check_radius
-from ..metaball.set import LatticeGeometry
+from ..metaball.set import LatticeGeometry, MetaballSet
 from .palette import STATES
 
 
@@ -515,6 +515,72 @@ def one_step(source, *, step=None, scene=None, spacing=None, origin=None, radius
     if time is not None:
         out = dataclasses.replace(out, time=float(time))
     return out
+
+
+def drawn_state(source, *, spacing=None, origin=None, step=None, time=None):
+    """The state a drawing function draws, in world coordinates that come from the source where it has them.
+
+    Parameters
+    ----------
+    source : xarray.Dataset, str, os.PathLike, cavis.CloudAutomaton or mapping
+        A run or any selection of one (``run.isel(step=2, z=slice(2, None))``
+        keeps its world place: the geometry comes from its coordinates), a
+        run's path, an automaton (its current state), or a state: a
+        mapping of arrays shaped (nx, ny, nz).
+    spacing, origin : optional
+        The geometry of a state, which carries none (default spacing 1,
+        origin 0); refused with any other source, whose own geometry wins.
+    step, time : optional
+        Of a run: ``step`` picks a saved step (default the last). Of a
+        state: its step and time, for titles.
+
+    Returns
+    -------
+    state : mapping
+        Arrays shaped (nx, ny, nz).
+    spacing : float
+    origin : tuple of float
+    step, time : int or None, float or None
+
+    Raises
+    ------
+    CavisError
+        ``spacing`` or ``origin`` given with a source that has its own.
+    """
+    if kind_of(source) == STATE:
+        return (source, 1.0 if spacing is None else spacing, (0.0, 0.0, 0.0) if origin is None else origin,
+                step, time)
+    given = [name for name, value in (("spacing", spacing), ("origin", origin)) if value is not None]
+    if given:
+        raise CavisError(f"{given[0]} is given by the {'run' if kind_of(source) != AUTOMATON else 'automaton'} "
+                         f"itself (its coordinates): give {given[0]}= only with a state")
+    picked = one_step(source, step=step, time=time)
+    geometry = picked.geometry
+    return picked.state, geometry.spacing, tuple(geometry.origin), picked.step, picked.time
+
+
+def step_metaballs(source, *, step=None):
+    """The metaballs of one state of a run, a selection of one or an automaton, where its geometry puts them.
+
+    Parameters
+    ----------
+    source : xarray.Dataset, str, os.PathLike or cavis.CloudAutomaton
+        As :func:`one_step` takes it; a selection keeps its world place.
+    step : int, optional
+        Of a run: the saved step (default the last).
+
+    Returns
+    -------
+    metaballs : cavis.MetaballSet
+        One metaball per ``cld`` cell, of the scene's radius, on the lattice
+        of ``source`` (its ``lattice`` attribute).
+    picked : Step
+    """
+    picked = one_step(source, step=step)
+    geometry = picked.geometry
+    metaballs = MetaballSet.from_lattice(np.asarray(picked.state["cld"], bool), geometry.radius,
+                                         spacing=geometry.spacing, origin=geometry.origin)
+    return metaballs, picked
 
 
 class _RunStates(Sequence):

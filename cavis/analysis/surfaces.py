@@ -20,6 +20,7 @@ import numpy as np
 
 from ..errors import CavisError
 from ._plotter import compose_title, font_color
+from .sources import AUTOMATON, RUN, kind_of, step_metaballs
 
 METHODS = ("flying_edges", "marching_cubes")
 
@@ -130,10 +131,11 @@ def _density_source(source, samples_per_cell):
         return density_image(source, samples_per_cell), lattice_bounds(lat.shape, lat.spacing, lat.origin)
     if isinstance(source, pv.ImageData):
         return source, None
-    raise CavisError(f"isosurfaces need a density ImageData or a MetaballSet, got {type(source).__name__}")
+    raise CavisError(f"isosurfaces need a run, an automaton, a density ImageData or a MetaballSet, "
+                     f"got {type(source).__name__}")
 
 
-def add_isosurface(plotter, density_image_or_metaballs, levels, *, method="flying_edges", legend=True,
+def add_isosurface(plotter, source, levels, *, method="flying_edges", legend=True,
                    title=None, axes=True, bounds=None, samples_per_cell=2, cmap="viridis", step=None,
                    time=None):
     """Draw density isosurfaces, one color per level, into the current panel.
@@ -143,9 +145,13 @@ def add_isosurface(plotter, density_image_or_metaballs, levels, *, method="flyin
     plotter : pyvista.Plotter
         Select the panel first; what it already shows stays, its camera is
         pointed obliquely at ``bounds``.
-    density_image_or_metaballs : pyvista.ImageData or cavis.metaball.MetaballSet
-        An image with point data ``density`` (:func:`~cavis.analysis.density_image`),
-        or metaballs on a lattice, sampled with ``samples_per_cell``.
+    source : xarray.Dataset, cavis.CloudAutomaton, pyvista.ImageData or cavis.MetaballSet
+        A run or any selection of one (``step`` picks the saved step,
+        default the last; its metaballs sit where its coordinates say:
+        :func:`~cavis.analysis.sources.step_metaballs`), an automaton (its
+        current state), an image with point data ``density``
+        (:func:`~cavis.analysis.density_image`), or metaballs on a lattice.
+        Metaballs are sampled with ``samples_per_cell``.
     levels : float or sequence of float
         Isovalues; drawn in ascending order, all but the highest one crossed
         translucent (0.35 opacity) so the inner surfaces show through the outer.
@@ -167,7 +173,8 @@ def add_isosurface(plotter, density_image_or_metaballs, levels, *, method="flyin
     cmap : str
         Matplotlib color map over the levels.
     step, time : optional
-        Appended to the title (``"step 120, t = 30.0 s"``).
+        Appended to the title (``"step 120, t = 30.0 s"``); of a run, they
+        default to the step drawn and its time.
 
     Returns
     -------
@@ -186,7 +193,10 @@ def add_isosurface(plotter, density_image_or_metaballs, levels, *, method="flyin
     levels = np.unique(_levels(levels))
     if method not in METHODS:
         raise CavisError(f"unknown isosurface method {method!r} (known: {', '.join(METHODS)})")
-    image, lattice = _density_source(density_image_or_metaballs, samples_per_cell)
+    if kind_of(source) in (RUN, AUTOMATON):
+        source, picked = step_metaballs(source, step=step)
+        step, time = picked.step, picked.time if time is None else time
+    image, lattice = _density_source(source, samples_per_cell)
     if bounds is None:
         bounds = lattice if lattice is not None else tuple(image.bounds)
     bounds = tuple(float(v) for v in np.asarray(bounds, dtype=np.float64).ravel())

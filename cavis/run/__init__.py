@@ -8,7 +8,8 @@ world coordinates and the effective scene, as an :class:`xarray.Dataset`
   :class:`RunWriter` writes states one by one (:mod:`cavis.run.writer`).
 - :func:`open_run` opens a run file, lazily, or an old ``.npz`` state or
   series as the same Dataset; :func:`state_at` gives one saved state as
-  :meth:`~cavis.automaton.CloudAutomaton.state` does and :func:`scene_of` the scene;
+  :meth:`~cavis.automaton.CloudAutomaton.state` does, :func:`step_index` where
+  a saved step is, and :func:`scene_of` the scene;
   :func:`read_variable` reads a variable, a damaged chunk refused in one
   line, and :func:`check_run` reads and checks every chunk of a run
   (:mod:`cavis.run.reader`).
@@ -23,8 +24,8 @@ Examples
 ...     cloud = state_at(ds, 30)["cld"]
 """
 
-from .reader import check_run, open_run, read_variable, scene_of, state_at
+from .reader import check_run, open_run, read_variable, scene_of, state_at, step_index
 from .writer import SEEDED, RunWriter, saved_steps, write_run
 
-__all__ = ["open_run", "RunWriter", "write_run", "saved_steps", "state_at", "scene_of", "read_variable", "check_run",
+__all__ = ["open_run", "RunWriter", "write_run", "saved_steps", "state_at", "step_index", "scene_of", "read_variable", "check_run",
            "SEEDED"]

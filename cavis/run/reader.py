@@ -330,6 +330,45 @@ def _saved(steps):
     return f"{len(steps)} steps from {steps[0]} to {steps[-1]}"
 
 
+def step_index(ds, step=None, *, index=None):
+    """The position of a saved step among a run's saved steps.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A run, or a selection of one with a ``step`` dimension.
+    step : int, optional
+        The automaton step (one that was saved).
+    index : int, optional
+        Or its position among the saved steps (negative from the end).
+        Neither: the last saved state.
+
+    Returns
+    -------
+    int
+        In ``range(ds.sizes["step"])``.
+
+    Raises
+    ------
+    CavisError
+        Both ``step`` and ``index``, a step that was not saved (the message
+        lists those that were), an index out of range.
+    """
+    steps = ds["step"].values
+    m = len(steps)
+    if step is not None and index is not None:
+        raise CavisError("give step or index, not both")
+    if step is not None:
+        found = np.flatnonzero(steps == step)
+        if isinstance(step, bool) or not isinstance(step, (int, np.integer)) or not len(found):
+            raise CavisError(f"step {step!r} was not saved (saved: {_saved(steps)})")
+        return int(found[0])
+    i = m - 1 if index is None else index
+    if isinstance(i, bool) or not isinstance(i, (int, np.integer)) or not -m <= i < m:
+        raise CavisError(f"index {index!r} is out of range: {m} states saved ({_saved(steps)})")
+    return int(i) % m
+
+
 def state_at(ds, step=None, *, index=None):
     """One saved state of a run, in the automaton's layout.
 
@@ -352,26 +391,10 @@ def state_at(ds, step=None, *, index=None):
     Raises
     ------
     CavisError
-        Both ``step`` and ``index``, a step that was not saved (the message
-        lists those that were), an index out of range, a damaged chunk
-        (:func:`read_variable`).
+        As :func:`step_index`, and a damaged chunk (:func:`read_variable`).
     """
-    steps = ds["step"].values
-    m = len(steps)
-    if step is not None and index is not None:
-        raise CavisError("state_at: give step or index, not both")
-    if step is not None:
-        found = np.flatnonzero(steps == step)
-        if isinstance(step, bool) or not isinstance(step, (int, np.integer)) or not len(found):
-            raise CavisError(f"step {step!r} was not saved (saved: {_saved(steps)})")
-        i = int(found[0])
-    else:
-        i = m - 1 if index is None else index
-        if isinstance(i, bool) or not isinstance(i, (int, np.integer)) or not -m <= i < m:
-            raise CavisError(f"index {index!r} is out of range: {m} states saved ({_saved(steps)})")
-        i = int(i) % m
     out = {}
-    part = ds.isel(step=i)
+    part = ds.isel(step=step_index(ds, step, index=index))
     for name in schema.VARIABLES:
         xyz = np.ascontiguousarray(read_variable(part, name, dims=("x", "y", "z")))
         out[name] = xyz != 0 if name in BITS else xyz.astype(np.uint16, copy=False)
