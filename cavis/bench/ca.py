@@ -96,9 +96,8 @@ def run(args):
     from ..scene import Lattice, Scene, Seeding
 
     repeats = count(args.repeats if args.repeats is not None else (3 if args.quick else 7), "--repeats")
-    sizes = SIZES[:2] if args.quick else SIZES
-    if args.sizes is not None:
-        sizes = lattice_sizes(args.sizes, "--sizes", memory_needed)
+    default = ",".join("x".join(map(str, shape)) for shape in (SIZES[:2] if args.quick else SIZES))
+    sizes = lattice_sizes(args.sizes if args.sizes is not None else default, "--sizes", memory_needed)
     print(describe())
     reference = None if args.no_reference else _load_reference()
     if reference is None and not args.no_reference:

@@ -20,7 +20,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from ..errors import CavisError
+from ..cli.bench import count
+from ..limits import MAX_STEPS
 from .machine import describe
 
 TARGET = "target: every interaction within 500 ms"
@@ -44,9 +45,10 @@ _BROWSER = {
 
 def add_arguments(parser):
     """Options of ``cavis bench explore``."""
-    parser.add_argument("--repeats", type=int, default=9, help="timed interactions of each kind (default: 9)")
-    parser.add_argument("--steps", type=int, default=120, help="steps of the paper run (default: 120)")
-    parser.add_argument("--every", type=int, default=2, help="keep every K-th step (default: 2)")
+    parser.add_argument("--repeats", metavar="N", default=9, help="timed interactions of each kind, >= 3 (default: 9)")
+    parser.add_argument("--steps", metavar="N", default=120,
+                        help=f"steps of the paper run, in [1, {MAX_STEPS}] (default: 120)")
+    parser.add_argument("--every", metavar="K", default=2, help="keep every K-th step, K in [1, N] (default: 2)")
     parser.add_argument("--no-browser", action="store_true", help="only the server-side timings")
 
 
@@ -102,21 +104,20 @@ def run(args):
     from ..run import open_run, write_run
     from ..scene import default_scene
 
-    if args.repeats < 3:
-        raise CavisError(f"--repeats must be >= 3, got {args.repeats}")
-    if args.steps < 1 or args.every < 1:
-        raise CavisError("--steps and --every must be >= 1")
+    repeats = count(args.repeats, "--repeats", 3)
+    steps = count(args.steps, "--steps", 1, MAX_STEPS)
+    every = count(args.every, "--every", 1, steps, "--steps")
     print(describe(("numpy", "vtk", "pyvista", "matplotlib", "trame", "trame-rca", "selenium")))
     missing = None if not args.no_browser else "--no-browser"
     missing = missing or browser_missing()
     with tempfile.TemporaryDirectory(prefix="cavis-bench-explore-") as tmp:
         path = Path(tmp) / "paper.nc"
-        write_run(path, CloudAutomaton(scene=default_scene()), args.steps, every=args.every)
+        write_run(path, CloudAutomaton(scene=default_scene()), steps, every=every)
         with open_run(path) as ds:
             n = ds.sizes["step"]
-            server = server_times(ds, args.repeats)
-        browser = browser_times(path, args.repeats) if missing is None else {}
-    print(f"paper scene 80x80x10, {n} saved steps; median of {args.repeats} interactions, milliseconds")
+            server = server_times(ds, repeats)
+        browser = browser_times(path, repeats) if missing is None else {}
+    print(f"paper scene 80x80x10, {n} saved steps; median of {repeats} interactions, milliseconds")
     print(f"{'interaction':>12} {'server':>8} {'browser':>8}")
     for name in server:
         shown = f"{browser[name]:8.0f}" if name in browser else f"{'-':>8}"

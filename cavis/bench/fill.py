@@ -29,7 +29,7 @@ import time
 
 import numpy as np
 
-from ..errors import CavisError
+from ..cli.bench import count
 from .frame import big_scene
 from .machine import describe
 
@@ -41,7 +41,7 @@ VARIANTS = ("shader", "constant", "tiny", "empty")
 def add_arguments(parser):
     """Options of ``cavis bench fill``."""
     parser.add_argument("--big", action="store_true", help="the 256x256x32 lattice at 1280x720 instead of the paper scene")
-    parser.add_argument("--repeats", type=int, default=7, help="renders per variant (default 7)")
+    parser.add_argument("--repeats", metavar="N", default=7, help="renders per variant, >= 1 (default 7)")
 
 
 def _frame(scene):
@@ -66,8 +66,7 @@ def run(args):
     from ..render.billboard import eye_billboards
     from ..scene import default_scene
 
-    if args.repeats < 1:
-        raise CavisError(f"--repeats must be >= 1, got {args.repeats}")
+    repeats = count(args.repeats, "--repeats")
     print(describe())
     scene = default_scene()  # closed-form billboards (no atlas): what draw() restores
     assert scene.render.levels is None
@@ -99,7 +98,7 @@ def run(args):
 
         for variant in VARIANTS:  # compile each shader once, untimed
             draw(variant)
-        for _ in range(args.repeats):
+        for _ in range(repeats):
             for variant in VARIANTS:
                 times[variant].append(draw(variant))
         actor.radius = radius
@@ -108,7 +107,7 @@ def run(args):
     cam = scene.camera
     print(f"view pass of one frame: {cam.width}x{cam.height}, {len(c)} billboards, "
           f"~{fragments / 1e6:.1f}M fragments (depth complexity ~{fragments / (cam.width * cam.height):.0f}); "
-          f"medians of {args.repeats} interleaved renders, each with its read-back")
+          f"medians of {repeats} interleaved renders, each with its read-back")
     for variant in VARIANTS:
         print(f"  {variant:9s} {med[variant] * 1e3:8.1f} ms")
     per = max(med["constant"] - med["tiny"], 0.0) / fragments

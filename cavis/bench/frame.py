@@ -44,7 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import CavisError
+from ..cli.bench import count
 from ..scene import SCATTERING, default_scene
 from .machine import describe
 
@@ -58,15 +58,16 @@ STAGES = ("step", "densities", "sun pass", "view pass", "png")
 
 def add_arguments(parser):
     """Options of ``cavis bench frame``."""
-    parser.add_argument("--frames", type=int, default=8, help="timed frames per configuration (default 8)")
+    parser.add_argument("--frames", metavar="N", default=8, help="timed frames per configuration, >= 1 (default 8)")
     parser.add_argument("--configs", nargs="+", choices=tuple(CONFIGS), default=list(CONFIGS),
                         help="configurations to run (default: all)")
     parser.add_argument("--renderers", nargs="+", choices=("vtk", "numpy"), default=["vtk"],
                         help="renderers to time, interleaved frame by frame (default: vtk)")
     parser.add_argument("--framebuffer", choices=("float32", "uint8"), default="float32",
                         help="VTK framebuffer precision (default float32)")
-    parser.add_argument("--animation", type=int, default=24, metavar="N",
-                        help="also time N frames of the animation loop (paper configurations; 0: skip)")
+    parser.add_argument("--animation", default=24, metavar="N",
+                        help="also time N frames of the animation loop, at most the scene's frames less one "
+                             "(paper configurations; 0: skip)")
     parser.add_argument("--scattering", choices=SCATTERING, default="single",
                         help="optics.scattering of the scenes (default single, the paper's)")
 
@@ -157,11 +158,14 @@ def time_frames(scene, frames, out_dir, renderers=("vtk",)):
 
 
 def time_animation(scene, frames, out_dir):
-    """Mean seconds a frame of ``cavis render``'s loop over the animation's first ``frames`` frames (VTK)."""
+    """Mean seconds a frame of ``cavis render``'s loop over the animation's frames 1 to ``frames`` (VTK).
+
+    Frame 0, untimed, warms the shaders, so the scene must have ``frames + 1`` frames.
+    """
     from ..pipeline import FrameSource, Timeline, render_frames, simulate_cld
     from ..render import make_renderer
 
-    timeline = Timeline.from_scene(scene, frames)
+    timeline = Timeline.from_scene(scene, frames + 1)
     source = FrameSource(scene, simulate_cld(scene, timeline.last_step), timeline)
     with make_renderer(scene.replace(**{"render.renderer": "vtk"})) as renderer:
         render_frames(renderer, source, out_dir, [0], scene.render.exposure)  # warm shaders
@@ -219,14 +223,15 @@ def time_plotter(scene, frames):
 
 def run(args):
     """Run the benchmark and print a table per configuration; returns 0."""
-    if args.frames < 1:
-        raise CavisError(f"--frames must be >= 1, got {args.frames}")
-    if args.animation < 0:
-        raise CavisError(f"--animation must be >= 0, got {args.animation}")
-    print(describe())
-    print(f"timings: medians over {args.frames} frames (after one untimed frame), {args.scattering} scattering; "
-          "other processes may share the CPU")
+    from ..pipeline import Timeline
+
+    frames = count(args.frames, "--frames")
     base = default_scene().replace(**{"render.framebuffer": args.framebuffer, "optics.scattering": args.scattering})
+    animation = count(args.animation, "--animation", 0, Timeline.from_scene(base).n_frames - 1,
+                      "the scene's frames less the untimed first")
+    print(describe())
+    print(f"timings: medians over {frames} frames (after one untimed frame), {args.scattering} scattering; "
+          "other processes may share the CPU")
     scenes = {
         "paper": base,
         "paper-sun": base.replace(**{"render.sun_pass": "paper"}),
@@ -236,7 +241,7 @@ def run(args):
         for name in args.configs:
             label, target = CONFIGS[name]
             sc = scenes[name]
-            times, info = time_frames(sc, args.frames, out, args.renderers)
+            times, info = time_frames(sc, frames, out, args.renderers)
             lat, cam = sc.lattice.shape, sc.camera
             print(f"\n{label}: lattice {lat[0]}x{lat[1]}x{lat[2]}, {cam.width}x{cam.height}, "
                   f"sun pass {sc.render.sun_pass!r}, {sc.render.framebuffer} buffer; "
@@ -250,15 +255,15 @@ def run(args):
             for r in args.renderers:
                 verdict = "met" if totals[r] <= target else "NOT met"
                 print(f"  {r}: {1 / totals[r]:.1f} frames/s, target <= {target * 1e3:.0f} ms {verdict}")
-            if args.animation and name != "big":
+            if animation and name != "big":
                 frames_dir = Path(out) / name
                 (frames_dir / "frames").mkdir(parents=True, exist_ok=True)
-                sec = time_animation(sc, args.animation, frames_dir)
+                sec = time_animation(sc, animation, frames_dir)
                 verdict = "met" if sec <= target else "NOT met"
-                print(f"  animation (cavis render's loop, vtk): {sec * 1e3:.1f} ms a frame over {args.animation} frames, "
+                print(f"  animation (cavis render's loop, vtk): {sec * 1e3:.1f} ms a frame over {animation} frames, "
                       f"{1 / sec:.1f} frames/s, target <= {target * 1e3:.0f} ms {verdict}")
             if name == "paper":
-                moved, changed = time_plotter(sc, args.frames)
+                moved, changed = time_plotter(sc, frames)
                 print(f"  in a PyVista plotter (add_clouds, with the sky): {moved * 1e3:.1f} ms a render after a "
                       f"camera move, {changed * 1e3:.1f} ms after update() with the next step's clouds")
             if len(args.renderers) > 1:

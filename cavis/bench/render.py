@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import importlib.util
 import math
 import time
 from importlib import metadata
@@ -47,7 +48,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..cli.bench import count, output_files, output_folder
 from ..errors import CavisError
+from ..limits import MAX_SPP
 from ..render.auto import MARCHERS
 from ..scene import SCATTERING, Render, default_scene
 from . import _report
@@ -324,7 +327,8 @@ def add_arguments(parser):
     parser.add_argument("--scenes", nargs="*", choices=SCENES, default=None,
                         help="scenes to run (default: all; --quick: all but large; none with no names)")
     parser.add_argument("--quick", action="store_true", help="small images, fewer configurations and frames")
-    parser.add_argument("--frames", type=int, default=None, help="timed frames per configuration (default 5, quick 3)")
+    parser.add_argument("--frames", metavar="N", default=None,
+                        help="timed frames per configuration, >= 1 (default 5, quick 3)")
     parser.add_argument("--check-step", action="store_true",
                         help="also compare each ground truth with one of half the step (quick size)")
     parser.add_argument("--sweeps", nargs="*", choices=tuple(SWEEPS), default=[],
@@ -334,8 +338,9 @@ def add_arguments(parser):
     parser.add_argument("--scattering", choices=SCATTERING, default="single",
                         help="multiple: every configuration with optics.scattering = multiple, against Mitsuba 3's "
                              "every-order images (needs cavis[mitsuba]; use with --quick, minutes per scene)")
-    parser.add_argument("--reference-spp", type=int, default=128, metavar="N",
-                        help="paths per pixel of each of the two Mitsuba references (--scattering multiple)")
+    parser.add_argument("--reference-spp", default=128, metavar="N",
+                        help=f"paths per pixel of each of the two Mitsuba references, in [1, {MAX_SPP}] "
+                             "(--scattering multiple)")
     parser.add_argument("--renderers", nargs="+", choices=RENDERERS, default=list(RENDERERS),
                         help="renderers to measure (default: all; the NumPy renderer takes minutes "
                              "a frame on the large scene)")
@@ -586,14 +591,31 @@ def scaling(args, log):
     return fractions, frac_ms, sizes, size_ms
 
 
+def report_files(names, sweeps, scaling):
+    """Names of the files the report writes in its folder, for ``names`` (scenes), ``sweeps`` and ``scaling`` (bool)."""
+    files = ["report.md", "results.csv"]
+    files += [f"{kind}_{name}.png" for name in names for kind in ("pareto", "images")]
+    files += [f"sweep_{name}.png" for name in sweeps]
+    return files + (["scaling.png"] if scaling else [])
+
+
 def run(args):
-    """Run the report; returns 0."""
-    if args.frames is not None and args.frames < 1:
-        raise CavisError(f"--frames must be >= 1, got {args.frames}")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    """Run the report; returns 0.
+
+    Every option is checked, and the folder and the files it will write,
+    before any work; the checked numbers replace their texts in ``args``,
+    which the scenes, sweeps and scaling read.
+    """
+    args.frames = None if args.frames is None else count(args.frames, "--frames")
+    args.reference_spp = count(args.reference_spp, "--reference-spp", 1, MAX_SPP)
     names = args.scenes if args.scenes is not None else (
         [s for s in SCENES if s != "large"] if args.quick else list(SCENES))
+    out = output_folder(args.out, "--out")
+    output_files(out, report_files(names, args.sweeps, not args.no_scaling), "--out")
+    output_folder(out / "cache", "--out cache")
+    if args.scattering == "multiple" and importlib.util.find_spec("mitsuba") is None:
+        raise CavisError("--scattering multiple needs Mitsuba 3 for its reference: pip install 'cavis[mitsuba]'")
+    out.mkdir(parents=True, exist_ok=True)
     lines = []
 
     def log(text):

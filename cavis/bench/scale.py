@@ -13,6 +13,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from ..cli.bench import WORKERS_PER_CORE, count, workers
 from ..scene import default_scene, load_scene
 from .machine import describe
 
@@ -20,9 +21,11 @@ from .machine import describe
 def add_arguments(parser):
     """Options of ``cavis bench scale``."""
     parser.add_argument("--scene", default=None, help="scene file (default: the built-in paper scene)")
-    parser.add_argument("--frames", type=int, default=48, help="frames per measurement (default 48)")
-    parser.add_argument("--workers", type=int, nargs="+", default=[1, 2], help="worker counts (default 1 2)")
-    parser.add_argument("--scheduler", default=None, help="address of a running Dask scheduler")
+    parser.add_argument("--frames", metavar="N", default=48,
+                        help="frames per measurement, >= 1 and at most the scene's (default 48)")
+    parser.add_argument("--workers", metavar="N", nargs="+", default=[1, 2],
+                        help=f"worker counts, each in [1, {WORKERS_PER_CORE} x the CPU cores] (default 1 2)")
+    parser.add_argument("--scheduler", default=None, help="address of a running Dask scheduler (tcp://host:8786)")
 
 
 def _timed(scene, frames, scheduler=None):
@@ -41,22 +44,30 @@ def _timed(scene, frames, scheduler=None):
 
 def run(args):
     """Run the benchmark and print a table."""
-    from ..distributed import _import_dask, worker_env
+    from ..distributed import _import_dask, dask_client, worker_env
+    from ..pipeline import Timeline
+    from ..render.bounds import check_render
 
-    _, LocalCluster, _ = _import_dask()
+    counts = workers(args.workers)
     scene = load_scene(args.scene) if args.scene else default_scene()
-    print(describe(("numpy", "vtk", "dask", "distributed")))
-    print(f"scene: {args.scene or 'built-in paper scene'}, {args.frames} frames, renderer {scene.render.renderer}")
-    print(f"{'configuration':<28} {'seconds':>8} {'frames/s':>9} {'speed-up':>9}")
-    base = _timed(scene, args.frames)
-    print(f"{'sequential (no Dask)':<28} {base:8.2f} {args.frames / base:9.2f} {1.0:9.2f}")
+    check_render(scene)
+    frames = count(args.frames, "--frames", 1, Timeline.from_scene(scene).n_frames, "the scene's frames")
+    _, LocalCluster, _ = _import_dask()
     if args.scheduler:
-        t = _timed(scene, args.frames, scheduler=args.scheduler)
-        print(f"{'cluster ' + args.scheduler:<28} {t:8.2f} {args.frames / t:9.2f} {base / t:9.2f}")
+        with dask_client(scheduler=args.scheduler):
+            pass  # a malformed or unreachable address is refused before the sequential run
+    print(describe(("numpy", "vtk", "dask", "distributed")))
+    print(f"scene: {args.scene or 'built-in paper scene'}, {frames} frames, renderer {scene.render.renderer}")
+    print(f"{'configuration':<28} {'seconds':>8} {'frames/s':>9} {'speed-up':>9}")
+    base = _timed(scene, frames)
+    print(f"{'sequential (no Dask)':<28} {base:8.2f} {frames / base:9.2f} {1.0:9.2f}")
+    if args.scheduler:
+        t = _timed(scene, frames, scheduler=args.scheduler)
+        print(f"{'cluster ' + args.scheduler:<28} {t:8.2f} {frames / t:9.2f} {base / t:9.2f}")
         return 0
-    for n in args.workers:
+    for n in counts:
         with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                           env=worker_env(n)) as cluster:
-            t = _timed(scene, args.frames, scheduler=cluster.scheduler_address)
-        print(f"{f'LocalCluster, {n} worker(s)':<28} {t:8.2f} {args.frames / t:9.2f} {base / t:9.2f}")
+            t = _timed(scene, frames, scheduler=cluster.scheduler_address)
+        print(f"{f'LocalCluster, {n} worker(s)':<28} {t:8.2f} {frames / t:9.2f} {base / t:9.2f}")
     return 0

@@ -18,7 +18,8 @@ import time
 
 import numpy as np
 
-from ..errors import CavisError
+from ..cli.bench import count
+from ..limits import MAX_STEPS
 from .machine import describe
 
 SIZES = ((80, 80, 10), (256, 256, 64))
@@ -27,9 +28,10 @@ TARGET = "target: statistics at 256x256x64 at most 3x the automaton's step"
 
 def add_arguments(parser):
     """Options of ``cavis bench stats``."""
-    parser.add_argument("--repeats", type=int, default=15, help="timed steps per lattice (default: 15)")
-    parser.add_argument("--warmup", type=int, default=None,
-                        help="steps run before timing (default: the scene's warm-up, at least 100)")
+    parser.add_argument("--repeats", metavar="N", default=15, help="timed steps per lattice, >= 3 (default: 15)")
+    parser.add_argument("--warmup", metavar="N", default=None,
+                        help=f"steps run before timing, in [0, {MAX_STEPS}] "
+                             "(default: the scene's warm-up, at least 100)")
 
 
 def scaled_scene(shape):
@@ -60,20 +62,19 @@ def run(args):
     from ..analysis.stats import _Pass
     from ..automaton import CloudAutomaton
 
-    if args.repeats < 3:
-        raise CavisError(f"--repeats must be >= 3, got {args.repeats}")
+    repeats = count(args.repeats, "--repeats", 3)
+    warmup = None if args.warmup is None else count(args.warmup, "--warmup", 0, MAX_STEPS)
     print(describe(("numpy", "scipy", "connected-components-3d", "pandas", "xarray", "h5netcdf")))
-    print(f"median of {args.repeats} steps; statistics of each state right after its step")
+    print(f"median of {repeats} steps; statistics of each state right after its step")
     print(f"{'lattice':>12} {'cld cells':>9} {'clouds':>6} {'step ms':>8} {'stats ms':>9} {'ratio':>6}")
     for shape in SIZES:
         scene = scaled_scene(shape)
         ca = CloudAutomaton(scene=scene)
-        warmup = args.warmup if args.warmup is not None else max(100, int(scene.animation.warmup_steps))
-        ca.step(warmup)
+        ca.step(warmup if warmup is not None else max(100, int(scene.animation.warmup_steps)))
         geometry = geometry_of(ca.scene, ca.shape)
         work = _Pass(geometry, 2, bool(geometry.control))
         steps, stats, clouds = [], [], []
-        for _ in range(args.repeats):
+        for _ in range(repeats):
             t0 = time.perf_counter()
             ca.step()
             t1 = time.perf_counter()

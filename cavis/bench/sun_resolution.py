@@ -10,6 +10,8 @@ evidence behind the default of ``render.sun_resolution`` (BENCHMARKS.md).
 
 from __future__ import annotations
 
+from ..cli.bench import count, output_folder
+from ..errors import CavisError
 from . import _report
 from . import render as br
 from .machine import describe
@@ -19,24 +21,30 @@ RESOLUTIONS = (64, 96, 128, 192, 256, 384)
 
 def add_arguments(parser):
     """Options of ``cavis bench sun-resolution``."""
-    parser.add_argument("scenes", nargs="*", default=["paper", "back-lit"], help="scenes of cavis bench render")
+    parser.add_argument("scenes", nargs="*", default=["paper", "back-lit"], metavar="SCENE",
+                        help=f"scenes of cavis bench render ({', '.join(br.SCENES)}; default: paper back-lit)")
     parser.add_argument("--cache", default="cavis-bench-cache", help="ground-truth cache folder")
-    parser.add_argument("--frames", type=int, default=5, help="timed frames per configuration")
+    parser.add_argument("--frames", metavar="N", default=5, help="timed frames per configuration, >= 1 (default 5)")
 
 
 def run(args):
     """Print time and error per sun pass and resolution, per scene; returns 0."""
+    unknown = [name for name in args.scenes if name not in br.SCENES]
+    if unknown:
+        raise CavisError(f"SCENE {unknown[0]!r} is not a scene of cavis bench render (known: {', '.join(br.SCENES)})")
+    frames = count(args.frames, "--frames")
+    cache = output_folder(args.cache, "--cache")
     print(describe())
     for name in args.scenes:
         scene = br.bench_scene(name)
         balls = br.scene_state(scene)
-        truth, _ = br.ground_truth(scene, balls, br.GT_STEP.get(name, br.DEFAULT_STEP), args.cache)
-        print(f"{name}: {len(balls)} metaballs; median of {args.frames} frames, rel. RMSE against the ground truth")
+        truth, _ = br.ground_truth(scene, balls, br.GT_STEP.get(name, br.DEFAULT_STEP), cache)
+        print(f"{name}: {len(balls)} metaballs; median of {frames} frames, rel. RMSE against the ground truth")
         for sun in ("paper-after", "slabs-8"):
             for res in RESOLUTIONS:
                 seconds, image = br.time_config(br.Config("vtk", sun=sun), scene.replace(**{"render.sun_resolution": res}),
-                                                balls, args.frames)
+                                                balls, frames)
                 print(f"  {sun:12s} {res:4d} px: {seconds * 1e3:7.1f} ms  {_report.rel_rmse(image, truth):.4f}", flush=True)
-        seconds, image = br.time_config(br.Config("vtk", sun="exact"), scene, balls, args.frames)
+        seconds, image = br.time_config(br.Config("vtk", sun="exact"), scene, balls, frames)
         print(f"  exact (no buffer):  {seconds * 1e3:7.1f} ms  {_report.rel_rmse(image, truth):.4f}")
     return 0

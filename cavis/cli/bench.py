@@ -71,7 +71,7 @@ def _reporting_load(run):
     return wrapped
 
 
-def count(value, option, minimum=1, maximum=MAX_COUNT):
+def count(value, option, minimum=1, maximum=MAX_COUNT, why=None):
     """A count option (repetitions, frames, steps) as an int in [``minimum``, ``maximum``].
 
     Parameters
@@ -81,6 +81,8 @@ def count(value, option, minimum=1, maximum=MAX_COUNT):
     option : str
         How the message names the option (``"--repeats"``).
     minimum, maximum : int
+    why : str, optional
+        What ``maximum`` is, for the message (``"the scene's frames"``).
 
     Returns
     -------
@@ -93,18 +95,19 @@ def count(value, option, minimum=1, maximum=MAX_COUNT):
     """
     number = integer(value, option, minimum)
     if number > maximum:
-        raise CavisError(f"{option} must be <= {maximum}, got {number}")
+        raise CavisError(f"{option} must be <= {maximum}{f' ({why})' if why else ''}, got {number}")
     return number
 
 
-def counts(values, option, minimum=1, maximum=MAX_COUNT):
+def counts(values, option, minimum=1, maximum=MAX_COUNT, why=None):
     """Each of a list option's values checked by :func:`count`; returns the list of ints."""
-    return [count(v, option, minimum, maximum) for v in values]
+    return [count(v, option, minimum, maximum, why) for v in values]
 
 
 def workers(values, option="--workers"):
     """Dask worker counts, each in [1, :data:`WORKERS_PER_CORE` x the CPU cores]; returns the list of ints."""
-    return counts(values, option, 1, WORKERS_PER_CORE * (os.cpu_count() or 1))
+    cores = os.cpu_count() or 1
+    return counts(values, option, 1, WORKERS_PER_CORE * cores, f"{WORKERS_PER_CORE} per CPU core, {cores} cores")
 
 
 def seed(value, option="--seed"):
