@@ -230,7 +230,11 @@ class Camera:
     parallel_scale : float
         Half the image height in world units (orthographic).
     width, height : int
-        Image size in pixels.
+        Image size in pixels, at most 16384 a side; the image's buffers
+        (per pixel, by ``render.renderer``:
+        :data:`~cavis.render.bounds.RENDERER_BYTES_PER_PIXEL`, plus 64)
+        must fit this machine's memory, and the memory available when a
+        render starts.
     """
 
     projection: str = "perspective"
@@ -273,8 +277,10 @@ class Render:
         the clouds' optical thickness and the phase function's peak:
         :mod:`cavis.render.auto`), ``"vtk"`` (OpenGL billboards),
         ``"vtk-march"`` (OpenGL light-volume ray marcher), ``"numpy"`` and
-        ``"numpy-march"`` (their NumPy references) or ``"groundtruth"``
-        (the single-scattering reference).
+        ``"numpy-march"`` (their NumPy references), ``"groundtruth"``
+        (the single-scattering reference: refused with ``optics.scattering
+        = "multiple"``) or ``"mitsuba"`` (Mitsuba 3's path tracer, every
+        order: ``pip install 'cavis[mitsuba]'``).
     sun_pass : str
         ``"paper"``, ``"slabs"`` or ``"exact"``.
     sun_read : str
@@ -307,17 +313,28 @@ class Render:
         Multiplier applied before sRGB encoding.
     march_step : float
         Step of the light-volume marchers (``"vtk-march"``,
-        ``"numpy-march"``) as a fraction of D.
+        ``"numpy-march"``, ``"auto"``) as a fraction of D. Refused when a
+        render starts if a ray across the light volume's diagonal would take
+        more than 65536 steps (:data:`~cavis.render.march.MAX_SAMPLES`), or,
+        for ``"numpy-march"``, a frame of such rays more than 5e8 (about 10
+        minutes: :data:`~cavis.render.bounds.MAX_NUMPY_SAMPLES`).
     volume_samples : int
         Grid points per metaball radius D, at least, of the marchers' light
         volume (:mod:`cavis.render.lightvolume`): 4 gives 2 per cell for
-        D = 2 cells.
+        D = 2 cells. Refused when a render starts if the volume, as large as
+        the lattice allows (64 bytes a point, 128 with ``optics.scattering =
+        "multiple"``), exceeds the memory available.
     max_order : int or None
         Highest scattering order the ``"mitsuba"`` renderer traces: 1 is
-        single scattering (the ground truth's); ``none``, every order.
+        single scattering (the ground truth's); ``none``, every order. At
+        most 2147483646 (Mitsuba's depth, ``max_order + 1``, is an int32).
     spp : int
         Paths per pixel of the ``"mitsuba"`` renderer (its noise falls as
-        1 / sqrt(spp)).
+        1 / sqrt(spp)), at most 2^20. On Mitsuba's ``scalar`` variants a
+        render is refused when it starts if a frame's paths (pixels x spp x
+        the expected scattering order, bounded by ``max_order``) would take
+        more than 300 s on this machine's cores
+        (:func:`cavis.render.mitsuba.check_paths`).
     """
 
     renderer: str = "auto"
