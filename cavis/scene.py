@@ -125,6 +125,12 @@ class Lattice:
         Cloud lifetime T_ext in steps (0: the plain rules).
     boundary : str
         ``"zero"`` or ``"periodic-xy"``.
+    meters_per_unit : float
+        Meters in one world unit: the ``units`` of a run's x, y and z
+        (``"100 m"``). It scales nothing in the model, which has no
+        length of its own. The default, 100, makes the paper scene's
+        lattice an 8 km square and its cloud layer (z from 8 to 17) a
+        cumulus layer from 0.8 to 1.7 km, the heights of fair-weather cumulus.
     """
 
     shape: tuple[int, int, int] = (80, 80, 10)
@@ -132,6 +138,7 @@ class Lattice:
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
     t_ext: int = 0
     boundary: str = "zero"
+    meters_per_unit: float = 100.0
 
 
 @dataclass(frozen=True)
@@ -684,6 +691,8 @@ def _check_lattice(lat):
     for i, x in enumerate(lat.origin):
         _check(abs(x) <= MAX_COORDINATE, f"lattice.origin[{i}]", f"must be in [-{MAX_COORDINATE:g}, {MAX_COORDINATE:g}], got {x:g}")
     check_t_ext(lat.t_ext, "scene: lattice.t_ext")
+    _check(math.isfinite(lat.meters_per_unit) and 0 < lat.meters_per_unit <= MAX_COORDINATE, "lattice.meters_per_unit",
+           f"must be in (0, {MAX_COORDINATE:g}], got {lat.meters_per_unit:g}")
     from .automaton.rules import BOUNDARIES
 
     _check(lat.boundary in BOUNDARIES, "lattice.boundary", f"unknown boundary {_shown(lat.boundary)} (known: {', '.join(BOUNDARIES)})")

@@ -39,6 +39,7 @@ from ..errors import CavisError
 from ..limits import check_steps
 from ..metaball._validate import check_radius
 from ..metaball.set import LatticeGeometry, MetaballSet
+from ..run.schema import seconds
 from .palette import STATES
 
 
@@ -455,8 +456,9 @@ def _dataset_state(part):
 def _scalar(part, name):
     if name not in part.coords or part[name].ndim:
         return None
-    value = part[name].values.item()
-    return int(value) if name == "step" else float(value)
+    if name == "step":
+        return int(part[name].values.item())
+    return float(seconds(part[name].values))
 
 
 def _run_step(ds, step, geometry):
@@ -470,7 +472,7 @@ def _run_step(ds, step, geometry):
     state = state_at(ds, step)  # refuses an unsaved step, listing the saved ones
     steps = ds["step"].values
     i = len(steps) - 1 if step is None else int(np.flatnonzero(steps == step)[0])
-    time = float(ds["time"].values[i]) if "time" in ds.coords else None
+    time = float(seconds(ds["time"].values[i])) if "time" in ds.coords else None
     return Step(state, geometry, int(steps[i]), time)
 
 
@@ -625,7 +627,7 @@ def run_series(ds, *, spacing=None, origin=None, radius=None):
     geometry = source_geometry(RUN, ds, spacing=spacing, origin=origin, radius=radius)
     if "step" in ds.dims:
         steps = [int(s) for s in ds["step"].values] if "step" in ds.coords else list(range(ds.sizes["step"]))
-        times = [float(t) for t in ds["time"].values] if "time" in ds.coords else None
+        times = seconds(ds["time"].values).tolist() if "time" in ds.coords else None
     else:
         steps, times = [_scalar(ds, "step")], [_scalar(ds, "time")]
         times = None if times == [None] else times

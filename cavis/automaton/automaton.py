@@ -8,7 +8,7 @@ import numpy as np
 
 from ..errors import CavisError
 from ..limits import MAX_SEED, check_seed, check_shape, check_t_ext
-from ..scene import Lattice, Scene, Seeding
+from ..scene import Scene, Seeding
 from . import rules
 from .bitplane import public_view, to_internal, unpack, unpack_zyx, pack, words_per_row, HALO
 from .control import check_control, controls_at, evaluate
@@ -171,8 +171,8 @@ class CloudAutomaton:
         again: its parts were when the automaton was made.
         """
         base = self._scene if self._scene is not None else Scene(seeding=Seeding(background=(0.0, 0.0, 0.0), control=()))
-        lattice = Lattice(shape=self.shape, spacing=self._spacing, origin=self._origin, t_ext=self.t_ext,
-                          boundary=self.boundary)
+        lattice = dataclasses.replace(base.lattice, shape=self.shape, spacing=self._spacing, origin=self._origin,
+                                      t_ext=self.t_ext, boundary=self.boundary)
         return dataclasses.replace(base, lattice=lattice, seeding=dataclasses.replace(base.seeding, seed=self.seed))
 
     @property

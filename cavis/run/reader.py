@@ -93,7 +93,7 @@ def _check_layout(ds, where):
     for name in schema.AXES:
         if not np.allclose(ds[name].values, schema.axis_values(lat, name), rtol=1e-12, atol=0):
             raise CavisError(f"{where}: coordinate {name!r} is not origin + spacing * index of the scene's lattice")
-    if not np.allclose(ds["time"].values, schema.times(steps, scene), rtol=1e-12, atol=0):
+    if not np.allclose(schema.seconds(ds["time"].values), schema.times(steps, scene), rtol=1e-12, atol=0):
         raise CavisError(f"{where}: coordinate 'time' is not step / animation.steps_per_second of the scene")
     return scene
 
@@ -191,7 +191,7 @@ def _open_netcdf(path, where, chunks):
         try:
             nc = stack.enter_context(h5netcdf.File(h5, "r", phony_dims="access"))
             store = xr.backends.H5NetCDFStore(nc, mode="r")
-            ds = xr.open_dataset(store, chunks=chunks, decode_timedelta=False)
+            ds = xr.open_dataset(store, chunks=chunks, decode_times=False, decode_timedelta=False)
         except Exception as exc:  # h5py, h5netcdf and xarray raise OSError, ValueError, KeyError, TypeError ...
             raise CavisError(f"{where} cannot be read as netCDF-4: {_one_line(exc)}") from None
         ds.encoding["source"] = str(path)
@@ -242,14 +242,14 @@ def _from_npz(path, where, scene):
         stack = np.stack([s[name].transpose(2, 1, 0) for s in states])
         data[name] = (schema.DIMS, stack.astype(dtype), dict(attrs))
     coords = {}
-    for name, (dims, dtype, attrs) in schema.COORDS.items():
+    for name, (dims, dtype, _) in schema.COORDS.items():
         if name == "step":
             values = steps
         elif name == "time":
             values = schema.times(steps, geometry)
         else:
             values = schema.axis_values(geometry.lattice, name)
-        coords[name] = (dims, np.asarray(values, dtype), dict(attrs))
+        coords[name] = (dims, np.asarray(values, dtype), schema.coord_attrs(name, geometry.lattice))
     attrs = schema.global_attrs(geometry, save_every=every, initial_state=None, assumed=assumed)
     ds = xr.Dataset(data, coords=coords, attrs=attrs)
     ds = ds.transpose(*schema.DIMS)

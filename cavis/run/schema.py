@@ -53,14 +53,24 @@ VARIABLES = {
 }
 assert tuple(VARIABLES)[:4] == BITS
 
-#: coordinate -> (dimensions, dtype, attributes)
+#: the reference date of the ``time`` coordinate: CF time coordinates count from a date, and a run's
+#: step 0 is put at this one (the model has no calendar; plain xarray decodes ``time`` to datetimes from it)
+TIME_EPOCH = "2000-01-01 00:00:00"
+#: the ``units`` of the ``time`` coordinate
+TIME_UNITS = f"seconds since {TIME_EPOCH}"
+
+#: coordinate -> (dimensions, dtype, attributes); x, y and z also get ``units`` (:func:`coord_attrs`)
 COORDS = {
     "step": (("step",), np.int64, {"long_name": "automaton step"}),
-    "time": (("step",), np.float64, {"long_name": "animation time (step / steps_per_second)", "units": "s"}),
-    "z": (("z",), np.float64, {"long_name": "z: height, world units (origin + spacing * k)", "axis": "Z",
-                               "positive": "up"}),
-    "y": (("y",), np.float64, {"long_name": "y, world units (origin + spacing * j)", "axis": "Y"}),
-    "x": (("x",), np.float64, {"long_name": "x, world units (origin + spacing * i)", "axis": "X"}),
+    "time": (("step",), np.float64, {"standard_name": "time", "long_name": "animation time (step / steps_per_second)",
+                                     "units": TIME_UNITS, "calendar": "proleptic_gregorian",
+                                     "units_metadata": "leap_seconds: none"}),
+    "z": (("z",), np.float64, {"standard_name": "height", "long_name": "z: height (origin + spacing * k)",
+                               "axis": "Z", "positive": "up"}),
+    "y": (("y",), np.float64, {"standard_name": "projection_y_coordinate", "long_name": "y (origin + spacing * j)",
+                               "axis": "Y"}),
+    "x": (("x",), np.float64, {"standard_name": "projection_x_coordinate", "long_name": "x (origin + spacing * i)",
+                               "axis": "X"}),
 }
 #: the data variables name their non-index coordinate (CF ``coordinates`` attribute)
 AUX_COORDS = "time"
@@ -76,6 +86,42 @@ GLOBAL_ATTRS = ("Conventions", "title", "source", "cavis_version", "cavis_format
 #: global attributes that an .npz opened without a scene lacks
 SCENE_ATTRS = ("seed", "t_ext", "boundary", "scene")
 TITLE = "cavis cloud automaton run"
+
+
+def length_units(lattice):
+    """The CF ``units`` of the world positions x, y, z: one world unit is ``lattice.meters_per_unit`` meters.
+
+    ``"m"`` for 1, else a scaled unit UDUNITS reads (``"100 m"``).
+    """
+    meters = float(lattice.meters_per_unit)
+    return "m" if meters == 1 else f"{meters:.17g} m"
+
+
+def coord_attrs(name, lattice):
+    """The attributes of coordinate ``name`` of a run on ``lattice``: :data:`COORDS`'s, with ``units`` for x, y, z."""
+    attrs = dict(COORDS[name][2])
+    if name in AXES:
+        attrs["units"] = length_units(lattice)
+    return attrs
+
+
+def seconds(values):
+    """``time`` values as float seconds since step 0, whether decoded to datetimes (plain xarray) or not.
+
+    Parameters
+    ----------
+    values : array_like
+        Floats (seconds, as :func:`cavis.open_run` reads them) or
+        ``datetime64`` (as ``xarray.open_dataset`` decodes the CF time).
+
+    Returns
+    -------
+    numpy.ndarray of float64
+    """
+    values = np.asarray(values)
+    if np.issubdtype(values.dtype, np.datetime64):
+        return (values - np.datetime64(TIME_EPOCH.replace(" ", "T"))) / np.timedelta64(1, "s")
+    return values.astype(np.float64)
 
 
 def chunk_shape(shape):

@@ -159,9 +159,9 @@ class RunWriter:
         nx, ny, nz = shape
         f.attrs.update(self._attrs)
         f.dimensions = {"step": self.n_saved, "z": nz, "y": ny, "x": nx}
-        for name, (dims, dtype, attrs) in schema.COORDS.items():
+        for name, (dims, dtype, _) in schema.COORDS.items():
             var = f.create_variable(name, dims, dtype)
-            var.attrs.update(attrs)
+            var.attrs.update(schema.coord_attrs(name, lat))
             if name in schema.AXES:
                 var[:] = schema.axis_values(lat, name)
         for name, (dtype, attrs) in schema.VARIABLES.items():

@@ -48,11 +48,11 @@ def test_the_file_holds_the_states_on_the_scenes_coordinates(tmp_path, states_at
     ca = CloudAutomaton(scene=scene)
     last = write_run(tmp_path / "r.nc", ca, 12, every=5)
     want = states_at(scene, [0, 5, 10, 12])
-    with xr.open_dataset(tmp_path / "r.nc", engine="h5netcdf") as ds:
+    with xr.open_dataset(tmp_path / "r.nc", engine="h5netcdf", decode_times=False) as ds:
         assert ds["step"].values.tolist() == [0, 5, 10, 12] and ds["step"].dtype == np.int64
         assert ds["time"].dtype == np.float64 and ds["time"].dims == ("step",)
         np.testing.assert_array_equal(ds["time"].values, np.array([0, 5, 10, 12]) / 2.5)
-        assert ds["time"].attrs["units"] == "s"
+        assert ds["time"].attrs["units"] == "seconds since 2000-01-01 00:00:00"
         for name, i in (("x", 0), ("y", 1), ("z", 2)):
             n = scene.lattice.shape[i]
             np.testing.assert_array_equal(ds[name].values, scene.lattice.origin[i] + 0.5 * np.arange(n))
