@@ -3,7 +3,8 @@
 Each function draws on the Axes it is given (``ax=``), or on a new Figure
 on the Agg canvas (no pyplot, no global backend switch, so it works without
 a display and beside any other matplotlib use), and returns what it drew on;
-``out=`` also writes that figure as PNG, atomically.
+``out=`` also writes that figure, atomically, in the format its extension
+names (:data:`FORMATS`: PNG, or PDF and SVG as vector figures for papers).
 """
 
 from __future__ import annotations
@@ -41,6 +42,27 @@ LABELS = {
 }
 
 
+#: file extension -> (matplotlib format, metadata that would change the bytes on every save, left out)
+FORMATS = {".png": ("png", {}), ".pdf": ("pdf", {"CreationDate": None}), ".svg": ("svg", {"Date": None})}
+
+
+def figure_format(out):
+    """The matplotlib format of an output file, from its extension (:data:`FORMATS`).
+
+    Raises
+    ------
+    CavisError
+        Another extension.
+    """
+    import os
+
+    ext = os.path.splitext(os.fspath(out))[1].lower()
+    if ext not in FORMATS:
+        raise CavisError(f"{os.fspath(out)!r}: a plot is written as {', '.join(FORMATS)}, by its extension; "
+                         f"got {ext or 'none'!r}")
+    return FORMATS[ext][0]
+
+
 def new_figure(width=6.0, height=4.5):
     """A Figure on the Agg canvas (no pyplot)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -52,9 +74,22 @@ def new_figure(width=6.0, height=4.5):
 
 
 def save_figure(fig, out):
-    """Write ``fig`` as PNG to ``out``, atomically."""
-    with atomic_path(out) as tmp, open(tmp, "wb") as fh:
-        fig.savefig(fh, format="png")
+    """Write ``fig`` to ``out``, atomically, as PNG, PDF or SVG by its extension.
+
+    The same figure gives the same bytes: the formats' dates are left out
+    and SVG's element ids are salted with a fixed text.
+
+    Raises
+    ------
+    CavisError
+        An extension other than those of :data:`FORMATS`.
+    """
+    import matplotlib
+
+    fmt = figure_format(out)
+    metadata = dict(FORMATS[f".{fmt}"][1])
+    with matplotlib.rc_context({"svg.hashsalt": "cavis"}), atomic_path(out) as tmp, open(tmp, "wb") as fh:
+        fig.savefig(fh, format=fmt, metadata=metadata)
 
 
 def _rgb(name):
@@ -167,7 +202,7 @@ def plot_timeseries(table, panels=tuple(PANELS), *, ax=None, title=None, out=Non
         One Axes per panel; default a new Figure with the panels in rows of three.
     title : str, optional
     out : str or os.PathLike, optional
-        PNG to write.
+        File to write: .png, .pdf or .svg (:data:`FORMATS`).
 
     Returns
     -------
@@ -231,7 +266,7 @@ def plot_size_distribution(clouds, n_steps, *, ax=None, title=None, out=None):
     ax : matplotlib.axes.Axes, optional
     title : str, optional
     out : str or os.PathLike, optional
-        PNG to write (of the Axes' figure).
+        File to write, .png, .pdf or .svg (of the Axes' figure).
 
     Returns
     -------

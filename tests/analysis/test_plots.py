@@ -116,3 +116,23 @@ def test_comparison_draws_the_mean_and_spread_of_seeds():
     assert [line.get_label() for line in ax.lines].count("other") == 1
     with pytest.raises(CavisError, match="no column"):
         plot_comparison(long, ["nope"])
+
+
+@pytest.mark.parametrize("ext, magic", [(".png", b"\x89PNG"), (".pdf", b"%PDF-"), (".svg", b"<?xml")])
+def test_the_format_follows_the_extension_and_repeats_its_bytes(tables, tmp_path, ext, magic):
+    first, second = tmp_path / f"a{ext}", tmp_path / f"b{ext.upper()}"
+    plot_timeseries(tables.steps, ["cover"], out=first)
+    plot_timeseries(tables.steps, ["cover"], out=second)
+    data = first.read_bytes()
+    assert data.startswith(magic) and data == second.read_bytes()  # no date, no random ids
+    if ext == ".svg":
+        assert b"<path" in data and b"<image" not in data  # vector lines, not a picture of them
+    if ext == ".pdf":
+        assert b"/Subtype /Image" not in data
+
+
+@pytest.mark.parametrize("name", ["cover.jpg", "cover", "cover.png.txt"])
+def test_another_extension_is_refused_and_writes_nothing(tables, tmp_path, name):
+    with pytest.raises(CavisError, match=r"a plot is written as \.png, \.pdf, \.svg"):
+        plot_lifetimes(tables.lifetimes, out=tmp_path / name)
+    assert list(tmp_path.iterdir()) == []
