@@ -5,7 +5,7 @@ command line turns it into ``cavis: error: <message>`` on stderr and exit
 code 2, never a traceback.
 """
 
-__all__ = ["CavisError", "CavisFailure", "GLUnavailableError"]
+__all__ = ["CavisError", "CavisFailure", "GLUnavailableError", "CavisWarning"]
 
 
 class CavisError(ValueError):
@@ -20,4 +20,11 @@ class CavisFailure(RuntimeError):
     """A failure of the program or its environment (not bad input), explained in one line.
 
     The command line reports it as ``cavis: failed: ...`` with exit code 1.
+    """
+
+
+class CavisWarning(UserWarning):
+    """A result that holds but says less than it seems to (a run too sparse to track), in one line.
+
+    The command line prints it as ``cavis: warning: <message>`` on stderr.
     """

@@ -43,11 +43,12 @@ their ``volume_fraction``.
 
 from __future__ import annotations
 
+import warnings
 from typing import NamedTuple
 
 import numpy as np
 
-from ..errors import CavisError
+from ..errors import CavisError, CavisWarning
 from .components import label_zyx
 from .sources import resolve
 from .tracking import Tracker
@@ -75,6 +76,43 @@ COLUMNS = (
 
 #: columns of the ``regions`` table after ``step`` and ``control``
 REGION_COLUMNS = ("cells", "cld", "volume_fraction")
+
+
+#: fewer recorded states than this make a time series and tracks say little (:func:`sparse_run_notes`)
+MIN_STATES = 3
+#: how the note on steps more than one apart begins (it concerns the tracks only)
+GAP_NOTE = "saved states are up to"
+
+
+def sparse_run_notes(steps, steps_per_second):
+    """What the recorded steps of a run limit in its statistics, one line each (empty when nothing).
+
+    Parameters
+    ----------
+    steps : sequence of int
+        The recorded steps, increasing.
+    steps_per_second : float
+
+    Returns
+    -------
+    list of str
+        Fewer than :data:`MIN_STATES` states: the time series is a line
+        between them. Steps more than one apart: clouds are tracked across
+        the gap (a cloud that appears and vanishes inside it is missed, two
+        clouds may be taken for one) and lifetimes come in multiples of the
+        gap's time.
+    """
+    steps = np.asarray(steps, np.int64)
+    notes = []
+    if len(steps) < MIN_STATES:
+        notes.append(f"only {len(steps)} saved state{'s' if len(steps) != 1 else ''}: time series and tracks need "
+                     f"at least {MIN_STATES} (save more, e.g. cavis simulate --save-every 1)")
+    gaps = np.diff(steps)
+    if gaps.size and gaps.max() > 1:
+        gap = int(gaps.max())
+        notes.append(f"{GAP_NOTE} {gap} steps apart: clouds are tracked across the gap and lifetimes "
+                     f"come in steps of {gap / steps_per_second:g} s (save every step to track them)")
+    return notes
 
 
 class RunStatistics(NamedTuple):
@@ -272,6 +310,12 @@ def run_statistics(source, steps=None, *, every=1, min_size=2, regions=None, sce
     RunStatistics
         ``steps``, ``clouds``, ``lifetimes``, ``regions`` DataFrames.
 
+    Warns
+    -----
+    CavisWarning
+        The recorded steps limit what the tables say: fewer than
+        :data:`MIN_STATES`, or steps more than one apart (:func:`sparse_run_notes`).
+
     Examples
     --------
     >>> import cavis
@@ -304,6 +348,8 @@ def run_statistics(source, steps=None, *, every=1, min_size=2, regions=None, sce
     parts = [np.concatenate([c[i] for c in clouds]).astype(np.int64) for i in range(4)]
     cloud_table = pd.DataFrame(dict(zip(("step", "cloud", "size", "track"), parts)))
     region_table = pd.DataFrame(region_rows, columns=["step", "control", *REGION_COLUMNS])
+    for note in sparse_run_notes(index, geometry.steps_per_second):
+        warnings.warn(note, CavisWarning, stacklevel=2)
     return RunStatistics(table, cloud_table, work.tracker.lifetimes(geometry.steps_per_second), region_table)
 
 
@@ -328,7 +374,9 @@ def statistics(source, steps=None, **options):
     >>> list(table.index[:3]), "time" in table
     ([0, 1, 2], True)
     """
-    return run_statistics(source, steps, **options).steps
+    with warnings.catch_warnings():  # the table has no tracks: only the note on too few states concerns it
+        warnings.filterwarnings("ignore", message=GAP_NOTE, category=CavisWarning)
+        return run_statistics(source, steps, **options).steps
 
 
 def size_distribution(sizes, n_steps=1):
