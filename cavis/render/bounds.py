@@ -51,14 +51,17 @@ __all__ = ["RENDERER_BYTES_PER_PIXEL", "VOLUME_BYTES_PER_POINT", "MAX_NUMPY_SAMP
 
 #: memory per image pixel of each renderer's own arrays (the rays, the march's per-pixel sums,
 #: the fragments of the NumPy billboards, GL's read-back float RGBA and depth images, Mitsuba's film),
-#: measured (1381, 618, 814, 119, 232, 64 bytes) and rounded up; "auto" holds both VTK renderers
+#: measured (1381, 618, 814, 119, 232, 64 bytes) and rounded up; "auto" holds both VTK renderers.
+#: Measured again for issue 31 on a view of 14 spheres a pixel on average: the ground truth 579 (it
+#: finds its rays' intervals a band of rows at a time), the NumPy billboards 1268 (their fragments grow
+#: with the spheres a pixel sees), the whole VTK render 190-202 with the frame loop's 64 (so 160 here)
 RENDERER_BYTES_PER_PIXEL = {
     "numpy": 1536,
     "numpy-march": 768,
     "groundtruth": 1024,
-    "vtk": 128,
+    "vtk": 160,
     "vtk-march": 256,
-    "auto": 128 + 256,
+    "auto": 160 + 256,
     "mitsuba": 96,
 }
 

@@ -49,6 +49,10 @@ TAU_CUT = 30.0
 SAMPLE_CHUNK = 1 << 20
 """Samples processed at once (bounds memory)."""
 
+BAND_FRAGMENTS = 1 << 20
+"""Most (sphere, pixel) pairs, with the band's own rays, of a band of image rows whose intervals are found at
+once: the memory of a frame then grows with its pixels alone, not with how many spheres each pixel sees."""
+
 
 class GroundTruthRenderer(Renderer):
     """Single-scattering ray marcher, the reference the billboard renderers are measured against.
@@ -101,32 +105,36 @@ class GroundTruthRenderer(Renderer):
         radius = float(metaballs.radius)
         step = self.step if self.step is not None else STEP_FRACTION * radius
 
-        ray, t0, t1 = self._intervals(metaballs, origins, directions)
         scattered = np.zeros(len(origins))
         tau_view = np.zeros(len(origins))
         columns = SunColumns(metaballs.centers, metaballs.q, radius, d_sun)
-        for r, a, b in _chunks(ray, t0, t1, step):
-            self._march(metaballs, columns, origins, directions, r, a, b, step, scattered, tau_view)
+        spheres = self._spheres(metaballs)
+        for rows in _bands(spheres, cam.width, cam.height) if len(spheres[0]) else ():
+            ray, t0, t1 = self._intervals(spheres, radius, origins, directions, rows)
+            for r, a, b in _chunks(ray, t0, t1, step):
+                self._march(metaballs, columns, origins, directions, r, a, b, step, scattered, tau_view)
         phase = scene_phase(opt, -(directions @ d_sun))  # cos(theta) = d_sun . (direction to the eye)
         light = (opt.albedo * phase * scattered)[:, None] * sun_irradiance(self.scene.sun)
         out = background * np.exp(-tau_view)[:, None] + light
         return out.reshape(cam.height, cam.width, 3).astype(np.float32)
 
-    def _intervals(self, metaballs, origins, directions):
-        """The rays' merged intervals inside metaball spheres, from the near plane on.
+    def _spheres(self, metaballs):
+        """The spheres in front of the near plane: their centers, their pixel boxes and which are near.
 
         Returns
         -------
-        ray, t0, t1 : numpy.ndarray
-            Disjoint intervals sorted by ray then t (ray parameter along the
-            unit direction).
+        centers : numpy.ndarray
+            (N, 3).
+        boxes : tuple of numpy.ndarray
+            ``(c0, c1, r0, r1)`` of :func:`~cavis.render.raster.screen_boxes`,
+            of the spheres that are not near (empty boxes for the near ones).
+        near : numpy.ndarray
+            (N,) bool: a silhouette square that may reach behind the near
+            plane, whose sphere is tested against every pixel.
         """
         cam = self.camera
         centers = np.asarray(metaballs.centers, dtype=np.float64).reshape(-1, 3)
         radius = float(metaballs.radius)
-        empty = np.zeros(0, np.int64), np.zeros(0), np.zeros(0)
-        if not len(centers):
-            return empty
         depth = cam.depth(centers)
         front = depth + radius > cam.near
         centers, depth = centers[front], depth[front]
@@ -137,18 +145,44 @@ class GroundTruthRenderer(Renderer):
                 half = radius * dist / np.sqrt(np.maximum(dist * dist - radius * radius, 0.0))
         else:
             half = np.full(len(centers), radius)
-        # a silhouette square that may reach behind the near plane: test every pixel
         near = ~np.isfinite(half) | (depth - np.sqrt(2.0) * np.where(np.isfinite(half), half, 0.0) < cam.near)
-        far = np.flatnonzero(~near)
-        ball, row, col = fragments(screen_boxes(cam, centers[far], u[far], v[far], half[far]))
-        rays, balls = [row * cam.width + col], [far[ball]]
-        n_pix = len(origins)
+        boxes = screen_boxes(cam, centers, u, v, np.where(near, 0.0, half))
+        c0, c1, r0, r1 = boxes
+        boxes = (np.where(near, 0, c0), np.where(near, -1, c1), np.where(near, 0, r0), np.where(near, -1, r1))
+        return centers, boxes, near
+
+    def _intervals(self, spheres, radius, origins, directions, rows):
+        """The merged intervals inside the spheres of the rays of image rows ``rows``, from the near plane on.
+
+        Parameters
+        ----------
+        spheres : tuple
+            From :meth:`_spheres`.
+        radius : float
+        origins, directions : numpy.ndarray
+            (H * W, 3) of every pixel's ray.
+        rows : tuple of int
+            ``(first, end)``: the band of rows ``first <= row < end``.
+
+        Returns
+        -------
+        ray, t0, t1 : numpy.ndarray
+            Disjoint intervals sorted by ray then t (ray parameter along the
+            unit direction).
+        """
+        cam = self.camera
+        centers, (c0, c1, r0, r1), near = spheres
+        empty = np.zeros(0, np.int64), np.zeros(0), np.zeros(0)
+        first, end = rows
+        ball, row, col = fragments((c0, c1, np.maximum(r0, first), np.minimum(r1, end - 1)))
+        rays, balls = [row * cam.width + col], [ball]
+        band = np.arange(first * cam.width, end * cam.width)
         close = np.flatnonzero(near)
-        per = max(1, SAMPLE_CHUNK // n_pix)
-        for start in range(0, len(close), per):  # near spheres against every pixel, a few at a time
+        per = max(1, SAMPLE_CHUNK // len(band))
+        for start in range(0, len(close), per):  # near spheres against every pixel of the band, a few at a time
             group = close[start : start + per]
-            ray_all = np.tile(np.arange(n_pix), len(group))
-            ball_all = np.repeat(group, n_pix)
+            ray_all = np.tile(band, len(group))
+            ball_all = np.repeat(group, len(band))
             hit = _sphere_hits(centers[ball_all], origins[ray_all], directions[ray_all], radius)[0]
             rays.append(ray_all[hit])
             balls.append(ball_all[hit])
@@ -204,6 +238,25 @@ def _sphere_hits(centers, origins, directions, radius):
     disc = radius * radius - (np.einsum("ij,ij->i", oc, oc) - b * b)
     hit = disc > 0.0
     return hit, b, np.sqrt(np.maximum(disc, 0.0))
+
+
+def _bands(spheres, width, height):
+    """Bands ``(first, end)`` of image rows, each of about :data:`BAND_FRAGMENTS` (sphere, pixel) pairs and rays.
+
+    A sphere that is near (:meth:`GroundTruthRenderer._spheres`) counts a
+    pair at every pixel; a row of more pairs than the bound is a band alone.
+    """
+    _, (c0, c1, r0, r1), near = spheres
+    wide = np.maximum(c1 - c0 + 1, 0) * (r1 >= r0)
+    per_row = np.zeros(height + 1)
+    np.add.at(per_row, np.minimum(r0, height), wide)
+    np.add.at(per_row, np.minimum(np.maximum(r1 + 1, 0), height), -wide)
+    per_row = np.cumsum(per_row)[:height] + width * (1 + int(near.sum()))
+    total = np.cumsum(per_row)
+    marks = np.arange(1, math.ceil(total[-1] / BAND_FRAGMENTS)) * BAND_FRAGMENTS
+    cuts = np.unique(np.r_[0, np.searchsorted(total, marks, side="right"), height])
+    cuts = cuts[cuts <= height]
+    return [(int(a), int(b)) for a, b in zip(cuts[:-1], cuts[1:]) if b > a]
 
 
 def _chunks(ray, t0, t1, step):
