@@ -17,6 +17,19 @@ Swallowed interruptions print nothing (a ``sys.unraisablehook`` filter).
 
 :func:`commit` blocks the stop signals for the few system calls that put
 finished outputs in place, so those happen wholly or not at all.
+
+Two more moments need care:
+
+- *start-up*: the command's first few dozen milliseconds import cavis and
+  its command line before :func:`cavis.cli.main` can catch anything. When
+  the process is the ``cavis`` command (:func:`is_command`), ``import cavis``
+  calls :func:`hold_at_start` first thing, whose handlers only record a
+  signal; ``main`` raises it as soon as it runs. A second signal meanwhile
+  raises at once, so a program that is not the command stays stoppable.
+- *an event loop* (``cavis explore`` serving): an exception raised in the
+  middle of a server's callbacks would tear it down anywhere. Within
+  :func:`delivered_to` a stop signal is recorded and handed to a callback
+  that stops the loop cleanly; :func:`check` raises it afterwards.
 """
 
 from __future__ import annotations
@@ -24,14 +37,15 @@ from __future__ import annotations
 import contextlib
 import signal
 import sys
-import threading
 
-__all__ = ["Interrupted", "STOP_SIGNALS", "check", "commit", "exit_code", "handle_stop_signals", "received", "reset"]
+__all__ = ["Interrupted", "STOP_SIGNALS", "check", "commit", "deferred", "delivered_to", "exit_code", "handle_stop_signals",
+           "hold_at_start", "installed", "is_command", "received", "reset"]
 
 #: the signals a command stops on, cleaning up: Ctrl-C, ``kill``, a closed terminal
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 _received = None  # the first stop signal's number, once one arrived
+_deliver = None  # while set (delivered_to), a stop signal is handed to it instead of raised
 
 
 class Interrupted(KeyboardInterrupt):
@@ -62,7 +76,55 @@ def _handler(signum, frame):
     global _received
     if _received is None:
         _received = signum
+    if _deliver is not None:
+        _deliver(signum)
+        return
     raise Interrupted(signum)
+
+
+def _held(signum, frame):
+    """A stop signal at start-up: recorded for :func:`cavis.cli.main`; a second one raises at once."""
+    global _received
+    if _received is not None:
+        raise Interrupted(_received)
+    _received = signum
+
+
+def is_command():
+    """Whether this process is the ``cavis`` command (``cavis ...`` or ``python -m cavis ...``).
+
+    While ``python -m cavis`` imports the package, ``sys.argv[0]`` is
+    ``"-m"``; the console script is the ``__main__`` module, named
+    ``cavis``.
+    """
+    argv0 = sys.argv[0] if sys.argv else ""
+    if argv0 == "-m":
+        orig = list(getattr(sys, "orig_argv", ()))
+        return any(a == "-m" and b == "cavis" for a, b in zip(orig, orig[1:]))
+    import os
+
+    main = getattr(sys.modules.get("__main__"), "__file__", None)
+    name = os.path.basename(argv0)
+    return main is not None and main == argv0 and name.removesuffix(".exe").removesuffix("-script.py") == "cavis"
+
+
+def hold_at_start():
+    """For the ``cavis`` command's start-up: install handlers that record a stop signal, raising nothing.
+
+    Called by ``import cavis`` when :func:`is_command`, before anything
+    else is imported, so that a Ctrl-C in the imports before
+    :func:`cavis.cli.main` runs is not a traceback: ``main`` installs the
+    real handlers (:func:`handle_stop_signals`, which keeps what these
+    recorded) and raises the signal at once. Does nothing outside the main
+    thread or when the handlers are installed already.
+    """
+    for signum in STOP_SIGNALS:  # (threading is not imported yet: signal.signal refuses other threads)
+        if signal.getsignal(signum) in (signal.SIG_IGN, _handler, _held):
+            continue
+        try:
+            signal.signal(signum, _held)
+        except ValueError:  # not the main thread
+            return
 
 
 def _unraisable(previous):
@@ -82,11 +144,15 @@ def handle_stop_signals():
     A signal whose default action is ignore (a ``nohup`` SIGHUP, a
     background job's SIGINT) stays ignored. Outside the main thread, where
     Python delivers no signals, it does nothing. A signal recorded before is
-    forgotten (:func:`reset`).
+    forgotten (:func:`reset`), except one that :func:`hold_at_start`'s
+    handlers recorded: :func:`check` raises it.
     """
+    import threading
+
     if threading.current_thread() is not threading.main_thread():
         return
-    reset()
+    if signal.getsignal(signal.SIGINT) is not _held and signal.getsignal(signal.SIGTERM) is not _held:
+        reset()
     for signum in STOP_SIGNALS:
         if signal.getsignal(signum) is not signal.SIG_IGN:
             signal.signal(signum, _handler)
@@ -99,6 +165,45 @@ def reset():
     """Forget a received signal (for a long-lived process that handled it, and for tests)."""
     global _received
     _received = None
+
+
+@contextlib.contextmanager
+def delivered_to(callback):
+    """For the block, a stop signal is recorded and handed to ``callback(signum)`` instead of raised.
+
+    For an event loop that must stop cleanly (a web server): the callback
+    asks it to stop, e.g. with ``loop.call_soon_threadsafe``; after the
+    block, :func:`check` raises the signal. Needs the handlers of
+    :func:`handle_stop_signals`; the callback must not raise. A signal
+    recorded before the block is handed to the callback at once.
+    """
+    global _deliver
+    previous, _deliver = _deliver, callback
+    try:
+        if _received is not None:
+            callback(_received)
+        yield
+    finally:
+        _deliver = previous
+
+
+@contextlib.contextmanager
+def deferred():
+    """For the block, a stop signal is only recorded; it is raised when the block ends.
+
+    For code that calls back into Python from C++, where an exception must
+    not land: VTK ends the whole process (``exit(1)``, "Caught a Ctrl-C
+    within python") when a :class:`KeyboardInterrupt` leaves one of its
+    observers. Keep such blocks short: the stop waits for them.
+    """
+    with delivered_to(lambda signum: None):
+        yield
+    check()
+
+
+def installed():
+    """Whether the stop-signal handlers of :func:`handle_stop_signals` are installed (the ``cavis`` command)."""
+    return any(signal.getsignal(signum) is _handler for signum in STOP_SIGNALS)
 
 
 @contextlib.contextmanager

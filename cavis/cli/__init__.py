@@ -106,25 +106,50 @@ def main(argv=None):
     interrupt.handle_stop_signals()
     debug, verb = False, "VERB"
     try:
+        interrupt.check()  # a signal recorded while the command started (cavis.interrupt.hold_at_start)
         args = build_parser().parse_args(argv)
         debug, verb = args.debug, args.verb
         code = int(args.func(args) or 0)
+        _settled()
         interrupt.check()  # a signal whose exception a finalizer swallowed still stops the command
         return code
-    except CavisError as exc:
-        print(f"cavis: error: {_one_line(exc)}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt as exc:
-        signum = getattr(exc, "signum", interrupt.received() or signal.SIGINT)
-        print(f"cavis: interrupted ({signal.Signals(signum).name})", file=sys.stderr)
-        return interrupt.exit_code(signum)
+        _settled()
+        return _interrupted(getattr(exc, "signum", interrupt.received() or signal.SIGINT))
     except Exception as exc:
+        _settled()
+        if interrupt.received() is not None:
+            # what a stop signal turned into on its way up: numpy's import says ImportError, a
+            # library's cleanup something else; the command was stopped all the same
+            return _interrupted(interrupt.received())
+        if isinstance(exc, CavisError):
+            print(f"cavis: error: {_one_line(exc)}", file=sys.stderr)
+            return 2
         if debug:
             raise
         kind = "" if isinstance(exc, CavisFailure) else f"{type(exc).__name__}: "
         print(f"cavis: failed: {kind}{_one_line(exc)} "
               f"(rerun with 'cavis --debug {verb} ...' for the traceback)", file=sys.stderr)
         return 1
+
+
+def _settled():
+    """The command's outcome is decided: in the ``cavis`` process, hold off the stop signals until it exits.
+
+    A signal after this is not an interruption of the work (which is done,
+    or failed); delivered later it would be a traceback here, or, in the
+    interpreter's teardown (which restores the default handlers), a death
+    by the signal after a complete run. Held, it is dropped with the
+    process. A caller of :func:`main` in its own process keeps its signals.
+    """
+    if interrupt.is_command() and hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_BLOCK, interrupt.STOP_SIGNALS)
+
+
+def _interrupted(signum):
+    """Say that the command was stopped by ``signum``; return its exit code (128 + the number)."""
+    print(f"cavis: interrupted ({signal.Signals(signum).name})", file=sys.stderr)
+    return interrupt.exit_code(signum)
 
 
 def _one_line(exc):

@@ -154,8 +154,10 @@ def _serve(ds, title, host, port):
     from ..explore.app import ExplorerApp
     from ..explore.session import Explorer
 
-    with Explorer(ds) as explorer:
-        app = ExplorerApp(explorer, title=f"cavis explore: {title}")
+    with contextlib.ExitStack() as stack:
+        with interrupt.deferred():  # VTK ends the process if a stop signal's exception leaves its callbacks
+            explorer = stack.enter_context(Explorer(ds))
+            app = ExplorerApp(explorer, title=f"cavis explore: {title}")
         if not _is_loopback(host):
             print(f"cavis explore: listening on {host}: reachable from other machines, and the app has "
                   "no authentication", file=sys.stderr)

@@ -289,6 +289,13 @@ class ExplorerApp:
     def serve(self, host=LOOPBACK, port=None, *, ready=None):
         """Serve until interrupted (Ctrl-C); blocks.
 
+        In the ``cavis`` command (its stop-signal handlers installed,
+        :mod:`cavis.interrupt`), SIGINT, SIGTERM or SIGHUP stops the server
+        from inside its event loop, after the callback running then, and
+        raises :class:`cavis.interrupt.Interrupted` when it has stopped;
+        elsewhere the server's own handlers end it on SIGINT and SIGTERM
+        and this returns.
+
         Parameters
         ----------
         host : str
@@ -299,15 +306,51 @@ class ExplorerApp:
         ready : callable, optional
             Called with the page's URL once the server listens.
         """
+        from .. import interrupt
+
         self._host, self._port = host, port = host, free_port(host, port)
         if ready is not None:
             self.server.controller.on_server_ready.add(lambda **_: ready(self.url(host, port)))
+        if not interrupt.installed():  # a script's serve(): the server's own handlers end it on Ctrl-C
+            self._start_main(host, port, thread=False)
+            return
+        # the cavis command: a stop signal stops the server cleanly from inside its loop, and
+        # cavis.cli.main then reports it (one line, exit 128 + its number)
+        loop = []
+
+        def listening(**_):
+            loop.append(asyncio.get_running_loop())
+            if interrupt.received() is not None:
+                stop_serving(interrupt.received())
+
+        def stop_serving(signum):
+            if loop:
+                with contextlib.suppress(RuntimeError):  # the loop closed meanwhile
+                    loop[0].call_soon_threadsafe(lambda: asyncio.ensure_future(self._stop_serving()))
+
+        self.server.controller.on_server_ready.add(listening)
+        with interrupt.delivered_to(stop_serving):
+            self._start_main(host, port, thread=True)
+        interrupt.check()
+
+    def _start_main(self, host, port, thread):
+        """Serve in this thread until the server stops (``thread``: without its signal handlers)."""
         try:
             with _own_arguments():
                 self.server.start(host=host, port=port, open_browser=False, show_connection_info=False,
-                                  disable_logging=True, timeout=0, exec_mode="main")
+                                  disable_logging=True, timeout=0, exec_mode="main", thread=thread)
         except OSError as exc:  # taken since free_port looked (e.g. while a scene was simulated)
             raise CavisError(f"cannot listen on {host} port {port} ({exc.strerror or exc})") from None
+
+    async def _stop_serving(self):
+        """Stop what :meth:`serve` serves: its play, its image streams, then the server."""
+        self.server.state.playing = False
+        if self._play is not None:
+            self._play.cancel()
+        for handler in self._handlers.values():
+            with contextlib.suppress(Exception):
+                await handler.close()
+        await self.server.stop()
 
     def start(self, host=LOOPBACK, port=None):
         """Start serving in the running event loop (Jupyter); return the page's URL."""
