@@ -276,7 +276,9 @@ def atomic_path(path, suffix=None):
     try:
         yield tmp
         if not tmp.is_file() or tmp.stat().st_size == 0:
-            raise CavisError(f"writing {str(path)!r} produced no data; nothing was written")
+            if _no_room(tmp.parent):  # a writer (ffmpeg) that met a full disk and did not say so
+                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+            raise CavisError(f"writing {str(_shown(path))!r} produced no data; nothing was written")
         pending = _SET.get()
         if pending is not None:  # atomic_set puts it in place with the others
             if any(dest == path for _tmp, dest in pending):
@@ -294,10 +296,36 @@ def atomic_path(path, suffix=None):
         raise
 
 
+#: the temporary folders of the atomic_folder blocks running (temporary folder -> the folder it will replace)
+_FOLDERS = contextvars.ContextVar("cavis_atomic_folders", default=())
+
+
+def _shown(path):
+    """``path`` as messages name it: a file inside a temporary folder of :func:`atomic_folder` under its final name."""
+    path = Path(path)
+    for new, final in _FOLDERS.get():
+        if path == new or new in path.parents:
+            return final / path.relative_to(new)
+    return path
+
+
 def _raise_no_space(exc, path):
     """Raise a one-line :class:`CavisFailure` naming ``path`` if ``exc`` is a write that found no room."""
     if isinstance(exc, OSError) and exc.errno in _NO_SPACE:
-        raise CavisFailure(f"writing {str(path)!r}: {os.strerror(exc.errno)}; nothing was written") from exc
+        raise CavisFailure(f"writing {str(_shown(path))!r}: {os.strerror(exc.errno)}; nothing was written") from exc
+
+
+#: free bytes below which a file system counts as full when a writer produced nothing there
+_NEARLY_FULL = 64 * 1024
+
+
+def _no_room(folder):
+    """Whether the file system of ``folder`` is (nearly) full, for a normal user."""
+    try:
+        st = os.statvfs(folder)
+    except OSError:
+        return False
+    return st.f_bavail * st.f_frsize < _NEARLY_FULL
 
 
 def _final_mode(tmp, path):
@@ -540,6 +568,7 @@ def atomic_folder(path, owned, *, what="output folder"):
     with locked_folder(path):
         new = Path(tempfile.mkdtemp(prefix=f".{path.name}.{_host()}-{os.getpid()}.", suffix=".part",
                                     dir=path.parent))
+        token = _FOLDERS.set(_FOLDERS.get() + ((new, path),))
         try:
             yield new
             check_replaceable_folder(path, owned, what=what)  # nothing added meanwhile is lost
@@ -547,7 +576,9 @@ def atomic_folder(path, owned, *, what="output folder"):
             old = _swap_in(new, path)
         except BaseException as exc:
             shutil.rmtree(new, ignore_errors=True)
-            _raise_no_space(exc, path)
+            _raise_no_space(exc, exc.filename if isinstance(exc, OSError) and isinstance(exc.filename, str) else path)
             raise
+        finally:
+            _FOLDERS.reset(token)
         if old is not None:
             shutil.rmtree(old, ignore_errors=True)
