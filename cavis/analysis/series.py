@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 
 from ..atomic import atomic_path
+from ..video import write_mp4
 from ..errors import CavisError
 from ._plotter import check_exaggeration, new_plotter, panel_locations, screenshot
 from .sources import PATH, RUN, STATE, kind_of, opened, run_series, source_geometry
@@ -271,8 +272,8 @@ def _animate(steps, states, times, g, out, suffix, *, kind, axis, index, variabl
     with atomic_path(out) as tmp:
         if suffix == ".gif":
             imageio.mimwrite(tmp, frames, format="GIF", duration=1000 / fps, loop=0)
-        else:
-            imageio.mimwrite(tmp, frames, format="FFMPEG", fps=fps, macro_block_size=2)
+        else:  # ffmpeg's failure (a full disk) raised, its words kept off the terminal
+            write_mp4(tmp, frames, fps, quality=5)
     return len(frames)
 
 
