@@ -298,9 +298,12 @@ def plot_lifetimes(lifetimes, *, ax=None, seconds=True, title=None, out=None):
 
     Lifetimes (whole steps) are counted in the logarithmic bins of
     :func:`~cavis.analysis.size_distribution`, as tracks per unit
-    lifetime, so a power law is a straight line. Censored tracks, whose
-    lifetime is only a lower bound, are drawn apart (open markers) so they
-    do not bias the distribution.
+    lifetime, so a power law is a straight line. Each kind of track
+    (:data:`~cavis.analysis.tracking.KINDS`) is drawn apart: whole clouds
+    (appeared to vanished), fragments (born by a split or ended by a merge:
+    pieces of a cloud system, whose lifetime is between two of its changes)
+    and censored tracks (open markers: lower bounds), so neither of the
+    last two biases the lifetimes of clouds.
 
     Parameters
     ----------
@@ -318,16 +321,20 @@ def plot_lifetimes(lifetimes, *, ax=None, seconds=True, title=None, out=None):
     """
     ax = _axes(ax)
     steps = np.asarray(lifetimes["lifetime"], np.int64)
-    censored = np.asarray(lifetimes["censored"], bool)
+    kinds = np.asarray(lifetimes["kind"].astype(str))
     scale, unit = 1.0, "steps"
     if seconds and "lifetime_s" in lifetimes and steps.size:
         scale, unit = float(np.asarray(lifetimes["lifetime_s"])[0] / steps[0]), "s"
     drawn = False
-    for chosen, style, label in ((~censored, dict(color=_rgb("cld")), "complete tracks"),
-                                 (censored, dict(mfc="none", color="k"), "censored (lower bounds)")):
+    for kind, style, label in (("whole", dict(color=_rgb("cld")), "whole clouds (appeared to vanished)"),
+                               ("fragment", dict(marker="s", color=_rgb("act")), "fragments (split or merged)"),
+                               ("censored", dict(mfc="none", color="k"), "censored (lower bounds)")):
+        chosen = kinds == kind
         lo, hi, density = size_distribution(steps[chosen])
         if density.size:
-            ax.loglog(np.sqrt(lo * hi) * scale, density / scale, "o", label=f"{int(chosen.sum())} {label}", **style)
+            style.setdefault("marker", "o")
+            ax.loglog(np.sqrt(lo * hi) * scale, density / scale, ls="none", label=f"{int(chosen.sum())} {label}",
+                      **style)
             drawn = True
     if drawn:
         ax.legend()

@@ -31,7 +31,19 @@ recorded step it is no longer seen at: with a record every step, the number
 of steps it lived. Tracks born at ``"start"`` or ending at ``"end"`` are
 *censored*: their lifetime is a lower bound (for the last recorded step the
 record interval before it stands in for the one after; with one record, the
-source's record interval). Overlap tracking
+source's record interval). A track's *kind* (:data:`KINDS`) keeps the
+lifetimes of whole clouds apart from those of the pieces of cloud systems:
+
+``"whole"``
+    born ``"appeared"`` and ended ``"vanished"``: one cloud's whole life,
+``"fragment"``
+    born by a ``"split"`` or ended ``"merged"`` (and not censored): a
+    lifetime between two changes of a cloud system, shorter than the
+    system's own,
+``"censored"``
+    born at ``"start"`` or ended at ``"end"``.
+
+Overlap tracking
 assumes the record interval is short against the time a cloud takes to move
 its own size.
 """
@@ -44,6 +56,16 @@ import numpy as np
 BIRTHS = ("appeared", "split", "start")
 #: how a track ends, in the order of the module docstring
 ENDS = ("vanished", "merged", "end")
+#: the kinds of track, in the order of the module docstring
+KINDS = ("whole", "fragment", "censored")
+
+
+def track_kinds(birth, end):
+    """The kind (index into :data:`KINDS`) of tracks with births and ends given as indices into :data:`BIRTHS` and :data:`ENDS`."""
+    birth, end = np.asarray(birth), np.asarray(end)
+    censored = (birth == BIRTHS.index("start")) | (end == ENDS.index("end"))
+    whole = (birth == BIRTHS.index("appeared")) & (end == ENDS.index("vanished"))
+    return np.where(censored, KINDS.index("censored"), np.where(whole, KINDS.index("whole"), KINDS.index("fragment")))
 
 
 def _main_partner(keys, weights, own, other, other_size, n_own):
@@ -183,7 +205,8 @@ class Tracker:
             Indexed by ``track``; columns ``first_step``, ``last_step``,
             ``lifetime`` (steps), [``lifetime_s``], ``max_size`` (cells),
             ``birth``, ``end`` (the names of :data:`BIRTHS` and
-            :data:`~cavis.analysis.tracking.ENDS`), ``censored``.
+            :data:`~cavis.analysis.tracking.ENDS`), ``kind`` (of
+            :data:`KINDS`), ``censored``.
         """
         import pandas as pd
 
@@ -207,5 +230,7 @@ class Tracker:
         )
         if steps_per_second is not None:
             table.insert(3, "lifetime_s", table["lifetime"] / float(steps_per_second))
-        table["censored"] = (birth == BIRTHS.index("start")) | (end == ENDS.index("end"))
+        kinds = track_kinds(birth, end)
+        table["kind"] = pd.Categorical.from_codes(kinds, KINDS)
+        table["censored"] = kinds == KINDS.index("censored")
         return table

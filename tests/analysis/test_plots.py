@@ -74,10 +74,17 @@ def test_size_and_lifetime_distributions(tables, tmp_path):
     x, y = ax.lines[0].get_data()
     assert np.allclose(x, np.sqrt(lo * hi)) and np.allclose(y, density)
     ax = plot_lifetimes(tables.lifetimes, seconds=False, out=tmp_path / "l.png")
-    complete = tables.lifetimes[~tables.lifetimes["censored"]]
-    lo, hi, density = size_distribution(complete["lifetime"])
-    x, y = ax.lines[0].get_data()
-    assert np.allclose(x, np.sqrt(lo * hi)) and np.allclose(y, density)
+    lines = {line.get_label().split(" ", 1)[1]: line for line in ax.lines}
+    assert len(lines) >= 2
+    for kind, label in (("whole", "whole clouds (appeared to vanished)"), ("fragment", "fragments (split or merged)"),
+                        ("censored", "censored (lower bounds)")):
+        chosen = tables.lifetimes[tables.lifetimes["kind"] == kind]
+        assert (label in lines) == (len(chosen) > 0)
+        if len(chosen):
+            lo, hi, density = size_distribution(chosen["lifetime"])
+            x, y = lines[label].get_data()
+            assert np.allclose(x, np.sqrt(lo * hi)) and np.allclose(y, density)
+            assert lines[label].get_label() == f"{len(chosen)} {label}"
     assert (tmp_path / "l.png").stat().st_size > 0
     empty = tables.lifetimes.iloc[:0]
     assert plot_lifetimes(empty).texts[0].get_text() == "no tracks"

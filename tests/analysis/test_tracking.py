@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 from cavis.analysis import run_statistics
-from cavis.analysis.tracking import Tracker, overlaps
+from cavis.analysis.tracking import BIRTHS, ENDS, KINDS, Tracker, overlaps, track_kinds
 from cavis.automaton.io import save_series
 from cavis.run import open_run
 
@@ -61,6 +61,7 @@ def test_split_merge_vanish_appear(tmp_path):
         got = life.loc[t]
         assert (got.first_step, got.last_step, got.lifetime) == (first, last, lifetime), t
         assert (got.birth, got.end, bool(got.censored)) == (birth, end, censored), t
+        assert got.kind == ("censored" if censored else "fragment"), t  # S: born by a split
     assert life.loc[S, "lifetime_s"] == pytest.approx(1 / float(run.attrs["steps_per_second"]))
     assert life.loc[A, "max_size"] == 7
 
@@ -155,3 +156,21 @@ def test_a_history_whose_cloudy_layers_move_tracks_as_the_full_lattice_does(tmp_
     got = list(tables.clouds[["step", "cloud", "size", "track"]].itertuples(index=False, name=None))
     assert got == [tuple(int(v) for v in row) for row in expected]
     pd.testing.assert_frame_equal(tables.lifetimes.drop(columns="lifetime_s"), life)
+
+
+@pytest.mark.parametrize("birth", BIRTHS)
+@pytest.mark.parametrize("end", ENDS)
+def test_the_kind_of_a_track_follows_its_birth_and_end(birth, end):
+    want = ("censored" if birth == "start" or end == "end" else
+            "whole" if (birth, end) == ("appeared", "vanished") else "fragment")
+    assert KINDS[int(track_kinds([BIRTHS.index(birth)], [ENDS.index(end)])[0])] == want
+
+
+def test_a_cloud_seen_from_its_appearance_to_its_end_is_whole(tmp_path):
+    run = series(tmp_path, [row(0, 1, 0), row(0, 1, 0) + row(6, 9, 2), row(0, 1, 0) + row(6, 8, 2), row(0, 1, 0)])
+    life = run_statistics(run).lifetimes
+    whole = life[life.kind == "whole"]
+    assert len(whole) == 1 and (whole.birth.iloc[0], whole.end.iloc[0]) == ("appeared", "vanished")
+    assert whole.lifetime.iloc[0] == 2 and not whole.censored.iloc[0]
+    assert (life[life.kind == "censored"].censored).all() and len(life) == 2
+
