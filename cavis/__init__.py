@@ -34,6 +34,7 @@ _LAZY = {
     "CloudAutomaton": "cavis.automaton",
     "MetaballSet": "cavis.metaball",
     "open_run": "cavis.run",
+    "simulate": "cavis.run",
 }
 
 __all__ = ["CavisError", *_LAZY]

@@ -4,6 +4,8 @@ A run holds the saved states of one automaton run with their steps, times,
 world coordinates and the effective scene, as an :class:`xarray.Dataset`
 (layout and attribute names: :mod:`cavis.run.schema`).
 
+- :func:`simulate` runs a scene and returns its run as a Dataset in memory
+  (or writes and opens it), built by :func:`run_dataset` (:mod:`cavis.run.memory`);
 - :func:`write_run` runs an automaton and writes its states;
   :class:`RunWriter` writes states one by one (:mod:`cavis.run.writer`).
 - :func:`open_run` opens a run file, lazily, or an old ``.npz`` state or
@@ -24,8 +26,9 @@ Examples
 ...     cloud = state_at(ds, 30)["cld"]
 """
 
+from .memory import run_dataset, simulate
 from .reader import check_run, open_run, read_variable, scene_of, state_at, step_index
 from .writer import SEEDED, RunWriter, saved_steps, write_run
 
-__all__ = ["open_run", "RunWriter", "write_run", "saved_steps", "state_at", "step_index", "scene_of", "read_variable", "check_run",
+__all__ = ["simulate", "run_dataset", "open_run", "RunWriter", "write_run", "saved_steps", "state_at", "step_index", "scene_of", "read_variable", "check_run",
            "SEEDED"]

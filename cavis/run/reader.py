@@ -19,6 +19,7 @@ from ..errors import CavisError
 from ..limits import check_input_file
 from ..scene import load_scene, scene_from_toml
 from . import schema
+from .memory import run_dataset
 
 _HDF5 = b"\x89HDF\r\n\x1a\n"
 #: where an HDF5 file may start its superblock (after a user block)
@@ -222,8 +223,6 @@ def _npz_states(path):
 
 
 def _from_npz(path, where, scene):
-    import xarray as xr
-
     steps, states = _npz_states(path)
     shape = states[0]["hum"].shape
     if scene is not None:
@@ -237,26 +236,8 @@ def _from_npz(path, where, scene):
     gaps = np.diff(steps)
     # K of steps 0, K, 2K, ... (and a shorter last gap, as saved_steps makes): else none
     every = int(gaps[0]) if len(gaps) and (gaps[:-1] == gaps[0]).all() and gaps[-1] <= gaps[0] else None
-    data = {}
-    for name, (dtype, attrs) in schema.VARIABLES.items():
-        stack = np.stack([s[name].transpose(2, 1, 0) for s in states])
-        data[name] = (schema.DIMS, stack.astype(dtype), dict(attrs))
-    coords = {}
-    for name, (dims, dtype, _) in schema.COORDS.items():
-        if name == "step":
-            values = steps
-        elif name == "time":
-            values = schema.times(steps, geometry)
-        else:
-            values = schema.axis_values(geometry.lattice, name)
-        coords[name] = (dims, np.asarray(values, dtype), schema.coord_attrs(name, geometry.lattice))
-    attrs = schema.global_attrs(geometry, save_every=every, initial_state=None, assumed=assumed)
-    ds = xr.Dataset(data, coords=coords, attrs=attrs)
-    ds = ds.transpose(*schema.DIMS)
-    for name in schema.VARIABLES:
-        ds[name].encoding.update(chunksizes=schema.chunk_shape(shape), zlib=True,
-                                 complevel=schema.COMPRESSION_LEVEL, shuffle=True)
-    return ds
+    return run_dataset(steps, [{name: s[name].transpose(2, 1, 0) for name in schema.VARIABLES} for s in states],
+                       geometry, save_every=every, assumed=assumed)
 
 
 # --------------------------------------------------------------------------
