@@ -24,9 +24,10 @@ import importlib
 import re
 import signal
 import sys
+import warnings
 
 from .. import interrupt
-from ..errors import CavisError, CavisFailure
+from ..errors import CavisError, CavisFailure, CavisWarning
 
 #: verb modules, in the order ``cavis --help`` lists them
 VERBS = ("simulate", "render", "demo", "view", "stats", "explore", "check", "bench")
@@ -104,6 +105,18 @@ def main(argv=None):
         Arguments without the program name (default: ``sys.argv[1:]``).
     """
     interrupt.handle_stop_signals()
+    notes = []
+    with warnings.catch_warnings():
+        warnings.showwarning = _noting(notes, warnings.showwarning)
+        code = _run(argv)
+    if code == 0:  # a failed command says one line, its error
+        for note in notes:
+            print(f"cavis: warning: {note}", file=sys.stderr)
+    return code
+
+
+def _run(argv):
+    """:func:`main` with its stop signals and warnings taken over."""
     debug, verb = False, "VERB"
     try:
         interrupt.check()  # a signal recorded while the command started (cavis.interrupt.hold_at_start)
@@ -131,6 +144,23 @@ def main(argv=None):
         print(f"cavis: failed: {kind}{_one_line(exc)} "
               f"(rerun with 'cavis --debug {verb} ...' for the traceback)", file=sys.stderr)
         return 1
+
+
+def _noting(notes, others):
+    """A ``warnings.showwarning`` that keeps each :class:`~cavis.errors.CavisWarning` in ``notes`` (once), passing others on.
+
+    :func:`main` prints the notes as ``cavis: warning: ...`` lines after a
+    command that succeeded.
+    """
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if not issubclass(category, CavisWarning):
+            return others(message, category, filename, lineno, file, line)
+        text = _one_line(message)
+        if text not in notes:
+            notes.append(text)
+
+    return show
 
 
 def _settled():
