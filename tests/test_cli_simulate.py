@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import cavis
 from cavis.automaton import load_series, load_state, save_state
 from cavis.cli import main
 
@@ -206,8 +207,9 @@ def test_run_file_opens_in_plain_xarray_with_the_scenes_coordinates(tmp_path, ca
     with xr.open_dataset(tmp_path / "run.nc", engine="h5netcdf") as ds:
         assert dict(ds.sizes) == {"step": 4, "z": 6, "y": 20, "x": 24}
         assert ds["step"].values.tolist() == [0, 5, 10, 12]
-        assert ds["time"].dtype == np.float64  # seconds, not a timedelta
-        np.testing.assert_array_equal(ds["time"].values, ds["step"].values / 3.0)
+        assert ds["time"].dtype.kind == "M"  # a CF time: plain xarray decodes it to datetimes
+        seconds = (ds["time"].values - np.datetime64("2000-01-01")) / np.timedelta64(1, "s")
+        np.testing.assert_allclose(seconds, ds["step"].values / 3.0, rtol=0, atol=1e-9)  # to the nanosecond
         for name, i in (("x", 0), ("y", 1), ("z", 2)):
             np.testing.assert_array_equal(ds[name].values, lat.origin[i] + lat.spacing * np.arange(lat.shape[i]))
         for k, t in enumerate([0, 5, 10, 12]):
@@ -220,7 +222,7 @@ def test_run_file_opens_in_plain_xarray_with_the_scenes_coordinates(tmp_path, ca
         assert ds["cld"].values[-1].any()
 
 
-def test_run_file_without_save_every_keeps_the_first_and_last_step_and_repeats(tmp_path, capsys):
+def test_run_file_without_save_every_keeps_every_step_and_repeats(tmp_path, capsys):
     from cavis.run import open_run
 
     (tmp_path / "s.toml").write_text(RUN_SCENE)
@@ -228,7 +230,7 @@ def test_run_file_without_save_every_keeps_the_first_and_last_step_and_repeats(t
         assert _run(capsys, "--scene", tmp_path / "s.toml", "--steps", 7, "--out", tmp_path / f"{name}.nc")[0] == 0
     assert _run(capsys, "--scene", tmp_path / "s.toml", "--steps", 7, "--seed", 4, "--out", tmp_path / "c.nc")[0] == 0
     a, b, c = (open_run(tmp_path / f"{n}.nc").load() for n in "abc")
-    assert a["step"].values.tolist() == [0, 7] and a.attrs["save_every"] == 7
+    assert a["step"].values.tolist() == list(range(8)) and a.attrs["save_every"] == 1  # what tracking needs
     import xarray as xr
 
     assert a.attrs.pop("history") != b.attrs.pop("history")  # the command lines name other files
@@ -258,17 +260,21 @@ def test_run_file_from_an_init_state(tmp_path, capsys):
                 np.testing.assert_array_equal(got[key], want[key])
 
 
-def test_run_file_memory_check_counts_no_snapshots(tmp_path, capsys, monkeypatch):
+def test_run_file_memory_check_counts_its_states_as_built_in_memory(tmp_path, capsys, monkeypatch):
     from cavis.automaton import estimate_bytes
     from cavis.cli import simulate
 
     (tmp_path / "s.toml").write_text(RUN_SCENE)
-    # room for the automaton, not for 301 packed snapshots (about 1.7 MB)
-    monkeypatch.setattr(simulate, "available_memory", lambda: estimate_bytes((24, 20, 6), 2) + 2**19)
-    args = ["--scene", tmp_path / "s.toml", "--steps", 300, "--save-every", 1]
-    _expect_refusal(capsys, tmp_path, *args, match="needs about .* available")
-    code, out, _ = _run(capsys, *args, "--out", tmp_path / "r.nc")
-    assert code == 0 and "wrote 301 states" in out
+    per_state = 6 * 24 * 20 * 6  # uncompressed: four uint8 flags and a uint16 age a cell
+    # room for the automaton, its probability field and 30 states of the run file (built in memory), not for 301
+    room = estimate_bytes((24, 20, 6), 2) + 48 * 24 * 20 * 6 + 30 * per_state
+    monkeypatch.setattr(simulate, "available_memory", lambda: room)
+    args = ["--scene", tmp_path / "s.toml", "--save-every", 1]
+    code, _, err = _run(capsys, *args, "--steps", 300, "--out", tmp_path / "r.nc")
+    assert code == 2 and err.startswith("cavis: error: lattice 24x20x6 needs about") and err.count("\n") == 1, err
+    assert not (tmp_path / "r.nc").exists()
+    code, out, _ = _run(capsys, *args, "--steps", 28, "--out", tmp_path / "r.nc")
+    assert code == 0 and "wrote 29 states" in out
 
 
 @pytest.mark.parametrize("argv, match", [
@@ -287,3 +293,24 @@ def test_run_file_bad_options(tmp_path, capsys, argv, match):
 def test_out_suffix_must_be_npz_or_nc(tmp_path, capsys):
     code, _, err = _run(capsys, "--steps", 1, "--out", tmp_path / "r.h5")
     assert code == 2 and "must end in .npz or .nc" in err and not list(tmp_path.iterdir())
+
+
+def test_a_run_too_large_for_every_step_keeps_fewer_and_says_so(tmp_path, monkeypatch, capsys):
+    from cavis.cli import simulate
+    from cavis.run import open_run
+
+    (tmp_path / "s.toml").write_text(RUN_SCENE)
+    shape = cavis.load_scene(tmp_path / "s.toml").lattice.shape
+    per_state = simulate._run_state_bytes(shape)
+    assert per_state == 6 * int(np.prod(shape))  # four uint8 flags and a uint16 age a cell
+    room = 3 * per_state  # half of it holds 3 states: every step (41) no, every 16th (4) no, every 32nd (3) yes
+    monkeypatch.setattr(simulate, "available_memory", lambda: 2 * room)
+    monkeypatch.setattr(simulate, "_check_memory", lambda *a, **k: None)  # the automaton's own share aside
+    code, out, err = _run(capsys, "--scene", tmp_path / "s.toml", "--steps", 40, "--out", tmp_path / "r.nc")
+    assert code == 0, err
+    assert err.strip().splitlines() == [
+        f"cavis: warning: saving the state every 32 steps (--save-every 32): the run file of every step could need up to "
+        f"{41 * per_state / 2**30:.3g} GiB of memory, more than half the {2 * room / 2**30:.3g} GiB available"]
+    with open_run(tmp_path / "r.nc") as ds:
+        assert ds["step"].values.tolist() == [0, 32, 40] and ds.attrs["save_every"] == 32
+

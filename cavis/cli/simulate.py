@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import shlex
+import warnings
 from pathlib import Path
 
 from ..atomic import atomic_set, check_output_file
 from ..automaton.rules import BOUNDARIES
-from ..errors import CavisError
+from ..errors import CavisError, CavisWarning
 from ._options import integer, shown
 from ..limits import check_seed, check_steps, check_t_ext
 from ..scene import default_scene, load_scene
@@ -25,8 +27,11 @@ run (RUN.nc).
       the scene gives shape, T_ext, boundary, seed and the control points
       (neither --init nor --scene: the built-in paper scene, 80 x 80 x 10)
   cavis simulate --scene SCENE.toml --steps N --out RUN.nc [--save-every K]
-      a run file: the states of steps 0, K, 2K, ... and N (without
-      --save-every: 0 and N), written step by step
+      a run file: the states of steps 0, K, 2K, ... and N. Without
+      --save-every every step is kept, as tracking clouds and their
+      lifetimes needs (cavis stats); where the run file, built in memory
+      and written at the end, could outgrow half the memory available, the
+      smallest K that fits is taken instead and a warning says so
 
 --t-ext, --boundary and --seed override the scene's values. With both --init
 and --scene the state's shape must be the scene's. With --init and no seed
@@ -76,7 +81,9 @@ def add_parser(sub):
                         "state, else a fresh one)")
     p.add_argument("--out", metavar="OUT.npz|RUN.nc",
                    help="where to write the final state (.npz) or the run (.nc), required")
-    p.add_argument("--save-every", metavar="K", help="also keep the state of every K-th step (K >= 1)")
+    p.add_argument("--save-every", metavar="K",
+                   help="keep the state of every K-th step (K >= 1; default for a run file 1, what tracking "
+                        "needs, for an .npz only the final state)")
     p.add_argument("--series", metavar="SERIES.npz",
                    help="series file of --save-every with an .npz --out (default: OUT.series.npz)")
     p.set_defaults(func=run)
@@ -98,7 +105,31 @@ def _gib(n):
     return f"{n / 2**30:.3g} GiB"
 
 
-def _check_memory(shape, t_ext, *, snapshots, loading, controls):
+def _run_state_bytes(shape):
+    """Most bytes one saved state takes in a run file as it is built in memory: uncompressed (an upper bound)."""
+    import numpy as np
+
+    from ..run.schema import VARIABLES
+
+    return math.prod(shape) * sum(np.dtype(dtype).itemsize for dtype, _ in VARIABLES.values())
+
+
+def _default_every(shape, steps):
+    """``--save-every`` of a run file given none: 1, or the smallest K whose states fit in half the memory available."""
+    from ..run import saved_steps
+
+    room = available_memory() // 2
+    every = 1
+    while every < max(steps, 1) and len(saved_steps(0, steps, every)) * _run_state_bytes(shape) > room:
+        every *= 2
+    if every > 1:
+        warnings.warn(f"saving the state every {every} steps (--save-every {every}): the run file of every step could "
+                      f"need up to {_gib(len(saved_steps(0, steps, 1)) * _run_state_bytes(shape))} of memory, "
+                      f"more than half the {_gib(2 * room)} available", CavisWarning, stacklevel=2)
+    return every
+
+
+def _check_memory(shape, t_ext, *, snapshots, run_states, loading, controls):
     from ..automaton import estimate_bytes
     from ..automaton.bitplane import words_per_row
 
@@ -110,6 +141,7 @@ def _check_memory(shape, t_ext, *, snapshots, loading, controls):
     if controls:
         need += 48 * cells  # the probability field on its support (at most every cell)
     need += snapshots * (4 + max(1, t_ext).bit_length()) * words_per_row(nx) * ny * nz * 8  # packed series
+    need += run_states * _run_state_bytes(shape)  # a run file, built in memory
     have = available_memory()
     if need > have:
         raise CavisError(
@@ -172,10 +204,15 @@ def run(args):
         shape = tuple(scene.lattice.shape)
     effective_t_ext = t_ext if t_ext is not None else (scene.lattice.t_ext if scene else 0)
     check_t_ext(effective_t_ext, "--t-ext" if t_ext is not None else "scene: lattice.t_ext")
+    from ..run import saved_steps
+
+    if as_run and every is None:
+        every = _default_every(shape, steps)
     _check_memory(
         shape,
         effective_t_ext,
-        snapshots=0 if every is None or as_run else steps // every + 1,  # a run file is written step by step
+        snapshots=0 if every is None or as_run else steps // every + 1,
+        run_states=len(saved_steps(0, steps, every)) if as_run else 0,
         loading=bool(args.init),
         controls=bool(scene and scene.seeding.control),
     )
@@ -187,7 +224,7 @@ def run(args):
     if initial is not None:
         ca.set_state(**initial)
     if as_run:
-        from ..run import SEEDED, saved_steps, write_run
+        from ..run import SEEDED, write_run
 
         initial = f"the state file {args.init!r}" if args.init else SEEDED
         state = write_run(out, ca, steps, every=every, history=_command_line(args), initial_state=initial)
