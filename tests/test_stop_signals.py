@@ -44,7 +44,7 @@ from cavis.gl import available_backends
 from faults import STOP_SIGNALS, snapshot
 from test_pipeline import SMALL, write_scene
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.trials]
 
 #: trials per verb (at least 20, a multiple of the three signals)
 TRIALS = 21
