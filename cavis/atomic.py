@@ -290,9 +290,10 @@ def atomic_path(path, suffix=None):
             os.chmod(tmp, mode)
             os.replace(tmp, path)
     except BaseException as exc:
+        full = _no_space(exc, tmp.parent)
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
-        _raise_no_space(exc, path)
+        _raise_no_space(exc, path, full)
         raise
 
 
@@ -309,10 +310,30 @@ def _shown(path):
     return path
 
 
-def _raise_no_space(exc, path):
-    """Raise a one-line :class:`CavisFailure` naming ``path`` if ``exc`` is a write that found no room."""
-    if isinstance(exc, OSError) and exc.errno in _NO_SPACE:
-        raise CavisFailure(f"writing {str(_shown(path))!r}: {os.strerror(exc.errno)}; nothing was written") from exc
+def _raise_no_space(exc, path, full=None):
+    """Raise a one-line :class:`CavisFailure` naming ``path`` if ``exc`` is a write that found no room.
+
+    A write that found no room is an :class:`OSError` of ``ENOSPC``,
+    ``EDQUOT`` or ``EFBIG``, or one without an errno on a (nearly) full file
+    system: NumPy's ``tofile`` (``np.save`` into a file) says only
+    ``360000 requested and 992 written``. ``full``: that errno, found
+    before the partial file was removed (:func:`_no_space`).
+    """
+    code = _no_space(exc, Path(path).parent) if full is None else full
+    if code is not None:
+        raise CavisFailure(f"writing {str(_shown(path))!r}: {os.strerror(code)}; nothing was written") from exc
+
+
+def _no_space(exc, folder):
+    """The errno of ``exc`` if it is a write that found no room in ``folder``, else None (see :func:`_raise_no_space`).
+
+    Called before the partial file is removed: removing it frees the room.
+    """
+    if not isinstance(exc, OSError):
+        return None
+    if exc.errno is None and _no_room(folder):
+        return errno.ENOSPC
+    return exc.errno if exc.errno in _NO_SPACE else None
 
 
 #: free bytes below which a file system counts as full when a writer produced nothing there
