@@ -20,7 +20,7 @@ from faults import one_line
 #: (arguments, words the error line must contain)
 #: what each verb needs before argparse looks at the options it does not know
 REQUIRED = {"render": ("s.toml", "--out", "o"), "view": ("r.nc",), "stats": ("--out", "o"), "explore": ("r.nc",),
-            "check": ("r.nc",)}
+            "check": ("r.nc",), "convert": ("s.npz", "r.nc")}
 
 REJECTED = [
     *[((verb, *REQUIRED.get(verb, ()), "--no-such-option"),

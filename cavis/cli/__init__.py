@@ -30,7 +30,7 @@ from .. import interrupt
 from ..errors import CavisError, CavisFailure, CavisWarning
 
 #: verb modules, in the order ``cavis --help`` lists them
-VERBS = ("simulate", "render", "demo", "view", "stats", "explore", "check", "bench")
+VERBS = ("simulate", "render", "demo", "view", "stats", "explore", "check", "convert", "bench")
 
 
 class Parser(argparse.ArgumentParser):

@@ -1,0 +1,56 @@
+"""``cavis convert OLD.npz RUN.nc``: an old state or series file as a run file."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..errors import CavisError
+from ._options import require_scene, shown
+
+DESCRIPTION = """\
+Write an old .npz state (cavis simulate --out S.npz) or series
+(S.series.npz, --save-every) as a run file: the netCDF-4 file that cavis
+simulate --out RUN.nc writes, with the same variables, coordinates and CF
+attributes. An .npz stores no scene: --scene gives the one it was run
+with (its lattice shape must be the states'), which the run file then
+carries, so every later command reads the run alone.
+
+  cavis convert S.series.npz --scene SCENE.toml RUN.nc
+
+The run file's attribute initial_state names the .npz; its history is this
+command line. RUN.nc is written whole or not at all.
+"""
+
+
+def add_parser(sub):
+    """Register ``cavis convert``."""
+    p = sub.add_parser("convert", help="write an old .npz state or series as a run file",
+                       description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("source", metavar="OLD.npz", help="a state or series file of an older cavis")
+    p.add_argument("out", metavar="RUN.nc", help="the run file to write")
+    p.add_argument("--scene", metavar="SCENE.toml", help="the scene the states were run with (required)")
+    p.set_defaults(func=run)
+
+
+def run(args):
+    """Run ``cavis convert``."""
+    import shlex
+
+    from ..atomic import check_output_file
+    from ..run import RunWriter, open_run, scene_of, state_at
+
+    if not str(args.source).lower().endswith(".npz"):
+        raise CavisError(f"{shown(args.source)!r}: cavis convert reads an .npz state or series; "
+                         "a run file needs no conversion")
+    require_scene(args.source, args.scene)
+    check_output_file(args.out, suffixes=(".nc",), what="RUN.nc")
+    with open_run(args.source, scene=args.scene) as ds:
+        scene = scene_of(ds)
+        steps = [int(s) for s in ds["step"].values]
+        history = shlex.join(["cavis", "convert", shown(args.source), "--scene", shown(args.scene), shown(args.out)])
+        with RunWriter(args.out, scene, len(steps), save_every=ds.attrs.get("save_every"), history=history,
+                       initial_state=f"converted from {shown(args.source)!r}") as out:
+            for k, step in enumerate(steps):
+                out.write(state_at(ds, index=k), step)
+    print(f"wrote {len(steps)} states to {shown(args.out)}")
+    return 0
