@@ -1,9 +1,12 @@
-"""Connected clouds: components of ``cld`` under 6-connectivity.
+"""Connected clouds: components of ``cld`` under 6- or 26-connectivity.
 
-Two cells belong to one cloud when a chain of face neighbors with ``cld``
-set joins them (cells touching along an edge or a corner only are separate
-clouds). With the ``"periodic-xy"`` boundary, clouds touching across the x
-and y wrap are one cloud; z never wraps.
+Two cells belong to one cloud when a chain of neighbors with ``cld`` set
+joins them. The neighbors of a cell are its 6 face neighbors by default
+(cells touching along an edge or a corner only are separate clouds), or
+all 26 cells of the 3x3x3 block around it (faces, edges and corners:
+:data:`CONNECTIVITIES`). With the ``"periodic-xy"`` boundary, clouds
+touching across the x and y wrap are one cloud, under the same
+neighborhood; z never wraps.
 
 The labeling is ``cc3d.connected_components`` (connected-components-3d, C++);
 the wrap is joined afterwards on the small graph of labels facing each other
@@ -21,11 +24,48 @@ from scipy.sparse.csgraph import connected_components
 
 from ..errors import CavisError
 
-#: face neighbors only: the connectivity that defines one cloud
-CONNECTIVITY = 6
+#: the neighborhoods that define one cloud: 6 (face neighbors, the default) or 26 (faces, edges, corners)
+CONNECTIVITIES = (6, 26)
 
 
-def label_zyx(cld, periodic=False):
+def check_connectivity(connectivity):
+    """Return ``connectivity`` as an int of :data:`CONNECTIVITIES`.
+
+    Raises
+    ------
+    CavisError
+        Any other value.
+    """
+    if isinstance(connectivity, bool) or connectivity not in CONNECTIVITIES:
+        raise CavisError(f"connectivity must be {' or '.join(map(str, CONNECTIVITIES))}, got {connectivity!r}")
+    return int(connectivity)
+
+
+def _wrap_pairs(labels, connectivity):
+    """The labels facing each other across the x and y wrap: two arrays of equal length.
+
+    Across the x wrap, the cell (z, y) of the first x plane faces the cell
+    (z + dz, y + dy) of the last one, for (dz, dy) = (0, 0) under
+    6-connectivity and every dz, dy in -1..1 under 26 (y wrapping too, which
+    joins the corners across both wraps); the same for y with x.
+    """
+    offsets = [(0, 0)] if connectivity == 6 else [(dz, d) for dz in (-1, 0, 1) for d in (-1, 0, 1)]
+    nz = labels.shape[0]
+    heads, tails = [], []
+    for axis in (1, 2):  # y and x
+        first = np.take(labels, 0, axis=axis)  # (nz, the other horizontal axis)
+        last = np.take(labels, -1, axis=axis)
+        for dz, d in offsets:
+            shifted = np.roll(last, -d, axis=1)  # shifted[z, i] = last[z, i + d], wrapped
+            a = first[max(0, -dz):nz - max(0, dz)]
+            b = shifted[max(0, dz):nz - max(0, -dz)]
+            both = (a > 0) & (b > 0)
+            heads.append(a[both])
+            tails.append(b[both])
+    return np.concatenate(heads).astype(np.int64), np.concatenate(tails).astype(np.int64)
+
+
+def label_zyx(cld, periodic=False, connectivity=6):
     """Label the clouds of a (nz, ny, nx) boolean lattice.
 
     Parameters
@@ -33,6 +73,8 @@ def label_zyx(cld, periodic=False):
     cld : numpy.ndarray of bool, shape (nz, ny, nx)
     periodic : bool
         Join clouds across the x and y wrap.
+    connectivity : int
+        6 or 26 (:data:`CONNECTIVITIES`).
 
     Returns
     -------
@@ -44,23 +86,16 @@ def label_zyx(cld, periodic=False):
     n : int
         Number of clouds.
     """
-    labels, n = cc3d.connected_components(cld, connectivity=CONNECTIVITY, return_N=True)
+    connectivity = check_connectivity(connectivity)
+    labels, n = cc3d.connected_components(cld, connectivity=connectivity, return_N=True)
     n = int(n)
     lut = np.arange(n + 1, dtype=np.int64)
     if not periodic or n == 0:
         return labels, lut, n
-    heads, tails = [], []
-    for axis in (1, 2):  # y and x
-        first = np.take(labels, 0, axis=axis)
-        last = np.take(labels, -1, axis=axis)
-        both = (first > 0) & (last > 0)
-        heads.append(first[both])
-        tails.append(last[both])
-    heads = np.concatenate(heads).astype(np.int64) - 1
-    tails = np.concatenate(tails).astype(np.int64) - 1
+    heads, tails = _wrap_pairs(labels, connectivity)
     if heads.size == 0:
         return labels, lut, n
-    graph = coo_matrix((np.ones(heads.size, np.int8), (heads, tails)), shape=(n, n))
+    graph = coo_matrix((np.ones(heads.size, np.int8), (heads - 1, tails - 1)), shape=(n, n))
     n, component = connected_components(graph, directed=False)
     lut[1:] = component + 1
     return labels, lut, int(n)
@@ -73,7 +108,7 @@ def _as_xyz_bool(cld):
     return cld.astype(bool, copy=False)
 
 
-def label_clouds(cld, periodic=False):
+def label_clouds(cld, periodic=False, connectivity=6):
     """Label the connected clouds of a ``cld`` lattice.
 
     Parameters
@@ -83,6 +118,8 @@ def label_clouds(cld, periodic=False):
     periodic : bool
         Join clouds that touch across the x and y wrap (the ``"periodic-xy"``
         boundary); z never wraps.
+    connectivity : int
+        6 (face neighbors) or 26 (faces, edges and corners).
 
     Returns
     -------
@@ -99,18 +136,18 @@ def label_clouds(cld, periodic=False):
     (2, 1)
     """
     cld = _as_xyz_bool(cld)
-    labels, lut, n = label_zyx(np.ascontiguousarray(cld.transpose(2, 1, 0)), periodic)
+    labels, lut, n = label_zyx(np.ascontiguousarray(cld.transpose(2, 1, 0)), periodic, connectivity)
     return lut[labels].transpose(2, 1, 0), n
 
 
-def cloud_sizes(cld, periodic=False):
+def cloud_sizes(cld, periodic=False, connectivity=6):
     """Return the size in cells of every connected cloud, largest first.
 
     Parameters
     ----------
     cld : array_like of bool
         Shaped (nx, ny, nz).
-    periodic : bool
+    periodic, connectivity
         As in :func:`label_clouds`.
 
     Returns
@@ -118,6 +155,6 @@ def cloud_sizes(cld, periodic=False):
     numpy.ndarray
         int64 array, one entry per cloud.
     """
-    labels, n = label_clouds(cld, periodic)
+    labels, n = label_clouds(cld, periodic, connectivity)
     sizes = np.bincount(labels.ravel(), minlength=n + 1)[1:]
     return np.sort(sizes)[::-1].astype(np.int64)

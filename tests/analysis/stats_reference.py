@@ -13,9 +13,19 @@ import numpy as np
 
 STATES = ("hum", "act", "cld", "ext")
 
+#: a cell's neighbors: the offsets of its 6 faces, or of all 26 cells of its 3x3x3 block but itself
+NEIGHBORS = {
+    6: [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)],
+    26: [(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1) if (a, b, c) != (0, 0, 0)],
+}
 
-def flood_fill(cld, periodic):
-    """Sizes of the 6-connected components, largest first, and a label array (0 outside)."""
+
+def flood_fill(cld, periodic, connectivity=6):
+    """Sizes of the connected components, largest first, and a label array (0 outside).
+
+    Breadth-first search over the :data:`NEIGHBORS` of each cell; with
+    ``periodic`` the x and y offsets wrap.
+    """
     nx, ny, nz = cld.shape
     labels = np.zeros(cld.shape, np.int64)
     sizes = []
@@ -28,7 +38,7 @@ def flood_fill(cld, periodic):
         while queue:
             i, j, k = queue.popleft()
             sizes[-1] += 1
-            for di, dj, dk in ((1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)):
+            for di, dj, dk in NEIGHBORS[connectivity]:
                 a, b, c = i + di, j + dj, k + dk
                 if periodic:
                     a, b = a % nx, b % ny

@@ -2,41 +2,17 @@
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from cavis.analysis.components import cloud_sizes, label_clouds
+from cavis.analysis.components import CONNECTIVITIES, cloud_sizes, label_clouds
 from cavis.analysis.stats import column_tops, size_distribution
 from cavis.errors import CavisError
 
-
-def flood_fill_sizes(cld, periodic):
-    """Slow reference: breadth-first search over face neighbors."""
-    nx, ny, nz = cld.shape
-    seen = np.zeros_like(cld)
-    sizes = []
-    for start in zip(*np.nonzero(cld)):
-        if seen[start]:
-            continue
-        seen[start] = True
-        queue, size = deque([start]), 0
-        while queue:
-            i, j, k = queue.popleft()
-            size += 1
-            for di, dj, dk in ((1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)):
-                a, b, c = i + di, j + dj, k + dk
-                if periodic:
-                    a, b = a % nx, b % ny
-                if 0 <= a < nx and 0 <= b < ny and 0 <= c < nz and cld[a, b, c] and not seen[a, b, c]:
-                    seen[a, b, c] = True
-                    queue.append((a, b, c))
-        sizes.append(size)
-    return sorted(sizes, reverse=True)
+from .stats_reference import flood_fill
 
 
 def test_components_hand_counted():
@@ -79,13 +55,50 @@ def test_no_cloud_and_full_lattice():
         label_clouds(np.zeros((3, 3), bool))
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=120, deadline=None)
 @given(
-    arrays(bool, st.tuples(st.integers(1, 7), st.integers(1, 7), st.integers(1, 4))),
+    st.tuples(st.integers(1, 8), st.integers(1, 8), st.integers(1, 4)),
+    st.floats(0.0, 0.6),
     st.booleans(),
+    st.sampled_from(CONNECTIVITIES),
+    st.integers(0, 2**16),
 )
-def test_components_match_flood_fill(cld, periodic):
-    assert cloud_sizes(cld, periodic).tolist() == flood_fill_sizes(cld, periodic)
+def test_components_match_flood_fill(shape, p, periodic, connectivity, seed):
+    cld = np.random.default_rng(seed).random(shape) < p  # sparse ones too, where the wrap's diagonals count
+    assert cloud_sizes(cld, periodic, connectivity).tolist() == flood_fill(cld, periodic, connectivity)[0]
+
+
+def test_26_connectivity_joins_edges_and_corners_and_wraps_with_them():
+    cld = np.zeros((6, 5, 4), bool)
+    cld[1, 1, 1] = cld[2, 2, 2] = True  # corner neighbors
+    cld[4, 1, 0] = cld[4, 2, 1] = True  # edge neighbors
+    assert cloud_sizes(cld).tolist() == [1, 1, 1, 1]
+    assert cloud_sizes(cld, connectivity=26).tolist() == [2, 2]
+    # across the x wrap one layer up and one row over; across both wraps at the corner
+    wrap = np.zeros((6, 5, 4), bool)
+    wrap[0, 2, 0] = wrap[5, 1, 1] = True
+    wrap[0, 0, 3] = wrap[5, 4, 2] = True
+    assert cloud_sizes(wrap, periodic=True).tolist() == [1, 1, 1, 1]
+    assert cloud_sizes(wrap, periodic=True, connectivity=26).tolist() == [2, 2]
+    assert cloud_sizes(wrap, connectivity=26).tolist() == [1, 1, 1, 1]
+    # z never wraps, under any neighborhood
+    top_bottom = np.zeros((3, 3, 4), bool)
+    top_bottom[1, 1, [0, 3]] = True
+    assert cloud_sizes(top_bottom, periodic=True, connectivity=26).tolist() == [1, 1]
+
+
+def test_26_connectivity_one_cell_empty_and_full_lattices_and_bad_values():
+    one = np.zeros((1, 1, 1), bool)
+    assert cloud_sizes(one, True, 26).size == 0
+    one[0, 0, 0] = True
+    assert cloud_sizes(one, True, 26).tolist() == [1]
+    assert cloud_sizes(np.ones((3, 4, 2), bool), periodic=True, connectivity=26).tolist() == [24]
+    checkerboard = np.indices((4, 4, 3)).sum(axis=0) % 2 == 0  # no two cells share a face
+    assert cloud_sizes(checkerboard).tolist() == [1] * 24
+    assert cloud_sizes(checkerboard, connectivity=26).tolist() == [24]
+    for bad in (18, 4, True, "26"):
+        with pytest.raises(CavisError, match="connectivity must be 6 or 26"):
+            cloud_sizes(one, connectivity=bad)
 
 
 def zyx(cld):
