@@ -93,3 +93,57 @@ def test_handlers_are_not_installed_outside_the_main_thread():
     t.start()
     t.join()
     assert {s: signal.getsignal(s) for s in interrupt.STOP_SIGNALS} == before
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("where", ["a render of the VTK renderer", "a view's screenshot", "a .vti writer"])
+def test_a_signal_inside_a_vtk_observer_stops_the_command_instead_of_vtk_ending_the_process(tmp_path, where):
+    # VTK ends the process (exit 1, "Caught a Ctrl-C within python") when a KeyboardInterrupt leaves one
+    # of its Python observers; the signal is sent from inside one, so it lands there unless deferred
+    from cavis.gl import available_backends
+
+    if not available_backends():
+        pytest.skip("no OpenGL library")
+    body = {
+        "a render of the VTK renderer": """
+            import cavis
+            from cavis.render import make_renderer
+            from cavis.render._vtk.framebuffer import OffscreenTarget
+            target = OffscreenTarget(64, 48)
+            target.window.AddObserver("StartEvent", lambda *_: os.kill(os.getpid(), signal.SIGINT))
+            run = lambda: target.render()
+        """,
+        "a view's screenshot": """
+            import pyvista as pv
+            from cavis.analysis._plotter import screenshot
+            p = pv.Plotter(off_screen=True, window_size=(64, 48))
+            p.add_mesh(pv.Sphere())
+            p.render()
+            p.ren_win.AddObserver("StartEvent", lambda *_: os.kill(os.getpid(), signal.SIGINT))
+            run = lambda: screenshot(p)
+        """,
+        "a .vti writer": """
+            import pyvista as pv
+            from cavis.analysis import files
+            from vtkmodules.vtkIOXML import vtkXMLImageDataWriter
+            real = vtkXMLImageDataWriter
+            def noisy():
+                w = real()
+                w.AddObserver("StartEvent", lambda *_: os.kill(os.getpid(), signal.SIGINT))
+                return w
+            import vtkmodules.vtkIOXML
+            vtkmodules.vtkIOXML.vtkXMLImageDataWriter = noisy
+            image = pv.ImageData(dimensions=(3, 3, 3))
+            image.point_data["a"] = range(27)
+            run = lambda: files.write_vti(image, here / "a.vti")
+        """,
+    }[where]
+    body = textwrap.dedent(body) + textwrap.dedent("""
+        try:
+            run()
+        except KeyboardInterrupt as exc:
+            print("stopped", exc.signum)
+    """)
+    out = script(tmp_path, body)
+    assert out.returncode == 0 and out.stdout.split() == ["stopped", str(int(signal.SIGINT))], out.stdout + out.stderr
+    assert "Caught a Ctrl-C" not in out.stderr and not list(tmp_path.iterdir())

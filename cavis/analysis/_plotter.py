@@ -11,6 +11,7 @@ import copy
 
 import numpy as np
 
+from .. import interrupt
 from ..atomic import atomic_path
 from ..errors import CavisError
 from ..gl import check_buffer_size, require_gl
@@ -76,8 +77,9 @@ def screenshot(plotter, out=None):
     numpy.ndarray
         uint8 RGB image, rows top-down.
     """
-    plotter.render()
-    image = np.asarray(plotter.screenshot(return_img=True))[..., :3]
+    with interrupt.deferred():  # a stop signal must not land in a Python observer of the render
+        plotter.render()
+        image = np.asarray(plotter.screenshot(return_img=True))[..., :3]
     if out is not None:
         import imageio.v3 as iio
 

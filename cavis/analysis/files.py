@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 
+from .. import interrupt
 from ..atomic import atomic_path
 from ..errors import CavisError, CavisFailure
 
@@ -72,7 +73,8 @@ def write_vti(image, path):
         writer.SetInputData(image)
         writer.SetDataModeToAppended()
         writer.SetCompressorTypeToZLib()
-        ok = writer.Write()
+        with interrupt.deferred():  # a stop signal must not land in the observers above
+            ok = writer.Write()
         if ok != 1 or errors or writer.GetErrorCode():
             if writer.GetErrorCode():
                 errors.insert(0, vtkErrorCode.GetStringFromErrorCode(writer.GetErrorCode()))
@@ -82,7 +84,8 @@ def write_vti(image, path):
         read_errors = observe(reader)
         reader.ReadFromInputStringOn()
         reader.SetInputString(text)
-        reader.Update()
+        with interrupt.deferred():
+            reader.Update()
         back = reader.GetOutput()
         same = (not read_errors and back.GetDimensions() == image.GetDimensions()
                 and back.GetPointData().GetNumberOfArrays() == image.GetPointData().GetNumberOfArrays()

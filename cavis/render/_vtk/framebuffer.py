@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ... import interrupt
 from ...errors import CavisError
 from ...gl import check_buffer_size, require_gl
 
@@ -97,7 +98,8 @@ class OffscreenTarget:
             it (to draw a sequence of batches into one buffer).
         """
         self.renderer.SetPreserveColorBuffer(bool(keep))
-        self.window.Render()
+        with interrupt.deferred():  # a stop signal must not land in one of the draw's Python observers
+            self.window.Render()
 
     def read(self):
         """Download the color buffer.
