@@ -72,7 +72,11 @@ class Geometry(LatticeGeometry):
     @property
     def ceiling(self):
         """World z of the top layer of lattice points."""
-        return self.origin[2] + self.spacing * (self.shape[2] - 1)
+        return float(self.world_z(self.shape[2] - 1))
+
+    def world_z(self, k):
+        """World z of layer index ``k`` (scalar or array, may be fractional): origin z + spacing * k."""
+        return self.origin[2] + self.spacing * np.asarray(k, np.float64)
 
     def time(self, step):
         """Simulated seconds at ``step`` (scalar or array)."""

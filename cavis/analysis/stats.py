@@ -26,19 +26,31 @@ indexed by ``step``:
     Whether some cloud reaches the lattice's top layer, where the lattice
     (not the physics) stops its growth.
 ``n_clouds, size_mean, size_max``
-    Connected clouds (:mod:`cavis.analysis.components`) of at least
-    ``min_size`` cells: their number, mean and largest size in cells (NaN
-    and 0 when there is none).
+    Connected clouds (:mod:`cavis.analysis.components`, 6- or
+    26-connected: ``connectivity``) of at least ``min_size`` cells: their
+    number, mean and largest size in cells (NaN and 0 when there is none).
 ``n_specks, speck_cells``
     The smaller components, counted apart: their number and cells.
 
-The other tables: ``clouds``, one row per cloud of every step (``step``,
-``cloud`` numbered 1, 2, ... by decreasing size, ``size`` in cells,
-``track``: :mod:`cavis.analysis.tracking`); ``lifetimes``, one row per track
+The other tables: ``clouds``, one row per cloud of every step
+(:data:`CLOUD_COLUMNS`: ``step``, ``cloud`` numbered 1, 2, ... by
+decreasing size, ``size`` in cells, ``track``:
+:mod:`cavis.analysis.tracking`, ``base`` and ``top``: the world z of its
+lowest and highest cells); ``lifetimes``, one row per track
 (:meth:`cavis.analysis.tracking.Tracker.lifetimes`); ``regions``, one row per
 step and control point: the ``cells`` of its region of influence at that
 step (the cells its seeding reaches), the ``cld`` cells among them and
-their ``volume_fraction``.
+their ``volume_fraction``; ``profiles``, one row per step and lattice
+layer (:data:`PROFILE_COLUMNS`): the layer's world ``z``, its ``cld``
+``cells`` and its ``cloud_fraction``, cells / (nx * ny), the fraction of
+the layer's area covered (specks included, as in ``cover``); ``heights``,
+one row per lattice layer over the whole run (:data:`HEIGHT_COLUMNS`): its
+world ``z``, the ``cloud_fraction`` averaged over the recorded steps, the
+``bases`` and ``tops`` (clouds of every recorded step whose lowest, or
+highest, cells lie in that layer) and their shares of all those clouds,
+``base_fraction`` and ``top_fraction`` (NaN without clouds).
+
+World z is the geometry's: origin z + spacing * k for layer index k.
 """
 
 from __future__ import annotations
@@ -49,7 +61,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import CavisError, CavisWarning
-from .components import label_zyx
+from .components import check_connectivity, label_zyx
 from .sources import resolve
 from .tracking import Tracker
 
@@ -76,6 +88,12 @@ COLUMNS = (
 
 #: columns of the ``regions`` table after ``step`` and ``control``
 REGION_COLUMNS = ("cells", "cld", "volume_fraction")
+#: columns of the ``clouds`` table
+CLOUD_COLUMNS = ("step", "cloud", "size", "track", "base", "top")
+#: columns of the ``profiles`` table
+PROFILE_COLUMNS = ("step", "z", "cells", "cloud_fraction")
+#: columns of the ``heights`` table
+HEIGHT_COLUMNS = ("z", "cloud_fraction", "bases", "tops", "base_fraction", "top_fraction")
 
 
 #: fewer recorded states than this make a time series and tracks say little (:func:`sparse_run_notes`)
@@ -123,19 +141,26 @@ class RunStatistics(NamedTuple):
     steps : pandas.DataFrame
         One row per recorded step (:data:`~cavis.analysis.stats.COLUMNS`), indexed by ``step``;
         ``steps.attrs`` holds ``name``, ``shape``, ``ceiling`` (world z of
-        the top layer), ``min_size`` and ``steps_per_second``.
+        the top layer), ``spacing``, ``min_size``, ``connectivity`` and
+        ``steps_per_second``, and so do the attrs of ``profiles`` and ``heights``.
     clouds : pandas.DataFrame
-        ``step, cloud, size, track``: one row per cloud of every step.
+        :data:`~cavis.analysis.stats.CLOUD_COLUMNS`: one row per cloud of every step.
     lifetimes : pandas.DataFrame
         One row per track, indexed by ``track``.
     regions : pandas.DataFrame
         ``step, control`` and :data:`~cavis.analysis.stats.REGION_COLUMNS`; empty without control points.
+    profiles : pandas.DataFrame
+        :data:`~cavis.analysis.stats.PROFILE_COLUMNS`: one row per step and lattice layer.
+    heights : pandas.DataFrame
+        :data:`~cavis.analysis.stats.HEIGHT_COLUMNS`: one row per lattice layer.
     """
 
     steps: object
     clouds: object
     lifetimes: object
     regions: object
+    profiles: object
+    heights: object
 
 
 def column_tops(cld):
@@ -180,9 +205,13 @@ def _metaballs(cld, radius_cells, z0, z1):
 class _Pass:
     """The state carried from one recorded step to the next."""
 
-    def __init__(self, geometry, min_size, regions, interval=None):
+    def __init__(self, geometry, min_size, connectivity, regions, interval=None):
         self.geometry = geometry
         self.min_size = min_size
+        self.connectivity = connectivity
+        nz = geometry.shape[2]
+        self.bases = np.zeros(nz, np.int64)  # clouds of every step by the layer of their lowest cells
+        self.tops = np.zeros(nz, np.int64)
         self.tracker = Tracker(interval)
         self.prev = None  # the last step's (first cloudy layer, labels of its cloudy layers, label -> cloud)
         self.regions = regions
@@ -198,8 +227,11 @@ class _Pass:
         columns, top_sum, top_max = column_tops(part)
         top_max = top_max + z0 if columns else -1
         top_sum += z0 * columns
-        labels, lut, n = label_zyx(part, g.periodic)
+        labels, lut, n = label_zyx(part, g.periodic, self.connectivity)
         flat = np.flatnonzero(part)
+        layer = flat // (nx * ny)  # in part: the layer index less z0
+        profile = np.zeros(nz, np.int64)
+        profile[z0:z1] = np.bincount(layer, minlength=z1 - z0)
         cells = labels.ravel()[flat]
         raw_sizes = np.bincount(cells, minlength=lut.size)
         sizes = np.bincount(lut, weights=raw_sizes, minlength=n + 1).astype(np.int64)[1:]
@@ -212,6 +244,7 @@ class _Pass:
         after = cloud_lut[cells]
         cloud_sizes = np.concatenate([[0], sizes[order[:n_clouds]]])
         tracks = self.tracker.update(step, self._before(flat, z0), after, cloud_sizes)
+        base, top = self._extents(after, layer + z0, n_clouds)
         self.prev = (z0, labels, cloud_lut)
         n_mb, mean_q = _metaballs(cld, g.radius / g.spacing, z0, z1)
         kept = cloud_sizes[1:]
@@ -222,8 +255,8 @@ class _Pass:
             volume_fraction=counts["cld"] / (nx * ny * nz),
             n_metaballs=n_mb,
             mean_q=mean_q,
-            top_mean=g.origin[2] + g.spacing * top_sum / columns if columns else float("nan"),
-            top_max=g.origin[2] + g.spacing * top_max if columns else float("nan"),
+            top_mean=float(g.world_z(top_sum / columns)) if columns else float("nan"),
+            top_max=float(g.world_z(top_max)) if columns else float("nan"),
             at_ceiling=top_max == nz - 1,
             n_clouds=n_clouds,
             size_mean=float(kept.mean()) if n_clouds else float("nan"),
@@ -231,8 +264,20 @@ class _Pass:
             n_specks=n - n_clouds,
             speck_cells=counts["cld"] - int(kept.sum()),
         )
-        clouds = (np.full(n_clouds, step), np.arange(1, n_clouds + 1), kept, tracks[1:])
-        return row, clouds, self._regions(step, cld) if self.regions else []
+        clouds = (np.full(n_clouds, step), np.arange(1, n_clouds + 1), kept, tracks[1:], g.world_z(base),
+                  g.world_z(top))
+        return row, clouds, profile, self._regions(step, cld) if self.regions else []
+
+    def _extents(self, number, k, n_clouds):
+        """Lowest and highest layer index of each cloud 1..n (``number`` and ``k``: per cell), counted in ``bases``, ``tops``."""
+        base = np.full(n_clouds + 1, self.geometry.shape[2], np.int64)
+        top = np.full(n_clouds + 1, -1, np.int64)
+        np.minimum.at(base, number, k)
+        np.maximum.at(top, number, k)
+        base, top = base[1:], top[1:]
+        self.bases += np.bincount(base, minlength=self.bases.size)
+        self.tops += np.bincount(top, minlength=self.tops.size)
+        return base, top
 
     def _before(self, flat, z0):
         """The last step's cloud number at this step's cloud cells (flat in layers z0..)."""
@@ -278,8 +323,8 @@ class _Pass:
         return rows
 
 
-def run_statistics(source, steps=None, *, every=1, min_size=2, regions=None, scene=None, callback=None,
-                   **overrides):
+def run_statistics(source, steps=None, *, every=1, min_size=2, connectivity=6, regions=None, scene=None,
+                   callback=None, **overrides):
     """Read a source once and return its statistics tables.
 
     Parameters
@@ -296,6 +341,10 @@ def run_statistics(source, steps=None, *, every=1, min_size=2, regions=None, sce
     min_size : int
         Smallest component counted as a cloud (>= 1); smaller ones are
         specks, counted apart and not tracked.
+    connectivity : int
+        Which cells are neighbors in a cloud: 6 (faces, the default) or 26
+        (faces, edges and corners); the clouds, their sizes and tracks, and
+        the cloud bases and tops follow it.
     regions : bool, optional
         Per-control-point table (default: when the scene has control points).
     scene : cavis.Scene, optional
@@ -308,7 +357,7 @@ def run_statistics(source, steps=None, *, every=1, min_size=2, regions=None, sce
     Returns
     -------
     RunStatistics
-        ``steps``, ``clouds``, ``lifetimes``, ``regions`` DataFrames.
+        ``steps``, ``clouds``, ``lifetimes``, ``regions``, ``profiles``, ``heights`` DataFrames.
 
     Warns
     -----
@@ -329,28 +378,50 @@ def run_statistics(source, steps=None, *, every=1, min_size=2, regions=None, sce
 
     if isinstance(min_size, bool) or not isinstance(min_size, (int, np.integer)) or min_size < 1:
         raise CavisError(f"min_size must be an integer >= 1, got {min_size!r}")
+    connectivity = check_connectivity(connectivity)
     geometry, frames, interval = resolve(source, steps, every=every, scene=scene, **overrides)
     if regions is None:
         regions = bool(geometry.control)
-    work = _Pass(geometry, int(min_size), regions, interval)
-    index, rows, clouds, region_rows = [], [], [], []
+    work = _Pass(geometry, int(min_size), connectivity, regions, interval)
+    index, rows, clouds, profiles, region_rows = [], [], [], [], []
     for step, counts, cld in frames:
-        row, cloud_rows, reg = work.measure(step, counts, cld)
+        row, cloud_rows, profile, reg = work.measure(step, counts, cld)
         index.append(step)
         rows.append(row)
         clouds.append(cloud_rows)
+        profiles.append(profile)
         region_rows.extend(reg)
         if callback is not None:
             callback(step)
+    attrs = dict(name=geometry.name, shape=geometry.shape, ceiling=geometry.ceiling, spacing=geometry.spacing,
+                 min_size=int(min_size), connectivity=connectivity, steps_per_second=geometry.steps_per_second)
     table = pd.DataFrame(rows, index=pd.Index(np.asarray(index, np.int64), name="step"), columns=list(COLUMNS))
-    table.attrs.update(name=geometry.name, shape=geometry.shape, ceiling=geometry.ceiling,
-                       min_size=int(min_size), steps_per_second=geometry.steps_per_second)
-    parts = [np.concatenate([c[i] for c in clouds]).astype(np.int64) for i in range(4)]
-    cloud_table = pd.DataFrame(dict(zip(("step", "cloud", "size", "track"), parts)))
+    parts = [np.concatenate([c[i] for c in clouds]) for i in range(len(CLOUD_COLUMNS))]
+    cloud_table = pd.DataFrame(dict(zip(CLOUD_COLUMNS, parts)))
     region_table = pd.DataFrame(region_rows, columns=["step", "control", *REGION_COLUMNS])
+    profile_table, height_table = _layer_tables(geometry, index, np.array(profiles), work.bases, work.tops)
+    for part in (table, profile_table, height_table):
+        part.attrs.update(attrs)
     for note in sparse_run_notes(index, geometry.steps_per_second):
         warnings.warn(note, CavisWarning, stacklevel=2)
-    return RunStatistics(table, cloud_table, work.tracker.lifetimes(geometry.steps_per_second), region_table)
+    return RunStatistics(table, cloud_table, work.tracker.lifetimes(geometry.steps_per_second), region_table,
+                         profile_table, height_table)
+
+
+def _layer_tables(geometry, steps, cells, bases, tops):
+    """The ``profiles`` and ``heights`` tables from the cld cells of each step and layer, (steps, nz)."""
+    import pandas as pd
+
+    nx, ny, nz = geometry.shape
+    z = geometry.world_z(np.arange(nz))
+    fraction = cells / (nx * ny)
+    profiles = pd.DataFrame(dict(zip(PROFILE_COLUMNS, (np.repeat(np.asarray(steps, np.int64), nz),
+                                                       np.tile(z, len(steps)), cells.ravel(), fraction.ravel()))))
+    n_clouds = bases.sum()
+    with np.errstate(invalid="ignore", divide="ignore"):
+        shares = (bases / n_clouds, tops / n_clouds)
+    heights = pd.DataFrame(dict(zip(HEIGHT_COLUMNS, (z, fraction.mean(axis=0), bases, tops, *shares))))
+    return profiles, heights
 
 
 def statistics(source, steps=None, **options):

@@ -48,7 +48,7 @@ def flood_fill(cld, periodic, connectivity=6):
     return sorted(sizes, reverse=True), labels
 
 
-def reference_row(state, *, radius, spacing, origin, periodic, min_size, rate=4.0, step=0):
+def reference_row(state, *, radius, spacing, origin, periodic, min_size, rate=4.0, step=0, connectivity=6):
     """The per-step columns for one state."""
     from cavis.metaball import center_density
 
@@ -61,7 +61,7 @@ def reference_row(state, *, radius, spacing, origin, periodic, min_size, rate=4.
             ks = np.flatnonzero(cld[i, j])
             if ks.size:
                 tops.append(ks.max())
-    sizes, _ = flood_fill(cld, periodic)
+    sizes, _ = flood_fill(cld, periodic, connectivity)
     clouds = [s for s in sizes if s >= min_size]
     q = center_density(cld, radius / spacing)
     return dict(
@@ -80,3 +80,39 @@ def reference_row(state, *, radius, spacing, origin, periodic, min_size, rate=4.
         n_specks=len(sizes) - len(clouds),
         speck_cells=sum(s for s in sizes if s < min_size),
     )
+
+
+def reference_clouds(cld, *, spacing, origin_z, periodic, connectivity, min_size):
+    """(size, base, top) of each cloud of a (nx, ny, nz) lattice, sorted: its cells, the world z of its lowest and highest."""
+    _, labels = flood_fill(cld, periodic, connectivity)
+    out = []
+    for label in range(1, labels.max(initial=0) + 1):
+        k = np.nonzero(labels == label)[2]
+        if k.size >= min_size:
+            out.append((k.size, origin_z + spacing * k.min(), origin_z + spacing * k.max()))
+    return sorted(out)
+
+
+def reference_profile(cld, *, spacing, origin_z):
+    """(z, cells, cloud_fraction) of each layer k of a (nx, ny, nz) lattice, from the bottom up."""
+    nx, ny, nz = cld.shape
+    return [(origin_z + spacing * k, int(cld[:, :, k].sum()), cld[:, :, k].sum() / (nx * ny)) for k in range(nz)]
+
+
+def reference_heights(clouds, profiles, *, spacing, origin_z, nz):
+    """(z, cloud_fraction, bases, tops, base_fraction, top_fraction) per layer, over every step.
+
+    ``clouds``: the :func:`reference_clouds` of each step, ``profiles``: their
+    :func:`reference_profile`. A cloud's base (top) lies in layer k where its
+    lowest (highest) world z is that layer's.
+    """
+    pooled = [c for step in clouds for c in step]
+    rows = []
+    for k in range(nz):
+        z = origin_z + spacing * k
+        bases = sum(1 for _, base, _ in pooled if base == z)
+        tops = sum(1 for _, _, top in pooled if top == z)
+        mean = float(np.mean([profile[k][2] for profile in profiles]))
+        share = (bases / len(pooled), tops / len(pooled)) if pooled else (float("nan"), float("nan"))
+        rows.append((z, mean, bases, tops, *share))
+    return rows

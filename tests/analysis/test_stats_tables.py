@@ -42,16 +42,17 @@ def assert_row(got, expected):
     min_size=st.integers(1, 4),
     spacing=st.sampled_from([0.5, 1.0, 2.0]),
     seed=st.integers(0, 2**16),
+    connectivity=st.sampled_from([6, 26]),
 )
-def test_statistics_match_the_plain_reference(shape, p, periodic, min_size, spacing, seed):
+def test_statistics_match_the_plain_reference(shape, p, periodic, min_size, spacing, seed, connectivity):
     rng = np.random.default_rng(seed)
     state = {n: rng.random(shape) < p for n in STATES}
     origin = (1.0, -2.0, 7.5)
     scene = scene_for(shape, spacing=spacing, origin=origin, periodic=periodic, radius=1.7 * spacing)
-    table = statistics(state, scene=scene, min_size=min_size)
+    table = statistics(state, scene=scene, min_size=min_size, connectivity=connectivity)
     assert list(table.columns) == list(COLUMNS) and table.index.name == "step"
     expected = reference_row(state, radius=1.7 * spacing, spacing=spacing, origin=origin,
-                             periodic=periodic, min_size=min_size)
+                             periodic=periodic, min_size=min_size, connectivity=connectivity)
     assert_row(table.iloc[0], expected)
 
 
@@ -76,7 +77,7 @@ def test_the_automaton_path_equals_its_states_one_by_one():
 def test_sizes_table_is_long_and_agrees_with_the_steps_table():
     tables = run_statistics(cavis.CloudAutomaton(scene=cavis.default_scene()), 20)
     clouds = tables.clouds
-    assert list(clouds.columns) == ["step", "cloud", "size", "track"]
+    assert list(clouds.columns) == ["step", "cloud", "size", "track", "base", "top"]
     per_step = clouds.groupby("step")["size"]
     steps = tables.steps
     counted = per_step.size().reindex(steps.index, fill_value=0)
