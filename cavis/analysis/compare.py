@@ -1,8 +1,9 @@
 """Several runs side by side: one long table, and a mean and spread over the seeds of one scene.
 
 Runs whose scenes differ only in ``seeding.seed`` form a *group*: repeats of
-one experiment, summarized per step by their mean, standard deviation, range
-and count. Runs of different scenes stay apart.
+one experiment, summarized per step by their mean, standard deviation, a
+confidence interval of the mean (:func:`confidence_interval`), range and
+count. Runs of different scenes stay apart.
 """
 
 from __future__ import annotations
@@ -93,8 +94,45 @@ def combine(tables, groups=None):
     return pd.concat(parts, ignore_index=True)
 
 
-def summarize(long, columns=None):
-    """Mean and spread per group and step.
+#: confidence level of the intervals of :func:`summarize` and the bands of :func:`~cavis.analysis.plot_comparison`
+LEVEL = 0.95
+#: the statistics of each quantity in :func:`summarize`, in order
+SUMMARY = ("mean", "std", "ci_low", "ci_high", "min", "max", "count")
+
+
+def confidence_interval(mean, std, count, level=LEVEL):
+    """Confidence interval of a mean over ``count`` independent samples, by Student's t.
+
+    ``mean -/+ t * std / sqrt(count)``, where ``t`` is the ``(1 + level) / 2``
+    quantile of Student's t distribution with ``count - 1`` degrees of
+    freedom (:data:`scipy.stats.t`) and ``std`` the samples' standard
+    deviation (ddof 1). It assumes the seeds' values scatter about normally,
+    or that there are enough of them.
+
+    Parameters
+    ----------
+    mean, std, count : array_like
+        Per group: the mean, standard deviation and number of samples.
+    level : float
+        Confidence level, in (0, 1).
+
+    Returns
+    -------
+    low, high : numpy.ndarray
+        The interval's bounds; NaN with fewer than two samples.
+    """
+    from scipy.stats import t
+
+    if not 0 < level < 1:
+        raise CavisError(f"level must be between 0 and 1, got {level!r}")
+    mean, std, count = (np.asarray(v, np.float64) for v in (mean, std, count))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        half = np.where(count >= 2, t.ppf((1 + level) / 2, count - 1), np.nan) * std / np.sqrt(count)
+    return mean - half, mean + half
+
+
+def summarize(long, columns=None, level=LEVEL):
+    """Mean, spread and confidence interval of the mean per group and step.
 
     Parameters
     ----------
@@ -102,15 +140,25 @@ def summarize(long, columns=None):
         From :func:`combine`.
     columns : sequence of str, optional
         Quantities to summarize (default: every numeric per-step column).
+    level : float
+        Confidence level of ``ci_low``, ``ci_high``.
 
     Returns
     -------
     pandas.DataFrame
         Indexed by (``group``, ``step``); columns (quantity, statistic) with
-        statistics ``mean``, ``std`` (NaN for a group of one), ``min``,
+        the statistics of :data:`SUMMARY`: ``mean``, ``std`` (NaN for a group
+        of one), ``ci_low`` and ``ci_high`` (the :func:`confidence_interval`
+        of the mean over the group's runs: NaN for a group of one), ``min``,
         ``max``, ``count``.
     """
+    import pandas as pd
+
     if columns is None:
         columns = [c for c in long.columns if c not in ("run", "group", "step", "time")
                    and np.issubdtype(long[c].dtype, np.number)]
-    return long.groupby(["group", "step"])[list(columns)].agg(["mean", "std", "min", "max", "count"])
+    table = long.groupby(["group", "step"])[list(columns)].agg(["mean", "std", "min", "max", "count"])
+    for column in columns:
+        low, high = confidence_interval(table[column, "mean"], table[column, "std"], table[column, "count"], level)
+        table[column, "ci_low"], table[column, "ci_high"] = low, high
+    return table[pd.MultiIndex.from_product([list(columns), SUMMARY])]

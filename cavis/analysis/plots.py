@@ -14,14 +14,14 @@ import numpy as np
 from ..atomic import atomic_path
 from ..errors import CavisError
 from . import palette
-from .stats import size_distribution
+from .stats import mean_profile, size_distribution
 
 #: the panels of :func:`~cavis.analysis.plot_timeseries`: name -> (title, y label, columns)
 PANELS = {
     "cells": ("cells with each bit set", "cells", palette.STATES),
     "cover": ("cover and volume", "fraction", ("cover", "volume_fraction")),
     "tops": ("cloud-top height", "z (world units)", ("top_mean", "top_max")),
-    "clouds": ("connected clouds (6-connected)", "count", ("n_clouds", "n_specks")),
+    "clouds": ("connected clouds", "count", ("n_clouds", "n_specks")),
     "sizes": ("cloud size", "cells", ("size_mean", "size_max")),
     "metaballs": ("metaballs and mean q", "metaballs (q > 0)", ("n_metaballs", "mean_q")),
 }
@@ -114,17 +114,26 @@ def _time_axis(ax, table):
         ax.secondary_xaxis("top", functions=(lambda s: s / rate, lambda t: t * rate)).set_xlabel("time (s)")
 
 
+def _edges(centers, width=None):
+    """Edges of the cells around increasing ``centers``: halfway between neighbors, the ends ``width`` / 2 out.
+
+    ``width`` defaults to the smallest gap between centers (1 for a single center).
+    """
+    centers = np.asarray(centers, np.float64)
+    if width is None:
+        width = np.diff(centers).min() if centers.size > 1 else 1.0
+    return np.concatenate([[centers[0] - width / 2], (centers[1:] + centers[:-1]) / 2, [centers[-1] + width / 2]])
+
+
 def shade_steps(ax, steps, flags, label):
     """Shade the runs of recorded steps where ``flags`` holds, each from halfway to its neighbors.
 
     A single flagged step gets a band as wide as its interval, not a line of width 0.
     """
-    steps = np.asarray(steps, np.float64)
     flags = np.asarray(flags, bool)
     if not flags.any():
         return
-    gap = np.diff(steps).min() if steps.size > 1 else 1.0
-    edges = np.concatenate([[steps[0] - gap / 2], (steps[1:] + steps[:-1]) / 2, [steps[-1] + gap / 2]])
+    edges = _edges(steps)
     change = np.flatnonzero(np.diff(np.concatenate([[0], flags.astype(np.int8), [0]])))
     for n, (a, b) in enumerate(zip(change[::2], change[1::2])):
         ax.axvspan(edges[a], edges[b], color="tab:red", alpha=0.15, lw=0, label=label if n == 0 else None)
@@ -186,6 +195,9 @@ def _panel(ax, table, name):
         if name == "cover":
             ax.set_ylim(0, max(1e-3, 1.05 * np.nanmax(table["cover"], initial=0)))
         ax.legend(fontsize="small")
+    connectivity = table.attrs.get("connectivity")
+    if name == "clouds" and connectivity:
+        title = f"{title} ({connectivity}-connected)"
     ax.set(title=title, ylabel=ylabel, xlabel="step")
 
 
@@ -349,6 +361,117 @@ def plot_lifetimes(lifetimes, *, ax=None, seconds=True, title=None, out=None):
     return ax
 
 
+def _layer_width(table):
+    """The lattice spacing in z: the table's ``spacing`` attribute, else the gap between its layers."""
+    spacing = table.attrs.get("spacing")
+    if spacing:
+        return float(spacing)
+    z = np.unique(np.asarray(table["z"], np.float64))
+    return float(np.diff(z).min()) if z.size > 1 else 1.0
+
+
+def plot_profiles(profiles, *, ax=None, title=None, out=None):
+    """Plot the cloud fraction against height: its mean over the recorded steps and their range.
+
+    Parameters
+    ----------
+    profiles : pandas.DataFrame
+        The ``profiles`` table of :func:`cavis.analysis.run_statistics`.
+    ax : matplotlib.axes.Axes, optional
+    title : str, optional
+    out : str or os.PathLike, optional
+        File to write, .png, .pdf or .svg (of the Axes' figure).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    ax = _axes(ax, 4.5, 4.5)
+    by_layer = profiles.groupby("z", sort=True)["cloud_fraction"]
+    z = by_layer.min().index.to_numpy()
+    n_steps = profiles["step"].nunique()
+    ax.fill_betweenx(z, by_layer.min(), by_layer.max(), color=_rgb("cld"), alpha=0.25, lw=0,
+                     label=f"range over {n_steps} recorded step{'s' if n_steps != 1 else ''}")
+    ax.plot(mean_profile(profiles), z, color=_rgb("cld"), lw=2, marker="o", ms=3, label="mean")
+    ax.set(xlabel="cloud fraction of the layer (cld cells / nx ny)", ylabel="z (world units)",
+           title=title or "cloud-fraction profile")
+    ax.set_xlim(0, max(1e-3, 1.05 * by_layer.max().max()))
+    ax.set_ylim(z[0] - _layer_width(profiles) / 2, z[-1] + _layer_width(profiles) / 2)
+    ax.legend(fontsize="small")
+    ax.grid(True, alpha=0.3)
+    if out is not None:
+        save_figure(ax.figure, out)
+    return ax
+
+
+def plot_time_height(profiles, *, ax=None, title=None, out=None):
+    """Draw the cloud fraction of each layer over time as an image: step across, height up.
+
+    Each recorded step spans from halfway to its neighbors, each layer one
+    lattice spacing around its world z.
+
+    Parameters
+    ----------
+    profiles : pandas.DataFrame
+        The ``profiles`` table of :func:`cavis.analysis.run_statistics`.
+    ax : matplotlib.axes.Axes, optional
+    title : str, optional
+    out : str or os.PathLike, optional
+        File to write, .png, .pdf or .svg (of the Axes' figure).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    ax = _axes(ax, 8.0, 4.0)
+    image = profiles.pivot(index="z", columns="step", values="cloud_fraction").sort_index()
+    steps, z = image.columns.to_numpy(), image.index.to_numpy()
+    mesh = ax.pcolormesh(_edges(steps), _edges(z, _layer_width(profiles)), image.to_numpy(), cmap="viridis",
+                         vmin=0, vmax=max(1e-3, float(np.nanmax(image.to_numpy(), initial=0))), rasterized=True)
+    ax.figure.colorbar(mesh, ax=ax, label="cloud fraction of the layer")
+    ax.set(xlabel="step", ylabel="z (world units)", title=title or "cloud fraction against time and height")
+    _time_axis(ax, profiles)
+    if out is not None:
+        save_figure(ax.figure, out)
+    return ax
+
+
+def plot_cloud_heights(heights, *, ax=None, title=None, out=None):
+    """Plot the distributions of cloud bases and cloud tops over the lattice's layers.
+
+    Parameters
+    ----------
+    heights : pandas.DataFrame
+        The ``heights`` table of :func:`cavis.analysis.run_statistics`:
+        each layer's share of the clouds based (``base_fraction``) and
+        topped (``top_fraction``) there.
+    ax : matplotlib.axes.Axes, optional
+    title : str, optional
+    out : str or os.PathLike, optional
+        File to write, .png, .pdf or .svg (of the Axes' figure).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    ax = _axes(ax, 4.5, 4.5)
+    z = np.asarray(heights["z"], np.float64)
+    width = _layer_width(heights)
+    n_clouds = int(heights["bases"].sum())
+    if n_clouds:
+        ax.barh(z - width / 5, heights["base_fraction"], height=0.4 * width, color=_rgb("cld"), label="cloud bases")
+        ax.barh(z + width / 5, heights["top_fraction"], height=0.4 * width, color="0.3", label="cloud tops")
+        ax.legend(title=f"{n_clouds} clouds, all steps", fontsize="small")
+    else:
+        ax.text(0.5, 0.5, "no clouds", transform=ax.transAxes, ha="center")
+    ax.set(xlabel="share of the clouds", ylabel="z (world units)", title=title or "cloud bases and tops",
+           ylim=(z[0] - width / 2, z[-1] + width / 2))
+    ax.grid(True, axis="x", alpha=0.3)
+    if out is not None:
+        save_figure(ax.figure, out)
+    return ax
+
+
 #: quantities of :func:`~cavis.analysis.plot_comparison` by default, with their titles and y labels
 COMPARED = {
     "cover": ("cloud cover", "fraction of columns"),
@@ -359,7 +482,11 @@ COMPARED = {
 
 
 def plot_comparison(long, columns=tuple(COMPARED), *, ax=None, title=None, out=None):
-    """Overlay the time series of several runs; a mean and spread for the seeds of one scene.
+    """Overlay the time series of several runs; for the seeds of one scene, their mean and its confidence interval.
+
+    The band is :func:`~cavis.analysis.compare.summarize`'s ``ci_low`` to
+    ``ci_high``: the :data:`~cavis.analysis.compare.LEVEL` (95 %) confidence
+    interval of the mean over the group's runs, by Student's t.
 
     Parameters
     ----------
@@ -376,7 +503,7 @@ def plot_comparison(long, columns=tuple(COMPARED), *, ax=None, title=None, out=N
     -------
     matplotlib.figure.Figure
     """
-    from .compare import summarize
+    from .compare import LEVEL, summarize
 
     columns = list(columns)
     missing = [c for c in columns if c not in long]
@@ -397,8 +524,8 @@ def plot_comparison(long, columns=tuple(COMPARED), *, ax=None, title=None, out=N
             stats = summary.loc[group, column]
             steps = stats.index.to_numpy()
             a.plot(steps, stats["mean"], color=color, lw=2, label=f"{group}: mean")
-            a.fill_between(steps, stats["mean"] - stats["std"], stats["mean"] + stats["std"], color=color,
-                           alpha=0.2, lw=0, label=None if spread else "± 1 standard deviation")
+            a.fill_between(steps, stats["ci_low"], stats["ci_high"], color=color, alpha=0.2, lw=0,
+                           label=None if spread else f"{LEVEL:.0%} confidence interval of the mean")
             spread = True
         if column == "top_mean" and "at_ceiling" in long:
             touching = long.groupby("step")["at_ceiling"].any()

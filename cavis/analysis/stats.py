@@ -420,8 +420,24 @@ def _layer_tables(geometry, steps, cells, bases, tops):
     n_clouds = bases.sum()
     with np.errstate(invalid="ignore", divide="ignore"):
         shares = (bases / n_clouds, tops / n_clouds)
-    heights = pd.DataFrame(dict(zip(HEIGHT_COLUMNS, (z, fraction.mean(axis=0), bases, tops, *shares))))
+    heights = pd.DataFrame(dict(zip(HEIGHT_COLUMNS, (z, mean_profile(profiles).to_numpy(), bases, tops, *shares))))
     return profiles, heights
+
+
+def mean_profile(profiles):
+    """The cloud fraction of each layer averaged over the recorded steps.
+
+    Parameters
+    ----------
+    profiles : pandas.DataFrame
+        The ``profiles`` table of :func:`~cavis.analysis.run_statistics`.
+
+    Returns
+    -------
+    pandas.Series
+        ``cloud_fraction`` indexed by ``z``, from the bottom up.
+    """
+    return profiles.groupby("z", sort=True)["cloud_fraction"].mean()
 
 
 def statistics(source, steps=None, **options):

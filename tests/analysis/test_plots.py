@@ -8,11 +8,12 @@ import pandas as pd
 import pytest
 
 import cavis
-from cavis.analysis import plot_comparison, plot_lifetimes, plot_size_distribution, plot_timeseries
+from cavis.analysis import plot_cloud_heights, plot_comparison, plot_lifetimes, plot_profiles, plot_size_distribution
+from cavis.analysis import plot_time_height, plot_timeseries
 from cavis.analysis import run_statistics
 from cavis.analysis.compare import combine, group_runs, summarize
 from cavis.analysis.plots import PANELS, fit_power_law, new_figure
-from cavis.analysis.stats import size_distribution
+from cavis.analysis.stats import mean_profile, size_distribution
 from cavis.errors import CavisError
 
 
@@ -120,6 +121,10 @@ def test_comparison_draws_the_mean_and_spread_of_seeds():
     plot_comparison(long, ["cover"], ax=ax)
     mean = [line for line in ax.lines if line.get_label() == "s1 + 2 seeds: mean"][0]
     assert np.allclose(mean.get_ydata(), expected.mean(axis=1))
+    (band,) = [c for c in ax.collections if c.get_label() == "95% confidence interval of the mean"]
+    y = band.get_paths()[0].vertices[:, 1]
+    stats = summary.loc["s1 + 2 seeds", "cover"]
+    assert np.isclose(y.max(), stats["ci_high"].max()) and np.isclose(y.min(), stats["ci_low"].min())
     assert [line.get_label() for line in ax.lines].count("other") == 1
     with pytest.raises(CavisError, match="no column"):
         plot_comparison(long, ["nope"])
@@ -143,3 +148,33 @@ def test_another_extension_is_refused_and_writes_nothing(tables, tmp_path, name)
     with pytest.raises(CavisError, match=r"a plot is written as \.png, \.pdf, \.svg"):
         plot_lifetimes(tables.lifetimes, out=tmp_path / name)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_profiles_time_height_and_cloud_heights(tables, tmp_path):
+    profiles, heights = tables.profiles, tables.heights
+    ax = plot_profiles(profiles, out=tmp_path / "p.png")
+    (mean,) = [line for line in ax.lines if line.get_label() == "mean"]
+    assert np.allclose(mean.get_xdata(), mean_profile(profiles)) and np.allclose(mean.get_ydata(), heights["z"])
+    assert np.allclose(mean.get_xdata(), heights["cloud_fraction"])
+    ax = plot_time_height(profiles, out=tmp_path / "t.png")
+    (mesh,) = ax.collections
+    image = np.asarray(mesh.get_array()).reshape(len(heights), len(tables.steps))
+    assert np.allclose(image[:, 7], profiles[profiles["step"] == tables.steps.index[7]]["cloud_fraction"])
+    left, right = ax.get_xlim()
+    assert (left, right) == (-1.0, tables.steps.index[-1] + 1.0)  # records every 2 steps: one step either side
+    assert ax.get_ylim() == (heights["z"].iloc[0] - 0.5, heights["z"].iloc[-1] + 0.5)
+    ax = plot_cloud_heights(heights, out=tmp_path / "h.png")
+    bases = [bar.get_width() for bar in ax.patches[:len(heights)]]  # the bases' bars come first
+    assert np.allclose(bases, heights["base_fraction"]) and heights["base_fraction"].sum() == pytest.approx(1)
+    for name in ("p", "t", "h"):
+        assert iio.imread(tmp_path / f"{name}.png").shape[0] > 250
+
+
+def test_the_layer_plots_of_a_cloudless_run_and_of_tables_read_back(tmp_path):
+    empty = run_statistics(cavis.CloudAutomaton((6, 5, 3)), 2)
+    ax = plot_cloud_heights(empty.heights)
+    assert [t.get_text() for t in ax.texts] == ["no clouds"] and not ax.patches
+    plot_time_height(empty.profiles)
+    empty.profiles.to_csv(tmp_path / "profiles.csv", index=False)
+    read = pd.read_csv(tmp_path / "profiles.csv")  # no attrs: the spacing comes from the z values
+    assert plot_time_height(read).get_ylim() == plot_time_height(empty.profiles).get_ylim()
