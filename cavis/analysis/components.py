@@ -17,10 +17,7 @@ variables; the public functions take the analysis layout (nx, ny, nz).
 
 from __future__ import annotations
 
-import cc3d
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from ..errors import CavisError
 
@@ -86,6 +83,10 @@ def label_zyx(cld, periodic=False, connectivity=6):
     n : int
         Number of clouds.
     """
+    import cc3d  # imported here: the command line reads CONNECTIVITIES without them
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
     connectivity = check_connectivity(connectivity)
     labels, n = cc3d.connected_components(cld, connectivity=connectivity, return_N=True)
     n = int(n)

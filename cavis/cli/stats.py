@@ -4,13 +4,18 @@ With no RUN, runs a scene (``--scene``, default the built-in paper scene) for
 ``--steps N`` and records every ``--every K`` steps. With one RUN (a run file
 of ``cavis simulate``, or an old ``.npz`` series, whose geometry comes from
 ``--scene``), reads it. Either way DIR gets ``stats.csv`` (one row per
-recorded step), ``clouds.csv`` (every cloud: step, cloud, size, track),
-``lifetimes.csv`` (one row per track), ``regions.csv`` (per control point,
-when the scene has some), the same as ``.parquet`` when pyarrow is
-installed, and ``timeseries.png``, ``size_distribution.png``,
-``lifetimes.png``. With several RUNs, DIR gets the runs' tables stacked
-with a ``run`` column, ``summary.csv`` (mean, standard deviation, range
-per step of each group of runs that differ only in their seed) and
+recorded step), ``clouds.csv`` (every cloud: step, cloud, size, track,
+base, top), ``lifetimes.csv`` (one row per track), ``regions.csv`` (per
+control point, when the scene has some), ``profiles.csv`` (the cloud
+fraction of each layer at each step), ``heights.csv`` (per layer over the
+run: the mean cloud fraction, cloud bases and tops), the same as
+``.parquet`` when pyarrow is installed, and ``timeseries.png``,
+``size_distribution.png``, ``lifetimes.png``, ``profiles.png``,
+``time_height.png``, ``cloud_heights.png``. ``--connectivity 26`` makes
+clouds of cells touching along edges and corners too. With several RUNs,
+DIR gets the runs' tables stacked with a ``run`` column, ``summary.csv``
+(mean, standard deviation, 95 % confidence interval of the mean, range per
+step of each group of runs that differ only in their seed) and
 ``comparison.png``.
 
 DIR is one result, whole: the files are written into a temporary folder
@@ -28,15 +33,18 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from ..analysis.components import CONNECTIVITIES
 from ..atomic import atomic_folder, check_replaceable_folder
 from ..errors import CavisError
 from ._options import require_scene, shown, step_bar
 from ..limits import check_steps
 
 #: the tables of one run: file stem -> RunStatistics field
-TABLES = {"stats": "steps", "clouds": "clouds", "lifetimes": "lifetimes", "regions": "regions"}
+TABLES = {"stats": "steps", "clouds": "clouds", "lifetimes": "lifetimes", "regions": "regions",
+          "profiles": "profiles", "heights": "heights"}
 #: the plots of one run, and of a comparison
-PLOTS = ("timeseries.png", "size_distribution.png", "lifetimes.png")
+PLOTS = ("timeseries.png", "size_distribution.png", "lifetimes.png", "profiles.png", "time_height.png",
+         "cloud_heights.png")
 COMPARISON = ("summary", "comparison.png")
 #: every name a stats folder may hold: the tables in both formats, the plots, the comparison
 OWNED = frozenset([f"{stem}{suffix}" for stem in (*TABLES, "summary") for suffix in (".csv", ".parquet")]
@@ -56,6 +64,8 @@ def add_parser(sub):
     p.add_argument("--every", type=int, default=1, metavar="K", help="record every K steps (default: 1)")
     p.add_argument("--min-size", type=int, default=2, metavar="CELLS",
                    help="smallest cloud; smaller components are counted as specks (default: 2)")
+    p.add_argument("--connectivity", type=int, choices=CONNECTIVITIES, default=6, metavar="N",
+                   help="cells of one cloud touch by faces (6, the default) or by faces, edges and corners (26)")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
@@ -118,7 +128,7 @@ def _run_scene(args, out, scene):
     with atomic_folder(out, OWNED, what="--out") as folder:
         with step_bar(args.steps, args) as bar:
             tables = run_statistics(automaton, args.steps, every=args.every, min_size=args.min_size,
-                                    callback=lambda step: bar.update(step - bar.n))
+                                    connectivity=args.connectivity, callback=lambda step: bar.update(step - bar.n))
         report = _write_one(tables, folder, name)
     print(report.format(out=shown(out)))
     return 0
@@ -141,7 +151,8 @@ def _read_runs(args, out, scene):
         results = {}
         for label, ds in datasets.items():
             with step_bar(ds.sizes["step"], args) as bar:
-                results[label] = run_statistics(ds, min_size=args.min_size, callback=lambda _s: bar.update(1))
+                results[label] = run_statistics(ds, min_size=args.min_size, connectivity=args.connectivity,
+                                                callback=lambda _s: bar.update(1))
         if several:
             groups = group_runs(scenes)
             long = {stem: combine({k: getattr(v, field) for k, v in results.items()}, groups)
@@ -167,7 +178,8 @@ def _write_tables(tables, folder):
 
 def _write_one(tables, folder, name):
     """Write the tables and plots of one run into ``folder``; returns the report, ``{out}`` left to fill."""
-    from ..analysis.plots import plot_lifetimes, plot_size_distribution, plot_timeseries
+    from ..analysis.plots import (plot_cloud_heights, plot_lifetimes, plot_profiles, plot_size_distribution,
+                                  plot_time_height, plot_timeseries)
 
     chosen = {stem: getattr(tables, field) for stem, field in TABLES.items()
               if stem != "regions" or len(tables.regions)}
@@ -177,9 +189,14 @@ def _write_one(tables, folder, name):
     plot_size_distribution(tables.clouds, len(steps), title=f"cloud-size distribution, {name}",
                            out=folder / "size_distribution.png")
     plot_lifetimes(tables.lifetimes, title=f"cloud lifetimes, {name}", out=folder / "lifetimes.png")
+    plot_profiles(tables.profiles, title=f"cloud-fraction profile, {name}", out=folder / "profiles.png")
+    plot_time_height(tables.profiles, title=f"cloud fraction against time and height, {name}",
+                     out=folder / "time_height.png")
+    plot_cloud_heights(tables.heights, title=f"cloud bases and tops, {name}", out=folder / "cloud_heights.png")
     last = steps.iloc[-1]
     return (f"{len(steps)} steps recorded in {{out}}: {', '.join(written + list(PLOTS))} (last step "
-            f"{steps.index[-1]}: cover {last['cover']:.3f}, {int(last['n_clouds'])} clouds; "
+            f"{steps.index[-1]}: cover {last['cover']:.3f}, {int(last['n_clouds'])} clouds, "
+            f"{steps.attrs['connectivity']}-connected; "
             f"{len(tables.lifetimes)} tracks)")
 
 

@@ -27,7 +27,7 @@ p_ext = 0.005
 radius = 1.0
 """
 
-TABLES = ("stats", "clouds", "lifetimes", "regions")
+TABLES = ("stats", "clouds", "lifetimes", "regions", "profiles", "heights")
 
 
 @pytest.fixture
@@ -51,16 +51,20 @@ def test_a_scene_run_writes_the_tables_of_python(tmp_path, scene_file, capsys):
     from cavis.analysis import run_statistics
 
     out = tmp_path / "out"
-    assert main(["stats", "--scene", str(scene_file), "--steps", "8", "--every", "2", "--out", str(out)]) == 0
-    assert "5 steps recorded" in capsys.readouterr().out
-    for name in ("timeseries.png", "size_distribution.png", "lifetimes.png"):
-        assert iio.imread(out / name).shape[0] > 300
-    expected = run_statistics(CloudAutomaton(scene=load_scene(scene_file)), 8, every=2)
+    argv = ["stats", "--scene", str(scene_file), "--steps", "8", "--every", "2", "--connectivity", "26"]
+    assert main([*argv, "--out", str(out)]) == 0
+    report = capsys.readouterr().out
+    assert "5 steps recorded" in report and "26-connected" in report
+    for name in ("timeseries.png", "size_distribution.png", "lifetimes.png", "profiles.png", "time_height.png",
+                 "cloud_heights.png"):
+        assert iio.imread(out / name).shape[0] > 300 and name in report
+    expected = run_statistics(CloudAutomaton(scene=load_scene(scene_file)), 8, every=2, connectivity=26)
     assert expected.steps["cld"].iloc[-1] > 0  # the scene does make clouds
     assert_frames_equal(read(out, "stats"), expected.steps.reset_index())
-    assert_frames_equal(read(out, "clouds"), expected.clouds)
     assert_frames_equal(read(out, "lifetimes"), expected.lifetimes.reset_index().astype({"birth": str, "end": str}))
-    assert_frames_equal(read(out, "regions"), expected.regions)
+    for stem in ("clouds", "regions", "profiles", "heights"):
+        assert_frames_equal(read(out, stem), getattr(expected, stem))
+        assert f"{stem}.csv" in report
     # the geometry is the scene's: world z of the top layer 4 + 0.5 * 4
     assert read(out, "stats")["top_max"].max() <= 6.0
 
@@ -99,6 +103,9 @@ def test_several_seeds_are_summarized_and_other_scenes_kept_apart(tmp_path, scen
         row = summary[(summary["group"] == groups["seed1.nc"]) & (summary["step"] == step)].iloc[0]
         assert row["cld_mean"] == pytest.approx(part["cld"].mean())
         assert row["cld_std"] == pytest.approx(part["cld"].std())
+        half = 4.302653 * part["cld"].std() / 3**0.5  # Student's t, 2 degrees of freedom, 97.5 %
+        assert (row["cld_ci_low"], row["cld_ci_high"]) == pytest.approx((part["cld"].mean() - half,
+                                                                         part["cld"].mean() + half))
         assert row["cld_count"] == 3
     assert iio.imread(out / "comparison.png").shape[0] > 300
 
@@ -132,6 +139,7 @@ def test_an_old_series_takes_its_geometry_from_the_scene(tmp_path, scene_file):
         (["stats", "--steps", "-1", "--out", "{tmp}/o"], "--steps"),
         (["stats", "--steps", "3", "--every", "0", "--out", "{tmp}/o"], "--every"),
         (["stats", "--steps", "3", "--min-size", "0", "--out", "{tmp}/o"], "--min-size"),
+        (["stats", "--steps", "3", "--connectivity", "18", "--out", "{tmp}/o"], "choose from 6, 26"),
         (["stats", "{tmp}/x.nc", "--steps", "3", "--out", "{tmp}/o"], "not both"),
         (["stats", "{tmp}/x.nc", "--out", "{tmp}/o"], "x.nc"),
         (["stats", "{tmp}/scene.toml", "--out", "{tmp}/o"], "neither"),
