@@ -8,6 +8,7 @@ colors reach the pixels unchanged and pixel checks hold), white background.
 from __future__ import annotations
 
 import copy
+import os
 
 import numpy as np
 
@@ -56,6 +57,69 @@ def new_plotter(shape=(1, 1), panel_size=(400, 300), *, off_screen=True):
     )
 
 
+def panel_grid(sizes, columns, *, off_screen=True):
+    """A new plotter for panels of the given sizes, ``columns`` per row, and where each panel is.
+
+    Panels of one size make a grid of subplots (``shape`` rows x
+    ``columns``). Panels of several sizes (side slices in their own aspect,
+    :func:`~cavis.analysis.slices.slice_panel_size`) are one subplot each,
+    in a row of subplots (``shape`` (1, n)), placed by their viewports: row
+    by row, each row as tall as its tallest panel, the panels top-aligned.
+
+    Parameters
+    ----------
+    sizes : sequence of (int, int)
+        (width, height) of each panel, in order.
+    columns : int
+        Panels per row.
+    off_screen : bool
+
+    Returns
+    -------
+    plotter : pyvista.Plotter
+    locations : list of tuple of int
+        ``plotter.subplot(*location)`` of each panel.
+    """
+    sizes = [tuple(int(v) for v in size) for size in sizes]
+    rows = [sizes[i:i + columns] for i in range(0, len(sizes), columns)]
+    if len(set(sizes)) == 1:
+        plotter = new_plotter((len(rows), columns), sizes[0], off_screen=off_screen)
+        return plotter, [divmod(n, columns) for n in range(len(sizes))]
+    width = max(sum(w for w, _ in row) for row in rows)
+    heights = [max(h for _, h in row) for row in rows]
+    plotter = new_plotter((1, len(sizes)), (width // len(sizes) + 1, sum(heights)), off_screen=off_screen)
+    plotter.window_size = (width, sum(heights))
+    top, n = sum(heights), 0
+    for row, row_height in zip(rows, heights):
+        left = 0
+        for w, h in row:
+            plotter.renderers[n].viewport = (left / width, (top - h) / sum(heights), (left + w) / width,
+                                             top / sum(heights))
+            left += w
+            n += 1
+        top -= row_height
+    _add_backdrop(plotter)
+    return plotter, [(0, n) for n in range(len(sizes))]
+
+
+def _add_backdrop(plotter):
+    """Paint the window's background where no panel's viewport reaches (a renderer under all, drawn first)."""
+    from vtkmodules.vtkRenderingCore import vtkRenderer
+
+    backdrop = vtkRenderer()
+    backdrop.SetBackground(*(np.array(BACKGROUND) / 255))
+    backdrop.SetViewport(0.0, 0.0, 1.0, 1.0)
+    backdrop.InteractiveOff()
+    window = plotter.render_window
+    panels = list(plotter.renderers)
+    for renderer in panels:
+        window.RemoveRenderer(renderer)
+    window.AddRenderer(backdrop)
+    for renderer in panels:
+        window.AddRenderer(renderer)
+    plotter._cavis_backdrop = backdrop  # kept alive with the plotter
+
+
 def panel_pixels(plotter):
     """Return the (width, height) in pixels of the current panel."""
     x0, y0, x1, y1 = plotter.renderer.GetViewport()
@@ -63,29 +127,53 @@ def panel_pixels(plotter):
     return (x1 - x0) * width, (y1 - y0) * height
 
 
+#: what a view is written as, by the extension of its file
+PICTURE_SUFFIXES = (".png", ".pdf", ".svg")
+
+
 def screenshot(plotter, out=None):
-    """Render, read the window and optionally write it as PNG atomically.
+    """Render, read the window and optionally write it atomically, in the format of its extension.
+
+    A ``.png`` is the window's pixels. A ``.pdf`` or ``.svg`` goes through
+    :meth:`pyvista.Plotter.save_graphic` (VTK's GL2PS exporter): the texts
+    (titles, tick labels, legend labels) are vector text, the rest of the
+    window (slices, surfaces, swatches) one embedded image of its pixels,
+    as this VTK exports an offscreen OpenGL window.
 
     Parameters
     ----------
     plotter : pyvista.Plotter
     out : str or os.PathLike, optional
-        Where to write the PNG.
+        Where to write the picture: ``.png``, ``.pdf`` or ``.svg`` (another
+        extension raises CavisError before anything is drawn or written).
 
     Returns
     -------
     numpy.ndarray
         uint8 RGB image, rows top-down.
     """
+    suffix = None if out is None else check_picture(out)
     with interrupt.deferred():  # a stop signal must not land in a Python observer of the render
         plotter.render()
         image = np.asarray(plotter.screenshot(return_img=True))[..., :3]
-    if out is not None:
+    if suffix == ".png":
         import imageio.v3 as iio
 
         with atomic_path(out) as tmp:
             iio.imwrite(tmp, image, extension=".png")
+    elif suffix is not None:
+        with atomic_path(out) as tmp, interrupt.deferred():
+            plotter.save_graphic(str(tmp), title="cavis view", raster=True, painter=True)
     return image
+
+
+def check_picture(out):
+    """The extension of a view's file, one of :data:`PICTURE_SUFFIXES`; refuse others in one line."""
+    suffix = os.path.splitext(os.fspath(out))[1].lower()
+    if suffix not in PICTURE_SUFFIXES:
+        raise CavisError(f"a view is written as {', '.join(PICTURE_SUFFIXES)} (by its extension), "
+                         f"got {os.fspath(out)!r}")
+    return suffix
 
 
 def panel_locations(plotter, n_panels, columns=None):
@@ -168,14 +256,15 @@ def font_color(plotter):
 
 
 def text_extent(plotter, text, font_size):
-    """(width, height) in pixels of ``text`` at ``font_size`` in the plotter's default font."""
+    """(width, height) in pixels of ``text`` at ``font_size`` in the plotter's default font (``plotter`` None: at 72 dpi)."""
     import vtkmodules.vtkRenderingFreeType  # noqa: F401  (registers the text renderer)
     from vtkmodules.vtkRenderingCore import vtkTextProperty, vtkTextRenderer
 
     prop = vtkTextProperty()
     prop.SetFontSize(int(font_size))
     bbox = [0, 0, 0, 0]
-    dpi = plotter.render_window.GetDPI() if plotter.render_window is not None else 72
+    window = None if plotter is None else plotter.render_window
+    dpi = window.GetDPI() if window is not None else 72
     vtkTextRenderer.GetInstance().GetBoundingBox(prop, str(text), bbox, dpi)
     return bbox[1] - bbox[0] + 1, bbox[3] - bbox[2] + 1
 

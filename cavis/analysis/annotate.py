@@ -12,7 +12,8 @@ import numpy as np
 
 from ._plotter import font_color, panel_pixels, text_extent
 
-#: fractions of a panel kept free: title strip (top), legend strip (right), margin
+#: fractions of a panel kept free: title strip (top; more in a short panel, see :func:`title_strip`),
+#: legend strip (right), margin
 TITLE_STRIP = 0.12
 #: fraction of a panel's width kept free on the right for its legend
 LEGEND_STRIP = 0.3
@@ -28,8 +29,19 @@ def add_title(plotter, text):
     """
     width_px, _ = panel_pixels(plotter)
     size = _fitting_font(plotter, [text], panel_font_size(plotter, 11), (1 - MARGIN) * width_px)
-    return plotter.add_text(text, position=(MARGIN / 2, 1 - TITLE_STRIP * 0.8), viewport=True,
+    return plotter.add_text(text, position=(MARGIN / 2, 1 - title_strip(plotter) * 0.8), viewport=True,
                             font_size=size, color=font_color(plotter), name="cavis-title")
+
+
+def title_strip(plotter):
+    """Fraction of the current panel's height kept for the title at its top.
+
+    :data:`TITLE_STRIP`, or in a short panel (a side slice's) what the
+    title's line needs.
+    """
+    _, height_px = panel_pixels(plotter)
+    _, line_h = text_extent(plotter, "Ag", 2 * panel_font_size(plotter, 11))
+    return max(TITLE_STRIP, (line_h / 0.8 + 2) / height_px)
 
 
 def _fitting_font(plotter, texts, size, width_px):
@@ -48,7 +60,7 @@ def panel_font_size(plotter, size_at_400):
 def _legend_geometry(plotter, n_rows):
     """Row height and swatch sides (fractions of the panel) of a legend of ``n_rows``."""
     width_px, height_px = panel_pixels(plotter)
-    row = min((1 - TITLE_STRIP - 2 * MARGIN) / n_rows, 22 / height_px)
+    row = min((1 - title_strip(plotter) - 2 * MARGIN) / n_rows, 22 / height_px)
     side_y = 0.7 * row
     return row, side_y, side_y * height_px / width_px  # square on screen
 
@@ -96,32 +108,98 @@ def add_legend(plotter, entries, strip=LEGEND_STRIP):
     list of vtkTextActor
         The labels, top to bottom.
     """
-    import pyvista as pv
-    from vtkmodules.vtkRenderingCore import vtkActor2D, vtkCoordinate, vtkPolyDataMapper2D
-
-    width_px, height_px = panel_pixels(plotter)
+    width_px, _ = panel_pixels(plotter)
     x0 = 1 - strip + MARGIN / 2
     row, side_y, side_x = _legend_geometry(plotter, len(entries))
     top = 0.5 + row * len(entries) / 2
     size = _fitting_font(plotter, [label for label, _ in entries], panel_font_size(plotter, 9),
                          (1 - x0 - 1.6 * side_x - MARGIN / 4) * width_px)
-    labels = []
-    for r, (label, color) in enumerate(entries):
-        y = top - (r + 1) * row + (row - side_y) / 2
-        corners = [(x0, y, 0), (x0 + side_x, y, 0), (x0 + side_x, y + side_y, 0), (x0, y + side_y, 0)]
-        swatch = pv.PolyData(corners, faces=[4, 0, 1, 2, 3])
-        border = pv.PolyData(corners, lines=[5, 0, 1, 2, 3, 0])
-        for part, poly, rgb in (("swatch", swatch, color), ("border", border, (0.2, 0.2, 0.2))):
-            coordinate = vtkCoordinate()
-            coordinate.SetCoordinateSystemToNormalizedViewport()
-            mapper = vtkPolyDataMapper2D()
-            mapper.SetInputData(poly)
-            mapper.SetTransformCoordinate(coordinate)
-            actor = vtkActor2D()
-            actor.SetMapper(mapper)
-            actor.GetProperty().SetColor(*rgb)
-            plotter.add_actor(actor, reset_camera=False, name=f"cavis-legend-{part}-{r}", pickable=False)
-        labels.append(plotter.add_text(label, position=(x0 + 1.6 * side_x, y), viewport=True,
-                                       font_size=size, color=font_color(plotter),
-                                       name=f"cavis-legend-{r}"))
-    return labels
+    return [_swatch_row(plotter, r, label, color, x0, top - (r + 1) * row + (row - side_y) / 2, side_x, side_y, size)
+            for r, (label, color) in enumerate(entries)]
+
+
+def _swatch_row(plotter, r, label, color, x0, y, side_x, side_y, size):
+    """One legend row: a bordered swatch at (``x0``, ``y``) (panel fractions) and its label; return the label."""
+    import pyvista as pv
+    from vtkmodules.vtkRenderingCore import vtkActor2D, vtkCoordinate, vtkPolyDataMapper2D
+
+    corners = [(x0, y, 0), (x0 + side_x, y, 0), (x0 + side_x, y + side_y, 0), (x0, y + side_y, 0)]
+    swatch = pv.PolyData(corners, faces=[4, 0, 1, 2, 3])
+    border = pv.PolyData(corners, lines=[5, 0, 1, 2, 3, 0])
+    for part, poly, rgb in (("swatch", swatch, color), ("border", border, (0.2, 0.2, 0.2))):
+        coordinate = vtkCoordinate()
+        coordinate.SetCoordinateSystemToNormalizedViewport()
+        mapper = vtkPolyDataMapper2D()
+        mapper.SetInputData(poly)
+        mapper.SetTransformCoordinate(coordinate)
+        actor = vtkActor2D()
+        actor.SetMapper(mapper)
+        actor.GetProperty().SetColor(*rgb)
+        plotter.add_actor(actor, reset_camera=False, name=f"cavis-legend-{part}-{r}", pickable=False)
+    return plotter.add_text(label, position=(x0 + 1.6 * side_x, y), viewport=True, font_size=size,
+                            color=font_color(plotter), name=f"cavis-legend-{r}")
+
+
+def add_color_bar(plotter, colors, lo, hi, title, strip=LEGEND_STRIP, *, below=()):
+    """Draw a color bar of a continuous variable in the legend strip of the current panel.
+
+    Parameters
+    ----------
+    plotter : pyvista.Plotter
+    colors : array_like
+        The color table, uint8 RGB rows from ``lo`` to ``hi`` (the colors
+        the panel's cells are drawn in).
+    lo, hi : float
+        The values at the bar's bottom and top.
+    title : str
+        The bar's title (the variable and its unit).
+    strip : float
+        Fraction of the panel's width kept for it at the right.
+    below : sequence of (str, tuple of float)
+        Legend rows drawn under the bar (e.g. the color of cells without a value).
+
+    Returns
+    -------
+    vtkScalarBarActor
+        Named ``cavis-colorbar``; its lookup table holds ``colors``.
+    """
+    from vtkmodules.vtkCommonCore import vtkLookupTable
+    from vtkmodules.vtkRenderingAnnotation import vtkScalarBarActor
+
+    colors = np.asarray(colors, dtype=np.float64).reshape(-1, 3) / 255
+    table = vtkLookupTable()
+    table.SetNumberOfTableValues(len(colors))
+    for i, c in enumerate(colors):
+        table.SetTableValue(i, *c, 1.0)
+    table.SetTableRange(float(lo), float(hi) if hi > lo else float(lo) + 1)
+    table.Build()
+    width_px, height_px = panel_pixels(plotter)
+    x0 = 1 - strip + MARGIN / 2
+    row, side_y, side_x = _legend_geometry(plotter, 5)
+    size = panel_font_size(plotter, 9)
+    bottom = MARGIN + (len(below) * row if below else 0.0)
+    top = 1 - title_strip(plotter) - MARGIN / 2
+    bar = vtkScalarBarActor()
+    bar.SetLookupTable(table)
+    bar.SetTitle(title)
+    bar.SetNumberOfLabels(int(min(6, max(2, hi - lo + 1))))  # every age up to T_ext = 5
+    bar.SetLabelFormat("%.0f" if float(hi - lo).is_integer() else "%.3g")
+    bar.UnconstrainedFontSizeOn()
+    bar.SetMaximumNumberOfColors(len(colors))
+    for prop in (bar.GetLabelTextProperty(), bar.GetTitleTextProperty()):
+        prop.SetColor(*font_color(plotter))
+        prop.SetFontFamilyToArial()
+        prop.SetFontSize(int(2 * size))
+        prop.BoldOff()
+        prop.ItalicOff()
+        prop.ShadowOff()
+    bar.GetPositionCoordinate().SetCoordinateSystemToNormalizedViewport()
+    bar.GetPositionCoordinate().SetValue(x0, bottom)
+    bar.SetWidth(1 - x0 - MARGIN / 4)
+    bar.SetHeight(top - bottom)
+    bar.SetBarRatio(min(0.5, 14 / max(1.0, (1 - x0) * width_px)))
+    plotter.add_actor(bar, reset_camera=False, name="cavis-colorbar", pickable=False)
+    for r, (label, color) in enumerate(below):
+        _swatch_row(plotter, r, label, color, x0, MARGIN + (len(below) - 1 - r) * row + (row - side_y) / 2,
+                    side_x, side_y, size)
+    return bar

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._plotter import drawn_bounds, font_color, panel_pixels, project, text_extent
-from .annotate import MARGIN, TITLE_STRIP, panel_font_size, strip_width
+from .annotate import MARGIN, panel_font_size, strip_width, title_strip
 
 #: slice axis -> the two in-plane axes (horizontal, vertical) as the slice is seen
 PLANE_AXES = {"z": (0, 1), "y": (0, 2), "x": (1, 2)}
@@ -29,61 +29,79 @@ TICK_PX = 4
 GAP_PX = 3
 
 
-def nice_ticks(lo, hi, max_ticks=5):
-    """Round values (multiples of 1, 2 or 5 times a power of ten) within [lo, hi].
+#: fewest and most ticks on an axis (where the axis is too short for the fewest, the labels shrink)
+MIN_TICKS, MAX_TICKS = 4, 8
+#: smallest font of tick labels that shrink to fit a short axis
+MIN_FONT = 6
+#: the tick steps (times a power of ten) the locator may take
+STEPS = (1, 2, 2.5, 5, 10)
+
+
+def nice_ticks(lo, hi, max_ticks=MAX_TICKS):
+    """Round tick values within [lo, hi], by matplotlib's :class:`~matplotlib.ticker.MaxNLocator`.
+
+    The locator takes steps of 1, 2, 2.5 or 5 times a power of ten and
+    gives at least :data:`MIN_TICKS` ticks inside the range; of those, the
+    result has the most up to ``max_ticks`` (more where no step gives so
+    few: a range of 0 to 255.5 takes 6 ticks of 50 when asked for 4).
 
     Returns
     -------
     values : numpy.ndarray
-        At most ``max_ticks`` (and, where the range allows, at least 2 when
-        ``max_ticks`` >= 2) tick values.
+        The tick values, ascending.
     decimals : int
         Decimals that print them exactly.
     """
-    span = float(hi) - float(lo)
+    from matplotlib.ticker import MaxNLocator
+
+    lo, hi = float(lo), float(hi)
+    span = hi - lo
     if not span > 0:
-        return np.array([float(lo)]), 3
-    chosen = None
-    for exponent in range(int(np.floor(np.log10(span))) + 1, int(np.floor(np.log10(span))) - 3, -1):
-        for mantissa in (5, 2, 1):
-            step = mantissa * 10.0**exponent
-            first, last = np.ceil(lo / step - 1e-9), np.floor(hi / step + 1e-9)
-            count = int(last - first) + 1
-            if count > max_ticks:
-                break
-            chosen = (first, count, step, exponent)
-        else:
-            continue
-        break
-    if chosen is None:
-        return np.array([float(lo), float(hi)]), 3
-    first, count, step, exponent = chosen
-    values = (first + np.arange(count)) * step
-    values[np.abs(values) < 1e-12 * step] = 0.0
-    return values, max(0, -exponent)
+        return np.array([lo]), 3
+    values = None
+    for nbins in range(max(int(max_ticks), MIN_TICKS) - 1, 0, -1):
+        ticks = MaxNLocator(nbins=nbins, steps=list(STEPS), min_n_ticks=MIN_TICKS).tick_values(lo, hi)
+        ticks = ticks[(ticks >= lo - 1e-9 * span) & (ticks <= hi + 1e-9 * span)]
+        if values is None or len(ticks) < len(values):
+            values = ticks
+        if len(values) <= max_ticks:
+            break
+    step = float(np.min(np.diff(values))) if len(values) > 1 else span
+    values = np.where(np.abs(values) < 1e-9 * step, 0.0, values)
+    decimals = next(d for d in range(10) if abs(round(step * 10**d) - step * 10**d) < 1e-6) if step > 0 else 3
+    return values, decimals
 
 
 def _tick_labels(values, decimals):
     return [f"{v:.{decimals}f}" for v in values]
 
 
-def _fitting_ticks(plotter, lo, hi, length_px, font_size, *, side_by_side, most):
-    """The most ticks (up to ``most``, down to 1) on [lo, hi] whose labels fit ``length_px`` pixels.
+def _fitting_ticks(plotter, lo, hi, length_px, font_size, *, side_by_side):
+    """Ticks on [lo, hi] whose labels fit ``length_px`` pixels: the most of 4 to 8, at the largest font.
 
     Labels side by side (along a horizontal axis) need their widest width and
-    a font size each, labels stacked (along any other) two lines each.
+    a font size each, labels stacked (along any other) their height and 2
+    pixels. Where even :data:`MIN_TICKS` do not fit, the font shrinks (down
+    to :data:`MIN_FONT`).
+
+    Returns
+    -------
+    values : numpy.ndarray
+    labels : list of str
+    font_size : int
     """
-    _, line_h = text_extent(plotter, "0.5", font_size)
-    for max_ticks in range(most, 0, -1):
-        values, decimals = nice_ticks(lo, hi, max_ticks)
-        labels = _tick_labels(values, decimals)
-        if side_by_side:
-            need = max(text_extent(plotter, t, font_size)[0] for t in labels) + font_size
-        else:
-            need = 2 * line_h
-        if len(values) * need <= length_px:
-            break
-    return values, labels
+    for size in range(int(font_size), MIN_FONT - 1, -1):
+        _, line_h = text_extent(plotter, "0.5", size)
+        for max_ticks in range(MAX_TICKS, MIN_TICKS - 1, -1):
+            values, decimals = nice_ticks(lo, hi, max_ticks)
+            labels = _tick_labels(values, decimals)
+            if side_by_side:
+                need = max(text_extent(plotter, t, size)[0] for t in labels) + size
+            else:
+                need = line_h + 2
+            if len(values) * need <= length_px:
+                return values, labels, size
+    return values, labels, MIN_FONT
 
 
 def _axes_font_size(plotter):
@@ -107,8 +125,10 @@ def plane_axes_layout(plotter, lattice, axis, legend):
     Returns
     -------
     dict
-        ``ticks`` (h and v: values and labels), ``margins`` (left, bottom
-        pixels) and ``font_size``.
+        ``ticks`` (h and v: values and labels, 4 to 8 each), ``margins``
+        (left, bottom pixels), ``font_size`` (of the axis names) and
+        ``tick_fonts`` (h and v: of the tick labels, smaller where a short
+        axis needs it).
     """
     h_axis, v_axis = PLANE_AXES[axis]
     b = np.asarray(lattice, dtype=np.float64).reshape(3, 2)
@@ -122,18 +142,18 @@ def plane_axes_layout(plotter, lattice, axis, legend):
     left = 4 * fs  # first guess, refined once the vertical labels are known
     for _ in range(2):
         free_w = (1 - 2 * MARGIN - strip_width(legend)) * width_px - left
-        free_h = (1 - TITLE_STRIP - 2 * MARGIN) * height_px - bottom
+        free_h = (1 - title_strip(plotter) - 2 * MARGIN) * height_px - bottom
         scale = max(min(free_w / extent[h_axis], free_h / extent[v_axis]), 1e-9)
-        v_values, v_labels = _fitting_ticks(plotter, *b[v_axis], scale * extent[v_axis], fs,
-                                            side_by_side=False, most=6)
-        label_w = max(text_extent(plotter, t, fs)[0] for t in v_labels)
+        v_values, v_labels, v_font = _fitting_ticks(plotter, *b[v_axis], scale * extent[v_axis], fs,
+                                                    side_by_side=False)
+        label_w = max(text_extent(plotter, t, v_font)[0] for t in v_labels)
         needed = TICK_PX + GAP_PX + label_w + GAP_PX + name_w + GAP_PX
         if needed <= left:
             break
         left = needed
-    h_values, h_labels = _fitting_ticks(plotter, *b[h_axis], scale * extent[h_axis], fs, side_by_side=True, most=6)
+    h_values, h_labels, h_font = _fitting_ticks(plotter, *b[h_axis], scale * extent[h_axis], fs, side_by_side=True)
     return {"ticks": {"h": (h_values, h_labels), "v": (v_values, v_labels)}, "margins": (left, bottom),
-            "font_size": fs}
+            "font_size": fs, "tick_fonts": {"h": h_font, "v": v_font}}
 
 
 def _world_text(plotter, text, point, offset, *, font_size, justify, name):
@@ -208,20 +228,20 @@ def add_plane_axes(plotter, lattice, axis, plane, *, layout, pixels_per_unit):
     for i, (value, text) in enumerate(zip(h_values, h_texts)):
         segments.append((point(value, h_base), point(value, h_base - TICK_PX * unit[v_axis])))
         anchor = point(value, h_base) * scale
-        actor = _world_text(plotter, text, anchor, (0, -(TICK_PX + GAP_PX)), font_size=fs,
+        actor = _world_text(plotter, text, anchor, (0, -(TICK_PX + GAP_PX)), font_size=layout["tick_fonts"]["h"],
                             justify=("Centered", "Top"), name=f"cavis-axes-label-{'xyz'[h_axis]}-{i}")
         labels["xyz"[h_axis]].append((float(value), actor))
     v_values, v_texts = layout["ticks"]["v"]
     for i, (value, text) in enumerate(zip(v_values, v_texts)):
         segments.append((point(v_base, value), point(v_base - TICK_PX * unit[h_axis], value)))
         anchor = point(v_base, value) * scale
-        actor = _world_text(plotter, text, anchor, (-(TICK_PX + GAP_PX), 0), font_size=fs,
+        actor = _world_text(plotter, text, anchor, (-(TICK_PX + GAP_PX), 0), font_size=layout["tick_fonts"]["v"],
                             justify=("Right", "Centered"), name=f"cavis-axes-label-{'xyz'[v_axis]}-{i}")
         labels["xyz"[v_axis]].append((float(value), actor))
     line_actor = _add_axis_lines(plotter, segments)
     # axis names: below the horizontal labels, left of the vertical ones
     _, line_h = text_extent(plotter, "0.5", fs)
-    label_w = max((text_extent(plotter, t, fs)[0] for t in v_texts), default=0)
+    label_w = max((text_extent(plotter, t, layout["tick_fonts"]["v"])[0] for t in v_texts), default=0)
     _world_text(plotter, "xyz"[h_axis], point(b[h_axis].mean(), h_base) * scale,
                 (0, -(TICK_PX + 2 * GAP_PX + line_h)), font_size=fs, justify=("Centered", "Top"),
                 name=f"cavis-axes-title-{'xyz'[h_axis]}")
@@ -258,11 +278,11 @@ def _box_edges(plotter, bounds):
     }
 
 
-def _box_axes_ticks(bounds, max_ticks=(4, 4, 4)):
+def _box_axes_ticks(bounds):
     b = np.asarray(bounds, dtype=np.float64).reshape(3, 2)
     ticks = {}
     for a, name in enumerate("xyz"):
-        values, decimals = nice_ticks(*b[a], max_ticks[a])
+        values, decimals = nice_ticks(*b[a])
         ticks[name] = (values, _tick_labels(values, decimals))
     return ticks
 
@@ -332,7 +352,7 @@ def add_box_axes(plotter, bounds, *, outer=None):
                 p[k] = v
             ends.append(p)
         length_px = float(np.linalg.norm(np.subtract(*project(plotter, np.array(ends) * scale))))
-        values, texts = _fitting_ticks(plotter, *b[a], length_px, fs, side_by_side=name == "x", most=5)
+        values, texts, tick_fs = _fitting_ticks(plotter, *b[a], length_px, fs, side_by_side=name == "x")
         labels[name] = []
         segments.append(tuple(ends))  # the axis line, over the lattice's range (on the outline unless moved out)
         for i, (value, text) in enumerate(zip(values, texts)):
@@ -341,12 +361,12 @@ def add_box_axes(plotter, bounds, *, outer=None):
             q = p + tick_len * tick_dir
             segments.append((p, q))
             direction = outward(q * scale)
-            actor = _world_text(plotter, text, q * scale, GAP_PX * direction, font_size=fs,
+            actor = _world_text(plotter, text, q * scale, GAP_PX * direction, font_size=tick_fs,
                                 justify=justify(direction), name=f"cavis-axes-label-{name}-{i}")
             labels[name].append((float(value), actor))
         middle = (ends[0] + ends[1]) / 2 + tick_len * tick_dir
         direction = outward(middle * scale)
-        label_w = max(text_extent(plotter, t, fs)[0] for t in texts)
+        label_w = max(text_extent(plotter, t, tick_fs)[0] for t in texts)
         offset = GAP_PX + (label_w if abs(direction[0]) > 0.5 else line_h) + 2 * GAP_PX
         _world_text(plotter, name, middle * scale, offset * direction, font_size=fs, justify=justify(direction),
                     name=f"cavis-axes-title-{name}")

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..errors import CavisError
 from ._plotter import drawn_bounds, fit_camera, panel_pixels
-from .annotate import MARGIN, TITLE_STRIP, strip_width
+from .annotate import MARGIN, strip_width, title_strip
 from .axes import PLANE_AXES, box_axes_margins
 
 #: slice axis -> (view direction, view up), so its :data:`~cavis.analysis.axes.PLANE_AXES` run right and up
@@ -54,7 +54,7 @@ def frame_slice(plotter, bounds, axis, *, legend=True, margins=(0.0, 0.0)):
     width_px, height_px = panel_pixels(plotter)
     left = MARGIN + margins[0] / width_px
     right = 1 - MARGIN - strip_width(legend)
-    bottom, top = MARGIN + margins[1] / height_px, 1 - TITLE_STRIP
+    bottom, top = MARGIN + margins[1] / height_px, 1 - title_strip(plotter)
     free_w, free_h = (right - left) * width_px, (top - bottom) * height_px
     if free_w < 4 or free_h < 4:
         raise CavisError(f"a panel of {width_px:.0f} x {height_px:.0f} pixels leaves no room for the slice "
@@ -100,5 +100,5 @@ def view_oblique(plotter, bounds, *, legend=False, axes=True, outer=None):
     width_px, height_px = panel_pixels(plotter)
     left, right, bottom = box_axes_margins(plotter, bounds) if axes else (0.0, 0.0, 0.0)
     box = (MARGIN + left / width_px, 1 - MARGIN - right / width_px - strip_width(legend),
-           MARGIN + bottom / height_px, 1 - TITLE_STRIP - MARGIN / 2)
+           MARGIN + bottom / height_px, 1 - title_strip(plotter) - MARGIN / 2)
     fit_camera(plotter, drawn_bounds(plotter, b.ravel()), box)

@@ -13,15 +13,13 @@ when given ``out``). This is what ``cavis view`` calls.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..errors import CavisError
 from . import palette
-from ._plotter import check_exaggeration, new_plotter, panel_locations, screenshot
+from ._plotter import check_exaggeration, panel_grid, panel_locations, screenshot
 from .sources import one_step
-from .slices import add_slice, add_voxels, parse_slice
+from .slices import _t_ext, add_slice, add_voxels, parse_slice, slice_panel_size
 from .surfaces import METHODS, add_isosurface
 
 LAYOUTS = ("combined", "variables")
@@ -32,9 +30,9 @@ def _panels(slices, layout, threshold, iso):
         raise CavisError(f"unknown layout {layout!r} (known: {', '.join(LAYOUTS)})")
     panels = []
     for spec in slices:
-        axis, index = parse_slice(spec) if isinstance(spec, str) else spec
+        spec = parse_slice(spec)
         variables = ("combined",) if layout == "combined" else palette.STATES
-        panels.extend(("slice", axis, index, v) for v in variables)
+        panels.extend(("slice", spec, v) for v in variables)
     if threshold:
         panels.append(("voxels",))
     if len(iso):
@@ -64,8 +62,10 @@ def build_view(source, *, plotter=None, slices=(), layout="combined", threshold=
         size and theme are kept (``panel_size`` and ``off_screen`` then do
         nothing). By default a new offscreen plotter sized by
         ``panel_size``.
-    slices : sequence of str or (str, int)
-        Slices such as ``"z=5"`` or ``("z", 5)``.
+    slices : sequence of str, SliceSpec or (str, int)
+        Slices: ``"z=12.5"`` (the lattice plane nearest world z 12.5, the
+        title says which), ``"z[3]"`` or ``("z", 3)`` (lattice index 3), see
+        :func:`~cavis.analysis.slices.parse_slice`.
     layout : {"combined", "variables"}
         One panel per slice with all four states combined, or four panels
         per slice, one per variable.
@@ -103,7 +103,12 @@ def build_view(source, *, plotter=None, slices=(), layout="combined", threshold=
         Model time in seconds; default the run's (or the automaton's, or
         ``step / steps_per_second`` of ``scene``).
     panel_size : tuple of int
-        (width, height) of each panel in pixels (new plotters only).
+        (width, height) of each panel in pixels (new plotters only). A side
+        slice's panel takes the slice's aspect ratio instead
+        (:func:`~cavis.analysis.slices.slice_panel_size`: shorter, or wider
+        for a very flat slice), so the slice fills it; then the panels are
+        laid out row by row, each in its own size, top-aligned (one subplot
+        per panel, ``plotter.shape`` is (1, number of panels)).
     columns : int, optional
         Panels per row (default: 4 for the variables layout, else up to 3;
         with a given plotter, its own layout).
@@ -128,21 +133,22 @@ def build_view(source, *, plotter=None, slices=(), layout="combined", threshold=
         if columns is None:
             columns = 4 if layout == "variables" else min(3, len(panels))
         columns = min(columns, len(panels))
-        shape = (math.ceil(len(panels) / columns), columns)
-        target = new_plotter(shape, panel_size, off_screen=off_screen)
-        locations = [divmod(n, columns) for n in range(len(panels))]
+        sizes = [_panel_size(panel, state, panel_size, exaggeration, legend, axes) for panel in panels]
+        target, locations = panel_grid(sizes, columns, off_screen=off_screen)
     else:
         target = plotter
         locations = panel_locations(plotter, len(panels), columns)
     geometry = dict(spacing=g.spacing, origin=g.origin)
     labels = dict(step=picked.step, time=picked.time)
+    g_t_ext = _t_ext(source)
     try:
         for panel, location in zip(panels, locations):
             target.subplot(*location)
             if panel[0] == "slice":
-                _, axis, index, variable = panel
-                add_slice(target, state, axis, index, variable, legend=legend, axes=axes,
-                          exaggeration=exaggeration if axis != "z" else 1.0, **geometry, **labels)
+                _, spec, variable = panel
+                add_slice(target, state, spec.axis, spec.index, variable, position=spec.position, legend=legend,
+                          axes=axes, exaggeration=exaggeration if spec.axis != "z" else 1.0, t_ext=g_t_ext,
+                          **geometry, **labels)
             elif panel[0] == "voxels":
                 add_voxels(target, state, axes=axes, **geometry, **labels)
             else:
@@ -156,6 +162,15 @@ def build_view(source, *, plotter=None, slices=(), layout="combined", threshold=
             target.close()
         raise
     return target
+
+
+def _panel_size(panel, state, panel_size, exaggeration, legend, axes):
+    """A panel's (width, height): a side slice's from its aspect, any other ``panel_size``."""
+    if panel[0] != "slice":
+        return tuple(int(v) for v in panel_size)
+    spec = panel[1]
+    return slice_panel_size(np.shape(state["hum"]), spec.axis, panel_size, legend=legend, axes=axes,
+                            exaggeration=exaggeration if spec.axis != "z" else 1.0)
 
 
 def _lattice_bounds(state, geometry):

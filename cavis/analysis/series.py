@@ -63,7 +63,7 @@ def _series(given, steps, states, times, *, scene, spacing, origin, radius):
 
 
 def _panel_options(kind, *, axis, index, variable, levels, radius, spacing, origin, exaggeration, legend, axes,
-                   method, samples_per_cell):
+                   method, samples_per_cell, position=None):
     """Validate the options of one kind of panel; return a function drawing a state's panel."""
     if kind not in KINDS:
         raise CavisError(f"unknown panel kind {kind!r} (known: {', '.join(KINDS)})")
@@ -73,8 +73,9 @@ def _panel_options(kind, *, axis, index, variable, levels, radius, spacing, orig
         variable = "combined" if variable is None else variable
 
         def draw(plotter, state, **labels):
-            return add_slice(plotter, state, axis, index, variable, exaggeration=exaggeration, legend=legend,
-                             axes=axes, **geometry, **labels)
+            return add_slice(plotter, state, axis, index if position is None else None, variable,
+                             position=position, exaggeration=exaggeration, legend=legend, axes=axes, **geometry,
+                             **labels)
 
         return draw
     if exaggeration != 1.0:
@@ -109,11 +110,26 @@ def _panel_options(kind, *, axis, index, variable, levels, radius, spacing, orig
     return draw
 
 
-def montage(steps, states=None, *, kind="slice", axis="z", index=0, variable=None, levels=None, radius=None,
-            times=None, columns=None, panel_size=(320, 240), spacing=None, origin=None, scene=None,
-            exaggeration=1.0, legend=True, axes=True, method="flying_edges", samples_per_cell=2, plotter=None,
-            out=None):
-    """One panel per state, titled with its step (and time).
+#: panels on one page of a montage, by default
+PER_PAGE = 12
+
+
+def page_paths(out, n_pages):
+    """The files of a montage of ``n_pages`` pages: ``out`` itself for one, else ``m-001.png``, ``m-002.png``, ..."""
+    from pathlib import Path
+
+    out = Path(out)
+    if n_pages == 1:
+        return [out]
+    digits = max(3, len(str(n_pages)))
+    return [out.with_name(f"{out.stem}-{k:0{digits}d}{out.suffix}") for k in range(1, n_pages + 1)]
+
+
+def montage(steps, states=None, *, kind="slice", axis="z", index=None, position=None, variable=None, levels=None,
+            radius=None, times=None, columns=None, per_page=PER_PAGE, panel_size=(320, 240), spacing=None,
+            origin=None, scene=None, exaggeration=1.0, legend=True, axes=True, method="flying_edges",
+            samples_per_cell=2, plotter=None, out=None):
+    """One panel per state, titled with its step (and time), on pages of at most ``per_page`` panels.
 
     Parameters
     ----------
@@ -125,7 +141,10 @@ def montage(steps, states=None, *, kind="slice", axis="z", index=0, variable=Non
     kind : {"slice", "voxels", "isosurface"}
         What each panel shows.
     axis, index : str, int
-        The slice (``kind="slice"``), as in :func:`~cavis.analysis.slice_colors`.
+        The slice (``kind="slice"``), as in :func:`~cavis.analysis.add_slice`
+        (default index 0).
+    position : float, optional
+        Or the slice's world position along ``axis`` (the nearest plane).
     variable : str, optional
         The slice's variable (default ``"combined"``) or the voxels' (default ``"cld"``).
     levels : float or sequence of float
@@ -138,8 +157,16 @@ def montage(steps, states=None, *, kind="slice", axis="z", index=0, variable=Non
         the run's (or ``step / steps_per_second`` of ``scene``).
     columns : int, optional
         Panels per row (default 4; with ``plotter``, its own layout).
+    per_page : int or None
+        Most panels on one page (default :data:`PER_PAGE`); None puts every
+        panel on one page. A montage of more panels is paged: ``out``
+        ``m.png`` becomes ``m-001.png``, ``m-002.png``, ... (see
+        :func:`page_paths`), written together; a montage that fits one page
+        is ``out`` itself.
     panel_size : tuple of int
-        (width, height) of each panel (a new plotter only).
+        (width, height) of each panel (a new plotter only); a side slice's
+        panel takes the slice's aspect instead
+        (:func:`~cavis.analysis.slices.slice_panel_size`).
     spacing, origin : optional
         The lattice's geometry: point (i, j, k) at ``origin + spacing * (i, j, k)``;
         default the run's or the scene's, else 1 and (0, 0, 0).
@@ -158,48 +185,70 @@ def montage(steps, states=None, *, kind="slice", axis="z", index=0, variable=Non
         :func:`~cavis.analysis.build_view` does) and leave it open;
         by default a new offscreen plotter, closed before returning.
     out : str or os.PathLike, optional
-        PNG to write (atomically).
+        The picture to write: ``.png``, ``.pdf`` or ``.svg`` (all pages
+        atomically together).
 
     Returns
     -------
-    numpy.ndarray
-        The picture, uint8 RGB.
+    list of numpy.ndarray
+        The pictures of the pages, uint8 RGB (one page with ``plotter``).
     """
     with opened(steps, scene, others=True) as (given, steps, scene):
         steps, states, times, g = _series(given, steps, states, times, scene=scene, spacing=spacing,
                                           origin=origin, radius=radius)
-        return _montage(steps, states, times, g, kind=kind, axis=axis, index=index, variable=variable,
-                        levels=levels, columns=columns, panel_size=panel_size, exaggeration=exaggeration,
-                        legend=legend, axes=axes, method=method, samples_per_cell=samples_per_cell,
-                        plotter=plotter, out=out)
+        return _montage(steps, states, times, g, kind=kind, axis=axis, index=index, position=position,
+                        variable=variable, levels=levels, columns=columns, per_page=per_page, panel_size=panel_size,
+                        exaggeration=exaggeration, legend=legend, axes=axes, method=method,
+                        samples_per_cell=samples_per_cell, plotter=plotter, out=out)
 
 
-def _montage(steps, states, times, g, *, kind, axis, index, variable, levels, columns, panel_size, exaggeration,
-             legend, axes, method, samples_per_cell, plotter, out):
+def _montage(steps, states, times, g, *, kind, axis, index, position, variable, levels, columns, per_page,
+             panel_size, exaggeration, legend, axes, method, samples_per_cell, plotter, out):
+    from ..atomic import atomic_set
+    from ._plotter import check_picture
+    from .slices import slice_panel_size
+
     steps, times = _check(steps, states, times)
+    if kind == "slice" and index is None and position is None:
+        index = 0
     draw = _panel_options(kind, axis=axis, index=index, variable=variable, levels=levels, radius=g.radius,
                           spacing=g.spacing, origin=g.origin, exaggeration=exaggeration, legend=legend, axes=axes,
-                          method=method, samples_per_cell=samples_per_cell)
+                          method=method, samples_per_cell=samples_per_cell, position=position)
     if columns is not None and columns < 1:
         raise CavisError(f"columns must be >= 1, got {columns}")
-    if plotter is None:
-        columns = min(4 if columns is None else columns, len(states))
-        target = new_plotter((math.ceil(len(states) / columns), columns), panel_size)
-        locations = [divmod(n, columns) for n in range(len(states))]
-    else:
-        target = plotter
+    if per_page is not None and per_page < 1:
+        raise CavisError(f"per_page must be >= 1 (None: one page), got {per_page}")
+    if out is not None:
+        check_picture(out)
+    if plotter is not None:
         locations = panel_locations(plotter, len(states), columns)
-    try:
         for location, step, time, state in zip(locations, steps, times, states):
-            target.subplot(*location)
-            draw(target, state, step=step, time=time)
-        return screenshot(target, out)
-    finally:
-        if plotter is None:
-            target.close()
+            plotter.subplot(*location)
+            draw(plotter, state, step=step, time=time)
+        return [screenshot(plotter, out)]
+    if kind == "slice":
+        panel_size = slice_panel_size(g.shape, axis, panel_size, exaggeration=exaggeration, legend=legend, axes=axes)
+    per_page = len(states) if per_page is None else per_page
+    starts = range(0, len(states), per_page)
+    paths = page_paths(out, len(starts)) if out is not None else [None] * len(starts)
+    pages = []
+    with atomic_set():  # every page, or none of them
+        for start, path in zip(starts, paths):
+            n = min(per_page, len(states) - start)
+            cols = min(4 if columns is None else columns, n)
+            target = new_plotter((math.ceil(n / cols), cols), panel_size)
+            try:
+                for k in range(n):  # a run's states are read one at a time
+                    target.subplot(*divmod(k, cols))
+                    draw(target, states[start + k], step=steps[start + k], time=times[start + k])
+                pages.append(screenshot(target, path))
+            finally:
+                target.close()
+    return pages
 
 
-def animate(steps, states=None, out=None, *, kind="slice", axis="z", index=0, variable=None, levels=None,
+def animate(steps, states=None, out=None, *, kind="slice", axis="z", index=None, position=None, variable=None,
+            levels=None,
             radius=None, times=None, fps=4, panel_size=(400, 300), spacing=None, origin=None, scene=None,
             exaggeration=1.0, legend=True, axes=True, method="flying_edges", samples_per_cell=2, plotter=None):
     """Write an animation of one panel through the series, one frame per state.
@@ -210,7 +259,7 @@ def animate(steps, states=None, out=None, *, kind="slice", axis="z", index=0, va
 
     Parameters
     ----------
-    steps, states, kind, axis, index, variable, levels, radius, times
+    steps, states, kind, axis, index, position, variable, levels, radius, times
         As in :func:`~cavis.analysis.montage`: a run alone (``animate(run, "a.gif")``, or
         ``out=``) or the step numbers and the states.
     spacing, origin, scene, exaggeration, legend, axes, method, samples_per_cell
@@ -244,20 +293,21 @@ def animate(steps, states=None, out=None, *, kind="slice", axis="z", index=0, va
     with opened(steps, scene, others=True) as (given, steps, scene):
         steps, states, times, g = _series(given, steps, states, times, scene=scene, spacing=spacing,
                                           origin=origin, radius=radius)
-        return _animate(steps, states, times, g, out, suffix, kind=kind, axis=axis, index=index,
+        return _animate(steps, states, times, g, out, suffix, kind=kind, axis=axis,
+                        index=0 if index is None and position is None else index, position=position,
                         variable=variable, levels=levels, fps=fps, panel_size=panel_size,
                         exaggeration=exaggeration, legend=legend, axes=axes, method=method,
                         samples_per_cell=samples_per_cell, plotter=plotter)
 
 
-def _animate(steps, states, times, g, out, suffix, *, kind, axis, index, variable, levels, fps, panel_size,
+def _animate(steps, states, times, g, out, suffix, *, kind, axis, index, position, variable, levels, fps, panel_size,
              exaggeration, legend, axes, method, samples_per_cell, plotter):
     import imageio.v2 as imageio
 
     steps, times = _check(steps, states, times)
     draw = _panel_options(kind, axis=axis, index=index, variable=variable, levels=levels, radius=g.radius,
                           spacing=g.spacing, origin=g.origin, exaggeration=exaggeration, legend=legend, axes=axes,
-                          method=method, samples_per_cell=samples_per_cell)
+                          method=method, samples_per_cell=samples_per_cell, position=position)
     if plotter is None:
         # even sizes: the H.264 encoder works on 2 x 2 chroma blocks
         width, height = (2 * math.ceil(v / 2) for v in panel_size)

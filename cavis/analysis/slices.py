@@ -1,6 +1,8 @@
 """Orthogonal slices of the lattice in categorical state colors, and voxels of cld.
 
-A slice at ``axis = index`` is drawn as flat, unlit cells in the colors of
+A slice is asked for by a world position (``z=12.5``: the lattice plane
+nearest it, :func:`nearest_plane`) or by a lattice index (``z[3]``), see
+:func:`parse_slice`. It is drawn as flat, unlit cells in the colors of
 :mod:`cavis.analysis.palette`, seen along the axis with a parallel
 projection: a ``z`` slice is seen from above (x to the right, y up), a ``y``
 slice from the -y side (x right, z up), an ``x`` slice from the +x side
@@ -10,7 +12,9 @@ alone) or ``"combined"`` (all four, :func:`~cavis.analysis.palette.combined_code
 A panel has a title and, optionally, a legend (:mod:`cavis.analysis.annotate`)
 and world-unit axes (:mod:`cavis.analysis.axes`).
 
-A side slice (``x`` or ``y``) can be drawn with vertical exaggeration: the
+A side slice (``x`` or ``y``) of a flat lattice is a wide strip: a new view
+gives its panel the slice's aspect ratio (:func:`slice_panel_size`), so the
+slice fills it. It can also be drawn with vertical exaggeration: the
 panel's renderer scales z by that factor (as :meth:`pyvista.Plotter.set_scale`
 does, for every actor in the panel), while the axis labels keep showing true
 world z.
@@ -18,12 +22,14 @@ world z.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from ..errors import CavisError
 from . import palette
-from ._plotter import check_exaggeration, compose_title, drawn_bounds, font_color
-from .annotate import add_legend, add_title
+from ._plotter import check_exaggeration, compose_title, drawn_bounds, font_color, panel_pixels, text_extent
+from .annotate import LEGEND_STRIP, add_color_bar, add_legend, add_title
 from .axes import PLANE_AXES, add_box_axes, add_plane_axes, plane_axes_layout
 from .framing import frame_slice, view_oblique
 from .sources import drawn_state
@@ -38,32 +44,105 @@ SLICE_VARIABLES = (*VARIABLES, "age")
 AGE_ROWS = 8
 
 
+@dataclasses.dataclass(frozen=True)
+class SliceSpec:
+    """A slice as asked for: the plane of lattice ``index`` along ``axis``, or the one nearest world ``position``.
+
+    Exactly one of ``index`` and ``position`` is set. Written ``z[3]`` (an
+    index, counted from the first plane of the data drawn) and ``z=12.5``
+    (a world position), as :func:`parse_slice` reads them.
+    """
+
+    axis: str
+    index: int | None = None
+    position: float | None = None
+
+    def __str__(self):
+        return f"{self.axis}[{self.index}]" if self.position is None else f"{self.axis}={self.position:g}"
+
+
 def parse_slice(text):
-    """Parse ``"z=5"`` into ``("z", 5)``.
+    """Read a slice's spelling: ``"z=12.5"`` (a world position) or ``"z[3]"`` (a lattice index).
+
+    Parameters
+    ----------
+    text : str or SliceSpec or tuple
+        ``AXIS=POSITION`` (the lattice plane nearest world coordinate
+        POSITION along AXIS), ``AXIS[INDEX]`` (plane INDEX), a
+        :class:`SliceSpec`, or a pair ``(axis, index)``.
+
+    Returns
+    -------
+    SliceSpec
 
     Raises
     ------
     CavisError
-        Not of the form AXIS=INDEX with AXIS in x, y, z and an integer index.
+        Neither spelling, an axis other than x, y, z, or a non-integer index.
     """
-    axis, sep, index = str(text).partition("=")
+    if isinstance(text, SliceSpec):
+        return text
+    if isinstance(text, tuple):
+        axis, index = text
+        check_axis(axis)
+        return SliceSpec(axis, index=int(index))
+    spelled = str(text).strip()
+    axis, sep, rest = spelled.partition("=")
     axis = axis.strip().lower()
-    try:
-        value = int(index)
-    except ValueError:
-        value = None
-    if not sep or axis not in AXES or value is None:
-        raise CavisError(f"slice must look like z=5 (axis x, y or z, an integer index), got {text!r}")
-    return axis, value
+    if sep:
+        try:
+            position = float(rest)
+        except ValueError:
+            position = None
+        if axis in AXES and position is not None and np.isfinite(position):
+            return SliceSpec(axis, position=position)
+    else:
+        axis, sep, rest = spelled.partition("[")
+        axis = axis.strip().lower()
+        if sep and rest.endswith("]") and axis in AXES:
+            try:
+                return SliceSpec(axis, index=int(rest[:-1]))
+            except ValueError:
+                pass
+    raise CavisError(f"slice must look like z=12.5 (a world position: the nearest lattice plane) or z[3] "
+                     f"(a lattice index), axis x, y or z; got {text!r}")
+
+
+def check_axis(axis):
+    """Refuse, in one line, a slice axis other than x, y, z."""
+    if axis not in AXES:
+        raise CavisError(f"unknown slice axis {axis!r} (known: x, y, z)")
+
+
+def nearest_plane(shape, axis, position, *, spacing=1.0, origin=(0.0, 0.0, 0.0)):
+    """The lattice index of the plane nearest world ``position`` along ``axis``.
+
+    Positions within a lattice cell belong to its plane (a position halfway
+    between two planes takes the upper one).
+
+    Raises
+    ------
+    CavisError
+        ``position`` outside the lattice's cells along ``axis``.
+    """
+    check_axis(axis)
+    a = AXES[axis]
+    n = shape[a]
+    first = float(origin[a])
+    last = first + spacing * (n - 1)
+    lo, hi = first - spacing / 2, last + spacing / 2
+    if not lo <= position <= hi:
+        raise CavisError(f"slice {axis}={position:g} is outside the lattice: its {axis} runs from {lo:g} to "
+                         f"{hi:g} (planes {axis} = {first:g} to {last:g})")
+    return int(min(n - 1, np.floor((position - first) / spacing + 0.5)))
 
 
 def check_index(shape, axis, index):
     """Refuse, in one line, a slice axis other than x, y, z or an index outside a lattice of ``shape``."""
-    if axis not in AXES:
-        raise CavisError(f"unknown slice axis {axis!r} (known: x, y, z)")
+    check_axis(axis)
     n = shape[AXES[axis]]
     if not 0 <= index < n:
-        raise CavisError(f"slice {axis}={index} is outside the lattice (0 <= {axis} < {n})")
+        raise CavisError(f"slice {axis}[{index}] is outside the lattice (0 <= index < {n} along {axis})")
 
 
 def check_variable(variable):
@@ -158,8 +237,25 @@ def legend_entries(variable, t_ext=None):
     rows.append(["none", tuple(c / 255 for c in palette.NONE)])
     return rows
 
-def add_slice(plotter, source, axis, index, variable="combined", *, spacing=None, origin=None,
-              exaggeration=1.0, legend=True, title=None, axes=True, step=None, time=None):
+def _t_ext(source):
+    """The cloud lifetime T_ext of a run (its ``t_ext`` attribute) or an automaton; None for a state."""
+    attrs = getattr(source, "attrs", None)
+    if attrs is not None and "t_ext" in attrs:
+        return int(attrs["t_ext"])
+    scene = getattr(source, "scene", None)
+    return None if scene is None else int(scene.lattice.t_ext)
+
+
+def slice_strip(plotter, legend):
+    """Fraction of the panel's width a slice's legend keeps: :data:`~cavis.analysis.annotate.LEGEND_STRIP` up to 400 pixels wide, the same pixels beyond."""
+    if not legend:
+        return 0.0
+    width_px, _ = panel_pixels(plotter)
+    return LEGEND_STRIP * min(1.0, 400.0 / width_px)
+
+
+def add_slice(plotter, source, axis, index=None, variable="combined", *, position=None, spacing=None, origin=None,
+              exaggeration=1.0, legend=True, title=None, axes=True, step=None, time=None, t_ext=None):
     """Draw one slice into the current panel of ``plotter``.
 
     Parameters
@@ -173,9 +269,16 @@ def add_slice(plotter, source, axis, index, variable="combined", *, spacing=None
         lattice points are), an automaton, or a state as in
         :func:`~cavis.analysis.slice_colors` (see
         :func:`~cavis.analysis.sources.drawn_state`).
-    axis, index, variable
-        As in :func:`~cavis.analysis.slice_colors`; ``index`` counts the
-        planes of ``source`` (of a selection: from its first plane).
+    axis : {"x", "y", "z"}
+    index : int, optional
+        The plane's lattice index along ``axis``, counted from the first
+        plane of ``source`` (of a selection: its own first plane).
+    variable : str
+        As in :func:`~cavis.analysis.slice_colors`.
+    position : float, optional
+        Or a world coordinate along ``axis``: the plane nearest it is drawn
+        (:func:`nearest_plane`) and the title says which. Give ``index`` or
+        ``position``, not both; a position outside the lattice raises CavisError.
     spacing, origin
         The geometry of a state: point (i, j, k) at ``origin + spacing * (i, j, k)``
         (default 1 and 0); refused with a run or an automaton.
@@ -186,15 +289,21 @@ def add_slice(plotter, source, axis, index, variable="combined", *, spacing=None
         true world z. Setting it for a z slice, or a non-finite or
         non-positive value, raises CavisError.
     legend : bool
-        Draw a legend of the colors in the right strip.
+        Draw a legend of the colors in the right strip; of the age, a color
+        bar from 0 to T_ext with a swatch of the cells without cloud.
     title : str, optional
-        Defaults to the variable and the slice.
+        Defaults to the slice, ``"z = 12.5 (nearest plane z = 12.5, index
+        4)"`` for a position and ``"z index 4 (plane z = 12.5)"`` for an index, after
+        the variable unless it is ``"combined"``.
     axes : bool
         Draw the two in-plane world axes (see :func:`~cavis.analysis.axes.add_plane_axes`).
     step, time : optional
         Step number and model time (seconds), appended to the title as
         ``"step 120, t = 30.0 s"``. Of a run, ``step`` picks the saved step
         (default the last) and both default to the run's.
+    t_ext : int, optional
+        Top of the age colors (``variable="age"``); default the run's or the
+        automaton's T_ext, for a state its largest age.
 
     Returns
     -------
@@ -205,36 +314,115 @@ def add_slice(plotter, source, axis, index, variable="combined", *, spacing=None
         cell data in place to recolor).
     """
     exaggeration = check_exaggeration(exaggeration)
-    if axis not in AXES:
-        raise CavisError(f"unknown slice axis {axis!r} (known: x, y, z)")
+    check_axis(axis)
+    check_variable(variable)
+    if (index is None) == (position is None):
+        raise CavisError(f"give the slice's index or its world position, one of them "
+                         f"(got index={index!r}, position={position!r})")
+    t_ext = _t_ext(source) if t_ext is None else int(t_ext)
     state, spacing, origin, step, time = drawn_state(source, spacing=spacing, origin=origin, step=step, time=time)
-    check_index(np.shape(state["hum"]), axis, index)
+    shape = np.shape(state["hum"])
+    if position is not None:
+        index = nearest_plane(shape, axis, float(position), spacing=spacing, origin=origin)
+    check_index(shape, axis, index)
     if axis == "z" and exaggeration != 1.0:
         raise CavisError(f"vertical exaggeration stretches z, which a z slice does not show: "
                          f"give it for x or y slices only (got {exaggeration:g})")
-    mesh = slice_mesh(state, axis, index, variable, spacing=spacing, origin=origin)
+    if variable == "age" and t_ext is None and "age" in state:
+        t_ext = int(np.max(state["age"], initial=0))
+    mesh = slice_mesh(state, axis, index, variable, spacing=spacing, origin=origin, t_ext=t_ext)
     if axis != "z":
         plotter.renderer.set_scale(zscale=exaggeration, reset_camera=False, render=False)
     actor = plotter.add_mesh(mesh, scalars="rgb", rgb=True, lighting=False, show_scalar_bar=False,
                              reset_camera=False)
-    if legend:
-        add_legend(plotter, legend_entries(variable))
+    strip = slice_strip(plotter, legend)
+    if legend and variable == "age":
+        add_color_bar(plotter, palette.age_table(t_ext), 0, t_ext, "age (steps)", strip,
+                      below=[("no cloud", tuple(c / 255 for c in palette.NONE))])
+    elif legend:
+        add_legend(plotter, legend_entries(variable), strip)
     h_axis, v_axis = PLANE_AXES[axis]
-    world = origin[AXES[axis]] + spacing * index
-    base = f"{variable}  {axis}={index} ({axis} = {world:g})"
+    plane = float(np.asarray(origin, dtype=np.float64)[AXES[axis]] + spacing * index)
+    if position is None:
+        base = f"{axis} index {index} (plane {axis} = {plane:g})"  # the font draws [ ] as ( )
+    else:
+        base = f"{axis} = {float(position):g} (nearest plane {axis} = {plane:g}, index {index})"
+    if variable != "combined":  # the combined state's legend names its four variables
+        base = f"{variable}  {base}"
     if not axes:
         base += f"   ({'xyz'[h_axis]} right, {'xyz'[v_axis]} up)"
     if axis != "z" and exaggeration != 1.0:
         base += f"  (z \u00d7{exaggeration:g})"
     add_title(plotter, compose_title(title or base, step, time))
-    lattice = lattice_bounds(np.shape(state["hum"]), spacing, origin)
-    layout = plane_axes_layout(plotter, lattice, axis, legend) if axes else None
-    pixels = frame_slice(plotter, drawn_bounds(plotter, mesh.bounds), axis, legend=legend,
+    lattice = lattice_bounds(shape, spacing, origin)
+    layout = plane_axes_layout(plotter, lattice, axis, strip) if axes else None
+    pixels = frame_slice(plotter, drawn_bounds(plotter, mesh.bounds), axis, legend=strip,
                          margins=layout["margins"] if axes else (0.0, 0.0))
     if axes:
-        plane = float(np.asarray(origin, dtype=np.float64)[AXES[axis]] + spacing * index)
         add_plane_axes(plotter, lattice, axis, plane, layout=layout, pixels_per_unit=pixels)
     return actor
+
+
+#: fewest pixels of a side slice's height in a panel sized by :func:`slice_panel_size` (room for 4 ticks)
+MIN_SLICE_PX = 64
+#: most a side slice's panel widens beyond the panel width asked for, to keep :data:`MIN_SLICE_PX`
+MAX_WIDENING = 3.0
+
+
+def slice_panel_size(shape, axis, panel_size=(400, 300), *, exaggeration=1.0, legend=True, axes=True,
+                     legend_rows=5):
+    """The size of a panel that a side slice of a lattice of ``shape`` fills.
+
+    The slice spans the panel's free width (inside the title, legend and
+    axes) and the panel is as tall as that makes the slice, plus the
+    strips: the panel has the slice's aspect ratio. A slice that would be
+    less than :data:`MIN_SLICE_PX` tall widens its panel instead (up to
+    :data:`MAX_WIDENING` times the width asked for). No panel grows taller
+    than ``panel_size`` (a tall slice fits its height), and a ``z`` slice
+    keeps ``panel_size``.
+
+    Parameters
+    ----------
+    shape : tuple of int
+        The lattice's (nx, ny, nz).
+    axis : {"x", "y", "z"}
+    panel_size : tuple of int
+        The (width, height) asked for.
+    exaggeration : float
+        The slice's vertical exaggeration.
+    legend, axes : bool
+        Whether the panel has a legend strip and axes.
+    legend_rows : int
+        Rows of the legend (the legend needs their height).
+
+    Returns
+    -------
+    tuple of int
+        (width, height) in pixels.
+    """
+    from .annotate import MARGIN, TITLE_STRIP
+    from .axes import GAP_PX, TICK_PX
+
+    check_axis(axis)
+    width, height = (int(v) for v in panel_size)
+    if axis == "z":
+        return width, height
+    h_axis, v_axis = PLANE_AXES[axis]
+    ratio = shape[v_axis] * float(exaggeration) / shape[h_axis]  # slice height / width
+    fs = max(7, min(12, round(12 * width / 400)))
+    _, line_h = text_extent(None, "0.5", fs)
+    _, title_h = text_extent(None, "Ag", 2 * max(5, min(11, round(11 * width / 400))))
+    bottom = TICK_PX + 3 * GAP_PX + 2 * line_h + GAP_PX if axes else 0
+    left = TICK_PX + 4 * GAP_PX + 5 * fs if axes else 0  # a label of about 4 digits and the axis name
+    strip_px = LEGEND_STRIP * min(width, 400) if legend else 0.0
+    free_w = (1 - 2 * MARGIN) * width - strip_px - left
+    if free_w * ratio < MIN_SLICE_PX:
+        free_w = min(MIN_SLICE_PX / ratio, (1 - 2 * MARGIN) * MAX_WIDENING * width - strip_px - left)
+        width = int(np.ceil((free_w + strip_px + left) / (1 - 2 * MARGIN)))
+    title_px = max(title_h / 0.8 + 2, TITLE_STRIP * height)
+    need = (free_w * ratio + bottom + title_px) / (1 - 2 * MARGIN)
+    legend_need = (legend_rows * 22 + title_px) / (1 - 2 * MARGIN) if legend else 0.0
+    return width, int(min(height, np.ceil(max(need, legend_need))))
 
 
 def cloud_voxels(state, variable="cld", *, spacing=1.0, origin=(0.0, 0.0, 0.0)):

@@ -106,11 +106,22 @@ def level_label(level):
     return f"density = {float(level):g}"
 
 
-def level_colors(levels, cmap="viridis"):
-    """Colors (r, g, b in 0..1) of sorted ``levels``, spread over ``cmap``."""
+#: colors of the isosurface levels, lowest first (Okabe-Ito: distinct hues, also under color-vision deficiencies)
+LEVEL_COLORS = ((0, 114, 178), (230, 159, 0), (0, 158, 115), (204, 121, 167), (213, 94, 0), (86, 180, 233),
+                (240, 228, 66))
+
+
+def level_colors(levels, cmap=None):
+    """Colors (r, g, b in 0..1) of sorted ``levels``.
+
+    By default :data:`LEVEL_COLORS` in turn (they repeat after 7 levels);
+    with ``cmap``, spread over that matplotlib color map.
+    """
+    n = len(levels)
+    if cmap is None:
+        return [tuple(c / 255 for c in LEVEL_COLORS[i % len(LEVEL_COLORS)]) for i in range(n)]
     from matplotlib import colormaps
 
-    n = len(levels)
     t = np.linspace(0.25, 0.9, n) if n > 1 else np.array([0.6])
     return [tuple(float(v) for v in c[:3]) for c in colormaps[cmap](t)]
 
@@ -136,9 +147,9 @@ def _density_source(source, samples_per_cell):
 
 
 def add_isosurface(plotter, source, levels, *, method="flying_edges", legend=True,
-                   title=None, axes=True, bounds=None, samples_per_cell=2, cmap="viridis", step=None,
+                   title=None, axes=True, bounds=None, samples_per_cell=2, cmap=None, step=None,
                    time=None):
-    """Draw density isosurfaces, one color per level, into the current panel.
+    """Draw density isosurfaces, one opaque color per level, into the current panel.
 
     Parameters
     ----------
@@ -153,8 +164,12 @@ def add_isosurface(plotter, source, levels, *, method="flying_edges", legend=Tru
         (:func:`~cavis.analysis.density_image`), or metaballs on a lattice.
         Metaballs are sampled with ``samples_per_cell``.
     levels : float or sequence of float
-        Isovalues; drawn in ascending order, all but the highest one crossed
-        translucent (0.35 opacity) so the inner surfaces show through the outer.
+        Isovalues. Every level is opaque, in its own color, so each pixel
+        shows one level's color, the one its legend swatch has (shaded). A
+        higher level lies inside a lower one: all but the highest level
+        crossed are drawn with their front faces culled (their far side,
+        which a headlight shades as the near one), so the levels inside
+        them stay in view.
     method : {"flying_edges", "marching_cubes"}
     legend : bool
         Swatches labeled ``density = <level>`` for every level, in the right strip.
@@ -170,8 +185,9 @@ def add_isosurface(plotter, source, levels, *, method="flying_edges", legend=Tru
         beyond the lattice), with the axes on the outside of both.
     samples_per_cell : int
         Density samples per lattice cell and axis (metaballs only).
-    cmap : str
-        Matplotlib color map over the levels.
+    cmap : str, optional
+        A matplotlib color map over the levels instead of the distinct
+        colors of :data:`LEVEL_COLORS` (nearby levels then get nearby colors).
     step, time : optional
         Appended to the title (``"step 120, t = 30.0 s"``); of a run, they
         default to the step drawn and its time.
@@ -214,8 +230,8 @@ def add_isosurface(plotter, source, levels, *, method="flying_edges", legend=Tru
         if not surface.n_points:
             actors[float(level)] = None
             continue
-        opacity = 1.0 if i == innermost else 0.35
-        actors[float(level)] = plotter.add_mesh(surface, color=color, opacity=opacity, smooth_shading=True,
+        actors[float(level)] = plotter.add_mesh(surface, color=color, smooth_shading=True,
+                                                culling=None if i == innermost else "front",
                                                 reset_camera=False, label=level_label(level),
                                                 name=f"cavis-isosurface-{i}")
     strip = 0.0

@@ -14,14 +14,21 @@ from ._options import shown
 DESCRIPTION = """\
 Slice, voxel and isosurface views of a run, one step or all its saved steps.
 
-  cavis view RUN [--step N | --index I] [--slice AXIS=INDEX ...] [--threshold]
+  cavis view RUN [--step N | --index I] [--slice AXIS=X | AXIS[I] ...] [--threshold]
              [--iso LEVEL ...] [--exaggeration E] [--vti PATH.vti] --out VIEW.png
       one saved step (default the last): a panel per slice, one of the cld
       voxels (--threshold) and one of density isosurfaces (--iso)
-  cavis view RUN --series [--steps A:B] (--slice AXIS=INDEX | --threshold | --iso LEVEL ...)
-             --out MONTAGE.png|ANIMATION.gif|ANIMATION.mp4
-      every saved step (from A to B): a montage, one panel per step, or an
-      animation, one frame per step, of one kind of panel
+  cavis view RUN --series [--steps A:B] (--slice AXIS=X | --threshold | --iso LEVEL ...)
+             [--per-page N] --out MONTAGE.png|ANIMATION.gif|ANIMATION.mp4
+      every saved step (from A to B): a montage, one panel per step, on pages
+      of at most N panels (MONTAGE-001.png, -002.png, ... when more than one),
+      or an animation, one frame per step, of one kind of panel
+
+A slice is --slice z=12.5 (the lattice plane nearest world z 12.5; the title
+says which plane and its index) or --slice z[3] (lattice index 3). A side
+slice (x or y) gets a panel of its own aspect ratio, so it fills it.
+The picture is .png; a one-step view may be .pdf or .svg (PyVista's
+save_graphic: texts as vector text, the 3-D content as an embedded image).
 
 RUN is a run file (cavis simulate --out RUN.nc) or an old .npz state or
 series (cavis simulate --out OUT.npz [--save-every K]; a state is step 0).
@@ -72,8 +79,9 @@ def add_parser(sub):
                    help="the saved step N to show (default: the last saved step)")
     p.add_argument("--index", type=int, default=None, metavar="I",
                    help="or the I-th saved step (0 the first, -1 the last)")
-    p.add_argument("--slice", action="append", default=[], metavar="AXIS=INDEX",
-                   help="orthogonal slice, e.g. z=5 or y=8 (repeatable)")
+    p.add_argument("--slice", action="append", default=[], metavar="AXIS=X|AXIS[I]",
+                   help="orthogonal slice: z=12.5 the plane nearest world z 12.5, z[3] lattice index 3 "
+                        "(repeatable)")
     p.add_argument("--layout", choices=("combined", "variables"), default="combined",
                    help="one panel per slice with the four variables combined, or one per variable "
                         "(default: combined; one step only)")
@@ -100,6 +108,8 @@ def add_parser(sub):
     p.add_argument("--steps", default=None, metavar="A:B",
                    help="with --series: only the saved steps from A to B (inclusive)")
     p.add_argument("--fps", type=float, default=None, help="frames per second of an animation (default: 4)")
+    p.add_argument("--per-page", type=int, default=None, metavar="N",
+                   help="most panels on one page of a --series montage (default: 12; 0: all on one page)")
     p.add_argument("--vti", metavar="PATH.vti",
                    help="also save the step's lattice for ParaView, in world coordinates (one step only); "
                         "with --iso the density goes to PATH_density.vti")
@@ -133,15 +143,15 @@ def _check_options(args):
                 raise CavisError(f"{flag} applies to isosurfaces: give --iso LEVEL too")
     if args.exaggeration is not None and not (math.isfinite(args.exaggeration) and args.exaggeration > 0):
         raise CavisError(f"--exaggeration must be a finite number > 0, got {args.exaggeration:g}")
-    if args.exaggeration is not None and not any(axis != "z" for axis, _ in slices):
-        raise CavisError(f"--exaggeration {args.exaggeration:g} stretches z in side slices (--slice x=I or "
-                         f"y=J); {'a z slice does not show z' if slices else 'this view has no slice'}")
+    if args.exaggeration is not None and not any(spec.axis != "z" for spec in slices):
+        raise CavisError(f"--exaggeration {args.exaggeration:g} stretches z in side slices (--slice x=X or "
+                         f"y=Y); {'a z slice does not show z' if slices else 'this view has no slice'}")
     if args.series:
         if args.step is not None or args.index is not None:
             which = "--step" if args.step is not None else "--index"
             raise CavisError(f"{which} picks one step, --series shows them all: give one of them "
                              "(--steps A:B picks a range of a series)")
-        kinds = [f"--slice {a}={i}" for a, i in slices] + ["--threshold"] * args.threshold
+        kinds = [f"--slice {spec}" for spec in slices] + ["--threshold"] * args.threshold
         kinds += ["--iso " + " --iso ".join(f"{v:g}" for v in args.iso)] if args.iso else []
         if len(kinds) > 1:
             raise CavisError(f"--series shows one panel per step: give one --slice, --threshold or --iso "
@@ -165,11 +175,17 @@ def _check_options(args):
             raise CavisError(f"--fps must be > 0, got {args.fps:g}")
     if args.columns is not None and args.columns < 1:
         raise CavisError(f"--columns must be >= 1, got {args.columns}")
+    if args.per_page is not None:
+        if not args.series or animation:
+            raise CavisError("--per-page pages a montage: --series --out FILE.png")
+        if args.per_page < 0:
+            raise CavisError(f"--per-page must be >= 0 (0: one page), got {args.per_page}")
     return slices
 
 
 def run(args):
     """Run ``cavis view``."""
+    from ..analysis._plotter import PICTURE_SUFFIXES
     from ..analysis.series import ANIMATION_SUFFIXES
 
     slices = _check_options(args)
@@ -177,7 +193,7 @@ def run(args):
     if args.out is None and not os.environ.get("DISPLAY"):
         raise CavisError("no display for a window: give --out FILE")
     if args.out is not None:
-        check_output_file(args.out, suffixes=(".png", *ANIMATION_SUFFIXES) if args.series else (".png",),
+        check_output_file(args.out, suffixes=(".png", *ANIMATION_SUFFIXES) if args.series else PICTURE_SUFFIXES,
                           what="--out")
     for path in _vti_paths(args):
         check_output_file(path, suffixes=(".vti",), what="--vti")
@@ -239,7 +255,7 @@ def _series_part(args, ds, steps):
 def _run_one(args, ds, slices, panel_size):
     step = _pick(args, ds)
     if not (slices or args.threshold or args.iso):
-        slices = [("z", ds.sizes["z"] // 2)]
+        slices = [f"z[{ds.sizes['z'] // 2}]"]
     options = dict(
         slices=slices, layout=args.layout, threshold=args.threshold, iso=args.iso, radius=args.radius,
         iso_method=(args.iso_method or "flying-edges").replace("-", "_"),
@@ -269,7 +285,8 @@ def _run_one(args, ds, slices, panel_size):
 
 
 def _run_series(args, ds, slices, panel_size):
-    from ..analysis.series import ANIMATION_SUFFIXES, animate, montage
+    from ..analysis.series import ANIMATION_SUFFIXES, animate, montage, page_paths
+    from ..analysis.slices import parse_slice
 
     common = dict(panel_size=panel_size, legend=not args.no_legend, radius=args.radius,
                   exaggeration=args.exaggeration or 1.0)
@@ -279,15 +296,19 @@ def _run_series(args, ds, slices, panel_size):
     elif args.threshold:
         common.update(kind="voxels")
     else:
-        axis, index = slices[0] if slices else ("z", ds.sizes["z"] // 2)
-        common.update(kind="slice", axis=axis, index=index)
+        spec = slices[0] if slices else parse_slice(f"z[{ds.sizes['z'] // 2}]")
+        common.update(kind="slice", axis=spec.axis, index=spec.index, position=spec.position)
     n = ds.sizes["step"] if "step" in ds.dims else 1
     if Path(args.out).suffix.lower() in ANIMATION_SUFFIXES:
         frames = animate(ds, args.out, fps=args.fps or 4.0, **common)
         print(f"wrote {shown(args.out)} ({frames} frames)")
     else:
-        image = montage(ds, out=args.out, columns=args.columns or 4, **common)
-        print(f"wrote {shown(args.out)} ({n} panels, {image.shape[1]} x {image.shape[0]})")
+        per_page = 12 if args.per_page is None else args.per_page or None
+        pages = montage(ds, out=args.out, columns=args.columns or 4, per_page=per_page, **common)
+        names = page_paths(args.out, len(pages))
+        where = shown(names[0]) if len(names) == 1 else f"{shown(names[0])} ... {shown(names[-1])}"
+        print(f"wrote {where} ({n} panels on {len(pages)} page{'s' * (len(pages) > 1)}, "
+              f"{pages[0].shape[1]} x {pages[0].shape[0]})")
     return 0
 
 

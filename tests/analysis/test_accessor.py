@@ -163,7 +163,7 @@ def test_a_geometry_given_with_a_run_is_refused(run, plotter):
 @pytest.mark.gl
 def test_a_slice_index_outside_the_selection_is_refused(run, plotter):
     part = run.isel(step=2, z=slice(2, None))  # 4 planes left
-    with pytest.raises(CavisError, match=r"slice z=4 is outside the lattice \(0 <= z < 4\)"):
+    with pytest.raises(CavisError, match=r"slice z\[4\] is outside the lattice \(0 <= index < 4 along z\)"):
         analysis.add_slice(plotter, part, "z", 4)
 
 

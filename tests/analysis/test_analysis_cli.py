@@ -28,11 +28,12 @@ def test_view_writes_the_picture_and_vti(tmp_path, state_file, capsys):
 
     path, state = state_file
     out, vti = tmp_path / "view.png", tmp_path / "lattice.vti"
-    argv = ["view", str(path), "--slice", "z=1", "--slice", "x=4", "--iso", "0.3", "--panel-size", "240x180",
+    argv = ["view", str(path), "--slice", "z[1]", "--slice", "x[4]", "--iso", "0.3", "--panel-size", "240x180",
             "--iso-method", "marching-cubes", "--vti", str(vti), "--out", str(out)]
     assert main(argv) == 0
     assert "wrote" in capsys.readouterr().out
-    assert iio.imread(out).shape == (180, 720, 3)
+    height, width, _ = iio.imread(out).shape
+    assert height == 180 and width >= 720  # the x slice's panel takes its aspect (a flat slice widens it)
     back = pv.read(vti)
     assert np.array_equal(np.asarray(back.cell_data["cld"]).reshape(state["cld"].shape, order="F"), state["cld"])
     assert "density" in pv.read(tmp_path / "lattice_density.vti").point_data
@@ -45,7 +46,7 @@ def test_view_of_a_series_as_montage_and_gif(tmp_path, state_file):
     _, state = state_file
     empty = {k: np.zeros_like(v) for k, v in state.items()}
     save_series(tmp_path / "run.npz", [0, 5, 10], [empty, state, empty])
-    args = ["view", str(tmp_path / "run.npz"), "--series", "--slice", "z=1", "--panel-size", "160x120"]
+    args = ["view", str(tmp_path / "run.npz"), "--series", "--slice", "z[1]", "--panel-size", "160x120"]
     assert main([*args, "--out", str(tmp_path / "m.png")]) == 0
     assert iio.imread(tmp_path / "m.png").shape == (120, 480, 3)
     assert main([*args, "--out", str(tmp_path / "a.gif")]) == 0
@@ -59,7 +60,7 @@ def test_view_of_a_series_without_series_shows_its_last_step(tmp_path, state_fil
     _, state = state_file
     empty = {k: np.zeros_like(v) for k, v in state.items()}
     save_series(tmp_path / "run.npz", [0, 5, 10], [empty, empty, state])
-    args = ["view", str(tmp_path / "run.npz"), "--slice", "z=1", "--panel-size", "160x120"]
+    args = ["view", str(tmp_path / "run.npz"), "--slice", "z[1]", "--panel-size", "160x120"]
     assert main([*args, "--out", str(tmp_path / "last.png")]) == 0  # was: unknown key 'format'
     assert "step 10" in capsys.readouterr().out
     assert main([*args, "--step", "10", "--out", str(tmp_path / "10.png")]) == 0
@@ -75,7 +76,7 @@ def test_view_of_a_series_without_series_shows_its_last_step(tmp_path, state_fil
     "extra, message",
     [
         (["--slice", "q=1"], "slice must look like"),
-        (["--slice", "z=9"], "outside the lattice"),
+        (["--slice", "z[9]"], "outside the lattice"),
         (["--panel-size", "big"], "--panel-size"),
         (["--radius", "0", "--iso", "0.3"], "--radius"),
         (["--vti", "{tmp}/x.vtk"], ".vti"),

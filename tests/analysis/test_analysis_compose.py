@@ -63,7 +63,7 @@ def test_montage_shows_each_state_in_its_panel():
     from cavis.analysis.series import montage
 
     states = [block_state(cloudy=False), block_state()]
-    image = montage([0, 7], states, index=1, panel_size=(200, 150), columns=2)
+    (image,) = montage([0, 7], states, index=1, panel_size=(200, 150), columns=2)
     left, right = image[:, :200], image[:, 200:]
     assert count_color(left, palette.COLORS["cld"]) < 400  # legend swatch only
     assert count_color(right, palette.COLORS["cld"]) > 2000

@@ -118,8 +118,11 @@ def test_single_variable_slice_shows_only_that_bit():
 
 
 def test_parse_slice_and_bad_slices():
-    assert parse_slice("z=5") == ("z", 5) and parse_slice(" X = 0") == ("x", 0)
-    for bad in ("z5", "w=1", "z=a", "z=1.5"):
+    from cavis.analysis.slices import SliceSpec
+
+    assert parse_slice("z=5") == SliceSpec("z", position=5.0) and parse_slice(" X = 0") == SliceSpec("x", position=0.0)
+    assert parse_slice("z[3]") == SliceSpec("z", index=3) and parse_slice(("y", 2)) == SliceSpec("y", index=2)
+    for bad in ("z5", "w=1", "z=a", "z[1.5]", "z[", "z=nan"):
         with pytest.raises(CavisError, match="slice"):
             parse_slice(bad)
     from cavis.analysis.slices import slice_colors

@@ -143,7 +143,7 @@ def test_build_view_of_a_run_takes_geometry_step_and_time_from_it(run):
     from cavis.analysis.panels import build_view
     from cavis.analysis.slices import lattice_bounds
 
-    pl = build_view(run, step=2, slices=["z=2"], threshold=True, panel_size=(240, 180))
+    pl = build_view(run, step=2, slices=["z[2]"], threshold=True, panel_size=(240, 180))
     try:
         assert pl.renderer.actors["cavis-title"].GetInput().endswith("step 2, t = 0.5 s")
         pl.subplot(0, 1)
@@ -152,7 +152,7 @@ def test_build_view_of_a_run_takes_geometry_step_and_time_from_it(run):
         assert np.allclose(outline.bounds, lattice_bounds(SHAPE, SPACING, ORIGIN))
     finally:
         pl.close()
-    pl = build_view(run.sel(step=4), slices=["z=2"], panel_size=(240, 180))
+    pl = build_view(run.sel(step=4), slices=["z[2]"], panel_size=(240, 180))
     try:
         assert pl.renderer.actors["cavis-title"].GetInput().endswith("step 4, t = 1.0 s")
     finally:
@@ -163,7 +163,7 @@ def test_build_view_of_a_run_takes_geometry_step_and_time_from_it(run):
 def test_montage_and_animate_of_a_run_show_every_saved_step(run, tmp_path):
     from cavis.analysis.series import animate, montage
 
-    image = montage(run, kind="voxels", panel_size=(160, 120))
+    (image,) = montage(run, kind="voxels", panel_size=(160, 120))
     assert image.shape == (120, 4 * 160, 3)
     panels = [image[:, k * 160:(k + 1) * 160] for k in range(4)]
     assert not np.array_equal(panels[1], panels[3])
@@ -183,7 +183,7 @@ def _view(*argv):
 
 @pytest.mark.gl
 def test_view_of_a_run_shows_the_step_asked_for(run_file, tmp_path):
-    args = [run_file, "--slice", "z=2", "--panel-size", "240x180"]
+    args = [run_file, "--slice", "z[2]", "--panel-size", "240x180"]
     assert _view(*args, "--step", 2, "--out", tmp_path / "2.png") == 0
     assert _view(*args, "--step", 6, "--out", tmp_path / "6.png") == 0
     assert _view(*args, "--out", tmp_path / "last.png") == 0
@@ -218,27 +218,28 @@ def test_view_series_of_isosurfaces_and_voxels(run_file, tmp_path):
     assert _view(run_file, "--series", "--threshold", "--panel-size", "160x120", "--columns", 2,
                  "--out", tmp_path / "m.png") == 0
     assert iio.imread(tmp_path / "m.png").shape == (2 * 120, 2 * 160, 3)
-    assert _view(run_file, "--series", "--steps", "2:4", "--slice", "y=6", "--exaggeration", 2,
+    assert _view(run_file, "--series", "--steps", "2:4", "--slice", "y[6]", "--exaggeration", 2,
                  "--panel-size", "160x120", "--out", tmp_path / "s.png") == 0
-    assert iio.imread(tmp_path / "s.png").shape == (120, 2 * 160, 3)
+    height, width, _ = iio.imread(tmp_path / "s.png").shape  # side slices: panels in the slice's aspect
+    assert height <= 120 and width >= 2 * 160
 
 
 def _slice_rows(image):
-    """Rows of the slice panel's left part (the legend strip cut off) that show slice colors."""
+    """Rows and columns of the slice panel's left part (the legend strip cut off) that show slice colors."""
     colors = np.array([palette.NONE, *palette.COLORS.values()])
     left = image[:, : int(image.shape[1] * 0.65)]
     hit = (left[:, :, None, :] == colors[None, None]).all(axis=-1).any(axis=-1)
-    return np.flatnonzero(hit.sum(axis=1) > 5)
+    return np.flatnonzero(hit.sum(axis=1) > 5), np.flatnonzero(hit.sum(axis=0) > 5)
 
 
 @pytest.mark.gl
 def test_view_exaggeration_stretches_a_side_slice(run_file, tmp_path):
     for e in (1, 2):
-        assert _view(run_file, "--slice", "y=6", "--exaggeration", e, "--panel-size", "400x300",
+        assert _view(run_file, "--slice", "y[6]", "--exaggeration", e, "--panel-size", "400x300",
                      "--out", tmp_path / f"{e}.png") == 0
-    true, tall = (_slice_rows(iio.imread(tmp_path / f"{e}.png")) for e in (1, 2))
+    (true, true_w), (tall, tall_w) = (_slice_rows(iio.imread(tmp_path / f"{e}.png")) for e in (1, 2))
     assert len(true) > 20
-    assert 1.7 < len(tall) / len(true) < 2.3
+    assert 1.7 < (len(tall) / len(tall_w)) / (len(true) / len(true_w)) < 2.3  # the slice's aspect, doubled
 
 
 @pytest.mark.parametrize(
@@ -246,8 +247,8 @@ def test_view_exaggeration_stretches_a_side_slice(run_file, tmp_path):
     [
         (["--step", "3"], r"--step 3: that step was not saved \(saved: steps 0 to 6 every 2\)"),
         (["--index", "4"], r"--index 4 is out of range: 4 steps saved"),
-        (["--series", "--slice", "z=1", "--iso", "0.3"], r"one --slice, --threshold or --iso.*not --slice z=1 and"),
-        (["--series", "--slice", "z=1", "--slice", "y=2"], r"not --slice z=1 and --slice y=2"),
+        (["--series", "--slice", "z[1]", "--iso", "0.3"], r"one --slice, --threshold or --iso.*not --slice z\[1\] and"),
+        (["--series", "--slice", "z[1]", "--slice", "y[2]"], r"not --slice z\[1\] and --slice y\[2\]"),
         (["--series", "--threshold", "--iso", "0.3"], r"not --threshold and --iso 0.3"),
         (["--series", "--step", "2"], r"--step picks one step, --series"),
         (["--series", "--layout", "variables"], r"--layout variables"),
@@ -255,9 +256,9 @@ def test_view_exaggeration_stretches_a_side_slice(run_file, tmp_path):
         (["--series", "--steps", "7:9"], r"--steps 7:9: no saved step in that range"),
         (["--series", "--steps", "7"], r"--steps must look like A:B"),
         (["--steps", "0:4"], r"--steps A:B picks steps of a --series"),
-        (["--slice", "z=1", "--exaggeration", "2"], r"--exaggeration 2 stretches z in side slices"),
+        (["--slice", "z[1]", "--exaggeration", "2"], r"--exaggeration 2 stretches z in side slices"),
         (["--series", "--threshold", "--exaggeration", "2"], r"this view has no slice"),
-        (["--slice", "y=2", "--exaggeration", "0"], r"--exaggeration must be a finite number > 0, got 0"),
+        (["--slice", "y[2]", "--exaggeration", "0"], r"--exaggeration must be a finite number > 0, got 0"),
         (["--fps", "3"], r"--fps applies to an animation"),
         (["--samples-per-cell", "3"], r"--samples-per-cell applies to isosurfaces"),
         (["--radius", "2"], r"--radius applies to isosurfaces"),

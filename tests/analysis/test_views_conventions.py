@@ -95,7 +95,7 @@ def test_build_view_draws_into_a_given_plotter_and_keeps_its_mesh():
         center = np.asarray(ORIGIN) + SPACING * np.array([3.5, 2.5, 3.0])  # above the z=1 slice
         sphere = pv.Sphere(radius=0.6, center=center)
         mine = pl.add_mesh(sphere, color="red", lighting=False, name="mine")
-        returned = build_view(state, plotter=pl, slices=["z=1"], threshold=True, **GEOMETRY)
+        returned = build_view(state, plotter=pl, slices=["z[1]"], threshold=True, **GEOMETRY)
         assert returned is pl
         pl.subplot(0, 0)
         assert pl.renderer.actors["mine"] is mine and mine.mapper.dataset is sphere
@@ -122,10 +122,10 @@ def test_a_plotter_with_too_few_subplots_is_refused_in_one_line():
     pl = pv.Plotter(off_screen=True, shape=(1, 2))
     try:
         with pytest.raises(CavisError, match="2 subplots") as error:
-            build_view(block_state(), plotter=pl, slices=["z=1", "y=2"], threshold=True, **GEOMETRY)
+            build_view(block_state(), plotter=pl, slices=["z[1]", "y[2]"], threshold=True, **GEOMETRY)
         assert "\n" not in str(error.value) and "needs 3" in str(error.value)
         with pytest.raises(CavisError, match="columns"):
-            build_view(block_state(), plotter=pl, slices=["z=1", "y=2"], columns=1, **GEOMETRY)
+            build_view(block_state(), plotter=pl, slices=["z[1]", "y[2]"], columns=1, **GEOMETRY)
     finally:
         pl.close()
 
@@ -139,7 +139,7 @@ def test_view_with_a_plotter_returns_its_picture_and_leaves_it_open(tmp_path):
 
     pl = new_plotter((2, 1), (300, 200))
     try:
-        image = view(block_state(), plotter=pl, slices=["z=1"], threshold=True, out=tmp_path / "v.png",
+        image = view(block_state(), plotter=pl, slices=["z[1]"], threshold=True, out=tmp_path / "v.png",
                      columns=1, **GEOMETRY)
         assert image.shape == (400, 300, 3)
         assert np.array_equal(iio.imread(tmp_path / "v.png"), image)
@@ -230,7 +230,9 @@ def test_isosurface_legend_names_each_level_in_its_color(plotter):
     for r, level in enumerate((0.2, 0.5)):
         swatch = plotter.renderer.actors[f"cavis-legend-swatch-{r}"].GetProperty().GetColor()
         assert np.allclose(actors[level].prop.color.float_rgb, swatch, atol=1 / 255)
-        assert actors[level].GetProperty().GetOpacity() == (1.0 if level == 0.5 else 0.35)
+        # opaque (no blend of two levels' colors); the lower level shows its far side around the higher
+        assert actors[level].GetProperty().GetOpacity() == 1.0
+        assert actors[level].GetProperty().GetFrontfaceCulling() == (level == 0.2)
         # the surface is the level set of the density
         points = actors[level].mapper.dataset.points
         assert np.allclose(metaballs.density(points), level, atol=0.02)
@@ -299,7 +301,7 @@ def test_exaggeration_is_refused_for_z_slices_and_bad_values():
 def test_build_view_exaggerates_side_slices_only():
     from cavis.analysis.panels import build_view
 
-    pl = build_view(block_state(), slices=["z=1", "y=2"], exaggeration=2.5, step=120, time=30.0, **GEOMETRY)
+    pl = build_view(block_state(), slices=["z[1]", "y[2]"], exaggeration=2.5, step=120, time=30.0, **GEOMETRY)
     try:
         pl.subplot(0, 0)
         assert list(pl.renderer.scale) == [1.0, 1.0, 1.0]
@@ -309,7 +311,7 @@ def test_build_view_exaggerates_side_slices_only():
     finally:
         pl.close()
     with pytest.raises(CavisError, match="exaggeration"):
-        build_view(block_state(), slices=["y=1"], exaggeration=-2)
+        build_view(block_state(), slices=["y[1]"], exaggeration=-2)
 
 
 def test_title_suffix_reads_step_and_time():
@@ -337,7 +339,7 @@ def test_montage_of_3d_panels_shows_each_state(kind, options):
 
     far = (slice(0, 2), slice(4, 6), slice(2, 4))
     states = [block_state(cloudy=False), block_state(), block_state(where=far), block_state()]
-    image = montage([4, 4, 4, 4], states, kind=kind, columns=2, panel_size=(240, 180), times=[1.0] * 4,
+    (image,) = montage([4, 4, 4, 4], states, kind=kind, columns=2, panel_size=(240, 180), times=[1.0] * 4,
                     **GEOMETRY, **options)
     assert image.shape == (360, 480, 3)
     panels = [_below_titles(image[r * 180:(r + 1) * 180, c * 240:(c + 1) * 240]) for r in range(2) for c in range(2)]
