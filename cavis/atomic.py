@@ -483,21 +483,30 @@ def foreign_entries(path, owned):
     """The names in the folder ``path`` that are not a command's own outputs (empty for a new folder).
 
     An entry is the command's when it is a regular file named in ``owned``,
-    the lock file of :mod:`cavis.lock`, or a temporary file of this module.
+    the lock file of :mod:`cavis.lock`, or a temporary file of this module;
+    or a folder that ``owned`` names as ``"FOLDER/PATTERN"`` whose entries
+    are all regular files matching one of its patterns (:func:`fnmatch.fnmatch`)
+    or temporary files.
 
     Parameters
     ----------
     path : str or os.PathLike
     owned : collection of str
-        The names the command writes there.
+        The names the command writes there, and ``"FOLDER/PATTERN"`` for the
+        files it writes in a folder of its own (``"frames/frame_*.png"``).
 
     Returns
     -------
     list of str
-        Sorted.
+        Sorted; an entry inside such a folder as ``"FOLDER/NAME"``.
     """
     from .lock import LOCK_NAME
 
+    patterns = {}
+    for item in owned:
+        folder, sep, pattern = item.partition("/")
+        if sep:
+            patterns.setdefault(folder, []).append(pattern)
     try:
         entries = list(os.scandir(path))
     except FileNotFoundError:
@@ -511,8 +520,24 @@ def foreign_entries(path, owned):
             continue
         if (name in owned or name == LOCK_NAME) and entry.is_file(follow_symlinks=False):
             continue
+        if name in patterns and entry.is_dir(follow_symlinks=False):
+            foreign += [f"{name}/{inner}" for inner in _foreign_inside(entry.path, patterns[name])]
+            continue
         foreign.append(name)
     return sorted(foreign)
+
+
+def _foreign_inside(folder, patterns):
+    """The names in ``folder`` that are neither regular files matching one of ``patterns`` nor temporary files."""
+    import fnmatch
+
+    try:
+        entries = list(os.scandir(folder))
+    except OSError as exc:
+        raise CavisError(f"{str(folder)!r}: {exc.strerror}") from None
+    return [e.name for e in entries
+            if not (e.is_file(follow_symlinks=False)
+                    and (_PART.match(e.name) or any(fnmatch.fnmatch(e.name, p) for p in patterns)))]
 
 
 def check_replaceable_folder(path, owned, *, what="output folder"):

@@ -46,10 +46,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import atomic_path, check_output_file, check_output_folder, remove_stale_parts
+from .atomic import atomic_folder, atomic_path, check_output_file, check_output_folder, remove_stale_parts
 from .errors import CavisError, CavisFailure
 from .lock import locked_folder
 from .scene import scene_to_dict
+from .video import write_mp4
 
 __all__ = [
     "render_animation", "SequentialExecutor", "Timeline", "FrameSource", "simulate_cld", "write_video",
@@ -259,16 +260,21 @@ def _manifest(out_dir):
         return "unreadable"
 
 
-def _check_manifest(out_dir, digest, size, overwrite):
-    path = Path(out_dir) / MANIFEST
+#: every name a render folder holds (a folder replaced by ``--overwrite`` may hold nothing else)
+OWNED = frozenset({MANIFEST, "frames/frame_*.png", *(f"animation.{fmt}" for fmt in VIDEO_FORMATS if fmt != "none")})
+
+
+def _of_another_scene(out_dir, digest):
+    """Whether ``out_dir`` holds a render of another scene (or a manifest that is not cavis's)."""
     old = _manifest(out_dir)
-    if old is not None:
-        if not isinstance(old, dict) or old.get("scene_hash") != digest:
-            if not overwrite:
-                what = "frames of another scene" if isinstance(old, dict) else f"a {MANIFEST} that is not cavis's"
-                raise CavisError(f"{str(out_dir)!r} holds {what}; use --overwrite or another --out")
-            for png in (Path(out_dir) / "frames").glob("frame_*.png"):
-                png.unlink()
+    return old is not None and (not isinstance(old, dict) or old.get("scene_hash") != digest)
+
+
+def _check_manifest(out_dir, digest, size):
+    path = Path(out_dir) / MANIFEST
+    if _of_another_scene(out_dir, digest):
+        what = "frames of another scene" if isinstance(_manifest(out_dir), dict) else f"a {MANIFEST} that is not cavis's"
+        raise CavisError(f"{str(out_dir)!r} holds {what}; use --overwrite or another --out")
     with atomic_path(path) as tmp:
         tmp.write_text(json.dumps({"scene_hash": digest, "width": size[0], "height": size[1]}) + "\n")
 
@@ -288,22 +294,14 @@ def write_video(out_dir, n_frames, fps, fmt="mp4"):
     if fmt == "none":
         return None
     path = Path(out_dir) / f"animation.{fmt}"
+    frames = (imageio.imread(frame_path(out_dir, f)) for f in range(n_frames))
     with atomic_path(path) as tmp:
-        if fmt == "mp4":
-            writer = imageio.get_writer(
-                tmp, format="FFMPEG", fps=fps, codec="libx264", quality=8,
-                macro_block_size=1, ffmpeg_log_level="error",
-                output_params=["-pix_fmt", "yuv420p"],
-            )
+        if fmt == "mp4":  # ffmpeg's exit status checked, its words captured (a full disk is one line)
+            write_mp4(tmp, frames, fps, quality=8)
         else:
-            writer = imageio.get_writer(tmp, format="GIF", duration=1000.0 / fps, loop=0)
-        with writer:
-            for f in range(n_frames):
-                img = imageio.imread(frame_path(out_dir, f))
-                if fmt == "mp4" and (img.shape[0] % 2 or img.shape[1] % 2):
-                    # yuv420p needs even sizes: repeat the last row/column
-                    img = np.pad(img, ((0, img.shape[0] % 2), (0, img.shape[1] % 2), (0, 0)), mode="edge")
-                writer.append_data(img)
+            with imageio.get_writer(tmp, format="GIF", duration=1000.0 / fps, loop=0) as writer:
+                for img in frames:
+                    writer.append_data(img)
     return path
 
 
@@ -414,7 +412,12 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
     progress : bool
         Show a progress bar (tqdm) on stderr.
     overwrite : bool
-        Replace frames of a different scene found in ``out_dir``.
+        Replace a render of a different scene found in ``out_dir``: the new
+        render is made in a folder beside it and takes its place in one step
+        when it is whole (video included), so until then, and if it fails or
+        is stopped, the old render is there as it was (and the next run starts
+        the new one again). The folder may hold nothing but a render
+        (:data:`OWNED`).
     executor : SequentialExecutor or cavis.distributed.DaskExecutor, optional
         Who renders the frames; default a :class:`SequentialExecutor` with
         the scene's renderer.
@@ -446,26 +449,32 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
         check_output_file(out_dir / f"animation.{video}", what="video")
     with contextlib.ExitStack() as stack:
         # what can fail goes first: the renderer (GL limits) or the cluster, then the folder
-        started = _todo(out_dir, timeline.n_frames, digest, size)
+        replacing = overwrite and _of_another_scene(out_dir, digest)
+        started = replacing or _todo(out_dir, timeline.n_frames, digest, size)
         if started:
             executor.start(scene, stack)
-        stack.enter_context(locked_folder(out_dir))
-        _check_manifest(out_dir, digest, size, overwrite)
-        (out_dir / "frames").mkdir(exist_ok=True)
-        for folder in (out_dir, out_dir / "frames"):  # a dead run's temporary files: we hold the lock
+        if replacing:  # the other scene's render stays whole until the new one is: built beside it, swapped in
+            target = stack.enter_context(atomic_folder(out_dir, OWNED, what="--out"))
+        else:
+            stack.enter_context(locked_folder(out_dir))
+            target = out_dir
+        _check_manifest(target, digest, size)
+        (target / "frames").mkdir(exist_ok=True)
+        for folder in (target, target / "frames"):  # a dead run's temporary files: we hold the lock
             remove_stale_parts(folder)
-        for stale in (out_dir / "frames").glob(".frame_*.part.png"):
+        for stale in (target / "frames").glob(".frame_*.part.png"):
             stale.unlink()
-        todo = [f for f in range(timeline.n_frames) if not frame_done(frame_path(out_dir, f), *size, digest)]
+        todo = [f for f in range(timeline.n_frames) if not frame_done(frame_path(target, f), *size, digest)]
         if todo:
             if not started:  # frames went missing since the first look
                 executor.start(scene, stack)
-            executor.render(scene, simulate_cld(scene, timeline.last_step), timeline, out_dir, todo, progress)
-            missing = [f for f in todo if not frame_done(frame_path(out_dir, f), *size, digest)]
+            executor.render(scene, simulate_cld(scene, timeline.last_step), timeline, target, todo, progress)
+            missing = [f for f in todo if not frame_done(frame_path(target, f), *size, digest)]
             if missing:
                 raise CavisFailure(f"{len(missing)} frame(s) were reported rendered but are not in "
                                    f"{str(out_dir / 'frames')!r}: {missing[:10]}")
-        path = write_video(out_dir, timeline.n_frames, timeline.fps, video)
+        written = write_video(target, timeline.n_frames, timeline.fps, video)
+        path = None if written is None else out_dir / written.name  # where it is once swapped in
     return {
         "frames": [frame_path(out_dir, f) for f in range(timeline.n_frames)],
         "rendered": len(todo),

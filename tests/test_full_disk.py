@@ -247,17 +247,6 @@ def test_a_view_series_animation_on_a_full_disk(tmp_path, inputs, made, free):
 
 
 # 5 ------------------------------------------------------------------ render SCENE --out DIR
-#: what ffmpeg prints itself when pipeline.write_video's imageio writer meets a full disk
-FFMPEG_NOISE = "[out#0/mp4"
-
-
-def xfail_on_ffmpeg_noise(run):
-    """Mark the case a known failure while ``cavis.pipeline.write_video`` lets ffmpeg talk and goes unchecked."""
-    if FFMPEG_NOISE in run.stderr:
-        pytest.xfail("issue 31: cavis.pipeline.write_video encodes with imageio, which lets ffmpeg print and "
-                     "never checks its exit status; it should call cavis.video.write_mp4")
-
-
 def frames_whole(folder, digest_of):
     """Every frame under ``folder/frames`` is a whole PNG of the scene; no temporary file is left."""
     from cavis.pipeline import frame_done
@@ -281,7 +270,6 @@ def test_a_render_on_a_full_disk_keeps_whole_frames_only(tmp_path, inputs, made,
     digest = scene_hash(load_scene(inputs / "a.toml"))
     with full_disk(tmp_path, 1024, free) as (disk, before):
         run = cavis("render", inputs / "a.toml", "--out", disk / "r", "--no-progress")
-        xfail_on_ffmpeg_noise(run)
         assert run.returncode >= 0 and "Traceback" not in run.stderr and "Exception ignored" not in run.stderr, \
             run.stderr
         if run.returncode == 0:
@@ -305,7 +293,6 @@ def test_a_render_over_a_complete_one_on_a_full_disk_leaves_it_whole(tmp_path, i
     old = made("render-new", "render", inputs / "a.toml", "--out", "OUT", "--no-progress")
     with full_disk(tmp_path, 1024, free, [old]) as (disk, before):
         run = cavis("render", inputs / "a.toml", "--out", disk / old.name, "--no-progress")
-        xfail_on_ffmpeg_noise(run)
 
         def whole(disk):
             got = {k: v for k, v in on_disk(disk).items() if not k.endswith(".cavis-lock")}
@@ -315,9 +302,6 @@ def test_a_render_over_a_complete_one_on_a_full_disk_leaves_it_whole(tmp_path, i
 
 
 @needs_gl
-@pytest.mark.xfail(reason="issue 31: render --overwrite deletes the other scene's frames before rendering, and "
-                          "its video is written by an ffmpeg whose failure is not checked (cavis/pipeline.py)",
-                   strict=False)
 @pytest.mark.parametrize("free", levels(0, 30_000, spacing="linear", quick=())[:2])
 def test_a_render_over_another_scene_on_a_full_disk_is_wholly_old_or_new(tmp_path, inputs, made, free):
     old = made("render-b", "render", inputs / "b.toml", "--out", "OUT", "--no-progress")
