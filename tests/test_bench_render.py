@@ -45,3 +45,25 @@ def test_the_mitsuba_reference_is_rendered_once_per_seed_then_read(tmp_path):
     # another number of paths is another reference
     _, seconds = mitsuba_reference(scene.replace(**{"render.spp": 8}), balls, tmp_path)
     assert seconds is not None
+
+
+@pytest.mark.slow
+def test_a_report_that_fails_at_its_last_file_leaves_the_earlier_report_whole(tmp_path, monkeypatch):
+    from cavis.bench import _report
+    from cavis.cli import main
+
+    from faults import snapshot
+
+    args = ["bench", "render", "--out", str(tmp_path), "--scenes", "paper", "--quick", "--no-scaling",
+            "--frames", "1", "--renderers", "numpy"]
+    assert main(args) == 0
+    report = {k: v for k, v in snapshot(tmp_path).items() if not k.startswith("cache")}
+    assert {"report.md", "results.csv", "pareto_paper.png", "images_paper.png"} <= set(report)
+
+    def full(path, rows):
+        raise OSError(28, "No space left on device", str(path))
+
+    monkeypatch.setattr(_report, "write_csv", full)  # after every figure of the second run is drawn
+    assert main(args) == 1
+    again = {k: v for k, v in snapshot(tmp_path).items() if not k.startswith("cache")}
+    assert again == report  # no new figure beside the old tables, no temporary file

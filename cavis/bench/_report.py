@@ -17,6 +17,8 @@ import csv
 
 import numpy as np
 
+from ..atomic import atomic_path
+
 #: the columns of the benchmark's CSV table, in order
 COLUMNS = ("scene", "config", "renderer", "time_ms", "rel_rmse", "psnr", "ssim", "pareto", "note")
 
@@ -75,7 +77,7 @@ def knee(times, errors, front):
 
 def write_csv(path, rows):
     """Write the result rows (dicts with :data:`~cavis.bench._report.COLUMNS`)."""
-    with open(path, "w", newline="", encoding="utf-8") as fh:
+    with atomic_path(path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as fh:
         writer = csv.DictWriter(fh, fieldnames=COLUMNS)
         writer.writeheader()
         for row in rows:
@@ -122,7 +124,8 @@ def plot_pareto(path, scene_rows, title):
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
 
 
@@ -154,7 +157,8 @@ def plot_images(path, reference, images, exposure, title, reference_name="ground
     fig.subplots_adjust(right=0.93)
     fig.colorbar(im, cax=fig.add_axes([0.945, 0.12, 0.008, 0.3]))  # beside the grid, not in it
     fig.suptitle(title, fontsize=9)
-    fig.savefig(path, dpi=100)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=100, format="png")
     plt.close(fig)
 
 
@@ -180,7 +184,8 @@ def plot_scaling(path, fractions, frac_ms, sizes, size_ms, title):
         ax.legend(fontsize=7)
     fig.suptitle(title, fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
 
 
@@ -225,5 +230,6 @@ def plot_sweep(path, x, errors, xlabel, threshold, title, labels=None):
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7, loc="center right")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)

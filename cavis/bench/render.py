@@ -43,11 +43,13 @@ import hashlib
 import importlib.util
 import math
 import time
+from functools import partial
 from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 
+from ..atomic import atomic_path, atomic_set
 from ..cli.bench import count, output_files, output_folder
 from ..errors import CavisError
 from ..limits import MAX_SPP
@@ -210,7 +212,6 @@ def cached_image(cache_dir, key, render):
     seconds : float or None
         Render time, None when read from the cache.
     """
-    from ..atomic import atomic_path
 
     path = Path(cache_dir) / f"{hashlib.sha256(key.encode()).hexdigest()[:20]}.npy"
     if path.exists():
@@ -628,37 +629,44 @@ def run(args):
         "other processes may share the CPU" + (" (--quick)" if args.quick else ""))
     started = time.perf_counter()
     all_rows, summary = [], []
+    figures = []  # drawn at the end, with the tables, as one set of files
     for name in names:
         scene, rows, images, reference, noise = run_scene(name, args, out, log)
         all_rows += rows
         multiple = args.scattering == "multiple"
         summary.append((name, knee(rows)["config"], goals_multiple(rows, noise) if multiple else goals(rows, name)))
-        _report.plot_pareto(out / f"pareto_{name}.png", rows,
-                            f"{name}: {scene.camera.width}x{scene.camera.height}, time against error")
+        figures.append(partial(_report.plot_pareto, out / f"pareto_{name}.png", rows,
+                               f"{name}: {scene.camera.width}x{scene.camera.height}, time against error"))
         shown = [c for c in (DEFAULT, BILLBOARDS) if c in images]
         shown += [r["config"] for r in rows if r["pareto"] and r["config"] not in shown][:4]
         shown += [c for c in (FAITHFUL, "pyvista add_volume") if c in images and c not in shown]
         if multiple:
             shown = [Config("auto", single=True).label] + [c for c in shown if c != "pyvista add_volume"][:4]
-        _report.plot_images(out / f"images_{name}.png", reference, {k: images[k] for k in shown},
-                            scene.render.exposure,
-                            f"{name}: " + ("Mitsuba (every order), single scattering, the default (auto), the "
-                                           "billboards, Pareto configurations" if multiple else
-                                           "ground truth, the default (auto), the billboards, Pareto "
-                                           "configurations, paper-faithful, add_volume"),
-                            "Mitsuba, every order" if multiple else "ground truth")
+        figures.append(partial(
+            _report.plot_images, out / f"images_{name}.png", reference, {k: images[k] for k in shown},
+            scene.render.exposure,
+            f"{name}: " + ("Mitsuba (every order), single scattering, the default (auto), the "
+                           "billboards, Pareto configurations" if multiple else
+                           "ground truth, the default (auto), the billboards, Pareto "
+                           "configurations, paper-faithful, add_volume"),
+            "Mitsuba, every order" if multiple else "ground truth"))
     for name in args.sweeps:
         configs, rows = run_sweep(name, args, out, log)
-        plot_sweep(name, configs, rows, out)
+        figures.append(partial(plot_sweep, name, configs, rows, out))
     if not args.no_scaling:
         data = scaling(args, log)
-        _report.plot_scaling(out / "scaling.png", *data, "model only what a scene needs (paper lattice)")
+        figures.append(partial(_report.plot_scaling, out / "scaling.png", *data,
+                               "model only what a scene needs (paper lattice)"))
     log("\n## results (Pareto configurations in bold)\n")
     log(_report.markdown_table(all_rows))
     log(f"\n## the default configuration (`{DEFAULT}`) and the goals\n")
     for name, best, goal_lines in summary:
         log(f"- {name}: " + "; ".join(goal_lines) + f"; most accurate within 2x the fastest: `{best}`")
     log(f"\ntotal {time.perf_counter() - started:.0f} s")
-    _report.write_csv(out / "results.csv", all_rows)
-    (out / "report.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    with atomic_set():  # the report's files go in place together: a stopped or failed run leaves the last whole
+        for draw in figures:
+            draw()
+        _report.write_csv(out / "results.csv", all_rows)
+        with atomic_path(out / "report.md") as tmp:
+            tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return 0
