@@ -205,7 +205,7 @@ def _metaballs(cld, radius_cells, z0, z1):
 class _Pass:
     """The state carried from one recorded step to the next."""
 
-    def __init__(self, geometry, min_size, connectivity, regions, interval=None):
+    def __init__(self, geometry, min_size, regions, interval=None, *, connectivity=6):
         self.geometry = geometry
         self.min_size = min_size
         self.connectivity = connectivity
@@ -382,7 +382,7 @@ def run_statistics(source, steps=None, *, every=1, min_size=2, connectivity=6, r
     geometry, frames, interval = resolve(source, steps, every=every, scene=scene, **overrides)
     if regions is None:
         regions = bool(geometry.control)
-    work = _Pass(geometry, int(min_size), connectivity, regions, interval)
+    work = _Pass(geometry, int(min_size), regions, interval, connectivity=connectivity)
     index, rows, clouds, profiles, region_rows = [], [], [], [], []
     for step, counts, cld in frames:
         row, cloud_rows, profile, reg = work.measure(step, counts, cld)

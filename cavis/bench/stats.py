@@ -78,7 +78,7 @@ def run(args):
             t0 = time.perf_counter()
             ca.step()
             t1 = time.perf_counter()
-            row, _, _ = work.measure(*automaton_frame(ca))
+            row, *_ = work.measure(*automaton_frame(ca))
             t2 = time.perf_counter()
             steps.append(t1 - t0)
             stats.append(t2 - t1)
