@@ -73,7 +73,7 @@ analysis.plot_lifetimes(tables.lifetimes, ax=right)
 save_figure(fig, out / "sizes_and_lifetimes.png")
 
 # %% views of the last step: slices, voxels, isosurfaces, in the run's world units
-analysis.view(run, slices=["z=3", "y=40"], threshold=True, iso=[0.2, 0.5], exaggeration=2.0, columns=2,
+analysis.view(run, slices=["z[3]", "y[40]"], threshold=True, iso=[0.2, 0.5], exaggeration=2.0, columns=2,
               out=out / "slices.png")
 every_tenth = run.isel(step=slice(None, None, 10))
 analysis.montage(every_tenth, axis="z", index=3, columns=3, out=out / "montage.png")

@@ -71,9 +71,8 @@ def test_it_serves_the_page_on_loopback_until_interrupted(paper_run_path):
         with urllib.request.urlopen(served.url, timeout=30) as reply:
             assert reply.status == 200 and b"trame" in reply.read().lower()
         code = served.stop()
-    assert code == 0  # Ctrl-C ends it cleanly
-    errors = served.stderr()
-    assert "Traceback" not in errors and "cavis: " not in errors
+    assert code == 130  # Ctrl-C ends it as it ends every command: 128 + SIGINT, one line
+    assert served.stderr().strip().splitlines() == ["cavis: interrupted (SIGINT)"]
 
 
 @pytest.mark.gl
