@@ -84,6 +84,9 @@ def add_parser(sub):
     p.add_argument("--save-every", metavar="K",
                    help="keep the state of every K-th step (K >= 1; default for a run file 1, what tracking "
                         "needs, for an .npz only the final state)")
+    p.add_argument("--density", action="store_true",
+                   help="a run file also stores each saved state's metaball density at the lattice points "
+                        "(variable density, float32)")
     p.add_argument("--series", metavar="SERIES.npz",
                    help="series file of --save-every with an .npz --out (default: OUT.series.npz)")
     p.set_defaults(func=run)
@@ -105,31 +108,32 @@ def _gib(n):
     return f"{n / 2**30:.3g} GiB"
 
 
-def _run_state_bytes(shape):
+def _run_state_bytes(shape, density=False):
     """Most bytes one saved state takes in a run file as it is built in memory: uncompressed (an upper bound)."""
     import numpy as np
 
-    from ..run.schema import VARIABLES
+    from ..run.schema import DENSITY, VARIABLES
 
-    return math.prod(shape) * sum(np.dtype(dtype).itemsize for dtype, _ in VARIABLES.values())
+    dtypes = [dtype for dtype, _ in VARIABLES.values()] + ([DENSITY[0]] if density else [])
+    return math.prod(shape) * sum(np.dtype(dtype).itemsize for dtype in dtypes)
 
 
-def _default_every(shape, steps):
+def _default_every(shape, steps, density=False):
     """``--save-every`` of a run file given none: 1, or the smallest K whose states fit in half the memory available."""
     from ..run import saved_steps
 
     room = available_memory() // 2
     every = 1
-    while every < max(steps, 1) and len(saved_steps(0, steps, every)) * _run_state_bytes(shape) > room:
+    while every < max(steps, 1) and len(saved_steps(0, steps, every)) * _run_state_bytes(shape, density) > room:
         every *= 2
     if every > 1:
         warnings.warn(f"saving the state every {every} steps (--save-every {every}): the run file of every step could "
-                      f"need up to {_gib(len(saved_steps(0, steps, 1)) * _run_state_bytes(shape))} of memory, "
+                      f"need up to {_gib(len(saved_steps(0, steps, 1)) * _run_state_bytes(shape, density))} of memory, "
                       f"more than half the {_gib(2 * room)} available", CavisWarning, stacklevel=2)
     return every
 
 
-def _check_memory(shape, t_ext, *, snapshots, run_states, loading, controls):
+def _check_memory(shape, t_ext, *, snapshots, run_states, loading, controls, density=False):
     from ..automaton import estimate_bytes
     from ..automaton.bitplane import words_per_row
 
@@ -141,7 +145,7 @@ def _check_memory(shape, t_ext, *, snapshots, run_states, loading, controls):
     if controls:
         need += 48 * cells  # the probability field on its support (at most every cell)
     need += snapshots * (4 + max(1, t_ext).bit_length()) * words_per_row(nx) * ny * nz * 8  # packed series
-    need += run_states * _run_state_bytes(shape)  # a run file, built in memory
+    need += run_states * _run_state_bytes(shape, density)  # a run file, built in memory
     have = available_memory()
     if need > have:
         raise CavisError(
@@ -159,6 +163,8 @@ def _command_line(args):
         value = getattr(args, name, None)
         if value is not None:
             words += ["--" + name.replace("_", "-"), shown(str(value))]
+    if getattr(args, "density", False):
+        words.append("--density")
     return shlex.join(words)
 
 
@@ -182,6 +188,8 @@ def run(args):
     check_output_file(out, suffixes=(".npz", ".nc"), what="--out")
     as_run = out.suffix.lower() == ".nc"
     series = None
+    if args.density and not as_run:
+        raise CavisError("--density is for a run file (--out RUN.nc); an .npz holds the automaton's bits only")
     if as_run:
         if args.series:
             raise CavisError("--series is for an .npz --out; a .nc run file holds every saved step itself")
@@ -207,12 +215,13 @@ def run(args):
     from ..run import saved_steps
 
     if as_run and every is None:
-        every = _default_every(shape, steps)
+        every = _default_every(shape, steps, args.density)
     _check_memory(
         shape,
         effective_t_ext,
         snapshots=0 if every is None or as_run else steps // every + 1,
         run_states=len(saved_steps(0, steps, every)) if as_run else 0,
+        density=args.density,
         loading=bool(args.init),
         controls=bool(scene and scene.seeding.control),
     )
@@ -227,7 +236,8 @@ def run(args):
         from ..run import SEEDED, write_run
 
         initial = f"the state file {args.init!r}" if args.init else SEEDED
-        state = write_run(out, ca, steps, every=every, history=_command_line(args), initial_state=initial)
+        state = write_run(out, ca, steps, every=every, history=_command_line(args), initial_state=initial,
+                          density=args.density)
         wrote = f"wrote {len(saved_steps(0, steps, every))} states to {shown(out)}"
         state = {name: value.transpose(2, 1, 0) for name, value in state.items()}  # (nx, ny, nz)
     else:

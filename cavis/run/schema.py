@@ -5,8 +5,10 @@ CF-style attributes) with dimensions ``step, z, y, x``:
 
 data variables (``step, z, y, x``, one saved step per chunk, zlib)
     ``hum, act, cld, ext`` (uint8 0/1 flags) and ``age`` (uint16: steps in a
-    row with ``cld`` set, held at T_ext). The automaton's states are shaped
-    (nx, ny, nz): each is stored transposed, (z, y, x).
+    row with ``cld`` set, held at T_ext), and optionally ``density``
+    (:data:`DENSITY`, float32: the metaball density at the lattice points).
+    The automaton's states are shaped (nx, ny, nz): each is stored
+    transposed, (z, y, x).
 coordinates
     ``step`` (int64, the automaton step of each saved state), ``time``
     (float64 seconds on ``step``: step / ``animation.steps_per_second``),
@@ -52,6 +54,9 @@ VARIABLES = {
     "age": (np.uint16, {"long_name": "cloud age: steps in a row with cld set, held at T_ext", "units": "1"}),
 }
 assert tuple(VARIABLES)[:4] == BITS
+#: the optional data variable of ``cavis simulate --density``: (dtype, attributes), on :data:`DIMS`
+DENSITY = (np.float32, {"long_name": "metaball density rho at the lattice points (docs/method.md, eq. 6)",
+                        "units": "1"})
 
 #: the reference date of the ``time`` coordinate: CF time coordinates count from a date, and a run's
 #: step 0 is put at this one (the model has no calendar; plain xarray decodes ``time`` to datetimes from it)

@@ -78,6 +78,10 @@ class RunWriter:
         Where the first state came from (default :data:`SEEDED`).
     level : int
         zlib level 0-9 of the data variables.
+    density : bool
+        Also store each state's metaball density at the lattice points
+        (variable ``density``, :data:`cavis.run.schema.DENSITY`;
+        :func:`cavis.run.density.lattice_density`).
 
     Raises
     ------
@@ -95,7 +99,7 @@ class RunWriter:
     """
 
     def __init__(self, path, source, n_saved, *, save_every=None, history=None, initial_state=SEEDED,
-                 level=schema.COMPRESSION_LEVEL):
+                 level=schema.COMPRESSION_LEVEL, density=False):
         if isinstance(n_saved, bool) or not isinstance(n_saved, (int, np.integer)) or n_saved < 1:
             raise CavisError(f"run: n_saved must be an integer >= 1, got {n_saved!r}")
         if isinstance(level, bool) or not isinstance(level, (int, np.integer)) or not 0 <= level <= 9:
@@ -107,6 +111,7 @@ class RunWriter:
         self._attrs = schema.global_attrs(self.scene, save_every=save_every, history=history,
                                           initial_state=initial_state)
         self._level = int(level)
+        self._density = bool(density)
         self._steps = []  # the steps written (n_saved ints at most)
         self._vars = {}
         self._file = None
@@ -172,6 +177,13 @@ class RunWriter:
             var.attrs.update(attrs)
             var.attrs["coordinates"] = schema.AUX_COORDS
             self._vars[name] = var
+        if self._density:
+            dtype, attrs = schema.DENSITY
+            var = f.create_variable("density", schema.DIMS, dtype, chunks=schema.chunk_shape(shape),
+                                    compression="gzip", compression_opts=self._level, shuffle=True)
+            var.attrs.update(attrs)
+            var.attrs["coordinates"] = schema.AUX_COORDS
+            self._vars["density"] = var
 
     # ------------------------------------------------------------------
     def write(self, state, step, *, layout="xyz"):
@@ -224,6 +236,10 @@ class RunWriter:
             zyx = np.ascontiguousarray(value.transpose(2, 1, 0) if layout == "xyz" else value)
             dtype = schema.VARIABLES[name][0]
             self._vars[name][self.written] = zyx.view(np.uint8) if value.dtype == bool else zyx.astype(dtype, copy=False)
+            if name == "cld" and self._density:
+                from .density import lattice_density  # the metaballs import scipy (0.5 s): only when asked
+
+                self._vars["density"][self.written] = lattice_density(zyx, self.scene)
         self._steps.append(step)
         self.written += 1
 
@@ -237,7 +253,7 @@ def _write_bytes(path, data):
 
 
 def write_run(path, automaton, steps, *, every=None, progress=None, history=None, initial_state=SEEDED,
-              level=schema.COMPRESSION_LEVEL):
+              level=schema.COMPRESSION_LEVEL, density=False):
     """Run ``automaton`` ``steps`` steps and write its states into the run file ``path``.
 
     Saved are the steps of :func:`saved_steps` (from the automaton's current
@@ -253,7 +269,7 @@ def write_run(path, automaton, steps, *, every=None, progress=None, history=None
         Save every K-th step (>= 1); default only the first and the last.
     progress : callable, optional
         Called as ``progress(done, steps)`` after each step.
-    history, initial_state, level
+    history, initial_state, level, density
         As :class:`RunWriter`.
 
     Returns
@@ -268,7 +284,7 @@ def write_run(path, automaton, steps, *, every=None, progress=None, history=None
     saved = saved_steps(start, steps, every)
     todo = set(saved)
     with RunWriter(path, automaton, len(saved), save_every=every if every is not None else max(steps, 1),
-                   history=history, initial_state=initial_state, level=level) as out:
+                   history=history, initial_state=initial_state, level=level, density=density) as out:
         state = automaton.state(layout="zyx")
         out.write(state, automaton.t, layout="zyx")
         for done in range(1, steps + 1):
