@@ -1,4 +1,4 @@
-"""The README's Python examples run as written (in order, in a fresh folder) and write what they say."""
+"""The README's Python examples run as written, each alone (a namespace of its own), and write what they say."""
 
 import re
 from pathlib import Path
@@ -20,8 +20,8 @@ def test_the_readme_python_blocks_run(tmp_path, monkeypatch):
     assert len(blocks) >= 2
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("PYVISTA_OFF_SCREEN", "true")
-    namespace = {}
     for block in blocks:
+        namespace = {}  # each block alone: a reader copies one
         exec(compile(block, str(README), "exec"), namespace)
     for name in ("cloud.png", "scene.png", "turned.png"):
         assert (tmp_path / name).stat().st_size > 1000, name

@@ -26,7 +26,7 @@ import signal
 import sys
 import warnings
 
-from .. import interrupt
+from .. import __version__, interrupt
 from ..errors import CavisError, CavisFailure, CavisWarning
 
 #: verb modules, in the order ``cavis --help`` lists them
@@ -62,6 +62,8 @@ def build_parser():
     )
     parser.add_argument("--debug", action="store_true",
                         help="on a failure, print the traceback instead of a one-line summary")
+    parser.add_argument("--version", action="version", version=f"cavis {__version__}",
+                        help="print the version and exit")
     sub = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
     for name in VERBS:
         try:

@@ -1,0 +1,25 @@
+"""``scripts/run cavis ...`` runs in the caller's folder, and ``cavis --version`` says the version."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import cavis
+from cavis.scene import scene_to_toml
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "run"
+
+
+def test_scripts_run_cavis_reads_and_writes_paths_from_the_callers_folder(tmp_path):
+    (tmp_path / "here.toml").write_text(scene_to_toml(cavis.default_scene()))
+    run = subprocess.run(["bash", str(SCRIPT), "cavis", "simulate", "--scene", "here.toml", "--steps", "1",
+                          "--out", "rel.nc"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    assert (tmp_path / "rel.nc").is_file() and not (SCRIPT.parents[1] / "rel.nc").exists()
+
+
+def test_the_version_is_the_packages():
+    run = subprocess.run([sys.executable, "-m", "cavis", "--version"], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0 and run.stdout.strip() == f"cavis {cavis.__version__}" and not run.stderr
