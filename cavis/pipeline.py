@@ -274,7 +274,8 @@ def _check_manifest(out_dir, digest, size):
     path = Path(out_dir) / MANIFEST
     if _of_another_scene(out_dir, digest):
         what = "frames of another scene" if isinstance(_manifest(out_dir), dict) else f"a {MANIFEST} that is not cavis's"
-        raise CavisError(f"{str(out_dir)!r} holds {what}; use --overwrite or another --out")
+        raise CavisError(f"{str(out_dir)!r} holds {what}; replace it (overwrite=True, cavis render --overwrite) "
+                         "or render into another folder")
     with atomic_path(path) as tmp:
         tmp.write_text(json.dumps({"scene_hash": digest, "width": size[0], "height": size[1]}) + "\n")
 
@@ -433,7 +434,7 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
     if video not in VIDEO_FORMATS:
         raise CavisError(f"unknown video format {video!r} (known: {', '.join(VIDEO_FORMATS)})")
     if n_frames is not None and n_frames < 1:
-        raise CavisError(f"--frames must be >= 1, got {n_frames}")
+        raise CavisError(f"n_frames must be >= 1, got {n_frames}")
     from .render.bounds import check_render
 
     check_render(scene)  # a scene built in Python too, and the render's memory and work, before anything exists

@@ -17,7 +17,7 @@ phase peak
 Above :data:`THICKNESS` or :data:`PHASE_PEAK` the frame is drawn by the
 light-volume ray marcher (``"vtk-march"``, :mod:`cavis.render.march`),
 otherwise by the billboards (``"vtk"``). The thresholds were measured with
-``cavis bench render --kappa-sweep`` (BENCHMARKS.md): below them the
+``cavis bench render --sweeps kappa g`` (BENCHMARKS.md): below them the
 billboards stay within 0.05 relative RMSE of the ground truth at their lower
 cost; above them they do not, and the marcher is within 0.05 everywhere
 measured. The choice depends on the frame's own metaballs and the scene
