@@ -40,8 +40,8 @@ drier = paper.replace(seeding=dataclasses.replace(paper.seeding, control=tuple(
 scenes = {f"paper seed {seed}": paper.replace(**{"seeding.seed": seed}) for seed in range(1, 9)}
 scenes |= {f"drier seed {seed}": drier.replace(**{"seeding.seed": seed}) for seed in range(1, 5)}
 
-# %% one statistics table per run (each automaton's steps, straight from memory)
-tables = {label: analysis.statistics(cavis.CloudAutomaton(scene=scene), STEPS) for label, scene in scenes.items()}
+# %% one statistics table per run (each run held in memory by cavis.simulate)
+tables = {label: cavis.simulate(scene, STEPS).cavis.statistics() for label, scene in scenes.items()}
 print(f"{len(tables)} runs of {STEPS} steps in {time.perf_counter() - start:.1f} s")
 
 # %% stack, group by experiment, summarize and plot

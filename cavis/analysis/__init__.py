@@ -2,8 +2,10 @@
 
 Data functions return PyVista objects (:func:`to_pyvista`, :func:`isosurface`,
 :func:`cloud_voxels`) or pandas DataFrames (:func:`statistics`,
-:func:`run_statistics`), taking the lattice's geometry from their source (a
-run, an automaton: :mod:`cavis.analysis.sources`); view functions draw into
+:func:`run_statistics`) of a run's Dataset, the one input (:func:`cavis.open_run`,
+:func:`cavis.simulate`, or a selection of one; a run file's path is opened as
+one), whose coordinates give the geometry (:mod:`cavis.analysis.sources`);
+``ds.cavis`` (:mod:`cavis.analysis.accessor`) reaches them from the Dataset. View functions draw into
 a given PyVista plotter or matplotlib Axes, or a new offscreen one, and
 return it (``out=`` also writes a PNG). Modules are named apart from the functions they
 export, so importing one never hides a public function. Statistics need no OpenGL;

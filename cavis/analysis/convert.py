@@ -7,8 +7,8 @@ cell ``(i, j, k)``, so the grid's own origin sits half a cell below
 ``origin``. The sampled metaball density is a second, finer ImageData with
 the density as *point* data. Both save to ``.vti`` for ParaView.
 
-:func:`~cavis.analysis.to_pyvista` takes a state, an automaton or a run (one of its saved
-steps) with the geometry it carries, read as the views read it
+:func:`~cavis.analysis.to_pyvista` takes a run or a selection of one (one of its saved
+steps), placed by its coordinates, read as the views read it
 (:func:`cavis.analysis.sources.one_step`).
 """
 
@@ -19,7 +19,7 @@ import pyvista as pv
 
 from ..errors import CavisError
 from .palette import STATES
-from .sources import STATE, kind_of, one_step
+from .sources import one_step
 
 
 def _triple(value, name):
@@ -139,30 +139,24 @@ def density_image(metaballs, samples_per_cell=2):
     return image
 
 
-def to_pyvista(source, metaballs=None, *, step=None, scene=None, spacing=None, origin=None, radius=None,
-               samples_per_cell=2):
+def to_pyvista(source, metaballs=None, *, step=None, samples_per_cell=2):
     """Return a state (and its density) as PyVista data, ready for ``.vti``.
 
     Parameters
     ----------
-    source : xarray.Dataset, str, os.PathLike, cavis.CloudAutomaton or mapping
-        A run (:func:`cavis.open_run`, or its path; ``step`` picks one saved
-        step, default the last), one step of a run (``run.sel(step=N)``),
-        an automaton (its current state) or a state: boolean arrays
-        ``hum, act, cld, ext`` (and integer ``age``) shaped (nx, ny, nz).
+    source : xarray.Dataset, str or os.PathLike
+        A run or any selection of one (``run.isel(step=k, z=slice(2, None))``
+        keeps its world place; ``step`` picks one saved step, default the
+        last), or a run file's path. An automaton or a state is converted
+        through :func:`cavis.simulate` or :func:`cavis.run.run_dataset`.
     metaballs : bool or cavis.MetaballSet, optional
-        ``True``: the metaballs of the state's ``cld`` with the source's
-        metaball radius (the scene's ``metaball.radius``, or ``radius``);
-        or a MetaballSet. Then the lattice also carries ``q`` and the
-        sampled density is returned beside it.
+        ``True``: the metaballs of the state's ``cld`` with the run's
+        metaball radius (its scene's ``metaball.radius``), where its
+        coordinates put them; or a MetaballSet on the same lattice. Then
+        the lattice also carries ``q`` and the sampled density is returned
+        beside it.
     step : int, optional
-        See ``source``; of a state, the step it is (stored as field data).
-    scene : cavis.Scene, optional
-        Geometry of a state or of an ``.npz`` path (which store none).
-    spacing, origin, radius : optional
-        Override the source's geometry (a run's or an automaton's scene, or
-        ``scene``). A state without any: the MetaballSet's lattice, else
-        spacing 1, origin (0, 0, 0) and the default radius.
+        The saved step (stored as field data with its time).
     samples_per_cell : int
         Density samples per lattice cell along each axis.
 
@@ -190,12 +184,7 @@ def to_pyvista(source, metaballs=None, *, step=None, scene=None, spacing=None, o
         given = metaballs
     else:
         raise CavisError(f"metaballs must be True or a MetaballSet, got {type(metaballs).__name__}")
-    lattice = getattr(given, "lattice", None) if given is not True else None
-    if lattice is not None and scene is None and kind_of(source) == STATE:
-        # a state carries no geometry: the metaballs' lattice gives it
-        spacing = lattice.spacing if spacing is None else spacing
-        origin = lattice.origin if origin is None else origin
-    picked = one_step(source, step=step, scene=scene, spacing=spacing, origin=origin, radius=radius)
+    picked = one_step(source, step=step)
     geometry = picked.geometry
     if given is True:
         from ..metaball import MetaballSet

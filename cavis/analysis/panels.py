@@ -1,9 +1,9 @@
 """Composite views of one state: slice panels, cld voxels and density isosurfaces.
 
-The state is one step of a run (:func:`cavis.open_run`; ``step=`` picks it),
-an automaton's current state or a plain state; the geometry (spacing,
-origin, metaball radius), the step and the time come from the run or the
-automaton (or ``scene=``), and keywords override them.
+The state is one saved step of a run or of any selection of one
+(:func:`cavis.open_run`, :func:`cavis.simulate`; ``step=`` picks it); the
+geometry (spacing, origin, metaball radius), the step and the time come
+from the Dataset (its coordinates and ``scene`` attribute) only.
 
 :func:`~cavis.analysis.build_view` lays the panels out on a plotter (a new one, or one you
 give, as PyVista's own functions take ``plotter=``) and returns it;
@@ -18,8 +18,8 @@ import numpy as np
 from ..errors import CavisError
 from . import palette
 from ._plotter import check_exaggeration, panel_grid, panel_locations, screenshot
-from .sources import one_step
-from .slices import _t_ext, add_slice, add_voxels, parse_slice, slice_panel_size
+from .sources import one_step, opened
+from .slices import _draw_slice, _draw_voxels, _t_ext, parse_slice, slice_panel_size
 from .surfaces import METHODS, add_isosurface
 
 LAYOUTS = ("combined", "variables")
@@ -43,18 +43,17 @@ def _panels(slices, layout, threshold, iso):
 
 
 def build_view(source, *, plotter=None, slices=(), layout="combined", threshold=False, iso=(), metaballs=None,
-               radius=None, spacing=None, origin=None, scene=None, iso_method="flying_edges",
-               samples_per_cell=2, legend=True, axes=True, exaggeration=1.0, step=None, time=None,
+               iso_method="flying_edges", samples_per_cell=2, legend=True, axes=True, exaggeration=1.0, step=None,
                panel_size=(400, 300), columns=None, off_screen=True):
     """Lay out the requested panels of one state on a plotter.
 
     Parameters
     ----------
-    source : xarray.Dataset, str, os.PathLike, cavis.CloudAutomaton or mapping
-        A run (:func:`cavis.open_run` or its path; ``step`` picks the saved
-        step, default the last), one step of a run (``run.sel(step=N)``),
-        an automaton (its current state) or a state: boolean arrays
-        ``hum, act, cld, ext`` shaped (nx, ny, nz).
+    source : xarray.Dataset, str or os.PathLike
+        A run or any selection of one (``step`` picks the saved step,
+        default the last; ``run.sel(step=N)`` is one step), or a run file's
+        path, opened and closed here. An automaton or a state is viewed
+        through :func:`cavis.simulate` or :func:`cavis.run.run_dataset`.
     plotter : pyvista.Plotter, optional
         Draw into this plotter's subplots, in index order (row by row; with
         ``columns``, ``columns`` per row), adding to what they show. It
@@ -75,16 +74,7 @@ def build_view(source, *, plotter=None, slices=(), layout="combined", threshold=
         Density levels for an isosurface panel (empty: none).
     metaballs : cavis.MetaballSet, optional
         The density to contour; by default built from the state's ``cld``
-        with ``radius``, ``spacing`` and ``origin``.
-    radius : float, optional
-        Effective metaball radius D in world units; default the source's
-        (the scene's ``metaball.radius``; 2 for a state without ``scene``).
-    spacing, origin : optional
-        The lattice's geometry: point (i, j, k) at ``origin + spacing * (i, j, k)``;
-        default the source's (a state without ``scene``: 1 and (0, 0, 0)).
-    scene : cavis.Scene, optional
-        The geometry of a state or of an ``.npz`` path (refused for a run or
-        an automaton, which carry their own).
+        with the run's metaball radius, where its coordinates put it.
     iso_method : {"flying_edges", "marching_cubes"}
     samples_per_cell : int
         Density samples per lattice cell along each axis.
@@ -96,12 +86,8 @@ def build_view(source, *, plotter=None, slices=(), layout="combined", threshold=
         Vertical exaggeration of the side (x and y) slices; z slices and the
         3-d panels are drawn true.
     step : int, optional
-        Of a run: the saved step to show (default the last); of a state:
-        its step number. Added to every panel's title with the time, as
-        ``"step 120, t = 30.0 s"``.
-    time : float, optional
-        Model time in seconds; default the run's (or the automaton's, or
-        ``step / steps_per_second`` of ``scene``).
+        The saved step to show (default the last). Added to every panel's
+        title with its time, as ``"step 120, t = 30.0 s"``.
     panel_size : tuple of int
         (width, height) of each panel in pixels (new plotters only). A side
         slice's panel takes the slice's aspect ratio instead
@@ -123,7 +109,9 @@ def build_view(source, *, plotter=None, slices=(), layout="combined", threshold=
     if iso_method not in METHODS:
         raise CavisError(f"unknown isosurface method {iso_method!r} (known: {', '.join(METHODS)})")
     exaggeration = check_exaggeration(exaggeration)
-    picked = one_step(source, step=step, scene=scene, spacing=spacing, origin=origin, radius=radius, time=time)
+    with opened(source) as ds:
+        picked = one_step(ds, step=step)
+        t_ext = _t_ext(ds)
     state, g = picked.state, picked.geometry
     iso = np.atleast_1d(np.asarray(iso, dtype=np.float64))
     panels = _panels(slices, layout, threshold, iso)
@@ -140,17 +128,16 @@ def build_view(source, *, plotter=None, slices=(), layout="combined", threshold=
         locations = panel_locations(plotter, len(panels), columns)
     geometry = dict(spacing=g.spacing, origin=g.origin)
     labels = dict(step=picked.step, time=picked.time)
-    g_t_ext = _t_ext(source)
     try:
         for panel, location in zip(panels, locations):
             target.subplot(*location)
             if panel[0] == "slice":
                 _, spec, variable = panel
-                add_slice(target, state, spec.axis, spec.index, variable, position=spec.position, legend=legend,
-                          axes=axes, exaggeration=exaggeration if spec.axis != "z" else 1.0, t_ext=g_t_ext,
-                          **geometry, **labels)
+                _draw_slice(target, state, spec.axis, spec.index, variable, position=spec.position, legend=legend,
+                            axes=axes, exaggeration=exaggeration if spec.axis != "z" else 1.0, t_ext=t_ext,
+                            **geometry, **labels)
             elif panel[0] == "voxels":
-                add_voxels(target, state, axes=axes, **geometry, **labels)
+                _draw_voxels(target, state, axes=axes, **geometry, **labels)
             else:
                 density = metaballs if metaballs is not None else _metaballs(state, g.radius, geometry)
                 add_isosurface(target, density, iso, method=iso_method, legend=legend, axes=axes,
@@ -190,8 +177,8 @@ def view(source, *, plotter=None, out=None, **options):
 
     Parameters
     ----------
-    source : xarray.Dataset, str, os.PathLike, cavis.CloudAutomaton or mapping
-        As in :func:`~cavis.analysis.build_view` (a run, one step of one, an automaton or a state).
+    source : xarray.Dataset, str or os.PathLike
+        As in :func:`~cavis.analysis.build_view` (a run, a selection of one, or a run file's path).
     plotter : pyvista.Plotter, optional
         Draw into it (as :func:`~cavis.analysis.build_view` does) and leave it open; by
         default a new offscreen plotter, closed before returning.
@@ -208,7 +195,7 @@ def view(source, *, plotter=None, out=None, **options):
 
     Examples
     --------
-    >>> view(state, slices=["z=5"], iso=[0.3], out="view.png")  # doctest: +SKIP
+    >>> view(cavis.simulate(scene, 40), slices=["z=5"], iso=[0.3], out="view.png")  # doctest: +SKIP
     >>> with cavis.open_run("run.nc") as run:                   # doctest: +SKIP
     ...     view(run, step=40, slices=["y=8"], exaggeration=2, out="side.png")
     """

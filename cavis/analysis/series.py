@@ -6,12 +6,13 @@ A panel is a slice (``kind="slice"``), the voxels of one variable
 (``kind="voxels"``) or isosurfaces of the metaball density
 (``kind="isosurface"``, built per state from its ``cld`` with
 :meth:`cavis.metaball.MetaballSet.from_lattice`). Titles carry each
-state's step and, given ``times``, its model time.
+state's step and its model time.
 
-Both take a run (:func:`cavis.open_run`, or its path) in place of the steps
-and states: its saved steps (pick some with ``run.sel(step=slice(a, b))``),
-read one at a time, with their times and the run's geometry (spacing,
-origin, metaball radius); keywords override them.
+Both take a run (:func:`cavis.open_run`, :func:`cavis.simulate`, or a run
+file's path) or a selection of one: its saved steps (pick some with
+``run.sel(step=slice(a, b))``), read one at a time, with their times and
+the geometry of its coordinates and scene (spacing, origin, metaball
+radius).
 """
 
 from __future__ import annotations
@@ -22,60 +23,28 @@ from ..atomic import atomic_path
 from ..video import write_mp4
 from ..errors import CavisError
 from ._plotter import check_exaggeration, new_plotter, panel_locations, screenshot
-from .sources import PATH, RUN, STATE, kind_of, opened, run_series, source_geometry
-from .slices import add_slice, add_voxels
+from .sources import opened, run_series
+from .slices import _draw_slice, _draw_voxels, _t_ext
 from .surfaces import METHODS, _levels, add_isosurface
 
 ANIMATION_SUFFIXES = (".gif", ".mp4")
 KINDS = ("slice", "voxels", "isosurface")
 
 
-def _check(steps, states, times):
-    steps = list(steps)
-    if not states:
-        raise CavisError("the series holds no states")
-    if len(steps) != len(states):
-        raise CavisError(f"{len(steps)} step numbers for {len(states)} states")
-    times = [None] * len(states) if times is None else list(times)
-    if len(times) != len(states):
-        raise CavisError(f"{len(times)} times for {len(states)} states")
-    return steps, times
-
-
-def _series(given, steps, states, times, *, scene, spacing, origin, radius):
-    """(steps, states, times, geometry) of a run, or of steps and states with optional scene and overrides.
-
-    ``given`` (the kind of source) and ``steps`` are as :func:`cavis.analysis.sources.opened` yields them.
-    """
-    overrides = dict(spacing=spacing, origin=origin, radius=radius)
-    if given == RUN:
-        if states is not None:
-            raise CavisError("give a run alone (its steps and states come from it), not with states")
-        geometry, steps, run_times, states = run_series(steps, **overrides)
-        return steps, states, run_times if times is None else times, geometry
-    if states is None:
-        raise CavisError("give a run, or the step numbers and the states")
-    steps, times = _check(steps, states, times)
-    geometry = source_geometry(STATE, states[0], scene, **overrides)
-    if scene is not None and all(t is None for t in times):
-        times = [float(geometry.time(step)) for step in steps]
-    return steps, states, times, geometry
-
-
-def _panel_options(kind, *, axis, index, variable, levels, radius, spacing, origin, exaggeration, legend, axes,
-                   method, samples_per_cell, position=None):
+def _panel_options(kind, geometry, *, axis, index, variable, levels, exaggeration, legend, axes, method,
+                   samples_per_cell, position=None, t_ext=None):
     """Validate the options of one kind of panel; return a function drawing a state's panel."""
     if kind not in KINDS:
         raise CavisError(f"unknown panel kind {kind!r} (known: {', '.join(KINDS)})")
     exaggeration = check_exaggeration(exaggeration)
-    geometry = dict(spacing=spacing, origin=origin)
+    place = dict(spacing=geometry.spacing, origin=geometry.origin)
     if kind == "slice":
         variable = "combined" if variable is None else variable
 
         def draw(plotter, state, **labels):
-            return add_slice(plotter, state, axis, index if position is None else None, variable,
-                             position=position, exaggeration=exaggeration, legend=legend, axes=axes, **geometry,
-                             **labels)
+            return _draw_slice(plotter, state, axis, index if position is None else None, variable,
+                               position=position, exaggeration=exaggeration, legend=legend, axes=axes, t_ext=t_ext,
+                               **place, **labels)
 
         return draw
     if exaggeration != 1.0:
@@ -84,7 +53,7 @@ def _panel_options(kind, *, axis, index, variable, levels, radius, spacing, orig
         variable = "cld" if variable is None else variable
 
         def draw(plotter, state, **labels):
-            return add_voxels(plotter, state, variable, axes=axes, **geometry, **labels)
+            return _draw_voxels(plotter, state, variable, axes=axes, **place, **labels)
 
         return draw
     if levels is None:
@@ -102,10 +71,10 @@ def _panel_options(kind, *, axis, index, variable, levels, radius, spacing, orig
         from .slices import lattice_bounds
 
         cld = np.asarray(state["cld"], bool)
-        metaballs = MetaballSet.from_lattice(cld, radius, **geometry)
+        metaballs = MetaballSet.from_lattice(cld, geometry.radius, **place)
         return add_isosurface(plotter, metaballs, levels, method=method, legend=legend, axes=axes,
                               samples_per_cell=samples_per_cell,
-                              bounds=lattice_bounds(cld.shape, spacing, origin), **labels)
+                              bounds=lattice_bounds(cld.shape, **place), **labels)
 
     return draw
 
@@ -125,19 +94,17 @@ def page_paths(out, n_pages):
     return [out.with_name(f"{out.stem}-{k:0{digits}d}{out.suffix}") for k in range(1, n_pages + 1)]
 
 
-def montage(steps, states=None, *, kind="slice", axis="z", index=None, position=None, variable=None, levels=None,
-            radius=None, times=None, columns=None, per_page=PER_PAGE, panel_size=(320, 240), spacing=None,
-            origin=None, scene=None, exaggeration=1.0, legend=True, axes=True, method="flying_edges",
-            samples_per_cell=2, plotter=None, out=None):
-    """One panel per state, titled with its step (and time), on pages of at most ``per_page`` panels.
+def montage(source, *, kind="slice", axis="z", index=None, position=None, variable=None, levels=None, columns=None,
+            per_page=PER_PAGE, panel_size=(320, 240), exaggeration=1.0, legend=True, axes=True,
+            method="flying_edges", samples_per_cell=2, plotter=None, out=None):
+    """One panel per saved state, titled with its step and time, on pages of at most ``per_page`` panels.
 
     Parameters
     ----------
-    steps : sequence of int, or xarray.Dataset, str or os.PathLike
-        Step number of each state; or a run (:func:`cavis.open_run` or its
-        path), without ``states``: its saved steps, times and geometry.
-    states : sequence of mapping
-        Boolean arrays ``hum, act, cld, ext`` shaped (nx, ny, nz) (not with a run).
+    source : xarray.Dataset, str or os.PathLike
+        A run or a selection of one (``run.sel(step=slice(a, b))``), or a
+        run file's path: its saved steps, times and geometry. An automaton's
+        states are drawn through :func:`cavis.simulate`.
     kind : {"slice", "voxels", "isosurface"}
         What each panel shows.
     axis, index : str, int
@@ -148,13 +115,8 @@ def montage(steps, states=None, *, kind="slice", axis="z", index=None, position=
     variable : str, optional
         The slice's variable (default ``"combined"``) or the voxels' (default ``"cld"``).
     levels : float or sequence of float
-        Density levels (``kind="isosurface"``, required there).
-    radius : float, optional
-        Effective metaball radius D in world units (``kind="isosurface"``);
-        default the run's or the scene's, else 2.
-    times : sequence of float, optional
-        Model time of each state in seconds, shown in the titles; default
-        the run's (or ``step / steps_per_second`` of ``scene``).
+        Density levels (``kind="isosurface"``, required there; the density
+        has the run's metaball radius).
     columns : int, optional
         Panels per row (default 4; with ``plotter``, its own layout).
     per_page : int or None
@@ -167,11 +129,6 @@ def montage(steps, states=None, *, kind="slice", axis="z", index=None, position=
         (width, height) of each panel (a new plotter only); a side slice's
         panel takes the slice's aspect instead
         (:func:`~cavis.analysis.slices.slice_panel_size`).
-    spacing, origin : optional
-        The lattice's geometry: point (i, j, k) at ``origin + spacing * (i, j, k)``;
-        default the run's or the scene's, else 1 and (0, 0, 0).
-    scene : cavis.Scene, optional
-        Geometry of states (or of an ``.npz`` path), which carry none.
     exaggeration : float
         Vertical exaggeration of side slices (``kind="slice"``, axis x or y).
     legend, axes : bool
@@ -193,27 +150,26 @@ def montage(steps, states=None, *, kind="slice", axis="z", index=None, position=
     list of numpy.ndarray
         The pictures of the pages, uint8 RGB (one page with ``plotter``).
     """
-    with opened(steps, scene, others=True) as (given, steps, scene):
-        steps, states, times, g = _series(given, steps, states, times, scene=scene, spacing=spacing,
-                                          origin=origin, radius=radius)
-        return _montage(steps, states, times, g, kind=kind, axis=axis, index=index, position=position,
+    with opened(source) as ds:
+        g, steps, times, states = run_series(ds)
+        return _montage(steps, states, times, g, _t_ext(ds), kind=kind, axis=axis, index=index, position=position,
                         variable=variable, levels=levels, columns=columns, per_page=per_page, panel_size=panel_size,
                         exaggeration=exaggeration, legend=legend, axes=axes, method=method,
                         samples_per_cell=samples_per_cell, plotter=plotter, out=out)
 
 
-def _montage(steps, states, times, g, *, kind, axis, index, position, variable, levels, columns, per_page,
+def _montage(steps, states, times, g, t_ext, *, kind, axis, index, position, variable, levels, columns, per_page,
              panel_size, exaggeration, legend, axes, method, samples_per_cell, plotter, out):
     from ..atomic import atomic_set
     from ._plotter import check_picture
     from .slices import slice_panel_size
 
-    steps, times = _check(steps, states, times)
+    times = [None] * len(states) if times is None else times
     if kind == "slice" and index is None and position is None:
         index = 0
-    draw = _panel_options(kind, axis=axis, index=index, variable=variable, levels=levels, radius=g.radius,
-                          spacing=g.spacing, origin=g.origin, exaggeration=exaggeration, legend=legend, axes=axes,
-                          method=method, samples_per_cell=samples_per_cell, position=position)
+    draw = _panel_options(kind, g, axis=axis, index=index, variable=variable, levels=levels,
+                          exaggeration=exaggeration, legend=legend, axes=axes, method=method,
+                          samples_per_cell=samples_per_cell, position=position, t_ext=t_ext)
     if columns is not None and columns < 1:
         raise CavisError(f"columns must be >= 1, got {columns}")
     if per_page is not None and per_page < 1:
@@ -247,10 +203,9 @@ def _montage(steps, states, times, g, *, kind, axis, index, position, variable, 
     return pages
 
 
-def animate(steps, states=None, out=None, *, kind="slice", axis="z", index=None, position=None, variable=None,
-            levels=None,
-            radius=None, times=None, fps=4, panel_size=(400, 300), spacing=None, origin=None, scene=None,
-            exaggeration=1.0, legend=True, axes=True, method="flying_edges", samples_per_cell=2, plotter=None):
+def animate(source, out, *, kind="slice", axis="z", index=None, position=None, variable=None, levels=None, fps=4,
+            panel_size=(400, 300), exaggeration=1.0, legend=True, axes=True, method="flying_edges",
+            samples_per_cell=2, plotter=None):
     """Write an animation of one panel through the series, one frame per state.
 
     The camera is set for the first state and kept for every frame, so the
@@ -259,10 +214,10 @@ def animate(steps, states=None, out=None, *, kind="slice", axis="z", index=None,
 
     Parameters
     ----------
-    steps, states, kind, axis, index, position, variable, levels, radius, times
-        As in :func:`~cavis.analysis.montage`: a run alone (``animate(run, "a.gif")``, or
-        ``out=``) or the step numbers and the states.
-    spacing, origin, scene, exaggeration, legend, axes, method, samples_per_cell
+    source, kind, axis, index, position, variable, levels
+        As in :func:`~cavis.analysis.montage`: a run or a selection of one
+        (``animate(run, "a.gif")``), or a run file's path.
+    exaggeration, legend, axes, method, samples_per_cell
         As in :func:`~cavis.analysis.montage`.
     out : str or os.PathLike
         ``.gif`` or ``.mp4`` (written atomically).
@@ -281,33 +236,28 @@ def animate(steps, states=None, out=None, *, kind="slice", axis="z", index=None,
     int
         Number of frames written.
     """
-    if kind_of(steps) in (PATH, RUN) and out is None and kind_of(states) == PATH:
-        states, out = None, states  # animate(run, "a.gif")
-    if out is None:
-        raise CavisError("animate needs out, a .gif or .mp4 to write")
     suffix = str(out)[-4:].lower()
     if suffix not in ANIMATION_SUFFIXES:
         raise CavisError(f"animation must be .gif or .mp4, got {str(out)!r}")
     if not fps > 0:
         raise CavisError(f"fps must be > 0, got {fps!r}")
-    with opened(steps, scene, others=True) as (given, steps, scene):
-        steps, states, times, g = _series(given, steps, states, times, scene=scene, spacing=spacing,
-                                          origin=origin, radius=radius)
-        return _animate(steps, states, times, g, out, suffix, kind=kind, axis=axis,
+    with opened(source) as ds:
+        g, steps, times, states = run_series(ds)
+        return _animate(steps, states, times, g, _t_ext(ds), out, suffix, kind=kind, axis=axis,
                         index=0 if index is None and position is None else index, position=position,
                         variable=variable, levels=levels, fps=fps, panel_size=panel_size,
                         exaggeration=exaggeration, legend=legend, axes=axes, method=method,
                         samples_per_cell=samples_per_cell, plotter=plotter)
 
 
-def _animate(steps, states, times, g, out, suffix, *, kind, axis, index, position, variable, levels, fps, panel_size,
+def _animate(steps, states, times, g, t_ext, out, suffix, *, kind, axis, index, position, variable, levels, fps, panel_size,
              exaggeration, legend, axes, method, samples_per_cell, plotter):
     import imageio.v2 as imageio
 
-    steps, times = _check(steps, states, times)
-    draw = _panel_options(kind, axis=axis, index=index, variable=variable, levels=levels, radius=g.radius,
-                          spacing=g.spacing, origin=g.origin, exaggeration=exaggeration, legend=legend, axes=axes,
-                          method=method, samples_per_cell=samples_per_cell, position=position)
+    times = [None] * len(states) if times is None else times
+    draw = _panel_options(kind, g, axis=axis, index=index, variable=variable, levels=levels,
+                          exaggeration=exaggeration, legend=legend, axes=axes, method=method,
+                          samples_per_cell=samples_per_cell, position=position, t_ext=t_ext)
     if plotter is None:
         # even sizes: the H.264 encoder works on 2 x 2 chroma blocks
         width, height = (2 * math.ceil(v / 2) for v in panel_size)

@@ -32,7 +32,7 @@ from ._plotter import check_exaggeration, compose_title, drawn_bounds, font_colo
 from .annotate import LEGEND_STRIP, add_color_bar, add_legend, add_title
 from .axes import PLANE_AXES, add_box_axes, add_plane_axes, plane_axes_layout
 from .framing import frame_slice, view_oblique
-from .sources import drawn_state
+from .sources import one_step, opened
 
 #: axis name -> array axis
 AXES = {"x": 0, "y": 1, "z": 2}
@@ -237,13 +237,9 @@ def legend_entries(variable, t_ext=None):
     rows.append(["none", tuple(c / 255 for c in palette.NONE)])
     return rows
 
-def _t_ext(source):
-    """The cloud lifetime T_ext of a run (its ``t_ext`` attribute) or an automaton; None for a state."""
-    attrs = getattr(source, "attrs", None)
-    if attrs is not None and "t_ext" in attrs:
-        return int(attrs["t_ext"])
-    scene = getattr(source, "scene", None)
-    return None if scene is None else int(scene.lattice.t_ext)
+def _t_ext(ds):
+    """The cloud lifetime T_ext of a run (its ``t_ext`` attribute); None where it has none (an ``.npz``)."""
+    return int(ds.attrs["t_ext"]) if "t_ext" in ds.attrs else None
 
 
 def slice_strip(plotter, legend):
@@ -254,8 +250,8 @@ def slice_strip(plotter, legend):
     return LEGEND_STRIP * min(1.0, 400.0 / width_px)
 
 
-def add_slice(plotter, source, axis, index=None, variable="combined", *, position=None, spacing=None, origin=None,
-              exaggeration=1.0, legend=True, title=None, axes=True, step=None, time=None, t_ext=None):
+def add_slice(plotter, source, axis, index=None, variable="combined", *, position=None, exaggeration=1.0,
+              legend=True, title=None, axes=True, step=None, t_ext=None):
     """Draw one slice into the current panel of ``plotter``.
 
     Parameters
@@ -263,12 +259,11 @@ def add_slice(plotter, source, axis, index=None, variable="combined", *, positio
     plotter : pyvista.Plotter
         Select the panel first (``plotter.subplot(row, col)``). What the
         panel already shows stays; its camera is pointed at the slice.
-    source : xarray.Dataset, cavis.CloudAutomaton or mapping
+    source : xarray.Dataset, str or os.PathLike
         A run or any selection of one (its coordinates place it in the
         world: ``run.isel(step=2, z=slice(2, None))`` is drawn where those
-        lattice points are), an automaton, or a state as in
-        :func:`~cavis.analysis.slice_colors` (see
-        :func:`~cavis.analysis.sources.drawn_state`).
+        lattice points are), or a run file's path. An automaton or a state
+        is drawn through :func:`cavis.simulate` or :func:`cavis.run.run_dataset`.
     axis : {"x", "y", "z"}
     index : int, optional
         The plane's lattice index along ``axis``, counted from the first
@@ -279,9 +274,6 @@ def add_slice(plotter, source, axis, index=None, variable="combined", *, positio
         Or a world coordinate along ``axis``: the plane nearest it is drawn
         (:func:`nearest_plane`) and the title says which. Give ``index`` or
         ``position``, not both; a position outside the lattice raises CavisError.
-    spacing, origin
-        The geometry of a state: point (i, j, k) at ``origin + spacing * (i, j, k)``
-        (default 1 and 0); refused with a run or an automaton.
     exaggeration : float
         Vertical exaggeration of a side slice (axis ``x`` or ``y``): the
         panel's renderer scales z by it (``plotter.renderer.set_scale``, so
@@ -297,13 +289,12 @@ def add_slice(plotter, source, axis, index=None, variable="combined", *, positio
         the variable unless it is ``"combined"``.
     axes : bool
         Draw the two in-plane world axes (see :func:`~cavis.analysis.axes.add_plane_axes`).
-    step, time : optional
-        Step number and model time (seconds), appended to the title as
-        ``"step 120, t = 30.0 s"``. Of a run, ``step`` picks the saved step
-        (default the last) and both default to the run's.
+    step : int, optional
+        The saved step to draw (default the last); it and its model time
+        are appended to the title as ``"step 120, t = 30.0 s"``.
     t_ext : int, optional
-        Top of the age colors (``variable="age"``); default the run's or the
-        automaton's T_ext, for a state its largest age.
+        Top of the age colors (``variable="age"``); default the run's T_ext
+        (an ``.npz`` without a scene: its largest age).
 
     Returns
     -------
@@ -313,14 +304,24 @@ def add_slice(plotter, source, axis, index=None, variable="combined", *, positio
         of :func:`~cavis.analysis.slices.slice_mesh` in true world coordinates (change its ``rgb``
         cell data in place to recolor).
     """
+    with opened(source) as ds:
+        picked = one_step(ds, step=step)
+        t_ext = _t_ext(ds) if t_ext is None else int(t_ext)
+    g = picked.geometry
+    return _draw_slice(plotter, picked.state, axis, index, variable, spacing=g.spacing, origin=g.origin,
+                       position=position, exaggeration=exaggeration, legend=legend, title=title, axes=axes,
+                       step=picked.step, time=picked.time, t_ext=t_ext)
+
+
+def _draw_slice(plotter, state, axis, index, variable, *, spacing, origin, position=None, exaggeration=1.0,
+                legend=True, title=None, axes=True, step=None, time=None, t_ext=None):
+    """:func:`add_slice` of a state read from a run (arrays shaped (nx, ny, nz)) and its lattice's place."""
     exaggeration = check_exaggeration(exaggeration)
     check_axis(axis)
     check_variable(variable)
     if (index is None) == (position is None):
         raise CavisError(f"give the slice's index or its world position, one of them "
                          f"(got index={index!r}, position={position!r})")
-    t_ext = _t_ext(source) if t_ext is None else int(t_ext)
-    state, spacing, origin, step, time = drawn_state(source, spacing=spacing, origin=origin, step=step, time=time)
     shape = np.shape(state["hum"])
     if position is not None:
         index = nearest_plane(shape, axis, float(position), spacing=spacing, origin=origin)
@@ -441,8 +442,7 @@ def cloud_voxels(state, variable="cld", *, spacing=1.0, origin=(0.0, 0.0, 0.0)):
     return grid.threshold(0.5, scalars=variable, preference="cell")
 
 
-def add_voxels(plotter, source, variable="cld", *, spacing=None, origin=None, title=None, axes=True,
-               step=None, time=None):
+def add_voxels(plotter, source, variable="cld", *, title=None, axes=True, step=None):
     """Draw the voxels of ``variable`` with the lattice outline into the current panel.
 
     Parameters
@@ -450,21 +450,18 @@ def add_voxels(plotter, source, variable="cld", *, spacing=None, origin=None, ti
     plotter : pyvista.Plotter
         Select the panel first; what it already shows stays, its camera is
         pointed obliquely at the lattice.
-    source : xarray.Dataset, cavis.CloudAutomaton or mapping
-        A run or any selection of one (placed by its coordinates), an
-        automaton, or a state: boolean arrays ``hum, act, cld, ext`` shaped
-        (nx, ny, nz) (see :func:`~cavis.analysis.sources.drawn_state`).
+    source : xarray.Dataset, str or os.PathLike
+        A run or any selection of one (placed by its coordinates), or a run
+        file's path, as :func:`add_slice` takes it.
     variable : str
         One of ``hum, act, cld, ext``.
-    spacing, origin
-        The geometry of a state (default 1 and 0); refused with a run or an automaton.
     title : str, optional
         Defaults to the variable and the number of cells.
     axes : bool
         World-unit axes over the lattice's bounds (:func:`~cavis.analysis.axes.add_box_axes`).
-    step, time : optional
-        Appended to the title (``"step 120, t = 30.0 s"``). Of a run,
-        ``step`` picks the saved step (default the last).
+    step : int, optional
+        The saved step to draw (default the last); it and its time are
+        appended to the title (``"step 120, t = 30.0 s"``).
 
     Returns
     -------
@@ -473,8 +470,16 @@ def add_voxels(plotter, source, variable="cld", *, spacing=None, origin=None, ti
         :class:`pyvista.UnstructuredGrid` of :func:`cloud_voxels`); None when
         no cell has the variable set (then only the outline is drawn).
     """
+    picked = one_step(source, step=step)
+    g = picked.geometry
+    return _draw_voxels(plotter, picked.state, variable, spacing=g.spacing, origin=g.origin, title=title, axes=axes,
+                        step=picked.step, time=picked.time)
+
+
+def _draw_voxels(plotter, state, variable="cld", *, spacing, origin, title=None, axes=True, step=None, time=None):
+    """:func:`add_voxels` of a state read from a run (arrays shaped (nx, ny, nz)) and its lattice's place."""
     from .convert import lattice_grid
-    state, spacing, origin, step, time = drawn_state(source, spacing=spacing, origin=origin, step=step, time=time)
+
     voxels = cloud_voxels(state, variable, spacing=spacing, origin=origin)
     outline = lattice_grid(state, spacing=spacing, origin=origin).outline()
     plotter.add_mesh(outline, color=font_color(plotter), line_width=1, reset_camera=False, name="cavis-outline")

@@ -1,29 +1,19 @@
-"""Where the analysis gets states and geometry from: a run, an automaton or one state.
+"""Where the analysis reads a run: its geometry, its frames and its states.
 
-This module is the one place that tells the kinds of source apart
-(:func:`kind_of`, :func:`opened`) and reads them; the statistics
-(:func:`resolve`), :func:`cavis.analysis.to_pyvista`, the views
-(:func:`one_step`) and the series (:func:`run_series`) all go through it.
-Every analysis function that needs the lattice's geometry (spacing, origin,
-boundary, metaball radius, steps per second, control points) takes it from
-its source (:func:`source_geometry`):
+Every analysis entry point takes a run's :class:`xarray.Dataset` (as
+:func:`cavis.open_run`, :func:`cavis.simulate` or
+:func:`cavis.run.run_dataset` give it) or any selection of one
+(``run.isel(step=2, z=slice(2, None))``); a path to a run file is opened as
+one (:func:`opened`). An automaton or a state reaches the analysis only
+through such a Dataset (:func:`cavis.simulate`, or
+:func:`cavis.run.run_dataset` of its states). The geometry comes from the
+Dataset's coordinates, the model quantities from its ``scene`` attribute
+(:func:`dataset_geometry`); nothing overrides them.
 
-* a run (:func:`cavis.open_run`'s :class:`xarray.Dataset`, or a path to one),
-  whose ``scene`` attribute is the scene it was run with; one step of it
-  (``run.sel(step=N)``) works too;
-* a :class:`cavis.CloudAutomaton`, whose :attr:`~cavis.automaton.CloudAutomaton.scene`
-  is its effective scene; it is stepped in place;
-* a single state (a mapping of arrays shaped (nx, ny, nz)), which carries no
-  geometry: ``scene=`` gives it, else spacing 1 and origin 0.
-
-Keywords ``spacing``, ``origin``, ``radius`` and ``periodic`` override the
-source's values; they are never required.
-
-The statistics read *frames*: the step number, the number of cells with
-each bit ``hum, act, cld, ext`` set, and ``cld`` as a boolean array shaped
-(nz, ny, nx), the memory order of the automaton's bit-planes and of a run's
-variables, so neither needs a copy to be read. The views read a
-:class:`Step`, a state in the automaton's (nx, ny, nz) layout.
+The statistics read *frames* (:func:`resolve`): the step number, the number
+of cells with each bit ``hum, act, cld, ext`` set, and ``cld`` as a boolean
+array shaped (nz, ny, nx), the layout of the run's variables. The views read
+a :class:`Step` (:func:`one_step`), the series :func:`run_series`.
 """
 
 from __future__ import annotations
@@ -36,7 +26,6 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from ..errors import CavisError
-from ..limits import check_steps
 from ..metaball._validate import check_radius
 from ..metaball.set import LatticeGeometry, MetaballSet
 from ..run.schema import seconds
@@ -83,19 +72,22 @@ class Geometry(LatticeGeometry):
         return np.asarray(step, np.float64) / self.steps_per_second
 
 
-def geometry_of(scene, shape=None, *, name="", spacing=None, origin=None, radius=None, periodic=None):
-    """Geometry from a scene, with optional overrides.
+def geometry_of(scene, shape=None, *, name="", spacing=None, origin=None, periodic=None):
+    """The geometry of a lattice of ``scene``, placed where a run's coordinates put it.
 
     Parameters
     ----------
     scene : cavis.Scene or None
-        ``None``: spacing 1, origin 0, zero boundary, the default metaball
-        radius and animation rate, no control points.
+        ``None`` (an ``.npz`` opened without a scene): spacing 1, origin 0,
+        zero boundary, the default metaball radius and animation rate, no
+        control points.
     shape : tuple of int, optional
         (nx, ny, nz); default the scene's lattice shape.
     name : str
-    spacing, origin, radius, periodic : optional
-        Override the scene's values.
+    spacing, origin, periodic : optional
+        Where the lattice points are and whether clouds join across the x
+        and y wrap (:func:`dataset_geometry` reads them from a run's
+        coordinates); default the scene's.
 
     Returns
     -------
@@ -104,111 +96,49 @@ def geometry_of(scene, shape=None, *, name="", spacing=None, origin=None, radius
     from ..scene import Animation, Lattice, Metaball
 
     lattice = scene.lattice if scene is not None else Lattice()
-    origin = lattice.origin if origin is None else origin
-    where = LatticeGeometry.coerce((
-        lattice.shape if shape is None else shape,
-        lattice.spacing if spacing is None else spacing,
-        np.broadcast_to(origin, (3,)) if np.ndim(origin) == 0 else origin,
-    ))
-    radius = check_radius((scene.metaball if scene is not None else Metaball()).radius if radius is None else radius)
+    where = LatticeGeometry.coerce((lattice.shape if shape is None else shape,
+                                    lattice.spacing if spacing is None else spacing,
+                                    lattice.origin if origin is None else origin))
+    radius = check_radius((scene.metaball if scene is not None else Metaball()).radius)
     if periodic is None:
-        periodic = lattice.boundary == "periodic-xy" if scene is not None else False
+        periodic = scene is not None and lattice.boundary == "periodic-xy"
     rate = (scene.animation if scene is not None else Animation()).steps_per_second
     control = tuple(scene.seeding.control) if scene is not None else ()
     return Geometry(where.shape, where.spacing, where.origin, bool(periodic), radius, float(rate), control, name)
 
 
-# --------------------------------------------------------------------------
-# the kinds of source
-# --------------------------------------------------------------------------
-#: a run file's path
-PATH = "path"
-#: an open run (xarray.Dataset)
-RUN = "run"
-#: a CloudAutomaton
-AUTOMATON = "automaton"
-#: one state (a mapping of bit arrays)
-STATE = "state"
-
-
-def kind_of(source):
-    """Which kind of source ``source`` is.
-
-    Parameters
-    ----------
-    source : object
-
-    Returns
-    -------
-    str or None
-        :data:`~cavis.analysis.sources.PATH` (a str or os.PathLike: a run file or ``.npz``),
-        :data:`~cavis.analysis.sources.RUN` (an :class:`xarray.Dataset`: a run, a selection of one
-        or one step of one), :data:`~cavis.analysis.sources.AUTOMATON` (a
-        :class:`cavis.CloudAutomaton`), :data:`~cavis.analysis.sources.STATE` (a mapping of arrays),
-        or ``None`` for anything else.
-    """
-    if isinstance(source, (str, os.PathLike)):
-        return PATH
-    if hasattr(source, "data_vars") and hasattr(source, "sizes"):  # before Mapping: a Dataset is one
-        return RUN
-    if hasattr(source, "planes") and hasattr(source, "step") and hasattr(source, "scene"):
-        return AUTOMATON
-    if isinstance(source, Mapping):
-        return STATE
-    return None
-
-
 @contextlib.contextmanager
-def opened(source, scene=None, *, others=False):
-    """The source with a path opened as a run, closed on leaving.
+def opened(source):
+    """The run a source is: a Dataset itself, or the run file a path names, opened and closed on leaving.
 
     Parameters
     ----------
-    source : xarray.Dataset, str, os.PathLike, cavis.CloudAutomaton or mapping
-        See the module docstring.
-    scene : cavis.Scene, optional
-        The geometry of a state, or of an ``.npz`` path (given to
-        :func:`cavis.open_run`); refused for a run or an automaton, which
-        carry their own.
-    others : bool
-        Yield kind ``None`` for what is no source (e.g. a list of step
-        numbers) instead of refusing it.
+    source : xarray.Dataset, str or os.PathLike
+        A run or a selection of one, or the path of a run file.
 
     Yields
     ------
-    kind : str or None
-        :data:`~cavis.analysis.sources.RUN`, :data:`~cavis.analysis.sources.AUTOMATON`, :data:`~cavis.analysis.sources.STATE` (see :func:`kind_of`;
-        a path yields the run it opens) or, given ``others``, ``None``.
-    source : object
-        The source, or the run a path names.
-    scene : cavis.Scene or None
-        ``scene``, or ``None`` once spent on opening a path.
+    xarray.Dataset
 
     Raises
     ------
     CavisError
-        ``scene`` with a run or an automaton; without ``others``, no source.
+        Anything else: an automaton or a state reaches the analysis through
+        :func:`cavis.simulate` or :func:`cavis.run.run_dataset`.
     """
-    kind = kind_of(source)
-    if kind == PATH:
+    if isinstance(source, (str, os.PathLike)):
         from ..run import open_run
 
-        with open_run(source, scene=scene) as ds:
-            yield RUN, ds, None
+        with open_run(source) as ds:
+            yield ds
         return
-    if kind is None and not others:
-        raise CavisError(f"cannot analyze a {type(source).__name__}: give a run (cavis.open_run or a path), "
-                         "one step of a run, a CloudAutomaton or a state")
-    if scene is not None and kind in (RUN, AUTOMATON):
-        raise CavisError(f"{'a run' if kind == RUN else 'an automaton'} carries its own scene: give overrides "
-                         "(spacing=..., ...) instead of scene=")
-    yield kind, source, scene
+    if not (hasattr(source, "data_vars") and hasattr(source, "sizes")):
+        raise CavisError(f"cannot analyze a {type(source).__name__}: give a run's Dataset (cavis.open_run, "
+                         "cavis.simulate, cavis.run.run_dataset) or a selection of one, or a run file's path")
+    yield source
 
 
-# --------------------------------------------------------------------------
-# geometry
-# --------------------------------------------------------------------------
-def dataset_geometry(ds, *, name="run", **overrides):
+def dataset_geometry(ds, *, name="run"):
     """The geometry of a run, or of any selection of one, from its coordinates.
 
     The scene gives the model (radius, rate, control points, boundary); the
@@ -224,8 +154,6 @@ def dataset_geometry(ds, *, name="run", **overrides):
     ds : xarray.Dataset
         A run (:func:`cavis.open_run`) or a selection of one.
     name : str
-    **overrides
-        ``spacing``, ``origin``, ``radius``, ``periodic``: win over the Dataset's.
 
     Returns
     -------
@@ -234,7 +162,6 @@ def dataset_geometry(ds, *, name="run", **overrides):
     from ..run import scene_of
     from ..run.schema import GEOMETRY_ASSUMED
 
-    overrides = {k: v for k, v in overrides.items() if v is not None}
     missing = [d for d in ("z", "y", "x") if d not in ds.sizes]
     if missing:
         raise CavisError(f"the Dataset is not a run (or a selection of one): no dimension {missing[0]!r}")
@@ -242,68 +169,33 @@ def dataset_geometry(ds, *, name="run", **overrides):
     if 0 in (nx, ny, nz):
         raise CavisError(f"the selection holds no lattice points ({nx} x {ny} x {nz})")
     scene = None if ds.attrs.get("geometry") == GEOMETRY_ASSUMED else scene_of(ds)
+    place = {}
     coords = [np.asarray(ds[a].values, np.float64) for a in "xyz" if a in ds.coords]
     if len(coords) == 3:
         steps = [np.diff(c) for c in coords if c.size > 1]
-        spacing = None
         if steps:
-            spacing = float(steps[0][0])
-            if not all(np.allclose(d, spacing, rtol=1e-9, atol=0) for d in steps):
+            place["spacing"] = float(steps[0][0])
+            if not all(np.allclose(d, place["spacing"], rtol=1e-9, atol=0) for d in steps):
                 raise CavisError("the selection's lattice points are not evenly spaced by one spacing in x, y and z")
-        overrides.setdefault("origin", tuple(float(c[0]) for c in coords))
-        if spacing is not None:
-            overrides.setdefault("spacing", spacing)
-    if scene is not None and "periodic" not in overrides:
-        full = (nx, ny) == tuple(scene.lattice.shape[:2]) and np.allclose(
-            overrides.get("origin", scene.lattice.origin)[:2], scene.lattice.origin[:2])
-        overrides["periodic"] = scene.lattice.boundary == "periodic-xy" and full and bool(
-            np.isclose(overrides.get("spacing", scene.lattice.spacing), scene.lattice.spacing))
-    return geometry_of(scene, (nx, ny, nz), name=name, **overrides)
+        place["origin"] = tuple(float(c[0]) for c in coords)
+    if scene is not None:
+        lattice = scene.lattice
+        full = (nx, ny) == tuple(lattice.shape[:2]) and np.allclose(
+            place.get("origin", lattice.origin)[:2], lattice.origin[:2])
+        place["periodic"] = lattice.boundary == "periodic-xy" and full and bool(
+            np.isclose(place.get("spacing", lattice.spacing), lattice.spacing))
+    return geometry_of(scene, (nx, ny, nz), name=name, **place)
 
 
-def _state_shape(state, scene):
-    """The (nx, ny, nz) of a state's ``cld``, refused unless 3-d and, given ``scene``, its lattice's."""
-    if "cld" not in state:
-        raise CavisError("state lacks the array 'cld'")
-    shape = tuple(np.shape(state["cld"]))
-    if len(shape) != 3:
-        raise CavisError(f"state arrays must be 3-d (nx, ny, nz), got shape {shape}")
-    if scene is not None and shape != tuple(scene.lattice.shape):
-        raise CavisError(f"the state has shape {shape}, its scene's lattice.shape is {tuple(scene.lattice.shape)}")
-    return shape
-
-
-def source_geometry(kind, source, scene=None, *, name=None, **overrides):
-    """The geometry of a source, as :func:`opened` yields it.
-
-    Parameters
-    ----------
-    kind : str
-        :data:`~cavis.analysis.sources.RUN`, :data:`~cavis.analysis.sources.AUTOMATON` or :data:`~cavis.analysis.sources.STATE`.
-    source : xarray.Dataset, cavis.CloudAutomaton or mapping
-    scene : cavis.Scene, optional
-        A state's geometry (its lattice shape must be the state's).
-    name : str, optional
-        What the data came from, for titles; default the run's ``title``
-        (else ``"run"``), ``"automaton"`` or ``"state"``.
-    **overrides
-        ``spacing``, ``origin``, ``radius``, ``periodic`` (see :func:`geometry_of`).
-
-    Returns
-    -------
-    Geometry
-    """
-    if kind == RUN:
-        return dataset_geometry(source, name=name or source.attrs.get("title", "run"), **overrides)
-    if kind == AUTOMATON:
-        return geometry_of(source.scene, source.shape, name=name or "automaton", **overrides)
-    return geometry_of(scene, _state_shape(source, scene), name=name or "state", **overrides)
+def _name(ds):
+    return ds.attrs.get("title", "run")
 
 
 # --------------------------------------------------------------------------
 # frames, for the statistics
 # --------------------------------------------------------------------------
-def _frame(step, arrays):
+def frame(step, arrays):
+    """The frame of one state shaped (nz, ny, nx): its step, its bit counts and its ``cld``, boolean."""
     counts = {n: int(np.count_nonzero(arrays[n])) for n in STATES}
     return int(step), counts, np.asarray(arrays["cld"]).astype(bool, copy=False)
 
@@ -315,37 +207,7 @@ def _dataset_frames(ds):
     steps = np.atleast_1d(ds["step"].values).astype(np.int64)
     for k, step in enumerate(steps):
         part = ds if single else ds.isel(step=k)
-        yield _frame(step, {n: read_variable(part, n) for n in STATES})
-
-
-def automaton_frame(automaton):
-    """The frame of an automaton's current state: bits counted packed, only ``cld`` unpacked."""
-    from ..automaton.bitplane import unpack_zyx
-
-    planes = automaton.planes
-    counts = {n: int(np.bitwise_count(planes[n]).sum()) for n in STATES}
-    return int(automaton.t), counts, unpack_zyx(planes["cld"], automaton.shape[0])
-
-
-def _automaton_frames(automaton, steps, every):
-    done = 0
-    while True:
-        yield automaton_frame(automaton)
-        if done >= steps:
-            return
-        n = min(every, steps - done)
-        automaton.step(n)
-        done += n
-
-
-def _state_frames(state):
-    missing = [n for n in STATES if n not in state]
-    if missing:
-        raise CavisError(f"state lacks the array {missing[0]!r}")
-    shapes = {np.shape(state[n]) for n in STATES}
-    if len(shapes) != 1 or len(next(iter(shapes))) != 3:
-        raise CavisError(f"state arrays must share one 3-d shape, got {sorted(shapes)}")
-    yield _frame(0, {n: np.asarray(state[n]).transpose(2, 1, 0) for n in STATES})
+        yield frame(step, {n: read_variable(part, n) for n in STATES})
 
 
 def _closing(stack, frames):
@@ -354,65 +216,35 @@ def _closing(stack, frames):
         yield from frames
 
 
-def _check_run_options(steps, every):
-    if steps is None:
-        raise CavisError("statistics of an automaton need the number of steps to run")
-    check_steps(steps, "steps")
-    if check_steps(every, "every") < 1:
-        raise CavisError(f"every: must be >= 1, got {every!r}")
-
-
-def _no_run_options(steps, every, what):
-    if steps is not None or every != 1:
-        raise CavisError(f"steps and every are for running an automaton; {what} has its steps already "
-                         "(select them with run.sel(step=...))")
-
-
-def resolve(source, steps=None, *, every=1, scene=None, **overrides):
-    """Geometry and frames of a source.
+def resolve(source):
+    """Geometry and frames of a run.
 
     Parameters
     ----------
-    source : xarray.Dataset, str, os.PathLike, cavis.CloudAutomaton or mapping
-        See the module docstring.
-    steps : int, optional
-        For an automaton: steps to run (the current state is the first frame).
-    every : int
-        For an automaton: record every this many steps.
-    scene : cavis.Scene, optional
-        Geometry for a source that carries none (a single state, an old
-        ``.npz`` file); refused for a source that carries its own.
-    **overrides
-        ``spacing``, ``origin``, ``radius``, ``periodic`` (see :func:`geometry_of`).
+    source : xarray.Dataset, str or os.PathLike
+        A run or a selection of one (pick steps with ``run.sel(step=...)``),
+        or a run file's path (:func:`opened`).
 
     Returns
     -------
     geometry : Geometry
     frames : iterator of (int, dict, numpy.ndarray)
         Step number, bit counts and ``cld`` shaped (nz, ny, nx), one per
-        recorded step. A run that ``source`` names by its path is closed
+        saved step. A run that ``source`` names by its path is closed
         after the last.
     interval : int or None
-        Steps between records where the source says (a run's ``save_every``,
-        an automaton's ``every``).
+        Steps between saved states, where the run says (its ``save_every``).
     """
-    name = os.path.basename(os.fspath(source)) if kind_of(source) == PATH else None
+    name = os.path.basename(os.fspath(source)) if isinstance(source, (str, os.PathLike)) else None
     with contextlib.ExitStack() as stack:
-        kind, source, scene = stack.enter_context(opened(source, scene))
-        if kind == AUTOMATON:
-            _check_run_options(steps, every)
-        else:
-            _no_run_options(steps, every, f"a {kind}")
-        geometry = source_geometry(kind, source, scene, name=name, **overrides)
-        if kind == RUN:
-            every = source.attrs.get("save_every")
-            every = int(every) if isinstance(every, (int, np.integer)) and every > 0 else None
-            frames = _dataset_frames(source)
-        elif kind == AUTOMATON:
-            frames = _automaton_frames(source, steps, every)
-        else:
-            frames, every = _state_frames(source), None
-        return geometry, _closing(stack.pop_all(), frames), every
+        ds = stack.enter_context(opened(source))
+        geometry = dataset_geometry(ds, name=name or _name(ds))
+        missing = [n for n in STATES if n not in ds.data_vars]
+        if missing:
+            raise CavisError(f"the Dataset is not a run: no variable {missing[0]!r}")
+        every = ds.attrs.get("save_every")
+        every = int(every) if isinstance(every, (int, np.integer)) and every > 0 else None
+        return geometry, _closing(stack.pop_all(), _dataset_frames(ds)), every
 
 
 # --------------------------------------------------------------------------
@@ -427,7 +259,7 @@ class Step:
     state : mapping
         Arrays ``hum, act, cld, ext`` (and ``age``) shaped (nx, ny, nz).
     geometry : Geometry
-        Spacing, origin, metaball radius, ... (overrides applied).
+        Spacing, origin, metaball radius, ... (:func:`dataset_geometry`).
     step : int or None
         The automaton step, where known.
     time : float or None
@@ -465,115 +297,49 @@ def _scalar(part, name):
     return float(seconds(part[name].values))
 
 
-def _run_step(ds, step, geometry):
-    from ..run import state_at
+def _run_step(ds, step):
+    from ..run import step_index
 
+    geometry = dataset_geometry(ds, name=_name(ds))
     if "step" not in ds.dims:  # one step of a run, as run.sel(step=N) gives it
         have = _scalar(ds, "step")
         if step is not None and have is not None and step != have:
             raise CavisError(f"step {step!r} was not saved: this Dataset holds only step {have}")
         return Step(_dataset_state(ds), geometry, have if have is not None else step, _scalar(ds, "time"))
-    state = state_at(ds, step)  # refuses an unsaved step, listing the saved ones
-    steps = ds["step"].values
-    i = len(steps) - 1 if step is None else int(np.flatnonzero(steps == step)[0])
-    time = float(seconds(ds["time"].values[i])) if "time" in ds.coords else None
-    return Step(state, geometry, int(steps[i]), time)
+    part = ds.isel(step=step_index(ds, step))  # refuses an unsaved step, listing the saved ones
+    return Step(_dataset_state(part), geometry, _scalar(part, "step"), _scalar(part, "time"))
 
 
-def one_step(source, *, step=None, scene=None, spacing=None, origin=None, radius=None, time=None):
-    """One state of a source, with its geometry, step and time.
+def one_step(source, *, step=None):
+    """One saved state of a run, with its geometry, step and time.
 
     Parameters
     ----------
-    source : xarray.Dataset, str, os.PathLike, cavis.CloudAutomaton or mapping
-        A run (:func:`cavis.open_run`, or the path of one; an ``.npz`` state
-        or series too), one step of a run (``run.sel(step=N)``), an
-        automaton (its current state) or a state.
+    source : xarray.Dataset, str or os.PathLike
+        A run or any selection of one (``run.isel(step=2, z=slice(2, None))``
+        keeps its world place: the geometry comes from its coordinates), or
+        a run file's path (:func:`opened`).
     step : int, optional
-        Of a run: the saved step to take (default the last). Of a state:
-        the step it is, for titles. Of an automaton: its current step
-        (another is refused).
-    scene : cavis.Scene, optional
-        The geometry of a state, or of an ``.npz`` path; refused for a run
-        or an automaton, which carry their own.
-    spacing, origin, radius : optional
-        Override the source's values (see :func:`geometry_of`).
-    time : float, optional
-        Model time in seconds, overriding the source's (a run's ``time``
-        coordinate; ``step / steps_per_second`` of an automaton, or of a
-        state given ``scene`` and ``step``).
+        The saved step to take (default the last); a Dataset of one step
+        (``run.sel(step=N)``) is that step.
 
     Returns
     -------
     Step
     """
-    with opened(source, scene) as (kind, source, scene):
-        if kind == AUTOMATON and step is not None and step != source.t:
-            raise CavisError(f"the automaton is at step {source.t}, not {step!r}: step it first")
-        geometry = source_geometry(kind, source, scene, spacing=spacing, origin=origin, radius=radius)
-        if kind == RUN:
-            out = _run_step(source, step, geometry)
-        elif kind == AUTOMATON:
-            out = Step(source.state(), geometry, int(source.t), float(geometry.time(source.t)))
-        else:
-            derived = float(geometry.time(step)) if scene is not None and step is not None else None
-            out = Step(source, geometry, step, derived)
-    if time is not None:
-        out = dataclasses.replace(out, time=float(time))
-    return out
-
-
-def drawn_state(source, *, spacing=None, origin=None, step=None, time=None):
-    """The state a drawing function draws, in world coordinates that come from the source where it has them.
-
-    Parameters
-    ----------
-    source : xarray.Dataset, str, os.PathLike, cavis.CloudAutomaton or mapping
-        A run or any selection of one (``run.isel(step=2, z=slice(2, None))``
-        keeps its world place: the geometry comes from its coordinates), a
-        run's path, an automaton (its current state), or a state: a
-        mapping of arrays shaped (nx, ny, nz).
-    spacing, origin : optional
-        The geometry of a state, which carries none (default spacing 1,
-        origin 0); refused with any other source, whose own geometry wins.
-    step, time : optional
-        Of a run: ``step`` picks a saved step (default the last). Of a
-        state: its step and time, for titles.
-
-    Returns
-    -------
-    state : mapping
-        Arrays shaped (nx, ny, nz).
-    spacing : float
-    origin : tuple of float
-    step, time : int or None, float or None
-
-    Raises
-    ------
-    CavisError
-        ``spacing`` or ``origin`` given with a source that has its own.
-    """
-    if kind_of(source) == STATE:
-        return (source, 1.0 if spacing is None else spacing, (0.0, 0.0, 0.0) if origin is None else origin,
-                step, time)
-    given = [name for name, value in (("spacing", spacing), ("origin", origin)) if value is not None]
-    if given:
-        raise CavisError(f"{given[0]} is given by the {'run' if kind_of(source) != AUTOMATON else 'automaton'} "
-                         f"itself (its coordinates): give {given[0]}= only with a state")
-    picked = one_step(source, step=step, time=time)
-    geometry = picked.geometry
-    return picked.state, geometry.spacing, tuple(geometry.origin), picked.step, picked.time
+    with opened(source) as ds:
+        return _run_step(ds, step)
 
 
 def step_metaballs(source, *, step=None):
-    """The metaballs of one state of a run, a selection of one or an automaton, where its geometry puts them.
+    """The metaballs of one saved state of a run or a selection of one, where its coordinates put them.
 
     Parameters
     ----------
-    source : xarray.Dataset, str, os.PathLike or cavis.CloudAutomaton
-        As :func:`one_step` takes it; a selection keeps its world place.
+    source : xarray.Dataset, str or os.PathLike
+        As :func:`one_step` takes it.
     step : int, optional
-        Of a run: the saved step (default the last).
+        The saved step (default the last).
 
     Returns
     -------
@@ -609,16 +375,15 @@ class _RunStates(Sequence):
         return _dataset_state(self._ds.isel(step=int(i) % self._n))
 
 
-def run_series(ds, *, spacing=None, origin=None, radius=None):
+def run_series(ds):
     """Geometry, steps, times and (lazily read) states of a run's saved steps.
 
     Parameters
     ----------
     ds : xarray.Dataset
-        A run (pick steps with ``run.sel(step=slice(a, b))`` first), or one
-        step of one (a series of one state).
-    spacing, origin, radius : optional
-        Override the run's values.
+        A run or a selection of one (pick steps with
+        ``run.sel(step=slice(a, b))`` first), or one step of one (a series
+        of one state).
 
     Returns
     -------
@@ -628,7 +393,7 @@ def run_series(ds, *, spacing=None, origin=None, radius=None):
     states : sequence of dict
         Read from the run when indexed, one at a time.
     """
-    geometry = source_geometry(RUN, ds, spacing=spacing, origin=origin, radius=radius)
+    geometry = dataset_geometry(ds, name=_name(ds))
     if "step" in ds.dims:
         steps = [int(s) for s in ds["step"].values] if "step" in ds.coords else list(range(ds.sizes["step"]))
         times = seconds(ds["time"].values).tolist() if "time" in ds.coords else None

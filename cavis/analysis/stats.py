@@ -1,7 +1,7 @@
 """Cloud statistics per recorded step, as pandas tables.
 
-:func:`~cavis.analysis.run_statistics` reads a source (a run, an automaton, a state: see
-:mod:`cavis.analysis.sources`) once and returns four tables; its per-step
+:func:`~cavis.analysis.run_statistics` reads a run (its Dataset, a selection of one or a run file's path: see
+:mod:`cavis.analysis.sources`) once and returns its tables; its per-step
 table alone is :func:`~cavis.analysis.statistics`. The per-step columns (:data:`~cavis.analysis.stats.COLUMNS`),
 indexed by ``step``:
 
@@ -323,21 +323,18 @@ class _Pass:
         return rows
 
 
-def run_statistics(source, steps=None, *, every=1, min_size=2, connectivity=6, regions=None, scene=None,
-                   callback=None, **overrides):
-    """Read a source once and return its statistics tables.
+def run_statistics(source, *, min_size=2, connectivity=6, regions=None, callback=None):
+    """Read a run once and return its statistics tables.
 
     Parameters
     ----------
-    source : xarray.Dataset, str, os.PathLike, cavis.CloudAutomaton or mapping
-        A run (:func:`cavis.open_run`, or its path), an automaton (stepped in
-        place: its current state is recorded first, then every ``every``
-        steps up to ``steps`` steps), or one state. Geometry comes from it
-        (:mod:`cavis.analysis.sources`).
-    steps : int, optional
-        Steps to run an automaton.
-    every : int
-        Record an automaton every this many steps.
+    source : xarray.Dataset, str or os.PathLike
+        A run (:func:`cavis.open_run`, :func:`cavis.simulate`) or a selection
+        of one (``run.sel(step=slice(a, b))``, ``run.isel(z=slice(2, None))``:
+        a selection keeps its world place), or a run file's path, opened and
+        closed here. An automaton or a state is analyzed through
+        :func:`cavis.simulate` or :func:`cavis.run.run_dataset`. The geometry
+        comes from the Dataset's coordinates (:mod:`cavis.analysis.sources`).
     min_size : int
         Smallest component counted as a cloud (>= 1); smaller ones are
         specks, counted apart and not tracked.
@@ -347,12 +344,8 @@ def run_statistics(source, steps=None, *, every=1, min_size=2, connectivity=6, r
         the cloud bases and tops follow it.
     regions : bool, optional
         Per-control-point table (default: when the scene has control points).
-    scene : cavis.Scene, optional
-        Geometry for a source without one (a state, an old ``.npz`` file).
     callback : callable, optional
         Called as ``callback(step)`` after each recorded step.
-    **overrides
-        ``spacing``, ``origin``, ``radius``, ``periodic``: override the source's.
 
     Returns
     -------
@@ -369,8 +362,8 @@ def run_statistics(source, steps=None, *, every=1, min_size=2, connectivity=6, r
     --------
     >>> import cavis
     >>> from cavis import analysis
-    >>> ca = cavis.CloudAutomaton(scene=cavis.default_scene())
-    >>> tables = analysis.run_statistics(ca, 20)
+    >>> run = cavis.simulate(cavis.default_scene(), 20)
+    >>> tables = analysis.run_statistics(run)
     >>> tables.steps[["cover", "n_clouds"]].shape
     (21, 2)
     """
@@ -379,7 +372,7 @@ def run_statistics(source, steps=None, *, every=1, min_size=2, connectivity=6, r
     if isinstance(min_size, bool) or not isinstance(min_size, (int, np.integer)) or min_size < 1:
         raise CavisError(f"min_size must be an integer >= 1, got {min_size!r}")
     connectivity = check_connectivity(connectivity)
-    geometry, frames, interval = resolve(source, steps, every=every, scene=scene, **overrides)
+    geometry, frames, interval = resolve(source)
     if regions is None:
         regions = bool(geometry.control)
     work = _Pass(geometry, int(min_size), regions, interval, connectivity=connectivity)
@@ -440,12 +433,12 @@ def mean_profile(profiles):
     return profiles.groupby("z", sort=True)["cloud_fraction"].mean()
 
 
-def statistics(source, steps=None, **options):
-    """Per-step cloud statistics of a source, as a DataFrame indexed by step.
+def statistics(source, **options):
+    """Per-step cloud statistics of a run, as a DataFrame indexed by step.
 
     Parameters
     ----------
-    source, steps, **options
+    source, **options
         As in :func:`~cavis.analysis.run_statistics`.
 
     Returns
@@ -457,13 +450,13 @@ def statistics(source, steps=None, **options):
     --------
     >>> import cavis
     >>> from cavis.analysis import statistics
-    >>> table = statistics(cavis.CloudAutomaton(scene=cavis.default_scene()), 10)
+    >>> table = statistics(cavis.simulate(cavis.default_scene(), 10))
     >>> list(table.index[:3]), "time" in table
     ([0, 1, 2], True)
     """
     with warnings.catch_warnings():  # the table has no tracks: only the note on too few states concerns it
         warnings.filterwarnings("ignore", message=GAP_NOTE, category=CavisWarning)
-        return run_statistics(source, steps, **options).steps
+        return run_statistics(source, **options).steps
 
 
 def size_distribution(sizes, n_steps=1):

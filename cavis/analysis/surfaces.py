@@ -16,11 +16,13 @@ with a legend entry ``density = 0.3`` per level.
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from ..errors import CavisError
 from ._plotter import compose_title, font_color
-from .sources import AUTOMATON, RUN, kind_of, step_metaballs
+from .sources import step_metaballs
 
 METHODS = ("flying_edges", "marching_cubes")
 
@@ -142,7 +144,7 @@ def _density_source(source, samples_per_cell):
         return density_image(source, samples_per_cell), lattice_bounds(lat.shape, lat.spacing, lat.origin)
     if isinstance(source, pv.ImageData):
         return source, None
-    raise CavisError(f"isosurfaces need a run, an automaton, a density ImageData or a MetaballSet, "
+    raise CavisError(f"isosurfaces need a run, a density ImageData or a MetaballSet, "
                      f"got {type(source).__name__}")
 
 
@@ -156,11 +158,11 @@ def add_isosurface(plotter, source, levels, *, method="flying_edges", legend=Tru
     plotter : pyvista.Plotter
         Select the panel first; what it already shows stays, its camera is
         pointed obliquely at ``bounds``.
-    source : xarray.Dataset, cavis.CloudAutomaton, pyvista.ImageData or cavis.MetaballSet
-        A run or any selection of one (``step`` picks the saved step,
-        default the last; its metaballs sit where its coordinates say:
-        :func:`~cavis.analysis.sources.step_metaballs`), an automaton (its
-        current state), an image with point data ``density``
+    source : xarray.Dataset, str, os.PathLike, pyvista.ImageData or cavis.MetaballSet
+        A run or any selection of one, or a run file's path (``step`` picks
+        the saved step, default the last; its metaballs sit where its
+        coordinates say: :func:`~cavis.analysis.sources.step_metaballs`),
+        an image with point data ``density``
         (:func:`~cavis.analysis.density_image`), or metaballs on a lattice.
         Metaballs are sampled with ``samples_per_cell``.
     levels : float or sequence of float
@@ -189,8 +191,9 @@ def add_isosurface(plotter, source, levels, *, method="flying_edges", legend=Tru
         A matplotlib color map over the levels instead of the distinct
         colors of :data:`LEVEL_COLORS` (nearby levels then get nearby colors).
     step, time : optional
-        Appended to the title (``"step 120, t = 30.0 s"``); of a run, they
-        default to the step drawn and its time.
+        Appended to the title (``"step 120, t = 30.0 s"``). Of a run,
+        ``step`` picks the saved step and ``time`` is its own (giving it
+        raises CavisError).
 
     Returns
     -------
@@ -209,9 +212,11 @@ def add_isosurface(plotter, source, levels, *, method="flying_edges", legend=Tru
     levels = np.unique(_levels(levels))
     if method not in METHODS:
         raise CavisError(f"unknown isosurface method {method!r} (known: {', '.join(METHODS)})")
-    if kind_of(source) in (RUN, AUTOMATON):
+    if isinstance(source, (str, os.PathLike)) or hasattr(source, "data_vars"):
+        if time is not None:
+            raise CavisError("time is the run's own (its time coordinate): give step= to pick the state")
         source, picked = step_metaballs(source, step=step)
-        step, time = picked.step, picked.time if time is None else time
+        step, time = picked.step, picked.time
     image, lattice = _density_source(source, samples_per_cell)
     if bounds is None:
         bounds = lattice if lattice is not None else tuple(image.bounds)

@@ -7,7 +7,8 @@ scaled alike), run past its build-up, then, interleaved so that load changes
 hit both alike, the median time of one automaton step (rules and seeding)
 and of the statistics of the state it leaves (what
 :func:`cavis.analysis.run_statistics` does per recorded step: counting the
-bits, unpacking ``cld``, tracking and the per-control-point regions included).
+bits of the state in the run's (z, y, x) layout, tracking and the per-control-point regions
+included).
 """
 
 from __future__ import annotations
@@ -58,7 +59,7 @@ def scaled_scene(shape):
 
 def run(args):
     """Run the benchmark and print the table."""
-    from ..analysis.sources import automaton_frame, geometry_of
+    from ..analysis.sources import frame, geometry_of
     from ..analysis.stats import _Pass
     from ..automaton import CloudAutomaton
 
@@ -78,7 +79,7 @@ def run(args):
             t0 = time.perf_counter()
             ca.step()
             t1 = time.perf_counter()
-            row, *_ = work.measure(*automaton_frame(ca))
+            row, *_ = work.measure(*frame(ca.t, ca.state(layout="zyx")))
             t2 = time.perf_counter()
             steps.append(t1 - t0)
             stats.append(t2 - t1)

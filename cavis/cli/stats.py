@@ -119,16 +119,15 @@ def run(args):
 
 def _run_scene(args, out, scene):
     from ..analysis.stats import run_statistics
-    from ..automaton import CloudAutomaton
+    from ..run import simulate
     from ..scene import default_scene
 
     name = shown(Path(args.scene).name) if args.scene else "built-in paper scene"
     scene = scene or default_scene()
-    automaton = CloudAutomaton(scene=scene)
     with atomic_folder(out, OWNED, what="--out") as folder:
         with step_bar(args.steps, args) as bar:
-            tables = run_statistics(automaton, args.steps, every=args.every, min_size=args.min_size,
-                                    connectivity=args.connectivity, callback=lambda step: bar.update(step - bar.n))
+            run = simulate(scene, args.steps, every=args.every, progress=lambda done, _: bar.update(done - bar.n))
+        tables = run_statistics(run, min_size=args.min_size, connectivity=args.connectivity)
         report = _write_one(tables, folder, name)
     print(report.format(out=shown(out)))
     return 0

@@ -198,7 +198,8 @@ def run(args):
     for path in _vti_paths(args):
         check_output_file(path, suffixes=(".vti",), what="--vti")
     steps = _step_range(args.steps) if args.steps is not None else None
-    with _open(args) as ds:
+    with _open(args) as opened:
+        ds = _with_radius(opened, args.radius)
         if args.series:
             return _run_series(args, _series_part(args, ds, steps), slices, panel_size)
         return _run_one(args, ds, slices, panel_size)
@@ -219,6 +220,31 @@ def _open(args):
         raise CavisError(f"--scene: run {args.run!r} carries its own scene; --scene gives the geometry of "
                          ".npz states and series only")
     return ds
+
+
+def _with_radius(ds, radius):
+    """The run with ``--radius`` as its scene's metaball radius (the views take the radius from the scene).
+
+    An ``.npz`` opened without ``--scene`` gets the scene its geometry is
+    assumed from (:func:`cavis.run.schema.assumed_scene`: spacing 1, origin 0).
+    """
+    import dataclasses
+
+    from ..run import scene_of
+    from ..run.schema import GEOMETRY_ASSUMED, assumed_scene
+    from ..scene import scene_to_toml
+
+    if radius is None:
+        return ds
+    out = ds.copy()
+    if out.attrs.get("geometry") == GEOMETRY_ASSUMED:
+        scene = assumed_scene(tuple(ds.sizes[d] for d in ("x", "y", "z")))
+        del out.attrs["geometry"]
+    else:
+        scene = scene_of(ds)
+    scene = dataclasses.replace(scene, metaball=dataclasses.replace(scene.metaball, radius=float(radius)))
+    out.attrs.update(scene=scene_to_toml(scene), metaball_radius=float(radius))
+    return out
 
 
 def _saved(ds):
@@ -257,7 +283,7 @@ def _run_one(args, ds, slices, panel_size):
     if not (slices or args.threshold or args.iso):
         slices = [f"z[{ds.sizes['z'] // 2}]"]
     options = dict(
-        slices=slices, layout=args.layout, threshold=args.threshold, iso=args.iso, radius=args.radius,
+        slices=slices, layout=args.layout, threshold=args.threshold, iso=args.iso,
         iso_method=(args.iso_method or "flying-edges").replace("-", "_"),
         samples_per_cell=_samples(args), legend=not args.no_legend, panel_size=panel_size,
         columns=args.columns, exaggeration=args.exaggeration or 1.0,
@@ -288,8 +314,7 @@ def _run_series(args, ds, slices, panel_size):
     from ..analysis.series import ANIMATION_SUFFIXES, animate, montage, page_paths
     from ..analysis.slices import parse_slice
 
-    common = dict(panel_size=panel_size, legend=not args.no_legend, radius=args.radius,
-                  exaggeration=args.exaggeration or 1.0)
+    common = dict(panel_size=panel_size, legend=not args.no_legend, exaggeration=args.exaggeration or 1.0)
     if args.iso:
         common.update(kind="isosurface", levels=args.iso, method=(args.iso_method or "flying-edges").replace("-", "_"),
                       samples_per_cell=_samples(args))
@@ -330,8 +355,7 @@ def _save_vti(picked, args):
     from ..analysis.files import write_vti
 
     paths = _vti_paths(args)
-    data = to_pyvista(picked, metaballs=bool(args.iso), radius=args.radius,
-                      samples_per_cell=_samples(args))
+    data = to_pyvista(picked, metaballs=bool(args.iso), samples_per_cell=_samples(args))
     blocks = [data["lattice"], data["density"]] if args.iso else [data]
     for block, path in zip(blocks, paths):
         write_vti(block, path)

@@ -152,12 +152,23 @@ def test_the_accessor_statistics_are_the_module_functions(run):
     pd.testing.assert_frame_equal(tables.lifetimes, same.lifetimes)
 
 
-@pytest.mark.gl
-def test_a_geometry_given_with_a_run_is_refused(run, plotter):
-    with pytest.raises(CavisError, match="spacing is given by the run itself"):
-        analysis.add_slice(plotter, run.isel(step=2), "z", 1, spacing=1.0)
-    with pytest.raises(CavisError, match="origin is given by the run itself"):
-        analysis.add_voxels(plotter, run, origin=(0, 0, 0))
+def test_the_entry_points_take_no_geometry_and_no_other_source(run):
+    import inspect
+
+    import cavis
+
+    overrides = {"spacing", "origin", "radius", "periodic", "scene", "time", "steps", "every", "states", "times"}
+    for name in ("statistics", "run_statistics", "to_pyvista", "build_view", "view", "montage", "animate",
+                 "add_slice", "add_voxels", "add_isosurface"):
+        taken = overrides & set(inspect.signature(getattr(analysis, name)).parameters)
+        assert taken <= ({"time"} if name == "add_isosurface" else set()), (name, taken)  # an image's time
+    state = cavis.run.state_at(run, 2)
+    automaton = cavis.CloudAutomaton(scene=cavis.run.scene_of(run))
+    for source in (state, automaton):
+        with pytest.raises(CavisError, match=f"cannot analyze a {type(source).__name__}: give a run's Dataset"):
+            analysis.statistics(source)
+        with pytest.raises(CavisError, match="cannot analyze"):
+            analysis.add_slice(None, source, "z", 1)
 
 
 @pytest.mark.gl

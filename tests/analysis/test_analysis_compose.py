@@ -9,6 +9,8 @@ import pytest
 from cavis.analysis import palette
 from cavis.errors import CavisError
 
+from .runs import run_of
+
 STATES = palette.STATES
 
 
@@ -30,7 +32,7 @@ def test_view_lays_out_panels_and_draws_each(tmp_path):
     state = block_state()
     state["hum"][:, :, 1] = True
     out = tmp_path / "view.png"
-    image = view(state, slices=["z=1"], layout="variables", threshold=True, iso=[0.5],
+    image = view(run_of(state), slices=["z=1"], layout="variables", threshold=True, iso=[0.5],
                  panel_size=(200, 150), out=out)
     assert image.shape == (300, 800, 3)  # 4 slice panels, then voxels and isosurface below
     assert np.array_equal(iio.imread(out), image)
@@ -49,7 +51,7 @@ def test_view_lays_out_panels_and_draws_each(tmp_path):
 def test_view_refuses_bad_requests():
     from cavis.analysis.panels import build_view
 
-    state = block_state()
+    state = run_of(block_state())
     with pytest.raises(CavisError, match="nothing to show"):
         build_view(state)
     with pytest.raises(CavisError, match="layout"):
@@ -63,7 +65,7 @@ def test_montage_shows_each_state_in_its_panel():
     from cavis.analysis.series import montage
 
     states = [block_state(cloudy=False), block_state()]
-    (image,) = montage([0, 7], states, index=1, panel_size=(200, 150), columns=2)
+    (image,) = montage(run_of(states, steps=[0, 7]), index=1, panel_size=(200, 150), columns=2)
     left, right = image[:, :200], image[:, 200:]
     assert count_color(left, palette.COLORS["cld"]) < 400  # legend swatch only
     assert count_color(right, palette.COLORS["cld"]) > 2000
@@ -75,10 +77,10 @@ def test_animation_has_one_frame_per_state(tmp_path):
 
     states = [block_state(cloudy=False), block_state(), block_state(cloudy=False)]
     out = tmp_path / "slices.gif"
-    assert animate([0, 1, 2], states, out, index=1, panel_size=(160, 120)) == 3
+    assert animate(run_of(states), out, index=1, panel_size=(160, 120)) == 3
     frames = iio.imread(out)[..., :3].astype(int)
     assert frames.shape[0] == 3
     near_cld = [np.count_nonzero(np.abs(f - palette.COLORS["cld"]).sum(axis=-1) < 12) for f in frames]
     assert near_cld[1] > 500 > max(near_cld[0], near_cld[2])
     with pytest.raises(CavisError, match="gif"):
-        animate([0], states[:1], tmp_path / "x.avi")
+        animate(run_of(states[:1]), tmp_path / "x.avi")

@@ -1,4 +1,4 @@
-"""Hand-computed statistics of small lattices, and the automaton's packed path against a state's."""
+"""Hand-computed statistics of small lattices, and an automaton's run against a state's."""
 
 from __future__ import annotations
 
@@ -14,6 +14,8 @@ from cavis.analysis import run_statistics, statistics
 from cavis.errors import CavisError
 from cavis.scene import Lattice, Metaball, Scene
 
+from .runs import automaton_run, run_of
+
 STATES = ("hum", "act", "cld", "ext")
 
 
@@ -24,7 +26,7 @@ def geometry(shape, radius=2.0, spacing=1.0, origin=(0.0, 0.0, 0.0), periodic=Fa
 
 
 def one(state, min_size=1, **kwargs):
-    tables = run_statistics(state, scene=geometry(np.shape(state["cld"]), **kwargs), min_size=min_size)
+    tables = run_statistics(run_of(state, geometry(np.shape(state["cld"]), **kwargs)), min_size=min_size)
     clouds = tables.clouds
     return tables.steps.iloc[0], clouds["size"].tolist()
 
@@ -91,10 +93,13 @@ def test_full_lattice_extreme():
 
 
 def test_bad_states_are_refused():
-    with pytest.raises(CavisError, match="lacks"):
-        statistics({"cld": np.zeros((2, 2, 2), bool)})
-    with pytest.raises(CavisError, match="shape"):
-        statistics({n: np.zeros((2, 2, 2 + (n == "ext")), bool) for n in STATES})
+    with pytest.raises(CavisError, match="cannot analyze a dict"):
+        statistics({n: np.zeros((2, 2, 2), bool) for n in STATES})
+    run = run_of({n: np.zeros((2, 2, 2), bool) for n in STATES})
+    with pytest.raises(CavisError, match="not a run: no variable 'hum'"):
+        statistics(run.drop_vars("hum"))
+    with pytest.raises(CavisError, match="no dimension 'x'"):
+        statistics(run.isel(x=0))
 
 
 shapes = st.tuples(st.sampled_from([1, 2, 63, 64, 65, 130]), st.integers(1, 5), st.integers(1, 4))
@@ -103,15 +108,15 @@ shapes = st.tuples(st.sampled_from([1, 2, 63, 64, 65, 130]), st.integers(1, 5), 
 @settings(max_examples=40, deadline=None)
 @given(shapes, st.floats(0.0, 1.0), st.booleans(), st.integers(0, 2**32 - 1))
 def test_bit_planes_agree_with_unpacked(shape, p, periodic, seed):
-    """An automaton's packed planes (word boundaries at 64) give what the unpacked state gives."""
+    """An automaton's packed planes (word boundaries at 64), run through its Dataset, give what the state gives."""
     rng = np.random.default_rng(seed)
     state = {n: rng.random(shape) < p for n in STATES}
     state["age"] = np.full(shape, 5, np.uint16)  # every cloud cell unlocked (T_ext 5)
     scene = geometry(shape, radius=0.85, spacing=0.5, origin=(0.0, 0.0, 3.0), periodic=periodic)
     ca = CloudAutomaton(shape, t_ext=5, scene=scene)
     ca.set_state(**state)
-    packed = statistics(ca, 0)
-    unpacked = statistics(state, scene=scene)
+    packed = statistics(automaton_run(ca))
+    unpacked = statistics(run_of(state, scene))
     assert packed.index.tolist() == [0]
     for key in unpacked:
         assert packed[key].iloc[0] == pytest.approx(unpacked[key].iloc[0], nan_ok=True, rel=1e-12), key

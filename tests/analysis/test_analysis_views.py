@@ -13,6 +13,8 @@ from cavis.analysis.annotate import LEGEND_STRIP, TITLE_STRIP
 from cavis.analysis.slices import add_slice, cloud_voxels, parse_slice
 from cavis.errors import CavisError
 
+from .runs import run_of
+
 STATES = palette.STATES
 
 
@@ -54,7 +56,7 @@ def render_slice(state, axis, index, variable, legend, size=(400, 300), axes=Tru
     from cavis.analysis._plotter import new_plotter, screenshot
 
     plotter = new_plotter((1, 1), size)
-    add_slice(plotter, state, axis, index, variable, legend=legend, spacing=0.5, origin=(3.0, -2.0, 1.0),
+    add_slice(plotter, run_of(state, spacing=0.5, origin=(3.0, -2.0, 1.0)), axis, index, variable, legend=legend,
               axes=axes)
     image = screenshot(plotter)
     plotter.close()
@@ -265,7 +267,7 @@ def test_to_pyvista_with_metaballs_carries_q_and_density(tmp_path):
     shape = (6, 5, 3)
     state = {n: rng.random(shape) < 0.3 for n in STATES}
     metaballs = MetaballSet.from_lattice(state["cld"], 1.5, spacing=2.0, origin=(1.0, 1.0, 5.0))
-    data = to_pyvista(state, metaballs, samples_per_cell=2)
+    data = to_pyvista(run_of(state, spacing=2.0, origin=(1.0, 1.0, 5.0), radius=1.5), metaballs, samples_per_cell=2)
     lattice, density = data["lattice"], data["density"]
     assert np.allclose(lattice.cell_centers().points[0], (1.0, 1.0, 5.0))
     q = np.asarray(lattice.cell_data["q"]).reshape(shape, order="F")

@@ -19,7 +19,7 @@ from cavis.errors import CavisError
 
 @pytest.fixture(scope="module")
 def tables():
-    return run_statistics(cavis.CloudAutomaton(scene=cavis.default_scene()), 40, every=2)
+    return run_statistics(cavis.simulate(cavis.default_scene(), 40, every=2))
 
 
 def test_timeseries_on_given_axes_draws_the_table(tables):
@@ -106,10 +106,10 @@ def test_comparison_draws_the_mean_and_spread_of_seeds():
     for seed in (1, 2, 3):
         scene = dataclasses.replace(base, seeding=dataclasses.replace(base.seeding, seed=seed))
         scenes[f"s{seed}"] = scene
-        steps[f"s{seed}"] = run_statistics(cavis.CloudAutomaton(scene=scene), 10, every=5).steps
+        steps[f"s{seed}"] = run_statistics(cavis.simulate(scene, 10, every=5)).steps
     other = dataclasses.replace(base, lattice=dataclasses.replace(base.lattice, t_ext=3))
     scenes["other"] = other
-    steps["other"] = run_statistics(cavis.CloudAutomaton(scene=other), 10, every=5).steps
+    steps["other"] = run_statistics(cavis.simulate(other, 10, every=5)).steps
     groups = group_runs(scenes)
     assert groups["s1"] == groups["s2"] == groups["s3"] == "s1 + 2 seeds" and groups["other"] == "other"
     long = combine(steps, groups)
@@ -171,7 +171,7 @@ def test_profiles_time_height_and_cloud_heights(tables, tmp_path):
 
 
 def test_the_layer_plots_of_a_cloudless_run_and_of_tables_read_back(tmp_path):
-    empty = run_statistics(cavis.CloudAutomaton((6, 5, 3)), 2)
+    empty = run_statistics(cavis.simulate(cavis.CloudAutomaton((6, 5, 3)).scene, 2))
     ax = plot_cloud_heights(empty.heights)
     assert [t.get_text() for t in ax.texts] == ["no clouds"] and not ax.patches
     plot_time_height(empty.profiles)

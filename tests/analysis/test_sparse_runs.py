@@ -30,7 +30,7 @@ def scene():
 @pytest.mark.parametrize("steps, every, few, gap", [(1, 1, True, None), (2, 1, False, None), (0, 1, True, None), (12, 1, False, None),
                                                     (12, 4, False, 4), (10, 10, True, 10), (11, 5, False, 5)])
 def test_a_note_for_too_few_states_and_one_for_steps_apart(scene, steps, every, few, gap):
-    notes = notes_of(lambda: run_statistics(cavis.CloudAutomaton(scene=scene), steps, every=every))
+    notes = notes_of(lambda: run_statistics(cavis.simulate(scene, steps, every=every)))
     recorded = len(saved_steps(0, steps, every))  # 0, K, 2K, ... and the last
     assert any(n.startswith(f"only {recorded} saved state") for n in notes) == few == (recorded < 3)
     gapped = [n for n in notes if n.startswith(f"saved states are up to {gap} steps apart")]
@@ -41,8 +41,8 @@ def test_a_note_for_too_few_states_and_one_for_steps_apart(scene, steps, every, 
 
 
 def test_the_per_step_table_has_no_tracks_to_warn_about(scene):
-    assert notes_of(lambda: statistics(cavis.CloudAutomaton(scene=scene), 12, every=4)) == []
-    assert len(notes_of(lambda: statistics(cavis.CloudAutomaton(scene=scene), 1))) == 1
+    assert notes_of(lambda: statistics(cavis.simulate(scene, 12, every=4))) == []
+    assert len(notes_of(lambda: statistics(cavis.simulate(scene, 1)))) == 1
 
 
 def test_a_run_file_saved_every_k_steps_is_noted_by_cavis_stats(tmp_path, scene):

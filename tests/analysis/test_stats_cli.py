@@ -47,7 +47,7 @@ def read(out, stem):
 
 
 def test_a_scene_run_writes_the_tables_of_python(tmp_path, scene_file, capsys):
-    from cavis import CloudAutomaton, load_scene
+    from cavis import load_scene, simulate
     from cavis.analysis import run_statistics
 
     out = tmp_path / "out"
@@ -58,7 +58,7 @@ def test_a_scene_run_writes_the_tables_of_python(tmp_path, scene_file, capsys):
     for name in ("timeseries.png", "size_distribution.png", "lifetimes.png", "profiles.png", "time_height.png",
                  "cloud_heights.png"):
         assert iio.imread(out / name).shape[0] > 300 and name in report
-    expected = run_statistics(CloudAutomaton(scene=load_scene(scene_file)), 8, every=2, connectivity=26)
+    expected = run_statistics(simulate(load_scene(scene_file), 8, every=2), connectivity=26)
     assert expected.steps["cld"].iloc[-1] > 0  # the scene does make clouds
     assert_frames_equal(read(out, "stats"), expected.steps.reset_index())
     assert_frames_equal(read(out, "lifetimes"), expected.lifetimes.reset_index().astype({"birth": str, "end": str}))
@@ -71,14 +71,14 @@ def test_a_scene_run_writes_the_tables_of_python(tmp_path, scene_file, capsys):
 
 def test_a_run_file_gives_the_statistics_of_its_scene(tmp_path, scene_file):
     """The issue's bug: a saved run read without --scene used the paper scene's geometry."""
-    from cavis import CloudAutomaton, load_scene
+    from cavis import load_scene, simulate
     from cavis.analysis import run_statistics
 
     run = tmp_path / "run.nc"
     assert main(["simulate", "--scene", str(scene_file), "--steps", "8", "--save-every", "2", "--out", str(run)]) == 0
     out = tmp_path / "out"
     assert main(["stats", str(run), "--out", str(out)]) == 0
-    expected = run_statistics(CloudAutomaton(scene=load_scene(scene_file)), 8, every=2)
+    expected = run_statistics(simulate(load_scene(scene_file), 8, every=2))
     assert_frames_equal(read(out, "stats"), expected.steps.reset_index())
 
 
@@ -115,6 +115,8 @@ def test_an_old_series_takes_its_geometry_from_the_scene(tmp_path, scene_file):
     from cavis.analysis import statistics
     from cavis.automaton.io import save_series
 
+    from .runs import run_of
+
     scene = load_scene(scene_file)
     automaton = CloudAutomaton(scene=scene)
     states = []
@@ -127,7 +129,7 @@ def test_an_old_series_takes_its_geometry_from_the_scene(tmp_path, scene_file):
     got = read(out, "stats")
     assert got["step"].tolist() == [2, 4, 6]
     for state, (_, row) in zip(states, got.iterrows()):
-        expected = statistics(state, scene=scene).iloc[0]
+        expected = statistics(run_of(state, scene)).iloc[0]
         assert row["top_mean"] == pytest.approx(expected["top_mean"], nan_ok=True)
         assert row["n_clouds"] == expected["n_clouds"]
 

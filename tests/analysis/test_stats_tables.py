@@ -1,4 +1,4 @@
-"""Statistics as tables: the DataFrame against the plain reference, geometry from the source."""
+"""Statistics as tables: the DataFrame against the plain reference, geometry from the run's coordinates."""
 
 from __future__ import annotations
 
@@ -16,6 +16,7 @@ from cavis.analysis.stats import COLUMNS
 from cavis.errors import CavisError
 from cavis.scene import Lattice, Metaball, Scene
 
+from .runs import run_of
 from .stats_reference import STATES, reference_row
 
 
@@ -49,20 +50,23 @@ def test_statistics_match_the_plain_reference(shape, p, periodic, min_size, spac
     state = {n: rng.random(shape) < p for n in STATES}
     origin = (1.0, -2.0, 7.5)
     scene = scene_for(shape, spacing=spacing, origin=origin, periodic=periodic, radius=1.7 * spacing)
-    table = statistics(state, scene=scene, min_size=min_size, connectivity=connectivity)
+    table = statistics(run_of(state, scene), min_size=min_size, connectivity=connectivity)
     assert list(table.columns) == list(COLUMNS) and table.index.name == "step"
     expected = reference_row(state, radius=1.7 * spacing, spacing=spacing, origin=origin,
                              periodic=periodic, min_size=min_size, connectivity=connectivity)
     assert_row(table.iloc[0], expected)
 
 
-def test_the_automaton_path_equals_its_states_one_by_one():
-    """Packed counts and unpacked cld of a running automaton against its saved states."""
+def test_a_simulated_run_equals_its_automatons_states_one_by_one():
+    """The statistics of ``cavis.simulate``'s run against the states of an automaton stepped alongside."""
     scene = cavis.default_scene()
     scene = dataclasses.replace(scene, lattice=dataclasses.replace(scene.lattice, origin=(3.0, 4.0, 8.0)))
     ca = cavis.CloudAutomaton(scene=scene)
-    states = {}
-    tables = run_statistics(ca, 30, every=3, callback=lambda step: states.setdefault(step, ca.state()))
+    states = {0: ca.state()}
+    for _ in range(10):
+        ca.step(3)
+        states[ca.t] = ca.state()
+    tables = run_statistics(cavis.simulate(scene, 30, every=3))
     assert tables.steps.index.tolist() == list(range(0, 31, 3))
     assert tables.steps["time"].tolist() == pytest.approx([s / scene.animation.steps_per_second for s in range(0, 31, 3)])
     assert tables.steps["cld"].iloc[-1] > 100
@@ -75,7 +79,7 @@ def test_the_automaton_path_equals_its_states_one_by_one():
 
 
 def test_sizes_table_is_long_and_agrees_with_the_steps_table():
-    tables = run_statistics(cavis.CloudAutomaton(scene=cavis.default_scene()), 20)
+    tables = run_statistics(cavis.simulate(cavis.default_scene(), 20))
     clouds = tables.clouds
     assert list(clouds.columns) == ["step", "cloud", "size", "track", "base", "top"]
     per_step = clouds.groupby("step")["size"]
@@ -95,9 +99,9 @@ def test_sizes_table_is_long_and_agrees_with_the_steps_table():
 
 def test_regions_count_the_cells_of_each_control_point():
     scene = cavis.default_scene()
-    ca = cavis.CloudAutomaton(scene=scene)
-    seen = {}
-    tables = run_statistics(ca, 12, every=4, callback=lambda step: seen.setdefault(step, ca.state()["cld"]))
+    run = cavis.simulate(scene, 12, every=4)
+    seen = {int(step): cavis.run.state_at(run, int(step))["cld"] for step in run["step"].values}
+    tables = run_statistics(run)
     regions = tables.regions
     assert len(regions) == len(seen) * len(scene.seeding.control)
     nx, ny, nz = scene.lattice.shape
@@ -112,7 +116,7 @@ def test_regions_count_the_cells_of_each_control_point():
 
 
 def test_no_regions_without_control_points_and_bad_min_size():
-    state = {n: np.zeros((3, 3, 3), bool) for n in STATES}
+    state = run_of({n: np.zeros((3, 3, 3), bool) for n in STATES})
     tables = run_statistics(state)
     assert tables.regions.empty and tables.clouds.empty and tables.lifetimes.empty
     assert tables.steps["n_clouds"].iloc[0] == 0 and np.isnan(tables.steps["top_mean"].iloc[0])
@@ -123,27 +127,27 @@ def test_no_regions_without_control_points_and_bad_min_size():
 
 def test_full_lattice_extreme():
     state = {n: np.ones((4, 3, 5), bool) for n in STATES}
-    row = statistics(state, scene=scene_for((4, 3, 5), periodic=True)).iloc[0]
+    row = statistics(run_of(state, scene_for((4, 3, 5), periodic=True))).iloc[0]
     assert row["cover"] == 1 and row["n_clouds"] == 1 and row["size_max"] == 60 and row["at_ceiling"]
     assert row["mean_q"] == pytest.approx(1.0)
 
 
-def test_an_automaton_needs_steps_and_refuses_a_second_scene():
+def test_an_automaton_reaches_the_statistics_through_a_run():
     ca = cavis.CloudAutomaton((4, 4, 2))
-    with pytest.raises(CavisError, match="number of steps"):
+    with pytest.raises(CavisError, match="cannot analyze a CloudAutomaton: give a run's Dataset"):
         statistics(ca)
-    with pytest.raises(CavisError, match="own scene"):
-        statistics(ca, 2, scene=cavis.default_scene())
     with pytest.raises(CavisError, match="cannot analyze"):
         statistics(42)
+    assert ca.t == 0  # refused before any step
 
 
-def test_overrides_win_over_the_source():
+def test_the_geometry_is_the_runs_coordinates():
     state = {n: np.zeros((2, 2, 3), bool) for n in STATES}
     state["cld"][0, 0, 1] = True
-    scene = scene_for((2, 2, 3), origin=(0.0, 0.0, 10.0))
-    assert statistics(state, scene=scene).iloc[0]["top_max"] == 11.0
-    assert statistics(state, scene=scene, origin=(0, 0, 0), spacing=2.0).iloc[0]["top_max"] == 2.0
+    run = run_of(state, scene_for((2, 2, 3), origin=(0.0, 0.0, 10.0)))
+    assert statistics(run).iloc[0]["top_max"] == 11.0
+    moved = run.assign_coords(x=[0.0, 2.0], y=[0.0, 2.0], z=[0.0, 2.0, 4.0])  # origin 0, spacing 2
+    assert statistics(moved).iloc[0]["top_max"] == 2.0
 
 
 @pytest.fixture
@@ -183,22 +187,8 @@ def test_a_selection_of_a_run_keeps_its_world_geometry(run):
     sub = {k: v[:20, :20] for k, v in state.items()}
     scene = cavis.run.scene_of(run)
     plain = Scene(lattice=Lattice(shape=(20, 20, 10), spacing=0.5, origin=(0.0, 0.0, 3.0)), metaball=Metaball(radius=1.0))
-    assert statistics(window).iloc[-1]["n_clouds"] == statistics(sub, scene=plain).iloc[0]["n_clouds"]
+    assert statistics(window).iloc[-1]["n_clouds"] == statistics(run_of(sub, plain)).iloc[0]["n_clouds"]
     assert scene.lattice.boundary == "periodic-xy"
-
-
-def test_run_options_are_for_automata_and_states_fit_their_scene(run):
-    with pytest.raises(CavisError, match="steps and every"):
-        statistics(run, 3)
-    with pytest.raises(CavisError, match="steps and every"):
-        statistics(run, every=2)
-    ca = cavis.CloudAutomaton(scene=cavis.default_scene())
-    with pytest.raises(CavisError, match="an integer"):
-        statistics(ca, 2.5)
-    assert ca.t == 0  # refused before any step
-    state = {n: np.zeros((4, 4, 4), bool) for n in STATES}
-    with pytest.raises(CavisError, match="lattice.shape"):
-        statistics(state, scene=cavis.default_scene())
 
 
 def test_one_record_lasts_the_record_interval(run):

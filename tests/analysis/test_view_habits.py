@@ -13,6 +13,7 @@ from cavis.analysis import palette
 from cavis.errors import CavisError
 
 from .test_view_runs import run, run_file  # noqa: F401  (fixtures)
+from .runs import run_of
 
 STATES = palette.STATES
 
@@ -99,7 +100,7 @@ def test_a_side_slice_fills_its_panel(shape, spec):
 
     from .test_analysis_views import find_rectangle
 
-    image = view(state_of(shape), slices=[spec], panel_size=(400, 300))
+    image = view(run_of(state_of(shape)), slices=[spec], panel_size=(400, 300))
     height, width, _ = image.shape
     x0, x1, y0, y1 = find_rectangle(image, (0, height, 0, width))
     assert height < 300  # a shorter panel, in the slice's aspect
@@ -113,7 +114,7 @@ def test_a_side_slice_fills_its_panel(shape, spec):
 def test_every_axis_has_4_to_8_ticks(shape):
     from cavis.analysis.panels import build_view
 
-    pl = build_view(state_of(shape), slices=["z[1]", "y[3]", "x[2]"], threshold=True, columns=4)
+    pl = build_view(run_of(state_of(shape)), slices=["z[1]", "y[3]", "x[2]"], threshold=True, columns=4)
     try:
         for n, want in enumerate(("xy", "xz", "yz", "xyz")):
             pl.subplot(0, n)
@@ -131,7 +132,7 @@ def test_every_axis_has_4_to_8_ticks(shape):
 def test_the_age_has_a_color_bar_from_0_to_t_ext(plotter):
     from cavis.analysis.slices import add_slice
 
-    add_slice(plotter, state_of((10, 8, 4), t_ext=6), "z", 1, "age", t_ext=6)
+    add_slice(plotter, run_of(state_of((10, 8, 4), t_ext=6)), "z", 1, "age", t_ext=6)
     bar = plotter.renderer.actors["cavis-colorbar"]
     assert bar.GetLookupTable().GetRange() == (0.0, 6.0)
     assert bar.GetLookupTable().GetNumberOfTableValues() == 7
@@ -176,11 +177,11 @@ def test_a_long_montage_is_paged(tmp_path):
     from cavis.analysis.series import montage
 
     states = [state_of((8, 6, 4)) for _ in range(10)]
-    pages = montage(list(range(10)), states, per_page=4, panel_size=(160, 120), out=tmp_path / "m.png")
+    pages = montage(run_of(states), per_page=4, panel_size=(160, 120), out=tmp_path / "m.png")
     assert len(pages) == 3
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m-001.png", "m-002.png", "m-003.png"]
     assert [p.shape for p in pages] == [(120, 640, 3), (120, 640, 3), (120, 320, 3)]
-    (one,) = montage([0, 1], states[:2], panel_size=(160, 120), out=tmp_path / "one.png")
+    (one,) = montage(run_of(states[:2]), panel_size=(160, 120), out=tmp_path / "one.png")
     assert (tmp_path / "one.png").exists()
 
 
@@ -190,9 +191,9 @@ def test_a_view_is_written_as_pdf_or_svg(tmp_path, ext, magic):
     from cavis.analysis.panels import view
 
     out = tmp_path / f"v{ext}"
-    view(state_of((8, 6, 4)), slices=["z[1]"], iso=[0.3], out=out)
+    view(run_of(state_of((8, 6, 4))), slices=["z[1]"], iso=[0.3], out=out)
     data = out.read_bytes()
     assert data.startswith(magic)
     assert b"z index 1" in data  # the title as vector text
     with pytest.raises(CavisError, match=r"a view is written as \.png, \.pdf, \.svg"):
-        view(state_of((8, 6, 4)), slices=["z[1]"], out=tmp_path / "v.jpg")
+        view(run_of(state_of((8, 6, 4))), slices=["z[1]"], out=tmp_path / "v.jpg")

@@ -93,7 +93,7 @@ def test_to_pyvista_of_a_run_puts_the_lattice_and_the_density_in_world_coordinat
     assert lattice.field_data["step"][0] == 4 and lattice.field_data["time"][0] == 1.0
 
 
-def test_to_pyvista_takes_one_step_of_a_run_a_path_or_a_state(run, run_file):
+def test_to_pyvista_takes_one_step_of_a_run_or_a_path_and_a_state_through_a_run(run, run_file):
     from cavis.analysis import to_pyvista
     from cavis.metaball import MetaballSet
 
@@ -107,32 +107,34 @@ def test_to_pyvista_takes_one_step_of_a_run_a_path_or_a_state(run, run_file):
         to_pyvista(run, step=3)
     with pytest.raises(CavisError, match="only step 2"):
         to_pyvista(run.sel(step=2), step=4)
-    with pytest.raises(CavisError, match="its own scene"):
-        to_pyvista(run, scene=cavis.run.scene_of(run))
-    # a plain state: no geometry (spacing 1, origin 0), or the scene's, or the metaballs' lattice
+    # a plain state is no source: it reaches the analysis as a run of its scene, placed and timed by it
     state = cavis.run.state_at(run, 4)
-    plain = to_pyvista(state)
-    assert np.allclose(plain.spacing, 1.0) and np.allclose(plain.origin, -0.5) and "step" not in plain.field_data
-    placed = to_pyvista(state, scene=cavis.run.scene_of(run), step=4)
+    with pytest.raises(CavisError, match="cannot analyze a dict: give a run's Dataset"):
+        to_pyvista(state)
+    zyx = {name: value.transpose(2, 1, 0) for name, value in state.items()}
+    placed = to_pyvista(cavis.run.run_dataset([4], [zyx], cavis.run.scene_of(run)))
     assert np.allclose(placed.origin, np.array(ORIGIN) - SPACING / 2) and placed.field_data["time"][0] == 1.0
+    assert np.array_equal(placed.cell_data["cld"], to_pyvista(run, step=4).cell_data["cld"])
     metaballs = MetaballSet.from_lattice(state["cld"], 1.0, spacing=SPACING, origin=ORIGIN)
-    both = to_pyvista(state, metaballs)
+    both = to_pyvista(run.sel(step=4), metaballs)
     assert np.allclose(both["lattice"].origin, np.array(ORIGIN) - SPACING / 2)
     with pytest.raises(CavisError, match="MetaballSet"):
-        to_pyvista(state, metaballs="yes")
+        to_pyvista(run, metaballs="yes")
 
 
-def test_to_pyvista_of_an_automaton_takes_its_scene_and_step(run_file):
+def test_to_pyvista_of_a_simulated_run_takes_its_scene_and_step(run_file):
     from cavis.analysis import to_pyvista
     from cavis.scene import load_scene
 
-    automaton = cavis.CloudAutomaton(scene=load_scene(run_file.parent / "scene.toml"))
-    automaton.step(3)
-    blocks = to_pyvista(automaton, metaballs=True)
+    scene = load_scene(run_file.parent / "scene.toml")
+    simulated = cavis.simulate(scene, 3, every=None)  # steps 0 and 3
+    blocks = to_pyvista(simulated, metaballs=True)
     assert np.allclose(blocks["lattice"].origin, np.array(ORIGIN) - SPACING / 2)
     assert blocks["lattice"].field_data["step"][0] == 3 and blocks["lattice"].field_data["time"][0] == 0.75
-    with pytest.raises(CavisError, match="at step 3, not 2"):
-        to_pyvista(automaton, step=2)
+    with pytest.raises(CavisError, match=r"step 2 was not saved"):
+        to_pyvista(simulated, step=2)
+    with pytest.raises(CavisError, match="cannot analyze a CloudAutomaton"):
+        to_pyvista(cavis.CloudAutomaton(scene=scene))
 
 
 # --------------------------------------------------------------------------
@@ -170,8 +172,6 @@ def test_montage_and_animate_of_a_run_show_every_saved_step(run, tmp_path):
     assert animate(run.sel(step=slice(2, 6)), tmp_path / "a.gif", kind="isosurface", levels=[0.3],
                    panel_size=(160, 120)) == 3
     assert iio.imread(tmp_path / "a.gif").shape[0] == 3
-    with pytest.raises(CavisError, match="not with states"):
-        montage(run, [{}])
 
 
 # --------------------------------------------------------------------------

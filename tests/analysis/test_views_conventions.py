@@ -11,6 +11,8 @@ from cavis.analysis.annotate import TITLE_STRIP
 from cavis.analysis.slices import lattice_bounds
 from cavis.errors import CavisError
 
+from .runs import run_of
+
 STATES = palette.STATES
 SPACING, ORIGIN = 0.5, (3.0, -2.0, 1.0)
 GEOMETRY = dict(spacing=SPACING, origin=ORIGIN)
@@ -95,7 +97,7 @@ def test_build_view_draws_into_a_given_plotter_and_keeps_its_mesh():
         center = np.asarray(ORIGIN) + SPACING * np.array([3.5, 2.5, 3.0])  # above the z=1 slice
         sphere = pv.Sphere(radius=0.6, center=center)
         mine = pl.add_mesh(sphere, color="red", lighting=False, name="mine")
-        returned = build_view(state, plotter=pl, slices=["z[1]"], threshold=True, **GEOMETRY)
+        returned = build_view(run_of(state, **GEOMETRY), plotter=pl, slices=["z[1]"], threshold=True)
         assert returned is pl
         pl.subplot(0, 0)
         assert pl.renderer.actors["mine"] is mine and mine.mapper.dataset is sphere
@@ -122,10 +124,10 @@ def test_a_plotter_with_too_few_subplots_is_refused_in_one_line():
     pl = pv.Plotter(off_screen=True, shape=(1, 2))
     try:
         with pytest.raises(CavisError, match="2 subplots") as error:
-            build_view(block_state(), plotter=pl, slices=["z[1]", "y[2]"], threshold=True, **GEOMETRY)
+            build_view(run_of(block_state(), **GEOMETRY), plotter=pl, slices=["z[1]", "y[2]"], threshold=True)
         assert "\n" not in str(error.value) and "needs 3" in str(error.value)
         with pytest.raises(CavisError, match="columns"):
-            build_view(block_state(), plotter=pl, slices=["z[1]", "y[2]"], columns=1, **GEOMETRY)
+            build_view(run_of(block_state(), **GEOMETRY), plotter=pl, slices=["z[1]", "y[2]"], columns=1)
     finally:
         pl.close()
 
@@ -139,8 +141,8 @@ def test_view_with_a_plotter_returns_its_picture_and_leaves_it_open(tmp_path):
 
     pl = new_plotter((2, 1), (300, 200))
     try:
-        image = view(block_state(), plotter=pl, slices=["z[1]"], threshold=True, out=tmp_path / "v.png",
-                     columns=1, **GEOMETRY)
+        image = view(run_of(block_state(), **GEOMETRY), plotter=pl, slices=["z[1]"], threshold=True,
+                     out=tmp_path / "v.png", columns=1)
         assert image.shape == (400, 300, 3)
         assert np.array_equal(iio.imread(tmp_path / "v.png"), image)
         assert np.array_equal(screenshot(pl), image)  # still open, still showing the panels
@@ -156,7 +158,7 @@ def test_view_with_a_plotter_returns_its_picture_and_leaves_it_open(tmp_path):
 def test_slice_axes_span_the_lattice_in_world_units(plotter, axis, index):
     from cavis.analysis.slices import add_slice
 
-    add_slice(plotter, block_state(), axis, index, **GEOMETRY)
+    add_slice(plotter, run_of(block_state(), **GEOMETRY), axis, index)
     bounds = np.reshape(lattice_bounds(SHAPE, **GEOMETRY), (3, 2))
     in_plane = [a for a in range(3) if a != "xyz".index(axis)]
     line = plotter.renderer.actors["cavis-axes-line"].mapper.dataset
@@ -185,7 +187,7 @@ def test_3d_panels_have_world_axes_over_the_lattice(plotter, kind):
 
     state = block_state()
     if kind == "voxels":
-        add_voxels(plotter, state, **GEOMETRY)
+        add_voxels(plotter, run_of(state, **GEOMETRY))
     else:
         add_isosurface(plotter, MetaballSet.from_lattice(state["cld"], 1.0, **GEOMETRY), [0.3])
     bounds = np.reshape(lattice_bounds(SHAPE, **GEOMETRY), (3, 2))
@@ -205,7 +207,7 @@ def test_axes_switch_off(plotter):
     from cavis.analysis._plotter import screenshot
     from cavis.analysis.slices import add_slice
 
-    add_slice(plotter, block_state(), "y", 2, legend=False, axes=False, **GEOMETRY)
+    add_slice(plotter, run_of(block_state(), **GEOMETRY), "y", 2, legend=False, axes=False)
     assert not [n for n in plotter.renderer.actors if n.startswith("cavis-axes")]
     image = screenshot(plotter)
     body = image[int(TITLE_STRIP * image.shape[0]) + 1:]
@@ -267,7 +269,7 @@ def test_exaggeration_stretches_z_and_the_axes_keep_true_z(plotter, axis):
     from cavis.analysis.slices import add_slice
 
     e = 3.0
-    actor = add_slice(plotter, block_state(), axis, 1, exaggeration=e, legend=False, **GEOMETRY)
+    actor = add_slice(plotter, run_of(block_state(), **GEOMETRY), axis, 1, exaggeration=e, legend=False)
     mesh = actor.mapper.dataset
     true_z = np.reshape(lattice_bounds(SHAPE, **GEOMETRY), (3, 2))[2]
     assert np.allclose(mesh.bounds[4:], true_z)  # the mesh stays in world coordinates
@@ -289,7 +291,7 @@ def test_exaggeration_stretches_z_and_the_axes_keep_true_z(plotter, axis):
 def test_exaggeration_is_refused_for_z_slices_and_bad_values():
     from cavis.analysis.slices import add_slice
 
-    state = block_state()
+    state = run_of(block_state())
     with pytest.raises(CavisError, match="z slice"):
         add_slice(None, state, "z", 1, exaggeration=2.0)
     for bad in (0.0, -1.0, np.nan, np.inf, "tall"):
@@ -301,7 +303,8 @@ def test_exaggeration_is_refused_for_z_slices_and_bad_values():
 def test_build_view_exaggerates_side_slices_only():
     from cavis.analysis.panels import build_view
 
-    pl = build_view(block_state(), slices=["z[1]", "y[2]"], exaggeration=2.5, step=120, time=30.0, **GEOMETRY)
+    run = run_of(block_state(), steps=[120], **GEOMETRY)  # 4 steps per second: step 120 is at 30 s
+    pl = build_view(run, slices=["z[1]", "y[2]"], exaggeration=2.5, step=120)
     try:
         pl.subplot(0, 0)
         assert list(pl.renderer.scale) == [1.0, 1.0, 1.0]
@@ -311,7 +314,7 @@ def test_build_view_exaggerates_side_slices_only():
     finally:
         pl.close()
     with pytest.raises(CavisError, match="exaggeration"):
-        build_view(block_state(), slices=["y[1]"], exaggeration=-2)
+        build_view(run, slices=["y[1]"], exaggeration=-2)
 
 
 def test_title_suffix_reads_step_and_time():
@@ -333,14 +336,14 @@ def _below_titles(panel):
 
 
 @pytest.mark.gl
-@pytest.mark.parametrize("kind, options", [("voxels", {}), ("isosurface", {"levels": [0.3, 0.6], "radius": 1.0})])
+@pytest.mark.parametrize("kind, options", [("voxels", {}), ("isosurface", {"levels": [0.3, 0.6]})])
 def test_montage_of_3d_panels_shows_each_state(kind, options):
     from cavis.analysis.series import montage
 
     far = (slice(0, 2), slice(4, 6), slice(2, 4))
     states = [block_state(cloudy=False), block_state(), block_state(where=far), block_state()]
-    (image,) = montage([4, 4, 4, 4], states, kind=kind, columns=2, panel_size=(240, 180), times=[1.0] * 4,
-                    **GEOMETRY, **options)
+    (image,) = montage(run_of(states, radius=1.0, **GEOMETRY), kind=kind, columns=2, panel_size=(240, 180),
+                       **options)
     assert image.shape == (360, 480, 3)
     panels = [_below_titles(image[r * 180:(r + 1) * 180, c * 240:(c + 1) * 240]) for r in range(2) for c in range(2)]
     same = np.abs(panels[1].astype(int) - panels[3])
@@ -352,19 +355,19 @@ def test_montage_of_3d_panels_shows_each_state(kind, options):
 def test_series_refuse_bad_kinds_and_missing_levels(tmp_path):
     from cavis.analysis.series import animate, montage
 
-    states = [block_state()]
+    run = run_of(block_state())
     with pytest.raises(CavisError, match="kind"):
-        montage([0], states, kind="volume")
+        montage(run, kind="volume")
     with pytest.raises(CavisError, match="levels"):
-        montage([0], states, kind="isosurface")
-    with pytest.raises(CavisError, match="times"):
-        montage([0], states, times=[0.0, 1.0])
+        montage(run, kind="isosurface")
     with pytest.raises(CavisError, match="exaggeration"):
-        animate([0], states, tmp_path / "a.gif", kind="voxels", exaggeration=2.0)
+        animate(run, tmp_path / "a.gif", kind="voxels", exaggeration=2.0)
+    with pytest.raises(CavisError, match="cannot analyze a list"):  # states reach the views through a run
+        montage([block_state()])
 
 
 @pytest.mark.gl
-@pytest.mark.parametrize("kind, options", [("isosurface", {"levels": [0.3], "radius": 1.0}), ("voxels", {}),
+@pytest.mark.parametrize("kind, options", [("isosurface", {"levels": [0.3]}), ("voxels", {}),
                                            ("slice", {"axis": "y", "index": 2, "exaggeration": 2.0})])
 def test_animation_of_each_kind_keeps_its_camera(tmp_path, monkeypatch, kind, options):
     import imageio.v3 as iio
@@ -382,8 +385,7 @@ def test_animation_of_each_kind_keeps_its_camera(tmp_path, monkeypatch, kind, op
     monkeypatch.setattr(series, "screenshot", recording)
     states = [block_state(), block_state(cloudy=False), block_state()]
     out = tmp_path / f"{kind}.gif"
-    n = series.animate([0, 1, 2], states, out, kind=kind, panel_size=(200, 150), times=[0.0, 0.5, 1.0],
-                       **GEOMETRY, **options)
+    n = series.animate(run_of(states, radius=1.0, **GEOMETRY), out, kind=kind, panel_size=(200, 150), **options)
     assert n == 3 and len(cameras) == 3
     assert all(np.allclose(np.hstack(c), np.hstack(cameras[0])) for c in cameras)
     frames = iio.imread(out, index=None)[..., :3].astype(int)
@@ -405,8 +407,8 @@ def test_animation_into_a_given_plotter_keeps_the_users_mesh(tmp_path):
         pl = new_plotter((1, 1), (200, 150))
         try:
             mine = pl.add_mesh(pv.Sphere(center=(5.0, 0.0, 3.0)), name="mine")
-            assert animate(list(range(n)), [block_state()] * n, tmp_path / f"{n}.gif", kind="voxels", plotter=pl,
-                           **GEOMETRY) == n
+            assert animate(run_of([block_state()] * n, **GEOMETRY), tmp_path / f"{n}.gif", kind="voxels",
+                           plotter=pl) == n
             assert pl.renderer.actors["mine"] is mine
             counts.append(len(pl.renderer.actors))
         finally:
