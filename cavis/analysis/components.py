@@ -38,6 +38,22 @@ def check_connectivity(connectivity):
     return int(connectivity)
 
 
+def _cc3d_labels(cc3d, cld, connectivity):
+    """``cc3d.connected_components`` of ``cld``, padded with empty cells to at least 3 along every axis.
+
+    connected-components-3d 4.1 mislabels thin lattices: with 26-connectivity
+    a lattice 1 cell wide in two axes, or in one axis of 1 x 3 x 3, raises
+    ``RuntimeError: maximum length exception``, and smaller ones print
+    "Label cannot be mapped" errors. Empty cells join nothing, so the
+    padded labels, cut back, are the lattice's own.
+    """
+    pad = [(0, max(0, 3 - n)) for n in cld.shape]
+    if not any(after for _, after in pad):  # the common case: no copy
+        return cc3d.connected_components(cld, connectivity=connectivity, return_N=True)
+    labels, n = cc3d.connected_components(np.pad(cld, pad), connectivity=connectivity, return_N=True)
+    return np.ascontiguousarray(labels[tuple(slice(0, size) for size in cld.shape)]), n
+
+
 def _wrap_pairs(labels, connectivity):
     """The labels facing each other across the x and y wrap: two arrays of equal length.
 
@@ -88,7 +104,7 @@ def label_zyx(cld, periodic=False, connectivity=6):
     from scipy.sparse.csgraph import connected_components
 
     connectivity = check_connectivity(connectivity)
-    labels, n = cc3d.connected_components(cld, connectivity=connectivity, return_N=True)
+    labels, n = _cc3d_labels(cc3d, cld, connectivity)
     n = int(n)
     lut = np.arange(n + 1, dtype=np.int64)
     if not periodic or n == 0:

@@ -131,3 +131,16 @@ def test_size_distribution_bins():
     assert all(a.size == 0 for a in size_distribution([]))
     with pytest.raises(CavisError):
         size_distribution([0, 3])
+
+
+@pytest.mark.parametrize("connectivity", CONNECTIVITIES)
+@pytest.mark.parametrize("shape", [(1, 1, 1), (1, 1, 3), (3, 1, 1), (5, 1, 1), (1, 3, 3), (2, 2, 1), (1, 8, 2)])
+def test_thin_lattices_are_labeled_like_the_flood_fill(shape, connectivity):
+    # connected-components-3d 4.1 raised or misreported on these with 26-connectivity
+    rng = np.random.default_rng(sum(shape))
+    for _ in range(20):
+        cld = rng.random(shape) < 0.5
+        labels, n = label_clouds(cld, connectivity=connectivity)
+        sizes, want = flood_fill(cld, False, connectivity=connectivity)
+        assert n == len(sizes) and labels.shape == shape
+        assert len({(a, b) for a, b in zip(labels[cld], want[cld])}) == n  # the same partition of the cells
