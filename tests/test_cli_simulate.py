@@ -301,7 +301,7 @@ def test_a_run_too_large_for_every_step_keeps_fewer_and_says_so(tmp_path, monkey
 
     (tmp_path / "s.toml").write_text(RUN_SCENE)
     shape = cavis.load_scene(tmp_path / "s.toml").lattice.shape
-    per_state = simulate._run_state_bytes(shape)
+    per_state = simulate.run_state_bytes(shape)
     assert per_state == 6 * int(np.prod(shape))  # four uint8 flags and a uint16 age a cell
     room = 3 * per_state  # half of it holds 3 states: every step (41) no, every 16th (4) no, every 32nd (3) yes
     monkeypatch.setattr(simulate, "available_memory", lambda: 2 * room)

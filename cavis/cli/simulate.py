@@ -108,7 +108,7 @@ def _gib(n):
     return f"{n / 2**30:.3g} GiB"
 
 
-def _run_state_bytes(shape, density=False):
+def run_state_bytes(shape, density=False):
     """Most bytes one saved state takes in a run file as it is built in memory: uncompressed (an upper bound)."""
     import numpy as np
 
@@ -124,11 +124,11 @@ def _default_every(shape, steps, density=False):
 
     room = available_memory() // 2
     every = 1
-    while every < max(steps, 1) and len(saved_steps(0, steps, every)) * _run_state_bytes(shape, density) > room:
+    while every < max(steps, 1) and len(saved_steps(0, steps, every)) * run_state_bytes(shape, density) > room:
         every *= 2
     if every > 1:
         warnings.warn(f"saving the state every {every} steps (--save-every {every}): the run file of every step could "
-                      f"need up to {_gib(len(saved_steps(0, steps, 1)) * _run_state_bytes(shape, density))} of memory, "
+                      f"need up to {_gib(len(saved_steps(0, steps, 1)) * run_state_bytes(shape, density))} of memory, "
                       f"more than half the {_gib(2 * room)} available", CavisWarning, stacklevel=2)
     return every
 
@@ -145,7 +145,7 @@ def _check_memory(shape, t_ext, *, snapshots, run_states, loading, controls, den
     if controls:
         need += 48 * cells  # the probability field on its support (at most every cell)
     need += snapshots * (4 + max(1, t_ext).bit_length()) * words_per_row(nx) * ny * nz * 8  # packed series
-    need += run_states * _run_state_bytes(shape, density)  # a run file, built in memory
+    need += run_states * run_state_bytes(shape, density)  # a run file, built in memory
     have = available_memory()
     if need > have:
         raise CavisError(

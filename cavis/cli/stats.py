@@ -124,6 +124,7 @@ def _run_scene(args, out, scene):
 
     name = shown(Path(args.scene).name) if args.scene else "built-in paper scene"
     scene = scene or default_scene()
+    _check_memory(scene, args.steps, args.every)
     with atomic_folder(out, OWNED, what="--out") as folder:
         with step_bar(args.steps, args) as bar:
             run = simulate(scene, args.steps, every=args.every, progress=lambda done, _: bar.update(done - bar.n))
@@ -131,6 +132,22 @@ def _run_scene(args, out, scene):
         report = _write_one(tables, folder, name)
     print(report.format(out=shown(out)))
     return 0
+
+
+def _check_memory(scene, steps, every):
+    """Refuse, in one line, a run of ``scene`` whose recorded states (held in memory) exceed the memory available."""
+    from ..automaton import estimate_bytes
+    from ..run import saved_steps
+    from .simulate import available_memory, run_state_bytes
+
+    shape = tuple(scene.lattice.shape)
+    states = len(saved_steps(0, steps, every))
+    need = estimate_bytes(shape, scene.lattice.t_ext) + states * run_state_bytes(shape)
+    have = available_memory()
+    if need > have:
+        raise CavisError(f"--steps {steps} --every {every}: {states} states of {'x'.join(map(str, shape))} cells need "
+                         f"about {need / 2**30:.3g} GiB of memory, only {have / 2**30:.3g} GiB available: write "
+                         "the run with cavis simulate --out RUN.nc, then cavis stats RUN.nc")
 
 
 def _read_runs(args, out, scene):

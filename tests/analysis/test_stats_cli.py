@@ -192,3 +192,14 @@ def test_runs_bad_input_is_one_line_and_exit_2(tmp_path, run_file, capsys, argv,
     err = capsys.readouterr().err
     assert err.startswith("cavis: error:") and message in err and err.count("\n") == 1
     assert not (tmp_path / "o").exists()
+
+
+def test_a_scene_run_too_large_for_memory_is_refused_before_any_work(tmp_path, monkeypatch, capsys):
+    from cavis.cli import main, simulate
+
+    monkeypatch.setattr(simulate, "available_memory", lambda: 50 * 2**20)  # 50 MiB: the paper lattice's 385 kB a state
+    assert main(["stats", "--steps", "200", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "201 states of 80x80x10 cells need about" in err[0] and "cavis simulate --out" in err[0]
+    assert not (tmp_path / "out").exists()
+    assert main(["stats", "--steps", "20", "--out", str(tmp_path / "out"), "--no-progress"]) == 0
