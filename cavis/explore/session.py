@@ -16,13 +16,43 @@ application (:mod:`cavis.explore.app`) shows for the current choices:
   a marker at the current step.
 
 Each setter redraws only what it changes: a step change reads that one
-state from the run (lazily) and updates every view, a slice move rebuilds
-one slice, a level change one surface. The views are PyVista plotters
+step from the run and updates every view, a slice move rebuilds one slice,
+a level change one surface. The views are PyVista plotters
 (``explorer.lattice``, ``explorer.clouds``) whose render windows a browser
 view streams; the images are the same with or without a browser.
+
+What bounds a step at research sizes (docs/explore.md has the figures):
+
+- **Reading.** A step reads only the variables its views show, each whole
+  (a chunk of the run is one saved step, so a plane costs the same decode),
+  in the file's (z, y, x) layout and handed out transposed as views, never
+  copied into the (x, y, z) layout; the last :data:`CACHED_STEPS` steps
+  stay read. Once a step is shown, the steps on either side of it are
+  read ahead in a thread (their variables, metaballs, density grid and the
+  sun pass's optical depth), the next one in the direction of travel
+  first, so that stepping on or playing finds them ready: what is left of
+  a step is then drawing and encoding the two views.
+- **The 3-D views are bounded, the slices are not.** The slices always show
+  every cell of the run. The isosurface and the clouds draw the metaballs
+  of the step's cloud bits; on a lattice of more than
+  :data:`MAX_VIEW_CELLS` cells (the paper lattice has 64,000) the bits are
+  first coarsened by the smallest factor k per axis that brings the lattice
+  within that bound (:func:`view_factor`; k = 2 at 256 x 256 x 64): a block
+  of k^3 cells is cloud where at least half of it is, and its metaball has
+  k times the spacing and the radius (:func:`coarse_metaballs`). A 480-pixel
+  view of a 256-cell lattice cannot show single cells anyway; the sun pass,
+  the billboards and the surface then scale with the coarse lattice.
+- **The isosurface's density** is sampled at 2 points per (view) cell along
+  each axis where that grid has at most :data:`MAX_SURFACE_SAMPLES` points
+  (as before on the paper lattice), else at 1.
 """
 
 from __future__ import annotations
+
+import collections
+import concurrent.futures
+import math
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -30,7 +60,8 @@ from ..analysis.slices import AXES, check_index, check_variable
 from ..analysis.slices import SLICE_VARIABLES as VARIABLES  # what a slice shows, in the application's order
 from ..errors import CavisError
 
-__all__ = ["Explorer", "VARIABLES", "LEVEL", "LEVELS"]
+__all__ = ["Explorer", "VARIABLES", "LEVEL", "LEVELS", "MAX_VIEW_CELLS", "MAX_SURFACE_SAMPLES", "CACHED_STEPS",
+           "view_factor", "coarse_metaballs"]
 
 #: default density isosurface level (the density is 1 at a lone metaball's center for q = 1)
 LEVEL = 0.3
@@ -38,6 +69,68 @@ LEVEL = 0.3
 LEVELS = (0.05, 1.0, 0.05)
 #: color of the isosurface (0..1)
 SURFACE_COLOR = (0.93, 0.93, 0.96)
+#: most lattice cells whose metaballs the isosurface and the clouds draw; a larger lattice is coarsened
+MAX_VIEW_CELLS = 2**20
+#: most points of the density grid the isosurface is contoured on
+MAX_SURFACE_SAMPLES = 2**21
+#: saved steps kept read (their variables, metaballs and density), the current one included
+CACHED_STEPS = 4
+
+
+def view_factor(shape):
+    """The coarsening k of the 3-D views: the smallest k >= 1 with at most :data:`MAX_VIEW_CELLS` blocks of k^3 cells.
+
+    Parameters
+    ----------
+    shape : sequence of int
+        The lattice (nx, ny, nz).
+
+    Returns
+    -------
+    int
+        1 where the lattice has at most :data:`MAX_VIEW_CELLS` cells (the
+        paper lattice); 2 at 256 x 256 x 64.
+    """
+    k = 1
+    while math.prod(-(-n // k) for n in shape) > MAX_VIEW_CELLS:
+        k += 1
+    return k
+
+
+def coarse_metaballs(cld, k, geometry):
+    """The metaballs of the cloud bits ``cld`` coarsened by ``k`` per axis.
+
+    Parameters
+    ----------
+    cld : numpy.ndarray
+        Bool cloud bits shaped (nx, ny, nz).
+    k : int
+        Cells per block along each axis (1: the lattice itself).
+    geometry : cavis.metaball.LatticeGeometry
+        The lattice's spacing and origin; ``radius`` its metaball radius D.
+
+    Returns
+    -------
+    cavis.metaball.MetaballSet
+        For k = 1, :meth:`~cavis.metaball.MetaballSet.from_lattice` of
+        ``cld``. Else the set of the block lattice (``ceil(n / k)`` blocks
+        per axis, the last padded with clear cells): a block is cloud where
+        at least half of its k^3 cells are, its point sits at the center of
+        its cells, and spacing and radius are k times the lattice's, so
+        the coarse set is the lattice's set drawn at k times the scale.
+    """
+    from ..metaball import MetaballSet
+
+    g = geometry
+    if k == 1:
+        return MetaballSet.from_lattice(cld, g.radius, spacing=g.spacing, origin=g.origin)
+    blocks = [-(-n // k) for n in cld.shape]
+    count = np.zeros(blocks, dtype=np.int32)
+    for offset in np.ndindex(k, k, k):  # cell (offset) of every block at once: k^3 strided adds
+        part = cld[tuple(slice(o, None, k) for o in offset)]
+        count[tuple(slice(0, n) for n in part.shape)] += part
+    origin = np.asarray(g.origin, dtype=np.float64) + g.spacing * (k - 1) / 2
+    return MetaballSet.from_lattice(2 * count >= k**3, k * g.radius, spacing=k * g.spacing, origin=origin)
 
 
 class Explorer:
@@ -67,6 +160,11 @@ class Explorer:
         Statistics of every saved step (:func:`cavis.analysis.statistics`).
     lattice, clouds : pyvista.Plotter
         The two 3D views (offscreen).
+    coarsening : int
+        The 3-D views' coarsening k (:func:`view_factor`; 1 on the paper lattice).
+    samples_per_cell : int
+        Density samples of the isosurface per view cell along each axis (2,
+        or 1 where 2 would exceed :data:`MAX_SURFACE_SAMPLES` points).
     """
 
     def __init__(self, run, *, size=(480, 360), plot_size=(480, 220), variable="combined", level=LEVEL,
@@ -75,20 +173,26 @@ class Explorer:
         from ..analysis.sources import run_series
         from ..run import scene_of
 
-        self.geometry, self.steps, times, self._states = run_series(run)
+        self.geometry, self.steps, times, _ = run_series(run)
+        self._run = run
+        self._cache = collections.OrderedDict()  # index -> _Step, least recently shown first
+        self._ahead = {}  # index -> Future of its _Step, read ahead by the worker
+        self._worker = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="cavis-explore")
+        self._direction = -1  # the first view is the last step: the way on is back
+        self.coarsening = view_factor(self.geometry.shape)
         if times is None:
             times = [float(self.geometry.time(s)) for s in self.steps]
         self.times = times
         self.scene = scene_of(run)
         self.size = tuple(int(v) for v in size)
         self.table = statistics(run)
-        self._state = None
         self._index = len(self.steps) - 1
         nx, ny, nz = self.geometry.shape
         self.slices = {"x": nx // 2, "y": ny // 2, "z": nz // 2}
         self.variable = check_variable(variable)
         self.level = _check_level(level)
         self._shared = bool(shared_camera)
+        self.samples_per_cell = _samples_per_cell(self.geometry, self.coarsening)
         self._load()
         self._lattice_view = _LatticeView(self)
         self._clouds_view = _CloudsView(self)
@@ -114,13 +218,18 @@ class Explorer:
 
     @property
     def state(self):
-        """The current state: bool ``hum, act, cld, ext`` and ``age``, shaped (nx, ny, nz)."""
-        return self._state
+        """The current state: bool ``hum, act, cld, ext`` and ``age``, shaped (nx, ny, nz), each read when used."""
+        return self._step_data.state
 
     @property
     def metaballs(self):
-        """The current step's metaballs."""
-        return self._metaballs
+        """The current step's metaballs as the 3-D views draw them (coarsened by :attr:`coarsening`)."""
+        return self._step_data.metaballs
+
+    @property
+    def density(self):
+        """The current step's density grid (pyvista.ImageData, point data ``density``), None without clouds."""
+        return self._step_data.image(self.samples_per_cell)
 
     @property
     def lattice(self):
@@ -147,12 +256,49 @@ class Explorer:
         return self._shared
 
     def _load(self):
-        from ..metaball import MetaballSet
+        """Make the current step's data current (cached, read ahead, else read now), then read its neighbors ahead."""
+        i = self._index
+        if i in self._cache:
+            self._cache.move_to_end(i)
+        else:
+            ahead = self._ahead.pop(i, None)
+            self._cache[i] = ahead.result() if ahead is not None else self._read(i, self.variable)
+            while len(self._cache) > CACHED_STEPS:
+                self._cache.popitem(last=False)
+        self._step_data = self._cache[i]
+        n = len(self.steps)
+        wanted = [j % n for j in (i + self._direction, i - self._direction)]
+        for j in list(self._ahead):
+            if j not in wanted:
+                self._ahead.pop(j).cancel()  # one that runs already finishes, unused
+        for j in wanted:
+            if j not in self._cache and j not in self._ahead:
+                self._ahead[j] = self._worker.submit(self._read, j, self.variable)
 
-        g = self.geometry
-        self._state = self._states[self._index]
-        self._metaballs = MetaballSet.from_lattice(self._state["cld"], g.radius, spacing=g.spacing,
-                                                   origin=g.origin)
+    def _read(self, index, variable):
+        """The ``index``-th step's data, with what its views need made: the worker's task, or a step not read ahead.
+
+        Reads the cloud bits and the variables the slices of ``variable``
+        show, makes the views' metaballs, their density grid and (for the
+        clouds' sun pass) their optical depth toward the sun, which
+        :func:`cavis.render.sunpass.lattice_depth` caches with the set.
+        NumPy and HDF5 only: VTK objects are made in the thread that draws.
+        """
+        from ..render.sun import light_direction
+        from ..render.sunpass import lattice_depth
+
+        state = _StepState(self._run.isel(step=index) if "step" in self._run.dims else self._run)
+        for name in _SHOWN[variable]:
+            state[name]  # read now, in this thread
+        step = _Step(state, coarse_metaballs(state["cld"], self.coarsening, self.geometry))
+        if len(step.metaballs):
+            step.grid = step.metaballs.density_grid(self.samples_per_cell)
+            lattice_depth(step.metaballs, light_direction(self.scene.sun))
+        return step
+
+    def settle(self):
+        """Wait until the steps being read ahead are read (benchmarks time an interaction from an idle Explorer)."""
+        concurrent.futures.wait(list(self._ahead.values()))
 
     # ---------------------------------------------------------------- setters
     def set_index(self, index):
@@ -163,6 +309,7 @@ class Explorer:
         index %= len(self.steps)
         if index == self._index:
             return
+        self._direction = 1 if (index - self._index) % len(self.steps) <= len(self.steps) // 2 else -1
         self._index = index
         self._load()
         self._lattice_view.draw_all()
@@ -216,7 +363,9 @@ class Explorer:
         return self._plot.png(self.step)
 
     def close(self):
-        """Close both plotters and release the clouds' GL objects."""
+        """Stop reading ahead, close both plotters and release the clouds' GL objects."""
+        self._worker.shutdown(wait=True, cancel_futures=True)
+        self._ahead.clear()
         self._clouds_view.close()
         self._lattice_view.close()
 
@@ -225,6 +374,84 @@ class Explorer:
 
     def __exit__(self, *exc):
         self.close()
+
+
+class _Step:
+    """One saved step's data: its state (:class:`_StepState`), the views' metaballs, and their density once made.
+
+    ``grid`` is the density as :meth:`~cavis.metaball.MetaballSet.density_grid`
+    gives it (values, origin, spacing), ``image(samples_per_cell)`` the same
+    as a pyvista.ImageData (as :func:`cavis.analysis.density_image` makes it),
+    each made once.
+    """
+
+    def __init__(self, state, metaballs):
+        self.state = state
+        self.metaballs = metaballs
+        self.grid = None
+        self._image = None
+
+    def image(self, samples_per_cell):
+        """The density as a pyvista.ImageData (point data ``density``), None without metaballs."""
+        import pyvista as pv
+
+        if self._image is None and len(self.metaballs):
+            if self.grid is None:
+                self.grid = self.metaballs.density_grid(samples_per_cell)
+            values, origin, spacing = self.grid
+            self._image = pv.ImageData(dimensions=values.shape, spacing=(float(spacing),) * 3,
+                                       origin=tuple(np.asarray(origin, dtype=np.float64)))
+            self._image.point_data["density"] = np.asarray(values, dtype=np.float64).ravel(order="F")
+        return self._image
+
+
+class _StepState(Mapping):
+    """One saved step's variables, each read whole from the run when first asked for, shaped (nx, ny, nz).
+
+    The file's (z, y, x) arrays are handed out transposed, as views: no
+    copy into the automaton's layout. Bits are bool, ``age`` uint16.
+    """
+
+    def __init__(self, part):
+        from ..run.schema import VARIABLES as NAMES
+
+        self._part = part
+        self._names = tuple(n for n in NAMES if n in part.data_vars)
+        self._arrays = {}
+
+    def __getitem__(self, name):
+        from ..automaton.io import BITS
+        from ..run import read_variable
+
+        if name not in self._names:
+            raise KeyError(name)
+        if name not in self._arrays:
+            zyx = read_variable(self._part, name)
+            self._arrays[name] = (zyx != 0 if name in BITS else zyx.astype(np.uint16, copy=False)).T
+        return self._arrays[name]
+
+    def __iter__(self):
+        return iter(self._names)
+
+    def __len__(self):
+        return len(self._names)
+
+
+#: variable of the slices -> the state's variables it reads ("hum" always: its shape is the lattice's)
+_SHOWN = {"combined": ("hum", "act", "cld", "ext"), "age": ("hum", "age", "cld"),
+          **{name: tuple(dict.fromkeys(("hum", name))) for name in ("hum", "act", "cld", "ext")}}
+
+
+def _samples_per_cell(geometry, k):
+    """2, or 1 where 2 density samples per view cell would exceed :data:`MAX_SURFACE_SAMPLES` grid points.
+
+    The grid of :meth:`~cavis.metaball.MetaballSet.density_grid` for the
+    view lattice (``ceil(n / k)`` cells of spacing k h, radius k D).
+    """
+    reach = math.ceil(geometry.radius / geometry.spacing)  # in view cells: k D / (k h)
+    blocks = [-(-n // k) for n in geometry.shape]
+    points = math.prod((n - 1 + 2 * reach) * 2 + 1 for n in blocks)
+    return 2 if points <= MAX_SURFACE_SAMPLES else 1
 
 
 def _check_level(level):
@@ -284,7 +511,6 @@ class _LatticeView:
         add_box_axes(p, self.bounds)  # world units, on the box's outer edges as first seen
         self._slices = {}
         self._legend = None
-        self._density = None  # (metaballs, density image) of the step shown: a level change re-contours it
         self._surface_actor = p.add_mesh(pv.Sphere(), color=SURFACE_COLOR, smooth_shading=True, opacity=0.55,
                                          reset_camera=False, name="cavis-surface")
         self._title = None
@@ -297,7 +523,14 @@ class _LatticeView:
         from ..analysis.slices import slice_mesh
 
         e, g = self.explorer, self.explorer.geometry
-        mesh = slice_mesh(e.state, axis, e.slices[axis], e.variable, spacing=g.spacing, origin=g.origin,
+        a, index = AXES[axis], e.slices[axis]
+        # the slice's plane of each variable it shows, as a lattice one cell thick (views: no whole-array
+        # copy, which np.take of a transposed array makes)
+        plane = (slice(None),) * a + (slice(index, index + 1),)
+        state = {name: e.state[name][plane] for name in _SHOWN[e.variable]}
+        origin = np.array(g.origin, dtype=np.float64)
+        origin[a] += g.spacing * index
+        mesh = slice_mesh(state, axis, 0, e.variable, spacing=g.spacing, origin=origin,
                           t_ext=e.scene.lattice.t_ext)
         if axis in self._slices:
             self._slices[axis].mapper.SetInputData(mesh)
@@ -322,13 +555,10 @@ class _LatticeView:
         self._legend = entries
 
     def draw_surface(self):
-        from ..analysis.convert import density_image
         from ..analysis.surfaces import isosurface
 
         e = self.explorer
-        if self._density is None or self._density[0] is not e.metaballs:
-            self._density = (e.metaballs, density_image(e.metaballs) if len(e.metaballs) else None)
-        image = self._density[1]
+        image = e.density  # made once a step: a level change re-contours it
         surface = isosurface(image, e.level) if image is not None else None
         shown = surface is not None and surface.n_points > 0
         if shown:

@@ -178,3 +178,18 @@ def test_the_plot_marks_the_current_step(explorer):
 def test_bad_choices_are_refused_in_one_line(explorer, call, message):
     with pytest.raises(CavisError, match=message):
         call(explorer)
+
+
+def test_the_paper_lattice_is_drawn_without_coarsening(explorer, paper_run):
+    """Within the bounds: the views draw the run's own metaballs, the density at 2 samples per cell."""
+    from cavis.analysis import density_image
+    from cavis.metaball import MetaballSet
+
+    g = explorer.geometry
+    assert explorer.coarsening == 1 and explorer.samples_per_cell == 2
+    cld = paper_run["cld"].isel(step=explorer.index).values.transpose(2, 1, 0)
+    expected = MetaballSet.from_lattice(cld, g.radius, spacing=g.spacing, origin=g.origin)
+    assert np.array_equal(explorer.metaballs.centers, expected.centers)
+    assert np.array_equal(explorer.metaballs.q, expected.q)
+    assert np.array_equal(explorer.density.point_data["density"], density_image(expected).point_data["density"])
+    assert explorer.density.bounds == density_image(expected).bounds
