@@ -1,11 +1,16 @@
-"""``cavis bench explore``: how long each interaction of ``cavis explore`` takes on the paper scene.
+"""``cavis bench explore``: how long each interaction of ``cavis explore`` takes, on the paper lattice and beyond.
 
-Two measurements of each interaction, on a run of the built-in paper scene
-(80 x 80 x 10; ``--steps`` steps, every ``--every``-th saved):
+Two measurements of each interaction, on a run of the paper scene spread
+over each lattice of ``--lattice`` (default the paper's own 80 x 80 x 10;
+``256x256x64`` is a research size; :func:`research_scene`), ``--steps``
+steps, every ``--every``-th saved:
 
 - **server**: in this process, the :class:`~cavis.explore.session.Explorer`
   setter, then the images it changes rendered and read back and encoded as
-  PNG (what the server does before sending), and the plot;
+  PNG (what the server does before sending), and the plot; each from an
+  idle Explorer (its read-ahead done, :meth:`~cavis.explore.session.Explorer.settle`),
+  as a user's next interaction finds it. ``step`` is the step next to the
+  one shown (read ahead), ``jump`` one 7 saved steps away (read then);
 - **browser** (where Chromium and chromedriver are installed): from a key
   press on the page's slider in headless Chromium to the last change of the
   views it affects in the page (:meth:`cavis.explore.browser.Page.latency`),
@@ -15,24 +20,32 @@ Two measurements of each interaction, on a run of the built-in paper scene
 from __future__ import annotations
 
 import io
+import math
 import statistics as stat
 import tempfile
 import time
 from pathlib import Path
 
-from ..cli.bench import count
+from ..cli.bench import count, lattice_sizes
 from ..limits import MAX_STEPS
 from .machine import describe
+from .stats import scaled_scene
 
 TARGET = "target: every interaction within 500 ms"
+#: the paper scene's lattice, the default of ``--lattice``
+PAPER = (80, 80, 10)
 
+#: saved steps a ``jump`` moves: not a neighbor of the step shown, so not read ahead
+JUMP = 7
 #: interaction -> (setter of the Explorer at repeat i, the views it changes)
 _SERVER = {
     "step": (lambda e, i: e.set_index(e.index - 1 if e.index else len(e.steps) - 1), ("lattice", "clouds", "plot")),
+    "jump": (lambda e, i: e.set_index((e.index + JUMP) % len(e.steps)), ("lattice", "clouds", "plot")),
     "slice": (lambda e, i: e.set_slice("y", (e.slices["y"] + 7) % e.geometry.shape[1]), ("lattice",)),
     "variable": (lambda e, i: e.set_variable(("cld", "age", "combined", "hum")[i % 4]), ("lattice",)),
     "level": (lambda e, i: e.set_level(0.25 + 0.05 * (i % 8)), ("lattice",)),
     "camera": (lambda e, i: e.share_camera(not e.shared_camera), ("clouds",)),
+    "turn": (lambda e, i: e.lattice.camera.Azimuth(10), ("lattice",)),
 }
 
 #: interaction -> (slider, the views it changes) in the page; the keys go left and right by turns
@@ -49,7 +62,42 @@ def add_arguments(parser):
     parser.add_argument("--steps", metavar="N", default=120,
                         help=f"steps of the paper run, in [1, {MAX_STEPS}] (default: 120)")
     parser.add_argument("--every", metavar="K", default=2, help="keep every K-th step, K in [1, N] (default: 2)")
+    parser.add_argument("--lattice", metavar="NXxNYxNZ[,...]", default="x".join(map(str, PAPER)),
+                        help="comma-separated lattice sizes of the runs (default: 80x80x10, the paper scene; "
+                             "e.g. 80x80x10,256x256x64)")
     parser.add_argument("--no-browser", action="store_true", help="only the server-side timings")
+
+
+def memory_needed(shape):
+    """Bytes the benchmark needs at one lattice size, at its peak (an upper bound).
+
+    The automaton writing the run (:func:`cavis.automaton.estimate_bytes`)
+    and 256 bytes a cell for the Explorer: the step's variables, the
+    metaballs' float64 q, the sun pass's padded convolution and the density
+    grid of the isosurface.
+    """
+    from ..automaton import estimate_bytes
+
+    return estimate_bytes(shape, 5) + 256 * math.prod(shape)
+
+
+def research_scene(shape):
+    """The paper scene spread over a lattice of ``shape`` (:func:`cavis.bench.stats.scaled_scene`), its camera alike.
+
+    The camera's position and focal point scale with the lattice's width,
+    so the clouds view frames the larger lattice as the paper's camera
+    frames its own.
+    """
+    import dataclasses
+
+    scene = scaled_scene(shape)
+    if tuple(shape) == PAPER:
+        return scene
+    s = min(shape[0] / PAPER[0], shape[1] / PAPER[1])
+    cam = scene.camera
+    return scene.replace(camera=dataclasses.replace(cam, position=tuple(s * v for v in cam.position),
+                                                    focal_point=tuple(s * v for v in cam.focal_point),
+                                                    parallel_scale=s * cam.parallel_scale))
 
 
 def _png(pixels):
@@ -75,6 +123,7 @@ def server_times(run, repeats):
         for name, (change, views) in _SERVER.items():
             times = []
             for i in range(repeats):
+                explorer.settle()
                 t = time.perf_counter()
                 change(explorer, i)
                 for view in views:
@@ -85,7 +134,12 @@ def server_times(run, repeats):
 
 
 def browser_times(path, repeats):
-    """Median milliseconds of each interaction in ``_BROWSER``, in headless Chromium."""
+    """Median milliseconds of each interaction in ``_BROWSER``, in headless Chromium.
+
+    An interaction whose views do not change within the page's timeout
+    (:meth:`cavis.explore.browser.Page.latency`, 10 s) once is infinite
+    (printed as a timeout), and its repeats end there.
+    """
     from ..explore.browser import Page, ServedExplorer
 
     out = {}
@@ -93,37 +147,46 @@ def browser_times(path, repeats):
         page.wait_views()
         for name, (control, views) in _BROWSER.items():
             keys = ("ARROW_LEFT", "ARROW_RIGHT")  # from the last step, back and forth: each press moves
-            out[name] = stat.median(page.latency(control, keys[i % 2], views) for i in range(repeats))
+            try:
+                out[name] = stat.median(page.latency(control, keys[i % 2], views) for i in range(repeats))
+            except TimeoutError:
+                out[name] = math.inf
     return out
 
 
 def run(args):
-    """Run the benchmark and print the table."""
+    """Run the benchmark and print the table, one per lattice size."""
     from ..automaton import CloudAutomaton
     from ..explore.browser import browser_missing
     from ..run import open_run, write_run
-    from ..scene import default_scene
 
     repeats = count(args.repeats, "--repeats", 3)
     steps = count(args.steps, "--steps", 1, MAX_STEPS)
     every = count(args.every, "--every", 1, steps, "--steps")
+    shapes = lattice_sizes(args.lattice, "--lattice", memory_needed)
     print(describe(("numpy", "vtk", "pyvista", "matplotlib", "trame", "trame-rca", "selenium")))
     missing = None if not args.no_browser else "--no-browser"
     missing = missing or browser_missing()
-    with tempfile.TemporaryDirectory(prefix="cavis-bench-explore-") as tmp:
-        path = Path(tmp) / "paper.nc"
-        write_run(path, CloudAutomaton(scene=default_scene()), steps, every=every)
-        with open_run(path) as ds:
-            n = ds.sizes["step"]
-            server = server_times(ds, repeats)
-        browser = browser_times(path, repeats) if missing is None else {}
-    print(f"paper scene 80x80x10, {n} saved steps; median of {repeats} interactions, milliseconds")
-    print(f"{'interaction':>12} {'server':>8} {'browser':>8}")
-    for name in server:
-        shown = f"{browser[name]:8.0f}" if name in browser else f"{'-':>8}"
-        print(f"{name:>12} {server[name]:8.0f} {shown}")
+    worst = 0.0
+    for shape in shapes:
+        name = "x".join(map(str, shape))
+        with tempfile.TemporaryDirectory(prefix="cavis-bench-explore-") as tmp:
+            path = Path(tmp) / f"{name}.nc"
+            write_run(path, CloudAutomaton(scene=research_scene(shape)), steps, every=every)
+            with open_run(path) as ds:
+                n = ds.sizes["step"]
+                server = server_times(ds, repeats)
+            browser = browser_times(path, repeats) if missing is None else {}
+        kind = "paper scene" if shape == PAPER else "paper scene spread over"
+        print(f"{kind} {name}, {n} saved steps; median of {repeats} interactions, milliseconds")
+        print(f"{'interaction':>12} {'server':>8} {'browser':>8}")
+        for what in server:
+            shown = f"{'-':>8}" if what not in browser else \
+                f"{browser[what]:8.0f}" if math.isfinite(browser[what]) else f"{'timeout':>8}"
+            print(f"{what:>12} {server[what]:8.0f} {shown}", flush=True)
+        worst = max([worst] + [v for k, v in server.items() if k != "first view"] + list(browser.values()))
     if missing:
         print(f"browser: not measured ({missing})")
-    worst = max([v for k, v in server.items() if k != "first view"] + list(browser.values()))
-    print(f"{TARGET}: slowest {worst:.0f} ms ({'met' if worst <= 500 else 'NOT met'})")
+    slowest = f"{worst:.0f} ms" if math.isfinite(worst) else "a browser timeout"
+    print(f"{TARGET}: slowest {slowest} ({'met' if worst <= 500 else 'NOT met'})")
     return 0
