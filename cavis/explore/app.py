@@ -4,7 +4,11 @@ The page (Vuetify 3) has the controls in a side drawer — the time slider
 with play/pause and the step and time, the slices' variable and their x, y
 and z positions, the isosurface level, and whether the clouds share the
 lattice view's camera — and the views in the main area: the lattice view
-and the clouds view side by side, the statistics plot below.
+and the clouds view side by side, the statistics plot below. The two views
+share the main area's width (one above the other where it is narrower than
+:data:`MIN_VIEW_WIDTH` pixels twice), each in the aspect ratio of the
+Explorer's ``size``: the page tells the server each view's size as it
+changes, and the server draws at that size.
 
 Both 3D views render on the server (the clouds' shaders do not run in
 vtk.js) and reach the page through trame-rca's remote-controlled areas,
@@ -36,12 +40,14 @@ from ..errors import CavisError
 from . import require_trame
 from .session import LEVELS, VARIABLES
 
-__all__ = ["ExplorerApp", "IDS", "PLAY_FPS", "LOOPBACK"]
+__all__ = ["ExplorerApp", "IDS", "PLAY_FPS", "LOOPBACK", "MIN_VIEW_WIDTH"]
 
 #: loopback: the default address the server listens on
 LOOPBACK = "127.0.0.1"
 #: frames per second of "play"
 PLAY_FPS = 4.0
+#: narrowest a 3D view gets, pixels, before the two go one above the other
+MIN_VIEW_WIDTH = 360
 #: element ids of the page, for users' and tests' scripts
 IDS = {"lattice": "cavis-lattice-view", "clouds": "cavis-clouds-view", "plot": "cavis-plot",
        "label": "cavis-step-label", "step": "cavis-step", "play": "cavis-play", "variable": "cavis-variable",
@@ -230,7 +236,9 @@ class ExplorerApp:
 
         e = self.explorer
         width, height = e.size
-        view_style = f"width: {width}px; height: {height}px; flex: none; position: relative;"
+        # each view fills its column of the main area, in the Explorer's aspect ratio
+        view_style = f"width: 100%; aspect-ratio: {width} / {height}; position: relative;"
+        columns = f"display: grid; grid-template-columns: repeat(auto-fit, minmax({MIN_VIEW_WIDTH}px, 1fr)); gap: 8px;"
         with SinglePageWithDrawerLayout(self.server, width=320) as layout:
             layout.title.set_text(title)
             # a flat bar: the default one casts a shadow over the top rows of the views below it
@@ -263,7 +271,7 @@ class ExplorerApp:
                                    density="compact", hide_details=True)
             with layout.content:
                 with v3.VContainer(fluid=True, classes="pa-2"):
-                    with html.Div(classes="d-flex flex-wrap", style="gap: 8px;"):
+                    with html.Div(style=columns):
                         for name in ("lattice", "clouds"):
                             with html.Div(id=IDS[name], style=view_style):
                                 view = rca.RemoteControlledArea(name=f"cavis-{name}", display="image")
@@ -275,7 +283,7 @@ class ExplorerApp:
                                                                   interactive_quality=100, still_quality=100))
                             view.add_view_handler(handler)
                     html.Img(src=("plot_src",), id=IDS["plot"], classes="mt-2",
-                             style=f"width: {e.plot_size[0]}px; display: block;")
+                             style=f"width: {e.plot_size[0]}px; max-width: 100%; display: block;")
         return layout
 
     # ---------------------------------------------------------------- serving

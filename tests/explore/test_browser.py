@@ -82,8 +82,8 @@ def test_moving_the_time_and_slice_sliders_redraws_the_views(page, paper_run, tm
     lattice1 = _settled(page, "lattice", lattice0)
     assert np.abs(page.view_pixels("plot").astype(int) - plot0).max() > 30  # the marker moved
 
-    # the browser shows the clouds of step N as the server draws them without a browser
-    with Explorer(paper_run) as reference:
+    # the browser shows the clouds of step N as the server draws them without a browser, at the page's size
+    with Explorer(paper_run, size=clouds1.shape[1::-1]) as reference:
         reference.set_step(steps[-3])
         expected = reference.clouds_image()
     assert clouds1.shape == expected.shape
@@ -129,3 +129,17 @@ def test_dragging_in_the_lattice_view_turns_its_camera_only(page):
     turned = _settled(page, "lattice", lattice)
     assert np.abs(turned.astype(int) - lattice).max() > 30
     assert np.array_equal(page.view_pixels("clouds"), clouds)  # the clouds keep the scene's camera
+
+
+def test_the_views_share_the_width_of_the_page(page):
+    """Two columns fill the main area, each view in the Explorer's aspect ratio, drawn at the size shown."""
+    from cavis.explore.session import Explorer
+
+    width = page.driver.execute_script("return document.querySelector('.v-main .v-container').clientWidth;")
+    lattice, clouds = page.view_pixels("lattice"), page.view_pixels("clouds")
+    assert lattice.shape == clouds.shape
+    height, columns = lattice.shape[:2]
+    assert 2 * columns + 8 >= width - 16 - 4  # the container's padding (pa-2) and the gap between the columns
+    assert columns > 480  # wider than the Explorer's own size on this 1400-pixel page
+    default = Explorer.__init__.__kwdefaults__["size"]
+    assert abs(height / columns - default[1] / default[0]) < 0.01
