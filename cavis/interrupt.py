@@ -94,13 +94,16 @@ def is_command():
     """Whether this process is the ``cavis`` command (``cavis ...`` or ``python -m cavis ...``).
 
     While ``python -m cavis`` imports the package, ``sys.argv[0]`` is
-    ``"-m"``; the console script is the ``__main__`` module, named
-    ``cavis``.
+    ``"-m"``, and once it runs, ``__main__`` is the module ``cavis.__main__``;
+    the console script is the ``__main__`` module, named ``cavis``.
     """
     argv0 = sys.argv[0] if sys.argv else ""
     if argv0 == "-m":
         orig = list(getattr(sys, "orig_argv", ()))
         return any(a == "-m" and b == "cavis" for a, b in zip(orig, orig[1:]))
+    spec = getattr(sys.modules.get("__main__"), "__spec__", None)
+    if getattr(spec, "name", None) == "cavis.__main__":  # python -m cavis, once it runs (argv[0] is its path)
+        return True
     import os
 
     main = getattr(sys.modules.get("__main__"), "__file__", None)

@@ -147,3 +147,30 @@ def test_a_signal_inside_a_vtk_observer_stops_the_command_instead_of_vtk_ending_
     out = script(tmp_path, body)
     assert out.returncode == 0 and out.stdout.split() == ["stopped", str(int(signal.SIGINT))], out.stdout + out.stderr
     assert "Caught a Ctrl-C" not in out.stderr and not list(tmp_path.iterdir())
+
+
+def test_python_m_cavis_knows_it_is_the_command(tmp_path):
+    # after its outcome the command ignores stop signals (cavis.cli._settled), which it can do only when
+    # it knows it is the command: python -m cavis is, once running, the module cavis.__main__
+    code = textwrap.dedent("""
+        import runpy, signal, sys
+        import cavis.cli
+        seen = []
+        real = cavis.cli._settled
+        def spy():
+            real()
+            seen.append((cavis.interrupt.is_command(), signal.getsignal(signal.SIGTERM) == signal.SIG_IGN))
+        cavis.cli._settled = spy
+        sys.argv = [sys.argv[0], "check", sys.argv[1]]
+        try:
+            runpy.run_module("cavis", run_name="__main__", alter_sys=True)
+        except SystemExit:
+            pass
+        print(seen)
+    """)
+    out = subprocess.run([sys.executable, "-c", code, str(tmp_path / "none.nc")], capture_output=True, text=True,
+                         timeout=60)
+    assert out.stdout.strip() == "[(True, True)]", out.stdout + out.stderr
+    plain = subprocess.run([sys.executable, "-c", "import cavis.interrupt as i; print(i.is_command())"],
+                           capture_output=True, text=True, timeout=60)
+    assert plain.stdout.strip() == "False"  # a script that imports cavis is not the command

@@ -196,11 +196,7 @@ def run_trials(tmp_path, earlier, args, duration, seed, check_new, env=None):
         assert snapshot(work) == before
         result = stop(args, delay=delay, signum=signum, cwd=work, env=env)
         try:
-            interrupted = check_said(result, signum)
-            if interrupted and result.code == -signum and delay > duration / 2:
-                # killed by the signal's default action in the interpreter's teardown, after cavis
-                # returned (Python restores the default handlers there): the run had finished
-                interrupted = False
+            interrupted = check_said(result, signum)  # a signal after the outcome is ignored (cli._settled)
             check_new(work, before, interrupted=interrupted)
         except AssertionError as exc:
             failed.append(f"trial {i}: {signal.Signals(signum).name} after {delay:.2f} s of {duration:.2f} s; "

@@ -171,11 +171,18 @@ def _settled():
     A signal after this is not an interruption of the work (which is done,
     or failed); delivered later it would be a traceback here, or, in the
     interpreter's teardown (which restores the default handlers), a death
-    by the signal after a complete run. Held, it is dropped with the
-    process. A caller of :func:`main` in its own process keeps its signals.
+    by the signal after a complete run. So the signals are blocked in this
+    thread and then ignored by the process: a thread of a library (pyarrow's
+    pool, an HDF5 or BLAS thread) does not block them, and the teardown
+    leaves an ignored signal ignored. A caller of :func:`main` in its own
+    process keeps its signals.
     """
-    if interrupt.is_command() and hasattr(signal, "pthread_sigmask"):
+    if not interrupt.is_command():
+        return
+    if hasattr(signal, "pthread_sigmask"):
         signal.pthread_sigmask(signal.SIG_BLOCK, interrupt.STOP_SIGNALS)
+    for signum in interrupt.STOP_SIGNALS:
+        signal.signal(signum, signal.SIG_IGN)
 
 
 def _interrupted(signum):
