@@ -16,6 +16,9 @@ import sys
 
 
 def _register():
+    partial = sys.modules.get("cavis.analysis.accessor")
+    if partial is not None and not hasattr(partial, "register"):
+        return  # xarray imported by the accessor module itself, which registers when it ends
     from .analysis.accessor import register
 
     register()

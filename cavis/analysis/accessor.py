@@ -161,3 +161,6 @@ def register():
     """Register :class:`RunAccessor` as ``xarray.Dataset.cavis``, once."""
     if getattr(xr.Dataset, NAME, None) is not RunAccessor:
         xr.register_dataset_accessor(NAME)(RunAccessor)
+
+
+register()  # also when this module is imported first: its own "import xarray" ran before register existed

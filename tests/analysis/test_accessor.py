@@ -178,7 +178,8 @@ def test_a_slice_index_outside_the_selection_is_refused(run, plotter):
         analysis.add_slice(plotter, part, "z", 4)
 
 
-@pytest.mark.parametrize("order", ["import cavis; import xarray", "import xarray; import cavis"])
+@pytest.mark.parametrize("order", ["import cavis; import xarray", "import xarray; import cavis",
+                                   "import cavis.analysis.accessor; import xarray"])
 def test_the_accessor_is_there_whichever_is_imported_first(order, run_file):
     code = (f"{order}; import sys\n"
             "ds = xarray.open_dataset(sys.argv[1], engine='h5netcdf')\n"
