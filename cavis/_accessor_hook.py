@@ -4,7 +4,7 @@
 line's start-up, during which it could not yet take over Ctrl-C), yet
 ``ds.cavis`` must work on any Dataset once cavis is imported. So: if xarray
 is already imported, the accessor is registered at once; otherwise a finder
-on :data:`sys.meta_path` waits for xarray's import and registers it right
+on ``sys.meta_path`` waits for xarray's import and registers it right
 after xarray's module has run.
 """
 

@@ -377,7 +377,7 @@ def atomic_set():
     rename or after the last. If the block fails (a full disk while writing
     the third file), every temporary file is removed and every destination
     is left as it was. A set inside a set joins the outer one. The set is of
-    this thread (a :mod:`contextvars` variable): a file another thread
+    this thread (a ``contextvars`` variable): a file another thread
     writes meanwhile goes in place on its own.
 
     Raises
@@ -485,7 +485,7 @@ def foreign_entries(path, owned):
     An entry is the command's when it is a regular file named in ``owned``,
     the lock file of :mod:`cavis.lock`, or a temporary file of this module;
     or a folder that ``owned`` names as ``"FOLDER/PATTERN"`` whose entries
-    are all regular files matching one of its patterns (:func:`fnmatch.fnmatch`)
+    are all regular files matching one of its patterns (``fnmatch.fnmatch``)
     or temporary files.
 
     Parameters

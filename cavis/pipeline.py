@@ -418,7 +418,7 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
         when it is whole (video included), so until then, and if it fails or
         is stopped, the old render is there as it was (and the next run starts
         the new one again). The folder may hold nothing but a render
-        (:data:`OWNED`).
+        (``cavis.pipeline.OWNED``).
     executor : SequentialExecutor or cavis.distributed.DaskExecutor, optional
         Who renders the frames; default a :class:`SequentialExecutor` with
         the scene's renderer.

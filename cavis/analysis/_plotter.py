@@ -135,7 +135,7 @@ def screenshot(plotter, out=None):
     """Render, read the window and optionally write it atomically, in the format of its extension.
 
     A ``.png`` is the window's pixels. A ``.pdf`` or ``.svg`` goes through
-    :meth:`pyvista.Plotter.save_graphic` (VTK's GL2PS exporter): the texts
+    ``pyvista.Plotter.save_graphic`` (VTK's GL2PS exporter): the texts
     (titles, tick labels, legend labels) are vector text, the rest of the
     window (slices, surfaces, swatches) one embedded image of its pixels,
     as this VTK exports an offscreen OpenGL window.

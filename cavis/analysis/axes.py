@@ -38,7 +38,7 @@ STEPS = (1, 2, 2.5, 5, 10)
 
 
 def nice_ticks(lo, hi, max_ticks=MAX_TICKS):
-    """Round tick values within [lo, hi], by matplotlib's :class:`~matplotlib.ticker.MaxNLocator`.
+    """Round tick values within [lo, hi], by matplotlib's ``matplotlib.ticker.MaxNLocator``.
 
     The locator takes steps of 1, 2, 2.5 or 5 times a power of ten and
     gives at least :data:`MIN_TICKS` ticks inside the range; of those, the

@@ -2,7 +2,7 @@
 
 Runs whose scenes differ only in ``seeding.seed`` form a *group*: repeats of
 one experiment, summarized per step by their mean, standard deviation, a
-confidence interval of the mean (:func:`confidence_interval`), range and
+confidence interval of the mean (:func:`~cavis.analysis.compare.confidence_interval`), range and
 count. Runs of different scenes stay apart.
 """
 
@@ -94,9 +94,9 @@ def combine(tables, groups=None):
     return pd.concat(parts, ignore_index=True)
 
 
-#: confidence level of the intervals of :func:`summarize` and the bands of :func:`~cavis.analysis.plot_comparison`
+#: confidence level of the intervals of :func:`~cavis.analysis.summarize` and the bands of :func:`~cavis.analysis.plot_comparison`
 LEVEL = 0.95
-#: the statistics of each quantity in :func:`summarize`, in order
+#: the statistics of each quantity in :func:`~cavis.analysis.summarize`, in order
 SUMMARY = ("mean", "std", "ci_low", "ci_high", "min", "max", "count")
 
 
@@ -105,7 +105,7 @@ def confidence_interval(mean, std, count, level=LEVEL):
 
     ``mean -/+ t * std / sqrt(count)``, where ``t`` is the ``(1 + level) / 2``
     quantile of Student's t distribution with ``count - 1`` degrees of
-    freedom (:data:`scipy.stats.t`) and ``std`` the samples' standard
+    freedom (``scipy.stats.t``) and ``std`` the samples' standard
     deviation (ddof 1). It assumes the seeds' values scatter about normally,
     or that there are enough of them.
 
@@ -147,8 +147,8 @@ def summarize(long, columns=None, level=LEVEL):
     -------
     pandas.DataFrame
         Indexed by (``group``, ``step``); columns (quantity, statistic) with
-        the statistics of :data:`SUMMARY`: ``mean``, ``std`` (NaN for a group
-        of one), ``ci_low`` and ``ci_high`` (the :func:`confidence_interval`
+        the statistics of :data:`~cavis.analysis.compare.SUMMARY`: ``mean``, ``std`` (NaN for a group
+        of one), ``ci_low`` and ``ci_high`` (the :func:`~cavis.analysis.compare.confidence_interval`
         of the mean over the group's runs: NaN for a group of one), ``min``,
         ``max``, ``count``.
     """

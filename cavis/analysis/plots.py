@@ -4,7 +4,7 @@ Each function draws on the Axes it is given (``ax=``), or on a new Figure
 on the Agg canvas (no pyplot, no global backend switch, so it works without
 a display and beside any other matplotlib use), and returns what it drew on;
 ``out=`` also writes that figure, atomically, in the format its extension
-names (:data:`FORMATS`: PNG, or PDF and SVG as vector figures for papers).
+names (:data:`~cavis.analysis.plots.FORMATS`: PNG, or PDF and SVG as vector figures for papers).
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ FORMATS = {".png": ("png", {}), ".pdf": ("pdf", {"CreationDate": None}), ".svg":
 
 
 def figure_format(out):
-    """The matplotlib format of an output file, from its extension (:data:`FORMATS`).
+    """The matplotlib format of an output file, from its extension (:data:`~cavis.analysis.plots.FORMATS`).
 
     Raises
     ------
@@ -82,7 +82,7 @@ def save_figure(fig, out):
     Raises
     ------
     CavisError
-        An extension other than those of :data:`FORMATS`.
+        An extension other than those of :data:`~cavis.analysis.plots.FORMATS`.
     """
     import matplotlib
 
@@ -214,7 +214,7 @@ def plot_timeseries(table, panels=tuple(PANELS), *, ax=None, title=None, out=Non
         One Axes per panel; default a new Figure with the panels in rows of three.
     title : str, optional
     out : str or os.PathLike, optional
-        File to write: .png, .pdf or .svg (:data:`FORMATS`).
+        File to write: .png, .pdf or .svg (:data:`~cavis.analysis.plots.FORMATS`).
 
     Returns
     -------
@@ -484,7 +484,7 @@ COMPARED = {
 def plot_comparison(long, columns=tuple(COMPARED), *, ax=None, title=None, out=None):
     """Overlay the time series of several runs; for the seeds of one scene, their mean and its confidence interval.
 
-    The band is :func:`~cavis.analysis.compare.summarize`'s ``ci_low`` to
+    The band is :func:`~cavis.analysis.summarize`'s ``ci_low`` to
     ``ci_high``: the :data:`~cavis.analysis.compare.LEVEL` (95 %) confidence
     interval of the mean over the group's runs, by Student's t.
 

@@ -120,10 +120,10 @@ def montage(source, *, kind="slice", axis="z", index=None, position=None, variab
     columns : int, optional
         Panels per row (default 4; with ``plotter``, its own layout).
     per_page : int or None
-        Most panels on one page (default :data:`PER_PAGE`); None puts every
+        Most panels on one page (default :data:`~cavis.analysis.series.PER_PAGE`); None puts every
         panel on one page. A montage of more panels is paged: ``out``
         ``m.png`` becomes ``m-001.png``, ``m-002.png``, ... (see
-        :func:`page_paths`), written together; a montage that fits one page
+        :func:`~cavis.analysis.series.page_paths`), written together; a montage that fits one page
         is ``out`` itself.
     panel_size : tuple of int
         (width, height) of each panel (a new plotter only); a side slice's

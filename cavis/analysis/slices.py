@@ -1,7 +1,7 @@
 """Orthogonal slices of the lattice in categorical state colors, and voxels of cld.
 
 A slice is asked for by a world position (``z=12.5``: the lattice plane
-nearest it, :func:`nearest_plane`) or by a lattice index (``z[3]``), see
+nearest it, :func:`~cavis.analysis.slices.nearest_plane`) or by a lattice index (``z[3]``), see
 :func:`parse_slice`. It is drawn as flat, unlit cells in the colors of
 :mod:`cavis.analysis.palette`, seen along the axis with a parallel
 projection: a ``z`` slice is seen from above (x to the right, y up), a ``y``
@@ -272,7 +272,7 @@ def add_slice(plotter, source, axis, index=None, variable="combined", *, positio
         As in :func:`~cavis.analysis.slice_colors`.
     position : float, optional
         Or a world coordinate along ``axis``: the plane nearest it is drawn
-        (:func:`nearest_plane`) and the title says which. Give ``index`` or
+        (:func:`~cavis.analysis.slices.nearest_plane`) and the title says which. Give ``index`` or
         ``position``, not both; a position outside the lattice raises CavisError.
     exaggeration : float
         Vertical exaggeration of a side slice (axis ``x`` or ``y``): the

@@ -96,7 +96,7 @@ PROFILE_COLUMNS = ("step", "z", "cells", "cloud_fraction")
 HEIGHT_COLUMNS = ("z", "cloud_fraction", "bases", "tops", "base_fraction", "top_fraction")
 
 
-#: fewer recorded states than this make a time series and tracks say little (:func:`sparse_run_notes`)
+#: fewer recorded states than this make a time series and tracks say little (:func:`~cavis.analysis.stats.sparse_run_notes`)
 MIN_STATES = 3
 #: how the note on steps more than one apart begins (it concerns the tracks only)
 GAP_NOTE = "saved states are up to"
@@ -114,7 +114,7 @@ def sparse_run_notes(steps, steps_per_second):
     Returns
     -------
     list of str
-        Fewer than :data:`MIN_STATES` states: the time series is a line
+        Fewer than :data:`~cavis.analysis.stats.MIN_STATES` states: the time series is a line
         between them. Steps more than one apart: clouds are tracked across
         the gap (a cloud that appears and vanishes inside it is missed, two
         clouds may be taken for one) and lifetimes come in multiples of the
@@ -356,7 +356,7 @@ def run_statistics(source, *, min_size=2, connectivity=6, regions=None, callback
     -----
     CavisWarning
         The recorded steps limit what the tables say: fewer than
-        :data:`MIN_STATES`, or steps more than one apart (:func:`sparse_run_notes`).
+        :data:`~cavis.analysis.stats.MIN_STATES`, or steps more than one apart (:func:`~cavis.analysis.stats.sparse_run_notes`).
 
     Examples
     --------

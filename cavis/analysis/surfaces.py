@@ -116,7 +116,7 @@ LEVEL_COLORS = ((0, 114, 178), (230, 159, 0), (0, 158, 115), (204, 121, 167), (2
 def level_colors(levels, cmap=None):
     """Colors (r, g, b in 0..1) of sorted ``levels``.
 
-    By default :data:`LEVEL_COLORS` in turn (they repeat after 7 levels);
+    By default :data:`~cavis.analysis.surfaces.LEVEL_COLORS` in turn (they repeat after 7 levels);
     with ``cmap``, spread over that matplotlib color map.
     """
     n = len(levels)
@@ -189,7 +189,7 @@ def add_isosurface(plotter, source, levels, *, method="flying_edges", legend=Tru
         Density samples per lattice cell and axis (metaballs only).
     cmap : str, optional
         A matplotlib color map over the levels instead of the distinct
-        colors of :data:`LEVEL_COLORS` (nearby levels then get nearby colors).
+        colors of :data:`~cavis.analysis.surfaces.LEVEL_COLORS` (nearby levels then get nearby colors).
     step, time : optional
         Appended to the title (``"step 120, t = 30.0 s"``). Of a run,
         ``step`` picks the saved step and ``time`` is its own (giving it

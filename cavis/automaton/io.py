@@ -198,7 +198,7 @@ def state_seed(state):
     ----------
     state : dict
         Arrays ``hum, act, cld, ext`` and optionally ``age`` (as
-        :func:`load_state` returns; a missing ``age`` counts as zeros).
+        :func:`~cavis.automaton.load_state` returns; a missing ``age`` counts as zeros).
 
     Returns
     -------

@@ -42,6 +42,7 @@ class Parser(argparse.ArgumentParser):
     """
 
     def error(self, message):
+        """Raise :class:`~cavis.errors.CavisError` with argparse's ``message`` and where the usage is."""
         raise CavisError(f"{message} (see '{self.prog} --help')")
 
     def parse_args(self, args=None, namespace=None):

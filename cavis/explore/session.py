@@ -223,7 +223,7 @@ class Explorer:
 
     @property
     def metaballs(self):
-        """The current step's metaballs as the 3-D views draw them (coarsened by :attr:`coarsening`)."""
+        """The current step's metaballs as the 3-D views draw them (coarsened by ``coarsening``)."""
         return self._step_data.metaballs
 
     @property

@@ -31,7 +31,7 @@ message says what to change. The estimates are upper bounds (every lattice
 cell cloudy, every ray across the volume's diagonal): the bounds sit well
 above what the shipped scenes need.
 
-The per-pixel figures were measured with :mod:`tracemalloc` (the NumPy
+The per-pixel figures were measured with ``tracemalloc`` (the NumPy
 renderers) and the resident set (VTK's and Mitsuba's own buffers) on
 images of 256 x 192 to 2048 x 1536 of a 24 x 24 x 6 scene, as the growth
 per added pixel, and rounded up.

@@ -165,7 +165,7 @@ def lattice_grid_shape(shape, spacing, radius, samples_per_radius):
 
     The grid of :meth:`cavis.metaball.MetaballSet.density_grid`: the
     lattice grown by ``ceil(D / h)`` cells on each side, at
-    :func:`samples_per_cell` points per cell.
+    ``samples_per_cell`` points per cell.
     """
     s = samples_per_cell(samples_per_radius, radius, spacing)
     reach = math.ceil(radius / spacing)

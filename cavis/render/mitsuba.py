@@ -97,7 +97,7 @@ NO_ROULETTE = 1 << 30
 #: whole image, many times faster, and are not bounded here
 SCALAR_VERTICES_PER_CORE_SECOND = 5e4
 
-#: longest frame :func:`check_paths` lets the ``scalar`` variants start, in estimated seconds
+#: longest frame :func:`~cavis.render.mitsuba.check_paths` lets the ``scalar`` variants start, in estimated seconds
 MAX_FRAME_SECONDS = 300
 
 
@@ -302,7 +302,7 @@ class MitsubaRenderer(Renderer):
     CavisError
         Without ``cavis[mitsuba]`` installed, for an unavailable variant, or
         for a frame the ``scalar`` variant could not trace in reasonable
-        time (:func:`check_paths`).
+        time (:func:`~cavis.render.mitsuba.check_paths`).
     """
 
     def __init__(self, scene, *, seed=None, variant=None):

@@ -1,7 +1,7 @@
 """Runs held in memory: the same :class:`xarray.Dataset` as a run file, without the file.
 
-:func:`simulate` runs a scene and returns its saved states as a run's
-Dataset (or writes them as a run file and opens it); :func:`run_dataset` is
+:func:`~cavis.run.simulate` runs a scene and returns its saved states as a run's
+Dataset (or writes them as a run file and opens it); :func:`~cavis.run.run_dataset` is
 the one place that builds such a Dataset from states, which
 :func:`cavis.open_run` also uses for an old ``.npz``. A Dataset in memory
 and the file :func:`cavis.run.write_run` writes of the same run hold the
