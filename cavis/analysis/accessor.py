@@ -11,8 +11,8 @@ either order (see :mod:`cavis`). It is registered while xarray is imported,
 so this module imports nothing beyond xarray at the top: each method imports
 the part of cavis it calls.
 
-Examples
---------
+For example:
+
 >>> import cavis                                                   # doctest: +SKIP
 >>> with cavis.open_run("run.nc") as ds:                           # doctest: +SKIP
 ...     table = ds.cavis.statistics()

@@ -2,7 +2,7 @@
 
 Runs whose scenes differ only in ``seeding.seed`` form a *group*: repeats of
 one experiment, summarized per step by their mean, standard deviation, a
-confidence interval of the mean (:func:`~cavis.analysis.compare.confidence_interval`), range and
+confidence interval of the mean (:func:`~cavis.analysis.confidence_interval`), range and
 count. Runs of different scenes stay apart.
 """
 
@@ -148,7 +148,7 @@ def summarize(long, columns=None, level=LEVEL):
     pandas.DataFrame
         Indexed by (``group``, ``step``); columns (quantity, statistic) with
         the statistics of :data:`~cavis.analysis.compare.SUMMARY`: ``mean``, ``std`` (NaN for a group
-        of one), ``ci_low`` and ``ci_high`` (the :func:`~cavis.analysis.compare.confidence_interval`
+        of one), ``ci_low`` and ``ci_high`` (the :func:`~cavis.analysis.confidence_interval`
         of the mean over the group's runs: NaN for a group of one), ``min``,
         ``max``, ``count``.
     """
