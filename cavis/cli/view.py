@@ -7,6 +7,7 @@ import math
 import os
 from pathlib import Path
 
+from .. import interrupt
 from ..atomic import atomic_set, check_output_file
 from ..errors import CavisError
 from ._options import shown
@@ -302,7 +303,10 @@ def _run_one(args, ds, slices, panel_size):
     from ..analysis.panels import view
 
     with atomic_set():  # the picture and the .vti files, or none of them
-        image = view(picked, out=args.out, **options)
+        # VTK calls back into Python while the view is drawn (PyVista's algorithms): a stop signal raised
+        # in there is a VTK error or a crash, so it waits for the drawing (seconds), then abandons the set
+        with interrupt.deferred():
+            image = view(picked, out=args.out, **options)
         if args.vti:
             _save_vti(picked, args)
     print(f"wrote {shown(args.out)} (step {step}, {image.shape[1]} x {image.shape[0]})")
