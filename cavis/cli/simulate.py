@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import shlex
 import warnings
 from pathlib import Path
@@ -13,7 +12,7 @@ from ..atomic import atomic_set, check_output_file
 from ..automaton.rules import BOUNDARIES
 from ..errors import CavisError, CavisWarning
 from ._options import integer, shown
-from ..limits import check_seed, check_steps, check_t_ext
+from ..limits import available_memory, check_seed, check_steps, check_t_ext, gib
 from ..scene import default_scene, load_scene
 
 DESCRIPTION = """\
@@ -92,22 +91,6 @@ def add_parser(sub):
     p.set_defaults(func=run)
 
 
-def available_memory():
-    """Bytes of memory available to a new allocation (``MemAvailable``, else free pages)."""
-    try:
-        with open("/proc/meminfo", encoding="ascii") as fh:
-            for line in fh:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except OSError:
-        pass
-    return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-
-
-def _gib(n):
-    return f"{n / 2**30:.3g} GiB"
-
-
 def run_state_bytes(shape, density=False):
     """Most bytes one saved state takes in a run file as it is built in memory: uncompressed (an upper bound)."""
     import numpy as np
@@ -128,8 +111,8 @@ def _default_every(shape, steps, density=False):
         every *= 2
     if every > 1:
         warnings.warn(f"saving the state every {every} steps (--save-every {every}): the run file of every step could "
-                      f"need up to {_gib(len(saved_steps(0, steps, 1)) * run_state_bytes(shape, density))} of memory, "
-                      f"more than half the {_gib(2 * room)} available", CavisWarning, stacklevel=2)
+                      f"need up to {gib(len(saved_steps(0, steps, 1)) * run_state_bytes(shape, density))} of memory, "
+                      f"more than half the {gib(2 * room)} available", CavisWarning, stacklevel=2)
     return every
 
 
@@ -149,7 +132,7 @@ def _check_memory(shape, t_ext, *, snapshots, run_states, loading, controls, den
     have = available_memory()
     if need > have:
         raise CavisError(
-            f"lattice {nx}x{ny}x{nz} needs about {_gib(need)} of memory, only {_gib(have)} available"
+            f"lattice {nx}x{ny}x{nz} needs about {gib(need)} of memory, only {gib(have)} available"
         )
 
 

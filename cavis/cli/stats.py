@@ -37,7 +37,7 @@ from ..analysis.components import CONNECTIVITIES
 from ..atomic import atomic_folder, check_replaceable_folder
 from ..errors import CavisError
 from ._options import require_scene, shown, step_bar
-from ..limits import check_steps
+from ..limits import check_steps, gib
 
 #: the tables of one run: file stem -> RunStatistics field
 TABLES = {"stats": "steps", "clouds": "clouds", "lifetimes": "lifetimes", "regions": "regions",
@@ -146,7 +146,7 @@ def _check_memory(scene, steps, every):
     have = available_memory()
     if need > have:
         raise CavisError(f"--steps {steps} --every {every}: {states} states of {'x'.join(map(str, shape))} cells need "
-                         f"about {need / 2**30:.3g} GiB of memory, only {have / 2**30:.3g} GiB available: write "
+                         f"about {gib(need)} of memory, only {gib(have)} available: write "
                          "the run with cavis simulate --out RUN.nc, then cavis stats RUN.nc")
 
 
