@@ -5,7 +5,7 @@ world coordinates and the effective scene, as an :class:`xarray.Dataset`
 (layout and attribute names: :mod:`cavis.run.schema`).
 
 - :func:`simulate` runs a scene and returns its run as a Dataset in memory
-  (or writes and opens it), built by :func:`run_dataset` (:mod:`cavis.run.memory`);
+  (or writes and opens it), built by :func:`run_dataset` (:mod:`cavis.run.dataset`);
 - :func:`write_run` runs an automaton and writes its states;
   :class:`RunWriter` writes states one by one (:mod:`cavis.run.writer`).
 - :func:`open_run` opens a run file, lazily, or an old ``.npz`` state or
@@ -26,7 +26,8 @@ Examples
 ...     cloud = state_at(ds, 30)["cld"]
 """
 
-from .memory import run_dataset, simulate
+from .dataset import run_dataset
+from .memory import simulate
 from .reader import check_run, open_run, read_variable, scene_of, state_at, step_index
 from .writer import SEEDED, RunWriter, saved_steps, write_run
 

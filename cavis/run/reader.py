@@ -19,7 +19,7 @@ from ..errors import CavisError
 from ..limits import check_input_file
 from ..scene import load_scene, scene_from_toml
 from . import schema
-from .memory import run_dataset
+from .dataset import run_dataset
 
 _HDF5 = b"\x89HDF\r\n\x1a\n"
 #: where an HDF5 file may start its superblock (after a user block)
