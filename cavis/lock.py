@@ -19,7 +19,6 @@ import os
 import shutil
 from pathlib import Path
 
-from .atomic import check_output_folder
 from .errors import CavisError, CavisFailure
 
 LOCK_NAME = ".cavis-lock"
@@ -61,6 +60,11 @@ def locked_folder(path):
     Parameters
     ----------
     path : str or os.PathLike
+        A folder or a new path, checked by the caller with
+        :func:`cavis.atomic.check_output_folder` before anything else (its
+        callers, :func:`cavis.atomic.atomic_folder` and
+        :func:`cavis.pipeline.render_animation`, do; this module stays below
+        :mod:`cavis.atomic`, which builds on it).
 
     Yields
     ------
@@ -70,13 +74,11 @@ def locked_folder(path):
     Raises
     ------
     CavisError
-        The path is not a folder (:func:`cavis.atomic.check_output_folder`),
-        or another run holds it.
+        Another run holds the folder.
     CavisFailure
         The lock file takes no data (a full disk).
     """
     path = Path(path)
-    check_output_folder(path)
     created = not path.exists()
     path.mkdir(parents=True, exist_ok=True)
     lock = path / LOCK_NAME
