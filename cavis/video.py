@@ -114,11 +114,11 @@ def write_mp4(path, frames, fps, *, crf=None, quality=8):
         raise
     finally:
         reader.join()
-    if code:
-        text = b"".join(said).decode("utf-8", "replace")
-        for words, number in _NO_SPACE_WORDS.items():
-            if words in text:
-                raise OSError(number, os.strerror(number), os.fspath(path))
+    text = b"".join(said).decode("utf-8", "replace")
+    for words, number in _NO_SPACE_WORDS.items():
+        if words in text:  # ffmpeg 4 says so and still exits 0 when its trailer found no room
+            raise OSError(number, os.strerror(number), os.fspath(path))
+    if code or "Error writing" in text:
         last = text.strip().splitlines()[-1:] or [f"exit status {code}"]
         raise CavisFailure(f"writing {os.fspath(path)!r}: ffmpeg failed: {last[0].strip()}")
     return count

@@ -120,6 +120,7 @@ def write_table(table, path):
     path : str or os.PathLike
         ``.csv`` or ``.parquet``.
     """
+    import io
     import os
 
     suffix = os.path.splitext(os.fspath(path))[1].lower()
@@ -130,4 +131,7 @@ def write_table(table, path):
         if suffix == ".csv":
             table.to_csv(fh, index=keep_index)
         else:
-            table.to_parquet(fh, index=keep_index)
+            # into memory first: pandas before 2.3 hands pyarrow the name of a buffered file
+            image = io.BytesIO()
+            table.to_parquet(image, index=keep_index)
+            fh.write(image.getbuffer())

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import io
 import math
 import zipfile
 import zlib
@@ -226,9 +227,13 @@ def _validated(where, state):
 
 
 def _write_npz(path, arrays):
+    # the archive is built in memory and written in one go: NumPy before 2.1 leaves its
+    # ZipFile open when a write fails, and its finalizer later prints a traceback
+    image = io.BytesIO()
+    np.savez_compressed(image, **arrays)
     with atomic_path(path) as tmp:
-        with open(tmp, "wb") as fh:  # a file object: numpy adds no ".npz" to the name
-            np.savez_compressed(fh, **arrays)
+        with open(tmp, "wb") as fh:
+            fh.write(image.getbuffer())
 
 
 def save_state(path, state):
