@@ -53,9 +53,6 @@ FORBIDDEN = {"cavis.render": ("cavis.run", "cavis.analysis", "cavis.explore")}
 #: imports that break the rules today, each as (importer, imported)
 KNOWN_VIOLATIONS = frozenset(
     {
-        # left open in issue 29: lightvolume and multiple import each other's grid primitives
-        ("cavis.render.lightvolume", "cavis.render.multiple"),
-        ("cavis.render.multiple", "cavis.render.lightvolume"),
         # left open in issue 29: scene validation reads the vocabularies of its consumers
         ("cavis.scene", "cavis.automaton"),
         ("cavis.scene", "cavis.automaton.bitplane"),

@@ -43,7 +43,7 @@ import math
 
 from ..errors import CavisError
 from ..limits import IMAGE_BYTES_PER_PIXEL, check_memory
-from .lightvolume import lattice_grid_shape, samples_per_cell
+from .grid import lattice_grid_shape, samples_per_cell
 from .march import MAX_SAMPLES
 
 __all__ = ["RENDERER_BYTES_PER_PIXEL", "VOLUME_BYTES_PER_POINT", "MAX_NUMPY_SAMPLES", "image_bytes", "volume_bytes",

@@ -67,7 +67,11 @@ import weakref
 
 import numpy as np
 
+from ..metaball import chord_integral
+from .diffusion import sun_fluence
+from .grid import density_grid, depth_grid
 from .optics import FOUR_PI, mean_cosine, scene_phase
+from .sun import light_direction, sun_irradiance
 
 
 @dataclasses.dataclass(frozen=True)
@@ -262,7 +266,7 @@ def diffuse_fields(metaballs):
     """The fields of the diffuse light on a grid of 2 points per D: optical size and column depths.
 
     They vary over a metaball, not a voxel: the grid of
-    :func:`cavis.render.lightvolume.density_grid` at 2 points per D (for a
+    :func:`cavis.render.grid.density_grid` at 2 points per D (for a
     set on a lattice with D = 2 cells, its lattice points). They depend on
     the metaballs alone, so each set computes them once, whichever renderer
     (billboards or march) and camera draw it.
@@ -279,8 +283,6 @@ def diffuse_fields(metaballs):
 
 def _diffuse_grid(metaballs):
     """(density, size, depth_up, depth_down, origin, spacing) of :func:`diffuse_fields`, cached per set."""
-    from .lightvolume import density_grid
-
     if metaballs not in _DIFFUSE_FIELDS:
         density, origin, spacing = density_grid(metaballs, 2)
         size = optical_size(density, spacing, float(metaballs.radius))
@@ -321,10 +323,6 @@ def fluence_field(metaballs, scene):
     origin : numpy.ndarray
     spacing : float
     """
-    from .diffusion import sun_fluence
-    from .lightvolume import depth_grid
-    from .sun import light_direction
-
     direction = light_direction(scene.sun)
     opt = scene.optics
     key = (tuple(np.round(direction, 12)), float(opt.kappa), float(opt.albedo), opt.phase, float(opt.g))
@@ -415,8 +413,6 @@ def self_saturation(q, kappa, radius, nodes=8):
     numpy.ndarray
         float64, the shape of ``q``, in (0, 1].
     """
-    from ..metaball import chord_integral
-
     x, w = np.polynomial.legendre.leggauss(nodes)
     s = float(radius) * (x + 1.0) / 2.0
     area = w * s  # the weight of each ring; constants cancel
@@ -436,8 +432,6 @@ def billboard_multiple(metaballs, light, scene):
     diffusion's share and F. They are sources about uniform across the
     metaball and are drawn as such (:func:`self_saturation`).
     """
-    from .sun import sun_irradiance
-
     e_sun = sun_irradiance(scene.sun)
     kappa = float(scene.optics.kappa)
     light = np.asarray(light, dtype=np.float64).reshape(-1, 3)

@@ -190,8 +190,8 @@ def test_the_column_depths_are_the_vertical_chords_of_the_density():
 @pytest.mark.parametrize("radius, samples", [(2.0, 2), (2.0, 4), (1.0, 2), (3.0, 4)])
 def test_the_grids_read_the_sun_pass_convolution_at_the_lattice_points(radius, samples, monkeypatch):
     """One convolution for the lattice's points per frame, and the depths still the exact partial chords."""
-    from cavis.render import lightvolume, sunpass
-    from cavis.render.lightvolume import density_grid, depth_grid
+    from cavis.render import grid, sunpass
+    from cavis.render.grid import density_grid, depth_grid
 
     for shape in ((1, 1, 1), (2, 2, 2), (9, 7, 5)):
         cells = np.zeros(shape, bool)
@@ -201,13 +201,13 @@ def test_the_grids_read_the_sun_pass_convolution_at_the_lattice_points(radius, s
         direction = np.array([0.3, 0.5, -0.8]) / np.linalg.norm([0.3, 0.5, -0.8])
         sunpass.lattice_depth(balls, direction)  # the sun pass's, computed first
         calls = []
-        real = lightvolume.stencil_sum
-        monkeypatch.setattr(lightvolume, "stencil_sum", lambda *a: calls.append(1) or real(*a))
+        real = grid.stencil_sum
+        monkeypatch.setattr(grid, "stencil_sum", lambda *a: calls.append(1) or real(*a))
         density, origin, spacing = density_grid(balls, samples)
         tau = depth_grid(balls, direction, samples, density, origin, spacing)
-        per_cell = lightvolume.samples_per_cell(samples, radius, 1.0)
+        per_cell = grid.samples_per_cell(samples, radius, 1.0)
         assert len(calls) == per_cell**3 - 1  # every residue but the lattice points' own
-        monkeypatch.setattr(lightvolume, "stencil_sum", real)
+        monkeypatch.setattr(grid, "stencil_sum", real)
         points = origin + spacing * np.stack(np.meshgrid(*map(np.arange, tau.shape), indexing="ij"), -1).reshape(-1, 3)
         exact = sunpass.optical_depth_to_sun(points, balls, direction).reshape(tau.shape)
         np.testing.assert_allclose(tau, exact, rtol=1e-9, atol=1e-9 * max(exact.max(), 1.0))
