@@ -65,8 +65,43 @@ __all__ = [
 ]
 
 
+# The name lists a scene's keys take, each defined here alone: validation reads
+# them, and so do the modules that implement the names (and the command line).
+
+#: the lattice boundaries (``lattice.boundary``): cells outside read 0, or x and y wrap around
+BOUNDARIES = ("zero", "periodic-xy")
+
+#: the phase functions a scene can name (``optics.phase``)
+PHASES = ("isotropic", "henyey-greenstein", "cornette-shanks")
+
 #: the scattering models of ``optics.scattering``
 SCATTERING = ("single", "multiple")
+
+#: the kinds of background (``background.kind``)
+BACKGROUNDS = ("constant", "gradient")
+
+#: the renderers (``render.renderer``): name -> (module, class), built by :func:`cavis.render.make_renderer`
+RENDERERS = {
+    "auto": ("cavis.render.auto", "AutoRenderer"),
+    "vtk": ("cavis.render.vtk_billboard", "VTKBillboardRenderer"),
+    "vtk-march": ("cavis.render.vtk_march", "VTKMarchRenderer"),
+    "numpy": ("cavis.render.billboard", "NumpyBillboardRenderer"),
+    "numpy-march": ("cavis.render.march", "NumpyMarchRenderer"),
+    "groundtruth": ("cavis.render.groundtruth", "GroundTruthRenderer"),
+    "mitsuba": ("cavis.render.mitsuba", "MitsubaRenderer"),
+}
+
+#: the renderers of single scattering alone, refused with ``optics.scattering = "multiple"``
+SINGLE_SCATTERING_ONLY = ("groundtruth",)
+
+#: the sun passes (``render.sun_pass``), see :mod:`cavis.render.sunpass`
+SUN_PASSES = ("paper", "slabs", "exact")
+
+#: when the ``"paper"`` pass reads a metaball's light (``render.sun_read``): after or before its own billboard
+SUN_READS = ("after", "before")
+
+#: the eye pass's color buffers (``render.framebuffer``), see :mod:`cavis.render._vtk.framebuffer`
+FRAMEBUFFERS = ("float32", "uint8")
 
 
 # --------------------------------------------------------------------------
@@ -693,8 +728,6 @@ def _check_lattice(lat):
     check_t_ext(lat.t_ext, "scene: lattice.t_ext")
     _check(math.isfinite(lat.meters_per_unit) and 0 < lat.meters_per_unit <= MAX_COORDINATE, "lattice.meters_per_unit",
            f"must be in (0, {MAX_COORDINATE:g}], got {lat.meters_per_unit:g}")
-    from .automaton.rules import BOUNDARIES
-
     _check(lat.boundary in BOUNDARIES, "lattice.boundary", f"unknown boundary {_shown(lat.boundary)} (known: {', '.join(BOUNDARIES)})")
     nx, ny, nz = lat.shape
     check_memory(estimate_bytes(lat.shape, lat.t_ext), f"scene: lattice.shape: a {nx}x{ny}x{nz} lattice (T_ext {lat.t_ext})")
@@ -727,8 +760,6 @@ def _check_metaball(metaball, spacing):
 def _check_optics(opt):
     _check(opt.kappa >= 0, "optics.kappa", f"must be >= 0, got {opt.kappa}")
     _check(0 <= opt.albedo <= 1, "optics.albedo", f"must be in [0, 1], got {opt.albedo}")
-    from .render.optics import PHASES
-
     _check(opt.phase in PHASES, "optics.phase", f"unknown phase {_shown(opt.phase)} (known: {', '.join(PHASES)})")
     _check(-1 < opt.g < 1, "optics.g", f"must be in (-1, 1), got {opt.g}")
     _check(opt.scattering in SCATTERING, "optics.scattering",
@@ -766,18 +797,12 @@ def _check_camera(cam):
 
 
 def _check_background(bg):
-    from .render.background import BACKGROUNDS
-
     _check(bg.kind in BACKGROUNDS, "background.kind", f"unknown kind {_shown(bg.kind)} (known: {', '.join(BACKGROUNDS)})")
     for name in ("color", "horizon", "zenith"):
         _check(min(getattr(bg, name)) >= 0, f"background.{name}", "must be >= 0")
 
 
 def _check_render(r):
-    from .render import RENDERERS
-    from .render._vtk.framebuffer import FRAMEBUFFERS
-    from .render.sunpass import SUN_PASSES, SUN_READS
-
     _check(r.renderer in RENDERERS, "render.renderer", f"unknown renderer {_shown(r.renderer)} (known: {', '.join(RENDERERS)})")
     _check(r.sun_pass in SUN_PASSES, "render.sun_pass", f"unknown sun pass {_shown(r.sun_pass)} (known: {', '.join(SUN_PASSES)})")
     _check(r.sun_read in SUN_READS, "render.sun_read", f"must be one of {', '.join(SUN_READS)}, got {_shown(r.sun_read)}")
@@ -801,8 +826,6 @@ def _check_render(r):
 
 def _check_scattering(scene):
     """Refuse a renderer that would draw another scattering model than ``optics.scattering`` asks for."""
-    from .render import RENDERERS, SINGLE_SCATTERING_ONLY
-
     r = scene.render.renderer
     multiple = [name for name in RENDERERS if name not in SINGLE_SCATTERING_ONLY]
     _check(scene.optics.scattering != "multiple" or r not in SINGLE_SCATTERING_ONLY, "render.renderer",

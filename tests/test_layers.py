@@ -56,13 +56,7 @@ KNOWN_VIOLATIONS = frozenset(
         # left open in issue 29: scene validation reads the vocabularies of its consumers
         ("cavis.scene", "cavis.automaton"),
         ("cavis.scene", "cavis.automaton.bitplane"),
-        ("cavis.scene", "cavis.automaton.rules"),
-        ("cavis.scene", "cavis.render"),
-        ("cavis.scene", "cavis.render._vtk.framebuffer"),
-        ("cavis.scene", "cavis.render.background"),
         ("cavis.scene", "cavis.render.bounds"),
-        ("cavis.scene", "cavis.render.optics"),
-        ("cavis.scene", "cavis.render.sunpass"),
         # left open in issue 29: cavis.analysis.explore opens the explorer app in Jupyter, a layer above
         # analysis; moving it to cavis.explore needs an edit of cavis/analysis, not in this change
         ("cavis.analysis.interactive", "cavis.explore"),

@@ -52,10 +52,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..scene import BOUNDARIES  # noqa: F401  (the boundaries this module implements, read here by its callers)
 from .bitplane import HALO, WORD, words_per_row
-
-#: the lattice boundaries (``lattice.boundary``): cells outside read 0, or x and y wrap around
-BOUNDARIES = ("zero", "periodic-xy")
 
 #: the cell bits, in their storage order (act, ext adjacent; hum, cld adjacent)
 PLANES = ("act", "ext", "hum", "cld")

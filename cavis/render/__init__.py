@@ -34,18 +34,7 @@ from __future__ import annotations
 
 import importlib
 
-RENDERERS = {
-    "auto": ("cavis.render.auto", "AutoRenderer"),
-    "vtk": ("cavis.render.vtk_billboard", "VTKBillboardRenderer"),
-    "vtk-march": ("cavis.render.vtk_march", "VTKMarchRenderer"),
-    "numpy": ("cavis.render.billboard", "NumpyBillboardRenderer"),
-    "numpy-march": ("cavis.render.march", "NumpyMarchRenderer"),
-    "groundtruth": ("cavis.render.groundtruth", "GroundTruthRenderer"),
-    "mitsuba": ("cavis.render.mitsuba", "MitsubaRenderer"),
-}
-
-#: the renderers of single scattering alone, refused with ``optics.scattering = "multiple"``
-SINGLE_SCATTERING_ONLY = ("groundtruth",)
+from ..scene import RENDERERS, SINGLE_SCATTERING_ONLY
 
 
 def make_renderer(scene):

@@ -11,8 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-#: the kinds of background (``background.kind``)
-BACKGROUNDS = ("constant", "gradient")
+from ..scene import BACKGROUNDS  # noqa: F401  (the kinds this module draws, read here by its callers)
 
 
 def background_radiance(background, directions):

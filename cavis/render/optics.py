@@ -16,11 +16,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import CavisError
+from ..scene import PHASES
 
 FOUR_PI = 4.0 * np.pi
-
-#: the phase functions a scene can name (``optics.phase``)
-PHASES = ("isotropic", "henyey-greenstein", "cornette-shanks")
 
 
 def isotropic(cos_theta):

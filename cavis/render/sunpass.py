@@ -51,14 +51,11 @@ from scipy.spatial import cKDTree
 
 from ..errors import CavisError
 from ..metaball import chord_integral, partial_chord_integral
+from ..scene import SUN_PASSES, SUN_READS  # noqa: F401  (the passes and reads this module does, read here by its callers)
 from .sun import light_direction, sun_irradiance
 from .sunview import SunView, sun_basis
 from .texture import BillboardTextures
 
-#: the sun passes (``render.sun_pass``), see the module
-SUN_PASSES = ("paper", "slabs", "exact")
-#: when the ``"paper"`` pass reads a metaball's light (``render.sun_read``): after or before its own billboard
-SUN_READS = ("after", "before")
 
 POINT_CHUNK = 1 << 16
 """Points per k-d tree query in :func:`optical_depth_to_sun` (bounds memory)."""

@@ -23,8 +23,7 @@ import numpy as np
 from ... import interrupt
 from ...errors import CavisError
 from ...gl import check_buffer_size, require_gl
-
-FRAMEBUFFERS = ("float32", "uint8")
+from ...scene import FRAMEBUFFERS
 
 class OffscreenTarget:
     """One offscreen window rendering into a float or 8-bit color texture.
