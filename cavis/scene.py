@@ -40,6 +40,7 @@ from typing import get_args, get_origin, get_type_hints
 
 from .errors import CavisError
 from .limits import (
+    IMAGE_BYTES_PER_PIXEL,
     MAX_COORDINATE,
     MAX_FRAMES,
     MAX_IMAGE_SIDE,
@@ -102,6 +103,25 @@ SUN_READS = ("after", "before")
 
 #: the eye pass's color buffers (``render.framebuffer``), see :mod:`cavis.render._vtk.framebuffer`
 FRAMEBUFFERS = ("float32", "uint8")
+
+# The memory of a scene's image, checked when it is validated (check_image); the
+# render's other bounds, checked when it starts, are in cavis.render.bounds.
+
+#: memory per image pixel of each renderer's own arrays (the rays, the march's per-pixel sums,
+#: the fragments of the NumPy billboards, GL's read-back float RGBA and depth images, Mitsuba's film),
+#: measured (1381, 618, 814, 119, 232, 64 bytes) and rounded up; "auto" holds both VTK renderers.
+#: Measured again for issue 31 on a view of 14 spheres a pixel on average: the ground truth 579 (it
+#: finds its rays' intervals a band of rows at a time), the NumPy billboards 1268 (their fragments grow
+#: with the spheres a pixel sees), the whole VTK render 190-202 with the frame loop's 64 (so 160 here)
+RENDERER_BYTES_PER_PIXEL = {
+    "numpy": 1536,
+    "numpy-march": 768,
+    "groundtruth": 1024,
+    "vtk": 160,
+    "vtk-march": 256,
+    "auto": 160 + 256,
+    "mitsuba": 96,
+}
 
 
 # --------------------------------------------------------------------------
@@ -274,7 +294,7 @@ class Camera:
     width, height : int
         Image size in pixels, at most 16384 a side; the image's buffers
         (per pixel, by ``render.renderer``:
-        :data:`~cavis.render.bounds.RENDERER_BYTES_PER_PIXEL`, plus 64)
+        :data:`RENDERER_BYTES_PER_PIXEL`, plus 64)
         must fit this machine's memory, and the memory available when a
         render starts.
     """
@@ -872,10 +892,35 @@ def validate(scene):
     _check_render(scene.render)
     _check_scattering(scene)
     _check_animation(scene.animation, scene.lattice)
-    from .render.bounds import check_image  # the renderers import this module: import late
-
     check_image(scene)
     return scene
+
+
+def image_bytes(scene):
+    """Bytes of the image buffers of a frame of ``scene``: its renderer's and the frame loop's."""
+    cam = scene.camera
+    return cam.width * cam.height * (RENDERER_BYTES_PER_PIXEL[scene.render.renderer] + IMAGE_BYTES_PER_PIXEL)
+
+
+def check_image(scene, *, available=False):
+    """Refuse, in one line, an image of ``scene`` whose buffers (:func:`image_bytes`) exceed the memory.
+
+    Parameters
+    ----------
+    scene : cavis.scene.Scene
+        Its values already in range (:func:`validate` calls this last).
+    available : bool
+        Compare with the memory available now (a render about to start)
+        instead of the machine's whole memory (a scene).
+
+    Raises
+    ------
+    CavisError
+    """
+    cam, name = scene.camera, scene.render.renderer
+    per_pixel = RENDERER_BYTES_PER_PIXEL[name] + IMAGE_BYTES_PER_PIXEL
+    check_memory(image_bytes(scene), f"scene: camera: a {cam.width}x{cam.height} image for render.renderer "
+                                     f"{name!r} ({per_pixel} bytes a pixel)", available=available)
 
 
 def default_scene():

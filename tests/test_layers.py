@@ -53,10 +53,11 @@ FORBIDDEN = {"cavis.render": ("cavis.run", "cavis.analysis", "cavis.explore")}
 #: imports that break the rules today, each as (importer, imported)
 KNOWN_VIOLATIONS = frozenset(
     {
-        # left open in issue 29: scene validation reads the vocabularies of its consumers
+        # left open in issue 29: the lattice's and the animation's memory estimates (estimate_bytes,
+        # words_per_row) read the automaton's internals; moving them to cavis.limits edits
+        # cavis/limits.py and cavis/automaton/automaton.py, not in this change
         ("cavis.scene", "cavis.automaton"),
         ("cavis.scene", "cavis.automaton.bitplane"),
-        ("cavis.scene", "cavis.render.bounds"),
         # left open in issue 29: cavis.analysis.explore opens the explorer app in Jupyter, a layer above
         # analysis; moving it to cavis.explore needs an edit of cavis/analysis, not in this change
         ("cavis.analysis.interactive", "cavis.explore"),

@@ -42,28 +42,13 @@ from __future__ import annotations
 import math
 
 from ..errors import CavisError
-from ..limits import IMAGE_BYTES_PER_PIXEL, check_memory
+from ..limits import check_memory
+from ..scene import RENDERER_BYTES_PER_PIXEL, check_image, image_bytes  # the scene's: validation checks the image
 from .grid import lattice_grid_shape, samples_per_cell
 from .march import MAX_SAMPLES
 
 __all__ = ["RENDERER_BYTES_PER_PIXEL", "VOLUME_BYTES_PER_POINT", "MAX_NUMPY_SAMPLES", "image_bytes", "volume_bytes",
            "march_samples", "check_image", "check_work", "check_render"]
-
-#: memory per image pixel of each renderer's own arrays (the rays, the march's per-pixel sums,
-#: the fragments of the NumPy billboards, GL's read-back float RGBA and depth images, Mitsuba's film),
-#: measured (1381, 618, 814, 119, 232, 64 bytes) and rounded up; "auto" holds both VTK renderers.
-#: Measured again for issue 31 on a view of 14 spheres a pixel on average: the ground truth 579 (it
-#: finds its rays' intervals a band of rows at a time), the NumPy billboards 1268 (their fragments grow
-#: with the spheres a pixel sees), the whole VTK render 190-202 with the frame loop's 64 (so 160 here)
-RENDERER_BYTES_PER_PIXEL = {
-    "numpy": 1536,
-    "numpy-march": 768,
-    "groundtruth": 1024,
-    "vtk": 160,
-    "vtk-march": 256,
-    "auto": 160 + 256,
-    "mitsuba": 96,
-}
 
 #: memory per light-volume grid point, by ``optics.scattering``: the float64 density and sun depth
 #: and their float32 copies (21 bytes measured), the multiple-scattering fields (60 measured),
@@ -76,12 +61,6 @@ MARCHERS = ("numpy-march", "vtk-march", "auto")
 #: most samples of one frame of the NumPy march (measured 0.7-0.9 million samples a second on
 #: two cores: about 10 minutes)
 MAX_NUMPY_SAMPLES = 5 * 10**8
-
-
-def image_bytes(scene):
-    """Bytes of the image buffers of a frame of ``scene``: its renderer's and the frame loop's."""
-    cam = scene.camera
-    return cam.width * cam.height * (RENDERER_BYTES_PER_PIXEL[scene.render.renderer] + IMAGE_BYTES_PER_PIXEL)
 
 
 def _volume_shape(scene):
@@ -109,27 +88,6 @@ def march_samples(scene):
     diagonal = spacing * math.sqrt(sum((n - 1) ** 2 for n in shape))
     per_ray = math.ceil(diagonal / (scene.render.march_step * radius))
     return per_ray, per_ray * scene.camera.width * scene.camera.height
-
-
-def check_image(scene, *, available=False):
-    """Refuse, in one line, an image of ``scene`` whose buffers (:func:`image_bytes`) exceed the memory.
-
-    Parameters
-    ----------
-    scene : cavis.scene.Scene
-        Its values already in range (:func:`cavis.scene.validate` calls this last).
-    available : bool
-        Compare with the memory available now (a render about to start)
-        instead of the machine's whole memory (a scene).
-
-    Raises
-    ------
-    CavisError
-    """
-    cam, name = scene.camera, scene.render.renderer
-    per_pixel = RENDERER_BYTES_PER_PIXEL[name] + IMAGE_BYTES_PER_PIXEL
-    check_memory(image_bytes(scene), f"scene: camera: a {cam.width}x{cam.height} image for render.renderer "
-                                     f"{name!r} ({per_pixel} bytes a pixel)", available=available)
 
 
 def check_work(scene):
