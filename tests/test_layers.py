@@ -38,7 +38,7 @@ LAYERS = (
             "cavis.video",
         ),
     ),
-    ("scene", ("cavis.scene", "cavis.vocabulary")),
+    ("scene", ("cavis.scene",)),
     ("automaton and metaball", ("cavis.automaton", "cavis.metaball")),
     ("run and render", ("cavis.run", "cavis.render")),
     ("analysis", ("cavis.analysis", "cavis._accessor_hook")),
@@ -233,8 +233,9 @@ def test_walk_sees_in_function_relative_and_submodule_imports(tmp_path):
     assert cycles(import_graph(pkg)) == [["pkg.a", "pkg.sub.b", "pkg.a"]]
 
 
-def test_every_module_has_a_layer(graph):
+def test_every_module_has_a_layer_and_every_layer_entry_a_module(graph):
     assert [m for m in sorted(graph) if _layer(m) is None] == []
+    assert [e for _, entries in LAYERS for e in entries if e not in graph] == []
 
 
 def test_no_cycle(graph):
