@@ -10,9 +10,9 @@ neighborhood; z never wraps.
 
 The labeling is ``cc3d.connected_components`` (connected-components-3d, C++);
 the wrap is joined afterwards on the small graph of labels facing each other
-across the lattice's sides. Internally the lattices are (nz, ny, nx) arrays,
-the memory order of the automaton's bit-planes and of a run file's
-variables; the public functions take the analysis layout (nx, ny, nz).
+across the lattice's sides. The lattices are (nz, ny, nx) arrays, the
+memory order of the automaton's bit-planes and of a run file's variables,
+and the layout of every array of the analysis.
 """
 
 from __future__ import annotations
@@ -118,11 +118,12 @@ def label_zyx(cld, periodic=False, connectivity=6):
     return labels, lut, int(n)
 
 
-def _as_xyz_bool(cld):
+def _as_bool_lattice(cld):
+    """``cld`` as a C-contiguous boolean (nz, ny, nx) array; CavisError where it is not 3-d."""
     cld = np.asarray(cld)
     if cld.ndim != 3:
-        raise CavisError(f"cld must be a 3-d array (nx, ny, nz), got shape {cld.shape}")
-    return cld.astype(bool, copy=False)
+        raise CavisError(f"cld must be a 3-d array (nz, ny, nx), got shape {cld.shape}")
+    return np.ascontiguousarray(cld, dtype=bool)
 
 
 def label_clouds(cld, periodic=False, connectivity=6):
@@ -131,7 +132,7 @@ def label_clouds(cld, periodic=False, connectivity=6):
     Parameters
     ----------
     cld : array_like of bool
-        Shaped (nx, ny, nz).
+        Shaped (nz, ny, nx).
     periodic : bool
         Join clouds that touch across the x and y wrap (the ``"periodic-xy"``
         boundary); z never wraps.
@@ -148,13 +149,12 @@ def label_clouds(cld, periodic=False, connectivity=6):
     Examples
     --------
     >>> import numpy as np
-    >>> cld = np.zeros((4, 1, 1), bool); cld[0] = cld[3] = True
+    >>> cld = np.zeros((1, 1, 4), bool); cld[..., 0] = cld[..., 3] = True  # x = 0 and x = 3
     >>> label_clouds(cld)[1], label_clouds(cld, periodic=True)[1]
     (2, 1)
     """
-    cld = _as_xyz_bool(cld)
-    labels, lut, n = label_zyx(np.ascontiguousarray(cld.transpose(2, 1, 0)), periodic, connectivity)
-    return lut[labels].transpose(2, 1, 0), n
+    labels, lut, n = label_zyx(_as_bool_lattice(cld), periodic, connectivity)
+    return lut[labels], n
 
 
 def cloud_sizes(cld, periodic=False, connectivity=6):
@@ -163,7 +163,7 @@ def cloud_sizes(cld, periodic=False, connectivity=6):
     Parameters
     ----------
     cld : array_like of bool
-        Shaped (nx, ny, nz).
+        Shaped (nz, ny, nx).
     periodic, connectivity
         As in :func:`label_clouds`.
 

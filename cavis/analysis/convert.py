@@ -1,11 +1,14 @@
 """Lattice states and metaball densities as PyVista objects.
 
 The lattice becomes a :class:`pyvista.ImageData` whose *cells* are the
-automaton's cells: lattice point ``[i, j, k]`` (world position
+automaton's cells: lattice point ``(i, j, k)`` (world position
 ``origin + spacing * (i, j, k)``, as in :mod:`cavis.scene`) is the center of
 cell ``(i, j, k)``, so the grid's own origin sits half a cell below
-``origin``. The sampled metaball density is a second, finer ImageData with
-the density as *point* data. Both save to ``.vti`` for ParaView.
+``origin``. The state's arrays are shaped (nz, ny, nx), a run's layout
+(cell ``(i, j, k)`` at ``[k, j, i]``): their C order, x fastest, is VTK's
+order of cells, so they fill the grid as they are. The sampled metaball
+density is a second, finer ImageData with the density as *point* data.
+Both save to ``.vti`` for ParaView.
 
 :func:`~cavis.analysis.to_pyvista` takes a run or a selection of one (one of its saved
 steps), placed by its coordinates, read as the views read it
@@ -19,7 +22,7 @@ import pyvista as pv
 
 from ..errors import CavisError
 from .palette import STATES
-from .sources import one_step
+from .sources import lattice_metaballs, one_step
 
 
 def _triple(value, name):
@@ -35,7 +38,7 @@ def lattice_grid(state, *, spacing=1.0, origin=(0.0, 0.0, 0.0), metaballs=None):
     Parameters
     ----------
     state : mapping
-        Boolean arrays ``hum, act, cld, ext`` shaped (nx, ny, nz) and
+        Boolean arrays ``hum, act, cld, ext`` shaped (nz, ny, nx) and
         optionally an integer ``age`` (0 where absent).
     spacing : float
         Cell spacing h in world units (> 0).
@@ -54,10 +57,10 @@ def lattice_grid(state, *, spacing=1.0, origin=(0.0, 0.0, 0.0), metaballs=None):
     Examples
     --------
     >>> import numpy as np
-    >>> state = {n: np.zeros((4, 3, 2), bool) for n in ("hum", "act", "cld", "ext")}
+    >>> state = {n: np.zeros((2, 3, 4), bool) for n in ("hum", "act", "cld", "ext")}
     >>> grid = lattice_grid(state, spacing=2.0)
-    >>> grid.n_cells, grid.cell_centers().points[0].tolist()
-    (24, [0.0, 0.0, 0.0])
+    >>> grid.dimensions, grid.cell_centers().points[0].tolist()
+    ((5, 4, 3), [0.0, 0.0, 0.0])
     """
     missing = [name for name in STATES if name not in state]
     if missing:
@@ -68,20 +71,21 @@ def lattice_grid(state, *, spacing=1.0, origin=(0.0, 0.0, 0.0), metaballs=None):
     if not spacing > 0:
         raise CavisError(f"spacing must be > 0, got {spacing!r}")
     origin = _triple(origin, "origin")
+    nz, ny, nx = shape
     grid = pv.ImageData(
-        dimensions=tuple(n + 1 for n in shape),
+        dimensions=(nx + 1, ny + 1, nz + 1),
         spacing=(spacing,) * 3,
         origin=tuple(origin - spacing / 2),
     )
     for name in STATES:
-        grid.cell_data[name] = np.asarray(state[name], dtype=np.uint8).ravel(order="F")
+        grid.cell_data[name] = np.asarray(state[name], dtype=np.uint8).ravel()
     age = state.get("age")
     age = np.zeros(shape, np.int32) if age is None else np.asarray(age, dtype=np.int32)
     if age.shape != shape:
         raise CavisError(f"age has shape {age.shape}, the bits {shape}")
-    grid.cell_data["age"] = age.ravel(order="F")
+    grid.cell_data["age"] = age.ravel()
     if metaballs is not None:
-        grid.cell_data["q"] = lattice_q(metaballs, shape, spacing=spacing, origin=origin).ravel(order="F")
+        grid.cell_data["q"] = lattice_q(metaballs, shape, spacing=spacing, origin=origin).ravel()
     return grid
 
 
@@ -93,7 +97,7 @@ def lattice_q(metaballs, shape, *, spacing=1.0, origin=(0.0, 0.0, 0.0)):
     metaballs : cavis.MetaballSet
         Centers on lattice points of this lattice.
     shape : tuple of int
-        (nx, ny, nz).
+        The lattice's arrays' (nz, ny, nx).
     spacing, origin
         The lattice's geometry.
 
@@ -106,10 +110,11 @@ def lattice_q(metaballs, shape, *, spacing=1.0, origin=(0.0, 0.0, 0.0)):
     q = np.zeros(shape, dtype=np.float64)
     if len(metaballs.q) == 0:
         return q
-    index = np.rint((np.asarray(metaballs.centers) - origin) / spacing).astype(np.int64)
-    if index.min() < 0 or np.any(index.max(axis=0) >= shape):
+    i, j, k = np.rint((np.asarray(metaballs.centers) - origin) / spacing).astype(np.int64).T
+    nz, ny, nx = shape
+    if min(i.min(), j.min(), k.min()) < 0 or i.max() >= nx or j.max() >= ny or k.max() >= nz:
         raise CavisError("metaball centers lie outside the lattice given by shape, spacing and origin")
-    q[tuple(index.T)] = metaballs.q
+    q[k, j, i] = metaballs.q
     return q
 
 
@@ -135,6 +140,7 @@ def density_image(metaballs, samples_per_cell=2):
         spacing=tuple(np.broadcast_to(np.asarray(spacing, dtype=np.float64), (3,))),
         origin=tuple(np.asarray(origin, dtype=np.float64)),
     )
+    # density_grid's values are (Px, Py, Pz), the metaballs' layout: their F order runs x fastest, as VTK's points
     image.point_data["density"] = values.ravel(order="F")
     return image
 
@@ -187,10 +193,7 @@ def to_pyvista(source, metaballs=None, *, step=None, samples_per_cell=2):
     picked = one_step(source, step=step)
     geometry = picked.geometry
     if given is True:
-        from ..metaball import MetaballSet
-
-        given = MetaballSet.from_lattice(np.asarray(picked.state["cld"], bool), geometry.radius,
-                                         spacing=geometry.spacing, origin=geometry.origin)
+        given = lattice_metaballs(picked.state["cld"], geometry)
     grid = lattice_grid(picked.state, spacing=geometry.spacing, origin=geometry.origin, metaballs=given)
     blocks = [grid]
     if given is not None:

@@ -18,8 +18,8 @@ import numpy as np
 from ..errors import CavisError
 from . import palette
 from ._plotter import check_exaggeration, panel_grid, panel_locations, screenshot
-from .sources import one_step, opened
-from .slices import _draw_slice, _draw_voxels, _t_ext, parse_slice, slice_panel_size
+from .sources import lattice_metaballs, one_step, opened
+from .slices import _draw_slice, _draw_voxels, _t_ext, lattice_bounds, parse_slice, slice_panel_size
 from .surfaces import METHODS, add_isosurface
 
 LAYOUTS = ("combined", "variables")
@@ -121,7 +121,7 @@ def build_view(source, *, plotter=None, slices=(), layout="combined", threshold=
         if columns is None:
             columns = 4 if layout == "variables" else min(3, len(panels))
         columns = min(columns, len(panels))
-        sizes = [_panel_size(panel, state, panel_size, exaggeration, legend, axes) for panel in panels]
+        sizes = [_panel_size(panel, g.shape, panel_size, exaggeration, legend, axes) for panel in panels]
         target, locations = panel_grid(sizes, columns, off_screen=off_screen)
     else:
         target = plotter
@@ -139,11 +139,11 @@ def build_view(source, *, plotter=None, slices=(), layout="combined", threshold=
             elif panel[0] == "voxels":
                 _draw_voxels(target, state, axes=axes, **geometry, **labels)
             else:
-                density = metaballs if metaballs is not None else _metaballs(state, g.radius, geometry)
+                density = metaballs if metaballs is not None else lattice_metaballs(state["cld"], g)
                 add_isosurface(target, density, iso, method=iso_method, legend=legend, axes=axes,
                                samples_per_cell=samples_per_cell, **labels,
                                # the lattice's cells, as outlined in the voxel panel
-                               bounds=_lattice_bounds(state, geometry))
+                               bounds=lattice_bounds(g.shape, g.spacing, g.origin))
     except BaseException:
         if plotter is None:
             target.close()
@@ -151,25 +151,13 @@ def build_view(source, *, plotter=None, slices=(), layout="combined", threshold=
     return target
 
 
-def _panel_size(panel, state, panel_size, exaggeration, legend, axes):
-    """A panel's (width, height): a side slice's from its aspect, any other ``panel_size``."""
+def _panel_size(panel, shape, panel_size, exaggeration, legend, axes):
+    """A panel's (width, height): a side slice's from its aspect (``shape``: the lattice's nx, ny, nz), else ``panel_size``."""
     if panel[0] != "slice":
         return tuple(int(v) for v in panel_size)
     spec = panel[1]
-    return slice_panel_size(np.shape(state["hum"]), spec.axis, panel_size, legend=legend, axes=axes,
+    return slice_panel_size(shape, spec.axis, panel_size, legend=legend, axes=axes,
                             exaggeration=exaggeration if spec.axis != "z" else 1.0)
-
-
-def _lattice_bounds(state, geometry):
-    from .slices import lattice_bounds
-
-    return lattice_bounds(np.shape(state["cld"]), geometry["spacing"], geometry["origin"])
-
-
-def _metaballs(state, radius, geometry):
-    from ..metaball import MetaballSet
-
-    return MetaballSet.from_lattice(np.asarray(state["cld"], bool), radius, **geometry)
 
 
 def view(source, *, plotter=None, out=None, **options):

@@ -23,8 +23,8 @@ from ..atomic import atomic_path
 from ..video import write_mp4
 from ..errors import CavisError
 from ._plotter import check_exaggeration, new_plotter, panel_locations, screenshot
-from .sources import opened, run_series
-from .slices import _draw_slice, _draw_voxels, _t_ext
+from .sources import lattice_metaballs, opened, run_series
+from .slices import _draw_slice, _draw_voxels, _t_ext, lattice_bounds
 from .surfaces import METHODS, _levels, add_isosurface
 
 ANIMATION_SUFFIXES = (".gif", ".mp4")
@@ -65,16 +65,9 @@ def _panel_options(kind, geometry, *, axis, index, variable, levels, exaggeratio
         raise CavisError(f"isosurfaces are of the density of cld, not of {variable!r}")
 
     def draw(plotter, state, **labels):
-        import numpy as np
-
-        from ..metaball import MetaballSet
-        from .slices import lattice_bounds
-
-        cld = np.asarray(state["cld"], bool)
-        metaballs = MetaballSet.from_lattice(cld, geometry.radius, **place)
-        return add_isosurface(plotter, metaballs, levels, method=method, legend=legend, axes=axes,
-                              samples_per_cell=samples_per_cell,
-                              bounds=lattice_bounds(cld.shape, **place), **labels)
+        return add_isosurface(plotter, lattice_metaballs(state["cld"], geometry), levels, method=method,
+                              legend=legend, axes=axes, samples_per_cell=samples_per_cell,
+                              bounds=lattice_bounds(geometry.shape, **place), **labels)
 
     return draw
 

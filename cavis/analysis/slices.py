@@ -9,6 +9,11 @@ slice from the -y side (x right, z up), an ``x`` slice from the +x side
 (y right, z up). ``variable`` is one of ``hum, act, cld, ext`` (that bit
 alone) or ``"combined"`` (all four, :func:`~cavis.analysis.palette.combined_codes`).
 
+The states are arrays shaped (nz, ny, nx), the layout of a run's variables
+(cell ``[k, j, i]`` is lattice point ``(i, j, k)``); shapes of the lattice
+(``shape`` arguments, as :attr:`~cavis.analysis.sources.Geometry.shape`)
+are its (nx, ny, nz), in the order of world x, y, z.
+
 A panel has a title and, optionally, a legend (:mod:`cavis.analysis.annotate`)
 and world-unit axes (:mod:`cavis.analysis.axes`).
 
@@ -34,8 +39,10 @@ from .axes import PLANE_AXES, add_box_axes, add_plane_axes, plane_axes_layout
 from .framing import frame_slice, view_oblique
 from .sources import one_step, opened
 
-#: axis name -> array axis
+#: axis name -> its world axis: its place in (x, y, z) points, origins and (nx, ny, nz) lattice shapes
 AXES = {"x": 0, "y": 1, "z": 2}
+#: axis name -> its axis in a state's (nz, ny, nx) arrays
+ARRAY_AXES = {"x": 2, "y": 1, "z": 0}
 #: what a slice can show: the combined state, or one bit or the age
 VARIABLES = ("combined", *palette.STATES)
 #: what a slice can show: :data:`~cavis.analysis.slices.VARIABLES` and the cloud age
@@ -115,7 +122,7 @@ def check_axis(axis):
 
 
 def nearest_plane(shape, axis, position, *, spacing=1.0, origin=(0.0, 0.0, 0.0)):
-    """The lattice index of the plane nearest world ``position`` along ``axis``.
+    """The lattice index of the plane nearest world ``position`` along ``axis`` of a lattice of ``shape`` (nx, ny, nz).
 
     Positions within a lattice cell belong to its plane (a position halfway
     between two planes takes the upper one).
@@ -138,11 +145,17 @@ def nearest_plane(shape, axis, position, *, spacing=1.0, origin=(0.0, 0.0, 0.0))
 
 
 def check_index(shape, axis, index):
-    """Refuse, in one line, a slice axis other than x, y, z or an index outside a lattice of ``shape``."""
+    """Refuse, in one line, a slice axis other than x, y, z or an index outside a lattice of ``shape`` (nx, ny, nz)."""
     check_axis(axis)
     n = shape[AXES[axis]]
     if not 0 <= index < n:
         raise CavisError(f"slice {axis}[{index}] is outside the lattice (0 <= index < {n} along {axis})")
+
+
+def lattice_shape(array):
+    """The lattice's (nx, ny, nz) of a state's array shaped (nz, ny, nx)."""
+    nz, ny, nx = np.shape(array)
+    return nx, ny, nz
 
 
 def check_variable(variable):
@@ -158,7 +171,7 @@ def slice_colors(state, axis, index, variable="combined", *, t_ext=None):
     Parameters
     ----------
     state : mapping
-        Boolean arrays ``hum, act, cld, ext`` shaped (nx, ny, nz), and an
+        Boolean arrays ``hum, act, cld, ext`` shaped (nz, ny, nx), and an
         integer array ``age`` for ``variable="age"``.
     axis : {"x", "y", "z"}
     index : int
@@ -173,18 +186,20 @@ def slice_colors(state, axis, index, variable="combined", *, t_ext=None):
     Returns
     -------
     numpy.ndarray
-        uint8 array shaped (n_horizontal, n_vertical, 3), indexed by the two
-        in-plane cell indices in the order of the module docstring.
+        uint8 array shaped (n_vertical, n_horizontal, 3), indexed by the
+        two in-plane cell indices, the vertical one first, in the directions
+        of the module docstring: a ``z`` slice is (ny, nx, 3), a ``y`` slice
+        (nz, nx, 3), an ``x`` slice (nz, ny, 3).
     """
     check_variable(variable)
-    check_index(np.shape(state["hum"]), axis, index)
-    take = lambda a: np.take(np.asarray(a, dtype=bool), index, axis=AXES[axis])  # noqa: E731
+    check_index(lattice_shape(state["hum"]), axis, index)
+    take = lambda a: np.take(np.asarray(a, dtype=bool), index, axis=ARRAY_AXES[axis])  # noqa: E731
     if variable == "age":
         if "age" not in state:
             raise CavisError("this state holds no age: a slice of the age needs a state with one")
         age = np.asarray(state["age"])
         top = int(age.max(initial=0)) if t_ext is None else int(t_ext)
-        return palette.age_colors(np.take(age, index, axis=AXES[axis]), take(state["cld"]), top)
+        return palette.age_colors(np.take(age, index, axis=ARRAY_AXES[axis]), take(state["cld"]), top)
     if variable == "combined":
         codes = palette.combined_codes({n: take(state[n]) for n in palette.STATES})
         return palette.code_colors()[codes]
@@ -193,6 +208,22 @@ def slice_colors(state, axis, index, variable="combined", *, t_ext=None):
 
 def slice_mesh(state, axis, index, variable="combined", *, spacing=1.0, origin=(0.0, 0.0, 0.0), t_ext=None):
     """One slice as a flat ImageData in world coordinates, colored per cell (:func:`~cavis.analysis.slice_colors`).
+
+    Parameters
+    ----------
+    state : mapping
+        Arrays shaped (nz, ny, nx), as :func:`~cavis.analysis.slice_colors` takes them.
+    axis : {"x", "y", "z"}
+    index : int
+        Cell index along ``axis``.
+    variable : str
+        As in :func:`~cavis.analysis.slice_colors`.
+    spacing : float
+        Cell spacing in world units.
+    origin : sequence of float
+        World (x, y, z) of lattice point (0, 0, 0).
+    t_ext : int, optional
+        Top of the age colors (``variable="age"``).
 
     Returns
     -------
@@ -204,20 +235,20 @@ def slice_mesh(state, axis, index, variable="combined", *, spacing=1.0, origin=(
 
     colors = slice_colors(state, axis, index, variable, t_ext=t_ext)
     a = AXES[axis]
-    shape = np.shape(state["hum"])
-    dims = [n + 1 for n in shape]
+    dims = [n + 1 for n in lattice_shape(state["hum"])]
     dims[a] = 1
     corner = np.asarray(origin, dtype=np.float64) - spacing / 2
     corner[a] = origin[a] + spacing * index
     mesh = pv.ImageData(dimensions=dims, spacing=(spacing,) * 3, origin=tuple(corner))
-    mesh.cell_data["rgb"] = colors.reshape(-1, 3, order="F")
+    # VTK's cell order runs x fastest: the C order of the (vertical, horizontal) colors
+    mesh.cell_data["rgb"] = colors.reshape(-1, 3)
     return mesh
 
 
 def lattice_bounds(shape, spacing=1.0, origin=(0.0, 0.0, 0.0)):
     """World bounds (xmin, xmax, ymin, ymax, zmin, zmax) of a lattice's cells.
 
-    Lattice point (i, j, k) at ``origin + spacing * (i, j, k)`` is the center
+    ``shape`` is the lattice's (nx, ny, nz). Lattice point (i, j, k) at ``origin + spacing * (i, j, k)`` is the center
     of its cell, so the bounds reach half a cell beyond the outermost points.
     """
     lo = np.asarray(origin, dtype=np.float64) - spacing / 2
@@ -315,14 +346,14 @@ def add_slice(plotter, source, axis, index=None, variable="combined", *, positio
 
 def _draw_slice(plotter, state, axis, index, variable, *, spacing, origin, position=None, exaggeration=1.0,
                 legend=True, title=None, axes=True, step=None, time=None, t_ext=None):
-    """:func:`add_slice` of a state read from a run (arrays shaped (nx, ny, nz)) and its lattice's place."""
+    """:func:`add_slice` of a state read from a run (arrays shaped (nz, ny, nx)) and its lattice's place."""
     exaggeration = check_exaggeration(exaggeration)
     check_axis(axis)
     check_variable(variable)
     if (index is None) == (position is None):
         raise CavisError(f"give the slice's index or its world position, one of them "
                          f"(got index={index!r}, position={position!r})")
-    shape = np.shape(state["hum"])
+    shape = lattice_shape(state["hum"])
     if position is not None:
         index = nearest_plane(shape, axis, float(position), spacing=spacing, origin=origin)
     check_index(shape, axis, index)
@@ -385,7 +416,7 @@ def slice_panel_size(shape, axis, panel_size=(400, 300), *, exaggeration=1.0, le
     Parameters
     ----------
     shape : tuple of int
-        The lattice's (nx, ny, nz).
+        The lattice's (nx, ny, nz) (:attr:`~cavis.analysis.sources.Geometry.shape`).
     axis : {"x", "y", "z"}
     panel_size : tuple of int
         The (width, height) asked for.
@@ -428,6 +459,17 @@ def slice_panel_size(shape, axis, panel_size=(400, 300), *, exaggeration=1.0, le
 
 def cloud_voxels(state, variable="cld", *, spacing=1.0, origin=(0.0, 0.0, 0.0)):
     """The cells where ``variable`` is set, as voxels (a threshold of the lattice).
+
+    Parameters
+    ----------
+    state : mapping
+        Arrays shaped (nz, ny, nx), as :func:`~cavis.analysis.lattice_grid` takes them.
+    variable : str
+        One of ``hum, act, cld, ext``.
+    spacing : float
+        Cell spacing in world units.
+    origin : sequence of float
+        World (x, y, z) of lattice point (0, 0, 0).
 
     Returns
     -------
@@ -477,7 +519,7 @@ def add_voxels(plotter, source, variable="cld", *, title=None, axes=True, step=N
 
 
 def _draw_voxels(plotter, state, variable="cld", *, spacing, origin, title=None, axes=True, step=None, time=None):
-    """:func:`add_voxels` of a state read from a run (arrays shaped (nx, ny, nz)) and its lattice's place."""
+    """:func:`add_voxels` of a state read from a run (arrays shaped (nz, ny, nx)) and its lattice's place."""
     from .convert import lattice_grid
 
     voxels = cloud_voxels(state, variable, spacing=spacing, origin=origin)
@@ -490,7 +532,7 @@ def _draw_voxels(plotter, state, variable="cld", *, spacing, origin, title=None,
                                  show_edges=voxels.n_cells <= 1000, edge_color=(0.2, 0.2, 0.2), line_width=0.5,
                                  reset_camera=False, label=variable)
     add_title(plotter, compose_title(title or f"{variable} voxels ({voxels.n_cells} cells)", step, time))
-    bounds = lattice_bounds(np.shape(state[variable]), spacing, origin)
+    bounds = lattice_bounds(lattice_shape(state[variable]), spacing, origin)
     view_oblique(plotter, bounds, axes=axes)
     if axes:
         add_box_axes(plotter, bounds)

@@ -13,7 +13,9 @@ Dataset's coordinates, the model quantities from its ``scene`` attribute
 The statistics read *frames* (:func:`resolve`): the step number, the number
 of cells with each bit ``hum, act, cld, ext`` set, and ``cld`` as a boolean
 array shaped (nz, ny, nx), the layout of the run's variables. The views read
-a :class:`Step` (:func:`one_step`), the series :func:`run_series`.
+a :class:`Step` (:func:`one_step`), the series :func:`run_series`: their
+states are arrays in that same layout, (nz, ny, nx). A lattice's shape
+(:attr:`Geometry.shape`) is its (nx, ny, nz), in the order of world x, y, z.
 """
 
 from __future__ import annotations
@@ -257,7 +259,8 @@ class Step:
     Attributes
     ----------
     state : mapping
-        Arrays ``hum, act, cld, ext`` (and ``age``) shaped (nx, ny, nz).
+        Arrays ``hum, act, cld, ext`` (bool) and ``age`` (uint16, where the
+        run has it) shaped (nz, ny, nx), the run's layout.
     geometry : Geometry
         Spacing, origin, metaball radius, ... (:func:`dataset_geometry`).
     step : int or None
@@ -273,7 +276,7 @@ class Step:
 
 
 def _dataset_state(part):
-    """The state of a Dataset without a ``step`` dimension, in the automaton's layout."""
+    """The state of a Dataset without a ``step`` dimension, in the run's layout (nz, ny, nx)."""
     from ..automaton.io import BITS
     from ..run import read_variable
     from ..run.schema import VARIABLES
@@ -284,8 +287,8 @@ def _dataset_state(part):
             if name == "age":
                 continue
             raise CavisError(f"the Dataset is not a run: no variable {name!r}")
-        xyz = np.ascontiguousarray(read_variable(part, name, dims=("x", "y", "z")))
-        out[name] = xyz != 0 if name in BITS else xyz.astype(np.uint16, copy=False)
+        zyx = np.ascontiguousarray(read_variable(part, name, dims=("z", "y", "x")))
+        out[name] = zyx != 0 if name in BITS else zyx.astype(np.uint16, copy=False)
     return out
 
 
@@ -349,10 +352,29 @@ def step_metaballs(source, *, step=None):
     picked : Step
     """
     picked = one_step(source, step=step)
-    geometry = picked.geometry
-    metaballs = MetaballSet.from_lattice(np.asarray(picked.state["cld"], bool), geometry.radius,
-                                         spacing=geometry.spacing, origin=geometry.origin)
-    return metaballs, picked
+    return lattice_metaballs(picked.state["cld"], picked.geometry), picked
+
+
+def lattice_metaballs(cld, geometry):
+    """The metaballs of a ``cld`` array, of the geometry's radius, where its lattice points are.
+
+    Parameters
+    ----------
+    cld : array_like of bool
+        Shaped (nz, ny, nx), a state's layout.
+    geometry : Geometry
+        The lattice's spacing and origin and the metaball radius.
+
+    Returns
+    -------
+    cavis.MetaballSet
+        One metaball per ``cld`` cell with a center density, on the lattice
+        of ``geometry`` (its ``lattice`` attribute).
+    """
+    # the analysis's one change of layout, at its boundary: MetaballSet.from_lattice takes the
+    # automaton's (nx, ny, nz)
+    xyz = np.ascontiguousarray(np.asarray(cld, bool).transpose())
+    return MetaballSet.from_lattice(xyz, geometry.radius, spacing=geometry.spacing, origin=geometry.origin)
 
 
 class _RunStates(Sequence):

@@ -25,9 +25,10 @@ What bounds a step at research sizes (docs/explore.md has the figures):
 
 - **Reading.** A step reads only the variables its views show, each whole
   (a chunk of the run is one saved step, so a plane costs the same decode),
-  in the file's (z, y, x) layout and handed out transposed as views, never
-  copied into the (x, y, z) layout; the last :data:`CACHED_STEPS` steps
-  stay read. Once a step is shown, the steps on either side of it are
+  in the file's (z, y, x) layout, which the slices draw as it is
+  (:func:`cavis.analysis.slices.slice_mesh`), and handed out
+  (:attr:`Explorer.state`) transposed as views, never copied into the
+  (x, y, z) layout; the last :data:`CACHED_STEPS` steps stay read. Once a step is shown, the steps on either side of it are
   read ahead in a thread (their variables, metaballs, density grid and the
   sun pass's optical depth), the next one in the direction of travel
   first, so that stepping on or playing finds them ready: what is left of
@@ -56,7 +57,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from ..analysis.slices import AXES, check_index, check_variable
+from ..analysis.slices import ARRAY_AXES, AXES, check_index, check_variable
 from ..analysis.slices import SLICE_VARIABLES as VARIABLES  # what a slice shows, in the application's order
 from ..errors import CavisError
 
@@ -408,8 +409,8 @@ class _Step:
 class _StepState(Mapping):
     """One saved step's variables, each read whole from the run when first asked for, shaped (nx, ny, nz).
 
-    The file's (z, y, x) arrays are handed out transposed, as views: no
-    copy into the automaton's layout. Bits are bool, ``age`` uint16.
+    The file's (z, y, x) arrays (:meth:`zyx`) are handed out transposed, as
+    views: no copy into the automaton's layout. Bits are bool, ``age`` uint16.
     """
 
     def __init__(self, part):
@@ -420,14 +421,18 @@ class _StepState(Mapping):
         self._arrays = {}
 
     def __getitem__(self, name):
+        return self.zyx(name).T
+
+    def zyx(self, name):
+        """The variable ``name`` in the file's layout, shaped (nz, ny, nx), read when first asked for."""
         from ..automaton.io import BITS
         from ..run import read_variable
 
         if name not in self._names:
             raise KeyError(name)
         if name not in self._arrays:
-            zyx = read_variable(self._part, name)
-            self._arrays[name] = (zyx != 0 if name in BITS else zyx.astype(np.uint16, copy=False)).T
+            zyx = read_variable(self._part, name, dims=("z", "y", "x"))
+            self._arrays[name] = zyx != 0 if name in BITS else zyx.astype(np.uint16, copy=False)
         return self._arrays[name]
 
     def __iter__(self):
@@ -524,10 +529,10 @@ class _LatticeView:
 
         e, g = self.explorer, self.explorer.geometry
         a, index = AXES[axis], e.slices[axis]
-        # the slice's plane of each variable it shows, as a lattice one cell thick (views: no whole-array
-        # copy, which np.take of a transposed array makes)
-        plane = (slice(None),) * a + (slice(index, index + 1),)
-        state = {name: e.state[name][plane] for name in _SHOWN[e.variable]}
+        # the slice's plane of each variable it shows, in the file's layout, as a lattice one cell thick (views:
+        # no whole-array copy)
+        plane = (slice(None),) * ARRAY_AXES[axis] + (slice(index, index + 1),)
+        state = {name: e.state.zyx(name)[plane] for name in _SHOWN[e.variable]}
         origin = np.array(g.origin, dtype=np.float64)
         origin[a] += g.spacing * index
         mesh = slice_mesh(state, axis, 0, e.variable, spacing=g.spacing, origin=origin,

@@ -27,13 +27,14 @@ def test_a_new_cloud_cell_has_age_0_and_a_color_and_a_cell_without_cloud_has_non
 
 def test_a_slice_of_the_age_is_colored_by_its_own_cells():
     rng = np.random.default_rng(3)
-    age = rng.integers(0, 6, size=(6, 5, 4))
-    cld = rng.random((6, 5, 4)) < 0.6
+    age = rng.integers(0, 6, size=(4, 5, 6))  # (nz, ny, nx)
+    cld = rng.random((4, 5, 6)) < 0.6
     state = {name: cld for name in palette.STATES} | {"age": np.where(cld, age, 0)}
     colors = slice_colors(state, "y", 2, "age", t_ext=5)
     table = palette.age_table(5)
-    for (i, k), on in np.ndenumerate(cld[:, 2, :]):
-        assert tuple(colors[i, k]) == (tuple(table[age[i, 2, k]]) if on else palette.NONE)
+    assert colors.shape == (4, 6, 3)  # a y slice: (nz, nx), z up and x right
+    for (k, i), on in np.ndenumerate(cld[:, 2, :]):
+        assert tuple(colors[k, i]) == (tuple(table[age[k, 2, i]]) if on else palette.NONE)
     rows = legend_entries("age", 5)
     assert [label for label, _ in rows] == [f"age {a}" for a in range(5, -1, -1)] + ["no cloud"]
 

@@ -129,7 +129,7 @@ def test_parse_slice_and_bad_slices():
             parse_slice(bad)
     from cavis.analysis.slices import slice_colors
 
-    state = {n: np.zeros((3, 3, 2), bool) for n in STATES}
+    state = {n: np.zeros((2, 3, 3), bool) for n in STATES}  # (nz, ny, nx): z index 2 is outside
     with pytest.raises(CavisError, match="outside"):
         slice_colors(state, "z", 2)
     with pytest.raises(CavisError, match="variable"):
@@ -138,10 +138,10 @@ def test_parse_slice_and_bad_slices():
 
 def test_voxels_are_the_cld_cells_in_world_coordinates():
     rng = np.random.default_rng(3)
-    shape = (5, 4, 3)
+    shape = (3, 4, 5)  # (nz, ny, nx)
     state = {n: rng.random(shape) < 0.3 for n in STATES}
     voxels = cloud_voxels(state, spacing=2.0, origin=(1.0, 0.0, -1.0))
-    expected = np.argwhere(state["cld"]) * 2.0 + np.array([1.0, 0.0, -1.0])
+    expected = np.argwhere(state["cld"])[:, ::-1] * 2.0 + np.array([1.0, 0.0, -1.0])  # cell [k, j, i] at (i, j, k)
     got = voxels.cell_centers().points
     assert len(got) == state["cld"].sum()
     assert sorted(map(tuple, np.round(got, 9))) == sorted(map(tuple, expected))
@@ -151,7 +151,7 @@ def test_lattice_grid_round_trip_through_vti(tmp_path):
     import pyvista as pv
 
     rng = np.random.default_rng(7)
-    shape = (7, 3, 4)
+    shape = (4, 3, 7)  # (nz, ny, nx)
     state = {n: rng.random(shape) < 0.4 for n in STATES}
     state["age"] = rng.integers(0, 6, shape)
     grid = lattice_grid(state, spacing=0.5, origin=(10.0, -3.0, 8.0))
@@ -160,11 +160,14 @@ def test_lattice_grid_round_trip_through_vti(tmp_path):
     assert back.dimensions == (8, 4, 5)
     assert np.allclose(back.spacing, 0.5) and np.allclose(back.origin, (9.75, -3.25, 7.75))
     for name in (*STATES, "age"):
-        values = np.asarray(back.cell_data[name]).reshape(shape, order="F")
+        values = np.asarray(back.cell_data[name]).reshape(shape)  # VTK's cells run x fastest: C order of zyx
         assert np.array_equal(values, np.asarray(state[name], dtype=values.dtype)), name
-    # cell (i, j, k) is centerd on lattice point origin + spacing * (i, j, k)
-    centers = back.cell_centers().points.reshape(shape + (3,), order="F")
-    assert np.allclose(centers[2, 1, 3], (11.0, -2.5, 9.5))
+    # cell [k, j, i] is centered on lattice point origin + spacing * (i, j, k)
+    centers = back.cell_centers().points.reshape(shape + (3,))
+    assert np.allclose(centers[3, 1, 2], (11.0, -2.5, 9.5))
+    # a cell found by VTK at a world point is the array's cell there
+    cell = back.find_containing_cell((11.0, -2.5, 9.5))
+    assert back.cell_data["age"][cell] == state["age"][3, 1, 2]
 
 
 def test_lattice_grid_rejects_bad_states():
