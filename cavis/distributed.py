@@ -191,8 +191,8 @@ def render_frames_on_dask(client, scene, cld_steps, timeline, out_dir, frames, *
     out_dir : pathlib.Path
     frames : list of int
         Frame indices to render.
-    progress : bool
-        Show a progress bar over all frames.
+    progress : bool or str
+        Show a progress bar over all frames (labeled by ``progress`` when it is a str).
 
     Raises
     ------
@@ -212,7 +212,8 @@ def render_frames_on_dask(client, scene, cld_steps, timeline, out_dir, frames, *
     cld_digest = hashlib.sha256(cld.tobytes()).hexdigest()[:16]
     run = hashlib.sha256(f"{scene_hash(scene)}:{cld_digest}:{Path(out_dir).resolve()}".encode()).hexdigest()[:16]
     failed, todo = {}, list(frames)
-    with _quiet_dask(), tqdm(total=len(todo), desc="frames", unit="frame", disable=not progress) as bar:
+    label = progress if isinstance(progress, str) else "frames"
+    with _quiet_dask(), tqdm(total=len(todo), desc=label, unit="frame", disable=not progress) as bar:
         for attempt in range(LOST_ROUNDS):
             # a worker that dies can take the only copy of the scattered clouds with it: the
             # frames of tasks lost that way are submitted again, with the clouds scattered again

@@ -54,7 +54,7 @@ from .video import write_mp4
 
 __all__ = [
     "render_animation", "SequentialExecutor", "Timeline", "FrameSource", "simulate_cld", "write_video",
-    "VIDEO_FORMATS", "MANIFEST",
+    "VIDEO_FORMATS", "MANIFEST", "frame_methods", "methods_label",
 ]
 
 MANIFEST = "cavis-render.json"
@@ -185,6 +185,35 @@ class FrameSource:
         return MetaballSet.interpolate(a, self._set_of_step(step + 1), w)
 
 
+def frame_methods(scene, source, frames):
+    """How each of ``frames`` is drawn: ``{"method": ..., "march_weight": w}`` per frame.
+
+    The method is the scene's renderer, or for ``"auto"`` the one its
+    :class:`~cavis.render.auto.Estimate` of the frame names (``"blend"``: both,
+    cross-faded with the march's share ``march_weight``).
+    """
+    name = scene.render.renderer
+    if name != "auto":
+        weight = 1.0 if name in ("vtk-march", "numpy-march") else 0.0
+        return [{"method": name, "march_weight": weight} for _ in frames]
+    from .render.auto import AutoRenderer
+
+    chooser = AutoRenderer(scene)  # makes no renderer until it renders
+    out = []
+    for frame in frames:
+        est = chooser.choose(source.metaballs(frame))
+        out.append({"method": est.method, "march_weight": round(est.march_weight, 6)})
+    return out
+
+
+def methods_label(methods):
+    """The progress bar's label, the methods of ``methods`` and their counts: ``"frames (40 vtk, 30 blend)"``."""
+    counts = {}
+    for m in methods:
+        counts[m["method"]] = counts.get(m["method"], 0) + 1
+    return "frames (" + ", ".join(f"{n} {name}" for name, n in counts.items()) + ")"
+
+
 def frame_path(out_dir, frame):
     """Path of frame number ``frame`` under ``out_dir``."""
     return Path(out_dir) / "frames" / f"frame_{frame:05d}.png"
@@ -276,8 +305,23 @@ def _check_manifest(out_dir, digest, size):
         what = "frames of another scene" if isinstance(_manifest(out_dir), dict) else f"a {MANIFEST} that is not cavis's"
         raise CavisError(f"{str(out_dir)!r} holds {what}; replace it (overwrite=True, cavis render --overwrite) "
                          "or render into another folder")
+    _write_manifest(out_dir, digest, size)
+
+
+def _write_manifest(out_dir, digest, size, methods=None):
+    """``cavis-render.json``: the scene's hash, the frame size and, once known, how each frame is drawn.
+
+    Without ``methods`` those of a manifest of this scene already there are kept.
+    """
+    path = Path(out_dir) / MANIFEST
+    old = _manifest(out_dir)
+    if methods is None and isinstance(old, dict) and old.get("scene_hash") == digest:
+        methods = old.get("frames")
+    record = {"scene_hash": digest, "width": size[0], "height": size[1]}
+    if methods is not None:
+        record["frames"] = methods
     with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps({"scene_hash": digest, "width": size[0], "height": size[1]}) + "\n")
+        tmp.write_text(json.dumps(record) + "\n")
 
 
 def write_video(out_dir, n_frames, fps, fmt="mp4"):
@@ -383,11 +427,12 @@ class SequentialExecutor:
             stack.callback(setattr, self, "renderer", None)
 
     def render(self, scene, cld_steps, timeline, out_dir, frames, progress=True):
-        """Render ``frames`` in turn (``render_frames``)."""
+        """Render ``frames`` in turn (``render_frames``); ``progress``: a bar, labeled by it when it is a str."""
         from tqdm import tqdm
 
         source = FrameSource(scene, cld_steps, timeline)
-        render_frames(self.renderer, source, out_dir, tqdm(frames, desc="frames", unit="frame", disable=not progress),
+        label = progress if isinstance(progress, str) else "frames"
+        render_frames(self.renderer, source, out_dir, tqdm(frames, desc=label, unit="frame", disable=not progress),
                       scene.render.exposure)
 
 
@@ -411,7 +456,8 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
         Render only the first ``n_frames`` frames.
     video : {"mp4", "gif", "none"}
     progress : bool
-        Show a progress bar (tqdm) on stderr.
+        Show a progress bar (tqdm) on stderr, labeled with how many frames
+        each method draws (:func:`methods_label`).
     overwrite : bool
         Replace a render of a different scene found in ``out_dir``: the new
         render is made in a folder beside it and takes its place in one step
@@ -427,7 +473,9 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
     -------
     dict
         ``frames`` (paths), ``rendered`` (how many were rendered now, the rest
-        were already complete), ``video`` (path or None).
+        were already complete), ``video`` (path or None). How each frame is
+        drawn is recorded in the folder's ``cavis-render.json`` (``frames``:
+        :func:`frame_methods`).
     """
     import contextlib
 
@@ -469,7 +517,11 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
         if todo:
             if not started:  # frames went missing since the first look
                 executor.start(scene, stack)
-            executor.render(scene, simulate_cld(scene, timeline.last_step), timeline, target, todo, progress)
+            cld_steps = simulate_cld(scene, timeline.last_step)
+            methods = frame_methods(scene, FrameSource(scene, cld_steps, timeline), range(timeline.n_frames))
+            _write_manifest(target, digest, size, methods)
+            label = methods_label([methods[f] for f in todo])
+            executor.render(scene, cld_steps, timeline, target, todo, label if progress else False)
             missing = [f for f in todo if not frame_done(frame_path(target, f), *size, digest)]
             if missing:
                 raise CavisFailure(f"{len(missing)} frame(s) were reported rendered but are not in "

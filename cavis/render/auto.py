@@ -20,8 +20,15 @@ otherwise by the billboards (``"vtk"``). The thresholds were measured with
 ``cavis bench render --sweeps kappa g`` (BENCHMARKS.md): below them the
 billboards stay within 0.05 relative RMSE of the ground truth at their lower
 cost; above them they do not, and the marcher is within 0.05 everywhere
-measured. The choice depends on the frame's own metaballs and the scene
-only, never on earlier frames.
+measured.
+
+Near a threshold the two are cross-faded, so that an animation whose clouds
+thicken slowly across it shows no jump: within :data:`BLEND` (relative) of a
+threshold the frame is ``(1 - w) * billboards + w * march`` in linear
+radiance, with ``w`` (:attr:`Estimate.march_weight`) rising smoothly from 0
+to 1 across the band. Both renderers draw those frames. The choice and the
+weight depend on the frame's own metaballs and the scene only, never on
+earlier frames, so a resumed or distributed animation gives the same bytes.
 """
 
 from __future__ import annotations
@@ -42,6 +49,22 @@ THICKNESS = 0.5
 #: Phase peak over the image (relative to isotropic) above which "auto" marches.
 PHASE_PEAK = 1.25
 
+#: Half-width of the cross-fade band around each threshold, relative to it
+#: (measured: ``docs/method.rst``, "Choosing a method")
+BLEND = 0.05
+
+#: the methods of :attr:`Estimate.method`
+METHODS = ("vtk", "blend", "vtk-march")
+
+
+def _ramp(value, threshold):
+    """0 below the band ``threshold * (1 -+ BLEND)``, 1 above it, smoothstep across it."""
+    if not math.isfinite(value):
+        return 1.0 if value > 0 else 0.0
+    u = (value - threshold * (1.0 - BLEND)) / (2.0 * BLEND * threshold)
+    u = min(max(u, 0.0), 1.0)
+    return u * u * (3.0 - 2.0 * u)
+
 
 @dataclasses.dataclass(frozen=True)
 class Estimate:
@@ -51,9 +74,20 @@ class Estimate:
     phase_peak: float
 
     @property
+    def march_weight(self):
+        """The march's share of the frame, 0 (billboards) to 1 (the march); between them within the band."""
+        return max(_ramp(self.thickness, THICKNESS), _ramp(self.phase_peak, PHASE_PEAK))
+
+    @property
     def renderer(self):
-        """``"vtk-march"`` above either threshold, else ``"vtk"``."""
+        """The renderer of the larger share: ``"vtk-march"`` above either threshold, else ``"vtk"``."""
         return "vtk-march" if self.thickness > THICKNESS or self.phase_peak > PHASE_PEAK else "vtk"
+
+    @property
+    def method(self):
+        """``"vtk"``, ``"vtk-march"``, or ``"blend"`` (both, cross-faded) inside the band."""
+        w = self.march_weight
+        return "vtk" if w <= 0.0 else "vtk-march" if w >= 1.0 else "blend"
 
 
 def phase_peak(scene, camera=None):
@@ -85,7 +119,11 @@ MARCHERS = ("vtk-march", "numpy-march")
 
 
 def marches(scene, metaballs, camera=None):
-    """Whether ``scene.render.renderer`` draws this frame with the light-volume march ("auto": by :func:`estimate`)."""
+    """Whether ``scene.render.renderer`` draws this frame with the light-volume march ("auto": by :func:`estimate`).
+
+    For :func:`cavis.add_clouds`, which switches at the thresholds: it draws
+    one method per frame, without the cross-fade of :class:`AutoRenderer`.
+    """
     name = scene.render.renderer
     if name == "auto":
         name = estimate(scene, metaballs, camera).renderer
@@ -116,16 +154,23 @@ class AutoRenderer(Renderer):
         """The :class:`~cavis.render.auto.Estimate` of ``metaballs`` in this scene."""
         return Estimate(thickness(metaballs, self.scene.optics.kappa), self._peak)
 
-    def render(self, metaballs):
-        """Render with the chosen renderer: (H, W, 3) float32 linear RGB."""
+    def _renderer(self, name):
         from . import make_renderer
 
-        self.last = self.choose(metaballs)
-        name = self.last.renderer
         if name not in self._renderers:
             self._renderers[name] = make_renderer(dataclasses.replace(
                 self.scene, render=dataclasses.replace(self.scene.render, renderer=name)))
-        return self._renderers[name].render(metaballs)
+        return self._renderers[name]
+
+    def render(self, metaballs):
+        """Render with the chosen method: (H, W, 3) float32 linear RGB."""
+        self.last = self.choose(metaballs)
+        w = self.last.march_weight
+        if w <= 0.0 or w >= 1.0:
+            return self._renderer(self.last.method).render(metaballs)
+        billboards = self._renderer("vtk").render(metaballs)
+        march = self._renderer("vtk-march").render(metaballs)
+        return ((1.0 - w) * billboards.astype(np.float64) + w * march).astype(np.float32)
 
     def close(self):
         """Close the renderers made so far."""

@@ -13,7 +13,8 @@ import pytest
 from cavis.gl import available_backends
 from cavis.metaball import MetaballSet
 from cavis.render import make_renderer
-from cavis.render.auto import PHASE_PEAK, THICKNESS, AutoRenderer, estimate
+from cavis.render import auto
+from cavis.render.auto import BLEND, PHASE_PEAK, THICKNESS, AutoRenderer, Estimate, estimate
 from cavis.render.march import NumpyMarchRenderer
 
 from .helpers import blob_set, looking_at, paper_set, rel_rmse, scene, single
@@ -125,6 +126,70 @@ def test_auto_picks_the_billboards_for_thin_clouds_and_the_march_for_thick_or_ba
             np.testing.assert_array_equal(image, alone.render(b))
 
 
+def test_the_march_weight_rises_smoothly_across_each_band():
+    below, above = THICKNESS * (1 - BLEND), THICKNESS * (1 + BLEND)
+    assert Estimate(below, 0.0).march_weight == 0.0 and Estimate(below, 0.0).method == "vtk"
+    assert Estimate(above, 0.0).march_weight == 1.0 and Estimate(above, 0.0).method == "vtk-march"
+    assert Estimate(THICKNESS, 0.0).march_weight == pytest.approx(0.5)
+    assert Estimate(THICKNESS, 0.0).method == "blend"
+    ts = np.linspace(below * 0.9, above * 1.1, 101)
+    weights = [Estimate(t, 0.0).march_weight for t in ts]
+    assert np.all(np.diff(weights) >= 0) and max(np.diff(weights)) < 0.05  # no step in the weight
+    # the phase peak has its own band; the larger share wins
+    assert Estimate(0.0, PHASE_PEAK).march_weight == pytest.approx(0.5)
+    assert Estimate(0.0, PHASE_PEAK * (1 + BLEND)).method == "vtk-march"
+    assert Estimate(float("inf"), 0.0).march_weight == 1.0 and Estimate(float("nan"), 0.0).march_weight == 0.0
+    # the renderer of the larger share is the one named without the cross-fade
+    assert Estimate(THICKNESS * 1.01, 0.0).renderer == "vtk-march" and Estimate(THICKNESS * 0.99, 0.0).renderer == "vtk"
+
+
+def _crossing_animation():
+    """Frames of the paper scene with kappa 0.6 (issue 27's case, smaller), whose thickness wanders through 0.5."""
+    import cavis
+    from cavis.pipeline import FrameSource, Timeline, simulate_cld
+
+    sc = cavis.default_scene().replace(**{"optics.kappa": 0.6, "render.renderer": "auto",
+                                          "camera.width": 100, "camera.height": 75})
+    timeline = Timeline.from_scene(sc, 96)
+    source = FrameSource(sc, simulate_cld(sc, timeline.last_step), timeline)
+    sets = [source.metaballs(f) for f in range(30, 90)]
+    weights = [estimate(sc, b).march_weight for b in sets]
+    assert min(weights) == 0.0 and max(weights) == 1.0  # through the whole band
+    return sc, sets
+
+
+def _pop(frames, exposure):
+    """The largest mean change between consecutive 8-bit frames, against the median change."""
+    from cavis.render.image import to_srgb8
+
+    codes = np.stack([to_srgb8(f, exposure) for f in frames]).astype(np.float64)
+    change = np.abs(np.diff(codes, axis=0)).mean(axis=(1, 2, 3))
+    return change.max() / np.median(change)
+
+
+def test_auto_cross_fades_where_the_thickness_crosses_its_threshold_slowly(monkeypatch):
+    """No jump (issue 27's goal: at most 3x the median change), and each frame independent of the history."""
+    sc, sets = _crossing_animation()
+    with AutoRenderer(sc) as one:  # one long-lived renderer through the whole animation
+        frames, methods = [], []
+        for b in sets:
+            frames.append(one.render(b))
+            methods.append(one.last.method)
+    assert set(methods) == {"vtk", "blend", "vtk-march"}
+    assert _pop(frames, sc.render.exposure) <= 3.0
+    # each frame is the fresh renderers' frames mixed by its weight
+    with make_renderer(sc.replace(**{"render.renderer": "vtk"})) as billboards, \
+            make_renderer(sc.replace(**{"render.renderer": "vtk-march"})) as march:
+        for b, image in zip(sets, frames):
+            w = estimate(sc, b).march_weight
+            expected = ((1 - w) * billboards.render(b).astype(np.float64) + w * march.render(b)).astype(np.float32)
+            np.testing.assert_array_equal(image, expected)
+    # the same frames with a switch at the threshold (the cross-fade off) jumps: the test can fail
+    monkeypatch.setattr(auto, "BLEND", 1e-9)
+    with AutoRenderer(sc) as switching:
+        assert _pop([switching.render(b) for b in sets], sc.render.exposure) > 3.0
+
+
 def test_a_thick_animation_through_cavis_render(tmp_path):
     """`cavis render` of a thick scene: "auto" marches, and each frame equals a fresh renderer's of that frame."""
     import subprocess
@@ -145,16 +210,27 @@ def test_a_thick_animation_through_cavis_render(tmp_path):
     path = tmp_path / "thick.toml"
     path.write_text(scene_to_toml(sc))
     out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-m", "cavis", "render", str(path), "--out", str(out), "--video", "none",
-                           "--no-progress"], capture_output=True, text=True, timeout=300)
+    proc = subprocess.run([sys.executable, "-m", "cavis", "render", str(path), "--out", str(out), "--video", "none"],
+                          capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     timeline = Timeline.from_scene(sc)
+    assert f"frames ({timeline.n_frames} vtk-march)" in proc.stderr  # the progress bar says which method runs
     source = FrameSource(sc, simulate_cld(sc, timeline.last_step), timeline)
+    import json
+
     import imageio.v3 as iio
 
+    manifest = (out / "cavis-render.json").read_text()
+    recorded = json.loads(manifest)["frames"]
+    assert len(recorded) == timeline.n_frames
+    again = subprocess.run([sys.executable, "-m", "cavis", "render", str(path), "--out", str(out), "--video", "none",
+                            "--no-progress"], capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0 and "0 rendered" in again.stdout, again.stdout + again.stderr
+    assert (out / "cavis-render.json").read_text() == manifest  # a run with nothing to do keeps the record
     for frame in range(timeline.n_frames):
         balls = source.metaballs(frame)
         assert estimate(sc, balls).renderer == "vtk-march"
+        assert recorded[frame] == {"method": "vtk-march", "march_weight": 1.0}
         with _vtk(sc) as fresh:
             expected = to_srgb8(fresh.render(balls), sc.render.exposure)
         np.testing.assert_array_equal(iio.imread(frame_path(out, frame))[..., :3], expected)
