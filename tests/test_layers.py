@@ -58,11 +58,6 @@ KNOWN_VIOLATIONS = frozenset(
         # cavis/limits.py and cavis/automaton/automaton.py, not in this change
         ("cavis.scene", "cavis.automaton"),
         ("cavis.scene", "cavis.automaton.bitplane"),
-        # left open in issue 29: cavis.analysis.explore opens the explorer app in Jupyter, a layer above
-        # analysis; moving it to cavis.explore needs an edit of cavis/analysis, not in this change
-        ("cavis.analysis.interactive", "cavis.explore"),
-        ("cavis.analysis.interactive", "cavis.explore.app"),
-        ("cavis.analysis.interactive", "cavis.explore.session"),
     }
 )
 

@@ -1,4 +1,4 @@
-"""Explore a run interactively: ``cavis explore RUN.nc`` in a browser, :func:`cavis.analysis.explore` in Jupyter.
+"""Explore a run interactively: ``cavis explore RUN.nc`` in a browser, :func:`cavis.explore.explore` in Jupyter.
 
 - :mod:`cavis.explore.session`: :class:`~cavis.explore.session.Explorer`,
   the choices (step, slices, variable, isosurface level, camera) and the
@@ -6,12 +6,16 @@
 - :mod:`cavis.explore.app`: :class:`~cavis.explore.app.ExplorerApp`, the
   trame page around an Explorer, served from a shell or a Jupyter kernel
   (needs ``pip install 'cavis[explore]'``);
+- :mod:`cavis.explore.notebook`: :func:`~cavis.explore.notebook.explore`,
+  the page inline in a Jupyter cell (also ``cavis.explore.explore``,
+  imported on first use);
 - :mod:`cavis.explore.browser`: the page driven in headless Chromium (the
   browser tests and ``cavis bench explore``).
 """
 
 from __future__ import annotations
 
+import importlib
 import importlib.util
 
 from ..errors import CavisError
@@ -32,3 +36,9 @@ def require_trame(what="cavis explore"):
         if importlib.util.find_spec(module) is None:
             raise CavisError(f"{what} needs the optional dependencies ({module} is missing): "
                              "pip install 'cavis[explore]'")
+
+
+def __getattr__(name):
+    if name == "explore":  # the notebook entry point, imported on first use: no trame at import
+        return importlib.import_module(f"{__name__}.notebook").explore
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

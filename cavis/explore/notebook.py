@@ -1,7 +1,9 @@
-"""The interactive explorer of a run, inline in Jupyter: :func:`~cavis.analysis.explore`.
+"""The interactive explorer of a run, inline in Jupyter: :func:`explore` (also ``cavis.explore.explore``).
 
-The application itself (controls, views, server) is :mod:`cavis.explore`;
-``cavis explore RUN.nc`` serves the same page from a shell.
+The application itself (controls, views, server) is :mod:`cavis.explore.app`;
+``cavis explore RUN.nc`` serves the same page from a shell. It lived in
+``cavis.analysis`` until issue 29: the analysis layer sits below the
+explorer and imports nothing of it.
 """
 
 from __future__ import annotations
@@ -9,6 +11,8 @@ from __future__ import annotations
 import os
 
 from ..errors import CavisError
+
+__all__ = ["explore"]
 
 
 def explore(run, *, host=None, port=None, size=(480, 360), variable="combined", level=None,
@@ -54,14 +58,14 @@ def explore(run, *, host=None, port=None, size=(480, 360), variable="combined", 
 
     Examples
     --------
-    >>> from cavis import analysis                        # doctest: +SKIP
-    >>> analysis.explore("run.nc")                        # doctest: +SKIP
+    >>> from cavis.explore import explore                 # doctest: +SKIP
+    >>> explore("run.nc")                                 # doctest: +SKIP
     """
     import asyncio
 
-    from ..explore import require_trame
-    from ..explore.app import LOOPBACK, ExplorerApp
-    from ..explore.session import LEVEL, Explorer
+    from . import require_trame
+    from .app import LOOPBACK, ExplorerApp
+    from .session import LEVEL, Explorer
 
     require_trame("explore")
     try:

@@ -1,4 +1,4 @@
-"""``cavis.analysis.explore`` in Jupyter: a notebook executed by nbclient shows the app and serves it.
+"""``cavis.explore.explore`` in Jupyter: a notebook executed by nbclient shows the app and serves it.
 
 The notebook runs under each of PyVista's documented Jupyter backends
 (``trame``, ``server``, ``client``, ``html``, ``static``, ``none``): the explorer is its own trame app, shown
@@ -24,8 +24,8 @@ def _notebook(run_path, backend):
     cells = [
         "import pyvista as pv\n"
         f"pv.set_jupyter_backend({backend!r})\n"
-        "from cavis import analysis",
-        f"app = analysis.explore({str(run_path)!r})\nprint(app.url())\napp",
+        "from cavis.explore import explore",
+        f"app = explore({str(run_path)!r})\nprint(app.url())\napp",
         "import aiohttp\n"
         "await app.ready  # listening: starting takes a few turns of the kernel's event loop\n"
         "async with aiohttp.ClientSession() as session:\n"
