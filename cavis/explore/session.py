@@ -26,9 +26,9 @@ What bounds a step at research sizes (docs/explore.md has the figures):
 - **Reading.** A step reads only the variables its views show, each whole
   (a chunk of the run is one saved step, so a plane costs the same decode),
   in the file's (z, y, x) layout, which the slices draw as it is
-  (:func:`cavis.analysis.slices.slice_mesh`), and handed out
-  (:attr:`Explorer.state`) transposed as views, never copied into the
-  (x, y, z) layout; the last :data:`CACHED_STEPS` steps stay read. Once a step is shown, the steps on either side of it are
+  (:func:`cavis.analysis.slices.slice_mesh`) and :attr:`Explorer.state`
+  hands out as it is, shaped (nz, ny, nx) like the rest of the analysis,
+  never copied into the automaton's (x, y, z) layout; the last :data:`CACHED_STEPS` steps stay read. Once a step is shown, the steps on either side of it are
   read ahead in a thread (their variables, metaballs, density grid and the
   sun pass's optical depth), the next one in the direction of travel
   first, so that stepping on or playing finds them ready: what is left of
@@ -104,7 +104,7 @@ def coarse_metaballs(cld, k, geometry):
     Parameters
     ----------
     cld : numpy.ndarray
-        Bool cloud bits shaped (nx, ny, nz).
+        Bool cloud bits in the file's layout, shaped (nz, ny, nx).
     k : int
         Cells per block along each axis (1: the lattice itself).
     geometry : cavis.metaball.LatticeGeometry
@@ -114,8 +114,9 @@ def coarse_metaballs(cld, k, geometry):
     -------
     cavis.metaball.MetaballSet
         For k = 1, :meth:`~cavis.metaball.MetaballSet.from_lattice` of
-        ``cld``. Else the set of the block lattice (``ceil(n / k)`` blocks
-        per axis, the last padded with clear cells): a block is cloud where
+        ``cld`` (seen as the automaton's (nx, ny, nz): a transposed view).
+        Else the set of the block lattice (``ceil(n / k)`` blocks per
+        axis, the last padded with clear cells): a block is cloud where
         at least half of its k^3 cells are, its point sits at the center of
         its cells, and spacing and radius are k times the lattice's, so
         the coarse set is the lattice's set drawn at k times the scale.
@@ -124,14 +125,14 @@ def coarse_metaballs(cld, k, geometry):
 
     g = geometry
     if k == 1:
-        return MetaballSet.from_lattice(cld, g.radius, spacing=g.spacing, origin=g.origin)
+        return MetaballSet.from_lattice(cld.T, g.radius, spacing=g.spacing, origin=g.origin)
     blocks = [-(-n // k) for n in cld.shape]
     count = np.zeros(blocks, dtype=np.int32)
     for offset in np.ndindex(k, k, k):  # cell (offset) of every block at once: k^3 strided adds
         part = cld[tuple(slice(o, None, k) for o in offset)]
         count[tuple(slice(0, n) for n in part.shape)] += part
     origin = np.asarray(g.origin, dtype=np.float64) + g.spacing * (k - 1) / 2
-    return MetaballSet.from_lattice(2 * count >= k**3, k * g.radius, spacing=k * g.spacing, origin=origin)
+    return MetaballSet.from_lattice((2 * count >= k**3).T, k * g.radius, spacing=k * g.spacing, origin=origin)
 
 
 class Explorer:
@@ -219,7 +220,11 @@ class Explorer:
 
     @property
     def state(self):
-        """The current state: bool ``hum, act, cld, ext`` and ``age``, shaped (nx, ny, nz), each read when used."""
+        """The current state: bool ``hum, act, cld, ext`` and uint16 ``age`` in the file's layout, shaped (nz, ny, nx).
+
+        Each variable is read when first used (a Mapping), and is the
+        array the slices draw: index it ``[z, y, x]``.
+        """
         return self._step_data.state
 
     @property
@@ -407,10 +412,10 @@ class _Step:
 
 
 class _StepState(Mapping):
-    """One saved step's variables, each read whole from the run when first asked for, shaped (nx, ny, nz).
+    """One saved step's variables, each read whole from the run when first asked for, shaped (nz, ny, nx).
 
-    The file's (z, y, x) arrays (:meth:`zyx`) are handed out transposed, as
-    views: no copy into the automaton's layout. Bits are bool, ``age`` uint16.
+    The file's (z, y, x) arrays as they are: no copy into the automaton's
+    layout. Bits are bool, ``age`` uint16.
     """
 
     def __init__(self, part):
@@ -421,10 +426,6 @@ class _StepState(Mapping):
         self._arrays = {}
 
     def __getitem__(self, name):
-        return self.zyx(name).T
-
-    def zyx(self, name):
-        """The variable ``name`` in the file's layout, shaped (nz, ny, nx), read when first asked for."""
         from ..automaton.io import BITS
         from ..run import read_variable
 
@@ -532,7 +533,7 @@ class _LatticeView:
         # the slice's plane of each variable it shows, in the file's layout, as a lattice one cell thick (views:
         # no whole-array copy)
         plane = (slice(None),) * ARRAY_AXES[axis] + (slice(index, index + 1),)
-        state = {name: e.state.zyx(name)[plane] for name in _SHOWN[e.variable]}
+        state = {name: e.state[name][plane] for name in _SHOWN[e.variable]}
         origin = np.array(g.origin, dtype=np.float64)
         origin[a] += g.spacing * index
         mesh = slice_mesh(state, axis, 0, e.variable, spacing=g.spacing, origin=origin,

@@ -116,7 +116,7 @@ def test_the_counts_of_the_shown_state_are_the_statistics(explorer):
         row = explorer.table.loc[explorer.step]
         for name in ("hum", "act", "cld", "ext"):
             assert int(np.count_nonzero(explorer.state[name])) == int(row[name])
-        assert explorer.state["cld"].shape == SHAPE
+        assert explorer.state["cld"].shape == SHAPE[::-1]  # the file's (nz, ny, nx)
 
 
 def test_steps_read_ahead_draw_what_a_fresh_explorer_draws(explorer, research_run):

@@ -193,3 +193,15 @@ def test_the_paper_lattice_is_drawn_without_coarsening(explorer, paper_run):
     assert np.array_equal(explorer.metaballs.q, expected.q)
     assert np.array_equal(explorer.density.point_data["density"], density_image(expected).point_data["density"])
     assert explorer.density.bounds == density_image(expected).bounds
+
+
+def test_the_state_is_the_files_arrays_in_their_layout(explorer, paper_run):
+    """``state`` hands out the run's (z, y, x) arrays, shaped (nz, ny, nx) like the rest of the analysis."""
+    explorer.set_index(6)
+    ds = paper_run.isel(step=6)
+    nx, ny, nz = explorer.geometry.shape
+    for name in ("hum", "act", "cld", "ext", "age"):
+        assert explorer.state[name].shape == (nz, ny, nx)
+        assert np.array_equal(explorer.state[name], ds[name].values), name
+    assert explorer.state["cld"].dtype == bool and explorer.state["age"].dtype == np.uint16
+    assert set(explorer.state) == {"hum", "act", "cld", "ext", "age"}
