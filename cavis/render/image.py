@@ -5,6 +5,24 @@ the radiance is multiplied by ``exposure``, clipped to [0, 1] and encoded
 with colour-science's sRGB transfer function (``colour.cctf_encoding``),
 rounded to the nearest of 256 codes.
 
+Tone mapping (``tone_map``, the scene's ``render.tone_map``): ``"none"``
+clips the exposed radiance at 1, as above; ``"filmic"`` first passes it
+through the fit of the ACES filmic curve (RRT + ODT) by Narkowicz (2015,
+"ACES Filmic Tone Mapping Curve", knarkowicz.wordpress.com)
+
+    f(x) = x (2.51 x + 0.03) / (x (2.43 x + 0.59) + 0.14),
+
+divided by its limit 2.51 / 2.43, so that it reaches white only as the
+radiance goes to infinity instead of at x = 7.2 (mid-tones 3 % darker than
+the fit's): monotone, f(0) = 0, a toe below about 0.1 and a shoulder that
+rolls highlights off; an exposure of 16 x the white point still maps below 1.
+The curve acts on each channel (as in Narkowicz's shader), so a bright
+colored highlight desaturates towards white, like film. The renderers'
+linear radiance is unchanged: only the 8-bit encoding tone-maps.
+
+:func:`clipped_fraction` and :func:`warn_clipping` count the cloud pixels
+that reach the top code 255 in a channel: where the picture loses detail.
+
 Evaluating the transfer function per pixel costs more than rendering a frame,
 so :func:`to_srgb8` uses its inverse once instead: the linear value at which
 the code changes from k to k + 1 is ``cctf_decoding((k + 0.5) / 255)``. A
@@ -25,7 +43,16 @@ from ..atomic import atomic_path
 from ._color import colour_science
 from ..errors import CavisError
 
-__all__ = ["to_srgb8", "write_png"]
+__all__ = ["TONE_MAPS", "tone_map_curve", "to_srgb8", "write_png", "cloud_mask", "clipped_fraction",
+           "warn_clipping", "CLIP_WARN_FRACTION"]
+
+TONE_MAPS = ("none", "filmic")
+"""The tone maps of :func:`to_srgb8` (``render.tone_map``)."""
+
+CLIP_WARN_FRACTION = 0.01
+"""Share of the cloud pixels at the top code above which :func:`warn_clipping` warns (issue 27)."""
+
+_ACES = (2.51, 0.03, 2.43, 0.59, 0.14)  # Narkowicz 2015: a, b, c, d, e
 
 _CELLS = 1 << 16
 
@@ -45,7 +72,25 @@ def _srgb_table():
     return base, inside
 
 
-def to_srgb8(linear, exposure=1.0):
+def tone_map_curve(x, tone_map="filmic"):
+    """The tone curve ``tone_map`` at exposed radiance ``x`` (array, >= 0): ``"none"`` returns ``x``.
+
+    ``"filmic"``: Narkowicz's ACES fit over its limit (module docstring), in [0, 1).
+    """
+    _check_tone_map(tone_map)
+    if tone_map == "none":
+        return x
+    a, b, c, d, e = _ACES
+    x = np.maximum(x, 0.0)
+    return x * (a * x + b) / (x * (c * x + d) + e) * (c / a)
+
+
+def _check_tone_map(tone_map):
+    if tone_map not in TONE_MAPS:
+        raise CavisError(f"image: unknown tone map {tone_map!r} (known: {', '.join(TONE_MAPS)})")
+
+
+def to_srgb8(linear, exposure=1.0, tone_map="none"):
     """Encode a linear RGB image as 8-bit sRGB.
 
     Parameters
@@ -54,6 +99,9 @@ def to_srgb8(linear, exposure=1.0):
         Shape (H, W, 3), linear RGB; NaN counts as 0.
     exposure : float
         Multiplier (> 0) applied before encoding.
+    tone_map : str
+        One of :data:`TONE_MAPS`, applied after ``exposure`` (module docstring);
+        ``"none"`` gives the bytes cavis always wrote.
 
     Returns
     -------
@@ -63,14 +111,18 @@ def to_srgb8(linear, exposure=1.0):
     Raises
     ------
     CavisError
-        If the image is not (H, W, 3) or ``exposure`` is not a positive finite number.
+        If the image is not (H, W, 3), ``exposure`` is not a positive finite number
+        or ``tone_map`` is unknown.
     """
     linear = np.asarray(linear)
     if linear.ndim != 3 or linear.shape[2] != 3:
         raise CavisError(f"image: expected an (H, W, 3) array, got shape {linear.shape}")
     if not (np.isfinite(exposure) and exposure > 0):
         raise CavisError(f"image: exposure must be a finite number > 0, got {exposure!r}")
+    _check_tone_map(tone_map)
     scaled = np.nan_to_num(linear * np.float64(exposure), nan=0.0, posinf=1.0, neginf=0.0)
+    if tone_map != "none":
+        scaled = tone_map_curve(scaled, tone_map)
     np.clip(scaled, 0.0, 1.0, out=scaled)
     base, inside = _srgb_table()
     cell = np.minimum((scaled * _CELLS).astype(np.intp), _CELLS - 1)
@@ -100,7 +152,7 @@ def _png_color_chunks(text=None):
     return info
 
 
-def write_png(path, linear, exposure=1.0, text=None):
+def write_png(path, linear, exposure=1.0, text=None, tone_map="none"):
     """Write a linear RGB image as an sRGB PNG (with its sRGB chunk), atomically (temporary name, then rename).
 
     Parameters
@@ -112,10 +164,12 @@ def write_png(path, linear, exposure=1.0, text=None):
         See :func:`to_srgb8`.
     text : dict of str, optional
         Written as PNG tEXt chunks before the pixels (the frame loop records its scene there).
+    tone_map : str
+        See :func:`to_srgb8`.
     """
     import imageio.v3 as iio
 
-    pixels = to_srgb8(linear, exposure)
+    pixels = to_srgb8(linear, exposure, tone_map)
     # encoded in memory, then written in one call: a full disk is one OSError, and no
     # half-closed image plugin is left to complain when it is collected
     # (zlib level 3: half the time of the default 6 for files ~20 % larger)
@@ -123,3 +177,54 @@ def write_png(path, linear, exposure=1.0, text=None):
     with atomic_path(path, suffix=".png") as tmp:
         with open(tmp, "wb") as fh:
             fh.write(data)
+
+
+def cloud_mask(linear, background):
+    """(H, W) bool: the pixels where the clouds change the background-only image ``background`` (H, W, 3).
+
+    The renderers give no coverage, so a cloud pixel is one whose radiance
+    differs from the background's by more than float32 rounding (1e-4,
+    plus 1e-4 of the background's value).
+    """
+    linear = np.nan_to_num(np.asarray(linear, dtype=np.float64))
+    background = np.asarray(background, dtype=np.float64)
+    return np.any(np.abs(linear - background) > 1e-4 * (1.0 + np.abs(background)), axis=-1)
+
+
+def clipped_fraction(linear, background, exposure=1.0, tone_map="none"):
+    """The cloud pixels that reach the top code 255 in a channel: ``(clipped, cloud)`` pixel counts.
+
+    Parameters
+    ----------
+    linear : array_like
+        (H, W, 3), the frame.
+    background : array_like
+        (H, W, 3), the same view without clouds
+        (:func:`cavis.render.background.background_image`).
+    exposure, tone_map
+        As for :func:`to_srgb8`.
+    """
+    cloud = cloud_mask(linear, background)
+    top = np.any(to_srgb8(linear, exposure, tone_map) == 255, axis=-1)
+    return int(np.count_nonzero(top & cloud)), int(np.count_nonzero(cloud))
+
+
+def warn_clipping(linear, background, exposure=1.0, tone_map="none", limit=CLIP_WARN_FRACTION):
+    """Warn (one line, :class:`~cavis.errors.CavisWarning`) if more than ``limit`` of the cloud pixels clip.
+
+    Returns
+    -------
+    float
+        The clipped share of the cloud pixels (0 without clouds).
+    """
+    import warnings
+
+    from ..errors import CavisWarning
+
+    clipped, cloud = clipped_fraction(linear, background, exposure, tone_map)
+    share = clipped / cloud if cloud else 0.0
+    if share > limit:
+        hint = "lower render.exposure" + (' or set render.tone_map = "filmic"' if tone_map == "none" else "")
+        warnings.warn(f"{100 * share:.1f} % of the cloud pixels ({clipped} of {cloud}) clip (code 255 in a channel) "
+                      f"at exposure {exposure:g}, tone map {tone_map}: {hint}", CavisWarning, stacklevel=2)
+    return share
