@@ -132,3 +132,44 @@ def test_png_frames_say_they_are_srgb(tmp_path):
     with Image.open(tmp_path / "f.png") as img:
         assert img.info.get("srgb") == 0 and img.mode == "RGB"
         assert np.asarray(img)[0, 0, 0] == 137  # 0.25 encoded
+
+
+def test_the_physical_sky_needs_the_sun_and_is_the_preetham_model():
+    from types import SimpleNamespace
+
+    from cavis.render import sky
+
+    bg = SimpleNamespace(kind="sky", turbidity=4.0)  # the scene's Background gains turbidity with kind "sky"
+    s = Sun(elevation=25.0, azimuth=-30.0, intensity=35.0)
+    dirs = np.array([[0, 0, 1.0], [1.0, 0, 0], [0.6, -0.8, 0.0]])
+    np.testing.assert_allclose(background.background_radiance(bg, dirs, s),
+                               sky.sky_radiance(dirs, 25.0, -30.0, 4.0, 35.0))
+    with pytest.raises(CavisError, match="sun"):
+        background.background_radiance(bg, dirs)
+    cam = EyeCamera.from_scene(scene(width=6, height=4).camera)
+    assert background.background_image(bg, cam, s).shape == (4, 6, 3)
+
+
+def test_hemisphere_radiance_of_each_kind():
+    from types import SimpleNamespace
+
+    const = Background(kind="constant", color=(0.1, 0.2, 0.3))
+    up, down = background.hemisphere_radiance(const)
+    np.testing.assert_allclose(up, 2 * np.pi * np.array([0.1, 0.2, 0.3]))
+    np.testing.assert_allclose(down, up)
+    grad = Background(kind="gradient", horizon=(1.0, 0.5, 0.0), zenith=(0.0, 0.5, 1.0))
+    up, down = background.hemisphere_radiance(grad)
+    np.testing.assert_allclose(up, np.pi * np.array([1.0, 1.0, 1.0]))
+    np.testing.assert_allclose(down, 2 * np.pi * np.array([1.0, 0.5, 0.0]))
+    # the physical sky: the quadrature converges, and agrees with uniform random directions
+    as_sky = SimpleNamespace(kind="sky", turbidity=3.0)
+    s = Sun(elevation=40.0, azimuth=10.0, intensity=1.0)
+    up, down = background.hemisphere_radiance(as_sky, s)
+    dense_up, dense_down = background.hemisphere_radiance(as_sky, s, nodes=200)
+    np.testing.assert_allclose(up, dense_up, rtol=2e-3)
+    np.testing.assert_allclose(down, dense_down, rtol=1e-3)
+    rng = np.random.default_rng(3)
+    v = rng.standard_normal((400_000, 3))
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    v[:, 2] = np.abs(v[:, 2])
+    np.testing.assert_allclose(2 * np.pi * background.background_radiance(as_sky, v, s).mean(axis=0), up, rtol=1e-2)
