@@ -17,8 +17,11 @@ coefficients A ... E depend linearly on the turbidity T (appendix A.2,
     chi = (4/9 - T/120) (pi - 2 theta_s),
 
 and the zenith chromaticities are cubics in ``theta_s`` and quadratics in
-T (:func:`zenith_chromaticity`). The paper fits T in about [2, 10]; cavis
-accepts [:data:`MIN_TURBIDITY`, :data:`MAX_TURBIDITY`].
+T (:func:`zenith_chromaticity`). cavis accepts T in [:data:`MIN_TURBIDITY`,
+:data:`MAX_TURBIDITY`]: 2 is a very clear sky, 3 a clear one, 6 a hazy one.
+Like every fit of this model its horizon is bright at low turbidity (at T =
+2 about 6 times the zenith's luminance opposite a high sun), a known
+weakness that Hosek and Wilkie (2012) remedy.
 
 Yxy goes to CIE XYZ (``X = x Y / y``, ``Z = (1 - x - y) Y / y``) and to
 linear sRGB by the IEC 61966-2-1 matrix (:data:`XYZ_TO_SRGB`).
@@ -70,8 +73,9 @@ __all__ = [
     "zenith_luminance", "zenith_chromaticity", "sky_xyY", "luminance_scale", "sky_radiance",
 ]
 
-MIN_TURBIDITY = 1.7
-"""Smallest turbidity accepted (Preetham et al. plot 1.7 ... 10; 1 is a pure Rayleigh atmosphere)."""
+MIN_TURBIDITY = 2.0
+"""Smallest turbidity accepted: below it the fit's zenith term ``1 + A exp(B)`` nears 0
+(0.03 at T = 1.7), so the horizon comes out tens of times the zenith."""
 
 MAX_TURBIDITY = 10.0
 """Largest turbidity accepted (the fit's range)."""
