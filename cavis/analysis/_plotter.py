@@ -8,7 +8,10 @@ colors reach the pixels unchanged and pixel checks hold), white background.
 from __future__ import annotations
 
 import copy
+import datetime
 import os
+import re
+from pathlib import Path
 
 import numpy as np
 
@@ -162,9 +165,39 @@ def screenshot(plotter, out=None):
         with atomic_path(out) as tmp:
             iio.imwrite(tmp, image, extension=".png")
     elif suffix is not None:
-        with atomic_path(out) as tmp, interrupt.deferred():
-            plotter.save_graphic(str(tmp), title="cavis view", raster=True, painter=True)
+        with atomic_path(out) as tmp:
+            with interrupt.deferred():
+                plotter.save_graphic(str(tmp), title="cavis view", raster=True, painter=True)
+            _fix_creation_date(tmp)
     return image
+
+
+#: GL2PS's creation dates, and how each is written: a PDF's Info entry, an SVG's comment (C's ctime)
+_CREATION_DATES = (
+    (re.compile(rb"/CreationDate \(D:\d{14}\)"), lambda t: f"/CreationDate (D:{t:%Y%m%d%H%M%S})"),
+    (re.compile(rb"CreationDate: \w{3} \w{3} [ \d]\d \d\d:\d\d:\d\d \d{4}"),
+     lambda t: f"CreationDate: {t:%a %b} {t.day:2d} {t:%H:%M:%S %Y}"),
+)
+
+
+def _fix_creation_date(path):
+    """Write GL2PS's creation date as ``SOURCE_DATE_EPOCH`` (default 2000-01-01 UTC): the same view, the same bytes.
+
+    A replacement has the length of the date it replaces (so a PDF's
+    cross-reference offsets stay right); a date it cannot write so is kept.
+    """
+    when = datetime.datetime(2000, 1, 1, tzinfo=datetime.timezone.utc)
+    epoch = os.environ.get("SOURCE_DATE_EPOCH", "").strip()
+    if epoch.isdigit():
+        try:
+            when = datetime.datetime.fromtimestamp(int(epoch), datetime.timezone.utc)
+        except (OverflowError, ValueError, OSError):
+            pass
+    data = Path(path).read_bytes()
+    for pattern, form in _CREATION_DATES:
+        stamp = form(when).encode("ascii")
+        data = pattern.sub(lambda m, stamp=stamp: stamp if len(stamp) == len(m.group(0)) else m.group(0), data)
+    Path(path).write_bytes(data)
 
 
 def check_picture(out):

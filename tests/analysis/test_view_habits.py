@@ -5,6 +5,7 @@ paged montages, PDF and SVG views."""
 from __future__ import annotations
 
 import colorsys
+import time
 
 import numpy as np
 import pytest
@@ -190,10 +191,14 @@ def test_a_long_montage_is_paged(tmp_path):
 def test_a_view_is_written_as_pdf_or_svg(tmp_path, ext, magic):
     from cavis.analysis.panels import view
 
-    out = tmp_path / f"v{ext}"
+    out, again = tmp_path / f"v{ext}", tmp_path / f"w{ext}"
     view(run_of(state_of((8, 6, 4))), slices=["z[1]"], iso=[0.3], out=out)
     data = out.read_bytes()
     assert data.startswith(magic)
     assert b"z index 1" in data  # the title as vector text
+    time.sleep(1.1)  # GL2PS writes the time to the second
+    view(run_of(state_of((8, 6, 4))), slices=["z[1]"], iso=[0.3], out=again)
+    assert again.read_bytes() == data  # the same view, the same bytes: GL2PS's date is fixed
+    assert b"CreationDate: Sat Jan  1 00:00:00 2000" in data or b"/CreationDate (D:20000101000000)" in data
     with pytest.raises(CavisError, match=r"a view is written as \.png, \.pdf, \.svg"):
         view(run_of(state_of((8, 6, 4))), slices=["z[1]"], out=tmp_path / "v.jpg")
