@@ -44,13 +44,16 @@ from ._color import colour_science
 from ..errors import CavisError
 
 __all__ = ["TONE_MAPS", "tone_map_curve", "to_srgb8", "write_png", "cloud_mask", "clipped_fraction",
-           "warn_clipping", "CLIP_WARN_FRACTION"]
+           "warn_clipping", "CLIP_WARN_FRACTION", "write_npy", "auto_exposure"]
 
 TONE_MAPS = ("none", "filmic")
 """The tone maps of :func:`to_srgb8` (``render.tone_map``)."""
 
 CLIP_WARN_FRACTION = 0.01
 """Share of the cloud pixels at the top code above which :func:`warn_clipping` warns (issue 27)."""
+
+TOP_CODE_RADIANCE = ((254.5 / 255 + 0.055) / 1.055) ** 2.4
+"""The linear value from which sRGB encodes to code 255 (IEC 61966-2-1)."""
 
 _ACES = (2.51, 0.03, 2.43, 0.59, 0.14)  # Narkowicz 2015: a, b, c, d, e
 
@@ -228,3 +231,49 @@ def warn_clipping(linear, background, exposure=1.0, tone_map="none", limit=CLIP_
         warnings.warn(f"{100 * share:.1f} % of the cloud pixels ({clipped} of {cloud}) clip (code 255 in a channel) "
                       f"at exposure {exposure:g}, tone map {tone_map}: {hint}", CavisWarning, stacklevel=2)
     return share
+
+
+def write_npy(path, linear):
+    """Write a frame's linear radiance, (H, W, 3) float32, as a NumPy ``.npy`` file, atomically.
+
+    The float counterpart of :func:`write_png`: no exposure, no tone map, no
+    clipping (``numpy.load`` reads it back; row 0 at the top).
+    """
+    linear = np.asarray(linear)
+    if linear.ndim != 3 or linear.shape[2] != 3:
+        raise CavisError(f"image: expected an (H, W, 3) array, got shape {linear.shape}")
+    with atomic_path(path, suffix=".npy") as tmp:
+        with open(tmp, "wb") as fh:
+            np.save(fh, linear.astype(np.float32, copy=False), allow_pickle=False)
+
+
+def auto_exposure(linear, background=None, tone_map="none", percentile=99.0, key=0.5):
+    """An exposure for one frame: for ``"none"``, the largest with at most ``100 - percentile`` % of pixels clipping.
+
+    ``"none"``: ``w / q`` with ``w`` = 0.9911, the radiance that encodes to
+    code 255 (:data:`TOP_CODE_RADIANCE`), and ``q`` the ``percentile`` of the pixels' largest
+    channel (among the cloud pixels when ``background``, the background-only
+    image, is given; all pixels when there are none). ``"filmic"``: the
+    photographic key of Reinhard et al. (2002): ``key`` over the geometric
+    mean of the luminance (Rec. 709 weights) of the same pixels, the curve's
+    shoulder taking the highlights. The default key 0.5, 1.5 stops above
+    Reinhard's middle grey 0.18, is for the cloud pixels: a bright subject,
+    placed high as photographers place snow and cloud. Per frame, so an animation's exposure
+    follows its clouds; take one frame's value for a steady one. 1 for a black image.
+    """
+    _check_tone_map(tone_map)
+    linear = np.nan_to_num(np.asarray(linear, dtype=np.float64), nan=0.0, posinf=0.0, neginf=0.0)
+    pixels = linear.reshape(-1, 3)
+    if background is not None:
+        cloud = cloud_mask(linear, background).ravel()
+        if cloud.any():
+            pixels = pixels[cloud]
+    pixels = np.maximum(pixels, 0.0)
+    if tone_map == "none":
+        q = float(np.percentile(pixels.max(axis=1), percentile))
+        return TOP_CODE_RADIANCE / q if q > 0 else 1.0
+    lum = pixels @ np.array([0.2126, 0.7152, 0.0722])
+    lit = lum[lum > 0]
+    if lit.size == 0:
+        return 1.0
+    return float(key / np.exp(np.mean(np.log(lit))))

@@ -130,3 +130,37 @@ def test_the_warning_fires_on_multiple_scattering_and_not_with_filmic(paper_fram
         assert image.warn_clipping(frames["single"], bg, 0.8 * exposure) == 0.0
     assert 0.0 < image.clipped_fraction(frames["single"], bg, exposure)[0] / image.clipped_fraction(
         frames["single"], bg, exposure)[1] < 0.05
+
+
+def test_write_npy_keeps_the_radiance(tmp_path):
+    lin = np.linspace(0, 9, 3 * 4 * 3, dtype=np.float32).reshape(3, 4, 3)
+    image.write_npy(tmp_path / "f.npy", lin)
+    np.testing.assert_array_equal(np.load(tmp_path / "f.npy"), lin)
+    assert [p.name for p in tmp_path.iterdir()] == ["f.npy"]
+    with pytest.raises(CavisError, match="H, W, 3"):
+        image.write_npy(tmp_path / "g.npy", np.zeros((3, 4)))
+
+
+def test_auto_exposure_leaves_one_percent_to_clip():
+    rng = np.random.default_rng(0)
+    lin = rng.gamma(2.0, 1.0, (50, 40, 3))
+    e = image.auto_exposure(lin)
+    assert np.mean(np.any(lin * e > image.TOP_CODE_RADIANCE, axis=-1)) == pytest.approx(0.01, abs=2e-3)
+    top = image.TOP_CODE_RADIANCE
+    assert image.to_srgb8(np.array([[[top - 1e-6, top + 1e-6, 1.0]]])).tolist() == [[[254, 255, 255]]]
+    assert image.auto_exposure(np.zeros((4, 4, 3))) == 1.0
+    # only the cloud pixels count where a background is given
+    bg = np.full((50, 40, 3), 100.0)
+    img = bg.copy()
+    img[:10] = 2.0
+    assert image.auto_exposure(img, bg) == pytest.approx(image.TOP_CODE_RADIANCE / 2)
+    # filmic: the key over the geometric mean luminance
+    assert image.auto_exposure(np.full((2, 2, 3), 0.36), tone_map="filmic", key=0.18) == pytest.approx(0.5)
+
+
+def test_auto_exposure_fits_the_multiple_scattering_frame(paper_frames):
+    sc, frames, bg = paper_frames
+    e = image.auto_exposure(frames["multiple"], bg)
+    clipped, cloud = image.clipped_fraction(frames["multiple"], bg, e)
+    assert clipped / cloud <= 0.011
+    assert 0.1 < e < 0.5  # the issue: 0.15 ... 0.25 bring the clouds back
