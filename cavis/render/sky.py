@@ -37,7 +37,7 @@ sun, whose physical value is ``E_n = E_0 T_v``: the luminous solar constant
 calculations", Solar Energy 79) times the luminous transmittance ``T_v`` of
 one air mass of the atmosphere of :mod:`cavis.render.sun` (its Rayleigh and
 aerosol optical depths weighted by its 5800 K black body and the CIE 1931
-``y`` function: about 0.8, so ``E_n`` ~ 107 klx, the clear-sky direct normal
+``y`` function: 0.816, so ``E_n`` = 109 klx, the clear-sky direct normal
 illuminance measured at a high sun). A sun at elevation ``h`` is dimmer by
 ``sun_color(h)``, from the same atmosphere, so the ratio of the sky's
 radiance to the sun's irradiance is the physical one at every elevation when
