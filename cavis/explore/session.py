@@ -279,16 +279,20 @@ class Explorer:
                 self._ahead.pop(j).cancel()  # one that runs already finishes, unused
         for j in wanted:
             if j not in self._cache and j not in self._ahead:
-                self._ahead[j] = self._worker.submit(self._read, j, self.variable)
+                self._ahead[j] = self._worker.submit(self._read, j, self.variable, dict(self.slices), self.level)
 
-    def _read(self, index, variable):
+    def _read(self, index, variable, slices=None, level=None):
         """The ``index``-th step's data, with what its views need made: the worker's task, or a step not read ahead.
 
         Reads the cloud bits and the variables the slices of ``variable``
         show, makes the views' metaballs, their density grid and (for the
         clouds' sun pass) their optical depth toward the sun, which
         :func:`cavis.render.sunpass.lattice_depth` caches with the set.
-        NumPy and HDF5 only: VTK objects are made in the thread that draws.
+        Read ahead (``slices`` and ``level`` given: the choices when it was
+        asked for), it also colors the three slices and contours the
+        surface at ``level``, data objects only: what is drawn (props,
+        windows) is made and changed in the thread that draws. A choice
+        changed meanwhile is made then, when drawn.
         """
         from ..render.sun import light_direction
         from ..render.sunpass import lattice_depth
@@ -300,7 +304,21 @@ class Explorer:
         if len(step.metaballs):
             step.grid = step.metaballs.density_grid(self.samples_per_cell)
             lattice_depth(step.metaballs, light_direction(self.scene.sun))
+        if slices is not None:
+            for axis, at in slices.items():
+                step.colors[axis, at, variable] = self._slice_colors(state, axis, at, variable)
+            step.surface(self.samples_per_cell, level)
         return step
+
+    def _slice_colors(self, state, axis, index, variable):
+        """The colors (vertical, horizontal, 3) of the slice normal to ``axis`` at ``index`` of ``state``."""
+        from ..analysis.slices import slice_colors
+
+        # the slice's plane of each variable it shows, in the file's layout, as a lattice one cell thick (views:
+        # no whole-array copy)
+        plane = (slice(None),) * ARRAY_AXES[axis] + (slice(index, index + 1),)
+        shown = {name: state[name][plane] for name in _SHOWN[variable]}
+        return slice_colors(shown, axis, 0, variable, t_ext=self.scene.lattice.t_ext)
 
     def settle(self):
         """Wait until the steps being read ahead are read (benchmarks time an interaction from an idle Explorer)."""
@@ -396,6 +414,17 @@ class _Step:
         self.metaballs = metaballs
         self.grid = None
         self._image = None
+        self.colors = {}  # (axis, index, variable) -> slice colors made ahead
+        self._surface = (None, None)  # (level, surface) made last
+
+    def surface(self, samples_per_cell, level):
+        """The isosurface of the density at ``level`` (pyvista.PolyData), None without metaballs; the last one kept."""
+        from ..analysis.surfaces import isosurface
+
+        if self._surface[0] != level:
+            image = self.image(samples_per_cell)
+            self._surface = (level, isosurface(image, level) if image is not None else None)
+        return self._surface[1]
 
     def image(self, samples_per_cell):
         """The density as a pyvista.ImageData (point data ``density``), None without metaballs."""
@@ -526,24 +555,23 @@ class _LatticeView:
         self.draw_surface()
 
     def draw_slice(self, axis):
-        from ..analysis.slices import slice_mesh
+        """Draw the slice normal to ``axis``: one quad textured with its cells' colors.
 
+        The colors are :func:`cavis.analysis.slices.slice_colors` of the
+        step's plane, one texel per cell, sampled without interpolation, on
+        the quad spanning the cells' faces: the same pixels as
+        :func:`~cavis.analysis.slices.slice_mesh` (one VTK cell per lattice
+        cell), at the cost of two triangles instead of one or two hundred
+        thousand (a 256 x 256 slice took 0.1 s a render in software OpenGL).
+        """
         e, g = self.explorer, self.explorer.geometry
-        a, index = AXES[axis], e.slices[axis]
-        # the slice's plane of each variable it shows, in the file's layout, as a lattice one cell thick (views:
-        # no whole-array copy)
-        plane = (slice(None),) * ARRAY_AXES[axis] + (slice(index, index + 1),)
-        state = {name: e.state[name][plane] for name in _SHOWN[e.variable]}
-        origin = np.array(g.origin, dtype=np.float64)
-        origin[a] += g.spacing * index
-        mesh = slice_mesh(state, axis, 0, e.variable, spacing=g.spacing, origin=origin,
-                          t_ext=e.scene.lattice.t_ext)
-        if axis in self._slices:
-            self._slices[axis].mapper.SetInputData(mesh)
-        else:
-            self._slices[axis] = self.plotter.add_mesh(mesh, scalars="rgb", rgb=True, lighting=False,
-                                                       show_scalar_bar=False, reset_camera=False,
-                                                       name=f"cavis-slice-{axis}")
+        index = e.slices[axis]
+        made = e._step_data.colors.get((axis, index, e.variable))  # made ahead with the step
+        colors = made if made is not None else e._slice_colors(e.state, axis, index, e.variable)
+        slice_ = self._slices.get(axis)
+        if slice_ is None:
+            slice_ = self._slices[axis] = _TexturedSlice(self.plotter, f"cavis-slice-{axis}")
+        slice_.set(colors, _slice_corners(g, axis, index))
 
     def draw_slices(self):
         from ..analysis.annotate import add_legend
@@ -561,11 +589,8 @@ class _LatticeView:
         self._legend = entries
 
     def draw_surface(self):
-        from ..analysis.surfaces import isosurface
-
         e = self.explorer
-        image = e.density  # made once a step: a level change re-contours it
-        surface = isosurface(image, e.level) if image is not None else None
+        surface = e._step_data.surface(e.samples_per_cell, e.level)  # made ahead, or now: a level change re-contours
         shown = surface is not None and surface.n_points > 0
         if shown:
             self._surface_actor.mapper.SetInputData(surface)
@@ -584,6 +609,71 @@ class _LatticeView:
 
     def close(self):
         self.plotter.close()
+
+
+def _slice_corners(geometry, axis, index):
+    """World corners (origin, along the horizontal, along the vertical) of the slice at ``index``: its cells' faces."""
+    g = geometry
+    a = AXES[axis]
+    horizontal, vertical = [b for b in range(3) if b != a]  # x, y for z; x, z for y; y, z for x
+    corner = np.asarray(g.origin, dtype=np.float64) - g.spacing / 2
+    corner[a] = g.origin[a] + g.spacing * index
+    ends = []
+    for b in (horizontal, vertical):
+        end = corner.copy()
+        end[b] += g.spacing * g.shape[b]
+        ends.append(end)
+    return corner, ends[0], ends[1]
+
+
+class _TexturedSlice:
+    """A slice drawn as one quad with a texture of its cells' colors (uint8 RGB, one texel a cell, no interpolation).
+
+    ``colors`` is the (vertical, horizontal, 3) image of
+    :func:`cavis.analysis.slices.slice_colors`; texel (0, 0) is the cell at
+    the quad's origin corner. ``image`` is the texture's vtkImageData and
+    ``actor`` the prop, both made once and changed in place.
+    """
+
+    def __init__(self, plotter, name):
+        import pyvista as pv
+        from vtkmodules.vtkFiltersSources import vtkPlaneSource
+        from vtkmodules.vtkRenderingCore import vtkTexture
+
+        self.source = vtkPlaneSource()
+        self.source.SetResolution(1, 1)
+        self.image = pv.ImageData(dimensions=(1, 1, 1))
+        self.texture = vtkTexture()
+        self.texture.SetInputData(self.image)
+        self.texture.InterpolateOff()
+        self.texture.RepeatOff()
+        self.texture.EdgeClampOn()
+        self.texture.SetColorModeToDirectScalars()
+        self.texture.MipmapOff()
+        self.source.Update()
+        self.mesh = pv.wrap(self.source.GetOutput())
+        self.actor = plotter.add_mesh(self.mesh, texture=pv.Texture(self.texture), color="white", lighting=False,
+                                      show_scalar_bar=False, reset_camera=False, name=name)
+        self.actor.mapper.SetInputConnection(self.source.GetOutputPort())
+
+    def set(self, colors, corners):
+        rows, cols, _ = colors.shape
+        origin, horizontal, vertical = corners
+        self.source.SetOrigin(*origin)
+        self.source.SetPoint1(*horizontal)
+        self.source.SetPoint2(*vertical)
+        if tuple(self.image.dimensions) != (cols, rows, 1):
+            self.image.dimensions = (cols, rows, 1)
+        self.image.point_data["rgb"] = np.ascontiguousarray(colors).reshape(-1, 3)  # horizontal fastest
+        self.image.point_data.active_scalars_name = "rgb"
+        self.image.Modified()
+        self.texture.Modified()
+
+    @property
+    def colors(self):
+        """The texture as (vertical, horizontal, 3) uint8: what is drawn."""
+        cols, rows, _ = self.image.dimensions
+        return np.asarray(self.image.point_data["rgb"]).reshape(rows, cols, 3)
 
 
 class _CloudsView:

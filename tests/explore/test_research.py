@@ -98,16 +98,21 @@ def test_the_slices_show_every_cell_of_the_run_at_the_step(explorer, research_ru
         explorer.set_variable(variable)
         for axis, index in (("z", 30), ("y", 100), ("x", 200)):
             explorer.set_slice(axis, index)
-            mesh = pv.wrap(explorer._lattice_view._slices[axis].mapper.GetInput())  # what VTK draws
+            drawn = explorer._lattice_view._slices[axis]  # the quad and texture VTK draws
             plane = {name: planes[axis](a) for name, a in zyx.items()}
             if variable == "combined":
                 expected = palette.code_colors()[palette.combined_codes(plane)]
             else:
                 expected = palette.age_colors(plane["age"], plane["cld"], explorer.scene.lattice.t_ext)
-            # the mesh's cells run along the first in-plane axis (x, x, y) fastest: the plane's C order
-            assert np.array_equal(np.asarray(mesh.cell_data["rgb"]), expected.reshape(-1, 3))
+            # one texel a cell, the horizontal in-plane axis (x, x, y) fastest: the plane's C order
+            assert np.array_equal(drawn.colors, expected)
             a = "xyz".index(axis)
-            assert mesh.bounds[2 * a] == pytest.approx(explorer.geometry.origin[a] + index)
+            bounds = drawn.actor.GetBounds()
+            assert bounds[2 * a] == bounds[2 * a + 1] == pytest.approx(explorer.geometry.origin[a] + index)
+            g = explorer.geometry
+            for b in {0, 1, 2} - {a}:  # the quad spans the cells' faces
+                assert bounds[2 * b] == pytest.approx(g.origin[b] - g.spacing / 2)
+                assert bounds[2 * b + 1] == pytest.approx(g.origin[b] + g.spacing * (SHAPE[b] - 0.5))
 
 
 def test_the_counts_of_the_shown_state_are_the_statistics(explorer):

@@ -72,9 +72,7 @@ def test_every_choice_changes_its_view_and_only_its_view(explorer):
 
 
 def test_the_slices_show_the_runs_cells_in_the_palette(explorer, paper_run):
-    """The slice meshes hold the palette's colors of the run's own arrays at the current step."""
-    import pyvista as pv
-
+    """The slice textures hold the palette's colors of the run's own arrays at the current step."""
     from cavis.analysis import palette
 
     explorer.set_index(6)
@@ -83,7 +81,7 @@ def test_the_slices_show_the_runs_cells_in_the_palette(explorer, paper_run):
     for variable in ("combined", "cld", "age"):
         explorer.set_variable(variable)
         explorer.set_slice("z", 4)
-        mesh = pv.wrap(explorer._lattice_view._slices["z"].mapper.GetInput())  # what VTK draws
+        drawn = explorer._lattice_view._slices["z"].colors  # the texture VTK draws, (y, x, 3)
         zyx = {name: ds[name].values[4] for name in ("hum", "act", "cld", "ext", "age")}  # (y, x) at z = 4
         if variable == "combined":
             expected = palette.code_colors()[palette.combined_codes(zyx)]
@@ -93,8 +91,7 @@ def test_the_slices_show_the_runs_cells_in_the_palette(explorer, paper_run):
             assert new.any() and not (expected[new] == palette.NONE).all(axis=-1).any()
         else:
             expected = palette.bit_colors(zyx["cld"], "cld")
-        # the mesh's cells run x fastest, then y: the (y, x) array in C order
-        assert np.array_equal(np.asarray(mesh.cell_data["rgb"]), expected.reshape(-1, 3))
+        assert np.array_equal(drawn, expected)
 
 
 def test_the_isosurface_lies_at_the_level_of_the_metaball_density(explorer):
@@ -205,3 +202,33 @@ def test_the_state_is_the_files_arrays_in_their_layout(explorer, paper_run):
         assert np.array_equal(explorer.state[name], ds[name].values), name
     assert explorer.state["cld"].dtype == bool and explorer.state["age"].dtype == np.uint16
     assert set(explorer.state) == {"hum", "act", "cld", "ext", "age"}
+
+
+def _reference_slices(explorer):
+    """The lattice view with its slices drawn as slice_mesh draws them (one VTK cell a lattice cell), as RGB."""
+    from cavis.analysis.slices import slice_mesh
+
+    view, g = explorer._lattice_view, explorer.geometry
+    for axis, textured in view._slices.items():
+        textured.actor.SetVisibility(False)
+        mesh = slice_mesh(explorer.state, axis, explorer.slices[axis], explorer.variable, spacing=g.spacing,
+                          origin=g.origin, t_ext=explorer.scene.lattice.t_ext)
+        view.plotter.add_mesh(mesh, scalars="rgb", rgb=True, lighting=False, show_scalar_bar=False,
+                              reset_camera=False, name=f"reference-{axis}")
+    try:
+        return explorer.lattice_image()
+    finally:
+        for axis, textured in view._slices.items():
+            view.plotter.remove_actor(f"reference-{axis}", render=False)
+            textured.actor.SetVisibility(True)
+
+
+def test_the_textured_slices_draw_the_pixels_of_the_slice_meshes(explorer):
+    """The fast path (one textured quad a slice) against the straightforward one (slice_mesh's cells)."""
+    explorer.set_index(7)
+    for variable, y in (("combined", 33), ("age", 70)):
+        explorer.set_variable(variable)
+        explorer.set_slice("y", y)
+        fast, reference = explorer.lattice_image(), _reference_slices(explorer)
+        differs = (fast != reference).any(axis=-1)
+        assert differs.mean() < 1e-3, differs.sum()  # a cell edge exactly on a pixel center may round either way
