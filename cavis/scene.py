@@ -2,15 +2,26 @@
 
 A scene is loaded from TOML (:func:`load_scene`, :func:`scene_from_toml`) or
 built in Python, and written back with :func:`scene_to_toml`; the built-in
-default is the paper's scene (:func:`default_scene`). Loading
-validates everything before any work starts: unknown keys, wrong types,
+default is the paper's scene (:func:`default_scene`). A scene is validated
+when it is made (:class:`Scene`, from a file or in Python), before any work
+starts: unknown keys, wrong types,
 NaN or infinite numbers, probabilities outside [0, 1], impossible sizes and
 values beyond the bounds of :mod:`cavis.limits` (too many frames or steps,
 a radius too large for the lattice, buffers beyond this machine's memory)
 raise :class:`~cavis.errors.CavisError` with a one-line message that names
 the offending key.
 
-TOML layout (every table and key optional; defaults in the dataclasses)::
+Defaults have one home, the paper's scene ``cavis/data/paper.toml``: every
+table and key of a scene file is optional, and one left out takes the
+paper's value (a partial file is laid over the paper's, :func:`scene_from_dict`),
+so ``[lattice] shape = [40, 40, 10]`` alone is the paper's scene on a smaller
+lattice. The few keys the paper's file leaves out (``sun.color``,
+``render.levels``, ...) take the dataclasses' defaults. The dataclasses'
+defaults are otherwise the neutral parts of a scene built in Python
+(``Scene()`` has no control points and a dim sun); start from
+``default_scene().replace(...)`` for the paper's values.
+
+TOML layout::
 
     [lattice]            # Lattice
     shape = [80, 80, 10]
@@ -30,6 +41,7 @@ World coordinates: the lattice point ``[i, j, k]`` sits at
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import re
 import reprlib
@@ -162,6 +174,14 @@ class ControlPoint:
     """
 
     keyframes: tuple[Keyframe, ...] = ()
+
+    def __post_init__(self):
+        # sorted here, so that a point built in Python is too, and a message names a keyframe by its sorted index
+        try:
+            keyframes = tuple(sorted(self.keyframes, key=lambda kf: kf.step))
+        except (TypeError, AttributeError):
+            return  # not keyframes with comparable steps: left for validation to refuse, or for the caller's own types
+        object.__setattr__(self, "keyframes", keyframes)
 
 
 @dataclass(frozen=True)
@@ -443,7 +463,22 @@ class Scene:
     """Everything a cavis command reads.
 
     Its repr is one short line; :func:`scene_to_dict` gives every value.
+
+    Validated when it is made (:func:`validate`, in ``__post_init__``): a
+    scene built in Python, or by ``dataclasses.replace``, is refused with
+    the one-line :class:`~cavis.errors.CavisError` a scene file with the same
+    values gets, so the code that takes a scene does not check it again.
+    Its parts (:class:`Lattice`, :class:`Optics`, ...) are checked only as
+    parts of a scene, since some checks read several of them (the metaball
+    radius against the lattice spacing, the renderer against the scattering,
+    the image's memory against the renderer).
+
+    Its fields' defaults are the building blocks of a scene made in Python;
+    a scene *file* starts from the paper's scene instead (:func:`scene_from_dict`).
     """
+
+    def __post_init__(self):
+        validate(self)
 
     lattice: Lattice = field(default_factory=Lattice)
     seeding: Seeding = field(default_factory=Seeding)
@@ -471,15 +506,14 @@ class Scene:
         >>> s.optics.kappa
         5.0
         """
-        out = self
+        parts = {}
         for key, value in sections.items():
             if "." in key:
                 sec, name = key.split(".", 1)
-                value = dataclasses.replace(getattr(out, sec), **{name: value})
+                value = dataclasses.replace(parts.get(sec, getattr(self, sec)), **{name: value})
                 key = sec
-            out = dataclasses.replace(out, **{key: value})
-        validate(out)
-        return out
+            parts[key] = value
+        return dataclasses.replace(self, **parts)  # one new scene, validated once with every change in place
 
 
 # --------------------------------------------------------------------------
@@ -562,8 +596,38 @@ def _from_dict(cls, data, where):
     return cls(**kwargs)
 
 
+PAPER_TOML = Path(__file__).with_name("data") / "paper.toml"
+
+
+@functools.cache
+def _paper_text():
+    return PAPER_TOML.read_text(encoding="utf-8")
+
+
+@functools.cache
+def _paper_data():
+    """The paper scene's plain data (read, never changed: :func:`_over` builds new tables)."""
+    return tomllib.loads(_paper_text())
+
+
+def _over(base, data):
+    """``data`` laid over ``base``: tables merged key by key, every other value (lists included) replaced."""
+    if not (isinstance(base, dict) and isinstance(data, dict)):
+        return data
+    out = dict(base)
+    for key, value in data.items():
+        out[key] = _over(base[key], value) if key in base else value
+    return out
+
+
 def scene_from_dict(data):
     """Build and validate a :class:`Scene` from plain nested dicts.
+
+    Every key left out takes the paper scene's value (``cavis/data/paper.toml``,
+    :func:`default_scene`): ``data`` is laid over it, table by table and key by
+    key; a list (``[[seeding.control]]``) replaces the paper's whole. A key the
+    paper's file leaves out takes the dataclass's default (``sun.color``:
+    computed from the sun's elevation).
 
     Parameters
     ----------
@@ -579,14 +643,7 @@ def scene_from_dict(data):
     CavisError
         Unknown keys, wrong types, non-finite numbers or values out of range.
     """
-    scene = _from_dict(Scene, data, "")
-    seeding = scene.seeding
-    control = tuple(
-        ControlPoint(tuple(sorted(cp.keyframes, key=lambda kf: kf.step))) for cp in seeding.control
-    )
-    scene = dataclasses.replace(scene, seeding=dataclasses.replace(seeding, control=control))
-    validate(scene)
-    return scene
+    return _from_dict(Scene, _over(_paper_data(), data), "")  # the keyframes sorted by ControlPoint, validated by Scene
 
 
 def _read_scene_text(path):
@@ -926,6 +983,9 @@ def check_image(scene, *, available=False):
 def default_scene():
     """Return the built-in paper scene (80 x 80 x 10 lattice, 400 x 300 image).
 
-    Loaded from ``cavis/data/paper.toml``, shipped with the package.
+    Loaded from ``cavis/data/paper.toml``, shipped with the package: the one
+    home of the paper's values, from which every scene file starts
+    (:func:`scene_from_dict`). Its renderer is ``"auto"``, which draws its
+    thin clouds with the billboards (``"vtk"``) in every frame.
     """
-    return load_scene(Path(__file__).with_name("data") / "paper.toml")
+    return scene_from_toml(_paper_text(), where=f"scene {str(PAPER_TOML)!r}")

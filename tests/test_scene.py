@@ -35,8 +35,9 @@ def test_keyframes_are_sorted_by_step():
     assert [kf.step for kf in s.seeding.control[0].keyframes] == [0.0, 10.0]
 
 
-def test_empty_scene_is_all_defaults():
-    assert scene_from_dict({}) == Scene()
+def test_empty_scene_is_the_papers():
+    # a scene file starts from the paper's scene (issue 27): Scene() holds the neutral parts of one built in Python
+    assert scene_from_dict({}) == default_scene()
 
 
 @pytest.mark.parametrize(

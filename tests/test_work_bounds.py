@@ -22,6 +22,7 @@ import dataclasses
 import importlib.util
 import os
 import time
+from types import SimpleNamespace
 
 import pytest
 
@@ -78,7 +79,7 @@ def refused(tmp_path, values, key, *, verb="render", env=None):
 
 
 def python_scene(values):
-    """The scene of :func:`write`'s file, built in Python without the checks of loading or :meth:`Scene.replace`."""
+    """The scene of :func:`write`'s file, built in Python with ``dataclasses.replace`` (validated as it is made)."""
     scene = scene_from_dict({})
     parts = {}
     for key, value in values.items():
@@ -88,11 +89,19 @@ def python_scene(values):
 
 
 def python_refuses(tmp_path, values, line, *, upto=None):
-    """``make_renderer`` and ``render_animation`` of the scene raise the CLI's ``line`` (up to ``upto``) and write nothing."""
-    scene = python_scene(values)
+    """The scene built in Python, or else ``make_renderer`` and ``render_animation`` of it, raise the CLI's
+    ``line`` (up to ``upto``) and write nothing.
+
+    A bad value is refused when the scene is made (issue 29); a render beyond its bounds when it starts.
+    """
     message = line.removeprefix("cavis: error: ")
     if upto:
         message = message[: message.index(upto)]
+    try:
+        scene = python_scene(values)
+    except CavisError as exc:
+        assert str(exc).startswith(message)
+        return
     for call in (lambda: make_renderer(scene), lambda: render_animation(scene, tmp_path / "py", progress=False)):
         with pytest.raises(CavisError) as caught:
             call()
@@ -169,7 +178,8 @@ def test_a_refused_mitsuba_render_on_a_local_cluster_leaves_no_folder(tmp_path):
 @pytest.mark.parametrize("renderer", ["mitsuba", "numpy", "groundtruth", "vtk"])
 def test_a_16384_square_image_beyond_the_memory_is_refused(tmp_path, renderer):
     values = {"render.renderer": renderer, "camera.width": 16384, "camera.height": 16384}
-    if image_bytes(python_scene(values)) <= machine_memory():
+    image = SimpleNamespace(camera=SimpleNamespace(width=16384, height=16384), render=SimpleNamespace(renderer=renderer))
+    if image_bytes(image) <= machine_memory():  # a scene of it is refused when it is made
         pytest.skip("this machine has the memory for the image")
     line = refused(tmp_path, values, "camera")
     assert "16384x16384" in line and renderer in line

@@ -39,7 +39,6 @@ import dataclasses
 
 import numpy as np
 
-from ..errors import CavisError
 from .grid import density_grid, depth_grid, lattice_grid_shape, resample
 from .multiple import diffuse_fields, fluence_field, meet_again, multiple_weight, sky_weight, weight_factors
 from .sun import light_direction
@@ -178,9 +177,7 @@ def light_volume(metaballs, direction, samples_per_radius=4):
     d = np.asarray(direction, dtype=np.float64)
     d = d / np.linalg.norm(d)
     radius = float(metaballs.radius)
-    n = samples_per_radius
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise CavisError(f"render.volume_samples must be an integer >= 1, got {n!r}")
+    n = samples_per_radius  # render.volume_samples, >= 1: checked when its scene was made
     if len(metaballs) == 0:
         zero = np.zeros((2, 2, 2), np.float32)
         return LightVolume(zero, zero, np.zeros(3), radius, np.zeros((1, 1, 1), bool))

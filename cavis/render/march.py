@@ -58,7 +58,11 @@ SAMPLE_CHUNK = 1 << 21
 
 
 def check_step(step):
-    """Validate ``render.march_step`` (a fraction of D, > 0); returns it as a float."""
+    """Validate ``render.march_step`` (a fraction of D, > 0); returns it as a float.
+
+    A scene's step is checked when the scene is made (:class:`cavis.scene.Scene`); this is
+    for a step that does not come from one.
+    """
     if isinstance(step, bool) or not isinstance(step, (int, float)) or not math.isfinite(step) or step <= 0:
         raise CavisError(f"render.march_step must be a finite number > 0 (a fraction of D), got {step!r}")
     return float(step)
@@ -168,7 +172,7 @@ class NumpyMarchRenderer(Renderer):
 
     def __init__(self, scene):
         self.scene = scene
-        self.step = check_step(scene.render.march_step)
+        self.step = float(scene.render.march_step)  # > 0: checked when the scene was made
         self.camera = EyeCamera.from_scene(scene.camera)
         self._terms = pixel_terms(scene, self.camera)
 
