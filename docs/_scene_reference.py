@@ -1,9 +1,11 @@
 """The reference of every scene table and key, written from the scene's own dataclasses at build time.
 
 :mod:`cavis.scene` defines each table as a dataclass: its fields are the
-keys loading accepts (an unknown key is refused), their defaults the values
-a scene without the key gets, and the dataclass's numpydoc ``Attributes``
-their meanings. This module turns those three into one Markdown table per
+keys loading accepts (an unknown key is refused), the paper's scene
+(:func:`cavis.scene.default_scene`, from which a scene file starts) the values
+a scene without the key gets (a control point's keys, which the paper's points
+do not share: the dataclass's defaults), and the dataclass's numpydoc
+``Attributes`` their meanings. This module turns those three into one Markdown table per
 TOML table, so the documentation cannot drift from what loading validates.
 """
 
@@ -51,14 +53,18 @@ def _default(f):
     return None
 
 
-def _table(cls, heading):
+def _table(cls, heading, paper=None):
+    """The rows of one table; ``paper``: the paper scene's table, whose values a file without the key gets."""
     meanings = _meanings(cls)
     first = (cls.__doc__ or "").strip().splitlines()[0]
     rows = [f"### `{heading}`", "", first, "", "| key | type | default | meaning |", "|---|---|---|---|"]
     for f in dataclasses.fields(cls):
         kind, text = meanings.get(f.name, ("", ""))
-        default = _default(f)
-        shown = "see below" if f.name == "control" else f"`{_toml(default)}`"
+        default = _default(f) if paper is None else getattr(paper, f.name)
+        if f.name == "control":
+            shown = f"the paper's {len(default)} points, see below" if default else "see below"
+        else:
+            shown = f"`{_toml(default)}`"
         rows.append(f"| `{f.name}` | {kind} | {shown} | {text} |")
     return rows + [""]
 
@@ -67,9 +73,11 @@ def markdown():
     """The reference as Markdown: every table of :class:`cavis.scene.Scene`, then the control points."""
     from cavis import scene
 
+    paper = scene.default_scene()
     lines = []
     for f in dataclasses.fields(scene.Scene):
-        lines += _table(f.type if isinstance(f.type, type) else getattr(scene, f.type), f"[{f.name}]")
+        lines += _table(f.type if isinstance(f.type, type) else getattr(scene, f.type), f"[{f.name}]",
+                        getattr(paper, f.name))
     lines += _table(scene.Keyframe, "[[seeding.control]] and [[seeding.control.keyframes]]")
     return "\n".join(lines) + "\n"
 
