@@ -192,15 +192,27 @@ def delivered_to(callback):
 
 @contextlib.contextmanager
 def deferred():
-    """For the block, a stop signal is only recorded; it is raised when the block ends.
+    """For the block, a stop signal waits; it is raised when the block ends.
 
     For code that calls back into Python from C++, where an exception must
     not land: VTK ends the whole process (``exit(1)``, "Caught a Ctrl-C
     within python") when a :class:`KeyboardInterrupt` leaves one of its
-    observers. Keep such blocks short: the stop waits for them.
+    observers. The stop signals are also blocked for the block (POSIX), so
+    none interrupts a system call of VTK's or of Mesa's, and threads started
+    inside (llvmpipe's) never take one. A signal that another thread takes
+    meanwhile is only recorded. Keep such blocks short: the stop waits for them.
     """
-    with delivered_to(lambda signum: None):
-        yield
+    if sys.platform == "win32":  # pragma: no cover - no signal masks
+        with delivered_to(lambda signum: None):
+            yield
+        check()
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+    try:
+        with delivered_to(lambda signum: None):
+            yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)  # a pending signal is raised here, after the block
     check()
 
 

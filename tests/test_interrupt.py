@@ -149,6 +149,32 @@ def test_a_signal_inside_a_vtk_observer_stops_the_command_instead_of_vtk_ending_
     assert "Caught a Ctrl-C" not in out.stderr and not list(tmp_path.iterdir())
 
 
+def test_a_deferred_block_holds_a_signal_from_its_code_and_its_threads_and_raises_it_after(tmp_path):
+    # blocked, not only recorded: no system call of VTK's or Mesa's sees it, and a thread started inside
+    # (llvmpipe's) never takes it; it is raised when the block ends, at a place of Python's own
+    out = script(tmp_path, """
+        import threading
+        seen = {}
+        def thread_mask():
+            seen["thread"] = signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, [])
+        try:
+            with interrupt.deferred():
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(0.2)
+                seen["inside"] = interrupt.received()
+                seen["pending"] = signal.SIGTERM in signal.sigpending()
+                t = threading.Thread(target=thread_mask)
+                t.start()
+                t.join()
+            print("not stopped")
+        except KeyboardInterrupt as exc:
+            print("stopped", exc.signum, seen["inside"], seen["pending"], seen["thread"])
+        print("main blocks", signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, []))
+    """)
+    assert out.stdout.split() == ["stopped", str(int(signal.SIGTERM)), "None", "True", "True", "main", "blocks",
+                                  "False"], out.stdout + out.stderr
+
+
 def test_python_m_cavis_knows_it_is_the_command(tmp_path):
     # after its outcome the command ignores stop signals (cavis.cli._settled), which it can do only when
     # it knows it is the command: python -m cavis is, once running, the module cavis.__main__
