@@ -738,18 +738,26 @@ def scene_to_dict(scene):
 _NUMBER_ARRAY = re.compile(r"\[\n(?:[ ]+[-+0-9.eEinfa]+,\n)+[ ]*\]")
 
 
-def _toml_data(obj):
-    """Plain data of a dataclass for TOML: ``None`` omitted where it is the default, else written ``"none"``."""
+def _toml_data(obj, paper=None):
+    """Plain data of a dataclass for TOML: ``None`` omitted where it is the default, else written ``"none"``.
+
+    ``paper``: the same part of the paper's scene, whose values a file without the key gets
+    (:func:`scene_from_dict`); without it (a keyframe) the dataclass's defaults.
+    """
     if dataclasses.is_dataclass(obj):
         out = {}
         for f in dataclasses.fields(obj):
             value = getattr(obj, f.name)
             if value is None:
-                default = f.default_factory() if f.default is dataclasses.MISSING else f.default
+                if paper is not None:
+                    default = getattr(paper, f.name)
+                else:
+                    default = f.default_factory() if f.default is dataclasses.MISSING else f.default
                 if default is not None:
                     out[f.name] = "none"  # TOML has no null; the loader reads "none" as None
                 continue
-            out[f.name] = _toml_data(value)
+            part = getattr(paper, f.name) if paper is not None else None
+            out[f.name] = _toml_data(value, part if dataclasses.is_dataclass(part) else None)
         return out
     if isinstance(obj, (list, tuple)):
         return [_toml_data(v) for v in obj]
@@ -760,13 +768,13 @@ def scene_to_toml(scene):
     """Return the scene as TOML text that :func:`scene_from_toml` reads back to an equal scene.
 
     Every value is written (defaults included), so the text stays the same
-    scene when the defaults change. ``None`` is left out where it is the
-    default (a keyframe's unlimited ``radius``) and written ``"none"`` where
-    it is not (``seeding.seed``).
+    scene when the defaults change. ``None`` is left out where a file without
+    the key gets ``None`` (a keyframe's unlimited ``radius``, ``sun.color``)
+    and written ``"none"`` where it does not (``seeding.seed``, the paper's 2000).
     """
     import tomli_w
 
-    text = tomli_w.dumps(_toml_data(scene))
+    text = tomli_w.dumps(_toml_data(scene, default_scene()))
     # tomli_w puts each array item on a line of its own: put arrays of numbers on one line
     # (strings are written on one line, so this pattern can only be an array)
     return _NUMBER_ARRAY.sub(lambda m: "[" + ", ".join(m[0][1:-1].replace(",", " ").split()) + "]", text)

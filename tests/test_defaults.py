@@ -185,3 +185,15 @@ def test_replace_checks_the_scene_with_every_change_in_place():
 
 def test_the_dataclass_defaults_make_a_valid_scene():
     assert Scene().optics == Optics()  # the neutral parts: a scene built in Python starts there
+
+
+def test_a_none_round_trips_where_the_paper_has_a_value():
+    from cavis.scene import scene_to_toml
+
+    nones = {"seeding.seed": None, "sun.color": None, "render.levels": None, "render.max_order": None}
+    for key, value in nones.items():
+        scene = default_scene().replace(**{key: value})
+        assert scene_from_toml(scene_to_toml(scene)) == scene, key
+    assert 'seed = "none"' in scene_to_toml(default_scene().replace(**{"seeding.seed": None}))
+    colored = default_scene().replace(**{"sun.color": (1.0, 0.9, 0.8), "render.levels": 32})
+    assert scene_from_toml(scene_to_toml(colored)) == colored
