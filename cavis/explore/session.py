@@ -30,9 +30,14 @@ What bounds a step at research sizes (docs/explore.md has the figures):
   hands out as it is, shaped (nz, ny, nx) like the rest of the analysis,
   never copied into the automaton's (x, y, z) layout; the last :data:`CACHED_STEPS` steps stay read. Once a step is shown, the steps on either side of it are
   read ahead in a thread (their variables, metaballs, density grid and the
-  sun pass's optical depth), the next one in the direction of travel
-  first, so that stepping on or playing finds them ready: what is left of
-  a step is then drawing and encoding the two views.
+  sun pass's optical depth, the three slices' colors and the surface at
+  the current level), the next one in the direction of travel first, so
+  that stepping on or playing finds them ready: what is left of a step is
+  then drawing and encoding the two views, and of those the clouds (their
+  billboards, eye order and sky, :mod:`cavis.render`) take the most.
+- **The slices are textures.** Each slice is one quad textured with its
+  cells' colors (one texel a cell, no interpolation): the pixels of a mesh
+  of one VTK cell per lattice cell, at the cost of two triangles.
 - **The 3-D views are bounded, the slices are not.** The slices always show
   every cell of the run. The isosurface and the clouds draw the metaballs
   of the step's cloud bits; on a lattice of more than
