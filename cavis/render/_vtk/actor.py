@@ -136,12 +136,15 @@ class _Uniforms:
     :meth:`BillboardActor.attach`, or by the owner before drawing it by hand).
     """
 
-    __slots__ = ("radius", "kappa", "draw_key", "strict", "reader_row", "mode", "window", "pushed")
+    __slots__ = ("radius", "kappa", "draw_key", "strict", "reader_row", "mode", "window", "pushed",
+                 "depth", "clip", "parallel")
 
     def __init__(self, radius, kappa, mode):
         self.radius, self.kappa = float(radius), float(kappa)
         self.draw_key, self.strict, self.reader_row = -1, False, 0
         self.mode, self.window, self.pushed = mode, None, None
+        # soft particles: the scene's depth (a vtkTextureObject), clipping range and projection
+        self.depth, self.clip, self.parallel = None, (0.1, 1000.0), False
 
     def begin_draw(self, program):
         """Before the draw call: the uniforms, then the blend mode over a saved GL state."""
@@ -153,6 +156,8 @@ class _Uniforms:
 
     def end_draw(self):
         """After the draw call: the GL state as it was before :meth:`begin_draw`."""
+        if self.depth is not None:
+            self.depth.Deactivate()
         if self.pushed is not None:
             self.pushed.Pop()
             self.pushed = None
@@ -164,6 +169,11 @@ class _Uniforms:
         program.SetUniformf("cavisDrawKey", float(self.draw_key))
         program.SetUniformf("cavisStrict", 1.0 if self.strict else 0.0)
         program.SetUniformi("cavisReaderRow", int(self.reader_row))
+        if self.depth is not None:
+            self.depth.Activate()
+            program.SetUniformi("cavisSceneDepth", self.depth.GetTextureUnit())
+            program.SetUniform2f("cavisClip", [float(v) for v in self.clip])
+            program.SetUniformi("cavisParallel", int(bool(self.parallel)))
 
 
 def _forward(name, doc):
@@ -198,6 +208,11 @@ class BillboardActor(vtkActor):
         (True) or >= (False).
     reader_row : int
         ``"sun-ranked"``: first row of ``cavisReaders`` used by this render.
+    soft : bool
+        ``"view"``: soft particles (:data:`cavis.render._vtk.shaders.SOFT_DEC`),
+        faded by the depth set with :meth:`set_scene_depth` instead of cut by
+        a depth test; off by default (the standalone renderer's billboards,
+        which no mesh cuts).
 
     Examples
     --------
@@ -217,6 +232,7 @@ class BillboardActor(vtkActor):
         if output not in shaders.OUTPUTS:
             raise CavisError(f"billboard output must be one of {', '.join(shaders.OUTPUTS)}, got {output!r}")
         self.output = output
+        self._soft = False
         self._uniforms = uniforms = _Uniforms(radius, kappa, "view" if output == "view" else "sun")
         self.count = 0
         self._capacity = 0
@@ -254,6 +270,26 @@ class BillboardActor(vtkActor):
         self._allocate(1)
 
     # ------------------------------------------------------------------ data
+    @property
+    def soft(self):
+        return self._soft
+
+    @soft.setter
+    def soft(self, value):
+        value = bool(value)
+        if value != self._soft:
+            self._soft = value
+            self.set_atlas(None if self._atlas is None else self._atlas_array)
+        if not value:
+            self._uniforms.depth = None
+
+    def set_scene_depth(self, depth, clip, parallel):
+        """Soft particles: fade by ``depth`` (a depth ``vtkTextureObject`` of the buffer drawn into,
+        not attached to it) seen with the clipping range ``clip`` (near, far) and projection."""
+        self._uniforms.depth = depth if self._soft else None
+        self._uniforms.clip = (float(clip[0]), float(clip[1]))
+        self._uniforms.parallel = bool(parallel)
+
     def set_atlas(self, atlas):
         """Use the texture ``atlas`` (see the class) for R and A, or the closed form (None)."""
         prop = self.GetProperty()
@@ -265,6 +301,7 @@ class BillboardActor(vtkActor):
             if atlas.ndim != 3 or atlas.shape[2] != 2 or atlas.shape[0] % atlas.shape[1]:
                 raise CavisError(f"atlas must be (levels*n, n, 2), got shape {atlas.shape}")
             self._atlas = float_texture(atlas)
+            self._atlas_array = atlas
             prop.SetTexture("cavisAtlas", self._atlas)
         n = None if atlas is None else atlas.shape[1]
         self._corners = corners(1.0 if n is None else 1.0 + 2.0 * np.sqrt(2.0) / n)
@@ -275,8 +312,10 @@ class BillboardActor(vtkActor):
         sp.ClearAllShaderReplacements()
         sp.AddVertexShaderReplacement("//VTK::Normal::Dec", True, shaders.VERTEX_DEC, False)
         sp.AddVertexShaderReplacement("//VTK::CustomEnd::Impl", True, shaders.VERTEX_IMPL, False)
-        sp.AddFragmentShaderReplacement("//VTK::Normal::Dec", True, shaders.FRAGMENT_DEC, False)
-        body = shaders.fragment_body(atlas is not None, self.output)
+        soft = self._soft and self.output == "view"
+        dec = shaders.FRAGMENT_DEC + (shaders.SOFT_DEC if soft else "")
+        sp.AddFragmentShaderReplacement("//VTK::Normal::Dec", True, dec, False)
+        body = shaders.fragment_body(atlas is not None, self.output, soft=soft)
         sp.AddFragmentShaderReplacement("//VTK::Light::Impl", True, body, False)
 
     def _allocate(self, n):

@@ -29,6 +29,23 @@ Billboard value (one of)
     hand with ``texelFetch`` (GL_LINEAR's arithmetic at full float precision
     instead of the hardware's 8-bit weights), R and A filtered separately as
     in :mod:`cavis.render.texture`.
+Soft particles (``soft=True``, the clouds inside a scene)
+    Lorach's soft particles (NVIDIA, "Soft Particles", 2007), fitted to
+    the metaball: the billboard stands for the density along the chord of
+    its sphere through the pixel, half length ``h = D sqrt(1 - |uv|^2)``
+    centered on the billboard plane. Where the scene's depth
+    (``cavisSceneDepth``, the depth drawn so far, copied into a texture
+    that is no attachment of the framebuffer drawn into) cuts that chord,
+    only the fraction ``f = smoothstep(-h, h, z_scene - z_fragment)`` in
+    front of it is kept, both distances linear eye-space depth: R becomes
+    ``f R`` and A becomes ``A^f = exp(-kappa f R)`` (the optical depth in
+    front of the mesh). ``smoothstep`` is that fraction exactly for a
+    density falling as ``1 - x^2`` along the chord; the ``f = 1``
+    fragments (not cut, or the sky at depth 1) are written unchanged, and
+    ``f = 0`` ones (wholly behind the mesh) are discarded, which is the
+    depth test. Replaces the hard depth test, whose cut through each
+    billboard plane drew contour rings and streaks where a mesh meets the
+    clouds.
 Output (one of)
     ``"view"``: ``(R * I, A)``; ``"sun"``: ``(A, A, A, A)``; ``"sun-ranked"``:
     per channel c, A where the billboard's rank is <= (or <, with
@@ -84,6 +101,40 @@ _ANALYTIC = """
   float A = exp2(cavisKappaLog2 * R);
 """
 
+#: Declarations of the soft particles (appended to :data:`FRAGMENT_DEC` when ``soft``).
+SOFT_DEC = """
+uniform sampler2D cavisSceneDepth;
+uniform vec2 cavisClip;  // the camera's clipping range (near, far)
+uniform int cavisParallel;
+float cavisEyeDepth(float d)  // window depth -> distance in front of the eye along the view axis
+{
+  float n = cavisClip.x, f = cavisClip.y;
+  if (cavisParallel == 1)
+    {
+    return n + d * (f - n);
+    }
+  return 2.0 * n * f / (f + n - (2.0 * d - 1.0) * (f - n));
+}
+"""
+
+_SOFT = """
+  float sceneDepth = texelFetch(cavisSceneDepth, ivec2(gl_FragCoord.xy), 0).r;
+  if (sceneDepth < 1.0)
+    {
+    float h = max(cavisRadius * sqrt(max(1.0 - dot(cavisUVVS, cavisUVVS), 0.0)), 1.0e-6 * cavisRadius);
+    float keep = smoothstep(-h, h, cavisEyeDepth(sceneDepth) - cavisEyeDepth(gl_FragCoord.z));
+    if (keep <= 0.0)
+      {
+      discard;  // wholly behind the scene
+      }
+    if (keep < 1.0)
+      {
+      R *= keep;
+      A = pow(max(A, cavisMinA), keep);
+      }
+    }
+"""
+
 _TEXTURED = """
   int n = textureSize(cavisAtlas, 0).x;
   vec2 x = (cavisUVVS * 0.5 + 0.5) * float(n) - 0.5;
@@ -120,8 +171,8 @@ _OUTPUTS = {
 OUTPUTS = tuple(_OUTPUTS)
 
 
-def fragment_body(textured, output):
-    """The replacement of ``//VTK::Light::Impl``: billboard value then output.
+def fragment_body(textured, output, soft=False):
+    """The replacement of ``//VTK::Light::Impl``: billboard value, soft-particle fade, then output.
 
     Parameters
     ----------
@@ -129,5 +180,7 @@ def fragment_body(textured, output):
         Atlas lookup (True) or closed form (False).
     output : str
         One of :data:`~cavis.render._vtk.shaders.OUTPUTS`.
+    soft : bool
+        Fade by the scene's depth (``"view"`` only; declarations in :data:`SOFT_DEC`).
     """
-    return (_TEXTURED if textured else _ANALYTIC) + _OUTPUTS[output]
+    return (_TEXTURED if textured else _ANALYTIC) + (_SOFT if soft else "") + _OUTPUTS[output]
