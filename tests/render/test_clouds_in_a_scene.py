@@ -77,8 +77,7 @@ def _scene_props(plotter, sc, balls, *, after_clouds=False, clouds=None):
     if clouds:
         actor = add_clouds(plotter, balls, sc)
     else:  # what add_clouds sets, without clouds
-        plotter.renderer.SetUseOIT(False)
-        plotter.ren_win.SetMultiSamples(0)
+        plotter.renderer.SetUseOIT(False)  # the window keeps its multisampling, as add_clouds leaves it
     plotter.add_mesh(pv.Cube(center=center + (-8.0, -6.0, 0.0), x_length=6, y_length=6, z_length=6),
                      color="yellow", opacity=0.5)  # another translucent prop, drawn after the clouds
     plotter.add_text("cavis", font_size=8)
@@ -289,18 +288,19 @@ def test_every_sun_pass_and_buffer_match_the_renderer_inside_a_plotter(clouds, s
 
 
 def test_clouds_added_to_a_plotter_that_already_rendered_with_multisampling(clouds):
-    """PyVista's default theme multisamples; add_clouds turns it off even after a first render."""
+    """PyVista's default theme multisamples; add_clouds keeps it, even after a first render (issue 27)."""
     from cavis.render import add_clouds
 
     sc, balls = clouds
     used, fresh = _plotter(sc), _plotter(sc)
     try:
-        assert used.ren_win.GetMultiSamples() > 0  # the default theme's
         used.screenshot(return_img=True)
+        samples = used.ren_win.GetMultiSamples()  # the default theme's, as many as the GL gives (4 on llvmpipe)
+        assert samples > 0
         add_clouds(used, balls, sc, sky=True)
         add_clouds(fresh, balls, sc, sky=True)
         np.testing.assert_array_equal(_shot(used), _shot(fresh))
-        assert used.ren_win.GetMultiSamples() == 0
+        assert used.ren_win.GetMultiSamples() == samples
     finally:
         used.close()
         fresh.close()
@@ -345,8 +345,9 @@ def test_turning_on_what_the_clouds_cannot_draw_with_is_undone_with_a_warning(cl
         _shot(plotter)
         plotter.enable_anti_aliasing("msaa")
         plotter.enable_depth_peeling()
-        with pytest.warns(RuntimeWarning, match="switched off .*depth peeling.*multisampling"):
+        with pytest.warns(RuntimeWarning, match="switched off depth peeling,") as record:
             shot = _shot(plotter)
+        assert "multisampling" not in str(record[0].message)  # kept (issue 27)
         np.testing.assert_array_equal(shot, expected)
     finally:
         plotter.close()

@@ -13,13 +13,19 @@ light-volume march (:mod:`cavis.render._vtk.march`). When VTK draws it:
    metaball (the sun pass) depends on the metaballs and the sun alone, so it
    is computed only when :meth:`~cavis.render.CloudActor.update` changes them.
 2. **The clouds' own buffer.** Still in that event, the scene drawn so far
-   (color and depth) is copied into textures, and the billboards are drawn
-   into a private framebuffer of the viewport's size (float32, or 8-bit for
-   ``render.framebuffer = "uint8"``) cleared to (0, 0, 0, 1), with the
-   ``"view"`` blend and the depth test against the copied depth: the buffer
-   then holds the clouds' radiance L (RGB) and transmittance T (alpha) in
-   front of the opaque geometry, exactly as in
-   :class:`cavis.render.vtk_billboard.VTKBillboardRenderer`. Marched
+   (color and depth) is copied into textures (a multisampled scene is first
+   resolved into a single-sample buffer, ``glBlitFramebuffer``), and the
+   billboards are drawn into a private framebuffer of the viewport's size
+   (float32, or 8-bit for ``render.framebuffer = "uint8"``) cleared to
+   (0, 0, 0, 1), with the ``"view"`` blend: the buffer then holds the
+   clouds' radiance L (RGB) and transmittance T (alpha) in front of the
+   opaque geometry, exactly as in
+   :class:`cavis.render.vtk_billboard.VTKBillboardRenderer`. The billboards
+   are soft particles: each fragment keeps the part of its metaball's chord
+   in front of the scene's depth (:data:`cavis.render._vtk.shaders.SOFT_DEC`)
+   instead of being cut by a depth test, so a mesh through the clouds draws
+   no contour rings or streaks where it meets them; billboards no mesh cuts
+   are drawn exactly as without it. Marched
    clouds instead draw one screen-filling quad into that buffer, whose
    fragments march the light volume (computed, like the sun pass, only
    when the clouds or the sun change) along the camera's own rays (its
@@ -38,9 +44,10 @@ The GL state each step changes (framebuffer bindings, blend, depth test and
 mask) is saved before and restored after, so other props never notice the
 clouds. Requirements of the method: the renderer's order-independent
 transparency and depth peeling are switched off (both replace any custom
-blend), and the window is not multisampled (its color and depth are copied,
-which a multisampled buffer does not allow): :func:`~cavis.render.add_clouds` sets both,
-and sets them again, with a warning, if they are turned on later. VTK draws
+blend): :func:`~cavis.render.add_clouds` sets both, and sets them again,
+with a warning, if they are turned on later. A multisampled window stays
+multisampled (the clouds, composited per pixel, are not smoothed by it;
+the edges of the meshes they do not cover are). VTK draws
 translucent props in the order they were added and they write no depth: a
 translucent prop added *before* the clouds is drawn under them even where it
 stands in front (add the clouds first, or accept it).
@@ -71,12 +78,19 @@ from vtkmodules.vtkRenderingCore import vtkActor  # noqa: E402
 from vtkmodules.vtkRenderingOpenGL2 import vtkOpenGLFramebufferObject, vtkTextureObject  # noqa: E402
 
 GL_COLOR_BUFFER_BIT = 0x4000
+GL_DEPTH_BUFFER_BIT = 0x0100
+GL_NEAREST = 0x2600
+GL_SAMPLES = 0x80A9
+GL_DRAW_FRAMEBUFFER = 0x8CA9
 GL_BLEND = 0x0BE2
 GL_DEPTH_TEST = 0x0B71
 GL_VIEWPORT = 0x0BA2
 GL_SCISSOR_BOX = 0x0C10
 #: half extent of the bounds of clouds without metaballs that draw the sky (world units)
 SKY_EXTENT = 1e12
+#: billboards faded by the scene's depth (soft particles, :data:`cavis.render._vtk.shaders.SOFT_DEC`)
+#: instead of cut by a depth test; False only to show, in a test, the rings that the cut draws
+_SOFT_PARTICLES = True
 
 
 def _gl_box(state, enum):
@@ -168,6 +182,10 @@ class _Buffers:
         self.color_fbo.AddColorAttachment(0, self.clouds)
         self.color_fbo.ActivateDrawBuffer(0)
         state.PopFramebufferBindings()
+        # made for a multisampled scene (copy_scene)
+        self.resolve_fbo = self.resolved_depth_fbo = None
+        # what the draws read: the copies above, or the resolved multisampled scene
+        self.scene_in, self.depth_in, self.depth_fbo = self.scene, self.depth, self.fbo
 
     def _texture(self, width, height, components, vtk_type):
         tex = vtkTextureObject()
@@ -191,8 +209,62 @@ class _Buffers:
         for tex in (self.clouds, self.scene, self.depth, self.sky):
             if tex is not None:
                 tex.ReleaseGraphicsResources(self.window)
-        self.fbo.ReleaseGraphicsResources(self.window)
-        self.color_fbo.ReleaseGraphicsResources(self.window)
+        for fbo in (self.fbo, self.color_fbo, self.resolved_depth_fbo, self.resolve_fbo):
+            if fbo is not None:
+                fbo.ReleaseGraphicsResources(self.window)
+
+    def copy_scene(self, state, x0, y0):
+        """The color and depth drawn so far in the viewport at (x0, y0), into :attr:`scene_in` and :attr:`depth_in`.
+
+        A single-sample framebuffer is copied into :attr:`scene` and
+        :attr:`depth`. A multisampled one cannot be copied into a texture
+        (``glCopyTexImage2D`` refuses it): it is resolved instead
+        (``glBlitFramebuffer``, which averages the color samples and keeps
+        one depth sample per pixel) into a single-sample framebuffer made as
+        VTK makes the window's display framebuffer, so that its depth format
+        is the source's, which a depth blit needs (a blit into the float
+        depth texture fails), and its own textures are read. Copying from
+        that framebuffer fails as well on llvmpipe (GL_INVALID_OPERATION).
+        """
+        width, height = self.size
+        samples = np.zeros(1, np.int32)
+        state.vtkglGetIntegerv(GL_SAMPLES, samples)
+        if samples[0] == 0:
+            self.scene.CopyFromFrameBuffer(x0, y0, 0, 0, width, height)
+            self.depth.CopyFromFrameBuffer(x0, y0, 0, 0, width, height)
+            self.scene_in, self.depth_in, self.depth_fbo = self.scene, self.depth, self.fbo
+            return
+        state.PushFramebufferBindings()
+        try:
+            if self.resolve_fbo is None:
+                self._make_resolve(state)
+            self.resolve_fbo.Bind(GL_DRAW_FRAMEBUFFER)
+            state.vtkglBlitFramebuffer(x0, y0, x0 + width, y0 + height, 0, 0, width, height,
+                                       GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT, GL_NEAREST)
+        finally:
+            state.PopFramebufferBindings()
+        self.scene_in = self.resolve_fbo.GetColorAttachmentAsTextureObject(0)
+        self.depth_in = self.resolve_fbo.GetDepthAttachmentAsTextureObject()
+        self.depth_fbo = self.resolved_depth_fbo
+
+    def _make_resolve(self, state):
+        width, height = self.size
+        state.PushFramebufferBindings()  # populating binds the framebuffer for drawing and reading
+        try:
+            self.resolve_fbo = vtkOpenGLFramebufferObject()
+            self.resolve_fbo.SetContext(self.window)
+            if not self.resolve_fbo.PopulateFramebuffer(width, height, True, 1, VTK_UNSIGNED_CHAR, True, 32, 0,
+                                                        bool(self.window.GetStencilCapable())):
+                raise CavisError("cannot make the framebuffer that resolves the multisampled scene")
+            # the hard depth test (soft particles off) against the resolved depth
+            self.resolved_depth_fbo = vtkOpenGLFramebufferObject()
+            self.resolved_depth_fbo.SetContext(self.window)
+            self.resolved_depth_fbo.Bind()
+            self.resolved_depth_fbo.AddColorAttachment(0, self.clouds)
+            self.resolved_depth_fbo.AddDepthAttachment(self.resolve_fbo.GetDepthAttachmentAsTextureObject())
+            self.resolved_depth_fbo.ActivateDrawBuffer(0)
+        finally:
+            state.PopFramebufferBindings()
 
 
 class _Resources:
@@ -317,13 +389,17 @@ class _Hooks:
             buf.set_sky(self._sky_pixels)
             self._sky_changed = False
         # the scene so far, from the framebuffer VTK is drawing into
-        buf.scene.CopyFromFrameBuffer(x0, y0, 0, 0, width, height)
-        buf.depth.CopyFromFrameBuffer(x0, y0, 0, 0, width, height)
+        buf.copy_scene(state, x0, y0)
         self.origin = (x0, y0)
+        soft = _SOFT_PARTICLES and not self.marching
+        if not self.marching:  # (a marched frame leaves the billboards' shader alone)
+            actor.soft = soft
+            actor.set_scene_depth(buf.depth_in, cam.GetClippingRange(), cam.GetParallelProjection())
         scissor = _gl_box(state, GL_SCISSOR_BOX)
         state.PushFramebufferBindings()
         try:
-            target = buf.color_fbo if self.marching else buf.fbo
+            # the march and soft billboards read the depth: it is no attachment of their target
+            target = buf.color_fbo if self.marching or soft else buf.depth_fbo
             target.Bind()
             target.ActivateDrawBuffer(0)
             state.vtkglViewport(0, 0, width, height)
@@ -351,7 +427,7 @@ class _Hooks:
         m = cam.GetCompositeProjectionTransformMatrix(width / height, -1.0, 1.0)
         inverse = np.linalg.inv(np.array([[m.GetElement(r, c) for c in range(4)] for r in range(4)]))
         res.march.set_view(self.eye, self.volume, scene.render.march_step * float(self.metaballs.radius),
-                           scene.optics.kappa, scene=scene, depth=self.buffers.depth, clip=cam.GetClippingRange(),
+                           scene.optics.kappa, scene=scene, depth=self.buffers.depth_in, clip=cam.GetClippingRange(),
                            inverse=inverse)
         state = window.GetState()
         state.Push()
@@ -394,7 +470,7 @@ class _Hooks:
         state.vtkglDisable(GL_BLEND)
         state.vtkglDisable(GL_DEPTH_TEST)
         state.vtkglDepthMask(False)
-        textures = {"cavisClouds": buf.clouds, "cavisScene": buf.scene, "cavisDepth": buf.depth,
+        textures = {"cavisClouds": buf.clouds, "cavisScene": buf.scene_in, "cavisDepth": buf.depth_in,
                     "cavisSky": buf.sky if buf.sky is not None else buf.clouds}
         for name, tex in textures.items():
             tex.Activate()
@@ -508,7 +584,10 @@ class CloudActor(vtkActor):
 
 
 def _keep_compatible(renderer, window, warn=False):
-    """Switch off what the clouds cannot draw with: OIT and depth peeling (they replace the blend), multisampling.
+    """Switch off what the clouds cannot draw with: OIT and depth peeling (they replace the blend).
+
+    Multisampling stays: the clouds resolve the multisampled scene before
+    reading it (:meth:`_Buffers.copy_scene`).
 
     Run again at the start of every render of the window, so turning one of
     them on later (``plotter.enable_anti_aliasing("msaa")``,
@@ -522,9 +601,6 @@ def _keep_compatible(renderer, window, warn=False):
     if renderer.GetUseDepthPeeling():
         renderer.SetUseDepthPeeling(False)
         changed.append("depth peeling")
-    if window.GetMultiSamples():
-        window.SetMultiSamples(0)
-        changed.append("multisampling")
     if warn and changed:
         warnings.warn(f"cavis clouds: switched off {', '.join(changed)}, which the clouds cannot be drawn with",
                       RuntimeWarning, stacklevel=2)
@@ -537,8 +613,8 @@ def add_clouds(plotter, metaballs, scene, *, name=None, sky=False):
     ----------
     plotter : pyvista.Plotter or vtkRenderer
         On or off screen. Its renderer's order-independent transparency and
-        depth peeling are switched off and its window's multisampling set to
-        0 (see :mod:`cavis.render._vtk.clouds`).
+        depth peeling are switched off; its window's multisampling is kept
+        (see :mod:`cavis.render._vtk.clouds`).
     metaballs : cavis.metaball.MetaballSet
     scene : cavis.scene.Scene
         Optics, sun, ``render`` options (sun pass, textures, framebuffer)
