@@ -485,7 +485,7 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
         raise CavisError(f"n_frames must be >= 1, got {n_frames}")
     from .render.bounds import check_render
 
-    check_render(scene)  # a scene built in Python too, and the render's memory and work, before anything exists
+    check_render(scene)  # the render's memory and work, before anything exists
     executor = SequentialExecutor() if executor is None else executor
     out_dir = Path(out_dir).absolute()  # workers elsewhere (Dask) must write here, not in their own folder
     timeline = Timeline.from_scene(scene, n_frames)

@@ -167,8 +167,7 @@ class CloudAutomaton:
         The scene given (default: :class:`~cavis.scene.Scene` with no
         control points and background probabilities 0) with the lattice's
         shape, T_ext and boundary those of this automaton (the constructor's
-        arguments win) and ``seeding.seed`` the seed used. Not validated
-        again: its parts were when the automaton was made.
+        arguments win) and ``seeding.seed`` the seed used.
         """
         base = self._scene if self._scene is not None else Scene(seeding=Seeding(background=(0.0, 0.0, 0.0), control=()))
         lattice = dataclasses.replace(base.lattice, shape=self.shape, spacing=self._spacing, origin=self._origin,

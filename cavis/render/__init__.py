@@ -51,10 +51,8 @@ def make_renderer(scene):
     Raises
     ------
     CavisError
-        For an unknown renderer name or any other bad value of ``scene``
-        (:func:`cavis.scene.validate`: a scene built in Python is checked
-        here as a loaded one is) and a render it could not do
-        (:func:`cavis.render.bounds.check_render`).
+        For a render it could not do (:func:`cavis.render.bounds.check_render`);
+        a bad value of a scene is refused when the scene is made.
 
     Examples
     --------

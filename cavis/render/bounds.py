@@ -135,16 +135,13 @@ def check_work(scene):
 
 
 def check_render(scene):
-    """Check ``scene`` as a render about to start needs: every value (:func:`cavis.scene.validate`), then its work against the memory available now.
+    """Check ``scene`` as a render about to start needs: its work against the memory available now.
 
-    Where ``cavis render`` and :func:`cavis.render.make_renderer` start, so
-    that a scene built in Python is refused as a loaded one is.
+    Where ``cavis render`` and :func:`cavis.render.make_renderer` start. The
+    scene's values were checked when it was made (:class:`cavis.scene.Scene`).
 
     Raises
     ------
     CavisError
     """
-    from ..scene import validate
-
-    validate(scene)
     check_work(scene)

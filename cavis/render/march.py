@@ -34,8 +34,6 @@ once per renderer), the phase per pixel, as the ray's direction fixes theta.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..errors import CavisError
@@ -55,17 +53,6 @@ MAX_SAMPLES = 1 << 16
 
 #: Samples processed at once by the NumPy march (bounds memory).
 SAMPLE_CHUNK = 1 << 21
-
-
-def check_step(step):
-    """Validate ``render.march_step`` (a fraction of D, > 0); returns it as a float.
-
-    A scene's step is checked when the scene is made (:class:`cavis.scene.Scene`); this is
-    for a step that does not come from one.
-    """
-    if isinstance(step, bool) or not isinstance(step, (int, float)) or not math.isfinite(step) or step <= 0:
-        raise CavisError(f"render.march_step must be a finite number > 0 (a fraction of D), got {step!r}")
-    return float(step)
 
 
 def box_span(camera, volume, origins, directions):

@@ -47,7 +47,7 @@ from ...gl import check_buffer_size, require_gl
 from .._base import Renderer
 from ..camera import EyeCamera
 from ..lightvolume import BRICK, scene_light_volume
-from ..march import MAX_SAMPLES, TAU_STOP, check_step, compose, pixel_terms
+from ..march import MAX_SAMPLES, TAU_STOP, compose, pixel_terms
 from ..multiple import multiple_optics, sky_light
 from ..optics import FOUR_PI, phase_table
 from ..sun import light_direction, sun_irradiance
@@ -414,7 +414,7 @@ class VTKMarchRenderer(Renderer):
     def __init__(self, scene):
         check_buffer_size(scene.camera.width, scene.camera.height, "camera: an image")
         self.scene = scene
-        self.step = check_step(scene.render.march_step)
+        self.step = float(scene.render.march_step)  # checked when the scene was made
         self.camera = EyeCamera.from_scene(scene.camera)
         self._terms = pixel_terms(scene, self.camera)
         self.view = OffscreenTarget(self.camera.width, self.camera.height, "float32")
