@@ -44,8 +44,6 @@ import stat
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from .atomic import atomic_folder, atomic_path, check_output_file, check_output_folder, remove_stale_parts
 from .errors import CavisError, CavisFailure
 from .lock import locked_folder
@@ -300,7 +298,6 @@ def _of_another_scene(out_dir, digest):
 
 
 def _check_manifest(out_dir, digest, size):
-    path = Path(out_dir) / MANIFEST
     if _of_another_scene(out_dir, digest):
         what = "frames of another scene" if isinstance(_manifest(out_dir), dict) else f"a {MANIFEST} that is not cavis's"
         raise CavisError(f"{str(out_dir)!r} holds {what}; replace it (overwrite=True, cavis render --overwrite) "

@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import CavisError
 from ._base import Renderer
 from .background import background_radiance
 from .camera import EyeCamera
