@@ -30,8 +30,7 @@ What bounds a step at research sizes (docs/explore.md has the figures):
   hands out as it is, shaped (nz, ny, nx) like the rest of the analysis,
   never copied into the automaton's (x, y, z) layout; the last :data:`CACHED_STEPS` steps stay read. Once a step is shown, the steps on either side of it are
   read ahead in a thread (their variables, metaballs, density grid and the
-  sun pass's optical depth, the three slices' colors and the surface at
-  the current level), the next one in the direction of travel first, so
+  sun pass's optical depth and the three slices' colors), the next one in the direction of travel first, so
   that stepping on or playing finds them ready: what is left of a step is
   then drawing and encoding the two views, and of those the clouds (their
   billboards, eye order and sky, :mod:`cavis.render`) take the most.
@@ -284,20 +283,20 @@ class Explorer:
                 self._ahead.pop(j).cancel()  # one that runs already finishes, unused
         for j in wanted:
             if j not in self._cache and j not in self._ahead:
-                self._ahead[j] = self._worker.submit(self._read, j, self.variable, dict(self.slices), self.level)
+                self._ahead[j] = self._worker.submit(self._read, j, self.variable, dict(self.slices))
 
-    def _read(self, index, variable, slices=None, level=None):
+    def _read(self, index, variable, slices=None):
         """The ``index``-th step's data, with what its views need made: the worker's task, or a step not read ahead.
 
         Reads the cloud bits and the variables the slices of ``variable``
         show, makes the views' metaballs, their density grid and (for the
         clouds' sun pass) their optical depth toward the sun, which
         :func:`cavis.render.sunpass.lattice_depth` caches with the set.
-        Read ahead (``slices`` and ``level`` given: the choices when it was
-        asked for), it also colors the three slices and contours the
-        surface at ``level``, data objects only: what is drawn (props,
-        windows) is made and changed in the thread that draws. A choice
-        changed meanwhile is made then, when drawn.
+        Read ahead (``slices`` given: the choices when it was asked for),
+        it also colors the three slices. NumPy and HDF5 only: VTK objects
+        (the surface's contour included: VTK's SMP tools run in the thread
+        that draws, never in two threads at once) are made in the thread
+        that draws. A choice changed meanwhile is made then, when drawn.
         """
         from ..render.sun import light_direction
         from ..render.sunpass import lattice_depth
@@ -312,7 +311,6 @@ class Explorer:
         if slices is not None:
             for axis, at in slices.items():
                 step.colors[axis, at, variable] = self._slice_colors(state, axis, at, variable)
-            step.surface(self.samples_per_cell, level)
         return step
 
     def _slice_colors(self, state, axis, index, variable):
@@ -595,7 +593,7 @@ class _LatticeView:
 
     def draw_surface(self):
         e = self.explorer
-        surface = e._step_data.surface(e.samples_per_cell, e.level)  # made ahead, or now: a level change re-contours
+        surface = e._step_data.surface(e.samples_per_cell, e.level)  # made once a level: a change re-contours
         shown = surface is not None and surface.n_points > 0
         if shown:
             self._surface_actor.mapper.SetInputData(surface)
