@@ -138,18 +138,45 @@ def test_a_sloped_plane_through_the_clouds_draws_no_rings_against_the_march(laye
 
 
 def test_billboards_that_no_mesh_cuts_are_drawn_as_before(layer, monkeypatch):
-    """The fade changes no byte where no mesh cuts a billboard: clouds alone, and over a ground far below."""
+    """The fade changes no byte where no mesh cuts a billboard: clouds alone, and over a ground far below.
+
+    The soft shader is forced here (by default such scenes keep the plain
+    one, as no prop reaches into the clouds).
+    """
     import pyvista as pv
 
     from cavis.render._vtk import clouds
 
     sc, balls, center = layer
     ground = pv.Plane(center=(center[0], center[1], balls.centers[:, 2].min() - 8.0), i_size=150, j_size=150)
+    monkeypatch.setattr(clouds, "_props_reach", lambda *_: True)
     soft = [_shot(sc, balls)[0], _shot(sc, balls, mesh=ground)[0]]
     monkeypatch.setattr(clouds, "_SOFT_PARTICLES", False)
     hard = [_shot(sc, balls)[0], _shot(sc, balls, mesh=ground)[0]]
     for a, b in zip(soft, hard):
         np.testing.assert_array_equal(a, b)
+
+
+def test_soft_particles_only_where_a_prop_reaches_into_the_clouds(layer):
+    """They cost more per fragment: a ground below the clouds, text, a translucent box keep the plain billboards."""
+    import pyvista as pv
+
+    from cavis.render._vtk.clouds import _props_reach
+
+    sc, balls, center = layer
+    z0 = balls.centers[:, 2].min() - balls.radius
+    plotter = pv.Plotter(off_screen=True, window_size=(W, H))
+    try:
+        plotter.add_text("cavis")
+        plotter.add_mesh(pv.Plane(center=(center[0], center[1], z0 - 0.5), i_size=150, j_size=150))
+        plotter.add_mesh(pv.Cube(center=tuple(center), x_length=4, y_length=4, z_length=4), opacity=0.5)
+        assert not _props_reach(plotter.renderer, balls)
+        peak = plotter.add_mesh(pv.Cone(center=(center[0], center[1], z0), direction=(0, 0, 1), height=3, radius=2))
+        assert _props_reach(plotter.renderer, balls)
+        peak.SetVisibility(False)
+        assert not _props_reach(plotter.renderer, balls)
+    finally:
+        plotter.close()
 
 
 def test_multisampling_is_kept_and_the_clouds_still_draw(layer):

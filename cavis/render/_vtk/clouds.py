@@ -312,6 +312,7 @@ class _Hooks:
         self.origin = (0, 0)  # of the viewport drawn into
         self._sky_pixels, self._sky_changed = None, True
         self.closed = False
+        self.soft = False  # whether the last billboard frame drew soft particles
 
     @property
     def model(self):
@@ -391,7 +392,10 @@ class _Hooks:
         # the scene so far, from the framebuffer VTK is drawing into
         buf.copy_scene(state, x0, y0)
         self.origin = (x0, y0)
-        soft = _SOFT_PARTICLES and not self.marching
+        # soft particles cost more per fragment (no branch skips their arithmetic on a software
+        # rasterizer): used only where a visible opaque prop reaches into the clouds' box
+        soft = _SOFT_PARTICLES and not self.marching and _props_reach(ren, balls)
+        self.soft = soft
         if not self.marching:  # (a marched frame leaves the billboards' shader alone)
             actor.soft = soft
             actor.set_scene_depth(buf.depth_in, cam.GetClippingRange(), cam.GetParallelProjection())
@@ -494,6 +498,36 @@ class _Hooks:
         self.res.close()
 
 
+#: the object name of every CloudActor: the props it ignores when it looks for meshes that cut it
+_NAME = "cavis clouds"
+
+
+def _props_reach(renderer, balls):
+    """Whether a visible prop other than clouds has bounds that reach into the metaballs' spheres' box.
+
+    Only such a prop can cut a billboard; 2-D props (text) have no bounds.
+    """
+    if not len(balls):
+        return False
+    lo = balls.centers.min(axis=0) - balls.radius
+    hi = balls.centers.max(axis=0) + balls.radius
+    props = renderer.GetViewProps()
+    props.InitTraversal()
+    for _ in range(props.GetNumberOfItems()):
+        prop = props.GetNextProp()
+        if prop is None or not prop.GetVisibility() or prop.GetObjectName() == _NAME:
+            continue
+        if not prop.HasOpaqueGeometry():  # translucent props write no depth (VTK: and draw after)
+            continue
+        bounds = prop.GetBounds() if hasattr(prop, "GetBounds") else None
+        if bounds is None or bounds[0] > bounds[1]:
+            continue
+        b = np.asarray(bounds, float).reshape(3, 2)
+        if np.all(b[:, 0] <= hi) and np.all(b[:, 1] >= lo):
+            return True
+    return False
+
+
 def _volume_key(scene):
     """What a scene's light volume depends on besides the metaballs (``scene_light_volume``)."""
     key = (scene.sun.elevation, scene.sun.azimuth, scene.render.volume_samples, scene.optics.scattering)
@@ -528,6 +562,7 @@ class CloudActor(vtkActor):
     def __init__(self, metaballs, scene, *, sky=False):
         super().__init__()
         self._hooks = hooks = _Hooks(scene, metaballs, sky)
+        self.SetObjectName(_NAME)
         self._poly, mapper = screen_quad(self, _FRAGMENT_DEC, _FRAGMENT_IMPL)
         self.GetProperty().SetOpacity(0.999)  # the translucent pass, after every opaque prop
 

@@ -95,11 +95,13 @@ uniform int cavisReaderRow;
 const float cavisMinA = 1.0e-30;
 """
 
-_ANALYTIC = """
+_ANALYTIC_R = """
   float w = max(1.0 - dot(cavisUVVS, cavisUVVS), 0.0);
   float R = (cavisQIVS.x * cavisRadius) * (w * w * sqrt(w)) * (16.0 / 27.0 + (128.0 / 315.0) * w);
-  float A = exp2(cavisKappaLog2 * R);
 """
+_ANALYTIC_A = """  float A = exp2(cavisKappaLog2 * R);
+"""
+_ANALYTIC = _ANALYTIC_R + _ANALYTIC_A
 
 #: Declarations of the soft particles (appended to :data:`FRAGMENT_DEC` when ``soft``).
 SOFT_DEC = """
@@ -117,22 +119,20 @@ float cavisEyeDepth(float d)  // window depth -> distance in front of the eye al
 }
 """
 
-_SOFT = """
+#: the fraction of the chord kept, ``keep``; R scaled by it (A follows: the closed form computes it from R)
+_SOFT_KEEP = """
   float sceneDepth = texelFetch(cavisSceneDepth, ivec2(gl_FragCoord.xy), 0).r;
-  if (sceneDepth < 1.0)
+  float h = max(cavisRadius * sqrt(max(1.0 - dot(cavisUVVS, cavisUVVS), 0.0)), 1.0e-6 * cavisRadius);
+  float keep = sceneDepth < 1.0  // the sky (nothing drawn) cuts nothing
+    ? smoothstep(-h, h, cavisEyeDepth(sceneDepth) - cavisEyeDepth(gl_FragCoord.z)) : 1.0;
+  if (keep <= 0.0)
     {
-    float h = max(cavisRadius * sqrt(max(1.0 - dot(cavisUVVS, cavisUVVS), 0.0)), 1.0e-6 * cavisRadius);
-    float keep = smoothstep(-h, h, cavisEyeDepth(sceneDepth) - cavisEyeDepth(gl_FragCoord.z));
-    if (keep <= 0.0)
-      {
-      discard;  // wholly behind the scene
-      }
-    if (keep < 1.0)
-      {
-      R *= keep;
-      A = pow(max(A, cavisMinA), keep);
-      }
+    discard;  // wholly behind the scene
     }
+  R *= keep;
+"""
+#: the atlas gives A: raised to keep
+_SOFT_TEXTURED_A = """  A = keep < 1.0 ? pow(max(A, cavisMinA), keep) : A;
 """
 
 _TEXTURED = """
@@ -183,4 +183,8 @@ def fragment_body(textured, output, soft=False):
     soft : bool
         Fade by the scene's depth (``"view"`` only; declarations in :data:`SOFT_DEC`).
     """
-    return (_TEXTURED if textured else _ANALYTIC) + (_SOFT if soft else "") + _OUTPUTS[output]
+    if not soft:
+        return (_TEXTURED if textured else _ANALYTIC) + _OUTPUTS[output]
+    # the closed form's A = exp2(kappa' keep R) costs nothing more; keep = 1 leaves R (and A) to the bit
+    value = _TEXTURED + _SOFT_KEEP + _SOFT_TEXTURED_A if textured else _ANALYTIC_R + _SOFT_KEEP + _ANALYTIC_A
+    return value + _OUTPUTS[output]
