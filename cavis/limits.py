@@ -60,6 +60,50 @@ SUN_BYTES_PER_PIXEL = 48
 TEXTURE_BYTES_PER_TEXEL = 24
 
 
+# The bit-plane layout of the automaton's state, for the memory estimates below (the scene checks them
+# before the automaton exists; cavis.automaton.bitplane and cavis.automaton.rules use these names)
+
+#: bits per word of a bit-plane
+WORD = 64
+#: halo columns on each side of y in the bit-planes' internal layout (the rules reach y +- 2)
+HALO = 2
+#: target words per plane and z-block of the rules; 16 Ki words = 128 KiB keeps a block's
+#: ~15 planes of inputs, outputs and scratch within a 2 MiB L2 cache
+BLOCK_WORDS = 16384
+
+
+def words_per_row(nx):
+    """Return ``nw = ceil(nx / 64)``, the words holding one row of ``nx`` cells."""
+    return (int(nx) + WORD - 1) // WORD
+
+
+def n_planes(t_ext):
+    """Number of planes of one state array: the four bits, plus the lock when ``t_ext > 0``."""
+    return 4 if t_ext == 0 else 5
+
+
+def automaton_bytes(shape, t_ext=0):
+    """Memory a :class:`~cavis.automaton.CloudAutomaton` of this size needs, with one unpacked state.
+
+    Parameters
+    ----------
+    shape : tuple of int
+        (nx, ny, nz).
+    t_ext : int
+
+    Returns
+    -------
+    int
+        Bytes: two packed states, the T_ext planes of the age ring and the
+        z-block scratch, plus 6 bytes a cell for an unpacked state (four
+        bools and a uint16 age).
+    """
+    nx, ny, nz = (int(s) for s in shape)
+    words = (words_per_row(nx) + 1) * nz * (ny + 2 * HALO)
+    packed = (2 * n_planes(t_ext) + int(t_ext)) * words * 8
+    return packed + 11 * min(words, 4 * BLOCK_WORDS) * 8 + 6 * nx * ny * nz
+
+
 def check_shape(shape, name):
     """Return a lattice shape as three ints >= 1; refuse anything else in one line.
 

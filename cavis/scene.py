@@ -64,10 +64,12 @@ from .limits import (
     MAX_STEPS,
     SUN_BYTES_PER_PIXEL,
     TEXTURE_BYTES_PER_TEXEL,
+    automaton_bytes,
     check_input_file,
     check_memory,
     check_shape,
     check_t_ext,
+    words_per_row,
 )
 
 
@@ -805,7 +807,6 @@ def _probability(p, where):
 
 
 def _check_lattice(lat):
-    from .automaton import estimate_bytes  # cavis.automaton imports this module: import late
     check_shape(lat.shape, "scene: lattice.shape")
     _check(0 < lat.spacing <= MAX_COORDINATE, "lattice.spacing", f"must be in (0, {MAX_COORDINATE:g}], got {lat.spacing:g}")
     for i, x in enumerate(lat.origin):
@@ -815,7 +816,7 @@ def _check_lattice(lat):
            f"must be in (0, {MAX_COORDINATE:g}], got {lat.meters_per_unit:g}")
     _check(lat.boundary in BOUNDARIES, "lattice.boundary", f"unknown boundary {_shown(lat.boundary)} (known: {', '.join(BOUNDARIES)})")
     nx, ny, nz = lat.shape
-    check_memory(estimate_bytes(lat.shape, lat.t_ext), f"scene: lattice.shape: a {nx}x{ny}x{nz} lattice (T_ext {lat.t_ext})")
+    check_memory(automaton_bytes(lat.shape, lat.t_ext), f"scene: lattice.shape: a {nx}x{ny}x{nz} lattice (T_ext {lat.t_ext})")
 
 
 def _check_seeding(seeding):
@@ -919,8 +920,6 @@ def _check_scattering(scene):
 
 
 def _check_animation(an, lattice):
-    from .automaton.bitplane import words_per_row  # cavis.automaton imports this module: import late
-
     _check(an.duration > 0, "animation.duration", f"must be > 0, got {an.duration}")
     _check(an.fps >= 1, "animation.fps", f"must be >= 1, got {an.fps}")
     _check(an.steps_per_second > 0, "animation.steps_per_second", f"must be > 0, got {an.steps_per_second}")

@@ -50,18 +50,6 @@ LAYERS = (
 #: imports ruled out within a layer: importer -> what it never imports
 FORBIDDEN = {"cavis.render": ("cavis.run", "cavis.analysis", "cavis.explore")}
 
-#: imports that break the rules today, each as (importer, imported)
-KNOWN_VIOLATIONS = frozenset(
-    {
-        # left open in issue 29: the lattice's and the animation's memory estimates (estimate_bytes,
-        # words_per_row) read the automaton's internals; moving them to cavis.limits edits
-        # cavis/limits.py and cavis/automaton/automaton.py, not in this change
-        ("cavis.scene", "cavis.automaton"),
-        ("cavis.scene", "cavis.automaton.bitplane"),
-    }
-)
-
-
 def _module_names(root):
     """Every module under ``root``, as dotted name -> (path, is a package)."""
     modules = {}
@@ -206,10 +194,6 @@ def graph():
     return import_graph(ROOT)
 
 
-def _without_known(graph):
-    return {m: {t: n for t, n in ts.items() if (m, t) not in KNOWN_VIOLATIONS} for m, ts in graph.items()}
-
-
 def test_walk_sees_in_function_relative_and_submodule_imports(tmp_path):
     pkg = tmp_path / "pkg"
     (pkg / "sub").mkdir(parents=True)
@@ -234,26 +218,15 @@ def test_every_module_has_a_layer_and_every_layer_entry_a_module(graph):
 
 
 def test_no_cycle(graph):
-    found = cycles(_without_known(graph))
+    found = cycles(graph)
     assert found == [], "import cycles:\n" + "\n".join(" -> ".join(chain) for chain in found)
 
 
 def test_imports_point_down(graph):
     broken = [
         f"{importer} -> {imported} (line {line}): {why}"
-        for importer, targets in sorted(_without_known(graph).items())
+        for importer, targets in sorted(graph.items())
         for imported, line in sorted(targets.items())
         if (why := _rule_broken(importer, imported))
     ]
     assert broken == [], "imports against the layers:\n" + "\n".join(broken)
-
-
-def test_known_violations_are_still_violations(graph):
-    components = _components(graph)
-    stale = [
-        (importer, imported)
-        for importer, imported in sorted(KNOWN_VIOLATIONS)
-        if imported not in graph.get(importer, {})
-        or not (_rule_broken(importer, imported) or any({importer, imported} <= c for c in components))
-    ]
-    assert stale == [], "fixed, to be taken off KNOWN_VIOLATIONS: " + repr(stale)

@@ -8,6 +8,7 @@ import numpy as np
 
 from ..errors import CavisError
 from ..limits import MAX_SEED, check_seed, check_shape, check_t_ext
+from ..limits import automaton_bytes as estimate_bytes  # its public name here; the scene checks it too
 from ..scene import Scene, Seeding
 from . import rules
 from .bitplane import public_view, to_internal, unpack, unpack_zyx, pack, words_per_row, HALO
@@ -25,28 +26,6 @@ def _check_boundary(boundary):
     if boundary not in rules.BOUNDARIES:
         raise CavisError(f"unknown boundary {boundary!r} (known: {', '.join(rules.BOUNDARIES)})")
     return boundary
-
-
-def estimate_bytes(shape, t_ext=0):
-    """Memory a :class:`CloudAutomaton` of this size needs, with one unpacked :meth:`~CloudAutomaton.state`.
-
-    Parameters
-    ----------
-    shape : tuple of int
-        (nx, ny, nz).
-    t_ext : int
-
-    Returns
-    -------
-    int
-        Bytes: two packed states, the T_ext planes of the age ring and the
-        z-block scratch, plus 6 bytes a cell for an unpacked state (four
-        bools and a uint16 age).
-    """
-    nx, ny, nz = (int(s) for s in shape)
-    words = (words_per_row(nx) + 1) * nz * (ny + 2 * HALO)
-    packed = (2 * rules.n_planes(t_ext) + int(t_ext)) * words * 8
-    return packed + 11 * min(words, 4 * rules.BLOCK_WORDS) * 8 + 6 * nx * ny * nz
 
 
 class CloudAutomaton:
@@ -80,7 +59,7 @@ class CloudAutomaton:
         background probabilities, spacing and origin.
     block_words : int, optional
         Words per plane in one z-block of the kernel (a tuning knob; default
-        :data:`cavis.automaton.rules.BLOCK_WORDS`).
+        :data:`cavis.limits.BLOCK_WORDS`).
 
     Attributes
     ----------

@@ -22,16 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import CavisError
-
-#: bits per word
-WORD = 64
-#: halo columns on each side of y in the internal layout (the rules reach y +- 2)
-HALO = 2
-
-
-def words_per_row(nx):
-    """Return ``nw = ceil(nx / 64)``, the words holding one row of ``nx`` cells."""
-    return (int(nx) + WORD - 1) // WORD
+from ..limits import HALO, WORD, words_per_row  # noqa: F401  (the layout, defined where the memory estimates are)
 
 
 def pack(cells):

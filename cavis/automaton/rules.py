@@ -53,14 +53,12 @@ from __future__ import annotations
 import numpy as np
 
 from ..scene import BOUNDARIES  # noqa: F401  (the boundaries this module implements, read here by its callers)
+from ..limits import BLOCK_WORDS, n_planes  # noqa: F401  (the layout, defined where the memory estimates are)
 from .bitplane import HALO, WORD, words_per_row
 
 #: the cell bits, in their storage order (act, ext adjacent; hum, cld adjacent)
 PLANES = ("act", "ext", "hum", "cld")
 ACT, EXT, HUM, CLD, LOCK = 0, 1, 2, 3, 4
-#: target words per plane and z-block; 16 Ki words = 128 KiB keeps a block's
-#: ~15 planes of inputs, outputs and scratch within a 2 MiB L2 cache
-BLOCK_WORDS = 16384
 #: compiled runs a kernel keeps (one per state array pair and z range in use)
 MAX_PROGRAMS = 64
 
@@ -68,11 +66,6 @@ MAX_PROGRAMS = 64
 def _call(ufunc, *args):
     """Run a kernel call at once (the ``emit`` of calls not compiled)."""
     ufunc(*args)
-
-
-def n_planes(t_ext):
-    """Number of planes of one state array: the four bits, plus the lock when ``t_ext > 0``."""
-    return 4 if t_ext == 0 else 5
 
 
 class _Scratch:
