@@ -165,16 +165,17 @@ def test_soft_particles_only_where_a_prop_reaches_into_the_clouds(layer):
 
     sc, balls, center = layer
     z0 = balls.centers[:, 2].min() - balls.radius
+    box = (balls.centers.min(axis=0) - balls.radius, balls.centers.max(axis=0) + balls.radius)
     plotter = pv.Plotter(off_screen=True, window_size=(W, H))
     try:
         plotter.add_text("cavis")
         plotter.add_mesh(pv.Plane(center=(center[0], center[1], z0 - 0.5), i_size=150, j_size=150))
         plotter.add_mesh(pv.Cube(center=tuple(center), x_length=4, y_length=4, z_length=4), opacity=0.5)
-        assert not _props_reach(plotter.renderer, balls)
+        assert not _props_reach(plotter.renderer, box)
         peak = plotter.add_mesh(pv.Cone(center=(center[0], center[1], z0), direction=(0, 0, 1), height=3, radius=2))
-        assert _props_reach(plotter.renderer, balls)
+        assert _props_reach(plotter.renderer, box)
         peak.SetVisibility(False)
-        assert not _props_reach(plotter.renderer, balls)
+        assert not _props_reach(plotter.renderer, box)
     finally:
         plotter.close()
 

@@ -313,6 +313,7 @@ class _Hooks:
         self._sky_pixels, self._sky_changed = None, True
         self.closed = False
         self.soft = False  # whether the last billboard frame drew soft particles
+        self._box_of = None  # (metaballs, (lo, hi)) of their spheres' box
 
     @property
     def model(self):
@@ -340,6 +341,16 @@ class _Hooks:
             self.metaballs = metaballs
             self.light = self.volume = None
         self.camera_key = None
+
+    def _box(self):
+        """(lo, hi) of the box of the metaballs' spheres, or None without metaballs (computed once per set)."""
+        balls = self.metaballs
+        if self._box_of is None or self._box_of[0] is not balls:
+            box = None
+            if len(balls):
+                box = (balls.centers.min(axis=0) - balls.radius, balls.centers.max(axis=0) + balls.radius)
+            self._box_of = (balls, box)
+        return self._box_of[1]
 
     # -------------------------------------------------------------- drawing
     def _renderer(self):
@@ -394,7 +405,7 @@ class _Hooks:
         self.origin = (x0, y0)
         # soft particles cost more per fragment (no branch skips their arithmetic on a software
         # rasterizer): used only where a visible opaque prop reaches into the clouds' box
-        soft = _SOFT_PARTICLES and not self.marching and _props_reach(ren, balls)
+        soft = _SOFT_PARTICLES and not self.marching and _props_reach(ren, self._box())
         self.soft = soft
         if not self.marching:  # (a marched frame leaves the billboards' shader alone)
             actor.soft = soft
@@ -502,15 +513,14 @@ class _Hooks:
 _NAME = "cavis clouds"
 
 
-def _props_reach(renderer, balls):
-    """Whether a visible prop other than clouds has bounds that reach into the metaballs' spheres' box.
+def _props_reach(renderer, box):
+    """Whether a visible opaque prop other than clouds has bounds that reach into ``box`` (lo, hi), or None.
 
-    Only such a prop can cut a billboard; 2-D props (text) have no bounds.
+    Only such a prop can cut a billboard inside the box; 2-D props (text) have no bounds.
     """
-    if not len(balls):
+    if box is None:
         return False
-    lo = balls.centers.min(axis=0) - balls.radius
-    hi = balls.centers.max(axis=0) + balls.radius
+    lo, hi = box
     props = renderer.GetViewProps()
     props.InitTraversal()
     for _ in range(props.GetNumberOfItems()):
