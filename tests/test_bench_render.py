@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from cavis.bench.render import Config, goals_multiple, mitsuba_reference, without_noise
+from cavis.bench.render import Config, mitsuba_reference, summary, summary_multiple, without_noise
 
 from tests.render.helpers import blob_set, looking_at
 
@@ -16,16 +16,28 @@ def test_a_single_scattering_configuration_sets_the_scene_back_to_single():
     assert Config("auto").apply(scene).optics.scattering == "multiple"
 
 
-def test_goals_compare_the_default_with_single_scattering():
+def test_the_summary_compares_the_default_with_single_scattering_in_numbers_only():
     rows = [{"config": "auto", "time_ms": 30.0, "rel_rmse": 0.2, "note": ""},
             {"config": "auto (single)", "time_ms": 20.0, "rel_rmse": 0.8, "note": ""}]
-    lines = goals_multiple(rows)
-    assert "relative RMSE 0.2000, 0.2000 without the reference's noise 0.0000 (goal <= 0.15: missed)" in lines[0]
-    assert "time 1.50x" in lines[2] and "met" in lines[2]
-    # the reference's own noise is taken out before the goal is judged: sqrt(0.2^2 - 0.16^2) = 0.12
-    lines = goals_multiple(rows, noise=0.16)
-    assert "0.1200 without the reference's noise 0.1600 (goal <= 0.15: met)" in lines[0]
+    lines = summary_multiple(rows)
+    assert lines[0].endswith("relative RMSE 0.2000, 0.2000 without the reference's noise 0.0000")
+    assert "time 1.50x single scattering's 20.0 ms" == lines[2]
+    # the reference's own noise is taken out: sqrt(0.2^2 - 0.16^2) = 0.12
+    lines = summary_multiple(rows, noise=0.16)
+    assert "0.1200 without the reference's noise 0.1600" in lines[0]
     assert "0.7838 without the noise" in lines[1]
+    assert not any(word in " ".join(lines) for word in ("goal", "met", "missed"))
+
+
+def test_the_summary_gives_the_default_against_the_billboards_and_add_volume():
+    rows = [{"config": "auto", "time_ms": 50.0, "rel_rmse": 0.04, "note": "drew with vtk"},
+            {"config": Config("vtk").label, "time_ms": 40.0, "rel_rmse": 0.04, "note": ""},
+            {"config": "pyvista add_volume", "time_ms": 100.0, "rel_rmse": 0.5, "note": ""}]
+    lines = summary(rows)
+    assert lines[0] == "default `auto` (drew with vtk): 50.0 ms, relative RMSE 0.0400"
+    assert lines[1].startswith("time 1.25x the billboards'") and lines[2].startswith("add_volume: 100.0 ms")
+    assert not any(word in " ".join(lines) for word in ("goal", "met", "missed"))
+    assert summary(rows[1:]) == []
 
 
 def test_an_error_within_the_reference_noise_is_zero():
@@ -58,7 +70,14 @@ def test_a_report_that_fails_at_its_last_file_leaves_the_earlier_report_whole(tm
             "--frames", "1", "--renderers", "numpy"]
     assert main(args) == 0
     report = {k: v for k, v in snapshot(tmp_path).items() if not k.startswith("cache")}
-    assert {"report.md", "results.csv", "pareto_paper.png", "images_paper.png"} <= set(report)
+    assert {"report.md", "results.csv", "results.json", "pareto_paper.png", "images_paper.png"} <= set(report)
+    text = (tmp_path / "report.md").read_text()
+    assert "goal" not in text and "missed" not in text  # numbers only; benchmarks/goals.py judges them
+    import json
+
+    numbers = json.loads((tmp_path / "results.json").read_text())
+    assert set(numbers["scenes"]) == {"paper"} and numbers["scenes"]["paper"]["width"] == 200
+    assert numbers["rows"] and all(r["scene"] == "paper" and r["renderer"] == "numpy" for r in numbers["rows"])
 
     def full(path, rows):
         raise OSError(28, "No space left on device", str(path))

@@ -14,6 +14,7 @@ Errors of an image against the ground truth:
 from __future__ import annotations
 
 import csv
+import json
 
 import numpy as np
 
@@ -82,6 +83,16 @@ def write_csv(path, rows):
         writer.writeheader()
         for row in rows:
             writer.writerow({k: row.get(k, "") for k in COLUMNS})
+
+
+def write_json(path, report):
+    """Write the whole report as JSON: the machine, the scenes (size, the reference's noise), the rows, the scaling.
+
+    The numbers only, for a script of the user's own to judge (the project's
+    goals are judged so by ``benchmarks/goals.py`` in its checkout).
+    """
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
 
 
 def markdown_table(rows):

@@ -32,6 +32,8 @@ frame time against the fraction of lattice cells with cloud (1 %, 10 %,
 50 %; compact random blobs on the paper lattice) and against image size.
 
 Files in DIR: ``report.md`` (the Markdown tables), ``results.csv``,
+``results.json`` (the same numbers with the machine, each scene's size and
+reference noise, and the scaling: :func:`cavis.bench._report.write_json`),
 ``pareto_<scene>.png``, ``images_<scene>.png`` (side by side with error
 maps), ``sweep_<name>.png`` and ``scaling.png``.
 """
@@ -430,18 +432,6 @@ def knee(rows):
 DEFAULT = Config("auto").label
 #: the default before "auto" (the billboards with the exact sun pass): the time reference of thin scenes
 BILLBOARDS = Config("vtk").label
-#: scenes where the default was within 0.05 before "auto" and must stay so
-ACCURATE_BEFORE = ("paper", "low-sun", "large")
-#: optically thick scenes, whose frames may take at most THICK_MS at their full size (400x300)
-THICK = ("dense", "solid", "solid-back-lit")
-THICK_MS = 1000.0
-
-
-#: the goals of multiple scattering: relative RMSE against Mitsuba's every order, and time against single scattering
-MULTIPLE_RMSE = 0.15
-MULTIPLE_TIME = 2.0
-
-
 def without_noise(error, noise):
     """``sqrt(e^2 - noise^2)``: a relative RMSE against a noisy reference with the reference's own noise taken out.
 
@@ -451,11 +441,11 @@ def without_noise(error, noise):
     return math.sqrt(max(error * error - noise * noise, 0.0))
 
 
-def goals_multiple(rows, noise=0.0):
-    """Lines stating how the default meets the goals of multiple scattering on one scene.
+def summary_multiple(rows, noise=0.0):
+    """Lines giving the default's time and error on one scene with multiple scattering, against single scattering.
 
     ``noise``: the reference's relative RMSE (of the mean of its two
-    renders); the error goal is judged on :func:`without_noise`.
+    renders); the errors are also given without it (:func:`without_noise`).
     """
     by = {r["config"]: r for r in rows}
     d, s = by.get(DEFAULT), by.get(Config("auto", single=True).label)
@@ -464,29 +454,23 @@ def goals_multiple(rows, noise=0.0):
     ratio = d["time_ms"] / s["time_ms"]
     error, single = without_noise(d["rel_rmse"], noise), without_noise(s["rel_rmse"], noise)
     return [f"default `{DEFAULT}` with multiple scattering ({d['note']}): {d['time_ms']:.1f} ms, relative RMSE "
-            f"{d['rel_rmse']:.4f}, {error:.4f} without the reference's noise {noise:.4f} "
-            f"(goal <= {MULTIPLE_RMSE:g}: {'met' if error <= MULTIPLE_RMSE else 'missed'})",
+            f"{d['rel_rmse']:.4f}, {error:.4f} without the reference's noise {noise:.4f}",
             f"single scattering: relative RMSE {s['rel_rmse']:.4f}, {single:.4f} without the noise",
-            f"time {ratio:.2f}x single scattering's {s['time_ms']:.1f} ms (goal <= {MULTIPLE_TIME:g}: "
-            f"{'met' if ratio <= MULTIPLE_TIME else 'missed'})"]
+            f"time {ratio:.2f}x single scattering's {s['time_ms']:.1f} ms"]
 
 
-def goals(rows, name):
-    """Lines stating how the default configuration meets its time and error goals on one scene."""
+def summary(rows):
+    """Lines giving the default configuration's time and error on one scene, against the billboards and add_volume."""
     by = {r["config"]: r for r in rows}
     d = by.get(DEFAULT)
     if d is None:
         return []
-    cap = 0.05 if name in ACCURATE_BEFORE else 0.10
-    lines = [f"default `{DEFAULT}` ({d['note']}): {d['time_ms']:.1f} ms, relative RMSE {d['rel_rmse']:.4f} "
-             f"(goal <= {cap:g}: {'met' if d['rel_rmse'] <= cap else 'missed'})"]
+    lines = [f"default `{DEFAULT}` ({d['note']}): {d['time_ms']:.1f} ms, relative RMSE {d['rel_rmse']:.4f}"]
     b = by.get(BILLBOARDS)
-    if b is not None and name in ("paper", "large"):
+    if b is not None:
         ratio = d["time_ms"] / b["time_ms"]
         lines.append(f"time {ratio:.2f}x the billboards' `{BILLBOARDS}` ({b['time_ms']:.1f} ms, relative RMSE "
-                     f"{b['rel_rmse']:.4f}; goal <= 1.10)")
-    if name in THICK:
-        lines.append(f"time goal <= {THICK_MS:g} ms (at 400x300): {'met' if d['time_ms'] <= THICK_MS else 'missed'}")
+                     f"{b['rel_rmse']:.4f})")
     vol = by.get("pyvista add_volume")
     if vol is not None:
         lines.append(f"add_volume: {vol['time_ms']:.1f} ms, relative RMSE {vol['rel_rmse']:.4f}")
@@ -578,7 +562,7 @@ def scaling(args, log):
         log(f"  {100 * f:4.0f} % cloud, {len(balls):6d} metaballs: "
             + ", ".join(f"{k} {v[-1]:.1f} ms" for k, v in frac_ms.items()))
     for k, v in frac_ms.items():
-        log(f"  {k}: 1 % / 50 % = {v[0] / v[-1]:.3f} (goal <= 0.1)")
+        log(f"  {k}: 1 % / 50 % = {v[0] / v[-1]:.3f}")
     sizes = ((100, 75), (200, 150), (400, 300)) if args.quick else ((100, 75), (200, 150), (400, 300), (800, 600))
     size_ms = {c.label: [] for c in configs}
     balls = scene_state(base)
@@ -594,7 +578,7 @@ def scaling(args, log):
 
 def report_files(names, sweeps, scaling):
     """Names of the files the report writes in its folder, for ``names`` (scenes), ``sweeps`` and ``scaling`` (bool)."""
-    files = ["report.md", "results.csv"]
+    files = ["report.md", "results.csv", "results.json"]
     files += [f"{kind}_{name}.png" for name in names for kind in ("pareto", "images")]
     files += [f"sweep_{name}.png" for name in sweeps]
     return files + (["scaling.png"] if scaling else [])
@@ -628,13 +612,15 @@ def run(args):
         "one warm-up frame; "
         "other processes may share the CPU" + (" (--quick)" if args.quick else ""))
     started = time.perf_counter()
-    all_rows, summary = [], []
+    all_rows, summaries, scenes, scaled = [], [], {}, None
     figures = []  # drawn at the end, with the tables, as one set of files
     for name in names:
         scene, rows, images, reference, noise = run_scene(name, args, out, log)
         all_rows += rows
         multiple = args.scattering == "multiple"
-        summary.append((name, knee(rows)["config"], goals_multiple(rows, noise) if multiple else goals(rows, name)))
+        best = knee(rows)["config"]
+        summaries.append((name, best, summary_multiple(rows, noise) if multiple else summary(rows)))
+        scenes[name] = {"width": scene.camera.width, "height": scene.camera.height, "noise": noise, "knee": best}
         figures.append(partial(_report.plot_pareto, out / f"pareto_{name}.png", rows,
                                f"{name}: {scene.camera.width}x{scene.camera.height}, time against error"))
         shown = [c for c in (DEFAULT, BILLBOARDS) if c in images]
@@ -655,18 +641,24 @@ def run(args):
         figures.append(partial(plot_sweep, name, configs, rows, out))
     if not args.no_scaling:
         data = scaling(args, log)
+        fractions, frac_ms, sizes, size_ms = data
+        scaled = {"fractions": list(fractions), "fraction_ms": frac_ms, "sizes": [list(s) for s in sizes],
+                  "size_ms": size_ms}
         figures.append(partial(_report.plot_scaling, out / "scaling.png", *data,
                                "model only what a scene needs (paper lattice)"))
     log("\n## results (Pareto configurations in bold)\n")
     log(_report.markdown_table(all_rows))
-    log(f"\n## the default configuration (`{DEFAULT}`) and the goals\n")
-    for name, best, goal_lines in summary:
-        log(f"- {name}: " + "; ".join(goal_lines) + f"; most accurate within 2x the fastest: `{best}`")
+    log(f"\n## the default configuration (`{DEFAULT}`)\n")
+    for name, best, lines_ in summaries:
+        log(f"- {name}: " + "; ".join(lines_ + [f"most accurate within 2x the fastest: `{best}`"]))
     log(f"\ntotal {time.perf_counter() - started:.0f} s")
     with atomic_set():  # the report's files go in place together: a stopped or failed run leaves the last whole
         for draw in figures:
             draw()
         _report.write_csv(out / "results.csv", all_rows)
+        _report.write_json(out / "results.json", {
+            "machine": describe(), "quick": bool(args.quick), "scattering": args.scattering, "default": DEFAULT,
+            "billboards": BILLBOARDS, "scenes": scenes, "rows": all_rows, "scaling": scaled})
         with atomic_path(out / "report.md") as tmp:
             tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return 0
