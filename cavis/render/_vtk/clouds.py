@@ -25,7 +25,11 @@ light-volume march (:mod:`cavis.render._vtk.march`). When VTK draws it:
    in front of the scene's depth (:data:`cavis.render._vtk.shaders.SOFT_DEC`)
    instead of being cut by a depth test, so a mesh through the clouds draws
    no contour rings or streaks where it meets them; billboards no mesh cuts
-   are drawn exactly as without it. Marched
+   are drawn exactly as without it. The fade costs about as much again per
+   fragment on a software rasterizer (whose branches do not skip work), so
+   it is used only in frames where a visible opaque prop's bounds reach into
+   the metaballs' box; other frames keep the plain billboards and a depth
+   test. Marched
    clouds instead draw one screen-filling quad into that buffer, whose
    fragments march the light volume (computed, like the sun pass, only
    when the clouds or the sun change) along the camera's own rays (its
