@@ -92,7 +92,6 @@ def test_props_and_depth_with_thick_clouds(thick):
                 add_clouds(plotter, balls, sc)
             else:
                 plotter.renderer.SetUseOIT(False)
-                plotter.ren_win.SetMultiSamples(0)
             shots[clouds] = _shot(plotter)
             view = _eye_scene(sc, plotter)
         finally:
@@ -155,11 +154,11 @@ def test_an_opaque_wall_through_the_cloud_ends_the_march_at_its_depth(thick):
 
 @pytest.mark.parametrize("scattering", ["single", "multiple"])
 def test_a_moved_camera_gives_a_fresh_plotters_image_and_no_new_volume(thick, scattering, monkeypatch):
-    from cavis.render import add_clouds, diffusion
+    from cavis.render import add_clouds, multiple
 
     solves = []
-    real = diffusion.sun_fluence
-    monkeypatch.setattr(diffusion, "sun_fluence", lambda *a: solves.append(1) or real(*a))
+    real = multiple.sun_fluence  # the solve, where the fluence field calls it
+    monkeypatch.setattr(multiple, "sun_fluence", lambda *a: solves.append(1) or real(*a))
     sc, balls = thick
     sc = sc.replace(**{"optics.scattering": scattering})
     balls = MetaballSet(balls.centers, balls.q, balls.radius, lattice=balls.lattice)  # a set no other test cached
