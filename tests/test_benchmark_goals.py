@@ -64,3 +64,15 @@ def test_the_script_reads_the_report_folder_and_fails_on_a_missed_goal(goals, tm
     (tmp_path / "results.json").write_text(json.dumps(made))
     assert goals.main([str(tmp_path)]) == 1
     assert "0.06 missed" in capsys.readouterr().out
+
+
+def test_the_automaton_goal_against_the_boolean_reference(tmp_path):
+    spec = importlib.util.spec_from_file_location("benchmark_ca_reference", GOALS.with_name("ca_reference.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    judged = module.verdicts({((256, 256, 64), 5): 20.0, ((256, 256, 64), 0): 3.0, ((80, 80, 10), 5): 1.0})
+    assert judged == [((256, 256, 64), 5, 20.0, 15.0, True)]
+    assert module.verdicts({((256, 256, 64), 5): 14.0})[0][-1] is False
+    # the reference is the checkout's test oracle, stepped from the bench's own states
+    reference = module.load_reference()
+    assert module.reference_updates_per_second(reference, (8, 8, 4), 5, 1) > 0

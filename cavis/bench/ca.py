@@ -1,21 +1,19 @@
-"""``cavis bench ca``: cell-updates per second of the bit-plane step and of the boolean reference.
+"""``cavis bench ca``: cell-updates per second of the bit-plane step.
 
 For each lattice size and T_ext in (5, 0): the full rules (growth,
 extinction, lifetime; no seeding) from a realistic random state, then the
 step with seeding at p = 1e-3 for hum, act and ext everywhere. Every figure
 is the median of several repetitions, all taken in one run, so the ratios
-hold even on a busy machine. The boolean reference is
-``tests/automaton/reference.py`` of a source checkout (one bool per cell,
-slicing and bitwise operators).
+hold even on a busy machine. The comparison against the plain boolean
+reference (a test oracle) is ``benchmarks/ca_reference.py`` of a source
+checkout, which reuses :func:`realistic_state` and :func:`median_seconds`.
 """
 
 from __future__ import annotations
 
-import importlib.util
 import math
 import statistics
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -25,9 +23,6 @@ from .machine import describe
 SIZES = ((80, 80, 10), (256, 256, 64), (512, 512, 64))
 #: most steps a repetition (about 1e8 cell-updates each, but a tiny lattice's step is Python's overhead)
 MAX_STEPS_PER_REPEAT = 10_000
-TARGETS = (
-    "targets (one process): 256x256x64 T_ext 5 >= 15x the reference; seeding at p = 1e-3 <= +50 % of a step"
-)
 
 
 def add_arguments(parser):
@@ -37,17 +32,6 @@ def add_arguments(parser):
                         help="repetitions per figure, >= 1 (default 7, quick 3)")
     parser.add_argument("--sizes", default=None, metavar="NXxNYxNZ[,...]",
                         help="comma-separated lattice sizes (default: 80x80x10,256x256x64,512x512x64)")
-    parser.add_argument("--no-reference", action="store_true", help="skip the boolean reference")
-
-
-def _load_reference():
-    path = Path(__file__).resolve().parents[2] / "tests" / "automaton" / "reference.py"
-    if not path.is_file():
-        return None
-    spec = importlib.util.spec_from_file_location("cavis_bench_reference", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def memory_needed(shape):
@@ -55,8 +39,9 @@ def memory_needed(shape):
 
     Two automata of T_ext 5 (:func:`cavis.automaton.estimate_bytes`, each
     with an unpacked state) and 24 bytes a cell: the start state, its
-    float64 and int64 random draws, the boolean reference's temporaries
-    (the peak measured at 256x256x128 is about 30 bytes a cell; this counts 42).
+    float64 and int64 random draws, and the temporaries of the boolean
+    reference that ``benchmarks/ca_reference.py`` times beside it (the peak
+    measured at 256x256x128 is about 30 bytes a cell; this counts 42).
     """
     from ..automaton import estimate_bytes
 
@@ -79,7 +64,7 @@ def realistic_state(shape, t_ext, seed=0):
     return state
 
 
-def _median_seconds(fn, repeats, per):
+def median_seconds(fn, repeats, per):
     """Median over ``repeats`` of the seconds per call of ``fn`` (called ``per`` times a repeat)."""
     times = []
     for _ in range(repeats):
@@ -88,6 +73,21 @@ def _median_seconds(fn, repeats, per):
             fn()
         times.append((time.perf_counter() - t0) / per)
     return statistics.median(times)
+
+
+def steps_per_repeat(shape):
+    """Steps a repetition: about 1e8 cell-updates, at most :data:`MAX_STEPS_PER_REPEAT`."""
+    return min(MAX_STEPS_PER_REPEAT, max(1, int(1e8 // math.prod(shape))))
+
+
+def updates_per_second(shape, t_ext, repeats, start=None):
+    """Cell-updates per second of the bit-plane step from ``start`` (default :func:`realistic_state`)."""
+    from ..automaton import CloudAutomaton
+
+    ca = CloudAutomaton(shape, t_ext=t_ext)
+    ca.set_state(**(realistic_state(shape, t_ext) if start is None else start))
+    ca.step(20)  # warm the caches and the compiled runs
+    return math.prod(shape) / median_seconds(ca.step, repeats, steps_per_repeat(shape))
 
 
 def run(args):
@@ -99,28 +99,13 @@ def run(args):
     default = ",".join("x".join(map(str, shape)) for shape in (SIZES[:2] if args.quick else SIZES))
     sizes = lattice_sizes(args.sizes if args.sizes is not None else default, "--sizes", memory_needed)
     print(describe())
-    reference = None if args.no_reference else _load_reference()
-    if reference is None and not args.no_reference:
-        print("boolean reference not found (needs a source checkout with tests/); bit-plane figures only")
     print(f"median of {repeats} repetitions; cell-updates per second (cells x steps / s)")
-    print(f"{'lattice':>12} {'T_ext':>5} {'bit-plane':>11} {'reference':>11} {'ratio':>7}")
+    print(f"{'lattice':>12} {'T_ext':>5} {'bit-plane':>11}")
     for shape in sizes:
-        cells = int(np.prod(shape))
-        per = min(MAX_STEPS_PER_REPEAT, max(1, int(1e8 // cells)))  # steps a repetition
+        per = steps_per_repeat(shape)
         for t_ext in (5, 0):
-            start = realistic_state(shape, t_ext)
-            ca = CloudAutomaton(shape, t_ext=t_ext)
-            ca.set_state(**start)
-            ca.step(20)  # warm the caches and the compiled runs
-            fast = cells / _median_seconds(ca.step, repeats, per)
-            line = f"{'x'.join(map(str, shape)):>12} {t_ext:>5} {fast:>11.3g}"
-            if reference is not None:
-                ref_state = dict(start)
-                slow = cells / _median_seconds(
-                    lambda: reference.step(ref_state, t_ext, "zero"), max(3, repeats // 2), max(1, per // 20)
-                )
-                line += f" {slow:>11.3g} {fast / slow:>6.1f}x"
-            print(line, flush=True)
+            print(f"{'x'.join(map(str, shape)):>12} {t_ext:>5} {updates_per_second(shape, t_ext, repeats):>11.3g}",
+                  flush=True)
         # seeding at p = 1e-3 everywhere: the same step with and without it
         p = 1e-3
         scene = Scene(lattice=Lattice(shape=shape, t_ext=5), seeding=Seeding(seed=1, background=(p, p, p)))
@@ -133,13 +118,12 @@ def run(args):
         plain.step(20)
         base, extra = [], []
         for _ in range(repeats):  # interleaved, so load changes hit both alike
-            base.append(_median_seconds(plain.step, 1, per))
-            extra.append(_median_seconds(seeded.step, 1, per))
+            base.append(median_seconds(plain.step, 1, per))
+            extra.append(median_seconds(seeded.step, 1, per))
         b, s = statistics.median(base), statistics.median(extra)
         print(
             f"{'x'.join(map(str, shape)):>12} seeding p = 1e-3, T_ext 5: step {b * 1e3:.3g} ms, "
             f"with seeding {s * 1e3:.3g} ms ({100 * (s - b) / b:+.0f} % of a step)",
             flush=True,
         )
-    print(TARGETS)
     return 0
