@@ -53,7 +53,6 @@ _LAZY = {
     "plot_time_height": "plots",
     "plot_cloud_heights": "plots",
     "plot_comparison": "plots",
-    "explore": "interactive",
 }
 
 __all__ = sorted(_LAZY)

@@ -1,11 +1,9 @@
-"""Where the notebook entry point lives (issue 29): in cavis.explore, the analysis layer only pointing at it."""
+"""Where the notebook entry point lives (issue 29): in cavis.explore, above the analysis layer."""
 
 from __future__ import annotations
 
 import subprocess
 import sys
-
-import pytest
 
 
 def test_the_notebook_entry_point_is_in_the_explore_layer():
@@ -16,13 +14,8 @@ def test_the_notebook_entry_point_is_in_the_explore_layer():
     assert "cavis.explore" in explore.__module__
 
 
-def test_the_old_name_says_where_it_went_without_importing_the_explorer():
-    from cavis import analysis
-    from cavis.errors import CavisError
-
-    with pytest.raises(CavisError, match="from cavis.explore import explore"):
-        analysis.explore("run.nc")
-    code = ("import sys, cavis.analysis as a; a.explore; "
+def test_the_analysis_layer_imports_no_explorer():
+    code = ("import sys, cavis.analysis as a; [getattr(a, n) for n in a.__all__]; "
             "print(sorted(m for m in sys.modules if m.startswith('cavis.explore')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
