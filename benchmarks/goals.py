@@ -45,7 +45,8 @@ OTHER_GOALS = {
     "cavis bench ca": "256x256x64, T_ext 5: >= 15x the boolean reference's cell updates per second "
                       "(benchmarks/ca_reference.py); seeding at p = 1e-3 <= +50 % of a step",
     "cavis bench stats": "statistics at 256x256x64 at most 3x the automaton's step",
-    "cavis bench frame": "the median end-to-end frame within each configuration's time (cavis.bench.frame.CONFIGS)",
+    "cavis bench frame": "the median end-to-end frame (and the animation's mean frame): paper <= 40 ms, "
+                         "paper-sun <= 0.2 s, big <= 1 s",
     "cavis bench metaball": "density grid >= 5x one convolve; 80x80x10, radius 2 cells, 4 samples per cell <= 0.5 s",
     "cavis bench explore": "every interaction within 500 ms",
 }

@@ -31,7 +31,6 @@ from ..limits import MAX_STEPS
 from .machine import describe
 from .stats import scaled_scene
 
-TARGET = "target: every interaction within 500 ms"
 #: the paper scene's lattice, the default of ``--lattice``
 PAPER = (80, 80, 10)
 
@@ -188,5 +187,5 @@ def run(args):
     if missing:
         print(f"browser: not measured ({missing})")
     slowest = f"{worst:.0f} ms" if math.isfinite(worst) else "a browser timeout"
-    print(f"{TARGET}: slowest {slowest} ({'met' if worst <= 500 else 'NOT met'})")
+    print(f"slowest interaction: {slowest}")
     return 0

@@ -3,15 +3,15 @@
 A frame is: one automaton step, the center densities (unpacking ``cld`` and
 :meth:`cavis.metaball.MetaballSet.from_lattice`), the sun pass
 (``sun_light``), the view pass (``render`` with that light) and the sRGB PNG
-written to a temporary folder. Three configurations, each against its
-target for the median end-to-end frame:
+written to a temporary folder. Three configurations, each with the median
+end-to-end frame and frames per second:
 
 ``paper``
-    the paper scene (80x80x10, 400x300) with its default sun pass (<= 40 ms);
+    the paper scene (80x80x10, 400x300) with its default sun pass;
 ``paper-sun``
-    the same with the sequential ``"paper"`` sun pass (<= 0.2 s);
+    the same with the sequential ``"paper"`` sun pass;
 ``big``
-    a 256x256x32 lattice at 1280x720 with the default sun pass (<= 1 s): the
+    a 256x256x32 lattice at 1280x720 with the default sun pass: the
     paper scene scaled by 3.2 about the origin (lattice, control points and
     camera), so the clouds fill the view the same way.
 
@@ -49,9 +49,9 @@ from ..scene import SCATTERING, default_scene
 from .machine import describe
 
 CONFIGS = {
-    "paper": ("paper scene, default sun pass", 0.04),
-    "paper-sun": ('paper scene, "paper" sun pass', 0.2),
-    "big": ("256x256x32 lattice at 1280x720, default sun pass", 1.0),
+    "paper": "paper scene, default sun pass",
+    "paper-sun": 'paper scene, "paper" sun pass',
+    "big": "256x256x32 lattice at 1280x720, default sun pass",
 }
 STAGES = ("step", "densities", "sun pass", "view pass", "png")
 
@@ -239,7 +239,7 @@ def run(args):
     }
     with tempfile.TemporaryDirectory(prefix="cavis-bench-") as out:
         for name in args.configs:
-            label, target = CONFIGS[name]
+            label = CONFIGS[name]
             sc = scenes[name]
             times, info = time_frames(sc, frames, out, args.renderers)
             lat, cam = sc.lattice.shape, sc.camera
@@ -253,15 +253,13 @@ def run(args):
             totals = {r: float(np.median(np.sum([times[r][s] for s in STAGES], axis=0))) for r in args.renderers}
             print(f"  {'frame':10s}" + "".join(f"{totals[r] * 1e3:9.1f} ms" for r in args.renderers))
             for r in args.renderers:
-                verdict = "met" if totals[r] <= target else "NOT met"
-                print(f"  {r}: {1 / totals[r]:.1f} frames/s, target <= {target * 1e3:.0f} ms {verdict}")
+                print(f"  {r}: {1 / totals[r]:.1f} frames/s")
             if animation and name != "big":
                 frames_dir = Path(out) / name
                 (frames_dir / "frames").mkdir(parents=True, exist_ok=True)
                 sec = time_animation(sc, animation, frames_dir)
-                verdict = "met" if sec <= target else "NOT met"
                 print(f"  animation (cavis render's loop, vtk): {sec * 1e3:.1f} ms a frame over {animation} frames, "
-                      f"{1 / sec:.1f} frames/s, target <= {target * 1e3:.0f} ms {verdict}")
+                      f"{1 / sec:.1f} frames/s")
             if name == "paper":
                 moved, changed = time_plotter(sc, frames)
                 print(f"  in a PyVista plotter (add_clouds, with the sky): {moved * 1e3:.1f} ms a render after a "

@@ -2,12 +2,12 @@
 
 1. :func:`cavis.metaball.center_density` against ``scipy.ndimage.convolve``
    with the same ball kernel on a random 256x256x64 lattice at radius 2
-   (the target: at least 5x); the ratio is also given against the
+   (the speed-up); the ratio is also given against the
    whole ndimage recipe (two convolutions and a division), which computes
    the same q.
 2. Larger radii: the run-sum and FFT methods (and ndimage where it is quick).
 3. :meth:`~cavis.metaball.MetaballSet.density_grid` on an 80x80x10 lattice at 4 samples per
-   cell (the target: at most 0.5 s), for a lattice of random blobs
+   cell, for a lattice of random blobs
    and for a dense random worst case; then ``density`` at random points.
 
 Timings are medians over ``--repeat`` runs, the methods interleaved so that
@@ -91,7 +91,7 @@ def run(args):
     for name, sec in t.items():
         print(f"  {name:20s} {sec * 1e3:9.1f} ms")
     ratio = t["ndimage.convolve"] / t["center_density"]
-    print(f"  speed-up vs one convolve: {ratio:.1f}x (target >= 5x: {'met' if ratio >= 5 else 'NOT met'})")
+    print(f"  speed-up vs one convolve: {ratio:.1f}x")
     print(f"  speed-up vs convolve with uint8 input, float64 output: {t['convolve (uint8 in)'] / t['center_density']:.1f}x")
     print(f"  speed-up vs ndimage mean: {t['ndimage mean'] / t['center_density']:.1f}x")
 
@@ -106,7 +106,7 @@ def run(args):
         cells = " ".join(f"{t[n] * 1e3:9.1f}" if n in t else f"{'-':>9s}" for n in ("runs", "fft", "auto", "convolve"))
         print(f"  {radius:6.1f} {cells}")
 
-    print("\ndensity_grid, 80x80x10 lattice, radius 2 cells, 4 samples per cell (target <= 0.5 s)")
+    print("\ndensity_grid, 80x80x10 lattice, radius 2 cells, 4 samples per cell")
     for label, lattice in (("blobs", _blobs((80, 80, 10), 40, rng)), ("30% random", rng.random((80, 80, 10)) < 0.3)):
         mset = MetaballSet.from_lattice(lattice, 2.0)
         values, _, _ = mset.density_grid(4)

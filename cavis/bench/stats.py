@@ -24,7 +24,6 @@ from ..limits import MAX_STEPS
 from .machine import describe
 
 SIZES = ((80, 80, 10), (256, 256, 64))
-TARGET = "target: statistics at 256x256x64 at most 3x the automaton's step"
 
 
 def add_arguments(parser):
@@ -87,5 +86,4 @@ def run(args):
         s, q = stat.median(steps), stat.median(stats)
         print(f"{'x'.join(map(str, shape)):>12} {row['cld']:>9} {int(np.median(clouds)):>6} {s * 1e3:>8.3g} "
               f"{q * 1e3:>9.3g} {q / s:>5.1f}x", flush=True)
-    print(TARGET)
     return 0
