@@ -122,9 +122,13 @@ def test_other_props_render_as_without_clouds_where_no_cloud_covers_them(clouds)
 
 
 @pytest.mark.parametrize("scattering", ["single", "multiple"])
-def test_a_moved_camera_gives_the_image_of_a_fresh_plotter_and_no_new_sun_pass(clouds, scattering):
+def test_a_moved_camera_gives_the_image_of_a_fresh_plotter_and_no_new_sun_pass(clouds, scattering, monkeypatch):
     from cavis.render import add_clouds
+    from cavis.render._vtk import clouds as clouds_module
 
+    skies = []
+    real_sky = clouds_module._Hooks._sky
+    monkeypatch.setattr(clouds_module._Hooks, "_sky", lambda self, *a: skies.append(1) or real_sky(self, *a))
     sc, balls = clouds
     sc = _with_scattering(sc, scattering)
     plotter = _plotter(sc)
@@ -149,9 +153,11 @@ def test_a_moved_camera_gives_the_image_of_a_fresh_plotter_and_no_new_sun_pass(c
             assert np.abs(moved - expected).max() <= 2
             assert np.abs(moved - expected).mean() < 0.05
         assert actor.sun_passes == 1  # the camera moved four times
+        drawn = len(skies)
         other = blob_set((24, 20, 6), fraction=0.2, seed=12, radius=2.0)
         actor.update(other)
         _shot(plotter)
+        assert len(skies) == drawn  # new clouds under the same camera: the sky is kept
         plotter.camera.azimuth += 10
         _shot(plotter)
         assert actor.sun_passes == 2

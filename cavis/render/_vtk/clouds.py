@@ -314,7 +314,7 @@ class _Hooks:
         self.active = []  # textures activated for the composite draw
         self.pushed = None
         self.origin = (0, 0)  # of the viewport drawn into
-        self._sky_pixels, self._sky_changed = None, True
+        self._sky_pixels, self._sky_changed, self._sky_key = None, True, None
         self.closed = False
         self.soft = False  # whether the last billboard frame drew soft particles
         self._box_of = None  # (metaballs, (lo, hi)) of their spheres' box
@@ -393,8 +393,10 @@ class _Hooks:
                     self.sun_passes += 1
                     window.MakeCurrent()  # a GPU sun pass renders in a window of its own
                 self.model.upload(eye, balls, self.light)
-            self._sky_pixels = self._sky(cam, width, height) if self.sky else None
-            self._sky_changed = True
+            sky_key = (key, self.scene.background, self.scene.sun)  # the view and the light, not the metaballs
+            if self.sky and sky_key != self._sky_key:
+                self._sky_pixels, self._sky_key = self._sky(cam, width, height), sky_key
+                self._sky_changed = True
             self.camera_key = key
         if self.buffers is None or self.buffers.window is not window or self.buffers.size != (width, height):
             self.res.release_buffers()
