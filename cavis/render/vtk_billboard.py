@@ -9,13 +9,16 @@ Public face of :mod:`cavis.render._vtk`:
   per-billboard attributes and a custom shader, usable in a PyVista plotter;
 - :data:`BLEND_MODES` -- the passes' GL blend functions, as data;
 - :class:`GPUSunPass` -- the ``"paper"`` and ``"slabs"`` sun passes on the GPU.
+
+The bound the tests check the ``"uint8"`` framebuffer against is a test
+oracle, ``uint8_bound`` of tests/render/oracles.py in the checkout.
 """
 
 from __future__ import annotations
 
 from ._vtk.actor import BillboardActor
 from ._vtk.blending import BLEND_MODES
-from ._vtk.renderer import UINT8_STEP, VTKBillboardRenderer, uint8_bound
+from ._vtk.renderer import VTKBillboardRenderer
 from ._vtk.sunpass import GPUSunPass
 
-__all__ = ["BLEND_MODES", "BillboardActor", "GPUSunPass", "UINT8_STEP", "VTKBillboardRenderer", "uint8_bound"]
+__all__ = ["BLEND_MODES", "BillboardActor", "GPUSunPass", "VTKBillboardRenderer"]

@@ -124,7 +124,7 @@ def _blends_per_pixel(sc, balls):
 
 
 def test_uint8_sun_light_within_bound(balls):
-    from cavis.render.vtk_billboard import uint8_bound
+    from tests.render.oracles import uint8_bound
 
     sc = _scene(balls, **{"render.sun_pass": "paper"})
     sun = sun_irradiance(sc.sun)
@@ -142,7 +142,7 @@ def test_uint8_sun_light_within_bound(balls):
 
 
 def test_uint8_image_within_bound(balls):
-    from cavis.render.vtk_billboard import uint8_bound
+    from tests.render.oracles import uint8_bound
 
     sc = _scene(balls, **{"render.sun_pass": "exact", "sun.intensity": 0.5})
     light = NumpyBillboardRenderer(sc).sun_light(balls)

@@ -19,8 +19,8 @@ The ``"uint8"`` framebuffer
     and its result to multiples of 1/255, so errors add up with the number
     of billboards blended into a pixel; transmittances also stop falling at
     1/255 (``x * A`` rounds back to x once ``x (1 - A) < 1/510``), and
-    radiance saturates at 1. :func:`~cavis.render.vtk_billboard.uint8_bound` states the bound the tests
-    check.
+    radiance saturates at 1. The bound the tests check is their oracle
+    ``uint8_bound`` (tests/render/oracles.py of the checkout).
 """
 
 from __future__ import annotations
@@ -41,37 +41,6 @@ from .camera import set_eye
 from ...gl import check_buffer_size
 from .framebuffer import OffscreenTarget
 from .sunpass import GPU_SUN_PASSES, GPUSunPass
-
-#: One step of the 8-bit buffer.
-UINT8_STEP = 1.0 / 255.0
-
-#: Largest error one 8-bit blend adds, in steps: the transmittance blend
-#: ``x * A`` rounds the factor A and the result (1/2 + 1/2 step); the radiance
-#: blend ``x * A + R I`` rounds A, R I and the result (3/2 steps).
-UINT8_STEPS_PER_BLEND = {"transmittance": 1.0, "radiance": 1.5}
-
-
-def uint8_bound(blends, channel="transmittance"):
-    """Largest difference between the 8-bit and the float32 buffer after ``blends`` blends.
-
-    Each blend adds at most :data:`~cavis.render._vtk.renderer.UINT8_STEPS_PER_BLEND` steps of 1/255, and
-    later multiplications by A <= 1 only shrink earlier errors, so the bound
-    is additive (values above 1 saturate and are not covered). The image
-    ``background * alpha + rgb`` is then off by at most
-    ``uint8_bound(k, "radiance") + background * uint8_bound(k, "transmittance")``.
-
-    Parameters
-    ----------
-    blends : int or numpy.ndarray
-        Number of billboards blended into the value.
-    channel : {"transmittance", "radiance"}
-
-    Returns
-    -------
-    numpy.ndarray
-    """
-    return np.asarray(blends) * (UINT8_STEPS_PER_BLEND[channel] * UINT8_STEP)
-
 
 class BillboardModel:
     """What the view pass of a scene draws, kept from frame to frame: the eye-facing actor and the sun pass.

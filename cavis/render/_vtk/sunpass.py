@@ -31,8 +31,8 @@ and every billboard multiplies its A into it (blend mode ``"sun"``).
     Has no buffer: computed on the CPU by :mod:`cavis.render.sunpass`.
 
 With the ``"uint8"`` framebuffer every blend rounds to 1/255 (see
-:mod:`cavis.render._vtk.framebuffer` and
-:func:`~cavis.render.vtk_billboard.uint8_bound`).
+:mod:`cavis.render._vtk.framebuffer`; the tests bound the error with
+``uint8_bound`` of tests/render/oracles.py).
 """
 
 from __future__ import annotations
