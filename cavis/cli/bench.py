@@ -28,7 +28,7 @@ WORKERS_PER_CORE = 4
 
 #: benchmark name -> one-line description
 BENCHMARKS = {
-    "ca": "cell-updates per second of the bit-plane automaton against the boolean reference",
+    "ca": "cell-updates per second of the bit-plane automaton",
     "metaball": "center densities and density sampling against SciPy",
     "render": "speed against error of every renderer configuration",
     "frame": "per-stage timings of one animation frame",
