@@ -1,8 +1,8 @@
 """The plain boolean reference automaton: one bool per cell, slicing and bitwise operators.
 
 Written straight from the rules of docs/method.md ('The transition rules'), with no packing, no tricks and no
-``np.where``; the bit-plane kernel is tested against it and ``cavis bench ca``
-times it.
+``np.where``; the bit-plane kernel is tested against it, and ``benchmarks/ca_reference.py``
+times it beside ``cavis bench ca``.
 """
 
 from __future__ import annotations
