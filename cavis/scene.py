@@ -93,7 +93,13 @@ PHASES = ("isotropic", "henyey-greenstein", "cornette-shanks")
 SCATTERING = ("single", "multiple")
 
 #: the kinds of background (``background.kind``)
-BACKGROUNDS = ("constant", "gradient")
+BACKGROUNDS = ("constant", "gradient", "sky")
+
+#: the tone maps applied before the sRGB encoding (``render.tone_map``), see :mod:`cavis.render.image`
+TONE_MAPS = ("none", "filmic")
+
+#: the range of ``background.turbidity`` (the Preetham sky's fit, :mod:`cavis.render.sky`)
+TURBIDITY_RANGE = (2.0, 10.0)
 
 #: the renderers (``render.renderer``): name -> (module, class), built by :func:`cavis.render.make_renderer`
 RENDERERS = {
@@ -338,16 +344,22 @@ class Background:
     Attributes
     ----------
     kind : str
-        ``"constant"`` (``color``) or ``"gradient"`` (``horizon`` to ``zenith``
-        by the view ray's elevation).
+        ``"constant"`` (``color``), ``"gradient"`` (``horizon`` to ``zenith``
+        by the view ray's elevation) or ``"sky"``: the daylight of Preetham,
+        Shirley and Smits (1999) lit by the scene's sun, in the unit of its
+        ``intensity`` so that one exposure fits clouds and sky
+        (:mod:`cavis.render.sky`).
     color, horizon, zenith : tuple of float
         Linear RGB.
+    turbidity : float
+        The ``"sky"``'s haze, in [2, 10]: 2 very clear, 3 clear, 6 hazy.
     """
 
     kind: str = "gradient"
     color: tuple[float, float, float] = (0.25, 0.4, 0.7)
     horizon: tuple[float, float, float] = (0.55, 0.7, 0.9)
     zenith: tuple[float, float, float] = (0.12, 0.25, 0.6)
+    turbidity: float = 3.0
 
 
 @dataclass(frozen=True)
@@ -395,6 +407,10 @@ class Render:
         ``"float32"`` or ``"uint8"`` (the 8-bit window, the paper's).
     exposure : float
         Multiplier applied before sRGB encoding.
+    tone_map : str
+        ``"none"`` (clip at 1) or ``"filmic"`` (Narkowicz's ACES fit, which
+        rolls the highlights off): applied after ``exposure`` when 8-bit
+        frames are written (:mod:`cavis.render.image`).
     march_step : float
         Step of the light-volume marchers (``"vtk-march"``,
         ``"numpy-march"``, ``"auto"``) as a fraction of D. Refused when a
@@ -431,6 +447,7 @@ class Render:
     texture_size: int = 64
     framebuffer: str = "float32"
     exposure: float = 1.0
+    tone_map: str = "none"
     march_step: float = 0.25
     volume_samples: int = 4
     max_order: int | None = None
@@ -886,6 +903,8 @@ def _check_background(bg):
     _check(bg.kind in BACKGROUNDS, "background.kind", f"unknown kind {_shown(bg.kind)} (known: {', '.join(BACKGROUNDS)})")
     for name in ("color", "horizon", "zenith"):
         _check(min(getattr(bg, name)) >= 0, f"background.{name}", "must be >= 0")
+    lo, hi = TURBIDITY_RANGE
+    _check(lo <= bg.turbidity <= hi, "background.turbidity", f"must be in [{lo:g}, {hi:g}], got {bg.turbidity}")
 
 
 def _check_render(r):
@@ -903,6 +922,7 @@ def _check_render(r):
     check_memory(levels * side * side * TEXTURE_BYTES_PER_TEXEL, f"scene: render.texture_size: a texture set of {levels} levels of {side}x{side} texels")
     _check(r.framebuffer in FRAMEBUFFERS, "render.framebuffer", f"must be one of {', '.join(FRAMEBUFFERS)}, got {_shown(r.framebuffer)}")
     _check(r.exposure > 0, "render.exposure", f"must be > 0, got {r.exposure}")
+    _check(r.tone_map in TONE_MAPS, "render.tone_map", f"must be one of {', '.join(TONE_MAPS)}, got {_shown(r.tone_map)}")
     _check(r.march_step > 0, "render.march_step", f"must be > 0 (a fraction of D), got {r.march_step}")
     _check(r.volume_samples >= 1, "render.volume_samples", f"must be >= 1, got {r.volume_samples}")
     _check(r.max_order is None or 1 <= r.max_order <= MAX_ORDER, "render.max_order",

@@ -42,12 +42,11 @@ import numpy as np
 from ..atomic import atomic_path
 from ._color import colour_science
 from ..errors import CavisError
+from ..scene import TONE_MAPS
 
 __all__ = ["TONE_MAPS", "tone_map_curve", "to_srgb8", "write_png", "cloud_mask", "clipped_fraction",
            "warn_clipping", "CLIP_WARN_FRACTION", "write_npy", "auto_exposure"]
 
-TONE_MAPS = ("none", "filmic")
-"""The tone maps of :func:`to_srgb8` (``render.tone_map``)."""
 
 CLIP_WARN_FRACTION = 0.01
 """Share of the cloud pixels at the top code above which :func:`warn_clipping` warns (issue 27)."""

@@ -66,6 +66,7 @@ import functools
 
 import numpy as np
 
+from ..scene import TURBIDITY_RANGE
 from ._color import colour_science
 
 __all__ = [
@@ -73,11 +74,11 @@ __all__ = [
     "zenith_luminance", "zenith_chromaticity", "sky_xyY", "luminance_scale", "sky_radiance",
 ]
 
-MIN_TURBIDITY = 2.0
+MIN_TURBIDITY = TURBIDITY_RANGE[0]
 """Smallest turbidity accepted: below it the fit's zenith term ``1 + A exp(B)`` nears 0
 (0.03 at T = 1.7), so the horizon comes out tens of times the zenith."""
 
-MAX_TURBIDITY = 10.0
+MAX_TURBIDITY = TURBIDITY_RANGE[1]
 """Largest turbidity accepted (the fit's range)."""
 
 SOLAR_ILLUMINANCE = 133_800.0

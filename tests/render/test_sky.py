@@ -147,3 +147,16 @@ def test_unit_is_the_sun_intensity_over_the_direct_normal_illuminance():
     np.testing.assert_allclose(lum, Y * sky.luminance_scale(35.0), rtol=1e-9)
     # the zenith sun's white has luminance 1, like sun_color(90)
     assert (np.linalg.inv(sky.XYZ_TO_SRGB) @ white)[1] == pytest.approx(1.0, abs=2e-3)
+
+
+def test_the_scene_takes_the_sky_and_the_tone_map():
+    from cavis.errors import CavisError
+    from cavis.scene import default_scene, scene_from_toml, scene_to_toml
+
+    s = default_scene().replace(**{"background.kind": "sky", "background.turbidity": 4.5, "render.tone_map": "filmic"})
+    assert scene_from_toml(scene_to_toml(s)) == s
+    assert default_scene().background.turbidity == 3.0 and default_scene().render.tone_map == "none"
+    for key, value, match in (("background.turbidity", 1.9, "turbidity"), ("background.turbidity", 10.5, "turbidity"),
+                              ("render.tone_map", "reinhard", "tone_map")):
+        with pytest.raises(CavisError, match=match):
+            default_scene().replace(**{key: value})
