@@ -358,7 +358,7 @@ def render_frame(renderer, source, out_dir, frame, exposure):
     from .render.image import write_png
 
     write_png(frame_path(out_dir, frame), renderer.render(source.metaballs(frame)), exposure=exposure,
-              text={SCENE_KEY: source.digest})
+              text={SCENE_KEY: source.digest}, tone_map=source.scene.render.tone_map)
     return frame
 
 
@@ -368,7 +368,9 @@ def render_frames(renderer, source, out_dir, frames, exposure):
     The encoder (zlib) releases the GIL, so writing frame f overlaps the CPU
     work of frame f + 1 (its metaballs and sun pass). One write is in flight
     at a time, and a failed write raises here. Frames are written even if
-    they exist (callers pass the frames still to do).
+    they exist (callers pass the frames still to do). The first frame is
+    checked for clipping (:func:`cavis.render.image.warn_clipping`: one
+    warning when more than 1 % of its cloud pixels clip).
 
     Parameters
     ----------
@@ -382,16 +384,23 @@ def render_frames(renderer, source, out_dir, frames, exposure):
     """
     from concurrent.futures import ThreadPoolExecutor
 
-    from .render.image import write_png
+    from .render.background import background_image
+    from .render.camera import EyeCamera
+    from .render.image import warn_clipping, write_png
 
+    scene = source.scene
+    tone_map = scene.render.tone_map
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="cavis-png") as writer:
         pending = None
         for frame in frames:
             image = renderer.render(source.metaballs(frame))
-            if pending is not None:
+            if pending is None:
+                sky = background_image(scene.background, EyeCamera.from_scene(scene.camera), scene.sun)
+                warn_clipping(image, sky, exposure, tone_map)
+            else:
                 pending.result()
             pending = writer.submit(write_png, frame_path(out_dir, frame), image, exposure=exposure,
-                                    text={SCENE_KEY: source.digest})
+                                    text={SCENE_KEY: source.digest}, tone_map=tone_map)
         if pending is not None:
             pending.result()
 

@@ -157,10 +157,10 @@ def test_a_failed_png_write_stops_the_render_and_leaves_only_whole_frames(tmp_pa
 
     real = image.write_png
 
-    def flaky(path, linear, exposure=1.0, text=None):
+    def flaky(path, linear, exposure=1.0, text=None, tone_map="none"):
         if path.name == frame_path(tmp_path, 3).name:
             raise OSError(28, "No space left on device")
-        real(path, linear, exposure, text)
+        real(path, linear, exposure, text, tone_map)
 
     monkeypatch.setattr(image, "write_png", flaky)
     with pytest.raises(OSError, match="No space left"):

@@ -57,7 +57,7 @@ class VolumePeer:
         self.scene = scene
         cam = EyeCamera.from_scene(scene.camera)
         _, directions = cam.rays()
-        self._background = background_radiance(scene.background, directions).reshape(cam.height, cam.width, 3)
+        self._background = background_radiance(scene.background, directions, scene.sun).reshape(cam.height, cam.width, 3)
         opt = scene.optics
         cos_theta = -float(cam.forward @ light_direction(scene.sun))
         self._color = opt.albedo * float(scene_phase(opt, np.array([cos_theta]))[0]) * sun_irradiance(scene.sun)

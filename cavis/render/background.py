@@ -20,6 +20,7 @@ import numpy as np
 
 from ..errors import CavisError
 from ..scene import BACKGROUNDS  # noqa: F401  (the kinds this module draws, read here by its callers)
+from .sky import sky_radiance
 
 DEFAULT_TURBIDITY = 3.0
 """The sky's turbidity where the background has none (``background.turbidity``'s default)."""
@@ -51,8 +52,6 @@ def background_radiance(background, directions, sun=None):
     if background.kind == "constant":
         return np.broadcast_to(np.asarray(background.color, dtype=np.float64), directions.shape).copy()
     if background.kind == "sky":
-        from .sky import sky_radiance
-
         turbidity = _sky(background, sun)
         return sky_radiance(directions, sun.elevation, sun.azimuth, turbidity, sun.intensity)
     e = np.clip(directions[..., 2:3], 0.0, 1.0)

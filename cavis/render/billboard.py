@@ -85,7 +85,7 @@ class NumpyBillboardRenderer(Renderer):
         self.scene = scene
         self.camera = EyeCamera.from_scene(scene.camera)
         _, directions = self.camera.rays()
-        self._background = background_radiance(scene.background, directions).reshape(-1, 3)
+        self._background = background_radiance(scene.background, directions, scene.sun).reshape(-1, 3)
 
     def sun_light(self, metaballs):
         """Light ``E`` (N, 3) reaching each metaball, by ``scene.render.sun_pass``."""
@@ -296,7 +296,7 @@ def eye_billboards(camera, scene, metaballs, light):
         sun, diffuse, sky = billboard_multiple(metaballs, light, scene)
         intensity += opt.kappa * (opt.albedo * (multiple_phase(opt, cos_theta)[:, None] * sun[order]
                                                 + diffuse[order] / FOUR_PI)
-                                  + sky_light(opt, scene.background) * sky[order, None])
+                                  + sky_light(opt, scene.background, scene.sun) * sky[order, None])
     return c, np.asarray(metaballs.q, dtype=np.float64)[order], n, u, v, intensity
 
 

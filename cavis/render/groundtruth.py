@@ -100,7 +100,7 @@ class GroundTruthRenderer(Renderer):
         cam = self.camera
         opt = self.scene.optics
         origins, directions = (a.reshape(-1, 3) for a in cam.rays())
-        background = background_radiance(self.scene.background, directions)
+        background = background_radiance(self.scene.background, directions, self.scene.sun)
         d_sun = light_direction(self.scene.sun)
         radius = float(metaballs.radius)
         step = self.step if self.step is not None else STEP_FRACTION * radius

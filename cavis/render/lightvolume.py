@@ -208,5 +208,5 @@ def scene_light_volume(metaballs, scene):
     octave, forward, isotropic = weight_factors(size, resample(fluence, fluence_corner, fluence_step, *onto),
                                                 scene.optics)
     fields = np.stack([multiple_weight(volume.sun_depth, octave, forward, kappa),
-                       sky_weight(up, down, meet_again(size, kappa), kappa, scene.background), isotropic], axis=-1)
+                       sky_weight(up, down, meet_again(size, kappa), kappa, scene.background, sun=scene.sun), isotropic], axis=-1)
     return dataclasses.replace(volume, multiple=fields.astype(np.float32))

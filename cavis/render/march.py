@@ -103,11 +103,11 @@ def pixel_terms(scene, camera, background=None):
     """
     _, directions = (a.reshape(-1, 3) for a in camera.rays())
     if background is None:
-        background = background_radiance(scene.background, directions)
+        background = background_radiance(scene.background, directions, scene.sun)
     opt = scene.optics
     cos_theta = -(directions @ light_direction(scene.sun))
     sun = opt.albedo * sun_irradiance(scene.sun)
-    sky = sky_light(opt, scene.background)
+    sky = sky_light(opt, scene.background, scene.sun)
     return (background, scene_phase(opt, cos_theta)[:, None] * sun, multiple_phase(opt, cos_theta)[:, None] * sun,
             sky, sun / FOUR_PI)
 

@@ -227,8 +227,8 @@ def phase_dict(optics):
     return {"type": "tabphase", "values": ", ".join(f"{v:.9g}" for v in scene_phase(optics, mu))}
 
 
-def sky_dict(mi, background):
-    """The environment emitter of a :class:`cavis.scene.Background`."""
+def sky_dict(mi, background, sun=None):
+    """The environment emitter of a :class:`cavis.scene.Background` (the physical sky needs the ``sun``)."""
     if background.kind == "constant":
         return {"type": "constant", "radiance": {"type": "rgb", "value": [float(c) for c in background.color]}}
     rows, cols = ENVMAP_SHAPE
@@ -239,12 +239,14 @@ def sky_dict(mi, background):
     th, ph = np.meshgrid(theta, phi, indexing="ij")
     local = np.stack([np.sin(ph) * np.sin(th), np.cos(th), -np.cos(ph) * np.sin(th)], axis=-1)
     turn = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])  # the map's up to cavis's +z
-    image = background_radiance(background, local @ turn.T).astype(np.float32)
+    image = background_radiance(background, local @ turn.T, sun).astype(np.float32)
     to_world = mi.ScalarTransform4f(np.block([[turn, np.zeros((3, 1))], [np.zeros((1, 3)), 1.0]]).tolist())
     return {"type": "envmap", "bitmap": mi.Bitmap(image), "to_world": to_world}
 
 
 def _black(background):
+    if background.kind == "sky":
+        return False
     colors = [background.color] if background.kind == "constant" else [background.horizon, background.zenith]
     return max(max(c) for c in colors) == 0.0
 
@@ -348,7 +350,7 @@ class MitsubaRenderer(Renderer):
             out["sun"] = {"type": "directional", "direction": light_direction(self.scene.sun).tolist(),
                           "irradiance": {"type": "rgb", "value": sun_irradiance(self.scene.sun).tolist()}}
         if sky and not _black(self.scene.background):
-            out["sky"] = sky_dict(mi, self.scene.background)
+            out["sky"] = sky_dict(mi, self.scene.background, self.scene.sun)
         return out
 
     def render(self, metaballs):

@@ -68,6 +68,7 @@ import weakref
 import numpy as np
 
 from ..metaball import chord_integral
+from .background import hemisphere_radiance
 from .diffusion import sun_fluence
 from .grid import density_grid, depth_grid
 from .optics import FOUR_PI, mean_cosine, scene_phase
@@ -203,25 +204,22 @@ def multiple_weight(sun_depth, octave, forward, kappa, octaves=OCTAVES):
     return octave * octave_series(tau, octaves) + forward
 
 
-def sky_irradiance(background):
+def sky_irradiance(background, sun=None):
     """The sky's radiance integrated over the upper and the lower hemisphere (RGB each, W m^-2 per unit radiance).
 
-    A gradient sky ``horizon + (zenith - horizon) max(z, 0)`` gives ``pi (horizon + zenith)``
-    from above (z is uniform in [0, 1] over a hemisphere) and ``2 pi horizon`` from below.
+    :func:`cavis.render.background.hemisphere_radiance`: a gradient sky
+    ``horizon + (zenith - horizon) max(z, 0)`` gives ``pi (horizon + zenith)``
+    from above and ``2 pi horizon`` from below; the physical sky (which needs the sun) by quadrature.
     """
-    if background.kind == "constant":
-        c = 2 * np.pi * np.asarray(background.color, dtype=np.float64)
-        return c, c.copy()
-    horizon = np.asarray(background.horizon, dtype=np.float64)
-    return np.pi * (horizon + np.asarray(background.zenith, dtype=np.float64)), 2 * np.pi * horizon
+    return hemisphere_radiance(background, sun)
 
 
-def sky_light(optics, background):
+def sky_light(optics, background, sun=None):
     """``omega E_sky / (4 pi)``: what a sample scatters toward the eye per unit of F (RGB)."""
-    return optics.albedo * sum(sky_irradiance(background)) / FOUR_PI
+    return optics.albedo * sum(sky_irradiance(background, sun)) / FOUR_PI
 
 
-def sky_weight(depth_up, depth_down, meet, kappa, background, octaves=SKY_OCTAVES):
+def sky_weight(depth_up, depth_down, meet, kappa, background, octaves=SKY_OCTAVES, sun=None):
     """The sky's light reaching points per unit of its total irradiance E_sky, F (module docstring).
 
     ``depth_up``, ``depth_down``: optical depths per unit kappa toward the
@@ -236,7 +234,7 @@ def sky_weight(depth_up, depth_down, meet, kappa, background, octaves=SKY_OCTAVE
         scattered is ``omega E_sky F / (4 pi)`` with E_sky the sum of
         :func:`sky_irradiance`.
     """
-    up, down = sky_irradiance(background)
+    up, down = sky_irradiance(background, sun)
     lum = np.array([0.2126, 0.7152, 0.0722])
     total = float(lum @ (up + down))
     if total <= 0:
@@ -446,4 +444,4 @@ def billboard_multiple(metaballs, light, scene):
         transmittance = np.clip(light[:, k] / e_sun[k], 1e-300, 1.0)
         sun = (saturation * multiple_weight(-np.log(transmittance) / kappa, octave, forward, kappa))[:, None] * e_sun
         diffuse = (saturation * isotropic)[:, None] * e_sun
-    return sun, diffuse, saturation * sky_weight(depth_up, depth_down, meet_again(size, kappa), kappa, scene.background)
+    return sun, diffuse, saturation * sky_weight(depth_up, depth_down, meet_again(size, kappa), kappa, scene.background, sun=scene.sun)

@@ -68,6 +68,7 @@ import numpy as np
 
 from ..scene import TURBIDITY_RANGE
 from ._color import colour_science
+from .sun import sun_direction
 
 __all__ = [
     "MIN_TURBIDITY", "MAX_TURBIDITY", "SOLAR_ILLUMINANCE", "XYZ_TO_SRGB", "perez_coefficients", "perez",
@@ -161,8 +162,6 @@ def sky_xyY(directions, elevation, azimuth, turbidity):
     x, y, Y : numpy.ndarray
         Shape (...), float64; Y in cd m^-2.
     """
-    from .sun import sun_direction
-
     d = np.asarray(directions, dtype=np.float64)
     d = d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-300)
     below = d[..., 2] < 0.0

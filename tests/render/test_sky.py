@@ -160,3 +160,62 @@ def test_the_scene_takes_the_sky_and_the_tone_map():
                               ("render.tone_map", "reinhard", "tone_map")):
         with pytest.raises(CavisError, match=match):
             default_scene().replace(**{key: value})
+
+
+def _sky_scene(**values):
+    import cavis
+
+    return cavis.default_scene().replace(**{"camera.width": 80, "camera.height": 60, "background.kind": "sky",
+                                            **values})
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("renderer, scattering", [("numpy", "single"), ("vtk", "single"), ("vtk", "multiple"),
+                                                  ("vtk-march", "single"), ("vtk-march", "multiple")])
+def test_every_renderer_draws_the_physical_sky(renderer, scattering):
+    """Where no cloud is, each renderer shows the sky of background_image (the sun passed along), finite and blue."""
+    from cavis.gl import available_backends
+    from cavis.metaball import MetaballSet
+    from cavis.render import make_renderer
+    from cavis.render.background import background_image
+    from cavis.render.camera import EyeCamera
+    from cavis.render.image import cloud_mask
+
+    if renderer != "numpy" and not available_backends():
+        pytest.skip("no OpenGL library")
+    sc = _sky_scene(**{"render.renderer": renderer, "optics.scattering": scattering})
+    expected = background_image(sc.background, EyeCamera.from_scene(sc.camera), sc.sun)
+    from cavis.pipeline import FrameSource, Timeline, simulate_cld
+
+    timeline = Timeline.from_scene(sc, 1)
+    balls = FrameSource(sc, simulate_cld(sc, timeline.last_step), timeline).metaballs(0)
+    with make_renderer(sc) as r:
+        empty = r.render(MetaballSet.empty(float(balls.radius)))
+        image = r.render(balls)
+    np.testing.assert_allclose(empty, expected, rtol=2e-3, atol=1e-5)  # float32 against float64
+    assert np.all(np.isfinite(image))
+    clouds = cloud_mask(image, expected)
+    assert 0.02 < clouds.mean() < 0.9  # clouds, and sky around them
+    top = expected[: sc.camera.height // 4][~clouds[: sc.camera.height // 4]]
+    assert np.all(top[:, 2] > top[:, 0])  # a blue sky above
+
+
+def test_a_render_warns_once_when_its_clouds_clip_and_the_filmic_curve_keeps_them(tmp_path):
+    import subprocess
+    import sys
+
+    from cavis.scene import scene_to_toml
+
+    sc = _sky_scene(**{"background.kind": "gradient", "optics.scattering": "multiple", "render.renderer": "vtk",
+                       "animation.duration": 2 / 24})
+    said = {}
+    for name, tone in (("none", "none"), ("filmic", "filmic")):
+        path = tmp_path / f"{name}.toml"
+        path.write_text(scene_to_toml(sc.replace(**{"render.tone_map": tone})))
+        out = subprocess.run([sys.executable, "-m", "cavis", "render", str(path), "--out", str(tmp_path / name),
+                              "--video", "none", "--no-progress"], capture_output=True, text=True, timeout=300)
+        assert out.returncode == 0, out.stderr
+        said[name] = out.stderr
+    warnings = [line for line in said["none"].splitlines() if "clip" in line]
+    assert len(warnings) == 1 and "render.tone_map" in warnings[0], said["none"]
+    assert "clip" not in said["filmic"], said["filmic"]

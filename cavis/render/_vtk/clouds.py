@@ -478,7 +478,7 @@ class _Hooks:
             ends.append(world[..., :3] / world[..., 3:4])
         rays = ends[1] - ends[0]
         rays /= np.linalg.norm(rays, axis=-1, keepdims=True)
-        sky = background_radiance(self.scene.background, rays)
+        sky = background_radiance(self.scene.background, rays, self.scene.sun)
         return np.ascontiguousarray(np.concatenate([sky, np.ones((height, width, 1))], axis=-1), dtype=np.float32)
 
     def begin_composite(self, program):

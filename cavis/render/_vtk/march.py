@@ -388,7 +388,7 @@ class MarchActor(vtkActor):
             hooks.depth = depth
             hooks.uniforms.update(cavisLight=light_direction(scene.sun), cavisClip=tuple(clip),
                                   cavisSunRGB=scene.optics.albedo * sun_irradiance(scene.sun) / FOUR_PI,
-                                  cavisSkyRGB=sky_light(scene.optics, scene.background),
+                                  cavisSkyRGB=sky_light(scene.optics, scene.background, scene.sun),
                                   cavisInverse=np.asarray(inverse, dtype=np.float64))
 
     def set_pass(self, index):

@@ -156,7 +156,7 @@ class VTKBillboardRenderer(Renderer):
         self.scene = scene
         self.camera = EyeCamera.from_scene(scene.camera)
         _, directions = self.camera.rays()
-        self._background = background_radiance(scene.background, directions).astype(np.float32)
+        self._background = background_radiance(scene.background, directions, scene.sun).astype(np.float32)
         self.view = OffscreenTarget(self.camera.width, self.camera.height, scene.render.framebuffer)
         self.view.set_clear_color(CLEAR_COLORS["view"])
         self._model = BillboardModel(scene)
