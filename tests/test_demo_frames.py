@@ -128,7 +128,7 @@ with make_renderer(scene) as renderer:
 
 def multiple_scene():
     """The demo scene with the fast multiple scattering, at an exposure where its clouds do not clip."""
-    return default_scene().replace(**{"optics.scattering": "multiple", "render.exposure": 0.3})
+    return default_scene().replace(**{"optics.scattering": "multiple", "render.exposure": 0.15})
 
 
 @pytest.fixture(scope="module")
