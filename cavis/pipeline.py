@@ -525,13 +525,13 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
                 executor.start(scene, stack)
             cld_steps = simulate_cld(scene, timeline.last_step)
             methods = frame_methods(scene, FrameSource(scene, cld_steps, timeline), range(timeline.n_frames))
-            _write_manifest(target, digest, size, methods)
             label = methods_label([methods[f] for f in todo])
             executor.render(scene, cld_steps, timeline, target, todo, label if progress else False)
             missing = [f for f in todo if not frame_done(frame_path(target, f), *size, digest)]
             if missing:
                 raise CavisFailure(f"{len(missing)} frame(s) were reported rendered but are not in "
                                    f"{str(out_dir / 'frames')!r}: {missing[:10]}")
+            _write_manifest(target, digest, size, methods)  # once every frame is whole: a stopped run changes none
         written = write_video(target, timeline.n_frames, timeline.fps, video)
         path = None if written is None else out_dir / written.name  # where it is once swapped in
     return {

@@ -35,8 +35,9 @@ out = Path(sys.argv[1] if len(sys.argv) > 1 else "out/clouds_in_a_scene")
 out.mkdir(parents=True, exist_ok=True)
 start = time.perf_counter()
 
-# %% the clouds: the paper scene, 60 steps past its warm-up
-scene = default_scene()
+# %% the clouds: the paper scene, 60 steps past its warm-up, drawn by the billboards throughout:
+# "auto" would march the views that face the sun on the orbit (add_clouds switches, without a cross-fade)
+scene = default_scene().replace(**{"render.renderer": "vtk"})
 lattice = scene.lattice
 automaton = CloudAutomaton(scene=scene)
 automaton.step(scene.animation.warmup_steps + 60)

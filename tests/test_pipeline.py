@@ -37,6 +37,8 @@ def write_scene(path, data):
         if section == "seeding":
             lines.append("[seeding]")
             lines.append(f"seed = {values['seed']}")
+            if not values["control"]:
+                lines.append("control = []")  # no control points (an omitted key takes the paper scene's)
             for cp in values["control"]:
                 lines.append("[[seeding.control]]")
                 lines += [f"{k} = {v!r}" for k, v in cp.items()]

@@ -162,8 +162,9 @@ def screenshot(plotter, out=None):
     if suffix == ".png":
         import imageio.v3 as iio
 
-        with atomic_path(out) as tmp:
-            iio.imwrite(tmp, image, extension=".png")
+        data = iio.imwrite("<bytes>", image, extension=".png")  # imageio's file, failing, raises again in __del__
+        with atomic_path(out) as tmp, open(tmp, "wb") as fh:
+            fh.write(data)
     elif suffix is not None:
         with atomic_path(out) as tmp:
             with interrupt.deferred():
