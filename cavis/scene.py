@@ -322,7 +322,7 @@ class Camera:
     width, height : int
         Image size in pixels, at most 16384 a side; the image's buffers
         (per pixel, by ``render.renderer``:
-        :data:`RENDERER_BYTES_PER_PIXEL`, plus 64)
+        ``RENDERER_BYTES_PER_PIXEL``, plus 64)
         must fit this machine's memory, and the memory available when a
         render starts.
     """
@@ -992,7 +992,7 @@ def check_image(scene, *, available=False):
     Parameters
     ----------
     scene : cavis.scene.Scene
-        Its values already in range (:func:`validate` calls this last).
+        Its values already in range (:func:`cavis.scene.validate` calls this last).
     available : bool
         Compare with the memory available now (a render about to start)
         instead of the machine's whole memory (a scene).

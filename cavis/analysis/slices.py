@@ -11,7 +11,7 @@ alone) or ``"combined"`` (all four, :func:`~cavis.analysis.palette.combined_code
 
 The states are arrays shaped (nz, ny, nx), the layout of a run's variables
 (cell ``[k, j, i]`` is lattice point ``(i, j, k)``); shapes of the lattice
-(``shape`` arguments, as :attr:`~cavis.analysis.sources.Geometry.shape`)
+(``shape`` arguments, as ``Geometry.shape``)
 are its (nx, ny, nz), in the order of world x, y, z.
 
 A panel has a title and, optionally, a legend (:mod:`cavis.analysis.annotate`)
@@ -416,7 +416,7 @@ def slice_panel_size(shape, axis, panel_size=(400, 300), *, exaggeration=1.0, le
     Parameters
     ----------
     shape : tuple of int
-        The lattice's (nx, ny, nz) (:attr:`~cavis.analysis.sources.Geometry.shape`).
+        The lattice's (nx, ny, nz) (``Geometry.shape``).
     axis : {"x", "y", "z"}
     panel_size : tuple of int
         The (width, height) asked for.

@@ -15,7 +15,7 @@ of cells with each bit ``hum, act, cld, ext`` set, and ``cld`` as a boolean
 array shaped (nz, ny, nx), the layout of the run's variables. The views read
 a :class:`Step` (:func:`one_step`), the series :func:`run_series`: their
 states are arrays in that same layout, (nz, ny, nx). A lattice's shape
-(:attr:`Geometry.shape`) is its (nx, ny, nz), in the order of world x, y, z.
+(``Geometry.shape``) is its (nx, ny, nz), in the order of world x, y, z.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Explore a run interactively: ``cavis explore RUN.nc`` in a browser, :func:`cavis.explore.explore` in Jupyter.
+"""Explore a run interactively: ``cavis explore RUN.nc`` in a browser, ``cavis.explore.explore`` in Jupyter.
 
 - :mod:`cavis.explore.session`: :class:`~cavis.explore.session.Explorer`,
   the choices (step, slices, variable, isosurface level, camera) and the

@@ -121,7 +121,7 @@ MARCHERS = ("vtk-march", "numpy-march")
 def marches(scene, metaballs, camera=None):
     """Whether ``scene.render.renderer`` draws this frame with the light-volume march ("auto": by :func:`estimate`).
 
-    For :func:`cavis.add_clouds`, which switches at the thresholds: it draws
+    For ``add_clouds``, which switches at the thresholds: it draws
     one method per frame, without the cross-fade of :class:`AutoRenderer`.
     """
     name = scene.render.renderer

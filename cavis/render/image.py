@@ -250,7 +250,7 @@ def auto_exposure(linear, background=None, tone_map="none", percentile=99.0, key
     """An exposure for one frame: for ``"none"``, the largest with at most ``100 - percentile`` % of pixels clipping.
 
     ``"none"``: ``w / q`` with ``w`` = 0.9911, the radiance that encodes to
-    code 255 (:data:`TOP_CODE_RADIANCE`), and ``q`` the ``percentile`` of the pixels' largest
+    code 255 (``TOP_CODE_RADIANCE``), and ``q`` the ``percentile`` of the pixels' largest
     channel (among the cloud pixels when ``background``, the background-only
     image, is given; all pixels when there are none). ``"filmic"``: the
     photographic key of Reinhard et al. (2002): ``key`` over the geometric

@@ -264,7 +264,7 @@ def diffuse_fields(metaballs):
     """The fields of the diffuse light on a grid of 2 points per D: optical size and column depths.
 
     They vary over a metaball, not a voxel: the grid of
-    :func:`cavis.render.grid.density_grid` at 2 points per D (for a
+    ``cavis.render.grid.density_grid`` at 2 points per D (for a
     set on a lattice with D = 2 cells, its lattice points). They depend on
     the metaballs alone, so each set computes them once, whichever renderer
     (billboards or march) and camera draw it.

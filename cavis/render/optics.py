@@ -64,7 +64,7 @@ def cornette_shanks(cos_theta, g):
 
 
 def phase(cos_theta, kind="isotropic", g=0.0):
-    """Evaluate the phase function named ``kind`` (one of :data:`~cavis.render.optics.PHASES`).
+    """Evaluate the phase function named ``kind`` (one of ``cavis.scene.PHASES``).
 
     Parameters
     ----------

@@ -48,7 +48,7 @@ intensity`` cd m^-2.
 Color: :func:`~cavis.render.sun.sun_color` divides the sun's sRGB channel by
 channel by that of the zenith sun, so the picture is white-balanced to the
 zenith sun. The sky's sRGB is divided by the same white (the zenith sun's
-sRGB at luminance 1, :func:`_sun_white`), so sky and sun are balanced alike.
+sRGB at luminance 1, ``_sun_white``), so sky and sun are balanced alike.
 
 Note: the sun's atmosphere has the Angstrom turbidity 0.05 of
 :data:`~cavis.render.sun.AEROSOL_BETA`, which is Preetham's T ~ 2.1 by his

@@ -231,7 +231,7 @@ def lattice_depth(metaballs, d):
     Over the lattice widened by :data:`LATTICE_MARGIN` points on every side
     (point ``[m, m, m]`` is lattice index (0, 0, 0)), where the light
     volume's grids, which have the lattice points and a margin, also read it
-    (:func:`cavis.render.grid.depth_grid`). Cached per set and
+    (``cavis.render.grid.depth_grid``). Cached per set and
     direction: a frame's sun pass, light volume and diffusion of multiple
     scattering share one convolution.
 

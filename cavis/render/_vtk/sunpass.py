@@ -51,7 +51,7 @@ from .framebuffer import OffscreenTarget
 #: Channels per render of the ranked paper pass (R, G, B, A).
 CHANNELS = 4
 
-#: the sun passes (of :data:`cavis.render.sunpass.SUN_PASSES`) done on the GPU; the others run on the CPU
+#: the sun passes (of ``cavis.scene.SUN_PASSES``) done on the GPU; the others run on the CPU
 GPU_SUN_PASSES = ("paper", "slabs")
 
 
