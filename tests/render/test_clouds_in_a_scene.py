@@ -191,7 +191,7 @@ def test_a_screenshot_of_clouds_alone_is_the_png_cavis_render_writes(clouds, tmp
             if not sky:
                 from cavis.render.image import to_srgb8
 
-                plotter.set_background(to_srgb8(np.array([[scene.background.color]])).reshape(3) / 255.0)
+                plotter.set_background(to_srgb8(np.array([[scene.background.color]]), scene.render.exposure).reshape(3) / 255.0)
             add_clouds(plotter, balls, scene, sky=sky)
             shot = _shot(plotter)[:, :, :3]
         finally:
@@ -277,7 +277,7 @@ def test_every_sun_pass_and_buffer_match_the_renderer_inside_a_plotter(clouds, s
     sc, balls = clouds
     sc = sc.replace(**{"render.sun_pass": sun_pass, "render.framebuffer": framebuffer, "render.sun_resolution": 64})
     with VTKBillboardRenderer(sc) as renderer:
-        frame = to_srgb8(renderer.render(balls)).astype(int)
+        frame = to_srgb8(renderer.render(balls), sc.render.exposure).astype(int)
     plotter = _plotter(sc)
     try:
         actor = add_clouds(plotter, balls, sc, sky=True)

@@ -141,7 +141,8 @@ def test_an_opaque_wall_through_the_cloud_ends_the_march_at_its_depth(thick):
     limit = ((center - eye) @ normal) / (directions @ normal)  # the wall along each ray
     S, tau = r.integrate(r.light_volume(balls), balls.radius, limit=limit)
     assert 0.1 < (tau > 0).mean() < 0.9
-    wall = np.broadcast_to(color, (view.camera.height * view.camera.width, 3))
+    # the scene's own pixels are not exposed (add_clouds scales the clouds and its sky): the wall as radiance
+    wall = np.broadcast_to(color / sc.render.exposure, (view.camera.height * view.camera.width, 3))
     expected = to_srgb8(compose(pixel_terms(view, r.camera, background=wall), r.camera, S, tau),
                         sc.render.exposure).astype(int)
     full = r.integrate(r.light_volume(balls), balls.radius)[1]
