@@ -190,11 +190,12 @@ def frame_methods(scene, source, frames):
     :class:`~cavis.render.auto.Estimate` of the frame names (``"blend"``: both,
     cross-faded with the march's share ``march_weight``).
     """
+    from .render.auto import MARCHERS, AutoRenderer
+
     name = scene.render.renderer
     if name != "auto":
-        weight = 1.0 if name in ("vtk-march", "numpy-march") else 0.0
+        weight = 1.0 if name in MARCHERS else 0.0
         return [{"method": name, "march_weight": weight} for _ in frames]
-    from .render.auto import AutoRenderer
 
     chooser = AutoRenderer(scene)  # makes no renderer until it renders
     out = []
