@@ -65,3 +65,13 @@ def clear_set_caches():
 
     for cache in (multiple._DIFFUSE_FIELDS, multiple._FLUENCE, sunpass._LATTICE_DEPTH):
         cache.clear()
+
+
+def cloud_layer(width, height, fraction=0.3, distance=45.0, **values):
+    """(scene, balls): a blob cloud on a 24x20x6 lattice seen from above its side, as the scene tests draw it."""
+    balls = blob_set((24, 20, 6), fraction=fraction, seed=11, radius=2.0)
+    center = balls.centers.mean(axis=0)
+    sc = looking_at(tuple(center), distance=distance, direction=(0.25, 1.0, -0.3),
+                    **{"camera.width": width, "camera.height": height, "render.renderer": "vtk",
+                       "background.kind": "gradient", **values})
+    return sc, balls

@@ -14,7 +14,7 @@ import pytest
 from cavis.gl import available_backends
 from cavis.metaball import MetaballSet
 
-from .helpers import blob_set, looking_at
+from .helpers import blob_set, cloud_layer
 
 pytestmark = [
     pytest.mark.gl,
@@ -26,12 +26,7 @@ W, H = 160, 120
 
 @pytest.fixture(scope="module")
 def clouds():
-    balls = blob_set((24, 20, 6), fraction=0.3, seed=11, radius=2.0)
-    center = balls.centers.mean(axis=0)
-    sc = looking_at(tuple(center), distance=45.0, direction=(0.25, 1.0, -0.3),
-                    **{"camera.width": W, "camera.height": H, "render.renderer": "vtk",
-                       "background.kind": "gradient"})
-    return sc, balls
+    return cloud_layer(W, H)
 
 
 def _plotter(sc, camera=None):

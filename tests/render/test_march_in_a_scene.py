@@ -16,7 +16,7 @@ from cavis.gl import available_backends
 from cavis.metaball import MetaballSet
 from cavis.render.auto import estimate
 
-from .helpers import blob_set, looking_at
+from .helpers import blob_set, cloud_layer
 from .test_clouds_in_a_scene import H, W, _plotter, _shot
 
 pytestmark = [
@@ -27,11 +27,7 @@ pytestmark = [
 
 @pytest.fixture(scope="module")
 def thick():
-    balls = blob_set((24, 20, 6), fraction=0.45, seed=11, radius=2.0)
-    center = balls.centers.mean(axis=0)
-    sc = looking_at(tuple(center), distance=45.0, direction=(0.25, 1.0, -0.3),
-                    **{"camera.width": W, "camera.height": H, "render.renderer": "auto", "optics.kappa": 1.5,
-                       "background.kind": "gradient"})
+    sc, balls = cloud_layer(W, H, fraction=0.45, **{"render.renderer": "auto", "optics.kappa": 1.5})
     assert estimate(sc, balls).renderer == "vtk-march"
     return sc, balls
 

@@ -18,7 +18,7 @@ import pytest
 
 from cavis.gl import available_backends
 
-from .helpers import blob_set, looking_at
+from .helpers import cloud_layer
 
 pytestmark = [
     pytest.mark.gl,
@@ -33,12 +33,8 @@ GREEN = (0.3, 0.5, 0.3)
 
 @pytest.fixture(scope="module")
 def layer():
-    balls = blob_set((24, 20, 6), fraction=0.3, seed=11, radius=2.0)
-    center = balls.centers.mean(axis=0)
-    sc = looking_at(tuple(center), distance=35.0, direction=(0.25, 1.0, -0.3),
-                    **{"camera.width": W, "camera.height": H, "render.renderer": "vtk",
-                       "background.kind": "gradient"})
-    return sc, balls, center
+    sc, balls = cloud_layer(W, H, distance=35.0)
+    return sc, balls, balls.centers.mean(axis=0)
 
 
 def _shot(sc, balls, *, renderer="vtk", mesh=None, clouds=True, multi_samples=0):
