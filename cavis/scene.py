@@ -272,9 +272,19 @@ class Optics:
         Asymmetry parameter in (-1, 1) of the anisotropic phase functions.
     scattering : str
         ``"single"`` (the paper's model: sunlight scattered once; the sky is
-        seen through the clouds but does not light them) or ``"multiple"``
-        (every order, and the sky's light: approximated by the fast
-        renderers, :mod:`cavis.render.multiple`, traced by ``"mitsuba"``).
+        seen through the clouds and lights them only with ``sky_light``) or
+        ``"multiple"`` (every order, and the sky's light: approximated by
+        the fast renderers, :mod:`cavis.render.multiple`, traced by ``"mitsuba"``).
+    sky_light : bool
+        Whether the sky lights the clouds in single scattering: its light
+        scattered once, isotropically, after crossing the optical depth
+        toward the zenith (the upper hemisphere's) and toward the ground
+        (the lower's), the column depths of the multiple mode
+        (:func:`cavis.render.multiple.sky_first_order`). Off in the paper's
+        model. ``"multiple"`` implies it (the sky lights the clouds in
+        every order there, whatever this key says). The ``"groundtruth"``
+        renderer refuses it (``"mitsuba"`` with ``render.max_order = 1``
+        is its reference).
     """
 
     kappa: float = 1.0
@@ -282,6 +292,7 @@ class Optics:
     phase: str = "henyey-greenstein"
     g: float = 0.5
     scattering: str = "single"
+    sky_light: bool = False
 
 
 @dataclass(frozen=True)
@@ -867,6 +878,7 @@ def _check_optics(opt):
     _check(-1 < opt.g < 1, "optics.g", f"must be in (-1, 1), got {opt.g}")
     _check(opt.scattering in SCATTERING, "optics.scattering",
            f"must be one of {', '.join(SCATTERING)}, got {_shown(opt.scattering)}")
+    _check(isinstance(opt.sky_light, bool), "optics.sky_light", f"expected true or false, got {_shown(opt.sky_light)}")
 
 
 def _check_sun(sun):
@@ -937,6 +949,9 @@ def _check_scattering(scene):
     _check(scene.optics.scattering != "multiple" or r not in SINGLE_SCATTERING_ONLY, "render.renderer",
            f"{_shown(r)} draws single scattering only, and optics.scattering is \"multiple\": "
            f"use one of {', '.join(multiple)}, or optics.scattering = \"single\"")
+    _check(not scene.optics.sky_light or r not in SINGLE_SCATTERING_ONLY, "render.renderer",
+           f"{_shown(r)} draws the sun's light alone, and optics.sky_light is true: "
+           f"use one of {', '.join(multiple)}, or optics.sky_light = false")
 
 
 def _check_animation(an, lattice):
