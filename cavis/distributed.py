@@ -58,8 +58,8 @@ def _import_dask():
     return Client, LocalCluster, as_completed
 
 
-def _render_task(scene, cld_stack, cld_digest, timeline, out_dir, frame):
-    """Worker side: render one frame with this process's cached renderer.
+def _worker_renderer(scene, cld_stack, cld_digest, timeline):
+    """Worker side: this process's cached (renderer, FrameSource) of the run.
 
     The cache is keyed by the scene, the clouds and the time line, so a
     long-lived worker never renders one run's frame with another's clouds.
@@ -72,8 +72,19 @@ def _render_task(scene, cld_stack, cld_digest, timeline, out_dir, frame):
             renderer.close()
         _WORKER_STATE.clear()
         _WORKER_STATE[key] = (make_renderer(scene), FrameSource(scene, cld_stack, timeline))
-    renderer, source = _WORKER_STATE[key]
-    return render_frame(renderer, source, out_dir, frame, scene.render.exposure)
+    return _WORKER_STATE[key]
+
+
+def _render_task(scene, cld_stack, cld_digest, timeline, out_dir, frame, exposure):
+    """Worker side: render one frame with this process's cached renderer and write it."""
+    renderer, source = _worker_renderer(scene, cld_stack, cld_digest, timeline)
+    return render_frame(renderer, source, out_dir, frame, exposure)
+
+
+def _first_frame_task(scene, cld_stack, cld_digest, timeline):
+    """Worker side: the linear radiance of frame 0 (what ``render.exposure = "auto"`` meters)."""
+    renderer, source = _worker_renderer(scene, cld_stack, cld_digest, timeline)
+    return renderer.render(source.metaballs(0))
 
 
 def _check_address(scheduler):
@@ -172,12 +183,19 @@ class DaskExecutor:
             self.client = stack.enter_context(dask_client(workers=self.workers, scheduler=self.scheduler))
             stack.callback(setattr, self, "client", None)
 
-    def render(self, scene, cld_steps, timeline, out_dir, frames, progress=True):
+    def first_frame(self, scene, cld_steps, timeline):
+        """The linear radiance of the animation's frame 0, rendered by a worker."""
+        cld = np.stack(cld_steps)
+        digest = hashlib.sha256(cld.tobytes()).hexdigest()[:16]
+        return self.client.submit(_first_frame_task, scene, cld, digest, timeline, pure=False).result()
+
+    def render(self, scene, cld_steps, timeline, out_dir, frames, progress=True, exposure=None):
         """Render ``frames`` on the cluster (``render_frames_on_dask``)."""
-        render_frames_on_dask(self.client, scene, cld_steps, timeline, out_dir, frames, progress=progress)
+        render_frames_on_dask(self.client, scene, cld_steps, timeline, out_dir, frames, progress=progress,
+                              exposure=exposure)
 
 
-def render_frames_on_dask(client, scene, cld_steps, timeline, out_dir, frames, *, progress=True):
+def render_frames_on_dask(client, scene, cld_steps, timeline, out_dir, frames, *, progress=True, exposure=None):
     """Render ``frames`` of the animation on the cluster of ``client``.
 
     Parameters
@@ -193,6 +211,8 @@ def render_frames_on_dask(client, scene, cld_steps, timeline, out_dir, frames, *
         Frame indices to render.
     progress : bool or str
         Show a progress bar over all frames (labeled by ``progress`` when it is a str).
+    exposure : float, optional
+        That of every frame; default ``render.exposure`` (which must then be a number).
 
     Raises
     ------
@@ -211,6 +231,7 @@ def render_frames_on_dask(client, scene, cld_steps, timeline, out_dir, frames, *
     cld = np.stack(cld_steps)
     cld_digest = hashlib.sha256(cld.tobytes()).hexdigest()[:16]
     run = hashlib.sha256(f"{scene_hash(scene)}:{cld_digest}:{Path(out_dir).resolve()}".encode()).hexdigest()[:16]
+    exposure = float(scene.render.exposure if exposure is None else exposure)
     failed, todo = {}, list(frames)
     label = progress if isinstance(progress, str) else "frames"
     with _quiet_dask(), tqdm(total=len(todo), desc=label, unit="frame", disable=not progress) as bar:
@@ -219,7 +240,7 @@ def render_frames_on_dask(client, scene, cld_steps, timeline, out_dir, frames, *
             # frames of tasks lost that way are submitted again, with the clouds scattered again
             stack = client.scatter(cld, broadcast=True)
             futures = {
-                client.submit(_render_task, scene, stack, cld_digest, timeline, out_dir, f,
+                client.submit(_render_task, scene, stack, cld_digest, timeline, out_dir, f, exposure,
                               key=f"cavis-frame-{run}-{attempt}-{f}", retries=1, pure=False): f
                 for f in todo
             }

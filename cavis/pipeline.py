@@ -49,6 +49,7 @@ from .errors import CavisError, CavisFailure
 from .lock import locked_folder
 from .scene import scene_to_dict
 from .video import write_mp4
+from .render.image import scene_exposure
 
 __all__ = [
     "render_animation", "SequentialExecutor", "Timeline", "FrameSource", "simulate_cld", "write_video",
@@ -306,18 +307,20 @@ def _check_manifest(out_dir, digest, size):
     _write_manifest(out_dir, digest, size)
 
 
-def _write_manifest(out_dir, digest, size, methods=None):
-    """``cavis-render.json``: the scene's hash, the frame size and, once known, how each frame is drawn.
+def _write_manifest(out_dir, digest, size, methods=None, exposure=None):
+    """``cavis-render.json``: the scene's hash, the frame size and, once known, how each frame is drawn and exposed.
 
-    Without ``methods`` those of a manifest of this scene already there are kept.
+    Without ``methods`` (and ``exposure``) those of a manifest of this scene already there are kept.
     """
     path = Path(out_dir) / MANIFEST
     old = _manifest(out_dir)
     if methods is None and isinstance(old, dict) and old.get("scene_hash") == digest:
-        methods = old.get("frames")
+        methods, exposure = old.get("frames"), old.get("exposure")
     record = {"scene_hash": digest, "width": size[0], "height": size[1]}
     if methods is not None:
         record["frames"] = methods
+    if exposure is not None:
+        record["exposure"] = exposure
     with atomic_path(path) as tmp:
         tmp.write_text(json.dumps(record) + "\n")
 
@@ -412,7 +415,9 @@ class SequentialExecutor:
     An executor has ``start(scene, stack)``, which makes what rendering
     needs (a renderer, a cluster) inside the ``contextlib.ExitStack``
     ``stack`` and may refuse the run before its output folder is touched,
-    and ``render(scene, cld_steps, timeline, out_dir, frames, progress)``.
+    ``render(scene, cld_steps, timeline, out_dir, frames, progress, exposure)``
+    and, for ``render.exposure = "auto"``, ``first_frame(scene, cld_steps,
+    timeline)``: the radiance of frame 0, which the exposure is metered on.
     :class:`cavis.distributed.DaskExecutor` renders on Dask.
 
     Parameters
@@ -433,14 +438,21 @@ class SequentialExecutor:
             self.renderer = stack.enter_context(make_renderer(scene))
             stack.callback(setattr, self, "renderer", None)
 
-    def render(self, scene, cld_steps, timeline, out_dir, frames, progress=True):
-        """Render ``frames`` in turn (``render_frames``); ``progress``: a bar, labeled by it when it is a str."""
+    def first_frame(self, scene, cld_steps, timeline):
+        """The linear radiance of the animation's frame 0 (what ``render.exposure = "auto"`` meters)."""
+        return self.renderer.render(FrameSource(scene, cld_steps, timeline).metaballs(0))
+
+    def render(self, scene, cld_steps, timeline, out_dir, frames, progress=True, exposure=None):
+        """Render ``frames`` in turn (``render_frames``); ``progress``: a bar, labeled by it when it is a str.
+
+        ``exposure``: that of every frame (default ``render.exposure``, which must then be a number).
+        """
         from tqdm import tqdm
 
         source = FrameSource(scene, cld_steps, timeline)
         label = progress if isinstance(progress, str) else "frames"
         render_frames(self.renderer, source, out_dir, tqdm(frames, desc=label, unit="frame", disable=not progress),
-                      scene.render.exposure)
+                      scene.render.exposure if exposure is None else exposure)
 
 
 def _todo(out_dir, n_frames, digest, size):
@@ -527,12 +539,13 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
             cld_steps = simulate_cld(scene, timeline.last_step)
             methods = frame_methods(scene, FrameSource(scene, cld_steps, timeline), range(timeline.n_frames))
             label = methods_label([methods[f] for f in todo])
-            executor.render(scene, cld_steps, timeline, target, todo, label if progress else False)
+            exposure = scene_exposure(scene, lambda: executor.first_frame(scene, cld_steps, timeline))
+            executor.render(scene, cld_steps, timeline, target, todo, label if progress else False, exposure=exposure)
             missing = [f for f in todo if not frame_done(frame_path(target, f), *size, digest)]
             if missing:
                 raise CavisFailure(f"{len(missing)} frame(s) were reported rendered but are not in "
                                    f"{str(out_dir / 'frames')!r}: {missing[:10]}")
-            _write_manifest(target, digest, size, methods)  # once every frame is whole: a stopped run changes none
+            _write_manifest(target, digest, size, methods, exposure)  # once every frame is whole: a stopped run changes none
         written = write_video(target, timeline.n_frames, timeline.fps, video)
         path = None if written is None else out_dir / written.name  # where it is once swapped in
     return {

@@ -98,6 +98,9 @@ BACKGROUNDS = ("constant", "gradient", "sky")
 #: the tone maps applied before the sRGB encoding (``render.tone_map``), see :mod:`cavis.render.image`
 TONE_MAPS = ("none", "filmic")
 
+#: the word of ``render.exposure`` that meters each animation once (:func:`cavis.render.image.scene_exposure`)
+AUTO_EXPOSURE = "auto"
+
 #: the range of ``background.turbidity`` (the Preetham sky's fit, :mod:`cavis.render.sky`)
 TURBIDITY_RANGE = (2.0, 10.0)
 
@@ -416,8 +419,12 @@ class Render:
         Side of the billboard textures in texels.
     framebuffer : str
         ``"float32"`` or ``"uint8"`` (the 8-bit window, the paper's).
-    exposure : float
-        Multiplier applied before sRGB encoding.
+    exposure : float or str
+        Multiplier applied before sRGB encoding, or ``"auto"``: a camera-like
+        meter (:func:`cavis.render.image.auto_exposure`) reads the first
+        frame of the animation and every frame takes that one value, so an
+        animation never pumps and a resumed or Dask-rendered one gives the
+        same bytes (:func:`cavis.render.image.scene_exposure`).
     tone_map : str
         ``"none"`` (clip at 1) or ``"filmic"`` (Narkowicz's ACES fit, which
         rolls the highlights off): applied after ``exposure`` when 8-bit
@@ -457,7 +464,7 @@ class Render:
     levels: int | None = None
     texture_size: int = 64
     framebuffer: str = "float32"
-    exposure: float = 1.0
+    exposure: float | str = 1.0
     tone_map: str = "none"
     march_step: float = 0.25
     volume_samples: int = 4
@@ -582,6 +589,9 @@ def _convert(value, hint, where):
     args = get_args(hint)
     if origin is type(None) or hint is type(None):
         return None
+    if origin in (type(int | None), getattr(__import__("typing"), "Union")) and str in args:
+        # a number or a word (render.exposure): the section's checks say which words
+        return value if isinstance(value, str) else _convert(value, args[0], where)
     if origin in (type(int | None), getattr(__import__("typing"), "Union")):
         inner = [a for a in args if a is not type(None)]
         if value is None or (isinstance(value, str) and value.lower() in ("none", "auto")):
@@ -933,7 +943,9 @@ def _check_render(r):
     side, levels = r.texture_size, r.levels or 1
     check_memory(levels * side * side * TEXTURE_BYTES_PER_TEXEL, f"scene: render.texture_size: a texture set of {levels} levels of {side}x{side} texels")
     _check(r.framebuffer in FRAMEBUFFERS, "render.framebuffer", f"must be one of {', '.join(FRAMEBUFFERS)}, got {_shown(r.framebuffer)}")
-    _check(r.exposure > 0, "render.exposure", f"must be > 0, got {r.exposure}")
+    _check(r.exposure == AUTO_EXPOSURE if isinstance(r.exposure, str)
+           else not isinstance(r.exposure, bool) and r.exposure > 0, "render.exposure",
+           f"must be > 0 or {AUTO_EXPOSURE!r}, got {_shown(r.exposure)}")
     _check(r.tone_map in TONE_MAPS, "render.tone_map", f"must be one of {', '.join(TONE_MAPS)}, got {_shown(r.tone_map)}")
     _check(r.march_step > 0, "render.march_step", f"must be > 0 (a fraction of D), got {r.march_step}")
     _check(r.volume_samples >= 1, "render.volume_samples", f"must be >= 1, got {r.volume_samples}")

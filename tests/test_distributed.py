@@ -1,5 +1,6 @@
 """Rendering on Dask: byte-identical to the sequential render, survives a dead worker."""
 
+import json
 import os
 import threading
 import time
@@ -8,7 +9,7 @@ import pytest
 
 from cavis.errors import CavisError, CavisFailure
 from cavis.distributed import DaskExecutor
-from cavis.pipeline import frame_path, render_animation
+from cavis.pipeline import MANIFEST, frame_path, render_animation
 
 from test_pipeline import small_scene
 
@@ -22,11 +23,14 @@ def scene():
 
 
 def test_two_workers_match_the_sequential_render(tmp_path):
-    seq = render_animation(scene(), tmp_path / "seq", video="none", progress=False)
-    par = render_animation(scene(), tmp_path / "par", video="none", progress=False, executor=DaskExecutor(workers=2))
+    metered = scene().replace(**{"render.exposure": "auto"})  # metered on frame 0, by a worker
+    seq = render_animation(metered, tmp_path / "seq", video="none", progress=False)
+    par = render_animation(metered, tmp_path / "par", video="none", progress=False, executor=DaskExecutor(workers=2))
     assert par["rendered"] == len(seq["frames"]) == 12
     for a, b in zip(seq["frames"], par["frames"]):
         assert a.read_bytes() == b.read_bytes(), a.name
+    exposures = [json.loads((tmp_path / d / MANIFEST).read_text())["exposure"] for d in ("seq", "par")]
+    assert exposures[0] == exposures[1] != 1.0
 
 
 def test_a_killed_worker_still_completes_every_frame(tmp_path):

@@ -45,6 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from ..cli.bench import count
+from ..render.image import scene_exposure
 from ..scene import SCATTERING, default_scene
 from .machine import describe
 
@@ -139,7 +140,7 @@ def time_frames(scene, frames, out_dir, renderers=("vtk",)):
                 t4 = time.perf_counter()
                 image = renderer.render(balls, light)
                 t5 = time.perf_counter()
-                write_png(Path(out_dir) / "frame.png", image, exposure=scene.render.exposure)
+                write_png(Path(out_dir) / "frame.png", image, exposure=scene_exposure(scene, image))
                 t6 = time.perf_counter()
                 if f == 0:
                     continue
@@ -168,9 +169,10 @@ def time_animation(scene, frames, out_dir):
     timeline = Timeline.from_scene(scene, frames + 1)
     source = FrameSource(scene, simulate_cld(scene, timeline.last_step), timeline)
     with make_renderer(scene.replace(**{"render.renderer": "vtk"})) as renderer:
-        render_frames(renderer, source, out_dir, [0], scene.render.exposure)  # warm shaders
+        exposure = scene_exposure(scene, lambda: renderer.render(source.metaballs(0)))  # warms the shaders too
+        render_frames(renderer, source, out_dir, [0], exposure)  # warm shaders
         start = time.perf_counter()
-        render_frames(renderer, source, out_dir, range(1, frames + 1), scene.render.exposure)
+        render_frames(renderer, source, out_dir, range(1, frames + 1), exposure)
         return (time.perf_counter() - start) / frames
 
 

@@ -56,6 +56,7 @@ from ..cli.bench import count, output_files, output_folder
 from ..errors import CavisError
 from ..limits import MAX_SPP
 from ..render.auto import MARCHERS
+from ..render.image import scene_exposure
 from ..scene import SCATTERING, Render, default_scene
 from . import _report
 from .machine import describe
@@ -391,7 +392,7 @@ def run_scene(name, args, out, log):
         configs = [c for c in configs if c.renderer != "add_volume"] + [Config("auto", single=True)]
     for config in configs:
         sec, image = time_config(config, scene, balls, frames)
-        rmse, psnr, ssim = _report.image_errors(image, reference, scene.render.exposure)
+        rmse, psnr, ssim = _report.image_errors(image, reference, scene_exposure(scene, reference))
         finite = bool(np.all(np.isfinite(image)))
         note = "" if finite else "non-finite pixels"
         if config.framebuffer == "uint8":
@@ -630,7 +631,7 @@ def run(args):
             shown = [Config("auto", single=True).label] + [c for c in shown if c != "pyvista add_volume"][:4]
         figures.append(partial(
             _report.plot_images, out / f"images_{name}.png", reference, {k: images[k] for k in shown},
-            scene.render.exposure,
+            scene_exposure(scene, reference),
             f"{name}: " + ("Mitsuba (every order), single scattering, the default (auto), the "
                            "billboards, Pareto configurations" if multiple else
                            "ground truth, the default (auto), the billboards, Pareto "

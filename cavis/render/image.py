@@ -42,10 +42,12 @@ import numpy as np
 from ..atomic import atomic_path
 from ._color import colour_science
 from ..errors import CavisError
-from ..scene import TONE_MAPS
+from .background import background_image
+from .camera import EyeCamera
+from ..scene import AUTO_EXPOSURE, TONE_MAPS
 
 __all__ = ["TONE_MAPS", "tone_map_curve", "to_srgb8", "write_png", "cloud_mask", "clipped_fraction",
-           "warn_clipping", "CLIP_WARN_FRACTION", "write_npy", "auto_exposure"]
+           "warn_clipping", "CLIP_WARN_FRACTION", "write_npy", "auto_exposure", "scene_exposure"]
 
 
 CLIP_WARN_FRACTION = 0.01
@@ -258,7 +260,8 @@ def auto_exposure(linear, background=None, tone_map="none", percentile=99.0, key
     shoulder taking the highlights. The default key 0.5, 1.5 stops above
     Reinhard's middle grey 0.18, is for the cloud pixels: a bright subject,
     placed high as photographers place snow and cloud. Per frame, so an animation's exposure
-    follows its clouds; take one frame's value for a steady one. 1 for a black image.
+    follows its clouds; take one frame's value for a steady one (:func:`scene_exposure`
+    does, for ``render.exposure = "auto"``). 1 for a black image.
     """
     _check_tone_map(tone_map)
     linear = np.nan_to_num(np.asarray(linear, dtype=np.float64), nan=0.0, posinf=0.0, neginf=0.0)
@@ -276,3 +279,37 @@ def auto_exposure(linear, background=None, tone_map="none", percentile=99.0, key
     if lit.size == 0:
         return 1.0
     return float(key / np.exp(np.mean(np.log(lit))))
+
+
+def scene_exposure(scene, first_frame, background=None):
+    """The exposure every frame of ``scene`` is encoded with.
+
+    ``render.exposure`` when it is a number. For ``"auto"``, the meter
+    :func:`auto_exposure` (under the scene's ``render.tone_map``) read once,
+    on the cloud pixels of the animation's first frame: every frame takes
+    that value, so the picture does not pump as clouds grow and die, and a
+    frame's bytes do not depend on which frames were rendered before it (a
+    resumed or Dask-rendered animation is the same).
+
+    Parameters
+    ----------
+    scene : cavis.scene.Scene
+    first_frame : array_like or callable
+        (H, W, 3) linear radiance of the first frame, or a function of no
+        arguments that renders it (called only for ``"auto"``).
+    background : array_like, optional
+        (H, W, 3), the same view without clouds; default the scene's
+        background seen from its camera.
+
+    Returns
+    -------
+    float
+        > 0.
+    """
+    exposure = scene.render.exposure
+    if exposure != AUTO_EXPOSURE:
+        return float(exposure)
+    image = first_frame() if callable(first_frame) else first_frame
+    if background is None:
+        background = background_image(scene.background, EyeCamera.from_scene(scene.camera), scene.sun)
+    return auto_exposure(image, background, scene.render.tone_map)
