@@ -492,9 +492,11 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
     -------
     dict
         ``frames`` (paths), ``rendered`` (how many were rendered now, the rest
-        were already complete), ``video`` (path or None). How each frame is
-        drawn is recorded in the folder's ``cavis-render.json`` (``frames``:
-        :func:`frame_methods`).
+        were already complete), ``video`` (path or None) and ``exposure``
+        (that of the frames, metered for ``render.exposure = "auto"``; None
+        when nothing was rendered and the folder does not record it). How
+        each frame is drawn and its exposure are recorded in the folder's
+        ``cavis-render.json`` (``frames``: :func:`frame_methods`; ``exposure``).
     """
     import contextlib
 
@@ -533,6 +535,7 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
         for stale in (target / "frames").glob(".frame_*.part.png"):
             stale.unlink()
         todo = [f for f in range(timeline.n_frames) if not frame_done(frame_path(target, f), *size, digest)]
+        exposure = _manifest(target).get("exposure") if isinstance(_manifest(target), dict) else None
         if todo:
             if not started:  # frames went missing since the first look
                 executor.start(scene, stack)
@@ -552,4 +555,5 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
         "frames": [frame_path(out_dir, f) for f in range(timeline.n_frames)],
         "rendered": len(todo),
         "video": path,
+        "exposure": exposure,
     }

@@ -98,6 +98,9 @@ BACKGROUNDS = ("constant", "gradient", "sky")
 #: the tone maps applied before the sRGB encoding (``render.tone_map``), see :mod:`cavis.render.image`
 TONE_MAPS = ("none", "filmic")
 
+#: the scenes shipped in ``cavis/data`` (:func:`default_scene`), the paper's first
+BUILT_IN_SCENES = ("paper", "realistic")
+
 #: the word of ``render.exposure`` that meters each animation once (:func:`cavis.render.image.scene_exposure`)
 AUTO_EXPOSURE = "auto"
 
@@ -1034,12 +1037,28 @@ def check_image(scene, *, available=False):
                                      f"{name!r} ({per_pixel} bytes a pixel)", available=available)
 
 
-def default_scene():
-    """Return the built-in paper scene (80 x 80 x 10 lattice, 400 x 300 image).
+def default_scene(name="paper"):
+    """Return a built-in scene: ``"paper"`` (the default) or ``"realistic"``.
 
-    Loaded from ``cavis/data/paper.toml``, shipped with the package: the one
-    home of the paper's values, from which every scene file starts
+    ``"paper"`` (80 x 80 x 10 lattice, 400 x 300 image) is loaded from
+    ``cavis/data/paper.toml``, shipped with the package: the one home of the
+    paper's values, from which every scene file starts
     (:func:`scene_from_dict`). Its renderer is ``"auto"``, which draws its
     thin clouds with the billboards (``"vtk"``) in every frame.
+
+    ``"realistic"`` (``cavis/data/realistic.toml``) is the paper's scene
+    with multiple scattering, the physical sky lighting the clouds, the
+    exposure metered on the first frame (``"auto"``) and the filmic tone
+    curve; it names only those keys and takes every other from the paper.
+
+    Raises
+    ------
+    CavisError
+        ``name`` is not one of :data:`BUILT_IN_SCENES`.
     """
-    return scene_from_toml(_paper_text(), where=f"scene {str(PAPER_TOML)!r}")
+    if name not in BUILT_IN_SCENES:
+        raise CavisError(f"unknown built-in scene {_shown(name)} (known: {', '.join(BUILT_IN_SCENES)})")
+    if name == "paper":
+        return scene_from_toml(_paper_text(), where=f"scene {str(PAPER_TOML)!r}")
+    path = PAPER_TOML.with_name(f"{name}.toml")
+    return scene_from_toml(path.read_text(encoding="utf-8"), where=f"scene {str(path)!r}")

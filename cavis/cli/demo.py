@@ -1,15 +1,18 @@
-"""``cavis demo``: render the built-in paper scene (80 x 80 x 10, 400 x 300, 15 s) into ./cavis-demo/."""
+"""``cavis demo``: render a built-in scene (the paper's: 80 x 80 x 10, 400 x 300, 15 s) into ./cavis-demo/."""
 
 from __future__ import annotations
 
-from ..scene import default_scene
+from ..scene import BUILT_IN_SCENES, default_scene
 from .render import add_common_render_options, render_and_report
 
 
 def add_parser(sub):
     """Register ``cavis demo``."""
-    p = sub.add_parser("demo", help="render the built-in paper scene",
+    p = sub.add_parser("demo", help="render a built-in scene (the paper's, or --scene realistic)",
                        description=__doc__.splitlines()[0])
+    p.add_argument("--scene", default=BUILT_IN_SCENES[0], choices=BUILT_IN_SCENES,
+                   help="the built-in scene: the paper's model (default), or the realistic one (every "
+                        "scattering order, the physical sky lighting the clouds, metered exposure, filmic curve)")
     p.add_argument("--out", default="cavis-demo", metavar="DIR",
                    help="output folder (default: ./cavis-demo)")
     add_common_render_options(p)
@@ -18,4 +21,4 @@ def add_parser(sub):
 
 def run(args):
     """Run ``cavis demo``."""
-    return render_and_report(default_scene(), args.out, args)
+    return render_and_report(default_scene(args.scene), args.out, args)

@@ -7,7 +7,7 @@ from ..pipeline import VIDEO_FORMATS
 from ._options import shown
 from ..render import RENDERERS
 from ..render.sunpass import SUN_PASSES
-from ..scene import load_scene
+from ..scene import AUTO_EXPOSURE, load_scene
 
 
 def add_common_render_options(parser):
@@ -59,7 +59,10 @@ def render_and_report(scene, out, args):
     n = len(result["frames"])
     skipped = n - result["rendered"]
     video = f", video {shown(result['video'])}" if result["video"] else ""
-    print(f"{n} frames in {shown(out)}/frames ({result['rendered']} rendered, {skipped} already complete){video}")
+    metered = scene.render.exposure == AUTO_EXPOSURE and result["exposure"] is not None
+    exposure = f", exposure {result['exposure']:.4g} (metered on frame 0)" if metered else ""
+    print(f"{n} frames in {shown(out)}/frames ({result['rendered']} rendered, {skipped} already complete)"
+          f"{exposure}{video}")
     return 0
 
 
