@@ -38,7 +38,7 @@ from ..errors import CavisError
 from ._base import Renderer
 from .background import background_radiance
 from .camera import EyeCamera
-from .multiple import billboard_multiple, multiple_phase, sky_light
+from .multiple import billboard_multiple, billboard_sky, multiple_phase, sky_light
 from .optics import FOUR_PI, scene_phase
 from .raster import screen_boxes
 from .sun import light_direction
@@ -260,13 +260,15 @@ def eye_billboards(camera, scene, metaballs, light):
     it, ``I = omega * kappa * phase(theta) * E``, with theta the angle
     between the sunlight's direction of travel and the direction to the eye
     (with ``optics.scattering = "multiple"`` plus the light scattered more
-    than once and the sky's, :func:`cavis.render.multiple.billboard_multiple`).
+    than once and the sky's, :func:`cavis.render.multiple.billboard_multiple`;
+    with ``optics.sky_light`` in single scattering plus the sky's scattered
+    once, :func:`cavis.render.multiple.billboard_sky`).
 
     Parameters
     ----------
     camera : cavis.render.camera.EyeCamera
     scene : cavis.scene.Scene
-        Reads ``optics`` and ``sun`` (and ``background`` for multiple scattering).
+        Reads ``optics`` and ``sun`` (and ``background`` where the sky lights the clouds).
     metaballs : cavis.metaball.MetaballSet
     light : array_like
         (N, 3) light E reaching each metaball.
@@ -297,6 +299,9 @@ def eye_billboards(camera, scene, metaballs, light):
         intensity += opt.kappa * (opt.albedo * (multiple_phase(opt, cos_theta)[:, None] * sun[order]
                                                 + diffuse[order] / FOUR_PI)
                                   + sky_light(opt, scene.background, scene.sun) * sky[order, None])
+    elif opt.sky_light:  # the sky's light scattered once (cavis.render.multiple.sky_first_order)
+        sky = billboard_sky(metaballs, scene)
+        intensity += opt.kappa * sky_light(opt, scene.background, scene.sun) * sky[order, None]
     return c, np.asarray(metaballs.q, dtype=np.float64)[order], n, u, v, intensity
 
 

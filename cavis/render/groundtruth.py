@@ -64,6 +64,13 @@ class GroundTruthRenderer(Renderer):
     step : float, optional
         March step in world units (> 0); default ``STEP_FRACTION * D``.
 
+    Raises
+    ------
+    CavisError
+        For ``optics.sky_light``: the sky lights the clouds here in no
+        model (the fast renderers' column depths are an approximation, not
+        a reference; Mitsuba with ``render.max_order = 1`` is one).
+
     Examples
     --------
     >>> from cavis.scene import default_scene
@@ -74,6 +81,12 @@ class GroundTruthRenderer(Renderer):
     """
 
     def __init__(self, scene, *, step=None):
+        if scene.optics.sky_light:
+            from ..scene import RENDERERS, SINGLE_SCATTERING_ONLY
+
+            lit = ", ".join(name for name in RENDERERS if name not in SINGLE_SCATTERING_ONLY)
+            raise CavisError("optics.sky_light: the ground truth has the sun's light alone; the sky's is drawn by "
+                             f"{lit} (mitsuba with render.max_order = 1 is its reference)")
         if step is not None and not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0):
             raise CavisError(f"ground truth: step must be a finite number > 0, got {step!r}")
         self.scene = scene

@@ -28,7 +28,7 @@ points have density 0 (it covers the spheres with a margin): clamped to
 the edge, a sample outside the grid reads 0, as it does in a skipped brick.
 
 The volume depends on the metaballs and the sun (and, with multiple
-scattering, on the optics and the sky), not on the camera: an animation's camera
+scattering or ``optics.sky_light``, on the optics and the sky), not on the camera: an animation's camera
 moves reuse it. The light scattered more than once is three more fields on
 the same grid (``multiple``).
 """
@@ -40,7 +40,8 @@ import dataclasses
 import numpy as np
 
 from .grid import density_grid, depth_grid, lattice_grid_shape, resample
-from .multiple import diffuse_fields, fluence_field, meet_again, multiple_weight, sky_weight, weight_factors
+from .multiple import (diffuse_fields, fluence_field, meet_again, multiple_weight, sky_first_order, sky_lights, sky_weight,
+                       weight_factors)
 from .sun import light_direction
 
 # the grid's primitives (cavis.render.grid) are part of this module's API
@@ -75,7 +76,12 @@ class LightVolume:
         (:func:`cavis.render.multiple.multiple_weight`), the sky's light F
         (:func:`cavis.render.multiple.sky_weight`) and the isotropic
         diffused light W_d (:func:`cavis.render.multiple.weight_factors`);
-        None for single scattering.
+        with ``optics.sky_light`` in single scattering W and W_d are 0 and F
+        is the sky's first order (:func:`cavis.render.multiple.sky_first_order`);
+        None for single scattering without it.
+    sky_only : bool
+        Whether ``multiple`` holds the sky's light scattered once alone (W
+        and W_d 0): the marchers then skip the diffused light's sum.
     """
 
     density: np.ndarray
@@ -84,6 +90,7 @@ class LightVolume:
     spacing: float
     occupancy: np.ndarray
     multiple: np.ndarray | None = None
+    sky_only: bool = False
 
     @property
     def shape(self):
@@ -192,11 +199,21 @@ def scene_light_volume(metaballs, scene):
     """The light volume of ``metaballs`` under the sun of ``scene``, at its ``render.volume_samples``.
 
     With ``optics.scattering = "multiple"`` it also holds the sun factor of
-    multiple scattering (the field ``multiple`` of :class:`LightVolume`).
+    multiple scattering (the field ``multiple`` of :class:`LightVolume`);
+    with ``optics.sky_light`` in single scattering the sky's light scattered
+    once (the same field, W and W_d 0, ``sky_only``).
     """
     volume = light_volume(metaballs, light_direction(scene.sun), scene.render.volume_samples)
-    if scene.optics.scattering != "multiple" or len(metaballs) == 0:
+    if not sky_lights(scene.optics) or len(metaballs) == 0:
         return volume
+    if scene.optics.scattering != "multiple":  # the sky's first order on the column depths, no diffusion
+        _, up, down, corner, step = diffuse_fields(metaballs)
+        onto = (volume.origin, volume.spacing, volume.shape)
+        up, down = (resample(f, corner, step, *onto) for f in (up, down))
+        sky = sky_first_order(up, down, scene.optics.kappa, scene.background, sun=scene.sun)
+        fields = np.zeros(volume.shape + (3,), np.float32)
+        fields[..., 1] = sky
+        return dataclasses.replace(volume, multiple=fields, sky_only=True)
     # the diffuse light's fields, interpolated onto the volume's grid: depths, not
     # transmittances (they are smooth where exp(-kappa tau) is not), and the slowly
     # varying factors of W (cavis.render.multiple.weight_factors)

@@ -30,6 +30,9 @@ T_sun`` and the optical depth ``tau_view``; the image is
 ``background * exp(-tau_view) + omega * phase(theta) * E_sun * S``
 (:func:`compose`, with the per-pixel terms of :func:`pixel_terms`, made
 once per renderer), the phase per pixel, as the ray's direction fixes theta.
+With multiple scattering, or ``optics.sky_light``, the same march sums the
+volume's fields W, F and W_d in place of the sun's transmittance
+(:mod:`cavis.render.multiple`; F alone for the sky's single scattering).
 """
 
 from __future__ import annotations
@@ -122,8 +125,8 @@ def compose(terms, camera, scattered, tau_view):
     camera : cavis.render.camera.EyeCamera
     scattered, tau_view : numpy.ndarray
         (H, W) the scattered sum S and the view optical depth; for multiple
-        scattering ``scattered`` is (H, W, 4): S, the multiple part's sum,
-        the sky's and the isotropic diffused light's.
+        scattering (or ``optics.sky_light``) ``scattered`` is (H, W, 4): S,
+        the multiple part's sum, the sky's and the isotropic diffused light's.
 
     Returns
     -------
@@ -187,9 +190,10 @@ class NumpyMarchRenderer(Renderer):
     def integrate(self, volume, radius, limit=None):
         """The per-pixel sums S and tau_view, (H, W) float64 each (see the module).
 
-        Where the volume holds multiple scattering (its field ``multiple``)
-        S is (H, W, 4): single scattering's sum, then the same with W, with
-        the sky's F and with W_d in place of the sun's transmittance.
+        Where the volume holds multiple scattering or the sky's light (its
+        field ``multiple``) S is (H, W, 4): single scattering's sum, then
+        the same with W, with the sky's F and with W_d in place of the sun's
+        transmittance (0 for W and W_d where the volume is ``sky_only``).
         ``limit`` (H, W), optional: where each ray ends at opaque geometry
         (ray parameter, world units; inf: nowhere), as the march inside a
         scene ends at the scene's depth.
@@ -238,8 +242,10 @@ class NumpyMarchRenderer(Renderer):
         sun = np.zeros(len(r))
         sun[live] = np.exp(-kappa * tau_sun)
         scattered[:, 0] += np.bincount(r, weights=fraction * sun, minlength=len(scattered))
-        if volume.multiple is not None:
-            for k, field in enumerate(volume.sample_multiple(points[live]), start=1):
+        if volume.multiple is not None:  # W, F and W_d in place of the sun's transmittance (F alone: sky_only)
+            channels = (2,) if volume.sky_only else (1, 2, 3)
+            fields = volume._trilinear(points[live], tuple(volume.multiple[..., k - 1] for k in channels))
+            for k, field in zip(channels, fields):
                 sun[live] = field
                 scattered[:, k] += np.bincount(r, weights=fraction * sun, minlength=len(scattered))
         tau_view += np.bincount(r, weights=delta * keep, minlength=len(tau_view))

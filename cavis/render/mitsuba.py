@@ -31,8 +31,11 @@ sky
     ``optics.scattering = "single"`` (the paper's model) the sky is only
     *seen* through the clouds and never lights them, as in every other
     renderer: the sky is then a second render of the directly visible
-    emitters alone (``max_depth = 1``), added to the sun's. With
-    ``"multiple"`` it lights the clouds too, in the one render.
+    emitters alone (``max_depth = 1``), added to the sun's; with
+    ``optics.sky_light`` that second render lights the clouds with the sky
+    scattered once (``max_depth = 2``), whatever ``render.max_order`` the
+    sun's render has. With ``"multiple"`` the sky lights the clouds in
+    every order (up to ``render.max_order``), in the one render.
 camera
     ``perspective`` with cavis's vertical field of view, or
     ``orthographic``; ``near_clip`` at cavis's near plane (rays start
@@ -118,8 +121,11 @@ def expected_order(scene):
 
 
 def path_vertices(scene):
-    """Path vertices of a frame: pixels x ``render.spp`` x (:func:`expected_order` + the sky's pass, where there is one)."""
-    sky_pass = scene.optics.scattering != "multiple" and not _black(scene.background)
+    """Path vertices of a frame: pixels x ``render.spp`` x (:func:`expected_order` + the sky's pass, where there is one).
+
+    The sky's pass takes one vertex a path, two where it lights the clouds (``optics.sky_light``).
+    """
+    sky_pass = 0 if scene.optics.scattering == "multiple" or _black(scene.background) else 1 + scene.optics.sky_light
     return scene.camera.width * scene.camera.height * scene.render.spp * (expected_order(scene) + sky_pass)
 
 
@@ -289,7 +295,7 @@ class MitsubaRenderer(Renderer):
     Parameters
     ----------
     scene : cavis.scene.Scene
-        Reads ``optics`` (``scattering`` decides whether the sky lights the
+        Reads ``optics`` (``scattering`` and ``sky_light`` decide whether the sky lights the
         clouds), ``sun``, ``camera``, ``background`` and ``render.max_order``,
         ``render.spp``.
     seed : int, optional
@@ -368,10 +374,11 @@ class MitsubaRenderer(Renderer):
         mi = self._mi
         max_order = self.scene.render.max_order
         grid = density_grid(metaballs, choose_samples(metaballs)) if len(metaballs) else None
-        sky_lights = self.scene.optics.scattering == "multiple"
-        passes = [dict(max_order=max_order, sun=True, sky=sky_lights)]
-        if not sky_lights and not _black(self.scene.background):
-            passes.append(dict(max_order=0, sun=False, sky=True))  # the sky seen through the clouds
+        multiple = self.scene.optics.scattering == "multiple"
+        passes = [dict(max_order=max_order, sun=True, sky=multiple)]
+        if not multiple and not _black(self.scene.background):
+            # the sky seen through the clouds, and with optics.sky_light its light scattered once
+            passes.append(dict(max_order=1 if self.scene.optics.sky_light else 0, sun=False, sky=True))
         image = np.zeros((self.camera.height, self.camera.width, 3), np.float32)
         for k, kwargs in enumerate(passes):
             loaded = mi.load_dict(self.scene_dict(grid=grid, **kwargs))

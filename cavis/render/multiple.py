@@ -49,7 +49,10 @@ upper hemisphere (:func:`sky_irradiance`) through the optical depth toward
 the zenith, from below with the lower hemisphere's through the depth toward
 the ground, each once and in octaves, isotropically. Per unit of the total
 sky irradiance E_sky that light is F (:func:`sky_weight`), and a sample
-scatters ``omega E_sky F / (4 pi)`` of it (:func:`sky_light`).
+scatters ``omega E_sky F / (4 pi)`` of it (:func:`sky_light`). In single
+scattering, with ``optics.sky_light``, the renderers add the first order
+alone, ``F = s_up exp(-kappa tau_up) + s_down exp(-kappa tau_down)``
+(:func:`sky_first_order`), on the same column depths.
 
 The parameters (:data:`OCTAVES`, :data:`SKY_OCTAVES`, :data:`BLEND`, :data:`ISOTROPY`, :data:`PHASE_POWER`,
 :data:`SIZE_RADIUS` and those of :mod:`cavis.render.diffusion`) were fitted
@@ -225,7 +228,10 @@ def sky_weight(depth_up, depth_down, meet, kappa, background, octaves=SKY_OCTAVE
     ``depth_up``, ``depth_down``: optical depths per unit kappa toward the
     zenith and toward the ground; ``meet``, ``1 - exp(-kappa s)``
     (:func:`meet_again`). The colors of the two hemispheres are merged by their
-    luminance, so that one color (their sum) carries both.
+    luminance, so that one color (their sum) carries both. Each hemisphere's
+    light arrives once, ``exp(-kappa tau)``, and in ``octaves``, ``meet``
+    times :func:`octave_series`; ``octaves=None`` keeps the first order
+    alone (:func:`sky_first_order`).
 
     Returns
     -------
@@ -242,8 +248,24 @@ def sky_weight(depth_up, depth_down, meet, kappa, background, octaves=SKY_OCTAVE
     out = 0.0
     for depth, share in ((depth_up, float(lum @ up) / total), (depth_down, float(lum @ down) / total)):
         tau = np.maximum(_real(depth), 0) * float(kappa)
-        out = out + share * (np.exp(-tau) + meet * octave_series(tau, octaves))
+        once = np.exp(-tau)
+        out = out + share * (once if octaves is None else once + meet * octave_series(tau, octaves))
     return out
+
+
+def sky_first_order(depth_up, depth_down, kappa, background, sun=None):
+    """F of the sky's light scattered once (``optics.sky_light`` in single scattering): :func:`sky_weight` without octaves.
+
+    ``s_up exp(-kappa tau_up) + s_down exp(-kappa tau_down)``, with s_up and
+    s_down the hemispheres' shares of the sky's luminance; a sample scatters
+    ``omega E_sky F / (4 pi)`` of it (:func:`sky_light`).
+    """
+    return sky_weight(depth_up, depth_down, 0.0, kappa, background, octaves=None, sun=sun)
+
+
+def sky_lights(optics):
+    """Whether the sky lights the clouds: ``optics.sky_light``, or multiple scattering, which implies it."""
+    return optics.scattering == "multiple" or bool(optics.sky_light)
 
 
 def multiple_optics(optics):
@@ -361,12 +383,24 @@ def center_fields(metaballs, scene):
     if len(metaballs) == 0:
         return np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0)
     centers = np.asarray(metaballs.centers, dtype=np.float64)
-    *grids, origin, spacing = diffuse_fields(metaballs)
     fluence, fluence_origin, fluence_spacing = fluence_field(metaballs, scene)
-    out = [map_coordinates(np.asarray(g, dtype=np.float64), ((centers - origin) / spacing).T, order=1, mode="nearest")
-           for g in grids]
-    out.append(map_coordinates(fluence, ((centers - fluence_origin) / fluence_spacing).T, order=1, mode="nearest"))
-    return tuple(out)
+    fluence = map_coordinates(fluence, ((centers - fluence_origin) / fluence_spacing).T, order=1, mode="nearest")
+    return (*center_depths(metaballs), fluence)
+
+
+def center_depths(metaballs):
+    """:func:`diffuse_fields` at each metaball's center, interpolated trilinearly: (size, depth_up, depth_down), (N,) float64 each.
+
+    What the sky's light needs (no diffusion), per unit kappa.
+    """
+    from scipy.ndimage import map_coordinates
+
+    if len(metaballs) == 0:
+        return np.zeros(0), np.zeros(0), np.zeros(0)
+    centers = np.asarray(metaballs.centers, dtype=np.float64)
+    *grids, origin, spacing = diffuse_fields(metaballs)
+    return tuple(map_coordinates(np.asarray(g, dtype=np.float64), ((centers - origin) / spacing).T, order=1,
+                                 mode="nearest") for g in grids)
 
 
 def optical_size(density, spacing, radius):
@@ -445,3 +479,18 @@ def billboard_multiple(metaballs, light, scene):
         sun = (saturation * multiple_weight(-np.log(transmittance) / kappa, octave, forward, kappa))[:, None] * e_sun
         diffuse = (saturation * isotropic)[:, None] * e_sun
     return sun, diffuse, saturation * sky_weight(depth_up, depth_down, meet_again(size, kappa), kappa, scene.background, sun=scene.sun)
+
+
+def billboard_sky(metaballs, scene):
+    """The sky's light scattered once at each metaball, F (N,) of :func:`sky_first_order` (``optics.sky_light``).
+
+    The column depths at the centers (:func:`center_depths`), drawn as a
+    source about uniform across the metaball (:func:`self_saturation`), as
+    the sky channel of :func:`billboard_multiple` is.
+    """
+    kappa = float(scene.optics.kappa)
+    if kappa <= 0 or len(metaballs) == 0:
+        return np.zeros(len(metaballs))
+    _, depth_up, depth_down = center_depths(metaballs)
+    saturation = self_saturation(metaballs.q, kappa, float(metaballs.radius))
+    return saturation * sky_first_order(depth_up, depth_down, kappa, scene.background, sun=scene.sun)

@@ -70,6 +70,7 @@ from ..background import background_radiance
 from ..camera import EyeCamera
 from ..auto import marches
 from ..lightvolume import scene_light_volume
+from ..multiple import sky_lights
 from .actor import observe_draw
 from .march import MarchActor
 from .quad import screen_quad, set_box
@@ -546,8 +547,9 @@ def _props_reach(renderer, box):
 
 def _volume_key(scene):
     """What a scene's light volume depends on besides the metaballs (``scene_light_volume``)."""
-    key = (scene.sun.elevation, scene.sun.azimuth, scene.render.volume_samples, scene.optics.scattering)
-    if scene.optics.scattering == "multiple":  # its fields W, F and W_d hold the optics and the sky
+    key = (scene.sun.elevation, scene.sun.azimuth, scene.render.volume_samples, scene.optics.scattering,
+           sky_lights(scene.optics))
+    if sky_lights(scene.optics):  # its fields W, F and W_d hold the optics and the sky
         key += (scene.optics, scene.background)
     return key
 

@@ -8,12 +8,13 @@ tested against): one fragment per pixel marches the pixel's ray through two
 ``cavisVolume``
     (rho, sun depth, W, F) of the frame's
     :class:`~cavis.render.lightvolume.LightVolume` (W and F, the sun's and
-    the sky's factors of multiple scattering, are 0 for single scattering), float32, ``GL_LINEAR``
+    the sky's factors of multiple scattering, are 0 for single scattering; W is 0 and F the sky's
+    first order with ``optics.sky_light``), float32, ``GL_LINEAR``
     with clamp-to-edge: the hardware's trilinear filter (texel centers at
     ``(u + 1/2) / P`` for grid coordinate u, so texel a is grid point a);
 ``cavisDiffuse``
     W_d, the isotropic diffused light of multiple scattering (a 2 x 2 x 2
-    texture of zeros for single scattering), filtered as ``cavisVolume``;
+    texture of zeros for single scattering, with or without the sky's light), filtered as ``cavisVolume``;
 ``cavisBricks``
     the occupancy bricks, read with ``texelFetch``. In an empty brick the
     march jumps to the first sample past the brick's exit (never beyond:
@@ -94,7 +95,7 @@ uniform sampler2D cavisPhase;  // 4 pi p(theta) at u = sin(theta / 2), u = i / (
 uniform sampler2D cavisDepth;  // the scene's depth buffer
 uniform vec3 cavisLight;       // direction of travel of the sunlight
 uniform vec3 cavisSunRGB;      // omega * E_sun / (4 pi)
-uniform vec3 cavisSkyRGB;      // omega * E_sky / (4 pi) (multiple scattering)
+uniform vec3 cavisSkyRGB;      // omega * E_sky / (4 pi) (multiple scattering, optics.sky_light)
 uniform vec2 cavisClip;        // the scene camera's near and far planes
 #endif
 
@@ -264,6 +265,8 @@ class _Hooks:
             vol = self.volume
             if vol.multiple is None:
                 multiple, diffuse = np.zeros(vol.density.shape + (2,), np.float32), np.zeros((2, 2, 2, 1), np.float32)
+            elif vol.sky_only:  # the sky's single scattering: F, and no diffused light
+                multiple, diffuse = vol.multiple[..., :2], np.zeros((2, 2, 2, 1), np.float32)
             else:
                 multiple, diffuse = vol.multiple[..., :2], vol.multiple[..., 2:3]
             both = np.concatenate([vol.density[..., None], vol.sun_depth[..., None], multiple], axis=-1)
@@ -381,7 +384,7 @@ class MarchActor(vtkActor):
             "cavisOrigin": volume.origin, "cavisSpacing": volume.spacing,
             "cavisDims": [float(n) for n in volume.shape], "cavisStep": step, "cavisKappa": kappa,
             "cavisTauStop": TAU_STOP, "cavisMaxSamples": int(MAX_SAMPLES),
-            "cavisMultiple": int(volume.multiple is not None), "cavisPass": 0,
+            "cavisMultiple": int(volume.multiple is not None and not volume.sky_only), "cavisPass": 0,
         }
         if self.output == "radiance":
             hooks.set_phase(np.stack([phase_table(scene.optics), phase_table(multiple_optics(scene.optics))]))
@@ -429,8 +432,9 @@ class VTKMarchRenderer(Renderer):
     def integrate(self, volume, radius):
         """The per-pixel sums S and tau_view, (H, W) float32 each, row 0 at the top.
 
-        With multiple scattering S is (H, W, 4), as :meth:`cavis.render.NumpyMarchRenderer.integrate`'s
-        (a second draw gives the fourth sum). tau_view comes from the float32
+        With multiple scattering (or ``optics.sky_light``) S is (H, W, 4), as
+        :meth:`cavis.render.NumpyMarchRenderer.integrate`'s (a second draw gives
+        the fourth sum; 0 without one for the sky's light alone). tau_view comes from the float32
         transmittance: below about 1e-7 it reads as 0.
         """
         if self.view is None:
@@ -444,6 +448,8 @@ class VTKMarchRenderer(Renderer):
         if volume.multiple is None:
             return buf[:, :, 0].copy(), tau
         first = buf[:, :, :3].copy()  # read() reuses its array
+        if volume.sky_only:  # no diffused light to sum: no second draw
+            return np.concatenate([first, np.zeros_like(first[:, :, :1])], axis=-1), tau
         self.actor.set_pass(1)
         self.view.render()
         diffuse = self.view.read()[:, :, :1]
