@@ -69,6 +69,7 @@ def test_empty_scene_is_the_papers():
         ({"sun": {"elevation": 120}}, ["sun.elevation"]),
         ({"lattice": 3}, ["lattice", "table"]),
         ({"render": {"self_shadow": 1}}, ["render.self_shadow", "true or false"]),
+        ({"optics": {"sky_light": "yes"}}, ["optics.sky_light", "true or false"]),
     ],
 )
 def test_bad_values_are_named(data, words):
@@ -170,7 +171,7 @@ def _scene_data(draw):
                         {"keyframes": st.lists(_keyframe, min_size=1, max_size=3)})), max_size=3))},
         "metaball": {"radius": spacing * draw(_floats(1e-2, 64.0))},
         "optics": {"kappa": draw(_floats(0.0, 1e3)), "albedo": draw(_prob), "phase": draw(st.sampled_from(PHASES)),
-                   "g": draw(_floats(-0.99, 0.99))},
+                   "g": draw(_floats(-0.99, 0.99)), "sky_light": draw(st.booleans())},
         "sun": {"elevation": draw(_floats(0.0, 90.0)), "color": draw(st.one_of(st.just("none"), st.tuples(
             _floats(0.0, 10.0), _floats(0.0, 10.0), _floats(0.0, 10.0))))},
         "camera": {"fov": draw(_floats(1.0, 179.0)), "width": draw(st.integers(1, 2000))},
