@@ -177,7 +177,8 @@ def test_a_screenshot_of_clouds_alone_is_the_png_cavis_render_writes(clouds, tmp
     for name, scene, sky in [("gradient sky", sc.replace(**{"render.exposure": 1.6}), True),
                              ("plotter background", sc.replace(**{"background.kind": "constant",
                                                                   "background.color": (0.1, 0.2, 0.4)}), False),
-                             ("multiple scattering", multiple, True)]:
+                             ("multiple scattering", multiple, True),
+                             ("the sky's light", sc.replace(**{"optics.sky_light": True, "render.exposure": 1.2}), True)]:
         with VTKBillboardRenderer(scene) as renderer:
             write_png(tmp_path / "frame.png", renderer.render(balls), exposure=scene.render.exposure)
         png = iio.imread(tmp_path / "frame.png").astype(int)

@@ -38,7 +38,7 @@ def _eye_scene(sc, plotter):
                          "camera.up": tuple(c.up), "camera.fov": c.view_angle})
 
 
-@pytest.mark.parametrize("scattering", ["single", "multiple"])
+@pytest.mark.parametrize("scattering", ["single", "multiple", "single+sky_light"])
 def test_a_screenshot_of_thick_clouds_alone_is_the_png_cavis_render_writes(thick, tmp_path, scattering):
     import imageio.v3 as iio
 
@@ -46,7 +46,7 @@ def test_a_screenshot_of_thick_clouds_alone_is_the_png_cavis_render_writes(thick
     from cavis.render.image import write_png
 
     sc, balls = thick
-    sc = sc.replace(**{"optics.scattering": scattering})
+    sc = sc.replace(**{"optics.scattering": scattering.split("+")[0], "optics.sky_light": "sky_light" in scattering})
     with make_renderer(sc) as renderer:
         write_png(tmp_path / "frame.png", renderer.render(balls), exposure=sc.render.exposure)
         assert renderer.last.renderer == "vtk-march"
@@ -242,7 +242,9 @@ def test_one_actor_through_scenes_that_switch_scattering_matches_fresh_plotters(
     sc, balls = thick
     multiple = sc.replace(**{"optics.scattering": "multiple", "render.exposure": 0.5})
     scenes = [sc, multiple, multiple.replace(**{"optics.kappa": 3.0}), multiple.replace(**{"optics.g": 0.8}),
-              multiple.replace(**{"background.kind": "constant", "background.color": (0.3, 0.3, 0.3)}), sc]
+              multiple.replace(**{"background.kind": "constant", "background.color": (0.3, 0.3, 0.3)}), sc,
+              sc.replace(**{"optics.sky_light": True}),  # the sky's light scattered once: its field, and its sky
+              sc.replace(**{"optics.sky_light": True, "background.kind": "constant", "background.color": (0.3, 0.3, 0.3)})]
     plotter = _plotter(sc)
     try:
         actor = add_clouds(plotter, balls, scenes[0], sky=True)
@@ -253,6 +255,7 @@ def test_one_actor_through_scenes_that_switch_scattering_matches_fresh_plotters(
     finally:
         plotter.close()
     assert np.abs(history[0] - history[1]).mean() > 5  # multiple scattering changes the picture
+    assert np.abs(history[5] - history[6]).mean() > 1  # and so does the sky's light
     for i, scene in enumerate(scenes):
         fresh = _plotter(scene)
         try:
