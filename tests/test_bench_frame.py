@@ -28,3 +28,21 @@ def test_an_unknown_scattering_is_bad_input(capsys):
     assert main(["bench", "frame", "--scattering", "triple"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("cavis: error: ") and "invalid choice" in err
+
+
+def test_the_realistic_configuration_times_the_realistic_scene(capsys, monkeypatch):
+    import cavis.bench.frame as frame
+    from cavis.scene import default_scene
+
+    seen = []
+    real = frame.time_frames
+
+    def spy(scene, *args, **kwargs):
+        seen.append(scene)
+        return real(scene, *args, **kwargs)
+
+    monkeypatch.setattr(frame, "time_frames", spy)
+    assert main(["bench", "frame", "--frames", "1", "--configs", "realistic", "--animation", "1"]) == 0
+    out = capsys.readouterr().out
+    assert seen == [default_scene("realistic")]  # its own scattering, sky, exposure and curve
+    assert "the realistic scene" in out and "animation (cavis render's loop, vtk)" in out

@@ -13,7 +13,11 @@ end-to-end frame and frames per second:
 ``big``
     a 256x256x32 lattice at 1280x720 with the default sun pass: the
     paper scene scaled by 3.2 about the origin (lattice, control points and
-    camera), so the clouds fill the view the same way.
+    camera), so the clouds fill the view the same way;
+``realistic``
+    ``default_scene("realistic")``: the paper scene with every scattering
+    order, the sky lighting the clouds, metered exposure and the filmic
+    curve (``--scattering`` does not change it).
 
 The automaton first runs the scene's warm-up steps (not timed); each timed
 frame then advances it by one step, so the clouds change from frame to frame
@@ -23,7 +27,7 @@ For ``paper`` it also times the same clouds in a PyVista plotter
 (:func:`cavis.render.add_clouds`): a render after a camera move and one
 after ``update`` with new clouds.
 
-With ``--animation N`` (default 24; paper configurations only) the VTK
+With ``--animation N`` (default 24; every configuration but ``big``) the VTK
 renderer also renders the first N frames of the scene's animation through
 the loop of ``cavis render`` (metaballs interpolated between automaton steps,
 each PNG written while the next frame renders), and the mean time a frame is
@@ -53,6 +57,7 @@ CONFIGS = {
     "paper": "paper scene, default sun pass",
     "paper-sun": 'paper scene, "paper" sun pass',
     "big": "256x256x32 lattice at 1280x720, default sun pass",
+    "realistic": "the realistic scene (its own multiple scattering, sky light, metered exposure, filmic curve)",
 }
 STAGES = ("step", "densities", "sun pass", "view pass", "png")
 
@@ -68,7 +73,7 @@ def add_arguments(parser):
                         help="VTK framebuffer precision (default float32)")
     parser.add_argument("--animation", default=24, metavar="N",
                         help="also time N frames of the animation loop, at most the scene's frames less one "
-                             "(paper configurations; 0: skip)")
+                             "(all but big; 0: skip)")
     parser.add_argument("--scattering", choices=SCATTERING, default="single",
                         help="optics.scattering of the scenes (default single, the paper's)")
 
@@ -238,6 +243,7 @@ def run(args):
         "paper": base,
         "paper-sun": base.replace(**{"render.sun_pass": "paper"}),
         "big": big_scene(base),
+        "realistic": default_scene("realistic").replace(**{"render.framebuffer": args.framebuffer}),
     }
     with tempfile.TemporaryDirectory(prefix="cavis-bench-") as out:
         for name in args.configs:
