@@ -202,7 +202,8 @@ def test_the_back_lit_cores_are_no_longer_black():
     Measured on the paper scene's clouds after 20 steps at 160 x 120 (the
     NumPy billboards; the VTK ones and both marchers within 1 %): 41 % of
     the cloud pixels darker than 30/255 in every channel without the sky's
-    light, none with it (the issue counted 46 % at 400 x 300).
+    light, none with it (41 % and none at 400 x 300 with "vtk" too; the
+    issue counted 46 % on another frame).
     """
     balls = paper_set(20)
     sc = default_scene().replace(**{**BACK_LIT, "camera.width": 160, "camera.height": 120, "render.renderer": "numpy"})
