@@ -209,3 +209,12 @@ def test_the_ground_truth_is_refused_multiple_scattering(tmp_path):
 
 def test_a_view_reads_the_scene_as_a_render_does(tmp_path):
     refused(tmp_path, {"render.renderer": "mitsuba", "render.max_order": 2**63 - 1}, "render.max_order", verb="view")
+
+
+def test_a_sky_lit_light_volume_is_budgeted_with_the_fields_it_holds():
+    from cavis.render.bounds import volume_bytes
+    from cavis.scene import default_scene
+
+    march = default_scene().replace(**{"render.renderer": "numpy-march"})
+    single, sky = volume_bytes(march), volume_bytes(march.replace(**{"optics.sky_light": True}))
+    assert sky == volume_bytes(march.replace(**{"optics.scattering": "multiple"})) == 2 * single > 0

@@ -52,7 +52,8 @@ __all__ = ["RENDERER_BYTES_PER_PIXEL", "VOLUME_BYTES_PER_POINT", "MAX_NUMPY_SAMP
 
 #: memory per light-volume grid point, by ``optics.scattering``: the float64 density and sun depth
 #: and their float32 copies (21 bytes measured), the multiple-scattering fields (60 measured),
-#: and the GL marcher's float32 RGBA textures
+#: and the GL marcher's float32 RGBA textures; single scattering with ``optics.sky_light`` holds
+#: the same fields as "multiple" (the sky's among them) and is budgeted as it is
 VOLUME_BYTES_PER_POINT = {"single": 64, "multiple": 128}
 
 #: the renderers that march a light volume ("auto" does in thick frames)
@@ -72,7 +73,8 @@ def volume_bytes(scene):
     """Bytes of the marchers' light volume of ``scene``, its grid as large as its lattice allows (0 for other renderers)."""
     if scene.render.renderer not in MARCHERS:
         return 0
-    return math.prod(_volume_shape(scene)) * VOLUME_BYTES_PER_POINT[scene.optics.scattering]
+    fields = "multiple" if scene.optics.sky_light else scene.optics.scattering
+    return math.prod(_volume_shape(scene)) * VOLUME_BYTES_PER_POINT[fields]
 
 
 def march_samples(scene):
