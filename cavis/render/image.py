@@ -56,7 +56,8 @@ CLIP_WARN_FRACTION = 0.01
 TOP_CODE_RADIANCE = ((254.5 / 255 + 0.055) / 1.055) ** 2.4
 """The linear value from which sRGB encodes to code 255 (IEC 61966-2-1)."""
 
-_ACES = (2.51, 0.03, 2.43, 0.59, 0.14)  # Narkowicz 2015: a, b, c, d, e
+ACES_FIT = (2.51, 0.03, 2.43, 0.59, 0.14)
+"""Narkowicz's (2015) fit a, b, c, d, e of the filmic curve (module docstring; the clouds' composite uses them too)."""
 
 _CELLS = 1 << 16
 
@@ -84,7 +85,7 @@ def tone_map_curve(x, tone_map="filmic"):
     _check_tone_map(tone_map)
     if tone_map == "none":
         return x
-    a, b, c, d, e = _ACES
+    a, b, c, d, e = ACES_FIT
     x = np.maximum(x, 0.0)
     return x * (a * x + b) / (x * (c * x + d) + e) * (c / a)
 

@@ -68,6 +68,7 @@ from ...errors import CavisError
 from ...gl import require_gl
 from ..background import background_radiance
 from ..camera import EyeCamera
+from ..image import ACES_FIT, scene_exposure
 from ..auto import marches
 from ..lightvolume import scene_light_volume
 from ..multiple import sky_lights
@@ -116,6 +117,22 @@ vec3 cavisEncode(vec3 l)
 }
 """
 
+#: the filmic tone curve of :func:`cavis.render.image.tone_map_curve` and its inverse on [0, 1)
+_FILMIC = """
+vec3 cavisTone(vec3 x)
+{{
+  x = max(x, 0.0);
+  return x * ({a} * x + {b}) / (x * ({c} * x + {d}) + {e}) * ({c} / {a});
+}}
+vec3 cavisUntone(vec3 y)
+{{
+  vec3 u = min(max(y, 0.0), 0.9999) * ({a} / {c});
+  vec3 qa = {a} - {c} * u;
+  vec3 qb = {b} - {d} * u;
+  return (sqrt(qb * qb + 4.0 * qa * {e} * u) - qb) / (2.0 * qa);
+}}
+""".format(**dict(zip("abcde", (f"{v:.6f}" for v in ACES_FIT))))
+
 _FRAGMENT_DEC = """//VTK::Normal::Dec
 uniform sampler2D cavisClouds;
 uniform sampler2D cavisScene;
@@ -123,8 +140,9 @@ uniform sampler2D cavisDepth;
 uniform sampler2D cavisSky;
 uniform float cavisExposure;
 uniform int cavisUseSky;
+uniform int cavisFilmic;
 uniform ivec2 cavisOrigin;
-""" + _SRGB
+""" + _SRGB + _FILMIC
 
 _FRAGMENT_IMPL = """//VTK::Light::Impl
   ivec2 px = ivec2(gl_FragCoord.xy) - cavisOrigin;  // the viewport's pixel
@@ -137,7 +155,17 @@ _FRAGMENT_IMPL = """//VTK::Light::Impl
   vec4 below = texelFetch(cavisScene, px, 0);
   vec3 behind = open ? cavisExposure * texelFetch(cavisSky, px, 0).rgb
                      : cavisDecode(below.rgb);
-  vec3 lin = clamp(behind * cloud.a + cavisExposure * cloud.rgb, 0.0, 1.0);
+  vec3 lin;
+  if (cavisFilmic == 1)
+    {
+    // the sky is radiance, tone-mapped with the clouds as cavis render does; a prop's pixel is
+    // already a picture: taken back through the curve, so that where no cloud is it stays as drawn
+    lin = cavisTone((open ? behind : cavisUntone(behind)) * cloud.a + cavisExposure * cloud.rgb);
+    }
+  else
+    {
+    lin = clamp(behind * cloud.a + cavisExposure * cloud.rgb, 0.0, 1.0);
+    }
   float alpha = open ? 1.0 : 1.0 - (1.0 - below.a) * cloud.a;
   gl_FragData[0] = vec4(cavisEncode(lin), max(alpha, 1.0e-30));
 """
@@ -299,6 +327,25 @@ class _Resources:
         self.model.close()
 
 
+def metered_exposure(scene, metaballs):
+    """The clouds' exposure: ``render.exposure``, or for ``"auto"`` the meter read once on ``metaballs``.
+
+    The meter (:func:`cavis.render.image.scene_exposure`) reads the clouds as
+    ``cavis render`` draws them, from the scene's own camera, so the value
+    does not follow the plotter's camera. :func:`add_clouds` reads it for the
+    clouds it is given, and :meth:`CloudActor.update` again when it is given
+    a scene, on that update's clouds; a later ``update(metaballs)`` keeps it,
+    so an animation does not pump.
+    """
+    from .. import make_renderer
+
+    def first_frame():
+        with make_renderer(scene) as renderer:
+            return renderer.render(metaballs)
+
+    return scene_exposure(scene, first_frame)
+
+
 class _Hooks:
     """What the mapper's observers read and change; they must not hold the actor (see actor.py)."""
 
@@ -319,6 +366,7 @@ class _Hooks:
         self.closed = False
         self.soft = False  # whether the last billboard frame drew soft particles
         self._box_of = None  # (metaballs, (lo, hi)) of their spheres' box
+        self.exposure = metered_exposure(scene, metaballs)
 
     @property
     def model(self):
@@ -342,6 +390,7 @@ class _Hooks:
             if _volume_key(scene) != _volume_key(self.scene):
                 self.volume = None  # what the light volume depends on, besides the metaballs
             self.scene = scene
+            self.exposure = metered_exposure(scene, self.metaballs if metaballs is None else metaballs)
         if metaballs is not None:
             self.metaballs = metaballs
             self.light = self.volume = None
@@ -498,7 +547,8 @@ class _Hooks:
             tex.Activate()
             program.SetUniformi(name, tex.GetTextureUnit())
         self.active = list(textures.values())
-        program.SetUniformf("cavisExposure", float(self.scene.render.exposure))
+        program.SetUniformf("cavisExposure", self.exposure)
+        program.SetUniformi("cavisFilmic", int(self.scene.render.tone_map == "filmic"))
         program.SetUniformi("cavisUseSky", int(bool(self.sky and buf.sky is not None)))
         program.SetUniform2i("cavisOrigin", [int(v) for v in self.origin])
 
