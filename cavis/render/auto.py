@@ -50,7 +50,7 @@ THICKNESS = 0.5
 PHASE_PEAK = 1.25
 
 #: Half-width of the cross-fade band around each threshold, relative to it
-#: (measured: ``docs/method.rst``, "Choosing a method")
+#: (measured: ``docs/method.md``, "Choosing a method without a jump")
 BLEND = 0.05
 
 #: the methods of :attr:`Estimate.method`
@@ -118,16 +118,18 @@ def estimate(scene, metaballs, camera=None):
 MARCHERS = ("vtk-march", "numpy-march")
 
 
-def marches(scene, metaballs, camera=None):
-    """Whether ``scene.render.renderer`` draws this frame with the light-volume march ("auto": by :func:`estimate`).
+def march_weight(scene, metaballs, camera=None):
+    """The march's share of this frame for ``scene.render.renderer``: 1 for the marchers, 0 for the others.
 
-    For ``add_clouds``, which switches at the thresholds: it draws
-    one method per frame, without the cross-fade of :class:`AutoRenderer`.
+    For ``"auto"`` the :attr:`Estimate.march_weight` of :func:`estimate`
+    (``camera``: an EyeCamera, default the scene's), between 0 and 1 inside
+    the band. ``add_clouds`` draws by it as :class:`AutoRenderer` does:
+    billboards at 0, the march at 1, both cross-faded between.
     """
     name = scene.render.renderer
     if name == "auto":
-        name = estimate(scene, metaballs, camera).renderer
-    return name in MARCHERS
+        return estimate(scene, metaballs, camera).march_weight
+    return 1.0 if name in MARCHERS else 0.0
 
 
 class AutoRenderer(Renderer):

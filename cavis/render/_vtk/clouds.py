@@ -34,7 +34,15 @@ light-volume march (:mod:`cavis.render._vtk.march`). When VTK draws it:
    fragments march the light volume (computed, like the sun pass, only
    when the clouds or the sun change) along the camera's own rays (its
    composite projection inverted, so tiles and off-center views get their
-   rays), each ray ending at the depth of the scene drawn so far.
+   rays), each ray ending at the depth of the scene drawn so far. Within
+   the cross-fade band of ``"auto"`` (:data:`cavis.render.auto.BLEND`)
+   both are drawn: the billboards into that buffer, the march into a second
+   one of the same format (made on the first such frame), and the composite
+   mixes the two buffers' (L, T) by the march's share ``w``
+   (:func:`cavis.render.auto.march_weight`), which is the offscreen
+   :class:`~cavis.render.auto.AutoRenderer`'s ``(1 - w) * billboards + w *
+   march`` since the composite is linear in them. Frames outside the band
+   draw one method and use no second buffer.
 3. **Composite.** The actor's own geometry, one screen-filling triangle
    pair, then writes ``encode(decode(scene) * T + exposure * L)`` where a
    cloud is: the scene's colors are taken as sRGB (as VTK and PyVista give
@@ -69,7 +77,7 @@ from ...gl import require_gl
 from ..background import background_radiance
 from ..camera import EyeCamera
 from ..image import ACES_FIT, scene_exposure
-from ..auto import marches
+from ..auto import march_weight
 from ..lightvolume import scene_light_volume
 from ..multiple import sky_lights
 from .actor import observe_draw
@@ -138,6 +146,8 @@ uniform sampler2D cavisClouds;
 uniform sampler2D cavisScene;
 uniform sampler2D cavisDepth;
 uniform sampler2D cavisSky;
+uniform sampler2D cavisMarch;  // the march inside the cross-fade band (cavisWeight > 0)
+uniform float cavisWeight;     // the march's share: 0 draws cavisClouds alone
 uniform float cavisExposure;
 uniform int cavisUseSky;
 uniform int cavisFilmic;
@@ -148,7 +158,16 @@ _FRAGMENT_IMPL = """//VTK::Light::Impl
   ivec2 px = ivec2(gl_FragCoord.xy) - cavisOrigin;  // the viewport's pixel
   vec4 cloud = texelFetch(cavisClouds, px, 0);
   bool open = cavisUseSky == 1 && texelFetch(cavisDepth, px, 0).r >= 1.0;
-  if (!open && cloud.a == 1.0 && cloud.r == 0.0 && cloud.g == 0.0 && cloud.b == 0.0)
+  bool noCloud = cloud == vec4(0.0, 0.0, 0.0, 1.0);
+  if (cavisWeight > 0.0)
+    {
+    // the cross-fade of render.renderer = "auto": (radiance, transmittance) mixed, which the
+    // composite below is linear in, so it is the mix of the two methods' frames
+    vec4 marched = texelFetch(cavisMarch, px, 0);
+    noCloud = noCloud && marched == vec4(0.0, 0.0, 0.0, 1.0);  // tested on both: the mix of 1s may round
+    cloud = mix(cloud, marched, cavisWeight);
+    }
+  if (!open && noCloud)
     {
     discard;  // no cloud here: the scene stays exactly as drawn
     }
@@ -200,6 +219,9 @@ class _Buffers:
         if not self.depth.AllocateDepth(width, height, vtkTextureObject.Float32):
             raise CavisError("cannot allocate the clouds' depth texture")
         self.sky = None
+        self._format = fmt
+        # the march of a cross-faded frame and its color-only framebuffer (made when first needed)
+        self.march = self.march_fbo = None
         self.fbo = vtkOpenGLFramebufferObject()
         self.fbo.SetContext(window)
         state = window.GetState()
@@ -227,6 +249,26 @@ class _Buffers:
             raise CavisError(f"cannot allocate a {width}x{height} texture for the clouds")
         return tex
 
+    def march_target(self):
+        """The framebuffer of :attr:`march`, the march's own texture in a cross-faded frame (made on first use).
+
+        Color only, as :attr:`color_fbo`: the march reads the scene's depth as a texture.
+        """
+        if self.march_fbo is None:
+            width, height = self.size
+            self.march = self._texture(width, height, 4, self._format)
+            self.march_fbo = vtkOpenGLFramebufferObject()
+            self.march_fbo.SetContext(self.window)
+            state = self.window.GetState()
+            state.PushFramebufferBindings()
+            try:
+                self.march_fbo.Bind()
+                self.march_fbo.AddColorAttachment(0, self.march)
+                self.march_fbo.ActivateDrawBuffer(0)
+            finally:
+                state.PopFramebufferBindings()
+        return self.march_fbo
+
     def set_sky(self, pixels):
         """Upload the sky of each pixel, (height, width, 4) float32 (row 0 at the bottom)."""
         if self.sky is not None:
@@ -239,10 +281,10 @@ class _Buffers:
 
     def release(self):
         """Free the GL objects (while the window's context is alive)."""
-        for tex in (self.clouds, self.scene, self.depth, self.sky):
+        for tex in (self.clouds, self.scene, self.depth, self.sky, self.march):
             if tex is not None:
                 tex.ReleaseGraphicsResources(self.window)
-        for fbo in (self.fbo, self.color_fbo, self.resolved_depth_fbo, self.resolve_fbo):
+        for fbo in (self.fbo, self.color_fbo, self.resolved_depth_fbo, self.resolve_fbo, self.march_fbo):
             if fbo is not None:
                 fbo.ReleaseGraphicsResources(self.window)
 
@@ -355,7 +397,7 @@ class _Hooks:
         weakref.finalize(self, self.res.close)
         self.light = None  # E per metaball, for self.metaballs and the scene's sun
         self.volume = None  # the light volume, for self.metaballs and the scene's sun (the march)
-        self.marching = False  # whether this camera's frame is marched (render.renderer)
+        self.weight = 0.0  # the march's share of this camera's frame (render.renderer; auto.march_weight)
         self.sun_passes = 0
         self.camera_key = None
         self.renderer = None  # weak reference, set when the actor is added
@@ -431,13 +473,14 @@ class _Hooks:
         key = _camera_key(cam, width, height)
         if key != self.camera_key:
             eye = eye_of(cam, width, height)
-            self.marching = marches(self.scene, balls, eye)
-            if self.marching:
+            # 0: billboards, 1: the march, between: both, cross-faded in the composite
+            self.weight = march_weight(self.scene, balls, eye)
+            if self.weight > 0.0:
                 if self.volume is None:
                     self.volume = scene_light_volume(balls, self.scene)
                     self.sun_passes += 1
                 self.eye = eye
-            else:
+            if self.weight < 1.0:
                 if self.light is None:
                     self.light = self.model.sun_light(balls)
                     self.sun_passes += 1
@@ -461,31 +504,40 @@ class _Hooks:
         self.origin = (x0, y0)
         # soft particles cost more per fragment (no branch skips their arithmetic on a software
         # rasterizer): used only where a visible opaque prop reaches into the clouds' box
-        soft = _SOFT_PARTICLES and not self.marching and _props_reach(ren, self._box())
+        marching, billboards = self.weight >= 1.0, self.weight < 1.0
+        soft = _SOFT_PARTICLES and billboards and _props_reach(ren, self._box())
         self.soft = soft
-        if not self.marching:  # (a marched frame leaves the billboards' shader alone)
+        if billboards:  # (a marched frame leaves the billboards' shader alone)
             actor.soft = soft
             actor.set_scene_depth(buf.depth_in, cam.GetClippingRange(), cam.GetParallelProjection())
         scissor = _gl_box(state, GL_SCISSOR_BOX)
         state.PushFramebufferBindings()
         try:
             # the march and soft billboards read the depth: it is no attachment of their target
-            target = buf.color_fbo if self.marching or soft else buf.depth_fbo
-            target.Bind()
-            target.ActivateDrawBuffer(0)
+            target = buf.color_fbo if marching or soft else buf.depth_fbo
+            # a cross-faded frame: the billboards in buf.clouds, the march in buf.march
+            targets = [(target, marching)] + ([(buf.march_target(), True)] if self.blending else [])
             state.vtkglViewport(0, 0, width, height)
             state.vtkglScissor(0, 0, width, height)
             state.vtkglClearColor(0.0, 0.0, 0.0, 1.0)
-            state.vtkglClear(GL_COLOR_BUFFER_BIT)
-            if self.marching:
-                self._march(ren, window, cam)
-            elif actor.count:
-                actor.use_window(window)
-                actor.RenderTranslucentPolygonalGeometry(ren)
+            for fbo, march in targets:
+                fbo.Bind()
+                fbo.ActivateDrawBuffer(0)
+                state.vtkglClear(GL_COLOR_BUFFER_BIT)
+                if march:
+                    self._march(ren, window, cam)
+                elif actor.count:
+                    actor.use_window(window)
+                    actor.RenderTranslucentPolygonalGeometry(ren)
         finally:
             state.PopFramebufferBindings()
             state.vtkglViewport(x0, y0, width, height)
             state.vtkglScissor(*scissor)
+
+    @property
+    def blending(self):
+        """Whether this camera's frame is cross-faded (both methods drawn, the weight strictly between 0 and 1)."""
+        return 0.0 < self.weight < 1.0
 
     def _march(self, ren, window, cam):
         """Draw the light-volume march into the clouds' buffer (radiance, transmittance), blending off."""
@@ -541,12 +593,15 @@ class _Hooks:
         state.vtkglDisable(GL_BLEND)
         state.vtkglDisable(GL_DEPTH_TEST)
         state.vtkglDepthMask(False)
+        blending = self.blending
         textures = {"cavisClouds": buf.clouds, "cavisScene": buf.scene_in, "cavisDepth": buf.depth_in,
-                    "cavisSky": buf.sky if buf.sky is not None else buf.clouds}
+                    "cavisSky": buf.sky if buf.sky is not None else buf.clouds,
+                    "cavisMarch": buf.march if blending else buf.clouds}
         for name, tex in textures.items():
             tex.Activate()
             program.SetUniformi(name, tex.GetTextureUnit())
         self.active = list(textures.values())
+        program.SetUniformf("cavisWeight", float(self.weight) if blending else 0.0)
         program.SetUniformf("cavisExposure", self.exposure)
         program.SetUniformi("cavisFilmic", int(self.scene.render.tone_map == "filmic"))
         program.SetUniformi("cavisUseSky", int(bool(self.sky and buf.sky is not None)))
@@ -620,11 +675,12 @@ class CloudActor(vtkActor):
     metaballs : cavis.metaball.MetaballSet
         The clouds drawn.
     sun_passes : int
-        How many times the light reaching the metaballs (the sun pass, or
-        the light volume of marched clouds) was computed: once per
-        :meth:`update` that changes the metaballs or the sun, and not for a
-        camera move, except the first time one switches "auto" between the
-        billboards and the march.
+        How many times the light reaching the metaballs was computed, the
+        billboards' sun pass and the march's light volume counting one
+        each: once per :meth:`update` that changes the metaballs or the sun
+        (twice for a frame inside the cross-fade band of "auto", which draws
+        both), and not for a camera move, except the first time one takes
+        "auto" to a method whose light this set has not had yet.
     """
 
     def __init__(self, metaballs, scene, *, sky=False):
