@@ -75,10 +75,10 @@ def _worker_renderer(scene, cld_stack, cld_digest, timeline):
     return _WORKER_STATE[key]
 
 
-def _render_task(scene, cld_stack, cld_digest, timeline, out_dir, frame, exposure):
+def _render_task(scene, cld_stack, cld_digest, timeline, out_dir, frame, exposure, linear):
     """Worker side: render one frame with this process's cached renderer and write it."""
     renderer, source = _worker_renderer(scene, cld_stack, cld_digest, timeline)
-    return render_frame(renderer, source, out_dir, frame, exposure)
+    return render_frame(renderer, source, out_dir, frame, exposure, linear)
 
 
 def _first_frame_task(scene, cld_stack, cld_digest, timeline):
@@ -189,13 +189,14 @@ class DaskExecutor:
         digest = hashlib.sha256(cld.tobytes()).hexdigest()[:16]
         return self.client.submit(_first_frame_task, scene, cld, digest, timeline, pure=False).result()
 
-    def render(self, scene, cld_steps, timeline, out_dir, frames, progress=True, exposure=None):
+    def render(self, scene, cld_steps, timeline, out_dir, frames, progress=True, exposure=None, linear=False):
         """Render ``frames`` on the cluster (``render_frames_on_dask``)."""
         render_frames_on_dask(self.client, scene, cld_steps, timeline, out_dir, frames, progress=progress,
-                              exposure=exposure)
+                              exposure=exposure, linear=linear)
 
 
-def render_frames_on_dask(client, scene, cld_steps, timeline, out_dir, frames, *, progress=True, exposure=None):
+def render_frames_on_dask(client, scene, cld_steps, timeline, out_dir, frames, *, progress=True, exposure=None,
+                          linear=False):
     """Render ``frames`` of the animation on the cluster of ``client``.
 
     Parameters
@@ -213,6 +214,8 @@ def render_frames_on_dask(client, scene, cld_steps, timeline, out_dir, frames, *
         Show a progress bar over all frames (labeled by ``progress`` when it is a str).
     exposure : float, optional
         That of every frame; default ``render.exposure`` (which must then be a number).
+    linear : bool
+        Also write each frame's linear radiance (:func:`cavis.pipeline.linear_path`).
 
     Raises
     ------
@@ -240,7 +243,7 @@ def render_frames_on_dask(client, scene, cld_steps, timeline, out_dir, frames, *
             # frames of tasks lost that way are submitted again, with the clouds scattered again
             stack = client.scatter(cld, broadcast=True)
             futures = {
-                client.submit(_render_task, scene, stack, cld_digest, timeline, out_dir, f, exposure,
+                client.submit(_render_task, scene, stack, cld_digest, timeline, out_dir, f, exposure, linear,
                               key=f"cavis-frame-{run}-{attempt}-{f}", retries=1, pure=False): f
                 for f in todo
             }

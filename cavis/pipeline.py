@@ -44,6 +44,8 @@ import stat
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from .atomic import atomic_folder, atomic_path, check_output_file, check_output_folder, remove_stale_parts
 from .errors import CavisError, CavisFailure
 from .lock import locked_folder
@@ -219,6 +221,33 @@ def frame_path(out_dir, frame):
     return Path(out_dir) / "frames" / f"frame_{frame:05d}.png"
 
 
+def linear_path(out_dir, frame):
+    """Path of the linear radiance of frame ``frame`` under ``out_dir`` (``render_animation(..., linear=True)``)."""
+    return frame_path(out_dir, frame).with_suffix(".npy")
+
+
+def linear_done(path, width, height):
+    """Whether ``path`` is a whole ``.npy`` of a frame's radiance: float32, ``(height, width, 3)``, every byte there.
+
+    Reads the header only (``numpy.lib.format``), and the file's size.
+    """
+    from numpy.lib import format as npy
+
+    try:
+        if not stat.S_ISREG(os.stat(path).st_mode):
+            return False
+        with open(path, "rb") as fh:
+            version = npy.read_magic(fh)
+            header = npy.read_array_header_1_0 if version == (1, 0) else npy.read_array_header_2_0
+            shape, fortran, dtype = header(fh)
+            start = fh.tell()
+            size = os.fstat(fh.fileno()).st_size
+    except (OSError, ValueError):
+        return False
+    return (shape == (height, width, 3) and not fortran and dtype == np.dtype("<f4")
+            and size == start + height * width * 3 * 4)
+
+
 #: the first bytes of every PNG, and its closing chunk (length 0, IEND, CRC)
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 _PNG_END = b"\x00\x00\x00\x00IEND\xaeB`\x82"
@@ -273,7 +302,8 @@ def _check_frame_paths(out_dir, n_frames):
     if not frames.is_dir():
         return
     for entry in os.scandir(frames):
-        if entry.name.startswith("frame_") and entry.name.endswith(".png") and not entry.is_file(follow_symlinks=False):
+        if (entry.name.startswith("frame_") and entry.name.endswith((".png", ".npy"))
+                and not entry.is_file(follow_symlinks=False)):
             kind = "a symbolic link" if entry.is_symlink() else "a folder" if entry.is_dir() else "a special file"
             raise CavisError(f"{entry.path!r} is not a frame file ({kind}); remove it first")
 
@@ -290,7 +320,8 @@ def _manifest(out_dir):
 
 
 #: every name a render folder holds (a folder replaced by ``--overwrite`` may hold nothing else)
-OWNED = frozenset({MANIFEST, "frames/frame_*.png", *(f"animation.{fmt}" for fmt in VIDEO_FORMATS if fmt != "none")})
+OWNED = frozenset({MANIFEST, "frames/frame_*.png", "frames/frame_*.npy",
+                   *(f"animation.{fmt}" for fmt in VIDEO_FORMATS if fmt != "none")})
 
 
 def _of_another_scene(out_dir, digest):
@@ -351,22 +382,33 @@ def write_video(out_dir, n_frames, fps, fmt="mp4"):
     return path
 
 
-def render_frame(renderer, source, out_dir, frame, exposure):
-    """Render one frame and write it atomically.
+def write_frame(out_dir, frame, image, exposure, source, linear=False):
+    """Write a rendered frame atomically: its linear radiance first when ``linear``, then the PNG.
+
+    The PNG comes last, so a frame whose PNG is whole has its ``.npy`` too
+    (:func:`frame_done`, :func:`linear_done`).
+    """
+    from .render.image import write_npy, write_png
+
+    if linear:
+        write_npy(linear_path(out_dir, frame), image)
+    write_png(frame_path(out_dir, frame), image, exposure=exposure, text={SCENE_KEY: source.digest},
+              tone_map=source.scene.render.tone_map)
+
+
+def render_frame(renderer, source, out_dir, frame, exposure, linear=False):
+    """Render one frame and write it atomically (:func:`write_frame`).
 
     Returns
     -------
     int
         ``frame``, for callers that collect results.
     """
-    from .render.image import write_png
-
-    write_png(frame_path(out_dir, frame), renderer.render(source.metaballs(frame)), exposure=exposure,
-              text={SCENE_KEY: source.digest}, tone_map=source.scene.render.tone_map)
+    write_frame(out_dir, frame, renderer.render(source.metaballs(frame)), exposure, source, linear)
     return frame
 
 
-def render_frames(renderer, source, out_dir, frames, exposure):
+def render_frames(renderer, source, out_dir, frames, exposure, linear=False):
     """Render ``frames`` in turn, each PNG encoded and written while the next frame renders.
 
     The encoder (zlib) releases the GIL, so writing frame f overlaps the CPU
@@ -385,12 +427,14 @@ def render_frames(renderer, source, out_dir, frames, exposure):
         Frames go to :func:`frame_path` under it (its ``frames`` folder must exist).
     frames : iterable of int
     exposure : float
+    linear : bool
+        Also write each frame's linear radiance (:func:`linear_path`).
     """
     from concurrent.futures import ThreadPoolExecutor
 
     from .render.background import background_image
     from .render.camera import EyeCamera
-    from .render.image import warn_clipping, write_png
+    from .render.image import warn_clipping
 
     scene = source.scene
     tone_map = scene.render.tone_map
@@ -403,8 +447,7 @@ def render_frames(renderer, source, out_dir, frames, exposure):
                 warn_clipping(image, sky, exposure, tone_map)
             else:
                 pending.result()
-            pending = writer.submit(write_png, frame_path(out_dir, frame), image, exposure=exposure,
-                                    text={SCENE_KEY: source.digest}, tone_map=tone_map)
+            pending = writer.submit(write_frame, out_dir, frame, image, exposure, source, linear)
         if pending is not None:
             pending.result()
 
@@ -415,7 +458,7 @@ class SequentialExecutor:
     An executor has ``start(scene, stack)``, which makes what rendering
     needs (a renderer, a cluster) inside the ``contextlib.ExitStack``
     ``stack`` and may refuse the run before its output folder is touched,
-    ``render(scene, cld_steps, timeline, out_dir, frames, progress, exposure)``
+    ``render(scene, cld_steps, timeline, out_dir, frames, progress, exposure, linear)``
     and, for ``render.exposure = "auto"``, ``first_frame(scene, cld_steps,
     timeline)``: the radiance of frame 0, which the exposure is metered on.
     :class:`cavis.distributed.DaskExecutor` renders on Dask.
@@ -442,29 +485,36 @@ class SequentialExecutor:
         """The linear radiance of the animation's frame 0 (what ``render.exposure = "auto"`` meters)."""
         return self.renderer.render(FrameSource(scene, cld_steps, timeline).metaballs(0))
 
-    def render(self, scene, cld_steps, timeline, out_dir, frames, progress=True, exposure=None):
+    def render(self, scene, cld_steps, timeline, out_dir, frames, progress=True, exposure=None, linear=False):
         """Render ``frames`` in turn (``render_frames``); ``progress``: a bar, labeled by it when it is a str.
 
-        ``exposure``: that of every frame (default ``render.exposure``, which must then be a number).
+        ``exposure``: that of every frame (default ``render.exposure``, which must then be a number);
+        ``linear``: also write each frame's linear radiance.
         """
         from tqdm import tqdm
 
         source = FrameSource(scene, cld_steps, timeline)
         label = progress if isinstance(progress, str) else "frames"
         render_frames(self.renderer, source, out_dir, tqdm(frames, desc=label, unit="frame", disable=not progress),
-                      scene.render.exposure if exposure is None else exposure)
+                      scene.render.exposure if exposure is None else exposure, linear)
 
 
-def _todo(out_dir, n_frames, digest, size):
+def _complete(out_dir, frame, size, digest, linear):
+    """Whether frame ``frame`` of the scene ``digest`` is whole in ``out_dir``: its PNG, and its radiance when ``linear``."""
+    return frame_done(frame_path(out_dir, frame), *size, digest) and (
+        not linear or linear_done(linear_path(out_dir, frame), *size))
+
+
+def _todo(out_dir, n_frames, digest, size, linear=False):
     """Whether a run would render anything, judged without touching the folder (the manifest is checked again under the lock)."""
     old = _manifest(out_dir)
     if not (isinstance(old, dict) and old.get("scene_hash") == digest):
         return True
-    return any(not frame_done(frame_path(out_dir, f), *size, digest) for f in range(n_frames))
+    return any(not _complete(out_dir, f, size, digest, linear) for f in range(n_frames))
 
 
 def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=True, overwrite=False,
-                     executor=None):
+                     executor=None, linear=False):
     """Render the scene's animation into ``out_dir``; skip frames already there.
 
     Parameters
@@ -487,6 +537,12 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
     executor : SequentialExecutor or cavis.distributed.DaskExecutor, optional
         Who renders the frames; default a :class:`SequentialExecutor` with
         the scene's renderer.
+    linear : bool
+        Also write each frame's linear radiance, before exposure and tone
+        map, as ``frames/frame_NNNNN.npy`` (float32, (height, width, 3), row
+        0 at the top; :func:`linear_path`). A frame counts as complete only
+        with both files, so a rerun with ``linear`` adds the radiance to a
+        render made without it.
 
     Returns
     -------
@@ -520,7 +576,7 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
     with contextlib.ExitStack() as stack:
         # what can fail goes first: the renderer (GL limits) or the cluster, then the folder
         replacing = overwrite and _of_another_scene(out_dir, digest)
-        started = replacing or _todo(out_dir, timeline.n_frames, digest, size)
+        started = replacing or _todo(out_dir, timeline.n_frames, digest, size, linear)
         if started:
             executor.start(scene, stack)
         if replacing:  # the other scene's render stays whole until the new one is: built beside it, swapped in
@@ -532,9 +588,9 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
         (target / "frames").mkdir(exist_ok=True)
         for folder in (target, target / "frames"):  # a dead run's temporary files: we hold the lock
             remove_stale_parts(folder)
-        for stale in (target / "frames").glob(".frame_*.part.png"):
+        for stale in [*(target / "frames").glob(".frame_*.part.png"), *(target / "frames").glob(".frame_*.part.npy")]:
             stale.unlink()
-        todo = [f for f in range(timeline.n_frames) if not frame_done(frame_path(target, f), *size, digest)]
+        todo = [f for f in range(timeline.n_frames) if not _complete(target, f, size, digest, linear)]
         exposure = _manifest(target).get("exposure") if isinstance(_manifest(target), dict) else None
         if todo:
             if not started:  # frames went missing since the first look
@@ -543,8 +599,9 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
             methods = frame_methods(scene, FrameSource(scene, cld_steps, timeline), range(timeline.n_frames))
             label = methods_label([methods[f] for f in todo])
             exposure = scene_exposure(scene, lambda: executor.first_frame(scene, cld_steps, timeline))
-            executor.render(scene, cld_steps, timeline, target, todo, label if progress else False, exposure=exposure)
-            missing = [f for f in todo if not frame_done(frame_path(target, f), *size, digest)]
+            executor.render(scene, cld_steps, timeline, target, todo, label if progress else False, exposure=exposure,
+                            linear=linear)
+            missing = [f for f in todo if not _complete(target, f, size, digest, linear)]
             if missing:
                 raise CavisFailure(f"{len(missing)} frame(s) were reported rendered but are not in "
                                    f"{str(out_dir / 'frames')!r}: {missing[:10]}")

@@ -72,11 +72,11 @@ def test_a_failing_frame_is_retried_once_then_reported(tmp_path, monkeypatch):
     calls = []
     real = cd.render_frame
 
-    def flaky(renderer, source, out_dir, frame, exposure):
+    def flaky(renderer, source, out_dir, frame, exposure, linear):
         calls.append(frame)
         if frame == 3:
             raise RuntimeError("GPU on fire")
-        return real(renderer, source, out_dir, frame, exposure)
+        return real(renderer, source, out_dir, frame, exposure, linear)
 
     monkeypatch.setattr(cd, "render_frame", flaky)
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:

@@ -193,7 +193,7 @@ def test_executors_get_an_absolute_folder_and_frames_they_did_not_write_are_a_fa
         def start(self, scene, stack):
             pass
 
-        def render(self, scene, cld_steps, timeline, out_dir, frames, progress=True, exposure=None):
+        def render(self, scene, cld_steps, timeline, out_dir, frames, progress=True, exposure=None, linear=False):
             Idle.seen = out_dir  # and writes nothing, as a worker writing elsewhere would
 
     monkeypatch.chdir(tmp_path)

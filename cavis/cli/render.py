@@ -20,6 +20,9 @@ def add_common_render_options(parser):
                         help="override the scene's sun pass")
     parser.add_argument("--video", choices=VIDEO_FORMATS, default="mp4",
                         help="video assembled from the frames (default: mp4)")
+    parser.add_argument("--linear", action="store_true",
+                        help="also write each frame's linear radiance, before exposure and tone map, as "
+                             "frames/frame_NNNNN.npy (float32, height x width x 3, row 0 at the top)")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace frames of another scene found in DIR")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -54,7 +57,7 @@ def render_and_report(scene, out, args):
         executor = DaskExecutor(workers=args.workers, scheduler=args.scheduler)
     result = render_animation(
         apply_overrides(scene, args), out, n_frames=args.frames, video=args.video,
-        progress=not args.no_progress, overwrite=args.overwrite, executor=executor,
+        progress=not args.no_progress, overwrite=args.overwrite, executor=executor, linear=args.linear,
     )
     n = len(result["frames"])
     skipped = n - result["rendered"]
