@@ -76,12 +76,13 @@ from ...errors import CavisError
 from ...gl import require_gl
 from ..background import background_radiance
 from ..camera import EyeCamera
-from ..image import ACES_FIT, scene_exposure
+from ..image import scene_exposure
 from ..auto import march_weight
 from ..lightvolume import scene_light_volume
 from ..multiple import sky_lights
 from .actor import observe_draw
 from .march import MarchActor
+from . import shaders
 from .quad import screen_quad, set_box
 from .renderer import BillboardModel
 
@@ -112,82 +113,6 @@ def _gl_box(state, enum):
     box = np.zeros(4, np.int32)
     state.vtkglGetIntegerv(enum, box)
     return tuple(int(v) for v in box)
-
-#: the transfer functions of IEC 61966-2-1 (as ``colour.cctf_encoding(..., function="sRGB")``)
-_SRGB = """
-vec3 cavisDecode(vec3 c)
-{
-  return mix(c / 12.92, pow((c + 0.055) / 1.055, vec3(2.4)), step(vec3(0.04045), c));
-}
-vec3 cavisEncode(vec3 l)
-{
-  return mix(l * 12.92, 1.055 * pow(l, vec3(1.0 / 2.4)) - 0.055, step(vec3(0.0031308), l));
-}
-"""
-
-#: the filmic tone curve of :func:`cavis.render.image.tone_map_curve` and its inverse on [0, 1)
-_FILMIC = """
-vec3 cavisTone(vec3 x)
-{{
-  x = max(x, 0.0);
-  return x * ({a} * x + {b}) / (x * ({c} * x + {d}) + {e}) * ({c} / {a});
-}}
-vec3 cavisUntone(vec3 y)
-{{
-  vec3 u = min(max(y, 0.0), 0.9999) * ({a} / {c});
-  vec3 qa = {a} - {c} * u;
-  vec3 qb = {b} - {d} * u;
-  return (sqrt(qb * qb + 4.0 * qa * {e} * u) - qb) / (2.0 * qa);
-}}
-""".format(**dict(zip("abcde", (f"{v:.6f}" for v in ACES_FIT))))
-
-_FRAGMENT_DEC = """//VTK::Normal::Dec
-uniform sampler2D cavisClouds;
-uniform sampler2D cavisScene;
-uniform sampler2D cavisDepth;
-uniform sampler2D cavisSky;
-uniform sampler2D cavisMarch;  // the march inside the cross-fade band (cavisWeight > 0)
-uniform float cavisWeight;     // the march's share: 0 draws cavisClouds alone
-uniform float cavisExposure;
-uniform int cavisUseSky;
-uniform int cavisFilmic;
-uniform ivec2 cavisOrigin;
-""" + _SRGB + _FILMIC
-
-_FRAGMENT_IMPL = """//VTK::Light::Impl
-  ivec2 px = ivec2(gl_FragCoord.xy) - cavisOrigin;  // the viewport's pixel
-  vec4 cloud = texelFetch(cavisClouds, px, 0);
-  bool open = cavisUseSky == 1 && texelFetch(cavisDepth, px, 0).r >= 1.0;
-  bool noCloud = cloud == vec4(0.0, 0.0, 0.0, 1.0);
-  if (cavisWeight > 0.0)
-    {
-    // the cross-fade of render.renderer = "auto": (radiance, transmittance) mixed, which the
-    // composite below is linear in, so it is the mix of the two methods' frames
-    vec4 marched = texelFetch(cavisMarch, px, 0);
-    noCloud = noCloud && marched == vec4(0.0, 0.0, 0.0, 1.0);  // tested on both: the mix of 1s may round
-    cloud = mix(cloud, marched, cavisWeight);
-    }
-  if (!open && noCloud)
-    {
-    discard;  // no cloud here: the scene stays exactly as drawn
-    }
-  vec4 below = texelFetch(cavisScene, px, 0);
-  vec3 behind = open ? cavisExposure * texelFetch(cavisSky, px, 0).rgb
-                     : cavisDecode(below.rgb);
-  vec3 lin;
-  if (cavisFilmic == 1)
-    {
-    // the sky is radiance, tone-mapped with the clouds as cavis render does; a prop's pixel is
-    // already a picture: taken back through the curve, so that where no cloud is it stays as drawn
-    lin = cavisTone((open ? behind : cavisUntone(behind)) * cloud.a + cavisExposure * cloud.rgb);
-    }
-  else
-    {
-    lin = clamp(behind * cloud.a + cavisExposure * cloud.rgb, 0.0, 1.0);
-    }
-  float alpha = open ? 1.0 : 1.0 - (1.0 - below.a) * cloud.a;
-  gl_FragData[0] = vec4(cavisEncode(lin), max(alpha, 1.0e-30));
-"""
 
 
 def eye_of(vtk_camera, width, height):
@@ -687,7 +612,7 @@ class CloudActor(vtkActor):
         super().__init__()
         self._hooks = hooks = _Hooks(scene, metaballs, sky)
         self.SetObjectName(_NAME)
-        self._poly, mapper = screen_quad(self, _FRAGMENT_DEC, _FRAGMENT_IMPL)
+        self._poly, mapper = screen_quad(self, shaders.COMPOSITE_DEC, shaders.COMPOSITE_IMPL)
         self.GetProperty().SetOpacity(0.999)  # the translucent pass, after every opaque prop
 
         observe_draw(mapper, hooks.begin_composite, hooks.end_composite, before=hooks.before_draw)

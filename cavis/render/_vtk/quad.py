@@ -16,21 +16,13 @@ from __future__ import annotations
 import numpy as np
 
 from ...gl import require_gl
+from . import shaders
 
 require_gl()
 
 from vtkmodules.vtkCommonCore import vtkFloatArray, vtkPoints  # noqa: E402
 from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkDataObject, vtkPolyData  # noqa: E402
 from vtkmodules.vtkRenderingOpenGL2 import vtkOpenGLPolyDataMapper  # noqa: E402
-
-_VERTEX_DEC = """//VTK::Normal::Dec
-in vec2 cavisNDC;
-"""
-
-#: after VTK's transforms: the vertex's own clip position (the quad fills the viewport)
-_VERTEX_IMPL = """//VTK::CustomEnd::Impl
-gl_Position = vec4(cavisNDC, 0.0, 1.0);
-"""
 
 
 def screen_quad(actor, fragment_dec, fragment_impl):
@@ -68,8 +60,8 @@ def screen_quad(actor, fragment_dec, fragment_impl):
     actor.SetMapper(mapper)
     actor.GetProperty().LightingOff()
     sp = actor.GetShaderProperty()
-    sp.AddVertexShaderReplacement("//VTK::Normal::Dec", True, _VERTEX_DEC, False)
-    sp.AddVertexShaderReplacement("//VTK::CustomEnd::Impl", True, _VERTEX_IMPL, False)
+    sp.AddVertexShaderReplacement("//VTK::Normal::Dec", True, shaders.QUAD_VERTEX_DEC, False)
+    sp.AddVertexShaderReplacement("//VTK::CustomEnd::Impl", True, shaders.QUAD_VERTEX_IMPL, False)
     sp.AddFragmentShaderReplacement("//VTK::Normal::Dec", True, fragment_dec, False)
     sp.AddFragmentShaderReplacement("//VTK::Light::Impl", True, fragment_impl, False)
     return poly, mapper
