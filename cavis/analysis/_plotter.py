@@ -19,6 +19,7 @@ from .. import interrupt
 from ..atomic import atomic_path
 from ..errors import CavisError
 from ..gl import check_buffer_size, require_gl
+from ..render._vtk.camera import composite_projection
 from .palette import BACKGROUND
 
 
@@ -307,8 +308,7 @@ def project(plotter, points):
     """Pixel positions (x right, y up, from the panel's lower left) of world ``points`` in the current panel."""
     camera = plotter.camera
     width_px, height_px = panel_pixels(plotter)
-    matrix = camera.GetCompositeProjectionTransformMatrix(width_px / height_px, -1, 1)
-    m = np.array([[matrix.GetElement(i, j) for j in range(4)] for i in range(4)])
+    m = composite_projection(camera, width_px, height_px)
     points = np.atleast_2d(np.asarray(points, dtype=np.float64))
     projected = np.column_stack([points, np.ones(len(points))]) @ m.T
     ndc = projected[:, :2] / projected[:, 3:4]

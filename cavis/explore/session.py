@@ -64,6 +64,7 @@ import numpy as np
 from ..analysis.slices import ARRAY_AXES, AXES, check_index, check_variable
 from ..analysis.slices import SLICE_VARIABLES as VARIABLES  # what a slice shows, in the application's order
 from ..errors import CavisError
+from ..render._vtk.camera import place_scene_camera
 
 __all__ = ["Explorer", "VARIABLES", "LEVEL", "LEVELS", "MAX_VIEW_CELLS", "MAX_SURFACE_SAMPLES", "CACHED_STEPS",
            "view_factor", "coarse_metaballs"]
@@ -692,7 +693,7 @@ class _CloudsView:
         self.interactor = _interactor(p)
         self.actor = add_clouds(p, e.metaballs, e.scene, sky=True)
         self.own = p.renderer.GetActiveCamera()
-        _place_scene_camera(self.own, e.scene.camera)
+        place_scene_camera(self.own, e.scene.camera)
 
     def use_camera(self, camera):
         """Draw through ``camera`` (a vtkCamera), or this view's own one (None)."""
@@ -707,16 +708,6 @@ class _CloudsView:
     def close(self):
         self.actor.close()
         self.plotter.close()
-
-
-def _place_scene_camera(vtk_camera, camera):
-    """Point ``vtk_camera`` as the scene's camera (position, focal point, up, angle or scale)."""
-    vtk_camera.SetPosition(*camera.position)
-    vtk_camera.SetFocalPoint(*camera.focal_point)
-    vtk_camera.SetViewUp(*camera.up)
-    vtk_camera.SetViewAngle(camera.fov)
-    vtk_camera.SetParallelProjection(camera.projection == "orthographic")
-    vtk_camera.SetParallelScale(camera.parallel_scale)
 
 
 def _interactor(plotter):

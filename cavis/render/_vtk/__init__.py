@@ -3,7 +3,7 @@
 - :mod:`.blending` -- the two blend modes as data;
 - :mod:`.shaders` -- the GLSL snippets;
 - :mod:`.framebuffer` -- an offscreen window with a float or 8-bit color buffer and readback;
-- :mod:`.camera` -- VTK cameras matching the NumPy eye and sun view;
+- :mod:`.camera` -- VTK cameras to and from the NumPy eye, sun view and scene camera;
 - :mod:`.actor` -- the billboard ``vtkActor``;
 - :mod:`.sunpass` -- the GPU sun passes;
 - :mod:`.renderer` -- ``VTKBillboardRenderer``;

@@ -75,7 +75,6 @@ import numpy as np
 from ...errors import CavisError
 from ...gl import require_gl
 from ..background import background_radiance
-from ..camera import EyeCamera
 from ..image import scene_exposure
 from ..auto import march_weight
 from ..lightvolume import scene_light_volume
@@ -83,6 +82,7 @@ from ..multiple import sky_lights
 from .actor import observe_draw
 from .march import MarchActor
 from . import shaders
+from .camera import camera_key, eye_of, inverse_projection
 from .quad import screen_quad, set_box
 from .renderer import BillboardModel
 
@@ -113,22 +113,6 @@ def _gl_box(state, enum):
     box = np.zeros(4, np.int32)
     state.vtkglGetIntegerv(enum, box)
     return tuple(int(v) for v in box)
-
-
-def eye_of(vtk_camera, width, height):
-    """The :class:`~cavis.render.camera.EyeCamera` of a ``vtkCamera`` seen in a ``width`` x ``height`` viewport."""
-    return EyeCamera.look_at(
-        vtk_camera.GetPosition(), vtk_camera.GetFocalPoint(), vtk_camera.GetViewUp(),
-        projection="orthographic" if vtk_camera.GetParallelProjection() else "perspective",
-        fov=vtk_camera.GetViewAngle(), parallel_scale=vtk_camera.GetParallelScale(),
-        width=width, height=height, near=vtk_camera.GetClippingRange()[0],
-    )
-
-
-def _camera_key(vtk_camera, width, height):
-    return (vtk_camera.GetPosition(), vtk_camera.GetFocalPoint(), vtk_camera.GetViewUp(),
-            vtk_camera.GetViewAngle(), vtk_camera.GetParallelProjection(), vtk_camera.GetParallelScale(),
-            vtk_camera.GetClippingRange(), vtk_camera.GetWindowCenter(), width, height)
 
 
 class _Buffers:
@@ -395,7 +379,7 @@ class _Hooks:
         cam = ren.GetActiveCamera()
         balls = self.metaballs
         actor = self.model.prepare(float(balls.radius))
-        key = _camera_key(cam, width, height)
+        key = camera_key(cam, width, height)
         if key != self.camera_key:
             eye = eye_of(cam, width, height)
             # 0: billboards, 1: the march, between: both, cross-faded in the composite
@@ -472,8 +456,7 @@ class _Hooks:
             res.march = MarchActor(window, "radiance")
         scene = self.scene
         width, height = self.buffers.size
-        m = cam.GetCompositeProjectionTransformMatrix(width / height, -1.0, 1.0)
-        inverse = np.linalg.inv(np.array([[m.GetElement(r, c) for c in range(4)] for r in range(4)]))
+        inverse = inverse_projection(cam, width, height)
         res.march.set_view(self.eye, self.volume, scene.render.march_step * float(self.metaballs.radius),
                            scene.optics.kappa, scene=scene, depth=self.buffers.depth_in, clip=cam.GetClippingRange(),
                            inverse=inverse)
@@ -493,8 +476,7 @@ class _Hooks:
         The rays are the camera's own (its composite projection inverted), so
         a tile of an enlarged screenshot or an off-center view gets its sky.
         """
-        m = cam.GetCompositeProjectionTransformMatrix(width / height, -1.0, 1.0)
-        inverse = np.linalg.inv(np.array([[m.GetElement(r, c) for c in range(4)] for r in range(4)]))
+        inverse = inverse_projection(cam, width, height)
         x = (np.arange(width) + 0.5) * (2.0 / width) - 1.0
         y = (np.arange(height) + 0.5) * (2.0 / height) - 1.0
         gx, gy = np.meshgrid(x, y)
