@@ -45,7 +45,7 @@ from .multiple import (diffuse_fields, fluence_field, meet_again, multiple_weigh
 from .sun import light_direction
 
 # the grid's primitives (cavis.render.grid) are part of this module's API
-__all__ = ["LightVolume", "light_volume", "scene_light_volume", "density_grid", "depth_grid", "lattice_grid_shape",
+__all__ = ["LightVolume", "light_volume", "scene_light_volume", "light_volume_key", "density_grid", "depth_grid", "lattice_grid_shape",
            "BRICK"]
 
 #: Voxels per brick side of the occupancy grid.
@@ -193,6 +193,21 @@ def light_volume(metaballs, direction, samples_per_radius=4):
     density = density.astype(np.float32)
     return LightVolume(density, tau.astype(np.float32), np.asarray(origin, dtype=np.float64), float(spacing),
                        occupancy(density))
+
+
+def light_volume_key(scene):
+    """What :func:`scene_light_volume` depends on besides the metaballs: equal keys, equal volumes.
+
+    The sun's direction and the grid's ``render.volume_samples`` (the depths
+    are per unit kappa, so kappa is not in it), and where the sky lights the
+    clouds (:func:`cavis.render.multiple.sky_lights`) the optics and the sky,
+    which its fields W, F and W_d hold.
+    """
+    key = (scene.sun.elevation, scene.sun.azimuth, scene.render.volume_samples, scene.optics.scattering,
+           sky_lights(scene.optics))
+    if sky_lights(scene.optics):
+        key += (scene.optics, scene.background)
+    return key
 
 
 def scene_light_volume(metaballs, scene):

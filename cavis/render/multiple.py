@@ -66,7 +66,6 @@ no more than its exact radiance (the tests).
 from __future__ import annotations
 
 import dataclasses
-import weakref
 
 import numpy as np
 
@@ -74,6 +73,7 @@ from ..metaball import chord_integral
 from .background import hemisphere_radiance
 from .diffusion import sun_fluence
 from .grid import density_grid, depth_grid
+from .setcache import per_set
 from .optics import FOUR_PI, mean_cosine, scene_phase
 from .sun import light_direction, sun_irradiance
 
@@ -278,10 +278,6 @@ def multiple_phase(optics, cos_theta):
     return scene_phase(multiple_optics(optics), cos_theta)
 
 
-_DIFFUSE_FIELDS = weakref.WeakKeyDictionary()
-_FLUENCE = weakref.WeakKeyDictionary()
-
-
 def diffuse_fields(metaballs):
     """The fields of the diffuse light on a grid of 2 points per D: optical size and column depths.
 
@@ -303,11 +299,12 @@ def diffuse_fields(metaballs):
 
 def _diffuse_grid(metaballs):
     """(density, size, depth_up, depth_down, origin, spacing) of :func:`diffuse_fields`, cached per set."""
-    if metaballs not in _DIFFUSE_FIELDS:
+    def compute():
         density, origin, spacing = density_grid(metaballs, 2)
         size = optical_size(density, spacing, float(metaballs.radius))
-        _DIFFUSE_FIELDS[metaballs] = (density, size, *column_depths(density, spacing), origin, spacing)
-    return _DIFFUSE_FIELDS[metaballs]
+        return (density, size, *column_depths(density, spacing), origin, spacing)
+
+    return per_set(metaballs, "diffuse fields", None, compute)
 
 
 def column_depths(density, spacing):
@@ -345,16 +342,16 @@ def fluence_field(metaballs, scene):
     """
     direction = light_direction(scene.sun)
     opt = scene.optics
-    key = (tuple(np.round(direction, 12)), float(opt.kappa), float(opt.albedo), opt.phase, float(opt.g))
-    cache = _FLUENCE.setdefault(metaballs, {})
-    if key not in cache:
+
+    def solve():
         density, _, _, _, origin, spacing = _diffuse_grid(metaballs)
         depth = depth_grid(metaballs, direction, 2, density, origin, spacing)
         fluence = sun_fluence(coarsen(density), 2 * spacing, coarsen(depth), direction, opt, float(metaballs.radius))
-        cache.clear()  # one sun and optics at a time per set: an animation changes the set, not them
         fluence.setflags(write=False)  # shared by every renderer that draws the set
-        cache[key] = (fluence, np.asarray(origin, dtype=np.float64) + spacing / 2, 2 * float(spacing))
-    return cache[key]
+        return fluence, np.asarray(origin, dtype=np.float64) + spacing / 2, 2 * float(spacing)
+
+    # one sun and optics at a time per set: an animation changes the set, not them
+    return per_set(metaballs, "fluence", (tuple(np.round(direction, 12)), opt), solve)
 
 
 def coarsen(field):

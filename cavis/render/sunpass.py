@@ -44,7 +44,6 @@ Billboard A values come from :class:`cavis.render.texture.BillboardTextures`
 
 from __future__ import annotations
 
-import weakref
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -52,6 +51,7 @@ from scipy.spatial import cKDTree
 from ..errors import CavisError
 from ..metaball import chord_integral, partial_chord_integral
 from ..scene import SUN_PASSES, SUN_READS  # noqa: F401  (the passes and reads this module does, read here by its callers)
+from .setcache import per_set
 from .sun import light_direction, sun_irradiance
 from .sunview import SunView, sun_basis
 from .texture import BillboardTextures
@@ -222,9 +222,6 @@ def stencil_sum(q, delta, p, first, count):
 #: lattice points beyond each side of the lattice that :func:`lattice_depth` covers
 LATTICE_MARGIN = 4
 
-_LATTICE_DEPTH = weakref.WeakKeyDictionary()
-
-
 def lattice_depth(metaballs, d):
     """Optical depth per unit kappa at the lattice points of a lattice set, q convolved with the sun stencil.
 
@@ -232,8 +229,8 @@ def lattice_depth(metaballs, d):
     (point ``[m, m, m]`` is lattice index (0, 0, 0)), where the light
     volume's grids, which have the lattice points and a margin, also read it
     (``cavis.render.grid.depth_grid``). Cached per set and
-    direction: a frame's sun pass, light volume and diffusion of multiple
-    scattering share one convolution.
+    direction (:func:`cavis.render.setcache.per_set`): a frame's sun pass,
+    light volume and diffusion of multiple scattering share one convolution.
 
     Returns
     -------
@@ -241,16 +238,15 @@ def lattice_depth(metaballs, d):
         ``lattice.shape + 2 LATTICE_MARGIN`` float64, >= 0.
     """
     lat = metaballs.lattice
-    key = tuple(np.round(np.asarray(d, dtype=np.float64), 12))
-    cache = _LATTICE_DEPTH.setdefault(metaballs, {})
-    if key not in cache:
+
+    def convolve():
         m = LATTICE_MARGIN
         delta, p = sun_stencil(lat.spacing, metaballs.radius, d, np.asarray(lat.shape) - 1 + m)
-        cache.clear()  # one sun at a time per set
         tau = stencil_sum(metaballs.q_lattice(), delta, p, (-m, -m, -m), np.asarray(lat.shape) + 2 * m)
         tau.setflags(write=False)  # shared: read it, never write it
-        cache[key] = tau
-    return cache[key]
+        return tau
+
+    return per_set(metaballs, "lattice depth", tuple(np.round(np.asarray(d, dtype=np.float64), 12)), convolve)
 
 
 def _lattice_optical_depth(metaballs, d):

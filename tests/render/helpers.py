@@ -61,10 +61,9 @@ def clear_set_caches():
     A history's expected frames are drawn after it, one at a time from empty
     caches, so that a cache that kept another set's fields cannot pass.
     """
-    from cavis.render import multiple, sunpass
+    from cavis.render import setcache
 
-    for cache in (multiple._DIFFUSE_FIELDS, multiple._FLUENCE, sunpass._LATTICE_DEPTH):
-        cache.clear()
+    setcache.clear()
 
 
 def cloud_layer(width, height, fraction=0.3, distance=45.0, **values):

@@ -77,8 +77,7 @@ from ...gl import require_gl
 from ..background import background_radiance
 from ..image import scene_exposure
 from ..auto import march_weight
-from ..lightvolume import scene_light_volume
-from ..multiple import sky_lights
+from ..lightvolume import light_volume_key, scene_light_volume
 from .actor import observe_draw
 from .march import MarchActor
 from . import shaders
@@ -338,7 +337,7 @@ class _Hooks:
                 self.model.scene = scene
             if sun_changed:
                 self.light = None
-            if _volume_key(scene) != _volume_key(self.scene):
+            if light_volume_key(scene) != light_volume_key(self.scene):
                 self.volume = None  # what the light volume depends on, besides the metaballs
             self.scene = scene
             self.exposure = metered_exposure(scene, self.metaballs if metaballs is None else metaballs)
@@ -555,15 +554,6 @@ def _props_reach(renderer, box):
         if np.all(b[:, 0] <= hi) and np.all(b[:, 1] >= lo):
             return True
     return False
-
-
-def _volume_key(scene):
-    """What a scene's light volume depends on besides the metaballs (``scene_light_volume``)."""
-    key = (scene.sun.elevation, scene.sun.azimuth, scene.render.volume_samples, scene.optics.scattering,
-           sky_lights(scene.optics))
-    if sky_lights(scene.optics):  # its fields W, F and W_d hold the optics and the sky
-        key += (scene.optics, scene.background)
-    return key
 
 
 class CloudActor(vtkActor):
