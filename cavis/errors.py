@@ -5,7 +5,7 @@ command line turns it into ``cavis: error: <message>`` on stderr and exit
 code 2, never a traceback.
 """
 
-__all__ = ["CavisError", "CavisFailure", "GLUnavailableError", "CavisWarning"]
+__all__ = ["CavisError", "CavisFailure", "GLUnavailableError", "CavisWarning", "one_line"]
 
 
 class CavisError(ValueError):
@@ -28,3 +28,14 @@ class CavisWarning(UserWarning):
 
     The command line prints it as ``cavis: warning: <message>`` on stderr.
     """
+
+
+def one_line(exc, limit=None):
+    """The message of ``exc`` (an exception, or any object) on one line: its type's name where it has none.
+
+    A ``KeyError``'s key is shown as it is, not quoted. With ``limit``, a
+    longer text is cut to ``limit`` characters, the last three ``...``.
+    """
+    text = str(exc.args[0]) if isinstance(exc, KeyError) and exc.args else str(exc)
+    text = " ".join(text.split()) or type(exc).__name__
+    return text if limit is None or len(text) <= limit else text[: limit - 3] + "..."

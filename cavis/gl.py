@@ -16,6 +16,7 @@ import ctypes.util
 import functools
 import os
 
+from . import glenums
 from .errors import CavisError, GLUnavailableError
 
 INSTALL_HINT = "apt-get install --no-install-recommends libosmesa6"
@@ -88,9 +89,9 @@ def require_gl():
 
 #: the OpenGL limits read by :func:`gl_limits`: name -> GL enum
 _GL_LIMITS = {
-    "GL_MAX_RENDERBUFFER_SIZE": 0x84E8,
-    "GL_MAX_TEXTURE_SIZE": 0x0D33,
-    "GL_MAX_VIEWPORT_DIMS": 0x0D3A,
+    "GL_MAX_RENDERBUFFER_SIZE": glenums.GL_MAX_RENDERBUFFER_SIZE,
+    "GL_MAX_TEXTURE_SIZE": glenums.GL_MAX_TEXTURE_SIZE,
+    "GL_MAX_VIEWPORT_DIMS": glenums.GL_MAX_VIEWPORT_DIMS,
 }
 
 

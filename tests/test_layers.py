@@ -35,6 +35,7 @@ LAYERS = (
             "cavis.atomic",
             "cavis.lock",
             "cavis.gl",
+            "cavis.glenums",
             "cavis.video",
         ),
     ),

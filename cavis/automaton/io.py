@@ -39,7 +39,7 @@ import zlib
 import numpy as np
 
 from ..atomic import atomic_path
-from ..errors import CavisError
+from ..errors import CavisError, one_line
 from ..limits import MAX_SEED, check_input_file, check_memory, gib
 from .bitplane import pack, unpack, words_per_row
 
@@ -50,11 +50,6 @@ SERIES_FORMAT = "cavis-series-1"
 _DAMAGED = (zipfile.BadZipFile, zlib.error, EOFError, ValueError, NotImplementedError)
 
 
-def _one_line(exc):
-    """The message of ``exc`` on one line (its type where it has none)."""
-    return " ".join(str(exc).split()) or type(exc).__name__
-
-
 @contextlib.contextmanager
 def _reading(path):
     """Turn the errors of reading an unreadable or damaged npz into one line naming ``path``."""
@@ -63,9 +58,9 @@ def _reading(path):
     except CavisError:
         raise
     except OSError as exc:
-        raise CavisError(f"cannot read {str(path)!r}: {exc.strerror or _one_line(exc)}") from None
+        raise CavisError(f"cannot read {str(path)!r}: {exc.strerror or one_line(exc)}") from None
     except _DAMAGED as exc:
-        raise CavisError(f"{str(path)!r} is not a valid .npz file: {_one_line(exc)}") from None
+        raise CavisError(f"{str(path)!r} is not a valid .npz file: {one_line(exc)}") from None
 
 
 def _member_header(path, zf, info):

@@ -27,7 +27,7 @@ import sys
 import warnings
 
 from .. import __version__, interrupt
-from ..errors import CavisError, CavisFailure, CavisWarning
+from ..errors import CavisError, CavisFailure, CavisWarning, one_line
 
 #: verb modules, in the order ``cavis --help`` lists them
 VERBS = ("simulate", "render", "demo", "view", "stats", "explore", "check", "convert", "bench")
@@ -139,12 +139,12 @@ def _run(argv):
             # library's cleanup something else; the command was stopped all the same
             return _interrupted(interrupt.received())
         if isinstance(exc, CavisError):
-            print(f"cavis: error: {_one_line(exc)}", file=sys.stderr)
+            print(f"cavis: error: {one_line(exc)}", file=sys.stderr)
             return 2
         if debug:
             raise
         kind = "" if isinstance(exc, CavisFailure) else f"{type(exc).__name__}: "
-        print(f"cavis: failed: {kind}{_one_line(exc)} "
+        print(f"cavis: failed: {kind}{one_line(exc)} "
               f"(rerun with 'cavis --debug {verb} ...' for the traceback)", file=sys.stderr)
         return 1
 
@@ -159,7 +159,7 @@ def _noting(notes, others):
     def show(message, category, filename, lineno, file=None, line=None):
         if not issubclass(category, CavisWarning):
             return others(message, category, filename, lineno, file, line)
-        text = _one_line(message)
+        text = one_line(message)
         if text not in notes:
             notes.append(text)
 
@@ -190,11 +190,6 @@ def _interrupted(signum):
     """Say that the command was stopped by ``signum``; return its exit code (128 + the number)."""
     print(f"cavis: interrupted ({signal.Signals(signum).name})", file=sys.stderr)
     return interrupt.exit_code(signum)
-
-
-def _one_line(exc):
-    """The exception's message on one line."""
-    return " ".join(str(exc).split()) or type(exc).__name__
 
 
 if __name__ == "__main__":  # pragma: no cover

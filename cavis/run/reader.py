@@ -15,7 +15,7 @@ import zipfile
 import numpy as np
 
 from ..automaton.io import BITS, load_series, load_state
-from ..errors import CavisError
+from ..errors import CavisError, one_line
 from ..limits import check_input_file
 from ..scene import load_scene, scene_from_toml
 from . import schema
@@ -28,19 +28,13 @@ _ZIP = b"PK\x03\x04"
 _NETCDF3 = b"CDF"
 
 
-def _one_line(exc, limit=300):
-    text = str(exc.args[0]) if isinstance(exc, KeyError) and exc.args else str(exc)  # a KeyError quotes its text
-    text = " ".join(text.split()) or type(exc).__name__
-    return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
 def _kind(path):
     """``"hdf5"``, ``"npz"``, ``"netcdf3"`` or None, from the first bytes of ``path``."""
     try:
         with open(path, "rb") as fh:
             head = fh.read(max(_HDF5_OFFSETS) + len(_HDF5))
     except OSError as exc:
-        raise CavisError(f"cannot read run {str(path)!r}: {exc.strerror or _one_line(exc)}") from None
+        raise CavisError(f"cannot read run {str(path)!r}: {exc.strerror or one_line(exc, 300)}") from None
     if any(head[i : i + len(_HDF5)] == _HDF5 for i in _HDF5_OFFSETS):
         return "hdf5"
     if head.startswith(_ZIP):
@@ -166,13 +160,13 @@ def _refuse_outside(h5, where):
         try:
             problem = _outside(h5, name, info)
         except Exception as exc:  # damaged metadata; raised through HDF5's iteration it would be a SystemError
-            return f" cannot be read as netCDF-4: '/{name.decode(errors='replace')}': {_one_line(exc)}"
+            return f" cannot be read as netCDF-4: '/{name.decode(errors='replace')}': {one_line(exc, 300)}"
         return None if problem is None else f": {problem}; a run reads no other file"
 
     try:
         problem = h5.id.links.visit(visit, info=True)
     except Exception as exc:  # a damaged group
-        problem = f" cannot be read as netCDF-4: {_one_line(exc)}"
+        problem = f" cannot be read as netCDF-4: {one_line(exc, 300)}"
     if problem is not None:
         raise CavisError(f"{where}{problem}")
 
@@ -187,14 +181,14 @@ def _open_netcdf(path, where, chunks):
         try:
             h5 = stack.enter_context(h5py.File(path, "r"))
         except Exception as exc:  # OSError, and others for odd superblocks
-            raise CavisError(f"{where} cannot be read as netCDF-4: {_one_line(exc)}") from None
+            raise CavisError(f"{where} cannot be read as netCDF-4: {one_line(exc, 300)}") from None
         _refuse_outside(h5, where)
         try:
             nc = stack.enter_context(h5netcdf.File(h5, "r", phony_dims="access"))
             store = xr.backends.H5NetCDFStore(nc, mode="r")
             ds = xr.open_dataset(store, chunks=chunks, decode_times=False, decode_timedelta=False)
         except Exception as exc:  # h5py, h5netcdf and xarray raise OSError, ValueError, KeyError, TypeError ...
-            raise CavisError(f"{where} cannot be read as netCDF-4: {_one_line(exc)}") from None
+            raise CavisError(f"{where} cannot be read as netCDF-4: {one_line(exc, 300)}") from None
         ds.encoding["source"] = str(path)
         _check_layout(ds, where)
         ds.set_close(stack.pop_all().close)
@@ -412,7 +406,7 @@ def read_variable(ds, name, *, dims=None):
     try:
         return np.asarray(var.values)
     except OSError as exc:
-        raise CavisError(f"{_unreadable(ds, name)} cannot be read, the file is damaged ({_one_line(exc)})") \
+        raise CavisError(f"{_unreadable(ds, name)} cannot be read, the file is damaged ({one_line(exc, 300)})") \
             from None
 
 

@@ -22,11 +22,7 @@ Order-independent transparency must be off, or VTK replaces these.
 
 from __future__ import annotations
 
-#: OpenGL enum values (``GL_ZERO`` ...), plain numbers as ``vtkOpenGLState`` takes them.
-GL_ZERO = 0
-GL_ONE = 1
-GL_SRC_COLOR = 0x0300
-GL_SRC_ALPHA = 0x0302
+from ...glenums import GL_BLEND, GL_ONE, GL_SRC_ALPHA, GL_SRC_COLOR, GL_ZERO
 
 #: mode name -> (src_rgb, dst_rgb, src_alpha, dst_alpha)
 BLEND_MODES = {
@@ -51,5 +47,5 @@ def apply_blend(state, mode):
     mode : str
         A key of :data:`BLEND_MODES`.
     """
-    state.vtkglEnable(0x0BE2)  # GL_BLEND
+    state.vtkglEnable(GL_BLEND)
     state.vtkglBlendFuncSeparate(*BLEND_MODES[mode])

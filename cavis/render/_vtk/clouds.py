@@ -82,6 +82,8 @@ from .actor import observe_draw
 from .march import MarchActor
 from . import shaders
 from .camera import camera_key, eye_of, inverse_projection
+from ...glenums import (GL_BLEND, GL_COLOR_BUFFER_BIT, GL_DEPTH_BUFFER_BIT, GL_DEPTH_TEST, GL_DRAW_FRAMEBUFFER,
+                        GL_NEAREST, GL_SAMPLES, GL_SCISSOR_BOX, GL_VIEWPORT)
 from .quad import screen_quad, set_box
 from .renderer import BillboardModel
 
@@ -91,15 +93,6 @@ from vtkmodules.util.vtkConstants import VTK_FLOAT, VTK_UNSIGNED_CHAR  # noqa: E
 from vtkmodules.vtkRenderingCore import vtkActor  # noqa: E402
 from vtkmodules.vtkRenderingOpenGL2 import vtkOpenGLFramebufferObject, vtkTextureObject  # noqa: E402
 
-GL_COLOR_BUFFER_BIT = 0x4000
-GL_DEPTH_BUFFER_BIT = 0x0100
-GL_NEAREST = 0x2600
-GL_SAMPLES = 0x80A9
-GL_DRAW_FRAMEBUFFER = 0x8CA9
-GL_BLEND = 0x0BE2
-GL_DEPTH_TEST = 0x0B71
-GL_VIEWPORT = 0x0BA2
-GL_SCISSOR_BOX = 0x0C10
 #: half extent of the bounds of clouds without metaballs that draw the sky (world units)
 SKY_EXTENT = 1e12
 #: billboards faded by the scene's depth (soft particles, :data:`cavis.render._vtk.shaders.SOFT_DEC`)

@@ -55,10 +55,10 @@ from ..sun import light_direction, sun_irradiance
 from .actor import observe_draw
 from .framebuffer import OffscreenTarget
 from . import shaders
+from ...glenums import GL_ONE, GL_ZERO
 from .quad import screen_quad
 
 #: OpenGL's blend factors ONE and ZERO (the sums replace what the buffer held)
-GL_ONE, GL_ZERO = 1, 0
 
 #: What the shader writes for the transmittance of a ray that stopped (read back as tau_view = inf).
 OPAQUE = 1.0e-30
