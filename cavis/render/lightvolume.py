@@ -38,6 +38,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from scipy.ndimage import map_coordinates
 
 from .grid import density_grid, depth_grid, lattice_grid_shape, resample
 from .multiple import (diffuse_fields, fluence_field, meet_again, multiple_weight, sky_first_order, sky_lights, sky_weight,
@@ -119,21 +120,9 @@ class LightVolume:
         return tuple(self._trilinear(points, tuple(self.multiple[..., k] for k in range(3))))
 
     def _trilinear(self, points, fields):
-        u = self.voxel_coordinates(points).reshape(-1, 3)
-        shape = np.asarray(self.shape)
-        base = np.floor(u)
-        f = u - base
-        i0 = np.clip(base.astype(np.int64), 0, shape - 1)
-        i1 = np.clip(base.astype(np.int64) + 1, 0, shape - 1)
-        out = [np.zeros(len(u)) for _ in fields]
-        for corner in range(8):
-            pick = tuple((i1 if corner >> k & 1 else i0)[:, k] for k in range(3))
-            w = np.ones(len(u))
-            for k in range(3):
-                w *= f[:, k] if corner >> k & 1 else 1.0 - f[:, k]
-            for acc, field in zip(out, fields):
-                acc += w * field[pick]
-        return out
+        """Each field interpolated trilinearly at world points, clamped to the grid's edge (float64)."""
+        u = self.voxel_coordinates(points).reshape(-1, 3).T
+        return [map_coordinates(np.asarray(field, dtype=np.float64), u, order=1, mode="nearest") for field in fields]
 
     def occupied(self, points):
         """Whether each world point (M, 3) lies in an occupied brick (False outside the grid)."""
