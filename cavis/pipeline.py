@@ -51,7 +51,15 @@ from .errors import CavisError, CavisFailure
 from .lock import locked_folder
 from .scene import scene_to_dict
 from .video import write_mp4
-from .render.image import scene_exposure
+from .automaton import CloudAutomaton
+from .automaton.bitplane import unpack
+from .metaball import MetaballSet
+from .render import make_renderer
+from .render.auto import MARCHERS, AutoRenderer
+from .render.background import background_image
+from .render.bounds import check_render
+from .render.camera import EyeCamera
+from .render.image import scene_exposure, warn_clipping, write_npy, write_png
 
 __all__ = [
     "render_animation", "SequentialExecutor", "Timeline", "FrameSource", "simulate_cld", "write_video",
@@ -130,7 +138,6 @@ def simulate_cld(scene, last_step, *, automaton=None):
         Packed bit-planes of ``cld`` (see :mod:`cavis.automaton.bitplane`), compact
         enough to keep every step of a long animation.
     """
-    from .automaton import CloudAutomaton
 
     ca = automaton if automaton is not None else CloudAutomaton(scene.lattice.shape, scene=scene)
     out = [ca.planes["cld"].copy()]
@@ -162,8 +169,6 @@ class FrameSource:
         self._cache = {}
 
     def _set_of_step(self, step):
-        from .automaton.bitplane import unpack
-        from .metaball import MetaballSet
 
         if step not in self._cache:
             if len(self._cache) > 4:
@@ -177,7 +182,6 @@ class FrameSource:
 
     def metaballs(self, frame):
         """Return the :class:`~cavis.metaball.MetaballSet` shown in ``frame``."""
-        from .metaball import MetaballSet
 
         step, w = self.timeline.step_and_weight(frame)
         a = self._set_of_step(step)
@@ -193,7 +197,6 @@ def frame_methods(scene, source, frames):
     :class:`~cavis.render.auto.Estimate` of the frame names (``"blend"``: both,
     cross-faded with the march's share ``march_weight``).
     """
-    from .render.auto import MARCHERS, AutoRenderer
 
     name = scene.render.renderer
     if name != "auto":
@@ -388,7 +391,6 @@ def write_frame(out_dir, frame, image, exposure, source, linear=False):
     The PNG comes last, so a frame whose PNG is whole has its ``.npy`` too
     (:func:`frame_done`, :func:`linear_done`).
     """
-    from .render.image import write_npy, write_png
 
     if linear:
         write_npy(linear_path(out_dir, frame), image)
@@ -432,9 +434,6 @@ def render_frames(renderer, source, out_dir, frames, exposure, linear=False):
     """
     from concurrent.futures import ThreadPoolExecutor
 
-    from .render.background import background_image
-    from .render.camera import EyeCamera
-    from .render.image import warn_clipping
 
     scene = source.scene
     tone_map = scene.render.tone_map
@@ -475,7 +474,6 @@ class SequentialExecutor:
 
     def start(self, scene, stack):
         """Make the scene's renderer (checks its GL limits), unless one was given or made."""
-        from .render import make_renderer
 
         if self.renderer is None:
             self.renderer = stack.enter_context(make_renderer(scene))
@@ -560,7 +558,6 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
         raise CavisError(f"unknown video format {video!r} (known: {', '.join(VIDEO_FORMATS)})")
     if n_frames is not None and n_frames < 1:
         raise CavisError(f"n_frames must be >= 1, got {n_frames}")
-    from .render.bounds import check_render
 
     check_render(scene)  # the render's memory and work, before anything exists
     executor = SequentialExecutor() if executor is None else executor

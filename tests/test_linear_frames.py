@@ -53,7 +53,7 @@ def test_a_truncated_or_foreign_npy_is_not_a_whole_frame(tmp_path):
 
 
 def test_a_frame_stopped_between_its_two_files_is_rendered_again(tmp_path, monkeypatch):
-    import cavis.render.image as image
+    import cavis.pipeline as image  # the frame loop writes through its own name
 
     real, calls = image.write_png, []
 

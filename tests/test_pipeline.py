@@ -155,7 +155,7 @@ def test_cli_render_killed_then_rerun_matches_uninterrupted(tmp_path, scattering
 
 def test_a_failed_png_write_stops_the_render_and_leaves_only_whole_frames(tmp_path, monkeypatch):
     """Frames are written in the background while the next renders; a failed write still raises."""
-    import cavis.render.image as image
+    import cavis.pipeline as image  # the frame loop writes through its own name
 
     real = image.write_png
 
