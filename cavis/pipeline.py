@@ -63,7 +63,7 @@ from .render.image import scene_exposure, warn_clipping, write_npy, write_png
 
 __all__ = [
     "render_animation", "SequentialExecutor", "Timeline", "FrameSource", "simulate_cld", "write_video",
-    "VIDEO_FORMATS", "MANIFEST", "frame_methods", "methods_label",
+    "VIDEO_FORMATS", "MANIFEST", "frame_methods", "methods_label", "frame_path", "linear_path", "linear_done",
 ]
 
 MANIFEST = "cavis-render.json"

@@ -1054,7 +1054,7 @@ def default_scene(name="paper"):
     Raises
     ------
     CavisError
-        ``name`` is not one of :data:`BUILT_IN_SCENES`.
+        ``name`` is not one of ``cavis.scene.BUILT_IN_SCENES``.
     """
     if name not in BUILT_IN_SCENES:
         raise CavisError(f"unknown built-in scene {_shown(name)} (known: {', '.join(BUILT_IN_SCENES)})")

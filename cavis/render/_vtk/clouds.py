@@ -275,8 +275,8 @@ def metered_exposure(scene, metaballs):
 
     The meter (:func:`cavis.render.image.scene_exposure`) reads the clouds as
     ``cavis render`` draws them, from the scene's own camera, so the value
-    does not follow the plotter's camera. :func:`add_clouds` reads it for the
-    clouds it is given, and :meth:`CloudActor.update` again when it is given
+    does not follow the plotter's camera. :func:`cavis.render.add_clouds` reads it for the
+    clouds it is given, and ``CloudActor.update`` again when it is given
     a scene, on that update's clouds; a later ``update(metaballs)`` keeps it,
     so an animation does not pump.
     """
