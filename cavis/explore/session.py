@@ -65,6 +65,8 @@ from ..analysis.slices import ARRAY_AXES, AXES, check_index, check_variable
 from ..analysis.slices import SLICE_VARIABLES as VARIABLES  # what a slice shows, in the application's order
 from ..errors import CavisError
 from ..render._vtk.camera import place_scene_camera
+from ..render.auto import march_weight
+from ..render.lightvolume import scene_light_volume
 
 __all__ = ["Explorer", "VARIABLES", "LEVEL", "LEVELS", "MAX_VIEW_CELLS", "MAX_SURFACE_SAMPLES", "CACHED_STEPS",
            "view_factor", "coarse_metaballs"]
@@ -292,7 +294,10 @@ class Explorer:
         Reads the cloud bits and the variables the slices of ``variable``
         show, makes the views' metaballs, their density grid and (for the
         clouds' sun pass) their optical depth toward the sun, which
-        :func:`cavis.render.sunpass.lattice_depth` caches with the set.
+        :func:`cavis.render.sunpass.lattice_depth` caches with the set, and
+        where the clouds view marches them (``"auto"`` judged by the scene's
+        camera) their light volume, which
+        :func:`cavis.render.lightvolume.scene_light_volume` caches too.
         Read ahead (``slices`` given: the choices when it was asked for),
         it also colors the three slices. NumPy and HDF5 only: VTK objects
         (the surface's contour included: VTK's SMP tools run in the thread
@@ -309,6 +314,8 @@ class Explorer:
         if len(step.metaballs):
             step.grid = step.metaballs.density_grid(self.samples_per_cell)
             lattice_depth(step.metaballs, light_direction(self.scene.sun))
+            if march_weight(self.scene, step.metaballs) > 0:  # the clouds view marches it: its light volume too
+                scene_light_volume(step.metaballs, self.scene)
         if slices is not None:
             for axis, at in slices.items():
                 step.colors[axis, at, variable] = self._slice_colors(state, axis, at, variable)

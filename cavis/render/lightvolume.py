@@ -41,6 +41,7 @@ import numpy as np
 from scipy.ndimage import map_coordinates
 
 from .grid import density_grid, depth_grid, lattice_grid_shape, resample
+from .setcache import per_set
 from .multiple import (diffuse_fields, fluence_field, meet_again, multiple_weight, sky_first_order, sky_lights, sky_weight,
                        weight_factors)
 from .sun import light_direction
@@ -205,8 +206,16 @@ def scene_light_volume(metaballs, scene):
     With ``optics.scattering = "multiple"`` it also holds the sun factor of
     multiple scattering (the field ``multiple`` of :class:`LightVolume`);
     with ``optics.sky_light`` in single scattering the sky's light scattered
-    once (the same field, W and W_d 0, ``sky_only``).
+    once (the same field, W and W_d 0, ``sky_only``). Cached with the set
+    (:func:`cavis.render.setcache.per_set`, keyed by :func:`light_volume_key`):
+    a camera move, another renderer of the set or the explorer's read-ahead
+    share one volume. Read it, never write it.
     """
+    return per_set(metaballs, "light volume", light_volume_key(scene), lambda: _scene_light_volume(metaballs, scene))
+
+
+def _scene_light_volume(metaballs, scene):
+    """:func:`scene_light_volume`, computed."""
     volume = light_volume(metaballs, light_direction(scene.sun), scene.render.volume_samples)
     if not sky_lights(scene.optics) or len(metaballs) == 0:
         return volume
