@@ -182,8 +182,9 @@ def same(now, expected, what="the folder"):
 
 
 #: known defect (issue 31, left open): a stop signal that lands in VTK's own code while a view is drawn can
-#: still crash it (SIGSEGV) or print VTK's pipeline errors, about 1 trial in 100 here; such a trial must
-#: leave the earlier output exactly as it was, and at most this many of a verb's trials may end so
+#: still crash it (SIGSEGV) or print VTK's pipeline errors: about 1 trial in 100 before interrupt.deferred()
+#: blocked the signals, 1 in 693 after (33 runs of this test with new seeds); such a trial must leave the
+#: earlier output exactly as it was, and at most this many of a verb's trials may end so
 VTK_CRASHES_ALLOWED = 2
 
 
