@@ -13,35 +13,17 @@ from cavis.gl import available_backends
 from cavis.render.image import scene_exposure, to_srgb8
 
 from .helpers import blob_set, cloud_layer
+from .test_clouds_in_a_scene import H, W, _plotter, _shot
 
 pytestmark = [
     pytest.mark.gl,
     pytest.mark.skipif(not available_backends(), reason="no OpenGL library"),
 ]
 
-W, H = 160, 120
-
-
 @pytest.fixture(scope="module")
 def clouds():
     sc, balls = cloud_layer(W, H)
     return sc.replace(**{"render.exposure": "auto", "render.tone_map": "filmic", "background.kind": "sky"}), balls
-
-
-def _plotter(sc):
-    import pyvista as pv
-
-    plotter = pv.Plotter(off_screen=True, window_size=(W, H))
-    cam = sc.camera
-    plotter.camera.position, plotter.camera.focal_point = tuple(cam.position), tuple(cam.focal_point)
-    plotter.camera.up, plotter.camera.view_angle = tuple(cam.up), cam.fov
-    return plotter
-
-
-def _shot(plotter):
-    plotter.reset_camera_clipping_range()
-    plotter.render()
-    return plotter.screenshot(return_img=True)[:, :, :3].astype(int)
 
 
 def _png(scene, balls):
@@ -63,7 +45,7 @@ def test_a_metered_filmic_screenshot_is_the_png_cavis_render_writes(clouds):
     plotter = _plotter(sc)
     try:
         actor = add_clouds(plotter, balls, sc, sky=True)
-        shot = _shot(plotter)
+        shot = _shot(plotter)[:, :, :3]
     finally:
         plotter.close()
     assert actor._hooks.exposure == pytest.approx(exposure, rel=1e-12)
@@ -82,7 +64,7 @@ def test_the_exposure_is_metered_once_and_kept_through_an_animation(clouds):
         first = actor._hooks.exposure
         for later in sets:
             actor.update(later)
-            _shot(plotter)
+            _shot(plotter)[:, :, :3]
             assert actor._hooks.exposure == first  # an animation does not pump
         actor.update(sets[1], scene=sc.replace(**{"sun.elevation": 20.0}))  # a new scene: metered on its clouds
         assert actor._hooks.exposure == pytest.approx(_png(actor.scene, sets[1])[1], rel=1e-12)
@@ -109,7 +91,7 @@ def test_props_stay_as_drawn_where_no_cloud_is_under_the_filmic_curve(clouds):
                 add_clouds(plotter, balls, sc)
             else:
                 plotter.renderer.SetUseOIT(False)
-            shots.append(_shot(plotter))
+            shots.append(_shot(plotter)[:, :, :3])
         finally:
             plotter.close()
     a, b = shots
