@@ -22,6 +22,8 @@ import zipfile
 import numpy as np
 import pytest
 
+from cavis.scene import default_scene, scene_to_toml
+
 #: seconds a refusal may take at most (a hang ends the case)
 TIMEOUT = 60
 
@@ -39,7 +41,9 @@ def good(tmp_path_factory):
     for out in ("state.npz", "run.nc"):
         proc = _cavis("simulate", "--steps", 2, "--save-every", 1, "--out", folder / out)
         assert proc.returncode == 0, proc.stderr
-    return {"state": folder / "state.npz", "series": folder / "state.series.npz", "run": folder / "run.nc"}
+    (folder / "scene.toml").write_text(scene_to_toml(default_scene()))
+    return {"state": folder / "state.npz", "series": folder / "state.series.npz", "run": folder / "run.nc",
+            "scene": folder / "scene.toml"}
 
 
 # --------------------------------------------------------------------------
@@ -113,11 +117,6 @@ def good_state(path, good):
     path.write_bytes(good["state"].read_bytes())
 
 
-def good_series(path, good):
-    """The good series itself: the work asked for is what is wrong."""
-    path.write_bytes(good["series"].read_bytes())
-
-
 def good_run(path, good):
     """The good run file itself: the work asked for is what is wrong."""
     path.write_bytes(good["run"].read_bytes())
@@ -137,7 +136,8 @@ def _empty(name):
 SIMULATE = ("simulate", "--scene", "BAD", "--steps", 3, "--out", "OUT.npz")
 RENDER = ("render", "BAD", "--out", "OUT", "--frames", 2, "--renderer", "numpy", "--video", "none")
 VIEW = ("view", "BAD", "--out", "OUT.png")
-VIEW_SERIES = ("view", "BAD", "--series", "--out", "OUT.png")
+#: an .npz state or series is read by cavis convert alone (with the scene it was run with)
+CONVERT = ("convert", "BAD", "--scene", "SCENE", "OUT.nc")
 INIT = ("simulate", "--init", "BAD", "--steps", 1, "--out", "OUT.npz")
 
 CASES = {
@@ -170,39 +170,39 @@ CASES = {
     "lattice of 1e13 cells": (scene("[lattice]\nshape = [100000, 100000, 1000]\n"), RENDER,
                               r"lattice\.shape: .* needs about .* GiB"),
     # state files
-    "state truncated": (truncated("state"), VIEW, r"'.*bad\.npz' is not a valid \.npz file"),
+    "state truncated": (truncated("state"), CONVERT, r"'.*bad\.npz' is not a valid \.npz file"),
     "state CRC damaged": (damaged("state"), INIT, r"'.*bad\.npz' is not a valid \.npz file"),
-    "state declares 9 TiB": (huge_header, VIEW,
+    "state declares 9 TiB": (huge_header, CONVERT,
                              r"'.*bad\.npz': 'hum' declares shape \(100000, 100000, 1000\) .* holds"),
     "state is a FIFO": (fifo, INIT, r"cannot read '.*bad\.npz': not a regular file"),
     # series files
-    "series truncated": (truncated("series"), VIEW_SERIES, r"'.*bad\.npz' is not a valid \.npz file"),
-    "series CRC damaged": (damaged("series"), VIEW_SERIES, r"'.*bad\.npz' is not a valid \.npz file"),
-    "series shape of 2": (series(shape=np.array([80, 80])), VIEW_SERIES,
+    "series truncated": (truncated("series"), CONVERT, r"'.*bad\.npz' is not a valid \.npz file"),
+    "series CRC damaged": (damaged("series"), CONVERT, r"'.*bad\.npz' is not a valid \.npz file"),
+    "series shape of 2": (series(shape=np.array([80, 80])), CONVERT,
                           r"series '.*bad\.npz': 'shape' must be 3 sizes \(nx, ny, nz\), got shape \(2,\)"),
-    "series 2-D steps": (series(steps=lambda a: a["steps"].reshape(1, 3)), VIEW_SERIES,
+    "series 2-D steps": (series(steps=lambda a: a["steps"].reshape(1, 3)), CONVERT,
                          r"series '.*bad\.npz': 'steps' must be 1-dimensional, got shape \(1, 3\)"),
-    "series object format": (series(format=np.array("cavis-series-1", dtype=object)), VIEW_SERIES,
+    "series object format": (series(format=np.array("cavis-series-1", dtype=object)), CONVERT,
                              r"series '.*bad\.npz': 'format' must be the string 'cavis-series-1', got dtype object"),
     "series of no steps": (series(**{n: _empty(n) for n in ("steps", "hum", "act", "cld", "ext", "age")}),
-                           VIEW_SERIES, r"series '.*bad\.npz' holds no states"),
-    "series steps 0, 2, 1": (series(steps=np.array([0, 2, 1])), VIEW_SERIES,
+                           CONVERT, r"series '.*bad\.npz' holds no states"),
+    "series steps 0, 2, 1": (series(steps=np.array([0, 2, 1])), CONVERT,
                              r"series '.*bad\.npz': 'steps' must increase, got 1 after 2"),
-    "series uint8 hum": (series(hum=lambda a: a["hum"].astype(np.uint8)), VIEW_SERIES,
+    "series uint8 hum": (series(hum=lambda a: a["hum"].astype(np.uint8)), CONVERT,
                          r"series '.*bad\.npz': 'hum' must be packed uint64 bit-planes, got dtype uint8"),
     # run files, and views a run or series cannot show
     "run truncated": (truncated("run"), VIEW, r"run '.*bad\.nc' cannot be read as netCDF-4: "),
     "run step not saved": (good_run, ("view", "BAD", "--step", 5, "--out", "OUT.png"),
                            r"--step 5: that step was not saved \(saved: steps 0 to 2 every 1\)"),
-    "series slice and iso": (good_series,
+    "series slice and iso": (good_run,
                              ("view", "BAD", "--series", "--slice", "z=1", "--iso", 0.3, "--out", "OUT.gif"),
                              r"--series shows one panel per step: .* not --slice z=1 and --iso 0\.3"),
-    "series with --step": (good_series, ("view", "BAD", "--series", "--step", 1, "--out", "OUT.png"),
+    "series with --step": (good_run, ("view", "BAD", "--series", "--step", 1, "--out", "OUT.png"),
                            r"--step picks one step, --series shows them all"),
-    "z slice exaggerated": (good_state, ("view", "BAD", "--slice", "z=1", "--exaggeration", 2, "--out", "OUT.png"),
+    "z slice exaggerated": (good_run, ("view", "BAD", "--slice", "z=1", "--exaggeration", 2, "--out", "OUT.png"),
                             r"--exaggeration 2 stretches z in side slices"),
     # work beyond the machine
-    "1000 samples per cell": (good_state, ("view", "BAD", "--iso", 0.3, "--samples-per-cell", 1000, "--out", "OUT.png"),
+    "1000 samples per cell": (good_run, ("view", "BAD", "--iso", 0.3, "--samples-per-cell", 1000, "--out", "OUT.png"),
                               r"samples_per_cell 1000: a density grid of 83001x83001x13001 points needs about .* GiB"),
     "1e11 simulate steps": (good_state, ("simulate", "--init", "BAD", "--steps", 10**11, "--out", "OUT.npz"),
                             r"--steps: must be in \[0, 10000000\]"),
@@ -216,7 +216,8 @@ def test_bad_input_is_one_line(tmp_path, good, name):
     bad = tmp_path / ("bad.toml" if command in (SIMULATE, RENDER) else f"bad{getattr(build, 'suffix', '.npz')}")
     build(bad, good)
     before = set(tmp_path.iterdir())
-    argv = [bad if a == "BAD" else tmp_path / a if str(a).startswith("OUT") else a for a in command]
+    argv = [bad if a == "BAD" else good["scene"] if a == "SCENE" else tmp_path / a if str(a).startswith("OUT") else a
+            for a in command]
     proc = _cavis(*argv)
     lines = proc.stderr.splitlines()
     assert proc.returncode == 2, proc.stderr

@@ -35,8 +35,8 @@ def scene_file(tmp_path):
 
 
 @pytest.fixture
-def state_file(tmp_path_factory):
-    out = tmp_path_factory.mktemp("state") / "s.npz"
+def run_file(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run") / "s.nc"
     assert cavis("simulate", "--steps", 3, "--out", out).returncode == 0
     return out
 
@@ -74,15 +74,15 @@ def test_an_output_that_is_not_a_regular_file_is_refused_and_left_alone(tmp_path
 
 
 @needs_gl
-def test_view_and_render_refuse_special_outputs_before_any_work(tmp_path, state_file, scene_file):
+def test_view_and_render_refuse_special_outputs_before_any_work(tmp_path, run_file, scene_file):
     made = special_files(tmp_path)
     png_device = tmp_path / "dev.png"
     os.mknod(png_device, stat.S_IFCHR | 0o666, os.makedev(1, 3))
     vti_fifo = tmp_path / "v.vti"
     os.mkfifo(vti_fifo)
     before = snapshot(tmp_path)
-    one_line(cavis("view", state_file, "--out", png_device), 2, "character device")
-    one_line(cavis("view", state_file, "--out", tmp_path / "v.png", "--vti", vti_fifo), 2, "FIFO")
+    one_line(cavis("view", run_file, "--out", png_device), 2, "character device")
+    one_line(cavis("view", run_file, "--out", tmp_path / "v.png", "--vti", vti_fifo), 2, "FIFO")
     one_line(cavis("render", scene_file, "--out", made["device"], "--renderer", "numpy"), 2, "not a folder")
     one_line(cavis("stats", "--steps", 2, "--out", made["fifo"]), 2, "not a folder")
     assert snapshot(tmp_path) == before
@@ -100,9 +100,9 @@ def test_a_symbolic_link_to_a_regular_file_is_written_through(tmp_path):
 
 # 2 --------------------------------------------------------------- a full disk: checked writes
 @needs_gl
-def test_a_full_disk_while_writing_vti_files_leaves_none_of_the_view(tmp_path, state_file):
+def test_a_full_disk_while_writing_vti_files_leaves_none_of_the_view(tmp_path, run_file):
     # RLIMIT_FSIZE makes a write past 150 kB fail, as a full disk does
-    run = cavis("view", state_file, "--out", tmp_path / "v.png", "--vti", tmp_path / "v.vti", "--iso", 0.3,
+    run = cavis("view", run_file, "--out", tmp_path / "v.png", "--vti", tmp_path / "v.vti", "--iso", 0.3,
                 "--samples-per-cell", 4, limit_file_size=150_000)
     one_line(run, 1, "v_density.vti", "--debug")
     assert "wrote" not in run.stdout  # nothing reported as written
@@ -166,8 +166,8 @@ def test_an_image_wider_than_the_gl_limit_is_refused_before_any_output(tmp_path,
 
 
 @needs_gl
-def test_a_view_larger_than_the_gl_limit_is_refused(tmp_path, state_file):
-    one_line(cavis("view", state_file, "--panel-size", "100000x100000", "--out", tmp_path / "v.png"), 2, "GL_MAX")
+def test_a_view_larger_than_the_gl_limit_is_refused(tmp_path, run_file):
+    one_line(cavis("view", run_file, "--panel-size", "100000x100000", "--out", tmp_path / "v.png"), 2, "GL_MAX")
     assert list(tmp_path.iterdir()) == []
 
 
@@ -183,9 +183,9 @@ def test_refusals_that_leave_no_output_folder(tmp_path, scene_file):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file", "small.toml"]
 
 
-def test_view_refuses_an_output_that_would_not_be_a_png(tmp_path, state_file):
-    one_line(cavis("view", state_file, "--out", tmp_path / "v.txt"), 2, ".png")
-    one_line(cavis("view", state_file, "--out", tmp_path / "v.png", "--vti", tmp_path / "v.txt"), 2, ".vti")
+def test_view_refuses_an_output_that_would_not_be_a_png(tmp_path, run_file):
+    one_line(cavis("view", run_file, "--out", tmp_path / "v.txt"), 2, ".png")
+    one_line(cavis("view", run_file, "--out", tmp_path / "v.png", "--vti", tmp_path / "v.txt"), 2, ".vti")
     assert list(tmp_path.iterdir()) == []
 
 

@@ -62,7 +62,7 @@ def test_pages_list_own_names_in_the_autosummary_and_the_others_as_aliases(api):
         for name in aliases:
             assert f"`{home[module, name]}.{name}`" in text
     text = api.page("cavis", "lead", home)
-    assert ".. py:function:: open_run(path, *, chunks=None, scene=None)" in text
+    assert ".. py:function:: open_run(path, *, chunks=None)" in text
 
 
 def test_internal_pages_leave_out_what_a_public_page_documents(api):

@@ -191,10 +191,17 @@ def state_file(tmp_path_factory):
     return out
 
 
+@pytest.fixture(scope="module")
+def run_file(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run") / "r.nc"
+    assert cavis("simulate", "--steps", 3, "--out", out).returncode == 0
+    return out
+
+
 @pytest.mark.parametrize("level", ["-1", "0", "nan", "inf"])
-def test_an_isosurface_level_that_no_density_reaches_is_refused(tmp_path, state_file, level):
-    one_line(cavis("view", state_file, "--iso", level, "--out", tmp_path / "v.png"), 2, "--iso", "> 0")
-    one_line(cavis("view", state_file, "--series", "--iso", level, "--out", tmp_path / "v.gif"), 2, "--iso")
+def test_an_isosurface_level_that_no_density_reaches_is_refused(tmp_path, run_file, level):
+    one_line(cavis("view", run_file, "--iso", level, "--out", tmp_path / "v.png"), 2, "--iso", "> 0")
+    one_line(cavis("view", run_file, "--series", "--iso", level, "--out", tmp_path / "v.gif"), 2, "--iso")
     assert list(tmp_path.iterdir()) == []
 
 
@@ -207,7 +214,7 @@ def test_huge_step_intervals_are_one_line(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_output_names_that_are_not_utf8_are_written(tmp_path, state_file):
+def test_output_names_that_are_not_utf8_are_written(tmp_path, run_file):
     name = os.fsdecode(b"\xff")  # '\udcff': the byte kept by surrogateescape
 
     def written(*args):
@@ -219,7 +226,7 @@ def test_output_names_that_are_not_utf8_are_written(tmp_path, state_file):
     written("simulate", "--steps", 2, "--save-every", 1, "--out", f"{name}.npz")
     written("simulate", "--steps", 2, "--out", f"{name}.nc")
     written("stats", f"{name}.nc", "--out", f"{name}stats", "--no-progress")
-    written("view", state_file, "--iso", 0.3, "--out", f"{name}.png", "--vti", f"{name}.vti")
+    written("view", run_file, "--iso", 0.3, "--out", f"{name}.png", "--vti", f"{name}.vti")
     scene = tmp_path / "small.toml"
     write_scene(scene, SMALL)
     written("render", scene, "--out", f"{name}render", "--frames", 2, "--no-progress")

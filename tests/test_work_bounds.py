@@ -60,14 +60,28 @@ def write(folder, values):
     return path
 
 
+def run_carrying(folder, scene_file):
+    """A run file in ``folder`` whose ``scene`` attribute is the text of ``scene_file`` (a run of one state)."""
+    import cavis
+
+    path = folder / "run.nc"
+    ds = cavis.simulate(cavis.default_scene(), 0)
+    ds.attrs["scene"] = scene_file.read_text()
+    ds.to_netcdf(path, engine="h5netcdf")
+    return path
+
+
 def refused(tmp_path, values, key, *, verb="render", env=None):
-    """``cavis VERB`` of a scene of ``values`` exits 2 within :data:`QUICK` s, one line naming ``key``, and leaves nothing."""
+    """``cavis VERB`` of a scene of ``values`` exits 2 within :data:`QUICK` s, one line naming ``key``, and leaves nothing.
+
+    A view reads the scene a run file carries: it gets a run whose scene is that of ``values``.
+    """
     scene = write(tmp_path, values)
-    before = snapshot(tmp_path)
     if verb == "render":
         args = ("render", scene, "--out", tmp_path / "out", "--no-progress")
-    else:  # a view of a state that does not exist: the scene is read first
-        args = ("view", tmp_path / "state.npz", "--scene", scene, "--out", tmp_path / "out" / "v.png")
+    else:
+        args = ("view", run_carrying(tmp_path, scene), "--out", tmp_path / "out" / "v.png")
+    before = snapshot(tmp_path)
     start = time.monotonic()
     run = cavis(*args, timeout=120, env=env)
     seconds = time.monotonic() - start

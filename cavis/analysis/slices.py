@@ -269,8 +269,8 @@ def legend_entries(variable, t_ext=None):
     return rows
 
 def _t_ext(ds):
-    """The cloud lifetime T_ext of a run (its ``t_ext`` attribute); None where it has none (an ``.npz``)."""
-    return int(ds.attrs["t_ext"]) if "t_ext" in ds.attrs else None
+    """The cloud lifetime T_ext of a run (its ``t_ext`` attribute)."""
+    return int(ds.attrs["t_ext"])
 
 
 def slice_strip(plotter, legend):
@@ -324,8 +324,7 @@ def add_slice(plotter, source, axis, index=None, variable="combined", *, positio
         The saved step to draw (default the last); it and its model time
         are appended to the title as ``"step 120, t = 30.0 s"``.
     t_ext : int, optional
-        Top of the age colors (``variable="age"``); default the run's T_ext
-        (an ``.npz`` without a scene: its largest age).
+        Top of the age colors (``variable="age"``); default the run's T_ext.
 
     Returns
     -------

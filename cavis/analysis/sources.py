@@ -79,10 +79,7 @@ def geometry_of(scene, shape=None, *, name="", spacing=None, origin=None, period
 
     Parameters
     ----------
-    scene : cavis.Scene or None
-        ``None`` (an ``.npz`` opened without a scene): spacing 1, origin 0,
-        zero boundary, the default metaball radius and animation rate, no
-        control points.
+    scene : cavis.Scene
     shape : tuple of int, optional
         (nx, ny, nz); default the scene's lattice shape.
     name : str
@@ -95,17 +92,15 @@ def geometry_of(scene, shape=None, *, name="", spacing=None, origin=None, period
     -------
     Geometry
     """
-    from ..scene import Animation, Lattice, Metaball
-
-    lattice = scene.lattice if scene is not None else Lattice()
+    lattice = scene.lattice
     where = LatticeGeometry.coerce((lattice.shape if shape is None else shape,
                                     lattice.spacing if spacing is None else spacing,
                                     lattice.origin if origin is None else origin))
-    radius = check_radius((scene.metaball if scene is not None else Metaball()).radius)
+    radius = check_radius(scene.metaball.radius)
     if periodic is None:
-        periodic = scene is not None and lattice.boundary == "periodic-xy"
-    rate = (scene.animation if scene is not None else Animation()).steps_per_second
-    control = tuple(scene.seeding.control) if scene is not None else ()
+        periodic = lattice.boundary == "periodic-xy"
+    rate = scene.animation.steps_per_second
+    control = tuple(scene.seeding.control)
     return Geometry(where.shape, where.spacing, where.origin, bool(periodic), radius, float(rate), control, name)
 
 
@@ -147,9 +142,7 @@ def dataset_geometry(ds, *, name="run"):
     lattice points are where the Dataset's ``x, y, z`` coordinates put them,
     so ``run.isel(z=slice(2, None))`` or ``run.isel(x=slice(None, None, 2))``
     keeps its true world position and spacing. The x and y wrap joins clouds
-    only while the selection spans the whole lattice. An ``.npz`` opened
-    without a scene has spacing 1, origin 0 and the defaults, as its
-    ``geometry`` attribute says.
+    only while the selection spans the whole lattice.
 
     Parameters
     ----------
@@ -162,7 +155,6 @@ def dataset_geometry(ds, *, name="run"):
     Geometry
     """
     from ..run import scene_of
-    from ..run.schema import GEOMETRY_ASSUMED
 
     missing = [d for d in ("z", "y", "x") if d not in ds.sizes]
     if missing:
@@ -170,7 +162,7 @@ def dataset_geometry(ds, *, name="run"):
     nz, ny, nx = (ds.sizes[d] for d in ("z", "y", "x"))
     if 0 in (nx, ny, nz):
         raise CavisError(f"the selection holds no lattice points ({nx} x {ny} x {nz})")
-    scene = None if ds.attrs.get("geometry") == GEOMETRY_ASSUMED else scene_of(ds)
+    scene = scene_of(ds)
     place = {}
     coords = [np.asarray(ds[a].values, np.float64) for a in "xyz" if a in ds.coords]
     if len(coords) == 3:
@@ -180,12 +172,11 @@ def dataset_geometry(ds, *, name="run"):
             if not all(np.allclose(d, place["spacing"], rtol=1e-9, atol=0) for d in steps):
                 raise CavisError("the selection's lattice points are not evenly spaced by one spacing in x, y and z")
         place["origin"] = tuple(float(c[0]) for c in coords)
-    if scene is not None:
-        lattice = scene.lattice
-        full = (nx, ny) == tuple(lattice.shape[:2]) and np.allclose(
-            place.get("origin", lattice.origin)[:2], lattice.origin[:2])
-        place["periodic"] = lattice.boundary == "periodic-xy" and full and bool(
-            np.isclose(place.get("spacing", lattice.spacing), lattice.spacing))
+    lattice = scene.lattice
+    full = (nx, ny) == tuple(lattice.shape[:2]) and np.allclose(
+        place.get("origin", lattice.origin)[:2], lattice.origin[:2])
+    place["periodic"] = lattice.boundary == "periodic-xy" and full and bool(
+        np.isclose(place.get("spacing", lattice.spacing), lattice.spacing))
     return geometry_of(scene, (nx, ny, nz), name=name, **place)
 
 

@@ -32,28 +32,3 @@ def shown(path):
     The file is written under its real name; only what is printed changes.
     """
     return os.fsencode(path).decode("utf-8", errors="replace")
-
-
-def require_scene(path, scene, option="--scene"):
-    """Refuse an ``.npz`` state or series given without its scene, naming the file and ``option``.
-
-    An ``.npz`` stores no scene (its geometry and ``t_ext`` would be
-    guessed); a run file (``.nc``) carries its own.
-
-    Parameters
-    ----------
-    path : str or os.PathLike
-        The input file.
-    scene : object or None
-        What the verb's ``option`` gave.
-    option : str or None
-        The verb's option for a scene file; None where the verb has none.
-
-    Raises
-    ------
-    CavisError
-    """
-    if scene is None and os.fspath(path).lower().endswith(".npz"):
-        how = (f"give its scene file with {option} SCENE.toml" if option else
-               "give a run file (cavis simulate --out RUN.nc) or a scene file")
-        raise CavisError(f"{shown(path)!r} is an .npz, which stores no scene: {how}")

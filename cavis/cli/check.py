@@ -14,8 +14,8 @@ link, external storage or a virtual dataset), is refused without reading any
 of its data.
 
   cavis check RUN.nc
-  cavis check STATES.npz --scene SCENE.toml
-      an old .npz state or series stores no scene: --scene gives it
+
+An old .npz state or series is converted to a run file first (cavis convert).
 """
 
 
@@ -23,16 +23,13 @@ def add_parser(sub):
     """Register ``cavis check``."""
     p = sub.add_parser("check", help="read every chunk of a run and check its values",
                        description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("run", metavar="RUN", help="a run file (.nc from cavis simulate), or an old .npz with --scene")
-    p.add_argument("--scene", metavar="SCENE.toml", help="the scene of an .npz state or series")
+    p.add_argument("run", metavar="RUN", help="a run file (.nc from cavis simulate)")
     p.set_defaults(func=run)
 
 
 def run(args):
     """Run ``cavis check``."""
     from ..run import check_run
-    from ._options import require_scene
 
-    require_scene(args.run, args.scene)
-    print(check_run(args.run, scene=args.scene))
+    print(check_run(args.run))
     return 0

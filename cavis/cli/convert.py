@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ..errors import CavisError
-from ._options import require_scene, shown
+from ._options import shown
 
 DESCRIPTION = """\
 Write an old .npz state (cavis simulate --out S.npz) or series
@@ -37,20 +37,17 @@ def run(args):
     import shlex
 
     from ..atomic import check_output_file
-    from ..run import RunWriter, open_run, scene_of, state_at
+    from ..run.legacy import convert_npz, is_npz
 
-    if not str(args.source).lower().endswith(".npz"):
+    if not is_npz(args.source):
         raise CavisError(f"{shown(args.source)!r}: cavis convert reads an .npz state or series; "
                          "a run file needs no conversion")
-    require_scene(args.source, args.scene)
+    if args.scene is None:
+        raise CavisError(f"{shown(args.source)!r} is an .npz, which stores no scene: "
+                         "give the scene it was run with, --scene SCENE.toml")
     check_output_file(args.out, suffixes=(".nc",), what="RUN.nc")
-    with open_run(args.source, scene=args.scene) as ds:
-        scene = scene_of(ds)
-        steps = [int(s) for s in ds["step"].values]
-        history = shlex.join(["cavis", "convert", shown(args.source), "--scene", shown(args.scene), shown(args.out)])
-        with RunWriter(args.out, scene, len(steps), save_every=ds.attrs.get("save_every"), history=history,
-                       initial_state=f"converted from {shown(args.source)!r}") as out:
-            for k, step in enumerate(steps):
-                out.write(state_at(ds, index=k), step)
-    print(f"wrote {len(steps)} states to {shown(args.out)}")
+    history = shlex.join(["cavis", "convert", shown(args.source), "--scene", shown(args.scene), shown(args.out)])
+    written = convert_npz(args.source, args.scene, args.out, history=history,
+                          initial_state=f"converted from {shown(args.source)!r}")
+    print(f"wrote {written} states to {shown(args.out)}")
     return 0

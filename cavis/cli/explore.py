@@ -14,7 +14,9 @@ from pathlib import Path
 
 from .. import interrupt
 from ..errors import CavisError, CavisFailure
-from ._options import integer, require_scene, step_bar
+from ..run.legacy import is_npz
+from ..run.reader import not_a_run
+from ._options import integer, step_bar
 
 DESCRIPTION = """\
 Explore a run interactively in a web browser: a time slider (and play), slices
@@ -73,7 +75,8 @@ def run(args):
     if scene_file and args.steps is None:
         raise CavisError(f"{args.source}: a scene is simulated first: give --steps N")
     if not scene_file:
-        require_scene(source, None, option=None)
+        if is_npz(source):
+            raise not_a_run(repr(args.source))
         for flag, value in (("--steps", args.steps), ("--save-every", args.save_every)):
             if value is not None:
                 raise CavisError(f"{flag} applies to a scene (SCENE.toml); a run file has its steps")

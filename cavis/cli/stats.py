@@ -2,8 +2,7 @@
 
 With no RUN, runs a scene (``--scene``, default the built-in paper scene) for
 ``--steps N`` and records every ``--every K`` steps. With one RUN (a run file
-of ``cavis simulate``, or an old ``.npz`` series, whose geometry comes from
-``--scene``), reads it. Either way DIR gets ``stats.csv`` (one row per
+of ``cavis simulate``), reads it. Either way DIR gets ``stats.csv`` (one row per
 recorded step), ``clouds.csv`` (every cloud: step, cloud, size, track,
 base, top), ``lifetimes.csv`` (one row per track), ``regions.csv`` (per
 control point, when the scene has some), ``profiles.csv`` (the cloud
@@ -36,7 +35,7 @@ from pathlib import Path
 from ..analysis.components import CONNECTIVITIES
 from ..atomic import atomic_folder, check_replaceable_folder
 from ..errors import CavisError
-from ._options import require_scene, shown, step_bar
+from ._options import shown, step_bar
 from ..limits import check_steps, gib
 
 #: the tables of one run: file stem -> RunStatistics field
@@ -56,10 +55,9 @@ def add_parser(sub):
     p = sub.add_parser("stats", help="cloud statistics over time, as tables and plots",
                        description=__doc__.splitlines()[0])
     p.add_argument("runs", nargs="*", metavar="RUN",
-                   help="run files (.nc from cavis simulate; an old .npz series with --scene); "
-                        "several are compared")
+                   help="run files (.nc from cavis simulate); several are compared")
     p.add_argument("--scene", metavar="SCENE.toml",
-                   help="scene to run (default: the built-in paper scene), or the geometry of a .npz series")
+                   help="scene to run (default: the built-in paper scene; without RUN)")
     p.add_argument("--steps", type=int, default=None, metavar="N", help="automaton steps to run (without RUN)")
     p.add_argument("--every", type=int, default=1, metavar="K", help="record every K steps (default: 1)")
     p.add_argument("--min-size", type=int, default=2, metavar="CELLS",
@@ -93,6 +91,8 @@ def run(args):
         raise CavisError(f"--min-size must be >= 1, got {args.min_size}")
     out = Path(args.out)
     check_replaceable_folder(out, OWNED, what="--out")
+    if args.runs and args.scene:
+        raise CavisError("--scene is the scene to run (without RUN); a run file carries its own scene")
     scene = load_scene(args.scene) if args.scene else None
     if args.runs:
         if args.steps is not None:
@@ -105,9 +105,7 @@ def run(args):
             if key in seen:
                 raise CavisError(f"RUN {path!r} is given twice (as {seen[key]!r} too)")
             seen[key] = path
-        if scene is not None and any(Path(p).suffix.lower() == ".nc" for p in args.runs):
-            raise CavisError("--scene is the geometry of an .npz series; a .nc run carries its own scene")
-        return _read_runs(args, out, scene)
+        return _read_runs(args, out)
     if args.steps is None:
         raise CavisError("give RUN files to read, or --steps N to run a scene")
     check_steps(args.steps, "--steps")
@@ -150,16 +148,14 @@ def _check_memory(scene, steps, every):
                          "the run with cavis simulate --out RUN.nc, then cavis stats RUN.nc")
 
 
-def _read_runs(args, out, scene):
+def _read_runs(args, out):
     from ..analysis.compare import combine, group_runs
     from ..analysis.stats import run_statistics
     from ..run import open_run, scene_of
 
     datasets = {}
-    for path in args.runs:
-        require_scene(path, scene)
     for label, path in zip(_label(args.runs), args.runs):
-        datasets[label] = open_run(path, scene=scene)
+        datasets[label] = open_run(path)
     several = len(datasets) > 1
     scenes = {label: scene_of(ds) for label, ds in datasets.items()}
     regions = any(s.seeding.control for s in scenes.values())

@@ -31,10 +31,9 @@ slice (x or y) gets a panel of its own aspect ratio, so it fills it.
 The picture is .png; a one-step view may be .pdf or .svg (PyVista's
 save_graphic: texts as vector text, the 3-D content as an embedded image).
 
-RUN is a run file (cavis simulate --out RUN.nc) or an old .npz state or
-series (cavis simulate --out OUT.npz [--save-every K]; a state is step 0).
-Spacing, origin, metaball radius, steps and times come from the run's scene;
-an .npz stores none: --scene gives them, else spacing 1, origin 0, radius 2.
+RUN is a run file (cavis simulate --out RUN.nc; an old .npz state or series
+is converted first, with cavis convert). Spacing, origin, metaball radius,
+steps and times come from the scene the run carries.
 
 Panels have world-unit axes over the lattice's bounds and titles with the
 step and time; the isosurface panel has a legend of its levels. Without
@@ -75,7 +74,7 @@ def add_parser(sub):
         "view", help="slice, voxel and isosurface views of a run (one step, or a series of steps)",
         description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("run", metavar="RUN", help="run file (.nc) from cavis simulate, or an .npz state or series")
+    p.add_argument("run", metavar="RUN", help="run file (.nc) from cavis simulate")
     p.add_argument("--step", type=int, default=None, metavar="N",
                    help="the saved step N to show (default: the last saved step)")
     p.add_argument("--index", type=int, default=None, metavar="I",
@@ -96,8 +95,6 @@ def add_parser(sub):
     p.add_argument("--exaggeration", type=float, default=None, metavar="E",
                    help="vertical exaggeration of the side (x and y) slices: z drawn E times taller, "
                         "the axes still in world units")
-    p.add_argument("--scene", metavar="SCENE.toml",
-                   help="spacing, origin, radius and steps per second of an .npz (a run file has its own)")
     p.add_argument("--radius", type=float, default=None, metavar="D",
                    help="metaball radius D in world units (with --iso; overrides the run's)")
     p.add_argument("--panel-size", default="400x300", metavar="WxH", help="pixels per panel (default: 400x300)")
@@ -199,50 +196,26 @@ def run(args):
     for path in _vti_paths(args):
         check_output_file(path, suffixes=(".vti",), what="--vti")
     steps = _step_range(args.steps) if args.steps is not None else None
-    with _open(args) as opened:
+    from ..run import open_run
+
+    with open_run(args.run) as opened:
         ds = _with_radius(opened, args.radius)
         if args.series:
             return _run_series(args, _series_part(args, ds, steps), slices, panel_size)
         return _run_one(args, ds, slices, panel_size)
 
 
-def _open(args):
-    """The run, opened with ``--scene`` for an .npz; ``--scene`` with a run file is refused."""
-    from ..run import open_run
-
-    scene = None
-    if args.scene:
-        from ..scene import load_scene
-
-        scene = load_scene(args.scene)
-    ds = open_run(args.run, scene=scene)
-    if scene is not None and ds.encoding.get("source") is not None:  # a netCDF run file, not an .npz
-        ds.close()
-        raise CavisError(f"--scene: run {args.run!r} carries its own scene; --scene gives the geometry of "
-                         ".npz states and series only")
-    return ds
-
-
 def _with_radius(ds, radius):
-    """The run with ``--radius`` as its scene's metaball radius (the views take the radius from the scene).
-
-    An ``.npz`` opened without ``--scene`` gets the scene its geometry is
-    assumed from (:func:`cavis.run.schema.assumed_scene`: spacing 1, origin 0).
-    """
+    """The run with ``--radius`` as its scene's metaball radius (the views take the radius from the scene)."""
     import dataclasses
 
     from ..run import scene_of
-    from ..run.schema import GEOMETRY_ASSUMED, assumed_scene
     from ..scene import scene_to_toml
 
     if radius is None:
         return ds
     out = ds.copy()
-    if out.attrs.get("geometry") == GEOMETRY_ASSUMED:
-        scene = assumed_scene(tuple(ds.sizes[d] for d in ("x", "y", "z")))
-        del out.attrs["geometry"]
-    else:
-        scene = scene_of(ds)
+    scene = scene_of(ds)
     scene = dataclasses.replace(scene, metaball=dataclasses.replace(scene.metaball, radius=float(radius)))
     out.attrs.update(scene=scene_to_toml(scene), metaball_radius=float(radius))
     return out

@@ -8,8 +8,9 @@ world coordinates and the effective scene, as an :class:`xarray.Dataset`
   (or writes and opens it), built by :func:`run_dataset` (:mod:`cavis.run.dataset`);
 - :func:`write_run` runs an automaton and writes its states;
   :class:`RunWriter` writes states one by one (:mod:`cavis.run.writer`).
-- :func:`open_run` opens a run file, lazily, or an old ``.npz`` state or
-  series as the same Dataset; :func:`state_at` gives one saved state as
+- :func:`open_run` opens a run file, lazily (an old ``.npz`` state or
+  series, which stores no scene, is written as a run file once by
+  :func:`cavis.run.legacy.convert_npz`, ``cavis convert``); :func:`state_at` gives one saved state as
   :meth:`~cavis.automaton.CloudAutomaton.state` does, :func:`step_index` where
   a saved step is, and :func:`scene_of` the scene;
   :func:`read_variable` reads a variable, a damaged chunk refused in one

@@ -1,4 +1,4 @@
-"""A run's :class:`xarray.Dataset` built from its states: the one builder, for :func:`cavis.run.simulate` and old ``.npz`` files."""
+"""A run's :class:`xarray.Dataset` built from its states: the one builder, for :func:`cavis.run.simulate`."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import numpy as np
 from . import schema
 
 
-def run_dataset(steps, states, scene, *, save_every=None, history=None, initial_state=None, assumed=False):
+def run_dataset(steps, states, scene, *, save_every=None, history=None, initial_state=None):
     """A run's Dataset from its saved states.
 
     Parameters
@@ -19,7 +19,7 @@ def run_dataset(steps, states, scene, *, save_every=None, history=None, initial_
         the file's layout (``CloudAutomaton.state(layout="zyx")``).
     scene : cavis.scene.Scene
         The effective scene (its lattice gives the coordinates).
-    save_every, history, initial_state, assumed
+    save_every, history, initial_state
         As :func:`cavis.run.schema.global_attrs`.
 
     Returns
@@ -45,8 +45,7 @@ def run_dataset(steps, states, scene, *, save_every=None, history=None, initial_
         else:
             values = schema.axis_values(scene.lattice, name)
         coords[name] = (dims, np.asarray(values, dtype), schema.coord_attrs(name, scene.lattice))
-    attrs = schema.global_attrs(scene, save_every=save_every, history=history, initial_state=initial_state,
-                                assumed=assumed)
+    attrs = schema.global_attrs(scene, save_every=save_every, history=history, initial_state=initial_state)
     ds = xr.Dataset(data, coords=coords, attrs=attrs)
     for name in schema.VARIABLES:
         ds[name].encoding.update(chunksizes=schema.chunk_shape(shape), zlib=True,

@@ -1,4 +1,4 @@
-"""Open runs: netCDF-4 run files, and the old ``.npz`` states and series as the same Dataset.
+"""Open runs: netCDF-4 run files (an old ``.npz`` is converted first, :mod:`cavis.run.legacy`).
 
 :func:`~cavis.run.open_run` checks that a file is a cavis run (its variables,
 dimensions, coordinates and scene) and refuses anything else in one line;
@@ -9,23 +9,26 @@ back in the automaton's terms.
 from __future__ import annotations
 
 import contextlib
-import os
-import zipfile
 
 import numpy as np
 
-from ..automaton.io import BITS, load_series, load_state
+from ..automaton.io import BITS
 from ..errors import CavisError, one_line
 from ..limits import check_input_file
-from ..scene import load_scene, scene_from_toml
+from ..scene import scene_from_toml
 from . import schema
-from .dataset import run_dataset
 
 _HDF5 = b"\x89HDF\r\n\x1a\n"
 #: where an HDF5 file may start its superblock (after a user block)
 _HDF5_OFFSETS = (0, 512, 1024, 2048)
 _ZIP = b"PK\x03\x04"
 _NETCDF3 = b"CDF"
+
+
+def not_a_run(where):
+    """The one-line refusal of an ``.npz`` where a run file is read: how to convert it."""
+    return CavisError(f"{where} is an .npz state or series, which stores no scene: convert it to a run file "
+                      "with its scene first (cavis convert OLD.npz --scene SCENE.toml RUN.nc)")
 
 
 def _kind(path):
@@ -48,7 +51,7 @@ def _kind(path):
 # the layout
 # --------------------------------------------------------------------------
 def _check_layout(ds, where):
-    """Refuse, in one line, a Dataset that is not a cavis run; return its scene (None for an assumed geometry)."""
+    """Refuse, in one line, a Dataset that is not a cavis run; return its scene."""
     for name, (dtype, _) in schema.VARIABLES.items():
         if name not in ds.data_vars:
             raise CavisError(f"{where} is not a cavis run: no variable {name!r}")
@@ -77,8 +80,6 @@ def _check_layout(ds, where):
     down = np.flatnonzero(steps[1:] <= steps[:-1])
     if len(down):
         raise CavisError(f"{where}: steps must increase, got {steps[down[0] + 1]} after {steps[down[0]]}")
-    if ds.attrs.get("geometry") == schema.GEOMETRY_ASSUMED and "scene" not in ds.attrs:
-        return None
     scene = scene_of(ds, where=where)
     lat = scene.lattice
     sizes = tuple(ds.sizes[name] for name in ("x", "y", "z"))
@@ -108,14 +109,10 @@ def scene_of(ds, *, where="run"):
     Raises
     ------
     CavisError
-        The run has no scene (an ``.npz`` opened without its scene) or one
-        that does not parse.
+        The run has no scene or one that does not parse.
     """
     text = ds.attrs.get("scene")
     if text is None:
-        if ds.attrs.get("geometry") == schema.GEOMETRY_ASSUMED:
-            raise CavisError(f"{where} has no scene: an .npz stores none (its geometry is assumed); "
-                             "give its scene file")
         raise CavisError(f"{where} is not a cavis run: no attribute 'scene'")
     return scene_from_toml(text, where=f"{where}: attribute 'scene'")
 
@@ -202,57 +199,17 @@ def check_file(path, *, what=None):
 
 
 # --------------------------------------------------------------------------
-# .npz
-# --------------------------------------------------------------------------
-def _npz_states(path):
-    """(steps, states) of an .npz series or state file (a state is step 0)."""
-    try:
-        with zipfile.ZipFile(path) as zf:
-            series = "format.npy" in zf.namelist()
-    except (zipfile.BadZipFile, OSError, EOFError, ValueError):
-        series = False  # load_state reports the damage in its words
-    if series:
-        return load_series(path)
-    return np.zeros(1, np.int64), [load_state(path)]
-
-
-def _from_npz(path, where, scene):
-    steps, states = _npz_states(path)
-    shape = states[0]["hum"].shape
-    if scene is not None:
-        if tuple(scene.lattice.shape) != shape:
-            raise CavisError(f"{where} has states of shape {shape}, the scene's lattice.shape is "
-                             f"{list(scene.lattice.shape)}")
-        geometry, assumed = scene, False
-    else:
-        geometry, assumed = schema.assumed_scene(shape), True
-    steps = np.asarray(steps, np.int64)
-    gaps = np.diff(steps)
-    # K of steps 0, K, 2K, ... (and a shorter last gap, as saved_steps makes): else none
-    every = int(gaps[0]) if len(gaps) and (gaps[:-1] == gaps[0]).all() and gaps[-1] <= gaps[0] else None
-    return run_dataset(steps, [{name: s[name].transpose(2, 1, 0) for name in schema.VARIABLES} for s in states],
-                       geometry, save_every=every, assumed=assumed)
-
-
-# --------------------------------------------------------------------------
-def open_run(path, *, chunks=None, scene=None):
+def open_run(path, *, chunks=None):
     """Open a run as an :class:`xarray.Dataset` (layout: :mod:`cavis.run.schema`).
 
     Parameters
     ----------
     path : str or os.PathLike
-        A netCDF-4 run file (``cavis simulate --out RUN.nc``), or an old
-        ``.npz``: a series (``--save-every``) or one state (step 0).
+        A netCDF-4 run file (``cavis simulate --out RUN.nc``).
     chunks : dict or str, optional
         Passed to :func:`xarray.open_dataset` (``{"step": 1}``: dask arrays,
         one saved step a chunk). Without it a run file is read lazily, each
-        array when it is used; an ``.npz`` is read whole.
-    scene : cavis.scene.Scene, str or os.PathLike, optional
-        The scene (or the path of its TOML file) of an ``.npz``, which
-        stores none: its geometry (spacing, origin, steps per second);
-        without it spacing 1 and origin 0 are assumed and the attribute
-        ``geometry`` says so. A run file carries its own scene: giving one
-        is refused.
+        array when it is used.
 
     Returns
     -------
@@ -262,11 +219,12 @@ def open_run(path, *, chunks=None, scene=None):
     Raises
     ------
     CavisError
-        A missing file, not a regular file, neither HDF5 (netCDF-4) nor
-        ``.npz``, damaged or truncated, not a cavis run (a variable,
-        dimension, coordinate or attribute missing or of another kind), a
-        scene that does not parse or does not fit the states, a scene given
-        for a run file; a run file that would make cavis read another file
+        A missing file, not a regular file, not HDF5 (netCDF-4; an old
+        ``.npz`` is named as such, to be converted by
+        :func:`cavis.run.legacy.convert_npz`), damaged or truncated, not a
+        cavis run (a variable, dimension, coordinate or attribute missing or
+        of another kind), a scene that does not parse or does not fit the
+        states; a run file that would make cavis read another file
         (an external link, a soft link, external storage or a virtual
         dataset, anywhere in it), refused before any of its data is read.
     """
@@ -278,18 +236,12 @@ def open_run(path, *, chunks=None, scene=None):
             raise CavisError(f"chunks: unknown dimension {odd[0]!r} (a run has {', '.join(schema.DIMS)})")
     kind = _kind(path)
     if kind == "hdf5":
-        if scene is not None:
-            raise CavisError(f"{where} carries its own scene; a scene is given only for an .npz state or "
-                             "series, which stores none")
         return _open_netcdf(path, where, chunks)
     if kind == "npz":
-        if isinstance(scene, (str, os.PathLike)):
-            scene = load_scene(scene)
-        ds = _from_npz(path, where, scene)
-        return ds if chunks is None else ds.chunk(chunks)
+        raise not_a_run(where)
     if kind == "netcdf3":
         raise CavisError(f"{where} is a netCDF-3 file; a cavis run is netCDF-4 (HDF5)")
-    raise CavisError(f"{where} is neither a netCDF-4 run file nor an .npz state or series")
+    raise CavisError(f"{where} is not a netCDF-4 run file")
 
 
 def _saved(steps):
@@ -432,7 +384,7 @@ def _readable(var):
     return True
 
 
-def check_run(path, *, scene=None):
+def check_run(path):
     """Read every chunk of every variable of a run and check its values; return a one-line report.
 
     ``hum, act, cld, ext`` must be 0 or 1 and ``age`` at most the scene's
@@ -441,9 +393,7 @@ def check_run(path, *, scene=None):
     Parameters
     ----------
     path : str or os.PathLike
-        A run file, or an ``.npz`` state or series (with ``scene``).
-    scene : cavis.scene.Scene, str or os.PathLike, optional
-        The scene of an ``.npz`` (as in :func:`~cavis.run.open_run`).
+        A run file.
 
     Returns
     -------
@@ -453,12 +403,11 @@ def check_run(path, *, scene=None):
     Raises
     ------
     CavisError
-        Everything :func:`~cavis.run.open_run` refuses, an ``.npz`` without
-        its scene, a chunk that cannot be read and the first value out of
+        Everything :func:`~cavis.run.open_run` refuses, a chunk that cannot be read and the first value out of
         range, naming the variable, the saved step and the cell.
     """
     where = f"run {str(path)!r}"
-    with open_run(path, scene=scene) as ds:
+    with open_run(path) as ds:
         t_ext = scene_of(ds, where=where).lattice.t_ext
         steps = ds["step"].values
         for k, step in enumerate(steps):

@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..automaton.io import BITS
-from ..scene import Scene, scene_to_toml
+from ..scene import scene_to_toml
 
 #: value of the ``cavis_format`` attribute of this layout
 FORMAT = "cavis-run-1"
@@ -82,14 +82,11 @@ AUX_COORDS = "time"
 
 #: ``geometry`` attribute: where x, y, z and time come from
 GEOMETRY_STORED = "from the scene"
-GEOMETRY_ASSUMED = "assumed: not stored in the .npz (spacing 1, origin 0, the default steps_per_second)"
 
 #: every global attribute, in the order written; those of ``SCENE_ATTRS`` only where the scene is known
 GLOBAL_ATTRS = ("Conventions", "title", "source", "cavis_version", "cavis_format", "history", "geometry",
                 "initial_state", "seed", "t_ext", "boundary", "spacing", "origin", "save_every",
                 "steps_per_second", "metaball_radius", "scene")
-#: global attributes that an .npz opened without a scene lacks
-SCENE_ATTRS = ("seed", "t_ext", "boundary", "scene")
 TITLE = "cavis cloud automaton run"
 
 
@@ -146,7 +143,7 @@ def times(steps, scene):
     return np.asarray(steps, np.float64) / scene.animation.steps_per_second
 
 
-def global_attrs(scene, *, save_every=None, history=None, initial_state=None, assumed=False):
+def global_attrs(scene, *, save_every=None, history=None, initial_state=None):
     """The global attributes of a run of ``scene``, in :data:`GLOBAL_ATTRS` order.
 
     Parameters
@@ -159,9 +156,6 @@ def global_attrs(scene, *, save_every=None, history=None, initial_state=None, as
         The command line that wrote the file.
     initial_state : str, optional
         Where step 0 came from (``"seeded from the scene"``, a state file).
-    assumed : bool
-        The scene is a stand-in for geometry that was not stored (an .npz
-        opened without a scene): :data:`SCENE_ATTRS` are left out.
     """
     from .. import __version__
 
@@ -173,7 +167,7 @@ def global_attrs(scene, *, save_every=None, history=None, initial_state=None, as
         "cavis_version": __version__,
         "cavis_format": FORMAT,
         "history": history,
-        "geometry": GEOMETRY_ASSUMED if assumed else GEOMETRY_STORED,
+        "geometry": GEOMETRY_STORED,
         "initial_state": initial_state,
         "seed": np.int64(scene.seeding.seed) if scene.seeding.seed is not None else None,
         "t_ext": np.int64(lat.t_ext),
@@ -185,15 +179,5 @@ def global_attrs(scene, *, save_every=None, history=None, initial_state=None, as
         "metaball_radius": np.float64(scene.metaball.radius),
         "scene": scene_to_toml(scene),
     }
-    if assumed:
-        for name in SCENE_ATTRS:
-            attrs[name] = None
     assert tuple(attrs) == GLOBAL_ATTRS
     return {name: value for name, value in attrs.items() if value is not None}
-
-
-def assumed_scene(shape):
-    """The stand-in scene of a lattice whose geometry was not stored: the defaults, this shape."""
-    from ..scene import Lattice
-
-    return Scene(lattice=Lattice(shape=tuple(int(s) for s in shape)))

@@ -8,18 +8,24 @@ import pytest
 
 from cavis.cli import main
 
+from .runs import run_of
+
+
+def write_run(path, states, steps=None):
+    """A run file of ``states`` (shaped (nx, ny, nz)) at ``steps``, as the views read it."""
+    run_of(states, steps=steps).to_netcdf(path, engine="h5netcdf")
+    return path
+
 
 @pytest.fixture
 def state_file(tmp_path):
-    from cavis.automaton.io import save_state
-
+    """A run file of one state, and the state."""
     shape = (12, 10, 4)
     state = {n: np.zeros(shape, bool) for n in ("hum", "act", "cld", "ext")}
     state["cld"][3:8, 2:6, 1:3] = True
     state["hum"][:, :, 3] = True
-    path = tmp_path / "state.npz"
-    save_state(path, state)
-    return path, state
+    state["age"] = np.zeros(shape, np.uint16)
+    return write_run(tmp_path / "state.nc", state), state
 
 
 @pytest.mark.gl
@@ -41,12 +47,10 @@ def test_view_writes_the_picture_and_vti(tmp_path, state_file, capsys):
 
 @pytest.mark.gl
 def test_view_of_a_series_as_montage_and_gif(tmp_path, state_file):
-    from cavis.automaton.io import save_series
-
     _, state = state_file
     empty = {k: np.zeros_like(v) for k, v in state.items()}
-    save_series(tmp_path / "run.npz", [0, 5, 10], [empty, state, empty])
-    args = ["view", str(tmp_path / "run.npz"), "--series", "--slice", "z[1]", "--panel-size", "160x120"]
+    run = write_run(tmp_path / "run.nc", [empty, state, empty], [0, 5, 10])
+    args = ["view", str(run), "--series", "--slice", "z[1]", "--panel-size", "160x120"]
     assert main([*args, "--out", str(tmp_path / "m.png")]) == 0
     assert iio.imread(tmp_path / "m.png").shape == (120, 480, 3)
     assert main([*args, "--out", str(tmp_path / "a.gif")]) == 0
@@ -55,12 +59,10 @@ def test_view_of_a_series_as_montage_and_gif(tmp_path, state_file):
 
 @pytest.mark.gl
 def test_view_of_a_series_without_series_shows_its_last_step(tmp_path, state_file, capsys):
-    from cavis.automaton.io import save_series
-
     _, state = state_file
     empty = {k: np.zeros_like(v) for k, v in state.items()}
-    save_series(tmp_path / "run.npz", [0, 5, 10], [empty, empty, state])
-    args = ["view", str(tmp_path / "run.npz"), "--slice", "z[1]", "--panel-size", "160x120"]
+    run = write_run(tmp_path / "run.nc", [empty, empty, state], [0, 5, 10])
+    args = ["view", str(run), "--slice", "z[1]", "--panel-size", "160x120"]
     assert main([*args, "--out", str(tmp_path / "last.png")]) == 0  # was: unknown key 'format'
     assert "step 10" in capsys.readouterr().out
     assert main([*args, "--step", "10", "--out", str(tmp_path / "10.png")]) == 0

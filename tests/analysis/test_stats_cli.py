@@ -110,7 +110,7 @@ def test_several_seeds_are_summarized_and_other_scenes_kept_apart(tmp_path, scen
     assert iio.imread(out / "comparison.png").shape[0] > 300
 
 
-def test_an_old_series_takes_its_geometry_from_the_scene(tmp_path, scene_file):
+def test_an_old_series_converted_with_its_scene_gives_the_statistics_of_its_states(tmp_path, scene_file):
     from cavis import CloudAutomaton, load_scene
     from cavis.analysis import statistics
     from cavis.automaton.io import save_series
@@ -125,7 +125,8 @@ def test_an_old_series_takes_its_geometry_from_the_scene(tmp_path, scene_file):
         states.append(automaton.state())
     save_series(tmp_path / "run.npz", [2, 4, 6], states)
     out = tmp_path / "out"
-    assert main(["stats", str(tmp_path / "run.npz"), "--scene", str(scene_file), "--out", str(out)]) == 0
+    assert main(["convert", str(tmp_path / "run.npz"), "--scene", str(scene_file), str(tmp_path / "run.nc")]) == 0
+    assert main(["stats", str(tmp_path / "run.nc"), "--out", str(out)]) == 0
     got = read(out, "stats")
     assert got["step"].tolist() == [2, 4, 6]
     for state, (_, row) in zip(states, got.iterrows()):
@@ -144,7 +145,7 @@ def test_an_old_series_takes_its_geometry_from_the_scene(tmp_path, scene_file):
         (["stats", "--steps", "3", "--connectivity", "18", "--out", "{tmp}/o"], "choose from 6, 26"),
         (["stats", "{tmp}/x.nc", "--steps", "3", "--out", "{tmp}/o"], "not both"),
         (["stats", "{tmp}/x.nc", "--out", "{tmp}/o"], "x.nc"),
-        (["stats", "{tmp}/scene.toml", "--out", "{tmp}/o"], "neither"),
+        (["stats", "{tmp}/scene.toml", "--out", "{tmp}/o"], "is not a netCDF-4 run file"),
         (["stats", "--scene", "{tmp}/missing.toml", "--steps", "1", "--out", "{tmp}/o"], "cannot read"),
     ],
 )

@@ -8,14 +8,15 @@ import pytest
 
 from cavis.analysis import run_statistics
 from cavis.analysis.tracking import BIRTHS, ENDS, KINDS, Tracker, overlaps, track_kinds
-from cavis.automaton.io import save_series
-from cavis.run import open_run
+from cavis.scene import Lattice, Scene
+
+from .runs import run_of
 
 STATES = ("hum", "act", "cld", "ext")
 
 
 def series(tmp_path, clouds, shape=(12, 3, 1)):
-    """Save states whose cld cells are given as lists of (x, y) per step, and open them as a run."""
+    """A run whose cld cells are given as lists of (x, y) per step."""
     states = []
     for cells in clouds:
         state = {n: np.zeros(shape, bool) for n in STATES}
@@ -23,9 +24,7 @@ def series(tmp_path, clouds, shape=(12, 3, 1)):
             state["cld"][x, y, 0] = True
         state["age"] = np.zeros(shape, np.uint16)
         states.append(state)
-    path = tmp_path / "series.npz"
-    save_series(path, list(range(len(clouds))), states)
-    return open_run(path)
+    return run_of(states)
 
 
 def row(x0, x1, y):
@@ -76,8 +75,6 @@ def test_specks_take_no_part_and_a_gap_ends_a_track(tmp_path):
 
 def test_periodic_wrap_keeps_a_cloud_one_track(tmp_path):
     """A cloud across the x wrap is one cloud, and moving across it keeps its track."""
-    from cavis.scene import Lattice, Scene
-
     shape = (8, 1, 1)
     scene = Scene(lattice=Lattice(shape=shape, boundary="periodic-xy"))
     states = []
@@ -86,8 +83,7 @@ def test_periodic_wrap_keeps_a_cloud_one_track(tmp_path):
         state["cld"][cells, 0, 0] = True
         state["age"] = np.zeros(shape, np.uint16)
         states.append(state)
-    save_series(tmp_path / "wrap.npz", [0, 1, 2], states)
-    tables = run_statistics(open_run(tmp_path / "wrap.npz", scene=scene))
+    tables = run_statistics(run_of(states, scene))
     assert tables.steps["n_clouds"].tolist() == [1, 1, 1]
     assert tables.clouds["track"].nunique() == 1
 
@@ -150,8 +146,7 @@ def test_a_history_whose_cloudy_layers_move_tracks_as_the_full_lattice_does(tmp_
             state["cld"][:] = False  # an empty step in the middle
         state["age"] = np.zeros(shape, np.uint16)
         states.append(state)
-    save_series(tmp_path / "moving.npz", list(range(len(states))), states)
-    tables = run_statistics(open_run(tmp_path / "moving.npz"), min_size=2)
+    tables = run_statistics(run_of(states), min_size=2)
     expected, life = _reference_tracks(states, 2)
     got = list(tables.clouds[["step", "cloud", "size", "track"]].itertuples(index=False, name=None))
     assert got == [tuple(int(v) for v in row) for row in expected]

@@ -262,7 +262,7 @@ def test_view_exaggeration_stretches_a_side_slice(run_file, tmp_path):
         (["--fps", "3"], r"--fps applies to an animation"),
         (["--samples-per-cell", "3"], r"--samples-per-cell applies to isosurfaces"),
         (["--radius", "2"], r"--radius applies to isosurfaces"),
-        (["--scene", "{scene}"], r"carries its own scene"),
+        (["--scene", "{scene}"], r"unrecognized arguments: --scene"),
     ],
 )
 def test_view_of_a_run_refuses_in_one_line(run_file, tmp_path, capsys, extra, message):
@@ -275,20 +275,3 @@ def test_view_of_a_run_refuses_in_one_line(run_file, tmp_path, capsys, extra, me
     assert err.startswith("cavis: error:") and err.count("\n") == 1, err
     assert re.search(message, err), err
     assert not out.exists() and not (tmp_path / "x.vti").exists()
-
-
-@pytest.mark.gl
-def test_view_of_an_npz_takes_geometry_from_scene(run_file, tmp_path):
-    import pyvista as pv
-
-    from cavis.automaton.io import save_series
-
-    with cavis.open_run(run_file) as ds:
-        states = [cavis.run.state_at(ds, s) for s in STEPS]
-    save_series(tmp_path / "s.npz", STEPS, states)
-    scene = run_file.parent / "scene.toml"
-    for name, extra in (("plain", []), ("placed", ["--scene", scene])):
-        assert _view(tmp_path / "s.npz", *extra, "--vti", tmp_path / f"{name}.vti", "--out", tmp_path / "v.png") == 0
-    assert np.allclose(pv.read(tmp_path / "plain.vti").origin, -0.5)
-    placed = pv.read(tmp_path / "placed.vti")
-    assert np.allclose(placed.origin, np.array(ORIGIN) - SPACING / 2) and np.allclose(placed.spacing, SPACING)

@@ -62,3 +62,18 @@ def test_bad_input_is_one_line_and_writes_nothing(old_files, case):
     }[case]
     one_line(run_cavis("convert", *args), 2, *words)
     assert snapshot(folder) == before
+
+
+def test_the_library_converts_with_a_scene_or_its_file_and_names_a_missing_one(old_files, tmp_path):
+    from cavis.errors import CavisError
+    from cavis.run.legacy import convert_npz
+
+    scene, folder = old_files
+    for k, given in enumerate((scene, folder / "scene.toml", str(folder / "scene.toml"))):
+        assert convert_npz(folder / "s.series.npz", given, folder / f"lib{k}.nc") == 3
+        with open_run(folder / f"lib{k}.nc") as ds:
+            assert ds.attrs["scene"] == scene_to_toml(scene) and ds["step"].values.tolist() == [0, 3, 6]
+    before = snapshot(folder)
+    with pytest.raises(CavisError, match=r"scene '.*nowhere.toml'.*no such file"):
+        convert_npz(folder / "s.series.npz", folder / "nowhere.toml", folder / "r.nc")
+    assert snapshot(folder) == before

@@ -1,4 +1,4 @@
-"""open_run: run files lazily, old .npz states and series as the same Dataset, and every bad file in one line."""
+"""open_run: run files lazily, old .npz states and series refused with how to convert them, and every bad file in one line."""
 
 from __future__ import annotations
 
@@ -64,32 +64,15 @@ def _same_layout(a, b):
         assert a[name].attrs.keys() == b[name].attrs.keys(), name
 
 
-def test_an_old_series_and_state_open_as_the_same_dataset(tmp_path, run_file, states_at):
+def test_an_old_series_or_state_is_refused_with_how_to_convert_it(tmp_path, states_at):
     scene = small_scene()
-    want = states_at(scene, [0, 5, 10, 12])
-    save_series(tmp_path / "s.npz", [0, 5, 10, 12], [want[t] for t in (0, 5, 10, 12)])
-    save_state(tmp_path / "one.npz", want[10])
-    with open_run(run_file) as nc:
-        old = open_run(tmp_path / "s.npz", scene=scene)
-        _same_layout(nc, old)
-        xr.testing.assert_equal(nc.load(), old)  # values and coordinates
-        assert old.attrs["geometry"] == schema.GEOMETRY_STORED and scene_of(old) == scene
-        assert old.attrs["save_every"] == 5  # the steps' one gap
-        for key in ("seed", "t_ext", "spacing", "steps_per_second"):
-            assert old.attrs[key] == nc.attrs[key]
-    assumed = open_run(tmp_path / "s.npz")
-    assert assumed.attrs["geometry"] == schema.GEOMETRY_ASSUMED and "scene" not in assumed.attrs
-    np.testing.assert_array_equal(assumed["x"].values, np.arange(24.0))
-    np.testing.assert_array_equal(assumed["z"].values, np.arange(6.0))
-    np.testing.assert_array_equal(assumed["time"].values, np.array([0, 5, 10, 12]) / 4.0)
-    with pytest.raises(CavisError, match="has no scene"):
-        scene_of(assumed)
-    one = open_run(tmp_path / "one.npz", chunks={"step": 1})
-    assert one["step"].values.tolist() == [0] and "save_every" not in one.attrs
-    for name in (*BITS, "age"):
-        np.testing.assert_array_equal(state_at(one, 0)[name], want[10][name])
-    with pytest.raises(CavisError, match="shape \\(24, 20, 6\\), the scene's lattice.shape is \\[8, 8, 8\\]"):
-        open_run(tmp_path / "one.npz", scene=small_scene(shape=(8, 8, 8)))
+    want = states_at(scene, [0, 5])
+    save_series(tmp_path / "s.npz", [0, 5], [want[0], want[5]])
+    save_state(tmp_path / "one.npz", want[5])
+    for name in ("s.npz", "one.npz"):
+        with pytest.raises(CavisError, match=rf"^run '.*{name}' is an .npz state or series, which stores no scene: "
+                                             r"convert it .*\(cavis convert OLD.npz --scene SCENE.toml RUN.nc\)$"):
+            open_run(tmp_path / name)
 
 
 def _without_none_attrs(ds):
@@ -103,7 +86,7 @@ def _bad_files(tmp_path, run_file):
     out = {}
     text = tmp_path / "notes.nc"
     text.write_text("not a run\n")
-    out["text"] = (text, "neither a netCDF-4 run file nor an .npz")
+    out["text"] = (text, "is not a netCDF-4 run file$")
     cut = tmp_path / "cut.nc"
     data = run_file.read_bytes()
     cut.write_bytes(data[: len(data) // 2])
@@ -135,8 +118,8 @@ def _bad_files(tmp_path, run_file):
     out["netCDF-3"] = (cdf3, "is a netCDF-3 file")
     npz = tmp_path / "bad.npz"
     npz.write_bytes(b"PK\x03\x04 and then nothing")
-    out["damaged npz"] = (npz, "not a valid .npz file")
-    out["empty"] = (tmp_path / "empty.nc", "neither")
+    out["damaged npz"] = (npz, "is an .npz state or series, which stores no scene")  # told apart by its first bytes
+    out["empty"] = (tmp_path / "empty.nc", "is not a netCDF-4 run file")
     (tmp_path / "empty.nc").write_bytes(b"")
     out["missing"] = (tmp_path / "nowhere.nc", "no such file")
     out["folder"] = (tmp_path, "is a directory")

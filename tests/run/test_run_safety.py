@@ -247,30 +247,6 @@ def test_damaged_metadata_is_one_line_and_no_more(tmp_path, good_run, damage):
 
 
 # --------------------------------------------------------------------------
-# scene=
-# --------------------------------------------------------------------------
-def test_scene_is_a_file_or_a_scene_for_an_npz_and_refused_for_a_run_file(tmp_path, good_run, states_at):
-    scene = small_scene()
-    states = states_at(scene, [0, 3])
-    save_series(tmp_path / "s.npz", [0, 3], [states[0], states[3]])
-    (tmp_path / "scene.toml").write_text(scene_to_toml(scene))
-    for given in (scene, tmp_path / "scene.toml", str(tmp_path / "scene.toml")):
-        with open_run(tmp_path / "s.npz", scene=given) as ds:
-            np.testing.assert_array_equal(state_at(ds, 3)["cld"], states[3]["cld"])
-            assert ds.attrs["scene"] == scene_to_toml(scene)
-    with pytest.raises(CavisError, match=r"scene '.*nowhere.toml'.*no such file"):
-        open_run(tmp_path / "s.npz", scene=tmp_path / "nowhere.toml")
-    with pytest.raises(CavisError, match=r"^run '.*good.nc' carries its own scene; a scene is given only for "
-                                         r"an .npz"):
-        open_run(good_run, scene=scene)
-    with open_run(tmp_path / "s.npz") as ds:
-        from cavis.run import scene_of
-
-        with pytest.raises(CavisError, match=r"has no scene: an .npz stores none .*; give its scene file$"):
-            scene_of(ds)
-
-
-# --------------------------------------------------------------------------
 # cavis check: values out of range
 # --------------------------------------------------------------------------
 @pytest.mark.parametrize("name, value, why", [("hum", 7, "a flag is 0 or 1"), ("ext", 2, "a flag is 0 or 1"),
@@ -298,15 +274,15 @@ def one_line_ok(run):
     return lines[0]
 
 
-@pytest.mark.parametrize("verb", ["stats", "check", "explore"])
-def test_an_npz_without_its_scene_names_the_file_and_the_option(tmp_path, states_at, verb):
+@pytest.mark.parametrize("verb", ["stats", "check", "view", "explore"])
+def test_an_npz_is_refused_by_every_reader_with_how_to_convert_it(tmp_path, states_at, verb):
     scene = small_scene()
     states = states_at(scene, [0, 3])
     save_series(tmp_path / "s.npz", [0, 3], [states[0], states[3]])
     before = snapshot(tmp_path)
-    args = {"stats": ["--out", tmp_path / "out"], "check": [], "explore": ["--port", 0]}[verb]
+    args = {"stats": ["--out", tmp_path / "out"], "check": [], "view": ["--out", tmp_path / "v.png"],
+            "explore": ["--port", 0]}[verb]
     line = one_line(cavis(verb, tmp_path / "s.npz", *args, timeout=TIMEOUT), 2, f"'{tmp_path / 's.npz'}'",
-                    "stores no scene")
+                    "stores no scene", "cavis convert OLD.npz --scene SCENE.toml RUN.nc")
     assert "scene=" not in line
-    assert ("--scene SCENE.toml" in line) == (verb != "explore")
     assert snapshot(tmp_path) == before
