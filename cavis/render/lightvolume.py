@@ -36,6 +36,7 @@ the same grid (``multiple``).
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 from scipy.ndimage import map_coordinates
@@ -98,6 +99,42 @@ class LightVolume:
     def shape(self):
         """Grid points per axis."""
         return self.density.shape
+
+    @functools.cached_property
+    def texture_fields(self):
+        """The fields in the layout of OpenGL's 3D textures (x fastest), float32, made once per volume.
+
+        NumPy only, so a reading thread can make them ahead of a draw (the
+        explorer's read-ahead does); the VTK marcher uploads them, then
+        lets them go (:meth:`release_texture_fields`).
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            ``(fields, bricks, diffuse)``: (Pz, Py, Px, 4) density, sun
+            depth and the first two of ``multiple`` (0 without it);
+            (Bz, By, Bx, 1) the occupancy, 0 or 1; (Pz, Py, Px, 1) the
+            diffused light W_d, or a 2 x 2 x 2 zero where there is none.
+        """
+        def gl(array):  # (Px, Py, Pz, ...) -> (Pz, Py, Px, ...)
+            return np.swapaxes(array, 0, 2)
+
+        fields = np.empty(gl(self.density).shape + (4,), np.float32)
+        fields[..., 0], fields[..., 1] = gl(self.density), gl(self.sun_depth)
+        if self.multiple is None:
+            fields[..., 2:] = 0.0
+        else:
+            fields[..., 2:] = gl(self.multiple[..., :2])
+        bricks = np.ascontiguousarray(gl(self.occupancy)[..., None], np.float32)
+        if self.multiple is None or self.sky_only:  # no diffused light
+            diffuse = np.zeros((2, 2, 2, 1), np.float32)
+        else:
+            diffuse = np.ascontiguousarray(gl(self.multiple[..., 2:3]), np.float32)
+        return fields, bricks, diffuse
+
+    def release_texture_fields(self):
+        """Drop the arrays of :attr:`texture_fields` (made again if asked for)."""
+        self.__dict__.pop("texture_fields", None)
 
     def voxel_coordinates(self, points):
         """Continuous grid coordinates ``(p - origin) / spacing`` of world points (..., 3)."""

@@ -70,9 +70,8 @@ from vtkmodules.vtkRenderingCore import vtkActor  # noqa: E402
 from vtkmodules.vtkRenderingOpenGL2 import vtkTextureObject  # noqa: E402
 
 
-def _texture_3d(window, values, linear):
-    """A 3D float texture of ``values`` (Px, Py, Pz, C), x fastest as GL wants, clamped to its edge."""
-    data = np.ascontiguousarray(values.transpose(2, 1, 0, 3), dtype=np.float32)
+def _texture_3d(window, data, linear):
+    """A 3D float texture of ``data`` (Pz, Py, Px, C) float32 C-ordered (x fastest, as GL wants), clamped to its edge."""
     tex = vtkTextureObject()
     tex.SetContext(window)
     mode = vtkTextureObject.Linear if linear else vtkTextureObject.Nearest
@@ -80,7 +79,7 @@ def _texture_3d(window, values, linear):
     tex.SetMagnificationFilter(mode)
     for wrap in (tex.SetWrapS, tex.SetWrapT, tex.SetWrapR):
         wrap(vtkTextureObject.ClampToEdge)
-    px, py, pz, comps = values.shape
+    pz, py, px, comps = data.shape
     if not tex.Create3DFromRaw(px, py, pz, comps, VTK_FLOAT, data):
         raise CavisError(f"cannot upload a {px}x{py}x{pz} light volume as a 3D texture")
     return tex
@@ -123,16 +122,10 @@ class _Hooks:
         if self.volume is not self.uploaded:
             self.release_volume()
             vol = self.volume
-            if vol.multiple is None:
-                multiple, diffuse = np.zeros(vol.density.shape + (2,), np.float32), np.zeros((2, 2, 2, 1), np.float32)
-            elif vol.sky_only:  # the sky's single scattering: F, and no diffused light
-                multiple, diffuse = vol.multiple[..., :2], np.zeros((2, 2, 2, 1), np.float32)
-            else:
-                multiple, diffuse = vol.multiple[..., :2], vol.multiple[..., 2:3]
-            both = np.concatenate([vol.density[..., None], vol.sun_depth[..., None], multiple], axis=-1)
-            self.textures = (_texture_3d(self.window, both, True),
-                             _texture_3d(self.window, vol.occupancy[..., None].astype(np.float32), False),
+            fields, bricks, diffuse = vol.texture_fields
+            self.textures = (_texture_3d(self.window, fields, True), _texture_3d(self.window, bricks, False),
                              _texture_3d(self.window, diffuse, True))
+            vol.release_texture_fields()  # the GPU holds them now
             self.uploaded = vol
 
     def set_phase(self, table):
