@@ -30,6 +30,17 @@ Two more moments need care:
   middle of a server's callbacks would tear it down anywhere. Within
   :func:`delivered_to` a stop signal is recorded and handed to a callback
   that stops the loop cleanly; :func:`check` raises it afterwards.
+
+VTK calls back into Python from C++ and cannot always take an exception
+there: :func:`deferred` holds a stop signal off for such a block. Two kinds
+of block: its pipelines' executions (a render, a writer), which cavis wraps
+where it calls them, and the first import of each of VTK's modules, wherever
+it happens (a function's own import, PyVista's): a VTK extension module's
+initialization calls ``vtkmodules.on_vtk_module_init`` and dereferences the
+result unchecked (``vtkPythonUtil::AddModule``), a segfault when the signal's
+exception is raised in there. :func:`handle_stop_signals` therefore puts a
+finder first on ``sys.meta_path`` that imports ``vtkmodules`` and its
+modules with the stop signals deferred (``_DEFERRED_IMPORTS``).
 """
 
 from __future__ import annotations
@@ -43,6 +54,10 @@ __all__ = ["Interrupted", "STOP_SIGNALS", "check", "commit", "deferred", "delive
 
 #: the signals a command stops on, cleaning up: Ctrl-C, ``kill``, a closed terminal
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+# packages imported with the stop signals deferred (:func:`handle_stop_signals`), each with its modules:
+# VTK's extension modules call Python while they initialize and crash on an exception there
+_DEFERRED_IMPORTS = ("vtkmodules",)
 
 _received = None  # the first stop signal's number, once one arrived
 _deliver = None  # while set (delivered_to), a stop signal is handed to it instead of raised
@@ -159,6 +174,7 @@ def handle_stop_signals():
     for signum in STOP_SIGNALS:
         if signal.getsignal(signum) is not signal.SIG_IGN:
             signal.signal(signum, _handler)
+    _DeferredImports.first()
     if not getattr(sys.unraisablehook, "_cavis", False):
         sys.unraisablehook = _unraisable(sys.unraisablehook)
         sys.unraisablehook._cavis = True
@@ -201,19 +217,101 @@ def deferred():
     none interrupts a system call of VTK's or of Mesa's, and threads started
     inside (llvmpipe's) never take one. A signal that another thread takes
     meanwhile is only recorded. Keep such blocks short: the stop waits for them.
+
+    Inside another deferred block, or a :func:`delivered_to` block, it
+    raises nothing when it ends: the signal is the outer block's, which may
+    be around a C++ call that runs this one in a callback (a VTK module
+    imported in a Python observer), or an event loop that stops itself.
     """
+    outer = _deliver  # None: outside, a stop signal raises; so does this block, when it ends
     if sys.platform == "win32":  # pragma: no cover - no signal masks
         with delivered_to(lambda signum: None):
             yield
+    else:
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+        try:
+            with delivered_to(lambda signum: None):
+                yield
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)  # a pending signal is raised here, after the block
+    if outer is None:
         check()
-        return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
-    try:
-        with delivered_to(lambda signum: None):
-            yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)  # a pending signal is raised here, after the block
-    check()
+
+
+class _DeferredImports:
+    """The finder of :func:`handle_stop_signals`: the packages of ``_DEFERRED_IMPORTS`` import deferred.
+
+    First on ``sys.meta_path``, it asks the finders after it for a module of
+    those packages and wraps the loader it gets in a :class:`_DeferredLoader`.
+    VTK's own finder (``vtkmodules.VTKMetaHook``, which loads the extension
+    modules) puts itself first when the package ``vtkmodules`` is imported,
+    so after each import this finder steps in front again (:meth:`first`).
+    """
+
+    @classmethod
+    def first(cls):
+        """Put the finder first on ``sys.meta_path`` (once there, moved back to the front)."""
+        mine = [finder for finder in sys.meta_path if isinstance(finder, cls)]
+        if mine and sys.meta_path[0] is mine[0]:
+            return
+        for finder in mine:
+            sys.meta_path.remove(finder)
+        sys.meta_path.insert(0, mine[0] if mine else cls())
+
+    @staticmethod
+    def covers(name):
+        return any(name == package or name.startswith(package + ".") for package in _DEFERRED_IMPORTS)
+
+    def find_spec(self, name, path=None, target=None):
+        if not self.covers(name):
+            return None
+        for finder in list(sys.meta_path):
+            find = getattr(finder, "find_spec", None)
+            if finder is self or isinstance(finder, type(self)) or find is None:
+                continue
+            spec = find(name, path, target)
+            if spec is not None:
+                if spec.loader is not None and hasattr(spec.loader, "exec_module"):
+                    spec.loader = _DeferredLoader(spec.loader)
+                return spec
+        return None
+
+    def invalidate_caches(self):
+        pass
+
+
+class _DeferredLoader:
+    """A module's loader whose ``create_module`` and ``exec_module`` run :func:`deferred` (in the main thread).
+
+    Other threads get no stop signal's exception (Python raises them in the
+    main thread only): there it only delegates.
+    """
+
+    def __init__(self, loader):
+        self.loader = loader
+
+    def __getattr__(self, name):  # get_source, is_package, get_resource_reader, ... of the loader
+        if name == "loader":  # not set yet (a copy being made)
+            raise AttributeError(name)
+        return getattr(self.loader, name)
+
+    def _deferred(self):
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            return deferred()
+        return contextlib.nullcontext()
+
+    def create_module(self, spec):
+        with self._deferred():
+            return self.loader.create_module(spec)
+
+    def exec_module(self, module):
+        try:
+            with self._deferred():
+                self.loader.exec_module(module)
+        finally:
+            _DeferredImports.first()  # in front of a finder the module put first (VTK's)
 
 
 def installed():

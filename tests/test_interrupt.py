@@ -175,6 +175,69 @@ def test_a_deferred_block_holds_a_signal_from_its_code_and_its_threads_and_raise
                                   "False"], out.stdout + out.stderr
 
 
+
+def test_a_deferred_block_inside_another_or_inside_delivered_to_leaves_the_signal_to_the_outer_block(tmp_path):
+    # the inner block may run in a C++ callback of the outer one's (a VTK module imported in an observer), or
+    # in an event loop that stops itself (delivered_to): a signal that another thread took while the blocks
+    # were open (so it is recorded there), or that arrives when the inner one ends, is the outer block's
+    out = script(tmp_path, """
+        import threading
+        done = threading.Event()
+        taker = threading.Thread(target=done.wait)  # started before: the signal is not blocked in it
+        taker.start()
+        try:
+            with interrupt.deferred():
+                with interrupt.deferred():
+                    os.kill(os.getpid(), signal.SIGTERM)
+                    time.sleep(0.2)
+                print("inner ended", interrupt.received())
+            print("not stopped")
+        except KeyboardInterrupt as exc:
+            print("stopped", exc.signum)
+        done.set()
+        taker.join()
+        interrupt.reset()
+        handed = []
+        with interrupt.delivered_to(handed.append):
+            with interrupt.deferred():
+                os.kill(os.getpid(), signal.SIGHUP)
+                time.sleep(0.2)
+            time.sleep(0.1)
+            print("handed", *handed)
+    """)
+    assert out.stdout.split() == ["inner", "ended", str(int(signal.SIGTERM)), "stopped", str(int(signal.SIGTERM)),
+                                  "handed", str(int(signal.SIGHUP))], out.stdout + out.stderr
+
+
+@pytest.mark.parametrize("vtk_first", [False, True], ids=["handlers first", "vtkmodules first"])
+def test_a_signal_while_a_vtk_module_initializes_stops_the_import_instead_of_a_segfault(tmp_path, vtk_first):
+    # a VTK extension module's initialization calls vtkmodules.on_vtk_module_init and dereferences its
+    # result unchecked (vtkPythonUtil::AddModule): an exception raised in there was a SIGSEGV (issue 31's
+    # view crashes, a stop signal during the imports); the signal is sent from inside that call
+    pytest.importorskip("vtkmodules")
+    out = script(tmp_path, """
+        import vtkmodules
+        if %r:
+            interrupt.handle_stop_signals()  # VTK's finder came first: cavis's steps in front of it
+        real = vtkmodules.on_vtk_module_init
+        def noisy(name):
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.2)  # the signal's exception would be raised here, inside VTK's C++
+            return real(name)
+        vtkmodules.on_vtk_module_init = noisy
+        try:
+            from vtkmodules.vtkCommonMath import vtkMatrix4x4
+            print("not stopped")
+        except KeyboardInterrupt as exc:
+            print("stopped", exc.signum)
+        interrupt.reset()  # (a received signal stops every later deferred block too)
+        vtkmodules.on_vtk_module_init = real
+        from vtkmodules.vtkCommonMath import vtkMatrix4x4  # imported again, whole
+        print(vtkMatrix4x4().GetElement(0, 0))
+    """ % vtk_first)
+    assert out.returncode == 0 and out.stdout.split() == ["stopped", str(int(signal.SIGINT)), "1.0"], (
+        f"exit {out.returncode}\n{out.stdout}{out.stderr}")
+
 def test_python_m_cavis_knows_it_is_the_command(tmp_path):
     # after its outcome the command ignores stop signals (cavis.cli._settled), which it can do only when
     # it knows it is the command: python -m cavis is, once running, the module cavis.__main__
