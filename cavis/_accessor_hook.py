@@ -19,7 +19,7 @@ def _register():
     partial = sys.modules.get("cavis.analysis.accessor")
     if partial is not None and not hasattr(partial, "register"):
         return  # xarray imported by the accessor module itself, which registers when it ends
-    from .analysis.accessor import register
+    from .analysis.accessor import register  # light: the accessor imports xarray (0.7 s), which import cavis must not
 
     register()
 

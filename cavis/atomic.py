@@ -36,6 +36,7 @@ from pathlib import Path
 
 from . import interrupt
 from .errors import CavisError, CavisFailure
+from .lock import LOCK_NAME, locked_folder
 
 #: errno values of a write that found no room: a full disk, a quota, a file size limit
 _NO_SPACE = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
@@ -500,8 +501,6 @@ def foreign_entries(path, owned):
     list of str
         Sorted; an entry inside such a folder as ``"FOLDER/NAME"``.
     """
-    from .lock import LOCK_NAME
-
     patterns = {}
     for item in owned:
         folder, sep, pattern = item.partition("/")
@@ -603,8 +602,6 @@ def atomic_folder(path, owned, *, what="output folder"):
     CavisFailure
         The block failed for want of room: nothing changed.
     """
-    from .lock import locked_folder
-
     path = Path(path)
     check_replaceable_folder(path, owned, what=what)
     if os.path.islink(path):

@@ -27,6 +27,7 @@ import numpy as np
 
 from .errors import CavisError, CavisFailure
 from .pipeline import FrameSource, render_frame, scene_hash
+from .render import make_renderer
 
 __all__ = ["DaskExecutor", "dask_client"]
 
@@ -64,8 +65,6 @@ def _worker_renderer(scene, cld_stack, cld_digest, timeline):
     The cache is keyed by the scene, the clouds and the time line, so a
     long-lived worker never renders one run's frame with another's clouds.
     """
-    from .render import make_renderer
-
     key = (scene_hash(scene), cld_digest, timeline)
     if key not in _WORKER_STATE:
         for renderer, _ in _WORKER_STATE.values():
