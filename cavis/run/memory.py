@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import interrupt
+from ..automaton import CloudAutomaton
 from ..errors import CavisError
 from ..limits import check_steps
 from .dataset import run_dataset
@@ -51,8 +52,6 @@ def simulate(scene, steps, *, every=1, out=None, progress=None):
     >>> ds["cld"].dims, ds["step"].values.tolist()
     (('step', 'z', 'y', 'x'), [0, 1, 2, 3, 4])
     """
-    from ..automaton import CloudAutomaton
-
     steps = check_steps(steps, "steps")
     if every is not None and (isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1):
         raise CavisError(f"simulate: every must be an integer >= 1 or None, got {every!r}")

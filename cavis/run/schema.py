@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import __version__
 from ..automaton.io import BITS
 from ..scene import scene_to_toml
 
@@ -157,8 +158,6 @@ def global_attrs(scene, *, save_every=None, history=None, initial_state=None):
     initial_state : str, optional
         Where step 0 came from (``"seeded from the scene"``, a state file).
     """
-    from .. import __version__
-
     lat = scene.lattice
     attrs = {
         "Conventions": CONVENTIONS,

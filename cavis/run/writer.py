@@ -33,6 +33,7 @@ from ..errors import CavisError
 from ..limits import check_steps
 from ..scene import Scene
 from . import schema
+from .reader import check_file
 
 #: ``initial_state`` of a run whose step 0 the automaton seeded itself
 SEEDED = "seeded from the scene"
@@ -131,8 +132,6 @@ class RunWriter:
     def _open(self):
         import h5netcdf
         import h5py
-
-        from .reader import check_file
 
         self.written, self._steps, self._vars = 0, [], {}
         with atomic_path(self.path) as tmp:
@@ -237,7 +236,7 @@ class RunWriter:
             dtype = schema.VARIABLES[name][0]
             self._vars[name][self.written] = zyx.view(np.uint8) if value.dtype == bool else zyx.astype(dtype, copy=False)
             if name == "cld" and self._density:
-                from .density import lattice_density  # the metaballs import scipy (0.5 s): only when asked
+                from .density import lattice_density  # light: the metaballs import scipy (0.3 s), only for a run that stores density
 
                 self._vars["density"][self.written] = lattice_density(zyx, self.scene)
         self._steps.append(step)
