@@ -19,6 +19,7 @@ import json
 import numpy as np
 
 from ..atomic import atomic_path
+from ..render.image import to_srgb8
 
 #: the columns of the benchmark's CSV table, in order
 COLUMNS = ("scene", "config", "renderer", "time_ms", "rel_rmse", "psnr", "ssim", "pareto", "note")
@@ -37,8 +38,6 @@ def rel_rmse(image, reference):
 def image_errors(image, reference, exposure):
     """``(rel_rmse, psnr, ssim)`` of ``image`` against ``reference`` (both linear (H, W, 3))."""
     from skimage.metrics import peak_signal_noise_ratio, structural_similarity
-
-    from ..render.image import to_srgb8
 
     a, b = to_srgb8(image, exposure), to_srgb8(reference, exposure)
     with np.errstate(divide="ignore"):
@@ -146,8 +145,6 @@ def plot_images(path, reference, images, exposure, title, reference_name="ground
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from ..render.image import to_srgb8
 
     n = len(images)
     fig, axes = plt.subplots(2, n + 1, figsize=(2.6 * (n + 1), 4.4), squeeze=False)

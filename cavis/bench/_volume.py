@@ -27,6 +27,12 @@ import copy
 
 import numpy as np
 
+from ..gl import require_gl
+from ..render.background import background_radiance
+from ..render.camera import EyeCamera
+from ..render.optics import scene_phase
+from ..render.sun import light_direction, sun_irradiance
+
 OPACITY_POINTS = 256
 """Samples of the opacity transfer function."""
 
@@ -44,15 +50,8 @@ class VolumePeer:
     """
 
     def __init__(self, scene):
-        from ..gl import require_gl
-
         require_gl()
         import pyvista as pv
-
-        from ..render.background import background_radiance
-        from ..render.camera import EyeCamera
-        from ..render.optics import scene_phase
-        from ..render.sun import light_direction, sun_irradiance
 
         self.scene = scene
         cam = EyeCamera.from_scene(scene.camera)

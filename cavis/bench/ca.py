@@ -17,7 +17,9 @@ import time
 
 import numpy as np
 
+from ..automaton import CloudAutomaton, estimate_bytes
 from ..cli.bench import count, lattice_sizes
+from ..scene import Lattice, Scene, Seeding
 from .machine import describe
 
 SIZES = ((80, 80, 10), (256, 256, 64), (512, 512, 64))
@@ -43,8 +45,6 @@ def memory_needed(shape):
     reference that ``benchmarks/ca_reference.py`` times beside it (the peak
     measured at 256x256x128 is about 30 bytes a cell; this counts 42).
     """
-    from ..automaton import estimate_bytes
-
     return 2 * estimate_bytes(shape, 5) + 24 * math.prod(shape)
 
 
@@ -82,8 +82,6 @@ def steps_per_repeat(shape):
 
 def updates_per_second(shape, t_ext, repeats, start=None):
     """Cell-updates per second of the bit-plane step from ``start`` (default :func:`realistic_state`)."""
-    from ..automaton import CloudAutomaton
-
     ca = CloudAutomaton(shape, t_ext=t_ext)
     ca.set_state(**(realistic_state(shape, t_ext) if start is None else start))
     ca.step(20)  # warm the caches and the compiled runs
@@ -92,9 +90,6 @@ def updates_per_second(shape, t_ext, repeats, start=None):
 
 def run(args):
     """Run the benchmark and print the table."""
-    from ..automaton import CloudAutomaton
-    from ..scene import Lattice, Scene, Seeding
-
     repeats = count(args.repeats if args.repeats is not None else (3 if args.quick else 7), "--repeats")
     default = ",".join("x".join(map(str, shape)) for shape in (SIZES[:2] if args.quick else SIZES))
     sizes = lattice_sizes(args.sizes if args.sizes is not None else default, "--sizes", memory_needed)

@@ -26,8 +26,10 @@ import tempfile
 import time
 from pathlib import Path
 
+from ..automaton import CloudAutomaton, estimate_bytes
 from ..cli.bench import count, lattice_sizes
 from ..limits import MAX_STEPS
+from ..run import open_run, write_run
 from .machine import describe
 from .stats import scaled_scene
 
@@ -75,8 +77,6 @@ def memory_needed(shape):
     metaballs' float64 q, the sun pass's padded convolution and the density
     grid of the isosurface.
     """
-    from ..automaton import estimate_bytes
-
     return estimate_bytes(shape, 5) + 256 * math.prod(shape)
 
 
@@ -109,7 +109,7 @@ def _png(pixels):
 
 def server_times(run, repeats):
     """Median milliseconds of each interaction in ``_SERVER``, and the first view's."""
-    from ..explore.session import Explorer
+    from ..explore.session import Explorer  # light: cavis --help imports every benchmark; the explorer, VTK (0.1 s)
 
     images = {"lattice": lambda e: _png(e.lattice_image()), "clouds": lambda e: _png(e.clouds_image()),
               "plot": lambda e: e.plot_png()}
@@ -139,7 +139,7 @@ def browser_times(path, repeats):
     (:meth:`cavis.explore.browser.Page.latency`, 10 s) once is infinite
     (printed as a timeout), and its repeats end there.
     """
-    from ..explore.browser import Page, ServedExplorer
+    from ..explore.browser import Page, ServedExplorer  # light: the explorer imports VTK, as in server_times
 
     out = {}
     with ServedExplorer(path) as served, Page(served.url) as page:
@@ -155,9 +155,7 @@ def browser_times(path, repeats):
 
 def run(args):
     """Run the benchmark and print the table, one per lattice size."""
-    from ..automaton import CloudAutomaton
-    from ..explore.browser import browser_missing
-    from ..run import open_run, write_run
+    from ..explore.browser import browser_missing  # light: the explorer imports VTK, as in server_times
 
     repeats = count(args.repeats, "--repeats", 3)
     steps = count(args.steps, "--steps", 1, MAX_STEPS)

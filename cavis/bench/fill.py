@@ -30,8 +30,11 @@ import time
 import numpy as np
 
 from ..cli.bench import count
+from ..render.sunpass import sun_light
+from ..scene import default_scene
 from .frame import big_scene
 from .machine import describe
+from .render import scene_state
 
 #: fragment shader body of the ``constant`` variant (replaces the billboard value and output)
 CONSTANT_BODY = "\n  gl_FragData[0] = vec4(0.001, 0.001, 0.001, 0.999);\n"
@@ -46,9 +49,6 @@ def add_arguments(parser):
 
 def _frame(scene):
     """Metaballs and their light after the scene's warm-up."""
-    from ..render.sunpass import sun_light
-    from .render import scene_state
-
     balls = scene_state(scene)
     return balls, sun_light(balls, scene)
 
@@ -62,9 +62,8 @@ def _fragments(renderer, c, radius):
 
 def run(args):
     """Run the benchmark and print the table; returns 0."""
-    from ..render._vtk.renderer import VTKBillboardRenderer
-    from ..render.billboard import eye_billboards
-    from ..scene import default_scene
+    from ..render._vtk.renderer import VTKBillboardRenderer  # pyvista/VTK: imports VTK's OpenGL classes, only when drawing
+    from ..render.billboard import eye_billboards  # light: cavis --help imports every benchmark
 
     repeats = count(args.repeats, "--repeats")
     print(describe())

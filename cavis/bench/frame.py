@@ -48,8 +48,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ..automaton import CloudAutomaton
+from ..automaton.bitplane import unpack
 from ..cli.bench import count
-from ..render.image import scene_exposure
+from ..metaball import MetaballSet
+from ..pipeline import FrameSource, Timeline, render_frames, simulate_cld
+from ..render import make_renderer
+from ..render.image import scene_exposure, write_png
 from ..scene import SCATTERING, default_scene
 from .machine import describe
 
@@ -119,12 +124,6 @@ def time_frames(scene, frames, out_dir, renderers=("vtk",)):
     info : dict
         ``metaballs`` (median count), ``renders`` (median GPU sun-pass renders, or None).
     """
-    from ..automaton import CloudAutomaton
-    from ..automaton.bitplane import unpack
-    from ..metaball import MetaballSet
-    from ..render import make_renderer
-    from ..render.image import write_png
-
     lat = scene.lattice
     ca = CloudAutomaton(scene=scene)
     ca.step(scene.animation.warmup_steps)
@@ -168,9 +167,6 @@ def time_animation(scene, frames, out_dir):
 
     Frame 0, untimed, warms the shaders, so the scene must have ``frames + 1`` frames.
     """
-    from ..pipeline import FrameSource, Timeline, render_frames, simulate_cld
-    from ..render import make_renderer
-
     timeline = Timeline.from_scene(scene, frames + 1)
     source = FrameSource(scene, simulate_cld(scene, timeline.last_step), timeline)
     with make_renderer(scene.replace(**{"render.renderer": "vtk"})) as renderer:
@@ -192,9 +188,7 @@ def time_plotter(scene, frames):
     """
     import pyvista as pv
 
-    from ..automaton import CloudAutomaton
-    from ..metaball import MetaballSet
-    from ..render import add_clouds
+    from ..render import add_clouds  # pyvista/VTK: cavis.render._vtk.clouds imports VTK's OpenGL classes
 
     lat, cam = scene.lattice, scene.camera
     ca = CloudAutomaton(scene=scene)
@@ -230,8 +224,6 @@ def time_plotter(scene, frames):
 
 def run(args):
     """Run the benchmark and print a table per configuration; returns 0."""
-    from ..pipeline import Timeline
-
     frames = count(args.frames, "--frames")
     base = default_scene().replace(**{"render.framebuffer": args.framebuffer, "optics.scattering": args.scattering})
     animation = count(args.animation, "--animation", 0, Timeline.from_scene(base).n_frames - 1,

@@ -52,13 +52,18 @@ from pathlib import Path
 import numpy as np
 
 from ..atomic import atomic_path, atomic_set
+from ..automaton.bitplane import unpack
 from ..cli.bench import count, output_files, output_folder
 from ..errors import CavisError
 from ..limits import MAX_SPP
-from ..render.auto import MARCHERS
+from ..metaball import MetaballSet
+from ..pipeline import scene_hash, simulate_cld
+from ..render import auto, make_renderer
+from ..render.auto import MARCHERS, estimate
 from ..render.image import scene_exposure
 from ..scene import SCATTERING, Render, default_scene
 from . import _report
+from .frame import big_scene
 from .machine import describe
 
 #: the benchmark's scenes, in the report's order
@@ -82,8 +87,6 @@ FAITHFUL = "vtk paper-after/32/64/uint8"
 
 def bench_scene(name, quick=False):
     """The scene ``name`` of :data:`~cavis.bench.render.SCENES`, at the full or the quick image size."""
-    from .frame import big_scene
-
     base = default_scene()
     if name == "large":
         sc = big_scene(base)
@@ -180,10 +183,6 @@ def configurations(quick=False):
 
 def scene_state(scene, solid=False):
     """The metaballs of ``scene``: the state after its warm-up steps, or (``solid``) the solid cloud."""
-    from ..automaton.bitplane import unpack
-    from ..metaball import MetaballSet
-    from ..pipeline import simulate_cld
-
     lat = scene.lattice
     if solid:
         cld = solid_cloud(lat.shape, seed=scene.seeding.seed)
@@ -237,8 +236,7 @@ def ground_truth(scene, metaballs, step_fraction, cache_dir):
     seconds : float or None
         Render time, None when read from the cache.
     """
-    from ..pipeline import scene_hash
-    from ..render.groundtruth import GroundTruthRenderer
+    from ..render.groundtruth import GroundTruthRenderer  # light: cavis --help imports every benchmark
 
     # the render options do not change the ground truth: leave them out of the key
     neutral = dataclasses.replace(scene, render=Render())
@@ -262,8 +260,7 @@ def mitsuba_reference(scene, metaballs, cache_dir, seeds=(1, 2)):
     seconds : float or None
         Render time of all of them, None when all came from the cache.
     """
-    from ..pipeline import scene_hash
-    from ..render.mitsuba import MitsubaRenderer
+    from ..render.mitsuba import MitsubaRenderer  # light: cavis --help imports every benchmark
 
     neutral = dataclasses.replace(scene, render=Render(max_order=scene.render.max_order, spp=scene.render.spp))
     base = f"mitsuba-{REFERENCE_VERSION}-{metadata.version('mitsuba')}-{scene_hash(neutral)}-{state_key(metaballs)}"
@@ -280,14 +277,12 @@ def mitsuba_reference(scene, metaballs, cache_dir, seeds=(1, 2)):
 def make(config, scene):
     """The renderer of ``config`` for ``scene`` and its frame function ``metaballs -> image``."""
     if config.renderer == "add_volume":
-        from ._volume import VolumePeer
+        from ._volume import VolumePeer  # light: cavis --help imports every benchmark
 
         peer = VolumePeer(scene)
         return peer, peer.render
-    from ..render import make_renderer
-
     if config.renderer.startswith("vtk") or config.renderer == "auto":
-        from ..gl import require_gl
+        from ..gl import require_gl  # light: cavis --help imports every benchmark
 
         require_gl()
     renderer = make_renderer(config.apply(scene))
@@ -312,8 +307,6 @@ def time_config(config, scene, metaballs, frames):
 
 def fraction_state(scene, fraction, seed=0):
     """Compact random blobs (balls of radius 3 cells) covering ``fraction`` of the lattice cells."""
-    from ..metaball import MetaballSet
-
     lat = scene.lattice
     rng = np.random.default_rng(seed)
     cld = np.zeros(lat.shape, dtype=bool)
@@ -396,13 +389,11 @@ def run_scene(name, args, out, log):
         finite = bool(np.all(np.isfinite(image)))
         note = "" if finite else "non-finite pixels"
         if config.framebuffer == "uint8":
-            from ..render.billboard import NumpyBillboardRenderer, uint8_floor
+            from ..render.billboard import NumpyBillboardRenderer, uint8_floor  # light: cavis --help imports every benchmark
 
             floor = uint8_floor(NumpyBillboardRenderer(Config("numpy").apply(scene)), balls)
             note = f"{100 * floor['fraction']:.0f} % of cloud pixels below the 1/255 floor"
         if config.renderer == "auto":
-            from ..render.auto import estimate
-
             est = estimate(scene, balls)
             note = f"drew with {est.renderer}: thickness {est.thickness:.2f}, phase peak {est.phase_peak:.1f}"
         rows.append({"scene": name, "config": config.label, "renderer": config.renderer,
@@ -505,8 +496,6 @@ def sweep_step(scene_name, kappa):
 
 def run_sweep(name, args, out, log):
     """Error of every sweep configuration at each value of :data:`~cavis.bench.render.SWEEPS` ``[name]``; returns the rows."""
-    from ..render.auto import estimate
-
     sw = SWEEPS[name]
     base = bench_scene(sw.scene, quick=True)
     balls = scene_state(base, sw.scene.startswith("solid"))
@@ -530,8 +519,6 @@ def run_sweep(name, args, out, log):
 
 def plot_sweep(name, configs, rows, out):
     """The plot of one sweep: error against kappa (kappa sweep) or against the phase peak (g sweep)."""
-    from ..render import auto
-
     sw = SWEEPS[name]
     errors = {c.label: [r[c.label] for r in rows] for c in configs}
     if name == "kappa":

@@ -19,8 +19,10 @@ import time
 
 import numpy as np
 
+from ..automaton import CloudAutomaton
 from ..cli.bench import count
 from ..limits import MAX_STEPS
+from ..scene import default_scene, validate
 from .machine import describe
 
 SIZES = ((80, 80, 10), (256, 256, 64))
@@ -36,8 +38,6 @@ def add_arguments(parser):
 
 def scaled_scene(shape):
     """The paper scene spread over a lattice of ``shape`` (its own shape: the paper scene)."""
-    from ..scene import default_scene, validate
-
     scene = default_scene()
     base = scene.lattice.shape
     if tuple(shape) == tuple(base):
@@ -58,9 +58,8 @@ def scaled_scene(shape):
 
 def run(args):
     """Run the benchmark and print the table."""
-    from ..analysis.sources import frame, geometry_of
-    from ..analysis.stats import _Pass
-    from ..automaton import CloudAutomaton
+    from ..analysis.sources import frame, geometry_of  # light: cavis --help imports every benchmark
+    from ..analysis.stats import _Pass  # light: cavis --help imports every benchmark
 
     repeats = count(args.repeats, "--repeats", 3)
     warmup = None if args.warmup is None else count(args.warmup, "--warmup", 0, MAX_STEPS)
