@@ -125,7 +125,11 @@ def _conjugate_gradients(apply, rhs, diagonal):
 
     Plain NumPy on the grid's arrays, no BLAS: the vectors are small
     (a grid of about a point per D) and a threaded BLAS only contends with
-    the renderer's threads. Stops at the relative residual :data:`TOLERANCE`,
+    the renderer's threads. Measured against ``scipy.sparse.linalg.cg``
+    with the same operator and preconditioner as ``LinearOperator``s (the
+    paper scene's 42 x 42 x 7 grid, 2 cores, scipy 1.17): 6.5-7.9 ms here,
+    17-550 ms there, and its fluence differs in the last bits (4e-16
+    relative), which would change the frames' bytes. Stops at the relative residual :data:`TOLERANCE`,
     or after :data:`MAX_ITERATIONS` with a warning (the fluence is then approximate).
     """
     x = np.zeros_like(rhs)
