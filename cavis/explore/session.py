@@ -297,7 +297,8 @@ class Explorer:
         :func:`cavis.render.sunpass.lattice_depth` caches with the set, and
         where the clouds view marches them (``"auto"`` judged by the scene's
         camera) their light volume, which
-        :func:`cavis.render.lightvolume.scene_light_volume` caches too.
+        :func:`cavis.render.lightvolume.scene_light_volume` caches too, with
+        its fields laid out for the GPU (``LightVolume.texture_fields``).
         Read ahead (``slices`` given: the choices when it was asked for),
         it also colors the three slices. NumPy and HDF5 only: VTK objects
         (the surface's contour included: VTK's SMP tools run in the thread
@@ -315,7 +316,7 @@ class Explorer:
             step.grid = step.metaballs.density_grid(self.samples_per_cell)
             lattice_depth(step.metaballs, light_direction(self.scene.sun))
             if march_weight(self.scene, step.metaballs) > 0:  # the clouds view marches it: its light volume too
-                scene_light_volume(step.metaballs, self.scene)
+                scene_light_volume(step.metaballs, self.scene).texture_fields  # noqa: B018 - made here, in this thread
         if slices is not None:
             for axis, at in slices.items():
                 step.colors[axis, at, variable] = self._slice_colors(state, axis, at, variable)
