@@ -44,7 +44,7 @@ class RunAccessor:
     @property
     def geometry(self):
         """Where its lattice points are and the model quantities: :class:`~cavis.analysis.sources.Geometry`."""
-        from .sources import dataset_geometry
+        from .sources import dataset_geometry  # light: registered during xarray's import (module docstring)
 
         return dataset_geometry(self._ds, name=self._ds.attrs.get("title", "run"))
 
@@ -80,19 +80,19 @@ class RunAccessor:
         -------
         cavis.MetaballSet
         """
-        from .sources import step_metaballs
+        from .sources import step_metaballs  # light: registered during xarray's import (module docstring)
 
         return step_metaballs(self._ds, step=step)[0]
 
     def statistics(self, **options):
         """Per-step cloud statistics, as :func:`cavis.analysis.statistics` gives them."""
-        from .stats import statistics
+        from .stats import statistics  # light: registered during xarray's import (module docstring)
 
         return statistics(self._ds, **options)
 
     def run_statistics(self, **options):
         """Every statistics table, as :func:`cavis.analysis.run_statistics` gives them."""
-        from .stats import run_statistics
+        from .stats import run_statistics  # light: registered during xarray's import (module docstring)
 
         return run_statistics(self._ds, **options)
 
@@ -116,7 +116,7 @@ class RunAccessor:
         """
         import pyvista as pv
 
-        from .convert import to_pyvista
+        from .convert import to_pyvista  # light: registered during xarray's import (module docstring)
 
         if not isinstance(metaballs, bool):
             raise CavisError(f"metaballs must be True or False, got {metaballs!r}")
@@ -125,19 +125,19 @@ class RunAccessor:
 
     def view(self, **options):
         """Render panels of one saved state: :func:`cavis.analysis.view` (``step=`` picks it)."""
-        from .panels import view
+        from .panels import view  # light: registered during xarray's import (module docstring)
 
         return view(self._ds, **options)
 
     def montage(self, **options):
         """One panel per saved state: :func:`cavis.analysis.montage`."""
-        from .series import montage
+        from .series import montage  # light: registered during xarray's import (module docstring)
 
         return montage(self._ds, **options)
 
     def animate(self, out, **options):
         """An animation through the saved states, written to ``out``: :func:`cavis.analysis.animate`."""
-        from .series import animate
+        from .series import animate  # light: registered during xarray's import (module docstring)
 
         return animate(self._ds, out=out, **options)
 
@@ -146,7 +146,7 @@ class RunAccessor:
 
     def _one(self, step):
         """The Dataset of one saved step (default the last); refuses a step that was not saved."""
-        from ..run import step_index
+        from ..run import step_index  # light: registered during xarray's import (module docstring)
 
         ds = self._ds
         if "step" in ds.dims:

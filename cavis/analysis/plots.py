@@ -14,6 +14,7 @@ import numpy as np
 from ..atomic import atomic_path
 from ..errors import CavisError
 from . import palette
+from .compare import LEVEL, summarize
 from .stats import mean_profile, size_distribution
 
 #: the panels of :func:`~cavis.analysis.plot_timeseries`: name -> (title, y label, columns)
@@ -503,8 +504,6 @@ def plot_comparison(long, columns=tuple(COMPARED), *, ax=None, title=None, out=N
     -------
     matplotlib.figure.Figure
     """
-    from .compare import LEVEL, summarize
-
     columns = list(columns)
     missing = [c for c in columns if c not in long]
     if missing or not columns:

@@ -19,12 +19,12 @@ from __future__ import annotations
 
 import math
 
-from ..atomic import atomic_path
-from ..video import write_mp4
+from ..atomic import atomic_path, atomic_set
 from ..errors import CavisError
-from ._plotter import check_exaggeration, new_plotter, panel_locations, screenshot
+from ..video import write_mp4
+from ._plotter import check_exaggeration, check_picture, new_plotter, panel_locations, screenshot
+from .slices import _draw_slice, _draw_voxels, _t_ext, lattice_bounds, slice_panel_size
 from .sources import lattice_metaballs, opened, run_series
-from .slices import _draw_slice, _draw_voxels, _t_ext, lattice_bounds
 from .surfaces import METHODS, _levels, add_isosurface
 
 ANIMATION_SUFFIXES = (".gif", ".mp4")
@@ -153,10 +153,6 @@ def montage(source, *, kind="slice", axis="z", index=None, position=None, variab
 
 def _montage(steps, states, times, g, t_ext, *, kind, axis, index, position, variable, levels, columns, per_page,
              panel_size, exaggeration, legend, axes, method, samples_per_cell, plotter, out):
-    from ..atomic import atomic_set
-    from ._plotter import check_picture
-    from .slices import slice_panel_size
-
     times = [None] * len(states) if times is None else times
     if kind == "slice" and index is None and position is None:
         index = 0

@@ -34,8 +34,8 @@ import numpy as np
 from ..errors import CavisError
 from . import palette
 from ._plotter import check_exaggeration, compose_title, drawn_bounds, font_color, panel_pixels, text_extent
-from .annotate import LEGEND_STRIP, add_color_bar, add_legend, add_title
-from .axes import PLANE_AXES, add_box_axes, add_plane_axes, plane_axes_layout
+from .annotate import LEGEND_STRIP, MARGIN, TITLE_STRIP, add_color_bar, add_legend, add_title
+from .axes import GAP_PX, PLANE_AXES, TICK_PX, add_box_axes, add_plane_axes, plane_axes_layout
 from .framing import frame_slice, view_oblique
 from .sources import one_step, opened
 
@@ -431,9 +431,6 @@ def slice_panel_size(shape, axis, panel_size=(400, 300), *, exaggeration=1.0, le
     tuple of int
         (width, height) in pixels.
     """
-    from .annotate import MARGIN, TITLE_STRIP
-    from .axes import GAP_PX, TICK_PX
-
     check_axis(axis)
     width, height = (int(v) for v in panel_size)
     if axis == "z":
@@ -475,7 +472,7 @@ def cloud_voxels(state, variable="cld", *, spacing=1.0, origin=(0.0, 0.0, 0.0)):
     pyvista.UnstructuredGrid
         One hexahedron per set cell, with the lattice's cell data.
     """
-    from .convert import lattice_grid
+    from .convert import lattice_grid  # pyvista/VTK: convert imports pyvista, which this module imports only when drawing
 
     if variable not in palette.STATES:
         raise CavisError(f"unknown variable {variable!r} (known: {', '.join(palette.STATES)})")
@@ -519,7 +516,7 @@ def add_voxels(plotter, source, variable="cld", *, title=None, axes=True, step=N
 
 def _draw_voxels(plotter, state, variable="cld", *, spacing, origin, title=None, axes=True, step=None, time=None):
     """:func:`add_voxels` of a state read from a run (arrays shaped (nz, ny, nx)) and its lattice's place."""
-    from .convert import lattice_grid
+    from .convert import lattice_grid  # pyvista/VTK: convert imports pyvista, which this module imports only when drawing
 
     voxels = cloud_voxels(state, variable, spacing=spacing, origin=origin)
     outline = lattice_grid(state, spacing=spacing, origin=origin).outline()

@@ -27,10 +27,12 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from ..automaton.io import BITS
 from ..errors import CavisError
 from ..metaball._validate import check_radius
 from ..metaball.set import LatticeGeometry, MetaballSet
-from ..run.schema import seconds
+from ..run import open_run, read_variable, scene_of, step_index
+from ..run.schema import VARIABLES, seconds
 from .palette import STATES
 
 
@@ -124,8 +126,6 @@ def opened(source):
         :func:`cavis.simulate` or :func:`cavis.run.run_dataset`.
     """
     if isinstance(source, (str, os.PathLike)):
-        from ..run import open_run
-
         with open_run(source) as ds:
             yield ds
         return
@@ -154,8 +154,6 @@ def dataset_geometry(ds, *, name="run"):
     -------
     Geometry
     """
-    from ..run import scene_of
-
     missing = [d for d in ("z", "y", "x") if d not in ds.sizes]
     if missing:
         raise CavisError(f"the Dataset is not a run (or a selection of one): no dimension {missing[0]!r}")
@@ -194,8 +192,6 @@ def frame(step, arrays):
 
 
 def _dataset_frames(ds):
-    from ..run import read_variable
-
     single = "step" not in ds.dims
     steps = np.atleast_1d(ds["step"].values).astype(np.int64)
     for k, step in enumerate(steps):
@@ -268,10 +264,6 @@ class Step:
 
 def _dataset_state(part):
     """The state of a Dataset without a ``step`` dimension, in the run's layout (nz, ny, nx)."""
-    from ..automaton.io import BITS
-    from ..run import read_variable
-    from ..run.schema import VARIABLES
-
     out = {}
     for name in VARIABLES:
         if name not in part.data_vars:
@@ -292,8 +284,6 @@ def _scalar(part, name):
 
 
 def _run_step(ds, step):
-    from ..run import step_index
-
     geometry = dataset_geometry(ds, name=_name(ds))
     if "step" not in ds.dims:  # one step of a run, as run.sel(step=N) gives it
         have = _scalar(ds, "step")

@@ -60,7 +60,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..automaton.control import controls_at, region_cells
 from ..errors import CavisError, CavisWarning
+from ..metaball.center import ball_reach, density_summary
 from .components import check_connectivity, label_zyx
 from .sources import resolve
 from .tracking import Tracker
@@ -194,8 +196,6 @@ def column_tops(cld):
 
 def _metaballs(cld, radius_cells, z0, z1):
     """Metaball count and mean q; only layers z0 - reach .. z1 + reach can hold q > 0."""
-    from ..metaball.center import ball_reach, density_summary
-
     m = ball_reach(radius_cells)
     lo, hi = max(z0 - m, 0), min(z1 + m, cld.shape[0])
     n, total = density_summary(cld, radius_cells, planes=(lo, hi))  # a ball is symmetric: any axis order
@@ -294,8 +294,6 @@ class _Pass:
 
     def _box(self, c, center, radius):
         """A control point's region as a box of (z, y, x) slices and the mask of its cells in it."""
-        from ..automaton.control import region_cells
-
         g = self.geometry
         key = (c, *center.tolist(), float(radius))
         if key not in self._boxes:
@@ -311,8 +309,6 @@ class _Pass:
         return self._boxes[key]
 
     def _regions(self, step, cld):
-        from ..automaton.control import controls_at
-
         controls = controls_at(self.geometry.control, step)
         rows = []
         for c, (center, radius) in enumerate(zip(controls.position, controls.radius)):

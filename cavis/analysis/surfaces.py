@@ -21,7 +21,12 @@ import os
 import numpy as np
 
 from ..errors import CavisError
+from ..metaball import MetaballSet
 from ._plotter import compose_title, font_color
+from .annotate import add_legend, add_title, legend_strip
+from .axes import add_box_axes
+from .framing import view_oblique
+from .slices import lattice_bounds
 from .sources import step_metaballs
 
 METHODS = ("flying_edges", "marching_cubes")
@@ -132,9 +137,7 @@ def _density_source(source, samples_per_cell):
     """The density image and the lattice bounds (or None) of an image or a MetaballSet."""
     import pyvista as pv
 
-    from ..metaball import MetaballSet
-    from .convert import density_image
-    from .slices import lattice_bounds
+    from .convert import density_image  # pyvista/VTK: convert imports pyvista, which this module imports only when drawing
 
     if isinstance(source, MetaballSet):
         if source.lattice is None:
@@ -205,10 +208,6 @@ def add_isosurface(plotter, source, levels, *, method="flying_edges", legend=Tru
         cross the level. The actors carry the legend text as their
         ``label``, so ``plotter.add_legend()`` lists them too.
     """
-    from .annotate import add_legend, add_title, legend_strip
-    from .axes import add_box_axes
-    from .framing import view_oblique
-
     levels = np.unique(_levels(levels))
     if method not in METHODS:
         raise CavisError(f"unknown isosurface method {method!r} (known: {', '.join(METHODS)})")
