@@ -36,6 +36,7 @@ import json
 import logging
 import os
 
+from .. import interrupt
 from ..errors import CavisError
 from . import require_trame
 from .session import LEVELS, VARIABLES
@@ -314,8 +315,6 @@ class ExplorerApp:
         ready : callable, optional
             Called with the page's URL once the server listens.
         """
-        from .. import interrupt
-
         self._host, self._port = host, port = host, free_port(host, port)
         if ready is not None:
             self.server.controller.on_server_ready.add(lambda **_: ready(self.url(host, port)))

@@ -11,6 +11,10 @@ from __future__ import annotations
 import os
 
 from ..errors import CavisError
+from ..run import open_run
+from . import require_trame
+from .app import LOOPBACK, ExplorerApp
+from .session import LEVEL, Explorer
 
 __all__ = ["explore"]
 
@@ -63,10 +67,6 @@ def explore(run, *, host=None, port=None, size=(480, 360), variable="combined", 
     """
     import asyncio
 
-    from . import require_trame
-    from .app import LOOPBACK, ExplorerApp
-    from .session import LEVEL, Explorer
-
     require_trame("explore")
     try:
         asyncio.get_running_loop()
@@ -75,8 +75,6 @@ def explore(run, *, host=None, port=None, size=(480, 360), variable="combined", 
                          "'cavis explore RUN.nc'") from None
     opened = None
     if isinstance(run, (str, os.PathLike)):
-        from ..run import open_run
-
         run = opened = open_run(run)
     explorer = app = None
     try:

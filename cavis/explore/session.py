@@ -61,12 +61,28 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from ..analysis.slices import ARRAY_AXES, AXES, check_index, check_variable
+from ..analysis import palette
+from ..analysis._plotter import compose_title, new_plotter
+from ..analysis.annotate import add_legend, add_title
+from ..analysis.axes import add_box_axes
+from ..analysis.framing import view_oblique
+from ..analysis.plots import LABELS, new_figure
+from ..analysis.slices import ARRAY_AXES, AXES, check_index, check_variable, lattice_bounds, legend_entries, slice_colors
 from ..analysis.slices import SLICE_VARIABLES as VARIABLES  # what a slice shows, in the application's order
+from ..analysis.sources import run_series
+from ..analysis.stats import statistics
+from ..analysis.surfaces import isosurface
+from ..automaton.io import BITS
 from ..errors import CavisError
+from ..metaball import MetaballSet
+from ..metaball._validate import check_radius
 from ..render._vtk.camera import place_scene_camera
 from ..render.auto import march_weight
 from ..render.lightvolume import scene_light_volume
+from ..render.sun import light_direction
+from ..render.sunpass import lattice_depth
+from ..run import read_variable, scene_of
+from ..run.schema import VARIABLES as STATE_VARIABLES
 
 __all__ = ["Explorer", "VARIABLES", "LEVEL", "LEVELS", "MAX_VIEW_CELLS", "MAX_SURFACE_SAMPLES", "CACHED_STEPS",
            "view_factor", "coarse_metaballs"]
@@ -128,8 +144,6 @@ def coarse_metaballs(cld, k, geometry):
         its cells, and spacing and radius are k times the lattice's, so
         the coarse set is the lattice's set drawn at k times the scale.
     """
-    from ..metaball import MetaballSet
-
     g = geometry
     if k == 1:
         return MetaballSet.from_lattice(cld.T, g.radius, spacing=g.spacing, origin=g.origin)
@@ -178,10 +192,6 @@ class Explorer:
 
     def __init__(self, run, *, size=(480, 360), plot_size=(480, 220), variable="combined", level=LEVEL,
                  shared_camera=False):
-        from ..analysis import statistics
-        from ..analysis.sources import run_series
-        from ..run import scene_of
-
         self.geometry, self.steps, times, _ = run_series(run)
         self._run = run
         self._cache = collections.OrderedDict()  # index -> _Step, least recently shown first
@@ -305,9 +315,6 @@ class Explorer:
         that draws, never in two threads at once) are made in the thread
         that draws. A choice changed meanwhile is made then, when drawn.
         """
-        from ..render.sun import light_direction
-        from ..render.sunpass import lattice_depth
-
         state = _StepState(self._run.isel(step=index) if "step" in self._run.dims else self._run)
         for name in _SHOWN[variable]:
             state[name]  # read now, in this thread
@@ -324,8 +331,6 @@ class Explorer:
 
     def _slice_colors(self, state, axis, index, variable):
         """The colors (vertical, horizontal, 3) of the slice normal to ``axis`` at ``index`` of ``state``."""
-        from ..analysis.slices import slice_colors
-
         # the slice's plane of each variable it shows, in the file's layout, as a lattice one cell thick (views:
         # no whole-array copy)
         plane = (slice(None),) * ARRAY_AXES[axis] + (slice(index, index + 1),)
@@ -431,8 +436,6 @@ class _Step:
 
     def surface(self, samples_per_cell, level):
         """The isosurface of the density at ``level`` (pyvista.PolyData), None without metaballs; the last one kept."""
-        from ..analysis.surfaces import isosurface
-
         if self._surface[0] != level:
             image = self.image(samples_per_cell)
             self._surface = (level, isosurface(image, level) if image is not None else None)
@@ -460,16 +463,11 @@ class _StepState(Mapping):
     """
 
     def __init__(self, part):
-        from ..run.schema import VARIABLES as NAMES
-
         self._part = part
-        self._names = tuple(n for n in NAMES if n in part.data_vars)
+        self._names = tuple(n for n in STATE_VARIABLES if n in part.data_vars)
         self._arrays = {}
 
     def __getitem__(self, name):
-        from ..automaton.io import BITS
-        from ..run import read_variable
-
         if name not in self._names:
             raise KeyError(name)
         if name not in self._arrays:
@@ -502,9 +500,7 @@ def _samples_per_cell(geometry, k):
 
 
 def _check_level(level):
-    from ..metaball._validate import check_radius  # a finite number > 0, like a radius
-
-    return check_radius(level, "isosurface level")
+    return check_radius(level, "isosurface level")  # a finite number > 0, like a radius
 
 
 def _image(plotter):
@@ -540,11 +536,6 @@ class _LatticeView:
 
     def __init__(self, explorer):
         import pyvista as pv
-
-        from ..analysis._plotter import new_plotter
-        from ..analysis.axes import add_box_axes
-        from ..analysis.framing import view_oblique
-        from ..analysis.slices import lattice_bounds
 
         self.explorer = e = explorer
         g = e.geometry
@@ -586,9 +577,6 @@ class _LatticeView:
         slice_.set(colors, _slice_corners(g, axis, index))
 
     def draw_slices(self):
-        from ..analysis.annotate import add_legend
-        from ..analysis.slices import legend_entries
-
         for axis in AXES:
             self.draw_slice(axis)
         entries = legend_entries(self.explorer.variable, self.explorer.scene.lattice.t_ext)
@@ -609,9 +597,6 @@ class _LatticeView:
         self._surface_actor.SetVisibility(shown)
 
     def image(self):
-        from ..analysis._plotter import compose_title
-        from ..analysis.annotate import add_title
-
         e = self.explorer
         title = compose_title(f"{e.variable} slices, density = {e.level:g}", e.step, e.time)
         if title != self._title:
@@ -692,8 +677,7 @@ class _CloudsView:
     """The clouds of the current step through the billboard actor, over the scene's sky."""
 
     def __init__(self, explorer):
-        from ..analysis._plotter import new_plotter
-        from ..render import add_clouds
+        from ..render import add_clouds  # pyvista/VTK: cavis.render._vtk.clouds imports VTK's OpenGL classes
 
         self.explorer = e = explorer
         self.plotter = p = new_plotter(panel_size=e.size)
@@ -742,9 +726,6 @@ class _StatisticsPlot:
     """
 
     def __init__(self, table, size):
-        from ..analysis import palette
-        from ..analysis.plots import LABELS, new_figure
-
         self.size = width, height = tuple(int(v) for v in size)
         self.figure = fig = new_figure(width / 100, height / 100)
         cover = fig.add_subplot()
