@@ -7,11 +7,17 @@ relative imports, and resolves ``from pkg import name`` to the submodule
 ``pkg.name`` where there is one. A package's ``__init__`` importing its own
 submodules is fine (that is how a package offers its names); a submodule
 importing its parent package is an import of the parent's ``__init__``.
+
+An import of cavis's own modules inside a function stays there only for a
+reason, written as a comment on the import's line (:data:`REASON`).
 """
 
 from __future__ import annotations
 
 import ast
+import re
+import subprocess
+import sys
 from collections import deque
 from pathlib import Path
 
@@ -50,6 +56,18 @@ LAYERS = (
 
 #: imports ruled out within a layer: importer -> what it never imports
 FORBIDDEN = {"cavis.render": ("cavis.run", "cavis.analysis", "cavis.explore")}
+
+#: the comment an import of cavis's own modules inside a function carries, saying why it is not at
+#: the top of its module: ``optional:`` it needs an optional extra (trame, dask, mitsuba, pyarrow,
+#: selenium); ``pyvista/VTK:`` it imports VTK (OpenGL classes that fail to load without a GL
+#: library, or pyvista where the module imports it only when drawing); ``light:`` it would make a
+#: module that must import fast (``import cavis``, ``cavis --help``, xarray's import) import more;
+#: ``cycle:`` the cycle that moving code cannot break, named
+REASON = re.compile(r"#.*\b(optional|pyvista/VTK|VTK|OpenGL|light|cycle):\s*\S")
+
+#: the parts of the package whose in-function imports do not all say why yet: another change of
+#: issue 29 gives them their reasons; a part leaves this list when it has
+NOT_YET_EXPLAINED = ("cavis.cli", "cavis.render")
 
 def _module_names(root):
     """Every module under ``root``, as dotted name -> (path, is a package)."""
@@ -108,6 +126,48 @@ def import_graph(root):
                     continue
                 graph[name].setdefault(target, node.lineno)
     return graph
+
+
+def in_function_imports(root):
+    """The imports of the package's own modules inside a function, at any depth.
+
+    Parameters
+    ----------
+    root : pathlib.Path
+        The package's folder.
+
+    Returns
+    -------
+    list of (str, pathlib.Path, int, list of str)
+        (importing module, its file, the statement's first line, the
+        statement's lines), in the order of the files and their lines.
+    """
+    top = root.name
+    found = []
+    for name, (path, package) in _module_names(root).items():
+        text = path.read_text(encoding="utf-8")
+        lines = text.splitlines()
+
+        def own(node):
+            if isinstance(node, ast.ImportFrom):
+                return node.level > 0 or (node.module or "") == top or (node.module or "").startswith(top + ".")
+            if isinstance(node, ast.Import):
+                return any(a.name == top or a.name.startswith(top + ".") for a in node.names)
+            return False
+
+        def visit(node, in_function):
+            for child in ast.iter_child_nodes(node):
+                if in_function and own(child):
+                    found.append((name, path, child.lineno, lines[child.lineno - 1 : child.end_lineno]))
+                visit(child, in_function or isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef)))
+
+        visit(ast.parse(text, str(path)), False)
+    return found
+
+
+def _part(module):
+    """The top-level module or subpackage ``module`` belongs to (``cavis.render._vtk.clouds`` -> ``cavis.render``)."""
+    return ".".join(module.split(".")[:2])
 
 
 def _layer(module):
@@ -231,3 +291,77 @@ def test_imports_point_down(graph):
         if (why := _rule_broken(importer, imported))
     ]
     assert broken == [], "imports against the layers:\n" + "\n".join(broken)
+
+
+def test_in_function_imports_are_found_at_any_depth(tmp_path):
+    pkg = tmp_path / "pkg"
+    (pkg / "sub").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("from . import a\n\ndef f():\n    import os\n    from .sub import b  # light: x\n")
+    (pkg / "a.py").write_text(
+        "import pkg.sub\n"
+        "class C:\n"
+        "    from . import sub\n"  # a class body: not a function
+        "    def m(self):\n"
+        "        def inner():\n"
+        "            import pkg.sub.b as b\n"
+        "        from pkg import (\n"
+        "            a,\n"
+        "        )  # cycle: pkg.a -> pkg\n"
+    )
+    (pkg / "sub" / "__init__.py").write_text("")
+    (pkg / "sub" / "b.py").write_text("async def g():\n    from .. import a\n")
+    found = [(m, line, "\n".join(text)) for m, _, line, text in in_function_imports(pkg)]
+    assert found == [
+        ("pkg", 5, "    from .sub import b  # light: x"),
+        ("pkg.a", 6, "            import pkg.sub.b as b"),
+        ("pkg.a", 7, "        from pkg import (\n            a,\n        )  # cycle: pkg.a -> pkg"),
+        ("pkg.sub.b", 2, "    from .. import a"),
+    ]
+    assert [bool(REASON.search(text)) for *_, text in found] == [True, False, True, False]
+
+
+def _parts():
+    return sorted({_part(m) for m in _module_names(ROOT)})
+
+
+@pytest.mark.parametrize(
+    "part",
+    [pytest.param(p, marks=pytest.mark.xfail(reason="its reasons come with another change (issue 29)", strict=False))
+     if p in NOT_YET_EXPLAINED else p for p in _parts()],
+)
+def test_in_function_imports_say_why(part):
+    unexplained = [
+        f"{path.relative_to(ROOT.parent)}:{line}: {text[0].strip()}"
+        for module, path, line, text in in_function_imports(ROOT)
+        if _part(module) == part and not REASON.search("\n".join(text))
+    ]
+    assert unexplained == [], (
+        "imports of cavis inside a function with no reason on the line (hoist them, or say why, see REASON):\n"
+        + "\n".join(unexplained)
+    )
+
+
+def test_not_yet_explained_names_parts_of_the_package():
+    assert [p for p in NOT_YET_EXPLAINED if p not in _parts()] == []
+
+
+#: what the starts that ``light:`` keeps light never import: the heavy dependencies and the optional extras
+HEAVY = ("xarray", "pandas", "pyvista", "vtk", "vtkmodules", "matplotlib", "trame", "dask", "mitsuba", "pyarrow",
+         "selenium")
+
+_HELP = """
+import contextlib, io, runpy, sys
+sys.argv = ["cavis", "--help"]
+with contextlib.redirect_stdout(io.StringIO()):
+    try:
+        runpy.run_module("cavis", run_name="__main__")
+    except SystemExit:
+        pass
+"""
+
+
+@pytest.mark.parametrize("start", ["import cavis", _HELP], ids=["import cavis", "cavis --help"])
+def test_the_light_starts_import_nothing_heavy(start):
+    code = f"{start}\nimport sys\nprint(sorted({{m.split('.')[0] for m in sys.modules}} & set({HEAVY!r})))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
