@@ -84,6 +84,17 @@ class Stopped:
         return f"Stopped(code={self.code}, finished={self.finished}, serving={self.serving}, err={self.err!r})"
 
 
+def _default_stop_signals():
+    """In the child: the stop signals' default actions, whatever this process ignores.
+
+    A background job (``pytest ... &``) ignores SIGINT and ``nohup`` SIGHUP;
+    the command keeps an ignored signal ignored, so a trial with it would
+    test nothing.
+    """
+    for signum in STOP_SIGNALS:
+        signal.signal(signum, signal.SIG_DFL)
+
+
 def stop(args, *, delay, signum, cwd=None, env=None, after=None, timeout=90):
     """Start ``cavis ARGS`` and send ``signum`` ``delay`` s after it started (or after ``after`` shows on stdout).
 
@@ -91,7 +102,7 @@ def stop(args, *, delay, signum, cwd=None, env=None, after=None, timeout=90):
     ``"serving "``) had been printed when the signal was sent.
     """
     proc = subprocess.Popen([sys.executable, "-m", "cavis", *map(str, args)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, cwd=cwd, env=env)
+                            stderr=subprocess.PIPE, text=True, cwd=cwd, env=env, preexec_fn=_default_stop_signals)
     lines, seen = [], threading.Event()
     marker = after or "serving "
 
@@ -181,19 +192,7 @@ def same(now, expected, what="the folder"):
     assert not differ, f"{what} differs at " + "; ".join(f"{k}: {expected.get(k)} -> {now.get(k)}" for k in differ)
 
 
-#: known defect (issue 31, left open): a stop signal that lands in VTK's own code while a view is drawn can
-#: still crash it (SIGSEGV) or print VTK's pipeline errors: about 1 trial in 100 before interrupt.deferred()
-#: blocked the signals, 1 in 693 after (33 runs of this test with new seeds); such a trial must leave the
-#: earlier output exactly as it was, and at most this many of a verb's trials may end so
-VTK_CRASHES_ALLOWED = 2
-
-
-def _vtk_crash(result):
-    """A trial that VTK ended (a segfault) or that printed VTK's pipeline errors."""
-    return result.code == -signal.SIGSEGV or "vtkPythonAlgorithm" in result.err
-
-
-def run_trials(tmp_path, earlier, args, duration, seed, check_new, env=None, vtk_crashes=False):
+def run_trials(tmp_path, earlier, args, duration, seed, check_new, env=None):
     """The trials of one verb: each in a copy of ``earlier`` (a folder), ``args`` run with cwd in it.
 
     ``check_new(folder, before)`` checks a finished trial's folder, and an
@@ -201,19 +200,13 @@ def run_trials(tmp_path, earlier, args, duration, seed, check_new, env=None, vtk
     the outcomes (code per trial) for the summary.
     """
     before = snapshot(earlier)
-    outcomes, failed, crashes = [], [], []
+    outcomes, failed = [], []
     for i, (delay, signum) in enumerate(spread(TRIALS, PAST_THE_END * duration, seed)):
         work = tmp_path / f"trial-{i:02d}"
         shutil.copytree(earlier, work, symlinks=True)
         assert snapshot(work) == before
         result = stop(args, delay=delay, signum=signum, cwd=work, env=env)
         try:
-            if vtk_crashes and _vtk_crash(result):
-                crashes.append(i)
-                same(snapshot(work), before)  # never a changed or half-written output
-                outcomes.append(result.code)
-                shutil.rmtree(work)
-                continue
             interrupted = check_said(result, signum)  # a signal after the outcome is ignored (cli._settled)
             check_new(work, before, interrupted=interrupted)
         except AssertionError as exc:
@@ -222,7 +215,6 @@ def run_trials(tmp_path, earlier, args, duration, seed, check_new, env=None, vtk
         outcomes.append(result.code)
         shutil.rmtree(work)
     assert not failed, f"{len(failed)} of {TRIALS} trials went wrong:\n" + "\n\n".join(failed)
-    assert len(crashes) <= VTK_CRASHES_ALLOWED, f"VTK crashed in trials {crashes}"
     return outcomes
 
 
@@ -305,8 +297,12 @@ def test_view_over_an_earlier_view(tmp_path, inputs):
     def check(folder, before, interrupted):
         same(snapshot(folder), before if interrupted else new)
 
-    outcomes = run_trials(tmp_path, earlier, ["view", run, *common], duration, seed=3, check_new=check,
-                          vtk_crashes=True)
+    # no trial may crash: a signal raised in the first import of a VTK module (vtkPythonUtil::AddModule
+    # dereferences the NULL result of its call into Python) was a SIGSEGV in about 1 trial of 693 (2 of the
+    # 350 SIGINT and SIGTERM trials sent in the command's first half) until cavis.interrupt deferred those
+    # imports; none since in 342 trials with new seeds, 210 of them sent at 25 to 40 % of the command, the
+    # imports' time
+    outcomes = run_trials(tmp_path, earlier, ["view", run, *common], duration, seed=3, check_new=check)
     assert any(code != 0 for code in outcomes)
 
 
