@@ -60,7 +60,7 @@ def make_renderer(scene):
     >>> type(make_renderer(default_scene().replace(**{"render.renderer": "numpy"}))).__name__
     'NumpyBillboardRenderer'
     """
-    from .bounds import check_render
+    from .bounds import check_render  # light: bounds imports the marcher and SciPy (0.5 s); import cavis.render does not
 
     check_render(scene)
     module, cls = RENDERERS[scene.render.renderer]

@@ -38,6 +38,7 @@ import math
 
 import numpy as np
 
+from . import make_renderer
 from ._base import Renderer
 from .camera import EyeCamera
 from .optics import FOUR_PI, scene_phase
@@ -157,8 +158,6 @@ class AutoRenderer(Renderer):
         return Estimate(thickness(metaballs, self.scene.optics.kappa), self._peak)
 
     def _renderer(self, name):
-        from . import make_renderer
-
         if name not in self._renderers:
             self._renderers[name] = make_renderer(dataclasses.replace(
                 self.scene, render=dataclasses.replace(self.scene.render, renderer=name)))

@@ -116,7 +116,7 @@ def check_work(scene):
     r, cam = scene.render, scene.camera
     check_image(scene, available=True)
     if r.renderer == "mitsuba":
-        from .mitsuba import check_paths, require_mitsuba, use_variant
+        from .mitsuba import check_paths, require_mitsuba, use_variant  # light: a mitsuba render's alone, and cavis --help imports bounds
 
         check_paths(scene, use_variant(require_mitsuba()))
     if r.renderer not in MARCHERS:

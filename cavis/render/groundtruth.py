@@ -32,6 +32,7 @@ import math
 import numpy as np
 
 from ..errors import CavisError
+from ..scene import RENDERERS, SINGLE_SCATTERING_ONLY
 from ._base import Renderer
 from .background import background_radiance
 from .camera import EyeCamera
@@ -82,8 +83,6 @@ class GroundTruthRenderer(Renderer):
 
     def __init__(self, scene, *, step=None):
         if scene.optics.sky_light:
-            from ..scene import RENDERERS, SINGLE_SCATTERING_ONLY
-
             lit = ", ".join(name for name in RENDERERS if name not in SINGLE_SCATTERING_ONLY)
             raise CavisError("optics.sky_light: the ground truth has the sun's light alone; the sky's is drawn by "
                              f"{lit} (mitsuba with render.max_order = 1 is its reference)")

@@ -41,7 +41,7 @@ import numpy as np
 
 from ..atomic import atomic_path
 from ._color import colour_science
-from ..errors import CavisError
+from ..errors import CavisError, CavisWarning
 from .background import background_image
 from .camera import EyeCamera
 from ..scene import AUTO_EXPOSURE, TONE_MAPS
@@ -223,8 +223,6 @@ def warn_clipping(linear, background, exposure=1.0, tone_map="none", limit=CLIP_
         The clipped share of the cloud pixels (0 without clouds).
     """
     import warnings
-
-    from ..errors import CavisWarning
 
     clipped, cloud = clipped_fraction(linear, background, exposure, tone_map)
     share = clipped / cloud if cloud else 0.0

@@ -67,6 +67,7 @@ import functools
 import numpy as np
 
 from ..scene import TURBIDITY_RANGE
+from . import sun
 from ._color import colour_science
 from .sun import sun_direction
 
@@ -195,8 +196,6 @@ def _xyY_to_srgb(x, y, Y):
 @functools.lru_cache(maxsize=1)
 def _zenith_sun():
     """(luminous transmittance T_v of one air mass, the zenith sun's sRGB at luminance 1) of :mod:`cavis.render.sun`."""
-    from . import sun
-
     colour = colour_science()
     shape = colour.SpectralShape(360, 780, 5)
     body = colour.sd_blackbody(sun.SUN_TEMPERATURE, shape)

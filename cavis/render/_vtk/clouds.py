@@ -82,6 +82,7 @@ from .actor import observe_draw
 from .march import MarchActor
 from . import shaders
 from .camera import camera_key, eye_of, inverse_projection
+from .. import make_renderer
 from ...glenums import (GL_BLEND, GL_COLOR_BUFFER_BIT, GL_DEPTH_BUFFER_BIT, GL_DEPTH_TEST, GL_DRAW_FRAMEBUFFER,
                         GL_NEAREST, GL_SAMPLES, GL_SCISSOR_BOX, GL_VIEWPORT)
 from .quad import screen_quad, set_box
@@ -280,8 +281,6 @@ def metered_exposure(scene, metaballs):
     a scene, on that update's clouds; a later ``update(metaballs)`` keeps it,
     so an animation does not pump.
     """
-    from .. import make_renderer
-
     def first_frame():
         with make_renderer(scene) as renderer:
             return renderer.render(metaballs)
