@@ -17,8 +17,10 @@ import os
 from pathlib import Path
 
 from ..atomic import check_output_file, check_output_folder
+from ..bench.machine import steal_line
 from ..errors import CavisError
 from ..limits import MAX_FRAMES, check_seed, check_shape, gib
+from . import simulate
 from ._options import integer
 
 #: most repetitions or frames a benchmark's count takes (at a millisecond each, a quarter of an hour)
@@ -60,8 +62,6 @@ def _reporting_load(run):
     """``run``, then the host's load over it (see :func:`cavis.bench.machine.steal_line`)."""
 
     def wrapped(args):
-        from ..bench.machine import steal_line
-
         code = run(args)
         line = steal_line()
         if line:
@@ -158,8 +158,6 @@ def lattice_sizes(text, option, memory):
         needs more memory than is available now (as ``cavis simulate``
         refuses a lattice).
     """
-    from .simulate import available_memory
-
     shapes = []
     for item in text.split(","):
         try:
@@ -167,7 +165,7 @@ def lattice_sizes(text, option, memory):
         except ValueError:
             raise CavisError(f"{option}: expected NXxNYxNZ[,...], got {text!r}") from None
         shape = check_shape(values, f"{option} {item!r}")
-        need, have = memory(shape), available_memory()
+        need, have = memory(shape), simulate.available_memory()
         if need > have:
             raise CavisError(f"{option}: lattice {'x'.join(map(str, shape))} needs about {gib(need)} of memory, "
                              f"only {gib(have)} available")

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from ..run import check_run
+
 DESCRIPTION = """\
 Read every chunk of every variable of a run file and check its values: hum,
 act, cld and ext must be 0 or 1 and age at most the run's lattice.t_ext, at
@@ -29,7 +31,5 @@ def add_parser(sub):
 
 def run(args):
     """Run ``cavis check``."""
-    from ..run import check_run
-
     print(check_run(args.run))
     return 0

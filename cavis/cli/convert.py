@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 
+from ..atomic import check_output_file
 from ..errors import CavisError
+from ..run.legacy import convert_npz, is_npz
 from ._options import shown
 
 DESCRIPTION = """\
@@ -35,9 +37,6 @@ def add_parser(sub):
 def run(args):
     """Run ``cavis convert``."""
     import shlex
-
-    from ..atomic import check_output_file
-    from ..run.legacy import convert_npz, is_npz
 
     if not is_npz(args.source):
         raise CavisError(f"{shown(args.source)!r}: cavis convert reads an .npz state or series; "

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..errors import CavisError
-from ..pipeline import VIDEO_FORMATS
+from ..pipeline import VIDEO_FORMATS, SequentialExecutor, render_animation
 from ._options import shown
 from ..render import RENDERERS
 from ..render.sunpass import SUN_PASSES
@@ -45,14 +45,12 @@ def apply_overrides(scene, args):
 
 def render_and_report(scene, out, args):
     """Render, print one summary line, return 0."""
-    from ..pipeline import SequentialExecutor, render_animation
-
     if args.frames is not None and args.frames < 1:
         raise CavisError(f"--frames must be >= 1, got {args.frames}")
 
     executor = SequentialExecutor()
     if args.workers is not None or args.scheduler is not None:
-        from ..distributed import DaskExecutor
+        from ..distributed import DaskExecutor  # light: --workers and --scheduler alone; cavis --help imports every verb
 
         executor = DaskExecutor(workers=args.workers, scheduler=args.scheduler)
     result = render_animation(

@@ -8,11 +8,18 @@ import shlex
 import warnings
 from pathlib import Path
 
+import numpy as np
+
 from ..atomic import atomic_set, check_output_file
+from ..automaton import CloudAutomaton, estimate_bytes
+from ..automaton.bitplane import words_per_row
+from ..automaton.io import inspect_state, load_state, pack_state, save_packed_series, save_state, state_seed
 from ..automaton.rules import BOUNDARIES
 from ..errors import CavisError, CavisWarning
 from ._options import integer, shown
 from ..limits import available_memory, check_seed, check_steps, check_t_ext, gib
+from ..run import SEEDED, saved_steps, write_run
+from ..run.schema import DENSITY, VARIABLES
 from ..scene import default_scene, load_scene
 
 DESCRIPTION = """\
@@ -93,18 +100,12 @@ def add_parser(sub):
 
 def run_state_bytes(shape, density=False):
     """Most bytes one saved state takes in a run file as it is built in memory: uncompressed (an upper bound)."""
-    import numpy as np
-
-    from ..run.schema import DENSITY, VARIABLES
-
     dtypes = [dtype for dtype, _ in VARIABLES.values()] + ([DENSITY[0]] if density else [])
     return math.prod(shape) * sum(np.dtype(dtype).itemsize for dtype in dtypes)
 
 
 def _default_every(shape, steps, density=False):
     """``--save-every`` of a run file given none: 1, or the smallest K whose states fit in half the memory available."""
-    from ..run import saved_steps
-
     room = available_memory() // 2
     every = 1
     while every < max(steps, 1) and len(saved_steps(0, steps, every)) * run_state_bytes(shape, density) > room:
@@ -117,9 +118,6 @@ def _default_every(shape, steps, density=False):
 
 
 def _check_memory(shape, t_ext, *, snapshots, run_states, loading, controls, density=False):
-    from ..automaton import estimate_bytes
-    from ..automaton.bitplane import words_per_row
-
     nx, ny, nz = shape
     cells = nx * ny * nz
     need = estimate_bytes(shape, t_ext)
@@ -153,9 +151,6 @@ def _command_line(args):
 
 def run(args):
     """Run ``cavis simulate``; return the exit code."""
-    from ..automaton import CloudAutomaton
-    from ..automaton.io import inspect_state, load_state, pack_state, save_packed_series, save_state, state_seed
-
     if args.steps is None:
         raise CavisError("--steps N is required")
     if args.out is None:
@@ -195,8 +190,6 @@ def run(args):
         shape = tuple(scene.lattice.shape)
     effective_t_ext = t_ext if t_ext is not None else (scene.lattice.t_ext if scene else 0)
     check_t_ext(effective_t_ext, "--t-ext" if t_ext is not None else "scene: lattice.t_ext")
-    from ..run import saved_steps
-
     if as_run and every is None:
         every = _default_every(shape, steps, args.density)
     _check_memory(
@@ -216,8 +209,6 @@ def run(args):
     if initial is not None:
         ca.set_state(**initial)
     if as_run:
-        from ..run import SEEDED, write_run
-
         initial = f"the state file {args.init!r}" if args.init else SEEDED
         state = write_run(out, ca, steps, every=every, history=_command_line(args), initial_state=initial,
                           density=args.density)
