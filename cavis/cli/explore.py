@@ -13,9 +13,12 @@ import tempfile
 from pathlib import Path
 
 from .. import interrupt
+from ..automaton import CloudAutomaton
 from ..errors import CavisError, CavisFailure
+from ..run import open_run, write_run
 from ..run.legacy import is_npz
 from ..run.reader import not_a_run
+from ..scene import load_scene
 from ._options import integer, step_bar
 
 DESCRIPTION = """\
@@ -67,8 +70,8 @@ def _is_loopback(host):
 
 def run(args):
     """Run ``cavis explore``."""
-    from ..explore import require_trame
-    from ..explore.app import LOOPBACK, free_port
+    from ..explore import require_trame  # light: cavis --help imports every verb, and cavis.explore is explore's alone
+    from ..explore.app import LOOPBACK, free_port  # light: the app imports VTK (0.1 s)
 
     source = Path(args.source)
     scene_file = source.suffix.lower() == ".toml"
@@ -91,13 +94,9 @@ def run(args):
     require_trame()
     port = free_port(host, port)  # a busy port or an unknown address: before any work
     if scene_file:
-        from ..scene import load_scene
-
         scene = load_scene(source)
         with _simulated(scene, steps, every, args) as ds:
             return _serve(ds, args.source, host, port)
-    from ..run import open_run
-
     with open_run(source) as ds:
         return _serve(ds, source.name, host, port)
 
@@ -105,9 +104,6 @@ def run(args):
 @contextlib.contextmanager
 def _simulated(scene, steps, every, args):
     """The run of ``scene`` over ``steps`` steps (every ``every``-th saved), in a temporary file while in use."""
-    from ..automaton import CloudAutomaton
-    from ..run import open_run, write_run
-
     with _scratch_folder() as tmp:
         path = tmp / "run.nc"
         with step_bar(steps, args, desc="simulating") as bar:
@@ -154,8 +150,8 @@ def _scratch_folder():
 
 
 def _serve(ds, title, host, port):
-    from ..explore.app import ExplorerApp
-    from ..explore.session import Explorer
+    from ..explore.app import ExplorerApp  # light: the app and the session import VTK (0.1 s), as in run
+    from ..explore.session import Explorer  # light: the session imports VTK and the analysis
 
     with contextlib.ExitStack() as stack:
         with interrupt.deferred():  # VTK ends the process if a stop signal's exception leaves its callbacks

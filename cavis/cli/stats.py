@@ -34,9 +34,13 @@ from pathlib import Path
 
 from ..analysis.components import CONNECTIVITIES
 from ..atomic import atomic_folder, check_replaceable_folder
+from ..automaton import estimate_bytes
 from ..errors import CavisError
+from . import simulate as simulate_verb  # available_memory looked up when called: cavis simulate's measure
 from ._options import shown, step_bar
 from ..limits import check_steps, gib
+from ..run import open_run, saved_steps, scene_of, simulate
+from ..scene import default_scene, load_scene
 
 #: the tables of one run: file stem -> RunStatistics field
 TABLES = {"stats": "steps", "clouds": "clouds", "lifetimes": "lifetimes", "regions": "regions",
@@ -70,7 +74,7 @@ def add_parser(sub):
 
 
 def _formats():
-    from ..analysis.files import parquet_available
+    from ..analysis.files import parquet_available  # light: cavis --help imports every verb; one more module (1 ms)
 
     return (".csv", ".parquet") if parquet_available() else (".csv",)
 
@@ -85,8 +89,6 @@ def _label(paths):
 
 def run(args):
     """Run ``cavis stats``."""
-    from ..scene import load_scene
-
     if args.min_size < 1:
         raise CavisError(f"--min-size must be >= 1, got {args.min_size}")
     out = Path(args.out)
@@ -116,9 +118,7 @@ def run(args):
 
 
 def _run_scene(args, out, scene):
-    from ..analysis.stats import run_statistics
-    from ..run import simulate
-    from ..scene import default_scene
+    from ..analysis.stats import run_statistics  # light: cavis --help imports every verb; 4 more modules (10 ms)
 
     name = shown(Path(args.scene).name) if args.scene else "built-in paper scene"
     scene = scene or default_scene()
@@ -134,14 +134,10 @@ def _run_scene(args, out, scene):
 
 def _check_memory(scene, steps, every):
     """Refuse, in one line, a run of ``scene`` whose recorded states (held in memory) exceed the memory available."""
-    from ..automaton import estimate_bytes
-    from ..run import saved_steps
-    from .simulate import available_memory, run_state_bytes
-
     shape = tuple(scene.lattice.shape)
     states = len(saved_steps(0, steps, every))
-    need = estimate_bytes(shape, scene.lattice.t_ext) + states * run_state_bytes(shape)
-    have = available_memory()
+    need = estimate_bytes(shape, scene.lattice.t_ext) + states * simulate_verb.run_state_bytes(shape)
+    have = simulate_verb.available_memory()
     if need > have:
         raise CavisError(f"--steps {steps} --every {every}: {states} states of {'x'.join(map(str, shape))} cells need "
                          f"about {gib(need)} of memory, only {gib(have)} available: write "
@@ -149,9 +145,8 @@ def _check_memory(scene, steps, every):
 
 
 def _read_runs(args, out):
-    from ..analysis.compare import combine, group_runs
-    from ..analysis.stats import run_statistics
-    from ..run import open_run, scene_of
+    from ..analysis.compare import combine, group_runs  # light: cavis --help imports every verb; one more module (1 ms)
+    from ..analysis.stats import run_statistics  # light: cavis --help imports every verb; 4 more modules (10 ms)
 
     datasets = {}
     for label, path in zip(_label(args.runs), args.runs):
@@ -178,7 +173,7 @@ def _read_runs(args, out):
 
 
 def _write_tables(tables, folder):
-    from ..analysis.files import write_table
+    from ..analysis.files import write_table  # light: cavis --help imports every verb; one more module (1 ms)
 
     written = []
     for stem, table in tables.items():
@@ -191,7 +186,7 @@ def _write_tables(tables, folder):
 def _write_one(tables, folder, name):
     """Write the tables and plots of one run into ``folder``; returns the report, ``{out}`` left to fill."""
     from ..analysis.plots import (plot_cloud_heights, plot_lifetimes, plot_profiles, plot_size_distribution,
-                                  plot_time_height, plot_timeseries)
+                                  plot_time_height, plot_timeseries)  # light: cavis --help imports every verb; 6 more modules (15 ms)
 
     chosen = {stem: getattr(tables, field) for stem, field in TABLES.items()
               if stem != "regions" or len(tables.regions)}
@@ -214,8 +209,8 @@ def _write_one(tables, folder, name):
 
 def _write_several(long, results, folder):
     """Write the stacked tables, the summary and the comparison into ``folder``; returns the report."""
-    from ..analysis.compare import summarize
-    from ..analysis.plots import plot_comparison
+    from ..analysis.compare import summarize  # light: cavis --help imports every verb; one more module (1 ms)
+    from ..analysis.plots import plot_comparison  # light: cavis --help imports every verb; 6 more modules (15 ms)
 
     summary = summarize(long["stats"])
     summary.columns = [f"{q}_{s}" for q, s in summary.columns]

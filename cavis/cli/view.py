@@ -10,6 +10,9 @@ from pathlib import Path
 from .. import interrupt
 from ..atomic import atomic_set, check_output_file
 from ..errors import CavisError
+from ..run import open_run, scene_of
+from ..run.reader import _saved as _saved_words
+from ..scene import scene_to_toml
 from ._options import shown
 
 DESCRIPTION = """\
@@ -121,8 +124,8 @@ def add_parser(sub):
 # --------------------------------------------------------------------------
 def _check_options(args):
     """Refuse, in one line, options that the view asked for cannot use."""
-    from ..analysis.series import ANIMATION_SUFFIXES
-    from ..analysis.slices import parse_slice
+    from ..analysis.series import ANIMATION_SUFFIXES  # light: cavis --help imports every verb; this imports VTK
+    from ..analysis.slices import parse_slice  # light: cavis --help imports every verb; this imports VTK
 
     slices = [parse_slice(s) for s in args.slice]
     if args.step is not None and args.index is not None:
@@ -183,8 +186,8 @@ def _check_options(args):
 
 def run(args):
     """Run ``cavis view``."""
-    from ..analysis._plotter import PICTURE_SUFFIXES
-    from ..analysis.series import ANIMATION_SUFFIXES
+    from ..analysis._plotter import PICTURE_SUFFIXES  # light: cavis --help imports every verb; this imports VTK
+    from ..analysis.series import ANIMATION_SUFFIXES  # light: cavis --help imports every verb; this imports VTK
 
     slices = _check_options(args)
     panel_size = _panel_size(args.panel_size)
@@ -196,8 +199,6 @@ def run(args):
     for path in _vti_paths(args):
         check_output_file(path, suffixes=(".vti",), what="--vti")
     steps = _step_range(args.steps) if args.steps is not None else None
-    from ..run import open_run
-
     with open_run(args.run) as opened:
         ds = _with_radius(opened, args.radius)
         if args.series:
@@ -209,9 +210,6 @@ def _with_radius(ds, radius):
     """The run with ``--radius`` as its scene's metaball radius (the views take the radius from the scene)."""
     import dataclasses
 
-    from ..run import scene_of
-    from ..scene import scene_to_toml
-
     if radius is None:
         return ds
     out = ds.copy()
@@ -222,9 +220,7 @@ def _with_radius(ds, radius):
 
 
 def _saved(ds):
-    from ..run.reader import _saved
-
-    return _saved(ds["step"].values)
+    return _saved_words(ds["step"].values)
 
 
 def _pick(args, ds):
@@ -264,7 +260,7 @@ def _run_one(args, ds, slices, panel_size):
     )
     picked = ds.sel(step=step)
     if args.out is None:
-        from ..analysis.panels import build_view
+        from ..analysis.panels import build_view  # light: cavis --help imports every verb; this imports VTK
 
         plotter = build_view(picked, off_screen=False, **options)
         if args.vti:
@@ -273,7 +269,7 @@ def _run_one(args, ds, slices, panel_size):
             _report_vti(args)
         plotter.show()
         return 0
-    from ..analysis.panels import view
+    from ..analysis.panels import view  # light: cavis --help imports every verb; this imports VTK
 
     with atomic_set():  # the picture and the .vti files, or none of them
         # VTK calls back into Python while the view is drawn (PyVista's algorithms): a stop signal raised
@@ -288,8 +284,8 @@ def _run_one(args, ds, slices, panel_size):
 
 
 def _run_series(args, ds, slices, panel_size):
-    from ..analysis.series import ANIMATION_SUFFIXES, animate, montage, page_paths
-    from ..analysis.slices import parse_slice
+    from ..analysis.series import ANIMATION_SUFFIXES, animate, montage, page_paths  # light: cavis --help imports every verb; this imports VTK
+    from ..analysis.slices import parse_slice  # light: cavis --help imports every verb; this imports VTK
 
     common = dict(panel_size=panel_size, legend=not args.no_legend, exaggeration=args.exaggeration or 1.0)
     if args.iso:
@@ -328,8 +324,8 @@ def _vti_paths(args):
 
 def _save_vti(picked, args):
     """Write the ``--vti`` files of the step ``picked`` (inside an :func:`~cavis.atomic.atomic_set`)."""
-    from ..analysis.convert import to_pyvista
-    from ..analysis.files import write_vti
+    from ..analysis.convert import to_pyvista  # pyvista/VTK: convert imports pyvista (0.2 s), for --vti alone
+    from ..analysis.files import write_vti  # light: cavis --help imports every verb; for --vti alone
 
     paths = _vti_paths(args)
     data = to_pyvista(picked, metaballs=bool(args.iso), samples_per_cell=_samples(args))
