@@ -67,7 +67,7 @@ REASON = re.compile(r"#.*\b(optional|pyvista/VTK|VTK|OpenGL|light|cycle):\s*\S")
 
 #: the parts of the package whose in-function imports do not all say why yet: another change of
 #: issue 29 gives them their reasons; a part leaves this list when it has
-NOT_YET_EXPLAINED = ("cavis.cli", "cavis.render")
+NOT_YET_EXPLAINED = ()
 
 def _module_names(root):
     """Every module under ``root``, as dotted name -> (path, is a package)."""
