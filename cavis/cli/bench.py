@@ -17,7 +17,7 @@ import os
 from pathlib import Path
 
 from ..atomic import check_output_file, check_output_folder
-from ..bench.machine import steal_line
+from ..bench.machine import load_line
 from ..errors import CavisError
 from ..limits import MAX_FRAMES, check_seed, check_shape, gib
 from . import simulate
@@ -59,11 +59,11 @@ def add_parser(sub):
 
 
 def _reporting_load(run):
-    """``run``, then the host's load over it (see :func:`cavis.bench.machine.steal_line`)."""
+    """``run``, then the load over it: the host's steal and other processes' share (:func:`cavis.bench.machine.load_line`)."""
 
     def wrapped(args):
         code = run(args)
-        line = steal_line()
+        line = load_line()
         if line:
             print(line)
         return code
