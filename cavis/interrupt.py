@@ -224,18 +224,21 @@ def deferred():
     imported in a Python observer), or an event loop that stops itself.
     """
     outer = _deliver  # None: outside, a stop signal raises; so does this block, when it ends
+    arrived = []  # a signal that another thread took while the block was open: handled here, kept for after
     if sys.platform == "win32":  # pragma: no cover - no signal masks
-        with delivered_to(lambda signum: None):
+        with delivered_to(arrived.append):
             yield
     else:
         old = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
         try:
-            with delivered_to(lambda signum: None):
+            with delivered_to(arrived.append):
                 yield
         finally:
             signal.pthread_sigmask(signal.SIG_SETMASK, old)  # a pending signal is raised here, after the block
     if outer is None:
         check()
+    elif arrived:
+        outer(arrived[0])  # the outer block's: a delivered_to callback must still hear of it
 
 
 class _DeferredImports:

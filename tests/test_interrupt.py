@@ -176,37 +176,42 @@ def test_a_deferred_block_holds_a_signal_from_its_code_and_its_threads_and_raise
 
 
 
-def test_a_deferred_block_inside_another_or_inside_delivered_to_leaves_the_signal_to_the_outer_block(tmp_path):
+@pytest.mark.parametrize("taken_by", ["main thread", "other thread"])
+def test_a_deferred_block_inside_another_or_inside_delivered_to_leaves_the_signal_to_the_outer_block(
+        tmp_path, taken_by):
     # the inner block may run in a C++ callback of the outer one's (a VTK module imported in an observer), or
-    # in an event loop that stops itself (delivered_to): a signal that another thread took while the blocks
-    # were open (so it is recorded there), or that arrives when the inner one ends, is the outer block's
+    # in an event loop that stops itself (delivered_to): a signal that arrives when the inner one ends (the
+    # main thread's, blocked till then), or that another thread took while the blocks were open (numpy's
+    # BLAS threads take process signals: recorded then, it once got lost in delivered_to), is the outer one's
     out = script(tmp_path, """
         import threading
         done = threading.Event()
-        taker = threading.Thread(target=done.wait)  # started before: the signal is not blocked in it
+        taker = threading.Thread(target=done.wait)  # started before the blocks: the signal is not blocked in it
         taker.start()
+        target = taker.ident if %r == "other thread" else threading.main_thread().ident
         try:
             with interrupt.deferred():
                 with interrupt.deferred():
-                    os.kill(os.getpid(), signal.SIGTERM)
+                    signal.pthread_kill(target, signal.SIGTERM)
                     time.sleep(0.2)
                 print("inner ended", interrupt.received())
             print("not stopped")
         except KeyboardInterrupt as exc:
             print("stopped", exc.signum)
-        done.set()
-        taker.join()
         interrupt.reset()
         handed = []
         with interrupt.delivered_to(handed.append):
             with interrupt.deferred():
-                os.kill(os.getpid(), signal.SIGHUP)
+                signal.pthread_kill(target, signal.SIGHUP)
                 time.sleep(0.2)
             time.sleep(0.1)
             print("handed", *handed)
-    """)
-    assert out.stdout.split() == ["inner", "ended", str(int(signal.SIGTERM)), "stopped", str(int(signal.SIGTERM)),
-                                  "handed", str(int(signal.SIGHUP))], out.stdout + out.stderr
+        done.set()
+        taker.join()
+    """ % taken_by)
+    assert out.stdout.split() == ["inner", "ended", str(int(signal.SIGTERM)) if taken_by == "other thread" else
+                                  "None", "stopped", str(int(signal.SIGTERM)), "handed", str(int(signal.SIGHUP))], (
+        out.stdout + out.stderr)
 
 
 @pytest.mark.parametrize("vtk_first", [False, True], ids=["handlers first", "vtkmodules first"])
