@@ -122,8 +122,12 @@ def _real(x):
     return x if x.dtype == np.float32 else x.astype(np.float64)
 
 
-def octave_series(tau, octaves=OCTAVES):
-    """``sum_{i=1}^{N} b^i exp(-a^i tau)`` at optical depths ``tau`` >= 0, in their float type (float32 stays float32)."""
+def octave_series(tau, octaves=None):
+    """``sum_{i=1}^{N} b^i exp(-a^i tau)`` at optical depths ``tau`` >= 0, in their float type (float32 stays float32).
+
+    ``octaves`` None: :data:`OCTAVES` as it stands when called (a fit sets the module's constants).
+    """
+    octaves = OCTAVES if octaves is None else octaves
     tau = _real(tau)
     out = np.zeros(tau.shape, tau.dtype)
     term = np.empty_like(out)
@@ -183,7 +187,7 @@ def weight_factors(size, fluence, optics):
     return (1 - w) * meet_again(size, optics.kappa), diffused * (1 - v), diffused * v
 
 
-def multiple_weight(sun_depth, octave, forward, kappa, octaves=OCTAVES):
+def multiple_weight(sun_depth, octave, forward, kappa, octaves=None):
     """W of the module docstring, ``(1 - w) O + w (1 - v) phi``, from its :func:`weight_factors` and the sun depth.
 
     The sun depth varies fast (across a voxel of a thick cloud), the factors
@@ -196,7 +200,8 @@ def multiple_weight(sun_depth, octave, forward, kappa, octaves=OCTAVES):
     octave, forward : array_like
         The first two factors of :func:`weight_factors`.
     kappa : float
-    octaves : Octaves
+    octaves : Octaves, optional
+        Default :data:`OCTAVES` as it stands when called.
 
     Returns
     -------
@@ -222,16 +227,17 @@ def sky_light(optics, background, sun=None):
     return optics.albedo * sum(sky_irradiance(background, sun)) / FOUR_PI
 
 
-def sky_weight(depth_up, depth_down, meet, kappa, background, octaves=SKY_OCTAVES, sun=None):
+def sky_weight(depth_up, depth_down, meet, kappa, background, octaves=None, sun=None):
     """The sky's light reaching points per unit of its total irradiance E_sky, F (module docstring).
 
     ``depth_up``, ``depth_down``: optical depths per unit kappa toward the
     zenith and toward the ground; ``meet``, ``1 - exp(-kappa s)``
     (:func:`meet_again`). The colors of the two hemispheres are merged by their
     luminance, so that one color (their sum) carries both. Each hemisphere's
-    light arrives once, ``exp(-kappa tau)``, and in ``octaves``, ``meet``
-    times :func:`octave_series`; ``octaves=None`` keeps the first order
-    alone (:func:`sky_first_order`).
+    light arrives once, ``exp(-kappa tau)``, and in ``octaves`` (default
+    :data:`SKY_OCTAVES` as it stands when called), ``meet`` times
+    :func:`octave_series`; ``meet=None`` keeps the first order alone
+    (:func:`sky_first_order`).
 
     Returns
     -------
@@ -244,12 +250,14 @@ def sky_weight(depth_up, depth_down, meet, kappa, background, octaves=SKY_OCTAVE
     lum = np.array([0.2126, 0.7152, 0.0722])
     total = float(lum @ (up + down))
     if total <= 0:
-        return np.zeros(np.broadcast(np.asarray(depth_up), np.asarray(meet)).shape, _real(depth_up).dtype)
+        return np.zeros(np.broadcast(np.asarray(depth_up), np.asarray(0.0 if meet is None else meet)).shape,
+                        _real(depth_up).dtype)
+    octaves = SKY_OCTAVES if octaves is None else octaves
     out = 0.0
     for depth, share in ((depth_up, float(lum @ up) / total), (depth_down, float(lum @ down) / total)):
         tau = np.maximum(_real(depth), 0) * float(kappa)
         once = np.exp(-tau)
-        out = out + share * (once if octaves is None else once + meet * octave_series(tau, octaves))
+        out = out + share * (once if meet is None else once + meet * octave_series(tau, octaves))
     return out
 
 
@@ -260,7 +268,7 @@ def sky_first_order(depth_up, depth_down, kappa, background, sun=None):
     s_down the hemispheres' shares of the sky's luminance; a sample scatters
     ``omega E_sky F / (4 pi)`` of it (:func:`sky_light`).
     """
-    return sky_weight(depth_up, depth_down, 0.0, kappa, background, octaves=None, sun=sun)
+    return sky_weight(depth_up, depth_down, None, kappa, background, sun=sun)
 
 
 def sky_lights(optics):
