@@ -57,6 +57,7 @@ from __future__ import annotations
 import collections
 import concurrent.futures
 import math
+import threading
 from collections.abc import Mapping
 
 import numpy as np
@@ -97,6 +98,8 @@ SURFACE_COLOR = (0.93, 0.93, 0.96)
 MAX_VIEW_CELLS = 2**20
 #: most points of the density grid the isosurface is contoured on
 MAX_SURFACE_SAMPLES = 2**21
+#: most seconds a read-ahead waits for the step shown to have both views drawn
+DRAW_WAIT = 2.0
 #: saved steps kept read (their variables, metaballs and density), the current one included
 CACHED_STEPS = 4
 
@@ -197,6 +200,8 @@ class Explorer:
         self._cache = collections.OrderedDict()  # index -> _Step, least recently shown first
         self._ahead = {}  # index -> Future of its _Step, read ahead by the worker
         self._worker = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="cavis-explore")
+        self._drawn = threading.Event()  # set once both views of the step shown have been drawn (or settle())
+        self._drawn_views = set()
         self._direction = -1  # the first view is the last step: the way on is back
         self.coarsening = view_factor(self.geometry.shape)
         if times is None:
@@ -289,6 +294,8 @@ class Explorer:
             while len(self._cache) > CACHED_STEPS:
                 self._cache.popitem(last=False)
         self._step_data = self._cache[i]
+        self._drawn.clear()
+        self._drawn_views = set()
         n = len(self.steps)
         wanted = [j % n for j in (i + self._direction, i - self._direction)]
         for j in list(self._ahead):
@@ -296,7 +303,18 @@ class Explorer:
                 self._ahead.pop(j).cancel()  # one that runs already finishes, unused
         for j in wanted:
             if j not in self._cache and j not in self._ahead:
-                self._ahead[j] = self._worker.submit(self._read, j, self.variable, dict(self.slices))
+                self._ahead[j] = self._worker.submit(self._read_after_drawing, j, self.variable, dict(self.slices))
+
+    def _read_after_drawing(self, index, variable, slices):
+        """:meth:`_read`, once the step shown has both views drawn, or after :data:`DRAW_WAIT` seconds.
+
+        On 2 cores the reading (NumPy, HDF5) and the drawing (llvmpipe's
+        threads) would share the CPU: the step shown would take up to twice
+        as long to appear (measured: the clouds view of a 256 x 256 x 64 run
+        in 300-600 ms instead of 250-320 ms).
+        """
+        self._drawn.wait(DRAW_WAIT)
+        return self._read(index, variable, slices)
 
     def _read(self, index, variable, slices=None):
         """The ``index``-th step's data, with what its views need made: the worker's task, or a step not read ahead.
@@ -339,7 +357,13 @@ class Explorer:
 
     def settle(self):
         """Wait until the steps being read ahead are read (benchmarks time an interaction from an idle Explorer)."""
+        self._drawn.set()  # no view to wait for
         concurrent.futures.wait(list(self._ahead.values()))
+
+    def _mark_drawn(self, view):
+        self._drawn_views.add(view)
+        if self._drawn_views >= {"lattice", "clouds"}:
+            self._drawn.set()
 
     # ---------------------------------------------------------------- setters
     def set_index(self, index):
@@ -405,6 +429,7 @@ class Explorer:
 
     def close(self):
         """Stop reading ahead, close both plotters and release the clouds' GL objects."""
+        self._drawn.set()  # a read ahead that waits for a view begins, and is cancelled or finishes
         self._worker.shutdown(wait=True, cancel_futures=True)
         self._ahead.clear()
         self._clouds_view.close()
@@ -602,7 +627,9 @@ class _LatticeView:
         if title != self._title:
             add_title(self.plotter, title)
             self._title = title
-        return _image(self.plotter)
+        image = _image(self.plotter)
+        e._mark_drawn("lattice")
+        return image
 
     def close(self):
         self.plotter.close()
@@ -695,7 +722,9 @@ class _CloudsView:
         self.actor.update(self.explorer.metaballs)
 
     def image(self):
-        return _image(self.plotter)
+        image = _image(self.plotter)
+        self.explorer._mark_drawn("clouds")
+        return image
 
     def close(self):
         self.actor.close()

@@ -8,7 +8,9 @@ clouds view), the metaball density evaluated at the isosurface's vertices
 
 from __future__ import annotations
 
+import concurrent.futures
 import io
+import time
 
 import numpy as np
 import pytest
@@ -232,3 +234,34 @@ def test_the_textured_slices_draw_the_pixels_of_the_slice_meshes(explorer):
         fast, reference = explorer.lattice_image(), _reference_slices(explorer)
         differs = (fast != reference).any(axis=-1)
         assert differs.mean() < 1e-3, differs.sum()  # a cell edge exactly on a pixel center may round either way
+
+
+def test_the_neighbors_are_read_once_both_views_of_the_step_are_drawn(paper_run, monkeypatch):
+    # on 2 cores a read-ahead beside the drawing slowed the step shown (its clouds view) by up to 2x
+    from cavis.explore import session
+
+    monkeypatch.setattr(session, "DRAW_WAIT", 60.0)
+    with session.Explorer(paper_run, size=(96, 72)) as e:
+        read = []
+        real = e._read
+        monkeypatch.setattr(e, "_read", lambda index, *args: read.append(index) or real(index, *args))
+        n = len(e.steps)
+        e.lattice_image(), e.clouds_image()  # the first view (the last step): its neighbors are read now
+        e.settle()
+        assert sorted(read) == sorted({n - 2, 0})
+        read.clear()
+        e.set_index(3)  # not read ahead: read at once, and its neighbors wait for its views
+        time.sleep(0.3)
+        assert read == [3]
+        e.lattice_image()
+        time.sleep(0.3)
+        assert read == [3]  # one view drawn, not both
+        e.clouds_image()
+        concurrent.futures.wait(list(e._ahead.values()), timeout=30)
+        assert sorted(read) == [2, 3, 4]
+        read.clear()
+        e.set_index(4)  # read ahead: its neighbor 5 waits
+        time.sleep(0.3)
+        assert read == []
+        e.settle()  # no views wanted: settle reads them now
+        assert read == [5]
