@@ -11,7 +11,7 @@ from .. import interrupt
 from ..atomic import atomic_set, check_output_file
 from ..errors import CavisError
 from ..run import open_run, scene_of
-from ..run.reader import _saved as _saved_words
+from ..run.reader import describe_steps
 from ..scene import scene_to_toml
 from ._options import shown
 
@@ -220,7 +220,7 @@ def _with_radius(ds, radius):
 
 
 def _saved(ds):
-    return _saved_words(ds["step"].values)
+    return describe_steps(ds["step"].values)
 
 
 def _pick(args, ds):

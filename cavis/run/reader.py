@@ -244,7 +244,7 @@ def open_run(path, *, chunks=None):
     raise CavisError(f"{where} is not a netCDF-4 run file")
 
 
-def _saved(steps):
+def describe_steps(steps):
     """The saved steps, in a few words (``0 to 100 every 10``, ``0, 5, 10 and 12``)."""
     steps = [int(s) for s in steps]
     if len(steps) == 1:
@@ -288,11 +288,11 @@ def step_index(ds, step=None, *, index=None):
     if step is not None:
         found = np.flatnonzero(steps == step)
         if isinstance(step, bool) or not isinstance(step, (int, np.integer)) or not len(found):
-            raise CavisError(f"step {step!r} was not saved (saved: {_saved(steps)})")
+            raise CavisError(f"step {step!r} was not saved (saved: {describe_steps(steps)})")
         return int(found[0])
     i = m - 1 if index is None else index
     if isinstance(i, bool) or not isinstance(i, (int, np.integer)) or not -m <= i < m:
-        raise CavisError(f"index {index!r} is out of range: {m} states saved ({_saved(steps)})")
+        raise CavisError(f"index {index!r} is out of range: {m} states saved ({describe_steps(steps)})")
     return int(i) % m
 
 
@@ -416,7 +416,7 @@ def check_run(path):
                 _check_range(read_variable(part, name), f"{where}: variable {name!r} at step {int(step)}",
                              name, t_ext)
         nz, ny, nx = (ds.sizes[d] for d in ("z", "y", "x"))
-    return (f"{where}: OK: {len(steps)} saved states ({_saved(steps)}) of {nx}x{ny}x{nz} cells read whole; "
+    return (f"{where}: OK: {len(steps)} saved states ({describe_steps(steps)}) of {nx}x{ny}x{nz} cells read whole; "
             f"hum, act, cld, ext are 0 or 1, age is at most lattice.t_ext = {t_ext}")
 
 
