@@ -46,7 +46,9 @@ What bounds a step at research sizes (docs/explore.md has the figures):
   of k^3 cells is cloud where at least half of it is, and its metaball has
   k times the spacing and the radius (:func:`coarse_metaballs`). A 480-pixel
   view of a 256-cell lattice cannot show single cells anyway; the sun pass,
-  the billboards and the surface then scale with the coarse lattice.
+  the billboards and the surface then scale with the coarse lattice, and
+  the light volume of the clouds' march has a point a block
+  (:func:`view_scene`).
 - **The isosurface's density** is sampled at 2 points per (view) cell along
   each axis where that grid has at most :data:`MAX_SURFACE_SAMPLES` points
   (as before on the paper lattice), else at 1.
@@ -86,7 +88,7 @@ from ..run import read_variable, scene_of
 from ..run.schema import VARIABLES as STATE_VARIABLES
 
 __all__ = ["Explorer", "VARIABLES", "LEVEL", "LEVELS", "MAX_VIEW_CELLS", "MAX_SURFACE_SAMPLES", "CACHED_STEPS",
-           "view_factor", "coarse_metaballs"]
+           "view_factor", "view_scene", "coarse_metaballs"]
 
 #: default density isosurface level (the density is 1 at a lone metaball's center for q = 1)
 LEVEL = 0.3
@@ -122,6 +124,24 @@ def view_factor(shape):
     while math.prod(-(-n // k) for n in shape) > MAX_VIEW_CELLS:
         k += 1
     return k
+
+
+def view_scene(scene, k):
+    """The scene the views draw with: the run's, with a light volume of one point a view cell where ``k`` > 1.
+
+    On a coarsened lattice (:func:`view_factor`) the clouds' light volume
+    (``render.volume_samples`` points per metaball radius D, 4 in the
+    built-in scene: 263 x 263 x 71 points, 79 MB, at 256 x 256 x 64) samples
+    each block of k^3 cells once: D / spacing points per D, where the scene
+    asks more. Its upload, computing it ahead and the march all shrink (the
+    clouds view of a 256 x 256 x 64 step drew in 175 ms instead of 255, and
+    what was left to read ahead after it in 0.3 s instead of 1.4); the
+    image differs by 0.5/255 on average. ``k`` = 1 keeps the scene.
+    """
+    if k == 1:
+        return scene
+    per_cell = max(1, round(scene.metaball.radius / scene.lattice.spacing))
+    return scene.replace(**{"render.volume_samples": min(scene.render.volume_samples, per_cell)})
 
 
 def coarse_metaballs(cld, k, geometry):
@@ -207,7 +227,7 @@ class Explorer:
         if times is None:
             times = [float(self.geometry.time(s)) for s in self.steps]
         self.times = times
-        self.scene = scene_of(run)
+        self.scene = view_scene(scene_of(run), self.coarsening)
         self.size = tuple(int(v) for v in size)
         self.table = statistics(run)
         self._index = len(self.steps) - 1

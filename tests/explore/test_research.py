@@ -65,6 +65,22 @@ def test_the_bounds_apply_at_research_size_and_not_on_the_paper_lattice(explorer
     assert "k = 2 at 256 x 256 x 64" in session.__doc__
 
 
+def test_the_clouds_light_volume_has_a_point_a_view_cell_at_research_size_only(explorer, research_run, paper_run):
+    from cavis.explore.session import Explorer
+    from cavis.render.lightvolume import scene_light_volume
+    from cavis.run import scene_of
+
+    own = scene_of(research_run)
+    assert own.render.volume_samples == 4 and explorer.scene.render.volume_samples == 2
+    assert explorer.scene.replace(**{"render.volume_samples": 4}) == own  # nothing else changed
+    explorer.set_index(4)
+    volume = scene_light_volume(explorer.metaballs, explorer.scene)
+    coarse = explorer.metaballs.lattice
+    assert volume.spacing == pytest.approx(coarse.spacing)  # one point a block of 2^3 cells
+    with Explorer(paper_run, size=(64, 48)) as paper:  # the paper lattice: the run's own scene
+        assert paper.coarsening == 1 and paper.scene == scene_of(paper_run)
+
+
 def test_the_views_metaballs_are_the_block_average_of_the_clouds(explorer, research_run):
     """A block of 2^3 cells is cloud where at least half is; its metaball has twice the spacing and radius."""
     from cavis.metaball import MetaballSet
