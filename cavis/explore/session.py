@@ -28,12 +28,16 @@ What bounds a step at research sizes (docs/explore.md has the figures):
   in the file's (z, y, x) layout, which the slices draw as it is
   (:func:`cavis.analysis.slices.slice_mesh`) and :attr:`Explorer.state`
   hands out as it is, shaped (nz, ny, nx) like the rest of the analysis,
-  never copied into the automaton's (x, y, z) layout; the last :data:`CACHED_STEPS` steps stay read. Once a step is shown, the steps on either side of it are
-  read ahead in a thread (their variables, metaballs, density grid and the
-  sun pass's optical depth and the three slices' colors), the next one in the direction of travel first, so
-  that stepping on or playing finds them ready: what is left of a step is
-  then drawing and encoding the two views, and of those the clouds (their
-  billboards, eye order and sky, :mod:`cavis.render`) take the most.
+  never copied into the automaton's (x, y, z) layout; the last
+  :data:`CACHED_STEPS` steps stay read. Once a step is shown and both its
+  views are drawn (at most :data:`DRAW_WAIT` later), the steps on either
+  side of it are read ahead in a thread (their variables, metaballs,
+  density grid, the sun pass's optical depth, the light volume where the
+  clouds are marched and the three slices' colors), the next one in the
+  direction of travel first, so that stepping on or playing finds them
+  ready: what is left of a step is then drawing and encoding the two
+  views, and of those the clouds (their march or billboards and their
+  sky, :mod:`cavis.render`) take the most.
 - **The slices are textures.** Each slice is one quad textured with its
   cells' colors (one texel a cell, no interpolation): the pixels of a mesh
   of one VTK cell per lattice cell, at the cost of two triangles.
@@ -88,7 +92,7 @@ from ..run import read_variable, scene_of
 from ..run.schema import VARIABLES as STATE_VARIABLES
 
 __all__ = ["Explorer", "VARIABLES", "LEVEL", "LEVELS", "MAX_VIEW_CELLS", "MAX_SURFACE_SAMPLES", "CACHED_STEPS",
-           "view_factor", "view_scene", "coarse_metaballs"]
+           "DRAW_WAIT", "view_factor", "view_scene", "coarse_metaballs"]
 
 #: default density isosurface level (the density is 1 at a lone metaball's center for q = 1)
 LEVEL = 0.3
