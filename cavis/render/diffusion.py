@@ -32,7 +32,10 @@ A grid spacing holds at most ``CELL_DEPTH`` transport mean free paths: a
 denser cell would trap the light it takes in at its centre, where in the
 cloud that light is taken in within a free path of the surface and leaves
 again. ``BOUNDARY``, ``LEAK`` and ``CELL_DEPTH`` were fitted with the other
-parameters of :mod:`cavis.render.multiple`.
+parameters of :mod:`cavis.render.multiple` (which says how to search them
+again). ``BOUNDARY`` is a transport coefficient, not a density: a wide
+cloud of low density, whatever its optical thickness, is "outside" through
+and through, and dimmed (the slab test of the renderers).
 """
 
 from __future__ import annotations

@@ -58,7 +58,13 @@ The parameters (:data:`OCTAVES`, :data:`SKY_OCTAVES`, :data:`BLEND`, :data:`ISOT
 :data:`SIZE_RADIUS` and those of :mod:`cavis.render.diffusion`) were fitted
 to Mitsuba's every-order images of the paper, back-lit, solid and low-sun
 scenes (80 x 60 and 100 x 75 pixels), minimizing the largest relative RMSE
-(docs/guide/renderers.md). Where a cloud is thick the diffusion carries the
+(docs/guide/renderers.md). ``benchmarks/multiple/fit.py``, in the
+repository, searches them again from those scenes' cached references, with
+its objective in code: its optimum is 16 % lower there and 3 % lower on
+nine held-out scenes, so these values stay until the model changes. On
+homogeneous slabs the model is dimmer than the exact answer, by up to 30
+times where a thick slab's density is low (``tests/render/test_slab_transport.py``:
+the diffusion counts such a slab as outside the cloud). Where a cloud is thick the diffusion carries the
 multiple part, which conserves energy: a conservative half-space sends back
 no more than its exact radiance (the tests).
 """
