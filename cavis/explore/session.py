@@ -314,6 +314,8 @@ class Explorer:
             self._cache.move_to_end(i)
         else:
             ahead = self._ahead.pop(i, None)
+            if ahead is not None:
+                self._drawn.set()  # wanted now (a step before this one may never be drawn: keys pressed fast)
             self._cache[i] = ahead.result() if ahead is not None else self._read(i, self.variable)
             while len(self._cache) > CACHED_STEPS:
                 self._cache.popitem(last=False)

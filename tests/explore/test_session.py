@@ -265,3 +265,22 @@ def test_the_neighbors_are_read_once_both_views_of_the_step_are_drawn(paper_run,
         assert read == []
         e.settle()  # no views wanted: settle reads them now
         assert read == [5]
+
+
+def test_a_step_read_ahead_and_wanted_before_the_step_shown_was_drawn_does_not_wait(paper_run, monkeypatch):
+    # two steps in a row before the views are drawn (a key held down, play faster than the drawing): the second's
+    # read-ahead waited for the first's views, DRAW_WAIT seconds, with the server's event loop stalled meanwhile
+    import threading
+
+    from cavis.explore import session
+
+    monkeypatch.setattr(session, "DRAW_WAIT", 120.0)
+    with session.Explorer(paper_run, size=(96, 72)) as e:
+        e.lattice_image(), e.clouds_image()
+        e.settle()
+        start = e.index
+        e.set_index(start - 1)  # read ahead: shown at once, its neighbor start - 2 waits for its views
+        moved = threading.Thread(target=e.set_index, args=(start - 2,), daemon=True)
+        moved.start()  # the views of start - 1 never drawn
+        moved.join(timeout=60)
+        assert not moved.is_alive() and e.index == start - 2
