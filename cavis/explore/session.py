@@ -332,7 +332,7 @@ class Explorer:
                 self._ahead[j] = self._worker.submit(self._read_after_drawing, j, self.variable, dict(self.slices))
 
     def _read_after_drawing(self, index, variable, slices):
-        """:meth:`_read`, once the step shown has both views drawn, or after :data:`DRAW_WAIT` seconds.
+        """:meth:`_read`, once the step shown has both views drawn, or it is itself wanted, or :data:`DRAW_WAIT` s on.
 
         On 2 cores the reading (NumPy, HDF5) and the drawing (llvmpipe's
         threads) would share the CPU: the step shown would take up to twice
