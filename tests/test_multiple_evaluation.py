@@ -6,38 +6,22 @@ Mitsuba reference must be what its file says (both seeds, its spp, its noise)
 and be read, never re-rendered. Nothing here renders.
 """
 
-import importlib.util
 import json
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
-
-FOLDER = Path(__file__).resolve().parents[1] / "benchmarks" / "multiple"
-
-
-def _load(name):
-    """The script ``benchmarks/multiple/<name>.py`` as the module ``name`` (the scripts import scenes so)."""
-    held = sys.modules.get(name)
-    if held is not None and Path(getattr(held, "__file__", "")).resolve() == FOLDER / f"{name}.py":
-        return held
-    spec = importlib.util.spec_from_file_location(name, FOLDER / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module  # dataclasses look their module up while it runs
-    spec.loader.exec_module(module)
-    return module
+from multiple_scripts import FOLDER, load_script
 
 
 @pytest.fixture(scope="module")
 def scenes():
-    return _load("scenes")
+    return load_script("scenes")
 
 
 @pytest.fixture(scope="module")
 def make_references(scenes):
-    return _load("make_references")
+    return load_script("make_references")
 
 
 @pytest.fixture(scope="module")

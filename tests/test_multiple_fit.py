@@ -8,39 +8,24 @@ The scenes are the smallest training scene's (low-sun, 100 x 75, drawn by
 ``auto``'s billboards); the first render opens the OpenGL context.
 """
 
-import importlib.util
 import json
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from multiple_scripts import FOLDER, load_script
 
 from cavis.gl import available_backends
 
-FOLDER = Path(__file__).resolve().parents[1] / "benchmarks" / "multiple"
 SCENE = "low-sun"
 #: auto draws the training scenes with OpenGL (billboards or the march)
 needs_gl = pytest.mark.skipif(not available_backends(), reason="no OpenGL library")
 
 
-def _load(name):
-    """The script ``benchmarks/multiple/<name>.py`` as the module ``name`` (the scripts import scenes so)."""
-    held = sys.modules.get(name)
-    if held is not None and Path(getattr(held, "__file__", "")).resolve() == FOLDER / f"{name}.py":
-        return held
-    spec = importlib.util.spec_from_file_location(name, FOLDER / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module  # dataclasses look their module up while it runs
-    spec.loader.exec_module(module)
-    return module
-
-
 @pytest.fixture(scope="module")
 def fit():
-    _load("scenes")
-    return _load("fit")
+    load_script("scenes")
+    return load_script("fit")
 
 
 @pytest.fixture(scope="module")
