@@ -2,7 +2,7 @@
 
 Two measurements of each interaction, on a run of the paper scene spread
 over each lattice of ``--lattice`` (default the paper's own 80 x 80 x 10;
-``256x256x64`` is a research size; :func:`research_scene`), ``--steps``
+``256x256x64`` is a research size; :func:`cavis.bench.stats.scaled_scene`), ``--steps``
 steps, every ``--every``-th saved:
 
 - **server**: in this process, the :class:`~cavis.explore.session.Explorer`
@@ -80,25 +80,6 @@ def memory_needed(shape):
     return estimate_bytes(shape, 5) + 256 * math.prod(shape)
 
 
-def research_scene(shape):
-    """The paper scene spread over a lattice of ``shape`` (:func:`cavis.bench.stats.scaled_scene`), its camera alike.
-
-    The camera's position and focal point scale with the lattice's width,
-    so the clouds view frames the larger lattice as the paper's camera
-    frames its own.
-    """
-    import dataclasses
-
-    scene = scaled_scene(shape)
-    if tuple(shape) == PAPER:
-        return scene
-    s = min(shape[0] / PAPER[0], shape[1] / PAPER[1])
-    cam = scene.camera
-    return scene.replace(camera=dataclasses.replace(cam, position=tuple(s * v for v in cam.position),
-                                                    focal_point=tuple(s * v for v in cam.focal_point),
-                                                    parallel_scale=s * cam.parallel_scale))
-
-
 def _png(pixels):
     from PIL import Image
 
@@ -169,7 +150,7 @@ def run(args):
         name = "x".join(map(str, shape))
         with tempfile.TemporaryDirectory(prefix="cavis-bench-explore-") as tmp:
             path = Path(tmp) / f"{name}.nc"
-            write_run(path, CloudAutomaton(scene=research_scene(shape)), steps, every=every)
+            write_run(path, CloudAutomaton(scene=scaled_scene(shape)), steps, every=every)
             with open_run(path) as ds:
                 n = ds.sizes["step"]
                 server = server_times(ds, repeats)

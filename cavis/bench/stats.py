@@ -37,7 +37,15 @@ def add_arguments(parser):
 
 
 def scaled_scene(shape):
-    """The paper scene spread over a lattice of ``shape`` (its own shape: the paper scene)."""
+    """The paper scene spread over a lattice of ``shape`` (its own shape: the paper scene).
+
+    The control points' horizontal positions and radii, and the camera's
+    position, focal point and parallel scale, scale with the lattice's width
+    (the smaller of the two horizontal ratios), so the clouds fill the larger
+    lattice as they fill the paper's and the clouds view frames it as the
+    paper's camera frames its own. Used by ``cavis bench stats`` and by
+    ``benchmarks/explore.py``'s research sizes.
+    """
     scene = default_scene()
     base = scene.lattice.shape
     if tuple(shape) == tuple(base):
@@ -49,8 +57,12 @@ def scaled_scene(shape):
                                       radius=None if kf.radius is None else kf.radius * s)
                   for kf in cp.keyframes]
         control.append(dataclasses.replace(cp, keyframes=tuple(frames)))
+    cam = scene.camera
+    camera = dataclasses.replace(cam, position=tuple(s * v for v in cam.position),
+                                 focal_point=tuple(s * v for v in cam.focal_point),
+                                 parallel_scale=s * cam.parallel_scale)
     lattice = dataclasses.replace(scene.lattice, shape=tuple(shape))
-    scene = dataclasses.replace(scene, lattice=lattice,
+    scene = dataclasses.replace(scene, lattice=lattice, camera=camera,
                                 seeding=dataclasses.replace(scene.seeding, control=tuple(control)))
     validate(scene)
     return scene

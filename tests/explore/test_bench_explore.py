@@ -22,12 +22,12 @@ def test_a_bad_lattice_is_one_line_and_exit_2(capsys, lattice, words):
 
 
 def test_the_research_scene_spreads_the_paper_scene_and_its_camera():
-    from cavis.bench.explore import research_scene
+    from cavis.bench.stats import scaled_scene
     from cavis.scene import default_scene
 
     paper = default_scene()
-    assert research_scene((80, 80, 10)) == paper
-    big = research_scene((256, 256, 64))
+    assert scaled_scene((80, 80, 10)) == paper
+    big = scaled_scene((256, 256, 64))
     assert big.lattice.shape == (256, 256, 64)
     s = 256 / 80
     assert big.camera.focal_point == pytest.approx(tuple(s * v for v in paper.camera.focal_point))

@@ -24,11 +24,11 @@ SHAPE, STEPS, EVERY = (256, 256, 64), 16, 4
 def research_run_path(tmp_path_factory):
     """A run of the paper scene spread over the research lattice (as ``cavis bench explore`` makes it)."""
     import cavis
-    from cavis.bench.explore import research_scene
+    from cavis.bench.stats import scaled_scene
     from cavis.run import write_run
 
     path = tmp_path_factory.mktemp("explore-research") / "research.nc"
-    write_run(path, cavis.CloudAutomaton(scene=research_scene(SHAPE)), STEPS, every=EVERY)
+    write_run(path, cavis.CloudAutomaton(scene=scaled_scene(SHAPE)), STEPS, every=EVERY)
     return path
 
 
