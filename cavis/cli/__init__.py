@@ -1,8 +1,12 @@
 """The ``cavis`` command: a thin dispatcher, every verb a call into the library.
 
 Each verb lives in its own module of this package and exposes
-``add_parser(subparsers)`` (which registers the verb and sets ``func``) and
-the function it registers, ``run(args) -> int``.
+``add_parser(subparsers, words)`` (which registers the verb and sets
+``func``; ``words``, the command's words after the verb, matter to ``bench``
+alone) and the function it registers, ``run(args) -> int``. The command
+imports the module of the verb it runs and no other (:func:`build_parser`):
+``cavis --help`` and a verb's start-up import none of the others'
+libraries (the renderers, the analysis, VTK).
 
 Exit codes: bad input raises :class:`cavis.errors.CavisError`, which
 :func:`main` prints as one line on stderr (``cavis: error: ...``) with exit
@@ -29,8 +33,18 @@ import warnings
 from .. import __version__, interrupt
 from ..errors import CavisError, CavisFailure, CavisWarning, one_line
 
-#: verb modules, in the order ``cavis --help`` lists them
-VERBS = ("simulate", "render", "demo", "view", "stats", "explore", "check", "convert", "bench")
+#: verb -> its line in ``cavis --help``; the module ``cavis.cli.VERB`` adds its parser with it
+VERBS = {
+    "simulate": "run the cloud automaton and save its state",
+    "render": "render an animation of a scene",
+    "demo": "render a built-in scene (the paper's, or --scene realistic)",
+    "view": "slice, voxel and isosurface views of a run (one step, or a series of steps)",
+    "stats": "cloud statistics over time, as tables and plots",
+    "explore": "explore a run interactively in a web browser (trame)",
+    "check": "read every chunk of a run and check its values",
+    "convert": "write an old .npz state or series as a run file",
+    "bench": "run a benchmark",
+}
 
 
 class Parser(argparse.ArgumentParser):
@@ -55,8 +69,14 @@ class Parser(argparse.ArgumentParser):
         return args
 
 
-def build_parser():
-    """Return the top-level :class:`Parser` with every verb (subparsers are of the same class)."""
+def build_parser(words=None):
+    """Return the top-level :class:`Parser` (subparsers are of the same class).
+
+    ``words`` are the command's words that are not options (None: every
+    verb's parser, as the documentation shows them); only the verb that
+    ``words`` name gets its full parser, and its module is the only verb
+    module imported. The others are listed by their line of :data:`VERBS`.
+    """
     parser = Parser(
         prog="cavis",
         description="Cloud simulation with a cellular automaton, and its visualization.",
@@ -66,14 +86,11 @@ def build_parser():
     parser.add_argument("--version", action="version", version=f"cavis {__version__}",
                         help="print the version and exit")
     sub = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
-    for name in VERBS:
-        try:
-            module = importlib.import_module(f"{__name__}.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name != f"{__name__}.{name}":
-                raise
-            continue  # verb not written yet
-        module.add_parser(sub)
+    for name, help_text in VERBS.items():
+        if words is None or words[:1] == [name]:
+            importlib.import_module(f"{__name__}.{name}").add_parser(sub, None if words is None else words[1:])
+        else:
+            sub.add_parser(name, help=help_text)
     _plain_help(parser)
     return parser
 
@@ -123,7 +140,8 @@ def _run(argv):
     debug, verb = False, "VERB"
     try:
         interrupt.check()  # a signal recorded while the command started (cavis.interrupt.hold_at_start)
-        args = build_parser().parse_args(argv)
+        argv = sys.argv[1:] if argv is None else list(argv)
+        args = build_parser([word for word in argv if not word.startswith("-")]).parse_args(argv)
         debug, verb = args.debug, args.verb
         code = int(args.func(args) or 0)
         _settled()

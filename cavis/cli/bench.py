@@ -20,7 +20,7 @@ from ..atomic import check_output_file, check_output_folder
 from ..bench.machine import load_line
 from ..errors import CavisError
 from ..limits import MAX_FRAMES, check_seed, check_shape, gib
-from . import simulate
+from . import VERBS, simulate
 from ._options import integer
 
 #: most repetitions or frames a benchmark's count takes (at a millisecond each, a quarter of an hour)
@@ -38,24 +38,24 @@ BENCHMARKS = {
     "scale": "frames per second against Dask workers",
     "sun-resolution": "speed against error of the sun-view buffer's resolution",
     "stats": "cloud statistics per step against the automaton's step",
-    "explore": "milliseconds per interaction of cavis explore, on the server and in a browser",
 }
 
 
-def add_parser(sub):
-    """Register ``cavis bench`` and one sub-verb per available benchmark."""
-    parser = sub.add_parser("bench", help="run a benchmark", description=__doc__.splitlines()[0])
+def add_parser(sub, words=None):
+    """Register ``cavis bench`` and one sub-verb per benchmark.
+
+    ``words`` are the command's words after ``bench`` (None: every
+    benchmark's options, as the documentation shows them): only the
+    benchmark they name is imported, the others are listed by their line.
+    """
+    parser = sub.add_parser("bench", help=VERBS["bench"], description=__doc__.splitlines()[0])
     names = parser.add_subparsers(dest="bench", metavar="NAME", required=True)
     for name, help_text in BENCHMARKS.items():
-        try:
-            module = importlib.import_module(f"cavis.bench.{name.replace('-', '_')}")
-        except ModuleNotFoundError as exc:
-            if exc.name != f"cavis.bench.{name.replace('-', '_')}":
-                raise
-            continue  # not written yet
         p = names.add_parser(name, help=help_text, description=help_text)
-        module.add_arguments(p)
-        p.set_defaults(func=_reporting_load(module.run))
+        if words is None or words[:1] == [name]:
+            module = importlib.import_module(f"cavis.bench.{name.replace('-', '_')}")
+            module.add_arguments(p)
+            p.set_defaults(func=_reporting_load(module.run))
 
 
 def _reporting_load(run):

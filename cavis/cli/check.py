@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ..run import check_run
+from . import VERBS
 
 DESCRIPTION = """\
 Read every chunk of every variable of a run file and check its values: hum,
@@ -21,9 +22,9 @@ An old .npz state or series is converted to a run file first (cavis convert).
 """
 
 
-def add_parser(sub):
+def add_parser(sub, words=None):
     """Register ``cavis check``."""
-    p = sub.add_parser("check", help="read every chunk of a run and check its values",
+    p = sub.add_parser("check", help=VERBS["check"],
                        description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run", metavar="RUN", help="a run file (.nc from cavis simulate)")
     p.set_defaults(func=run)

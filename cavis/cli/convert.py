@@ -8,6 +8,7 @@ from ..atomic import check_output_file
 from ..errors import CavisError
 from ..run.legacy import convert_npz, is_npz
 from ._options import shown
+from . import VERBS
 
 DESCRIPTION = """\
 Write an old .npz state (cavis simulate --out S.npz) or series
@@ -24,9 +25,9 @@ command line. RUN.nc is written whole or not at all.
 """
 
 
-def add_parser(sub):
+def add_parser(sub, words=None):
     """Register ``cavis convert``."""
-    p = sub.add_parser("convert", help="write an old .npz state or series as a run file",
+    p = sub.add_parser("convert", help=VERBS["convert"],
                        description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("source", metavar="OLD.npz", help="a state or series file of an older cavis")
     p.add_argument("out", metavar="RUN.nc", help="the run file to write")

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from ..scene import BUILT_IN_SCENES, default_scene
 from .render import add_common_render_options, render_and_report
+from . import VERBS
 
 
-def add_parser(sub):
+def add_parser(sub, words=None):
     """Register ``cavis demo``."""
-    p = sub.add_parser("demo", help="render a built-in scene (the paper's, or --scene realistic)",
+    p = sub.add_parser("demo", help=VERBS["demo"],
                        description=__doc__.splitlines()[0])
     p.add_argument("--scene", default=BUILT_IN_SCENES[0], choices=BUILT_IN_SCENES,
                    help="the built-in scene: the paper's model (default), or the realistic one (every "

@@ -20,6 +20,7 @@ from ..run.legacy import is_npz
 from ..run.reader import not_a_run
 from ..scene import load_scene
 from ._options import integer, step_bar
+from . import VERBS
 
 DESCRIPTION = """\
 Explore a run interactively in a web browser: a time slider (and play), slices
@@ -44,9 +45,9 @@ Needs the optional dependencies: pip install 'cavis[explore]'.
 """
 
 
-def add_parser(sub):
+def add_parser(sub, words=None):
     """Register ``cavis explore``."""
-    p = sub.add_parser("explore", help="explore a run interactively in a web browser (trame)",
+    p = sub.add_parser("explore", help=VERBS["explore"],
                        description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("source", metavar="RUN.nc|SCENE.toml", help="a run file, or a scene to simulate first")
     p.add_argument("--steps", metavar="N", help="with a scene: steps to simulate (required)")

@@ -8,6 +8,7 @@ from ._options import shown
 from ..render import RENDERERS
 from ..render.sunpass import SUN_PASSES
 from ..scene import AUTO_EXPOSURE, load_scene
+from . import VERBS
 
 
 def add_common_render_options(parser):
@@ -67,9 +68,9 @@ def render_and_report(scene, out, args):
     return 0
 
 
-def add_parser(sub):
+def add_parser(sub, words=None):
     """Register ``cavis render``."""
-    p = sub.add_parser("render", help="render an animation of a scene",
+    p = sub.add_parser("render", help=VERBS["render"],
                        description=__doc__.splitlines()[0])
     p.add_argument("scene", metavar="SCENE.toml", help="scene file")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")

@@ -21,6 +21,7 @@ from ..limits import available_memory, check_seed, check_steps, check_t_ext, gib
 from ..run import SEEDED, saved_steps, write_run
 from ..run.schema import DENSITY, VARIABLES
 from ..scene import default_scene, load_scene
+from . import VERBS
 
 DESCRIPTION = """\
 Run the cloud automaton N steps and save the final state (OUT.npz) or the
@@ -68,11 +69,11 @@ failed or interrupted run leaves both as they were.
 """
 
 
-def add_parser(sub):
+def add_parser(sub, words=None):
     """Register ``cavis simulate``."""
     p = sub.add_parser(
         "simulate",
-        help="run the cloud automaton and save its state",
+        help=VERBS["simulate"],
         description=DESCRIPTION,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

@@ -41,6 +41,7 @@ from ._options import shown, step_bar
 from ..limits import check_steps, gib
 from ..run import open_run, saved_steps, scene_of, simulate
 from ..scene import default_scene, load_scene
+from . import VERBS
 
 #: the tables of one run: file stem -> RunStatistics field
 TABLES = {"stats": "steps", "clouds": "clouds", "lifetimes": "lifetimes", "regions": "regions",
@@ -54,9 +55,9 @@ OWNED = frozenset([f"{stem}{suffix}" for stem in (*TABLES, "summary") for suffix
                   + [*PLOTS, "comparison.png"])
 
 
-def add_parser(sub):
+def add_parser(sub, words=None):
     """Register ``cavis stats``."""
-    p = sub.add_parser("stats", help="cloud statistics over time, as tables and plots",
+    p = sub.add_parser("stats", help=VERBS["stats"],
                        description=__doc__.splitlines()[0])
     p.add_argument("runs", nargs="*", metavar="RUN",
                    help="run files (.nc from cavis simulate); several are compared")

@@ -14,6 +14,7 @@ from ..run import open_run, scene_of
 from ..run.reader import describe_steps
 from ..scene import scene_to_toml
 from ._options import shown
+from . import VERBS
 
 DESCRIPTION = """\
 Slice, voxel and isosurface views of a run, one step or all its saved steps.
@@ -71,10 +72,10 @@ def _step_range(text):
                          f"got {text!r}") from None
 
 
-def add_parser(sub):
+def add_parser(sub, words=None):
     """Register ``cavis view``."""
     p = sub.add_parser(
-        "view", help="slice, voxel and isosurface views of a run (one step, or a series of steps)",
+        "view", help=VERBS["view"],
         description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("run", metavar="RUN", help="run file (.nc) from cavis simulate")
