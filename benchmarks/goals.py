@@ -48,7 +48,7 @@ OTHER_GOALS = {
     "cavis bench frame": "the median end-to-end frame (and the animation's mean frame): paper <= 40 ms, "
                          "paper-sun <= 0.2 s, big <= 1 s",
     "cavis bench metaball": "density grid >= 5x one convolve; 80x80x10, radius 2 cells, 4 samples per cell <= 0.5 s",
-    "cavis bench explore": "every interaction within 500 ms",
+    "python benchmarks/explore.py": "every interaction within 500 ms",
 }
 
 

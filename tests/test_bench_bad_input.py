@@ -76,12 +76,6 @@ CASES = [
     (["stats", "--warmup", str(MAX_STEPS + 1)], ["--warmup", f"<= {MAX_STEPS}"], {}),
     # fill
     (["fill", "--repeats", "0"], ["--repeats", ">= 1"], {}),
-    # explore
-    (["explore", "--repeats", "2"], ["--repeats", ">= 3"], {}),
-    (["explore", "--steps", "0"], ["--steps", ">= 1"], {}),
-    (["explore", "--steps", str(MAX_STEPS + 1)], ["--steps", f"<= {MAX_STEPS}"], {}),
-    (["explore", "--every", "0"], ["--every", ">= 1"], {}),
-    (["explore", "--steps", "5", "--every", "6"], ["--every", "<= 5", "--steps"], {}),
 ]
 
 

@@ -8,9 +8,7 @@
   (needs ``pip install 'cavis[explore]'``);
 - :mod:`cavis.explore.notebook`: :func:`~cavis.explore.notebook.explore`,
   the page inline in a Jupyter cell (also ``cavis.explore.explore``,
-  imported on first use);
-- :mod:`cavis.explore.browser`: the page driven in headless Chromium (the
-  browser tests and ``cavis bench explore``).
+  imported on first use).
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ clouds view of that step made in this process without any browser.
 Without chromium, chromedriver or Selenium the tests skip, saying which is
 missing, unless ``CAVIS_REQUIRE_BROWSER=1`` (CI), where that is a failure.
 ``CAVIS_ARTIFACTS=DIR`` keeps the page's screenshots before and after.
-The latency of each interaction is measured by ``cavis bench explore``.
+The latency of each interaction is measured by ``benchmarks/explore.py``.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ pytestmark = [pytest.mark.gl, pytest.mark.slow]
 
 @pytest.fixture(scope="module")
 def page(paper_run_path):
-    from cavis.explore.browser import Page, ServedExplorer, browser_missing
+    from .browser import Page, ServedExplorer, browser_missing
 
     missing = browser_missing()
     if missing:

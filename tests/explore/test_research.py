@@ -4,7 +4,7 @@ Independent references: the run's own (z, y, x) arrays through the palette
 (slices), the run's statistics table (counts), a block average of the
 cloud bits written with NumPy reshapes (the coarsened metaballs), and a
 fresh Explorer (steps read ahead). No test here times anything: the
-timings are ``cavis bench explore --lattice 256x256x64`` (docs/explore.md).
+timings are ``python benchmarks/explore.py --lattice 256x256x64`` (docs/explore.md).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ SHAPE, STEPS, EVERY = (256, 256, 64), 16, 4
 
 @pytest.fixture(scope="module")
 def research_run_path(tmp_path_factory):
-    """A run of the paper scene spread over the research lattice (as ``cavis bench explore`` makes it)."""
+    """A run of the paper scene spread over the research lattice (as ``benchmarks/explore.py`` makes it)."""
     import cavis
     from cavis.bench.stats import scaled_scene
     from cavis.run import write_run

@@ -1,4 +1,12 @@
-"""``cavis bench explore``: how long each interaction of ``cavis explore`` takes, on the paper lattice and beyond.
+"""How long each interaction of ``cavis explore`` takes, on the paper lattice and beyond.
+
+A script of the checkout, not part of the package: it drives the page with
+the tests' browser driver (``tests/explore/browser.py``, loaded by path).
+
+Usage::
+
+    python benchmarks/explore.py [--lattice 80x80x10,256x256x64] [--steps N] [--every K]
+                                 [--repeats N] [--no-browser]
 
 Two measurements of each interaction, on a run of the paper scene spread
 over each lattice of ``--lattice`` (default the paper's own 80 x 80 x 10;
@@ -13,25 +21,38 @@ steps, every ``--every``-th saved:
   one shown (read ahead), ``jump`` one 7 saved steps away (read then);
 - **browser** (where Chromium and chromedriver are installed): from a key
   press on the page's slider in headless Chromium to the last change of the
-  views it affects in the page (:meth:`cavis.explore.browser.Page.latency`),
-  with ``cavis explore`` serving in another process.
+  views it affects in the page (``Page.latency`` of the driver), with
+  ``cavis explore`` serving in another process.
+
+A bad option is one line on stderr and exit code 2, before any work or
+output, as for ``cavis bench``; the goal (benchmarks/goals.py): every
+interaction within 500 ms.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import io
 import math
+import signal
 import statistics as stat
+import sys
 import tempfile
 import time
 from pathlib import Path
 
-from ..automaton import CloudAutomaton, estimate_bytes
-from ..cli.bench import count, lattice_sizes
-from ..limits import MAX_STEPS
-from ..run import open_run, write_run
-from .machine import describe
-from .stats import scaled_scene
+from cavis import interrupt
+from cavis.automaton import CloudAutomaton, estimate_bytes
+from cavis.bench.machine import describe, load_line
+from cavis.bench.stats import scaled_scene
+from cavis.cli import Parser
+from cavis.cli.bench import count, lattice_sizes
+from cavis.errors import CavisError, one_line
+from cavis.limits import MAX_STEPS
+from cavis.run import open_run, write_run
+
+#: the tests' browser driver, which this script loads by path
+DRIVER = Path(__file__).resolve().parents[1] / "tests" / "explore" / "browser.py"
 
 #: the paper scene's lattice, the default of ``--lattice``
 PAPER = (80, 80, 10)
@@ -57,8 +78,16 @@ _BROWSER = {
 }
 
 
+def load_driver(path=DRIVER):
+    """The module ``tests/explore/browser.py`` of this checkout (``Page``, ``ServedExplorer``, ``browser_missing``)."""
+    spec = importlib.util.spec_from_file_location("cavis_test_browser", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def add_arguments(parser):
-    """Options of ``cavis bench explore``."""
+    """The script's options."""
     parser.add_argument("--repeats", metavar="N", default=9, help="timed interactions of each kind, >= 3 (default: 9)")
     parser.add_argument("--steps", metavar="N", default=120,
                         help=f"steps of the paper run, in [1, {MAX_STEPS}] (default: 120)")
@@ -90,7 +119,7 @@ def _png(pixels):
 
 def server_times(run, repeats):
     """Median milliseconds of each interaction in ``_SERVER``, and the first view's."""
-    from ..explore.session import Explorer  # light: cavis --help imports every benchmark; the explorer, VTK (0.1 s)
+    from cavis.explore.session import Explorer  # VTK: imported once the options are checked
 
     images = {"lattice": lambda e: _png(e.lattice_image()), "clouds": lambda e: _png(e.clouds_image()),
               "plot": lambda e: e.plot_png()}
@@ -113,17 +142,15 @@ def server_times(run, repeats):
     return out
 
 
-def browser_times(path, repeats):
-    """Median milliseconds of each interaction in ``_BROWSER``, in headless Chromium.
+def browser_times(driver, path, repeats):
+    """Median milliseconds of each interaction in ``_BROWSER``, in headless Chromium (``driver``: :func:`load_driver`).
 
     An interaction whose views do not change within the page's timeout
-    (:meth:`cavis.explore.browser.Page.latency`, 10 s) once is infinite
-    (printed as a timeout), and its repeats end there.
+    (the driver's ``Page.latency``, 10 s) once is infinite (printed as a
+    timeout), and its repeats end there.
     """
-    from ..explore.browser import Page, ServedExplorer  # light: the explorer imports VTK, as in server_times
-
     out = {}
-    with ServedExplorer(path) as served, Page(served.url) as page:
+    with driver.ServedExplorer(path) as served, driver.Page(served.url) as page:
         page.wait_views()
         for name, (control, views) in _BROWSER.items():
             keys = ("ARROW_LEFT", "ARROW_RIGHT")  # from the last step, back and forth: each press moves
@@ -136,15 +163,14 @@ def browser_times(path, repeats):
 
 def run(args):
     """Run the benchmark and print the table, one per lattice size."""
-    from ..explore.browser import browser_missing  # light: the explorer imports VTK, as in server_times
-
     repeats = count(args.repeats, "--repeats", 3)
     steps = count(args.steps, "--steps", 1, MAX_STEPS)
     every = count(args.every, "--every", 1, steps, "--steps")
     shapes = lattice_sizes(args.lattice, "--lattice", memory_needed)
     print(describe(("numpy", "vtk", "pyvista", "matplotlib", "trame", "trame-rca", "selenium")))
     missing = None if not args.no_browser else "--no-browser"
-    missing = missing or browser_missing()
+    driver = load_driver()
+    missing = missing or driver.browser_missing()
     worst = 0.0
     for shape in shapes:
         name = "x".join(map(str, shape))
@@ -154,7 +180,7 @@ def run(args):
             with open_run(path) as ds:
                 n = ds.sizes["step"]
                 server = server_times(ds, repeats)
-            browser = browser_times(path, repeats) if missing is None else {}
+            browser = browser_times(driver, path, repeats) if missing is None else {}
         kind = "paper scene" if shape == PAPER else "paper scene spread over"
         print(f"{kind} {name}, {n} saved steps; median of {repeats} interactions, milliseconds")
         print(f"{'interaction':>12} {'server':>8} {'browser':>8}")
@@ -168,3 +194,27 @@ def run(args):
     slowest = f"{worst:.0f} ms" if math.isfinite(worst) else "a browser timeout"
     print(f"slowest interaction: {slowest}")
     return 0
+
+
+def main(argv=None):
+    """Check the options and run; a bad option is one line and exit code 2, a stop signal one line and 128 + it."""
+    interrupt.handle_stop_signals()
+    parser = Parser(prog="benchmarks/explore.py", description=__doc__.splitlines()[0].replace("``", ""))
+    add_arguments(parser)
+    try:
+        code = run(parser.parse_args(argv))
+    except CavisError as exc:
+        print(f"{parser.prog}: error: {one_line(exc)}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt as exc:
+        signum = getattr(exc, "signum", interrupt.received() or signal.SIGINT)
+        print(f"{parser.prog}: interrupted ({signal.Signals(signum).name})", file=sys.stderr)
+        return interrupt.exit_code(signum)
+    line = load_line()
+    if line:
+        print(line)
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,6 +1,7 @@
 """Drive the explorer's page in a real browser: a served ``cavis explore`` and headless Chromium.
 
-Used by the browser tests and by ``cavis bench explore``:
+A helper of the tests, not part of the package: the browser tests import it
+(``from .browser import ...``) and ``benchmarks/explore.py`` loads it by path.
 
 - :class:`ServedExplorer` runs ``cavis explore`` in a subprocess on a free
   loopback port and gives its URL once it listens;
@@ -30,7 +31,7 @@ import time
 
 import numpy as np
 
-from .app import IDS
+from cavis.explore.app import IDS
 
 #: where Debian puts the browser and its driver
 CHROMIUM = ("chromium", "chromium-browser")
