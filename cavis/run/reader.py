@@ -303,11 +303,8 @@ def state_at(ds, step=None, *, index=None):
     ----------
     ds : xarray.Dataset
         As :func:`~cavis.run.open_run` returns.
-    step : int, optional
-        The automaton step (one that was saved).
-    index : int, optional
-        Or its position among the saved steps (negative from the end).
-        Neither: the last saved state.
+    step, index : int, optional
+        Which saved state, as :func:`step_index` takes them (neither: the last).
 
     Returns
     -------
