@@ -30,6 +30,7 @@ import time
 import numpy as np
 
 from ..cli.bench import count
+from ..render.billboard import eye_billboards
 from ..render.sunpass import sun_light
 from ..scene import default_scene
 from .frame import big_scene
@@ -63,7 +64,6 @@ def _fragments(renderer, c, radius):
 def run(args):
     """Run the benchmark and print the table; returns 0."""
     from ..render._vtk.renderer import VTKBillboardRenderer  # pyvista/VTK: imports VTK's OpenGL classes, only when drawing
-    from ..render.billboard import eye_billboards  # light: cavis --help imports every benchmark
 
     repeats = count(args.repeats, "--repeats")
     print(describe())

@@ -55,14 +55,19 @@ from ..atomic import atomic_path, atomic_set
 from ..automaton.bitplane import unpack
 from ..cli.bench import count, output_files, output_folder
 from ..errors import CavisError
+from ..gl import require_gl
 from ..limits import MAX_SPP
 from ..metaball import MetaballSet
 from ..pipeline import scene_hash, simulate_cld
 from ..render import auto, make_renderer
 from ..render.auto import MARCHERS, estimate
+from ..render.billboard import NumpyBillboardRenderer, uint8_floor
+from ..render.groundtruth import GroundTruthRenderer
 from ..render.image import scene_exposure
+from ..render.mitsuba import MitsubaRenderer
 from ..scene import SCATTERING, Render, default_scene
 from . import _report
+from ._volume import VolumePeer
 from .frame import big_scene
 from .machine import describe
 
@@ -236,8 +241,6 @@ def ground_truth(scene, metaballs, step_fraction, cache_dir):
     seconds : float or None
         Render time, None when read from the cache.
     """
-    from ..render.groundtruth import GroundTruthRenderer  # light: cavis --help imports every benchmark
-
     # the render options do not change the ground truth: leave them out of the key
     neutral = dataclasses.replace(scene, render=Render())
     key = f"{scene_hash(neutral)}-{step_fraction!r}-{state_key(metaballs)}"
@@ -260,8 +263,6 @@ def mitsuba_reference(scene, metaballs, cache_dir, seeds=(1, 2)):
     seconds : float or None
         Render time of all of them, None when all came from the cache.
     """
-    from ..render.mitsuba import MitsubaRenderer  # light: cavis --help imports every benchmark
-
     neutral = dataclasses.replace(scene, render=Render(max_order=scene.render.max_order, spp=scene.render.spp))
     base = f"mitsuba-{REFERENCE_VERSION}-{metadata.version('mitsuba')}-{scene_hash(neutral)}-{state_key(metaballs)}"
     images, seconds = [], None
@@ -277,12 +278,10 @@ def mitsuba_reference(scene, metaballs, cache_dir, seeds=(1, 2)):
 def make(config, scene):
     """The renderer of ``config`` for ``scene`` and its frame function ``metaballs -> image``."""
     if config.renderer == "add_volume":
-        from ._volume import VolumePeer  # light: cavis --help imports every benchmark
 
         peer = VolumePeer(scene)
         return peer, peer.render
     if config.renderer.startswith("vtk") or config.renderer == "auto":
-        from ..gl import require_gl  # light: cavis --help imports every benchmark
 
         require_gl()
     renderer = make_renderer(config.apply(scene))
@@ -389,7 +388,6 @@ def run_scene(name, args, out, log):
         finite = bool(np.all(np.isfinite(image)))
         note = "" if finite else "non-finite pixels"
         if config.framebuffer == "uint8":
-            from ..render.billboard import NumpyBillboardRenderer, uint8_floor  # light: cavis --help imports every benchmark
 
             floor = uint8_floor(NumpyBillboardRenderer(Config("numpy").apply(scene)), balls)
             note = f"{100 * floor['fraction']:.0f} % of cloud pixels below the 1/255 floor"

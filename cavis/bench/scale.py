@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 from ..cli.bench import WORKERS_PER_CORE, count, workers
+from ..distributed import DaskExecutor, _import_dask, dask_client, worker_env
 from ..pipeline import Timeline, render_animation
 from ..render.bounds import check_render
 from ..scene import default_scene, load_scene
@@ -31,8 +32,6 @@ def add_arguments(parser):
 
 
 def _timed(scene, frames, scheduler=None):
-    from ..distributed import DaskExecutor  # light: cavis --help imports every benchmark
-
     def executor():
         return None if scheduler is None else DaskExecutor(scheduler=scheduler)
 
@@ -45,8 +44,6 @@ def _timed(scene, frames, scheduler=None):
 
 def run(args):
     """Run the benchmark and print a table."""
-    from ..distributed import _import_dask, dask_client, worker_env  # light: cavis --help imports every benchmark
-
     counts = workers(args.workers)
     scene = load_scene(args.scene) if args.scene else default_scene()
     check_render(scene)

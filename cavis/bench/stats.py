@@ -19,6 +19,8 @@ import time
 
 import numpy as np
 
+from ..analysis.sources import frame, geometry_of
+from ..analysis.stats import _Pass
 from ..automaton import CloudAutomaton
 from ..cli.bench import count
 from ..limits import MAX_STEPS
@@ -70,9 +72,6 @@ def scaled_scene(shape):
 
 def run(args):
     """Run the benchmark and print the table."""
-    from ..analysis.sources import frame, geometry_of  # light: cavis --help imports every benchmark
-    from ..analysis.stats import _Pass  # light: cavis --help imports every benchmark
-
     repeats = count(args.repeats, "--repeats", 3)
     warmup = None if args.warmup is None else count(args.warmup, "--warmup", 0, MAX_STEPS)
     print(describe(("numpy", "scipy", "connected-components-3d", "pandas", "xarray", "h5netcdf")))

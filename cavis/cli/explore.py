@@ -15,12 +15,13 @@ from pathlib import Path
 from .. import interrupt
 from ..automaton import CloudAutomaton
 from ..errors import CavisError, CavisFailure
+from ..explore import require_trame
 from ..run import open_run, write_run
 from ..run.legacy import is_npz
 from ..run.reader import not_a_run
 from ..scene import load_scene
-from ._options import integer, step_bar
 from . import VERBS
+from ._options import integer, step_bar
 
 DESCRIPTION = """\
 Explore a run interactively in a web browser: a time slider (and play), slices
@@ -71,7 +72,6 @@ def _is_loopback(host):
 
 def run(args):
     """Run ``cavis explore``."""
-    from ..explore import require_trame  # light: cavis --help imports every verb, and cavis.explore is explore's alone
     from ..explore.app import LOOPBACK, free_port  # light: the app imports VTK (0.1 s)
 
     source = Path(args.source)

@@ -32,16 +32,21 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from ..analysis.compare import combine, group_runs, summarize
 from ..analysis.components import CONNECTIVITIES
+from ..analysis.files import parquet_available, write_table
+from ..analysis.plots import (plot_cloud_heights, plot_comparison, plot_lifetimes, plot_profiles,
+                              plot_size_distribution, plot_time_height, plot_timeseries)
+from ..analysis.stats import run_statistics
 from ..atomic import atomic_folder, check_replaceable_folder
 from ..automaton import estimate_bytes
 from ..errors import CavisError
-from . import simulate as simulate_verb  # available_memory looked up when called: cavis simulate's measure
-from ._options import shown, step_bar
 from ..limits import check_steps, gib
 from ..run import open_run, saved_steps, scene_of, simulate
 from ..scene import default_scene, load_scene
 from . import VERBS
+from . import simulate as simulate_verb  # available_memory looked up when called: cavis simulate's measure
+from ._options import shown, step_bar
 
 #: the tables of one run: file stem -> RunStatistics field
 TABLES = {"stats": "steps", "clouds": "clouds", "lifetimes": "lifetimes", "regions": "regions",
@@ -75,8 +80,6 @@ def add_parser(sub, words=None):
 
 
 def _formats():
-    from ..analysis.files import parquet_available  # light: cavis --help imports every verb; one more module (1 ms)
-
     return (".csv", ".parquet") if parquet_available() else (".csv",)
 
 
@@ -119,8 +122,6 @@ def run(args):
 
 
 def _run_scene(args, out, scene):
-    from ..analysis.stats import run_statistics  # light: cavis --help imports every verb; 4 more modules (10 ms)
-
     name = shown(Path(args.scene).name) if args.scene else "built-in paper scene"
     scene = scene or default_scene()
     _check_memory(scene, args.steps, args.every)
@@ -146,9 +147,6 @@ def _check_memory(scene, steps, every):
 
 
 def _read_runs(args, out):
-    from ..analysis.compare import combine, group_runs  # light: cavis --help imports every verb; one more module (1 ms)
-    from ..analysis.stats import run_statistics  # light: cavis --help imports every verb; 4 more modules (10 ms)
-
     datasets = {}
     for label, path in zip(_label(args.runs), args.runs):
         datasets[label] = open_run(path)
@@ -174,8 +172,6 @@ def _read_runs(args, out):
 
 
 def _write_tables(tables, folder):
-    from ..analysis.files import write_table  # light: cavis --help imports every verb; one more module (1 ms)
-
     written = []
     for stem, table in tables.items():
         for suffix in _formats():
@@ -186,9 +182,6 @@ def _write_tables(tables, folder):
 
 def _write_one(tables, folder, name):
     """Write the tables and plots of one run into ``folder``; returns the report, ``{out}`` left to fill."""
-    from ..analysis.plots import (plot_cloud_heights, plot_lifetimes, plot_profiles, plot_size_distribution,
-                                  plot_time_height, plot_timeseries)  # light: cavis --help imports every verb; 6 more modules (15 ms)
-
     chosen = {stem: getattr(tables, field) for stem, field in TABLES.items()
               if stem != "regions" or len(tables.regions)}
     written = _write_tables(chosen, folder)
@@ -210,9 +203,6 @@ def _write_one(tables, folder, name):
 
 def _write_several(long, results, folder):
     """Write the stacked tables, the summary and the comparison into ``folder``; returns the report."""
-    from ..analysis.compare import summarize  # light: cavis --help imports every verb; one more module (1 ms)
-    from ..analysis.plots import plot_comparison  # light: cavis --help imports every verb; 6 more modules (15 ms)
-
     summary = summarize(long["stats"])
     summary.columns = [f"{q}_{s}" for q, s in summary.columns]
     written = _write_tables({**long, "summary": summary}, folder)

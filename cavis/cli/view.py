@@ -8,13 +8,18 @@ import os
 from pathlib import Path
 
 from .. import interrupt
+from ..analysis._plotter import PICTURE_SUFFIXES
+from ..analysis.files import write_vti
+from ..analysis.panels import build_view, view
+from ..analysis.series import ANIMATION_SUFFIXES, animate, montage, page_paths
+from ..analysis.slices import parse_slice
 from ..atomic import atomic_set, check_output_file
 from ..errors import CavisError
 from ..run import open_run, scene_of
 from ..run.reader import describe_steps
 from ..scene import scene_to_toml
-from ._options import shown
 from . import VERBS
+from ._options import shown
 
 DESCRIPTION = """\
 Slice, voxel and isosurface views of a run, one step or all its saved steps.
@@ -125,9 +130,6 @@ def add_parser(sub, words=None):
 # --------------------------------------------------------------------------
 def _check_options(args):
     """Refuse, in one line, options that the view asked for cannot use."""
-    from ..analysis.series import ANIMATION_SUFFIXES  # light: cavis --help imports every verb; this imports VTK
-    from ..analysis.slices import parse_slice  # light: cavis --help imports every verb; this imports VTK
-
     slices = [parse_slice(s) for s in args.slice]
     if args.step is not None and args.index is not None:
         raise CavisError("give --step N or --index I, not both")
@@ -187,9 +189,6 @@ def _check_options(args):
 
 def run(args):
     """Run ``cavis view``."""
-    from ..analysis._plotter import PICTURE_SUFFIXES  # light: cavis --help imports every verb; this imports VTK
-    from ..analysis.series import ANIMATION_SUFFIXES  # light: cavis --help imports every verb; this imports VTK
-
     slices = _check_options(args)
     panel_size = _panel_size(args.panel_size)
     if args.out is None and not os.environ.get("DISPLAY"):
@@ -261,7 +260,6 @@ def _run_one(args, ds, slices, panel_size):
     )
     picked = ds.sel(step=step)
     if args.out is None:
-        from ..analysis.panels import build_view  # light: cavis --help imports every verb; this imports VTK
 
         plotter = build_view(picked, off_screen=False, **options)
         if args.vti:
@@ -270,7 +268,6 @@ def _run_one(args, ds, slices, panel_size):
             _report_vti(args)
         plotter.show()
         return 0
-    from ..analysis.panels import view  # light: cavis --help imports every verb; this imports VTK
 
     with atomic_set():  # the picture and the .vti files, or none of them
         # VTK calls back into Python while the view is drawn (PyVista's algorithms): a stop signal raised
@@ -285,9 +282,6 @@ def _run_one(args, ds, slices, panel_size):
 
 
 def _run_series(args, ds, slices, panel_size):
-    from ..analysis.series import ANIMATION_SUFFIXES, animate, montage, page_paths  # light: cavis --help imports every verb; this imports VTK
-    from ..analysis.slices import parse_slice  # light: cavis --help imports every verb; this imports VTK
-
     common = dict(panel_size=panel_size, legend=not args.no_legend, exaggeration=args.exaggeration or 1.0)
     if args.iso:
         common.update(kind="isosurface", levels=args.iso, method=(args.iso_method or "flying-edges").replace("-", "_"),
@@ -326,7 +320,6 @@ def _vti_paths(args):
 def _save_vti(picked, args):
     """Write the ``--vti`` files of the step ``picked`` (inside an :func:`~cavis.atomic.atomic_set`)."""
     from ..analysis.convert import to_pyvista  # pyvista/VTK: convert imports pyvista (0.2 s), for --vti alone
-    from ..analysis.files import write_vti  # light: cavis --help imports every verb; for --vti alone
 
     paths = _vti_paths(args)
     data = to_pyvista(picked, metaballs=bool(args.iso), samples_per_cell=_samples(args))
