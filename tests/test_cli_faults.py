@@ -73,6 +73,7 @@ def test_an_output_that_is_not_a_regular_file_is_refused_and_left_alone(tmp_path
         assert stat.S_ISCHR(os.lstat(target).st_mode) and os.major(os.lstat(target).st_rdev) == 1
 
 
+@pytest.mark.slow
 @needs_gl
 def test_view_and_render_refuse_special_outputs_before_any_work(tmp_path, run_file, scene_file):
     made = special_files(tmp_path)
@@ -99,6 +100,7 @@ def test_a_symbolic_link_to_a_regular_file_is_written_through(tmp_path):
 
 
 # 2 --------------------------------------------------------------- a full disk: checked writes
+@pytest.mark.slow
 @needs_gl
 def test_a_full_disk_while_writing_vti_files_leaves_none_of_the_view(tmp_path, run_file):
     # RLIMIT_FSIZE makes a write past 150 kB fail, as a full disk does
@@ -126,6 +128,7 @@ def test_debug_shows_the_traceback_of_a_failure(tmp_path, scene_file):
 
 
 # 4 ------------------------------------------------------------------- one run at a time in a folder
+@pytest.mark.slow
 @needs_gl
 def test_a_second_run_into_a_folder_in_use_is_refused_even_with_overwrite(tmp_path, scene_file):
     long = dict(SMALL, animation={**SMALL["animation"], "duration": 40.0})  # 480 frames: several seconds
@@ -165,6 +168,7 @@ def test_an_image_wider_than_the_gl_limit_is_refused_before_any_output(tmp_path,
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 @needs_gl
 def test_a_view_larger_than_the_gl_limit_is_refused(tmp_path, run_file):
     one_line(cavis("view", run_file, "--panel-size", "100000x100000", "--out", tmp_path / "v.png"), 2, "GL_MAX")
@@ -172,6 +176,7 @@ def test_a_view_larger_than_the_gl_limit_is_refused(tmp_path, run_file):
 
 
 # 6, 8, 9 ----------------------------------------------------------- refused before anything is written
+@pytest.mark.slow
 def test_refusals_that_leave_no_output_folder(tmp_path, scene_file):
     out = tmp_path / "out"
     one_line(cavis("render", scene_file, "--out", out, "--frames", 0, "--renderer", "numpy"), 2, "--frames")
@@ -183,6 +188,7 @@ def test_refusals_that_leave_no_output_folder(tmp_path, scene_file):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file", "small.toml"]
 
 
+@pytest.mark.slow
 def test_view_refuses_an_output_that_would_not_be_a_png(tmp_path, run_file):
     one_line(cavis("view", run_file, "--out", tmp_path / "v.txt"), 2, ".png")
     one_line(cavis("view", run_file, "--out", tmp_path / "v.png", "--vti", tmp_path / "v.txt"), 2, ".vti")
@@ -197,6 +203,7 @@ def test_a_manifest_that_is_not_cavis_s_is_refused(tmp_path, scene_file):
     assert sorted(p.name for p in out.iterdir()) == ["cavis-render.json"]
 
 
+@pytest.mark.slow
 def test_only_whole_frames_of_the_right_size_count_and_dead_runs_leave_nothing(tmp_path, scene_file):
     out = tmp_path / "out"
     common = ("--renderer", "numpy", "--video", "none", "--no-progress")
@@ -258,6 +265,7 @@ def test_two_runs_on_one_long_lived_cluster_write_their_own_frames(tmp_path):
     assert a != b  # unseeded: other clouds, not the first run's frames again
 
 
+@pytest.mark.slow
 def test_a_successful_dask_run_prints_no_log_noise(tmp_path, scene_file):
     pytest.importorskip("distributed")
     run = cavis("render", scene_file, "--out", tmp_path / "o", "--workers", 2, "--renderer", "numpy",

@@ -5,9 +5,12 @@ import re
 import subprocess
 import sys
 
+import pytest
+
 from docs_modules import docs_module
 
 
+@pytest.mark.slow
 def test_every_verb_has_its_help_as_the_terminal_prints_it():
     _cli_reference = docs_module("_cli_reference")
     text = _cli_reference.markdown()

@@ -14,7 +14,8 @@ path where the writer replaces one. At each level the command either
   arrays, of a reference written on a roomy disk), with nothing else left.
 
 The sizes are picked so that most levels fail and the highest ones succeed.
-Two levels of each writer run by default, the rest are marked slow. The
+Every level is marked slow (seconds each, a subprocess on a tmpfs): the
+quick suite runs the three writer-level tests at the end of the file. The
 writers: ``simulate --out RUN.nc``, ``simulate --out S.npz`` (with its
 series), ``stats --out DIR``, ``view --out V.png --vti V.vti``, ``view
 --series --out A.mp4``, ``render --out DIR`` (new, and over a complete
@@ -49,11 +50,10 @@ needs_gl = pytest.mark.skipif(not available_backends(), reason="no OpenGL librar
 FULL = "No space left on device"
 
 
-def levels(low, high, *, quick=(0, -1), spacing="log"):
-    """Ten free-space levels (bytes) as pytest params; those at the indices ``quick`` run by default."""
+def levels(low, high, *, spacing="log"):
+    """Ten free-space levels (bytes) as pytest params, marked slow."""
     values = free_levels(10, low, high) if spacing == "log" else [int(v) for v in np.linspace(low, high, 10)]
-    quick = {i % len(values) for i in quick}
-    return [pytest.param(v, id=f"{v}B", marks=() if i in quick else pytest.mark.slow) for i, v in enumerate(values)]
+    return [pytest.param(v, id=f"{v}B", marks=pytest.mark.slow) for v in values]
 
 
 @pytest.fixture(scope="module")
@@ -302,7 +302,7 @@ def test_a_render_over_a_complete_one_on_a_full_disk_leaves_it_whole(tmp_path, i
 
 
 @needs_gl
-@pytest.mark.parametrize("free", levels(0, 30_000, spacing="linear", quick=())[:2])
+@pytest.mark.parametrize("free", levels(0, 30_000, spacing="linear")[:2])
 def test_a_render_over_another_scene_on_a_full_disk_is_wholly_old_or_new(tmp_path, inputs, made, free):
     old = made("render-b", "render", inputs / "b.toml", "--out", "OUT", "--no-progress")
     new = made("render-new", "render", inputs / "a.toml", "--out", "OUT", "--no-progress")

@@ -57,6 +57,7 @@ def without_lock(snap):
 
 
 # 1 ------------------------------------------------------------------ a stats folder is one result
+@pytest.mark.slow
 def test_a_second_stats_into_a_folder_replaces_the_first_wholly(tmp_path, runs, reference):
     out = tmp_path / "D"
     assert cavis("stats", runs["A"], "--out", out, "--no-progress").returncode == 0
@@ -68,6 +69,7 @@ def test_a_second_stats_into_a_folder_replaces_the_first_wholly(tmp_path, runs, 
     assert sorted(p.name for p in tmp_path.iterdir()) == ["D"]  # no temporary or old folder beside it
 
 
+@pytest.mark.slow
 def test_a_folder_with_files_cavis_did_not_write_is_refused_and_left_alone(tmp_path, runs):
     out = tmp_path / "D"
     assert cavis("stats", runs["A"], "--out", out, "--no-progress").returncode == 0
@@ -84,6 +86,7 @@ def test_a_folder_with_files_cavis_did_not_write_is_refused_and_left_alone(tmp_p
     assert snapshot(tmp_path) == before
 
 
+@pytest.mark.slow
 def test_a_symbolic_link_to_a_stats_folder_stays_a_link(tmp_path, runs, reference):
     real = tmp_path / "real"
     assert cavis("stats", runs["A"], "--out", real, "--no-progress").returncode == 0
@@ -93,6 +96,7 @@ def test_a_symbolic_link_to_a_stats_folder_stays_a_link(tmp_path, runs, referenc
     assert link.is_symlink() and snapshot(real) == reference["B"]
 
 
+@pytest.mark.slow
 def test_two_stats_into_one_folder_at_once_give_one_whole_result(tmp_path, runs, reference):
     out = tmp_path / "D"
     procs = [subprocess.Popen([sys.executable, "-m", "cavis", "stats", str(runs[name]), "--out", str(out),
@@ -111,6 +115,7 @@ def test_two_stats_into_one_folder_at_once_give_one_whole_result(tmp_path, runs,
     assert sorted(p.name for p in tmp_path.iterdir()) == ["D"]
 
 
+@pytest.mark.slow
 def test_a_killed_swap_is_cleaned_or_undone_by_the_next_run(tmp_path, runs, reference):
     out = tmp_path / "D"
     assert cavis("stats", runs["A"], "--out", out, "--no-progress").returncode == 0
@@ -214,6 +219,7 @@ def test_huge_step_intervals_are_one_line(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_output_names_that_are_not_utf8_are_written(tmp_path, run_file):
     name = os.fsdecode(b"\xff")  # '\udcff': the byte kept by surrogateescape
 
@@ -239,6 +245,7 @@ def test_output_names_that_are_not_utf8_are_written(tmp_path, run_file):
 
 
 # 4 ------------------------------------------------------------------ a run from a state repeats itself
+@pytest.mark.slow
 def test_a_run_from_a_state_gives_the_same_bytes_every_time(tmp_path, state_file):
     path, data = tmp_path / "r.nc", {}  # one name: the run's history holds the command line
     for name, extra in (("a", ()), ("b", ()), ("c", ("--seed", 5)), ("d", ("--seed", 5))):

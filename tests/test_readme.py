@@ -10,6 +10,7 @@ from cavis.gl import available_backends
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 
+@pytest.mark.slow
 @pytest.mark.gl
 @pytest.mark.skipif(not available_backends(), reason="no OpenGL library")
 def test_the_readme_python_blocks_run(tmp_path, monkeypatch):

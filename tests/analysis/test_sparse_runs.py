@@ -45,6 +45,7 @@ def test_the_per_step_table_has_no_tracks_to_warn_about(scene):
     assert len(notes_of(lambda: statistics(cavis.simulate(scene, 1)))) == 1
 
 
+@pytest.mark.slow
 def test_a_run_file_saved_every_k_steps_is_noted_by_cavis_stats(tmp_path, scene):
     write_run(tmp_path / "r.nc", cavis.CloudAutomaton(scene=scene), 12, every=4)
     run = run_cavis("stats", tmp_path / "r.nc", "--out", tmp_path / "out", "--no-progress")
@@ -56,6 +57,7 @@ def test_a_run_file_saved_every_k_steps_is_noted_by_cavis_stats(tmp_path, scene)
     assert "lifetimes" in run.stdout
 
 
+@pytest.mark.slow
 def test_a_run_of_every_step_says_nothing(tmp_path, scene):
     write_run(tmp_path / "r.nc", cavis.CloudAutomaton(scene=scene), 6, every=1)
     before = snapshot(tmp_path)

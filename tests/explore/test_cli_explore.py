@@ -62,6 +62,7 @@ def test_a_busy_port_is_refused_before_the_run_is_read(capsys, paper_run_path, b
     assert code == 2 and len(err) == 1 and f"port {busy_port}" in err[0], err
 
 
+@pytest.mark.slow
 @pytest.mark.gl
 def test_it_serves_the_page_on_loopback_until_interrupted(paper_run_path):
     from cavis.explore.browser import ServedExplorer
@@ -75,6 +76,7 @@ def test_it_serves_the_page_on_loopback_until_interrupted(paper_run_path):
     assert served.stderr().strip().splitlines() == ["cavis: interrupted (SIGINT)"]
 
 
+@pytest.mark.slow
 @pytest.mark.gl
 def test_a_scene_is_simulated_first_and_a_non_loopback_host_is_said_aloud(tmp_path):
     from cavis.explore.browser import ServedExplorer

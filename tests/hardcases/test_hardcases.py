@@ -271,6 +271,7 @@ def test_one_cell_thick_and_extreme_radii(radius, self_shadow, bound):
 
 
 # 8 ------------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("p", [0.0, 1.0])
 def test_long_lifetime_and_certain_probabilities(p):
     from cavis.automaton import CloudAutomaton

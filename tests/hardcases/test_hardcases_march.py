@@ -121,6 +121,7 @@ def test_camera_inside_the_cloud():
     close_to_truth(sc, MetaballSet.from_lattice(np.ones(SHAPE, bool), 2.0), 0.05)
 
 
+@pytest.mark.slow
 def test_camera_inside_a_thick_cloud():
     """Near the sunlit top of a thick slab (a mean free path ~ D / 6): bounded, and converging with the grid.
 

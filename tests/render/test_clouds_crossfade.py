@@ -228,6 +228,7 @@ def _histories(sc, balls):
     return steps
 
 
+@pytest.mark.slow
 def test_one_long_lived_actor_through_method_sky_exposure_and_tone_map_matches_fresh_plotters(layer):
     from cavis.render import add_clouds
 

@@ -200,6 +200,7 @@ def test_every_renderer_draws_the_physical_sky(renderer, scattering):
     assert np.all(top[:, 2] > top[:, 0])  # a blue sky above
 
 
+@pytest.mark.slow
 def test_a_render_warns_once_when_its_clouds_clip_and_the_filmic_curve_keeps_them(tmp_path):
     import subprocess
     import sys

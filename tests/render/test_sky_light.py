@@ -147,6 +147,7 @@ def test_the_ground_truth_refuses_the_sky_light_naming_who_draws_it():
         GroundTruthRenderer(sc)
 
 
+@pytest.mark.slow
 def test_against_mitsuba_with_the_sky_scattered_once():
     """Back-lit (sun azimuth 90, elevation 12), single scattering of the sun and the sky, 80 x 60, 128 spp.
 

@@ -470,6 +470,7 @@ def test_single_scattering_of_the_march_is_the_exact_slabs(rendered):
             assert (1 - 0.012) * exact[view][2] <= image <= (1 + 0.012) * farthest, (case, view)
 
 
+@pytest.mark.slow
 def test_every_order_is_brighter_than_the_first_in_every_pixel(rendered):
     """The march's multiple scattering adds the orders beyond the first to its single scattering, never takes light."""
     for case in CASES:
@@ -478,6 +479,7 @@ def test_every_order_is_brighter_than_the_first_in_every_pixel(rendered):
             assert np.all(every >= once), (case, view)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("renderer", MEASURED)
 def test_multiple_scattering_is_no_farther_from_the_exact_slab_than_measured(renderer, rendered):
     """The fast multiple scattering against the exact slab: in every case off by no more than the factor measured."""

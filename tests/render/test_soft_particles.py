@@ -98,6 +98,7 @@ def _cut_pixels(sc, balls, center):
     return cut
 
 
+@pytest.mark.slow
 def test_a_sloped_plane_through_the_clouds_draws_no_rings_against_the_march(layer, monkeypatch):
     """Ring/streak energy: the rms high-pass of (billboards - march) where the plane cuts billboards.
 

@@ -59,6 +59,7 @@ def _scene(overrides):
     return looking_at(center, distance=24.0, direction=(0.3, 1.0, -0.25), **values)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("config", sorted(CONFIGS))
 def test_each_frame_of_a_history_equals_a_fresh_render(config, sets):
     from cavis.render.billboard import NumpyBillboardRenderer

@@ -167,6 +167,7 @@ def _pop(frames, exposure):
     return change.max() / np.median(change)
 
 
+@pytest.mark.slow
 def test_auto_cross_fades_where_the_thickness_crosses_its_threshold_slowly(monkeypatch):
     """No jump (issue 27's goal: at most 3x the median change), and each frame independent of the history."""
     sc, sets = _crossing_animation()
@@ -190,6 +191,7 @@ def test_auto_cross_fades_where_the_thickness_crosses_its_threshold_slowly(monke
         assert _pop([switching.render(b) for b in sets], sc.render.exposure) > 3.0
 
 
+@pytest.mark.slow
 def test_a_thick_animation_through_cavis_render(tmp_path):
     """`cavis render` of a thick scene: "auto" marches, and each frame equals a fresh renderer's of that frame."""
     import subprocess
