@@ -135,9 +135,8 @@ class VTKBillboardRenderer(Renderer):
     Parameters
     ----------
     scene : cavis.scene.Scene
-        Reads ``optics``, ``sun``, ``camera``, ``background`` and ``render``
-        (``sun_pass``, ``sun_read``, ``slabs``, ``sun_resolution``,
-        ``levels``, ``texture_size``, ``framebuffer``).
+        Reads what :class:`cavis.render.billboard.NumpyBillboardRenderer`
+        reads, and ``render.framebuffer`` (``"float32"`` or ``"uint8"``).
 
     Examples
     --------
@@ -171,19 +170,7 @@ class VTKBillboardRenderer(Renderer):
         return self._model.sun_light(metaballs)
 
     def render(self, metaballs, light=None):
-        """Render the metaballs.
-
-        Parameters
-        ----------
-        metaballs : cavis.metaball.MetaballSet
-        light : numpy.ndarray, optional
-            (N, 3) light E per metaball; computed with :meth:`sun_light` when omitted.
-
-        Returns
-        -------
-        numpy.ndarray
-            (H, W, 3) float32 linear RGB, row 0 at the top.
-        """
+        """Render the metaballs, as the reference :class:`cavis.render.billboard.NumpyBillboardRenderer` does (its ``light``, its image)."""
         if self.view is None:
             raise CavisError("the VTK renderer is closed")
         actor = self._model.prepare(float(metaballs.radius))
