@@ -98,17 +98,7 @@ class GroundTruthRenderer(Renderer):
         return exact_transmittance(metaballs, d, self.scene.optics.kappa)[:, None] * sun_irradiance(self.scene.sun)
 
     def render(self, metaballs):
-        """March every pixel's ray.
-
-        Parameters
-        ----------
-        metaballs : cavis.metaball.MetaballSet
-
-        Returns
-        -------
-        numpy.ndarray
-            (H, W, 3) float32 linear RGB, row 0 at the top.
-        """
+        """March every pixel's ray through the metaballs: (H, W, 3) float32 linear RGB, row 0 at the top."""
         cam = self.camera
         opt = self.scene.optics
         origins, directions = (a.reshape(-1, 3) for a in cam.rays())
