@@ -263,6 +263,25 @@ def _axes(ax, width=6.0, height=4.5):
     return new_figure(width, height).subplots() if ax is None else ax
 
 
+#: the end of the docstring of a plot on one Axes, ``{axes}`` there (:func:`_one_axes`)
+_AXES_DOC = """ax : matplotlib.axes.Axes, optional
+    title : str, optional
+    out : str or os.PathLike, optional
+        File to write, .png, .pdf or .svg (of the Axes' figure).
+
+    Returns
+    -------
+    matplotlib.axes.Axes"""
+
+
+def _one_axes(plot):
+    """``plot``, its docstring's ``{axes}`` spelled out as :data:`_AXES_DOC`: the parameters every plot on one Axes takes."""
+    if plot.__doc__:  # None under python -OO
+        plot.__doc__ = plot.__doc__.replace("{axes}", _AXES_DOC)
+    return plot
+
+
+@_one_axes
 def plot_size_distribution(clouds, n_steps, *, ax=None, title=None, out=None):
     """Plot the cloud-size distribution on log-log axes.
 
@@ -276,14 +295,7 @@ def plot_size_distribution(clouds, n_steps, *, ax=None, title=None, out=None):
         The ``clouds`` table of :func:`cavis.analysis.run_statistics`.
     n_steps : int
         Number of recorded steps the clouds come from.
-    ax : matplotlib.axes.Axes, optional
-    title : str, optional
-    out : str or os.PathLike, optional
-        File to write, .png, .pdf or .svg (of the Axes' figure).
-
-    Returns
-    -------
-    matplotlib.axes.Axes
+    {axes}
     """
     ax = _axes(ax)
     sizes = np.asarray(clouds["size"], np.int64)
@@ -371,6 +383,7 @@ def _layer_width(table):
     return float(np.diff(z).min()) if z.size > 1 else 1.0
 
 
+@_one_axes
 def plot_profiles(profiles, *, ax=None, title=None, out=None):
     """Plot the cloud fraction against height: its mean over the recorded steps and their range.
 
@@ -378,14 +391,7 @@ def plot_profiles(profiles, *, ax=None, title=None, out=None):
     ----------
     profiles : pandas.DataFrame
         The ``profiles`` table of :func:`cavis.analysis.run_statistics`.
-    ax : matplotlib.axes.Axes, optional
-    title : str, optional
-    out : str or os.PathLike, optional
-        File to write, .png, .pdf or .svg (of the Axes' figure).
-
-    Returns
-    -------
-    matplotlib.axes.Axes
+    {axes}
     """
     ax = _axes(ax, 4.5, 4.5)
     by_layer = profiles.groupby("z", sort=True)["cloud_fraction"]
@@ -405,6 +411,7 @@ def plot_profiles(profiles, *, ax=None, title=None, out=None):
     return ax
 
 
+@_one_axes
 def plot_time_height(profiles, *, ax=None, title=None, out=None):
     """Draw the cloud fraction of each layer over time as an image: step across, height up.
 
@@ -415,14 +422,7 @@ def plot_time_height(profiles, *, ax=None, title=None, out=None):
     ----------
     profiles : pandas.DataFrame
         The ``profiles`` table of :func:`cavis.analysis.run_statistics`.
-    ax : matplotlib.axes.Axes, optional
-    title : str, optional
-    out : str or os.PathLike, optional
-        File to write, .png, .pdf or .svg (of the Axes' figure).
-
-    Returns
-    -------
-    matplotlib.axes.Axes
+    {axes}
     """
     ax = _axes(ax, 8.0, 4.0)
     image = profiles.pivot(index="z", columns="step", values="cloud_fraction").sort_index()
@@ -437,6 +437,7 @@ def plot_time_height(profiles, *, ax=None, title=None, out=None):
     return ax
 
 
+@_one_axes
 def plot_cloud_heights(heights, *, ax=None, title=None, out=None):
     """Plot the distributions of cloud bases and cloud tops over the lattice's layers.
 
@@ -446,14 +447,7 @@ def plot_cloud_heights(heights, *, ax=None, title=None, out=None):
         The ``heights`` table of :func:`cavis.analysis.run_statistics`:
         each layer's share of the clouds based (``base_fraction``) and
         topped (``top_fraction``) there.
-    ax : matplotlib.axes.Axes, optional
-    title : str, optional
-    out : str or os.PathLike, optional
-        File to write, .png, .pdf or .svg (of the Axes' figure).
-
-    Returns
-    -------
-    matplotlib.axes.Axes
+    {axes}
     """
     ax = _axes(ax, 4.5, 4.5)
     z = np.asarray(heights["z"], np.float64)
