@@ -16,6 +16,8 @@ from .. import interrupt
 from ..automaton import CloudAutomaton
 from ..errors import CavisError, CavisFailure
 from ..explore import require_trame
+from ..explore.app import LOOPBACK, ExplorerApp, free_port
+from ..explore.session import Explorer
 from ..run import open_run, write_run
 from ..run.legacy import is_npz
 from ..run.reader import not_a_run
@@ -72,8 +74,6 @@ def _is_loopback(host):
 
 def run(args):
     """Run ``cavis explore``."""
-    from ..explore.app import LOOPBACK, free_port  # light: the app imports VTK (0.1 s)
-
     source = Path(args.source)
     scene_file = source.suffix.lower() == ".toml"
     if scene_file and args.steps is None:
@@ -151,9 +151,6 @@ def _scratch_folder():
 
 
 def _serve(ds, title, host, port):
-    from ..explore.app import ExplorerApp  # light: the app and the session import VTK (0.1 s), as in run
-    from ..explore.session import Explorer  # light: the session imports VTK and the analysis
-
     with contextlib.ExitStack() as stack:
         with interrupt.deferred():  # VTK ends the process if a stop signal's exception leaves its callbacks
             explorer = stack.enter_context(Explorer(ds))

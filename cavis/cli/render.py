@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+from ..distributed import DaskExecutor
 from ..errors import CavisError
 from ..pipeline import VIDEO_FORMATS, SequentialExecutor, render_animation
-from ._options import shown
 from ..render import RENDERERS
 from ..render.sunpass import SUN_PASSES
 from ..scene import AUTO_EXPOSURE, load_scene
 from . import VERBS
+from ._options import shown
 
 
 def add_common_render_options(parser):
@@ -51,8 +52,6 @@ def render_and_report(scene, out, args):
 
     executor = SequentialExecutor()
     if args.workers is not None or args.scheduler is not None:
-        from ..distributed import DaskExecutor  # light: --workers and --scheduler alone; cavis --help imports every verb
-
         executor = DaskExecutor(workers=args.workers, scheduler=args.scheduler)
     result = render_animation(
         apply_overrides(scene, args), out, n_frames=args.frames, video=args.video,

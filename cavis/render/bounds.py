@@ -46,6 +46,7 @@ from ..limits import check_memory
 from ..scene import RENDERER_BYTES_PER_PIXEL, check_image, image_bytes  # the scene's: validation checks the image
 from .grid import lattice_grid_shape, samples_per_cell
 from .march import MAX_SAMPLES
+from .mitsuba import check_paths, require_mitsuba, use_variant
 
 __all__ = ["RENDERER_BYTES_PER_PIXEL", "VOLUME_BYTES_PER_POINT", "MAX_NUMPY_SAMPLES", "image_bytes", "volume_bytes",
            "march_samples", "check_image", "check_work", "check_render"]
@@ -116,8 +117,6 @@ def check_work(scene):
     r, cam = scene.render, scene.camera
     check_image(scene, available=True)
     if r.renderer == "mitsuba":
-        from .mitsuba import check_paths, require_mitsuba, use_variant  # light: a mitsuba render's alone, and cavis --help imports bounds
-
         check_paths(scene, use_variant(require_mitsuba()))
     if r.renderer not in MARCHERS:
         return
