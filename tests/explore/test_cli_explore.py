@@ -65,7 +65,7 @@ def test_a_busy_port_is_refused_before_the_run_is_read(capsys, paper_run_path, b
 @pytest.mark.slow
 @pytest.mark.gl
 def test_it_serves_the_page_on_loopback_until_interrupted(paper_run_path):
-    from cavis.explore.browser import ServedExplorer
+    from .browser import ServedExplorer
 
     with ServedExplorer(paper_run_path) as served:
         assert served.url.startswith("http://127.0.0.1:")
@@ -79,7 +79,7 @@ def test_it_serves_the_page_on_loopback_until_interrupted(paper_run_path):
 @pytest.mark.slow
 @pytest.mark.gl
 def test_a_scene_is_simulated_first_and_a_non_loopback_host_is_said_aloud(tmp_path):
-    from cavis.explore.browser import ServedExplorer
+    from .browser import ServedExplorer
 
     scene = tmp_path / "small.toml"
     scene.write_text("[lattice]\nshape = [24, 24, 6]\n")
