@@ -46,7 +46,7 @@ def _run(args):
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    """Every rejected command line, run two at a time (each is a fresh interpreter importing every verb)."""
+    """Every rejected command line, run two at a time (each in a fresh interpreter)."""
     with ThreadPoolExecutor(2) as pool:
         return dict(zip([args for args, _ in REJECTED], pool.map(_run, [args for args, _ in REJECTED])))
 
