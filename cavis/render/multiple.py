@@ -47,7 +47,8 @@ against the sun glows rather than shining with the forward peak.
 The sky lights the clouds too: from above with its irradiance over the
 upper hemisphere (:func:`sky_irradiance`) through the optical depth toward
 the zenith, from below with the lower hemisphere's through the depth toward
-the ground, each once and in octaves, isotropically. Per unit of the total
+the ground, each once and in octaves, isotropically, and never more than
+the maximum principle of transport allows (:data:`SKY_BOUND`, no fit). Per unit of the total
 sky irradiance E_sky that light is F (:func:`sky_weight`), and a sample
 scatters ``omega E_sky F / (4 pi)`` of it (:func:`sky_light`). In single
 scattering, with ``optics.sky_light``, the renderers add the first order
@@ -120,6 +121,9 @@ ISOTROPY = 2.0
 
 #: the power to which the multiple part's phase function raises the asymmetry g
 PHASE_POWER = 3.0
+
+#: the most each sky hemisphere's term of F may be: the maximum principle of transport (:func:`sky_weight`), not a fit
+SKY_BOUND = 2.0
 
 
 def _real(x):
@@ -243,7 +247,15 @@ def sky_weight(depth_up, depth_down, meet, kappa, background, octaves=None, sun=
     light arrives once, ``exp(-kappa tau)``, and in ``octaves`` (default
     :data:`SKY_OCTAVES` as it stands when called), ``meet`` times
     :func:`octave_series`; ``meet=None`` keeps the first order alone
-    (:func:`sky_first_order`).
+    (:func:`sky_first_order`). Each hemisphere's term is at most
+    :data:`SKY_BOUND`, 2: a hemisphere of mean radiance L gives E = 2 pi L
+    (:func:`sky_irradiance`), whose light scatters ``omega E term / (4 pi)
+    = omega L term / 2``; in a conservative medium no radiance exceeds the
+    largest radiance that lights it (the maximum principle), so the fluence
+    is at most 4 pi L and that light at most ``omega L``. A conservative
+    half-space under a uniform hemisphere holds exactly that everywhere (the
+    uniform radiance L solves its transport equation): the octaves' sum,
+    about 3.7 where a thick cloud meets the sky, overshot it by 1.85 times.
 
     Returns
     -------
@@ -263,7 +275,7 @@ def sky_weight(depth_up, depth_down, meet, kappa, background, octaves=None, sun=
     for depth, share in ((depth_up, float(lum @ up) / total), (depth_down, float(lum @ down) / total)):
         tau = np.maximum(_real(depth), 0) * float(kappa)
         once = np.exp(-tau)
-        out = out + share * (once if meet is None else once + meet * octave_series(tau, octaves))
+        out = out + share * (once if meet is None else np.minimum(once + meet * octave_series(tau, octaves), SKY_BOUND))
     return out
 
 

@@ -15,7 +15,7 @@ from cavis.render import make_renderer, multiple
 from cavis.render.background import background_image
 from cavis.render.camera import EyeCamera
 from cavis.render.image import cloud_mask, to_srgb8
-from cavis.render.multiple import SKY_OCTAVES, meet_again, octave_series, sky_first_order, sky_irradiance, sky_weight
+from cavis.render.multiple import SKY_BOUND, SKY_OCTAVES, meet_again, octave_series, sky_first_order, sky_irradiance, sky_weight
 from cavis.scene import default_scene
 
 from .helpers import blob_set, looking_at, paper_set, rel_rmse
@@ -55,10 +55,30 @@ def test_the_first_order_is_the_sky_weight_without_its_octaves():
     expected = (e_up * np.exp(-kappa * up) + e_down * np.exp(-kappa * down)) / (e_up + e_down)
     np.testing.assert_allclose(first, expected, rtol=1e-12)
     meet = meet_again(size, kappa)
-    octaves = (e_up * octave_series(kappa * up, SKY_OCTAVES) + e_down * octave_series(kappa * down, SKY_OCTAVES))
-    np.testing.assert_allclose(sky_weight(up, down, meet, kappa, bg) - first, meet * octaves / (e_up + e_down),
+    terms = [np.minimum(np.exp(-kappa * d) + meet * octave_series(kappa * d, SKY_OCTAVES), SKY_BOUND) for d in (up, down)]
+    np.testing.assert_allclose(sky_weight(up, down, meet, kappa, bg), (e_up * terms[0] + e_down * terms[1]) / (e_up + e_down),
                                rtol=1e-9, atol=1e-12)
+    assert np.any(terms[0] == SKY_BOUND) and np.any(terms[0] < SKY_BOUND)  # both sides of the bound drawn
     assert sky_first_order(np.float32(up), np.float32(down), kappa, bg).dtype == np.float32  # the light volume's
+
+
+def test_no_point_under_a_uniform_sky_sees_more_than_a_conservative_half_space_and_a_thick_top_sees_as_much():
+    """The exact answer: under a hemisphere of uniform radiance L, a conservative half-space holds the uniform
+    radiance L everywhere (it solves the transport equation and the boundary condition), so every point of it
+    scatters omega L: per unit of that hemisphere's E = 2 pi L (sky_irradiance), its term is 2 at every depth. A
+    cloud lit by the same sky sees no more anywhere (the maximum principle: no radiance inside exceeds the
+    largest that lights it); the octaves' sum alone gave 1 + 3.7 where a thick cloud meets the sky."""
+    bg = default_scene().replace(**{"background.kind": "constant", "background.color": (0.3, 0.3, 0.3)}).background
+    up_e, down_e = sky_irradiance(bg)
+    np.testing.assert_allclose(up_e, 2 * np.pi * 0.3)  # E = 2 pi L from each hemisphere
+    depth = np.linspace(0.0, 30.0, 301)
+    ground = np.full_like(depth, 1e4)  # the lower hemisphere's light never arrives: the upper's alone
+    for kappa in (0.3, 1.0, 5.0):
+        for meet in (0.0, 0.5, 1.0):
+            term = sky_weight(depth, ground, np.full_like(depth, meet), kappa, bg) * 2.0  # per unit of the upper E
+            assert np.all(term <= 2.0 + 1e-12), (kappa, meet, term.max())
+        thick_top = sky_weight(np.zeros(1), np.full(1, 1e4), np.ones(1), kappa, bg)[0] * 2.0
+        assert thick_top == pytest.approx(2.0, rel=1e-12), kappa
 
 
 @pytest.mark.parametrize("renderer", FAST)
