@@ -31,6 +31,17 @@ import pytest
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
+def default_stop_signals():
+    """In a child process (``preexec_fn``): the stop signals' default actions, whatever this process ignores.
+
+    A background job (``pytest ... &``) ignores SIGINT and ``nohup`` SIGHUP;
+    cavis keeps an ignored signal ignored, so a test sending it to a child
+    that inherited that would test nothing.
+    """
+    for signum in STOP_SIGNALS:
+        signal.signal(signum, signal.SIG_DFL)
+
+
 def cavis(*args, timeout=120, limit_file_size=None, env=None, cwd=None):
     """Run ``cavis ARGS``; returns the CompletedProcess (text)."""
 

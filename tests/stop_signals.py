@@ -47,7 +47,7 @@ from typing import Callable
 
 import pytest
 
-from faults import STOP_SIGNALS, snapshot
+from faults import STOP_SIGNALS, default_stop_signals, snapshot
 from test_pipeline import SMALL, write_scene
 
 #: trials per verb (at least 20, a multiple of the three signals)
@@ -90,17 +90,6 @@ class Stopped:
         return f"Stopped(code={self.code}, finished={self.finished}, serving={self.serving}, err={self.err!r})"
 
 
-def _default_stop_signals():
-    """In the child: the stop signals' default actions, whatever this process ignores.
-
-    A background job (``pytest ... &``) ignores SIGINT and ``nohup`` SIGHUP;
-    the command keeps an ignored signal ignored, so a trial with it would
-    test nothing.
-    """
-    for signum in STOP_SIGNALS:
-        signal.signal(signum, signal.SIG_DFL)
-
-
 def stop(args, *, delay, signum, cwd=None, env=None, after=None, timeout=90):
     """Start ``cavis ARGS`` and send ``signum`` ``delay`` s after it started (or after ``after`` shows on stdout).
 
@@ -108,7 +97,7 @@ def stop(args, *, delay, signum, cwd=None, env=None, after=None, timeout=90):
     ``"serving "``) had been printed when the signal was sent.
     """
     proc = subprocess.Popen([sys.executable, "-m", "cavis", *map(str, args)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, cwd=cwd, env=env, preexec_fn=_default_stop_signals)
+                            stderr=subprocess.PIPE, text=True, cwd=cwd, env=env, preexec_fn=default_stop_signals)
     lines, seen = [], threading.Event()
     marker = after or "serving "
 

@@ -42,7 +42,7 @@ import numpy as np
 import pytest
 
 from cavis.gl import available_backends
-from faults import cavis, fill_to, free_levels, one_line, small_disk, snapshot
+from faults import cavis, default_stop_signals, fill_to, free_levels, one_line, small_disk, snapshot
 from test_pipeline import SMALL, write_scene
 
 needs_gl = pytest.mark.skipif(not available_backends(), reason="no OpenGL library")
@@ -323,7 +323,7 @@ def explore(scene, tmpdir, steps):
     env = {**os.environ, "TMPDIR": str(tmpdir)}
     proc = subprocess.Popen([sys.executable, "-m", "cavis", "explore", str(scene), "--steps", str(steps),
                              "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=env)
+                            text=True, env=env, preexec_fn=default_stop_signals)
     try:
         first = proc.stdout.readline()
         served = "serving" in first

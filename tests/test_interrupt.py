@@ -12,6 +12,7 @@ import textwrap
 import pytest
 
 from cavis import interrupt
+from faults import default_stop_signals
 
 
 def script(tmp_path, body, timeout=60):
@@ -24,7 +25,7 @@ def script(tmp_path, body, timeout=60):
         here = Path(sys.argv[1])
     """) + textwrap.dedent(body)
     return subprocess.run([sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True,
-                          timeout=timeout)
+                          timeout=timeout, preexec_fn=default_stop_signals)
 
 
 def test_a_signal_swallowed_by_a_finalizer_still_stops_the_rename(tmp_path):
@@ -74,7 +75,8 @@ def test_an_ignored_signal_stays_ignored(tmp_path):
         interrupt.check()
         print("still here", signal.getsignal(signal.SIGINT) is not signal.default_int_handler)
     """)
-    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
+                         preexec_fn=default_stop_signals)
     assert run.returncode == 0 and run.stdout.split() == ["still", "here", "True"], run.stderr
 
 
@@ -263,7 +265,7 @@ def test_python_m_cavis_knows_it_is_the_command(tmp_path):
         print(seen)
     """)
     out = subprocess.run([sys.executable, "-c", code, str(tmp_path / "none.nc")], capture_output=True, text=True,
-                         timeout=60)
+                         timeout=60, preexec_fn=default_stop_signals)
     assert out.stdout.strip() == "[(True, True)]", out.stdout + out.stderr
     plain = subprocess.run([sys.executable, "-c", "import cavis.interrupt as i; print(i.is_command())"],
                            capture_output=True, text=True, timeout=60)

@@ -95,7 +95,8 @@ class ServedExplorer:
         self._errors = tempfile.TemporaryFile(mode="w+")  # read after the end: a pipe could fill and stall
         self.process = subprocess.Popen(
             [sys.executable, "-m", "cavis", "explore", str(source), *map(str, args)],
-            stdout=subprocess.PIPE, stderr=self._errors, text=True)
+            stdout=subprocess.PIPE, stderr=self._errors, text=True,
+            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # stopped by it even from a background job
         lines = queue.Queue()
         threading.Thread(target=lambda: [lines.put(line) for line in self.process.stdout], daemon=True).start()
         self.url = None
