@@ -9,8 +9,8 @@ start-up, the imports, the work and the final rename; the signals cycle
 through SIGINT, SIGTERM and SIGHUP. The trials run in chunks of three (one
 of each signal), a test each (:func:`run_chunk`), so that the suite shows
 progress every few seconds and a failure names the moments it hit. The
-tests are ``tests/test_stop_signals*.py``, a file or two per verb so that
-the workers share them. A trial either
+tests are ``tests/test_stop_signals*.py``, three files (the writers, the
+GL writers, explore) so that the workers share them. A trial either
 
 - was stopped: exit 128 + the signal's number with exactly one line
   ``cavis: interrupted (SIGxxx)`` (or killed by the signal, with nothing

@@ -4,7 +4,7 @@
 earlier folder, each first made whole, then run again with other inputs
 while a stop signal arrives at a random moment (:mod:`stop_signals` says
 what a trial must leave). The GL verbs are in ``test_stop_signals_gl.py``,
-``cavis explore`` in ``test_stop_signals_explore*.py``.
+``cavis explore`` in ``test_stop_signals_explore.py``.
 """
 
 import shutil

@@ -1,9 +1,9 @@
-"""``cavis explore`` given a scene: stopped while it starts, simulates the scene into TMPDIR or serves (issue 31).
+"""``cavis explore`` stopped while it starts, simulates a scene into TMPDIR or reads a run, or serves (issue 31).
 
 It writes no output: stopped at any moment it leaves no ``cavis-explore-XXXX``
 folder in TMPDIR and exits as any other verb, 128 + the signal's number
-with one line (:mod:`stop_signals`). The other case is in
-``test_stop_signals_explore_run.py``, a file of its own so that the workers share them.
+with one line (:mod:`stop_signals`). Given a scene it simulates first;
+given a run file it reads it.
 """
 
 import pytest
@@ -13,9 +13,9 @@ from stop_signals import CHUNKS, explore_case, inputs, run_explore_chunk, run_ex
 pytestmark = [pytest.mark.slow, pytest.mark.trials]
 
 
-@pytest.fixture(scope="module")
-def case(tmp_path_factory, inputs):
-    return explore_case(tmp_path_factory.mktemp("explore"), inputs, "scene")
+@pytest.fixture(scope="module", params=["scene", "run"])
+def case(request, tmp_path_factory, inputs):
+    return explore_case(tmp_path_factory.mktemp("explore"), inputs, request.param)
 
 
 @pytest.mark.parametrize("chunk", CHUNKS)
