@@ -67,8 +67,8 @@ PARTS = ("oct", "fwd", "iso", "sky")
 @contextlib.contextmanager
 def without(part):
     """The model with one source off: ``part`` in :data:`PARTS` (or None for none)."""
-    saved = {(m, n): getattr(m, n) for m in (multiple, lightvolume) for n in ("weight_factors", "sky_weight")}
     wf, sw = multiple.weight_factors, multiple.sky_weight
+
     def weight_factors(size, fluence, optics, *args):
         o, f, i = wf(size, fluence, optics, *args)
         return (o * 0 if part == "oct" else o, f * 0 if part == "fwd" else f, i * 0 if part == "iso" else i)
@@ -76,15 +76,9 @@ def without(part):
     def sky_weight(depth_up, depth_down, meet, *args, **kwargs):
         return sw(depth_up, depth_down, None if part == "sky" else meet, *args, **kwargs)
 
-    try:
-        for m in (multiple, lightvolume):
-            m.weight_factors, m.sky_weight = weight_factors, sky_weight
-        setcache.clear()
+    with scenes.patched({(m, name): f for m in (multiple, lightvolume)
+                         for name, f in (("weight_factors", weight_factors), ("sky_weight", sky_weight))}):
         yield
-    finally:
-        for (m, n), v in saved.items():
-            setattr(m, n, v)
-        setcache.clear()
 
 
 def draw(scene, balls):

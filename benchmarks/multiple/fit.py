@@ -168,22 +168,14 @@ def injected(values):
 
     The per-set caches are emptied on entry and on exit: they hold fields computed with the old constants.
     """
-    saved, new = {}, {}
+    new = {}
     for name, value in values.items():
         p = BY_NAME[name]
         key = (p.module, p.attribute)
-        saved.setdefault(key, getattr(p.module, p.attribute))
-        held = new.get(key, saved[key])
+        held = new.get(key, getattr(*key))
         new[key] = dataclasses.replace(held, **{p.field: value}) if p.field else value
-    try:
-        for (module, attribute), value in new.items():
-            setattr(module, attribute, value)
-        setcache.clear()
+    with scenes.patched(new):
         yield
-    finally:
-        for (module, attribute), value in saved.items():
-            setattr(module, attribute, value)
-        setcache.clear()
 
 
 def training_references(names, folder=scenes.REFERENCES):

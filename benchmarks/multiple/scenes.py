@@ -29,6 +29,7 @@ tests load it by path.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 from pathlib import Path
@@ -41,6 +42,7 @@ from cavis.bench import _report
 from cavis.bench.render import bench_scene, scene_state, state_key
 from cavis.metaball import MetaballSet
 from cavis.pipeline import simulate_cld
+from cavis.render import setcache
 from cavis.scene import scene_to_dict
 
 HERE = Path(__file__).resolve().parent
@@ -239,6 +241,26 @@ def evaluation_cases():
 TRAINING = tuple(training_cases())
 EVALUATION = tuple(evaluation_cases())
 CASES = {case.name: case for case in TRAINING + EVALUATION}
+
+
+@contextlib.contextmanager
+def patched(values):
+    """Set module attributes, ``{(module, name): value}``, for the block, then restore them.
+
+    The per-set caches are emptied on entry and on exit: they hold fields
+    computed with the attributes as they were (the fit's constants, the
+    bounds' model with a source off).
+    """
+    saved = {key: getattr(*key) for key in values}
+    try:
+        for (module, name), value in values.items():
+            setattr(module, name, value)
+        setcache.clear()
+        yield
+    finally:
+        for (module, name), value in saved.items():
+            setattr(module, name, value)
+        setcache.clear()
 
 
 def reference_path(name, folder=REFERENCES):
