@@ -65,9 +65,6 @@ FORBIDDEN = {"cavis.render": ("cavis.run", "cavis.analysis", "cavis.explore")}
 #: ``cycle:`` the cycle that moving code cannot break, named
 REASON = re.compile(r"#.*\b(optional|pyvista/VTK|VTK|OpenGL|light|cycle):\s*\S")
 
-#: the parts of the package whose in-function imports do not all say why yet: another change of
-#: issue 29 gives them their reasons; a part leaves this list when it has
-NOT_YET_EXPLAINED = ()
 
 def _module_names(root):
     """Every module under ``root``, as dotted name -> (path, is a package)."""
@@ -324,11 +321,7 @@ def _parts():
     return sorted({_part(m) for m in _module_names(ROOT)})
 
 
-@pytest.mark.parametrize(
-    "part",
-    [pytest.param(p, marks=pytest.mark.xfail(reason="its reasons come with another change (issue 29)", strict=False))
-     if p in NOT_YET_EXPLAINED else p for p in _parts()],
-)
+@pytest.mark.parametrize("part", _parts())
 def test_in_function_imports_say_why(part):
     unexplained = [
         f"{path.relative_to(ROOT.parent)}:{line}: {text[0].strip()}"
@@ -339,10 +332,6 @@ def test_in_function_imports_say_why(part):
         "imports of cavis inside a function with no reason on the line (hoist them, or say why, see REASON):\n"
         + "\n".join(unexplained)
     )
-
-
-def test_not_yet_explained_names_parts_of_the_package():
-    assert [p for p in NOT_YET_EXPLAINED if p not in _parts()] == []
 
 
 #: what the starts that ``light:`` keeps light never import: the heavy dependencies and the optional extras
