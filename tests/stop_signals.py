@@ -37,12 +37,14 @@ from __future__ import annotations
 import dataclasses
 import os
 import random
+import re
 import shutil
 import signal
 import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 from typing import Callable
 
 import pytest
@@ -133,15 +135,31 @@ def stop(args, *, delay, signum, cwd=None, env=None, after=None, timeout=90):
     return Stopped(proc.returncode, "".join(lines), "".join(errors), finished, serving)
 
 
+#: the frames of a traceback that can end in a KeyboardInterrupt before cavis's handlers are in place: the
+#: package's first statements (up to the call of hold_at_start) and cavis.interrupt's imports, is_command and
+#: hold_at_start itself (a SIGINT between its call and its signal.signal)
+START_UP_FRAMES = {"interrupt.py": {"<module>", "is_command", "hold_at_start"}, "__init__.py": {"<module>"}}
+FRAME = re.compile(r'^\s*File "(?P<path>[^"]*)", line (?P<line>\d+), in (?P<name>\S+)')
+
+
+def hold_line():
+    """The line of ``cavis/__init__.py`` that calls :func:`cavis.interrupt.hold_at_start`."""
+    import cavis
+
+    source = Path(cavis.__file__).read_text().splitlines()
+    return next(i for i, text in enumerate(source, 1) if text.strip() == "_interrupt.hold_at_start()")
+
+
 def before_cavis(result, signum):
     """Whether a SIGINT landed before cavis could take it over: in the interpreter's start-up.
 
     Python's own handler is in place until ``import cavis`` installs cavis's
-    (:func:`cavis.interrupt.hold_at_start`, its first statement): a Ctrl-C
+    (:func:`cavis.interrupt.hold_at_start`, its first statements): a Ctrl-C
     there is CPython's ``Fatal Python error: init_import_site`` (exit 1) or a
-    ``KeyboardInterrupt`` traceback (killed by SIGINT) whose frames are all
-    the interpreter's, the site's, or the import of :mod:`cavis.interrupt`.
-    Nothing of cavis ran, so nothing can have been written.
+    ``KeyboardInterrupt`` traceback (killed by SIGINT) whose frames of cavis
+    are all in :data:`START_UP_FRAMES`, and in ``cavis/__init__.py`` no
+    later than the call of ``hold_at_start``. Nothing of cavis ran, so
+    nothing can have been written.
     """
     if signum != signal.SIGINT or result.code not in (1, -signal.SIGINT):
         return False
@@ -150,16 +168,16 @@ def before_cavis(result, signum):
         return False
     if result.code == 1 and not lines[0].startswith("Fatal Python error: init_import_site"):
         return False
-    for i, line in enumerate(lines):
-        if not (line.lstrip().startswith("File ") and f"{os.sep}cavis{os.sep}" in line):
+    package = f"{os.sep}cavis{os.sep}"
+    for line in lines:
+        frame = FRAME.match(line)
+        if frame is None or package not in frame["path"]:
             continue
-        code = lines[i + 1].strip() if i + 1 < len(lines) else ""
-        if line.endswith(f"{os.sep}cavis{os.sep}__init__.py\", line 16, in <module>") or code.startswith(
-                "from . import interrupt"):
-            continue  # the import of cavis.interrupt, the first statement of cavis
-        if f"{os.sep}cavis{os.sep}interrupt.py" in line and line.endswith("in <module>"):
-            continue  # cavis.interrupt's own imports, before its handlers exist
-        return False
+        inside = frame["path"].rsplit(package, 1)[1]
+        if frame["name"] not in START_UP_FRAMES.get(inside, ()):
+            return False
+        if inside == "__init__.py" and int(frame["line"]) > hold_line():
+            return False
     return True
 
 

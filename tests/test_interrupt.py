@@ -270,3 +270,37 @@ def test_python_m_cavis_knows_it_is_the_command(tmp_path):
     plain = subprocess.run([sys.executable, "-c", "import cavis.interrupt as i; print(i.is_command())"],
                            capture_output=True, text=True, timeout=60)
     assert plain.stdout.strip() == "False"  # a script that imports cavis is not the command
+
+
+#: runs ``python -m cavis --version`` in-process with a KeyboardInterrupt raised on entering one function of
+#: cavis (argv[1]: its file under cavis/, argv[2]: its name), as a Ctrl-C that lands there would
+INTERRUPTED_AT = """
+import os, runpy, sys
+file, name = sys.argv[1], sys.argv[2]
+
+def tracer(frame, event, arg):
+    code = frame.f_code
+    if event == "call" and code.co_name == name and code.co_filename.replace(os.sep, "/").endswith("/cavis/" + file):
+        raise KeyboardInterrupt
+    return None
+
+sys.orig_argv, sys.argv = [sys.executable, "-m", "cavis", "--version"], ["-m", "--version"]
+sys.settrace(tracer)
+runpy.run_module("cavis", run_name="__main__", alter_sys=True)
+"""
+
+
+@pytest.mark.parametrize("file, name, before", [
+    ("interrupt.py", "<module>", True),  # cavis.interrupt's imports
+    ("interrupt.py", "is_command", True),
+    ("interrupt.py", "hold_at_start", True),  # stop-signal trials at 0.07 s land here (stop 35's CI)
+    ("_accessor_hook.py", "<module>", False),  # after hold_at_start: a Ctrl-C there is cavis's to report
+    ("cli/__init__.py", "main", False),
+])
+def test_the_trials_call_only_a_traceback_of_the_start_up_before_cavis(file, name, before):
+    from stop_signals import Stopped, before_cavis
+
+    run = subprocess.run([sys.executable, "-c", INTERRUPTED_AT, file, name], capture_output=True, text=True,
+                         timeout=60, preexec_fn=default_stop_signals)
+    assert run.returncode == -signal.SIGINT and f"in {name}" in run.stderr, run.stderr
+    assert before_cavis(Stopped(run.returncode, run.stdout, run.stderr, False, False), signal.SIGINT) is before
