@@ -177,3 +177,31 @@ def test_the_results_were_made_from_the_stored_references(scenes, references):
         for v in row["renderers"].values():
             assert math.isclose(v["corrected"], math.sqrt(max(v["raw"] ** 2 - row["noise"] ** 2, 0.0)),
                                 rel_tol=1e-9, abs_tol=1e-12)
+
+
+def test_a_killed_run_keeps_its_reference_every_four_chunks(scenes, make_references, monkeypatch, tmp_path):
+    import cavis.render.mitsuba as mitsuba
+
+    made = []
+
+    class Noisy:  # Mitsuba's stand-in: a noisy image a chunk, the 15th one interrupted (a Ctrl-C)
+        variant = "stand-in"
+
+        def __init__(self, scene, seed):
+            self.shape, self.seed = (scene.camera.height, scene.camera.width, 3), seed
+
+        def render(self, balls):
+            if len(made) == 14:
+                raise KeyboardInterrupt
+            made.append(np.random.default_rng(self.seed).uniform(0.5, 1.5, self.shape))
+            return made[-1]
+
+    monkeypatch.setattr(mitsuba, "MitsubaRenderer", Noisy)
+    with pytest.raises(KeyboardInterrupt):  # the pilot (1 chunk a seed), then 6 more, then the kill
+        make_references.main(["--names", "low-sun", "--folder", str(tmp_path), "--budget-cpu", "1e6"])
+    ref = scenes.read_reference("low-sun", tmp_path)
+    chunk = ref["spp"] // 4
+    assert ref["spp"] == 4 * chunk and ref["flagged"]  # stored at 4 chunks a seed; the 3 after are lost
+    seed1, seed2 = (np.mean(made[s:8:2], axis=0) for s in (0, 1))  # the chunks alternate seed 1, seed 2
+    np.testing.assert_allclose(ref["images"][0], seed1, rtol=1e-6)
+    np.testing.assert_allclose(ref["images"][1], seed2, rtol=1e-6)

@@ -29,7 +29,9 @@ only read: a rerun renders nothing):
    seed ``s`` uses Mitsuba sampler seed ``MitsubaRenderer(..., seed=1000 s + k)``
    (so the two seeds' chunks never share a sampler seed). After the planned
    chunks, while the noise is over the goal and the share allows, one more
-   chunk a seed.
+   chunk a seed. The reference is stored every four chunks a seed (flagged
+   until its noise is under the goal), so a killed run loses at most four
+   and ``--extend`` goes on from the last one stored.
 
 Each ``.npz`` holds ``images`` (2, H, W, 3) float32 (seed 1, seed 2), and
 ``spp`` (per seed), ``chunk_spp``, ``seeds``, ``noise`` (of their mean),
@@ -231,6 +233,7 @@ def main(argv=None):
         while job.chunks < rounds:
             job.render_round()
             if job.chunks % 4 == 0 or job.chunks == rounds:
+                job.save(args.folder)  # a kill loses at most four rounds: --extend goes on from here
                 log(f"  {name}: {job.chunks * job.chunk} spp a seed, noise {job.noise():.4f}, {job.cpu:.0f} CPU s")
         # the estimate scatters: top up while over the goal and within the share
         while job.noise() > scenes.NOISE_GOAL and job.cpu_now + job.cpu_per_round <= shares[name]:
