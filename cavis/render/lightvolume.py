@@ -150,13 +150,6 @@ class LightVolume:
         """
         return tuple(self._trilinear(points, (self.density, self.sun_depth)))
 
-    def sample_multiple(self, points):
-        """Trilinear W, F and W_d of ``multiple`` at world points (M, 3): (M,) float64 each, zeros without it."""
-        if self.multiple is None:
-            zero = np.zeros(len(np.asarray(points).reshape(-1, 3)))
-            return zero, zero, zero
-        return tuple(self._trilinear(points, tuple(self.multiple[..., k] for k in range(3))))
-
     def _trilinear(self, points, fields):
         """Each field interpolated trilinearly at world points, clamped to the grid's edge (float64)."""
         u = self.voxel_coordinates(points).reshape(-1, 3).T
