@@ -58,8 +58,6 @@ from . import shaders
 from ...glenums import GL_ONE, GL_ZERO
 from .quad import screen_quad
 
-#: OpenGL's blend factors ONE and ZERO (the sums replace what the buffer held)
-
 #: What the shader writes for the transmittance of a ray that stopped (read back as tau_view = inf).
 OPAQUE = 1.0e-30
 
