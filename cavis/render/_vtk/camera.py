@@ -23,20 +23,14 @@ from vtkmodules.vtkCommonMath import vtkMatrix4x4
 from ..camera import EyeCamera
 
 
-def _matrix(m):
-    out = vtkMatrix4x4()
-    for r in range(4):
-        for c in range(4):
-            out.SetElement(r, c, float(m[r, c]))
-    return out
-
-
 def _place(vtk_camera, position, forward, up, projection):
     vtk_camera.SetPosition(*position)
     vtk_camera.SetFocalPoint(*(np.asarray(position) + forward))
     vtk_camera.SetViewUp(*up)
     vtk_camera.SetParallelProjection(False)
-    vtk_camera.SetExplicitProjectionTransformMatrix(_matrix(projection))
+    matrix = vtkMatrix4x4()
+    matrix.DeepCopy(np.asarray(projection, dtype=np.float64).ravel().tolist())  # row-major, as SetElement(r, c)
+    vtk_camera.SetExplicitProjectionTransformMatrix(matrix)
     vtk_camera.UseExplicitProjectionTransformMatrixOn()
 
 
