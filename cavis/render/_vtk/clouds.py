@@ -124,20 +124,11 @@ class _Buffers:
         self._format = fmt
         # the march of a cross-faded frame and its color-only framebuffer (made when first needed)
         self.march = self.march_fbo = None
-        self.fbo = vtkOpenGLFramebufferObject()
-        self.fbo.SetContext(window)
         state = window.GetState()
         state.PushFramebufferBindings()
-        self.fbo.Bind()
-        self.fbo.AddColorAttachment(0, self.clouds)
-        self.fbo.AddDepthAttachment(self.depth)
-        self.fbo.ActivateDrawBuffer(0)
+        self.fbo = self._framebuffer(self.clouds, self.depth)
         # the march reads the depth as a texture: a framebuffer without it as an attachment
-        self.color_fbo = vtkOpenGLFramebufferObject()
-        self.color_fbo.SetContext(window)
-        self.color_fbo.Bind()
-        self.color_fbo.AddColorAttachment(0, self.clouds)
-        self.color_fbo.ActivateDrawBuffer(0)
+        self.color_fbo = self._framebuffer(self.clouds)
         state.PopFramebufferBindings()
         # made for a multisampled scene (copy_scene)
         self.resolve_fbo = self.resolved_depth_fbo = None
@@ -151,6 +142,17 @@ class _Buffers:
             raise CavisError(f"cannot allocate a {width}x{height} texture for the clouds")
         return tex
 
+    def _framebuffer(self, color, depth=None):
+        """A framebuffer drawing into the texture ``color`` (depth-tested against ``depth``), left bound."""
+        fbo = vtkOpenGLFramebufferObject()
+        fbo.SetContext(self.window)
+        fbo.Bind()
+        fbo.AddColorAttachment(0, color)
+        if depth is not None:
+            fbo.AddDepthAttachment(depth)
+        fbo.ActivateDrawBuffer(0)
+        return fbo
+
     def march_target(self):
         """The framebuffer of :attr:`march`, the march's own texture in a cross-faded frame (made on first use).
 
@@ -159,14 +161,10 @@ class _Buffers:
         if self.march_fbo is None:
             width, height = self.size
             self.march = self._texture(width, height, 4, self._format)
-            self.march_fbo = vtkOpenGLFramebufferObject()
-            self.march_fbo.SetContext(self.window)
             state = self.window.GetState()
             state.PushFramebufferBindings()
             try:
-                self.march_fbo.Bind()
-                self.march_fbo.AddColorAttachment(0, self.march)
-                self.march_fbo.ActivateDrawBuffer(0)
+                self.march_fbo = self._framebuffer(self.march)
             finally:
                 state.PopFramebufferBindings()
         return self.march_fbo
@@ -234,12 +232,8 @@ class _Buffers:
                                                         bool(self.window.GetStencilCapable())):
                 raise CavisError("cannot make the framebuffer that resolves the multisampled scene")
             # the hard depth test (soft particles off) against the resolved depth
-            self.resolved_depth_fbo = vtkOpenGLFramebufferObject()
-            self.resolved_depth_fbo.SetContext(self.window)
-            self.resolved_depth_fbo.Bind()
-            self.resolved_depth_fbo.AddColorAttachment(0, self.clouds)
-            self.resolved_depth_fbo.AddDepthAttachment(self.resolve_fbo.GetDepthAttachmentAsTextureObject())
-            self.resolved_depth_fbo.ActivateDrawBuffer(0)
+            resolved_depth = self.resolve_fbo.GetDepthAttachmentAsTextureObject()
+            self.resolved_depth_fbo = self._framebuffer(self.clouds, resolved_depth)
         finally:
             state.PopFramebufferBindings()
 
@@ -310,13 +304,8 @@ class _Hooks:
         self._box_of = None  # (metaballs, (lo, hi)) of their spheres' box
         self.exposure = metered_exposure(scene, metaballs)
 
-    @property
-    def model(self):
-        return self.res.model
-
-    @property
-    def buffers(self):
-        return self.res.buffers
+    model = property(lambda self: self.res.model)
+    buffers = property(lambda self: self.res.buffers)
 
     # ---------------------------------------------------------------- data
     def set(self, metaballs=None, scene=None):
@@ -582,17 +571,9 @@ class CloudActor(vtkActor):
         observe_draw(mapper, hooks.begin_composite, hooks.end_composite, before=hooks.before_draw)
         self._set_bounds()
 
-    @property
-    def scene(self):
-        return self._hooks.scene
-
-    @property
-    def metaballs(self):
-        return self._hooks.metaballs
-
-    @property
-    def sun_passes(self):
-        return self._hooks.sun_passes
+    scene = property(lambda self: self._hooks.scene)
+    metaballs = property(lambda self: self._hooks.metaballs)
+    sun_passes = property(lambda self: self._hooks.sun_passes)
 
     def _set_bounds(self):
         balls = self._hooks.metaballs
