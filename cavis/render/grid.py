@@ -7,13 +7,8 @@ the other's. A grid covers the metaballs' spheres with a margin: for a set on
 a lattice it is the lattice grown by ``ceil(D / h)`` cells on each side at
 :func:`samples_per_cell` points per cell
 (:meth:`cavis.metaball.MetaballSet.density_grid`), otherwise a grid of
-spacing ``D / samples_per_radius``.
-
-The sun's optical depth at a grid point is exact (the partial chords of the
-``"exact"`` sun pass, :mod:`cavis.render.sunpass`): a grid point at lattice
-coordinates ``i + r / s`` (s samples per cell, residue r) sees the same
-stencil of casters from every i, so each of the s^3 residues is one
-convolution of the q lattice (:func:`cavis.render.sunpass.stencil_sum`).
+spacing ``D / samples_per_radius``. The sun's optical depth at its points is
+exact (:mod:`cavis.render.lightvolume` says how).
 """
 
 from __future__ import annotations
@@ -32,12 +27,7 @@ def samples_per_cell(samples_per_radius, radius, spacing):
 
 
 def lattice_grid_shape(shape, spacing, radius, samples_per_radius):
-    """Grid points per axis of the light volume of metaballs on a lattice of ``shape`` (at most: every cell cloudy).
-
-    The grid of :meth:`cavis.metaball.MetaballSet.density_grid`: the
-    lattice grown by ``ceil(D / h)`` cells on each side, at
-    ``samples_per_cell`` points per cell.
-    """
+    """Grid points per axis of the light volume of metaballs on a lattice of ``shape`` (at most: every cell cloudy)."""
     s = samples_per_cell(samples_per_radius, radius, spacing)
     reach = math.ceil(radius / spacing)
     return tuple((n - 1 + 2 * reach) * s + 1 for n in shape)
@@ -66,11 +56,8 @@ def grid_points(metaballs, spacing):
 def density_grid(metaballs, samples_per_radius):
     """rho (eq. 6) at the points of the grid of a light volume with ``samples_per_radius`` points per D.
 
-    The grid of :func:`light_volume`: for a set on a lattice that of
-    :meth:`cavis.metaball.MetaballSet.density_grid` with
-    ``samples_per_cell`` points per cell (exact, fast); otherwise spacing
-    ``D / samples_per_radius`` over the spheres' box with a margin. Its
-    outer points are farther than D from every center: the density there is 0.
+    The grid of the module docstring; its outer points are farther than D
+    from every center: the density there is 0.
 
     Returns
     -------

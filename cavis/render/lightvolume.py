@@ -233,10 +233,7 @@ def light_volume_key(scene):
 def scene_light_volume(metaballs, scene):
     """The light volume of ``metaballs`` under the sun of ``scene``, at its ``render.volume_samples``.
 
-    With ``optics.scattering = "multiple"`` it also holds the sun factor of
-    multiple scattering (the field ``multiple`` of :class:`LightVolume`);
-    with ``optics.sky_light`` in single scattering the sky's light scattered
-    once (the same field, W and W_d 0, ``sky_only``). Cached with the set
+    With its field ``multiple`` where the scene needs it (:class:`LightVolume`). Cached with the set
     (:func:`cavis.render.setcache.per_set`, keyed by :func:`light_volume_key`):
     a camera move, another renderer of the set or the explorer's read-ahead
     share one volume. Read it, never write it.
