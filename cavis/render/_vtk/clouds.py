@@ -9,27 +9,23 @@ light-volume march (:mod:`cavis.render._vtk.march`). When VTK draws it:
    anything of this prop is drawn) reads the renderer's current camera and,
    if it moved or the clouds changed, orients the billboards to it, sorts
    them far to near and gives each the light scattered toward this eye
-   (:func:`cavis.render.billboard.eye_billboards`). The light reaching each
-   metaball (the sun pass) depends on the metaballs and the sun alone, so it
-   is computed only when :meth:`~cavis.render.CloudActor.update` changes them.
+   (:func:`cavis.render.billboard.eye_billboards`); the sun pass only when
+   the metaballs or the sun change (:attr:`CloudActor.sun_passes`).
 2. **The clouds' own buffer.** Still in that event, the scene drawn so far
-   (color and depth) is copied into textures (a multisampled scene is first
-   resolved into a single-sample buffer, ``glBlitFramebuffer``), and the
-   billboards are drawn into a private framebuffer of the viewport's size
-   (float32, or 8-bit for ``render.framebuffer = "uint8"``) cleared to
-   (0, 0, 0, 1), with the ``"view"`` blend: the buffer then holds the
-   clouds' radiance L (RGB) and transmittance T (alpha) in front of the
-   opaque geometry, exactly as in
+   (color and depth) is copied into textures (:meth:`_Buffers.copy_scene`),
+   and the billboards are drawn into a private framebuffer of the
+   viewport's size (float32, or 8-bit for ``render.framebuffer =
+   "uint8"``) cleared to (0, 0, 0, 1), with the ``"view"`` blend: the
+   buffer then holds the clouds' radiance L (RGB) and transmittance T
+   (alpha) in front of the opaque geometry, exactly as in
    :class:`cavis.render.vtk_billboard.VTKBillboardRenderer`. The billboards
-   are soft particles: each fragment keeps the part of its metaball's chord
-   in front of the scene's depth (:data:`cavis.render._vtk.shaders.SOFT_DEC`)
-   instead of being cut by a depth test, so a mesh through the clouds draws
-   no contour rings or streaks where it meets them; billboards no mesh cuts
-   are drawn exactly as without it. The fade costs about as much again per
-   fragment on a software rasterizer (whose branches do not skip work), so
-   it is used only in frames where a visible opaque prop's bounds reach into
-   the metaballs' box; other frames keep the plain billboards and a depth
-   test. Marched
+   are soft particles (:mod:`cavis.render._vtk.shaders`), faded by the
+   scene's depth instead of cut by a depth test, which draws rings where a
+   mesh meets them; billboards no mesh cuts are drawn exactly as without
+   it. The fade costs about as much again per fragment on a software
+   rasterizer (whose branches do not skip work), so it is used only in
+   frames where a visible opaque prop's bounds reach into the metaballs'
+   box; other frames keep the plain billboards and a depth test. Marched
    clouds instead draw one screen-filling quad into that buffer, whose
    fragments march the light volume (computed, like the sun pass, only
    when the clouds or the sun change) along the camera's own rays (its
@@ -54,10 +50,8 @@ light-volume march (:mod:`cavis.render._vtk.march`). When VTK draws it:
 
 The GL state each step changes (framebuffer bindings, blend, depth test and
 mask) is saved before and restored after, so other props never notice the
-clouds. Requirements of the method: the renderer's order-independent
-transparency and depth peeling are switched off (both replace any custom
-blend): :func:`~cavis.render.add_clouds` sets both, and sets them again,
-with a warning, if they are turned on later. A multisampled window stays
+clouds. The renderer's order-independent transparency and depth peeling
+are kept off (:func:`_keep_compatible`). A multisampled window stays
 multisampled (the clouds, composited per pixel, are not smoothed by it;
 the edges of the meshes they do not cover are). VTK draws
 translucent props in the order they were added and they write no depth: a
@@ -391,8 +385,7 @@ class _Hooks:
         # the scene so far, from the framebuffer VTK is drawing into
         buf.copy_scene(state, x0, y0)
         self.origin = (x0, y0)
-        # soft particles cost more per fragment (no branch skips their arithmetic on a software
-        # rasterizer): used only where a visible opaque prop reaches into the clouds' box
+        # soft particles only where a visible opaque prop reaches into the clouds' box (module docstring)
         marching, billboards = self.weight >= 1.0, self.weight < 1.0
         soft = _SOFT_PARTICLES and billboards and _props_reach(ren, self._box())
         self.soft = soft
@@ -614,9 +607,6 @@ class CloudActor(vtkActor):
 
 def _keep_compatible(renderer, window, warn=False):
     """Switch off what the clouds cannot draw with: OIT and depth peeling (they replace the blend).
-
-    Multisampling stays: the clouds resolve the multisampled scene before
-    reading it (:meth:`_Buffers.copy_scene`).
 
     Run again at the start of every render of the window, so turning one of
     them on later (``plotter.enable_anti_aliasing("msaa")``,
