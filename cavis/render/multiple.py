@@ -161,10 +161,7 @@ def _transport_size(size, optics):
 
 
 def diffusion_share(size, optics):
-    """w of the module docstring: the share of the multiple part the diffusion carries, in [0, 1).
-
-    g is the phase function's mean cosine (:func:`cavis.render.optics.mean_cosine`).
-    """
+    """w of the module docstring: the share of the multiple part the diffusion carries, in [0, 1)."""
     return -np.expm1(_transport_size(size, optics) * -BLEND)
 
 
@@ -225,9 +222,7 @@ def multiple_weight(sun_depth, octave, forward, kappa, octaves=None):
 def sky_irradiance(background, sun=None):
     """The sky's radiance integrated over the upper and the lower hemisphere (RGB each, W m^-2 per unit radiance).
 
-    :func:`cavis.render.background.hemisphere_radiance`: a gradient sky
-    ``horizon + (zenith - horizon) max(z, 0)`` gives ``pi (horizon + zenith)``
-    from above and ``2 pi horizon`` from below; the physical sky (which needs the sun) by quadrature.
+    :func:`cavis.render.background.hemisphere_radiance`, under the name this model's formulas use.
     """
     return hemisphere_radiance(background, sun)
 
@@ -282,9 +277,7 @@ def sky_weight(depth_up, depth_down, meet, kappa, background, octaves=None, sun=
 def sky_first_order(depth_up, depth_down, kappa, background, sun=None):
     """F of the sky's light scattered once (``optics.sky_light`` in single scattering): :func:`sky_weight` without octaves.
 
-    ``s_up exp(-kappa tau_up) + s_down exp(-kappa tau_down)``, with s_up and
-    s_down the hemispheres' shares of the sky's luminance; a sample scatters
-    ``omega E_sky F / (4 pi)`` of it (:func:`sky_light`).
+    s_up and s_down of the module docstring's F are the hemispheres' shares of the sky's luminance.
     """
     return sky_weight(depth_up, depth_down, None, kappa, background, sun=sun)
 
