@@ -9,9 +9,6 @@ Public face of :mod:`cavis.render._vtk`:
   per-billboard attributes and a custom shader, usable in a PyVista plotter;
 - :data:`BLEND_MODES` -- the passes' GL blend functions, as data;
 - :class:`GPUSunPass` -- the ``"paper"`` and ``"slabs"`` sun passes on the GPU.
-
-The bound the tests check the ``"uint8"`` framebuffer against is a test
-oracle, ``uint8_bound`` of tests/render/oracles.py in the checkout.
 """
 
 from __future__ import annotations

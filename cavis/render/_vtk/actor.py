@@ -4,10 +4,8 @@ The building block of the VTK renderer's passes (:class:`cavis.render.vtk_billbo
 :class:`cavis.render._vtk.sunpass.GPUSunPass`) and of the clouds in a
 PyVista scene (:func:`cavis.render.add_clouds`). It sets its blend mode
 (:data:`cavis.render._vtk.blending.BLEND_MODES`) for its own draw and
-restores the GL state after it: the mapper's ``UpdateShaderEvent`` fires
-once the shader is bound, just before the draw call, and its
-``ProgressEvent`` once the draw is done (``RenderPieceFinish``), so no other
-prop of the renderer ever sees the mode.
+restores the GL state after it (:func:`observe_draw`), so no other prop of
+the renderer ever sees the mode.
 
 Per-billboard data reach the shader as float vertex attributes (never 8-bit
 colors); the arrays live in NumPy buffers reused from frame to frame, which
@@ -201,13 +199,8 @@ class BillboardActor(vtkActor):
 
     Attributes
     ----------
-    draw_key : int
-        Draw only billboards whose key equals it (negative: all).
-    strict : bool
-        ``"sun-ranked"``: a billboard reaches readers of rank > its own
-        (True) or >= (False).
-    reader_row : int
-        ``"sun-ranked"``: first row of ``cavisReaders`` used by this render.
+    draw_key, strict, reader_row
+        See the properties.
     soft : bool
         ``"view"``: soft particles (:data:`cavis.render._vtk.shaders.SOFT_DEC`),
         faded by the depth set with :meth:`set_scene_depth` instead of cut by

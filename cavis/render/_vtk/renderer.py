@@ -5,11 +5,9 @@ Same inputs, conventions and results as
 eye of :mod:`cavis.render.camera`, the sun view of
 :mod:`cavis.render.sunview`, R and A of :mod:`cavis.render.texture`,
 ``I_i = omega * kappa * phase(theta_i) * E_i``. The view pass draws the
-eye-facing billboards far to near into a buffer cleared to (0, 0, 0, 1)
-with the ``"view"`` blend mode, so the buffer holds the clouds' radiance
-(RGB) and the total transmittance (alpha); the background of each pixel is
-then composited on the CPU as ``background * alpha + rgb``, which is the
-paper's sequence started from the background.
+eye-facing billboards far to near with the ``"view"`` blend mode
+(:mod:`cavis.render._vtk.blending`), and the background of each pixel is
+then composited on the CPU.
 
 Windows, buffers, actors and textures persist from frame to frame; per frame
 only the billboard arrays are rewritten.

@@ -30,9 +30,7 @@ and every billboard multiplies its A into it (blend mode ``"sun"``).
 ``"exact"``
     Has no buffer: computed on the CPU by :mod:`cavis.render.sunpass`.
 
-With the ``"uint8"`` framebuffer every blend rounds to 1/255 (see
-:mod:`cavis.render._vtk.framebuffer`; the tests bound the error with
-``uint8_bound`` of tests/render/oracles.py).
+The ``"uint8"`` framebuffer rounds every blend (:mod:`cavis.render._vtk.renderer`).
 """
 
 from __future__ import annotations
