@@ -117,11 +117,7 @@ class NumpyBillboardRenderer(Renderer):
         return out.reshape(cam.height, cam.width, 3).astype(np.float32)
 
     def stack(self, metaballs):
-        """Per pixel: how many billboards are blended into it and their total transmittance.
-
-        What an 8-bit buffer cannot hold: a pixel whose transmittance is
-        below one step (1/255) after at least one blend sticks at the 1/255
-        floor there (:func:`~cavis.render.billboard.uint8_floor`).
+        """Per pixel: how many billboards are blended into it and their total transmittance (for :func:`uint8_floor`).
 
         Returns
         -------
@@ -251,18 +247,15 @@ class NumpyBillboardRenderer(Renderer):
 
 
 def eye_billboards(camera, scene, metaballs, light):
-    """The view pass's billboards, shared by the NumPy and the VTK renderer.
+    """The view pass's billboards (steps 2 and 3 of the module docstring), shared by the NumPy and the VTK renderer.
 
-    Metaballs whose center is behind the eye (depth <= 0) or whose sphere
-    lies wholly outside the view (:meth:`~cavis.render.camera.EyeCamera.in_view`:
-    they cannot touch a pixel) are skipped; the rest are sorted farthest first (:meth:`~cavis.render.camera.EyeCamera.view_order`,
-    stable), turned to face the eye, and given the light scattered toward
-    it, ``I = omega * kappa * phase(theta) * E``, with theta the angle
-    between the sunlight's direction of travel and the direction to the eye
-    (with ``optics.scattering = "multiple"`` plus the light scattered more
-    than once and the sky's, :func:`cavis.render.multiple.billboard_multiple`;
-    with ``optics.sky_light`` in single scattering plus the sky's scattered
-    once, :func:`cavis.render.multiple.billboard_sky`).
+    Metaballs whose sphere lies wholly outside the view are skipped too
+    (:meth:`~cavis.render.camera.EyeCamera.in_view`: they cannot touch a
+    pixel). ``I`` gains, with ``optics.scattering = "multiple"``, the light
+    scattered more than once and the sky's
+    (:func:`cavis.render.multiple.billboard_multiple`), with
+    ``optics.sky_light`` in single scattering the sky's scattered once
+    (:func:`cavis.render.multiple.billboard_sky`).
 
     Parameters
     ----------
@@ -327,10 +320,7 @@ def composite(pix, log_a, r, bb, intensity, background):
     Returns
     -------
     numpy.ndarray
-        (P, 3) float64: per pixel
-        ``bg * prod_k A_k + sum_k R_k I_k prod_{m after k} A_m``, the
-        products as exponentials of sums of log A (no division, no
-        underflow trouble).
+        (P, 3) float64: the sequential blend per pixel, as the module docstring computes it.
     """
     n_pix = len(background)
     out = background.copy()
