@@ -121,18 +121,12 @@ class GroundTruthRenderer(Renderer):
         return out.reshape(cam.height, cam.width, 3).astype(np.float32)
 
     def _spheres(self, metaballs):
-        """The spheres in front of the near plane: their centers, their pixel boxes and which are near.
+        """The spheres in front of the near plane: ``centers`` (N, 3), ``boxes`` and ``near`` (N,) bool.
 
-        Returns
-        -------
-        centers : numpy.ndarray
-            (N, 3).
-        boxes : tuple of numpy.ndarray
-            ``(c0, c1, r0, r1)`` of :func:`~cavis.render.raster.screen_boxes`,
-            of the spheres that are not near (empty boxes for the near ones).
-        near : numpy.ndarray
-            (N,) bool: a silhouette square that may reach behind the near
-            plane, whose sphere is tested against every pixel.
+        ``near`` marks a silhouette square that may reach behind the near
+        plane, whose sphere is tested against every pixel; ``boxes``, the
+        ``(c0, c1, r0, r1)`` of :func:`~cavis.render.raster.screen_boxes`,
+        are empty for those.
         """
         cam = self.camera
         centers = np.asarray(metaballs.centers, dtype=np.float64).reshape(-1, 3)
@@ -154,23 +148,12 @@ class GroundTruthRenderer(Renderer):
         return centers, boxes, near
 
     def _intervals(self, spheres, radius, origins, directions, rows):
-        """The merged intervals inside the spheres of the rays of image rows ``rows``, from the near plane on.
+        """The merged intervals, from the near plane on, inside the :meth:`_spheres` of the rays of ``rows``.
 
-        Parameters
-        ----------
-        spheres : tuple
-            From :meth:`_spheres`.
-        radius : float
-        origins, directions : numpy.ndarray
-            (H * W, 3) of every pixel's ray.
-        rows : tuple of int
-            ``(first, end)``: the band of rows ``first <= row < end``.
-
-        Returns
-        -------
-        ray, t0, t1 : numpy.ndarray
-            Disjoint intervals sorted by ray then t (ray parameter along the
-            unit direction).
+        ``rows`` is ``(first, end)``, the band ``first <= row < end``;
+        ``origins``, ``directions`` (H * W, 3) of every pixel's ray. Returns
+        ``ray, t0, t1``: disjoint intervals sorted by ray then t (ray
+        parameter along the unit direction).
         """
         cam = self.camera
         centers, (c0, c1, r0, r1), near = spheres
