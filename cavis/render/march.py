@@ -141,23 +141,8 @@ def compose(terms, camera, scattered, tau_view):
     return out.reshape(camera.height, camera.width, 3).astype(np.float32)
 
 
-class NumpyMarchRenderer(Renderer):
-    """The light-volume ray marcher in NumPy (the reference of the OpenGL one).
-
-    Parameters
-    ----------
-    scene : cavis.scene.Scene
-        Reads ``optics``, ``sun``, ``camera``, ``background`` and
-        ``render.march_step``, ``render.volume_samples``.
-
-    Examples
-    --------
-    >>> from cavis.scene import default_scene
-    >>> from cavis.metaball import MetaballSet
-    >>> scene = default_scene().replace(**{"camera.width": 8, "camera.height": 6})
-    >>> NumpyMarchRenderer(scene).render(MetaballSet.empty(2.0)).shape
-    (6, 8, 3)
-    """
+class _Marcher(Renderer):
+    """What the NumPy and the OpenGL marcher share: the frame's light volume, and the image from ``integrate``."""
 
     def __init__(self, scene):
         self.scene = scene
@@ -186,6 +171,25 @@ class NumpyMarchRenderer(Renderer):
         volume = self.light_volume(metaballs) if volume is None else volume
         scattered, tau_view = self.integrate(volume, float(metaballs.radius))
         return compose(self._terms, self.camera, scattered, tau_view)
+
+
+class NumpyMarchRenderer(_Marcher):
+    """The light-volume ray marcher in NumPy (the reference of the OpenGL one).
+
+    Parameters
+    ----------
+    scene : cavis.scene.Scene
+        Reads ``optics``, ``sun``, ``camera``, ``background`` and
+        ``render.march_step``, ``render.volume_samples``.
+
+    Examples
+    --------
+    >>> from cavis.scene import default_scene
+    >>> from cavis.metaball import MetaballSet
+    >>> scene = default_scene().replace(**{"camera.width": 8, "camera.height": 6})
+    >>> NumpyMarchRenderer(scene).render(MetaballSet.empty(2.0)).shape
+    (6, 8, 3)
+    """
 
     def integrate(self, volume, radius, limit=None):
         """The per-pixel sums S and tau_view, (H, W) float64 each (see the module).

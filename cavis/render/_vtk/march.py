@@ -45,10 +45,8 @@ import numpy as np
 
 from ...errors import CavisError
 from ...gl import check_buffer_size, require_gl
-from .._base import Renderer
-from ..camera import EyeCamera
-from ..lightvolume import BRICK, scene_light_volume
-from ..march import MAX_SAMPLES, TAU_STOP, compose, pixel_terms
+from ..lightvolume import BRICK
+from ..march import MAX_SAMPLES, TAU_STOP, _Marcher
 from ..multiple import multiple_optics, sky_light
 from ..optics import FOUR_PI, phase_table
 from ..sun import light_direction, sun_irradiance
@@ -256,7 +254,7 @@ class MarchActor(vtkActor):
         self.GetMapper().ReleaseGraphicsResources(self._hooks.window)
 
 
-class VTKMarchRenderer(Renderer):
+class VTKMarchRenderer(_Marcher):
     """The light-volume ray marcher on VTK/OpenGL (offscreen); see the module.
 
     Parameters
@@ -267,18 +265,11 @@ class VTKMarchRenderer(Renderer):
 
     def __init__(self, scene):
         check_buffer_size(scene.camera.width, scene.camera.height, "camera: an image")
-        self.scene = scene
-        self.step = float(scene.render.march_step)  # checked when the scene was made
-        self.camera = EyeCamera.from_scene(scene.camera)
-        self._terms = pixel_terms(scene, self.camera)
+        super().__init__(scene)
         self.view = OffscreenTarget(self.camera.width, self.camera.height, "float32")
         self.view.renderer.GetCullers().RemoveAllItems()  # the quad places itself in clip space
         self.actor = MarchActor(self.view.window, "sums")
         self.view.renderer.AddActor(self.actor)
-
-    def light_volume(self, metaballs):
-        """The frame's :class:`~cavis.render.lightvolume.LightVolume` (depends on the sun, not the camera)."""
-        return scene_light_volume(metaballs, self.scene)
 
     def integrate(self, volume, radius):
         """The per-pixel sums S and tau_view, (H, W) float32 each, row 0 at the top.
@@ -306,12 +297,6 @@ class VTKMarchRenderer(Renderer):
         diffuse = self.view.read()[:, :, :1]
         self.actor.set_pass(0)
         return np.concatenate([first, diffuse], axis=-1), tau
-
-    def render(self, metaballs, volume=None):
-        """Render the metaballs: (H, W, 3) float32 linear RGB, row 0 at the top."""
-        volume = self.light_volume(metaballs) if volume is None else volume
-        scattered, tau_view = self.integrate(volume, float(metaballs.radius))
-        return compose(self._terms, self.camera, scattered, tau_view)
 
     def close(self):
         """Release the textures and the window (idempotent)."""
