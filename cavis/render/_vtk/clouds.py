@@ -569,15 +569,12 @@ class CloudActor(vtkActor):
     sun_passes = property(lambda self: self._hooks.sun_passes)
 
     def _set_bounds(self):
-        balls = self._hooks.metaballs
-        if len(balls):
-            set_box(self._poly, balls.centers.min(axis=0) - balls.radius, balls.centers.max(axis=0) + balls.radius)
-        else:
-            # the sky alone: bounds around everything, so no camera's frustum culls it, left out of
-            # the bounds that reset_camera and the clipping range use
-            set_box(self._poly, np.full(3, -SKY_EXTENT), np.full(3, SKY_EXTENT))
-        self.SetUseBounds(len(balls) > 0)
-        self.SetVisibility(len(balls) > 0 or bool(self._hooks.sky))
+        box = self._hooks._box()
+        # the sky alone: bounds around everything, so no camera's frustum culls it, left out of
+        # the bounds that reset_camera and the clipping range use
+        set_box(self._poly, *(box or (np.full(3, -SKY_EXTENT), np.full(3, SKY_EXTENT))))
+        self.SetUseBounds(box is not None)
+        self.SetVisibility(box is not None or bool(self._hooks.sky))
 
     def update(self, metaballs=None, *, scene=None):
         """Show other clouds, or the same under another sun or other optics.
