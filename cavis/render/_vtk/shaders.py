@@ -17,23 +17,19 @@ Each billboard is one triangle of three vertices around the unit disc
     (q, I_r, I_g, I_b): the center density and the light scattered toward
     the eye (unused by the sun pass).
 ``cavisIdx`` (vec2, flat)
-    (key, texture layer). The key is the billboard's slab (the ``"slabs"``
-    sun pass draws one per render: a ``cavisDrawKey`` >= 0 culls the other
-    billboards in the vertex shader) or its rank in sun order (the ``"paper"``
-    sun pass compares it with the rank of the metaball reading each pixel).
-    The layer is the row of tiles in the texture atlas of its quantized q.
+    (key, texture layer). The key is the billboard's slab (a
+    ``cavisDrawKey`` >= 0 culls the other slabs in the vertex shader) or its
+    rank in sun order; the layer is the atlas' row of tiles of its quantized q.
 
 Billboard value (one of)
-    ``R`` from the closed-form chord integral (as
-    :func:`cavis.metaball.chord_integral`: ``D w^(5/2) (16/27 + 128 w/315)``
-    with ``w = 1 - |uv|^2``; float32 rounding of w, ~1e-7, is far below
-    anything R shows, as R falls like w^(5/2) at the rim) and
-    ``A = exp(-kappa R)``, one square root and one exp2 a fragment; or R
-    and A looked up in the atlas
-    ``cavisAtlas``, bilinear on texel centers with clamp-to-edge, done by
-    hand with ``texelFetch`` (GL_LINEAR's arithmetic at full float precision
-    instead of the hardware's 8-bit weights), R and A filtered separately as
-    in :mod:`cavis.render.texture`.
+    ``R`` from the closed-form chord integral
+    (:func:`cavis.metaball.chord_integral`, with ``w = 1 - |uv|^2``; float32
+    rounding of w, ~1e-7, is far below anything R shows, as R falls like
+    w^(5/2) at the rim) and ``A = exp(-kappa R)``, one square root and one
+    exp2 a fragment; or R and A looked up in the atlas ``cavisAtlas`` as
+    :mod:`cavis.render.texture` does, by hand with ``texelFetch``
+    (GL_LINEAR's arithmetic at full float precision instead of the
+    hardware's 8-bit weights).
 Soft particles (``soft=True``, the clouds inside a scene)
     Lorach's soft particles (NVIDIA, "Soft Particles", 2007), fitted to
     the metaball: the billboard stands for the density along the chord of
@@ -55,7 +51,7 @@ Output (one of)
     ``"view"``: ``(R * I, A)``; ``"sun"``: ``(A, A, A, A)``; ``"sun-ranked"``:
     per channel c, A where the billboard's rank is <= (or <, with
     ``cavisStrict = 1``) the rank stored in channel c of ``cavisReaders`` at
-    this pixel, else 1 -- four readers of one pixel served by one render.
+    this pixel, else 1 (:mod:`cavis.render._vtk.sunpass`).
 
 VTK's fragment template discards fragments whose alpha is <= 0, so A is
 kept at or above ``cavisMinA = 1e-30`` (A underflows to 0 in float32 once
