@@ -97,8 +97,7 @@ def pixel_terms(scene, camera, background=None):
     -------
     background, light, light_multiple, light_sky, light_diffuse : numpy.ndarray
         (H * W, 3) each (the last two (3,)): the radiance behind the clouds,
-        ``omega * phase(theta) * E_sun``, the factor of S (the phase per
-        pixel, as the ray's direction fixes theta), the same with the
+        ``omega * phase(theta) * E_sun``, the factor of S, the same with the
         phase of multiple scattering (:func:`cavis.render.multiple.multiple_phase`),
         the factor of its sum, ``omega * E_sky / (4 pi)``, the factor of
         the sky's sum (:func:`cavis.render.multiple.sky_weight`), and
@@ -194,10 +193,8 @@ class NumpyMarchRenderer(_Marcher):
     def integrate(self, volume, radius, limit=None):
         """The per-pixel sums S and tau_view, (H, W) float64 each (see the module).
 
-        Where the volume holds multiple scattering or the sky's light (its
-        field ``multiple``) S is (H, W, 4): single scattering's sum, then
-        the same with W, with the sky's F and with W_d in place of the sun's
-        transmittance (0 for W and W_d where the volume is ``sky_only``).
+        Where the volume holds the field ``multiple`` S is (H, W, 4), the
+        sums of :func:`compose` (0 for W and W_d where the volume is ``sky_only``).
         ``limit`` (H, W), optional: where each ray ends at opaque geometry
         (ray parameter, world units; inf: nowhere), as the march inside a
         scene ends at the scene's depth.

@@ -190,9 +190,7 @@ class MarchActor(vtkActor):
     window : vtkRenderWindow
         The window whose context holds its textures.
     output : {"sums", "radiance"}
-        ``"sums"``: ``(S, S_multiple, S_sky, exp(-tau_view))``, composed on
-        the CPU (:func:`cavis.render.march.compose`), and with
-        ``set_pass(1)`` the diffused light's sum in the first channel. ``"radiance"``: the clouds'
+        ``"sums"``: what the module says the fragment writes (:meth:`set_pass`). ``"radiance"``: the clouds'
         radiance and transmittance ``(omega E_sun p(theta) S + ..., exp(-tau_view))``
         (with the multiple and sky terms of :mod:`cavis.render.multiple`)
         with the phase from a table (:func:`cavis.render.optics.phase_table`,
@@ -274,10 +272,8 @@ class VTKMarchRenderer(_Marcher):
     def integrate(self, volume, radius):
         """The per-pixel sums S and tau_view, (H, W) float32 each, row 0 at the top.
 
-        With multiple scattering (or ``optics.sky_light``) S is (H, W, 4), as
-        :meth:`cavis.render.NumpyMarchRenderer.integrate`'s (a second draw gives
-        the fourth sum; 0 without one for the sky's light alone). tau_view comes from the float32
-        transmittance: below about 1e-7 it reads as 0.
+        S is (H, W, 4) where :meth:`cavis.render.NumpyMarchRenderer.integrate`'s
+        is. tau_view comes from the float32 transmittance: below about 1e-7 it reads as 0.
         """
         if self.view is None:
             raise CavisError("the VTK march renderer is closed")
