@@ -123,9 +123,7 @@ def march_weight(scene, metaballs, camera=None):
     """The march's share of this frame for ``scene.render.renderer``: 1 for the marchers, 0 for the others.
 
     For ``"auto"`` the :attr:`Estimate.march_weight` of :func:`estimate`
-    (``camera``: an EyeCamera, default the scene's), between 0 and 1 inside
-    the band. ``add_clouds`` draws by it as :class:`AutoRenderer` does:
-    billboards at 0, the march at 1, both cross-faded between.
+    (``camera``: an EyeCamera, default the scene's), what ``add_clouds`` draws by.
     """
     name = scene.render.renderer
     if name == "auto":

@@ -96,10 +96,8 @@ def march_samples(scene):
 def check_work(scene):
     """Refuse, in one line naming its scene key, a render of ``scene`` that could not run or finish here now.
 
-    The image (:func:`check_image`) and the light volume against the memory
-    available now, the samples of the marchers against their bounds,
-    Mitsuba's paths against the time of the variant chosen here (which
-    needs ``cavis[mitsuba]`` where the render starts). Not a
+    The module's estimates, the image's by :func:`check_image` (Mitsuba's
+    need ``cavis[mitsuba]`` where the render starts). Not a
     part of :func:`cavis.scene.validate`: the light volume and the samples
     are bounded for the worst frame (every cell cloudy, every ray across the
     volume), which ``"auto"`` may never march, so a scene is refused for

@@ -29,10 +29,6 @@ Depth and clipping
     clipped there per pixel (only pixel rays that meet the billboard plane at
     depth >= near are drawn), exactly what OpenGL does with the same
     clipping range.
-Matrices
-    :meth:`EyeCamera.view_matrix` and :meth:`EyeCamera.projection_matrix` are
-    the OpenGL ones (eye looks down -z, NDC in [-1, 1]), for a shader that
-    wants them.
 """
 
 from __future__ import annotations

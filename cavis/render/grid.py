@@ -94,9 +94,7 @@ def _lattice_sun_depth(metaballs, d, s, origin, shape):
     """Sun optical depth on the grid of ``density_grid(s)`` (its origin, shape): one convolution per residue.
 
     The residue 0, the lattice's own points, is read from the sun pass's
-    convolution (:func:`cavis.render.sunpass.lattice_depth`, cached per set
-    and sun) where it covers them: a frame's sun pass, light volume and
-    diffusion of multiple scattering convolve for them once.
+    cached convolution (:func:`cavis.render.sunpass.lattice_depth`) where it covers them.
     """
     lat = metaballs.lattice
     n = np.asarray(lat.shape)

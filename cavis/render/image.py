@@ -20,9 +20,6 @@ The curve acts on each channel (as in Narkowicz's shader), so a bright
 colored highlight desaturates towards white, like film. The renderers'
 linear radiance is unchanged: only the 8-bit encoding tone-maps.
 
-:func:`clipped_fraction` and :func:`warn_clipping` count the cloud pixels
-that reach the top code 255 in a channel: where the picture loses detail.
-
 Evaluating the transfer function per pixel costs more than rendering a frame,
 so :func:`to_srgb8` uses its inverse once instead: the linear value at which
 the code changes from k to k + 1 is ``cctf_decoding((k + 0.5) / 255)``. A
