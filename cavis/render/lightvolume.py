@@ -27,10 +27,9 @@ a marcher skips the others without changing its sum. The grid's outer
 points have density 0 (it covers the spheres with a margin): clamped to
 the edge, a sample outside the grid reads 0, as it does in a skipped brick.
 
-The volume depends on the metaballs and the sun (and, with multiple
-scattering or ``optics.sky_light``, on the optics and the sky), not on the camera: an animation's camera
-moves reuse it. The light scattered more than once is three more fields on
-the same grid (``multiple``).
+The volume does not depend on the camera (:func:`light_volume_key`). The
+light scattered more than once is three more fields on the same grid
+(``multiple``).
 """
 
 from __future__ import annotations

@@ -6,13 +6,8 @@ say. The view transform is VTK's own look-at from position, focal point and
 view up (the same orthonormal frame as the NumPy renderers); the projection
 is set explicitly from the NumPy matrices, so VTK's aspect and clipping
 heuristics play no part and pixel centers land on the same rays.
-:func:`place_scene_camera` points one as a scene's ``[camera]`` says, leaving
-VTK its own projection (an interactive view).
-
-From VTK: :func:`eye_of` is the :class:`~cavis.render.camera.EyeCamera` of a
-``vtkCamera`` in a viewport, :func:`camera_key` what its view depends on, and
-:func:`composite_projection` / :func:`inverse_projection` its world-to-NDC
-matrix and the inverse (the rays of an off-center tile or a subplot).
+:func:`place_scene_camera` leaves VTK its own projection (an interactive
+view). The other functions go from a ``vtkCamera`` to cavis.
 """
 
 from __future__ import annotations

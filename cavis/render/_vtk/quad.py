@@ -6,9 +6,7 @@ triangles whose vertices carry their own clip position (attribute
 ``cavisNDC``), so VTK's camera transforms do not move them, plus two
 degenerate triangles (no fragments) whose four points, with the quad's
 four, are the eight points the prop's bounds come from (the caller sets
-them with :func:`set_box`, e.g. to the clouds' box). VTK 9.5 does not draw
-a prop whose bounds have no extent (9.6 and later do): :func:`set_box`
-keeps a small one, and the quad starts on the cube [-1, 1]^3.
+them with :func:`set_box`, e.g. to the clouds' box).
 """
 
 from __future__ import annotations
@@ -75,7 +73,8 @@ def set_box(poly, lo, hi):
     """Put the eight points of a :func:`screen_quad` on the corners of the box [lo, hi] (its bounds).
 
     Along an axis where ``lo == hi`` the box is widened by
-    :data:`MIN_HALF_EXTENT` each way, so VTK 9.5 still draws the prop.
+    :data:`MIN_HALF_EXTENT` each way: VTK 9.5 does not draw a prop whose
+    bounds have no extent (9.6 and later do).
     """
     lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
     flat = hi <= lo
