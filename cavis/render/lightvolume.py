@@ -253,8 +253,7 @@ def _scene_light_volume(metaballs, scene):
         fields = np.zeros(volume.shape + (3,), np.float32)
         fields[..., 1] = sky
         return dataclasses.replace(volume, multiple=fields, sky_only=True)
-    # the diffuse light's fields, interpolated onto the volume's grid: depths, not
-    # transmittances (they are smooth where exp(-kappa tau) is not), and the slowly
+    # the diffuse light's fields on the volume's grid: depths, not transmittances (the module says why), and the slowly
     # varying factors of W (cavis.render.multiple.weight_factors)
     kappa = scene.optics.kappa
     size, up, down, corner, step = diffuse_fields(metaballs)

@@ -262,7 +262,6 @@ class BillboardActor(vtkActor):
         self.set_atlas(atlas)
         self._allocate(1)
 
-    # ------------------------------------------------------------------ data
     @property
     def soft(self):
         return self._soft
@@ -378,7 +377,6 @@ class BillboardActor(vtkActor):
         self._poly.Modified()
         self.SetVisibility(n > 0)
 
-    # -------------------------------------------------------------- drawing
     def attach(self, renderer):
         """Add the actor to a ``vtkRenderer`` of a window, its blend mode hooked into its own draw.
 

@@ -301,7 +301,6 @@ class _Hooks:
     model = property(lambda self: self.res.model)
     buffers = property(lambda self: self.res.buffers)
 
-    # ---------------------------------------------------------------- data
     def set(self, metaballs=None, scene=None):
         if scene is not None and scene is not self.scene:
             sun_changed = scene.sun != self.scene.sun or scene.optics != self.scene.optics
@@ -331,7 +330,6 @@ class _Hooks:
             self._box_of = (balls, box)
         return self._box_of[1]
 
-    # -------------------------------------------------------------- drawing
     def _renderer(self):
         ren = None if self.renderer is None else self.renderer()
         if ren is None:

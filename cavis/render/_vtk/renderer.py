@@ -181,7 +181,6 @@ class VTKBillboardRenderer(Renderer):
         buf = self.view.read()
         return self._background * buf[:, :, 3:4] + buf[:, :, :3]
 
-    # ------------------------------------------------------------ lifetime
     def close(self):
         """Release the windows (idempotent)."""
         self._model.close()

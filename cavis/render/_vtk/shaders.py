@@ -193,7 +193,6 @@ def fragment_body(textured, output, soft=False):
     return value + _OUTPUTS[output]
 
 
-# --------------------------------------------------------------------------
 
 QUAD_VERTEX_DEC = """//VTK::Normal::Dec
 in vec2 cavisNDC;
