@@ -38,14 +38,6 @@ CLEAR_COLORS = {
 
 
 def apply_blend(state, mode):
-    """Set the blend function of ``mode`` on a ``vtkOpenGLState``.
-
-    Parameters
-    ----------
-    state : vtkOpenGLState
-        From ``render_window.GetState()``.
-    mode : str
-        A key of :data:`BLEND_MODES`.
-    """
+    """Set the blend function of ``mode`` (a key of :data:`BLEND_MODES`) on a ``vtkOpenGLState``."""
     state.vtkglEnable(GL_BLEND)
     state.vtkglBlendFuncSeparate(*BLEND_MODES[mode])

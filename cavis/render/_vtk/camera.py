@@ -30,33 +30,20 @@ def _place(vtk_camera, position, forward, up, projection):
 
 
 def set_eye(vtk_camera, eye, centers, radius):
-    """Make ``vtk_camera`` the :class:`~cavis.render.camera.EyeCamera` ``eye``.
+    """Make ``vtk_camera`` the :class:`~cavis.render.camera.EyeCamera` ``eye``, its far plane beyond every metaball.
 
-    Parameters
-    ----------
-    vtk_camera : vtkCamera
-    eye : cavis.render.camera.EyeCamera
-    centers : numpy.ndarray
-        (N, 3) metaball centers: the far plane lies beyond all of them.
-    radius : float
-        D.
+    ``centers`` (N, 3) and ``radius`` D are the metaballs'.
     """
     near, far = eye.clipping_range(centers, radius)
     _place(vtk_camera, eye.position, eye.forward, eye.up, eye.projection_matrix(near, far))
 
 
 def set_orthographic(vtk_camera, frame, centers, radius):
-    """Make ``vtk_camera`` look along the sunlight over the square of a sun-view frame.
+    """Make ``vtk_camera`` look along the sunlight over the square of the sun view ``frame``.
 
-    Parameters
-    ----------
-    vtk_camera : vtkCamera
-    frame : cavis.render.sunview.SunView
-        NDC (-1, -1) is the lower-left corner ``(a0, b0)``; (1, 1) the upper right.
-    centers : numpy.ndarray
-        (N, 3): the camera sits nearer the sun than every billboard.
-    radius : float
-        D.
+    NDC (-1, -1) is the frame's lower-left corner ``(a0, b0)``, (1, 1) the
+    upper right; the camera sits nearer the sun than every billboard of
+    ``centers`` (N, 3) and ``radius`` D.
     """
     t = centers @ frame.direction if len(centers) else np.zeros(1)
     a_mid, b_mid = frame.center

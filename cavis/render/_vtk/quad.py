@@ -24,20 +24,12 @@ from vtkmodules.vtkRenderingOpenGL2 import vtkOpenGLPolyDataMapper  # noqa: E402
 
 
 def screen_quad(actor, fragment_dec, fragment_impl):
-    """Give ``actor`` the quad and a mapper whose fragment shader is ours.
+    """Give the ``vtkActor`` ``actor`` the quad and a mapper whose fragment shader is ours.
 
-    Parameters
-    ----------
-    actor : vtkActor
-    fragment_dec, fragment_impl : str
-        Replacements of ``//VTK::Normal::Dec`` and ``//VTK::Light::Impl`` in
-        VTK's polydata fragment shader.
-
-    Returns
-    -------
-    poly : vtkPolyData
-        Its eight points are the corners of [-1, 1]^3 until :func:`set_box` moves them.
-    mapper : vtkOpenGLPolyDataMapper
+    ``fragment_dec`` and ``fragment_impl`` replace ``//VTK::Normal::Dec`` and
+    ``//VTK::Light::Impl`` in VTK's polydata fragment shader. Returns the
+    quad's ``vtkPolyData``, its eight points on the corners of [-1, 1]^3
+    until :func:`set_box` moves them, and the mapper.
     """
     poly = vtkPolyData()
     ndc = vtkFloatArray()

@@ -56,17 +56,9 @@ GPU_SUN_PASSES = ("paper", "slabs")
 def reader_layers(pixel, key):
     """Give each reader a layer: 0, 1, ... among the readers of the same pixel, by ascending ``key``.
 
-    Parameters
-    ----------
-    pixel : numpy.ndarray of int64
-        (N,) flat sun-view pixel of each metaball.
-    key : numpy.ndarray of int64
-        (N,) distinct sort keys (minus the sun rank deals the farthest first).
-
-    Returns
-    -------
-    numpy.ndarray of int64
-        (N,) layer; readers of one pixel get distinct layers.
+    ``pixel``: (N,) int64 flat sun-view pixel of each metaball; ``key``: (N,)
+    distinct int64 sort keys (minus the sun rank deals the farthest first).
+    Returns the (N,) int64 layers, distinct among the readers of one pixel.
     """
     order = np.lexsort((key, pixel))
     p = pixel[order]
