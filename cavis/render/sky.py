@@ -48,7 +48,7 @@ intensity`` cd m^-2.
 Color: :func:`~cavis.render.sun.sun_color` divides the sun's sRGB channel by
 channel by that of the zenith sun, so the picture is white-balanced to the
 zenith sun. The sky's sRGB is divided by the same white (the zenith sun's
-sRGB at luminance 1, ``_sun_white``), so sky and sun are balanced alike.
+sRGB at luminance 1, of ``_zenith_sun``), so sky and sun are balanced alike.
 
 Note: the sun's atmosphere has the Angstrom turbidity 0.05 of
 :data:`~cavis.render.sun.AEROSOL_BETA`, which is Preetham's T ~ 2.1 by his
@@ -128,10 +128,6 @@ def perez(theta, gamma, coefficients):
     return (1.0 + a * np.exp(b / cos_theta)) * (1.0 + c * np.exp(d * gamma) + e * np.cos(gamma) ** 2)
 
 
-def _sun_zenith_angle(elevation):
-    return np.radians(90.0 - min(max(float(elevation), 0.0), 90.0))
-
-
 def zenith_luminance(turbidity, theta_s):
     """The zenith's luminance, kcd m^-2, for the sun at zenith angle ``theta_s`` (radians, at most pi/2)."""
     t = float(turbidity)
@@ -174,7 +170,7 @@ def sky_xyY(directions, elevation, azimuth, turbidity):
         flat[straight_down] = (1.0, 0.0, 0.0)
         flat = flat / np.where(straight_down[..., None], 1.0, norm)
         d = np.where(below[..., None], flat, d)
-    theta_s = _sun_zenith_angle(elevation)
+    theta_s = np.radians(90.0 - min(max(float(elevation), 0.0), 90.0))  # the sun's zenith angle
     s = sun_direction(90.0 - np.degrees(theta_s), azimuth)
     theta = np.arccos(np.clip(d[..., 2], -1.0, 1.0))
     gamma = np.arccos(np.clip(d @ s, -1.0, 1.0))
@@ -208,10 +204,6 @@ def _zenith_sun():
     return y_sun / y_body, white
 
 
-def _sun_white():
-    return _zenith_sun()[1]
-
-
 def luminance_scale(intensity):
     """Renderer radiance per cd m^-2 for a sun of ``intensity``: ``intensity / (E_0 T_v)`` (module docstring)."""
     return float(intensity) / (SOLAR_ILLUMINANCE * _zenith_sun()[0])
@@ -229,5 +221,5 @@ def sky_radiance(directions, elevation, azimuth, turbidity=3.0, intensity=1.0):
         Shape (..., 3), float64.
     """
     x, y, Y = sky_xyY(directions, elevation, azimuth, turbidity)
-    rgb = _xyY_to_srgb(x, y, Y) / _sun_white() * luminance_scale(intensity)
+    rgb = _xyY_to_srgb(x, y, Y) / _zenith_sun()[1] * luminance_scale(intensity)
     return np.maximum(np.nan_to_num(rgb, nan=0.0, posinf=0.0, neginf=0.0), 0.0)
