@@ -50,8 +50,6 @@ def corners(reach=1.0):
     """
     return (reach * _TRIANGLE).astype(np.float32)
 
-_POINTS = vtkDataObject.FIELD_ASSOCIATION_POINTS
-
 
 def _bind(vtk_array, values):
     """Point ``vtk_array`` at the C-contiguous 2-D NumPy array ``values`` (no copy)."""
@@ -248,7 +246,7 @@ class BillboardActor(vtkActor):
         mapper.SetInputData(self._poly)
         mapper.ScalarVisibilityOff()
         for name in self._arrays:
-            mapper.MapDataArrayToVertexAttribute(name, name, _POINTS, -1)
+            mapper.MapDataArrayToVertexAttribute(name, name, vtkDataObject.FIELD_ASSOCIATION_POINTS, -1)
         self.SetMapper(mapper)
         # translucent pass: depth test against opaque props, no depth writes
         self.GetProperty().SetOpacity(0.999)
