@@ -191,10 +191,8 @@ def light_volume(metaballs, direction, samples_per_radius=4):
     direction : array_like
         The sunlight's direction of travel (need not be unit).
     samples_per_radius : int
-        Grid points per metaball radius D, at least. For a set on a lattice
-        the grid has ``samples_per_cell`` points per cell (its lattice
-        points are grid points; 2 per cell for D = 2 cells and the default
-        4); otherwise its spacing is ``D / samples_per_radius``.
+        Grid points per metaball radius D, at least (the grid of
+        :mod:`cavis.render.grid`: 2 per cell for D = 2 cells and the default 4).
 
     Returns
     -------

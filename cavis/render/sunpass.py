@@ -350,9 +350,5 @@ def slab_index(frame, centers, slabs):
 
 
 def sun_light(metaballs, scene):
-    """Light ``E`` reaching each metaball's center, (N, 3) float64 linear RGB.
-
-    ``E_i = sun_irradiance(scene.sun) * T_i`` with ``T_i`` from
-    :func:`sun_transmittance`.
-    """
+    """Light ``E`` reaching each metaball's center, (N, 3) float64 linear RGB: the sun's irradiance times ``T_i``."""
     return sun_transmittance(metaballs, scene)[:, None] * sun_irradiance(scene.sun)

@@ -98,9 +98,7 @@ class BillboardModel:
     def sun_light(self, metaballs):
         """Light ``E`` (N, 3) reaching each metaball, float64, by ``scene.render.sun_pass``.
 
-        The passes of :data:`~cavis.render._vtk.sunpass.GPU_SUN_PASSES`
-        (``"paper"``, ``"slabs"``) render the sun view on the GPU; the others
-        (``"exact"``) are computed on the CPU (:func:`cavis.render.sunpass.sun_light`).
+        :data:`~cavis.render._vtk.sunpass.GPU_SUN_PASSES` render on the GPU, the others on the CPU.
         """
         opts = self.scene.render
         if opts.sun_pass not in GPU_SUN_PASSES:
