@@ -54,10 +54,6 @@ PHASE_PEAK = 1.25
 #: (measured: ``docs/method.md``, "Choosing a method without a jump")
 BLEND = 0.05
 
-#: the methods of :attr:`Estimate.method`
-METHODS = ("vtk", "blend", "vtk-march")
-
-
 def _ramp(value, threshold):
     """0 below the band ``threshold * (1 -+ BLEND)``, 1 above it, smoothstep across it."""
     if not math.isfinite(value):
