@@ -600,7 +600,7 @@ class CloudActor(vtkActor):
         self.SetVisibility(False)
 
 
-def _keep_compatible(renderer, window, warn=False):
+def _keep_compatible(renderer, warn=False):
     """Switch off what the clouds cannot draw with: OIT and depth peeling (they replace the blend).
 
     Run again at the start of every render of the window, so turning one of
@@ -657,8 +657,8 @@ def add_clouds(plotter, metaballs, scene, *, name=None, sky=False):
     if not hasattr(renderer, "GetRenderWindow") or renderer.GetRenderWindow() is None:
         raise CavisError("add_clouds needs a pyvista.Plotter or a vtkRenderer that is in a render window")
     window = renderer.GetRenderWindow()
-    _keep_compatible(renderer, window)
-    window.AddObserver("StartEvent", lambda caller, _event: _keep_compatible(renderer, caller, warn=True))
+    _keep_compatible(renderer)
+    window.AddObserver("StartEvent", lambda _caller, _event: _keep_compatible(renderer, warn=True))
     actor = CloudActor(metaballs, scene, sky=sky)
     actor._hooks.renderer = weakref.ref(renderer)
     if hasattr(plotter, "add_actor"):
