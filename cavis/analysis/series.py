@@ -145,51 +145,44 @@ def montage(source, *, kind="slice", axis="z", index=None, position=None, variab
     """
     with opened(source) as ds:
         g, steps, times, states = run_series(ds)
-        return _montage(steps, states, times, g, _t_ext(ds), kind=kind, axis=axis, index=index, position=position,
-                        variable=variable, levels=levels, columns=columns, per_page=per_page, panel_size=panel_size,
-                        exaggeration=exaggeration, legend=legend, axes=axes, method=method,
-                        samples_per_cell=samples_per_cell, plotter=plotter, out=out)
-
-
-def _montage(steps, states, times, g, t_ext, *, kind, axis, index, position, variable, levels, columns, per_page,
-             panel_size, exaggeration, legend, axes, method, samples_per_cell, plotter, out):
-    times = [None] * len(states) if times is None else times
-    if kind == "slice" and index is None and position is None:
-        index = 0
-    draw = _panel_options(kind, g, axis=axis, index=index, variable=variable, levels=levels,
-                          exaggeration=exaggeration, legend=legend, axes=axes, method=method,
-                          samples_per_cell=samples_per_cell, position=position, t_ext=t_ext)
-    if columns is not None and columns < 1:
-        raise CavisError(f"columns must be >= 1, got {columns}")
-    if per_page is not None and per_page < 1:
-        raise CavisError(f"per_page must be >= 1 (None: one page), got {per_page}")
-    if out is not None:
-        check_picture(out)
-    if plotter is not None:
-        locations = panel_locations(plotter, len(states), columns)
-        for location, step, time, state in zip(locations, steps, times, states):
-            plotter.subplot(*location)
-            draw(plotter, state, step=step, time=time)
-        return [screenshot(plotter, out)]
-    if kind == "slice":
-        panel_size = slice_panel_size(g.shape, axis, panel_size, exaggeration=exaggeration, legend=legend, axes=axes)
-    per_page = len(states) if per_page is None else per_page
-    starts = range(0, len(states), per_page)
-    paths = page_paths(out, len(starts)) if out is not None else [None] * len(starts)
-    pages = []
-    with atomic_set():  # every page, or none of them
-        for start, path in zip(starts, paths):
-            n = min(per_page, len(states) - start)
-            cols = min(4 if columns is None else columns, n)
-            target = new_plotter((math.ceil(n / cols), cols), panel_size)
-            try:
-                for k in range(n):  # a run's states are read one at a time
-                    target.subplot(*divmod(k, cols))
-                    draw(target, states[start + k], step=steps[start + k], time=times[start + k])
-                pages.append(screenshot(target, path))
-            finally:
-                target.close()
-    return pages
+        times = [None] * len(states) if times is None else times
+        if kind == "slice" and index is None and position is None:
+            index = 0
+        draw = _panel_options(kind, g, axis=axis, index=index, variable=variable, levels=levels,
+                              exaggeration=exaggeration, legend=legend, axes=axes, method=method,
+                              samples_per_cell=samples_per_cell, position=position, t_ext=_t_ext(ds))
+        if columns is not None and columns < 1:
+            raise CavisError(f"columns must be >= 1, got {columns}")
+        if per_page is not None and per_page < 1:
+            raise CavisError(f"per_page must be >= 1 (None: one page), got {per_page}")
+        if out is not None:
+            check_picture(out)
+        if plotter is not None:
+            locations = panel_locations(plotter, len(states), columns)
+            for location, step, time, state in zip(locations, steps, times, states):
+                plotter.subplot(*location)
+                draw(plotter, state, step=step, time=time)
+            return [screenshot(plotter, out)]
+        if kind == "slice":
+            panel_size = slice_panel_size(g.shape, axis, panel_size, exaggeration=exaggeration, legend=legend,
+                                          axes=axes)
+        per_page = len(states) if per_page is None else per_page
+        starts = range(0, len(states), per_page)
+        paths = page_paths(out, len(starts)) if out is not None else [None] * len(starts)
+        pages = []
+        with atomic_set():  # every page, or none of them
+            for start, path in zip(starts, paths):
+                n = min(per_page, len(states) - start)
+                cols = min(4 if columns is None else columns, n)
+                target = new_plotter((math.ceil(n / cols), cols), panel_size)
+                try:
+                    for k in range(n):  # a run's states are read one at a time
+                        target.subplot(*divmod(k, cols))
+                        draw(target, states[start + k], step=steps[start + k], time=times[start + k])
+                    pages.append(screenshot(target, path))
+                finally:
+                    target.close()
+        return pages
 
 
 def animate(source, out, *, kind="slice", axis="z", index=None, position=None, variable=None, levels=None, fps=4,
@@ -230,40 +223,32 @@ def animate(source, out, *, kind="slice", axis="z", index=None, position=None, v
         raise CavisError(f"animation must be .gif or .mp4, got {str(out)!r}")
     if not fps > 0:
         raise CavisError(f"fps must be > 0, got {fps!r}")
-    with opened(source) as ds:
-        g, steps, times, states = run_series(ds)
-        return _animate(steps, states, times, g, _t_ext(ds), out, suffix, kind=kind, axis=axis,
-                        index=0 if index is None and position is None else index, position=position,
-                        variable=variable, levels=levels, fps=fps, panel_size=panel_size,
-                        exaggeration=exaggeration, legend=legend, axes=axes, method=method,
-                        samples_per_cell=samples_per_cell, plotter=plotter)
-
-
-def _animate(steps, states, times, g, t_ext, out, suffix, *, kind, axis, index, position, variable, levels, fps, panel_size,
-             exaggeration, legend, axes, method, samples_per_cell, plotter):
     import imageio.v2 as imageio
 
-    times = [None] * len(states) if times is None else times
-    draw = _panel_options(kind, g, axis=axis, index=index, variable=variable, levels=levels,
-                          exaggeration=exaggeration, legend=legend, axes=axes, method=method,
-                          samples_per_cell=samples_per_cell, position=position, t_ext=t_ext)
-    if plotter is None:
-        # even sizes: the H.264 encoder works on 2 x 2 chroma blocks
-        width, height = (2 * math.ceil(v / 2) for v in panel_size)
-        target = new_plotter((1, 1), (width, height))
-    else:
-        target = plotter
-    try:
-        frames = _frames(target, draw, steps, times, states)
-    finally:
+    with opened(source) as ds:
+        g, steps, times, states = run_series(ds)
+        times = [None] * len(states) if times is None else times
+        index = 0 if index is None and position is None else index
+        draw = _panel_options(kind, g, axis=axis, index=index, variable=variable, levels=levels,
+                              exaggeration=exaggeration, legend=legend, axes=axes, method=method,
+                              samples_per_cell=samples_per_cell, position=position, t_ext=_t_ext(ds))
         if plotter is None:
-            target.close()
-    with atomic_path(out) as tmp:
-        if suffix == ".gif":
-            imageio.mimwrite(tmp, frames, format="GIF", duration=1000 / fps, loop=0)
-        else:  # ffmpeg's failure (a full disk) raised, its words kept off the terminal
-            write_mp4(tmp, frames, fps, quality=5)
-    return len(frames)
+            # even sizes: the H.264 encoder works on 2 x 2 chroma blocks
+            width, height = (2 * math.ceil(v / 2) for v in panel_size)
+            target = new_plotter((1, 1), (width, height))
+        else:
+            target = plotter
+        try:
+            frames = _frames(target, draw, steps, times, states)
+        finally:
+            if plotter is None:
+                target.close()
+        with atomic_path(out) as tmp:
+            if suffix == ".gif":
+                imageio.mimwrite(tmp, frames, format="GIF", duration=1000 / fps, loop=0)
+            else:  # ffmpeg's failure (a full disk) raised, its words kept off the terminal
+                write_mp4(tmp, frames, fps, quality=5)
+        return len(frames)
 
 
 def _frames(plotter, draw, steps, times, states):
