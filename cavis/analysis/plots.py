@@ -47,23 +47,6 @@ LABELS = {
 FORMATS = {".png": ("png", {}), ".pdf": ("pdf", {"CreationDate": None}), ".svg": ("svg", {"Date": None})}
 
 
-def figure_format(out):
-    """The matplotlib format of an output file, from its extension (:data:`~cavis.analysis.plots.FORMATS`).
-
-    Raises
-    ------
-    CavisError
-        Another extension.
-    """
-    import os
-
-    ext = os.path.splitext(os.fspath(out))[1].lower()
-    if ext not in FORMATS:
-        raise CavisError(f"{os.fspath(out)!r}: a plot is written as {', '.join(FORMATS)}, by its extension; "
-                         f"got {ext or 'none'!r}")
-    return FORMATS[ext][0]
-
-
 def new_figure(width=6.0, height=4.5):
     """A Figure on the Agg canvas (no pyplot)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -85,10 +68,15 @@ def save_figure(fig, out):
     CavisError
         An extension other than those of :data:`~cavis.analysis.plots.FORMATS`.
     """
+    import os
+
     import matplotlib
 
-    fmt = figure_format(out)
-    metadata = dict(FORMATS[f".{fmt}"][1])
+    ext = os.path.splitext(os.fspath(out))[1].lower()
+    if ext not in FORMATS:
+        raise CavisError(f"{os.fspath(out)!r}: a plot is written as {', '.join(FORMATS)}, by its extension; "
+                         f"got {ext or 'none'!r}")
+    fmt, metadata = FORMATS[ext][0], dict(FORMATS[ext][1])
     with matplotlib.rc_context({"svg.hashsalt": "cavis"}), atomic_path(out) as tmp, open(tmp, "wb") as fh:
         fig.savefig(fh, format=fmt, metadata=metadata)
 
@@ -102,10 +90,6 @@ def _color(column):
         return _rgb(column)
     return {"cover": "k", "top_max": "k", "size_max": "k", "n_clouds": "k", "n_metaballs": "k",
             "mean_q": _rgb("act"), "n_specks": "0.55"}.get(column, _rgb("cld"))
-
-
-def _style(column):
-    return "--" if column in ("top_max", "size_max") else "-"
 
 
 def _time_axis(ax, table):
@@ -138,14 +122,6 @@ def shade_steps(ax, steps, flags, label):
     change = np.flatnonzero(np.diff(np.concatenate([[0], flags.astype(np.int8), [0]])))
     for n, (a, b) in enumerate(zip(change[::2], change[1::2])):
         ax.axvspan(edges[a], edges[b], color="tab:red", alpha=0.15, lw=0, label=label if n == 0 else None)
-
-
-def _ceiling(ax, table):
-    """Mark the lattice ceiling and the steps where cloud tops touch it."""
-    ceiling = table.attrs.get("ceiling")
-    if ceiling is not None:
-        ax.axhline(ceiling, color="0.5", lw=0.8, ls=":", label="lattice ceiling")
-    shade_steps(ax, table.index, table["at_ceiling"], "tops at the ceiling")
 
 
 def _panel_axes(ax, n, what, *, columns, size):
@@ -188,9 +164,11 @@ def _panel(ax, table, name):
         ax.legend(handles=ax.lines + twin.lines, fontsize="small")
     else:
         for column in columns:
-            ax.plot(step, table[column], color=_color(column), ls=_style(column), label=LABELS[column])
-        if name == "tops":
-            _ceiling(ax, table)
+            ax.plot(step, table[column], color=_color(column), ls="--" if column in ("top_max", "size_max") else "-", label=LABELS[column])
+        if name == "tops":  # the lattice ceiling, and the steps where cloud tops touch it
+            if table.attrs.get("ceiling") is not None:
+                ax.axhline(table.attrs["ceiling"], color="0.5", lw=0.8, ls=":", label="lattice ceiling")
+            shade_steps(ax, table.index, table["at_ceiling"], "tops at the ceiling")
         if name == "sizes" and np.nanmax(table["size_max"], initial=0) > 0:
             ax.set_yscale("log")
         if name == "cover":
@@ -318,6 +296,7 @@ def plot_size_distribution(clouds, n_steps, *, ax=None, title=None, out=None):
     return ax
 
 
+@_one_axes
 def plot_lifetimes(lifetimes, *, ax=None, seconds=True, title=None, out=None):
     """Plot the distribution of cloud lifetimes (:mod:`cavis.analysis.tracking`) on log-log axes.
 
@@ -334,15 +313,9 @@ def plot_lifetimes(lifetimes, *, ax=None, seconds=True, title=None, out=None):
     ----------
     lifetimes : pandas.DataFrame
         The ``lifetimes`` table of :func:`cavis.analysis.run_statistics`.
-    ax : matplotlib.axes.Axes, optional
     seconds : bool
         Lifetimes in simulated seconds (needs ``lifetime_s``), else in steps.
-    title : str, optional
-    out : str or os.PathLike, optional
-
-    Returns
-    -------
-    matplotlib.axes.Axes
+    {axes}
     """
     ax = _axes(ax)
     steps = np.asarray(lifetimes["lifetime"], np.int64)
