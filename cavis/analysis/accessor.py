@@ -67,8 +67,16 @@ class RunAccessor:
         CavisError
             ``step`` was not saved (the message lists the saved steps).
         """
-        part = self._one(step)
-        out = part.load()
+        from ..run import step_index  # light: registered during xarray's import (module docstring)
+
+        ds = self._ds
+        if "step" in ds.dims:
+            ds = ds.isel(step=step_index(ds, step))
+        else:
+            have = ds["step"].values.item() if "step" in ds.coords else None
+            if step is not None and have is not None and step != have:
+                raise CavisError(f"step {step!r} was not saved: this Dataset holds only step {have}")
+        out = ds.load()
         for name in ("hum", "act", "cld", "ext"):
             out[name] = out[name].astype(bool)
         return out
@@ -120,7 +128,8 @@ class RunAccessor:
 
         if not isinstance(metaballs, bool):
             raise CavisError(f"metaballs must be True or False, got {metaballs!r}")
-        data = to_pyvista(self._ds, metaballs=metaballs, step=self._step(step), samples_per_cell=samples_per_cell)
+        step = None if step is None else int(step)
+        data = to_pyvista(self._ds, metaballs=metaballs, step=step, samples_per_cell=samples_per_cell)
         return data if metaballs else pv.MultiBlock({"lattice": data})
 
     def view(self, **options):
@@ -140,21 +149,6 @@ class RunAccessor:
         from .series import animate  # light: registered during xarray's import (module docstring)
 
         return animate(self._ds, out=out, **options)
-
-    def _step(self, step):
-        return None if step is None else int(step)
-
-    def _one(self, step):
-        """The Dataset of one saved step (default the last); refuses a step that was not saved."""
-        from ..run import step_index  # light: registered during xarray's import (module docstring)
-
-        ds = self._ds
-        if "step" in ds.dims:
-            return ds.isel(step=step_index(ds, step))
-        have = ds["step"].values.item() if "step" in ds.coords else None
-        if step is not None and have is not None and step != have:
-            raise CavisError(f"step {step!r} was not saved: this Dataset holds only step {have}")
-        return ds
 
 
 def register():
