@@ -118,14 +118,6 @@ def label_zyx(cld, periodic=False, connectivity=6):
     return labels, lut, int(n)
 
 
-def _as_bool_lattice(cld):
-    """``cld`` as a C-contiguous boolean (nz, ny, nx) array; CavisError where it is not 3-d."""
-    cld = np.asarray(cld)
-    if cld.ndim != 3:
-        raise CavisError(f"cld must be a 3-d array (nz, ny, nx), got shape {cld.shape}")
-    return np.ascontiguousarray(cld, dtype=bool)
-
-
 def label_clouds(cld, periodic=False, connectivity=6):
     """Label the connected clouds of a ``cld`` lattice.
 
@@ -153,7 +145,10 @@ def label_clouds(cld, periodic=False, connectivity=6):
     >>> label_clouds(cld)[1], label_clouds(cld, periodic=True)[1]
     (2, 1)
     """
-    labels, lut, n = label_zyx(_as_bool_lattice(cld), periodic, connectivity)
+    cld = np.asarray(cld)
+    if cld.ndim != 3:
+        raise CavisError(f"cld must be a 3-d array (nz, ny, nx), got shape {cld.shape}")
+    labels, lut, n = label_zyx(np.ascontiguousarray(cld, dtype=bool), periodic, connectivity)
     return lut[labels], n
 
 

@@ -25,13 +25,6 @@ from .palette import STATES
 from .sources import lattice_metaballs, one_step
 
 
-def _triple(value, name):
-    out = np.broadcast_to(np.asarray(value, dtype=np.float64), (3,))
-    if not np.all(np.isfinite(out)):
-        raise CavisError(f"{name} must be finite, got {value!r}")
-    return out
-
-
 def lattice_grid(state, *, spacing=1.0, origin=(0.0, 0.0, 0.0), metaballs=None):
     """Return the lattice as an ImageData with one cell per automaton cell.
 
@@ -70,12 +63,14 @@ def lattice_grid(state, *, spacing=1.0, origin=(0.0, 0.0, 0.0), metaballs=None):
         raise CavisError(f"state arrays must share one 3-d shape, got {[np.shape(state[n]) for n in STATES]}")
     if not spacing > 0:
         raise CavisError(f"spacing must be > 0, got {spacing!r}")
-    origin = _triple(origin, "origin")
+    where = np.broadcast_to(np.asarray(origin, dtype=np.float64), (3,))
+    if not np.all(np.isfinite(where)):
+        raise CavisError(f"origin must be finite, got {origin!r}")
     nz, ny, nx = shape
     grid = pv.ImageData(
         dimensions=(nx + 1, ny + 1, nz + 1),
         spacing=(spacing,) * 3,
-        origin=tuple(origin - spacing / 2),
+        origin=tuple(where - spacing / 2),
     )
     for name in STATES:
         grid.cell_data[name] = np.asarray(state[name], dtype=np.uint8).ravel()
@@ -84,38 +79,15 @@ def lattice_grid(state, *, spacing=1.0, origin=(0.0, 0.0, 0.0), metaballs=None):
     if age.shape != shape:
         raise CavisError(f"age has shape {age.shape}, the bits {shape}")
     grid.cell_data["age"] = age.ravel()
-    if metaballs is not None:
-        grid.cell_data["q"] = lattice_q(metaballs, shape, spacing=spacing, origin=origin).ravel()
+    if metaballs is not None:  # each metaball's center density scattered back onto its lattice point
+        q = np.zeros(shape, dtype=np.float64)
+        if len(metaballs.q):
+            i, j, k = np.rint((np.asarray(metaballs.centers) - where) / spacing).astype(np.int64).T
+            if min(i.min(), j.min(), k.min()) < 0 or i.max() >= nx or j.max() >= ny or k.max() >= nz:
+                raise CavisError("metaball centers lie outside the lattice given by shape, spacing and origin")
+            q[k, j, i] = metaballs.q
+        grid.cell_data["q"] = q.ravel()
     return grid
-
-
-def lattice_q(metaballs, shape, *, spacing=1.0, origin=(0.0, 0.0, 0.0)):
-    """Scatter metaball center densities back onto the lattice.
-
-    Parameters
-    ----------
-    metaballs : cavis.MetaballSet
-        Centers on lattice points of this lattice.
-    shape : tuple of int
-        The lattice's arrays' (nz, ny, nx).
-    spacing, origin
-        The lattice's geometry.
-
-    Returns
-    -------
-    numpy.ndarray
-        float64 array shaped ``shape``: q at each metaball's point, 0 elsewhere.
-    """
-    origin = _triple(origin, "origin")
-    q = np.zeros(shape, dtype=np.float64)
-    if len(metaballs.q) == 0:
-        return q
-    i, j, k = np.rint((np.asarray(metaballs.centers) - origin) / spacing).astype(np.int64).T
-    nz, ny, nx = shape
-    if min(i.min(), j.min(), k.min()) < 0 or i.max() >= nx or j.max() >= ny or k.max() >= nz:
-        raise CavisError("metaball centers lie outside the lattice given by shape, spacing and origin")
-    q[k, j, i] = metaballs.q
-    return q
 
 
 def density_image(metaballs, samples_per_cell=2):
