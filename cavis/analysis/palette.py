@@ -32,9 +32,6 @@ COLORS = {
     "ext": (213, 94, 0),  # vermillion
 }
 
-#: legend labels (the paper's names; their meanings are in this module's docstring)
-LABELS = {name: name for name in STATES}
-
 
 def code_colors():
     """Return the color table of :func:`combined_codes`.

@@ -121,7 +121,10 @@ def build_view(source, *, plotter=None, slices=(), layout="combined", threshold=
         if columns is None:
             columns = 4 if layout == "variables" else min(3, len(panels))
         columns = min(columns, len(panels))
-        sizes = [_panel_size(panel, g.shape, panel_size, exaggeration, legend, axes) for panel in panels]
+        # a side slice's panel takes the slice's aspect (slice_panel_size keeps panel_size for a z slice)
+        sizes = [slice_panel_size(g.shape, panel[1].axis, panel_size, exaggeration=exaggeration, legend=legend,
+                                  axes=axes) if panel[0] == "slice" else tuple(int(v) for v in panel_size)
+                 for panel in panels]
         target, locations = panel_grid(sizes, columns, off_screen=off_screen)
     else:
         target = plotter
@@ -149,15 +152,6 @@ def build_view(source, *, plotter=None, slices=(), layout="combined", threshold=
             target.close()
         raise
     return target
-
-
-def _panel_size(panel, shape, panel_size, exaggeration, legend, axes):
-    """A panel's (width, height): a side slice's from its aspect (``shape``: the lattice's nx, ny, nz), else ``panel_size``."""
-    if panel[0] != "slice":
-        return tuple(int(v) for v in panel_size)
-    spec = panel[1]
-    return slice_panel_size(shape, spec.axis, panel_size, legend=legend, axes=axes,
-                            exaggeration=exaggeration if spec.axis != "z" else 1.0)
 
 
 def view(source, *, plotter=None, out=None, **options):

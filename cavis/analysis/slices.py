@@ -264,21 +264,13 @@ def legend_entries(variable, t_ext=None):
         return [[f"age {a}", tuple(c / 255 for c in table[a])] for a in ages[::-1]] + \
             [["no cloud", tuple(c / 255 for c in palette.NONE)]]
     names = palette.STATES if variable == "combined" else (variable,)
-    rows = [[palette.LABELS[n], tuple(c / 255 for c in palette.COLORS[n])] for n in names]
+    rows = [[n, tuple(c / 255 for c in palette.COLORS[n])] for n in names]
     rows.append(["none", tuple(c / 255 for c in palette.NONE)])
     return rows
 
 def _t_ext(ds):
     """The cloud lifetime T_ext of a run (its ``t_ext`` attribute)."""
     return int(ds.attrs["t_ext"])
-
-
-def slice_strip(plotter, legend):
-    """Fraction of the panel's width a slice's legend keeps: :data:`~cavis.analysis.annotate.LEGEND_STRIP` up to 400 pixels wide, the same pixels beyond."""
-    if not legend:
-        return 0.0
-    width_px, _ = panel_pixels(plotter)
-    return LEGEND_STRIP * min(1.0, 400.0 / width_px)
 
 
 def add_slice(plotter, source, axis, index=None, variable="combined", *, position=None, exaggeration=1.0,
@@ -366,7 +358,8 @@ def _draw_slice(plotter, state, axis, index, variable, *, spacing, origin, posit
         plotter.renderer.set_scale(zscale=exaggeration, reset_camera=False, render=False)
     actor = plotter.add_mesh(mesh, scalars="rgb", rgb=True, lighting=False, show_scalar_bar=False,
                              reset_camera=False)
-    strip = slice_strip(plotter, legend)
+    # the legend's strip: LEGEND_STRIP of a panel up to 400 pixels wide, the same pixels beyond
+    strip = LEGEND_STRIP * min(1.0, 400.0 / panel_pixels(plotter)[0]) if legend else 0.0
     if legend and variable == "age":
         add_color_bar(plotter, palette.age_table(t_ext), 0, t_ext, "age (steps)", strip,
                       below=[("no cloud", tuple(c / 255 for c in palette.NONE))])

@@ -369,8 +369,6 @@ class _RunStates(Sequence):
         return self._n
 
     def __getitem__(self, i):
-        if isinstance(i, slice):
-            return [self[k] for k in range(*i.indices(self._n))]
         if not -self._n <= i < self._n:
             raise IndexError(i)
         if "step" not in self._ds.dims:
