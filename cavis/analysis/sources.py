@@ -81,18 +81,12 @@ def geometry_of(scene, shape=None, *, name="", spacing=None, origin=None, period
 
     Parameters
     ----------
-    scene : cavis.Scene
     shape : tuple of int, optional
         (nx, ny, nz); default the scene's lattice shape.
-    name : str
     spacing, origin, periodic : optional
         Where the lattice points are and whether clouds join across the x
         and y wrap (:func:`dataset_geometry` reads them from a run's
         coordinates); default the scene's.
-
-    Returns
-    -------
-    Geometry
     """
     lattice = scene.lattice
     where = LatticeGeometry.coerce((lattice.shape if shape is None else shape,
@@ -114,10 +108,6 @@ def opened(source):
     ----------
     source : xarray.Dataset, str or os.PathLike
         A run or a selection of one, or the path of a run file.
-
-    Yields
-    ------
-    xarray.Dataset
 
     Raises
     ------
@@ -148,11 +138,6 @@ def dataset_geometry(ds, *, name="run"):
     ----------
     ds : xarray.Dataset
         A run (:func:`cavis.open_run`) or a selection of one.
-    name : str
-
-    Returns
-    -------
-    Geometry
     """
     missing = [d for d in ("z", "y", "x") if d not in ds.sizes]
     if missing:
@@ -283,17 +268,6 @@ def _scalar(part, name):
     return float(seconds(part[name].values))
 
 
-def _run_step(ds, step):
-    geometry = dataset_geometry(ds, name=_name(ds))
-    if "step" not in ds.dims:  # one step of a run, as run.sel(step=N) gives it
-        have = _scalar(ds, "step")
-        if step is not None and have is not None and step != have:
-            raise CavisError(f"step {step!r} was not saved: this Dataset holds only step {have}")
-        return Step(_dataset_state(ds), geometry, have if have is not None else step, _scalar(ds, "time"))
-    part = ds.isel(step=step_index(ds, step))  # refuses an unsaved step, listing the saved ones
-    return Step(_dataset_state(part), geometry, _scalar(part, "step"), _scalar(part, "time"))
-
-
 def one_step(source, *, step=None):
     """One saved state of a run, with its geometry, step and time.
 
@@ -306,13 +280,16 @@ def one_step(source, *, step=None):
     step : int, optional
         The saved step to take (default the last); a Dataset of one step
         (``run.sel(step=N)``) is that step.
-
-    Returns
-    -------
-    Step
     """
     with opened(source) as ds:
-        return _run_step(ds, step)
+        geometry = dataset_geometry(ds, name=_name(ds))
+        if "step" not in ds.dims:  # one step of a run, as run.sel(step=N) gives it
+            have = _scalar(ds, "step")
+            if step is not None and have is not None and step != have:
+                raise CavisError(f"step {step!r} was not saved: this Dataset holds only step {have}")
+            return Step(_dataset_state(ds), geometry, have if have is not None else step, _scalar(ds, "time"))
+        part = ds.isel(step=step_index(ds, step))  # refuses an unsaved step, listing the saved ones
+        return Step(_dataset_state(part), geometry, _scalar(part, "step"), _scalar(part, "time"))
 
 
 def step_metaballs(source, *, step=None):
@@ -320,10 +297,8 @@ def step_metaballs(source, *, step=None):
 
     Parameters
     ----------
-    source : xarray.Dataset, str or os.PathLike
-        As :func:`one_step` takes it.
-    step : int, optional
-        The saved step (default the last).
+    source, step
+        As :func:`one_step` takes them.
 
     Returns
     -------
@@ -337,20 +312,10 @@ def step_metaballs(source, *, step=None):
 
 
 def lattice_metaballs(cld, geometry):
-    """The metaballs of a ``cld`` array, of the geometry's radius, where its lattice points are.
+    """The metaballs of a ``cld`` array shaped (nz, ny, nx): a :class:`cavis.MetaballSet`.
 
-    Parameters
-    ----------
-    cld : array_like of bool
-        Shaped (nz, ny, nx), a state's layout.
-    geometry : Geometry
-        The lattice's spacing and origin and the metaball radius.
-
-    Returns
-    -------
-    cavis.MetaballSet
-        One metaball per ``cld`` cell with a center density, on the lattice
-        of ``geometry`` (its ``lattice`` attribute).
+    One metaball per ``cld`` cell with a center density, of the geometry's
+    radius, on the lattice of ``geometry`` (its ``lattice`` attribute).
     """
     # the analysis's one change of layout, at its boundary: MetaballSet.from_lattice takes the
     # automaton's (nx, ny, nz)
