@@ -9,10 +9,6 @@ cell ``(i, j, k)``, so the grid's own origin sits half a cell below
 order of cells, so they fill the grid as they are. The sampled metaball
 density is a second, finer ImageData with the density as *point* data.
 Both save to ``.vti`` for ParaView.
-
-:func:`~cavis.analysis.to_pyvista` takes a run or a selection of one (one of its saved
-steps), placed by its coordinates, read as the views read it
-(:func:`cavis.analysis.sources.one_step`).
 """
 
 from __future__ import annotations

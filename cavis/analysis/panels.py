@@ -1,10 +1,5 @@
 """Composite views of one state: slice panels, cld voxels and density isosurfaces.
 
-The state is one saved step of a run or of any selection of one
-(:func:`cavis.open_run`, :func:`cavis.simulate`; ``step=`` picks it); the
-geometry (spacing, origin, metaball radius), the step and the time come
-from the Dataset (its coordinates and ``scene`` attribute) only.
-
 :func:`~cavis.analysis.build_view` lays the panels out on a plotter (a new one, or one you
 give, as PyVista's own functions take ``plotter=``) and returns it;
 :func:`~cavis.analysis.view` renders it offscreen and returns the picture (and writes a PNG

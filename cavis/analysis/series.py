@@ -6,13 +6,8 @@ A panel is a slice (``kind="slice"``), the voxels of one variable
 (``kind="voxels"``) or isosurfaces of the metaball density
 (``kind="isosurface"``, built per state from its ``cld`` with
 :meth:`cavis.metaball.MetaballSet.from_lattice`). Titles carry each
-state's step and its model time.
-
-Both take a run (:func:`cavis.open_run`, :func:`cavis.simulate`, or a run
-file's path) or a selection of one: its saved steps (pick some with
-``run.sel(step=slice(a, b))``), read one at a time, with their times and
-the geometry of its coordinates and scene (spacing, origin, metaball
-radius).
+state's step and its model time. The saved states of the run are read one
+at a time.
 """
 
 from __future__ import annotations

@@ -9,10 +9,8 @@ slice from the -y side (x right, z up), an ``x`` slice from the +x side
 (y right, z up). ``variable`` is one of ``hum, act, cld, ext`` (that bit
 alone) or ``"combined"`` (all four, :func:`~cavis.analysis.palette.combined_codes`).
 
-The states are arrays shaped (nz, ny, nx), the layout of a run's variables
-(cell ``[k, j, i]`` is lattice point ``(i, j, k)``); shapes of the lattice
-(``shape`` arguments, as ``Geometry.shape``)
-are its (nx, ny, nz), in the order of world x, y, z.
+The states are arrays shaped (nz, ny, nx) (cell ``[k, j, i]`` is lattice
+point ``(i, j, k)``), ``shape`` arguments (nx, ny, nz) (:mod:`cavis.analysis.sources`).
 
 A panel has a title and, optionally, a legend (:mod:`cavis.analysis.annotate`)
 and world-unit axes (:mod:`cavis.analysis.axes`).
@@ -211,19 +209,10 @@ def slice_mesh(state, axis, index, variable="combined", *, spacing=1.0, origin=(
 
     Parameters
     ----------
-    state : mapping
-        Arrays shaped (nz, ny, nx), as :func:`~cavis.analysis.slice_colors` takes them.
-    axis : {"x", "y", "z"}
-    index : int
-        Cell index along ``axis``.
-    variable : str
-        As in :func:`~cavis.analysis.slice_colors`.
-    spacing : float
-        Cell spacing in world units.
-    origin : sequence of float
-        World (x, y, z) of lattice point (0, 0, 0).
-    t_ext : int, optional
-        Top of the age colors (``variable="age"``).
+    state, axis, index, variable, t_ext
+        As :func:`~cavis.analysis.slice_colors` takes them.
+    spacing, origin
+        As :func:`~cavis.analysis.cloud_voxels` takes them.
 
     Returns
     -------
