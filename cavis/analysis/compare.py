@@ -15,15 +15,6 @@ import numpy as np
 from ..errors import CavisError
 
 
-def same_experiment(a, b):
-    """Whether two scenes differ at most in their seed."""
-
-    def unseeded(scene):
-        return dataclasses.replace(scene, seeding=dataclasses.replace(scene.seeding, seed=0))
-
-    return unseeded(a) == unseeded(b)
-
-
 def group_runs(scenes):
     """Group runs by experiment.
 
@@ -49,14 +40,15 @@ def group_runs(scenes):
             if scenes[a] == scenes[b]:
                 raise CavisError(f"{a} and {b} are runs of one scene with one seed: the same run twice, "
                                  "not two samples of it")
-    groups = []  # (representative scene, [labels])
+    groups = []  # (the scene with seed 0, [labels]): scenes that differ at most in their seed
     for label, scene in scenes.items():
+        unseeded = dataclasses.replace(scene, seeding=dataclasses.replace(scene.seeding, seed=0))
         for rep, members in groups:
-            if same_experiment(rep, scene):
+            if rep == unseeded:
                 members.append(label)
                 break
         else:
-            groups.append((scene, [label]))
+            groups.append((unseeded, [label]))
     out = {}
     for _, members in groups:
         name = members[0] if len(members) == 1 else f"{members[0]} + {len(members) - 1} seeds"
