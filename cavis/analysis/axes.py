@@ -278,22 +278,12 @@ def _box_edges(plotter, bounds):
     }
 
 
-def _box_axes_ticks(bounds):
-    b = np.asarray(bounds, dtype=np.float64).reshape(3, 2)
-    ticks = {}
-    for a, name in enumerate("xyz"):
-        values, decimals = nice_ticks(*b[a])
-        ticks[name] = (values, _tick_labels(values, decimals))
-    return ticks
-
-
 def box_axes_margins(plotter, bounds):
     """Pixels (left, right, bottom) the box axes' labels need beside the fitted box."""
     fs = _axes_font_size(plotter)
-    ticks = _box_axes_ticks(bounds)
+    b = np.asarray(bounds, dtype=np.float64).reshape(3, 2)
     _, line_h = text_extent(plotter, "0.5", fs)
-    z_w = max(text_extent(plotter, t, fs)[0] for t in ticks["z"][1])
-    y_w = max(text_extent(plotter, t, fs)[0] for t in ticks["y"][1])
+    z_w, y_w = (max(text_extent(plotter, t, fs)[0] for t in _tick_labels(*nice_ticks(*b[a]))) for a in (2, 1))
     return (2 * GAP_PX + z_w + text_extent(plotter, "z", fs)[0] + 2 * GAP_PX,
             GAP_PX + y_w + GAP_PX,
             2 * (GAP_PX + line_h) + GAP_PX)
@@ -344,13 +334,7 @@ def add_box_axes(plotter, bounds, *, outer=None):
     for name, (fixed, tick_dir) in _box_edges(plotter, o).items():
         a = "xyz".index(name)
         # as many ticks as fit the edge's length on screen
-        ends = []
-        for value in b[a]:
-            p = np.empty(3)
-            p[a] = value
-            for k, v in fixed.items():
-                p[k] = v
-            ends.append(p)
+        ends = [np.array([value if k == a else fixed[k] for k in range(3)], dtype=np.float64) for value in b[a]]
         length_px = float(np.linalg.norm(np.subtract(*project(plotter, np.array(ends) * scale))))
         values, texts, tick_fs = _fitting_ticks(plotter, *b[a], length_px, fs, side_by_side=name == "x")
         labels[name] = []
