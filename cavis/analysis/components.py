@@ -84,10 +84,8 @@ def label_zyx(cld, periodic=False, connectivity=6):
     Parameters
     ----------
     cld : numpy.ndarray of bool, shape (nz, ny, nx)
-    periodic : bool
-        Join clouds across the x and y wrap.
-    connectivity : int
-        6 or 26 (:data:`CONNECTIVITIES`).
+    periodic, connectivity
+        As in :func:`label_clouds`.
 
     Returns
     -------

@@ -127,17 +127,8 @@ def shade_steps(ax, steps, flags, label):
 def _panel_axes(ax, n, what, *, columns, size):
     """The figure and ``n`` Axes to draw on: the given ones (as many as needed), or a new grid.
 
-    Parameters
-    ----------
-    ax : matplotlib.axes.Axes, sequence of Axes or None
-    n : int
-        Panels to draw.
-    what : str
-        What the panels are, for the message when the count is wrong.
-    columns : int
-        Most panels a row of a new figure.
-    size : (float, float)
-        Inches of one panel of a new figure.
+    ``what`` names the panels in the message when the count is wrong; a new
+    figure has at most ``columns`` panels a row, each ``size`` inches.
     """
     if ax is not None:
         axes = list(np.ravel([ax]))
