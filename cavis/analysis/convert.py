@@ -150,13 +150,8 @@ def to_pyvista(source, metaballs=None, *, step=None, samples_per_cell=2):
     >>> with cavis.open_run("run.nc") as run:                      # doctest: +SKIP
     ...     blocks = to_pyvista(run, metaballs=True, step=40)
     """
-    if metaballs is None or metaballs is False:
-        given = None
-    elif metaballs is True:
-        given = True
-    elif hasattr(metaballs, "density_grid"):
-        given = metaballs
-    else:
+    given = None if metaballs is False else metaballs
+    if not (given is None or given is True or hasattr(given, "density_grid")):
         raise CavisError(f"metaballs must be True or a MetaballSet, got {type(metaballs).__name__}")
     picked = one_step(source, step=step)
     geometry = picked.geometry
