@@ -24,20 +24,9 @@ from .palette import BACKGROUND
 
 
 def new_plotter(shape=(1, 1), panel_size=(400, 300), *, off_screen=True):
-    """Create a plotter with ``shape`` panels of ``panel_size`` pixels each.
+    """A plotter of ``shape`` (rows, columns) panels, each ``panel_size`` (width, height) pixels.
 
-    Parameters
-    ----------
-    shape : tuple of int
-        (rows, columns) of panels.
-    panel_size : tuple of int
-        (width, height) of one panel in pixels.
-    off_screen : bool
-        ``False`` opens a window (needs a display).
-
-    Returns
-    -------
-    pyvista.Plotter
+    ``off_screen=False`` opens a window (needs a display).
     """
     width, height = (int(v) for v in panel_size)
     if width < 16 or height < 16:
@@ -70,19 +59,8 @@ def panel_grid(sizes, columns, *, off_screen=True):
     in a row of subplots (``shape`` (1, n)), placed by their viewports: row
     by row, each row as tall as its tallest panel, the panels top-aligned.
 
-    Parameters
-    ----------
-    sizes : sequence of (int, int)
-        (width, height) of each panel, in order.
-    columns : int
-        Panels per row.
-    off_screen : bool
-
-    Returns
-    -------
-    plotter : pyvista.Plotter
-    locations : list of tuple of int
-        ``plotter.subplot(*location)`` of each panel.
+    ``sizes`` are each panel's (width, height), in order. Returns the
+    plotter and the ``plotter.subplot(*location)`` of each panel.
     """
     sizes = [tuple(int(v) for v in size) for size in sizes]
     rows = [sizes[i:i + columns] for i in range(0, len(sizes), columns)]
@@ -212,25 +190,12 @@ def check_picture(out):
 
 
 def panel_locations(plotter, n_panels, columns=None):
-    """Subplot locations of ``n_panels`` panels in ``plotter``, row by row.
+    """The ``plotter.subplot(*location)`` of ``n_panels`` panels in ``plotter``, row by row.
 
-    Parameters
-    ----------
-    plotter : pyvista.Plotter
-    n_panels : int
-    columns : int, optional
-        Panels per row; by default the plotter's own layout (its subplots in
-        index order, as :meth:`pyvista.Plotter.subplot` numbers them).
-
-    Returns
-    -------
-    list of tuple of int
-        Arguments for ``plotter.subplot(*location)``.
-
-    Raises
-    ------
-    CavisError
-        The plotter has too few subplots (or too few columns) for the panels.
+    ``columns`` panels per row, by default the plotter's own layout (its
+    subplots in index order, as :meth:`pyvista.Plotter.subplot` numbers
+    them). CavisError where the plotter has too few subplots (or too few
+    columns) for the panels.
     """
     shape = tuple(plotter.shape)
     available = len(plotter.renderers)

@@ -34,31 +34,16 @@ COLORS = {
 
 
 def code_colors():
-    """Return the color table of :func:`combined_codes`.
-
-    Returns
-    -------
-    numpy.ndarray
-        uint8 array shaped (5, 3): row 0 is :data:`NONE`, row ``c`` the color
-        of ``STATES[c - 1]``.
-    """
+    """The color table of :func:`combined_codes`: uint8 (5, 3), row 0 :data:`NONE`, row ``c`` ``STATES[c - 1]``'s."""
     return np.array([NONE, *(COLORS[s] for s in STATES)], dtype=np.uint8)
 
 
 def combined_codes(state):
-    """Collapse the four bits of each cell into one category code.
+    """Collapse the four bits of each cell (``state``: boolean arrays ``hum, act, cld, ext``) into one code.
 
-    Parameters
-    ----------
-    state : mapping
-        Boolean arrays ``hum, act, cld, ext`` of one shape.
-
-    Returns
-    -------
-    numpy.ndarray
-        uint8 array of that shape: 0 where no bit is set, otherwise
-        ``1 + index in STATES`` of the latest set bit in the life cycle
-        (``ext`` over ``cld`` over ``act`` over ``hum``).
+    The codes are uint8 shaped like the bits: 0 where no bit is set, otherwise
+    ``1 + index in STATES`` of the latest set bit in the life cycle
+    (``ext`` over ``cld`` over ``act`` over ``hum``).
     """
     codes = np.zeros(np.shape(state["hum"]), dtype=np.uint8)
     for code, name in enumerate(STATES, start=1):
@@ -67,19 +52,7 @@ def combined_codes(state):
 
 
 def bit_colors(bits, name):
-    """Color one state variable: its color where set, :data:`NONE` elsewhere.
-
-    Parameters
-    ----------
-    bits : array_like of bool
-    name : str
-        One of :data:`STATES`.
-
-    Returns
-    -------
-    numpy.ndarray
-        uint8 array shaped ``bits.shape + (3,)``.
-    """
+    """Color the ``bits`` of state variable ``name``: its color where set, :data:`NONE` elsewhere (uint8, RGB last)."""
     table = np.array([NONE, COLORS[name]], dtype=np.uint8)
     return table[np.asarray(bits, dtype=bool).astype(np.intp)]
 
@@ -89,20 +62,11 @@ AGE_CMAP = "cividis"
 
 
 def age_table(t_ext):
-    """Return the color table of the cloud age, one row per age 0..``t_ext``.
+    """The color table of the cloud age, uint8 shaped (t_ext + 1, 3): one row per age 0..``t_ext``.
 
-    The ages run through :data:`AGE_CMAP` (dark for a new cloud cell,
-    light at T_ext), so every age of a run keeps its color at every step.
-
-    Parameters
-    ----------
-    t_ext : int
-        The cloud lifetime T_ext: the age is held there.
-
-    Returns
-    -------
-    numpy.ndarray
-        uint8 array shaped (t_ext + 1, 3).
+    ``t_ext`` is the cloud lifetime T_ext, where the age is held. The ages run
+    through :data:`AGE_CMAP` (dark for a new cloud cell, light at T_ext), so
+    every age of a run keeps its color at every step.
     """
     from matplotlib import colormaps
 
@@ -112,20 +76,10 @@ def age_table(t_ext):
 
 
 def age_colors(age, cld, t_ext):
-    """Color the cloud cells by their age (:func:`age_table`), the others :data:`NONE`.
+    """Color the cloud cells by their age (:func:`age_table`), the others :data:`NONE` (uint8, RGB last).
 
-    Parameters
-    ----------
-    age : array_like of int
-    cld : array_like of bool
-        The cloud bit: only cloud cells have an age (a cell without cloud has age 0 too).
-    t_ext : int
-        Top of the colors; older ages take its color.
-
-    Returns
-    -------
-    numpy.ndarray
-        uint8 array shaped ``age.shape + (3,)``.
+    Only cloud cells (``cld``) have an age (a cell without cloud has age 0
+    too); ages beyond ``t_ext``, the top of the colors, take its color.
     """
     table = age_table(t_ext)
     colors = table[np.clip(np.asarray(age, dtype=np.int64), 0, len(table) - 1)]
