@@ -382,8 +382,7 @@ MIN_SLICE_PX = 64
 MAX_WIDENING = 3.0
 
 
-def slice_panel_size(shape, axis, panel_size=(400, 300), *, exaggeration=1.0, legend=True, axes=True,
-                     legend_rows=5):
+def slice_panel_size(shape, axis, panel_size=(400, 300), *, exaggeration=1.0, legend=True, axes=True):
     """The size of a panel that a side slice of a lattice of ``shape`` fills.
 
     The slice spans the panel's free width (inside the title, legend and
@@ -404,9 +403,7 @@ def slice_panel_size(shape, axis, panel_size=(400, 300), *, exaggeration=1.0, le
     exaggeration : float
         The slice's vertical exaggeration.
     legend, axes : bool
-        Whether the panel has a legend strip and axes.
-    legend_rows : int
-        Rows of the legend (the legend needs their height).
+        Whether the panel has a legend strip (it needs the height of the combined legend's 5 rows) and axes.
 
     Returns
     -------
@@ -431,7 +428,7 @@ def slice_panel_size(shape, axis, panel_size=(400, 300), *, exaggeration=1.0, le
         width = int(np.ceil((free_w + strip_px + left) / (1 - 2 * MARGIN)))
     title_px = max(title_h / 0.8 + 2, TITLE_STRIP * height)
     need = (free_w * ratio + bottom + title_px) / (1 - 2 * MARGIN)
-    legend_need = (legend_rows * 22 + title_px) / (1 - 2 * MARGIN) if legend else 0.0
+    legend_need = (5 * 22 + title_px) / (1 - 2 * MARGIN) if legend else 0.0
     return width, int(min(height, np.ceil(max(need, legend_need))))
 
 
