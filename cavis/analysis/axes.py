@@ -82,13 +82,7 @@ def _fitting_ticks(plotter, lo, hi, length_px, font_size, *, side_by_side):
     Labels side by side (along a horizontal axis) need their widest width and
     a font size each, labels stacked (along any other) their height and 2
     pixels. Where even :data:`MIN_TICKS` do not fit, the font shrinks (down
-    to :data:`MIN_FONT`).
-
-    Returns
-    -------
-    values : numpy.ndarray
-    labels : list of str
-    font_size : int
+    to :data:`MIN_FONT`). Returns the values, their labels and the font size.
     """
     for size in range(int(font_size), MIN_FONT - 1, -1):
         _, line_h = text_extent(plotter, "0.5", size)

@@ -169,16 +169,8 @@ def column_tops(cld):
     """Cloudy columns and cloud tops of a (nz, ny, nx) lattice.
 
     Scans z from the top down: the columns first seen in layer k have their
-    top there.
-
-    Returns
-    -------
-    columns : int
-        Number of columns holding cloud.
-    top_sum : int
-        Sum over those columns of the top layer index k.
-    top_max : int
-        Highest k holding cloud, -1 when there is none.
+    top there. Returns the number of columns holding cloud, the sum over them
+    of their top layer index k, and the highest k holding cloud (-1: none).
     """
     seen = np.zeros(cld.shape[1:], bool)
     columns = top_sum = 0
