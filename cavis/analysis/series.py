@@ -26,9 +26,14 @@ ANIMATION_SUFFIXES = (".gif", ".mp4")
 KINDS = ("slice", "voxels", "isosurface")
 
 
-def _panel_options(kind, geometry, *, axis, index, variable, levels, exaggeration, legend, axes, method,
-                   samples_per_cell, position=None, t_ext=None):
-    """Validate the options of one kind of panel; return a function drawing a state's panel."""
+def _series(ds, kind, *, axis, index, position, variable, levels, exaggeration, legend, axes, method,
+            samples_per_cell):
+    """The run's geometry, steps, times and states, and a function drawing one kind of panel (its options checked)."""
+    geometry, steps, times, states = run_series(ds)
+    times = [None] * len(states) if times is None else times
+    index = 0 if index is None and position is None else index  # (a slice's; the other kinds have none)
+    t_ext = _t_ext(ds)
+    series = geometry, steps, times, states
     if kind not in KINDS:
         raise CavisError(f"unknown panel kind {kind!r} (known: {', '.join(KINDS)})")
     exaggeration = check_exaggeration(exaggeration)
@@ -41,7 +46,7 @@ def _panel_options(kind, geometry, *, axis, index, variable, levels, exaggeratio
                                position=position, exaggeration=exaggeration, legend=legend, axes=axes, t_ext=t_ext,
                                **place, **labels)
 
-        return draw
+        return (*series, draw)
     if exaggeration != 1.0:
         raise CavisError(f"exaggeration applies to slice series (x or y), not to {kind} panels")
     if kind == "voxels":
@@ -50,7 +55,7 @@ def _panel_options(kind, geometry, *, axis, index, variable, levels, exaggeratio
         def draw(plotter, state, **labels):
             return _draw_voxels(plotter, state, variable, axes=axes, **place, **labels)
 
-        return draw
+        return (*series, draw)
     if levels is None:
         raise CavisError("an isosurface series needs levels, e.g. levels=[0.3]")
     levels = _levels(levels)
@@ -64,7 +69,7 @@ def _panel_options(kind, geometry, *, axis, index, variable, levels, exaggeratio
                               legend=legend, axes=axes, samples_per_cell=samples_per_cell,
                               bounds=lattice_bounds(geometry.shape, **place), **labels)
 
-    return draw
+    return (*series, draw)
 
 
 #: panels on one page of a montage, by default
@@ -139,13 +144,10 @@ def montage(source, *, kind="slice", axis="z", index=None, position=None, variab
         The pictures of the pages, uint8 RGB (one page with ``plotter``).
     """
     with opened(source) as ds:
-        g, steps, times, states = run_series(ds)
-        times = [None] * len(states) if times is None else times
-        if kind == "slice" and index is None and position is None:
-            index = 0
-        draw = _panel_options(kind, g, axis=axis, index=index, variable=variable, levels=levels,
-                              exaggeration=exaggeration, legend=legend, axes=axes, method=method,
-                              samples_per_cell=samples_per_cell, position=position, t_ext=_t_ext(ds))
+        g, steps, times, states, draw = _series(ds, kind, axis=axis, index=index, position=position,
+                                                variable=variable, levels=levels, exaggeration=exaggeration,
+                                                legend=legend, axes=axes, method=method,
+                                                samples_per_cell=samples_per_cell)
         if columns is not None and columns < 1:
             raise CavisError(f"columns must be >= 1, got {columns}")
         if per_page is not None and per_page < 1:
@@ -221,12 +223,10 @@ def animate(source, out, *, kind="slice", axis="z", index=None, position=None, v
     import imageio.v2 as imageio
 
     with opened(source) as ds:
-        g, steps, times, states = run_series(ds)
-        times = [None] * len(states) if times is None else times
-        index = 0 if index is None and position is None else index
-        draw = _panel_options(kind, g, axis=axis, index=index, variable=variable, levels=levels,
-                              exaggeration=exaggeration, legend=legend, axes=axes, method=method,
-                              samples_per_cell=samples_per_cell, position=position, t_ext=_t_ext(ds))
+        _, steps, times, states, draw = _series(ds, kind, axis=axis, index=index, position=position,
+                                                variable=variable, levels=levels, exaggeration=exaggeration,
+                                                legend=legend, axes=axes, method=method,
+                                                samples_per_cell=samples_per_cell)
         if plotter is None:
             # even sizes: the H.264 encoder works on 2 x 2 chroma blocks
             width, height = (2 * math.ceil(v / 2) for v in panel_size)
