@@ -89,24 +89,13 @@ def strip_width(legend):
 def add_legend(plotter, entries, strip=LEGEND_STRIP):
     """Draw color swatches with labels in the legend strip of the current panel.
 
-    VTK's legend box colors each label in its entry's color (unreadable for
-    light colors) and places itself loosely; this one keeps to the strip.
-    The labels are text actors named ``cavis-legend-<row>`` (their text is
-    ``actor.GetInput()``).
-
-    Parameters
-    ----------
-    plotter : pyvista.Plotter
-    entries : list of (str, tuple of float)
-        Labels and colors (0..1), top to bottom.
-    strip : float
-        Fraction of the panel's width kept for the legend at its right
-        (e.g. from :func:`legend_strip`); the labels' font shrinks to fit it.
-
-    Returns
-    -------
-    list of vtkTextActor
-        The labels, top to bottom.
+    ``entries`` are (label, color in 0..1) pairs, top to bottom; ``strip`` is
+    the fraction of the panel's width kept for the legend at its right (e.g.
+    from :func:`legend_strip`), which the labels' font shrinks to fit. VTK's
+    legend box colors each label in its entry's color (unreadable for light
+    colors) and places itself loosely; this one keeps to the strip. Returns
+    the labels, top to bottom: text actors named ``cavis-legend-<row>``
+    (their text is ``actor.GetInput()``).
     """
     width_px, _ = panel_pixels(plotter)
     x0 = 1 - strip + MARGIN / 2

@@ -11,8 +11,7 @@ neighborhood; z never wraps.
 The labeling is ``cc3d.connected_components`` (connected-components-3d, C++);
 the wrap is joined afterwards on the small graph of labels facing each other
 across the lattice's sides. The lattices are (nz, ny, nx) arrays, the
-memory order of the automaton's bit-planes and of a run file's variables,
-and the layout of every array of the analysis.
+analysis's layout (:mod:`cavis.analysis.sources`).
 """
 
 from __future__ import annotations

@@ -16,11 +16,8 @@ A panel has a title and, optionally, a legend (:mod:`cavis.analysis.annotate`)
 and world-unit axes (:mod:`cavis.analysis.axes`).
 
 A side slice (``x`` or ``y``) of a flat lattice is a wide strip: a new view
-gives its panel the slice's aspect ratio (:func:`slice_panel_size`), so the
-slice fills it. It can also be drawn with vertical exaggeration: the
-panel's renderer scales z by that factor (as :meth:`pyvista.Plotter.set_scale`
-does, for every actor in the panel), while the axis labels keep showing true
-world z.
+gives its panel the slice's aspect ratio (:func:`slice_panel_size`), and it
+can be drawn with vertical exaggeration (:func:`~cavis.analysis.add_slice`).
 """
 
 from __future__ import annotations
@@ -157,10 +154,9 @@ def lattice_shape(array):
 
 
 def check_variable(variable):
-    """Refuse, in one line, a variable a slice cannot show (:data:`SLICE_VARIABLES`); return it."""
+    """Refuse, in one line, a variable a slice cannot show (:data:`SLICE_VARIABLES`)."""
     if variable not in SLICE_VARIABLES:
         raise CavisError(f"unknown variable {variable!r} (known: {', '.join(SLICE_VARIABLES)})")
-    return variable
 
 
 def slice_colors(state, axis, index, variable="combined", *, t_ext=None):

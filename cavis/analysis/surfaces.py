@@ -10,8 +10,7 @@ default and the faster; ``"marching_cubes"`` calls
 which come in array-axis order scaled by spacing, by the origin.
 
 :func:`~cavis.analysis.add_isosurface` draws them into a panel, each level in its own color
-(from a color map over the requested levels, so a series keeps its colors)
-with a legend entry ``density = 0.3`` per level.
+with a legend entry ``density = 0.3``.
 """
 
 from __future__ import annotations
