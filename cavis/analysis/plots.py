@@ -155,7 +155,8 @@ def _panel(ax, table, name):
         ax.legend(handles=ax.lines + twin.lines, fontsize="small")
     else:
         for column in columns:
-            ax.plot(step, table[column], color=_color(column), ls="--" if column in ("top_max", "size_max") else "-", label=LABELS[column])
+            ax.plot(step, table[column], color=_color(column), ls="--" if column in ("top_max", "size_max") else "-",
+                    label=LABELS[column])
         if name == "tops":  # the lattice ceiling, and the steps where cloud tops touch it
             if table.attrs.get("ceiling") is not None:
                 ax.axhline(table.attrs["ceiling"], color="0.5", lw=0.8, ls=":", label="lattice ceiling")
