@@ -120,19 +120,10 @@ def screenshot(plotter, out=None):
     ``pyvista.Plotter.save_graphic`` (VTK's GL2PS exporter): the texts
     (titles, tick labels, legend labels) are vector text, the rest of the
     window (slices, surfaces, swatches) one embedded image of its pixels,
-    as this VTK exports an offscreen OpenGL window.
+    as this VTK exports an offscreen OpenGL window. Another extension of
+    ``out`` raises CavisError before anything is drawn or written.
 
-    Parameters
-    ----------
-    plotter : pyvista.Plotter
-    out : str or os.PathLike, optional
-        Where to write the picture: ``.png``, ``.pdf`` or ``.svg`` (another
-        extension raises CavisError before anything is drawn or written).
-
-    Returns
-    -------
-    numpy.ndarray
-        uint8 RGB image, rows top-down.
+    Returns the uint8 RGB image, rows top-down.
     """
     suffix = None if out is None else check_picture(out)
     with interrupt.deferred():  # a stop signal must not land in a Python observer of the render

@@ -44,13 +44,7 @@ def nice_ticks(lo, hi, max_ticks=MAX_TICKS):
     gives at least :data:`MIN_TICKS` ticks inside the range; of those, the
     result has the most up to ``max_ticks`` (more where no step gives so
     few: a range of 0 to 255.5 takes 6 ticks of 50 when asked for 4).
-
-    Returns
-    -------
-    values : numpy.ndarray
-        The tick values, ascending.
-    decimals : int
-        Decimals that print them exactly.
+    Returns the tick values, ascending, and the decimals that print them exactly.
     """
     from matplotlib.ticker import MaxNLocator
 

@@ -25,26 +25,12 @@ _VIEW = {
 def frame_slice(plotter, bounds, axis, *, legend=True, margins=(0.0, 0.0)):
     """Point the current panel's camera squarely at a slice and fit it.
 
-    The slice's rectangle is centered in the panel area left free by the
-    title strip, the legend strip (if any), the margins and the axes
-    ``margins``, as large as fits.
-
-    Parameters
-    ----------
-    plotter : pyvista.Plotter
-    bounds : sequence of float
-        (xmin, xmax, ymin, ymax, zmin, zmax) of the slice as drawn (see
-        :func:`~cavis.analysis._plotter.drawn_bounds`).
-    axis : {"x", "y", "z"}
-    legend : bool or float
-        Whether the right strip is reserved for a legend (or its fraction of the width).
-    margins : (float, float)
-        Further pixels kept free at the left and at the bottom (the axes).
-
-    Returns
-    -------
-    float
-        Pixels per (drawn) world unit.
+    The slice's rectangle, ``bounds`` (xmin, xmax, ..., zmax) as drawn (see
+    :func:`~cavis.analysis._plotter.drawn_bounds`), is centered in the panel
+    area left free by the title strip, the legend strip (``legend``: whether
+    there is one, or its fraction of the width), the margins and the axes'
+    ``margins`` (pixels at the left and at the bottom), as large as fits.
+    Returns the pixels per (drawn) world unit.
     """
     h_axis, v_axis = PLANE_AXES[axis]
     forward, up = _VIEW[axis]

@@ -66,21 +66,10 @@ class SliceSpec:
 def parse_slice(text):
     """Read a slice's spelling: ``"z=12.5"`` (a world position) or ``"z[3]"`` (a lattice index).
 
-    Parameters
-    ----------
-    text : str or SliceSpec or tuple
-        ``AXIS=POSITION`` (the lattice plane nearest world coordinate
-        POSITION along AXIS), ``AXIS[INDEX]`` (plane INDEX), a
-        :class:`SliceSpec`, or a pair ``(axis, index)``.
-
-    Returns
-    -------
-    SliceSpec
-
-    Raises
-    ------
-    CavisError
-        Neither spelling, an axis other than x, y, z, or a non-integer index.
+    ``text`` is ``AXIS=POSITION`` (the lattice plane nearest world coordinate
+    POSITION along AXIS), ``AXIS[INDEX]`` (plane INDEX), a :class:`SliceSpec`,
+    or a pair ``(axis, index)``; neither spelling, an axis other than x, y, z,
+    or a non-integer index raises CavisError.
     """
     if isinstance(text, SliceSpec):
         return text
@@ -379,32 +368,17 @@ MAX_WIDENING = 3.0
 
 
 def slice_panel_size(shape, axis, panel_size=(400, 300), *, exaggeration=1.0, legend=True, axes=True):
-    """The size of a panel that a side slice of a lattice of ``shape`` fills.
+    """The (width, height) in pixels of a panel that a side slice of a lattice of ``shape`` (nx, ny, nz) fills.
 
-    The slice spans the panel's free width (inside the title, legend and
-    axes) and the panel is as tall as that makes the slice, plus the
-    strips: the panel has the slice's aspect ratio. A slice that would be
+    The slice, with its vertical ``exaggeration``, spans the panel's free
+    width (inside the title, the legend strip and the axes, where ``legend``
+    and ``axes`` say there are; a legend needs the height of the combined
+    legend's 5 rows) and the panel is as tall as that makes the slice, plus
+    the strips: the panel has the slice's aspect ratio. A slice that would be
     less than :data:`MIN_SLICE_PX` tall widens its panel instead (up to
     :data:`MAX_WIDENING` times the width asked for). No panel grows taller
-    than ``panel_size`` (a tall slice fits its height), and a ``z`` slice
-    keeps ``panel_size``.
-
-    Parameters
-    ----------
-    shape : tuple of int
-        The lattice's (nx, ny, nz) (``Geometry.shape``).
-    axis : {"x", "y", "z"}
-    panel_size : tuple of int
-        The (width, height) asked for.
-    exaggeration : float
-        The slice's vertical exaggeration.
-    legend, axes : bool
-        Whether the panel has a legend strip (it needs the height of the combined legend's 5 rows) and axes.
-
-    Returns
-    -------
-    tuple of int
-        (width, height) in pixels.
+    than ``panel_size``, the (width, height) asked for (a tall slice fits its
+    height), and a ``z`` slice keeps ``panel_size``.
     """
     check_axis(axis)
     width, height = (int(v) for v in panel_size)

@@ -167,9 +167,7 @@ def _name(ds):
     return ds.attrs.get("title", "run")
 
 
-# --------------------------------------------------------------------------
 # frames, for the statistics
-# --------------------------------------------------------------------------
 def frame(step, arrays):
     """The frame of one state shaped (nz, ny, nx): its step, its bit counts and its ``cld``, boolean."""
     counts = {n: int(np.count_nonzero(arrays[n])) for n in STATES}
@@ -221,9 +219,7 @@ def resolve(source):
         return geometry, _closing(stack.pop_all(), _dataset_frames(ds)), every
 
 
-# --------------------------------------------------------------------------
 # steps and series, for the views
-# --------------------------------------------------------------------------
 @dataclasses.dataclass(frozen=True)
 class Step:
     """One state with what the views need of it.
