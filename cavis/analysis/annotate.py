@@ -132,25 +132,13 @@ def _swatch_row(plotter, r, label, color, x0, y, side_x, side_y, size):
 def add_color_bar(plotter, colors, lo, hi, title, strip=LEGEND_STRIP, *, below=()):
     """Draw a color bar of a continuous variable in the legend strip of the current panel.
 
-    Parameters
-    ----------
-    plotter : pyvista.Plotter
-    colors : array_like
-        The color table, uint8 RGB rows from ``lo`` to ``hi`` (the colors
-        the panel's cells are drawn in).
-    lo, hi : float
-        The values at the bar's bottom and top.
-    title : str
-        The bar's title (the variable and its unit).
-    strip : float
-        Fraction of the panel's width kept for it at the right.
-    below : sequence of (str, tuple of float)
-        Legend rows drawn under the bar (e.g. the color of cells without a value).
-
-    Returns
-    -------
-    vtkScalarBarActor
-        Named ``cavis-colorbar``; its lookup table holds ``colors``.
+    ``colors`` is the color table, uint8 RGB rows from ``lo`` (the bar's
+    bottom) to ``hi`` (its top), the colors the panel's cells are drawn in;
+    ``title`` names the variable and its unit; ``strip`` is the fraction of
+    the panel's width kept for the bar at the right; ``below`` are legend
+    rows (label, color in 0..1) drawn under it (e.g. the color of cells
+    without a value). Returns the bar, a ``vtkScalarBarActor`` named
+    ``cavis-colorbar`` whose lookup table holds ``colors``.
     """
     from vtkmodules.vtkCommonCore import vtkLookupTable
     from vtkmodules.vtkRenderingAnnotation import vtkScalarBarActor

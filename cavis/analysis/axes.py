@@ -171,19 +171,10 @@ def _world_text(plotter, text, point, offset, *, font_size, justify, name):
 def add_plane_axes(plotter, lattice, axis, plane, *, layout, pixels_per_unit):
     """Draw the two in-plane world axes of a slice along its bottom and left edges.
 
-    Parameters
-    ----------
-    plotter : pyvista.Plotter
-    lattice : sequence of float
-        The lattice's (true) world bounds; the axes span its in-plane ranges.
-    axis : {"x", "y", "z"}
-        The slice axis.
-    plane : float
-        World coordinate of the slice along ``axis``.
-    layout : dict
-        From :func:`plane_axes_layout`.
-    pixels_per_unit : float
-        Pixels per drawn world unit (from :func:`~cavis.analysis.framing.frame_slice`).
+    The axes span the in-plane ranges of ``lattice``, the lattice's (true)
+    world bounds, for the slice at world coordinate ``plane`` along ``axis``,
+    with the ``layout`` of :func:`plane_axes_layout` and the
+    ``pixels_per_unit`` (drawn) of :func:`~cavis.analysis.framing.frame_slice`.
 
     Returns
     -------

@@ -105,13 +105,7 @@ GAP_NOTE = "saved states are up to"
 
 
 def sparse_run_notes(steps, steps_per_second):
-    """What the recorded steps of a run limit in its statistics, one line each (empty when nothing).
-
-    Parameters
-    ----------
-    steps : sequence of int
-        The recorded steps, increasing.
-    steps_per_second : float
+    """What the recorded ``steps`` (increasing) of a run limit in its statistics, one line each (empty when nothing).
 
     Returns
     -------
