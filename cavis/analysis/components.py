@@ -25,13 +25,7 @@ CONNECTIVITIES = (6, 26)
 
 
 def check_connectivity(connectivity):
-    """Return ``connectivity`` as an int of :data:`CONNECTIVITIES`.
-
-    Raises
-    ------
-    CavisError
-        Any other value.
-    """
+    """Return ``connectivity`` as an int of :data:`CONNECTIVITIES`; CavisError for any other value."""
     if isinstance(connectivity, bool) or connectivity not in CONNECTIVITIES:
         raise CavisError(f"connectivity must be {' or '.join(map(str, CONNECTIVITIES))}, got {connectivity!r}")
     return int(connectivity)

@@ -61,12 +61,8 @@ def save_figure(fig, out):
     """Write ``fig`` to ``out``, atomically, as PNG, PDF or SVG by its extension.
 
     The same figure gives the same bytes: the formats' dates are left out
-    and SVG's element ids are salted with a fixed text.
-
-    Raises
-    ------
-    CavisError
-        An extension other than those of :data:`~cavis.analysis.plots.FORMATS`.
+    and SVG's element ids are salted with a fixed text. An extension other
+    than those of :data:`~cavis.analysis.plots.FORMATS` raises CavisError.
     """
     import os
 
@@ -215,12 +211,8 @@ def plot_timeseries(table, panels=tuple(PANELS), *, ax=None, title=None, out=Non
 def fit_power_law(lo, hi, density):
     """Least-squares slope of log density against log bin center.
 
-    Returns
-    -------
-    tau : float
-        Exponent of N(s) ~ s^-tau (NaN with fewer than three bins).
-    amplitude : float
-        N at s = 1 of the fitted line.
+    Returns ``tau``, the exponent of N(s) ~ s^-tau (NaN with fewer than three
+    bins), and the ``amplitude``, N at s = 1 of the fitted line.
     """
     if len(density) < 3:
         return float("nan"), float("nan")

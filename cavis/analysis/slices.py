@@ -109,14 +109,9 @@ def nearest_plane(shape, axis, position, *, spacing=1.0, origin=(0.0, 0.0, 0.0))
     """The lattice index of the plane nearest world ``position`` along ``axis`` of a lattice of ``shape`` (nx, ny, nz).
 
     Positions within a lattice cell belong to its plane (a position halfway
-    between two planes takes the upper one).
-
-    Raises
-    ------
-    CavisError
-        ``position`` outside the lattice's cells along ``axis``.
+    between two planes takes the upper one); one outside the lattice's cells
+    along ``axis`` raises CavisError.
     """
-    check_axis(axis)
     a = AXES[axis]
     n = shape[a]
     first = float(origin[a])
