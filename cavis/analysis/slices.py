@@ -138,9 +138,10 @@ def lattice_shape(array):
 
 
 def check_variable(variable):
-    """Refuse, in one line, a variable a slice cannot show (:data:`SLICE_VARIABLES`)."""
+    """Refuse, in one line, a variable a slice cannot show (:data:`SLICE_VARIABLES`); return it."""
     if variable not in SLICE_VARIABLES:
         raise CavisError(f"unknown variable {variable!r} (known: {', '.join(SLICE_VARIABLES)})")
+    return variable
 
 
 def slice_colors(state, axis, index, variable="combined", *, t_ext=None):
