@@ -46,6 +46,7 @@ import math
 import re
 import reprlib
 import tomllib
+import types
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import get_args, get_origin, get_type_hints
@@ -564,9 +565,8 @@ _REPR.maxstring = _REPR.maxother = 40
 _REPR.maxlevel = 2
 
 
-def _shown(value):
-    """A short repr of ``value`` for a message (long strings and deep lists cut with "...")."""
-    return _REPR.repr(value)
+#: a short repr of a value for a message (long strings and deep lists cut with "...")
+_shown = _REPR.repr
 
 
 def _fail(where, message):
@@ -589,17 +589,13 @@ def _number(value, where, kind=float):
 def _convert(value, hint, where):
     """Convert plain TOML data ``value`` to the annotated type ``hint``."""
     origin = get_origin(hint)
-    args = get_args(hint)
-    if origin is type(None) or hint is type(None):
-        return None
-    if origin in (type(int | None), getattr(__import__("typing"), "Union")) and str in args:
-        # a number or a word (render.exposure): the section's checks say which words
-        return value if isinstance(value, str) else _convert(value, args[0], where)
-    if origin in (type(int | None), getattr(__import__("typing"), "Union")):
-        inner = [a for a in args if a is not type(None)]
+    args = get_args(hint)  # of a union, args[0] is the type that is not None (or str)
+    if origin is types.UnionType:
+        if str in args:  # a number or a word (render.exposure): the section's checks say which words
+            return value if isinstance(value, str) else _convert(value, args[0], where)
         if value is None or (isinstance(value, str) and value.lower() in ("none", "auto")):
             return None
-        return _convert(value, inner[0], where)
+        return _convert(value, args[0], where)
     if hint is bool:
         if not isinstance(value, bool):
             _fail(where, f"expected true or false, got {_shown(value)}")
@@ -689,29 +685,6 @@ def scene_from_dict(data):
     return _from_dict(Scene, _over(_paper_data(), data), "")  # the keyframes sorted by ControlPoint, validated by Scene
 
 
-def _read_scene_text(path):
-    """Return the text of the scene file ``path``.
-
-    Refused in one line unless it is a regular file (checked before it is
-    opened) of at most :data:`~cavis.limits.MAX_SCENE_BYTES` in UTF-8.
-    """
-    size = check_input_file(path, "scene")
-    if size > MAX_SCENE_BYTES:
-        raise CavisError(
-            f"scene {str(path)!r} is {size / 2**20:.3g} MiB, larger than the {MAX_SCENE_BYTES // 2**20} MiB a scene may be"
-        )
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise CavisError(f"cannot read scene {str(path)!r}: {exc.strerror}") from None
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise CavisError(
-            f"scene {str(path)!r} is not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})"
-        ) from None
-
-
 def load_scene(path):
     """Load and validate a scene from a TOML file.
 
@@ -732,7 +705,22 @@ def load_scene(path):
         (:func:`validate`).
     """
     path = Path(path)
-    return scene_from_toml(_read_scene_text(path), where=f"scene {str(path)!r}")
+    size = check_input_file(path, "scene")  # a regular file, checked before it is opened
+    if size > MAX_SCENE_BYTES:
+        raise CavisError(
+            f"scene {str(path)!r} is {size / 2**20:.3g} MiB, larger than the {MAX_SCENE_BYTES // 2**20} MiB a scene may be"
+        )
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise CavisError(f"cannot read scene {str(path)!r}: {exc.strerror}") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise CavisError(
+            f"scene {str(path)!r} is not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})"
+        ) from None
+    return scene_from_toml(text, where=f"scene {str(path)!r}")
 
 
 def scene_from_toml(text, where="scene"):
