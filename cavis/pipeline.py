@@ -36,6 +36,7 @@ replaced only by a run that completed every frame.
 
 from __future__ import annotations
 
+import collections
 import hashlib
 import json
 import math
@@ -138,7 +139,6 @@ def simulate_cld(scene, last_step, *, automaton=None):
         Packed bit-planes of ``cld`` (see :mod:`cavis.automaton.bitplane`), compact
         enough to keep every step of a long animation.
     """
-
     ca = automaton if automaton is not None else CloudAutomaton(scene.lattice.shape, scene=scene)
     out = [ca.planes["cld"].copy()]
     for _ in range(last_step):
@@ -169,7 +169,6 @@ class FrameSource:
         self._cache = {}
 
     def _set_of_step(self, step):
-
         if step not in self._cache:
             if len(self._cache) > 4:
                 self._cache.pop(min(self._cache))
@@ -182,7 +181,6 @@ class FrameSource:
 
     def metaballs(self, frame):
         """Return the :class:`~cavis.metaball.MetaballSet` shown in ``frame``."""
-
         step, w = self.timeline.step_and_weight(frame)
         a = self._set_of_step(step)
         if w == 0.0:
@@ -197,7 +195,6 @@ def frame_methods(scene, source, frames):
     :class:`~cavis.render.auto.Estimate` of the frame names (``"blend"``: both,
     cross-faded with the march's share ``march_weight``).
     """
-
     name = scene.render.renderer
     if name != "auto":
         weight = 1.0 if name in MARCHERS else 0.0
@@ -213,9 +210,7 @@ def frame_methods(scene, source, frames):
 
 def methods_label(methods):
     """The progress bar's label, the methods of ``methods`` and their counts: ``"frames (40 vtk, 30 blend)"``."""
-    counts = {}
-    for m in methods:
-        counts[m["method"]] = counts.get(m["method"], 0) + 1
+    counts = collections.Counter(m["method"] for m in methods)  # in the order first seen
     return "frames (" + ", ".join(f"{n} {name}" for name, n in counts.items()) + ")"
 
 
@@ -298,7 +293,7 @@ def _png_texts(head):
     return texts
 
 
-def _check_frame_paths(out_dir, n_frames):
+def _check_frame_paths(out_dir):
     """Refuse a frame path that is taken by something other than a file (a folder, a FIFO ...)."""
     frames = Path(out_dir) / "frames"
     check_output_folder(frames, what="frames folder")
@@ -391,7 +386,6 @@ def write_frame(out_dir, frame, image, exposure, source, linear=False):
     The PNG comes last, so a frame whose PNG is whole has its ``.npy`` too
     (:func:`frame_done`, :func:`linear_done`).
     """
-
     if linear:
         write_npy(linear_path(out_dir, frame), image)
     write_png(frame_path(out_dir, frame), image, exposure=exposure, text={SCENE_KEY: source.digest},
@@ -434,7 +428,6 @@ def render_frames(renderer, source, out_dir, frames, exposure, linear=False):
     """
     from concurrent.futures import ThreadPoolExecutor
 
-
     scene = source.scene
     tone_map = scene.render.tone_map
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="cavis-png") as writer:
@@ -474,7 +467,6 @@ class SequentialExecutor:
 
     def start(self, scene, stack):
         """Make the scene's renderer (checks its GL limits), unless one was given or made."""
-
         if self.renderer is None:
             self.renderer = stack.enter_context(make_renderer(scene))
             stack.callback(setattr, self, "renderer", None)
@@ -566,7 +558,7 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
     size = (scene.camera.width, scene.camera.height)
     digest = scene_hash(scene)
     check_output_folder(out_dir)
-    _check_frame_paths(out_dir, timeline.n_frames)
+    _check_frame_paths(out_dir)
     check_output_file(out_dir / MANIFEST, what="manifest")
     if video != "none":
         check_output_file(out_dir / f"animation.{video}", what="video")
