@@ -80,10 +80,8 @@ def _check_parents(path, what):
     for parent in path.parents:
         try:
             mode = os.stat(parent).st_mode
-        except FileNotFoundError:
+        except (FileNotFoundError, NotADirectoryError):  # absent, or a deeper component is a file: the loop reaches it
             continue
-        except NotADirectoryError:
-            continue  # a deeper component is a file: the loop reaches it
         except OSError as exc:
             raise CavisError(f"{what} {str(path)!r}: cannot reach {str(parent)!r}: {exc.strerror}") from None
         if not stat.S_ISDIR(mode):

@@ -279,9 +279,6 @@ class _DeferredImports:
                 return spec
         return None
 
-    def invalidate_caches(self):
-        pass
-
 
 class _DeferredLoader:
     """A module's loader whose ``create_module`` and ``exec_module`` run :func:`deferred` (in the main thread).
