@@ -168,21 +168,13 @@ class RunWriter:
             var.attrs.update(schema.coord_attrs(name, lat))
             if name in schema.AXES:
                 var[:] = schema.axis_values(lat, name)
-        for name, (dtype, attrs) in schema.VARIABLES.items():
-            var = f.create_variable(
-                name, schema.DIMS, dtype, chunks=schema.chunk_shape(shape),
-                compression="gzip", compression_opts=self._level, shuffle=True,
-            )
-            var.attrs.update(attrs)
-            var.attrs["coordinates"] = schema.AUX_COORDS
-            self._vars[name] = var
-        if self._density:
-            dtype, attrs = schema.DENSITY
-            var = f.create_variable("density", schema.DIMS, dtype, chunks=schema.chunk_shape(shape),
+        data = {**schema.VARIABLES, **({"density": schema.DENSITY} if self._density else {})}
+        for name, (dtype, attrs) in data.items():
+            var = f.create_variable(name, schema.DIMS, dtype, chunks=schema.chunk_shape(shape),
                                     compression="gzip", compression_opts=self._level, shuffle=True)
             var.attrs.update(attrs)
             var.attrs["coordinates"] = schema.AUX_COORDS
-            self._vars["density"] = var
+            self._vars[name] = var
 
     # ------------------------------------------------------------------
     def write(self, state, step, *, layout="xyz"):
