@@ -284,7 +284,7 @@ def atomic_path(path, suffix=None):
                 raise CavisError(f"{str(path)!r} is written twice in one set of outputs")
             pending.append((tmp, path))
             return
-        mode = _final_mode(tmp, path)
+        mode = _final_mode(path)
         with interrupt.commit():  # an interrupted command (even one whose exception was swallowed) replaces nothing
             os.chmod(tmp, mode)
             os.replace(tmp, path)
@@ -348,8 +348,8 @@ def _no_room(folder):
     return st.f_bavail * st.f_frsize < _NEARLY_FULL
 
 
-def _final_mode(tmp, path):
-    """The permission bits ``tmp`` gets before it replaces ``path`` (checked again: still a file or a new path).
+def _final_mode(path):
+    """The permission bits a temporary file gets before replacing ``path`` (checked again: still a file or a new path).
 
     mkstemp makes the file private (0600): a replaced file keeps its mode, a
     new one gets the one ``open()`` would.
@@ -398,7 +398,7 @@ def atomic_set():
     token = _SET.set(pending)
     try:
         yield
-        modes = [_final_mode(tmp, path) for tmp, path in pending]
+        modes = [_final_mode(path) for _tmp, path in pending]
         with interrupt.commit():
             for (tmp, path), mode in zip(pending, modes):
                 os.chmod(tmp, mode)
