@@ -109,9 +109,9 @@ def _plain_help(parser):
     parser.epilog = _plain(parser.epilog)
     for action in parser._actions:
         action.help = _plain(action.help)
-        for sub in getattr(action, "choices", None) or ():
-            if isinstance(action.choices, dict):
-                _plain_help(action.choices[sub])
+        if isinstance(getattr(action, "choices", None), dict):  # a verb's subparsers
+            for sub in action.choices.values():
+                _plain_help(sub)
         for choice in getattr(action, "_choices_actions", ()):
             choice.help = _plain(choice.help)
 

@@ -23,7 +23,6 @@ An old .npz state or series is converted to a run file first (cavis convert).
 
 
 def add_parser(sub, words=None):
-    """Register ``cavis check``."""
     p = sub.add_parser("check", help=VERBS["check"],
                        description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run", metavar="RUN", help="a run file (.nc from cavis simulate)")
@@ -31,6 +30,5 @@ def add_parser(sub, words=None):
 
 
 def run(args):
-    """Run ``cavis check``."""
     print(check_run(args.run))
     return 0

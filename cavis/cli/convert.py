@@ -26,7 +26,6 @@ command line. RUN.nc is written whole or not at all.
 
 
 def add_parser(sub, words=None):
-    """Register ``cavis convert``."""
     p = sub.add_parser("convert", help=VERBS["convert"],
                        description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("source", metavar="OLD.npz", help="a state or series file of an older cavis")
@@ -36,7 +35,6 @@ def add_parser(sub, words=None):
 
 
 def run(args):
-    """Run ``cavis convert``."""
     import shlex
 
     if not is_npz(args.source):

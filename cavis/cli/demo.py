@@ -8,7 +8,6 @@ from . import VERBS
 
 
 def add_parser(sub, words=None):
-    """Register ``cavis demo``."""
     p = sub.add_parser("demo", help=VERBS["demo"],
                        description=__doc__.splitlines()[0])
     p.add_argument("--scene", default=BUILT_IN_SCENES[0], choices=BUILT_IN_SCENES,
@@ -21,5 +20,4 @@ def add_parser(sub, words=None):
 
 
 def run(args):
-    """Run ``cavis demo``."""
     return render_and_report(default_scene(args.scene), args.out, args)

@@ -49,7 +49,6 @@ Needs the optional dependencies: pip install 'cavis[explore]'.
 
 
 def add_parser(sub, words=None):
-    """Register ``cavis explore``."""
     p = sub.add_parser("explore", help=VERBS["explore"],
                        description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("source", metavar="RUN.nc|SCENE.toml", help="a run file, or a scene to simulate first")
@@ -73,7 +72,6 @@ def _is_loopback(host):
 
 
 def run(args):
-    """Run ``cavis explore``."""
     source = Path(args.source)
     scene_file = source.suffix.lower() == ".toml"
     if scene_file and args.steps is None:

@@ -37,11 +37,7 @@ def add_common_render_options(parser):
 
 def apply_overrides(scene, args):
     """Return ``scene`` with the command-line overrides applied."""
-    changes = {}
-    if args.renderer:
-        changes["render.renderer"] = args.renderer
-    if args.sun_pass:
-        changes["render.sun_pass"] = args.sun_pass
+    changes = {f"render.{name}": value for name in ("renderer", "sun_pass") if (value := getattr(args, name))}
     return scene.replace(**changes) if changes else scene
 
 
@@ -49,7 +45,6 @@ def render_and_report(scene, out, args):
     """Render, print one summary line, return 0."""
     if args.frames is not None and args.frames < 1:
         raise CavisError(f"--frames must be >= 1, got {args.frames}")
-
     executor = SequentialExecutor()
     if args.workers is not None or args.scheduler is not None:
         executor = DaskExecutor(workers=args.workers, scheduler=args.scheduler)
@@ -68,7 +63,6 @@ def render_and_report(scene, out, args):
 
 
 def add_parser(sub, words=None):
-    """Register ``cavis render``."""
     p = sub.add_parser("render", help=VERBS["render"],
                        description=__doc__.splitlines()[0])
     p.add_argument("scene", metavar="SCENE.toml", help="scene file")
@@ -78,5 +72,4 @@ def add_parser(sub, words=None):
 
 
 def run(args):
-    """Run ``cavis render``."""
     return render_and_report(load_scene(args.scene), args.out, args)

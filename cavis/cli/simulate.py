@@ -70,7 +70,6 @@ failed or interrupted run leaves both as they were.
 
 
 def add_parser(sub, words=None):
-    """Register ``cavis simulate``."""
     p = sub.add_parser(
         "simulate",
         help=VERBS["simulate"],
@@ -151,7 +150,6 @@ def _command_line(args):
 
 
 def run(args):
-    """Run ``cavis simulate``; return the exit code."""
     if args.steps is None:
         raise CavisError("--steps N is required")
     if args.out is None:

@@ -61,7 +61,6 @@ OWNED = frozenset([f"{stem}{suffix}" for stem in (*TABLES, "summary") for suffix
 
 
 def add_parser(sub, words=None):
-    """Register ``cavis stats``."""
     p = sub.add_parser("stats", help=VERBS["stats"],
                        description=__doc__.splitlines()[0])
     p.add_argument("runs", nargs="*", metavar="RUN",
@@ -79,10 +78,6 @@ def add_parser(sub, words=None):
     p.set_defaults(func=run)
 
 
-def _formats():
-    return (".csv", ".parquet") if parquet_available() else (".csv",)
-
-
 def _label(paths):
     """Short unique labels: the file names (with their folder where two names clash)."""
     names = [shown(Path(p).name) for p in paths]
@@ -92,7 +87,6 @@ def _label(paths):
 
 
 def run(args):
-    """Run ``cavis stats``."""
     if args.min_size < 1:
         raise CavisError(f"--min-size must be >= 1, got {args.min_size}")
     out = Path(args.out)
@@ -172,9 +166,10 @@ def _read_runs(args, out):
 
 
 def _write_tables(tables, folder):
+    formats = (".csv", ".parquet") if parquet_available() else (".csv",)
     written = []
     for stem, table in tables.items():
-        for suffix in _formats():
+        for suffix in formats:
             write_table(table, folder / f"{stem}{suffix}")
         written.append(f"{stem}.csv")
     return written

@@ -78,7 +78,6 @@ def _step_range(text):
 
 
 def add_parser(sub, words=None):
-    """Register ``cavis view``."""
     p = sub.add_parser(
         "view", help=VERBS["view"],
         description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -188,7 +187,6 @@ def _check_options(args):
 
 
 def run(args):
-    """Run ``cavis view``."""
     slices = _check_options(args)
     panel_size = _panel_size(args.panel_size)
     if args.out is None and not os.environ.get("DISPLAY"):
@@ -208,13 +206,10 @@ def run(args):
 
 def _with_radius(ds, radius):
     """The run with ``--radius`` as its scene's metaball radius (the views take the radius from the scene)."""
-    import dataclasses
-
     if radius is None:
         return ds
     out = ds.copy()
-    scene = scene_of(ds)
-    scene = dataclasses.replace(scene, metaball=dataclasses.replace(scene.metaball, radius=float(radius)))
+    scene = scene_of(ds).replace(**{"metaball.radius": float(radius)})
     out.attrs.update(scene=scene_to_toml(scene), metaball_radius=float(radius))
     return out
 
@@ -260,7 +255,6 @@ def _run_one(args, ds, slices, panel_size):
     )
     picked = ds.sel(step=step)
     if args.out is None:
-
         plotter = build_view(picked, off_screen=False, **options)
         if args.vti:
             with atomic_set():
