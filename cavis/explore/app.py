@@ -207,11 +207,8 @@ class ExplorerApp:
                 handler(**values)
             except CavisError as exc:
                 logging.getLogger(__name__).warning("cavis explore: %s", exc)
-                self._sync_controls()
+                self.server.state.update(self._controls())
         return guarded
-
-    def _sync_controls(self):
-        self.server.state.update(self._controls())
 
     async def _run_play(self):
         state = self.server.state
@@ -349,15 +346,19 @@ class ExplorerApp:
         except OSError as exc:  # taken since free_port looked (e.g. while a scene was simulated)
             raise CavisError(f"cannot listen on {host} port {port} ({exc.strerror or exc})") from None
 
-    async def _stop_serving(self):
-        """Stop what :meth:`serve` serves: its play, its image streams, then the server."""
+    async def _stop_serving(self, quiet=True):
+        """Stop what :meth:`serve` (``quiet``: a stream that fails to close passed over) or :meth:`start` serves.
+
+        Its play, its image streams, then the server.
+        """
         self.server.state.playing = False
         if self._play is not None:
             self._play.cancel()
         for handler in self._handlers.values():
-            with contextlib.suppress(Exception):
+            with contextlib.suppress(Exception) if quiet else contextlib.nullcontext():
                 await handler.close()
-        await self.server.stop()
+        if self._port is not None:
+            await self.server.stop()
 
     def start(self, host=LOOPBACK, port=None):
         """Start serving in the running event loop (Jupyter); return the page's URL."""
@@ -396,13 +397,7 @@ class ExplorerApp:
 
     async def stop(self):
         """Stop a server started with :meth:`start`: its play, its image streams, the server, the Explorer."""
-        self.server.state.playing = False
-        if self._play is not None:
-            self._play.cancel()
-        for handler in self._handlers.values():
-            await handler.close()
-        if self._port is not None:
-            await self.server.stop()
+        await self._stop_serving(quiet=False)
         self.close()
 
     def close(self):

@@ -668,12 +668,8 @@ def _slice_corners(geometry, axis, index):
     horizontal, vertical = [b for b in range(3) if b != a]  # x, y for z; x, z for y; y, z for x
     corner = np.asarray(g.origin, dtype=np.float64) - g.spacing / 2
     corner[a] = g.origin[a] + g.spacing * index
-    ends = []
-    for b in (horizontal, vertical):
-        end = corner.copy()
-        end[b] += g.spacing * g.shape[b]
-        ends.append(end)
-    return corner, ends[0], ends[1]
+    sides = np.diag(g.spacing * np.asarray(g.shape, dtype=np.float64))  # row b: the lattice's extent along axis b
+    return corner, corner + sides[horizontal], corner + sides[vertical]
 
 
 class _TexturedSlice:
