@@ -12,13 +12,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import interrupt
 from ..automaton import CloudAutomaton
 from ..errors import CavisError
 from ..limits import check_steps
 from .dataset import run_dataset
 from .reader import open_run
-from .writer import SEEDED, saved_steps, write_run
+from .writer import SEEDED, _saved_states, saved_steps, write_run
 
 
 def simulate(scene, steps, *, every=1, out=None, progress=None):
@@ -60,14 +59,6 @@ def simulate(scene, steps, *, every=1, out=None, progress=None):
         write_run(out, automaton, steps, every=every, progress=progress)
         return open_run(out)
     saved = saved_steps(automaton.t, steps, every)
-    todo = set(saved)
-    states = [automaton.state(layout="zyx")]
-    for done in range(1, steps + 1):
-        interrupt.check()
-        automaton.step()
-        if automaton.t in todo:
-            states.append(automaton.state(layout="zyx"))
-        if progress is not None:
-            progress(done, steps)
+    states = list(_saved_states(automaton, steps, saved, progress))
     return run_dataset(saved, states, automaton.scene, save_every=every if every is not None else max(steps, 1),
                        initial_state=SEEDED)

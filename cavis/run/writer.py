@@ -271,19 +271,26 @@ def write_run(path, automaton, steps, *, every=None, progress=None, history=None
     steps = check_steps(steps, "steps")
     if every is not None and (isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1):
         raise CavisError(f"run: every must be an integer >= 1, got {every!r}")
-    start = automaton.t
-    saved = saved_steps(start, steps, every)
-    todo = set(saved)
+    saved = saved_steps(automaton.t, steps, every)
     with RunWriter(path, automaton, len(saved), save_every=every if every is not None else max(steps, 1),
                    history=history, initial_state=initial_state, level=level, density=density) as out:
-        state = automaton.state(layout="zyx")
-        out.write(state, automaton.t, layout="zyx")
-        for done in range(1, steps + 1):
-            interrupt.check()  # a stop signal whose exception a finalizer swallowed stops here, not at the end
-            automaton.step()
-            if automaton.t in todo:
-                state = automaton.state(layout="zyx")
-                out.write(state, automaton.t, layout="zyx")
-            if progress is not None:
-                progress(done, steps)
+        for state in _saved_states(automaton, steps, saved, progress):
+            out.write(state, automaton.t, layout="zyx")
     return state
+
+
+def _saved_states(automaton, steps, saved, progress=None):
+    """Run ``automaton`` ``steps`` steps, yielding its state (``layout="zyx"``) now and at each step of ``saved``.
+
+    The automaton is at the state's step while the caller holds it; ``progress(done, steps)`` is called after
+    each step, once its state is taken.
+    """
+    todo = set(saved)
+    yield automaton.state(layout="zyx")
+    for done in range(1, steps + 1):
+        interrupt.check()  # a stop signal whose exception a finalizer swallowed stops here, not at the end
+        automaton.step()
+        if automaton.t in todo:
+            yield automaton.state(layout="zyx")
+        if progress is not None:
+            progress(done, steps)
