@@ -66,15 +66,6 @@ def pareto_front(times, errors):
     return front
 
 
-def knee(times, errors, front):
-    """Index of the Pareto point nearest the origin in log-log space scaled to the front's span."""
-    idx = np.flatnonzero(front)
-    lt, le = np.log10(np.asarray(times)[idx]), np.log10(np.maximum(np.asarray(errors)[idx], 1e-12))
-    span_t, span_e = max(np.ptp(lt), 1e-12), max(np.ptp(le), 1e-12)
-    dist = np.hypot((lt - lt.min()) / span_t, (le - le.min()) / span_e)
-    return int(idx[np.argmin(dist)])
-
-
 def write_csv(path, rows):
     """Write the result rows (dicts with :data:`~cavis.bench._report.COLUMNS`)."""
     with atomic_path(path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as fh:
@@ -105,13 +96,26 @@ def markdown_table(rows):
     return "\n".join(lines)
 
 
-def plot_pareto(path, scene_rows, title):
-    """Log-log time against relative RMSE of one scene's rows, the Pareto front joined."""
+def _pyplot():
+    """matplotlib's pyplot, drawing off screen (Agg)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    return plt
+
+
+def _save(fig, path, dpi):
+    """Write ``fig`` to ``path`` as a PNG of ``dpi``, atomically, and close it."""
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, format="png")
+    _pyplot().close(fig)
+
+
+def plot_pareto(path, scene_rows, title):
+    """Log-log time against relative RMSE of one scene's rows, the Pareto front joined."""
+    plt = _pyplot()
     t = np.array([r["time_ms"] for r in scene_rows])
     e = np.maximum(np.array([r["rel_rmse"] for r in scene_rows]), 1e-6)
     front = np.array([bool(r["pareto"]) for r in scene_rows])
@@ -134,18 +138,12 @@ def plot_pareto(path, scene_rows, title):
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
+    _save(fig, path, 110)
 
 
 def plot_images(path, reference, images, exposure, title, reference_name="ground truth"):
     """The reference (``reference_name``) and each image with its per-pixel error map (``|L - L_gt|`` summed over RGB)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _pyplot()
     n = len(images)
     fig, axes = plt.subplots(2, n + 1, figsize=(2.6 * (n + 1), 4.4), squeeze=False)
     ref = np.asarray(reference, dtype=np.float64)
@@ -165,18 +163,12 @@ def plot_images(path, reference, images, exposure, title, reference_name="ground
     fig.subplots_adjust(right=0.93)
     fig.colorbar(im, cax=fig.add_axes([0.945, 0.12, 0.008, 0.3]))  # beside the grid, not in it
     fig.suptitle(title, fontsize=9)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=100, format="png")
-    plt.close(fig)
+    _save(fig, path, 100)
 
 
 def plot_scaling(path, fractions, frac_ms, sizes, size_ms, title):
     """Frame time against cloud fraction and against image size (two log-log panels)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _pyplot()
     fig, (a, b) = plt.subplots(1, 2, figsize=(9, 3.8))
     for label, ms in frac_ms.items():
         a.plot(100 * np.asarray(fractions), ms, "o-", label=label)
@@ -192,9 +184,7 @@ def plot_scaling(path, fractions, frac_ms, sizes, size_ms, title):
         ax.legend(fontsize=7)
     fig.suptitle(title, fontsize=9)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
+    _save(fig, path, 110)
 
 
 def plot_sweep(path, x, errors, xlabel, threshold, title, labels=None):
@@ -212,11 +202,7 @@ def plot_sweep(path, x, errors, xlabel, threshold, title, labels=None):
     labels : sequence of str, optional
         A note at each x (e.g. the parameter when x is the estimate).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7.5, 4.8))
     for label, e in errors.items():
         auto = label == "auto"
@@ -238,6 +224,4 @@ def plot_sweep(path, x, errors, xlabel, threshold, title, labels=None):
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7, loc="center right")
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
+    _save(fig, path, 110)

@@ -28,7 +28,6 @@ MAX_STEPS_PER_REPEAT = 10_000
 
 
 def add_arguments(parser):
-    """Options of ``cavis bench ca``."""
     parser.add_argument("--quick", action="store_true", help="fewer repetitions, sizes up to 256x256x64")
     parser.add_argument("--repeats", metavar="N", default=None,
                         help="repetitions per figure, >= 1 (default 7, quick 3)")

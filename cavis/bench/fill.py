@@ -43,15 +43,8 @@ VARIANTS = ("shader", "constant", "tiny", "empty")
 
 
 def add_arguments(parser):
-    """Options of ``cavis bench fill``."""
     parser.add_argument("--big", action="store_true", help="the 256x256x32 lattice at 1280x720 instead of the paper scene")
     parser.add_argument("--repeats", metavar="N", default=7, help="renders per variant, >= 1 (default 7)")
-
-
-def _frame(scene):
-    """Metaballs and their light after the scene's warm-up."""
-    balls = scene_state(scene)
-    return balls, sun_light(balls, scene)
 
 
 def _fragments(renderer, c, radius):
@@ -71,7 +64,8 @@ def run(args):
     assert scene.render.levels is None
     if args.big:
         scene = big_scene(scene)
-    balls, light = _frame(scene)
+    balls = scene_state(scene)  # after the scene's warm-up
+    light = sun_light(balls, scene)
     times = {v: [] for v in VARIANTS}
     with VTKBillboardRenderer(scene) as renderer:
         renderer.render(balls, light)  # builds the actor, compiles the shader

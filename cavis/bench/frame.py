@@ -68,7 +68,6 @@ STAGES = ("step", "densities", "sun pass", "view pass", "png")
 
 
 def add_arguments(parser):
-    """Options of ``cavis bench frame``."""
     parser.add_argument("--frames", metavar="N", default=8, help="timed frames per configuration, >= 1 (default 8)")
     parser.add_argument("--configs", nargs="+", choices=tuple(CONFIGS), default=list(CONFIGS),
                         help="configurations to run (default: all)")
@@ -90,25 +89,23 @@ def big_scene(scene, factor=3.2):
     (256x256x32 for the paper scene) and keeps D, so there are ``factor^3``
     times more metaballs.
     """
-    lat = scene.lattice
-    shape = tuple(int(round(n * factor)) for n in lat.shape)
+    def scaled(point):
+        return tuple(factor * x for x in point)
+
+    lat, cam = scene.lattice, scene.camera
     control = tuple(
         dataclasses.replace(cp, keyframes=tuple(
-            dataclasses.replace(kf, position=tuple(factor * x for x in kf.position),
+            dataclasses.replace(kf, position=scaled(kf.position),
                                 radius=None if kf.radius is None else factor * kf.radius)
             for kf in cp.keyframes))
         for cp in scene.seeding.control
     )
-    cam = scene.camera
-    return scene.replace(
-        lattice=dataclasses.replace(lat, shape=shape, origin=tuple(factor * x for x in lat.origin)),
-        seeding=dataclasses.replace(scene.seeding, control=control),
-        camera=dataclasses.replace(
-            cam, position=tuple(factor * x for x in cam.position),
-            focal_point=tuple(factor * x for x in cam.focal_point),
-            parallel_scale=factor * cam.parallel_scale, width=1280, height=720,
-        ),
-    )
+    return scene.replace(**{
+        "lattice.shape": tuple(int(round(n * factor)) for n in lat.shape), "lattice.origin": scaled(lat.origin),
+        "seeding.control": control, "camera.position": scaled(cam.position),
+        "camera.focal_point": scaled(cam.focal_point), "camera.parallel_scale": factor * cam.parallel_scale,
+        "camera.width": 1280, "camera.height": 720,
+    })
 
 
 def time_frames(scene, frames, out_dir, renderers=("vtk",)):

@@ -29,7 +29,6 @@ from .machine import describe
 
 
 def add_arguments(parser):
-    """Options of ``cavis bench metaball``."""
     parser.add_argument("--repeat", metavar="N", default=5, help="runs per timing, >= 1 (median reported; default 5)")
     parser.add_argument("--seed", default=0, help="seed of the random lattices, >= 0 (default 0)")
     parser.add_argument("--radii", metavar="R", nargs="+", default=[3.0, 5.0, 8.0, 12.0],

@@ -73,7 +73,7 @@ from .machine import describe
 
 #: the benchmark's scenes, in the report's order
 SCENES = ("paper", "large", "low-sun", "back-lit", "dense", "solid", "solid-back-lit")
-#: the solid cloud: lattice, ellipsoid center and semi-axes (cells), fraction of its cells cloudy
+#: the solid cloud's lattice
 SOLID_LATTICE = (64, 64, 24)
 #: the solid cloud's ellipsoid: center and semi-axes (cells)
 SOLID_ELLIPSOID = ((31.5, 31.5, 11.5), (24.0, 18.0, 10.0))
@@ -219,7 +219,6 @@ def cached_image(cache_dir, key, render):
     seconds : float or None
         Render time, None when read from the cache.
     """
-
     path = Path(cache_dir) / f"{hashlib.sha256(key.encode()).hexdigest()[:20]}.npy"
     if path.exists():
         return np.load(path), None
@@ -233,14 +232,7 @@ def cached_image(cache_dir, key, render):
 
 
 def ground_truth(scene, metaballs, step_fraction, cache_dir):
-    """The ground-truth image of the state, from ``cache_dir`` when rendered before.
-
-    Returns
-    -------
-    image : numpy.ndarray
-    seconds : float or None
-        Render time, None when read from the cache.
-    """
+    """The ground-truth image of the state, from ``cache_dir`` when rendered before: as :func:`cached_image`."""
     # the render options do not change the ground truth: leave them out of the key
     neutral = dataclasses.replace(scene, render=Render())
     key = f"{scene_hash(neutral)}-{step_fraction!r}-{state_key(metaballs)}"
@@ -278,11 +270,9 @@ def mitsuba_reference(scene, metaballs, cache_dir, seeds=(1, 2)):
 def make(config, scene):
     """The renderer of ``config`` for ``scene`` and its frame function ``metaballs -> image``."""
     if config.renderer == "add_volume":
-
         peer = VolumePeer(scene)
         return peer, peer.render
     if config.renderer.startswith("vtk") or config.renderer == "auto":
-
         require_gl()
     renderer = make_renderer(config.apply(scene))
     return renderer, renderer.render
@@ -318,7 +308,6 @@ def fraction_state(scene, fraction, seed=0):
 
 
 def add_arguments(parser):
-    """Options of ``cavis bench render``."""
     parser.add_argument("--out", required=True, metavar="DIR", help="folder for the report and the cache")
     parser.add_argument("--scenes", nargs="*", choices=SCENES, default=None,
                         help="scenes to run (default: all; --quick: all but large; none with no names)")
@@ -388,7 +377,6 @@ def run_scene(name, args, out, log):
         finite = bool(np.all(np.isfinite(image)))
         note = "" if finite else "non-finite pixels"
         if config.framebuffer == "uint8":
-
             floor = uint8_floor(NumpyBillboardRenderer(Config("numpy").apply(scene)), balls)
             note = f"{100 * floor['fraction']:.0f} % of cloud pixels below the 1/255 floor"
         if config.renderer == "auto":

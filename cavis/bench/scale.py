@@ -22,7 +22,6 @@ from .machine import describe
 
 
 def add_arguments(parser):
-    """Options of ``cavis bench scale``."""
     parser.add_argument("--scene", default=None, help="scene file (default: the built-in paper scene)")
     parser.add_argument("--frames", metavar="N", default=48,
                         help="frames per measurement, >= 1 and at most the scene's (default 48)")

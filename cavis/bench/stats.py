@@ -24,14 +24,13 @@ from ..analysis.stats import _Pass
 from ..automaton import CloudAutomaton
 from ..cli.bench import count
 from ..limits import MAX_STEPS
-from ..scene import default_scene, validate
+from ..scene import default_scene
 from .machine import describe
 
 SIZES = ((80, 80, 10), (256, 256, 64))
 
 
 def add_arguments(parser):
-    """Options of ``cavis bench stats``."""
     parser.add_argument("--repeats", metavar="N", default=15, help="timed steps per lattice, >= 3 (default: 15)")
     parser.add_argument("--warmup", metavar="N", default=None,
                         help=f"steps run before timing, in [0, {MAX_STEPS}] "
@@ -60,14 +59,10 @@ def scaled_scene(shape):
                   for kf in cp.keyframes]
         control.append(dataclasses.replace(cp, keyframes=tuple(frames)))
     cam = scene.camera
-    camera = dataclasses.replace(cam, position=tuple(s * v for v in cam.position),
-                                 focal_point=tuple(s * v for v in cam.focal_point),
-                                 parallel_scale=s * cam.parallel_scale)
-    lattice = dataclasses.replace(scene.lattice, shape=tuple(shape))
-    scene = dataclasses.replace(scene, lattice=lattice, camera=camera,
-                                seeding=dataclasses.replace(scene.seeding, control=tuple(control)))
-    validate(scene)
-    return scene
+    return scene.replace(**{"lattice.shape": tuple(shape), "seeding.control": tuple(control),
+                            "camera.position": tuple(s * v for v in cam.position),
+                            "camera.focal_point": tuple(s * v for v in cam.focal_point),
+                            "camera.parallel_scale": s * cam.parallel_scale})  # validated, as every Scene made
 
 
 def run(args):

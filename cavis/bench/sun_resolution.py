@@ -20,7 +20,6 @@ RESOLUTIONS = (64, 96, 128, 192, 256, 384)
 
 
 def add_arguments(parser):
-    """Options of ``cavis bench sun-resolution``."""
     parser.add_argument("scenes", nargs="*", default=["paper", "back-lit"], metavar="SCENE",
                         help=f"scenes of cavis bench render ({', '.join(br.SCENES)}; default: paper back-lit)")
     parser.add_argument("--cache", default="cavis-bench-cache", help="ground-truth cache folder")
