@@ -225,16 +225,8 @@ def deferred():
     """
     outer = _deliver  # None: outside, a stop signal raises; so does this block, when it ends
     arrived = []  # a signal that another thread took while the block was open: handled here, kept for after
-    if sys.platform == "win32":  # pragma: no cover - no signal masks
-        with delivered_to(arrived.append):
-            yield
-    else:
-        old = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
-        try:
-            with delivered_to(arrived.append):
-                yield
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, old)  # a pending signal is raised here, after the block
+    with _blocked(), delivered_to(arrived.append):
+        yield
     if outer is None:
         check()
     elif arrived:
@@ -327,13 +319,22 @@ def commit():
     that arrives meanwhile is delivered when the block ends, after the
     outputs are whole.
     """
-    if sys.platform == "win32":  # pragma: no cover - no signal masks
+    with _blocked():
         check()
+        yield
+
+
+@contextlib.contextmanager
+def _blocked():
+    """The stop signals blocked in this thread for the block (POSIX; Windows has no signal masks).
+
+    A signal that arrives meanwhile is delivered when the block ends (raised there, by the handlers).
+    """
+    if sys.platform == "win32":  # pragma: no cover - no signal masks
         yield
         return
     old = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
     try:
-        check()
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)  # a pending signal is raised here, after the block

@@ -7,7 +7,6 @@ import contextlib
 import ipaddress
 import os
 import shutil
-import signal
 import sys
 import tempfile
 from pathlib import Path
@@ -113,16 +112,6 @@ def _simulated(scene, steps, every, args):
 
 
 @contextlib.contextmanager
-def _stop_signals_held():
-    """Hold off the stop signals for the block: delivered when it ends."""
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, interrupt.STOP_SIGNALS)
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
-
-
-@contextlib.contextmanager
 def _scratch_folder():
     """A new folder ``cavis-explore-XXXX`` in TMPDIR, removed on leaving, whatever stops the command.
 
@@ -135,7 +124,7 @@ def _scratch_folder():
     parent = os.environ.get("TMPDIR") or tempfile.gettempdir()
     tmp = None
     try:
-        with _stop_signals_held():
+        with interrupt._blocked():
             try:
                 tmp = Path(tempfile.mkdtemp(prefix="cavis-explore-", dir=parent))
             except OSError as exc:
@@ -144,7 +133,7 @@ def _scratch_folder():
         yield tmp
     finally:
         if tmp is not None:
-            with _stop_signals_held():
+            with interrupt._blocked():
                 shutil.rmtree(tmp, ignore_errors=True)
 
 
