@@ -78,7 +78,7 @@ def label_zyx(cld, periodic=False, connectivity=6):
     ----------
     cld : numpy.ndarray of bool, shape (nz, ny, nx)
     periodic, connectivity
-        As in :func:`label_clouds`.
+        As in :func:`~cavis.analysis.label_clouds`.
 
     Returns
     -------

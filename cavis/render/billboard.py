@@ -117,7 +117,7 @@ class NumpyBillboardRenderer(Renderer):
         return out.reshape(cam.height, cam.width, 3).astype(np.float32)
 
     def stack(self, metaballs):
-        """Per pixel: how many billboards are blended into it and their total transmittance (for :func:`uint8_floor`).
+        """Per pixel: how many billboards are blended into it and their total transmittance (for :func:`~cavis.render.billboard.uint8_floor`).
 
         Returns
         -------

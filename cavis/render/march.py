@@ -194,7 +194,7 @@ class NumpyMarchRenderer(_Marcher):
         """The per-pixel sums S and tau_view, (H, W) float64 each (see the module).
 
         Where the volume holds the field ``multiple`` S is (H, W, 4), the
-        sums of :func:`compose` (0 for W and W_d where the volume is ``sky_only``).
+        sums of :func:`~cavis.render.march.compose` (0 for W and W_d where the volume is ``sky_only``).
         ``limit`` (H, W), optional: where each ray ends at opaque geometry
         (ray parameter, world units; inf: nowhere), as the march inside a
         scene ends at the scene's depth.

@@ -10,9 +10,9 @@ light-volume march (:mod:`cavis.render._vtk.march`). When VTK draws it:
    if it moved or the clouds changed, orients the billboards to it, sorts
    them far to near and gives each the light scattered toward this eye
    (:func:`cavis.render.billboard.eye_billboards`); the sun pass only when
-   the metaballs or the sun change (:attr:`CloudActor.sun_passes`).
+   the metaballs or the sun change (``CloudActor.sun_passes``).
 2. **The clouds' own buffer.** Still in that event, the scene drawn so far
-   (color and depth) is copied into textures (:meth:`_Buffers.copy_scene`),
+   (color and depth) is copied into textures (``_Buffers.copy_scene``),
    and the billboards are drawn into a private framebuffer of the
    viewport's size (float32, or 8-bit for ``render.framebuffer =
    "uint8"``) cleared to (0, 0, 0, 1), with the ``"view"`` blend: the
@@ -51,7 +51,7 @@ light-volume march (:mod:`cavis.render._vtk.march`). When VTK draws it:
 The GL state each step changes (framebuffer bindings, blend, depth test and
 mask) is saved before and restored after, so other props never notice the
 clouds. The renderer's order-independent transparency and depth peeling
-are kept off (:func:`_keep_compatible`). A multisampled window stays
+are kept off (``_keep_compatible``). A multisampled window stays
 multisampled (the clouds, composited per pixel, are not smoothed by it;
 the edges of the meshes they do not cover are). VTK draws
 translucent props in the order they were added and they write no depth: a
