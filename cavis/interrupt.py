@@ -34,13 +34,19 @@ Two more moments need care:
 VTK calls back into Python from C++ and cannot always take an exception
 there: :func:`deferred` holds a stop signal off for such a block. Two kinds
 of block: its pipelines' executions (a render, a writer), which cavis wraps
-where it calls them, and the first import of each of VTK's modules, wherever
-it happens (a function's own import, PyVista's): a VTK extension module's
-initialization calls ``vtkmodules.on_vtk_module_init`` and dereferences the
-result unchecked (``vtkPythonUtil::AddModule``), a segfault when the signal's
-exception is raised in there. :func:`handle_stop_signals` therefore puts a
-finder first on ``sys.meta_path`` that imports ``vtkmodules`` and its
-modules with the stop signals deferred (``_DEFERRED_IMPORTS``).
+where it calls them, and the first import of each extension module, wherever
+it happens (a function's own import, PyVista's, Matplotlib's). An extension's
+initialization may run Python code, and an exception raised in there breaks
+it: a VTK module's calls ``vtkmodules.on_vtk_module_init`` and dereferences
+the result unchecked (``vtkPythonUtil::AddModule``, a segfault); pybind11's
+turns it into ``ImportError: initialization failed``, which a library that
+probes an optional dependency (colour-science probing Matplotlib) swallows
+and warns about, and the half-made module then aborted Python at exit
+("Fatal Python error: PyThreadState_Get" in a stop-signal trial).
+:func:`handle_stop_signals` therefore puts a finder first on
+``sys.meta_path`` that imports every extension module, and the package
+``vtkmodules`` with its modules (``_DEFERRED_IMPORTS``), with the stop
+signals deferred.
 """
 
 from __future__ import annotations
@@ -48,6 +54,7 @@ from __future__ import annotations
 import contextlib
 import signal
 import sys
+from importlib.machinery import ExtensionFileLoader
 
 __all__ = ["Interrupted", "STOP_SIGNALS", "check", "commit", "deferred", "delivered_to", "exit_code", "handle_stop_signals",
            "hold_at_start", "installed", "is_command", "received", "reset"]
@@ -234,10 +241,12 @@ def deferred():
 
 
 class _DeferredImports:
-    """The finder of :func:`handle_stop_signals`: the packages of ``_DEFERRED_IMPORTS`` import deferred.
+    """The finder of :func:`handle_stop_signals`: extension modules and the packages of ``_DEFERRED_IMPORTS`` import deferred.
 
-    First on ``sys.meta_path``, it asks the finders after it for a module of
-    those packages and wraps the loader it gets in a :class:`_DeferredLoader`.
+    First on ``sys.meta_path``, it asks the finders after it for each module
+    and wraps the loader of an extension module (``ExtensionFileLoader``,
+    VTK's included) or of a module of those packages in a
+    :class:`_DeferredLoader`; any other spec it returns as found.
     VTK's own finder (``vtkmodules.VTKMetaHook``, which loads the extension
     modules) puts itself first when the package ``vtkmodules`` is imported,
     so after each import this finder steps in front again (:meth:`first`).
@@ -258,16 +267,16 @@ class _DeferredImports:
         return any(name == package or name.startswith(package + ".") for package in _DEFERRED_IMPORTS)
 
     def find_spec(self, name, path=None, target=None):
-        if not self.covers(name):
-            return None
         for finder in list(sys.meta_path):
             find = getattr(finder, "find_spec", None)
             if finder is self or isinstance(finder, type(self)) or find is None:
                 continue
             spec = find(name, path, target)
             if spec is not None:
-                if spec.loader is not None and hasattr(spec.loader, "exec_module"):
-                    spec.loader = _DeferredLoader(spec.loader)
+                loader = spec.loader
+                if hasattr(loader, "exec_module") and (
+                        isinstance(loader, ExtensionFileLoader) or self.covers(name)):
+                    spec.loader = _DeferredLoader(loader)
                 return spec
         return None
 

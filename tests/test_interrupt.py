@@ -304,3 +304,41 @@ def test_the_trials_call_only_a_traceback_of_the_start_up_before_cavis(file, nam
                          timeout=60, preexec_fn=default_stop_signals)
     assert run.returncode == -signal.SIGINT and f"in {name}" in run.stderr, run.stderr
     assert before_cavis(Stopped(run.returncode, run.stdout, run.stderr, False, False), signal.SIGINT) is before
+
+
+def test_a_signal_inside_an_extension_modules_initialization_is_raised_after_it(tmp_path):
+    # _decimal's initialization runs Python code (collections.namedtuple): a Ctrl-C there used to raise in the
+    # middle of it, as in pybind11's inits (Matplotlib's), which then fail with "ImportError: initialization
+    # failed" that a library probing Matplotlib swallows, and Python aborted at exit (a stop-signal trial)
+    run = script(tmp_path, """
+        import traceback
+        assert "_decimal" not in sys.modules
+        SKIP = ("importlib", f"{os.sep}cavis{os.sep}", "contextlib")
+
+        def hook(frame, event, arg):  # the first Python function that _decimal's initialization calls
+            if event != "call" or any(s in frame.f_code.co_filename for s in SKIP):
+                return
+            f = frame.f_back
+            while f is not None:
+                if (f.f_code.co_name == "create_module" and "_bootstrap_external" in f.f_code.co_filename
+                        and getattr(f.f_locals.get("spec"), "name", None) == "_decimal"):
+                    sys.setprofile(None)
+                    os.kill(os.getpid(), signal.SIGINT)
+                    return
+                f = f.f_back
+
+        sys.setprofile(hook)
+        try:
+            import _decimal
+        except KeyboardInterrupt as exc:
+            *_, where, last = traceback.extract_tb(exc.__traceback__)  # last: the handler; where: what it stopped
+            print(last.name, os.path.basename(where.filename), where.name)
+        sys.setprofile(None)
+        interrupt.reset()
+        import _decimal
+        print(_decimal.Decimal(1) + 1)
+    """)
+    assert run.returncode == 0 and run.stderr == "", run.stderr  # no second initialization's warning
+    raised, work = run.stdout.split("\n")[:2]
+    assert raised in ("_handler signal.py pthread_sigmask", "_handler interrupt.py _blocked"), raised  # after it
+    assert work == "2"
