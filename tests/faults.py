@@ -43,7 +43,15 @@ def default_stop_signals():
 
 
 def cavis(*args, timeout=120, limit_file_size=None, env=None, cwd=None):
-    """Run ``cavis ARGS``; returns the CompletedProcess (text)."""
+    """Run ``cavis ARGS``; returns the CompletedProcess (text).
+
+    With ``limit_file_size`` (bytes, RLIMIT_FSIZE) the run writes no bytecode:
+    Python writes a ``.pyc`` with one unchecked ``write``, which the limit cuts
+    short, and would leave a truncated file in the cache for every later import
+    to fail on (``EOFError: marshal data too short``).
+    """
+    if limit_file_size is not None:
+        env = {**(os.environ if env is None else env), "PYTHONDONTWRITEBYTECODE": "1"}
 
     def limit():
         if limit_file_size is not None:

@@ -121,6 +121,18 @@ def test_a_full_disk_during_a_render_is_one_failure_line_and_whole_frames(tmp_pa
     assert all(not p.name.startswith(".") for p in frames)  # no temporary files left
 
 
+def test_a_run_under_a_file_size_limit_leaves_no_cut_bytecode(tmp_path):
+    # scripts/run lets Python keep the bytecode it compiles (PYTHONPYCACHEPREFIX); a .pyc written under the
+    # limit would be cut at 500 bytes and break every later import of its module
+    cache = tmp_path / "pycache"
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env["PYTHONPYCACHEPREFIX"] = str(cache)
+    run = cavis("simulate", "--steps", 1, "--out", tmp_path / "s.npz", env=env, limit_file_size=500)
+    assert run.returncode == 1, run.stderr  # the state is larger than 500 bytes
+    assert not list(cache.rglob("*.pyc"))
+    assert cavis("--version", env=env).returncode == 0 and list(cache.rglob("*.pyc"))  # the cache works unlimited
+
+
 def test_debug_shows_the_traceback_of_a_failure(tmp_path, scene_file):
     run = cavis("--debug", "render", scene_file, "--out", tmp_path / "o", "--video", "none", "--no-progress",
                 "--renderer", "numpy", limit_file_size=500)
