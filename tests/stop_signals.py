@@ -34,7 +34,9 @@ verb: 128 + the signal's number, one line.
 
 from __future__ import annotations
 
+import ast
 import dataclasses
+import importlib.util
 import os
 import random
 import re
@@ -135,10 +137,17 @@ def stop(args, *, delay, signum, cwd=None, env=None, after=None, timeout=90):
     return Stopped(proc.returncode, "".join(lines), "".join(errors), finished, serving)
 
 
+def _class_bodies(module):
+    """The names of the classes ``module`` defines at its top level: their bodies run as frames of those names."""
+    tree = ast.parse(Path(importlib.util.find_spec(module).origin).read_text())
+    return {node.name for node in tree.body if isinstance(node, ast.ClassDef)}
+
+
 #: the frames of a traceback that can end in a KeyboardInterrupt before cavis's handlers are in place: the
-#: package's first statements (up to the call of hold_at_start) and cavis.interrupt's imports, is_command and
-#: hold_at_start itself (a SIGINT between its call and its signal.signal)
-START_UP_FRAMES = {"interrupt.py": {"<module>", "is_command", "hold_at_start"}, "__init__.py": {"<module>"}}
+#: package's first statements (up to the call of hold_at_start) and cavis.interrupt's imports (the bodies of
+#: its classes too), is_command and hold_at_start itself (a SIGINT between its call and its signal.signal)
+START_UP_FRAMES = {"interrupt.py": {"<module>", "is_command", "hold_at_start", *_class_bodies("cavis.interrupt")},
+                   "__init__.py": {"<module>"}}
 FRAME = re.compile(r'^\s*File "(?P<path>[^"]*)", line (?P<line>\d+), in (?P<name>\S+)')
 
 

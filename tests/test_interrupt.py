@@ -294,6 +294,7 @@ runpy.run_module("cavis", run_name="__main__", alter_sys=True)
     ("interrupt.py", "<module>", True),  # cavis.interrupt's imports
     ("interrupt.py", "is_command", True),
     ("interrupt.py", "hold_at_start", True),  # stop-signal trials at 0.07 s land here (stop 35's CI)
+    ("interrupt.py", "Interrupted", True),  # a class body run by that import (a trial at 0.06 s)
     ("_accessor_hook.py", "<module>", False),  # after hold_at_start: a Ctrl-C there is cavis's to report
     ("cli/__init__.py", "main", False),
 ])
