@@ -1,34 +1,10 @@
 """``render.renderer = "auto"``: billboards where the clouds are thin, the ray marcher where not.
 
-The paper's billboards give each metaball one light value and one phase
-value; that holds while a metaball is optically thin and the phase function
-is smooth over the image. Two cheap numbers per frame decide
-(:func:`estimate`):
-
-thickness
-    ``kappa * D * q_bar``, the optical depth through the center of a typical
-    metaball (its central chord integral is 0.999 D), with
-    ``q_bar = sum q^2 / sum q`` (the mean q of the cloud's mass);
-phase peak
-    the largest value of the phase function over the image's pixel
-    directions, relative to isotropic scattering (``4 pi p``): large when
-    the sun is in or near the view and the cloud scatters forward.
-
-Above :data:`THICKNESS` or :data:`PHASE_PEAK` the frame is drawn by the
-light-volume ray marcher (``"vtk-march"``, :mod:`cavis.render.march`),
-otherwise by the billboards (``"vtk"``). The thresholds were measured with
-``cavis bench render --sweeps kappa g`` (BENCHMARKS.md): below them the
-billboards stay within 0.05 relative RMSE of the ground truth at their lower
-cost; above them they do not, and the marcher is within 0.05 everywhere
-measured.
-
-Near a threshold the two are cross-faded, so that an animation whose clouds
-thicken slowly across it shows no jump: within :data:`BLEND` (relative) of a
-threshold the frame is ``(1 - w) * billboards + w * march`` in linear
-radiance, with ``w`` (:attr:`Estimate.march_weight`) rising smoothly from 0
-to 1 across the band. Both renderers draw those frames. The choice and the
-weight depend on the frame's own metaballs and the scene only, never on
-earlier frames, so a resumed or distributed animation gives the same bytes.
+Two cheap numbers per frame (:func:`estimate`), the metaballs' optical thickness and the phase
+function's peak over the image, choose the billboards (``"vtk"``) or the light-volume marcher
+(``"vtk-march"``), cross-faded within :data:`BLEND` of either threshold; the choice depends on the
+frame's own metaballs and the scene only (docs/method.md, 'Choosing the renderer: "auto"', has
+the definitions and the measurements behind the thresholds and the band).
 """
 
 from __future__ import annotations
@@ -44,7 +20,7 @@ from .camera import EyeCamera
 from .optics import FOUR_PI, scene_phase
 from .sun import light_direction
 
-#: Metaball optical thickness above which "auto" marches (see the module).
+#: Metaball optical thickness above which "auto" marches.
 THICKNESS = 0.5
 
 #: Phase peak over the image (relative to isotropic) above which "auto" marches.
@@ -65,7 +41,7 @@ def _ramp(value, threshold):
 
 @dataclasses.dataclass(frozen=True)
 class Estimate:
-    """The two numbers "auto" decides by (see the module)."""
+    """The two numbers "auto" decides by (docs/method.md, 'Choosing the renderer: "auto"')."""
 
     thickness: float
     phase_peak: float

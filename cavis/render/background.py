@@ -1,10 +1,7 @@
 """What the eye sees where no cloud is: a constant color, a sky gradient or a physical sky.
 
-The gradient depends only on the view ray's direction: with
-``e = clamp(d_z, 0, 1)`` (the sine of the ray's elevation above the
-horizon; rays below the horizon see the horizon color) the radiance is
-``horizon + (zenith - horizon) * e``. A billboard renderer and the ray
-marcher both evaluate it per pixel ray, so they see the same sky.
+The gradient depends only on the view ray's direction (docs/method.md, 'The sky background');
+every renderer evaluates it per pixel ray, so they all see the same sky.
 
 The physical sky (``kind = "sky"``) is the daylight model of Preetham,
 Shirley and Smits (1999) driven by the sun's elevation and azimuth and the

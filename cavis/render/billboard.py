@@ -1,33 +1,12 @@
 """The NumPy billboard renderer: the paper's view pass in software (the reference).
 
-The image (docs/method.md, 'The view pass', in the physical model all
-renderers share):
-
-1. the background of every pixel (:mod:`cavis.render.background`);
-2. the metaballs farthest from the eye first
-   (:meth:`cavis.render.camera.EyeCamera.view_order`);
-3. each metaball i's billboard, the square of side 2D facing the eye
-   (:meth:`~cavis.render.camera.EyeCamera.billboard_frames`), blended as
-   ``buffer = buffer * A + R * I_i`` with
-   ``I_i = omega * kappa * phase(theta_i) * E_i``: ``E_i`` the light reaching
-   the metaball (:mod:`cavis.render.sunpass`), ``theta_i`` the angle between
-   the sunlight's direction of travel and the direction from the center to
-   the eye, R and A from :class:`cavis.render.texture.BillboardTextures`.
-
-R and A are evaluated where the ray through each pixel center meets the
-billboard's plane (perspective-correct), at in-plane offsets along the
-billboard's (u, v) axes; pixels whose ray meets the plane outside the
-square, behind the eye or in front of the near plane are not covered.
-Metaballs with their center behind the camera (depth <= 0) are skipped.
-
-How it is vectorised: every billboard's candidate pixels are listed at once
-(:mod:`cavis.render.raster`), evaluated, and sorted by (pixel, drawing
-order). The over-operator is associative, so per pixel the sequential blend
-equals ``bg * prod_k A_k + sum_k R_k I_k prod_{m after k} A_m``; the
-products are exponentials of differences of a cumulative sum of log A
-(each clamped at :data:`cavis.render.texture.LOG_A_MIN`), so deep stacks
-underflow gracefully to 0 and nothing is divided by a vanishing alpha.
-Internally float64; the image is returned as float32.
+The background, then each metaball's eye-facing billboard, farthest first, blended as
+``buffer = buffer * A + R * I`` (docs/method.md, 'The view pass', with the formulas;
+:func:`eye_billboards` gives the billboards and I). Every billboard's candidate pixels are listed
+at once (:mod:`cavis.render.raster`), evaluated, sorted by (pixel, drawing order) and blended by
+:func:`composite` from cumulative sums of log A (each clamped at
+:data:`cavis.render.texture.LOG_A_MIN`), so deep stacks underflow gracefully to 0 and nothing is
+divided by a vanishing alpha. Internally float64; the image is returned as float32.
 """
 
 from __future__ import annotations
@@ -247,7 +226,7 @@ class NumpyBillboardRenderer(Renderer):
 
 
 def eye_billboards(camera, scene, metaballs, light):
-    """The view pass's billboards (steps 2 and 3 of the module docstring), shared by the NumPy and the VTK renderer.
+    """The view pass's billboards (docs/method.md, 'The view pass'), shared by the NumPy and the VTK renderer.
 
     Metaballs whose sphere lies wholly outside the view are skipped too
     (:meth:`~cavis.render.camera.EyeCamera.in_view`: they cannot touch a
@@ -320,7 +299,7 @@ def composite(pix, log_a, r, bb, intensity, background):
     Returns
     -------
     numpy.ndarray
-        (P, 3) float64: the sequential blend per pixel, as the module docstring computes it.
+        (P, 3) float64: the sequential blend per pixel (the module docstring says how).
     """
     n_pix = len(background)
     out = background.copy()
@@ -344,12 +323,9 @@ UINT8_STEP = 1.0 / 255.0
 def uint8_floor(renderer, metaballs):
     """Detect the 1/255 floor of an 8-bit framebuffer for these metaballs.
 
-    In an 8-bit buffer ``x * A`` rounds back to ``x`` once ``x (1 - A) <
-    1/510``, so a deep stack's transmittance stops at 1/255 instead of
-    falling towards 0, and the background keeps showing through at that
-    weight. The pixels at risk are those with at least one blend and a true
-    (float) transmittance below 1/255 (where one A alone is below 1/510 the
-    8-bit buffer does reach 0, so not every flagged pixel sticks).
+    An 8-bit buffer holds no transmittance below 1/255 (docs/method.md, 'The view pass'). The pixels
+    at risk are those with at least one blend and a true (float) transmittance below 1/255 (where one
+    A alone is below 1/510 the 8-bit buffer does reach 0, so not every flagged pixel sticks).
 
     Parameters
     ----------

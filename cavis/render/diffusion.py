@@ -1,41 +1,19 @@
 """The diffusion of sunlight through a cloud: the fluence of the light scattered at least once.
 
-Deep in a cloud light has scattered so often that its radiance is nearly
-isotropic; there the diffusion (P1) approximation of radiative transfer
-holds (Ishimaru, "Wave propagation and scattering in random media", 1978,
-ch. 9; Stam, "Multiple scattering as a diffusion process", 1995). With
-sigma_t = kappa rho, sigma_s = omega sigma_t, sigma_a = sigma_t - sigma_s,
-the transport coefficient sigma_tr = sigma_t - g sigma_s and the sun's
-irradiance reaching x, ``E_sun exp(-kappa tau(x))``, the fluence phi of the
-scattered light obeys
+:func:`sun_fluence` solves the diffusion (P1) equation with the first scattering as its source
+(each cell's ``Q0`` the light the beam loses across it, :func:`first_scattering`), per unit sun
+irradiance on a regular grid: 7-point finite volumes, conjugate gradients with a Jacobi
+preconditioner (docs/method.md, 'Multiple scattering', has the equation and its references).
 
-    -div(D grad phi) + sigma_a phi = Q0 - div(3 D Q1),    D = 1 / (3 sigma_tr)
-
-with the first scattering as its source: ``Q0 = sigma_s E_sun exp(-kappa tau)``
-and its first moment ``Q1 = g Q0 d`` along the sunlight's direction of
-travel d (g is the phase function's mean cosine,
-:func:`cavis.render.optics.mean_cosine`; each cell's ``Q0`` is the light the
-beam loses across it, :func:`first_scattering`). :func:`sun_fluence` solves it per unit E_sun on a regular grid
-(7-point finite volumes, conjugate gradients with a Jacobi preconditioner).
-
-Outside the cloud light streams away rather than diffusing. The grid
-replaces that by a lossy medium: where sigma_tr falls below
-``BOUNDARY / D`` (D the metaball radius) the diffusion coefficient is that of ``BOUNDARY / D``
-and the light is absorbed at ``LEAK`` times the shortfall. For a layer of
-loss sigma and D = 1 / (3 sigma) the fluence falls as exp(-sqrt(3) sigma z),
-so the cloud sees the mixed (Robin) boundary ``phi + z_b d(phi)/dn = 0``
-with an extrapolation length z_b of the order of 1 / sigma_tr, the
-classical condition, whatever the layer's loss. The grid's outer faces
-hold Marshak's condition, the net flux out ``J = phi / 2``.
-
-A grid spacing holds at most ``CELL_DEPTH`` transport mean free paths: a
-denser cell would trap the light it takes in at its centre, where in the
-cloud that light is taken in within a free path of the surface and leaves
-again. ``BOUNDARY``, ``LEAK`` and ``CELL_DEPTH`` were fitted with the other
-parameters of :mod:`cavis.render.multiple` (which says how to search them
-again). ``BOUNDARY`` is a transport coefficient, not a density: a wide
-cloud of low density, whatever its optical thickness, is "outside" through
-and through, and dimmed (the slab test of the renderers).
+Outside the cloud light streams away rather than diffusing. The grid replaces that by a lossy
+medium: where the transport coefficient sigma_tr falls below ``BOUNDARY / D`` (D the metaball
+radius) the diffusion coefficient is that of ``BOUNDARY / D`` and the light is absorbed at
+``LEAK`` times the shortfall. For a layer of loss sigma and diffusion coefficient 1 / (3 sigma)
+the fluence falls as exp(-sqrt(3) sigma z), so the cloud sees the mixed (Robin) boundary
+``phi + z_b d(phi)/dn = 0`` with z_b of the order of 1 / sigma_tr, the classical condition,
+whatever the layer's loss. The grid's outer faces hold Marshak's condition ``J = phi / 2``, and a
+grid spacing holds at most ``CELL_DEPTH`` transport mean free paths. ``BOUNDARY``, ``LEAK`` and
+``CELL_DEPTH`` were fitted with the other parameters of :mod:`cavis.render.multiple`.
 """
 
 from __future__ import annotations

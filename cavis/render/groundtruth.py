@@ -1,28 +1,10 @@
 """The ground truth: a single-scattering ray marcher over the metaball density.
 
-Per pixel ray (:mod:`cavis.render.camera`), with extinction ``kappa rho``
-and scattering ``omega kappa rho``:
-
-    L = T_view(end) * background
-        + integral of T_view(t) kappa rho(t) dt * omega * phase(theta) * E_sun * T_sun(t)
-
-``T_view`` is the transmittance from the eye, ``T_sun(x) = exp(-kappa
-tau(x))`` the transmittance from x to the sun, computed *exactly* from the
-partial chord integrals of the metaballs the ray toward the sun crosses
-(:func:`cavis.render.sunpass.optical_depth_to_sun`; no marching toward the
-sun), and theta the angle between the sunlight's direction of travel and
-the direction to the eye.
-
-The view integral is marched only where there is density: the ray's
-intervals inside the metaballs' spheres (radius D), merged, each cut into
-``ceil(length / step)`` equal segments. On a segment of length dt with the
-density rho and sun transmittance at its midpoint, the step is
-energy-conserving: the segment's optical depth ``delta = kappa rho dt``
-attenuates by ``exp(-delta)`` and scatters ``T (1 - exp(-delta))`` times the
-source (exact for piecewise-constant density; ``-expm1`` keeps it accurate
-for thin segments). Samples behind an optical depth of :data:`TAU_CUT` from
-the eye (T < 1e-13) skip the sun computation; their contribution is below
-that bound. The ray starts at the camera's near plane, like the billboards.
+Per pixel ray (:mod:`cavis.render.camera`) from the near plane, the view integral marched in
+equal segments inside the metaballs' spheres, with the exact sun transmittance of
+:func:`cavis.render.sunpass.optical_depth_to_sun` at each segment's midpoint and an
+energy-conserving step (``-expm1`` keeps it accurate for thin segments); samples behind an
+optical depth of :data:`TAU_CUT` from the eye are skipped (docs/method.md, 'The ground truth').
 """
 
 from __future__ import annotations

@@ -1,24 +1,9 @@
 """From linear radiance to 8-bit sRGB pictures.
 
-The renderers return linear RGB (float32, row 0 at the top). For a picture
-the radiance is multiplied by ``exposure``, clipped to [0, 1] and encoded
-with colour-science's sRGB transfer function (``colour.cctf_encoding``),
-rounded to the nearest of 256 codes.
-
-Tone mapping (``tone_map``, the scene's ``render.tone_map``): ``"none"``
-clips the exposed radiance at 1, as above; ``"filmic"`` first passes it
-through the fit of the ACES filmic curve (RRT + ODT) by Narkowicz (2015,
-"ACES Filmic Tone Mapping Curve", knarkowicz.wordpress.com)
-
-    f(x) = x (2.51 x + 0.03) / (x (2.43 x + 0.59) + 0.14),
-
-divided by its limit 2.51 / 2.43, so that it reaches white only as the
-radiance goes to infinity instead of at x = 7.2 (mid-tones 3 % darker than
-the fit's): monotone, f(0) = 0, a toe below about 0.1 and a shoulder that
-rolls highlights off; an exposure of 16 x the white point still maps below 1.
-The curve acts on each channel (as in Narkowicz's shader), so a bright
-colored highlight desaturates towards white, like film. The renderers'
-linear radiance is unchanged: only the 8-bit encoding tone-maps.
+The radiance is multiplied by ``exposure``, tone-mapped (``tone_map``: ``"none"`` or Narkowicz's
+fit of the ACES filmic curve over its limit, :func:`tone_map_curve`), clipped to [0, 1] and
+encoded with colour-science's sRGB transfer function, rounded to the nearest of 256 codes
+(docs/method.md, 'Exposure and sRGB'); the renderers' linear radiance is unchanged.
 
 Evaluating the transfer function per pixel costs more than rendering a frame,
 so :func:`to_srgb8` uses its inverse once instead: the linear value at which
@@ -54,7 +39,7 @@ TOP_CODE_RADIANCE = ((254.5 / 255 + 0.055) / 1.055) ** 2.4
 """The linear value from which sRGB encodes to code 255 (IEC 61966-2-1)."""
 
 ACES_FIT = (2.51, 0.03, 2.43, 0.59, 0.14)
-"""Narkowicz's (2015) fit a, b, c, d, e of the filmic curve (module docstring; the clouds' composite uses them too)."""
+"""Narkowicz's (2015) fit a, b, c, d, e of the filmic curve (:func:`tone_map_curve`; the clouds' composite too)."""
 
 _CELLS = 1 << 16
 
@@ -77,7 +62,7 @@ def _srgb_table():
 def tone_map_curve(x, tone_map="filmic"):
     """The tone curve ``tone_map`` at exposed radiance ``x`` (array, >= 0): ``"none"`` returns ``x``.
 
-    ``"filmic"``: Narkowicz's ACES fit over its limit (module docstring), in [0, 1).
+    ``"filmic"``: Narkowicz's ACES fit over its limit (docs/method.md, 'Exposure and sRGB'), in [0, 1).
     """
     _check_tone_map(tone_map)
     if tone_map == "none":
@@ -102,7 +87,7 @@ def to_srgb8(linear, exposure=1.0, tone_map="none"):
     exposure : float
         Multiplier (> 0) applied before encoding.
     tone_map : str
-        One of :data:`TONE_MAPS`, applied after ``exposure`` (module docstring);
+        One of :data:`TONE_MAPS`, applied after ``exposure`` (:func:`tone_map_curve`);
         ``"none"`` gives the bytes cavis always wrote.
 
     Returns
@@ -255,9 +240,8 @@ def auto_exposure(linear, background=None, tone_map="none", percentile=99.0, key
     mean of the luminance (Rec. 709 weights) of the same pixels, the curve's
     shoulder taking the highlights. The default key 0.5, 1.5 stops above
     Reinhard's middle grey 0.18, is for the cloud pixels: a bright subject,
-    placed high as photographers place snow and cloud. Per frame, so an animation's exposure
-    follows its clouds; take one frame's value for a steady one (:func:`scene_exposure`
-    does, for ``render.exposure = "auto"``). 1 for a black image.
+    placed high as photographers place snow and cloud. Per frame; :func:`scene_exposure`
+    takes one frame's for ``render.exposure = "auto"``. 1 for a black image.
     """
     _check_tone_map(tone_map)
     linear = np.nan_to_num(np.asarray(linear, dtype=np.float64), nan=0.0, posinf=0.0, neginf=0.0)
@@ -283,9 +267,7 @@ def scene_exposure(scene, first_frame, background=None):
     ``render.exposure`` when it is a number. For ``"auto"``, the meter
     :func:`auto_exposure` (under the scene's ``render.tone_map``) read once,
     on the cloud pixels of the animation's first frame: every frame takes
-    that value, so the picture does not pump as clouds grow and die, and a
-    frame's bytes do not depend on which frames were rendered before it (a
-    resumed or Dask-rendered animation is the same).
+    that value (docs/method.md, 'Exposure and sRGB', says why).
 
     Parameters
     ----------

@@ -1,35 +1,12 @@
 """The light volume: density and sunlight on a grid, what the ray marchers sample.
 
-For a set of metaballs and a sun direction ``d`` the volume holds, at every
-point ``origin + spacing * (a, b, c)`` of a regular grid covering the
-metaballs' spheres:
-
-``density``
-    rho (eq. 6), exact at the grid points
-    (:meth:`cavis.metaball.MetaballSet.density_grid` for sets on a lattice).
-``sun_depth``
-    The optical depth per unit kappa from the point to the sun,
-    ``sum_j q_j partial_chord_integral(s_j, t_j, D)`` (the partial chords of
-    the ``"exact"`` sun pass, :mod:`cavis.render.sunpass`), also exact at
-    the grid points: no marching toward the sun. A grid point at lattice
-    coordinates ``i + r / s`` (s samples per cell, residue r) sees the same
-    stencil of casters from every i, so each of the s^3 residues is one
-    convolution of the q lattice (:func:`cavis.render.sunpass.stencil_sum`).
-
-Between grid points both are interpolated trilinearly. The optical depth,
-not the transmittance, is interpolated: it is smooth (an integral of the
-density) where ``exp(-kappa tau)`` falls by orders of magnitude across a
-voxel of a thick cloud.
-
-``occupancy`` marks the bricks of :data:`BRICK` x :data:`BRICK` x
-:data:`BRICK` voxels in which the interpolated density is anywhere > 0, so
-a marcher skips the others without changing its sum. The grid's outer
-points have density 0 (it covers the spheres with a margin): clamped to
-the edge, a sample outside the grid reads 0, as it does in a skipped brick.
-
-The volume does not depend on the camera (:func:`light_volume_key`). The
-light scattered more than once is three more fields on the same grid
-(``multiple``).
+For a set of metaballs and a sun direction the volume holds, on a regular grid covering the
+metaballs' spheres, the density and the sun's optical depth per unit kappa, both exact at the grid
+points and interpolated trilinearly between them, and the occupancy of its bricks
+(docs/method.md, 'The light-volume marcher', says how and why). The grid's outer points have
+density 0: clamped to the edge, a sample outside the grid reads 0, as it does in a skipped brick.
+The volume does not depend on the camera (:func:`light_volume_key`); the light scattered more than
+once is three more fields on the same grid (``multiple``).
 """
 
 from __future__ import annotations
@@ -251,7 +228,7 @@ def _scene_light_volume(metaballs, scene):
         fields = np.zeros(volume.shape + (3,), np.float32)
         fields[..., 1] = sky
         return dataclasses.replace(volume, multiple=fields, sky_only=True)
-    # the diffuse light's fields on the volume's grid: depths, not transmittances (the module says why), and the slowly
+    # the diffuse light's fields on the volume's grid: depths, not transmittances (docs/method.md), and the slowly
     # varying factors of W (cavis.render.multiple.weight_factors)
     kappa = scene.optics.kappa
     size, up, down, corner, step = diffuse_fields(metaballs)

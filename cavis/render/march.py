@@ -1,38 +1,15 @@
 """The light-volume ray marcher: single scattering through a sampled cloud, in NumPy.
 
-The model (shared with the OpenGL implementation,
-:class:`cavis.render._vtk.march.VTKMarchRenderer`, which this module is the
-reference of):
-
-- the density rho and the sun optical depth tau come from the
-  :class:`~cavis.render.lightvolume.LightVolume` of the frame, interpolated
-  trilinearly (clamped to the grid's edge, where both are 0 and the sun
-  depth no longer matters);
-- every pixel's ray (:mod:`cavis.render.camera`) starts at the near plane or
-  where it enters the grid's box, whichever is later, and is sampled at the
-  midpoints ``t_k = t_start + (k + 1/2) dt`` of segments of length
-  ``dt = render.march_step * D``, every midpoint up to where it leaves the
-  box (or meets opaque geometry, in a scene);
-- a segment of optical depth ``delta = kappa rho(t_k) dt`` attenuates by
-  ``exp(-delta)`` and scatters ``T (1 - exp(-delta)) exp(-kappa tau(t_k))``
-  (the ground truth's energy-conserving step,
-  :mod:`cavis.render.groundtruth`, with the sun's transmittance read from
-  the volume instead of summed over partial chords);
-- a ray stops once its optical depth from the eye reaches :data:`TAU_STOP`
-  and is then opaque (``tau_view = inf``): the background and the light
-  scattered behind, at most ``exp(-TAU_STOP)`` of what is there, are
-  dropped. Samples in bricks the volume's occupancy marks empty are skipped
-  (they add exactly nothing). In a thick cloud rays thus end after a few
-  samples.
-
-Per pixel the march gives the scattered sum ``S = sum T (1 - exp(-delta))
-T_sun`` and the optical depth ``tau_view``; the image is
-``background * exp(-tau_view) + omega * phase(theta) * E_sun * S``
-(:func:`compose`, with the per-pixel terms of :func:`pixel_terms`, made
-once per renderer), the phase per pixel, as the ray's direction fixes theta.
-With multiple scattering, or ``optics.sky_light``, the same march sums the
-volume's fields W, F and W_d in place of the sun's transmittance
-(:mod:`cavis.render.multiple`; F alone for the sky's single scattering).
+The reference of the OpenGL marcher (:class:`cavis.render._vtk.march.VTKMarchRenderer`), same
+model (docs/method.md, 'The light-volume marcher'): each pixel's ray samples the frame's
+:class:`~cavis.render.lightvolume.LightVolume` at the midpoints of segments of
+``render.march_step * D``, from the near plane or the grid's box to where it leaves the box (or
+meets opaque geometry, in a scene), skips empty bricks and stops, opaque, at an optical depth of
+:data:`TAU_STOP`. Per pixel it gives the scattered sum S and the optical depth ``tau_view``, and
+:func:`compose` the image with the per-pixel terms of :func:`pixel_terms`, made once per renderer.
+With multiple scattering, or ``optics.sky_light``, the same march sums the volume's fields W, F
+and W_d in place of the sun's transmittance (:mod:`cavis.render.multiple`; F alone for the sky's
+single scattering).
 """
 
 from __future__ import annotations

@@ -1,73 +1,15 @@
 """The fast approximation of multiple scattering (``optics.scattering = "multiple"``).
 
-Light scattered more than once is what makes clouds white: on the paper
-scene every order together carries about 5.5 times the radiance of the
-first (Mitsuba 3, :mod:`cavis.render.mitsuba`). The fast renderers add it
-as a second source beside single scattering. Two models share the work,
-each where it holds:
-
-* **Diffusion**, where a cloud is thick in transport terms: light that has
-  scattered many times is nearly isotropic, and its fluence phi solves the
-  diffusion equation with the first scattering as its source
-  (:func:`cavis.render.diffusion.sun_fluence`, on the grid of :func:`fluence_field`).
-* **Octaves**, where it is thin (or the phase function so forward-peaked
-  that little of the light has turned): the form of production cloud
-  renderers (Wrenninge et al., "Oz: the great and volumetric", 2013;
-  Hillaire, "Physically based sky, atmosphere and cloud rendering in
-  Frostbite", 2016), in which the i-th octave sees the sun through ``a^i``
-  of the extinction and scatters ``b^i`` of the light, standing for the
-  light that went deeper and lost some energy on its way:
-  ``O = (1 - exp(-kappa s)) sum_{i=1}^{N} b^i exp(-a^i kappa tau)``
-  (:func:`meet_again` times :func:`octave_series`).
-
-Per unit of scattering and of sun irradiance, at a point of sun depth tau,
-
-    W = (1 - w) O + w (1 - v) phi,    W_d = w v phi,
-    w = 1 - exp(-BLEND kappa (1 - g omega) s),    v = 1 - exp(-ISOTROPY kappa (1 - g omega) s),
-
-with ``s`` the cloud's local optical size per unit kappa: the density
-averaged over a Gaussian of width :data:`SIZE_RADIUS` D, times that width;
-``kappa (1 - g omega) s`` is that size in transport mean free paths (g the
-phase function's mean cosine). The factor ``1 - exp(-kappa s)`` is the
-chance that light scattered once meets the cloud again: with it, and with
-phi growing as kappa, the multiple part vanishes as kappa^2 where the cloud
-is thin (single scattering as kappa), so that optical thickness to 0 gives
-single scattering. The radiance a sample sends to the eye is then
-
-    omega E_sun (p(theta) exp(-kappa tau) + p_m(theta) W + W_d / (4 pi)) * (scattered fraction)
-
-with ``p_m`` the scene's phase function with its asymmetry g raised to
-:data:`PHASE_POWER` (:func:`multiple_phase`): n scatterings of a
-Henyey-Greenstein phase have the mean cosine g^n, and the orders beyond the
-first are weighted toward the low ones. The share v of the diffused light
-has crossed enough transport mean free paths to have forgotten the sun's
-direction: it leaves isotropically (``W_d``), so that a thick cloud seen
-against the sun glows rather than shining with the forward peak.
-
-The sky lights the clouds too: from above with its irradiance over the
-upper hemisphere (:func:`sky_irradiance`) through the optical depth toward
-the zenith, from below with the lower hemisphere's through the depth toward
-the ground, each once and in octaves, isotropically, and never more than
-the maximum principle of transport allows (:data:`SKY_BOUND`, no fit). Per unit of the total
-sky irradiance E_sky that light is F (:func:`sky_weight`), and a sample
-scatters ``omega E_sky F / (4 pi)`` of it (:func:`sky_light`). In single
-scattering, with ``optics.sky_light``, the renderers add the first order
-alone, ``F = s_up exp(-kappa tau_up) + s_down exp(-kappa tau_down)``
-(:func:`sky_first_order`), on the same column depths.
-
-The parameters (:data:`OCTAVES`, :data:`SKY_OCTAVES`, :data:`BLEND`, :data:`ISOTROPY`, :data:`PHASE_POWER`,
-:data:`SIZE_RADIUS` and those of :mod:`cavis.render.diffusion`) were fitted
-to Mitsuba's every-order images of the paper, back-lit, solid and low-sun
-scenes (80 x 60 and 100 x 75 pixels), minimizing the largest relative RMSE
-(docs/guide/renderers.md). ``benchmarks/multiple/fit.py``, in the
-repository, searches them again from those scenes' cached references, with
-its objective in code: its optimum is 16 % lower there and 3 % lower on
-nine held-out scenes, so these values stay until the model changes. On
-homogeneous slabs the model is dimmer than the exact answer, by up to 30
-times where a thick slab's density is low (``tests/render/test_slab_transport.py``:
-the diffusion counts such a slab as outside the cloud). Where a cloud is thick the diffusion carries the
-multiple part, which conserves energy: a conservative half-space sends back
-no more than its exact radiance (the tests).
+A second source beside single scattering, in every fast renderer: the diffusion where a cloud is
+thick (:func:`cavis.render.diffusion.sun_fluence`, on the grid of :func:`fluence_field`), the
+octave sum ``O`` (:func:`meet_again` times :func:`octave_series`) where it is thin, and the sky's
+light from above and below (docs/method.md, 'Multiple scattering' and 'Sky light in single
+scattering', with every formula; the fit and its errors: docs/guide/renderers.md). The names used
+here, per unit of scattering and of sun irradiance: the sun's multiple part
+``W = (1 - w) O + w (1 - v) phi``, drawn with the phase p_m of :func:`multiple_phase`, and its
+isotropic part ``W_d = w v phi``, with ``w = 1 - exp(-BLEND t)``, ``v = 1 - exp(-ISOTROPY t)``,
+``t = kappa (1 - g omega) s`` and s the :func:`optical_size`; the sky's light F (:func:`sky_weight`),
+of which a sample scatters ``omega E_sky F / (4 pi)`` (:func:`sky_light`).
 """
 
 from __future__ import annotations
@@ -104,7 +46,7 @@ class Octaves:
     n: int
 
 
-#: the fitted parameters of the sun's octaves (see the module docstring)
+#: the fitted parameters of the sun's octaves (docs/method.md, 'Multiple scattering')
 OCTAVES = Octaves(a=0.7, b=0.85, n=8)
 
 #: those of the sky's
@@ -119,7 +61,7 @@ BLEND = 8.0
 #: how fast the diffused light turns isotropic with the optical size in transport mean free paths (v of the docstring)
 ISOTROPY = 2.0
 
-#: the power to which the multiple part's phase function raises the asymmetry g
+#: the power to which the multiple part's phase function raises g (n scatterings: g^n; the low orders weigh most)
 PHASE_POWER = 3.0
 
 #: the most each sky hemisphere's term of F may be: the maximum principle of transport (:func:`sky_weight`), not a fit
@@ -243,14 +185,7 @@ def sky_weight(depth_up, depth_down, meet, kappa, background, octaves=None, sun=
     :data:`SKY_OCTAVES` as it stands when called), ``meet`` times
     :func:`octave_series`; ``meet=None`` keeps the first order alone
     (:func:`sky_first_order`). Each hemisphere's term is at most
-    :data:`SKY_BOUND`, 2: a hemisphere of mean radiance L gives E = 2 pi L
-    (:func:`sky_irradiance`), whose light scatters ``omega E term / (4 pi)
-    = omega L term / 2``; in a conservative medium no radiance exceeds the
-    largest radiance that lights it (the maximum principle), so the fluence
-    is at most 4 pi L and that light at most ``omega L``. A conservative
-    half-space under a uniform hemisphere holds exactly that everywhere (the
-    uniform radiance L solves its transport equation): the octaves' sum,
-    about 3.7 where a thick cloud meets the sky, overshot it by 1.85 times.
+    :data:`SKY_BOUND` (the maximum principle: docs/method.md, 'Multiple scattering').
 
     Returns
     -------
@@ -277,7 +212,7 @@ def sky_weight(depth_up, depth_down, meet, kappa, background, octaves=None, sun=
 def sky_first_order(depth_up, depth_down, kappa, background, sun=None):
     """F of the sky's light scattered once (``optics.sky_light`` in single scattering): :func:`sky_weight` without octaves.
 
-    s_up and s_down of the module docstring's F are the hemispheres' shares of the sky's luminance.
+    s_up and s_down of its F (docs/method.md) are the hemispheres' shares of the sky's luminance.
     """
     return sky_weight(depth_up, depth_down, None, kappa, background, sun=sun)
 

@@ -1,14 +1,9 @@
 """Phase functions: how much of the scattered light goes in each direction.
 
-The scattering angle theta is the angle between the sunlight's direction of
-travel and the direction from the scattering point to the eye, so theta = 0
-is forward scattering (looking toward the sun through a thin cloud is bright).
-Every phase function here is normalized over the sphere,
-``integral of p(theta) dOmega = 1``, so an isotropic scatterer has
-``p = 1 / (4 pi)``; the renderers scatter ``omega * kappa * rho * p * E``.
-
-Functions take ``cos_theta`` (any array shape) and return float64 values of
-the same shape.
+Each is normalized over the sphere, of the scattering angle theta (0 forward) between the
+sunlight's direction of travel and the direction to the eye (docs/method.md, 'The physical
+model', with the formulas). Functions take ``cos_theta`` (any array shape) and return float64
+values of the same shape.
 """
 
 from __future__ import annotations
@@ -39,8 +34,7 @@ def isotropic(cos_theta):
 def henyey_greenstein(cos_theta, g):
     """Henyey-Greenstein phase function with asymmetry ``g`` in (-1, 1).
 
-    ``p = (1 - g^2) / (4 pi (1 + g^2 - 2 g cos_theta)^(3/2))``; g > 0 scatters
-    forward, g = 0 is isotropic. The denominator is at least ``(1 - |g|)^2 > 0``.
+    g > 0 scatters forward, g = 0 is isotropic. The denominator is at least ``(1 - |g|)^2 > 0``.
 
     Examples
     --------
@@ -53,11 +47,7 @@ def henyey_greenstein(cos_theta, g):
 
 
 def cornette_shanks(cos_theta, g):
-    """Cornette-Shanks phase function (a Mie-like Henyey-Greenstein variant).
-
-    ``p = 3 (1 - g^2) (1 + mu^2) / (8 pi (2 + g^2) (1 + g^2 - 2 g mu)^(3/2))``,
-    normalized over the sphere for every g in (-1, 1).
-    """
+    """Cornette-Shanks phase function (a Mie-like Henyey-Greenstein variant), normalized for every g in (-1, 1)."""
     mu = np.clip(np.asarray(cos_theta, dtype=np.float64), -1.0, 1.0)
     base = 1.0 + g * g - 2.0 * g * mu
     return 3.0 * (1.0 - g * g) * (1.0 + mu * mu) / (8.0 * np.pi * (2.0 + g * g) * base * np.sqrt(base))

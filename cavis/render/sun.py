@@ -1,18 +1,8 @@
 """The sun: its direction and the color of its light at the ground.
 
-Directions: :func:`sun_direction` points *towards* the sun (elevation above
-the x-y plane, azimuth from +x toward +y, in degrees, z up); sunlight
-travels along ``-sun_direction`` (:func:`light_direction`), which is what
-the sun passes and the phase functions use.
-
-Color: a black body at :data:`SUN_TEMPERATURE` kelvin seen through the air
-mass of the given elevation. The spectral transmittance is
-``exp(-m(h) * (tau_rayleigh(lambda) + tau_aerosol(lambda)))`` with the
-Kasten-Young (1989) air mass ``m(h)``, Rayleigh optical depth of Hansen and
-Travis (1974) and an Angstrom aerosol law. The spectrum goes through
-colour-science (spectrum -> CIE XYZ -> linear sRGB) and is divided channel
-by channel by the same computation for the sun at the zenith, so a high sun
-is white, (1, 1, 1) with luminance 1, and low suns are warm.
+:func:`sun_direction` points *towards* the sun, sunlight travels along :func:`light_direction`;
+the color is a black body at :data:`SUN_TEMPERATURE` kelvin seen through the air mass of the
+sun's elevation, white for a zenith sun (docs/method.md, 'The sun', with the formulas).
 """
 
 from __future__ import annotations
@@ -63,8 +53,7 @@ def light_direction(sun):
 def air_mass(elevation):
     """Relative optical air mass at ``elevation`` degrees (Kasten and Young 1989).
 
-    ``m = 1 / (sin h + 0.50572 (h + 6.07995)^-1.6364)``: 1 at the zenith,
-    about 38 at the horizon. Elevations below 0 are treated as 0 (the sun's
+    1 at the zenith, about 38 at the horizon. Elevations below 0 are treated as 0 (the sun's
     light then grazes the horizon).
     """
     h = max(float(elevation), 0.0)

@@ -1,45 +1,13 @@
 """The light reaching each metaball: the three sun passes (NumPy).
 
-``E_i`` is the sunlight arriving at metaball i's center, the sun's RGB times
-a transmittance ``T_i`` in [0, 1]. Three definitions, chosen by
-``scene.render.sun_pass``:
-
-``"paper"``
-    The paper's sequential algorithm (docs/method.md, 'The sun pass') on the square
-    sun-view buffer of :mod:`cavis.render.sunview`: the buffer starts at 1;
-    metaballs are drawn nearest the sun first (stable order), each
-    multiplying its sun-facing billboard's A into the buffer; metaball i reads
-    the buffer at the center of the pixel containing its center, after
-    drawing its own billboard (``sun_read = "after"``, the paper's order) or before
-    (``"before"``). So ``T_i`` is the product of ``A_j`` at that pixel center
-    over the billboards drawn up to i. It is computed without a loop: the
-    pairs (i, j) with i's pixel center inside j's square are found with a
-    k-d tree and the log-transmittances of the earlier ones summed.
-``"slabs"``
-    The centers' sun depths ``t = c . d`` are cut into K slabs of equal
-    width between the smallest and largest t (the last one closed); all
-    centers of a slab read the buffer after every nearer slab is drawn and
-    before their own: ``T_i`` is the product of the A of the billboards of
-    nearer slabs at i's pixel center.
-``"exact"``
-    No buffer and no ordering artifact: ``T_i = exp(-kappa tau_i)`` with the
-    optical depth ``tau_i = sum_j q_j partial_chord_integral(s_ij, t_i - t_j)``
-    from the center to the sun, over every metaball j whose sphere the ray
-    from c_i toward the sun crosses (s_ij its distance from c_j; j = i gives
-    half of i's own chord, which ``render.self_shadow = false``, the
-    default, leaves out: then only the other metaballs shade i). :func:`optical_depth_to_sun` does this for any
-    points, and the ground-truth renderer uses it for its sun transmittance.
-    For a set on a lattice the pairs with one lattice offset share s and t,
-    so the sum is a convolution of the q grid with a stencil (direct or FFT,
-    as SciPy chooses) instead of a pair search.
-
-Self-shadowing therefore differs by definition: ``"paper"``/``"after"``
-includes the metaball's whole A(0), ``"exact"`` with ``self_shadow`` half
-its chord, ``"paper"``/``"before"``, ``"slabs"`` and ``"exact"`` without
-``self_shadow`` none of it.
-
-Billboard A values come from :class:`cavis.render.texture.BillboardTextures`
-(analytic when ``levels`` is None, else the quantized textures, bilinear).
+``E_i``, the sun's RGB times a transmittance ``T_i`` in [0, 1], by ``scene.render.sun_pass``
+(docs/method.md, 'The sun pass', defines the three and how they differ in self-shadowing):
+``"paper"`` and ``"slabs"`` read the sun-view buffer of :mod:`cavis.render.sunview`, computed
+without a loop (``_buffer_reads``: a k-d tree finds the billboards covering each reader's
+pixel center, and their log A are summed); ``"exact"`` sums partial chords
+(:func:`optical_depth_to_sun` for any points, which the ground truth uses; a convolution of the q
+grid with a stencil for a set on a lattice). Billboard A values come from
+:class:`cavis.render.texture.BillboardTextures`.
 """
 
 from __future__ import annotations

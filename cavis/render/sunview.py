@@ -1,16 +1,10 @@
 """The sun-view frame: the orthographic "eye at the sun" of the sun passes.
 
-Conventions (shared by the NumPy sun passes and the VTK actor):
+The direction ``d``, the basis (``right``, ``up``), the sun depth ``t = p . d`` and the drawing
+order are those of docs/method.md ('The sun pass'); the basis is a VTK camera with direction of
+projection ``d`` and view-up ``(0, 0, 1)``, or ``(0, 1, 0)`` where ``|d_z| > 1 - 1e-9``. Further
+conventions, shared by the NumPy sun passes and the VTK actor:
 
-Direction
-    ``d`` is the sunlight's direction of travel (unit, away from the sun,
-    :func:`cavis.render.sun.light_direction`). A point's *sun depth* is
-    ``t = p . d``: smaller t is nearer the sun.
-Basis
-    With the reference ``ref = (0, 0, 1)`` (or ``(0, 1, 0)`` when
-    ``|d_z| > 1 - 1e-9``, a sun at the zenith or nadir):
-    ``right = normalize(d x ref)``, ``up = right x d``. This is a VTK camera
-    with direction of projection ``d`` and view-up ``ref``.
 Extent
     The buffer is *square*: the bounding box of the centers' coordinates
     ``(a, b) = (p . right, p . up)`` grown by D on every side, made square
@@ -27,9 +21,6 @@ Billboards
     Sun-facing billboards are squares of side 2D in the plane perpendicular
     to ``d``, their texture s axis along ``right`` and t axis along ``up``.
     A billboard covers the pixels whose centers lie in its square.
-Order
-    Nearest the sun first: ascending ``t``, ties in the metaballs' own order
-    (stable sort), so an unchanged state gives identical frames.
 """
 
 from __future__ import annotations

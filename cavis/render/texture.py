@@ -1,23 +1,12 @@
 """Billboard color R and transmittance A at points of a billboard (NumPy).
 
-Shared by the sun passes and the view pass of the NumPy billboard renderer,
-and the reference the VTK shader reproduces:
-
-Analytic (``levels is None``)
-    ``R = q * chord_integral(s, D)`` and ``log A = -kappa R`` at the in-plane
-    distance ``s = hypot(x, y)`` from the center; no texture at all.
-Quantized (``levels`` an integer, the paper's 32)
-    The textures of :func:`cavis.metaball.billboard_texture` (level chosen by
-    :func:`cavis.metaball.quantize_q`), ``size`` x ``size`` texels over the
-    square of side 2D, sampled like OpenGL's ``GL_LINEAR`` with
-    ``GL_CLAMP_TO_EDGE``: texture coordinates ``u = (x / D + 1) / 2`` (x
-    along the billboard's s axis) and ``v = (y / D + 1) / 2``; texel space
-    ``u * size - 0.5``; the four nearest texels (indices clamped to
-    [0, size - 1]) weighted bilinearly. R and A are filtered separately (A
-    is *not* recomputed from the filtered R), as a GPU would.
-
-Logarithms of A are returned (clamped at :data:`LOG_A_MIN`) so that products
-of many small transmittances become sums without underflow.
+Shared by the sun passes and the view pass of the NumPy billboard renderer, and the reference the
+VTK shader reproduces (docs/method.md, 'The billboards'): in closed form (``levels is None``) at
+the in-plane distance ``s = hypot(x, y)`` from the center, or from the quantized textures of
+:func:`cavis.metaball.billboard_texture` sampled like OpenGL's ``GL_LINEAR`` with
+``GL_CLAMP_TO_EDGE`` at ``u = (x / D + 1) / 2``, ``v = (y / D + 1) / 2`` (texel space
+``u * size - 0.5``), R and A filtered separately. Logarithms of A are returned (clamped at
+:data:`LOG_A_MIN`) so that products of many small transmittances become sums without underflow.
 """
 
 from __future__ import annotations
