@@ -31,16 +31,11 @@ def _check_boundary(boundary):
 class CloudAutomaton:
     """The cellular automaton of Dobashi, Nishita and Okita on bit-planes.
 
-    Each cell holds ``hum`` (water vapor), ``act`` (the phase transition is
-    about to happen), ``cld`` (cloud) and ``ext`` (the cloud is about to
-    vanish), plus ``age`` (steps in a row with ``cld = 1``, held at T_ext).
-    The rules are those of :mod:`cavis.automaton.rules`; after the rules of
-    each step, and once at construction, each bit hum, act, ext of every
-    unlocked cell turns on with the probability given by the control points
-    at the current step (:mod:`cavis.automaton.control`,
-    :mod:`cavis.automaton.seeding`). "Unlocked" is judged on the state being
-    seeded (``cld & age < T_ext`` is locked). Without a scene every
-    probability is 0 and a run is deterministic.
+    Each cell holds ``hum``, ``act``, ``cld``, ``ext`` and ``age``. Every step applies the
+    rules (:mod:`cavis.automaton.rules`), then seeds from the control points
+    (:mod:`cavis.automaton.control`, :mod:`cavis.automaton.seeding`), as construction does
+    (docs/method.md, 'The automaton'). Without a scene every probability is 0 and a run is
+    deterministic.
 
     Parameters
     ----------
@@ -129,8 +124,7 @@ class CloudAutomaton:
         self._static_from = max((cp.keyframes[-1].step for cp in self._control), default=0)
         self.t = 0
         self._drawn = []  # drawn strata of the coming steps, last step first
-        plan = self._plan_at(0)
-        if not plan.empty:
+        if not self._plan_at(0).empty:
             self._seed(self._src, self._draw())
 
     def __repr__(self):
@@ -257,8 +251,7 @@ class CloudAutomaton:
         """
         if layout not in ("xyz", "zyx"):
             raise CavisError(f"state: layout must be 'xyz' or 'zyx', got {layout!r}")
-        nx = self.shape[0]
-        ny = self.shape[1]
+        nx, ny = self.shape[:2]
         get = unpack if layout == "xyz" else unpack_zyx
         out = {name: get(public_view(self._cur[_INDEX[name]], ny), nx) for name in _NAMES}
         age = np.zeros(out["cld"].shape, np.uint16)

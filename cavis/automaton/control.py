@@ -1,25 +1,9 @@
 """Probability fields from control points with keyframes (docs/method.md, 'Seeding and control points').
 
-Each control point has keyframes (step, position, p_hum, p_act, p_ext, radius);
-between keyframes every value, position and radius included, is interpolated
-linearly in the automaton step, and held before the first and after the last.
-
-The interpolant at a cell x, for points c with distance ``d_c = |x - x_c|`` and
-radius of influence R_c (``None``: unlimited, R_c = inf):
-
-- Shepard weights with compact support (Franke and Little)
-  ``w_c = (1/d_c - 1/R_c)^2`` for ``d_c < R_c``, else 0, give
-  ``S(x) = sum w_c p_c / sum w_c``; a point at distance 0 takes all the weight.
-- The coverage ``alpha(x) = max_c phi(d_c / R_c)`` with the falling smoothstep
-  ``phi(a) = 1 - 3a^2 + 2a^3`` on [0, 1] (1 for unlimited points) blends with
-  the background: ``p(x) = alpha S(x) + (1 - alpha) p_background``.
-
-So p reproduces p_c at x_c (alpha = 1 there and the weight is infinite), is a
-convex combination of the control values and the background (no overshoot:
-it stays within their range, inside [0, 1]), is continuous, and equals the
-background beyond every radius. Distances are plain Euclidean in world units
-(no wrap for the periodic boundary). Only cells within some radius (the
-*support*) are evaluated; with an unlimited point that is every cell.
+:func:`controls_at` interpolates the keyframes to a step; :func:`evaluate` gives the field of
+the method's interpolant (Shepard weights with compact support, blended with the background
+by the coverage) on the cells within some radius (the *support*; with an unlimited point that
+is every cell) and the background elsewhere.
 """
 
 from __future__ import annotations

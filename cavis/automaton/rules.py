@@ -1,24 +1,13 @@
 """The step kernel: the transition rules on bit-planes (docs/method.md, 'The transition rules').
 
-The four bits of a cell (``hum`` water vapor, ``act`` phase transition about
-to happen, ``cld`` cloud, ``ext`` extinction about to happen) live in
-bit-planes (layout: :mod:`cavis.automaton.bitplane`), all planes of a state
-in one array ``(nplanes, nz, nw + 1, ny + 4)`` in the order of
-:data:`PLANES`, followed by ``L`` (the lock mask ``cld & (age < T_ext)``)
-when ``T_ext > 0``. The rules, with ``f`` the 11-neighbor OR (face
-neighbors, two cells away along x and y both ways, two cells below)::
-
-    act' = ~act & hum & f(act)          hum' = hum & ~act
-    ext' = ~ext & cld & f(ext)          cld' = ~ext & (cld | act)
-
-A locked cell keeps its four bits, and ``age' = min(age + 1, T_ext)`` where
-``cld`` and ``cld'`` are both 1, else 0. ``age`` matters only while a cell
-is locked, so it is kept as a ring of ``T_ext`` planes ``N_k``
-(k = 0 .. T_ext - 1): the clouds that formed k steps ago (disjoint, their
-union is ``L``; every other cloud cell has age T_ext). A step writes one ring
-slot, the newest clouds ``N_0' = cld' & ~cld``, over the oldest ``N_{T-1}``,
-which leaves the lock: ``L' = (L ^ N_{T-1}) | N_0'``; the other planes move
-one place by renaming (memory: one plane per step of lifetime).
+The bits of a cell (docs/method.md, 'Cell state') live in bit-planes (layout:
+:mod:`cavis.automaton.bitplane`), all planes of a state in one array
+``(nplanes, nz, nw + 1, ny + 4)`` in the order of :data:`PLANES`, followed by
+``L`` (the lock mask ``cld & (age < T_ext)``) when ``T_ext > 0``. ``age``
+matters only while a cell is locked, so it is kept as a ring of ``T_ext``
+planes ``N_k``, the clouds that formed k steps ago (disjoint, their union is
+``L``; every other cloud cell has age T_ext). A step writes the newest clouds
+over the oldest (``StepKernel._age``) and renames the others.
 
 How it is fast
 --------------

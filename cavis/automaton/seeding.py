@@ -1,15 +1,10 @@
 """Sparse random seeding: which cells turn hum, act, ext on in one step
-(docs/method.md, 'Seeding and control points').
+(docs/method.md, 'Seeding and control points': geometric gaps, thinning, bands).
 
-Each cell is chosen independently with its own probability p. The cost scales
-with the number of cells that can be chosen, not with the lattice: a
-Bernoulli(p_max) process over a list of candidates is drawn through its
-geometric gaps (O(n p_max) random numbers), and a non-uniform p is reached by
-thinning, keeping each candidate with probability p / p_max. Two strata keep
-p_max tight: the support of the field (cells near a control point, with
-their own values, only those with p > 0) and the background (the same p
-everywhere else; drawn over the whole lattice, candidates that fall in the
-support dropped). A zero background and no control points cost nothing.
+The cost scales with the number of cells that can be chosen (O(n p_max) random numbers), not
+with the lattice. Two strata keep p_max tight: the support of the field (cells near a control
+point, only those with p > 0) and the background (drawn over the whole lattice, candidates in
+the support dropped). A zero background and no control points cost nothing.
 """
 
 from __future__ import annotations
@@ -236,7 +231,6 @@ class SeedTarget:
     def __init__(self, shape, t_ext):
         nx, ny, nz = (int(v) for v in shape)
         self.nx, self.nyp = nx, ny + 2 * HALO
-        self._layer = nx * ny
         self.locked = int(t_ext) > 0
         plane = nz * (words_per_row(nx) + 1) * self.nyp
         # flat word of x-word 0 of row y + ny * (ch + 3 z), in its plane and in the lock plane
@@ -253,11 +247,6 @@ class SeedTarget:
             self._word_of = self._row_word[row] + (x >> 6) * self.nyp
             self._bit_of = _BITS[x & 63]
             self._lock_of = self._word_of + self._row_delta[row]
-
-    def z_runs(self, pos, ranges):
-        """Split sorted positions into the runs of each z range ``(z0, z1)``."""
-        edges = np.searchsorted(pos, [3 * self._layer * z for z0, z1 in ranges for z in (z0, z1)])
-        return [pos[a:b] for a, b in zip(edges[::2], edges[1::2])]
 
     def apply(self, flat, pos):
         """Turn on the bits at sorted, distinct positions ``pos`` of the state ``flat`` (one state array, flattened)."""

@@ -8,12 +8,10 @@ Pure NumPy/SciPy (no VTK). Names from the paper, owned here:
     A metaball's center density (eq. 7): the mean of ``cld`` over the lattice
     points within D, in (0, 1]; metaballs with q = 0 are dropped.
 ``f``
-    Wyvill's field function (:func:`field`); the density is eq. 6,
-    ``rho(x) = sum q_i f(|x - c_i|, D)``.
+    Wyvill's field function (:func:`field`), summed over the metaballs for the density (eq. 6).
 ``R``, ``A``
-    A billboard's color texture (the chord integral of q f, eq. 8) and its
-    transmittance ``exp(-kappa R)`` (eq. 9), ``kappa`` the extinction
-    coefficient of cloud particles.
+    A billboard's color texture (the chord integral of q f, eq. 8) and its transmittance
+    (eq. 9), with ``kappa`` the extinction coefficient of cloud particles.
 """
 
 from .center import center_density

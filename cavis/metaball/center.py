@@ -1,30 +1,21 @@
-"""Center densities q of the metaballs (eq. 7): the local mean of ``cld``.
+"""Center densities q of the metaballs (eq. 7, docs/method.md, 'The continuous density').
 
-    q[i,j,k] = (1/n) * sum of cld over the lattice points at distance < D of (i,j,k)
-
-with the radius D in cells and n the number of such points *inside the
-lattice* (points outside are not counted, so q stays in [0, 1]).
-
-The sum over a ball is computed exactly in integers and divided once.  Two
-methods give identical results:
+The sum of ``cld`` over the ball of radius D is computed exactly in integers and divided once
+by the in-lattice count n. Two methods give identical sums:
 
 ``"runs"``
-    Shifted additions of small unsigned integers, in blocks of x-planes
-    that stay in cache.  The ball is a union of x-runs, one per (dy, dz)
-    with dy^2 + dz^2 < D^2, of half-width ``h(|dy|, |dz|)`` = the largest
-    integer with h^2 < D^2 - dy^2 - dz^2.  Run sums for h = 0..m (m the
-    ball's reach) cost two additions each; the disc at each ``|dz|`` sums the
-    runs over dy (discs with the same profile built once); the ball sums
-    the discs over dz.  About pi D^2 / 2 additions per cell, instead of the
-    4/3 pi D^3 multiply-adds of a direct convolution.
+    Shifted additions of small unsigned integers, in blocks of x-planes that stay in cache.
+    The ball is a union of x-runs, one per (dy, dz) with dy^2 + dz^2 < D^2, of half-width
+    ``h(|dy|, |dz|)``, the largest integer with h^2 < D^2 - dy^2 - dz^2. Run sums for
+    h = 0..m (m the ball's reach) cost two additions each; the disc at each ``|dz|`` sums
+    the runs over dy (discs of one profile built once); the ball sums the discs over dz.
+    About pi D^2 / 2 additions per cell, against 4/3 pi D^3 for a direct convolution.
 ``"fft"``
-    A zero-padded FFT convolution with the ball, rounded to the nearest
-    integer (exact while the sums are far below 2^52): O(log N) per cell,
-    the better choice for large radii.
+    A zero-padded FFT convolution with the ball, rounded to integers (exact while the sums
+    are far below 2^52): O(log N) per cell, the better choice for large radii.
 
-The count n only depends on how far a cell is from each face (up to m), so
-it is computed on a stand-in lattice of at most (2m+1)^3 cells and gathered
-back, broadcast along z.
+The count n only depends on how far a cell is from each face (up to m), so it is computed on
+a stand-in lattice of at most (2m+1)^3 cells and gathered back, broadcast along z.
 """
 
 from __future__ import annotations
@@ -125,12 +116,7 @@ def _sum_dtype(radius):
 
 
 def _ball_sum_runs(values, radius):
-    """Exact ball sums by shifted additions: x-runs, then discs, then z.
-
-    The ball is symmetric, so for each |dz| = c its cross-section is a disc
-    made of x-runs of half-width h(b, c) at |dy| = b; discs with the same
-    profile are built once, and mirrored offsets share one source array.
-    """
+    """Exact ball sums by the module's ``"runs"``; mirrored offsets share one source array."""
     m = ball_reach(radius)
     dtype = _sum_dtype(radius)
     v = values.astype(dtype, copy=False)

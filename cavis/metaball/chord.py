@@ -1,27 +1,9 @@
 """Closed-form integrals of one metaball's field along a straight line (q = 1).
 
-The one source of truth for these formulas: every renderer calls them.
-
-A line passing at distance ``s`` from the center of a metaball of radius D
-meets the ball over the chord ``-L < t < L`` with ``L = D sqrt(w)`` and
-``w = (D^2 - s^2) / D^2``; along it ``u = 1 - r^2/D^2 = w (1 - tau^2)`` with
-``tau = t / L``, and the field is ``f = u^2 (5 + 4 u) / 9`` (see
-:mod:`cavis.metaball.wyvill`). Hence
-
-    chord(s) = D w^(5/2) / 9 * (5 * 16/15 + 4 w * 32/35)
-             = D w^(5/2) * (16/27 + 128 w / 315),
-
-which vanishes like (D^2 - s^2)^(5/2) at the rim, computed without any
-cancellation. The integral from the entry point ``t = -L`` up to ``t`` uses
-``v = 1 + tau`` in [0, 2] (the fraction of the chord passed, times 2):
-
-    partial(s, t) = D w^(5/2) / 9 * (5 P2(v) + 4 w P3(v)),
-    P2(v) = int_0^v x^2 (2 - x)^2 dx = v^3 (4/3 - v + v^2/5),
-    P3(v) = int_0^v x^3 (2 - x)^3 dx = v^4 (2 - 12 v/5 + v^2 - v^3/7),
-
-evaluated for v > 1 as the whole chord minus the mirrored remainder, so each
-polynomial is only used on [0, 1], where it does not cancel, and the exit
-point gives exactly :func:`~cavis.metaball.chord_integral`.
+The one implementation every renderer calls; the formulas, C(s) and P(s, t), are in
+docs/method.md, 'Chord integrals'. The partial integral uses its polynomials on [0, 1] only
+(beyond the middle, the whole chord minus the mirrored remainder), where they do not cancel,
+so the exit point gives exactly :func:`~cavis.metaball.chord_integral`.
 """
 
 from __future__ import annotations
@@ -56,9 +38,8 @@ def chord_integral(s, radius):
     Returns
     -------
     numpy.ndarray of float64
-        ``D w^(5/2) (16/27 + 128 w/315)`` with ``w = (D^2 - s^2)/D^2``, shaped
-        like ``s``; 0 for ``s >= D``. Multiply by q for a metaball of center
-        density q (the billboard texture of eq. 8).
+        C(s) of docs/method.md, 'Chord integrals', shaped like ``s`` (0 for
+        ``s >= D``); times q, the billboard texture of eq. 8.
 
     Raises
     ------

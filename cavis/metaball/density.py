@@ -1,6 +1,4 @@
-"""Evaluating the density rho (eq. 6) at points and on a regular grid.
-
-Eq. 6: ``rho(x) = sum over metaballs with |x - c_i| < D of q_i f(|x - c_i|, D)``.
+"""The density rho (eq. 6; docs/method.md, 'The continuous density') at points and on a grid.
 
 At arbitrary points the metaballs near each point come from the lattice
 itself (direct lookup, for sets on a lattice) or from k-d trees (any set). On a grid whose spacing divides
@@ -165,11 +163,6 @@ def density_on_lattice_grid(q, radius_cells, samples_per_cell):
     q = q[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]]  # only the occupied box
     nx, ny, nz = q.shape
     reach = _strict_reach(reach_sq)
-
-    def weight(n2):
-        u = (reach_sq - n2) / reach_sq
-        return u * u * (5.0 + 4.0 * u) / 9.0
-
     # (a, b) offsets in x and y grouped by a^2 + b^2, which fixes the z weights
     groups = defaultdict(list)
     for a in range(-reach, reach + 1):
@@ -184,7 +177,7 @@ def density_on_lattice_grid(q, radius_cells, samples_per_cell):
         column.fill(0.0)
         for c in range(-reach, reach + 1):
             if rho2 + c * c < reach_sq:
-                np.multiply(q, weight(rho2 + c * c), out=scaled)
+                np.multiply(q, _wyvill((reach_sq - (rho2 + c * c)) / reach_sq), out=scaled)
                 column[:, :, g + c : g + c + s * (nz - 1) + 1 : s] += scaled
         for a, b in pairs:
             xa = s * lo[0] + g + a

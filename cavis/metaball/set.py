@@ -75,8 +75,7 @@ def _readonly(arr):
 class MetaballSet:
     """Metaballs with centers, center densities q and a common radius D.
 
-    The density at a point x is eq. 6, ``rho(x) = sum_i q_i f(|x - c_i|, D)``
-    over the metaballs within D of x (:func:`cavis.metaball.field`).
+    The density is eq. 6 (docs/method.md, 'The continuous density').
 
     Parameters
     ----------
@@ -293,12 +292,6 @@ class MetaballSet:
         Returns
         -------
         numpy.ndarray of float64, shape (M,); a numpy float for one point of shape (3,)
-
-        Notes
-        -----
-        Only metaballs that can be within D are tested: for a set on a
-        lattice, the lattice points around each point (looked up directly);
-        otherwise pairs found by k-d trees.
         """
         pts = as_real_array(points, "points")
         single = pts.shape == (3,)

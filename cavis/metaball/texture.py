@@ -1,21 +1,8 @@
-"""Billboard textures (eqs. 8, 9) and the quantization of center densities.
+"""Billboard textures R, A (eqs. 8, 9) and the quantization of center densities.
 
-Seen along any direction a metaball of center density q integrates to the
-radially symmetric color texture
-
-    R(s) = q * chord_integral(s, D)          (eq. 8; G = B = R)
-    A(s) = exp(-kappa * R(s))                (eq. 9)
-
-with s the distance of a texel's ray from the center and kappa the
-extinction coefficient of cloud particles. The texture covers a square of
-side 2D, sampled at texel centers.
-
-Quantization rule (the paper keeps 32 textures): with L levels, q in [0, 1]
-falls in level ``l = min(floor(q L), L - 1)`` whose texture is drawn for
-``q_l = (l + 1/2) / L``, the middle of the level; so the error in q is at
-most ``1 / (2 L)``, half a level, everywhere on (0, 1].  Since R is linear
-in q, ``levels=None`` instead gives the unit (q = 1) texture, from which a
-renderer can build ``R = q R1`` and ``A = exp(-kappa q R1)`` exactly.
+Both, with the quantization rule for ``levels`` textures, are stated in docs/method.md, 'The
+billboards'. Since R is linear in q, ``levels=None`` gives the unit (q = 1) texture, from
+which a renderer builds ``R = q R1`` and ``A = exp(-kappa q R1)`` exactly.
 """
 
 from __future__ import annotations
@@ -36,7 +23,7 @@ def _check_count(value, name):
 
 
 def quantize_q(q, levels=32):
-    """Quantize center densities to ``levels`` textures (the rule in the module docstring).
+    """Quantize center densities to ``levels`` textures (docs/method.md, 'The billboards').
 
     Parameters
     ----------

@@ -1,15 +1,7 @@
 """Wyvill's soft-object field function f(r, D), the shape of one metaball.
 
-With a = r / D (D the effective radius),
-
-    f(r, D) = 1 - 22/9 a^2 + 17/9 a^4 - 4/9 a^6   for a < 1, else 0.
-
-Substituting u = 1 - a^2 = (D - r)(D + r) / D^2 factors the polynomial as
-
-    f = u^2 (5 + 4 u) / 9,
-
-which shows f(D) = f'(D) = 0 and, computed this way, keeps full relative
-accuracy near the rim where the expanded form would cancel.
+f is computed in its factored form ``u^2 (5 + 4 u) / 9`` with ``u = (D - r)(D + r) / D^2``, which
+keeps full relative accuracy near the rim (docs/method.md, 'The continuous density').
 """
 
 from __future__ import annotations
@@ -20,8 +12,7 @@ import numpy as np
 
 from ._validate import as_real_array, check_radius
 
-#: Integral of ``f(|x|, D)`` over all space, divided by D^3: 4 pi * 184/2835.
-#: (4 pi times the integral of a^2 f(a) from 0 to 1 = 1/3 - 22/45 + 17/63 - 4/81.)
+#: Integral of ``f(|x|, D)`` over all space, divided by D^3: 4 pi * 184/2835 (= 736 pi / 2835).
 VOLUME_INTEGRAL_COEFF = 4.0 * math.pi * 184.0 / 2835.0
 
 

@@ -37,16 +37,12 @@ K = len(_TRIANGLE)
 
 
 def corners(reach=1.0):
-    """Corners, in units of D, of the triangle drawn for each billboard.
+    """Corners, in units of D, of each billboard's triangle (docs/method.md, 'The billboards').
 
-    A billboard is the square of side 2D, but R = 0 and A = 1 (a blend that
-    changes nothing) wherever it is farther than ``reach * D`` from the
-    center, so one triangle around that disc draws exactly what the square
-    draws, with half the primitives (on a software rasterizer the cost per
-    primitive outweighs the extra fragments). ``reach`` is 1 for the closed
-    form; bilinear texture filtering spreads R up to one texel diagonal
-    beyond the rim, so textured billboards use ``1 + 2 sqrt(2) / n`` for
-    n x n tiles, and the shader clips them to the square.
+    The triangle encloses the disc of radius ``reach * D``: 1 for the closed form,
+    ``1 + 2 sqrt(2) / n`` for textures of n x n texels, whose bilinear filter spreads R one
+    texel diagonal beyond the rim. On a software rasterizer the cost per primitive outweighs
+    the extra fragments.
     """
     return (reach * _TRIANGLE).astype(np.float32)
 

@@ -5,12 +5,8 @@ src_alpha, dst_alpha)``, applied to a fragment that writes
 ``(color, A)`` where A is the billboard's transmittance ``exp(-kappa R)``:
 
 ``"view"`` -- the eye pass, ``buffer.rgb = buffer.rgb * A + R * I`` and
-``buffer.a = buffer.a * A``. Drawn far to near over a buffer cleared to
-``(0, 0, 0, 1)``, the buffer ends holding the clouds' radiance in RGB and the
-total transmittance in alpha, so the background is composited afterwards as
-``background * alpha + rgb`` -- exactly the paper's sequence started from the
-background. Drawn straight over a scene (a PyVista plotter) it is the paper's
-formula itself.
+``buffer.a = buffer.a * A``, over a buffer cleared to ``(0, 0, 0, 1)``
+(docs/method.md, 'The view pass').
 
 ``"sun"`` -- the sunlight pass, ``buffer = buffer * A`` channel by channel
 (the fragment writes A, or 1 in the channels of readers the billboard must

@@ -12,40 +12,27 @@ light-volume march (:mod:`cavis.render._vtk.march`). When VTK draws it:
    (:func:`cavis.render.billboard.eye_billboards`); the sun pass only when
    the metaballs or the sun change (``CloudActor.sun_passes``).
 2. **The clouds' own buffer.** Still in that event, the scene drawn so far
-   (color and depth) is copied into textures (``_Buffers.copy_scene``),
-   and the billboards are drawn into a private framebuffer of the
-   viewport's size (float32, or 8-bit for ``render.framebuffer =
-   "uint8"``) cleared to (0, 0, 0, 1), with the ``"view"`` blend: the
-   buffer then holds the clouds' radiance L (RGB) and transmittance T
-   (alpha) in front of the opaque geometry, exactly as in
-   :class:`cavis.render.vtk_billboard.VTKBillboardRenderer`. The billboards
-   are soft particles (:mod:`cavis.render._vtk.shaders`), faded by the
-   scene's depth instead of cut by a depth test, which draws rings where a
-   mesh meets them; billboards no mesh cuts are drawn exactly as without
-   it. The fade costs about as much again per fragment on a software
-   rasterizer (whose branches do not skip work), so it is used only in
-   frames where a visible opaque prop's bounds reach into the metaballs'
-   box; other frames keep the plain billboards and a depth test. Marched
-   clouds instead draw one screen-filling quad into that buffer, whose
-   fragments march the light volume (computed, like the sun pass, only
-   when the clouds or the sun change) along the camera's own rays (its
-   composite projection inverted, so tiles and off-center views get their
-   rays), each ray ending at the depth of the scene drawn so far. Within
-   the cross-fade band of ``"auto"`` (:data:`cavis.render.auto.BLEND`)
-   both are drawn: the billboards into that buffer, the march into a second
-   one of the same format (made on the first such frame), and the composite
-   mixes the two buffers' (L, T) by the march's share ``w``
-   (:func:`cavis.render.auto.march_weight`), which is the offscreen
-   :class:`~cavis.render.auto.AutoRenderer`'s ``(1 - w) * billboards + w *
-   march`` since the composite is linear in them. Frames outside the band
-   draw one method and use no second buffer.
-3. **Composite.** The actor's own geometry, one screen-filling triangle
-   pair, then writes ``encode(decode(scene) * T + exposure * L)`` where a
-   cloud is: the scene's colors are taken as sRGB (as VTK and PyVista give
-   them), blended in linear light and encoded again, with the exposure and
-   transfer function of :mod:`cavis.render.image`. With ``sky=True`` the
-   pixels where no geometry was drawn start from the scene's sky
-   (:mod:`cavis.render.background`) instead of the renderer's background.
+   (color and depth) is copied into textures (``_Buffers.copy_scene``), and
+   the billboards are drawn into a private framebuffer of the viewport's
+   size, as in :class:`cavis.render.vtk_billboard.VTKBillboardRenderer`: the
+   clouds' radiance L and transmittance T in front of the opaque geometry.
+   The billboards are soft particles (:mod:`cavis.render._vtk.shaders`),
+   faded by the scene's depth instead of cut by a depth test. The fade costs
+   about as much again per fragment on a software rasterizer, so it is used
+   only in frames where a visible opaque prop's bounds reach into the
+   metaballs' box; other frames keep the plain billboards and a depth test.
+   Marched clouds instead draw one screen-filling quad into that buffer, which
+   marches the light volume (made, like the sun pass, only when the clouds or
+   the sun change) along the camera's own rays (its composite projection
+   inverted, so tiles and off-center views get their rays), each ray ending at
+   the depth of the scene. Within the cross-fade band of ``"auto"`` both are
+   drawn, the march into a second buffer made on the first such frame
+   (docs/method.md, 'Choosing a method without a jump').
+3. **Composite.** The actor's own geometry, one screen-filling triangle pair,
+   then writes ``encode(decode(scene) * T + exposure * L)`` where a cloud is,
+   with the exposure and transfer function of :mod:`cavis.render.image`. With
+   ``sky=True`` the pixels where no geometry was drawn start from the scene's
+   sky (:mod:`cavis.render.background`) instead of the renderer's background.
    Pixels no cloud covers are left untouched.
 
 The GL state each step changes (framebuffer bindings, blend, depth test and

@@ -7,10 +7,8 @@
     a 32-bit float RGBA texture: blending is exact to float rounding and
     values are never clamped;
 ``"uint8"``
-    an 8-bit normalized RGBA texture, like the window of the paper's day:
-    every blend result is rounded to a multiple of 1/255 and clamped to
-    [0, 1]. Repeated multiplication by A < 1 then stops at 1/255 once
-    ``x * A`` rounds back to ``x``.
+    an 8-bit normalized RGBA texture, like the window of the paper's day: every blend result
+    is rounded to a multiple of 1/255 and clamped to [0, 1] (docs/method.md, 'The view pass').
 
 The window, pass and texture persist across renders; :meth:`~OffscreenTarget.read` downloads
 the whole buffer (rows flipped so that row 0 is the top of the image).

@@ -1,42 +1,33 @@
 """``VTKMarchRenderer``: the light-volume ray marcher on OpenGL, offscreen.
 
-The model and every convention are those of
-:class:`cavis.render.march.NumpyMarchRenderer` (the reference this module is
-tested against): one fragment per pixel marches the pixel's ray through two
-3D textures,
+The model and every convention are those of :class:`cavis.render.march.NumpyMarchRenderer`
+(the reference this module is tested against; docs/method.md, 'The light-volume marcher'):
+one fragment per pixel marches the pixel's ray through 3D textures,
 
 ``cavisVolume``
-    (rho, sun depth, W, F) of the frame's
-    :class:`~cavis.render.lightvolume.LightVolume` (W and F, the sun's and
-    the sky's factors of multiple scattering, are 0 for single scattering; W is 0 and F the sky's
-    first order with ``optics.sky_light``), float32, ``GL_LINEAR``
-    with clamp-to-edge: the hardware's trilinear filter (texel centers at
-    ``(u + 1/2) / P`` for grid coordinate u, so texel a is grid point a);
+    (rho, sun depth, W, F) of the frame's :class:`~cavis.render.lightvolume.LightVolume`
+    (W and F, the sun's and the sky's factors of multiple scattering, are 0 for single
+    scattering; W is 0 and F the sky's first order with ``optics.sky_light``), float32,
+    ``GL_LINEAR`` with clamp-to-edge (texel centers at ``(u + 1/2) / P`` for grid
+    coordinate u, so texel a is grid point a);
 ``cavisDiffuse``
-    W_d, the isotropic diffused light of multiple scattering (a 2 x 2 x 2
-    texture of zeros for single scattering, with or without the sky's light), filtered as ``cavisVolume``;
+    W_d, the isotropic diffused light of multiple scattering (a 2 x 2 x 2 texture of zeros
+    without it), filtered as ``cavisVolume``;
 ``cavisBricks``
-    the occupancy bricks, read with ``texelFetch``. In an empty brick the
-    march jumps to the first sample past the brick's exit (never beyond:
-    a rounding doubt costs one more look at the same brick).
+    the occupancy bricks, read with ``texelFetch``. In an empty brick the march jumps to the
+    first sample past the brick's exit (never beyond: a rounding doubt costs one more look).
 
 The fragment writes ``(S, S_multiple, S_sky, exp(-tau_view))`` into a float32 buffer, blending
-off (the transmittance is :data:`OPAQUE` for a ray that stopped, read back as tau_view = inf;
-the multiple sums are 0 for single scattering); with multiple scattering a second draw writes
-the diffused light's sum ``S_diffuse`` in the first channel (``cavisPass`` 1). The
-image is composed on the CPU by :func:`cavis.render.march.compose` (the
-per-pixel phase, the sun's color, the background, made once per renderer by
-:func:`cavis.render.march.pixel_terms`), as for the NumPy march.
-The volume is uploaded only when it changes: a camera move re-marches the
-same textures.
+off (:data:`OPAQUE` for a ray that stopped; the multiple sums are 0 for single scattering);
+with multiple scattering a second draw writes ``S_diffuse`` in the first channel
+(``cavisPass`` 1). The image is composed on the CPU by :func:`cavis.render.march.compose`
+from the per-pixel terms of :func:`cavis.render.march.pixel_terms`, as for the NumPy march.
+The volume is uploaded only when it changes: a camera move re-marches the same textures.
 
-``1 - exp(-delta)`` is its Taylor series to the fourth order below
-``delta = 0.1`` (float32 has no ``expm1``; the series' relative error
-there is below 1e-6, as is float32's ``1 - exp(-delta)`` above).
-
-The hardware's trilinear filter is exact enough on llvmpipe (float
-weights: the tests find 1e-6 against NumPy); GPUs that filter with 8-bit
-fractional weights may differ by up to about 1e-3.
+``1 - exp(-delta)`` is its Taylor series to the fourth order below ``delta = 0.1`` (float32
+has no ``expm1``; the relative error is below 1e-6 on either side). The hardware's trilinear
+filter is exact enough on llvmpipe (float weights: 1e-6 against NumPy in the tests); GPUs
+that filter with 8-bit fractional weights may differ by up to about 1e-3.
 """
 
 from __future__ import annotations

@@ -1,24 +1,11 @@
 """``VTKBillboardRenderer``: the paper's two passes on OpenGL, offscreen.
 
 Same inputs, conventions and results as
-:class:`cavis.render.billboard.NumpyBillboardRenderer` (the reference): the
-eye of :mod:`cavis.render.camera`, the sun view of
-:mod:`cavis.render.sunview`, R and A of :mod:`cavis.render.texture`,
-``I_i = omega * kappa * phase(theta_i) * E_i``. The view pass draws the
-eye-facing billboards far to near with the ``"view"`` blend mode
-(:mod:`cavis.render._vtk.blending`), and the background of each pixel is
-then composited on the CPU.
-
-Windows, buffers, actors and textures persist from frame to frame; per frame
-only the billboard arrays are rewritten.
-
-The ``"uint8"`` framebuffer
-    Both passes then blend in 8-bit buffers. Each blend rounds its inputs
-    and its result to multiples of 1/255, so errors add up with the number
-    of billboards blended into a pixel; transmittances also stop falling at
-    1/255 (``x * A`` rounds back to x once ``x (1 - A) < 1/510``), and
-    radiance saturates at 1. The bound the tests check is their oracle
-    ``uint8_bound`` (tests/render/oracles.py of the checkout).
+:class:`cavis.render.billboard.NumpyBillboardRenderer` (the reference; docs/method.md, 'The
+view pass', also for the ``"uint8"`` framebuffer and its bound). The eye-facing billboards
+are drawn far to near with the ``"view"`` blend mode (:mod:`cavis.render._vtk.blending`), and
+the background of each pixel is then composited on the CPU. Windows, buffers, actors and
+textures persist from frame to frame; per frame only the billboard arrays are rewritten.
 """
 
 from __future__ import annotations

@@ -9,10 +9,9 @@ Each billboard is one triangle of three vertices around the unit disc
 (:func:`cavis.render._vtk.actor.corners`), each vertex carrying
 
 ``cavisUV`` (vec2)
-    the vertex in the billboard's own frame, in units of D (a corner of the
-    triangle, which encloses the unit disc).
-    Interpolated perspective-correctly, at a pixel center it is the point where
-    that pixel's ray meets the billboard plane, so ``s = D * |uv|``.
+    the vertex in the billboard's own frame, in units of D. Interpolated
+    perspective-correctly, at a pixel center it is the point where that
+    pixel's ray meets the billboard plane, so ``s = D * |uv|``.
 ``cavisQI`` (vec4, flat)
     (q, I_r, I_g, I_b): the center density and the light scattered toward
     the eye (unused by the sun pass).
@@ -22,31 +21,19 @@ Each billboard is one triangle of three vertices around the unit disc
     rank in sun order; the layer is the atlas' row of tiles of its quantized q.
 
 Billboard value (one of)
-    ``R`` from the closed-form chord integral
-    (:func:`cavis.metaball.chord_integral`, with ``w = 1 - |uv|^2``; float32
-    rounding of w, ~1e-7, is far below anything R shows, as R falls like
-    w^(5/2) at the rim) and ``A = exp(-kappa R)``, one square root and one
-    exp2 a fragment; or R and A looked up in the atlas ``cavisAtlas`` as
-    :mod:`cavis.render.texture` does, by hand with ``texelFetch``
-    (GL_LINEAR's arithmetic at full float precision instead of the
-    hardware's 8-bit weights).
+    R and A in closed form, one square root and one exp2 a fragment (float32 rounding of w,
+    ~1e-7, is far below anything R shows), or from the atlas ``cavisAtlas`` read by hand
+    with ``texelFetch`` (docs/method.md, 'The billboards').
 Soft particles (``soft=True``, the clouds inside a scene)
-    Lorach's soft particles (NVIDIA, "Soft Particles", 2007), fitted to
-    the metaball: the billboard stands for the density along the chord of
-    its sphere through the pixel, half length ``h = D sqrt(1 - |uv|^2)``
-    centered on the billboard plane. Where the scene's depth
-    (``cavisSceneDepth``, the depth drawn so far, copied into a texture
-    that is no attachment of the framebuffer drawn into) cuts that chord,
-    only the fraction ``f = smoothstep(-h, h, z_scene - z_fragment)`` in
-    front of it is kept, both distances linear eye-space depth: R becomes
-    ``f R`` and A becomes ``A^f = exp(-kappa f R)`` (the optical depth in
-    front of the mesh). ``smoothstep`` is that fraction exactly for a
-    density falling as ``1 - x^2`` along the chord; the ``f = 1``
-    fragments (not cut, or the sky at depth 1) are written unchanged, and
-    ``f = 0`` ones (wholly behind the mesh) are discarded, which is the
-    depth test. Replaces the hard depth test, whose cut through each
-    billboard plane drew contour rings and streaks where a mesh meets the
-    clouds.
+    Lorach's soft particles (NVIDIA, "Soft Particles", 2007), fitted to the metaball: the
+    billboard stands for the density along its sphere's chord through the pixel, half length
+    ``h = D sqrt(1 - |uv|^2)`` about the billboard plane. Where the scene's depth
+    (``cavisSceneDepth``, copied into a texture that is no attachment of the framebuffer
+    drawn into) cuts that chord, only the fraction ``f = smoothstep(-h, h, z_scene -
+    z_fragment)`` in front of it is kept (linear eye-space depths): R becomes ``f R`` and A
+    ``A^f``. ``smoothstep`` is that fraction exactly for a density falling as ``1 - x^2``
+    along the chord; ``f = 1`` fragments are written unchanged, ``f = 0`` ones discarded.
+    A hard depth test instead drew contour rings where a mesh cuts the billboard planes.
 Output (one of)
     ``"view"``: ``(R * I, A)``; ``"sun"``: ``(A, A, A, A)``; ``"sun-ranked"``:
     per channel c, A where the billboard's rank is <= (or <, with

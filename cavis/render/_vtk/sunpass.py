@@ -1,36 +1,13 @@
 """The sun passes on the GPU: billboards facing the sun, read back at the centers.
 
-The frame is :class:`cavis.render.sunview.SunView` (square buffer, pixel
-(i, j) with j = 0 at the bottom, as OpenGL reads it); the buffer starts at 1
-and every billboard multiplies its A into it (blend mode ``"sun"``).
-
-``"paper"``
-    The sequential pass of the paper, with the NumPy pass's E values but
-    without one render per metaball. Metaball i, of rank r_i in sun order
-    (nearest first, stable), reads at its pixel the product of A over the
-    billboards of rank <= r_i (``sun_read = "after"``) or < r_i
-    (``"before"``) that cover the pixel: that is all the sequential pass
-    can have multiplied there by the time of the read, because
-    multiplication commutes. So all billboards can be drawn in one render,
-    each fragment comparing its billboard's rank with the rank of a reader
-    of that pixel (kept in the float texture ``cavisReaders``) and writing A
-    or 1. The four channels serve four readers of one pixel at once; a
-    render handles, per pixel, up to four of the metaballs whose centers
-    fall in it, so the number of renders is a quarter of the largest number
-    of centers sharing a sun-view pixel -- not N, nor the longest chain of
-    shadowing billboards -- and each render draws only the billboards that
-    reach one of its readers (box around the reader's pixel, rank low
-    enough). Layers are dealt farthest from the sun first, so the later
-    renders serve the readers nearest the sun in the few crowded pixels and
-    draw few billboards.
-``"slabs"``
-    K slabs of sun depth (:func:`cavis.render.sunpass.slab_index`), one
-    render each into the same buffer (kept between renders); the centers of
-    slab k read the buffer before slab k is drawn.
-``"exact"``
-    Has no buffer: computed on the CPU by :mod:`cavis.render.sunpass`.
-
-The ``"uint8"`` framebuffer rounds every blend (:mod:`cavis.render._vtk.renderer`).
+The frame is :class:`cavis.render.sunview.SunView` (square buffer, pixel (i, j) with j = 0 at
+the bottom, as OpenGL reads it); the buffer starts at 1 and every billboard multiplies its A
+into it (blend mode ``"sun"``). ``"paper"`` is the ranked single-render pass and ``"slabs"``
+one render a slab (docs/method.md, 'The sun pass'); ``"exact"`` has no buffer and runs on the
+CPU (:mod:`cavis.render.sunpass`). In ``"paper"`` each render draws only the billboards that
+reach one of its readers (box around the reader's pixel, rank low enough), and the layers of
+a crowded pixel are dealt farthest from the sun first, so the later renders draw few
+billboards. The ``"uint8"`` framebuffer rounds every blend (:mod:`cavis.render._vtk.renderer`).
 """
 
 from __future__ import annotations
