@@ -1,16 +1,11 @@
 """Analysis of the automaton's dynamics: PyVista views and cloud statistics.
 
-Data functions return PyVista objects (:func:`to_pyvista`, :func:`isosurface`,
-:func:`cloud_voxels`) or pandas DataFrames (:func:`statistics`,
-:func:`run_statistics`) of a run's Dataset, the one input (:func:`cavis.open_run`,
-:func:`cavis.simulate`, or a selection of one; a run file's path is opened as
-one), whose coordinates give the geometry (:mod:`cavis.analysis.sources`);
-``ds.cavis`` (:mod:`cavis.analysis.accessor`) reaches them from the Dataset. View functions draw into
-a given PyVista plotter or matplotlib Axes, or a new offscreen one, and
-return it (``out=`` also writes a PNG). Modules are named apart from the functions they
-export, so importing one never hides a public function. Statistics need no OpenGL;
-the PyVista parts are imported on first use, so ``import cavis.analysis``
-needs no OpenGL.
+Data functions return PyVista objects or pandas DataFrames of a run's Dataset, the one input
+(docs/analysis.md, 'The Dataset is the one input'; :mod:`cavis.analysis.sources`), also reached
+as ``ds.cavis`` (:mod:`cavis.analysis.accessor`). View functions draw into a given plotter or
+Axes, or a new offscreen one, and return it (``out=`` writes a PNG). Modules are named apart from
+the functions they export, so importing one never hides a public function. Statistics need no
+OpenGL; the PyVista parts are imported on first use, so ``import cavis.analysis`` needs none.
 """
 
 from __future__ import annotations

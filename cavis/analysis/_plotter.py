@@ -41,26 +41,18 @@ def new_plotter(shape=(1, 1), panel_size=(400, 300), *, off_screen=True):
     theme.anti_aliasing = None
     theme.background = np.array(BACKGROUND) / 255
     theme.font.color = "black"
-    return pv.Plotter(
-        off_screen=off_screen,
-        shape=(rows, cols),
-        window_size=(cols * width, rows * height),
-        border=False,
-        theme=theme,
-    )
+    return pv.Plotter(off_screen=off_screen, shape=(rows, cols), window_size=(cols * width, rows * height),
+                      border=False, theme=theme)
 
 
 def panel_grid(sizes, columns, *, off_screen=True):
     """A new plotter for panels of the given sizes, ``columns`` per row, and where each panel is.
 
-    Panels of one size make a grid of subplots (``shape`` rows x
-    ``columns``). Panels of several sizes (side slices in their own aspect,
-    :func:`~cavis.analysis.slices.slice_panel_size`) are one subplot each,
-    in a row of subplots (``shape`` (1, n)), placed by their viewports: row
-    by row, each row as tall as its tallest panel, the panels top-aligned.
-
-    ``sizes`` are each panel's (width, height), in order. Returns the
-    plotter and the ``plotter.subplot(*location)`` of each panel.
+    ``sizes`` are each panel's (width, height), in order. Panels of one size make a grid of
+    subplots; panels of several sizes (:func:`~cavis.analysis.slices.slice_panel_size`) are one
+    subplot each of a row (``shape`` (1, n)), placed by their viewports row by row, each row as
+    tall as its tallest panel, top-aligned. Returns the plotter and the
+    ``plotter.subplot(*location)`` of each panel.
     """
     sizes = [tuple(int(v) for v in size) for size in sizes]
     rows = [sizes[i:i + columns] for i in range(0, len(sizes), columns)]
@@ -116,12 +108,9 @@ PICTURE_SUFFIXES = (".png", ".pdf", ".svg")
 def screenshot(plotter, out=None):
     """Render, read the window and optionally write it atomically, in the format of its extension.
 
-    A ``.png`` is the window's pixels. A ``.pdf`` or ``.svg`` goes through
-    ``pyvista.Plotter.save_graphic`` (VTK's GL2PS exporter): the texts
-    (titles, tick labels, legend labels) are vector text, the rest of the
-    window (slices, surfaces, swatches) one embedded image of its pixels,
-    as this VTK exports an offscreen OpenGL window. Another extension of
-    ``out`` raises CavisError before anything is drawn or written.
+    A ``.png`` is the window's pixels, a ``.pdf`` or ``.svg`` goes through
+    ``pyvista.Plotter.save_graphic`` (docs/analysis.md, 'Views'). Another extension of ``out``
+    raises CavisError before anything is drawn or written.
 
     Returns the uint8 RGB image, rows top-down.
     """
@@ -183,10 +172,8 @@ def check_picture(out):
 def panel_locations(plotter, n_panels, columns=None):
     """The ``plotter.subplot(*location)`` of ``n_panels`` panels in ``plotter``, row by row.
 
-    ``columns`` panels per row, by default the plotter's own layout (its
-    subplots in index order, as :meth:`pyvista.Plotter.subplot` numbers
-    them). CavisError where the plotter has too few subplots (or too few
-    columns) for the panels.
+    ``columns`` panels per row, by default the plotter's own layout (its subplots in index
+    order). CavisError where the plotter has too few subplots (or columns) for the panels.
     """
     shape = tuple(plotter.shape)
     available = len(plotter.renderers)
@@ -280,11 +267,9 @@ def drawn_bounds(plotter, bounds):
 def fit_camera(plotter, bounds, box):
     """Zoom and shift the current panel's camera so ``bounds`` fill ``box`` of the panel.
 
-    The view direction is kept; the projected corners of ``bounds`` are fitted
-    (as large as fits, centered) into ``box`` = (left, right, bottom, top) in
-    fractions of the panel, by the view angle (or parallel scale) and the
-    camera's window center, so the picture leaves strips free for a title, a
-    legend and axis labels.
+    The view direction is kept; the projected corners of ``bounds`` are fitted (as large as
+    fits, centered) into ``box`` = (left, right, bottom, top) in fractions of the panel, by the
+    view angle (or parallel scale) and the camera's window center.
     """
     camera = plotter.camera
     b = np.asarray(bounds, dtype=np.float64).reshape(3, 2)

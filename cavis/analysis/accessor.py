@@ -1,15 +1,9 @@
 """``ds.cavis``: the analysis of a run, reached from its :class:`xarray.Dataset`.
 
-A run file opens as a Dataset (:func:`cavis.open_run`, or plain
-``xarray.open_dataset``); ``ds.cavis`` gives what the analysis makes of it.
-The geometry comes from the Dataset's coordinates only, so any selection of
-a run (``ds.isel(step=2, z=slice(2, None))``, ``ds.sel(x=slice(5, 20))``)
-keeps its place in the world, and the model quantities (metaball radius,
-steps per second, control points) from its ``scene`` attribute. The
-accessor is registered when both ``cavis`` and ``xarray`` are imported, in
-either order (see :mod:`cavis`). It is registered while xarray is imported,
-so this module imports nothing beyond xarray at the top: each method imports
-the part of cavis it calls.
+Any selection of a run keeps its place in the world (docs/analysis.md, 'A run is a Dataset').
+The accessor is registered when both ``cavis`` and ``xarray`` are imported, in either order
+(see :mod:`cavis`), so also while xarray is imported: this module imports nothing beyond xarray
+at the top, and each method imports the part of cavis it calls.
 
 For example:
 
@@ -112,9 +106,9 @@ class RunAccessor:
         step : int, optional
             The saved step (default the last).
         metaballs : bool
-            Also the metaball density, sampled ``samples_per_cell`` times per
-            lattice cell and axis (block ``"density"``).
+            Also the metaball density (block ``"density"``).
         samples_per_cell : int
+            Density samples per lattice cell and axis.
 
         Returns
         -------

@@ -1,17 +1,11 @@
 """World-unit axes of the analysis panels: round ticks and upright labels of a fixed pixel size.
 
-Axes are in world units, over the lattice's bounds (cell faces, half a cell
-beyond the outermost lattice points): a slice's two in-plane axes
-(:func:`add_plane_axes`) and the three axes of the oblique voxel and
-isosurface views (:func:`add_box_axes`) have ticks at round world values and
-upright labels of a fixed pixel size, anchored in world coordinates so they
-follow the camera. (PyVista's own bounds axes, :meth:`pyvista.Plotter.show_bounds`,
-draw their labels along the axes at a size set by the world extent: rotated,
-and overlapping at the corners in small panels. Call it yourself, with
-``axes=False``, if you prefer them.)
-
-In a panel whose renderer scales z (vertical exaggeration, see
-:func:`~cavis.analysis.add_slice`) the labels keep showing true world z.
+Axes span the lattice's bounds (cell faces): a slice's two in-plane axes
+(:func:`add_plane_axes`) and three axes of the oblique views (:func:`add_box_axes`), their
+labels anchored in world coordinates so they follow the camera (docs/analysis.md, 'Views').
+PyVista's own :meth:`pyvista.Plotter.show_bounds` rotates its labels and overlaps them at the
+corners of small panels; call it yourself, with ``axes=False``, if you prefer it. Under
+vertical exaggeration (:func:`~cavis.analysis.add_slice`) the labels show true world z.
 """
 
 from __future__ import annotations
@@ -40,11 +34,9 @@ STEPS = (1, 2, 2.5, 5, 10)
 def nice_ticks(lo, hi, max_ticks=MAX_TICKS):
     """Round tick values within [lo, hi], by matplotlib's ``matplotlib.ticker.MaxNLocator``.
 
-    The locator takes steps of 1, 2, 2.5 or 5 times a power of ten and
-    gives at least :data:`MIN_TICKS` ticks inside the range; of those, the
-    result has the most up to ``max_ticks`` (more where no step gives so
-    few: a range of 0 to 255.5 takes 6 ticks of 50 when asked for 4).
-    Returns the tick values, ascending, and the decimals that print them exactly.
+    Steps of 1, 2, 2.5 or 5 times a power of ten, at least :data:`MIN_TICKS` ticks, the most up
+    to ``max_ticks`` (more where no step gives so few: 0 to 255.5 takes 6 ticks of 50 when asked
+    for 4). Returns the tick values, ascending, and the decimals that print them exactly.
     """
     from matplotlib.ticker import MaxNLocator
 

@@ -1,17 +1,10 @@
 """Connected clouds: components of ``cld`` under 6- or 26-connectivity.
 
-Two cells belong to one cloud when a chain of neighbors with ``cld`` set
-joins them. The neighbors of a cell are its 6 face neighbors by default
-(cells touching along an edge or a corner only are separate clouds), or
-all 26 cells of the 3x3x3 block around it (faces, edges and corners:
-:data:`CONNECTIVITIES`). With the ``"periodic-xy"`` boundary, clouds
-touching across the x and y wrap are one cloud, under the same
-neighborhood; z never wraps.
-
-The labeling is ``cc3d.connected_components`` (connected-components-3d, C++);
-the wrap is joined afterwards on the small graph of labels facing each other
-across the lattice's sides. The lattices are (nz, ny, nx) arrays, the
-analysis's layout (:mod:`cavis.analysis.sources`).
+A cell's neighbors are its 6 face neighbors, or all 26 cells of the 3x3x3 block around it
+(:data:`CONNECTIVITIES`); clouds join across the x and y wrap of the ``"periodic-xy"``
+boundary, z never wraps (docs/analysis.md, 'Statistics as tables'). The labeling is
+``cc3d.connected_components`` (connected-components-3d); the wrap is joined afterwards on the
+small graph of labels facing each other across the lattice's sides. Lattices are (nz, ny, nx).
 """
 
 from __future__ import annotations

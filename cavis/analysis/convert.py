@@ -1,14 +1,10 @@
 """Lattice states and metaball densities as PyVista objects.
 
-The lattice becomes a :class:`pyvista.ImageData` whose *cells* are the
-automaton's cells: lattice point ``(i, j, k)`` (world position
-``origin + spacing * (i, j, k)``, as in :mod:`cavis.scene`) is the center of
-cell ``(i, j, k)``, so the grid's own origin sits half a cell below
-``origin``. The state's arrays are shaped (nz, ny, nx), a run's layout
-(cell ``(i, j, k)`` at ``[k, j, i]``): their C order, x fastest, is VTK's
-order of cells, so they fill the grid as they are. The sampled metaball
-density is a second, finer ImageData with the density as *point* data.
-Both save to ``.vti`` for ParaView.
+The lattice becomes a :class:`pyvista.ImageData` whose *cells* are the automaton's cells:
+lattice point ``(i, j, k)`` (world ``origin + spacing * (i, j, k)``) is the center of cell
+``(i, j, k)``, so the grid's own origin sits half a cell below ``origin``; the (nz, ny, nx)
+arrays fill it as they are (docs/analysis.md, 'The Dataset is the one input'). The sampled
+metaball density is a second, finer ImageData with *point* data. Both save to ``.vti``.
 """
 
 from __future__ import annotations
@@ -119,16 +115,12 @@ def to_pyvista(source, metaballs=None, *, step=None, samples_per_cell=2):
     Parameters
     ----------
     source : xarray.Dataset, str or os.PathLike
-        A run or any selection of one (``run.isel(step=k, z=slice(2, None))``
-        keeps its world place; ``step`` picks one saved step, default the
-        last), or a run file's path. An automaton or a state is converted
-        through :func:`cavis.simulate` or :func:`cavis.run.run_dataset`.
+        A run or any selection of one (it keeps its world place; ``step`` picks one saved
+        step, default the last), or a run file's path.
     metaballs : bool or cavis.MetaballSet, optional
-        ``True``: the metaballs of the state's ``cld`` with the run's
-        metaball radius (its scene's ``metaball.radius``), where its
-        coordinates put them; or a MetaballSet on the same lattice. Then
-        the lattice also carries ``q`` and the sampled density is returned
-        beside it.
+        ``True``: the metaballs of the state's ``cld`` with the run's metaball radius, where
+        its coordinates put them; or a MetaballSet on the same lattice. Then the lattice also
+        carries ``q`` and the sampled density is returned beside it.
     step : int, optional
         The saved step (stored as field data with its time).
     samples_per_cell : int
@@ -137,13 +129,11 @@ def to_pyvista(source, metaballs=None, *, step=None, samples_per_cell=2):
     Returns
     -------
     pyvista.ImageData or pyvista.MultiBlock
-        Without metaballs the lattice grid of :func:`lattice_grid` (save as
-        ``.vti``); with them a MultiBlock of blocks ``"lattice"`` and
-        ``"density"`` (:func:`density_image`), two grids because the density is
-        sampled finer than the lattice (save as ``.vtm``, or each block as
-        ``.vti``). Both are in world coordinates: the cell centers of the
-        lattice are the lattice points (a run's ``x, y, z``), where the
-        metaballs sit. Where known, ``step`` and ``time`` are field data.
+        Without metaballs the grid of :func:`lattice_grid` (save as ``.vti``); with them a
+        MultiBlock of ``"lattice"`` and ``"density"`` (:func:`density_image`, sampled finer:
+        save as ``.vtm``, or each block as ``.vti``). Both in world coordinates, the lattice's
+        cell centers at the lattice points (a run's ``x, y, z``), where the metaballs sit;
+        ``step`` and ``time``, where known, as field data.
 
     Examples
     --------

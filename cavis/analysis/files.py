@@ -1,12 +1,9 @@
 """VTK files written so that a failure is seen: the writer's status, its errors, and the file read back.
 
-VTK's writers print their errors and go on; a full disk leaves a truncated
-file and a zero exit. :func:`~cavis.analysis.write_vti` has VTK write the file
-into memory, captures the writer's error messages, checks its return status,
-reads the bytes back and compares them with what was meant; then Python
-writes them to a temporary name (a full disk is a plain ``OSError`` there)
-and renames it. VTK never opens a path, so any file name the system takes
-works, one that is not UTF-8 included.
+VTK's writers print their errors and go on: a full disk leaves a truncated file and a zero exit.
+:func:`~cavis.analysis.write_vti` has VTK write into memory, captures the writer's errors, checks
+its status and reads the bytes back; then Python writes them to a temporary name (a full disk
+is a plain ``OSError`` there) and renames it. VTK never opens a path, so any file name works.
 """
 
 from __future__ import annotations

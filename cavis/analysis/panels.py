@@ -45,10 +45,8 @@ def build_view(source, *, plotter=None, slices=(), layout="combined", threshold=
     Parameters
     ----------
     source : xarray.Dataset, str or os.PathLike
-        A run or any selection of one (``step`` picks the saved step,
-        default the last; ``run.sel(step=N)`` is one step), or a run file's
-        path, opened and closed here. An automaton or a state is viewed
-        through :func:`cavis.simulate` or :func:`cavis.run.run_dataset`.
+        A run or any selection of one (``step`` picks the saved step, default the last;
+        ``run.sel(step=N)`` is one step), or a run file's path, opened and closed here.
     plotter : pyvista.Plotter, optional
         Draw into this plotter's subplots, in index order (row by row; with
         ``columns``, ``columns`` per row), adding to what they show. It

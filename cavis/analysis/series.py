@@ -1,13 +1,10 @@
 """A sequence of states (e.g. from ``cavis simulate --save-every``) over time.
 
-:func:`~cavis.analysis.montage` draws one panel per saved state into one picture;
-:func:`~cavis.analysis.animate` draws the same panel frame after frame into a GIF or MP4.
-A panel is a slice (``kind="slice"``), the voxels of one variable
-(``kind="voxels"``) or isosurfaces of the metaball density
-(``kind="isosurface"``, built per state from its ``cld`` with
-:meth:`cavis.metaball.MetaballSet.from_lattice`). Titles carry each
-state's step and its model time. The saved states of the run are read one
-at a time.
+:func:`~cavis.analysis.montage` draws one panel per saved state into one picture (paged:
+docs/analysis.md, 'Views'); :func:`~cavis.analysis.animate` draws the same panel frame after
+frame into a GIF or MP4. A panel is a slice, the voxels of one variable or isosurfaces of the
+metaball density of each state's ``cld``, titled with its step and model time. The saved
+states are read one at a time.
 """
 
 from __future__ import annotations
@@ -95,9 +92,8 @@ def montage(source, *, kind="slice", axis="z", index=None, position=None, variab
     Parameters
     ----------
     source : xarray.Dataset, str or os.PathLike
-        A run or a selection of one (``run.sel(step=slice(a, b))``), or a
-        run file's path: its saved steps, times and geometry. An automaton's
-        states are drawn through :func:`cavis.simulate`.
+        A run or a selection of one (``run.sel(step=slice(a, b))``), or a run file's path:
+        its saved steps, times and geometry.
     kind : {"slice", "voxels", "isosurface"}
         What each panel shows.
     axis, index : str, int

@@ -1,23 +1,12 @@
 """Orthogonal slices of the lattice in categorical state colors, and voxels of cld.
 
-A slice is asked for by a world position (``z=12.5``: the lattice plane
-nearest it, :func:`~cavis.analysis.slices.nearest_plane`) or by a lattice index (``z[3]``), see
-:func:`parse_slice`. It is drawn as flat, unlit cells in the colors of
-:mod:`cavis.analysis.palette`, seen along the axis with a parallel
-projection: a ``z`` slice is seen from above (x to the right, y up), a ``y``
-slice from the -y side (x right, z up), an ``x`` slice from the +x side
-(y right, z up). ``variable`` is one of ``hum, act, cld, ext`` (that bit
-alone) or ``"combined"`` (all four, :func:`~cavis.analysis.palette.combined_codes`).
-
-The states are arrays shaped (nz, ny, nx) (cell ``[k, j, i]`` is lattice
-point ``(i, j, k)``), ``shape`` arguments (nx, ny, nz) (:mod:`cavis.analysis.sources`).
-
-A panel has a title and, optionally, a legend (:mod:`cavis.analysis.annotate`)
-and world-unit axes (:mod:`cavis.analysis.axes`).
-
-A side slice (``x`` or ``y``) of a flat lattice is a wide strip: a new view
-gives its panel the slice's aspect ratio (:func:`slice_panel_size`), and it
-can be drawn with vertical exaggeration (:func:`~cavis.analysis.add_slice`).
+A slice is asked for by a world position (``z=12.5``: the nearest lattice plane) or a lattice
+index (``z[3]``), see :func:`parse_slice` and docs/analysis.md, 'Views'. It is drawn as flat,
+unlit cells in the colors of :mod:`cavis.analysis.palette`, seen along the axis with a parallel
+projection: a ``z`` slice from above (x to the right, y up), a ``y`` slice from the -y side
+(x right, z up), an ``x`` slice from the +x side (y right, z up). ``variable`` is one bit of
+``hum, act, cld, ext``, ``"combined"`` (:func:`~cavis.analysis.palette.combined_codes`) or
+``"age"``. States are shaped (nz, ny, nx), ``shape`` arguments (nx, ny, nz).
 """
 
 from __future__ import annotations
@@ -66,10 +55,8 @@ class SliceSpec:
 def parse_slice(text):
     """Read a slice's spelling: ``"z=12.5"`` (a world position) or ``"z[3]"`` (a lattice index).
 
-    ``text`` is ``AXIS=POSITION`` (the lattice plane nearest world coordinate
-    POSITION along AXIS), ``AXIS[INDEX]`` (plane INDEX), a :class:`SliceSpec`,
-    or a pair ``(axis, index)``; neither spelling, an axis other than x, y, z,
-    or a non-integer index raises CavisError.
+    ``text`` may also be a :class:`SliceSpec` or a pair ``(axis, index)``; neither spelling, an
+    axis other than x, y, z, or a non-integer index raises CavisError.
     """
     if isinstance(text, SliceSpec):
         return text
@@ -253,10 +240,9 @@ def add_slice(plotter, source, axis, index=None, variable="combined", *, positio
         Select the panel first (``plotter.subplot(row, col)``). What the
         panel already shows stays; its camera is pointed at the slice.
     source : xarray.Dataset, str or os.PathLike
-        A run or any selection of one (its coordinates place it in the
-        world: ``run.isel(step=2, z=slice(2, None))`` is drawn where those
-        lattice points are), or a run file's path. An automaton or a state
-        is drawn through :func:`cavis.simulate` or :func:`cavis.run.run_dataset`.
+        A run or any selection of one (its coordinates place it in the world:
+        ``run.isel(step=2, z=slice(2, None))`` is drawn where those lattice points are), or a
+        run file's path.
     axis : {"x", "y", "z"}
     index : int, optional
         The plane's lattice index along ``axis``, counted from the first
@@ -366,15 +352,12 @@ MAX_WIDENING = 3.0
 def slice_panel_size(shape, axis, panel_size=(400, 300), *, exaggeration=1.0, legend=True, axes=True):
     """The (width, height) in pixels of a panel that a side slice of a lattice of ``shape`` (nx, ny, nz) fills.
 
-    The slice, with its vertical ``exaggeration``, spans the panel's free
-    width (inside the title, the legend strip and the axes, where ``legend``
-    and ``axes`` say there are; a legend needs the height of the combined
-    legend's 5 rows) and the panel is as tall as that makes the slice, plus
-    the strips: the panel has the slice's aspect ratio. A slice that would be
-    less than :data:`MIN_SLICE_PX` tall widens its panel instead (up to
-    :data:`MAX_WIDENING` times the width asked for). No panel grows taller
-    than ``panel_size``, the (width, height) asked for (a tall slice fits its
-    height), and a ``z`` slice keeps ``panel_size``.
+    The slice, with its vertical ``exaggeration``, spans the panel's free width (inside the
+    title, and the legend strip and axes where ``legend`` and ``axes`` say; a legend needs the
+    height of 5 rows) and the panel is as tall as that makes it, plus the strips. A slice under
+    :data:`MIN_SLICE_PX` tall widens its panel instead (up to :data:`MAX_WIDENING` times the
+    width asked for). No panel grows taller than ``panel_size`` (width, height), and a ``z``
+    slice keeps it (docs/analysis.md, 'Views').
     """
     check_axis(axis)
     width, height = (int(v) for v in panel_size)

@@ -1,21 +1,11 @@
 """Where the analysis reads a run: its geometry, its frames and its states.
 
-Every analysis entry point takes a run's :class:`xarray.Dataset` (as
-:func:`cavis.open_run`, :func:`cavis.simulate` or
-:func:`cavis.run.run_dataset` give it) or any selection of one
-(``run.isel(step=2, z=slice(2, None))``); a path to a run file is opened as
-one (:func:`opened`). An automaton or a state reaches the analysis only
-through such a Dataset (:func:`cavis.simulate`, or
-:func:`cavis.run.run_dataset` of its states). The geometry comes from the
-Dataset's coordinates, the model quantities from its ``scene`` attribute
-(:func:`dataset_geometry`); nothing overrides them.
-
-The statistics read *frames* (:func:`resolve`): the step number, the number
-of cells with each bit ``hum, act, cld, ext`` set, and ``cld`` as a boolean
-array shaped (nz, ny, nx), the layout of the run's variables. The views read
-a :class:`Step` (:func:`one_step`), the series :func:`run_series`: their
-states are arrays in that same layout, (nz, ny, nx). A lattice's shape
-(``Geometry.shape``) is its (nx, ny, nz), in the order of world x, y, z.
+Every analysis entry point takes a run's :class:`xarray.Dataset` or any selection of one, a path
+being opened as one (:func:`opened`); the geometry comes from its coordinates, the model
+quantities from its ``scene`` attribute (:func:`dataset_geometry`; docs/analysis.md, 'The
+Dataset is the one input'). The statistics read frames (:func:`resolve`), the views a
+:class:`Step` (:func:`one_step`) or a series (:func:`run_series`), their arrays shaped
+(nz, ny, nx); a lattice's ``Geometry.shape`` is its (nx, ny, nz).
 """
 
 from __future__ import annotations

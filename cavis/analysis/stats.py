@@ -32,25 +32,11 @@ indexed by ``step``:
 ``n_specks, speck_cells``
     The smaller components, counted apart: their number and cells.
 
-The other tables: ``clouds``, one row per cloud of every step
-(:data:`CLOUD_COLUMNS`: ``step``, ``cloud`` numbered 1, 2, ... by
-decreasing size, ``size`` in cells, ``track``:
-:mod:`cavis.analysis.tracking`, ``base`` and ``top``: the world z of its
-lowest and highest cells); ``lifetimes``, one row per track
-(:meth:`cavis.analysis.tracking.Tracker.lifetimes`); ``regions``, one row per
-step and control point: the ``cells`` of its region of influence at that
-step (the cells its seeding reaches), the ``cld`` cells among them and
-their ``volume_fraction``; ``profiles``, one row per step and lattice
-layer (:data:`PROFILE_COLUMNS`): the layer's world ``z``, its ``cld``
-``cells`` and its ``cloud_fraction``, cells / (nx * ny), the fraction of
-the layer's area covered (specks included, as in ``cover``); ``heights``,
-one row per lattice layer over the whole run (:data:`HEIGHT_COLUMNS`): its
-world ``z``, the ``cloud_fraction`` averaged over the recorded steps, the
-``bases`` and ``tops`` (clouds of every recorded step whose lowest, or
-highest, cells lie in that layer) and their shares of all those clouds,
-``base_fraction`` and ``top_fraction`` (NaN without clouds).
-
-World z is the geometry's: origin z + spacing * k for layer index k.
+The other tables (docs/analysis.md, 'Statistics as tables'): ``clouds`` (:data:`CLOUD_COLUMNS`,
+clouds numbered 1, 2, ... by decreasing size, ``track`` of :mod:`cavis.analysis.tracking`),
+``lifetimes`` (:meth:`cavis.analysis.tracking.Tracker.lifetimes`), ``regions`` (per step and
+control point: :data:`REGION_COLUMNS`), ``profiles`` (:data:`PROFILE_COLUMNS`) and ``heights``
+(:data:`HEIGHT_COLUMNS`). World z is the geometry's: origin z + spacing * k for layer index k.
 """
 
 from __future__ import annotations
@@ -68,25 +54,8 @@ from .sources import resolve
 from .tracking import Tracker
 
 #: the per-step columns of :func:`~cavis.analysis.statistics`, in order
-COLUMNS = (
-    "time",
-    "hum",
-    "act",
-    "cld",
-    "ext",
-    "cover",
-    "volume_fraction",
-    "n_metaballs",
-    "mean_q",
-    "top_mean",
-    "top_max",
-    "at_ceiling",
-    "n_clouds",
-    "size_mean",
-    "size_max",
-    "n_specks",
-    "speck_cells",
-)
+COLUMNS = ("time", "hum", "act", "cld", "ext", "cover", "volume_fraction", "n_metaballs", "mean_q", "top_mean",
+           "top_max", "at_ceiling", "n_clouds", "size_mean", "size_max", "n_specks", "speck_cells")
 
 #: columns of the ``regions`` table after ``step`` and ``control``
 REGION_COLUMNS = ("cells", "cld", "volume_fraction")
@@ -311,12 +280,9 @@ def run_statistics(source, *, min_size=2, connectivity=6, regions=None, callback
     Parameters
     ----------
     source : xarray.Dataset, str or os.PathLike
-        A run (:func:`cavis.open_run`, :func:`cavis.simulate`) or a selection
-        of one (``run.sel(step=slice(a, b))``, ``run.isel(z=slice(2, None))``:
-        a selection keeps its world place), or a run file's path, opened and
-        closed here. An automaton or a state is analyzed through
-        :func:`cavis.simulate` or :func:`cavis.run.run_dataset`. The geometry
-        comes from the Dataset's coordinates (:mod:`cavis.analysis.sources`).
+        A run (:func:`cavis.open_run`, :func:`cavis.simulate`) or a selection of one
+        (``run.sel(step=slice(a, b))``, ``run.isel(z=slice(2, None))``: a selection keeps its
+        world place), or a run file's path, opened and closed here (:mod:`cavis.analysis.sources`).
     min_size : int
         Smallest component counted as a cloud (>= 1); smaller ones are
         specks, counted apart and not tracked.

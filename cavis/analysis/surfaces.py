@@ -1,16 +1,11 @@
 """Isosurfaces of the metaball density, by VTK flying edges or scikit-image.
 
-Both methods run marching cubes with linear interpolation along grid edges
-on the same samples, so they give the same surface: vertices in world
-coordinates (the image's origin and spacing applied), one point array
-``level`` holding the isovalue each vertex belongs to. Flying edges
-(``vtkFlyingEdges3D``, through :meth:`pyvista.ImageData.contour`) is the
-default and the faster; ``"marching_cubes"`` calls
-:func:`skimage.measure.marching_cubes` (Lewiner) and shifts its vertices,
-which come in array-axis order scaled by spacing, by the origin.
-
-:func:`~cavis.analysis.add_isosurface` draws them into a panel, each level in its own color
-with a legend entry ``density = 0.3``.
+Both methods run marching cubes with linear interpolation along grid edges on the same samples,
+so they give the same surface: vertices in world coordinates, a point array ``level`` holding
+each vertex's isovalue. Flying edges (``vtkFlyingEdges3D``, through
+:meth:`pyvista.ImageData.contour`) is the default and the faster; ``"marching_cubes"`` calls
+:func:`skimage.measure.marching_cubes` (Lewiner) and shifts its vertices by the origin.
+:func:`~cavis.analysis.add_isosurface` draws them into a panel (docs/analysis.md, 'Views').
 """
 
 from __future__ import annotations
@@ -168,12 +163,9 @@ def add_isosurface(plotter, source, levels, *, method="flying_edges", legend=Tru
         (:func:`~cavis.analysis.density_image`), or metaballs on a lattice.
         Metaballs are sampled with ``samples_per_cell``.
     levels : float or sequence of float
-        Isovalues. Every level is opaque, in its own color, so each pixel
-        shows one level's color, the one its legend swatch has (shaded). A
-        higher level lies inside a lower one: all but the highest level
-        crossed are drawn with their front faces culled (their far side,
-        which a headlight shades as the near one), so the levels inside
-        them stay in view.
+        Isovalues, each opaque in its own color; all but the highest level crossed are drawn
+        with their front faces culled, so the levels inside them stay in view
+        (docs/analysis.md, 'Views').
     method : {"flying_edges", "marching_cubes"}
     legend : bool
         Swatches labeled ``density = <level>`` for every level, in the right strip.
@@ -182,11 +174,9 @@ def add_isosurface(plotter, source, levels, *, method="flying_edges", legend=Tru
     axes : bool
         World-unit axes over ``bounds`` (:func:`~cavis.analysis.axes.add_box_axes`).
     bounds : sequence of float, optional
-        (xmin, xmax, ymin, ymax, zmin, zmax) of the box outlined and
-        labeled by the axes; by default the metaballs' lattice cells, or an
-        image's own bounds. The panel fits this box and the image's (which
-        the surfaces may fill: the density reaches the metaball radius
-        beyond the lattice), with the axes on the outside of both.
+        (xmin, xmax, ..., zmax) of the box outlined and labeled by the axes; by default the
+        metaballs' lattice cells, or an image's own bounds. The panel fits this box and the
+        image's (the density reaches the metaball radius beyond the lattice), axes outside both.
     samples_per_cell : int
         Density samples per lattice cell and axis (metaballs only).
     cmap : str, optional
@@ -200,11 +190,9 @@ def add_isosurface(plotter, source, levels, *, method="flying_edges", legend=Tru
     Returns
     -------
     dict of float to pyvista.Actor or None
-        For each level (ascending), the actor of its surface as
-        :meth:`pyvista.Plotter.add_mesh` returns it (the mesh, a
-        :class:`pyvista.PolyData` in world coordinates, is
-        ``actor.mapper.dataset``), or None where the density does not
-        cross the level. The actors carry the legend text as their
+        For each level (ascending), the actor of its surface (its mesh, a
+        :class:`pyvista.PolyData` in world coordinates, is ``actor.mapper.dataset``), or None
+        where the density does not cross the level. The actors carry the legend text as their
         ``label``, so ``plotter.add_legend()`` lists them too.
     """
     levels = np.unique(_levels(levels))

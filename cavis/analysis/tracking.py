@@ -43,8 +43,7 @@ lifetimes of whole clouds apart from those of the pieces of cloud systems:
 ``"censored"``
     born at ``"start"`` or ended at ``"end"``.
 
-Overlap tracking
-assumes the record interval is short against the time a cloud takes to move
+Overlap tracking assumes the record interval is short against the time a cloud takes to move
 its own size.
 """
 

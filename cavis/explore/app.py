@@ -1,29 +1,13 @@
 """The explorer as a trame web application: :class:`ExplorerApp`.
 
-The page (Vuetify 3) has the controls in a side drawer — the time slider
-with play/pause and the step and time, the slices' variable and their x, y
-and z positions, the isosurface level, and whether the clouds share the
-lattice view's camera — and the views in the main area: the lattice view
-and the clouds view side by side, the statistics plot below. The two views
-share the main area's width (one above the other where it is narrower than
-:data:`MIN_VIEW_WIDTH` pixels twice), each in the aspect ratio of the
-Explorer's ``size``: the page tells the server each view's size as it
-changes, and the server draws at that size.
-
-Both 3D views render on the server (the clouds' shaders do not run in
-vtk.js) and reach the page through trame-rca's remote-controlled areas,
-encoded as **PNG**, so the browser shows exactly the pixels the server
-drew (a JPEG stream would not); mouse drags in a view turn its camera
-(trackball). Each view is captured by the function that gives
-:meth:`~cavis.explore.session.Explorer.lattice_image` and :meth:`~cavis.explore.session.Explorer.clouds_image`. The plot
-is a PNG in an ``<img>``.
-
-A control's change runs its handler on the server, which updates the
-:class:`~cavis.explore.session.Explorer` and asks the views that changed
-to render and push a new image.
-
-The server has **no authentication**: anyone who can reach its address and
-port can use it. It listens on the loopback interface unless told otherwise.
+The page (Vuetify 3) has the controls in a side drawer and the lattice and clouds views side by
+side above the statistics plot (one above the other where the main area is narrower than
+:data:`MIN_VIEW_WIDTH` pixels twice), each view in the Explorer's aspect ratio and drawn on the
+server at the size the page shows. The views reach the page as PNG through trame-rca's
+remote-controlled areas, the plot as a PNG in an ``<img>``; a control's change runs its handler
+on the server, which updates the :class:`~cavis.explore.session.Explorer` and pushes the views
+that changed (docs/explore.md, 'How it is built'). The server has **no authentication**; it
+listens on the loopback interface unless told otherwise.
 """
 
 from __future__ import annotations
@@ -60,12 +44,10 @@ _names = itertools.count()
 class _Area:
     """A view's render window as trame-rca's remote-controlled area (the RCA protocol).
 
-    ``image`` renders and reads the window back (the explorer's own
-    capture). Mouse events go to the window's interactor, then ``moved`` is
-    called (to render this view, and a view sharing its camera). Keyboard
-    events are dropped: the page sends every key press to every view, and
-    a key meant for a slider must neither redraw a view nor reach VTK's
-    key bindings (``r`` resets the camera, ``w`` shows wireframes, ...).
+    ``image`` renders and reads the window back. Mouse events go to the window's interactor,
+    then ``moved`` is called (to render this view, and a view sharing its camera). Key events
+    are dropped: the page sends every key press to every view, and one meant for a slider must
+    not reach VTK's key bindings (``r`` resets the camera, ``w`` shows wireframes, ...).
     """
 
     def __init__(self, view, moved):
@@ -198,9 +180,8 @@ class ExplorerApp:
     def _refusing(self, handler):
         """``handler``, which puts the page's controls back to the Explorer's choices when it refuses a value.
 
-        A value the Explorer refuses (CavisError: a step out of range, an
-        unknown variable, a level <= 0) would otherwise leave the page and
-        the server disagreeing: trame logs a handler's exception and goes on.
+        A value the Explorer refuses (CavisError) would otherwise leave the page and the server
+        disagreeing: trame logs a handler's exception and goes on.
         """
         def guarded(**values):
             try:
@@ -295,12 +276,10 @@ class ExplorerApp:
     def serve(self, host=LOOPBACK, port=None, *, ready=None):
         """Serve until interrupted (Ctrl-C); blocks.
 
-        In the ``cavis`` command (its stop-signal handlers installed,
-        :mod:`cavis.interrupt`), SIGINT, SIGTERM or SIGHUP stops the server
-        from inside its event loop, after the callback running then, and
-        raises :class:`cavis.interrupt.Interrupted` when it has stopped;
-        elsewhere the server's own handlers end it on SIGINT and SIGTERM
-        and this returns.
+        In the ``cavis`` command (its stop-signal handlers installed, :mod:`cavis.interrupt`),
+        SIGINT, SIGTERM or SIGHUP stops the server from inside its event loop, after the callback
+        running then, and raises :class:`cavis.interrupt.Interrupted` once stopped; elsewhere
+        the server's own handlers end it on SIGINT and SIGTERM and this returns.
 
         Parameters
         ----------
@@ -347,10 +326,7 @@ class ExplorerApp:
             raise CavisError(f"cannot listen on {host} port {port} ({exc.strerror or exc})") from None
 
     async def _stop_serving(self, quiet=True):
-        """Stop what :meth:`serve` (``quiet``: a stream that fails to close passed over) or :meth:`start` serves.
-
-        Its play, its image streams, then the server.
-        """
+        """Stop the play, the image streams, then the server (``quiet``: a stream that fails to close passed over)."""
         self.server.state.playing = False
         if self._play is not None:
             self._play.cancel()
@@ -382,8 +358,8 @@ class ExplorerApp:
     def _ipython_display_(self):
         """Show the page in an IFrame (Jupyter), made by trame's IFrame builder (JupyterHub, Colab, proxies).
 
-        Older trame learns its port only once listening, after the cell
-        that starts it: there the IFrame points at the address listened on.
+        Older trame learns its port only once listening, after the cell that starts it: there
+        the IFrame points at the address listened on.
         """
         from IPython.display import display_html
 

@@ -1,9 +1,7 @@
 """The interactive explorer of a run, inline in Jupyter: :func:`explore` (also ``cavis.explore.explore``).
 
-The application itself (controls, views, server) is :mod:`cavis.explore.app`;
-``cavis explore RUN.nc`` serves the same page from a shell. It lived in
-``cavis.analysis`` until issue 29: the analysis layer sits below the
-explorer and imports nothing of it.
+The application itself is :mod:`cavis.explore.app`; ``cavis explore RUN.nc`` serves the same
+page from a shell (docs/explore.md). It lived in ``cavis.analysis`` until issue 29.
 """
 
 from __future__ import annotations
@@ -23,11 +21,8 @@ def explore(run, *, host=None, port=None, size=(480, 360), variable="combined", 
             shared_camera=False):
     """Show the explorer of ``run`` in a Jupyter cell (trame, served from the kernel).
 
-    The page has a time slider with play, slices at x, y and z (the variable
-    from a list, with its legend), the density isosurface at a level set by
-    a slider, the clouds of the step rendered on the server, and the cloud
-    cover and count against time (see :mod:`cavis.explore.app`). It does
-    not depend on PyVista's Jupyter backend (``pyvista.set_jupyter_backend``).
+    The page of :mod:`cavis.explore.app` (docs/explore.md, 'What the page shows'), whatever
+    PyVista's Jupyter backend (``pyvista.set_jupyter_backend``).
 
     Parameters
     ----------

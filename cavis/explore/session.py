@@ -1,61 +1,20 @@
 """The explorer's state and views, without a web server: :class:`Explorer`.
 
-An :class:`Explorer` holds one run and draws, offscreen, what the web
-application (:mod:`cavis.explore.app`) shows for the current choices:
+An :class:`Explorer` holds one run and draws offscreen what the web application
+(:mod:`cavis.explore.app`) shows: the lattice view (three slices in the colors of ``cavis view``,
+the density isosurface at one level, world-unit axes), the clouds view
+(:func:`cavis.render.add_clouds`, through the scene's camera or the lattice view's:
+:meth:`Explorer.share_camera`) and the statistics plot. Each setter redraws only what it
+changes; the images are the same with or without a browser (docs/explore.md, 'How it is built').
 
-- the **lattice view**: three orthogonal slices (at x, y and z indices) in
-  the categorical colors of ``cavis view`` (:mod:`cavis.analysis.slices`),
-  with its legend, and the metaball density isosurface at one level, in a
-  3D view with world-unit axes;
-- the **clouds view**: the step's clouds through the billboard actor
-  (:func:`cavis.render.add_clouds`, ``render.renderer`` of the run's scene,
-  "auto" by default), seen from the scene's camera or through the lattice
-  view's camera (:meth:`Explorer.share_camera`);
-- the **statistics plot**: cloud cover and cloud count against time (the
-  ``cover`` and ``n_clouds`` columns of :func:`cavis.analysis.statistics`),
-  a marker at the current step.
-
-Each setter redraws only what it changes: a step change reads that one
-step from the run and updates every view, a slice move rebuilds one slice,
-a level change one surface. The views are PyVista plotters
-(``explorer.lattice``, ``explorer.clouds``) whose render windows a browser
-view streams; the images are the same with or without a browser.
-
-What bounds a step at research sizes (docs/explore.md has the figures):
-
-- **Reading.** A step reads only the variables its views show, each whole
-  (a chunk of the run is one saved step, so a plane costs the same decode),
-  in the file's (z, y, x) layout, which the slices draw as it is
-  (:func:`cavis.analysis.slices.slice_mesh`) and :attr:`Explorer.state`
-  hands out as it is, shaped (nz, ny, nx) like the rest of the analysis,
-  never copied into the automaton's (x, y, z) layout; the last
-  :data:`CACHED_STEPS` steps stay read. Once a step is shown and both its
-  views are drawn (at most :data:`DRAW_WAIT` later), the steps on either
-  side of it are read ahead in a thread (their variables, metaballs,
-  density grid, the sun pass's optical depth, the light volume where the
-  clouds are marched and the three slices' colors), the next one in the
-  direction of travel first, so that stepping on or playing finds them
-  ready: what is left of a step is then drawing and encoding the two
-  views, and of those the clouds (their march or billboards and their
-  sky, :mod:`cavis.render`) take the most.
-- **The slices are textures.** Each slice is one quad textured with its
-  cells' colors (one texel a cell, no interpolation): the pixels of a mesh
-  of one VTK cell per lattice cell, at the cost of two triangles.
-- **The 3-D views are bounded, the slices are not.** The slices always show
-  every cell of the run. The isosurface and the clouds draw the metaballs
-  of the step's cloud bits; on a lattice of more than
-  :data:`MAX_VIEW_CELLS` cells (the paper lattice has 64,000) the bits are
-  first coarsened by the smallest factor k per axis that brings the lattice
-  within that bound (:func:`view_factor`; k = 2 at 256 x 256 x 64): a block
-  of k^3 cells is cloud where at least half of it is, and its metaball has
-  k times the spacing and the radius (:func:`coarse_metaballs`). A 480-pixel
-  view of a 256-cell lattice cannot show single cells anyway; the sun pass,
-  the billboards and the surface then scale with the coarse lattice, and
-  the light volume of the clouds' march has a point a block
-  (:func:`view_scene`).
-- **The isosurface's density** is sampled at 2 points per (view) cell along
-  each axis where that grid has at most :data:`MAX_SURFACE_SAMPLES` points
-  (as before on the paper lattice), else at 1.
+At research sizes (docs/explore.md, 'Speed'): a step reads only the variables its views show
+and keeps the last :data:`CACHED_STEPS` read; once both views of a step are drawn (at most
+:data:`DRAW_WAIT` later) its neighbors are read ahead in a thread. The slices, textured quads,
+show every cell; the isosurface and the clouds draw the cloud bits coarsened, on a lattice of
+more than :data:`MAX_VIEW_CELLS` cells, by the smallest factor k per axis that brings it within
+that bound (:func:`view_factor`; k = 2 at 256 x 256 x 64; :func:`coarse_metaballs`,
+:func:`view_scene`). The density is sampled at 2 points per view cell along each axis where
+that grid has at most :data:`MAX_SURFACE_SAMPLES` points, else at 1.
 """
 
 from __future__ import annotations
@@ -133,14 +92,10 @@ def view_factor(shape):
 def view_scene(scene, k):
     """The scene the views draw with: the run's, with a light volume of one point a view cell where ``k`` > 1.
 
-    On a coarsened lattice (:func:`view_factor`) the clouds' light volume
-    (``render.volume_samples`` points per metaball radius D, 4 in the
-    built-in scene: 263 x 263 x 71 points, 79 MB, at 256 x 256 x 64) samples
-    each block of k^3 cells once: D / spacing points per D, where the scene
-    asks more. Its upload, computing it ahead and the march all shrink (the
-    clouds view of a 256 x 256 x 64 step drew in 175 ms instead of 255, and
-    what was left to read ahead after it in 0.3 s instead of 1.4); the
-    image differs by 0.5/255 on average. ``k`` = 1 keeps the scene.
+    On a coarsened lattice (:func:`view_factor`) the clouds' light volume samples each block
+    of k^3 cells once (``render.volume_samples`` at most D / spacing), where the scene asks
+    more (docs/explore.md, 'Reading ahead after drawing, a light-volume point per view cell').
+    ``k`` = 1 keeps the scene.
     """
     if k == 1:
         return scene
@@ -163,13 +118,10 @@ def coarse_metaballs(cld, k, geometry):
     Returns
     -------
     cavis.metaball.MetaballSet
-        For k = 1, :meth:`~cavis.metaball.MetaballSet.from_lattice` of
-        ``cld`` (seen as the automaton's (nx, ny, nz): a transposed view).
-        Else the set of the block lattice (``ceil(n / k)`` blocks per
-        axis, the last padded with clear cells): a block is cloud where
-        at least half of its k^3 cells are, its point sits at the center of
-        its cells, and spacing and radius are k times the lattice's, so
-        the coarse set is the lattice's set drawn at k times the scale.
+        For k = 1, :meth:`~cavis.metaball.MetaballSet.from_lattice` of ``cld`` (a transposed
+        view). Else the set of the block lattice (``ceil(n / k)`` blocks per axis, the last
+        padded with clear cells): a block is cloud where at least half of its k^3 cells are,
+        its point sits at the center of its cells, spacing and radius are k times the lattice's.
     """
     g = geometry
     if k == 1:
@@ -334,10 +286,8 @@ class Explorer:
     def _read_after_drawing(self, index, variable, slices):
         """:meth:`_read`, once the step shown has both views drawn, or it is itself wanted, or :data:`DRAW_WAIT` s on.
 
-        On 2 cores the reading (NumPy, HDF5) and the drawing (llvmpipe's
-        threads) would share the CPU: the step shown would take up to twice
-        as long to appear (measured: the clouds view of a 256 x 256 x 64 run
-        in 300-600 ms instead of 250-320 ms).
+        On 2 cores the reading (NumPy, HDF5) would share the CPU with the drawing (llvmpipe's
+        threads): the clouds view of a 256 x 256 x 64 run took 300-600 ms instead of 250-320.
         """
         self._drawn.wait(DRAW_WAIT)
         return self._read(index, variable, slices)
@@ -345,19 +295,12 @@ class Explorer:
     def _read(self, index, variable, slices=None):
         """The ``index``-th step's data, with what its views need made: the worker's task, or a step not read ahead.
 
-        Reads the cloud bits and the variables the slices of ``variable``
-        show, makes the views' metaballs, their density grid and (for the
-        clouds' sun pass) their optical depth toward the sun, which
-        :func:`cavis.render.sunpass.lattice_depth` caches with the set, and
-        where the clouds view marches them (``"auto"`` judged by the scene's
-        camera) their light volume, which
-        :func:`cavis.render.lightvolume.scene_light_volume` caches too, with
-        its fields laid out for the GPU (``LightVolume.texture_fields``).
-        Read ahead (``slices`` given: the choices when it was asked for),
-        it also colors the three slices. NumPy and HDF5 only: VTK objects
-        (the surface's contour included: VTK's SMP tools run in the thread
-        that draws, never in two threads at once) are made in the thread
-        that draws. A choice changed meanwhile is made then, when drawn.
+        Reads the variables ``variable``'s slices show, makes the views' metaballs, their
+        density grid, their optical depth toward the sun (cached with the set by
+        :func:`cavis.render.sunpass.lattice_depth`) and, where the clouds view marches them,
+        their light volume (cached by :func:`cavis.render.lightvolume.scene_light_volume`);
+        read ahead (``slices`` given) it also colors the three slices. NumPy and HDF5 only:
+        VTK objects, the surface's contour included, are made in the thread that draws.
         """
         state = _StepState(self._run.isel(step=index) if "step" in self._run.dims else self._run)
         for name in _SHOWN[variable]:
@@ -471,10 +414,8 @@ class Explorer:
 class _Step:
     """One saved step's data: its state (:class:`_StepState`), the views' metaballs, and their density once made.
 
-    ``grid`` is the density as :meth:`~cavis.metaball.MetaballSet.density_grid`
-    gives it (values, origin, spacing), ``image(samples_per_cell)`` the same
-    as a pyvista.ImageData (as :func:`cavis.analysis.density_image` makes it),
-    each made once.
+    ``grid`` is the (values, origin, spacing) of :meth:`~cavis.metaball.MetaballSet.density_grid`,
+    ``image(samples_per_cell)`` the same as a pyvista.ImageData; each made once.
     """
 
     def __init__(self, state, metaballs):
@@ -507,11 +448,7 @@ class _Step:
 
 
 class _StepState(Mapping):
-    """One saved step's variables, each read whole from the run when first asked for, shaped (nz, ny, nx).
-
-    The file's (z, y, x) arrays as they are: no copy into the automaton's
-    layout. Bits are bool, ``age`` uint16.
-    """
+    """One saved step's variables, each read whole when first asked for: (nz, ny, nx), bits bool, age uint16."""
 
     def __init__(self, part):
         self._part = part
@@ -541,8 +478,8 @@ _SHOWN = {"combined": ("hum", "act", "cld", "ext"), "age": ("hum", "age", "cld")
 def _samples_per_cell(geometry, k):
     """2, or 1 where 2 density samples per view cell would exceed :data:`MAX_SURFACE_SAMPLES` grid points.
 
-    The grid of :meth:`~cavis.metaball.MetaballSet.density_grid` for the
-    view lattice (``ceil(n / k)`` cells of spacing k h, radius k D).
+    The grid of :meth:`~cavis.metaball.MetaballSet.density_grid` for the view lattice (``ceil(n / k)``
+    cells of spacing k h, radius k D).
     """
     reach = math.ceil(geometry.radius / geometry.spacing)  # in view cells: k D / (k h)
     blocks = [-(-n // k) for n in geometry.shape]
@@ -555,11 +492,7 @@ def _check_level(level):
 
 
 def _image(plotter):
-    """The plotter's window, rendered now, as uint8 RGB (height, width, 3).
-
-    Read back as a browser view reads it (:mod:`cavis.explore.app`): the
-    window renders, then its back buffer is copied.
-    """
+    """The plotter's window, rendered now, as uint8 RGB (height, width, 3): its back buffer, as a browser reads it."""
     from vtkmodules.util.numpy_support import vtk_to_numpy
     from vtkmodules.vtkRenderingCore import vtkWindowToImageFilter
 
@@ -580,8 +513,7 @@ def _image(plotter):
 class _LatticeView:
     """Slices, isosurface, legend, title and axes in one 3D plotter.
 
-    Its props are made once and changed in place (a slice's colors and
-    position, the surface's mesh), and PyVista's render on every change is
+    Its props are made once and changed in place; PyVista's render on every change is
     suppressed: the window renders once, when an image is taken.
     """
 
@@ -611,12 +543,10 @@ class _LatticeView:
     def draw_slice(self, axis):
         """Draw the slice normal to ``axis``: one quad textured with its cells' colors.
 
-        The colors are :func:`cavis.analysis.slices.slice_colors` of the
-        step's plane, one texel per cell, sampled without interpolation, on
-        the quad spanning the cells' faces: the same pixels as
-        :func:`~cavis.analysis.slices.slice_mesh` (one VTK cell per lattice
-        cell), at the cost of two triangles instead of one or two hundred
-        thousand (a 256 x 256 slice took 0.1 s a render in software OpenGL).
+        The colors are :func:`cavis.analysis.slices.slice_colors` of the step's plane, one
+        texel per cell, no interpolation, on the quad spanning the cells' faces: the pixels of
+        :func:`~cavis.analysis.slices.slice_mesh` (docs/explore.md, "The slices as textures, the
+        step's work read ahead").
         """
         e, g = self.explorer, self.explorer.geometry
         index = e.slices[axis]
@@ -675,10 +605,9 @@ def _slice_corners(geometry, axis, index):
 class _TexturedSlice:
     """A slice drawn as one quad with a texture of its cells' colors (uint8 RGB, one texel a cell, no interpolation).
 
-    ``colors`` is the (vertical, horizontal, 3) image of
-    :func:`cavis.analysis.slices.slice_colors`; texel (0, 0) is the cell at
-    the quad's origin corner. ``image`` is the texture's vtkImageData and
-    ``actor`` the prop, both made once and changed in place.
+    ``colors`` is the (vertical, horizontal, 3) image of :func:`cavis.analysis.slices.slice_colors`;
+    texel (0, 0) is the cell at the quad's origin corner. ``image`` (the texture's vtkImageData)
+    and ``actor`` are made once and changed in place.
     """
 
     def __init__(self, plotter, name):
@@ -754,11 +683,7 @@ class _CloudsView:
 
 
 def _interactor(plotter):
-    """Return a new interactor (trackball camera) of an offscreen plotter's window, for a browser to drive.
-
-    No windowing system is involved (``vtkGenericRenderWindowInteractor``):
-    a browser view forwards its mouse events to it.
-    """
+    """A new trackball interactor (``vtkGenericRenderWindowInteractor``: no windowing system) for a browser to drive."""
     from vtkmodules.vtkInteractionStyle import vtkInteractorStyleTrackballCamera
     from vtkmodules.vtkRenderingUI import vtkGenericRenderWindowInteractor
 
@@ -772,8 +697,8 @@ def _interactor(plotter):
 class _StatisticsPlot:
     """Cloud cover and cloud count against time, with a marker at the current step.
 
-    The curves are drawn once; a new step restores that background and draws
-    only the marker (matplotlib blitting), then encodes the PNG.
+    The curves are drawn once; a new step restores that background and draws only the marker
+    (matplotlib blitting), then encodes the PNG.
     """
 
     def __init__(self, table, size):
