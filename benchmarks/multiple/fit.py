@@ -47,8 +47,9 @@ without a move or after ``--sweeps`` sweeps (default :data:`SWEEPS`). No
 randomness: the same references give the same trail. Every evaluated point
 is kept, so none is rendered twice. One evaluation (4 renders) costs about
 1.8 s on the quiet 2-core test machine (2.4 to 2.6 s beside other work); a
-sweep over every grid renders 93 points (3 minutes), and the full run
-converged after 4 sweeps, 358 points, in 11 minutes (fit_results.md). The
+sweep over every grid renders 93 points (3 minutes); on the model with the
+sky's bound the full run converged after 2 sweeps, 152 points, in 4 minutes
+(fit_results.md; the same trail from two clones). The
 grids are coarse where the objective is steep (the octaves, the phase
 power) and finer about the values in cavis.
 
