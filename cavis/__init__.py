@@ -4,13 +4,11 @@ Implements Dobashi, Nishita and Okita, "Animation and Fast Rendering of
 Clouds Using Cellular Automaton": the automaton (:class:`CloudAutomaton`),
 metaballs giving a continuous density (:class:`MetaballSet`), the paper's
 billboard renderers (NumPy and VTK), a light-volume ray marcher for thick
-clouds, a ground-truth ray marcher and Mitsuba 3's path tracer, runs as
-netCDF files (:func:`open_run`, :func:`simulate`), and PyVista views and
-statistics for analysis.
-
-``import cavis`` needs no OpenGL: VTK-backed parts are imported on first use.
-A run's Dataset has the accessor ``ds.cavis`` (:mod:`cavis.analysis.accessor`)
-once cavis and xarray are both imported, in either order.
+clouds, a ground-truth ray marcher and Mitsuba 3's path tracer, runs as netCDF
+files (:func:`open_run`, :func:`simulate`), and PyVista views and statistics
+(docs/method.md, 'The method'). ``import cavis`` needs no OpenGL: VTK-backed
+parts are imported on first use. A run's Dataset has the accessor ``ds.cavis``
+(:mod:`cavis.analysis.accessor`) once cavis and xarray are both imported.
 """
 
 from __future__ import annotations

@@ -5,17 +5,15 @@ renames it onto the destination: a reader never sees a half-written file,
 and a crash or a bad input leaves no output behind. The rename would replace
 whatever stands at the destination, so outputs go only to regular files or
 new paths: :func:`check_output_file` and :func:`check_output_folder` refuse
-a device, FIFO, socket, folder (or file, for folders) or a symbolic link to
-one, and a parent path that is not a folder, before any work; the rename
-checks again. A symbolic link to a regular file is written through (the
-link's target is replaced).
+a device, FIFO, socket, folder (or file, for folders), a symbolic link to
+one and a parent that is not a folder, before any work; the rename checks
+again. A symbolic link to a regular file is written through.
 
 Temporary names carry the writing host and process id
-(``.NAME.HOST-PID.RANDOM.partSUFFIX``), so the next write of the same file
-on the same host removes those left by a process that was killed (a writer
-on another host sharing the folder is never judged by this host's pids). A
-replaced file keeps its permission bits; a new one gets those of a plain
-``open()``.
+(``.NAME.HOST-PID.RANDOM.partSUFFIX``), so the next write of the same file on
+the same host removes those of a killed process (a writer on another host
+sharing the folder is never judged by this host's pids). A replaced file
+keeps its permission bits; a new one gets those of a plain ``open()``.
 """
 
 from __future__ import annotations
@@ -312,10 +310,9 @@ def _shown(path):
 def _raise_no_space(exc, path, full=None):
     """Raise a one-line :class:`CavisFailure` naming ``path`` if ``exc`` is a write that found no room.
 
-    A write that found no room is an :class:`OSError` of ``ENOSPC``,
-    ``EDQUOT`` or ``EFBIG``, or one without an errno on a (nearly) full file
-    system: NumPy's ``tofile`` (``np.save`` into a file) says only
-    ``360000 requested and 992 written``. ``full``: that errno, found
+    That is an :class:`OSError` of ``ENOSPC``, ``EDQUOT`` or ``EFBIG``, or one
+    without an errno on a (nearly) full file system: NumPy's ``tofile`` says
+    only ``360000 requested and 992 written``. ``full``: that errno, found
     before the partial file was removed (:func:`_no_space`).
     """
     code = _no_space(exc, Path(path).parent) if full is None else full
@@ -369,15 +366,13 @@ _SET = contextvars.ContextVar("cavis_atomic_set", default=None)
 def atomic_set():
     """Put the files :func:`atomic_path` writes in the block in place together, or none of them.
 
-    Each file is written to its temporary name as usual; no destination is
-    touched before the block ends. Then every destination is checked again
-    and all the temporary files are renamed onto them inside one
+    No destination is touched before the block ends; then every one is
+    checked again and the temporary files are renamed onto them inside one
     :func:`cavis.interrupt.commit`, so a stop signal lands before the first
-    rename or after the last. If the block fails (a full disk while writing
-    the third file), every temporary file is removed and every destination
-    is left as it was. A set inside a set joins the outer one. The set is of
-    this thread (a ``contextvars`` variable): a file another thread
-    writes meanwhile goes in place on its own.
+    rename or after the last. If the block fails (a full disk at the third
+    file), every temporary file is removed and every destination left as it
+    was. A set inside a set joins the outer one. The set is this thread's (a
+    ``contextvars`` variable): a file another thread writes goes in place alone.
 
     Raises
     ------
@@ -566,14 +561,13 @@ def check_replaceable_folder(path, owned, *, what="output folder"):
 def atomic_folder(path, owned, *, what="output folder"):
     """Yield a temporary folder beside ``path``; on success it replaces ``path`` in one step.
 
-    The folder ``path`` is held locked for the block
-    (:func:`cavis.lock.locked_folder`): a second run into it is refused at
-    once. When the block ends, the temporary folder takes the place of
-    ``path`` (``renameat2(RENAME_EXCHANGE)``, else two renames, inside
-    :func:`cavis.interrupt.commit`) and the old folder is removed. If the
-    block fails, the temporary folder is removed and ``path`` is as it was
-    (a folder made for the run is removed again). A symbolic link to a
-    folder is kept: its target is replaced.
+    ``path`` is held locked for the block (:func:`cavis.lock.locked_folder`):
+    a second run into it is refused at once. When the block ends, the
+    temporary folder takes its place (``renameat2(RENAME_EXCHANGE)``, else two
+    renames, inside :func:`cavis.interrupt.commit`) and the old one is
+    removed. If the block fails, the temporary folder is removed and ``path``
+    is as it was (a folder made for the run is removed again). A symbolic
+    link to a folder is kept: its target is replaced.
 
     Parameters
     ----------

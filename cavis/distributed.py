@@ -1,18 +1,14 @@
 """Render frames in parallel on a Dask ``distributed`` cluster.
 
-Simulation is sequential and cheap; frames are independent and dominate long
-animations. The automaton runs once in the client; its ``cld`` bit-planes
-(packed, 1 bit a cell) are stacked into one array and broadcast to the
-workers. Each frame is one task: the worker builds its metaballs, renders
-them with its own renderer (one offscreen window per worker process, kept
-between tasks) and writes the PNG atomically, exactly as the sequential loop
-in :mod:`cavis.pipeline` does, so the files are byte-identical.
-
-A task that raises is retried once (``retries=1``); a worker that dies has
-its tasks rescheduled by Dask. Frames that still fail are reported by index
-after every other frame has completed.
-
-Dask is optional: ``pip install 'cavis[dask]'``.
+Frames are independent and dominate long animations (docs/guide/dask.md,
+'Scale-out on Dask'). The automaton runs once in the client; its packed
+``cld`` bit-planes are stacked into one array and broadcast. Each frame is
+one task: the worker builds its metaballs, renders them with its own renderer
+(one offscreen window per worker process, kept between tasks) and writes the
+PNG atomically as :mod:`cavis.pipeline` does, so the files are byte-identical.
+A task that raises is retried once (``retries=1``); a dead worker's tasks are
+rescheduled by Dask; frames that still fail are reported by index after all
+the others.
 """
 
 from __future__ import annotations

@@ -1,12 +1,11 @@
 """Check for a usable OpenGL library before VTK makes a window.
 
 VTK's PyPI wheel carries GLX, EGL and OSMesa back ends and picks one at run
-time; with no GL library on the system it does not raise but segfaults when
-the first window is made. :func:`require_gl` looks for the libraries first,
-chooses the offscreen back end explicitly (which also silences VTK's "bad X
-server connection" warning), and raises :class:`~cavis.errors.GLUnavailableError`
-with the install command when nothing usable is there. :func:`check_buffer_size`
-refuses a buffer larger than the GL context can render into (:func:`gl_limits`).
+time; with no GL library it segfaults when the first window is made.
+:func:`require_gl` looks for the libraries first, chooses the offscreen back
+end explicitly (which also silences VTK's "bad X server connection" warning)
+and raises :class:`~cavis.errors.GLUnavailableError` with the install command
+when none is usable; :func:`check_buffer_size` refuses a buffer beyond :func:`gl_limits`.
 """
 
 from __future__ import annotations

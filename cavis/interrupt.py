@@ -1,11 +1,10 @@
 """Signals that stop a command: SIGINT (Ctrl-C), SIGTERM and SIGHUP, never lost.
 
-Python raises :class:`KeyboardInterrupt` wherever the main thread happens to
-be when a signal arrives. Inside a finalizer or a weak-reference callback
-(h5py and xarray run many) that exception is *ignored*: printed as
-``Exception ignored in ...`` and dropped, and the program goes on as if
-nothing happened. A run interrupted there used to finish and replace an
-older file.
+Python raises :class:`KeyboardInterrupt` wherever the main thread is when a
+signal arrives. Inside a finalizer or a weak-reference callback (h5py and
+xarray run many) that exception is *ignored* (``Exception ignored in ...``)
+and the program goes on: a run interrupted there used to finish and replace
+an older file.
 
 :func:`handle_stop_signals` installs handlers that first *record* the signal
 and then raise :class:`Interrupted` (a :class:`KeyboardInterrupt`). Where
@@ -21,32 +20,30 @@ finished outputs in place, so those happen wholly or not at all.
 Two more moments need care:
 
 - *start-up*: the command's first few dozen milliseconds import cavis and
-  its command line before :func:`cavis.cli.main` can catch anything. When
-  the process is the ``cavis`` command (:func:`is_command`), ``import cavis``
+  its command line before :func:`cavis.cli.main` can catch anything. When the
+  process is the ``cavis`` command (:func:`is_command`), ``import cavis``
   calls :func:`hold_at_start` first thing, whose handlers only record a
   signal; ``main`` raises it as soon as it runs. A second signal meanwhile
   raises at once, so a program that is not the command stays stoppable.
-- *an event loop* (``cavis explore`` serving): an exception raised in the
-  middle of a server's callbacks would tear it down anywhere. Within
-  :func:`delivered_to` a stop signal is recorded and handed to a callback
-  that stops the loop cleanly; :func:`check` raises it afterwards.
+- *an event loop* (``cavis explore`` serving): an exception amid a server's
+  callbacks would tear it down anywhere. Within :func:`delivered_to` a stop
+  signal is recorded and handed to a callback that stops the loop cleanly;
+  :func:`check` raises it afterwards.
 
 VTK calls back into Python from C++ and cannot always take an exception
-there: :func:`deferred` holds a stop signal off for such a block. Two kinds
-of block: its pipelines' executions (a render, a writer), which cavis wraps
-where it calls them, and the first import of each extension module, wherever
-it happens (a function's own import, PyVista's, Matplotlib's). An extension's
-initialization may run Python code, and an exception raised in there breaks
+there: :func:`deferred` holds a stop signal off for such a block: its
+pipelines' executions (a render, a writer), wrapped where cavis calls them,
+and the first import of each extension module, wherever it happens. An
+extension's initialization may run Python code, and an exception there breaks
 it: a VTK module's calls ``vtkmodules.on_vtk_module_init`` and dereferences
 the result unchecked (``vtkPythonUtil::AddModule``, a segfault); pybind11's
-turns it into ``ImportError: initialization failed``, which a library that
-probes an optional dependency (colour-science probing Matplotlib) swallows
-and warns about, and the half-made module then aborted Python at exit
-("Fatal Python error: PyThreadState_Get" in a stop-signal trial).
-:func:`handle_stop_signals` therefore puts a finder first on
-``sys.meta_path`` that imports every extension module, and the package
-``vtkmodules`` with its modules (``_DEFERRED_IMPORTS``), with the stop
-signals deferred.
+turns it into ``ImportError: initialization failed``, which a library probing
+an optional dependency (colour-science probing Matplotlib) swallows, and the
+half-made module then aborted Python at exit ("Fatal Python error:
+PyThreadState_Get" in a stop-signal trial). :func:`handle_stop_signals`
+therefore puts a finder first on ``sys.meta_path`` that imports every
+extension module, and ``vtkmodules`` with its modules (``_DEFERRED_IMPORTS``),
+with the stop signals deferred.
 """
 
 from __future__ import annotations
@@ -136,12 +133,11 @@ def is_command():
 def hold_at_start():
     """For the ``cavis`` command's start-up: install handlers that record a stop signal, raising nothing.
 
-    Called by ``import cavis`` when :func:`is_command`, before anything
-    else is imported, so that a Ctrl-C in the imports before
-    :func:`cavis.cli.main` runs is not a traceback: ``main`` installs the
-    real handlers (:func:`handle_stop_signals`, which keeps what these
-    recorded) and raises the signal at once. Does nothing outside the main
-    thread or when the handlers are installed already.
+    Called by ``import cavis`` when :func:`is_command`, before anything else
+    is imported, so a Ctrl-C in the imports is not a traceback: ``main``
+    installs the real handlers (:func:`handle_stop_signals`, which keeps what
+    these recorded) and raises the signal at once. Does nothing outside the
+    main thread or when the handlers are installed already.
     """
     for signum in STOP_SIGNALS:  # (threading is not imported yet: signal.signal refuses other threads)
         if signal.getsignal(signum) in (signal.SIG_IGN, _handler, _held):
@@ -218,17 +214,17 @@ def deferred():
     """For the block, a stop signal waits; it is raised when the block ends.
 
     For code that calls back into Python from C++, where an exception must
-    not land: VTK ends the whole process (``exit(1)``, "Caught a Ctrl-C
-    within python") when a :class:`KeyboardInterrupt` leaves one of its
-    observers. The stop signals are also blocked for the block (POSIX), so
-    none interrupts a system call of VTK's or of Mesa's, and threads started
-    inside (llvmpipe's) never take one. A signal that another thread takes
-    meanwhile is only recorded. Keep such blocks short: the stop waits for them.
+    not land: VTK ends the process (``exit(1)``, "Caught a Ctrl-C within
+    python") when a :class:`KeyboardInterrupt` leaves one of its observers.
+    The stop signals are also blocked (POSIX), so none interrupts a system
+    call of VTK's or Mesa's, and threads started inside (llvmpipe's) never
+    take one; a signal another thread takes meanwhile is only recorded. Keep
+    such blocks short: the stop waits for them.
 
-    Inside another deferred block, or a :func:`delivered_to` block, it
-    raises nothing when it ends: the signal is the outer block's, which may
-    be around a C++ call that runs this one in a callback (a VTK module
-    imported in a Python observer), or an event loop that stops itself.
+    Inside another deferred or a :func:`delivered_to` block it raises nothing
+    when it ends: the signal is the outer block's, which may be around a C++
+    call that runs this one in a callback (a VTK module imported in a Python
+    observer), or an event loop that stops itself.
     """
     outer = _deliver  # None: outside, a stop signal raises; so does this block, when it ends
     arrived = []  # a signal that another thread took while the block was open: handled here, kept for after
@@ -246,10 +242,9 @@ class _DeferredImports:
     First on ``sys.meta_path``, it asks the finders after it for each module
     and wraps the loader of an extension module (``ExtensionFileLoader``,
     VTK's included) or of a module of those packages in a
-    :class:`_DeferredLoader`; any other spec it returns as found.
-    VTK's own finder (``vtkmodules.VTKMetaHook``, which loads the extension
-    modules) puts itself first when the package ``vtkmodules`` is imported,
-    so after each import this finder steps in front again (:meth:`first`).
+    :class:`_DeferredLoader`; any other spec it returns as found. VTK's own
+    finder (``vtkmodules.VTKMetaHook``) puts itself first when ``vtkmodules``
+    is imported, so after each import this one steps in front again (:meth:`first`).
     """
 
     @classmethod

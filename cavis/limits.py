@@ -1,17 +1,14 @@
 """Bounds on what cavis reads, in one place.
 
 Each bound turns a value that would end in a hang, a huge allocation or an
-overflow deep inside the work into a one-line
-:class:`~cavis.errors.CavisError` before any work starts. The scene's
-bounds are checked by :func:`cavis.scene.validate`, the input files' by
-:func:`check_input_file` and :mod:`cavis.automaton.io`. A bound that the
-scene, the Python constructors and the command line all take has one
-function here (:func:`check_shape`, :func:`check_t_ext`), which each of them
-calls with the name the user gave the value.
-
-Memory bounds compare an estimate with :func:`machine_memory`, the whole
-memory of this machine: what is refused could never run here, whatever
-else is running (``cavis simulate`` also checks the memory available now).
+overflow deep inside the work into a one-line :class:`~cavis.errors.CavisError`
+before any work starts: the scene's in :func:`cavis.scene.validate`, the input
+files' in :func:`check_input_file` and :mod:`cavis.automaton.io`. A bound that
+the scene, the Python constructors and the command line all take has one
+function here (:func:`check_shape`, :func:`check_t_ext`), called with the name
+the user gave the value. Memory bounds compare an estimate with the whole
+memory of this machine (:func:`machine_memory`): what is refused could never
+run here (``cavis simulate`` also checks the memory available now).
 """
 
 from __future__ import annotations
@@ -29,13 +26,11 @@ MAX_T_EXT = 65535
 MAX_SEED = 2**63 - 1
 #: largest scene file in bytes (a scene is a few KiB of TOML)
 MAX_SCENE_BYTES = 16 * 2**20
-#: largest lattice spacing and ``|origin|`` coordinate in world units: world
-#: positions ``origin + spacing * index`` stay finite, and far from float
-#: overflow in the renderers' squares and products
+#: largest lattice spacing and ``|origin|`` coordinate in world units: world positions
+#: ``origin + spacing * index`` stay far from float overflow in the renderers' squares and products
 MAX_COORDINATE = 1e6
-#: largest metaball radius in lattice spacings: a metaball overlaps about
-#: ``(2 * radius / spacing) ** 3`` lattice cells (2 million at this bound),
-#: and the density sums and the sun pass grow with that count
+#: largest metaball radius in lattice spacings: a metaball overlaps about ``(2 * radius / spacing) ** 3``
+#: lattice cells (2 million at this bound), and the density sums and the sun pass grow with that count
 MAX_RADIUS_CELLS = 64
 #: most frames in an animation
 MAX_FRAMES = 10**6
@@ -45,12 +40,10 @@ MAX_STEPS = 10**7
 MAX_SPP = 1 << 20
 #: highest scattering order of the Mitsuba renderer: its ``max_depth``, ``max_order + 1``, is an int32
 MAX_ORDER = 2**31 - 2
-#: largest side in pixels of the image and the sun-view buffer (the usual
-#: OpenGL GL_MAX_TEXTURE_SIZE and GL_MAX_RENDERBUFFER_SIZE; the renderers
-#: check the limits of the OpenGL at hand)
+#: largest side in pixels of the image and the sun-view buffer (the usual OpenGL GL_MAX_TEXTURE_SIZE
+#: and GL_MAX_RENDERBUFFER_SIZE; the renderers check the limits of the OpenGL at hand)
 MAX_IMAGE_SIDE = 16384
-#: memory of one image pixel, at least: the float RGB image and background,
-#: their float32 and 8-bit copies (the NumPy renderer's fragments add more)
+#: memory of one image pixel, at least: the float RGB image and background, their float32 and 8-bit copies
 IMAGE_BYTES_PER_PIXEL = 64
 #: memory of one sun-view pixel, at least: the float32 RGBA buffer, its
 #: read-back, the readers' ranks and the latest-writer map

@@ -1,14 +1,13 @@
 """One run at a time in an output folder: an ``fcntl`` lock held for the run.
 
 :func:`locked_folder` creates the folder if needed and takes an exclusive,
-non-blocking ``flock`` on ``FOLDER/.cavis-lock`` (which holds the owner's
-process id, for the message). A second run into the same folder is refused
-in one line at once, whatever its options; the lock goes with the process,
-so a killed run never leaves the folder locked. If the run fails (writing
-the owner's process id included, on a full disk) and the folder was made for
-it and holds nothing else, the folder is removed again (and a lock file made
-for the run is removed). ``cavis render`` holds its folder this way, and
-``cavis stats`` through :func:`cavis.atomic.atomic_folder`.
+non-blocking ``flock`` on ``FOLDER/.cavis-lock`` (holding the owner's process
+id, for the message): a second run into the folder is refused in one line at
+once, and a killed run never leaves it locked (the lock goes with the
+process). If the run fails (on a full disk, writing the process id included),
+a folder made for it that holds nothing else is removed again, and so is a
+lock file made for it. ``cavis render`` holds its folder this way, and ``cavis
+stats`` through :func:`cavis.atomic.atomic_folder`.
 """
 
 from __future__ import annotations

@@ -1,37 +1,22 @@
 """The frame loop: step the automaton, build metaballs, render, write files.
 
-This is the one module that knows both the automaton and the renderers.
+This is the one module that knows both the automaton and the renderers. Which
+steps a frame shows: docs/method.md, 'The frame time line'.
 
-Time line
----------
-An animation of ``duration`` seconds at ``fps`` frames per second has
-``round(duration * fps)`` frames. Frame ``f`` shows automaton time
-``s = warmup_steps + f * steps_per_second / fps``: between the integer steps
-``floor(s)`` and ``floor(s) + 1`` the metaball densities are interpolated
-linearly with weight ``s - floor(s)`` (:meth:`cavis.metaball.MetaballSet.interpolate`),
-so motion is smooth even with few automaton steps.
+Files: ``DIR/frames/frame_00000.png`` ... (sRGB PNG), each written atomically;
+a rerun skips the frames already complete (``frame_done``: whole PNGs of the
+scene and its image size) and renders anything else again.
+``DIR/cavis-render.json`` records the scene's hash and the image size, so a
+rerun with another scene is refused instead of mixing frames.
+``DIR/animation.mp4`` (or ``.gif``) is assembled from the frames at the end. A
+run holds the folder locked (:mod:`cavis.lock`): a second run into it is
+refused, and temporary files found there are a dead run's and are removed.
 
-Files
------
-``DIR/frames/frame_00000.png`` ... (sRGB PNG), written to a temporary name and
-renamed. A rerun skips the frames already complete: regular files that are
-whole PNGs of the scene's image size (``frame_done``); anything else is
-rendered again. ``DIR/cavis-render.json`` records a hash of the scene and the
-image size so that a rerun with another scene is refused instead of mixing
-frames. ``DIR/animation.mp4`` (or ``.gif``) is assembled from the frames at
-the end. A run holds the folder locked (:mod:`cavis.lock`): a second run
-into it is refused, and temporary files found there are a dead run's and
-are removed.
-
-Everything that can be checked is checked before the folder is touched:
-options, the output paths (the folder, the frames, the manifest and the
-video: a folder at ``DIR/animation.mp4`` is refused before any frame is
-rendered), the GL limits and the renderer, the Dask scheduler; nothing is
-created for a run that is refused.
-
-An interrupted or failed run keeps the frames it completed (each whole, under
-its final name) and the manifest, so the next run resumes; an older video is
-replaced only by a run that completed every frame.
+Everything that can be checked (options, the output paths, the GL limits and
+the renderer, the Dask scheduler) is checked before the folder is touched:
+nothing is created for a run that is refused. An interrupted or failed run
+keeps the frames it completed and the manifest, so the next run resumes; an
+older video is replaced only by a run that completed every frame.
 """
 
 from __future__ import annotations
@@ -408,11 +393,9 @@ def render_frames(renderer, source, out_dir, frames, exposure, linear=False):
     """Render ``frames`` in turn, each PNG encoded and written while the next frame renders.
 
     The encoder (zlib) releases the GIL, so writing frame f overlaps the CPU
-    work of frame f + 1 (its metaballs and sun pass). One write is in flight
-    at a time, and a failed write raises here. Frames are written even if
-    they exist (callers pass the frames still to do). The first frame is
-    checked for clipping (:func:`cavis.render.image.warn_clipping`: one
-    warning when more than 1 % of its cloud pixels clip).
+    work of frame f + 1; one write is in flight at a time, and a failed write
+    raises here. Frames are written even if they exist. The first frame is
+    checked for clipping (:func:`cavis.render.image.warn_clipping`).
 
     Parameters
     ----------
@@ -520,19 +503,17 @@ def render_animation(scene, out_dir, *, n_frames=None, video="mp4", progress=Tru
     overwrite : bool
         Replace a render of a different scene found in ``out_dir``: the new
         render is made in a folder beside it and takes its place in one step
-        when it is whole (video included), so until then, and if it fails or
-        is stopped, the old render is there as it was (and the next run starts
-        the new one again). The folder may hold nothing but a render
-        (``cavis.pipeline.OWNED``).
+        when it is whole (video included), so until then, or if it fails or is
+        stopped, the old render is there as it was. The folder may hold
+        nothing but a render (``cavis.pipeline.OWNED``).
     executor : SequentialExecutor or cavis.distributed.DaskExecutor, optional
         Who renders the frames; default a :class:`SequentialExecutor` with
         the scene's renderer.
     linear : bool
         Also write each frame's linear radiance, before exposure and tone
-        map, as ``frames/frame_NNNNN.npy`` (float32, (height, width, 3), row
-        0 at the top; :func:`linear_path`). A frame counts as complete only
-        with both files, so a rerun with ``linear`` adds the radiance to a
-        render made without it.
+        map, as ``frames/frame_NNNNN.npy`` (float32, (height, width, 3), row 0
+        at the top; :func:`linear_path`). A frame is complete only with both
+        files: a rerun with ``linear`` adds the radiance to a render without.
 
     Returns
     -------

@@ -1,41 +1,14 @@
 """The scene: every setting a cavis command reads, as plain frozen dataclasses.
 
 A scene is loaded from TOML (:func:`load_scene`, :func:`scene_from_toml`) or
-built in Python, and written back with :func:`scene_to_toml`; the built-in
-default is the paper's scene (:func:`default_scene`). A scene is validated
-when it is made (:class:`Scene`, from a file or in Python), before any work
-starts: unknown keys, wrong types,
-NaN or infinite numbers, probabilities outside [0, 1], impossible sizes and
-values beyond the bounds of :mod:`cavis.limits` (too many frames or steps,
-a radius too large for the lattice, buffers beyond this machine's memory)
-raise :class:`~cavis.errors.CavisError` with a one-line message that names
-the offending key.
-
-Defaults have one home, the paper's scene ``cavis/data/paper.toml``: every
-table and key of a scene file is optional, and one left out takes the
-paper's value (a partial file is laid over the paper's, :func:`scene_from_dict`),
-so ``[lattice] shape = [40, 40, 10]`` alone is the paper's scene on a smaller
-lattice. The few keys the paper's file leaves out (``sun.color``,
-``render.levels``, ...) take the dataclasses' defaults. The dataclasses'
-defaults are otherwise the neutral parts of a scene built in Python
-(``Scene()`` has no control points and a dim sun); start from
-``default_scene().replace(...)`` for the paper's values.
-
-TOML layout::
-
-    [lattice]            # Lattice
-    shape = [80, 80, 10]
-    [seeding]            # Seeding, with [[seeding.control]] points
-    [metaball]           # Metaball
-    [optics]             # Optics
-    [sun]                # Sun
-    [camera]             # Camera
-    [background]         # Background
-    [render]             # Render
-    [animation]          # Animation
-
-World coordinates: the lattice point ``[i, j, k]`` sits at
-``origin + spacing * (i, j, k)``; z points up.
+built in Python, and written back with :func:`scene_to_toml`. It is validated
+when it is made (:class:`Scene`), before any work starts: unknown keys, wrong
+types, non-finite numbers and values beyond the bounds of :mod:`cavis.limits`
+raise a one-line :class:`~cavis.errors.CavisError` naming the key. A scene file
+is laid over the paper's scene, ``cavis/data/paper.toml``, the one home of the
+defaults (:func:`default_scene`, :func:`scene_from_dict`); the dataclasses'
+defaults are the neutral parts of a scene built in Python (docs/guide/scenes.md,
+'Scenes', 'Every table and key').
 """
 
 from __future__ import annotations
@@ -134,12 +107,10 @@ FRAMEBUFFERS = ("float32", "uint8")
 # The memory of a scene's image, checked when it is validated (check_image); the
 # render's other bounds, checked when it starts, are in cavis.render.bounds.
 
-#: memory per image pixel of each renderer's own arrays (the rays, the march's per-pixel sums,
-#: the fragments of the NumPy billboards, GL's read-back float RGBA and depth images, Mitsuba's film),
-#: measured (1381, 618, 814, 119, 232, 64 bytes) and rounded up; "auto" holds both VTK renderers.
-#: Measured again for issue 31 on a view of 14 spheres a pixel on average: the ground truth 579 (it
-#: finds its rays' intervals a band of rows at a time), the NumPy billboards 1268 (their fragments grow
-#: with the spheres a pixel sees), the whole VTK render 190-202 with the frame loop's 64 (so 160 here)
+#: memory per image pixel of each renderer's own arrays (rays, the march's sums, the NumPy billboards'
+#: fragments, GL's read-back RGBA and depth, Mitsuba's film), measured (1381, 618, 814, 119, 232, 64
+#: bytes) and rounded up; "auto" holds both VTK renderers. Issue 31, 14 spheres a pixel: ground truth
+#: 579 (a band of rows at a time), NumPy billboards 1268, the VTK render 190-202 with the loop's 64
 RENDERER_BYTES_PER_PIXEL = {
     "numpy": 1536,
     "numpy-march": 768,
@@ -284,14 +255,12 @@ class Optics:
         the fast renderers, :mod:`cavis.render.multiple`, traced by ``"mitsuba"``).
     sky_light : bool
         Whether the sky lights the clouds in single scattering: its light
-        scattered once, isotropically, after crossing the optical depth
-        toward the zenith (the upper hemisphere's) and toward the ground
-        (the lower's), the column depths of the multiple mode
-        (:func:`cavis.render.multiple.sky_first_order`). Off in the paper's
-        model. ``"multiple"`` implies it (the sky lights the clouds in
-        every order there, whatever this key says). The ``"groundtruth"``
-        renderer refuses it (``"mitsuba"`` with ``render.max_order = 1``
-        is its reference).
+        scattered once, isotropically, after crossing the column depths to
+        the zenith (upper hemisphere) and the ground (lower;
+        :func:`cavis.render.multiple.sky_first_order`). Off in the paper's
+        model; ``"multiple"`` implies it, whatever this key says. The
+        ``"groundtruth"`` renderer refuses it (``"mitsuba"`` with
+        ``render.max_order = 1`` is its reference).
     """
 
     kappa: float = 1.0
@@ -339,10 +308,9 @@ class Camera:
         Half the image height in world units (orthographic).
     width, height : int
         Image size in pixels, at most 16384 a side; the image's buffers
-        (per pixel, by ``render.renderer``:
-        ``RENDERER_BYTES_PER_PIXEL``, plus 64)
-        must fit this machine's memory, and the memory available when a
-        render starts.
+        (``RENDERER_BYTES_PER_PIXEL`` of ``render.renderer``, plus 64, a
+        pixel) must fit this machine's memory and, when a render starts, the
+        memory available.
     """
 
     projection: str = "perspective"
@@ -406,17 +374,15 @@ class Render:
         center, half its own chord) or only the other metaballs do (like the
         paper pass reading before its own billboard). Off by default: one
         light value stands for the whole metaball, whose sunlit half scatters
-        most, and leaving its own shadow out measured 30 % closer to the
-        ground truth on the paper scene (BENCHMARKS.md).
+        most, and leaving its own shadow out is closer to the ground truth
+        (BENCHMARKS.md).
     slabs : int
         Number of slabs K of the ``"slabs"`` sun pass.
     sun_resolution : int
         Side in pixels of the sun-view buffer of the ``"paper"`` and
-        ``"slabs"`` sun passes. 128 suits lattices of the paper's width (80
-        cells): on the paper and back-lit scenes it was both the fastest and
-        among the closest to the ground truth of 64 ... 384 (BENCHMARKS.md;
-        256 took 12-20 % longer for slightly more error). Scale it with the
-        lattice's width.
+        ``"slabs"`` sun passes. 128, the fastest and among the most accurate
+        (BENCHMARKS.md), suits lattices of the paper's width (80 cells):
+        scale it with the lattice's width.
     levels : int or None
         Texture quantization levels (the paper's 32); ``None``: exact q.
     texture_size : int
@@ -425,10 +391,9 @@ class Render:
         ``"float32"`` or ``"uint8"`` (the 8-bit window, the paper's).
     exposure : float or str
         Multiplier applied before sRGB encoding, or ``"auto"``: a camera-like
-        meter (:func:`cavis.render.image.auto_exposure`) reads the first
-        frame of the animation and every frame takes that one value, so an
-        animation never pumps and a resumed or Dask-rendered one gives the
-        same bytes (:func:`cavis.render.image.scene_exposure`).
+        meter (:func:`cavis.render.image.auto_exposure`) reads the first frame
+        and every frame takes that value (:func:`cavis.render.image.scene_exposure`;
+        docs/method.md, 'Exposure and sRGB').
     tone_map : str
         ``"none"`` (clip at 1) or ``"filmic"`` (Narkowicz's ACES fit, which
         rolls the highlights off): applied after ``exposure`` when 8-bit
@@ -504,18 +469,13 @@ class Scene:
     """Everything a cavis command reads.
 
     Its repr is one short line; :func:`scene_to_dict` gives every value.
-
-    Validated when it is made (:func:`validate`, in ``__post_init__``): a
-    scene built in Python, or by ``dataclasses.replace``, is refused with
-    the one-line :class:`~cavis.errors.CavisError` a scene file with the same
-    values gets, so the code that takes a scene does not check it again.
-    Its parts (:class:`Lattice`, :class:`Optics`, ...) are checked only as
-    parts of a scene, since some checks read several of them (the metaball
-    radius against the lattice spacing, the renderer against the scattering,
-    the image's memory against the renderer).
-
-    Its fields' defaults are the building blocks of a scene made in Python;
-    a scene *file* starts from the paper's scene instead (:func:`scene_from_dict`).
+    Validated when it is made (:func:`validate`, in ``__post_init__``), in
+    Python or by ``dataclasses.replace`` as from a file, so the code that
+    takes a scene does not check it again. Its parts (:class:`Lattice`, ...)
+    are checked only within a scene, since some checks read several (the
+    metaball radius against the lattice spacing, the renderer against the
+    scattering). A scene *file* starts from the paper's scene, not from the
+    fields' defaults (:func:`scene_from_dict`).
     """
 
     def __post_init__(self):
@@ -662,11 +622,9 @@ def _over(base, data):
 def scene_from_dict(data):
     """Build and validate a :class:`Scene` from plain nested dicts.
 
-    Every key left out takes the paper scene's value (``cavis/data/paper.toml``,
-    :func:`default_scene`): ``data`` is laid over it, table by table and key by
-    key; a list (``[[seeding.control]]``) replaces the paper's whole. A key the
-    paper's file leaves out takes the dataclass's default (``sun.color``:
-    computed from the sun's elevation).
+    ``data`` is laid over the paper scene's (:func:`default_scene`), table by
+    table and key by key; a list (``[[seeding.control]]``) replaces the paper's
+    whole, and a key the paper's file leaves out takes the dataclass's default.
 
     Parameters
     ----------
@@ -1028,16 +986,12 @@ def check_image(scene, *, available=False):
 def default_scene(name="paper"):
     """Return a built-in scene: ``"paper"`` (the default) or ``"realistic"``.
 
-    ``"paper"`` (80 x 80 x 10 lattice, 400 x 300 image) is loaded from
-    ``cavis/data/paper.toml``, shipped with the package: the one home of the
-    paper's values, from which every scene file starts
-    (:func:`scene_from_dict`). Its renderer is ``"auto"``, which draws its
-    thin clouds with the billboards (``"vtk"``) in every frame.
-
-    ``"realistic"`` (``cavis/data/realistic.toml``) is the paper's scene
-    with multiple scattering, the physical sky lighting the clouds, the
-    exposure metered on the first frame (``"auto"``) and the filmic tone
-    curve; it names only those keys and takes every other from the paper.
+    ``"paper"`` (80 x 80 x 10 lattice, 400 x 300 image; ``"auto"`` draws its
+    thin clouds with the billboards) is ``cavis/data/paper.toml``, the one home
+    of the paper's values, from which every scene file starts
+    (:func:`scene_from_dict`). ``"realistic"`` (``cavis/data/realistic.toml``)
+    is the paper's scene with multiple scattering, sky light, metered exposure
+    and the filmic curve (docs/guide/scenes.md, 'Scenes').
 
     Raises
     ------

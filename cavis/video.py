@@ -1,12 +1,10 @@
 """Encode frames into an H.264 MP4 with ffmpeg, and fail when ffmpeg fails.
 
 imageio's FFMPEG writer lets ffmpeg print to the terminal and never looks at
-its exit status: on a full disk ffmpeg says six lines of its own and leaves an
-empty or truncated file, which the writer reports as written. Here ffmpeg
-(the one imageio-ffmpeg ships) runs with its messages captured; a failure
-raises, a full disk as :class:`OSError` ``ENOSPC`` (which
-:func:`cavis.atomic.atomic_path` turns into one line naming the file), and
-nothing of ffmpeg's reaches the terminal.
+its exit status: on a full disk ffmpeg prints six lines and leaves an empty or
+truncated file, which the writer reports as written. Here ffmpeg (imageio-ffmpeg's)
+runs with its messages captured; a failure raises, a full disk as :class:`OSError`
+``ENOSPC`` (:func:`cavis.atomic.atomic_path` makes it one line naming the file).
 """
 
 from __future__ import annotations

@@ -3,40 +3,29 @@
 A frame is: one automaton step, the center densities (unpacking ``cld`` and
 :meth:`cavis.metaball.MetaballSet.from_lattice`), the sun pass
 (``sun_light``), the view pass (``render`` with that light) and the sRGB PNG
-written to a temporary folder. Three configurations, each with the median
-end-to-end frame and frames per second:
-
-``paper``
-    the paper scene (80x80x10, 400x300) with its default sun pass;
-``paper-sun``
-    the same with the sequential ``"paper"`` sun pass;
-``big``
-    a 256x256x32 lattice at 1280x720 with the default sun pass: the
-    paper scene scaled by 3.2 about the origin (lattice, control points and
-    camera), so the clouds fill the view the same way;
-``realistic``
-    ``default_scene("realistic")``: the paper scene with every scattering
-    order, the sky lighting the clouds, metered exposure and the filmic
-    curve (``--scattering`` does not change it).
+written to a temporary folder. Each configuration gets the median end-to-end
+frame and frames per second: ``paper`` (the paper scene, 80x80x10 at 400x300,
+with its default sun pass), ``paper-sun`` (the same with the sequential
+``"paper"`` sun pass), ``big`` (a 256x256x32 lattice at 1280x720 with the
+default sun pass: the paper scene scaled by 3.2 about the origin, lattice,
+control points and camera, so the clouds fill the view the same way) and
+``realistic`` (``default_scene("realistic")``: every scattering order, sky
+light, metered exposure, the filmic curve; ``--scattering`` does not change it).
 
 The automaton first runs the scene's warm-up steps (not timed); each timed
 frame then advances it by one step, so the clouds change from frame to frame
-as in an animation. Times are medians over the frames.
-
-For ``paper`` it also times the same clouds in a PyVista plotter
-(:func:`cavis.render.add_clouds`): a render after a camera move and one
-after ``update`` with new clouds.
+as in an animation. Times are medians over the frames. For ``paper`` it also
+times the same clouds in a PyVista plotter (:func:`cavis.render.add_clouds`):
+a render after a camera move and one after ``update`` with new clouds.
 
 With ``--animation N`` (default 24; every configuration but ``big``) the VTK
 renderer also renders the first N frames of the scene's animation through
 the loop of ``cavis render`` (metaballs interpolated between automaton steps,
-each PNG written while the next frame renders), and the mean time a frame is
-printed: the end-to-end rate of an animation. The automaton's run before it
-is not included.
-
-``--scattering multiple`` times the same frames with the fast multiple
-scattering (:mod:`cavis.render.multiple`): each frame is a new set of
-metaballs, so its diffusion and diffuse fields are computed each time.
+each PNG written while the next frame renders) and prints the mean time a
+frame, the end-to-end rate of an animation (the automaton's run before it
+excluded). ``--scattering multiple`` times the same frames with the fast
+multiple scattering (:mod:`cavis.render.multiple`): each frame is a new set
+of metaballs, so its diffusion and diffuse fields are computed each time.
 """
 
 from __future__ import annotations

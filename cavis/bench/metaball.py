@@ -1,14 +1,12 @@
 """``cavis bench metaball``: center densities against SciPy, and density sampling.
 
 1. :func:`cavis.metaball.center_density` against ``scipy.ndimage.convolve``
-   with the same ball kernel on a random 256x256x64 lattice at radius 2
-   (the speed-up); the ratio is also given against the
-   whole ndimage recipe (two convolutions and a division), which computes
-   the same q.
+   with the same ball kernel on a random 256x256x64 lattice at radius 2 (the
+   speed-up), and against the whole ndimage recipe (two convolutions and a
+   division), which computes the same q.
 2. Larger radii: the run-sum and FFT methods (and ndimage where it is quick).
 3. :meth:`~cavis.metaball.MetaballSet.density_grid` on an 80x80x10 lattice at 4 samples per
-   cell, for a lattice of random blobs
-   and for a dense random worst case; then ``density`` at random points.
+   cell, for random blobs and a dense random worst case; then ``density`` at random points.
 
 Timings are medians over ``--repeat`` runs, the methods interleaved so that
 load from other processes affects them alike.

@@ -1,23 +1,19 @@
 """``cavis bench render``: speed against error of every renderer configuration.
 
-For each scene the automaton runs the scene's warm-up steps (the solid
-scenes: the solid cloud, :func:`solid_cloud`); that one state is rendered
+For each scene (:func:`bench_scene`) the automaton runs the scene's warm-up
+steps (the solid scenes: :func:`solid_cloud`); that one state is rendered
 once by the ground-truth ray marcher (cached in ``DIR/cache/<hash>.npy``,
 the hash covering the scene, the state and the march step) and then by every
-configuration. Per configuration: the median time per frame of ``render``
-(billboards: sun pass and view pass; marchers: light volume and march; the
-volume peer: density grid and volume render) over ``--frames`` frames after
-one warm-up frame, and the errors of :mod:`cavis.bench._report` against the
-ground truth.
+configuration: the median time per frame of ``render`` over ``--frames``
+frames after one warm-up frame, and the errors of :mod:`cavis.bench._report`
+against the ground truth.
 
-Scenes (:func:`bench_scene`): ``paper`` (80x80x10, 400x300), ``large``
-(256x256x32, 1280x720, :func:`cavis.bench.frame.big_scene`), ``low-sun``
-(elevation 5 degrees), ``back-lit`` (the sun 15 degrees up straight ahead of
-the camera, behind the clouds, Henyey-Greenstein g = 0.9), ``dense``
-(kappa 20 per cell), ``solid`` (a filled ellipsoid, 70 % of its cells
-cloudy, kappa 1.5 per cell, D = 2 cells) and ``solid-back-lit`` (the same,
-lit as ``back-lit``). ``--quick`` renders smaller images (paper 200x150, the
-others 160x120, large 320x180) with fewer configurations and frames.
+Scenes: ``paper``, ``large`` (:func:`cavis.bench.frame.big_scene`),
+``low-sun`` (elevation 5 degrees), ``back-lit`` (the sun 15 degrees up
+straight ahead of the camera, g = 0.9), ``dense`` (kappa 20 per cell),
+``solid`` (a filled ellipsoid, 70 % of its cells cloudy, kappa 1.5 per cell,
+D = 2 cells) and ``solid-back-lit``. ``--quick`` renders smaller images
+(paper 200x150, the others 160x120, large 320x180) with fewer configurations and frames.
 
 The ground truth marches with step ``GT_STEP`` (a fraction of D, finer for
 small and thick scenes); ``--check-step`` also renders each scene's ground
@@ -31,11 +27,10 @@ with "auto"'s thresholds (:data:`~cavis.bench.render.SWEEPS`); and, unless ``--n
 frame time against the fraction of lattice cells with cloud (1 %, 10 %,
 50 %; compact random blobs on the paper lattice) and against image size.
 
-Files in DIR: ``report.md`` (the Markdown tables), ``results.csv``,
-``results.json`` (the same numbers with the machine, each scene's size and
-reference noise, and the scaling: :func:`cavis.bench._report.write_json`),
-``pareto_<scene>.png``, ``images_<scene>.png`` (side by side with error
-maps), ``sweep_<name>.png`` and ``scaling.png``.
+Files in DIR: ``report.md``, ``results.csv``, ``results.json`` (with the
+machine, each scene's size and reference noise, and the scaling:
+:func:`cavis.bench._report.write_json`), ``pareto_<scene>.png``,
+``images_<scene>.png`` (with error maps), ``sweep_<name>.png``, ``scaling.png``.
 """
 
 from __future__ import annotations

@@ -8,17 +8,11 @@ imports the module of the verb it runs and no other (:func:`build_parser`):
 ``cavis --help`` and a verb's start-up import none of the others'
 libraries (the renderers, the analysis, VTK).
 
-Exit codes: bad input raises :class:`cavis.errors.CavisError`, which
-:func:`main` prints as one line on stderr (``cavis: error: ...``) with exit
-code 2. Any other exception is a failure of the program or the system (a
-full disk, a GL failure, a bug): one line ``cavis: failed: ...`` with the
-hint to rerun with ``--debug``, exit code 1; with ``--debug`` the traceback
-is printed instead. A command line argparse rejects (an unknown option, a
-value outside ``choices``) is bad input too: one line, exit code 2, no usage
-block (:class:`Parser`). Ctrl-C, SIGTERM and SIGHUP stop the command with one
-line ``cavis: interrupted (SIGINT)`` and exit code 128 + the signal's number
-(130 for Ctrl-C); an interrupted command replaces no output
-(:mod:`cavis.interrupt`).
+Exit codes and messages (docs/guide/cli.md, 'Command line'): bad input raises
+:class:`cavis.errors.CavisError`, which :func:`main` prints as one line with
+exit code 2, as it does a command line argparse rejects (:class:`Parser`); any
+other exception is a failure, exit code 1; a stop signal exits with 128 + its
+number and replaces no output (:mod:`cavis.interrupt`).
 """
 
 from __future__ import annotations

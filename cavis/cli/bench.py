@@ -1,12 +1,9 @@
 """``cavis bench NAME``: benchmarks, printed with the machine and versions.
 
-Each benchmark is a module ``cavis.bench.NAME`` exposing
-``add_arguments(parser)`` and ``run(args) -> int``; the list below is the
-only place that names them.
-
-The benchmarks' options are taken as text and checked, first thing in each
-``run``, by the helpers below (one per kind of value), so that every bad
-value is one line and exit code 2 before any work or output.
+Each benchmark is a module ``cavis.bench.NAME`` exposing ``add_arguments(parser)``
+and ``run(args) -> int``; :data:`BENCHMARKS` is the only place that names them.
+Their options are taken as text and checked first thing in each ``run`` by the
+helpers below, so every bad value is one line and exit code 2 before any work.
 """
 
 from __future__ import annotations

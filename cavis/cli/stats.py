@@ -1,21 +1,12 @@
 """``cavis stats [RUN.nc ...] --out DIR``: cloud statistics over time, as tables and plots.
 
 With no RUN, runs a scene (``--scene``, default the built-in paper scene) for
-``--steps N`` and records every ``--every K`` steps. With one RUN (a run file
-of ``cavis simulate``), reads it. Either way DIR gets ``stats.csv`` (one row per
-recorded step), ``clouds.csv`` (every cloud: step, cloud, size, track,
-base, top), ``lifetimes.csv`` (one row per track), ``regions.csv`` (per
-control point, when the scene has some), ``profiles.csv`` (the cloud
-fraction of each layer at each step), ``heights.csv`` (per layer over the
-run: the mean cloud fraction, cloud bases and tops), the same as
-``.parquet`` when pyarrow is installed, and ``timeseries.png``,
-``size_distribution.png``, ``lifetimes.png``, ``profiles.png``,
-``time_height.png``, ``cloud_heights.png``. ``--connectivity 26`` makes
-clouds of cells touching along edges and corners too. With several RUNs,
-DIR gets the runs' tables stacked with a ``run`` column, ``summary.csv``
-(mean, standard deviation, 95 % confidence interval of the mean, range per
-step of each group of runs that differ only in their seed) and
-``comparison.png``.
+``--steps N`` and records every ``--every K`` steps; with one RUN (a run file
+of ``cavis simulate``), reads it. DIR gets the tables (:data:`TABLES`, as CSV
+and, with pyarrow, Parquet) and the plots (:data:`PLOTS`) of one run, or for
+several RUNs their tables stacked with a ``run`` column, ``summary.csv`` (per
+group of runs that differ only in their seed) and ``comparison.png``
+(docs/analysis.md, 'Statistics as tables', 'Plots and comparisons').
 
 DIR is one result, whole: the files are written into a temporary folder
 beside it that then replaces DIR in one step (:func:`cavis.atomic.atomic_folder`),

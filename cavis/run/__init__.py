@@ -5,17 +5,14 @@ world coordinates and the effective scene, as an :class:`xarray.Dataset`
 (layout and attribute names: :mod:`cavis.run.schema`).
 
 - :func:`simulate` runs a scene and returns its run as a Dataset in memory
-  (or writes and opens it), built by :func:`run_dataset` (:mod:`cavis.run.dataset`);
-- :func:`write_run` runs an automaton and writes its states;
-  :class:`RunWriter` writes states one by one (:mod:`cavis.run.writer`).
-- :func:`open_run` opens a run file, lazily (an old ``.npz`` state or
-  series, which stores no scene, is written as a run file once by
-  :func:`cavis.run.legacy.convert_npz`, ``cavis convert``); :func:`state_at` gives one saved state as
+  (or writes and opens it), built by :func:`run_dataset`; :func:`write_run`
+  runs an automaton and writes its states, :class:`RunWriter` one by one.
+- :func:`open_run` opens a run file lazily (an old ``.npz``, which stores no
+  scene, is converted once by :func:`cavis.run.legacy.convert_npz`, ``cavis
+  convert``); :func:`state_at` gives a saved state as
   :meth:`~cavis.automaton.CloudAutomaton.state` does, :func:`step_index` where
-  a saved step is, and :func:`scene_of` the scene;
-  :func:`read_variable` reads a variable, a damaged chunk refused in one
-  line, and :func:`check_run` reads and checks every chunk of a run
-  (:mod:`cavis.run.reader`).
+  a saved step is, :func:`scene_of` the scene; :func:`read_variable` reads a
+  variable (a damaged chunk refused in one line), :func:`check_run` every chunk.
 
 Examples
 --------

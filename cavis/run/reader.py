@@ -147,11 +147,10 @@ def _refuse_outside(h5, where):
     """Refuse, in one line, an HDF5 file whose names or data lead to other files.
 
     Every link of every group is looked at without being followed: an
-    external link, a soft link (netCDF-4 writes none, and its target may pass
-    through an external link) or a user-defined link is refused, and so is
-    a dataset (a variable or coordinate) whose data live outside the file:
-    external storage or a virtual dataset. Reading any of them would make
-    cavis open another file, one that may be a FIFO that never ends.
+    external, soft (netCDF-4 writes none; its target may pass through an
+    external link) or user-defined link is refused, and so is a dataset whose
+    data live outside the file (external storage, a virtual dataset): reading
+    any would make cavis open another file, perhaps a FIFO that never ends.
     """
     def visit(name, info):
         try:
@@ -224,9 +223,8 @@ def open_run(path, *, chunks=None):
         :func:`cavis.run.legacy.convert_npz`), damaged or truncated, not a
         cavis run (a variable, dimension, coordinate or attribute missing or
         of another kind), a scene that does not parse or does not fit the
-        states; a run file that would make cavis read another file
-        (an external link, a soft link, external storage or a virtual
-        dataset, anywhere in it), refused before any of its data is read.
+        states; a run file that would make cavis read another file (links,
+        external storage), refused before any of its data is read.
     """
     where = f"run {str(path)!r}"
     check_input_file(path, "run")

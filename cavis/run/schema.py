@@ -1,22 +1,12 @@
 """The run file's layout: every variable, dimension, coordinate and attribute name, in one place.
 
-A run is an :class:`xarray.Dataset` (stored as netCDF-4 through h5netcdf,
-CF-style attributes) with dimensions ``step, z, y, x``:
-
-data variables (``step, z, y, x``, one saved step per chunk, zlib)
-    ``hum, act, cld, ext`` (uint8 0/1 flags) and ``age`` (uint16: steps in a
-    row with ``cld`` set, held at T_ext), and optionally ``density``
-    (:data:`DENSITY`, float32: the metaball density at the lattice points).
-    The automaton's states are shaped (nx, ny, nz): each is stored
-    transposed, (z, y, x).
-coordinates
-    ``step`` (int64, the automaton step of each saved state), ``time``
-    (float64 seconds on ``step``: step / ``animation.steps_per_second``),
-    ``x, y, z`` (float64 world positions of the lattice points,
-    ``origin + spacing * index``, where the metaballs sit).
-global attributes
-    :data:`GLOBAL_ATTRS`, among them ``scene`` (the full effective scene as
-    TOML) and ``cavis_format`` (:data:`FORMAT`).
+A run is an :class:`xarray.Dataset` (netCDF-4 through h5netcdf, CF attributes)
+with dimensions :data:`DIMS`, one saved step per chunk: the data variables of
+:data:`VARIABLES` (and optionally :data:`DENSITY`), the automaton's (nx, ny, nz)
+states stored transposed; the coordinates of :data:`COORDS`; the global
+attributes of :data:`GLOBAL_ATTRS`, among them ``scene`` (the effective scene
+as TOML) and ``cavis_format`` (:data:`FORMAT`). Each name's meaning:
+docs/analysis.md, 'A run is a Dataset'.
 
 Nothing in a run depends on when or where it was written (only ``history``
 on the command line that wrote it): one scene and seed give equal files.
@@ -38,8 +28,7 @@ DIMS = ("step", "z", "y", "x")
 AXES = {"x": 0, "y": 1, "z": 2}
 #: CF conventions followed
 CONVENTIONS = "CF-1.11"
-#: zlib level of the data variables (measured in :mod:`cavis.run.writer`: level 1 writes
-#: fastest; 4 and 6 save 28 and 34 % of the size for 1.4 and 2.4 times the time)
+#: zlib level of the data variables: level 1 writes fastest (measured in :mod:`cavis.run.writer`)
 COMPRESSION_LEVEL = 1
 
 _FLAGS = np.array([0, 1], np.uint8)

@@ -2,22 +2,17 @@
 
 :class:`RunWriter` writes each saved state as it comes, one chunk per
 variable and step, compressed as it comes: memory holds the compressed
-file, not the states (1.5 MB for the paper scene's 81 states, 7 MB for ten
-states of a 256 x 256 x 64 lattice). HDF5 builds the file in memory (its
+file, not the states. HDF5 builds the file in memory (its
 ``core`` driver, no backing store) and Python writes the finished bytes, so a
 full disk is a plain :class:`OSError` (HDF5 itself, writing to a full disk,
 left its objects half-closed and crashed the interpreter). The bytes go under
 a temporary name, are read back (the layout checked) and only then renamed
 onto the destination (:func:`cavis.atomic.atomic_path`): a run that fails or
 is killed leaves no file at the destination and an old file there untouched.
-
 Compression: zlib with shuffle, level :data:`~cavis.run.schema.COMPRESSION_LEVEL`
-(1). Measured on a 256 x 256 x 64 lattice with 24 paper-like sources, its
-states at steps 0, 10, ..., 90 (42 % cloud cover at the end; 25 MB raw a
-state; one core), writing the 10 states took (level: seconds, file size)
-0: 0.96 s, 252 MB; 1: 0.90 s, 7.0 MB; 2: 0.93 s, 6.7 MB; 4: 1.3 s, 5.1 MB;
-6: 2.2 s, 4.6 MB; 9: 19 s, 4.2 MB. Level 1 is the fastest, 1.7 times the
-smallest size. The paper scene (80 x 80 x 10), 81 states: 0.3 s, 1.5 MB.
+(1, the fastest: BENCHMARKS.md, 'Cloud statistics', has levels 0, 1, 4 and 9 for
+ten 256 x 256 x 64 states; level 2 took 0.93 s for 6.7 MB, level 6 2.2 s for
+4.6 MB; the paper scene's 81 states take 0.3 s and 1.5 MB).
 """
 
 from __future__ import annotations
