@@ -18,8 +18,8 @@ import cavis
 
 ROOT = Path(cavis.__file__).parent
 DOCS = ROOT.parent / "docs"
-#: ``docs/PAGE.md`` and the quoted section titles that follow it, within one parenthesis
-POINTER = re.compile(r"(docs/[\w/]+\.md)((?:,\s*(?:'[^']+'|\"[^\"]+\"))+)")
+#: ``docs/PAGE.md`` (or the checkout's BENCHMARKS.md and README.md) and the quoted section titles that follow it
+POINTER = re.compile(r"((?:docs/[\w/]+|BENCHMARKS|README)\.md)((?:,\s*(?:'[^']+'|\"[^\"]+\"))+)")
 TITLE = re.compile(r"'([^']+)'|\"([^\"]+)\"")
 
 
@@ -35,8 +35,10 @@ def _pointers():
 
 def _headings(page):
     lines = (DOCS.parent / page).read_text().splitlines()
-    # a heading's code spans count as plain text: '"auto"' names the heading ``"auto"``
-    return {re.sub(r"^#+\s*", "", line).replace("`", "").strip() for line in lines if line.startswith("#")}
+    # a heading's code spans count as plain text ('"auto"' names the heading ``"auto"``), and one may be
+    # named without the command that ends it in BENCHMARKS.md ('Cloud statistics (`cavis bench stats`)')
+    titles = {re.sub(r"^#+\s*", "", line).replace("`", "").strip() for line in lines if line.startswith("#")}
+    return titles | {re.sub(r"\s*\([^()]*\)$", "", title) for title in titles}
 
 
 POINTERS = _pointers()
