@@ -1,20 +1,14 @@
 """``benchmarks/goals.py``: this project's goals judged on a ``cavis bench render`` report (results.json)."""
 
-import importlib.util
 import json
-from pathlib import Path
 
 import pytest
-
-GOALS = Path(__file__).resolve().parents[1] / "benchmarks" / "goals.py"
+from benchmark_scripts import BENCHMARKS, load_script
 
 
 @pytest.fixture(scope="module")
 def goals():
-    spec = importlib.util.spec_from_file_location("benchmark_goals", GOALS)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("goals", BENCHMARKS)
 
 
 def report(rows, scenes, scattering="single", scaling=None):
@@ -67,9 +61,7 @@ def test_the_script_reads_the_report_folder_and_fails_on_a_missed_goal(goals, tm
 
 
 def test_the_automaton_goal_against_the_boolean_reference(tmp_path):
-    spec = importlib.util.spec_from_file_location("benchmark_ca_reference", GOALS.with_name("ca_reference.py"))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = load_script("ca_reference", BENCHMARKS)
     judged = module.verdicts({((256, 256, 64), 5): 20.0, ((256, 256, 64), 0): 3.0, ((80, 80, 10), 5): 1.0})
     assert judged == [((256, 256, 64), 5, 20.0, 15.0, True)]
     assert module.verdicts({((256, 256, 64), 5): 14.0})[0][-1] is False

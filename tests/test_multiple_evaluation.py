@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 import pytest
-from multiple_scripts import FOLDER, load_script
+from benchmark_scripts import FOLDER, load_script
 
 
 @pytest.fixture(scope="module")

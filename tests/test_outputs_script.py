@@ -4,24 +4,18 @@ The script itself renders for minutes; these tests check its parts that
 decide what a comparison shows, without rendering.
 """
 
-import importlib.util
 import json
 import tomllib
-from pathlib import Path
 
 import pytest
+from benchmark_scripts import BENCHMARKS, load_script
 
 from cavis.scene import default_scene, scene_from_toml, scene_to_toml
-
-SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "outputs.py"
 
 
 @pytest.fixture(scope="module")
 def outputs():
-    spec = importlib.util.spec_from_file_location("outputs_script", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("outputs", BENCHMARKS)
 
 
 @pytest.mark.parametrize("name", ["base", "multi", "sky", "thick", "backlit", "filmic"])
