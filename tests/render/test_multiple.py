@@ -233,7 +233,7 @@ def test_one_set_under_another_sun_solves_the_diffusion_again():
 @pytest.mark.gl
 @pytest.mark.skipif(not available_backends(), reason="no OpenGL library")
 def test_one_march_renderer_through_different_sets_draws_each_as_a_fresh_one():
-    """A history with multiple scattering: per-set fields, the second draw and its textures never leak between frames."""
+    """A history with multiple scattering: per-set fields, the second target and the textures never leak between frames."""
     from .helpers import single
 
     small = blob_set((12, 10, 5), fraction=0.08, seed=3)

@@ -80,6 +80,31 @@ def test_camera_inside_a_thick_cloud():
     assert S.max() <= 1.0  # sum of T (1 - exp(-delta)) over one ray <= 1 - T_end
 
 
+@pytest.mark.parametrize("optics", [{"optics.scattering": "multiple"}, {"optics.sky_light": True},
+                                    {"optics.scattering": "multiple", "optics.sky_light": True}])
+def test_one_draw_gives_each_of_the_five_sums_of_the_numpy_march(optics):
+    """S, S_multiple, S_sky, S_diffuse and tau_view, channel by channel (two targets of one draw)."""
+    sc = _thick(**{"optics.kappa": 0.6, **optics})
+    balls = blob_set(fraction=0.4)
+    numpy = NumpyMarchRenderer(sc)
+    vol = numpy.light_volume(balls)
+    S, tau = numpy.integrate(vol, balls.radius)
+    with _vtk(sc) as r:
+        S_gl, tau_gl = r.integrate(vol, balls.radius)
+        again = r.integrate(vol, balls.radius)
+    assert S_gl.shape == S.shape == (36, 48, 4)
+    for k in range(4):
+        if vol.sky_only and k in (1, 3):  # single scattering and the sky's light: no multiple sums
+            assert not S[..., k].any() and not S_gl[..., k].any()
+            continue
+        assert S[..., k].max() > 1e-3, k
+        assert rel_rmse(S_gl[..., k], S[..., k]) <= 1e-4, k
+    seen = np.isfinite(tau)
+    np.testing.assert_array_equal(np.isfinite(tau_gl), seen)
+    np.testing.assert_allclose(tau_gl[seen], tau[seen], rtol=1e-4, atol=1e-5)
+    np.testing.assert_array_equal(again[0], S_gl)
+
+
 def test_one_renderer_over_a_history_of_sets():
     sc = _thick()
     sets = [blob_set(fraction=0.5), blob_set(fraction=0.1, seed=4), MetaballSet.empty(2.0),

@@ -11,7 +11,8 @@
     is rounded to a multiple of 1/255 and clamped to [0, 1] (docs/method.md, 'The view pass').
 
 The window, pass and texture persist across renders; :meth:`~OffscreenTarget.read` downloads
-the whole buffer (rows flipped so that row 0 is the top of the image).
+the whole buffer (rows flipped so that row 0 is the top of the image). :class:`DrawTargets`
+are float textures a single draw writes several of at once.
 """
 
 from __future__ import annotations
@@ -21,7 +22,94 @@ import numpy as np
 from ... import interrupt
 from ...errors import CavisError
 from ...gl import check_buffer_size, require_gl
+from ...glenums import GL_FLOAT, GL_RGBA32F
 from ...scene import FRAMEBUFFERS
+
+
+def _download(window, texture, out):
+    """Download the RGBA ``texture`` into ``out`` (H, W, 4) float32, GL's rows (bottom-up); returns it flat."""
+    from vtkmodules.util.vtkConstants import VTK_FLOAT
+
+    window.MakeCurrent()
+    h, w = out.shape[:2]
+    flat = out.reshape(-1)
+    texture.Download().Download2D(VTK_FLOAT, flat, [w, h], 4, [0, 0])
+    return flat
+
+
+class DrawTargets:
+    """``count`` float32 RGBA textures of one size on a framebuffer of their own: a draw's outputs.
+
+    A fragment shader that has more than four values to write writes ``gl_FragData[i]``
+    into target i. Bind the targets just before the draw call (a mapper's
+    ``UpdateShaderEvent``) and unbind them when it is done: the draw goes to
+    them instead of the render pass's buffer, at the viewport the pass set
+    (make them the pass's size). Every fragment of the draw must write every target: they are
+    never cleared.
+
+    Parameters
+    ----------
+    window : vtkRenderWindow
+        Its context is current (a draw's observers run inside ``Render``).
+    width, height, count : int
+
+    Attributes
+    ----------
+    size : tuple of int
+        ``(width, height)``.
+    """
+
+    def __init__(self, window, width, height, count):
+        from vtkmodules.util.vtkConstants import VTK_FLOAT
+        from vtkmodules.vtkRenderingOpenGL2 import vtkOpenGLFramebufferObject, vtkTextureObject
+
+        self.window, self.count, self.size = window, int(count), (int(width), int(height))
+        self.textures = []
+        for _ in range(self.count):
+            tex = vtkTextureObject()
+            tex.SetContext(window)
+            tex.SetInternalFormat(GL_RGBA32F)
+            tex.SetDataType(GL_FLOAT)
+            if not tex.Create2D(int(width), int(height), 4, VTK_FLOAT, False):
+                raise CavisError(f"cannot make a {width}x{height} float32 draw target")
+            self.textures.append(tex)
+        self.fbo = vtkOpenGLFramebufferObject()
+        self.fbo.SetContext(window)
+        state = window.GetState()
+        state.PushFramebufferBindings()
+        self.fbo.Bind()
+        for index, tex in enumerate(self.textures):
+            self.fbo.AddColorAttachment(index, tex)
+        state.PopFramebufferBindings()
+        self.bound = False
+
+    def bind(self):
+        """Draw into the targets (the framebuffer that was bound is saved)."""
+        self.window.GetState().PushFramebufferBindings()
+        self.fbo.Bind()
+        self.fbo.ActivateDrawBuffers(self.count)
+        self.bound = True
+
+    def unbind(self):
+        """Back to the framebuffer that was bound before :meth:`bind` (a no-op when not bound)."""
+        if self.bound:
+            self.window.GetState().PopFramebufferBindings()
+            self.bound = False
+
+    def read(self, index):
+        """Target ``index`` as a new (H, W, 4) float32 array, row 0 at the top."""
+        tex = self.textures[index]
+        out = np.empty((tex.GetHeight(), tex.GetWidth(), 4), np.float32)
+        _download(self.window, tex, out)
+        return out[::-1]
+
+    def release(self):
+        """Free the framebuffer and the textures (while the window lives)."""
+        self.fbo.ReleaseGraphicsResources(self.window)
+        for tex in self.textures:
+            tex.ReleaseGraphicsResources(self.window)
+        self.textures = []
+
 
 class OffscreenTarget:
     """One offscreen window rendering into a float or 8-bit color texture.
@@ -107,13 +195,7 @@ class OffscreenTarget:
             (height, width, 4) float32, row 0 at the top. The array is reused
             by the next call: copy it to keep it.
         """
-        from vtkmodules.util.vtkConstants import VTK_FLOAT
-
-        self.window.MakeCurrent()
-        pbo = self._pass.GetColorTexture().Download()
-        h, w = self._buffer.shape[:2]
-        flat = self._buffer.reshape(-1)
-        pbo.Download2D(VTK_FLOAT, flat, [w, h], 4, [0, 0])
+        flat = _download(self.window, self._pass.GetColorTexture(), self._buffer)
         if self.framebuffer == "uint8":
             np.divide(flat, 255.0, out=flat)  # an 8-bit texture downloads as 0 .. 255
         # GL rows run bottom-up; flip the view (no copy)

@@ -17,11 +17,12 @@ one fragment per pixel marches the pixel's ray through 3D textures,
     the occupancy bricks, read with ``texelFetch``. In an empty brick the march jumps to the
     first sample past the brick's exit (never beyond: a rounding doubt costs one more look).
 
-The fragment writes ``(S, S_multiple, S_sky, exp(-tau_view))`` into a float32 buffer, blending
-off (:data:`OPAQUE` for a ray that stopped; the multiple sums are 0 for single scattering);
-with multiple scattering a second draw writes ``S_diffuse`` in the first channel
-(``cavisPass`` 1). The image is composed on the CPU by :func:`cavis.render.march.compose`
-from the per-pixel terms of :func:`cavis.render.march.pixel_terms`, as for the NumPy march.
+The fragment writes ``(S, S_multiple, S_sky, exp(-tau_view))`` and ``(S_diffuse, 0, 0,
+exp(-tau_view))`` into two float32 :class:`~cavis.render._vtk.framebuffer.DrawTargets`, blending
+off (:data:`OPAQUE` for a ray that stopped; the multiple sums are 0 for single scattering): one
+march of each ray gives all five sums. The image is composed on the CPU by
+:func:`cavis.render.march.compose` from the per-pixel terms of
+:func:`cavis.render.march.pixel_terms`, as for the NumPy march.
 The volume is uploaded only when it changes: a camera move re-marches the same textures.
 
 ``1 - exp(-delta)`` is its Taylor series to the fourth order below ``delta = 0.1`` (float32
@@ -42,7 +43,7 @@ from ..multiple import multiple_optics, sky_light
 from ..optics import FOUR_PI, phase_table
 from ..sun import light_direction, sun_irradiance
 from .actor import observe_draw
-from .framebuffer import OffscreenTarget
+from .framebuffer import DrawTargets, OffscreenTarget
 from . import shaders
 from ...glenums import GL_ONE, GL_ZERO
 from .quad import screen_quad
@@ -87,14 +88,16 @@ def _phase_texture(window, table):
 
 
 #: the shader's integer uniforms (every other number is a float)
-_INT_UNIFORMS = ("cavisPerspective", "cavisMaxSamples", "cavisMultiple", "cavisPass")
+_INT_UNIFORMS = ("cavisPerspective", "cavisMaxSamples", "cavisMultiple")
 
 
 class _Hooks:
     """What the mapper's observers read (they must not hold the actor; see actor.py)."""
 
-    def __init__(self, window):
+    def __init__(self, window, sums):
         self.window = window
+        self.sums = sums  # the sums output: drawn into self.targets
+        self.targets = None  # DrawTargets of the sums, made at the first draw (the context current)
         self.volume = None  # the LightVolume to draw
         self.textures = None  # (volume, bricks, diffuse) of self.uploaded
         self.uploaded = None
@@ -105,7 +108,12 @@ class _Hooks:
         self.blend = None  # the blend function to restore after a draw of the sums
 
     def before_draw(self):
-        """StartEvent: upload the volume if it changed (the context is current)."""
+        """StartEvent: upload the volume if it changed, make the sums' targets (the context is current)."""
+        if self.sums:
+            size = tuple(int(n) for n in self.uniforms["cavisSize"])
+            if self.targets is None or self.targets.size != size:
+                self.release_targets()
+                self.targets = DrawTargets(self.window, *size, 2)
         if self.volume is not self.uploaded:
             self.release_volume()
             vol = self.volume
@@ -131,11 +139,12 @@ class _Hooks:
             tex.Activate()
             program.SetUniformi(name, tex.GetTextureUnit())
         self.active = list(bound.values())
-        if self.phase is None:  # the sums: all four channels are data, written as they are, never blended
+        if self.sums:  # every channel is data, written as it is, never blended
             state = self.window.GetState()
             self.blend = [0, 0, 0, 0]
             state.GetBlendFuncState(self.blend)
             state.vtkglBlendFuncSeparate(GL_ONE, GL_ZERO, GL_ONE, GL_ZERO)
+            self.targets.bind()
         for name, value in self.uniforms.items():
             if name in _INT_UNIFORMS:
                 program.SetUniformi(name, int(value))
@@ -154,6 +163,8 @@ class _Hooks:
         for tex in self.active:
             tex.Deactivate()
         self.active = []
+        if self.targets is not None:
+            self.targets.unbind()
         if self.blend is not None:
             self.window.GetState().vtkglBlendFuncSeparate(*self.blend)
             self.blend = None
@@ -163,6 +174,11 @@ class _Hooks:
             for tex in self.textures:
                 tex.ReleaseGraphicsResources(self.window)
         self.textures, self.uploaded = None, None
+
+    def release_targets(self):
+        if self.targets is not None:
+            self.targets.release()
+        self.targets = None
 
     def release_phase(self):
         if self.phase is not None:
@@ -181,7 +197,7 @@ class MarchActor(vtkActor):
     window : vtkRenderWindow
         The window whose context holds its textures.
     output : {"sums", "radiance"}
-        ``"sums"``: what the module says the fragment writes (:meth:`set_pass`). ``"radiance"``: the clouds'
+        ``"sums"``: what the module says the fragment writes (:meth:`sums`). ``"radiance"``: the clouds'
         radiance and transmittance ``(omega E_sun p(theta) S + ..., exp(-tau_view))``
         (with the multiple and sky terms of :mod:`cavis.render.multiple`)
         with the phase from a table (:func:`cavis.render.optics.phase_table`,
@@ -195,7 +211,7 @@ class MarchActor(vtkActor):
         if output not in ("sums", "radiance"):
             raise CavisError(f"march output must be 'sums' or 'radiance', got {output!r}")
         self.output = output
-        self._hooks = hooks = _Hooks(window)
+        self._hooks = hooks = _Hooks(window, output == "sums")
         defines = f"#define BRICK {BRICK}\n#define OPAQUE {OPAQUE:.1e}\n"
         if output == "radiance":
             defines += "#define RADIANCE\n"
@@ -222,7 +238,7 @@ class MarchActor(vtkActor):
             "cavisOrigin": volume.origin, "cavisSpacing": volume.spacing,
             "cavisDims": [float(n) for n in volume.shape], "cavisStep": step, "cavisKappa": kappa,
             "cavisTauStop": TAU_STOP, "cavisMaxSamples": int(MAX_SAMPLES),
-            "cavisMultiple": int(volume.multiple is not None and not volume.sky_only), "cavisPass": 0,
+            "cavisMultiple": int(volume.multiple is not None and not volume.sky_only),
         }
         if self.output == "radiance":
             hooks.set_phase(np.stack([phase_table(scene.optics), phase_table(multiple_optics(scene.optics))]))
@@ -232,14 +248,19 @@ class MarchActor(vtkActor):
                                   cavisSkyRGB=sky_light(scene.optics, scene.background, scene.sun),
                                   cavisInverse=np.asarray(inverse, dtype=np.float64))
 
-    def set_pass(self, index):
-        """Which sums the next draw writes (``"sums"`` output): 0 ``(S, S_multiple, S_sky, T)``, 1 ``(S_diffuse, 0, 0, T)``."""
-        self._hooks.uniforms["cavisPass"] = int(index)
+    def sums(self, target):
+        """What the last draw wrote (``"sums"`` output) to ``target`` 0, ``(S, S_multiple, S_sky, T)``,
+        or 1, ``(S_diffuse, 0, 0, T)``: a new (H, W, 4) float32 array, row 0 at the top."""
+        targets = self._hooks.targets
+        if targets is None:
+            raise CavisError("the march has not been drawn yet")
+        return targets.read(target)
 
     def release(self):
         """Free the textures and the mapper's buffers (while the window lives)."""
         self._hooks.release_volume()
         self._hooks.release_phase()
+        self._hooks.release_targets()
         self.GetMapper().ReleaseGraphicsResources(self._hooks.window)
 
 
@@ -270,20 +291,14 @@ class VTKMarchRenderer(_Marcher):
             raise CavisError("the VTK march renderer is closed")
         self.actor.set_view(self.camera, volume, self.step * float(radius), self.scene.optics.kappa)
         self.view.render()
-        buf = self.view.read()
+        buf = self.actor.sums(0)
         transmittance = buf[:, :, 3].astype(np.float64)
         with np.errstate(divide="ignore"):
             tau = np.where(transmittance > 10 * OPAQUE, -np.log(transmittance), np.inf).astype(np.float32)
         if volume.multiple is None:
             return buf[:, :, 0].copy(), tau
-        first = buf[:, :, :3].copy()  # read() reuses its array
-        if volume.sky_only:  # no diffused light to sum: no second draw
-            return np.concatenate([first, np.zeros_like(first[:, :, :1])], axis=-1), tau
-        self.actor.set_pass(1)
-        self.view.render()
-        diffuse = self.view.read()[:, :, :1]
-        self.actor.set_pass(0)
-        return np.concatenate([first, diffuse], axis=-1), tau
+        buf[:, :, 3] = self.actor.sums(1)[:, :, 0]  # 0 where the volume is sky_only
+        return buf, tau
 
     def close(self):
         """Release the textures and the window (idempotent)."""

@@ -271,7 +271,6 @@ uniform sampler3D cavisVolume;
 uniform sampler3D cavisBricks;
 uniform sampler3D cavisDiffuse;  // W_d (multiple scattering)
 uniform int cavisMultiple;       // 1: sample cavisDiffuse
-uniform int cavisPass;           // sums output: 0 writes (S, Sm, Ss, T), 1 writes (Sd, 0, 0, T)
 uniform vec3 cavisEye;
 uniform vec3 cavisForward;
 uniform vec3 cavisRight;
@@ -364,11 +363,7 @@ MARCH_IMPL = """//VTK::Light::Impl
   float Sm = 0.0;  // the multiple part: W in place of the sun's transmittance
   float Ss = 0.0;  // the sky's light: F in its place
   float Sd = 0.0;  // the isotropic diffused light: W_d in its place
-#ifdef RADIANCE
   bool diffuse = cavisMultiple == 1;
-#else
-  bool diffuse = cavisMultiple == 1 && cavisPass == 1;  // the sums' first pass does not write it
-#endif
   float tau = 0.0;
   for (int k = 0; k < n; ++k)
     {
@@ -403,6 +398,7 @@ MARCH_IMPL = """//VTK::Light::Impl
                         tau >= cavisTauStop ? OPAQUE : max(exp(-tau), OPAQUE));
 #else
   float transmittance = tau >= cavisTauStop ? OPAQUE : exp(-tau);
-  gl_FragData[0] = cavisPass == 1 ? vec4(Sd, 0.0, 0.0, transmittance) : vec4(S, Sm, Ss, transmittance);
+  gl_FragData[0] = vec4(S, Sm, Ss, transmittance);  // the sums: five values, two targets
+  gl_FragData[1] = vec4(Sd, 0.0, 0.0, transmittance);
 #endif
 """
