@@ -13,7 +13,8 @@ are linear in their sources):
   the part of the multiple mode's image that is not multiple scattering;
 * ``C_oct``, ``C_fwd``, ``C_iso``, ``C_sky``: the sun's octaves ((1 - w) O),
   the diffusion's forward part (w (1 - v) phi, with p_m), its isotropic part
-  (W_d = w v phi) and the sky's octaves (:mod:`cavis.render.multiple`);
+  with its direction (W_d = w v phi and F_J . omega_e) and the sky's octaves
+  (:mod:`cavis.render.multiple`);
   ``M = F - S`` (F the multiple mode's image) is their sum (the residual
   ``F - S - sum C`` is reported: it should be ~0).
 
@@ -67,7 +68,7 @@ PARTS = ("oct", "fwd", "iso", "sky")
 @contextlib.contextmanager
 def without(part):
     """The model with one source off: ``part`` in :data:`PARTS` (or None for none)."""
-    wf, sw = multiple.weight_factors, multiple.sky_weight
+    wf, sw, fw = multiple.weight_factors, multiple.sky_weight, multiple.flux_weight
 
     def weight_factors(size, fluence, optics, *args):
         o, f, i = wf(size, fluence, optics, *args)
@@ -76,8 +77,13 @@ def without(part):
     def sky_weight(depth_up, depth_down, meet, *args, **kwargs):
         return sw(depth_up, depth_down, None if part == "sky" else meet, *args, **kwargs)
 
-    with scenes.patched({(m, name): f for m in (multiple, lightvolume)
-                         for name, f in (("weight_factors", weight_factors), ("sky_weight", sky_weight))}):
+    def flux_weight(size, flux, optics):  # the isotropic part's direction goes with it
+        out = fw(size, flux, optics)
+        return out * 0 if part == "iso" else out
+
+    patches = {(m, name): f for m in (multiple, lightvolume)
+               for name, f in (("weight_factors", weight_factors), ("sky_weight", sky_weight))}
+    with scenes.patched({**patches, (multiple, "flux_weight"): flux_weight}):
         yield
 
 

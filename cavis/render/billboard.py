@@ -267,7 +267,9 @@ def eye_billboards(camera, scene, metaballs, light):
     cos_theta = n @ light_direction(scene.sun)
     intensity = (opt.albedo * opt.kappa) * scene_phase(opt, cos_theta)[:, None] * light[order]
     if opt.scattering == "multiple":  # the light scattered more than once, and the sky's (cavis.render.multiple)
-        sun, diffuse, sky = billboard_multiple(metaballs, light, scene)
+        toward = np.zeros_like(centers)
+        toward[order] = n
+        sun, diffuse, sky = billboard_multiple(metaballs, light, scene, toward)
         intensity += opt.kappa * (opt.albedo * (multiple_phase(opt, cos_theta)[:, None] * sun[order]
                                                 + diffuse[order] / FOUR_PI)
                                   + sky_light(opt, scene.background, scene.sun) * sky[order, None])

@@ -14,6 +14,7 @@ the fluence falls as exp(-sqrt(3) sigma z), so the cloud sees the mixed (Robin) 
 whatever the layer's loss. The grid's outer faces hold Marshak's condition ``J = phi / 2``, and a
 grid spacing holds at most ``CELL_DEPTH`` transport mean free paths. ``BOUNDARY``, ``LEAK`` and
 ``CELL_DEPTH`` were fitted with the other parameters of :mod:`cavis.render.multiple`.
+:func:`fick_flux` is the net flux of the same light, which gives its radiance a direction.
 """
 
 from __future__ import annotations
@@ -68,7 +69,7 @@ def sun_fluence(density, spacing, sun_depth, direction, optics, radius):
     sigma_t = kappa * rho
     sigma_tr = sigma_t * (1.0 - g * omega)
     floor = BOUNDARY / float(radius)
-    diffusivity = 1.0 / (3.0 * np.clip(sigma_tr, floor, CELL_DEPTH / h))
+    diffusivity = _diffusivity(sigma_tr, h, radius)
     loss = sigma_t * (1.0 - omega) + LEAK * np.maximum(floor - sigma_tr, 0.0)
     q0 = omega * first_scattering(rho, h, sun_depth, kappa)
     d = np.asarray(direction, dtype=np.float64)
@@ -99,6 +100,36 @@ def sun_fluence(density, spacing, sun_depth, direction, optics, radius):
         return y
 
     return np.maximum(_conjugate_gradients(apply, rhs, diagonal), 0.0)
+
+
+def _diffusivity(sigma_tr, spacing, radius):
+    """The diffusion coefficient ``1 / (3 sigma_tr)``, sigma_tr held within ``BOUNDARY / D`` and ``CELL_DEPTH / h``."""
+    return 1.0 / (3.0 * np.clip(sigma_tr, BOUNDARY / float(radius), CELL_DEPTH / float(spacing)))
+
+
+def fick_flux(fluence, density, spacing, optics, radius):
+    """The net flux of the diffused light, Fick's ``J = -D grad phi``, per unit sun irradiance.
+
+    ``fluence`` is :func:`sun_fluence`'s on the grid of ``density`` (spacing
+    and radius as there), and D its diffusion coefficient. J is held to
+    ``|J| <= phi / 3``, where the P1 radiance ``(phi + 3 J . omega) / (4 pi)``
+    is nowhere negative (docs/method.md, 'Multiple scattering').
+
+    Returns
+    -------
+    numpy.ndarray
+        (Px, Py, Pz, 3) float64.
+    """
+    phi = np.asarray(fluence, dtype=np.float64)
+    h = float(spacing)
+    rho = np.maximum(np.asarray(density, dtype=np.float64), 0.0)
+    sigma_tr = float(optics.kappa) * rho * (1.0 - mean_cosine(optics) * float(optics.albedo))
+    grad = [np.gradient(phi, h, axis=k) if n > 1 else np.zeros(phi.shape) for k, n in enumerate(phi.shape)]
+    flux = -_diffusivity(sigma_tr, h, radius)[..., None] * np.stack(grad, axis=-1)
+    size = np.sqrt(np.sum(flux * flux, axis=-1))
+    bound = phi / 3.0
+    scale = np.where(size > bound, bound / np.maximum(size, 1e-300), 1.0)
+    return flux * scale[..., None]
 
 
 def _conjugate_gradients(apply, rhs, diagonal):

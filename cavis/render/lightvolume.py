@@ -6,7 +6,8 @@ points and interpolated trilinearly between them, and the occupancy of its brick
 (docs/method.md, 'The light-volume marcher', says how and why). The grid's outer points have
 density 0: clamped to the edge, a sample outside the grid reads 0, as it does in a skipped brick.
 The volume does not depend on the camera (:func:`light_volume_key`); the light scattered more than
-once is three more fields on the same grid (``multiple``).
+once is three more fields on the same grid (``multiple``) and the direction of the diffused light
+on the diffusion's coarser grid (``direction``).
 """
 
 from __future__ import annotations
@@ -19,16 +20,44 @@ from scipy.ndimage import map_coordinates
 
 from .grid import density_grid, depth_grid, lattice_grid_shape, resample
 from .setcache import per_set
-from .multiple import (diffuse_fields, fluence_field, meet_again, multiple_weight, sky_first_order, sky_lights, sky_weight,
-                       weight_factors)
+from .multiple import (diffuse_fields, fluence_field, flux_field, meet_again, multiple_weight, sky_first_order,
+                       sky_lights, sky_weight, weight_factors)
 from .sun import light_direction
 
 # the grid's primitives (cavis.render.grid) are part of this module's API
-__all__ = ["LightVolume", "light_volume", "scene_light_volume", "light_volume_key", "density_grid", "depth_grid", "lattice_grid_shape",
+__all__ = ["LightVolume", "Field", "light_volume", "scene_light_volume", "light_volume_key", "density_grid", "depth_grid", "lattice_grid_shape",
            "BRICK"]
 
 #: Voxels per brick side of the occupancy grid.
 BRICK = 8
+
+
+def _trilinear(values, origin, spacing, points):
+    """Each of ``values``' fields interpolated trilinearly at world points (M, 3), clamped to the grid's edge (float64)."""
+    u = ((np.asarray(points, dtype=np.float64) - origin) / spacing).reshape(-1, 3).T
+    return [map_coordinates(np.asarray(field, dtype=np.float64), u, order=1, mode="nearest") for field in values]
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Field:
+    """A vector field on a regular grid of its own, read trilinearly (clamped to its edge).
+
+    Attributes
+    ----------
+    values : numpy.ndarray
+        (Qx, Qy, Qz, C) float32.
+    origin : numpy.ndarray
+        (3,) world position of grid point [0, 0, 0].
+    spacing : float
+    """
+
+    values: np.ndarray
+    origin: np.ndarray
+    spacing: float
+
+    def sample(self, points):
+        """The field at world points (M, 3): (M, C) float64."""
+        return np.stack(_trilinear(np.moveaxis(self.values, -1, 0), self.origin, self.spacing, points), axis=-1)
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class LightVolume:
@@ -61,6 +90,11 @@ class LightVolume:
     sky_only : bool
         Whether ``multiple`` holds the sky's light scattered once alone (W
         and W_d 0): the marchers then skip the diffused light's sum.
+    direction : Field or None
+        With ``multiple`` (not ``sky_only``): F_J of :func:`cavis.render.multiple.flux_field`,
+        the direction of the diffused light, on the diffusion's grid (about one point per D);
+        a sample sends ``max(W_d + F_J . omega_e, 0)`` toward the eye
+        (:func:`cavis.render.multiple.diffused_toward`).
     """
 
     density: np.ndarray
@@ -70,6 +104,7 @@ class LightVolume:
     occupancy: np.ndarray
     multiple: np.ndarray | None = None
     sky_only: bool = False
+    direction: Field | None = None
 
     @property
     def shape(self):
@@ -87,10 +122,12 @@ class LightVolume:
         Returns
         -------
         tuple of numpy.ndarray
-            ``(fields, bricks, diffuse)``: (Pz, Py, Px, 4) density, sun
+            ``(fields, bricks, diffuse, direction)``: (Pz, Py, Px, 4) density, sun
             depth and the first two of ``multiple`` (0 without it);
             (Bz, By, Bx, 1) the occupancy, 0 or 1; (Pz, Py, Px, 1) the
-            diffused light W_d, or a 2 x 2 x 2 zero where there is none.
+            diffused light W_d, or a 2 x 2 x 2 zero where there is none;
+            (Qz, Qy, Qx, 3) its direction F_J on the grid of :attr:`direction`, or a
+            2 x 2 x 2 zero.
         """
         def gl(array):  # (Px, Py, Pz, ...) -> (Pz, Py, Px, ...)
             return np.swapaxes(array, 0, 2)
@@ -106,7 +143,11 @@ class LightVolume:
             diffuse = np.zeros((2, 2, 2, 1), np.float32)
         else:
             diffuse = np.ascontiguousarray(gl(self.multiple[..., 2:3]), np.float32)
-        return fields, bricks, diffuse
+        if self.direction is None:
+            direction = np.zeros((2, 2, 2, 3), np.float32)
+        else:
+            direction = np.ascontiguousarray(gl(self.direction.values), np.float32)
+        return fields, bricks, diffuse, direction
 
     def release_texture_fields(self):
         """Drop the arrays of :attr:`texture_fields` (made again if asked for)."""
@@ -128,8 +169,7 @@ class LightVolume:
 
     def _trilinear(self, points, fields):
         """Each field interpolated trilinearly at world points, clamped to the grid's edge (float64)."""
-        u = self.voxel_coordinates(points).reshape(-1, 3).T
-        return [map_coordinates(np.asarray(field, dtype=np.float64), u, order=1, mode="nearest") for field in fields]
+        return _trilinear(fields, self.origin, self.spacing, points)
 
     def occupied(self, points):
         """Whether each world point (M, 3) lies in an occupied brick (False outside the grid)."""
@@ -239,4 +279,5 @@ def _scene_light_volume(metaballs, scene):
                                                 scene.optics)
     fields = np.stack([multiple_weight(volume.sun_depth, octave, forward, kappa),
                        sky_weight(up, down, meet_again(size, kappa), kappa, scene.background, sun=scene.sun), isotropic], axis=-1)
-    return dataclasses.replace(volume, multiple=fields.astype(np.float32))
+    direction = Field(*flux_field(metaballs, scene))
+    return dataclasses.replace(volume, multiple=fields.astype(np.float32), direction=direction)

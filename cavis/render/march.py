@@ -20,7 +20,7 @@ from ._base import Renderer
 from .background import background_radiance
 from .camera import EyeCamera
 from .lightvolume import scene_light_volume
-from .multiple import multiple_phase, sky_light
+from .multiple import diffused_toward, multiple_phase, sky_light
 from .optics import FOUR_PI, scene_phase
 from .sun import light_direction, sun_irradiance
 
@@ -223,6 +223,8 @@ class NumpyMarchRenderer(_Marcher):
         if volume.multiple is not None:  # W, F and W_d in place of the sun's transmittance (F alone: sky_only)
             channels = (2,) if volume.sky_only else (1, 2, 3)
             fields = volume._trilinear(points[live], tuple(volume.multiple[..., k - 1] for k in channels))
+            if not volume.sky_only:  # the diffused light toward the eye: W_d and its direction F_J
+                fields[2] = diffused_toward(fields[2], volume.direction.sample(points[live]), -directions[r[live]])
             for k, field in zip(channels, fields):
                 sun[live] = field
                 scattered[:, k] += np.bincount(r, weights=fraction * sun, minlength=len(scattered))

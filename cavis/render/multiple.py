@@ -8,8 +8,10 @@ scattering', with every formula; the fit and its errors: docs/guide/renderers.md
 here, per unit of scattering and of sun irradiance: the sun's multiple part
 ``W = (1 - w) O + w (1 - v) phi``, drawn with the phase p_m of :func:`multiple_phase`, and its
 isotropic part ``W_d = w v phi``, with ``w = 1 - exp(-BLEND t)``, ``v = 1 - exp(-ISOTROPY t)``,
-``t = kappa (1 - g omega) s`` and s the :func:`optical_size`; the sky's light F (:func:`sky_weight`),
-of which a sample scatters ``omega E_sky F / (4 pi)`` (:func:`sky_light`).
+``t = kappa (1 - g omega) s`` and s the :func:`optical_size`; the direction of the diffused light,
+``F_J = 3 g w J`` with J the diffusion's net flux (:func:`flux_weight`), so that a sample sends
+``W_d + F_J . omega_e`` toward the eye in the direction omega_e (:func:`diffused_toward`); the sky's
+light F (:func:`sky_weight`), of which a sample scatters ``omega E_sky F / (4 pi)`` (:func:`sky_light`).
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import numpy as np
 
 from ..metaball import chord_integral
 from .background import hemisphere_radiance
-from .diffusion import sun_fluence
+from .diffusion import fick_flux, sun_fluence
 from .grid import density_grid, depth_grid
 from .setcache import per_set
 from .optics import FOUR_PI, mean_cosine, scene_phase
@@ -134,6 +136,28 @@ def weight_factors(size, fluence, optics):
     v = isotropic_share(size, optics)
     diffused = w * np.maximum(_real(fluence), 0)
     return (1 - w) * meet_again(size, optics.kappa), diffused * (1 - v), diffused * v
+
+
+def flux_weight(size, flux, optics):
+    """``F_J = 3 g w J`` of the module docstring, (..., 3): the direction the diffused light leaves in.
+
+    ``flux`` (..., 3) is the diffusion's net flux J per unit sun irradiance
+    (:func:`flux_field`) and ``size`` the local optical size per unit kappa
+    (w, the diffusion's share, comes from it); g is the phase function's mean
+    cosine, the share of the flux's direction a scattering keeps.
+    """
+    share = 3.0 * mean_cosine(optics) * diffusion_share(size, optics)
+    return np.asarray(share)[..., None] * _real(flux)
+
+
+def diffused_toward(isotropic, flux, toward):
+    """The diffused light a sample sends toward ``toward`` (unit, (..., 3)): ``max(W_d + F_J . omega_e, 0)``.
+
+    ``isotropic`` is W_d and ``flux`` F_J (:func:`flux_weight`); per unit of
+    ``omega E_sun / (4 pi)``. The P1 radiance is never negative; W_d is only
+    the isotropic share of it, so the sum is held at 0.
+    """
+    return np.maximum(_real(isotropic) + np.sum(_real(flux) * np.asarray(toward), axis=-1), 0)
 
 
 def multiple_weight(sun_depth, octave, forward, kappa, octaves=None):
@@ -308,6 +332,35 @@ def fluence_field(metaballs, scene):
     return per_set(metaballs, "fluence", (tuple(np.round(direction, 12)), opt), solve)
 
 
+def flux_field(metaballs, scene):
+    """F_J of the module docstring (:func:`flux_weight`) on the grid of :func:`fluence_field`.
+
+    The net flux J is :func:`cavis.render.diffusion.fick_flux` of the fluence, and w the
+    diffusion's share at the grid's optical size (the blocks' means, as for the density).
+    It varies over a transport mean free path, as the fluence does: the marchers sample it on
+    this grid, the billboards at their centers. Cached as the fluence is, once per set, sun
+    direction and optics.
+
+    Returns
+    -------
+    flux : numpy.ndarray
+        (Qx, Qy, Qz, 3) float32, per unit sun irradiance.
+    origin : numpy.ndarray
+    spacing : float
+    """
+    direction = light_direction(scene.sun)
+
+    def compute():
+        fluence, origin, spacing = fluence_field(metaballs, scene)
+        density, size = _diffuse_grid(metaballs)[:2]
+        flux = fick_flux(fluence, coarsen(density), spacing, scene.optics, float(metaballs.radius))
+        weighted = np.ascontiguousarray(flux_weight(coarsen(size), flux, scene.optics), np.float32)
+        weighted.setflags(write=False)
+        return weighted, origin, spacing
+
+    return per_set(metaballs, "flux", (tuple(np.round(direction, 12)), scene.optics), compute)
+
+
 def coarsen(field):
     """The means of ``field`` over blocks of 2 x 2 x 2 points (the last plane repeated where a side is odd).
 
@@ -328,15 +381,20 @@ def center_fields(metaballs, scene):
     size, depth_up, depth_down, fluence : numpy.ndarray
         (N,) float64 each: :func:`diffuse_fields` per unit kappa and
         :func:`fluence_field` per unit sun irradiance.
+    flux : numpy.ndarray
+        (N, 3) float64, F_J of :func:`flux_field` per unit sun irradiance.
     """
     from scipy.ndimage import map_coordinates
 
     if len(metaballs) == 0:
-        return np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0)
+        return np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), np.zeros((0, 3))
     centers = np.asarray(metaballs.centers, dtype=np.float64)
     fluence, fluence_origin, fluence_spacing = fluence_field(metaballs, scene)
-    fluence = map_coordinates(fluence, ((centers - fluence_origin) / fluence_spacing).T, order=1, mode="nearest")
-    return (*center_depths(metaballs), fluence)
+    u = ((centers - fluence_origin) / fluence_spacing).T
+    fluence = map_coordinates(fluence, u, order=1, mode="nearest")
+    flux = flux_field(metaballs, scene)[0]
+    flux = np.stack([map_coordinates(flux[..., k], u, order=1, mode="nearest") for k in range(3)], axis=-1)
+    return (*center_depths(metaballs), fluence, flux)
 
 
 def center_depths(metaballs):
@@ -406,21 +464,23 @@ def self_saturation(q, kappa, radius, nodes=8):
     return out
 
 
-def billboard_multiple(metaballs, light, scene):
-    """The light beyond single scattering at each metaball: the sun's ``E_sun W`` and ``E_sun W_d`` (N, 3) and the sky's F (N,).
+def billboard_multiple(metaballs, light, scene, toward):
+    """The light beyond single scattering at each metaball: the sun's ``E_sun W`` and diffused light (N, 3), the sky's F (N,).
 
     The sun's transmittance to a metaball is ``E / E_sun`` (grey: kappa is
     the same in every channel), so the octaves follow from it and the
     metaball's :func:`center_fields` without another pass, as do the
-    diffusion's share and F. They are sources about uniform across the
-    metaball and are drawn as such (:func:`self_saturation`).
+    diffusion's share and F. The diffused light is ``E_sun`` times
+    :func:`diffused_toward` the eye, ``toward`` (N, 3) the unit vectors from
+    the centers to it. They are sources about uniform across the metaball and
+    are drawn as such (:func:`self_saturation`).
     """
     e_sun = sun_irradiance(scene.sun)
     kappa = float(scene.optics.kappa)
     light = np.asarray(light, dtype=np.float64).reshape(-1, 3)
     if kappa <= 0 or len(light) == 0:
         return np.zeros_like(light), np.zeros_like(light), np.zeros(len(light))
-    size, depth_up, depth_down, fluence = center_fields(metaballs, scene)
+    size, depth_up, depth_down, fluence, flux = center_fields(metaballs, scene)
     saturation = self_saturation(metaballs.q, kappa, float(metaballs.radius))
     octave, forward, isotropic = weight_factors(size, fluence, scene.optics)
     sun, diffuse = np.zeros_like(light), np.zeros_like(light)
@@ -428,7 +488,8 @@ def billboard_multiple(metaballs, light, scene):
         k = int(np.argmax(e_sun))
         transmittance = np.clip(light[:, k] / e_sun[k], 1e-300, 1.0)
         sun = (saturation * multiple_weight(-np.log(transmittance) / kappa, octave, forward, kappa))[:, None] * e_sun
-        diffuse = (saturation * isotropic)[:, None] * e_sun
+        diffused = diffused_toward(isotropic, flux, toward)
+        diffuse = (saturation * diffused)[:, None] * e_sun
     return sun, diffuse, saturation * sky_weight(depth_up, depth_down, meet_again(size, kappa), kappa, scene.background, sun=scene.sun)
 
 

@@ -130,3 +130,26 @@ def test_a_solve_that_runs_out_of_iterations_says_so(monkeypatch):
     with pytest.warns(RuntimeWarning, match="stopped after 2 iterations"):
         phi = _phi(rho, 0.5, depth, _optics(kappa=3.0))
     assert np.all(np.isfinite(phi)) and np.all(phi >= 0)
+
+
+def test_ficks_flux_leaves_the_cloud_through_every_face_and_keeps_the_p1_radiance_positive():
+    """J = -D grad phi of the solve: up out of the lit top, down out of the base, outward at the sides, |J| <= phi / 3."""
+    rho, depth = _blob()
+    optics = _optics(kappa=2.0, g=0.85)
+    phi = _phi(rho, 0.5, depth, optics)
+    flux = diffusion.fick_flux(phi, rho, 0.5, optics, R)
+    assert flux.shape == phi.shape + (3,) and np.all(np.isfinite(flux))
+    assert np.all(np.linalg.norm(flux, axis=-1) <= phi / 3 * (1 + 1e-12))
+    c = phi.shape[0] // 2
+    lit = np.flatnonzero(phi[c, c] > 1e-2 * phi.max())
+    column, row = flux[c, c, :, 2], flux[:, c, c, 0]
+    assert column[lit[-1]] > 0 > column[lit[0]]  # the top reflects, the base transmits
+    across = np.flatnonzero(phi[:, c, c] > 1e-2 * phi.max())
+    assert row[across[0]] < 0 < row[across[-1]]
+    # where the fluence is linear the flux is Fick's exactly (central differences), below the bound
+    linear = np.broadcast_to(1.0 + 0.01 * np.arange(9.0)[None, None, :], (9, 9, 9))
+    exact = -0.01 / 0.5 / (3 * np.clip(optics.kappa * 0.5 * (1 - 0.85), diffusion.BOUNDARY / R, diffusion.CELL_DEPTH / 0.5))
+    j = diffusion.fick_flux(linear, np.full((9, 9, 9), 0.5), 0.5, optics, R)
+    np.testing.assert_allclose(j[..., 2], exact, rtol=1e-12)
+    np.testing.assert_array_equal(j[..., :2], 0.0)
+    assert not diffusion.fick_flux(np.zeros((4, 4, 1)), np.ones((4, 4, 1)), 0.5, optics, R).any()  # a flat grid

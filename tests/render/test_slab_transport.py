@@ -27,9 +27,10 @@ multiple scattering (:mod:`cavis.render.multiple`) is checked against the
 errors it was measured to have, :data:`MULTIPLE_TOLERANCE`: a change to the
 model that moves it away from the exact slab fails here, and one that brings
 it closer can tighten them. It is dimmer than the exact slab everywhere, the
-more so the thicker the slab: from the vertical, 0.68 to 0.95 of the exact
-radiance at tau 1, 0.25 to 0.78 at tau 4, 0.03 to 0.40 at tau 16, where the
-reflection is a fifth of the exact one.
+more so the thicker the slab: from the vertical, 0.70 to 0.95 of the exact
+radiance at tau 1, 0.27 to 0.79 at tau 4, 0.05 to 0.43 at tau 16, where the
+reflection is a quarter to two fifths of the exact one (a fifth before the
+diffused light had the direction of its flux, F_J: every case came closer).
 """
 
 import dataclasses
@@ -408,33 +409,34 @@ MEASURED = {"numpy-march": tuple(VIEWS), "numpy": ("above", "below")}
 #: (tau, sun elevation, view) -> the largest factor by which the fast multiple scattering may be off the exact
 #: slab, ``max(model / exact, exact / model)``: the factor measured, the larger of numpy-march's and numpy's
 #: (billboards), times 1.03. Measured with the model's parameters OCTAVES (a 0.7, b 0.85, n 8), BLEND 8, ISOTROPY 2,
-#: PHASE_POWER 3, SIZE_RADIUS 1 and the diffusion's BOUNDARY 0.7, LEAK 0.7, CELL_DEPTH 1.3. The measured ratios
+#: PHASE_POWER 3, SIZE_RADIUS 1, the diffusion's BOUNDARY 0.7, LEAK 0.7, CELL_DEPTH 1.3 and the diffused light's
+#: direction along Fick's flux (cavis.render.multiple.flux_weight). The measured ratios
 #: model / exact (march, then billboards) are in the comments: every one is below 1.
 MULTIPLE_TOLERANCE = {
-    (1.0, 90.0, "above"): 1.21,  # 0.855 and 0.866
+    (1.0, 90.0, "above"): 1.15,  # 0.898 and 0.910
     (1.0, 90.0, "below"): 1.10,  # 0.939 and 0.951
-    (1.0, 90.0, "above, sun side"): 1.50,  # 0.690
-    (1.0, 90.0, "below, far side"): 1.18,  # 0.880
-    (4.0, 90.0, "above"): 3.05,  # 0.339 and 0.349
-    (4.0, 90.0, "below"): 1.37,  # 0.754 and 0.784
-    (4.0, 90.0, "above, sun side"): 3.53,  # 0.292
-    (4.0, 90.0, "below, far side"): 3.25,  # 0.318
-    (16.0, 90.0, "above"): 4.91,  # 0.210 and 0.240
-    (16.0, 90.0, "below"): 2.59,  # 0.399 and 0.400
-    (16.0, 90.0, "above, sun side"): 5.05,  # 0.204
-    (16.0, 90.0, "below, far side"): 11.92,  # 0.086
-    (1.0, 30.0, "above"): 1.52,  # 0.681 and 0.690
-    (1.0, 30.0, "below"): 1.26,  # 0.819 and 0.830
-    (1.0, 30.0, "above, sun side"): 1.81,  # 0.572
+    (1.0, 90.0, "above, sun side"): 1.45,  # 0.711
+    (1.0, 90.0, "below, far side"): 1.17,  # 0.882
+    (4.0, 90.0, "above"): 2.35,  # 0.439 and 0.458
+    (4.0, 90.0, "below"): 1.36,  # 0.758 and 0.788
+    (4.0, 90.0, "above, sun side"): 2.91,  # 0.354
+    (4.0, 90.0, "below, far side"): 3.10,  # 0.333
+    (16.0, 90.0, "above"): 2.84,  # 0.363 and 0.420
+    (16.0, 90.0, "below"): 2.42,  # 0.426 and 0.431
+    (16.0, 90.0, "above, sun side"): 3.29,  # 0.314
+    (16.0, 90.0, "below, far side"): 9.65,  # 0.107
+    (1.0, 30.0, "above"): 1.49,  # 0.695 and 0.704
+    (1.0, 30.0, "below"): 1.25,  # 0.828 and 0.838
+    (1.0, 30.0, "above, sun side"): 1.77,  # 0.584
     (1.0, 30.0, "below, far side"): 1.43,  # 0.722
-    (4.0, 30.0, "above"): 2.62,  # 0.394 and 0.404
-    (4.0, 30.0, "below"): 4.15,  # 0.248 and 0.253
-    (4.0, 30.0, "above, sun side"): 3.49,  # 0.296
-    (4.0, 30.0, "below, far side"): 1.90,  # 0.544
-    (16.0, 30.0, "above"): 4.69,  # 0.227 and 0.220
-    (16.0, 30.0, "below"): 32.51,  # 0.032 and 0.033
-    (16.0, 30.0, "above, sun side"): 5.17,  # 0.199
-    (16.0, 30.0, "below, far side"): 4.52,  # 0.228
+    (4.0, 30.0, "above"): 2.49,  # 0.415 and 0.424
+    (4.0, 30.0, "below"): 3.86,  # 0.267 and 0.272
+    (4.0, 30.0, "above, sun side"): 3.27,  # 0.315
+    (4.0, 30.0, "below, far side"): 1.89,  # 0.547
+    (16.0, 30.0, "above"): 4.17,  # 0.268 and 0.247
+    (16.0, 30.0, "below"): 21.19,  # 0.049 and 0.052
+    (16.0, 30.0, "above, sun side"): 4.29,  # 0.240
+    (16.0, 30.0, "below, far side"): 4.29,  # 0.240
 }
 
 

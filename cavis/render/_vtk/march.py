@@ -13,6 +13,9 @@ one fragment per pixel marches the pixel's ray through 3D textures,
 ``cavisDiffuse``
     W_d, the isotropic diffused light of multiple scattering (a 2 x 2 x 2 texture of zeros
     without it), filtered as ``cavisVolume``;
+``cavisDirection``
+    F_J, the diffused light's direction, on the volume's ``direction`` grid (its origin,
+    spacing and size are uniforms; zeros without it), filtered as ``cavisVolume``;
 ``cavisBricks``
     the occupancy bricks, read with ``texelFetch``. In an empty brick the march jumps to the
     first sample past the brick's exit (never beyond: a rounding doubt costs one more look).
@@ -99,7 +102,7 @@ class _Hooks:
         self.sums = sums  # the sums output: drawn into self.targets
         self.targets = None  # DrawTargets of the sums, made at the first draw (the context current)
         self.volume = None  # the LightVolume to draw
-        self.textures = None  # (volume, bricks, diffuse) of self.uploaded
+        self.textures = None  # (volume, bricks, diffuse, direction) of self.uploaded
         self.uploaded = None
         self.phase = None  # (table, texture) of the radiance output
         self.depth = None  # the scene's depth texture (radiance output)
@@ -117,9 +120,9 @@ class _Hooks:
         if self.volume is not self.uploaded:
             self.release_volume()
             vol = self.volume
-            fields, bricks, diffuse = vol.texture_fields
+            fields, bricks, diffuse, direction = vol.texture_fields
             self.textures = (_texture_3d(self.window, fields, True), _texture_3d(self.window, bricks, False),
-                             _texture_3d(self.window, diffuse, True))
+                             _texture_3d(self.window, diffuse, True), _texture_3d(self.window, direction, True))
             vol.release_texture_fields()  # the GPU holds them now
             self.uploaded = vol
 
@@ -132,7 +135,7 @@ class _Hooks:
 
     def begin_draw(self, program):
         """UpdateShaderEvent: bind the textures, set the uniforms."""
-        bound = {"cavisVolume": self.textures[0], "cavisBricks": self.textures[1], "cavisDiffuse": self.textures[2]}
+        bound = dict(zip(("cavisVolume", "cavisBricks", "cavisDiffuse", "cavisDirection"), self.textures))
         if self.phase is not None:
             bound.update(cavisPhase=self.phase[1], cavisDepth=self.depth)
         for name, tex in bound.items():
@@ -240,6 +243,11 @@ class MarchActor(vtkActor):
             "cavisTauStop": TAU_STOP, "cavisMaxSamples": int(MAX_SAMPLES),
             "cavisMultiple": int(volume.multiple is not None and not volume.sky_only),
         }
+        grid = volume.direction
+        hooks.uniforms.update(  # the direction's grid (a 2 x 2 x 2 zero where there is none)
+            cavisDirectionOrigin=np.zeros(3) if grid is None else grid.origin,
+            cavisDirectionSpacing=1.0 if grid is None else grid.spacing,
+            cavisDirectionDims=[2.0] * 3 if grid is None else [float(n) for n in grid.values.shape[:3]])
         if self.output == "radiance":
             hooks.set_phase(np.stack([phase_table(scene.optics), phase_table(multiple_optics(scene.optics))]))
             hooks.depth = depth

@@ -270,6 +270,10 @@ MARCH_DEC = """//VTK::Normal::Dec
 uniform sampler3D cavisVolume;
 uniform sampler3D cavisBricks;
 uniform sampler3D cavisDiffuse;  // W_d (multiple scattering)
+uniform sampler3D cavisDirection;  // F_J, its direction, on a grid of its own:
+uniform vec3 cavisDirectionOrigin;
+uniform float cavisDirectionSpacing;
+uniform vec3 cavisDirectionDims;
 uniform int cavisMultiple;       // 1: sample cavisDiffuse
 uniform vec3 cavisEye;
 uniform vec3 cavisForward;
@@ -385,7 +389,12 @@ MARCH_IMPL = """//VTK::Light::Impl
     S += scatters * exp(-cavisKappa * v.g);
     Sm += scatters * v.b;
     Ss += scatters * v.a;
-    if (diffuse) Sd += scatters * texture(cavisDiffuse, (u + 0.5) / cavisDims).r;
+    if (diffuse)  // W_d and its direction F_J: the diffused light toward the eye, -d
+      {
+      vec3 uf = (o + t * d - cavisDirectionOrigin) / cavisDirectionSpacing;
+      vec3 fj = texture(cavisDirection, (uf + 0.5) / cavisDirectionDims).rgb;
+      Sd += scatters * max(texture(cavisDiffuse, (u + 0.5) / cavisDims).r - dot(fj, d), 0.0);
+      }
     tau += delta;
     }
 #ifdef RADIANCE
