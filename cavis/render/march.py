@@ -8,8 +8,8 @@ meets opaque geometry, in a scene), skips empty bricks and stops, opaque, at an 
 :data:`TAU_STOP`. Per pixel it gives the scattered sum S and the optical depth ``tau_view``, and
 :func:`compose` the image with the per-pixel terms of :func:`pixel_terms`, made once per renderer.
 With multiple scattering, or ``optics.sky_light``, the same march sums the volume's fields W, F
-and W_d in place of the sun's transmittance (:mod:`cavis.render.multiple`; F alone for the sky's
-single scattering).
+and W_d in place of the sun's transmittance (:mod:`cavis.render.multiple`; W_d with its
+direction, :func:`~cavis.render.multiple.diffused_toward`; F alone for the sky's single scattering).
 """
 
 from __future__ import annotations
