@@ -126,7 +126,7 @@ class LightVolume:
             depth and the first two of ``multiple`` (0 without it);
             (Bz, By, Bx, 1) the occupancy, 0 or 1; (Pz, Py, Px, 1) the
             diffused light W_d, or a 2 x 2 x 2 zero where there is none;
-            (Qz, Qy, Qx, 3) its direction F_J on the grid of :attr:`direction`, or a
+            (Qz, Qy, Qx, 3) its direction F_J on the grid of ``direction``, or a
             2 x 2 x 2 zero.
         """
         def gl(array):  # (Px, Py, Pz, ...) -> (Pz, Py, Px, ...)
