@@ -142,7 +142,7 @@ def flux_weight(size, flux, optics):
     """``F_J = 3 g w J`` of the module docstring, (..., 3): the direction the diffused light leaves in.
 
     ``flux`` (..., 3) is the diffusion's net flux J per unit sun irradiance
-    (:func:`flux_field`) and ``size`` the local optical size per unit kappa
+    (:func:`cavis.render.diffusion.fick_flux`) and ``size`` the local optical size per unit kappa
     (w, the diffusion's share, comes from it); g is the phase function's mean
     cosine, the share of the flux's direction a scattering keeps.
     """
@@ -382,7 +382,7 @@ def center_fields(metaballs, scene):
         (N,) float64 each: :func:`diffuse_fields` per unit kappa and
         :func:`fluence_field` per unit sun irradiance.
     flux : numpy.ndarray
-        (N, 3) float64, F_J of :func:`flux_field` per unit sun irradiance.
+        (N, 3) float32, F_J of :func:`flux_field` per unit sun irradiance.
     """
     from scipy.ndimage import map_coordinates
 
