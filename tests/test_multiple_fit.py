@@ -105,7 +105,7 @@ def test_the_objective_is_the_largest_noise_corrected_relative_rmse(fit, data):
 @needs_gl
 def test_a_search_returns_its_grids_lowest_objective_and_the_same_twice(fit, data):
     start = fit.current()
-    grids = {"BLEND": (4.0, 8.0, 16.0)}
+    grids = {"BLEND": tuple(start["BLEND"] * f for f in (0.5, 1.0, 2.0))}  # a grid must hold the start value
     first = fit.search(data, grids, start, sweeps=1, bound=False, log=_quiet)
     again = fit.search(data, grids, start, sweeps=1, bound=False, log=_quiet)
     objectives = {v: fit.objective(fit.scene_errors(data, {"BLEND": v})) for v in grids["BLEND"]}
@@ -123,7 +123,8 @@ def test_a_search_returns_its_grids_lowest_objective_and_the_same_twice(fit, dat
 
 def test_the_quick_grid_is_the_start_value_and_its_neighbors(fit):
     p = fit.BY_NAME["BLEND"]
-    assert fit.quick_grid(p, 8.0) == (7.0, 8.0, 10.0)
+    i = p.grid.index(8.0)
+    assert fit.quick_grid(p, 8.0) == p.grid[i - 1:i + 2]
     assert fit.quick_grid(p, p.grid[0]) == p.grid[:2]
     for p in fit.PARAMETERS:
         assert p.value() in p.grid  # every search starts from cavis's constants
@@ -133,7 +134,7 @@ def test_the_quick_grid_is_the_start_value_and_its_neighbors(fit):
 @needs_gl
 @pytest.mark.parametrize("name", ["OCTAVES.a", "OCTAVES.b", "OCTAVES.n", "SKY_OCTAVES.a", "SKY_OCTAVES.b",
                                   "SKY_OCTAVES.n", "SIZE_RADIUS", "BLEND", "ISOTROPY", "PHASE_POWER", "BOUNDARY",
-                                  "LEAK", "CELL_DEPTH"])
+                                  "LEAK", "CELL_DEPTH", "EDGE"])
 def test_an_injected_constant_changes_the_render_and_is_restored(fit, data, image, name):
     t = data[0]
     before = fit.current()

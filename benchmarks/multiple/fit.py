@@ -8,7 +8,7 @@ Usage (from the checkout's root; 10 to 20 minutes on 2 cores, no Mitsuba render)
 The fitted constants (:data:`PARAMETERS`) are those of
 :mod:`cavis.render.multiple` (``OCTAVES`` a, b, n; ``SKY_OCTAVES`` a, b, n;
 ``SIZE_RADIUS``, ``BLEND``, ``ISOTROPY``, ``PHASE_POWER``) and of
-:mod:`cavis.render.diffusion` (``BOUNDARY``, ``LEAK``, ``CELL_DEPTH``). The
+:mod:`cavis.render.diffusion` (``BOUNDARY``, ``LEAK``, ``CELL_DEPTH``, ``EDGE``). The
 fit reads the cached references of the TRAINING set alone
 (``scenes.TRAINING``: paper, back-lit, solid, low-sun at the fit's sizes;
 :func:`training_references` refuses any other scene), never the evaluation
@@ -149,12 +149,13 @@ PARAMETERS = tuple(
     + _octaves("SKY_OCTAVES", (0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9),
                (0.6, 0.65, 0.7, 0.725, 0.75, 0.775, 0.8, 0.85, 0.9), (2, 4, 6, 8, 10, 12, 16))
     + [Parameter("SIZE_RADIUS", multiple, "SIZE_RADIUS", None, (0.5, 0.625, 0.75, 0.875, 1.0, 1.25, 1.5, 2.0)),
-       Parameter("BLEND", multiple, "BLEND", None, (2.0, 4.0, 5.0, 6.0, 7.0, 8.0, 10.0, 12.0, 16.0)),
+       Parameter("BLEND", multiple, "BLEND", None, (2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 16.0, 24.0, 32.0)),
        Parameter("ISOTROPY", multiple, "ISOTROPY", None, (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0)),
        Parameter("PHASE_POWER", multiple, "PHASE_POWER", None, (1.0, 1.5, 2.0, 2.5, 2.75, 3.0, 3.25, 3.5, 4.0, 5.0)),
-       Parameter("BOUNDARY", diffusion, "BOUNDARY", None, (0.3, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.4)),
+       Parameter("BOUNDARY", diffusion, "BOUNDARY", None, (0.3, 0.5, 0.7, 0.9, 1.0, 1.2, 1.4, 1.7, 2.0, 2.8)),
        Parameter("LEAK", diffusion, "LEAK", None, (0.3, 0.5, 0.6, 0.65, 0.7, 0.75, 0.8, 1.0, 1.4)),
-       Parameter("CELL_DEPTH", diffusion, "CELL_DEPTH", None, (0.8, 1.0, 1.15, 1.3, 1.5, 2.0))])
+       Parameter("CELL_DEPTH", diffusion, "CELL_DEPTH", None, (0.8, 1.0, 1.15, 1.3, 1.5, 2.0)),
+       Parameter("EDGE", diffusion, "EDGE", None, (0.1, 0.2, 0.3, 0.4, 0.5, 0.75, 1.0, 1.5))])
 BY_NAME = {p.name: p for p in PARAMETERS}
 
 

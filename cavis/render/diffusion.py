@@ -6,14 +6,18 @@ irradiance on a regular grid: 7-point finite volumes, conjugate gradients with a
 preconditioner (docs/method.md, 'Multiple scattering', has the equation and its references).
 
 Outside the cloud light streams away rather than diffusing. The grid replaces that by a lossy
-medium: where the transport coefficient sigma_tr falls below ``BOUNDARY / D`` (D the metaball
-radius) the diffusion coefficient is that of ``BOUNDARY / D`` and the light is absorbed at
-``LEAK`` times the shortfall. For a layer of loss sigma and diffusion coefficient 1 / (3 sigma)
+medium: a point is outside by ``m = 1 - rho / EDGE`` (0 inside, where the density is at least
+``EDGE``, a lone metaball's center being 1), and there, where the transport coefficient sigma_tr
+falls below ``m BOUNDARY / D`` (D the metaball radius), the diffusion coefficient is that of
+``m BOUNDARY / D`` and the light is absorbed at ``LEAK m`` times the shortfall of sigma_tr below
+``BOUNDARY / D``. Inside the cloud nothing is lost however thin it is: a wide layer of small
+sigma_tr holds its light until it leaves through its faces, as the exact slabs of
+tests/render/test_slab_transport.py do. For a layer of loss sigma and diffusion coefficient 1 / (3 sigma)
 the fluence falls as exp(-sqrt(3) sigma z), so the cloud sees the mixed (Robin) boundary
 ``phi + z_b d(phi)/dn = 0`` with z_b of the order of 1 / sigma_tr, the classical condition,
 whatever the layer's loss. The grid's outer faces hold Marshak's condition ``J = phi / 2``, and a
-grid spacing holds at most ``CELL_DEPTH`` transport mean free paths. ``BOUNDARY``, ``LEAK`` and
-``CELL_DEPTH`` were fitted with the other parameters of :mod:`cavis.render.multiple`.
+grid spacing holds at most ``CELL_DEPTH`` transport mean free paths. ``BOUNDARY``, ``LEAK``,
+``CELL_DEPTH`` and ``EDGE`` were fitted with the other parameters of :mod:`cavis.render.multiple`.
 :func:`fick_flux` is the net flux of the same light, which gives its radiance a direction.
 """
 
@@ -26,9 +30,11 @@ import numpy as np
 from .optics import mean_cosine
 
 #: the transport coefficient, per metaball radius D, below which a point counts as outside the cloud
-BOUNDARY = 0.7
+BOUNDARY = 2.0
 #: the loss outside the cloud, per unit of the transport coefficient's shortfall
-LEAK = 0.7
+LEAK = 0.65
+#: the density (a lone metaball's center is 1) at and above which a point is inside the cloud (no loss)
+EDGE = 0.3
 #: the most transport mean free paths a grid spacing holds (see the module docstring)
 CELL_DEPTH = 1.3
 #: relative residual at which the conjugate gradients stop
@@ -53,8 +59,7 @@ def sun_fluence(density, spacing, sun_depth, direction, optics, radius):
     optics : cavis.scene.Optics
         kappa, the albedo omega and the phase function.
     radius : float
-        The metaball radius D: where the transport coefficient is below
-        ``BOUNDARY / D`` a point counts as outside the cloud.
+        The metaball radius D, the scale of ``BOUNDARY / D`` (module docstring).
 
     Returns
     -------
@@ -69,8 +74,9 @@ def sun_fluence(density, spacing, sun_depth, direction, optics, radius):
     sigma_t = kappa * rho
     sigma_tr = sigma_t * (1.0 - g * omega)
     floor = BOUNDARY / float(radius)
-    diffusivity = _diffusivity(sigma_tr, h, radius)
-    loss = sigma_t * (1.0 - omega) + LEAK * np.maximum(floor - sigma_tr, 0.0)
+    outside = _outside(rho)
+    diffusivity = _diffusivity(sigma_tr, outside, h, radius)
+    loss = sigma_t * (1.0 - omega) + LEAK * outside * np.maximum(floor - sigma_tr, 0.0)
     q0 = omega * first_scattering(rho, h, sun_depth, kappa)
     d = np.asarray(direction, dtype=np.float64)
 
@@ -102,9 +108,20 @@ def sun_fluence(density, spacing, sun_depth, direction, optics, radius):
     return np.maximum(_conjugate_gradients(apply, rhs, diagonal), 0.0)
 
 
-def _diffusivity(sigma_tr, spacing, radius):
-    """The diffusion coefficient ``1 / (3 sigma_tr)``, sigma_tr held within ``BOUNDARY / D`` and ``CELL_DEPTH / h``."""
-    return 1.0 / (3.0 * np.clip(sigma_tr, BOUNDARY / float(radius), CELL_DEPTH / float(spacing)))
+def _outside(rho):
+    """How far a point is outside the cloud, ``m = 1 - rho / EDGE`` held in [0, 1] (module docstring)."""
+    return np.clip(1.0 - rho / EDGE, 0.0, 1.0)
+
+
+def _diffusivity(sigma_tr, outside, spacing, radius):
+    """The diffusion coefficient ``1 / (3 sigma_tr)``, sigma_tr held within ``m BOUNDARY / D`` and ``CELL_DEPTH / h``.
+
+    ``outside`` is m (:func:`_outside`); inside the cloud (m = 0) sigma_tr is held at
+    ``1e-3 BOUNDARY / D`` at least, so that the coefficient stays finite where g omega is 1.
+    """
+    floor = BOUNDARY / float(radius)
+    held = np.maximum(sigma_tr, np.maximum(outside, 1e-3) * floor)
+    return 1.0 / (3.0 * np.minimum(held, CELL_DEPTH / float(spacing)))
 
 
 def fick_flux(fluence, density, spacing, optics, radius):
@@ -125,7 +142,7 @@ def fick_flux(fluence, density, spacing, optics, radius):
     rho = np.maximum(np.asarray(density, dtype=np.float64), 0.0)
     sigma_tr = float(optics.kappa) * rho * (1.0 - mean_cosine(optics) * float(optics.albedo))
     grad = [np.gradient(phi, h, axis=k) if n > 1 else np.zeros(phi.shape) for k, n in enumerate(phi.shape)]
-    flux = -_diffusivity(sigma_tr, h, radius)[..., None] * np.stack(grad, axis=-1)
+    flux = -_diffusivity(sigma_tr, _outside(rho), h, radius)[..., None] * np.stack(grad, axis=-1)
     size = np.sqrt(np.sum(flux * flux, axis=-1))
     bound = phi / 3.0
     scale = np.where(size > bound, bound / np.maximum(size, 1e-300), 1.0)

@@ -276,7 +276,7 @@ def _scene_light_volume(metaballs, scene):
     onto = (volume.origin, volume.spacing, volume.shape)
     up, down, size = (resample(f, corner, step, *onto) for f in (up, down, size))
     octave, forward, isotropic = weight_factors(size, resample(fluence, fluence_corner, fluence_step, *onto),
-                                                scene.optics)
+                                                scene.optics, volume.sun_depth)
     fields = np.stack([multiple_weight(volume.sun_depth, octave, forward, kappa),
                        sky_weight(up, down, meet_again(size, kappa), kappa, scene.background, sun=scene.sun), isotropic], axis=-1)
     direction = Field(*flux_field(metaballs, scene))

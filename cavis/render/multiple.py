@@ -7,8 +7,9 @@ light from above and below (docs/method.md, 'Multiple scattering' and 'Sky light
 scattering', with every formula; the fit and its errors: docs/guide/renderers.md). The names used
 here, per unit of scattering and of sun irradiance: the sun's multiple part
 ``W = (1 - w) O + w (1 - v) phi``, drawn with the phase p_m of :func:`multiple_phase`, and its
-isotropic part ``W_d = w v phi``, with ``w = 1 - exp(-BLEND t)``, ``v = 1 - exp(-ISOTROPY t)``,
-``t = kappa (1 - g omega) s`` and s the :func:`optical_size`; the direction of the diffused light,
+isotropic part ``W_d = w v phi``, with ``w = 1 - exp(-BLEND t)``, ``t = kappa (1 - g omega) s``
+and s the :func:`optical_size`, and ``v = 1 - exp(-ISOTROPY t_sun)``, ``t_sun = kappa (1 - g omega) tau``
+and tau the depth toward the sun; the direction of the diffused light,
 ``F_J = 3 g w J`` with J the diffusion's net flux (:func:`flux_weight`), so that a sample sends
 ``W_d + F_J . omega_e`` toward the eye in the direction omega_e (:func:`diffused_toward`); the sky's
 light F (:func:`sky_weight`), of which a sample scatters ``omega E_sky F / (4 pi)`` (:func:`sky_light`).
@@ -49,19 +50,19 @@ class Octaves:
 
 
 #: the fitted parameters of the sun's octaves (docs/method.md, 'Multiple scattering')
-OCTAVES = Octaves(a=0.7, b=0.85, n=8)
+OCTAVES = Octaves(a=0.75, b=0.825, n=9)
 
 #: those of the sky's
-SKY_OCTAVES = Octaves(a=0.7, b=0.75, n=8)
+SKY_OCTAVES = Octaves(a=0.7, b=0.75, n=10)
 
 #: width, in metaball radii D, of the Gaussian over which :func:`optical_size` averages the density
-SIZE_RADIUS = 1.0
+SIZE_RADIUS = 0.75
 
 #: how fast the diffusion takes over with the optical size in transport mean free paths (w of the docstring)
-BLEND = 8.0
+BLEND = 24.0
 
-#: how fast the diffused light turns isotropic with the optical size in transport mean free paths (v of the docstring)
-ISOTROPY = 2.0
+#: how fast the diffused light turns isotropic with the depth toward the sun in transport mean free paths (v of the docstring)
+ISOTROPY = 1.0
 
 #: the power to which the multiple part's phase function raises g (n scatterings: g^n; the low orders weigh most)
 PHASE_POWER = 3.0
@@ -109,12 +110,17 @@ def diffusion_share(size, optics):
     return -np.expm1(_transport_size(size, optics) * -BLEND)
 
 
-def isotropic_share(size, optics):
-    """v of the module docstring: the share of the diffused light that leaves isotropically, in [0, 1)."""
-    return -np.expm1(_transport_size(size, optics) * -ISOTROPY)
+def isotropic_share(sun_depth, optics):
+    """v of the module docstring: the share of the diffused light that leaves isotropically, in [0, 1).
+
+    It grows with the transport optical depth toward the sun, ``kappa (1 - g omega) tau``
+    (``sun_depth`` tau per unit kappa): light that has come that many transport mean free
+    paths from the sun has forgotten the sun's direction, however thin the cloud is about it.
+    """
+    return -np.expm1(_transport_size(sun_depth, optics) * -ISOTROPY)
 
 
-def weight_factors(size, fluence, optics):
+def weight_factors(size, fluence, optics, sun_depth):
     """The factors of W and W_d that vary slowly, over a metaball.
 
     Parameters
@@ -125,15 +131,17 @@ def weight_factors(size, fluence, optics):
         phi, the diffusion's fluence per unit sun irradiance
         (:func:`cavis.render.diffusion.sun_fluence`).
     optics : cavis.scene.Optics
+    sun_depth : array_like
+        Optical depth toward the sun per unit kappa (v, :func:`isotropic_share`, grows with it).
 
     Returns
     -------
     octave, forward, isotropic : numpy.ndarray
         ``(1 - w) (1 - exp(-kappa s))``, ``w (1 - v) phi`` and ``w v phi``
-        (the last is W_d), the broadcast shape; float32 where both inputs are.
+        (the last is W_d), the broadcast shape; float32 where every input is.
     """
     w = diffusion_share(size, optics)
-    v = isotropic_share(size, optics)
+    v = isotropic_share(sun_depth, optics)
     diffused = w * np.maximum(_real(fluence), 0)
     return (1 - w) * meet_again(size, optics.kappa), diffused * (1 - v), diffused * v
 
@@ -482,11 +490,11 @@ def billboard_multiple(metaballs, light, scene, toward):
         return np.zeros_like(light), np.zeros_like(light), np.zeros(len(light))
     size, depth_up, depth_down, fluence, flux = center_fields(metaballs, scene)
     saturation = self_saturation(metaballs.q, kappa, float(metaballs.radius))
-    octave, forward, isotropic = weight_factors(size, fluence, scene.optics)
     sun, diffuse = np.zeros_like(light), np.zeros_like(light)
+    k = int(np.argmax(e_sun))
+    transmittance = np.clip(light[:, k] / e_sun[k], 1e-300, 1.0) if e_sun.max() > 0 else np.ones(len(light))
+    octave, forward, isotropic = weight_factors(size, fluence, scene.optics, -np.log(transmittance) / kappa)
     if e_sun.max() > 0:
-        k = int(np.argmax(e_sun))
-        transmittance = np.clip(light[:, k] / e_sun[k], 1e-300, 1.0)
         sun = (saturation * multiple_weight(-np.log(transmittance) / kappa, octave, forward, kappa))[:, None] * e_sun
         diffused = diffused_toward(isotropic, flux, toward)
         diffuse = (saturation * diffused)[:, None] * e_sun

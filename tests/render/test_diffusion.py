@@ -5,6 +5,7 @@ import pytest
 
 from cavis.render import diffusion
 from cavis.render.diffusion import first_scattering, sun_fluence
+from cavis.render.optics import mean_cosine
 from cavis.scene import Optics
 
 DOWN = np.array([0.0, 0.0, -1.0])
@@ -36,8 +37,10 @@ def _operator_balance(rho, spacing, depth, optics):
     sigma_t = kappa * rho
     sigma_tr = sigma_t * (1 - optics.g * omega)
     floor = diffusion.BOUNDARY / R
-    coefficient = 1 / (3 * np.clip(sigma_tr, floor, diffusion.CELL_DEPTH / spacing))
-    loss = sigma_t * (1 - omega) + diffusion.LEAK * np.maximum(floor - sigma_tr, 0)
+    outside = np.clip(1 - rho / diffusion.EDGE, 0, 1)
+    coefficient = 1 / (3 * np.minimum(np.maximum(sigma_tr, np.maximum(outside, 1e-3) * floor),
+                                      diffusion.CELL_DEPTH / spacing))
+    loss = sigma_t * (1 - omega) + diffusion.LEAK * outside * np.maximum(floor - sigma_tr, 0)
     out = np.sum(loss * phi) * spacing**3
     for axis in range(3):
         for end in (0, -1):
@@ -108,8 +111,7 @@ def test_a_thin_cloud_scales_with_kappa_and_an_isotropic_phase_ignores_g():
     thin = [_phi(rho, 0.5, depth, _optics(kappa=k)).max() for k in (1e-3, 1e-4)]
     assert thin[1] / thin[0] == pytest.approx(0.1, rel=1e-2)
     iso = _optics(phase="isotropic", g=0.9)
-    np.testing.assert_allclose(_phi(rho, 0.5, depth, iso),
-                               _phi(rho, 0.5, depth, _optics(g=0.0)), rtol=1e-6, atol=1e-12)
+    np.testing.assert_array_equal(_phi(rho, 0.5, depth, iso), _phi(rho, 0.5, depth, _optics(phase="isotropic", g=0.0)))
 
 
 def test_a_cell_takes_in_no_more_than_the_light_entering_it():
@@ -148,7 +150,8 @@ def test_ficks_flux_leaves_the_cloud_through_every_face_and_keeps_the_p1_radianc
     assert row[across[0]] < 0 < row[across[-1]]
     # where the fluence is linear the flux is Fick's exactly (central differences), below the bound
     linear = np.broadcast_to(1.0 + 0.01 * np.arange(9.0)[None, None, :], (9, 9, 9))
-    exact = -0.01 / 0.5 / (3 * np.clip(optics.kappa * 0.5 * (1 - 0.85), diffusion.BOUNDARY / R, diffusion.CELL_DEPTH / 0.5))
+    # inside the cloud (rho 0.5 > EDGE) sigma_tr is not held: D = 1 / (3 kappa rho (1 - g))
+    exact = -0.01 / 0.5 / (3 * optics.kappa * 0.5 * (1 - mean_cosine(optics)))
     j = diffusion.fick_flux(linear, np.full((9, 9, 9), 0.5), 0.5, optics, R)
     np.testing.assert_allclose(j[..., 2], exact, rtol=1e-12)
     np.testing.assert_array_equal(j[..., :2], 0.0)

@@ -70,21 +70,27 @@ def test_the_octaves_are_bounded_and_vanish_with_the_optical_size():
     np.testing.assert_allclose(w[:, 1] / w[:, 2], 1e-6 / -np.expm1(-1.0), rtol=1e-5)  # linear in a thin cloud
 
 
-def test_the_diffusion_takes_over_where_the_cloud_is_thick_in_transport_mean_free_paths():
+def test_the_diffusion_takes_over_where_the_cloud_is_thick_and_turns_isotropic_far_from_the_sun():
+    """w grows with the optical size, v with the depth toward the sun (both in transport mean free paths)."""
     size = np.array([0.0, 1e-4, 0.1, 1.0, 10.0, 1e3])
-    tau, fluence = np.full(6, 2.0), np.full(6, 3.0)
+    depth, fluence = size.copy(), np.full(6, 3.0)
     optics = Optics(kappa=1.0, g=0.5)
-    share, isotropic_share = diffusion_share(size, optics), multiple.isotropic_share(size, optics)
+    share, isotropic_share = diffusion_share(size, optics), multiple.isotropic_share(depth, optics)
     for w in (share, isotropic_share):
         assert w[0] == 0 and np.all(np.diff(w) >= 0) and 0 < w[2] < w[3] < 1 and w[-1] == 1.0
-    octave, forward, isotropic = weight_factors(size, fluence, optics)
+    octave, forward, isotropic = weight_factors(size, fluence, optics, depth)
     np.testing.assert_allclose(forward + isotropic, share * 3.0)  # the diffusion's part, in two
     np.testing.assert_allclose(isotropic, share * isotropic_share * 3.0)
-    weight = multiple_weight(tau, octave, forward, 1.0)
-    np.testing.assert_allclose(weight, (1 - share) * octave_sum(tau, size, 1.0) + share * (1 - isotropic_share) * 3.0)
+    weight = multiple_weight(depth, octave, forward, 1.0)
+    np.testing.assert_allclose(weight, (1 - share) * octave_sum(depth, size, 1.0) + share * (1 - isotropic_share) * 3.0)
     assert weight[-1] == pytest.approx(0.0) and isotropic[-1] == pytest.approx(3.0)  # thick: diffused and isotropic
-    factors32 = weight_factors(size.astype(np.float32), fluence.astype(np.float32), optics)
-    weight32 = multiple_weight(tau.astype(np.float32), *factors32[:2], 1.0)
+    # a thin layer deep below the sun (a wide slab's base): its diffused light has turned isotropic
+    thin = np.full(6, 0.1)
+    _, forward_thin, isotropic_thin = weight_factors(thin, fluence, optics, depth)
+    np.testing.assert_allclose(isotropic_thin / (forward_thin + isotropic_thin), isotropic_share)
+    assert isotropic_thin[-1] / (forward_thin[-1] + isotropic_thin[-1]) == pytest.approx(1.0)
+    factors32 = weight_factors(size.astype(np.float32), fluence.astype(np.float32), optics, depth.astype(np.float32))
+    weight32 = multiple_weight(depth.astype(np.float32), *factors32[:2], 1.0)
     assert weight32.dtype == np.float32 and factors32[2].dtype == np.float32  # the light volume's fields stay float32
     np.testing.assert_allclose(weight32, weight, rtol=1e-5, atol=1e-7)
     # forward scattering lengthens the transport mean free path: less of the diffusion at one size
@@ -114,16 +120,18 @@ def test_optical_thickness_to_zero_gives_single_scattering(renderer):
     lo, hi = balls.bounds()
     center = tuple((np.asarray(lo) + np.asarray(hi)) / 2)
     excess = []
-    for kappa in (1e-2, 1e-3, 1e-4):
+    for kappa in (1e-2, 1e-3, 1e-4, 1e-5):
         sc = looking_at(center, distance=40.0, direction=(0.3, 1.0, -0.2), **BLACK, **{
             "camera.width": 24, "camera.height": 18, "optics.kappa": kappa, "render.renderer": renderer})
-        single = make_renderer(sc).render(balls)
-        multiple = make_renderer(sc.replace(**{"optics.scattering": "multiple"})).render(balls)
+        single = make_renderer(sc).render(balls).astype(np.float64)
+        multiple = make_renderer(sc.replace(**{"optics.scattering": "multiple"})).render(balls).astype(np.float64)
         excess.append(multiple.sum() / single.sum() - 1)
-    assert excess[0] > 0.05 and excess[-1] < 0.02 * excess[0]  # a hundredth of kappa: a hundredth of the excess
-    # the light scattered again grows as kappa^2 where single scattering grows as kappa
-    assert excess[1] / excess[0] == pytest.approx(0.1, rel=0.1)
-    assert excess[2] / excess[1] == pytest.approx(0.1, rel=0.02)  # closer still as kappa falls
+    assert excess[0] > 0.05 and excess[2] < 0.02 * excess[0]  # a hundredth of kappa: a hundredth of the excess
+    # the light scattered again grows as kappa^2 where single scattering grows as kappa: each tenth of kappa takes
+    # a tenth of the excess, closer as kappa falls (from kappa 1e-2 the diffusion's share, 1 - exp(-BLEND t), is not
+    # yet linear: 0.120, 0.102, 0.1002 measured)
+    ratios = np.array(excess[1:]) / np.array(excess[:-1])
+    assert np.all(np.diff(ratios) < 0) and ratios[0] < 0.15 and ratios[-1] == pytest.approx(0.1, rel=0.01)
 
 
 def test_the_optical_size_is_the_blurred_density_times_its_width():

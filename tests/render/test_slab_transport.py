@@ -26,11 +26,15 @@ Single scattering is exact in the marchers and is checked tightly. The fast
 multiple scattering (:mod:`cavis.render.multiple`) is checked against the
 errors it was measured to have, :data:`MULTIPLE_TOLERANCE`: a change to the
 model that moves it away from the exact slab fails here, and one that brings
-it closer can tighten them. It is dimmer than the exact slab everywhere, the
-more so the thicker the slab: from the vertical, 0.70 to 0.95 of the exact
-radiance at tau 1, 0.27 to 0.79 at tau 4, 0.05 to 0.43 at tau 16, where the
-reflection is a quarter to two fifths of the exact one (a fifth before the
-diffused light had the direction of its flux, F_J: every case came closer).
+it closer can tighten them. Measured: 0.48 to 2.6 of the exact radiance,
+a geometric mean factor of 1.33 over the 24 cases; tau 16: 0.48 to 1.49
+(0.97 from above and 1.41 from below with the sun overhead). The model before
+the diffusion's outside was decided by the density (EDGE) and the diffused
+light's isotropy by the depth toward the sun was dimmer everywhere, 0.05 to
+0.94 (a geometric mean factor of 2.47): it counted a slab of small transport
+coefficient as outside the cloud through and through, and absorbed its light.
+What is left is at tau 1 (reflection up to 2.6 times too bright, a hundredth
+of the sun's light) and at the low sun's tau 16 (0.48 to 0.72).
 """
 
 import dataclasses
@@ -408,35 +412,36 @@ MEASURED = {"numpy-march": tuple(VIEWS), "numpy": ("above", "below")}
 
 #: (tau, sun elevation, view) -> the largest factor by which the fast multiple scattering may be off the exact
 #: slab, ``max(model / exact, exact / model)``: the factor measured, the larger of numpy-march's and numpy's
-#: (billboards), times 1.03. Measured with the model's parameters OCTAVES (a 0.7, b 0.85, n 8), BLEND 8, ISOTROPY 2,
-#: PHASE_POWER 3, SIZE_RADIUS 1, the diffusion's BOUNDARY 0.7, LEAK 0.7, CELL_DEPTH 1.3 and the diffused light's
-#: direction along Fick's flux (cavis.render.multiple.flux_weight). The measured ratios
-#: model / exact (march, then billboards) are in the comments: every one is below 1.
+#: (billboards), times 1.03. Measured with the model's parameters OCTAVES (a 0.75, b 0.825, n 9), BLEND 24,
+#: ISOTROPY 1 (by the depth toward the sun), PHASE_POWER 3, SIZE_RADIUS 0.75, the diffusion's BOUNDARY 2, LEAK 0.65,
+#: CELL_DEPTH 1.3 and EDGE 0.3 (outside the cloud by its density), and the diffused light's direction along Fick's
+#: flux. The measured ratios model / exact (march, then billboards) are in the comments: 0.48-2.6, a geometric mean
+#: factor of 1.33 (the model before, with the outside by the transport coefficient: 0.05-0.94, 2.47).
 MULTIPLE_TOLERANCE = {
-    (1.0, 90.0, "above"): 1.15,  # 0.898 and 0.910
-    (1.0, 90.0, "below"): 1.10,  # 0.939 and 0.951
-    (1.0, 90.0, "above, sun side"): 1.45,  # 0.711
-    (1.0, 90.0, "below, far side"): 1.17,  # 0.882
-    (4.0, 90.0, "above"): 2.35,  # 0.439 and 0.458
-    (4.0, 90.0, "below"): 1.36,  # 0.758 and 0.788
-    (4.0, 90.0, "above, sun side"): 2.91,  # 0.354
-    (4.0, 90.0, "below, far side"): 3.10,  # 0.333
-    (16.0, 90.0, "above"): 2.84,  # 0.363 and 0.420
-    (16.0, 90.0, "below"): 2.42,  # 0.426 and 0.431
-    (16.0, 90.0, "above, sun side"): 3.29,  # 0.314
-    (16.0, 90.0, "below, far side"): 9.65,  # 0.107
-    (1.0, 30.0, "above"): 1.49,  # 0.695 and 0.704
-    (1.0, 30.0, "below"): 1.25,  # 0.828 and 0.838
-    (1.0, 30.0, "above, sun side"): 1.77,  # 0.584
-    (1.0, 30.0, "below, far side"): 1.43,  # 0.722
-    (4.0, 30.0, "above"): 2.49,  # 0.415 and 0.424
-    (4.0, 30.0, "below"): 3.86,  # 0.267 and 0.272
-    (4.0, 30.0, "above, sun side"): 3.27,  # 0.315
-    (4.0, 30.0, "below, far side"): 1.89,  # 0.547
-    (16.0, 30.0, "above"): 4.17,  # 0.268 and 0.247
-    (16.0, 30.0, "below"): 21.19,  # 0.049 and 0.052
-    (16.0, 30.0, "above, sun side"): 4.29,  # 0.240
-    (16.0, 30.0, "below, far side"): 4.29,  # 0.240
+    (1.0, 90.0, "above"): 2.68,  # 2.578 and 2.599
+    (1.0, 90.0, "below"): 1.09,  # 0.949 and 0.961
+    (1.0, 90.0, "above, sun side"): 1.47,  # 1.420
+    (1.0, 90.0, "below, far side"): 1.07,  # 0.963
+    (4.0, 90.0, "above"): 1.95,  # 1.855 and 1.891
+    (4.0, 90.0, "below"): 1.30,  # 1.214 and 1.254
+    (4.0, 90.0, "above, sun side"): 1.09,  # 1.050
+    (4.0, 90.0, "below, far side"): 1.13,  # 1.094
+    (16.0, 90.0, "above"): 1.10,  # 0.972 and 1.060
+    (16.0, 90.0, "below"): 1.54,  # 1.412 and 1.486
+    (16.0, 90.0, "above, sun side"): 1.40,  # 0.741
+    (16.0, 90.0, "below, far side"): 1.10,  # 0.938
+    (1.0, 30.0, "above"): 1.55,  # 1.490 and 1.505
+    (1.0, 30.0, "below"): 1.31,  # 0.789 and 0.800
+    (1.0, 30.0, "above, sun side"): 1.41,  # 1.368
+    (1.0, 30.0, "below, far side"): 1.45,  # 0.713
+    (4.0, 30.0, "above"): 1.23,  # 1.170 and 1.193
+    (4.0, 30.0, "below"): 1.07,  # 0.970 and 0.989
+    (4.0, 30.0, "above, sun side"): 1.14,  # 0.907
+    (4.0, 30.0, "below, far side"): 1.29,  # 0.803
+    (16.0, 30.0, "above"): 1.71,  # 0.603 and 0.602
+    (16.0, 30.0, "below"): 1.52,  # 0.681 and 0.713
+    (16.0, 30.0, "above, sun side"): 2.14,  # 0.483
+    (16.0, 30.0, "below, far side"): 1.44,  # 0.717
 }
 
 
