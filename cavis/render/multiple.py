@@ -491,11 +491,11 @@ def billboard_multiple(metaballs, light, scene, toward):
     size, depth_up, depth_down, fluence, flux = center_fields(metaballs, scene)
     saturation = self_saturation(metaballs.q, kappa, float(metaballs.radius))
     sun, diffuse = np.zeros_like(light), np.zeros_like(light)
-    k = int(np.argmax(e_sun))
-    transmittance = np.clip(light[:, k] / e_sun[k], 1e-300, 1.0) if e_sun.max() > 0 else np.ones(len(light))
-    octave, forward, isotropic = weight_factors(size, fluence, scene.optics, -np.log(transmittance) / kappa)
     if e_sun.max() > 0:
-        sun = (saturation * multiple_weight(-np.log(transmittance) / kappa, octave, forward, kappa))[:, None] * e_sun
+        k = int(np.argmax(e_sun))
+        sun_depth = -np.log(np.clip(light[:, k] / e_sun[k], 1e-300, 1.0)) / kappa
+        octave, forward, isotropic = weight_factors(size, fluence, scene.optics, sun_depth)
+        sun = (saturation * multiple_weight(sun_depth, octave, forward, kappa))[:, None] * e_sun
         diffused = diffused_toward(isotropic, flux, toward)
         diffuse = (saturation * diffused)[:, None] * e_sun
     return sun, diffuse, saturation * sky_weight(depth_up, depth_down, meet_again(size, kappa), kappa, scene.background, sun=scene.sun)
